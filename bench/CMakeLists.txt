@@ -1,0 +1,2 @@
+add_executable(showroom-bench showroom_bench.cpp)
+target_link_libraries(showroom-bench PRIVATE showroom_renderer showroom_server)

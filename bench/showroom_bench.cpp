@@ -1,0 +1,101 @@
+// Renders the embedded default scene on the current device and prints per-pass GPU ms (median
+// of N frames), then end-to-end HTTP request ms against an in-process daemon, cold and warm.
+//   bin/showroom-bench [--width 1024] [--height 768] [--frames 12] [--out frame.png] [--device NAME]
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "http_client.h"
+#include "image_encode.h"
+#include "renderer.h"
+#include "scene/default_scene.h"
+#include "server.h"
+
+using namespace showroom;
+using Clock = std::chrono::steady_clock;
+
+static double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v[v.size() / 2];
+}
+
+int main(int argc, char** argv) {
+  int width = 1024, height = 768, frames = 12;
+  std::string out, device;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    std::string a = argv[i];
+    if (a == "--width") width = std::atoi(argv[i + 1]);
+    else if (a == "--height") height = std::atoi(argv[i + 1]);
+    else if (a == "--frames") frames = std::max(1, std::atoi(argv[i + 1]));
+    else if (a == "--out") out = argv[i + 1];
+    else if (a == "--device") device = argv[i + 1];
+  }
+  vk::ContextOptions opts;
+  opts.device_name = device;
+  Renderer renderer(opts);
+  std::printf("device: %s (%s)\n", renderer.context().device_name().c_str(), renderer.context().device_type().c_str());
+  scene::Scene scene = scene::default_scene();
+  auto gpu = renderer.upload(scene);
+  protocol::RenderParams params;
+  params.width = width;
+  params.height = height;
+  std::map<std::string, std::vector<double>> per_pass;
+  std::vector<std::string> order;
+  std::vector<double> wall;
+  RenderResult last;
+  for (int f = 0; f < frames; ++f) {
+    last = renderer.render(*gpu, params);
+    wall.push_back(last.wall_ms);
+    for (auto& p : last.passes) {
+      if (!per_pass.count(p.name)) order.push_back(p.name);
+      per_pass[p.name].push_back(p.gpu_ms);
+    }
+  }
+  std::printf("default scene %dx%d, %d frames, %zu triangles\n", width, height, frames, size_t(scene.triangle_count()));
+  double total = 0;
+  for (auto& name : order) {
+    double m = median(per_pass[name]);
+    total += m;
+    std::printf("  pass %-14s %8.2f ms (median GPU)\n", name.c_str(), m);
+  }
+  std::printf("  sum of passes  %8.2f ms\n", total);
+  std::printf("  render() wall  %8.2f ms (median, submit to readback)\n", median(wall));
+  std::printf("  transient images %.1f MiB\n", last.transient_bytes / 1048576.0);
+  if (!out.empty()) {
+    auto png = encode_image(last);
+    std::ofstream(out, std::ios::binary).write(reinterpret_cast<const char*>(png.data()), png.size());
+    std::printf("wrote %s\n", out.c_str());
+  }
+  gpu.reset();
+
+  // End to end over HTTP: a daemon in this process on a free loopback port.
+  server::ServerOptions so;
+  so.port = 0;
+  so.renderer = opts;
+  auto t0 = Clock::now();
+  server::Server srv(so);
+  srv.start();
+  double start_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  std::string target = "/v1/render?width=" + std::to_string(width) + "&height=" + std::to_string(height);
+  std::vector<double> req;
+  for (int i = 0; i < std::max(frames, 10) + 1; ++i) {
+    auto t = Clock::now();
+    auto r = client::http_request("127.0.0.1", srv.port(), "GET", target, "", "");
+    req.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t).count());
+    if (r.status != 200) {
+      std::fprintf(stderr, "request failed: %d %s\n", r.status, r.body.c_str());
+      return 1;
+    }
+  }
+  std::printf("HTTP GET %s\n", target.c_str());
+  std::printf("  daemon start (device + pipelines) %8.2f ms\n", start_ms);
+  std::printf("  first request (cold)              %8.2f ms\n", req[0]);
+  std::printf("  later requests (warm, median)     %8.2f ms\n", median(std::vector<double>(req.begin() + 1, req.end())));
+  srv.stop();
+  return 0;
+}

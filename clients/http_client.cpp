@@ -1,0 +1,47 @@
+#include "http_client.h"
+
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/http.hpp>
+
+#include <algorithm>
+
+namespace showroom::client {
+
+namespace net = boost::asio;
+namespace beast = boost::beast;
+namespace http = beast::http;
+
+HttpResponse http_request(const std::string& host, uint16_t port, const std::string& method, const std::string& target,
+                          const std::string& body, const std::string& content_type, int timeout_seconds) {
+  net::io_context ioc;
+  net::ip::tcp::resolver resolver(ioc);
+  beast::tcp_stream stream(ioc);
+  stream.expires_after(std::chrono::seconds(timeout_seconds));
+  stream.connect(resolver.resolve(host, std::to_string(port)));
+  http::request<http::string_body> req{http::string_to_verb(method), target, 11};
+  req.set(http::field::host, host);
+  req.set(http::field::user_agent, "showroom-client");
+  if (!content_type.empty()) req.set(http::field::content_type, content_type);
+  req.body() = body;
+  req.prepare_payload();
+  http::write(stream, req);
+  beast::flat_buffer buffer;
+  http::response_parser<http::string_body> parser;
+  parser.body_limit(1ull << 32);
+  http::read(stream, buffer, parser);
+  auto& res = parser.get();
+  HttpResponse out;
+  out.status = int(res.result_int());
+  for (auto& f : res) {
+    std::string name(f.name_string());
+    std::transform(name.begin(), name.end(), name.begin(), ::tolower);
+    out.headers.emplace(name, std::string(f.value()));
+  }
+  out.body = std::move(res.body());
+  beast::error_code ec;
+  stream.socket().shutdown(net::ip::tcp::socket::shutdown_both, ec);
+  return out;
+}
+
+}  // namespace showroom::client

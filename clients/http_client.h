@@ -1,0 +1,23 @@
+#pragma once
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace showroom::client {
+
+struct HttpResponse {
+  int status = 0;
+  std::multimap<std::string, std::string> headers;  // lower-case names
+  std::string body;
+  std::string header(const std::string& name) const {
+    auto it = headers.find(name);
+    return it == headers.end() ? std::string() : it->second;
+  }
+};
+
+// One blocking HTTP/1.1 request over a fresh connection (Boost.Beast). Throws on network errors.
+HttpResponse http_request(const std::string& host, uint16_t port, const std::string& method, const std::string& target,
+                          const std::string& body, const std::string& content_type, int timeout_seconds = 120);
+
+}  // namespace showroom::client

@@ -1,0 +1,27 @@
+#pragma once
+#include <stdexcept>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace showroom::protocol {
+
+// An error the user can act on, sent as application/problem+json (RFC 9457). Thrown anywhere
+// from query parsing to scene validation; the server turns it into the response.
+struct Problem : std::runtime_error {
+  int status;         // HTTP status: 400 bad request, 413 too large, 422 invalid scene, ...
+  std::string type;   // a short slug, sent as "urn:showroom:problem:<slug>"
+  std::string title;  // summary of the problem class
+  Problem(int status_, std::string type_, std::string title_, const std::string& detail)
+      : std::runtime_error(detail), status(status_), type(std::move(type_)), title(std::move(title_)) {}
+  std::string detail() const { return what(); }
+  nlohmann::json to_json() const {
+    return {{"type", "urn:showroom:problem:" + type}, {"title", title}, {"status", status}, {"detail", detail()}};
+  }
+};
+
+inline Problem bad_request(const std::string& detail) { return {400, "bad-request", "Bad request", detail}; }
+inline Problem invalid_scene(const std::string& detail) { return {422, "invalid-scene", "The scene cannot be rendered", detail}; }
+inline Problem too_large(const std::string& detail) { return {413, "too-large", "Payload too large", detail}; }
+
+}  // namespace showroom::protocol

@@ -1,0 +1,202 @@
+#include "render_params.h"
+
+#include <cerrno>
+#include <cmath>
+#include <algorithm>
+#include <cstdlib>
+#include <sstream>
+
+#include "problem.h"
+
+namespace showroom::protocol {
+
+const char* to_string(ImageFormat f) {
+  switch (f) {
+    case ImageFormat::png: return "png";
+    case ImageFormat::jpeg: return "jpeg";
+    case ImageFormat::exr: return "exr";
+  }
+  return "png";
+}
+const char* to_string(Tonemap t) {
+  switch (t) {
+    case Tonemap::aces: return "aces";
+    case Tonemap::pbr_neutral: return "pbr-neutral";
+    case Tonemap::linear: return "linear";
+  }
+  return "aces";
+}
+const char* content_type(ImageFormat f) {
+  switch (f) {
+    case ImageFormat::png: return "image/png";
+    case ImageFormat::jpeg: return "image/jpeg";
+    case ImageFormat::exr: return "image/x-exr";
+  }
+  return "application/octet-stream";
+}
+
+namespace {
+int hex_value(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  if (c >= 'A' && c <= 'F') return c - 'A' + 10;
+  return -1;
+}
+std::string percent_decode(const std::string& s) {
+  std::string out;
+  for (size_t i = 0; i < s.size(); ++i) {
+    if (s[i] == '+') {
+      out += ' ';
+    } else if (s[i] == '%') {
+      if (i + 2 >= s.size() || hex_value(s[i + 1]) < 0 || hex_value(s[i + 2]) < 0)
+        throw bad_request("malformed percent-encoding in the query string");
+      out += char(hex_value(s[i + 1]) * 16 + hex_value(s[i + 2]));
+      i += 2;
+    } else {
+      out += s[i];
+    }
+  }
+  return out;
+}
+
+double parse_number(const std::string& name, const std::string& v) {
+  if (v.empty()) throw bad_request("parameter '" + name + "' is empty; give a number");
+  char* end = nullptr;
+  errno = 0;
+  double d = std::strtod(v.c_str(), &end);
+  if (end != v.c_str() + v.size() || errno == ERANGE || !std::isfinite(d))
+    throw bad_request("parameter '" + name + "' must be a finite number, got '" + v + "'");
+  return d;
+}
+
+int parse_int(const std::string& name, const std::string& v, long lo, long hi) {
+  double d = parse_number(name, v);
+  if (d != std::floor(d)) throw bad_request("parameter '" + name + "' must be an integer, got '" + v + "'");
+  if (d < lo || d > hi)
+    throw bad_request("parameter '" + name + "' must be between " + std::to_string(lo) + " and " +
+                      std::to_string(hi) + ", got " + v);
+  return int(d);
+}
+
+std::array<float, 3> parse_vec3(const std::string& name, const std::string& v) {
+  std::array<float, 3> out{};
+  std::stringstream ss(v);
+  std::string part;
+  int i = 0;
+  while (std::getline(ss, part, ',')) {
+    if (i >= 3) break;
+    out[i++] = float(parse_number(name, part));
+  }
+  if (i != 3 || std::count(v.begin(), v.end(), ',') != 2)
+    throw bad_request("parameter '" + name + "' must be three comma-separated numbers like 1,2,3, got '" + v + "'");
+  return out;
+}
+
+std::string vec3_string(const std::array<float, 3>& v) {
+  std::ostringstream os;
+  os << v[0] << ',' << v[1] << ',' << v[2];
+  return os.str();
+}
+}  // namespace
+
+std::map<std::string, std::string> parse_query_string(const std::string& query) {
+  std::map<std::string, std::string> out;
+  std::stringstream ss(query);
+  std::string item;
+  while (std::getline(ss, item, '&')) {
+    if (item.empty()) continue;
+    auto eq = item.find('=');
+    std::string key = percent_decode(item.substr(0, eq));
+    std::string value = eq == std::string::npos ? "" : percent_decode(item.substr(eq + 1));
+    if (!out.emplace(key, value).second) throw bad_request("parameter '" + key + "' is given twice");
+  }
+  return out;
+}
+
+RenderParams RenderParams::from_query(const std::map<std::string, std::string>& q, const Limits& limits) {
+  static const char* known[] = {"width", "height", "format", "tonemap", "exposure", "camera", "eye",
+                                "target", "up", "yfov", "quality", "scene", "output", "explain", "variant"};
+  for (auto& [k, v] : q) {
+    bool ok = false;
+    for (const char* n : known) ok = ok || k == n;
+    if (!ok)
+      throw bad_request("unknown parameter '" + k +
+                        "'; known: width, height, format, tonemap, exposure, camera, eye, target, up, yfov, quality");
+  }
+  RenderParams p;
+  auto get = [&](const char* k) -> const std::string* {
+    auto it = q.find(k);
+    return it == q.end() ? nullptr : &it->second;
+  };
+  if (auto v = get("width")) p.width = parse_int("width", *v, 1, limits.max_width);
+  if (auto v = get("height")) p.height = parse_int("height", *v, 1, limits.max_height);
+  if (auto v = get("format")) {
+    if (*v == "png") p.format = ImageFormat::png;
+    else if (*v == "jpeg" || *v == "jpg") p.format = ImageFormat::jpeg;
+    else if (*v == "exr") p.format = ImageFormat::exr;
+    else throw bad_request("parameter 'format' must be png, jpeg or exr, got '" + *v + "'");
+  }
+  if (auto v = get("tonemap")) {
+    if (*v == "aces") p.tonemap = Tonemap::aces;
+    else if (*v == "pbr-neutral" || *v == "neutral" || *v == "khronos-pbr-neutral") p.tonemap = Tonemap::pbr_neutral;
+    else if (*v == "linear" || *v == "none") p.tonemap = Tonemap::linear;
+    else throw bad_request("parameter 'tonemap' must be aces, pbr-neutral or linear, got '" + *v + "'");
+  }
+  if (auto v = get("exposure")) {
+    double e = parse_number("exposure", *v);
+    if (e <= 0.0 || e > 1e6) throw bad_request("parameter 'exposure' must be a multiplier in (0, 1e6], got " + *v);
+    p.exposure = float(e);
+  }
+  if (auto v = get("quality")) p.jpeg_quality = parse_int("quality", *v, 1, 100);
+  if (auto v = get("camera")) p.camera = parse_int("camera", *v, 0, 1 << 20);
+  if (auto v = get("eye")) p.eye = parse_vec3("eye", *v);
+  if (auto v = get("target")) p.target = parse_vec3("target", *v);
+  if (auto v = get("up")) p.up = parse_vec3("up", *v);
+  if (auto v = get("yfov")) {
+    double f = parse_number("yfov", *v);
+    if (f <= 0.0 || f >= 180.0) throw bad_request("parameter 'yfov' is in degrees and must be in (0, 180), got " + *v);
+    p.yfov_degrees = float(f);
+  }
+  if (p.camera && (p.eye || p.target))
+    throw bad_request("give either 'camera' (a glTF camera index) or 'eye'/'target', not both");
+  if (p.eye && p.target) {
+    auto& e = *p.eye;
+    auto& t = *p.target;
+    if (e == t) throw bad_request("'eye' and 'target' are the same point; the view direction is undefined");
+  }
+  if (p.up) {
+    auto& u = *p.up;
+    if (u[0] == 0 && u[1] == 0 && u[2] == 0) throw bad_request("'up' must not be the zero vector");
+  }
+  return p;
+}
+
+std::map<std::string, std::string> RenderParams::to_query() const {
+  std::map<std::string, std::string> q;
+  q["width"] = std::to_string(width);
+  q["height"] = std::to_string(height);
+  q["format"] = to_string(format);
+  q["tonemap"] = to_string(tonemap);
+  std::ostringstream e;
+  e << exposure;
+  q["exposure"] = e.str();
+  if (format == ImageFormat::jpeg) q["quality"] = std::to_string(jpeg_quality);
+  if (camera) q["camera"] = std::to_string(*camera);
+  if (eye) q["eye"] = vec3_string(*eye);
+  if (target) q["target"] = vec3_string(*target);
+  if (up) q["up"] = vec3_string(*up);
+  if (yfov_degrees) {
+    std::ostringstream f;
+    f << *yfov_degrees;
+    q["yfov"] = f.str();
+  }
+  return q;
+}
+
+nlohmann::json RenderParams::to_json() const {
+  nlohmann::json j;
+  for (auto& [k, v] : to_query()) j[k] = v;
+  return j;
+}
+
+}  // namespace showroom::protocol

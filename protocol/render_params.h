@@ -1,0 +1,49 @@
+#pragma once
+#include <array>
+#include <map>
+#include <optional>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace showroom::protocol {
+
+enum class ImageFormat { png, jpeg, exr };
+enum class Tonemap { aces, pbr_neutral, linear };
+
+const char* to_string(ImageFormat f);
+const char* to_string(Tonemap t);
+const char* content_type(ImageFormat f);
+
+// Limits every request is checked against before anything reaches the GPU.
+struct Limits {
+  int max_width = 4096;
+  int max_height = 4096;
+  long long max_triangles = 4'000'000;
+  int max_texture_size = 8192;
+  long long max_body_bytes = 256ll << 20;
+};
+
+// Everything a render request may say, parsed and validated once; shared by the server and clients.
+struct RenderParams {
+  int width = 512;
+  int height = 512;
+  ImageFormat format = ImageFormat::png;
+  Tonemap tonemap = Tonemap::aces;
+  float exposure = 1.0f;
+  std::optional<int> camera;  // index into the glTF's cameras
+  std::optional<std::array<float, 3>> eye, target, up;
+  std::optional<float> yfov_degrees;
+  int jpeg_quality = 90;
+
+  // Parses URL query parameters; throws Problem (400) naming the parameter at fault.
+  static RenderParams from_query(const std::map<std::string, std::string>& query, const Limits& limits);
+  // The inverse, for clients building a request.
+  std::map<std::string, std::string> to_query() const;
+  nlohmann::json to_json() const;
+};
+
+// Splits "a=1&b=2" with percent-decoding; a key given twice is a 400.
+std::map<std::string, std::string> parse_query_string(const std::string& query);
+
+}  // namespace showroom::protocol

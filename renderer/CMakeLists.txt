@@ -1,0 +1,24 @@
+add_library(showroom_renderer STATIC
+  vk/context.cpp
+  vk/resources.cpp
+  vk/pipeline.cpp
+  scene/bundle.cpp
+  scene/gltf_import.cpp
+  scene/tangents.cpp
+  scene/default_scene.cpp
+  camera.cpp
+  frame_graph.cpp
+  gpu_scene.cpp
+  passes/common.cpp
+  passes/gbuffer.cpp
+  passes/lighting.cpp
+  passes/combine.cpp
+  passes/forward_blend.cpp
+  passes/tonemap.cpp
+  renderer.cpp
+  image_encode.cpp
+)
+target_include_directories(showroom_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders/include)
+target_link_libraries(showroom_renderer
+  PUBLIC showroom_protocol showroom_shaders Vulkan::Vulkan glm::glm
+  PRIVATE TinyGLTF::TinyGLTF PkgConfig::OIIO PkgConfig::LIBZIP)

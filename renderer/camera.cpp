@@ -1,0 +1,132 @@
+#include "camera.h"
+
+#include <algorithm>
+#include <cmath>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "problem.h"
+
+namespace showroom {
+
+glm::mat4 reversed_perspective(float yfov, float aspect, float znear, float zfar) {
+  float f = 1.0f / std::tan(yfov * 0.5f);
+  glm::mat4 p(0.0f);
+  p[0][0] = f / aspect;
+  p[1][1] = -f;  // Vulkan's y points down
+  p[2][3] = -1.0f;
+  if (zfar > 0.0f) {  // z_ndc = (n f / (f - n)) / -z + n / (f - n)... maps -n -> 1, -f -> 0
+    p[2][2] = znear / (zfar - znear);
+    p[3][2] = znear * zfar / (zfar - znear);
+  } else {  // infinite far plane: z_ndc = n / -z
+    p[2][2] = 0.0f;
+    p[3][2] = znear;
+  }
+  return p;
+}
+
+glm::mat4 reversed_orthographic(float xmag, float ymag, float znear, float zfar) {
+  glm::mat4 p(1.0f);
+  p[0][0] = 1.0f / xmag;
+  p[1][1] = -1.0f / ymag;
+  p[2][2] = 1.0f / (zfar - znear);  // -n -> 1, -f -> 0
+  p[3][2] = zfar / (zfar - znear);
+  return p;
+}
+
+namespace {
+glm::vec3 to_vec(const std::array<float, 3>& a) { return {a[0], a[1], a[2]}; }
+
+glm::mat4 look_at(glm::vec3 eye, glm::vec3 target, glm::vec3 up) {
+  glm::vec3 f = glm::normalize(target - eye);
+  if (std::abs(glm::dot(f, glm::normalize(up))) > 0.9999f)  // looking along up: pick another up
+    up = std::abs(f.y) < 0.9f ? glm::vec3(0, 1, 0) : glm::vec3(0, 0, 1);
+  return glm::lookAtRH(eye, target, up);
+}
+
+// Near plane for a camera at distance d from a bounding sphere of radius r: in front of the
+// sphere, never below a small fraction of the whole depth range.
+float fit_near(float d, float r) { return std::max(d - r * 1.05f, (d + r) * 1e-5f); }
+}  // namespace
+
+View make_view(const scene::Scene& scene, const protocol::RenderParams& params) {
+  View v;
+  float aspect = float(params.width) / float(params.height);
+  glm::vec3 c = scene.bounds.center();
+  float r = std::max(scene.bounds.radius(), 1e-6f);
+  if (params.camera) {
+    int i = *params.camera;
+    if (size_t(i) >= scene.cameras.size())
+      throw protocol::invalid_scene("camera=" + std::to_string(i) + " but the scene has " +
+                                    std::to_string(scene.cameras.size()) + " cameras");
+    const scene::Camera& cam = scene.cameras[i];
+    if (!cam.placed)
+      throw protocol::invalid_scene("cameras[" + std::to_string(i) + "] is not used by any node of the scene, so it has no position");
+    glm::mat4 world = cam.world;
+    // Cameras ignore node scale: rebuild an orthonormal frame.
+    glm::vec3 eye(world[3]);
+    glm::vec3 fwd = -glm::normalize(glm::vec3(world[2]));
+    glm::vec3 up = glm::normalize(glm::vec3(world[1]));
+    v.view = look_at(eye, eye + fwd, up);
+    v.eye = eye;
+    v.znear = cam.znear;
+    v.zfar = cam.zfar;
+    if (cam.orthographic) {
+      v.orthographic = true;
+      // Keep the output undistorted: ymag decides, xmag follows the output's aspect.
+      v.proj = reversed_orthographic(cam.ymag * aspect, cam.ymag, cam.znear, cam.zfar);
+    } else {
+      v.proj = reversed_perspective(cam.yfov, aspect, cam.znear, cam.zfar);
+    }
+    return v;
+  }
+  float yfov = glm::radians(params.yfov_degrees.value_or(40.0f));
+  glm::vec3 up = params.up ? glm::normalize(to_vec(*params.up)) : glm::vec3(0, 1, 0);
+  glm::vec3 target = params.target ? to_vec(*params.target) : c;
+  glm::vec3 eye;
+  if (params.eye) {
+    eye = to_vec(*params.eye);
+  } else {
+    // A three-quarter view from the front, slightly above, far enough to fit the bounds.
+    glm::vec3 dir = glm::normalize(glm::vec3(0.3f, 0.42f, 1.0f));
+    float fit = std::min(yfov, 2.0f * std::atan(std::tan(yfov * 0.5f) * aspect));
+    float dist = r / std::sin(fit * 0.5f) * 1.02f;
+    eye = target + dir * dist;
+  }
+  if (glm::length(eye - target) < 1e-20f)
+    throw protocol::bad_request("'eye' and 'target' are too close together to define a view direction");
+  v.eye = eye;
+  v.view = look_at(eye, target, up);
+  float d = glm::length(eye - c);
+  v.znear = fit_near(d, r);
+  v.zfar = 0.0f;
+  v.proj = reversed_perspective(yfov, aspect, v.znear, 0.0f);
+  return v;
+}
+
+gpu::FrameUniforms frame_uniforms(const View& v, uint32_t width, uint32_t height) {
+  gpu::FrameUniforms u{};
+  u.view = v.view;
+  u.proj = v.proj;
+  u.view_proj = v.proj * v.view;
+  glm::mat4 inv_proj = glm::inverse(v.proj);
+  glm::mat4 inv_view = glm::inverse(v.view);
+  const glm::vec2 corners[4] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
+  for (int i = 0; i < 4; ++i) {
+    // Two points on the pixel's ray: the near plane (depth 1) and depth 0.5 (finite even for an
+    // infinite far plane).
+    glm::vec4 n = inv_proj * glm::vec4(corners[i], 1.0f, 1.0f);
+    glm::vec4 m = inv_proj * glm::vec4(corners[i], 0.5f, 1.0f);
+    glm::vec3 pn = glm::vec3(n) / n.w, pm = glm::vec3(m) / m.w;
+    glm::vec3 ray = pm - pn;
+    ray /= ray.z;  // z-normalized: P_view = O + z_view * D'
+    glm::vec3 origin = pn - ray * pn.z;
+    u.ray_origin[i] = glm::vec4(glm::vec3(inv_view * glm::vec4(origin, 1.0f)), 1.0f);
+    u.ray_dir[i] = glm::vec4(glm::mat3(inv_view) * ray, 0.0f);
+  }
+  u.depth_params = glm::vec4(v.proj[2][2], v.proj[3][2], v.proj[2][3], v.proj[3][3]);
+  u.camera_pos = glm::vec4(v.eye, v.orthographic ? 1.0f : 0.0f);
+  u.viewport = glm::vec4(float(width), float(height), 1.0f / float(width), 1.0f / float(height));
+  return u;
+}
+
+}  // namespace showroom

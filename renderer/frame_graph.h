@@ -1,0 +1,133 @@
+#pragma once
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+#include <vulkan/vulkan.h>
+
+namespace showroom {
+
+namespace vk {
+class Context;
+class Image;
+}  // namespace vk
+
+// A frame graph after Filament's FrameGraph and Granite's render graph. Passes declare the
+// images they read and write; the requested outputs are the roots; a pass whose writes no root
+// needs is culled; images are created by the graph and barriers come from the declarations.
+//
+// How a pass states what it needs: inside its setup callback it calls read() for every image
+// it samples and write() for every attachment it renders to. A pass that needs something only
+// for some scenes is simply not added for the others (see Renderer::build_graph).
+using ResourceId = uint32_t;
+
+enum class Use {
+  color_attachment,       // write: rendered to
+  depth_attachment,       // write: depth test and write
+  depth_read_attachment,  // read: depth test without write
+  sampled,                // read: sampled in a fragment shader
+};
+
+struct ImageResource {
+  std::string name;
+  VkFormat format;
+};
+
+struct Attachment {
+  ResourceId id;
+  Use use;
+  bool clear = false;
+  VkClearValue clear_value{};
+};
+
+class PassBuilder;
+
+// What a pass's execute callback can ask of the graph.
+class PassResources {
+ public:
+  virtual ~PassResources() = default;
+  virtual VkImageView view(ResourceId id) const = 0;
+};
+
+using ExecuteFn = std::function<void(VkCommandBuffer, const PassResources&)>;
+
+struct PassNode {
+  std::string name;
+  std::vector<std::pair<ResourceId, Use>> reads;
+  std::vector<Attachment> writes;
+  ExecuteFn execute;
+  bool culled = false;
+  std::string why;  // why it runs or why it was culled
+};
+
+class PassBuilder {
+ public:
+  explicit PassBuilder(PassNode& n) : node_(n) {}
+  void read(ResourceId id, Use use = Use::sampled) { node_.reads.push_back({id, use}); }
+  void write_color(ResourceId id, bool clear, VkClearColorValue value = {}) {
+    Attachment a{id, Use::color_attachment, clear, {}};
+    a.clear_value.color = value;
+    node_.writes.push_back(a);
+  }
+  void write_depth(ResourceId id, bool clear, float value) {
+    Attachment a{id, Use::depth_attachment, clear, {}};
+    a.clear_value.depthStencil = {value, 0};
+    node_.writes.push_back(a);
+  }
+
+ private:
+  PassNode& node_;
+};
+
+// Where the graph gets its images: a pool that keeps them across frames.
+class ImageAllocator {
+ public:
+  virtual ~ImageAllocator() = default;
+  virtual const vk::Image& acquire(const ImageResource& r, uint32_t width, uint32_t height, VkImageUsageFlags usage) = 0;
+};
+
+struct PassTiming {
+  std::string name;
+  double gpu_ms = 0.0;
+};
+
+class FrameGraph {
+ public:
+  FrameGraph(uint32_t width, uint32_t height) : width_(width), height_(height) {}
+
+  ResourceId create_image(std::string name, VkFormat format);
+  void add_pass(std::string name, const std::function<void(PassBuilder&)>& setup, ExecuteFn execute);
+  // A root: something the request asked for. It ends in TRANSFER_SRC layout for readback.
+  void add_output(ResourceId id);
+
+  // Culls passes no output needs (backwards liveness over the declaration order).
+  void compile();
+  // Allocates the live images, records every pass with its barriers, and per-pass timestamps
+  // into `queries` (two per pass, from `first_query`) when given.
+  void execute(const vk::Context& ctx, VkCommandBuffer cmd, ImageAllocator& images, VkQueryPool queries,
+               uint32_t first_query);
+
+  const std::vector<PassNode>& passes() const { return passes_; }
+  const std::vector<ImageResource>& resources() const { return resources_; }
+  const std::vector<ResourceId>& outputs() const { return outputs_; }
+  bool resource_live(ResourceId id) const { return live_[id]; }
+  const vk::Image* image(ResourceId id) const { return images_[id]; }
+  std::vector<std::string> executed_pass_names() const;
+  uint32_t executed_pass_count() const;
+  uint64_t transient_bytes() const { return transient_bytes_; }
+  uint32_t width() const { return width_; }
+  uint32_t height() const { return height_; }
+
+ private:
+  VkImageUsageFlags usage_of(ResourceId id) const;
+  uint32_t width_, height_;
+  std::vector<ImageResource> resources_;
+  std::vector<PassNode> passes_;
+  std::vector<ResourceId> outputs_;
+  std::vector<bool> live_;
+  std::vector<const vk::Image*> images_;
+  uint64_t transient_bytes_ = 0;
+  bool compiled_ = false;
+};
+
+}  // namespace showroom

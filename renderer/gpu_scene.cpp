@@ -1,0 +1,190 @@
+#include "gpu_scene.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "shared_structs.h"
+
+namespace showroom {
+
+namespace {
+void upload_buffer(const UploadContext& up, vk::Buffer& dst, const void* data, VkDeviceSize size, VkBufferUsageFlags usage) {
+  vk::Buffer staging(*up.ctx, size, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
+  std::memcpy(staging.mapped(), data, size);
+  dst = vk::Buffer(*up.ctx, size, usage | VK_BUFFER_USAGE_TRANSFER_DST_BIT, false);
+  vk::submit_and_wait(*up.ctx, up.pool, [&](VkCommandBuffer cmd) {
+    VkBufferCopy c{0, 0, size};
+    vkCmdCopyBuffer(cmd, staging.handle(), dst.handle(), 1, &c);
+  });
+}
+
+VkFilter filter(int gl) { return (gl == 9728 || gl == 9984 || gl == 9986) ? VK_FILTER_NEAREST : VK_FILTER_LINEAR; }
+VkSamplerMipmapMode mip_mode(int gl) {
+  return (gl == 9984 || gl == 9985) ? VK_SAMPLER_MIPMAP_MODE_NEAREST : VK_SAMPLER_MIPMAP_MODE_LINEAR;
+}
+bool uses_mips(int gl) { return gl >= 9984 && gl <= 9987; }
+VkSamplerAddressMode wrap(int gl) {
+  if (gl == 33071) return VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE;
+  if (gl == 33648) return VK_SAMPLER_ADDRESS_MODE_MIRRORED_REPEAT;
+  return VK_SAMPLER_ADDRESS_MODE_REPEAT;
+}
+}  // namespace
+
+GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*up.ctx), scene_(scene), up_(up) {
+  VkDevice dev = ctx_.device();
+  upload_buffer(up, vertices_, scene.vertices.data(), scene.vertices.size() * sizeof(scene::Vertex),
+                VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
+  upload_buffer(up, indices_, scene.indices.data(), scene.indices.size() * sizeof(uint32_t), VK_BUFFER_USAGE_INDEX_BUFFER_BIT);
+  bytes_ += vertices_.size() + indices_.size();
+
+  for (const auto& s : scene.samplers) {
+    VkSamplerCreateInfo ci{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
+    ci.magFilter = filter(s.mag_filter);
+    ci.minFilter = filter(s.min_filter);
+    ci.mipmapMode = mip_mode(s.min_filter);
+    ci.addressModeU = wrap(s.wrap_s);
+    ci.addressModeV = wrap(s.wrap_t);
+    ci.addressModeW = VK_SAMPLER_ADDRESS_MODE_REPEAT;
+    ci.maxLod = uses_mips(s.min_filter) ? VK_LOD_CLAMP_NONE : 0.0f;
+    VkSampler smp;
+    VK_CHECK(vkCreateSampler(dev, &ci, nullptr, &smp));
+    samplers_.push_back(smp);
+  }
+
+  // One uniform slot per material, aligned for dynamic-free binding.
+  VkDeviceSize align = std::max<VkDeviceSize>(ctx_.properties().limits.minUniformBufferOffsetAlignment, 16);
+  VkDeviceSize slot = (sizeof(gpu::MaterialUniforms) + align - 1) / align * align;
+  size_t mcount = scene.materials.size();
+  materials_ = vk::Buffer(ctx_, slot * std::max<size_t>(mcount, 1), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, true);
+
+  VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, uint32_t(std::max<size_t>(mcount, 1))},
+                                  {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, uint32_t(std::max<size_t>(mcount, 1) * 5)}};
+  VkDescriptorPoolCreateInfo pci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  pci.maxSets = uint32_t(std::max<size_t>(mcount, 1));
+  pci.poolSizeCount = 2;
+  pci.pPoolSizes = sizes;
+  VK_CHECK(vkCreateDescriptorPool(dev, &pci, nullptr, &pool_));
+
+  for (size_t m = 0; m < mcount; ++m) {
+    const scene::Material& mat = scene.materials[m];
+    gpu::MaterialUniforms u{};
+    u.base_color_factor = mat.base_color;
+    u.emissive = glm::vec4(mat.emissive, 0.0f);
+    u.params = glm::vec4(mat.metallic, mat.roughness, mat.alpha_cutoff, mat.normal_scale);
+    u.params2 = glm::vec4(mat.occlusion_strength, float(int(mat.alpha_mode)), mat.double_sided ? 1.0f : 0.0f, mat.reflectivity);
+    int mask = 0;
+    for (int s = 0; s < scene::slot_count; ++s) {
+      const scene::TextureRef& t = mat.textures[s];
+      if (t.image >= 0) mask |= 1 << s;
+      glm::mat3 x = t.transform;  // column-major: x[col][row]
+      u.uv_xform[s * 2] = glm::vec4(x[0][0], x[1][0], x[2][0], 0.0f);
+      u.uv_xform[s * 2 + 1] = glm::vec4(x[0][1], x[1][1], x[2][1], 0.0f);
+    }
+    u.uv_set_a = glm::ivec4(mat.textures[0].texcoord, mat.textures[1].texcoord, mat.textures[2].texcoord, mat.textures[3].texcoord);
+    u.uv_set_b = glm::ivec4(mat.textures[4].texcoord, mask, int(m), 0);
+    std::memcpy(static_cast<char*>(materials_.mapped()) + m * slot, &u, sizeof(u));
+
+    VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    ai.descriptorPool = pool_;
+    ai.descriptorSetCount = 1;
+    ai.pSetLayouts = &up.material_layout;
+    VkDescriptorSet set;
+    VK_CHECK(vkAllocateDescriptorSets(dev, &ai, &set));
+    material_sets_.push_back(set);
+
+    VkDescriptorBufferInfo bi{materials_.handle(), m * slot, sizeof(gpu::MaterialUniforms)};
+    VkDescriptorImageInfo ii[5];
+    VkWriteDescriptorSet w[6];
+    w[0] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    w[0].dstSet = set;
+    w[0].dstBinding = 0;
+    w[0].descriptorCount = 1;
+    w[0].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER;
+    w[0].pBufferInfo = &bi;
+    for (int s = 0; s < scene::slot_count; ++s) {
+      const scene::TextureRef& t = mat.textures[s];
+      bool srgb = s == scene::base_color || s == scene::emissive;
+      ii[s].imageView = t.image >= 0 ? texture(uint32_t(t.image), srgb).view() : up.white_view;
+      ii[s].sampler = sampler(t.sampler);
+      ii[s].imageLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
+      w[s + 1] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+      w[s + 1].dstSet = set;
+      w[s + 1].dstBinding = uint32_t(s + 1);
+      w[s + 1].descriptorCount = 1;
+      w[s + 1].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+      w[s + 1].pImageInfo = &ii[s];
+    }
+    vkUpdateDescriptorSets(dev, 6, w, 0, nullptr);
+  }
+}
+
+GpuScene::~GpuScene() {
+  VkDevice dev = ctx_.device();
+  if (pool_) vkDestroyDescriptorPool(dev, pool_, nullptr);
+  for (VkSampler s : samplers_) vkDestroySampler(dev, s, nullptr);
+}
+
+VkSampler GpuScene::sampler(int index) const {
+  return index >= 0 && size_t(index) < samplers_.size() ? samplers_[index] : up_.default_sampler;
+}
+
+// Uploads an image (once per colour space) and builds its mip chain with linear blits.
+const vk::Image& GpuScene::texture(uint32_t index, bool srgb) {
+  auto key = std::make_pair(index, srgb);
+  auto it = textures_.find(key);
+  if (it != textures_.end()) return it->second;
+  const scene::ImageData& img = scene_.images[index];
+  uint32_t w = std::max(img.width, 1u), h = std::max(img.height, 1u);
+  std::vector<uint8_t> fallback;
+  const std::vector<uint8_t>* px = &img.rgba8;
+  if (img.rgba8.size() != size_t(w) * h * 4) {  // undecoded image: a visible magenta texel
+    w = h = 1;
+    fallback = {255, 0, 255, 255};
+    px = &fallback;
+  }
+  uint32_t mips = 1 + uint32_t(std::floor(std::log2(double(std::max(w, h)))));
+  vk::ImageDesc d;
+  d.width = w;
+  d.height = h;
+  d.mip_levels = mips;
+  d.format = srgb ? VK_FORMAT_R8G8B8A8_SRGB : VK_FORMAT_R8G8B8A8_UNORM;
+  d.usage = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT | VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  vk::Image image(ctx_, d);
+  vk::Buffer staging(ctx_, px->size(), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
+  std::memcpy(staging.mapped(), px->data(), px->size());
+  vk::submit_and_wait(ctx_, up_.pool, [&](VkCommandBuffer cmd) {
+    VkImage im = image.handle();
+    vk::image_barrier(cmd, im, VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_UNDEFINED, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                      VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE, VK_PIPELINE_STAGE_2_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT);
+    VkBufferImageCopy c{};
+    c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+    c.imageExtent = {w, h, 1};
+    vkCmdCopyBufferToImage(cmd, staging.handle(), im, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &c);
+    int32_t mw = int32_t(w), mh = int32_t(h);
+    for (uint32_t m = 1; m < mips; ++m) {
+      vk::image_barrier(cmd, im, VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                        VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, VK_PIPELINE_STAGE_2_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
+                        VK_PIPELINE_STAGE_2_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_READ_BIT, m - 1, 1);
+      VkImageBlit b{};
+      b.srcSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, m - 1, 0, 1};
+      b.srcOffsets[1] = {mw, mh, 1};
+      mw = std::max(mw / 2, 1);
+      mh = std::max(mh / 2, 1);
+      b.dstSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, m, 0, 1};
+      b.dstOffsets[1] = {mw, mh, 1};
+      vkCmdBlitImage(cmd, im, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, im, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &b,
+                     VK_FILTER_LINEAR);
+      vk::image_barrier(cmd, im, VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                        VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, VK_PIPELINE_STAGE_2_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_READ_BIT,
+                        VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT, VK_ACCESS_2_SHADER_SAMPLED_READ_BIT, m - 1, 1);
+    }
+    vk::image_barrier(cmd, im, VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                      VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, VK_PIPELINE_STAGE_2_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
+                      VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT, VK_ACCESS_2_SHADER_SAMPLED_READ_BIT, mips - 1, 1);
+  });
+  bytes_ += image.memory_size();
+  return textures_.emplace(key, std::move(image)).first->second;
+}
+
+}  // namespace showroom

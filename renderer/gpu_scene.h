@@ -1,0 +1,51 @@
+#pragma once
+#include <map>
+#include <memory>
+#include <vector>
+#include <vulkan/vulkan.h>
+
+#include "scene/scene.h"
+#include "vk/resources.h"
+
+namespace showroom {
+
+// Shared GPU objects a scene upload needs from the renderer.
+struct UploadContext {
+  const vk::Context* ctx;
+  VkCommandPool pool;
+  VkDescriptorSetLayout material_layout;
+  VkImageView white_view;  // bound to empty texture slots
+  VkSampler default_sampler;
+};
+
+// A scene resident on the GPU: geometry, textures with mips, samplers and one descriptor set per
+// material (lavapipe has no descriptor indexing, so textures are bound per draw).
+class GpuScene {
+ public:
+  GpuScene(const UploadContext& up, const scene::Scene& scene);
+  ~GpuScene();
+  GpuScene(const GpuScene&) = delete;
+  GpuScene& operator=(const GpuScene&) = delete;
+
+  VkBuffer vertex_buffer() const { return vertices_.handle(); }
+  VkBuffer index_buffer() const { return indices_.handle(); }
+  VkDescriptorSet material_set(uint32_t m) const { return material_sets_[m]; }
+  const scene::Scene& scene() const { return scene_; }
+  uint64_t gpu_bytes() const { return bytes_; }
+
+ private:
+  const vk::Image& texture(uint32_t image, bool srgb);
+  VkSampler sampler(int index) const;
+
+  const vk::Context& ctx_;
+  const scene::Scene& scene_;
+  UploadContext up_;
+  vk::Buffer vertices_, indices_, materials_;
+  std::map<std::pair<uint32_t, bool>, vk::Image> textures_;
+  std::vector<VkSampler> samplers_;
+  VkDescriptorPool pool_ = VK_NULL_HANDLE;
+  std::vector<VkDescriptorSet> material_sets_;
+  uint64_t bytes_ = 0;
+};
+
+}  // namespace showroom

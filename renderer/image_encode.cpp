@@ -1,0 +1,39 @@
+#include "image_encode.h"
+
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+
+#include <stdexcept>
+
+namespace showroom {
+
+std::vector<uint8_t> encode_image(const RenderResult& r, int jpeg_quality) {
+  using protocol::ImageFormat;
+  std::vector<unsigned char> out;
+  OIIO::Filesystem::IOVecOutput writer(out);
+  const char* name = r.format == ImageFormat::png ? "frame.png" : r.format == ImageFormat::jpeg ? "frame.jpg" : "frame.exr";
+  auto o = OIIO::ImageOutput::create(name);
+  if (!o) throw std::runtime_error(std::string("OpenImageIO has no writer for ") + name + ": " + OIIO::geterror());
+  bool exr = r.format == ImageFormat::exr;
+  int channels = r.format == ImageFormat::jpeg ? 3 : 4;
+  OIIO::ImageSpec spec(int(r.width), int(r.height), channels, exr ? OIIO::TypeDesc::FLOAT : OIIO::TypeDesc::UINT8);
+  if (r.format == ImageFormat::jpeg) spec.attribute("Compression", "jpeg:" + std::to_string(jpeg_quality));
+  if (exr) spec.attribute("compression", "zip");
+  else spec.attribute("oiio:ColorSpace", "sRGB");
+  if (!o->supports("ioproxy") || !o->set_ioproxy(&writer))
+    throw std::runtime_error(std::string("OpenImageIO cannot write ") + name + " to memory");
+  if (!o->open(name, spec)) throw std::runtime_error("cannot start encoding: " + o->geterror());
+  bool ok;
+  if (exr) {
+    ok = o->write_image(OIIO::TypeDesc::FLOAT, r.rgba32f.data());
+  } else if (channels == 3) {
+    // Drop alpha: 4-byte pixels, 3 channels written.
+    ok = o->write_image(OIIO::TypeDesc::UINT8, r.rgba8.data(), 4);
+  } else {
+    ok = o->write_image(OIIO::TypeDesc::UINT8, r.rgba8.data());
+  }
+  if (!ok || !o->close()) throw std::runtime_error("encoding failed: " + o->geterror());
+  return std::vector<uint8_t>(out.begin(), out.end());
+}
+
+}  // namespace showroom

@@ -1,0 +1,94 @@
+// Shared by the passes: the per-frame descriptor arena, scene draws and fullscreen passes.
+#include "passes/passes.h"
+#include "vk/pipeline.h"
+
+namespace showroom::passes {
+
+DescriptorArena::DescriptorArena(VkDevice device) : device_(device) {
+  VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 256},
+                                  {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 16},
+                                  {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 16}};
+  VkDescriptorPoolCreateInfo ci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+  ci.maxSets = 64;
+  ci.poolSizeCount = 3;
+  ci.pPoolSizes = sizes;
+  VK_CHECK(vkCreateDescriptorPool(device_, &ci, nullptr, &pool_));
+}
+DescriptorArena::~DescriptorArena() { vkDestroyDescriptorPool(device_, pool_, nullptr); }
+VkDescriptorSet DescriptorArena::allocate(VkDescriptorSetLayout layout) {
+  VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+  ai.descriptorPool = pool_;
+  ai.descriptorSetCount = 1;
+  ai.pSetLayouts = &layout;
+  VkDescriptorSet s;
+  VK_CHECK(vkAllocateDescriptorSets(device_, &ai, &s));
+  return s;
+}
+void DescriptorArena::reset() { vkResetDescriptorPool(device_, pool_, 0); }
+
+void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layout, const FrameSetup& f,
+                const std::vector<uint32_t>& draws) {
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline);
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout, 0, 1, &f.frame_set, 0, nullptr);
+  VkBuffer vb = f.gpu->vertex_buffer();
+  VkDeviceSize off = 0;
+  vkCmdBindVertexBuffers(cmd, 0, 1, &vb, &off);
+  vkCmdBindIndexBuffer(cmd, f.gpu->index_buffer(), 0, VK_INDEX_TYPE_UINT32);
+  const auto& scene = f.gpu->scene();
+  uint32_t bound = UINT32_MAX;
+  for (uint32_t i : draws) {
+    const scene::Draw& d = scene.draws[i];
+    if (d.material != bound) {
+      VkDescriptorSet ms = f.gpu->material_set(d.material);
+      vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout, 1, 1, &ms, 0, nullptr);
+      bound = d.material;
+    }
+    vkCmdSetCullMode(cmd, scene.materials[d.material].double_sided ? VK_CULL_MODE_NONE : VK_CULL_MODE_BACK_BIT);
+    uint32_t push[2] = {d.node, d.material};
+    vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(push), push);
+    vkCmdDrawIndexed(cmd, d.index_count, 1, d.first_index, 0, 0);
+  }
+}
+
+FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader,
+                               uint32_t sampled_inputs, std::vector<VkFormat> outputs)
+    : device_(device), input_count_(sampled_inputs) {
+  inputs_layout_ = vk::create_sampler_set_layout(device, sampled_inputs);
+  layout_ = vk::create_pipeline_layout(device, {shared.frame, inputs_layout_});
+  vk::GraphicsPipelineDesc d;
+  d.fragment_shader = fragment_shader;
+  d.layout = layout_;
+  d.color_formats = std::move(outputs);
+  pipeline_ = vk::create_graphics_pipeline(device, d);
+}
+
+FullscreenPass::~FullscreenPass() {
+  vkDestroyPipeline(device_, pipeline_, nullptr);
+  vkDestroyPipelineLayout(device_, layout_, nullptr);
+  vkDestroyDescriptorSetLayout(device_, inputs_layout_, nullptr);
+}
+
+void FullscreenPass::record(VkCommandBuffer cmd, const PassResources& res, const FrameSetup& f,
+                            const std::vector<ResourceId>& inputs) const {
+  VkDescriptorSet set = f.arena->allocate(inputs_layout_);
+  std::vector<VkDescriptorImageInfo> infos(input_count_);
+  std::vector<VkWriteDescriptorSet> writes(input_count_);
+  for (uint32_t i = 0; i < input_count_; ++i) {
+    infos[i].sampler = f.point_sampler;
+    infos[i].imageView = res.view(inputs[i]);
+    infos[i].imageLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
+    writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    writes[i].dstSet = set;
+    writes[i].dstBinding = i;
+    writes[i].descriptorCount = 1;
+    writes[i].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+    writes[i].pImageInfo = &infos[i];
+  }
+  vkUpdateDescriptorSets(device_, input_count_, writes.data(), 0, nullptr);
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_);
+  VkDescriptorSet sets[2] = {f.frame_set, set};
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 0, 2, sets, 0, nullptr);
+  vkCmdDraw(cmd, 3, 1, 0, 0);
+}
+
+}  // namespace showroom::passes

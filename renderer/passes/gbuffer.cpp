@@ -1,0 +1,43 @@
+// The Helix G-buffer: depth, albedo + occlusion, packed normal, material parameters, emission.
+#include "passes/passes.h"
+#include "vk/pipeline.h"
+
+namespace showroom::passes {
+
+GBufferPass::GBufferPass(VkDevice device, const SharedLayouts& shared) : device_(device), layout_(shared.scene_pipeline) {
+  vk::GraphicsPipelineDesc d;
+  d.vertex_shader = "gbuffer.vert";
+  d.fragment_shader = "gbuffer.frag";
+  d.layout = layout_;
+  d.color_formats = {kAlbedoFormat, kNormalFormat, kMaterialFormat, kHdrFormat};
+  d.depth_format = kDepthFormat;
+  d.scene_vertices = true;
+  d.depth_test = true;
+  d.depth_write = true;
+  d.dynamic_cull = true;
+  pipeline_ = vk::create_graphics_pipeline(device, d);
+}
+
+GBufferPass::~GBufferPass() { vkDestroyPipeline(device_, pipeline_, nullptr); }
+
+GBufferTargets GBufferPass::add(FrameGraph& g, const FrameSetup& f) const {
+  GBufferTargets t;
+  t.depth = g.create_image("depth", kDepthFormat);
+  t.albedo = g.create_image("gbuffer.albedo", kAlbedoFormat);
+  t.normal = g.create_image("gbuffer.normal", kNormalFormat);
+  t.material = g.create_image("gbuffer.material", kMaterialFormat);
+  t.emission = g.create_image("gbuffer.emission", kHdrFormat);
+  g.add_pass(
+      "gbuffer",
+      [&](PassBuilder& b) {
+        b.write_depth(t.depth, true, 0.0f);  // reversed-Z: clear to the far plane
+        b.write_color(t.albedo, true);
+        b.write_color(t.normal, true);
+        b.write_color(t.material, true);
+        b.write_color(t.emission, true);
+      },
+      [this, &f](VkCommandBuffer cmd, const PassResources&) { draw_scene(cmd, pipeline_, layout_, f, f.opaque_draws); });
+  return t;
+}
+
+}  // namespace showroom::passes

@@ -1,0 +1,128 @@
+#pragma once
+#include <vector>
+#include <vulkan/vulkan.h>
+
+#include "frame_graph.h"
+#include "gpu_scene.h"
+
+namespace showroom::passes {
+
+// Image formats of the deferred path.
+constexpr VkFormat kDepthFormat = VK_FORMAT_D32_SFLOAT;
+constexpr VkFormat kAlbedoFormat = VK_FORMAT_R8G8B8A8_SRGB;
+constexpr VkFormat kNormalFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
+constexpr VkFormat kMaterialFormat = VK_FORMAT_R8G8B8A8_UNORM;
+constexpr VkFormat kHdrFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
+constexpr VkFormat kDisplayFormat = VK_FORMAT_R8G8B8A8_SRGB;
+
+// Per-frame descriptor sets come from here; reset when the frame is done.
+class DescriptorArena {
+ public:
+  explicit DescriptorArena(VkDevice device);
+  ~DescriptorArena();
+  VkDescriptorSet allocate(VkDescriptorSetLayout layout);
+  void reset();
+
+ private:
+  VkDevice device_;
+  VkDescriptorPool pool_ = VK_NULL_HANDLE;
+};
+
+// Layouts shared by every pass: set 0 is the frame (uniforms + lights), set 1 the material.
+struct SharedLayouts {
+  VkDescriptorSetLayout frame = VK_NULL_HANDLE;
+  VkDescriptorSetLayout material = VK_NULL_HANDLE;
+  VkPipelineLayout scene_pipeline = VK_NULL_HANDLE;  // frame + material + DrawPush
+};
+
+// What one frame's passes share.
+struct FrameSetup {
+  const GpuScene* gpu = nullptr;
+  VkDescriptorSet frame_set = VK_NULL_HANDLE;
+  DescriptorArena* arena = nullptr;
+  VkSampler point_sampler = VK_NULL_HANDLE;
+  std::vector<uint32_t> opaque_draws;  // OPAQUE and MASK
+  std::vector<uint32_t> blend_draws;   // BLEND, sorted back to front
+};
+
+struct GBufferTargets {
+  ResourceId depth, albedo, normal, material, emission;
+};
+struct LightTargets {
+  ResourceId diffuse, specular;
+};
+
+// Records draws of scene primitives with the material set bound per draw.
+void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layout, const FrameSetup& f,
+                const std::vector<uint32_t>& draws);
+
+// A fullscreen triangle that samples graph images: lighting, combine, tone mapping.
+class FullscreenPass {
+ public:
+  FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader, uint32_t sampled_inputs,
+                 std::vector<VkFormat> outputs);
+  ~FullscreenPass();
+  // Binds `inputs` (sampled with the point sampler, in binding order) and draws.
+  void record(VkCommandBuffer cmd, const PassResources& res, const FrameSetup& f, const std::vector<ResourceId>& inputs) const;
+
+ private:
+  VkDevice device_;
+  VkDescriptorSetLayout inputs_layout_ = VK_NULL_HANDLE;
+  VkPipelineLayout layout_ = VK_NULL_HANDLE;
+  VkPipeline pipeline_ = VK_NULL_HANDLE;
+  uint32_t input_count_;
+};
+
+class GBufferPass {
+ public:
+  GBufferPass(VkDevice device, const SharedLayouts& shared);
+  ~GBufferPass();
+  GBufferTargets add(FrameGraph& g, const FrameSetup& f) const;
+
+ private:
+  VkDevice device_;
+  VkPipelineLayout layout_;
+  VkPipeline pipeline_ = VK_NULL_HANDLE;
+};
+
+class LightingPass {
+ public:
+  LightingPass(VkDevice device, const SharedLayouts& shared);
+  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb) const;
+
+ private:
+  FullscreenPass pass_;
+};
+
+class CombinePass {
+ public:
+  CombinePass(VkDevice device, const SharedLayouts& shared);
+  ResourceId add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, const LightTargets& light) const;
+
+ private:
+  FullscreenPass pass_;
+};
+
+// BLEND materials, forward-shaded over the HDR image. Declared only when the scene has any.
+class ForwardBlendPass {
+ public:
+  ForwardBlendPass(VkDevice device, const SharedLayouts& shared);
+  ~ForwardBlendPass();
+  void add(FrameGraph& g, const FrameSetup& f, ResourceId depth, ResourceId hdr) const;
+
+ private:
+  VkDevice device_;
+  VkPipelineLayout layout_;
+  VkPipeline pipeline_ = VK_NULL_HANDLE;
+};
+
+class TonemapPass {
+ public:
+  TonemapPass(VkDevice device, const SharedLayouts& shared);
+  ResourceId add(FrameGraph& g, const FrameSetup& f, ResourceId hdr) const;
+
+ private:
+  FullscreenPass pass_;
+};
+
+}  // namespace showroom::passes

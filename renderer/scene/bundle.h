@@ -1,0 +1,26 @@
+#pragma once
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+namespace showroom::scene {
+
+// The files that arrived with a scene: a .gltf's external buffers and images resolve only here.
+// The daemon never reads its own filesystem on a scene's behalf.
+struct Bundle {
+  std::map<std::string, std::vector<uint8_t>> files;  // key: normalized relative path
+
+  // Checks a uri a glTF names and returns the bundle key it refers to; throws Problem (422)
+  // for absolute paths, "..", or a scheme such as file: or http:.
+  static std::string resolve_uri(const std::string& uri);
+  // Adds a file, normalizing its name; throws Problem for names that escape the bundle.
+  void add(const std::string& name, std::vector<uint8_t> data);
+  // The single .gltf or .glb the bundle holds; throws Problem when there is none or several.
+  std::string main_file() const;
+};
+
+// Reads a zip archive into a bundle (libzip); throws Problem (400/413) for a broken or oversized archive.
+Bundle read_zip(const std::vector<uint8_t>& bytes, uint64_t max_total_bytes);
+
+}  // namespace showroom::scene

@@ -1,0 +1,19 @@
+#pragma once
+#include <cstdint>
+#include <vector>
+
+#include "render_params.h"
+#include "scene/bundle.h"
+#include "scene/scene.h"
+
+namespace showroom::scene {
+
+// Parses and validates a glTF 2.0 asset (.glb bytes, or .gltf JSON whose external files come
+// from `bundle`) and flattens it. Every failure is a protocol::Problem (4xx) whose detail names
+// the glTF object at fault; safe repairs are made and listed in Scene::warnings.
+Scene import_gltf(const std::vector<uint8_t>& bytes, const Bundle& bundle, const protocol::Limits& limits);
+
+// The same for a bundle: its one .gltf/.glb is the scene.
+Scene import_bundle(const Bundle& bundle, const protocol::Limits& limits);
+
+}  // namespace showroom::scene

@@ -1,0 +1,122 @@
+#pragma once
+#include <array>
+#include <cstdint>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include <glm/glm.hpp>
+
+namespace showroom::scene {
+
+// One vertex as the G-buffer pass reads it, already in world space.
+struct Vertex {
+  glm::vec3 position{0.0f};
+  glm::vec3 normal{0.0f, 1.0f, 0.0f};
+  glm::vec4 tangent{1.0f, 0.0f, 0.0f, 1.0f};
+  glm::vec2 uv0{0.0f};
+  glm::vec2 uv1{0.0f};
+  glm::vec4 color{1.0f};
+};
+
+enum class AlphaMode { opaque, mask, blend };
+
+struct TextureRef {
+  int image = -1;    // index into Scene::images; -1: no texture in this slot
+  int sampler = -1;  // index into Scene::samplers; -1: default (linear, repeat)
+  int texcoord = 0;  // 0 or 1
+  glm::mat3 transform{1.0f};  // KHR_texture_transform, applied to the texcoord
+};
+
+enum TextureSlot { base_color = 0, metallic_roughness, normal, occlusion, emissive, slot_count };
+
+struct Material {
+  std::string name;
+  glm::vec4 base_color{1.0f};
+  float metallic = 1.0f;
+  float roughness = 1.0f;
+  glm::vec3 emissive{0.0f};  // emissiveFactor * KHR_materials_emissive_strength
+  float normal_scale = 1.0f;
+  float occlusion_strength = 1.0f;
+  float alpha_cutoff = 0.5f;
+  float reflectivity = 0.5f;  // dielectric F0 = 0.08 * reflectivity
+  AlphaMode alpha_mode = AlphaMode::opaque;
+  bool double_sided = false;
+  std::array<TextureRef, slot_count> textures;
+};
+
+// Decoded texels, always RGBA8; whether they are sRGB is decided by the slot that samples them.
+struct ImageData {
+  std::string name;
+  uint32_t width = 0, height = 0;
+  std::vector<uint8_t> rgba8;
+};
+
+// glTF sampler enums as given (9728 NEAREST ... 10497 REPEAT).
+struct Sampler {
+  int mag_filter = 9729, min_filter = 9987, wrap_s = 10497, wrap_t = 10497;
+};
+
+// One drawn primitive instance: a range of the scene's index buffer and its material.
+struct Draw {
+  uint32_t first_index = 0;
+  uint32_t index_count = 0;
+  uint32_t material = 0;
+  uint32_t node = 0;
+  bool mirrored = false;  // the world transform flips handedness: front faces wind clockwise
+  glm::vec3 bounds_min{0.0f}, bounds_max{0.0f};
+};
+
+enum class LightType { directional, point, spot };
+struct Light {
+  LightType type = LightType::directional;
+  glm::vec3 color{1.0f};
+  float intensity = 1.0f;
+  float range = 0.0f;  // 0: infinite
+  float inner_cone = 0.0f, outer_cone = 0.7853982f;
+  glm::vec3 position{0.0f};
+  glm::vec3 direction{0.0f, 0.0f, -1.0f};  // direction the light travels
+};
+
+struct Camera {
+  std::string name;
+  bool orthographic = false;
+  float yfov = 0.8f;         // radians, perspective
+  float aspect = 0.0f;       // 0: the output's aspect
+  float xmag = 1, ymag = 1;  // orthographic half extents
+  float znear = 0.1f, zfar = 0.0f;  // zfar 0: none given (infinite perspective)
+  glm::mat4 world{1.0f};     // camera-to-world
+  bool placed = false;       // some node of the scene uses this camera
+};
+
+struct Bounds {
+  glm::vec3 min{std::numeric_limits<float>::max()};
+  glm::vec3 max{-std::numeric_limits<float>::max()};
+  bool empty() const { return min.x > max.x; }
+  void add(const glm::vec3& p) {
+    min = glm::min(min, p);
+    max = glm::max(max, p);
+  }
+  glm::vec3 center() const { return empty() ? glm::vec3(0.0f) : (min + max) * 0.5f; }
+  float radius() const { return empty() ? 1.0f : glm::length(max - min) * 0.5f; }
+};
+
+// A glTF scene flattened for drawing: node transforms, bind-pose skins and default-weight
+// morph targets are baked into world-space vertices.
+struct Scene {
+  std::vector<Vertex> vertices;
+  std::vector<uint32_t> indices;
+  std::vector<Draw> draws;
+  std::vector<Material> materials;
+  std::vector<ImageData> images;
+  std::vector<Sampler> samplers;
+  std::vector<Light> lights;
+  std::vector<Camera> cameras;  // indexed like the glTF's cameras; world from the first node using it
+  std::vector<std::string> node_names;
+  Bounds bounds;
+  // Repairs made while loading ("meshes[2].primitives[0]: 12 zero-length normals replaced by face normals").
+  std::vector<std::string> warnings;
+  uint64_t triangle_count() const { return indices.size() / 3; }
+};
+
+}  // namespace showroom::scene

@@ -1,0 +1,58 @@
+#pragma once
+#include <atomic>
+#include <cstdint>
+#include <string>
+#include <vulkan/vulkan.h>
+
+#include "vk/check.h"
+
+namespace showroom::vk {
+
+struct ContextOptions {
+  std::string device_name;  // substring of the device name; empty: prefer a discrete, then integrated GPU
+  bool validation = false;  // enable VK_LAYER_KHRONOS_validation and count its messages
+};
+
+// Instance, physical device choice and one graphics+compute queue. Headless: no surface.
+class Context {
+ public:
+  explicit Context(const ContextOptions& options);
+  ~Context();
+  Context(const Context&) = delete;
+  Context& operator=(const Context&) = delete;
+
+  VkInstance instance() const { return instance_; }
+  VkPhysicalDevice physical() const { return physical_; }
+  VkDevice device() const { return device_; }
+  VkQueue queue() const { return queue_; }
+  uint32_t queue_family() const { return queue_family_; }
+  const VkPhysicalDeviceProperties& properties() const { return properties_; }
+  std::string device_name() const { return properties_.deviceName; }
+  std::string device_type() const;
+  float timestamp_period_ns() const { return properties_.limits.timestampPeriod; }
+  bool timestamps_supported() const { return timestamp_valid_bits_ > 0; }
+  bool validation_enabled() const { return validation_; }
+  // Validation messages of severity warning or error seen so far; tests require zero.
+  uint64_t validation_messages() const { return validation_messages_.load(); }
+
+  uint32_t memory_type(uint32_t type_bits, VkMemoryPropertyFlags props) const;
+
+ private:
+  static VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
+                                                       VkDebugUtilsMessageTypeFlagsEXT types,
+                                                       const VkDebugUtilsMessengerCallbackDataEXT* data,
+                                                       void* user);
+  VkInstance instance_ = VK_NULL_HANDLE;
+  VkDebugUtilsMessengerEXT messenger_ = VK_NULL_HANDLE;
+  VkPhysicalDevice physical_ = VK_NULL_HANDLE;
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkQueue queue_ = VK_NULL_HANDLE;
+  uint32_t queue_family_ = 0;
+  uint32_t timestamp_valid_bits_ = 0;
+  VkPhysicalDeviceProperties properties_{};
+  VkPhysicalDeviceMemoryProperties memory_{};
+  bool validation_ = false;
+  std::atomic<uint64_t> validation_messages_{0};
+};
+
+}  // namespace showroom::vk

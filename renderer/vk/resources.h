@@ -1,0 +1,75 @@
+#pragma once
+#include <cstdint>
+#include <functional>
+#include <utility>
+#include <vulkan/vulkan.h>
+
+#include "vk/context.h"
+
+namespace showroom::vk {
+
+// A buffer with its own allocation; host-visible ones stay mapped.
+class Buffer {
+ public:
+  Buffer() = default;
+  Buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage, bool host_visible);
+  ~Buffer() { reset(); }
+  Buffer(Buffer&& o) noexcept { *this = std::move(o); }
+  Buffer& operator=(Buffer&& o) noexcept;
+  void reset();
+  VkBuffer handle() const { return buffer_; }
+  void* mapped() const { return mapped_; }
+  VkDeviceSize size() const { return size_; }
+  explicit operator bool() const { return buffer_ != VK_NULL_HANDLE; }
+
+ private:
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkBuffer buffer_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  void* mapped_ = nullptr;
+  VkDeviceSize size_ = 0;
+};
+
+struct ImageDesc {
+  uint32_t width = 1, height = 1, mip_levels = 1;
+  VkFormat format = VK_FORMAT_R8G8B8A8_UNORM;
+  VkImageUsageFlags usage = VK_IMAGE_USAGE_SAMPLED_BIT;
+};
+
+// A 2D image, its allocation and a view of all its mips.
+class Image {
+ public:
+  Image() = default;
+  Image(const Context& ctx, const ImageDesc& desc);
+  ~Image() { reset(); }
+  Image(Image&& o) noexcept { *this = std::move(o); }
+  Image& operator=(Image&& o) noexcept;
+  void reset();
+  VkImage handle() const { return image_; }
+  VkImageView view() const { return view_; }
+  const ImageDesc& desc() const { return desc_; }
+  VkImageAspectFlags aspect() const;
+  VkDeviceSize memory_size() const { return memory_size_; }
+
+ private:
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkImage image_ = VK_NULL_HANDLE;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  VkImageView view_ = VK_NULL_HANDLE;
+  VkDeviceSize memory_size_ = 0;
+  ImageDesc desc_;
+};
+
+bool is_depth_format(VkFormat f);
+uint32_t format_bytes_per_pixel(VkFormat f);
+
+// Records a command buffer and waits for it: uploads and one-off work outside a frame.
+void submit_and_wait(const Context& ctx, VkCommandPool pool, const std::function<void(VkCommandBuffer)>& record);
+
+// A pipeline barrier for one whole image (all mips) between layouts.
+void image_barrier(VkCommandBuffer cmd, VkImage image, VkImageAspectFlags aspect, VkImageLayout from,
+                   VkImageLayout to, VkPipelineStageFlags2 src_stage, VkAccessFlags2 src_access,
+                   VkPipelineStageFlags2 dst_stage, VkAccessFlags2 dst_access, uint32_t base_mip = 0,
+                   uint32_t mip_count = VK_REMAINING_MIP_LEVELS);
+
+}  // namespace showroom::vk

@@ -1,0 +1,83 @@
+// showroomd: the Showroom rendering daemon.
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <thread>
+
+#include "server.h"
+
+using namespace showroom;
+
+static void usage() {
+  std::puts(
+      "usage: showroomd [--host 127.0.0.1] [--port 8080] [--device NAME] [--validation]\n"
+      "                 [--queue 16] [--io-threads 2] [--max-body-bytes N] [--max-width N] [--max-height N]\n"
+      "                 [--max-triangles N] [--max-texture-size N]\n"
+      "  --port 0 picks a free port; the chosen one is printed.\n"
+      "  SHOWROOM_DEVICE chooses the device like --device; SHOWROOM_VALIDATION=1 like --validation.");
+}
+
+static server::Server* g_server = nullptr;
+static void on_signal(int) {
+  if (g_server) std::thread([] { g_server->stop(); }).detach();
+}
+
+int main(int argc, char** argv) {
+  server::ServerOptions o;
+  if (const char* d = std::getenv("SHOWROOM_DEVICE")) o.renderer.device_name = d;
+  if (const char* v = std::getenv("SHOWROOM_VALIDATION")) o.renderer.validation = std::strcmp(v, "0") != 0;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "showroomd: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    auto num = [&]() -> long long {
+      std::string v = next();
+      char* end = nullptr;
+      long long n = std::strtoll(v.c_str(), &end, 10);
+      if (*end || n < 0) {
+        std::fprintf(stderr, "showroomd: %s needs a non-negative integer, got '%s'\n", a.c_str(), v.c_str());
+        std::exit(2);
+      }
+      return n;
+    };
+    if (a == "--host") o.host = next();
+    else if (a == "--port") o.port = uint16_t(num());
+    else if (a == "--device") o.renderer.device_name = next();
+    else if (a == "--validation") o.renderer.validation = true;
+    else if (a == "--queue") o.queue_capacity = size_t(std::max(1ll, num()));
+    else if (a == "--io-threads") o.io_threads = int(std::max(1ll, num()));
+    else if (a == "--max-body-bytes") o.limits.max_body_bytes = num();
+    else if (a == "--max-width") o.limits.max_width = int(num());
+    else if (a == "--max-height") o.limits.max_height = int(num());
+    else if (a == "--max-triangles") o.limits.max_triangles = num();
+    else if (a == "--max-texture-size") o.limits.max_texture_size = int(num());
+    else if (a == "--help" || a == "-h") return usage(), 0;
+    else {
+      std::fprintf(stderr, "showroomd: unknown option %s\n", a.c_str());
+      usage();
+      return 2;
+    }
+  }
+  try {
+    server::Server srv(o);
+    srv.start();
+    g_server = &srv;
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+    std::printf("showroomd listening on http://%s:%u\n", o.host.c_str(), unsigned(srv.port()));
+    std::fflush(stdout);
+    srv.wait();
+    g_server = nullptr;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "showroomd: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,47 @@
+#pragma once
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "render_params.h"
+#include "vk/context.h"
+
+namespace showroom::server {
+
+struct ServerOptions {
+  std::string host = "127.0.0.1";
+  uint16_t port = 8080;  // 0: any free port (see Server::port)
+  int io_threads = 2;
+  size_t queue_capacity = 16;  // render jobs waiting; beyond this a request gets 503
+  std::chrono::milliseconds header_timeout{10'000};
+  std::chrono::milliseconds body_timeout{60'000};
+  std::chrono::milliseconds idle_timeout{30'000};  // between keep-alive requests
+  protocol::Limits limits;
+  vk::ContextOptions renderer;
+};
+
+class RenderQueue;
+class RenderService;
+
+// showroomd's HTTP front: an acceptor, one session per connection on its own strand, and the
+// render queue behind them.
+class Server {
+ public:
+  explicit Server(ServerOptions options);
+  ~Server();
+  // Brings up the renderer (throws if no device) and starts accepting.
+  void start();
+  void stop();
+  uint16_t port() const;
+  void wait();  // until stop()
+
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace showroom::server

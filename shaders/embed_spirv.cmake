@@ -1,0 +1,17 @@
+# Writes one C++ file holding every compiled shader as a uint32_t array, looked up by source name.
+string(REPLACE "," ";" NAMES "${NAMES}")
+set(body "#include <cstdint>\n#include <cstddef>\n#include <cstring>\n#include \"shader_registry.h\"\nnamespace showroom::shaders {\n")
+set(table "")
+foreach(src ${NAMES})
+  string(REPLACE "." "_" name ${src})
+  file(READ ${SPV_DIR}/${name}.spv hex HEX)
+  string(LENGTH "${hex}" len)
+  math(EXPR words "${len} / 8")
+  # SPIR-V is little-endian words; regroup bytes into 0xAABBCCDD literals.
+  string(REGEX REPLACE "(..)(..)(..)(..)" "0x\\4\\3\\2\\1u," arr "${hex}")
+  string(APPEND body "static const uint32_t k_${name}[${words}] = {${arr}};\n")
+  string(APPEND table "  {\"${src}\", k_${name}, ${words}},\n")
+endforeach()
+string(APPEND body "static const Spirv k_table[] = {\n${table}};\n")
+string(APPEND body "const Spirv* find(const char* name) {\n  for (const auto& s : k_table) if (std::strcmp(s.name, name) == 0) return &s;\n  return nullptr;\n}\n}\n")
+file(WRITE ${OUT} "${body}")

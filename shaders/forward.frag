@@ -1,0 +1,28 @@
+#version 460
+#extension GL_GOOGLE_include_directive : require
+#include "frame.glsl"
+#include "packing.glsl"
+#include "brdf.glsl"
+#include "material.glsl"
+// BLEND materials, drawn after the deferred pass back to front, premultiplied over the HDR
+// target: diffuse is scaled by coverage, specular reflection is not.
+layout(location = 0) out vec4 o_color;
+
+void main() {
+  MaterialSample m = sample_material();
+  Surface s;
+  s.position = v_position;
+  s.normal = m.normal;
+  s.albedo = clamp(m.base_color.rgb, 0.0, 1.0);
+  s.metallic = m.metallic;
+  s.roughness = m.roughness;
+  s.reflectivity = material.params2.w;
+  s.occlusion = m.occlusion;
+  vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
+                                    : normalize(frame.camera_pos.xyz - v_position);
+  vec3 diffuse, specular;
+  shade_all(s, v, diffuse, specular);
+  float a = clamp(m.base_color.a, 0.0, 1.0);
+  vec3 c = diffuse * s.albedo * (1.0 - s.metallic) * a + specular + max(m.emission, vec3(0.0)) * a;
+  o_color = vec4(finite_or_zero(c), a);
+}

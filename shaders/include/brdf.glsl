@@ -1,0 +1,106 @@
+// Cook-Torrance with the GGX/Trowbridge-Reitz distribution, the height-correlated Smith
+// visibility term (Heitz 2014, "Understanding the Masking-Shadowing Function") and Schlick's
+// Fresnel; Lambert diffuse. Light units follow KHR_lights_punctual.
+const float PI = 3.14159265358979;
+// Roughness is clamped so alpha^2 stays representable: zero roughness must not give 0/0.
+const float MIN_ROUGHNESS = 0.045;
+
+struct Surface {
+  vec3 position;
+  vec3 normal;
+  vec3 albedo;
+  float metallic;
+  float roughness;
+  float reflectivity;  // dielectric F0 = 0.08 * reflectivity (0.5 -> 4%)
+  float occlusion;
+};
+
+vec3 surface_f0(Surface s) { return mix(vec3(0.08 * s.reflectivity), s.albedo, s.metallic); }
+
+float d_ggx(float n_h, float a2) {
+  float d = n_h * n_h * (a2 - 1.0) + 1.0;
+  return a2 / (PI * d * d);
+}
+float v_smith_ggx_correlated(float n_v, float n_l, float a2) {
+  float gv = n_l * sqrt(n_v * n_v * (1.0 - a2) + a2);
+  float gl = n_v * sqrt(n_l * n_l * (1.0 - a2) + a2);
+  return 0.5 / max(gv + gl, 1e-7);
+}
+vec3 f_schlick(vec3 f0, float v_h) {
+  float f = pow(1.0 - v_h, 5.0);
+  return f0 + (1.0 - f0) * f;
+}
+
+// Radiance arriving from light i at p: colour * intensity * attenuation, and the direction to it.
+vec3 light_incident(LightData l, vec3 p, out vec3 to_light) {
+  int type = int(l.direction_type.w);
+  vec3 radiance = l.color_intensity.rgb * l.color_intensity.w;
+  if (type == SR_LIGHT_DIRECTIONAL) {
+    to_light = -normalize(l.direction_type.xyz);
+    return radiance;
+  }
+  vec3 d = l.position_range.xyz - p;
+  float dist2 = max(dot(d, d), 1e-8);
+  to_light = d * inversesqrt(dist2);
+  float atten = 1.0 / dist2;
+  float range = l.position_range.w;
+  if (range > 0.0) {  // the windowing function KHR_lights_punctual recommends
+    float r = dist2 / (range * range);
+    atten *= clamp(1.0 - r * r, 0.0, 1.0);
+  }
+  if (type == SR_LIGHT_SPOT) {
+    float cd = dot(normalize(l.direction_type.xyz), -to_light);
+    float t = clamp((cd - l.spot.x) * l.spot.y, 0.0, 1.0);
+    atten *= t * t;
+  }
+  return radiance * atten;
+}
+
+// Accumulates one light's diffuse irradiance (before albedo) and specular radiance.
+void shade_light(Surface s, vec3 v, LightData l, inout vec3 diffuse, inout vec3 specular) {
+  vec3 to_l;
+  vec3 e = light_incident(l, s.position, to_l);
+  float n_l = dot(s.normal, to_l);
+  if (n_l <= 0.0) return;
+  float n_v = clamp(abs(dot(s.normal, v)), 1e-4, 1.0);
+  vec3 h = normalize(to_l + v);
+  float n_h = clamp(dot(s.normal, h), 0.0, 1.0);
+  float v_h = clamp(dot(v, h), 0.0, 1.0);
+  float r = max(s.roughness, MIN_ROUGHNESS);
+  float a2 = r * r * r * r;
+  vec3 f = f_schlick(surface_f0(s), v_h);
+  specular += f * (d_ggx(n_h, a2) * v_smith_ggx_correlated(n_v, n_l, a2)) * e * n_l;
+  diffuse += (1.0 - f) * e * (n_l / PI);
+}
+
+vec3 hemisphere(vec3 dir) {
+  return mix(frame.ambient_ground.rgb, frame.ambient_sky.rgb, clamp(dir.y * 0.5 + 0.5, 0.0, 1.0));
+}
+
+// Studio ambient: a sky/ground hemisphere for diffuse, and for specular the same hemisphere
+// along the reflection vector, weighted by Lazarov's analytic fit of the split-sum
+// environment BRDF ("Getting More Physical in Call of Duty: Black Ops II", 2013).
+void shade_ambient(Surface s, vec3 v, inout vec3 diffuse, inout vec3 specular) {
+  float n_v = clamp(abs(dot(s.normal, v)), 1e-4, 1.0);
+  float r = max(s.roughness, MIN_ROUGHNESS);
+  vec4 c0 = vec4(-1.0, -0.0275, -0.572, 0.022);
+  vec4 c1 = vec4(1.0, 0.0425, 1.04, -0.04);
+  vec4 rr = r * c0 + c1;
+  float a004 = min(rr.x * rr.x, exp2(-9.28 * n_v)) * rr.x + rr.y;
+  vec2 ab = vec2(-1.04, 1.04) * a004 + rr.zw;
+  vec3 env_brdf = surface_f0(s) * ab.x + ab.y;
+  vec3 refl = reflect(-v, s.normal);
+  // Rough surfaces see the hemisphere's average rather than one direction.
+  vec3 spec_dir = normalize(mix(refl, s.normal, r * r));
+  diffuse += hemisphere(s.normal) * s.occlusion * (1.0 - env_brdf);
+  specular += hemisphere(spec_dir) * env_brdf * s.occlusion;
+}
+
+void shade_all(Surface s, vec3 v, out vec3 diffuse, out vec3 specular) {
+  diffuse = vec3(0.0);
+  specular = vec3(0.0);
+  for (int i = 0; i < frame.counts.x; ++i) shade_light(s, v, lights[i], diffuse, specular);
+  shade_ambient(s, v, diffuse, specular);
+  diffuse = finite_or_zero(diffuse);
+  specular = finite_or_zero(specular);
+}

@@ -1,0 +1,77 @@
+// Structs shared by C++ and GLSL, defined once. Only vec4/ivec4/mat4 members, so std140 and
+// std430 agree with the C++ layout; tests/test_shared_layout.cpp checks the offsets against
+// glslang's reflection of the compiled shaders.
+#ifdef __cplusplus
+#pragma once
+#include <cstdint>
+#include <glm/glm.hpp>
+namespace showroom::gpu {
+using vec4 = glm::vec4;
+using ivec4 = glm::ivec4;
+using mat4 = glm::mat4;
+#endif
+
+#define SR_MAX_UV_SLOTS 5
+// Texture slots, in the order of MaterialUniforms::uv_xform and the material descriptor set.
+#define SR_TEX_BASE_COLOR 0
+#define SR_TEX_METALLIC_ROUGHNESS 1
+#define SR_TEX_NORMAL 2
+#define SR_TEX_OCCLUSION 3
+#define SR_TEX_EMISSIVE 4
+
+#define SR_ALPHA_OPAQUE 0
+#define SR_ALPHA_MASK 1
+#define SR_ALPHA_BLEND 2
+
+#define SR_LIGHT_DIRECTIONAL 0
+#define SR_LIGHT_POINT 1
+#define SR_LIGHT_SPOT 2
+
+#define SR_TONEMAP_ACES 0
+#define SR_TONEMAP_PBR_NEUTRAL 1
+#define SR_TONEMAP_LINEAR 2
+
+struct FrameUniforms {
+  mat4 view;
+  mat4 proj;
+  mat4 view_proj;
+  // World-space ray origins O and z-normalized directions D' at the four viewport corners
+  // (0: x-1 y-1, 1: x+1 y-1, 2: x+1 y+1, 3: x-1 y+1 in NDC), so that
+  // P_world = O + z_view * D'  ("Reconstructing positions from the depth buffer pt. 2").
+  vec4 ray_origin[4];
+  vec4 ray_dir[4];  // D' has view-space z = +1, so it points back towards the eye
+  // z_view = (B - z_ndc D) / (z_ndc C - A) with A=P[2][2], B=P[3][2], C=P[2][3], D=P[3][3].
+  vec4 depth_params;
+  vec4 camera_pos;      // xyz world eye, w: 1 for orthographic
+  vec4 viewport;        // width, height, 1/width, 1/height
+  vec4 ambient_sky;     // rgb radiance of the upper hemisphere
+  vec4 ambient_ground;  // rgb radiance of the lower hemisphere
+  vec4 background_top;  // backdrop gradient, linear rgb
+  vec4 background_bottom;
+  vec4 tonemap;         // x exposure (multiplier)
+  ivec4 counts;         // x light count, y tonemap operator
+};
+
+struct LightData {
+  vec4 position_range;   // xyz world position, w range (0: infinite)
+  vec4 direction_type;   // xyz direction the light travels, w SR_LIGHT_*
+  vec4 color_intensity;  // rgb linear colour, w intensity (lux for directional, candela otherwise)
+  vec4 spot;             // x cos(outer), y 1/(cos(inner)-cos(outer))
+};
+
+struct MaterialUniforms {
+  vec4 base_color_factor;
+  vec4 emissive;         // rgb emissiveFactor * emissive_strength
+  vec4 params;           // x metallic, y roughness, z alpha cutoff, w normal scale
+  vec4 params2;          // x occlusion strength, y alpha mode, z double sided, w reflectivity
+  ivec4 uv_set_a;        // texCoord set of base colour, metallic-roughness, normal, occlusion
+  ivec4 uv_set_b;        // x texCoord set of emissive, y bit mask of bound textures, z material index
+  vec4 uv_xform[SR_MAX_UV_SLOTS * 2];  // KHR_texture_transform per slot: two rows of a 2x3 affine
+};
+
+#ifdef __cplusplus
+static_assert(sizeof(FrameUniforms) % 16 == 0);
+static_assert(sizeof(LightData) == 64);
+static_assert(sizeof(MaterialUniforms) % 16 == 0);
+}  // namespace showroom::gpu
+#endif

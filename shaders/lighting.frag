@@ -1,0 +1,41 @@
+#version 460
+#extension GL_GOOGLE_include_directive : require
+#include "frame.glsl"
+#include "packing.glsl"
+#include "reconstruct.glsl"
+#include "brdf.glsl"
+// Deferred light accumulation into separate diffuse (before albedo) and specular HDR targets.
+layout(set = 1, binding = 0) uniform sampler2D g_depth;
+layout(set = 1, binding = 1) uniform sampler2D g_albedo;
+layout(set = 1, binding = 2) uniform sampler2D g_normal;
+layout(set = 1, binding = 3) uniform sampler2D g_material;
+
+layout(location = 0) in vec2 v_uv;
+layout(location = 0) out vec4 o_diffuse;
+layout(location = 1) out vec4 o_specular;
+
+void main() {
+  ivec2 px = ivec2(gl_FragCoord.xy);
+  float depth = texelFetch(g_depth, px, 0).r;
+  if (depth <= 0.0) {  // reversed-Z: 0 is the far plane, nothing was drawn here
+    o_diffuse = vec4(0.0);
+    o_specular = vec4(0.0);
+    return;
+  }
+  vec4 alb = texelFetch(g_albedo, px, 0);
+  vec4 mat = texelFetch(g_material, px, 0);
+  Surface s;
+  s.position = world_position(gl_FragCoord.xy * frame.viewport.zw, depth);
+  s.normal = decode_normal(texelFetch(g_normal, px, 0).xy);
+  s.albedo = alb.rgb;
+  s.occlusion = alb.a;
+  s.metallic = mat.x;
+  s.reflectivity = mat.y;
+  s.roughness = mat.z;
+  vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
+                                    : normalize(frame.camera_pos.xyz - s.position);
+  vec3 diffuse, specular;
+  shade_all(s, v, diffuse, specular);
+  o_diffuse = vec4(diffuse, 1.0);
+  o_specular = vec4(specular, 1.0);
+}
