@@ -15,6 +15,7 @@ static void usage() {
       "usage: showroomd [--host 127.0.0.1] [--port 8080] [--device NAME] [--validation]\n"
       "                 [--queue 16] [--io-threads 2] [--max-body-bytes N] [--max-width N] [--max-height N]\n"
       "                 [--max-triangles N] [--max-texture-size N]\n"
+      "                 [--header-timeout-ms 10000] [--body-timeout-ms 60000] [--idle-timeout-ms 30000]\n"
       "  --port 0 picks a free port; the chosen one is printed.\n"
       "  SHOWROOM_DEVICE chooses the device like --device; SHOWROOM_VALIDATION=1 like --validation.");
 }
@@ -58,6 +59,9 @@ int main(int argc, char** argv) {
     else if (a == "--max-height") o.limits.max_height = int(num());
     else if (a == "--max-triangles") o.limits.max_triangles = num();
     else if (a == "--max-texture-size") o.limits.max_texture_size = int(num());
+    else if (a == "--header-timeout-ms") o.header_timeout = std::chrono::milliseconds(num());
+    else if (a == "--body-timeout-ms") o.body_timeout = std::chrono::milliseconds(num());
+    else if (a == "--idle-timeout-ms") o.idle_timeout = std::chrono::milliseconds(num());
     else if (a == "--help" || a == "-h") return usage(), 0;
     else {
       std::fprintf(stderr, "showroomd: unknown option %s\n", a.c_str());

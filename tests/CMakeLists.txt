@@ -1,1 +1,29 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
 
+function(showroom_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main ${SHOWROOM_TEST_LIBS})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # One test process at a time shares lavapipe's 2 cores; each gets a generous timeout.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+endfunction()
+
+set(SHOWROOM_TEST_LIBS showroom_protocol)
+showroom_test(test_protocol test_protocol.cpp)
+
+set(SHOWROOM_TEST_LIBS showroom_renderer)
+showroom_test(test_gltf_import test_gltf_import.cpp)
+showroom_test(test_frame_graph test_frame_graph.cpp)
+showroom_test(test_render test_render.cpp)
+
+set(SHOWROOM_TEST_LIBS showroom_renderer)
+showroom_test(test_shared_layout test_shared_layout.cpp)
+target_compile_definitions(test_shared_layout PRIVATE
+  GLSLANG="${GLSLANG_VALIDATOR}" SHADER_INCLUDE_DIR="${CMAKE_SOURCE_DIR}/shaders/include"
+  LAYOUT_PROBE="${CMAKE_CURRENT_SOURCE_DIR}/layout_probe.frag")
+
+set(SHOWROOM_TEST_LIBS showroom_server showroom_client PkgConfig::LIBZIP)
+showroom_test(test_http test_http.cpp)
+target_compile_definitions(test_http PRIVATE SHOWROOMD_PATH="$<TARGET_FILE:showroomd>")
+add_dependencies(test_http showroomd)

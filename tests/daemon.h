@@ -1,0 +1,62 @@
+#pragma once
+// Starts the real showroomd binary on a free loopback port and stops it again.
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace showroom::test {
+
+class Daemon {
+ public:
+  explicit Daemon(std::vector<std::string> extra = {}) {
+    int out[2];
+    if (pipe(out) != 0) throw std::runtime_error("pipe");
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], 1);
+      close(out[0]);
+      std::vector<std::string> args{SHOWROOMD_PATH, "--port", "0", "--validation"};
+      args.insert(args.end(), extra.begin(), extra.end());
+      std::vector<char*> argv;
+      for (auto& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(argv[0], argv.data());
+      _exit(127);
+    }
+    close(out[1]);
+    FILE* f = fdopen(out[0], "r");
+    char line[512];
+    // "showroomd listening on http://127.0.0.1:PORT"
+    while (std::fgets(line, sizeof line, f)) {
+      std::string s(line);
+      auto at = s.rfind(':');
+      if (s.find("listening on") != std::string::npos && at != std::string::npos) {
+        port_ = uint16_t(std::stoi(s.substr(at + 1)));
+        break;
+      }
+    }
+    out_ = f;
+    if (!port_) throw std::runtime_error("showroomd did not start");
+  }
+  ~Daemon() {
+    if (pid_ > 0) {
+      kill(pid_, SIGTERM);
+      int status = 0;
+      waitpid(pid_, &status, 0);
+    }
+    if (out_) fclose(out_);
+  }
+  uint16_t port() const { return port_; }
+
+ private:
+  pid_t pid_ = -1;
+  uint16_t port_ = 0;
+  FILE* out_ = nullptr;
+};
+
+}  // namespace showroom::test

@@ -1,0 +1,346 @@
+// Validation of glTF input before anything reaches the GPU: each failure is a 4xx naming the
+// object at fault, each safe repair is reported.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+
+#include "gltf_builder.h"
+#include "problem.h"
+#include "scene/gltf_import.h"
+
+using namespace showroom;
+using namespace showroom::test;
+
+namespace {
+scene::Scene load(const std::string& json, protocol::Limits limits = {}) {
+  return scene::import_gltf(bytes(json), scene::Bundle{}, limits);
+}
+void expect_problem(const std::string& json, int status, const std::string& needle, protocol::Limits limits = {}) {
+  try {
+    load(json, limits);
+    FAIL() << "accepted; expected " << status << " mentioning '" << needle << "'";
+  } catch (const protocol::Problem& p) {
+    EXPECT_EQ(p.status, status) << p.what();
+    EXPECT_NE(std::string(p.what()).find(needle), std::string::npos) << "detail: " << p.what();
+  }
+}
+}  // namespace
+
+TEST(GltfImport, LoadsQuadAsGltfAndGlb) {
+  auto b = quad_scene();
+  auto s = load(b.gltf());
+  EXPECT_EQ(s.triangle_count(), 2u);
+  EXPECT_EQ(s.draws.size(), 1u);
+  EXPECT_TRUE(s.warnings.empty());
+  EXPECT_NEAR(s.bounds.max.x, 1.0f, 1e-6);
+  auto g = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  EXPECT_EQ(g.triangle_count(), 2u);
+}
+
+TEST(GltfImport, NodeTransformsAreBakedInWorldSpace) {
+  auto b = quad_scene();
+  b.j["nodes"][0]["translation"] = {0, 0, -5};
+  b.j["nodes"][0]["scale"] = {2, 2, 2};
+  auto s = load(b.gltf());
+  EXPECT_NEAR(s.vertices[0].position.z, -5.0f, 1e-5);
+  EXPECT_NEAR(s.vertices[1].position.x, 2.0f, 1e-5);
+  EXPECT_NEAR(s.vertices[0].normal.z, 1.0f, 1e-5);
+}
+
+TEST(GltfImport, MirroredTransformRewindsTriangles) {
+  auto b = quad_scene();
+  b.j["nodes"][0]["scale"] = {-1, 1, 1};
+  auto s = load(b.gltf());
+  ASSERT_TRUE(s.draws[0].mirrored);
+  // After rewinding, the triangle's geometric normal (CCW) agrees with the vertex normal.
+  auto& v = s.vertices;
+  auto& i = s.indices;
+  glm::vec3 n = glm::cross(v[i[1]].position - v[i[0]].position, v[i[2]].position - v[i[0]].position);
+  EXPECT_GT(glm::dot(n, v[i[0]].normal), 0.0f);
+}
+
+TEST(GltfImport, IndexOutOfRange) {
+  GltfBuilder b;
+  int p = b.floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3", 3);
+  int i = b.indices({0, 1, 7});
+  b.mesh(p, -1, i);
+  b.scene({b.node({{"mesh", 0}})});
+  expect_problem(b.gltf(), 422, "index 7 at position 2");
+}
+
+TEST(GltfImport, NodeCycle) {
+  auto b = quad_scene();
+  b.node({{"children", {2}}});
+  b.node({{"children", {1}}});
+  b.j["nodes"][0]["children"] = {1};
+  expect_problem(b.gltf(), 422, "cycle");
+}
+
+TEST(GltfImport, NodeCycleOutsideTheScene) {
+  auto b = quad_scene();
+  b.node({{"children", {2}}});
+  b.node({{"children", {1}}});
+  expect_problem(b.gltf(), 422, "cycle");
+}
+
+TEST(GltfImport, SelfChild) {
+  auto b = quad_scene();
+  b.j["nodes"][0]["children"] = {0};
+  expect_problem(b.gltf(), 422, "nodes[0]");
+}
+
+TEST(GltfImport, NodeWithTwoParents) {
+  auto b = quad_scene();
+  int c = b.node({{"mesh", 0}});
+  b.j["nodes"][0]["children"] = {c};
+  int other = b.node({{"children", {c}}});
+  b.j["scenes"][0]["nodes"].push_back(other);
+  expect_problem(b.gltf(), 422, "two parents");
+}
+
+TEST(GltfImport, ChildIndexOutOfRange) {
+  auto b = quad_scene();
+  b.j["nodes"][0]["children"] = {42};
+  expect_problem(b.gltf(), 422, "nodes[42]");
+}
+
+TEST(GltfImport, AccessorPastTheEndOfItsBufferView) {
+  auto b = quad_scene();
+  b.j["accessors"][0]["count"] = 400;
+  expect_problem(b.gltf(), 422, "accessors[0]");
+}
+
+TEST(GltfImport, BufferViewPastTheEndOfItsBuffer) {
+  auto b = quad_scene();
+  b.j["bufferViews"][0]["byteLength"] = 100000;
+  std::string json = b.gltf();
+  try {
+    load(json);
+    FAIL() << "accepted";
+  } catch (const protocol::Problem& p) {
+    EXPECT_EQ(p.status, 422);
+  }
+}
+
+TEST(GltfImport, AccessorNamesMissingBufferView) {
+  auto b = quad_scene();
+  b.j["accessors"][0]["bufferView"] = 99;
+  expect_problem(b.gltf(), 422, "");
+}
+
+TEST(GltfImport, NaNPositionIsRefused) {
+  GltfBuilder b;
+  float nan = std::numeric_limits<float>::quiet_NaN();
+  int p = b.floats({0, 0, 0, 1, 0, 0, nan, 1, 0}, "VEC3", 3);
+  b.j["accessors"][p].erase("min");
+  b.j["accessors"][p].erase("max");
+  b.mesh(p, -1, -1);
+  b.scene({b.node({{"mesh", 0}})});
+  expect_problem(b.gltf(), 422, "NaN or Inf");
+}
+
+TEST(GltfImport, InfPositionIsRefused) {
+  GltfBuilder b;
+  float inf = std::numeric_limits<float>::infinity();
+  int p = b.floats({0, 0, 0, 1, 0, 0, 0, inf, 0}, "VEC3", 3);
+  b.j["accessors"][p].erase("min");
+  b.j["accessors"][p].erase("max");
+  b.mesh(p, -1, -1);
+  b.scene({b.node({{"mesh", 0}})});
+  expect_problem(b.gltf(), 422, "POSITION element 2");
+}
+
+TEST(GltfImport, TransformOverflowIsRefused) {
+  auto b = quad_scene();
+  b.j["nodes"][0]["scale"] = {1e38, 1e38, 1e38};
+  b.j["nodes"][0]["translation"] = {3e38, 0, 0};
+  expect_problem(b.gltf(), 422, "float range");
+}
+
+TEST(GltfImport, ZeroLengthNormalsAreRepairedAndReported) {
+  GltfBuilder b;
+  int p = b.floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3", 3);
+  float nan = std::numeric_limits<float>::quiet_NaN();
+  int n = b.floats({0, 0, 0, 0, 0, 1, nan, 0, 0}, "VEC3", 3);
+  b.mesh(p, n, -1);
+  b.scene({b.node({{"mesh", 0}})});
+  auto s = load(b.gltf());
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("2 zero-length or non-finite normals"), std::string::npos) << s.warnings[0];
+  for (auto& v : s.vertices) {
+    EXPECT_NEAR(glm::length(v.normal), 1.0f, 1e-5);
+    EXPECT_NEAR(v.normal.z, 1.0f, 1e-5);  // the face normal of a CCW triangle in XY
+  }
+}
+
+TEST(GltfImport, MissingNormalsGiveFlatShading) {
+  GltfBuilder b;
+  int p = b.floats({0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1}, "VEC3", 3);
+  int i = b.indices({0, 1, 2, 0, 3, 1});
+  b.mesh(p, -1, i);
+  b.scene({b.node({{"mesh", 0}})});
+  auto s = load(b.gltf());
+  EXPECT_EQ(s.vertices.size(), 6u);  // unwelded
+  EXPECT_TRUE(s.warnings.empty());
+  EXPECT_NEAR(s.vertices[0].normal.z, 1.0f, 1e-5);
+  EXPECT_NEAR(s.vertices[3].normal.y, -1.0f, 1e-5);
+}
+
+TEST(GltfImport, StripsAndFansAreTriangulated) {
+  for (int mode : {5, 6}) {
+    GltfBuilder b;
+    int p = b.floats({0, 0, 0, 1, 0, 0, 0, 1, 0, 1, 1, 0, 2, 1, 0}, "VEC3", 3);
+    b.mesh(p, -1, -1, -1, mode);
+    b.scene({b.node({{"mesh", 0}})});
+    auto s = load(b.gltf());
+    EXPECT_EQ(s.triangle_count(), 3u) << "mode " << mode;
+  }
+}
+
+TEST(GltfImport, LinesAreSkippedWithAWarning) {
+  auto b = quad_scene();
+  int p = b.floats({0, 0, 0, 1, 1, 1}, "VEC3", 3);
+  b.j["meshes"][0]["primitives"].push_back({{"attributes", {{"POSITION", p}}}, {"mode", 1}});
+  auto s = load(b.gltf());
+  EXPECT_EQ(s.triangle_count(), 2u);
+  ASSERT_EQ(s.warnings.size(), 1u);
+  EXPECT_NE(s.warnings[0].find("points or lines"), std::string::npos);
+}
+
+TEST(GltfImport, OnlyLinesIsAnError) {
+  GltfBuilder b;
+  int p = b.floats({0, 0, 0, 1, 1, 1}, "VEC3", 3);
+  b.mesh(p, -1, -1, -1, 1);
+  b.scene({b.node({{"mesh", 0}})});
+  expect_problem(b.gltf(), 422, "draws nothing");
+}
+
+TEST(GltfImport, TriangleLimit) {
+  protocol::Limits l;
+  l.max_triangles = 1;
+  expect_problem(quad_scene().gltf(), 413, "max-triangles", l);
+}
+
+TEST(GltfImport, MaterialIndexOutOfRange) {
+  auto b = quad_scene();
+  b.j["meshes"][0]["primitives"][0]["material"] = 3;
+  expect_problem(b.gltf(), 422, "materials[3]");
+}
+
+TEST(GltfImport, TextureIndexOutOfRange) {
+  auto b = quad_scene();
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 5}}}}}}};
+  b.j["meshes"][0]["primitives"][0]["material"] = 0;
+  expect_problem(b.gltf(), 422, "textures[5]");
+}
+
+TEST(GltfImport, NaNMaterialFactorIsRefused) {
+  auto b = quad_scene();
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"roughnessFactor", 1.0}}}}};
+  b.j["meshes"][0]["primitives"][0]["material"] = 0;
+  std::string json = b.gltf();
+  auto at = json.find("\"roughnessFactor\":1.0");
+  ASSERT_NE(at, std::string::npos);
+  json.replace(at, 21, "\"roughnessFactor\":1e999");  // parses as Inf
+  expect_problem(json, 422, "materials[0]");
+}
+
+TEST(GltfImport, UndecodableImage) {
+  auto b = quad_scene();
+  b.j["images"] = {{{"uri", "data:image/png;base64," + base64({0x89, 'P', 'N', 'G', 1, 2, 3, 4, 5, 6, 7, 8, 9})}}};
+  expect_problem(b.gltf(), 422, "images[0]");
+}
+
+TEST(GltfImport, NonImageData) {
+  auto b = quad_scene();
+  b.j["images"] = {{{"uri", "data:image/png;base64," + base64({'h', 'e', 'l', 'l', 'o', ' ', 'w', 'o', 'r', 'l', 'd'})}}};
+  expect_problem(b.gltf(), 422, "not a PNG or JPEG");
+}
+
+TEST(GltfImport, RefusesFileSystemUris) {
+  for (std::string uri : {"/etc/passwd", "../secret.bin", "file:///etc/passwd", "a/../../b.bin", "http://example.com/x.bin"}) {
+    auto b = quad_scene();
+    nlohmann::json j = nlohmann::json::parse(b.gltf());
+    j["buffers"][0]["uri"] = uri;
+    try {
+      load(j.dump());
+      FAIL() << uri << " was accepted";
+    } catch (const protocol::Problem& p) {
+      EXPECT_EQ(p.status, 422) << uri;
+    }
+  }
+}
+
+TEST(GltfImport, ResolvesUrisInsideTheBundle) {
+  auto b = quad_scene();
+  nlohmann::json j = b.j;
+  j["buffers"] = {{{"byteLength", b.bin.size()}, {"uri", "data/quad%20buffer.bin"}}};
+  scene::Bundle bundle;
+  bundle.add("scene.gltf", bytes(j.dump()));
+  bundle.add("data/quad buffer.bin", b.bin);
+  auto s = scene::import_bundle(bundle, {});
+  EXPECT_EQ(s.triangle_count(), 2u);
+  scene::Bundle missing;
+  missing.add("scene.gltf", bytes(j.dump()));
+  EXPECT_THROW(scene::import_bundle(missing, {}), protocol::Problem);
+}
+
+TEST(GltfImport, MalformedJsonIsA4xx) {
+  try {
+    load("{\"asset\": {\"version\": \"2.0\"}, \"nodes\": [");
+    FAIL();
+  } catch (const protocol::Problem& p) {
+    EXPECT_GE(p.status, 400);
+    EXPECT_LT(p.status, 500);
+  }
+  try {
+    scene::import_gltf({'g', 'l', 'T', 'F', 2, 0, 0, 0, 99, 0, 0, 0}, scene::Bundle{}, {});
+    FAIL();
+  } catch (const protocol::Problem& p) {
+    EXPECT_EQ(p.status, 422);
+  }
+}
+
+TEST(GltfImport, CamerasAndLights) {
+  auto b = quad_scene();
+  b.j["cameras"] = {{{"type", "orthographic"}, {"orthographic", {{"xmag", 2}, {"ymag", 2}, {"znear", 0.1}, {"zfar", 10}}}},
+                    {{"type", "perspective"}, {"perspective", {{"yfov", 0.7}, {"znear", 0.1}}}}};
+  b.j["extensionsUsed"] = {"KHR_lights_punctual"};
+  b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {{{"type", "point"}, {"intensity", 10}, {"color", {1, 0.5, 0.25}}}}}}}};
+  int cam = b.node({{"camera", 0}, {"translation", {0, 0, 5}}});
+  int light = b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}, {"translation", {1, 2, 3}}});
+  b.j["scenes"][0]["nodes"].push_back(cam);
+  b.j["scenes"][0]["nodes"].push_back(light);
+  auto s = load(b.gltf());
+  ASSERT_EQ(s.cameras.size(), 2u);
+  EXPECT_TRUE(s.cameras[0].placed);
+  EXPECT_TRUE(s.cameras[0].orthographic);
+  EXPECT_FALSE(s.cameras[1].placed);
+  EXPECT_NEAR(s.cameras[0].world[3].z, 5.0f, 1e-6);
+  ASSERT_EQ(s.lights.size(), 1u);
+  EXPECT_EQ(s.lights[0].type, scene::LightType::point);
+  EXPECT_NEAR(s.lights[0].position.y, 2.0f, 1e-6);
+
+  b.j["cameras"][1]["perspective"]["znear"] = 0;
+  expect_problem(b.gltf(), 422, "cameras[1]");
+}
+
+TEST(GltfImport, EmissiveStrengthAndTextureTransform) {
+  auto b = quad_scene();
+  b.j["materials"] = {{{"emissiveFactor", {1, 0.5, 0}},
+                       {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 4}}}}}}};
+  b.j["meshes"][0]["primitives"][0]["material"] = 0;
+  auto s = load(b.gltf());
+  EXPECT_NEAR(s.materials[0].emissive.x, 4.0f, 1e-6);
+  EXPECT_NEAR(s.materials[0].emissive.y, 2.0f, 1e-6);
+}
+
+TEST(GltfImport, MorphTargetAtDefaultWeight) {
+  auto b = quad_scene();
+  int d = b.floats({0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3", 3);
+  b.j["meshes"][0]["primitives"][0]["targets"] = {{{"POSITION", d}}};
+  b.j["meshes"][0]["weights"] = {0.5};
+  auto s = load(b.gltf());
+  EXPECT_NEAR(s.vertices[0].position.z, 0.5f, 1e-6);
+}

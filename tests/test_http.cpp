@@ -1,0 +1,190 @@
+// The real daemon over loopback HTTP: renders, errors as problem+json, limits and timeouts, and
+// that it keeps serving after bad input. The daemon runs with the validation layer on.
+#include <gtest/gtest.h>
+#include <zip.h>
+
+#include <boost/asio.hpp>
+#include <future>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "daemon.h"
+#include "gltf_builder.h"
+#include "http_client.h"
+
+using namespace showroom;
+using client::http_request;
+
+namespace {
+test::Daemon& daemon_() {
+  static test::Daemon d({"--max-body-bytes", "4000000", "--header-timeout-ms", "1500"});
+  return d;
+}
+client::HttpResponse get(const std::string& target) { return http_request("127.0.0.1", daemon_().port(), "GET", target, "", ""); }
+client::HttpResponse post(const std::string& target, const std::string& body, const std::string& type) {
+  return http_request("127.0.0.1", daemon_().port(), "POST", target, body, type);
+}
+std::string str(const std::vector<uint8_t>& v) { return std::string(v.begin(), v.end()); }
+
+void expect_problem(const client::HttpResponse& r, int status, const std::string& needle) {
+  EXPECT_EQ(r.status, status) << r.body;
+  EXPECT_EQ(r.header("content-type"), "application/problem+json");
+  auto j = nlohmann::json::parse(r.body);
+  EXPECT_EQ(j["status"], status);
+  EXPECT_NE(j["detail"].get<std::string>().find(needle), std::string::npos) << j.dump();
+}
+
+void expect_still_serving() {
+  auto h = get("/healthz");
+  ASSERT_EQ(h.status, 200);
+  EXPECT_EQ(nlohmann::json::parse(h.body)["status"], "ok");
+}
+}  // namespace
+
+TEST(Http, Healthz) {
+  auto r = get("/healthz");
+  ASSERT_EQ(r.status, 200);
+  auto j = nlohmann::json::parse(r.body);
+  EXPECT_EQ(j["status"], "ok");
+  EXPECT_FALSE(j["device"]["name"].get<std::string>().empty());
+  EXPECT_TRUE(j["validation"]["enabled"].get<bool>());
+}
+
+TEST(Http, DefaultSceneRenders) {
+  auto r = get("/v1/render?width=128&height=96");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.header("content-type"), "image/png");
+  EXPECT_EQ(r.body.substr(1, 3), "PNG");
+  std::string timing = r.header("server-timing");
+  for (const char* pass : {"gbuffer;dur=", "lighting;dur=", "combine;dur=", "forward_blend;dur=", "tonemap;dur="})
+    EXPECT_NE(timing.find(pass), std::string::npos) << timing;
+}
+
+TEST(Http, PostGlbAndGltfRender) {
+  auto b = test::quad_scene();
+  auto r = post("/v1/render?width=64&height=64&format=jpeg", str(b.glb()), "model/gltf-binary");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.header("content-type"), "image/jpeg");
+  EXPECT_EQ(uint8_t(r.body[0]), 0xFF);
+  EXPECT_EQ(r.header("server-timing").find("forward_blend"), std::string::npos);  // nothing blends
+  auto g = post("/v1/render?width=64&height=64&format=exr", b.gltf(), "model/gltf+json");
+  ASSERT_EQ(g.status, 200) << g.body;
+  EXPECT_EQ(uint8_t(g.body[0]), 0x76);
+  EXPECT_EQ(g.header("server-timing").find("tonemap"), std::string::npos);  // EXR is linear HDR
+}
+
+TEST(Http, RepairsAreReportedInAWarning) {
+  test::GltfBuilder b;
+  int p = b.floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3", 3);
+  int n = b.floats({0, 0, 0, 0, 0, 1, 0, 0, 1}, "VEC3", 3);
+  b.mesh(p, n, -1);
+  b.scene({b.node({{"mesh", 0}})});
+  auto r = post("/v1/render?width=32&height=32", b.gltf(), "model/gltf+json");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_NE(r.header("warning").find("zero-length"), std::string::npos) << r.header("warning");
+}
+
+TEST(Http, BadInputIsA4xxAndTheDaemonKeepsServing) {
+  expect_problem(post("/v1/render", "", "model/gltf-binary"), 400, "needs a scene");
+  expect_problem(post("/v1/render", "this is not gltf", "model/gltf+json"), 422, "cannot be read");
+  expect_problem(get("/v1/render?width=0"), 400, "width");
+  expect_problem(get("/v1/render?camera=4"), 422, "camera");
+  expect_problem(post("/v1/render", "x", "text/plain"), 415, "Content-Type");
+  expect_problem(get("/nope"), 404, "/nope");
+  expect_problem(http_request("127.0.0.1", daemon_().port(), "DELETE", "/v1/render", "", ""), 405, "GET, POST");
+  test::GltfBuilder b;
+  int p = b.floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3", 3);
+  int i = b.indices({0, 1, 3});
+  b.mesh(p, -1, i);
+  b.scene({b.node({{"mesh", 0}})});
+  expect_problem(post("/v1/render", str(b.glb()), "model/gltf-binary"), 422, "index 3");
+  auto cyc = test::quad_scene();
+  cyc.j["nodes"][0]["children"] = {0};
+  expect_problem(post("/v1/render", cyc.gltf(), "model/gltf+json"), 422, "nodes[0]");
+  expect_still_serving();
+}
+
+TEST(Http, BodyOverTheLimitIs413) {
+  expect_problem(post("/v1/render", std::string(5'000'000, 'x'), "model/gltf-binary"), 413, "limit");
+  expect_still_serving();
+}
+
+TEST(Http, SlowHeadersGet408) {
+  boost::asio::io_context ioc;
+  boost::asio::ip::tcp::socket s(ioc);
+  s.connect({boost::asio::ip::make_address("127.0.0.1"), daemon_().port()});
+  std::string partial = "GET /healthz HTTP/1.1\r\nHost: x\r\n";  // never finished
+  boost::asio::write(s, boost::asio::buffer(partial));
+  std::string reply;
+  boost::system::error_code ec;
+  char buf[1024];
+  for (;;) {
+    size_t n = s.read_some(boost::asio::buffer(buf), ec);
+    if (ec) break;
+    reply.append(buf, n);
+  }
+  EXPECT_NE(reply.find("408"), std::string::npos) << reply;
+  expect_still_serving();
+}
+
+TEST(Http, MultipartBundle) {
+  auto b = test::quad_scene();
+  nlohmann::json j = b.j;
+  j["buffers"] = {{{"byteLength", b.bin.size()}, {"uri", "quad.bin"}}};
+  std::string boundary = "----showroomtestboundary";
+  std::string body = "--" + boundary + "\r\nContent-Disposition: form-data; name=\"scene\"; filename=\"quad.gltf\"\r\n\r\n" +
+                     j.dump() + "\r\n--" + boundary +
+                     "\r\nContent-Disposition: form-data; name=\"buffer\"; filename=\"quad.bin\"\r\n"
+                     "Content-Type: application/octet-stream\r\n\r\n" +
+                     str(b.bin) + "\r\n--" + boundary + "--\r\n";
+  auto r = post("/v1/render?width=32&height=32", body, "multipart/form-data; boundary=" + boundary);
+  EXPECT_EQ(r.status, 200) << r.body;
+  // The same bundle without its buffer: the uri does not resolve to the daemon's filesystem.
+  j["buffers"][0]["uri"] = "/etc/passwd";
+  std::string bad = "--" + boundary + "\r\nContent-Disposition: form-data; name=\"scene\"; filename=\"quad.gltf\"\r\n\r\n" +
+                    j.dump() + "\r\n--" + boundary + "--\r\n";
+  expect_problem(post("/v1/render", bad, "multipart/form-data; boundary=" + boundary), 422, "absolute path");
+}
+
+TEST(Http, ZipBundle) {
+  auto b = test::quad_scene();
+  nlohmann::json j = b.j;
+  j["buffers"] = {{{"byteLength", b.bin.size()}, {"uri", "bin/quad.bin"}}};
+  std::string gltf = j.dump();
+  zip_error_t err;
+  zip_error_init(&err);
+  zip_source_t* src = zip_source_buffer_create(nullptr, 0, 0, &err);
+  zip_source_keep(src);
+  zip_t* z = zip_open_from_source(src, ZIP_TRUNCATE, &err);
+  ASSERT_NE(z, nullptr);
+  zip_file_add(z, "scene.gltf", zip_source_buffer(z, gltf.data(), gltf.size(), 0), 0);
+  zip_file_add(z, "bin/quad.bin", zip_source_buffer(z, b.bin.data(), b.bin.size(), 0), 0);
+  ASSERT_EQ(zip_close(z), 0);
+  zip_source_open(src);
+  zip_source_seek(src, 0, SEEK_END);
+  zip_int64_t size = zip_source_tell(src);
+  zip_source_seek(src, 0, SEEK_SET);
+  std::string body(size_t(size), '\0');
+  zip_source_read(src, body.data(), size);
+  zip_source_close(src);
+  zip_source_free(src);
+  auto r = post("/v1/render?width=32&height=32", body, "application/zip");
+  EXPECT_EQ(r.status, 200) << r.body;
+}
+
+TEST(Http, ManyClientsAtOnce) {
+  std::vector<std::future<int>> f;
+  for (int i = 0; i < 4; ++i)
+    f.push_back(std::async(std::launch::async, [] { return get("/v1/render?width=64&height=48").status; }));
+  for (auto& x : f) {
+    int s = x.get();
+    EXPECT_TRUE(s == 200 || s == 503) << s;
+  }
+  expect_still_serving();
+}
+
+TEST(Http, NoValidationMessages) {
+  get("/v1/render?width=32&height=32");
+  auto j = nlohmann::json::parse(get("/healthz").body);
+  EXPECT_EQ(j["validation"]["messages"], 0) << j.dump();
+}

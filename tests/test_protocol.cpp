@@ -1,0 +1,81 @@
+#include <gtest/gtest.h>
+
+#include "problem.h"
+#include "render_params.h"
+
+using namespace showroom::protocol;
+
+static int status_of(const std::string& query) {
+  try {
+    RenderParams::from_query(parse_query_string(query), Limits{});
+    return 200;
+  } catch (const Problem& p) {
+    return p.status;
+  }
+}
+
+TEST(RenderParams, Defaults) {
+  auto p = RenderParams::from_query({}, Limits{});
+  EXPECT_EQ(p.width, 512);
+  EXPECT_EQ(p.height, 512);
+  EXPECT_EQ(p.format, ImageFormat::png);
+  EXPECT_EQ(p.tonemap, Tonemap::aces);
+  EXPECT_FALSE(p.camera.has_value());
+}
+
+TEST(RenderParams, ParsesEverything) {
+  auto p = RenderParams::from_query(
+      parse_query_string("width=800&height=600&format=exr&tonemap=pbr-neutral&eye=1,2,3&target=0,0.5,0&up=0,1,0&yfov=35&exposure=2"),
+      Limits{});
+  EXPECT_EQ(p.width, 800);
+  EXPECT_EQ(p.height, 600);
+  EXPECT_EQ(p.format, ImageFormat::exr);
+  EXPECT_EQ(p.tonemap, Tonemap::pbr_neutral);
+  ASSERT_TRUE(p.eye.has_value());
+  EXPECT_FLOAT_EQ((*p.eye)[2], 3.0f);
+  EXPECT_FLOAT_EQ((*p.target)[1], 0.5f);
+  EXPECT_FLOAT_EQ(*p.yfov_degrees, 35.0f);
+  EXPECT_FLOAT_EQ(p.exposure, 2.0f);
+  // The round trip a client makes.
+  auto q = RenderParams::from_query(p.to_query(), Limits{});
+  EXPECT_EQ(q.width, 800);
+  EXPECT_EQ(q.format, ImageFormat::exr);
+  EXPECT_FLOAT_EQ((*q.eye)[1], 2.0f);
+}
+
+TEST(RenderParams, RejectsBadInput) {
+  EXPECT_EQ(status_of("width=0"), 400);
+  EXPECT_EQ(status_of("width=-5"), 400);
+  EXPECT_EQ(status_of("width=100000"), 400);
+  EXPECT_EQ(status_of("width=12.5"), 400);
+  EXPECT_EQ(status_of("width=abc"), 400);
+  EXPECT_EQ(status_of("width=nan"), 400);
+  EXPECT_EQ(status_of("height=inf"), 400);
+  EXPECT_EQ(status_of("format=gif"), 400);
+  EXPECT_EQ(status_of("tonemap=reinhard9"), 400);
+  EXPECT_EQ(status_of("eye=1,2"), 400);
+  EXPECT_EQ(status_of("eye=1,2,3,4"), 400);
+  EXPECT_EQ(status_of("eye=1,2,3&target=1,2,3"), 400);
+  EXPECT_EQ(status_of("up=0,0,0"), 400);
+  EXPECT_EQ(status_of("yfov=0"), 400);
+  EXPECT_EQ(status_of("yfov=180"), 400);
+  EXPECT_EQ(status_of("exposure=0"), 400);
+  EXPECT_EQ(status_of("camera=1&eye=1,2,3"), 400);
+  EXPECT_EQ(status_of("bogus=1"), 400);
+  EXPECT_EQ(status_of("width=1&width=2"), 400);
+  EXPECT_EQ(status_of("width=%zz"), 400);
+  EXPECT_EQ(status_of("width=64&height=64"), 200);
+}
+
+TEST(RenderParams, ErrorNamesTheParameter) {
+  try {
+    RenderParams::from_query(parse_query_string("height=0"), Limits{});
+    FAIL() << "no error";
+  } catch (const Problem& p) {
+    EXPECT_NE(std::string(p.what()).find("height"), std::string::npos);
+    auto j = p.to_json();
+    EXPECT_EQ(j["status"], 400);
+    EXPECT_TRUE(j.contains("detail"));
+    EXPECT_TRUE(j.contains("title"));
+  }
+}

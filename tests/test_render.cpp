@@ -1,0 +1,181 @@
+// Real Vulkan (lavapipe here) under the validation layer: renders checked with metrics and
+// analytic expectations, never byte-exact goldens.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+#include "camera.h"
+#include "gltf_builder.h"
+#include "image_encode.h"
+#include "problem.h"
+#include "renderer.h"
+#include "scene/default_scene.h"
+#include "scene/gltf_import.h"
+
+using namespace showroom;
+
+namespace {
+Renderer& renderer() {
+  static std::unique_ptr<Renderer> r = [] {
+    vk::ContextOptions o;
+    o.validation = true;
+    return std::make_unique<Renderer>(o);
+  }();
+  return *r;
+}
+
+struct Stats {
+  double mean = 0, stddev = 0;
+  bool all_finite = true;
+};
+Stats stats_rgba8(const RenderResult& r) {
+  Stats s;
+  double sum = 0, sum2 = 0;
+  size_t n = size_t(r.width) * r.height;
+  for (size_t i = 0; i < n; ++i) {
+    double l = (r.rgba8[i * 4] + r.rgba8[i * 4 + 1] + r.rgba8[i * 4 + 2]) / (3.0 * 255.0);
+    sum += l;
+    sum2 += l * l;
+  }
+  s.mean = sum / n;
+  s.stddev = std::sqrt(std::max(0.0, sum2 / n - s.mean * s.mean));
+  return s;
+}
+
+protocol::RenderParams params(int w, int h, protocol::ImageFormat f = protocol::ImageFormat::png) {
+  protocol::RenderParams p;
+  p.width = w;
+  p.height = h;
+  p.format = f;
+  return p;
+}
+
+std::vector<std::string> names(const RenderResult& r) {
+  std::vector<std::string> n;
+  for (auto& p : r.passes) n.push_back(p.name);
+  return n;
+}
+}  // namespace
+
+TEST(Render, DefaultSceneShowsTheShading) {
+  scene::Scene s = scene::default_scene();
+  auto gpu = renderer().upload(s);
+  auto r = renderer().render(*gpu, params(160, 120));
+  ASSERT_EQ(r.rgba8.size(), 160u * 120u * 4u);
+  Stats st = stats_rgba8(r);
+  EXPECT_GT(st.mean, 0.1);   // not black
+  EXPECT_LT(st.mean, 0.9);   // not blown out
+  EXPECT_GT(st.stddev, 0.05);  // not flat: lit, shaded spheres over a backdrop
+  EXPECT_EQ(names(r), (std::vector<std::string>{"gbuffer", "lighting", "combine", "forward_blend", "tonemap"}));
+  for (auto& p : r.passes) EXPECT_GE(p.gpu_ms, 0.0);
+  auto png = encode_image(r);
+  ASSERT_GT(png.size(), 8u);
+  EXPECT_EQ(png[1], 'P');
+  EXPECT_EQ(renderer().context().validation_messages(), 0u);
+}
+
+TEST(Render, ExrIsFiniteLinearHdrAndSkipsTonemapping) {
+  scene::Scene s = scene::default_scene();
+  auto gpu = renderer().upload(s);
+  auto r = renderer().render(*gpu, params(96, 64, protocol::ImageFormat::exr));
+  ASSERT_EQ(r.rgba32f.size(), 96u * 64u * 4u);
+  float max = 0;
+  for (float v : r.rgba32f) {
+    ASSERT_TRUE(std::isfinite(v));
+    max = std::max(max, v);
+  }
+  EXPECT_GT(max, 1.0f);  // the glow sphere is brighter than display white
+  for (auto& n : names(r)) EXPECT_NE(n, "tonemap");
+  auto exr = encode_image(r);
+  EXPECT_EQ(exr[0], 0x76);  // OpenEXR magic
+  EXPECT_EQ(renderer().context().validation_messages(), 0u);
+}
+
+TEST(Render, OpaqueSceneHasNoBlendPass) {
+  auto b = test::quad_scene();
+  auto s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  auto gpu = renderer().upload(s);
+  auto r = renderer().render(*gpu, params(64, 64));
+  EXPECT_EQ(names(r), (std::vector<std::string>{"gbuffer", "lighting", "combine", "tonemap"}));
+}
+
+// A plane facing the camera under one directional light along the view axis: Lambert says the
+// HDR value is albedo * E / pi * (1 - F) + specular; with roughness 1 the specular lobe is broad
+// and small, so the centre must be close to the diffuse term and uniform across the plane.
+TEST(Render, LambertPlaneMatchesTheFormula) {
+  auto b = test::quad_scene(0.0f, 10.0f);
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {0.5, 0.5, 0.5, 1}}, {"metallicFactor", 0}, {"roughnessFactor", 1}}}}};
+  b.j["meshes"][0]["primitives"][0]["material"] = 0;
+  b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {{{"type", "directional"}, {"intensity", 3.14159265}}}}}}};
+  int l = b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}});  // default points along -Z
+  b.j["scenes"][0]["nodes"].push_back(l);
+  auto s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  auto gpu = renderer().upload(s);
+  auto p = params(64, 64, protocol::ImageFormat::exr);
+  p.eye = std::array<float, 3>{0, 0, 5};
+  p.target = std::array<float, 3>{0, 0, 0};
+  auto r = renderer().render(*gpu, p);
+  auto px = [&](int x, int y) { return r.rgba32f[(size_t(y) * 64 + x) * 4]; };
+  // E/pi = 1; diffuse = albedo * (1 - F0) with F0 = 0.04, plus a dim ambient (scene has lights).
+  float c = px(32, 32);
+  EXPECT_GT(c, 0.5f * 0.96f);
+  EXPECT_LT(c, 0.5f * 0.96f + 0.12f);
+  EXPECT_NEAR(px(8, 8), px(56, 56), 0.02f);
+  EXPECT_EQ(renderer().context().validation_messages(), 0u);
+}
+
+// Position reconstruction: the depth buffer and corner rays must give back z_view of a plane at
+// a known distance, for perspective with a huge near/far ratio and for orthographic cameras.
+TEST(Render, DepthReconstructionPerspectiveAndOrthographic) {
+  for (bool ortho : {false, true}) {
+    View v;
+    float znear = 1e-3f, plane = 7.5f;
+    v.view = glm::mat4(1.0f);
+    v.orthographic = ortho;
+    v.proj = ortho ? reversed_orthographic(2.0f, 2.0f, znear, 1e5f) : reversed_perspective(0.8f, 1.0f, znear, 0.0f);
+    auto u = frame_uniforms(v, 64, 64);
+    // Project a point on the plane, then reconstruct it the way reconstruct.glsl does.
+    glm::vec4 clip = v.proj * glm::vec4(0.3f, -0.2f, -plane, 1.0f);
+    float depth = clip.z / clip.w;
+    glm::vec2 ndc = glm::vec2(clip) / clip.w;
+    glm::vec2 uv = ndc * 0.5f + 0.5f;
+    float zv = (u.depth_params.y - depth * u.depth_params.w) / (depth * u.depth_params.z - u.depth_params.x);
+    EXPECT_NEAR(zv, -plane, plane * 1e-5f) << (ortho ? "ortho" : "persp");
+    auto lerp = [](glm::vec4 a, glm::vec4 b, float t) { return a + (b - a) * t; };
+    glm::vec4 o = lerp(lerp(u.ray_origin[0], u.ray_origin[1], uv.x), lerp(u.ray_origin[3], u.ray_origin[2], uv.x), uv.y);
+    glm::vec4 d = lerp(lerp(u.ray_dir[0], u.ray_dir[1], uv.x), lerp(u.ray_dir[3], u.ray_dir[2], uv.x), uv.y);
+    glm::vec3 p = glm::vec3(o) + zv * glm::vec3(d);
+    EXPECT_NEAR(p.x, 0.3f, 1e-4f);
+    EXPECT_NEAR(p.y, -0.2f, 1e-4f);
+    EXPECT_NEAR(p.z, -plane, 1e-3f);
+  }
+}
+
+// Hard cases: zero roughness, grazing view, a tiny and a huge scene; no NaN or Inf may appear.
+TEST(Render, HardCasesStayFinite) {
+  for (float scale : {1e-4f, 1.0f, 1e5f}) {
+    for (float roughness : {0.0f, 1.0f}) {
+      auto b = test::quad_scene(0.0f, scale);
+      b.j["materials"] = {{{"pbrMetallicRoughness", {{"metallicFactor", 1}, {"roughnessFactor", roughness}}}}};
+      b.j["meshes"][0]["primitives"][0]["material"] = 0;
+      auto s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+      auto gpu = renderer().upload(s);
+      auto p = params(48, 48, protocol::ImageFormat::exr);
+      p.eye = std::array<float, 3>{0, 0.001f * scale, 3 * scale};  // nearly edge-on
+      p.target = std::array<float, 3>{0, 0, 0};
+      p.eye = std::array<float, 3>{0, 3 * scale, 0.01f * scale};
+      auto r = renderer().render(*gpu, p);
+      for (float v : r.rgba32f) ASSERT_TRUE(std::isfinite(v)) << "scale " << scale << " roughness " << roughness;
+    }
+  }
+  EXPECT_EQ(renderer().context().validation_messages(), 0u);
+}
+
+TEST(Render, BadCameraIndexIsAProblem) {
+  scene::Scene s = scene::default_scene();
+  auto gpu = renderer().upload(s);
+  auto p = params(32, 32);
+  p.camera = 3;
+  EXPECT_THROW(renderer().render(*gpu, p), protocol::Problem);
+}

@@ -1,0 +1,72 @@
+// The structs in shaders/include/shared_structs.h are compiled by both C++ and glslang; this
+// checks that glslang's std140/std430 offsets equal the C++ offsets, member by member.
+#include <gtest/gtest.h>
+
+#include <cstddef>
+#include <cstdio>
+#include <map>
+#include <regex>
+#include <string>
+
+#include "shared_structs.h"
+
+using namespace showroom::gpu;
+
+namespace {
+std::map<std::string, long> reflect() {
+  std::string cmd = std::string(GLSLANG) + " -q --target-env vulkan1.3 -I" + SHADER_INCLUDE_DIR + " -o /dev/null " + LAYOUT_PROBE + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::map<std::string, long> out;
+  if (!p) return out;
+  char line[1024];
+  std::regex re(R"(^([A-Za-z_][A-Za-z0-9_\.\[\]]*): offset (-?\d+))");
+  while (fgets(line, sizeof line, p)) {
+    std::cmatch m;
+    if (std::regex_search(line, m, re)) out[m[1].str()] = std::stol(m[2].str());
+  }
+  pclose(p);
+  return out;
+}
+}  // namespace
+
+#define CHECK_MEMBER(prefix, type, member) \
+  ASSERT_TRUE(r.count(prefix #member)) << prefix #member " missing from reflection"; \
+  EXPECT_EQ(r[prefix #member], long(offsetof(type, member))) << #type "::" #member;
+
+TEST(SharedLayout, FrameUniforms) {
+  auto r = reflect();
+  ASSERT_FALSE(r.empty()) << "glslang reflection failed";
+  CHECK_MEMBER("frame.", FrameUniforms, view);
+  CHECK_MEMBER("frame.", FrameUniforms, proj);
+  CHECK_MEMBER("frame.", FrameUniforms, view_proj);
+  CHECK_MEMBER("frame.", FrameUniforms, ray_origin);
+  CHECK_MEMBER("frame.", FrameUniforms, ray_dir);
+  CHECK_MEMBER("frame.", FrameUniforms, depth_params);
+  CHECK_MEMBER("frame.", FrameUniforms, camera_pos);
+  CHECK_MEMBER("frame.", FrameUniforms, viewport);
+  CHECK_MEMBER("frame.", FrameUniforms, ambient_sky);
+  CHECK_MEMBER("frame.", FrameUniforms, ambient_ground);
+  CHECK_MEMBER("frame.", FrameUniforms, background_top);
+  CHECK_MEMBER("frame.", FrameUniforms, background_bottom);
+  CHECK_MEMBER("frame.", FrameUniforms, tonemap);
+  CHECK_MEMBER("frame.", FrameUniforms, counts);
+}
+
+TEST(SharedLayout, LightData) {
+  auto r = reflect();
+  CHECK_MEMBER("lights.", LightData, position_range);
+  CHECK_MEMBER("lights.", LightData, direction_type);
+  CHECK_MEMBER("lights.", LightData, color_intensity);
+  CHECK_MEMBER("lights.", LightData, spot);
+}
+
+TEST(SharedLayout, MaterialUniforms) {
+  auto r = reflect();
+  CHECK_MEMBER("material.", MaterialUniforms, base_color_factor);
+  CHECK_MEMBER("material.", MaterialUniforms, emissive);
+  CHECK_MEMBER("material.", MaterialUniforms, params);
+  CHECK_MEMBER("material.", MaterialUniforms, params2);
+  CHECK_MEMBER("material.", MaterialUniforms, uv_set_a);
+  CHECK_MEMBER("material.", MaterialUniforms, uv_set_b);
+  CHECK_MEMBER("material.", MaterialUniforms, uv_xform);
+}
