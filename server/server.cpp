@@ -96,6 +96,10 @@ class Session : public std::enable_shared_from_this<Session> {
     if (ec) {
       if (timed_out_ && idle_ && buffer_.size() == 0) return close();  // an idle keep-alive connection
       if (timed_out_) return send_error(Problem(408, "timeout", "Request timeout", "the request headers did not arrive in time"), false);
+      if (ec == http::error::body_limit)  // Beast checks Content-Length against the limit with the header
+        return send_error(protocol::too_large("the body exceeds the limit of " + std::to_string(server_.options.limits.max_body_bytes) +
+                                              " bytes (--max-body-bytes)"),
+                          false);
       if (ec == http::error::header_limit) return send_error(Problem(431, "headers-too-large", "Request header fields too large", "request headers exceed 16 KiB"), false);
       return send_error(protocol::bad_request("malformed HTTP request: " + ec.message()), false);
     }

@@ -184,7 +184,7 @@ TEST(GltfImport, MissingNormalsGiveFlatShading) {
   EXPECT_EQ(s.vertices.size(), 6u);  // unwelded
   EXPECT_TRUE(s.warnings.empty());
   EXPECT_NEAR(s.vertices[0].normal.z, 1.0f, 1e-5);
-  EXPECT_NEAR(s.vertices[3].normal.y, -1.0f, 1e-5);
+  EXPECT_NEAR(s.vertices[3].normal.y, 1.0f, 1e-5);  // (0,0,0) (0,0,1) (1,0,0) winds towards +Y
 }
 
 TEST(GltfImport, StripsAndFansAreTriangulated) {
@@ -235,7 +235,8 @@ TEST(GltfImport, TextureIndexOutOfRange) {
   expect_problem(b.gltf(), 422, "textures[5]");
 }
 
-TEST(GltfImport, NaNMaterialFactorIsRefused) {
+// JSON has no NaN; an out-of-range number is the nearest a .gltf gets, and must be a 422.
+TEST(GltfImport, OverflowingMaterialFactorIsRefused) {
   auto b = quad_scene();
   b.j["materials"] = {{{"pbrMetallicRoughness", {{"roughnessFactor", 1.0}}}}};
   b.j["meshes"][0]["primitives"][0]["material"] = 0;
@@ -243,7 +244,7 @@ TEST(GltfImport, NaNMaterialFactorIsRefused) {
   auto at = json.find("\"roughnessFactor\":1.0");
   ASSERT_NE(at, std::string::npos);
   json.replace(at, 21, "\"roughnessFactor\":1e999");  // parses as Inf
-  expect_problem(json, 422, "materials[0]");
+  expect_problem(json, 422, "cannot be read");
 }
 
 TEST(GltfImport, UndecodableImage) {

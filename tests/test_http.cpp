@@ -11,6 +11,7 @@
 #include "daemon.h"
 #include "gltf_builder.h"
 #include "http_client.h"
+#include "render_queue.h"
 
 using namespace showroom;
 using client::http_request;
@@ -32,6 +33,23 @@ void expect_problem(const client::HttpResponse& r, int status, const std::string
   auto j = nlohmann::json::parse(r.body);
   EXPECT_EQ(j["status"], status);
   EXPECT_NE(j["detail"].get<std::string>().find(needle), std::string::npos) << j.dump();
+}
+
+// Sends raw bytes and reads until the daemon closes the connection.
+std::string raw_exchange(const std::string& bytes) {
+  boost::asio::io_context ioc;
+  boost::asio::ip::tcp::socket s(ioc);
+  s.connect({boost::asio::ip::make_address("127.0.0.1"), daemon_().port()});
+  boost::asio::write(s, boost::asio::buffer(bytes));
+  std::string reply;
+  boost::system::error_code ec;
+  char buf[1024];
+  for (;;) {
+    size_t n = s.read_some(boost::asio::buffer(buf), ec);
+    if (ec) break;
+    reply.append(buf, n);
+  }
+  return reply;
 }
 
 void expect_still_serving() {
@@ -104,26 +122,18 @@ TEST(Http, BadInputIsA4xxAndTheDaemonKeepsServing) {
   expect_still_serving();
 }
 
+// The limit is enforced from Content-Length, before the body is read.
 TEST(Http, BodyOverTheLimitIs413) {
-  expect_problem(post("/v1/render", std::string(5'000'000, 'x'), "model/gltf-binary"), 413, "limit");
+  std::string reply = raw_exchange("POST /v1/render HTTP/1.1\r\nHost: x\r\nContent-Type: model/gltf-binary\r\n"
+                                   "Content-Length: 5000000\r\n\r\n");
+  EXPECT_EQ(reply.rfind("HTTP/1.1 413", 0), 0u) << reply;
+  EXPECT_NE(reply.find("application/problem+json"), std::string::npos);
   expect_still_serving();
 }
 
 TEST(Http, SlowHeadersGet408) {
-  boost::asio::io_context ioc;
-  boost::asio::ip::tcp::socket s(ioc);
-  s.connect({boost::asio::ip::make_address("127.0.0.1"), daemon_().port()});
-  std::string partial = "GET /healthz HTTP/1.1\r\nHost: x\r\n";  // never finished
-  boost::asio::write(s, boost::asio::buffer(partial));
-  std::string reply;
-  boost::system::error_code ec;
-  char buf[1024];
-  for (;;) {
-    size_t n = s.read_some(boost::asio::buffer(buf), ec);
-    if (ec) break;
-    reply.append(buf, n);
-  }
-  EXPECT_NE(reply.find("408"), std::string::npos) << reply;
+  std::string reply = raw_exchange("GET /healthz HTTP/1.1\r\nHost: x\r\n");  // never finished
+  EXPECT_EQ(reply.rfind("HTTP/1.1 408", 0), 0u) << reply;
   expect_still_serving();
 }
 
@@ -187,4 +197,23 @@ TEST(Http, NoValidationMessages) {
   get("/v1/render?width=32&height=32");
   auto j = nlohmann::json::parse(get("/healthz").body);
   EXPECT_EQ(j["validation"]["messages"], 0) << j.dump();
+}
+
+// The bounded queue behind 503: with one job running and `capacity` waiting, the next is refused.
+TEST(RenderQueue, FullQueueRefuses) {
+  vk::ContextOptions o;
+  o.validation = true;
+  server::RenderQueue q(o, 1);
+  q.wait_ready();
+  std::promise<void> release;
+  std::shared_future<void> gate = release.get_future().share();
+  std::promise<void> started;
+  ASSERT_TRUE(q.try_push([&, gate](Renderer&) { started.set_value(), gate.wait(); }));
+  started.get_future().wait();  // the worker holds the first job
+  ASSERT_TRUE(q.try_push([](Renderer&) {}));   // one waits
+  EXPECT_FALSE(q.try_push([](Renderer&) {}));  // the queue is full
+  EXPECT_EQ(q.depth(), 1u);
+  release.set_value();
+  q.stop();
+  EXPECT_EQ(q.validation_messages(), 0u);
 }

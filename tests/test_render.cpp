@@ -133,7 +133,9 @@ TEST(Render, DepthReconstructionPerspectiveAndOrthographic) {
     float znear = 1e-3f, plane = 7.5f;
     v.view = glm::mat4(1.0f);
     v.orthographic = ortho;
-    v.proj = ortho ? reversed_orthographic(2.0f, 2.0f, znear, 1e5f) : reversed_perspective(0.8f, 1.0f, znear, 0.0f);
+    // Perspective: near/far ratio unbounded (infinite far plane), reversed-Z keeps z_view exact
+    // to 1e-5 relative. Orthographic depth is linear, so its error is the float step over the range.
+    v.proj = ortho ? reversed_orthographic(2.0f, 2.0f, znear, 100.0f) : reversed_perspective(0.8f, 1.0f, znear, 0.0f);
     auto u = frame_uniforms(v, 64, 64);
     // Project a point on the plane, then reconstruct it the way reconstruct.glsl does.
     glm::vec4 clip = v.proj * glm::vec4(0.3f, -0.2f, -plane, 1.0f);
@@ -141,7 +143,7 @@ TEST(Render, DepthReconstructionPerspectiveAndOrthographic) {
     glm::vec2 ndc = glm::vec2(clip) / clip.w;
     glm::vec2 uv = ndc * 0.5f + 0.5f;
     float zv = (u.depth_params.y - depth * u.depth_params.w) / (depth * u.depth_params.z - u.depth_params.x);
-    EXPECT_NEAR(zv, -plane, plane * 1e-5f) << (ortho ? "ortho" : "persp");
+    EXPECT_NEAR(zv, -plane, ortho ? 1e-4f : plane * 1e-5f) << (ortho ? "ortho" : "persp");
     auto lerp = [](glm::vec4 a, glm::vec4 b, float t) { return a + (b - a) * t; };
     glm::vec4 o = lerp(lerp(u.ray_origin[0], u.ray_origin[1], uv.x), lerp(u.ray_origin[3], u.ray_origin[2], uv.x), uv.y);
     glm::vec4 d = lerp(lerp(u.ray_dir[0], u.ray_dir[1], uv.x), lerp(u.ray_dir[3], u.ray_dir[2], uv.x), uv.y);
