@@ -12,6 +12,7 @@
 #include "renderer.h"
 #include "scene/default_scene.h"
 #include "scene/gltf_import.h"
+#include <nlohmann/json.hpp>
 
 using namespace showroom;
 
@@ -180,4 +181,50 @@ TEST(Render, BadCameraIndexIsAProblem) {
   auto p = params(32, 32);
   p.camera = 3;
   EXPECT_THROW(renderer().render(*gpu, p), protocol::Problem);
+}
+
+namespace {
+// A 4x4 PNG of one colour, encoded with OpenImageIO.
+std::vector<uint8_t> solid_png(uint8_t r, uint8_t g, uint8_t b, int size = 4) {
+  RenderResult img;
+  img.format = protocol::ImageFormat::png;
+  img.width = img.height = uint32_t(size);
+  for (int i = 0; i < size * size; ++i) img.rgba8.insert(img.rgba8.end(), {r, g, b, 255});
+  return encode_image(img);
+}
+}  // namespace
+
+// A base colour texture (sRGB, mipmapped, with a sampler and KHR_texture_transform) must reach
+// the frame: an unlit-looking red plane renders red, and the upload raises no validation message.
+TEST(Render, BaseColorTextureIsSampled) {
+  auto b = test::quad_scene(0.0f, 10.0f);
+  nlohmann::json uv = {{"offset", {0.5, 0.5}}, {"scale", {0.5, 0.5}}, {"rotation", 0.3}};
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}, {"extensions", {{"KHR_texture_transform", uv}}}}},
+                                                 {"metallicFactor", 0}, {"roughnessFactor", 1}}}}};
+  b.j["meshes"][0]["primitives"][0]["material"] = 0;
+  int uvs = b.floats({0, 0, 1, 0, 1, 1, 0, 1}, "VEC2", 2);
+  b.j["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = uvs;
+  b.j["textures"] = {{{"source", 0}, {"sampler", 0}}};
+  b.j["samplers"] = {{{"magFilter", 9729}, {"minFilter", 9987}, {"wrapS", 33071}, {"wrapT", 10497}}};
+  b.j["images"] = {{{"uri", "data:image/png;base64," + test::base64(solid_png(230, 20, 20))}}};
+  auto s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  auto gpu = renderer().upload(s);
+  auto p = params(32, 32);
+  p.eye = std::array<float, 3>{0, 0, 5};
+  p.target = std::array<float, 3>{0, 0, 0};
+  auto r = renderer().render(*gpu, p);
+  const uint8_t* c = &r.rgba8[(16 * 32 + 16) * 4];
+  EXPECT_GT(c[0], 2 * c[1]) << int(c[0]) << "," << int(c[1]) << "," << int(c[2]);
+  EXPECT_GT(c[0], 2 * c[2]);
+  EXPECT_EQ(renderer().context().validation_messages(), 0u);
+
+  protocol::Limits small;
+  small.max_texture_size = 2;
+  try {
+    scene::import_gltf(b.glb(), scene::Bundle{}, small);
+    FAIL() << "texture over the limit accepted";
+  } catch (const protocol::Problem& e) {
+    EXPECT_EQ(e.status, 422);
+    EXPECT_NE(std::string(e.what()).find("max-texture-size"), std::string::npos) << e.what();
+  }
 }
