@@ -57,14 +57,10 @@ void FrameGraph::compile() {
     }
     for (auto& [id, use] : p.reads) needed[id] = live_[id] = true;
   }
+  // Whatever is still needed before the first pass is read (or loaded) but never produced:
+  // a declaration error in the renderer, not a user error.
   for (size_t i = 0; i < resources_.size(); ++i)
-    if (needed[i] && std::find(outputs_.begin(), outputs_.end(), ResourceId(i)) == outputs_.end() && live_[i]) {
-      // Needed before the first pass but never written: a declaration error, not a user error.
-      bool written = false;
-      for (auto& p : passes_)
-        for (auto& a : p.writes) written = written || (a.id == i && !p.culled);
-      if (!written) throw std::logic_error("resource " + resources_[i].name + " is read but never written");
-    }
+    if (needed[i]) throw std::logic_error("resource " + resources_[i].name + " is read but no running pass writes it");
   compiled_ = true;
 }
 

@@ -21,7 +21,6 @@ struct RenderResult {
   std::vector<uint8_t> rgba8;  // colour outputs: sRGB RGBA8
   std::vector<float> rgba32f;  // EXR: linear HDR RGBA
   std::vector<PassTiming> passes;  // the passes that ran, in order, with GPU time
-  double cpu_record_ms = 0.0;  // building the graph and recording commands
   double wall_ms = 0.0;        // submit to fence, plus readback conversion
   uint64_t transient_bytes = 0;
 };

@@ -74,3 +74,12 @@ TEST(FrameGraph, SeveralOutputs) {
   Deferred d(false);
   EXPECT_EQ(d.run({d.depth, d.color}), (Names{"gbuffer", "lighting", "combine", "tonemap"}));
 }
+
+TEST(FrameGraph, ReadingAnUnwrittenImageIsADeclarationError) {
+  FrameGraph g(8, 8);
+  ResourceId a = g.create_image("a", VK_FORMAT_R8G8B8A8_UNORM);
+  ResourceId b = g.create_image("b", VK_FORMAT_R8G8B8A8_UNORM);
+  g.add_pass("reads a", [&](PassBuilder& p) { p.read(a), p.write_color(b, true); }, [](VkCommandBuffer, const PassResources&) {});
+  g.add_output(b);
+  EXPECT_THROW(g.compile(), std::logic_error);
+}
