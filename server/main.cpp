@@ -1,10 +1,10 @@
 // showroomd: the Showroom rendering daemon.
+#include <pthread.h>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <string>
-#include <thread>
 
 #include "server.h"
 
@@ -18,11 +18,6 @@ static void usage() {
       "                 [--header-timeout-ms 10000] [--body-timeout-ms 60000] [--idle-timeout-ms 30000]\n"
       "  --port 0 picks a free port; the chosen one is printed.\n"
       "  SHOWROOM_DEVICE chooses the device like --device; SHOWROOM_VALIDATION=1 like --validation.");
-}
-
-static server::Server* g_server = nullptr;
-static void on_signal(int) {
-  if (g_server) std::thread([] { g_server->stop(); }).detach();
 }
 
 int main(int argc, char** argv) {
@@ -69,16 +64,22 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  // SIGINT and SIGTERM are blocked in every thread (the server's inherit this mask) and taken
+  // synchronously here, so shutdown runs in ordinary code, not in a signal handler.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   try {
     server::Server srv(o);
     srv.start();
-    g_server = &srv;
-    std::signal(SIGINT, on_signal);
-    std::signal(SIGTERM, on_signal);
     std::printf("showroomd listening on http://%s:%u\n", o.host.c_str(), unsigned(srv.port()));
     std::fflush(stdout);
-    srv.wait();
-    g_server = nullptr;
+    int sig = 0;
+    sigwait(&stop_signals, &sig);
+    std::printf("showroomd: signal %d, finishing queued renders and stopping\n", sig);
+    srv.stop();
   } catch (const std::exception& e) {
     std::fprintf(stderr, "showroomd: %s\n", e.what());
     return 1;
