@@ -345,3 +345,23 @@ TEST(GltfImport, MorphTargetAtDefaultWeight) {
   auto s = load(b.gltf());
   EXPECT_NEAR(s.vertices[0].position.z, 0.5f, 1e-6);
 }
+
+TEST(GltfImport, SkinAtBindPose) {
+  auto b = quad_scene();
+  std::vector<uint8_t> joints(16, 0);
+  int j = b.accessor(joints.data(), joints.size(), 5121, "VEC4", 4);
+  int w = b.floats({1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0}, "VEC4", 4);
+  b.j["meshes"][0]["primitives"][0]["attributes"]["JOINTS_0"] = j;
+  b.j["meshes"][0]["primitives"][0]["attributes"]["WEIGHTS_0"] = w;
+  int joint = b.node({{"translation", {0, 0, -3}}});
+  b.j["skins"] = {{{"joints", {joint}}}};  // no inverseBindMatrices: identity
+  b.j["nodes"][0]["skin"] = 0;
+  b.j["nodes"][0]["translation"] = {100, 0, 0};  // ignored for skinned meshes
+  b.j["scenes"][0]["nodes"].push_back(joint);
+  auto s = load(b.gltf());
+  EXPECT_NEAR(s.vertices[0].position.z, -3.0f, 1e-6);
+  EXPECT_NEAR(s.vertices[0].position.x, -1.0f, 1e-6);
+
+  b.j["skins"][0]["joints"] = {77};
+  expect_problem(b.gltf(), 422, "skins[0]");
+}
