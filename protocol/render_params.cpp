@@ -115,7 +115,7 @@ std::map<std::string, std::string> parse_query_string(const std::string& query) 
 
 RenderParams RenderParams::from_query(const std::map<std::string, std::string>& q, const Limits& limits) {
   static const char* known[] = {"width", "height", "format", "tonemap", "exposure", "camera", "eye",
-                                "target", "up", "yfov", "quality", "scene", "output", "explain", "variant"};
+                                "target", "up", "yfov", "quality", "scene"};
   for (auto& [k, v] : q) {
     bool ok = false;
     for (const char* n : known) ok = ok || k == n;

@@ -28,6 +28,8 @@ scene::Scene decode(const SceneBody& body, const protocol::Limits& limits) {
   bool zip = type == "application/zip" || type == "application/x-zip-compressed" ||
              (bytes.size() >= 4 && bytes[0] == 'P' && bytes[1] == 'K' && bytes[2] == 3 && bytes[3] == 4);
   if (zip) return scene::import_bundle(scene::read_zip(bytes, uint64_t(limits.max_body_bytes) * 4), limits);
+  // curl's --data-binary sends application/x-www-form-urlencoded unless told otherwise; the
+  // bytes decide (glTF magic or JSON) for it and for octet-stream.
   if (!type.empty() && type != "model/gltf-binary" && type != "model/gltf+json" && type != "application/json" &&
       type != "application/octet-stream" && type != "application/x-www-form-urlencoded")
     throw protocol::Problem(415, "unsupported-media-type", "Unsupported media type",

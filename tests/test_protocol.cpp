@@ -62,6 +62,7 @@ TEST(RenderParams, RejectsBadInput) {
   EXPECT_EQ(status_of("exposure=0"), 400);
   EXPECT_EQ(status_of("camera=1&eye=1,2,3"), 400);
   EXPECT_EQ(status_of("bogus=1"), 400);
+  EXPECT_EQ(status_of("output=depth"), 400);  // not implemented yet: refused, never silently ignored
   EXPECT_EQ(status_of("width=1&width=2"), 400);
   EXPECT_EQ(status_of("width=%zz"), 400);
   EXPECT_EQ(status_of("width=64&height=64"), 200);
