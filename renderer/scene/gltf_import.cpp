@@ -7,11 +7,9 @@
 
 #include <cmath>
 #include <cstring>
-#include <functional>
 #include <glm/gtc/matrix_transform.hpp>
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
-#include <set>
 
 #include "problem.h"
 #include "scene/tangents.h"
@@ -300,20 +298,30 @@ struct NodeWalk {
   std::vector<int> order;  // visited nodes, parents before children
 };
 
+// Checks that the nodes form a forest (child indices in range, one parent each, no cycle) and
+// computes world matrices, parents before children.
 NodeWalk walk_nodes(const tinygltf::Model& m) {
   size_t n = m.nodes.size();
   std::vector<int> parent(n, -1);
+  std::string second_parent;  // reported after cycles, which explain two parents when present
   for (size_t i = 0; i < n; ++i) {
     for (int c : m.nodes[i].children) {
       if (c < 0 || size_t(c) >= n)
         throw invalid_scene(idx("nodes", i) + ".children names nodes[" + std::to_string(c) + "], which does not exist");
-      if (size_t(c) == i) throw invalid_scene(idx("nodes", i) + " lists itself as a child (a node cycle)");
-      if (parent[c] >= 0 && size_t(parent[c]) != i)
-        throw invalid_scene(idx("nodes", c) + " has two parents, nodes[" + std::to_string(parent[c]) + "] and nodes[" +
-                            std::to_string(i) + "]; glTF nodes form a forest");
+      if (parent[c] >= 0 && size_t(parent[c]) != i && second_parent.empty())
+        second_parent = idx("nodes", c) + " has two parents, nodes[" + std::to_string(parent[c]) + "] and nodes[" +
+                        std::to_string(i) + "]; glTF nodes form a forest";
       parent[c] = int(i);
     }
   }
+  // A cycle, reached from a root or not, is a parent chain longer than the node count.
+  for (size_t i = 0; i < n; ++i) {
+    size_t steps = 0;
+    for (int p = parent[i]; p >= 0; p = parent[p])
+      if (++steps > n) throw invalid_scene(idx("nodes", i) + " is part of a node cycle");
+  }
+  if (!second_parent.empty()) throw invalid_scene(second_parent);
+
   std::vector<int> roots;
   if (!m.scenes.empty()) {
     int s = m.defaultScene >= 0 ? m.defaultScene : 0;
@@ -328,48 +336,28 @@ NodeWalk walk_nodes(const tinygltf::Model& m) {
     for (size_t i = 0; i < n; ++i)
       if (parent[i] < 0) roots.push_back(int(i));
   }
-  // Iterative DFS with an explicit state per node: 1 on the stack, 2 done. A back edge is a cycle.
+  // The checks above make this a forest: a plain depth-first walk visits each node once.
   NodeWalk w;
   w.world.assign(n, glm::mat4(1.0f));
-  std::vector<uint8_t> state(n, 0);
+  std::vector<bool> seen(n, false);  // a scene may list a root twice
+  std::vector<int> stack;
   for (int r : roots) {
-    if (state[r]) continue;
-    std::vector<std::pair<int, size_t>> stack{{r, 0}};
-    state[r] = 1;
+    if (seen[r]) continue;
+    seen[r] = true;
     w.world[r] = local_matrix(m.nodes[r], r);
-    w.order.push_back(r);
+    stack.push_back(r);
     while (!stack.empty()) {
-      auto& [node, next] = stack.back();
+      int node = stack.back();
+      stack.pop_back();
+      w.order.push_back(node);
       const auto& children = m.nodes[node].children;
-      if (next == children.size()) {
-        state[node] = 2;
-        stack.pop_back();
-        continue;
+      for (auto it = children.rbegin(); it != children.rend(); ++it) {  // reversed: visited in glTF order
+        w.world[*it] = w.world[node] * local_matrix(m.nodes[*it], *it);
+        stack.push_back(*it);
       }
-      int c = children[next++];
-      if (state[c] == 1) throw invalid_scene(idx("nodes", c) + " is its own ancestor (a node cycle)");
-      if (state[c] == 2) continue;
-      state[c] = 1;
-      w.world[c] = w.world[node] * local_matrix(m.nodes[c], c);
-      w.order.push_back(c);
-      stack.push_back({c, 0});
     }
   }
   return w;
-}
-
-// A cycle that no root reaches (every node in it has a parent) is found by following parents.
-void detect_unrooted_cycles(const tinygltf::Model& m) {
-  size_t n = m.nodes.size();
-  std::vector<int> parent(n, -1);
-  for (size_t i = 0; i < n; ++i)
-    for (int c : m.nodes[i].children)
-      if (c >= 0 && size_t(c) < n) parent[c] = int(i);
-  for (size_t i = 0; i < n; ++i) {
-    size_t steps = 0;
-    for (int p = parent[i]; p >= 0; p = parent[p])
-      if (++steps > n) throw invalid_scene(idx("nodes", i) + " is part of a node cycle");
-  }
 }
 
 // ---- materials ----------------------------------------------------------------------------------
@@ -567,10 +555,8 @@ class Importer {
   Importer(const tinygltf::Model& m, const protocol::Limits& limits) : m_(m), acc_(m), limits_(limits) {}
 
   Scene run() {
-    detect_unrooted_cycles(m_);
     NodeWalk walk = walk_nodes(m_);
     for (size_t i = 0; i < m_.materials.size(); ++i) scene_.materials.push_back(convert_material(m_, i, scene_.warnings));
-    default_material_ = -1;
     for (const auto& img : m_.images) {
       ImageData d;
       d.name = img.name;
