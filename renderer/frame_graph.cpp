@@ -7,6 +7,12 @@
 
 namespace showroom {
 
+namespace {
+bool reads(const PassNode& p, ResourceId id) {
+  return std::any_of(p.reads.begin(), p.reads.end(), [&](auto& r) { return r.first == id; });
+}
+}  // namespace
+
 ResourceId FrameGraph::create_image(std::string name, VkFormat format) {
   resources_.push_back({std::move(name), format});
   return ResourceId(resources_.size() - 1);
@@ -51,8 +57,7 @@ void FrameGraph::compile() {
     p.culled = false;
     p.why = "runs: writes " + feeds;
     for (auto& a : p.writes) {
-      bool reads_it = std::any_of(p.reads.begin(), p.reads.end(), [&](auto& r) { return r.first == a.id; });
-      if (!reads_it && a.clear) needed[a.id] = false;
+      if (!reads(p, a.id) && a.clear) needed[a.id] = false;
       live_[a.id] = true;
     }
     for (auto& [id, use] : p.reads) needed[id] = live_[id] = true;
@@ -173,8 +178,7 @@ void FrameGraph::execute(const vk::Context&, VkCommandBuffer cmd, ImageAllocator
     if (p.culled) continue;
     for (auto& [id, use] : p.reads) transition(id, state_for(use), false);
     for (auto& a : p.writes) {
-      bool reads_it = std::any_of(p.reads.begin(), p.reads.end(), [&](auto& r) { return r.first == a.id; });
-      transition(a.id, state_for(a.use), a.clear && !reads_it);
+      transition(a.id, state_for(a.use), a.clear && !reads(p, a.id));
     }
     flush();
     if (queries) vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT, queries, q);
