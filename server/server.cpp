@@ -95,19 +95,13 @@ class Session : public std::enable_shared_from_this<Session> {
     if (ec == http::error::end_of_stream || ec == net::error::eof) return close();
     if (ec) {
       if (timed_out_ && idle_ && buffer_.size() == 0) return close();  // an idle keep-alive connection
-      if (timed_out_) return send_error(Problem(408, "timeout", "Request timeout", "the request headers did not arrive in time"), false);
-      if (ec == http::error::body_limit)  // Beast checks Content-Length against the limit with the header
-        return send_error(protocol::too_large("the body exceeds the limit of " + std::to_string(server_.options.limits.max_body_bytes) +
-                                              " bytes (--max-body-bytes)"),
-                          false);
+      if (timed_out_) return send_error(timeout("headers"), false);
+      // Beast checks Content-Length against the body limit along with the header.
+      if (ec == http::error::body_limit) return send_error(body_too_large(), false);
       if (ec == http::error::header_limit) return send_error(Problem(431, "headers-too-large", "Request header fields too large", "request headers exceed 16 KiB"), false);
       return send_error(protocol::bad_request("malformed HTTP request: " + ec.message()), false);
     }
     auto& req = parser_->get();
-    if (auto len = parser_->content_length(); len && *len > uint64_t(server_.options.limits.max_body_bytes))
-      return send_error(protocol::too_large("the body is " + std::to_string(*len) + " bytes; the limit is " +
-                                            std::to_string(server_.options.limits.max_body_bytes) + " (--max-body-bytes)"),
-                        false);
     if (beast::iequals(req[http::field::expect], "100-continue")) {
       auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_, req.version());
       http::async_write(stream_, *cont, [self = shared_from_this(), cont](beast::error_code ec, size_t) {
@@ -124,12 +118,8 @@ class Session : public std::enable_shared_from_this<Session> {
     arm(server_.options.body_timeout);
     http::async_read(stream_, buffer_, *parser_, [self = shared_from_this()](beast::error_code ec, size_t) {
       self->timer_.cancel();
-      if (ec == http::error::body_limit)
-        return self->send_error(protocol::too_large("the body exceeds " + std::to_string(self->server_.options.limits.max_body_bytes) +
-                                                    " bytes (--max-body-bytes)"),
-                                false);
-      if (ec && self->timed_out_)
-        return self->send_error(Problem(408, "timeout", "Request timeout", "the request body did not arrive in time"), false);
+      if (ec == http::error::body_limit) return self->send_error(self->body_too_large(), false);
+      if (ec && self->timed_out_) return self->send_error(timeout("body"), false);
       if (ec) return self->close();
       self->on_request();
     });
@@ -166,6 +156,14 @@ class Session : public std::enable_shared_from_this<Session> {
     } catch (const Problem& p) {
       send(problem_response(p, req.version(), keep));
     }
+  }
+
+  Problem body_too_large() const {
+    return protocol::too_large("the body exceeds the limit of " + std::to_string(server_.options.limits.max_body_bytes) +
+                               " bytes (--max-body-bytes)");
+  }
+  static Problem timeout(const char* what) {
+    return Problem(408, "timeout", "Request timeout", std::string("the request ") + what + " did not arrive in time");
   }
 
   static Problem method_not_allowed(const std::string& allowed) {
