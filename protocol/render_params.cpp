@@ -26,6 +26,29 @@ const char* to_string(Tonemap t) {
   }
   return "aces";
 }
+const char* to_string(Output o) {
+  static const char* names[kOutputCount] = {"color",     "depth",    "position", "normal",  "albedo",      "emission",
+                                            "roughness", "metallic", "diffuse",  "specular", "material_id", "node_id"};
+  return names[int(o)];
+}
+
+std::vector<std::string> channel_names(Output o) {
+  switch (o) {
+    case Output::color: return {"R", "G", "B", "A"};
+    case Output::depth: return {"Z"};
+    case Output::normal: return {"N.X", "N.Y", "N.Z"};
+    case Output::position: return {"P.X", "P.Y", "P.Z"};
+    case Output::roughness:
+    case Output::metallic:
+    case Output::material_id:
+    case Output::node_id: return {std::string(to_string(o)) + ".X"};
+    default: {
+      std::string n = to_string(o);
+      return {n + ".R", n + ".G", n + ".B"};
+    }
+  }
+}
+
 const char* content_type(ImageFormat f) {
   switch (f) {
     case ImageFormat::png: return "image/png";
@@ -115,13 +138,14 @@ std::map<std::string, std::string> parse_query_string(const std::string& query) 
 
 RenderParams RenderParams::from_query(const std::map<std::string, std::string>& q, const Limits& limits) {
   static const char* known[] = {"width", "height", "format", "tonemap", "exposure", "camera", "eye",
-                                "target", "up", "yfov", "quality", "scene"};
+                                "target", "up", "yfov", "quality", "scene", "output", "explain"};
   for (auto& [k, v] : q) {
     bool ok = false;
     for (const char* n : known) ok = ok || k == n;
     if (!ok)
       throw bad_request("unknown parameter '" + k +
-                        "'; known: width, height, format, tonemap, exposure, camera, eye, target, up, yfov, quality");
+                        "'; known: width, height, format, tonemap, exposure, camera, eye, target, up, yfov, quality, "
+                        "output, explain, scene");
   }
   RenderParams p;
   auto get = [&](const char* k) -> const std::string* {
@@ -157,6 +181,36 @@ RenderParams RenderParams::from_query(const std::map<std::string, std::string>& 
     if (f <= 0.0 || f >= 180.0) throw bad_request("parameter 'yfov' is in degrees and must be in (0, 180), got " + *v);
     p.yfov_degrees = float(f);
   }
+  if (auto v = get("output")) {
+    p.outputs.clear();
+    std::stringstream ss(*v);
+    std::string name;
+    while (std::getline(ss, name, ',')) {
+      int found = -1;
+      for (int i = 0; i < kOutputCount; ++i)
+        if (name == to_string(Output(i))) found = i;
+      if (found < 0)
+        throw bad_request("parameter 'output' names unknown output '" + name +
+                          "'; known: color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, "
+                          "specular, material_id, node_id");
+      if (std::find(p.outputs.begin(), p.outputs.end(), Output(found)) != p.outputs.end())
+        throw bad_request("parameter 'output' names '" + name + "' twice");
+      p.outputs.push_back(Output(found));
+    }
+    if (p.outputs.empty() || v->back() == ',') throw bad_request("parameter 'output' must be a comma list of outputs, like color,depth");
+  }
+  if (!p.color_only()) {
+    // Float data is EXR; unless told otherwise, a non-colour request gets EXR.
+    if (!get("format")) p.format = ImageFormat::exr;
+    else if (p.format != ImageFormat::exr)
+      throw bad_request(std::string("output=") + get("output")->c_str() + " is float data and only comes as format=exr; " +
+                        to_string(p.format) + " carries colour alone");
+  }
+  if (auto v = get("explain")) {
+    if (*v == "1" || *v == "true") p.explain = true;
+    else if (*v == "0" || *v == "false") p.explain = false;
+    else throw bad_request("parameter 'explain' must be 1 or 0, got '" + *v + "'");
+  }
   if (p.camera && (p.eye || p.target))
     throw bad_request("give either 'camera' (a glTF camera index) or 'eye'/'target', not both");
   if (p.eye && p.target) {
@@ -185,6 +239,12 @@ std::map<std::string, std::string> RenderParams::to_query() const {
   if (eye) q["eye"] = vec3_string(*eye);
   if (target) q["target"] = vec3_string(*target);
   if (up) q["up"] = vec3_string(*up);
+  if (!color_only()) {
+    std::string o;
+    for (Output x : outputs) o += (o.empty() ? "" : ",") + std::string(to_string(x));
+    q["output"] = o;
+  }
+  if (explain) q["explain"] = "1";
   if (yfov_degrees) {
     std::ostringstream f;
     f << *yfov_degrees;

@@ -3,6 +3,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -10,6 +11,14 @@ namespace showroom::protocol {
 
 enum class ImageFormat { png, jpeg, exr };
 enum class Tonemap { aces, pbr_neutral, linear };
+
+// What a request can ask for (`output=`, a comma list). Everything but colour is float data
+// and comes as EXR; several outputs come as one multi-layer EXR.
+enum class Output { color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, specular, material_id, node_id };
+constexpr int kOutputCount = 12;
+const char* to_string(Output o);
+// EXR channel names of an output, in order: R,G,B,A; Z; N.X..; P.X..; <name>.R/G/B; <name>.X for scalars.
+std::vector<std::string> channel_names(Output o);
 
 const char* to_string(ImageFormat f);
 const char* to_string(Tonemap t);
@@ -35,6 +44,10 @@ struct RenderParams {
   std::optional<std::array<float, 3>> eye, target, up;
   std::optional<float> yfov_degrees;
   int jpeg_quality = 90;
+  std::vector<Output> outputs{Output::color};  // in request order, no repeats
+  bool explain = false;  // answer the frame graph as JSON instead of rendering
+
+  bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
 
   // Parses URL query parameters; throws Problem (400) naming the parameter at fault.
   static RenderParams from_query(const std::map<std::string, std::string>& query, const Limits& limits);

@@ -15,6 +15,8 @@ add_library(showroom_renderer STATIC
   passes/combine.cpp
   passes/forward_blend.cpp
   passes/tonemap.cpp
+  passes/ids.cpp
+  passes/aov.cpp
   renderer.cpp
   image_encode.cpp
 )

@@ -1,6 +1,7 @@
 #include "frame_graph.h"
 
 #include <algorithm>
+#include <sstream>
 #include <stdexcept>
 
 #include "vk/resources.h"
@@ -66,7 +67,90 @@ void FrameGraph::compile() {
   // a declaration error in the renderer, not a user error.
   for (size_t i = 0; i < resources_.size(); ++i)
     if (needed[i]) throw std::logic_error("resource " + resources_[i].name + " is read but no running pass writes it");
+  // Lifetimes over the executed passes; outputs stay alive to the end for the readback.
+  lifetime_.assign(resources_.size(), MemoryBlock{0, 1, UINT32_MAX, 0});
+  uint32_t index = 0;
+  auto touch = [&](ResourceId id) {
+    lifetime_[id].first = std::min(lifetime_[id].first, index);
+    lifetime_[id].last = std::max(lifetime_[id].last, index);
+  };
+  for (auto& p : passes_) {
+    if (p.culled) continue;
+    for (auto& [id, use] : p.reads) touch(id);
+    for (auto& a : p.writes) touch(a.id);
+    ++index;
+  }
+  for (ResourceId o : outputs_) lifetime_[o].last = index;
   compiled_ = true;
+}
+
+std::vector<VkDeviceSize> place_aliased(const std::vector<MemoryBlock>& blocks, VkDeviceSize& heap_size) {
+  std::vector<size_t> order(blocks.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return blocks[a].size > blocks[b].size; });
+  std::vector<VkDeviceSize> offset(blocks.size(), 0);
+  std::vector<size_t> placed;
+  heap_size = 0;
+  for (size_t i : order) {
+    const MemoryBlock& b = blocks[i];
+    // Memory ranges of already placed blocks alive at the same time, by offset.
+    std::vector<std::pair<VkDeviceSize, VkDeviceSize>> busy;
+    for (size_t j : placed)
+      if (blocks[j].first <= b.last && b.first <= blocks[j].last) busy.push_back({offset[j], offset[j] + blocks[j].size});
+    std::sort(busy.begin(), busy.end());
+    VkDeviceSize align = std::max<VkDeviceSize>(b.alignment, 1);
+    VkDeviceSize at = 0;
+    for (auto& [lo, hi] : busy) {
+      if (at + b.size <= lo) break;  // fits in the gap before this range
+      at = std::max(at, (hi + align - 1) / align * align);
+    }
+    offset[i] = at;
+    placed.push_back(i);
+    heap_size = std::max(heap_size, at + b.size);
+  }
+  return offset;
+}
+
+std::string MemoryPlan::key() const {
+  std::ostringstream k;
+  for (auto& t : images)
+    k << t.desc.width << 'x' << t.desc.height << ':' << t.desc.format << ':' << t.desc.usage << '@' << t.offset << ';';
+  return k.str();
+}
+
+MemoryPlan FrameGraph::plan_memory(const vk::Context& ctx) const {
+  if (!compiled_) throw std::logic_error("plan_memory before compile");
+  MemoryPlan plan;
+  std::vector<MemoryBlock> blocks;
+  for (ResourceId i = 0; i < resources_.size(); ++i) {
+    if (!live_[i]) continue;
+    TransientImage t;
+    t.id = i;
+    t.desc.width = width_;
+    t.desc.height = height_;
+    t.desc.format = resources_[i].format;
+    t.desc.usage = usage_of(i);
+    VkMemoryRequirements req = vk::image_memory_requirements(ctx, t.desc);
+    t.block = lifetime_[i];
+    t.block.size = req.size;
+    t.block.alignment = req.alignment;
+    plan.type_bits &= req.memoryTypeBits;
+    plan.unaliased_bytes += req.size;
+    blocks.push_back(t.block);
+    plan.images.push_back(t);
+  }
+  if (plan.type_bits == 0) throw std::runtime_error("the frame's images share no memory type; cannot alias them");
+  auto offsets = place_aliased(blocks, plan.heap_bytes);
+  for (size_t i = 0; i < plan.images.size(); ++i) {
+    TransientImage& t = plan.images[i];
+    t.offset = offsets[i];
+    for (size_t j = 0; j < plan.images.size(); ++j) {
+      const TransientImage& o = plan.images[j];
+      bool memory_overlap = offsets[j] < t.offset + t.block.size && t.offset < offsets[j] + o.block.size;
+      if (j != i && memory_overlap && o.block.first < t.block.first) t.aliases = true;
+    }
+  }
+  return plan;
 }
 
 VkImageUsageFlags FrameGraph::usage_of(ResourceId id) const {
@@ -115,7 +199,7 @@ State state_for(Use use) {
 
 bool writes(VkAccessFlags2 a) {
   return a & (VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT |
-              VK_ACCESS_2_TRANSFER_WRITE_BIT | VK_ACCESS_2_SHADER_WRITE_BIT);
+              VK_ACCESS_2_TRANSFER_WRITE_BIT | VK_ACCESS_2_SHADER_WRITE_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT);
 }
 
 class Views : public PassResources {
@@ -131,17 +215,21 @@ class Views : public PassResources {
 };
 }  // namespace
 
-void FrameGraph::execute(const vk::Context&, VkCommandBuffer cmd, ImageAllocator& allocator, VkQueryPool queries,
+void FrameGraph::execute(const vk::Context& ctx, VkCommandBuffer cmd, ImageAllocator& allocator, VkQueryPool queries,
                          uint32_t first_query) {
   if (!compiled_) compile();
+  MemoryPlan plan = plan_memory(ctx);
+  std::vector<const vk::Image*> acquired = allocator.acquire(plan);
   images_.assign(resources_.size(), nullptr);
-  transient_bytes_ = 0;
-  for (ResourceId i = 0; i < resources_.size(); ++i) {
-    if (!live_[i]) continue;
-    images_[i] = &allocator.acquire(resources_[i], width_, height_, usage_of(i));
-    transient_bytes_ += images_[i]->memory_size();
-  }
+  transient_bytes_ = plan.heap_bytes;
+  unaliased_bytes_ = plan.unaliased_bytes;
   std::vector<State> state(resources_.size());
+  for (size_t i = 0; i < plan.images.size(); ++i) {
+    images_[plan.images[i].id] = acquired[i];
+    // An image that takes over memory an earlier one used must wait for that one's accesses.
+    if (plan.images[i].aliases)
+      state[plan.images[i].id] = {VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT};
+  }
   std::vector<VkImageMemoryBarrier2> barriers;
   auto transition = [&](ResourceId id, const State& want, bool discard) {
     State& cur = state[id];
@@ -230,6 +318,42 @@ std::vector<std::string> FrameGraph::executed_pass_names() const {
   for (auto& p : passes_)
     if (!p.culled) out.push_back(p.name);
   return out;
+}
+
+static const char* use_name(Use u) {
+  switch (u) {
+    case Use::color_attachment: return "color_attachment";
+    case Use::depth_attachment: return "depth_attachment";
+    case Use::depth_read_attachment: return "depth_read_attachment";
+    case Use::sampled: return "sampled";
+  }
+  return "?";
+}
+
+nlohmann::json FrameGraph::describe(const MemoryPlan* plan) const {
+  using nlohmann::json;
+  json passes = json::array();
+  for (auto& p : passes_) {
+    json reads = json::array(), writes = json::array();
+    for (auto& [id, use] : p.reads) reads.push_back({{"image", resources_[id].name}, {"use", use_name(use)}});
+    for (auto& a : p.writes)
+      writes.push_back({{"image", resources_[a.id].name}, {"use", use_name(a.use)}, {"clear", a.clear}});
+    passes.push_back({{"name", p.name}, {"runs", !p.culled}, {"why", p.why}, {"reads", reads}, {"writes", writes}});
+  }
+  json images = json::array();
+  for (ResourceId i = 0; i < resources_.size(); ++i) {
+    json r = {{"name", resources_[i].name}, {"format", int(resources_[i].format)}, {"live", bool(live_[i])}};
+    if (live_[i]) r["lifetime"] = {lifetime_[i].first, lifetime_[i].last};
+    if (plan)
+      for (auto& t : plan->images)
+        if (t.id == i) r["memory"] = {{"offset", t.offset}, {"bytes", t.block.size}, {"aliases", t.aliases}};
+    images.push_back(r);
+  }
+  json outputs = json::array();
+  for (ResourceId o : outputs_) outputs.push_back(resources_[o].name);
+  json j = {{"width", width_}, {"height", height_}, {"passes", passes}, {"images", images}, {"outputs", outputs}};
+  if (plan) j["memory"] = {{"heap_bytes", plan->heap_bytes}, {"unaliased_bytes", plan->unaliased_bytes}};
+  return j;
 }
 
 uint32_t FrameGraph::executed_pass_count() const { return uint32_t(executed_pass_names().size()); }

@@ -3,14 +3,12 @@
 #include <functional>
 #include <string>
 #include <vector>
+#include <nlohmann/json.hpp>
 #include <vulkan/vulkan.h>
 
-namespace showroom {
+#include "vk/resources.h"
 
-namespace vk {
-class Context;
-class Image;
-}  // namespace vk
+namespace showroom {
 
 // A frame graph after Filament's FrameGraph and Granite's render graph. Passes declare the
 // images they read and write; the requested outputs are the roots; a pass whose writes no root
@@ -79,11 +77,38 @@ class PassBuilder {
   PassNode& node_;
 };
 
-// Where the graph gets its images: a pool that keeps them across frames.
+// Transient memory aliasing: images whose lifetimes (first to last executed pass that touches
+// them) do not overlap may share memory. A block is placed at the lowest aligned offset that
+// does not overlap, in time and in memory, a block placed before it; blocks go largest first.
+struct MemoryBlock {
+  VkDeviceSize size = 0, alignment = 1;
+  uint32_t first = 0, last = 0;  // executed-pass indices, inclusive
+};
+std::vector<VkDeviceSize> place_aliased(const std::vector<MemoryBlock>& blocks, VkDeviceSize& heap_size);
+
+struct TransientImage {
+  ResourceId id;
+  vk::ImageDesc desc;
+  MemoryBlock block;
+  VkDeviceSize offset = 0;
+  bool aliases = false;  // shares memory with an image used earlier in the frame
+};
+
+// Where every live image of a frame goes: one heap, offsets in it.
+struct MemoryPlan {
+  std::vector<TransientImage> images;
+  VkDeviceSize heap_bytes = 0;       // what the frame allocates
+  VkDeviceSize unaliased_bytes = 0;  // what it would allocate without aliasing
+  uint32_t type_bits = ~0u;
+  std::string key() const;  // equal keys: the same images at the same offsets
+};
+
+// Where the graph gets its images: a pool that keeps the heaps of recent plans across frames.
 class ImageAllocator {
  public:
   virtual ~ImageAllocator() = default;
-  virtual const vk::Image& acquire(const ImageResource& r, uint32_t width, uint32_t height, VkImageUsageFlags usage) = 0;
+  // One image per plan entry, in plan order, valid until the next acquire.
+  virtual std::vector<const vk::Image*> acquire(const MemoryPlan& plan) = 0;
 };
 
 struct PassTiming {
@@ -100,8 +125,11 @@ class FrameGraph {
   // A root: something the request asked for. It ends in TRANSFER_SRC layout for readback.
   void add_output(ResourceId id);
 
-  // Culls passes no output needs (backwards liveness over the declaration order).
+  // Culls passes no output needs (backwards liveness over the declaration order) and finds
+  // each live image's lifetime.
   void compile();
+  // Sizes and places the live images in one aliased heap.
+  MemoryPlan plan_memory(const vk::Context& ctx) const;
   // Allocates the live images, records every pass with its barriers, and per-pass timestamps
   // into `queries` (two per pass, from `first_query`) when given.
   void execute(const vk::Context& ctx, VkCommandBuffer cmd, ImageAllocator& images, VkQueryPool queries,
@@ -115,6 +143,10 @@ class FrameGraph {
   std::vector<std::string> executed_pass_names() const;
   uint32_t executed_pass_count() const;
   uint64_t transient_bytes() const { return transient_bytes_; }
+  uint64_t unaliased_bytes() const { return unaliased_bytes_; }
+  // The graph as JSON: passes (runs or culled, and why; reads, writes), images (format,
+  // lifetime, and with a plan, offset and size), outputs.
+  nlohmann::json describe(const MemoryPlan* plan) const;
   uint32_t width() const { return width_; }
   uint32_t height() const { return height_; }
 
@@ -125,8 +157,9 @@ class FrameGraph {
   std::vector<PassNode> passes_;
   std::vector<ResourceId> outputs_;
   std::vector<bool> live_;
+  std::vector<MemoryBlock> lifetime_;  // per resource; valid where live_
   std::vector<const vk::Image*> images_;
-  uint64_t transient_bytes_ = 0;
+  uint64_t transient_bytes_ = 0, unaliased_bytes_ = 0;
   bool compiled_ = false;
 };
 

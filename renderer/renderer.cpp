@@ -13,31 +13,38 @@ namespace showroom {
 using Clock = std::chrono::steady_clock;
 static double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
-// Keeps the graph's images between frames of the same size, so a warm request allocates nothing.
+// Keeps the heaps of the last few memory plans, so a warm request allocates nothing. A plan's
+// images live in one allocation, placed where FrameGraph::plan_memory put them (aliased).
 class Renderer::ImagePool : public ImageAllocator {
  public:
   explicit ImagePool(const vk::Context& ctx) : ctx_(ctx) {}
-  const vk::Image& acquire(const ImageResource& r, uint32_t w, uint32_t h, VkImageUsageFlags usage) override {
-    if (w != width_ || h != height_) {
-      images_.clear();
-      width_ = w;
-      height_ = h;
+  std::vector<const vk::Image*> acquire(const MemoryPlan& plan) override {
+    std::string key = plan.key();
+    auto it = std::find_if(heaps_.begin(), heaps_.end(), [&](const Heap& h) { return h.key == key; });
+    if (it == heaps_.end()) {
+      if (heaps_.size() >= kKeep) heaps_.pop_back();  // least recently used
+      Heap h;
+      h.key = key;
+      h.memory = std::make_unique<vk::Memory>(ctx_, std::max<VkDeviceSize>(plan.heap_bytes, 1), plan.type_bits);
+      for (auto& t : plan.images) h.images.emplace_back(ctx_, t.desc, h.memory->handle(), t.offset);
+      heaps_.insert(heaps_.begin(), std::move(h));
+    } else if (it != heaps_.begin()) {
+      std::rotate(heaps_.begin(), it, it + 1);
     }
-    auto key = std::make_tuple(r.name, r.format, usage);
-    auto it = images_.find(key);
-    if (it != images_.end()) return it->second;
-    vk::ImageDesc d;
-    d.width = w;
-    d.height = h;
-    d.format = r.format;
-    d.usage = usage;
-    return images_.emplace(key, vk::Image(ctx_, d)).first->second;
+    std::vector<const vk::Image*> out;
+    for (auto& img : heaps_.front().images) out.push_back(&img);
+    return out;
   }
 
  private:
+  struct Heap {
+    std::string key;
+    std::unique_ptr<vk::Memory> memory;
+    std::vector<vk::Image> images;  // destroyed before the memory they live in
+  };
+  static constexpr size_t kKeep = 6;
   const vk::Context& ctx_;
-  uint32_t width_ = 0, height_ = 0;
-  std::map<std::tuple<std::string, VkFormat, VkImageUsageFlags>, vk::Image> images_;
+  std::vector<Heap> heaps_;
 };
 
 std::vector<scene::Light> frame_lights(const scene::Scene& scene) {
@@ -142,6 +149,8 @@ Renderer::Renderer(const vk::ContextOptions& options) : ctx_(std::make_unique<vk
   combine_ = std::make_unique<passes::CombinePass>(dev, layouts_);
   forward_ = std::make_unique<passes::ForwardBlendPass>(dev, layouts_);
   tonemap_ = std::make_unique<passes::TonemapPass>(dev, layouts_);
+  ids_ = std::make_unique<passes::IdsPass>(dev, layouts_);
+  aovs_ = std::make_unique<passes::AovPasses>(dev, layouts_);
 }
 
 Renderer::~Renderer() {
@@ -152,11 +161,14 @@ Renderer::~Renderer() {
   combine_.reset();
   forward_.reset();
   tonemap_.reset();
+  ids_.reset();
+  aovs_.reset();
   arena_.reset();
   images_.reset();
   if (queries_) vkDestroyQueryPool(dev, queries_, nullptr);
   vkDestroyDescriptorPool(dev, frame_pool_, nullptr);
   frame_ubo_.reset();
+  readback_.reset();
   lights_.reset();
   white_.reset();
   vkDestroySampler(dev, point_sampler_, nullptr);
@@ -172,17 +184,51 @@ std::unique_ptr<GpuScene> Renderer::upload(const scene::Scene& scene) {
   return std::make_unique<GpuScene>(up, scene);
 }
 
-void Renderer::build_graph(FrameGraph& g, passes::FrameSetup& f, const protocol::RenderParams& params) const {
+std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup& f,
+                                              const protocol::RenderParams& params) const {
+  using protocol::Output;
+  // Every pass is declared; what no requested output reaches is culled by compile(). Passes
+  // that depend on the scene's content are declared only when it has that content.
   passes::GBufferTargets gb = gbuffer_->add(g, f);
   passes::LightTargets light = lighting_->add(g, f, gb);
   ResourceId hdr = combine_->add(g, f, gb, light);
   if (!f.blend_draws.empty()) forward_->add(g, f, gb.depth, hdr);
   ResourceId color = tonemap_->add(g, f, hdr);
-  g.add_output(params.format == protocol::ImageFormat::exr ? hdr : color);
+  ResourceId ids = ids_->add(g, f, gb.depth);
+  passes::AovTargets aov = aovs_->add(g, f, gb);
+
+  std::vector<ResourceId> sources;
+  for (Output o : params.outputs) {
+    ResourceId r = 0;
+    switch (o) {
+      case Output::color: r = params.format == protocol::ImageFormat::exr ? hdr : color; break;
+      case Output::depth: r = aov.depth; break;
+      case Output::position: r = aov.position; break;
+      case Output::normal: r = aov.normal; break;
+      case Output::albedo: r = gb.albedo; break;
+      case Output::emission: r = gb.emission; break;
+      case Output::roughness:
+      case Output::metallic: r = gb.material; break;
+      case Output::diffuse: r = light.diffuse; break;
+      case Output::specular: r = light.specular; break;
+      case Output::material_id:
+      case Output::node_id: r = ids; break;
+    }
+    g.add_output(r);
+    sources.push_back(r);
+  }
+  return sources;
 }
 
-RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams& params) {
-  auto t0 = Clock::now();
+// The frame's constants, lights and draw lists, set before its graph is built.
+struct Renderer::Frame {
+  passes::FrameSetup setup;
+  std::unique_ptr<FrameGraph> graph;
+  std::vector<ResourceId> sources;  // per requested output
+  double compile_ms = 0.0;
+};
+
+void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::RenderParams& params) {
   const scene::Scene& scene = gpu.scene();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
   View view = make_view(scene, params);
@@ -213,7 +259,7 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
     ld[i].spot = glm::vec4(cos_outer, 1.0f / std::max(cos_inner - cos_outer, 1e-4f), 0, 0);
   }
 
-  passes::FrameSetup f;
+  passes::FrameSetup& f = fr.setup;
   f.gpu = &gpu;
   f.frame_set = frame_set_;
   f.arena = arena_.get();
@@ -231,31 +277,121 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
   std::stable_sort(blend.begin(), blend.end(), [](auto& a, auto& b) { return a.first < b.first; });
   for (auto& [z, i] : blend) f.blend_draws.push_back(i);
 
-  FrameGraph g(w, h);
-  build_graph(g, f, params);
-  g.compile();
+  auto t = Clock::now();
+  fr.graph = std::make_unique<FrameGraph>(w, h);
+  fr.sources = build_graph(*fr.graph, f, params);
+  fr.graph->compile();
+  fr.compile_ms = ms_since(t);
+}
+
+nlohmann::json Renderer::explain(const GpuScene& gpu, const protocol::RenderParams& params) {
+  Frame fr;
+  prepare_frame(fr, gpu, params);
+  auto t = Clock::now();
+  MemoryPlan plan = fr.graph->plan_memory(*ctx_);
+  double plan_ms = ms_since(t);
+  nlohmann::json j = fr.graph->describe(&plan);
+  nlohmann::json outs = nlohmann::json::array();
+  for (size_t i = 0; i < params.outputs.size(); ++i)
+    outs.push_back({{"output", protocol::to_string(params.outputs[i])},
+                    {"image", fr.graph->resources()[fr.sources[i]].name},
+                    {"channels", protocol::channel_names(params.outputs[i])}});
+  j["requested"] = outs;
+  j["format"] = protocol::to_string(params.format);
+  j["compile_ms"] = fr.compile_ms + plan_ms;
+  return j;
+}
+
+namespace {
+float srgb_to_linear(uint8_t v) {
+  float c = v / 255.0f;
+  return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+}
+float finite(float v) { return std::isfinite(v) ? v : 0.0f; }  // a last guard: the passes write no NaN
+
+// Converts one read-back image into the channels of an output.
+OutputLayer convert(protocol::Output o, VkFormat format, const uint8_t* src, size_t n) {
+  using protocol::Output;
+  OutputLayer l{o, protocol::channel_names(o), {}};
+  size_t c = l.channels.size();
+  l.data.resize(n * c);
+  for (size_t i = 0; i < n; ++i) {
+    float* d = &l.data[i * c];
+    switch (format) {
+      case passes::kHdrFormat: {
+        const uint16_t* s = reinterpret_cast<const uint16_t*>(src) + i * 4;
+        for (size_t k = 0; k < c; ++k) d[k] = finite(glm::unpackHalf1x16(s[k]));
+        break;
+      }
+      case passes::kAovVectorFormat:
+      case passes::kAovDepthFormat: {
+        const float* s = reinterpret_cast<const float*>(src) + i * (format == passes::kAovDepthFormat ? 1 : 4);
+        for (size_t k = 0; k < c; ++k) d[k] = finite(s[k]);
+        break;
+      }
+      case passes::kAlbedoFormat: {  // sRGB-encoded storage: back to linear
+        const uint8_t* s = src + i * 4;
+        for (size_t k = 0; k < c; ++k) d[k] = srgb_to_linear(s[k]);
+        break;
+      }
+      case passes::kMaterialFormat: {  // x metallic, z roughness
+        const uint8_t* s = src + i * 4;
+        d[0] = s[o == Output::metallic ? 0 : 2] / 255.0f;
+        break;
+      }
+      case passes::kIdsFormat: {  // x node, y material; -1 where nothing was drawn
+        uint32_t v = reinterpret_cast<const uint32_t*>(src)[i * 2 + (o == Output::node_id ? 0 : 1)];
+        d[0] = v == passes::kNoId ? -1.0f : float(v);
+        break;
+      }
+      default: throw std::logic_error("no conversion for this output's format");
+    }
+  }
+  return l;
+}
+}  // namespace
+
+RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams& params) {
+  auto t0 = Clock::now();
+  uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
+  Frame fr;
+  prepare_frame(fr, gpu, params);
+  FrameGraph& g = *fr.graph;
   arena_->reset();
 
-  ResourceId out = g.outputs().front();
-  VkFormat out_format = g.resources()[out].format;
-  uint32_t bpp = vk::format_bytes_per_pixel(out_format);
-  vk::Buffer readback(*ctx_, VkDeviceSize(w) * h * bpp, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
+  // One readback buffer for every distinct output image, each at its own offset.
+  std::vector<ResourceId> distinct;
+  for (ResourceId r : fr.sources)
+    if (std::find(distinct.begin(), distinct.end(), r) == distinct.end()) distinct.push_back(r);
+  std::vector<VkDeviceSize> offset;
+  VkDeviceSize total = 0;
+  for (ResourceId r : distinct) {
+    offset.push_back(total);
+    total += VkDeviceSize(w) * h * vk::format_bytes_per_pixel(g.resources()[r].format);
+  }
+  if (readback_.size() < total) readback_ = vk::Buffer(*ctx_, total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
   uint32_t pass_count = g.executed_pass_count();
   bool timed = queries_ && pass_count * 2 <= kMaxQueries;
   vk::submit_and_wait(*ctx_, pool_, [&](VkCommandBuffer cmd) {
     if (timed) vkCmdResetQueryPool(cmd, queries_, 0, pass_count * 2);
     g.execute(*ctx_, cmd, *images_, timed ? queries_ : VK_NULL_HANDLE, 0);
-    VkBufferImageCopy c{};
-    c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-    c.imageExtent = {w, h, 1};
-    vkCmdCopyImageToBuffer(cmd, g.image(out)->handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback.handle(), 1, &c);
+    for (size_t i = 0; i < distinct.size(); ++i) {
+      VkBufferImageCopy c{};
+      c.bufferOffset = offset[i];
+      c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+      c.imageExtent = {w, h, 1};
+      vkCmdCopyImageToBuffer(cmd, g.image(distinct[i])->handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                             readback_.handle(), 1, &c);
+    }
   });
 
   RenderResult r;
   r.format = params.format;
   r.width = w;
   r.height = h;
+  r.compile_ms = fr.compile_ms;
   r.transient_bytes = g.transient_bytes();
+  r.unaliased_bytes = g.unaliased_bytes();
   std::vector<uint64_t> stamps(pass_count * 2, 0);
   if (timed)
     VK_CHECK(vkGetQueryPoolResults(ctx_->device(), queries_, 0, pass_count * 2, stamps.size() * 8, stamps.data(), 8,
@@ -266,15 +402,14 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
     r.passes.push_back({names[i], ms});
   }
   size_t n = size_t(w) * h;
-  if (out_format == passes::kHdrFormat) {
-    const uint16_t* src = static_cast<const uint16_t*>(readback.mapped());
-    r.rgba32f.resize(n * 4);
-    for (size_t i = 0; i < n * 4; ++i) {
-      float v = glm::unpackHalf1x16(src[i]);
-      r.rgba32f[i] = std::isfinite(v) ? v : 0.0f;  // the graph never writes NaN; this is a last guard
-    }
-  } else {
-    r.rgba8.assign(static_cast<const uint8_t*>(readback.mapped()), static_cast<const uint8_t*>(readback.mapped()) + n * 4);
+  const uint8_t* base = static_cast<const uint8_t*>(readback_.mapped());
+  for (size_t i = 0; i < params.outputs.size(); ++i) {
+    size_t k = size_t(std::find(distinct.begin(), distinct.end(), fr.sources[i]) - distinct.begin());
+    VkFormat format = g.resources()[fr.sources[i]].format;
+    if (format == passes::kDisplayFormat && params.format != protocol::ImageFormat::exr)
+      r.rgba8.assign(base + offset[k], base + offset[k] + n * 4);
+    else
+      r.layers.push_back(convert(params.outputs[i], format, base + offset[k], n));
   }
   r.wall_ms = ms_since(t0);
   return r;

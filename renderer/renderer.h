@@ -15,25 +15,28 @@
 
 namespace showroom {
 
+// One requested output as float data: `channels` values per pixel, rows top to bottom.
+struct OutputLayer {
+  protocol::Output output;
+  std::vector<std::string> channels;  // EXR channel names (protocol::channel_names)
+  std::vector<float> data;
+};
+
 struct RenderResult {
   protocol::ImageFormat format;
   uint32_t width = 0, height = 0;
-  std::vector<uint8_t> rgba8;  // colour outputs: sRGB RGBA8
-  std::vector<float> rgba32f;  // EXR: linear HDR RGBA
-  std::vector<PassTiming> passes;  // the passes that ran, in order, with GPU time
-  double wall_ms = 0.0;        // submit to fence, plus readback conversion
-  uint64_t transient_bytes = 0;
-};
-
-// The graph one request would run, for reporting.
-struct GraphReport {
-  struct Pass {
-    std::string name;
-    bool culled;
-    std::string why;
-  };
-  std::vector<Pass> passes;
-  std::vector<std::string> resources;
+  std::vector<uint8_t> rgba8;        // png/jpeg: the tone-mapped colour, sRGB RGBA8
+  std::vector<OutputLayer> layers;   // exr: every requested output, in request order
+  std::vector<PassTiming> passes;    // the passes that ran, in order, with GPU time
+  double wall_ms = 0.0;              // graph build to readback conversion
+  double compile_ms = 0.0;           // graph declaration, culling and memory plan (CPU)
+  uint64_t transient_bytes = 0;      // the frame's aliased image heap
+  uint64_t unaliased_bytes = 0;      // what the same images would take without aliasing
+  const OutputLayer* layer(protocol::Output o) const {
+    for (auto& l : layers)
+      if (l.output == o) return &l;
+    return nullptr;
+  }
 };
 
 // The Vulkan renderer: owns the device, pipelines and per-frame resources. Not thread-safe;
@@ -46,10 +49,17 @@ class Renderer {
   const vk::Context& context() const { return *ctx_; }
   std::unique_ptr<GpuScene> upload(const scene::Scene& scene);
   RenderResult render(const GpuScene& gpu, const protocol::RenderParams& params);
+  // The frame graph this request would run, as JSON (passes, culling and why, images, memory),
+  // without rendering.
+  nlohmann::json explain(const GpuScene& gpu, const protocol::RenderParams& params);
 
  private:
   class ImagePool;
-  void build_graph(FrameGraph& g, passes::FrameSetup& f, const protocol::RenderParams& params) const;
+  struct Frame;
+  // Declares every pass the scene can use; the requested outputs become the roots. Returns
+  // the image each requested output is read from.
+  std::vector<ResourceId> build_graph(FrameGraph& g, passes::FrameSetup& f, const protocol::RenderParams& params) const;
+  void prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::RenderParams& params);
 
   std::unique_ptr<vk::Context> ctx_;
   VkCommandPool pool_ = VK_NULL_HANDLE;
@@ -57,6 +67,7 @@ class Renderer {
   VkSampler point_sampler_ = VK_NULL_HANDLE, linear_sampler_ = VK_NULL_HANDLE;
   vk::Image white_;
   vk::Buffer frame_ubo_, lights_;
+  vk::Buffer readback_;  // host-visible, grown as needed, kept between frames
   VkDescriptorPool frame_pool_ = VK_NULL_HANDLE;
   VkDescriptorSet frame_set_ = VK_NULL_HANDLE;
   VkQueryPool queries_ = VK_NULL_HANDLE;
@@ -69,6 +80,8 @@ class Renderer {
   std::unique_ptr<passes::CombinePass> combine_;
   std::unique_ptr<passes::ForwardBlendPass> forward_;
   std::unique_ptr<passes::TonemapPass> tonemap_;
+  std::unique_ptr<passes::IdsPass> ids_;
+  std::unique_ptr<passes::AovPasses> aovs_;
 };
 
 // The lights a frame uses: the scene's KHR_lights_punctual, or a neutral studio rig when it has none.

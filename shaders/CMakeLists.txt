@@ -7,6 +7,8 @@ set(SHADER_SOURCES
   combine.frag
   forward.frag
   tonemap.frag
+  ids.frag
+  aov_depth.frag aov_position.frag aov_normal.frag
 )
 file(GLOB SHADER_INCLUDES ${CMAKE_CURRENT_SOURCE_DIR}/include/*.glsl ${CMAKE_CURRENT_SOURCE_DIR}/include/*.h)
 set(SPV_OUTPUTS)

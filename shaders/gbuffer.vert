@@ -24,5 +24,9 @@ void main() {
   v_uv0 = a_uv0;
   v_uv1 = a_uv1;
   v_color = a_color;
-  gl_Position = frame.view_proj * vec4(a_position, 1.0);
+  // The ids pass redraws with an EQUAL depth test against the G-buffer's depth: the same module
+  // with no contraction gives bit-identical positions. (invariant on gl_Position trips
+  // spirv-val's "decoration not allowed on struct members" with glslang's gl_PerVertex.)
+  precise vec4 clip = frame.view_proj * vec4(a_position, 1.0);
+  gl_Position = clip;
 }

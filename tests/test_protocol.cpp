@@ -62,7 +62,16 @@ TEST(RenderParams, RejectsBadInput) {
   EXPECT_EQ(status_of("exposure=0"), 400);
   EXPECT_EQ(status_of("camera=1&eye=1,2,3"), 400);
   EXPECT_EQ(status_of("bogus=1"), 400);
-  EXPECT_EQ(status_of("output=depth"), 400);  // not implemented yet: refused, never silently ignored
+  EXPECT_EQ(status_of("variant=red"), 400);  // not implemented yet: refused, never silently ignored
+  EXPECT_EQ(status_of("output=depth"), 200);
+  EXPECT_EQ(status_of("output=depth&format=png"), 400);  // float data is EXR only
+  EXPECT_EQ(status_of("output=color&format=jpeg"), 200);
+  EXPECT_EQ(status_of("output=depth,depth"), 400);
+  EXPECT_EQ(status_of("output=zdepth"), 400);
+  EXPECT_EQ(status_of("output="), 400);
+  EXPECT_EQ(status_of("output=depth,"), 400);
+  EXPECT_EQ(status_of("output=,depth"), 400);
+  EXPECT_EQ(status_of("explain=yes"), 400);
   EXPECT_EQ(status_of("width=1&width=2"), 400);
   EXPECT_EQ(status_of("width=%zz"), 400);
   EXPECT_EQ(status_of("width=64&height=64"), 200);
@@ -79,4 +88,26 @@ TEST(RenderParams, ErrorNamesTheParameter) {
     EXPECT_TRUE(j.contains("detail"));
     EXPECT_TRUE(j.contains("title"));
   }
+}
+
+TEST(RenderParams, OutputsDefaultToExrAndRoundTrip) {
+  auto p = RenderParams::from_query(parse_query_string("output=normal,depth,node_id&width=32"), Limits{});
+  EXPECT_EQ(p.format, ImageFormat::exr);
+  ASSERT_EQ(p.outputs.size(), 3u);
+  EXPECT_EQ(p.outputs[0], Output::normal);
+  EXPECT_EQ(p.outputs[2], Output::node_id);
+  auto back = RenderParams::from_query(p.to_query(), Limits{});
+  EXPECT_EQ(back.outputs, p.outputs);
+  EXPECT_EQ(back.width, 32);
+  EXPECT_EQ(RenderParams::from_query({}, Limits{}).format, ImageFormat::png);
+  EXPECT_TRUE(RenderParams::from_query(parse_query_string("explain=1"), Limits{}).explain);
+}
+
+TEST(RenderParams, ChannelNamesFollowConvention) {
+  EXPECT_EQ(channel_names(Output::color), (std::vector<std::string>{"R", "G", "B", "A"}));
+  EXPECT_EQ(channel_names(Output::depth), (std::vector<std::string>{"Z"}));
+  EXPECT_EQ(channel_names(Output::normal), (std::vector<std::string>{"N.X", "N.Y", "N.Z"}));
+  EXPECT_EQ(channel_names(Output::position), (std::vector<std::string>{"P.X", "P.Y", "P.Z"}));
+  EXPECT_EQ(channel_names(Output::albedo), (std::vector<std::string>{"albedo.R", "albedo.G", "albedo.B"}));
+  EXPECT_EQ(channel_names(Output::roughness), (std::vector<std::string>{"roughness.X"}));
 }

@@ -80,9 +80,9 @@ TEST(Render, ExrIsFiniteLinearHdrAndSkipsTonemapping) {
   scene::Scene s = scene::default_scene();
   auto gpu = renderer().upload(s);
   auto r = renderer().render(*gpu, params(96, 64, protocol::ImageFormat::exr));
-  ASSERT_EQ(r.rgba32f.size(), 96u * 64u * 4u);
+  ASSERT_EQ(r.layers.at(0).data.size(), 96u * 64u * 4u);
   float max = 0;
-  for (float v : r.rgba32f) {
+  for (float v : r.layers.at(0).data) {
     ASSERT_TRUE(std::isfinite(v));
     max = std::max(max, v);
   }
@@ -117,7 +117,7 @@ TEST(Render, LambertPlaneMatchesTheFormula) {
   p.eye = std::array<float, 3>{0, 0, 5};
   p.target = std::array<float, 3>{0, 0, 0};
   auto r = renderer().render(*gpu, p);
-  auto px = [&](int x, int y) { return r.rgba32f[(size_t(y) * 64 + x) * 4]; };
+  auto px = [&](int x, int y) { return r.layers.at(0).data[(size_t(y) * 64 + x) * 4]; };
   // E/pi = 1; diffuse = albedo * (1 - F0) with F0 = 0.04, plus a dim ambient (scene has lights).
   float c = px(32, 32);
   EXPECT_GT(c, 0.5f * 0.96f);
@@ -169,7 +169,7 @@ TEST(Render, HardCasesStayFinite) {
       p.target = std::array<float, 3>{0, 0, 0};
       p.eye = std::array<float, 3>{0, 3 * scale, 0.01f * scale};
       auto r = renderer().render(*gpu, p);
-      for (float v : r.rgba32f) ASSERT_TRUE(std::isfinite(v)) << "scale " << scale << " roughness " << roughness;
+      for (float v : r.layers.at(0).data) ASSERT_TRUE(std::isfinite(v)) << "scale " << scale << " roughness " << roughness;
     }
   }
   EXPECT_EQ(renderer().context().validation_messages(), 0u);

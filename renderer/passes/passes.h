@@ -14,6 +14,10 @@ constexpr VkFormat kNormalFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkFormat kMaterialFormat = VK_FORMAT_R8G8B8A8_UNORM;
 constexpr VkFormat kHdrFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkFormat kDisplayFormat = VK_FORMAT_R8G8B8A8_SRGB;
+constexpr VkFormat kIdsFormat = VK_FORMAT_R32G32_UINT;  // node, material
+constexpr VkFormat kAovDepthFormat = VK_FORMAT_R32_SFLOAT;
+constexpr VkFormat kAovVectorFormat = VK_FORMAT_R32G32B32A32_SFLOAT;
+constexpr uint32_t kNoId = 0xFFFFFFFFu;  // the ids image where nothing was drawn
 
 // Per-frame descriptor sets come from here; reset when the frame is done.
 class DescriptorArena {
@@ -50,6 +54,9 @@ struct GBufferTargets {
 };
 struct LightTargets {
   ResourceId diffuse, specular;
+};
+struct AovTargets {
+  ResourceId depth, position, normal;
 };
 
 // Records draws of scene primitives with the material set bound per draw.
@@ -114,6 +121,29 @@ class ForwardBlendPass {
   VkDevice device_;
   VkPipelineLayout layout_;
   VkPipeline pipeline_ = VK_NULL_HANDLE;
+};
+
+// node and material ids of the visible opaque surfaces.
+class IdsPass {
+ public:
+  IdsPass(VkDevice device, const SharedLayouts& shared);
+  ~IdsPass();
+  ResourceId add(FrameGraph& g, const FrameSetup& f, ResourceId depth) const;
+
+ private:
+  VkDevice device_;
+  VkPipelineLayout layout_;
+  VkPipeline pipeline_ = VK_NULL_HANDLE;
+};
+
+// aov.depth, aov.position, aov.normal: one fullscreen pass each.
+class AovPasses {
+ public:
+  AovPasses(VkDevice device, const SharedLayouts& shared);
+  AovTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb) const;
+
+ private:
+  FullscreenPass depth_, position_, normal_;
 };
 
 class TonemapPass {

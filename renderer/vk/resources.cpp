@@ -55,13 +55,15 @@ uint32_t format_bytes_per_pixel(VkFormat f) {
     case VK_FORMAT_R32_SFLOAT:
     case VK_FORMAT_R32_UINT:
     case VK_FORMAT_D32_SFLOAT: return 4;
-    case VK_FORMAT_R16G16B16A16_SFLOAT: return 8;
+    case VK_FORMAT_R16G16B16A16_SFLOAT:
+    case VK_FORMAT_R32G32_UINT: return 8;
     case VK_FORMAT_R32G32B32A32_SFLOAT: return 16;
     default: return 0;
   }
 }
 
-Image::Image(const Context& ctx, const ImageDesc& desc) : device_(ctx.device()), desc_(desc) {
+namespace {
+VkImageCreateInfo image_info(const ImageDesc& desc) {
   VkImageCreateInfo ici{VK_STRUCTURE_TYPE_IMAGE_CREATE_INFO};
   ici.imageType = VK_IMAGE_TYPE_2D;
   ici.format = desc.format;
@@ -72,21 +74,53 @@ Image::Image(const Context& ctx, const ImageDesc& desc) : device_(ctx.device()),
   ici.tiling = VK_IMAGE_TILING_OPTIMAL;
   ici.usage = desc.usage;
   ici.initialLayout = VK_IMAGE_LAYOUT_UNDEFINED;
+  return ici;
+}
+}  // namespace
+
+VkMemoryRequirements image_memory_requirements(const Context& ctx, const ImageDesc& desc) {
+  VkImageCreateInfo ici = image_info(desc);
+  VkDeviceImageMemoryRequirements q{VK_STRUCTURE_TYPE_DEVICE_IMAGE_MEMORY_REQUIREMENTS};
+  q.pCreateInfo = &ici;
+  VkMemoryRequirements2 r{VK_STRUCTURE_TYPE_MEMORY_REQUIREMENTS_2};
+  vkGetDeviceImageMemoryRequirements(ctx.device(), &q, &r);
+  return r.memoryRequirements;
+}
+
+Image::Image(const Context& ctx, const ImageDesc& desc) : Image(ctx, desc, VK_NULL_HANDLE, 0) {}
+
+Image::Image(const Context& ctx, const ImageDesc& desc, VkDeviceMemory memory, VkDeviceSize offset)
+    : device_(ctx.device()), desc_(desc) {
+  VkImageCreateInfo ici = image_info(desc);
   VK_CHECK(vkCreateImage(device_, &ici, nullptr, &image_));
   VkMemoryRequirements req;
   vkGetImageMemoryRequirements(device_, image_, &req);
-  VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
-  mai.allocationSize = req.size;
-  mai.memoryTypeIndex = ctx.memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-  VK_CHECK(vkAllocateMemory(device_, &mai, nullptr, &memory_));
-  VK_CHECK(vkBindImageMemory(device_, image_, memory_, 0));
   memory_size_ = req.size;
+  if (memory) {  // placed in memory someone else owns (the frame graph's aliased heap)
+    VK_CHECK(vkBindImageMemory(device_, image_, memory, offset));
+  } else {
+    VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+    mai.allocationSize = req.size;
+    mai.memoryTypeIndex = ctx.memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+    VK_CHECK(vkAllocateMemory(device_, &mai, nullptr, &memory_));
+    VK_CHECK(vkBindImageMemory(device_, image_, memory_, 0));
+  }
   VkImageViewCreateInfo vci{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
   vci.image = image_;
   vci.viewType = VK_IMAGE_VIEW_TYPE_2D;
   vci.format = desc.format;
   vci.subresourceRange = {aspect(), 0, desc.mip_levels, 0, 1};
   VK_CHECK(vkCreateImageView(device_, &vci, nullptr, &view_));
+}
+
+Memory::Memory(const Context& ctx, VkDeviceSize size, uint32_t type_bits) : device_(ctx.device()), size_(size) {
+  VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
+  mai.allocationSize = size;
+  mai.memoryTypeIndex = ctx.memory_type(type_bits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
+  VK_CHECK(vkAllocateMemory(device_, &mai, nullptr, &memory_));
+}
+Memory::~Memory() {
+  if (memory_) vkFreeMemory(device_, memory_, nullptr);
 }
 
 Image& Image::operator=(Image&& o) noexcept {

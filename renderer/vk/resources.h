@@ -36,11 +36,32 @@ struct ImageDesc {
   VkImageUsageFlags usage = VK_IMAGE_USAGE_SAMPLED_BIT;
 };
 
+// One device-local allocation that images are placed in (the frame graph's transient heap).
+class Memory {
+ public:
+  Memory(const Context& ctx, VkDeviceSize size, uint32_t type_bits);
+  ~Memory();
+  Memory(const Memory&) = delete;
+  Memory& operator=(const Memory&) = delete;
+  VkDeviceMemory handle() const { return memory_; }
+  VkDeviceSize size() const { return size_; }
+
+ private:
+  VkDevice device_;
+  VkDeviceMemory memory_ = VK_NULL_HANDLE;
+  VkDeviceSize size_;
+};
+
+// What an image of this description would need, without creating it.
+VkMemoryRequirements image_memory_requirements(const Context& ctx, const ImageDesc& desc);
+
 // A 2D image, its allocation and a view of all its mips.
 class Image {
  public:
   Image() = default;
   Image(const Context& ctx, const ImageDesc& desc);
+  // Placed at `offset` in memory the caller owns and keeps alive longer than the image.
+  Image(const Context& ctx, const ImageDesc& desc, VkDeviceMemory memory, VkDeviceSize offset);
   ~Image() { reset(); }
   Image(Image&& o) noexcept { *this = std::move(o); }
   Image& operator=(Image&& o) noexcept;
