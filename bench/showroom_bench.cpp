@@ -41,31 +41,66 @@ int main(int argc, char** argv) {
   std::printf("device: %s (%s)\n", renderer.context().device_name().c_str(), renderer.context().device_type().c_str());
   scene::Scene scene = scene::default_scene();
   auto gpu = renderer.upload(scene);
-  protocol::RenderParams params;
-  params.width = width;
-  params.height = height;
-  std::map<std::string, std::vector<double>> per_pass;
-  std::vector<std::string> order;
-  std::vector<double> wall;
+  std::printf("default scene %dx%d, %d frames per case, %zu triangles\n", width, height, frames,
+              size_t(scene.triangle_count()));
+
+  // What each kind of request costs: colour, depth alone, and every output at once.
+  using protocol::Output;
+  struct Case {
+    const char* name;
+    protocol::ImageFormat format;
+    std::vector<Output> outputs;
+  };
+  std::vector<Case> cases = {
+      {"color (png)", protocol::ImageFormat::png, {Output::color}},
+      {"depth alone (exr)", protocol::ImageFormat::exr, {Output::depth}},
+      {"all 12 outputs (exr)", protocol::ImageFormat::exr,
+       {Output::color, Output::depth, Output::position, Output::normal, Output::albedo, Output::emission,
+        Output::roughness, Output::metallic, Output::diffuse, Output::specular, Output::material_id, Output::node_id}},
+  };
   RenderResult last;
-  for (int f = 0; f < frames; ++f) {
-    last = renderer.render(*gpu, params);
-    wall.push_back(last.wall_ms);
-    for (auto& p : last.passes) {
-      if (!per_pass.count(p.name)) order.push_back(p.name);
-      per_pass[p.name].push_back(p.gpu_ms);
+  for (auto& c : cases) {
+    protocol::RenderParams params;
+    params.width = width;
+    params.height = height;
+    params.format = c.format;
+    params.outputs = c.outputs;
+    std::map<std::string, std::vector<double>> per_pass;
+    std::vector<std::string> order;
+    std::vector<double> wall, compile, encode, submit, convert;
+    RenderResult r;
+    for (int f = 0; f < frames + 1; ++f) {  // the first frame allocates the heap: not counted
+      r = renderer.render(*gpu, params);
+      auto t = Clock::now();
+      auto bytes = encode_image(r);
+      if (f == 0) continue;
+      encode.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t).count());
+      wall.push_back(r.wall_ms);
+      compile.push_back(r.compile_ms);
+      submit.push_back(r.submit_ms);
+      convert.push_back(r.convert_ms);
+      for (auto& p : r.passes) {
+        if (!per_pass.count(p.name)) order.push_back(p.name);
+        per_pass[p.name].push_back(p.gpu_ms);
+      }
     }
+    std::printf("%s\n", c.name);
+    double total = 0;
+    for (auto& name : order) {
+      double m = median(per_pass[name]);
+      total += m;
+      std::printf("  pass %-14s %8.2f ms (median GPU)\n", name.c_str(), m);
+    }
+    std::printf("  sum of passes  %8.2f ms\n", total);
+    std::printf("  render() wall  %8.2f ms (median, graph build to readback conversion)\n", median(wall));
+    std::printf("    submit+wait  %8.2f ms (passes and readback copies)\n", median(submit));
+    std::printf("    convert      %8.2f ms (readback to float layers)\n", median(convert));
+    std::printf("  graph compile  %8.3f ms (median: declare, cull, lifetimes, memory plan)\n", median(compile));
+    std::printf("  encode         %8.2f ms (median)\n", median(encode));
+    std::printf("  transient heap %8.1f MiB (aliased; %.1f MiB without aliasing)\n", r.transient_bytes / 1048576.0,
+                r.unaliased_bytes / 1048576.0);
+    if (c.format == protocol::ImageFormat::png) last = r;
   }
-  std::printf("default scene %dx%d, %d frames, %zu triangles\n", width, height, frames, size_t(scene.triangle_count()));
-  double total = 0;
-  for (auto& name : order) {
-    double m = median(per_pass[name]);
-    total += m;
-    std::printf("  pass %-14s %8.2f ms (median GPU)\n", name.c_str(), m);
-  }
-  std::printf("  sum of passes  %8.2f ms\n", total);
-  std::printf("  render() wall  %8.2f ms (median, submit to readback)\n", median(wall));
-  std::printf("  transient images %.1f MiB\n", last.transient_bytes / 1048576.0);
   if (!out.empty()) {
     auto png = encode_image(last);
     std::ofstream(out, std::ios::binary).write(reinterpret_cast<const char*>(png.data()), png.size());

@@ -215,10 +215,9 @@ class Views : public PassResources {
 };
 }  // namespace
 
-void FrameGraph::execute(const vk::Context& ctx, VkCommandBuffer cmd, ImageAllocator& allocator, VkQueryPool queries,
+void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAllocator& allocator, VkQueryPool queries,
                          uint32_t first_query) {
-  if (!compiled_) compile();
-  MemoryPlan plan = plan_memory(ctx);
+  if (!compiled_) throw std::logic_error("execute before compile");
   std::vector<const vk::Image*> acquired = allocator.acquire(plan);
   images_.assign(resources_.size(), nullptr);
   transient_bytes_ = plan.heap_bytes;

@@ -130,9 +130,9 @@ class FrameGraph {
   void compile();
   // Sizes and places the live images in one aliased heap.
   MemoryPlan plan_memory(const vk::Context& ctx) const;
-  // Allocates the live images, records every pass with its barriers, and per-pass timestamps
+  // Takes the live images from `images` as `plan` places them, records every pass with its barriers, and per-pass timestamps
   // into `queries` (two per pass, from `first_query`) when given.
-  void execute(const vk::Context& ctx, VkCommandBuffer cmd, ImageAllocator& images, VkQueryPool queries,
+  void execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAllocator& images, VkQueryPool queries,
                uint32_t first_query);
 
   const std::vector<PassNode>& passes() const { return passes_; }

@@ -1,6 +1,7 @@
 #include "renderer.h"
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <glm/gtc/packing.hpp>
 
@@ -225,7 +226,8 @@ struct Renderer::Frame {
   passes::FrameSetup setup;
   std::unique_ptr<FrameGraph> graph;
   std::vector<ResourceId> sources;  // per requested output
-  double compile_ms = 0.0;
+  MemoryPlan plan;
+  double compile_ms = 0.0;  // declare, cull, lifetimes and memory plan
 };
 
 void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::RenderParams& params) {
@@ -281,16 +283,14 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::Ren
   fr.graph = std::make_unique<FrameGraph>(w, h);
   fr.sources = build_graph(*fr.graph, f, params);
   fr.graph->compile();
+  fr.plan = fr.graph->plan_memory(*ctx_);
   fr.compile_ms = ms_since(t);
 }
 
 nlohmann::json Renderer::explain(const GpuScene& gpu, const protocol::RenderParams& params) {
   Frame fr;
   prepare_frame(fr, gpu, params);
-  auto t = Clock::now();
-  MemoryPlan plan = fr.graph->plan_memory(*ctx_);
-  double plan_ms = ms_since(t);
-  nlohmann::json j = fr.graph->describe(&plan);
+  nlohmann::json j = fr.graph->describe(&fr.plan);
   nlohmann::json outs = nlohmann::json::array();
   for (size_t i = 0; i < params.outputs.size(); ++i)
     outs.push_back({{"output", protocol::to_string(params.outputs[i])},
@@ -298,54 +298,60 @@ nlohmann::json Renderer::explain(const GpuScene& gpu, const protocol::RenderPara
                     {"channels", protocol::channel_names(params.outputs[i])}});
   j["requested"] = outs;
   j["format"] = protocol::to_string(params.format);
-  j["compile_ms"] = fr.compile_ms + plan_ms;
+  j["compile_ms"] = fr.compile_ms;
   return j;
 }
 
 namespace {
-float srgb_to_linear(uint8_t v) {
-  float c = v / 255.0f;
-  return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
-}
 float finite(float v) { return std::isfinite(v) ? v : 0.0f; }  // a last guard: the passes write no NaN
 
-// Converts one read-back image into the channels of an output.
+// Converts one read-back image into the channels of an output. One loop per source format.
 OutputLayer convert(protocol::Output o, VkFormat format, const uint8_t* src, size_t n) {
   using protocol::Output;
   OutputLayer l{o, protocol::channel_names(o), {}};
-  size_t c = l.channels.size();
+  const size_t c = l.channels.size();
   l.data.resize(n * c);
-  for (size_t i = 0; i < n; ++i) {
-    float* d = &l.data[i * c];
-    switch (format) {
-      case passes::kHdrFormat: {
-        const uint16_t* s = reinterpret_cast<const uint16_t*>(src) + i * 4;
-        for (size_t k = 0; k < c; ++k) d[k] = finite(glm::unpackHalf1x16(s[k]));
-        break;
-      }
-      case passes::kAovVectorFormat:
-      case passes::kAovDepthFormat: {
-        const float* s = reinterpret_cast<const float*>(src) + i * (format == passes::kAovDepthFormat ? 1 : 4);
-        for (size_t k = 0; k < c; ++k) d[k] = finite(s[k]);
-        break;
-      }
-      case passes::kAlbedoFormat: {  // sRGB-encoded storage: back to linear
-        const uint8_t* s = src + i * 4;
-        for (size_t k = 0; k < c; ++k) d[k] = srgb_to_linear(s[k]);
-        break;
-      }
-      case passes::kMaterialFormat: {  // x metallic, z roughness
-        const uint8_t* s = src + i * 4;
-        d[0] = s[o == Output::metallic ? 0 : 2] / 255.0f;
-        break;
-      }
-      case passes::kIdsFormat: {  // x node, y material; -1 where nothing was drawn
-        uint32_t v = reinterpret_cast<const uint32_t*>(src)[i * 2 + (o == Output::node_id ? 0 : 1)];
-        d[0] = v == passes::kNoId ? -1.0f : float(v);
-        break;
-      }
-      default: throw std::logic_error("no conversion for this output's format");
+  float* d = l.data.data();
+  switch (format) {
+    case passes::kHdrFormat: {
+      const uint16_t* s = reinterpret_cast<const uint16_t*>(src);
+      for (size_t i = 0; i < n; ++i)
+        for (size_t k = 0; k < c; ++k) d[i * c + k] = finite(glm::unpackHalf1x16(s[i * 4 + k]));
+      break;
     }
+    case passes::kAovVectorFormat:
+    case passes::kAovDepthFormat: {
+      const float* s = reinterpret_cast<const float*>(src);
+      size_t stride = format == passes::kAovDepthFormat ? 1 : 4;
+      for (size_t i = 0; i < n; ++i)
+        for (size_t k = 0; k < c; ++k) d[i * c + k] = finite(s[i * stride + k]);
+      break;
+    }
+    case passes::kAlbedoFormat: {  // sRGB-encoded storage: back to linear
+      static const auto lut = [] {
+        std::array<float, 256> t{};
+        for (int v = 0; v < 256; ++v) {
+          float x = v / 255.0f;
+          t[v] = x <= 0.04045f ? x / 12.92f : std::pow((x + 0.055f) / 1.055f, 2.4f);
+        }
+        return t;
+      }();
+      for (size_t i = 0; i < n; ++i)
+        for (size_t k = 0; k < c; ++k) d[i * c + k] = lut[src[i * 4 + k]];
+      break;
+    }
+    case passes::kMaterialFormat: {  // x metallic, z roughness
+      size_t ch = o == Output::metallic ? 0 : 2;
+      for (size_t i = 0; i < n; ++i) d[i] = src[i * 4 + ch] / 255.0f;
+      break;
+    }
+    case passes::kIdsFormat: {  // x node, y material; -1 where nothing was drawn
+      const uint32_t* s = reinterpret_cast<const uint32_t*>(src);
+      size_t ch = o == Output::node_id ? 0 : 1;
+      for (size_t i = 0; i < n; ++i) d[i] = s[i * 2 + ch] == passes::kNoId ? -1.0f : float(s[i * 2 + ch]);
+      break;
+    }
+    default: throw std::logic_error("no conversion for this output's format");
   }
   return l;
 }
@@ -372,9 +378,10 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
   if (readback_.size() < total) readback_ = vk::Buffer(*ctx_, total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
   uint32_t pass_count = g.executed_pass_count();
   bool timed = queries_ && pass_count * 2 <= kMaxQueries;
+  auto t_submit = Clock::now();
   vk::submit_and_wait(*ctx_, pool_, [&](VkCommandBuffer cmd) {
     if (timed) vkCmdResetQueryPool(cmd, queries_, 0, pass_count * 2);
-    g.execute(*ctx_, cmd, *images_, timed ? queries_ : VK_NULL_HANDLE, 0);
+    g.execute(fr.plan, cmd, *images_, timed ? queries_ : VK_NULL_HANDLE, 0);
     for (size_t i = 0; i < distinct.size(); ++i) {
       VkBufferImageCopy c{};
       c.bufferOffset = offset[i];
@@ -386,6 +393,8 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
   });
 
   RenderResult r;
+  r.submit_ms = ms_since(t_submit);
+  auto t_convert = Clock::now();
   r.format = params.format;
   r.width = w;
   r.height = h;
@@ -411,6 +420,7 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
     else
       r.layers.push_back(convert(params.outputs[i], format, base + offset[k], n));
   }
+  r.convert_ms = ms_since(t_convert);
   r.wall_ms = ms_since(t0);
   return r;
 }

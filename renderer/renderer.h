@@ -30,6 +30,8 @@ struct RenderResult {
   std::vector<PassTiming> passes;    // the passes that ran, in order, with GPU time
   double wall_ms = 0.0;              // graph build to readback conversion
   double compile_ms = 0.0;           // graph declaration, culling and memory plan (CPU)
+  double submit_ms = 0.0;            // record, submit and wait: passes plus readback copies
+  double convert_ms = 0.0;           // read-back bytes to output layers (CPU)
   uint64_t transient_bytes = 0;      // the frame's aliased image heap
   uint64_t unaliased_bytes = 0;      // what the same images would take without aliasing
   const OutputLayer* layer(protocol::Output o) const {

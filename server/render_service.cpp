@@ -61,9 +61,19 @@ RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, con
     reply.upload_ms = ms_since(t);
   }
   t = Clock::now();
+  if (params.explain) {  // the graph, not a frame
+    nlohmann::json j = renderer.explain(*gpu, params);
+    j["warnings"] = reply.warnings;
+    std::string text = j.dump(2);
+    reply.body.assign(text.begin(), text.end());
+    reply.content_type = "application/json";
+    reply.render_ms = ms_since(t);
+    return reply;
+  }
   RenderResult r = renderer.render(*gpu, params);
   reply.render_ms = ms_since(t);
   reply.passes = r.passes;
+  reply.transient_bytes = r.transient_bytes;
   t = Clock::now();
   reply.body = encode_image(r, params.jpeg_quality);
   reply.encode_ms = ms_since(t);

@@ -17,6 +17,7 @@ struct RenderReply {
   std::vector<PassTiming> passes;
   std::vector<std::string> warnings;
   double import_ms = 0, upload_ms = 0, render_ms = 0, encode_ms = 0;
+  uint64_t transient_bytes = 0;  // the frame graph's aliased image heap
 };
 
 // The scene part of a request, undecoded: decoding happens on the render thread.

@@ -198,7 +198,8 @@ class Session : public std::enable_shared_from_this<Session> {
         std::ostringstream timing;
         for (size_t i = 0; i < reply.passes.size(); ++i)
           timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms;
-        res.set("Server-Timing", timing.str());
+        if (!reply.passes.empty()) res.set("Server-Timing", timing.str());
+        if (reply.transient_bytes) res.set("X-Showroom-Transient-Bytes", std::to_string(reply.transient_bytes));
         std::ostringstream stages;
         stages << "import;dur=" << reply.import_ms << ", upload;dur=" << reply.upload_ms << ", render;dur=" << reply.render_ms
                << ", encode;dur=" << reply.encode_ms;

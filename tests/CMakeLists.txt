@@ -16,6 +16,7 @@ set(SHOWROOM_TEST_LIBS showroom_renderer)
 showroom_test(test_gltf_import test_gltf_import.cpp)
 showroom_test(test_frame_graph test_frame_graph.cpp)
 showroom_test(test_render test_render.cpp)
+showroom_test(test_aovs test_aovs.cpp)
 
 set(SHOWROOM_TEST_LIBS showroom_renderer)
 showroom_test(test_shared_layout test_shared_layout.cpp)
@@ -23,7 +24,7 @@ target_compile_definitions(test_shared_layout PRIVATE
   GLSLANG="${GLSLANG_VALIDATOR}" SHADER_INCLUDE_DIR="${CMAKE_SOURCE_DIR}/shaders/include"
   LAYOUT_PROBE="${CMAKE_CURRENT_SOURCE_DIR}/layout_probe.frag")
 
-set(SHOWROOM_TEST_LIBS showroom_server showroom_client PkgConfig::LIBZIP)
+set(SHOWROOM_TEST_LIBS showroom_server showroom_client PkgConfig::LIBZIP PkgConfig::OIIO)
 showroom_test(test_http test_http.cpp)
 target_compile_definitions(test_http PRIVATE SHOWROOMD_PATH="$<TARGET_FILE:showroomd>")
 add_dependencies(test_http showroomd)

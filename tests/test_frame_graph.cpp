@@ -83,3 +83,44 @@ TEST(FrameGraph, ReadingAnUnwrittenImageIsADeclarationError) {
   g.add_output(b);
   EXPECT_THROW(g.compile(), std::logic_error);
 }
+
+// Aliasing placement: blocks alive at the same time never overlap in memory; blocks whose
+// lifetimes are disjoint share it.
+TEST(FrameGraph, AliasedPlacementSharesOnlyDisjointLifetimes) {
+  VkDeviceSize heap = 0;
+  // a [0,1] and b [2,3] are disjoint: same offset. c [1,2] overlaps both: placed after them.
+  std::vector<MemoryBlock> blocks = {{1000, 256, 0, 1}, {1000, 256, 2, 3}, {500, 256, 1, 2}};
+  auto off = place_aliased(blocks, heap);
+  EXPECT_EQ(off[0], off[1]);
+  EXPECT_GE(off[2], 1000u);
+  EXPECT_EQ(off[2] % 256, 0u);
+  EXPECT_EQ(heap, off[2] + 500);
+
+  // Random lifetimes and sizes: check the invariant and that aliasing never costs memory.
+  uint32_t seed = 12345;
+  auto next = [&] { return seed = seed * 1664525u + 1013904223u; };
+  for (int round = 0; round < 50; ++round) {
+    std::vector<MemoryBlock> bs;
+    VkDeviceSize sum = 0;
+    for (int i = 0; i < 12; ++i) {
+      MemoryBlock b;
+      b.size = 64 + next() % 4096;
+      b.alignment = VkDeviceSize(1) << (next() % 9);
+      b.first = next() % 8;
+      b.last = b.first + next() % 4;
+      sum += b.size + b.alignment;
+      bs.push_back(b);
+    }
+    auto o = place_aliased(bs, heap);
+    EXPECT_LE(heap, sum);
+    for (size_t a = 0; a < bs.size(); ++a) {
+      EXPECT_EQ(o[a] % bs[a].alignment, 0u);
+      EXPECT_LE(o[a] + bs[a].size, heap);
+      for (size_t b = a + 1; b < bs.size(); ++b) {
+        bool time = bs[a].first <= bs[b].last && bs[b].first <= bs[a].last;
+        bool mem = o[a] < o[b] + bs[b].size && o[b] < o[a] + bs[a].size;
+        EXPECT_FALSE(time && mem) << "round " << round << ": " << a << " and " << b;
+      }
+    }
+  }
+}

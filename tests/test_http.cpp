@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 #include <zip.h>
 
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+
 #include <boost/asio.hpp>
 #include <future>
 #include <nlohmann/json.hpp>
@@ -66,6 +69,51 @@ TEST(Http, Healthz) {
   EXPECT_EQ(j["status"], "ok");
   EXPECT_FALSE(j["device"]["name"].get<std::string>().empty());
   EXPECT_TRUE(j["validation"]["enabled"].get<bool>());
+}
+
+// output= over HTTP: one multi-layer EXR, read back with OpenImageIO; only the passes those
+// outputs need ran.
+TEST(Http, AovsComeAsOneMultiLayerExr) {
+  auto r = get("/v1/render?width=64&height=48&output=depth,normal,node_id");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.header("content-type"), "image/x-exr");
+  std::string timing = r.header("server-timing");
+  EXPECT_NE(timing.find("aov.depth;dur="), std::string::npos) << timing;
+  EXPECT_NE(timing.find("ids;dur="), std::string::npos) << timing;
+  EXPECT_EQ(timing.find("tonemap"), std::string::npos) << timing;
+  EXPECT_EQ(timing.find("lighting"), std::string::npos) << timing;
+  std::vector<unsigned char> bytes(r.body.begin(), r.body.end());
+  OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
+  auto in = OIIO::ImageInput::open("frame.exr", nullptr, &reader);
+  ASSERT_TRUE(in) << OIIO::geterror();
+  const OIIO::ImageSpec& spec = in->spec();
+  EXPECT_EQ(spec.width, 64);
+  std::vector<std::string> names(spec.channelnames.begin(), spec.channelnames.end());
+  for (const char* c : {"Z", "N.X", "N.Y", "N.Z", "node_id.X"})
+    EXPECT_NE(std::find(names.begin(), names.end(), c), names.end()) << c;
+  std::vector<float> px(size_t(spec.width) * spec.height * spec.nchannels);
+  ASSERT_TRUE(in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, px.data()));
+  int z = int(std::find(names.begin(), names.end(), "Z") - names.begin());
+  float centre = px[(size_t(24) * 64 + 32) * spec.nchannels + z];
+  EXPECT_GT(centre, 0.0f);  // the default scene's spheres, some meters away
+  EXPECT_LT(centre, 1000.0f);
+  for (float v : px) ASSERT_TRUE(std::isfinite(v));
+}
+
+TEST(Http, ExplainAnswersTheGraphWithoutRendering) {
+  auto r = get("/v1/render?width=64&height=64&explain=1&output=albedo");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.header("content-type"), "application/json");
+  EXPECT_EQ(r.header("server-timing"), "");
+  auto j = nlohmann::json::parse(r.body);
+  std::vector<std::string> ran, culled;
+  for (auto& p : j["passes"]) (p["runs"] ? ran : culled).push_back(p["name"]);
+  EXPECT_EQ(ran, (std::vector<std::string>{"gbuffer"}));
+  EXPECT_NE(std::find(culled.begin(), culled.end(), "tonemap"), culled.end());
+  EXPECT_EQ(j["requested"][0]["image"], "gbuffer.albedo");
+  EXPECT_GT(j["memory"]["heap_bytes"].get<uint64_t>(), 0u);
+  expect_problem(get("/v1/render?output=depth&format=png"), 400, "exr");
+  expect_problem(get("/v1/render?output=depth,bogus"), 400, "bogus");
 }
 
 TEST(Http, DefaultSceneRenders) {
