@@ -122,6 +122,40 @@ std::string vec3_string(const std::array<float, 3>& v) {
 }
 }  // namespace
 
+MaterialOverride MaterialOverride::from_json(const nlohmann::json& j, uint32_t material) {
+  if (!j.is_object()) throw bad_request("material overrides must be an object of factors");
+  MaterialOverride o;
+  o.material = material;
+  auto number = [&](const char* key, double lo, double hi) {
+    const auto& v = j.at(key);
+    if (!v.is_number() || !std::isfinite(v.get<double>()) || v.get<double>() < lo || v.get<double>() > hi)
+      throw bad_request(std::string("'") + key + "' must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    return float(v.get<double>());
+  };
+  auto array = [&](const char* key, size_t n, double hi) {
+    const auto& v = j.at(key);
+    if (!v.is_array() || v.size() != n) throw bad_request(std::string("'") + key + "' must be an array of " + std::to_string(n) + " numbers");
+    std::array<float, 4> out{};
+    for (size_t i = 0; i < n; ++i) {
+      if (!v[i].is_number() || !std::isfinite(v[i].get<double>()) || v[i].get<double>() < 0 || v[i].get<double>() > hi)
+        throw bad_request(std::string("'") + key + "' values must be finite numbers in [0, " + std::to_string(hi) + "]");
+      out[i] = float(v[i].get<double>());
+    }
+    return out;
+  };
+  for (auto& [k, v] : j.items()) {
+    if (k == "baseColorFactor") o.base_color = array("baseColorFactor", 4, 1.0);
+    else if (k == "metallicFactor") o.metallic = number("metallicFactor", 0, 1);
+    else if (k == "roughnessFactor") o.roughness = number("roughnessFactor", 0, 1);
+    else if (k == "emissiveFactor") {
+      auto a = array("emissiveFactor", 3, 1e6);
+      o.emissive = std::array<float, 3>{a[0], a[1], a[2]};
+    } else if (k != "name" && k != "index")
+      throw bad_request("unknown material factor '" + k + "'; known: baseColorFactor, metallicFactor, roughnessFactor, emissiveFactor");
+  }
+  return o;
+}
+
 std::map<std::string, std::string> parse_query_string(const std::string& query) {
   std::map<std::string, std::string> out;
   std::stringstream ss(query);
@@ -138,14 +172,14 @@ std::map<std::string, std::string> parse_query_string(const std::string& query) 
 
 RenderParams RenderParams::from_query(const std::map<std::string, std::string>& q, const Limits& limits) {
   static const char* known[] = {"width", "height", "format", "tonemap", "exposure", "camera", "eye",
-                                "target", "up", "yfov", "quality", "scene", "output", "explain"};
+                                "target", "up", "yfov", "quality", "scene", "output", "explain", "variant"};
   for (auto& [k, v] : q) {
     bool ok = false;
     for (const char* n : known) ok = ok || k == n;
     if (!ok)
       throw bad_request("unknown parameter '" + k +
                         "'; known: width, height, format, tonemap, exposure, camera, eye, target, up, yfov, quality, "
-                        "output, explain, scene");
+                        "output, explain, variant, scene");
   }
   RenderParams p;
   auto get = [&](const char* k) -> const std::string* {
@@ -206,6 +240,14 @@ RenderParams RenderParams::from_query(const std::map<std::string, std::string>& 
       throw bad_request(std::string("output=") + get("output")->c_str() + " is float data and only comes as format=exr; " +
                         to_string(p.format) + " carries colour alone");
   }
+  if (auto v = get("variant")) {
+    if (v->empty()) throw bad_request("parameter 'variant' is empty; give a KHR_materials_variants name");
+    p.variant = *v;
+  }
+  if (auto v = get("scene")) {
+    if (v->empty()) throw bad_request("parameter 'scene' is empty; give an id from POST /v1/scenes");
+    p.scene = *v;
+  }
   if (auto v = get("explain")) {
     if (*v == "1" || *v == "true") p.explain = true;
     else if (*v == "0" || *v == "false") p.explain = false;
@@ -245,6 +287,8 @@ std::map<std::string, std::string> RenderParams::to_query() const {
     q["output"] = o;
   }
   if (explain) q["explain"] = "1";
+  if (!variant.empty()) q["variant"] = variant;
+  if (!scene.empty()) q["scene"] = scene;
   if (yfov_degrees) {
     std::ostringstream f;
     f << *yfov_degrees;

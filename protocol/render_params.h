@@ -33,6 +33,19 @@ struct Limits {
   long long max_body_bytes = 256ll << 20;
 };
 
+// Factor overrides of one material (a configurator's paint or leather change). Unset fields keep
+// the glTF's value. Only factors: textures and geometry stay as uploaded.
+struct MaterialOverride {
+  uint32_t material = 0;
+  std::optional<std::array<float, 4>> base_color;
+  std::optional<float> metallic, roughness;
+  std::optional<std::array<float, 3>> emissive;
+  bool operator==(const MaterialOverride&) const = default;
+  // Parses {"baseColorFactor":[r,g,b,a], "metallicFactor":m, "roughnessFactor":r, "emissiveFactor":[r,g,b]};
+  // throws a 400 Problem naming the field at fault.
+  static MaterialOverride from_json(const nlohmann::json& j, uint32_t material);
+};
+
 // Everything a render request may say, parsed and validated once; shared by the server and clients.
 struct RenderParams {
   int width = 512;
@@ -46,6 +59,9 @@ struct RenderParams {
   int jpeg_quality = 90;
   std::vector<Output> outputs{Output::color};  // in request order, no repeats
   bool explain = false;  // answer the frame graph as JSON instead of rendering
+  std::string variant;   // KHR_materials_variants name; empty: the default materials
+  std::string scene;     // a stored scene's id (POST /v1/scenes); empty: the body or the default scene
+  std::vector<MaterialOverride> materials;  // from streaming sessions, not the query
 
   bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
 

@@ -55,6 +55,7 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
   // One uniform slot per material, aligned for dynamic-free binding.
   VkDeviceSize align = std::max<VkDeviceSize>(ctx_.properties().limits.minUniformBufferOffsetAlignment, 16);
   VkDeviceSize slot = (sizeof(gpu::MaterialUniforms) + align - 1) / align * align;
+  material_slot_ = slot;
   size_t mcount = scene.materials.size();
   materials_ = vk::Buffer(ctx_, slot * std::max<size_t>(mcount, 1), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, true);
 
@@ -84,6 +85,7 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
     u.uv_set_a = glm::ivec4(mat.textures[0].texcoord, mat.textures[1].texcoord, mat.textures[2].texcoord, mat.textures[3].texcoord);
     u.uv_set_b = glm::ivec4(mat.textures[4].texcoord, mask, int(m), 0);
     std::memcpy(static_cast<char*>(materials_.mapped()) + m * slot, &u, sizeof(u));
+    material_uniforms_.push_back(u);
 
     VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
     ai.descriptorPool = pool_;
@@ -116,6 +118,28 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
       w[s + 1].pImageInfo = &ii[s];
     }
     vkUpdateDescriptorSets(dev, 6, w, 0, nullptr);
+  }
+}
+
+void GpuScene::apply_material_overrides(const std::vector<protocol::MaterialOverride>& overrides) const {
+  for (size_t m = 0; m < material_uniforms_.size(); ++m) {
+    const scene::Material& mat = scene_.materials[m];
+    glm::vec4 base = mat.base_color, emissive(mat.emissive, 0.0f);
+    float metallic = mat.metallic, roughness = mat.roughness;
+    for (const auto& o : overrides) {
+      if (o.material != m) continue;
+      if (o.base_color) base = glm::vec4((*o.base_color)[0], (*o.base_color)[1], (*o.base_color)[2], (*o.base_color)[3]);
+      if (o.emissive) emissive = glm::vec4((*o.emissive)[0], (*o.emissive)[1], (*o.emissive)[2], 0.0f);
+      if (o.metallic) metallic = *o.metallic;
+      if (o.roughness) roughness = *o.roughness;
+    }
+    gpu::MaterialUniforms& u = material_uniforms_[m];
+    if (u.base_color_factor == base && u.emissive == emissive && u.params.x == metallic && u.params.y == roughness) continue;
+    u.base_color_factor = base;
+    u.emissive = emissive;
+    u.params.x = metallic;
+    u.params.y = roughness;
+    std::memcpy(static_cast<char*>(materials_.mapped()) + m * material_slot_, &u, sizeof(u));
   }
 }
 

@@ -4,7 +4,9 @@
 #include <vector>
 #include <vulkan/vulkan.h>
 
+#include "render_params.h"
 #include "scene/scene.h"
+#include "shared_structs.h"
 #include "vk/resources.h"
 
 namespace showroom {
@@ -32,6 +34,9 @@ class GpuScene {
   VkDescriptorSet material_set(uint32_t m) const { return material_sets_[m]; }
   const scene::Scene& scene() const { return scene_; }
   uint64_t gpu_bytes() const { return bytes_; }
+  // Sets every material's factors to the glTF's, with `overrides` on top, rewriting only the
+  // uniform slots that change. Call between frames (the render thread waits on each frame).
+  void apply_material_overrides(const std::vector<protocol::MaterialOverride>& overrides) const;
 
  private:
   const vk::Image& texture(uint32_t image, bool srgb);
@@ -46,6 +51,8 @@ class GpuScene {
   VkDescriptorPool pool_ = VK_NULL_HANDLE;
   std::vector<VkDescriptorSet> material_sets_;
   uint64_t bytes_ = 0;
+  VkDeviceSize material_slot_ = 0;
+  mutable std::vector<gpu::MaterialUniforms> material_uniforms_;  // what the uniform slots hold now
 };
 
 }  // namespace showroom

@@ -6,6 +6,7 @@
 #include <glm/gtc/packing.hpp>
 
 #include "camera.h"
+#include "problem.h"
 #include "shared_structs.h"
 #include "vk/pipeline.h"
 
@@ -186,7 +187,7 @@ std::unique_ptr<GpuScene> Renderer::upload(const scene::Scene& scene) {
 }
 
 std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup& f,
-                                              const protocol::RenderParams& params) const {
+                                              const protocol::RenderParams& params, ResourceId* depth) const {
   using protocol::Output;
   // Every pass is declared; what no requested output reaches is culled by compile(). Passes
   // that depend on the scene's content are declared only when it has that content.
@@ -197,6 +198,10 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   ResourceId color = tonemap_->add(g, f, hdr);
   ResourceId ids = ids_->add(g, f, gb.depth);
   passes::AovTargets aov = aovs_->add(g, f, gb);
+  if (depth) {  // picking reads the depth buffer itself
+    *depth = gb.depth;
+    g.add_output(gb.depth);
+  }
 
   std::vector<ResourceId> sources;
   for (Output o : params.outputs) {
@@ -226,14 +231,17 @@ struct Renderer::Frame {
   passes::FrameSetup setup;
   std::unique_ptr<FrameGraph> graph;
   std::vector<ResourceId> sources;  // per requested output
+  ResourceId depth = 0;             // the depth buffer, when it is a root
+  View view;
   MemoryPlan plan;
   double compile_ms = 0.0;  // declare, cull, lifetimes and memory plan
 };
 
-void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::RenderParams& params) {
+void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::RenderParams& params, bool depth_root) {
   const scene::Scene& scene = gpu.scene();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
   View view = make_view(scene, params);
+  fr.view = view;
 
   gpu::FrameUniforms u = frame_uniforms(view, w, h);
   std::vector<scene::Light> lights = frame_lights(scene);
@@ -266,10 +274,27 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::Ren
   f.frame_set = frame_set_;
   f.arena = arena_.get();
   f.point_sampler = point_sampler_;
+  // A variant changes which material set a draw binds, nothing else: no upload, no pipeline.
+  int variant = -1;
+  if (!params.variant.empty()) {
+    variant = scene.variant_index(params.variant);
+    if (variant < 0) {
+      std::string known;
+      for (auto& v : scene.variants) known += (known.empty() ? "" : ", ") + v;
+      throw protocol::bad_request("the scene has no variant '" + params.variant + "'; it has: " +
+                                  (known.empty() ? std::string("none") : known));
+    }
+  }
+  for (const auto& o : params.materials)
+    if (o.material >= scene.materials.size())
+      throw protocol::bad_request("material " + std::to_string(o.material) + " does not exist; the scene has " +
+                                  std::to_string(scene.materials.size()));
+  gpu.apply_material_overrides(params.materials);
   std::vector<std::pair<float, uint32_t>> blend;
   for (uint32_t i = 0; i < scene.draws.size(); ++i) {
     const scene::Draw& d = scene.draws[i];
-    if (scene.materials[d.material].alpha_mode == scene::AlphaMode::blend) {
+    f.draw_material.push_back(scene.material_of(d, variant));
+    if (scene.materials[f.draw_material.back()].alpha_mode == scene::AlphaMode::blend) {
       glm::vec3 c = (d.bounds_min + d.bounds_max) * 0.5f;
       blend.push_back({(view.view * glm::vec4(c, 1.0f)).z, i});  // more negative is farther
     } else {
@@ -281,7 +306,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::Ren
 
   auto t = Clock::now();
   fr.graph = std::make_unique<FrameGraph>(w, h);
-  fr.sources = build_graph(*fr.graph, f, params);
+  fr.sources = build_graph(*fr.graph, f, params, depth_root ? &fr.depth : nullptr);
   fr.graph->compile();
   fr.plan = fr.graph->plan_memory(*ctx_);
   fr.compile_ms = ms_since(t);
@@ -357,6 +382,67 @@ OutputLayer convert(protocol::Output o, VkFormat format, const uint8_t* src, siz
 }
 }  // namespace
 
+std::vector<PassTiming> Renderer::timings(const FrameGraph& g, bool timed) const {
+  uint32_t pass_count = g.executed_pass_count();
+  std::vector<uint64_t> stamps(pass_count * 2, 0);
+  if (timed)
+    VK_CHECK(vkGetQueryPoolResults(ctx_->device(), queries_, 0, pass_count * 2, stamps.size() * 8, stamps.data(), 8,
+                                   VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT));
+  std::vector<PassTiming> out;
+  auto names = g.executed_pass_names();
+  for (uint32_t i = 0; i < pass_count; ++i) {
+    double ms = timed ? double(stamps[i * 2 + 1] - stamps[i * 2]) * ctx_->timestamp_period_ns() * 1e-6 : 0.0;
+    out.push_back({names[i], ms});
+  }
+  return out;
+}
+
+PickHit Renderer::pick(const GpuScene& gpu, const protocol::RenderParams& params, uint32_t x, uint32_t y) {
+  if (x >= uint32_t(params.width) || y >= uint32_t(params.height))
+    throw protocol::bad_request("pick at " + std::to_string(x) + "," + std::to_string(y) + " is outside the " +
+                                std::to_string(params.width) + "x" + std::to_string(params.height) + " frame");
+  protocol::RenderParams p = params;
+  p.outputs = {protocol::Output::node_id};
+  p.format = protocol::ImageFormat::exr;
+  Frame fr;
+  prepare_frame(fr, gpu, p, true);
+  FrameGraph& g = *fr.graph;
+  arena_->reset();
+  if (readback_.size() < 16) readback_ = vk::Buffer(*ctx_, 16, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
+  bool timed = queries_ && g.executed_pass_count() * 2 <= kMaxQueries;
+  vk::submit_and_wait(*ctx_, pool_, [&](VkCommandBuffer cmd) {
+    if (timed) vkCmdResetQueryPool(cmd, queries_, 0, g.executed_pass_count() * 2);
+    g.execute(fr.plan, cmd, *images_, timed ? queries_ : VK_NULL_HANDLE, 0);
+    // One texel of each: the depth, then the ids.
+    VkBufferImageCopy c{};
+    c.imageSubresource = {VK_IMAGE_ASPECT_DEPTH_BIT, 0, 0, 1};
+    c.imageOffset = {int32_t(x), int32_t(y), 0};
+    c.imageExtent = {1, 1, 1};
+    vkCmdCopyImageToBuffer(cmd, g.image(fr.depth)->handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback_.handle(), 1, &c);
+    c.bufferOffset = 8;
+    c.imageSubresource.aspectMask = VK_IMAGE_ASPECT_COLOR_BIT;
+    vkCmdCopyImageToBuffer(cmd, g.image(fr.sources[0])->handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
+                           readback_.handle(), 1, &c);
+  });
+  PickHit hit;
+  hit.passes = timings(g, timed);
+  const uint8_t* b = static_cast<const uint8_t*>(readback_.mapped());
+  float depth;
+  uint32_t ids[2];
+  std::memcpy(&depth, b, 4);
+  std::memcpy(ids, b + 8, 8);
+  if (!(depth > 0.0f) || ids[0] == passes::kNoId) return hit;  // reversed-Z: 0 is the background
+  // Unproject the pixel centre through the depth buffer: NDC -> clip -> world, divide by w.
+  glm::vec4 ndc((x + 0.5f) / float(params.width) * 2.0f - 1.0f, (y + 0.5f) / float(params.height) * 2.0f - 1.0f, depth, 1.0f);
+  glm::dvec4 world = glm::inverse(glm::dmat4(fr.view.proj) * glm::dmat4(fr.view.view)) * glm::dvec4(ndc);
+  if (!(std::abs(world.w) > 0.0)) return hit;
+  hit.hit = true;
+  hit.node = ids[0];
+  hit.material = ids[1];
+  hit.position = glm::vec3(glm::dvec3(world) / world.w);
+  return hit;
+}
+
 RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams& params) {
   auto t0 = Clock::now();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
@@ -401,15 +487,7 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
   r.compile_ms = fr.compile_ms;
   r.transient_bytes = g.transient_bytes();
   r.unaliased_bytes = g.unaliased_bytes();
-  std::vector<uint64_t> stamps(pass_count * 2, 0);
-  if (timed)
-    VK_CHECK(vkGetQueryPoolResults(ctx_->device(), queries_, 0, pass_count * 2, stamps.size() * 8, stamps.data(), 8,
-                                   VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT));
-  auto names = g.executed_pass_names();
-  for (uint32_t i = 0; i < pass_count; ++i) {
-    double ms = timed ? double(stamps[i * 2 + 1] - stamps[i * 2]) * ctx_->timestamp_period_ns() * 1e-6 : 0.0;
-    r.passes.push_back({names[i], ms});
-  }
+  r.passes = timings(g, timed);
   size_t n = size_t(w) * h;
   const uint8_t* base = static_cast<const uint8_t*>(readback_.mapped());
   for (size_t i = 0; i < params.outputs.size(); ++i) {

@@ -8,6 +8,7 @@
 #include "frame_graph.h"
 #include "gpu_scene.h"
 #include "passes/passes.h"
+#include "camera.h"
 #include "render_params.h"
 #include "scene/scene.h"
 #include "vk/context.h"
@@ -43,6 +44,15 @@ struct RenderResult {
 
 // The Vulkan renderer: owns the device, pipelines and per-frame resources. Not thread-safe;
 // the server gives it one render thread.
+// What is under one pixel: the visible opaque surface's ids and its world position, unprojected
+// from the depth buffer ("Unprojections explained", ../shared/seed/techniques.md).
+struct PickHit {
+  bool hit = false;
+  uint32_t node = 0, material = 0;
+  glm::vec3 position{0.0f};
+  std::vector<PassTiming> passes;
+};
+
 class Renderer {
  public:
   explicit Renderer(const vk::ContextOptions& options);
@@ -54,14 +64,18 @@ class Renderer {
   // The frame graph this request would run, as JSON (passes, culling and why, images, memory),
   // without rendering.
   nlohmann::json explain(const GpuScene& gpu, const protocol::RenderParams& params);
+  // The surface under pixel (x, y) of the frame `params` describes (its size, camera, variant).
+  PickHit pick(const GpuScene& gpu, const protocol::RenderParams& params, uint32_t x, uint32_t y);
 
  private:
   class ImagePool;
   struct Frame;
   // Declares every pass the scene can use; the requested outputs become the roots. Returns
   // the image each requested output is read from.
-  std::vector<ResourceId> build_graph(FrameGraph& g, passes::FrameSetup& f, const protocol::RenderParams& params) const;
-  void prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::RenderParams& params);
+  std::vector<ResourceId> build_graph(FrameGraph& g, passes::FrameSetup& f, const protocol::RenderParams& params,
+                                      ResourceId* depth = nullptr) const;
+  void prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::RenderParams& params, bool depth_root = false);
+  std::vector<PassTiming> timings(const FrameGraph& g, bool timed) const;
 
   std::unique_ptr<vk::Context> ctx_;
   VkCommandPool pool_ = VK_NULL_HANDLE;

@@ -67,6 +67,16 @@ bool RenderQueue::try_push(Job job) {
   return true;
 }
 
+bool RenderQueue::push(Job job) {
+  {
+    std::lock_guard lock(mu_);
+    if (stopping_) return false;
+    jobs_.push_back(std::move(job));
+  }
+  cv_.notify_one();
+  return true;
+}
+
 void RenderQueue::stop() {
   {
     std::lock_guard lock(mu_);

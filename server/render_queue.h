@@ -22,6 +22,9 @@ class RenderQueue {
   void wait_ready();
   // false when `capacity` jobs are already waiting.
   bool try_push(Job job);
+  // For streaming sessions, which keep at most one job queued each (their number is bounded by
+  // --max-streams): never refused for depth. false only while stopping.
+  bool push(Job job);
   void stop();
   // Runs on the render thread after the last job, before the renderer is destroyed: where
   // GPU objects that jobs kept (cached scenes) must be released.

@@ -20,14 +20,29 @@ std::string media_type(const std::string& content_type) {
   for (char& c : t) c = char(std::tolower((unsigned char)c));
   return t;
 }
+}  // namespace
 
-scene::Scene decode(const SceneBody& body, const protocol::Limits& limits) {
+scene::Scene decode_scene(const SceneBody& body, const protocol::Limits& limits, std::string* hash) {
   std::string type = media_type(body.content_type);
   std::vector<uint8_t> bytes(body.bytes.begin(), body.bytes.end());
-  if (type == "multipart/form-data") return scene::import_bundle(parse_multipart(body.content_type, body.bytes), limits);
+  auto bundle_hash = [&](const scene::Bundle& b) {
+    if (!hash) return;
+    std::vector<std::pair<std::string, std::string>> parts;  // the map is sorted by path
+    for (auto& [name, data] : b.files) parts.push_back({name, std::string(data.begin(), data.end())});
+    *hash = content_hash(parts);
+  };
+  if (type == "multipart/form-data") {
+    scene::Bundle b = parse_multipart(body.content_type, body.bytes);
+    bundle_hash(b);
+    return scene::import_bundle(b, limits);
+  }
   bool zip = type == "application/zip" || type == "application/x-zip-compressed" ||
              (bytes.size() >= 4 && bytes[0] == 'P' && bytes[1] == 'K' && bytes[2] == 3 && bytes[3] == 4);
-  if (zip) return scene::import_bundle(scene::read_zip(bytes, uint64_t(limits.max_body_bytes) * 4), limits);
+  if (zip) {
+    scene::Bundle b = scene::read_zip(bytes, uint64_t(limits.max_body_bytes) * 4);
+    bundle_hash(b);
+    return scene::import_bundle(b, limits);
+  }
   // curl's --data-binary sends application/x-www-form-urlencoded unless told otherwise; the
   // bytes decide (glTF magic or JSON) for it and for octet-stream.
   if (!type.empty() && type != "model/gltf-binary" && type != "model/gltf+json" && type != "application/json" &&
@@ -35,9 +50,44 @@ scene::Scene decode(const SceneBody& body, const protocol::Limits& limits) {
     throw protocol::Problem(415, "unsupported-media-type", "Unsupported media type",
                             "Content-Type '" + type +
                                 "' is not a scene; send model/gltf-binary, model/gltf+json, multipart/form-data or application/zip");
+  if (hash) *hash = content_hash({{"scene", body.bytes}});
   return scene::import_gltf(bytes, scene::Bundle{}, limits);
 }
-}  // namespace
+
+RenderService::RenderService(protocol::Limits limits, SceneStore::Options store) : limits_(limits), store_(store) {
+  store_.add(scene::default_scene(), kDefaultSceneId);  // CPU only; uploaded on first use
+}
+
+SceneStore::Added RenderService::store_scene(const SceneBody& body, std::vector<std::string>& warnings) {
+  std::string hash;
+  scene::Scene s = decode_scene(body, limits_, &hash);
+  warnings = s.warnings;
+  return store_.add(std::move(s), hash);
+}
+
+const GpuScene& RenderService::gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params, RenderReply& reply) {
+  auto t = Clock::now();
+  std::string id = params.scene.empty() ? kDefaultSceneId : params.scene;
+  if (id == kDefaultSceneId && !store_.contains(id)) store_.add(scene::default_scene(), id);
+  const GpuScene& g = store_.resident(id, renderer);
+  reply.upload_ms = ms_since(t);
+  return g;
+}
+
+PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y) {
+  RenderReply unused;
+  const GpuScene& gpu = gpu_scene_for(renderer, params, unused);
+  PickHit hit = renderer.pick(gpu, params, x, y);
+  PickResult r;
+  if (!hit.hit) return r;
+  const scene::Scene& s = gpu.scene();
+  r.node = hit.node;
+  r.material = hit.material;
+  if (hit.node < s.node_names.size()) r.node_name = s.node_names[hit.node];
+  if (hit.material < s.materials.size()) r.material_name = s.materials[hit.material].name;
+  r.position = std::array<float, 3>{hit.position.x, hit.position.y, hit.position.z};
+  return r;
+}
 
 RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params) {
   RenderReply reply;
@@ -46,13 +96,9 @@ RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, con
   std::unique_ptr<GpuScene> uploaded;
   auto t = Clock::now();
   if (body.bytes.empty()) {
-    if (!default_gpu_) {
-      default_scene_ = std::make_unique<scene::Scene>(scene::default_scene());
-      default_gpu_ = renderer.upload(*default_scene_);
-    }
-    gpu = default_gpu_.get();
+    gpu = &gpu_scene_for(renderer, params, reply);
   } else {
-    scene = std::make_unique<scene::Scene>(decode(body, limits_));
+    scene = std::make_unique<scene::Scene>(decode_scene(body, limits_, nullptr));
     reply.import_ms = ms_since(t);
     reply.warnings = scene->warnings;
     t = Clock::now();

@@ -7,6 +7,7 @@
 #include "gpu_scene.h"
 #include "render_params.h"
 #include "renderer.h"
+#include "scene_store.h"
 
 namespace showroom::server {
 
@@ -23,19 +24,37 @@ struct RenderReply {
 // The scene part of a request, undecoded: decoding happens on the render thread.
 struct SceneBody {
   std::string content_type;  // as sent
-  std::string bytes;         // empty: the embedded default scene
+  std::string bytes;         // empty: the embedded default scene (or params.scene, a stored one)
 };
 
-// Turns request bodies into frames. Lives on the render thread only.
+// What a pick found at a pixel: the visible opaque surface, or nothing.
+struct PickResult {
+  std::optional<uint32_t> node, material;
+  std::string node_name, material_name;
+  std::optional<std::array<float, 3>> position;
+};
+
+// Turns request bodies into frames and keeps the scene store. Lives on the render thread only.
 class RenderService {
  public:
-  explicit RenderService(protocol::Limits limits) : limits_(limits) {}
+  // The embedded default scene is in the store under this id (re-added if deleted).
+  static constexpr const char* kDefaultSceneId = "default";
+  RenderService(protocol::Limits limits, SceneStore::Options store);
+  ~RenderService() { store_.clear(); }
   RenderReply render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params);
+  PickResult pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y);
+
+  // The scene store: POST answers the id and whether it was new.
+  SceneStore::Added store_scene(const SceneBody& body, std::vector<std::string>& warnings);
+  SceneStore& store() { return store_; }
 
  private:
+  const GpuScene& gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params, RenderReply& reply);
   protocol::Limits limits_;
-  std::unique_ptr<scene::Scene> default_scene_;
-  std::unique_ptr<GpuScene> default_gpu_;
+  SceneStore store_;
 };
+
+// Decodes a body (GLB, glTF JSON, multipart bundle, zip) into a scene and its content hash.
+scene::Scene decode_scene(const SceneBody& body, const protocol::Limits& limits, std::string* hash);
 
 }  // namespace showroom::server

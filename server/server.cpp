@@ -1,49 +1,17 @@
 #include "server.h"
 
-#include <boost/asio.hpp>
-#include <boost/beast/core.hpp>
-#include <boost/beast/http.hpp>
+#include <boost/beast/websocket.hpp>
 
-#include <atomic>
-#include <condition_variable>
 #include <cstdio>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "problem.h"
-#include "render_queue.h"
-#include "render_service.h"
+#include "server_impl.h"
+#include "web_client.h"
 
 namespace showroom::server {
 
-namespace net = boost::asio;
-namespace beast = boost::beast;
-namespace http = beast::http;
-using tcp = net::ip::tcp;
 using protocol::Problem;
-
-struct Server::Impl {
-  ServerOptions options;
-  net::io_context ioc;
-  std::unique_ptr<tcp::acceptor> acceptor;
-  std::unique_ptr<RenderQueue> queue;
-  std::unique_ptr<RenderService> service;  // used on the render thread only
-  std::vector<std::thread> threads;
-  std::optional<net::executor_work_guard<net::io_context::executor_type>> work;
-  std::mutex mu;
-  std::condition_variable stopped_cv;
-  bool stopped = false;  // stop() has begun
-  bool done = false;     // stop() has finished
-  uint16_t bound_port = 0;
-  std::atomic<uint64_t> renders{0};
-  void accept();
-};
-
-namespace {
-
-using Request = http::request<http::string_body>;
-using Response = http::response<http::string_body>;
 
 std::string header_safe(std::string s) {
   for (char& c : s)
@@ -60,6 +28,8 @@ Response problem_response(const Problem& p, unsigned version, bool keep_alive) {
   res.prepare_payload();
   return res;
 }
+
+namespace {
 
 class Session : public std::enable_shared_from_this<Session> {
  public:
@@ -136,26 +106,162 @@ class Session : public std::enable_shared_from_this<Session> {
         if (req.method() != http::verb::get) throw method_not_allowed("GET");
         return send_json(health(), req.version(), keep);
       }
+      if (path == "/" || path == "/index.html") {
+        if (req.method() != http::verb::get) throw method_not_allowed("GET");
+        Response res{http::status::ok, req.version()};
+        res.set(http::field::server, "showroomd");
+        res.set(http::field::content_type, "text/html; charset=utf-8");
+        res.set(http::field::cache_control, "no-cache");
+        res.keep_alive(keep);
+        res.body() = web_client_html();
+        res.prepare_payload();
+        return send(std::move(res));
+      }
       if (path == "/v1/render") {
         if (req.method() != http::verb::get && req.method() != http::verb::post) throw method_not_allowed("GET, POST");
         auto q = protocol::parse_query_string(query);
         auto params = protocol::RenderParams::from_query(q, server_.options.limits);
-        if (q.count("scene"))
-          throw Problem(404, "no-such-scene", "Unknown scene", "stored scenes are not available yet; send the scene in the body");
         SceneBody body;
         if (req.method() == http::verb::post) {
-          if (req.body().empty())
-            throw protocol::bad_request("POST /v1/render needs a scene in the body (GLB, glTF JSON, multipart/form-data or zip); "
-                                        "GET /v1/render renders the default scene");
+          if (req.body().empty() && params.scene.empty())
+            throw protocol::bad_request("POST /v1/render needs a scene in the body (GLB, glTF JSON, multipart/form-data or zip) "
+                                        "or scene=ID of a stored one; GET /v1/render renders the default scene");
+          if (!req.body().empty() && !params.scene.empty())
+            throw protocol::bad_request("give either a scene in the body or scene=ID, not both");
           body.content_type = std::string(req[http::field::content_type]);
           body.bytes = std::move(req.body());
         }
         return enqueue_render(std::move(body), params, req.version(), keep);
       }
-      throw Problem(404, "not-found", "Not found", "no resource at " + path + "; try GET /healthz or /v1/render");
+      if (path == "/v1/scenes" || path.rfind("/v1/scenes/", 0) == 0) return scenes(req, path, keep);
+      if (path == "/v1/stream") {
+        if (!beast::websocket::is_upgrade(req))
+          throw Problem(426, "upgrade-required", "Upgrade required", "/v1/stream is a WebSocket; connect with Upgrade: websocket");
+        auto q = protocol::parse_query_string(query);
+        if (!q.count("scene")) throw protocol::bad_request("/v1/stream needs scene=ID of a stored scene (POST /v1/scenes)");
+        for (auto& [k, v] : q)
+          if (k != "scene" && k != "width" && k != "height" && k != "format" && k != "variant" && k != "output")
+            throw protocol::bad_request("unknown parameter '" + k + "' for /v1/stream; known: scene, width, height, format, variant, output");
+        auto params = protocol::RenderParams::from_query(q, server_.options.limits);
+        if (params.format == protocol::ImageFormat::exr && params.color_only())
+          throw protocol::bad_request("/v1/stream sends format=jpeg or png frames");
+        if (server_.streams.load() >= server_.options.max_streams)
+          throw Problem(503, "busy", "Too many streams",
+                        "the daemon serves " + std::to_string(server_.options.max_streams) + " streams already (--max-streams)");
+        return open_stream(std::move(req), params);
+      }
+      throw Problem(404, "not-found", "Not found",
+                    "no resource at " + path + "; try GET /, /healthz, /v1/render, /v1/scenes or the /v1/stream WebSocket");
     } catch (const Problem& p) {
       send(problem_response(p, req.version(), keep));
     }
+  }
+
+  // /v1/scenes: POST stores, GET lists; /v1/scenes/{id}: GET describes, DELETE removes.
+  // The store lives on the render thread; each operation is a (cheap) job there.
+  void scenes(Request& req, const std::string& path, bool keep) {
+    std::string id = path.size() > 11 ? path.substr(11) : "";
+    unsigned version = req.version();
+    using Op = std::function<std::pair<http::status, nlohmann::json>(RenderService&, Renderer&)>;
+    Op op;
+    if (id.empty()) {
+      if (req.method() == http::verb::post) {
+        if (req.body().empty()) throw protocol::bad_request("POST /v1/scenes needs a scene in the body");
+        SceneBody body{std::string(req[http::field::content_type]), std::move(req.body())};
+        op = [body = std::move(body)](RenderService& s, Renderer&) {
+          std::vector<std::string> warnings;
+          auto added = s.store_scene(body, warnings);
+          nlohmann::json j = s.store().info(added.id);
+          j["created"] = added.created;
+          return std::make_pair(added.created ? http::status::created : http::status::ok, j);
+        };
+      } else if (req.method() == http::verb::get) {
+        op = [](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().list()); };
+      } else {
+        throw method_not_allowed("GET, POST");
+      }
+    } else if (req.method() == http::verb::get) {
+      op = [id](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().info(id)); };
+    } else if (req.method() == http::verb::delete_) {
+      op = [id](RenderService& s, Renderer&) {
+        auto info = s.store().info(id);  // 404 if absent
+        int pins = info["gpu"]["pinned_by_sessions"];
+        if (pins > 0)
+          throw Problem(409, "scene-in-use", "Scene in use",
+                        "scene " + id + " is streamed by " + std::to_string(pins) + " session(s); close them first");
+        s.store().remove(id);
+        return std::make_pair(http::status::no_content, nlohmann::json());
+      };
+    } else {
+      throw method_not_allowed("GET, DELETE");
+    }
+    auto self = shared_from_this();
+    auto exec = stream_.get_executor();
+    Server::Impl* srv = &server_;
+    bool queued = server_.queue->try_push([self, exec, srv, op = std::move(op), version, keep](Renderer& r) {
+      Response res;
+      try {
+        auto [status, j] = op(*srv->service, r);
+        res = Response{status, version};
+        res.set(http::field::server, "showroomd");
+        if (status != http::status::no_content) {
+          res.set(http::field::content_type, "application/json");
+          res.body() = j.dump() + "\n";
+        }
+        res.keep_alive(keep);
+        res.prepare_payload();
+      } catch (const Problem& p) {
+        res = problem_response(p, version, keep);
+      } catch (const std::exception& e) {
+        res = problem_response(Problem(500, "internal", "Internal error", e.what()), version, keep);
+      }
+      net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
+    });
+    if (!queued) send(busy(version, keep));
+  }
+
+  // Checks and pins the scene on the render thread, then hands the connection to a stream session.
+  void open_stream(Request req, protocol::RenderParams params) {
+    auto self = shared_from_this();
+    auto exec = stream_.get_executor();
+    Server::Impl* srv = &server_;
+    std::string id = params.scene;
+    unsigned version = req.version();
+    auto shared_req = std::make_shared<Request>(std::move(req));
+    bool queued = server_.queue->try_push([self, exec, srv, id, params, shared_req, version](Renderer&) {
+      std::optional<Problem> problem;
+      StreamScene info;
+      try {
+        const scene::Scene& sc = srv->service->store().scene(id);
+        if (!params.variant.empty() && sc.variant_index(params.variant) < 0)
+          throw protocol::bad_request("the scene has no variant '" + params.variant + "'");
+        srv->service->store().pin(id);
+        info.id = id;
+        info.variants = sc.variants;
+        for (auto& m : sc.materials) info.materials.push_back(m.name);
+        info.nodes = sc.node_names;
+        glm::vec3 c = sc.bounds.center();
+        info.center = {c.x, c.y, c.z};
+        info.radius = sc.bounds.radius();
+      } catch (const Problem& p) {
+        problem = p;
+      }
+      net::post(exec, [self, problem, info, params, shared_req, version]() mutable {
+        if (problem) return self->send(problem_response(*problem, version, false));
+        self->timer_.cancel();
+        start_stream_session(std::move(self->stream_), std::move(*shared_req), self->server_, std::move(info), params);
+      });
+    });
+    if (!queued) send(busy(version, false));
+  }
+
+  Response busy(unsigned version, bool keep) const {
+    Response res = problem_response(Problem(503, "busy", "Render queue full",
+                                            "the render queue holds " + std::to_string(server_.queue->capacity()) +
+                                                " jobs already; retry shortly"),
+                                    version, keep);
+    res.set(http::field::retry_after, "1");
+    return res;
   }
 
   Problem body_too_large() const {
@@ -179,6 +285,7 @@ class Session : public std::enable_shared_from_this<Session> {
                                                    "." + std::to_string(VK_API_VERSION_PATCH(v))}}},
                         {"queue", {{"depth", q.depth()}, {"capacity", q.capacity()}}},
                         {"renders", server_.renders.load()},
+                        {"streams", server_.streams.load()},
                         {"validation", {{"enabled", server_.options.renderer.validation},
                                         {"messages", q.validation_messages()}}}};
     return j;
@@ -222,14 +329,7 @@ class Session : public std::enable_shared_from_this<Session> {
       res.prepare_payload();
       net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
     });
-    if (!queued) {
-      Response res = problem_response(Problem(503, "busy", "Render queue full",
-                                              "the render queue holds " + std::to_string(server_.queue->capacity()) +
-                                                  " jobs already; retry shortly"),
-                                      version, keep);
-      res.set(http::field::retry_after, "1");
-      send(std::move(res));
-    }
+    if (!queued) send(busy(version, keep));
   }
 
   void send_json(const nlohmann::json& j, unsigned version, bool keep) {
@@ -293,7 +393,8 @@ void Server::start() {
   auto& s = *impl_;
   s.queue = std::make_unique<RenderQueue>(s.options.renderer, s.options.queue_capacity);
   s.queue->wait_ready();
-  s.service = std::make_unique<RenderService>(s.options.limits);
+  s.service = std::make_unique<RenderService>(
+      s.options.limits, SceneStore::Options{s.options.scene_gpu_budget_bytes, s.options.max_scenes});
   s.queue->on_shutdown = [&s] { s.service.reset(); };
   tcp::endpoint ep(net::ip::make_address(s.options.host), s.options.port);
   s.acceptor = std::make_unique<tcp::acceptor>(net::make_strand(s.ioc));

@@ -21,6 +21,13 @@ struct ServerOptions {
   std::chrono::milliseconds idle_timeout{30'000};  // between keep-alive requests
   protocol::Limits limits;
   vk::ContextOptions renderer;
+  // Scene store: GPU budget for resident scenes (LRU eviction) and the most scenes kept.
+  uint64_t scene_gpu_budget_bytes = 2ull << 30;
+  size_t max_scenes = 64;
+  // Streaming: most WebSocket sessions at once, and how long one may stay silent (pings are
+  // sent at half of it; a peer that answers nothing is closed).
+  size_t max_streams = 32;
+  std::chrono::milliseconds stream_idle_timeout{60'000};
 };
 
 class RenderQueue;

@@ -62,7 +62,8 @@ TEST(RenderParams, RejectsBadInput) {
   EXPECT_EQ(status_of("exposure=0"), 400);
   EXPECT_EQ(status_of("camera=1&eye=1,2,3"), 400);
   EXPECT_EQ(status_of("bogus=1"), 400);
-  EXPECT_EQ(status_of("variant=red"), 400);  // not implemented yet: refused, never silently ignored
+  EXPECT_EQ(status_of("variant=red"), 200);
+  EXPECT_EQ(status_of("variant="), 400);
   EXPECT_EQ(status_of("output=depth"), 200);
   EXPECT_EQ(status_of("output=depth&format=png"), 400);  // float data is EXR only
   EXPECT_EQ(status_of("output=color&format=jpeg"), 200);
@@ -110,4 +111,16 @@ TEST(RenderParams, ChannelNamesFollowConvention) {
   EXPECT_EQ(channel_names(Output::position), (std::vector<std::string>{"P.X", "P.Y", "P.Z"}));
   EXPECT_EQ(channel_names(Output::albedo), (std::vector<std::string>{"albedo.R", "albedo.G", "albedo.B"}));
   EXPECT_EQ(channel_names(Output::roughness), (std::vector<std::string>{"roughness.X"}));
+}
+
+TEST(MaterialOverride, ParsesAndRefusesBadFactors) {
+  auto o = MaterialOverride::from_json(nlohmann::json::parse(R"({"baseColorFactor":[1,0,0,1],"roughnessFactor":0.2})"), 3);
+  EXPECT_EQ(o.material, 3u);
+  ASSERT_TRUE(o.base_color);
+  EXPECT_EQ((*o.base_color)[0], 1.0f);
+  EXPECT_FALSE(o.metallic);
+  EXPECT_EQ(*o.roughness, 0.2f);
+  for (const char* bad : {R"({"roughnessFactor":2})", R"({"baseColorFactor":[1,0,0]})", R"({"metallicFactor":"x"})",
+                          R"({"shininess":1})", R"({"emissiveFactor":[-1,0,0]})", R"([1,2])"})
+    EXPECT_THROW(MaterialOverride::from_json(nlohmann::json::parse(bad), 0), Problem) << bad;
 }

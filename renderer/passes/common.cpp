@@ -38,13 +38,14 @@ void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layou
   uint32_t bound = UINT32_MAX;
   for (uint32_t i : draws) {
     const scene::Draw& d = scene.draws[i];
-    if (d.material != bound) {
-      VkDescriptorSet ms = f.gpu->material_set(d.material);
+    uint32_t material = f.draw_material[i];
+    if (material != bound) {
+      VkDescriptorSet ms = f.gpu->material_set(material);
       vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout, 1, 1, &ms, 0, nullptr);
-      bound = d.material;
+      bound = material;
     }
-    vkCmdSetCullMode(cmd, scene.materials[d.material].double_sided ? VK_CULL_MODE_NONE : VK_CULL_MODE_BACK_BIT);
-    uint32_t push[2] = {d.node, d.material};
+    vkCmdSetCullMode(cmd, scene.materials[material].double_sided ? VK_CULL_MODE_NONE : VK_CULL_MODE_BACK_BIT);
+    uint32_t push[2] = {d.node, material};
     vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(push), push);
     vkCmdDrawIndexed(cmd, d.index_count, 1, d.first_index, 0, 0);
   }

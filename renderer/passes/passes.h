@@ -45,6 +45,7 @@ struct FrameSetup {
   VkDescriptorSet frame_set = VK_NULL_HANDLE;
   DescriptorArena* arena = nullptr;
   VkSampler point_sampler = VK_NULL_HANDLE;
+  std::vector<uint32_t> draw_material;  // per scene draw: its material under the request's variant
   std::vector<uint32_t> opaque_draws;  // OPAQUE and MASK
   std::vector<uint32_t> blend_draws;   // BLEND, sorted back to front
 };

@@ -83,6 +83,10 @@ Scene default_scene() {
   Material glow = make("glow", {0.05f, 0.05f, 0.05f, 1.0f}, 0.0f, 0.5f);
   glow.emissive = {6.0f, 3.2f, 1.0f};
   s.materials.push_back(glow);
+  // KHR_materials_variants, as a configurator would use them: repaint, or swap metals for chrome.
+  s.materials.push_back(make("blue paint", {0.02f, 0.1f, 0.55f, 1.0f}, 0.0f, 0.12f));  // 7
+  s.materials.push_back(make("chrome", {0.95f, 0.95f, 0.97f, 1.0f}, 1.0f, 0.05f));     // 8
+  s.variants = {"blue paint", "chrome"};
 
   add_floor(s, 4.0f, 0);
   add_sphere(s, {-2.2f, 0.5f, 0.0f}, 0.5f, 1, "gold sphere");
@@ -91,6 +95,9 @@ Scene default_scene() {
   add_sphere(s, {1.1f, 0.5f, 0.0f}, 0.5f, 4, "white plastic sphere");
   add_sphere(s, {2.2f, 0.5f, 0.0f}, 0.5f, 5, "glass sphere");
   add_sphere(s, {0.55f, 0.18f, 0.9f}, 0.18f, 6, "glow sphere");
+  s.draws[1].variant_materials = {{1, 8}};  // gold -> chrome
+  s.draws[2].variant_materials = {{0, 7}};  // red paint -> blue paint
+  s.draws[3].variant_materials = {{1, 8}};  // rough copper -> chrome
   // Frame the spheres rather than the whole floor.
   s.bounds = Bounds{};
   s.bounds.add({-2.8f, 0.0f, -0.6f});

@@ -574,6 +574,7 @@ class Importer {
       scene_.samplers.push_back(o);
     }
     cameras();
+    variants();
     for (size_t i = 0; i < m_.nodes.size(); ++i) scene_.node_names.push_back(m_.nodes[i].name.empty() ? idx("nodes", i) : m_.nodes[i].name);
     for (int n : walk.order) {
       const auto& node = m_.nodes[n];
@@ -594,6 +595,57 @@ class Importer {
   }
 
  private:
+  // KHR_materials_variants: the root's variant names.
+  void variants() {
+    auto it = m_.extensions.find("KHR_materials_variants");
+    if (it == m_.extensions.end()) return;
+    const auto& v = it->second;
+    if (!v.Has("variants") || !v.Get("variants").IsArray())
+      throw invalid_scene("extensions.KHR_materials_variants needs a 'variants' array");
+    const auto& list = v.Get("variants");
+    for (size_t i = 0; i < list.ArrayLen(); ++i) {
+      const auto& e = list.Get(int(i));
+      if (!e.IsObject() || !e.Has("name") || !e.Get("name").IsString())
+        throw invalid_scene("extensions.KHR_materials_variants.variants[" + std::to_string(i) + "] needs a name");
+      std::string name = e.Get("name").Get<std::string>();
+      if (scene_.variant_index(name) >= 0)
+        throw invalid_scene("extensions.KHR_materials_variants names variant '" + name + "' twice");
+      scene_.variants.push_back(name);
+    }
+  }
+
+  // A primitive's KHR_materials_variants mappings, checked against the variants and materials.
+  std::vector<std::pair<uint32_t, uint32_t>> variant_mappings(const tinygltf::Primitive& prim, const std::string& who) {
+    std::vector<std::pair<uint32_t, uint32_t>> out;
+    auto it = prim.extensions.find("KHR_materials_variants");
+    if (it == prim.extensions.end()) return out;
+    std::string w = who + ".extensions.KHR_materials_variants";
+    const auto& v = it->second;
+    if (!v.Has("mappings") || !v.Get("mappings").IsArray()) throw invalid_scene(w + " needs a 'mappings' array");
+    const auto& maps = v.Get("mappings");
+    for (size_t i = 0; i < maps.ArrayLen(); ++i) {
+      const auto& m = maps.Get(int(i));
+      std::string wi = w + ".mappings[" + std::to_string(i) + "]";
+      if (!m.IsObject() || !m.Has("material") || !m.Get("material").IsInt() || !m.Has("variants") ||
+          !m.Get("variants").IsArray())
+        throw invalid_scene(wi + " needs 'material' and 'variants'");
+      int mat = m.Get("material").GetNumberAsInt();
+      if (mat < 0 || size_t(mat) >= m_.materials.size())
+        throw invalid_scene(wi + ".material names materials[" + std::to_string(mat) + "], which does not exist");
+      const auto& vs = m.Get("variants");
+      for (size_t k = 0; k < vs.ArrayLen(); ++k) {
+        int vi = vs.Get(int(k)).IsInt() ? vs.Get(int(k)).GetNumberAsInt() : -1;
+        if (vi < 0 || size_t(vi) >= scene_.variants.size())
+          throw invalid_scene(wi + ".variants[" + std::to_string(k) + "] is not one of the " +
+                              std::to_string(scene_.variants.size()) + " variants");
+        for (auto& [ov, om] : out)
+          if (int(ov) == vi) throw invalid_scene(wi + " maps variant " + std::to_string(vi) + " a second time");
+        out.push_back({uint32_t(vi), uint32_t(mat)});
+      }
+    }
+    return out;
+  }
+
   void cameras() {
     for (size_t i = 0; i < m_.cameras.size(); ++i) {
       const auto& c = m_.cameras[i];
@@ -790,8 +842,13 @@ class Importer {
     repair_finite(g.tangents, glm::vec4(1, 0, 0, 1), who + " TANGENT", scene_.warnings);
 
     uint32_t mat = material_index(prim.material);
-    if (g.tangents.empty() && scene_.materials[mat].textures[normal].image >= 0) {
-      const auto& uvs = scene_.materials[mat].textures[normal].texcoord == 1 ? g.uv1 : g.uv0;
+    auto mappings = variant_mappings(prim, who);
+    // Tangents for the normal map of the default material or of any variant's.
+    std::vector<uint32_t> uses{mat};
+    for (auto& [v, m] : mappings) uses.push_back(m);
+    for (uint32_t u : uses) {
+      if (!g.tangents.empty() || scene_.materials[u].textures[normal].image < 0) continue;
+      const auto& uvs = scene_.materials[u].textures[normal].texcoord == 1 ? g.uv1 : g.uv0;
       if (!uvs.empty()) g.tangents = generate_tangents(g.positions, g.normals, uvs, g.indices);
     }
 
@@ -800,6 +857,7 @@ class Importer {
     bool skinned = !joint_matrices.empty();
     Draw draw;
     draw.material = mat;
+    draw.variant_materials = std::move(mappings);
     draw.node = uint32_t(n);
     draw.first_index = uint32_t(scene_.indices.size());
     draw.index_count = uint32_t(g.indices.size());

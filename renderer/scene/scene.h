@@ -64,6 +64,8 @@ struct Draw {
   uint32_t material = 0;
   uint32_t node = 0;
   bool mirrored = false;  // the world transform flips handedness: front faces wind clockwise
+  // KHR_materials_variants: (variant index, material) for the variants that remap this draw.
+  std::vector<std::pair<uint32_t, uint32_t>> variant_materials;
   glm::vec3 bounds_min{0.0f}, bounds_max{0.0f};
 };
 
@@ -113,10 +115,23 @@ struct Scene {
   std::vector<Light> lights;
   std::vector<Camera> cameras;  // indexed like the glTF's cameras; world from the first node using it
   std::vector<std::string> node_names;
+  std::vector<std::string> variants;  // KHR_materials_variants names, by index
   Bounds bounds;
   // Repairs made while loading ("meshes[2].primitives[0]: 12 zero-length normals replaced by face normals").
   std::vector<std::string> warnings;
   uint64_t triangle_count() const { return indices.size() / 3; }
+  // The material draw `d` uses under variant `variant` (-1: the default materials).
+  uint32_t material_of(const Draw& d, int variant) const {
+    if (variant >= 0)
+      for (auto& [v, m] : d.variant_materials)
+        if (int(v) == variant) return m;
+    return d.material;
+  }
+  int variant_index(const std::string& name) const {
+    for (size_t i = 0; i < variants.size(); ++i)
+      if (variants[i] == name) return int(i);
+    return -1;
+  }
 };
 
 }  // namespace showroom::scene

@@ -1,0 +1,169 @@
+#include "scene_store.h"
+
+#include <boost/uuid/detail/sha1.hpp>
+#include <cstdio>
+
+#include "problem.h"
+
+namespace showroom::server {
+
+std::string content_hash(const std::vector<std::pair<std::string, std::string>>& named_parts) {
+  boost::uuids::detail::sha1 h;
+  for (auto& [name, bytes] : named_parts) {
+    // Length-prefixed, so ("ab","c") and ("a","bc") differ.
+    std::string head = std::to_string(name.size()) + ":" + name + ":" + std::to_string(bytes.size()) + ":";
+    h.process_bytes(head.data(), head.size());
+    h.process_bytes(bytes.data(), bytes.size());
+  }
+  boost::uuids::detail::sha1::digest_type d;
+  h.get_digest(d);
+  char out[41];
+  for (int i = 0; i < 5; ++i) std::snprintf(out + i * 8, 9, "%08x", d[i]);
+  return std::string(out, 40);
+}
+
+namespace {
+protocol::Problem no_such_scene(const std::string& id) {
+  return protocol::Problem(404, "no-such-scene", "Unknown scene",
+                           "no stored scene has id '" + id + "'; POST the scene to /v1/scenes first (it may have been evicted)");
+}
+}  // namespace
+
+SceneStore::Added SceneStore::add(scene::Scene scene, const std::string& id) {
+  auto it = entries_.find(id);
+  if (it != entries_.end()) {
+    touch(it->second, id);
+    return {id, false};
+  }
+  // Over the count limit: drop the least recently used scene no session pins.
+  while (entries_.size() >= options_.max_scenes) {
+    auto victim = std::find_if(lru_.rbegin(), lru_.rend(), [&](const std::string& v) { return entries_.at(v).pins == 0; });
+    if (victim == lru_.rend())
+      throw protocol::Problem(507, "store-full", "Scene store full",
+                              "all " + std::to_string(entries_.size()) + " stored scenes are in use by sessions; delete one first");
+    remove(*victim);
+  }
+  Entry e;
+  e.scene = std::make_unique<scene::Scene>(std::move(scene));
+  lru_.push_front(id);
+  e.lru = lru_.begin();
+  entries_.emplace(id, std::move(e));
+  return {id, true};
+}
+
+const scene::Scene& SceneStore::scene(const std::string& id) const {
+  auto it = entries_.find(id);
+  if (it == entries_.end()) throw no_such_scene(id);
+  return *it->second.scene;
+}
+
+void SceneStore::touch(Entry& e, const std::string& id) {
+  lru_.erase(e.lru);
+  lru_.push_front(id);
+  e.lru = lru_.begin();
+}
+
+uint64_t SceneStore::resident_bytes() const {
+  uint64_t total = 0;
+  for (auto& [id, e] : entries_)
+    if (e.gpu) total += e.gpu->gpu_bytes();
+  return total;
+}
+
+void SceneStore::evict_for(uint64_t incoming, const std::string& keep) {
+  for (auto it = lru_.rbegin(); it != lru_.rend() && resident_bytes() + incoming > options_.gpu_budget_bytes; ++it) {
+    Entry& e = entries_.at(*it);
+    if (*it == keep || e.pins > 0 || !e.gpu) continue;
+    e.gpu.reset();
+  }
+}
+
+const GpuScene& SceneStore::resident(const std::string& id, Renderer& renderer) {
+  auto it = entries_.find(id);
+  if (it == entries_.end()) throw no_such_scene(id);
+  Entry& e = it->second;
+  touch(e, id);
+  if (!e.gpu) {
+    // Estimate before uploading so the others make room first; the exact size is known after.
+    const scene::Scene& s = *e.scene;
+    uint64_t estimate = s.vertices.size() * sizeof(scene::Vertex) + s.indices.size() * 4;
+    for (auto& img : s.images) estimate += img.rgba8.size() * 4 / 3;
+    evict_for(estimate, id);
+    e.gpu = renderer.upload(s);
+    ++e.uploads;
+    evict_for(0, id);
+  }
+  return *e.gpu;
+}
+
+bool SceneStore::remove(const std::string& id) {
+  auto it = entries_.find(id);
+  if (it == entries_.end()) return false;
+  lru_.erase(it->second.lru);
+  entries_.erase(it);
+  return true;
+}
+
+void SceneStore::pin(const std::string& id) {
+  auto it = entries_.find(id);
+  if (it == entries_.end()) throw no_such_scene(id);
+  ++it->second.pins;
+}
+
+void SceneStore::unpin(const std::string& id) {
+  auto it = entries_.find(id);
+  if (it != entries_.end() && it->second.pins > 0) --it->second.pins;
+}
+
+nlohmann::json SceneStore::info(const std::string& id) const {
+  auto it = entries_.find(id);
+  if (it == entries_.end()) throw no_such_scene(id);
+  const Entry& e = it->second;
+  const scene::Scene& s = *e.scene;
+  using nlohmann::json;
+  json nodes = json::array();
+  for (size_t i = 0; i < s.node_names.size(); ++i) {
+    bool drawn = false;
+    for (auto& d : s.draws) drawn = drawn || d.node == i;
+    nodes.push_back({{"index", i}, {"name", s.node_names[i]}, {"mesh", drawn}});
+  }
+  json materials = json::array();
+  for (size_t i = 0; i < s.materials.size(); ++i) {
+    const auto& m = s.materials[i];
+    const char* alpha = m.alpha_mode == scene::AlphaMode::blend ? "BLEND" : m.alpha_mode == scene::AlphaMode::mask ? "MASK" : "OPAQUE";
+    materials.push_back({{"index", i}, {"name", m.name}, {"alphaMode", alpha},
+                         {"baseColorFactor", {m.base_color.r, m.base_color.g, m.base_color.b, m.base_color.a}},
+                         {"metallicFactor", m.metallic}, {"roughnessFactor", m.roughness},
+                         {"emissiveFactor", {m.emissive.r, m.emissive.g, m.emissive.b}}});
+  }
+  json cameras = json::array();
+  for (size_t i = 0; i < s.cameras.size(); ++i)
+    cameras.push_back({{"index", i}, {"name", s.cameras[i].name},
+                       {"type", s.cameras[i].orthographic ? "orthographic" : "perspective"}});
+  glm::vec3 c = s.bounds.center();
+  return {{"id", id},
+          {"nodes", nodes},
+          {"materials", materials},
+          {"cameras", cameras},
+          {"variants", s.variants},
+          {"bounds", {{"min", {s.bounds.min.x, s.bounds.min.y, s.bounds.min.z}},
+                      {"max", {s.bounds.max.x, s.bounds.max.y, s.bounds.max.z}},
+                      {"center", {c.x, c.y, c.z}},
+                      {"radius", s.bounds.radius()}}},
+          {"triangles", s.triangle_count()},
+          {"warnings", s.warnings},
+          {"gpu", {{"resident", bool(e.gpu)}, {"bytes", e.gpu ? e.gpu->gpu_bytes() : 0}, {"uploads", e.uploads},
+                   {"pinned_by_sessions", e.pins}}}};
+}
+
+nlohmann::json SceneStore::list() const {
+  nlohmann::json out = nlohmann::json::array();
+  for (auto& id : lru_) {
+    const Entry& e = entries_.at(id);
+    out.push_back({{"id", id}, {"triangles", e.scene->triangle_count()}, {"variants", e.scene->variants},
+                   {"resident", bool(e.gpu)}});
+  }
+  return {{"scenes", out}, {"resident_bytes", resident_bytes()}, {"budget_bytes", options_.gpu_budget_bytes}};
+}
+
+}  // namespace showroom::server

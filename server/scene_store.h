@@ -1,0 +1,69 @@
+#pragma once
+#include <chrono>
+#include <list>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "gpu_scene.h"
+#include "renderer.h"
+#include "scene/scene.h"
+
+namespace showroom::server {
+
+// Scenes uploaded once (POST /v1/scenes) and rendered many times. Ids are content hashes
+// (SHA-1 of the decoded files), so the same upload twice is one scene. The decoded scene stays
+// in memory; its GPU upload is made on first use and evicted least-recently-used when the
+// resident total passes the GPU budget, except for scenes a streaming session pins. Beyond
+// `max_scenes` the least recently used unpinned scene is dropped entirely.
+// Lives on the render thread only: no locks.
+class SceneStore {
+ public:
+  struct Options {
+    uint64_t gpu_budget_bytes = 2ull << 30;
+    size_t max_scenes = 64;
+  };
+  explicit SceneStore(Options o) : options_(o) {}
+
+  struct Added {
+    std::string id;
+    bool created;
+  };
+  Added add(scene::Scene scene, const std::string& content_hash);
+
+  bool contains(const std::string& id) const { return entries_.count(id) != 0; }
+  const scene::Scene& scene(const std::string& id) const;
+  // Uploads if needed (evicting others to stay in budget) and marks it most recently used.
+  const GpuScene& resident(const std::string& id, Renderer& renderer);
+  bool remove(const std::string& id);
+  void pin(const std::string& id);
+  void unpin(const std::string& id);
+
+  nlohmann::json info(const std::string& id) const;
+  nlohmann::json list() const;
+  uint64_t resident_bytes() const;
+  void clear() { entries_.clear(); lru_.clear(); }
+
+ private:
+  struct Entry {
+    std::unique_ptr<scene::Scene> scene;
+    std::unique_ptr<GpuScene> gpu;  // destroyed before the scene it points into
+    int pins = 0;
+    std::list<std::string>::iterator lru;
+    size_t uploads = 0;
+  };
+  void touch(Entry& e, const std::string& id);
+  void evict_for(uint64_t incoming, const std::string& keep);
+  Options options_;
+  std::map<std::string, Entry> entries_;
+  std::list<std::string> lru_;  // front: most recently used
+};
+
+// SHA-1 hex of the bytes, as scene ids.
+std::string content_hash(const std::vector<std::pair<std::string, std::string>>& named_parts);
+
+}  // namespace showroom::server
