@@ -16,6 +16,7 @@ static void usage() {
       "                 [--queue 16] [--io-threads 2] [--max-body-bytes N] [--max-width N] [--max-height N]\n"
       "                 [--max-triangles N] [--max-texture-size N]\n"
       "                 [--header-timeout-ms 10000] [--body-timeout-ms 60000] [--idle-timeout-ms 30000]\n"
+      "                 [--scene-gpu-budget-mb 2048] [--max-scenes 64] [--max-streams 32] [--stream-idle-timeout-ms 60000]\n"
       "  --port 0 picks a free port; the chosen one is printed.\n"
       "  SHOWROOM_DEVICE chooses the device like --device; SHOWROOM_VALIDATION=1 like --validation.");
 }
@@ -57,6 +58,10 @@ int main(int argc, char** argv) {
     else if (a == "--header-timeout-ms") o.header_timeout = std::chrono::milliseconds(num());
     else if (a == "--body-timeout-ms") o.body_timeout = std::chrono::milliseconds(num());
     else if (a == "--idle-timeout-ms") o.idle_timeout = std::chrono::milliseconds(num());
+    else if (a == "--scene-gpu-budget-mb") o.scene_gpu_budget_bytes = uint64_t(num()) << 20;
+    else if (a == "--max-scenes") o.max_scenes = size_t(std::max(1ll, num()));
+    else if (a == "--max-streams") o.max_streams = size_t(num());
+    else if (a == "--stream-idle-timeout-ms") o.stream_idle_timeout = std::chrono::milliseconds(std::max(100ll, num()));
     else if (a == "--help" || a == "-h") return usage(), 0;
     else {
       std::fprintf(stderr, "showroomd: unknown option %s\n", a.c_str());

@@ -285,7 +285,7 @@ class Session : public std::enable_shared_from_this<Session> {
                                                    "." + std::to_string(VK_API_VERSION_PATCH(v))}}},
                         {"queue", {{"depth", q.depth()}, {"capacity", q.capacity()}}},
                         {"renders", server_.renders.load()},
-                        {"streams", server_.streams.load()},
+                        {"streams", {{"open", server_.streams.load()}, {"pending_writes_max", server_.stream_pending_max.load()}}},
                         {"validation", {{"enabled", server_.options.renderer.validation},
                                         {"messages", q.validation_messages()}}}};
     return j;

@@ -37,6 +37,9 @@ struct Server::Impl {
   uint16_t bound_port = 0;
   std::atomic<uint64_t> renders{0};
   std::atomic<size_t> streams{0};  // open WebSocket sessions
+  // The most messages any stream session has had waiting to be written (a frame is two): the
+  // evidence that a slow reader does not make the server buffer.
+  std::atomic<size_t> stream_pending_max{0};
   void accept();
 };
 

@@ -102,7 +102,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     if (!m.contains("seq") || !m["seq"].is_number_integer())
       return error(std::nullopt, 400, "a message needs an integer 'seq', increasing with every message");
     int64_t seq = m["seq"];
-    if (seq <= seq_) return error(seq, 400, "seq " + std::to_string(seq) + " is not above the last one, " + std::to_string(seq_));
+    if (seq <= received_seq_)
+      return error(seq, 400, "seq " + std::to_string(seq) + " is not above the last one, " + std::to_string(received_seq_));
+    received_seq_ = seq;  // a refused message still uses up its seq
     try {
       protocol::RenderParams next = params_;
       bool changes_frame = false;
@@ -326,6 +328,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       return;
     }
     writes_.push_back(std::move(o));
+    size_t n = writes_.size(), seen = server_.stream_pending_max.load();
+    while (n > seen && !server_.stream_pending_max.compare_exchange_weak(seen, n)) {
+    }
     if (!writing_) write_next();
   }
 
@@ -364,7 +369,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   protocol::RenderParams params_;
   protocol::ImageFormat stream_format_;
   beast::flat_buffer buffer_;
-  int64_t seq_ = 0;
+  int64_t seq_ = 0;           // the latest message applied: what frames report
+  int64_t received_seq_ = 0;  // the latest message received
   bool dirty_ = true;  // the state changed since the last frame began
   bool in_flight_ = false;
   bool closed_ = false;

@@ -28,3 +28,8 @@ set(SHOWROOM_TEST_LIBS showroom_server showroom_client PkgConfig::LIBZIP PkgConf
 showroom_test(test_http test_http.cpp)
 target_compile_definitions(test_http PRIVATE SHOWROOMD_PATH="$<TARGET_FILE:showroomd>")
 add_dependencies(test_http showroomd)
+
+set(SHOWROOM_TEST_LIBS showroom_client showroom_protocol PkgConfig::OIIO Boost::headers)
+showroom_test(test_stream test_stream.cpp)
+target_compile_definitions(test_stream PRIVATE SHOWROOMD_PATH="$<TARGET_FILE:showroomd>")
+add_dependencies(test_stream showroomd)

@@ -1,0 +1,309 @@
+// The scene store and the /v1/stream WebSocket protocol, end to end against the real daemon over
+// loopback with a real WebSocket client: variants, material overrides, picking, bursts, slow
+// readers, several sessions at once, malformed messages and idle timeouts.
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+
+#include <chrono>
+#include <thread>
+
+#include "daemon.h"
+#include "gltf_builder.h"
+#include "http_client.h"
+#include "ws_client.h"
+
+using namespace showroom;
+using nlohmann::json;
+
+namespace {
+test::Daemon& daemon_() {
+  static test::Daemon d({"--stream-idle-timeout-ms", "1500", "--max-streams", "8"});
+  return d;
+}
+uint16_t port() { return daemon_().port(); }
+client::HttpResponse http(const std::string& method, const std::string& target, const std::string& body = "",
+                          const std::string& type = "") {
+  return client::http_request("127.0.0.1", port(), method, target, body, type);
+}
+
+// Two parts side by side: "door" (red paint; variant "blue" repaints it) and "hood" (white).
+test::GltfBuilder configurator_scene() {
+  test::GltfBuilder b;
+  int left = b.floats({-1, -1, 0, -0.05f, -1, 0, -0.05f, 1, 0, -1, 1, 0}, "VEC3", 3);
+  int right = b.floats({0.05f, -1, 0, 1, -1, 0, 1, 1, 0, 0.05f, 1, 0}, "VEC3", 3);
+  int n = b.floats({0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3", 3);
+  int i = b.indices({0, 1, 2, 0, 2, 3});
+  auto mat = [](const char* name, json color) {
+    return json{{"name", name}, {"pbrMetallicRoughness", {{"baseColorFactor", color}, {"metallicFactor", 0}, {"roughnessFactor", 0.6}}}};
+  };
+  b.j["materials"] = {mat("red paint", {0.8, 0.02, 0.02, 1}), mat("white", {0.8, 0.8, 0.8, 1}), mat("blue paint", {0.02, 0.05, 0.8, 1})};
+  b.mesh(left, n, i, 0);
+  b.j["meshes"][0]["primitives"][0]["extensions"] = {
+      {"KHR_materials_variants", {{"mappings", {{{"material", 2}, {"variants", {0}}}}}}}};
+  b.mesh(right, n, i, 1);
+  b.j["extensions"] = {{"KHR_materials_variants", {{"variants", {{{"name", "blue"}}, {{"name", "factory"}}}}}}};
+  b.j["extensionsUsed"] = {"KHR_materials_variants"};
+  b.scene({b.node({{"name", "door"}, {"mesh", 0}}), b.node({{"name", "hood"}, {"mesh", 1}})});
+  return b;
+}
+
+std::string glb_string(const test::GltfBuilder& b) {
+  auto g = b.glb();
+  return std::string(g.begin(), g.end());
+}
+
+std::string store(const test::GltfBuilder& b) {
+  auto r = http("POST", "/v1/scenes", glb_string(b), "model/gltf-binary");
+  EXPECT_TRUE(r.status == 201 || r.status == 200) << r.body;
+  return json::parse(r.body)["id"];
+}
+
+// RGB of a pixel of an encoded frame.
+std::array<int, 3> pixel(const std::string& image, int x, int y) {
+  std::vector<unsigned char> bytes(image.begin(), image.end());
+  OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
+  auto in = OIIO::ImageInput::open("frame.png", nullptr, &reader);
+  if (!in) throw std::runtime_error("undecodable frame: " + OIIO::geterror());
+  const auto& spec = in->spec();
+  std::vector<uint8_t> px(size_t(spec.width) * spec.height * spec.nchannels);
+  in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::UINT8, px.data());
+  const uint8_t* p = &px[(size_t(y) * spec.width + x) * spec.nchannels];
+  return {p[0], p[1], p[2]};
+}
+
+json health() { return json::parse(http("GET", "/healthz").body); }
+
+std::string stream_target(const std::string& id, int size = 64, const char* format = "png") {
+  return "/v1/stream?scene=" + id + "&width=" + std::to_string(size) + "&height=" + std::to_string(size) + "&format=" + format;
+}
+}  // namespace
+
+TEST(SceneStore, ContentHashIdsInfoAndDelete) {
+  auto b = configurator_scene();
+  auto first = http("POST", "/v1/scenes", glb_string(b), "model/gltf-binary");
+  ASSERT_EQ(first.status, 201) << first.body;
+  auto again = http("POST", "/v1/scenes", glb_string(b), "model/gltf-binary");
+  EXPECT_EQ(again.status, 200);  // the same upload twice is one scene
+  std::string id = json::parse(first.body)["id"];
+  EXPECT_EQ(json::parse(again.body)["id"], id);
+  EXPECT_EQ(id.size(), 40u);
+
+  auto info = json::parse(http("GET", "/v1/scenes/" + id).body);
+  EXPECT_EQ(info["variants"], (json{"blue", "factory"}));
+  EXPECT_EQ(info["materials"][2]["name"], "blue paint");
+  EXPECT_EQ(info["nodes"][0]["name"], "door");
+  EXPECT_NEAR(info["bounds"]["radius"].get<double>(), std::sqrt(2.0), 1e-3);
+  auto list = json::parse(http("GET", "/v1/scenes").body);
+  bool listed = false;
+  for (auto& s : list["scenes"]) listed = listed || s["id"] == id;
+  EXPECT_TRUE(listed);
+
+  // Rendering a stored scene uploads it once; a variant rebinds materials only.
+  auto r = http("GET", "/v1/render?scene=" + id + "&width=32&height=32&variant=blue");
+  ASSERT_EQ(r.status, 200) << r.body;
+  http("GET", "/v1/render?scene=" + id + "&width=32&height=32");
+  EXPECT_EQ(json::parse(http("GET", "/v1/scenes/" + id).body)["gpu"]["uploads"], 1);
+  EXPECT_EQ(http("GET", "/v1/render?scene=" + id + "&variant=chrome").status, 400);
+
+  EXPECT_EQ(http("DELETE", "/v1/scenes/" + id).status, 204);
+  EXPECT_EQ(http("GET", "/v1/scenes/" + id).status, 404);
+  EXPECT_EQ(http("GET", "/v1/render?scene=" + id).status, 404);
+  EXPECT_EQ(http("DELETE", "/v1/scenes/" + id).status, 404);
+  EXPECT_EQ(http("PUT", "/v1/scenes").status, 405);
+  // A broken upload is a 422 and stores nothing.
+  auto bad = http("POST", "/v1/scenes", "{\"asset\":{\"version\":\"2.0\"},\"nodes\":[{\"children\":[0]}],\"scenes\":[{\"nodes\":[0]}]}",
+                  "model/gltf+json");
+  EXPECT_EQ(bad.status, 422) << bad.body;
+}
+
+TEST(Stream, FramesVariantsMaterialsAndPick) {
+  std::string id = store(configurator_scene());
+  test::WsClient ws(port(), stream_target(id));
+  auto [head0, img0] = ws.read_frame();  // the first frame comes without asking
+  EXPECT_EQ(head0["seq"], 0);
+  EXPECT_EQ(head0["width"], 64);
+  EXPECT_FALSE(head0["passes"].empty());
+  auto red = pixel(img0, 16, 32);
+  EXPECT_GT(red[0], 2 * red[2]) << red[0] << "," << red[1] << "," << red[2];
+
+  ws.send({{"seq", 1}, {"variant", "blue"}});
+  auto [head1, img1] = ws.read_frame();
+  EXPECT_EQ(head1["seq"], 1);
+  auto blue = pixel(img1, 16, 32);
+  EXPECT_GT(blue[2], 2 * blue[0]) << blue[0] << "," << blue[1] << "," << blue[2];
+  auto white = pixel(img1, 48, 32);  // the hood has no mapping for "blue": unchanged
+  EXPECT_NEAR(white[0], white[2], 12);
+
+  ws.send({{"seq", 2}, {"material", {{"name", "white"}, {"baseColorFactor", {0.0, 0.8, 0.0, 1.0}}}}});
+  auto [head2, img2] = ws.read_frame();
+  EXPECT_EQ(head2["seq"], 2);
+  auto green = pixel(img2, 48, 32);
+  EXPECT_GT(green[1], 2 * green[0]);
+
+  ws.send({{"seq", 3}, {"pick", {{"x", 16}, {"y", 32}}}});
+  auto pick = ws.read_type("pick");
+  EXPECT_EQ(pick["seq"], 3);
+  EXPECT_EQ(pick["name"], "door");
+  EXPECT_EQ(pick["material_name"], "blue paint");  // the variant in force
+  ASSERT_TRUE(pick["position"].is_array());
+  EXPECT_NEAR(pick["position"][2].get<double>(), 0.0, 1e-3);  // on the z = 0 plane
+  EXPECT_LT(pick["position"][0].get<double>(), -0.05);       // the left part
+  ws.send({{"seq", 4}, {"pick", {{"x", 0}, {"y", 0}}}});
+  auto miss = ws.read_type("pick");
+  EXPECT_TRUE(miss["node"].is_null());
+  EXPECT_TRUE(miss["position"].is_null());
+
+  // Orbit, size and output change the frame; the header says what came.
+  ws.send({{"seq", 5}, {"camera", {{"orbit", {{"yaw", 20}, {"pitch", 10}, {"distance", 4}}}}}, {"size", {{"width", 48}, {"height", 40}}}});
+  auto [head5, img5] = ws.read_frame();
+  EXPECT_EQ(head5["seq"], 5);
+  EXPECT_EQ(head5["height"], 40);
+  ws.send({{"seq", 6}, {"output", "depth"}});
+  auto [head6, img6] = ws.read_frame();
+  EXPECT_EQ(head6["format"], "exr");
+  EXPECT_EQ(img6.substr(0, 4), std::string("\x76\x2f\x31\x01", 4));
+  ws.close();
+}
+
+// Changes faster than frames: intermediate states are skipped, the last frame shows the last one.
+TEST(Stream, BurstsAreFoldedAndTheLastFrameShowsTheLastMessage) {
+  std::string id = store(configurator_scene());
+  test::WsClient ws(port(), stream_target(id, 96));
+  ws.read_frame();
+  const int n = 40;
+  for (int s = 1; s <= n; ++s)
+    ws.send({{"seq", s}, {"camera", {{"orbit", {{"yaw", s * 3}, {"pitch", 5}, {"distance", 4}}}}}});
+  int frames = 0;
+  for (;;) {
+    auto [head, img] = ws.read_frame();
+    ++frames;
+    ASSERT_LE(head["seq"].get<int>(), n);
+    if (head["seq"] == n) break;
+  }
+  EXPECT_LT(frames, n) << "every intermediate state was rendered";
+  ws.send({{"seq", n + 1}, {"variant", "blue"}});
+  EXPECT_EQ(ws.read_frame().first["seq"], n + 1);
+}
+
+// Malformed messages get an error; the connection stays open and keeps serving.
+TEST(Stream, MalformedMessagesAreAnsweredAndTheSessionLives) {
+  std::string id = store(configurator_scene());
+  test::WsClient ws(port(), stream_target(id));
+  ws.read_frame();
+  ws.send_text("not json");
+  auto first = ws.read();
+  ASSERT_TRUE(first.text) << "binary message after the first frame";
+  EXPECT_EQ(first.json()["type"], "error") << first.data;
+  ws.send({{"camera", {{"orbit", {{"yaw", 1}}}}}});  // no seq
+  EXPECT_NE(ws.read_type("error")["detail"].get<std::string>().find("seq"), std::string::npos);
+  ws.send({{"seq", 1}, {"bogus", 1}});
+  EXPECT_NE(ws.read_type("error")["detail"].get<std::string>().find("bogus"), std::string::npos);
+  ws.send({{"seq", 2}, {"variant", "purple"}});
+  auto e = ws.read_type("error");
+  EXPECT_EQ(e["seq"], 2);
+  EXPECT_NE(e["detail"].get<std::string>().find("blue"), std::string::npos);  // lists the real ones
+  ws.send({{"seq", 3}, {"camera", {{"eye", {1, 2}}, {"target", {0, 0, 0}}}}});
+  ws.read_type("error");
+  ws.send({{"seq", 4}, {"camera", {{"orbit", {{"yaw", 0}, {"pitch", 0}, {"distance", -1}}}}}});
+  ws.read_type("error");
+  ws.send({{"seq", 5}, {"material", {{"index", 99}, {"roughnessFactor", 0.5}}}});
+  ws.read_type("error");
+  ws.send({{"seq", 6}, {"size", {{"width", 100000}, {"height", 10}}}});
+  ws.read_type("error");
+  ws.send({{"seq", 7}, {"pick", {{"x", 640}, {"y", 0}}}});
+  ws.read_type("error");
+  ws.send_binary("\x01\x02");
+  ws.read_type("error");
+  ws.send({{"seq", 3}, {"variant", "blue"}});  // seq must increase
+  ws.read_type("error");
+  ws.send({{"seq", 8}, {"variant", "blue"}});
+  EXPECT_EQ(ws.read_frame().first["seq"], 8);
+  EXPECT_EQ(http("GET", "/v1/stream?scene=" + id).status, 426);  // not an upgrade
+}
+
+TEST(Stream, UnknownSceneIsRefusedBeforeTheUpgrade) {
+  try {
+    test::WsClient ws(port(), stream_target("0000000000000000000000000000000000000000"));
+    FAIL() << "handshake accepted for a scene that does not exist";
+  } catch (const boost::system::system_error&) {
+  }
+  EXPECT_EQ(health()["status"], "ok");
+}
+
+// Several sessions at once share the GPU: a busy one does not starve the others. Each session
+// keeps at most one job queued, so while A keeps sending, B's change reaches its frame after at
+// most a couple of A's frames.
+TEST(Stream, SeveralSessionsAndFairness) {
+  std::string id = store(configurator_scene());
+  test::WsClient a(port(), stream_target(id, 128)), b(port(), stream_target(id, 64)), c(port(), stream_target(id, 64));
+  a.read_frame();
+  b.read_frame();
+  c.read_frame();
+  EXPECT_EQ(health()["streams"]["open"], 3);
+  std::atomic<bool> stop{false};
+  std::atomic<int> a_frames{0};
+  // A keeps one change ahead of its frames: always something to render.
+  std::thread busy([&] {
+    int s = 0;
+    a.send({{"seq", ++s}, {"camera", {{"orbit", {{"yaw", s}, {"pitch", 5}, {"distance", 4}}}}}});
+    while (!stop) {
+      a.send({{"seq", ++s}, {"camera", {{"orbit", {{"yaw", s}, {"pitch", 5}, {"distance", 4}}}}}});
+      a.read_frame();
+      a_frames++;
+    }
+    while (a.read_frame().first["seq"] != s) {  // drain up to the frame of the last change
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  for (int s = 1; s <= 3; ++s) {
+    int before = a_frames;
+    b.send({{"seq", s}, {"variant", s % 2 ? "blue" : "factory"}});
+    EXPECT_EQ(b.read_frame().first["seq"], s);
+    EXPECT_LE(a_frames - before, 3) << "session B waited behind session A";
+    c.send({{"seq", s}, {"camera", {{"orbit", {{"yaw", s * 10}, {"pitch", 0}, {"distance", 3}}}}}});
+    EXPECT_EQ(c.read_frame().first["seq"], s);
+  }
+  stop = true;
+  busy.join();
+  a.close();
+}
+
+// A client that stops reading: the server renders no more than the frame it is writing and
+// never queues more than one frame's messages for it; when the client reads again it gets
+// the frame of its last message.
+TEST(Stream, SlowReaderIsNotBuffered) {
+  std::string id = store(configurator_scene());
+  test::WsClient ws(port(), stream_target(id, 256), 60000, 4096);
+  ws.read_frame();
+  uint64_t renders_before = health()["renders"];
+  const int n = 60;
+  for (int s = 1; s <= n; ++s) {
+    ws.send({{"seq", s}, {"camera", {{"orbit", {{"yaw", s * 5}, {"pitch", 10}, {"distance", 4}}}}}});
+    std::this_thread::sleep_for(std::chrono::milliseconds(15));
+  }
+  uint64_t renders_during = uint64_t(health()["renders"]) - renders_before;
+  EXPECT_LT(renders_during, uint64_t(n)) << "a frame per message although nobody read them";
+  EXPECT_LE(health()["streams"]["pending_writes_max"].get<int>(), 2);
+  int last = 0;
+  while (last != n) last = ws.read_frame().first["seq"];
+  EXPECT_EQ(last, n);
+}
+
+// A peer that goes silent (answers no ping) is closed after the idle timeout (1.5 s here).
+TEST(Stream, SilentPeerIsClosedAfterTheIdleTimeout) {
+  std::string id = store(configurator_scene());
+  test::WsClient ws(port(), stream_target(id), 10000);
+  ws.read_frame();
+  size_t open_before = health()["streams"]["open"];
+  std::this_thread::sleep_for(std::chrono::milliseconds(4000));  // not reading: no pong
+  EXPECT_LT(health()["streams"]["open"].get<size_t>(), open_before);
+  EXPECT_THROW(
+      {
+        for (int i = 0; i < 10; ++i) ws.read();
+      },
+      boost::system::system_error);
+}
+
+TEST(Stream, NoValidationMessages) { EXPECT_EQ(health()["validation"]["messages"], 0); }
