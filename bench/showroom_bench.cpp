@@ -15,6 +15,10 @@
 #include "renderer.h"
 #include "scene/default_scene.h"
 #include "server.h"
+#include "ws_client.h"
+
+#include <atomic>
+#include <thread>
 
 using namespace showroom;
 using Clock = std::chrono::steady_clock;
@@ -131,6 +135,54 @@ int main(int argc, char** argv) {
   std::printf("  daemon start (device + pipelines) %8.2f ms\n", start_ms);
   std::printf("  first request (cold)              %8.2f ms\n", req[0]);
   std::printf("  later requests (warm, median)     %8.2f ms\n", median(std::vector<double>(req.begin() + 1, req.end())));
+
+  // Streaming sessions at 512x512 JPEG on the stored default scene: time from a variant message
+  // to its frame (the frame's bytes received), and frames per second for a continuous orbit
+  // (each session keeps one change ahead of its frames), for 1 and 4 sessions at once.
+  for (int sessions : {1, 4}) {
+    std::vector<std::unique_ptr<client::WsClient>> ws;
+    for (int i = 0; i < sessions; ++i)
+      ws.push_back(std::make_unique<client::WsClient>(srv.port(), "/v1/stream?scene=default&width=512&height=512&format=jpeg"));
+    for (auto& c : ws) c->read_frame();
+    std::vector<std::vector<double>> latency(sessions);
+    std::vector<int> frames(sessions, 0);
+    std::vector<std::thread> threads;
+    const double orbit_seconds = 6.0;
+    for (int i = 0; i < sessions; ++i)
+      threads.emplace_back([&, i] {
+        auto& c = *ws[i];
+        int seq = 0;
+        for (int round = 0; round < 6; ++round) {
+          auto t = Clock::now();
+          c.send({{"seq", ++seq}, {"variant", round % 2 ? "blue paint" : "chrome"}});
+          while (c.read_frame().first["seq"] != seq) {
+          }
+          latency[i].push_back(std::chrono::duration<double, std::milli>(Clock::now() - t).count());
+        }
+        auto orbit = [&](int s) {
+          return nlohmann::json{{"seq", s}, {"camera", {{"orbit", {{"yaw", s * 2.0}, {"pitch", 15}, {"distance", 7}}}}}};
+        };
+        c.send(orbit(++seq));
+        auto start = Clock::now();
+        int seen = 0;
+        while (std::chrono::duration<double>(Clock::now() - start).count() < orbit_seconds) {
+          c.send(orbit(++seq));
+          seen = c.read_frame().first["seq"];
+          frames[i]++;
+        }
+        while (seen != seq) seen = c.read_frame().first["seq"];
+      });
+    for (auto& t : threads) t.join();
+    std::vector<double> all;
+    int total = 0;
+    for (int i = 0; i < sessions; ++i) all.insert(all.end(), latency[i].begin(), latency[i].end()), total += frames[i];
+    std::sort(all.begin(), all.end());
+    std::printf("stream, %d session%s at once, 512x512 jpeg\n", sessions, sessions > 1 ? "s" : "");
+    std::printf("  variant message -> its frame      %8.2f ms (median of %zu), max %.2f ms\n", median(all), all.size(), all.back());
+    std::printf("  continuous orbit                  %8.2f frames/s per session, %.2f frames/s in all\n",
+                total / orbit_seconds / sessions, total / orbit_seconds);
+    for (auto& c : ws) c->close();
+  }
   srv.stop();
   return 0;
 }

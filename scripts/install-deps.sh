@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
 # The one list of Debian 12 packages Showroom needs: used by the README, by .ci/run and by docker/.
+#   install-deps.sh          what building and running showroomd needs
+#   install-deps.sh --test   and what the tests need besides (chromium and Node.js for the browser test)
 set -euo pipefail
 PACKAGES=(
   build-essential cmake ninja-build pkg-config
@@ -12,6 +14,9 @@ PACKAGES=(
   libgtest-dev
   curl
 )
+if [ "${1:-}" = "--test" ]; then
+  PACKAGES+=(chromium nodejs npm)
+fi
 missing=()
 for p in "${PACKAGES[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

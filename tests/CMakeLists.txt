@@ -26,10 +26,21 @@ target_compile_definitions(test_shared_layout PRIVATE
 
 set(SHOWROOM_TEST_LIBS showroom_server showroom_client PkgConfig::LIBZIP PkgConfig::OIIO)
 showroom_test(test_http test_http.cpp)
-target_compile_definitions(test_http PRIVATE SHOWROOMD_PATH="$<TARGET_FILE:showroomd>")
-add_dependencies(test_http showroomd)
+target_compile_definitions(test_http PRIVATE SHOWROOMD_PATH="$<TARGET_FILE:showroomd>"
+                                             SHOWROOM_RENDER_PATH="$<TARGET_FILE:showroom-render>")
+add_dependencies(test_http showroomd showroom-render)
 
 set(SHOWROOM_TEST_LIBS showroom_client showroom_protocol PkgConfig::OIIO Boost::headers)
 showroom_test(test_stream test_stream.cpp)
 target_compile_definitions(test_stream PRIVATE SHOWROOMD_PATH="$<TARGET_FILE:showroomd>")
 add_dependencies(test_stream showroomd)
+
+# The browser configurator in Debian's chromium, driven by playwright-core (npm ci in scripts/test.sh).
+# Without node the test is still registered, and fails.
+find_program(NODE node)
+if(NOT NODE)
+  set(NODE node)
+endif()
+add_test(NAME Browser.Configurator
+         COMMAND ${NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/configurator.test.mjs $<TARGET_FILE:showroomd>)
+set_tests_properties(Browser.Configurator PROPERTIES TIMEOUT 300)

@@ -9,6 +9,7 @@
 #include <boost/asio.hpp>
 #include <future>
 #include <nlohmann/json.hpp>
+#include <fstream>
 #include <thread>
 
 #include "daemon.h"
@@ -264,4 +265,26 @@ TEST(RenderQueue, FullQueueRefuses) {
   release.set_value();
   q.stop();
   EXPECT_EQ(q.validation_messages(), 0u);
+}
+
+// The command-line client: one file in, one image out, render parameters as flags.
+TEST(Cli, RendersAFileAndRefusesBadFlags) {
+  auto b = test::quad_scene();
+  std::string dir = ::testing::TempDir();
+  std::string glb = dir + "/cli_quad.glb", png = dir + "/cli_quad.png", exr = dir + "/cli_quad.exr";
+  auto bytes = b.glb();
+  std::ofstream(glb, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+  std::string base = std::string(SHOWROOM_RENDER_PATH) + " --port " + std::to_string(daemon_().port()) + " ";
+  ASSERT_EQ(std::system((base + glb + " -o " + png + " --width 40 --height 30 --tonemap linear 2>/dev/null").c_str()), 0);
+  std::ifstream in(png, std::ios::binary);
+  std::string got((std::istreambuf_iterator<char>(in)), {});
+  ASSERT_GT(got.size(), 8u);
+  EXPECT_EQ(got.substr(1, 3), "PNG");
+  ASSERT_EQ(std::system((base + "--output depth,normal -o " + exr + " 2>/dev/null").c_str()), 0);  // the default scene
+  std::ifstream ein(exr, std::ios::binary);
+  std::string e((std::istreambuf_iterator<char>(ein)), {});
+  EXPECT_EQ(e.substr(0, 4), std::string("\x76\x2f\x31\x01", 4));
+  EXPECT_NE(std::system((base + "--width 0 2>/dev/null").c_str()), 0);  // checked before sending
+  EXPECT_NE(std::system((base + "--bogus 1 2>/dev/null").c_str()), 0);
+  EXPECT_NE(std::system((base + "--variant none-such 2>/dev/null").c_str()), 0);  // the server's 400
 }

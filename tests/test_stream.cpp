@@ -120,7 +120,7 @@ TEST(SceneStore, ContentHashIdsInfoAndDelete) {
 
 TEST(Stream, FramesVariantsMaterialsAndPick) {
   std::string id = store(configurator_scene());
-  test::WsClient ws(port(), stream_target(id));
+  client::WsClient ws(port(), stream_target(id));
   auto [head0, img0] = ws.read_frame();  // the first frame comes without asking
   EXPECT_EQ(head0["seq"], 0);
   EXPECT_EQ(head0["width"], 64);
@@ -170,7 +170,7 @@ TEST(Stream, FramesVariantsMaterialsAndPick) {
 // Changes faster than frames: intermediate states are skipped, the last frame shows the last one.
 TEST(Stream, BurstsAreFoldedAndTheLastFrameShowsTheLastMessage) {
   std::string id = store(configurator_scene());
-  test::WsClient ws(port(), stream_target(id, 96));
+  client::WsClient ws(port(), stream_target(id, 96));
   ws.read_frame();
   const int n = 40;
   for (int s = 1; s <= n; ++s)
@@ -190,7 +190,7 @@ TEST(Stream, BurstsAreFoldedAndTheLastFrameShowsTheLastMessage) {
 // Malformed messages get an error; the connection stays open and keeps serving.
 TEST(Stream, MalformedMessagesAreAnsweredAndTheSessionLives) {
   std::string id = store(configurator_scene());
-  test::WsClient ws(port(), stream_target(id));
+  client::WsClient ws(port(), stream_target(id));
   ws.read_frame();
   ws.send_text("not json");
   auto first = ws.read();
@@ -225,7 +225,7 @@ TEST(Stream, MalformedMessagesAreAnsweredAndTheSessionLives) {
 
 TEST(Stream, UnknownSceneIsRefusedBeforeTheUpgrade) {
   try {
-    test::WsClient ws(port(), stream_target("0000000000000000000000000000000000000000"));
+    client::WsClient ws(port(), stream_target("0000000000000000000000000000000000000000"));
     FAIL() << "handshake accepted for a scene that does not exist";
   } catch (const boost::system::system_error&) {
   }
@@ -237,7 +237,7 @@ TEST(Stream, UnknownSceneIsRefusedBeforeTheUpgrade) {
 // most a couple of A's frames.
 TEST(Stream, SeveralSessionsAndFairness) {
   std::string id = store(configurator_scene());
-  test::WsClient a(port(), stream_target(id, 128)), b(port(), stream_target(id, 64)), c(port(), stream_target(id, 64));
+  client::WsClient a(port(), stream_target(id, 128)), b(port(), stream_target(id, 64)), c(port(), stream_target(id, 64));
   a.read_frame();
   b.read_frame();
   c.read_frame();
@@ -246,15 +246,14 @@ TEST(Stream, SeveralSessionsAndFairness) {
   std::atomic<int> a_frames{0};
   // A keeps one change ahead of its frames: always something to render.
   std::thread busy([&] {
-    int s = 0;
+    int s = 0, seen = 0;
     a.send({{"seq", ++s}, {"camera", {{"orbit", {{"yaw", s}, {"pitch", 5}, {"distance", 4}}}}}});
     while (!stop) {
       a.send({{"seq", ++s}, {"camera", {{"orbit", {{"yaw", s}, {"pitch", 5}, {"distance", 4}}}}}});
-      a.read_frame();
+      seen = a.read_frame().first["seq"];
       a_frames++;
     }
-    while (a.read_frame().first["seq"] != s) {  // drain up to the frame of the last change
-    }
+    while (seen != s) seen = a.read_frame().first["seq"];  // drain up to the frame of the last change
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   for (int s = 1; s <= 3; ++s) {
@@ -275,7 +274,7 @@ TEST(Stream, SeveralSessionsAndFairness) {
 // the frame of its last message.
 TEST(Stream, SlowReaderIsNotBuffered) {
   std::string id = store(configurator_scene());
-  test::WsClient ws(port(), stream_target(id, 256), 60000, 4096);
+  client::WsClient ws(port(), stream_target(id, 256), 60000, 4096);
   ws.read_frame();
   uint64_t renders_before = health()["renders"];
   const int n = 60;
@@ -294,7 +293,7 @@ TEST(Stream, SlowReaderIsNotBuffered) {
 // A peer that goes silent (answers no ping) is closed after the idle timeout (1.5 s here).
 TEST(Stream, SilentPeerIsClosedAfterTheIdleTimeout) {
   std::string id = store(configurator_scene());
-  test::WsClient ws(port(), stream_target(id), 10000);
+  client::WsClient ws(port(), stream_target(id), 10000);
   ws.read_frame();
   size_t open_before = health()["streams"]["open"];
   std::this_thread::sleep_for(std::chrono::milliseconds(4000));  // not reading: no pong

@@ -1,6 +1,6 @@
 #pragma once
-// A blocking WebSocket client for tests (Boost.Beast), with a receive timeout so a test fails
-// instead of hanging when a message never comes.
+// A blocking WebSocket client for /v1/stream (Boost.Beast), used by the tests and the benchmark,
+// with a receive timeout so a caller fails instead of hanging when a message never comes.
 
 #include <boost/asio.hpp>
 #include <boost/beast/core.hpp>
@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-namespace showroom::test {
+namespace showroom::client {
 
 struct WsMessage {
   bool text = false;
@@ -77,4 +77,4 @@ class WsClient {
   int timeout_ms_;
 };
 
-}  // namespace showroom::test
+}  // namespace showroom::client

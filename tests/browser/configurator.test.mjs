@@ -1,0 +1,110 @@
+// The configurator page at / in Debian's chromium (playwright-core), against the real showroomd
+// with the validation layer: the page loads, a frame appears, switching a variant changes the
+// picture, dragging orbits, and a click picks a part and shows its name.
+//   node tests/browser/configurator.test.mjs /path/to/showroomd
+import { spawn } from "node:child_process";
+import assert from "node:assert/strict";
+import { chromium } from "playwright-core";
+
+const daemonPath = process.argv[2] || process.env.SHOWROOMD_PATH;
+assert.ok(daemonPath, "give the showroomd path as the first argument");
+
+function startDaemon() {
+  return new Promise((resolve, reject) => {
+    const proc = spawn(daemonPath, ["--port", "0", "--validation"], { stdio: ["ignore", "pipe", "inherit"] });
+    let out = "";
+    const timer = setTimeout(() => reject(new Error("showroomd did not start: " + out)), 30000);
+    proc.stdout.on("data", d => {
+      out += d;
+      const m = out.match(/listening on (http:\/\/[\d.]+:\d+)/);
+      if (m) { clearTimeout(timer); resolve({ proc, url: m[1] }); }
+    });
+    proc.on("exit", code => reject(new Error("showroomd exited with " + code)));
+  });
+}
+
+// Mean absolute difference of two same-sized images, read back through a canvas in the page.
+async function imageStats(page) {
+  return page.evaluate(() => {
+    const img = document.getElementById("view");
+    const c = document.createElement("canvas");
+    c.width = img.naturalWidth; c.height = img.naturalHeight;
+    const g = c.getContext("2d");
+    g.drawImage(img, 0, 0);
+    return Array.from(g.getImageData(0, 0, c.width, c.height).data);
+  });
+}
+function meanDiff(a, b) {
+  assert.equal(a.length, b.length);
+  let d = 0;
+  for (let i = 0; i < a.length; ++i) d += Math.abs(a[i] - b[i]);
+  return d / a.length;
+}
+
+const { proc, url } = await startDaemon();
+let browser;
+let failed = false;
+try {
+  browser = await chromium.launch({
+    executablePath: "/usr/bin/chromium",
+    args: ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync"],
+  });
+  const page = await browser.newPage({ viewport: { width: 900, height: 640 } });
+  const pageErrors = [];
+  page.on("pageerror", e => pageErrors.push(String(e)));
+  await page.goto(url + "/?scene=default");
+  assert.equal(await page.title(), "Showroom configurator");
+
+  // A frame appears.
+  await page.waitForFunction(() => window.showroom.frames >= 1 && window.showroom.lastFrame, null, { timeout: 60000 });
+  await page.waitForFunction(() => document.getElementById("view").naturalWidth === 512, null, { timeout: 30000 });
+  const first = await page.evaluate(() => window.showroom.lastFrame);
+  assert.equal(first.width, 512);
+  assert.ok(first.passes.some(p => p.name === "gbuffer"), "the frame header lists the passes");
+  // The orbit message sent on open has been applied.
+  await page.waitForFunction(() => window.showroom.lastFrame.seq >= 1, null, { timeout: 60000 });
+  const before = await imageStats(page);
+
+  // The variant menu is filled from the scene; switching it changes the picture.
+  const variants = await page.$$eval("#variant option", os => os.map(o => o.value));
+  assert.deepEqual(variants, ["", "blue paint", "chrome"]);
+  const framesBefore = await page.evaluate(() => window.showroom.frames);
+  await page.selectOption("#variant", "chrome");
+  await page.waitForFunction(n => window.showroom.frames > n && window.showroom.lastFrame.seq >= 2, framesBefore, { timeout: 60000 });
+  await page.waitForFunction(() => document.getElementById("view").complete);
+  const after = await imageStats(page);
+  const diff = meanDiff(before, after);
+  assert.ok(diff > 0.5, `the chrome variant should change the picture (mean abs diff ${diff.toFixed(3)})`);
+
+  // Dragging orbits the camera: new frames with later seqs.
+  const seqBeforeDrag = await page.evaluate(() => window.showroom.lastFrame.seq);
+  const box = await page.locator("#view").boundingBox();
+  await page.mouse.move(box.x + box.width / 2, box.y + box.height / 2);
+  await page.mouse.down();
+  await page.mouse.move(box.x + box.width / 2 + 80, box.y + box.height / 2 + 10, { steps: 8 });
+  await page.mouse.up();
+  await page.waitForFunction(s => window.showroom.lastFrame.seq > s, seqBeforeDrag, { timeout: 60000 });
+
+  // A click picks the part under the cursor and the page shows its name.
+  await page.mouse.click(box.x + box.width / 2, box.y + box.height * 0.55);
+  await page.waitForFunction(() => window.showroom.lastPick, null, { timeout: 60000 });
+  const pick = await page.evaluate(() => window.showroom.lastPick);
+  assert.ok(pick.node !== null, "the middle of the view is on the floor or a sphere, not the background");
+  const shown = await page.textContent("#picked");
+  assert.ok(shown.includes(pick.name), `the page shows the picked part's name (${pick.name}): ${shown}`);
+
+  const state = await page.evaluate(() => window.showroom);
+  assert.deepEqual(state.errors, [], "no error reached the page");
+  assert.deepEqual(pageErrors, [], "no script error");
+  const health = await (await fetch(url + "/healthz")).json();
+  assert.equal(health.validation.messages, 0, "the daemon's validation layer stayed quiet");
+  console.log(`ok: frames ${state.frames}, variant diff ${diff.toFixed(2)}, picked ${pick.name}`);
+} catch (e) {
+  failed = true;
+  console.error("FAIL:", e);
+} finally {
+  if (browser) await browser.close();
+  proc.kill("SIGTERM");
+}
+process.exit(failed ? 1 : 0);
