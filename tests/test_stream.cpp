@@ -306,3 +306,31 @@ TEST(Stream, SilentPeerIsClosedAfterTheIdleTimeout) {
 }
 
 TEST(Stream, NoValidationMessages) { EXPECT_EQ(health()["validation"]["messages"], 0); }
+
+// Under a GPU budget smaller than two scenes, the least recently used one is evicted and
+// uploaded again on its next use; a scene a session streams stays resident.
+TEST(SceneStore, LeastRecentlyUsedEvictionUnderABudgetAndPinning) {
+  test::Daemon d({"--scene-gpu-budget-mb", "1"});  // the default scene alone takes about 1.2 MB
+  auto call = [&](const std::string& method, const std::string& target, const std::string& body = "") {
+    return client::http_request("127.0.0.1", d.port(), method, target, body, body.empty() ? "" : "model/gltf-binary");
+  };
+  auto uploads = [&](const std::string& id) { return json::parse(call("GET", "/v1/scenes/" + id).body)["gpu"]["uploads"].get<int>(); };
+  auto resident = [&](const std::string& id) { return json::parse(call("GET", "/v1/scenes/" + id).body)["gpu"]["resident"].get<bool>(); };
+  std::string id = json::parse(call("POST", "/v1/scenes", glb_string(configurator_scene())).body)["id"];
+  ASSERT_EQ(call("GET", "/v1/render?scene=default&width=16&height=16").status, 200);
+  ASSERT_EQ(call("GET", "/v1/render?scene=" + id + "&width=16&height=16").status, 200);
+  EXPECT_FALSE(resident("default"));  // evicted to make room
+  EXPECT_TRUE(resident(id));
+  ASSERT_EQ(call("GET", "/v1/render?scene=default&width=16&height=16").status, 200);
+  EXPECT_EQ(uploads("default"), 2);
+  EXPECT_FALSE(resident(id));
+
+  // Pinned by a stream: not evicted, and not deletable while streamed.
+  client::WsClient ws(d.port(), "/v1/stream?scene=default&width=32&height=32&format=jpeg");
+  ws.read_frame();
+  ASSERT_EQ(call("GET", "/v1/render?scene=" + id + "&width=16&height=16").status, 200);
+  EXPECT_TRUE(resident("default"));
+  EXPECT_EQ(call("DELETE", "/v1/scenes/default").status, 409);
+  EXPECT_EQ(json::parse(call("GET", "/v1/scenes/default").body)["gpu"]["pinned_by_sessions"], 1);
+  ws.close();
+}
