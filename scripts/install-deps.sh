@@ -15,7 +15,11 @@ PACKAGES=(
   curl
 )
 if [ "${1:-}" = "--test" ]; then
-  PACKAGES+=(chromium nodejs npm)
+  PACKAGES+=(chromium)
+  # Node.js and npm: Debian's packages, unless the machine already has node and npm (a
+  # nodesource nodejs bundles npm and conflicts with Debian's npm package).
+  command -v node >/dev/null || PACKAGES+=(nodejs)
+  command -v npm >/dev/null || PACKAGES+=(npm)
 fi
 missing=()
 for p in "${PACKAGES[@]}"; do
