@@ -24,10 +24,12 @@ using tcp = net::ip::tcp;
 
 struct Server::Impl {
   ServerOptions options;
-  net::io_context ioc;
-  std::unique_ptr<tcp::acceptor> acceptor;
+  // Declared before the io_context so they outlive it: sessions still held by its handlers are
+  // destroyed with it, and a stream session's destructor hands the render queue a job.
   std::unique_ptr<RenderQueue> queue;
   std::unique_ptr<RenderService> service;  // used on the render thread only
+  net::io_context ioc;
+  std::unique_ptr<tcp::acceptor> acceptor;
   std::vector<std::thread> threads;
   std::optional<net::executor_work_guard<net::io_context::executor_type>> work;
   std::mutex mu;

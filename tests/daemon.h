@@ -44,17 +44,22 @@ class Daemon {
     if (!port_) throw std::runtime_error("showroomd did not start");
   }
   ~Daemon() {
-    if (pid_ > 0) {
-      kill(pid_, SIGTERM);
-      int status = 0;
-      waitpid(pid_, &status, 0);
-    }
+    stop();
     if (out_) fclose(out_);
+  }
+  // SIGTERM and wait; the exit status as waitpid gives it (0: a clean exit).
+  int stop() {
+    if (pid_ <= 0) return status_;
+    kill(pid_, SIGTERM);
+    waitpid(pid_, &status_, 0);
+    pid_ = -1;
+    return status_;
   }
   uint16_t port() const { return port_; }
 
  private:
   pid_t pid_ = -1;
+  int status_ = 0;
   uint16_t port_ = 0;
   FILE* out_ = nullptr;
 };

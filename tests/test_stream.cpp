@@ -334,3 +334,14 @@ TEST(SceneStore, LeastRecentlyUsedEvictionUnderABudgetAndPinning) {
   EXPECT_EQ(json::parse(call("GET", "/v1/scenes/default").body)["gpu"]["pinned_by_sessions"], 1);
   ws.close();
 }
+
+// SIGTERM while a stream is open and a frame may be in flight: the daemon exits cleanly.
+TEST(Stream, ShutdownWithOpenStreamsIsClean) {
+  test::Daemon d;
+  client::WsClient ws(d.port(), "/v1/stream?scene=default&width=64&height=64&format=png");
+  ws.read_frame();
+  ws.send({{"seq", 1}, {"variant", "chrome"}});
+  int status = d.stop();
+  EXPECT_TRUE(WIFEXITED(status)) << "status " << status;
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+}
