@@ -144,7 +144,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < sessions; ++i)
       ws.push_back(std::make_unique<client::WsClient>(srv.port(), "/v1/stream?scene=default&width=512&height=512&format=jpeg"));
     for (auto& c : ws) c->read_frame();
-    std::vector<std::vector<double>> latency(sessions);
+    std::vector<std::vector<double>> latency(sessions), picks(sessions);
     std::vector<int> frames(sessions, 0);
     std::vector<std::thread> threads;
     const double orbit_seconds = 6.0;
@@ -158,6 +158,13 @@ int main(int argc, char** argv) {
           while (c.read_frame().first["seq"] != seq) {
           }
           latency[i].push_back(std::chrono::duration<double, std::milli>(Clock::now() - t).count());
+        }
+        // Picks: a click to its answer.
+        for (int round = 0; round < 6; ++round) {
+          auto t = Clock::now();
+          c.send({{"seq", ++seq}, {"pick", {{"x", 200 + round * 20}, {"y", 280}}}});
+          c.read_type("pick");
+          picks[i].push_back(std::chrono::duration<double, std::milli>(Clock::now() - t).count());
         }
         auto orbit = [&](int s) {
           return nlohmann::json{{"seq", s}, {"camera", {{"orbit", {{"yaw", s * 2.0}, {"pitch", 15}, {"distance", 7}}}}}};
@@ -173,12 +180,17 @@ int main(int argc, char** argv) {
         while (seen != seq) seen = c.read_frame().first["seq"];
       });
     for (auto& t : threads) t.join();
-    std::vector<double> all;
+    std::vector<double> all, all_picks;
     int total = 0;
-    for (int i = 0; i < sessions; ++i) all.insert(all.end(), latency[i].begin(), latency[i].end()), total += frames[i];
+    for (int i = 0; i < sessions; ++i) {
+      all.insert(all.end(), latency[i].begin(), latency[i].end());
+      all_picks.insert(all_picks.end(), picks[i].begin(), picks[i].end());
+      total += frames[i];
+    }
     std::sort(all.begin(), all.end());
     std::printf("stream, %d session%s at once, 512x512 jpeg\n", sessions, sessions > 1 ? "s" : "");
     std::printf("  variant message -> its frame      %8.2f ms (median of %zu), max %.2f ms\n", median(all), all.size(), all.back());
+    std::printf("  pick message -> its answer        %8.2f ms (median of %zu)\n", median(all_picks), all_picks.size());
     std::printf("  continuous orbit                  %8.2f frames/s per session, %.2f frames/s in all\n",
                 total / orbit_seconds / sessions, total / orbit_seconds);
     for (auto& c : ws) c->close();

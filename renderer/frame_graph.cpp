@@ -292,7 +292,7 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
       has_depth = true;
     }
     VkRenderingInfo ri{VK_STRUCTURE_TYPE_RENDERING_INFO};
-    ri.renderArea = {{0, 0}, {width_, height_}};
+    ri.renderArea = area_;
     ri.layerCount = 1;
     ri.colorAttachmentCount = uint32_t(colors.size());
     ri.pColorAttachments = colors.data();

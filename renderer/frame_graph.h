@@ -122,6 +122,9 @@ class FrameGraph {
 
   ResourceId create_image(std::string name, VkFormat format);
   void add_pass(std::string name, const std::function<void(PassBuilder&)>& setup, ExecuteFn execute);
+  // Restricts every pass's rendering (and clears) to this rectangle; the viewport stays the
+  // whole image. Picking uses a 1x1 area: same projection, one pixel of work.
+  void set_render_area(VkRect2D area) { area_ = area; }
   // A root: something the request asked for. It ends in TRANSFER_SRC layout for readback.
   void add_output(ResourceId id);
 
@@ -153,6 +156,7 @@ class FrameGraph {
  private:
   VkImageUsageFlags usage_of(ResourceId id) const;
   uint32_t width_, height_;
+  VkRect2D area_{{0, 0}, {width_, height_}};
   std::vector<ImageResource> resources_;
   std::vector<PassNode> passes_;
   std::vector<ResourceId> outputs_;

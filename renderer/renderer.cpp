@@ -407,6 +407,7 @@ PickHit Renderer::pick(const GpuScene& gpu, const protocol::RenderParams& params
   Frame fr;
   prepare_frame(fr, gpu, p, true);
   FrameGraph& g = *fr.graph;
+  g.set_render_area({{int32_t(x), int32_t(y)}, {1, 1}});  // one pixel of work
   arena_->reset();
   if (readback_.size() < 16) readback_ = vk::Buffer(*ctx_, 16, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
   bool timed = queries_ && g.executed_pass_count() * 2 <= kMaxQueries;
