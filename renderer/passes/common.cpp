@@ -1,4 +1,4 @@
-// Shared by the passes: the per-frame descriptor arena, scene draws and fullscreen passes.
+// Shared by the passes: the per-frame descriptor arena, scene passes and fullscreen passes.
 #include "passes/passes.h"
 #include "vk/pipeline.h"
 
@@ -50,6 +50,19 @@ void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layou
     vkCmdDrawIndexed(cmd, d.index_count, 1, d.first_index, 0, 0);
   }
 }
+
+ScenePass::ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsPipelineDesc d)
+    : device_(device), layout_(shared.scene_pipeline) {
+  d.vertex_shader = "gbuffer.vert";
+  d.layout = layout_;
+  d.depth_format = kDepthFormat;
+  d.scene_vertices = true;
+  d.depth_test = true;
+  d.dynamic_cull = true;
+  pipeline_ = vk::create_graphics_pipeline(device, d);
+}
+
+ScenePass::~ScenePass() { vkDestroyPipeline(device_, pipeline_, nullptr); }
 
 FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader,
                                uint32_t sampled_inputs, std::vector<VkFormat> outputs)

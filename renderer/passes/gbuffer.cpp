@@ -1,24 +1,12 @@
 // The Helix G-buffer: depth, albedo + occlusion, packed normal, material parameters, emission.
 #include "passes/passes.h"
-#include "vk/pipeline.h"
 
 namespace showroom::passes {
 
-GBufferPass::GBufferPass(VkDevice device, const SharedLayouts& shared) : device_(device), layout_(shared.scene_pipeline) {
-  vk::GraphicsPipelineDesc d;
-  d.vertex_shader = "gbuffer.vert";
-  d.fragment_shader = "gbuffer.frag";
-  d.layout = layout_;
-  d.color_formats = {kAlbedoFormat, kNormalFormat, kMaterialFormat, kHdrFormat};
-  d.depth_format = kDepthFormat;
-  d.scene_vertices = true;
-  d.depth_test = true;
-  d.depth_write = true;
-  d.dynamic_cull = true;
-  pipeline_ = vk::create_graphics_pipeline(device, d);
-}
-
-GBufferPass::~GBufferPass() { vkDestroyPipeline(device_, pipeline_, nullptr); }
+GBufferPass::GBufferPass(VkDevice device, const SharedLayouts& shared)
+    : pass_(device, shared, {.fragment_shader = "gbuffer.frag",
+                            .color_formats = {kAlbedoFormat, kNormalFormat, kMaterialFormat, kHdrFormat},
+                            .depth_write = true}) {}
 
 GBufferTargets GBufferPass::add(FrameGraph& g, const FrameSetup& f) const {
   GBufferTargets t;
@@ -36,7 +24,7 @@ GBufferTargets GBufferPass::add(FrameGraph& g, const FrameSetup& f) const {
         b.write_color(t.material, true);
         b.write_color(t.emission, true);
       },
-      [this, &f](VkCommandBuffer cmd, const PassResources&) { draw_scene(cmd, pipeline_, layout_, f, f.opaque_draws); });
+      [this, &f](VkCommandBuffer cmd, const PassResources&) { pass_.record(cmd, f, f.opaque_draws); });
   return t;
 }
 

@@ -4,6 +4,7 @@
 
 #include "frame_graph.h"
 #include "gpu_scene.h"
+#include "vk/pipeline.h"
 
 namespace showroom::passes {
 
@@ -81,16 +82,30 @@ class FullscreenPass {
   uint32_t input_count_;
 };
 
-class GBufferPass {
+// The scene's draws through gbuffer.vert with the material set bound per draw: the G-buffer,
+// forward blend and ids passes. `state` gives the fragment shader, targets and depth/blend state;
+// the rest (vertex input, layout, depth format, per-draw culling) is the same for all of them.
+class ScenePass {
  public:
-  GBufferPass(VkDevice device, const SharedLayouts& shared);
-  ~GBufferPass();
-  GBufferTargets add(FrameGraph& g, const FrameSetup& f) const;
+  ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsPipelineDesc state);
+  ~ScenePass();
+  void record(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<uint32_t>& draws) const {
+    draw_scene(cmd, pipeline_, layout_, f, draws);
+  }
 
  private:
   VkDevice device_;
   VkPipelineLayout layout_;
   VkPipeline pipeline_ = VK_NULL_HANDLE;
+};
+
+class GBufferPass {
+ public:
+  GBufferPass(VkDevice device, const SharedLayouts& shared);
+  GBufferTargets add(FrameGraph& g, const FrameSetup& f) const;
+
+ private:
+  ScenePass pass_;
 };
 
 class LightingPass {
@@ -115,26 +130,20 @@ class CombinePass {
 class ForwardBlendPass {
  public:
   ForwardBlendPass(VkDevice device, const SharedLayouts& shared);
-  ~ForwardBlendPass();
   void add(FrameGraph& g, const FrameSetup& f, ResourceId depth, ResourceId hdr) const;
 
  private:
-  VkDevice device_;
-  VkPipelineLayout layout_;
-  VkPipeline pipeline_ = VK_NULL_HANDLE;
+  ScenePass pass_;
 };
 
 // node and material ids of the visible opaque surfaces.
 class IdsPass {
  public:
   IdsPass(VkDevice device, const SharedLayouts& shared);
-  ~IdsPass();
   ResourceId add(FrameGraph& g, const FrameSetup& f, ResourceId depth) const;
 
  private:
-  VkDevice device_;
-  VkPipelineLayout layout_;
-  VkPipeline pipeline_ = VK_NULL_HANDLE;
+  ScenePass pass_;
 };
 
 // aov.depth, aov.position, aov.normal: one fullscreen pass each.
