@@ -382,8 +382,16 @@ OutputLayer convert(protocol::Output o, VkFormat format, const uint8_t* src, siz
 }
 }  // namespace
 
-std::vector<PassTiming> Renderer::timings(const FrameGraph& g, bool timed) const {
+std::vector<PassTiming> Renderer::run_frame(Frame& fr, const std::function<void(VkCommandBuffer)>& copies) {
+  FrameGraph& g = *fr.graph;
+  arena_->reset();
   uint32_t pass_count = g.executed_pass_count();
+  bool timed = queries_ && pass_count * 2 <= kMaxQueries;
+  vk::submit_and_wait(*ctx_, pool_, [&](VkCommandBuffer cmd) {
+    if (timed) vkCmdResetQueryPool(cmd, queries_, 0, pass_count * 2);
+    g.execute(fr.plan, cmd, *images_, timed ? queries_ : VK_NULL_HANDLE, 0);
+    copies(cmd);
+  });
   std::vector<uint64_t> stamps(pass_count * 2, 0);
   if (timed)
     VK_CHECK(vkGetQueryPoolResults(ctx_->device(), queries_, 0, pass_count * 2, stamps.size() * 8, stamps.data(), 8,
@@ -408,12 +416,9 @@ PickHit Renderer::pick(const GpuScene& gpu, const protocol::RenderParams& params
   prepare_frame(fr, gpu, p, true);
   FrameGraph& g = *fr.graph;
   g.set_render_area({{int32_t(x), int32_t(y)}, {1, 1}});  // one pixel of work
-  arena_->reset();
   if (readback_.size() < 16) readback_ = vk::Buffer(*ctx_, 16, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
-  bool timed = queries_ && g.executed_pass_count() * 2 <= kMaxQueries;
-  vk::submit_and_wait(*ctx_, pool_, [&](VkCommandBuffer cmd) {
-    if (timed) vkCmdResetQueryPool(cmd, queries_, 0, g.executed_pass_count() * 2);
-    g.execute(fr.plan, cmd, *images_, timed ? queries_ : VK_NULL_HANDLE, 0);
+  PickHit hit;
+  hit.passes = run_frame(fr, [&](VkCommandBuffer cmd) {
     // One texel of each: the depth, then the ids.
     VkBufferImageCopy c{};
     c.imageSubresource = {VK_IMAGE_ASPECT_DEPTH_BIT, 0, 0, 1};
@@ -425,8 +430,6 @@ PickHit Renderer::pick(const GpuScene& gpu, const protocol::RenderParams& params
     vkCmdCopyImageToBuffer(cmd, g.image(fr.sources[0])->handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
                            readback_.handle(), 1, &c);
   });
-  PickHit hit;
-  hit.passes = timings(g, timed);
   const uint8_t* b = static_cast<const uint8_t*>(readback_.mapped());
   float depth;
   uint32_t ids[2];
@@ -450,7 +453,6 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
   Frame fr;
   prepare_frame(fr, gpu, params);
   FrameGraph& g = *fr.graph;
-  arena_->reset();
 
   // One readback buffer for every distinct output image, each at its own offset.
   std::vector<ResourceId> distinct;
@@ -463,12 +465,8 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
     total += VkDeviceSize(w) * h * vk::format_bytes_per_pixel(g.resources()[r].format);
   }
   if (readback_.size() < total) readback_ = vk::Buffer(*ctx_, total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
-  uint32_t pass_count = g.executed_pass_count();
-  bool timed = queries_ && pass_count * 2 <= kMaxQueries;
   auto t_submit = Clock::now();
-  vk::submit_and_wait(*ctx_, pool_, [&](VkCommandBuffer cmd) {
-    if (timed) vkCmdResetQueryPool(cmd, queries_, 0, pass_count * 2);
-    g.execute(fr.plan, cmd, *images_, timed ? queries_ : VK_NULL_HANDLE, 0);
+  std::vector<PassTiming> passes = run_frame(fr, [&](VkCommandBuffer cmd) {
     for (size_t i = 0; i < distinct.size(); ++i) {
       VkBufferImageCopy c{};
       c.bufferOffset = offset[i];
@@ -488,7 +486,7 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
   r.compile_ms = fr.compile_ms;
   r.transient_bytes = g.transient_bytes();
   r.unaliased_bytes = g.unaliased_bytes();
-  r.passes = timings(g, timed);
+  r.passes = std::move(passes);
   size_t n = size_t(w) * h;
   const uint8_t* base = static_cast<const uint8_t*>(readback_.mapped());
   for (size_t i = 0; i < params.outputs.size(); ++i) {

@@ -1,5 +1,6 @@
 #pragma once
 #include <chrono>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -75,7 +76,9 @@ class Renderer {
   std::vector<ResourceId> build_graph(FrameGraph& g, passes::FrameSetup& f, const protocol::RenderParams& params,
                                       ResourceId* depth = nullptr) const;
   void prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::RenderParams& params, bool depth_root = false);
-  std::vector<PassTiming> timings(const FrameGraph& g, bool timed) const;
+  // Records the frame's graph and then `copies` (its readback), submits, waits, and answers the
+  // GPU time of every pass that ran.
+  std::vector<PassTiming> run_frame(Frame& fr, const std::function<void(VkCommandBuffer)>& copies);
 
   std::unique_ptr<vk::Context> ctx_;
   VkCommandPool pool_ = VK_NULL_HANDLE;
