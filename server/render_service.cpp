@@ -65,18 +65,14 @@ SceneStore::Added RenderService::store_scene(const SceneBody& body, std::vector<
   return store_.add(std::move(s), hash);
 }
 
-const GpuScene& RenderService::gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params, RenderReply& reply) {
-  auto t = Clock::now();
+const GpuScene& RenderService::gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params) {
   std::string id = params.scene.empty() ? kDefaultSceneId : params.scene;
   if (id == kDefaultSceneId && !store_.contains(id)) store_.add(scene::default_scene(), id);
-  const GpuScene& g = store_.resident(id, renderer);
-  reply.upload_ms = ms_since(t);
-  return g;
+  return store_.resident(id, renderer);
 }
 
 PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y) {
-  RenderReply unused;
-  const GpuScene& gpu = gpu_scene_for(renderer, params, unused);
+  const GpuScene& gpu = gpu_scene_for(renderer, params);
   PickHit hit = renderer.pick(gpu, params, x, y);
   PickResult r;
   if (!hit.hit) return r;
@@ -96,7 +92,8 @@ RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, con
   std::unique_ptr<GpuScene> uploaded;
   auto t = Clock::now();
   if (body.bytes.empty()) {
-    gpu = &gpu_scene_for(renderer, params, reply);
+    gpu = &gpu_scene_for(renderer, params);
+    reply.upload_ms = ms_since(t);  // 0 unless the stored scene had to be uploaded
   } else {
     scene = std::make_unique<scene::Scene>(decode_scene(body, limits_, nullptr));
     reply.import_ms = ms_since(t);

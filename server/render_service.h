@@ -49,7 +49,8 @@ class RenderService {
   SceneStore& store() { return store_; }
 
  private:
-  const GpuScene& gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params, RenderReply& reply);
+  // The stored scene `params` names (the default scene when none), resident on the GPU.
+  const GpuScene& gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params);
   protocol::Limits limits_;
   SceneStore store_;
 };

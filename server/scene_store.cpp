@@ -121,12 +121,12 @@ nlohmann::json SceneStore::info(const std::string& id) const {
   const Entry& e = it->second;
   const scene::Scene& s = *e.scene;
   using nlohmann::json;
+  std::vector<bool> drawn(s.node_names.size(), false);
+  for (auto& d : s.draws)
+    if (d.node < drawn.size()) drawn[d.node] = true;
   json nodes = json::array();
-  for (size_t i = 0; i < s.node_names.size(); ++i) {
-    bool drawn = false;
-    for (auto& d : s.draws) drawn = drawn || d.node == i;
-    nodes.push_back({{"index", i}, {"name", s.node_names[i]}, {"mesh", drawn}});
-  }
+  for (size_t i = 0; i < s.node_names.size(); ++i)
+    nodes.push_back({{"index", i}, {"name", s.node_names[i]}, {"mesh", bool(drawn[i])}});
   json materials = json::array();
   for (size_t i = 0; i < s.materials.size(); ++i) {
     const auto& m = s.materials[i];

@@ -24,6 +24,12 @@ using protocol::Problem;
 
 namespace {
 
+// {"type":"error",...}: the answer to a refused message or a failed job. seq is null when the
+// message had none.
+json error_message(std::optional<int64_t> seq, int status, const std::string& detail) {
+  return {{"type", "error"}, {"seq", seq ? json(*seq) : json(nullptr)}, {"status", status}, {"detail", detail}};
+}
+
 class StreamSession : public std::enable_shared_from_this<StreamSession> {
  public:
   StreamSession(beast::tcp_stream stream, Server::Impl& server, StreamScene scene, protocol::RenderParams params)
@@ -85,9 +91,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   }
 
   void error(std::optional<int64_t> seq, int status, const std::string& detail) {
-    json j = {{"type", "error"}, {"status", status}, {"detail", detail}};
-    j["seq"] = seq ? json(*seq) : json(nullptr);
-    send_text(j.dump(), false);
+    send_text(error_message(seq, status, detail).dump(), false);
   }
 
   // Applies one client message to the session state; errors leave the state as it was.
@@ -272,9 +276,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
           j["material_name"] = hit.material ? json(hit.material_name) : json(nullptr);
           j["position"] = hit.position ? json(*hit.position) : json(nullptr);
         } catch (const Problem& p) {
-          j = {{"type", "error"}, {"seq", pk.seq}, {"status", p.status}, {"detail", p.detail()}};
+          j = error_message(pk.seq, p.status, p.detail());
         } catch (const std::exception& e) {
-          j = {{"type", "error"}, {"seq", pk.seq}, {"status", 500}, {"detail", e.what()}};
+          j = error_message(pk.seq, 500, e.what());
         }
         net::post(exec, [self, text = j.dump()] { self->send_text(text, true); });
       });
@@ -302,9 +306,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
                 {"bytes", reply.body.size()}};
         image = std::make_shared<std::string>(reply.body.begin(), reply.body.end());
       } catch (const Problem& p) {
-        head = {{"type", "error"}, {"seq", seq}, {"status", p.status}, {"detail", p.detail()}};
+        head = error_message(seq, p.status, p.detail());
       } catch (const std::exception& e) {
-        head = {{"type", "error"}, {"seq", seq}, {"status", 500}, {"detail", e.what()}};
+        head = error_message(seq, 500, e.what());
       }
       net::post(exec, [self, text = head.dump(), image] {
         self->send_text(text, !image);
