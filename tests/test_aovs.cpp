@@ -11,20 +11,14 @@
 #include "gltf_builder.h"
 #include "image_encode.h"
 #include "renderer.h"
+#include "validated_renderer.h"
 #include "scene/gltf_import.h"
 
 using namespace showroom;
 using protocol::Output;
 
 namespace {
-Renderer& renderer() {
-  static std::unique_ptr<Renderer> r = [] {
-    vk::ContextOptions o;
-    o.validation = true;
-    return std::make_unique<Renderer>(o);
-  }();
-  return *r;
-}
+using test::renderer;
 
 const std::vector<Output> kAll = {Output::color,    Output::depth,     Output::position, Output::normal,
                                   Output::albedo,   Output::emission,  Output::roughness, Output::metallic,

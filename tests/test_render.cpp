@@ -10,6 +10,7 @@
 #include "image_encode.h"
 #include "problem.h"
 #include "renderer.h"
+#include "validated_renderer.h"
 #include "scene/default_scene.h"
 #include "scene/gltf_import.h"
 #include <nlohmann/json.hpp>
@@ -17,14 +18,7 @@
 using namespace showroom;
 
 namespace {
-Renderer& renderer() {
-  static std::unique_ptr<Renderer> r = [] {
-    vk::ContextOptions o;
-    o.validation = true;
-    return std::make_unique<Renderer>(o);
-  }();
-  return *r;
-}
+using test::renderer;
 
 struct Stats {
   double mean = 0, stddev = 0;
