@@ -17,7 +17,6 @@
 #include "server.h"
 #include "ws_client.h"
 
-#include <atomic>
 #include <thread>
 
 using namespace showroom;

@@ -34,9 +34,10 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
  public:
   StreamSession(beast::tcp_stream stream, Server::Impl& server, StreamScene scene, protocol::RenderParams params)
       : ws_(std::move(stream)), server_(server), scene_(std::move(scene)), params_(std::move(params)) {
+    // RenderParams::from_query already made a non-colour output EXR; colour frames keep the
+    // format the URL asked for. The camera frames the bounds, as GET /v1/render does, until a
+    // camera message.
     stream_format_ = params_.format;
-    if (!params_.color_only()) params_.format = protocol::ImageFormat::exr;
-    // Start where GET /v1/render would: the bounds-framing camera, until a camera message.
     server_.streams++;
   }
   ~StreamSession() {
