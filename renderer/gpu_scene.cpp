@@ -53,13 +53,13 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
   }
 
   // One uniform slot per material, aligned for dynamic-free binding.
-  VkDeviceSize align = std::max<VkDeviceSize>(ctx_.properties().limits.minUniformBufferOffsetAlignment, 16);
+  VkDeviceSize align = std::max<VkDeviceSize>(ctx_.properties().limits.minStorageBufferOffsetAlignment, 16);
   VkDeviceSize slot = (sizeof(gpu::MaterialUniforms) + align - 1) / align * align;
   material_slot_ = slot;
   size_t mcount = scene.materials.size();
-  materials_ = vk::Buffer(ctx_, slot * std::max<size_t>(mcount, 1), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, true);
+  materials_ = vk::Buffer(ctx_, slot * std::max<size_t>(mcount, 1), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);
 
-  VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, uint32_t(std::max<size_t>(mcount, 1))},
+  VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, uint32_t(std::max<size_t>(mcount, 1))},
                                   {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, uint32_t(std::max<size_t>(mcount, 1) * 5)}};
   VkDescriptorPoolCreateInfo pci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   pci.maxSets = uint32_t(std::max<size_t>(mcount, 1));
@@ -102,7 +102,7 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
     w[0].dstSet = set;
     w[0].dstBinding = 0;
     w[0].descriptorCount = 1;
-    w[0].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER;
+    w[0].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
     w[0].pBufferInfo = &bi;
     for (int s = 0; s < scene::slot_count; ++s) {
       const scene::TextureRef& t = mat.textures[s];

@@ -74,9 +74,9 @@ Renderer::Renderer(const vk::ContextOptions& options) : ctx_(std::make_unique<vk
   VK_CHECK(vkCreateCommandPool(dev, &pci, nullptr, &pool_));
 
   const VkShaderStageFlags vf = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
-  layouts_.frame = vk::create_set_layout(dev, {{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, vf, nullptr},
+  layouts_.frame = vk::create_set_layout(dev, {{0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, vf, nullptr},
                                                {1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, vf, nullptr}});
-  std::vector<VkDescriptorSetLayoutBinding> mb{{0, VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1, vf, nullptr}};
+  std::vector<VkDescriptorSetLayoutBinding> mb{{0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, vf, nullptr}};
   for (uint32_t i = 1; i <= 5; ++i) mb.push_back({i, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr});
   layouts_.material = vk::create_set_layout(dev, mb);
   layouts_.scene_pipeline = vk::create_pipeline_layout(dev, {layouts_.frame, layouts_.material}, 8);
@@ -111,12 +111,12 @@ Renderer::Renderer(const vk::ContextOptions& options) : ctx_(std::make_unique<vk
                       VK_ACCESS_2_SHADER_SAMPLED_READ_BIT);
   });
 
-  frame_ubo_ = vk::Buffer(*ctx_, sizeof(gpu::FrameUniforms), VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT, true);
+  frame_ubo_ = vk::Buffer(*ctx_, sizeof(gpu::FrameUniforms), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);
   lights_ = vk::Buffer(*ctx_, sizeof(gpu::LightData) * kMaxLights, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);
-  VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 1}, {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1}};
+  VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2}};
   VkDescriptorPoolCreateInfo dpci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   dpci.maxSets = 1;
-  dpci.poolSizeCount = 2;
+  dpci.poolSizeCount = 1;
   dpci.pPoolSizes = sizes;
   VK_CHECK(vkCreateDescriptorPool(dev, &dpci, nullptr, &frame_pool_));
   VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
@@ -130,7 +130,7 @@ Renderer::Renderer(const vk::ContextOptions& options) : ctx_(std::make_unique<vk
   w[0].dstSet = w[1].dstSet = frame_set_;
   w[0].dstBinding = 0;
   w[0].descriptorCount = 1;
-  w[0].descriptorType = VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER;
+  w[0].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
   w[0].pBufferInfo = &ub;
   w[1].dstBinding = 1;
   w[1].descriptorCount = 1;

@@ -3,7 +3,7 @@
 // Touches every member of the shared structs so glslang's reflection lists their offsets;
 // test_shared_layout compares them with the C++ offsetof of the same struct.
 #include "frame.glsl"
-layout(set = 1, binding = 0, std140) uniform MaterialBlock { MaterialUniforms material; };
+layout(set = 1, binding = 0, std430) readonly buffer MaterialBlock { MaterialUniforms material; };
 layout(location = 0) out vec4 o;
 void main() {
   vec4 s = frame.view[0] + frame.proj[0] + frame.view_proj[0] + frame.ray_origin[3] + frame.ray_dir[3] +

@@ -1,5 +1,6 @@
 // Set 1: one glTF material: factors, texture transforms and its five texture slots.
-layout(set = 1, binding = 0, std140) uniform MaterialBlock { MaterialUniforms material; };
+// A storage buffer for the reason frame.glsl gives.
+layout(set = 1, binding = 0, std430) readonly buffer MaterialBlock { MaterialUniforms material; };
 layout(set = 1, binding = 1) uniform sampler2D tex_base_color;
 layout(set = 1, binding = 2) uniform sampler2D tex_metallic_roughness;
 layout(set = 1, binding = 3) uniform sampler2D tex_normal;
