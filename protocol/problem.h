@@ -4,16 +4,20 @@
 
 #include <nlohmann/json.hpp>
 
+#include "text.h"
+
 namespace showroom::protocol {
 
 // An error the user can act on, sent as application/problem+json (RFC 9457). Thrown anywhere
-// from query parsing to scene validation; the server turns it into the response.
+// from query parsing to scene validation; the server turns it into the response. The detail is
+// made valid UTF-8 without control characters here, so no detail can break the JSON it goes in
+// or be cut short at a NUL; values a client sent are quoted with quote() by whoever composes it.
 struct Problem : std::runtime_error {
   int status;         // HTTP status: 400 bad request, 413 too large, 422 invalid scene, ...
   std::string type;   // a short slug, sent as "urn:showroom:problem:<slug>"
   std::string title;  // summary of the problem class
   Problem(int status_, std::string type_, std::string title_, const std::string& detail)
-      : std::runtime_error(detail), status(status_), type(std::move(type_)), title(std::move(title_)) {}
+      : std::runtime_error(safe_text(detail)), status(status_), type(std::move(type_)), title(std::move(title_)) {}
   std::string detail() const { return what(); }
   nlohmann::json to_json() const {
     return {{"type", "urn:showroom:problem:" + type}, {"title", title}, {"status", status}, {"detail", detail()}};

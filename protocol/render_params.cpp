@@ -59,6 +59,11 @@ const char* content_type(ImageFormat f) {
 }
 
 namespace {
+std::string format_number(double d) {
+  std::ostringstream os;
+  os << d;
+  return os.str();
+}
 int hex_value(char c) {
   if (c >= '0' && c <= '9') return c - '0';
   if (c >= 'a' && c <= 'f') return c - 'a' + 10;
@@ -82,36 +87,67 @@ std::string percent_decode(const std::string& s) {
   return out;
 }
 
+// Strict decimal: [-]digits[.digits][(e|E)[+|-]digits], or [-].digits. No hex, no spaces, no
+// inf or nan, nothing after the number (strtod alone takes "0x40", " 64" and "1e39").
+bool decimal_syntax(const std::string& v) {
+  size_t i = 0, n = v.size();
+  auto digits = [&] {
+    size_t start = i;
+    while (i < n && v[i] >= '0' && v[i] <= '9') ++i;
+    return i - start;
+  };
+  if (i < n && v[i] == '-') ++i;
+  size_t whole = digits(), frac = 0;
+  if (i < n && v[i] == '.') ++i, frac = digits();
+  if (whole + frac == 0) return false;
+  if (i < n && (v[i] == 'e' || v[i] == 'E')) {
+    ++i;
+    if (i < n && (v[i] == '+' || v[i] == '-')) ++i;
+    if (!digits()) return false;
+  }
+  return i == n;
+}
+
 double parse_number(const std::string& name, const std::string& v) {
-  if (v.empty()) throw bad_request("parameter '" + name + "' is empty; give a number");
-  char* end = nullptr;
+  if (v.empty()) throw bad_request("parameter " + quote(name) + " is empty; give a number");
+  if (!decimal_syntax(v))
+    throw bad_request("parameter " + quote(name) + " must be a decimal number, got " + quote(v));
   errno = 0;
-  double d = std::strtod(v.c_str(), &end);
-  if (end != v.c_str() + v.size() || errno == ERANGE || !std::isfinite(d))
-    throw bad_request("parameter '" + name + "' must be a finite number, got '" + v + "'");
+  double d = std::strtod(v.c_str(), nullptr);
+  if (errno == ERANGE || !std::isfinite(d)) throw bad_request("parameter " + quote(name) + " is out of range, got " + quote(v));
   return d;
 }
 
+// A float parameter in [lo, hi], checked after conversion to float, the type the renderer uses.
+float parse_float(const std::string& name, const std::string& v, double lo, double hi) {
+  float f = float(parse_number(name, v));
+  if (!std::isfinite(f) || f < lo || f > hi)
+    throw bad_request("parameter " + quote(name) + " must be in [" + format_number(lo) + ", " + format_number(hi) + "], got " +
+                      quote(v));
+  return f;
+}
+
 int parse_int(const std::string& name, const std::string& v, long lo, long hi) {
-  double d = parse_number(name, v);
-  if (d != std::floor(d)) throw bad_request("parameter '" + name + "' must be an integer, got '" + v + "'");
+  bool digits = !v.empty() && std::all_of(v.begin() + (v[0] == '-' ? 1 : 0), v.end(), [](char c) { return c >= '0' && c <= '9'; });
+  if (!digits || v == "-") throw bad_request("parameter " + quote(name) + " must be a decimal integer, got " + quote(v));
+  if (v.size() > 12) throw bad_request("parameter " + quote(name) + " is out of range, got " + quote(v));
+  long long d = std::stoll(v);
   if (d < lo || d > hi)
-    throw bad_request("parameter '" + name + "' must be between " + std::to_string(lo) + " and " +
-                      std::to_string(hi) + ", got " + v);
+    throw bad_request("parameter " + quote(name) + " must be between " + std::to_string(lo) + " and " + std::to_string(hi) +
+                      ", got " + quote(v));
   return int(d);
 }
 
 std::array<float, 3> parse_vec3(const std::string& name, const std::string& v) {
+  if (std::count(v.begin(), v.end(), ',') != 2)
+    throw bad_request("parameter " + quote(name) + " must be three comma-separated numbers like 1,2,3, got " + quote(v));
   std::array<float, 3> out{};
   std::stringstream ss(v);
   std::string part;
-  int i = 0;
-  while (std::getline(ss, part, ',')) {
-    if (i >= 3) break;
-    out[i++] = float(parse_number(name, part));
+  for (int i = 0; i < 3; ++i) {
+    std::getline(ss, part, ',');
+    out[i] = parse_float(name, part, -kMaxCoordinate, kMaxCoordinate);
   }
-  if (i != 3 || std::count(v.begin(), v.end(), ',') != 2)
-    throw bad_request("parameter '" + name + "' must be three comma-separated numbers like 1,2,3, got '" + v + "'");
   return out;
 }
 
@@ -151,7 +187,7 @@ MaterialOverride MaterialOverride::from_json(const nlohmann::json& j, uint32_t m
       auto a = array("emissiveFactor", 3, 1e6);
       o.emissive = std::array<float, 3>{a[0], a[1], a[2]};
     } else if (k != "name" && k != "index")
-      throw bad_request("unknown material factor '" + k + "'; known: baseColorFactor, metallicFactor, roughnessFactor, emissiveFactor");
+      throw bad_request("unknown material factor " + quote(k) + "; known: baseColorFactor, metallicFactor, roughnessFactor, emissiveFactor");
   }
   return o;
 }
@@ -165,7 +201,7 @@ std::map<std::string, std::string> parse_query_string(const std::string& query) 
     auto eq = item.find('=');
     std::string key = percent_decode(item.substr(0, eq));
     std::string value = eq == std::string::npos ? "" : percent_decode(item.substr(eq + 1));
-    if (!out.emplace(key, value).second) throw bad_request("parameter '" + key + "' is given twice");
+    if (!out.emplace(key, value).second) throw bad_request("parameter " + quote(key) + " is given twice");
   }
   return out;
 }
@@ -177,8 +213,8 @@ RenderParams RenderParams::from_query(const std::map<std::string, std::string>& 
     bool ok = false;
     for (const char* n : known) ok = ok || k == n;
     if (!ok)
-      throw bad_request("unknown parameter '" + k +
-                        "'; known: width, height, format, tonemap, exposure, camera, eye, target, up, yfov, quality, "
+      throw bad_request("unknown parameter " + quote(k) +
+                        "; known: width, height, format, tonemap, exposure, camera, eye, target, up, yfov, quality, "
                         "output, explain, variant, scene");
   }
   RenderParams p;
@@ -192,29 +228,21 @@ RenderParams RenderParams::from_query(const std::map<std::string, std::string>& 
     if (*v == "png") p.format = ImageFormat::png;
     else if (*v == "jpeg" || *v == "jpg") p.format = ImageFormat::jpeg;
     else if (*v == "exr") p.format = ImageFormat::exr;
-    else throw bad_request("parameter 'format' must be png, jpeg or exr, got '" + *v + "'");
+    else throw bad_request("parameter 'format' must be png, jpeg or exr, got " + quote(*v));
   }
   if (auto v = get("tonemap")) {
     if (*v == "aces") p.tonemap = Tonemap::aces;
     else if (*v == "pbr-neutral" || *v == "neutral" || *v == "khronos-pbr-neutral") p.tonemap = Tonemap::pbr_neutral;
     else if (*v == "linear" || *v == "none") p.tonemap = Tonemap::linear;
-    else throw bad_request("parameter 'tonemap' must be aces, pbr-neutral or linear, got '" + *v + "'");
+    else throw bad_request("parameter 'tonemap' must be aces, pbr-neutral or linear, got " + quote(*v));
   }
-  if (auto v = get("exposure")) {
-    double e = parse_number("exposure", *v);
-    if (e <= 0.0 || e > 1e6) throw bad_request("parameter 'exposure' must be a multiplier in (0, 1e6], got " + *v);
-    p.exposure = float(e);
-  }
+  if (auto v = get("exposure")) p.exposure = parse_float("exposure", *v, kMinExposure, kMaxExposure);
   if (auto v = get("quality")) p.jpeg_quality = parse_int("quality", *v, 1, 100);
   if (auto v = get("camera")) p.camera = parse_int("camera", *v, 0, 1 << 20);
   if (auto v = get("eye")) p.eye = parse_vec3("eye", *v);
   if (auto v = get("target")) p.target = parse_vec3("target", *v);
   if (auto v = get("up")) p.up = parse_vec3("up", *v);
-  if (auto v = get("yfov")) {
-    double f = parse_number("yfov", *v);
-    if (f <= 0.0 || f >= 180.0) throw bad_request("parameter 'yfov' is in degrees and must be in (0, 180), got " + *v);
-    p.yfov_degrees = float(f);
-  }
+  if (auto v = get("yfov")) p.yfov_degrees = parse_float("yfov", *v, kMinYfovDegrees, kMaxYfovDegrees);
   if (auto v = get("output")) {
     p.outputs.clear();
     std::stringstream ss(*v);
@@ -224,11 +252,11 @@ RenderParams RenderParams::from_query(const std::map<std::string, std::string>& 
       for (int i = 0; i < kOutputCount; ++i)
         if (name == to_string(Output(i))) found = i;
       if (found < 0)
-        throw bad_request("parameter 'output' names unknown output '" + name +
-                          "'; known: color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, "
+        throw bad_request("parameter 'output' names unknown output " + quote(name) +
+                          "; known: color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, "
                           "specular, material_id, node_id");
       if (std::find(p.outputs.begin(), p.outputs.end(), Output(found)) != p.outputs.end())
-        throw bad_request("parameter 'output' names '" + name + "' twice");
+        throw bad_request("parameter 'output' names " + quote(name) + " twice");
       p.outputs.push_back(Output(found));
     }
     if (p.outputs.empty() || v->back() == ',') throw bad_request("parameter 'output' must be a comma list of outputs, like color,depth");
@@ -237,7 +265,7 @@ RenderParams RenderParams::from_query(const std::map<std::string, std::string>& 
     // Float data is EXR; unless told otherwise, a non-colour request gets EXR.
     if (!get("format")) p.format = ImageFormat::exr;
     else if (p.format != ImageFormat::exr)
-      throw bad_request(std::string("output=") + get("output")->c_str() + " is float data and only comes as format=exr; " +
+      throw bad_request("output=" + printable(*get("output")) + " is float data and only comes as format=exr; " +
                         to_string(p.format) + " carries colour alone");
   }
   if (auto v = get("variant")) {
@@ -251,7 +279,7 @@ RenderParams RenderParams::from_query(const std::map<std::string, std::string>& 
   if (auto v = get("explain")) {
     if (*v == "1" || *v == "true") p.explain = true;
     else if (*v == "0" || *v == "false") p.explain = false;
-    else throw bad_request("parameter 'explain' must be 1 or 0, got '" + *v + "'");
+    else throw bad_request("parameter 'explain' must be 1 or 0, got " + quote(*v));
   }
   if (p.camera && (p.eye || p.target))
     throw bad_request("give either 'camera' (a glTF camera index) or 'eye'/'target', not both");

@@ -24,6 +24,11 @@ const char* to_string(ImageFormat f);
 const char* to_string(Tonemap t);
 const char* content_type(ImageFormat f);
 
+// Ranges of the camera and tone-mapping parameters, the same for query strings and stream messages.
+constexpr double kMaxCoordinate = 1e30;  // |eye|, |target|, |up| components, meters
+constexpr double kMinYfovDegrees = 1e-3, kMaxYfovDegrees = 179.9;
+constexpr double kMinExposure = 1e-9, kMaxExposure = 1e9;
+
 // Limits every request is checked against before anything reaches the GPU.
 struct Limits {
   int max_width = 4096;
@@ -31,6 +36,8 @@ struct Limits {
   long long max_triangles = 4'000'000;
   int max_texture_size = 8192;
   long long max_body_bytes = 256ll << 20;
+  // What one request may allocate, estimated before the work (--max-request-mb).
+  long long max_request_bytes = 3072ll << 20;
 };
 
 // Factor overrides of one material (a configurator's paint or leather change). Unset fields keep

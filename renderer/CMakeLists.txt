@@ -4,6 +4,7 @@ add_library(showroom_renderer STATIC
   vk/pipeline.cpp
   scene/bundle.cpp
   scene/gltf_import.cpp
+  scene/gltf_schema.cpp
   scene/tangents.cpp
   scene/default_scene.cpp
   camera.cpp

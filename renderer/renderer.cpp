@@ -6,6 +6,7 @@
 #include <glm/gtc/packing.hpp>
 
 #include "camera.h"
+#include "memory_budget.h"
 #include "problem.h"
 #include "shared_structs.h"
 #include "vk/pipeline.h"
@@ -64,6 +65,23 @@ std::vector<scene::Light> frame_lights(const scene::Scene& scene) {
   rim.color = {1.0f, 1.0f, 1.0f};
   rim.intensity = 1.4f;
   return {key, fill, rim};
+}
+
+uint64_t estimate_frame_bytes(const protocol::RenderParams& params) {
+  using protocol::Output;
+  // Every image the graph can declare, in bytes per pixel: G-buffer depth, albedo, normal,
+  // material, emission (4+4+8+4+8), diffuse and specular (8+8), HDR (8), display (4), ids (8),
+  // AOV depth, position, normal (4+16+16). test_aovs checks it against the real plan.
+  constexpr uint64_t kGraphBytesPerPixel = 100;
+  uint64_t per_pixel = kGraphBytesPerPixel;
+  bool exr = params.format == protocol::ImageFormat::exr;
+  for (Output o : params.outputs) {
+    uint64_t channels = protocol::channel_names(o).size();
+    per_pixel += 16;  // the readback, at most RGBA32F
+    if (exr) per_pixel += channels * 4 * 3;  // the float layer, the interleaved image, the encoded file
+  }
+  if (!exr) per_pixel += 4 * 3;  // the RGBA8 copy, the encoder's rows, the encoded file
+  return mul_sat(uint64_t(params.width) * uint64_t(params.height), per_pixel);
 }
 
 Renderer::Renderer(const vk::ContextOptions& options) : ctx_(std::make_unique<vk::Context>(options)) {
@@ -281,7 +299,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::Ren
     if (variant < 0) {
       std::string known;
       for (auto& v : scene.variants) known += (known.empty() ? "" : ", ") + v;
-      throw protocol::bad_request("the scene has no variant '" + params.variant + "'; it has: " +
+      throw protocol::bad_request("the scene has no variant " + protocol::quote(params.variant) + "; it has: " +
                                   (known.empty() ? std::string("none") : known));
     }
   }

@@ -103,6 +103,11 @@ class Renderer {
   std::unique_ptr<passes::AovPasses> aovs_;
 };
 
+// An upper bound of the host memory one frame of `params` takes, for the per-request budget: every
+// image of the graph unaliased, the readback, the float layers of EXR outputs and the encoder's
+// copies. (On lavapipe device memory is host memory.)
+uint64_t estimate_frame_bytes(const protocol::RenderParams& params);
+
 // The lights a frame uses: the scene's KHR_lights_punctual, or a neutral studio rig when it has none.
 std::vector<scene::Light> frame_lights(const scene::Scene& scene);
 

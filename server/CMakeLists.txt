@@ -1,4 +1,4 @@
-add_library(showroom_server STATIC server.cpp stream_session.cpp render_queue.cpp render_service.cpp scene_store.cpp multipart.cpp)
+add_library(showroom_server STATIC server.cpp auth.cpp stream_messages.cpp stream_session.cpp render_queue.cpp render_service.cpp scene_store.cpp multipart.cpp)
 target_include_directories(showroom_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(showroom_server PUBLIC showroom_renderer showroom_protocol showroom_client showroom_web Boost::headers Threads::Threads)
 

@@ -17,12 +17,19 @@ static void usage() {
       "                 [--max-triangles N] [--max-texture-size N]\n"
       "                 [--header-timeout-ms 10000] [--body-timeout-ms 60000] [--idle-timeout-ms 30000]\n"
       "                 [--scene-gpu-budget-mb 2048] [--max-scenes 64] [--max-streams 32] [--stream-idle-timeout-ms 60000]\n"
+      "                 [--max-connections 512] [--max-request-mb 3072] [--max-queue-mb 6144]\n"
+      "                 [--auth-token-file FILE] [--allow-origin ORIGIN]... [--drain-timeout-s 30]\n"
       "  --port 0 picks a free port; the chosen one is printed.\n"
+      "  --auth-token-file: lines 'TOKEN [render|upload|admin]'; clients send Authorization: Bearer TOKEN.\n"
+      "    Without it every client may do everything, and the daemon listens on 127.0.0.1 unless --host is given.\n"
+      "  --allow-origin: a browser origin (https://shop.example) allowed to call the daemon; '*' for any;\n"
+      "    without it only pages of the daemon's own host.\n"
       "  SHOWROOM_DEVICE chooses the device like --device; SHOWROOM_VALIDATION=1 like --validation.");
 }
 
 int main(int argc, char** argv) {
   server::ServerOptions o;
+  bool host_given = false;
   if (const char* d = std::getenv("SHOWROOM_DEVICE")) o.renderer.device_name = d;
   if (const char* v = std::getenv("SHOWROOM_VALIDATION")) o.renderer.validation = std::strcmp(v, "0") != 0;
   for (int i = 1; i < argc; ++i) {
@@ -44,7 +51,7 @@ int main(int argc, char** argv) {
       }
       return n;
     };
-    if (a == "--host") o.host = next();
+    if (a == "--host") o.host = next(), host_given = true;
     else if (a == "--port") o.port = uint16_t(num());
     else if (a == "--device") o.renderer.device_name = next();
     else if (a == "--validation") o.renderer.validation = true;
@@ -62,6 +69,12 @@ int main(int argc, char** argv) {
     else if (a == "--max-scenes") o.max_scenes = size_t(std::max(1ll, num()));
     else if (a == "--max-streams") o.max_streams = size_t(num());
     else if (a == "--stream-idle-timeout-ms") o.stream_idle_timeout = std::chrono::milliseconds(std::max(100ll, num()));
+    else if (a == "--max-connections") o.max_connections = size_t(std::max(1ll, num()));
+    else if (a == "--max-request-mb") o.limits.max_request_bytes = std::max(1ll, num()) << 20;
+    else if (a == "--max-queue-mb") o.max_queue_bytes = uint64_t(std::max(1ll, num())) << 20;
+    else if (a == "--auth-token-file") o.auth_token_file = next();
+    else if (a == "--allow-origin") o.allow_origins.push_back(next());
+    else if (a == "--drain-timeout-s") o.drain_timeout = std::chrono::seconds(num());
     else if (a == "--help" || a == "-h") return usage(), 0;
     else {
       std::fprintf(stderr, "showroomd: unknown option %s\n", a.c_str());
@@ -79,6 +92,11 @@ int main(int argc, char** argv) {
   try {
     server::Server srv(o);
     srv.start();
+    if (o.auth_token_file.empty())
+      std::fprintf(stderr,
+                   host_given ? "showroomd: no --auth-token-file: every client that reaches %s may render, upload and delete\n"
+                              : "showroomd: no --auth-token-file: bound to loopback (%s) only; give --host to serve others\n",
+                   o.host.c_str());
     std::printf("showroomd listening on http://%s:%u\n", o.host.c_str(), unsigned(srv.port()));
     std::fflush(stdout);
     int sig = 0;

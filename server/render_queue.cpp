@@ -17,6 +17,15 @@ void RenderQueue::run(vk::ContextOptions options) {
     device_name = ctx.device_name();
     device_type = ctx.device_type();
     api_version = ctx.properties().apiVersion;
+    driver_version = ctx.properties().driverVersion;
+    vendor_id = ctx.properties().vendorID;
+    device_id = ctx.properties().deviceID;
+    VkPhysicalDeviceDriverProperties driver{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_DRIVER_PROPERTIES};
+    VkPhysicalDeviceProperties2 p2{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_PROPERTIES_2};
+    p2.pNext = &driver;
+    vkGetPhysicalDeviceProperties2(ctx.physical(), &p2);
+    driver_name = driver.driverName;
+    driver_info = driver.driverInfo;
     validation_messages_ = ctx.validation_messages();
   } catch (...) {
     std::lock_guard lock(mu_);
@@ -31,19 +40,33 @@ void RenderQueue::run(vk::ContextOptions options) {
   }
   ready_cv_.notify_all();
   for (;;) {
-    Job job;
+    Entry entry;
     {
       std::unique_lock lock(mu_);
       cv_.wait(lock, [&] { return stopping_ || !jobs_.empty(); });
       if (jobs_.empty()) break;  // stopping and drained
-      job = std::move(jobs_.front());
+      if (stopping_ && std::chrono::steady_clock::now() > deadline_) {
+        std::fprintf(stderr, "showroomd: drain deadline passed; %zu queued jobs dropped\n", jobs_.size());
+        std::deque<Entry> dropped;
+        dropped.swap(jobs_);
+        for (auto& e : dropped) admitted_ -= e.bytes;
+        lock.unlock();  // what the jobs hold may push again (and be refused) as it goes
+        dropped.clear();
+        break;
+      }
+      entry = std::move(jobs_.front());
       jobs_.pop_front();
     }
     try {
-      job(*renderer);
+      entry.job(*renderer);
     } catch (const std::exception& e) {
       // Jobs report their own errors; anything escaping is a bug, logged and survived.
       std::fprintf(stderr, "showroomd: render job escaped with: %s\n", e.what());
+    }
+    entry.job = nullptr;  // what it captured goes before its bytes are released
+    {
+      std::lock_guard lock(mu_);
+      admitted_ -= entry.bytes;
     }
     validation_messages_ = renderer->context().validation_messages();
   }
@@ -57,29 +80,38 @@ void RenderQueue::wait_ready() {
   if (init_error_) std::rethrow_exception(init_error_);
 }
 
-bool RenderQueue::try_push(Job job) {
+RenderQueue::Admit RenderQueue::admit(Job job, uint64_t bytes) {
   {
     std::lock_guard lock(mu_);
-    if (stopping_ || jobs_.size() >= capacity_) return false;
-    jobs_.push_back(std::move(job));
+    if (stopping_) return Admit::stopping;
+    if (jobs_.size() >= capacity_) return Admit::full;
+    if (admitted_ > 0 && bytes > memory_limit_ - std::min(admitted_, memory_limit_)) return Admit::memory;
+    admitted_ += bytes;
+    jobs_.push_back({std::move(job), bytes});
   }
   cv_.notify_one();
-  return true;
+  return Admit::ok;
+}
+
+uint64_t RenderQueue::admitted_bytes() const {
+  std::lock_guard lock(mu_);
+  return admitted_;
 }
 
 bool RenderQueue::push(Job job) {
   {
     std::lock_guard lock(mu_);
     if (stopping_) return false;
-    jobs_.push_back(std::move(job));
+    jobs_.push_back({std::move(job), 0});
   }
   cv_.notify_one();
   return true;
 }
 
-void RenderQueue::stop() {
+void RenderQueue::stop(std::chrono::steady_clock::time_point deadline) {
   {
     std::lock_guard lock(mu_);
+    if (!stopping_ || deadline < deadline_) deadline_ = deadline;
     stopping_ = true;
   }
   cv_.notify_all();

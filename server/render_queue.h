@@ -1,5 +1,6 @@
 #pragma once
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <functional>
@@ -20,20 +21,30 @@ class RenderQueue {
   ~RenderQueue();
   // Blocks until the renderer is up; rethrows its construction error.
   void wait_ready();
-  // false when `capacity` jobs are already waiting.
-  bool try_push(Job job);
+  enum class Admit { ok, full, memory, stopping };
+  // Admits a job that will need about `bytes` of memory (its body, its frame): refused when
+  // `capacity` jobs wait already, or when the admitted jobs' bytes (waiting and running) would
+  // pass the memory limit. A job alone is admitted whatever its size (the per-request limit is
+  // below the daemon's). The bytes are released when the job has run.
+  Admit admit(Job job, uint64_t bytes);
+  // admit() without a size; false when refused.
+  bool try_push(Job job) { return admit(std::move(job), 0) == Admit::ok; }
   // For streaming sessions, which keep at most one job queued each (their number is bounded by
   // --max-streams): never refused for depth. false only while stopping.
   bool push(Job job);
-  void stop();
+  // Runs the queued jobs, then stops; jobs still queued at `deadline` are dropped unrun.
+  void stop(std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max());
   // Runs on the render thread after the last job, before the renderer is destroyed: where
   // GPU objects that jobs kept (cached scenes) must be released.
   std::function<void()> on_shutdown;
   size_t depth() const;
   size_t capacity() const { return capacity_; }
+  void set_memory_limit(uint64_t bytes) { memory_limit_ = bytes; }
+  uint64_t memory_limit() const { return memory_limit_; }
+  uint64_t admitted_bytes() const;
   // Filled once the renderer is up.
-  std::string device_name, device_type;
-  uint32_t api_version = 0;
+  std::string device_name, device_type, driver_name, driver_info;
+  uint32_t api_version = 0, driver_version = 0, vendor_id = 0, device_id = 0;
   uint64_t validation_messages() const { return validation_messages_.load(); }
 
  private:
@@ -41,8 +52,15 @@ class RenderQueue {
   size_t capacity_;
   mutable std::mutex mu_;
   std::condition_variable cv_;
-  std::deque<Job> jobs_;
+  struct Entry {
+    Job job;
+    uint64_t bytes;
+  };
+  std::deque<Entry> jobs_;
+  uint64_t admitted_ = 0;  // bytes of the jobs waiting and running
+  uint64_t memory_limit_ = UINT64_MAX;
   bool stopping_ = false;
+  std::chrono::steady_clock::time_point deadline_ = std::chrono::steady_clock::time_point::max();
   bool ready_ = false;
   std::exception_ptr init_error_;
   std::condition_variable ready_cv_;

@@ -22,57 +22,80 @@ std::string media_type(const std::string& content_type) {
 }
 }  // namespace
 
-scene::Scene decode_scene(const SceneBody& body, const protocol::Limits& limits, std::string* hash) {
+scene::Scene decode_scene(const SceneBody& body, const protocol::Limits& limits, std::string* hash, MemoryBudget& budget) {
   std::string type = media_type(body.content_type);
-  std::vector<uint8_t> bytes(body.bytes.begin(), body.bytes.end());
   auto bundle_hash = [&](const scene::Bundle& b) {
     if (!hash) return;
     std::vector<std::pair<std::string, std::string>> parts;  // the map is sorted by path
     for (auto& [name, data] : b.files) parts.push_back({name, std::string(data.begin(), data.end())});
     *hash = content_hash(parts);
   };
+  // A cross-site HTML form can send these without a CORS preflight; a scene never comes as one.
+  if (type == "application/x-www-form-urlencoded" || type == "text/plain")
+    throw protocol::Problem(415, "unsupported-media-type", "Unsupported media type",
+                            "Content-Type " + protocol::quote(type) +
+                                " is refused for scenes (a cross-site form can send it); send model/gltf-binary, "
+                                "model/gltf+json, multipart/form-data or application/zip");
   if (type == "multipart/form-data") {
+    budget.charge(body.bytes.size(), "the multipart parts");
     scene::Bundle b = parse_multipart(body.content_type, body.bytes);
     bundle_hash(b);
-    return scene::import_bundle(b, limits);
+    return scene::import_bundle(b, limits, &budget);
   }
+  const std::string& bytes = body.bytes;
   bool zip = type == "application/zip" || type == "application/x-zip-compressed" ||
-             (bytes.size() >= 4 && bytes[0] == 'P' && bytes[1] == 'K' && bytes[2] == 3 && bytes[3] == 4);
+             (bytes.size() >= 4 && bytes.compare(0, 4, "PK\x03\x04") == 0);
   if (zip) {
-    scene::Bundle b = scene::read_zip(bytes, uint64_t(limits.max_body_bytes) * 4);
+    // Unpacked, a bundle may not exceed what could have been sent unpacked (--max-body-bytes).
+    budget.charge(bytes.size(), "the zip archive");  // libzip reads a copy
+    scene::Bundle b = scene::read_zip(std::vector<uint8_t>(bytes.begin(), bytes.end()), uint64_t(limits.max_body_bytes), budget);
     bundle_hash(b);
-    return scene::import_bundle(b, limits);
+    return scene::import_bundle(b, limits, &budget);
   }
-  // curl's --data-binary sends application/x-www-form-urlencoded unless told otherwise; the
-  // bytes decide (glTF magic or JSON) for it and for octet-stream.
+  // No Content-Type, or octet-stream: the bytes decide (glTF magic or JSON).
   if (!type.empty() && type != "model/gltf-binary" && type != "model/gltf+json" && type != "application/json" &&
-      type != "application/octet-stream" && type != "application/x-www-form-urlencoded")
+      type != "application/octet-stream")
     throw protocol::Problem(415, "unsupported-media-type", "Unsupported media type",
-                            "Content-Type '" + type +
-                                "' is not a scene; send model/gltf-binary, model/gltf+json, multipart/form-data or application/zip");
+                            "Content-Type " + protocol::quote(type) +
+                                " is not a scene; send model/gltf-binary, model/gltf+json, multipart/form-data or application/zip");
   if (hash) *hash = content_hash({{"scene", body.bytes}});
-  return scene::import_gltf(bytes, scene::Bundle{}, limits);
+  return scene::import_gltf(std::string_view(bytes), scene::Bundle{}, limits, &budget);
 }
+
+namespace {
+// A scene's upload: staging and device copies of its geometry and textures (with mips).
+uint64_t upload_bytes(const scene::Scene& s) {
+  uint64_t b = 2 * (s.vertices.size() * sizeof(scene::Vertex) + s.indices.size() * 4);
+  for (auto& img : s.images) b += img.rgba8.size() + img.rgba8.size() * 4 / 3;
+  return b;
+}
+std::string frame_what(const protocol::RenderParams& p) {
+  return "the " + std::to_string(p.width) + "x" + std::to_string(p.height) + " frame (" + std::to_string(p.outputs.size()) +
+         (p.outputs.size() == 1 ? " output, " : " outputs, ") + protocol::to_string(p.format) + ")";
+}
+}  // namespace
 
 RenderService::RenderService(protocol::Limits limits, SceneStore::Options store) : limits_(limits), store_(store) {
-  store_.add(scene::default_scene(), kDefaultSceneId);  // CPU only; uploaded on first use
+  store_.add_shared(scene::default_scene(), kDefaultSceneId);  // CPU only; uploaded on first use
 }
 
-SceneStore::Added RenderService::store_scene(const SceneBody& body, std::vector<std::string>& warnings) {
+SceneStore::Added RenderService::store_scene(const SceneBody& body, std::vector<std::string>& warnings,
+                                             const Principal& owner) {
   std::string hash;
-  scene::Scene s = decode_scene(body, limits_, &hash);
+  MemoryBudget budget(uint64_t(limits_.max_request_bytes));
+  scene::Scene s = decode_scene(body, limits_, &hash, budget);
   warnings = s.warnings;
-  return store_.add(std::move(s), hash);
+  return store_.add(std::move(s), hash, owner);
 }
 
-const GpuScene& RenderService::gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params) {
+const GpuScene& RenderService::gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params, const Principal& who) {
   std::string id = params.scene.empty() ? kDefaultSceneId : params.scene;
-  if (id == kDefaultSceneId && !store_.contains(id)) store_.add(scene::default_scene(), id);
-  return store_.resident(id, renderer);
+  return store_.resident(id, renderer, who);
 }
 
-PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y) {
-  const GpuScene& gpu = gpu_scene_for(renderer, params);
+PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y,
+                               const Principal& who) {
+  const GpuScene& gpu = gpu_scene_for(renderer, params, who);
   PickHit hit = renderer.pick(gpu, params, x, y);
   PickResult r;
   if (!hit.hit) return r;
@@ -85,19 +108,24 @@ PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams&
   return r;
 }
 
-RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params) {
+RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params,
+                                  const Principal& who) {
   RenderReply reply;
+  // The frame first: a request too big to render is refused before its scene is decoded.
+  MemoryBudget budget(uint64_t(limits_.max_request_bytes));
+  if (!params.explain) budget.charge(estimate_frame_bytes(params), frame_what(params));
   const GpuScene* gpu = nullptr;
   std::unique_ptr<scene::Scene> scene;
   std::unique_ptr<GpuScene> uploaded;
   auto t = Clock::now();
   if (body.bytes.empty()) {
-    gpu = &gpu_scene_for(renderer, params);
+    gpu = &gpu_scene_for(renderer, params, who);
     reply.upload_ms = ms_since(t);  // 0 unless the stored scene had to be uploaded
   } else {
-    scene = std::make_unique<scene::Scene>(decode_scene(body, limits_, nullptr));
+    scene = std::make_unique<scene::Scene>(decode_scene(body, limits_, nullptr, budget));
     reply.import_ms = ms_since(t);
     reply.warnings = scene->warnings;
+    budget.charge(upload_bytes(*scene), "the scene's upload");
     t = Clock::now();
     uploaded = renderer.upload(*scene);
     gpu = uploaded.get();
@@ -107,7 +135,7 @@ RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, con
   if (params.explain) {  // the graph, not a frame
     nlohmann::json j = renderer.explain(*gpu, params);
     j["warnings"] = reply.warnings;
-    std::string text = j.dump(2);
+    std::string text = protocol::json_text(j, 2);
     reply.body.assign(text.begin(), text.end());
     reply.content_type = "application/json";
     reply.render_ms = ms_since(t);

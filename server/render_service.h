@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "gpu_scene.h"
+#include "memory_budget.h"
 #include "render_params.h"
 #include "renderer.h"
 #include "scene_store.h"
@@ -37,25 +38,27 @@ struct PickResult {
 // Turns request bodies into frames and keeps the scene store. Lives on the render thread only.
 class RenderService {
  public:
-  // The embedded default scene is in the store under this id (re-added if deleted).
+  // The embedded default scene is in the store under this id, seen by every tenant; it cannot be deleted.
   static constexpr const char* kDefaultSceneId = "default";
   RenderService(protocol::Limits limits, SceneStore::Options store);
   ~RenderService() { store_.clear(); }
-  RenderReply render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params);
-  PickResult pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y);
+  // `who` must see the stored scene params.scene names (the default scene: everyone).
+  RenderReply render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params, const Principal& who);
+  PickResult pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y, const Principal& who);
 
-  // The scene store: POST answers the id and whether it was new.
-  SceneStore::Added store_scene(const SceneBody& body, std::vector<std::string>& warnings);
+  // The scene store: POST answers the id and whether it was new to `owner`.
+  SceneStore::Added store_scene(const SceneBody& body, std::vector<std::string>& warnings, const Principal& owner);
   SceneStore& store() { return store_; }
 
  private:
   // The stored scene `params` names (the default scene when none), resident on the GPU.
-  const GpuScene& gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params);
+  const GpuScene& gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params, const Principal& who);
   protocol::Limits limits_;
   SceneStore store_;
 };
 
 // Decodes a body (GLB, glTF JSON, multipart bundle, zip) into a scene and its content hash.
-scene::Scene decode_scene(const SceneBody& body, const protocol::Limits& limits, std::string* hash);
+// Big allocations are charged to `budget` before they are made (a 413 names the part).
+scene::Scene decode_scene(const SceneBody& body, const protocol::Limits& limits, std::string* hash, MemoryBudget& budget);
 
 }  // namespace showroom::server

@@ -25,25 +25,32 @@ std::string content_hash(const std::vector<std::pair<std::string, std::string>>&
 namespace {
 protocol::Problem no_such_scene(const std::string& id) {
   return protocol::Problem(404, "no-such-scene", "Unknown scene",
-                           "no stored scene has id '" + id + "'; POST the scene to /v1/scenes first (it may have been evicted)");
+                           "no stored scene has id " + protocol::quote(id) + "; POST the scene to /v1/scenes first (it may have been evicted)");
 }
 }  // namespace
 
-SceneStore::Added SceneStore::add(scene::Scene scene, const std::string& id) {
+void SceneStore::add_shared(scene::Scene scene, const std::string& id) {
+  add(std::move(scene), id, Principal{});
+  entries_.at(id).shared = true;
+}
+
+SceneStore::Added SceneStore::add(scene::Scene scene, const std::string& id, const Principal& owner) {
   auto it = entries_.find(id);
   if (it != entries_.end()) {
     touch(it->second, id);
-    return {id, false};
+    bool created = it->second.owners.insert(owner.tenant).second;
+    return {id, created};
   }
   // Over the count limit: drop the least recently used scene no session pins.
   while (entries_.size() >= options_.max_scenes) {
-    auto victim = std::find_if(lru_.rbegin(), lru_.rend(), [&](const std::string& v) { return entries_.at(v).pins == 0; });
+    auto victim = std::find_if(lru_.rbegin(), lru_.rend(), [&](const std::string& v) { return entries_.at(v).pins == 0 && !entries_.at(v).shared; });
     if (victim == lru_.rend())
       throw protocol::Problem(507, "store-full", "Scene store full",
                               "all " + std::to_string(entries_.size()) + " stored scenes are in use by sessions; delete one first");
-    remove(*victim);
+    erase(*victim);
   }
   Entry e;
+  e.owners.insert(owner.tenant);
   e.scene = std::make_unique<scene::Scene>(std::move(scene));
   lru_.push_front(id);
   e.lru = lru_.begin();
@@ -51,11 +58,15 @@ SceneStore::Added SceneStore::add(scene::Scene scene, const std::string& id) {
   return {id, true};
 }
 
-const scene::Scene& SceneStore::scene(const std::string& id) const {
+const SceneStore::Entry& SceneStore::visible(const std::string& id, const Principal& who) const {
   auto it = entries_.find(id);
   if (it == entries_.end()) throw no_such_scene(id);
-  return *it->second.scene;
+  const Entry& e = it->second;
+  if (!e.shared && !who.sees_all() && !e.owners.count(who.tenant)) throw no_such_scene(id);
+  return e;
 }
+
+const scene::Scene& SceneStore::scene(const std::string& id, const Principal& who) const { return *visible(id, who).scene; }
 
 void SceneStore::touch(Entry& e, const std::string& id) {
   lru_.erase(e.lru);
@@ -78,10 +89,8 @@ void SceneStore::evict_for(uint64_t incoming, const std::string& keep) {
   }
 }
 
-const GpuScene& SceneStore::resident(const std::string& id, Renderer& renderer) {
-  auto it = entries_.find(id);
-  if (it == entries_.end()) throw no_such_scene(id);
-  Entry& e = it->second;
+const GpuScene& SceneStore::resident(const std::string& id, Renderer& renderer, const Principal& who) {
+  Entry& e = const_cast<Entry&>(visible(id, who));
   touch(e, id);
   if (!e.gpu) {
     // Estimate before uploading so the others make room first; the exact size is known after.
@@ -96,12 +105,23 @@ const GpuScene& SceneStore::resident(const std::string& id, Renderer& renderer) 
   return *e.gpu;
 }
 
-bool SceneStore::remove(const std::string& id) {
+void SceneStore::remove(const std::string& id, const Principal& who) {
+  Entry& e = const_cast<Entry&>(visible(id, who));
+  if (who.sees_all()) e.owners.clear();
+  else e.owners.erase(who.tenant);
+  if (e.owners.empty()) erase(id);
+}
+
+void SceneStore::erase(const std::string& id) {
   auto it = entries_.find(id);
-  if (it == entries_.end()) return false;
+  if (it == entries_.end()) return;
   lru_.erase(it->second.lru);
   entries_.erase(it);
-  return true;
+}
+
+int SceneStore::pins(const std::string& id) const {
+  auto it = entries_.find(id);
+  return it == entries_.end() ? 0 : it->second.pins;
 }
 
 void SceneStore::pin(const std::string& id) {
@@ -115,10 +135,8 @@ void SceneStore::unpin(const std::string& id) {
   if (it != entries_.end() && it->second.pins > 0) --it->second.pins;
 }
 
-nlohmann::json SceneStore::info(const std::string& id) const {
-  auto it = entries_.find(id);
-  if (it == entries_.end()) throw no_such_scene(id);
-  const Entry& e = it->second;
+nlohmann::json SceneStore::info(const std::string& id, const Principal& who) const {
+  const Entry& e = visible(id, who);
   const scene::Scene& s = *e.scene;
   using nlohmann::json;
   std::vector<bool> drawn(s.node_names.size(), false);
@@ -156,10 +174,11 @@ nlohmann::json SceneStore::info(const std::string& id) const {
                    {"pinned_by_sessions", e.pins}}}};
 }
 
-nlohmann::json SceneStore::list() const {
+nlohmann::json SceneStore::list(const Principal& who) const {
   nlohmann::json out = nlohmann::json::array();
   for (auto& id : lru_) {
     const Entry& e = entries_.at(id);
+    if (!e.shared && !who.sees_all() && !e.owners.count(who.tenant)) continue;
     out.push_back({{"id", id}, {"triangles", e.scene->triangle_count()}, {"variants", e.scene->variants},
                    {"resident", bool(e.gpu)}});
   }

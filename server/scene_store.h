@@ -4,6 +4,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -11,6 +12,7 @@
 
 #include "gpu_scene.h"
 #include "renderer.h"
+#include "auth.h"
 #include "scene/scene.h"
 
 namespace showroom::server {
@@ -20,6 +22,8 @@ namespace showroom::server {
 // in memory; its GPU upload is made on first use and evicted least-recently-used when the
 // resident total passes the GPU budget, except for scenes a streaming session pins. Beyond
 // `max_scenes` the least recently used unpinned scene is dropped entirely.
+// Tenancy: a scene belongs to the tenants that uploaded it; others (but admins) do not see it,
+// and for them it does not exist (404). A shared scene (the embedded default) is seen by all.
 // Lives on the render thread only: no locks.
 class SceneStore {
  public:
@@ -33,18 +37,24 @@ class SceneStore {
     std::string id;
     bool created;
   };
-  Added add(scene::Scene scene, const std::string& content_hash);
+  // created: new to this tenant (the same bytes from another tenant are one scene, and saying
+  // so would tell who uploaded what).
+  Added add(scene::Scene scene, const std::string& content_hash, const Principal& owner);
+  void add_shared(scene::Scene scene, const std::string& id);
 
   bool contains(const std::string& id) const { return entries_.count(id) != 0; }
-  const scene::Scene& scene(const std::string& id) const;
+  // These throw a 404 for an id the principal does not see.
+  const scene::Scene& scene(const std::string& id, const Principal& who) const;
   // Uploads if needed (evicting others to stay in budget) and marks it most recently used.
-  const GpuScene& resident(const std::string& id, Renderer& renderer);
-  bool remove(const std::string& id);
+  const GpuScene& resident(const std::string& id, Renderer& renderer, const Principal& who);
+  // Drops `who`'s ownership (an admin's: every owner's); the scene goes with its last owner.
+  void remove(const std::string& id, const Principal& who);
   void pin(const std::string& id);
   void unpin(const std::string& id);
+  int pins(const std::string& id) const;
 
-  nlohmann::json info(const std::string& id) const;
-  nlohmann::json list() const;
+  nlohmann::json info(const std::string& id, const Principal& who) const;
+  nlohmann::json list(const Principal& who) const;
   uint64_t resident_bytes() const;
   void clear() { entries_.clear(); lru_.clear(); }
 
@@ -53,10 +63,14 @@ class SceneStore {
     std::unique_ptr<scene::Scene> scene;
     std::unique_ptr<GpuScene> gpu;  // destroyed before the scene it points into
     int pins = 0;
+    std::set<std::string> owners;  // tenants
+    bool shared = false;
     std::list<std::string>::iterator lru;
     size_t uploads = 0;
   };
   void touch(Entry& e, const std::string& id);
+  const Entry& visible(const std::string& id, const Principal& who) const;
+  void erase(const std::string& id);
   void evict_for(uint64_t incoming, const std::string& keep);
   Options options_;
   std::map<std::string, Entry> entries_;

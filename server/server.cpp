@@ -2,7 +2,10 @@
 
 #include <boost/beast/websocket.hpp>
 
+#include <sys/resource.h>
+
 #include <cstdio>
+#include <future>
 #include <nlohmann/json.hpp>
 #include <sstream>
 
@@ -24,19 +27,66 @@ Response problem_response(const Problem& p, unsigned version, bool keep_alive) {
   res.set(http::field::server, "showroomd");
   res.set(http::field::content_type, "application/problem+json");
   res.keep_alive(keep_alive);
-  res.body() = p.to_json().dump() + "\n";
+  res.body() = protocol::json_text(p.to_json()) + "\n";
   res.prepare_payload();
   return res;
 }
 
 namespace {
 
+// A 405 that says what the resource answers (RFC 9110 15.5.6: Allow is required).
+struct MethodNotAllowed : Problem {
+  std::string allow;
+  explicit MethodNotAllowed(std::string allowed)
+      : Problem(405, "method-not-allowed", "Method not allowed", "this resource answers " + allowed), allow(std::move(allowed)) {}
+};
+
+struct Unauthorized : Problem {
+  bool bad_token;
+  explicit Unauthorized(bool bad)
+      : Problem(401, "unauthorized", "Unauthorized",
+                bad ? "the bearer token is not valid" : "this resource needs an Authorization: Bearer token"),
+        bad_token(bad) {}
+};
+
+bool iequals_prefix(std::string_view s, std::string_view prefix) {
+  if (s.size() < prefix.size()) return false;
+  for (size_t i = 0; i < prefix.size(); ++i)
+    if (std::tolower((unsigned char)s[i]) != std::tolower((unsigned char)prefix[i])) return false;
+  return true;
+}
+
+// The host[:port] of an Origin ("http://127.0.0.1:8080"), or empty.
+std::string origin_host(std::string_view origin) {
+  for (std::string_view scheme : {"http://", "https://"})
+    if (iequals_prefix(origin, scheme)) return std::string(origin.substr(scheme.size()));
+  return {};
+}
+
+bool same_host(std::string_view a, std::string_view b) {
+  return a.size() == b.size() && iequals_prefix(a, b);
+}
+
 class Session : public std::enable_shared_from_this<Session> {
  public:
-  Session(tcp::socket socket, Server::Impl& server)
-      : stream_(std::move(socket)), timer_(stream_.get_executor()), server_(server) {}
+  Session(tcp::socket socket, Server::Impl& server, Slot connection)
+      : stream_(std::move(socket)), timer_(stream_.get_executor()), server_(server), connection_(std::move(connection)) {}
+  ~Session() {
+    if (hooked_) server_.remove_drain_hook(hook_);
+  }
 
-  void start() { net::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->read_header(true); }); }
+  void start() {
+    // When the daemon drains: an idle keep-alive connection closes now, a busy one after its answer.
+    std::weak_ptr<Session> weak = shared_from_this();
+    auto exec = stream_.get_executor();
+    hook_ = server_.add_drain_hook([weak, exec] {
+      net::post(exec, [weak] {
+        if (auto self = weak.lock(); self && self->waiting_) self->close();
+      });
+    });
+    hooked_ = true;
+    net::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->read_header(true); });
+  }
 
  private:
   void arm(std::chrono::milliseconds d) {
@@ -51,21 +101,25 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 
   void read_header(bool first) {
+    if (server_.draining && !first) return close();
     parser_.emplace();
     parser_->header_limit(16 * 1024);
     parser_->body_limit(uint64_t(server_.options.limits.max_body_bytes));
     arm(first ? server_.options.header_timeout : server_.options.idle_timeout);
     idle_ = !first;
+    waiting_ = true;
     http::async_read_header(stream_, buffer_, *parser_,
                             [self = shared_from_this()](beast::error_code ec, size_t) { self->on_header(ec); });
   }
 
   void on_header(beast::error_code ec) {
     timer_.cancel();
+    waiting_ = false;
     if (ec == http::error::end_of_stream || ec == net::error::eof) return close();
     if (ec) {
       if (timed_out_ && idle_ && buffer_.size() == 0) return close();  // an idle keep-alive connection
       if (timed_out_) return send_error(timeout("headers"), false);
+      if (ec == net::error::operation_aborted || ec == net::error::bad_descriptor) return close();  // draining
       // Beast checks Content-Length against the body limit along with the header.
       if (ec == http::error::body_limit) return send_error(body_too_large(), false);
       if (ec == http::error::header_limit) return send_error(Problem(431, "headers-too-large", "Request header fields too large", "request headers exceed 16 KiB"), false);
@@ -90,6 +144,9 @@ class Session : public std::enable_shared_from_this<Session> {
       self->timer_.cancel();
       if (ec == http::error::body_limit) return self->send_error(self->body_too_large(), false);
       if (ec && self->timed_out_) return self->send_error(timeout("body"), false);
+      // A bad chunk size or a body cut short: Beast's parse errors are the client's.
+      if (ec && ec.category() == http::make_error_code(http::error::bad_chunk).category())
+        return self->send_error(protocol::bad_request("malformed HTTP body: " + ec.message()), false);
       if (ec) return self->close();
       self->on_request();
     });
@@ -97,146 +154,238 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void on_request() {
     Request req = parser_->release();
+    unsigned version = req.version();
+    head_ = req.method() == http::verb::head;
+    keep_ = req.keep_alive() && !server_.draining;
+    origin_.clear();
+    if (auto o = req[http::field::origin]; !o.empty() && origin_allowed(o, req[http::field::host])) origin_ = std::string(o);
+    try {
+      route(req);
+    } catch (const MethodNotAllowed& p) {
+      Response res = problem_response(p, version, keep_);
+      res.set(http::field::allow, p.allow);
+      send(std::move(res));
+    } catch (const Unauthorized& p) {
+      Response res = problem_response(p, version, keep_);
+      res.set(http::field::www_authenticate,
+              p.bad_token ? "Bearer realm=\"showroomd\", error=\"invalid_token\"" : "Bearer realm=\"showroomd\"");
+      send(std::move(res));
+    } catch (const Problem& p) {
+      send(problem_response(p, version, keep_));
+    } catch (const std::exception& e) {
+      // Every request gets an answer, whatever went wrong.
+      std::fprintf(stderr, "showroomd: request failed: %s\n", e.what());
+      send(problem_response(Problem(500, "internal", "Internal error", e.what()), version, false));
+    }
+  }
+
+  // Methods a path answers, for 405's Allow and OPTIONS.
+  static std::string allowed_methods(const std::string& path) {
+    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/device") return "GET, HEAD, OPTIONS";
+    if (path == "/v1/render" || path == "/v1/scenes") return "GET, POST, HEAD, OPTIONS";
+    if (path == "/v1/scenes/" + std::string(RenderService::kDefaultSceneId)) return "GET, HEAD, OPTIONS";
+    if (path.rfind("/v1/scenes/", 0) == 0) return "GET, HEAD, DELETE, OPTIONS";
+    if (path == "/v1/stream") return "GET, OPTIONS";
+    return "";
+  }
+
+  bool origin_allowed(std::string_view origin, std::string_view host) const {
+    const auto& allow = server_.options.allow_origins;
+    if (std::find(allow.begin(), allow.end(), "*") != allow.end()) return true;
+    if (std::find(allow.begin(), allow.end(), std::string(origin)) != allow.end()) return true;
+    return allow.empty() && !host.empty() && same_host(origin_host(origin), host);
+  }
+
+  // The principal of the request, or a 401 or 403 when it may not do what `needed` allows.
+  Principal require(const Request& req, Role needed, std::string_view query_token = {}) {
+    std::string authorization(req[http::field::authorization]);
+    if (authorization.empty() && !query_token.empty()) authorization = "Bearer " + std::string(query_token);
+    if (server_.auth.enabled() && authorization.empty()) throw Unauthorized(false);
+    auto who = server_.auth.authenticate(authorization);
+    if (!who) throw Unauthorized(true);
+    if (!who->may(needed))
+      throw Problem(403, "forbidden", "Forbidden",
+                    std::string("this needs the ") + to_string(needed) + " role; the token has " + to_string(who->role));
+    return *who;
+  }
+
+  void route(Request& req) {
     std::string target(req.target());
     std::string path = target.substr(0, target.find('?'));
     std::string query = target.find('?') == std::string::npos ? "" : target.substr(target.find('?') + 1);
-    bool keep = req.keep_alive();
-    try {
-      if (path == "/healthz") {
-        if (req.method() != http::verb::get) throw method_not_allowed("GET");
-        return send_json(health(), req.version(), keep);
-      }
-      if (path == "/" || path == "/index.html") {
-        if (req.method() != http::verb::get) throw method_not_allowed("GET");
-        Response res{http::status::ok, req.version()};
-        res.set(http::field::server, "showroomd");
-        res.set(http::field::content_type, "text/html; charset=utf-8");
-        res.set(http::field::cache_control, "no-cache");
-        res.keep_alive(keep);
-        res.body() = web_client_html();
-        res.prepare_payload();
-        return send(std::move(res));
-      }
-      if (path == "/v1/render") {
-        if (req.method() != http::verb::get && req.method() != http::verb::post) throw method_not_allowed("GET, POST");
-        auto q = protocol::parse_query_string(query);
-        auto params = protocol::RenderParams::from_query(q, server_.options.limits);
-        SceneBody body;
-        if (req.method() == http::verb::post) {
-          if (req.body().empty() && params.scene.empty())
-            throw protocol::bad_request("POST /v1/render needs a scene in the body (GLB, glTF JSON, multipart/form-data or zip) "
-                                        "or scene=ID of a stored one; GET /v1/render renders the default scene");
-          if (!req.body().empty() && !params.scene.empty())
-            throw protocol::bad_request("give either a scene in the body or scene=ID, not both");
-          body.content_type = std::string(req[http::field::content_type]);
-          body.bytes = std::move(req.body());
-        }
-        return enqueue_render(std::move(body), params, req.version(), keep);
-      }
-      if (path == "/v1/scenes" || path.rfind("/v1/scenes/", 0) == 0) return scenes(req, path, keep);
-      if (path == "/v1/stream") {
-        if (!beast::websocket::is_upgrade(req))
-          throw Problem(426, "upgrade-required", "Upgrade required", "/v1/stream is a WebSocket; connect with Upgrade: websocket");
-        auto q = protocol::parse_query_string(query);
-        if (!q.count("scene")) throw protocol::bad_request("/v1/stream needs scene=ID of a stored scene (POST /v1/scenes)");
-        for (auto& [k, v] : q)
-          if (k != "scene" && k != "width" && k != "height" && k != "format" && k != "variant" && k != "output")
-            throw protocol::bad_request("unknown parameter '" + k + "' for /v1/stream; known: scene, width, height, format, variant, output");
-        auto params = protocol::RenderParams::from_query(q, server_.options.limits);
-        if (params.format == protocol::ImageFormat::exr && params.color_only())
-          throw protocol::bad_request("/v1/stream sends format=jpeg or png frames");
-        if (server_.streams.load() >= server_.options.max_streams)
-          throw Problem(503, "busy", "Too many streams",
-                        "the daemon serves " + std::to_string(server_.options.max_streams) + " streams already (--max-streams)");
-        return open_stream(std::move(req), params);
-      }
+    std::string allow = allowed_methods(path);
+    if (allow.empty())
       throw Problem(404, "not-found", "Not found",
-                    "no resource at " + path + "; try GET /, /healthz, /v1/render, /v1/scenes or the /v1/stream WebSocket");
-    } catch (const Problem& p) {
-      send(problem_response(p, req.version(), keep));
+                    "no resource at " + protocol::quote(path) +
+                        "; try GET /, /healthz, /v1/render, /v1/scenes or the /v1/stream WebSocket");
+    http::verb m = req.method() == http::verb::head ? http::verb::get : req.method();
+    if (m == http::verb::options) return options(req, allow);
+    if (allow.find(std::string(http::to_string(m))) == std::string::npos) throw MethodNotAllowed(allow);
+    // A browser on another site may not change anything here (a form posts without a preflight).
+    auto origin = req[http::field::origin];
+    if (m != http::verb::get && !origin.empty() && origin_.empty())
+      throw Problem(403, "origin-not-allowed", "Origin not allowed",
+                    "requests from origin " + protocol::quote(origin) + " are not allowed (--allow-origin)");
+
+    if (path == "/healthz") return send_json(health(), req.version());
+    if (path == "/" || path == "/index.html") {
+      Response res{http::status::ok, req.version()};
+      res.set(http::field::content_type, "text/html; charset=utf-8");
+      res.set(http::field::cache_control, "no-cache");
+      res.body() = web_client_html();
+      return send(std::move(res));
     }
+    if (path == "/v1/device") {
+      require(req, Role::admin);
+      return send_json(device(), req.version());
+    }
+    if (path == "/v1/render") {
+      Principal who = require(req, Role::render);
+      auto q = protocol::parse_query_string(query);
+      auto params = protocol::RenderParams::from_query(q, server_.options.limits);
+      SceneBody body;
+      if (m == http::verb::post) {
+        if (req.body().empty() && params.scene.empty())
+          throw protocol::bad_request("POST /v1/render needs a scene in the body (GLB, glTF JSON, multipart/form-data or zip) "
+                                      "or scene=ID of a stored one; GET /v1/render renders the default scene");
+        if (!req.body().empty() && !params.scene.empty())
+          throw protocol::bad_request("give either a scene in the body or scene=ID, not both");
+        body.content_type = std::string(req[http::field::content_type]);
+        body.bytes = std::move(req.body());
+      }
+      return enqueue_render(std::move(body), params, std::move(who), req.version());
+    }
+    if (path == "/v1/scenes" || path.rfind("/v1/scenes/", 0) == 0) return scenes(req, path, m);
+    if (path == "/v1/stream") {
+      if (!beast::websocket::is_upgrade(req))
+        throw Problem(426, "upgrade-required", "Upgrade required", "/v1/stream is a WebSocket; connect with Upgrade: websocket");
+      // Browsers send the Origin of the page; a page of another site may not open a stream.
+      if (!origin.empty() && origin_.empty())
+        throw Problem(403, "origin-not-allowed", "Origin not allowed",
+                      "WebSocket upgrades from origin " + protocol::quote(origin) + " are not allowed (--allow-origin)");
+      auto q = protocol::parse_query_string(query);
+      // A browser cannot set Authorization on a WebSocket: the token may come as access_token (RFC 6750 2.3).
+      std::string token = q.count("access_token") ? q["access_token"] : "";
+      q.erase("access_token");
+      Principal who = require(req, Role::render, token);
+      if (!q.count("scene")) throw protocol::bad_request("/v1/stream needs scene=ID of a stored scene (POST /v1/scenes)");
+      for (auto& [k, v] : q)
+        if (k != "scene" && k != "width" && k != "height" && k != "format" && k != "variant" && k != "output")
+          throw protocol::bad_request("unknown parameter " + protocol::quote(k) +
+                                      " for /v1/stream; known: scene, width, height, format, variant, output, access_token");
+      auto params = protocol::RenderParams::from_query(q, server_.options.limits);
+      if (params.format == protocol::ImageFormat::exr && params.color_only())
+        throw protocol::bad_request("/v1/stream sends format=jpeg or png frames");
+      if (server_.draining) throw Problem(503, "draining", "Shutting down", "the daemon is shutting down");
+      // The slot is taken now, atomically: concurrent upgrades cannot pass the limit.
+      Slot slot = Slot::take(server_.streams, server_.options.max_streams);
+      if (!slot)
+        throw Problem(503, "busy", "Too many streams",
+                      "the daemon serves " + std::to_string(server_.options.max_streams) + " streams already (--max-streams)");
+      return open_stream(std::move(req), params, std::move(who), std::move(slot));
+    }
+    throw Problem(404, "not-found", "Not found", "no resource at " + protocol::quote(path));
+  }
+
+  void options(const Request& req, const std::string& allow) {
+    Response res{http::status::no_content, req.version()};
+    res.set(http::field::allow, allow);
+    if (!origin_.empty()) {  // a CORS preflight from an allowed origin
+      res.set(http::field::access_control_allow_methods, allow);
+      res.set(http::field::access_control_allow_headers, "Authorization, Content-Type");
+      res.set(http::field::access_control_max_age, "600");
+    }
+    send(std::move(res));
+  }
+
+  // Runs `op` on the render thread (where the store lives) and answers its JSON.
+  using Op = std::function<std::pair<http::status, nlohmann::json>(RenderService&, Renderer&)>;
+  void run_on_render_thread(Op op, unsigned version, uint64_t bytes) {
+    auto self = shared_from_this();
+    auto exec = stream_.get_executor();
+    Server::Impl* srv = &server_;
+    auto admitted = server_.queue->admit(
+        [self, exec, srv, op = std::move(op), version](Renderer& r) {
+          Response res;
+          try {
+            auto [status, j] = op(*srv->service, r);
+            res = Response{status, version};
+            if (status != http::status::no_content) {
+              res.set(http::field::content_type, "application/json");
+              res.body() = protocol::json_text(j) + "\n";
+            }
+          } catch (const MethodNotAllowed& p) {
+            res = problem_response(p, version, true);
+            res.set(http::field::allow, p.allow);
+          } catch (const Problem& p) {
+            res = problem_response(p, version, true);
+          } catch (const std::exception& e) {
+            res = problem_response(Problem(500, "internal", "Internal error", e.what()), version, true);
+          }
+          net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
+        },
+        bytes);
+    if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
   }
 
   // /v1/scenes: POST stores, GET lists; /v1/scenes/{id}: GET describes, DELETE removes.
-  // The store lives on the render thread; each operation is a (cheap) job there.
-  void scenes(Request& req, const std::string& path, bool keep) {
+  void scenes(Request& req, const std::string& path, http::verb m) {
     std::string id = path.size() > 11 ? path.substr(11) : "";
-    unsigned version = req.version();
-    using Op = std::function<std::pair<http::status, nlohmann::json>(RenderService&, Renderer&)>;
-    Op op;
-    if (id.empty()) {
-      if (req.method() == http::verb::post) {
-        if (req.body().empty()) throw protocol::bad_request("POST /v1/scenes needs a scene in the body");
-        SceneBody body{std::string(req[http::field::content_type]), std::move(req.body())};
-        op = [body = std::move(body)](RenderService& s, Renderer&) {
-          std::vector<std::string> warnings;
-          auto added = s.store_scene(body, warnings);
-          nlohmann::json j = s.store().info(added.id);
-          j["created"] = added.created;
-          return std::make_pair(added.created ? http::status::created : http::status::ok, j);
-        };
-      } else if (req.method() == http::verb::get) {
-        op = [](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().list()); };
-      } else {
-        throw method_not_allowed("GET, POST");
-      }
-    } else if (req.method() == http::verb::get) {
-      op = [id](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().info(id)); };
-    } else if (req.method() == http::verb::delete_) {
-      op = [id](RenderService& s, Renderer&) {
-        auto info = s.store().info(id);  // 404 if absent
-        int pins = info["gpu"]["pinned_by_sessions"];
-        if (pins > 0)
-          throw Problem(409, "scene-in-use", "Scene in use",
-                        "scene " + id + " is streamed by " + std::to_string(pins) + " session(s); close them first");
-        s.store().remove(id);
-        return std::make_pair(http::status::no_content, nlohmann::json());
-      };
-    } else {
-      throw method_not_allowed("GET, DELETE");
+    if (id.empty() && m == http::verb::post) {
+      Principal who = require(req, Role::upload);
+      if (req.body().empty()) throw protocol::bad_request("POST /v1/scenes needs a scene in the body");
+      uint64_t bytes = 2 * req.body().size();
+      SceneBody body{std::string(req[http::field::content_type]), std::move(req.body())};
+      return run_on_render_thread(
+          [body = std::move(body), who](RenderService& s, Renderer&) {
+            std::vector<std::string> warnings;
+            auto added = s.store_scene(body, warnings, who);
+            nlohmann::json j = s.store().info(added.id, who);
+            j["created"] = added.created;
+            return std::make_pair(added.created ? http::status::created : http::status::ok, j);
+          },
+          req.version(), bytes);
     }
-    auto self = shared_from_this();
-    auto exec = stream_.get_executor();
-    Server::Impl* srv = &server_;
-    bool queued = server_.queue->try_push([self, exec, srv, op = std::move(op), version, keep](Renderer& r) {
-      Response res;
-      try {
-        auto [status, j] = op(*srv->service, r);
-        res = Response{status, version};
-        res.set(http::field::server, "showroomd");
-        if (status != http::status::no_content) {
-          res.set(http::field::content_type, "application/json");
-          res.body() = j.dump() + "\n";
-        }
-        res.keep_alive(keep);
-        res.prepare_payload();
-      } catch (const Problem& p) {
-        res = problem_response(p, version, keep);
-      } catch (const std::exception& e) {
-        res = problem_response(Problem(500, "internal", "Internal error", e.what()), version, keep);
-      }
-      net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
-    });
-    if (!queued) send(busy(version, keep));
+    if (m == http::verb::delete_) {
+      Principal who = require(req, Role::admin);
+      return run_on_render_thread(
+          [id, who](RenderService& s, Renderer&) {
+            s.store().info(id, who);  // 404 if it does not see it
+            if (int pins = s.store().pins(id); pins > 0)
+              throw Problem(409, "scene-in-use", "Scene in use",
+                            "scene " + protocol::quote(id) + " is streamed by " + std::to_string(pins) +
+                                " session(s); close them first");
+            s.store().remove(id, who);
+            return std::make_pair(http::status::no_content, nlohmann::json());
+          },
+          req.version(), 0);
+    }
+    Principal who = require(req, Role::render);
+    if (id.empty())
+      return run_on_render_thread(
+          [who](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().list(who)); }, req.version(), 0);
+    run_on_render_thread(
+        [id, who](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().info(id, who)); },
+        req.version(), 0);
   }
 
   // Checks and pins the scene on the render thread, then hands the connection to a stream session.
-  void open_stream(Request req, protocol::RenderParams params) {
+  void open_stream(Request req, protocol::RenderParams params, Principal who, Slot stream_slot) {
     auto self = shared_from_this();
     auto exec = stream_.get_executor();
     Server::Impl* srv = &server_;
-    std::string id = params.scene;
     unsigned version = req.version();
     auto shared_req = std::make_shared<Request>(std::move(req));
-    bool queued = server_.queue->try_push([self, exec, srv, id, params, shared_req, version](Renderer&) {
+    auto slot = std::make_shared<Slot>(std::move(stream_slot));
+    bool queued = server_.queue->try_push([self, exec, srv, params, who, shared_req, version, slot](Renderer&) {
       std::optional<Problem> problem;
       StreamScene info;
       try {
-        const scene::Scene& sc = srv->service->store().scene(id);
+        const scene::Scene& sc = srv->service->store().scene(params.scene, who);
         if (!params.variant.empty() && sc.variant_index(params.variant) < 0)
-          throw protocol::bad_request("the scene has no variant '" + params.variant + "'");
-        srv->service->store().pin(id);
-        info.id = id;
+          throw protocol::bad_request("the scene has no variant " + protocol::quote(params.variant));
+        srv->service->store().pin(params.scene);
+        info.id = params.scene;
         info.variants = sc.variants;
         for (auto& m : sc.materials) info.materials.push_back(m.name);
         info.nodes = sc.node_names;
@@ -246,20 +395,25 @@ class Session : public std::enable_shared_from_this<Session> {
       } catch (const Problem& p) {
         problem = p;
       }
-      net::post(exec, [self, problem, info, params, shared_req, version]() mutable {
+      net::post(exec, [self, problem, info, params, who, shared_req, version, slot]() mutable {
         if (problem) return self->send(problem_response(*problem, version, false));
         self->timer_.cancel();
-        start_stream_session(std::move(self->stream_), std::move(*shared_req), self->server_, std::move(info), params);
+        start_stream_session(std::move(self->stream_), std::move(*shared_req), self->server_, std::move(info), params, who,
+                             std::move(self->connection_), std::move(*slot));
       });
     });
-    if (!queued) send(busy(version, false));
+    if (!queued) send(busy(RenderQueue::Admit::full, version));
   }
 
-  Response busy(unsigned version, bool keep) const {
-    Response res = problem_response(Problem(503, "busy", "Render queue full",
-                                            "the render queue holds " + std::to_string(server_.queue->capacity()) +
-                                                " jobs already; retry shortly"),
-                                    version, keep);
+  Response busy(RenderQueue::Admit why, unsigned version) const {
+    std::string detail = why == RenderQueue::Admit::memory
+                             ? "the requests in the render queue need " + MemoryBudget::mib(server_.queue->admitted_bytes()) +
+                                   " of the " + MemoryBudget::mib(server_.queue->memory_limit()) +
+                                   " the daemon allows them (--max-queue-mb); retry shortly"
+                         : why == RenderQueue::Admit::stopping
+                             ? std::string("the daemon is shutting down")
+                             : "the render queue holds " + std::to_string(server_.queue->capacity()) + " jobs already; retry shortly";
+    Response res = problem_response(Problem(503, "busy", "Render queue full", detail), version, keep_);
     res.set(http::field::retry_after, "1");
     return res;
   }
@@ -272,81 +426,104 @@ class Session : public std::enable_shared_from_this<Session> {
     return Problem(408, "timeout", "Request timeout", std::string("the request ") + what + " did not arrive in time");
   }
 
-  static Problem method_not_allowed(const std::string& allowed) {
-    return Problem(405, "method-not-allowed", "Method not allowed", "this resource answers " + allowed);
-  }
-
+  // Open to all, so it says what a load balancer needs and nothing about the driver.
   nlohmann::json health() const {
     auto& q = *server_.queue;
-    uint32_t v = q.api_version;
-    nlohmann::json j = {{"status", "ok"},
-                        {"device", {{"name", q.device_name}, {"type", q.device_type},
-                                    {"vulkan", std::to_string(VK_API_VERSION_MAJOR(v)) + "." + std::to_string(VK_API_VERSION_MINOR(v)) +
-                                                   "." + std::to_string(VK_API_VERSION_PATCH(v))}}},
-                        {"queue", {{"depth", q.depth()}, {"capacity", q.capacity()}}},
-                        {"renders", server_.renders.load()},
-                        {"streams", {{"open", server_.streams.load()}, {"pending_writes_max", server_.stream_pending_max.load()}}},
-                        {"validation", {{"enabled", server_.options.renderer.validation},
-                                        {"messages", q.validation_messages()}}}};
-    return j;
+    return {{"status", server_.draining ? "draining" : "ok"},
+            {"device", {{"name", q.device_name}}},
+            {"queue", {{"depth", q.depth()}, {"capacity", q.capacity()}, {"admitted_bytes", q.admitted_bytes()},
+                       {"memory_limit_bytes", q.memory_limit()}}},
+            {"renders", server_.renders.load()},
+            {"connections", {{"open", server_.connections.load()}, {"limit", server_.options.max_connections},
+                             {"refused", server_.refused_connections.load()}}},
+            {"streams", {{"open", server_.streams.load()}, {"pending_writes_max", server_.stream_pending_max.load()}}},
+            {"validation", {{"enabled", server_.options.renderer.validation}, {"messages", q.validation_messages()}}}};
   }
 
-  void enqueue_render(SceneBody body, protocol::RenderParams params, unsigned version, bool keep) {
+  // Admin only: what identifies the driver (and so its known bugs) to a caller.
+  nlohmann::json device() const {
+    auto& q = *server_.queue;
+    auto version = [](uint32_t v) {
+      return std::to_string(VK_API_VERSION_MAJOR(v)) + "." + std::to_string(VK_API_VERSION_MINOR(v)) + "." +
+             std::to_string(VK_API_VERSION_PATCH(v));
+    };
+    return {{"name", q.device_name}, {"type", q.device_type}, {"vulkan", version(q.api_version)},
+            {"driver_version", q.driver_version}, {"driver", q.driver_name}, {"driver_info", q.driver_info},
+            {"vendor_id", q.vendor_id}, {"device_id", q.device_id}};
+  }
+
+  void enqueue_render(SceneBody body, protocol::RenderParams params, Principal who, unsigned version) {
     auto self = shared_from_this();
     auto exec = stream_.get_executor();
     Server::Impl* srv = &server_;
-    bool queued = server_.queue->try_push([self, exec, srv, body = std::move(body), params, version, keep](Renderer& r) {
-      Response res;
-      try {
-        RenderReply reply = srv->service->render(r, body, params);
-        srv->renders++;
-        res = Response{http::status::ok, version};
-        res.set(http::field::content_type, reply.content_type);
-        std::ostringstream timing;
-        for (size_t i = 0; i < reply.passes.size(); ++i)
-          timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms;
-        if (!reply.passes.empty()) res.set("Server-Timing", timing.str());
-        if (reply.transient_bytes) res.set("X-Showroom-Transient-Bytes", std::to_string(reply.transient_bytes));
-        std::ostringstream stages;
-        stages << "import;dur=" << reply.import_ms << ", upload;dur=" << reply.upload_ms << ", render;dur=" << reply.render_ms
-               << ", encode;dur=" << reply.encode_ms;
-        res.set("X-Showroom-Stages", stages.str());
-        size_t shown = 0;
-        for (const auto& w : reply.warnings) {
-          if (++shown > 20) break;
-          res.insert(http::field::warning, "299 showroomd \"" + header_safe(w) + "\"");
-        }
-        res.body().assign(reply.body.begin(), reply.body.end());
-      } catch (const Problem& p) {
-        res = problem_response(p, version, keep);
-      } catch (const std::exception& e) {
-        std::fprintf(stderr, "showroomd: render failed: %s\n", e.what());
-        res = problem_response(Problem(500, "render-failed", "Render failed", std::string("the renderer failed: ") + e.what()),
-                               version, keep);
-      }
-      res.set(http::field::server, "showroomd");
-      res.keep_alive(keep);
-      res.prepare_payload();
-      net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
-    });
-    if (!queued) send(busy(version, keep));
+    // Its body and its frame; what the scene decodes to is checked against --max-request-mb on the way.
+    uint64_t bytes = body.bytes.size() + (params.explain ? 0 : estimate_frame_bytes(params));
+    auto admitted = server_.queue->admit(
+        [self, exec, srv, body = std::move(body), params, who, version](Renderer& r) {
+          Response res;
+          try {
+            RenderReply reply = srv->service->render(r, body, params, who);
+            srv->renders++;
+            res = Response{http::status::ok, version};
+            res.set(http::field::content_type, reply.content_type);
+            std::ostringstream timing;
+            for (size_t i = 0; i < reply.passes.size(); ++i)
+              timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms;
+            if (!reply.passes.empty()) res.set("Server-Timing", timing.str());
+            if (reply.transient_bytes) res.set("X-Showroom-Transient-Bytes", std::to_string(reply.transient_bytes));
+            std::ostringstream stages;
+            stages << "import;dur=" << reply.import_ms << ", upload;dur=" << reply.upload_ms << ", render;dur=" << reply.render_ms
+                   << ", encode;dur=" << reply.encode_ms;
+            res.set("X-Showroom-Stages", stages.str());
+            size_t shown = 0;
+            for (const auto& w : reply.warnings) {
+              if (++shown > 20) break;
+              res.insert(http::field::warning, "299 showroomd \"" + header_safe(protocol::printable(w, 400)) + "\"");
+            }
+            res.body().assign(reply.body.begin(), reply.body.end());
+          } catch (const Problem& p) {
+            res = problem_response(p, version, true);
+          } catch (const std::exception& e) {
+            std::fprintf(stderr, "showroomd: render failed: %s\n", e.what());
+            res = problem_response(Problem(500, "render-failed", "Render failed", std::string("the renderer failed: ") + e.what()),
+                                   version, true);
+          }
+          net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
+        },
+        bytes);
+    if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
   }
 
-  void send_json(const nlohmann::json& j, unsigned version, bool keep) {
+  void send_json(const nlohmann::json& j, unsigned version) {
     Response res{http::status::ok, version};
-    res.set(http::field::server, "showroomd");
     res.set(http::field::content_type, "application/json");
-    res.keep_alive(keep);
-    res.body() = j.dump() + "\n";
-    res.prepare_payload();
+    res.body() = protocol::json_text(j) + "\n";
     send(std::move(res));
   }
 
-  void send_error(const Problem& p, bool keep) { send(problem_response(p, 11, keep)); }
+  void send_error(const Problem& p, bool keep) {
+    keep_ = keep;
+    head_ = false;
+    origin_.clear();
+    send(problem_response(p, 11, keep));
+  }
 
+  // Every answer leaves through here: common headers, keep-alive, HEAD (headers alone).
   void send(Response res) {
+    res.set(http::field::server, "showroomd");
+    if (!origin_.empty()) {
+      res.set(http::field::access_control_allow_origin, origin_);
+      res.set(http::field::vary, "Origin");
+    }
+    bool keep = keep_ && !server_.draining;
+    res.keep_alive(keep);
+    res.prepare_payload();
+    if (head_) {
+      auto length = res.body().size();
+      res.body().clear();
+      res.content_length(length);
+    }
     auto sp = std::make_shared<Response>(std::move(res));
-    bool keep = sp->keep_alive();
     stream_.expires_after(std::chrono::seconds(30));
     http::async_write(stream_, *sp, [self = shared_from_this(), sp, keep](beast::error_code ec, size_t) {
       self->stream_.expires_never();
@@ -365,21 +542,61 @@ class Session : public std::enable_shared_from_this<Session> {
   beast::tcp_stream stream_;
   net::steady_timer timer_;
   Server::Impl& server_;
+  Slot connection_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
+  std::list<std::function<void()>>::iterator hook_;
+  bool hooked_ = false;
   bool timed_out_ = false;
   bool idle_ = false;
+  bool waiting_ = false;  // for a request's header: nothing to finish when draining
+  bool head_ = false;     // the request was HEAD: the answer goes without its body
+  bool keep_ = false;
+  std::string origin_;    // an allowed Origin of this request: CORS headers go back
 };
+
+// Over --max-connections: a short 503 on the accepted socket, then close.
+void refuse(tcp::socket socket) {
+  auto s = std::make_shared<tcp::socket>(std::move(socket));
+  static const std::string reply = [] {
+    std::string body = protocol::json_text(
+                           Problem(503, "busy", "Too many connections", "the daemon has --max-connections open; retry shortly")
+                               .to_json()) +
+                       "\n";
+    return "HTTP/1.1 503 Service Unavailable\r\nServer: showroomd\r\nRetry-After: 1\r\nConnection: close\r\n"
+           "Content-Type: application/problem+json\r\nContent-Length: " +
+           std::to_string(body.size()) + "\r\n\r\n" + body;
+  }();
+  net::async_write(*s, net::buffer(reply), [s](beast::error_code, size_t) {
+    beast::error_code ec;
+    s->shutdown(tcp::socket::shutdown_send, ec);
+    s->close(ec);
+  });
+}
 
 }  // namespace
 
 void Server::Impl::accept() {
   acceptor->async_accept(net::make_strand(ioc), [this](beast::error_code ec, tcp::socket socket) {
+    if (ec == net::error::operation_aborted || !acceptor->is_open()) return;
     if (ec) {
-      if (ec == net::error::operation_aborted) return;
+      // Out of descriptors (EMFILE, ENFILE) or memory: accepting again at once would spin.
+      accept_backoff = std::min(std::max(accept_backoff * 2, std::chrono::milliseconds(20)), std::chrono::milliseconds(1000));
+      std::fprintf(stderr, "showroomd: accept failed (%s); retrying in %lld ms\n", ec.message().c_str(),
+                   (long long)accept_backoff.count());
+      accept_retry->expires_after(accept_backoff);
+      accept_retry->async_wait([this](beast::error_code e) {
+        if (!e) accept();
+      });
+      return;
+    }
+    accept_backoff = std::chrono::milliseconds(0);
+    socket.set_option(tcp::no_delay(true), ec);
+    if (Slot slot = Slot::take(connections, options.max_connections)) {
+      std::make_shared<Session>(std::move(socket), *this, std::move(slot))->start();
     } else {
-      socket.set_option(tcp::no_delay(true), ec);
-      std::make_shared<Session>(std::move(socket), *this)->start();
+      ++refused_connections;
+      refuse(std::move(socket));
     }
     accept();
   });
@@ -391,13 +608,26 @@ Server::~Server() { stop(); }
 
 void Server::start() {
   auto& s = *impl_;
+  if (!s.options.auth_token_file.empty()) s.auth = Auth::from_file(s.options.auth_token_file);
+  // Descriptors: the GPU driver and files need some; connections get the rest.
+  rlimit nofile{};
+  if (getrlimit(RLIMIT_NOFILE, &nofile) == 0 && nofile.rlim_cur != RLIM_INFINITY) {
+    size_t room = nofile.rlim_cur > 48 ? size_t(nofile.rlim_cur) - 32 : 16;
+    if (room < s.options.max_connections) {
+      std::fprintf(stderr, "showroomd: RLIMIT_NOFILE is %llu: at most %zu connections (--max-connections %zu)\n",
+                   (unsigned long long)nofile.rlim_cur, room, s.options.max_connections);
+      s.options.max_connections = room;
+    }
+  }
   s.queue = std::make_unique<RenderQueue>(s.options.renderer, s.options.queue_capacity);
+  s.queue->set_memory_limit(std::max<uint64_t>(s.options.max_queue_bytes, uint64_t(s.options.limits.max_request_bytes)));
   s.queue->wait_ready();
   s.service = std::make_unique<RenderService>(
       s.options.limits, SceneStore::Options{s.options.scene_gpu_budget_bytes, s.options.max_scenes});
   s.queue->on_shutdown = [&s] { s.service.reset(); };
   tcp::endpoint ep(net::ip::make_address(s.options.host), s.options.port);
   s.acceptor = std::make_unique<tcp::acceptor>(net::make_strand(s.ioc));
+  s.accept_retry.emplace(s.acceptor->get_executor());
   s.acceptor->open(ep.protocol());
   s.acceptor->set_option(net::socket_base::reuse_address(true));
   s.acceptor->bind(ep);
@@ -415,17 +645,35 @@ void Server::stop() {
     if (s.stopped) return;
     s.stopped = true;
   }
+  auto deadline = std::chrono::steady_clock::now() + s.options.drain_timeout;
+  s.draining = true;
+  // No new connections; idle ones close, busy ones after their answer, streams with 1001.
   if (s.acceptor) {
-    net::post(s.acceptor->get_executor(), [&s] {
+    std::promise<void> closed;
+    net::post(s.acceptor->get_executor(), [&s, &closed] {
       beast::error_code ec;
       s.acceptor->close(ec);
+      s.accept_retry->cancel();
+      closed.set_value();
     });
+    if (!s.threads.empty()) closed.get_future().wait();
   }
-  if (s.queue) s.queue->stop();  // finishes queued renders
+  {
+    std::lock_guard lock(s.sessions_mu);
+    for (auto& f : s.on_drain) f();
+  }
+  if (s.queue) s.queue->stop(deadline);  // finishes queued renders, until the deadline
+  // The answers of the last renders are written by the I/O threads: let them run out of work.
   s.work.reset();
-  s.ioc.stop();
-  for (auto& t : s.threads)
-    if (t.joinable()) t.join();
+  auto joined = std::async(std::launch::async, [&s] {
+    for (auto& t : s.threads)
+      if (t.joinable()) t.join();
+  });
+  if (joined.wait_until(deadline) != std::future_status::ready) {
+    std::fprintf(stderr, "showroomd: --drain-timeout-ms passed; closing the remaining connections\n");
+    s.ioc.stop();
+  }
+  joined.wait();
   {
     std::lock_guard lock(s.mu);
     s.done = true;

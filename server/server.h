@@ -28,6 +28,18 @@ struct ServerOptions {
   // sent at half of it; a peer that answers nothing is closed).
   size_t max_streams = 32;
   std::chrono::milliseconds stream_idle_timeout{60'000};
+  // Connections at once (HTTP and WebSocket); beyond it a connection is answered 503 and closed.
+  // Lowered at start to what RLIMIT_NOFILE leaves.
+  size_t max_connections = 512;
+  // Sum of the memory estimates of the requests admitted to the render queue.
+  uint64_t max_queue_bytes = 6144ull << 20;
+  // Bearer tokens with roles (auth.h); empty: no authentication.
+  std::string auth_token_file;
+  // Origins a browser may call from (WebSocket upgrades, CORS, POST and DELETE); empty: the
+  // daemon's own host only; "*": any.
+  std::vector<std::string> allow_origins;
+  // SIGTERM: how long in-flight and queued renders may take before the daemon exits anyway.
+  std::chrono::milliseconds drain_timeout{30'000};
 };
 
 class RenderQueue;

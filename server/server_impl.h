@@ -6,14 +6,18 @@
 
 #include <atomic>
 #include <condition_variable>
+#include <functional>
+#include <list>
 #include <mutex>
 #include <optional>
 #include <thread>
 
+#include "auth.h"
 #include "problem.h"
 #include "render_queue.h"
 #include "render_service.h"
 #include "server.h"
+#include "stream_messages.h"
 
 namespace showroom::server {
 
@@ -22,26 +26,73 @@ namespace beast = boost::beast;
 namespace http = beast::http;
 using tcp = net::ip::tcp;
 
+// One unit of a counted resource (a connection, a stream), given back when destroyed. Moves with
+// the connection from the HTTP session to the stream session that takes it over.
+class Slot {
+ public:
+  Slot() = default;
+  explicit Slot(std::atomic<size_t>* counter) : counter_(counter) {}
+  Slot(Slot&& o) noexcept : counter_(std::exchange(o.counter_, nullptr)) {}
+  Slot& operator=(Slot&& o) noexcept {
+    release();
+    counter_ = std::exchange(o.counter_, nullptr);
+    return *this;
+  }
+  ~Slot() { release(); }
+  void release() {
+    if (counter_) counter_->fetch_sub(1);
+    counter_ = nullptr;
+  }
+  explicit operator bool() const { return counter_ != nullptr; }
+  // Takes one unit unless `limit` are taken: atomic, so concurrent callers cannot overshoot.
+  static Slot take(std::atomic<size_t>& counter, size_t limit) {
+    size_t n = counter.load();
+    while (n < limit && !counter.compare_exchange_weak(n, n + 1)) {
+    }
+    return n < limit ? Slot(&counter) : Slot();
+  }
+
+ private:
+  std::atomic<size_t>* counter_ = nullptr;
+};
+
 struct Server::Impl {
   ServerOptions options;
+  Auth auth;
   // Declared before the io_context so they outlive it: sessions still held by its handlers are
   // destroyed with it, and a stream session's destructor hands the render queue a job.
   std::unique_ptr<RenderQueue> queue;
   std::unique_ptr<RenderService> service;  // used on the render thread only
   net::io_context ioc;
   std::unique_ptr<tcp::acceptor> acceptor;
+  std::optional<net::steady_timer> accept_retry;  // backs off while descriptors run out
+  std::chrono::milliseconds accept_backoff{0};
   std::vector<std::thread> threads;
   std::optional<net::executor_work_guard<net::io_context::executor_type>> work;
   std::mutex mu;
   std::condition_variable stopped_cv;
   bool stopped = false;  // stop() has begun
   bool done = false;     // stop() has finished
+  std::atomic<bool> draining{false};
   uint16_t bound_port = 0;
   std::atomic<uint64_t> renders{0};
-  std::atomic<size_t> streams{0};  // open WebSocket sessions
+  std::atomic<size_t> streams{0};      // open WebSocket sessions (and upgrades under way)
+  std::atomic<size_t> connections{0};  // open connections
+  std::atomic<uint64_t> refused_connections{0};
   // The most messages any stream session has had waiting to be written (a frame is two): the
   // evidence that a slow reader does not make the server buffer.
   std::atomic<size_t> stream_pending_max{0};
+  // Sessions to tell when draining: each registers a callback that runs on its own strand.
+  std::mutex sessions_mu;
+  std::list<std::function<void()>> on_drain;
+  std::list<std::function<void()>>::iterator add_drain_hook(std::function<void()> f) {
+    std::lock_guard lock(sessions_mu);
+    return on_drain.insert(on_drain.end(), std::move(f));
+  }
+  void remove_drain_hook(std::list<std::function<void()>>::iterator it) {
+    std::lock_guard lock(sessions_mu);
+    on_drain.erase(it);
+  }
   void accept();
 };
 
@@ -51,16 +102,9 @@ using Response = http::response<http::string_body>;
 Response problem_response(const protocol::Problem& p, unsigned version, bool keep_alive);
 std::string header_safe(std::string s);
 
-// What a streaming session needs to know of its scene, read once on the render thread.
-struct StreamScene {
-  std::string id;
-  std::vector<std::string> variants, materials, nodes;
-  std::array<float, 3> center{};
-  float radius = 1.0f;
-};
-
-// Takes over an upgraded connection: /v1/stream (stream_session.cpp).
+// Takes over an upgraded connection: /v1/stream (stream_session.cpp). The slots are the
+// connection's and the stream's; `who` was authenticated at the upgrade.
 void start_stream_session(beast::tcp_stream stream, Request req, Server::Impl& server, StreamScene scene,
-                          protocol::RenderParams params);
+                          protocol::RenderParams params, Principal who, Slot connection, Slot stream_slot);
 
 }  // namespace showroom::server

@@ -325,13 +325,15 @@ TEST(SceneStore, LeastRecentlyUsedEvictionUnderABudgetAndPinning) {
   EXPECT_EQ(uploads("default"), 2);
   EXPECT_FALSE(resident(id));
 
-  // Pinned by a stream: not evicted, and not deletable while streamed.
-  client::WsClient ws(d.port(), "/v1/stream?scene=default&width=32&height=32&format=jpeg");
+  // Pinned by a stream: not evicted, and not deletable while streamed. (The default scene is
+  // never deletable: 405.)
+  client::WsClient ws(d.port(), "/v1/stream?scene=" + id + "&width=32&height=32&format=jpeg");
   ws.read_frame();
-  ASSERT_EQ(call("GET", "/v1/render?scene=" + id + "&width=16&height=16").status, 200);
-  EXPECT_TRUE(resident("default"));
-  EXPECT_EQ(call("DELETE", "/v1/scenes/default").status, 409);
-  EXPECT_EQ(json::parse(call("GET", "/v1/scenes/default").body)["gpu"]["pinned_by_sessions"], 1);
+  ASSERT_EQ(call("GET", "/v1/render?scene=default&width=16&height=16").status, 200);
+  EXPECT_TRUE(resident(id));
+  EXPECT_EQ(call("DELETE", "/v1/scenes/" + id).status, 409);
+  EXPECT_EQ(json::parse(call("GET", "/v1/scenes/" + id).body)["gpu"]["pinned_by_sessions"], 1);
+  EXPECT_EQ(call("DELETE", "/v1/scenes/default").status, 405);
   ws.close();
 }
 

@@ -32,21 +32,21 @@ std::string normalize(const std::string& raw, const std::string& what) {
   if (s.empty()) throw invalid_scene(what + " is empty");
   for (char& c : s)
     if (c == '\\') c = '/';
-  if (s[0] == '/') throw invalid_scene(what + " '" + raw + "' is an absolute path; only files inside the bundle can be named");
+  if (s[0] == '/') throw invalid_scene(what + " " + protocol::quote(raw) + " is an absolute path; only files inside the bundle can be named");
   auto colon = s.find(':');
   auto slash = s.find('/');
   if (colon != std::string::npos && (slash == std::string::npos || colon < slash))
-    throw invalid_scene(what + " '" + raw + "' has a scheme; only data: uris and relative paths inside the bundle are served");
+    throw invalid_scene(what + " " + protocol::quote(raw) + " has a scheme; only data: uris and relative paths inside the bundle are served");
   std::vector<std::string> parts;
   std::stringstream ss(s);
   std::string part;
   while (std::getline(ss, part, '/')) {
     if (part.empty() || part == ".") continue;
-    if (part == "..") throw invalid_scene(what + " '" + raw + "' contains '..'; only files inside the bundle can be named");
-    if (part.find('\0') != std::string::npos) throw invalid_scene(what + " '" + raw + "' contains a NUL byte");
+    if (part == "..") throw invalid_scene(what + " " + protocol::quote(raw) + " contains '..'; only files inside the bundle can be named");
+    if (part.find('\0') != std::string::npos) throw invalid_scene(what + " " + protocol::quote(raw) + " contains a NUL byte");
     parts.push_back(part);
   }
-  if (parts.empty()) throw invalid_scene(what + " '" + raw + "' names no file");
+  if (parts.empty()) throw invalid_scene(what + " " + protocol::quote(raw) + " names no file");
   std::string out;
   for (auto& p : parts) out += (out.empty() ? "" : "/") + p;
   return out;
@@ -79,7 +79,7 @@ std::string Bundle::main_file() const {
   return found[0];
 }
 
-Bundle read_zip(const std::vector<uint8_t>& bytes, uint64_t max_total_bytes) {
+Bundle read_zip(const std::vector<uint8_t>& bytes, uint64_t max_total_bytes, MemoryBudget& budget) {
   zip_error_t error;
   zip_error_init(&error);
   zip_source_t* src = zip_source_buffer_create(bytes.data(), bytes.size(), 0, &error);
@@ -104,13 +104,15 @@ Bundle read_zip(const std::vector<uint8_t>& bytes, uint64_t max_total_bytes) {
     if (!name.empty() && name.back() == '/') continue;  // a directory
     total += st.size;
     if (total > max_total_bytes)  // a zip bomb stops here, before inflating
-      throw protocol::too_large("the zip archive inflates to more than " + std::to_string(max_total_bytes) + " bytes");
+      throw protocol::too_large("the zip archive inflates to more than " + std::to_string(max_total_bytes) +
+                                " bytes, the body limit (--max-body-bytes)");
+    budget.charge(st.size, "zip entry " + protocol::quote(name) + " (" + std::to_string(st.size) + " bytes inflated)");
     std::vector<uint8_t> data(st.size);
     zip_file_t* f = zip_fopen_index(archive, i, 0);
-    if (!f) throw bad_request("zip entry '" + name + "' cannot be opened (encrypted or unsupported compression?)");
+    if (!f) throw bad_request("zip entry " + protocol::quote(name) + " cannot be opened (encrypted or unsupported compression?)");
     zip_int64_t got = zip_fread(f, data.data(), data.size());
     zip_fclose(f);
-    if (got < 0 || uint64_t(got) != st.size) throw bad_request("zip entry '" + name + "' is truncated or corrupt");
+    if (got < 0 || uint64_t(got) != st.size) throw bad_request("zip entry " + protocol::quote(name) + " is truncated or corrupt");
     bundle.add(name, std::move(data));
   }
   return bundle;

@@ -4,6 +4,8 @@
 #include <string>
 #include <vector>
 
+#include "memory_budget.h"
+
 namespace showroom::scene {
 
 // The files that arrived with a scene: a .gltf's external buffers and images resolve only here.
@@ -20,7 +22,9 @@ struct Bundle {
   std::string main_file() const;
 };
 
-// Reads a zip archive into a bundle (libzip); throws Problem (400/413) for a broken or oversized archive.
-Bundle read_zip(const std::vector<uint8_t>& bytes, uint64_t max_total_bytes);
+// Reads a zip archive into a bundle (libzip); throws Problem (400/413) for a broken archive, one
+// that inflates beyond `max_total_bytes`, or one whose files pass the memory budget (checked from
+// the sizes the archive declares, before inflating).
+Bundle read_zip(const std::vector<uint8_t>& bytes, uint64_t max_total_bytes, MemoryBudget& budget);
 
 }  // namespace showroom::scene

@@ -11,7 +11,9 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
+#include "memory_budget.h"
 #include "problem.h"
+#include "scene/gltf_schema.h"
 #include "scene/tangents.h"
 
 namespace showroom::scene {
@@ -36,7 +38,9 @@ bool finite(const glm::vec<N, float>& v) {
 struct LoadContext {
   const Bundle* bundle;
   const protocol::Limits* limits;
-  std::string refusal;  // why a uri was refused; tinygltf's own message is less precise
+  MemoryBudget* budget;
+  std::string refusal;
+  std::string budget_refusal;  // a 413, not a 422: the image is fine, the limit is smaller  // why a uri was refused; tinygltf's own message is less precise
 };
 
 bool fs_exists(const std::string& path, void* user) {
@@ -54,7 +58,7 @@ bool fs_read(std::vector<unsigned char>* out, std::string* err, const std::strin
   try {
     auto it = ctx->bundle->files.find(Bundle::resolve_uri(path));
     if (it == ctx->bundle->files.end()) {
-      ctx->refusal = "uri '" + path + "' names a file that is not in the bundle";
+      ctx->refusal = "uri " + protocol::quote(path) + " names a file that is not in the bundle";
       if (err) *err = ctx->refusal;
       return false;
     }
@@ -85,7 +89,7 @@ bool load_image(tinygltf::Image* image, const int image_idx, std::string* err, s
   const char* ext = nullptr;
   if (bytes[0] == 0x89 && bytes[1] == 'P' && bytes[2] == 'N' && bytes[3] == 'G') ext = "png";
   else if (bytes[0] == 0xFF && bytes[1] == 0xD8 && bytes[2] == 0xFF) ext = "jpg";
-  if (!ext) return fail("not a PNG or JPEG image (mimeType '" + image->mimeType + "'); showroomd decodes PNG and JPEG");
+  if (!ext) return fail("not a PNG or JPEG image (mimeType " + protocol::quote(image->mimeType) + "); showroomd decodes PNG and JPEG");
   OIIO::Filesystem::IOMemReader reader(bytes, size_t(size));
   auto in = OIIO::ImageInput::open(std::string("texture.") + ext, nullptr, &reader);
   if (!in) return fail(std::string("cannot decode the ") + ext + " data: " + OIIO::geterror());
@@ -97,6 +101,15 @@ bool load_image(tinygltf::Image* image, const int image_idx, std::string* err, s
     return fail("image is " + std::to_string(spec.width) + "x" + std::to_string(spec.height) +
                 ", larger than the texture limit " + std::to_string(max) + " (--max-texture-size)");
   int nc = std::min(spec.nchannels, 4);
+  // The decoded channels, their RGBA8 copy, and on upload a staging copy and the mip chain (4/3).
+  uint64_t px = uint64_t(spec.width) * uint64_t(spec.height);
+  try {
+    ctx->budget->charge(px * uint64_t(nc + 4 + 4) + px * 16 / 3,
+                        who + " (" + std::to_string(spec.width) + "x" + std::to_string(spec.height) + ", decoded)");
+  } catch (const Problem& p) {
+    ctx->budget_refusal = p.detail();
+    return fail(p.detail());
+  }
   std::vector<uint8_t> src(size_t(spec.width) * spec.height * nc);
   if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::UINT8, src.data()))
     return fail("cannot decode the pixels: " + in->geterror());
@@ -121,7 +134,7 @@ bool load_image(tinygltf::Image* image, const int image_idx, std::string* err, s
 
 class Accessors {
  public:
-  explicit Accessors(const tinygltf::Model& m) : m_(m) {}
+  Accessors(const tinygltf::Model& m, MemoryBudget& budget) : m_(m), budget_(budget) {}
 
   // Reads an accessor as `components` floats per element, converting normalized integers.
   std::vector<float> floats(int index, int components, const std::string& use) const {
@@ -134,7 +147,8 @@ class Accessors {
     if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT && !a.normalized &&
         a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT)
       throw invalid_scene(who + " must be float or normalized integers");
-    std::vector<float> out(size_t(a.count) * nc, 0.0f);
+    Ranges r = ranges(a, who);  // bounds first: the count is untrusted
+    std::vector<float> out = allocate<float>(a, nc, who);
     auto convert = [&](const uint8_t* p, int ct, bool normalized) -> float {
       switch (ct) {
         case TINYGLTF_COMPONENT_TYPE_FLOAT: { float f; std::memcpy(&f, p, 4); return f; }
@@ -146,7 +160,7 @@ class Accessors {
         default: return 0.0f;
       }
     };
-    visit(a, who, [&](size_t e, const uint8_t* p, int ct, size_t csize) {
+    visit(a, r, [&](size_t e, const uint8_t* p, int ct, size_t csize) {
       for (int c = 0; c < nc; ++c) out[e * nc + c] = convert(p + c * csize, ct, a.normalized || ct == TINYGLTF_COMPONENT_TYPE_FLOAT);
     });
     return out;
@@ -163,8 +177,9 @@ class Accessors {
     if (a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
         a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
       throw invalid_scene(who + " must hold unsigned integers (componentType 5121, 5123 or 5125)");
-    std::vector<uint32_t> out(size_t(a.count) * nc, 0);
-    visit(a, who, [&](size_t e, const uint8_t* p, int ct, size_t csize) {
+    Ranges r = ranges(a, who);
+    std::vector<uint32_t> out = allocate<uint32_t>(a, nc, who);
+    visit(a, r, [&](size_t e, const uint8_t* p, int ct, size_t csize) {
       for (int c = 0; c < nc; ++c) {
         const uint8_t* q = p + c * csize;
         uint32_t v = 0;
@@ -191,7 +206,9 @@ class Accessors {
     return a;
   }
 
-  // Checks that [offset, offset + size) lies inside bufferView `view_index` and returns its base.
+  // Checks that `count` elements of `elem` bytes, `stride` apart (0: the view's stride or packed),
+  // from `offset` lie inside bufferView `view_index`, and returns its first byte. Overflow-safe:
+  // counts come from the file.
   const uint8_t* view_range(int view_index, uint64_t offset, uint64_t stride, uint64_t count, uint64_t elem,
                             const std::string& who, uint64_t* out_stride) const {
     if (view_index < 0 || size_t(view_index) >= m_.bufferViews.size())
@@ -202,7 +219,7 @@ class Accessors {
     if (v.buffer < 0 || size_t(v.buffer) >= m_.buffers.size())
       throw invalid_scene(vwho + " names buffers[" + std::to_string(v.buffer) + "], which does not exist");
     const auto& data = m_.buffers[v.buffer].data;
-    if (uint64_t(v.byteOffset) + uint64_t(v.byteLength) > data.size())
+    if (uint64_t(v.byteOffset) > data.size() || uint64_t(v.byteLength) > data.size() - uint64_t(v.byteOffset))
       throw invalid_scene(vwho + " spans bytes " + std::to_string(v.byteOffset) + ".." +
                           std::to_string(uint64_t(v.byteOffset) + v.byteLength) + " but buffers[" +
                           std::to_string(v.buffer) + "] holds " + std::to_string(data.size()) + " bytes");
@@ -210,56 +227,82 @@ class Accessors {
     if (s < elem)
       throw invalid_scene(vwho + " has byteStride " + std::to_string(s) + ", smaller than the " + std::to_string(elem) +
                           "-byte elements of " + who);
-    uint64_t end = offset + s * (count - 1) + elem;
-    if (end > v.byteLength)
-      throw invalid_scene(who + " reads " + std::to_string(count) + " elements up to byte " + std::to_string(end) +
-                          " of " + vwho + ", which is " + std::to_string(v.byteLength) + " bytes long");
+    uint64_t len = v.byteLength;
+    if (offset > len || elem > len - offset || count - 1 > (len - offset - elem) / s)
+      throw invalid_scene(who + " reads " + std::to_string(count) + " elements of " + std::to_string(elem) +
+                          " bytes from byte " + std::to_string(offset) + " of " + vwho + ", which is " +
+                          std::to_string(len) + " bytes long");
     *out_stride = s;
     return data.data() + v.byteOffset;
   }
 
-  template <class F>
-  void visit(const tinygltf::Accessor& a, const std::string& who, F&& f) const {
+  // Where an accessor's elements and sparse substitutions are, all checked.
+  struct Ranges {
+    const uint8_t* base = nullptr;  // null: no bufferView, all zeros before sparse
+    uint64_t stride = 0;
+    const uint8_t* sparse_indices = nullptr;
+    const uint8_t* sparse_values = nullptr;
+    int index_size = 0;
+  };
+
+  Ranges ranges(const tinygltf::Accessor& a, const std::string& who) const {
     int csize = tinygltf::GetComponentSizeInBytes(uint32_t(a.componentType));
     int nc = tinygltf::GetNumComponentsInType(uint32_t(a.type));
     if (csize <= 0 || nc <= 0) throw invalid_scene(who + " has an invalid componentType or type");
     uint64_t elem = uint64_t(csize) * nc;
-    if (a.bufferView >= 0) {
-      uint64_t stride;
-      const uint8_t* base = view_range(a.bufferView, a.byteOffset, 0, a.count, elem, who, &stride);
-      for (size_t e = 0; e < a.count; ++e) f(e, base + a.byteOffset + e * stride, a.componentType, size_t(csize));
-    }
+    Ranges r;
+    if (a.bufferView >= 0) r.base = view_range(a.bufferView, a.byteOffset, 0, a.count, elem, who, &r.stride) + a.byteOffset;
     if (a.sparse.isSparse) {
       const auto& sp = a.sparse;
       if (sp.count <= 0 || size_t(sp.count) > a.count)
         throw invalid_scene(who + ": sparse.count " + std::to_string(sp.count) + " is not in 1.." + std::to_string(a.count));
       int ict = sp.indices.componentType;
-      int isize = tinygltf::GetComponentSizeInBytes(uint32_t(ict));
+      r.index_size = tinygltf::GetComponentSizeInBytes(uint32_t(ict));
       if (ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
           ict != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
         throw invalid_scene(who + ": sparse.indices.componentType must be unsigned");
       uint64_t istride, vstride;
-      const uint8_t* ib = view_range(sp.indices.bufferView, sp.indices.byteOffset, uint64_t(isize), uint64_t(sp.count),
-                                     uint64_t(isize), who + " sparse.indices", &istride);
-      const uint8_t* vb = view_range(sp.values.bufferView, sp.values.byteOffset, elem, uint64_t(sp.count), elem,
-                                     who + " sparse.values", &vstride);
-      for (int i = 0; i < sp.count; ++i) {
-        const uint8_t* p = ib + sp.indices.byteOffset + size_t(i) * isize;
-        uint32_t target = 0;
-        if (isize == 1) target = p[0];
-        else if (isize == 2) { uint16_t s; std::memcpy(&s, p, 2); target = s; }
-        else std::memcpy(&target, p, 4);
-        if (target >= a.count)
-          throw invalid_scene(who + ": sparse index " + std::to_string(target) + " is out of range (count " +
-                              std::to_string(a.count) + ")");
-        f(target, vb + sp.values.byteOffset + size_t(i) * elem, a.componentType, size_t(csize));
-      }
-    } else if (a.bufferView < 0) {
-      // No bufferView and not sparse: all zeros, as the spec says. Nothing to visit.
+      r.sparse_indices = view_range(sp.indices.bufferView, sp.indices.byteOffset, uint64_t(r.index_size),
+                                    uint64_t(sp.count), uint64_t(r.index_size), who + " sparse.indices", &istride) +
+                         sp.indices.byteOffset;
+      r.sparse_values = view_range(sp.values.bufferView, sp.values.byteOffset, elem, uint64_t(sp.count), elem,
+                                   who + " sparse.values", &vstride) +
+                        sp.values.byteOffset;
+    }
+    return r;
+  }
+
+  // The output vector, charged to the budget before it exists: a buffer-less accessor (all
+  // zeros) may claim any count at no cost in the file. Twice: callers copy it into vectors.
+  template <class V>
+  std::vector<V> allocate(const tinygltf::Accessor& a, int nc, const std::string& who) const {
+    uint64_t n = mul_sat(a.count, uint64_t(nc));
+    budget_.charge(mul_sat(n, 2 * sizeof(V)), who + " (" + std::to_string(a.count) + " elements)");
+    return std::vector<V>(size_t(n), V(0));
+  }
+
+  template <class F>
+  void visit(const tinygltf::Accessor& a, const Ranges& r, F&& f) const {
+    size_t csize = size_t(tinygltf::GetComponentSizeInBytes(uint32_t(a.componentType)));
+    size_t elem = csize * size_t(tinygltf::GetNumComponentsInType(uint32_t(a.type)));
+    if (r.base)
+      for (size_t e = 0; e < a.count; ++e) f(e, r.base + e * r.stride, a.componentType, csize);
+    if (!r.sparse_indices) return;  // without a bufferView or sparse: all zeros, as the spec says
+    for (int i = 0; i < a.sparse.count; ++i) {
+      const uint8_t* p = r.sparse_indices + size_t(i) * r.index_size;
+      uint32_t target = 0;
+      if (r.index_size == 1) target = p[0];
+      else if (r.index_size == 2) { uint16_t s; std::memcpy(&s, p, 2); target = s; }
+      else std::memcpy(&target, p, 4);
+      if (target >= a.count)
+        throw invalid_scene(idx("accessors", size_t(&a - m_.accessors.data())) + ": sparse index " + std::to_string(target) +
+                            " is out of range (count " + std::to_string(a.count) + ")");
+      f(target, r.sparse_values + size_t(i) * elem, a.componentType, csize);
     }
   }
 
   const tinygltf::Model& m_;
+  MemoryBudget& budget_;
 };
 
 template <int N>
@@ -435,7 +478,7 @@ Material convert_material(const tinygltf::Model& m, size_t i, std::vector<std::s
   if (g.alphaMode == "MASK") out.alpha_mode = AlphaMode::mask;
   else if (g.alphaMode == "BLEND") out.alpha_mode = AlphaMode::blend;
   else if (g.alphaMode != "OPAQUE" && !g.alphaMode.empty())
-    throw invalid_scene(who + ".alphaMode '" + g.alphaMode + "' is not OPAQUE, MASK or BLEND");
+    throw invalid_scene(who + ".alphaMode " + protocol::quote(g.alphaMode) + " is not OPAQUE, MASK or BLEND");
   if (!finite(out.base_color) || !finite(out.emissive) || !finite(out.metallic) || !finite(out.roughness) ||
       !finite(out.normal_scale) || !finite(out.occlusion_strength) || !finite(out.alpha_cutoff))
     throw invalid_scene(who + " has a factor that is NaN or Inf");
@@ -552,17 +595,18 @@ void unweld(Geometry& g) {
 
 class Importer {
  public:
-  Importer(const tinygltf::Model& m, const protocol::Limits& limits) : m_(m), acc_(m), limits_(limits) {}
+  Importer(tinygltf::Model& m, const protocol::Limits& limits, MemoryBudget& budget)
+      : m_(m), acc_(m, budget), limits_(limits), budget_(budget) {}
 
   Scene run() {
     NodeWalk walk = walk_nodes(m_);
     for (size_t i = 0; i < m_.materials.size(); ++i) scene_.materials.push_back(convert_material(m_, i, scene_.warnings));
-    for (const auto& img : m_.images) {
+    for (auto& img : m_.images) {
       ImageData d;
       d.name = img.name;
       d.width = uint32_t(std::max(img.width, 0));
       d.height = uint32_t(std::max(img.height, 0));
-      d.rgba8 = img.image;
+      d.rgba8 = std::move(img.image);  // charged once, when decoded
       scene_.images.push_back(std::move(d));
     }
     for (const auto& s : m_.samplers) {
@@ -609,7 +653,7 @@ class Importer {
         throw invalid_scene("extensions.KHR_materials_variants.variants[" + std::to_string(i) + "] needs a name");
       std::string name = e.Get("name").Get<std::string>();
       if (scene_.variant_index(name) >= 0)
-        throw invalid_scene("extensions.KHR_materials_variants names variant '" + name + "' twice");
+        throw invalid_scene("extensions.KHR_materials_variants names variant " + protocol::quote(name) + " twice");
       scene_.variants.push_back(name);
     }
   }
@@ -673,7 +717,7 @@ class Importer {
           throw invalid_scene(who + ".perspective.zfar must be greater than znear");
         if (!(out.aspect >= 0 && std::isfinite(out.aspect))) throw invalid_scene(who + ".perspective.aspectRatio is invalid");
       } else {
-        throw invalid_scene(who + ".type '" + c.type + "' is not perspective or orthographic");
+        throw invalid_scene(who + ".type " + protocol::quote(c.type) + " is not perspective or orthographic");
       }
       scene_.cameras.push_back(out);
     }
@@ -691,7 +735,7 @@ class Importer {
     if (l.type == "directional") out.type = LightType::directional;
     else if (l.type == "point") out.type = LightType::point;
     else if (l.type == "spot") out.type = LightType::spot;
-    else throw invalid_scene("KHR_lights_punctual light " + std::to_string(li) + " has unknown type '" + l.type + "'");
+    else throw invalid_scene("KHR_lights_punctual light " + std::to_string(li) + " has unknown type " + protocol::quote(l.type));
     if (l.color.size() == 3) out.color = glm::vec3(l.color[0], l.color[1], l.color[2]);
     out.intensity = float(l.intensity);
     out.range = float(l.range);
@@ -834,7 +878,11 @@ class Importer {
       }
     }
 
-    if (g.normals.empty()) unweld(g);
+    if (g.normals.empty()) {
+      budget_.charge(mul_sat(g.indices.size(), sizeof(Vertex) + 4), who + " (flat shading: " +
+                                                                   std::to_string(g.indices.size()) + " vertices)");
+      unweld(g);
+    }
     repair_normals(g, who, scene_.warnings);
     repair_finite(g.uv0, glm::vec2(0.0f), who + " TEXCOORD_0", scene_.warnings);
     repair_finite(g.uv1, glm::vec2(0.0f), who + " TEXCOORD_1", scene_.warnings);
@@ -852,7 +900,9 @@ class Importer {
       if (!uvs.empty()) g.tangents = generate_tangents(g.positions, g.normals, uvs, g.indices);
     }
 
-    // Bake into world space.
+    // Bake into world space: the scene's vertices and indices, and their GPU staging copies.
+    budget_.charge(2 * (mul_sat(g.positions.size(), sizeof(Vertex)) + mul_sat(g.indices.size(), 4)),
+                   who + " (" + std::to_string(g.positions.size()) + " vertices)");
     glm::mat4 world = walk.world[n];
     bool skinned = !joint_matrices.empty();
     Draw draw;
@@ -943,9 +993,10 @@ class Importer {
   }
 
  private:
-  const tinygltf::Model& m_;
+  tinygltf::Model& m_;
   Accessors acc_;
   const protocol::Limits& limits_;
+  MemoryBudget& budget_;
   Scene scene_;
   int default_material_ = -1;
   uint64_t triangles_ = 0;
@@ -953,9 +1004,41 @@ class Importer {
 
 }  // namespace
 
-Scene import_gltf(const std::vector<uint8_t>& bytes, const Bundle& bundle, const protocol::Limits& limits) {
+namespace {
+// The JSON before tinygltf sees it: nesting depth, the memory its parse and buffers take, and
+// the types of every property (see gltf_schema.h).
+void check_json(std::string_view text, MemoryBudget& budget) {
+  if (text.empty()) return;  // a malformed GLB header: tinygltf says what is wrong
+  JsonShape shape = scan_json(text);
+  // A parsed JSON value costs about 48 bytes in a DOM; ours here and tinygltf's after it.
+  budget.charge(2 * (mul_sat(shape.values, 48) + text.size()), "the glTF JSON (" + std::to_string(text.size()) + " bytes)");
+  nlohmann::json doc = nlohmann::json::parse(text, nullptr, false);
+  if (doc.is_discarded()) {
+    // Parse again with exceptions for the position of the error.
+    try {
+      (void)nlohmann::json::parse(text);
+    } catch (const nlohmann::json::exception& e) {
+      throw invalid_scene(std::string("the glTF cannot be read: ") + e.what());
+    }
+  }
+  check_gltf_schema(doc);
+  // Buffers as declared: tinygltf holds each one whole (a copy of the bundle file, the GLB BIN
+  // chunk or a decoded data: uri).
+  uint64_t buffers = 0;
+  if (auto it = doc.find("buffers"); it != doc.end())
+    for (auto& b : *it)
+      if (b.contains("byteLength")) buffers += b["byteLength"].get<uint64_t>();
+  budget.charge(buffers, "the glTF buffers (" + std::to_string(buffers) + " bytes declared)");
+}
+}  // namespace
+
+Scene import_gltf(std::string_view bytes, const Bundle& bundle, const protocol::Limits& limits, MemoryBudget* budget) {
   if (bytes.empty()) throw protocol::bad_request("the scene body is empty");
-  LoadContext ctx{&bundle, &limits, {}};
+  MemoryBudget own(uint64_t(limits.max_request_bytes));
+  if (!budget) budget = &own;
+  bool binary = bytes.size() >= 4 && bytes.substr(0, 4) == "glTF";
+  check_json(binary ? glb_json_chunk(bytes) : bytes, *budget);
+  LoadContext ctx{&bundle, &limits, budget, {}, {}};
   tinygltf::TinyGLTF loader;
   tinygltf::FsCallbacks fs{};
   fs.FileExists = &fs_exists;
@@ -967,16 +1050,17 @@ Scene import_gltf(const std::vector<uint8_t>& bytes, const Bundle& bundle, const
   loader.SetImageLoader(&load_image, &ctx);
   tinygltf::Model model;
   std::string err, warn;
-  bool binary = bytes.size() >= 4 && std::memcmp(bytes.data(), "glTF", 4) == 0;
   bool ok;
+  const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
   try {
-    ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn, bytes.data(), unsigned(bytes.size()), "")
-                : loader.LoadASCIIFromString(&model, &err, &warn, reinterpret_cast<const char*>(bytes.data()),
-                                             unsigned(bytes.size()), "");
+    ok = binary ? loader.LoadBinaryFromMemory(&model, &err, &warn, data, unsigned(bytes.size()), "")
+                : loader.LoadASCIIFromString(&model, &err, &warn, bytes.data(), unsigned(bytes.size()), "");
   } catch (const std::exception& e) {
     ok = false;
     err = e.what();
   }
+  if (!ctx.budget_refusal.empty())
+    throw Problem(413, "request-too-large", "Request needs too much memory", ctx.budget_refusal);
   if (!ok) {
     std::string detail = !ctx.refusal.empty() ? ctx.refusal : err;
     while (!detail.empty() && (detail.back() == '\n' || detail.back() == ' ')) detail.pop_back();
@@ -984,14 +1068,18 @@ Scene import_gltf(const std::vector<uint8_t>& bytes, const Bundle& bundle, const
     throw invalid_scene((binary ? "the .glb cannot be read: " : "the glTF cannot be read: ") + detail);
   }
   if (model.asset.version.empty() || model.asset.version[0] != '2')
-    throw invalid_scene("asset.version is '" + model.asset.version + "'; showroomd reads glTF 2.0");
-  return Importer(model, limits).run();
+    throw invalid_scene("asset.version is " + protocol::quote(model.asset.version) + "; showroomd reads glTF 2.0");
+  return Importer(model, limits, *budget).run();
+}
+
+Scene import_gltf(const std::vector<uint8_t>& bytes, const Bundle& bundle, const protocol::Limits& limits, MemoryBudget* budget) {
+  return import_gltf(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), bundle, limits, budget);
 }
 
 }  // namespace showroom::scene
 
 namespace showroom::scene {
-Scene import_bundle(const Bundle& bundle, const protocol::Limits& limits) {
-  return import_gltf(bundle.files.at(bundle.main_file()), bundle, limits);
+Scene import_bundle(const Bundle& bundle, const protocol::Limits& limits, MemoryBudget* budget) {
+  return import_gltf(bundle.files.at(bundle.main_file()), bundle, limits, budget);
 }
 }  // namespace showroom::scene

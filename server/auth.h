@@ -1,0 +1,46 @@
+#pragma once
+// Optional bearer-token authentication (--auth-token-file): one token per line with an optional
+// role. render: render and stream stored scenes; upload: also create scenes; admin: also delete
+// any scene and read the admin endpoints. Without a token file every client is an admin of one
+// shared tenant (and the daemon binds to loopback unless --host is given).
+#include <optional>
+#include <string_view>
+#include <string>
+#include <vector>
+
+namespace showroom::server {
+
+enum class Role { render = 1, upload = 2, admin = 3 };
+const char* to_string(Role r);
+
+// Who is asking. tenant: whose scenes it sees (the SHA-1 of its token). Tenancy holds for every
+// role; only without authentication does one principal see every scene.
+struct Principal {
+  std::string tenant;
+  Role role = Role::admin;
+  bool all_tenants = false;
+  bool sees_all() const { return all_tenants; }
+  bool may(Role needed) const { return int(role) >= int(needed); }
+};
+
+class Auth {
+ public:
+  Auth() = default;  // no tokens: everyone is an admin
+  // Reads FILE: lines "TOKEN [render|upload|admin]" (default render); '#' starts a comment.
+  // Throws std::runtime_error naming the line at fault.
+  static Auth from_file(const std::string& path);
+  bool enabled() const { return !tokens_.empty(); }
+  // The principal an Authorization header value names, or nothing (a 401). Compares in time
+  // independent of where a token differs.
+  std::optional<Principal> authenticate(std::string_view authorization) const;
+  size_t token_count() const { return tokens_.size(); }
+
+ private:
+  struct Token {
+    std::string secret, tenant;
+    Role role;
+  };
+  std::vector<Token> tokens_;
+};
+
+}  // namespace showroom::server

@@ -1,0 +1,174 @@
+#include "stream_messages.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <nlohmann/json.hpp>
+
+#include "problem.h"
+
+namespace showroom::server {
+
+using nlohmann::json;
+using protocol::bad_request;
+
+namespace {
+
+std::array<float, 3> vec3(const json& v, const char* name) {
+  if (!v.is_array() || v.size() != 3) throw bad_request(std::string("'") + name + "' must be [x, y, z]");
+  std::array<float, 3> out{};
+  for (int i = 0; i < 3; ++i) {
+    if (!v[i].is_number() || !std::isfinite(v[i].get<double>()) || std::abs(v[i].get<double>()) > protocol::kMaxCoordinate)
+      throw bad_request(std::string("'") + name + "' must hold three finite numbers of magnitude at most 1e30");
+    out[i] = v[i].get<float>();
+  }
+  return out;
+}
+
+double number(const json& o, const char* name, double lo, double hi) {
+  if (!o.contains(name) || !o[name].is_number() || !std::isfinite(o[name].get<double>()) || o[name].get<double>() < lo ||
+      o[name].get<double>() > hi)
+    throw bad_request(std::string("'") + name + "' must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return o[name].get<double>();
+}
+
+void apply_camera(protocol::RenderParams& p, const json& c, const StreamScene& scene) {
+  if (!c.is_object()) throw bad_request("'camera' must be an object: {eye, target, up, yfov} or {orbit}");
+  p.camera.reset();
+  if (c.contains("orbit")) {
+    // Around the centre of the scene's bounds: yaw about +Y from +Z, pitch up from the horizon.
+    const json& o = c["orbit"];
+    if (!o.is_object()) throw bad_request("'orbit' must be {yaw, pitch, distance}");
+    double yaw = number(o, "yaw", -1e6, 1e6) * M_PI / 180.0;
+    double pitch = std::clamp(number(o, "pitch", -90, 90), -89.9, 89.9) * M_PI / 180.0;
+    double dist = number(o, "distance", 1e-6, 1e9);
+    auto& ctr = scene.center;
+    p.eye = std::array<float, 3>{float(ctr[0] + dist * std::cos(pitch) * std::sin(yaw)), float(ctr[1] + dist * std::sin(pitch)),
+                                 float(ctr[2] + dist * std::cos(pitch) * std::cos(yaw))};
+    p.target = ctr;
+    p.up = std::array<float, 3>{0, 1, 0};
+  } else {
+    if (!c.contains("eye") || !c.contains("target")) throw bad_request("'camera' needs eye and target, or orbit");
+    p.eye = vec3(c["eye"], "eye");
+    p.target = vec3(c["target"], "target");
+    if (*p.eye == *p.target) throw bad_request("'eye' and 'target' are the same point");
+    p.up = c.contains("up") ? vec3(c["up"], "up") : std::array<float, 3>{0, 1, 0};
+    if ((*p.up)[0] == 0 && (*p.up)[1] == 0 && (*p.up)[2] == 0) throw bad_request("'up' must not be zero");
+  }
+  if (c.contains("yfov")) p.yfov_degrees = float(number(c, "yfov", protocol::kMinYfovDegrees, protocol::kMaxYfovDegrees));
+}
+
+void apply_variant(protocol::RenderParams& p, const json& v, const StreamScene& scene) {
+  if (v.is_null() || (v.is_string() && v.get<std::string>().empty())) {
+    p.variant.clear();  // back to the default materials
+    return;
+  }
+  if (!v.is_string()) throw bad_request("'variant' must be a variant name (or null for the defaults)");
+  std::string name = v;
+  if (std::find(scene.variants.begin(), scene.variants.end(), name) == scene.variants.end()) {
+    std::string known;
+    for (auto& n : scene.variants) known += (known.empty() ? "" : ", ") + n;
+    throw bad_request("the scene has no variant " + protocol::quote(name) + "; it has: " + (known.empty() ? "none" : known));
+  }
+  p.variant = name;
+}
+
+void apply_material(protocol::RenderParams& p, const json& m, const StreamScene& scene) {
+  if (!m.is_object()) throw bad_request("'material' must be {name or index, and factors}");
+  uint32_t index = 0;
+  if (m.contains("index")) {
+    if (!m["index"].is_number_integer() || m["index"].get<int64_t>() < 0 || m["index"].get<int64_t>() >= int64_t(scene.materials.size()))
+      throw bad_request("material 'index' must be in [0, " + std::to_string(scene.materials.size()) + ")");
+    index = m["index"].get<uint32_t>();
+  } else if (m.contains("name") && m["name"].is_string()) {
+    auto it = std::find(scene.materials.begin(), scene.materials.end(), m["name"].get<std::string>());
+    if (it == scene.materials.end()) throw bad_request("no material is named " + protocol::quote(m["name"].get<std::string>()));
+    index = uint32_t(it - scene.materials.begin());
+  } else {
+    throw bad_request("'material' needs a 'name' or an 'index'");
+  }
+  auto o = protocol::MaterialOverride::from_json(m, index);
+  // Merge with earlier overrides of the same material.
+  for (auto& old : p.materials) {
+    if (old.material != index) continue;
+    if (!o.base_color) o.base_color = old.base_color;
+    if (!o.metallic) o.metallic = old.metallic;
+    if (!o.roughness) o.roughness = old.roughness;
+    if (!o.emissive) o.emissive = old.emissive;
+  }
+  std::erase_if(p.materials, [&](auto& x) { return x.material == index; });
+  p.materials.push_back(o);
+}
+
+void apply_output(protocol::RenderParams& p, const json& v, const protocol::Limits& limits, protocol::ImageFormat color_format) {
+  std::string list;
+  if (v.is_string()) list = v;
+  else if (v.is_array())
+    for (auto& x : v) list += (list.empty() ? "" : ",") + (x.is_string() ? x.get<std::string>() : std::string("?"));
+  else throw bad_request("'output' must be an output name or a list of them");
+  auto parsed = protocol::RenderParams::from_query({{"output", list}}, limits);
+  p.outputs = parsed.outputs;
+  p.format = p.color_only() ? color_format : protocol::ImageFormat::exr;
+}
+
+void apply_size(protocol::RenderParams& p, const json& v, const protocol::Limits& limits) {
+  if (!v.is_object()) throw bad_request("'size' must be {width, height}");
+  double w = number(v, "width", 1, limits.max_width), h = number(v, "height", 1, limits.max_height);
+  if (w != std::floor(w) || h != std::floor(h)) throw bad_request("'size' width and height are whole pixels");
+  p.width = int(w);
+  p.height = int(h);
+}
+
+std::pair<uint32_t, uint32_t> parse_pick(const protocol::RenderParams& p, const json& v) {
+  if (!v.is_object()) throw bad_request("'pick' must be {x, y} in pixels");
+  double x = number(v, "x", 0, p.width - 1e-9), y = number(v, "y", 0, p.height - 1e-9);
+  return {uint32_t(x), uint32_t(y)};
+}
+
+}  // namespace
+
+StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const protocol::RenderParams& current,
+                                  const StreamScene& scene, const protocol::Limits& limits, protocol::ImageFormat color_format) {
+  json m = json::parse(text, nullptr, false);
+  if (m.is_discarded()) {
+    std::string why = "not JSON";
+    try {
+      (void)json::parse(text);
+    } catch (const json::exception& e) {
+      why += std::string(": ") + e.what();
+    }
+    throw StreamMessageError(std::nullopt, 400, why);
+  }
+  if (!m.is_object()) throw StreamMessageError(std::nullopt, 400, "a message is a JSON object with a 'seq' and one change");
+  if (!m.contains("seq") || !m["seq"].is_number_integer())
+    throw StreamMessageError(std::nullopt, 400, "a message needs an integer 'seq', increasing with every message");
+  int64_t seq = m["seq"].is_number_unsigned() && m["seq"].get<uint64_t>() > uint64_t(INT64_MAX) ? INT64_MAX : m["seq"].get<int64_t>();
+  if (seq <= last_seq)
+    throw StreamMessageError(std::nullopt, 400,
+                             "seq " + std::to_string(seq) + " is not above the last one, " + std::to_string(last_seq));
+  StreamUpdate u;
+  u.seq = seq;
+  u.params = current;
+  try {
+    bool known = false;
+    for (auto& [key, value] : m.items()) {
+      if (key == "seq") continue;
+      known = true;
+      if (key == "camera") apply_camera(u.params, value, scene), u.changes_frame = true;
+      else if (key == "variant") apply_variant(u.params, value, scene), u.changes_frame = true;
+      else if (key == "material") apply_material(u.params, value, scene), u.changes_frame = true;
+      else if (key == "output") apply_output(u.params, value, limits, color_format), u.changes_frame = true;
+      else if (key == "size") apply_size(u.params, value, limits), u.changes_frame = true;
+      else if (key == "pick") u.pick = parse_pick(u.params, value);
+      else throw bad_request("unknown message key " + protocol::quote(key) + "; known: camera, variant, material, output, size, pick");
+    }
+    if (!known) throw bad_request("the message changes nothing; give camera, variant, material, output, size or pick");
+  } catch (const protocol::Problem& p) {
+    throw StreamMessageError(seq, p.status, p.detail());
+  } catch (const json::exception& e) {
+    throw StreamMessageError(seq, 400, std::string("malformed message: ") + e.what());
+  }
+  return u;
+}
+
+}  // namespace showroom::server

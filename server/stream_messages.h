@@ -1,0 +1,46 @@
+#pragma once
+// The client messages of /v1/stream, parsed against a session's state without touching a socket
+// (the stream session applies them; the fuzz target feeds them bytes).
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "render_params.h"
+
+namespace showroom::server {
+
+// What a streaming session needs to know of its scene, read once on the render thread.
+struct StreamScene {
+  std::string id;
+  std::vector<std::string> variants, materials, nodes;
+  std::array<float, 3> center{};
+  float radius = 1.0f;
+};
+
+// One accepted message: the state it leads to, and what it asks for.
+struct StreamUpdate {
+  int64_t seq = 0;
+  protocol::RenderParams params;
+  bool changes_frame = false;
+  std::optional<std::pair<uint32_t, uint32_t>> pick;  // x, y in pixels
+};
+
+// A refused message. seq: the message's seq when it had a valid one (the reply names it, and the
+// seq is used up); nullopt when the message had none.
+struct StreamMessageError : std::runtime_error {
+  std::optional<int64_t> seq;
+  int status;
+  StreamMessageError(std::optional<int64_t> s, int st, const std::string& detail) : std::runtime_error(detail), seq(s), status(st) {}
+};
+
+// Parses a text message: a JSON object with an integer seq above `last_seq` and one or more of
+// camera, variant, material, output, size, pick. `color_format` is the format colour frames keep.
+// Throws StreamMessageError; the state is changed only through the returned update.
+StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const protocol::RenderParams& current,
+                                  const StreamScene& scene, const protocol::Limits& limits, protocol::ImageFormat color_format);
+
+}  // namespace showroom::server
