@@ -13,7 +13,8 @@ namespace beast = boost::beast;
 namespace http = beast::http;
 
 HttpResponse http_request(const std::string& host, uint16_t port, const std::string& method, const std::string& target,
-                          const std::string& body, const std::string& content_type, int timeout_seconds) {
+                          const std::string& body, const std::string& content_type, int timeout_seconds,
+                          const std::map<std::string, std::string>& headers) {
   net::io_context ioc;
   net::ip::tcp::resolver resolver(ioc);
   beast::tcp_stream stream(ioc);
@@ -23,12 +24,14 @@ HttpResponse http_request(const std::string& host, uint16_t port, const std::str
   req.set(http::field::host, host);
   req.set(http::field::user_agent, "showroom-client");
   if (!content_type.empty()) req.set(http::field::content_type, content_type);
+  for (auto& [name, value] : headers) req.set(name, value);
   req.body() = body;
   req.prepare_payload();
   http::write(stream, req);
   beast::flat_buffer buffer;
   http::response_parser<http::string_body> parser;
   parser.body_limit(1ull << 32);
+  if (req.method() == http::verb::head) parser.skip(true);  // the answer to HEAD has no body
   http::read(stream, buffer, parser);
   auto& res = parser.get();
   HttpResponse out;

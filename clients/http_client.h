@@ -17,7 +17,9 @@ struct HttpResponse {
 };
 
 // One blocking HTTP/1.1 request over a fresh connection (Boost.Beast). Throws on network errors.
+// `headers`: more request headers (Authorization, Origin, ...).
 HttpResponse http_request(const std::string& host, uint16_t port, const std::string& method, const std::string& target,
-                          const std::string& body, const std::string& content_type, int timeout_seconds = 120);
+                          const std::string& body, const std::string& content_type, int timeout_seconds = 120,
+                          const std::map<std::string, std::string>& headers = {});
 
 }  // namespace showroom::client

@@ -6,6 +6,7 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/websocket.hpp>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <string>
 
 namespace showroom::client {
@@ -19,14 +20,21 @@ struct WsMessage {
 class WsClient {
  public:
   // receive_buffer > 0 shrinks the socket's receive buffer (a slow reader fills up sooner).
-  WsClient(uint16_t port, const std::string& target, int timeout_ms = 60000, int receive_buffer = 0)
+  // headers: more handshake headers (Authorization, Origin).
+  WsClient(uint16_t port, const std::string& target, int timeout_ms = 60000, int receive_buffer = 0,
+           std::map<std::string, std::string> headers = {})
       : ws_(ioc_), timeout_ms_(timeout_ms) {
     auto& sock = ws_.next_layer();
     sock.open(boost::asio::ip::tcp::v4());
     if (receive_buffer > 0) sock.set_option(boost::asio::socket_base::receive_buffer_size(receive_buffer));
     sock.connect({boost::asio::ip::make_address("127.0.0.1"), port});
+    ws_.set_option(boost::beast::websocket::stream_base::decorator([headers](boost::beast::websocket::request_type& req) {
+      for (auto& [name, value] : headers) req.set(name, value);
+    }));
     ws_.handshake("127.0.0.1:" + std::to_string(port), target);
   }
+  // The close frame's code and reason, once read() has thrown for a close.
+  boost::beast::websocket::close_reason close_reason() const { return ws_.reason(); }
   void send(const nlohmann::json& j) { send_text(j.dump()); }
   void send_text(const std::string& s) {
     ws_.text(true);

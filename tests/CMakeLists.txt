@@ -14,6 +14,7 @@ showroom_test(test_protocol test_protocol.cpp)
 
 set(SHOWROOM_TEST_LIBS showroom_renderer)
 showroom_test(test_gltf_import test_gltf_import.cpp)
+target_link_libraries(test_gltf_import PRIVATE PkgConfig::OIIO)
 showroom_test(test_frame_graph test_frame_graph.cpp)
 showroom_test(test_render test_render.cpp)
 showroom_test(test_aovs test_aovs.cpp)
@@ -44,3 +45,13 @@ endif()
 add_test(NAME Browser.Configurator
          COMMAND ${NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/configurator.test.mjs $<TARGET_FILE:showroomd>)
 set_tests_properties(Browser.Configurator PROPERTIES TIMEOUT 300)
+
+set(SHOWROOM_TEST_LIBS showroom_server showroom_client PkgConfig::LIBZIP)
+showroom_test(test_reliability test_reliability.cpp)
+target_compile_definitions(test_reliability PRIVATE SHOWROOMD_PATH="$<TARGET_FILE:showroomd>")
+add_dependencies(test_reliability showroomd)
+
+set(SHOWROOM_TEST_LIBS showroom_client Boost::headers)
+showroom_test(test_security test_security.cpp)
+target_compile_definitions(test_security PRIVATE SHOWROOMD_PATH="$<TARGET_FILE:showroomd>")
+add_dependencies(test_security showroomd)

@@ -1,6 +1,7 @@
 #pragma once
 // Starts the real showroomd binary on a free loopback port and stops it again.
 #include <signal.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -13,11 +14,16 @@ namespace showroom::test {
 
 class Daemon {
  public:
-  explicit Daemon(std::vector<std::string> extra = {}) {
+  // nofile > 0: the daemon runs under that RLIMIT_NOFILE (ulimit -n).
+  explicit Daemon(std::vector<std::string> extra = {}, int nofile = 0) {
     int out[2];
     if (pipe(out) != 0) throw std::runtime_error("pipe");
     pid_ = fork();
     if (pid_ == 0) {
+      if (nofile > 0) {
+        rlimit r{rlim_t(nofile), rlim_t(nofile)};
+        setrlimit(RLIMIT_NOFILE, &r);
+      }
       dup2(out[1], 1);
       close(out[0]);
       std::vector<std::string> args{SHOWROOMD_PATH, "--port", "0", "--validation"};
@@ -56,6 +62,32 @@ class Daemon {
     return status_;
   }
   uint16_t port() const { return port_; }
+  pid_t pid() const { return pid_; }
+  // The daemon's CPU time so far (user + system), in clock ticks.
+  long cpu_ticks() const {
+    FILE* f = std::fopen(("/proc/" + std::to_string(pid_) + "/stat").c_str(), "r");
+    if (!f) return -1;
+    char buf[2048];
+    size_t n = std::fread(buf, 1, sizeof buf - 1, f);
+    std::fclose(f);
+    buf[n] = 0;
+    std::string s(buf);
+    auto close = s.rfind(')');  // fields after the command name: state is field 3, utime 14, stime 15
+    long utime = 0, stime = 0;
+    std::sscanf(s.c_str() + close + 2, "%*c %*d %*d %*d %*d %*d %*u %*u %*u %*u %*u %ld %ld", &utime, &stime);
+    return utime + stime;
+  }
+  // Resident memory, KiB.
+  long rss_kb() const {
+    FILE* f = std::fopen(("/proc/" + std::to_string(pid_) + "/status").c_str(), "r");
+    if (!f) return -1;
+    char line[256];
+    long kb = -1;
+    while (std::fgets(line, sizeof line, f))
+      if (std::sscanf(line, "VmRSS: %ld kB", &kb) == 1) break;
+    std::fclose(f);
+    return kb;
+  }
 
  private:
   pid_t pid_ = -1;

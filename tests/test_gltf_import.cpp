@@ -2,7 +2,11 @@
 // object at fault, each safe repair is reported.
 #include <gtest/gtest.h>
 
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "gltf_builder.h"
@@ -364,4 +368,129 @@ TEST(GltfImport, SkinAtBindPose) {
 
   b.j["skins"][0]["joints"] = {77};
   expect_problem(b.gltf(), 422, "skins[0]");
+}
+
+// tinygltf converts `extras` recursively: 30,000 nested arrays overflowed the stack (SIGSEGV).
+// Any nesting beyond the limit is a 422 before tinygltf sees it.
+TEST(GltfImport, DeepNestingIsRefusedBeforeParsing) {
+  auto b = quad_scene();
+  std::string json = b.gltf();
+  std::string deep = std::string(30000, '[') + std::string(30000, ']');
+  std::string in_extras = json.substr(0, json.size() - 1) + ",\"extras\":" + deep + "}";
+  expect_problem(in_extras, 422, "deep");
+  std::string unknown_key = json.substr(0, json.size() - 1) + ",\"whatever\":" + std::string(100000, '[') + std::string(100000, ']') + "}";
+  expect_problem(unknown_key, 422, "deep");
+  // Brackets inside strings are not nesting.
+  std::string in_string = json.substr(0, json.size() - 1) + ",\"extras\":\"" + std::string(1000, '[') + "\"}";
+  EXPECT_NO_THROW(load(in_string));
+  // Within the limit it still loads.
+  std::string fine = json.substr(0, json.size() - 1) + ",\"extras\":" + std::string(40, '[') + std::string(40, ']') + "}";
+  EXPECT_NO_THROW(load(fine));
+}
+
+// The accessor's bounds are checked before its output is allocated: with 1 MiB of budget, a
+// count of 4e8 over a 36-byte bufferView is a 422 (bounds), not a 413 (the allocation) or 16 s
+// and 4.9 GB. Counts near 2^62 and 2^64 are 422s too, not length_error 500s.
+TEST(GltfImport, AccessorCountsAreCheckedBeforeAllocating) {
+  for (double count : {4e8, 4611686018427387904.0, 18446744073709549568.0}) {
+    auto b = quad_scene();
+    b.j["accessors"][0]["count"] = uint64_t(count);
+    MemoryBudget budget(1 << 20);
+    try {
+      scene::import_gltf(b.glb(), scene::Bundle{}, {}, &budget);
+      ADD_FAILURE() << "accepted count " << count;
+    } catch (const protocol::Problem& p) {
+      EXPECT_EQ(p.status, 422) << p.what();
+      std::string d = p.what();  // the schema refuses counts beyond 2^53, the accessor reader the others
+      EXPECT_TRUE(d.find("accessors[0]") != std::string::npos || d.find("/accessors/0/count") != std::string::npos) << d;
+    }
+  }
+}
+
+// A buffer-less accessor (all zeros) costs nothing in the file; its count is charged to the
+// request's memory budget before the zeros are made.
+TEST(GltfImport, BufferlessAccessorsAreChargedToTheBudget) {
+  auto b = quad_scene();
+  b.j["accessors"][0].erase("bufferView");
+  b.j["accessors"][0]["count"] = 12000000;  // 4 million triangles of zeros
+  b.j["meshes"][0]["primitives"][0].erase("indices");
+  b.j["meshes"][0]["primitives"][0]["attributes"].erase("NORMAL");
+  protocol::Limits limits;
+  limits.max_request_bytes = 256 << 20;
+  expect_problem(b.gltf(), 413, "accessors[0]", limits);
+}
+
+// glTF type errors are 422s with a JSON pointer; tinygltf alone skips them and renders.
+TEST(GltfImport, SchemaTypeErrorsNameTheJsonPointer) {
+  struct Case {
+    const char* what;
+    std::function<void(nlohmann::json&)> edit;
+    const char* pointer;
+  };
+  std::vector<Case> cases = {
+      {"scene name", [](auto& j) { j["scenes"][0]["name"] = 5; }, "/scenes/0/name: expected a string"},
+      {"texture index -1",
+       [](auto& j) {
+         j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", -1}}}}}}};
+       },
+       "/materials/0/pbrMetallicRoughness/baseColorTexture/index: expected a non-negative integer"},
+      {"pbr as array", [](auto& j) { j["materials"] = {{{"pbrMetallicRoughness", nlohmann::json::array()}}}; },
+       "/materials/0/pbrMetallicRoughness: expected an object"},
+      {"non-object extension", [](auto& j) { j["nodes"][0]["extensions"] = {{"KHR_lights_punctual", 3}}; },
+       "/nodes/0/extensions/KHR_lights_punctual: expected an object"},
+      {"string for a number", [](auto& j) { j["materials"] = {{{"alphaCutoff", "0.5"}}}; },
+       "/materials/0/alphaCutoff: expected a finite number"},
+      {"matrix length", [](auto& j) { j["nodes"][0]["matrix"] = {1, 0, 0}; }, "/nodes/0/matrix: expected an array of 16 numbers"},
+      {"attribute", [](auto& j) { j["meshes"][0]["primitives"][0]["attributes"]["POSITION"] = "0"; },
+       "/meshes/0/primitives/0/attributes/POSITION: expected a non-negative integer"},
+      {"extension field", [](auto& j) { j["materials"] = {{{"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", true}}}}}}}; },
+       "/materials/0/extensions/KHR_materials_emissive_strength/emissiveStrength: expected a finite number"},
+  };
+  for (auto& c : cases) {
+    auto b = quad_scene();
+    c.edit(b.j);
+    SCOPED_TRACE(c.what);
+    expect_problem(b.gltf(), 422, c.pointer);
+  }
+  expect_problem("[]", 422, "/: expected an object");
+}
+
+// A required extension that cannot be drawn is a 422 (today it rendered without it); required
+// extensions that are drawn load.
+TEST(GltfImport, RequiredExtensionsMustBeDrawable) {
+  auto b = quad_scene();
+  b.j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+  b.j["extensionsRequired"] = {"KHR_draco_mesh_compression"};
+  expect_problem(b.gltf(), 422, "/extensionsRequired/0");
+  expect_problem(b.gltf(), 422, "KHR_draco_mesh_compression");
+  b.j["extensionsUsed"] = {"KHR_texture_transform"};
+  b.j["extensionsRequired"] = {"KHR_texture_transform"};
+  EXPECT_NO_THROW(load(b.gltf()));
+  // Used but not required: drawn without it.
+  b.j["extensionsUsed"] = {"KHR_draco_mesh_compression"};
+  b.j.erase("extensionsRequired");
+  EXPECT_NO_THROW(load(b.gltf()));
+}
+
+// A texture is charged (decoded bytes, copies, mips) when its header is read, before decoding.
+TEST(GltfImport, DecodedTexturesAreChargedToTheBudget) {
+  std::vector<unsigned char> png;
+  {
+    OIIO::ImageSpec spec(2048, 2048, 3, OIIO::TypeDesc::UINT8);
+    std::vector<uint8_t> px(size_t(2048) * 2048 * 3, 128);
+    OIIO::Filesystem::IOVecOutput out(png);
+    auto o = OIIO::ImageOutput::create("t.png");
+    ASSERT_TRUE(o && o->set_ioproxy(&out) && o->open("t.png", spec));
+    ASSERT_TRUE(o->write_image(OIIO::TypeDesc::UINT8, px.data()));
+    o->close();
+  }
+  auto b = quad_scene();
+  b.j["images"] = {{{"uri", "data:image/png;base64," + base64(std::vector<uint8_t>(png.begin(), png.end()))}}};
+  b.j["textures"] = {{{"source", 0}}};
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}};
+  b.j["meshes"][0]["primitives"][0]["material"] = 0;
+  protocol::Limits limits;
+  limits.max_request_bytes = 32 << 20;  // 2048x2048 needs about 60 MiB
+  expect_problem(b.gltf(), 413, "images[0]", limits);
+  EXPECT_NO_THROW(load(b.gltf()));  // the default budget takes it
 }

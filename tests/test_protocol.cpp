@@ -2,6 +2,7 @@
 
 #include "problem.h"
 #include "render_params.h"
+#include "text.h"
 
 using namespace showroom::protocol;
 
@@ -123,4 +124,73 @@ TEST(MaterialOverride, ParsesAndRefusesBadFactors) {
   for (const char* bad : {R"({"roughnessFactor":2})", R"({"baseColorFactor":[1,0,0]})", R"({"metallicFactor":"x"})",
                           R"({"shininess":1})", R"({"emissiveFactor":[-1,0,0]})", R"([1,2])"})
     EXPECT_THROW(MaterialOverride::from_json(nlohmann::json::parse(bad), 0), Problem) << bad;
+}
+
+// Client bytes reach a detail escaped: invalid UTF-8 and control characters become \xNN (a
+// dump of the problem cannot throw), NUL does not cut the text, valid UTF-8 stays readable.
+TEST(Text, PrintableEscapesWhatIsNotSafeText) {
+  EXPECT_EQ(printable("width"), "width");
+  EXPECT_EQ(printable(std::string("a\0b", 3)), "a\\x00b");
+  EXPECT_EQ(printable("\xff"), "\\xFF");
+  EXPECT_EQ(printable("\xc3"), "\\xC3");            // half of a two-byte character
+  EXPECT_EQ(printable("caf\xc3\xa9"), "caf\xc3\xa9");  // é stays
+  EXPECT_EQ(printable("\xed\xa0\x80"), "\\xED\\xA0\\x80");  // a UTF-16 surrogate is not UTF-8
+  EXPECT_EQ(printable("\xc0\xaf"), "\\xC0\\xAF");   // overlong '/'
+  EXPECT_EQ(printable("a\\b\r\n"), "a\\x5Cb\\x0D\\x0A");
+  EXPECT_EQ(printable(std::string(300, 'x')).size(), 160u + 3);
+  for (int b = 0; b < 256; ++b) {
+    std::string s = printable(std::string(1, char(b)) + "\xe2\x82");
+    EXPECT_TRUE(valid_utf8(s)) << b;
+  }
+}
+
+TEST(Text, ProblemDetailsAreAlwaysValidJson) {
+  Problem p = bad_request(std::string("raw \xff\xfe and \0 NUL", 16));
+  std::string text = json_text(p.to_json());  // nlohmann's dump() would throw type_error.316
+  auto back = nlohmann::json::parse(text);
+  EXPECT_NE(back["detail"].get<std::string>().find("\\xFF"), std::string::npos) << text;
+  EXPECT_NE(back["detail"].get<std::string>().find("NUL"), std::string::npos) << text;  // not cut at the NUL
+  // A JSON value holding bad bytes (a glTF node name, say) dumps with U+FFFD.
+  nlohmann::json j = {{"name", std::string("\xff")}};
+  EXPECT_NO_THROW(json_text(j));
+}
+
+// The one-request crashes: a percent-encoded byte that is not UTF-8 in any part of the query.
+TEST(RenderParams, BadBytesInTheQueryAre400sWithValidDetails) {
+  for (const char* q : {"width=%ff", "format=%c3", "output=%ff", "%ff=1", "tonemap=%c3%28", "width%00=8", "eye=1,%ff,3"}) {
+    try {
+      RenderParams::from_query(parse_query_string(q), Limits{});
+      ADD_FAILURE() << q << " accepted";
+    } catch (const Problem& p) {
+      EXPECT_EQ(p.status, 400) << q;
+      EXPECT_TRUE(valid_utf8(p.detail())) << q;
+      EXPECT_NO_THROW(p.to_json().dump()) << q;
+    }
+  }
+  // A NUL is escaped, never a place to cut: the detail names all of the key.
+  try {
+    RenderParams::from_query(parse_query_string("width%00=8"), Limits{});
+  } catch (const Problem& p) {
+    EXPECT_NE(p.detail().find("'width\\x00'"), std::string::npos) << p.detail();
+  }
+}
+
+// Numbers are decimal and range-checked after conversion to float, the type the renderer uses.
+TEST(RenderParams, NumbersAreStrict) {
+  EXPECT_EQ(status_of("width=0x40"), 400);
+  EXPECT_EQ(status_of("width=%2064"), 400);  // " 64"
+  EXPECT_EQ(status_of("width=64%20"), 400);
+  EXPECT_EQ(status_of("width=+64"), 400);
+  EXPECT_EQ(status_of("width=64.0"), 400);
+  EXPECT_EQ(status_of("width=99999999999999999999"), 400);
+  EXPECT_EQ(status_of("eye=1e39,0,0"), 400);   // overflows float
+  EXPECT_EQ(status_of("eye=1e31,0,0"), 400);   // beyond the coordinate range
+  EXPECT_EQ(status_of("eye=inf,0,0"), 400);
+  EXPECT_EQ(status_of("eye=nan,0,0"), 400);
+  EXPECT_EQ(status_of("exposure=1e-46"), 400);  // underflows float to 0
+  EXPECT_EQ(status_of("exposure=0x1p3"), 400);
+  EXPECT_EQ(status_of("yfov=1e-30"), 400);
+  EXPECT_EQ(status_of("yfov=180"), 400);
+  EXPECT_EQ(status_of("width=64&eye=-1.5e2,.5,3.&exposure=1E-3&yfov=0.5"), 200);
+  EXPECT_EQ(status_of("width=-64"), 400);
 }

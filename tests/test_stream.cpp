@@ -347,3 +347,68 @@ TEST(Stream, ShutdownWithOpenStreamsIsClean) {
   EXPECT_TRUE(WIFEXITED(status)) << "status " << status;
   EXPECT_EQ(WEXITSTATUS(status), 0);
 }
+
+// One text message killed the process: "not JSON" quoted half of a character and dump() threw.
+// Text that is UTF-8 but not a message gets an error; a text frame that is not UTF-8 fails the
+// connection with 1007, as RFC 6455 (8.1) says, and the daemon goes on.
+TEST(Stream, MessagesThatAreNotUtf8OrNotJsonAreAnswered) {
+  std::string id = store(configurator_scene());
+  {
+    client::WsClient ws(port(), stream_target(id));
+    ws.read_frame();
+    for (std::string bad : {std::string("\xc3\xa9"), std::string("{\"seq\":1,\"\xc3\xa9\":1}"), std::string("\xe2\x82\xac{")}) {
+      ws.send_text(bad);
+      auto m = ws.read();
+      ASSERT_TRUE(m.text);
+      auto j = json::parse(m.data, nullptr, false);
+      ASSERT_FALSE(j.is_discarded()) << m.data;
+      EXPECT_EQ(j["type"], "error");
+    }
+    ws.send({{"seq", 2}, {"variant", "blue"}});
+    EXPECT_EQ(ws.read_frame().first["seq"], 2);
+  }
+  for (std::string bad : {std::string("\xc3"), std::string("\xff\xfe"), std::string("{\"seq\":1,\"\xff\":1}")}) {
+    client::WsClient ws(port(), stream_target(id));
+    ws.read_frame();
+    ws.send_text(bad);
+    EXPECT_THROW(ws.read(), boost::system::system_error);
+    EXPECT_EQ(ws.close_reason().code, boost::beast::websocket::close_code::bad_payload);
+  }
+  EXPECT_EQ(health()["status"], "ok");
+}
+
+// --max-streams raced: with 4, twenty upgrades at once gave 17 sessions. The slot is now taken
+// atomically at the upgrade.
+TEST(Stream, MaxStreamsHoldsUnderConcurrentUpgrades) {
+  test::Daemon d({"--max-streams", "4"});
+  std::vector<std::unique_ptr<client::WsClient>> open(20);
+  std::vector<std::thread> threads;
+  std::atomic<int> accepted{0};
+  for (int i = 0; i < 20; ++i)
+    threads.emplace_back([&, i] {
+      try {
+        open[i] = std::make_unique<client::WsClient>(d.port(), "/v1/stream?scene=default&width=16&height=16&format=jpeg");
+        ++accepted;
+      } catch (const std::exception&) {
+      }
+    });
+  for (auto& t : threads) t.join();
+  EXPECT_LE(accepted.load(), 4);
+  EXPECT_GE(accepted.load(), 1);
+  auto h = json::parse(client::http_request("127.0.0.1", d.port(), "GET", "/healthz", "", "").body);
+  EXPECT_LE(h["streams"]["open"].get<int>(), 4);
+}
+
+// Idle means no client message: a peer that only answers pings (WsClient::read does) is closed
+// after the idle timeout too (1.5 s here), and gives back its slot and its scene pin.
+TEST(Stream, PeerThatOnlyAnswersPingsIsClosed) {
+  std::string id = store(configurator_scene());
+  client::WsClient ws(port(), stream_target(id), 8000);
+  ws.read_frame();
+  EXPECT_THROW(
+      {
+        for (int i = 0; i < 10; ++i) ws.read();  // answers pings while it waits
+      },
+      boost::system::system_error);
+  EXPECT_EQ(ws.close_reason().code, boost::beast::websocket::close_code::policy_error);
+}

@@ -1,0 +1,308 @@
+// Every request is answered and none can kill the daemon or grow its memory: the defects of
+// "Every request answered, no request can kill the daemon, memory stays flat", each reproduced
+// against the real daemon over loopback (validation layer on).
+#include <gtest/gtest.h>
+#include <zip.h>
+
+#include <boost/asio.hpp>
+#include <future>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <thread>
+
+#include "daemon.h"
+#include "gltf_builder.h"
+#include "http_client.h"
+#include "render_queue.h"
+#include "text.h"
+#include "ws_client.h"
+
+using namespace showroom;
+using client::http_request;
+using nlohmann::json;
+
+namespace {
+test::Daemon& daemon_() {
+  static test::Daemon d({"--max-body-bytes", "4000000", "--header-timeout-ms", "1500"});
+  return d;
+}
+client::HttpResponse call(const std::string& method, const std::string& target, const std::string& body = "",
+                          const std::string& type = "", uint16_t port = 0) {
+  return http_request("127.0.0.1", port ? port : daemon_().port(), method, target, body, type, 60);
+}
+std::string str(const std::vector<uint8_t>& v) { return std::string(v.begin(), v.end()); }
+
+// A problem+json answer with this status whose body is valid JSON.
+void expect_problem(const client::HttpResponse& r, int status, const std::string& needle = "") {
+  EXPECT_EQ(r.status, status) << r.body;
+  EXPECT_EQ(r.header("content-type"), "application/problem+json") << r.body;
+  json j = json::parse(r.body, nullptr, false);
+  ASSERT_FALSE(j.is_discarded()) << "not JSON: " << protocol::printable(r.body);
+  EXPECT_EQ(j["status"], status);
+  if (!needle.empty()) EXPECT_NE(j["detail"].get<std::string>().find(needle), std::string::npos) << j.dump();
+}
+
+void expect_still_serving(uint16_t port = 0) {
+  auto h = call("GET", "/healthz", "", "", port);
+  ASSERT_EQ(h.status, 200);
+  EXPECT_EQ(json::parse(h.body)["status"], "ok");
+}
+
+// Raw bytes in, everything the daemon says until it closes.
+std::string raw_exchange(const std::string& bytes, uint16_t port = 0) {
+  boost::asio::io_context ioc;
+  boost::asio::ip::tcp::socket s(ioc);
+  s.connect({boost::asio::ip::make_address("127.0.0.1"), port ? port : daemon_().port()});
+  boost::asio::write(s, boost::asio::buffer(bytes));
+  std::string reply;
+  boost::system::error_code ec;
+  char buf[4096];
+  for (;;) {
+    size_t n = s.read_some(boost::asio::buffer(buf), ec);
+    if (ec) break;
+    reply.append(buf, n);
+  }
+  return reply;
+}
+}  // namespace
+
+// One GET killed the process: the detail echoed an invalid UTF-8 byte and dump() threw on an
+// I/O thread. Through the render thread (scene=, variant=) the same throw dropped the connection.
+TEST(Reliability, InvalidUtf8InTheQueryIsA400) {
+  for (const char* target : {"/v1/render?width=%ff", "/v1/render?format=%c3", "/v1/render?output=%ff", "/v1/render?%ff=1",
+                             "/v1/render?scene=%ff", "/v1/render?variant=%ff", "/v1/scenes/%ff", "/v1/stream?scene=%ff",
+                             "/v1/render?width%00=8"}) {
+    SCOPED_TRACE(target);
+    auto r = call("GET", target);
+    EXPECT_GE(r.status, 400);
+    EXPECT_LT(r.status, 500);
+    expect_problem(r, r.status);
+  }
+  std::string reply = raw_exchange("GET /\xff HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+  EXPECT_EQ(reply.rfind("HTTP/1.1 404", 0), 0u) << protocol::printable(reply);
+  EXPECT_TRUE(protocol::valid_utf8(reply.substr(reply.find("\r\n\r\n")))) << protocol::printable(reply);
+  expect_still_serving();
+}
+
+// 59 of 100 random 4 KiB bodies dropped the connection unanswered. Now each gets a 4xx with
+// valid JSON: random bytes, random bytes behind a glTF header, and behind a JSON brace.
+TEST(Reliability, RandomBodiesAreAnsweredWithValidProblems) {
+  std::mt19937 rng(8);
+  for (int i = 0; i < 100; ++i) {
+    std::string body(4096, '\0');
+    for (char& c : body) c = char(rng());
+    if (i % 3 == 1) body.replace(0, 12, std::string("glTF\x02\x00\x00\x00\x00\x10\x00\x00", 12));
+    if (i % 3 == 2) body[0] = '{';
+    auto r = call("POST", "/v1/render?width=16&height=16", body, i % 2 ? "model/gltf-binary" : "application/octet-stream");
+    ASSERT_GE(r.status, 400) << i;
+    ASSERT_LT(r.status, 500) << i << ": " << protocol::printable(r.body);
+    ASSERT_FALSE(json::parse(r.body, nullptr, false).is_discarded()) << i;
+  }
+  expect_still_serving();
+}
+
+TEST(Reliability, MultipartFilenameThatIsNotUtf8) {
+  std::string boundary = "b0undary";
+  std::string body = "--" + boundary + "\r\nContent-Disposition: form-data; name=\"scene\"; filename=\"sc\xff\xfe.gltf\"\r\n\r\n" +
+                     test::quad_scene().gltf() + "\r\n--" + boundary + "\r\nContent-Disposition: form-data; name=\"x\"; filename=\"\xc3\"\r\n\r\nzz\r\n--" +
+                     boundary + "--\r\n";
+  auto r = call("POST", "/v1/render?width=16&height=16", body, "multipart/form-data; boundary=" + boundary);
+  EXPECT_LT(r.status, 500) << protocol::printable(r.body);
+  EXPECT_FALSE(json::parse(r.status == 200 ? "{}" : r.body, nullptr, false).is_discarded());
+  expect_still_serving();
+}
+
+// A chunked body with a bad chunk size got no answer.
+TEST(Reliability, BadChunkSizesAre400) {
+  for (const char* size : {"ZZZ", "-5"}) {
+    std::string reply = raw_exchange(std::string("POST /v1/render HTTP/1.1\r\nHost: x\r\nContent-Type: model/gltf-binary\r\n"
+                                                 "Transfer-Encoding: chunked\r\n\r\n") + size + "\r\nabc\r\n0\r\n\r\n");
+    EXPECT_EQ(reply.rfind("HTTP/1.1 400", 0), 0u) << size << ": " << reply;
+  }
+  expect_still_serving();
+}
+
+// 405 says what is allowed; HEAD is GET without the body; OPTIONS lists the methods.
+TEST(Reliability, AllowHeadAndOptions) {
+  auto d = call("DELETE", "/v1/render");
+  expect_problem(d, 405);
+  EXPECT_NE(d.header("allow").find("GET"), std::string::npos);
+  EXPECT_NE(d.header("allow").find("POST"), std::string::npos);
+  auto get = call("GET", "/healthz"), head = call("HEAD", "/healthz");
+  EXPECT_EQ(head.status, 200);
+  EXPECT_TRUE(head.body.empty());
+  EXPECT_EQ(head.header("content-type"), "application/json");
+  EXPECT_GT(std::stoul(head.header("content-length")), 0u);
+  auto o = call("OPTIONS", "/v1/scenes");
+  EXPECT_EQ(o.status, 204);
+  EXPECT_NE(o.header("allow").find("POST"), std::string::npos);
+  auto del_default = call("DELETE", "/v1/scenes/default");
+  expect_problem(del_default, 405);
+  EXPECT_EQ(del_default.header("allow").find("DELETE"), std::string::npos) << del_default.header("allow");
+}
+
+// A cross-site form can send these two without a preflight; no scene comes as one.
+TEST(Reliability, FormAndTextBodiesAreNotScenes) {
+  std::string glb = str(test::quad_scene().glb());
+  for (const char* type : {"application/x-www-form-urlencoded", "text/plain", "text/plain; charset=utf-8"}) {
+    expect_problem(call("POST", "/v1/scenes", glb, type), 415, "cross-site");
+    expect_problem(call("POST", "/v1/render", glb, type), 415, "cross-site");
+  }
+  EXPECT_EQ(call("POST", "/v1/render?width=16&height=16", glb, "model/gltf-binary").status, 200);
+}
+
+// Estimated before the work: 4096x4096 with all 12 outputs peaked at 8.7 GB; it is refused at
+// once with a detail naming the frame. A zip of zeros may not inflate beyond the body limit.
+TEST(Reliability, RequestsOverTheMemoryBudgetAre413) {
+  auto r = call("GET", "/v1/render?width=4096&height=4096&output=color,depth,position,normal,albedo,emission,roughness,metallic,"
+                       "diffuse,specular,material_id,node_id");
+  expect_problem(r, 413, "4096x4096 frame");
+  EXPECT_NE(r.body.find("--max-request-mb"), std::string::npos);
+  EXPECT_EQ(r.header("server-timing"), "");  // nothing ran
+
+  // 8 MB of zeros in a zip (the test daemon takes 4 MB bodies).
+  auto b = test::quad_scene();
+  std::string gltf = b.gltf(), zeros(8 << 20, '\0');
+  zip_error_t err;
+  zip_error_init(&err);
+  zip_source_t* src = zip_source_buffer_create(nullptr, 0, 0, &err);
+  zip_source_keep(src);
+  zip_t* z = zip_open_from_source(src, ZIP_TRUNCATE, &err);
+  zip_file_add(z, "scene.gltf", zip_source_buffer(z, gltf.data(), gltf.size(), 0), 0);
+  zip_file_add(z, "zeros.bin", zip_source_buffer(z, zeros.data(), zeros.size(), 0), 0);
+  ASSERT_EQ(zip_close(z), 0);
+  zip_source_open(src);
+  zip_source_seek(src, 0, SEEK_END);
+  std::string body(size_t(zip_source_tell(src)), '\0');
+  zip_source_seek(src, 0, SEEK_SET);
+  zip_source_read(src, body.data(), zip_int64_t(body.size()));
+  zip_source_close(src);
+  zip_source_free(src);
+  ASSERT_LT(body.size(), 4000000u);
+  expect_problem(call("POST", "/v1/render", body, "application/zip"), 413, "inflates");
+  expect_still_serving();
+}
+
+TEST(Reliability, PerRequestLimitIsAFlag) {
+  test::Daemon d({"--max-request-mb", "64"});
+  expect_problem(call("GET", "/v1/render?width=1024&height=1024&output=position,normal,diffuse", "", "", d.port()), 413,
+                 "1024x1024 frame");
+  EXPECT_EQ(call("GET", "/v1/render?width=64&height=64", "", "", d.port()).status, 200);
+}
+
+// The render queue counts the bytes of the jobs it admitted: with one job of 5 MB running, a
+// second of 5 MB passes an 8 MB limit and is refused; a job alone is always admitted.
+TEST(RenderQueue, AdmittedBytesAreBounded) {
+  vk::ContextOptions o;
+  o.validation = true;
+  server::RenderQueue q(o, 8);
+  q.set_memory_limit(8 << 20);
+  q.wait_ready();
+  std::promise<void> release;
+  std::shared_future<void> gate = release.get_future().share();
+  std::promise<void> started;
+  using Admit = server::RenderQueue::Admit;
+  ASSERT_EQ(q.admit([&, gate](Renderer&) { started.set_value(), gate.wait(); }, 5 << 20), Admit::ok);
+  started.get_future().wait();
+  EXPECT_EQ(q.admit([](Renderer&) {}, 5 << 20), Admit::memory);
+  EXPECT_EQ(q.admit([](Renderer&) {}, 2 << 20), Admit::ok);
+  EXPECT_EQ(q.admitted_bytes(), uint64_t(7 << 20));
+  release.set_value();
+  q.stop();
+  EXPECT_EQ(q.admitted_bytes(), 0u);
+  server::RenderQueue alone(o, 8);
+  alone.set_memory_limit(1 << 20);
+  alone.wait_ready();
+  EXPECT_EQ(alone.admit([](Renderer&) {}, 64 << 20), Admit::ok);
+}
+
+// --max-connections: beyond it a connection is answered 503 and closed; when the held ones go,
+// the daemon serves again.
+TEST(Reliability, ConnectionLimit) {
+  test::Daemon d({"--max-connections", "4", "--header-timeout-ms", "20000"});
+  boost::asio::io_context ioc;
+  std::vector<std::unique_ptr<boost::asio::ip::tcp::socket>> held;
+  for (int i = 0; i < 4; ++i) {
+    held.push_back(std::make_unique<boost::asio::ip::tcp::socket>(ioc));
+    held.back()->connect({boost::asio::ip::make_address("127.0.0.1"), d.port()});
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));  // all four accepted
+  auto over = call("GET", "/healthz", "", "", d.port());
+  EXPECT_EQ(over.status, 503);
+  EXPECT_EQ(over.header("retry-after"), "1");
+  held.clear();
+  for (int i = 0; i < 50 && call("GET", "/healthz", "", "", d.port()).status != 200; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  auto h = json::parse(call("GET", "/healthz", "", "", d.port()).body);
+  EXPECT_EQ(h["status"], "ok");
+  EXPECT_GE(h["connections"]["refused"].get<int>(), 1);
+}
+
+// Under ulimit -n 64 with 120 connections held, the accept loop spun at full CPU and /healthz
+// timed out. The limit now follows RLIMIT_NOFILE and a failing accept backs off.
+TEST(Reliability, FewDescriptorsDoNotMakeTheAcceptLoopSpin) {
+  test::Daemon d({"--max-connections", "1000"}, 64);
+  boost::asio::io_context ioc;
+  std::vector<std::unique_ptr<boost::asio::ip::tcp::socket>> held;
+  for (int i = 0; i < 120; ++i) {
+    held.push_back(std::make_unique<boost::asio::ip::tcp::socket>(ioc));
+    boost::system::error_code ec;
+    held.back()->connect({boost::asio::ip::make_address("127.0.0.1"), d.port()}, ec);
+  }
+  long before = d.cpu_ticks();
+  std::this_thread::sleep_for(std::chrono::seconds(2));
+  long spent = d.cpu_ticks() - before;
+  EXPECT_LT(spent, 40) << "CPU ticks in 2 s with 120 connections held";  // a spinning loop takes ~200
+  auto busy = call("GET", "/healthz", "", "", d.port());  // answered, if only with a 503
+  EXPECT_TRUE(busy.status == 200 || busy.status == 503) << busy.status;
+  held.clear();
+  client::HttpResponse h;
+  for (int i = 0; i < 100 && h.status != 200; ++i) {
+    h = call("GET", "/healthz", "", "", d.port());
+    if (h.status != 200) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  ASSERT_EQ(h.status, 200);
+  EXPECT_LE(json::parse(h.body)["connections"]["limit"].get<int>(), 32);
+}
+
+// SIGTERM drains: renders in flight and queued finish and are answered, streams get close 1001
+// (going away), and the process exits 0.
+TEST(Reliability, SigtermDrains) {
+  test::Daemon d;
+  client::WsClient ws(d.port(), "/v1/stream?scene=default&width=32&height=32&format=jpeg", 20000);
+  ws.read_frame();
+  std::vector<std::future<int>> renders;
+  for (int i = 0; i < 3; ++i)
+    renders.push_back(std::async(std::launch::async, [&d] {
+      return http_request("127.0.0.1", d.port(), "GET", "/v1/render?width=256&height=256", "", "", 60).status;
+    }));
+  std::this_thread::sleep_for(std::chrono::milliseconds(150));  // sent and queued
+  auto stopped = std::async(std::launch::async, [&d] { return d.stop(); });
+  for (auto& r : renders) EXPECT_EQ(r.get(), 200);
+  boost::beast::websocket::close_reason reason;
+  try {
+    for (int i = 0; i < 20; ++i) ws.read();
+    ADD_FAILURE() << "the stream was not closed";
+  } catch (const boost::system::system_error&) {
+    reason = ws.close_reason();
+  }
+  EXPECT_EQ(reason.code, boost::beast::websocket::close_code::going_away) << reason.reason;
+  int status = stopped.get();
+  EXPECT_TRUE(WIFEXITED(status)) << status;
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+}
+
+// Memory came back never: about 5.6 MB per frame (lavapipe compiled a shader variant at every
+// bind of a branch-feeding uniform buffer and leaked it). 40 more small frames after a warm-up
+// must not grow the daemon by more than the noise.
+TEST(Reliability, MemoryStaysFlat) {
+  for (int i = 0; i < 10; ++i) ASSERT_EQ(call("GET", "/v1/render?width=32&height=32").status, 200);
+  long before = daemon_().rss_kb();
+  for (int i = 0; i < 40; ++i) ASSERT_EQ(call("GET", "/v1/render?width=32&height=32").status, 200);
+  long grown = daemon_().rss_kb() - before;
+  EXPECT_LT(grown, 20 * 1024) << "KiB grown over 40 renders";
+}
+
+TEST(Reliability, NoValidationMessages) {
+  EXPECT_EQ(json::parse(call("GET", "/healthz").body)["validation"]["messages"], 0);
+}

@@ -1,0 +1,156 @@
+// Authentication, roles, tenancy and browser origins, against the real daemon over loopback.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "daemon.h"
+#include "gltf_builder.h"
+#include "http_client.h"
+#include "ws_client.h"
+
+using namespace showroom;
+using nlohmann::json;
+
+namespace {
+const std::string kRender = "render-token-0123456789", kUpload1 = "upload-token-one-0123456789",
+                  kUpload2 = "upload-token-two-0123456789", kAdmin = "admin-token-0123456789";
+
+test::Daemon& daemon_() {
+  static test::Daemon d = [] {
+    std::string path = ::testing::TempDir() + "/showroom_tokens";
+    std::ofstream(path) << "# tokens for test_security\n"
+                        << kRender << "\n"  // the default role: render
+                        << kUpload1 << " upload\n"
+                        << kUpload2 << " upload  # a second tenant\n"
+                        << kAdmin << " admin\n";
+    return test::Daemon({"--auth-token-file", path});
+  }();
+  return d;
+}
+
+client::HttpResponse call(const std::string& method, const std::string& target, const std::string& token,
+                          const std::string& body = "", std::map<std::string, std::string> headers = {}) {
+  if (!token.empty()) headers["Authorization"] = "Bearer " + token;
+  return client::http_request("127.0.0.1", daemon_().port(), method, target, body, body.empty() ? "" : "model/gltf-binary", 60,
+                              headers);
+}
+
+std::string glb(float z) {
+  auto g = test::quad_scene(z).glb();
+  return std::string(g.begin(), g.end());
+}
+
+bool lists(const client::HttpResponse& r, const std::string& id) {
+  EXPECT_EQ(r.status, 200) << r.body;
+  json list = json::parse(r.body);
+  for (auto& s : list["scenes"])
+    if (s["id"] == id) return true;
+  return false;
+}
+}  // namespace
+
+TEST(Security, HealthIsOpenAndSaysNoMoreThanTheDeviceName) {
+  auto r = call("GET", "/healthz", "");
+  ASSERT_EQ(r.status, 200);
+  auto device = json::parse(r.body)["device"];
+  EXPECT_FALSE(device["name"].get<std::string>().empty());
+  EXPECT_EQ(device.size(), 1u) << device.dump();  // no driver or Vulkan version
+}
+
+TEST(Security, TokensAreRequiredAndChecked) {
+  auto none = call("GET", "/v1/render?width=16&height=16", "");
+  EXPECT_EQ(none.status, 401);
+  EXPECT_EQ(none.header("www-authenticate").rfind("Bearer", 0), 0u) << none.header("www-authenticate");
+  auto bad = call("GET", "/v1/render?width=16&height=16", "not-a-token-of-ours-at-all");
+  EXPECT_EQ(bad.status, 401);
+  EXPECT_NE(bad.header("www-authenticate").find("invalid_token"), std::string::npos);
+  EXPECT_EQ(call("GET", "/v1/render?width=16&height=16", kRender + "x").status, 401);  // a prefix is not the token
+  EXPECT_EQ(call("GET", "/v1/render?width=16&height=16", kRender).status, 200);
+  EXPECT_EQ(call("GET", "/v1/scenes", "").status, 401);
+  EXPECT_EQ(call("GET", "/", "").status, 200);  // the page itself holds nothing
+}
+
+TEST(Security, RolesRenderUploadAdmin) {
+  EXPECT_EQ(call("POST", "/v1/scenes", kRender, glb(0.1f)).status, 403);
+  auto up = call("POST", "/v1/scenes", kUpload1, glb(0.1f));
+  ASSERT_EQ(up.status, 201) << up.body;
+  std::string id = json::parse(up.body)["id"];
+  EXPECT_EQ(call("DELETE", "/v1/scenes/" + id, kUpload1).status, 403);  // deleting needs admin
+  EXPECT_EQ(call("GET", "/v1/device", kRender).status, 403);
+  auto dev = call("GET", "/v1/device", kAdmin);
+  ASSERT_EQ(dev.status, 200) << dev.body;
+  EXPECT_TRUE(json::parse(dev.body).contains("driver_version"));
+  auto del = call("DELETE", "/v1/scenes/default", kAdmin);
+  EXPECT_EQ(del.status, 405);
+  EXPECT_NE(del.header("allow").find("GET"), std::string::npos);
+}
+
+// A scene belongs to the tokens that uploaded it; for the others it does not exist.
+TEST(Security, TenantsSeeTheirOwnScenes) {
+  auto up = call("POST", "/v1/scenes", kUpload1, glb(0.2f));
+  ASSERT_EQ(up.status, 201);
+  std::string id = json::parse(up.body)["id"];
+  EXPECT_TRUE(lists(call("GET", "/v1/scenes", kUpload1), id));
+  EXPECT_TRUE(lists(call("GET", "/v1/scenes", kUpload1), "default"));  // shared
+  EXPECT_FALSE(lists(call("GET", "/v1/scenes", kUpload2), id));
+  EXPECT_FALSE(lists(call("GET", "/v1/scenes", kAdmin), id));
+  EXPECT_EQ(call("GET", "/v1/scenes/" + id, kUpload2).status, 404);
+  EXPECT_EQ(call("GET", "/v1/render?width=16&height=16&scene=" + id, kRender).status, 404);
+  EXPECT_EQ(call("GET", "/v1/render?width=16&height=16&scene=" + id, kUpload1).status, 200);
+  EXPECT_EQ(call("DELETE", "/v1/scenes/" + id, kAdmin).status, 404);
+  try {
+    client::WsClient ws(daemon_().port(), "/v1/stream?scene=" + id + "&width=16&height=16&access_token=" + kUpload2);
+    ADD_FAILURE() << "another tenant streamed the scene";
+  } catch (const boost::system::system_error&) {
+  }
+  // The same bytes from the second tenant: new to it (201, not 200, which would tell it that
+  // someone else has them), the same id, and its own from now on.
+  auto again = call("POST", "/v1/scenes", kUpload2, glb(0.2f));
+  EXPECT_EQ(again.status, 201);
+  EXPECT_EQ(json::parse(again.body)["id"], id);
+  EXPECT_TRUE(lists(call("GET", "/v1/scenes", kUpload2), id));
+  EXPECT_EQ(call("POST", "/v1/scenes", kUpload2, glb(0.2f)).status, 200);
+  // An admin deletes its own.
+  auto mine = call("POST", "/v1/scenes", kAdmin, glb(0.3f));
+  ASSERT_EQ(mine.status, 201);
+  EXPECT_EQ(call("DELETE", "/v1/scenes/" + json::parse(mine.body)["id"].get<std::string>(), kAdmin).status, 204);
+}
+
+// A browser cannot set Authorization on a WebSocket: the token may come as access_token.
+TEST(Security, StreamsNeedAToken) {
+  EXPECT_THROW(client::WsClient(daemon_().port(), "/v1/stream?scene=default&width=16&height=16"), boost::system::system_error);
+  client::WsClient q(daemon_().port(), "/v1/stream?scene=default&width=16&height=16&access_token=" + kRender);
+  EXPECT_EQ(q.read_frame().first["type"], "frame");
+  client::WsClient h(daemon_().port(), "/v1/stream?scene=default&width=16&height=16", 60000, 0,
+                     {{"Authorization", "Bearer " + kRender}});
+  EXPECT_EQ(h.read_frame().first["type"], "frame");
+}
+
+// Origins: a page of another site may not open a stream, post or delete; the daemon's own page
+// may; CORS headers go only to allowed origins.
+TEST(Security, OriginsAreChecked) {
+  std::string self = "http://127.0.0.1:" + std::to_string(daemon_().port());
+  EXPECT_THROW(client::WsClient(daemon_().port(), "/v1/stream?scene=default&width=16&height=16&access_token=" + kRender, 60000, 0,
+                                {{"Origin", "http://evil.example"}}),
+               boost::system::system_error);
+  client::WsClient ok(daemon_().port(), "/v1/stream?scene=default&width=16&height=16&access_token=" + kRender, 60000, 0,
+                      {{"Origin", self}});
+  EXPECT_EQ(ok.read_frame().first["type"], "frame");
+  EXPECT_EQ(call("POST", "/v1/scenes", kUpload1, glb(0.4f), {{"Origin", "http://evil.example"}}).status, 403);
+  auto get = call("GET", "/healthz", "", "", {{"Origin", "http://evil.example"}});
+  EXPECT_EQ(get.status, 200);
+  EXPECT_EQ(get.header("access-control-allow-origin"), "");
+
+  test::Daemon open({"--allow-origin", "https://shop.example"});
+  auto port = open.port();
+  auto cors = client::http_request("127.0.0.1", port, "GET", "/healthz", "", "", 60, {{"Origin", "https://shop.example"}});
+  EXPECT_EQ(cors.header("access-control-allow-origin"), "https://shop.example");
+  auto other = client::http_request("127.0.0.1", port, "GET", "/healthz", "", "", 60, {{"Origin", "https://else.example"}});
+  EXPECT_EQ(other.header("access-control-allow-origin"), "");
+  auto pre = client::http_request("127.0.0.1", port, "OPTIONS", "/v1/scenes", "", "", 60,
+                                  {{"Origin", "https://shop.example"}, {"Access-Control-Request-Method", "POST"}});
+  EXPECT_EQ(pre.status, 204);
+  EXPECT_NE(pre.header("access-control-allow-methods").find("POST"), std::string::npos);
+  EXPECT_NE(pre.header("access-control-allow-headers").find("Authorization"), std::string::npos);
+}
