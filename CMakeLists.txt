@@ -25,6 +25,26 @@ find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)
 
+# -DSHOWROOM_SANITIZE=address,undefined: every target built with those sanitizers (scripts/test.sh
+# runs the tests that do not render this way; lavapipe under ASan is slow).
+set(SHOWROOM_SANITIZE "" CACHE STRING "comma list of -fsanitize= checks for every target")
+if(SHOWROOM_SANITIZE)
+  add_compile_options(-fsanitize=${SHOWROOM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=${SHOWROOM_SANITIZE})
+endif()
+
+# -DSHOWROOM_FUZZ=ON (with clang): only the libFuzzer targets and what they parse with
+# (scripts/fuzz.sh).
+option(SHOWROOM_FUZZ "build the libFuzzer targets in tests/fuzz instead of the daemon" OFF)
+if(SHOWROOM_FUZZ)
+  add_compile_options(-fsanitize=fuzzer-no-link)  # coverage for the libraries, not only the targets
+  add_subdirectory(protocol)
+  add_subdirectory(renderer/scene)
+  add_subdirectory(server)
+  add_subdirectory(tests/fuzz)
+  return()
+endif()
+
 add_subdirectory(shaders)
 add_subdirectory(protocol)
 add_subdirectory(renderer)

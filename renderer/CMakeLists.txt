@@ -1,12 +1,9 @@
+add_subdirectory(scene)
+
 add_library(showroom_renderer STATIC
   vk/context.cpp
   vk/resources.cpp
   vk/pipeline.cpp
-  scene/bundle.cpp
-  scene/gltf_import.cpp
-  scene/gltf_schema.cpp
-  scene/tangents.cpp
-  scene/default_scene.cpp
   camera.cpp
   frame_graph.cpp
   gpu_scene.cpp
@@ -23,5 +20,5 @@ add_library(showroom_renderer STATIC
 )
 target_include_directories(showroom_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders/include)
 target_link_libraries(showroom_renderer
-  PUBLIC showroom_protocol showroom_shaders Vulkan::Vulkan glm::glm
+  PUBLIC showroom_scene showroom_protocol showroom_shaders Vulkan::Vulkan glm::glm
   PRIVATE TinyGLTF::TinyGLTF PkgConfig::OIIO PkgConfig::LIBZIP)

@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # The one list of Debian 12 packages Showroom needs: used by the README, by .ci/run and by docker/.
 #   install-deps.sh          what building and running showroomd needs
-#   install-deps.sh --test   and what the tests need besides (chromium and Node.js for the browser test)
+#   install-deps.sh --test   and what the tests need besides (chromium and Node.js for the browser test,
+#                            clang 16 with libFuzzer and the sanitizer runtimes for scripts/fuzz.sh)
+#   install-deps.sh --fuzz   what building showroomd needs, and clang 16 with libFuzzer
 set -euo pipefail
 PACKAGES=(
   build-essential cmake ninja-build pkg-config
@@ -14,6 +16,9 @@ PACKAGES=(
   libgtest-dev
   curl
 )
+if [ "${1:-}" = "--test" ] || [ "${1:-}" = "--fuzz" ]; then
+  PACKAGES+=(clang-16 llvm-16 libfuzzer-16-dev libclang-rt-16-dev)
+fi
 if [ "${1:-}" = "--test" ]; then
   PACKAGES+=(chromium)
   # Node.js and npm: Debian's packages, unless the machine already has node and npm (a

@@ -1,6 +1,14 @@
-add_library(showroom_server STATIC server.cpp auth.cpp stream_messages.cpp stream_session.cpp render_queue.cpp render_service.cpp scene_store.cpp multipart.cpp)
+# What parses client bytes without a socket or a GPU: the fuzz targets and the sanitizer tests use it.
+add_library(showroom_parsers STATIC multipart.cpp stream_messages.cpp)
+target_include_directories(showroom_parsers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(showroom_parsers PUBLIC showroom_scene showroom_protocol)
+if(SHOWROOM_FUZZ)
+  return()
+endif()
+
+add_library(showroom_server STATIC server.cpp auth.cpp stream_session.cpp render_queue.cpp render_service.cpp scene_store.cpp)
 target_include_directories(showroom_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(showroom_server PUBLIC showroom_renderer showroom_protocol showroom_client showroom_web Boost::headers Threads::Threads)
+target_link_libraries(showroom_server PUBLIC showroom_parsers showroom_renderer showroom_protocol showroom_client showroom_web Boost::headers Threads::Threads)
 
 add_executable(showroomd main.cpp)
 target_link_libraries(showroomd PRIVATE showroom_server)

@@ -437,6 +437,7 @@ class Session : public std::enable_shared_from_this<Session> {
             {"connections", {{"open", server_.connections.load()}, {"limit", server_.options.max_connections},
                              {"refused", server_.refused_connections.load()}}},
             {"streams", {{"open", server_.streams.load()}, {"pending_writes_max", server_.stream_pending_max.load()}}},
+            {"vulkan_memory", {{"bytes", vk::memory_stats().bytes}, {"allocations", vk::memory_stats().allocations}}},
             {"validation", {{"enabled", server_.options.renderer.validation}, {"messages", q.validation_messages()}}}};
   }
 

@@ -12,8 +12,13 @@ endfunction()
 set(SHOWROOM_TEST_LIBS showroom_protocol)
 showroom_test(test_protocol test_protocol.cpp)
 
-set(SHOWROOM_TEST_LIBS showroom_renderer)
+set(SHOWROOM_TEST_LIBS showroom_parsers)
+showroom_test(test_parsers test_parsers.cpp)
+
+set(SHOWROOM_TEST_LIBS showroom_scene)
 showroom_test(test_gltf_import test_gltf_import.cpp)
+
+set(SHOWROOM_TEST_LIBS showroom_renderer)
 target_link_libraries(test_gltf_import PRIVATE PkgConfig::OIIO)
 showroom_test(test_frame_graph test_frame_graph.cpp)
 showroom_test(test_render test_render.cpp)

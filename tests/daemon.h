@@ -15,7 +15,8 @@ namespace showroom::test {
 class Daemon {
  public:
   // nofile > 0: the daemon runs under that RLIMIT_NOFILE (ulimit -n).
-  explicit Daemon(std::vector<std::string> extra = {}, int nofile = 0) {
+  // validation: the Khronos layer on (the tests); off for benchmarks.
+  explicit Daemon(std::vector<std::string> extra = {}, int nofile = 0, bool validation = true) {
     int out[2];
     if (pipe(out) != 0) throw std::runtime_error("pipe");
     pid_ = fork();
@@ -24,9 +25,11 @@ class Daemon {
         rlimit r{rlim_t(nofile), rlim_t(nofile)};
         setrlimit(RLIMIT_NOFILE, &r);
       }
+      if (!validation) unsetenv("SHOWROOM_VALIDATION");
       dup2(out[1], 1);
       close(out[0]);
-      std::vector<std::string> args{SHOWROOMD_PATH, "--port", "0", "--validation"};
+      std::vector<std::string> args{SHOWROOMD_PATH, "--port", "0"};
+      if (validation) args.push_back("--validation");
       args.insert(args.end(), extra.begin(), extra.end());
       std::vector<char*> argv;
       for (auto& a : args) argv.push_back(a.data());

@@ -1,6 +1,26 @@
 #include "vk/resources.h"
 
+#include <atomic>
+
 namespace showroom::vk {
+
+namespace {
+std::atomic<uint64_t> g_bytes{0}, g_allocations{0};
+VkDeviceMemory allocate(VkDevice device, const VkMemoryAllocateInfo& info) {
+  VkDeviceMemory m;
+  VK_CHECK(vkAllocateMemory(device, &info, nullptr, &m));
+  g_bytes += info.allocationSize;
+  ++g_allocations;
+  return m;
+}
+void release(VkDevice device, VkDeviceMemory m, VkDeviceSize size) {
+  vkFreeMemory(device, m, nullptr);
+  g_bytes -= size;
+  --g_allocations;
+}
+}  // namespace
+
+MemoryStats memory_stats() { return {g_bytes.load(), g_allocations.load()}; }
 
 Buffer::Buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage, bool host_visible)
     : device_(ctx.device()), size_(size) {
@@ -16,7 +36,8 @@ Buffer::Buffer(const Context& ctx, VkDeviceSize size, VkBufferUsageFlags usage, 
   mai.memoryTypeIndex = ctx.memory_type(
       req.memoryTypeBits, host_visible ? VK_MEMORY_PROPERTY_HOST_VISIBLE_BIT | VK_MEMORY_PROPERTY_HOST_COHERENT_BIT
                                        : VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-  VK_CHECK(vkAllocateMemory(device_, &mai, nullptr, &memory_));
+  memory_ = allocate(device_, mai);
+  allocated_ = req.size;
   VK_CHECK(vkBindBufferMemory(device_, buffer_, memory_, 0));
   if (host_visible) VK_CHECK(vkMapMemory(device_, memory_, 0, VK_WHOLE_SIZE, 0, &mapped_));
 }
@@ -29,13 +50,14 @@ Buffer& Buffer::operator=(Buffer&& o) noexcept {
     std::swap(memory_, o.memory_);
     std::swap(mapped_, o.mapped_);
     std::swap(size_, o.size_);
+    std::swap(allocated_, o.allocated_);
   }
   return *this;
 }
 
 void Buffer::reset() {
   if (buffer_) vkDestroyBuffer(device_, buffer_, nullptr);
-  if (memory_) vkFreeMemory(device_, memory_, nullptr);
+  if (memory_) release(device_, memory_, allocated_);
   buffer_ = VK_NULL_HANDLE;
   memory_ = VK_NULL_HANDLE;
   mapped_ = nullptr;
@@ -102,7 +124,7 @@ Image::Image(const Context& ctx, const ImageDesc& desc, VkDeviceMemory memory, V
     VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
     mai.allocationSize = req.size;
     mai.memoryTypeIndex = ctx.memory_type(req.memoryTypeBits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-    VK_CHECK(vkAllocateMemory(device_, &mai, nullptr, &memory_));
+    memory_ = allocate(device_, mai);
     VK_CHECK(vkBindImageMemory(device_, image_, memory_, 0));
   }
   VkImageViewCreateInfo vci{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
@@ -117,10 +139,10 @@ Memory::Memory(const Context& ctx, VkDeviceSize size, uint32_t type_bits) : devi
   VkMemoryAllocateInfo mai{VK_STRUCTURE_TYPE_MEMORY_ALLOCATE_INFO};
   mai.allocationSize = size;
   mai.memoryTypeIndex = ctx.memory_type(type_bits, VK_MEMORY_PROPERTY_DEVICE_LOCAL_BIT);
-  VK_CHECK(vkAllocateMemory(device_, &mai, nullptr, &memory_));
+  memory_ = allocate(device_, mai);
 }
 Memory::~Memory() {
-  if (memory_) vkFreeMemory(device_, memory_, nullptr);
+  if (memory_) release(device_, memory_, size_);
 }
 
 Image& Image::operator=(Image&& o) noexcept {
@@ -139,7 +161,7 @@ Image& Image::operator=(Image&& o) noexcept {
 void Image::reset() {
   if (view_) vkDestroyImageView(device_, view_, nullptr);
   if (image_) vkDestroyImage(device_, image_, nullptr);
-  if (memory_) vkFreeMemory(device_, memory_, nullptr);
+  if (memory_) release(device_, memory_, memory_size_);
   view_ = VK_NULL_HANDLE;
   image_ = VK_NULL_HANDLE;
   memory_ = VK_NULL_HANDLE;

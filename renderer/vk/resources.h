@@ -28,6 +28,7 @@ class Buffer {
   VkDeviceMemory memory_ = VK_NULL_HANDLE;
   void* mapped_ = nullptr;
   VkDeviceSize size_ = 0;
+  VkDeviceSize allocated_ = 0;
 };
 
 struct ImageDesc {
@@ -80,6 +81,12 @@ class Image {
   VkDeviceSize memory_size_ = 0;
   ImageDesc desc_;
 };
+
+// Device memory the vk:: objects hold now, all of them together (the soak benchmark watches it).
+struct MemoryStats {
+  uint64_t bytes = 0, allocations = 0;
+};
+MemoryStats memory_stats();
 
 bool is_depth_format(VkFormat f);
 uint32_t format_bytes_per_pixel(VkFormat f);

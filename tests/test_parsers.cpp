@@ -1,0 +1,83 @@
+// What parses client bytes without a socket: /v1/stream messages and multipart bodies. Built
+// with the sanitizers in scripts/test.sh, beside the fuzz targets that feed them random bytes.
+#include <gtest/gtest.h>
+
+#include "multipart.h"
+#include "problem.h"
+#include "stream_messages.h"
+#include "text.h"
+
+using namespace showroom;
+using server::parse_stream_message;
+using server::StreamMessageError;
+
+namespace {
+server::StreamScene test_scene() {
+  server::StreamScene s;
+  s.id = "x";
+  s.variants = {"blue"};
+  s.materials = {"paint", "glass"};
+  s.center = {0, 1, 0};
+  return s;
+}
+StreamMessageError refusal(const std::string& text, int64_t last = 0) {
+  try {
+    parse_stream_message(text, last, protocol::RenderParams{}, test_scene(), protocol::Limits{}, protocol::ImageFormat::jpeg);
+  } catch (const StreamMessageError& e) {
+    return e;
+  }
+  ADD_FAILURE() << "accepted: " << text;
+  return StreamMessageError(std::nullopt, 0, "");
+}
+}  // namespace
+
+TEST(Parsers, StreamMessagesApplyToACopyOfTheState) {
+  protocol::RenderParams current;
+  auto u = parse_stream_message(R"({"seq":3,"camera":{"orbit":{"yaw":90,"pitch":0,"distance":2}},"variant":"blue"})", 2, current,
+                                test_scene(), protocol::Limits{}, protocol::ImageFormat::jpeg);
+  EXPECT_EQ(u.seq, 3);
+  EXPECT_TRUE(u.changes_frame);
+  ASSERT_TRUE(u.params.eye.has_value());
+  EXPECT_NEAR((*u.params.eye)[0], 2.0f, 1e-5);  // yaw 90: +X of the centre
+  EXPECT_NEAR((*u.params.eye)[1], 1.0f, 1e-5);
+  EXPECT_EQ(u.params.variant, "blue");
+  EXPECT_FALSE(current.eye.has_value());
+  auto p = parse_stream_message(R"({"seq":4,"pick":{"x":3,"y":4}})", 3, current, test_scene(), {}, protocol::ImageFormat::jpeg);
+  EXPECT_FALSE(p.changes_frame);
+  EXPECT_EQ(p.pick, (std::pair<uint32_t, uint32_t>{3, 4}));
+}
+
+TEST(Parsers, StreamMessageRefusalsSayWhetherTheSeqIsUsedUp) {
+  EXPECT_FALSE(refusal("not json").seq);
+  EXPECT_FALSE(refusal("\xc3\xa9").seq);
+  EXPECT_FALSE(refusal(R"({"camera":{}})").seq);
+  EXPECT_FALSE(refusal(R"({"seq":2,"variant":"blue"})", 5).seq);  // not above the last
+  auto e = refusal(R"({"seq":6,"variant":"red"})", 5);
+  EXPECT_EQ(e.seq, 6);
+  EXPECT_EQ(e.status, 400);
+  EXPECT_NE(std::string(e.what()).find("'red'"), std::string::npos);
+  EXPECT_EQ(refusal(R"({"seq":1,"camera":{"eye":[1e31,0,0],"target":[0,0,0]}})").seq, 1);
+  EXPECT_EQ(refusal(R"({"seq":1,"camera":{"eye":[0,0,1],"target":[0,0,0],"yfov":1e-30}})").seq, 1);
+  EXPECT_EQ(refusal(R"({"seq":1,"size":{"width":10.5,"height":10}})").seq, 1);
+  EXPECT_EQ(refusal(R"({"seq":1,"material":{"name":"paint","metallicFactor":"1"}})").seq, 1);
+  EXPECT_EQ(refusal(R"({"seq":99999999999999999999,"variant":"blue"})").status, 400);
+  EXPECT_TRUE(protocol::valid_utf8(refusal(R"({"seq":1,"variant":"\u00e9\u0000x"})").what()));
+}
+
+TEST(Parsers, MultipartNamesAreBundlePaths) {
+  std::string body = "--B\r\nContent-Disposition: form-data; name=\"a\"; filename=\"dir/s.gltf\"\r\n\r\n{}\r\n--B\r\n"
+                     "Content-Disposition: form-data; name=\"b.bin\"\r\n\r\nxy\r\n--B--\r\n";
+  auto b = server::parse_multipart("multipart/form-data; boundary=B", body);
+  ASSERT_EQ(b.files.size(), 2u);
+  EXPECT_EQ(std::string(b.files["dir/s.gltf"].begin(), b.files["dir/s.gltf"].end()), "{}");
+  EXPECT_EQ(b.files.count("b.bin"), 1u);
+  EXPECT_THROW(server::parse_multipart("multipart/form-data", body), protocol::Problem);
+  EXPECT_THROW(server::parse_multipart("multipart/form-data; boundary=B", "--B\r\nno end"), protocol::Problem);
+  try {
+    server::parse_multipart("multipart/form-data; boundary=B",
+                            "--B\r\nContent-Disposition: form-data; filename=\"../\xff\"\r\n\r\nx\r\n--B--\r\n");
+    ADD_FAILURE() << "accepted a name with ..";
+  } catch (const protocol::Problem& p) {
+    EXPECT_TRUE(protocol::valid_utf8(p.detail()));
+  }
+}
