@@ -59,8 +59,20 @@ class Slot {
 struct Server::Impl {
   ServerOptions options;
   Auth auth;
-  // Declared before the io_context so they outlive it: sessions still held by its handlers are
-  // destroyed with it, and a stream session's destructor hands the render queue a job.
+  // Everything a session touches in its destructor is declared before the io_context: sessions
+  // still held by its handlers are destroyed with it. A stream session's destructor hands the
+  // render queue a job; sessions give back their slots and drain hooks.
+  std::atomic<size_t> streams{0};      // open WebSocket sessions (and upgrades under way)
+  std::atomic<size_t> connections{0};  // open connections
+  std::atomic<uint64_t> refused_connections{0};
+  std::atomic<uint64_t> renders{0};
+  // The most messages any stream session has had waiting to be written (a frame is two): the
+  // evidence that a slow reader does not make the server buffer.
+  std::atomic<size_t> stream_pending_max{0};
+  std::atomic<bool> draining{false};
+  // Sessions to tell when draining: each registers a callback that posts to its own strand.
+  std::mutex sessions_mu;
+  std::list<std::function<void()>> on_drain;
   std::unique_ptr<RenderQueue> queue;
   std::unique_ptr<RenderService> service;  // used on the render thread only
   net::io_context ioc;
@@ -73,18 +85,7 @@ struct Server::Impl {
   std::condition_variable stopped_cv;
   bool stopped = false;  // stop() has begun
   bool done = false;     // stop() has finished
-  std::atomic<bool> draining{false};
   uint16_t bound_port = 0;
-  std::atomic<uint64_t> renders{0};
-  std::atomic<size_t> streams{0};      // open WebSocket sessions (and upgrades under way)
-  std::atomic<size_t> connections{0};  // open connections
-  std::atomic<uint64_t> refused_connections{0};
-  // The most messages any stream session has had waiting to be written (a frame is two): the
-  // evidence that a slow reader does not make the server buffer.
-  std::atomic<size_t> stream_pending_max{0};
-  // Sessions to tell when draining: each registers a callback that runs on its own strand.
-  std::mutex sessions_mu;
-  std::list<std::function<void()>> on_drain;
   std::list<std::function<void()>>::iterator add_drain_hook(std::function<void()> f) {
     std::lock_guard lock(sessions_mu);
     return on_drain.insert(on_drain.end(), std::move(f));
