@@ -29,7 +29,7 @@ Auth Auth::from_file(const std::string& path) {
     if (!(words >> token)) continue;
     words >> role >> extra;
     if (!extra.empty()) throw std::runtime_error(path + ":" + std::to_string(n) + ": a line is a token and a role");
-    Token t{token, content_hash({{"token", token}}), Role::render};
+    Token t{token, content_hash({{"token", std::string_view(token)}}), Role::render};
     if (role == "upload") t.role = Role::upload;
     else if (role == "admin") t.role = Role::admin;
     else if (!role.empty() && role != "render")

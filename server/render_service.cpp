@@ -25,10 +25,7 @@ std::string media_type(const std::string& content_type) {
 scene::Scene decode_scene(const SceneBody& body, const protocol::Limits& limits, std::string* hash, MemoryBudget& budget) {
   std::string type = media_type(body.content_type);
   auto bundle_hash = [&](const scene::Bundle& b) {
-    if (!hash) return;
-    std::vector<std::pair<std::string, std::string>> parts;  // the map is sorted by path
-    for (auto& [name, data] : b.files) parts.push_back({name, std::string(data.begin(), data.end())});
-    *hash = content_hash(parts);
+    if (hash) *hash = content_hash(b);
   };
   // A cross-site HTML form can send these without a CORS preflight; a scene never comes as one.
   if (type == "application/x-www-form-urlencoded" || type == "text/plain")
@@ -58,7 +55,7 @@ scene::Scene decode_scene(const SceneBody& body, const protocol::Limits& limits,
     throw protocol::Problem(415, "unsupported-media-type", "Unsupported media type",
                             "Content-Type " + protocol::quote(type) +
                                 " is not a scene; send model/gltf-binary, model/gltf+json, multipart/form-data or application/zip");
-  if (hash) *hash = content_hash({{"scene", body.bytes}});
+  if (hash) *hash = content_hash({{"scene", std::string_view(body.bytes)}});
   return scene::import_gltf(std::string_view(bytes), scene::Bundle{}, limits, &budget);
 }
 
@@ -119,6 +116,8 @@ RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, con
   std::unique_ptr<GpuScene> uploaded;
   auto t = Clock::now();
   if (body.bytes.empty()) {
+    std::string id = params.scene.empty() ? kDefaultSceneId : params.scene;
+    if (!store_.resident_now(id)) budget.charge(upload_bytes(store_.scene(id, who)), "the stored scene's upload");
     gpu = &gpu_scene_for(renderer, params, who);
     reply.upload_ms = ms_since(t);  // 0 unless the stored scene had to be uploaded
   } else {

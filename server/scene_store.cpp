@@ -7,11 +7,18 @@
 
 namespace showroom::server {
 
-std::string content_hash(const std::vector<std::pair<std::string, std::string>>& named_parts) {
+std::string content_hash(const scene::Bundle& bundle) {
+  std::vector<std::pair<std::string_view, std::string_view>> parts;  // the map is sorted by path
+  for (auto& [name, data] : bundle.files)
+    parts.push_back({name, std::string_view(reinterpret_cast<const char*>(data.data()), data.size())});
+  return content_hash(parts);
+}
+
+std::string content_hash(const std::vector<std::pair<std::string_view, std::string_view>>& named_parts) {
   boost::uuids::detail::sha1 h;
   for (auto& [name, bytes] : named_parts) {
     // Length-prefixed, so ("ab","c") and ("a","bc") differ.
-    std::string head = std::to_string(name.size()) + ":" + name + ":" + std::to_string(bytes.size()) + ":";
+    std::string head = std::to_string(name.size()) + ":" + std::string(name) + ":" + std::to_string(bytes.size()) + ":";
     h.process_bytes(head.data(), head.size());
     h.process_bytes(bytes.data(), bytes.size());
   }
@@ -43,10 +50,16 @@ SceneStore::Added SceneStore::add(scene::Scene scene, const std::string& id, con
   }
   // Over the count limit: drop the least recently used scene no session pins.
   while (entries_.size() >= options_.max_scenes) {
-    auto victim = std::find_if(lru_.rbegin(), lru_.rend(), [&](const std::string& v) { return entries_.at(v).pins == 0 && !entries_.at(v).shared; });
+    // Only a scene the uploader alone owns may go: one tenant's uploads never drop another's.
+    auto victim = std::find_if(lru_.rbegin(), lru_.rend(), [&](const std::string& v) {
+      const Entry& c = entries_.at(v);
+      bool own = owner.sees_all() || (c.owners.size() == 1 && c.owners.count(owner.tenant));
+      return c.pins == 0 && !c.shared && own;
+    });
     if (victim == lru_.rend())
       throw protocol::Problem(507, "store-full", "Scene store full",
-                              "all " + std::to_string(entries_.size()) + " stored scenes are in use by sessions; delete one first");
+                              "the store holds " + std::to_string(entries_.size()) +
+                                  " scenes (--max-scenes) and none of yours can make room; delete one first");
     erase(*victim);
   }
   Entry e;
@@ -119,20 +132,28 @@ void SceneStore::erase(const std::string& id) {
   entries_.erase(it);
 }
 
-int SceneStore::pins(const std::string& id) const {
+int SceneStore::pins(const std::string& id, const Principal& who) const {
   auto it = entries_.find(id);
-  return it == entries_.end() ? 0 : it->second.pins;
+  if (it == entries_.end()) return 0;
+  if (who.sees_all()) return it->second.pins;
+  auto p = it->second.pins_by.find(who.tenant);
+  return p == it->second.pins_by.end() ? 0 : p->second;
 }
 
-void SceneStore::pin(const std::string& id) {
-  auto it = entries_.find(id);
-  if (it == entries_.end()) throw no_such_scene(id);
-  ++it->second.pins;
+void SceneStore::pin(const std::string& id, const Principal& who) {
+  Entry& e = const_cast<Entry&>(visible(id, who));
+  ++e.pins;
+  ++e.pins_by[who.tenant];
 }
 
-void SceneStore::unpin(const std::string& id) {
+void SceneStore::unpin(const std::string& id, const Principal& who) {
   auto it = entries_.find(id);
-  if (it != entries_.end() && it->second.pins > 0) --it->second.pins;
+  if (it == entries_.end()) return;
+  Entry& e = it->second;
+  auto p = e.pins_by.find(who.tenant);
+  if (p == e.pins_by.end()) return;
+  --e.pins;
+  if (--p->second == 0) e.pins_by.erase(p);
 }
 
 nlohmann::json SceneStore::info(const std::string& id, const Principal& who) const {
@@ -171,7 +192,7 @@ nlohmann::json SceneStore::info(const std::string& id, const Principal& who) con
           {"triangles", s.triangle_count()},
           {"warnings", s.warnings},
           {"gpu", {{"resident", bool(e.gpu)}, {"bytes", e.gpu ? e.gpu->gpu_bytes() : 0}, {"uploads", e.uploads},
-                   {"pinned_by_sessions", e.pins}}}};
+                   {"pinned_by_sessions", pins(id, who)}}}};
 }
 
 nlohmann::json SceneStore::list(const Principal& who) const {

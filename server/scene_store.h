@@ -13,6 +13,7 @@
 #include "gpu_scene.h"
 #include "renderer.h"
 #include "auth.h"
+#include "scene/bundle.h"
 #include "scene/scene.h"
 
 namespace showroom::server {
@@ -43,15 +44,20 @@ class SceneStore {
   void add_shared(scene::Scene scene, const std::string& id);
 
   bool contains(const std::string& id) const { return entries_.count(id) != 0; }
+  bool resident_now(const std::string& id) const {
+    auto it = entries_.find(id);
+    return it != entries_.end() && it->second.gpu;
+  }
   // These throw a 404 for an id the principal does not see.
   const scene::Scene& scene(const std::string& id, const Principal& who) const;
   // Uploads if needed (evicting others to stay in budget) and marks it most recently used.
   const GpuScene& resident(const std::string& id, Renderer& renderer, const Principal& who);
   // Drops `who`'s ownership (an admin's: every owner's); the scene goes with its last owner.
   void remove(const std::string& id, const Principal& who);
-  void pin(const std::string& id);
-  void unpin(const std::string& id);
-  int pins(const std::string& id) const;
+  // A stream session pins its scene: resident, and its tenant cannot delete it meanwhile.
+  void pin(const std::string& id, const Principal& who);
+  void unpin(const std::string& id, const Principal& who);
+  int pins(const std::string& id, const Principal& who) const;  // who's pins
 
   nlohmann::json info(const std::string& id, const Principal& who) const;
   nlohmann::json list(const Principal& who) const;
@@ -62,8 +68,9 @@ class SceneStore {
   struct Entry {
     std::unique_ptr<scene::Scene> scene;
     std::unique_ptr<GpuScene> gpu;  // destroyed before the scene it points into
-    int pins = 0;
-    std::set<std::string> owners;  // tenants
+    int pins = 0;                       // all tenants'
+    std::map<std::string, int> pins_by;  // per tenant
+    std::set<std::string> owners;       // tenants
     bool shared = false;
     std::list<std::string>::iterator lru;
     size_t uploads = 0;
@@ -77,7 +84,8 @@ class SceneStore {
   std::list<std::string> lru_;  // front: most recently used
 };
 
-// SHA-1 hex of the bytes, as scene ids.
-std::string content_hash(const std::vector<std::pair<std::string, std::string>>& named_parts);
+// SHA-1 hex of named byte strings, as scene ids; a bundle's files in path order.
+std::string content_hash(const std::vector<std::pair<std::string_view, std::string_view>>& named_parts);
+std::string content_hash(const scene::Bundle& bundle);
 
 }  // namespace showroom::server

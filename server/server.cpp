@@ -72,6 +72,7 @@ class Session : public std::enable_shared_from_this<Session> {
   Session(tcp::socket socket, Server::Impl& server, Slot connection)
       : stream_(std::move(socket)), timer_(stream_.get_executor()), server_(server), connection_(std::move(connection)) {}
   ~Session() {
+    release_body();
     if (hooked_) server_.remove_drain_hook(hook_);
   }
 
@@ -92,12 +93,18 @@ class Session : public std::enable_shared_from_this<Session> {
   void arm(std::chrono::milliseconds d) {
     timed_out_ = false;
     timer_.expires_after(d);
-    timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
-      if (ec) return;  // cancelled: the read finished in time
+    timer_.async_wait([self = shared_from_this(), gen = ++timer_gen_](beast::error_code ec) {
+      // Cancelled, or it fired just as the read finished: then disarm() has moved on and the
+      // next operation must not be cancelled in its place.
+      if (ec || gen != self->timer_gen_) return;
       self->timed_out_ = true;
       beast::error_code ignored;
       self->stream_.socket().cancel(ignored);
     });
+  }
+  void disarm() {
+    ++timer_gen_;
+    timer_.cancel();
   }
 
   void read_header(bool first) {
@@ -113,7 +120,7 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 
   void on_header(beast::error_code ec) {
-    timer_.cancel();
+    disarm();
     waiting_ = false;
     if (ec == http::error::end_of_stream || ec == net::error::eof) return close();
     if (ec) {
@@ -126,6 +133,15 @@ class Session : public std::enable_shared_from_this<Session> {
       return send_error(protocol::bad_request("malformed HTTP request: " + ec.message()), false);
     }
     auto& req = parser_->get();
+    // Before the body is read: a request that would be refused for who sends it, or for the
+    // memory its body takes, is refused now, not after 256 MB arrived.
+    try {
+      check_header(req);
+    } catch (const Problem& p) {
+      keep_ = false;
+      head_ = false;
+      return answer_problem(p, req.version());
+    }
     if (beast::iequals(req[http::field::expect], "100-continue")) {
       auto cont = std::make_shared<http::response<http::empty_body>>(http::status::continue_, req.version());
       http::async_write(stream_, *cont, [self = shared_from_this(), cont](beast::error_code ec, size_t) {
@@ -141,7 +157,7 @@ class Session : public std::enable_shared_from_this<Session> {
     if (parser_->is_done()) return on_request();
     arm(server_.options.body_timeout);
     http::async_read(stream_, buffer_, *parser_, [self = shared_from_this()](beast::error_code ec, size_t) {
-      self->timer_.cancel();
+      self->disarm();
       if (ec == http::error::body_limit) return self->send_error(self->body_too_large(), false);
       if (ec && self->timed_out_) return self->send_error(timeout("body"), false);
       // A bad chunk size or a body cut short: Beast's parse errors are the client's.
@@ -157,26 +173,74 @@ class Session : public std::enable_shared_from_this<Session> {
     unsigned version = req.version();
     head_ = req.method() == http::verb::head;
     keep_ = req.keep_alive() && !server_.draining;
-    origin_.clear();
-    if (auto o = req[http::field::origin]; !o.empty() && origin_allowed(o, req[http::field::host])) origin_ = std::string(o);
     try {
       route(req);
-    } catch (const MethodNotAllowed& p) {
-      Response res = problem_response(p, version, keep_);
-      res.set(http::field::allow, p.allow);
-      send(std::move(res));
-    } catch (const Unauthorized& p) {
-      Response res = problem_response(p, version, keep_);
-      res.set(http::field::www_authenticate,
-              p.bad_token ? "Bearer realm=\"showroomd\", error=\"invalid_token\"" : "Bearer realm=\"showroomd\"");
-      send(std::move(res));
     } catch (const Problem& p) {
-      send(problem_response(p, version, keep_));
+      answer_problem(p, version);
     } catch (const std::exception& e) {
       // Every request gets an answer, whatever went wrong.
       std::fprintf(stderr, "showroomd: request failed: %s\n", e.what());
-      send(problem_response(Problem(500, "internal", "Internal error", e.what()), version, false));
+      answer_problem(Problem(500, "internal", "Internal error", e.what()), version);
     }
+    release_body();  // admitted with its job by now, or refused
+  }
+
+  void answer_problem(const Problem& p, unsigned version) {
+    Response res = problem_response(p, version, keep_);
+    if (auto* m = dynamic_cast<const MethodNotAllowed*>(&p)) res.set(http::field::allow, m->allow);
+    if (auto* u = dynamic_cast<const Unauthorized*>(&p))
+      res.set(http::field::www_authenticate,
+              u->bad_token ? "Bearer realm=\"showroomd\", error=\"invalid_token\"" : "Bearer realm=\"showroomd\"");
+    send(std::move(res));
+  }
+
+  void release_body() {
+    server_.body_bytes -= body_reserved_;
+    body_reserved_ = 0;
+  }
+
+  // What can be decided from the header alone: the Host (DNS rebinding), the Origin, the token
+  // and its role, and whether the daemon has room for the body.
+  void check_header(const Request& req) {
+    origin_.clear();
+    auto host = req[http::field::host];
+    if (server_.loopback_only && !is_loopback_host(host))
+      throw Problem(403, "host-not-allowed", "Host not allowed",
+                    "this daemon listens on loopback and answers requests for localhost, 127.0.0.1 or [::1] only, not " +
+                        protocol::quote(host) + " (a page of another site can rebind its own name to 127.0.0.1)");
+    if (auto o = req[http::field::origin]; !o.empty() && origin_allowed(o, host)) origin_ = std::string(o);
+    std::string target(req.target());
+    std::string path = target.substr(0, target.find('?'));
+    http::verb m = req.method() == http::verb::head ? http::verb::get : req.method();
+    if (m == http::verb::options) return;
+    if (auto role = role_for(path, m); role && path != "/v1/stream") require(req, *role);
+    if (auto length = req.payload_size(); length && *length > 0) {
+      uint64_t limit = server_.queue->memory_limit();
+      uint64_t now = server_.body_bytes.fetch_add(*length) + *length;
+      body_reserved_ = *length;
+      if (now > limit && now != *length) {
+        release_body();
+        throw Problem(503, "busy", "Too many bodies in flight",
+                      "the request bodies being received pass the daemon's memory limit (--max-queue-mb); retry shortly");
+      }
+    }
+  }
+
+  // The role a route needs, or nothing when it is open; the routes' one table of permissions.
+  static std::optional<Role> role_for(const std::string& path, http::verb m) {
+    if (path == "/healthz" || path == "/" || path == "/index.html") return std::nullopt;
+    if (path == "/v1/device") return Role::admin;
+    if (path == "/v1/scenes" && m == http::verb::post) return Role::upload;
+    if (path.rfind("/v1/scenes/", 0) == 0 && m == http::verb::delete_) return Role::admin;
+    return Role::render;
+  }
+
+  static bool is_loopback_host(std::string_view host) {
+    std::string h(host);
+    if (h.rfind("[::1]", 0) == 0) return true;
+    h = h.substr(0, h.rfind(':') == std::string::npos ? h.size() : h.rfind(':'));
+    for (char& c : h) c = char(std::tolower((unsigned char)c));
+    return h == "localhost" || h.rfind("127.", 0) == 0;
   }
 
   // Methods a path answers, for 405's Allow and OPTIONS.
@@ -193,7 +257,7 @@ class Session : public std::enable_shared_from_this<Session> {
     const auto& allow = server_.options.allow_origins;
     if (std::find(allow.begin(), allow.end(), "*") != allow.end()) return true;
     if (std::find(allow.begin(), allow.end(), std::string(origin)) != allow.end()) return true;
-    return allow.empty() && !host.empty() && same_host(origin_host(origin), host);
+    return !host.empty() && same_host(origin_host(origin), host);
   }
 
   // The principal of the request, or a 401 or 403 when it may not do what `needed` allows.
@@ -351,7 +415,7 @@ class Session : public std::enable_shared_from_this<Session> {
       return run_on_render_thread(
           [id, who](RenderService& s, Renderer&) {
             s.store().info(id, who);  // 404 if it does not see it
-            if (int pins = s.store().pins(id); pins > 0)
+            if (int pins = s.store().pins(id, who); pins > 0)
               throw Problem(409, "scene-in-use", "Scene in use",
                             "scene " + protocol::quote(id) + " is streamed by " + std::to_string(pins) +
                                 " session(s); close them first");
@@ -384,7 +448,6 @@ class Session : public std::enable_shared_from_this<Session> {
         const scene::Scene& sc = srv->service->store().scene(params.scene, who);
         if (!params.variant.empty() && sc.variant_index(params.variant) < 0)
           throw protocol::bad_request("the scene has no variant " + protocol::quote(params.variant));
-        srv->service->store().pin(params.scene);
         info.id = params.scene;
         info.variants = sc.variants;
         for (auto& m : sc.materials) info.materials.push_back(m.name);
@@ -394,10 +457,24 @@ class Session : public std::enable_shared_from_this<Session> {
         info.radius = sc.bounds.radius();
       } catch (const Problem& p) {
         problem = p;
+      } catch (const std::exception& e) {
+        problem = Problem(500, "internal", "Internal error", e.what());
       }
+      if (!problem) srv->service->store().pin(params.scene, who);  // last: nothing after it can throw
       net::post(exec, [self, problem, info, params, who, shared_req, version, slot]() mutable {
-        if (problem) return self->send(problem_response(*problem, version, false));
-        self->timer_.cancel();
+        // A drain that began while the job ran has already told the sessions it knows.
+        if (!problem && self->server_.draining) {
+          auto id = info.id;
+          self->server_.queue->push([srv = &self->server_, id, who](Renderer&) {
+            if (srv->service) srv->service->store().unpin(id, who);
+          });
+          problem = Problem(503, "draining", "Shutting down", "the daemon is shutting down");
+        }
+        if (problem) {
+          self->keep_ = false;
+          return self->send(problem_response(*problem, version, false));
+        }
+        self->disarm();
         start_stream_session(std::move(self->stream_), std::move(*shared_req), self->server_, std::move(info), params, who,
                              std::move(self->connection_), std::move(*slot));
       });
@@ -535,7 +612,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   void close() {
     beast::error_code ec;
-    timer_.cancel();
+    disarm();
     stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
     stream_.socket().close(ec);
   }
@@ -549,6 +626,8 @@ class Session : public std::enable_shared_from_this<Session> {
   std::list<std::function<void()>>::iterator hook_;
   bool hooked_ = false;
   bool timed_out_ = false;
+  uint64_t timer_gen_ = 0;
+  uint64_t body_reserved_ = 0;  // Content-Length counted against the daemon's memory until admitted
   bool idle_ = false;
   bool waiting_ = false;  // for a request's header: nothing to finish when draining
   bool head_ = false;     // the request was HEAD: the answer goes without its body
@@ -634,9 +713,22 @@ void Server::start() {
   s.acceptor->bind(ep);
   s.acceptor->listen(net::socket_base::max_listen_connections);
   s.bound_port = s.acceptor->local_endpoint().port();
+  s.loopback_only = ep.address().is_loopback();
   s.work.emplace(net::make_work_guard(s.ioc));
   s.accept();
-  for (int i = 0; i < std::max(1, s.options.io_threads); ++i) s.threads.emplace_back([&s] { s.ioc.run(); });
+  for (int i = 0; i < std::max(1, s.options.io_threads); ++i)
+    s.threads.emplace_back([&s] {
+      // A handler that throws (it should not: sessions answer their own errors) costs that
+      // handler, not the process.
+      for (;;) {
+        try {
+          s.ioc.run();
+          return;
+        } catch (const std::exception& e) {
+          std::fprintf(stderr, "showroomd: an I/O handler threw: %s\n", e.what());
+        }
+      }
+    });
 }
 
 void Server::stop() {

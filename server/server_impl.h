@@ -70,6 +70,8 @@ struct Server::Impl {
   // evidence that a slow reader does not make the server buffer.
   std::atomic<size_t> stream_pending_max{0};
   std::atomic<bool> draining{false};
+  std::atomic<uint64_t> body_bytes{0};  // Content-Length of the bodies being received
+  bool loopback_only = false;           // bound to a loopback address: Host must be loopback too
   // Sessions to tell when draining: each registers a callback that posts to its own strand.
   std::mutex sessions_mu;
   std::list<std::function<void()>> on_drain;

@@ -56,8 +56,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     // Unpin on the render thread, where the store lives.
     Server::Impl* srv = &server_;
     std::string id = scene_.id;
-    server_.queue->push([srv, id](Renderer&) {
-      if (srv->service) srv->service->store().unpin(id);
+    server_.queue->push([srv, id, who = who_](Renderer&) {
+      if (srv->service) srv->service->store().unpin(id, who);
     });
   }
 
@@ -81,6 +81,10 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     hooked_ = true;
     ws_.async_accept(req, [self = shared_from_this()](beast::error_code ec) {
       if (ec) return;
+      self->accepted_ = true;
+      // A drain that began before the hook was registered: this session was not told.
+      if (self->server_.draining) self->close(websocket::close_code::going_away, "the server is shutting down");
+      if (self->closing_) return self->send_close();
       self->last_message_ = std::chrono::steady_clock::now();
       self->watch_idle();
       self->read();
@@ -93,6 +97,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     std::shared_ptr<const std::string> data;
     bool binary;
     bool ends_frame;  // the last message of a frame or pick: the next job may start
+    bool continues = false;  // a frame's header: its image follows, and a close waits for it
   };
 
   void read() {
@@ -116,7 +121,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     if (closed_ || closing_) return;
     closing_ = true;
     close_reason_ = websocket::close_reason(code, reason.substr(0, 120));
-    if (!writing_) send_close();
+    if (accepted_ && !writing_) send_close();  // else the handshake or the write in progress sends it
   }
   void send_close() {
     closed_ = true;
@@ -162,6 +167,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     } catch (const StreamMessageError& e) {
       if (e.seq) received_seq_ = *e.seq;  // a refused message still uses up its seq
       error(e.seq, e.status, e.what());
+    } catch (const std::exception& e) {
+      error(std::nullopt, 500, e.what());
     }
   }
 
@@ -224,8 +231,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         head = error_message(seq, 500, e.what());
       }
       net::post(exec, [self, text = protocol::json_text(head), image] {
-        self->send_text(text, !image);
-        if (image) self->enqueue({image, true, true});
+        if (!image) return self->send_text(text, true);
+        self->enqueue({std::make_shared<const std::string>(text), false, false, true});
+        self->enqueue({image, true, true});
       });
     });
     if (!queued) in_flight_ = false;
@@ -252,7 +260,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   }
 
   void write_next() {
-    if (writes_.empty() || closed_ || closing_) {
+    if (writes_.empty() || closed_ || (closing_ && !owe_image_)) {
       writing_ = false;
       if (closing_ && !closed_) send_close();
       return;
@@ -263,6 +271,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     ws_.async_write(net::buffer(*o.data), [self = shared_from_this()](beast::error_code ec, size_t) {
       Outgoing done = std::move(self->writes_.front());
       self->writes_.pop_front();
+      self->owe_image_ = done.continues;
       if (ec) {
         self->closed_ = true;
         self->writing_ = false;
@@ -292,6 +301,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   bool hooked_ = false;
   std::chrono::steady_clock::time_point last_message_;
   bool closing_ = false;  // a close frame goes after the write in progress
+  bool accepted_ = false;  // the handshake is done: a close frame may be written
+  bool owe_image_ = false;  // a frame's header went out, its image not yet
   websocket::close_reason close_reason_;
   protocol::ImageFormat stream_format_;
   beast::flat_buffer buffer_;

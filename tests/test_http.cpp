@@ -15,6 +15,7 @@
 #include "daemon.h"
 #include "gltf_builder.h"
 #include "http_client.h"
+#include "raw_http.h"
 #include "render_queue.h"
 
 using namespace showroom;
@@ -39,22 +40,7 @@ void expect_problem(const client::HttpResponse& r, int status, const std::string
   EXPECT_NE(j["detail"].get<std::string>().find(needle), std::string::npos) << j.dump();
 }
 
-// Sends raw bytes and reads until the daemon closes the connection.
-std::string raw_exchange(const std::string& bytes) {
-  boost::asio::io_context ioc;
-  boost::asio::ip::tcp::socket s(ioc);
-  s.connect({boost::asio::ip::make_address("127.0.0.1"), daemon_().port()});
-  boost::asio::write(s, boost::asio::buffer(bytes));
-  std::string reply;
-  boost::system::error_code ec;
-  char buf[1024];
-  for (;;) {
-    size_t n = s.read_some(boost::asio::buffer(buf), ec);
-    if (ec) break;
-    reply.append(buf, n);
-  }
-  return reply;
-}
+std::string raw_exchange(const std::string& bytes) { return test::raw_exchange(daemon_().port(), bytes); }
 
 void expect_still_serving() {
   auto h = get("/healthz");

@@ -13,6 +13,7 @@
 #include "daemon.h"
 #include "gltf_builder.h"
 #include "http_client.h"
+#include "raw_http.h"
 #include "render_queue.h"
 #include "text.h"
 #include "ws_client.h"
@@ -48,21 +49,8 @@ void expect_still_serving(uint16_t port = 0) {
   EXPECT_EQ(json::parse(h.body)["status"], "ok");
 }
 
-// Raw bytes in, everything the daemon says until it closes.
 std::string raw_exchange(const std::string& bytes, uint16_t port = 0) {
-  boost::asio::io_context ioc;
-  boost::asio::ip::tcp::socket s(ioc);
-  s.connect({boost::asio::ip::make_address("127.0.0.1"), port ? port : daemon_().port()});
-  boost::asio::write(s, boost::asio::buffer(bytes));
-  std::string reply;
-  boost::system::error_code ec;
-  char buf[4096];
-  for (;;) {
-    size_t n = s.read_some(boost::asio::buffer(buf), ec);
-    if (ec) break;
-    reply.append(buf, n);
-  }
-  return reply;
+  return test::raw_exchange(port ? port : daemon_().port(), bytes);
 }
 }  // namespace
 
@@ -78,7 +66,7 @@ TEST(Reliability, InvalidUtf8InTheQueryIsA400) {
     EXPECT_LT(r.status, 500);
     expect_problem(r, r.status);
   }
-  std::string reply = raw_exchange("GET /\xff HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n");
+  std::string reply = raw_exchange("GET /\xff HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
   EXPECT_EQ(reply.rfind("HTTP/1.1 404", 0), 0u) << protocol::printable(reply);
   EXPECT_TRUE(protocol::valid_utf8(reply.substr(reply.find("\r\n\r\n")))) << protocol::printable(reply);
   expect_still_serving();
@@ -115,7 +103,7 @@ TEST(Reliability, MultipartFilenameThatIsNotUtf8) {
 // A chunked body with a bad chunk size got no answer.
 TEST(Reliability, BadChunkSizesAre400) {
   for (const char* size : {"ZZZ", "-5"}) {
-    std::string reply = raw_exchange(std::string("POST /v1/render HTTP/1.1\r\nHost: x\r\nContent-Type: model/gltf-binary\r\n"
+    std::string reply = raw_exchange(std::string("POST /v1/render HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/gltf-binary\r\n"
                                                  "Transfer-Encoding: chunked\r\n\r\n") + size + "\r\nabc\r\n0\r\n\r\n");
     EXPECT_EQ(reply.rfind("HTTP/1.1 400", 0), 0u) << size << ": " << reply;
   }

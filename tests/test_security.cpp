@@ -7,6 +7,7 @@
 #include "daemon.h"
 #include "gltf_builder.h"
 #include "http_client.h"
+#include "raw_http.h"
 #include "ws_client.h"
 
 using namespace showroom;
@@ -153,4 +154,34 @@ TEST(Security, OriginsAreChecked) {
   EXPECT_EQ(pre.status, 204);
   EXPECT_NE(pre.header("access-control-allow-methods").find("POST"), std::string::npos);
   EXPECT_NE(pre.header("access-control-allow-headers").find("Authorization"), std::string::npos);
+  // The daemon's own page stays allowed beside --allow-origin.
+  std::string own = "http://127.0.0.1:" + std::to_string(port);
+  auto same = client::http_request("127.0.0.1", port, "GET", "/healthz", "", "", 60,
+                                   {{"Origin", own}, {"Host", "127.0.0.1:" + std::to_string(port)}});
+  EXPECT_EQ(same.header("access-control-allow-origin"), own);
+}
+
+// DNS rebinding: a page of evil.example rebinds its name to 127.0.0.1 and calls the daemon as
+// its own origin (same Host, same Origin). A daemon on loopback answers loopback names only.
+TEST(Security, LoopbackDaemonAnswersLoopbackHostsOnly) {
+  test::Daemon open;
+  auto port = open.port();
+  std::string evil = "evil.example:" + std::to_string(port);
+  auto r = client::http_request("127.0.0.1", port, "GET", "/v1/scenes", "", "", 60, {{"Host", evil}});
+  EXPECT_EQ(r.status, 403);
+  EXPECT_NE(r.body.find("host-not-allowed"), std::string::npos) << r.body;
+  auto post = client::http_request("127.0.0.1", port, "POST", "/v1/scenes", glb(0.5f), "model/gltf-binary", 60,
+                                   {{"Host", evil}, {"Origin", "http://" + evil}});
+  EXPECT_EQ(post.status, 403);
+  for (std::string host : {"localhost:" + std::to_string(port), std::string("127.0.0.1"), "[::1]:" + std::to_string(port)})
+    EXPECT_EQ(client::http_request("127.0.0.1", port, "GET", "/healthz", "", "", 60, {{"Host", host}}).status, 200) << host;
+}
+
+// Bodies are refused at the header: a client without a valid token never gets to send 3 MB.
+TEST(Security, RefusedBeforeTheBody) {
+  std::string head = "POST /v1/scenes HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: model/gltf-binary\r\n"
+                     "Content-Length: 3000000\r\nExpect: 100-continue\r\n\r\n";
+  std::string reply = test::raw_exchange(daemon_().port(), head);
+  EXPECT_EQ(reply.rfind("HTTP/1.1 401", 0), 0u) << reply;
+  EXPECT_EQ(reply.find("100 Continue"), std::string::npos) << reply;
 }

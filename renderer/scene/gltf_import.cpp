@@ -1027,7 +1027,7 @@ void check_json(std::string_view text, MemoryBudget& budget) {
   uint64_t buffers = 0;
   if (auto it = doc.find("buffers"); it != doc.end())
     for (auto& b : *it)
-      if (b.contains("byteLength")) buffers += b["byteLength"].get<uint64_t>();
+      if (b.contains("byteLength")) buffers = std::min(buffers + b["byteLength"].get<uint64_t>(), uint64_t(1) << 62);
   budget.charge(buffers, "the glTF buffers (" + std::to_string(buffers) + " bytes declared)");
 }
 }  // namespace
