@@ -213,7 +213,9 @@ class Session : public std::enable_shared_from_this<Session> {
     std::string path = target.substr(0, target.find('?'));
     http::verb m = req.method() == http::verb::head ? http::verb::get : req.method();
     if (m == http::verb::options) return;
-    if (auto role = role_for(path, m); role && path != "/v1/stream") require(req, *role);
+    // The principal the routes use; a stream's token may come in its query, checked at the upgrade.
+    who_ = Principal{};
+    if (auto role = role_for(path, m); role && path != "/v1/stream") who_ = require(req, *role);
     if (auto length = req.payload_size(); length && *length > 0) {
       uint64_t limit = server_.queue->memory_limit();
       uint64_t now = server_.body_bytes.fetch_add(*length) + *length;
@@ -300,11 +302,9 @@ class Session : public std::enable_shared_from_this<Session> {
       return send(std::move(res));
     }
     if (path == "/v1/device") {
-      require(req, Role::admin);
       return send_json(device(), req.version());
     }
     if (path == "/v1/render") {
-      Principal who = require(req, Role::render);
       auto q = protocol::parse_query_string(query);
       auto params = protocol::RenderParams::from_query(q, server_.options.limits);
       SceneBody body;
@@ -317,7 +317,7 @@ class Session : public std::enable_shared_from_this<Session> {
         body.content_type = std::string(req[http::field::content_type]);
         body.bytes = std::move(req.body());
       }
-      return enqueue_render(std::move(body), params, std::move(who), req.version());
+      return enqueue_render(std::move(body), params, who_, req.version());
     }
     if (path == "/v1/scenes" || path.rfind("/v1/scenes/", 0) == 0) return scenes(req, path, m);
     if (path == "/v1/stream") {
@@ -396,7 +396,7 @@ class Session : public std::enable_shared_from_this<Session> {
   void scenes(Request& req, const std::string& path, http::verb m) {
     std::string id = path.size() > 11 ? path.substr(11) : "";
     if (id.empty() && m == http::verb::post) {
-      Principal who = require(req, Role::upload);
+      Principal who = who_;
       if (req.body().empty()) throw protocol::bad_request("POST /v1/scenes needs a scene in the body");
       uint64_t bytes = 2 * req.body().size();
       SceneBody body{std::string(req[http::field::content_type]), std::move(req.body())};
@@ -411,7 +411,7 @@ class Session : public std::enable_shared_from_this<Session> {
           req.version(), bytes);
     }
     if (m == http::verb::delete_) {
-      Principal who = require(req, Role::admin);
+      Principal who = who_;
       return run_on_render_thread(
           [id, who](RenderService& s, Renderer&) {
             s.store().info(id, who);  // 404 if it does not see it
@@ -424,7 +424,7 @@ class Session : public std::enable_shared_from_this<Session> {
           },
           req.version(), 0);
     }
-    Principal who = require(req, Role::render);
+    Principal who = who_;
     if (id.empty())
       return run_on_render_thread(
           [who](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().list(who)); }, req.version(), 0);
@@ -633,6 +633,7 @@ class Session : public std::enable_shared_from_this<Session> {
   bool head_ = false;     // the request was HEAD: the answer goes without its body
   bool keep_ = false;
   std::string origin_;    // an allowed Origin of this request: CORS headers go back
+  Principal who_;         // who sent this request (check_header), for every route but /v1/stream
 };
 
 // Over --max-connections: a short 503 on the accepted socket, then close.
