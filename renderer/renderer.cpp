@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cstring>
 #include <glm/gtc/packing.hpp>
 
@@ -156,12 +157,6 @@ Renderer::Renderer(const vk::ContextOptions& options) : ctx_(std::make_unique<vk
   w[1].pBufferInfo = &lb;
   vkUpdateDescriptorSets(dev, 2, w, 0, nullptr);
 
-  if (ctx_->timestamps_supported()) {
-    VkQueryPoolCreateInfo qci{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
-    qci.queryType = VK_QUERY_TYPE_TIMESTAMP;
-    qci.queryCount = kMaxQueries;
-    VK_CHECK(vkCreateQueryPool(dev, &qci, nullptr, &queries_));
-  }
   images_ = std::make_unique<ImagePool>(*ctx_);
   arena_ = std::make_unique<passes::DescriptorArena>(dev);
   gbuffer_ = std::make_unique<passes::GBufferPass>(dev, layouts_);
@@ -404,7 +399,16 @@ std::vector<PassTiming> Renderer::run_frame(Frame& fr, const std::function<void(
   FrameGraph& g = *fr.graph;
   arena_->reset();
   uint32_t pass_count = g.executed_pass_count();
-  bool timed = queries_ && pass_count * 2 <= kMaxQueries;
+  if (ctx_->timestamps_supported() && pass_count * 2 > query_capacity_) {
+    // Two timestamps per pass: the pool grows to the frame (a power of two, so rarely).
+    if (queries_) vkDestroyQueryPool(ctx_->device(), queries_, nullptr);
+    query_capacity_ = std::max<uint32_t>(64, std::bit_ceil(pass_count * 2));
+    VkQueryPoolCreateInfo qci{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
+    qci.queryType = VK_QUERY_TYPE_TIMESTAMP;
+    qci.queryCount = query_capacity_;
+    VK_CHECK(vkCreateQueryPool(ctx_->device(), &qci, nullptr, &queries_));
+  }
+  bool timed = queries_ != VK_NULL_HANDLE;
   vk::submit_and_wait(*ctx_, pool_, [&](VkCommandBuffer cmd) {
     if (timed) vkCmdResetQueryPool(cmd, queries_, 0, pass_count * 2);
     g.execute(fr.plan, cmd, *images_, timed ? queries_ : VK_NULL_HANDLE, 0);

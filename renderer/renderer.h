@@ -89,8 +89,8 @@ class Renderer {
   vk::Buffer readback_;  // host-visible, grown as needed, kept between frames
   VkDescriptorPool frame_pool_ = VK_NULL_HANDLE;
   VkDescriptorSet frame_set_ = VK_NULL_HANDLE;
-  VkQueryPool queries_ = VK_NULL_HANDLE;
-  static constexpr uint32_t kMaxQueries = 64;
+  VkQueryPool queries_ = VK_NULL_HANDLE;  // sized to the largest frame so far (run_frame)
+  uint32_t query_capacity_ = 0;
   static constexpr uint32_t kMaxLights = 256;
   std::unique_ptr<ImagePool> images_;
   std::unique_ptr<passes::DescriptorArena> arena_;

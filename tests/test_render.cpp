@@ -11,6 +11,7 @@
 #include "problem.h"
 #include "renderer.h"
 #include "validated_renderer.h"
+#include "vk/pipeline.h"
 #include "scene/default_scene.h"
 #include "scene/gltf_import.h"
 #include <nlohmann/json.hpp>
@@ -221,4 +222,21 @@ TEST(Render, BaseColorTextureIsSampled) {
     EXPECT_EQ(e.status, 422);
     EXPECT_NE(std::string(e.what()).find("max-texture-size"), std::string::npos) << e.what();
   }
+}
+
+// The per-frame descriptor arena was one pool of 64 sets: running out was a 500. It grows now.
+TEST(Render, DescriptorArenaGrowsPastOnePool) {
+  VkDevice dev = test::renderer().context().device();
+  VkDescriptorSetLayout layout = vk::create_sampler_set_layout(dev, 4);
+  {
+    passes::DescriptorArena arena(dev);
+    for (int i = 0; i < 300; ++i) ASSERT_NE(arena.allocate(layout), VK_NULL_HANDLE);
+    EXPECT_GT(arena.pool_count(), 1u);
+    size_t pools = arena.pool_count();
+    arena.reset();  // reused, not grown again
+    for (int i = 0; i < 300; ++i) ASSERT_NE(arena.allocate(layout), VK_NULL_HANDLE);
+    EXPECT_EQ(arena.pool_count(), pools);
+  }
+  vkDestroyDescriptorSetLayout(dev, layout, nullptr);
+  EXPECT_EQ(test::renderer().context().validation_messages(), 0u);
 }

@@ -4,27 +4,55 @@
 
 namespace showroom::passes {
 
-DescriptorArena::DescriptorArena(VkDevice device) : device_(device) {
+DescriptorArena::DescriptorArena(VkDevice device) : device_(device) { pools_.push_back(make_pool()); }
+
+VkDescriptorPool DescriptorArena::make_pool() {
   VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 256},
                                   {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 16},
-                                  {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 16}};
+                                  {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 16},
+                                  {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE, 64}};
   VkDescriptorPoolCreateInfo ci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-  ci.maxSets = 64;
-  ci.poolSizeCount = 3;
+  ci.maxSets = kSetsPerPool;
+  ci.poolSizeCount = 4;
   ci.pPoolSizes = sizes;
-  VK_CHECK(vkCreateDescriptorPool(device_, &ci, nullptr, &pool_));
+  VkDescriptorPool pool;
+  VK_CHECK(vkCreateDescriptorPool(device_, &ci, nullptr, &pool));
+  return pool;
 }
-DescriptorArena::~DescriptorArena() { vkDestroyDescriptorPool(device_, pool_, nullptr); }
+
+DescriptorArena::~DescriptorArena() {
+  for (VkDescriptorPool p : pools_) vkDestroyDescriptorPool(device_, p, nullptr);
+}
+
 VkDescriptorSet DescriptorArena::allocate(VkDescriptorSetLayout layout) {
-  VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
-  ai.descriptorPool = pool_;
-  ai.descriptorSetCount = 1;
-  ai.pSetLayouts = &layout;
-  VkDescriptorSet s;
-  VK_CHECK(vkAllocateDescriptorSets(device_, &ai, &s));
-  return s;
+  // A pool holds kSetsPerPool sets: counted here, since some drivers (lavapipe) allocate past
+  // maxSets rather than answer VK_ERROR_OUT_OF_POOL_MEMORY.
+  if (sets_in_current_ == kSetsPerPool) {
+    if (++current_ == pools_.size()) pools_.push_back(make_pool());
+    sets_in_current_ = 0;
+  }
+  for (;;) {
+    VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    ai.descriptorPool = pools_[current_];
+    ai.descriptorSetCount = 1;
+    ai.pSetLayouts = &layout;
+    VkDescriptorSet s;
+    VkResult r = vkAllocateDescriptorSets(device_, &ai, &s);
+    if (r == VK_SUCCESS) {
+      ++sets_in_current_;
+      return s;
+    }
+    if (r != VK_ERROR_OUT_OF_POOL_MEMORY && r != VK_ERROR_FRAGMENTED_POOL) VK_CHECK(r);
+    if (++current_ == pools_.size()) pools_.push_back(make_pool());  // this one is full: the next
+    sets_in_current_ = 0;
+  }
 }
-void DescriptorArena::reset() { vkResetDescriptorPool(device_, pool_, 0); }
+
+void DescriptorArena::reset() {
+  for (VkDescriptorPool p : pools_) vkResetDescriptorPool(device_, p, 0);
+  current_ = 0;
+  sets_in_current_ = 0;
+}
 
 void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layout, const FrameSetup& f,
                 const std::vector<uint32_t>& draws) {

@@ -20,17 +20,25 @@ constexpr VkFormat kAovDepthFormat = VK_FORMAT_R32_SFLOAT;
 constexpr VkFormat kAovVectorFormat = VK_FORMAT_R32G32B32A32_SFLOAT;
 constexpr uint32_t kNoId = 0xFFFFFFFFu;  // the ids image where nothing was drawn
 
-// Per-frame descriptor sets come from here; reset when the frame is done.
+// Per-frame descriptor sets come from here; reset when the frame is done. A pool of pools: when
+// one runs out another is made, so a frame with many passes never fails for descriptors.
 class DescriptorArena {
  public:
   explicit DescriptorArena(VkDevice device);
   ~DescriptorArena();
+  DescriptorArena(const DescriptorArena&) = delete;
+  DescriptorArena& operator=(const DescriptorArena&) = delete;
   VkDescriptorSet allocate(VkDescriptorSetLayout layout);
   void reset();
+  size_t pool_count() const { return pools_.size(); }
 
  private:
+  VkDescriptorPool make_pool();
+  static constexpr uint32_t kSetsPerPool = 64;
   VkDevice device_;
-  VkDescriptorPool pool_ = VK_NULL_HANDLE;
+  std::vector<VkDescriptorPool> pools_;
+  size_t current_ = 0;
+  uint32_t sets_in_current_ = 0;
 };
 
 // Layouts shared by every pass: set 0 is the frame (uniforms + lights), set 1 the material.
