@@ -153,6 +153,10 @@ MemoryPlan FrameGraph::plan_memory(const vk::Context& ctx) const {
   return plan;
 }
 
+bool FrameGraph::is_output(ResourceId id) const {
+  return std::find(outputs_.begin(), outputs_.end(), id) != outputs_.end();
+}
+
 VkImageUsageFlags FrameGraph::usage_of(ResourceId id) const {
   VkImageUsageFlags u = 0;
   for (auto& p : passes_) {
@@ -166,8 +170,19 @@ VkImageUsageFlags FrameGraph::usage_of(ResourceId id) const {
       if (a.id == id)
         u |= a.use == Use::depth_attachment ? VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT : VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT;
   }
-  if (std::find(outputs_.begin(), outputs_.end(), id) != outputs_.end()) u |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  if (std::find(outputs_.begin(), outputs_.end(), id) != outputs_.end() || inspected(id)) u |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
   return u;
+}
+
+bool FrameGraph::inspected(ResourceId id) const {
+  if (!inspect_ || !compiled_ || !live_[id]) return false;
+  switch (resources_[id].format) {
+    case VK_FORMAT_R16G16B16A16_SFLOAT:
+    case VK_FORMAT_R32_SFLOAT:
+    case VK_FORMAT_R32G32B32A32_SFLOAT:
+    case VK_FORMAT_D32_SFLOAT: return true;
+    default: return false;
+  }
 }
 
 namespace {
@@ -261,6 +276,8 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
 
   Views views(images_);
   uint32_t q = first_query;
+  uint32_t executed = 0;  // index among the executed passes, as lifetimes count them
+  const State kTransferSrc{VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT};
   for (auto& p : passes_) {
     if (p.culled) continue;
     for (auto& [id, use] : p.reads) transition(id, state_for(use), false);
@@ -305,11 +322,24 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
     p.execute(cmd, views);
     vkCmdEndRendering(cmd);
     if (queries) vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT, queries, q + 1);
+    // Images whose last use this was, before another may take their memory.
+    bool any = false;
+    for (ResourceId id = 0; id < resources_.size(); ++id)
+      if (inspected(id) && lifetime_[id].last == executed && !is_output(id)) {
+        transition(id, kTransferSrc, false);
+        any = true;
+      }
+    flush();
+    if (any)
+      for (ResourceId id = 0; id < resources_.size(); ++id)
+        if (inspected(id) && lifetime_[id].last == executed && !is_output(id)) inspect_(cmd, id, *images_[id]);
+    ++executed;
     q += 2;
   }
-  for (ResourceId o : outputs_)
-    transition(o, {VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT}, false);
+  for (ResourceId o : outputs_) transition(o, kTransferSrc, false);
   flush();
+  for (ResourceId o : outputs_)
+    if (inspected(o)) inspect_(cmd, o, *images_[o]);
 }
 
 std::vector<std::string> FrameGraph::executed_pass_names() const {

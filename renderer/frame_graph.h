@@ -133,6 +133,12 @@ class FrameGraph {
   void compile();
   // Sizes and places the live images in one aliased heap.
   MemoryPlan plan_memory(const vk::Context& ctx) const;
+  // Inspection (a debug check): every live float image gets TRANSFER_SRC usage, and right after
+  // the last pass that touches it (before an aliasing image may take its memory) it is moved to
+  // TRANSFER_SRC_OPTIMAL and `inspect` is called to record a copy of it.
+  using InspectFn = std::function<void(VkCommandBuffer, ResourceId, const vk::Image&)>;
+  void set_inspection(InspectFn inspect) { inspect_ = std::move(inspect); }
+  bool inspected(ResourceId id) const;  // a live float image, when inspection is on
   // Takes the live images from `images` as `plan` places them, records every pass with its barriers, and per-pass timestamps
   // into `queries` (two per pass, from `first_query`) when given.
   void execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAllocator& images, VkQueryPool queries,
@@ -155,8 +161,13 @@ class FrameGraph {
 
  private:
   VkImageUsageFlags usage_of(ResourceId id) const;
+  bool is_output(ResourceId id) const;
   uint32_t width_, height_;
   VkRect2D area_{{0, 0}, {width_, height_}};
+ public:
+  const VkRect2D& render_area() const { return area_; }
+
+ private:
   std::vector<ImageResource> resources_;
   std::vector<PassNode> passes_;
   std::vector<ResourceId> outputs_;
@@ -165,6 +176,7 @@ class FrameGraph {
   std::vector<const vk::Image*> images_;
   uint64_t transient_bytes_ = 0, unaliased_bytes_ = 0;
   bool compiled_ = false;
+  InspectFn inspect_;
 };
 
 }  // namespace showroom

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <bit>
+#include <cstdio>
 #include <cstring>
 #include <glm/gtc/packing.hpp>
 
@@ -248,6 +249,7 @@ struct Renderer::Frame {
   View view;
   MemoryPlan plan;
   double compile_ms = 0.0;  // declare, cull, lifetimes and memory plan
+  std::map<ResourceId, VkDeviceSize> inspect_offset;  // where each inspected image is copied
 };
 
 void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::RenderParams& params, bool depth_root) {
@@ -321,6 +323,24 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::Ren
   fr.graph = std::make_unique<FrameGraph>(w, h);
   fr.sources = build_graph(*fr.graph, f, params, depth_root ? &fr.depth : nullptr);
   fr.graph->compile();
+  // Under validation, every float image the graph writes is checked for NaN and Inf (picks
+  // render a 1x1 area and leave the rest undefined: not checked).
+  if (ctx_->validation_enabled() && !depth_root) {
+    fr.graph->set_inspection([this, &fr, w, h](VkCommandBuffer cmd, ResourceId id, const vk::Image& img) {
+      VkBufferImageCopy c{};
+      c.bufferOffset = fr.inspect_offset.at(id);
+      c.imageSubresource = {img.aspect(), 0, 0, 1};
+      c.imageExtent = {w, h, 1};
+      vkCmdCopyImageToBuffer(cmd, img.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, inspect_buffer_.handle(), 1, &c);
+    });
+    VkDeviceSize total = 0;
+    for (ResourceId id = 0; id < fr.graph->resources().size(); ++id)
+      if (fr.graph->inspected(id)) {
+        fr.inspect_offset[id] = total;
+        total += VkDeviceSize(w) * h * vk::format_bytes_per_pixel(fr.graph->resources()[id].format);
+      }
+    if (inspect_buffer_.size() < total) inspect_buffer_ = vk::Buffer(*ctx_, total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
+  }
   fr.plan = fr.graph->plan_memory(*ctx_);
   fr.compile_ms = ms_since(t);
 }
@@ -427,6 +447,40 @@ std::vector<PassTiming> Renderer::run_frame(Frame& fr, const std::function<void(
   return out;
 }
 
+uint64_t count_nonfinite(VkFormat format, const void* data, size_t texels) {
+  uint64_t n = 0;
+  switch (format) {
+    case VK_FORMAT_R16G16B16A16_SFLOAT: {  // exponent all ones: Inf or NaN
+      const uint16_t* h = static_cast<const uint16_t*>(data);
+      for (size_t i = 0; i < texels * 4; ++i) n += (h[i] & 0x7C00) == 0x7C00;
+      break;
+    }
+    case VK_FORMAT_R32_SFLOAT:
+    case VK_FORMAT_D32_SFLOAT:
+    case VK_FORMAT_R32G32B32A32_SFLOAT: {
+      const uint32_t* f = static_cast<const uint32_t*>(data);
+      size_t c = format == VK_FORMAT_R32G32B32A32_SFLOAT ? 4 : 1;
+      for (size_t i = 0; i < texels * c; ++i) n += (f[i] & 0x7F800000u) == 0x7F800000u;
+      break;
+    }
+    default: break;
+  }
+  return n;
+}
+
+void Renderer::count_nonfinite_images(const Frame& fr) {
+  const FrameGraph& g = *fr.graph;
+  size_t texels = size_t(g.width()) * g.height();
+  inspected_last_ = fr.inspect_offset.size();
+  for (auto& [id, offset] : fr.inspect_offset) {
+    uint64_t n = count_nonfinite(g.resources()[id].format, static_cast<const uint8_t*>(inspect_buffer_.mapped()) + offset, texels);
+    if (!n) continue;
+    nonfinite_values_ += n;
+    std::fprintf(stderr, "showroom: %llu non-finite values in %s (%ux%u)\n", (unsigned long long)n,
+                 g.resources()[id].name.c_str(), g.width(), g.height());
+  }
+}
+
 PickHit Renderer::pick(const GpuScene& gpu, const protocol::RenderParams& params, uint32_t x, uint32_t y) {
   if (x >= uint32_t(params.width) || y >= uint32_t(params.height))
     throw protocol::bad_request("pick at " + std::to_string(x) + "," + std::to_string(y) + " is outside the " +
@@ -499,6 +553,7 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
     }
   });
 
+  count_nonfinite_images(fr);
   RenderResult r;
   r.submit_ms = ms_since(t_submit);
   auto t_convert = Clock::now();

@@ -60,6 +60,10 @@ class Renderer {
   ~Renderer();
 
   const vk::Context& context() const { return *ctx_; }
+  // NaN and Inf values found in the float images of frames so far; counted only under validation
+  // (the debug check copies every float image the graph writes). Tests require 0.
+  uint64_t nonfinite_values() const { return nonfinite_values_; }
+  size_t inspected_images_last_frame() const { return inspected_last_; }
   std::unique_ptr<GpuScene> upload(const scene::Scene& scene);
   RenderResult render(const GpuScene& gpu, const protocol::RenderParams& params);
   // The frame graph this request would run, as JSON (passes, culling and why, images, memory),
@@ -79,6 +83,7 @@ class Renderer {
   // Records the frame's graph and then `copies` (its readback), submits, waits, and answers the
   // GPU time of every pass that ran.
   std::vector<PassTiming> run_frame(Frame& fr, const std::function<void(VkCommandBuffer)>& copies);
+  void count_nonfinite_images(const Frame& fr);
 
   std::unique_ptr<vk::Context> ctx_;
   VkCommandPool pool_ = VK_NULL_HANDLE;
@@ -87,6 +92,9 @@ class Renderer {
   vk::Image white_;
   vk::Buffer frame_ubo_, lights_;
   vk::Buffer readback_;  // host-visible, grown as needed, kept between frames
+  vk::Buffer inspect_buffer_;  // the non-finite check's copies (validation only)
+  uint64_t nonfinite_values_ = 0;
+  size_t inspected_last_ = 0;
   VkDescriptorPool frame_pool_ = VK_NULL_HANDLE;
   VkDescriptorSet frame_set_ = VK_NULL_HANDLE;
   VkQueryPool queries_ = VK_NULL_HANDLE;  // sized to the largest frame so far (run_frame)
@@ -107,6 +115,9 @@ class Renderer {
 // image of the graph unaliased, the readback, the float layers of EXR outputs and the encoder's
 // copies. (On lavapipe device memory is host memory.)
 uint64_t estimate_frame_bytes(const protocol::RenderParams& params);
+
+// NaN and Inf components among `texels` texels of a float format (others: 0).
+uint64_t count_nonfinite(VkFormat format, const void* data, size_t texels);
 
 // The lights a frame uses: the scene's KHR_lights_punctual, or a neutral studio rig when it has none.
 std::vector<scene::Light> frame_lights(const scene::Scene& scene);

@@ -69,6 +69,7 @@ void RenderQueue::run(vk::ContextOptions options) {
       admitted_ -= entry.bytes;
     }
     validation_messages_ = renderer->context().validation_messages();
+    nonfinite_values_ = renderer->nonfinite_values();
   }
   if (on_shutdown) on_shutdown();
   validation_messages_ = renderer->context().validation_messages();

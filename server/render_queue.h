@@ -46,6 +46,7 @@ class RenderQueue {
   std::string device_name, device_type, driver_name, driver_info;
   uint32_t api_version = 0, driver_version = 0, vendor_id = 0, device_id = 0;
   uint64_t validation_messages() const { return validation_messages_.load(); }
+  uint64_t nonfinite_values() const { return nonfinite_values_.load(); }
 
  private:
   void run(vk::ContextOptions options);
@@ -65,6 +66,7 @@ class RenderQueue {
   std::exception_ptr init_error_;
   std::condition_variable ready_cv_;
   std::atomic<uint64_t> validation_messages_{0};
+  std::atomic<uint64_t> nonfinite_values_{0};
   std::thread thread_;
 };
 

@@ -515,7 +515,8 @@ class Session : public std::enable_shared_from_this<Session> {
                              {"refused", server_.refused_connections.load()}}},
             {"streams", {{"open", server_.streams.load()}, {"pending_writes_max", server_.stream_pending_max.load()}}},
             {"vulkan_memory", {{"bytes", vk::memory_stats().bytes}, {"allocations", vk::memory_stats().allocations}}},
-            {"validation", {{"enabled", server_.options.renderer.validation}, {"messages", q.validation_messages()}}}};
+            {"validation", {{"enabled", server_.options.renderer.validation}, {"messages", q.validation_messages()},
+                            {"nonfinite_values", q.nonfinite_values()}}}};
   }
 
   // Admin only: what identifies the driver (and so its known bugs) to a caller.

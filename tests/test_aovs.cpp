@@ -319,3 +319,5 @@ TEST(Aovs, TransientImagesAliasWithoutConflicts) {
   EXPECT_NEAR(r.layers.at(0).data[(16 * 32 + 16) * 3], 1.0f, 4e-3f);  // default material: white
   EXPECT_EQ(renderer().context().validation_messages(), 0u);
 }
+
+TEST(Aovs, NoNonFiniteValues) { EXPECT_EQ(test::renderer().nonfinite_values(), 0u); }

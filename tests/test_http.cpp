@@ -232,6 +232,7 @@ TEST(Http, NoValidationMessages) {
   get("/v1/render?width=32&height=32");
   auto j = nlohmann::json::parse(get("/healthz").body);
   EXPECT_EQ(j["validation"]["messages"], 0) << j.dump();
+  EXPECT_EQ(j["validation"]["nonfinite_values"], 0) << j.dump();
 }
 
 // The bounded queue behind 503: with one job running and `capacity` waiting, the next is refused.

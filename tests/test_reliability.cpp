@@ -292,5 +292,7 @@ TEST(Reliability, MemoryStaysFlat) {
 }
 
 TEST(Reliability, NoValidationMessages) {
-  EXPECT_EQ(json::parse(call("GET", "/healthz").body)["validation"]["messages"], 0);
+  auto v = json::parse(call("GET", "/healthz").body)["validation"];
+  EXPECT_EQ(v["messages"], 0);
+  EXPECT_EQ(v["nonfinite_values"], 0);
 }

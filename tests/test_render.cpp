@@ -240,3 +240,30 @@ TEST(Render, DescriptorArenaGrowsPastOnePool) {
   vkDestroyDescriptorSetLayout(dev, layout, nullptr);
   EXPECT_EQ(test::renderer().context().validation_messages(), 0u);
 }
+
+// The debug check under validation: every float image a frame writes is copied after its last
+// use and its NaN and Inf values are counted; the tests require none.
+TEST(Render, NonFiniteValuesAreCountedInEveryFloatImage) {
+  uint16_t half[8] = {0x3C00, 0x7BFF, 0x7C00, 0xFC00, 0x7E00, 0x0001, 0x8000, 0x7D00};  // 1, max, +Inf, -Inf, NaN, denormal, -0, NaN
+  EXPECT_EQ(count_nonfinite(VK_FORMAT_R16G16B16A16_SFLOAT, half, 2), 4u);
+  uint32_t f[4] = {0x3F800000u, 0x7F800000u, 0x7FC00000u, 0x7F7FFFFFu};  // 1, +Inf, NaN, max
+  EXPECT_EQ(count_nonfinite(VK_FORMAT_R32G32B32A32_SFLOAT, f, 1), 2u);
+  EXPECT_EQ(count_nonfinite(VK_FORMAT_R32_SFLOAT, f, 4), 2u);
+  EXPECT_EQ(count_nonfinite(VK_FORMAT_R8G8B8A8_UNORM, f, 4), 0u);  // not a float format
+
+  auto& r = test::renderer();
+  auto s = scene::default_scene();
+  auto gpu = r.upload(s);
+  protocol::RenderParams p;
+  p.width = 48;
+  p.height = 32;
+  p.format = protocol::ImageFormat::exr;
+  using protocol::Output;
+  p.outputs = {Output::color, Output::depth, Output::position, Output::normal, Output::diffuse, Output::specular, Output::emission};
+  r.render(*gpu, p);
+  // G-buffer depth, normal and emission, diffuse, specular, HDR, AOV depth, position, normal.
+  EXPECT_GE(r.inspected_images_last_frame(), 9u);
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+}
+
+TEST(Render, NoNonFiniteValues) { EXPECT_EQ(test::renderer().nonfinite_values(), 0u); }

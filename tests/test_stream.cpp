@@ -305,7 +305,10 @@ TEST(Stream, SilentPeerIsClosedAfterTheIdleTimeout) {
       boost::system::system_error);
 }
 
-TEST(Stream, NoValidationMessages) { EXPECT_EQ(health()["validation"]["messages"], 0); }
+TEST(Stream, NoValidationMessages) {
+  EXPECT_EQ(health()["validation"]["messages"], 0);
+  EXPECT_EQ(health()["validation"]["nonfinite_values"], 0);
+}
 
 // Under a GPU budget smaller than two scenes, the least recently used one is evicted and
 // uploaded again on its next use; a scene a session streams stays resident.
