@@ -38,6 +38,7 @@ endif()
 option(SHOWROOM_FUZZ "build the libFuzzer targets in tests/fuzz instead of the daemon" OFF)
 if(SHOWROOM_FUZZ)
   add_compile_options(-fsanitize=fuzzer-no-link)  # coverage for the libraries, not only the targets
+  add_subdirectory(renderer/core)
   add_subdirectory(protocol)
   add_subdirectory(renderer/scene)
   add_subdirectory(server)

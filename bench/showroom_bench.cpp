@@ -12,6 +12,7 @@
 
 #include "http_client.h"
 #include "image_encode.h"
+#include "render_params.h"
 #include "renderer.h"
 #include "scene/default_scene.h"
 #include "server.h"
@@ -73,7 +74,7 @@ int main(int argc, char** argv) {
     std::vector<double> wall, compile, encode, submit, convert;
     RenderResult r;
     for (int f = 0; f < frames + 1; ++f) {  // the first frame allocates the heap: not counted
-      r = renderer.render(*gpu, params);
+      r = renderer.render(*gpu, params.frame_settings());
       auto t = Clock::now();
       auto bytes = encode_image(r);
       if (f == 0) continue;

@@ -4,6 +4,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/errors.h"
 #include "text.h"
 
 namespace showroom::protocol {
@@ -25,6 +26,17 @@ struct Problem : std::runtime_error {
 };
 
 inline Problem bad_request(const std::string& detail) { return {400, "bad-request", "Bad request", detail}; }
+
+// The HTTP face of a renderer error.
+inline Problem to_problem(const RenderError& e) {
+  switch (e.kind) {
+    case ErrorKind::invalid_input: return {400, e.code, "Bad request", e.what()};
+    case ErrorKind::invalid_scene: return {422, e.code, "The scene cannot be rendered", e.what()};
+    case ErrorKind::too_large:
+      return {413, e.code, e.code == "request-too-large" ? "Request needs too much memory" : "Payload too large", e.what()};
+  }
+  return {500, "internal", "Internal error", e.what()};
+}
 inline Problem invalid_scene(const std::string& detail) { return {422, "invalid-scene", "The scene cannot be rendered", detail}; }
 inline Problem too_large(const std::string& detail) { return {413, "too-large", "Payload too large", detail}; }
 

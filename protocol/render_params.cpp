@@ -10,45 +10,6 @@
 
 namespace showroom::protocol {
 
-const char* to_string(ImageFormat f) {
-  switch (f) {
-    case ImageFormat::png: return "png";
-    case ImageFormat::jpeg: return "jpeg";
-    case ImageFormat::exr: return "exr";
-  }
-  return "png";
-}
-const char* to_string(Tonemap t) {
-  switch (t) {
-    case Tonemap::aces: return "aces";
-    case Tonemap::pbr_neutral: return "pbr-neutral";
-    case Tonemap::linear: return "linear";
-  }
-  return "aces";
-}
-const char* to_string(Output o) {
-  static const char* names[kOutputCount] = {"color",     "depth",    "position", "normal",  "albedo",      "emission",
-                                            "roughness", "metallic", "diffuse",  "specular", "material_id", "node_id"};
-  return names[int(o)];
-}
-
-std::vector<std::string> channel_names(Output o) {
-  switch (o) {
-    case Output::color: return {"R", "G", "B", "A"};
-    case Output::depth: return {"Z"};
-    case Output::normal: return {"N.X", "N.Y", "N.Z"};
-    case Output::position: return {"P.X", "P.Y", "P.Z"};
-    case Output::roughness:
-    case Output::metallic:
-    case Output::material_id:
-    case Output::node_id: return {std::string(to_string(o)) + ".X"};
-    default: {
-      std::string n = to_string(o);
-      return {n + ".R", n + ".G", n + ".B"};
-    }
-  }
-}
-
 const char* content_type(ImageFormat f) {
   switch (f) {
     case ImageFormat::png: return "image/png";
@@ -293,6 +254,21 @@ RenderParams RenderParams::from_query(const std::map<std::string, std::string>& 
     if (u[0] == 0 && u[1] == 0 && u[2] == 0) throw bad_request("'up' must not be the zero vector");
   }
   return p;
+}
+
+FrameSettings RenderParams::frame_settings() const {
+  FrameSettings f;
+  f.width = uint32_t(width);
+  f.height = uint32_t(height);
+  f.view = {camera, eye, target, up, yfov_degrees};
+  f.outputs = outputs;
+  f.color = format == ImageFormat::exr ? ColorEncoding::linear_hdr : ColorEncoding::display;
+  f.format = format;
+  f.tonemap = tonemap;
+  f.exposure = exposure;
+  f.variant = variant;
+  f.materials.assign(materials.begin(), materials.end());
+  return f;
 }
 
 std::map<std::string, std::string> RenderParams::to_query() const {

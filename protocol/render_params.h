@@ -7,21 +7,19 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/settings.h"
+
 namespace showroom::protocol {
 
-enum class ImageFormat { png, jpeg, exr };
-enum class Tonemap { aces, pbr_neutral, linear };
+// The renderer's image formats, outputs and tone mappers, under the protocol's names. Everything but colour is
+// float data and comes as EXR; several outputs come as one multi-layer EXR.
+using showroom::channel_names;
+using showroom::ImageFormat;
+using showroom::kOutputCount;
+using showroom::Output;
+using showroom::Tonemap;
+using showroom::to_string;
 
-// What a request can ask for (`output=`, a comma list). Everything but colour is float data
-// and comes as EXR; several outputs come as one multi-layer EXR.
-enum class Output { color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, specular, material_id, node_id };
-constexpr int kOutputCount = 12;
-const char* to_string(Output o);
-// EXR channel names of an output, in order: R,G,B,A; Z; N.X..; P.X..; <name>.R/G/B; <name>.X for scalars.
-std::vector<std::string> channel_names(Output o);
-
-const char* to_string(ImageFormat f);
-const char* to_string(Tonemap t);
 const char* content_type(ImageFormat f);
 
 // Ranges of the camera and tone-mapping parameters, the same for query strings and stream messages.
@@ -29,25 +27,17 @@ constexpr double kMaxCoordinate = 1e30;  // |eye|, |target|, |up| components, me
 constexpr double kMinYfovDegrees = 1e-3, kMaxYfovDegrees = 179.9;
 constexpr double kMinExposure = 1e-9, kMaxExposure = 1e9;
 
-// Limits every request is checked against before anything reaches the GPU.
-struct Limits {
+// Limits every request is checked against before anything reaches the GPU: the renderer's
+// (triangles, textures, memory) and the wire's (output size, body).
+struct Limits : RenderLimits {
   int max_width = 4096;
   int max_height = 4096;
-  long long max_triangles = 4'000'000;
-  int max_texture_size = 8192;
   long long max_body_bytes = 256ll << 20;
-  // What one request may allocate, estimated before the work (--max-request-mb).
-  long long max_request_bytes = 3072ll << 20;
 };
 
-// Factor overrides of one material (a configurator's paint or leather change). Unset fields keep
-// the glTF's value. Only factors: textures and geometry stay as uploaded.
-struct MaterialOverride {
-  uint32_t material = 0;
-  std::optional<std::array<float, 4>> base_color;
-  std::optional<float> metallic, roughness;
-  std::optional<std::array<float, 3>> emissive;
-  bool operator==(const MaterialOverride&) const = default;
+// Factor overrides of one material (a configurator's paint or leather change), as the renderer
+// takes them, with their wire form. Only factors: textures and geometry stay as uploaded.
+struct MaterialOverride : showroom::MaterialOverride {
   // Parses {"baseColorFactor":[r,g,b,a], "metallicFactor":m, "roughnessFactor":r, "emissiveFactor":[r,g,b]};
   // throws a 400 Problem naming the field at fault.
   static MaterialOverride from_json(const nlohmann::json& j, uint32_t material);
@@ -71,6 +61,8 @@ struct RenderParams {
   std::vector<MaterialOverride> materials;  // from streaming sessions, not the query
 
   bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
+  // What the renderer is asked: the frame these parameters describe.
+  FrameSettings frame_settings() const;
 
   // Parses URL query parameters; throws Problem (400) naming the parameter at fault.
   static RenderParams from_query(const std::map<std::string, std::string>& query, const Limits& limits);

@@ -1,3 +1,4 @@
+add_subdirectory(core)
 add_subdirectory(scene)
 
 add_library(showroom_renderer STATIC
@@ -20,5 +21,5 @@ add_library(showroom_renderer STATIC
 )
 target_include_directories(showroom_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders/include)
 target_link_libraries(showroom_renderer
-  PUBLIC showroom_scene showroom_protocol showroom_shaders Vulkan::Vulkan glm::glm
+  PUBLIC showroom_scene showroom_core showroom_shaders Vulkan::Vulkan glm::glm
   PRIVATE TinyGLTF::TinyGLTF PkgConfig::OIIO PkgConfig::LIBZIP)

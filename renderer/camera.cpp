@@ -4,7 +4,7 @@
 #include <cmath>
 #include <glm/gtc/matrix_transform.hpp>
 
-#include "problem.h"
+#include "core/errors.h"
 
 namespace showroom {
 
@@ -48,19 +48,20 @@ glm::mat4 look_at(glm::vec3 eye, glm::vec3 target, glm::vec3 up) {
 float fit_near(float d, float r) { return std::max(d - r * 1.05f, (d + r) * 1e-5f); }
 }  // namespace
 
-View make_view(const scene::Scene& scene, const protocol::RenderParams& params) {
+View make_view(const scene::Scene& scene, const FrameSettings& settings) {
+  const ViewSettings& params = settings.view;
   View v;
-  float aspect = float(params.width) / float(params.height);
+  float aspect = float(settings.width) / float(settings.height);
   glm::vec3 c = scene.bounds.center();
   float r = std::max(scene.bounds.radius(), 1e-6f);
   if (params.camera) {
     int i = *params.camera;
     if (size_t(i) >= scene.cameras.size())
-      throw protocol::invalid_scene("camera=" + std::to_string(i) + " but the scene has " +
+      throw invalid_scene("camera=" + std::to_string(i) + " but the scene has " +
                                     std::to_string(scene.cameras.size()) + " cameras");
     const scene::Camera& cam = scene.cameras[i];
     if (!cam.placed)
-      throw protocol::invalid_scene("cameras[" + std::to_string(i) + "] is not used by any node of the scene, so it has no position");
+      throw invalid_scene("cameras[" + std::to_string(i) + "] is not used by any node of the scene, so it has no position");
     glm::mat4 world = cam.world;
     // Cameras ignore node scale: rebuild an orthonormal frame.
     glm::vec3 eye(world[3]);
@@ -93,7 +94,7 @@ View make_view(const scene::Scene& scene, const protocol::RenderParams& params) 
     eye = target + dir * dist;
   }
   if (glm::length(eye - target) < 1e-20f)
-    throw protocol::bad_request("'eye' and 'target' are too close together to define a view direction");
+    throw invalid_input("'eye' and 'target' are too close together to define a view direction");
   v.eye = eye;
   v.view = look_at(eye, target, up);
   float d = glm::length(eye - c);

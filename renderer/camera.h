@@ -1,7 +1,7 @@
 #pragma once
 #include <glm/glm.hpp>
 
-#include "render_params.h"
+#include "core/settings.h"
 #include "scene/scene.h"
 #include "shared_structs.h"
 
@@ -21,8 +21,8 @@ glm::mat4 reversed_perspective(float yfov, float aspect, float znear, float zfar
 glm::mat4 reversed_orthographic(float xmag, float ymag, float znear, float zfar);
 
 // Picks the glTF camera, the eye/target of the request, or a camera that frames the scene's
-// bounds. Throws protocol::Problem for a camera index the scene lacks.
-View make_view(const scene::Scene& scene, const protocol::RenderParams& params);
+// bounds. Throws RenderError for a camera index the scene lacks.
+View make_view(const scene::Scene& scene, const FrameSettings& settings);
 
 // The per-frame constants, with the corner rays of the position-reconstruction articles.
 gpu::FrameUniforms frame_uniforms(const View& v, uint32_t width, uint32_t height);

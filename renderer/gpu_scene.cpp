@@ -121,7 +121,7 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
   }
 }
 
-void GpuScene::apply_material_overrides(const std::vector<protocol::MaterialOverride>& overrides) const {
+void GpuScene::apply_material_overrides(const std::vector<MaterialOverride>& overrides) const {
   for (size_t m = 0; m < material_uniforms_.size(); ++m) {
     const scene::Material& mat = scene_.materials[m];
     glm::vec4 base = mat.base_color, emissive(mat.emissive, 0.0f);

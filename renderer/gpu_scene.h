@@ -4,7 +4,7 @@
 #include <vector>
 #include <vulkan/vulkan.h>
 
-#include "render_params.h"
+#include "core/settings.h"
 #include "scene/scene.h"
 #include "shared_structs.h"
 #include "vk/resources.h"
@@ -36,7 +36,7 @@ class GpuScene {
   uint64_t gpu_bytes() const { return bytes_; }
   // Sets every material's factors to the glTF's, with `overrides` on top, rewriting only the
   // uniform slots that change. Call between frames (the render thread waits on each frame).
-  void apply_material_overrides(const std::vector<protocol::MaterialOverride>& overrides) const;
+  void apply_material_overrides(const std::vector<MaterialOverride>& overrides) const;
 
  private:
   const vk::Image& texture(uint32_t image, bool srgb);

@@ -10,7 +10,6 @@
 namespace showroom {
 
 std::vector<uint8_t> encode_image(const RenderResult& r, int jpeg_quality) {
-  using protocol::ImageFormat;
   std::vector<unsigned char> out;
   OIIO::Filesystem::IOVecOutput writer(out);
   const char* name = r.format == ImageFormat::png ? "frame.png" : r.format == ImageFormat::jpeg ? "frame.jpg" : "frame.exr";

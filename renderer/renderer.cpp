@@ -8,8 +8,7 @@
 #include <glm/gtc/packing.hpp>
 
 #include "camera.h"
-#include "memory_budget.h"
-#include "problem.h"
+#include "core/memory_budget.h"
 #include "shared_structs.h"
 #include "vk/pipeline.h"
 
@@ -69,16 +68,15 @@ std::vector<scene::Light> frame_lights(const scene::Scene& scene) {
   return {key, fill, rim};
 }
 
-uint64_t estimate_frame_bytes(const protocol::RenderParams& params) {
-  using protocol::Output;
+uint64_t estimate_frame_bytes(const FrameSettings& params) {
   // Every image the graph can declare, in bytes per pixel: G-buffer depth, albedo, normal,
   // material, emission (4+4+8+4+8), diffuse and specular (8+8), HDR (8), display (4), ids (8),
   // AOV depth, position, normal (4+16+16). test_aovs checks it against the real plan.
   constexpr uint64_t kGraphBytesPerPixel = 100;
   uint64_t per_pixel = kGraphBytesPerPixel;
-  bool exr = params.format == protocol::ImageFormat::exr;
+  bool exr = params.format == ImageFormat::exr;  // float layers, not RGBA8
   for (Output o : params.outputs) {
-    uint64_t channels = protocol::channel_names(o).size();
+    uint64_t channels = channel_names(o).size();
     per_pixel += 16;  // the readback, at most RGBA32F
     if (exr) per_pixel += channels * 4 * 3;  // the float layer, the interleaved image, the encoded file
   }
@@ -201,8 +199,7 @@ std::unique_ptr<GpuScene> Renderer::upload(const scene::Scene& scene) {
 }
 
 std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup& f,
-                                              const protocol::RenderParams& params, ResourceId* depth) const {
-  using protocol::Output;
+                                              const FrameSettings& params, ResourceId* depth) const {
   // Every pass is declared; what no requested output reaches is culled by compile(). Passes
   // that depend on the scene's content are declared only when it has that content.
   passes::GBufferTargets gb = gbuffer_->add(g, f);
@@ -221,7 +218,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   for (Output o : params.outputs) {
     ResourceId r = 0;
     switch (o) {
-      case Output::color: r = params.format == protocol::ImageFormat::exr ? hdr : color; break;
+      case Output::color: r = params.color == ColorEncoding::linear_hdr ? hdr : color; break;
       case Output::depth: r = aov.depth; break;
       case Output::position: r = aov.position; break;
       case Output::normal: r = aov.normal; break;
@@ -252,7 +249,7 @@ struct Renderer::Frame {
   std::map<ResourceId, VkDeviceSize> inspect_offset;  // where each inspected image is copied
 };
 
-void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::RenderParams& params, bool depth_root) {
+void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings& params, bool depth_root) {
   const scene::Scene& scene = gpu.scene();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
   View view = make_view(scene, params);
@@ -268,8 +265,8 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::Ren
   u.background_top = glm::vec4(0.32f, 0.34f, 0.37f, 1.0f);
   u.background_bottom = glm::vec4(0.07f, 0.07f, 0.08f, 1.0f);
   u.tonemap = glm::vec4(params.exposure, 0, 0, 0);
-  int op = params.tonemap == protocol::Tonemap::aces ? SR_TONEMAP_ACES
-           : params.tonemap == protocol::Tonemap::pbr_neutral ? SR_TONEMAP_PBR_NEUTRAL : SR_TONEMAP_LINEAR;
+  int op = params.tonemap == Tonemap::aces ? SR_TONEMAP_ACES
+           : params.tonemap == Tonemap::pbr_neutral ? SR_TONEMAP_PBR_NEUTRAL : SR_TONEMAP_LINEAR;
   u.counts = glm::ivec4(int(lights.size()), op, 0, 0);
   std::memcpy(frame_ubo_.mapped(), &u, sizeof(u));
   auto* ld = static_cast<gpu::LightData*>(lights_.mapped());
@@ -296,13 +293,13 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::Ren
     if (variant < 0) {
       std::string known;
       for (auto& v : scene.variants) known += (known.empty() ? "" : ", ") + v;
-      throw protocol::bad_request("the scene has no variant " + protocol::quote(params.variant) + "; it has: " +
+      throw invalid_input("the scene has no variant " + quote(params.variant) + "; it has: " +
                                   (known.empty() ? std::string("none") : known));
     }
   }
   for (const auto& o : params.materials)
     if (o.material >= scene.materials.size())
-      throw protocol::bad_request("material " + std::to_string(o.material) + " does not exist; the scene has " +
+      throw invalid_input("material " + std::to_string(o.material) + " does not exist; the scene has " +
                                   std::to_string(scene.materials.size()));
   gpu.apply_material_overrides(params.materials);
   std::vector<std::pair<float, uint32_t>> blend;
@@ -345,17 +342,17 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::Ren
   fr.compile_ms = ms_since(t);
 }
 
-nlohmann::json Renderer::explain(const GpuScene& gpu, const protocol::RenderParams& params) {
+nlohmann::json Renderer::explain(const GpuScene& gpu, const FrameSettings& params) {
   Frame fr;
   prepare_frame(fr, gpu, params);
   nlohmann::json j = fr.graph->describe(&fr.plan);
   nlohmann::json outs = nlohmann::json::array();
   for (size_t i = 0; i < params.outputs.size(); ++i)
-    outs.push_back({{"output", protocol::to_string(params.outputs[i])},
+    outs.push_back({{"output", to_string(params.outputs[i])},
                     {"image", fr.graph->resources()[fr.sources[i]].name},
-                    {"channels", protocol::channel_names(params.outputs[i])}});
+                    {"channels", channel_names(params.outputs[i])}});
   j["requested"] = outs;
-  j["format"] = protocol::to_string(params.format);
+  j["format"] = to_string(params.format);
   j["compile_ms"] = fr.compile_ms;
   return j;
 }
@@ -364,9 +361,8 @@ namespace {
 float finite(float v) { return std::isfinite(v) ? v : 0.0f; }  // a last guard: the passes write no NaN
 
 // Converts one read-back image into the channels of an output. One loop per source format.
-OutputLayer convert(protocol::Output o, VkFormat format, const uint8_t* src, size_t n) {
-  using protocol::Output;
-  OutputLayer l{o, protocol::channel_names(o), {}};
+OutputLayer convert(Output o, VkFormat format, const uint8_t* src, size_t n) {
+  OutputLayer l{o, channel_names(o), {}};
   const size_t c = l.channels.size();
   l.data.resize(n * c);
   float* d = l.data.data();
@@ -481,13 +477,14 @@ void Renderer::count_nonfinite_images(const Frame& fr) {
   }
 }
 
-PickHit Renderer::pick(const GpuScene& gpu, const protocol::RenderParams& params, uint32_t x, uint32_t y) {
+PickHit Renderer::pick(const GpuScene& gpu, const FrameSettings& params, uint32_t x, uint32_t y) {
   if (x >= uint32_t(params.width) || y >= uint32_t(params.height))
-    throw protocol::bad_request("pick at " + std::to_string(x) + "," + std::to_string(y) + " is outside the " +
+    throw invalid_input("pick at " + std::to_string(x) + "," + std::to_string(y) + " is outside the " +
                                 std::to_string(params.width) + "x" + std::to_string(params.height) + " frame");
-  protocol::RenderParams p = params;
-  p.outputs = {protocol::Output::node_id};
-  p.format = protocol::ImageFormat::exr;
+  FrameSettings p = params;
+  p.outputs = {Output::node_id};
+  p.color = ColorEncoding::linear_hdr;
+  p.format = ImageFormat::exr;
   Frame fr;
   prepare_frame(fr, gpu, p, true);
   FrameGraph& g = *fr.graph;
@@ -523,7 +520,7 @@ PickHit Renderer::pick(const GpuScene& gpu, const protocol::RenderParams& params
   return hit;
 }
 
-RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams& params) {
+RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& params) {
   auto t0 = Clock::now();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
   Frame fr;
@@ -569,7 +566,7 @@ RenderResult Renderer::render(const GpuScene& gpu, const protocol::RenderParams&
   for (size_t i = 0; i < params.outputs.size(); ++i) {
     size_t k = size_t(std::find(distinct.begin(), distinct.end(), fr.sources[i]) - distinct.begin());
     VkFormat format = g.resources()[fr.sources[i]].format;
-    if (format == passes::kDisplayFormat && params.format != protocol::ImageFormat::exr)
+    if (format == passes::kDisplayFormat && params.color == ColorEncoding::display)
       r.rgba8.assign(base + offset[k], base + offset[k] + n * 4);
     else
       r.layers.push_back(convert(params.outputs[i], format, base + offset[k], n));

@@ -10,7 +10,8 @@
 #include "gpu_scene.h"
 #include "passes/passes.h"
 #include "camera.h"
-#include "render_params.h"
+#include "core/errors.h"
+#include "core/settings.h"
 #include "scene/scene.h"
 #include "vk/context.h"
 #include "vk/resources.h"
@@ -19,13 +20,13 @@ namespace showroom {
 
 // One requested output as float data: `channels` values per pixel, rows top to bottom.
 struct OutputLayer {
-  protocol::Output output;
-  std::vector<std::string> channels;  // EXR channel names (protocol::channel_names)
+  Output output;
+  std::vector<std::string> channels;  // EXR channel names (channel_names)
   std::vector<float> data;
 };
 
 struct RenderResult {
-  protocol::ImageFormat format;
+  ImageFormat format;  // what encode_image writes: FrameSettings::format
   uint32_t width = 0, height = 0;
   std::vector<uint8_t> rgba8;        // png/jpeg: the tone-mapped colour, sRGB RGBA8
   std::vector<OutputLayer> layers;   // exr: every requested output, in request order
@@ -36,7 +37,7 @@ struct RenderResult {
   double convert_ms = 0.0;           // read-back bytes to output layers (CPU)
   uint64_t transient_bytes = 0;      // the frame's aliased image heap
   uint64_t unaliased_bytes = 0;      // what the same images would take without aliasing
-  const OutputLayer* layer(protocol::Output o) const {
+  const OutputLayer* layer(Output o) const {
     for (auto& l : layers)
       if (l.output == o) return &l;
     return nullptr;
@@ -65,21 +66,21 @@ class Renderer {
   uint64_t nonfinite_values() const { return nonfinite_values_; }
   size_t inspected_images_last_frame() const { return inspected_last_; }
   std::unique_ptr<GpuScene> upload(const scene::Scene& scene);
-  RenderResult render(const GpuScene& gpu, const protocol::RenderParams& params);
+  RenderResult render(const GpuScene& gpu, const FrameSettings& params);
   // The frame graph this request would run, as JSON (passes, culling and why, images, memory),
   // without rendering.
-  nlohmann::json explain(const GpuScene& gpu, const protocol::RenderParams& params);
+  nlohmann::json explain(const GpuScene& gpu, const FrameSettings& params);
   // The surface under pixel (x, y) of the frame `params` describes (its size, camera, variant).
-  PickHit pick(const GpuScene& gpu, const protocol::RenderParams& params, uint32_t x, uint32_t y);
+  PickHit pick(const GpuScene& gpu, const FrameSettings& params, uint32_t x, uint32_t y);
 
  private:
   class ImagePool;
   struct Frame;
   // Declares every pass the scene can use; the requested outputs become the roots. Returns
   // the image each requested output is read from.
-  std::vector<ResourceId> build_graph(FrameGraph& g, passes::FrameSetup& f, const protocol::RenderParams& params,
+  std::vector<ResourceId> build_graph(FrameGraph& g, passes::FrameSetup& f, const FrameSettings& params,
                                       ResourceId* depth = nullptr) const;
-  void prepare_frame(Frame& fr, const GpuScene& gpu, const protocol::RenderParams& params, bool depth_root = false);
+  void prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings& params, bool depth_root = false);
   // Records the frame's graph and then `copies` (its readback), submits, waits, and answers the
   // GPU time of every pass that ran.
   std::vector<PassTiming> run_frame(Frame& fr, const std::function<void(VkCommandBuffer)>& copies);
@@ -114,7 +115,7 @@ class Renderer {
 // An upper bound of the host memory one frame of `params` takes, for the per-request budget: every
 // image of the graph unaliased, the readback, the float layers of EXR outputs and the encoder's
 // copies. (On lavapipe device memory is host memory.)
-uint64_t estimate_frame_bytes(const protocol::RenderParams& params);
+uint64_t estimate_frame_bytes(const FrameSettings& params);
 
 // NaN and Inf components among `texels` texels of a float format (others: 0).
 uint64_t count_nonfinite(VkFormat format, const void* data, size_t texels);

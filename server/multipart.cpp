@@ -68,7 +68,11 @@ scene::Bundle parse_multipart(const std::string& content_type, const std::string
     std::string name = param(disposition, "filename");
     if (name.empty()) name = param(disposition, "name");
     if (name.empty()) throw bad_request("multipart part has no filename or name");
-    bundle.add(name, std::vector<uint8_t>(body.begin() + long(data), body.begin() + long(next)));
+    try {
+      bundle.add(name, std::vector<uint8_t>(body.begin() + long(data), body.begin() + long(next)));
+    } catch (const RenderError& e) {  // a name that escapes the bundle
+      throw protocol::to_problem(e);
+    }
     pos = next + 2;
   }
   if (bundle.files.empty()) throw bad_request("multipart body holds no files");

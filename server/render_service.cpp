@@ -76,13 +76,27 @@ RenderService::RenderService(protocol::Limits limits, SceneStore::Options store)
   store_.add_shared(scene::default_scene(), kDefaultSceneId);  // CPU only; uploaded on first use
 }
 
+namespace {
+// The renderer's errors leave the render service as HTTP problems: the one place they are mapped.
+template <class F>
+auto as_problems(F&& f) -> decltype(f()) {
+  try {
+    return f();
+  } catch (const RenderError& e) {
+    throw protocol::to_problem(e);
+  }
+}
+}  // namespace
+
 SceneStore::Added RenderService::store_scene(const SceneBody& body, std::vector<std::string>& warnings,
                                              const Principal& owner) {
-  std::string hash;
-  MemoryBudget budget(uint64_t(limits_.max_request_bytes));
-  scene::Scene s = decode_scene(body, limits_, &hash, budget);
-  warnings = s.warnings;
-  return store_.add(std::move(s), hash, owner);
+  return as_problems([&] {
+    std::string hash;
+    MemoryBudget budget(uint64_t(limits_.max_request_bytes));
+    scene::Scene s = decode_scene(body, limits_, &hash, budget);
+    warnings = s.warnings;
+    return store_.add(std::move(s), hash, owner);
+  });
 }
 
 const GpuScene& RenderService::gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params, const Principal& who) {
@@ -93,7 +107,7 @@ const GpuScene& RenderService::gpu_scene_for(Renderer& renderer, const protocol:
 PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y,
                                const Principal& who) {
   const GpuScene& gpu = gpu_scene_for(renderer, params, who);
-  PickHit hit = renderer.pick(gpu, params, x, y);
+  PickHit hit = as_problems([&] { return renderer.pick(gpu, params.frame_settings(), x, y); });
   PickResult r;
   if (!hit.hit) return r;
   const scene::Scene& s = gpu.scene();
@@ -107,10 +121,16 @@ PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams&
 
 RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params,
                                   const Principal& who) {
+  return as_problems([&] { return render_frame(renderer, body, params, who); });
+}
+
+RenderReply RenderService::render_frame(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params,
+                                        const Principal& who) {
   RenderReply reply;
+  const FrameSettings settings = params.frame_settings();
   // The frame first: a request too big to render is refused before its scene is decoded.
   MemoryBudget budget(uint64_t(limits_.max_request_bytes));
-  if (!params.explain) budget.charge(estimate_frame_bytes(params), frame_what(params));
+  if (!params.explain) budget.charge(estimate_frame_bytes(settings), frame_what(params));
   const GpuScene* gpu = nullptr;
   std::unique_ptr<scene::Scene> scene;
   std::unique_ptr<GpuScene> uploaded;
@@ -132,7 +152,7 @@ RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, con
   }
   t = Clock::now();
   if (params.explain) {  // the graph, not a frame
-    nlohmann::json j = renderer.explain(*gpu, params);
+    nlohmann::json j = renderer.explain(*gpu, settings);
     j["warnings"] = reply.warnings;
     std::string text = protocol::json_text(j, 2);
     reply.body.assign(text.begin(), text.end());
@@ -140,7 +160,7 @@ RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, con
     reply.render_ms = ms_since(t);
     return reply;
   }
-  RenderResult r = renderer.render(*gpu, params);
+  RenderResult r = renderer.render(*gpu, settings);
   reply.render_ms = ms_since(t);
   reply.passes = r.passes;
   reply.transient_bytes = r.transient_bytes;

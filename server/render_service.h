@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "gpu_scene.h"
-#include "memory_budget.h"
+#include "core/memory_budget.h"
 #include "render_params.h"
 #include "renderer.h"
 #include "scene_store.h"
@@ -53,6 +53,7 @@ class RenderService {
  private:
   // The stored scene `params` names (the default scene when none), resident on the GPU.
   const GpuScene& gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params, const Principal& who);
+  RenderReply render_frame(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params, const Principal& who);
   protocol::Limits limits_;
   SceneStore store_;
 };

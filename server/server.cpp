@@ -536,7 +536,7 @@ class Session : public std::enable_shared_from_this<Session> {
     auto exec = stream_.get_executor();
     Server::Impl* srv = &server_;
     // Its body and its frame; what the scene decodes to is checked against --max-request-mb on the way.
-    uint64_t bytes = body.bytes.size() + (params.explain ? 0 : estimate_frame_bytes(params));
+    uint64_t bytes = body.bytes.size() + (params.explain ? 0 : estimate_frame_bytes(params.frame_settings()));
     auto admitted = server_.queue->admit(
         [self, exec, srv, body = std::move(body), params, who, version](Renderer& r) {
           Response res;

@@ -15,16 +15,16 @@ showroom_test(test_protocol test_protocol.cpp)
 set(SHOWROOM_TEST_LIBS showroom_parsers)
 showroom_test(test_parsers test_parsers.cpp)
 
-set(SHOWROOM_TEST_LIBS showroom_scene)
+set(SHOWROOM_TEST_LIBS showroom_scene showroom_protocol)
 showroom_test(test_gltf_import test_gltf_import.cpp)
 
-set(SHOWROOM_TEST_LIBS showroom_renderer)
+set(SHOWROOM_TEST_LIBS showroom_renderer showroom_protocol)
 target_link_libraries(test_gltf_import PRIVATE PkgConfig::OIIO)
 showroom_test(test_frame_graph test_frame_graph.cpp)
 showroom_test(test_render test_render.cpp)
 showroom_test(test_aovs test_aovs.cpp)
 
-set(SHOWROOM_TEST_LIBS showroom_renderer)
+set(SHOWROOM_TEST_LIBS showroom_renderer showroom_protocol)
 showroom_test(test_shared_layout test_shared_layout.cpp)
 target_compile_definitions(test_shared_layout PRIVATE
   GLSLANG="${GLSLANG_VALIDATOR}" SHADER_INCLUDE_DIR="${CMAKE_SOURCE_DIR}/shaders/include"

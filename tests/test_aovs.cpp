@@ -10,6 +10,7 @@
 
 #include "gltf_builder.h"
 #include "image_encode.h"
+#include "render_params.h"
 #include "renderer.h"
 #include "validated_renderer.h"
 #include "scene/gltf_import.h"
@@ -62,7 +63,7 @@ RenderResult render(const test::GltfBuilder& b, std::vector<Output> outputs) {
   p.format = protocol::ImageFormat::exr;
   p.outputs = std::move(outputs);
   p.camera = 0;
-  return renderer().render(*gpu, p);
+  return renderer().render(*gpu, p.frame_settings());
 }
 
 const float* at(const RenderResult& r, Output o, int x, int y) {
@@ -235,7 +236,7 @@ nlohmann::json explain(const scene::Scene& s, std::vector<Output> outputs, proto
   p.width = p.height = 32;
   p.format = f;
   p.outputs = std::move(outputs);
-  return renderer().explain(*gpu, p);
+  return renderer().explain(*gpu, p.frame_settings());
 }
 using Names = std::vector<std::string>;
 }  // namespace
@@ -313,9 +314,9 @@ TEST(Aovs, TransientImagesAliasWithoutConflicts) {
   p.width = p.height = 32;
   p.format = protocol::ImageFormat::exr;
   p.outputs = kAll;
-  renderer().render(*gpu, p);
+  renderer().render(*gpu, p.frame_settings());
   p.outputs = {Output::albedo};
-  auto r = renderer().render(*gpu, p);
+  auto r = renderer().render(*gpu, p.frame_settings());
   EXPECT_NEAR(r.layers.at(0).data[(16 * 32 + 16) * 3], 1.0f, 4e-3f);  // default material: white
   EXPECT_EQ(renderer().context().validation_messages(), 0u);
 }

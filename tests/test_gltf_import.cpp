@@ -11,6 +11,7 @@
 
 #include "gltf_builder.h"
 #include "problem.h"
+#include "render_params.h"
 #include "scene/gltf_import.h"
 
 using namespace showroom;
@@ -24,7 +25,8 @@ void expect_problem(const std::string& json, int status, const std::string& need
   try {
     load(json, limits);
     FAIL() << "accepted; expected " << status << " mentioning '" << needle << "'";
-  } catch (const protocol::Problem& p) {
+  } catch (const RenderError& err) {
+    auto p = protocol::to_problem(err);
     EXPECT_EQ(p.status, status) << p.what();
     EXPECT_NE(std::string(p.what()).find(needle), std::string::npos) << "detail: " << p.what();
   }
@@ -122,7 +124,8 @@ TEST(GltfImport, BufferViewPastTheEndOfItsBuffer) {
   try {
     load(json);
     FAIL() << "accepted";
-  } catch (const protocol::Problem& p) {
+  } catch (const RenderError& err) {
+    auto p = protocol::to_problem(err);
     EXPECT_EQ(p.status, 422);
   }
 }
@@ -271,7 +274,8 @@ TEST(GltfImport, RefusesFileSystemUris) {
     try {
       load(j.dump());
       FAIL() << uri << " was accepted";
-    } catch (const protocol::Problem& p) {
+    } catch (const RenderError& err) {
+    auto p = protocol::to_problem(err);
       EXPECT_EQ(p.status, 422) << uri;
     }
   }
@@ -288,21 +292,23 @@ TEST(GltfImport, ResolvesUrisInsideTheBundle) {
   EXPECT_EQ(s.triangle_count(), 2u);
   scene::Bundle missing;
   missing.add("scene.gltf", bytes(j.dump()));
-  EXPECT_THROW(scene::import_bundle(missing, {}), protocol::Problem);
+  EXPECT_THROW(scene::import_bundle(missing, {}), RenderError);
 }
 
 TEST(GltfImport, MalformedJsonIsA4xx) {
   try {
     load("{\"asset\": {\"version\": \"2.0\"}, \"nodes\": [");
     FAIL();
-  } catch (const protocol::Problem& p) {
+  } catch (const RenderError& err) {
+    auto p = protocol::to_problem(err);
     EXPECT_GE(p.status, 400);
     EXPECT_LT(p.status, 500);
   }
   try {
     scene::import_gltf({'g', 'l', 'T', 'F', 2, 0, 0, 0, 99, 0, 0, 0}, scene::Bundle{}, {});
     FAIL();
-  } catch (const protocol::Problem& p) {
+  } catch (const RenderError& err) {
+    auto p = protocol::to_problem(err);
     EXPECT_EQ(p.status, 422);
   }
 }
@@ -399,7 +405,8 @@ TEST(GltfImport, AccessorCountsAreCheckedBeforeAllocating) {
     try {
       scene::import_gltf(b.glb(), scene::Bundle{}, {}, &budget);
       ADD_FAILURE() << "accepted count " << count;
-    } catch (const protocol::Problem& p) {
+    } catch (const RenderError& err) {
+    auto p = protocol::to_problem(err);
       EXPECT_EQ(p.status, 422) << p.what();
       std::string d = p.what();  // the schema refuses counts beyond 2^53, the accessor reader the others
       EXPECT_TRUE(d.find("accessors[0]") != std::string::npos || d.find("/accessors/0/count") != std::string::npos) << d;

@@ -9,6 +9,7 @@
 #include "gltf_builder.h"
 #include "image_encode.h"
 #include "problem.h"
+#include "render_params.h"
 #include "renderer.h"
 #include "validated_renderer.h"
 #include "vk/pipeline.h"
@@ -57,7 +58,7 @@ std::vector<std::string> names(const RenderResult& r) {
 TEST(Render, DefaultSceneShowsTheShading) {
   scene::Scene s = scene::default_scene();
   auto gpu = renderer().upload(s);
-  auto r = renderer().render(*gpu, params(160, 120));
+  auto r = renderer().render(*gpu, params(160, 120).frame_settings());
   ASSERT_EQ(r.rgba8.size(), 160u * 120u * 4u);
   Stats st = stats_rgba8(r);
   EXPECT_GT(st.mean, 0.1);   // not black
@@ -74,7 +75,7 @@ TEST(Render, DefaultSceneShowsTheShading) {
 TEST(Render, ExrIsFiniteLinearHdrAndSkipsTonemapping) {
   scene::Scene s = scene::default_scene();
   auto gpu = renderer().upload(s);
-  auto r = renderer().render(*gpu, params(96, 64, protocol::ImageFormat::exr));
+  auto r = renderer().render(*gpu, params(96, 64, protocol::ImageFormat::exr).frame_settings());
   ASSERT_EQ(r.layers.at(0).data.size(), 96u * 64u * 4u);
   float max = 0;
   for (float v : r.layers.at(0).data) {
@@ -92,7 +93,7 @@ TEST(Render, OpaqueSceneHasNoBlendPass) {
   auto b = test::quad_scene();
   auto s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
   auto gpu = renderer().upload(s);
-  auto r = renderer().render(*gpu, params(64, 64));
+  auto r = renderer().render(*gpu, params(64, 64).frame_settings());
   EXPECT_EQ(names(r), (std::vector<std::string>{"gbuffer", "lighting", "combine", "tonemap"}));
 }
 
@@ -111,7 +112,7 @@ TEST(Render, LambertPlaneMatchesTheFormula) {
   auto p = params(64, 64, protocol::ImageFormat::exr);
   p.eye = std::array<float, 3>{0, 0, 5};
   p.target = std::array<float, 3>{0, 0, 0};
-  auto r = renderer().render(*gpu, p);
+  auto r = renderer().render(*gpu, p.frame_settings());
   auto px = [&](int x, int y) { return r.layers.at(0).data[(size_t(y) * 64 + x) * 4]; };
   // E/pi = 1; diffuse = albedo * (1 - F0) with F0 = 0.04, plus a dim ambient (scene has lights).
   float c = px(32, 32);
@@ -163,7 +164,7 @@ TEST(Render, HardCasesStayFinite) {
       p.eye = std::array<float, 3>{0, 0.001f * scale, 3 * scale};  // nearly edge-on
       p.target = std::array<float, 3>{0, 0, 0};
       p.eye = std::array<float, 3>{0, 3 * scale, 0.01f * scale};
-      auto r = renderer().render(*gpu, p);
+      auto r = renderer().render(*gpu, p.frame_settings());
       for (float v : r.layers.at(0).data) ASSERT_TRUE(std::isfinite(v)) << "scale " << scale << " roughness " << roughness;
     }
   }
@@ -175,7 +176,7 @@ TEST(Render, BadCameraIndexIsAProblem) {
   auto gpu = renderer().upload(s);
   auto p = params(32, 32);
   p.camera = 3;
-  EXPECT_THROW(renderer().render(*gpu, p), protocol::Problem);
+  EXPECT_THROW(renderer().render(*gpu, p.frame_settings()), RenderError);
 }
 
 namespace {
@@ -207,7 +208,7 @@ TEST(Render, BaseColorTextureIsSampled) {
   auto p = params(32, 32);
   p.eye = std::array<float, 3>{0, 0, 5};
   p.target = std::array<float, 3>{0, 0, 0};
-  auto r = renderer().render(*gpu, p);
+  auto r = renderer().render(*gpu, p.frame_settings());
   const uint8_t* c = &r.rgba8[(16 * 32 + 16) * 4];
   EXPECT_GT(c[0], 2 * c[1]) << int(c[0]) << "," << int(c[1]) << "," << int(c[2]);
   EXPECT_GT(c[0], 2 * c[2]);
@@ -218,7 +219,8 @@ TEST(Render, BaseColorTextureIsSampled) {
   try {
     scene::import_gltf(b.glb(), scene::Bundle{}, small);
     FAIL() << "texture over the limit accepted";
-  } catch (const protocol::Problem& e) {
+  } catch (const RenderError& err) {
+    auto e = protocol::to_problem(err);
     EXPECT_EQ(e.status, 422);
     EXPECT_NE(std::string(e.what()).find("max-texture-size"), std::string::npos) << e.what();
   }
@@ -260,7 +262,7 @@ TEST(Render, NonFiniteValuesAreCountedInEveryFloatImage) {
   p.format = protocol::ImageFormat::exr;
   using protocol::Output;
   p.outputs = {Output::color, Output::depth, Output::position, Output::normal, Output::diffuse, Output::specular, Output::emission};
-  r.render(*gpu, p);
+  r.render(*gpu, p.frame_settings());
   // G-buffer depth, normal and emission, diffuse, specular, HDR, AOV depth, position, normal.
   EXPECT_GE(r.inspected_images_last_frame(), 9u);
   EXPECT_EQ(r.nonfinite_values(), 0u);

@@ -3,5 +3,5 @@
 add_library(showroom_scene STATIC bundle.cpp gltf_import.cpp gltf_schema.cpp tangents.cpp default_scene.cpp)
 target_include_directories(showroom_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(showroom_scene
-  PUBLIC showroom_protocol glm::glm
+  PUBLIC showroom_core glm::glm
   PRIVATE TinyGLTF::TinyGLTF PkgConfig::OIIO PkgConfig::LIBZIP)

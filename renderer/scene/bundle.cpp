@@ -6,12 +6,10 @@
 #include <memory>
 #include <sstream>
 
-#include "problem.h"
+#include "core/errors.h"
 
 namespace showroom::scene {
 
-using protocol::bad_request;
-using protocol::invalid_scene;
 
 namespace {
 std::string percent_decode_path(const std::string& s) {
@@ -32,21 +30,21 @@ std::string normalize(const std::string& raw, const std::string& what) {
   if (s.empty()) throw invalid_scene(what + " is empty");
   for (char& c : s)
     if (c == '\\') c = '/';
-  if (s[0] == '/') throw invalid_scene(what + " " + protocol::quote(raw) + " is an absolute path; only files inside the bundle can be named");
+  if (s[0] == '/') throw invalid_scene(what + " " + quote(raw) + " is an absolute path; only files inside the bundle can be named");
   auto colon = s.find(':');
   auto slash = s.find('/');
   if (colon != std::string::npos && (slash == std::string::npos || colon < slash))
-    throw invalid_scene(what + " " + protocol::quote(raw) + " has a scheme; only data: uris and relative paths inside the bundle are served");
+    throw invalid_scene(what + " " + quote(raw) + " has a scheme; only data: uris and relative paths inside the bundle are served");
   std::vector<std::string> parts;
   std::stringstream ss(s);
   std::string part;
   while (std::getline(ss, part, '/')) {
     if (part.empty() || part == ".") continue;
-    if (part == "..") throw invalid_scene(what + " " + protocol::quote(raw) + " contains '..'; only files inside the bundle can be named");
-    if (part.find('\0') != std::string::npos) throw invalid_scene(what + " " + protocol::quote(raw) + " contains a NUL byte");
+    if (part == "..") throw invalid_scene(what + " " + quote(raw) + " contains '..'; only files inside the bundle can be named");
+    if (part.find('\0') != std::string::npos) throw invalid_scene(what + " " + quote(raw) + " contains a NUL byte");
     parts.push_back(part);
   }
-  if (parts.empty()) throw invalid_scene(what + " " + protocol::quote(raw) + " names no file");
+  if (parts.empty()) throw invalid_scene(what + " " + quote(raw) + " names no file");
   std::string out;
   for (auto& p : parts) out += (out.empty() ? "" : "/") + p;
   return out;
@@ -70,11 +68,11 @@ std::string Bundle::main_file() const {
   std::vector<std::string> found;
   for (auto& [name, _] : files)
     if (ends_with(name, ".gltf") || ends_with(name, ".glb")) found.push_back(name);
-  if (found.empty()) throw bad_request("the bundle holds no .gltf or .glb file");
+  if (found.empty()) throw invalid_input("the bundle holds no .gltf or .glb file");
   if (found.size() > 1) {
     std::string list;
     for (auto& f : found) list += (list.empty() ? "" : ", ") + f;
-    throw bad_request("the bundle holds several scene files (" + list + "); send one");
+    throw invalid_input("the bundle holds several scene files (" + list + "); send one");
   }
   return found[0];
 }
@@ -83,13 +81,13 @@ Bundle read_zip(const std::vector<uint8_t>& bytes, uint64_t max_total_bytes, Mem
   zip_error_t error;
   zip_error_init(&error);
   zip_source_t* src = zip_source_buffer_create(bytes.data(), bytes.size(), 0, &error);
-  if (!src) throw bad_request("cannot read the zip archive");
+  if (!src) throw invalid_input("cannot read the zip archive");
   zip_t* archive = zip_open_from_source(src, ZIP_RDONLY, &error);
   if (!archive) {
     std::string msg = zip_error_strerror(&error);
     zip_source_free(src);
     zip_error_fini(&error);
-    throw bad_request("the body is not a readable zip archive: " + msg);
+    throw invalid_input("the body is not a readable zip archive: " + msg);
   }
   std::unique_ptr<zip_t, decltype(&zip_discard)> guard(archive, &zip_discard);
   Bundle bundle;
@@ -99,20 +97,20 @@ Bundle read_zip(const std::vector<uint8_t>& bytes, uint64_t max_total_bytes, Mem
     zip_stat_t st;
     zip_stat_init(&st);
     if (zip_stat_index(archive, i, 0, &st) != 0 || !(st.valid & ZIP_STAT_NAME) || !(st.valid & ZIP_STAT_SIZE))
-      throw bad_request("zip entry " + std::to_string(i) + " cannot be read");
+      throw invalid_input("zip entry " + std::to_string(i) + " cannot be read");
     std::string name = st.name;
     if (!name.empty() && name.back() == '/') continue;  // a directory
     total += st.size;
     if (total > max_total_bytes)  // a zip bomb stops here, before inflating
-      throw protocol::too_large("the zip archive inflates to more than " + std::to_string(max_total_bytes) +
+      throw too_large("the zip archive inflates to more than " + std::to_string(max_total_bytes) +
                                 " bytes, the body limit (--max-body-bytes)");
-    budget.charge(st.size, "zip entry " + protocol::quote(name) + " (" + std::to_string(st.size) + " bytes inflated)");
+    budget.charge(st.size, "zip entry " + quote(name) + " (" + std::to_string(st.size) + " bytes inflated)");
     std::vector<uint8_t> data(st.size);
     zip_file_t* f = zip_fopen_index(archive, i, 0);
-    if (!f) throw bad_request("zip entry " + protocol::quote(name) + " cannot be opened (encrypted or unsupported compression?)");
+    if (!f) throw invalid_input("zip entry " + quote(name) + " cannot be opened (encrypted or unsupported compression?)");
     zip_int64_t got = zip_fread(f, data.data(), data.size());
     zip_fclose(f);
-    if (got < 0 || uint64_t(got) != st.size) throw bad_request("zip entry " + protocol::quote(name) + " is truncated or corrupt");
+    if (got < 0 || uint64_t(got) != st.size) throw invalid_input("zip entry " + quote(name) + " is truncated or corrupt");
     bundle.add(name, std::move(data));
   }
   return bundle;

@@ -11,15 +11,13 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/gtc/type_ptr.hpp>
 
-#include "memory_budget.h"
-#include "problem.h"
+#include "core/memory_budget.h"
+#include "core/errors.h"
 #include "scene/gltf_schema.h"
 #include "scene/tangents.h"
 
 namespace showroom::scene {
 
-using protocol::invalid_scene;
-using protocol::Problem;
 
 namespace {
 
@@ -37,7 +35,7 @@ bool finite(const glm::vec<N, float>& v) {
 
 struct LoadContext {
   const Bundle* bundle;
-  const protocol::Limits* limits;
+  const RenderLimits* limits;
   MemoryBudget* budget;
   std::string refusal;
   std::string budget_refusal;  // a 413, not a 422: the image is fine, the limit is smaller  // why a uri was refused; tinygltf's own message is less precise
@@ -47,8 +45,8 @@ bool fs_exists(const std::string& path, void* user) {
   auto* ctx = static_cast<LoadContext*>(user);
   try {
     return ctx->bundle->files.count(Bundle::resolve_uri(path)) > 0;
-  } catch (const Problem& p) {
-    ctx->refusal = p.detail();
+  } catch (const RenderError& p) {
+    ctx->refusal = p.what();
     return false;
   }
 }
@@ -58,15 +56,15 @@ bool fs_read(std::vector<unsigned char>* out, std::string* err, const std::strin
   try {
     auto it = ctx->bundle->files.find(Bundle::resolve_uri(path));
     if (it == ctx->bundle->files.end()) {
-      ctx->refusal = "uri " + protocol::quote(path) + " names a file that is not in the bundle";
+      ctx->refusal = "uri " + quote(path) + " names a file that is not in the bundle";
       if (err) *err = ctx->refusal;
       return false;
     }
     *out = it->second;
     return true;
-  } catch (const Problem& p) {
-    ctx->refusal = p.detail();
-    if (err) *err = p.detail();
+  } catch (const RenderError& p) {
+    ctx->refusal = p.what();
+    if (err) *err = p.what();
     return false;
   }
 }
@@ -89,7 +87,7 @@ bool load_image(tinygltf::Image* image, const int image_idx, std::string* err, s
   const char* ext = nullptr;
   if (bytes[0] == 0x89 && bytes[1] == 'P' && bytes[2] == 'N' && bytes[3] == 'G') ext = "png";
   else if (bytes[0] == 0xFF && bytes[1] == 0xD8 && bytes[2] == 0xFF) ext = "jpg";
-  if (!ext) return fail("not a PNG or JPEG image (mimeType " + protocol::quote(image->mimeType) + "); showroomd decodes PNG and JPEG");
+  if (!ext) return fail("not a PNG or JPEG image (mimeType " + quote(image->mimeType) + "); showroomd decodes PNG and JPEG");
   OIIO::Filesystem::IOMemReader reader(bytes, size_t(size));
   auto in = OIIO::ImageInput::open(std::string("texture.") + ext, nullptr, &reader);
   if (!in) return fail(std::string("cannot decode the ") + ext + " data: " + OIIO::geterror());
@@ -106,9 +104,9 @@ bool load_image(tinygltf::Image* image, const int image_idx, std::string* err, s
   try {
     ctx->budget->charge(px * uint64_t(nc + 4 + 4) + px * 16 / 3,
                         who + " (" + std::to_string(spec.width) + "x" + std::to_string(spec.height) + ", decoded)");
-  } catch (const Problem& p) {
-    ctx->budget_refusal = p.detail();
-    return fail(p.detail());
+  } catch (const RenderError& p) {
+    ctx->budget_refusal = p.what();
+    return fail(p.what());
   }
   std::vector<uint8_t> src(size_t(spec.width) * spec.height * nc);
   if (!in->read_image(0, 0, 0, nc, OIIO::TypeDesc::UINT8, src.data()))
@@ -478,7 +476,7 @@ Material convert_material(const tinygltf::Model& m, size_t i, std::vector<std::s
   if (g.alphaMode == "MASK") out.alpha_mode = AlphaMode::mask;
   else if (g.alphaMode == "BLEND") out.alpha_mode = AlphaMode::blend;
   else if (g.alphaMode != "OPAQUE" && !g.alphaMode.empty())
-    throw invalid_scene(who + ".alphaMode " + protocol::quote(g.alphaMode) + " is not OPAQUE, MASK or BLEND");
+    throw invalid_scene(who + ".alphaMode " + quote(g.alphaMode) + " is not OPAQUE, MASK or BLEND");
   if (!finite(out.base_color) || !finite(out.emissive) || !finite(out.metallic) || !finite(out.roughness) ||
       !finite(out.normal_scale) || !finite(out.occlusion_strength) || !finite(out.alpha_cutoff))
     throw invalid_scene(who + " has a factor that is NaN or Inf");
@@ -595,7 +593,7 @@ void unweld(Geometry& g) {
 
 class Importer {
  public:
-  Importer(tinygltf::Model& m, const protocol::Limits& limits, MemoryBudget& budget)
+  Importer(tinygltf::Model& m, const RenderLimits& limits, MemoryBudget& budget)
       : m_(m), acc_(m, budget), limits_(limits), budget_(budget) {}
 
   Scene run() {
@@ -653,7 +651,7 @@ class Importer {
         throw invalid_scene("extensions.KHR_materials_variants.variants[" + std::to_string(i) + "] needs a name");
       std::string name = e.Get("name").Get<std::string>();
       if (scene_.variant_index(name) >= 0)
-        throw invalid_scene("extensions.KHR_materials_variants names variant " + protocol::quote(name) + " twice");
+        throw invalid_scene("extensions.KHR_materials_variants names variant " + quote(name) + " twice");
       scene_.variants.push_back(name);
     }
   }
@@ -717,7 +715,7 @@ class Importer {
           throw invalid_scene(who + ".perspective.zfar must be greater than znear");
         if (!(out.aspect >= 0 && std::isfinite(out.aspect))) throw invalid_scene(who + ".perspective.aspectRatio is invalid");
       } else {
-        throw invalid_scene(who + ".type " + protocol::quote(c.type) + " is not perspective or orthographic");
+        throw invalid_scene(who + ".type " + quote(c.type) + " is not perspective or orthographic");
       }
       scene_.cameras.push_back(out);
     }
@@ -735,7 +733,7 @@ class Importer {
     if (l.type == "directional") out.type = LightType::directional;
     else if (l.type == "point") out.type = LightType::point;
     else if (l.type == "spot") out.type = LightType::spot;
-    else throw invalid_scene("KHR_lights_punctual light " + std::to_string(li) + " has unknown type " + protocol::quote(l.type));
+    else throw invalid_scene("KHR_lights_punctual light " + std::to_string(li) + " has unknown type " + quote(l.type));
     if (l.color.size() == 3) out.color = glm::vec3(l.color[0], l.color[1], l.color[2]);
     out.intensity = float(l.intensity);
     out.range = float(l.range);
@@ -836,7 +834,7 @@ class Importer {
     }
     triangles_ += g.indices.size() / 3;
     if (triangles_ > uint64_t(limits_.max_triangles))
-      throw protocol::too_large("the scene has more than " + std::to_string(limits_.max_triangles) +
+      throw too_large("the scene has more than " + std::to_string(limits_.max_triangles) +
                                 " triangles (--max-triangles)");
 
     morph(g, prim, mesh, node, who);
@@ -995,7 +993,7 @@ class Importer {
  private:
   tinygltf::Model& m_;
   Accessors acc_;
-  const protocol::Limits& limits_;
+  const RenderLimits& limits_;
   MemoryBudget& budget_;
   Scene scene_;
   int default_material_ = -1;
@@ -1032,8 +1030,8 @@ void check_json(std::string_view text, MemoryBudget& budget) {
 }
 }  // namespace
 
-Scene import_gltf(std::string_view bytes, const Bundle& bundle, const protocol::Limits& limits, MemoryBudget* budget) {
-  if (bytes.empty()) throw protocol::bad_request("the scene body is empty");
+Scene import_gltf(std::string_view bytes, const Bundle& bundle, const RenderLimits& limits, MemoryBudget* budget) {
+  if (bytes.empty()) throw invalid_input("the scene body is empty");
   MemoryBudget own(uint64_t(limits.max_request_bytes));
   if (!budget) budget = &own;
   bool binary = bytes.size() >= 4 && bytes.substr(0, 4) == "glTF";
@@ -1060,7 +1058,7 @@ Scene import_gltf(std::string_view bytes, const Bundle& bundle, const protocol::
     err = e.what();
   }
   if (!ctx.budget_refusal.empty())
-    throw Problem(413, "request-too-large", "Request needs too much memory", ctx.budget_refusal);
+    throw RenderError(ErrorKind::too_large, "request-too-large", ctx.budget_refusal);
   if (!ok) {
     std::string detail = !ctx.refusal.empty() ? ctx.refusal : err;
     while (!detail.empty() && (detail.back() == '\n' || detail.back() == ' ')) detail.pop_back();
@@ -1068,18 +1066,18 @@ Scene import_gltf(std::string_view bytes, const Bundle& bundle, const protocol::
     throw invalid_scene((binary ? "the .glb cannot be read: " : "the glTF cannot be read: ") + detail);
   }
   if (model.asset.version.empty() || model.asset.version[0] != '2')
-    throw invalid_scene("asset.version is " + protocol::quote(model.asset.version) + "; showroomd reads glTF 2.0");
+    throw invalid_scene("asset.version is " + quote(model.asset.version) + "; showroomd reads glTF 2.0");
   return Importer(model, limits, *budget).run();
 }
 
-Scene import_gltf(const std::vector<uint8_t>& bytes, const Bundle& bundle, const protocol::Limits& limits, MemoryBudget* budget) {
+Scene import_gltf(const std::vector<uint8_t>& bytes, const Bundle& bundle, const RenderLimits& limits, MemoryBudget* budget) {
   return import_gltf(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()), bundle, limits, budget);
 }
 
 }  // namespace showroom::scene
 
 namespace showroom::scene {
-Scene import_bundle(const Bundle& bundle, const protocol::Limits& limits, MemoryBudget* budget) {
+Scene import_bundle(const Bundle& bundle, const RenderLimits& limits, MemoryBudget* budget) {
   return import_gltf(bundle.files.at(bundle.main_file()), bundle, limits, budget);
 }
 }  // namespace showroom::scene

@@ -6,11 +6,10 @@
 #include <string>
 #include <vector>
 
-#include "problem.h"
+#include "core/errors.h"
 
 namespace showroom::scene {
 
-using protocol::invalid_scene;
 
 JsonShape scan_json(std::string_view text) {
   JsonShape shape;
@@ -266,7 +265,7 @@ void check_gltf_schema(const nlohmann::json& doc) {
     std::string list;
     for (auto& s : ok) list += (list.empty() ? "" : ", ") + s;
     fail("/extensionsRequired/" + std::to_string(i),
-         "the asset requires " + protocol::quote(name) + ", which showroomd cannot draw; it draws " + list);
+         "the asset requires " + quote(name) + ", which showroomd cannot draw; it draws " + list);
   }
 }
 

@@ -18,6 +18,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     scene::import_bundle(b, limits, &budget);
   } catch (const protocol::Problem& p) {
     fuzz::check(p);
+  } catch (const RenderError& e) {
+    fuzz::check(protocol::to_problem(e));
   }
   return 0;
 }

@@ -8,6 +8,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     scene::import_gltf(std::string_view(reinterpret_cast<const char*>(data), size), scene::Bundle{}, fuzz::limits());
   } catch (const protocol::Problem& p) {
     fuzz::check(p);
+  } catch (const RenderError& e) {
+    fuzz::check(protocol::to_problem(e));
   }
   return 0;
 }

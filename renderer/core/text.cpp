@@ -1,8 +1,8 @@
-#include "text.h"
+#include "core/text.h"
 
 #include <cstdio>
 
-namespace showroom::protocol {
+namespace showroom {
 
 namespace {
 // Length of the UTF-8 sequence starting at s[i], or 0 when it is not a well-formed one
@@ -67,4 +67,4 @@ std::string json_text(const nlohmann::json& j, int indent) {
   return j.dump(indent, ' ', false, nlohmann::json::error_handler_t::replace);
 }
 
-}  // namespace showroom::protocol
+}  // namespace showroom

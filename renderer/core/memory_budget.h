@@ -3,9 +3,10 @@
 // before making them, so a request that would exceed the budget is refused before the work,
 // with a detail that names the part. Charges only add up (a conservative estimate of the peak).
 #include <cstdint>
+#include <cstdio>
 #include <string>
 
-#include "problem.h"
+#include "core/errors.h"
 
 namespace showroom {
 
@@ -15,10 +16,9 @@ class MemoryBudget {
   // Throws a 413 when `bytes` more would pass the limit; `what` names the part ("images[2]: 8192x8192 RGBA").
   void charge(uint64_t bytes, const std::string& what) {
     if (bytes > limit_ - std::min(used_, limit_))
-      throw protocol::Problem(413, "request-too-large", "Request needs too much memory",
-                              what + " needs " + mib(bytes) + ", which with the " + mib(used_) +
-                                  " already needed passes the per-request memory limit of " + mib(limit_) +
-                                  " (--max-request-mb)");
+      throw RenderError(ErrorKind::too_large, "request-too-large",
+                        what + " needs " + mib(bytes) + ", which with the " + mib(used_) +
+                            " already needed passes the per-request memory limit of " + mib(limit_) + " (--max-request-mb)");
     used_ += bytes;
   }
   uint64_t used() const { return used_; }

@@ -1,0 +1,46 @@
+#include "core/settings.h"
+
+namespace showroom {
+
+const char* to_string(Output o) {
+  static const char* names[kOutputCount] = {"color",     "depth",    "position", "normal",  "albedo",      "emission",
+                                            "roughness", "metallic", "diffuse",  "specular", "material_id", "node_id"};
+  return names[int(o)];
+}
+
+std::vector<std::string> channel_names(Output o) {
+  switch (o) {
+    case Output::color: return {"R", "G", "B", "A"};
+    case Output::depth: return {"Z"};
+    case Output::normal: return {"N.X", "N.Y", "N.Z"};
+    case Output::position: return {"P.X", "P.Y", "P.Z"};
+    case Output::roughness:
+    case Output::metallic:
+    case Output::material_id:
+    case Output::node_id: return {std::string(to_string(o)) + ".X"};
+    default: {
+      std::string n = to_string(o);
+      return {n + ".R", n + ".G", n + ".B"};
+    }
+  }
+}
+
+const char* to_string(Tonemap t) {
+  switch (t) {
+    case Tonemap::aces: return "aces";
+    case Tonemap::pbr_neutral: return "pbr-neutral";
+    case Tonemap::linear: return "linear";
+  }
+  return "aces";
+}
+
+const char* to_string(ImageFormat f) {
+  switch (f) {
+    case ImageFormat::png: return "png";
+    case ImageFormat::jpeg: return "jpeg";
+    case ImageFormat::exr: return "exr";
+  }
+  return "png";
+}
+
+}  // namespace showroom

@@ -1,0 +1,77 @@
+#pragma once
+// What a frame asks of the renderer, in the renderer's own terms: its size, view, outputs, tone
+// mapping, materials and effects. protocol/ fills it from query strings, stream messages and
+// CLI flags (its one table of options); nothing here knows of HTTP.
+#include <array>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace showroom {
+
+// Everything but colour is float data; several outputs of one frame share its graph.
+enum class Output { color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, specular, material_id, node_id };
+constexpr int kOutputCount = 12;
+const char* to_string(Output o);
+// Channel names of an output, in order (EXR convention): R,G,B,A; Z; N.X..; P.X..;
+// <name>.R/G/B; <name>.X for scalars.
+std::vector<std::string> channel_names(Output o);
+
+enum class Tonemap { aces, pbr_neutral, linear };
+const char* to_string(Tonemap t);
+
+// What `color` is: the tone-mapped display image (sRGB RGBA8) or the linear HDR light.
+enum class ColorEncoding { display, linear_hdr };
+
+// The files encode_image writes: PNG or JPEG of the display image, EXR of float layers.
+enum class ImageFormat { png, jpeg, exr };
+const char* to_string(ImageFormat f);
+
+// Factor overrides of one material (a configurator's paint). Unset fields keep the glTF's.
+struct MaterialOverride {
+  uint32_t material = 0;
+  std::optional<std::array<float, 4>> base_color;
+  std::optional<float> metallic, roughness;
+  std::optional<std::array<float, 3>> emissive;
+  bool operator==(const MaterialOverride&) const = default;
+};
+
+// The camera: a glTF camera, or a look-at; neither frames the scene's bounds.
+struct ViewSettings {
+  std::optional<int> camera;  // index into the glTF's cameras
+  std::optional<std::array<float, 3>> eye, target, up;
+  std::optional<float> yfov_degrees;
+};
+
+// One effect of the registry: whether it may run, at which rung, with which parameters.
+struct EffectSettings {
+  bool enabled = true;
+  std::string rung;  // empty: the effect's default rung
+  std::map<std::string, double> params;
+};
+
+struct FrameSettings {
+  uint32_t width = 512, height = 512;
+  ViewSettings view;
+  std::vector<Output> outputs{Output::color};  // in request order, no repeats
+  ColorEncoding color = ColorEncoding::display;
+  ImageFormat format = ImageFormat::png;  // what the result is encoded as (RenderResult::format)
+  Tonemap tonemap = Tonemap::aces;
+  float exposure = 1.0f;
+  std::string variant;  // KHR_materials_variants name; empty: the default materials
+  std::vector<MaterialOverride> materials;
+  std::map<std::string, EffectSettings> effects;  // by effect name; absent: the effect's defaults
+  bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
+};
+
+// What import and rendering refuse beyond; the server adds its own (request size, output size).
+struct RenderLimits {
+  long long max_triangles = 4'000'000;
+  int max_texture_size = 8192;
+  // What one request may allocate, estimated before the work (--max-request-mb).
+  long long max_request_bytes = 3072ll << 20;
+};
+
+}  // namespace showroom
