@@ -13,20 +13,25 @@
 #include <string>
 
 #include "http_client.h"
+#include "options.h"
 #include "problem.h"
 #include "render_params.h"
 
 using namespace showroom;
 
 static void usage() {
+  std::printf("usage: showroom-render [SCENE.glb|.gltf|.zip] [-o OUT] [--host 127.0.0.1] [--port 8080] [--token TOKEN]\n%s",
+              protocol::options_usage().c_str());
   std::puts(
-      "usage: showroom-render [SCENE.glb|.gltf|.zip] [-o OUT] [--host 127.0.0.1] [--port 8080]\n"
-      "                       [--scene ID] [--width N] [--height N] [--format png|jpeg|exr] [--quality 1-100]\n"
-      "                       [--tonemap aces|pbr-neutral|linear] [--exposure X] [--camera I]\n"
-      "                       [--eye x,y,z] [--target x,y,z] [--up x,y,z] [--yfov DEG]\n"
-      "                       [--output color,depth,...] [--variant NAME] [--explain]\n"
+      "  Every /v1/render parameter is a flag of the same name; showroom-render --help-options says what each does.\n"
       "  Without a scene file or --scene, the daemon's default scene is rendered.\n"
       "  -o defaults to render.<format>; --explain prints the frame graph as JSON instead.");
+}
+
+static void help_options() {
+  for (auto& o : protocol::render_options())
+    std::printf("  --%-9s %s%s%s\n", o.name.c_str(), o.help.c_str(), o.default_text.empty() ? "" : " (default ",
+                o.default_text.empty() ? "" : (o.default_text + ")").c_str());
 }
 
 static std::string percent_encode(const std::string& s) {
@@ -43,10 +48,8 @@ static std::string percent_encode(const std::string& s) {
 }
 
 int main(int argc, char** argv) {
-  static const std::set<std::string> params = {"width", "height", "format", "quality", "tonemap", "exposure", "camera",
-                                               "eye",   "target", "up",     "yfov",    "output",  "variant",  "scene"};
   std::map<std::string, std::string> query;
-  std::string host = "127.0.0.1", file, out;
+  std::string host = "127.0.0.1", file, out, token;
   uint16_t port = 8080;
   for (int i = 1; i < argc; ++i) {
     std::string a = argv[i];
@@ -57,12 +60,15 @@ int main(int argc, char** argv) {
       }
       return argv[++i];
     };
+    const protocol::OptionSpec* option = a.rfind("--", 0) == 0 ? protocol::find_option(a.substr(2)) : nullptr;
     if (a == "-h" || a == "--help") return usage(), 0;
+    if (a == "--help-options") return help_options(), 0;
     if (a == "-o" || a == "--out") out = value();
     else if (a == "--host") host = value();
     else if (a == "--port") port = uint16_t(std::atoi(value().c_str()));
-    else if (a == "--explain") query["explain"] = "1";
-    else if (a.rfind("--", 0) == 0 && params.count(a.substr(2))) query[a.substr(2)] = value();
+    else if (a == "--token") token = value();
+    else if (option && option->kind == protocol::OptionSpec::Kind::flag) query[option->name] = "1";
+    else if (option) query[option->name] = value();
     else if (a.rfind("-", 0) == 0) {
       std::fprintf(stderr, "showroom-render: unknown option %s\n", a.c_str());
       usage();
@@ -100,7 +106,9 @@ int main(int argc, char** argv) {
   for (auto& [k, v] : query) target += sep + k + "=" + percent_encode(v), sep = '&';
   client::HttpResponse r;
   try {
-    r = client::http_request(host, port, body.empty() ? "GET" : "POST", target, body, type);
+    std::map<std::string, std::string> headers;
+    if (!token.empty()) headers["Authorization"] = "Bearer " + token;
+    r = client::http_request(host, port, body.empty() ? "GET" : "POST", target, body, type, 120, headers);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "showroom-render: cannot reach showroomd at %s:%u: %s\n", host.c_str(), unsigned(port), e.what());
     return 1;

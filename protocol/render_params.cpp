@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "options.h"
 #include "problem.h"
 
 namespace showroom::protocol {
@@ -167,61 +168,186 @@ std::map<std::string, std::string> parse_query_string(const std::string& query) 
   return out;
 }
 
-RenderParams RenderParams::from_query(const std::map<std::string, std::string>& q, const Limits& limits) {
-  static const char* known[] = {"width", "height", "format", "tonemap", "exposure", "camera", "eye",
-                                "target", "up", "yfov", "quality", "scene", "output", "explain", "variant"};
-  for (auto& [k, v] : q) {
-    bool ok = false;
-    for (const char* n : known) ok = ok || k == n;
-    if (!ok)
-      throw bad_request("unknown parameter " + quote(k) +
-                        "; known: width, height, format, tonemap, exposure, camera, eye, target, up, yfov, quality, "
-                        "output, explain, variant, scene");
+namespace {
+using Kind = OptionSpec::Kind;
+
+std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
+  std::string out;
+  for (auto& x : v) out += (out.empty() ? "" : sep) + x;
+  return out;
+}
+
+std::vector<std::string> output_names() {
+  std::vector<std::string> n;
+  for (int i = 0; i < kOutputCount; ++i) n.push_back(to_string(Output(i)));
+  return n;
+}
+
+std::string number_text(float f) {
+  std::ostringstream os;
+  os << f;
+  return os.str();
+}
+
+std::vector<OptionSpec> make_options() {
+  std::vector<OptionSpec> o;
+  auto add = [&](OptionSpec s) { o.push_back(std::move(s)); };
+  add({"width", Kind::integer, 1, 0, {}, "512", "output width in pixels (at most --max-width)", true, false,
+       [](RenderParams& p, const std::string& v, const Limits& l) { p.width = parse_int("width", v, 1, l.max_width); },
+       [](const RenderParams& p) { return std::optional<std::string>(std::to_string(p.width)); }});
+  add({"height", Kind::integer, 1, 0, {}, "512", "output height in pixels (at most --max-height)", true, false,
+       [](RenderParams& p, const std::string& v, const Limits& l) { p.height = parse_int("height", v, 1, l.max_height); },
+       [](const RenderParams& p) { return std::optional<std::string>(std::to_string(p.height)); }});
+  add({"format", Kind::choice, 0, 0, {"png", "jpeg", "exr"}, "png (exr for float outputs)",
+       "the file: PNG or JPEG of the tone-mapped frame, or 32-bit float EXR of linear HDR and every float output", true, false,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v == "png") p.format = ImageFormat::png;
+         else if (v == "jpeg" || v == "jpg") p.format = ImageFormat::jpeg;
+         else if (v == "exr") p.format = ImageFormat::exr;
+         else throw bad_request("parameter 'format' must be png, jpeg or exr, got " + quote(v));
+       },
+       [](const RenderParams& p) { return std::optional<std::string>(to_string(p.format)); }});
+  add({"output", Kind::list, 0, 0, output_names(), "color",
+       "a comma list of outputs; anything but color is float data and comes as EXR, several outputs as one multi-layer EXR",
+       true, false,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         p.outputs.clear();
+         std::stringstream ss(v);
+         std::string name;
+         while (std::getline(ss, name, ',')) {
+           int found = -1;
+           for (int i = 0; i < kOutputCount; ++i)
+             if (name == to_string(Output(i))) found = i;
+           if (found < 0)
+             throw bad_request("parameter 'output' names unknown output " + quote(name) + "; known: " + join(output_names()));
+           if (std::find(p.outputs.begin(), p.outputs.end(), Output(found)) != p.outputs.end())
+             throw bad_request("parameter 'output' names " + quote(name) + " twice");
+           p.outputs.push_back(Output(found));
+         }
+         if (p.outputs.empty() || v.back() == ',')
+           throw bad_request("parameter 'output' must be a comma list of outputs, like color,depth");
+       },
+       [](const RenderParams& p) -> std::optional<std::string> {
+         if (p.color_only()) return std::nullopt;
+         std::string s;
+         for (Output x : p.outputs) s += (s.empty() ? "" : ",") + std::string(to_string(x));
+         return s;
+       }});
+  add({"explain", Kind::flag, 0, 0, {"1", "0"}, "0",
+       "1: answer the frame graph as JSON (passes, which run and why, images, lifetimes, memory) without rendering", false,
+       false,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v == "1" || v == "true") p.explain = true;
+         else if (v == "0" || v == "false") p.explain = false;
+         else throw bad_request("parameter 'explain' must be 1 or 0, got " + quote(v));
+       },
+       [](const RenderParams& p) { return p.explain ? std::optional<std::string>("1") : std::nullopt; }});
+  add({"quality", Kind::integer, 1, 100, {}, "90", "JPEG quality", false, false,
+       [](RenderParams& p, const std::string& v, const Limits&) { p.jpeg_quality = parse_int("quality", v, 1, 100); },
+       [](const RenderParams& p) {
+         return p.format == ImageFormat::jpeg ? std::optional<std::string>(std::to_string(p.jpeg_quality)) : std::nullopt;
+       }});
+  add({"tonemap", Kind::choice, 0, 0, {"aces", "pbr-neutral", "linear"}, "aces",
+       "the tone mapper: ACES filmic (Hill's fit), Khronos PBR Neutral, or none", false, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v == "aces") p.tonemap = Tonemap::aces;
+         else if (v == "pbr-neutral" || v == "neutral" || v == "khronos-pbr-neutral") p.tonemap = Tonemap::pbr_neutral;
+         else if (v == "linear" || v == "none") p.tonemap = Tonemap::linear;
+         else throw bad_request("parameter 'tonemap' must be aces, pbr-neutral or linear, got " + quote(v));
+       },
+       [](const RenderParams& p) { return std::optional<std::string>(to_string(p.tonemap)); }});
+  add({"exposure", Kind::number, kMinExposure, kMaxExposure, {}, "1", "a multiplier applied before tone mapping", false, true,
+       [](RenderParams& p, const std::string& v, const Limits&) { p.exposure = parse_float("exposure", v, kMinExposure, kMaxExposure); },
+       [](const RenderParams& p) { return std::optional<std::string>(number_text(p.exposure)); }});
+  add({"camera", Kind::integer, 0, 1 << 20, {}, "", "index of a glTF camera", false, false,
+       [](RenderParams& p, const std::string& v, const Limits&) { p.camera = parse_int("camera", v, 0, 1 << 20); },
+       [](const RenderParams& p) { return p.camera ? std::optional<std::string>(std::to_string(*p.camera)) : std::nullopt; }});
+  auto vec3 = [&](const char* name, std::optional<std::array<float, 3>> RenderParams::*member, const char* help) {
+    add({name, Kind::vec3, -kMaxCoordinate, kMaxCoordinate, {}, "", help, false, false,
+         [name, member](RenderParams& p, const std::string& v, const Limits&) { p.*member = parse_vec3(name, v); },
+         [member](const RenderParams& p) { return p.*member ? std::optional<std::string>(vec3_string(*(p.*member))) : std::nullopt; }});
+  };
+  vec3("eye", &RenderParams::eye, "a look-at camera's position, x,y,z meters; without a camera the scene's bounds are framed");
+  vec3("target", &RenderParams::target, "the point the look-at camera looks at, x,y,z");
+  vec3("up", &RenderParams::up, "the look-at camera's up direction, x,y,z (default 0,1,0)");
+  add({"yfov", Kind::number, kMinYfovDegrees, kMaxYfovDegrees, {}, "40", "vertical field of view, degrees", false, false,
+       [](RenderParams& p, const std::string& v, const Limits&) { p.yfov_degrees = parse_float("yfov", v, kMinYfovDegrees, kMaxYfovDegrees); },
+       [](const RenderParams& p) { return p.yfov_degrees ? std::optional<std::string>(number_text(*p.yfov_degrees)) : std::nullopt; }});
+  add({"scene", Kind::text, 0, 0, {}, "", "the id of a stored scene (POST /v1/scenes) instead of a body; default is the embedded scene",
+       true, false,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v.empty()) throw bad_request("parameter 'scene' is empty; give an id from POST /v1/scenes");
+         p.scene = v;
+       },
+       [](const RenderParams& p) { return p.scene.empty() ? std::nullopt : std::optional<std::string>(p.scene); }});
+  add({"variant", Kind::text, 0, 0, {}, "", "a KHR_materials_variants name of the scene", true, false,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v.empty()) throw bad_request("parameter 'variant' is empty; give a KHR_materials_variants name");
+         p.variant = v;
+       },
+       [](const RenderParams& p) { return p.variant.empty() ? std::nullopt : std::optional<std::string>(p.variant); }});
+  return o;
+}
+}  // namespace
+
+const std::vector<OptionSpec>& render_options() {
+  static const std::vector<OptionSpec> options = make_options();
+  return options;
+}
+
+const OptionSpec* find_option(const std::string& name) {
+  for (auto& o : render_options())
+    if (o.name == name) return &o;
+  return nullptr;
+}
+
+std::string option_names() {
+  std::vector<std::string> n;
+  for (auto& o : render_options()) n.push_back(o.name);
+  return join(n);
+}
+
+std::string OptionSpec::range(const Limits& limits) const {
+  switch (kind) {
+    case Kind::integer: {
+      double hi = name == "width" ? limits.max_width : name == "height" ? limits.max_height : max;
+      return format_number(min) + ".." + format_number(hi);
+    }
+    case Kind::number: return format_number(min) + ".." + format_number(max);
+    case Kind::vec3: return "x,y,z each in " + format_number(min) + ".." + format_number(max);
+    case Kind::choice:
+    case Kind::flag: return join(choices, "|");
+    case Kind::list: return "comma list of " + join(choices, "|");
+    case Kind::text: return "text";
   }
+  return "";
+}
+
+std::string options_usage() {
+  std::string out, line = "      ";
+  for (auto& o : render_options()) {
+    std::string item = o.kind == Kind::flag ? "[--" + o.name + "]"
+                       : o.kind == Kind::choice ? "[--" + o.name + " " + join(o.choices, "|") + "]"
+                       : o.kind == Kind::vec3   ? "[--" + o.name + " x,y,z]"
+                       : o.kind == Kind::list   ? "[--" + o.name + " " + o.choices[0] + "," + o.choices[1] + ",...]"
+                       : o.kind == Kind::text   ? "[--" + o.name + " NAME]"
+                                                : "[--" + o.name + " N]";
+    if (line.size() + item.size() > 100) out += line + "\n", line = "      ";
+    line += " " + item;
+  }
+  return out + line + "\n";
+}
+
+RenderParams RenderParams::from_query(const std::map<std::string, std::string>& q, const Limits& limits) {
+  for (auto& [k, v] : q)
+    if (!find_option(k)) throw bad_request("unknown parameter " + quote(k) + "; known: " + option_names());
   RenderParams p;
+  for (auto& o : render_options())  // each option in table order; the checks across options follow
+    if (auto it = q.find(o.name); it != q.end()) o.apply(p, it->second, limits);
   auto get = [&](const char* k) -> const std::string* {
     auto it = q.find(k);
     return it == q.end() ? nullptr : &it->second;
   };
-  if (auto v = get("width")) p.width = parse_int("width", *v, 1, limits.max_width);
-  if (auto v = get("height")) p.height = parse_int("height", *v, 1, limits.max_height);
-  if (auto v = get("format")) {
-    if (*v == "png") p.format = ImageFormat::png;
-    else if (*v == "jpeg" || *v == "jpg") p.format = ImageFormat::jpeg;
-    else if (*v == "exr") p.format = ImageFormat::exr;
-    else throw bad_request("parameter 'format' must be png, jpeg or exr, got " + quote(*v));
-  }
-  if (auto v = get("tonemap")) {
-    if (*v == "aces") p.tonemap = Tonemap::aces;
-    else if (*v == "pbr-neutral" || *v == "neutral" || *v == "khronos-pbr-neutral") p.tonemap = Tonemap::pbr_neutral;
-    else if (*v == "linear" || *v == "none") p.tonemap = Tonemap::linear;
-    else throw bad_request("parameter 'tonemap' must be aces, pbr-neutral or linear, got " + quote(*v));
-  }
-  if (auto v = get("exposure")) p.exposure = parse_float("exposure", *v, kMinExposure, kMaxExposure);
-  if (auto v = get("quality")) p.jpeg_quality = parse_int("quality", *v, 1, 100);
-  if (auto v = get("camera")) p.camera = parse_int("camera", *v, 0, 1 << 20);
-  if (auto v = get("eye")) p.eye = parse_vec3("eye", *v);
-  if (auto v = get("target")) p.target = parse_vec3("target", *v);
-  if (auto v = get("up")) p.up = parse_vec3("up", *v);
-  if (auto v = get("yfov")) p.yfov_degrees = parse_float("yfov", *v, kMinYfovDegrees, kMaxYfovDegrees);
-  if (auto v = get("output")) {
-    p.outputs.clear();
-    std::stringstream ss(*v);
-    std::string name;
-    while (std::getline(ss, name, ',')) {
-      int found = -1;
-      for (int i = 0; i < kOutputCount; ++i)
-        if (name == to_string(Output(i))) found = i;
-      if (found < 0)
-        throw bad_request("parameter 'output' names unknown output " + quote(name) +
-                          "; known: color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, "
-                          "specular, material_id, node_id");
-      if (std::find(p.outputs.begin(), p.outputs.end(), Output(found)) != p.outputs.end())
-        throw bad_request("parameter 'output' names " + quote(name) + " twice");
-      p.outputs.push_back(Output(found));
-    }
-    if (p.outputs.empty() || v->back() == ',') throw bad_request("parameter 'output' must be a comma list of outputs, like color,depth");
-  }
   if (!p.color_only()) {
     // Float data is EXR; unless told otherwise, a non-colour request gets EXR.
     if (!get("format")) p.format = ImageFormat::exr;
@@ -229,26 +355,10 @@ RenderParams RenderParams::from_query(const std::map<std::string, std::string>& 
       throw bad_request("output=" + printable(*get("output")) + " is float data and only comes as format=exr; " +
                         to_string(p.format) + " carries colour alone");
   }
-  if (auto v = get("variant")) {
-    if (v->empty()) throw bad_request("parameter 'variant' is empty; give a KHR_materials_variants name");
-    p.variant = *v;
-  }
-  if (auto v = get("scene")) {
-    if (v->empty()) throw bad_request("parameter 'scene' is empty; give an id from POST /v1/scenes");
-    p.scene = *v;
-  }
-  if (auto v = get("explain")) {
-    if (*v == "1" || *v == "true") p.explain = true;
-    else if (*v == "0" || *v == "false") p.explain = false;
-    else throw bad_request("parameter 'explain' must be 1 or 0, got " + quote(*v));
-  }
   if (p.camera && (p.eye || p.target))
     throw bad_request("give either 'camera' (a glTF camera index) or 'eye'/'target', not both");
-  if (p.eye && p.target) {
-    auto& e = *p.eye;
-    auto& t = *p.target;
-    if (e == t) throw bad_request("'eye' and 'target' are the same point; the view direction is undefined");
-  }
+  if (p.eye && p.target && *p.eye == *p.target)
+    throw bad_request("'eye' and 'target' are the same point; the view direction is undefined");
   if (p.up) {
     auto& u = *p.up;
     if (u[0] == 0 && u[1] == 0 && u[2] == 0) throw bad_request("'up' must not be the zero vector");
@@ -273,31 +383,8 @@ FrameSettings RenderParams::frame_settings() const {
 
 std::map<std::string, std::string> RenderParams::to_query() const {
   std::map<std::string, std::string> q;
-  q["width"] = std::to_string(width);
-  q["height"] = std::to_string(height);
-  q["format"] = to_string(format);
-  q["tonemap"] = to_string(tonemap);
-  std::ostringstream e;
-  e << exposure;
-  q["exposure"] = e.str();
-  if (format == ImageFormat::jpeg) q["quality"] = std::to_string(jpeg_quality);
-  if (camera) q["camera"] = std::to_string(*camera);
-  if (eye) q["eye"] = vec3_string(*eye);
-  if (target) q["target"] = vec3_string(*target);
-  if (up) q["up"] = vec3_string(*up);
-  if (!color_only()) {
-    std::string o;
-    for (Output x : outputs) o += (o.empty() ? "" : ",") + std::string(to_string(x));
-    q["output"] = o;
-  }
-  if (explain) q["explain"] = "1";
-  if (!variant.empty()) q["variant"] = variant;
-  if (!scene.empty()) q["scene"] = scene;
-  if (yfov_degrees) {
-    std::ostringstream f;
-    f << *yfov_degrees;
-    q["yfov"] = f.str();
-  }
+  for (auto& o : render_options())
+    if (auto v = o.value(*this)) q[o.name] = *v;
   return q;
 }
 

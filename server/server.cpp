@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "options.h"
 #include "server_impl.h"
 #include "web_client.h"
 
@@ -230,7 +231,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // The role a route needs, or nothing when it is open; the routes' one table of permissions.
   static std::optional<Role> role_for(const std::string& path, http::verb m) {
-    if (path == "/healthz" || path == "/" || path == "/index.html") return std::nullopt;
+    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/openapi.json") return std::nullopt;
     if (path == "/v1/device") return Role::admin;
     if (path == "/v1/scenes" && m == http::verb::post) return Role::upload;
     if (path.rfind("/v1/scenes/", 0) == 0 && m == http::verb::delete_) return Role::admin;
@@ -247,7 +248,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Methods a path answers, for 405's Allow and OPTIONS.
   static std::string allowed_methods(const std::string& path) {
-    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/device") return "GET, HEAD, OPTIONS";
+    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/device" || path == "/v1/openapi.json")
+      return "GET, HEAD, OPTIONS";
     if (path == "/v1/render" || path == "/v1/scenes") return "GET, POST, HEAD, OPTIONS";
     if (path == "/v1/scenes/" + std::string(RenderService::kDefaultSceneId)) return "GET, HEAD, OPTIONS";
     if (path.rfind("/v1/scenes/", 0) == 0) return "GET, HEAD, DELETE, OPTIONS";
@@ -294,6 +296,7 @@ class Session : public std::enable_shared_from_this<Session> {
                     "requests from origin " + protocol::quote(origin) + " are not allowed (--allow-origin)");
 
     if (path == "/healthz") return send_json(health(), req.version());
+    if (path == "/v1/openapi.json") return send_json(protocol::openapi_document(server_.options.limits), req.version());
     if (path == "/" || path == "/index.html") {
       Response res{http::status::ok, req.version()};
       res.set(http::field::content_type, "text/html; charset=utf-8");
@@ -334,9 +337,12 @@ class Session : public std::enable_shared_from_this<Session> {
       Principal who = require(req, Role::render, token);
       if (!q.count("scene")) throw protocol::bad_request("/v1/stream needs scene=ID of a stored scene (POST /v1/scenes)");
       for (auto& [k, v] : q)
-        if (k != "scene" && k != "width" && k != "height" && k != "format" && k != "variant" && k != "output")
-          throw protocol::bad_request("unknown parameter " + protocol::quote(k) +
-                                      " for /v1/stream; known: scene, width, height, format, variant, output, access_token");
+        if (auto* o = protocol::find_option(k); !o || !o->stream_url) {
+          std::string known;
+          for (auto& x : protocol::render_options())
+            if (x.stream_url) known += x.name + ", ";
+          throw protocol::bad_request("unknown parameter " + protocol::quote(k) + " for /v1/stream; known: " + known + "access_token");
+        }
       auto params = protocol::RenderParams::from_query(q, server_.options.limits);
       if (params.format == protocol::ImageFormat::exr && params.color_only())
         throw protocol::bad_request("/v1/stream sends format=jpeg or png frames");

@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "options.h"
 #include "problem.h"
 
 namespace showroom::server {
@@ -125,6 +126,13 @@ std::pair<uint32_t, uint32_t> parse_pick(const protocol::RenderParams& p, const 
   return {uint32_t(x), uint32_t(y)};
 }
 
+std::string message_keys() {
+  std::string keys = "camera, variant, material, output, size, pick";
+  for (auto& o : protocol::render_options())
+    if (o.stream_message) keys += ", " + o.name;
+  return keys;
+}
+
 }  // namespace
 
 StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const protocol::RenderParams& current,
@@ -160,9 +168,17 @@ StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const
       else if (key == "output") apply_output(u.params, value, limits, color_format), u.changes_frame = true;
       else if (key == "size") apply_size(u.params, value, limits), u.changes_frame = true;
       else if (key == "pick") u.pick = parse_pick(u.params, value);
-      else throw bad_request("unknown message key " + protocol::quote(key) + "; known: camera, variant, material, output, size, pick");
+      else if (auto* o = protocol::find_option(key); o && o->stream_message) {
+        // An option of the table, as its query text: a JSON string, or a number as written.
+        if (!value.is_string() && !value.is_number())
+          throw bad_request("'" + key + "' takes a string or a number, as the query parameter of the same name");
+        o->apply(u.params, value.is_string() ? value.get<std::string>() : value.dump(), limits);
+        u.changes_frame = true;
+      } else {
+        throw bad_request("unknown message key " + protocol::quote(key) + "; known: " + message_keys());
+      }
     }
-    if (!known) throw bad_request("the message changes nothing; give camera, variant, material, output, size or pick");
+    if (!known) throw bad_request("the message changes nothing; give one of " + message_keys());
   } catch (const protocol::Problem& p) {
     throw StreamMessageError(seq, p.status, p.detail());
   } catch (const json::exception& e) {

@@ -81,3 +81,15 @@ TEST(Parsers, MultipartNamesAreBundlePaths) {
     EXPECT_TRUE(protocol::valid_utf8(p.detail()));
   }
 }
+
+// Options of the table marked for streams are message keys too, parsed as their query values.
+TEST(Parsers, StreamMessagesTakeTheTablesStreamOptions) {
+  auto u = parse_stream_message(R"({"seq":1,"tonemap":"linear","exposure":2.5})", 0, protocol::RenderParams{}, test_scene(),
+                                protocol::Limits{}, protocol::ImageFormat::jpeg);
+  EXPECT_TRUE(u.changes_frame);
+  EXPECT_EQ(u.params.tonemap, protocol::Tonemap::linear);
+  EXPECT_FLOAT_EQ(u.params.exposure, 2.5f);
+  EXPECT_EQ(refusal(R"({"seq":1,"exposure":0})").status, 400);
+  EXPECT_EQ(refusal(R"({"seq":1,"tonemap":["aces"]})").status, 400);
+  EXPECT_NE(std::string(refusal(R"({"seq":1,"width":3})").what()).find("tonemap"), std::string::npos);  // the known keys
+}

@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <set>
+
+#include "options.h"
 #include "problem.h"
 #include "render_params.h"
 #include "text.h"
@@ -193,4 +197,71 @@ TEST(RenderParams, NumbersAreStrict) {
   EXPECT_EQ(status_of("yfov=180"), 400);
   EXPECT_EQ(status_of("width=64&eye=-1.5e2,.5,3.&exposure=1E-3&yfov=0.5"), 200);
   EXPECT_EQ(status_of("width=-64"), 400);
+}
+
+// One table defines the options: the parser accepts each, the 400 for a bad choice lists them
+// all, unknown parameters are answered with every name, and to_query gives back what parsed.
+TEST(Options, TheTableDrivesParsingAndTheErrors) {
+  using Kind = OptionSpec::Kind;
+  std::map<Kind, std::string> sample = {{Kind::integer, "7"}, {Kind::number, "2.5"}, {Kind::vec3, "1,2,3"},
+                                        {Kind::list, "depth,normal"}, {Kind::flag, "1"}, {Kind::text, "abc"}};
+  for (auto& o : render_options()) {
+    SCOPED_TRACE(o.name);
+    EXPECT_FALSE(o.help.empty());
+    std::string v = o.kind == Kind::choice ? o.choices.back() : sample[o.kind];
+    std::map<std::string, std::string> q = {{o.name, v}};
+    if (o.name == "target") q["eye"] = "0,0,0";
+    RenderParams p = RenderParams::from_query(q, Limits{});
+    auto back = p.to_query();
+    ASSERT_TRUE(back.count(o.name) || o.name == "quality") << "to_query lost " << o.name;  // quality: only with jpeg
+    if (o.kind == Kind::choice) {
+      try {
+        RenderParams::from_query({{o.name, "bogus"}}, Limits{});
+        ADD_FAILURE() << "accepted bogus";
+      } catch (const Problem& e) {
+        for (auto& c : o.choices) EXPECT_NE(e.detail().find(c), std::string::npos) << c;
+      }
+    }
+  }
+  try {
+    RenderParams::from_query({{"nope", "1"}}, Limits{});
+    ADD_FAILURE();
+  } catch (const Problem& e) {
+    for (auto& o : render_options()) EXPECT_NE(e.detail().find(o.name), std::string::npos) << o.name;
+  }
+  EXPECT_NE(options_usage().find("--tonemap aces|pbr-neutral|linear"), std::string::npos) << options_usage();
+}
+
+// The README's parameter table names exactly the options of the table.
+TEST(Options, ReadmeTableListsEveryOption) {
+  std::ifstream in(README_PATH);
+  ASSERT_TRUE(in) << README_PATH;
+  std::string line;
+  bool in_table = false;
+  std::set<std::string> documented;
+  while (std::getline(in, line)) {
+    if (line.find("Query parameters of `/v1/render`") != std::string::npos) in_table = true;
+    else if (in_table && line.rfind("|", 0) == 0) {
+      std::string first = line.substr(1, line.find('|', 1) - 1);
+      for (size_t a = first.find('`'); a != std::string::npos; a = first.find('`', first.find('`', a + 1) + 1)) {
+        size_t b = first.find('`', a + 1);
+        if (b == std::string::npos) break;
+        documented.insert(first.substr(a + 1, b - a - 1));
+      }
+    } else if (in_table && !documented.empty() && line.empty()) break;
+  }
+  documented.erase("parameter");
+  std::set<std::string> options;
+  for (auto& o : render_options()) options.insert(o.name);
+  EXPECT_EQ(documented, options);
+}
+
+TEST(Options, OpenApiDocumentsEveryParameter) {
+  auto doc = openapi_document(Limits{});
+  EXPECT_EQ(doc["openapi"], "3.1.0");
+  std::set<std::string> in_doc;
+  for (auto& p : doc["paths"]["/v1/render"]["get"]["parameters"]) in_doc.insert(p["name"]);
+  for (auto& o : render_options()) EXPECT_TRUE(in_doc.count(o.name)) << o.name;
+  EXPECT_EQ(doc["paths"]["/v1/render"]["get"]["parameters"][0]["schema"]["maximum"], Limits{}.max_width);
+  EXPECT_TRUE(doc["components"]["x-problem-types"].contains("invalid-scene"));
 }

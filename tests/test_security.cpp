@@ -70,6 +70,9 @@ TEST(Security, TokensAreRequiredAndChecked) {
   EXPECT_EQ(call("GET", "/v1/render?width=16&height=16", kRender).status, 200);
   EXPECT_EQ(call("GET", "/v1/scenes", "").status, 401);
   EXPECT_EQ(call("GET", "/", "").status, 200);  // the page itself holds nothing
+  auto api = call("GET", "/v1/openapi.json", "");  // nor does the description of the API
+  ASSERT_EQ(api.status, 200);
+  EXPECT_EQ(json::parse(api.body)["openapi"], "3.1.0");
 }
 
 TEST(Security, RolesRenderUploadAdmin) {

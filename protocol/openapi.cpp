@@ -1,0 +1,123 @@
+// The OpenAPI 3.1 document of showroomd's HTTP API (GET /v1/openapi.json). The render parameters
+// come from the option table, so the document cannot drift from the parser.
+#include "options.h"
+#include "render_params.h"
+
+namespace showroom::protocol {
+
+namespace {
+using nlohmann::json;
+using Kind = OptionSpec::Kind;
+
+json schema_of(const OptionSpec& o, const Limits& limits) {
+  switch (o.kind) {
+    case Kind::integer: {
+      double hi = o.name == "width" ? limits.max_width : o.name == "height" ? limits.max_height : o.max;
+      return {{"type", "integer"}, {"minimum", o.min}, {"maximum", hi}};
+    }
+    case Kind::number: return {{"type", "number"}, {"minimum", o.min}, {"maximum", o.max}};
+    case Kind::vec3:
+      return {{"type", "string"}, {"pattern", "^[^,]+,[^,]+,[^,]+$"},
+              {"description", "three decimal numbers x,y,z, each of magnitude at most 1e30"}};
+    case Kind::choice:
+    case Kind::flag: return {{"type", "string"}, {"enum", o.choices}};
+    case Kind::list: return {{"type", "string"}, {"description", "a comma list of: " + o.range(limits)}};
+    case Kind::text: return {{"type", "string"}, {"minLength", 1}};
+  }
+  return {{"type", "string"}};
+}
+
+json parameter(const OptionSpec& o, const Limits& limits) {
+  json p = {{"name", o.name}, {"in", "query"}, {"required", false}, {"description", o.help}, {"schema", schema_of(o, limits)}};
+  if (!o.default_text.empty()) p["schema"]["x-default"] = o.default_text;
+  return p;
+}
+
+json problem_response(const std::string& what) {
+  return {{"description", what}, {"content", {{"application/problem+json", {{"schema", {{"$ref", "#/components/schemas/Problem"}}}}}}}};
+}
+
+json json_response(const std::string& what) { return {{"description", what}, {"content", {{"application/json", json::object()}}}}; }
+
+// The problems the daemon answers, by type slug (urn:showroom:problem:<slug>).
+json problem_types() {
+  return {{"bad-request", 400},         {"unauthorized", 401},         {"forbidden", 403},
+          {"origin-not-allowed", 403},  {"host-not-allowed", 403},     {"not-found", 404},
+          {"no-such-scene", 404},       {"method-not-allowed", 405},   {"timeout", 408},
+          {"scene-in-use", 409},        {"too-large", 413},            {"request-too-large", 413},
+          {"unsupported-media-type", 415}, {"invalid-scene", 422},     {"upgrade-required", 426},
+          {"headers-too-large", 431},   {"internal", 500},             {"render-failed", 500},
+          {"busy", 503},                {"draining", 503},             {"store-full", 507}};
+}
+}  // namespace
+
+nlohmann::json openapi_document(const Limits& limits) {
+  json render_params = json::array(), stream_params = json::array();
+  for (auto& o : render_options()) {
+    render_params.push_back(parameter(o, limits));
+    if (o.stream_url) stream_params.push_back(parameter(o, limits));
+  }
+  stream_params.push_back({{"name", "access_token"}, {"in", "query"}, {"required", false},
+                           {"description", "the bearer token, for browsers that cannot set Authorization on a WebSocket"},
+                           {"schema", {{"type", "string"}}}});
+  json errors = {{"4XX", problem_response("a problem (RFC 9457); see components.x-problem-types")},
+                 {"5XX", problem_response("a problem: the daemon is busy, draining or failed")}};
+  auto with_errors = [&](json responses) {
+    responses.update(errors);
+    return responses;
+  };
+  json scene_body = {{"required", true},
+                     {"content",
+                      {{"model/gltf-binary", json::object()},
+                       {"model/gltf+json", json::object()},
+                       {"multipart/form-data", {{"description", "a .gltf and the files it names; each part's filename is its path"}}},
+                       {"application/zip", json::object()}}}};
+  json image = {{"description", "the frame"},
+                {"content", {{"image/png", json::object()}, {"image/jpeg", json::object()}, {"image/x-exr", json::object()},
+                             {"application/json", {{"description", "with explain=1: the frame graph"}}}}}};
+  json render_get = {{"summary", "Render the default scene or a stored one"},
+                     {"parameters", render_params},
+                     {"responses", with_errors({{"200", image}})}};
+  json render_post = {{"summary", "Render the scene in the body"},
+                      {"parameters", render_params},
+                      {"requestBody", scene_body},
+                      {"responses", with_errors({{"200", image}})}};
+  json scene_id = {{"name", "id"}, {"in", "path"}, {"required", true}, {"schema", {{"type", "string"}}}};
+  json doc = {
+      {"openapi", "3.1.0"},
+      {"info", {{"title", "showroomd"}, {"version", "0.1.0"},
+                {"description", "A headless Vulkan rendering server: glTF in, frames and AOVs out."}}},
+      {"security", json::array({json::object(), {{"bearer", json::array()}}})},
+      {"paths",
+       {{"/healthz", {{"get", {{"summary", "Liveness, queue, memory and validation counters"}, {"security", json::array()},
+                               {"responses", {{"200", json_response("status")}}}}}}},
+        {"/v1/openapi.json", {{"get", {{"summary", "This document"}, {"security", json::array()},
+                                       {"responses", {{"200", json_response("OpenAPI 3.1")}}}}}}},
+        {"/v1/render", {{"get", render_get}, {"post", render_post}}},
+        {"/v1/scenes", {{"get", {{"summary", "The stored scenes this token sees"}, {"responses", with_errors({{"200", json_response("list")}})}}},
+                        {"post", {{"summary", "Store a scene (upload role)"}, {"requestBody", scene_body},
+                                  {"responses", with_errors({{"200", json_response("already stored")},
+                                                             {"201", json_response("stored")}})}}}}},
+        {"/v1/scenes/{id}",
+         {{"get", {{"summary", "A stored scene: nodes, materials, cameras, variants, bounds"}, {"parameters", {scene_id}},
+                   {"responses", with_errors({{"200", json_response("scene")}})}}},
+          {"delete", {{"summary", "Remove a stored scene (admin role)"}, {"parameters", {scene_id}},
+                      {"responses", with_errors({{"204", {{"description", "removed"}}}})}}}}},
+        {"/v1/stream", {{"get", {{"summary", "The configurator WebSocket (Upgrade: websocket)"},
+                                 {"parameters", stream_params},
+                                 {"responses", with_errors({{"101", {{"description", "switching to the stream protocol"}}}})}}}}},
+        {"/v1/device", {{"get", {{"summary", "The Vulkan device and driver (admin role)"},
+                                 {"responses", with_errors({{"200", json_response("device")}})}}}}}}},
+      {"components",
+       {{"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}},
+        {"schemas",
+         {{"Problem",
+           {{"type", "object"},
+            {"properties", {{"type", {{"type", "string"}}}, {"title", {{"type", "string"}}}, {"status", {{"type", "integer"}}},
+                            {"detail", {{"type", "string"}}}}},
+            {"required", {"type", "title", "status", "detail"}}}}}},
+        {"x-problem-types", problem_types()}}}};
+  return doc;
+}
+
+}  // namespace showroom::protocol
