@@ -1,6 +1,9 @@
 add_subdirectory(core)
 add_subdirectory(scene)
 
+# One file per effect, and registry.cpp: an effect adds its file and its registry line only.
+file(GLOB EFFECT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/effects/*.cpp)
+
 add_library(showroom_renderer STATIC
   vk/context.cpp
   vk/resources.cpp
@@ -16,6 +19,7 @@ add_library(showroom_renderer STATIC
   passes/tonemap.cpp
   passes/ids.cpp
   passes/aov.cpp
+  ${EFFECT_SOURCES}
   renderer.cpp
   image_encode.cpp
 )

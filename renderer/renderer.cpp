@@ -165,11 +165,13 @@ Renderer::Renderer(const vk::ContextOptions& options) : ctx_(std::make_unique<vk
   tonemap_ = std::make_unique<passes::TonemapPass>(dev, layouts_);
   ids_ = std::make_unique<passes::IdsPass>(dev, layouts_);
   aovs_ = std::make_unique<passes::AovPasses>(dev, layouts_);
+  effects_ = effects::create_effects({dev, layouts_});
 }
 
 Renderer::~Renderer() {
   VkDevice dev = ctx_->device();
   vkDeviceWaitIdle(dev);
+  effects_.clear();
   gbuffer_.reset();
   lighting_.reset();
   combine_.reset();
@@ -198,14 +200,27 @@ std::unique_ptr<GpuScene> Renderer::upload(const scene::Scene& scene) {
   return std::make_unique<GpuScene>(up, scene);
 }
 
-std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup& f,
-                                              const FrameSettings& params, ResourceId* depth) const {
+std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup& f, const FrameSettings& params,
+                                              std::vector<effects::EffectRun>* report, ResourceId* depth) const {
   // Every pass is declared; what no requested output reaches is culled by compile(). Passes
   // that depend on the scene's content are declared only when it has that content.
+  // Effects come in at their stages through the blackboard: what they replace there, the passes
+  // declared after them read.
   passes::GBufferTargets gb = gbuffer_->add(g, f);
+  effects::Blackboard board{{"gbuffer.depth", gb.depth},   {"gbuffer.albedo", gb.albedo},     {"gbuffer.normal", gb.normal},
+                            {"gbuffer.material", gb.material}, {"gbuffer.emission", gb.emission}};
+  effects::EffectFrame frame{g, f, params, board};
+  effects::add_stage(effects_, effects::Stage::before_lighting, frame, *report);
   passes::LightTargets light = lighting_->add(g, f, gb);
+  board["lighting.diffuse"] = light.diffuse;
+  board["lighting.specular"] = light.specular;
+  effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);
+  light = {board.at("lighting.diffuse"), board.at("lighting.specular")};
   ResourceId hdr = combine_->add(g, f, gb, light);
   if (!f.blend_draws.empty()) forward_->add(g, f, gb.depth, hdr);
+  board["hdr"] = hdr;
+  effects::add_stage(effects_, effects::Stage::post, frame, *report);
+  hdr = board.at("hdr");
   ResourceId color = tonemap_->add(g, f, hdr);
   ResourceId ids = ids_->add(g, f, gb.depth);
   passes::AovTargets aov = aovs_->add(g, f, gb);
@@ -247,6 +262,7 @@ struct Renderer::Frame {
   MemoryPlan plan;
   double compile_ms = 0.0;  // declare, cull, lifetimes and memory plan
   std::map<ResourceId, VkDeviceSize> inspect_offset;  // where each inspected image is copied
+  std::vector<effects::EffectRun> effects;             // what each effect of the registry did
 };
 
 void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings& params, bool depth_root) {
@@ -318,7 +334,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
 
   auto t = Clock::now();
   fr.graph = std::make_unique<FrameGraph>(w, h);
-  fr.sources = build_graph(*fr.graph, f, params, depth_root ? &fr.depth : nullptr);
+  fr.sources = build_graph(*fr.graph, f, params, &fr.effects, depth_root ? &fr.depth : nullptr);
   fr.graph->compile();
   // Under validation, every float image the graph writes is checked for NaN and Inf (picks
   // render a 1x1 area and leave the rest undefined: not checked).
@@ -352,9 +368,16 @@ nlohmann::json Renderer::explain(const GpuScene& gpu, const FrameSettings& param
                     {"image", fr.graph->resources()[fr.sources[i]].name},
                     {"channels", channel_names(params.outputs[i])}});
   j["requested"] = outs;
+  j["effects"] = effects_json(fr.effects);
   j["format"] = to_string(params.format);
   j["compile_ms"] = fr.compile_ms;
   return j;
+}
+
+nlohmann::json effects_json(const std::vector<effects::EffectRun>& runs) {
+  nlohmann::json out = nlohmann::json::array();
+  for (auto& e : runs) out.push_back({{"name", e.name}, {"added", e.added}, {"rung", e.rung}, {"why", e.why}});
+  return out;
 }
 
 namespace {
@@ -561,6 +584,7 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& params) 
   r.transient_bytes = g.transient_bytes();
   r.unaliased_bytes = g.unaliased_bytes();
   r.passes = std::move(passes);
+  r.effects = fr.effects;
   size_t n = size_t(w) * h;
   const uint8_t* base = static_cast<const uint8_t*>(readback_.mapped());
   for (size_t i = 0; i < params.outputs.size(); ++i) {

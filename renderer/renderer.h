@@ -8,6 +8,7 @@
 
 #include "frame_graph.h"
 #include "gpu_scene.h"
+#include "effects/effect.h"
 #include "passes/passes.h"
 #include "camera.h"
 #include "core/errors.h"
@@ -31,6 +32,7 @@ struct RenderResult {
   std::vector<uint8_t> rgba8;        // png/jpeg: the tone-mapped colour, sRGB RGBA8
   std::vector<OutputLayer> layers;   // exr: every requested output, in request order
   std::vector<PassTiming> passes;    // the passes that ran, in order, with GPU time
+  std::vector<effects::EffectRun> effects;  // what each effect of the registry did this frame
   double wall_ms = 0.0;              // graph build to readback conversion
   double compile_ms = 0.0;           // graph declaration, culling and memory plan (CPU)
   double submit_ms = 0.0;            // record, submit and wait: passes plus readback copies
@@ -79,7 +81,7 @@ class Renderer {
   // Declares every pass the scene can use; the requested outputs become the roots. Returns
   // the image each requested output is read from.
   std::vector<ResourceId> build_graph(FrameGraph& g, passes::FrameSetup& f, const FrameSettings& params,
-                                      ResourceId* depth = nullptr) const;
+                                      std::vector<effects::EffectRun>* report, ResourceId* depth = nullptr) const;
   void prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings& params, bool depth_root = false);
   // Records the frame's graph and then `copies` (its readback), submits, waits, and answers the
   // GPU time of every pass that ran.
@@ -110,12 +112,16 @@ class Renderer {
   std::unique_ptr<passes::TonemapPass> tonemap_;
   std::unique_ptr<passes::IdsPass> ids_;
   std::unique_ptr<passes::AovPasses> aovs_;
+  std::vector<std::unique_ptr<effects::Effect>> effects_;  // the registry's, in its order
 };
 
 // An upper bound of the host memory one frame of `params` takes, for the per-request budget: every
 // image of the graph unaliased, the readback, the float layers of EXR outputs and the encoder's
 // copies. (On lavapipe device memory is host memory.)
 uint64_t estimate_frame_bytes(const FrameSettings& params);
+
+// The effect report as JSON (explain, responses).
+nlohmann::json effects_json(const std::vector<effects::EffectRun>& runs);
 
 // NaN and Inf components among `texels` texels of a float format (others: 0).
 uint64_t count_nonfinite(VkFormat format, const void* data, size_t texels);

@@ -1,15 +1,8 @@
 # GLSL -> SPIR-V at build time: a shader error fails the build. The SPIR-V words are
 # embedded into the renderer as C arrays (shaders_embedded.cpp), so the daemon needs no files at run time.
-set(SHADER_SOURCES
-  fullscreen.vert
-  gbuffer.vert gbuffer.frag
-  lighting.frag
-  combine.frag
-  forward.frag
-  tonemap.frag
-  ids.frag
-  aov_depth.frag aov_position.frag aov_normal.frag
-)
+# Every shader in this folder (an effect adds its own file; nothing here names it).
+file(GLOB SHADER_SOURCES RELATIVE ${CMAKE_CURRENT_SOURCE_DIR} CONFIGURE_DEPENDS *.vert *.frag *.comp)
+list(SORT SHADER_SOURCES)
 file(GLOB SHADER_INCLUDES ${CMAKE_CURRENT_SOURCE_DIR}/include/*.glsl ${CMAKE_CURRENT_SOURCE_DIR}/include/*.h)
 set(SPV_OUTPUTS)
 foreach(src ${SHADER_SOURCES})

@@ -1,0 +1,86 @@
+#pragma once
+// An effect of the render path: one file that says its name, its rungs (quality levels) with
+// their parameters, when the scene calls for it, and the passes it adds; plus one line in
+// registry.cpp. The render path asks the registry at each stage of the frame; nothing else
+// names an effect.
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/settings.h"
+#include "frame_graph.h"
+#include "passes/passes.h"
+
+namespace showroom::effects {
+
+// Where in the frame an effect's passes go. before_lighting: inputs the lighting reads (AO,
+// shadow maps); after_lighting: work on the light (SSS on diffuse); post: HDR to HDR (bloom).
+enum class Stage { before_lighting, after_lighting, post };
+
+struct Rung {
+  std::string name;
+  std::string description;
+  std::map<std::string, double> params;
+};
+
+struct EffectInfo {
+  std::string name;
+  std::string help;
+  Stage stage;
+  std::vector<Rung> rungs;
+  std::string default_rung;
+  const Rung* rung(const std::string& name) const;
+};
+
+// The frame's named images, after Filament's blackboard: "gbuffer.depth", "gbuffer.normal",
+// "lighting.diffuse", "hdr", ... An effect reads what it needs and may replace an entry with its
+// own image (a post effect replaces "hdr"); passes declared later read the replacement.
+using Blackboard = std::map<std::string, ResourceId>;
+
+// What an effect sees when it adds its passes.
+struct EffectFrame {
+  FrameGraph& graph;
+  passes::FrameSetup& setup;
+  const FrameSettings& settings;
+  Blackboard& board;
+};
+
+// What an effect may create its device objects with.
+struct EffectDevice {
+  VkDevice device;
+  const passes::SharedLayouts& layouts;
+};
+
+class Effect {
+ public:
+  explicit Effect(EffectInfo info) : info_(std::move(info)) {}
+  virtual ~Effect() = default;
+  const EffectInfo& info() const { return info_; }
+  // Whether this frame calls for the effect: its scene content and settings (a requested
+  // effect the scene does not call for costs nothing).
+  virtual bool called_for(const EffectFrame& frame) const = 0;
+  // Declares the effect's passes at `rung`.
+  virtual void add(EffectFrame& frame, const Rung& rung) const = 0;
+
+ private:
+  EffectInfo info_;
+};
+
+// Every effect of the registry, made for this device (registry.cpp).
+std::vector<std::unique_ptr<Effect>> create_effects(const EffectDevice& device);
+
+// What the render path did with an effect in one frame.
+struct EffectRun {
+  std::string name;
+  bool added = false;  // its passes were declared (the graph may still cull them)
+  std::string rung;
+  std::string why;
+};
+
+// Adds the effects of `stage` that the settings enable and the frame calls for, in registry
+// order, and says for each what happened.
+void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage, EffectFrame& frame,
+               std::vector<EffectRun>& report);
+
+}  // namespace showroom::effects

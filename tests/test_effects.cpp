@@ -1,0 +1,114 @@
+// The effect registry and the render path, proved with the `none` effect (renderer/effects/
+// none.cpp): it runs only when asked, in its stage, culled with what it feeds, and a long chain
+// of its passes gets a GPU time for every pass.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "renderer.h"
+#include "scene/default_scene.h"
+#include "validated_renderer.h"
+
+using namespace showroom;
+
+namespace {
+FrameSettings frame(uint32_t w, uint32_t h) {
+  FrameSettings f;
+  f.width = w;
+  f.height = h;
+  return f;
+}
+std::vector<std::string> names(const RenderResult& r) {
+  std::vector<std::string> n;
+  for (auto& p : r.passes) n.push_back(p.name);
+  return n;
+}
+const effects::EffectRun* run_of(const RenderResult& r, const std::string& name) {
+  for (auto& e : r.effects)
+    if (e.name == name) return &e;
+  return nullptr;
+}
+struct Fixture {
+  scene::Scene scene = scene::default_scene();
+  std::unique_ptr<GpuScene> gpu = test::renderer().upload(scene);
+};
+Fixture& fixture() {
+  static Fixture f;
+  return f;
+}
+}  // namespace
+
+TEST(Effects, NoneRunsOnlyWhenAskedAndChangesNothing) {
+  auto& r = test::renderer();
+  auto plain = r.render(*fixture().gpu, frame(64, 48));
+  ASSERT_NE(run_of(plain, "none"), nullptr);
+  EXPECT_FALSE(run_of(plain, "none")->added);
+  EXPECT_NE(run_of(plain, "none")->why.find("nothing in this frame calls for it"), std::string::npos);
+  auto n = names(plain);
+  EXPECT_EQ(std::find(n.begin(), n.end(), "none.copy"), n.end());
+
+  FrameSettings asked = frame(64, 48);
+  asked.effects["none"] = {};
+  auto with = r.render(*fixture().gpu, asked);
+  ASSERT_TRUE(run_of(with, "none")->added);
+  EXPECT_EQ(run_of(with, "none")->rung, "copy");
+  n = names(with);
+  auto copy = std::find(n.begin(), n.end(), "none.copy");
+  ASSERT_NE(copy, n.end());
+  // A post effect: after the HDR image is made (combine, blend), before tone mapping.
+  EXPECT_LT(std::find(n.begin(), n.end(), "combine"), copy);
+  EXPECT_LT(std::find(n.begin(), n.end(), "forward_blend"), copy);
+  EXPECT_GT(std::find(n.begin(), n.end(), "tonemap"), copy);
+  EXPECT_EQ(with.rgba8, plain.rgba8);  // a copy of half floats is exact
+
+  asked.effects["none"].enabled = false;
+  auto off = r.render(*fixture().gpu, asked);
+  EXPECT_FALSE(run_of(off, "none")->added);
+  EXPECT_NE(run_of(off, "none")->why.find("turned it off"), std::string::npos);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// What no requested output needs is culled: an effect on the HDR image does not run for depth.
+TEST(Effects, AnEffectsPassesAreCulledWithWhatTheyFeed) {
+  auto& r = test::renderer();
+  FrameSettings depth = frame(32, 32);
+  depth.outputs = {Output::depth};
+  depth.color = ColorEncoding::linear_hdr;
+  depth.format = ImageFormat::exr;
+  depth.effects["none"] = {};
+  auto res = r.render(*fixture().gpu, depth);
+  EXPECT_TRUE(run_of(res, "none")->added);  // declared...
+  auto n = names(res);
+  EXPECT_EQ(std::find(n.begin(), n.end(), "none.copy"), n.end());  // ...and culled
+  auto j = r.explain(*fixture().gpu, depth);
+  bool culled = false;
+  for (auto& p : j["passes"])
+    if (p["name"] == "none.copy") culled = !p["runs"].get<bool>();
+  EXPECT_TRUE(culled) << j.dump();
+  ASSERT_TRUE(j.contains("effects"));
+}
+
+TEST(Effects, UnknownRungIsAnInputError) {
+  FrameSettings f = frame(16, 16);
+  f.effects["none"].rung = "bogus";
+  EXPECT_THROW(test::renderer().render(*fixture().gpu, f), RenderError);
+}
+
+// Timestamps were a fixed pool of 64 queries: past 32 passes every pass reported 0 ms. Forty
+// copies and the deferred passes: every one gets a time.
+TEST(Effects, FortyPassGraphReportsATimeForEveryPass) {
+  auto& r = test::renderer();
+  if (!r.context().timestamps_supported()) GTEST_SKIP() << "no timestamps on this device";
+  FrameSettings f = frame(32, 32);
+  f.effects["none"].rung = "chain";
+  auto res = r.render(*fixture().gpu, f);
+  ASSERT_GE(res.passes.size(), 44u);
+  size_t copies = 0;
+  for (auto& p : res.passes) {
+    EXPECT_GT(p.gpu_ms, 0.0) << p.name;
+    copies += p.name.rfind("none.copy.", 0) == 0;
+  }
+  EXPECT_EQ(copies, 40u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+}
