@@ -10,6 +10,7 @@ add_library(showroom_renderer STATIC
   vk/pipeline.cpp
   camera.cpp
   frame_graph.cpp
+  graph_pool.cpp
   gpu_scene.cpp
   passes/common.cpp
   passes/gbuffer.cpp

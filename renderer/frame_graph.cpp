@@ -1,6 +1,8 @@
 #include "frame_graph.h"
 
 #include <algorithm>
+#include <bit>
+#include <cmath>
 #include <sstream>
 #include <stdexcept>
 
@@ -9,26 +11,97 @@
 namespace showroom {
 
 namespace {
-bool reads(const PassNode& p, ResourceId id) {
-  return std::any_of(p.reads.begin(), p.reads.end(), [&](auto& r) { return r.first == id; });
+bool is_write(Use u) {
+  return u == Use::color_attachment || u == Use::depth_attachment || u == Use::storage_write || u == Use::transfer_dst;
 }
 }  // namespace
 
-ResourceId FrameGraph::create_image(std::string name, VkFormat format) {
-  resources_.push_back({std::move(name), format});
+ResourceId FrameGraph::add_resource(ImageResource r) {
+  resources_.push_back(std::move(r));
   return ResourceId(resources_.size() - 1);
 }
 
-void FrameGraph::add_pass(std::string name, const std::function<void(PassBuilder&)>& setup, ExecuteFn execute) {
+ResourceId FrameGraph::create_image(std::string name, VkFormat format) {
+  ImageInfo info;
+  info.format = format;
+  return create_image(std::move(name), info);
+}
+
+ResourceId FrameGraph::create_image(std::string name, const ImageInfo& info) {
+  if (info.size == SizeClass::absolute && (info.width == 0 || info.height == 0))
+    throw std::logic_error("image " + name + " is absolute but has no size");
+  if (info.cube && (info.layers == 0 || info.layers % 6))
+    throw std::logic_error("cube image " + name + " needs a multiple of 6 layers");
+  ImageResource r;
+  r.name = std::move(name);
+  r.format = info.format;
+  r.info = info;
+  return add_resource(std::move(r));
+}
+
+ResourceId FrameGraph::create_buffer(std::string name, VkDeviceSize size) {
+  ImageResource r;
+  r.name = std::move(name);
+  r.buffer = true;
+  r.size = std::max<VkDeviceSize>(size, 4);
+  return add_resource(std::move(r));
+}
+
+ResourceId FrameGraph::import_image(std::string name, const vk::Image& image, VkImageLayout layout) {
+  ImageResource r;
+  r.name = std::move(name);
+  r.format = image.desc().format;
+  r.info = {image.desc().format, SizeClass::absolute, 1.0f, image.desc().width, image.desc().height, image.desc().mip_levels,
+            image.desc().layers, image.desc().cube};
+  r.lifetime = Lifetime::imported;
+  r.imported_image = &image;
+  r.imported_layout = layout;
+  return add_resource(std::move(r));
+}
+
+ResourceId FrameGraph::import_buffer(std::string name, VkBuffer buffer, VkDeviceSize size) {
+  ImageResource r;
+  r.name = std::move(name);
+  r.buffer = true;
+  r.size = size;
+  r.lifetime = Lifetime::imported;
+  r.imported_buffer = buffer;
+  return add_resource(std::move(r));
+}
+
+ResourceId FrameGraph::create_history(std::string name, const ImageInfo& info) {
+  ResourceId current = create_image(name, info);
+  resources_[current].lifetime = Lifetime::history;
+  ImageResource prev = resources_[current];
+  prev.name = name + ".previous";
+  prev.is_previous = true;
+  ResourceId previous = add_resource(std::move(prev));
+  resources_[current].previous = previous;
+  return current;
+}
+
+void FrameGraph::add_pass(std::string name, const std::function<void(PassBuilder&)>& setup, ExecuteFn execute, PassKind kind) {
   PassNode node;
   node.name = std::move(name);
+  node.kind = kind;
   PassBuilder b(node);
   setup(b);
   node.execute = std::move(execute);
-  for (auto& [id, use] : node.reads)
-    if (id >= resources_.size()) throw std::logic_error("pass " + node.name + " reads an unknown resource");
-  for (auto& a : node.writes)
+  for (auto& a : node.reads) {
+    if (a.id >= resources_.size()) throw std::logic_error("pass " + node.name + " reads an unknown resource");
+    if (is_write(a.use) && a.use != Use::color_attachment)
+      throw std::logic_error("pass " + node.name + " declares a write use as a read");
+  }
+  for (auto& a : node.writes) {
     if (a.id >= resources_.size()) throw std::logic_error("pass " + node.name + " writes an unknown resource");
+    if (resources_[a.id].is_previous) throw std::logic_error("pass " + node.name + " writes the previous frame's " + resources_[a.id].name);
+    if (resources_[a.id].buffer && (a.use == Use::color_attachment || a.use == Use::depth_attachment))
+      throw std::logic_error("pass " + node.name + " renders to a buffer");
+  }
+  if (kind != PassKind::graphics)
+    for (auto& a : node.writes)
+      if (a.use == Use::color_attachment || a.use == Use::depth_attachment)
+        throw std::logic_error("pass " + node.name + " is not a graphics pass but has attachments");
   passes_.push_back(std::move(node));
 }
 
@@ -36,18 +109,87 @@ void FrameGraph::add_output(ResourceId id) {
   if (std::find(outputs_.begin(), outputs_.end(), id) == outputs_.end()) outputs_.push_back(id);
 }
 
+bool FrameGraph::is_output(ResourceId id) const { return std::find(outputs_.begin(), outputs_.end(), id) != outputs_.end(); }
+
+VkExtent2D FrameGraph::extent(ResourceId id) const {
+  const ImageInfo& i = resources_[id].info;
+  if (i.size == SizeClass::absolute) return {i.width, i.height};
+  auto scaled = [&](uint32_t v) { return std::max(1u, uint32_t(std::ceil(double(v) * i.scale))); };
+  return {scaled(width_), scaled(height_)};
+}
+
+vk::ImageDesc FrameGraph::image_desc(ResourceId id) const {
+  const ImageResource& r = resources_[id];
+  VkExtent2D e = extent(id);
+  vk::ImageDesc d;
+  d.width = e.width;
+  d.height = e.height;
+  d.mip_levels = r.info.mips ? r.info.mips : uint32_t(std::bit_width(std::max(e.width, e.height)));
+  d.layers = std::max(1u, r.info.layers);
+  d.cube = r.info.cube;
+  d.format = r.format;
+  d.usage = usage_of(id);
+  return d;
+}
+
+namespace {
+// The mips and layers an access names, made concrete.
+struct Range {
+  uint32_t mip, mips, layer, layers;
+};
+Range resolve(const vk::Subresource& s, uint32_t mips, uint32_t layers) {
+  Range r{std::min(s.mip, mips - 1), 0, std::min(s.layer, layers - 1), 0};
+  r.mips = s.mips == VK_REMAINING_MIP_LEVELS ? mips - r.mip : std::min(s.mips, mips - r.mip);
+  r.layers = s.layers == VK_REMAINING_ARRAY_LAYERS ? layers - r.layer : std::min(s.layers, layers - r.layer);
+  return r;
+}
+}  // namespace
+
 void FrameGraph::compile() {
-  // Walk the passes backwards with the set of images still needed. A pass runs when it writes
-  // one of them; then its reads are needed before it, and its writes (unless it also reads or
-  // loads them) are satisfied by it.
-  std::vector<bool> needed(resources_.size(), false);
-  live_.assign(resources_.size(), false);
-  for (ResourceId o : outputs_) needed[o] = live_[o] = true;
+  // Walk the passes backwards with the set of subresources still needed. A pass runs when it
+  // writes one of them; then its reads are needed before it, and what it clears or overwrites
+  // whole (unless it also reads it) is satisfied by it.
+  size_t n = resources_.size();
+  std::vector<std::vector<bool>> needed(n);
+  std::vector<uint32_t> mips(n, 1), layers(n, 1);
+  for (size_t i = 0; i < n; ++i) {
+    if (!resources_[i].buffer) {
+      const ImageInfo& info = resources_[i].info;
+      VkExtent2D e = extent(ResourceId(i));
+      mips[i] = info.mips ? info.mips : uint32_t(std::bit_width(std::max(e.width, e.height)));
+      layers[i] = std::max(1u, info.layers);
+    }
+    needed[i].assign(size_t(mips[i]) * layers[i], false);
+  }
+  auto mark = [&](const Access& a, bool value) {
+    Range r = resolve(a.sub, mips[a.id], layers[a.id]);
+    for (uint32_t l = r.layer; l < r.layer + r.layers; ++l)
+      for (uint32_t m = r.mip; m < r.mip + r.mips; ++m) needed[a.id][size_t(l) * mips[a.id] + m] = value;
+  };
+  auto any_needed = [&](const Access& a) {
+    Range r = resolve(a.sub, mips[a.id], layers[a.id]);
+    for (uint32_t l = r.layer; l < r.layer + r.layers; ++l)
+      for (uint32_t m = r.mip; m < r.mip + r.mips; ++m)
+        if (needed[a.id][size_t(l) * mips[a.id] + m]) return true;
+    return false;
+  };
+  live_.assign(n, false);
+  std::vector<ResourceId> roots = outputs_;
+  // The next frame reads what this frame writes into a history image.
+  for (auto& p : passes_)
+    for (auto& a : p.writes)
+      if (resources_[a.id].lifetime == Lifetime::history && std::find(roots.begin(), roots.end(), a.id) == roots.end())
+        roots.push_back(a.id);
+  for (ResourceId o : roots) {
+    needed[o].assign(needed[o].size(), true);
+    live_[o] = true;
+  }
   for (auto it = passes_.rbegin(); it != passes_.rend(); ++it) {
     PassNode& p = *it;
     std::string feeds;
     for (auto& a : p.writes)
-      if (needed[a.id]) feeds += (feeds.empty() ? "" : ", ") + resources_[a.id].name;
+      if (any_needed(a) && feeds.find(resources_[a.id].name) == std::string::npos)
+        feeds += (feeds.empty() ? "" : ", ") + resources_[a.id].name;
     if (feeds.empty()) {
       p.culled = true;
       std::string w;
@@ -57,18 +199,28 @@ void FrameGraph::compile() {
     }
     p.culled = false;
     p.why = "runs: writes " + feeds;
+    auto reads_it = [&](ResourceId id) {
+      return std::any_of(p.reads.begin(), p.reads.end(), [&](const Access& r) { return r.id == id; });
+    };
     for (auto& a : p.writes) {
-      if (!reads(p, a.id) && a.clear) needed[a.id] = false;
+      if (a.clear && !reads_it(a.id)) mark(a, false);  // produced here
       live_[a.id] = true;
     }
-    for (auto& [id, use] : p.reads) needed[id] = live_[id] = true;
+    for (auto& a : p.reads) {
+      mark(a, true);
+      live_[a.id] = true;
+    }
   }
   // Whatever is still needed before the first pass is read (or loaded) but never produced:
-  // a declaration error in the renderer, not a user error.
-  for (size_t i = 0; i < resources_.size(); ++i)
-    if (needed[i]) throw std::logic_error("resource " + resources_[i].name + " is read but no running pass writes it");
-  // Lifetimes over the executed passes; outputs stay alive to the end for the readback.
-  lifetime_.assign(resources_.size(), MemoryBlock{0, 1, UINT32_MAX, 0});
+  // a declaration error in the renderer, not a user error. Imported resources and the previous
+  // frame's images come from outside the frame.
+  for (size_t i = 0; i < n; ++i) {
+    if (resources_[i].lifetime == Lifetime::imported || resources_[i].is_previous) continue;
+    if (std::find(needed[i].begin(), needed[i].end(), true) != needed[i].end())
+      throw std::logic_error("resource " + resources_[i].name + " is read but no running pass writes it");
+  }
+  // Lifetimes over the executed passes; roots stay alive to the end.
+  lifetime_.assign(n, MemoryBlock{0, 1, UINT32_MAX, 0});
   uint32_t index = 0;
   auto touch = [&](ResourceId id) {
     lifetime_[id].first = std::min(lifetime_[id].first, index);
@@ -76,11 +228,14 @@ void FrameGraph::compile() {
   };
   for (auto& p : passes_) {
     if (p.culled) continue;
-    for (auto& [id, use] : p.reads) touch(id);
+    for (auto& a : p.reads) touch(a.id);
     for (auto& a : p.writes) touch(a.id);
     ++index;
   }
-  for (ResourceId o : outputs_) lifetime_[o].last = index;
+  for (ResourceId o : roots) {
+    lifetime_[o].first = std::min(lifetime_[o].first, index);
+    lifetime_[o].last = index;
+  }
   compiled_ = true;
 }
 
@@ -114,7 +269,9 @@ std::vector<VkDeviceSize> place_aliased(const std::vector<MemoryBlock>& blocks, 
 std::string MemoryPlan::key() const {
   std::ostringstream k;
   for (auto& t : images)
-    k << t.desc.width << 'x' << t.desc.height << ':' << t.desc.format << ':' << t.desc.usage << '@' << t.offset << ';';
+    k << t.desc.width << 'x' << t.desc.height << 'x' << t.desc.mip_levels << 'x' << t.desc.layers << (t.desc.cube ? "c" : "")
+      << ':' << t.desc.format << ':' << t.desc.usage << '@' << t.offset << ';';
+  for (auto& b : buffers) k << "b" << b.size << ':' << b.usage << ';';
   return k.str();
 }
 
@@ -124,12 +281,19 @@ MemoryPlan FrameGraph::plan_memory(const vk::Context& ctx) const {
   std::vector<MemoryBlock> blocks;
   for (ResourceId i = 0; i < resources_.size(); ++i) {
     if (!live_[i]) continue;
+    const ImageResource& r = resources_[i];
+    if (r.buffer) {
+      if (r.lifetime == Lifetime::transient) plan.buffers.push_back({i, r.size, buffer_usage_of(i)});
+      continue;
+    }
+    if (r.lifetime == Lifetime::history) {
+      plan.history.push_back({i, r.previous, r.name, image_desc(i)});
+      continue;
+    }
+    if (r.lifetime != Lifetime::transient) continue;
     TransientImage t;
     t.id = i;
-    t.desc.width = width_;
-    t.desc.height = height_;
-    t.desc.format = resources_[i].format;
-    t.desc.usage = usage_of(i);
+    t.desc = image_desc(i);
     VkMemoryRequirements req = vk::image_memory_requirements(ctx, t.desc);
     t.block = lifetime_[i];
     t.block.size = req.size;
@@ -153,29 +317,57 @@ MemoryPlan FrameGraph::plan_memory(const vk::Context& ctx) const {
   return plan;
 }
 
-bool FrameGraph::is_output(ResourceId id) const {
-  return std::find(outputs_.begin(), outputs_.end(), id) != outputs_.end();
-}
-
 VkImageUsageFlags FrameGraph::usage_of(ResourceId id) const {
+  // A history image alternates between this frame's and the previous frame's role: both uses.
+  std::vector<ResourceId> ids{id};
+  if (resources_[id].previous != kNoResource) ids.push_back(resources_[id].previous);
   VkImageUsageFlags u = 0;
+  auto flag = [](Use use) -> VkImageUsageFlags {
+    switch (use) {
+      case Use::color_attachment: return VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT;
+      case Use::depth_attachment:
+      case Use::depth_read_attachment: return VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT;
+      case Use::sampled: return VK_IMAGE_USAGE_SAMPLED_BIT;
+      case Use::storage_read:
+      case Use::storage_write: return VK_IMAGE_USAGE_STORAGE_BIT;
+      case Use::transfer_src: return VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+      case Use::transfer_dst: return VK_IMAGE_USAGE_TRANSFER_DST_BIT;
+      case Use::uniform_read: return 0;
+    }
+    return 0;
+  };
   for (auto& p : passes_) {
     if (p.culled) continue;
-    for (auto& [rid, use] : p.reads)
-      if (rid == id)
-        u |= use == Use::depth_read_attachment ? VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT
-             : use == Use::color_attachment    ? VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT
-                                               : VK_IMAGE_USAGE_SAMPLED_BIT;
+    for (auto& a : p.reads)
+      if (std::find(ids.begin(), ids.end(), a.id) != ids.end()) u |= flag(a.use);
     for (auto& a : p.writes)
-      if (a.id == id)
-        u |= a.use == Use::depth_attachment ? VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT : VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT;
+      if (std::find(ids.begin(), ids.end(), a.id) != ids.end()) u |= flag(a.use);
   }
-  if (std::find(outputs_.begin(), outputs_.end(), id) != outputs_.end() || inspected(id)) u |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  if (is_output(id) || inspected(id)) u |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
+  if (resources_[id].lifetime == Lifetime::history) u |= VK_IMAGE_USAGE_TRANSFER_DST_BIT;  // cleared on its first frame
   return u;
 }
 
+VkBufferUsageFlags FrameGraph::buffer_usage_of(ResourceId id) const {
+  VkBufferUsageFlags u = 0;
+  for (auto& p : passes_) {
+    if (p.culled) continue;
+    auto add = [&](const Access& a) {
+      if (a.id != id) return;
+      if (a.use == Use::storage_read || a.use == Use::storage_write) u |= VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+      if (a.use == Use::uniform_read) u |= VK_BUFFER_USAGE_UNIFORM_BUFFER_BIT;
+      if (a.use == Use::transfer_src) u |= VK_BUFFER_USAGE_TRANSFER_SRC_BIT;
+      if (a.use == Use::transfer_dst) u |= VK_BUFFER_USAGE_TRANSFER_DST_BIT;
+    };
+    for (auto& a : p.reads) add(a);
+    for (auto& a : p.writes) add(a);
+  }
+  if (is_output(id)) u |= VK_BUFFER_USAGE_TRANSFER_SRC_BIT;
+  return u ? u : VK_BUFFER_USAGE_STORAGE_BUFFER_BIT;
+}
+
 bool FrameGraph::inspected(ResourceId id) const {
-  if (!inspect_ || !compiled_ || !live_[id]) return false;
+  if (!inspect_ || !compiled_ || !live_[id] || resources_[id].buffer || resources_[id].lifetime == Lifetime::imported) return false;
   switch (resources_[id].format) {
     case VK_FORMAT_R16G16B16A16_SFLOAT:
     case VK_FORMAT_R32_SFLOAT:
@@ -190,9 +382,13 @@ struct State {
   VkImageLayout layout = VK_IMAGE_LAYOUT_UNDEFINED;
   VkPipelineStageFlags2 stage = VK_PIPELINE_STAGE_2_NONE;
   VkAccessFlags2 access = VK_ACCESS_2_NONE;
+  bool operator==(const State&) const = default;
 };
 
-State state_for(Use use) {
+// The state an access needs; shader stages follow the kind of the pass that makes it.
+State state_for(Use use, PassKind kind) {
+  VkPipelineStageFlags2 shader =
+      kind == PassKind::compute ? VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT : VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT;
   switch (use) {
     case Use::color_attachment:
       return {VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT,
@@ -205,141 +401,276 @@ State state_for(Use use) {
       return {VK_IMAGE_LAYOUT_DEPTH_READ_ONLY_OPTIMAL,
               VK_PIPELINE_STAGE_2_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_2_LATE_FRAGMENT_TESTS_BIT,
               VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_READ_BIT};
-    case Use::sampled:
-      return {VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT,
-              VK_ACCESS_2_SHADER_SAMPLED_READ_BIT};
+    case Use::sampled: return {VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, shader, VK_ACCESS_2_SHADER_SAMPLED_READ_BIT};
+    case Use::storage_read: return {VK_IMAGE_LAYOUT_GENERAL, shader, VK_ACCESS_2_SHADER_STORAGE_READ_BIT};
+    case Use::storage_write: return {VK_IMAGE_LAYOUT_GENERAL, shader, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT};
+    case Use::transfer_src:
+      return {VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, VK_PIPELINE_STAGE_2_ALL_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_READ_BIT};
+    case Use::transfer_dst:
+      return {VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, VK_PIPELINE_STAGE_2_ALL_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT};
+    case Use::uniform_read: return {VK_IMAGE_LAYOUT_UNDEFINED, shader, VK_ACCESS_2_UNIFORM_READ_BIT};
   }
   return {};
 }
 
 bool writes(VkAccessFlags2 a) {
   return a & (VK_ACCESS_2_COLOR_ATTACHMENT_WRITE_BIT | VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_WRITE_BIT |
-              VK_ACCESS_2_TRANSFER_WRITE_BIT | VK_ACCESS_2_SHADER_WRITE_BIT | VK_ACCESS_2_MEMORY_WRITE_BIT);
+              VK_ACCESS_2_TRANSFER_WRITE_BIT | VK_ACCESS_2_SHADER_WRITE_BIT | VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT |
+              VK_ACCESS_2_MEMORY_WRITE_BIT);
 }
 
-class Views : public PassResources {
+class Resources : public PassResources {
  public:
-  explicit Views(const std::vector<const vk::Image*>& images) : images_(images) {}
-  VkImageView view(ResourceId id) const override {
+  Resources(const std::vector<const vk::Image*>& images, const std::vector<VkBuffer>& buffers, const std::vector<bool>& valid)
+      : images_(images), buffers_(buffers), valid_(valid) {}
+  const vk::Image& image(ResourceId id) const override {
     if (id >= images_.size() || !images_[id]) throw std::logic_error("pass asked for an image it did not declare");
-    return images_[id]->view();
+    return *images_[id];
   }
+  VkImageView view(ResourceId id) const override { return image(id).view(); }
+  VkImageView view(ResourceId id, const vk::Subresource& sub, VkImageViewType type) const override {
+    return image(id).view(sub, type);
+  }
+  VkBuffer buffer(ResourceId id) const override {
+    if (id >= buffers_.size() || !buffers_[id]) throw std::logic_error("pass asked for a buffer it did not declare");
+    return buffers_[id];
+  }
+  bool history_valid(ResourceId previous) const override { return previous < valid_.size() && valid_[previous]; }
 
  private:
   const std::vector<const vk::Image*>& images_;
+  const std::vector<VkBuffer>& buffers_;
+  const std::vector<bool>& valid_;
 };
 }  // namespace
 
 void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAllocator& allocator, VkQueryPool queries,
                          uint32_t first_query) {
   if (!compiled_) throw std::logic_error("execute before compile");
+  size_t n = resources_.size();
   std::vector<const vk::Image*> acquired = allocator.acquire(plan);
-  images_.assign(resources_.size(), nullptr);
+  std::vector<VkBuffer> acquired_buffers = allocator.acquire_buffers(plan);
+  images_.assign(n, nullptr);
+  buffers_.assign(n, VK_NULL_HANDLE);
+  history_valid_.assign(n, false);
   transient_bytes_ = plan.heap_bytes;
   unaliased_bytes_ = plan.unaliased_bytes;
-  std::vector<State> state(resources_.size());
-  for (size_t i = 0; i < plan.images.size(); ++i) {
-    images_[plan.images[i].id] = acquired[i];
-    // An image that takes over memory an earlier one used must wait for that one's accesses.
-    if (plan.images[i].aliases)
-      state[plan.images[i].id] = {VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT};
-  }
-  std::vector<VkImageMemoryBarrier2> barriers;
-  auto transition = [&](ResourceId id, const State& want, bool discard) {
-    State& cur = state[id];
-    if (cur.layout == want.layout && !writes(cur.access) && !writes(want.access)) {
-      cur.stage |= want.stage;
-      cur.access |= want.access;
-      return;
-    }
-    VkImageMemoryBarrier2 b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER_2};
-    b.srcStageMask = cur.stage == VK_PIPELINE_STAGE_2_NONE ? VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT : cur.stage;
-    b.srcAccessMask = cur.access;
-    b.dstStageMask = want.stage;
-    b.dstAccessMask = want.access;
-    b.oldLayout = discard ? VK_IMAGE_LAYOUT_UNDEFINED : cur.layout;
-    b.newLayout = want.layout;
-    b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-    b.image = images_[id]->handle();
-    b.subresourceRange = {images_[id]->aspect(), 0, 1, 0, 1};
-    barriers.push_back(b);
-    cur = want;
+  // Per subresource (images: mip-major within each layer) or one per buffer.
+  std::vector<std::vector<State>> state(n);
+  auto init = [&](ResourceId id, const State& s) {
+    size_t count = resources_[id].buffer ? 1 : size_t(images_[id]->desc().mip_levels) * images_[id]->desc().layers;
+    state[id].assign(count, s);
   };
+  const State kUnknown{VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT};
+  for (size_t i = 0; i < plan.images.size(); ++i) {
+    ResourceId id = plan.images[i].id;
+    images_[id] = acquired[i];
+    // An image that takes over memory an earlier one used must wait for that one's accesses.
+    init(id, plan.images[i].aliases ? kUnknown : State{});
+  }
+  for (size_t i = 0; i < plan.buffers.size() && i < acquired_buffers.size(); ++i) {
+    buffers_[plan.buffers[i].id] = acquired_buffers[i];
+    init(plan.buffers[i].id, kUnknown);
+  }
+  std::vector<std::pair<ResourceId, VkImageLayout>> history_clears;
+  for (auto& h : plan.history) {
+    HistoryImages hi = allocator.acquire_history(h.name, h.desc);
+    if (!hi.current || !hi.previous) throw std::logic_error("the allocator has no history image " + h.name);
+    images_[h.current] = hi.current;
+    init(h.current, kUnknown);  // what it held two frames ago is overwritten
+    images_[h.previous] = hi.previous;
+    history_valid_[h.previous] = hi.previous_layout != VK_IMAGE_LAYOUT_UNDEFINED;
+    init(h.previous, {hi.previous_layout, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT});
+    if (!history_valid_[h.previous]) history_clears.push_back({h.previous, hi.previous_layout});
+  }
+  for (ResourceId id = 0; id < n; ++id) {
+    const ImageResource& r = resources_[id];
+    if (r.lifetime != Lifetime::imported || !live_[id]) continue;
+    if (r.buffer) {
+      buffers_[id] = r.imported_buffer;
+      init(id, {VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT});
+    } else {
+      images_[id] = r.imported_image;
+      init(id, {r.imported_layout, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT});
+    }
+  }
+
+  std::vector<VkImageMemoryBarrier2> barriers;
+  std::vector<VkBufferMemoryBarrier2> buffer_barriers;
   auto flush = [&] {
-    if (barriers.empty()) return;
+    if (barriers.empty() && buffer_barriers.empty()) return;
     VkDependencyInfo di{VK_STRUCTURE_TYPE_DEPENDENCY_INFO};
     di.imageMemoryBarrierCount = uint32_t(barriers.size());
     di.pImageMemoryBarriers = barriers.data();
+    di.bufferMemoryBarrierCount = uint32_t(buffer_barriers.size());
+    di.pBufferMemoryBarriers = buffer_barriers.data();
     vkCmdPipelineBarrier2(cmd, &di);
     barriers.clear();
+    buffer_barriers.clear();
+  };
+  auto src_stage = [](VkPipelineStageFlags2 s) { return s == VK_PIPELINE_STAGE_2_NONE ? VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT : s; };
+  // Moves the subresources of `sub` to `want`: one barrier per run of subresources in the same
+  // state; reads after reads in the same layout only widen the state.
+  auto transition = [&](ResourceId id, const vk::Subresource& sub, const State& want, bool discard) {
+    if (resources_[id].buffer) {
+      State& cur = state[id][0];
+      if (!writes(cur.access) && !writes(want.access)) {
+        cur.stage |= want.stage;
+        cur.access |= want.access;
+        return;
+      }
+      VkBufferMemoryBarrier2 b{VK_STRUCTURE_TYPE_BUFFER_MEMORY_BARRIER_2};
+      b.srcStageMask = src_stage(cur.stage);
+      b.srcAccessMask = cur.access;
+      b.dstStageMask = want.stage;
+      b.dstAccessMask = want.access;
+      b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+      b.buffer = buffers_[id];
+      b.size = VK_WHOLE_SIZE;
+      buffer_barriers.push_back(b);
+      cur = {VK_IMAGE_LAYOUT_UNDEFINED, want.stage, want.access};
+      return;
+    }
+    const vk::ImageDesc& d = images_[id]->desc();
+    Range r = resolve(sub, d.mip_levels, d.layers);
+    for (uint32_t l = r.layer; l < r.layer + r.layers; ++l) {
+      for (uint32_t m = r.mip; m < r.mip + r.mips;) {
+        State& first = state[id][size_t(l) * d.mip_levels + m];
+        State from = first;
+        uint32_t end = m + 1;  // a run of mips in the same state
+        while (end < r.mip + r.mips && state[id][size_t(l) * d.mip_levels + end] == from) ++end;
+        bool same = from.layout == want.layout && !writes(from.access) && !writes(want.access);
+        for (uint32_t k = m; k < end; ++k) {
+          State& s = state[id][size_t(l) * d.mip_levels + k];
+          if (same) s.stage |= want.stage, s.access |= want.access;
+          else s = want;
+        }
+        if (!same) {
+          VkImageMemoryBarrier2 b{VK_STRUCTURE_TYPE_IMAGE_MEMORY_BARRIER_2};
+          b.srcStageMask = src_stage(from.stage);
+          b.srcAccessMask = from.access;
+          b.dstStageMask = want.stage;
+          b.dstAccessMask = want.access;
+          b.oldLayout = discard ? VK_IMAGE_LAYOUT_UNDEFINED : from.layout;
+          b.newLayout = want.layout;
+          b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
+          b.image = images_[id]->handle();
+          b.subresourceRange = {images_[id]->aspect(), m, end - m, l, 1};
+          barriers.push_back(b);
+        }
+        m = end;
+      }
+    }
   };
 
-  Views views(images_);
+  // The first frame of a history image: its previous frame is cleared, so reading it is defined.
+  for (auto& [id, layout] : history_clears) {
+    transition(id, {}, state_for(Use::transfer_dst, PassKind::transfer), true);
+    flush();
+    VkClearColorValue zero{};
+    VkImageSubresourceRange all{images_[id]->aspect(), 0, VK_REMAINING_MIP_LEVELS, 0, VK_REMAINING_ARRAY_LAYERS};
+    vkCmdClearColorImage(cmd, images_[id]->handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &zero, 1, &all);
+  }
+
+  Resources res(images_, buffers_, history_valid_);
+  const vk::Subresource all{};
+  const State kTransferSrc{VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT};
   uint32_t q = first_query;
   uint32_t executed = 0;  // index among the executed passes, as lifetimes count them
-  const State kTransferSrc{VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, VK_PIPELINE_STAGE_2_COPY_BIT, VK_ACCESS_2_TRANSFER_READ_BIT};
   for (auto& p : passes_) {
     if (p.culled) continue;
-    for (auto& [id, use] : p.reads) transition(id, state_for(use), false);
-    for (auto& a : p.writes) {
-      transition(a.id, state_for(a.use), a.clear && !reads(p, a.id));
-    }
+    auto reads_it = [&](ResourceId id) {
+      return std::any_of(p.reads.begin(), p.reads.end(), [&](const Access& r) { return r.id == id; });
+    };
+    for (auto& a : p.reads) transition(a.id, a.sub, state_for(a.use, p.kind), false);
+    for (auto& a : p.writes) transition(a.id, a.sub, state_for(a.use, p.kind), a.clear && !reads_it(a.id));
     flush();
     if (queries) vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT, queries, q);
 
-    std::vector<VkRenderingAttachmentInfo> colors;
-    VkRenderingAttachmentInfo depth{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
-    bool has_depth = false;
-    for (auto& a : p.writes) {
-      VkRenderingAttachmentInfo ai{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
-      ai.imageView = images_[a.id]->view();
-      ai.imageLayout = state[a.id].layout;
-      ai.loadOp = a.clear ? VK_ATTACHMENT_LOAD_OP_CLEAR : VK_ATTACHMENT_LOAD_OP_LOAD;
-      ai.storeOp = VK_ATTACHMENT_STORE_OP_STORE;
-      ai.clearValue = a.clear_value;
-      if (a.use == Use::depth_attachment) depth = ai, has_depth = true;
-      else colors.push_back(ai);
+    if (p.kind == PassKind::graphics) {
+      std::vector<VkRenderingAttachmentInfo> colors;
+      VkRenderingAttachmentInfo depth{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
+      bool has_depth = false;
+      VkExtent2D target{0, 0};
+      bool frame_sized = true;
+      auto attachment_extent = [&](const Access& a) {
+        const vk::Image& img = *images_[a.id];
+        uint32_t mip = std::min(a.sub.mip, img.desc().mip_levels - 1);
+        if (target.width == 0) target = {img.width(mip), img.height(mip)};
+        frame_sized = frame_sized && img.width(mip) == width_ && img.height(mip) == height_;
+        return mip;
+      };
+      for (auto& a : p.writes) {
+        if (a.use != Use::color_attachment && a.use != Use::depth_attachment) continue;
+        uint32_t mip = attachment_extent(a);
+        VkRenderingAttachmentInfo ai{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
+        ai.imageView = images_[a.id]->view({mip, 1, a.sub.layer, 1}, VK_IMAGE_VIEW_TYPE_2D);
+        ai.imageLayout = state_for(a.use, p.kind).layout;
+        ai.loadOp = a.clear ? VK_ATTACHMENT_LOAD_OP_CLEAR : VK_ATTACHMENT_LOAD_OP_LOAD;
+        ai.storeOp = VK_ATTACHMENT_STORE_OP_STORE;
+        ai.clearValue = a.clear_value;
+        if (a.use == Use::depth_attachment) depth = ai, has_depth = true;
+        else colors.push_back(ai);
+      }
+      for (auto& a : p.reads) {
+        if (a.use != Use::depth_read_attachment) continue;
+        uint32_t mip = attachment_extent(a);
+        depth.imageView = images_[a.id]->view({mip, 1, a.sub.layer, 1}, VK_IMAGE_VIEW_TYPE_2D);
+        depth.imageLayout = VK_IMAGE_LAYOUT_DEPTH_READ_ONLY_OPTIMAL;
+        depth.loadOp = VK_ATTACHMENT_LOAD_OP_LOAD;
+        depth.storeOp = VK_ATTACHMENT_STORE_OP_NONE;
+        has_depth = true;
+      }
+      if (target.width == 0) target = {width_, height_};
+      VkRect2D area = p.area ? *p.area : frame_sized ? area_ : VkRect2D{{0, 0}, target};
+      VkRenderingInfo ri{VK_STRUCTURE_TYPE_RENDERING_INFO};
+      ri.renderArea = area;
+      ri.layerCount = 1;
+      ri.colorAttachmentCount = uint32_t(colors.size());
+      ri.pColorAttachments = colors.data();
+      ri.pDepthAttachment = has_depth ? &depth : nullptr;
+      vkCmdBeginRendering(cmd, &ri);
+      VkViewport vp{0, 0, float(target.width), float(target.height), 0.0f, 1.0f};
+      VkRect2D sc{{0, 0}, target};
+      vkCmdSetViewport(cmd, 0, 1, &vp);
+      vkCmdSetScissor(cmd, 0, 1, &sc);
+      p.execute(cmd, res);
+      vkCmdEndRendering(cmd);
+    } else {
+      p.execute(cmd, res);
     }
-    for (auto& [id, use] : p.reads) {
-      if (use != Use::depth_read_attachment) continue;
-      depth.imageView = images_[id]->view();
-      depth.imageLayout = VK_IMAGE_LAYOUT_DEPTH_READ_ONLY_OPTIMAL;
-      depth.loadOp = VK_ATTACHMENT_LOAD_OP_LOAD;
-      depth.storeOp = VK_ATTACHMENT_STORE_OP_NONE;
-      has_depth = true;
-    }
-    VkRenderingInfo ri{VK_STRUCTURE_TYPE_RENDERING_INFO};
-    ri.renderArea = area_;
-    ri.layerCount = 1;
-    ri.colorAttachmentCount = uint32_t(colors.size());
-    ri.pColorAttachments = colors.data();
-    ri.pDepthAttachment = has_depth ? &depth : nullptr;
-    vkCmdBeginRendering(cmd, &ri);
-    VkViewport vp{0, 0, float(width_), float(height_), 0.0f, 1.0f};
-    VkRect2D sc{{0, 0}, {width_, height_}};
-    vkCmdSetViewport(cmd, 0, 1, &vp);
-    vkCmdSetScissor(cmd, 0, 1, &sc);
-    p.execute(cmd, views);
-    vkCmdEndRendering(cmd);
     if (queries) vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT, queries, q + 1);
     // Images whose last use this was, before another may take their memory.
     bool any = false;
-    for (ResourceId id = 0; id < resources_.size(); ++id)
+    for (ResourceId id = 0; id < n; ++id)
       if (inspected(id) && lifetime_[id].last == executed && !is_output(id)) {
-        transition(id, kTransferSrc, false);
+        transition(id, all, kTransferSrc, false);
         any = true;
       }
     flush();
     if (any)
-      for (ResourceId id = 0; id < resources_.size(); ++id)
+      for (ResourceId id = 0; id < n; ++id)
         if (inspected(id) && lifetime_[id].last == executed && !is_output(id)) inspect_(cmd, id, *images_[id]);
     ++executed;
     q += 2;
   }
-  for (ResourceId o : outputs_) transition(o, kTransferSrc, false);
+  for (ResourceId o : outputs_) transition(o, all, kTransferSrc, false);
+  // Imported images go back to the layout they came in.
+  for (ResourceId id = 0; id < n; ++id)
+    if (resources_[id].lifetime == Lifetime::imported && !resources_[id].buffer && live_[id] &&
+        resources_[id].imported_layout != VK_IMAGE_LAYOUT_UNDEFINED)
+      transition(id, all, {resources_[id].imported_layout, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT},
+                 false);
+  // History images are left readable as the next frame's previous image.
+  for (auto& h : plan.history)
+    if (!is_output(h.current))
+      transition(h.current, all,
+                 {VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_SHADER_SAMPLED_READ_BIT},
+                 false);
   flush();
   for (ResourceId o : outputs_)
     if (inspected(o)) inspect_(cmd, o, *images_[o]);
+  for (auto& h : plan.history) allocator.end_history(h.name, state[h.current][0].layout);
 }
 
 std::vector<std::string> FrameGraph::executed_pass_names() const {
@@ -355,23 +686,64 @@ static const char* use_name(Use u) {
     case Use::depth_attachment: return "depth_attachment";
     case Use::depth_read_attachment: return "depth_read_attachment";
     case Use::sampled: return "sampled";
+    case Use::storage_read: return "storage_read";
+    case Use::storage_write: return "storage_write";
+    case Use::transfer_src: return "transfer_src";
+    case Use::transfer_dst: return "transfer_dst";
+    case Use::uniform_read: return "uniform_read";
+  }
+  return "?";
+}
+
+static const char* kind_name(PassKind k) {
+  switch (k) {
+    case PassKind::graphics: return "graphics";
+    case PassKind::compute: return "compute";
+    case PassKind::transfer: return "transfer";
   }
   return "?";
 }
 
 nlohmann::json FrameGraph::describe(const MemoryPlan* plan) const {
   using nlohmann::json;
+  auto access = [&](const Access& a) {
+    json j = {{"image", resources_[a.id].name}, {"use", use_name(a.use)}};
+    if (a.sub.mip || a.sub.mips != VK_REMAINING_MIP_LEVELS || a.sub.layer || a.sub.layers != VK_REMAINING_ARRAY_LAYERS) {
+      if (!(a.sub.mip == 0 && a.sub.mips == 1 && a.sub.layer == 0 && a.sub.layers == 1 && resources_[a.id].info.mips == 1 &&
+            resources_[a.id].info.layers == 1))
+        j["subresource"] = {{"mip", a.sub.mip}, {"mips", a.sub.mips}, {"layer", a.sub.layer}, {"layers", a.sub.layers}};
+    }
+    return j;
+  };
   json passes = json::array();
   for (auto& p : passes_) {
     json reads = json::array(), writes = json::array();
-    for (auto& [id, use] : p.reads) reads.push_back({{"image", resources_[id].name}, {"use", use_name(use)}});
-    for (auto& a : p.writes)
-      writes.push_back({{"image", resources_[a.id].name}, {"use", use_name(a.use)}, {"clear", a.clear}});
-    passes.push_back({{"name", p.name}, {"runs", !p.culled}, {"why", p.why}, {"reads", reads}, {"writes", writes}});
+    for (auto& a : p.reads) reads.push_back(access(a));
+    for (auto& a : p.writes) {
+      json w = access(a);
+      w["clear"] = a.clear;
+      writes.push_back(w);
+    }
+    json pj = {{"name", p.name}, {"kind", kind_name(p.kind)}, {"runs", !p.culled}, {"why", p.why}, {"reads", reads}, {"writes", writes}};
+    if (p.area) pj["area"] = {p.area->offset.x, p.area->offset.y, p.area->extent.width, p.area->extent.height};
+    passes.push_back(pj);
   }
   json images = json::array();
   for (ResourceId i = 0; i < resources_.size(); ++i) {
-    json r = {{"name", resources_[i].name}, {"format", int(resources_[i].format)}, {"live", bool(live_[i])}};
+    const ImageResource& res = resources_[i];
+    json r = {{"name", res.name}, {"live", bool(live_[i])}};
+    static const char* lifetimes[] = {"transient", "imported", "history"};
+    r["lifetime_kind"] = lifetimes[int(res.lifetime)];
+    if (res.buffer) {
+      r["buffer_bytes"] = res.size;
+    } else {
+      r["format"] = int(res.format);
+      VkExtent2D e = extent(i);
+      r["extent"] = {e.width, e.height};
+      if (res.info.mips != 1) r["mips"] = res.info.mips;
+      if (res.info.layers != 1) r["layers"] = res.info.layers;
+      if (res.info.cube) r["cube"] = true;
+    }
     if (live_[i]) r["lifetime"] = {lifetime_[i].first, lifetime_[i].last};
     if (plan)
       for (auto& t : plan->images)

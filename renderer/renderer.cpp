@@ -9,6 +9,7 @@
 
 #include "camera.h"
 #include "core/memory_budget.h"
+#include "graph_pool.h"
 #include "shared_structs.h"
 #include "vk/pipeline.h"
 
@@ -16,40 +17,6 @@ namespace showroom {
 
 using Clock = std::chrono::steady_clock;
 static double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
-
-// Keeps the heaps of the last few memory plans, so a warm request allocates nothing. A plan's
-// images live in one allocation, placed where FrameGraph::plan_memory put them (aliased).
-class Renderer::ImagePool : public ImageAllocator {
- public:
-  explicit ImagePool(const vk::Context& ctx) : ctx_(ctx) {}
-  std::vector<const vk::Image*> acquire(const MemoryPlan& plan) override {
-    std::string key = plan.key();
-    auto it = std::find_if(heaps_.begin(), heaps_.end(), [&](const Heap& h) { return h.key == key; });
-    if (it == heaps_.end()) {
-      if (heaps_.size() >= kKeep) heaps_.pop_back();  // least recently used
-      Heap h;
-      h.key = key;
-      h.memory = std::make_unique<vk::Memory>(ctx_, std::max<VkDeviceSize>(plan.heap_bytes, 1), plan.type_bits);
-      for (auto& t : plan.images) h.images.emplace_back(ctx_, t.desc, h.memory->handle(), t.offset);
-      heaps_.insert(heaps_.begin(), std::move(h));
-    } else if (it != heaps_.begin()) {
-      std::rotate(heaps_.begin(), it, it + 1);
-    }
-    std::vector<const vk::Image*> out;
-    for (auto& img : heaps_.front().images) out.push_back(&img);
-    return out;
-  }
-
- private:
-  struct Heap {
-    std::string key;
-    std::unique_ptr<vk::Memory> memory;
-    std::vector<vk::Image> images;  // destroyed before the memory they live in
-  };
-  static constexpr size_t kKeep = 6;
-  const vk::Context& ctx_;
-  std::vector<Heap> heaps_;
-};
 
 std::vector<scene::Light> frame_lights(const scene::Scene& scene) {
   if (!scene.lights.empty()) return scene.lights;
@@ -156,7 +123,7 @@ Renderer::Renderer(const vk::ContextOptions& options) : ctx_(std::make_unique<vk
   w[1].pBufferInfo = &lb;
   vkUpdateDescriptorSets(dev, 2, w, 0, nullptr);
 
-  images_ = std::make_unique<ImagePool>(*ctx_);
+  images_ = std::make_unique<GraphPool>(*ctx_);
   arena_ = std::make_unique<passes::DescriptorArena>(dev);
   gbuffer_ = std::make_unique<passes::GBufferPass>(dev, layouts_);
   lighting_ = std::make_unique<passes::LightingPass>(dev, layouts_);
@@ -339,18 +306,19 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   // Under validation, every float image the graph writes is checked for NaN and Inf (picks
   // render a 1x1 area and leave the rest undefined: not checked).
   if (ctx_->validation_enabled() && !depth_root) {
-    fr.graph->set_inspection([this, &fr, w, h](VkCommandBuffer cmd, ResourceId id, const vk::Image& img) {
-      VkBufferImageCopy c{};
+    fr.graph->set_inspection([this, &fr](VkCommandBuffer cmd, ResourceId id, const vk::Image& img) {
+      VkBufferImageCopy c{};  // mip 0 of layer 0
       c.bufferOffset = fr.inspect_offset.at(id);
       c.imageSubresource = {img.aspect(), 0, 0, 1};
-      c.imageExtent = {w, h, 1};
+      c.imageExtent = {img.width(), img.height(), 1};
       vkCmdCopyImageToBuffer(cmd, img.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, inspect_buffer_.handle(), 1, &c);
     });
     VkDeviceSize total = 0;
     for (ResourceId id = 0; id < fr.graph->resources().size(); ++id)
       if (fr.graph->inspected(id)) {
         fr.inspect_offset[id] = total;
-        total += VkDeviceSize(w) * h * vk::format_bytes_per_pixel(fr.graph->resources()[id].format);
+        VkExtent2D e = fr.graph->extent(id);
+        total += VkDeviceSize(e.width) * e.height * vk::format_bytes_per_pixel(fr.graph->resources()[id].format);
       }
     if (inspect_buffer_.size() < total) inspect_buffer_ = vk::Buffer(*ctx_, total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
   }
@@ -489,14 +457,15 @@ uint64_t count_nonfinite(VkFormat format, const void* data, size_t texels) {
 
 void Renderer::count_nonfinite_images(const Frame& fr) {
   const FrameGraph& g = *fr.graph;
-  size_t texels = size_t(g.width()) * g.height();
   inspected_last_ = fr.inspect_offset.size();
   for (auto& [id, offset] : fr.inspect_offset) {
+    VkExtent2D e = g.extent(id);
+    size_t texels = size_t(e.width) * e.height;
     uint64_t n = count_nonfinite(g.resources()[id].format, static_cast<const uint8_t*>(inspect_buffer_.mapped()) + offset, texels);
     if (!n) continue;
     nonfinite_values_ += n;
     std::fprintf(stderr, "showroom: %llu non-finite values in %s (%ux%u)\n", (unsigned long long)n,
-                 g.resources()[id].name.c_str(), g.width(), g.height());
+                 g.resources()[id].name.c_str(), e.width, e.height);
   }
 }
 

@@ -57,6 +57,8 @@ struct PickHit {
   std::vector<PassTiming> passes;
 };
 
+class GraphPool;
+
 class Renderer {
  public:
   explicit Renderer(const vk::ContextOptions& options);
@@ -76,7 +78,6 @@ class Renderer {
   PickHit pick(const GpuScene& gpu, const FrameSettings& params, uint32_t x, uint32_t y);
 
  private:
-  class ImagePool;
   struct Frame;
   // Declares every pass the scene can use; the requested outputs become the roots. Returns
   // the image each requested output is read from.
@@ -103,7 +104,7 @@ class Renderer {
   VkQueryPool queries_ = VK_NULL_HANDLE;  // sized to the largest frame so far (run_frame)
   uint32_t query_capacity_ = 0;
   static constexpr uint32_t kMaxLights = 256;
-  std::unique_ptr<ImagePool> images_;
+  std::unique_ptr<GraphPool> images_;
   std::unique_ptr<passes::DescriptorArena> arena_;
   std::unique_ptr<passes::GBufferPass> gbuffer_;
   std::unique_ptr<passes::LightingPass> lighting_;

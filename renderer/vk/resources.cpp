@@ -91,7 +91,8 @@ VkImageCreateInfo image_info(const ImageDesc& desc) {
   ici.format = desc.format;
   ici.extent = {desc.width, desc.height, 1};
   ici.mipLevels = desc.mip_levels;
-  ici.arrayLayers = 1;
+  ici.arrayLayers = desc.layers;
+  if (desc.cube) ici.flags |= VK_IMAGE_CREATE_CUBE_COMPATIBLE_BIT;
   ici.samples = VK_SAMPLE_COUNT_1_BIT;
   ici.tiling = VK_IMAGE_TILING_OPTIMAL;
   ici.usage = desc.usage;
@@ -129,10 +130,41 @@ Image::Image(const Context& ctx, const ImageDesc& desc, VkDeviceMemory memory, V
   }
   VkImageViewCreateInfo vci{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
   vci.image = image_;
-  vci.viewType = VK_IMAGE_VIEW_TYPE_2D;
+  vci.viewType = view_type(desc);
   vci.format = desc.format;
-  vci.subresourceRange = {aspect(), 0, desc.mip_levels, 0, 1};
+  vci.subresourceRange = {aspect(), 0, desc.mip_levels, 0, desc.layers};
   VK_CHECK(vkCreateImageView(device_, &vci, nullptr, &view_));
+}
+
+VkImageViewType view_type(const ImageDesc& desc) {
+  if (desc.cube) return desc.layers > 6 ? VK_IMAGE_VIEW_TYPE_CUBE_ARRAY : VK_IMAGE_VIEW_TYPE_CUBE;
+  return desc.layers > 1 ? VK_IMAGE_VIEW_TYPE_2D_ARRAY : VK_IMAGE_VIEW_TYPE_2D;
+}
+
+VkImageView Image::view(const Subresource& sub, VkImageViewType type) const {
+  uint32_t mips = sub.mips == VK_REMAINING_MIP_LEVELS ? desc_.mip_levels - sub.mip : sub.mips;
+  uint32_t layers = sub.layers == VK_REMAINING_ARRAY_LAYERS ? desc_.layers - sub.layer : sub.layers;
+  if (sub.mip == 0 && mips == desc_.mip_levels && sub.layer == 0 && layers == desc_.layers &&
+      (type == VK_IMAGE_VIEW_TYPE_MAX_ENUM || type == view_type(desc_)))
+    return view_;
+  if (type == VK_IMAGE_VIEW_TYPE_MAX_ENUM) {
+    ImageDesc d = desc_;
+    d.layers = layers;
+    d.cube = desc_.cube && layers % 6 == 0;
+    type = view_type(d);
+  }
+  auto key = std::make_pair(Subresource{sub.mip, mips, sub.layer, layers}, int(type));
+  auto it = views_.find(key);
+  if (it != views_.end()) return it->second;
+  VkImageViewCreateInfo vci{VK_STRUCTURE_TYPE_IMAGE_VIEW_CREATE_INFO};
+  vci.image = image_;
+  vci.viewType = type;
+  vci.format = desc_.format;
+  vci.subresourceRange = {aspect(), sub.mip, mips, sub.layer, layers};
+  VkImageView v;
+  VK_CHECK(vkCreateImageView(device_, &vci, nullptr, &v));
+  views_[key] = v;
+  return v;
 }
 
 Memory::Memory(const Context& ctx, VkDeviceSize size, uint32_t type_bits) : device_(ctx.device()), size_(size) {
@@ -154,11 +186,14 @@ Image& Image::operator=(Image&& o) noexcept {
     std::swap(view_, o.view_);
     std::swap(memory_size_, o.memory_size_);
     std::swap(desc_, o.desc_);
+    std::swap(views_, o.views_);
   }
   return *this;
 }
 
 void Image::reset() {
+  for (auto& [key, v] : views_) vkDestroyImageView(device_, v, nullptr);
+  views_.clear();
   if (view_) vkDestroyImageView(device_, view_, nullptr);
   if (image_) vkDestroyImage(device_, image_, nullptr);
   if (memory_) release(device_, memory_, memory_size_);
@@ -210,7 +245,7 @@ void image_barrier(VkCommandBuffer cmd, VkImage image, VkImageAspectFlags aspect
   b.srcQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
   b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
   b.image = image;
-  b.subresourceRange = {aspect, base_mip, mip_count, 0, 1};
+  b.subresourceRange = {aspect, base_mip, mip_count, 0, VK_REMAINING_ARRAY_LAYERS};
   VkDependencyInfo di{VK_STRUCTURE_TYPE_DEPENDENCY_INFO};
   di.imageMemoryBarrierCount = 1;
   di.pImageMemoryBarriers = &b;

@@ -1,6 +1,8 @@
 #pragma once
 #include <cstdint>
+#include <algorithm>
 #include <functional>
+#include <map>
 #include <utility>
 #include <vulkan/vulkan.h>
 
@@ -35,6 +37,16 @@ struct ImageDesc {
   uint32_t width = 1, height = 1, mip_levels = 1;
   VkFormat format = VK_FORMAT_R8G8B8A8_UNORM;
   VkImageUsageFlags usage = VK_IMAGE_USAGE_SAMPLED_BIT;
+  uint32_t layers = 1;
+  bool cube = false;  // layers a multiple of 6, viewed as a cube (array)
+  bool operator==(const ImageDesc&) const = default;
+};
+
+// A range of mips and layers of an image.
+struct Subresource {
+  uint32_t mip = 0, mips = VK_REMAINING_MIP_LEVELS, layer = 0, layers = VK_REMAINING_ARRAY_LAYERS;
+  bool operator==(const Subresource&) const = default;
+  auto operator<=>(const Subresource&) const = default;
 };
 
 // One device-local allocation that images are placed in (the frame graph's transient heap).
@@ -68,7 +80,12 @@ class Image {
   Image& operator=(Image&& o) noexcept;
   void reset();
   VkImage handle() const { return image_; }
-  VkImageView view() const { return view_; }
+  VkImageView view() const { return view_; }  // every mip and layer: 2D, 2D array or cube
+  // A view of some mips and layers, made on first use and kept with the image. `type` may ask
+  // for a 2D view of one layer of an array, say; by default the type of the whole view.
+  VkImageView view(const Subresource& sub, VkImageViewType type = VK_IMAGE_VIEW_TYPE_MAX_ENUM) const;
+  uint32_t width(uint32_t mip = 0) const { return std::max(1u, desc_.width >> mip); }
+  uint32_t height(uint32_t mip = 0) const { return std::max(1u, desc_.height >> mip); }
   const ImageDesc& desc() const { return desc_; }
   VkImageAspectFlags aspect() const;
   VkDeviceSize memory_size() const { return memory_size_; }
@@ -80,6 +97,7 @@ class Image {
   VkImageView view_ = VK_NULL_HANDLE;
   VkDeviceSize memory_size_ = 0;
   ImageDesc desc_;
+  mutable std::map<std::pair<Subresource, int>, VkImageView> views_;
 };
 
 // Device memory the vk:: objects hold now, all of them together (the soak benchmark watches it).
@@ -93,6 +111,9 @@ uint32_t format_bytes_per_pixel(VkFormat f);
 
 // Records a command buffer and waits for it: uploads and one-off work outside a frame.
 void submit_and_wait(const Context& ctx, VkCommandPool pool, const std::function<void(VkCommandBuffer)>& record);
+
+// The view type of a whole image of this description.
+VkImageViewType view_type(const ImageDesc& desc);
 
 // A pipeline barrier for one whole image (all mips) between layouts.
 void image_barrier(VkCommandBuffer cmd, VkImage image, VkImageAspectFlags aspect, VkImageLayout from,
