@@ -8,6 +8,7 @@ add_library(showroom_renderer STATIC
   vk/context.cpp
   vk/resources.cpp
   vk/pipeline.cpp
+  vk/spirv_reflect.cpp
   camera.cpp
   frame_graph.cpp
   graph_pool.cpp

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "shared_structs.h"
+#include "vk/spirv_reflect.h"
 
 using namespace showroom::gpu;
 
@@ -69,4 +70,23 @@ TEST(SharedLayout, MaterialUniforms) {
   CHECK_MEMBER("material.", MaterialUniforms, uv_set_a);
   CHECK_MEMBER("material.", MaterialUniforms, uv_set_b);
   CHECK_MEMBER("material.", MaterialUniforms, uv_xform);
+}
+
+// A pass's declared inputs and its shader's bindings are one truth: the SPIR-V is read back.
+TEST(SharedLayout, ShaderBindingsAreReadFromTheSpirv) {
+  using showroom::vk::check_bindings;
+  using showroom::vk::reflect_bindings;
+  auto lighting = reflect_bindings("lighting.frag");
+  int samplers = 0, storage = 0;
+  for (auto& b : lighting) {
+    if (b.set == 1 && b.type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER) ++samplers;
+    if (b.set == 0 && b.type == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER) ++storage;  // frame constants, lights
+  }
+  EXPECT_EQ(samplers, 4);
+  EXPECT_EQ(storage, 2);
+  EXPECT_NO_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}));
+  EXPECT_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}),
+               std::logic_error);
+  EXPECT_THROW(check_bindings("lighting.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}), std::logic_error);
+  EXPECT_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}), std::logic_error);
 }

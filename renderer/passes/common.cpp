@@ -1,6 +1,7 @@
 // Shared by the passes: the per-frame descriptor arena, scene passes and fullscreen passes.
 #include "passes/passes.h"
 #include "vk/pipeline.h"
+#include "vk/spirv_reflect.h"
 
 namespace showroom::passes {
 
@@ -95,6 +96,8 @@ ScenePass::~ScenePass() { vkDestroyPipeline(device_, pipeline_, nullptr); }
 FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader,
                                uint32_t sampled_inputs, std::vector<VkFormat> outputs)
     : device_(device), input_count_(sampled_inputs) {
+  // The inputs are declared here once; the shader must bind exactly them (set 1).
+  vk::check_bindings(fragment_shader, 1, std::vector<VkDescriptorType>(sampled_inputs, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER));
   inputs_layout_ = vk::create_sampler_set_layout(device, sampled_inputs);
   layout_ = vk::create_pipeline_layout(device, {shared.frame, inputs_layout_});
   vk::GraphicsPipelineDesc d;
