@@ -12,6 +12,7 @@ add_library(showroom_renderer STATIC
   camera.cpp
   frame_graph.cpp
   graph_pool.cpp
+  device_resources.cpp
   gpu_scene.cpp
   passes/common.cpp
   passes/gbuffer.cpp

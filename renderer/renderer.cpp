@@ -9,6 +9,7 @@
 
 #include "camera.h"
 #include "core/memory_budget.h"
+#include "device_resources.h"
 #include "graph_pool.h"
 #include "shared_structs.h"
 #include "vk/pipeline.h"
@@ -51,119 +52,23 @@ uint64_t estimate_frame_bytes(const FrameSettings& params) {
   return mul_sat(uint64_t(params.width) * uint64_t(params.height), per_pixel);
 }
 
-Renderer::Renderer(const vk::ContextOptions& options) : ctx_(std::make_unique<vk::Context>(options)) {
-  VkDevice dev = ctx_->device();
-  VkCommandPoolCreateInfo pci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
-  pci.flags = VK_COMMAND_POOL_CREATE_RESET_COMMAND_BUFFER_BIT;
-  pci.queueFamilyIndex = ctx_->queue_family();
-  VK_CHECK(vkCreateCommandPool(dev, &pci, nullptr, &pool_));
-
-  const VkShaderStageFlags vf = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT;
-  layouts_.frame = vk::create_set_layout(dev, {{0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, vf, nullptr},
-                                               {1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, vf, nullptr}});
-  std::vector<VkDescriptorSetLayoutBinding> mb{{0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, vf, nullptr}};
-  for (uint32_t i = 1; i <= 5; ++i) mb.push_back({i, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr});
-  layouts_.material = vk::create_set_layout(dev, mb);
-  layouts_.scene_pipeline = vk::create_pipeline_layout(dev, {layouts_.frame, layouts_.material}, 8);
-
-  VkSamplerCreateInfo sci{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
-  sci.magFilter = sci.minFilter = VK_FILTER_NEAREST;
-  sci.addressModeU = sci.addressModeV = sci.addressModeW = VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE;
-  VK_CHECK(vkCreateSampler(dev, &sci, nullptr, &point_sampler_));
-  sci.magFilter = sci.minFilter = VK_FILTER_LINEAR;
-  sci.mipmapMode = VK_SAMPLER_MIPMAP_MODE_LINEAR;
-  sci.addressModeU = sci.addressModeV = sci.addressModeW = VK_SAMPLER_ADDRESS_MODE_REPEAT;
-  sci.maxLod = VK_LOD_CLAMP_NONE;
-  VK_CHECK(vkCreateSampler(dev, &sci, nullptr, &linear_sampler_));
-
-  // A white texel for empty material slots.
-  vk::ImageDesc wd;
-  wd.usage = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
-  white_ = vk::Image(*ctx_, wd);
-  vk::Buffer px(*ctx_, 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
-  std::memset(px.mapped(), 0xFF, 4);
-  vk::submit_and_wait(*ctx_, pool_, [&](VkCommandBuffer cmd) {
-    vk::image_barrier(cmd, white_.handle(), VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_UNDEFINED,
-                      VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE,
-                      VK_PIPELINE_STAGE_2_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT);
-    VkBufferImageCopy c{};
-    c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-    c.imageExtent = {1, 1, 1};
-    vkCmdCopyBufferToImage(cmd, px.handle(), white_.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &c);
-    vk::image_barrier(cmd, white_.handle(), VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
-                      VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, VK_PIPELINE_STAGE_2_TRANSFER_BIT,
-                      VK_ACCESS_2_TRANSFER_WRITE_BIT, VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT,
-                      VK_ACCESS_2_SHADER_SAMPLED_READ_BIT);
-  });
-
-  frame_ubo_ = vk::Buffer(*ctx_, sizeof(gpu::FrameUniforms), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);
-  lights_ = vk::Buffer(*ctx_, sizeof(gpu::LightData) * kMaxLights, VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);
-  VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2}};
-  VkDescriptorPoolCreateInfo dpci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
-  dpci.maxSets = 1;
-  dpci.poolSizeCount = 1;
-  dpci.pPoolSizes = sizes;
-  VK_CHECK(vkCreateDescriptorPool(dev, &dpci, nullptr, &frame_pool_));
-  VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
-  ai.descriptorPool = frame_pool_;
-  ai.descriptorSetCount = 1;
-  ai.pSetLayouts = &layouts_.frame;
-  VK_CHECK(vkAllocateDescriptorSets(dev, &ai, &frame_set_));
-  VkDescriptorBufferInfo ub{frame_ubo_.handle(), 0, sizeof(gpu::FrameUniforms)};
-  VkDescriptorBufferInfo lb{lights_.handle(), 0, VK_WHOLE_SIZE};
-  VkWriteDescriptorSet w[2]{{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}, {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}};
-  w[0].dstSet = w[1].dstSet = frame_set_;
-  w[0].dstBinding = 0;
-  w[0].descriptorCount = 1;
-  w[0].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-  w[0].pBufferInfo = &ub;
-  w[1].dstBinding = 1;
-  w[1].descriptorCount = 1;
-  w[1].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-  w[1].pBufferInfo = &lb;
-  vkUpdateDescriptorSets(dev, 2, w, 0, nullptr);
-
-  images_ = std::make_unique<GraphPool>(*ctx_);
-  arena_ = std::make_unique<passes::DescriptorArena>(dev);
-  gbuffer_ = std::make_unique<passes::GBufferPass>(dev, layouts_);
-  lighting_ = std::make_unique<passes::LightingPass>(dev, layouts_);
-  combine_ = std::make_unique<passes::CombinePass>(dev, layouts_);
-  forward_ = std::make_unique<passes::ForwardBlendPass>(dev, layouts_);
-  tonemap_ = std::make_unique<passes::TonemapPass>(dev, layouts_);
-  ids_ = std::make_unique<passes::IdsPass>(dev, layouts_);
-  aovs_ = std::make_unique<passes::AovPasses>(dev, layouts_);
-  effects_ = effects::create_effects({dev, layouts_});
+Renderer::Renderer(const vk::ContextOptions& options) : dev_(std::make_unique<DeviceResources>(options)) {
+  VkDevice dev = dev_->device();
+  const passes::SharedLayouts& layouts = dev_->layouts();
+  gbuffer_ = std::make_unique<passes::GBufferPass>(dev, layouts);
+  lighting_ = std::make_unique<passes::LightingPass>(dev, layouts);
+  combine_ = std::make_unique<passes::CombinePass>(dev, layouts);
+  forward_ = std::make_unique<passes::ForwardBlendPass>(dev, layouts);
+  tonemap_ = std::make_unique<passes::TonemapPass>(dev, layouts);
+  ids_ = std::make_unique<passes::IdsPass>(dev, layouts);
+  aovs_ = std::make_unique<passes::AovPasses>(dev, layouts);
+  effects_ = effects::create_effects({dev, layouts});
 }
 
-Renderer::~Renderer() {
-  VkDevice dev = ctx_->device();
-  vkDeviceWaitIdle(dev);
-  effects_.clear();
-  gbuffer_.reset();
-  lighting_.reset();
-  combine_.reset();
-  forward_.reset();
-  tonemap_.reset();
-  ids_.reset();
-  aovs_.reset();
-  arena_.reset();
-  images_.reset();
-  if (queries_) vkDestroyQueryPool(dev, queries_, nullptr);
-  vkDestroyDescriptorPool(dev, frame_pool_, nullptr);
-  frame_ubo_.reset();
-  readback_.reset();
-  lights_.reset();
-  white_.reset();
-  vkDestroySampler(dev, point_sampler_, nullptr);
-  vkDestroySampler(dev, linear_sampler_, nullptr);
-  vkDestroyPipelineLayout(dev, layouts_.scene_pipeline, nullptr);
-  vkDestroyDescriptorSetLayout(dev, layouts_.material, nullptr);
-  vkDestroyDescriptorSetLayout(dev, layouts_.frame, nullptr);
-  vkDestroyCommandPool(dev, pool_, nullptr);
-}
+Renderer::~Renderer() { vkDeviceWaitIdle(dev_->device()); }
 
 std::unique_ptr<GpuScene> Renderer::upload(const scene::Scene& scene) {
-  UploadContext up{ctx_.get(), pool_, layouts_.material, white_.view(), linear_sampler_};
+  UploadContext up{&dev_->context(), dev_->command_pool(), dev_->layouts().material, dev_->white().view(), dev_->material_sampler()};
   return std::make_unique<GpuScene>(up, scene);
 }
 
@@ -240,7 +145,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
 
   gpu::FrameUniforms u = frame_uniforms(view, w, h);
   std::vector<scene::Light> lights = frame_lights(scene);
-  if (lights.size() > kMaxLights) lights.resize(kMaxLights);
+  if (lights.size() > DeviceResources::kMaxLights) lights.resize(DeviceResources::kMaxLights);
   // Studio ambient: full strength with the default rig, dimmer when the scene brings its own lights.
   float ambient = scene.lights.empty() ? 1.0f : 0.25f;
   u.ambient_sky = glm::vec4(glm::vec3(0.42f, 0.45f, 0.5f) * ambient, 0.0f);
@@ -251,8 +156,8 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   int op = params.tonemap == Tonemap::aces ? SR_TONEMAP_ACES
            : params.tonemap == Tonemap::pbr_neutral ? SR_TONEMAP_PBR_NEUTRAL : SR_TONEMAP_LINEAR;
   u.counts = glm::ivec4(int(lights.size()), op, 0, 0);
-  std::memcpy(frame_ubo_.mapped(), &u, sizeof(u));
-  auto* ld = static_cast<gpu::LightData*>(lights_.mapped());
+  std::memcpy(dev_->frame_buffer().mapped(), &u, sizeof(u));
+  auto* ld = static_cast<gpu::LightData*>(dev_->lights_buffer().mapped());
   for (size_t i = 0; i < lights.size(); ++i) {
     const scene::Light& l = lights[i];
     int type = l.type == scene::LightType::directional ? SR_LIGHT_DIRECTIONAL
@@ -265,10 +170,8 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   }
 
   passes::FrameSetup& f = fr.setup;
+  f = dev_->frame_setup();
   f.gpu = &gpu;
-  f.frame_set = frame_set_;
-  f.arena = arena_.get();
-  f.point_sampler = point_sampler_;
   // A variant changes which material set a draw binds, nothing else: no upload, no pipeline.
   int variant = -1;
   if (!params.variant.empty()) {
@@ -305,7 +208,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   fr.graph->compile();
   // Under validation, every float image the graph writes is checked for NaN and Inf (picks
   // render a 1x1 area and leave the rest undefined: not checked).
-  if (ctx_->validation_enabled() && !depth_root) {
+  if (dev_->context().validation_enabled() && !depth_root) {
     fr.graph->set_inspection([this, &fr](VkCommandBuffer cmd, ResourceId id, const vk::Image& img) {
       VkBufferImageCopy c{};  // mip 0 of layer 0
       c.bufferOffset = fr.inspect_offset.at(id);
@@ -320,9 +223,9 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
         VkExtent2D e = fr.graph->extent(id);
         total += VkDeviceSize(e.width) * e.height * vk::format_bytes_per_pixel(fr.graph->resources()[id].format);
       }
-    if (inspect_buffer_.size() < total) inspect_buffer_ = vk::Buffer(*ctx_, total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
+    if (inspect_buffer_.size() < total) inspect_buffer_ = vk::Buffer(dev_->context(), total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
   }
-  fr.plan = fr.graph->plan_memory(*ctx_);
+  fr.plan = fr.graph->plan_memory(dev_->context());
   fr.compile_ms = ms_since(t);
 }
 
@@ -404,31 +307,33 @@ OutputLayer convert(Output o, VkFormat format, const uint8_t* src, size_t n) {
 
 std::vector<PassTiming> Renderer::run_frame(Frame& fr, const std::function<void(VkCommandBuffer)>& copies) {
   FrameGraph& g = *fr.graph;
-  arena_->reset();
+  dev_->arena().reset();
   uint32_t pass_count = g.executed_pass_count();
-  if (ctx_->timestamps_supported() && pass_count * 2 > query_capacity_) {
+  if (dev_->context().timestamps_supported() && pass_count * 2 > query_capacity_) {
     // Two timestamps per pass: the pool grows to the frame (a power of two, so rarely).
-    if (queries_) vkDestroyQueryPool(ctx_->device(), queries_, nullptr);
+    queries_.reset();
     query_capacity_ = std::max<uint32_t>(64, std::bit_ceil(pass_count * 2));
     VkQueryPoolCreateInfo qci{VK_STRUCTURE_TYPE_QUERY_POOL_CREATE_INFO};
     qci.queryType = VK_QUERY_TYPE_TIMESTAMP;
     qci.queryCount = query_capacity_;
-    VK_CHECK(vkCreateQueryPool(ctx_->device(), &qci, nullptr, &queries_));
+    VkQueryPool qp;
+    VK_CHECK(vkCreateQueryPool(dev_->device(), &qci, nullptr, &qp));
+    queries_ = vk::UniqueQueryPool(dev_->device(), qp);
   }
-  bool timed = queries_ != VK_NULL_HANDLE;
-  vk::submit_and_wait(*ctx_, pool_, [&](VkCommandBuffer cmd) {
+  bool timed = bool(queries_);
+  vk::submit_and_wait(dev_->context(), dev_->command_pool(), [&](VkCommandBuffer cmd) {
     if (timed) vkCmdResetQueryPool(cmd, queries_, 0, pass_count * 2);
-    g.execute(fr.plan, cmd, *images_, timed ? queries_ : VK_NULL_HANDLE, 0);
+    g.execute(fr.plan, cmd, dev_->graph_pool(), timed ? queries_.get() : VK_NULL_HANDLE, 0);
     copies(cmd);
   });
   std::vector<uint64_t> stamps(pass_count * 2, 0);
   if (timed)
-    VK_CHECK(vkGetQueryPoolResults(ctx_->device(), queries_, 0, pass_count * 2, stamps.size() * 8, stamps.data(), 8,
+    VK_CHECK(vkGetQueryPoolResults(dev_->context().device(), queries_, 0, pass_count * 2, stamps.size() * 8, stamps.data(), 8,
                                    VK_QUERY_RESULT_64_BIT | VK_QUERY_RESULT_WAIT_BIT));
   std::vector<PassTiming> out;
   auto names = g.executed_pass_names();
   for (uint32_t i = 0; i < pass_count; ++i) {
-    double ms = timed ? double(stamps[i * 2 + 1] - stamps[i * 2]) * ctx_->timestamp_period_ns() * 1e-6 : 0.0;
+    double ms = timed ? double(stamps[i * 2 + 1] - stamps[i * 2]) * dev_->context().timestamp_period_ns() * 1e-6 : 0.0;
     out.push_back({names[i], ms});
   }
   return out;
@@ -481,7 +386,7 @@ PickHit Renderer::pick(const GpuScene& gpu, const FrameSettings& params, uint32_
   prepare_frame(fr, gpu, p, true);
   FrameGraph& g = *fr.graph;
   g.set_render_area({{int32_t(x), int32_t(y)}, {1, 1}});  // one pixel of work
-  if (readback_.size() < 16) readback_ = vk::Buffer(*ctx_, 16, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
+  if (readback_.size() < 16) readback_ = vk::Buffer(dev_->context(), 16, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
   PickHit hit;
   hit.passes = run_frame(fr, [&](VkCommandBuffer cmd) {
     // One texel of each: the depth, then the ids.
@@ -529,7 +434,7 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& params) 
     offset.push_back(total);
     total += VkDeviceSize(w) * h * vk::format_bytes_per_pixel(g.resources()[r].format);
   }
-  if (readback_.size() < total) readback_ = vk::Buffer(*ctx_, total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
+  if (readback_.size() < total) readback_ = vk::Buffer(dev_->context(), total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
   auto t_submit = Clock::now();
   std::vector<PassTiming> passes = run_frame(fr, [&](VkCommandBuffer cmd) {
     for (size_t i = 0; i < distinct.size(); ++i) {

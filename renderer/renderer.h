@@ -11,11 +11,13 @@
 #include "effects/effect.h"
 #include "passes/passes.h"
 #include "camera.h"
+#include "device_resources.h"
 #include "core/errors.h"
 #include "core/settings.h"
 #include "scene/scene.h"
 #include "vk/context.h"
 #include "vk/resources.h"
+#include "vk/unique.h"
 
 namespace showroom {
 
@@ -57,14 +59,14 @@ struct PickHit {
   std::vector<PassTiming> passes;
 };
 
-class GraphPool;
 
 class Renderer {
  public:
   explicit Renderer(const vk::ContextOptions& options);
   ~Renderer();
 
-  const vk::Context& context() const { return *ctx_; }
+  const vk::Context& context() const { return dev_->context(); }
+  DeviceResources& device() { return *dev_; }
   // NaN and Inf values found in the float images of frames so far; counted only under validation
   // (the debug check copies every float image the graph writes). Tests require 0.
   uint64_t nonfinite_values() const { return nonfinite_values_; }
@@ -89,23 +91,13 @@ class Renderer {
   std::vector<PassTiming> run_frame(Frame& fr, const std::function<void(VkCommandBuffer)>& copies);
   void count_nonfinite_images(const Frame& fr);
 
-  std::unique_ptr<vk::Context> ctx_;
-  VkCommandPool pool_ = VK_NULL_HANDLE;
-  passes::SharedLayouts layouts_;
-  VkSampler point_sampler_ = VK_NULL_HANDLE, linear_sampler_ = VK_NULL_HANDLE;
-  vk::Image white_;
-  vk::Buffer frame_ubo_, lights_;
+  std::unique_ptr<DeviceResources> dev_;  // first: destroyed after everything made on it
   vk::Buffer readback_;  // host-visible, grown as needed, kept between frames
   vk::Buffer inspect_buffer_;  // the non-finite check's copies (validation only)
   uint64_t nonfinite_values_ = 0;
   size_t inspected_last_ = 0;
-  VkDescriptorPool frame_pool_ = VK_NULL_HANDLE;
-  VkDescriptorSet frame_set_ = VK_NULL_HANDLE;
-  VkQueryPool queries_ = VK_NULL_HANDLE;  // sized to the largest frame so far (run_frame)
+  vk::UniqueQueryPool queries_;  // sized to the largest frame so far (run_frame)
   uint32_t query_capacity_ = 0;
-  static constexpr uint32_t kMaxLights = 256;
-  std::unique_ptr<GraphPool> images_;
-  std::unique_ptr<passes::DescriptorArena> arena_;
   std::unique_ptr<passes::GBufferPass> gbuffer_;
   std::unique_ptr<passes::LightingPass> lighting_;
   std::unique_ptr<passes::CombinePass> combine_;

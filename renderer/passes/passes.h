@@ -53,7 +53,8 @@ struct FrameSetup {
   const GpuScene* gpu = nullptr;
   VkDescriptorSet frame_set = VK_NULL_HANDLE;
   DescriptorArena* arena = nullptr;
-  VkSampler point_sampler = VK_NULL_HANDLE;
+  VkSampler point_sampler = VK_NULL_HANDLE;   // nearest, clamped
+  VkSampler linear_sampler = VK_NULL_HANDLE;  // linear with mips, clamped
   std::vector<uint32_t> draw_material;  // per scene draw: its material under the request's variant
   std::vector<uint32_t> opaque_draws;  // OPAQUE and MASK
   std::vector<uint32_t> blend_draws;   // BLEND, sorted back to front
