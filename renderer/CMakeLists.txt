@@ -22,6 +22,7 @@ add_library(showroom_renderer STATIC
   passes/tonemap.cpp
   passes/ids.cpp
   passes/aov.cpp
+  passes/compute.cpp
   ${EFFECT_SOURCES}
   renderer.cpp
   image_encode.cpp

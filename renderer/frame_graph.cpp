@@ -143,6 +143,18 @@ Range resolve(const vk::Subresource& s, uint32_t mips, uint32_t layers) {
   r.layers = s.layers == VK_REMAINING_ARRAY_LAYERS ? layers - r.layer : std::min(s.layers, layers - r.layer);
   return r;
 }
+// Whether the pass also reads some of the mips and layers `w` writes (then the write keeps them).
+bool reads_overlap(const PassNode& p, const Access& w, uint32_t mips, uint32_t layers) {
+  Range a = resolve(w.sub, mips, layers);
+  for (auto& r : p.reads) {
+    if (r.id != w.id) continue;
+    Range b = resolve(r.sub, mips, layers);
+    bool mips_meet = a.mip < b.mip + b.mips && b.mip < a.mip + a.mips;
+    bool layers_meet = a.layer < b.layer + b.layers && b.layer < a.layer + a.layers;
+    if (mips_meet && layers_meet) return true;
+  }
+  return false;
+}
 }  // namespace
 
 void FrameGraph::compile() {
@@ -199,11 +211,11 @@ void FrameGraph::compile() {
     }
     p.culled = false;
     p.why = "runs: writes " + feeds;
-    auto reads_it = [&](ResourceId id) {
-      return std::any_of(p.reads.begin(), p.reads.end(), [&](const Access& r) { return r.id == id; });
-    };
+    auto reads_it = [&](const Access& w) { return reads_overlap(p, w, mips[w.id], layers[w.id]); };
     for (auto& a : p.writes) {
-      if (a.clear && !reads_it(a.id)) mark(a, false);  // produced here
+      // Produced here: cleared or overwritten whole (a pass with a render area of its own keeps
+      // what lies outside it).
+      if (a.clear && !reads_it(a) && !p.area) mark(a, false);
       live_[a.id] = true;
     }
     for (auto& a : p.reads) {
@@ -287,7 +299,7 @@ MemoryPlan FrameGraph::plan_memory(const vk::Context& ctx) const {
       continue;
     }
     if (r.lifetime == Lifetime::history) {
-      plan.history.push_back({i, r.previous, r.name, image_desc(i)});
+      if (!r.is_previous) plan.history.push_back({i, r.previous, r.name, image_desc(i)});
       continue;
     }
     if (r.lifetime != Lifetime::transient) continue;
@@ -579,11 +591,13 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
   uint32_t executed = 0;  // index among the executed passes, as lifetimes count them
   for (auto& p : passes_) {
     if (p.culled) continue;
-    auto reads_it = [&](ResourceId id) {
-      return std::any_of(p.reads.begin(), p.reads.end(), [&](const Access& r) { return r.id == id; });
-    };
     for (auto& a : p.reads) transition(a.id, a.sub, state_for(a.use, p.kind), false);
-    for (auto& a : p.writes) transition(a.id, a.sub, state_for(a.use, p.kind), a.clear && !reads_it(a.id));
+    for (auto& a : p.writes) {
+      bool whole = a.clear && !p.area &&
+                   !(images_[a.id] && reads_overlap(p, a, images_[a.id]->desc().mip_levels, images_[a.id]->desc().layers)) &&
+                   !(resources_[a.id].buffer && std::any_of(p.reads.begin(), p.reads.end(), [&](const Access& r) { return r.id == a.id; }));
+      transition(a.id, a.sub, state_for(a.use, p.kind), whole);
+    }
     flush();
     if (queries) vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_TOP_OF_PIPE_BIT, queries, q);
 

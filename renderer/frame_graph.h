@@ -249,7 +249,8 @@ class FrameGraph {
   const std::vector<ImageResource>& resources() const { return resources_; }
   const std::vector<ResourceId>& outputs() const { return outputs_; }
   bool resource_live(ResourceId id) const { return live_[id]; }
-  const vk::Image* image(ResourceId id) const { return images_[id]; }
+  const vk::Image* image(ResourceId id) const { return images_[id]; }   // after execute
+  VkBuffer buffer(ResourceId id) const { return buffers_[id]; }          // after execute
   // The extent of an image's mip 0 in this frame.
   VkExtent2D extent(ResourceId id) const;
   vk::ImageDesc image_desc(ResourceId id) const;  // as the graph would create it

@@ -94,8 +94,8 @@ ScenePass::ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsP
 ScenePass::~ScenePass() { vkDestroyPipeline(device_, pipeline_, nullptr); }
 
 FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader,
-                               uint32_t sampled_inputs, std::vector<VkFormat> outputs)
-    : device_(device), input_count_(sampled_inputs) {
+                               uint32_t sampled_inputs, std::vector<VkFormat> outputs, Filter filter)
+    : device_(device), input_count_(sampled_inputs), filter_(filter) {
   // The inputs are declared here once; the shader must bind exactly them (set 1).
   vk::check_bindings(fragment_shader, 1, std::vector<VkDescriptorType>(sampled_inputs, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER));
   inputs_layout_ = vk::create_sampler_set_layout(device, sampled_inputs);
@@ -115,12 +115,19 @@ FullscreenPass::~FullscreenPass() {
 
 void FullscreenPass::record(VkCommandBuffer cmd, const PassResources& res, const FrameSetup& f,
                             const std::vector<ResourceId>& inputs) const {
+  std::vector<VkImageView> views;
+  for (ResourceId id : inputs) views.push_back(res.view(id));
+  record_views(cmd, f, views);
+}
+
+void FullscreenPass::record_views(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<VkImageView>& views) const {
+  if (views.size() != input_count_) throw std::logic_error("a fullscreen pass was recorded with the wrong number of inputs");
   VkDescriptorSet set = f.arena->allocate(inputs_layout_);
   std::vector<VkDescriptorImageInfo> infos(input_count_);
   std::vector<VkWriteDescriptorSet> writes(input_count_);
   for (uint32_t i = 0; i < input_count_; ++i) {
-    infos[i].sampler = f.point_sampler;
-    infos[i].imageView = res.view(inputs[i]);
+    infos[i].sampler = filter_ == Filter::linear ? f.linear_sampler : f.point_sampler;
+    infos[i].imageView = views[i];
     infos[i].imageLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
     writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
     writes[i].dstSet = set;

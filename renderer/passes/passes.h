@@ -1,4 +1,5 @@
 #pragma once
+#include <map>
 #include <vector>
 #include <vulkan/vulkan.h>
 
@@ -77,11 +78,14 @@ void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layou
 // A fullscreen triangle that samples graph images: lighting, combine, tone mapping.
 class FullscreenPass {
  public:
+  enum class Filter { point, linear };
   FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader, uint32_t sampled_inputs,
-                 std::vector<VkFormat> outputs);
+                 std::vector<VkFormat> outputs, Filter filter = Filter::point);
   ~FullscreenPass();
-  // Binds `inputs` (sampled with the point sampler, in binding order) and draws.
+  // Binds `inputs` (whole images, sampled with the pass's filter, in binding order) and draws.
   void record(VkCommandBuffer cmd, const PassResources& res, const FrameSetup& f, const std::vector<ResourceId>& inputs) const;
+  // The same with views of the pass's choosing (one mip, one layer).
+  void record_views(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<VkImageView>& views) const;
 
  private:
   VkDevice device_;
@@ -89,6 +93,43 @@ class FullscreenPass {
   VkPipelineLayout layout_ = VK_NULL_HANDLE;
   VkPipeline pipeline_ = VK_NULL_HANDLE;
   uint32_t input_count_;
+  Filter filter_;
+};
+
+// What a shader pass binds in set 1, in binding order: an image (sampled with a sampler, or as a
+// storage image in GENERAL layout) or a buffer.
+struct Binding {
+  VkImageView view = VK_NULL_HANDLE;
+  VkSampler sampler = VK_NULL_HANDLE;  // sampled images
+  VkBuffer buffer = VK_NULL_HANDLE;
+  static Binding sampled(VkImageView v, VkSampler s) { return {v, s, VK_NULL_HANDLE}; }
+  static Binding storage(VkImageView v) { return {v, VK_NULL_HANDLE, VK_NULL_HANDLE}; }
+  static Binding of(VkBuffer b) { return {VK_NULL_HANDLE, VK_NULL_HANDLE, b}; }
+};
+
+// A compute shader over graph resources. Its set-1 bindings are declared once (and checked
+// against the SPIR-V when the pass is made); small per-dispatch parameters go in push constants;
+// each specialization (a shader variant) gets its pipeline on first use, kept after.
+class ComputePass {
+ public:
+  ComputePass(VkDevice device, const SharedLayouts& shared, const char* shader, std::vector<VkDescriptorType> bindings,
+              uint32_t push_bytes = 0);
+  ~ComputePass();
+  ComputePass(const ComputePass&) = delete;
+  ComputePass& operator=(const ComputePass&) = delete;
+  void dispatch(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<Binding>& binds, const void* push,
+                uint32_t groups_x, uint32_t groups_y, uint32_t groups_z = 1, const vk::SpecConstants& spec = {}) const;
+  size_t pipeline_count() const { return pipelines_.size(); }
+
+ private:
+  VkPipeline pipeline(const vk::SpecConstants& spec) const;
+  VkDevice device_;
+  const char* shader_;
+  std::vector<VkDescriptorType> bindings_;
+  uint32_t push_bytes_;
+  VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
+  VkPipelineLayout layout_ = VK_NULL_HANDLE;
+  mutable std::map<vk::SpecConstants, VkPipeline> pipelines_;
 };
 
 // The scene's draws through gbuffer.vert with the material set bound per draw: the G-buffer,

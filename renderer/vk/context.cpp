@@ -152,6 +152,7 @@ Context::Context(const ContextOptions& options) {
   VkPhysicalDeviceVulkan13Features e13{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_3_FEATURES};
   e13.dynamicRendering = VK_TRUE;
   e13.synchronization2 = VK_TRUE;
+  e13.maintenance4 = f13.maintenance4;  // glslang's SPIR-V 1.6 compute shaders use LocalSizeId
   VkPhysicalDeviceVulkan12Features e12{VK_STRUCTURE_TYPE_PHYSICAL_DEVICE_VULKAN_1_2_FEATURES};
   e12.pNext = &e13;
   e12.hostQueryReset = f12.hostQueryReset;

@@ -21,6 +21,44 @@ VkShaderModule create_shader_module(VkDevice device, const char* name) {
   return m;
 }
 
+namespace {
+// The VkSpecializationInfo of `spec`, pointing into `data` and `entries`.
+VkSpecializationInfo specialization(const SpecConstants& spec, std::vector<VkSpecializationMapEntry>& entries,
+                                    std::vector<uint32_t>& data) {
+  entries.clear();
+  data.clear();
+  for (auto& [id, value] : spec) {
+    entries.push_back({id, uint32_t(data.size() * 4), 4});
+    data.push_back(value);
+  }
+  VkSpecializationInfo info{};
+  info.mapEntryCount = uint32_t(entries.size());
+  info.pMapEntries = entries.data();
+  info.dataSize = data.size() * 4;
+  info.pData = data.data();
+  return info;
+}
+}  // namespace
+
+VkPipeline create_compute_pipeline(VkDevice device, const char* shader, VkPipelineLayout layout, const SpecConstants& spec) {
+  VkShaderModule m = create_shader_module(device, shader);
+  std::vector<VkSpecializationMapEntry> entries;
+  std::vector<uint32_t> data;
+  VkSpecializationInfo si = specialization(spec, entries, data);
+  VkComputePipelineCreateInfo ci{VK_STRUCTURE_TYPE_COMPUTE_PIPELINE_CREATE_INFO};
+  ci.stage = {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO};
+  ci.stage.stage = VK_SHADER_STAGE_COMPUTE_BIT;
+  ci.stage.module = m;
+  ci.stage.pName = "main";
+  ci.stage.pSpecializationInfo = spec.empty() ? nullptr : &si;
+  ci.layout = layout;
+  VkPipeline p;
+  VkResult r = vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, &p);
+  vkDestroyShaderModule(device, m, nullptr);
+  VK_CHECK(r);
+  return p;
+}
+
 VkPipeline create_graphics_pipeline(VkDevice device, const GraphicsPipelineDesc& d) {
   VkShaderModule vs = create_shader_module(device, d.vertex_shader);
   VkShaderModule fs = create_shader_module(device, d.fragment_shader);
@@ -32,6 +70,10 @@ VkPipeline create_graphics_pipeline(VkDevice device, const GraphicsPipelineDesc&
   stages[1].stage = VK_SHADER_STAGE_FRAGMENT_BIT;
   stages[1].module = fs;
   stages[1].pName = "main";
+  std::vector<VkSpecializationMapEntry> entries;
+  std::vector<uint32_t> data;
+  VkSpecializationInfo si = specialization(d.fragment_spec, entries, data);
+  if (!d.fragment_spec.empty()) stages[1].pSpecializationInfo = &si;
 
   using scene::Vertex;
   VkVertexInputBindingDescription binding{0, sizeof(Vertex), VK_VERTEX_INPUT_RATE_VERTEX};
@@ -130,8 +172,8 @@ VkDescriptorSetLayout create_sampler_set_layout(VkDevice device, uint32_t count)
 }
 
 VkPipelineLayout create_pipeline_layout(VkDevice device, const std::vector<VkDescriptorSetLayout>& sets,
-                                        uint32_t push_constant_bytes) {
-  VkPushConstantRange range{VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, push_constant_bytes};
+                                        uint32_t push_constant_bytes, VkShaderStageFlags push_stages) {
+  VkPushConstantRange range{push_stages, 0, push_constant_bytes};
   VkPipelineLayoutCreateInfo ci{VK_STRUCTURE_TYPE_PIPELINE_LAYOUT_CREATE_INFO};
   ci.setLayoutCount = uint32_t(sets.size());
   ci.pSetLayouts = sets.data();

@@ -1,10 +1,15 @@
 #pragma once
+#include <cstdint>
+#include <utility>
 #include <vector>
 #include <vulkan/vulkan.h>
 
 namespace showroom::vk {
 
 enum class Blend { none, premultiplied_over };
+
+// Specialization constants by constant_id, each a 32-bit value (int, uint, float or bool bits).
+using SpecConstants = std::vector<std::pair<uint32_t, uint32_t>>;
 
 struct GraphicsPipelineDesc {
   const char* vertex_shader = "fullscreen.vert";
@@ -18,14 +23,17 @@ struct GraphicsPipelineDesc {
   VkCompareOp depth_compare = VK_COMPARE_OP_GREATER_OR_EQUAL;  // reversed-Z
   Blend blend = Blend::none;
   bool dynamic_cull = false;  // cull mode set per draw (double-sided materials)
+  SpecConstants fragment_spec;  // the fragment shader's variant
 };
 
 VkShaderModule create_shader_module(VkDevice device, const char* name);
+VkPipeline create_compute_pipeline(VkDevice device, const char* shader, VkPipelineLayout layout, const SpecConstants& spec = {});
 VkPipeline create_graphics_pipeline(VkDevice device, const GraphicsPipelineDesc& desc);
 VkDescriptorSetLayout create_set_layout(VkDevice device, const std::vector<VkDescriptorSetLayoutBinding>& bindings);
 // A set of `count` combined image samplers at bindings 0..count-1, for the fragment shader.
 VkDescriptorSetLayout create_sampler_set_layout(VkDevice device, uint32_t count);
 VkPipelineLayout create_pipeline_layout(VkDevice device, const std::vector<VkDescriptorSetLayout>& sets,
-                                        uint32_t push_constant_bytes = 0);
+                                        uint32_t push_constant_bytes = 0,
+                                        VkShaderStageFlags push_stages = VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT);
 
 }  // namespace showroom::vk
