@@ -100,8 +100,50 @@ DeviceResources::~DeviceResources() {
   if (ctx_) vkDeviceWaitIdle(ctx_->device());
 }
 
+VkDescriptorSet DeviceResources::view_set(const gpu::FrameUniforms& constants) {
+  if (views_used_ == views_.size()) {
+    VkDevice dev = device();
+    constexpr uint32_t kPerPool = 16;
+    if (views_.size() % kPerPool == 0) {
+      VkDescriptorPoolSize size{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 2 * kPerPool};
+      VkDescriptorPoolCreateInfo ci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
+      ci.maxSets = kPerPool;
+      ci.poolSizeCount = 1;
+      ci.pPoolSizes = &size;
+      VkDescriptorPool pool;
+      VK_CHECK(vkCreateDescriptorPool(dev, &ci, nullptr, &pool));
+      view_pools_.emplace_back(dev, pool);
+    }
+    View v{vk::Buffer(*ctx_, sizeof(gpu::FrameUniforms), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true), VK_NULL_HANDLE};
+    VkDescriptorSetAllocateInfo ai{VK_STRUCTURE_TYPE_DESCRIPTOR_SET_ALLOCATE_INFO};
+    ai.descriptorPool = view_pools_.back();
+    ai.descriptorSetCount = 1;
+    ai.pSetLayouts = &layouts_.frame;
+    VK_CHECK(vkAllocateDescriptorSets(dev, &ai, &v.set));
+    VkDescriptorBufferInfo ub{v.constants.handle(), 0, sizeof(gpu::FrameUniforms)};
+    VkDescriptorBufferInfo lb{lights_.handle(), 0, VK_WHOLE_SIZE};
+    VkWriteDescriptorSet w[2]{{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}, {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}};
+    w[0].dstSet = w[1].dstSet = v.set;
+    w[0].dstBinding = 0;
+    w[0].descriptorCount = 1;
+    w[0].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    w[0].pBufferInfo = &ub;
+    w[1].dstBinding = 1;
+    w[1].descriptorCount = 1;
+    w[1].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    w[1].pBufferInfo = &lb;
+    vkUpdateDescriptorSets(dev, 2, w, 0, nullptr);
+    views_.push_back(std::move(v));
+  }
+  View& v = views_[views_used_++];
+  std::memcpy(v.constants.mapped(), &constants, sizeof(constants));
+  return v.set;
+}
+
 passes::FrameSetup DeviceResources::frame_setup() {
+  views_used_ = 0;
   passes::FrameSetup f;
+  f.views = this;
   f.frame_set = frame_set_;
   f.arena = arena_.get();
   f.point_sampler = point_;

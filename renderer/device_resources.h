@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "graph_pool.h"
+#include "shared_structs.h"
 #include "passes/passes.h"
 #include "vk/context.h"
 #include "vk/resources.h"
@@ -13,7 +14,7 @@
 
 namespace showroom {
 
-class DeviceResources {
+class DeviceResources : public passes::ViewSets {
  public:
   static constexpr uint32_t kMaxLights = 256;
   explicit DeviceResources(const vk::ContextOptions& options);
@@ -33,8 +34,10 @@ class DeviceResources {
   vk::Buffer& lights_buffer() { return lights_; }
   passes::DescriptorArena& arena() { return *arena_; }
   GraphPool& graph_pool() { return *graph_pool_; }
-  // The device-wide part of a frame's setup: sets, arena and samplers.
+  // The device-wide part of a frame's setup: sets, arena, samplers and views. Begins a frame:
+  // the view sets of the last one are reused.
   passes::FrameSetup frame_setup();
+  VkDescriptorSet view_set(const gpu::FrameUniforms& constants) override;
 
  private:
   std::unique_ptr<vk::Context> ctx_;  // first: destroyed last
@@ -49,6 +52,14 @@ class DeviceResources {
   VkDescriptorSet frame_set_ = VK_NULL_HANDLE;
   std::unique_ptr<passes::DescriptorArena> arena_;
   std::unique_ptr<GraphPool> graph_pool_;
+  // Views of their own: one buffer and set each, kept and reused frame after frame.
+  struct View {
+    vk::Buffer constants;
+    VkDescriptorSet set;
+  };
+  std::vector<vk::UniqueDescriptorPool> view_pools_;
+  std::vector<View> views_;
+  size_t views_used_ = 0;
 };
 
 }  // namespace showroom

@@ -7,10 +7,15 @@
 #include <cmath>
 #include <glm/gtc/packing.hpp>
 
+#include "camera.h"
 #include "frame_graph.h"
+#include "gltf_builder.h"
 #include "graph_pool.h"
 #include "passes/passes.h"
+#include "scene/gltf_import.h"
 #include "validated_renderer.h"
+
+#include <cstring>
 
 using namespace showroom;
 
@@ -298,5 +303,50 @@ TEST(GraphGpu, SpecializationsArePipelinesMadeOnFirstUse) {
     h.run(g);
   }
   EXPECT_EQ(h.fill.pipeline_count(), 2u);
+  EXPECT_EQ(h.dev.context().validation_messages(), 0u);
+}
+
+// Views: a pass draws the scene from a view of its own, with its own constants. The same quad
+// seen from 3 m and from 6 m covers about four times fewer pixels from 6 m.
+TEST(GraphGpu, ScenePassesDrawFromViewsOfTheirOwn) {
+  Harness h;
+  auto scene = scene::import_gltf(test::quad_scene().glb(), scene::Bundle{}, {});
+  auto gpu = test::renderer().upload(scene);
+  h.f.gpu = gpu.get();
+  h.f.draw_material = {scene.draws[0].material};
+  h.f.opaque_draws = {0};
+  auto view_from = [&](float distance) {
+    FrameSettings s;
+    s.width = s.height = 64;
+    s.view.eye = std::array<float, 3>{0, 0, distance};
+    s.view.target = std::array<float, 3>{0, 0, 0};
+    return frame_uniforms(make_view(scene, s), 64, 64);
+  };
+  auto near = view_from(3.0f), far = view_from(6.0f);
+  std::memcpy(h.dev.frame_buffer().mapped(), &near, sizeof(near));  // the frame's own view
+  passes::GBufferPass gbuffer(h.dev.device(), h.dev.layouts());
+  FrameGraph g(64, 64);
+  auto a = gbuffer.add(g, h.f);
+  auto b = gbuffer.add(g, h.f, h.f.views->view_set(far), "far.");
+  g.add_output(a.depth);
+  g.add_output(b.depth);
+  h.run(g);
+  auto covered = [&](ResourceId depth) {
+    const vk::Image& img = *g.image(depth);
+    vk::Buffer host(h.dev.context(), 64 * 64 * 4, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
+    vk::submit_and_wait(h.dev.context(), h.dev.command_pool(), [&](VkCommandBuffer cmd) {
+      VkBufferImageCopy c{};
+      c.imageSubresource = {VK_IMAGE_ASPECT_DEPTH_BIT, 0, 0, 1};
+      c.imageExtent = {64, 64, 1};
+      vkCmdCopyImageToBuffer(cmd, img.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, host.handle(), 1, &c);
+    });
+    const float* d = static_cast<const float*>(host.mapped());
+    int n = 0;
+    for (int i = 0; i < 64 * 64; ++i) n += d[i] > 0.0f;  // reversed-Z: 0 is the far plane
+    return n;
+  };
+  int n_near = covered(a.depth), n_far = covered(b.depth);
+  ASSERT_GT(n_near, 100);
+  EXPECT_NEAR(double(n_near) / n_far, 4.0, 0.6) << n_near << " vs " << n_far;
   EXPECT_EQ(h.dev.context().validation_messages(), 0u);
 }

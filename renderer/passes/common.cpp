@@ -56,9 +56,9 @@ void DescriptorArena::reset() {
 }
 
 void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layout, const FrameSetup& f,
-                const std::vector<uint32_t>& draws) {
+                const std::vector<uint32_t>& draws, VkDescriptorSet view) {
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline);
-  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout, 0, 1, &f.frame_set, 0, nullptr);
+  vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout, 0, 1, &view, 0, nullptr);
   VkBuffer vb = f.gpu->vertex_buffer();
   VkDeviceSize off = 0;
   vkCmdBindVertexBuffers(cmd, 0, 1, &vb, &off);

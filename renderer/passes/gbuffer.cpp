@@ -8,15 +8,15 @@ GBufferPass::GBufferPass(VkDevice device, const SharedLayouts& shared)
                             .color_formats = {kAlbedoFormat, kNormalFormat, kMaterialFormat, kHdrFormat},
                             .depth_write = true}) {}
 
-GBufferTargets GBufferPass::add(FrameGraph& g, const FrameSetup& f) const {
+GBufferTargets GBufferPass::add(FrameGraph& g, const FrameSetup& f, VkDescriptorSet view, const std::string& prefix) const {
   GBufferTargets t;
-  t.depth = g.create_image("depth", kDepthFormat);
-  t.albedo = g.create_image("gbuffer.albedo", kAlbedoFormat);
-  t.normal = g.create_image("gbuffer.normal", kNormalFormat);
-  t.material = g.create_image("gbuffer.material", kMaterialFormat);
-  t.emission = g.create_image("gbuffer.emission", kHdrFormat);
+  t.depth = g.create_image(prefix + "depth", kDepthFormat);
+  t.albedo = g.create_image(prefix + "gbuffer.albedo", kAlbedoFormat);
+  t.normal = g.create_image(prefix + "gbuffer.normal", kNormalFormat);
+  t.material = g.create_image(prefix + "gbuffer.material", kMaterialFormat);
+  t.emission = g.create_image(prefix + "gbuffer.emission", kHdrFormat);
   g.add_pass(
-      "gbuffer",
+      prefix + "gbuffer",
       [&](PassBuilder& b) {
         b.write_depth(t.depth, true, 0.0f);  // reversed-Z: clear to the far plane
         b.write_color(t.albedo, true);
@@ -24,7 +24,7 @@ GBufferTargets GBufferPass::add(FrameGraph& g, const FrameSetup& f) const {
         b.write_color(t.material, true);
         b.write_color(t.emission, true);
       },
-      [this, &f](VkCommandBuffer cmd, const PassResources&) { pass_.record(cmd, f, f.opaque_draws); });
+      [this, &f, view](VkCommandBuffer cmd, const PassResources&) { pass_.record(cmd, f, f.opaque_draws, view); });
   return t;
 }
 

@@ -5,6 +5,7 @@
 
 #include "frame_graph.h"
 #include "gpu_scene.h"
+#include "shared_structs.h"
 #include "vk/pipeline.h"
 
 namespace showroom::passes {
@@ -49,6 +50,15 @@ struct SharedLayouts {
   VkPipelineLayout scene_pipeline = VK_NULL_HANDLE;  // frame + material + DrawPush
 };
 
+// Views of their own for passes that draw the scene from elsewhere (a light, a mirrored camera):
+// each call gives a set-0 descriptor set with these constants and the frame's lights, valid
+// for the frame.
+class ViewSets {
+ public:
+  virtual ~ViewSets() = default;
+  virtual VkDescriptorSet view_set(const gpu::FrameUniforms& constants) = 0;
+};
+
 // What one frame's passes share.
 struct FrameSetup {
   const GpuScene* gpu = nullptr;
@@ -56,6 +66,7 @@ struct FrameSetup {
   DescriptorArena* arena = nullptr;
   VkSampler point_sampler = VK_NULL_HANDLE;   // nearest, clamped
   VkSampler linear_sampler = VK_NULL_HANDLE;  // linear with mips, clamped
+  ViewSets* views = nullptr;
   std::vector<uint32_t> draw_material;  // per scene draw: its material under the request's variant
   std::vector<uint32_t> opaque_draws;  // OPAQUE and MASK
   std::vector<uint32_t> blend_draws;   // BLEND, sorted back to front
@@ -71,9 +82,10 @@ struct AovTargets {
   ResourceId depth, position, normal;
 };
 
-// Records draws of scene primitives with the material set bound per draw.
+// Records draws of scene primitives with the material set bound per draw, seen from `view` (a
+// set-0 descriptor set: the frame's, or one of FrameSetup::views).
 void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layout, const FrameSetup& f,
-                const std::vector<uint32_t>& draws);
+                const std::vector<uint32_t>& draws, VkDescriptorSet view);
 
 // A fullscreen triangle that samples graph images: lighting, combine, tone mapping.
 class FullscreenPass {
@@ -139,8 +151,10 @@ class ScenePass {
  public:
   ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsPipelineDesc state);
   ~ScenePass();
-  void record(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<uint32_t>& draws) const {
-    draw_scene(cmd, pipeline_, layout_, f, draws);
+  // From the frame's camera, or from `view` (FrameSetup::views).
+  void record(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<uint32_t>& draws,
+              VkDescriptorSet view = VK_NULL_HANDLE) const {
+    draw_scene(cmd, pipeline_, layout_, f, draws, view ? view : f.frame_set);
   }
 
  private:
@@ -152,7 +166,9 @@ class ScenePass {
 class GBufferPass {
  public:
   GBufferPass(VkDevice device, const SharedLayouts& shared);
-  GBufferTargets add(FrameGraph& g, const FrameSetup& f) const;
+  // From the frame's camera, or from `view` (a set of FrameSetup::views) into images named `prefix`...
+  GBufferTargets add(FrameGraph& g, const FrameSetup& f, VkDescriptorSet view = VK_NULL_HANDLE,
+                     const std::string& prefix = "") const;
 
  private:
   ScenePass pass_;
