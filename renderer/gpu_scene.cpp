@@ -49,7 +49,7 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
     ci.maxLod = uses_mips(s.min_filter) ? VK_LOD_CLAMP_NONE : 0.0f;
     VkSampler smp;
     VK_CHECK(vkCreateSampler(dev, &ci, nullptr, &smp));
-    samplers_.push_back(smp);
+    samplers_.emplace_back(dev, smp);
   }
 
   // One uniform slot per material, aligned for dynamic-free binding.
@@ -65,7 +65,9 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
   pci.maxSets = uint32_t(std::max<size_t>(mcount, 1));
   pci.poolSizeCount = 2;
   pci.pPoolSizes = sizes;
-  VK_CHECK(vkCreateDescriptorPool(dev, &pci, nullptr, &pool_));
+  VkDescriptorPool pool;
+  VK_CHECK(vkCreateDescriptorPool(dev, &pci, nullptr, &pool));
+  pool_ = vk::UniqueDescriptorPool(dev, pool);
 
   for (size_t m = 0; m < mcount; ++m) {
     const scene::Material& mat = scene.materials[m];
@@ -143,11 +145,7 @@ void GpuScene::apply_material_overrides(const std::vector<MaterialOverride>& ove
   }
 }
 
-GpuScene::~GpuScene() {
-  VkDevice dev = ctx_.device();
-  if (pool_) vkDestroyDescriptorPool(dev, pool_, nullptr);
-  for (VkSampler s : samplers_) vkDestroySampler(dev, s, nullptr);
-}
+GpuScene::~GpuScene() = default;
 
 VkSampler GpuScene::sampler(int index) const {
   return index >= 0 && size_t(index) < samplers_.size() ? samplers_[index] : up_.default_sampler;

@@ -8,6 +8,7 @@
 #include "scene/scene.h"
 #include "shared_structs.h"
 #include "vk/resources.h"
+#include "vk/unique.h"
 
 namespace showroom {
 
@@ -47,8 +48,8 @@ class GpuScene {
   UploadContext up_;
   vk::Buffer vertices_, indices_, materials_;
   std::map<std::pair<uint32_t, bool>, vk::Image> textures_;
-  std::vector<VkSampler> samplers_;
-  VkDescriptorPool pool_ = VK_NULL_HANDLE;
+  std::vector<vk::UniqueSampler> samplers_;
+  vk::UniqueDescriptorPool pool_;
   std::vector<VkDescriptorSet> material_sets_;
   uint64_t bytes_ = 0;
   VkDeviceSize material_slot_ = 0;

@@ -7,7 +7,7 @@ namespace showroom::passes {
 
 DescriptorArena::DescriptorArena(VkDevice device) : device_(device) { pools_.push_back(make_pool()); }
 
-VkDescriptorPool DescriptorArena::make_pool() {
+vk::UniqueDescriptorPool DescriptorArena::make_pool() {
   VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 256},
                                   {VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER, 16},
                                   {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 16},
@@ -18,11 +18,7 @@ VkDescriptorPool DescriptorArena::make_pool() {
   ci.pPoolSizes = sizes;
   VkDescriptorPool pool;
   VK_CHECK(vkCreateDescriptorPool(device_, &ci, nullptr, &pool));
-  return pool;
-}
-
-DescriptorArena::~DescriptorArena() {
-  for (VkDescriptorPool p : pools_) vkDestroyDescriptorPool(device_, p, nullptr);
+  return vk::UniqueDescriptorPool(device_, pool);
 }
 
 VkDescriptorSet DescriptorArena::allocate(VkDescriptorSetLayout layout) {
@@ -50,7 +46,7 @@ VkDescriptorSet DescriptorArena::allocate(VkDescriptorSetLayout layout) {
 }
 
 void DescriptorArena::reset() {
-  for (VkDescriptorPool p : pools_) vkResetDescriptorPool(device_, p, 0);
+  for (auto& p : pools_) vkResetDescriptorPool(device_, p, 0);
   current_ = 0;
   sets_in_current_ = 0;
 }
@@ -88,29 +84,21 @@ ScenePass::ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsP
   d.scene_vertices = true;
   d.depth_test = true;
   d.dynamic_cull = true;
-  pipeline_ = vk::create_graphics_pipeline(device, d);
+  pipeline_ = vk::UniquePipeline(device, vk::create_graphics_pipeline(device, d));
 }
-
-ScenePass::~ScenePass() { vkDestroyPipeline(device_, pipeline_, nullptr); }
 
 FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader,
                                uint32_t sampled_inputs, std::vector<VkFormat> outputs, Filter filter)
     : device_(device), input_count_(sampled_inputs), filter_(filter) {
   // The inputs are declared here once; the shader must bind exactly them (set 1).
   vk::check_bindings(fragment_shader, 1, std::vector<VkDescriptorType>(sampled_inputs, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER));
-  inputs_layout_ = vk::create_sampler_set_layout(device, sampled_inputs);
-  layout_ = vk::create_pipeline_layout(device, {shared.frame, inputs_layout_});
+  inputs_layout_ = vk::UniqueSetLayout(device, vk::create_sampler_set_layout(device, sampled_inputs));
+  layout_ = vk::UniquePipelineLayout(device, vk::create_pipeline_layout(device, {shared.frame, inputs_layout_}));
   vk::GraphicsPipelineDesc d;
   d.fragment_shader = fragment_shader;
   d.layout = layout_;
   d.color_formats = std::move(outputs);
-  pipeline_ = vk::create_graphics_pipeline(device, d);
-}
-
-FullscreenPass::~FullscreenPass() {
-  vkDestroyPipeline(device_, pipeline_, nullptr);
-  vkDestroyPipelineLayout(device_, layout_, nullptr);
-  vkDestroyDescriptorSetLayout(device_, inputs_layout_, nullptr);
+  pipeline_ = vk::UniquePipeline(device, vk::create_graphics_pipeline(device, d));
 }
 
 void FullscreenPass::record(VkCommandBuffer cmd, const PassResources& res, const FrameSetup& f,

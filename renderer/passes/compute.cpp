@@ -11,25 +11,15 @@ ComputePass::ComputePass(VkDevice device, const SharedLayouts& shared, const cha
   vk::check_bindings(shader, 1, bindings_);
   std::vector<VkDescriptorSetLayoutBinding> b;
   for (uint32_t i = 0; i < bindings_.size(); ++i) b.push_back({i, bindings_[i], 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr});
-  set_layout_ = vk::create_set_layout(device, b);
-  try {
-    layout_ = vk::create_pipeline_layout(device, {shared.frame, set_layout_}, push_bytes, VK_SHADER_STAGE_COMPUTE_BIT);
-  } catch (...) {
-    vkDestroyDescriptorSetLayout(device, set_layout_, nullptr);
-    throw;
-  }
-}
-
-ComputePass::~ComputePass() {
-  for (auto& [spec, p] : pipelines_) vkDestroyPipeline(device_, p, nullptr);
-  vkDestroyPipelineLayout(device_, layout_, nullptr);
-  vkDestroyDescriptorSetLayout(device_, set_layout_, nullptr);
+  set_layout_ = vk::UniqueSetLayout(device, vk::create_set_layout(device, b));
+  layout_ = vk::UniquePipelineLayout(
+      device, vk::create_pipeline_layout(device, {shared.frame, set_layout_}, push_bytes, VK_SHADER_STAGE_COMPUTE_BIT));
 }
 
 VkPipeline ComputePass::pipeline(const vk::SpecConstants& spec) const {
   auto it = pipelines_.find(spec);
   if (it != pipelines_.end()) return it->second;
-  return pipelines_[spec] = vk::create_compute_pipeline(device_, shader_, layout_, spec);
+  return pipelines_[spec] = vk::UniquePipeline(device_, vk::create_compute_pipeline(device_, shader_, layout_, spec));
 }
 
 void ComputePass::dispatch(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<Binding>& binds, const void* push,

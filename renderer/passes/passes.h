@@ -7,6 +7,7 @@
 #include "gpu_scene.h"
 #include "shared_structs.h"
 #include "vk/pipeline.h"
+#include "vk/unique.h"
 
 namespace showroom::passes {
 
@@ -27,7 +28,6 @@ constexpr uint32_t kNoId = 0xFFFFFFFFu;  // the ids image where nothing was draw
 class DescriptorArena {
  public:
   explicit DescriptorArena(VkDevice device);
-  ~DescriptorArena();
   DescriptorArena(const DescriptorArena&) = delete;
   DescriptorArena& operator=(const DescriptorArena&) = delete;
   VkDescriptorSet allocate(VkDescriptorSetLayout layout);
@@ -35,10 +35,10 @@ class DescriptorArena {
   size_t pool_count() const { return pools_.size(); }
 
  private:
-  VkDescriptorPool make_pool();
+  vk::UniqueDescriptorPool make_pool();
   static constexpr uint32_t kSetsPerPool = 64;
   VkDevice device_;
-  std::vector<VkDescriptorPool> pools_;
+  std::vector<vk::UniqueDescriptorPool> pools_;
   size_t current_ = 0;
   uint32_t sets_in_current_ = 0;
 };
@@ -93,7 +93,6 @@ class FullscreenPass {
   enum class Filter { point, linear };
   FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader, uint32_t sampled_inputs,
                  std::vector<VkFormat> outputs, Filter filter = Filter::point);
-  ~FullscreenPass();
   // Binds `inputs` (whole images, sampled with the pass's filter, in binding order) and draws.
   void record(VkCommandBuffer cmd, const PassResources& res, const FrameSetup& f, const std::vector<ResourceId>& inputs) const;
   // The same with views of the pass's choosing (one mip, one layer).
@@ -101,9 +100,9 @@ class FullscreenPass {
 
  private:
   VkDevice device_;
-  VkDescriptorSetLayout inputs_layout_ = VK_NULL_HANDLE;
-  VkPipelineLayout layout_ = VK_NULL_HANDLE;
-  VkPipeline pipeline_ = VK_NULL_HANDLE;
+  vk::UniqueSetLayout inputs_layout_;
+  vk::UniquePipelineLayout layout_;
+  vk::UniquePipeline pipeline_;
   uint32_t input_count_;
   Filter filter_;
 };
@@ -126,7 +125,6 @@ class ComputePass {
  public:
   ComputePass(VkDevice device, const SharedLayouts& shared, const char* shader, std::vector<VkDescriptorType> bindings,
               uint32_t push_bytes = 0);
-  ~ComputePass();
   ComputePass(const ComputePass&) = delete;
   ComputePass& operator=(const ComputePass&) = delete;
   void dispatch(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<Binding>& binds, const void* push,
@@ -139,9 +137,9 @@ class ComputePass {
   const char* shader_;
   std::vector<VkDescriptorType> bindings_;
   uint32_t push_bytes_;
-  VkDescriptorSetLayout set_layout_ = VK_NULL_HANDLE;
-  VkPipelineLayout layout_ = VK_NULL_HANDLE;
-  mutable std::map<vk::SpecConstants, VkPipeline> pipelines_;
+  vk::UniqueSetLayout set_layout_;
+  vk::UniquePipelineLayout layout_;
+  mutable std::map<vk::SpecConstants, vk::UniquePipeline> pipelines_;
 };
 
 // The scene's draws through gbuffer.vert with the material set bound per draw: the G-buffer,
@@ -150,7 +148,6 @@ class ComputePass {
 class ScenePass {
  public:
   ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsPipelineDesc state);
-  ~ScenePass();
   // From the frame's camera, or from `view` (FrameSetup::views).
   void record(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<uint32_t>& draws,
               VkDescriptorSet view = VK_NULL_HANDLE) const {
@@ -159,8 +156,8 @@ class ScenePass {
 
  private:
   VkDevice device_;
-  VkPipelineLayout layout_;
-  VkPipeline pipeline_ = VK_NULL_HANDLE;
+  VkPipelineLayout layout_;  // the shared scene layout
+  vk::UniquePipeline pipeline_;
 };
 
 class GBufferPass {
