@@ -24,6 +24,9 @@ add_library(showroom_renderer STATIC
   passes/aov.cpp
   passes/compute.cpp
   ${EFFECT_SOURCES}
+  studio.cpp
+  output_decoder.cpp
+  picker.cpp
   renderer.cpp
   image_encode.cpp
 )

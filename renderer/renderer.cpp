@@ -11,30 +11,16 @@
 #include "core/memory_budget.h"
 #include "device_resources.h"
 #include "graph_pool.h"
+#include "output_decoder.h"
+#include "render_frame.h"
 #include "shared_structs.h"
+#include "studio.h"
 #include "vk/pipeline.h"
 
 namespace showroom {
 
 using Clock = std::chrono::steady_clock;
 static double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
-
-std::vector<scene::Light> frame_lights(const scene::Scene& scene) {
-  if (!scene.lights.empty()) return scene.lights;
-  // A neutral three-point studio rig (key, fill, rim) for scenes that bring no lights.
-  auto dir = [](glm::vec3 d) { return glm::normalize(d); };
-  scene::Light key, fill, rim;
-  key.direction = dir({-0.5f, -0.8f, -0.45f});
-  key.color = {1.0f, 0.97f, 0.92f};
-  key.intensity = 2.6f;
-  fill.direction = dir({0.8f, -0.35f, -0.3f});
-  fill.color = {0.85f, 0.9f, 1.0f};
-  fill.intensity = 0.7f;
-  rim.direction = dir({0.1f, -0.4f, 0.9f});
-  rim.color = {1.0f, 1.0f, 1.0f};
-  rim.intensity = 1.4f;
-  return {key, fill, rim};
-}
 
 uint64_t estimate_frame_bytes(const FrameSettings& params) {
   // Every image the graph can declare, in bytes per pixel: G-buffer depth, albedo, normal,
@@ -124,19 +110,6 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   return sources;
 }
 
-// The frame's constants, lights and draw lists, set before its graph is built.
-struct Renderer::Frame {
-  passes::FrameSetup setup;
-  std::unique_ptr<FrameGraph> graph;
-  std::vector<ResourceId> sources;  // per requested output
-  ResourceId depth = 0;             // the depth buffer, when it is a root
-  View view;
-  MemoryPlan plan;
-  double compile_ms = 0.0;  // declare, cull, lifetimes and memory plan
-  std::map<ResourceId, VkDeviceSize> inspect_offset;  // where each inspected image is copied
-  std::vector<effects::EffectRun> effects;             // what each effect of the registry did
-};
-
 void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings& params, bool depth_root) {
   const scene::Scene& scene = gpu.scene();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
@@ -146,28 +119,9 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   gpu::FrameUniforms u = frame_uniforms(view, w, h);
   std::vector<scene::Light> lights = frame_lights(scene);
   if (lights.size() > DeviceResources::kMaxLights) lights.resize(DeviceResources::kMaxLights);
-  // Studio ambient: full strength with the default rig, dimmer when the scene brings its own lights.
-  float ambient = scene.lights.empty() ? 1.0f : 0.25f;
-  u.ambient_sky = glm::vec4(glm::vec3(0.42f, 0.45f, 0.5f) * ambient, 0.0f);
-  u.ambient_ground = glm::vec4(glm::vec3(0.16f, 0.15f, 0.14f) * ambient, 0.0f);
-  u.background_top = glm::vec4(0.32f, 0.34f, 0.37f, 1.0f);
-  u.background_bottom = glm::vec4(0.07f, 0.07f, 0.08f, 1.0f);
-  u.tonemap = glm::vec4(params.exposure, 0, 0, 0);
-  int op = params.tonemap == Tonemap::aces ? SR_TONEMAP_ACES
-           : params.tonemap == Tonemap::pbr_neutral ? SR_TONEMAP_PBR_NEUTRAL : SR_TONEMAP_LINEAR;
-  u.counts = glm::ivec4(int(lights.size()), op, 0, 0);
+  studio_constants(u, scene, params, lights.size());
   std::memcpy(dev_->frame_buffer().mapped(), &u, sizeof(u));
-  auto* ld = static_cast<gpu::LightData*>(dev_->lights_buffer().mapped());
-  for (size_t i = 0; i < lights.size(); ++i) {
-    const scene::Light& l = lights[i];
-    int type = l.type == scene::LightType::directional ? SR_LIGHT_DIRECTIONAL
-               : l.type == scene::LightType::point     ? SR_LIGHT_POINT : SR_LIGHT_SPOT;
-    float cos_outer = std::cos(l.outer_cone), cos_inner = std::cos(l.inner_cone);
-    ld[i].position_range = glm::vec4(l.position, l.range);
-    ld[i].direction_type = glm::vec4(l.direction, float(type));
-    ld[i].color_intensity = glm::vec4(l.color, l.intensity);
-    ld[i].spot = glm::vec4(cos_outer, 1.0f / std::max(cos_inner - cos_outer, 1e-4f), 0, 0);
-  }
+  pack_lights(lights, static_cast<gpu::LightData*>(dev_->lights_buffer().mapped()));
 
   passes::FrameSetup& f = fr.setup;
   f = dev_->frame_setup();
@@ -251,60 +205,6 @@ nlohmann::json effects_json(const std::vector<effects::EffectRun>& runs) {
   return out;
 }
 
-namespace {
-float finite(float v) { return std::isfinite(v) ? v : 0.0f; }  // a last guard: the passes write no NaN
-
-// Converts one read-back image into the channels of an output. One loop per source format.
-OutputLayer convert(Output o, VkFormat format, const uint8_t* src, size_t n) {
-  OutputLayer l{o, channel_names(o), {}};
-  const size_t c = l.channels.size();
-  l.data.resize(n * c);
-  float* d = l.data.data();
-  switch (format) {
-    case passes::kHdrFormat: {
-      const uint16_t* s = reinterpret_cast<const uint16_t*>(src);
-      for (size_t i = 0; i < n; ++i)
-        for (size_t k = 0; k < c; ++k) d[i * c + k] = finite(glm::unpackHalf1x16(s[i * 4 + k]));
-      break;
-    }
-    case passes::kAovVectorFormat:
-    case passes::kAovDepthFormat: {
-      const float* s = reinterpret_cast<const float*>(src);
-      size_t stride = format == passes::kAovDepthFormat ? 1 : 4;
-      for (size_t i = 0; i < n; ++i)
-        for (size_t k = 0; k < c; ++k) d[i * c + k] = finite(s[i * stride + k]);
-      break;
-    }
-    case passes::kAlbedoFormat: {  // sRGB-encoded storage: back to linear
-      static const auto lut = [] {
-        std::array<float, 256> t{};
-        for (int v = 0; v < 256; ++v) {
-          float x = v / 255.0f;
-          t[v] = x <= 0.04045f ? x / 12.92f : std::pow((x + 0.055f) / 1.055f, 2.4f);
-        }
-        return t;
-      }();
-      for (size_t i = 0; i < n; ++i)
-        for (size_t k = 0; k < c; ++k) d[i * c + k] = lut[src[i * 4 + k]];
-      break;
-    }
-    case passes::kMaterialFormat: {  // x metallic, z roughness
-      size_t ch = o == Output::metallic ? 0 : 2;
-      for (size_t i = 0; i < n; ++i) d[i] = src[i * 4 + ch] / 255.0f;
-      break;
-    }
-    case passes::kIdsFormat: {  // x node, y material; -1 where nothing was drawn
-      const uint32_t* s = reinterpret_cast<const uint32_t*>(src);
-      size_t ch = o == Output::node_id ? 0 : 1;
-      for (size_t i = 0; i < n; ++i) d[i] = s[i * 2 + ch] == passes::kNoId ? -1.0f : float(s[i * 2 + ch]);
-      break;
-    }
-    default: throw std::logic_error("no conversion for this output's format");
-  }
-  return l;
-}
-}  // namespace
-
 std::vector<PassTiming> Renderer::run_frame(Frame& fr, const std::function<void(VkCommandBuffer)>& copies) {
   FrameGraph& g = *fr.graph;
   dev_->arena().reset();
@@ -339,27 +239,6 @@ std::vector<PassTiming> Renderer::run_frame(Frame& fr, const std::function<void(
   return out;
 }
 
-uint64_t count_nonfinite(VkFormat format, const void* data, size_t texels) {
-  uint64_t n = 0;
-  switch (format) {
-    case VK_FORMAT_R16G16B16A16_SFLOAT: {  // exponent all ones: Inf or NaN
-      const uint16_t* h = static_cast<const uint16_t*>(data);
-      for (size_t i = 0; i < texels * 4; ++i) n += (h[i] & 0x7C00) == 0x7C00;
-      break;
-    }
-    case VK_FORMAT_R32_SFLOAT:
-    case VK_FORMAT_D32_SFLOAT:
-    case VK_FORMAT_R32G32B32A32_SFLOAT: {
-      const uint32_t* f = static_cast<const uint32_t*>(data);
-      size_t c = format == VK_FORMAT_R32G32B32A32_SFLOAT ? 4 : 1;
-      for (size_t i = 0; i < texels * c; ++i) n += (f[i] & 0x7F800000u) == 0x7F800000u;
-      break;
-    }
-    default: break;
-  }
-  return n;
-}
-
 void Renderer::count_nonfinite_images(const Frame& fr) {
   const FrameGraph& g = *fr.graph;
   inspected_last_ = fr.inspect_offset.size();
@@ -374,49 +253,6 @@ void Renderer::count_nonfinite_images(const Frame& fr) {
   }
 }
 
-PickHit Renderer::pick(const GpuScene& gpu, const FrameSettings& params, uint32_t x, uint32_t y) {
-  if (x >= uint32_t(params.width) || y >= uint32_t(params.height))
-    throw invalid_input("pick at " + std::to_string(x) + "," + std::to_string(y) + " is outside the " +
-                                std::to_string(params.width) + "x" + std::to_string(params.height) + " frame");
-  FrameSettings p = params;
-  p.outputs = {Output::node_id};
-  p.color = ColorEncoding::linear_hdr;
-  p.format = ImageFormat::exr;
-  Frame fr;
-  prepare_frame(fr, gpu, p, true);
-  FrameGraph& g = *fr.graph;
-  g.set_render_area({{int32_t(x), int32_t(y)}, {1, 1}});  // one pixel of work
-  if (readback_.size() < 16) readback_ = vk::Buffer(dev_->context(), 16, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
-  PickHit hit;
-  hit.passes = run_frame(fr, [&](VkCommandBuffer cmd) {
-    // One texel of each: the depth, then the ids.
-    VkBufferImageCopy c{};
-    c.imageSubresource = {VK_IMAGE_ASPECT_DEPTH_BIT, 0, 0, 1};
-    c.imageOffset = {int32_t(x), int32_t(y), 0};
-    c.imageExtent = {1, 1, 1};
-    vkCmdCopyImageToBuffer(cmd, g.image(fr.depth)->handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, readback_.handle(), 1, &c);
-    c.bufferOffset = 8;
-    c.imageSubresource.aspectMask = VK_IMAGE_ASPECT_COLOR_BIT;
-    vkCmdCopyImageToBuffer(cmd, g.image(fr.sources[0])->handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                           readback_.handle(), 1, &c);
-  });
-  const uint8_t* b = static_cast<const uint8_t*>(readback_.mapped());
-  float depth;
-  uint32_t ids[2];
-  std::memcpy(&depth, b, 4);
-  std::memcpy(ids, b + 8, 8);
-  if (!(depth > 0.0f) || ids[0] == passes::kNoId) return hit;  // reversed-Z: 0 is the background
-  // Unproject the pixel centre through the depth buffer: NDC -> clip -> world, divide by w.
-  glm::vec4 ndc((x + 0.5f) / float(params.width) * 2.0f - 1.0f, (y + 0.5f) / float(params.height) * 2.0f - 1.0f, depth, 1.0f);
-  glm::dvec4 world = glm::inverse(glm::dmat4(fr.view.proj) * glm::dmat4(fr.view.view)) * glm::dvec4(ndc);
-  if (!(std::abs(world.w) > 0.0)) return hit;
-  hit.hit = true;
-  hit.node = ids[0];
-  hit.material = ids[1];
-  hit.position = glm::vec3(glm::dvec3(world) / world.w);
-  return hit;
-}
-
 RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& params) {
   auto t0 = Clock::now();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
@@ -425,27 +261,12 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& params) 
   FrameGraph& g = *fr.graph;
 
   // One readback buffer for every distinct output image, each at its own offset.
-  std::vector<ResourceId> distinct;
-  for (ResourceId r : fr.sources)
-    if (std::find(distinct.begin(), distinct.end(), r) == distinct.end()) distinct.push_back(r);
-  std::vector<VkDeviceSize> offset;
-  VkDeviceSize total = 0;
-  for (ResourceId r : distinct) {
-    offset.push_back(total);
-    total += VkDeviceSize(w) * h * vk::format_bytes_per_pixel(g.resources()[r].format);
-  }
-  if (readback_.size() < total) readback_ = vk::Buffer(dev_->context(), total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
+  ReadbackPlan readback = plan_readback(g, fr.sources);
+  if (readback_.size() < readback.total)
+    readback_ = vk::Buffer(dev_->context(), readback.total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
   auto t_submit = Clock::now();
-  std::vector<PassTiming> passes = run_frame(fr, [&](VkCommandBuffer cmd) {
-    for (size_t i = 0; i < distinct.size(); ++i) {
-      VkBufferImageCopy c{};
-      c.bufferOffset = offset[i];
-      c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-      c.imageExtent = {w, h, 1};
-      vkCmdCopyImageToBuffer(cmd, g.image(distinct[i])->handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL,
-                             readback_.handle(), 1, &c);
-    }
-  });
+  std::vector<PassTiming> passes =
+      run_frame(fr, [&](VkCommandBuffer cmd) { record_readback(cmd, g, readback, readback_); });
 
   count_nonfinite_images(fr);
   RenderResult r;
@@ -459,16 +280,10 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& params) 
   r.unaliased_bytes = g.unaliased_bytes();
   r.passes = std::move(passes);
   r.effects = fr.effects;
-  size_t n = size_t(w) * h;
-  const uint8_t* base = static_cast<const uint8_t*>(readback_.mapped());
-  for (size_t i = 0; i < params.outputs.size(); ++i) {
-    size_t k = size_t(std::find(distinct.begin(), distinct.end(), fr.sources[i]) - distinct.begin());
-    VkFormat format = g.resources()[fr.sources[i]].format;
-    if (format == passes::kDisplayFormat && params.color == ColorEncoding::display)
-      r.rgba8.assign(base + offset[k], base + offset[k] + n * 4);
-    else
-      r.layers.push_back(convert(params.outputs[i], format, base + offset[k], n));
-  }
+  DecodedOutputs d = decode_outputs(g, readback, static_cast<const uint8_t*>(readback_.mapped()), params.outputs,
+                                    fr.sources, params.color);
+  r.rgba8 = std::move(d.rgba8);
+  r.layers = std::move(d.layers);
   r.convert_ms = ms_since(t_convert);
   r.wall_ms = ms_since(t0);
   return r;

@@ -12,6 +12,8 @@
 #include "passes/passes.h"
 #include "camera.h"
 #include "device_resources.h"
+#include "output_decoder.h"
+#include "studio.h"
 #include "core/errors.h"
 #include "core/settings.h"
 #include "scene/scene.h"
@@ -20,13 +22,6 @@
 #include "vk/unique.h"
 
 namespace showroom {
-
-// One requested output as float data: `channels` values per pixel, rows top to bottom.
-struct OutputLayer {
-  Output output;
-  std::vector<std::string> channels;  // EXR channel names (channel_names)
-  std::vector<float> data;
-};
 
 struct RenderResult {
   ImageFormat format;  // what encode_image writes: FrameSettings::format
@@ -116,10 +111,7 @@ uint64_t estimate_frame_bytes(const FrameSettings& params);
 // The effect report as JSON (explain, responses).
 nlohmann::json effects_json(const std::vector<effects::EffectRun>& runs);
 
-// NaN and Inf components among `texels` texels of a float format (others: 0).
-uint64_t count_nonfinite(VkFormat format, const void* data, size_t texels);
 
-// The lights a frame uses: the scene's KHR_lights_punctual, or a neutral studio rig when it has none.
-std::vector<scene::Light> frame_lights(const scene::Scene& scene);
+
 
 }  // namespace showroom
