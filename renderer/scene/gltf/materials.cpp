@@ -1,0 +1,162 @@
+#include "scene/gltf/materials.h"
+
+#include <tiny_gltf.h>
+
+#include <algorithm>
+
+#include "core/errors.h"
+#include "core/text.h"
+#include "scene/gltf/common.h"
+
+namespace showroom::scene::gltf {
+
+namespace {
+double ext_number(const tinygltf::ExtensionMap& ext, const char* name, const char* key, double fallback) {
+  auto it = ext.find(name);
+  if (it == ext.end() || !it->second.IsObject() || !it->second.Has(key)) return fallback;
+  const auto& v = it->second.Get(key);
+  return v.IsNumber() ? v.GetNumberAsDouble() : fallback;
+}
+
+TextureRef texture_ref(const tinygltf::Model& m, int texture, int texcoord, const tinygltf::ExtensionMap& ext,
+                       const std::string& who, std::vector<std::string>& warnings) {
+  TextureRef ref;
+  if (texture < 0) return ref;
+  if (size_t(texture) >= m.textures.size())
+    throw invalid_scene(who + " names textures[" + std::to_string(texture) + "], but the asset has " +
+                        std::to_string(m.textures.size()));
+  const auto& t = m.textures[texture];
+  if (t.source < 0) {
+    warnings.push_back(idx("textures", texture) + " has no PNG/JPEG source; the slot is left empty");
+    return ref;
+  }
+  if (size_t(t.source) >= m.images.size())
+    throw invalid_scene(idx("textures", texture) + " names images[" + std::to_string(t.source) + "], which does not exist");
+  if (t.sampler >= 0 && size_t(t.sampler) >= m.samplers.size())
+    throw invalid_scene(idx("textures", texture) + " names samplers[" + std::to_string(t.sampler) + "], which does not exist");
+  ref.image = t.source;
+  ref.sampler = t.sampler;
+  ref.texcoord = texcoord;
+  auto it = ext.find("KHR_texture_transform");
+  if (it != ext.end() && it->second.IsObject()) {
+    const auto& tt = it->second;
+    glm::vec2 offset(0.0f), scale(1.0f);
+    float rotation = 0.0f;
+    auto vec2 = [&](const char* key, glm::vec2& out) {
+      if (tt.Has(key) && tt.Get(key).IsArray() && tt.Get(key).ArrayLen() == 2)
+        out = glm::vec2(tt.Get(key).Get(0).GetNumberAsDouble(), tt.Get(key).Get(1).GetNumberAsDouble());
+    };
+    vec2("offset", offset);
+    vec2("scale", scale);
+    if (tt.Has("rotation") && tt.Get("rotation").IsNumber()) rotation = float(tt.Get("rotation").GetNumberAsDouble());
+    if (tt.Has("texCoord") && tt.Get("texCoord").IsInt()) ref.texcoord = tt.Get("texCoord").GetNumberAsInt();
+    if (!finite(offset) || !finite(scale) || !std::isfinite(rotation))
+      throw invalid_scene(who + ".extensions.KHR_texture_transform has NaN or Inf");
+    // translation * rotation * scale, column-major as the extension's GLSL writes it.
+    glm::mat3 T(1, 0, 0, 0, 1, 0, offset.x, offset.y, 1);
+    glm::mat3 R(std::cos(rotation), std::sin(rotation), 0, -std::sin(rotation), std::cos(rotation), 0, 0, 0, 1);
+    glm::mat3 S(scale.x, 0, 0, 0, scale.y, 0, 0, 0, 1);
+    ref.transform = T * R * S;
+  }
+  if (ref.texcoord < 0 || ref.texcoord > 1) {
+    warnings.push_back(who + " uses TEXCOORD_" + std::to_string(ref.texcoord) + "; showroomd reads sets 0 and 1, using 0");
+    ref.texcoord = 0;
+  }
+  return ref;
+}
+}  // namespace
+
+Material convert_material(const tinygltf::Model& m, size_t i, std::vector<std::string>& warnings) {
+  const auto& g = m.materials[i];
+  std::string who = idx("materials", i);
+  Material out;
+  out.name = g.name.empty() ? who : g.name;
+  const auto& pbr = g.pbrMetallicRoughness;
+  if (pbr.baseColorFactor.size() == 4)
+    out.base_color = glm::vec4(pbr.baseColorFactor[0], pbr.baseColorFactor[1], pbr.baseColorFactor[2], pbr.baseColorFactor[3]);
+  out.metallic = float(pbr.metallicFactor);
+  out.roughness = float(pbr.roughnessFactor);
+  if (g.emissiveFactor.size() == 3) out.emissive = glm::vec3(g.emissiveFactor[0], g.emissiveFactor[1], g.emissiveFactor[2]);
+  out.emissive *= float(ext_number(g.extensions, "KHR_materials_emissive_strength", "emissiveStrength", 1.0));
+  out.normal_scale = float(g.normalTexture.scale);
+  out.occlusion_strength = float(g.occlusionTexture.strength);
+  out.alpha_cutoff = float(g.alphaCutoff);
+  out.double_sided = g.doubleSided;
+  if (g.alphaMode == "MASK") out.alpha_mode = AlphaMode::mask;
+  else if (g.alphaMode == "BLEND") out.alpha_mode = AlphaMode::blend;
+  else if (g.alphaMode != "OPAQUE" && !g.alphaMode.empty())
+    throw invalid_scene(who + ".alphaMode " + quote(g.alphaMode) + " is not OPAQUE, MASK or BLEND");
+  if (!finite(out.base_color) || !finite(out.emissive) || !finite(out.metallic) || !finite(out.roughness) ||
+      !finite(out.normal_scale) || !finite(out.occlusion_strength) || !finite(out.alpha_cutoff))
+    throw invalid_scene(who + " has a factor that is NaN or Inf");
+  if (glm::any(glm::lessThan(out.emissive, glm::vec3(0.0f)))) throw invalid_scene(who + ".emissiveFactor is negative");
+  out.base_color = glm::clamp(out.base_color, glm::vec4(0.0f), glm::vec4(1.0f));
+  out.metallic = std::clamp(out.metallic, 0.0f, 1.0f);
+  out.roughness = std::clamp(out.roughness, 0.0f, 1.0f);
+  out.textures[base_color] = texture_ref(m, pbr.baseColorTexture.index, pbr.baseColorTexture.texCoord,
+                                         pbr.baseColorTexture.extensions, who + ".pbrMetallicRoughness.baseColorTexture", warnings);
+  out.textures[metallic_roughness] =
+      texture_ref(m, pbr.metallicRoughnessTexture.index, pbr.metallicRoughnessTexture.texCoord,
+                  pbr.metallicRoughnessTexture.extensions, who + ".pbrMetallicRoughness.metallicRoughnessTexture", warnings);
+  out.textures[normal] = texture_ref(m, g.normalTexture.index, g.normalTexture.texCoord, g.normalTexture.extensions,
+                                     who + ".normalTexture", warnings);
+  out.textures[occlusion] = texture_ref(m, g.occlusionTexture.index, g.occlusionTexture.texCoord,
+                                        g.occlusionTexture.extensions, who + ".occlusionTexture", warnings);
+  out.textures[emissive] = texture_ref(m, g.emissiveTexture.index, g.emissiveTexture.texCoord, g.emissiveTexture.extensions,
+                                       who + ".emissiveTexture", warnings);
+  return out;
+}
+
+std::vector<std::string> read_variants(const tinygltf::Model& m) {
+  std::vector<std::string> names;
+  auto it = m.extensions.find("KHR_materials_variants");
+  if (it == m.extensions.end()) return names;
+  const auto& v = it->second;
+  if (!v.Has("variants") || !v.Get("variants").IsArray())
+    throw invalid_scene("extensions.KHR_materials_variants needs a 'variants' array");
+  const auto& list = v.Get("variants");
+  for (size_t i = 0; i < list.ArrayLen(); ++i) {
+    const auto& e = list.Get(int(i));
+    if (!e.IsObject() || !e.Has("name") || !e.Get("name").IsString())
+      throw invalid_scene("extensions.KHR_materials_variants.variants[" + std::to_string(i) + "] needs a name");
+    std::string name = e.Get("name").Get<std::string>();
+    if (std::find(names.begin(), names.end(), name) != names.end())
+      throw invalid_scene("extensions.KHR_materials_variants names variant " + quote(name) + " twice");
+    names.push_back(name);
+  }
+  return names;
+}
+
+std::vector<std::pair<uint32_t, uint32_t>> variant_mappings(const tinygltf::Model& model, const tinygltf::Primitive& prim,
+                                                            size_t variant_count, const std::string& who) {
+  std::vector<std::pair<uint32_t, uint32_t>> out;
+  auto it = prim.extensions.find("KHR_materials_variants");
+  if (it == prim.extensions.end()) return out;
+  std::string w = who + ".extensions.KHR_materials_variants";
+  const auto& v = it->second;
+  if (!v.Has("mappings") || !v.Get("mappings").IsArray()) throw invalid_scene(w + " needs a 'mappings' array");
+  const auto& maps = v.Get("mappings");
+  for (size_t i = 0; i < maps.ArrayLen(); ++i) {
+    const auto& m = maps.Get(int(i));
+    std::string wi = w + ".mappings[" + std::to_string(i) + "]";
+    if (!m.IsObject() || !m.Has("material") || !m.Get("material").IsInt() || !m.Has("variants") ||
+        !m.Get("variants").IsArray())
+      throw invalid_scene(wi + " needs 'material' and 'variants'");
+    int mat = m.Get("material").GetNumberAsInt();
+    if (mat < 0 || size_t(mat) >= model.materials.size())
+      throw invalid_scene(wi + ".material names materials[" + std::to_string(mat) + "], which does not exist");
+    const auto& vs = m.Get("variants");
+    for (size_t k = 0; k < vs.ArrayLen(); ++k) {
+      int vi = vs.Get(int(k)).IsInt() ? vs.Get(int(k)).GetNumberAsInt() : -1;
+      if (vi < 0 || size_t(vi) >= variant_count)
+        throw invalid_scene(wi + ".variants[" + std::to_string(k) + "] is not one of the " +
+                            std::to_string(variant_count) + " variants");
+      for (auto& [ov, om] : out)
+        if (int(ov) == vi) throw invalid_scene(wi + " maps variant " + std::to_string(vi) + " a second time");
+      out.push_back({uint32_t(vi), uint32_t(mat)});
+    }
+  }
+  return out;
+}
+
+}  // namespace showroom::scene::gltf

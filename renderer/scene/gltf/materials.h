@@ -1,0 +1,27 @@
+#pragma once
+// Stage 4, materials: glTF metallic-roughness with the extensions we read (emissive strength,
+// texture transform, variants), validated and clamped.
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "scene/scene.h"
+
+namespace tinygltf {
+class Model;
+struct Primitive;
+}
+
+namespace showroom::scene::gltf {
+
+Material convert_material(const tinygltf::Model& m, size_t i, std::vector<std::string>& warnings);
+
+// KHR_materials_variants: the root's variant names, each once.
+std::vector<std::string> read_variants(const tinygltf::Model& m);
+
+// A primitive's KHR_materials_variants mappings (variant, material), checked against the
+// variants and materials.
+std::vector<std::pair<uint32_t, uint32_t>> variant_mappings(const tinygltf::Model& m, const tinygltf::Primitive& prim,
+                                                            size_t variant_count, const std::string& who);
+
+}  // namespace showroom::scene::gltf
