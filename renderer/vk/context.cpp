@@ -57,6 +57,17 @@ VKAPI_ATTR VkBool32 VKAPI_CALL Context::debug_callback(VkDebugUtilsMessageSeveri
 }
 
 Context::Context(const ContextOptions& options) {
+  // The handles are plain members: a throw part-way (no device, a missing layer) must release
+  // what was made so far, which no destructor would.
+  try {
+    create(options);
+  } catch (...) {
+    destroy();
+    throw;
+  }
+}
+
+void Context::create(const ContextOptions& options) {
   const char* kValidation = "VK_LAYER_KHRONOS_validation";
   validation_ = options.validation;
   if (validation_ && !has_layer(kValidation))
@@ -173,7 +184,9 @@ Context::Context(const ContextOptions& options) {
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
 }
 
-Context::~Context() {
+Context::~Context() { destroy(); }
+
+void Context::destroy() {
   if (device_) {
     vkDeviceWaitIdle(device_);
     vkDestroyDevice(device_, nullptr);
@@ -184,6 +197,9 @@ Context::~Context() {
     if (destroy) destroy(instance_, messenger_, nullptr);
   }
   if (instance_) vkDestroyInstance(instance_, nullptr);
+  device_ = VK_NULL_HANDLE;
+  messenger_ = VK_NULL_HANDLE;
+  instance_ = VK_NULL_HANDLE;
 }
 
 std::string Context::device_type() const {

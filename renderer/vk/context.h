@@ -38,6 +38,8 @@ class Context {
   uint32_t memory_type(uint32_t type_bits, VkMemoryPropertyFlags props) const;
 
  private:
+  void create(const ContextOptions& options);
+  void destroy();
   static VKAPI_ATTR VkBool32 VKAPI_CALL debug_callback(VkDebugUtilsMessageSeverityFlagBitsEXT severity,
                                                        VkDebugUtilsMessageTypeFlagsEXT types,
                                                        const VkDebugUtilsMessengerCallbackDataEXT* data,

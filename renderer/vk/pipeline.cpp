@@ -7,6 +7,7 @@
 #include "scene/scene.h"
 #include "shader_registry.h"
 #include "vk/check.h"
+#include "vk/unique.h"
 
 namespace showroom::vk {
 
@@ -41,7 +42,7 @@ VkSpecializationInfo specialization(const SpecConstants& spec, std::vector<VkSpe
 }  // namespace
 
 VkPipeline create_compute_pipeline(VkDevice device, const char* shader, VkPipelineLayout layout, const SpecConstants& spec) {
-  VkShaderModule m = create_shader_module(device, shader);
+  UniqueShaderModule m(device, create_shader_module(device, shader));
   std::vector<VkSpecializationMapEntry> entries;
   std::vector<uint32_t> data;
   VkSpecializationInfo si = specialization(spec, entries, data);
@@ -53,15 +54,13 @@ VkPipeline create_compute_pipeline(VkDevice device, const char* shader, VkPipeli
   ci.stage.pSpecializationInfo = spec.empty() ? nullptr : &si;
   ci.layout = layout;
   VkPipeline p;
-  VkResult r = vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, &p);
-  vkDestroyShaderModule(device, m, nullptr);
-  VK_CHECK(r);
+  VK_CHECK(vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, &p));
   return p;
 }
 
 VkPipeline create_graphics_pipeline(VkDevice device, const GraphicsPipelineDesc& d) {
-  VkShaderModule vs = create_shader_module(device, d.vertex_shader);
-  VkShaderModule fs = create_shader_module(device, d.fragment_shader);
+  UniqueShaderModule vs(device, create_shader_module(device, d.vertex_shader));
+  UniqueShaderModule fs(device, create_shader_module(device, d.fragment_shader));
   VkPipelineShaderStageCreateInfo stages[2]{{VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO},
                                             {VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO}};
   stages[0].stage = VK_SHADER_STAGE_VERTEX_BIT;
@@ -148,10 +147,7 @@ VkPipeline create_graphics_pipeline(VkDevice device, const GraphicsPipelineDesc&
   ci.pDynamicState = &dy;
   ci.layout = d.layout;
   VkPipeline p;
-  VkResult r = vkCreateGraphicsPipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, &p);
-  vkDestroyShaderModule(device, vs, nullptr);
-  vkDestroyShaderModule(device, fs, nullptr);
-  VK_CHECK(r);
+  VK_CHECK(vkCreateGraphicsPipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, &p));
   return p;
 }
 

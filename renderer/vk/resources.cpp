@@ -2,6 +2,8 @@
 
 #include <atomic>
 
+#include "vk/unique.h"
+
 namespace showroom::vk {
 
 namespace {
@@ -213,22 +215,27 @@ void submit_and_wait(const Context& ctx, VkCommandPool pool, const std::function
   ai.commandBufferCount = 1;
   VkCommandBuffer cmd;
   VK_CHECK(vkAllocateCommandBuffers(ctx.device(), &ai, &cmd));
+  // Freed however this returns: `record` may throw.
+  struct Free {
+    VkDevice d;
+    VkCommandPool p;
+    VkCommandBuffer c;
+    ~Free() { vkFreeCommandBuffers(d, p, 1, &c); }
+  } free_cmd{ctx.device(), pool, cmd};
   VkCommandBufferBeginInfo bi{VK_STRUCTURE_TYPE_COMMAND_BUFFER_BEGIN_INFO};
   bi.flags = VK_COMMAND_BUFFER_USAGE_ONE_TIME_SUBMIT_BIT;
   VK_CHECK(vkBeginCommandBuffer(cmd, &bi));
   record(cmd);
   VK_CHECK(vkEndCommandBuffer(cmd));
   VkFenceCreateInfo fci{VK_STRUCTURE_TYPE_FENCE_CREATE_INFO};
-  VkFence fence;
-  VK_CHECK(vkCreateFence(ctx.device(), &fci, nullptr, &fence));
+  VkFence f;
+  VK_CHECK(vkCreateFence(ctx.device(), &fci, nullptr, &f));
+  UniqueFence fence(ctx.device(), f);
   VkSubmitInfo si{VK_STRUCTURE_TYPE_SUBMIT_INFO};
   si.commandBufferCount = 1;
   si.pCommandBuffers = &cmd;
-  VkResult r = vkQueueSubmit(ctx.queue(), 1, &si, fence);
-  if (r == VK_SUCCESS) r = vkWaitForFences(ctx.device(), 1, &fence, VK_TRUE, UINT64_MAX);
-  vkDestroyFence(ctx.device(), fence, nullptr);
-  vkFreeCommandBuffers(ctx.device(), pool, 1, &cmd);
-  VK_CHECK(r);
+  VK_CHECK(vkQueueSubmit(ctx.queue(), 1, &si, fence));
+  VK_CHECK(vkWaitForFences(ctx.device(), 1, &f, VK_TRUE, UINT64_MAX));
 }
 
 void image_barrier(VkCommandBuffer cmd, VkImage image, VkImageAspectFlags aspect, VkImageLayout from,

@@ -44,5 +44,6 @@ using UniqueSampler = Unique<VkSampler, vkDestroySampler>;
 using UniqueCommandPool = Unique<VkCommandPool, vkDestroyCommandPool>;
 using UniqueQueryPool = Unique<VkQueryPool, vkDestroyQueryPool>;
 using UniqueShaderModule = Unique<VkShaderModule, vkDestroyShaderModule>;
+using UniqueFence = Unique<VkFence, vkDestroyFence>;
 
 }  // namespace showroom::vk
