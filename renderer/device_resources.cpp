@@ -20,6 +20,23 @@ VkSampler make_sampler(VkDevice dev, VkFilter filter, VkSamplerAddressMode addre
 }
 }  // namespace
 
+namespace {
+// A view's set 0: its constants (binding 0) and the frame's lights (binding 1).
+void write_view_set(VkDevice dev, VkDescriptorSet set, const vk::Buffer& constants, const vk::Buffer& lights) {
+  VkDescriptorBufferInfo info[2]{{constants.handle(), 0, sizeof(gpu::FrameUniforms)}, {lights.handle(), 0, VK_WHOLE_SIZE}};
+  VkWriteDescriptorSet w[2]{};
+  for (uint32_t i = 0; i < 2; ++i) {
+    w[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+    w[i].dstSet = set;
+    w[i].dstBinding = i;
+    w[i].descriptorCount = 1;
+    w[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+    w[i].pBufferInfo = &info[i];
+  }
+  vkUpdateDescriptorSets(dev, 2, w, 0, nullptr);
+}
+}  // namespace
+
 DeviceResources::DeviceResources(const vk::ContextOptions& options) : ctx_(std::make_unique<vk::Context>(options)) {
   VkDevice dev = ctx_->device();
   VkCommandPoolCreateInfo pci{VK_STRUCTURE_TYPE_COMMAND_POOL_CREATE_INFO};
@@ -78,19 +95,7 @@ DeviceResources::DeviceResources(const vk::ContextOptions& options) : ctx_(std::
   ai.descriptorSetCount = 1;
   ai.pSetLayouts = &layouts_.frame;
   VK_CHECK(vkAllocateDescriptorSets(dev, &ai, &frame_set_));
-  VkDescriptorBufferInfo ub{frame_.handle(), 0, sizeof(gpu::FrameUniforms)};
-  VkDescriptorBufferInfo lb{lights_.handle(), 0, VK_WHOLE_SIZE};
-  VkWriteDescriptorSet w[2]{{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}, {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}};
-  w[0].dstSet = w[1].dstSet = frame_set_;
-  w[0].dstBinding = 0;
-  w[0].descriptorCount = 1;
-  w[0].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-  w[0].pBufferInfo = &ub;
-  w[1].dstBinding = 1;
-  w[1].descriptorCount = 1;
-  w[1].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-  w[1].pBufferInfo = &lb;
-  vkUpdateDescriptorSets(dev, 2, w, 0, nullptr);
+  write_view_set(dev, frame_set_, frame_, lights_);
 
   arena_ = std::make_unique<passes::DescriptorArena>(dev);
   graph_pool_ = std::make_unique<GraphPool>(*ctx_);
@@ -120,19 +125,7 @@ VkDescriptorSet DeviceResources::view_set(const gpu::FrameUniforms& constants) {
     ai.descriptorSetCount = 1;
     ai.pSetLayouts = &layouts_.frame;
     VK_CHECK(vkAllocateDescriptorSets(dev, &ai, &v.set));
-    VkDescriptorBufferInfo ub{v.constants.handle(), 0, sizeof(gpu::FrameUniforms)};
-    VkDescriptorBufferInfo lb{lights_.handle(), 0, VK_WHOLE_SIZE};
-    VkWriteDescriptorSet w[2]{{VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}, {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET}};
-    w[0].dstSet = w[1].dstSet = v.set;
-    w[0].dstBinding = 0;
-    w[0].descriptorCount = 1;
-    w[0].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-    w[0].pBufferInfo = &ub;
-    w[1].dstBinding = 1;
-    w[1].descriptorCount = 1;
-    w[1].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-    w[1].pBufferInfo = &lb;
-    vkUpdateDescriptorSets(dev, 2, w, 0, nullptr);
+    write_view_set(dev, v.set, v.constants, lights_);
     views_.push_back(std::move(v));
   }
   View& v = views_[views_used_++];

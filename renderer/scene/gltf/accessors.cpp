@@ -17,6 +17,15 @@ const tinygltf::Accessor& Accessors::get(int index, const std::string& use) cons
   return a;
 }
 
+const tinygltf::Accessor& Accessors::get(int index, const std::string& use, int components, const std::string& who) const {
+  const tinygltf::Accessor& a = get(index, use);
+  int nc = tinygltf::GetNumComponentsInType(uint32_t(a.type));
+  if (nc != components)
+    throw invalid_scene(who + " has " + std::to_string(nc) + " components per element; " +
+                        std::to_string(components) + " expected");
+  return a;
+}
+
 // Checks that `count` elements of `elem` bytes, `stride` apart (0: the view's stride or packed),
 // from `offset` lie inside bufferView `view_index`, and returns its first byte. Overflow-safe:
 // counts come from the file.
@@ -105,12 +114,9 @@ void Accessors::visit(const tinygltf::Accessor& a, const Ranges& r, F&& f) const
 
 // Reads an accessor as `components` floats per element, converting normalized integers.
 std::vector<float> Accessors::floats(int index, int components, const std::string& use) const {
-  const tinygltf::Accessor& a = get(index, use);
   std::string who = idx("accessors", index) + " (" + use + ")";
-  int nc = tinygltf::GetNumComponentsInType(uint32_t(a.type));
-  if (nc != components)
-    throw invalid_scene(who + " has " + std::to_string(nc) + " components per element; " +
-                        std::to_string(components) + " expected");
+  const tinygltf::Accessor& a = get(index, use, components, who);
+  int nc = components;
   if (a.componentType != TINYGLTF_COMPONENT_TYPE_FLOAT && !a.normalized &&
       a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT)
     throw invalid_scene(who + " must be float or normalized integers");
@@ -135,12 +141,9 @@ std::vector<float> Accessors::floats(int index, int components, const std::strin
 
 // Reads an integer accessor (indices, joints) as uint32 per component.
 std::vector<uint32_t> Accessors::uints(int index, int components, const std::string& use) const {
-  const tinygltf::Accessor& a = get(index, use);
   std::string who = idx("accessors", index) + " (" + use + ")";
-  int nc = tinygltf::GetNumComponentsInType(uint32_t(a.type));
-  if (nc != components)
-    throw invalid_scene(who + " has " + std::to_string(nc) + " components per element; " +
-                        std::to_string(components) + " expected");
+  const tinygltf::Accessor& a = get(index, use, components, who);
+  int nc = components;
   if (a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE && a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT &&
       a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT)
     throw invalid_scene(who + " must hold unsigned integers (componentType 5121, 5123 or 5125)");

@@ -34,6 +34,8 @@ class Accessors {
   };
 
   const tinygltf::Accessor& get(int index, const std::string& use) const;
+  // The same, with `components` per element required.
+  const tinygltf::Accessor& get(int index, const std::string& use, int components, const std::string& who) const;
   const uint8_t* view_range(int view_index, uint64_t offset, uint64_t stride, uint64_t count, uint64_t elem,
                             const std::string& who, uint64_t* out_stride) const;
   Ranges ranges(const tinygltf::Accessor& a, const std::string& who) const;
