@@ -23,6 +23,7 @@ json schema_of(const OptionSpec& o, const Limits& limits) {
     case Kind::flag: return {{"type", "string"}, {"enum", o.choices}};
     case Kind::list: return {{"type", "string"}, {"description", "a comma list of: " + o.range(limits)}};
     case Kind::text: return {{"type", "string"}, {"minLength", 1}};
+    case Kind::map: return {{"type", "string"}, {"pattern", "^[a-z0-9_-]+:[a-z0-9_-]+(,[a-z0-9_-]+:[a-z0-9_-]+)*$"}};
   }
   return {{"type", "string"}};
 }

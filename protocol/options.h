@@ -15,7 +15,7 @@ struct RenderParams;
 struct Limits;
 
 struct OptionSpec {
-  enum class Kind { integer, number, vec3, choice, list, flag, text };
+  enum class Kind { integer, number, vec3, choice, list, flag, text, map };  // map: NAME:VALUE,...
   std::string name;
   Kind kind;
   double min = 0, max = 0;            // integer and number: the range; vec3: each component's

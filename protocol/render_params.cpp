@@ -242,8 +242,74 @@ std::vector<OptionSpec> make_options() {
          else throw bad_request("parameter 'explain' must be 1 or 0, got " + quote(v));
        },
        [](const RenderParams& p) { return p.explain ? std::optional<std::string>("1") : std::nullopt; }});
-  add({"quality", Kind::integer, 1, 100, {}, "90", "JPEG quality", false, false,
-       [](RenderParams& p, const std::string& v, const Limits&) { p.jpeg_quality = parse_int("quality", v, 1, 100); },
+  add({"quality", Kind::choice, 0, 0, {"off", "draft", "balanced", "high", "reference"}, "balanced",
+       "every effect's rung at once (off: the bare frame); effects= overrides it per effect. A number 1..100 is read as "
+       "jpeg_quality, as before",
+       true, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (!v.empty() && std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+           p.jpeg_quality = parse_int("quality", v, 1, 100);  // the old meaning, kept for JPEG
+           return;
+         }
+         for (int i = 0; i < kQualityCount; ++i)
+           if (v == to_string(Quality(i))) {
+             p.quality = Quality(i);
+             return;
+           }
+         throw bad_request("parameter 'quality' must be off, draft, balanced, high or reference (or a JPEG quality 1..100), got " +
+                           quote(v));
+       },
+       [](const RenderParams& p) { return std::optional<std::string>(to_string(p.quality)); }});
+  add({"effects", Kind::map, 0, 0, {}, "",
+       "per effect, a rung or off: ao:hbao-8,shadows:off (GET /v1/effects lists them); overrides quality", true, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         for (auto& [name, e] : p.effects) e.enabled = true, e.rung.clear();  // the latest list replaces the last
+         auto token = [](const std::string& t) {
+           return !t.empty() && t.size() <= 64 && std::all_of(t.begin(), t.end(), [](char c) {
+             return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' || c == '_';
+           });
+         };
+         std::stringstream ss(v);
+         std::string item;
+         std::vector<std::string> seen;
+         while (std::getline(ss, item, ',')) {
+           auto colon = item.find(':');
+           std::string name = item.substr(0, colon), rung = colon == std::string::npos ? "" : item.substr(colon + 1);
+           if (!token(name) || !token(rung))
+             throw bad_request("parameter 'effects' must be a comma list of EFFECT:RUNG or EFFECT:off, like ao:hbao-8, got " +
+                               quote(v));
+           if (std::find(seen.begin(), seen.end(), name) != seen.end())
+             throw bad_request("parameter 'effects' names " + quote(name) + " twice");
+           seen.push_back(name);
+           EffectSettings& e = p.effects[name];
+           e.enabled = rung != "off";
+           e.rung = rung == "off" ? "" : rung;
+         }
+         if (seen.empty() || v.back() == ',')
+           throw bad_request("parameter 'effects' must be a comma list of EFFECT:RUNG or EFFECT:off, like ao:hbao-8");
+       },
+       [](const RenderParams& p) -> std::optional<std::string> {
+         std::string s;
+         for (auto& [name, e] : p.effects)
+           if (!e.enabled || !e.rung.empty()) s += (s.empty() ? "" : ",") + name + ":" + (e.enabled ? e.rung : "off");
+         return s.empty() ? std::nullopt : std::optional<std::string>(s);
+       }});
+  // An effect's parameters: a row each, mapped onto the effect's settings by name.
+  auto effect_param = [&](const char* name, const char* effect, const char* key, double lo, double hi, const char* def,
+                          const char* help) {
+    add({name, Kind::number, lo, hi, {}, def, help, true, true,
+         [=](RenderParams& p, const std::string& v, const Limits&) { p.effects[effect].params[key] = parse_float(name, v, lo, hi); },
+         [=](const RenderParams& p) -> std::optional<std::string> {
+           auto e = p.effects.find(effect);
+           if (e == p.effects.end() || !e->second.params.count(key)) return std::nullopt;
+           return number_text(float(e->second.params.at(key)));
+         }});
+  };
+  effect_param("ao_radius", "ao", "radius", 1e-6, 1e12, "0.1 x the scene's diagonal",
+               "ambient occlusion's reach, world units; geometry farther away occludes nothing");
+  effect_param("ao_strength", "ao", "strength", 0, 4, "1", "a multiplier of the occlusion (0: none)");
+  add({"jpeg_quality", Kind::integer, 1, 100, {}, "90", "JPEG quality", false, false,
+       [](RenderParams& p, const std::string& v, const Limits&) { p.jpeg_quality = parse_int("jpeg_quality", v, 1, 100); },
        [](const RenderParams& p) {
          return p.format == ImageFormat::jpeg ? std::optional<std::string>(std::to_string(p.jpeg_quality)) : std::nullopt;
        }});
@@ -319,6 +385,7 @@ std::string OptionSpec::range(const Limits& limits) const {
     case Kind::flag: return join(choices, "|");
     case Kind::list: return "comma list of " + join(choices, "|");
     case Kind::text: return "text";
+    case Kind::map: return "comma list of NAME:VALUE";
   }
   return "";
 }
@@ -331,6 +398,7 @@ std::string options_usage() {
                        : o.kind == Kind::vec3   ? "[--" + o.name + " x,y,z]"
                        : o.kind == Kind::list   ? "[--" + o.name + " " + o.choices[0] + "," + o.choices[1] + ",...]"
                        : o.kind == Kind::text   ? "[--" + o.name + " NAME]"
+                       : o.kind == Kind::map    ? "[--" + o.name + " NAME:VALUE,...]"
                                                 : "[--" + o.name + " N]";
     if (line.size() + item.size() > 100) out += line + "\n", line = "      ";
     line += " " + item;
@@ -378,6 +446,8 @@ FrameSettings RenderParams::frame_settings() const {
   f.exposure = exposure;
   f.variant = variant;
   f.materials.assign(materials.begin(), materials.end());
+  f.quality = quality;
+  f.effects = effects;
   return f;
 }
 

@@ -16,7 +16,9 @@ namespace showroom::protocol {
 using showroom::channel_names;
 using showroom::ImageFormat;
 using showroom::kOutputCount;
+using showroom::EffectSettings;
 using showroom::Output;
+using showroom::Quality;
 using showroom::Tonemap;
 using showroom::to_string;
 
@@ -54,6 +56,8 @@ struct RenderParams {
   std::optional<std::array<float, 3>> eye, target, up;
   std::optional<float> yfov_degrees;
   int jpeg_quality = 90;
+  Quality quality = Quality::balanced;              // every effect's rung at once
+  std::map<std::string, EffectSettings> effects;  // per effect: rung or off, parameters
   std::vector<Output> outputs{Output::color};  // in request order, no repeats
   bool explain = false;  // answer the frame graph as JSON instead of rendering
   std::string variant;   // KHR_materials_variants name; empty: the default materials

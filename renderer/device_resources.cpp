@@ -141,6 +141,7 @@ passes::FrameSetup DeviceResources::frame_setup() {
   f.arena = arena_.get();
   f.point_sampler = point_;
   f.linear_sampler = linear_;
+  f.white = &white_;
   return f;
 }
 

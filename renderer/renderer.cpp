@@ -25,8 +25,9 @@ static double ms_since(Clock::time_point t) { return std::chrono::duration<doubl
 uint64_t estimate_frame_bytes(const FrameSettings& params) {
   // Every image the graph can declare, in bytes per pixel: G-buffer depth, albedo, normal,
   // material, emission (4+4+8+4+8), diffuse and specular (8+8), HDR (8), display (4), ids (8),
-  // AOV depth, position, normal (4+16+16). test_aovs checks it against the real plan.
-  constexpr uint64_t kGraphBytesPerPixel = 100;
+  // AOV depth, position, normal (4+16+16), ao before and after its blur (4+4). test_aovs checks it
+  // against the real plan.
+  constexpr uint64_t kGraphBytesPerPixel = 108;
   uint64_t per_pixel = kGraphBytesPerPixel;
   bool exr = params.format == ImageFormat::exr;  // float layers, not RGBA8
   for (Output o : params.outputs) {
@@ -48,6 +49,7 @@ Renderer::Renderer(const vk::ContextOptions& options) : dev_(std::make_unique<De
   tonemap_ = std::make_unique<passes::TonemapPass>(dev, layouts);
   ids_ = std::make_unique<passes::IdsPass>(dev, layouts);
   aovs_ = std::make_unique<passes::AovPasses>(dev, layouts);
+  constant_ = std::make_unique<passes::ConstantPass>(dev, layouts);
   effects_ = effects::create_effects({dev, layouts});
 }
 
@@ -69,7 +71,8 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
                             {"gbuffer.material", gb.material}, {"gbuffer.emission", gb.emission}};
   effects::EffectFrame frame{g, f, params, board};
   effects::add_stage(effects_, effects::Stage::before_lighting, frame, *report);
-  passes::LightTargets light = lighting_->add(g, f, gb);
+  auto ao = board.find("ao");  // ambient visibility, when an effect left one
+  passes::LightTargets light = lighting_->add(g, f, gb, ao == board.end() ? 0 : ao->second);
   board["lighting.diffuse"] = light.diffuse;
   board["lighting.specular"] = light.specular;
   effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);
@@ -103,6 +106,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
       case Output::specular: r = light.specular; break;
       case Output::material_id:
       case Output::node_id: r = ids; break;
+      case Output::ao: r = board.count("ao") ? board.at("ao") : constant_->add(g, f, "ao.unoccluded", 1.0f); break;
     }
     g.add_output(r);
     sources.push_back(r);
@@ -113,6 +117,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
 void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings& params, bool depth_root) {
   const scene::Scene& scene = gpu.scene();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
+  effects::validate(effects_, params);
   View view = make_view(scene, params);
   fr.view = view;
 

@@ -100,6 +100,7 @@ class Renderer {
   std::unique_ptr<passes::TonemapPass> tonemap_;
   std::unique_ptr<passes::IdsPass> ids_;
   std::unique_ptr<passes::AovPasses> aovs_;
+  std::unique_ptr<passes::ConstantPass> constant_;
   std::vector<std::unique_ptr<effects::Effect>> effects_;  // the registry's, in its order
 };
 

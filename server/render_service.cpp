@@ -163,6 +163,8 @@ RenderReply RenderService::render_frame(Renderer& renderer, const SceneBody& bod
   RenderResult r = renderer.render(*gpu, settings);
   reply.render_ms = ms_since(t);
   reply.passes = r.passes;
+  for (auto& e : r.effects)
+    if (e.added) reply.effects[e.name] = e.rung;
   reply.transient_bytes = r.transient_bytes;
   t = Clock::now();
   reply.body = encode_image(r, params.jpeg_quality);

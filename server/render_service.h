@@ -17,6 +17,7 @@ struct RenderReply {
   std::string content_type;
   std::vector<uint8_t> body;
   std::vector<PassTiming> passes;
+  std::map<std::string, std::string> effects;  // the effects that ran, at their rungs
   std::vector<std::string> warnings;
   double import_ms = 0, upload_ms = 0, render_ms = 0, encode_ms = 0;
   uint64_t transient_bytes = 0;  // the frame graph's aliased image heap

@@ -556,6 +556,9 @@ class Session : public std::enable_shared_from_this<Session> {
               timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms;
             if (!reply.passes.empty()) res.set("Server-Timing", timing.str());
             if (reply.transient_bytes) res.set("X-Showroom-Transient-Bytes", std::to_string(reply.transient_bytes));
+            std::string effects;  // "ao=hbao-8"; "none" when no effect ran
+            for (auto& [name, rung] : reply.effects) effects += (effects.empty() ? "" : ", ") + name + "=" + rung;
+            res.set("X-Showroom-Effects", effects.empty() ? "none" : effects);
             std::ostringstream stages;
             stages << "import;dur=" << reply.import_ms << ", upload;dur=" << reply.upload_ms << ", render;dur=" << reply.render_ms
                    << ", encode;dur=" << reply.encode_ms;

@@ -170,9 +170,18 @@ StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const
       else if (key == "pick") u.pick = parse_pick(u.params, value);
       else if (auto* o = protocol::find_option(key); o && o->stream_message) {
         // An option of the table, as its query text: a JSON string, or a number as written.
-        if (!value.is_string() && !value.is_number())
+        std::string text;
+        if (o->kind == protocol::OptionSpec::Kind::map && value.is_object()) {  // {"ao": "hbao-8"}: ao:hbao-8
+          for (auto& [k, v] : value.items()) {
+            if (!v.is_string()) throw bad_request("'" + key + "' values must be strings, like {\"ao\": \"hbao-8\"}");
+            text += (text.empty() ? "" : ",") + k + ":" + v.get<std::string>();
+          }
+        } else if (value.is_string() || value.is_number()) {
+          text = value.is_string() ? value.get<std::string>() : value.dump();
+        } else {
           throw bad_request("'" + key + "' takes a string or a number, as the query parameter of the same name");
-        o->apply(u.params, value.is_string() ? value.get<std::string>() : value.dump(), limits);
+        }
+        o->apply(u.params, text, limits);
         u.changes_frame = true;
       } else {
         throw bad_request("unknown message key " + protocol::quote(key) + "; known: " + message_keys());

@@ -221,7 +221,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
                 {"width", params.width},   {"height", params.height},
                 {"format", protocol::to_string(params.format)},
                 {"content_type", reply.content_type},
-                {"passes", passes},        {"render_ms", reply.render_ms},
+                {"passes", passes},        {"effects", reply.effects},
+                {"render_ms", reply.render_ms},
                 {"encode_ms", reply.encode_ms}, {"upload_ms", reply.upload_ms},
                 {"bytes", reply.body.size()}};
         image = std::make_shared<std::string>(reply.body.begin(), reply.body.end());

@@ -9,6 +9,8 @@ layout(set = 1, binding = 0) uniform sampler2D g_depth;
 layout(set = 1, binding = 1) uniform sampler2D g_albedo;
 layout(set = 1, binding = 2) uniform sampler2D g_normal;
 layout(set = 1, binding = 3) uniform sampler2D g_material;
+// Ambient visibility from the ao effect at frame size, or a 1x1 white texel without it.
+layout(set = 1, binding = 4) uniform sampler2D g_ao;
 
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_diffuse;
@@ -28,7 +30,9 @@ void main() {
   s.position = world_position(gl_FragCoord.xy * frame.viewport.zw, depth);
   s.normal = decode_normal(texelFetch(g_normal, px, 0).xy);
   s.albedo = alb.rgb;
-  s.occlusion = alb.a;
+  // The baked occlusion texture and screen-space AO estimate the same visibility: the smaller
+  // wins, so geometry that both see is not darkened twice.
+  s.occlusion = min(alb.a, texture(g_ao, v_uv).r);
   s.metallic = mat.x;
   s.reflectivity = mat.y;
   s.roughness = mat.z;

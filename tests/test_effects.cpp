@@ -43,12 +43,12 @@ TEST(Effects, NoneRunsOnlyWhenAskedAndChangesNothing) {
   auto plain = r.render(*fixture().gpu, frame(64, 48));
   ASSERT_NE(run_of(plain, "none"), nullptr);
   EXPECT_FALSE(run_of(plain, "none")->added);
-  EXPECT_NE(run_of(plain, "none")->why.find("nothing in this frame calls for it"), std::string::npos);
+  EXPECT_NE(run_of(plain, "none")->why.find("does not turn it on"), std::string::npos) << run_of(plain, "none")->why;
   auto n = names(plain);
   EXPECT_EQ(std::find(n.begin(), n.end(), "none.copy"), n.end());
 
   FrameSettings asked = frame(64, 48);
-  asked.effects["none"] = {};
+  asked.effects["none"].rung = "copy";
   auto with = r.render(*fixture().gpu, asked);
   ASSERT_TRUE(run_of(with, "none")->added);
   EXPECT_EQ(run_of(with, "none")->rung, "copy");
@@ -75,7 +75,7 @@ TEST(Effects, AnEffectsPassesAreCulledWithWhatTheyFeed) {
   depth.outputs = {Output::depth};
   depth.color = ColorEncoding::linear_hdr;
   depth.format = ImageFormat::exr;
-  depth.effects["none"] = {};
+  depth.effects["none"].rung = "copy";
   auto res = r.render(*fixture().gpu, depth);
   EXPECT_TRUE(run_of(res, "none")->added);  // declared...
   auto n = names(res);
@@ -88,10 +88,24 @@ TEST(Effects, AnEffectsPassesAreCulledWithWhatTheyFeed) {
   ASSERT_TRUE(j.contains("effects"));
 }
 
-TEST(Effects, UnknownRungIsAnInputError) {
+TEST(Effects, UnknownEffectOrRungIsAnInputErrorThatListsTheValidOnes) {
   FrameSettings f = frame(16, 16);
   f.effects["none"].rung = "bogus";
-  EXPECT_THROW(test::renderer().render(*fixture().gpu, f), RenderError);
+  try {
+    test::renderer().render(*fixture().gpu, f);
+    ADD_FAILURE() << "rendered with a bogus rung";
+  } catch (const RenderError& e) {
+    EXPECT_EQ(e.kind, ErrorKind::invalid_input);
+    EXPECT_NE(std::string(e.what()).find("copy, chain"), std::string::npos) << e.what();
+  }
+  FrameSettings g = frame(16, 16);
+  g.effects["bogus"] = {};
+  try {
+    test::renderer().render(*fixture().gpu, g);
+    ADD_FAILURE() << "rendered with a bogus effect";
+  } catch (const RenderError& e) {
+    EXPECT_NE(std::string(e.what()).find("none"), std::string::npos) << e.what();
+  }
 }
 
 // Timestamps were a fixed pool of 64 queries: past 32 passes every pass reported 0 ms. Forty

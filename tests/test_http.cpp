@@ -275,3 +275,40 @@ TEST(Cli, RendersAFileAndRefusesBadFlags) {
   EXPECT_NE(std::system((base + "--bogus 1 2>/dev/null").c_str()), 0);
   EXPECT_NE(std::system((base + "--variant none-such 2>/dev/null").c_str()), 0);  // the server's 400
 }
+
+// Effects over HTTP: what ran is in X-Showroom-Effects and Server-Timing; quality and effects=
+// pick rungs; an unknown effect or rung is a 400 that lists the valid ones.
+TEST(Http, EffectsAreAskedForAndReported) {
+  auto r = get("/v1/render?width=48&height=32");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-8");  // quality=balanced by default
+  EXPECT_NE(r.header("server-timing").find("ao.hbao;dur="), std::string::npos);
+  r = get("/v1/render?width=48&height=32&effects=ao:ssao");
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=ssao");
+  EXPECT_NE(r.header("server-timing").find("ao.ssao;dur="), std::string::npos);
+  for (const char* q : {"quality=off", "effects=ao:off", "quality=draft&effects=ao:off"}) {
+    r = get(std::string("/v1/render?width=48&height=32&") + q);
+    ASSERT_EQ(r.status, 200) << q;
+    EXPECT_EQ(r.header("x-showroom-effects"), "none") << q;
+    EXPECT_EQ(r.header("server-timing").find("ao."), std::string::npos) << q;
+  }
+  r = get("/v1/render?width=48&height=32&quality=draft");
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-4");
+  r = get("/v1/render?width=48&height=32&effects=ao:bogus");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_NE(r.body.find("ssao, hbao-4, hbao-8"), std::string::npos) << r.body;
+  r = get("/v1/render?width=48&height=32&effects=bogus:on");
+  EXPECT_EQ(r.status, 400);
+  EXPECT_NE(r.body.find("ao"), std::string::npos) << r.body;
+  EXPECT_EQ(get("/v1/render?width=48&height=32&effects=ao").status, 400);  // no rung
+  EXPECT_EQ(get("/v1/render?width=48&height=32&quality=ultra").status, 400);
+  // quality=N is still the JPEG quality.
+  auto small = get("/v1/render?width=48&height=32&format=jpeg&quality=5");
+  auto big = get("/v1/render?width=48&height=32&format=jpeg&jpeg_quality=100");
+  ASSERT_EQ(small.status, 200);
+  ASSERT_EQ(big.status, 200);
+  EXPECT_LT(small.body.size(), big.body.size());
+  auto j = nlohmann::json::parse(get("/v1/render?width=48&height=32&explain=1").body);
+  ASSERT_TRUE(j.contains("effects"));
+  EXPECT_NE(j["effects"].dump().find("quality=balanced picks hbao-8"), std::string::npos) << j["effects"].dump();
+}

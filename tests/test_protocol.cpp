@@ -204,7 +204,8 @@ TEST(RenderParams, NumbersAreStrict) {
 TEST(Options, TheTableDrivesParsingAndTheErrors) {
   using Kind = OptionSpec::Kind;
   std::map<Kind, std::string> sample = {{Kind::integer, "7"}, {Kind::number, "2.5"}, {Kind::vec3, "1,2,3"},
-                                        {Kind::list, "depth,normal"}, {Kind::flag, "1"}, {Kind::text, "abc"}};
+                                        {Kind::list, "depth,normal"}, {Kind::flag, "1"}, {Kind::text, "abc"},
+                                        {Kind::map, "ao:hbao-8"}};
   for (auto& o : render_options()) {
     SCOPED_TRACE(o.name);
     EXPECT_FALSE(o.help.empty());
@@ -213,7 +214,7 @@ TEST(Options, TheTableDrivesParsingAndTheErrors) {
     if (o.name == "target") q["eye"] = "0,0,0";
     RenderParams p = RenderParams::from_query(q, Limits{});
     auto back = p.to_query();
-    ASSERT_TRUE(back.count(o.name) || o.name == "quality") << "to_query lost " << o.name;  // quality: only with jpeg
+    ASSERT_TRUE(back.count(o.name) || o.name == "jpeg_quality") << "to_query lost " << o.name;  // only with jpeg
     if (o.kind == Kind::choice) {
       try {
         RenderParams::from_query({{o.name, "bogus"}}, Limits{});

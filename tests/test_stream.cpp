@@ -415,3 +415,25 @@ TEST(Stream, PeerThatOnlyAnswersPingsIsClosed) {
       boost::system::system_error);
   EXPECT_EQ(ws.close_reason().code, boost::beast::websocket::close_code::policy_error);
 }
+
+// Effects in stream messages ({"effects": {"ao": "ssao"}}, "quality"); the frame header says
+// which ran.
+TEST(Stream, EffectsMessagesAndTheFrameHeader) {
+  std::string id = store(configurator_scene());
+  client::WsClient ws(port(), stream_target(id));
+  auto [head0, img0] = ws.read_frame();
+  EXPECT_EQ(head0["effects"], (json{{"ao", "hbao-8"}}));
+  ws.send({{"seq", 1}, {"effects", {{"ao", "ssao"}}}});
+  auto [head1, img1] = ws.read_frame();
+  EXPECT_EQ(head1["effects"], (json{{"ao", "ssao"}}));
+  ws.send({{"seq", 2}, {"quality", "off"}, {"effects", "ao:off"}});
+  auto [head2, img2] = ws.read_frame();
+  EXPECT_TRUE(head2["effects"].empty()) << head2.dump();
+  ws.send({{"seq", 3}, {"effects", {{"ao", "bogus"}}}});
+  auto err = ws.read_type("error");
+  EXPECT_EQ(err["seq"], 3);
+  EXPECT_NE(err.dump().find("hbao-8"), std::string::npos) << err.dump();
+  ws.send({{"seq", 4}, {"effects", {{"ao", 3}}}});
+  EXPECT_EQ(ws.read_type("error")["seq"], 4);
+  ws.close();
+}

@@ -4,7 +4,7 @@ namespace showroom {
 
 const char* to_string(Output o) {
   static const char* names[kOutputCount] = {"color",     "depth",    "position", "normal",  "albedo",      "emission",
-                                            "roughness", "metallic", "diffuse",  "specular", "material_id", "node_id"};
+                                            "roughness", "metallic", "diffuse",  "specular", "material_id", "node_id", "ao"};
   return names[int(o)];
 }
 
@@ -17,7 +17,8 @@ std::vector<std::string> channel_names(Output o) {
     case Output::roughness:
     case Output::metallic:
     case Output::material_id:
-    case Output::node_id: return {std::string(to_string(o)) + ".X"};
+    case Output::node_id:
+    case Output::ao: return {std::string(to_string(o)) + ".X"};
     default: {
       std::string n = to_string(o);
       return {n + ".R", n + ".G", n + ".B"};
@@ -32,6 +33,11 @@ const char* to_string(Tonemap t) {
     case Tonemap::linear: return "linear";
   }
   return "aces";
+}
+
+const char* to_string(Quality q) {
+  static const char* names[kQualityCount] = {"off", "draft", "balanced", "high", "reference"};
+  return names[int(q)];
 }
 
 const char* to_string(ImageFormat f) {

@@ -12,8 +12,8 @@
 namespace showroom {
 
 // Everything but colour is float data; several outputs of one frame share its graph.
-enum class Output { color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, specular, material_id, node_id };
-constexpr int kOutputCount = 12;
+enum class Output { color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, specular, material_id, node_id, ao };
+constexpr int kOutputCount = 13;
 const char* to_string(Output o);
 // Channel names of an output, in order (EXR convention): R,G,B,A; Z; N.X..; P.X..;
 // <name>.R/G/B; <name>.X for scalars.
@@ -45,7 +45,14 @@ struct ViewSettings {
   std::optional<float> yfov_degrees;
 };
 
-// One effect of the registry: whether it may run, at which rung, with which parameters.
+// Every effect's rung at once: each effect maps a level to one of its rungs (EffectInfo::presets);
+// `off` is the bare frame.
+enum class Quality { off, draft, balanced, high, reference };
+constexpr int kQualityCount = 5;
+const char* to_string(Quality q);
+
+// One effect of the registry: whether it may run, at which rung, with which parameters. Given,
+// it overrides the quality preset for that effect.
 struct EffectSettings {
   bool enabled = true;
   std::string rung;  // empty: the effect's default rung
@@ -62,7 +69,8 @@ struct FrameSettings {
   float exposure = 1.0f;
   std::string variant;  // KHR_materials_variants name; empty: the default materials
   std::vector<MaterialOverride> materials;
-  std::map<std::string, EffectSettings> effects;  // by effect name; absent: the effect's defaults
+  Quality quality = Quality::balanced;
+  std::map<std::string, EffectSettings> effects;  // by effect name; absent: the quality preset
   bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
 };
 

@@ -29,8 +29,11 @@ struct EffectInfo {
   std::string help;
   Stage stage;
   std::vector<Rung> rungs;
-  std::string default_rung;
+  // The rung each quality level picks (FrameSettings::quality); a level not listed leaves the
+  // effect off unless the request names a rung.
+  std::map<Quality, std::string> presets;
   const Rung* rung(const std::string& name) const;
+  std::string rung_names() const;  // "ssao, hbao-4, hbao-8" for error details
 };
 
 // The frame's named images, after Filament's blackboard: "gbuffer.depth", "gbuffer.normal",
@@ -77,6 +80,14 @@ struct EffectRun {
   std::string rung;
   std::string why;
 };
+
+// Refuses (RenderError, invalid input) settings that name an effect the registry lacks or a rung
+// the effect lacks; the detail lists the valid ones.
+void validate(const std::vector<std::unique_ptr<Effect>>& effects, const FrameSettings& settings);
+
+// The rung the settings pick for an effect (the request's, else the quality preset's), or null
+// with the reason it is off.
+const Rung* chosen_rung(const EffectInfo& info, const FrameSettings& settings, std::string* why);
 
 // Adds the effects of `stage` that the settings enable and the frame calls for, in registry
 // order, and says for each what happened.

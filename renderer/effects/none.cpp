@@ -1,5 +1,5 @@
-// `none`: the effect that proves the render path. Called for only when a frame asks for it by
-// name, it adds post passes that copy the HDR image into images of their own, and the passes
+// `none`: the effect that proves the render path. On only when a request names one of its rungs
+// (no quality level picks it), it adds post passes that copy the HDR image into images of their own, and the passes
 // after it (tone mapping, the HDR output) read the last copy. The picture does not change.
 // Rung `copy` adds one pass; `chain` adds `passes` of them (a long frame for the timers).
 #include "effects/effect.h"
@@ -14,10 +14,10 @@ class NoneEffect : public Effect {
                 "copies the HDR image; shows how an effect plugs in",
                 Stage::post,
                 {{"copy", "one fullscreen copy", {{"passes", 1}}}, {"chain", "forty copies in a row", {{"passes", 40}}}},
-                "copy"}),
+                {}}),  // no preset: it runs only when a request names a rung
         pass_(d.device, d.layouts, "none.frag", 1, {passes::kHdrFormat}) {}
 
-  bool called_for(const EffectFrame& frame) const override { return frame.settings.effects.count("none") != 0; }
+  bool called_for(const EffectFrame&) const override { return true; }
 
   void add(EffectFrame& frame, const Rung& rung) const override {
     const passes::FrameSetup& f = frame.setup;

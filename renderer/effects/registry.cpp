@@ -4,6 +4,7 @@
 #include "core/errors.h"
 
 #define SHOWROOM_EFFECTS(X) \
+  X(ao)                   \
   X(none)
 
 namespace showroom::effects {
@@ -26,26 +27,65 @@ const Rung* EffectInfo::rung(const std::string& name) const {
   return nullptr;
 }
 
+std::string EffectInfo::rung_names() const {
+  std::string out;
+  for (auto& r : rungs) out += (out.empty() ? "" : ", ") + r.name;
+  return out;
+}
+
+void validate(const std::vector<std::unique_ptr<Effect>>& effects, const FrameSettings& settings) {
+  for (auto& [name, s] : settings.effects) {
+    const Effect* found = nullptr;
+    for (auto& e : effects)
+      if (e->info().name == name) found = e.get();
+    if (!found) {
+      std::string known;
+      for (auto& e : effects) known += (known.empty() ? "" : ", ") + e->info().name;
+      throw invalid_input("unknown effect " + quote(name) + "; the effects are: " + known);
+    }
+    if (!s.rung.empty() && !found->info().rung(s.rung))
+      throw invalid_input("effect " + name + " has no rung " + quote(s.rung) + "; its rungs: " + found->info().rung_names() +
+                          ", or off");
+  }
+}
+
+const Rung* chosen_rung(const EffectInfo& info, const FrameSettings& settings, std::string* why) {
+  auto it = settings.effects.find(info.name);
+  const EffectSettings* s = it == settings.effects.end() ? nullptr : &it->second;
+  if (s && !s->enabled) {
+    *why = "off: the request turned it off";
+    return nullptr;
+  }
+  if (s && !s->rung.empty()) {
+    *why = "the request asked for " + s->rung;
+    return info.rung(s->rung);
+  }
+  auto preset = info.presets.find(settings.quality);
+  if (preset == info.presets.end()) {
+    *why = std::string("off: quality=") + to_string(settings.quality) + " does not turn it on";
+    return nullptr;
+  }
+  *why = std::string("quality=") + to_string(settings.quality) + " picks " + preset->second;
+  return info.rung(preset->second);
+}
+
 void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage, EffectFrame& frame,
                std::vector<EffectRun>& report) {
   for (auto& e : effects) {
     const EffectInfo& info = e->info();
     if (info.stage != stage) continue;
     EffectRun run{info.name, false, "", ""};
-    auto it = frame.settings.effects.find(info.name);
-    const EffectSettings* s = it == frame.settings.effects.end() ? nullptr : &it->second;
-    const Rung* rung = info.rung(s && !s->rung.empty() ? s->rung : info.default_rung);
-    if (s && !s->enabled) {
-      run.why = "off: the request turned it off";
-    } else if (!rung) {
-      throw invalid_input("effect " + info.name + " has no rung " + quote(s ? s->rung : info.default_rung));
+    std::string why;
+    const Rung* rung = chosen_rung(info, frame.settings, &why);
+    if (!rung) {
+      run.why = why;
     } else if (!e->called_for(frame)) {
       run.why = "off: nothing in this frame calls for it";
     } else {
       e->add(frame, *rung);
       run.added = true;
       run.rung = rung->name;
-      run.why = "on at " + rung->name;
+      run.why = "on at " + rung->name + " (" + why + ")";
     }
     report.push_back(std::move(run));
   }

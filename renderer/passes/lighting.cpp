@@ -4,13 +4,14 @@
 namespace showroom::passes {
 
 LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared)
-    : pass_(device, shared, "lighting.frag", 4, {kHdrFormat, kHdrFormat}) {}
+    : pass_(device, shared, "lighting.frag", 5, {kHdrFormat, kHdrFormat}) {}
 
-LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb) const {
+LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao) const {
   LightTargets t;
   t.diffuse = g.create_image("light.diffuse", kHdrFormat);
   t.specular = g.create_image("light.specular", kHdrFormat);
-  std::vector<ResourceId> inputs{gb.depth, gb.albedo, gb.normal, gb.material};
+  if (!ao) ao = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+  std::vector<ResourceId> inputs{gb.depth, gb.albedo, gb.normal, gb.material, ao};
   g.add_pass(
       "lighting",
       [&](PassBuilder& b) {
@@ -20,6 +21,33 @@ LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBuffer
       },
       [this, &f, inputs](VkCommandBuffer cmd, const PassResources& res) { pass_.record(cmd, res, f, inputs); });
   return t;
+}
+
+}  // namespace showroom::passes
+
+namespace showroom::passes {
+
+namespace {
+struct FillPush {
+  float value[4];
+  int32_t extent[4];
+};
+}  // namespace
+
+ConstantPass::ConstantPass(VkDevice device, const SharedLayouts& shared)
+    : pass_(device, shared, "fill_r32f.comp", {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}, sizeof(FillPush)) {}
+
+ResourceId ConstantPass::add(FrameGraph& g, const FrameSetup& f, const std::string& name, float value) const {
+  ResourceId out = g.create_image(name, VK_FORMAT_R32_SFLOAT);
+  FillPush push{{value, 0, 0, 0}, {int32_t(g.width()), int32_t(g.height()), 0, 0}};
+  uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
+  g.add_pass(
+      name, [&](PassBuilder& b) { b.write(out, Use::storage_write); },
+      [this, &f, out, push, gx, gy](VkCommandBuffer cmd, const PassResources& res) {
+        pass_.dispatch(cmd, f, {Binding::storage(res.view(out))}, &push, gx, gy);
+      },
+      PassKind::compute);
+  return out;
 }
 
 }  // namespace showroom::passes

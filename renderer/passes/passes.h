@@ -67,6 +67,7 @@ struct FrameSetup {
   VkSampler point_sampler = VK_NULL_HANDLE;   // nearest, clamped
   VkSampler linear_sampler = VK_NULL_HANDLE;  // linear with mips, clamped
   ViewSets* views = nullptr;
+  const vk::Image* white = nullptr;           // 1x1 RGBA8 white, SHADER_READ_ONLY_OPTIMAL
   std::vector<uint32_t> draw_material;  // per scene draw: its material under the request's variant
   std::vector<uint32_t> opaque_draws;  // OPAQUE and MASK
   std::vector<uint32_t> blend_draws;   // BLEND, sorted back to front
@@ -174,7 +175,8 @@ class GBufferPass {
 class LightingPass {
  public:
   LightingPass(VkDevice device, const SharedLayouts& shared);
-  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb) const;
+  // `ao`: ambient visibility at frame size (red channel), or 0 for none (the white texel).
+  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0) const;
 
  private:
   FullscreenPass pass_;
@@ -217,6 +219,17 @@ class AovPasses {
 
  private:
   FullscreenPass depth_, position_, normal_;
+};
+
+// A frame-sized single-channel float image filled with one value: the neutral of an output whose
+// effect did not run (ao: 1, unoccluded).
+class ConstantPass {
+ public:
+  ConstantPass(VkDevice device, const SharedLayouts& shared);
+  ResourceId add(FrameGraph& g, const FrameSetup& f, const std::string& name, float value) const;
+
+ private:
+  ComputePass pass_;
 };
 
 class TonemapPass {

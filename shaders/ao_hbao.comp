@@ -1,0 +1,69 @@
+#version 460
+#extension GL_GOOGLE_include_directive : require
+// Normal-relative HBAO, as in "An alternative implementation for HBAO" (Helix,
+// ../shared/seed/techniques.md): horizons marched in DIRECTIONS screen directions of STEPS
+// steps, elevation measured against the normal's tangent plane (sin = N.H/|H|, no trig),
+// occlusion W * (sin_i - sin_{i-1}) added when a horizon rises, the t.h < 0 case taken as half
+// occluded, 4x4 dither of the rotation and jitter of the start between the nearest neighbour and
+// the first step. The depth-aware 4x4 blur follows (ao_blur.comp).
+#include "ao.glsl"
+layout(local_size_x = 8, local_size_y = 8) in;
+layout(constant_id = 0) const int DIRECTIONS = 8;
+layout(constant_id = 1) const int STEPS = 6;
+layout(set = 1, binding = 0) uniform sampler2D g_depth;
+layout(set = 1, binding = 1) uniform sampler2D g_normal;
+layout(set = 1, binding = 2, r32f) uniform writeonly image2D ao_raw;
+
+void main() {
+  ivec2 px = ivec2(gl_GlobalInvocationID.xy);
+  if (px.x >= ao.extent.x || px.y >= ao.extent.y) return;
+  float depth = texelFetch(g_depth, px, 0).r;
+  if (!(depth > 0.0)) {
+    imageStore(ao_raw, px, vec4(1.0));
+    return;
+  }
+  vec3 P = view_position(px, depth);
+  vec3 N = view_normal(texelFetch(g_normal, px, 0).xy);
+  float radius = ao.params.x, radius2 = radius * radius;
+  float radius_px = radius * pixels_per_unit(P.z);
+  if (!(radius_px >= 1.0)) {  // smaller than a pixel: nothing to march (also catches NaN)
+    imageStore(ao_raw, px, vec4(1.0));
+    return;
+  }
+  float step_px = radius_px / float(STEPS);
+  float bias = ao.params.z;
+  float rotation = dither4(px, 0) * 6.2831853 / float(DIRECTIONS);
+  float jitter = dither4(px, 1) + 1.0 / 32.0;
+  vec2 centre = vec2(px) + 0.5;
+  float occlusion = 0.0;
+  for (int d = 0; d < DIRECTIONS; ++d) {
+    float a = rotation + float(d) * 6.2831853 / float(DIRECTIONS);
+    vec2 dir = vec2(cos(a), sin(a));
+    // The march's tangent: the screen direction in view space (y up) in N's tangent plane.
+    vec3 D = vec3(dir.x, -dir.y, 0.0);
+    vec3 T = D - N * dot(D, N);
+    float max_sin = bias, occ = 0.0;
+    float t = mix(1.0, step_px, jitter);
+    for (int s = 0; s < STEPS; ++s, t += step_px) {
+      ivec2 q = ivec2(floor(centre + dir * t));
+      if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, ao.extent.xy))) break;
+      float dq = texelFetch(g_depth, q, 0).r;
+      if (!(dq > 0.0)) continue;  // background occludes nothing
+      vec3 H = view_position(q, dq) - P;
+      float l2 = dot(H, H);
+      if (!(l2 < radius2) || l2 < 1e-20) continue;
+      float inv = inversesqrt(l2);
+      float s_h = dot(N, H) * inv;
+      if (s_h <= max_sin) continue;
+      if (dot(T, H) < 0.0) {  // past the zenith: no data this way; half occluded
+        occ = max(occ, 0.5 * (1.0 - bias));
+        break;
+      }
+      occ += falloff(l2, radius2) * (s_h - max_sin);
+      max_sin = s_h;
+    }
+    occlusion += occ;
+  }
+  float visibility = 1.0 - ao.params.y * occlusion / (float(DIRECTIONS) * (1.0 - bias));
+  imageStore(ao_raw, px, vec4(clamp(visibility, 0.0, 1.0)));
+}

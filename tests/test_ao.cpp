@@ -1,0 +1,152 @@
+// The ao effect (renderer/effects/ao.cpp): which rungs run and when, what the ao output holds,
+// and the hard cases: a grazing floor does not occlude itself, no value is NaN or Inf.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "gltf_builder.h"
+#include "renderer.h"
+#include "scene/default_scene.h"
+#include "scene/gltf_import.h"
+#include "validated_renderer.h"
+
+using namespace showroom;
+
+namespace {
+FrameSettings ao_frame(uint32_t w, uint32_t h, const std::string& rung = "") {
+  FrameSettings f;
+  f.width = w;
+  f.height = h;
+  f.outputs = {Output::ao};
+  f.color = ColorEncoding::linear_hdr;
+  f.format = ImageFormat::exr;
+  if (!rung.empty()) f.effects["ao"].rung = rung;
+  return f;
+}
+std::vector<std::string> names(const RenderResult& r) {
+  std::vector<std::string> n;
+  for (auto& p : r.passes) n.push_back(p.name);
+  return n;
+}
+bool has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
+const std::vector<float>& ao_of(const RenderResult& r) { return r.layer(Output::ao)->data; }
+
+GpuScene& default_gpu() {
+  static scene::Scene s = scene::default_scene();
+  static std::unique_ptr<GpuScene> gpu = test::renderer().upload(s);
+  return *gpu;
+}
+}  // namespace
+
+// Every rung: visibility in [0, 1], finite, 1 on the background, darker where the spheres meet
+// the floor than on open floor.
+TEST(Ao, EveryRungDarkensContactsAndLeavesTheBackgroundUnoccluded) {
+  auto& r = test::renderer();
+  for (std::string rung : {"ssao", "hbao-4", "hbao-8"}) {
+    SCOPED_TRACE(rung);
+    RenderResult res = r.render(default_gpu(), ao_frame(128, 96, rung));
+    ASSERT_NE(res.layer(Output::ao), nullptr);
+    const auto& ao = ao_of(res);
+    ASSERT_EQ(ao.size(), 128u * 96u);
+    float lo = 1.0f;
+    for (float v : ao) {
+      ASSERT_TRUE(std::isfinite(v));
+      EXPECT_GE(v, 0.0f);
+      EXPECT_LE(v, 1.0f);
+      lo = std::min(lo, v);
+    }
+    EXPECT_EQ(ao[0], 1.0f);          // the top-left corner is background
+    EXPECT_LT(lo, 0.9f);             // something is occluded: the contacts
+    double mean = 0;
+    for (float v : ao) mean += v;
+    EXPECT_GT(mean / ao.size(), 0.95);  // most of the frame is open
+    auto n = names(res);
+    EXPECT_TRUE(has(n, rung == "ssao" ? "ao.ssao" : "ao.hbao")) << n.size();
+    EXPECT_TRUE(has(n, "ao.blur"));
+    ASSERT_EQ(res.effects.at(0).name, "ao");
+    EXPECT_EQ(res.effects.at(0).rung, rung);
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// A plane seen at 85 degrees from its normal: its own samples lie in its tangent plane and must
+// not occlude it (visibility >= 0.98 wherever it is drawn), at every rung.
+TEST(Ao, GrazingFloorDoesNotOccludeItself) {
+  auto& r = test::renderer();
+  scene::Scene s = scene::import_gltf(test::quad_scene(0.0f, 50.0f).glb(), scene::Bundle{}, {});
+  auto gpu = r.upload(s);
+  float elevation = 5.0f * 3.14159265f / 180.0f;
+  for (std::string rung : {"ssao", "hbao-4", "hbao-8"}) {
+    SCOPED_TRACE(rung);
+    FrameSettings f = ao_frame(96, 96, rung);
+    f.outputs = {Output::ao, Output::depth};
+    f.view.eye = std::array<float, 3>{0.0f, -20.0f * std::cos(elevation), 20.0f * std::sin(elevation)};
+    f.view.target = std::array<float, 3>{0.0f, 0.0f, 0.0f};
+    f.view.up = std::array<float, 3>{0.0f, 0.0f, 1.0f};
+    RenderResult res = r.render(*gpu, f);
+    const auto& ao = ao_of(res);
+    const auto& depth = res.layer(Output::depth)->data;
+    size_t drawn = 0;
+    float lo = 1.0f;
+    for (size_t i = 0; i < ao.size(); ++i)
+      if (depth[i] > 0.0f) ++drawn, lo = std::min(lo, ao[i]);
+    EXPECT_GT(drawn, ao.size() / 4);  // the plane fills the lower part of the frame
+    EXPECT_GE(lo, 0.98f);
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+}
+
+// Off (by name, or with quality=off): no AO pass runs and the ao output is all 1; strength 0
+// leaves the lighting as it is without AO.
+TEST(Ao, OffMeansNoPassAndAnUnoccludedOutput) {
+  auto& r = test::renderer();
+  FrameSettings off = ao_frame(64, 48);
+  off.effects["ao"].enabled = false;
+  FrameSettings quality_off = ao_frame(64, 48);
+  quality_off.quality = Quality::off;
+  for (auto* f : {&off, &quality_off}) {
+    RenderResult res = r.render(default_gpu(), *f);
+    auto n = names(res);
+    EXPECT_FALSE(has(n, "ao.hbao") || has(n, "ao.ssao") || has(n, "ao.blur"));
+    EXPECT_TRUE(has(n, "ao.unoccluded"));
+    for (float v : ao_of(res)) ASSERT_EQ(v, 1.0f);
+    EXPECT_FALSE(res.effects.at(0).added);
+    EXPECT_NE(res.effects.at(0).why.find("off"), std::string::npos) << res.effects.at(0).why;
+  }
+  // Diffuse light: with AO darker somewhere, never brighter; with strength 0 the same as without.
+  auto diffuse = [&](FrameSettings f) {
+    f.outputs = {Output::diffuse};
+    return r.render(default_gpu(), f).layers.at(0).data;
+  };
+  FrameSettings base = ao_frame(64, 48);
+  auto without = diffuse(off), with = diffuse(base);
+  base.effects["ao"].params["strength"] = 0.0;
+  auto zero = diffuse(base);
+  ASSERT_EQ(without.size(), with.size());
+  bool darker = false;
+  for (size_t i = 0; i < with.size(); ++i) {
+    EXPECT_LE(with[i], without[i] + 1e-3f);
+    darker |= with[i] < without[i] - 1e-3f;
+    EXPECT_NEAR(zero[i], without[i], 1e-3f);
+  }
+  EXPECT_TRUE(darker);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// Nothing opaque (one BLEND quad): AO is not called for, whatever the request says.
+TEST(Ao, NotCalledForWithoutOpaqueGeometry) {
+  auto& r = test::renderer();
+  auto b = test::quad_scene();
+  b.j["materials"] = {{{"alphaMode", "BLEND"}}};
+  b.j["meshes"][0]["primitives"][0]["material"] = 0;
+  scene::Scene s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  auto gpu = r.upload(s);
+  FrameSettings f = ao_frame(32, 32, "hbao-8");
+  f.outputs = {Output::color};
+  RenderResult res = r.render(*gpu, f);
+  EXPECT_FALSE(res.effects.at(0).added);
+  EXPECT_NE(res.effects.at(0).why.find("nothing in this frame calls for it"), std::string::npos);
+  EXPECT_FALSE(has(names(res), "ao.hbao"));
+}
