@@ -58,9 +58,10 @@ int main(int argc, char** argv) {
   std::vector<Case> cases = {
       {"color (png)", protocol::ImageFormat::png, {Output::color}},
       {"depth alone (exr)", protocol::ImageFormat::exr, {Output::depth}},
-      {"all 12 outputs (exr)", protocol::ImageFormat::exr,
+      {"all 13 outputs (exr)", protocol::ImageFormat::exr,
        {Output::color, Output::depth, Output::position, Output::normal, Output::albedo, Output::emission,
-        Output::roughness, Output::metallic, Output::diffuse, Output::specular, Output::material_id, Output::node_id}},
+        Output::roughness, Output::metallic, Output::diffuse, Output::specular, Output::material_id, Output::node_id,
+        Output::ao}},
   };
   RenderResult last;
   for (auto& c : cases) {
@@ -104,6 +105,49 @@ int main(int argc, char** argv) {
     std::printf("  transient heap %8.1f MiB (aliased; %.1f MiB without aliasing)\n", r.transient_bytes / 1048576.0,
                 r.unaliased_bytes / 1048576.0);
     if (c.format == protocol::ImageFormat::png) last = r;
+  }
+  // What each effect's rungs cost on the colour frame: the effect's own passes and the whole
+  // frame, against the bare frame (quality=off). Rungs and names come from the registry.
+  {
+    auto frame_ms = [&](const FrameSettings& fs, const std::string& prefix, double* effect_ms) {
+      std::vector<double> sums, own;
+      for (int f = 0; f < frames + 1; ++f) {
+        RenderResult r = renderer.render(*gpu, fs);
+        if (f == 0) continue;
+        double sum = 0, mine = 0;
+        for (auto& p : r.passes) {
+          sum += p.gpu_ms;
+          if (!prefix.empty() && p.name.rfind(prefix, 0) == 0) mine += p.gpu_ms;
+        }
+        sums.push_back(sum);
+        own.push_back(mine);
+      }
+      if (effect_ms) *effect_ms = median(own);
+      return median(sums);
+    };
+    protocol::RenderParams params;
+    params.width = width;
+    params.height = height;
+    FrameSettings bare = params.frame_settings();
+    bare.quality = Quality::off;
+    double bare_ms = frame_ms(bare, "", nullptr);
+    std::printf("effects on the colour frame (median GPU ms of %d frames)\n", frames);
+    std::printf("  bare frame (quality=off)      %8.2f ms\n", bare_ms);
+    for (int q = int(Quality::draft); q <= int(Quality::reference); ++q) {
+      FrameSettings fs = params.frame_settings();
+      fs.quality = Quality(q);
+      double ms = frame_ms(fs, "", nullptr);
+      std::printf("  quality=%-10s            %8.2f ms (%+.0f%%)\n", to_string(Quality(q)), ms, 100.0 * (ms / bare_ms - 1.0));
+    }
+    for (auto& e : renderer.effects_catalog()) {
+      for (auto& rung : e["rungs"]) {
+        FrameSettings fs = bare;
+        fs.effects[e["name"]].rung = rung["name"];
+        double own = 0, ms = frame_ms(fs, e["name"].get<std::string>() + ".", &own);
+        std::printf("  %s:%-12s own passes %8.2f ms, frame %8.2f ms (%+.0f%%)\n", e["name"].get<std::string>().c_str(),
+                    rung["name"].get<std::string>().c_str(), own, ms, 100.0 * (ms / bare_ms - 1.0));
+      }
+    }
   }
   if (!out.empty()) {
     auto png = encode_image(last);

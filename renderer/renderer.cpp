@@ -25,9 +25,9 @@ static double ms_since(Clock::time_point t) { return std::chrono::duration<doubl
 uint64_t estimate_frame_bytes(const FrameSettings& params) {
   // Every image the graph can declare, in bytes per pixel: G-buffer depth, albedo, normal,
   // material, emission (4+4+8+4+8), diffuse and specular (8+8), HDR (8), display (4), ids (8),
-  // AOV depth, position, normal (4+16+16), ao before and after its blur (4+4). test_aovs checks it
+  // AOV depth, position, normal (4+16+16), ao at full resolution: view z, raw, blurred (4+4+4). test_aovs checks it
   // against the real plan.
-  constexpr uint64_t kGraphBytesPerPixel = 108;
+  constexpr uint64_t kGraphBytesPerPixel = 112;
   uint64_t per_pixel = kGraphBytesPerPixel;
   bool exr = params.format == ImageFormat::exr;  // float layers, not RGBA8
   for (Output o : params.outputs) {
@@ -202,6 +202,23 @@ nlohmann::json Renderer::explain(const GpuScene& gpu, const FrameSettings& param
   j["format"] = to_string(params.format);
   j["compile_ms"] = fr.compile_ms;
   return j;
+}
+
+nlohmann::json Renderer::effects_catalog() const {
+  static const char* stages[] = {"before_lighting", "after_lighting", "post"};
+  nlohmann::json out = nlohmann::json::array();
+  for (auto& e : effects_) {
+    const effects::EffectInfo& info = e->info();
+    nlohmann::json rungs = nlohmann::json::array(), presets = nlohmann::json::object();
+    for (auto& r : info.rungs) rungs.push_back({{"name", r.name}, {"description", r.description}, {"params", r.params}});
+    for (int q = 0; q < kQualityCount; ++q) {
+      auto it = info.presets.find(Quality(q));
+      presets[to_string(Quality(q))] = it == info.presets.end() ? "off" : it->second;
+    }
+    out.push_back({{"name", info.name}, {"help", info.help}, {"stage", stages[int(info.stage)]}, {"rungs", rungs},
+                   {"quality", presets}});
+  }
+  return out;
 }
 
 nlohmann::json effects_json(const std::vector<effects::EffectRun>& runs) {

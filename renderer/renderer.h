@@ -73,6 +73,9 @@ class Renderer {
   nlohmann::json explain(const GpuScene& gpu, const FrameSettings& params);
   // The surface under pixel (x, y) of the frame `params` describes (its size, camera, variant).
   PickHit pick(const GpuScene& gpu, const FrameSettings& params, uint32_t x, uint32_t y);
+  // The effect registry as JSON: each effect's name, help, stage, rungs with their parameters,
+  // and the rung each quality level picks.
+  nlohmann::json effects_catalog() const;
 
  private:
   struct Frame;

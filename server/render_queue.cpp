@@ -27,6 +27,7 @@ void RenderQueue::run(vk::ContextOptions options) {
     driver_name = driver.driverName;
     driver_info = driver.driverInfo;
     validation_messages_ = ctx.validation_messages();
+    effects = renderer->effects_catalog();
   } catch (...) {
     std::lock_guard lock(mu_);
     init_error_ = std::current_exception();

@@ -45,6 +45,7 @@ class RenderQueue {
   // Filled once the renderer is up.
   std::string device_name, device_type, driver_name, driver_info;
   uint32_t api_version = 0, driver_version = 0, vendor_id = 0, device_id = 0;
+  nlohmann::json effects;  // the renderer's effect registry (GET /v1/effects)
   uint64_t validation_messages() const { return validation_messages_.load(); }
   uint64_t nonfinite_values() const { return nonfinite_values_.load(); }
 

@@ -231,7 +231,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // The role a route needs, or nothing when it is open; the routes' one table of permissions.
   static std::optional<Role> role_for(const std::string& path, http::verb m) {
-    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/openapi.json") return std::nullopt;
+    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/openapi.json" || path == "/v1/effects")
+      return std::nullopt;
     if (path == "/v1/device") return Role::admin;
     if (path == "/v1/scenes" && m == http::verb::post) return Role::upload;
     if (path.rfind("/v1/scenes/", 0) == 0 && m == http::verb::delete_) return Role::admin;
@@ -248,7 +249,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Methods a path answers, for 405's Allow and OPTIONS.
   static std::string allowed_methods(const std::string& path) {
-    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/device" || path == "/v1/openapi.json")
+    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/device" || path == "/v1/openapi.json" ||
+        path == "/v1/effects")
       return "GET, HEAD, OPTIONS";
     if (path == "/v1/render" || path == "/v1/scenes") return "GET, POST, HEAD, OPTIONS";
     if (path == "/v1/scenes/" + std::string(RenderService::kDefaultSceneId)) return "GET, HEAD, OPTIONS";
@@ -297,6 +299,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
     if (path == "/healthz") return send_json(health(), req.version());
     if (path == "/v1/openapi.json") return send_json(protocol::openapi_document(server_.options.limits), req.version());
+    if (path == "/v1/effects") return send_json({{"effects", server_.queue->effects}}, req.version());
     if (path == "/" || path == "/index.html") {
       Response res{http::status::ok, req.version()};
       res.set(http::field::content_type, "text/html; charset=utf-8");

@@ -5,25 +5,28 @@
 // steps, elevation measured against the normal's tangent plane (sin = N.H/|H|, no trig),
 // occlusion W * (sin_i - sin_{i-1}) added when a horizon rises, the t.h < 0 case taken as half
 // occluded, 4x4 dither of the rotation and jitter of the start between the nearest neighbour and
-// the first step. The depth-aware 4x4 blur follows (ao_blur.comp).
+// the first step. Runs at the frame's resolution or half of it, over linear view z
+// (ao_linearize.comp); the depth-aware 4x4 blur follows (ao_blur.comp), then for half
+// resolution the depth-aware upsampling (ao_upsample.comp).
 #include "ao.glsl"
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(constant_id = 0) const int DIRECTIONS = 8;
 layout(constant_id = 1) const int STEPS = 6;
-layout(set = 1, binding = 0) uniform sampler2D g_depth;
+layout(constant_id = 2) const int STRIDE = 1;  // AO texel to G-buffer texel: 1 or 2
+layout(set = 1, binding = 0) uniform sampler2D view_z;
 layout(set = 1, binding = 1) uniform sampler2D g_normal;
 layout(set = 1, binding = 2, r32f) uniform writeonly image2D ao_raw;
 
 void main() {
   ivec2 px = ivec2(gl_GlobalInvocationID.xy);
   if (px.x >= ao.extent.x || px.y >= ao.extent.y) return;
-  float depth = texelFetch(g_depth, px, 0).r;
-  if (!(depth > 0.0)) {
+  float z = texelFetch(view_z, px, 0).r;
+  if (z == 0.0) {  // nothing drawn
     imageStore(ao_raw, px, vec4(1.0));
     return;
   }
-  vec3 P = view_position(px, depth);
-  vec3 N = view_normal(texelFetch(g_normal, px, 0).xy);
+  vec3 P = view_position_z(px, z);
+  vec3 N = view_normal(texelFetch(g_normal, min(px * STRIDE, ao.extent.zw - 1), 0).xy);
   float radius = ao.params.x, radius2 = radius * radius;
   float radius_px = radius * pixels_per_unit(P.z);
   if (!(radius_px >= 1.0)) {  // smaller than a pixel: nothing to march (also catches NaN)
@@ -47,9 +50,9 @@ void main() {
     for (int s = 0; s < STEPS; ++s, t += step_px) {
       ivec2 q = ivec2(floor(centre + dir * t));
       if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, ao.extent.xy))) break;
-      float dq = texelFetch(g_depth, q, 0).r;
-      if (!(dq > 0.0)) continue;  // background occludes nothing
-      vec3 H = view_position(q, dq) - P;
+      float zq = texelFetch(view_z, q, 0).r;
+      if (zq == 0.0) continue;  // background occludes nothing
+      vec3 H = view_position_z(q, zq) - P;
       float l2 = dot(H, H);
       if (!(l2 < radius2) || l2 < 1e-20) continue;
       float inv = inversesqrt(l2);

@@ -7,19 +7,19 @@
 #include "ao.glsl"
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(constant_id = 0) const int SAMPLES = 16;
-layout(set = 1, binding = 0) uniform sampler2D g_depth;
+layout(set = 1, binding = 0) uniform sampler2D view_z;  // ao_linearize.comp
 layout(set = 1, binding = 1) uniform sampler2D g_normal;
 layout(set = 1, binding = 2, r32f) uniform writeonly image2D ao_raw;
 
 void main() {
   ivec2 px = ivec2(gl_GlobalInvocationID.xy);
   if (px.x >= ao.extent.x || px.y >= ao.extent.y) return;
-  float depth = texelFetch(g_depth, px, 0).r;
-  if (!(depth > 0.0)) {
+  float z = texelFetch(view_z, px, 0).r;
+  if (z == 0.0) {
     imageStore(ao_raw, px, vec4(1.0));
     return;
   }
-  vec3 P = view_position(px, depth);
+  vec3 P = view_position_z(px, z);
   vec3 N = view_normal(texelFetch(g_normal, px, 0).xy);
   float radius = ao.params.x, radius2 = radius * radius;
   if (!(radius * pixels_per_unit(P.z) >= 1.0)) {
@@ -46,9 +46,9 @@ void main() {
     vec2 uv = clip.xy / clip.w * 0.5 + 0.5;
     ivec2 q = ivec2(floor(uv * vec2(ao.extent.xy)));
     if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, ao.extent.xy))) continue;
-    float dq = texelFetch(g_depth, q, 0).r;
-    if (!(dq > 0.0)) continue;
-    vec3 S = view_position(q, dq);
+    float zq = texelFetch(view_z, q, 0).r;
+    if (zq == 0.0) continue;
+    vec3 S = view_position_z(q, zq);
     if (S.z > Q.z + 0.02 * radius) {  // the surface there is in front of the sample point
       vec3 H = S - P;
       occluded += falloff(dot(H, H), radius2);

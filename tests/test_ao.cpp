@@ -43,7 +43,7 @@ GpuScene& default_gpu() {
 // the floor than on open floor.
 TEST(Ao, EveryRungDarkensContactsAndLeavesTheBackgroundUnoccluded) {
   auto& r = test::renderer();
-  for (std::string rung : {"ssao", "hbao-4", "hbao-8"}) {
+  for (std::string rung : {"ssao", "hbao-4-half", "hbao-8-half", "hbao-4", "hbao-8"}) {
     SCOPED_TRACE(rung);
     RenderResult res = r.render(default_gpu(), ao_frame(128, 96, rung));
     ASSERT_NE(res.layer(Output::ao), nullptr);
@@ -64,6 +64,7 @@ TEST(Ao, EveryRungDarkensContactsAndLeavesTheBackgroundUnoccluded) {
     auto n = names(res);
     EXPECT_TRUE(has(n, rung == "ssao" ? "ao.ssao" : "ao.hbao")) << n.size();
     EXPECT_TRUE(has(n, "ao.blur"));
+    EXPECT_EQ(has(n, "ao.upsample"), rung.find("-half") != std::string::npos);
     ASSERT_EQ(res.effects.at(0).name, "ao");
     EXPECT_EQ(res.effects.at(0).rung, rung);
   }
@@ -78,7 +79,7 @@ TEST(Ao, GrazingFloorDoesNotOccludeItself) {
   scene::Scene s = scene::import_gltf(test::quad_scene(0.0f, 50.0f).glb(), scene::Bundle{}, {});
   auto gpu = r.upload(s);
   float elevation = 5.0f * 3.14159265f / 180.0f;
-  for (std::string rung : {"ssao", "hbao-4", "hbao-8"}) {
+  for (std::string rung : {"ssao", "hbao-4-half", "hbao-8-half", "hbao-4", "hbao-8"}) {
     SCOPED_TRACE(rung);
     FrameSettings f = ao_frame(96, 96, rung);
     f.outputs = {Output::ao, Output::depth};
@@ -109,7 +110,7 @@ TEST(Ao, OffMeansNoPassAndAnUnoccludedOutput) {
   for (auto* f : {&off, &quality_off}) {
     RenderResult res = r.render(default_gpu(), *f);
     auto n = names(res);
-    EXPECT_FALSE(has(n, "ao.hbao") || has(n, "ao.ssao") || has(n, "ao.blur"));
+    EXPECT_FALSE(has(n, "ao.linearize") || has(n, "ao.hbao") || has(n, "ao.ssao") || has(n, "ao.blur"));
     EXPECT_TRUE(has(n, "ao.unoccluded"));
     for (float v : ao_of(res)) ASSERT_EQ(v, 1.0f);
     EXPECT_FALSE(res.effects.at(0).added);

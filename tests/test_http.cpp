@@ -281,7 +281,7 @@ TEST(Cli, RendersAFileAndRefusesBadFlags) {
 TEST(Http, EffectsAreAskedForAndReported) {
   auto r = get("/v1/render?width=48&height=32");
   ASSERT_EQ(r.status, 200) << r.body;
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-8");  // quality=balanced by default
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-8-half");  // quality=balanced by default
   EXPECT_NE(r.header("server-timing").find("ao.hbao;dur="), std::string::npos);
   r = get("/v1/render?width=48&height=32&effects=ao:ssao");
   EXPECT_EQ(r.header("x-showroom-effects"), "ao=ssao");
@@ -293,10 +293,10 @@ TEST(Http, EffectsAreAskedForAndReported) {
     EXPECT_EQ(r.header("server-timing").find("ao."), std::string::npos) << q;
   }
   r = get("/v1/render?width=48&height=32&quality=draft");
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-4");
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-4-half");
   r = get("/v1/render?width=48&height=32&effects=ao:bogus");
   EXPECT_EQ(r.status, 400);
-  EXPECT_NE(r.body.find("ssao, hbao-4, hbao-8"), std::string::npos) << r.body;
+  EXPECT_NE(r.body.find("ssao, hbao-4-half, hbao-8-half, hbao-4, hbao-8"), std::string::npos) << r.body;
   r = get("/v1/render?width=48&height=32&effects=bogus:on");
   EXPECT_EQ(r.status, 400);
   EXPECT_NE(r.body.find("ao"), std::string::npos) << r.body;
@@ -310,5 +310,24 @@ TEST(Http, EffectsAreAskedForAndReported) {
   EXPECT_LT(small.body.size(), big.body.size());
   auto j = nlohmann::json::parse(get("/v1/render?width=48&height=32&explain=1").body);
   ASSERT_TRUE(j.contains("effects"));
-  EXPECT_NE(j["effects"].dump().find("quality=balanced picks hbao-8"), std::string::npos) << j["effects"].dump();
+  EXPECT_NE(j["effects"].dump().find("quality=balanced picks hbao-8-half"), std::string::npos) << j["effects"].dump();
+}
+
+// The registry is listed for clients (the page's menus come from here).
+TEST(Http, EffectsAreListed) {
+  auto r = get("/v1/effects");
+  ASSERT_EQ(r.status, 200) << r.body;
+  auto j = nlohmann::json::parse(r.body);
+  bool ao = false;
+  for (auto& e : j["effects"])
+    if (e["name"] == "ao") {
+      ao = true;
+      EXPECT_EQ(e["quality"]["balanced"], "hbao-8-half");
+      EXPECT_EQ(e["quality"]["off"], "off");
+      EXPECT_EQ(e["rungs"].size(), 5u);
+      EXPECT_EQ(e["rungs"][1]["params"]["directions"], 4);
+    }
+  EXPECT_TRUE(ao) << r.body;
+  auto api = nlohmann::json::parse(get("/v1/openapi.json").body);
+  EXPECT_TRUE(api["paths"].contains("/v1/effects"));
 }

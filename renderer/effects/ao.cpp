@@ -1,7 +1,9 @@
 // `ao`: screen-space ambient occlusion over the G-buffer, before lighting. The lighting reads the
 // visibility it leaves on the blackboard as "ao" and darkens ambient light only, never direct
 // light. Rungs: `ssao` (the hemisphere baseline), `hbao-4` and `hbao-8` (Helix's normal-relative
-// HBAO, shaders/ao_hbao.comp), each followed by the depth-aware 4x4 blur.
+// HBAO, shaders/ao_hbao.comp) at the frame's resolution or half of it, each over linear view z
+// and followed by the depth-aware 4x4 blur (and, at half, a depth-aware upsampling).
+#include <functional>
 #include <glm/glm.hpp>
 
 #include "effects/effect.h"
@@ -31,12 +33,21 @@ class AoEffect : public Effect {
                 "ambient occlusion from the G-buffer: darkens ambient light where geometry is near",
                 Stage::before_lighting,
                 {{"ssao", "hemisphere SSAO, 16 samples, depth-aware 4x4 blur", {{"samples", 16}}},
+                 {"hbao-4-half", "normal-relative HBAO at half resolution, 4 directions x 4 steps, blur, depth-aware upsampling",
+                  {{"directions", 4}, {"steps", 4}, {"half", 1}}},
+                 {"hbao-8-half", "normal-relative HBAO at half resolution, 8 directions x 6 steps, blur, depth-aware upsampling",
+                  {{"directions", 8}, {"steps", 6}, {"half", 1}}},
                  {"hbao-4", "normal-relative HBAO, 4 directions x 4 steps, depth-aware 4x4 blur", {{"directions", 4}, {"steps", 4}}},
                  {"hbao-8", "normal-relative HBAO, 8 directions x 6 steps, depth-aware 4x4 blur", {{"directions", 8}, {"steps", 6}}}},
-                {{Quality::draft, "hbao-4"}, {Quality::balanced, "hbao-8"}, {Quality::high, "hbao-8"}, {Quality::reference, "hbao-8"}}}),
+                {{Quality::draft, "hbao-4-half"},
+                 {Quality::balanced, "hbao-8-half"},
+                 {Quality::high, "hbao-8"},
+                 {Quality::reference, "hbao-8"}}}),
         hbao_(d.device, d.layouts, "ao_hbao.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
         ssao_(d.device, d.layouts, "ao_ssao.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
-        blur_(d.device, d.layouts, "ao_blur.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)) {}
+        blur_(d.device, d.layouts, "ao_blur.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
+        linearize_(d.device, d.layouts, "ao_linearize.comp", {kSampled, kStorage}, sizeof(AoPush)),
+        upsample_(d.device, d.layouts, "ao_upsample.comp", {kSampled, kSampled, kSampled, kStorage}, sizeof(AoPush)) {}
 
   // Anything opaque to occlude or be occluded.
   bool called_for(const EffectFrame& frame) const override { return !frame.setup.opaque_draws.empty(); }
@@ -44,44 +55,54 @@ class AoEffect : public Effect {
   void add(EffectFrame& frame, const Rung& rung) const override {
     FrameGraph& g = frame.graph;
     const passes::FrameSetup& f = frame.setup;
+    bool half = rung.params.count("half") && rung.params.at("half") > 0;
+    uint32_t stride = half ? 2 : 1;
+    uint32_t w = (g.width() + stride - 1) / stride, h = (g.height() + stride - 1) / stride;
     AoPush push{{radius(frame), param(frame, "strength", 1.0f), kSinBias, 0.0f},
-                {int32_t(g.width()), int32_t(g.height()), 0, 0}};
+                {int32_t(w), int32_t(h), int32_t(g.width()), int32_t(g.height())}};
     ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
-    ResourceId raw = g.create_image("ao.raw", kAoFormat), out = g.create_image("ao", kAoFormat);
+    ImageInfo info;
+    info.format = kAoFormat;
+    info.scale = 1.0f / float(stride);
+    ResourceId view_z = g.create_image("ao.view_z", info), raw = g.create_image("ao.raw", info);
+    ResourceId blurred = g.create_image(half ? "ao.half" : "ao", info);
+    auto sampled = [&f](const PassResources& res, ResourceId id) { return passes::Binding::sampled(res.view(id), f.point_sampler); };
+    auto storage = [](const PassResources& res, ResourceId id) { return passes::Binding::storage(res.view(id)); };
+    uint32_t gx = (w + 7) / 8, gy = (h + 7) / 8;
+    // A compute pass of this effect: reads, one storage write, its dispatch.
+    auto pass = [&](const std::string& name, std::vector<ResourceId> reads, ResourceId out,
+                    std::function<void(VkCommandBuffer, const PassResources&)> run) {
+      g.add_pass(
+          name,
+          [&](PassBuilder& b) {
+            for (ResourceId r : reads) b.read(r);
+            b.write(out, Use::storage_write);
+          },
+          std::move(run), PassKind::compute);
+    };
+    pass("ao.linearize", {depth}, view_z, [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
+      linearize_.dispatch(cmd, f, {sampled(res, depth), storage(res, view_z)}, &push, gx, gy, 1, {{0, stride}});
+    });
     bool ssao = rung.name == "ssao";
     vk::SpecConstants spec = ssao ? vk::SpecConstants{{0, uint32_t(rung.params.at("samples"))}}
                                   : vk::SpecConstants{{0, uint32_t(rung.params.at("directions"))},
-                                                      {1, uint32_t(rung.params.at("steps"))}};
-    const passes::ComputePass& estimate = ssao ? ssao_ : hbao_;
-    uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
-    g.add_pass(
-        ssao ? "ao.ssao" : "ao.hbao",
-        [&](PassBuilder& b) {
-          b.read(depth);
-          b.read(normal);
-          b.write(raw, Use::storage_write);
-        },
-        [&estimate, &f, push, spec, depth, normal, raw, gx, gy](VkCommandBuffer cmd, const PassResources& res) {
-          estimate.dispatch(cmd, f,
-                            {passes::Binding::sampled(res.view(depth), f.point_sampler),
-                             passes::Binding::sampled(res.view(normal), f.point_sampler), passes::Binding::storage(res.view(raw))},
-                            &push, gx, gy, 1, spec);
-        },
-        PassKind::compute);
-    g.add_pass(
-        "ao.blur",
-        [&](PassBuilder& b) {
-          b.read(depth);
-          b.read(raw);
-          b.write(out, Use::storage_write);
-        },
-        [this, &f, push, depth, raw, out, gx, gy](VkCommandBuffer cmd, const PassResources& res) {
-          blur_.dispatch(cmd, f,
-                         {passes::Binding::sampled(res.view(depth), f.point_sampler),
-                          passes::Binding::sampled(res.view(raw), f.point_sampler), passes::Binding::storage(res.view(out))},
-                         &push, gx, gy);
-        },
-        PassKind::compute);
+                                                      {1, uint32_t(rung.params.at("steps"))}, {2, stride}};
+    const passes::ComputePass* estimate = ssao ? &ssao_ : &hbao_;
+    pass(ssao ? "ao.ssao" : "ao.hbao", {view_z, normal}, raw, [=, &f](VkCommandBuffer cmd, const PassResources& res) {
+      estimate->dispatch(cmd, f, {sampled(res, view_z), sampled(res, normal), storage(res, raw)}, &push, gx, gy, 1, spec);
+    });
+    pass("ao.blur", {view_z, raw}, blurred, [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
+      blur_.dispatch(cmd, f, {sampled(res, view_z), sampled(res, raw), storage(res, blurred)}, &push, gx, gy);
+    });
+    ResourceId out = blurred;
+    if (half) {
+      out = g.create_image("ao", kAoFormat);
+      uint32_t fx = (g.width() + 7) / 8, fy = (g.height() + 7) / 8;
+      pass("ao.upsample", {depth, view_z, blurred}, out, [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
+        upsample_.dispatch(cmd, f, {sampled(res, depth), sampled(res, view_z), sampled(res, blurred), storage(res, out)},
+                           &push, fx, fy);
+      });
+    }
     frame.board["ao"] = out;
   }
 
@@ -99,7 +120,7 @@ class AoEffect : public Effect {
     return param(frame, "radius", kDefaultRadiusFraction * diagonal);
   }
 
-  passes::ComputePass hbao_, ssao_, blur_;
+  passes::ComputePass hbao_, ssao_, blur_, linearize_, upsample_;
 };
 
 }  // namespace

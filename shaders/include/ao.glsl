@@ -6,13 +6,17 @@
 
 layout(push_constant) uniform AoPush {
   vec4 params;   // x: radius (world units), y: strength, z: sin of the bias angle, w: unused
-  ivec4 extent;  // xy: the frame's size
+  ivec4 extent;  // xy: the AO images' size (the frame's, or half of it), zw: the frame's size
 } ao;
 
-// The G-buffer texel's view-space position (depth > 0: something was drawn).
-vec3 view_position(ivec2 px, float depth) {
-  vec2 uv = (vec2(px) + 0.5) * frame.viewport.zw;
-  return (frame.view * vec4(world_position(uv, depth), 1.0)).xyz;
+// The view-space position of texel `px` of an image of size ao.extent.xy whose view z is `z`:
+// x and y by inverting the projection's x and y rows at that z.
+vec3 view_position_z(ivec2 px, float z) {
+  vec2 ndc = (vec2(px) + 0.5) / vec2(ao.extent.xy) * 2.0 - 1.0;
+  mat4 P = frame.proj;
+  float w = frame.camera_pos.w > 0.5 ? 1.0 : -z;  // orthographic or perspective clip w
+  vec2 xy = (ndc * w - vec2(P[2][0], P[2][1]) * z - vec2(P[3][0], P[3][1])) / vec2(P[0][0], P[1][1]);
+  return vec3(xy, z);
 }
 
 vec3 view_normal(vec2 encoded) {
