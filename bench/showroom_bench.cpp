@@ -13,6 +13,7 @@
 #include "http_client.h"
 #include "image_encode.h"
 #include "render_params.h"
+#include "reference/ao_reference.h"
 #include "renderer.h"
 #include "scene/default_scene.h"
 #include "server.h"
@@ -148,6 +149,32 @@ int main(int argc, char** argv) {
                     rung["name"].get<std::string>().c_str(), own, ms, 100.0 * (ms / bare_ms - 1.0));
       }
     }
+  }
+  // The ray-traced AO reference (Embree): the BVH build for the scene, and tracing the frame's
+  // own G-buffer positions and normals (from the position and normal outputs).
+  {
+    auto t = Clock::now();
+    reference::RayScene rays(scene);
+    double wall_build = std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+    FrameSettings fs;
+    fs.width = uint32_t(width);
+    fs.height = uint32_t(height);
+    fs.outputs = {Output::position, Output::normal, Output::depth};
+    fs.color = ColorEncoding::linear_hdr;
+    fs.format = ImageFormat::exr;
+    RenderResult g = renderer.render(*gpu, fs);
+    const auto &pos = g.layers.at(0).data, &nrm = g.layers.at(1).data, &dep = g.layers.at(2).data;
+    std::vector<reference::AoSample> samples;
+    for (size_t i = 0; i < dep.size(); ++i)
+      if (dep[i] > 0.0f) samples.push_back({{pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]}, {nrm[i * 3], nrm[i * 3 + 1], nrm[i * 3 + 2]}});
+    glm::vec3 extent = scene.bounds.max - scene.bounds.min;
+    for (uint32_t n : {16u, 256u}) {
+      t = Clock::now();
+      auto ao = reference::trace_ao(rays, samples, {0.1f * glm::length(extent), n, 1});
+      double ms = std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+      std::printf("ao reference (Embree, %u rays per pixel, %zu pixels with geometry)  %10.1f ms\n", n, samples.size(), ms);
+    }
+    std::printf("ao reference BVH build (%llu triangles)  %8.2f ms\n", (unsigned long long)rays.triangles(), wall_build);
   }
   if (!out.empty()) {
     auto png = encode_image(last);

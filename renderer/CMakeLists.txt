@@ -1,5 +1,6 @@
 add_subdirectory(core)
 add_subdirectory(scene)
+add_subdirectory(reference)
 
 # One file per effect, and registry.cpp: an effect adds its file and its registry line only.
 file(GLOB EFFECT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/effects/*.cpp)
@@ -32,5 +33,5 @@ add_library(showroom_renderer STATIC
 )
 target_include_directories(showroom_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders/include)
 target_link_libraries(showroom_renderer
-  PUBLIC showroom_scene showroom_core showroom_shaders Vulkan::Vulkan glm::glm
+  PUBLIC showroom_scene showroom_reference showroom_core showroom_shaders Vulkan::Vulkan glm::glm
   PRIVATE TinyGLTF::TinyGLTF PkgConfig::OIIO PkgConfig::LIBZIP)

@@ -13,6 +13,7 @@ PACKAGES=(
   libopenimageio-dev openimageio-tools
   libboost1.81-dev
   libzip-dev
+  libembree-dev
   libgtest-dev
   curl
 )

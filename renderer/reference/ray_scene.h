@@ -1,0 +1,36 @@
+#pragma once
+// The scene's triangles for ray tracing on the CPU with Embree 3: the reference that the
+// screen-space effects are measured against. Built from the same flattened world-space vertex
+// and index arrays the G-buffer draws (scene::Scene), so both see the same geometry.
+#include <cstdint>
+#include <memory>
+
+#include <glm/glm.hpp>
+
+#include "scene/scene.h"
+
+namespace showroom::reference {
+
+class RayScene {
+ public:
+  // Builds the BVH over every draw's triangles (BLEND ones included: they occlude too).
+  explicit RayScene(const scene::Scene& scene);
+  ~RayScene();
+  RayScene(const RayScene&) = delete;
+  RayScene& operator=(const RayScene&) = delete;
+
+  // The distance to the first hit along `dir` (unit) from `origin` within (tnear, tfar), or a
+  // negative number for none. Thread-safe.
+  float hit_distance(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const;
+
+  double build_ms() const { return build_ms_; }
+  uint64_t triangles() const { return triangles_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  double build_ms_ = 0.0;
+  uint64_t triangles_ = 0;
+};
+
+}  // namespace showroom::reference
