@@ -134,7 +134,7 @@ int main(int argc, char** argv) {
     double bare_ms = frame_ms(bare, "", nullptr);
     std::printf("effects on the colour frame (median GPU ms of %d frames)\n", frames);
     std::printf("  bare frame (quality=off)      %8.2f ms\n", bare_ms);
-    for (int q = int(Quality::draft); q <= int(Quality::reference); ++q) {
+    for (int q = int(Quality::draft); q < int(Quality::reference); ++q) {  // reference: timed below
       FrameSettings fs = params.frame_settings();
       fs.quality = Quality(q);
       double ms = frame_ms(fs, "", nullptr);
@@ -142,6 +142,7 @@ int main(int argc, char** argv) {
     }
     for (auto& e : renderer.effects_catalog()) {
       for (auto& rung : e["rungs"]) {
+        if (rung["name"] == "reference") continue;  // timed below, once
         FrameSettings fs = bare;
         fs.effects[e["name"]].rung = rung["name"];
         double own = 0, ms = frame_ms(fs, e["name"].get<std::string>() + ".", &own);

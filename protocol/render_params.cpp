@@ -308,6 +308,7 @@ std::vector<OptionSpec> make_options() {
   effect_param("ao_radius", "ao", "radius", 1e-6, 1e12, "0.1 x the scene's diagonal",
                "ambient occlusion's reach, world units; geometry farther away occludes nothing");
   effect_param("ao_strength", "ao", "strength", 0, 4, "1", "a multiplier of the occlusion (0: none)");
+  effect_param("ao_rays", "ao", "rays", 1, 4096, "256", "rays per pixel of ao:reference (Embree, on the CPU)");
   add({"jpeg_quality", Kind::integer, 1, 100, {}, "90", "JPEG quality", false, false,
        [](RenderParams& p, const std::string& v, const Limits&) { p.jpeg_quality = parse_int("jpeg_quality", v, 1, 100); },
        [](const RenderParams& p) {

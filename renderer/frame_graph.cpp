@@ -357,6 +357,11 @@ VkImageUsageFlags FrameGraph::usage_of(ResourceId id) const {
   }
   if (is_output(id) || inspected(id)) u |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
   if (resources_[id].lifetime == Lifetime::history) u |= VK_IMAGE_USAGE_TRANSFER_DST_BIT;  // cleared on its first frame
+  // vk::Image makes a default view, which needs a usage a view can have: an image only copied
+  // into and read back (an uploaded reference) is also declared sampled.
+  constexpr VkImageUsageFlags kViewable = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_STORAGE_BIT |
+                                          VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT;
+  if (!(u & kViewable)) u |= VK_IMAGE_USAGE_SAMPLED_BIT;
   return u;
 }
 

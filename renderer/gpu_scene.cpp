@@ -147,6 +147,11 @@ void GpuScene::apply_material_overrides(const std::vector<MaterialOverride>& ove
 
 GpuScene::~GpuScene() = default;
 
+const reference::RayScene& GpuScene::ray_scene() const {
+  if (!rays_) rays_ = std::make_unique<reference::RayScene>(scene_);
+  return *rays_;
+}
+
 VkSampler GpuScene::sampler(int index) const {
   return index >= 0 && size_t(index) < samplers_.size() ? samplers_[index] : up_.default_sampler;
 }

@@ -1,4 +1,7 @@
 #pragma once
+#include <memory>
+
+#include "reference/ray_scene.h"
 #include <map>
 #include <memory>
 #include <vector>
@@ -38,6 +41,9 @@ class GpuScene {
   // Sets every material's factors to the glTF's, with `overrides` on top, rewriting only the
   // uniform slots that change. Call between frames (the render thread waits on each frame).
   void apply_material_overrides(const std::vector<MaterialOverride>& overrides) const;
+  // The scene's triangles as a BVH for the CPU references, built on first use and kept with the
+  // scene (its build time: ray_scene().build_ms()).
+  const reference::RayScene& ray_scene() const;
 
  private:
   const vk::Image& texture(uint32_t image, bool srgb);
@@ -53,7 +59,8 @@ class GpuScene {
   std::vector<VkDescriptorSet> material_sets_;
   uint64_t bytes_ = 0;
   VkDeviceSize material_slot_ = 0;
-  mutable std::vector<gpu::MaterialUniforms> material_uniforms_;  // what the uniform slots hold now
+  mutable std::vector<gpu::MaterialUniforms> material_uniforms_;
+  mutable std::unique_ptr<reference::RayScene> rays_;  // what the uniform slots hold now
 };
 
 }  // namespace showroom

@@ -50,7 +50,7 @@ Renderer::Renderer(const vk::ContextOptions& options) : dev_(std::make_unique<De
   ids_ = std::make_unique<passes::IdsPass>(dev, layouts);
   aovs_ = std::make_unique<passes::AovPasses>(dev, layouts);
   constant_ = std::make_unique<passes::ConstantPass>(dev, layouts);
-  effects_ = effects::create_effects({dev, layouts});
+  effects_ = effects::create_effects({dev, layouts, dev_->context()});
 }
 
 Renderer::~Renderer() { vkDeviceWaitIdle(dev_->device()); }
@@ -275,9 +275,41 @@ void Renderer::count_nonfinite_images(const Frame& fr) {
   }
 }
 
+void Renderer::run_host_stages(const GpuScene& gpu, const FrameSettings& params) {
+  std::vector<std::pair<const effects::Effect*, const effects::Rung*>> chosen;
+  for (auto& e : effects_) {
+    std::string why;
+    const effects::Rung* rung = effects::chosen_rung(e->info(), params, &why);
+    if (rung && e->has_host_stage(*rung)) chosen.push_back({e.get(), rung});
+  }
+  if (chosen.empty()) return;
+  // Only where the graph keeps the pass that uploads the result (ao.reference for output=depth
+  // is culled: no rays are traced).
+  std::vector<std::string> running;
+  {
+    Frame probe;
+    prepare_frame(probe, gpu, params);
+    running = probe.graph->executed_pass_names();
+  }
+  std::erase_if(chosen, [&](auto& c) { return std::find(running.begin(), running.end(), c.first->host_pass()) == running.end(); });
+  if (chosen.empty()) return;
+  // The frame's own G-buffer, read back: the same view and materials, no effects.
+  FrameSettings g = params;
+  g.outputs = {Output::position, Output::normal, Output::depth};
+  g.color = ColorEncoding::linear_hdr;
+  g.format = ImageFormat::exr;
+  g.quality = Quality::off;
+  g.effects.clear();
+  RenderResult gb = render(gpu, g);
+  effects::HostFrame hf{gpu, params, gb.width, gb.height, gb.layers.at(0).data, gb.layers.at(1).data, gb.layers.at(2).data};
+  for (auto& [effect, rung] : chosen) effect->host(hf, *rung);
+}
+
 RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& params) {
   auto t0 = Clock::now();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
+  effects::validate(effects_, params);
+  run_host_stages(gpu, params);
   Frame fr;
   prepare_frame(fr, gpu, params);
   FrameGraph& g = *fr.graph;

@@ -88,6 +88,9 @@ class Renderer {
   // GPU time of every pass that ran.
   std::vector<PassTiming> run_frame(Frame& fr, const std::function<void(VkCommandBuffer)>& copies);
   void count_nonfinite_images(const Frame& fr);
+  // Host stages (CPU references) of the rungs this frame runs: the G-buffer read back, then the
+  // effects compute what their passes will upload.
+  void run_host_stages(const GpuScene& gpu, const FrameSettings& params);
 
   std::unique_ptr<DeviceResources> dev_;  // first: destroyed after everything made on it
   vk::Buffer readback_;  // host-visible, grown as needed, kept between frames

@@ -151,3 +151,41 @@ TEST(Ao, NotCalledForWithoutOpaqueGeometry) {
   EXPECT_NE(res.effects.at(0).why.find("nothing in this frame calls for it"), std::string::npos);
   EXPECT_FALSE(has(names(res), "ao.hbao"));
 }
+
+// ao:reference: Embree rays from the frame's own G-buffer (read back first), uploaded as the ao
+// image. Close to the screen-space rungs where both see the geometry; culled with its outputs.
+TEST(Ao, ReferenceRungTracesTheFramesOwnGBuffer) {
+  auto& r = test::renderer();
+  FrameSettings f = ao_frame(64, 48, "reference");
+  f.effects["ao"].params["rays"] = 64;
+  RenderResult ref = r.render(default_gpu(), f);
+  auto n = names(ref);
+  EXPECT_TRUE(has(n, "ao.reference"));
+  EXPECT_FALSE(has(n, "ao.hbao"));
+  const auto& ao = ao_of(ref);
+  float lo = 1.0f;
+  for (float v : ao) {
+    ASSERT_TRUE(std::isfinite(v));
+    ASSERT_GE(v, 0.0f);
+    ASSERT_LE(v, 1.0f);
+    lo = std::min(lo, v);
+  }
+  EXPECT_EQ(ao[0], 1.0f);  // background
+  EXPECT_LT(lo, 0.8f);     // the ray-traced contacts are dark
+  RenderResult hbao = r.render(default_gpu(), ao_frame(64, 48, "hbao-8"));
+  double diff = 0;
+  for (size_t i = 0; i < ao.size(); ++i) diff += std::abs(ao[i] - ao_of(hbao)[i]);
+  EXPECT_LT(diff / ao.size(), 0.05);  // mostly open floor and background in both
+  // Depth alone needs no AO: the reference pass is culled.
+  FrameSettings depth = f;
+  depth.outputs = {Output::depth};
+  EXPECT_FALSE(has(names(r.render(default_gpu(), depth)), "ao.reference"));
+  // And it lights the colour frame.
+  FrameSettings color = f;
+  color.outputs = {Output::color};
+  color.color = ColorEncoding::display;
+  color.format = ImageFormat::png;
+  EXPECT_TRUE(has(names(r.render(default_gpu(), color)), "ao.reference"));
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}

@@ -324,7 +324,8 @@ TEST(Http, EffectsAreListed) {
       ao = true;
       EXPECT_EQ(e["quality"]["balanced"], "hbao-8-half");
       EXPECT_EQ(e["quality"]["off"], "off");
-      EXPECT_EQ(e["rungs"].size(), 5u);
+      EXPECT_EQ(e["rungs"].size(), 6u);
+      EXPECT_EQ(e["quality"]["reference"], "reference");
       EXPECT_EQ(e["rungs"][1]["params"]["directions"], 4);
     }
   EXPECT_TRUE(ao) << r.body;

@@ -7,6 +7,7 @@
 #include <glm/glm.hpp>
 
 #include "effects/effect.h"
+#include "reference/ao_reference.h"
 
 namespace showroom::effects {
 
@@ -23,6 +24,7 @@ constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 // The radius when the request gives none: this fraction of the scene bounds' diagonal.
 constexpr float kDefaultRadiusFraction = 0.1f;
+constexpr double kDefaultRays = 256;
 // HBAO's bias angle (Helix: it hides the artefacts of per-pixel normals): 10 degrees.
 constexpr float kSinBias = 0.17364818f;
 
@@ -38,11 +40,14 @@ class AoEffect : public Effect {
                  {"hbao-8-half", "normal-relative HBAO at half resolution, 8 directions x 6 steps, blur, depth-aware upsampling",
                   {{"directions", 8}, {"steps", 6}, {"half", 1}}},
                  {"hbao-4", "normal-relative HBAO, 4 directions x 4 steps, depth-aware 4x4 blur", {{"directions", 4}, {"steps", 4}}},
-                 {"hbao-8", "normal-relative HBAO, 8 directions x 6 steps, depth-aware 4x4 blur", {{"directions", 8}, {"steps", 6}}}},
+                 {"hbao-8", "normal-relative HBAO, 8 directions x 6 steps, depth-aware 4x4 blur", {{"directions", 8}, {"steps", 6}}},
+                 {"reference", "ray traced on the CPU with Embree from the frame's G-buffer: ao_rays cosine-weighted rays per pixel",
+                  {{"rays", kDefaultRays}}}},
                 {{Quality::draft, "hbao-4-half"},
                  {Quality::balanced, "hbao-8-half"},
                  {Quality::high, "hbao-8"},
-                 {Quality::reference, "hbao-8"}}}),
+                 {Quality::reference, "reference"}}}),
+        context_(d.context),
         hbao_(d.device, d.layouts, "ao_hbao.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
         ssao_(d.device, d.layouts, "ao_ssao.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
         blur_(d.device, d.layouts, "ao_blur.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
@@ -52,7 +57,33 @@ class AoEffect : public Effect {
   // Anything opaque to occlude or be occluded.
   bool called_for(const EffectFrame& frame) const override { return !frame.setup.opaque_draws.empty(); }
 
+  bool has_host_stage(const Rung& rung) const override { return rung.name == "reference"; }
+  std::string host_pass() const override { return "ao.reference"; }
+
+  // The reference: Embree rays from the G-buffer, with the radius and falloff of the other rungs.
+  void host(const HostFrame& hf, const Rung& rung) const override {
+    std::vector<reference::AoSample> samples;
+    std::vector<size_t> where;
+    for (size_t i = 0; i < hf.depth.size(); ++i)
+      if (hf.depth[i] > 0.0f) {
+        samples.push_back({{hf.position[i * 3], hf.position[i * 3 + 1], hf.position[i * 3 + 2]},
+                           {hf.normal[i * 3], hf.normal[i * 3 + 1], hf.normal[i * 3 + 2]}});
+        where.push_back(i);
+      }
+    reference::AoReferenceOptions o;
+    o.radius = radius(hf.settings, hf.gpu.scene());
+    o.rays = uint32_t(param(hf.settings, "rays", float(rung.params.at("rays"))));
+    auto ao = reference::trace_ao(hf.gpu.ray_scene(), samples, o);
+    size_t n = size_t(hf.width) * hf.height;
+    if (staging_.size() < n * 4) staging_ = vk::Buffer(context_, n * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
+    float* dst = static_cast<float*>(staging_.mapped());
+    std::fill(dst, dst + n, 1.0f);  // background: unoccluded
+    for (size_t k = 0; k < where.size(); ++k) dst[where[k]] = ao[k];
+    staged_ = {hf.width, hf.height};
+  }
+
   void add(EffectFrame& frame, const Rung& rung) const override {
+    if (rung.name == "reference") return add_reference(frame);
     FrameGraph& g = frame.graph;
     const passes::FrameSetup& f = frame.setup;
     bool half = rung.params.count("half") && rung.params.at("half") > 0;
@@ -107,18 +138,50 @@ class AoEffect : public Effect {
   }
 
  private:
-  static float param(const EffectFrame& frame, const char* name, float fallback) {
-    auto it = frame.settings.effects.find("ao");
-    if (it == frame.settings.effects.end()) return fallback;
+  // What the host stage computed, uploaded into a transient image. Without a host stage this
+  // frame (culled, or nothing staged at this size): unoccluded.
+  void add_reference(EffectFrame& frame) const {
+    FrameGraph& g = frame.graph;
+    ResourceId out = g.create_image("ao", kAoFormat);
+    bool staged = staged_ == std::pair<uint32_t, uint32_t>{g.width(), g.height()};
+    g.add_pass(
+        "ao.reference", [&](PassBuilder& b) { b.write(out, Use::transfer_dst); },
+        [this, out, staged](VkCommandBuffer cmd, const PassResources& res) {
+          const vk::Image& img = res.image(out);
+          if (!staged) {
+            VkClearColorValue one{{1.0f, 1.0f, 1.0f, 1.0f}};
+            VkImageSubresourceRange range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+            vkCmdClearColorImage(cmd, img.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &one, 1, &range);
+            return;
+          }
+          VkBufferImageCopy c{};
+          c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+          c.imageExtent = {img.width(), img.height(), 1};
+          vkCmdCopyBufferToImage(cmd, staging_.handle(), img.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &c);
+        },
+        PassKind::transfer);
+    frame.board["ao"] = out;
+    staged_ = {0, 0};  // used once: the next frame stages its own
+  }
+
+  static float param(const FrameSettings& settings, const char* name, float fallback) {
+    auto it = settings.effects.find("ao");
+    if (it == settings.effects.end()) return fallback;
     auto p = it->second.params.find(name);
     return p == it->second.params.end() ? fallback : float(p->second);
   }
-  static float radius(const EffectFrame& frame) {
-    const scene::Bounds& b = frame.setup.gpu->scene().bounds;
+  static float param(const EffectFrame& frame, const char* name, float fallback) { return param(frame.settings, name, fallback); }
+  static float radius(const FrameSettings& settings, const scene::Scene& scene) {
+    const scene::Bounds& b = scene.bounds;
     float diagonal = b.empty() ? 1.0f : glm::length(b.max - b.min);
     if (!(diagonal > 0.0f) || !std::isfinite(diagonal)) diagonal = 1.0f;
-    return param(frame, "radius", kDefaultRadiusFraction * diagonal);
+    return param(settings, "radius", kDefaultRadiusFraction * diagonal);
   }
+  static float radius(const EffectFrame& frame) { return radius(frame.settings, frame.setup.gpu->scene()); }
+
+  const vk::Context& context_;
+  mutable vk::Buffer staging_;                  // the host stage's result, frame-sized floats
+  mutable std::pair<uint32_t, uint32_t> staged_{0, 0};
 
   passes::ComputePass hbao_, ssao_, blur_, linearize_, upsample_;
 };

@@ -53,6 +53,18 @@ struct EffectFrame {
 struct EffectDevice {
   VkDevice device;
   const passes::SharedLayouts& layouts;
+  const vk::Context& context;  // for buffers of their own (a host stage's upload)
+};
+
+// A rung computed on the CPU (a reference) starts from the frame's own G-buffer, read back:
+// world positions and normals per pixel, depth 0 where nothing was drawn.
+struct HostFrame {
+  const GpuScene& gpu;
+  const FrameSettings& settings;
+  uint32_t width, height;
+  const std::vector<float>& position;  // 3 per pixel
+  const std::vector<float>& normal;    // 3 per pixel
+  const std::vector<float>& depth;     // 1 per pixel, linear; 0: background
 };
 
 class Effect {
@@ -65,6 +77,12 @@ class Effect {
   virtual bool called_for(const EffectFrame& frame) const = 0;
   // Declares the effect's passes at `rung`.
   virtual void add(EffectFrame& frame, const Rung& rung) const = 0;
+  // Rungs with a host stage: before the frame, the render path reads its G-buffer back and calls
+  // host(); the passes add() declares then upload what it computed. `host_pass` names the pass
+  // that does, so the host stage runs only when the graph keeps that pass.
+  virtual bool has_host_stage(const Rung&) const { return false; }
+  virtual std::string host_pass() const { return ""; }
+  virtual void host(const HostFrame&, const Rung&) const {}
 
  private:
   EffectInfo info_;
