@@ -109,6 +109,11 @@ nlohmann::json openapi_document(const Limits& limits) {
                                  {"responses", with_errors({{"101", {{"description", "switching to the stream protocol"}}}})}}}}},
         {"/v1/device", {{"get", {{"summary", "The Vulkan device and driver (admin role)"},
                                  {"responses", with_errors({{"200", json_response("device")}})}}}}},
+        {"/v1/ladder",
+         {{"get", {{"summary", "Every rung of an effect and its reference on one frame: GPU ms and error (RMSE, PSNR, max, SSIM); "
+                               "effect= (default ao), frames= (1..100, default 5), format=json|svg, and the render parameters "
+                               "for scene, size and camera"},
+                   {"responses", with_errors({{"200", json_response("the ladder, or its SVG chart with format=svg")}})}}}}},
         {"/v1/effects", {{"get", {{"summary", "The effects: their rungs with parameters and the rung each quality level picks"},
                                   {"responses", with_errors({{"200", json_response("effects")}})}}}}}}},
       {"components",

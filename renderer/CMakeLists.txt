@@ -28,6 +28,7 @@ add_library(showroom_renderer STATIC
   studio.cpp
   output_decoder.cpp
   picker.cpp
+  ladder.cpp
   renderer.cpp
   image_encode.cpp
 )

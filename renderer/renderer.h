@@ -15,6 +15,7 @@
 #include "output_decoder.h"
 #include "studio.h"
 #include "core/errors.h"
+#include "core/ladder.h"
 #include "core/settings.h"
 #include "scene/scene.h"
 #include "vk/context.h"
@@ -76,6 +77,10 @@ class Renderer {
   // The effect registry as JSON: each effect's name, help, stage, rungs with their parameters,
   // and the rung each quality level picks.
   nlohmann::json effects_catalog() const;
+  // Every rung of `effect` and its reference on the frame `base` describes: the median, min and
+  // max GPU ms of the effect's own passes over `frames` frames, and the error of the effect's
+  // output against the reference where the effect applies (renderer/ladder.cpp).
+  LadderResult ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames);
 
  private:
   struct Frame;

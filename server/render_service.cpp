@@ -119,6 +119,12 @@ PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams&
   return r;
 }
 
+LadderResult RenderService::ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect,
+                                  uint32_t frames, const Principal& who) {
+  const GpuScene& gpu = gpu_scene_for(renderer, params, who);
+  return as_problems([&] { return renderer.ladder(gpu, params.frame_settings(), effect, frames); });
+}
+
 RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params,
                                   const Principal& who) {
   return as_problems([&] { return render_frame(renderer, body, params, who); });

@@ -46,6 +46,9 @@ class RenderService {
   // `who` must see the stored scene params.scene names (the default scene: everyone).
   RenderReply render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params, const Principal& who);
   PickResult pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y, const Principal& who);
+  // The ladder of `effect` on a stored scene (params.scene, or the default) at params' view and size.
+  LadderResult ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect, uint32_t frames,
+                      const Principal& who);
 
   // The scene store: POST answers the id and whether it was new to `owner`.
   SceneStore::Added store_scene(const SceneBody& body, std::vector<std::string>& warnings, const Principal& owner);

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "ladder.h"
 #include "options.h"
 #include "server_impl.h"
 #include "web_client.h"
@@ -253,6 +254,7 @@ class Session : public std::enable_shared_from_this<Session> {
         path == "/v1/effects")
       return "GET, HEAD, OPTIONS";
     if (path == "/v1/render" || path == "/v1/scenes") return "GET, POST, HEAD, OPTIONS";
+    if (path == "/v1/ladder") return "GET, HEAD, OPTIONS";
     if (path == "/v1/scenes/" + std::string(RenderService::kDefaultSceneId)) return "GET, HEAD, OPTIONS";
     if (path.rfind("/v1/scenes/", 0) == 0) return "GET, HEAD, DELETE, OPTIONS";
     if (path == "/v1/stream") return "GET, OPTIONS";
@@ -324,6 +326,28 @@ class Session : public std::enable_shared_from_this<Session> {
         body.bytes = std::move(req.body());
       }
       return enqueue_render(std::move(body), params, who_, req.version());
+    }
+    if (path == "/v1/ladder") {
+      // The ladder's own keys come out first; the rest is a render query (scene, size, camera).
+      auto q = protocol::parse_query_string(query);
+      std::string effect = "ao", as = "json";
+      uint32_t frames = 5;
+      if (auto it = q.find("effect"); it != q.end()) effect = it->second, q.erase(it);
+      if (auto it = q.find("format"); it != q.end()) {
+        as = it->second;
+        q.erase(it);
+        if (as != "json" && as != "svg") throw protocol::bad_request("format must be json or svg for the ladder, got " + protocol::quote(as));
+      }
+      if (auto it = q.find("frames"); it != q.end()) {
+        const std::string& v = it->second;
+        if (v.empty() || v.size() > 3 || !std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
+            std::stoi(v) < 1 || std::stoi(v) > 100)
+          throw protocol::bad_request("frames must be an integer in 1..100, got " + protocol::quote(v));
+        frames = uint32_t(std::stoi(v));
+        q.erase(it);
+      }
+      auto params = protocol::RenderParams::from_query(q, server_.options.limits);
+      return enqueue_ladder(params, effect, frames, as == "svg", req.version());
     }
     if (path == "/v1/scenes" || path.rfind("/v1/scenes/", 0) == 0) return scenes(req, path, m);
     if (path == "/v1/stream") {
@@ -577,6 +601,38 @@ class Session : public std::enable_shared_from_this<Session> {
           } catch (const std::exception& e) {
             std::fprintf(stderr, "showroomd: render failed: %s\n", e.what());
             res = problem_response(Problem(500, "render-failed", "Render failed", std::string("the renderer failed: ") + e.what()),
+                                   version, true);
+          }
+          net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
+        },
+        bytes);
+    if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
+  }
+
+  // Every rung of an effect and its reference on one frame: long work on the render thread.
+  void enqueue_ladder(protocol::RenderParams params, std::string effect, uint32_t frames, bool svg, unsigned version) {
+    auto self = shared_from_this();
+    auto exec = stream_.get_executor();
+    Server::Impl* srv = &server_;
+    uint64_t bytes = 2 * estimate_frame_bytes(params.frame_settings());
+    auto admitted = server_.queue->admit(
+        [self, exec, srv, params, effect, frames, svg, who = who_, version](Renderer& r) {
+          Response res;
+          try {
+            LadderResult l = srv->service->ladder(r, params, effect, frames, who);
+            res = Response{http::status::ok, version};
+            if (svg) {
+              res.set(http::field::content_type, "image/svg+xml");
+              res.body() = protocol::ladder_svg(l);
+            } else {
+              res.set(http::field::content_type, "application/json");
+              res.body() = protocol::json_text(protocol::ladder_json(l)) + "\n";
+            }
+          } catch (const Problem& p) {
+            res = problem_response(p, version, true);
+          } catch (const std::exception& e) {
+            std::fprintf(stderr, "showroomd: ladder failed: %s\n", e.what());
+            res = problem_response(Problem(500, "render-failed", "Render failed", std::string("the ladder failed: ") + e.what()),
                                    version, true);
           }
           net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });

@@ -1,6 +1,8 @@
 // The real daemon over loopback HTTP: renders, errors as problem+json, limits and timeouts, and
 // that it keeps serving after bad input. The daemon runs with the validation layer on.
 #include <gtest/gtest.h>
+
+#include <set>
 #include <zip.h>
 
 #include <OpenImageIO/filesystem.h>
@@ -331,4 +333,40 @@ TEST(Http, EffectsAreListed) {
   EXPECT_TRUE(ao) << r.body;
   auto api = nlohmann::json::parse(get("/v1/openapi.json").body);
   EXPECT_TRUE(api["paths"].contains("/v1/effects"));
+}
+
+// The ladder: every AO rung and the reference on one frame, with time and error; its chart.
+TEST(Http, LadderMeasuresEveryRungAgainstTheReference) {
+  auto r = get("/v1/ladder?effect=ao&width=64&height=48&frames=2&ao_rays=32");
+  ASSERT_EQ(r.status, 200) << r.body;
+  auto j = nlohmann::json::parse(r.body);
+  EXPECT_EQ(j["effect"], "ao");
+  EXPECT_EQ(j["width"], 64);
+  EXPECT_EQ(j["reference"]["rung"], "reference");
+  EXPECT_GT(j["reference"]["ms"].get<double>(), 0.0);
+  EXPECT_GT(j["pixels"].get<int>(), 0);
+  std::set<std::string> rungs;
+  for (auto& x : j["rungs"]) {
+    rungs.insert(x["rung"]);
+    auto& e = x["error"];
+    EXPECT_GE(e["rmse"].get<double>(), 0.0);
+    EXPECT_LT(e["rmse"].get<double>(), 0.3) << x.dump();  // the same G-buffer, only the estimate differs
+    EXPECT_LE(e["rmse"].get<double>(), e["max_abs"].get<double>() + 1e-9);
+    EXPECT_GT(e["psnr_db"].get<double>(), 10.0);
+    EXPECT_LE(e["ssim"].get<double>(), 1.0 + 1e-9);
+    EXPECT_GT(e["ssim"].get<double>(), 0.0);
+    EXPECT_LE(x["gpu_ms"]["min"].get<double>(), x["gpu_ms"]["median"].get<double>());
+    EXPECT_LE(x["gpu_ms"]["median"].get<double>(), x["gpu_ms"]["max"].get<double>());
+  }
+  EXPECT_EQ(rungs, (std::set<std::string>{"ssao", "hbao-4-half", "hbao-8-half", "hbao-4", "hbao-8"}));
+  auto svg = get("/v1/ladder?effect=ao&width=48&height=32&frames=1&ao_rays=16&format=svg");
+  ASSERT_EQ(svg.status, 200) << svg.body;
+  EXPECT_EQ(svg.header("content-type"), "image/svg+xml");
+  EXPECT_EQ(svg.body.rfind("<svg", 0), 0u);
+  for (const char* name : {"ssao", "hbao-8-half", "Pareto front", "GPU ms", "RMSE"})
+    EXPECT_NE(svg.body.find(name), std::string::npos) << name;
+  EXPECT_EQ(get("/v1/ladder?effect=none&width=32&height=32").status, 400);  // nothing of its own to measure
+  EXPECT_EQ(get("/v1/ladder?effect=bogus&width=32&height=32").status, 400);
+  EXPECT_EQ(get("/v1/ladder?frames=0").status, 400);
+  EXPECT_EQ(get("/v1/ladder?format=png").status, 400);
 }

@@ -5,6 +5,7 @@
 // names an effect.
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,8 @@ struct EffectInfo {
   // The rung each quality level picks (FrameSettings::quality); a level not listed leaves the
   // effect off unless the request names a rung.
   std::map<Quality, std::string> presets;
+  // The output that shows the effect alone (the ladder measures rungs on it); none: the colour.
+  std::optional<Output> output;
   const Rung* rung(const std::string& name) const;
   std::string rung_names() const;  // "ssao, hbao-4, hbao-8" for error details
 };

@@ -14,7 +14,8 @@ class NoneEffect : public Effect {
                 "copies the HDR image; shows how an effect plugs in",
                 Stage::post,
                 {{"copy", "one fullscreen copy", {{"passes", 1}}}, {"chain", "forty copies in a row", {{"passes", 40}}}},
-                {}}),  // no preset: it runs only when a request names a rung
+                {},  // no preset: it runs only when a request names a rung
+                std::nullopt}),
         pass_(d.device, d.layouts, "none.frag", 1, {passes::kHdrFormat}) {}
 
   bool called_for(const EffectFrame&) const override { return true; }

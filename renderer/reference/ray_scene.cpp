@@ -25,17 +25,28 @@ RayScene::RayScene(const scene::Scene& s) : impl_(std::make_unique<Impl>()) {
   if (!impl_->device) throw std::runtime_error("Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
   impl_->scene = rtcNewScene(impl_->device);
   rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
-  RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
-  size_t nv = s.vertices.size(), nt = s.indices.size() / 3;
-  // Embree reads 16 bytes per vertex: one float of padding at the end of the buffer.
-  auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv + 1));
-  for (size_t i = 0; i < nv; ++i) std::memcpy(v + 3 * i, &s.vertices[i].position, 3 * sizeof(float));
-  std::memset(v + 3 * nv, 0, 3 * sizeof(float));
-  auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), nt));
-  std::memcpy(idx, s.indices.data(), nt * 3 * sizeof(uint32_t));
-  rtcCommitGeometry(geom);
-  rtcAttachGeometry(impl_->scene, geom);
-  rtcReleaseGeometry(geom);
+  std::vector<uint32_t> tri;
+  if (s.draws.empty()) {
+    tri = s.indices;
+  } else {
+    for (auto& d : s.draws) {
+      bool blend = d.material < s.materials.size() && s.materials[d.material].alpha_mode == scene::AlphaMode::blend;
+      if (!blend) tri.insert(tri.end(), s.indices.begin() + d.first_index, s.indices.begin() + d.first_index + d.index_count);
+    }
+  }
+  size_t nv = s.vertices.size(), nt = tri.size() / 3;
+  if (nt) {  // a scene with nothing opaque has an empty BVH: every ray misses
+    RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    // Embree reads 16 bytes per vertex: one float of padding at the end of the buffer.
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), nv + 1));
+    for (size_t i = 0; i < nv; ++i) std::memcpy(v + 3 * i, &s.vertices[i].position, 3 * sizeof(float));
+    std::memset(v + 3 * nv, 0, 3 * sizeof(float));
+    auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(geom, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(uint32_t), nt));
+    if (nt) std::memcpy(idx, tri.data(), nt * 3 * sizeof(uint32_t));
+    rtcCommitGeometry(geom);
+    rtcAttachGeometry(impl_->scene, geom);
+    rtcReleaseGeometry(geom);
+  }
   rtcCommitScene(impl_->scene);
   if (rtcGetDeviceError(impl_->device) != RTC_ERROR_NONE) throw std::runtime_error("Embree: the BVH build failed");
   triangles_ = nt;

@@ -13,7 +13,10 @@ namespace showroom::reference {
 
 class RayScene {
  public:
-  // Builds the BVH over every draw's triangles (BLEND ones included: they occlude too).
+  // Builds the BVH over the triangles of the draws the G-buffer holds: OPAQUE and MASK materials
+  // (MASK cut-outs are not cut), not BLEND ones, so that a reference traced from the G-buffer sees
+  // what the screen-space estimates see and only the estimate differs. A scene made of vertices
+  // and indices alone (no draws) is taken whole.
   explicit RayScene(const scene::Scene& scene);
   ~RayScene();
   RayScene(const RayScene&) = delete;

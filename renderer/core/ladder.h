@@ -1,0 +1,30 @@
+#pragma once
+// The ladder: what each rung of an effect costs and how far it is from the effect's reference
+// on the same frame (renderer/ladder.cpp measures; protocol/ladder.cpp writes JSON and SVG).
+#include <string>
+#include <vector>
+
+namespace showroom {
+
+struct LadderError {
+  double rmse = 0, psnr_db = 0, max_abs = 0, ssim = 1;
+};
+
+struct LadderRung {
+  std::string rung;
+  double median_ms = 0, min_ms = 0, max_ms = 0;  // GPU ms of the effect's own passes
+  LadderError error;
+  std::vector<float> abs_error;  // |rung - reference| per pixel (0 where the effect does not apply)
+};
+
+struct LadderResult {
+  std::string effect;
+  std::string output;  // the effect's own output the errors are measured on
+  uint32_t width = 0, height = 0;
+  uint32_t frames = 0;
+  size_t pixels = 0;          // where the effect applies (for AO: every pixel with geometry)
+  double reference_ms = 0;    // wall time of the reference frame (CPU rays included)
+  std::vector<LadderRung> rungs;  // the reference not among them
+};
+
+}  // namespace showroom

@@ -1,0 +1,117 @@
+// The ladder (core/ladder.h): every rung of an effect and its reference on one frame.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "renderer.h"
+
+namespace showroom {
+
+namespace {
+double median_of(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0.0 : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// RMSE, PSNR (peak 1), max |a - b| over the masked pixels of single-channel images, and the mean
+// SSIM (Wang et al. 2004, 7x7 box windows, L = 1) of the windows centred on them.
+LadderError compare(const std::vector<float>& a, const std::vector<float>& b, const std::vector<bool>& mask, uint32_t w,
+                    uint32_t h, std::vector<float>* abs_error) {
+  LadderError e;
+  double se = 0;
+  size_t n = 0;
+  abs_error->assign(a.size(), 0.0f);
+  for (size_t i = 0; i < a.size(); ++i)
+    if (mask[i]) {
+      double d = double(a[i]) - b[i];
+      se += d * d;
+      e.max_abs = std::max(e.max_abs, std::abs(d));
+      (*abs_error)[i] = float(std::abs(d));
+      ++n;
+    }
+  if (!n) return e;
+  e.rmse = std::sqrt(se / n);
+  e.psnr_db = e.rmse > 1e-5 ? 20.0 * std::log10(1.0 / e.rmse) : 100.0;
+  const double c1 = 0.01 * 0.01, c2 = 0.03 * 0.03;
+  double ssim = 0;
+  for (uint32_t y = 0; y < h; ++y)
+    for (uint32_t x = 0; x < w; ++x) {
+      if (!mask[size_t(y) * w + x]) continue;
+      double ma = 0, mb = 0, va = 0, vb = 0, cov = 0;
+      int count = 0;
+      for (int dy = -3; dy <= 3; ++dy)
+        for (int dx = -3; dx <= 3; ++dx) {
+          int xx = std::clamp(int(x) + dx, 0, int(w) - 1), yy = std::clamp(int(y) + dy, 0, int(h) - 1);
+          double pa = a[size_t(yy) * w + xx], pb = b[size_t(yy) * w + xx];
+          ma += pa, mb += pb, va += pa * pa, vb += pb * pb, cov += pa * pb;
+          ++count;
+        }
+      ma /= count, mb /= count;
+      va = va / count - ma * ma, vb = vb / count - mb * mb, cov = cov / count - ma * mb;
+      ssim += ((2 * ma * mb + c1) * (2 * cov + c2)) / ((ma * ma + mb * mb + c1) * (va + vb + c2));
+    }
+  e.ssim = ssim / n;
+  return e;
+}
+}  // namespace
+
+LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames) {
+  const effects::Effect* e = nullptr;
+  std::string known;
+  for (auto& x : effects_) {
+    if (x->info().name == effect) e = x.get();
+    known += (known.empty() ? "" : ", ") + x->info().name;
+  }
+  if (!e) throw invalid_input("unknown effect " + quote(effect) + "; the effects are: " + known);
+  const effects::EffectInfo& info = e->info();
+  if (!info.output) throw invalid_input("effect " + effect + " has no output of its own to measure");
+  if (!info.rung("reference")) throw invalid_input("effect " + effect + " has no reference rung to measure against");
+  frames = std::clamp(frames, 1u, 100u);
+
+  FrameSettings f = base;
+  f.outputs = {*info.output, Output::depth};
+  f.color = ColorEncoding::linear_hdr;
+  f.format = ImageFormat::exr;
+  LadderResult out;
+  out.effect = effect;
+  out.output = to_string(*info.output);
+  out.width = f.width;
+  out.height = f.height;
+  out.frames = frames;
+
+  f.effects[effect].enabled = true;
+  f.effects[effect].rung = "reference";
+  auto t = std::chrono::steady_clock::now();
+  RenderResult ref = render(gpu, f);
+  out.reference_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+  const std::vector<float>& truth = ref.layer(*info.output)->data;
+  const std::vector<float>& depth = ref.layer(Output::depth)->data;
+  std::vector<bool> mask(depth.size());
+  for (size_t i = 0; i < depth.size(); ++i) out.pixels += (mask[i] = depth[i] > 0.0f);
+
+  std::string prefix = effect + ".";
+  for (auto& rung : info.rungs) {
+    if (rung.name == "reference") continue;
+    f.effects[effect].rung = rung.name;
+    std::vector<double> ms;
+    RenderResult r;
+    for (uint32_t k = 0; k < frames + 1; ++k) {  // the first frame makes pipelines and memory: not counted
+      r = render(gpu, f);
+      if (k == 0) continue;
+      double sum = 0;
+      for (auto& p : r.passes)
+        if (p.name.rfind(prefix, 0) == 0) sum += p.gpu_ms;
+      ms.push_back(sum);
+    }
+    LadderRung lr;
+    lr.rung = rung.name;
+    lr.median_ms = median_of(ms);
+    lr.min_ms = *std::min_element(ms.begin(), ms.end());
+    lr.max_ms = *std::max_element(ms.begin(), ms.end());
+    lr.error = compare(r.layer(*info.output)->data, truth, mask, f.width, f.height, &lr.abs_error);
+    out.rungs.push_back(std::move(lr));
+  }
+  return out;
+}
+
+}  // namespace showroom
