@@ -189,3 +189,90 @@ TEST(Ao, ReferenceRungTracesTheFramesOwnGBuffer) {
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
+
+namespace {
+scene::Scene scaled_default(float k) {
+  scene::Scene s = scene::default_scene();
+  for (auto& v : s.vertices) v.position *= k;
+  for (auto& d : s.draws) d.bounds_min *= k, d.bounds_max *= k;
+  s.bounds.min *= k;
+  s.bounds.max *= k;
+  for (auto& l : s.lights) l.position *= k;
+  return s;
+}
+}  // namespace
+
+// Tiny and huge scenes: the default radius follows the scene's size, so the same scene 1e-3 and
+// 1e4 times as large gets the same occlusion (within the dither's noise), and nothing is NaN.
+TEST(Ao, TinyAndHugeScenesLookTheSame) {
+  auto& r = test::renderer();
+  std::vector<float> base;
+  for (float k : {1.0f, 1e-3f, 1e4f}) {
+    SCOPED_TRACE(k);
+    scene::Scene s = scaled_default(k);
+    auto gpu = r.upload(s);
+    RenderResult res = r.render(*gpu, ao_frame(96, 72, "hbao-8"));
+    const auto& ao = ao_of(res);
+    float lo = 1.0f;
+    for (float v : ao) {
+      ASSERT_TRUE(std::isfinite(v));
+      lo = std::min(lo, v);
+    }
+    EXPECT_LT(lo, 0.9f);
+    if (base.empty()) {
+      base = ao;
+      continue;
+    }
+    double diff = 0;
+    for (size_t i = 0; i < ao.size(); ++i) diff += std::abs(ao[i] - base[i]);
+    EXPECT_LT(diff / ao.size(), 0.01);
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+}
+
+// A glTF camera with znear 1e-3 and no far plane over a flat floor: no self-occlusion; and a
+// mesh with zero-area triangles and zero normals: finite, in range.
+TEST(Ao, ExtremeNearPlaneAndDegenerateGeometryStayFinite) {
+  auto& r = test::renderer();
+  auto b = test::quad_scene(0.0f, 10.0f);
+  b.j["cameras"] = {{{"type", "perspective"}, {"perspective", {{"yfov", 0.8}, {"znear", 1e-3}}}}};
+  b.j["nodes"].push_back({{"camera", 0}, {"translation", {0.0, 0.0, 2.0}}});
+  b.j["scenes"][0]["nodes"].push_back(int(b.j["nodes"].size()) - 1);
+  scene::Scene s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  auto gpu = r.upload(s);
+  for (std::string rung : {"ssao", "hbao-8-half", "hbao-8"}) {
+    FrameSettings f = ao_frame(64, 64, rung);
+    f.view.camera = 0;
+    RenderResult res = r.render(*gpu, f);  // named: ao_of() refers into it
+    for (float v : ao_of(res)) {
+      ASSERT_TRUE(std::isfinite(v));
+      EXPECT_GE(v, 0.98f) << rung;
+    }
+  }
+  test::GltfBuilder d;
+  // Two triangles, one of zero area; the normals are all zero (the importer repairs them).
+  int p = d.floats({-1, 0, -1, 1, 0, -1, 0, 1, 1, 0.5f, 0.5f, 0, 0.5f, 0.5f, 0, 0.5f, 0.5f, 0}, "VEC3", 3);
+  int n = d.floats(std::vector<float>(18, 0.0f), "VEC3", 3);
+  int i = d.indices({0, 1, 2, 3, 4, 5});
+  d.j["materials"] = {{{"doubleSided", true}}};
+  d.mesh(p, n, i, 0);
+  d.scene({d.node({{"mesh", 0}})});
+  scene::Scene ds = scene::import_gltf(d.glb(), scene::Bundle{}, {});
+  auto dgpu = r.upload(ds);
+  for (std::string rung : {"ssao", "hbao-8-half", "hbao-8", "reference"}) {
+    FrameSettings f = ao_frame(48, 48, rung);
+    f.effects["ao"].params["rays"] = 16;
+    f.outputs = {Output::ao, Output::depth};
+    RenderResult res = r.render(*dgpu, f);
+    size_t drawn = 0;
+    for (float z : res.layer(Output::depth)->data) drawn += z > 0.0f;
+    EXPECT_GT(drawn, 0u) << rung;  // the triangle is on screen (thin, seen from the framing camera)
+    for (float v : ao_of(res)) {
+      ASSERT_TRUE(std::isfinite(v)) << rung;
+      ASSERT_GE(v, 0.0f) << rung;
+      ASSERT_LE(v, 1.0f) << rung;
+    }
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
