@@ -294,6 +294,10 @@ std::vector<OptionSpec> make_options() {
            if (!e.enabled || !e.rung.empty()) s += (s.empty() ? "" : ",") + name + ":" + (e.enabled ? e.rung : "off");
          return s.empty() ? std::nullopt : std::optional<std::string>(s);
        }});
+  add({"budget_ms", Kind::number, 0.001, 1e6, {}, "",
+       "a GPU time budget for the effects: per effect the costliest rung whose cost measured on this device fits", true, true,
+       [](RenderParams& p, const std::string& v, const Limits&) { p.budget_ms = parse_float("budget_ms", v, 0.001, 1e6); },
+       [](const RenderParams& p) { return p.budget_ms ? std::optional<std::string>(number_text(float(*p.budget_ms))) : std::nullopt; }});
   // An effect's parameters: a row each, mapped onto the effect's settings by name.
   auto effect_param = [&](const char* name, const char* effect, const char* key, double lo, double hi, const char* def,
                           const char* help) {
@@ -449,6 +453,7 @@ FrameSettings RenderParams::frame_settings() const {
   f.materials.assign(materials.begin(), materials.end());
   f.quality = quality;
   f.effects = effects;
+  f.budget_ms = budget_ms;
   return f;
 }
 

@@ -57,6 +57,7 @@ struct RenderParams {
   std::optional<float> yfov_degrees;
   int jpeg_quality = 90;
   Quality quality = Quality::balanced;              // every effect's rung at once
+  std::optional<double> budget_ms;                 // effects' rungs by measured GPU cost
   std::map<std::string, EffectSettings> effects;  // per effect: rung or off, parameters
   std::vector<Output> outputs{Output::color};  // in request order, no repeats
   bool explain = false;  // answer the frame graph as JSON instead of rendering

@@ -96,6 +96,15 @@ class Renderer {
   // Host stages (CPU references) of the rungs this frame runs: the G-buffer read back, then the
   // effects compute what their passes will upload.
   void run_host_stages(const GpuScene& gpu, const FrameSettings& params);
+  // budget_ms: the settings with each effect's rung chosen by measured cost (costs_), measuring
+  // a rung no frame has measured yet on a small calibration frame first.
+  FrameSettings apply_budget(const GpuScene& gpu, const FrameSettings& params);
+  // The GPU ms of an effect's rung at `pixels`: measured at that size for this scene, else scaled
+  // by pixel count from the nearest size measured (this scene first, then any).
+  std::optional<double> rung_cost(const GpuScene& gpu, const std::string& effect, const std::string& rung, uint64_t pixels) const;
+  void record_costs(const GpuScene& gpu, const RenderResult& r);
+  // Measured GPU ms of each effect rung: (scene, effect, rung) -> pixels -> ms.
+  std::map<std::tuple<const GpuScene*, std::string, std::string>, std::map<uint64_t, double>> costs_;
 
   std::unique_ptr<DeviceResources> dev_;  // first: destroyed after everything made on it
   vk::Buffer readback_;  // host-visible, grown as needed, kept between frames

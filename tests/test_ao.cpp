@@ -276,3 +276,37 @@ TEST(Ao, ExtremeNearPlaneAndDegenerateGeometryStayFinite) {
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
+
+// budget_ms: per effect the costliest rung whose measured cost fits; nothing fits: off; a rung
+// the request names stays. Every choice says why.
+TEST(Ao, BudgetPicksByMeasuredCost) {
+  auto& r = test::renderer();
+  FrameSettings f = ao_frame(64, 48);
+  f.budget_ms = 1e6;
+  RenderResult big = r.render(default_gpu(), f);
+  ASSERT_TRUE(big.effects.at(0).added);
+  EXPECT_NE(big.effects.at(0).rung, "reference");  // CPU rays are not GPU time
+  EXPECT_NE(big.effects.at(0).why.find("budget_ms=1e+06 picks"), std::string::npos) << big.effects.at(0).why;
+  f.budget_ms = 0.001;
+  RenderResult none = r.render(default_gpu(), f);
+  EXPECT_FALSE(none.effects.at(0).added);
+  EXPECT_NE(none.effects.at(0).why.find("no rung fits"), std::string::npos) << none.effects.at(0).why;
+  for (float v : ao_of(none)) ASSERT_EQ(v, 1.0f);
+  // Just under what the big budget's pick was estimated at: that rung no longer fits, so a cheaper
+  // one is picked (GPU times on lavapipe vary: what is picked is only checked to be cheaper).
+  std::string why = big.effects.at(0).why;
+  double picked_ms = std::stod(why.substr(why.find("about ") + 6));
+  f.budget_ms = picked_ms * 0.5;
+  RenderResult half = r.render(default_gpu(), f);
+  if (half.effects.at(0).added) {
+    std::string w = half.effects.at(0).why;
+    EXPECT_LE(std::stod(w.substr(w.find("about ") + 6)), picked_ms * 0.5 + 1e-9) << w;
+  } else {
+    EXPECT_NE(half.effects.at(0).why.find("no rung fits"), std::string::npos);
+  }
+  // Named by the request: kept, whatever the budget.
+  FrameSettings named = ao_frame(64, 48, "ssao");
+  named.budget_ms = 0.001;
+  EXPECT_EQ(r.render(default_gpu(), named).effects.at(0).rung, "ssao");
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}

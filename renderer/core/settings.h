@@ -57,6 +57,7 @@ struct EffectSettings {
   bool enabled = true;
   std::string rung;  // empty: the effect's default rung
   std::map<std::string, double> params;
+  std::string why;   // who chose the rung, when not the request (the time budget)
 };
 
 struct FrameSettings {
@@ -70,6 +71,9 @@ struct FrameSettings {
   std::string variant;  // KHR_materials_variants name; empty: the default materials
   std::vector<MaterialOverride> materials;
   Quality quality = Quality::balanced;
+  // A GPU time budget for the effects: per effect, in registry order, the costliest rung whose
+  // measured cost fits what is left (Renderer::apply_budget). Rungs the request names stay.
+  std::optional<double> budget_ms;
   std::map<std::string, EffectSettings> effects;  // by effect name; absent: the quality preset
   bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
 };

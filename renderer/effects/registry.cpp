@@ -53,11 +53,11 @@ const Rung* chosen_rung(const EffectInfo& info, const FrameSettings& settings, s
   auto it = settings.effects.find(info.name);
   const EffectSettings* s = it == settings.effects.end() ? nullptr : &it->second;
   if (s && !s->enabled) {
-    *why = "off: the request turned it off";
+    *why = s->why.empty() ? "off: the request turned it off" : s->why;
     return nullptr;
   }
   if (s && !s->rung.empty()) {
-    *why = "the request asked for " + s->rung;
+    *why = s->why.empty() ? "the request asked for " + s->rung : s->why;
     return info.rung(s->rung);
   }
   auto preset = info.presets.find(settings.quality);
