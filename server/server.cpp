@@ -564,44 +564,23 @@ class Session : public std::enable_shared_from_this<Session> {
             {"vendor_id", q.vendor_id}, {"device_id", q.device_id}};
   }
 
-  void enqueue_render(SceneBody body, protocol::RenderParams params, Principal who, unsigned version) {
+  // A job for the render thread whose answer `make` builds there; whatever it throws becomes a
+  // problem, and the answer goes back through this session's executor.
+  template <class Make>
+  void enqueue_job(const char* what, uint64_t bytes, unsigned version, Make make) {
     auto self = shared_from_this();
     auto exec = stream_.get_executor();
-    Server::Impl* srv = &server_;
-    // Its body and its frame; what the scene decodes to is checked against --max-request-mb on the way.
-    uint64_t bytes = body.bytes.size() + (params.explain ? 0 : estimate_frame_bytes(params.frame_settings()));
     auto admitted = server_.queue->admit(
-        [self, exec, srv, body = std::move(body), params, who, version](Renderer& r) {
+        [self, exec, what, version, make = std::move(make)](Renderer& r) mutable {
           Response res;
           try {
-            RenderReply reply = srv->service->render(r, body, params, who);
-            srv->renders++;
-            res = Response{http::status::ok, version};
-            res.set(http::field::content_type, reply.content_type);
-            std::ostringstream timing;
-            for (size_t i = 0; i < reply.passes.size(); ++i)
-              timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms;
-            if (!reply.passes.empty()) res.set("Server-Timing", timing.str());
-            if (reply.transient_bytes) res.set("X-Showroom-Transient-Bytes", std::to_string(reply.transient_bytes));
-            std::string effects;  // "ao=hbao-8"; "none" when no effect ran
-            for (auto& [name, rung] : reply.effects) effects += (effects.empty() ? "" : ", ") + name + "=" + rung;
-            res.set("X-Showroom-Effects", effects.empty() ? "none" : effects);
-            std::ostringstream stages;
-            stages << "import;dur=" << reply.import_ms << ", upload;dur=" << reply.upload_ms << ", render;dur=" << reply.render_ms
-                   << ", encode;dur=" << reply.encode_ms;
-            res.set("X-Showroom-Stages", stages.str());
-            size_t shown = 0;
-            for (const auto& w : reply.warnings) {
-              if (++shown > 20) break;
-              res.insert(http::field::warning, "299 showroomd \"" + header_safe(protocol::printable(w, 400)) + "\"");
-            }
-            res.body().assign(reply.body.begin(), reply.body.end());
+            res = make(r);
           } catch (const Problem& p) {
             res = problem_response(p, version, true);
           } catch (const std::exception& e) {
-            std::fprintf(stderr, "showroomd: render failed: %s\n", e.what());
-            res = problem_response(Problem(500, "render-failed", "Render failed", std::string("the renderer failed: ") + e.what()),
-                                   version, true);
+            std::fprintf(stderr, "showroomd: %s failed: %s\n", what, e.what());
+            res = problem_response(
+                Problem(500, "render-failed", "Render failed", std::string("the ") + what + " failed: " + e.what()), version, true);
           }
           net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
         },
@@ -609,36 +588,48 @@ class Session : public std::enable_shared_from_this<Session> {
     if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
   }
 
+  void enqueue_render(SceneBody body, protocol::RenderParams params, Principal who, unsigned version) {
+    Server::Impl* srv = &server_;
+    // Its body and its frame; what the scene decodes to is checked against --max-request-mb on the way.
+    uint64_t bytes = body.bytes.size() + (params.explain ? 0 : estimate_frame_bytes(params.frame_settings()));
+    enqueue_job("renderer", bytes, version, [srv, body = std::move(body), params, who, version](Renderer& r) {
+      RenderReply reply = srv->service->render(r, body, params, who);
+      srv->renders++;
+      Response res{http::status::ok, version};
+      res.set(http::field::content_type, reply.content_type);
+      std::ostringstream timing;
+      for (size_t i = 0; i < reply.passes.size(); ++i)
+        timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms;
+      if (!reply.passes.empty()) res.set("Server-Timing", timing.str());
+      if (reply.transient_bytes) res.set("X-Showroom-Transient-Bytes", std::to_string(reply.transient_bytes));
+      std::string effects;  // "ao=hbao-8"; "none" when no effect ran
+      for (auto& [name, rung] : reply.effects) effects += (effects.empty() ? "" : ", ") + name + "=" + rung;
+      res.set("X-Showroom-Effects", effects.empty() ? "none" : effects);
+      std::ostringstream stages;
+      stages << "import;dur=" << reply.import_ms << ", upload;dur=" << reply.upload_ms << ", render;dur=" << reply.render_ms
+             << ", encode;dur=" << reply.encode_ms;
+      res.set("X-Showroom-Stages", stages.str());
+      size_t shown = 0;
+      for (const auto& w : reply.warnings) {
+        if (++shown > 20) break;
+        res.insert(http::field::warning, "299 showroomd \"" + header_safe(protocol::printable(w, 400)) + "\"");
+      }
+      res.body().assign(reply.body.begin(), reply.body.end());
+      return res;
+    });
+  }
+
   // Every rung of an effect and its reference on one frame: long work on the render thread.
   void enqueue_ladder(protocol::RenderParams params, std::string effect, uint32_t frames, bool svg, unsigned version) {
-    auto self = shared_from_this();
-    auto exec = stream_.get_executor();
     Server::Impl* srv = &server_;
     uint64_t bytes = 2 * estimate_frame_bytes(params.frame_settings());
-    auto admitted = server_.queue->admit(
-        [self, exec, srv, params, effect, frames, svg, who = who_, version](Renderer& r) {
-          Response res;
-          try {
-            LadderResult l = srv->service->ladder(r, params, effect, frames, who);
-            res = Response{http::status::ok, version};
-            if (svg) {
-              res.set(http::field::content_type, "image/svg+xml");
-              res.body() = protocol::ladder_svg(l);
-            } else {
-              res.set(http::field::content_type, "application/json");
-              res.body() = protocol::json_text(protocol::ladder_json(l)) + "\n";
-            }
-          } catch (const Problem& p) {
-            res = problem_response(p, version, true);
-          } catch (const std::exception& e) {
-            std::fprintf(stderr, "showroomd: ladder failed: %s\n", e.what());
-            res = problem_response(Problem(500, "render-failed", "Render failed", std::string("the ladder failed: ") + e.what()),
-                                   version, true);
-          }
-          net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
-        },
-        bytes);
-    if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
+    enqueue_job("ladder", bytes, version, [srv, params, effect, frames, svg, who = who_, version](Renderer& r) {
+      LadderResult l = srv->service->ladder(r, params, effect, frames, who);
+      Response res{http::status::ok, version};
+      res.set(http::field::content_type, svg ? "image/svg+xml" : "application/json");
+      res.body() = svg ? protocol::ladder_svg(l) : protocol::json_text(protocol::ladder_json(l)) + "\n";
+      return res;
+    });
   }
 
   void send_json(const nlohmann::json& j, unsigned version) {
