@@ -1,5 +1,7 @@
 #include "gpu_scene.h"
 
+#include <atomic>
+
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -32,6 +34,8 @@ VkSamplerAddressMode wrap(int gl) {
 }  // namespace
 
 GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*up.ctx), scene_(scene), up_(up) {
+  static std::atomic<uint64_t> uploads{0};
+  uid_ = ++uploads;
   VkDevice dev = ctx_.device();
   upload_buffer(up, vertices_, scene.vertices.data(), scene.vertices.size() * sizeof(scene::Vertex),
                 VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
@@ -147,9 +151,10 @@ void GpuScene::apply_material_overrides(const std::vector<MaterialOverride>& ove
 
 GpuScene::~GpuScene() = default;
 
-const reference::RayScene& GpuScene::ray_scene() const {
-  if (!rays_) rays_ = std::make_unique<reference::RayScene>(scene_);
-  return *rays_;
+const reference::RayScene& GpuScene::ray_scene(int variant) const {
+  auto& r = rays_[variant];
+  if (!r) r = std::make_unique<reference::RayScene>(scene_, variant);
+  return *r;
 }
 
 VkSampler GpuScene::sampler(int index) const {

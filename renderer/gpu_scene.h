@@ -37,13 +37,15 @@ class GpuScene {
   VkBuffer index_buffer() const { return indices_.handle(); }
   VkDescriptorSet material_set(uint32_t m) const { return material_sets_[m]; }
   const scene::Scene& scene() const { return scene_; }
+  // Unique per upload in this process (an address may be reused after a scene is freed).
+  uint64_t uid() const { return uid_; }
   uint64_t gpu_bytes() const { return bytes_; }
   // Sets every material's factors to the glTF's, with `overrides` on top, rewriting only the
   // uniform slots that change. Call between frames (the render thread waits on each frame).
   void apply_material_overrides(const std::vector<MaterialOverride>& overrides) const;
   // The scene's triangles as a BVH for the CPU references, built on first use and kept with the
   // scene (its build time: ray_scene().build_ms()).
-  const reference::RayScene& ray_scene() const;
+  const reference::RayScene& ray_scene(int variant = -1) const;
 
  private:
   const vk::Image& texture(uint32_t image, bool srgb);
@@ -58,9 +60,10 @@ class GpuScene {
   vk::UniqueDescriptorPool pool_;
   std::vector<VkDescriptorSet> material_sets_;
   uint64_t bytes_ = 0;
+  uint64_t uid_ = 0;
   VkDeviceSize material_slot_ = 0;
   mutable std::vector<gpu::MaterialUniforms> material_uniforms_;
-  mutable std::unique_ptr<reference::RayScene> rays_;  // what the uniform slots hold now
+  mutable std::map<int, std::unique_ptr<reference::RayScene>> rays_;  // per variant: BLEND draws differ  // what the uniform slots hold now
 };
 
 }  // namespace showroom

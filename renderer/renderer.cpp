@@ -320,7 +320,7 @@ std::optional<double> Renderer::rung_cost(const GpuScene& gpu, const std::string
       if (std::abs(std::log(double(it->first) / pixels)) < std::abs(std::log(double(best->first) / pixels))) best = it;
     return best->second * double(pixels) / double(best->first);
   };
-  if (auto it = costs_.find({&gpu, effect, rung}); it != costs_.end())
+  if (auto it = costs_.find({gpu.uid(), effect, rung}); it != costs_.end())
     if (auto c = scaled(it->second)) return c;
   for (auto& [key, by_size] : costs_)
     if (std::get<1>(key) == effect && std::get<2>(key) == rung)
@@ -337,7 +337,7 @@ void Renderer::record_costs(const GpuScene& gpu, const RenderResult& r) {
     for (auto& p : r.passes)
       if (p.name.rfind(run.name + ".", 0) == 0) ms += p.gpu_ms, any = true;
     if (!any) continue;  // culled: nothing measured
-    double& slot = costs_[{&gpu, run.name, run.rung}][pixels];
+    double& slot = costs_[{gpu.uid(), run.name, run.rung}][pixels];
     slot = slot > 0 ? 0.5 * slot + 0.5 * ms : ms;  // a running average: frames vary
   }
 }

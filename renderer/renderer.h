@@ -104,7 +104,7 @@ class Renderer {
   std::optional<double> rung_cost(const GpuScene& gpu, const std::string& effect, const std::string& rung, uint64_t pixels) const;
   void record_costs(const GpuScene& gpu, const RenderResult& r);
   // Measured GPU ms of each effect rung: (scene, effect, rung) -> pixels -> ms.
-  std::map<std::tuple<const GpuScene*, std::string, std::string>, std::map<uint64_t, double>> costs_;
+  std::map<std::tuple<uint64_t, std::string, std::string>, std::map<uint64_t, double>> costs_;  // by GpuScene::uid()
 
   std::unique_ptr<DeviceResources> dev_;  // first: destroyed after everything made on it
   vk::Buffer readback_;  // host-visible, grown as needed, kept between frames

@@ -28,7 +28,9 @@ void main() {
   vec3 P = view_position_z(px, z);
   vec3 N = view_normal(texelFetch(g_normal, min(px * STRIDE, ao.extent.zw - 1), 0).xy);
   float radius = ao.params.x, radius2 = radius * radius;
-  float radius_px = radius * pixels_per_unit(P.z);
+  // At most the frame across: beyond it every step leaves the screen (and floor() of a huge float
+  // is undefined).
+  float radius_px = min(radius * pixels_per_unit(P.z), float(max(ao.extent.x, ao.extent.y)));
   if (!(radius_px >= 1.0)) {  // smaller than a pixel: nothing to march (also catches NaN)
     imageStore(ao_raw, px, vec4(1.0));
     return;

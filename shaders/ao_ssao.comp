@@ -44,6 +44,7 @@ void main() {
     vec4 clip = frame.proj * vec4(Q, 1.0);
     if (!(clip.w > 0.0)) continue;
     vec2 uv = clip.xy / clip.w * 0.5 + 0.5;
+    if (!(all(greaterThanEqual(uv, vec2(0.0))) && all(lessThan(uv, vec2(1.0))))) continue;  // also NaN
     ivec2 q = ivec2(floor(uv * vec2(ao.extent.xy)));
     if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, ao.extent.xy))) continue;
     float zq = texelFetch(view_z, q, 0).r;

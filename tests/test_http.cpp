@@ -369,4 +369,8 @@ TEST(Http, LadderMeasuresEveryRungAgainstTheReference) {
   EXPECT_EQ(get("/v1/ladder?effect=bogus&width=32&height=32").status, 400);
   EXPECT_EQ(get("/v1/ladder?frames=0").status, 400);
   EXPECT_EQ(get("/v1/ladder?format=png").status, 400);
+  // The reference's rays are bounded per frame: one render thread serves everyone.
+  auto heavy = get("/v1/render?width=1024&height=1024&effects=ao:reference&ao_rays=4096");
+  EXPECT_EQ(heavy.status, 413) << heavy.body;
+  EXPECT_NE(heavy.body.find("lower ao_rays"), std::string::npos) << heavy.body;
 }

@@ -6,6 +6,7 @@
 #include <functional>
 #include <glm/glm.hpp>
 
+#include "core/errors.h"
 #include "effects/effect.h"
 #include "reference/ao_reference.h"
 
@@ -15,7 +16,7 @@ namespace {
 
 // shaders/include/ao.glsl's AoPush.
 struct AoPush {
-  float params[4];  // radius, strength, sin(bias), unused
+  float params[4];  // radius, strength, sin(bias), stride (AO texel to frame texel)
   int32_t extent[4];
 };
 
@@ -25,6 +26,8 @@ constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 // The radius when the request gives none: this fraction of the scene bounds' diagonal.
 constexpr float kDefaultRadiusFraction = 0.1f;
 constexpr double kDefaultRays = 256;
+// About 10 s on 2 cores of this project's CI machine: 1024x1024 at 256 rays.
+constexpr uint64_t kMaxReferenceRays = uint64_t(1) << 28;
 // HBAO's bias angle (Helix: it hides the artefacts of per-pixel normals): 10 degrees.
 constexpr float kSinBias = 0.17364818f;
 
@@ -74,7 +77,14 @@ class AoEffect : public Effect {
     reference::AoReferenceOptions o;
     o.radius = radius(hf.settings, hf.gpu.scene());
     o.rays = uint32_t(param(hf.settings, "rays", float(rung.params.at("rays"))));
-    auto ao = reference::trace_ao(hf.gpu.ray_scene(), samples, o);
+    // One render thread serves every client: the reference's rays are bounded per frame.
+    if (uint64_t(o.rays) * samples.size() > kMaxReferenceRays)
+      throw too_large("ao:reference would trace " + std::to_string(uint64_t(o.rays) * samples.size()) + " rays (" +
+                      std::to_string(o.rays) + " per pixel over " + std::to_string(samples.size()) +
+                      " pixels); the limit is " + std::to_string(kMaxReferenceRays) + ": lower ao_rays or the size");
+    const scene::Scene& s = hf.gpu.scene();
+    int variant = hf.settings.variant.empty() ? -1 : s.variant_index(hf.settings.variant);
+    auto ao = reference::trace_ao(hf.gpu.ray_scene(variant), samples, o);
     size_t n = size_t(hf.width) * hf.height;
     if (staging_.size() < n * 4) staging_ = vk::Buffer(context_, n * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
     float* dst = static_cast<float*>(staging_.mapped());
@@ -90,7 +100,7 @@ class AoEffect : public Effect {
     bool half = rung.params.count("half") && rung.params.at("half") > 0;
     uint32_t stride = half ? 2 : 1;
     uint32_t w = (g.width() + stride - 1) / stride, h = (g.height() + stride - 1) / stride;
-    AoPush push{{radius(frame), param(frame, "strength", 1.0f), kSinBias, 0.0f},
+    AoPush push{{radius(frame), param(frame, "strength", 1.0f), kSinBias, float(stride)},
                 {int32_t(w), int32_t(h), int32_t(g.width()), int32_t(g.height())}};
     ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
     ImageInfo info;

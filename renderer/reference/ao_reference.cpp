@@ -60,10 +60,11 @@ std::vector<float> trace_ao(const RayScene& scene, const std::vector<AoSample>& 
       }
   };
   unsigned threads = o.threads ? o.threads : std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+  {
+    std::vector<std::jthread> pool;  // joined however this block is left (a thread that cannot start throws)
+    for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+  }
   return out;
 }
 

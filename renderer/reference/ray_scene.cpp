@@ -19,7 +19,7 @@ struct RayScene::Impl {
   }
 };
 
-RayScene::RayScene(const scene::Scene& s) : impl_(std::make_unique<Impl>()) {
+RayScene::RayScene(const scene::Scene& s, int variant) : impl_(std::make_unique<Impl>()) {
   auto t0 = std::chrono::steady_clock::now();
   impl_->device = rtcNewDevice(nullptr);
   if (!impl_->device) throw std::runtime_error("Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
@@ -30,7 +30,8 @@ RayScene::RayScene(const scene::Scene& s) : impl_(std::make_unique<Impl>()) {
     tri = s.indices;
   } else {
     for (auto& d : s.draws) {
-      bool blend = d.material < s.materials.size() && s.materials[d.material].alpha_mode == scene::AlphaMode::blend;
+      uint32_t m = s.material_of(d, variant);
+      bool blend = m < s.materials.size() && s.materials[m].alpha_mode == scene::AlphaMode::blend;
       if (!blend) tri.insert(tri.end(), s.indices.begin() + d.first_index, s.indices.begin() + d.first_index + d.index_count);
     }
   }

@@ -17,7 +17,9 @@ class RayScene {
   // (MASK cut-outs are not cut), not BLEND ones, so that a reference traced from the G-buffer sees
   // what the screen-space estimates see and only the estimate differs. A scene made of vertices
   // and indices alone (no draws) is taken whole.
-  explicit RayScene(const scene::Scene& scene);
+  // `variant`: the KHR_materials_variants index whose materials decide which draws are BLEND
+  // (-1: the default materials).
+  explicit RayScene(const scene::Scene& scene, int variant = -1);
   ~RayScene();
   RayScene(const RayScene&) = delete;
   RayScene& operator=(const RayScene&) = delete;

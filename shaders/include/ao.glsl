@@ -5,14 +5,14 @@
 #include "reconstruct.glsl"
 
 layout(push_constant) uniform AoPush {
-  vec4 params;   // x: radius (world units), y: strength, z: sin of the bias angle, w: unused
+  vec4 params;   // x: radius (world units), y: strength, z: sin of the bias angle, w: AO texel to frame texel (1 or 2)
   ivec4 extent;  // xy: the AO images' size (the frame's, or half of it), zw: the frame's size
 } ao;
 
-// The view-space position of texel `px` of an image of size ao.extent.xy whose view z is `z`:
-// x and y by inverting the projection's x and y rows at that z.
+// The view-space position of AO texel `px` whose view z is `z`: the frame texel it was taken from
+// (ao_linearize.comp: px * stride), x and y by inverting the projection's x and y rows at that z.
 vec3 view_position_z(ivec2 px, float z) {
-  vec2 ndc = (vec2(px) + 0.5) / vec2(ao.extent.xy) * 2.0 - 1.0;
+  vec2 ndc = (vec2(px * int(ao.params.w)) + 0.5) / vec2(ao.extent.zw) * 2.0 - 1.0;
   mat4 P = frame.proj;
   float w = frame.camera_pos.w > 0.5 ? 1.0 : -z;  // orthographic or perspective clip w
   vec2 xy = (ndc * w - vec2(P[2][0], P[2][1]) * z - vec2(P[3][0], P[3][1])) / vec2(P[0][0], P[1][1]);
