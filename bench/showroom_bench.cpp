@@ -110,18 +110,15 @@ int main(int argc, char** argv) {
   // What each effect's rungs cost on the colour frame: the effect's own passes and the whole
   // frame, against the bare frame (quality=off). Rungs and names come from the registry.
   {
-    auto frame_ms = [&](const FrameSettings& fs, const std::string& prefix, double* effect_ms) {
+    auto frame_ms = [&](const FrameSettings& fs, const std::string& effect, double* effect_ms) {
       std::vector<double> sums, own;
       for (int f = 0; f < frames + 1; ++f) {
         RenderResult r = renderer.render(*gpu, fs);
         if (f == 0) continue;
-        double sum = 0, mine = 0;
-        for (auto& p : r.passes) {
-          sum += p.gpu_ms;
-          if (!prefix.empty() && p.name.rfind(prefix, 0) == 0) mine += p.gpu_ms;
-        }
+        double sum = 0;
+        for (auto& p : r.passes) sum += p.gpu_ms;
         sums.push_back(sum);
-        own.push_back(mine);
+        own.push_back(effect.empty() ? 0.0 : effects::effect_gpu_ms(r.passes, effect));
       }
       if (effect_ms) *effect_ms = median(own);
       return median(sums);
@@ -145,7 +142,7 @@ int main(int argc, char** argv) {
         if (rung["name"] == "reference") continue;  // timed below, once
         FrameSettings fs = bare;
         fs.effects[e["name"]].rung = rung["name"];
-        double own = 0, ms = frame_ms(fs, e["name"].get<std::string>() + ".", &own);
+        double own = 0, ms = frame_ms(fs, e["name"].get<std::string>(), &own);
         std::printf("  %s:%-12s own passes %8.2f ms, frame %8.2f ms (%+.0f%%)\n", e["name"].get<std::string>().c_str(),
                     rung["name"].get<std::string>().c_str(), own, ms, 100.0 * (ms / bare_ms - 1.0));
       }

@@ -56,14 +56,7 @@ LadderError compare(const std::vector<float>& a, const std::vector<float>& b, co
 }  // namespace
 
 LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames) {
-  const effects::Effect* e = nullptr;
-  std::string known;
-  for (auto& x : effects_) {
-    if (x->info().name == effect) e = x.get();
-    known += (known.empty() ? "" : ", ") + x->info().name;
-  }
-  if (!e) throw invalid_input("unknown effect " + quote(effect) + "; the effects are: " + known);
-  const effects::EffectInfo& info = e->info();
+  const effects::EffectInfo& info = effects::find_effect(effects_, effect).info();
   if (!info.output) throw invalid_input("effect " + effect + " has no output of its own to measure");
   if (!info.rung("reference")) throw invalid_input("effect " + effect + " has no reference rung to measure against");
   frames = std::clamp(frames, 1u, 100u);
@@ -89,7 +82,6 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
   std::vector<bool> mask(depth.size());
   for (size_t i = 0; i < depth.size(); ++i) out.pixels += (mask[i] = depth[i] > 0.0f);
 
-  std::string prefix = effect + ".";
   for (auto& rung : info.rungs) {
     if (rung.name == "reference") continue;
     f.effects[effect].rung = rung.name;
@@ -98,10 +90,7 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
     for (uint32_t k = 0; k < frames + 1; ++k) {  // the first frame makes pipelines and memory: not counted
       r = render(gpu, f);
       if (k == 0) continue;
-      double sum = 0;
-      for (auto& p : r.passes)
-        if (p.name.rfind(prefix, 0) == 0) sum += p.gpu_ms;
-      ms.push_back(sum);
+      ms.push_back(effects::effect_gpu_ms(r.passes, effect));
     }
     LadderRung lr;
     lr.rung = rung.name;

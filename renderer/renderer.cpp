@@ -332,11 +332,9 @@ void Renderer::record_costs(const GpuScene& gpu, const RenderResult& r) {
   uint64_t pixels = uint64_t(r.width) * r.height;
   for (auto& run : r.effects) {
     if (!run.added) continue;
-    double ms = 0;
-    bool any = false;
-    for (auto& p : r.passes)
-      if (p.name.rfind(run.name + ".", 0) == 0) ms += p.gpu_ms, any = true;
-    if (!any) continue;  // culled: nothing measured
+    bool ran = false;
+    double ms = effects::effect_gpu_ms(r.passes, run.name, &ran);
+    if (!ran) continue;  // culled: nothing measured
     double& slot = costs_[{gpu.uid(), run.name, run.rung}][pixels];
     slot = slot > 0 ? 0.5 * slot + 0.5 * ms : ms;  // a running average: frames vary
   }

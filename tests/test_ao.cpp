@@ -32,6 +32,18 @@ std::vector<std::string> names(const RenderResult& r) {
 bool has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
 const std::vector<float>& ao_of(const RenderResult& r) { return r.layer(Output::ao)->data; }
 
+// Every value finite and in [0, 1]; answers the smallest.
+float check_visibility(const std::vector<float>& ao) {
+  float lo = 1.0f;
+  for (float v : ao) {
+    EXPECT_TRUE(std::isfinite(v));
+    EXPECT_GE(v, 0.0f);
+    EXPECT_LE(v, 1.0f);
+    if (std::isfinite(v)) lo = std::min(lo, v);
+  }
+  return lo;
+}
+
 GpuScene& default_gpu() {
   static scene::Scene s = scene::default_scene();
   static std::unique_ptr<GpuScene> gpu = test::renderer().upload(s);
@@ -49,13 +61,7 @@ TEST(Ao, EveryRungDarkensContactsAndLeavesTheBackgroundUnoccluded) {
     ASSERT_NE(res.layer(Output::ao), nullptr);
     const auto& ao = ao_of(res);
     ASSERT_EQ(ao.size(), 128u * 96u);
-    float lo = 1.0f;
-    for (float v : ao) {
-      ASSERT_TRUE(std::isfinite(v));
-      EXPECT_GE(v, 0.0f);
-      EXPECT_LE(v, 1.0f);
-      lo = std::min(lo, v);
-    }
+    float lo = check_visibility(ao);
     EXPECT_EQ(ao[0], 1.0f);          // the top-left corner is background
     EXPECT_LT(lo, 0.9f);             // something is occluded: the contacts
     double mean = 0;
@@ -163,13 +169,7 @@ TEST(Ao, ReferenceRungTracesTheFramesOwnGBuffer) {
   EXPECT_TRUE(has(n, "ao.reference"));
   EXPECT_FALSE(has(n, "ao.hbao"));
   const auto& ao = ao_of(ref);
-  float lo = 1.0f;
-  for (float v : ao) {
-    ASSERT_TRUE(std::isfinite(v));
-    ASSERT_GE(v, 0.0f);
-    ASSERT_LE(v, 1.0f);
-    lo = std::min(lo, v);
-  }
+  float lo = check_visibility(ao);
   EXPECT_EQ(ao[0], 1.0f);  // background
   EXPECT_LT(lo, 0.8f);     // the ray-traced contacts are dark
   RenderResult hbao = r.render(default_gpu(), ao_frame(64, 48, "hbao-8"));

@@ -100,7 +100,7 @@ class AoEffect : public Effect {
     bool half = rung.params.count("half") && rung.params.at("half") > 0;
     uint32_t stride = half ? 2 : 1;
     uint32_t w = (g.width() + stride - 1) / stride, h = (g.height() + stride - 1) / stride;
-    AoPush push{{radius(frame), param(frame, "strength", 1.0f), kSinBias, float(stride)},
+    AoPush push{{radius(frame.settings, frame.setup.gpu->scene()), param(frame.settings, "strength", 1.0f), kSinBias, float(stride)},
                 {int32_t(w), int32_t(h), int32_t(g.width()), int32_t(g.height())}};
     ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
     ImageInfo info;
@@ -181,14 +181,12 @@ class AoEffect : public Effect {
     auto p = it->second.params.find(name);
     return p == it->second.params.end() ? fallback : float(p->second);
   }
-  static float param(const EffectFrame& frame, const char* name, float fallback) { return param(frame.settings, name, fallback); }
   static float radius(const FrameSettings& settings, const scene::Scene& scene) {
     const scene::Bounds& b = scene.bounds;
     float diagonal = b.empty() ? 1.0f : glm::length(b.max - b.min);
     if (!(diagonal > 0.0f) || !std::isfinite(diagonal)) diagonal = 1.0f;
     return param(settings, "radius", kDefaultRadiusFraction * diagonal);
   }
-  static float radius(const EffectFrame& frame) { return radius(frame.settings, frame.setup.gpu->scene()); }
 
   const vk::Context& context_;
   mutable vk::Buffer staging_;                  // the host stage's result, frame-sized floats

@@ -102,6 +102,12 @@ struct EffectRun {
   std::string why;
 };
 
+// The registry's effect called `name`; a RenderError (invalid input) listing the effects if none.
+const Effect& find_effect(const std::vector<std::unique_ptr<Effect>>& effects, const std::string& name);
+
+// The GPU ms of an effect's own passes (named "<effect>.<pass>") among `passes`; `ran`: any did.
+double effect_gpu_ms(const std::vector<PassTiming>& passes, const std::string& effect, bool* ran = nullptr);
+
 // Refuses (RenderError, invalid input) settings that name an effect the registry lacks or a rung
 // the effect lacks; the detail lists the valid ones.
 void validate(const std::vector<std::unique_ptr<Effect>>& effects, const FrameSettings& settings);

@@ -33,19 +33,30 @@ std::string EffectInfo::rung_names() const {
   return out;
 }
 
+const Effect& find_effect(const std::vector<std::unique_ptr<Effect>>& effects, const std::string& name) {
+  std::string known;
+  for (auto& e : effects) {
+    if (e->info().name == name) return *e;
+    known += (known.empty() ? "" : ", ") + e->info().name;
+  }
+  throw invalid_input("unknown effect " + quote(name) + "; the effects are: " + known);
+}
+
+double effect_gpu_ms(const std::vector<PassTiming>& passes, const std::string& effect, bool* ran) {
+  double ms = 0;
+  bool any = false;
+  for (auto& p : passes)
+    if (p.name.size() > effect.size() && p.name.compare(0, effect.size(), effect) == 0 && p.name[effect.size()] == '.')
+      ms += p.gpu_ms, any = true;
+  if (ran) *ran = any;
+  return ms;
+}
+
 void validate(const std::vector<std::unique_ptr<Effect>>& effects, const FrameSettings& settings) {
   for (auto& [name, s] : settings.effects) {
-    const Effect* found = nullptr;
-    for (auto& e : effects)
-      if (e->info().name == name) found = e.get();
-    if (!found) {
-      std::string known;
-      for (auto& e : effects) known += (known.empty() ? "" : ", ") + e->info().name;
-      throw invalid_input("unknown effect " + quote(name) + "; the effects are: " + known);
-    }
-    if (!s.rung.empty() && !found->info().rung(s.rung))
-      throw invalid_input("effect " + name + " has no rung " + quote(s.rung) + "; its rungs: " + found->info().rung_names() +
-                          ", or off");
+    const EffectInfo& info = find_effect(effects, name).info();
+    if (!s.rung.empty() && !info.rung(s.rung))
+      throw invalid_input("effect " + name + " has no rung " + quote(s.rung) + "; its rungs: " + info.rung_names() + ", or off");
   }
 }
 
