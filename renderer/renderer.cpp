@@ -74,7 +74,9 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
                             {"gbuffer.material", gb.material}, {"gbuffer.emission", gb.emission}};
   effects::EffectFrame frame{g, f, params, board};
   effects::add_stage(effects_, effects::Stage::before_lighting, frame, *report);
-  auto ao = board.find("ao");  // ambient visibility, when an effect left one
+  // Ambient visibility, when an effect left one: at half size packed with view z, which the
+  // lighting upsamples itself (shaders/lighting.frag), or at frame size.
+  auto ao = board.count("ao.half") ? board.find("ao.half") : board.find("ao");
   passes::LightTargets light = lighting_->add(g, f, gb, ao == board.end() ? 0 : ao->second);
   board["lighting.diffuse"] = light.diffuse;
   board["lighting.specular"] = light.specular;

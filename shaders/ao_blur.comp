@@ -1,30 +1,5 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// The depth-aware 4x4 box blur after the AO passes (Helix's HBAO article): every pixel averages
-// the 16 dither phases around it, skipping texels whose view depth differs by more than a
-// fraction of its own, so occlusion does not bleed across silhouettes.
-#include "ao.glsl"
-layout(local_size_x = 8, local_size_y = 8) in;
-layout(set = 1, binding = 0) uniform sampler2D view_z;  // ao_linearize.comp
-layout(set = 1, binding = 1) uniform sampler2D ao_raw;
-layout(set = 1, binding = 2, r32f) uniform writeonly image2D ao_out;
-
-void main() {
-  ivec2 px = ivec2(gl_GlobalInvocationID.xy);
-  if (px.x >= ao.extent.x || px.y >= ao.extent.y) return;
-  float zc = texelFetch(view_z, px, 0).r;
-  if (zc == 0.0) {  // background: unoccluded
-    imageStore(ao_out, px, vec4(1.0));
-    return;
-  }
-  float sum = 0.0, weight = 0.0;
-  for (int y = -2; y < 2; ++y)
-    for (int x = -2; x < 2; ++x) {
-      ivec2 q = clamp(px + ivec2(x, y), ivec2(0), ao.extent.xy - 1);
-      float zq = texelFetch(view_z, q, 0).r;
-      float w = zq != 0.0 && abs(zq - zc) <= 0.05 * abs(zc) ? 1.0 : 0.0;
-      sum += w * texelFetch(ao_raw, q, 0).r;
-      weight += w;
-    }
-  imageStore(ao_out, px, vec4(weight > 0.0 ? sum / weight : 1.0));
-}
+// The depth-aware blur at the frame's size: visibility alone (include/ao_blur.glsl).
+#define AO_OUT_FORMAT r32f
+#include "ao_blur.glsl"

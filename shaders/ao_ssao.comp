@@ -19,7 +19,8 @@ void main() {
     imageStore(ao_raw, px, vec4(1.0));
     return;
   }
-  vec3 P = view_position_z(px, z);
+  ViewXY xy = view_xy_coefficients();
+  vec3 P = view_position(xy, vec2(px), z);
   vec3 N = view_normal(texelFetch(g_normal, px, 0).xy);
   float radius = ao.params.x, radius2 = radius * radius;
   if (!(radius * pixels_per_unit(P.z) >= 1.0)) {
@@ -49,7 +50,7 @@ void main() {
     if (any(lessThan(q, ivec2(0))) || any(greaterThanEqual(q, ao.extent.xy))) continue;
     float zq = texelFetch(view_z, q, 0).r;
     if (zq == 0.0) continue;
-    vec3 S = view_position_z(q, zq);
+    vec3 S = view_position(xy, vec2(q), zq);
     if (S.z > Q.z + 0.02 * radius) {  // the surface there is in front of the sample point
       vec3 H = S - P;
       occluded += falloff(dot(H, H), radius2);

@@ -4,17 +4,26 @@
 #include "packing.glsl"
 #include "reconstruct.glsl"
 #include "brdf.glsl"
+#include "ao_upsample.glsl"
 // Deferred light accumulation into separate diffuse (before albedo) and specular HDR targets.
 layout(set = 1, binding = 0) uniform sampler2D g_depth;
 layout(set = 1, binding = 1) uniform sampler2D g_albedo;
 layout(set = 1, binding = 2) uniform sampler2D g_normal;
 layout(set = 1, binding = 3) uniform sampler2D g_material;
-// Ambient visibility from the ao effect at frame size, or a 1x1 white texel without it.
+// Ambient visibility from the ao effect: at frame size (r), at half size packed with view z
+// (r, g: upsampled here, depth-aware, so no full-size pass runs for it), or a 1x1 white texel.
 layout(set = 1, binding = 4) uniform sampler2D g_ao;
 
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_diffuse;
 layout(location = 1) out vec4 o_specular;
+
+float ambient_visibility(ivec2 px, float depth) {
+  ivec2 size = textureSize(g_ao, 0);
+  if (all(equal(size, ivec2(frame.viewport.xy))) || all(equal(size, ivec2(1)))) return texelFetch(g_ao, min(px, size - 1), 0).r;
+  float zc = view_z_from_depth(depth);
+  return isnan(zc) || isinf(zc) ? 1.0 : ao_upsample(g_ao, px, zc);
+}
 
 void main() {
   ivec2 px = ivec2(gl_FragCoord.xy);
@@ -32,7 +41,7 @@ void main() {
   s.albedo = alb.rgb;
   // The baked occlusion texture and screen-space AO estimate the same visibility: the smaller
   // wins, so geometry that both see is not darkened twice.
-  s.occlusion = min(alb.a, texture(g_ao, v_uv).r);
+  s.occlusion = min(alb.a, ambient_visibility(px, depth));
   s.metallic = mat.x;
   s.reflectivity = mat.y;
   s.roughness = mat.z;

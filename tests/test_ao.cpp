@@ -55,7 +55,7 @@ GpuScene& default_gpu() {
 // the floor than on open floor.
 TEST(Ao, EveryRungDarkensContactsAndLeavesTheBackgroundUnoccluded) {
   auto& r = test::renderer();
-  for (std::string rung : {"ssao", "hbao-4-half", "hbao-8-half", "hbao-4", "hbao-8"}) {
+  for (std::string rung : {"ssao", "hbao-2x4-half", "hbao-2x8-half", "hbao-4x8-half", "hbao-4", "hbao-8"}) {
     SCOPED_TRACE(rung);
     RenderResult res = r.render(default_gpu(), ao_frame(128, 96, rung));
     ASSERT_NE(res.layer(Output::ao), nullptr);
@@ -85,7 +85,7 @@ TEST(Ao, GrazingFloorDoesNotOccludeItself) {
   scene::Scene s = scene::import_gltf(test::quad_scene(0.0f, 50.0f).glb(), scene::Bundle{}, {});
   auto gpu = r.upload(s);
   float elevation = 5.0f * 3.14159265f / 180.0f;
-  for (std::string rung : {"ssao", "hbao-4-half", "hbao-8-half", "hbao-4", "hbao-8"}) {
+  for (std::string rung : {"ssao", "hbao-2x4-half", "hbao-2x8-half", "hbao-4x8-half", "hbao-4", "hbao-8"}) {
     SCOPED_TRACE(rung);
     FrameSettings f = ao_frame(96, 96, rung);
     f.outputs = {Output::ao, Output::depth};
@@ -139,6 +139,41 @@ TEST(Ao, OffMeansNoPassAndAnUnoccludedOutput) {
     EXPECT_NEAR(zero[i], without[i], 1e-3f);
   }
   EXPECT_TRUE(darker);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// At half resolution the lighting upsamples the AO itself (shaders/include/ao_upsample.glsl) and
+// the upsampling pass runs only for the ao output: the visibility the lighting applied must be the
+// one that output shows. Diffuse light is direct + ambient * visibility; a full-resolution rung
+// gives each pixel's ambient, from which the half rung's diffuse is predicted.
+TEST(Ao, LightingAppliesTheVisibilityTheOutputShows) {
+  auto& r = test::renderer();
+  auto frame = [&](const char* rung) {
+    FrameSettings f = ao_frame(96, 72, rung);
+    f.outputs = {Output::diffuse, Output::ao};
+    RenderResult res = r.render(default_gpu(), f);
+    EXPECT_EQ(res.effects.at(0).rung, rung);
+    return std::pair{res.layer(Output::diffuse)->data, res.layer(Output::ao)->data};
+  };
+  FrameSettings off = ao_frame(96, 72);
+  off.outputs = {Output::diffuse};
+  off.effects["ao"].enabled = false;
+  auto open = r.render(default_gpu(), off).layers.at(0).data;
+  auto [full, full_ao] = frame("hbao-4");
+  auto [half, half_ao] = frame("hbao-2x8-half");
+  size_t channels = open.size() / full_ao.size(), checked = 0;
+  ASSERT_GE(channels, 3u);
+  for (size_t i = 0; i < full_ao.size(); ++i) {
+    if (full_ao[i] > 0.95f) continue;  // too little occlusion to tell the ambient part
+    for (size_t c = 0; c < 3; ++c) {
+      size_t k = i * channels + c;
+      float ambient = (open[k] - full[k]) / (1.0f - full_ao[i]);
+      float predicted = open[k] - ambient * (1.0f - half_ao[i]);
+      EXPECT_NEAR(half[k], predicted, 2e-3f + 0.02f * open[k]) << "pixel " << i << " channel " << c;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 30u) << *std::min_element(full_ao.begin(), full_ao.end());
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
 
@@ -230,6 +265,54 @@ TEST(Ao, TinyAndHugeScenesLookTheSame) {
   EXPECT_EQ(r.nonfinite_values(), 0u);
 }
 
+// Depth discontinuities: a card 5 units in front of a wall, with a radius of 1, occludes nothing
+// on the wall. Wall texels farther from the card's silhouette than the blur reaches (2 texels at
+// the AO's resolution, plus one frame texel for the upsampling) keep visibility >= 0.98: no halo.
+TEST(Ao, NoHaloAroundSilhouettesBeyondTheBlur) {
+  auto& r = test::renderer();
+  auto b = test::quad_scene(0.0f, 10.0f);  // the wall, facing the camera
+  int p = b.floats({-1, -1, 5, 1, -1, 5, 1, 1, 5, -1, 1, 5}, "VEC3", 3);
+  int n = b.floats({0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3", 3);
+  int i = b.indices({0, 1, 2, 0, 2, 3});
+  b.mesh(p, n, i);
+  b.j["scenes"][0]["nodes"].push_back(b.node({{"mesh", 1}}));
+  b.j["cameras"] = {{{"type", "perspective"}, {"perspective", {{"yfov", 0.8}, {"znear", 0.1}}}}};
+  b.j["scenes"][0]["nodes"].push_back(b.node({{"camera", 0}, {"translation", {0.3, 0.2, 12.0}}}));
+  scene::Scene s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  auto gpu = r.upload(s);
+  constexpr int W = 96, H = 96;
+  for (std::string rung : {"ssao", "hbao-2x4-half", "hbao-2x8-half", "hbao-4x8-half", "hbao-4", "hbao-8"}) {
+    SCOPED_TRACE(rung);
+    FrameSettings f = ao_frame(W, H, rung);
+    f.view.camera = 0;
+    f.outputs = {Output::ao, Output::depth};
+    f.effects["ao"].params["radius"] = 1.0;
+    RenderResult res = r.render(*gpu, f);  // named: the layers refer into it
+    const auto& ao = res.layer(Output::ao)->data;
+    const auto& depth = res.layer(Output::depth)->data;
+    int reach = rung.find("-half") != std::string::npos ? 2 * 2 + 1 : 2;
+    std::vector<int> card;
+    for (int k = 0; k < W * H; ++k)
+      if (depth[k] < 9.5f) card.push_back(k);
+    ASSERT_GT(card.size(), 200u);  // the card is in view
+    int wall_checked = 0;
+    float worst = 1.0f;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        if (depth[y * W + x] < 9.5f) continue;
+        int nearest = 1 << 30;  // Chebyshev distance to the card, in frame texels
+        for (int k : card) nearest = std::min(nearest, std::max(std::abs(k % W - x), std::abs(k / W - y)));
+        if (nearest <= reach) continue;
+        worst = std::min(worst, ao[y * W + x]);
+        ++wall_checked;
+      }
+    EXPECT_GT(wall_checked, W * H / 2);
+    EXPECT_GE(worst, 0.98f);
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
 // A glTF camera with znear 1e-3 and no far plane over a flat floor: no self-occlusion; and a
 // mesh with zero-area triangles and zero normals: finite, in range.
 TEST(Ao, ExtremeNearPlaneAndDegenerateGeometryStayFinite) {
@@ -240,7 +323,7 @@ TEST(Ao, ExtremeNearPlaneAndDegenerateGeometryStayFinite) {
   b.j["scenes"][0]["nodes"].push_back(int(b.j["nodes"].size()) - 1);
   scene::Scene s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
   auto gpu = r.upload(s);
-  for (std::string rung : {"ssao", "hbao-8-half", "hbao-8"}) {
+  for (std::string rung : {"ssao", "hbao-2x8-half", "hbao-8"}) {
     FrameSettings f = ao_frame(64, 64, rung);
     f.view.camera = 0;
     RenderResult res = r.render(*gpu, f);  // named: ao_of() refers into it
@@ -259,7 +342,7 @@ TEST(Ao, ExtremeNearPlaneAndDegenerateGeometryStayFinite) {
   d.scene({d.node({{"mesh", 0}})});
   scene::Scene ds = scene::import_gltf(d.glb(), scene::Bundle{}, {});
   auto dgpu = r.upload(ds);
-  for (std::string rung : {"ssao", "hbao-8-half", "hbao-8", "reference"}) {
+  for (std::string rung : {"ssao", "hbao-2x8-half", "hbao-8", "reference"}) {
     FrameSettings f = ao_frame(48, 48, rung);
     f.effects["ao"].params["rays"] = 16;
     f.outputs = {Output::ao, Output::depth};

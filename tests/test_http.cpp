@@ -283,7 +283,7 @@ TEST(Cli, RendersAFileAndRefusesBadFlags) {
 TEST(Http, EffectsAreAskedForAndReported) {
   auto r = get("/v1/render?width=48&height=32");
   ASSERT_EQ(r.status, 200) << r.body;
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-8-half");  // quality=balanced by default
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x8-half");  // quality=balanced by default
   EXPECT_NE(r.header("server-timing").find("ao.hbao;dur="), std::string::npos);
   r = get("/v1/render?width=48&height=32&effects=ao:ssao");
   EXPECT_EQ(r.header("x-showroom-effects"), "ao=ssao");
@@ -295,10 +295,10 @@ TEST(Http, EffectsAreAskedForAndReported) {
     EXPECT_EQ(r.header("server-timing").find("ao."), std::string::npos) << q;
   }
   r = get("/v1/render?width=48&height=32&quality=draft");
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-4-half");
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x4-half");
   r = get("/v1/render?width=48&height=32&effects=ao:bogus");
   EXPECT_EQ(r.status, 400);
-  EXPECT_NE(r.body.find("ssao, hbao-4-half, hbao-8-half, hbao-4, hbao-8"), std::string::npos) << r.body;
+  EXPECT_NE(r.body.find("ssao, hbao-2x4-half, hbao-2x8-half, hbao-4x8-half, hbao-4, hbao-8"), std::string::npos) << r.body;
   r = get("/v1/render?width=48&height=32&effects=bogus:on");
   EXPECT_EQ(r.status, 400);
   EXPECT_NE(r.body.find("ao"), std::string::npos) << r.body;
@@ -312,7 +312,7 @@ TEST(Http, EffectsAreAskedForAndReported) {
   EXPECT_LT(small.body.size(), big.body.size());
   auto j = nlohmann::json::parse(get("/v1/render?width=48&height=32&explain=1").body);
   ASSERT_TRUE(j.contains("effects"));
-  EXPECT_NE(j["effects"].dump().find("quality=balanced picks hbao-8-half"), std::string::npos) << j["effects"].dump();
+  EXPECT_NE(j["effects"].dump().find("quality=balanced picks hbao-2x8-half"), std::string::npos) << j["effects"].dump();
 }
 
 // The registry is listed for clients (the page's menus come from here).
@@ -324,11 +324,11 @@ TEST(Http, EffectsAreListed) {
   for (auto& e : j["effects"])
     if (e["name"] == "ao") {
       ao = true;
-      EXPECT_EQ(e["quality"]["balanced"], "hbao-8-half");
+      EXPECT_EQ(e["quality"]["balanced"], "hbao-2x8-half");
       EXPECT_EQ(e["quality"]["off"], "off");
-      EXPECT_EQ(e["rungs"].size(), 6u);
+      EXPECT_EQ(e["rungs"].size(), 7u);
       EXPECT_EQ(e["quality"]["reference"], "reference");
-      EXPECT_EQ(e["rungs"][1]["params"]["directions"], 4);
+      EXPECT_EQ(e["rungs"][1]["params"]["directions"], 2);
     }
   EXPECT_TRUE(ao) << r.body;
   auto api = nlohmann::json::parse(get("/v1/openapi.json").body);
@@ -358,12 +358,12 @@ TEST(Http, LadderMeasuresEveryRungAgainstTheReference) {
     EXPECT_LE(x["gpu_ms"]["min"].get<double>(), x["gpu_ms"]["median"].get<double>());
     EXPECT_LE(x["gpu_ms"]["median"].get<double>(), x["gpu_ms"]["max"].get<double>());
   }
-  EXPECT_EQ(rungs, (std::set<std::string>{"ssao", "hbao-4-half", "hbao-8-half", "hbao-4", "hbao-8"}));
+  EXPECT_EQ(rungs, (std::set<std::string>{"ssao", "hbao-2x4-half", "hbao-2x8-half", "hbao-4x8-half", "hbao-4", "hbao-8"}));
   auto svg = get("/v1/ladder?effect=ao&width=48&height=32&frames=1&ao_rays=16&format=svg");
   ASSERT_EQ(svg.status, 200) << svg.body;
   EXPECT_EQ(svg.header("content-type"), "image/svg+xml");
   EXPECT_EQ(svg.body.rfind("<svg", 0), 0u);
-  for (const char* name : {"ssao", "hbao-8-half", "Pareto front", "GPU ms", "RMSE"})
+  for (const char* name : {"ssao", "hbao-2x8-half", "Pareto front", "GPU ms", "RMSE"})
     EXPECT_NE(svg.body.find(name), std::string::npos) << name;
   EXPECT_EQ(get("/v1/ladder?effect=none&width=32&height=32").status, 400);  // nothing of its own to measure
   EXPECT_EQ(get("/v1/ladder?effect=bogus&width=32&height=32").status, 400);

@@ -422,7 +422,7 @@ TEST(Stream, EffectsMessagesAndTheFrameHeader) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id));
   auto [head0, img0] = ws.read_frame();
-  EXPECT_EQ(head0["effects"], (json{{"ao", "hbao-8-half"}}));
+  EXPECT_EQ(head0["effects"], (json{{"ao", "hbao-2x8-half"}}));
   ws.send({{"seq", 1}, {"effects", {{"ao", "ssao"}}}});
   auto [head1, img1] = ws.read_frame();
   EXPECT_EQ(head1["effects"], (json{{"ao", "ssao"}}));

@@ -1,8 +1,10 @@
 // `ao`: screen-space ambient occlusion over the G-buffer, before lighting. The lighting reads the
 // visibility it leaves on the blackboard as "ao" and darkens ambient light only, never direct
-// light. Rungs: `ssao` (the hemisphere baseline), `hbao-4` and `hbao-8` (Helix's normal-relative
-// HBAO, shaders/ao_hbao.comp) at the frame's resolution or half of it, each over linear view z
-// and followed by the depth-aware 4x4 blur (and, at half, a depth-aware upsampling).
+// light. Rungs: `ssao` (the hemisphere baseline), and Helix's normal-relative HBAO
+// (shaders/ao_hbao.comp) with directions x steps per rung at the frame's resolution or half of it,
+// each over linear view z and followed by the depth-aware 4x4 blur. At half resolution the blur
+// packs view z beside visibility ("ao.half") and the lighting upsamples it, depth-aware, itself;
+// the full-size upsampling pass runs only for the `ao` output.
 #include <functional>
 #include <glm/glm.hpp>
 
@@ -21,6 +23,7 @@ struct AoPush {
 };
 
 constexpr VkFormat kAoFormat = VK_FORMAT_R32_SFLOAT;
+constexpr VkFormat kAoPackedFormat = VK_FORMAT_R32G32_SFLOAT;  // visibility, view z
 constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 // The radius when the request gives none: this fraction of the scene bounds' diagonal.
@@ -38,25 +41,28 @@ class AoEffect : public Effect {
                 "ambient occlusion from the G-buffer: darkens ambient light where geometry is near",
                 Stage::before_lighting,
                 {{"ssao", "hemisphere SSAO, 16 samples, depth-aware 4x4 blur", {{"samples", 16}}},
-                 {"hbao-4-half", "normal-relative HBAO at half resolution, 4 directions x 4 steps, blur, depth-aware upsampling",
-                  {{"directions", 4}, {"steps", 4}, {"half", 1}}},
-                 {"hbao-8-half", "normal-relative HBAO at half resolution, 8 directions x 6 steps, blur, depth-aware upsampling",
-                  {{"directions", 8}, {"steps", 6}, {"half", 1}}},
-                 {"hbao-4", "normal-relative HBAO, 4 directions x 4 steps, depth-aware 4x4 blur", {{"directions", 4}, {"steps", 4}}},
-                 {"hbao-8", "normal-relative HBAO, 8 directions x 6 steps, depth-aware 4x4 blur", {{"directions", 8}, {"steps", 6}}},
+                 {"hbao-2x4-half", "normal-relative HBAO at half resolution, 2 directions x 4 steps, depth-aware blur and upsampling",
+                  {{"directions", 2}, {"steps", 4}, {"half", 1}}},
+                 {"hbao-2x8-half", "normal-relative HBAO at half resolution, 2 directions x 8 steps, depth-aware blur and upsampling",
+                  {{"directions", 2}, {"steps", 8}, {"half", 1}}},
+                 {"hbao-4x8-half", "normal-relative HBAO at half resolution, 4 directions x 8 steps, depth-aware blur and upsampling",
+                  {{"directions", 4}, {"steps", 8}, {"half", 1}}},
+                 {"hbao-4", "normal-relative HBAO, 4 directions x 8 steps, depth-aware 4x4 blur", {{"directions", 4}, {"steps", 8}}},
+                 {"hbao-8", "normal-relative HBAO, 8 directions x 8 steps, depth-aware 4x4 blur", {{"directions", 8}, {"steps", 8}}},
                  {"reference", "ray traced on the CPU with Embree from the frame's G-buffer: ao_rays cosine-weighted rays per pixel",
                   {{"rays", kDefaultRays}}}},
-                {{Quality::draft, "hbao-4-half"},
-                 {Quality::balanced, "hbao-8-half"},
+                {{Quality::draft, "hbao-2x4-half"},
+                 {Quality::balanced, "hbao-2x8-half"},
                  {Quality::high, "hbao-8"},
                  {Quality::reference, "reference"}},
                 Output::ao}),
         context_(d.context),
-        hbao_(d.device, d.layouts, "ao_hbao.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
+        hbao_(d.device, d.layouts, "ao_hbao.comp", {kStorage, kSampled, kStorage}, sizeof(AoPush)),
         ssao_(d.device, d.layouts, "ao_ssao.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
         blur_(d.device, d.layouts, "ao_blur.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
+        blur_half_(d.device, d.layouts, "ao_blur_half.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
         linearize_(d.device, d.layouts, "ao_linearize.comp", {kSampled, kStorage}, sizeof(AoPush)),
-        upsample_(d.device, d.layouts, "ao_upsample.comp", {kSampled, kSampled, kSampled, kStorage}, sizeof(AoPush)) {}
+        upsample_(d.device, d.layouts, "ao_upsample.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)) {}
 
   // Anything opaque to occlude or be occluded.
   bool called_for(const EffectFrame& frame) const override { return !frame.setup.opaque_draws.empty(); }
@@ -107,7 +113,10 @@ class AoEffect : public Effect {
     info.format = kAoFormat;
     info.scale = 1.0f / float(stride);
     ResourceId view_z = g.create_image("ao.view_z", info), raw = g.create_image("ao.raw", info);
-    ResourceId blurred = g.create_image(half ? "ao.half" : "ao", info);
+    // At half size the blur packs each texel's view z beside its visibility (ao_blur_half.comp).
+    ImageInfo blurred_info = info;
+    if (half) blurred_info.format = kAoPackedFormat;
+    ResourceId blurred = g.create_image(half ? "ao.half" : "ao", blurred_info);
     auto sampled = [&f](const PassResources& res, ResourceId id) { return passes::Binding::sampled(res.view(id), f.point_sampler); };
     auto storage = [](const PassResources& res, ResourceId id) { return passes::Binding::storage(res.view(id)); };
     uint32_t gx = (w + 7) / 8, gy = (h + 7) / 8;
@@ -130,20 +139,32 @@ class AoEffect : public Effect {
                                   : vk::SpecConstants{{0, uint32_t(rung.params.at("directions"))},
                                                       {1, uint32_t(rung.params.at("steps"))}, {2, stride}};
     const passes::ComputePass* estimate = ssao ? &ssao_ : &hbao_;
-    pass(ssao ? "ao.ssao" : "ao.hbao", {view_z, normal}, raw, [=, &f](VkCommandBuffer cmd, const PassResources& res) {
-      estimate->dispatch(cmd, f, {sampled(res, view_z), sampled(res, normal), storage(res, raw)}, &push, gx, gy, 1, spec);
-    });
-    pass("ao.blur", {view_z, raw}, blurred, [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
-      blur_.dispatch(cmd, f, {sampled(res, view_z), sampled(res, raw), storage(res, blurred)}, &push, gx, gy);
+    g.add_pass(
+        ssao ? "ao.ssao" : "ao.hbao",
+        [&](PassBuilder& b) {
+          b.read(view_z, ssao ? Use::sampled : Use::storage_read);
+          b.read(normal);
+          b.write(raw, Use::storage_write);
+        },
+        [=, &f](VkCommandBuffer cmd, const PassResources& res) {
+          estimate->dispatch(cmd, f, {ssao ? sampled(res, view_z) : storage(res, view_z), sampled(res, normal), storage(res, raw)},
+                             &push, gx, gy, 1, spec);
+        },
+        PassKind::compute);
+    const passes::ComputePass* blur = half ? &blur_half_ : &blur_;
+    pass("ao.blur", {view_z, raw}, blurred, [=, &f](VkCommandBuffer cmd, const PassResources& res) {
+      blur->dispatch(cmd, f, {sampled(res, view_z), sampled(res, raw), storage(res, blurred)}, &push, gx, gy);
     });
     ResourceId out = blurred;
     if (half) {
       out = g.create_image("ao", kAoFormat);
       uint32_t fx = (g.width() + 7) / 8, fy = (g.height() + 7) / 8;
-      pass("ao.upsample", {depth, view_z, blurred}, out, [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
-        upsample_.dispatch(cmd, f, {sampled(res, depth), sampled(res, view_z), sampled(res, blurred), storage(res, out)},
-                           &push, fx, fy);
+      pass("ao.upsample", {depth, blurred}, out, [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
+        upsample_.dispatch(cmd, f, {sampled(res, depth), sampled(res, blurred), storage(res, out)}, &push, fx, fy);
       });
+      // The lighting upsamples this itself (shaders/include/ao_upsample.glsl): the pass above
+      // runs only for the `ao` output.
+      frame.board["ao.half"] = blurred;
     }
     frame.board["ao"] = out;
   }
@@ -192,7 +213,7 @@ class AoEffect : public Effect {
   mutable vk::Buffer staging_;                  // the host stage's result, frame-sized floats
   mutable std::pair<uint32_t, uint32_t> staged_{0, 0};
 
-  passes::ComputePass hbao_, ssao_, blur_, linearize_, upsample_;
+  passes::ComputePass hbao_, ssao_, blur_, blur_half_, linearize_, upsample_;
 };
 
 }  // namespace

@@ -9,21 +9,25 @@ layout(push_constant) uniform AoPush {
   ivec4 extent;  // xy: the AO images' size (the frame's, or half of it), zw: the frame's size
 } ao;
 
-// The view-space position of AO texel `px` whose view z is `z`: the frame texel it was taken from
-// (ao_linearize.comp: px * stride), x and y by inverting the projection's x and y rows at that z.
-vec3 view_position_z(ivec2 px, float z) {
-  vec2 ndc = (vec2(px * int(ao.params.w)) + 0.5) / vec2(ao.extent.zw) * 2.0 - 1.0;
-  mat4 P = frame.proj;
-  float w = frame.camera_pos.w > 0.5 ? 1.0 : -z;  // orthographic or perspective clip w
-  vec2 xy = (ndc * w - vec2(P[2][0], P[2][1]) * z - vec2(P[3][0], P[3][1])) / vec2(P[0][0], P[1][1]);
-  return vec3(xy, z);
-}
-
 vec3 view_normal(vec2 encoded) {
   vec3 n = mat3(frame.view) * decode_normal(encoded);
   float l = length(n);
   return l > 1e-6 ? n / l : vec3(0.0, 0.0, 1.0);  // a zero normal faces the camera
 }
+
+// The view-space position of AO texel q (taken from frame texel q * stride, ao_linearize.comp)
+// whose view z is z: the projection's x and y rows inverted at that z, folded into
+// z * (a * q + b) + (c * q + d) so that a march pays four multiply-adds per sample.
+struct ViewXY { vec2 a, b, c, d; };
+ViewXY view_xy_coefficients() {
+  mat4 P = frame.proj;
+  vec2 diag = vec2(P[0][0], P[1][1]), shear = vec2(P[2][0], P[2][1]), offset = vec2(P[3][0], P[3][1]);
+  vec2 k = 2.0 * ao.params.w / vec2(ao.extent.zw), m = 1.0 / vec2(ao.extent.zw) - 1.0;  // ndc = k q + m
+  if (frame.camera_pos.w > 0.5)  // orthographic: clip w is 1
+    return ViewXY(vec2(0.0), -shear / diag, k / diag, (m - offset) / diag);
+  return ViewXY(-k / diag, (-m - shear) / diag, vec2(0.0), -offset / diag);
+}
+vec3 view_position(ViewXY c, vec2 q, float z) { return vec3(z * (c.a * q + c.b) + (c.c * q + c.d), z); }
 
 // 4x4 ordered dither (Bayer), tiled 1:1 over the screen: 16 values in [0, 1).
 float dither4(ivec2 px, int permutation) {
