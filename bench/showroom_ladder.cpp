@@ -86,7 +86,15 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "showroom-ladder: %s on %s, %ux%u, %u frames per rung, reference first...\n", effect.c_str(),
                  scene_path.empty() ? "the default scene" : scene_path.c_str(), uint32_t(params.width), uint32_t(params.height),
                  frames);
-    LadderResult l = renderer.ladder(*gpu, params.frame_settings(), effect, frames);
+    LadderResult l = renderer.ladder(*gpu, params.frame_settings(), effect, frames, [](const LadderStep& s) {
+      if (!s.rung)
+        std::fprintf(stderr, "  [%zu/%zu] %-16s %8.0f ms wall  (%.1f s)\n", s.done, s.total, s.name.c_str(), s.elapsed_ms,
+                     s.elapsed_ms / 1000);
+      else
+        std::fprintf(stderr, "  [%zu/%zu] %-16s %8.2f ms GPU   rmse %.4f  psnr %.2f dB  ssim %.4f  (%.1f s)\n", s.done, s.total,
+                     s.name.c_str(), s.rung->median_ms, s.rung->error.rmse, s.rung->error.psnr_db, s.rung->error.ssim,
+                     s.elapsed_ms / 1000);
+    });
     std::filesystem::create_directories(out);
     std::ofstream(out + "/ladder.json") << protocol::ladder_json(l).dump(2) << "\n";
     std::ofstream(out + "/ladder.svg") << protocol::ladder_svg(l);
@@ -110,8 +118,6 @@ int main(int argc, char** argv) {
       html << "<tr><td>" << r.rung << "<td>" << r.median_ms << " (" << r.min_ms << ", " << r.max_ms << ")<td>" << r.error.rmse
            << "<td>" << r.error.psnr_db << "<td>" << r.error.max_abs << "<td>" << r.error.ssim << "<td><img src=\"" << name
            << "\" width=256></tr>\n";
-      std::fprintf(stderr, "  %-12s %8.2f ms  rmse %.4f  psnr %.2f dB  ssim %.4f\n", r.rung.c_str(), r.median_ms, r.error.rmse,
-                   r.error.psnr_db, r.error.ssim);
     }
     html << "</table>\n";
     std::fprintf(stderr, "showroom-ladder: wrote %s/{ladder.json,ladder.svg,index.html} and %zu heat maps\n", out.c_str(), l.rungs.size());

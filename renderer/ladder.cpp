@@ -55,7 +55,8 @@ LadderError compare(const std::vector<float>& a, const std::vector<float>& b, co
 }
 }  // namespace
 
-LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames) {
+LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames,
+                             const LadderProgress& progress) {
   const effects::EffectInfo& info = effects::find_effect(effects_, effect).info();
   if (!info.output) throw invalid_input("effect " + effect + " has no output of its own to measure");
   if (!info.rung("reference")) throw invalid_input("effect " + effect + " has no reference rung to measure against");
@@ -75,8 +76,11 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
   f.effects[effect].enabled = true;
   f.effects[effect].rung = "reference";
   auto t = std::chrono::steady_clock::now();
+  auto since = [t] { return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count(); };
+  size_t total = info.rungs.size(), done = 0;  // every rung, the reference among them
   RenderResult ref = render(gpu, f);
-  out.reference_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+  out.reference_ms = since();
+  if (progress) progress({"reference", nullptr, ++done, total, since()});
   const std::vector<float>& truth = ref.layer(*info.output)->data;
   const std::vector<float>& depth = ref.layer(Output::depth)->data;
   std::vector<bool> mask(depth.size());
@@ -99,6 +103,7 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
     lr.max_ms = *std::max_element(ms.begin(), ms.end());
     lr.error = compare(r.layer(*info.output)->data, truth, mask, f.width, f.height, &lr.abs_error);
     out.rungs.push_back(std::move(lr));
+    if (progress) progress({rung.name, &out.rungs.back(), ++done, total, since()});
   }
   return out;
 }

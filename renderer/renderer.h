@@ -80,7 +80,8 @@ class Renderer {
   // Every rung of `effect` and its reference on the frame `base` describes: the median, min and
   // max GPU ms of the effect's own passes over `frames` frames, and the error of the effect's
   // output against the reference where the effect applies (renderer/ladder.cpp).
-  LadderResult ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames);
+  LadderResult ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames,
+                      const LadderProgress& progress = {});
 
  private:
   struct Frame;

@@ -66,9 +66,11 @@ showroom_test(test_security test_security.cpp)
 target_compile_definitions(test_security PRIVATE SHOWROOMD_PATH="$<TARGET_FILE:showroomd>")
 add_dependencies(test_security showroomd)
 
-# showroom-ladder writes the JSON, the chart, a heat map per rung and the page that shows them.
+# showroom-ladder writes the JSON, the chart, a heat map per rung and the page that shows them,
+# and reports each step on stderr as it is measured (the reference first, the last rung last).
 add_test(NAME Ladder.CliWritesJsonChartHeatMapsAndPage
-         COMMAND bash -c "set -e; d=$(mktemp -d); $<TARGET_FILE:showroom-ladder> --width 32 --height 32 --frames 1 --ao_rays 8 --out $d; \
-grep -q '\"rung\": \"hbao-8-half\"' $d/ladder.json; grep -q '<svg' $d/ladder.svg; test -s $d/error-ssao.png; \
+         COMMAND bash -c "set -e; d=$(mktemp -d); $<TARGET_FILE:showroom-ladder> --width 32 --height 32 --frames 1 --ao_rays 8 --out $d 2>$d/log; \
+grep -q '\"rung\": \"hbao-2x8-half\"' $d/ladder.json; grep -Eq '^  \\[1/[0-9]+\\] reference ' $d/log; \
+grep -Eq '^  \\[([0-9]+)/\\1\\] hbao-8 .* ms GPU .*rmse' $d/log; grep -q '<svg' $d/ladder.svg; test -s $d/error-ssao.png; \
 test -s $d/error-hbao-8.png; grep -q 'ladder.svg' $d/index.html; ! $<TARGET_FILE:showroom-ladder> --effect bogus --out $d 2>/dev/null; rm -rf $d")
 set_tests_properties(Ladder.CliWritesJsonChartHeatMapsAndPage PROPERTIES TIMEOUT 300)

@@ -1,6 +1,7 @@
 #pragma once
 // The ladder: what each rung of an effect costs and how far it is from the effect's reference
 // on the same frame (renderer/ladder.cpp measures; protocol/ladder.cpp writes JSON and SVG).
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -26,5 +27,15 @@ struct LadderResult {
   double reference_ms = 0;    // wall time of the reference frame (CPU rays included)
   std::vector<LadderRung> rungs;  // the reference not among them
 };
+
+// Reported after the reference and after each rung, since a ladder takes seconds: what was just
+// measured (`rung` null for the reference), how many of `total` steps are done, the time so far.
+struct LadderStep {
+  std::string name;
+  const LadderRung* rung = nullptr;
+  size_t done = 0, total = 0;
+  double elapsed_ms = 0;
+};
+using LadderProgress = std::function<void(const LadderStep&)>;
 
 }  // namespace showroom
