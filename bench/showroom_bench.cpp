@@ -143,8 +143,8 @@ int main(int argc, char** argv) {
         FrameSettings fs = bare;
         fs.effects[e["name"]].rung = rung["name"];
         double own = 0, ms = frame_ms(fs, e["name"].get<std::string>(), &own);
-        std::printf("  %s:%-12s own passes %8.2f ms, frame %8.2f ms (%+.0f%%)\n", e["name"].get<std::string>().c_str(),
-                    rung["name"].get<std::string>().c_str(), own, ms, 100.0 * (ms / bare_ms - 1.0));
+        std::string label = e["name"].get<std::string>() + ":" + rung["name"].get<std::string>();
+        std::printf("  %-18s own passes %8.2f ms, frame %8.2f ms (%+.0f%%)\n", label.c_str(), own, ms, 100.0 * (ms / bare_ms - 1.0));
       }
     }
   }

@@ -295,7 +295,7 @@ std::vector<OptionSpec> make_options() {
          return s.empty() ? std::nullopt : std::optional<std::string>(s);
        }});
   add({"budget_ms", Kind::number, 0.001, 1e6, {}, "",
-       "a GPU time budget for the effects: per effect the costliest rung whose cost measured on this device fits", true, true,
+       "a GPU time budget for the effects: per effect the best rung whose cost measured on this device fits", true, true,
        [](RenderParams& p, const std::string& v, const Limits&) { p.budget_ms = parse_float("budget_ms", v, 0.001, 1e6); },
        [](const RenderParams& p) { return p.budget_ms ? std::optional<std::string>(number_text(float(*p.budget_ms))) : std::nullopt; }});
   // An effect's parameters: a row each, mapped onto the effect's settings by name.

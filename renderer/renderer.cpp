@@ -377,7 +377,8 @@ FrameSettings Renderer::apply_budget(const GpuScene& gpu, const FrameSettings& p
         if (!cost) continue;  // not called for in this scene: nothing to measure
       }
       if (cheapest < 0 || *cost < cheapest) cheapest = *cost, cheapest_name = rung.name;
-      if (*cost <= left && (!pick || *cost > pick_ms)) pick = &rung, pick_ms = *cost;
+      // Rungs are listed from the lowest quality to the highest: the last that fits is the best.
+      if (*cost <= left) pick = &rung, pick_ms = *cost;
     }
     EffectSettings& s = out.effects[info.name];
     std::ostringstream why;

@@ -368,7 +368,7 @@ TEST(Ao, BudgetPicksByMeasuredCost) {
   f.budget_ms = 1e6;
   RenderResult big = r.render(default_gpu(), f);
   ASSERT_TRUE(big.effects.at(0).added);
-  EXPECT_NE(big.effects.at(0).rung, "reference");  // CPU rays are not GPU time
+  EXPECT_EQ(big.effects.at(0).rung, "hbao-8");  // everything fits: the best GPU rung, not the reference's CPU rays
   EXPECT_NE(big.effects.at(0).why.find("budget_ms=1e+06 picks"), std::string::npos) << big.effects.at(0).why;
   f.budget_ms = 0.001;
   RenderResult none = r.render(default_gpu(), f);

@@ -71,7 +71,7 @@ struct FrameSettings {
   std::string variant;  // KHR_materials_variants name; empty: the default materials
   std::vector<MaterialOverride> materials;
   Quality quality = Quality::balanced;
-  // A GPU time budget for the effects: per effect, in registry order, the costliest rung whose
+  // A GPU time budget for the effects: per effect, in registry order, the best rung whose
   // measured cost fits what is left (Renderer::apply_budget). Rungs the request names stay.
   std::optional<double> budget_ms;
   std::map<std::string, EffectSettings> effects;  // by effect name; absent: the quality preset

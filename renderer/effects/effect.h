@@ -29,6 +29,8 @@ struct EffectInfo {
   std::string name;
   std::string help;
   Stage stage;
+  // From the lowest quality to the highest (the baseline first, the reference last): budget_ms
+  // picks the last that fits.
   std::vector<Rung> rungs;
   // The rung each quality level picks (FrameSettings::quality); a level not listed leaves the
   // effect off unless the request names a rung.
