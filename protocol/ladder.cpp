@@ -1,6 +1,7 @@
 #include "ladder.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <sstream>
 
@@ -84,10 +85,21 @@ std::string ladder_svg(const LadderResult& l) {
     for (auto* r : front) s << X(r->median_ms) << ',' << Y(r->error.rmse) << ' ';
     s << "\"/>\n";
   }
+  // Labels beside their points, moved down a line at a time while they would overlap one placed
+  // before (about 7 px per character at the chart's 12 px font).
+  std::vector<std::array<double, 4>> placed;  // x0, y0, x1, y1 of each label's box
   for (auto& r : l.rungs) {
     bool on_front = std::find(front.begin(), front.end(), &r) != front.end();
+    double x = X(r.median_ms) + 7, y = Y(r.error.rmse) - 6, w = 7.0 * double(r.rung.size());
+    auto overlaps = [&](double ty) {
+      return std::any_of(placed.begin(), placed.end(), [&](const auto& b) {
+        return x < b[2] && x + w > b[0] && ty - 12 < b[3] && ty > b[1];
+      });
+    };
+    for (int k = 0; k < 8 && overlaps(y); ++k) y += 14;
+    placed.push_back({x, y - 12, x + w, y});
     s << "<circle cx=\"" << X(r.median_ms) << "\" cy=\"" << Y(r.error.rmse) << "\" r=\"4\" fill=\"" << (on_front ? "#c33" : "#555")
-      << "\"/>\n<text x=\"" << X(r.median_ms) + 7 << "\" y=\"" << Y(r.error.rmse) - 6 << "\">" << xml(r.rung) << "</text>\n";
+      << "\"/>\n<text x=\"" << x << "\" y=\"" << y << "\">" << xml(r.rung) << "</text>\n";
   }
   s << "<text x=\"" << W - right << "\" y=\"" << top << "\" text-anchor=\"end\" fill=\"#c33\">Pareto front</text>\n";
   s << "</svg>\n";
