@@ -77,7 +77,9 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   // Ambient visibility, when an effect left one: at half size packed with view z, which the
   // lighting upsamples itself (shaders/lighting.frag), or at frame size.
   auto ao = board.count("ao.half") ? board.find("ao.half") : board.find("ao");
-  passes::LightTargets light = lighting_->add(g, f, gb, ao == board.end() ? 0 : ao->second);
+  auto shadow = board.find("shadow");  // the shadowed light's visibility (FrameSetup::shadowed_light)
+  passes::LightTargets light =
+      lighting_->add(g, f, gb, ao == board.end() ? 0 : ao->second, shadow == board.end() ? 0 : shadow->second);
   board["lighting.diffuse"] = light.diffuse;
   board["lighting.specular"] = light.specular;
   effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);
@@ -112,6 +114,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
       case Output::material_id:
       case Output::node_id: r = ids; break;
       case Output::ao: r = board.count("ao") ? board.at("ao") : constant_->add(g, f, "ao.unoccluded", 1.0f); break;
+      case Output::shadow: r = board.count("shadow") ? board.at("shadow") : constant_->add(g, f, "shadow.lit", 1.0f); break;
     }
     g.add_output(r);
     sources.push_back(r);
@@ -130,12 +133,16 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   std::vector<scene::Light> lights = frame_lights(scene);
   if (lights.size() > DeviceResources::kMaxLights) lights.resize(DeviceResources::kMaxLights);
   studio_constants(u, scene, params, lights.size());
+  int shadowed = shadowed_light(lights);
+  u.counts.z = shadowed;
   std::memcpy(dev_->frame_buffer().mapped(), &u, sizeof(u));
   pack_lights(lights, static_cast<gpu::LightData*>(dev_->lights_buffer().mapped()));
 
   passes::FrameSetup& f = fr.setup;
   f = dev_->frame_setup();
   f.gpu = &gpu;
+  f.lights = lights;
+  f.shadowed_light = shadowed;
   // A variant changes which material set a draw binds, nothing else: no upload, no pipeline.
   int variant = -1;
   if (!params.variant.empty()) {

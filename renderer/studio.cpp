@@ -19,7 +19,18 @@ std::vector<scene::Light> frame_lights(const scene::Scene& scene) {
   rim.direction = dir({0.1f, -0.4f, 0.9f});
   rim.color = {1.0f, 1.0f, 1.0f};
   rim.intensity = 1.4f;
+  // The key casts, a soft light of 3 degrees; fill and rim light the shadows' sides.
+  key.angular_diameter = 0.0524f;
+  fill.cast_shadows = rim.cast_shadows = false;
   return {key, fill, rim};
+}
+
+int shadowed_light(const std::vector<scene::Light>& lights) {
+  for (size_t i = 0; i < lights.size(); ++i)
+    if (lights[i].cast_shadows && lights[i].type == scene::LightType::directional) return int(i);
+  for (size_t i = 0; i < lights.size(); ++i)
+    if (lights[i].cast_shadows && lights[i].type == scene::LightType::spot) return int(i);
+  return -1;
 }
 
 void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const FrameSettings& settings, size_t light_count) {
@@ -32,7 +43,7 @@ void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const Fr
   u.tonemap = glm::vec4(settings.exposure, 0, 0, 0);
   int op = settings.tonemap == Tonemap::aces ? SR_TONEMAP_ACES
            : settings.tonemap == Tonemap::pbr_neutral ? SR_TONEMAP_PBR_NEUTRAL : SR_TONEMAP_LINEAR;
-  u.counts = glm::ivec4(int(light_count), op, 0, 0);
+  u.counts = glm::ivec4(int(light_count), op, -1, 0);  // z: the shadowed light (the renderer's)
 }
 
 void pack_lights(const std::vector<scene::Light>& lights, gpu::LightData* ld) {

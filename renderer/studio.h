@@ -12,6 +12,10 @@ namespace showroom {
 // bring none.
 std::vector<scene::Light> frame_lights(const scene::Scene& scene);
 
+// The light whose shadows the `shadow` output shows and the shadows effect renders: the first
+// casting directional light, else the first casting spot light; -1 for none.
+int shadowed_light(const std::vector<scene::Light>& lights);
+
 // Fills the frame constants that are not the view's: studio ambient and background, the tone
 // mapper and exposure, the light count.
 void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const FrameSettings& settings, size_t light_count);

@@ -13,6 +13,8 @@ layout(set = 1, binding = 3) uniform sampler2D g_material;
 // Ambient visibility from the ao effect: at frame size (r), at half size packed with view z
 // (r, g: upsampled here, depth-aware, so no full-size pass runs for it), or a 1x1 white texel.
 layout(set = 1, binding = 4) uniform sampler2D g_ao;
+// The shadowed light's visibility (frame.counts.z) from the shadows effect, or a 1x1 white texel.
+layout(set = 1, binding = 5) uniform sampler2D g_shadow;
 
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_diffuse;
@@ -48,7 +50,8 @@ void main() {
   vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
                                     : normalize(frame.camera_pos.xyz - s.position);
   vec3 diffuse, specular;
-  shade_all(s, v, diffuse, specular);
+  ivec2 shadow_size = textureSize(g_shadow, 0);
+  shade_all(s, v, texelFetch(g_shadow, min(px, shadow_size - 1), 0).r, diffuse, specular);
   o_diffuse = vec4(diffuse, 1.0);
   o_specular = vec4(specular, 1.0);
 }

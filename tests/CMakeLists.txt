@@ -26,6 +26,7 @@ showroom_test(test_render test_render.cpp)
 showroom_test(test_aovs test_aovs.cpp)
 showroom_test(test_effects test_effects.cpp)
 showroom_test(test_ao test_ao.cpp)
+showroom_test(test_shadows test_shadows.cpp)
 showroom_test(test_reference test_reference.cpp)
 showroom_test(test_graph_gpu test_graph_gpu.cpp)
 

@@ -4,7 +4,8 @@ namespace showroom {
 
 const char* to_string(Output o) {
   static const char* names[kOutputCount] = {"color",     "depth",    "position", "normal",  "albedo",      "emission",
-                                            "roughness", "metallic", "diffuse",  "specular", "material_id", "node_id", "ao"};
+                                            "roughness", "metallic", "diffuse",  "specular", "material_id", "node_id", "ao",
+                                            "shadow"};
   return names[int(o)];
 }
 
@@ -18,7 +19,8 @@ std::vector<std::string> channel_names(Output o) {
     case Output::metallic:
     case Output::material_id:
     case Output::node_id:
-    case Output::ao: return {std::string(to_string(o)) + ".X"};
+    case Output::ao:
+    case Output::shadow: return {std::string(to_string(o)) + ".X"};
     default: {
       std::string n = to_string(o);
       return {n + ".R", n + ".G", n + ".B"};

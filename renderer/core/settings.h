@@ -12,8 +12,8 @@
 namespace showroom {
 
 // Everything but colour is float data; several outputs of one frame share its graph.
-enum class Output { color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, specular, material_id, node_id, ao };
-constexpr int kOutputCount = 13;
+enum class Output { color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, specular, material_id, node_id, ao, shadow };
+constexpr int kOutputCount = 14;
 const char* to_string(Output o);
 // Channel names of an output, in order (EXR convention): R,G,B,A; Z; N.X..; P.X..;
 // <name>.R/G/B; <name>.X for scalars.

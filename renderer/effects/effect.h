@@ -52,6 +52,7 @@ struct EffectFrame {
   passes::FrameSetup& setup;
   const FrameSettings& settings;
   Blackboard& board;
+  std::string note;  // what add() wants explain=1 to say about this frame (a map's texel size)
 };
 
 // What an effect may create its device objects with.
@@ -80,6 +81,8 @@ class Effect {
   // Whether this frame calls for the effect: its scene content and settings (a requested
   // effect the scene does not call for costs nothing).
   virtual bool called_for(const EffectFrame& frame) const = 0;
+  // Why not, for explain=1, when called_for() says no.
+  virtual std::string why_not(const EffectFrame&) const { return "off: nothing in this frame calls for it"; }
   // Declares the effect's passes at `rung`.
   virtual void add(EffectFrame& frame, const Rung& rung) const = 0;
   // Rungs with a host stage: before the frame, the render path reads its G-buffer back and calls

@@ -5,6 +5,7 @@
 
 #define SHOWROOM_EFFECTS(X) \
   X(ao)                   \
+  X(shadows)              \
   X(none)
 
 namespace showroom::effects {
@@ -91,12 +92,13 @@ void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage,
     if (!rung) {
       run.why = why;
     } else if (!e->called_for(frame)) {
-      run.why = "off: nothing in this frame calls for it";
+      run.why = e->why_not(frame);
     } else {
+      frame.note.clear();
       e->add(frame, *rung);
       run.added = true;
       run.rung = rung->name;
-      run.why = "on at " + rung->name + " (" + why + ")";
+      run.why = "on at " + rung->name + " (" + why + (frame.note.empty() ? "" : "; " + frame.note) + ")";
     }
     report.push_back(std::move(run));
   }

@@ -4,14 +4,19 @@
 namespace showroom::passes {
 
 LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared)
-    : pass_(device, shared, "lighting.frag", 5, {kHdrFormat, kHdrFormat}) {}
+    : pass_(device, shared, "lighting.frag", 6, {kHdrFormat, kHdrFormat}) {}
 
-LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao) const {
+LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
+                               ResourceId shadow) const {
   LightTargets t;
   t.diffuse = g.create_image("light.diffuse", kHdrFormat);
   t.specular = g.create_image("light.specular", kHdrFormat);
-  if (!ao) ao = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
-  std::vector<ResourceId> inputs{gb.depth, gb.albedo, gb.normal, gb.material, ao};
+  ResourceId white = 0;
+  auto or_white = [&](ResourceId id) {
+    if (!id && !white) white = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+    return id ? id : white;
+  };
+  std::vector<ResourceId> inputs{gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow)};
   g.add_pass(
       "lighting",
       [&](PassBuilder& b) {

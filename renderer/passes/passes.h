@@ -71,6 +71,8 @@ struct FrameSetup {
   std::vector<uint32_t> draw_material;  // per scene draw: its material under the request's variant
   std::vector<uint32_t> opaque_draws;  // OPAQUE and MASK
   std::vector<uint32_t> blend_draws;   // BLEND, sorted back to front
+  std::vector<scene::Light> lights;    // what the frame is lit with (studio.h)
+  int shadowed_light = -1;             // index into lights (studio.h's shadowed_light)
 };
 
 struct GBufferTargets {
@@ -175,8 +177,9 @@ class GBufferPass {
 class LightingPass {
  public:
   LightingPass(VkDevice device, const SharedLayouts& shared);
-  // `ao`: ambient visibility at frame size (red channel), or 0 for none (the white texel).
-  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0) const;
+  // `ao`: ambient visibility (shaders/lighting.frag), `shadow`: the shadowed light's visibility
+  // at frame size; 0 for none (the white texel).
+  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0, ResourceId shadow = 0) const;
 
  private:
   FullscreenPass pass_;

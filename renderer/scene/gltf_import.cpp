@@ -104,6 +104,25 @@ class Importer {
     }
   }
 
+  // extras.showroom of a light (scene.h): each key optional, each checked.
+  static void showroom_light_extras(const tinygltf::Value& extras, const std::string& who, Light& out) {
+    if (!extras.IsObject() || !extras.Has("showroom")) return;
+    const tinygltf::Value& v = extras.Get("showroom");
+    if (!v.IsObject()) throw invalid_scene(who + " must be an object");
+    if (v.Has("castShadows")) {
+      if (!v.Get("castShadows").IsBool()) throw invalid_scene(who + ".castShadows must be true or false");
+      out.cast_shadows = v.Get("castShadows").Get<bool>();
+    }
+    auto number = [&](const char* key, double lo, double hi) {
+      const tinygltf::Value& x = v.Get(key);
+      double d = x.IsNumber() ? x.GetNumberAsDouble() : std::nan("");
+      if (!(d >= lo && d <= hi)) throw invalid_scene(who + "." + key + " must be a number in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+      return float(d);
+    };
+    if (v.Has("angularDiameterDeg")) out.angular_diameter = number("angularDiameterDeg", 0.0, 90.0) * 0.017453293f;
+    if (v.Has("radius")) out.radius = number("radius", 0.0, 1e9);
+  }
+
   void light(const tinygltf::Node& node, int n, const glm::mat4& world) {
     auto it = node.extensions.find("KHR_lights_punctual");
     if (it == node.extensions.end() || !it->second.IsObject() || !it->second.Has("light")) return;
@@ -126,6 +145,8 @@ class Importer {
       throw invalid_scene("KHR_lights_punctual light " + std::to_string(li) + " has a negative, NaN or Inf colour, intensity or range");
     if (out.type == LightType::spot && !(out.inner_cone >= 0 && out.inner_cone < out.outer_cone && out.outer_cone <= 1.5708f))
       throw invalid_scene("KHR_lights_punctual light " + std::to_string(li) + " needs 0 <= innerConeAngle < outerConeAngle <= pi/2");
+    out.cast_shadows = out.type != LightType::point;
+    showroom_light_extras(l.extras, "KHR_lights_punctual light " + std::to_string(li) + ".extras.showroom", out);
     out.position = glm::vec3(world[3]);
     glm::vec3 d = glm::mat3(world) * glm::vec3(0, 0, -1);
     float len = glm::length(d);

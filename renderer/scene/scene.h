@@ -78,6 +78,12 @@ struct Light {
   float inner_cone = 0.0f, outer_cone = 0.7853982f;
   glm::vec3 position{0.0f};
   glm::vec3 direction{0.0f, 0.0f, -1.0f};  // direction the light travels
+  // extras.showroom: castShadows (directional and spot lights cast unless false; point lights do
+  // not), angularDiameterDeg (directional: the disk it subtends, default the sun's), radius (spot
+  // and point: of the emitting sphere).
+  bool cast_shadows = true;
+  float angular_diameter = 0.00925f;  // radians: 0.53 degrees
+  float radius = 0.0f;
 };
 
 struct Camera {

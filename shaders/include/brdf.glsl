@@ -96,10 +96,17 @@ void shade_ambient(Surface s, vec3 v, inout vec3 diffuse, inout vec3 specular) {
   specular += hemisphere(spec_dir) * env_brdf * s.occlusion;
 }
 
-void shade_all(Surface s, vec3 v, out vec3 diffuse, out vec3 specular) {
+// `shadow`: the visibility of the shadowed light (frame.counts.z) here; direct light only.
+void shade_all(Surface s, vec3 v, float shadow, out vec3 diffuse, out vec3 specular) {
   diffuse = vec3(0.0);
   specular = vec3(0.0);
-  for (int i = 0; i < frame.counts.x; ++i) shade_light(s, v, lights[i], diffuse, specular);
+  for (int i = 0; i < frame.counts.x; ++i) {
+    vec3 d = vec3(0.0), sp = vec3(0.0);
+    shade_light(s, v, lights[i], d, sp);
+    float k = i == frame.counts.z ? shadow : 1.0;
+    diffuse += d * k;
+    specular += sp * k;
+  }
   shade_ambient(s, v, diffuse, specular);
   diffuse = finite_or_zero(diffuse);
   specular = finite_or_zero(specular);

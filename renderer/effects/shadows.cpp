@@ -1,0 +1,162 @@
+// `shadows`: the shadowed light's visibility (studio.h's shadowed_light: the first casting
+// directional light) from a shadow map, before lighting; the lighting multiplies that light's
+// direct light by it, never ambient light. The map is an orthographic fit of the light's view to
+// the scene's bounds. Rungs: `hard` (one comparison) and `pcf` (a rotated 16-tap Poisson disk of
+// fixed width), with a normal offset and a slope-scaled bias (shaders/shadows_lookup.comp).
+#include <algorithm>
+#include <cmath>
+#include <glm/glm.hpp>
+#include <glm/gtc/matrix_transform.hpp>
+#include <sstream>
+
+#include "camera.h"
+#include "effects/effect.h"
+
+namespace showroom::effects {
+
+namespace {
+
+// shaders/include/shadows.glsl's ShadowPush.
+struct ShadowPush {
+  glm::mat4 light;
+  float params[4];  // normal offset (texels), depth bias (texels), filter radius (texels), texel size (world)
+  float to_light[4];  // towards the light; w: the light-space depth range
+  int32_t extent[4];
+};
+static_assert(sizeof(ShadowPush) <= 128);
+
+constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+constexpr float kNormalOffsetTexels = 1.0f, kDepthBiasTexels = 1.5f;
+
+// The light's view and orthographic projection fitted around the scene's bounds.
+struct LightFit {
+  glm::mat4 view{1.0f}, proj{1.0f};
+  glm::vec3 eye{0.0f};
+  float texel = 0, depth_range = 1;
+};
+
+LightFit fit_directional(const scene::Bounds& b, glm::vec3 dir, uint32_t size) {
+  glm::vec3 lo = b.empty() ? glm::vec3(-1.0f) : b.min, hi = b.empty() ? glm::vec3(1.0f) : b.max;
+  glm::vec3 c = 0.5f * (lo + hi);
+  dir = glm::normalize(dir);
+  glm::vec3 up = std::abs(dir.y) < 0.99f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
+  glm::mat4 at_centre = glm::lookAtRH(c, c + dir, up);
+  glm::vec3 mn(std::numeric_limits<float>::max()), mx(-std::numeric_limits<float>::max());
+  for (int i = 0; i < 8; ++i) {
+    glm::vec3 corner(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
+    glm::vec3 v = glm::vec3(at_centre * glm::vec4(corner, 1.0f));
+    mn = glm::min(mn, v), mx = glm::max(mx, v);
+  }
+  float half = 0.5f * std::max({mx.x - mn.x, mx.y - mn.y, 1e-30f});
+  half *= 1.0f + 2.0f / float(size);  // a texel of margin so the bounds' rim is inside the map
+  float depth = std::max(mx.z - mn.z, 1e-30f), pad = 0.01f * depth + 1e-30f;
+  LightFit f;
+  // Centred on the bounds in x and y, the near plane just before the nearest corner.
+  glm::vec3 shift(0.5f * (mn.x + mx.x), 0.5f * (mn.y + mx.y), mx.z + pad);
+  f.view = glm::translate(glm::mat4(1.0f), -shift) * at_centre;
+  f.proj = reversed_orthographic(half, half, pad, depth + 2 * pad);
+  f.eye = glm::vec3(glm::inverse(f.view)[3]);
+  f.texel = 2 * half / float(size);
+  f.depth_range = depth + pad;
+  return f;
+}
+
+class ShadowsEffect : public Effect {
+ public:
+  explicit ShadowsEffect(const EffectDevice& d)
+      : Effect({"shadows",
+                "shadows of the key light (the first casting directional light): multiplies its direct light",
+                Stage::before_lighting,
+                {{"hard", "one shadow-map comparison, 2048x2048 map", {{"size", 2048}, {"taps", 1}, {"radius", 0}}},
+                 {"pcf", "Poisson-disk PCF, 16 taps over 2.5 texels, 2048x2048 map", {{"size", 2048}, {"taps", 16}, {"radius", 2.5}}}},
+                {{Quality::draft, "hard"}, {Quality::balanced, "pcf"}, {Quality::high, "pcf"}},
+                Output::shadow}),
+        depth_(d.device, d.layouts, {.fragment_shader = "shadows_depth.frag", .depth_write = true}),
+        lookup_(d.device, d.layouts, "shadows_lookup.comp", {kSampled, kSampled, kSampled, kStorage}, sizeof(ShadowPush)) {}
+
+  bool called_for(const EffectFrame& frame) const override {
+    const passes::FrameSetup& f = frame.setup;
+    return !f.opaque_draws.empty() && f.shadowed_light >= 0 &&
+           f.lights[size_t(f.shadowed_light)].type == scene::LightType::directional;
+  }
+
+  std::string why_not(const EffectFrame& frame) const override {
+    const passes::FrameSetup& f = frame.setup;
+    if (f.opaque_draws.empty()) return "off: nothing opaque casts or receives";
+    if (f.shadowed_light < 0) return "off: no light casts shadows (point lights are lit unshadowed)";
+    return "off: the casting light " + std::to_string(f.shadowed_light) +
+           " is a spot light; spot light shadows are not drawn yet, so it is lit unshadowed";
+  }
+
+  void add(EffectFrame& frame, const Rung& rung) const override {
+    FrameGraph& g = frame.graph;
+    passes::FrameSetup& f = frame.setup;
+    const scene::Light& light = f.lights[size_t(f.shadowed_light)];
+    uint32_t size = uint32_t(rung.params.at("size"));
+    LightFit fit = fit_directional(f.gpu->scene().bounds, light.direction, size);
+
+    gpu::FrameUniforms lu{};
+    lu.view = fit.view;
+    lu.proj = fit.proj;
+    lu.view_proj = fit.proj * fit.view;
+    lu.camera_pos = glm::vec4(fit.eye, 1.0f);  // orthographic
+    lu.viewport = glm::vec4(float(size), float(size), 1.0f / float(size), 1.0f / float(size));
+    VkDescriptorSet view = f.views->view_set(lu);
+
+    ImageInfo map_info;
+    map_info.format = passes::kDepthFormat;
+    map_info.size = SizeClass::absolute;
+    map_info.width = map_info.height = size;
+    ResourceId map = g.create_image("shadows.map", map_info);
+    g.add_pass(
+        "shadows.map", [&](PassBuilder& b) { b.write_depth(map, true, 0.0f); },  // reversed-Z: clear to far
+        [this, &f, view](VkCommandBuffer cmd, const PassResources&) { depth_.record(cmd, f, f.opaque_draws, view); });
+
+    ShadowPush push{};
+    push.light = lu.view_proj;
+    push.params[0] = kNormalOffsetTexels;
+    push.params[1] = kDepthBiasTexels;
+    push.params[2] = float(rung.params.at("radius"));
+    push.params[3] = fit.texel;
+    glm::vec3 to_light = -glm::normalize(light.direction);
+    push.to_light[0] = to_light.x, push.to_light[1] = to_light.y, push.to_light[2] = to_light.z;
+    push.to_light[3] = fit.depth_range;
+    push.extent[0] = int32_t(g.width()), push.extent[1] = int32_t(g.height());
+    push.extent[2] = push.extent[3] = int32_t(size);
+    ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
+    ResourceId out = g.create_image("shadow", VK_FORMAT_R32_SFLOAT);
+    vk::SpecConstants spec{{0, uint32_t(rung.params.at("taps"))}};
+    uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
+    g.add_pass(
+        "shadows.lookup",
+        [&](PassBuilder& b) {
+          b.read(depth);
+          b.read(normal);
+          b.read(map);
+          b.write(out, Use::storage_write);
+        },
+        [this, &f, depth, normal, map, out, push, spec, gx, gy](VkCommandBuffer cmd, const PassResources& res) {
+          lookup_.dispatch(cmd, f,
+                           {passes::Binding::sampled(res.view(depth), f.point_sampler),
+                            passes::Binding::sampled(res.view(normal), f.point_sampler),
+                            passes::Binding::sampled(res.view(map), f.point_sampler), passes::Binding::storage(res.view(out))},
+                           &push, gx, gy, 1, spec);
+        },
+        PassKind::compute);
+    frame.board["shadow"] = out;
+    std::ostringstream note;
+    note << "light " << f.shadowed_light << ", " << size << "x" << size << " map, texel " << fit.texel << " world units";
+    frame.note = note.str();
+  }
+
+ private:
+  passes::ScenePass depth_;
+  passes::ComputePass lookup_;
+};
+
+}  // namespace
+
+std::unique_ptr<Effect> make_shadows(const EffectDevice& device) { return std::make_unique<ShadowsEffect>(device); }
+
+}  // namespace showroom::effects

@@ -1,0 +1,270 @@
+// The shadows effect (renderer/effects/shadows.cpp): which lights cast, what the shadow output
+// holds, and the hard cases: a plate's shadow where geometry puts it, no acne on a lit plane at
+// 80 degrees to the light, a light parallel to its receiver, tiny and huge scenes.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <glm/glm.hpp>
+
+#include "gltf_builder.h"
+#include "renderer.h"
+#include "scene/default_scene.h"
+#include "scene/gltf_import.h"
+#include "validated_renderer.h"
+
+using namespace showroom;
+using nlohmann::json;
+
+namespace {
+constexpr int W = 96, H = 96;
+constexpr float kView = 2.5f;  // the camera sees x and z in [-kView, kView]
+
+// The quaternion turning -Z (a glTF light's and camera's forward) into `d`.
+std::vector<double> facing(glm::vec3 d) {
+  glm::vec3 a(0, 0, -1), b = glm::normalize(d);
+  float c = glm::dot(a, b);
+  if (c > 0.999999f) return {0, 0, 0, 1};
+  glm::vec3 axis = glm::cross(a, b);
+  if (glm::length(axis) < 1e-6f) return {1, 0, 0, 0};  // opposite: half a turn about X
+  axis = glm::normalize(axis);
+  float h = 0.5f * std::acos(std::clamp(c, -1.0f, 1.0f));
+  return {axis.x * std::sin(h), axis.y * std::sin(h), axis.z * std::sin(h), std::cos(h)};
+}
+
+// A floor (y = 0, facing up, half size 4), optionally a plate of side 1 at height 1, one light
+// travelling along `light_dir`, and an orthographic camera looking straight down; `k` scales it.
+scene::Scene plate_scene(glm::vec3 light_dir, bool plate, json light_extras = nullptr, const char* type = "directional",
+                         float k = 1.0f) {
+  test::GltfBuilder b;
+  auto quad = [&](float half, float y) {
+    int p = b.floats({-half * k, y * k, half * k, half * k, y * k, half * k, half * k, y * k, -half * k, -half * k, y * k, -half * k}, "VEC3", 3);
+    int n = b.floats({0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1, 0}, "VEC3", 3);
+    int i = b.indices({0, 1, 2, 0, 2, 3});
+    return b.node({{"mesh", b.mesh(p, n, i)}});
+  };
+  std::vector<int> roots{quad(4.0f, 0.0f)};
+  if (plate) roots.push_back(quad(0.5f, 1.0f));
+  json light = {{"type", type}, {"intensity", 3.0}};
+  if (std::string(type) == "spot") light["spot"] = {{"outerConeAngle", 0.6}};
+  if (!light_extras.is_null()) light["extras"] = light_extras;
+  b.j["extensionsUsed"] = {"KHR_lights_punctual"};
+  b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {light}}}}};
+  roots.push_back(b.node({{"rotation", facing(light_dir)},
+                          {"translation", {0.0, 3.0 * k, 0.0}},
+                          {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}}));
+  b.j["cameras"] = {{{"type", "orthographic"},
+                     {"orthographic", {{"xmag", kView * k}, {"ymag", kView * k}, {"znear", 0.1 * k}, {"zfar", 20.0 * k}}}}};
+  roots.push_back(b.node({{"camera", 0}, {"rotation", facing({0, -1, 0})}, {"translation", {0.0, 6.0 * k, 0.0}}}));
+  b.scene(roots);
+  return scene::import_gltf(b.glb(), scene::Bundle{}, {});
+}
+
+FrameSettings shadow_frame(const std::string& rung = "") {
+  FrameSettings f;
+  f.width = W;
+  f.height = H;
+  f.view.camera = 0;
+  f.outputs = {Output::shadow, Output::depth};
+  f.color = ColorEncoding::linear_hdr;
+  f.format = ImageFormat::exr;
+  f.effects["ao"].enabled = false;
+  if (!rung.empty()) f.effects["shadows"].rung = rung;
+  return f;
+}
+
+bool ran(const RenderResult& r, const std::string& prefix) {
+  return std::any_of(r.passes.begin(), r.passes.end(), [&](auto& p) { return p.name.rfind(prefix, 0) == 0; });
+}
+const effects::EffectRun* report(const RenderResult& r, const std::string& name) {
+  for (auto& e : r.effects)
+    if (e.name == name) return &e;
+  return nullptr;
+}
+
+// World x and z of pixel (col, row): the camera looks down with -z up the image.
+glm::vec2 floor_at(int col, int row) {
+  return {-kView + (col + 0.5f) / W * 2 * kView, -kView + (row + 0.5f) / H * 2 * kView};
+}
+}  // namespace
+
+// The light travels along (0.5, -1, 0): the plate's shadow lies on the floor over x in [0, 1],
+// z in [-0.5, 0.5], its part x > 0.5 visible beside the plate. Inside it: dark; well outside
+// it: lit (which also shows no acne at 27 degrees); the plate's top: lit.
+TEST(Shadows, PlateShadowFallsWhereTheGeometryPutsIt) {
+  auto& r = test::renderer();
+  scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true);
+  auto gpu = r.upload(s);
+  for (std::string rung : {"hard", "pcf"}) {
+    SCOPED_TRACE(rung);
+    RenderResult res = r.render(*gpu, shadow_frame(rung));
+    ASSERT_TRUE(ran(res, "shadows.map") && ran(res, "shadows.lookup"));
+    ASSERT_EQ(report(res, "shadows")->rung, rung);
+    const auto& vis = res.layer(Output::shadow)->data;
+    const auto& depth = res.layer(Output::depth)->data;
+    int inside = 0, outside = 0, top = 0;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        float v = vis[y * W + x];
+        ASSERT_TRUE(std::isfinite(v) && v >= 0.0f && v <= 1.0f) << v;
+        glm::vec2 p = floor_at(x, y);
+        bool on_plate = depth[y * W + x] < 5.5f;  // the plate is 5 from the camera, the floor 6
+        if (on_plate) {
+          if (std::abs(p.x) < 0.4f && std::abs(p.y) < 0.4f) {
+            EXPECT_GE(v, 0.99f) << "plate " << p.x << "," << p.y;
+            ++top;
+          }
+        } else if (p.x > 0.6f && p.x < 0.9f && std::abs(p.y) < 0.4f) {
+          EXPECT_LE(v, 0.02f) << "shadow " << p.x << "," << p.y;
+          ++inside;
+        } else if (p.x > 1.15f || p.x < -0.65f || std::abs(p.y) > 0.65f) {
+          EXPECT_GE(v, 0.99f) << "open floor " << p.x << "," << p.y;
+          ++outside;
+        }
+      }
+    EXPECT_GT(inside, 20);
+    EXPECT_GT(outside, W * H / 2);
+    EXPECT_GT(top, 100);
+    // `hard` is a step at the geometric edge x = 1 (within two map texels and a pixel).
+    if (rung == "hard") {
+      int row = H / 2;
+      for (int x = 0; x < W; ++x) {
+        float px = floor_at(x, row).x;
+        if (depth[row * W + x] < 5.5f) continue;
+        if (px > 0.55f && px < 0.95f) EXPECT_EQ(vis[row * W + x], 0.0f) << px;
+        if (px > 1.05f) EXPECT_EQ(vis[row * W + x], 1.0f) << px;
+      }
+    }
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// A lit plane at 80 degrees to the light, nothing above it: no acne (visibility >= 0.99); and a
+// light exactly parallel to it: finite everywhere.
+TEST(Shadows, GrazingAndParallelLightsLeaveAPlaneLit) {
+  auto& r = test::renderer();
+  float a = 80.0f * 3.14159265f / 180.0f;
+  for (glm::vec3 dir : {glm::vec3(std::sin(a), -std::cos(a), 0.0f), glm::vec3(0.3f, -std::cos(a), -std::sin(a))}) {
+    scene::Scene s = plate_scene(dir, false);
+    auto gpu = r.upload(s);
+    for (std::string rung : {"hard", "pcf"}) {
+      RenderResult res = r.render(*gpu, shadow_frame(rung));
+      ASSERT_TRUE(ran(res, "shadows.lookup"));
+      float lo = 1.0f;
+      for (float v : res.layer(Output::shadow)->data) lo = std::min(lo, v);
+      EXPECT_GE(lo, 0.99f) << rung;
+    }
+  }
+  scene::Scene parallel = plate_scene({1.0f, 0.0f, 0.0f}, true);
+  auto gpu = r.upload(parallel);
+  FrameSettings f = shadow_frame("pcf");
+  f.outputs = {Output::shadow, Output::color};
+  RenderResult res = r.render(*gpu, f);
+  for (auto& layer : res.layers)
+    for (float v : layer.data) ASSERT_TRUE(std::isfinite(v));
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// Only a casting directional light calls for shadows: castShadows false, a point light (lit
+// unshadowed), a spot light (not drawn yet), shadows:off and quality=off run no shadow pass and
+// leave the output at 1; explain says why.
+TEST(Shadows, OnlyACastingLightCallsForThem) {
+  auto& r = test::renderer();
+  struct Case {
+    scene::Scene s;
+    std::string why;
+  };
+  std::vector<Case> cases;
+  cases.push_back({plate_scene({0.5f, -1, 0}, true, {{"showroom", {{"castShadows", false}}}}), "no light casts"});
+  cases.push_back({plate_scene({0.5f, -1, 0}, true, nullptr, "point"), "point lights are lit unshadowed"});
+  cases.push_back({plate_scene({0.5f, -1, 0}, true, nullptr, "spot"), "spot light"});
+  for (auto& c : cases) {
+    auto gpu = r.upload(c.s);
+    RenderResult res = r.render(*gpu, shadow_frame());
+    EXPECT_FALSE(ran(res, "shadows.")) << c.why;
+    EXPECT_NE(report(res, "shadows")->why.find(c.why), std::string::npos) << report(res, "shadows")->why;
+    for (float v : res.layer(Output::shadow)->data) ASSERT_EQ(v, 1.0f);
+  }
+  scene::Scene s = plate_scene({0.5f, -1, 0}, true);
+  auto gpu = r.upload(s);
+  FrameSettings off = shadow_frame();
+  off.effects["shadows"].enabled = false;
+  FrameSettings quality_off = shadow_frame();
+  quality_off.quality = Quality::off;
+  for (auto* f : {&off, &quality_off}) {
+    RenderResult res = r.render(*gpu, *f);
+    EXPECT_FALSE(ran(res, "shadows."));
+    for (float v : res.layer(Output::shadow)->data) ASSERT_EQ(v, 1.0f);
+  }
+  // extras.showroom is checked.
+  EXPECT_THROW(plate_scene({0, -1, 0}, true, {{"showroom", {{"castShadows", "yes"}}}}), RenderError);
+  EXPECT_THROW(plate_scene({0, -1, 0}, true, {{"showroom", {{"angularDiameterDeg", -1}}}}), RenderError);
+  EXPECT_NO_THROW(plate_scene({0, -1, 0}, true, {{"showroom", {{"angularDiameterDeg", 10}, {"radius", 0.5}}}}));
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// The lighting multiplies the shadowed light's direct light by the visibility and leaves ambient
+// light alone: in the shadow, diffuse light drops but stays above zero (the studio ambient).
+TEST(Shadows, DarkenDirectLightOnly) {
+  auto& r = test::renderer();
+  scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true);
+  auto gpu = r.upload(s);
+  FrameSettings with = shadow_frame("hard");
+  with.outputs = {Output::diffuse, Output::shadow};
+  FrameSettings without = with;
+  without.effects["shadows"].enabled = false;
+  RenderResult a = r.render(*gpu, with), b = r.render(*gpu, without);
+  const auto& da = a.layer(Output::diffuse)->data;
+  const auto& db = b.layer(Output::diffuse)->data;
+  const auto& vis = a.layer(Output::shadow)->data;
+  size_t ch = da.size() / vis.size();
+  int shadowed = 0;
+  for (size_t i = 0; i < vis.size(); ++i) {
+    if (vis[i] == 0.0f) {
+      EXPECT_LT(da[i * ch], 0.5f * db[i * ch]);
+      EXPECT_GT(da[i * ch], 0.0f);  // ambient remains
+      ++shadowed;
+    } else if (vis[i] == 1.0f) {
+      EXPECT_NEAR(da[i * ch], db[i * ch], 1e-4f + 1e-4f * db[i * ch]);
+    }
+  }
+  EXPECT_GT(shadowed, 20);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// The same scene 1e-3 and 1e4 times as large casts the same shadow; the default scene's studio
+// key light casts, and explain names the map's texel size.
+TEST(Shadows, TinyAndHugeScenesAndTheStudioKeyLight) {
+  auto& r = test::renderer();
+  std::vector<float> base;
+  for (float k : {1.0f, 1e-3f, 1e4f}) {
+    SCOPED_TRACE(k);
+    scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true, nullptr, "directional", k);
+    auto gpu = r.upload(s);
+    RenderResult res = r.render(*gpu, shadow_frame("pcf"));
+    const auto& vis = res.layer(Output::shadow)->data;
+    if (base.empty()) {
+      base = vis;
+      continue;
+    }
+    double diff = 0;
+    for (size_t i = 0; i < vis.size(); ++i) diff += std::abs(vis[i] - base[i]);
+    EXPECT_LT(diff / vis.size(), 0.01);
+  }
+  scene::Scene d = scene::default_scene();
+  auto gpu = r.upload(d);
+  FrameSettings f = shadow_frame();
+  f.view.camera.reset();
+  RenderResult res = r.render(*gpu, f);
+  const effects::EffectRun* e = report(res, "shadows");
+  ASSERT_TRUE(e && e->added);
+  EXPECT_EQ(e->rung, "pcf");  // quality=balanced
+  EXPECT_NE(e->why.find("texel"), std::string::npos) << e->why;
+  float lo = 1.0f;
+  for (float v : res.layer(Output::shadow)->data) lo = std::min(lo, v);
+  EXPECT_LT(lo, 0.1f);  // the spheres shadow the floor
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
