@@ -313,6 +313,7 @@ std::vector<OptionSpec> make_options() {
                "ambient occlusion's reach, world units; geometry farther away occludes nothing");
   effect_param("ao_strength", "ao", "strength", 0, 4, "1", "a multiplier of the occlusion (0: none)");
   effect_param("ao_rays", "ao", "rays", 1, 4096, "256", "rays per pixel of ao:reference (Embree, on the CPU)");
+  effect_param("shadow_rays", "shadows", "rays", 1, 4096, "128", "rays per pixel of shadows:reference (Embree, on the CPU)");
   add({"jpeg_quality", Kind::integer, 1, 100, {}, "90", "JPEG quality", false, false,
        [](RenderParams& p, const std::string& v, const Limits&) { p.jpeg_quality = parse_int("jpeg_quality", v, 1, 100); },
        [](const RenderParams& p) {

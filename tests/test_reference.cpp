@@ -1,11 +1,12 @@
-// The ray-traced AO reference (renderer/reference/, Embree 3) against analytic answers: a unit
-// sphere resting on a plane, and a plane above a point for the falloff.
+// The ray-traced references (renderer/reference/, Embree 3) against analytic answers: a unit
+// sphere resting on a plane, a plane above a point for the falloff, a plate edge's penumbra.
 #include <gtest/gtest.h>
 
 #include <cmath>
 
 #include "reference/ao_reference.h"
 #include "reference/ray_scene.h"
+#include "reference/shadow_reference.h"
 
 using namespace showroom;
 using reference::AoSample;
@@ -82,4 +83,52 @@ TEST(Reference, FalloffUnderAPlaneMatchesTheIntegral) {
   // Nothing above within the radius: unoccluded. A bad normal: unoccluded, not NaN.
   auto open = reference::trace_ao(rays, {{{0, 0, 0}, {0, -1, 0}}, {{0, 0, 0}, {0, 0, 0}}, {{0, 0, 0}, {NAN, 0, 0}}}, {0.5f, 64, 1});
   for (float x : open) EXPECT_EQ(x, 1.0f);
+}
+
+// The shadow reference against the analytic penumbra: a square plate of side 1 at height 1, a
+// directional light straight down 10 degrees across. Across the middle of an edge the plate is a
+// half-plane to the light's disk: at the floor point x, directions with tan(theta_x) < 0.5 - x
+// are blocked, so visibility = 1 - (the disk's part beyond the chord at 0.5 - x), in tangent
+// units with the disk's radius tan(5 degrees). 4096 rays per point (a Hammersley set).
+TEST(Reference, PlateEdgeMatchesTheAnalyticPenumbra) {
+  scene::Scene s;
+  auto quad = [&](float half, float y) {
+    uint32_t base = uint32_t(s.vertices.size());
+    for (glm::vec2 c : {glm::vec2(-1, 1), glm::vec2(1, 1), glm::vec2(1, -1), glm::vec2(-1, -1)}) {
+      scene::Vertex v;
+      v.position = {c.x * half, y, c.y * half};
+      s.vertices.push_back(v);
+    }
+    s.indices.insert(s.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
+  };
+  quad(0.5f, 1.0f);  // the plate; the floor itself is where the samples lie
+  reference::RayScene rays(s);
+  const float half_angle = 5.0f * kPi / 180.0f, a = std::tan(half_angle);
+  auto segment = [&](float e) {  // the disk's fraction beyond a chord at distance e >= 0
+    float t = std::min(e / a, 1.0f);
+    return (std::acos(t) - t * std::sqrt(1 - t * t)) / kPi;
+  };
+  std::vector<AoSample> line;
+  std::vector<double> expected;
+  for (int k = 0; k <= 20; ++k) {
+    float x = 0.4f + 0.2f * k / 20;  // across the edge at x = 0.5, the penumbra 0.5 -+ 0.0875
+    line.push_back({{x, 0.0f, 0.0f}, {0, 1, 0}});
+    float e = 0.5f - x;  // > 0: the point is under the plate
+    double blocked = e >= 0 ? 1.0 - segment(e) : segment(-e);
+    expected.push_back(1.0 - blocked);
+  }
+  reference::ShadowReferenceOptions o;
+  o.to_light = {0, 1, 0};
+  o.cone = half_angle;
+  o.rays = 4096;
+  auto v = reference::trace_shadow(rays, line, o);
+  for (size_t k = 0; k < line.size(); ++k) EXPECT_NEAR(v[k], expected[k], 0.02) << "x = " << line[k].position.x;
+  EXPECT_EQ(v.front(), 0.0f);  // fully under the plate
+  EXPECT_EQ(v.back(), 1.0f);   // fully outside
+  // A point-like light (cone 0): a step at the edge.
+  o.cone = 0.0f;
+  o.rays = 8;
+  auto hard = reference::trace_shadow(rays, {{{0.49f, 0, 0}, {0, 1, 0}}, {{0.51f, 0, 0}, {0, 1, 0}}}, o);
+  EXPECT_EQ(hard[0], 0.0f);
+  EXPECT_EQ(hard[1], 1.0f);
 }

@@ -268,3 +268,47 @@ TEST(Shadows, TinyAndHugeScenesAndTheStudioKeyLight) {
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
+
+// shadows:reference traces Embree rays from the frame's G-buffer over the light's disk (here
+// 0.53 degrees): the plate's shadow where the geometry puts it; no shadow map is drawn for it;
+// and the ladder measures hard and pcf against it on the shadow output.
+TEST(Shadows, ReferenceAndLadder) {
+  auto& r = test::renderer();
+  scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true);
+  auto gpu = r.upload(s);
+  FrameSettings f = shadow_frame("reference");
+  f.effects["shadows"].params["rays"] = 32;
+  RenderResult res = r.render(*gpu, f);
+  EXPECT_TRUE(ran(res, "shadows.reference"));
+  EXPECT_FALSE(ran(res, "shadows.map"));
+  const auto& vis = res.layer(Output::shadow)->data;
+  const auto& depth = res.layer(Output::depth)->data;
+  int inside = 0, outside = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      glm::vec2 p = floor_at(x, y);
+      float v = vis[y * W + x];
+      if (depth[y * W + x] < 5.5f) continue;
+      if (p.x > 0.6f && p.x < 0.9f && std::abs(p.y) < 0.4f) {
+        EXPECT_LE(v, 0.02f);
+        ++inside;
+      } else if (p.x > 1.15f || std::abs(p.y) > 0.65f) {
+        EXPECT_GE(v, 0.99f);
+        ++outside;
+      }
+    }
+  EXPECT_GT(inside, 20);
+  EXPECT_GT(outside, W * H / 2);
+  FrameSettings l = shadow_frame();
+  l.effects["shadows"].params["rays"] = 32;
+  LadderResult ladder = r.ladder(*gpu, l, "shadows", 1);
+  EXPECT_EQ(ladder.output, "shadow");
+  ASSERT_EQ(ladder.rungs.size(), 2u);  // hard, pcf: the reference is not among them
+  for (auto& rung : ladder.rungs) {
+    EXPECT_TRUE(std::isfinite(rung.error.rmse)) << rung.rung;
+    EXPECT_LT(rung.error.rmse, 0.15) << rung.rung;  // only the shadow's edge differs
+    EXPECT_GT(rung.median_ms, 0.0) << rung.rung;
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}

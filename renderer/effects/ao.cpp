@@ -10,6 +10,7 @@
 
 #include "core/errors.h"
 #include "effects/effect.h"
+#include "effects/host_image.h"
 #include "reference/ao_reference.h"
 
 namespace showroom::effects {
@@ -56,7 +57,7 @@ class AoEffect : public Effect {
                  {Quality::high, "hbao-8"},
                  {Quality::reference, "reference"}},
                 Output::ao}),
-        context_(d.context),
+        reference_(d.context),
         hbao_(d.device, d.layouts, "ao_hbao.comp", {kStorage, kSampled, kStorage}, sizeof(AoPush)),
         ssao_(d.device, d.layouts, "ao_ssao.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
         blur_(d.device, d.layouts, "ao_blur.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
@@ -72,35 +73,25 @@ class AoEffect : public Effect {
 
   // The reference: Embree rays from the G-buffer, with the radius and falloff of the other rungs.
   void host(const HostFrame& hf, const Rung& rung) const override {
-    std::vector<reference::AoSample> samples;
-    std::vector<size_t> where;
-    for (size_t i = 0; i < hf.depth.size(); ++i)
-      if (hf.depth[i] > 0.0f) {
-        samples.push_back({{hf.position[i * 3], hf.position[i * 3 + 1], hf.position[i * 3 + 2]},
-                           {hf.normal[i * 3], hf.normal[i * 3 + 1], hf.normal[i * 3 + 2]}});
-        where.push_back(i);
-      }
+    HostSamples from = host_samples(hf);
     reference::AoReferenceOptions o;
     o.radius = radius(hf.settings, hf.gpu.scene());
     o.rays = uint32_t(param(hf.settings, "rays", float(rung.params.at("rays"))));
     // One render thread serves every client: the reference's rays are bounded per frame.
-    if (uint64_t(o.rays) * samples.size() > kMaxReferenceRays)
-      throw too_large("ao:reference would trace " + std::to_string(uint64_t(o.rays) * samples.size()) + " rays (" +
-                      std::to_string(o.rays) + " per pixel over " + std::to_string(samples.size()) +
+    if (uint64_t(o.rays) * from.samples.size() > kMaxReferenceRays)
+      throw too_large("ao:reference would trace " + std::to_string(uint64_t(o.rays) * from.samples.size()) + " rays (" +
+                      std::to_string(o.rays) + " per pixel over " + std::to_string(from.samples.size()) +
                       " pixels); the limit is " + std::to_string(kMaxReferenceRays) + ": lower ao_rays or the size");
     const scene::Scene& s = hf.gpu.scene();
     int variant = hf.settings.variant.empty() ? -1 : s.variant_index(hf.settings.variant);
-    auto ao = reference::trace_ao(hf.gpu.ray_scene(variant), samples, o);
-    size_t n = size_t(hf.width) * hf.height;
-    if (staging_.size() < n * 4) staging_ = vk::Buffer(context_, n * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
-    float* dst = static_cast<float*>(staging_.mapped());
-    std::fill(dst, dst + n, 1.0f);  // background: unoccluded
-    for (size_t k = 0; k < where.size(); ++k) dst[where[k]] = ao[k];
-    staged_ = {hf.width, hf.height};
+    reference_.stage(hf, from, reference::trace_ao(hf.gpu.ray_scene(variant), from.samples, o), 1.0f);  // background: unoccluded
   }
 
   void add(EffectFrame& frame, const Rung& rung) const override {
-    if (rung.name == "reference") return add_reference(frame);
+    if (rung.name == "reference") {
+      frame.board["ao"] = reference_.add_upload(frame.graph, "ao.reference", "ao", 1.0f);
+      return;
+    }
     FrameGraph& g = frame.graph;
     const passes::FrameSetup& f = frame.setup;
     bool half = rung.params.count("half") && rung.params.at("half") > 0;
@@ -170,37 +161,8 @@ class AoEffect : public Effect {
   }
 
  private:
-  // What the host stage computed, uploaded into a transient image. Without a host stage this
-  // frame (culled, or nothing staged at this size): unoccluded.
-  void add_reference(EffectFrame& frame) const {
-    FrameGraph& g = frame.graph;
-    ResourceId out = g.create_image("ao", kAoFormat);
-    bool staged = staged_ == std::pair<uint32_t, uint32_t>{g.width(), g.height()};
-    g.add_pass(
-        "ao.reference", [&](PassBuilder& b) { b.write(out, Use::transfer_dst); },
-        [this, out, staged](VkCommandBuffer cmd, const PassResources& res) {
-          const vk::Image& img = res.image(out);
-          if (!staged) {
-            VkClearColorValue one{{1.0f, 1.0f, 1.0f, 1.0f}};
-            VkImageSubresourceRange range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
-            vkCmdClearColorImage(cmd, img.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &one, 1, &range);
-            return;
-          }
-          VkBufferImageCopy c{};
-          c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
-          c.imageExtent = {img.width(), img.height(), 1};
-          vkCmdCopyBufferToImage(cmd, staging_.handle(), img.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &c);
-        },
-        PassKind::transfer);
-    frame.board["ao"] = out;
-    staged_ = {0, 0};  // used once: the next frame stages its own
-  }
-
   static float param(const FrameSettings& settings, const char* name, float fallback) {
-    auto it = settings.effects.find("ao");
-    if (it == settings.effects.end()) return fallback;
-    auto p = it->second.params.find(name);
-    return p == it->second.params.end() ? fallback : float(p->second);
+    return float(effect_param(settings, "ao", name, fallback));
   }
   static float radius(const FrameSettings& settings, const scene::Scene& scene) {
     const scene::Bounds& b = scene.bounds;
@@ -209,9 +171,7 @@ class AoEffect : public Effect {
     return param(settings, "radius", kDefaultRadiusFraction * diagonal);
   }
 
-  const vk::Context& context_;
-  mutable vk::Buffer staging_;                  // the host stage's result, frame-sized floats
-  mutable std::pair<uint32_t, uint32_t> staged_{0, 0};
+  mutable HostImage reference_;  // the host stage's result
 
   passes::ComputePass hbao_, ssao_, blur_, blur_half_, linearize_, upsample_;
 };

@@ -110,6 +110,9 @@ struct EffectRun {
 // The registry's effect called `name`; a RenderError (invalid input) listing the effects if none.
 const Effect& find_effect(const std::vector<std::unique_ptr<Effect>>& effects, const std::string& name);
 
+// A parameter the request gave an effect (ao_radius: "ao", "radius"), or `fallback`.
+double effect_param(const FrameSettings& settings, const std::string& effect, const std::string& name, double fallback);
+
 // The GPU ms of an effect's own passes (named "<effect>.<pass>") among `passes`; `ran`: any did.
 double effect_gpu_ms(const std::vector<PassTiming>& passes, const std::string& effect, bool* ran = nullptr);
 

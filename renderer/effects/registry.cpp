@@ -81,6 +81,13 @@ const Rung* chosen_rung(const EffectInfo& info, const FrameSettings& settings, s
   return info.rung(preset->second);
 }
 
+double effect_param(const FrameSettings& settings, const std::string& effect, const std::string& name, double fallback) {
+  auto it = settings.effects.find(effect);
+  if (it == settings.effects.end()) return fallback;
+  auto p = it->second.params.find(name);
+  return p == it->second.params.end() ? fallback : p->second;
+}
+
 void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage, EffectFrame& frame,
                std::vector<EffectRun>& report) {
   for (auto& e : effects) {

@@ -10,7 +10,11 @@
 #include <sstream>
 
 #include "camera.h"
+#include "core/errors.h"
 #include "effects/effect.h"
+#include "effects/host_image.h"
+#include "reference/shadow_reference.h"
+#include "studio.h"
 
 namespace showroom::effects {
 
@@ -28,6 +32,9 @@ static_assert(sizeof(ShadowPush) <= 128);
 constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 constexpr float kNormalOffsetTexels = 1.0f, kDepthBiasTexels = 1.5f;
+constexpr double kDefaultRays = 128;
+// The same bound per frame as ao:reference (one render thread serves every client).
+constexpr uint64_t kMaxReferenceRays = uint64_t(1) << 28;
 
 // The light's view and orthographic projection fitted around the scene's bounds.
 struct LightFit {
@@ -68,10 +75,13 @@ class ShadowsEffect : public Effect {
       : Effect({"shadows",
                 "shadows of the key light (the first casting directional light): multiplies its direct light",
                 Stage::before_lighting,
-                {{"hard", "one shadow-map comparison, 2048x2048 map", {{"size", 2048}, {"taps", 1}, {"radius", 0}}},
-                 {"pcf", "Poisson-disk PCF, 16 taps over 2.5 texels, 2048x2048 map", {{"size", 2048}, {"taps", 16}, {"radius", 2.5}}}},
-                {{Quality::draft, "hard"}, {Quality::balanced, "pcf"}, {Quality::high, "pcf"}},
+                {{"hard", "one shadow-map comparison, 1024x1024 map", {{"size", 1024}, {"taps", 1}, {"radius", 0}}},
+                 {"pcf", "Poisson-disk PCF, 16 taps over 2.5 texels, 1024x1024 map", {{"size", 1024}, {"taps", 16}, {"radius", 2.5}}},
+                 {"reference", "ray traced on the CPU with Embree from the frame's G-buffer: shadow_rays rays per pixel over the light's disk",
+                  {{"rays", kDefaultRays}}}},
+                {{Quality::draft, "hard"}, {Quality::balanced, "pcf"}, {Quality::high, "pcf"}, {Quality::reference, "reference"}},
                 Output::shadow}),
+        reference_(d.context),
         depth_(d.device, d.layouts, {.fragment_shader = "shadows_depth.frag", .depth_write = true}),
         lookup_(d.device, d.layouts, "shadows_lookup.comp", {kSampled, kSampled, kSampled, kStorage}, sizeof(ShadowPush)) {}
 
@@ -89,9 +99,34 @@ class ShadowsEffect : public Effect {
            " is a spot light; spot light shadows are not drawn yet, so it is lit unshadowed";
   }
 
+  bool has_host_stage(const Rung& rung) const override { return rung.name == "reference"; }
+  std::string host_pass() const override { return "shadows.reference"; }
+
+  // The reference: Embree rays from the G-buffer over the shadowed light's disk.
+  void host(const HostFrame& hf, const Rung& rung) const override {
+    std::vector<scene::Light> lights = frame_lights(hf.gpu.scene());
+    int key = shadowed_light(lights);
+    if (key < 0) return;  // nothing staged: the upload pass leaves everything lit
+    HostSamples from = host_samples(hf);
+    reference::ShadowReferenceOptions o;
+    o.to_light = -glm::normalize(lights[size_t(key)].direction);
+    o.cone = 0.5f * lights[size_t(key)].angular_diameter;
+    o.rays = uint32_t(effect_param(hf.settings, "shadows", "rays", rung.params.at("rays")));
+    if (uint64_t(o.rays) * from.samples.size() > kMaxReferenceRays)
+      throw too_large("shadows:reference would trace " + std::to_string(uint64_t(o.rays) * from.samples.size()) +
+                      " rays; the limit is " + std::to_string(kMaxReferenceRays) + ": lower shadow_rays or the size");
+    const scene::Scene& s = hf.gpu.scene();
+    int variant = hf.settings.variant.empty() ? -1 : s.variant_index(hf.settings.variant);
+    reference_.stage(hf, from, reference::trace_shadow(hf.gpu.ray_scene(variant), from.samples, o), 1.0f);  // background: lit
+  }
+
   void add(EffectFrame& frame, const Rung& rung) const override {
     FrameGraph& g = frame.graph;
     passes::FrameSetup& f = frame.setup;
+    if (rung.name == "reference") {
+      frame.board["shadow"] = reference_.add_upload(g, "shadows.reference", "shadow", 1.0f);
+      return;
+    }
     const scene::Light& light = f.lights[size_t(f.shadowed_light)];
     uint32_t size = uint32_t(rung.params.at("size"));
     LightFit fit = fit_directional(f.gpu->scene().bounds, light.direction, size);
@@ -151,6 +186,7 @@ class ShadowsEffect : public Effect {
   }
 
  private:
+  mutable HostImage reference_;  // the host stage's result
   passes::ScenePass depth_;
   passes::ComputePass lookup_;
 };

@@ -27,6 +27,8 @@ class RayScene {
   // The distance to the first hit along `dir` (unit) from `origin` within (tnear, tfar), or a
   // negative number for none. Thread-safe.
   float hit_distance(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const;
+  // Whether anything lies along `dir` within (tnear, tfar): the cheaper query. Thread-safe.
+  bool occluded(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const;
 
   double build_ms() const { return build_ms_; }
   uint64_t triangles() const { return triangles_; }

@@ -1,0 +1,50 @@
+#include "effects/host_image.h"
+
+#include <algorithm>
+
+namespace showroom::effects {
+
+HostSamples host_samples(const HostFrame& hf) {
+  HostSamples s;
+  for (size_t i = 0; i < hf.depth.size(); ++i)
+    if (hf.depth[i] > 0.0f) {
+      s.samples.push_back({{hf.position[i * 3], hf.position[i * 3 + 1], hf.position[i * 3 + 2]},
+                           {hf.normal[i * 3], hf.normal[i * 3 + 1], hf.normal[i * 3 + 2]}});
+      s.pixels.push_back(i);
+    }
+  return s;
+}
+
+void HostImage::stage(const HostFrame& hf, const HostSamples& from, const std::vector<float>& values, float fill) {
+  size_t n = size_t(hf.width) * hf.height;
+  if (staging_.size() < n * 4) staging_ = vk::Buffer(context_, n * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
+  float* dst = static_cast<float*>(staging_.mapped());
+  std::fill(dst, dst + n, fill);
+  for (size_t k = 0; k < from.pixels.size(); ++k) dst[from.pixels[k]] = values[k];
+  staged_ = {hf.width, hf.height};
+}
+
+ResourceId HostImage::add_upload(FrameGraph& g, const std::string& pass, const std::string& image, float fill) const {
+  ResourceId out = g.create_image(image, VK_FORMAT_R32_SFLOAT);
+  bool staged = staged_ == std::pair<uint32_t, uint32_t>{g.width(), g.height()};
+  g.add_pass(
+      pass, [&](PassBuilder& b) { b.write(out, Use::transfer_dst); },
+      [this, out, staged, fill](VkCommandBuffer cmd, const PassResources& res) {
+        const vk::Image& img = res.image(out);
+        if (!staged) {
+          VkClearColorValue value{{fill, fill, fill, fill}};
+          VkImageSubresourceRange range{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+          vkCmdClearColorImage(cmd, img.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &value, 1, &range);
+          return;
+        }
+        VkBufferImageCopy c{};
+        c.imageSubresource = {VK_IMAGE_ASPECT_COLOR_BIT, 0, 0, 1};
+        c.imageExtent = {img.width(), img.height(), 1};
+        vkCmdCopyBufferToImage(cmd, staging_.handle(), img.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &c);
+      },
+      PassKind::transfer);
+  staged_ = {0, 0};  // used once: the next frame stages its own
+  return out;
+}
+
+}  // namespace showroom::effects

@@ -1,0 +1,36 @@
+#pragma once
+// A host stage's result (a CPU reference: one float per frame pixel) and the transfer pass that
+// brings it into the frame: what the ao and shadows references share.
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "effects/effect.h"
+#include "reference/ao_reference.h"
+#include "vk/resources.h"
+
+namespace showroom::effects {
+
+// The G-buffer samples of a host frame: every pixel with geometry, and where each one is.
+struct HostSamples {
+  std::vector<reference::AoSample> samples;
+  std::vector<size_t> pixels;
+};
+HostSamples host_samples(const HostFrame& hf);
+
+class HostImage {
+ public:
+  explicit HostImage(const vk::Context& context) : context_(context) {}
+  // Keeps `values` (one per sample of `from`) for the next frame of this size; `fill` elsewhere.
+  void stage(const HostFrame& hf, const HostSamples& from, const std::vector<float>& values, float fill);
+  // Declares pass `pass` writing a new frame-sized R32F image `image`: what was staged for this
+  // size, used once; without it (the host stage culled), all `fill`.
+  ResourceId add_upload(FrameGraph& g, const std::string& pass, const std::string& image, float fill) const;
+
+ private:
+  const vk::Context& context_;
+  mutable vk::Buffer staging_;
+  mutable std::pair<uint32_t, uint32_t> staged_{0, 0};
+};
+
+}  // namespace showroom::effects

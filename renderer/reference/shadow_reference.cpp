@@ -1,0 +1,37 @@
+#include "reference/shadow_reference.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "reference/sampling.h"
+
+namespace showroom::reference {
+
+std::vector<float> trace_shadow(const RayScene& scene, const std::vector<AoSample>& samples, const ShadowReferenceOptions& o) {
+  std::vector<float> out(samples.size(), 1.0f);
+  const uint32_t rays = std::max(1u, o.rays);
+  glm::vec3 w = glm::normalize(o.to_light), tx, ty;
+  tangents(w, tx, ty);
+  const float cos_cone = std::cos(std::clamp(o.cone, 0.0f, 1.5f));
+  const float far = std::numeric_limits<float>::infinity();
+  for_each_parallel(samples.size(), o.threads, [&](size_t k) {
+    glm::vec3 p = samples[k].position, n = samples[k].normal;
+    float nl = glm::length(n);
+    if (!std::isfinite(nl) || std::abs(nl - 1.0f) > 1e-2f || !std::isfinite(p.x + p.y + p.z)) return;
+    glm::vec3 origin = offset_origin(p, n / nl);
+    uint32_t h = hash(uint32_t(k) * 0x9E3779B9u + o.seed);
+    uint32_t lit = 0;
+    for (uint32_t r = 0; r < rays; ++r) {
+      glm::vec2 uv = hammersley(r, rays, h);
+      // Uniform over the cone's solid angle: cos(theta) uniform in [cos(cone), 1].
+      float c = 1.0f - uv.x * (1.0f - cos_cone), s = std::sqrt(std::max(0.0f, 1.0f - c * c)), phi = 6.28318531f * uv.y;
+      glm::vec3 d = tx * (s * std::cos(phi)) + ty * (s * std::sin(phi)) + w * c;
+      if (!scene.occluded(origin, d, 0.0f, far)) ++lit;
+    }
+    out[k] = float(lit) / float(rays);
+  });
+  return out;
+}
+
+}  // namespace showroom::reference
