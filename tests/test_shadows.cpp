@@ -86,6 +86,25 @@ const effects::EffectRun* report(const RenderResult& r, const std::string& name)
 glm::vec2 floor_at(int col, int row) {
   return {-kView + (col + 0.5f) / W * 2 * kView, -kView + (row + 0.5f) / H * 2 * kView};
 }
+// The plate's shadow (light along (0.5, -1, 0)): floor pixels well inside it dark, well outside
+// it lit; answers how many of each were checked.
+std::pair<int, int> check_plate_shadow(const std::vector<float>& vis, const std::vector<float>& depth) {
+  int inside = 0, outside = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x) {
+      if (depth[y * W + x] < 5.5f) continue;  // the plate is 5 from the camera, the floor 6
+      glm::vec2 p = floor_at(x, y);
+      float v = vis[y * W + x];
+      if (p.x > 0.6f && p.x < 0.9f && std::abs(p.y) < 0.4f) {
+        EXPECT_LE(v, 0.02f) << "shadow " << p.x << "," << p.y;
+        ++inside;
+      } else if (p.x > 1.15f || p.x < -0.65f || std::abs(p.y) > 0.65f) {
+        EXPECT_GE(v, 0.99f) << "open floor " << p.x << "," << p.y;
+        ++outside;
+      }
+    }
+  return {inside, outside};
+}
 }  // namespace
 
 // The light travels along (0.5, -1, 0): the plate's shadow lies on the floor over x in [0, 1],
@@ -102,26 +121,18 @@ TEST(Shadows, PlateShadowFallsWhereTheGeometryPutsIt) {
     ASSERT_EQ(report(res, "shadows")->rung, rung);
     const auto& vis = res.layer(Output::shadow)->data;
     const auto& depth = res.layer(Output::depth)->data;
-    int inside = 0, outside = 0, top = 0;
+    int top = 0;
     for (int y = 0; y < H; ++y)
       for (int x = 0; x < W; ++x) {
         float v = vis[y * W + x];
         ASSERT_TRUE(std::isfinite(v) && v >= 0.0f && v <= 1.0f) << v;
         glm::vec2 p = floor_at(x, y);
-        bool on_plate = depth[y * W + x] < 5.5f;  // the plate is 5 from the camera, the floor 6
-        if (on_plate) {
-          if (std::abs(p.x) < 0.4f && std::abs(p.y) < 0.4f) {
-            EXPECT_GE(v, 0.99f) << "plate " << p.x << "," << p.y;
-            ++top;
-          }
-        } else if (p.x > 0.6f && p.x < 0.9f && std::abs(p.y) < 0.4f) {
-          EXPECT_LE(v, 0.02f) << "shadow " << p.x << "," << p.y;
-          ++inside;
-        } else if (p.x > 1.15f || p.x < -0.65f || std::abs(p.y) > 0.65f) {
-          EXPECT_GE(v, 0.99f) << "open floor " << p.x << "," << p.y;
-          ++outside;
+        if (depth[y * W + x] < 5.5f && std::abs(p.x) < 0.4f && std::abs(p.y) < 0.4f) {
+          EXPECT_GE(v, 0.99f) << "plate " << p.x << "," << p.y;
+          ++top;
         }
       }
+    auto [inside, outside] = check_plate_shadow(vis, depth);
     EXPECT_GT(inside, 20);
     EXPECT_GT(outside, W * H / 2);
     EXPECT_GT(top, 100);
@@ -283,20 +294,7 @@ TEST(Shadows, ReferenceAndLadder) {
   EXPECT_FALSE(ran(res, "shadows.map"));
   const auto& vis = res.layer(Output::shadow)->data;
   const auto& depth = res.layer(Output::depth)->data;
-  int inside = 0, outside = 0;
-  for (int y = 0; y < H; ++y)
-    for (int x = 0; x < W; ++x) {
-      glm::vec2 p = floor_at(x, y);
-      float v = vis[y * W + x];
-      if (depth[y * W + x] < 5.5f) continue;
-      if (p.x > 0.6f && p.x < 0.9f && std::abs(p.y) < 0.4f) {
-        EXPECT_LE(v, 0.02f);
-        ++inside;
-      } else if (p.x > 1.15f || std::abs(p.y) > 0.65f) {
-        EXPECT_GE(v, 0.99f);
-        ++outside;
-      }
-    }
+  auto [inside, outside] = check_plate_shadow(vis, depth);
   EXPECT_GT(inside, 20);
   EXPECT_GT(outside, W * H / 2);
   FrameSettings l = shadow_frame();
