@@ -24,7 +24,7 @@ float ambient_visibility(ivec2 px, float depth) {
   ivec2 size = textureSize(g_ao, 0);
   if (all(equal(size, ivec2(frame.viewport.xy))) || all(equal(size, ivec2(1)))) return texelFetch(g_ao, min(px, size - 1), 0).r;
   float zc = view_z_from_depth(depth);
-  return isnan(zc) || isinf(zc) ? 1.0 : ao_upsample(g_ao, px, zc);
+  return zc == 0.0 || isnan(zc) || isinf(zc) ? 1.0 : ao_upsample(g_ao, px, zc);  // as ao_upsample.comp
 }
 
 void main() {

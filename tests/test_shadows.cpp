@@ -35,7 +35,7 @@ std::vector<double> facing(glm::vec3 d) {
 // A floor (y = 0, facing up, half size 4), optionally a plate of side 1 at height 1, one light
 // travelling along `light_dir`, and an orthographic camera looking straight down; `k` scales it.
 scene::Scene plate_scene(glm::vec3 light_dir, bool plate, json light_extras = nullptr, const char* type = "directional",
-                         float k = 1.0f) {
+                         float k = 1.0f, glm::vec3 to_camera = {0, 1, 0}) {
   test::GltfBuilder b;
   auto quad = [&](float half, float y) {
     int p = b.floats({-half * k, y * k, half * k, half * k, y * k, half * k, half * k, y * k, -half * k, -half * k, y * k, -half * k}, "VEC3", 3);
@@ -55,7 +55,8 @@ scene::Scene plate_scene(glm::vec3 light_dir, bool plate, json light_extras = nu
                           {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}}));
   b.j["cameras"] = {{{"type", "orthographic"},
                      {"orthographic", {{"xmag", kView * k}, {"ymag", kView * k}, {"znear", 0.1 * k}, {"zfar", 20.0 * k}}}}};
-  roots.push_back(b.node({{"camera", 0}, {"rotation", facing({0, -1, 0})}, {"translation", {0.0, 6.0 * k, 0.0}}}));
+  glm::vec3 eye = glm::normalize(to_camera) * 6.0f * k;
+  roots.push_back(b.node({{"camera", 0}, {"rotation", facing(-to_camera)}, {"translation", {eye.x, eye.y, eye.z}}}));
   b.scene(roots);
   return scene::import_gltf(b.glb(), scene::Bundle{}, {});
 }
@@ -148,6 +149,32 @@ TEST(Shadows, PlateShadowFallsWhereTheGeometryPutsIt) {
     }
   }
   EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// A light straight down puts the plate's top on the nearest plane of the map's fit: it must still
+// be drawn (not clipped), so the floor under the plate, seen from the side, is dark.
+TEST(Shadows, TopOfTheBoundsStillCasts) {
+  auto& r = test::renderer();
+  scene::Scene s = plate_scene({0.0f, -1.0f, 0.0f}, true, nullptr, "directional", 1.0f, {1.0f, 1.0f, 0.0f});
+  auto gpu = r.upload(s);
+  for (std::string rung : {"hard", "pcf"}) {
+    FrameSettings f = shadow_frame(rung);
+    f.outputs = {Output::shadow, Output::position, Output::depth};
+    RenderResult res = r.render(*gpu, f);
+    const auto& vis = res.layer(Output::shadow)->data;
+    const auto& pos = res.layer(Output::position)->data;
+    const auto& depth = res.layer(Output::depth)->data;
+    int under = 0;
+    for (size_t i = 0; i < vis.size(); ++i) {
+      glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+      if (depth[i] > 0.0f && std::abs(p.y) < 1e-3f && std::abs(p.x) < 0.4f && std::abs(p.z) < 0.4f) {
+        EXPECT_LE(vis[i], 0.02f) << rung << " at " << p.x << "," << p.z;
+        ++under;
+      }
+    }
+    EXPECT_GT(under, 50) << rung;
+  }
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
 

@@ -48,7 +48,8 @@ LightFit fit_directional(const scene::Bounds& b, glm::vec3 dir, uint32_t size) {
   glm::vec3 c = 0.5f * (lo + hi);
   dir = glm::normalize(dir);
   glm::vec3 up = std::abs(dir.y) < 0.99f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
-  glm::mat4 at_centre = glm::lookAtRH(c, c + dir, up);
+  // Looking along dir from the origin, then moved: c + dir would lose dir in a far-off scene.
+  glm::mat4 at_centre = glm::lookAtRH(glm::vec3(0.0f), dir, up) * glm::translate(glm::mat4(1.0f), -c);
   glm::vec3 mn(std::numeric_limits<float>::max()), mx(-std::numeric_limits<float>::max());
   for (int i = 0; i < 8; ++i) {
     glm::vec3 corner(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
@@ -59,13 +60,14 @@ LightFit fit_directional(const scene::Bounds& b, glm::vec3 dir, uint32_t size) {
   half *= 1.0f + 2.0f / float(size);  // a texel of margin so the bounds' rim is inside the map
   float depth = std::max(mx.z - mn.z, 1e-30f), pad = 0.01f * depth + 1e-30f;
   LightFit f;
-  // Centred on the bounds in x and y, the near plane just before the nearest corner.
+  // Centred on the bounds in x and y, the eye `pad` before the nearest corner and the far plane
+  // `pad` past the farthest: no corner lies on a clipping plane.
   glm::vec3 shift(0.5f * (mn.x + mx.x), 0.5f * (mn.y + mx.y), mx.z + pad);
   f.view = glm::translate(glm::mat4(1.0f), -shift) * at_centre;
-  f.proj = reversed_orthographic(half, half, pad, depth + 2 * pad);
+  f.depth_range = depth + 2 * pad;
+  f.proj = reversed_orthographic(half, half, 0.0f, f.depth_range);
   f.eye = glm::vec3(glm::inverse(f.view)[3]);
   f.texel = 2 * half / float(size);
-  f.depth_range = depth + pad;
   return f;
 }
 
