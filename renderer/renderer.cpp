@@ -132,9 +132,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   gpu::FrameUniforms u = frame_uniforms(view, w, h);
   std::vector<scene::Light> lights = frame_lights(scene);
   if (lights.size() > DeviceResources::kMaxLights) lights.resize(DeviceResources::kMaxLights);
-  studio_constants(u, scene, params, lights.size());
-  int shadowed = shadowed_light(lights);
-  u.counts.z = shadowed;
+  studio_constants(u, scene, params, lights);
   std::memcpy(dev_->frame_buffer().mapped(), &u, sizeof(u));
   pack_lights(lights, static_cast<gpu::LightData*>(dev_->lights_buffer().mapped()));
 
@@ -142,7 +140,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   f = dev_->frame_setup();
   f.gpu = &gpu;
   f.lights = lights;
-  f.shadowed_light = shadowed;
+  f.shadowed_light = u.counts.z;
   // A variant changes which material set a draw binds, nothing else: no upload, no pipeline.
   int variant = -1;
   if (!params.variant.empty()) {

@@ -33,7 +33,8 @@ int shadowed_light(const std::vector<scene::Light>& lights) {
   return -1;
 }
 
-void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const FrameSettings& settings, size_t light_count) {
+void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const FrameSettings& settings,
+                      const std::vector<scene::Light>& lights) {
   // Studio ambient: full strength with the default rig, dimmer when the scene brings its own lights.
   float ambient = scene.lights.empty() ? 1.0f : 0.25f;
   u.ambient_sky = glm::vec4(glm::vec3(0.42f, 0.45f, 0.5f) * ambient, 0.0f);
@@ -43,7 +44,7 @@ void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const Fr
   u.tonemap = glm::vec4(settings.exposure, 0, 0, 0);
   int op = settings.tonemap == Tonemap::aces ? SR_TONEMAP_ACES
            : settings.tonemap == Tonemap::pbr_neutral ? SR_TONEMAP_PBR_NEUTRAL : SR_TONEMAP_LINEAR;
-  u.counts = glm::ivec4(int(light_count), op, -1, 0);  // z: the shadowed light (the renderer's)
+  u.counts = glm::ivec4(int(lights.size()), op, shadowed_light(lights), 0);
 }
 
 void pack_lights(const std::vector<scene::Light>& lights, gpu::LightData* ld) {

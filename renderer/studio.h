@@ -17,8 +17,9 @@ std::vector<scene::Light> frame_lights(const scene::Scene& scene);
 int shadowed_light(const std::vector<scene::Light>& lights);
 
 // Fills the frame constants that are not the view's: studio ambient and background, the tone
-// mapper and exposure, the light count.
-void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const FrameSettings& settings, size_t light_count);
+// mapper and exposure, the light count and the shadowed light.
+void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const FrameSettings& settings,
+                      const std::vector<scene::Light>& lights);
 
 // Packs lights into the shaders' layout (shared_structs.h).
 void pack_lights(const std::vector<scene::Light>& lights, gpu::LightData* out);

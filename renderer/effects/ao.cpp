@@ -30,8 +30,6 @@ constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 // The radius when the request gives none: this fraction of the scene bounds' diagonal.
 constexpr float kDefaultRadiusFraction = 0.1f;
 constexpr double kDefaultRays = 256;
-// About 10 s on 2 cores of this project's CI machine: 1024x1024 at 256 rays.
-constexpr uint64_t kMaxReferenceRays = uint64_t(1) << 28;
 // HBAO's bias angle (Helix: it hides the artefacts of per-pixel normals): 10 degrees.
 constexpr float kSinBias = 0.17364818f;
 
@@ -77,14 +75,8 @@ class AoEffect : public Effect {
     reference::AoReferenceOptions o;
     o.radius = radius(hf.settings, hf.gpu.scene());
     o.rays = uint32_t(param(hf.settings, "rays", float(rung.params.at("rays"))));
-    // One render thread serves every client: the reference's rays are bounded per frame.
-    if (uint64_t(o.rays) * from.samples.size() > kMaxReferenceRays)
-      throw too_large("ao:reference would trace " + std::to_string(uint64_t(o.rays) * from.samples.size()) + " rays (" +
-                      std::to_string(o.rays) + " per pixel over " + std::to_string(from.samples.size()) +
-                      " pixels); the limit is " + std::to_string(kMaxReferenceRays) + ": lower ao_rays or the size");
-    const scene::Scene& s = hf.gpu.scene();
-    int variant = hf.settings.variant.empty() ? -1 : s.variant_index(hf.settings.variant);
-    reference_.stage(hf, from, reference::trace_ao(hf.gpu.ray_scene(variant), from.samples, o), 1.0f);  // background: unoccluded
+    check_reference_rays("ao:reference", "ao_rays", o.rays, from.samples.size());
+    reference_.stage(hf, from, reference::trace_ao(host_ray_scene(hf), from.samples, o), 1.0f);  // background: unoccluded
   }
 
   void add(EffectFrame& frame, const Rung& rung) const override {

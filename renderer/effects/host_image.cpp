@@ -2,6 +2,9 @@
 
 #include <algorithm>
 
+#include "core/errors.h"
+#include "gpu_scene.h"
+
 namespace showroom::effects {
 
 HostSamples host_samples(const HostFrame& hf) {
@@ -13,6 +16,20 @@ HostSamples host_samples(const HostFrame& hf) {
       s.pixels.push_back(i);
     }
   return s;
+}
+
+const reference::RayScene& host_ray_scene(const HostFrame& hf) {
+  const std::string& v = hf.settings.variant;
+  return hf.gpu.ray_scene(v.empty() ? -1 : hf.gpu.scene().variant_index(v));
+}
+
+void check_reference_rays(const std::string& what, const std::string& option, uint64_t rays_per_pixel, size_t pixels) {
+  // About 10 s on 2 cores of this project's CI machine: 1024x1024 at 256 rays.
+  constexpr uint64_t kMaxReferenceRays = uint64_t(1) << 28;
+  if (rays_per_pixel * pixels > kMaxReferenceRays)
+    throw too_large(what + " would trace " + std::to_string(rays_per_pixel * pixels) + " rays (" + std::to_string(rays_per_pixel) +
+                    " per pixel over " + std::to_string(pixels) + " pixels); the limit is " + std::to_string(kMaxReferenceRays) +
+                    ": lower " + option + " or the size");
 }
 
 void HostImage::stage(const HostFrame& hf, const HostSamples& from, const std::vector<float>& values, float fill) {

@@ -18,6 +18,13 @@ struct HostSamples {
 };
 HostSamples host_samples(const HostFrame& hf);
 
+// The scene's triangles for the request's variant, as the references trace them.
+const reference::RayScene& host_ray_scene(const HostFrame& hf);
+
+// One render thread serves every client: a reference traces at most 2^28 rays per frame. Throws
+// a too-large RenderError naming `what` (shadows:reference) and `option` (shadow_rays) beyond it.
+void check_reference_rays(const std::string& what, const std::string& option, uint64_t rays_per_pixel, size_t pixels);
+
 class HostImage {
  public:
   explicit HostImage(const vk::Context& context) : context_(context) {}

@@ -10,7 +10,6 @@
 #include <sstream>
 
 #include "camera.h"
-#include "core/errors.h"
 #include "effects/effect.h"
 #include "effects/host_image.h"
 #include "reference/shadow_reference.h"
@@ -33,8 +32,6 @@ constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 constexpr float kNormalOffsetTexels = 1.0f, kDepthBiasTexels = 1.5f;
 constexpr double kDefaultRays = 128;
-// The same bound per frame as ao:reference (one render thread serves every client).
-constexpr uint64_t kMaxReferenceRays = uint64_t(1) << 28;
 
 // The light's view and orthographic projection fitted around the scene's bounds.
 struct LightFit {
@@ -114,12 +111,8 @@ class ShadowsEffect : public Effect {
     o.to_light = -glm::normalize(lights[size_t(key)].direction);
     o.cone = 0.5f * lights[size_t(key)].angular_diameter;
     o.rays = uint32_t(effect_param(hf.settings, "shadows", "rays", rung.params.at("rays")));
-    if (uint64_t(o.rays) * from.samples.size() > kMaxReferenceRays)
-      throw too_large("shadows:reference would trace " + std::to_string(uint64_t(o.rays) * from.samples.size()) +
-                      " rays; the limit is " + std::to_string(kMaxReferenceRays) + ": lower shadow_rays or the size");
-    const scene::Scene& s = hf.gpu.scene();
-    int variant = hf.settings.variant.empty() ? -1 : s.variant_index(hf.settings.variant);
-    reference_.stage(hf, from, reference::trace_shadow(hf.gpu.ray_scene(variant), from.samples, o), 1.0f);  // background: lit
+    check_reference_rays("shadows:reference", "shadow_rays", o.rays, from.samples.size());
+    reference_.stage(hf, from, reference::trace_shadow(host_ray_scene(hf), from.samples, o), 1.0f);  // background: lit
   }
 
   void add(EffectFrame& frame, const Rung& rung) const override {
