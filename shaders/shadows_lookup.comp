@@ -1,15 +1,25 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// The shadowed light's visibility per frame pixel from its shadow map: `hard` one comparison,
-// `pcf` a rotated Poisson disk of TAPS comparisons within a fixed radius. The receiver moves
-// along its normal by a texel-sized offset and its depth gets a slope-scaled bias, so a lit
-// plane does not shadow itself (acne); a receiver outside the map is lit.
+// The shadowed light's visibility per frame pixel from its shadow map (renderer/effects/shadows.cpp).
+// MODE 0, depth comparisons: `hard` one, `pcf` a rotated Poisson disk of TAPS within a fixed radius.
+// MODE 1, `pcss`: NVIDIA's percentage-closer soft shadows (Fernando 2005): a blocker search over
+// the search area, the penumbra from the blockers' mean distance, PCF over it.
+// MODE 2, `vsm`: Chebyshev's upper bound on the moments filtered by a fixed kernel: the mean of
+// TAPS bilinear samples over pcf's Poisson disk.
+// MODE 3, `vsm-soft`: the seed article "Post-filtered Soft Variance Shadow Mapping" as written:
+// the mean occluder distance from one coarse-mip sample over the search area, the penumbra from
+// it, and a rotated Poisson disk of moments at the mip of each sample's share of the penumbra.
+// A receiver that faces away from the light is in its own shadow (the map cannot say so at a
+// terminator, where the surface's own depth meets it). d is the distance from the light's near plane over the depth range (0..1); receivers move
+// along their normal by a texel-sized offset and get a slope-scaled bias, so a lit plane does not
+// shadow itself (acne); a receiver outside the map is lit.
 #include "shadows.glsl"
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(constant_id = 0) const int TAPS = 1;
+layout(constant_id = 1) const int MODE = 0;
 layout(set = 1, binding = 0) uniform sampler2D g_depth;
 layout(set = 1, binding = 1) uniform sampler2D g_normal;
-layout(set = 1, binding = 2) uniform sampler2D shadow_map;
+layout(set = 1, binding = 2) uniform sampler2D shadow_map;  // MODE 0, 1: depth; 2, 3: moments with mips
 layout(set = 1, binding = 3, r32f) uniform writeonly image2D shadow_out;
 
 // 16 points of a Poisson disk in the unit circle.
@@ -18,6 +28,21 @@ const vec2 kPoisson[16] = vec2[16](
     vec2(-0.9159, 0.4577), vec2(-0.8154, -0.8791), vec2(-0.3828, 0.2768), vec2(0.9748, 0.7565),
     vec2(0.4432, -0.9751), vec2(0.5374, -0.4737), vec2(-0.2650, -0.4189), vec2(0.7920, 0.1909),
     vec2(-0.2419, 0.9971), vec2(-0.8141, 0.9144), vec2(0.1998, 0.7864), vec2(0.1438, -0.1410));
+const float kPoissonRadius = 0.2294;  // half the smallest distance between two of the points
+
+// The article's UpperBoundShadow: Chebyshev's bound on the lit fraction, 1 where d is in front of
+// the mean; the variance is clamped to MIN_VARIANCE so a flat receiver (zero variance) is stable.
+float upper_bound(vec2 moments, float d) {
+  float variance = max(moments.y - moments.x * moments.x, sh.soft.z);
+  float diff = d - moments.x;
+  return d <= moments.x ? 1.0 : variance / (variance + diff * diff);
+}
+
+float pcf(vec2 at, mat2 rot, float radius, float z) {
+  float sum = 0.0;
+  for (int i = 0; i < TAPS; ++i) sum += shadow_test(shadow_map, ivec2(floor(at + rot * kPoisson[i & 15] * radius)), z);
+  return sum / float(TAPS);
+}
 
 void main() {
   ivec2 px = ivec2(gl_GlobalInvocationID.xy);
@@ -31,6 +56,10 @@ void main() {
   vec3 N = decode_normal(texelFetch(g_normal, px, 0).xy);
   vec3 L = sh.to_light.xyz;
   float n_l = clamp(dot(N, L), -1.0, 1.0);
+  if (!(n_l > 0.0)) {  // facing away from the light (or exactly parallel): in its own shadow
+    imageStore(shadow_out, px, vec4(0.0));
+    return;
+  }
   // Normal offset grows as the light grazes the surface; the depth bias follows the slope
   // (tan of the angle to the light), capped so a grazing receiver is not pushed through walls.
   float texel = sh.params.w;
@@ -43,17 +72,46 @@ void main() {
     return;
   }
   float z = lp.z + sh.params.y * texel * (1.0 + slope) / max(sh.to_light.w, 1e-30);
-  vec2 at = (lp.xy * 0.5 + 0.5) * vec2(sh.extent.zw);
-  float visibility;
-  if (TAPS <= 1) {
-    visibility = shadow_test(shadow_map, ivec2(floor(at)), z);
+  float d = 1.0 - z;
+  vec2 map_size = vec2(sh.extent.zw);
+  vec2 at = (lp.xy * 0.5 + 0.5) * map_size;
+  // Rotated per pixel (interleaved gradient noise) so the taps' pattern becomes fine noise.
+  float a = 6.2831853 * fract(52.9829189 * fract(dot(vec2(px), vec2(0.06711056, 0.00583715))));
+  mat2 rot = mat2(cos(a), sin(a), -sin(a), cos(a));
+  float search = sh.soft.y;
+  float visibility = 1.0;
+  if (MODE == 0) {
+    visibility = TAPS <= 1 ? shadow_test(shadow_map, ivec2(floor(at)), z) : pcf(at, rot, sh.params.z, z);
+  } else if (MODE == 1) {
+    float blockers = 0.0, blocker_d = 0.0;
+    for (int i = 0; i < 16; ++i) {
+      ivec2 t = clamp(ivec2(floor(at + rot * kPoisson[i] * (0.5 * search))), ivec2(0), sh.extent.zw - 1);
+      float ds = 1.0 - texelFetch(shadow_map, t, 0).r;
+      if (ds < d) blockers += 1.0, blocker_d += ds;
+    }
+    if (blockers > 0.0) {
+      float penumbra = min((d - blocker_d / blockers) * sh.soft.x, search);
+      visibility = pcf(at, rot, max(0.5 * penumbra, 0.5), z);
+    }
+  } else if (MODE == 2) {
+    vec2 sum = vec2(0.0);
+    for (int i = 0; i < TAPS; ++i) sum += textureLod(shadow_map, (at + rot * kPoisson[i & 15] * sh.params.z) / map_size, 0.0).rg;
+    visibility = upper_bound(sum / float(TAPS), d);
   } else {
-    // Rotated per pixel (interleaved gradient noise) so the taps' pattern becomes fine noise.
-    float a = 6.2831853 * fract(52.9829189 * fract(dot(vec2(px), vec2(0.06711056, 0.00583715))));
-    mat2 rot = mat2(cos(a), sin(a), -sin(a), cos(a));
-    float sum = 0.0;
-    for (int i = 0; i < TAPS; ++i) sum += shadow_test(shadow_map, ivec2(floor(at + rot * kPoisson[i & 15] * sh.params.z)), z);
-    visibility = sum / float(TAPS);
+    // The article's GetAverageOccluderDepth: one sample of the search area's mip.
+    vec2 moments = textureLod(shadow_map, at / map_size, log2(max(search, 1.0))).rg;
+    float p = upper_bound(moments, d);
+    // The article returns occluder distance 0 (the widest penumbra) for p > 0.99 to avoid
+    // dividing by 1 - p; here the whole search area is lit by the same bound, so it stops lit.
+    if (p <= 0.99) {
+      float occluder = (moments.x - p * d) / (1.0 - p);
+      float penumbra = min(max(d - occluder, 0.0) * sh.soft.x, search);  // EstimatePenumbraSize, diameter
+      // Each sample averages its own share of the disk: the mip of the points' spacing.
+      float lod = log2(max(penumbra * kPoissonRadius, 1.0));
+      vec2 sum = vec2(0.0);
+      for (int i = 0; i < TAPS; ++i) sum += textureLod(shadow_map, (at + rot * kPoisson[i & 15] * (0.5 * penumbra)) / map_size, lod).rg;
+      visibility = upper_bound(sum / float(TAPS), d);
+    }
   }
   imageStore(shadow_out, px, vec4(visibility));
 }

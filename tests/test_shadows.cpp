@@ -1,10 +1,13 @@
 // The shadows effect (renderer/effects/shadows.cpp): which lights cast, what the shadow output
 // holds, and the hard cases: a plate's shadow where geometry puts it, no acne on a lit plane at
-// 80 degrees to the light, a light parallel to its receiver, tiny and huge scenes.
+// 80 degrees to the light, a light parallel to its receiver, tiny and huge scenes, the soft
+// rungs against the analytic penumbra, light bleeding under stacked occluders, peter-panning.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <iostream>
+#include <map>
 #include <glm/glm.hpp>
 
 #include "gltf_builder.h"
@@ -32,19 +35,33 @@ std::vector<double> facing(glm::vec3 d) {
   return {axis.x * std::sin(h), axis.y * std::sin(h), axis.z * std::sin(h), std::cos(h)};
 }
 
-// A floor (y = 0, facing up, half size 4), optionally a plate of side 1 at height 1, one light
-// travelling along `light_dir`, and an orthographic camera looking straight down; `k` scales it.
-scene::Scene plate_scene(glm::vec3 light_dir, bool plate, json light_extras = nullptr, const char* type = "directional",
-                         float k = 1.0f, glm::vec3 to_camera = {0, 1, 0}) {
+// A floor (y = 0, facing up, half size 4); on it a plate of side 1 at height 1, two plates
+// stacked (side 1 at 0.25, side 0.6 at 1.5) or a unit cube; one light travelling along `light_dir`; and an
+// orthographic camera looking straight down (or from `to_camera`); `k` scales it all.
+enum class Occluder { none, plate, stacked, box };
+
+scene::Scene occluder_scene(Occluder what, glm::vec3 light_dir, json light_extras = nullptr, const char* type = "directional",
+                            float k = 1.0f, glm::vec3 to_camera = {0, 1, 0}) {
   test::GltfBuilder b;
+  // A quad through four corners (counter-clockwise seen from where `n` points).
+  auto quad4 = [&](std::vector<glm::vec3> c, glm::vec3 n) {
+    std::vector<float> pos, nrm;
+    for (auto& v : c) pos.insert(pos.end(), {v.x * k, v.y * k, v.z * k}), nrm.insert(nrm.end(), {n.x, n.y, n.z});
+    return b.node({{"mesh", b.mesh(b.floats(pos, "VEC3", 3), b.floats(nrm, "VEC3", 3), b.indices({0, 1, 2, 0, 2, 3}))}});
+  };
   auto quad = [&](float half, float y) {
-    int p = b.floats({-half * k, y * k, half * k, half * k, y * k, half * k, half * k, y * k, -half * k, -half * k, y * k, -half * k}, "VEC3", 3);
-    int n = b.floats({0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1, 0}, "VEC3", 3);
-    int i = b.indices({0, 1, 2, 0, 2, 3});
-    return b.node({{"mesh", b.mesh(p, n, i)}});
+    return quad4({{-half, y, half}, {half, y, half}, {half, y, -half}, {-half, y, -half}}, {0, 1, 0});
   };
   std::vector<int> roots{quad(4.0f, 0.0f)};
-  if (plate) roots.push_back(quad(0.5f, 1.0f));
+  if (what == Occluder::plate) roots.push_back(quad(0.5f, 1.0f));
+  if (what == Occluder::stacked) roots.push_back(quad(0.5f, 0.25f)), roots.push_back(quad(0.3f, 1.5f));
+  if (what == Occluder::box) {  // a unit cube standing on the floor: its top and four sides
+    roots.push_back(quad(0.5f, 1.0f));
+    roots.push_back(quad4({{0.5f, 0, 0.5f}, {0.5f, 0, -0.5f}, {0.5f, 1, -0.5f}, {0.5f, 1, 0.5f}}, {1, 0, 0}));
+    roots.push_back(quad4({{-0.5f, 0, -0.5f}, {-0.5f, 0, 0.5f}, {-0.5f, 1, 0.5f}, {-0.5f, 1, -0.5f}}, {-1, 0, 0}));
+    roots.push_back(quad4({{-0.5f, 0, 0.5f}, {0.5f, 0, 0.5f}, {0.5f, 1, 0.5f}, {-0.5f, 1, 0.5f}}, {0, 0, 1}));
+    roots.push_back(quad4({{0.5f, 0, -0.5f}, {-0.5f, 0, -0.5f}, {-0.5f, 1, -0.5f}, {0.5f, 1, -0.5f}}, {0, 0, -1}));
+  }
   json light = {{"type", type}, {"intensity", 3.0}};
   if (std::string(type) == "spot") light["spot"] = {{"outerConeAngle", 0.6}};
   if (!light_extras.is_null()) light["extras"] = light_extras;
@@ -60,6 +77,14 @@ scene::Scene plate_scene(glm::vec3 light_dir, bool plate, json light_extras = nu
   b.scene(roots);
   return scene::import_gltf(b.glb(), scene::Bundle{}, {});
 }
+
+scene::Scene plate_scene(glm::vec3 light_dir, bool plate, json light_extras = nullptr, const char* type = "directional",
+                         float k = 1.0f, glm::vec3 to_camera = {0, 1, 0}) {
+  return occluder_scene(plate ? Occluder::plate : Occluder::none, light_dir, light_extras, type, k, to_camera);
+}
+
+// Every rung drawn from a shadow map, from the lowest quality to the highest.
+const std::vector<std::string> kMapRungs = {"hard", "vsm", "pcf", "vsm-soft", "pcss"};
 
 FrameSettings shadow_frame(const std::string& rung = "") {
   FrameSettings f;
@@ -115,7 +140,7 @@ TEST(Shadows, PlateShadowFallsWhereTheGeometryPutsIt) {
   auto& r = test::renderer();
   scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true);
   auto gpu = r.upload(s);
-  for (std::string rung : {"hard", "pcf"}) {
+  for (const std::string& rung : kMapRungs) {
     SCOPED_TRACE(rung);
     RenderResult res = r.render(*gpu, shadow_frame(rung));
     ASSERT_TRUE(ran(res, "shadows.map") && ran(res, "shadows.lookup"));
@@ -158,7 +183,7 @@ TEST(Shadows, TopOfTheBoundsStillCasts) {
   auto& r = test::renderer();
   scene::Scene s = plate_scene({0.0f, -1.0f, 0.0f}, true, nullptr, "directional", 1.0f, {1.0f, 1.0f, 0.0f});
   auto gpu = r.upload(s);
-  for (std::string rung : {"hard", "pcf"}) {
+  for (const std::string& rung : kMapRungs) {
     FrameSettings f = shadow_frame(rung);
     f.outputs = {Output::shadow, Output::position, Output::depth};
     RenderResult res = r.render(*gpu, f);
@@ -186,7 +211,7 @@ TEST(Shadows, GrazingAndParallelLightsLeaveAPlaneLit) {
   for (glm::vec3 dir : {glm::vec3(std::sin(a), -std::cos(a), 0.0f), glm::vec3(0.3f, -std::cos(a), -std::sin(a))}) {
     scene::Scene s = plate_scene(dir, false);
     auto gpu = r.upload(s);
-    for (std::string rung : {"hard", "pcf"}) {
+    for (const std::string& rung : kMapRungs) {
       RenderResult res = r.render(*gpu, shadow_frame(rung));
       ASSERT_TRUE(ran(res, "shadows.lookup"));
       float lo = 1.0f;
@@ -276,12 +301,13 @@ TEST(Shadows, DarkenDirectLightOnly) {
 // key light casts, and explain names the map's texel size.
 TEST(Shadows, TinyAndHugeScenesAndTheStudioKeyLight) {
   auto& r = test::renderer();
+  for (std::string rung : {"pcf", "vsm-soft"}) {
   std::vector<float> base;
   for (float k : {1.0f, 1e-3f, 1e4f}) {
-    SCOPED_TRACE(k);
+    SCOPED_TRACE(rung + " at " + std::to_string(k));
     scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true, nullptr, "directional", k);
     auto gpu = r.upload(s);
-    RenderResult res = r.render(*gpu, shadow_frame("pcf"));
+    RenderResult res = r.render(*gpu, shadow_frame(rung));
     const auto& vis = res.layer(Output::shadow)->data;
     if (base.empty()) {
       base = vis;
@@ -290,6 +316,7 @@ TEST(Shadows, TinyAndHugeScenesAndTheStudioKeyLight) {
     double diff = 0;
     for (size_t i = 0; i < vis.size(); ++i) diff += std::abs(vis[i] - base[i]);
     EXPECT_LT(diff / vis.size(), 0.01);
+  }
   }
   scene::Scene d = scene::default_scene();
   auto gpu = r.upload(d);
@@ -328,11 +355,150 @@ TEST(Shadows, ReferenceAndLadder) {
   l.effects["shadows"].params["rays"] = 32;
   LadderResult ladder = r.ladder(*gpu, l, "shadows", 1);
   EXPECT_EQ(ladder.output, "shadow");
-  ASSERT_EQ(ladder.rungs.size(), 2u);  // hard, pcf: the reference is not among them
+  ASSERT_EQ(ladder.rungs.size(), kMapRungs.size());  // the reference is not among them
   for (auto& rung : ladder.rungs) {
     EXPECT_TRUE(std::isfinite(rung.error.rmse)) << rung.rung;
     EXPECT_LT(rung.error.rmse, 0.15) << rung.rung;  // only the shadow's edge differs
     EXPECT_GT(rung.median_ms, 0.0) << rung.rung;
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+namespace {
+// The analytic visibility beside the plate's edge x = 0.5, the light straight down with a disk of
+// half-angle `half_angle` (as test_reference's PlateEdgeMatchesTheAnalyticPenumbra): 1 - the
+// part of the disk, seen from (x, 0), that the plate 1 above blocks.
+double plate_edge_visibility(float x, float half_angle) {
+  const float a = std::tan(half_angle), pi = 3.14159265f;
+  auto segment = [&](float e) {  // the disk's fraction beyond a chord at distance e >= 0
+    float t = std::min(e / a, 1.0f);
+    return (std::acos(t) - t * std::sqrt(1 - t * t)) / pi;
+  };
+  float e = 0.5f - x;  // > 0: under the plate
+  return e >= 0 ? segment(e) : 1.0 - segment(-e);
+}
+
+struct EdgeError {
+  double mean_abs = 0;
+  int samples = 0;
+};
+// Each rung's visibility on the floor across the plate's edge x = 0.5 (|z| < 0.25), against the
+// analytic penumbra; the camera looks from +x and above, so the whole penumbra is in view.
+EdgeError edge_error(const RenderResult& res, float half_angle) {
+  const auto& vis = res.layer(Output::shadow)->data;
+  const auto& pos = res.layer(Output::position)->data;
+  const auto& depth = res.layer(Output::depth)->data;
+  EdgeError e;
+  for (size_t i = 0; i < vis.size(); ++i) {
+    glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+    if (!(depth[i] > 0.0f) || std::abs(p.y) > 1e-3f || std::abs(p.z) > 0.25f || std::abs(p.x - 0.5f) > 0.15f) continue;
+    e.mean_abs += std::abs(vis[i] - plate_edge_visibility(p.x, half_angle));
+    ++e.samples;
+  }
+  if (e.samples) e.mean_abs /= e.samples;
+  return e;
+}
+}  // namespace
+
+// A plate 1 above the floor and a light straight down 10 degrees across: its penumbra is 0.175
+// wide. The soft rungs follow the analytic penumbra closer than the fixed-width ones; the
+// reference (64 rays) follows it within its Monte Carlo noise.
+TEST(Shadows, SoftRungsFollowTheAnalyticPenumbra) {
+  auto& r = test::renderer();
+  const float half_angle = 5.0f * 3.14159265f / 180.0f;
+  scene::Scene s = occluder_scene(Occluder::plate, {0.0f, -1.0f, 0.0f}, {{"showroom", {{"angularDiameterDeg", 10}}}},
+                                  "directional", 1.0f, {1.0f, 1.0f, 0.0f});
+  auto gpu = r.upload(s);
+  std::map<std::string, double> err;
+  for (const std::string& rung : {std::string("reference"), std::string("hard"), std::string("pcf"), std::string("vsm-soft"), std::string("pcss")}) {
+    FrameSettings f = shadow_frame(rung);
+    f.width = f.height = 256;
+    f.outputs = {Output::shadow, Output::position, Output::depth};
+    f.effects["shadows"].params["rays"] = 64;
+    RenderResult res = r.render(*gpu, f);
+    EdgeError e = edge_error(res, half_angle);
+    ASSERT_GT(e.samples, 200) << rung;
+    err[rung] = e.mean_abs;
+    std::cout << "  shadows:" << rung << " mean |visibility - analytic| across the 10-degree penumbra: " << e.mean_abs
+              << " (" << e.samples << " pixels)\n";
+  }
+  EXPECT_LT(err["reference"], 0.03);  // 64 rays: a standard deviation of at most 0.0625 per pixel
+  for (const char* soft : {"vsm-soft", "pcss"}) {
+    EXPECT_LT(err[soft], 0.06) << soft;
+    EXPECT_LT(err[soft], 0.6 * err["pcf"]) << soft;
+    EXPECT_LT(err[soft], 0.6 * err["hard"]) << soft;
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// Light bleeding, VSM's known failure: a plate 0.25 above the floor and a smaller one at 1.5.
+// The floor under the lower plate is in full shadow, but where a filter window holds both plates'
+// depths the variance is large and Chebyshev's bound lets light through onto the floor below.
+// The comparison rungs stay dark; the variance rungs' bleeding is reported (and bounded).
+TEST(Shadows, StackedOccludersReportTheBleeding) {
+  auto& r = test::renderer();
+  scene::Scene s = occluder_scene(Occluder::stacked, {0.3f, -1.0f, 0.0f}, {{"showroom", {{"angularDiameterDeg", 4}}}},
+                                  "directional", 1.0f, {1.0f, 0.3f, 0.0f});
+  auto gpu = r.upload(s);
+  for (const std::string& rung : kMapRungs) {
+    FrameSettings f = shadow_frame(rung);
+    f.width = f.height = 256;
+    f.outputs = {Output::shadow, Output::position, Output::depth};
+    RenderResult res = r.render(*gpu, f);
+    const auto& vis = res.layer(Output::shadow)->data;
+    const auto& pos = res.layer(Output::position)->data;
+    const auto& depth = res.layer(Output::depth)->data;
+    double sum = 0, worst = 0;
+    int n = 0;
+    for (size_t i = 0; i < vis.size(); ++i) {
+      glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+      // The floor in the lower plate's umbra: its shadow spans x in [-0.425, 0.575] and z in
+      // [-0.5, 0.5] (light along (0.3, -1, 0), 4 degrees: a penumbra of 0.02 at this height).
+      if (!(depth[i] > 0.0f) || std::abs(p.y) > 1e-3f || std::abs(p.z) > 0.45f || p.x < -0.3f || p.x > 0.5f) continue;
+      sum += vis[i], worst = std::max<double>(worst, vis[i]), ++n;
+    }
+    ASSERT_GT(n, 400) << rung;
+    std::cout << "  shadows:" << rung << " under the stacked plates: mean visibility " << sum / n << ", at most " << worst
+              << " (" << n << " pixels; 0 is right)\n";
+    if (rung == "hard" || rung == "pcf" || rung == "pcss") EXPECT_LE(worst, 0.02) << rung;
+    EXPECT_LT(sum / n, 0.25) << rung;
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// Peter-panning: the bias and normal offset must not detach a shadow from its caster. A unit
+// cube on the floor, the light along (1, -1, 0) (0.53 degrees): the floor just beside the cube's
+// +x face is dark from within 2 map texels of the face.
+TEST(Shadows, ABoxShadowTouchesTheBox) {
+  auto& r = test::renderer();
+  scene::Scene s = occluder_scene(Occluder::box, {1.0f, -1.0f, 0.0f});
+  auto gpu = r.upload(s);
+  for (const std::string& rung : kMapRungs) {
+    FrameSettings f = shadow_frame(rung);
+    f.width = f.height = 256;
+    f.outputs = {Output::shadow, Output::position, Output::depth};
+    RenderResult res = r.render(*gpu, f);
+    const effects::EffectRun* e = report(res, "shadows");
+    ASSERT_TRUE(e && e->added) << rung;
+    size_t at = e->why.find("texel ");
+    ASSERT_NE(at, std::string::npos) << e->why;
+    float texel = std::stof(e->why.substr(at + 6));
+    ASSERT_GT(texel, 0.0f);
+    const auto& vis = res.layer(Output::shadow)->data;
+    const auto& pos = res.layer(Output::position)->data;
+    const auto& depth = res.layer(Output::depth)->data;
+    int n = 0;
+    for (size_t i = 0; i < vis.size(); ++i) {
+      glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+      // The shadow covers the floor over x in [0.5, 1.5]: check it from 2 texels past the face.
+      if (!(depth[i] > 0.0f) || std::abs(p.y) > 1e-3f || std::abs(p.z) > 0.4f || p.x < 0.5f + 2.0f * texel || p.x > 1.2f) continue;
+      EXPECT_LE(vis[i], 0.05f) << rung << " at x " << p.x << " (" << (p.x - 0.5f) / texel << " texels from the face)";
+      ++n;
+    }
+    EXPECT_GT(n, 300) << rung;
   }
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);

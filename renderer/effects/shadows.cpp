@@ -1,9 +1,13 @@
 // `shadows`: the shadowed light's visibility (studio.h's shadowed_light: the first casting
 // directional light) from a shadow map, before lighting; the lighting multiplies that light's
 // direct light by it, never ambient light. The map is an orthographic fit of the light's view to
-// the scene's bounds. Rungs: `hard` (one comparison) and `pcf` (a rotated 16-tap Poisson disk of
-// fixed width), with a normal offset and a slope-scaled bias (shaders/shadows_lookup.comp).
+// the scene's bounds. Rungs (shaders/shadows_lookup.comp): `hard` (one comparison), `vsm`
+// (Chebyshev on blurred moments), `pcf` (a rotated 16-tap Poisson disk of fixed width), `pcss`,
+// `vsm-soft` (the seed article "Post-filtered Soft Variance Shadow Mapping": moments with mips,
+// shaders/shadows_moments.frag, shadows_mips.comp), and the Embree `reference`. All of them offset the receiver
+// along its normal and bias its depth by the slope.
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <glm/glm.hpp>
 #include <glm/gtc/matrix_transform.hpp>
@@ -25,13 +29,29 @@ struct ShadowPush {
   float params[4];  // normal offset (texels), depth bias (texels), filter radius (texels), texel size (world)
   float to_light[4];  // towards the light; w: the light-space depth range
   int32_t extent[4];
+  float soft[4];  // penumbra texels per unit of d, search area (texels), MIN_VARIANCE, unused
 };
 static_assert(sizeof(ShadowPush) <= 128);
 
 constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 constexpr float kNormalOffsetTexels = 1.0f, kDepthBiasTexels = 1.5f;
+// The soft rungs' search area: the penumbra of the farthest occluder, at most this wide (the
+// article's fixed search area for directional lights).
+constexpr double kMaxSearchTexels = 64;
+// In units of d^2 (d: 0..1 over the light's depth range): well above float's cancellation in
+// E[d^2] - E[d]^2 (about 1e-7 for d near 1), well below a shadowed receiver's (d - mean)^2.
+constexpr float kMinVariance = 1e-6f;
+
+double param(const Rung& rung, const char* name, double fallback) {
+  auto it = rung.params.find(name);
+  return it == rung.params.end() ? fallback : it->second;
+}
 constexpr double kDefaultRays = 128;
+constexpr VkFormat kMomentsFormat = VK_FORMAT_R32G32_SFLOAT;  // the article's 32-bit moments
+constexpr uint32_t kSoftMips = 9;  // mips 0..8: the search area (at most 64 texels, mip 6) and one more
+
+enum Mode { kCompare = 0, kPcss = 1, kVsm = 2, kVsmSoft = 3 };
 
 // The light's view and orthographic projection fitted around the scene's bounds.
 struct LightFit {
@@ -74,15 +94,41 @@ class ShadowsEffect : public Effect {
       : Effect({"shadows",
                 "shadows of the key light (the first casting directional light): multiplies its direct light",
                 Stage::before_lighting,
-                {{"hard", "one shadow-map comparison, 1024x1024 map", {{"size", 1024}, {"taps", 1}, {"radius", 0}}},
-                 {"pcf", "Poisson-disk PCF, 16 taps over 2.5 texels, 1024x1024 map", {{"size", 1024}, {"taps", 16}, {"radius", 2.5}}},
+                {{"hard", "one shadow-map comparison, 1024x1024 map", {{"size", 1024}, {"taps", 1}, {"mode", kCompare}}},
+                 {"vsm", "variance shadow map: Chebyshev's bound on the moments filtered by pcf's kernel (16 bilinear taps over 2.5 texels), 1024x1024 map",
+                  {{"size", 1024}, {"taps", 16}, {"radius", 2.5}, {"mode", kVsm}}},
+                 {"pcf", "Poisson-disk PCF, 16 taps over 2.5 texels, 1024x1024 map",
+                  {{"size", 1024}, {"taps", 16}, {"radius", 2.5}, {"mode", kCompare}}},
+                 // 512: the moments' filtering hides the coarser texels; 1024 cost 24% more
+                 // with no lower error (README, the shadows ladder).
+                 {"vsm-soft", "post-filtered soft VSM (seed article): the mean occluder from one coarse mip of the moments, then 16 Poisson samples at the penumbra's mip, 512x512 map",
+                  {{"size", 512}, {"taps", 16}, {"mode", kVsmSoft}}},
+                 {"pcss", "percentage-closer soft shadows: a 16-tap blocker search, then 16-tap PCF over the penumbra, 1024x1024 map",
+                  {{"size", 1024}, {"taps", 16}, {"mode", kPcss}}},
                  {"reference", "ray traced on the CPU with Embree from the frame's G-buffer: shadow_rays rays per pixel over the light's disk",
                   {{"rays", kDefaultRays}}}},
-                {{Quality::draft, "hard"}, {Quality::balanced, "pcf"}, {Quality::high, "pcf"}, {Quality::reference, "reference"}},
+                {{Quality::draft, "hard"}, {Quality::balanced, "pcf"}, {Quality::high, "pcss"}, {Quality::reference, "reference"}},
                 Output::shadow}),
         reference_(d.context),
         depth_(d.device, d.layouts, {.fragment_shader = "shadows_depth.frag", .depth_write = true}),
-        lookup_(d.device, d.layouts, "shadows_lookup.comp", {kSampled, kSampled, kSampled, kStorage}, sizeof(ShadowPush)) {}
+        lookup_(d.device, d.layouts, "shadows_lookup.comp", {kSampled, kSampled, kSampled, kStorage}, sizeof(ShadowPush)),
+        moments_depth_(d.device, d.layouts,
+                       {.fragment_shader = "shadows_moments.frag", .color_formats = {kMomentsFormat}, .depth_write = true}),
+        mips_(d.device, d.layouts, "shadows_mips.comp", {kSampled, kStorage, kStorage, kStorage, kStorage}, 0) {
+    // The moments are filtered trilinearly where the device can (most desktop GPUs and lavapipe);
+    // elsewhere nearest texel and nearest mip.
+    VkFormatProperties props{};
+    vkGetPhysicalDeviceFormatProperties(d.context.physical(), kMomentsFormat, &props);
+    moments_linear_ = (props.optimalTilingFeatures & VK_FORMAT_FEATURE_SAMPLED_IMAGE_FILTER_LINEAR_BIT) != 0;
+    VkSamplerCreateInfo sci{VK_STRUCTURE_TYPE_SAMPLER_CREATE_INFO};
+    sci.magFilter = sci.minFilter = moments_linear_ ? VK_FILTER_LINEAR : VK_FILTER_NEAREST;
+    sci.mipmapMode = moments_linear_ ? VK_SAMPLER_MIPMAP_MODE_LINEAR : VK_SAMPLER_MIPMAP_MODE_NEAREST;
+    sci.addressModeU = sci.addressModeV = sci.addressModeW = VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE;
+    sci.maxLod = VK_LOD_CLAMP_NONE;
+    VkSampler sampler;
+    VK_CHECK(vkCreateSampler(d.device, &sci, nullptr, &sampler));
+    moments_sampler_ = vk::UniqueSampler(d.device, sampler);
+  }
 
   bool called_for(const EffectFrame& frame) const override {
     const passes::FrameSetup& f = frame.setup;
@@ -139,51 +185,108 @@ class ShadowsEffect : public Effect {
     map_info.size = SizeClass::absolute;
     map_info.width = map_info.height = size;
     ResourceId map = g.create_image("shadows.map", map_info);
+    int mode = int(rung.params.at("mode"));
+    bool variance = mode == kVsm || mode == kVsmSoft;
+    // The variance rungs draw their moments beside the depth (cleared to the far plane: d = 1).
+    ImageInfo moments_info = map_info;
+    moments_info.format = kMomentsFormat;
+    moments_info.mips = mode == kVsmSoft ? std::min<uint32_t>(kSoftMips, uint32_t(std::bit_width(size))) : 1;
+    ResourceId moments = variance ? g.create_image("shadows.moments", moments_info) : kNoResource;
     g.add_pass(
-        "shadows.map", [&](PassBuilder& b) { b.write_depth(map, true, 0.0f); },  // reversed-Z: clear to far
-        [this, &f, view](VkCommandBuffer cmd, const PassResources&) { depth_.record(cmd, f, f.opaque_draws, view); });
+        "shadows.map",
+        [&](PassBuilder& b) {
+          b.write_depth(map, true, 0.0f);  // reversed-Z: clear to far
+          if (variance) b.write_color(moments, true, {{1.0f, 1.0f, 0.0f, 0.0f}});
+        },
+        [this, &f, view, variance](VkCommandBuffer cmd, const PassResources&) {
+          (variance ? moments_depth_ : depth_).record(cmd, f, f.opaque_draws, view);
+        });
+
+    ResourceId lookup_map = map;
+    VkSampler lookup_sampler = f.point_sampler;
+    if (variance) {
+      lookup_map = moments, lookup_sampler = moments_sampler_.get();
+      if (mode == kVsmSoft) add_mips(g, f, moments, size, moments_info.mips);
+    }
 
     ShadowPush push{};
     push.light = lu.view_proj;
     push.params[0] = kNormalOffsetTexels;
     push.params[1] = kDepthBiasTexels;
-    push.params[2] = float(rung.params.at("radius"));
+    push.params[2] = float(param(rung, "radius", 0));
     push.params[3] = fit.texel;
     glm::vec3 to_light = -glm::normalize(light.direction);
     push.to_light[0] = to_light.x, push.to_light[1] = to_light.y, push.to_light[2] = to_light.z;
     push.to_light[3] = fit.depth_range;
     push.extent[0] = int32_t(g.width()), push.extent[1] = int32_t(g.height());
     push.extent[2] = push.extent[3] = int32_t(size);
+    // A directional light of angular diameter a: an occluder at distance D before the receiver
+    // casts a penumbra 2 D tan(a / 2) wide. The search area is the widest, capped.
+    float spread = 2.0f * std::tan(0.5f * std::clamp(light.angular_diameter, 0.0f, 3.1f));
+    float per_d = fit.depth_range * spread / fit.texel;
+    float search = std::clamp(per_d, 1.0f, float(effect_param(frame.settings, "shadows", "search", kMaxSearchTexels)));
+    push.soft[0] = per_d;
+    push.soft[1] = search;
+    push.soft[2] = kMinVariance;
     ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
     ResourceId out = g.create_image("shadow", VK_FORMAT_R32_SFLOAT);
-    vk::SpecConstants spec{{0, uint32_t(rung.params.at("taps"))}};
+    vk::SpecConstants spec{{0, uint32_t(rung.params.at("taps"))}, {1, uint32_t(mode)}};
     uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
     g.add_pass(
         "shadows.lookup",
         [&](PassBuilder& b) {
           b.read(depth);
           b.read(normal);
-          b.read(map);
+          b.read(lookup_map);
           b.write(out, Use::storage_write);
         },
-        [this, &f, depth, normal, map, out, push, spec, gx, gy](VkCommandBuffer cmd, const PassResources& res) {
+        [this, &f, depth, normal, lookup_map, lookup_sampler, out, push, spec, gx, gy](VkCommandBuffer cmd, const PassResources& res) {
           lookup_.dispatch(cmd, f,
                            {passes::Binding::sampled(res.view(depth), f.point_sampler),
                             passes::Binding::sampled(res.view(normal), f.point_sampler),
-                            passes::Binding::sampled(res.view(map), f.point_sampler), passes::Binding::storage(res.view(out))},
+                            passes::Binding::sampled(res.view(lookup_map), lookup_sampler), passes::Binding::storage(res.view(out))},
                            &push, gx, gy, 1, spec);
         },
         PassKind::compute);
     frame.board["shadow"] = out;
     std::ostringstream note;
     note << "light " << f.shadowed_light << ", " << size << "x" << size << " map, texel " << fit.texel << " world units";
+    if (mode == kPcss || mode == kVsmSoft) note << ", search area " << search << " texels";
+    if ((mode == kVsm || mode == kVsmSoft) && !moments_linear_) note << ", moments sampled nearest (no linear filtering of R32G32_SFLOAT here)";
     frame.note = note.str();
   }
 
  private:
+  // vsm-soft's mip chain of the moments, four levels per pass.
+  void add_mips(FrameGraph& g, const passes::FrameSetup& f, ResourceId moments, uint32_t size, uint32_t mips) const {
+    for (uint32_t first = 0; first + 1 < mips; first += 4) {
+      uint32_t levels = std::min<uint32_t>(4, mips - 1 - first);
+      uint32_t threads = std::max(size >> (first + 1), 1u), groups = (threads + 15) / 16;
+      vk::SpecConstants spec{{0, levels}};
+      g.add_pass(
+          "shadows.mips" + std::to_string(first + 1) + "to" + std::to_string(first + levels),
+          [&](PassBuilder& b) {
+            b.read(moments, Use::sampled, {first, 1, 0, 1});
+            b.write(moments, Use::storage_write, {first + 1, levels, 0, 1});
+          },
+          [this, &f, moments, first, levels, spec, groups](VkCommandBuffer cmd, const PassResources& res) {
+            std::vector<passes::Binding> binds{passes::Binding::sampled(res.view(moments, {first, 1, 0, 1}), f.point_sampler)};
+            // out1..out4: the mips after `first`; those the pass does not make repeat its last.
+            for (uint32_t i = 1; i <= 4; ++i)
+              binds.push_back(passes::Binding::storage(res.view(moments, {first + std::min(i, levels), 1, 0, 1})));
+            mips_.dispatch(cmd, f, binds, nullptr, groups, groups, 1, spec);
+          },
+          PassKind::compute);
+    }
+  }
+
   mutable HostImage reference_;  // the host stage's result
   passes::ScenePass depth_;
   passes::ComputePass lookup_;
+  passes::ScenePass moments_depth_;  // the variance rungs' map: depth and moments
+  passes::ComputePass mips_;
+  vk::UniqueSampler moments_sampler_;
+  bool moments_linear_ = false;
 };
 
 }  // namespace

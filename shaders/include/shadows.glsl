@@ -9,6 +9,8 @@ layout(push_constant) uniform ShadowPush {
   vec4 params;     // x: normal offset (texels), y: depth bias (texels), z: filter radius (texels), w: texel size (world units)
   vec4 to_light;   // xyz: unit vector towards the light, w: the light-space depth range (world units)
   ivec4 extent;    // xy: the frame's size, zw: the shadow map's
+  vec4 soft;       // x: penumbra diameter (texels) per unit of d between occluder and receiver, y: the
+                   // search area and largest penumbra (diameter, texels), z: MIN_VARIANCE (d^2 units)
 } sh;
 
 // 1 where the stored occluder is not nearer the light than `z` (reversed depth: nearer is larger).
