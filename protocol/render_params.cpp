@@ -328,6 +328,18 @@ std::vector<OptionSpec> make_options() {
          else throw bad_request("parameter 'tonemap' must be aces, pbr-neutral or linear, got " + quote(v));
        },
        [](const RenderParams& p) { return std::optional<std::string>(to_string(p.tonemap)); }});
+  add({"stage", Kind::choice, 0, 0, {"auto", "floor", "shadow-catcher", "none"}, "auto",
+       "the stage under the scene: a floor that receives shadows and AO, only their darkening over the backdrop "
+       "(shadow-catcher; transparent elsewhere in PNG and EXR), or nothing; auto: a floor unless the scene has its own",
+       false, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v == "auto") p.stage = StageKind::automatic;
+         else if (v == "floor") p.stage = StageKind::floor;
+         else if (v == "shadow-catcher") p.stage = StageKind::shadow_catcher;
+         else if (v == "none") p.stage = StageKind::none;
+         else throw bad_request("parameter 'stage' must be auto, floor, shadow-catcher or none, got " + quote(v));
+       },
+       [](const RenderParams& p) { return std::optional<std::string>(to_string(p.stage)); }});
   add({"exposure", Kind::number, kMinExposure, kMaxExposure, {}, "1", "a multiplier applied before tone mapping", false, true,
        [](RenderParams& p, const std::string& v, const Limits&) { p.exposure = parse_float("exposure", v, kMinExposure, kMaxExposure); },
        [](const RenderParams& p) { return std::optional<std::string>(number_text(p.exposure)); }});
@@ -449,6 +461,7 @@ FrameSettings RenderParams::frame_settings() const {
   f.color = format == ImageFormat::exr ? ColorEncoding::linear_hdr : ColorEncoding::display;
   f.format = format;
   f.tonemap = tonemap;
+  f.stage = stage;
   f.exposure = exposure;
   f.variant = variant;
   f.materials.assign(materials.begin(), materials.end());

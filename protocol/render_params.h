@@ -52,6 +52,7 @@ struct RenderParams {
   ImageFormat format = ImageFormat::png;
   Tonemap tonemap = Tonemap::aces;
   float exposure = 1.0f;
+  StageKind stage = StageKind::automatic;
   std::optional<int> camera;  // index into the glTF's cameras
   std::optional<std::array<float, 3>> eye, target, up;
   std::optional<float> yfov_degrees;

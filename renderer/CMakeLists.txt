@@ -17,6 +17,7 @@ add_library(showroom_renderer STATIC
   gpu_scene.cpp
   passes/common.cpp
   passes/gbuffer.cpp
+  passes/stage.cpp
   passes/lighting.cpp
   passes/combine.cpp
   passes/forward_blend.cpp

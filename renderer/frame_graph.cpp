@@ -89,7 +89,7 @@ void FrameGraph::add_pass(std::string name, const std::function<void(PassBuilder
   node.execute = std::move(execute);
   for (auto& a : node.reads) {
     if (a.id >= resources_.size()) throw std::logic_error("pass " + node.name + " reads an unknown resource");
-    if (is_write(a.use) && a.use != Use::color_attachment)
+    if (is_write(a.use) && a.use != Use::color_attachment && a.use != Use::depth_attachment)
       throw std::logic_error("pass " + node.name + " declares a write use as a read");
   }
   for (auto& a : node.writes) {

@@ -25,7 +25,7 @@ constexpr ResourceId kNoResource = UINT32_MAX;
 
 enum class Use {
   color_attachment,       // write: rendered to (read: loaded, for blending over)
-  depth_attachment,       // write: depth test and write
+  depth_attachment,       // write: depth test and write (read: loaded, for drawing over)
   depth_read_attachment,  // read: depth test without write
   sampled,                // read: sampled in a shader
   storage_read,           // read: an image load or a storage buffer read in a shader

@@ -46,6 +46,7 @@ Renderer::Renderer(const vk::ContextOptions& options) : dev_(std::make_unique<De
   VkDevice dev = dev_->device();
   const passes::SharedLayouts& layouts = dev_->layouts();
   gbuffer_ = std::make_unique<passes::GBufferPass>(dev, layouts);
+  stage_ = std::make_unique<passes::StagePass>(dev, layouts);
   lighting_ = std::make_unique<passes::LightingPass>(dev, layouts);
   combine_ = std::make_unique<passes::CombinePass>(dev, layouts);
   forward_ = std::make_unique<passes::ForwardBlendPass>(dev, layouts);
@@ -70,6 +71,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   // Effects come in at their stages through the blackboard: what they replace there, the passes
   // declared after them read.
   passes::GBufferTargets gb = gbuffer_->add(g, f);
+  if (f.stage.drawn()) stage_->add(g, f, gb);
   effects::Blackboard board{{"gbuffer.depth", gb.depth},   {"gbuffer.albedo", gb.albedo},     {"gbuffer.normal", gb.normal},
                             {"gbuffer.material", gb.material}, {"gbuffer.emission", gb.emission}};
   effects::EffectFrame frame{g, f, params, board};
@@ -132,7 +134,8 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   gpu::FrameUniforms u = frame_uniforms(view, w, h);
   std::vector<scene::Light> lights = frame_lights(scene);
   if (lights.size() > DeviceResources::kMaxLights) lights.resize(DeviceResources::kMaxLights);
-  studio_constants(u, scene, params, lights);
+  StageGeometry stage = frame_stage(scene, params);
+  studio_constants(u, scene, params, lights, stage);
   std::memcpy(dev_->frame_buffer().mapped(), &u, sizeof(u));
   pack_lights(lights, static_cast<gpu::LightData*>(dev_->lights_buffer().mapped()));
 
@@ -141,6 +144,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   f.gpu = &gpu;
   f.lights = lights;
   f.shadowed_light = u.counts.z;
+  f.stage = stage;
   // A variant changes which material set a draw binds, nothing else: no upload, no pipeline.
   int variant = -1;
   if (!params.variant.empty()) {

@@ -115,6 +115,7 @@ class Renderer {
   vk::UniqueQueryPool queries_;  // sized to the largest frame so far (run_frame)
   uint32_t query_capacity_ = 0;
   std::unique_ptr<passes::GBufferPass> gbuffer_;
+  std::unique_ptr<passes::StagePass> stage_;
   std::unique_ptr<passes::LightingPass> lighting_;
   std::unique_ptr<passes::CombinePass> combine_;
   std::unique_ptr<passes::ForwardBlendPass> forward_;

@@ -33,8 +33,31 @@ int shadowed_light(const std::vector<scene::Light>& lights) {
   return -1;
 }
 
+bool has_own_floor(const scene::Scene& scene) {
+  if (scene.bounds.empty()) return false;
+  glm::vec3 size = scene.bounds.max - scene.bounds.min;
+  float flat = 0.02f * scene.bounds.radius();
+  for (const scene::Draw& d : scene.draws) {
+    glm::vec3 ds = d.bounds_max - d.bounds_min;
+    if (ds.y <= flat && d.bounds_min.y - scene.bounds.min.y <= flat && ds.x >= 0.5f * size.x && ds.z >= 0.5f * size.z)
+      return true;
+  }
+  return false;
+}
+
+StageGeometry frame_stage(const scene::Scene& scene, const FrameSettings& settings) {
+  StageGeometry s;
+  if (scene.bounds.empty() || settings.stage == StageKind::none) return s;
+  s.kind = settings.stage == StageKind::automatic ? (has_own_floor(scene) ? StageKind::none : StageKind::floor) : settings.stage;
+  glm::vec3 c = scene.bounds.center();
+  s.centre = glm::vec3(c.x, scene.bounds.min.y, c.z);
+  s.radius = 4.0f * scene.bounds.radius();
+  if (!(s.radius > 0.0f) || !std::isfinite(s.radius)) s.kind = StageKind::none;
+  return s;
+}
+
 void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const FrameSettings& settings,
-                      const std::vector<scene::Light>& lights) {
+                      const std::vector<scene::Light>& lights, const StageGeometry& stage) {
   // Studio ambient: full strength with the default rig, dimmer when the scene brings its own lights.
   float ambient = scene.lights.empty() ? 1.0f : 0.25f;
   u.ambient_sky = glm::vec4(glm::vec3(0.42f, 0.45f, 0.5f) * ambient, 0.0f);
@@ -44,7 +67,12 @@ void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const Fr
   u.tonemap = glm::vec4(settings.exposure, 0, 0, 0);
   int op = settings.tonemap == Tonemap::aces ? SR_TONEMAP_ACES
            : settings.tonemap == Tonemap::pbr_neutral ? SR_TONEMAP_PBR_NEUTRAL : SR_TONEMAP_LINEAR;
-  u.counts = glm::ivec4(int(lights.size()), op, shadowed_light(lights), 0);
+  // counts.w: the stage (SR_STAGE_*), plus SR_STAGE_ALPHA when the image keeps an alpha channel
+  // (the shadow catcher is then transparent around its darkening).
+  int kind = stage.kind == StageKind::floor ? SR_STAGE_FLOOR : stage.kind == StageKind::shadow_catcher ? SR_STAGE_CATCHER : SR_STAGE_NONE;
+  bool alpha = settings.format == ImageFormat::png || settings.format == ImageFormat::exr;
+  u.counts = glm::ivec4(int(lights.size()), op, shadowed_light(lights), kind | (alpha ? SR_STAGE_ALPHA : 0));
+  u.stage = glm::vec4(stage.centre, stage.drawn() ? stage.radius : 0.0f);
 }
 
 void pack_lights(const std::vector<scene::Light>& lights, gpu::LightData* ld) {

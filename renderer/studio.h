@@ -16,10 +16,23 @@ std::vector<scene::Light> frame_lights(const scene::Scene& scene);
 // casting directional light, else the first casting spot light; -1 for none.
 int shadowed_light(const std::vector<scene::Light>& lights);
 
+// The stage of a frame (FrameSettings::stage resolved): a disc on the plane y = centre.y under
+// the scene's bounds, radius 4 times the bounds' radius; none for an empty scene.
+struct StageGeometry {
+  StageKind kind = StageKind::none;  // none, floor or shadow_catcher
+  glm::vec3 centre{0.0f};
+  float radius = 0.0f;
+  bool drawn() const { return kind == StageKind::floor || kind == StageKind::shadow_catcher; }
+};
+// Whether the scene brings its own floor: a draw that is flat (within 2% of the bounds' radius)
+// at the bounds' lowest y and spans at least half of their width and depth.
+bool has_own_floor(const scene::Scene& scene);
+StageGeometry frame_stage(const scene::Scene& scene, const FrameSettings& settings);
+
 // Fills the frame constants that are not the view's: studio ambient and background, the tone
-// mapper and exposure, the light count and the shadowed light.
+// mapper and exposure, the light count and the shadowed light, the stage.
 void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const FrameSettings& settings,
-                      const std::vector<scene::Light>& lights);
+                      const std::vector<scene::Light>& lights, const StageGeometry& stage);
 
 // Packs lights into the shaders' layout (shared_structs.h).
 void pack_lights(const std::vector<scene::Light>& lights, gpu::LightData* out);

@@ -4,7 +4,7 @@
 #include "packing.glsl"
 #include "reconstruct.glsl"
 // hdr = diffuse * albedo * (1 - metallic) + specular + emission; the studio backdrop where
-// nothing was drawn.
+// nothing was drawn; the stage (stage.frag) faded into the backdrop, or as a shadow catcher.
 layout(set = 1, binding = 0) uniform sampler2D g_depth;
 layout(set = 1, binding = 1) uniform sampler2D g_albedo;
 layout(set = 1, binding = 2) uniform sampler2D g_material;
@@ -15,20 +15,42 @@ layout(set = 1, binding = 5) uniform sampler2D l_specular;
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_hdr;
 
+vec3 backdrop() {
+  vec3 o, d;
+  corner_ray(gl_FragCoord.xy * frame.viewport.zw, o, d);
+  // D' is z-normalized towards the eye; the view direction is its opposite.
+  float t = clamp(-normalize(d).y * 0.5 + 0.5, 0.0, 1.0);
+  return mix(frame.background_bottom.rgb, frame.background_top.rgb, t);
+}
+
 void main() {
   ivec2 px = ivec2(gl_FragCoord.xy);
   float depth = texelFetch(g_depth, px, 0).r;
+  int stage = frame.counts.w & 3;
+  bool alpha = (frame.counts.w & SR_STAGE_ALPHA) != 0;
   if (depth <= 0.0) {
-    vec3 o, d;
-    corner_ray(gl_FragCoord.xy * frame.viewport.zw, o, d);
-    // D' is z-normalized towards the eye; the view direction is its opposite.
-    float t = clamp(-normalize(d).y * 0.5 + 0.5, 0.0, 1.0);
-    o_hdr = vec4(mix(frame.background_bottom.rgb, frame.background_top.rgb, t), 1.0);
+    // Around a shadow catcher an image with alpha is transparent, for compositing.
+    o_hdr = vec4(backdrop(), stage == SR_STAGE_CATCHER && alpha ? 0.0 : 1.0);
     return;
   }
+  vec4 mat = texelFetch(g_material, px, 0);
   vec3 albedo = texelFetch(g_albedo, px, 0).rgb;
-  float metallic = texelFetch(g_material, px, 0).x;
-  vec3 c = texelFetch(l_diffuse, px, 0).rgb * albedo * (1.0 - metallic) + texelFetch(l_specular, px, 0).rgb +
+  vec3 c = texelFetch(l_diffuse, px, 0).rgb * albedo * (1.0 - mat.x) + texelFetch(l_specular, px, 0).rgb +
            texelFetch(g_emission, px, 0).rgb;
-  o_hdr = vec4(finite_or_zero(c), 1.0);
+  c = finite_or_zero(c);
+  if (mat.w < 0.75 && stage != SR_STAGE_NONE) {
+    // The stage fades into the backdrop over the outer half of its radius.
+    vec3 p = world_position(gl_FragCoord.xy * frame.viewport.zw, depth);
+    float fade = 1.0 - smoothstep(0.5, 1.0, length(p.xz - frame.stage.xz) / max(frame.stage.w, 1e-30));
+    if (stage == SR_STAGE_CATCHER) {
+      float darkening = (1.0 - clamp(texelFetch(l_diffuse, px, 0).r, 0.0, 1.0)) * fade;
+      // With alpha: black at the darkening's opacity over whatever the page shows; without: the
+      // backdrop darkened.
+      o_hdr = alpha ? vec4(0.0, 0.0, 0.0, darkening) : vec4(backdrop() * (1.0 - darkening), 1.0);
+    } else {
+      o_hdr = vec4(mix(backdrop(), c, fade), 1.0);
+    }
+    return;
+  }
+  o_hdr = vec4(c, 1.0);
 }

@@ -51,7 +51,21 @@ void main() {
                                     : normalize(frame.camera_pos.xyz - s.position);
   vec3 diffuse, specular;
   ivec2 shadow_size = textureSize(g_shadow, 0);
-  shade_all(s, v, texelFetch(g_shadow, min(px, shadow_size - 1), 0).r, diffuse, specular);
+  float shadow = texelFetch(g_shadow, min(px, shadow_size - 1), 0).r;
+  shade_all(s, v, shadow, diffuse, specular);
+  if (mat.w < 0.75 && (frame.counts.w & 3) == SR_STAGE_CATCHER) {
+    // The shadow catcher keeps only the darkening: its light over what it would get unshadowed
+    // and unoccluded (combine.frag darkens the backdrop by it).
+    vec3 open_diffuse, open_specular;
+    s.occlusion = 1.0;
+    shade_all(s, v, 1.0, open_diffuse, open_specular);
+    const vec3 kLuma = vec3(0.2126, 0.7152, 0.0722);
+    float open_light = dot(open_diffuse, kLuma);
+    float ratio = open_light > 0.0 ? clamp(dot(diffuse, kLuma) / open_light, 0.0, 1.0) : 1.0;
+    o_diffuse = vec4(vec3(ratio), 1.0);
+    o_specular = vec4(0.0, 0.0, 0.0, 1.0);
+    return;
+  }
   o_diffuse = vec4(diffuse, 1.0);
   o_specular = vec4(specular, 1.0);
 }

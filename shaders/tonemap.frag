@@ -39,9 +39,10 @@ vec3 pbr_neutral(vec3 color) {
 }
 
 void main() {
-  vec3 c = max(finite_or_zero(texelFetch(hdr, ivec2(gl_FragCoord.xy), 0).rgb), vec3(0.0)) * frame.tonemap.x;
+  vec4 h = texelFetch(hdr, ivec2(gl_FragCoord.xy), 0);
+  vec3 c = max(finite_or_zero(h.rgb), vec3(0.0)) * frame.tonemap.x;
   int op = frame.counts.y;
   if (op == SR_TONEMAP_ACES) c = aces(c);
   else if (op == SR_TONEMAP_PBR_NEUTRAL) c = pbr_neutral(c);
-  o_color = vec4(clamp(c, 0.0, 1.0), 1.0);
+  o_color = vec4(clamp(c, 0.0, 1.0), (h.a >= 0.0 && h.a <= 1.0 ? h.a : 1.0));  // alpha: the shadow catcher's
 }

@@ -237,6 +237,7 @@ nlohmann::json explain(const scene::Scene& s, std::vector<Output> outputs, proto
   p.width = p.height = 32;
   p.format = f;
   p.outputs = std::move(outputs);
+  p.stage = StageKind::none;  // the passes of the scene alone (the stage: test_render's Stage tests)
   return renderer().explain(*gpu, p.frame_settings());
 }
 using Names = std::vector<std::string>;

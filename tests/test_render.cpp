@@ -94,7 +94,8 @@ TEST(Render, OpaqueSceneHasNoBlendPass) {
   auto s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
   auto gpu = renderer().upload(s);
   auto r = renderer().render(*gpu, params(64, 64).frame_settings());
-  EXPECT_EQ(names(r), (std::vector<std::string>{"gbuffer", "ao.linearize", "ao.hbao", "ao.blur", "shadows.map", "shadows.lookup", "lighting", "combine", "tonemap"}));
+  // A quad has no floor of its own: stage=auto puts one under it.
+  EXPECT_EQ(names(r), (std::vector<std::string>{"gbuffer", "stage", "ao.linearize", "ao.hbao", "ao.blur", "shadows.map", "shadows.lookup", "lighting", "combine", "tonemap"}));
 }
 
 // A plane facing the camera under one directional light along the view axis: Lambert says the

@@ -36,9 +36,9 @@ std::vector<double> facing(glm::vec3 d) {
 }
 
 // A floor (y = 0, facing up, half size 4); on it a plate of side 1 at height 1, two plates
-// stacked (side 1 at 0.25, side 0.6 at 1.5) or a unit cube; one light travelling along `light_dir`; and an
+// stacked (side 1 at 0.25, side 0.6 at 1.5) or a unit cube (also without the floor); one light travelling along `light_dir`; and an
 // orthographic camera looking straight down (or from `to_camera`); `k` scales it all.
-enum class Occluder { none, plate, stacked, box };
+enum class Occluder { none, plate, stacked, box, box_alone };
 
 scene::Scene occluder_scene(Occluder what, glm::vec3 light_dir, json light_extras = nullptr, const char* type = "directional",
                             float k = 1.0f, glm::vec3 to_camera = {0, 1, 0}) {
@@ -52,10 +52,11 @@ scene::Scene occluder_scene(Occluder what, glm::vec3 light_dir, json light_extra
   auto quad = [&](float half, float y) {
     return quad4({{-half, y, half}, {half, y, half}, {half, y, -half}, {-half, y, -half}}, {0, 1, 0});
   };
-  std::vector<int> roots{quad(4.0f, 0.0f)};
+  std::vector<int> roots;
+  if (what != Occluder::box_alone) roots.push_back(quad(4.0f, 0.0f));
   if (what == Occluder::plate) roots.push_back(quad(0.5f, 1.0f));
   if (what == Occluder::stacked) roots.push_back(quad(0.5f, 0.25f)), roots.push_back(quad(0.3f, 1.5f));
-  if (what == Occluder::box) {  // a unit cube standing on the floor: its top and four sides
+  if (what == Occluder::box || what == Occluder::box_alone) {  // a unit cube standing on the floor: its top and four sides
     roots.push_back(quad(0.5f, 1.0f));
     roots.push_back(quad4({{0.5f, 0, 0.5f}, {0.5f, 0, -0.5f}, {0.5f, 1, -0.5f}, {0.5f, 1, 0.5f}}, {1, 0, 0}));
     roots.push_back(quad4({{-0.5f, 0, -0.5f}, {-0.5f, 0, 0.5f}, {-0.5f, 1, 0.5f}, {-0.5f, 1, -0.5f}}, {-1, 0, 0}));
@@ -500,6 +501,136 @@ TEST(Shadows, ABoxShadowTouchesTheBox) {
     }
     EXPECT_GT(n, 300) << rung;
   }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// The stage: a unit cube with no floor of its own gets one under it (stage=auto), at the
+// bounds' lowest y, that receives the cube's shadow and AO; a scene with its own floor gets
+// none; stage=none draws none (the background shows); a camera under the plane sees none.
+TEST(Stage, AFloorUnderASceneWithoutOne) {
+  auto& r = test::renderer();
+  scene::Scene cube = occluder_scene(Occluder::box_alone, {0.5f, -1.0f, 0.0f}, nullptr, "directional", 1.0f, {0.3f, 1.0f, 0.2f});
+  scene::Scene plate = plate_scene({0.5f, -1.0f, 0.0f}, true);
+  auto gpu = r.upload(cube);
+  auto stage_ran = [](const RenderResult& res) { return ran(res, "stage"); };
+  FrameSettings f = shadow_frame("pcf");
+  f.outputs = {Output::shadow, Output::position, Output::depth, Output::ao, Output::node_id};
+  f.effects["ao"].enabled = true;
+  f.effects["ao"].params["radius"] = 0.5;  // several pixels at this size
+  ASSERT_EQ(f.stage, StageKind::automatic);
+  RenderResult res = r.render(*gpu, f);
+  ASSERT_TRUE(stage_ran(res));
+  const auto& vis = res.layer(Output::shadow)->data;
+  const auto& pos = res.layer(Output::position)->data;
+  const auto& depth = res.layer(Output::depth)->data;
+  const auto& ao = res.layer(Output::ao)->data;
+  const auto& ids = res.layer(Output::node_id)->data;
+  int floor = 0, shadowed = 0, lit = 0, contact = 0;
+  for (size_t i = 0; i < vis.size(); ++i) {
+    glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+    if (!(depth[i] > 0.0f) || std::abs(p.y) > 1e-3f) continue;
+    ++floor;
+    EXPECT_LT(ids[i], 0.0f) << "the stage has no node id";
+    // The shadow (light along (0.5, -1, 0)) covers x in [0.5, 1.0] beside the cube.
+    if (p.x > 0.6f && p.x < 0.9f && std::abs(p.z) < 0.4f) {
+      EXPECT_LE(vis[i], 0.05f);
+      ++shadowed;
+    }
+    if (p.x < -0.8f || std::abs(p.z) > 0.9f) {
+      EXPECT_GE(vis[i], 0.99f);
+      ++lit;
+    }
+    // AO darkens the floor at the cube's foot and leaves the open floor alone.
+    if (p.z > 0.5f && p.z < 0.6f && std::abs(p.x) < 0.3f) {  // the foot of the face towards the camera
+      EXPECT_LT(ao[i], 0.9f);
+      ++contact;
+    }
+    if (std::abs(p.x) > 2.0f || std::abs(p.z) > 2.0f) EXPECT_GT(ao[i], 0.95f);
+  }
+  EXPECT_GT(floor, W * H / 3);
+  EXPECT_GT(shadowed, 20);
+  EXPECT_GT(lit, 200);
+  EXPECT_GT(contact, 3);
+
+  FrameSettings none = f;
+  none.stage = StageKind::none;
+  RenderResult bare = r.render(*gpu, none);
+  EXPECT_FALSE(stage_ran(bare));
+  int background = 0;
+  for (float d : bare.layer(Output::depth)->data) background += d > 0.0f ? 0 : 1;
+  EXPECT_GT(background, W * H / 3);
+
+  auto own = r.upload(plate);
+  EXPECT_FALSE(stage_ran(r.render(*own, f))) << "the plate scene has its own floor";
+  FrameSettings forced = f;
+  forced.stage = StageKind::floor;
+  EXPECT_TRUE(stage_ran(r.render(*own, forced)));
+
+  // From under the floor: the stage is not seen, nothing is NaN.
+  scene::Scene under = occluder_scene(Occluder::box_alone, {0.5f, -1.0f, 0.0f}, nullptr, "directional", 1.0f, {0.3f, -1.0f, 0.2f});
+  auto gpu_under = r.upload(under);
+  RenderResult below = r.render(*gpu_under, f);
+  const auto& bpos = below.layer(Output::position)->data;
+  const auto& bdepth = below.layer(Output::depth)->data;
+  for (size_t i = 0; i < bdepth.size(); ++i)
+    if (bdepth[i] > 0.0f) EXPECT_GT(std::abs(bpos[i * 3 + 1]), 1e-3f) << "a stage pixel seen from below";
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// stage=shadow-catcher: in a PNG the backdrop is transparent, the cube opaque, the floor's
+// shadow black at the darkening's opacity and the open floor clear; in a JPEG (no alpha) the
+// shadow darkens the backdrop instead.
+TEST(Stage, ShadowCatcherKeepsOnlyTheDarkening) {
+  auto& r = test::renderer();
+  scene::Scene cube = occluder_scene(Occluder::box_alone, {0.5f, -1.0f, 0.0f}, nullptr, "directional", 1.0f, {0.3f, 1.0f, 0.2f});
+  auto gpu = r.upload(cube);
+  FrameSettings where = shadow_frame("pcf");
+  where.stage = StageKind::shadow_catcher;
+  where.outputs = {Output::position, Output::depth, Output::node_id};
+  RenderResult geo = r.render(*gpu, where);
+  const auto& pos = geo.layer(Output::position)->data;
+  const auto& depth = geo.layer(Output::depth)->data;
+  const auto& ids = geo.layer(Output::node_id)->data;
+  FrameSettings png = where;
+  png.outputs = {Output::color};
+  png.format = ImageFormat::png;
+  png.color = ColorEncoding::display;
+  RenderResult a = r.render(*gpu, png);
+  FrameSettings jpeg = png;
+  jpeg.format = ImageFormat::jpeg;
+  RenderResult b = r.render(*gpu, jpeg);
+  FrameSettings plain = jpeg;
+  plain.stage = StageKind::none;
+  RenderResult c = r.render(*gpu, plain);
+  ASSERT_EQ(a.rgba8.size(), size_t(W * H * 4));
+  int shadow = 0, open = 0, cube_px = 0, background = 0;
+  for (size_t i = 0; i < depth.size(); ++i) {
+    float alpha = a.rgba8[i * 4 + 3] / 255.0f;
+    glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+    if (!(depth[i] > 0.0f)) {
+      EXPECT_EQ(alpha, 0.0f);
+      ++background;
+    } else if (ids[i] >= 0.0f) {
+      EXPECT_EQ(alpha, 1.0f);
+      ++cube_px;
+    } else if (p.x > 0.6f && p.x < 0.9f && std::abs(p.z) < 0.4f) {
+      EXPECT_GT(alpha, 0.4f);
+      EXPECT_EQ(a.rgba8[i * 4], 0);
+      EXPECT_LT(b.rgba8[i * 4], c.rgba8[i * 4]) << "the JPEG's shadow darkens the backdrop";
+      EXPECT_EQ(b.rgba8[i * 4 + 3], 255);
+      ++shadow;
+    } else if (std::abs(p.x) > 1.5f || std::abs(p.z) > 1.5f) {
+      EXPECT_LT(alpha, 0.05f);
+      EXPECT_NEAR(b.rgba8[i * 4], c.rgba8[i * 4], 3) << "the open floor is the backdrop";
+      ++open;
+    }
+  }
+  EXPECT_GT(shadow, 20);
+  EXPECT_GT(open, 200);
+  EXPECT_GT(cube_px, 200);
+  EXPECT_GT(background, 0) << "the view's corners lie beyond the stage's rim";
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }

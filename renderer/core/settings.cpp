@@ -37,6 +37,16 @@ const char* to_string(Tonemap t) {
   return "aces";
 }
 
+const char* to_string(StageKind s) {
+  switch (s) {
+    case StageKind::automatic: return "auto";
+    case StageKind::none: return "none";
+    case StageKind::floor: return "floor";
+    case StageKind::shadow_catcher: return "shadow-catcher";
+  }
+  return "auto";
+}
+
 const char* to_string(Quality q) {
   static const char* names[kQualityCount] = {"off", "draft", "balanced", "high", "reference"};
   return names[int(q)];

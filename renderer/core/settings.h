@@ -22,6 +22,12 @@ std::vector<std::string> channel_names(Output o);
 enum class Tonemap { aces, pbr_neutral, linear };
 const char* to_string(Tonemap t);
 
+// The stage under the scene (renderer/passes/stage.cpp): a ground plane at the bounds' lowest y
+// that receives shadows and AO (`floor`), or only their darkening over the backdrop, with alpha
+// where the format has it (`shadow_catcher`). `automatic`: a floor unless the scene has its own.
+enum class StageKind { automatic, none, floor, shadow_catcher };
+const char* to_string(StageKind s);
+
 // What `color` is: the tone-mapped display image (sRGB RGBA8) or the linear HDR light.
 enum class ColorEncoding { display, linear_hdr };
 
@@ -68,6 +74,7 @@ struct FrameSettings {
   ImageFormat format = ImageFormat::png;  // what the result is encoded as (RenderResult::format)
   Tonemap tonemap = Tonemap::aces;
   float exposure = 1.0f;
+  StageKind stage = StageKind::automatic;
   std::string variant;  // KHR_materials_variants name; empty: the default materials
   std::vector<MaterialOverride> materials;
   Quality quality = Quality::balanced;

@@ -60,17 +60,37 @@ struct LightFit {
   float texel = 0, depth_range = 1;
 };
 
-LightFit fit_directional(const scene::Bounds& b, glm::vec3 dir, uint32_t size) {
+// The points the map must cover: the bounds' corners and, with a stage, where their shadows
+// fall on it (within its disc).
+std::vector<glm::vec3> fit_points(const scene::Bounds& b, glm::vec3 dir, const StageGeometry& stage) {
   glm::vec3 lo = b.empty() ? glm::vec3(-1.0f) : b.min, hi = b.empty() ? glm::vec3(1.0f) : b.max;
+  std::vector<glm::vec3> points;
+  for (int i = 0; i < 8; ++i) points.push_back({i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z});
+  dir = glm::normalize(dir);
+  if (stage.drawn() && dir.y < -1e-6f)
+    for (int i = 0; i < 8; ++i) {
+      glm::vec3 p = points[size_t(i)];
+      glm::vec2 d = glm::vec2(p.x + dir.x * (p.y - stage.centre.y) / -dir.y, p.z + dir.z * (p.y - stage.centre.y) / -dir.y) -
+                    glm::vec2(stage.centre.x, stage.centre.z);
+      float r = glm::length(d);
+      if (!(r <= stage.radius)) d *= stage.radius / r;  // also a non-finite projection
+      if (!std::isfinite(d.x) || !std::isfinite(d.y)) continue;
+      points.push_back({stage.centre.x + d.x, stage.centre.y, stage.centre.z + d.y});
+    }
+  return points;
+}
+
+LightFit fit_directional(const std::vector<glm::vec3>& points, glm::vec3 dir, uint32_t size) {
+  glm::vec3 lo = points[0], hi = points[0];
+  for (const glm::vec3& p : points) lo = glm::min(lo, p), hi = glm::max(hi, p);
   glm::vec3 c = 0.5f * (lo + hi);
   dir = glm::normalize(dir);
   glm::vec3 up = std::abs(dir.y) < 0.99f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
   // Looking along dir from the origin, then moved: c + dir would lose dir in a far-off scene.
   glm::mat4 at_centre = glm::lookAtRH(glm::vec3(0.0f), dir, up) * glm::translate(glm::mat4(1.0f), -c);
   glm::vec3 mn(std::numeric_limits<float>::max()), mx(-std::numeric_limits<float>::max());
-  for (int i = 0; i < 8; ++i) {
-    glm::vec3 corner(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z);
-    glm::vec3 v = glm::vec3(at_centre * glm::vec4(corner, 1.0f));
+  for (const glm::vec3& p : points) {
+    glm::vec3 v = glm::vec3(at_centre * glm::vec4(p, 1.0f));
     mn = glm::min(mn, v), mx = glm::max(mx, v);
   }
   float half = 0.5f * std::max({mx.x - mn.x, mx.y - mn.y, 1e-30f});
@@ -170,7 +190,7 @@ class ShadowsEffect : public Effect {
     }
     const scene::Light& light = f.lights[size_t(f.shadowed_light)];
     uint32_t size = uint32_t(rung.params.at("size"));
-    LightFit fit = fit_directional(f.gpu->scene().bounds, light.direction, size);
+    LightFit fit = fit_directional(fit_points(f.gpu->scene().bounds, light.direction, f.stage), light.direction, size);
 
     gpu::FrameUniforms lu{};
     lu.view = fit.view;

@@ -88,7 +88,7 @@ ScenePass::ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsP
 }
 
 FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader,
-                               uint32_t sampled_inputs, std::vector<VkFormat> outputs, Filter filter)
+                               uint32_t sampled_inputs, std::vector<VkFormat> outputs, Filter filter, VkFormat depth)
     : device_(device), input_count_(sampled_inputs), filter_(filter) {
   // The inputs are declared here once; the shader must bind exactly them (set 1).
   vk::check_bindings(fragment_shader, 1, std::vector<VkDescriptorType>(sampled_inputs, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER));
@@ -98,6 +98,7 @@ FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, con
   d.fragment_shader = fragment_shader;
   d.layout = layout_;
   d.color_formats = std::move(outputs);
+  if (depth != VK_FORMAT_UNDEFINED) d.depth_format = depth, d.depth_test = d.depth_write = true;
   pipeline_ = vk::UniquePipeline(device, vk::create_graphics_pipeline(device, d));
 }
 

@@ -6,6 +6,7 @@
 #include "frame_graph.h"
 #include "gpu_scene.h"
 #include "shared_structs.h"
+#include "studio.h"
 #include "vk/pipeline.h"
 #include "vk/unique.h"
 
@@ -73,6 +74,7 @@ struct FrameSetup {
   std::vector<uint32_t> blend_draws;   // BLEND, sorted back to front
   std::vector<scene::Light> lights;    // what the frame is lit with (studio.h)
   int shadowed_light = -1;             // index into lights (studio.h's shadowed_light)
+  StageGeometry stage;                 // the stage under the scene (studio.h's frame_stage)
 };
 
 struct GBufferTargets {
@@ -94,8 +96,9 @@ void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layou
 class FullscreenPass {
  public:
   enum class Filter { point, linear };
+  // `depth`: the pass also tests and writes a depth attachment (the shader writes gl_FragDepth).
   FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader, uint32_t sampled_inputs,
-                 std::vector<VkFormat> outputs, Filter filter = Filter::point);
+                 std::vector<VkFormat> outputs, Filter filter = Filter::point, VkFormat depth = VK_FORMAT_UNDEFINED);
   // Binds `inputs` (whole images, sampled with the pass's filter, in binding order) and draws.
   void record(VkCommandBuffer cmd, const PassResources& res, const FrameSetup& f, const std::vector<ResourceId>& inputs) const;
   // The same with views of the pass's choosing (one mip, one layer).
@@ -161,6 +164,18 @@ class ScenePass {
   VkDevice device_;
   VkPipelineLayout layout_;  // the shared scene layout
   vk::UniquePipeline pipeline_;
+};
+
+// The stage (studio.h's StageGeometry) into the G-buffer after the scene: a disc on a plane,
+// intersected per pixel (no mesh), depth-tested against the scene, so lighting, AO and shadows
+// treat it as any receiver; it draws nothing into shadow maps and has no id.
+class StagePass {
+ public:
+  StagePass(VkDevice device, const SharedLayouts& shared);
+  void add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb) const;
+
+ private:
+  FullscreenPass pass_;
 };
 
 class GBufferPass {

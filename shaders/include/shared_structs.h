@@ -31,6 +31,13 @@ using mat4 = glm::mat4;
 #define SR_TONEMAP_PBR_NEUTRAL 1
 #define SR_TONEMAP_LINEAR 2
 
+// FrameUniforms::counts.w; the G-buffer's material.w is 1 for the scene, SR_GBUFFER_STAGE for the stage.
+#define SR_STAGE_NONE 0
+#define SR_STAGE_FLOOR 1
+#define SR_STAGE_CATCHER 2
+#define SR_STAGE_ALPHA 4
+#define SR_GBUFFER_STAGE 0.5
+
 struct FrameUniforms {
   mat4 view;
   mat4 proj;
@@ -49,7 +56,8 @@ struct FrameUniforms {
   vec4 background_top;  // backdrop gradient, linear rgb
   vec4 background_bottom;
   vec4 tonemap;         // x exposure (multiplier)
-  ivec4 counts;         // x light count, y tonemap operator
+  ivec4 counts;         // x light count, y tonemap operator, z shadowed light, w stage (SR_STAGE_*)
+  vec4 stage;           // xyz the stage's centre on its plane, w its radius (0: no stage)
 };
 
 struct LightData {
