@@ -17,6 +17,7 @@
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(constant_id = 0) const int TAPS = 1;
 layout(constant_id = 1) const int MODE = 0;
+layout(constant_id = 2) const bool PERSPECTIVE = false;  // a spot light's map
 layout(set = 1, binding = 0) uniform sampler2D g_depth;
 layout(set = 1, binding = 1) uniform sampler2D g_normal;
 layout(set = 1, binding = 2) uniform sampler2D shadow_map;  // MODE 0, 1: depth; 2, 3: moments with mips
@@ -38,6 +39,16 @@ float upper_bound(vec2 moments, float d) {
   return d <= moments.x ? 1.0 : variance / (variance + diff * diff);
 }
 
+// The penumbra's diameter in map texels at a receiver at d behind an occluder at d_occ: for a
+// directional light in proportion to their distance; for a spot light of radius R, PCSS's
+// similar triangles, 2 R (D_r - D_o) / D_o world units at the receiver, over its texel size.
+float penumbra_texels(float d, float d_occ) {
+  float gap = max(d - d_occ, 0.0);
+  if (!PERSPECTIVE) return gap * sh.soft.x;
+  float range = sh.to_light.w, D_r = sh.soft.w + d * range, D_o = max(sh.soft.w + d_occ * range, 1e-30);
+  return sh.soft.x * gap * range / (D_o * D_r);
+}
+
 float pcf(vec2 at, mat2 rot, float radius, float z) {
   float sum = 0.0;
   for (int i = 0; i < TAPS; ++i) sum += shadow_test(shadow_map, ivec2(floor(at + rot * kPoisson[i & 15] * radius)), z);
@@ -46,7 +57,7 @@ float pcf(vec2 at, mat2 rot, float radius, float z) {
 
 void main() {
   ivec2 px = ivec2(gl_GlobalInvocationID.xy);
-  if (px.x >= sh.extent.x || px.y >= sh.extent.y) return;
+  if (px.x >= int(frame.viewport.x) || px.y >= int(frame.viewport.y)) return;
   float depth = texelFetch(g_depth, px, 0).r;
   if (!(depth > 0.0)) {  // background: nothing to shadow
     imageStore(shadow_out, px, vec4(1.0));
@@ -54,7 +65,7 @@ void main() {
   }
   vec3 P = world_position((vec2(px) + 0.5) * frame.viewport.zw, depth);
   vec3 N = decode_normal(texelFetch(g_normal, px, 0).xy);
-  vec3 L = sh.to_light.xyz;
+  vec3 L = PERSPECTIVE ? normalize(sh.to_light.xyz - P) : sh.to_light.xyz;
   float n_l = clamp(dot(N, L), -1.0, 1.0);
   if (!(n_l > 0.0)) {  // facing away from the light (or exactly parallel): in its own shadow
     imageStore(shadow_out, px, vec4(0.0));
@@ -62,18 +73,22 @@ void main() {
   }
   // Normal offset grows as the light grazes the surface; the depth bias follows the slope
   // (tan of the angle to the light), capped so a grazing receiver is not pushed through walls.
-  float texel = sh.params.w;
+  // A perspective map's texels grow with the distance along the light's axis (clip w).
+  float texel = sh.params.w * (PERSPECTIVE ? max((sh.light * vec4(P, 1.0)).w, 0.0) : 1.0);
   float slope = min(sqrt(max(1.0 - n_l * n_l, 0.0)) / max(abs(n_l), 1e-3), 8.0);
   vec3 Q = P + N * (sh.params.x * texel * (1.0 + (1.0 - abs(n_l))));
   vec4 clip = sh.light * vec4(Q, 1.0);
   vec3 lp = clip.xyz / clip.w;
-  if (!(all(lessThan(abs(lp.xy), vec2(1.0))) && lp.z >= 0.0 && lp.z <= 1.0)) {  // outside the map (or NaN): lit
+  float range = max(sh.to_light.w, 1e-30);
+  // d: the receiver's distance from the light's near plane over the depth range.
+  float d = PERSPECTIVE ? (clip.w - sh.soft.w) / range : 1.0 - lp.z;
+  if (!(all(lessThan(abs(lp.xy), vec2(1.0))) && d >= 0.0 && d <= 1.0 && clip.w > 0.0)) {  // outside the map (or NaN): lit
     imageStore(shadow_out, px, vec4(1.0));
     return;
   }
-  float z = lp.z + sh.params.y * texel * (1.0 + slope) / max(sh.to_light.w, 1e-30);
-  float d = 1.0 - z;
-  vec2 map_size = vec2(sh.extent.zw);
+  d -= sh.params.y * texel * (1.0 + slope) / range;
+  float z = 1.0 - d;
+  vec2 map_size = vec2(textureSize(shadow_map, 0));
   vec2 at = (lp.xy * 0.5 + 0.5) * map_size;
   // Rotated per pixel (interleaved gradient noise) so the taps' pattern becomes fine noise.
   float a = 6.2831853 * fract(52.9829189 * fract(dot(vec2(px), vec2(0.06711056, 0.00583715))));
@@ -85,12 +100,12 @@ void main() {
   } else if (MODE == 1) {
     float blockers = 0.0, blocker_d = 0.0;
     for (int i = 0; i < 16; ++i) {
-      ivec2 t = clamp(ivec2(floor(at + rot * kPoisson[i] * (0.5 * search))), ivec2(0), sh.extent.zw - 1);
+      ivec2 t = clamp(ivec2(floor(at + rot * kPoisson[i] * (0.5 * search))), ivec2(0), ivec2(map_size) - 1);
       float ds = 1.0 - texelFetch(shadow_map, t, 0).r;
       if (ds < d) blockers += 1.0, blocker_d += ds;
     }
     if (blockers > 0.0) {
-      float penumbra = min((d - blocker_d / blockers) * sh.soft.x, search);
+      float penumbra = min(penumbra_texels(d, blocker_d / blockers), search);
       visibility = pcf(at, rot, max(0.5 * penumbra, 0.5), z);
     }
   } else if (MODE == 2) {
@@ -105,7 +120,7 @@ void main() {
     // dividing by 1 - p; here the whole search area is lit by the same bound, so it stops lit.
     if (p <= 0.99) {
       float occluder = (moments.x - p * d) / (1.0 - p);
-      float penumbra = min(max(d - occluder, 0.0) * sh.soft.x, search);  // EstimatePenumbraSize, diameter
+      float penumbra = min(penumbra_texels(d, occluder), search);  // EstimatePenumbraSize, diameter
       // Each sample averages its own share of the disk: the mip of the points' spacing.
       float lod = log2(max(penumbra * kPoissonRadius, 1.0));
       vec2 sum = vec2(0.0);

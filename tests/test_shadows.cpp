@@ -231,9 +231,9 @@ TEST(Shadows, GrazingAndParallelLightsLeaveAPlaneLit) {
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
 
-// Only a casting directional light calls for shadows: castShadows false, a point light (lit
-// unshadowed), a spot light (not drawn yet), shadows:off and quality=off run no shadow pass and
-// leave the output at 1; explain says why.
+// Only a casting directional or spot light calls for shadows: castShadows false, a point light
+// (lit unshadowed), shadows:off and quality=off run no shadow pass and leave the output at 1;
+// explain says why.
 TEST(Shadows, OnlyACastingLightCallsForThem) {
   auto& r = test::renderer();
   struct Case {
@@ -243,7 +243,6 @@ TEST(Shadows, OnlyACastingLightCallsForThem) {
   std::vector<Case> cases;
   cases.push_back({plate_scene({0.5f, -1, 0}, true, {{"showroom", {{"castShadows", false}}}}), "no light casts"});
   cases.push_back({plate_scene({0.5f, -1, 0}, true, nullptr, "point"), "point lights are lit unshadowed"});
-  cases.push_back({plate_scene({0.5f, -1, 0}, true, nullptr, "spot"), "spot light"});
   for (auto& c : cases) {
     auto gpu = r.upload(c.s);
     RenderResult res = r.render(*gpu, shadow_frame());
@@ -631,6 +630,48 @@ TEST(Stage, ShadowCatcherKeepsOnlyTheDarkening) {
   EXPECT_GT(open, 200);
   EXPECT_GT(cube_px, 200);
   EXPECT_GT(background, 0) << "the view's corners lie beyond the stage's rim";
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// A spot light 3 above the floor shining straight down (cone 0.6 rad): the plate at height 1
+// throws its shadow out to |x| = 0.75 (similar triangles), which the camera sees around the
+// plate; farther out, inside the cone, the floor is lit. Every map rung and the reference agree;
+// explain names the spot light's texel size per unit of distance.
+TEST(Shadows, SpotLightShadowsFallWhereTheConeProjectsThem) {
+  auto& r = test::renderer();
+  scene::Scene s = plate_scene({0.0f, -1.0f, 0.0f}, true, nullptr, "spot");
+  auto gpu = r.upload(s);
+  std::vector<std::string> rungs = kMapRungs;
+  rungs.push_back("reference");
+  for (const std::string& rung : rungs) {
+    FrameSettings f = shadow_frame(rung);
+    f.effects["shadows"].params["rays"] = 16;
+    RenderResult res = r.render(*gpu, f);
+    const effects::EffectRun* e = report(res, "shadows");
+    ASSERT_TRUE(e && e->added) << rung << ": " << (e ? e->why : "");
+    if (rung != "reference") EXPECT_NE(e->why.find("(spot)"), std::string::npos) << e->why;
+    const auto& vis = res.layer(Output::shadow)->data;
+    const auto& depth = res.layer(Output::depth)->data;
+    int dark = 0, lit = 0;
+    for (int y = 0; y < H; ++y)
+      for (int x = 0; x < W; ++x) {
+        if (depth[y * W + x] < 5.5f) continue;  // the plate
+        glm::vec2 p = floor_at(x, y);
+        float v = vis[y * W + x];
+        ASSERT_TRUE(std::isfinite(v)) << rung;
+        float edge = std::max(std::abs(p.x), std::abs(p.y));  // the shadow is a square of half side 0.75
+        if (edge > 0.55f && edge < 0.68f) {
+          EXPECT_LE(v, 0.02f) << rung << " at " << p.x << "," << p.y;
+          ++dark;
+        } else if (edge > 0.85f && glm::length(p) < 1.6f) {
+          EXPECT_GE(v, 0.99f) << rung << " at " << p.x << "," << p.y;
+          ++lit;
+        }
+      }
+    EXPECT_GT(dark, 40) << rung;
+    EXPECT_GT(lit, 300) << rung;
+  }
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }

@@ -26,10 +26,9 @@ namespace {
 // shaders/include/shadows.glsl's ShadowPush.
 struct ShadowPush {
   glm::mat4 light;
-  float params[4];  // normal offset (texels), depth bias (texels), filter radius (texels), texel size (world)
-  float to_light[4];  // towards the light; w: the light-space depth range
-  int32_t extent[4];
-  float soft[4];  // penumbra texels per unit of d, search area (texels), MIN_VARIANCE, unused
+  float params[4];  // normal offset (texels), depth bias (texels), filter radius (texels), texel size (world; spot: per unit distance)
+  float to_light[4];  // towards a directional light, a spot light's position; w: the depth range
+  float soft[4];  // penumbra texels per unit of d (spot: 2 radius / texel size), search area (texels), MIN_VARIANCE, spot: near
 };
 static_assert(sizeof(ShadowPush) <= 128);
 
@@ -57,8 +56,36 @@ enum Mode { kCompare = 0, kPcss = 1, kVsm = 2, kVsmSoft = 3 };
 struct LightFit {
   glm::mat4 view{1.0f}, proj{1.0f};
   glm::vec3 eye{0.0f};
-  float texel = 0, depth_range = 1;
+  float texel = 0, depth_range = 1;  // texel: world units (a spot light's: per unit of distance)
+  float near = 0;                    // a spot light's near plane
+  bool perspective = false;
 };
+
+// A spot light's perspective map: from its position along its axis, the cone (outer angle and a
+// texel of margin) as the field of view, near and far planes around the points it must cover.
+LightFit fit_spot(const std::vector<glm::vec3>& points, const scene::Light& light, uint32_t size) {
+  glm::vec3 dir = glm::normalize(light.direction), eye = light.position;
+  glm::vec3 up = std::abs(dir.y) < 0.99f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
+  LightFit f;
+  f.perspective = true;
+  f.eye = eye;
+  f.view = glm::lookAtRH(eye, eye + dir, up);
+  float lo = std::numeric_limits<float>::max(), hi = 0.0f;
+  for (const glm::vec3& p : points) {
+    float along = glm::dot(p - eye, dir);
+    lo = std::min(lo, along), hi = std::max(hi, along);
+  }
+  float far = std::max(hi, 1e-30f) * 1.01f;
+  // Before the nearest point, but not so near that the depth range's precision is lost.
+  float near = std::clamp(lo * 0.99f, far * 1e-4f, far * 0.5f);
+  float half = std::min(std::max(light.outer_cone, 1e-3f), 1.45f);  // up to 83 degrees off the axis
+  float fov = 2.0f * std::atan(std::tan(half) * (1.0f + 2.0f / float(size)));
+  f.proj = reversed_perspective(fov, 1.0f, near, far);
+  f.near = near;
+  f.depth_range = far - near;
+  f.texel = 2.0f * std::tan(0.5f * fov) / float(size);
+  return f;
+}
 
 // The points the map must cover: the bounds' corners and, with a stage, where their shadows
 // fall on it (within its disc).
@@ -131,6 +158,8 @@ class ShadowsEffect : public Effect {
                 Output::shadow}),
         reference_(d.context),
         depth_(d.device, d.layouts, {.fragment_shader = "shadows_depth.frag", .depth_write = true}),
+        linear_depth_(d.device, d.layouts,
+                      {.fragment_shader = "shadows_depth_linear.frag", .depth_write = true}),
         lookup_(d.device, d.layouts, "shadows_lookup.comp", {kSampled, kSampled, kSampled, kStorage}, sizeof(ShadowPush)),
         moments_depth_(d.device, d.layouts,
                        {.fragment_shader = "shadows_moments.frag", .color_formats = {kMomentsFormat}, .depth_write = true}),
@@ -152,16 +181,13 @@ class ShadowsEffect : public Effect {
 
   bool called_for(const EffectFrame& frame) const override {
     const passes::FrameSetup& f = frame.setup;
-    return !f.opaque_draws.empty() && f.shadowed_light >= 0 &&
-           f.lights[size_t(f.shadowed_light)].type == scene::LightType::directional;
+    return !f.opaque_draws.empty() && f.shadowed_light >= 0;
   }
 
   std::string why_not(const EffectFrame& frame) const override {
     const passes::FrameSetup& f = frame.setup;
     if (f.opaque_draws.empty()) return "off: nothing opaque casts or receives";
-    if (f.shadowed_light < 0) return "off: no light casts shadows (point lights are lit unshadowed)";
-    return "off: the casting light " + std::to_string(f.shadowed_light) +
-           " is a spot light; spot light shadows are not drawn yet, so it is lit unshadowed";
+    return "off: no light casts shadows (point lights are lit unshadowed)";
   }
 
   bool has_host_stage(const Rung& rung) const override { return rung.name == "reference"; }
@@ -174,8 +200,14 @@ class ShadowsEffect : public Effect {
     if (key < 0) return;  // nothing staged: the upload pass leaves everything lit
     HostSamples from = host_samples(hf);
     reference::ShadowReferenceOptions o;
-    o.to_light = -glm::normalize(lights[size_t(key)].direction);
-    o.cone = 0.5f * lights[size_t(key)].angular_diameter;
+    const scene::Light& light = lights[size_t(key)];
+    o.to_light = -glm::normalize(light.direction);
+    o.cone = 0.5f * light.angular_diameter;
+    o.positional = light.type == scene::LightType::spot;
+    o.position = light.position;
+    o.radius = light.radius;
+    o.axis = glm::normalize(light.direction);
+    o.cos_outer = std::cos(light.outer_cone);
     o.rays = uint32_t(effect_param(hf.settings, "shadows", "rays", rung.params.at("rays")));
     check_reference_rays("shadows:reference", "shadow_rays", o.rays, from.samples.size());
     reference_.stage(hf, from, reference::trace_shadow(host_ray_scene(hf), from.samples, o), 1.0f);  // background: lit
@@ -190,13 +222,16 @@ class ShadowsEffect : public Effect {
     }
     const scene::Light& light = f.lights[size_t(f.shadowed_light)];
     uint32_t size = uint32_t(rung.params.at("size"));
-    LightFit fit = fit_directional(fit_points(f.gpu->scene().bounds, light.direction, f.stage), light.direction, size);
+    bool spot = light.type == scene::LightType::spot;
+    std::vector<glm::vec3> points = fit_points(f.gpu->scene().bounds, light.direction, f.stage);
+    LightFit fit = spot ? fit_spot(points, light, size) : fit_directional(points, light.direction, size);
 
     gpu::FrameUniforms lu{};
     lu.view = fit.view;
     lu.proj = fit.proj;
     lu.view_proj = fit.proj * fit.view;
-    lu.camera_pos = glm::vec4(fit.eye, 1.0f);  // orthographic
+    lu.camera_pos = glm::vec4(fit.eye, spot ? 0.0f : 1.0f);  // w: orthographic
+    lu.depth_params = glm::vec4(fit.proj[2][2], fit.proj[3][2], fit.proj[2][3], fit.proj[3][3]);  // as camera.cpp
     lu.viewport = glm::vec4(float(size), float(size), 1.0f / float(size), 1.0f / float(size));
     VkDescriptorSet view = f.views->view_set(lu);
 
@@ -218,8 +253,8 @@ class ShadowsEffect : public Effect {
           b.write_depth(map, true, 0.0f);  // reversed-Z: clear to far
           if (variance) b.write_color(moments, true, {{1.0f, 1.0f, 0.0f, 0.0f}});
         },
-        [this, &f, view, variance](VkCommandBuffer cmd, const PassResources&) {
-          (variance ? moments_depth_ : depth_).record(cmd, f, f.opaque_draws, view);
+        [this, &f, view, variance, spot](VkCommandBuffer cmd, const PassResources&) {
+          (variance ? moments_depth_ : spot ? linear_depth_ : depth_).record(cmd, f, f.opaque_draws, view);
         });
 
     ResourceId lookup_map = map;
@@ -235,22 +270,30 @@ class ShadowsEffect : public Effect {
     push.params[1] = kDepthBiasTexels;
     push.params[2] = float(param(rung, "radius", 0));
     push.params[3] = fit.texel;
-    glm::vec3 to_light = -glm::normalize(light.direction);
+    glm::vec3 to_light = spot ? light.position : -glm::normalize(light.direction);
     push.to_light[0] = to_light.x, push.to_light[1] = to_light.y, push.to_light[2] = to_light.z;
     push.to_light[3] = fit.depth_range;
-    push.extent[0] = int32_t(g.width()), push.extent[1] = int32_t(g.height());
-    push.extent[2] = push.extent[3] = int32_t(size);
     // A directional light of angular diameter a: an occluder at distance D before the receiver
-    // casts a penumbra 2 D tan(a / 2) wide. The search area is the widest, capped.
-    float spread = 2.0f * std::tan(0.5f * std::clamp(light.angular_diameter, 0.0f, 3.1f));
-    float per_d = fit.depth_range * spread / fit.texel;
-    float search = std::clamp(per_d, 1.0f, float(effect_param(frame.settings, "shadows", "search", kMaxSearchTexels)));
+    // casts a penumbra 2 D tan(a / 2) wide. A spot light of radius R (shadows_lookup.comp's
+    // penumbra_texels): 2 R (D_r - D_o) / D_o, widest for an occluder at the near plane and a
+    // receiver at the far one. The search area is the widest, capped.
+    float per_d, widest;
+    if (spot) {
+      per_d = 2.0f * std::max(light.radius, 0.0f) / fit.texel;
+      float far = fit.near + fit.depth_range;
+      widest = per_d * fit.depth_range / (fit.near * far);
+    } else {
+      float spread = 2.0f * std::tan(0.5f * std::clamp(light.angular_diameter, 0.0f, 3.1f));
+      widest = per_d = fit.depth_range * spread / fit.texel;
+    }
+    float search = std::clamp(widest, 1.0f, float(kMaxSearchTexels));
     push.soft[0] = per_d;
     push.soft[1] = search;
     push.soft[2] = kMinVariance;
+    push.soft[3] = fit.near;
     ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
     ResourceId out = g.create_image("shadow", VK_FORMAT_R32_SFLOAT);
-    vk::SpecConstants spec{{0, uint32_t(rung.params.at("taps"))}, {1, uint32_t(mode)}};
+    vk::SpecConstants spec{{0, uint32_t(rung.params.at("taps"))}, {1, uint32_t(mode)}, {2, spot ? 1u : 0u}};
     uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
     g.add_pass(
         "shadows.lookup",
@@ -270,7 +313,8 @@ class ShadowsEffect : public Effect {
         PassKind::compute);
     frame.board["shadow"] = out;
     std::ostringstream note;
-    note << "light " << f.shadowed_light << ", " << size << "x" << size << " map, texel " << fit.texel << " world units";
+    note << "light " << f.shadowed_light << (spot ? " (spot)" : "") << ", " << size << "x" << size << " map, texel " << fit.texel
+         << (spot ? " world units per unit of distance from the light" : " world units");
     if (mode == kPcss || mode == kVsmSoft) note << ", search area " << search << " texels";
     if ((mode == kVsm || mode == kVsmSoft) && !moments_linear_) note << ", moments sampled nearest (no linear filtering of R32G32_SFLOAT here)";
     frame.note = note.str();
@@ -302,6 +346,7 @@ class ShadowsEffect : public Effect {
 
   mutable HostImage reference_;  // the host stage's result
   passes::ScenePass depth_;
+  passes::ScenePass linear_depth_;   // a spot light's perspective map: linear depth (shadows_depth_linear.frag)
   passes::ComputePass lookup_;
   passes::ScenePass moments_depth_;  // the variance rungs' map: depth and moments
   passes::ComputePass mips_;

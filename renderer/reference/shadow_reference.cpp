@@ -22,6 +22,25 @@ std::vector<float> trace_shadow(const RayScene& scene, const std::vector<AoSampl
     glm::vec3 origin = offset_origin(p, n / nl);
     uint32_t h = hash(uint32_t(k) * 0x9E3779B9u + o.seed);
     uint32_t lit = 0;
+    if (o.positional) {
+      glm::vec3 to = o.position - origin;
+      float dist = glm::length(to);
+      if (!(dist > 0.0f) || !std::isfinite(dist)) return;
+      glm::vec3 lw = to / dist, lx, ly;
+      if (glm::dot(-lw, o.axis) < o.cos_outer) return;  // outside the cone: lit
+      tangents(lw, lx, ly);
+      for (uint32_t r = 0; r < rays; ++r) {
+        glm::vec2 uv = hammersley(r, rays, h);
+        // Uniform over the disk's area: radius sqrt(u).
+        float rr = o.radius * std::sqrt(uv.x), phi = 6.28318531f * uv.y;
+        glm::vec3 target = o.position + lx * (rr * std::cos(phi)) + ly * (rr * std::sin(phi));
+        glm::vec3 d = target - origin;
+        float len = glm::length(d);
+        if (!(len > 0.0f) || !scene.occluded(origin, d / len, 0.0f, len)) ++lit;
+      }
+      out[k] = float(lit) / float(rays);
+      return;
+    }
     for (uint32_t r = 0; r < rays; ++r) {
       glm::vec2 uv = hammersley(r, rays, h);
       // Uniform over the cone's solid angle: cos(theta) uniform in [cos(cone), 1].

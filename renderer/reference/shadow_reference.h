@@ -1,8 +1,9 @@
 #pragma once
 // Shadows by ray tracing (the `shadows:reference` rung and the ladder's truth): from each pixel's
 // G-buffer position, offset along its normal, `rays` directions spread uniformly over the solid
-// angle of a directional light's disk (a cone of half-angle `cone`); visibility is the fraction
-// that reach the sky unblocked.
+// angle of a directional light's disk (a cone of half-angle `cone`), or to points spread
+// uniformly over a spot light's disk (radius `radius` about `position`, facing the receiver);
+// visibility is the fraction that reach the light unblocked.
 #include <cstdint>
 #include <vector>
 
@@ -16,6 +17,13 @@ namespace showroom::reference {
 struct ShadowReferenceOptions {
   glm::vec3 to_light{0, 1, 0};  // unit, towards the light's centre
   float cone = 0.0f;            // half-angle of the light's disk, radians (0: a point-like sun)
+  bool positional = false;      // a spot light at `position`, of radius `radius` (0: a point)
+  glm::vec3 position{0.0f};
+  float radius = 0.0f;
+  // Outside the spot's cone (around `axis`, the direction it shines) visibility is 1, as the
+  // shadow map rungs have it: the light does not reach there.
+  glm::vec3 axis{0.0f, -1.0f, 0.0f};
+  float cos_outer = -1.0f;
   uint32_t rays = 128;
   uint32_t seed = 1;
   unsigned threads = 0;  // 0: the hardware's
