@@ -145,6 +145,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   f.lights = lights;
   f.shadowed_light = u.counts.z;
   f.stage = stage;
+  f.view = view;
   // A variant changes which material set a draw binds, nothing else: no upload, no pipeline.
   int variant = -1;
   if (!params.variant.empty()) {

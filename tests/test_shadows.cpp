@@ -9,7 +9,10 @@
 #include <iostream>
 #include <map>
 #include <glm/glm.hpp>
+#include <glm/gtc/matrix_transform.hpp>
 
+#include "camera.h"
+#include "effects/shadow_fit.h"
 #include "gltf_builder.h"
 #include "renderer.h"
 #include "scene/default_scene.h"
@@ -674,4 +677,82 @@ TEST(Shadows, SpotLightShadowsFallWhereTheConeProjectsThem) {
   }
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+namespace {
+float note_texel(const RenderResult& res) {
+  const effects::EffectRun* e = report(res, "shadows");
+  if (!e) return 0.0f;
+  size_t at = e->why.find("texel ");
+  return at == std::string::npos ? 0.0f : std::stof(e->why.substr(at + 6));
+}
+}  // namespace
+
+// The directional map covers only the receivers in view (and every caster towards the light):
+// a camera close over the plate's shadow gets texels several times smaller than the view of the
+// whole floor, and the shadow in the same place.
+TEST(Shadows, TheMapFitsWhatTheViewSees) {
+  auto& r = test::renderer();
+  scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true);
+  auto gpu = r.upload(s);
+  FrameSettings wide = shadow_frame("pcf");
+  RenderResult a = r.render(*gpu, wide);
+  FrameSettings close = shadow_frame("pcf");
+  close.view.camera.reset();
+  close.view.eye = {{0.75f, 2.0f, 0.0f}};
+  close.view.target = {{0.75f, 0.0f, 0.0f}};
+  close.view.up = {{0.0f, 0.0f, -1.0f}};
+  close.view.yfov_degrees = 30.0f;
+  close.outputs = {Output::shadow, Output::position, Output::depth};
+  RenderResult b = r.render(*gpu, close);
+  float ta = note_texel(a), tb = note_texel(b);
+  ASSERT_GT(ta, 0.0f);
+  ASSERT_GT(tb, 0.0f);
+  std::cout << "  texel: " << ta << " (the whole view), " << tb << " (close)\n";
+  EXPECT_LT(ta, 8.0f / 1024.0f) << "the wide view sees 5 of the floor's 8 units";
+  EXPECT_LT(tb, 0.4f * ta);
+  const auto& vis = b.layer(Output::shadow)->data;
+  const auto& pos = b.layer(Output::position)->data;
+  const auto& depth = b.layer(Output::depth)->data;
+  int dark = 0, lit = 0;
+  for (size_t i = 0; i < vis.size(); ++i) {
+    glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+    if (!(depth[i] > 0.0f) || std::abs(p.y) > 1e-3f) continue;
+    if (p.x > 0.6f && p.x < 0.9f && std::abs(p.z) < 0.4f) {
+      EXPECT_LE(vis[i], 0.02f) << p.x << "," << p.z;
+      ++dark;
+    } else if (p.x > 1.1f || std::abs(p.z) > 0.6f) {
+      EXPECT_GE(vis[i], 0.99f) << p.x << "," << p.z;
+      ++lit;
+    }
+  }
+  EXPECT_GT(dark, 100);
+  EXPECT_GT(lit, 100);
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// The clipping under the fit: a box wholly in view comes back whole, one behind the camera not
+// at all, one half across the frustum's side plane halved.
+TEST(Shadows, VisiblePartOfABox) {
+  View v;
+  v.view = glm::lookAtRH(glm::vec3(0, 0, 10), glm::vec3(0, 0, 0), glm::vec3(0, 1, 0));
+  v.proj = reversed_perspective(2.0f * std::atan(0.5f), 1.0f, 0.1f, 0.0f);  // tan(half fov) = 0.5
+  v.znear = 0.1f;
+  auto aabb = [](const std::vector<glm::vec3>& pts) {
+    glm::vec3 lo(1e30f), hi(-1e30f);
+    for (auto& p : pts) lo = glm::min(lo, p), hi = glm::max(hi, p);
+    return std::pair{lo, hi};
+  };
+  auto whole = effects::visible_part({-1, -1, -1}, {1, 1, 1}, v);
+  ASSERT_FALSE(whole.empty());
+  auto [lo, hi] = aabb(whole);
+  EXPECT_NEAR(lo.x, -1, 1e-4);
+  EXPECT_NEAR(hi.z, 1, 1e-4);
+  EXPECT_TRUE(effects::visible_part({-1, -1, 11}, {1, 1, 12}, v).empty());
+  // At z = 0 (10 from the eye) the frustum spans x in [-5, 5]: a box over x in [0, 10] keeps [0, 5].
+  auto half = effects::visible_part({0, -0.1f, -0.1f}, {10, 0.1f, 0.1f}, v);
+  auto [hlo, hhi] = aabb(half);
+  EXPECT_NEAR(hlo.x, 0, 1e-4);
+  EXPECT_NEAR(hhi.x, 5.05, 0.06);  // the box's far face, 10.1 from the eye
 }

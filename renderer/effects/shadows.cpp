@@ -16,6 +16,7 @@
 #include "camera.h"
 #include "effects/effect.h"
 #include "effects/host_image.h"
+#include "effects/shadow_fit.h"
 #include "reference/shadow_reference.h"
 #include "studio.h"
 
@@ -51,89 +52,6 @@ constexpr VkFormat kMomentsFormat = VK_FORMAT_R32G32_SFLOAT;  // the article's 3
 constexpr uint32_t kSoftMips = 9;  // mips 0..8: the search area (at most 64 texels, mip 6) and one more
 
 enum Mode { kCompare = 0, kPcss = 1, kVsm = 2, kVsmSoft = 3 };
-
-// The light's view and orthographic projection fitted around the scene's bounds.
-struct LightFit {
-  glm::mat4 view{1.0f}, proj{1.0f};
-  glm::vec3 eye{0.0f};
-  float texel = 0, depth_range = 1;  // texel: world units (a spot light's: per unit of distance)
-  float near = 0;                    // a spot light's near plane
-  bool perspective = false;
-};
-
-// A spot light's perspective map: from its position along its axis, the cone (outer angle and a
-// texel of margin) as the field of view, near and far planes around the points it must cover.
-LightFit fit_spot(const std::vector<glm::vec3>& points, const scene::Light& light, uint32_t size) {
-  glm::vec3 dir = glm::normalize(light.direction), eye = light.position;
-  glm::vec3 up = std::abs(dir.y) < 0.99f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
-  LightFit f;
-  f.perspective = true;
-  f.eye = eye;
-  f.view = glm::lookAtRH(eye, eye + dir, up);
-  float lo = std::numeric_limits<float>::max(), hi = 0.0f;
-  for (const glm::vec3& p : points) {
-    float along = glm::dot(p - eye, dir);
-    lo = std::min(lo, along), hi = std::max(hi, along);
-  }
-  float far = std::max(hi, 1e-30f) * 1.01f;
-  // Before the nearest point, but not so near that the depth range's precision is lost.
-  float near = std::clamp(lo * 0.99f, far * 1e-4f, far * 0.5f);
-  float half = std::min(std::max(light.outer_cone, 1e-3f), 1.45f);  // up to 83 degrees off the axis
-  float fov = 2.0f * std::atan(std::tan(half) * (1.0f + 2.0f / float(size)));
-  f.proj = reversed_perspective(fov, 1.0f, near, far);
-  f.near = near;
-  f.depth_range = far - near;
-  f.texel = 2.0f * std::tan(0.5f * fov) / float(size);
-  return f;
-}
-
-// The points the map must cover: the bounds' corners and, with a stage, where their shadows
-// fall on it (within its disc).
-std::vector<glm::vec3> fit_points(const scene::Bounds& b, glm::vec3 dir, const StageGeometry& stage) {
-  glm::vec3 lo = b.empty() ? glm::vec3(-1.0f) : b.min, hi = b.empty() ? glm::vec3(1.0f) : b.max;
-  std::vector<glm::vec3> points;
-  for (int i = 0; i < 8; ++i) points.push_back({i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z});
-  dir = glm::normalize(dir);
-  if (stage.drawn() && dir.y < -1e-6f)
-    for (int i = 0; i < 8; ++i) {
-      glm::vec3 p = points[size_t(i)];
-      glm::vec2 d = glm::vec2(p.x + dir.x * (p.y - stage.centre.y) / -dir.y, p.z + dir.z * (p.y - stage.centre.y) / -dir.y) -
-                    glm::vec2(stage.centre.x, stage.centre.z);
-      float r = glm::length(d);
-      if (!(r <= stage.radius)) d *= stage.radius / r;  // also a non-finite projection
-      if (!std::isfinite(d.x) || !std::isfinite(d.y)) continue;
-      points.push_back({stage.centre.x + d.x, stage.centre.y, stage.centre.z + d.y});
-    }
-  return points;
-}
-
-LightFit fit_directional(const std::vector<glm::vec3>& points, glm::vec3 dir, uint32_t size) {
-  glm::vec3 lo = points[0], hi = points[0];
-  for (const glm::vec3& p : points) lo = glm::min(lo, p), hi = glm::max(hi, p);
-  glm::vec3 c = 0.5f * (lo + hi);
-  dir = glm::normalize(dir);
-  glm::vec3 up = std::abs(dir.y) < 0.99f ? glm::vec3(0, 1, 0) : glm::vec3(1, 0, 0);
-  // Looking along dir from the origin, then moved: c + dir would lose dir in a far-off scene.
-  glm::mat4 at_centre = glm::lookAtRH(glm::vec3(0.0f), dir, up) * glm::translate(glm::mat4(1.0f), -c);
-  glm::vec3 mn(std::numeric_limits<float>::max()), mx(-std::numeric_limits<float>::max());
-  for (const glm::vec3& p : points) {
-    glm::vec3 v = glm::vec3(at_centre * glm::vec4(p, 1.0f));
-    mn = glm::min(mn, v), mx = glm::max(mx, v);
-  }
-  float half = 0.5f * std::max({mx.x - mn.x, mx.y - mn.y, 1e-30f});
-  half *= 1.0f + 2.0f / float(size);  // a texel of margin so the bounds' rim is inside the map
-  float depth = std::max(mx.z - mn.z, 1e-30f), pad = 0.01f * depth + 1e-30f;
-  LightFit f;
-  // Centred on the bounds in x and y, the eye `pad` before the nearest corner and the far plane
-  // `pad` past the farthest: no corner lies on a clipping plane.
-  glm::vec3 shift(0.5f * (mn.x + mx.x), 0.5f * (mn.y + mx.y), mx.z + pad);
-  f.view = glm::translate(glm::mat4(1.0f), -shift) * at_centre;
-  f.depth_range = depth + 2 * pad;
-  f.proj = reversed_orthographic(half, half, 0.0f, f.depth_range);
-  f.eye = glm::vec3(glm::inverse(f.view)[3]);
-  f.texel = 2 * half / float(size);
-  return f;
-}
 
 class ShadowsEffect : public Effect {
  public:
@@ -223,8 +141,10 @@ class ShadowsEffect : public Effect {
     const scene::Light& light = f.lights[size_t(f.shadowed_light)];
     uint32_t size = uint32_t(rung.params.at("size"));
     bool spot = light.type == scene::LightType::spot;
-    std::vector<glm::vec3> points = fit_points(f.gpu->scene().bounds, light.direction, f.stage);
-    LightFit fit = spot ? fit_spot(points, light, size) : fit_directional(points, light.direction, size);
+    FitRegion region = directional_region(f.gpu->scene().bounds, f.stage, f.view);
+    std::vector<glm::vec3> points = region.casters;
+    points.insert(points.end(), region.receivers.begin(), region.receivers.end());
+    LightFit fit = spot ? fit_spot(points, light, size) : fit_directional(region, light.direction, size);
 
     gpu::FrameUniforms lu{};
     lu.view = fit.view;

@@ -3,6 +3,7 @@
 #include <vector>
 #include <vulkan/vulkan.h>
 
+#include "camera.h"
 #include "frame_graph.h"
 #include "gpu_scene.h"
 #include "shared_structs.h"
@@ -75,6 +76,7 @@ struct FrameSetup {
   std::vector<scene::Light> lights;    // what the frame is lit with (studio.h)
   int shadowed_light = -1;             // index into lights (studio.h's shadowed_light)
   StageGeometry stage;                 // the stage under the scene (studio.h's frame_stage)
+  View view;                           // the camera's
 };
 
 struct GBufferTargets {
