@@ -756,3 +756,64 @@ TEST(Shadows, VisiblePartOfABox) {
   EXPECT_NEAR(hlo.x, 0, 1e-4);
   EXPECT_NEAR(hhi.x, 5.05, 0.06);  // the box's far face, 10.1 from the eye
 }
+
+// A long thin scene (a floor 100 by 1, a plate over its middle) under a camera whose depth range
+// runs from 1e-3 to infinity: the light's fit keeps the plate's shadow where it belongs; a spot
+// light's receivers outside its cone are lit (not black); no NaN anywhere.
+TEST(Shadows, ALongThinSceneAndAnInfiniteDepthRange) {
+  auto& r = test::renderer();
+  test::GltfBuilder b;
+  auto quad = [&](float hx, float hz, float y) {
+    int p = b.floats({-hx, y, hz, hx, y, hz, hx, y, -hz, -hx, y, -hz}, "VEC3", 3);
+    int n = b.floats({0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1, 0}, "VEC3", 3);
+    return b.node({{"mesh", b.mesh(p, n, b.indices({0, 1, 2, 0, 2, 3}))}});
+  };
+  std::vector<int> roots{quad(50.0f, 0.5f, 0.0f), quad(0.25f, 0.25f, 0.5f)};
+  b.j["extensionsUsed"] = {"KHR_lights_punctual"};
+  b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {{{"type", "directional"}, {"intensity", 3.0}}}}}}};
+  roots.push_back(b.node({{"rotation", facing({0.0f, -1.0f, 0.0f})}, {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}}));
+  b.j["cameras"] = {{{"type", "perspective"}, {"perspective", {{"yfov", 0.8}, {"znear", 1e-3}}}}};
+  roots.push_back(b.node({{"camera", 0}, {"rotation", facing({0.0f, -1.0f, -0.3f})}, {"translation", {0.0, 2.0, 0.6}}}));
+  b.scene(roots);
+  scene::Scene s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  auto gpu = r.upload(s);
+  for (const std::string& rung : kMapRungs) {
+    FrameSettings f = shadow_frame(rung);
+    f.outputs = {Output::shadow, Output::position, Output::depth};
+    RenderResult res = r.render(*gpu, f);
+    const auto& vis = res.layer(Output::shadow)->data;
+    const auto& pos = res.layer(Output::position)->data;
+    const auto& depth = res.layer(Output::depth)->data;
+    int under = 0, open = 0;
+    for (size_t i = 0; i < vis.size(); ++i) {
+      ASSERT_TRUE(std::isfinite(vis[i])) << rung;
+      glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+      if (!(depth[i] > 0.0f) || std::abs(p.y) > 1e-3f) continue;
+      if (std::abs(p.x) < 0.2f && std::abs(p.z) < 0.2f) {
+        EXPECT_LE(vis[i], 0.02f) << rung << " at " << p.x << "," << p.z;
+        ++under;
+      } else if (std::abs(p.x) > 0.35f || std::abs(p.z) > 0.35f) {
+        EXPECT_GE(vis[i], 0.99f) << rung << " at " << p.x << "," << p.z;
+        ++open;
+      }
+    }
+    EXPECT_GT(under, 5) << rung;
+    EXPECT_GT(open, 500) << rung;
+  }
+  // The spot light of SpotLightShadowsFallWhereTheConeProjectsThem lights a disk of radius
+  // 3 tan(0.6) = 2.05 on the floor; beyond it, in the floor's corners, visibility is 1.
+  scene::Scene spot = plate_scene({0.0f, -1.0f, 0.0f}, true, nullptr, "spot");
+  auto gspot = r.upload(spot);
+  RenderResult res = r.render(*gspot, shadow_frame("pcf"));
+  const auto& vis = res.layer(Output::shadow)->data;
+  int outside = 0;
+  for (int y = 0; y < H; ++y)
+    for (int x = 0; x < W; ++x)
+      if (glm::length(floor_at(x, y)) > 2.3f) {
+        EXPECT_EQ(vis[y * W + x], 1.0f);
+        ++outside;
+      }
+  EXPECT_GT(outside, 200);
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}

@@ -237,6 +237,15 @@ class ShadowsEffect : public Effect {
          << (spot ? " world units per unit of distance from the light" : " world units");
     if (mode == kPcss || mode == kVsmSoft) note << ", search area " << search << " texels";
     if ((mode == kVsm || mode == kVsmSoft) && !moments_linear_) note << ", moments sampled nearest (no linear filtering of R32G32_SFLOAT here)";
+    // Say which other lights would cast but are lit unshadowed.
+    std::string others;
+    for (size_t i = 0; i < f.lights.size(); ++i) {
+      const scene::Light& l = f.lights[i];
+      if (int(i) == f.shadowed_light || !(l.cast_shadows || l.type == scene::LightType::point)) continue;
+      others += (others.empty() ? "" : ", ") + std::to_string(i) +
+                (l.type == scene::LightType::point ? " (a point light: no cube maps)" : " (one shadowed light per frame)");
+    }
+    if (!others.empty()) note << "; lit unshadowed: light " << others;
     frame.note = note.str();
   }
 
