@@ -29,8 +29,9 @@ void main() {
   int stage = frame.counts.w & 3;
   bool alpha = (frame.counts.w & SR_STAGE_ALPHA) != 0;
   if (depth <= 0.0) {
-    // Around a shadow catcher an image with alpha is transparent, for compositing.
-    o_hdr = vec4(backdrop(), stage == SR_STAGE_CATCHER && alpha ? 0.0 : 1.0);
+    // Around a shadow catcher an image with alpha is transparent, for compositing: the HDR
+    // image is premultiplied (as EXR keeps it), so nothing at all.
+    o_hdr = stage == SR_STAGE_CATCHER && alpha ? vec4(0.0) : vec4(backdrop(), 1.0);
     return;
   }
   vec4 mat = texelFetch(g_material, px, 0);

@@ -40,9 +40,12 @@ vec3 pbr_neutral(vec3 color) {
 
 void main() {
   vec4 h = texelFetch(hdr, ivec2(gl_FragCoord.xy), 0);
-  vec3 c = max(finite_or_zero(h.rgb), vec3(0.0)) * frame.tonemap.x;
+  // The HDR image is premultiplied (alpha below 1 only around a shadow catcher); the display
+  // image (PNG) has straight alpha, so the colour is divided out before tone mapping.
+  float a = h.a >= 0.0 && h.a <= 1.0 ? h.a : 1.0;
+  vec3 c = max(finite_or_zero(h.rgb / (a > 0.0 ? a : 1.0)), vec3(0.0)) * frame.tonemap.x;
   int op = frame.counts.y;
   if (op == SR_TONEMAP_ACES) c = aces(c);
   else if (op == SR_TONEMAP_PBR_NEUTRAL) c = pbr_neutral(c);
-  o_color = vec4(clamp(c, 0.0, 1.0), (h.a >= 0.0 && h.a <= 1.0 ? h.a : 1.0));  // alpha: the shadow catcher's
+  o_color = vec4(clamp(c, 0.0, 1.0), a);
 }

@@ -208,7 +208,8 @@ TEST(Shadows, TopOfTheBoundsStillCasts) {
 }
 
 // A lit plane at 80 degrees to the light, nothing above it: no acne (visibility >= 0.99); and a
-// light exactly parallel to it: finite everywhere.
+// light exactly parallel to it: finite everywhere (its visibility is 0 there: a receiver that
+// does not face the light is in its own shadow).
 TEST(Shadows, GrazingAndParallelLightsLeaveAPlaneLit) {
   auto& r = test::renderer();
   float a = 80.0f * 3.14159265f / 180.0f;
@@ -559,6 +560,15 @@ TEST(Stage, AFloorUnderASceneWithoutOne) {
   none.stage = StageKind::none;
   RenderResult bare = r.render(*gpu, none);
   EXPECT_FALSE(stage_ran(bare));
+  // The stage reaches 4 radii out, but the map covers receivers only where casters are: its
+  // texels stay as fine as without it.
+  auto texel = [](const RenderResult& x) {
+    const effects::EffectRun* e = report(x, "shadows");
+    size_t at = e ? e->why.find("texel ") : std::string::npos;
+    return at == std::string::npos ? 0.0f : std::stof(e->why.substr(at + 6));
+  };
+  ASSERT_GT(texel(bare), 0.0f);
+  EXPECT_LT(texel(res), 1.3f * texel(bare)) << texel(res) << " with the stage, " << texel(bare) << " without";
   int background = 0;
   for (float d : bare.layer(Output::depth)->data) background += d > 0.0f ? 0 : 1;
   EXPECT_GT(background, W * H / 3);
@@ -606,6 +616,10 @@ TEST(Stage, ShadowCatcherKeepsOnlyTheDarkening) {
   FrameSettings plain = jpeg;
   plain.stage = StageKind::none;
   RenderResult c = r.render(*gpu, plain);
+  FrameSettings plain_png = png;
+  plain_png.stage = StageKind::none;
+  RenderResult d = r.render(*gpu, plain_png);
+  for (size_t i = 0; i < size_t(W * H); ++i) ASSERT_EQ(d.rgba8[i * 4 + 3], 255) << "without a catcher every pixel is opaque";
   ASSERT_EQ(a.rgba8.size(), size_t(W * H * 4));
   int shadow = 0, open = 0, cube_px = 0, background = 0;
   for (size_t i = 0; i < depth.size(); ++i) {
@@ -613,6 +627,7 @@ TEST(Stage, ShadowCatcherKeepsOnlyTheDarkening) {
     glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
     if (!(depth[i] > 0.0f)) {
       EXPECT_EQ(alpha, 0.0f);
+      EXPECT_EQ(a.rgba8[i * 4], 0);
       ++background;
     } else if (ids[i] >= 0.0f) {
       EXPECT_EQ(alpha, 1.0f);
@@ -801,7 +816,8 @@ TEST(Shadows, ALongThinSceneAndAnInfiniteDepthRange) {
     EXPECT_GT(open, 500) << rung;
   }
   // The spot light of SpotLightShadowsFallWhereTheConeProjectsThem lights a disk of radius
-  // 3 tan(0.6) = 2.05 on the floor; beyond it, in the floor's corners, visibility is 1.
+  // 3 tan(0.6) = 2.05 on the floor, its map a square of half side 2.06 there: beyond the map
+  // visibility is 1.
   scene::Scene spot = plate_scene({0.0f, -1.0f, 0.0f}, true, nullptr, "spot");
   auto gspot = r.upload(spot);
   RenderResult res = r.render(*gspot, shadow_frame("pcf"));
@@ -809,7 +825,7 @@ TEST(Shadows, ALongThinSceneAndAnInfiniteDepthRange) {
   int outside = 0;
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x)
-      if (glm::length(floor_at(x, y)) > 2.3f) {
+      if (std::max(std::abs(floor_at(x, y).x), std::abs(floor_at(x, y).y)) > 2.1f) {
         EXPECT_EQ(vis[y * W + x], 1.0f);
         ++outside;
       }

@@ -100,7 +100,7 @@ FitRegion directional_region(const scene::Bounds& b, const StageGeometry& stage,
   FitRegion r;
   for (int i = 0; i < 8; ++i) r.casters.push_back({i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z});
   r.receivers = visible_part(lo, hi, view);
-  if (stage.drawn()) {
+  if (stage.drawn() && view.eye.y > stage.centre.y) {  // from below, the stage is not drawn
     glm::vec3 c = stage.centre, e(stage.radius, 0.0f, stage.radius);
     std::vector<glm::vec3> floor = visible_part(c - e, c + e, view);
     r.receivers.insert(r.receivers.end(), floor.begin(), floor.end());
@@ -109,7 +109,7 @@ FitRegion directional_region(const scene::Bounds& b, const StageGeometry& stage,
   return r;
 }
 
-LightFit fit_directional(const FitRegion& region, glm::vec3 dir, uint32_t size) {
+LightFit fit_directional(const FitRegion& region, glm::vec3 dir, uint32_t size, float margin) {
   glm::vec3 lo = region.casters[0], hi = region.casters[0];
   for (const glm::vec3& p : region.casters) lo = glm::min(lo, p), hi = glm::max(hi, p);
   glm::vec3 c = 0.5f * (lo + hi);
@@ -118,15 +118,26 @@ LightFit fit_directional(const FitRegion& region, glm::vec3 dir, uint32_t size) 
   // Looking along dir from the origin, then moved: c + dir would lose dir in a far-off scene.
   glm::mat4 at_centre = glm::lookAtRH(glm::vec3(0.0f), dir, up) * glm::translate(glm::mat4(1.0f), -c);
   const float big = std::numeric_limits<float>::max();
-  glm::vec3 mn(big), mx(-big);
+  glm::vec3 mn(big), mx(-big), cmn(big), cmx(-big);
   for (const glm::vec3& p : region.receivers) {
     glm::vec3 v = glm::vec3(at_centre * glm::vec4(p, 1.0f));
     mn = glm::min(mn, v), mx = glm::max(mx, v);
   }
-  // Along the light: everything between the receivers and the light may cast.
   for (const glm::vec3& p : region.casters) {
-    float z = (at_centre * glm::vec4(p, 1.0f)).z;
-    mn.z = std::min(mn.z, z), mx.z = std::max(mx.z, z);
+    glm::vec3 v = glm::vec3(at_centre * glm::vec4(p, 1.0f));
+    cmn = glm::min(cmn, v), cmx = glm::max(cmx, v);
+  }
+  // Across the light: the receivers where casters are (a stage reaching far beyond the scene
+  // would otherwise coarsen every texel); along it: everything between them and the light.
+  mn.x = std::max(mn.x, cmn.x), mn.y = std::max(mn.y, cmn.y), mx.x = std::min(mx.x, cmx.x), mx.y = std::min(mx.y, cmx.y);
+  if (!(mn.x <= mx.x && mn.y <= mx.y)) mn.x = cmn.x, mn.y = cmn.y, mx.x = cmx.x, mx.y = cmx.y;  // no receiver in view under a caster
+  mn.z = std::min(mn.z, cmn.z), mx.z = std::max(mx.z, cmx.z);
+  // `margin` texels more where casters are beyond the receivers (the soft rungs' filters reach
+  // that far); none where the receivers already span them.
+  if (margin > 1.0f) {
+    float grow = margin * std::max(mx.x - mn.x, mx.y - mn.y) / float(size);
+    mn.x = std::max(mn.x - grow, cmn.x), mn.y = std::max(mn.y - grow, cmn.y);
+    mx.x = std::min(mx.x + grow, cmx.x), mx.y = std::min(mx.y + grow, cmx.y);
   }
   float half = 0.5f * std::max({mx.x - mn.x, mx.y - mn.y, 1e-30f});
   half *= 1.0f + 2.0f / float(size);  // a texel of margin so the region's rim is inside the map

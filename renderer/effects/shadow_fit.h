@@ -33,8 +33,10 @@ struct FitRegion {
 };
 FitRegion directional_region(const scene::Bounds& bounds, const StageGeometry& stage, const View& view);
 
-// Orthographic, looking along `dir`: across it the receivers, along it receivers and casters.
-LightFit fit_directional(const FitRegion& region, glm::vec3 dir, uint32_t size);
+// Orthographic, looking along `dir`: across it the receivers (no wider than the casters: a
+// receiver beside every caster is lit anyway) and `margin` texels more where casters lie beyond
+// them (the soft rungs' filters reach that far), along it receivers and casters.
+LightFit fit_directional(const FitRegion& region, glm::vec3 dir, uint32_t size, float margin = 1.0f);
 // Perspective, from the light along its axis over its cone; near and far around `points`.
 LightFit fit_spot(const std::vector<glm::vec3>& points, const scene::Light& light, uint32_t size);
 

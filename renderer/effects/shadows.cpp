@@ -37,8 +37,10 @@ constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 constexpr float kNormalOffsetTexels = 1.0f, kDepthBiasTexels = 1.5f;
 // The soft rungs' search area: the penumbra of the farthest occluder, at most this wide (the
-// article's fixed search area for directional lights).
-constexpr double kMaxSearchTexels = 64;
+// article's fixed search area for directional lights; vsm-soft's mips reach it, and a close
+// camera's small texels need it: the sun's 0.53 degrees over a depth range of 4 in 0.0002 texels
+// are 185).
+constexpr double kMaxSearchTexels = 128;
 // In units of d^2 (d: 0..1 over the light's depth range): well above float's cancellation in
 // E[d^2] - E[d]^2 (about 1e-7 for d near 1), well below a shadowed receiver's (d - mean)^2.
 constexpr float kMinVariance = 1e-6f;
@@ -49,7 +51,7 @@ double param(const Rung& rung, const char* name, double fallback) {
 }
 constexpr double kDefaultRays = 128;
 constexpr VkFormat kMomentsFormat = VK_FORMAT_R32G32_SFLOAT;  // the article's 32-bit moments
-constexpr uint32_t kSoftMips = 9;  // mips 0..8: the search area (at most 64 texels, mip 6) and one more
+constexpr uint32_t kSoftMips = 9;  // mips 0..8: the search area (at most 128 texels, mip 7) and one more
 
 enum Mode { kCompare = 0, kPcss = 1, kVsm = 2, kVsmSoft = 3 };
 
@@ -144,7 +146,16 @@ class ShadowsEffect : public Effect {
     FitRegion region = directional_region(f.gpu->scene().bounds, f.stage, f.view);
     std::vector<glm::vec3> points = region.casters;
     points.insert(points.end(), region.receivers.begin(), region.receivers.end());
+    int mode = int(rung.params.at("mode"));
+    bool soft = mode == kPcss || mode == kVsmSoft;
     LightFit fit = spot ? fit_spot(points, light, size) : fit_directional(region, light.direction, size);
+    if (soft && !spot) {
+      // The soft rungs' filters reach half the search area past a receiver: fitted again with
+      // that margin (the texel grows a little, so the search area does not).
+      float spread = 2.0f * std::tan(0.5f * std::clamp(light.angular_diameter, 0.0f, 3.1f));
+      float reach = 0.5f * std::clamp(fit.depth_range * spread / fit.texel, 1.0f, float(kMaxSearchTexels));
+      fit = fit_directional(region, light.direction, size, reach);
+    }
 
     gpu::FrameUniforms lu{};
     lu.view = fit.view;
@@ -160,7 +171,6 @@ class ShadowsEffect : public Effect {
     map_info.size = SizeClass::absolute;
     map_info.width = map_info.height = size;
     ResourceId map = g.create_image("shadows.map", map_info);
-    int mode = int(rung.params.at("mode"));
     bool variance = mode == kVsm || mode == kVsmSoft;
     // The variance rungs draw their moments beside the depth (cleared to the far plane: d = 1).
     ImageInfo moments_info = map_info;
@@ -206,6 +216,7 @@ class ShadowsEffect : public Effect {
       float spread = 2.0f * std::tan(0.5f * std::clamp(light.angular_diameter, 0.0f, 3.1f));
       widest = per_d = fit.depth_range * spread / fit.texel;
     }
+    if (!(widest >= 0.0f)) widest = 0.0f;  // 0/0 in a vanishingly small scene
     float search = std::clamp(widest, 1.0f, float(kMaxSearchTexels));
     push.soft[0] = per_d;
     push.soft[1] = search;
@@ -241,6 +252,7 @@ class ShadowsEffect : public Effect {
     std::string others;
     for (size_t i = 0; i < f.lights.size(); ++i) {
       const scene::Light& l = f.lights[i];
+      // Point lights are listed whatever they ask: none is shadowed.
       if (int(i) == f.shadowed_light || !(l.cast_shadows || l.type == scene::LightType::point)) continue;
       others += (others.empty() ? "" : ", ") + std::to_string(i) +
                 (l.type == scene::LightType::point ? " (a point light: no cube maps)" : " (one shadowed light per frame)");
