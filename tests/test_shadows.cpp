@@ -112,6 +112,25 @@ const effects::EffectRun* report(const RenderResult& r, const std::string& name)
   return nullptr;
 }
 
+// The shadow frame at `size` with the world positions and depths to find the floor by.
+FrameSettings floor_frame(const std::string& rung, uint32_t size = W) {
+  FrameSettings f = shadow_frame(rung);
+  f.width = f.height = size;
+  f.outputs = {Output::shadow, Output::position, Output::depth};
+  return f;
+}
+// Calls f(world position, visibility) for every pixel of the floor (y = 0) in a floor_frame render.
+template <class F>
+void for_each_floor_pixel(const RenderResult& res, F&& f) {
+  const auto& vis = res.layer(Output::shadow)->data;
+  const auto& pos = res.layer(Output::position)->data;
+  const auto& depth = res.layer(Output::depth)->data;
+  for (size_t i = 0; i < vis.size(); ++i) {
+    glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+    if (depth[i] > 0.0f && std::abs(p.y) <= 1e-3f) f(p, vis[i]);
+  }
+}
+
 // World x and z of pixel (col, row): the camera looks down with -z up the image.
 glm::vec2 floor_at(int col, int row) {
   return {-kView + (col + 0.5f) / W * 2 * kView, -kView + (row + 0.5f) / H * 2 * kView};
@@ -172,8 +191,12 @@ TEST(Shadows, PlateShadowFallsWhereTheGeometryPutsIt) {
       for (int x = 0; x < W; ++x) {
         float px = floor_at(x, row).x;
         if (depth[row * W + x] < 5.5f) continue;
-        if (px > 0.55f && px < 0.95f) EXPECT_EQ(vis[row * W + x], 0.0f) << px;
-        if (px > 1.05f) EXPECT_EQ(vis[row * W + x], 1.0f) << px;
+        if (px > 0.55f && px < 0.95f) {
+          EXPECT_EQ(vis[row * W + x], 0.0f) << px;
+        }
+        if (px > 1.05f) {
+          EXPECT_EQ(vis[row * W + x], 1.0f) << px;
+        }
       }
     }
   }
@@ -188,20 +211,13 @@ TEST(Shadows, TopOfTheBoundsStillCasts) {
   scene::Scene s = plate_scene({0.0f, -1.0f, 0.0f}, true, nullptr, "directional", 1.0f, {1.0f, 1.0f, 0.0f});
   auto gpu = r.upload(s);
   for (const std::string& rung : kMapRungs) {
-    FrameSettings f = shadow_frame(rung);
-    f.outputs = {Output::shadow, Output::position, Output::depth};
-    RenderResult res = r.render(*gpu, f);
-    const auto& vis = res.layer(Output::shadow)->data;
-    const auto& pos = res.layer(Output::position)->data;
-    const auto& depth = res.layer(Output::depth)->data;
     int under = 0;
-    for (size_t i = 0; i < vis.size(); ++i) {
-      glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
-      if (depth[i] > 0.0f && std::abs(p.y) < 1e-3f && std::abs(p.x) < 0.4f && std::abs(p.z) < 0.4f) {
-        EXPECT_LE(vis[i], 0.02f) << rung << " at " << p.x << "," << p.z;
+    for_each_floor_pixel(r.render(*gpu, floor_frame(rung)), [&](glm::vec3 p, float v) {
+      if (std::abs(p.x) < 0.4f && std::abs(p.z) < 0.4f) {
+        EXPECT_LE(v, 0.02f) << rung << " at " << p.x << "," << p.z;
         ++under;
       }
-    }
+    });
     EXPECT_GT(under, 50) << rung;
   }
   EXPECT_EQ(r.context().validation_messages(), 0u);
@@ -447,26 +463,20 @@ TEST(Shadows, StackedOccludersReportTheBleeding) {
                                   "directional", 1.0f, {1.0f, 0.3f, 0.0f});
   auto gpu = r.upload(s);
   for (const std::string& rung : kMapRungs) {
-    FrameSettings f = shadow_frame(rung);
-    f.width = f.height = 256;
-    f.outputs = {Output::shadow, Output::position, Output::depth};
-    RenderResult res = r.render(*gpu, f);
-    const auto& vis = res.layer(Output::shadow)->data;
-    const auto& pos = res.layer(Output::position)->data;
-    const auto& depth = res.layer(Output::depth)->data;
     double sum = 0, worst = 0;
     int n = 0;
-    for (size_t i = 0; i < vis.size(); ++i) {
-      glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+    for_each_floor_pixel(r.render(*gpu, floor_frame(rung, 256)), [&](glm::vec3 p, float v) {
       // The floor in the lower plate's umbra: its shadow spans x in [-0.425, 0.575] and z in
       // [-0.5, 0.5] (light along (0.3, -1, 0), 4 degrees: a penumbra of 0.02 at this height).
-      if (!(depth[i] > 0.0f) || std::abs(p.y) > 1e-3f || std::abs(p.z) > 0.45f || p.x < -0.3f || p.x > 0.5f) continue;
-      sum += vis[i], worst = std::max<double>(worst, vis[i]), ++n;
-    }
+      if (std::abs(p.z) > 0.45f || p.x < -0.3f || p.x > 0.5f) return;
+      sum += v, worst = std::max<double>(worst, v), ++n;
+    });
     ASSERT_GT(n, 400) << rung;
     std::cout << "  shadows:" << rung << " under the stacked plates: mean visibility " << sum / n << ", at most " << worst
               << " (" << n << " pixels; 0 is right)\n";
-    if (rung == "hard" || rung == "pcf" || rung == "pcss") EXPECT_LE(worst, 0.02) << rung;
+    if (rung == "hard" || rung == "pcf" || rung == "pcss") {
+      EXPECT_LE(worst, 0.02) << rung;
+    }
     EXPECT_LT(sum / n, 0.25) << rung;
   }
   EXPECT_EQ(r.nonfinite_values(), 0u);
@@ -491,17 +501,13 @@ TEST(Shadows, ABoxShadowTouchesTheBox) {
     ASSERT_NE(at, std::string::npos) << e->why;
     float texel = std::stof(e->why.substr(at + 6));
     ASSERT_GT(texel, 0.0f);
-    const auto& vis = res.layer(Output::shadow)->data;
-    const auto& pos = res.layer(Output::position)->data;
-    const auto& depth = res.layer(Output::depth)->data;
     int n = 0;
-    for (size_t i = 0; i < vis.size(); ++i) {
-      glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
+    for_each_floor_pixel(res, [&](glm::vec3 p, float v) {
       // The shadow covers the floor over x in [0.5, 1.5]: check it from 2 texels past the face.
-      if (!(depth[i] > 0.0f) || std::abs(p.y) > 1e-3f || std::abs(p.z) > 0.4f || p.x < 0.5f + 2.0f * texel || p.x > 1.2f) continue;
-      EXPECT_LE(vis[i], 0.05f) << rung << " at x " << p.x << " (" << (p.x - 0.5f) / texel << " texels from the face)";
+      if (std::abs(p.z) > 0.4f || p.x < 0.5f + 2.0f * texel || p.x > 1.2f) return;
+      EXPECT_LE(v, 0.05f) << rung << " at x " << p.x << " (" << (p.x - 0.5f) / texel << " texels from the face)";
       ++n;
-    }
+    });
     EXPECT_GT(n, 300) << rung;
   }
   EXPECT_EQ(r.nonfinite_values(), 0u);
@@ -549,7 +555,9 @@ TEST(Stage, AFloorUnderASceneWithoutOne) {
       EXPECT_LT(ao[i], 0.9f);
       ++contact;
     }
-    if (std::abs(p.x) > 2.0f || std::abs(p.z) > 2.0f) EXPECT_GT(ao[i], 0.95f);
+    if (std::abs(p.x) > 2.0f || std::abs(p.z) > 2.0f) {
+      EXPECT_GT(ao[i], 0.95f);
+    }
   }
   EXPECT_GT(floor, W * H / 3);
   EXPECT_GT(shadowed, 20);
@@ -586,7 +594,9 @@ TEST(Stage, AFloorUnderASceneWithoutOne) {
   const auto& bpos = below.layer(Output::position)->data;
   const auto& bdepth = below.layer(Output::depth)->data;
   for (size_t i = 0; i < bdepth.size(); ++i)
-    if (bdepth[i] > 0.0f) EXPECT_GT(std::abs(bpos[i * 3 + 1]), 1e-3f) << "a stage pixel seen from below";
+    if (bdepth[i] > 0.0f) {
+      EXPECT_GT(std::abs(bpos[i * 3 + 1]), 1e-3f) << "a stage pixel seen from below";
+    }
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
@@ -668,7 +678,9 @@ TEST(Shadows, SpotLightShadowsFallWhereTheConeProjectsThem) {
     RenderResult res = r.render(*gpu, f);
     const effects::EffectRun* e = report(res, "shadows");
     ASSERT_TRUE(e && e->added) << rung << ": " << (e ? e->why : "");
-    if (rung != "reference") EXPECT_NE(e->why.find("(spot)"), std::string::npos) << e->why;
+    if (rung != "reference") {
+      EXPECT_NE(e->why.find("(spot)"), std::string::npos) << e->why;
+    }
     const auto& vis = res.layer(Output::shadow)->data;
     const auto& depth = res.layer(Output::depth)->data;
     int dark = 0, lit = 0;
@@ -726,21 +738,16 @@ TEST(Shadows, TheMapFitsWhatTheViewSees) {
   std::cout << "  texel: " << ta << " (the whole view), " << tb << " (close)\n";
   EXPECT_LT(ta, 8.0f / 1024.0f) << "the wide view sees 5 of the floor's 8 units";
   EXPECT_LT(tb, 0.4f * ta);
-  const auto& vis = b.layer(Output::shadow)->data;
-  const auto& pos = b.layer(Output::position)->data;
-  const auto& depth = b.layer(Output::depth)->data;
   int dark = 0, lit = 0;
-  for (size_t i = 0; i < vis.size(); ++i) {
-    glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
-    if (!(depth[i] > 0.0f) || std::abs(p.y) > 1e-3f) continue;
+  for_each_floor_pixel(b, [&](glm::vec3 p, float v) {
     if (p.x > 0.6f && p.x < 0.9f && std::abs(p.z) < 0.4f) {
-      EXPECT_LE(vis[i], 0.02f) << p.x << "," << p.z;
+      EXPECT_LE(v, 0.02f) << p.x << "," << p.z;
       ++dark;
     } else if (p.x > 1.1f || std::abs(p.z) > 0.6f) {
-      EXPECT_GE(vis[i], 0.99f) << p.x << "," << p.z;
+      EXPECT_GE(v, 0.99f) << p.x << "," << p.z;
       ++lit;
     }
-  }
+  });
   EXPECT_GT(dark, 100);
   EXPECT_GT(lit, 100);
   EXPECT_EQ(r.nonfinite_values(), 0u);
@@ -793,25 +800,18 @@ TEST(Shadows, ALongThinSceneAndAnInfiniteDepthRange) {
   scene::Scene s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
   auto gpu = r.upload(s);
   for (const std::string& rung : kMapRungs) {
-    FrameSettings f = shadow_frame(rung);
-    f.outputs = {Output::shadow, Output::position, Output::depth};
-    RenderResult res = r.render(*gpu, f);
-    const auto& vis = res.layer(Output::shadow)->data;
-    const auto& pos = res.layer(Output::position)->data;
-    const auto& depth = res.layer(Output::depth)->data;
+    RenderResult res = r.render(*gpu, floor_frame(rung));
+    for (float v : res.layer(Output::shadow)->data) ASSERT_TRUE(std::isfinite(v)) << rung;
     int under = 0, open = 0;
-    for (size_t i = 0; i < vis.size(); ++i) {
-      ASSERT_TRUE(std::isfinite(vis[i])) << rung;
-      glm::vec3 p(pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]);
-      if (!(depth[i] > 0.0f) || std::abs(p.y) > 1e-3f) continue;
+    for_each_floor_pixel(res, [&](glm::vec3 p, float v) {
       if (std::abs(p.x) < 0.2f && std::abs(p.z) < 0.2f) {
-        EXPECT_LE(vis[i], 0.02f) << rung << " at " << p.x << "," << p.z;
+        EXPECT_LE(v, 0.02f) << rung << " at " << p.x << "," << p.z;
         ++under;
       } else if (std::abs(p.x) > 0.35f || std::abs(p.z) > 0.35f) {
-        EXPECT_GE(vis[i], 0.99f) << rung << " at " << p.x << "," << p.z;
+        EXPECT_GE(v, 0.99f) << rung << " at " << p.x << "," << p.z;
         ++open;
       }
-    }
+    });
     EXPECT_GT(under, 5) << rung;
     EXPECT_GT(open, 500) << rung;
   }
