@@ -1,8 +1,9 @@
 // `shadows`: the shadowed light's visibility (studio.h's shadowed_light: the first casting
-// directional light) from a shadow map, before lighting; the lighting multiplies that light's
-// direct light by it, never ambient light. The map is an orthographic fit of the light's view to
-// the scene's bounds. Rungs (shaders/shadows_lookup.comp): `hard` (one comparison), `vsm`
-// (Chebyshev on blurred moments), `pcf` (a rotated 16-tap Poisson disk of fixed width), `pcss`,
+// directional light, else spot light) from a shadow map, before lighting; the lighting multiplies
+// that light's direct light by it, never ambient light. The map is fitted to what the view needs
+// (effects/shadow_fit.h). Rungs (shaders/shadows_lookup.comp): `hard` (one comparison), `vsm`
+// (Chebyshev on moments averaged over pcf's kernel), `pcf` (a rotated 16-tap Poisson disk of
+// fixed width), `pcss`,
 // `vsm-soft` (the seed article "Post-filtered Soft Variance Shadow Mapping": moments with mips,
 // shaders/shadows_moments.frag, shadows_mips.comp), and the Embree `reference`. All of them offset the receiver
 // along its normal and bias its depth by the slope.
@@ -59,7 +60,7 @@ class ShadowsEffect : public Effect {
  public:
   explicit ShadowsEffect(const EffectDevice& d)
       : Effect({"shadows",
-                "shadows of the key light (the first casting directional light): multiplies its direct light",
+                "shadows of the key light (the first casting directional light, else spot light): multiplies its direct light",
                 Stage::before_lighting,
                 {{"hard", "one shadow-map comparison, 1024x1024 map", {{"size", 1024}, {"taps", 1}, {"mode", kCompare}}},
                  {"vsm", "variance shadow map: Chebyshev's bound on the moments filtered by pcf's kernel (16 bilinear taps over 2.5 texels), 1024x1024 map",
@@ -148,11 +149,13 @@ class ShadowsEffect : public Effect {
     points.insert(points.end(), region.receivers.begin(), region.receivers.end());
     int mode = int(rung.params.at("mode"));
     bool soft = mode == kPcss || mode == kVsmSoft;
+    // A directional light of angular diameter a: an occluder at distance D before the receiver
+    // casts a penumbra D spread wide.
+    float spread = 2.0f * std::tan(0.5f * std::clamp(light.angular_diameter, 0.0f, 3.1f));
     LightFit fit = spot ? fit_spot(points, light, size) : fit_directional(region, light.direction, size);
     if (soft && !spot) {
       // The soft rungs' filters reach half the search area past a receiver: fitted again with
       // that margin (the texel grows a little, so the search area does not).
-      float spread = 2.0f * std::tan(0.5f * std::clamp(light.angular_diameter, 0.0f, 3.1f));
       float reach = 0.5f * std::clamp(fit.depth_range * spread / fit.texel, 1.0f, float(kMaxSearchTexels));
       fit = fit_directional(region, light.direction, size, reach);
     }
@@ -203,17 +206,16 @@ class ShadowsEffect : public Effect {
     glm::vec3 to_light = spot ? light.position : -glm::normalize(light.direction);
     push.to_light[0] = to_light.x, push.to_light[1] = to_light.y, push.to_light[2] = to_light.z;
     push.to_light[3] = fit.depth_range;
-    // A directional light of angular diameter a: an occluder at distance D before the receiver
-    // casts a penumbra 2 D tan(a / 2) wide. A spot light of radius R (shadows_lookup.comp's
-    // penumbra_texels): 2 R (D_r - D_o) / D_o, widest for an occluder at the near plane and a
-    // receiver at the far one. The search area is the widest, capped.
+    // The penumbra's width per unit of d: for a directional light D spread; for a spot light of
+    // radius R (shadows_lookup.comp's penumbra_texels) 2 R (D_r - D_o) / D_o, widest for an
+    // occluder at the near plane and a receiver at the far one. The search area is the widest,
+    // capped.
     float per_d, widest;
     if (spot) {
       per_d = 2.0f * std::max(light.radius, 0.0f) / fit.texel;
       float far = fit.near + fit.depth_range;
       widest = per_d * fit.depth_range / (fit.near * far);
     } else {
-      float spread = 2.0f * std::tan(0.5f * std::clamp(light.angular_diameter, 0.0f, 3.1f));
       widest = per_d = fit.depth_range * spread / fit.texel;
     }
     if (!(widest >= 0.0f)) widest = 0.0f;  // 0/0 in a vanishingly small scene
