@@ -356,7 +356,7 @@ TEST(Shadows, TinyAndHugeScenesAndTheStudioKeyLight) {
 
 // shadows:reference traces Embree rays from the frame's G-buffer over the light's disk (here
 // 0.53 degrees): the plate's shadow where the geometry puts it; no shadow map is drawn for it;
-// and the ladder measures hard and pcf against it on the shadow output.
+// and the ladder measures every map rung against it on the shadow output.
 TEST(Shadows, ReferenceAndLadder) {
   auto& r = test::renderer();
   scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true);
