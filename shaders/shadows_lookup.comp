@@ -10,9 +10,10 @@
 // the mean occluder distance from one coarse-mip sample over the search area, the penumbra from
 // it, and a rotated Poisson disk of moments at the mip of each sample's share of the penumbra.
 // A receiver that faces away from the light is in its own shadow (the map cannot say so at a
-// terminator, where the surface's own depth meets it). d is the distance from the light's near plane over the depth range (0..1); receivers move
-// along their normal by a texel-sized offset and get a slope-scaled bias, so a lit plane does not
-// shadow itself (acne); a receiver outside the map is lit.
+// terminator, where the surface's own depth meets it). d is the distance from the light's near
+// plane over the depth range (0..1); receivers move along their normal by a texel-sized offset
+// and get a slope-scaled bias, so a lit plane does not shadow itself (acne); a receiver outside
+// the map is lit.
 #include "shadows.glsl"
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(constant_id = 0) const int TAPS = 1;
@@ -100,8 +101,7 @@ void main() {
   } else if (MODE == 1) {
     float blockers = 0.0, blocker_d = 0.0;
     for (int i = 0; i < 16; ++i) {
-      ivec2 t = clamp(ivec2(floor(at + rot * kPoisson[i] * (0.5 * search))), ivec2(0), ivec2(map_size) - 1);
-      float ds = 1.0 - texelFetch(shadow_map, t, 0).r;
+      float ds = 1.0 - map_depth(shadow_map, ivec2(floor(at + rot * kPoisson[i] * (0.5 * search))));
       if (ds < d) blockers += 1.0, blocker_d += ds;
     }
     if (blockers > 0.0) {

@@ -16,7 +16,8 @@ layout(push_constant) uniform ShadowPush {
                    // texels), z: MIN_VARIANCE (d^2 units), w: a spot light's near plane distance
 } sh;
 
+// The stored reversed depth at a texel, clamped to the map's edge.
+float map_depth(sampler2D map, ivec2 texel) { return texelFetch(map, clamp(texel, ivec2(0), textureSize(map, 0) - 1), 0).r; }
+
 // 1 where the stored occluder is not nearer the light than `z` (reversed depth: nearer is larger).
-float shadow_test(sampler2D map, ivec2 texel, float z) {
-  return texelFetch(map, clamp(texel, ivec2(0), textureSize(map, 0) - 1), 0).r > z ? 0.0 : 1.0;
-}
+float shadow_test(sampler2D map, ivec2 texel, float z) { return map_depth(map, texel) > z ? 0.0 : 1.0; }
