@@ -314,6 +314,48 @@ std::vector<OptionSpec> make_options() {
   effect_param("ao_strength", "ao", "strength", 0, 4, "1", "a multiplier of the occlusion (0: none)");
   effect_param("ao_rays", "ao", "rays", 1, 4096, "256", "rays per pixel of ao:reference (Embree, on the CPU)");
   effect_param("shadow_rays", "shadows", "rays", 1, 4096, "128", "rays per pixel of shadows:reference (Embree, on the CPU)");
+  effect_param("ibl_samples", "ibl", "samples", 2, 65536, "1024", "samples per pixel of ibl:reference (on the GPU)");
+  add({"env", Kind::text, 0, 0, {}, "studio",
+       "the environment that lights the scene: studio (built in: soft boxes over a dim gradient), none, or an id from "
+       "POST /v1/environments",
+       true, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v.empty() || v.size() > 128 || !std::all_of(v.begin(), v.end(), [](char c) {
+               return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' || c == '_' || c == '.';
+             }))
+           throw bad_request("parameter 'env' must be studio, none or an environment id (letters, digits, - _ .), got " + quote(v));
+         p.environment.id = v;
+       },
+       [](const RenderParams& p) { return std::optional<std::string>(p.environment.id); }});
+  add({"env_intensity", Kind::number, 0, 1e6, {}, "1", "a multiplier of the environment's radiance (light and backdrop)", true, true,
+       [](RenderParams& p, const std::string& v, const Limits&) { p.environment.intensity = parse_float("env_intensity", v, 0, 1e6); },
+       [](const RenderParams& p) { return std::optional<std::string>(number_text(p.environment.intensity)); }});
+  add({"env_rotation", Kind::number, -3600, 3600, {}, "0", "the environment's rotation about +Y, degrees", true, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         p.environment.rotation_degrees = parse_float("env_rotation", v, -3600, 3600);
+       },
+       [](const RenderParams& p) { return std::optional<std::string>(number_text(p.environment.rotation_degrees)); }});
+  add({"background", Kind::choice, 0, 0, {"env", "color", "transparent"}, "env",
+       "what is behind the scene: the environment, background_color (default the studio gradient), or nothing (alpha 0 in "
+       "PNG and EXR; JPEG gets the colour)",
+       true, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v == "env") p.environment.background = Background::env;
+         else if (v == "color") p.environment.background = Background::color;
+         else if (v == "transparent") p.environment.background = Background::transparent;
+         else throw bad_request("parameter 'background' must be env, color or transparent, got " + quote(v));
+       },
+       [](const RenderParams& p) { return std::optional<std::string>(to_string(p.environment.background)); }});
+  add({"background_color", Kind::vec3, 0, 1e6, {}, "", "the colour of background=color, linear r,g,b (without it: the studio gradient)", true, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         auto c = parse_vec3("background_color", v);
+         for (float x : c)
+           if (!(x >= 0.0f && x <= 1e6f)) throw bad_request("parameter 'background_color' must be three numbers from 0 to 1e6, got " + quote(v));
+         p.environment.background_color = c;
+       },
+       [](const RenderParams& p) {
+         return p.environment.background_color ? std::optional<std::string>(vec3_string(*p.environment.background_color)) : std::nullopt;
+       }});
   add({"jpeg_quality", Kind::integer, 1, 100, {}, "90", "JPEG quality", false, false,
        [](RenderParams& p, const std::string& v, const Limits&) { p.jpeg_quality = parse_int("jpeg_quality", v, 1, 100); },
        [](const RenderParams& p) {
@@ -462,6 +504,7 @@ FrameSettings RenderParams::frame_settings() const {
   f.format = format;
   f.tonemap = tonemap;
   f.stage = stage;
+  f.environment = environment;
   f.exposure = exposure;
   f.variant = variant;
   f.materials.assign(materials.begin(), materials.end());

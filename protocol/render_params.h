@@ -53,6 +53,7 @@ struct RenderParams {
   Tonemap tonemap = Tonemap::aces;
   float exposure = 1.0f;
   StageKind stage = StageKind::automatic;
+  EnvironmentSettings environment;  // env, env_intensity, env_rotation, background, background_color
   std::optional<int> camera;  // index into the glTF's cameras
   std::optional<std::array<float, 3>> eye, target, up;
   std::optional<float> yfov_degrees;

@@ -27,6 +27,9 @@ add_library(showroom_renderer STATIC
   passes/compute.cpp
   ${EFFECT_SOURCES}
   studio.cpp
+  environment/environment.cpp
+  environment/dfg.cpp
+  environment/gpu_environment.cpp
   output_decoder.cpp
   picker.cpp
   ladder.cpp

@@ -53,6 +53,15 @@ LadderError compare(const std::vector<float>& a, const std::vector<float>& b, co
   e.ssim = ssim / n;
   return e;
 }
+// The values compared: a scalar output as it is, colour as its linear luminance (Rec. 709).
+std::vector<float> measured(const OutputLayer& layer) {
+  size_t nc = layer.channels.size();
+  if (nc == 1) return layer.data;
+  std::vector<float> out(layer.data.size() / nc);
+  for (size_t i = 0; i < out.size(); ++i)
+    out[i] = 0.2126f * layer.data[i * nc] + 0.7152f * layer.data[i * nc + 1] + 0.0722f * layer.data[i * nc + 2];
+  return out;
+}
 }  // namespace
 
 LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames,
@@ -81,7 +90,7 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
   RenderResult ref = render(gpu, f);
   out.reference_ms = since();
   if (progress) progress({"reference", nullptr, ++done, total, since()});
-  const std::vector<float>& truth = ref.layer(*info.output)->data;
+  const std::vector<float> truth = measured(*ref.layer(*info.output));
   const std::vector<float>& depth = ref.layer(Output::depth)->data;
   std::vector<bool> mask(depth.size());
   for (size_t i = 0; i < depth.size(); ++i) out.pixels += (mask[i] = depth[i] > 0.0f);
@@ -101,7 +110,7 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
     lr.median_ms = median_of(ms);
     lr.min_ms = *std::min_element(ms.begin(), ms.end());
     lr.max_ms = *std::max_element(ms.begin(), ms.end());
-    lr.error = compare(r.layer(*info.output)->data, truth, mask, f.width, f.height, &lr.abs_error);
+    lr.error = compare(measured(*r.layer(*info.output)), truth, mask, f.width, f.height, &lr.abs_error);
     out.rungs.push_back(std::move(lr));
     if (progress) progress({rung.name, &out.rungs.back(), ++done, total, since()});
   }

@@ -28,9 +28,9 @@ static double ms_since(Clock::time_point t) { return std::chrono::duration<doubl
 uint64_t estimate_frame_bytes(const FrameSettings& params) {
   // Every image the graph can declare, in bytes per pixel: G-buffer depth, albedo, normal,
   // material, emission (4+4+8+4+8), diffuse and specular (8+8), HDR (8), display (4), ids (8),
-  // AOV depth, position, normal (4+16+16), ao at full resolution: view z, raw, blurred (4+4+4). test_aovs checks it
-  // against the real plan.
-  constexpr uint64_t kGraphBytesPerPixel = 112;
+  // AOV depth, position, normal (4+16+16), ao at full resolution: view z, raw, blurred (4+4+4), the ibl
+  // effect's ambient diffuse and specular (8+8). test_aovs checks it against the real plan.
+  constexpr uint64_t kGraphBytesPerPixel = 128;
   uint64_t per_pixel = kGraphBytesPerPixel;
   bool exr = params.format == ImageFormat::exr;  // float layers, not RGBA8
   for (Output o : params.outputs) {
@@ -55,6 +55,40 @@ Renderer::Renderer(const vk::ContextOptions& options) : dev_(std::make_unique<De
   aovs_ = std::make_unique<passes::AovPasses>(dev, layouts);
   constant_ = std::make_unique<passes::ConstantPass>(dev, layouts);
   effects_ = effects::create_effects({dev, layouts, dev_->context()});
+  baker_ = std::make_unique<environment::EnvironmentBaker>(dev_->context(), dev_->command_pool(), layouts,
+                                                           dev_->frame_setup().frame_set, dev_->linear_sampler());
+}
+
+const environment::GpuEnvironment& Renderer::add_environment(const std::string& id, const environment::EnvironmentImage& image) {
+  if (std::string why = environment::invalid_reason(image); !why.empty()) throw invalid_input("environment " + quote(id) + ": " + why);
+  auto env = baker_->bake(image);
+  vkDeviceWaitIdle(dev_->device());  // no frame in flight uses a replaced one
+  return *(environments_[id] = std::move(env));
+}
+
+bool Renderer::remove_environment(const std::string& id) {
+  vkDeviceWaitIdle(dev_->device());
+  return environments_.erase(id) > 0;
+}
+
+bool Renderer::has_environment(const std::string& id) const { return environments_.count(id) > 0; }
+
+const environment::GpuEnvironment& Renderer::studio_environment() {
+  if (auto it = environments_.find("studio"); it != environments_.end()) return *it->second;
+  return add_environment("studio", environment::studio());
+}
+
+const environment::GpuEnvironment* Renderer::frame_environment(const EnvironmentSettings& s) {
+  if (s.id == "none") return nullptr;
+  if (s.id == "studio") return &studio_environment();
+  auto it = environments_.find(s.id);
+  if (it == environments_.end()) {
+    std::string known = "studio, none";
+    for (auto& [id, e] : environments_)
+      if (id != "studio") known += ", " + id;
+    throw invalid_input("no environment " + quote(s.id) + "; there are: " + known);
+  }
+  return it->second.get();
 }
 
 Renderer::~Renderer() { vkDeviceWaitIdle(dev_->device()); }
@@ -80,8 +114,11 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   // lighting upsamples itself (shaders/lighting.frag), or at frame size.
   auto ao = board.count("ao.half") ? board.find("ao.half") : board.find("ao");
   auto shadow = board.find("shadow");  // the shadowed light's visibility (FrameSetup::shadowed_light)
+  // The environment's light before occlusion, when an effect left it.
+  auto ambient_d = board.find("ambient.diffuse"), ambient_s = board.find("ambient.specular");
+  passes::LightTargets ambient{ambient_d == board.end() ? 0 : ambient_d->second, ambient_s == board.end() ? 0 : ambient_s->second};
   passes::LightTargets light =
-      lighting_->add(g, f, gb, ao == board.end() ? 0 : ao->second, shadow == board.end() ? 0 : shadow->second);
+      lighting_->add(g, f, gb, ao == board.end() ? 0 : ao->second, shadow == board.end() ? 0 : shadow->second, ambient);
   board["lighting.diffuse"] = light.diffuse;
   board["lighting.specular"] = light.specular;
   effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);
@@ -135,12 +172,15 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   std::vector<scene::Light> lights = frame_lights(scene);
   if (lights.size() > DeviceResources::kMaxLights) lights.resize(DeviceResources::kMaxLights);
   StageGeometry stage = frame_stage(scene, params);
-  studio_constants(u, scene, params, lights, stage);
-  std::memcpy(dev_->frame_buffer().mapped(), &u, sizeof(u));
+  const environment::GpuEnvironment* env = frame_environment(params.environment);
+  studio_constants(u, scene, params, lights, stage, env ? &env->lighting() : nullptr);
   pack_lights(lights, static_cast<gpu::LightData*>(dev_->lights_buffer().mapped()));
 
   passes::FrameSetup& f = fr.setup;
   f = dev_->frame_setup();
+  f.constants = u;
+  f.environment = env;
+  f.dfg = &baker_->dfg();
   f.gpu = &gpu;
   f.lights = lights;
   f.shadowed_light = u.counts.z;
@@ -179,6 +219,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   auto t = Clock::now();
   fr.graph = std::make_unique<FrameGraph>(w, h);
   fr.sources = build_graph(*fr.graph, f, params, &fr.effects, depth_root ? &fr.depth : nullptr);
+  std::memcpy(dev_->frame_buffer().mapped(), &f.constants, sizeof(f.constants));  // effects may have set some
   fr.graph->compile();
   // Under validation, every float image the graph writes is checked for NaN and Inf (picks
   // render a 1x1 area and leave the rest undefined: not checked).

@@ -9,6 +9,8 @@
 #include "frame_graph.h"
 #include "gpu_scene.h"
 #include "effects/effect.h"
+#include "environment/environment.h"
+#include "environment/gpu_environment.h"
 #include "passes/passes.h"
 #include "camera.h"
 #include "device_resources.h"
@@ -77,6 +79,15 @@ class Renderer {
   // The effect registry as JSON: each effect's name, help, stage, rungs with their parameters,
   // and the rung each quality level picks.
   nlohmann::json effects_catalog() const;
+  // Environments by id (FrameSettings::environment.id): prefiltered once here and kept until
+  // removed. "studio" is built in (made on first use; warm_up() makes it now); "none" is no
+  // environment. Adding an id that exists replaces it.
+  const environment::GpuEnvironment& add_environment(const std::string& id, const environment::EnvironmentImage& image);
+  bool remove_environment(const std::string& id);
+  bool has_environment(const std::string& id) const;
+  const environment::GpuEnvironment& studio_environment();
+  // Makes what the first frame would otherwise make (the studio environment).
+  void warm_up() { studio_environment(); }
   // Every rung of `effect` and its reference on the frame `base` describes: the median, min and
   // max GPU ms of the effect's own passes over `frames` frames, and the error of the effect's
   // output against the reference where the effect applies (renderer/ladder.cpp).
@@ -124,6 +135,10 @@ class Renderer {
   std::unique_ptr<passes::AovPasses> aovs_;
   std::unique_ptr<passes::ConstantPass> constant_;
   std::vector<std::unique_ptr<effects::Effect>> effects_;  // the registry's, in its order
+  std::unique_ptr<environment::EnvironmentBaker> baker_;
+  std::map<std::string, std::unique_ptr<environment::GpuEnvironment>> environments_;
+  // The environment a frame is lit with (null: none); throws invalid_input for an unknown id.
+  const environment::GpuEnvironment* frame_environment(const EnvironmentSettings& s);
 };
 
 // An upper bound of the host memory one frame of `params` takes, for the per-request budget: every

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <glm/gtc/type_ptr.hpp>
 
 namespace showroom {
 
@@ -56,14 +57,28 @@ StageGeometry frame_stage(const scene::Scene& scene, const FrameSettings& settin
   return s;
 }
 
+float environment_light_intensity(const scene::Scene& scene, const EnvironmentSettings& settings) {
+  return settings.intensity * (settings.id == "studio" && !scene.lights.empty() ? 0.25f : 1.0f);
+}
+
 void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const FrameSettings& settings,
-                      const std::vector<scene::Light>& lights, const StageGeometry& stage) {
-  // Studio ambient: full strength with the default rig, dimmer when the scene brings its own lights.
-  float ambient = scene.lights.empty() ? 1.0f : 0.25f;
-  u.ambient_sky = glm::vec4(glm::vec3(0.42f, 0.45f, 0.5f) * ambient, 0.0f);
-  u.ambient_ground = glm::vec4(glm::vec3(0.16f, 0.15f, 0.14f) * ambient, 0.0f);
-  u.background_top = glm::vec4(0.32f, 0.34f, 0.37f, 1.0f);
-  u.background_bottom = glm::vec4(0.07f, 0.07f, 0.08f, 1.0f);
+                      const std::vector<scene::Light>& lights, const StageGeometry& stage, const environment::Lighting* env) {
+  const EnvironmentSettings& es = settings.environment;
+  float intensity = env ? environment_light_intensity(scene, es) : 0.0f;
+  // The hemisphere the lighting falls back to without the ibl effect: the environment's means.
+  u.ambient_sky = glm::vec4(env ? env->sky * intensity : glm::vec3(0.0f), 0.0f);
+  u.ambient_ground = glm::vec4(env ? env->ground * intensity : glm::vec3(0.0f), 0.0f);
+  float angle = glm::radians(es.rotation_degrees);
+  int background = es.background == Background::transparent ? SR_BACKGROUND_TRANSPARENT
+                   : es.background == Background::env && env  ? SR_BACKGROUND_ENV
+                                                              : SR_BACKGROUND_GRADIENT;
+  u.env = glm::vec4(intensity, std::cos(angle), std::sin(angle), float(background));
+  // The gradient the studio's backdrop had before environments (and the studio's own), or a colour.
+  glm::vec3 top(0.32f, 0.34f, 0.37f), bottom(0.07f, 0.07f, 0.08f);
+  if (es.background == Background::color && es.background_color) top = bottom = glm::make_vec3(es.background_color->data());
+  u.background_top = glm::vec4(top, 1.0f);
+  // w: the backdrop's environment intensity (env_intensity: the studio's quarter is for light).
+  u.background_bottom = glm::vec4(bottom, env ? es.intensity : 0.0f);
   u.tonemap = glm::vec4(settings.exposure, 0, 0, 0);
   int op = settings.tonemap == Tonemap::aces ? SR_TONEMAP_ACES
            : settings.tonemap == Tonemap::pbr_neutral ? SR_TONEMAP_PBR_NEUTRAL : SR_TONEMAP_LINEAR;

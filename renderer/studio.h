@@ -3,6 +3,7 @@
 #include <vector>
 
 #include "core/settings.h"
+#include "environment/environment.h"
 #include "scene/scene.h"
 #include "shared_structs.h"
 
@@ -29,10 +30,14 @@ struct StageGeometry {
 bool has_own_floor(const scene::Scene& scene);
 StageGeometry frame_stage(const scene::Scene& scene, const FrameSettings& settings);
 
-// Fills the frame constants that are not the view's: studio ambient and background, the tone
-// mapper and exposure, the light count and the shadowed light, the stage.
+// Fills the frame constants that are not the view's: the environment's intensity, rotation and
+// hemisphere means (`env`: null for env=none), the background, the tone mapper and exposure, the
+// light count and the shadowed light, the stage.
 void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const FrameSettings& settings,
-                      const std::vector<scene::Light>& lights, const StageGeometry& stage);
+                      const std::vector<scene::Light>& lights, const StageGeometry& stage, const environment::Lighting* env);
+// The environment's light intensity in a frame: env_intensity, and a quarter of it for the
+// built-in studio when the scene brings its own lights (the studio then only fills).
+float environment_light_intensity(const scene::Scene& scene, const EnvironmentSettings& settings);
 
 // Packs lights into the shaders' layout (shared_structs.h).
 void pack_lights(const std::vector<scene::Light>& lights, gpu::LightData* out);

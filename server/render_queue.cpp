@@ -28,6 +28,7 @@ void RenderQueue::run(vk::ContextOptions options) {
     driver_info = driver.driverInfo;
     validation_messages_ = ctx.validation_messages();
     effects = renderer->effects_catalog();
+    renderer->warm_up();  // the built-in studio environment, prefiltered before the first request
   } catch (...) {
     std::lock_guard lock(mu_);
     init_error_ = std::current_exception();

@@ -21,8 +21,10 @@ void main() {
   vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
                                     : normalize(frame.camera_pos.xyz - v_position);
   vec3 diffuse, specular;
-  shade_all(s, v, 1.0, diffuse, specular);  // blended surfaces are not shadowed (yet)
+  vec3 ambient_diffuse, ambient_specular;
+  hemisphere_ambient(s, v, frame.ambient_sky.rgb, frame.ambient_ground.rgb, ambient_diffuse, ambient_specular);
+  shade_all(s, v, 1.0, ambient_diffuse, ambient_specular, diffuse, specular);  // blended surfaces are not shadowed (yet)
   float a = clamp(m.base_color.a, 0.0, 1.0);
   vec3 c = diffuse * s.albedo * (1.0 - s.metallic) * a + specular + max(m.emission, vec3(0.0)) * a;
-  o_color = vec4(finite_or_zero(c), a);
+  o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)), a);
 }

@@ -15,6 +15,11 @@ layout(set = 1, binding = 3) uniform sampler2D g_material;
 layout(set = 1, binding = 4) uniform sampler2D g_ao;
 // The shadowed light's visibility (frame.counts.z) from the shadows effect, or a 1x1 white texel.
 layout(set = 1, binding = 5) uniform sampler2D g_shadow;
+// The environment's light before occlusion from the ibl effect (diffuse before albedo, and
+// specular) when frame.ambient_sky.w is 1; else 1x1 white texels, and the hemisphere of
+// frame.ambient_sky and ambient_ground.
+layout(set = 1, binding = 6) uniform sampler2D ibl_diffuse;
+layout(set = 1, binding = 7) uniform sampler2D ibl_specular;
 
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_diffuse;
@@ -49,16 +54,23 @@ void main() {
   s.roughness = mat.z;
   vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
                                     : normalize(frame.camera_pos.xyz - s.position);
+  vec3 ambient_diffuse, ambient_specular;
+  if (frame.ambient_sky.w > 0.5) {
+    ambient_diffuse = texelFetch(ibl_diffuse, px, 0).rgb;
+    ambient_specular = texelFetch(ibl_specular, px, 0).rgb;
+  } else {
+    hemisphere_ambient(s, v, frame.ambient_sky.rgb, frame.ambient_ground.rgb, ambient_diffuse, ambient_specular);
+  }
   vec3 diffuse, specular;
   ivec2 shadow_size = textureSize(g_shadow, 0);
   float shadow = texelFetch(g_shadow, min(px, shadow_size - 1), 0).r;
-  shade_all(s, v, shadow, diffuse, specular);
+  shade_all(s, v, shadow, ambient_diffuse, ambient_specular, diffuse, specular);
   if (mat.w < 0.75 && (frame.counts.w & 3) == SR_STAGE_CATCHER) {
     // The shadow catcher keeps only the darkening: its light over what it would get unshadowed
     // and unoccluded (combine.frag darkens the backdrop by it).
     vec3 open_diffuse, open_specular;
     s.occlusion = 1.0;
-    shade_all(s, v, 1.0, open_diffuse, open_specular);
+    shade_all(s, v, 1.0, ambient_diffuse, ambient_specular, open_diffuse, open_specular);
     const vec3 kLuma = vec3(0.2126, 0.7152, 0.0722);
     float open_light = dot(open_diffuse, kLuma);
     float ratio = open_light > 0.0 ? clamp(dot(diffuse, kLuma) / open_light, 0.0, 1.0) : 1.0;

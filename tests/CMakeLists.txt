@@ -27,6 +27,8 @@ showroom_test(test_aovs test_aovs.cpp)
 showroom_test(test_effects test_effects.cpp)
 showroom_test(test_ao test_ao.cpp)
 showroom_test(test_shadows test_shadows.cpp)
+showroom_test(test_ibl test_ibl.cpp)
+target_link_libraries(test_ibl PRIVATE PkgConfig::OIIO)
 showroom_test(test_reference test_reference.cpp)
 showroom_test(test_graph_gpu test_graph_gpu.cpp)
 

@@ -283,12 +283,12 @@ TEST(Cli, RendersAFileAndRefusesBadFlags) {
 TEST(Http, EffectsAreAskedForAndReported) {
   auto r = get("/v1/render?width=48&height=32");
   ASSERT_EQ(r.status, 200) << r.body;
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x8-half, shadows=pcf");  // quality=balanced by default
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x8-half, ibl=prefiltered, shadows=pcf");  // quality=balanced by default
   EXPECT_NE(r.header("server-timing").find("ao.hbao;dur="), std::string::npos);
   r = get("/v1/render?width=48&height=32&effects=ao:ssao");
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=ssao, shadows=pcf");
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=ssao, ibl=prefiltered, shadows=pcf");
   EXPECT_NE(r.header("server-timing").find("ao.ssao;dur="), std::string::npos);
-  for (const char* q : {"quality=off", "effects=ao:off,shadows:off", "quality=draft&effects=ao:off,shadows:off"}) {
+  for (const char* q : {"quality=off", "effects=ao:off,shadows:off,ibl:off", "quality=draft&effects=ao:off,shadows:off,ibl:off"}) {
     r = get(std::string("/v1/render?width=48&height=32&") + q);
     ASSERT_EQ(r.status, 200) << q;
     EXPECT_EQ(r.header("x-showroom-effects"), "none") << q;
@@ -296,9 +296,9 @@ TEST(Http, EffectsAreAskedForAndReported) {
     EXPECT_EQ(r.header("server-timing").find("shadows."), std::string::npos) << q;
   }
   r = get("/v1/render?width=48&height=32&quality=draft&effects=ao:off");
-  EXPECT_EQ(r.header("x-showroom-effects"), "shadows=hard");
+  EXPECT_EQ(r.header("x-showroom-effects"), "ibl=three-maps, shadows=hard");
   r = get("/v1/render?width=48&height=32&quality=draft");
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x4-half, shadows=hard");
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x4-half, ibl=three-maps, shadows=hard");
   r = get("/v1/render?width=48&height=32&effects=ao:bogus");
   EXPECT_EQ(r.status, 400);
   EXPECT_NE(r.body.find("ssao, hbao-2x4-half, hbao-2x8-half, hbao-4x8-half, hbao-4, hbao-8"), std::string::npos) << r.body;

@@ -51,6 +51,16 @@ TEST(SharedLayout, FrameUniforms) {
   CHECK_MEMBER("frame.", FrameUniforms, background_bottom);
   CHECK_MEMBER("frame.", FrameUniforms, tonemap);
   CHECK_MEMBER("frame.", FrameUniforms, counts);
+  CHECK_MEMBER("frame.", FrameUniforms, stage);
+  CHECK_MEMBER("frame.", FrameUniforms, env);
+}
+
+TEST(SharedLayout, EnvironmentLight) {
+  auto r = reflect();
+  CHECK_MEMBER("env_light.", EnvironmentLight, sh);
+  CHECK_MEMBER("env_light.", EnvironmentLight, sky);
+  CHECK_MEMBER("env_light.", EnvironmentLight, ground);
+  CHECK_MEMBER("env_light.", EnvironmentLight, maps);
 }
 
 TEST(SharedLayout, LightData) {
@@ -82,7 +92,7 @@ TEST(SharedLayout, ShaderBindingsAreReadFromTheSpirv) {
     if (b.set == 1 && b.type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER) ++samplers;
     if (b.set == 0 && b.type == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER) ++storage;  // frame constants, lights
   }
-  EXPECT_EQ(samplers, 6);  // depth, albedo, normal, material, ao, shadow
+  EXPECT_EQ(samplers, 8);  // depth, albedo, normal, material, ao, shadow, ambient diffuse and specular
   EXPECT_EQ(storage, 2);
   EXPECT_NO_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}));
   EXPECT_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}),

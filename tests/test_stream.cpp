@@ -422,10 +422,10 @@ TEST(Stream, EffectsMessagesAndTheFrameHeader) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id));
   auto [head0, img0] = ws.read_frame();
-  EXPECT_EQ(head0["effects"], (json{{"ao", "hbao-2x8-half"}, {"shadows", "pcf"}}));
+  EXPECT_EQ(head0["effects"], (json{{"ao", "hbao-2x8-half"}, {"ibl", "prefiltered"}, {"shadows", "pcf"}}));
   ws.send({{"seq", 1}, {"effects", {{"ao", "ssao"}}}});
   auto [head1, img1] = ws.read_frame();
-  EXPECT_EQ(head1["effects"], (json{{"ao", "ssao"}, {"shadows", "pcf"}}));
+  EXPECT_EQ(head1["effects"], (json{{"ao", "ssao"}, {"ibl", "prefiltered"}, {"shadows", "pcf"}}));
   ws.send({{"seq", 2}, {"quality", "off"}, {"effects", "ao:off"}});
   auto [head2, img2] = ws.read_frame();
   EXPECT_TRUE(head2["effects"].empty()) << head2.dump();

@@ -37,6 +37,15 @@ const char* to_string(Tonemap t) {
   return "aces";
 }
 
+const char* to_string(Background b) {
+  switch (b) {
+    case Background::env: return "env";
+    case Background::color: return "color";
+    case Background::transparent: return "transparent";
+  }
+  return "env";
+}
+
 const char* to_string(StageKind s) {
   switch (s) {
     case StageKind::automatic: return "auto";

@@ -28,6 +28,22 @@ const char* to_string(Tonemap t);
 enum class StageKind { automatic, none, floor, shadow_catcher };
 const char* to_string(StageKind s);
 
+// What is behind the scene: the environment's image, a colour (or the studio gradient), or
+// nothing (alpha 0 where the format has alpha; JPEG gets the colour).
+enum class Background { env, color, transparent };
+const char* to_string(Background b);
+
+// The light around the scene (renderer/environment/): a stored environment's id, the built-in
+// studio, or none; turned about +Y and scaled.
+struct EnvironmentSettings {
+  std::string id = "studio";  // "studio", "none" or an id from POST /v1/environments
+  float intensity = 1.0f;
+  float rotation_degrees = 0.0f;
+  Background background = Background::env;
+  std::optional<std::array<float, 3>> background_color;  // linear rgb; none: the studio gradient
+  bool operator==(const EnvironmentSettings&) const = default;
+};
+
 // What `color` is: the tone-mapped display image (sRGB RGBA8) or the linear HDR light.
 enum class ColorEncoding { display, linear_hdr };
 
@@ -75,6 +91,7 @@ struct FrameSettings {
   Tonemap tonemap = Tonemap::aces;
   float exposure = 1.0f;
   StageKind stage = StageKind::automatic;
+  EnvironmentSettings environment;
   std::string variant;  // KHR_materials_variants name; empty: the default materials
   std::vector<MaterialOverride> materials;
   Quality quality = Quality::balanced;

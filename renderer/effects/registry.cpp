@@ -6,6 +6,7 @@
 #define SHOWROOM_EFFECTS(X) \
   X(ao)                   \
   X(shadows)              \
+  X(ibl)                  \
   X(none)
 
 namespace showroom::effects {

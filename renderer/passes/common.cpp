@@ -88,8 +88,9 @@ ScenePass::ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsP
 }
 
 FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader,
-                               uint32_t sampled_inputs, std::vector<VkFormat> outputs, Filter filter, VkFormat depth)
-    : device_(device), input_count_(sampled_inputs), filter_(filter) {
+                               uint32_t sampled_inputs, std::vector<VkFormat> outputs, Filter filter, VkFormat depth,
+                               uint32_t linear_inputs)
+    : device_(device), input_count_(sampled_inputs), filter_(filter), linear_inputs_(linear_inputs) {
   // The inputs are declared here once; the shader must bind exactly them (set 1).
   vk::check_bindings(fragment_shader, 1, std::vector<VkDescriptorType>(sampled_inputs, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER));
   inputs_layout_ = vk::UniqueSetLayout(device, vk::create_sampler_set_layout(device, sampled_inputs));
@@ -115,7 +116,7 @@ void FullscreenPass::record_views(VkCommandBuffer cmd, const FrameSetup& f, cons
   std::vector<VkDescriptorImageInfo> infos(input_count_);
   std::vector<VkWriteDescriptorSet> writes(input_count_);
   for (uint32_t i = 0; i < input_count_; ++i) {
-    infos[i].sampler = filter_ == Filter::linear ? f.linear_sampler : f.point_sampler;
+    infos[i].sampler = filter_ == Filter::linear || (linear_inputs_ >> i & 1u) ? f.linear_sampler : f.point_sampler;
     infos[i].imageView = views[i];
     infos[i].imageLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
     writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};

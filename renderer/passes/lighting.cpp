@@ -4,10 +4,10 @@
 namespace showroom::passes {
 
 LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared)
-    : pass_(device, shared, "lighting.frag", 6, {kHdrFormat, kHdrFormat}) {}
+    : pass_(device, shared, "lighting.frag", 8, {kHdrFormat, kHdrFormat}) {}
 
 LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
-                               ResourceId shadow) const {
+                               ResourceId shadow, LightTargets ambient) const {
   LightTargets t;
   t.diffuse = g.create_image("light.diffuse", kHdrFormat);
   t.specular = g.create_image("light.specular", kHdrFormat);
@@ -16,7 +16,8 @@ LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBuffer
     if (!id && !white) white = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
     return id ? id : white;
   };
-  std::vector<ResourceId> inputs{gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow)};
+  std::vector<ResourceId> inputs{gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow),
+                                 or_white(ambient.diffuse), or_white(ambient.specular)};
   g.add_pass(
       "lighting",
       [&](PassBuilder& b) {

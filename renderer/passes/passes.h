@@ -11,6 +11,10 @@
 #include "vk/pipeline.h"
 #include "vk/unique.h"
 
+namespace showroom::environment {
+class GpuEnvironment;
+}
+
 namespace showroom::passes {
 
 // Image formats of the deferred path.
@@ -77,6 +81,11 @@ struct FrameSetup {
   int shadowed_light = -1;             // index into lights (studio.h's shadowed_light)
   StageGeometry stage;                 // the stage under the scene (studio.h's frame_stage)
   View view;                           // the camera's
+  // The frame's constants (set 0, binding 0), written to the GPU after the graph is built: an
+  // effect may set what its passes and the lighting read.
+  gpu::FrameUniforms constants{};
+  const environment::GpuEnvironment* environment = nullptr;  // env=none: null
+  const vk::Image* dfg = nullptr;  // the split-sum DFG table (environment/dfg.h)
 };
 
 struct GBufferTargets {
@@ -99,8 +108,10 @@ class FullscreenPass {
  public:
   enum class Filter { point, linear };
   // `depth`: the pass also tests and writes a depth attachment (the shader writes gl_FragDepth).
+  // `linear_inputs`: a bit mask of inputs sampled linearly whatever `filter` says.
   FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader, uint32_t sampled_inputs,
-                 std::vector<VkFormat> outputs, Filter filter = Filter::point, VkFormat depth = VK_FORMAT_UNDEFINED);
+                 std::vector<VkFormat> outputs, Filter filter = Filter::point, VkFormat depth = VK_FORMAT_UNDEFINED,
+                 uint32_t linear_inputs = 0);
   // Binds `inputs` (whole images, sampled with the pass's filter, in binding order) and draws.
   void record(VkCommandBuffer cmd, const PassResources& res, const FrameSetup& f, const std::vector<ResourceId>& inputs) const;
   // The same with views of the pass's choosing (one mip, one layer).
@@ -113,6 +124,7 @@ class FullscreenPass {
   vk::UniquePipeline pipeline_;
   uint32_t input_count_;
   Filter filter_;
+  uint32_t linear_inputs_;
 };
 
 // What a shader pass binds in set 1, in binding order: an image (sampled with a sampler, or as a
@@ -195,8 +207,10 @@ class LightingPass {
  public:
   LightingPass(VkDevice device, const SharedLayouts& shared);
   // `ao`: ambient visibility (shaders/lighting.frag), `shadow`: the shadowed light's visibility
-  // at frame size; 0 for none (the white texel).
-  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0, ResourceId shadow = 0) const;
+  // at frame size, `ambient`: the environment's light (the ibl effect's diffuse and specular);
+  // 0 for none (the white texel; without ambient, the hemisphere of the frame constants).
+  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0, ResourceId shadow = 0,
+                   LightTargets ambient = {0, 0}) const;
 
  private:
   FullscreenPass pass_;
@@ -205,6 +219,7 @@ class LightingPass {
 class CombinePass {
  public:
   CombinePass(VkDevice device, const SharedLayouts& shared);
+  // The backdrop shows the environment's image when background=env (FrameUniforms::env.w).
   ResourceId add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, const LightTargets& light) const;
 
  private:

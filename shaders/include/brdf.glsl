@@ -73,14 +73,11 @@ void shade_light(Surface s, vec3 v, LightData l, inout vec3 diffuse, inout vec3 
   diffuse += (1.0 - f) * e * (n_l / PI);
 }
 
-vec3 hemisphere(vec3 dir) {
-  return mix(frame.ambient_ground.rgb, frame.ambient_sky.rgb, clamp(dir.y * 0.5 + 0.5, 0.0, 1.0));
-}
-
-// Studio ambient: a sky/ground hemisphere for diffuse, and for specular the same hemisphere
-// along the reflection vector, weighted by Lazarov's analytic fit of the split-sum
-// environment BRDF ("Getting More Physical in Call of Duty: Black Ops II", 2013).
-void shade_ambient(Surface s, vec3 v, inout vec3 diffuse, inout vec3 specular) {
+// Today's studio ambient, the ibl effect's `hemisphere` rung and its fallback: a sky/ground
+// hemisphere for diffuse, and for specular the same hemisphere along the reflection vector,
+// weighted by Lazarov's analytic fit of the split-sum environment BRDF ("Getting More Physical
+// in Call of Duty: Black Ops II", 2013). Before occlusion.
+void hemisphere_ambient(Surface s, vec3 v, vec3 sky, vec3 ground, out vec3 diffuse, out vec3 specular) {
   float n_v = clamp(abs(dot(s.normal, v)), 1e-4, 1.0);
   float r = max(s.roughness, MIN_ROUGHNESS);
   vec4 c0 = vec4(-1.0, -0.0275, -0.572, 0.022);
@@ -92,12 +89,22 @@ void shade_ambient(Surface s, vec3 v, inout vec3 diffuse, inout vec3 specular) {
   vec3 refl = reflect(-v, s.normal);
   // Rough surfaces see the hemisphere's average rather than one direction.
   vec3 spec_dir = normalize(mix(refl, s.normal, r * r));
-  diffuse += hemisphere(s.normal) * s.occlusion * (1.0 - env_brdf);
-  specular += hemisphere(spec_dir) * env_brdf * s.occlusion;
+  diffuse = mix(ground, sky, clamp(s.normal.y * 0.5 + 0.5, 0.0, 1.0)) * (1.0 - env_brdf);
+  specular = mix(ground, sky, clamp(spec_dir.y * 0.5 + 0.5, 0.0, 1.0)) * env_brdf;
+}
+
+// How much of the ambient specular ambient occlusion leaves (Lagarde and de Rousiers 2014,
+// "Moving Frostbite to PBR", listing 26): less than the diffuse's where the lobe is narrow.
+float specular_occlusion(float n_v, float ao, float roughness) {
+  float a = roughness * roughness;
+  return clamp(pow(n_v + ao, exp2(-16.0 * a - 1.0)) - 1.0 + ao, 0.0, 1.0);
 }
 
 // `shadow`: the visibility of the shadowed light (frame.counts.z) here; direct light only.
-void shade_all(Surface s, vec3 v, float shadow, out vec3 diffuse, out vec3 specular) {
+// `ambient_diffuse`, `ambient_specular`: the environment's light here before occlusion (the ibl
+// effect's, or hemisphere_ambient's), occluded by s.occlusion.
+void shade_all(Surface s, vec3 v, float shadow, vec3 ambient_diffuse, vec3 ambient_specular, out vec3 diffuse,
+               out vec3 specular) {
   diffuse = vec3(0.0);
   specular = vec3(0.0);
   for (int i = 0; i < frame.counts.x; ++i) {
@@ -107,7 +114,9 @@ void shade_all(Surface s, vec3 v, float shadow, out vec3 diffuse, out vec3 specu
     diffuse += d * k;
     specular += sp * k;
   }
-  shade_ambient(s, v, diffuse, specular);
-  diffuse = finite_or_zero(diffuse);
-  specular = finite_or_zero(specular);
+  float n_v = clamp(abs(dot(s.normal, v)), 1e-4, 1.0);
+  diffuse += ambient_diffuse * s.occlusion;
+  specular += ambient_specular * specular_occlusion(n_v, s.occlusion, s.roughness);
+  diffuse = min(finite_or_zero(diffuse), vec3(SR_HDR_MAX));
+  specular = min(finite_or_zero(specular), vec3(SR_HDR_MAX));
 }

@@ -38,6 +38,20 @@ using mat4 = glm::mat4;
 #define SR_STAGE_ALPHA 4
 #define SR_GBUFFER_STAGE 0.5
 
+// FrameUniforms::env.w: what is behind the scene.
+#define SR_BACKGROUND_GRADIENT 0  // background_bottom to background_top (one colour when equal)
+#define SR_BACKGROUND_ENV 1       // the environment
+#define SR_BACKGROUND_TRANSPARENT 2
+
+// The ibl effect's rungs (shaders/ibl.comp's MODE).
+#define SR_IBL_HEMISPHERE 0
+#define SR_IBL_THREE_MAPS 1
+#define SR_IBL_PREFILTERED 2
+#define SR_IBL_REFERENCE 3
+
+// Half float's largest value: HDR targets are clamped to it rather than overflow to Inf.
+#define SR_HDR_MAX 65504.0
+
 struct FrameUniforms {
   mat4 view;
   mat4 proj;
@@ -58,6 +72,16 @@ struct FrameUniforms {
   vec4 tonemap;         // x exposure (multiplier)
   ivec4 counts;         // x light count, y tonemap operator, z shadowed light, w stage (SR_STAGE_*)
   vec4 stage;           // xyz the stage's centre on its plane, w its radius (0: no stage)
+  vec4 env;             // x intensity (0: no environment), y cos, z sin of its rotation about +Y, w SR_BACKGROUND_*
+};
+
+// What the CPU computes from an environment (renderer/environment/environment.h's Lighting),
+// times nothing: intensity and rotation are the frame's (FrameUniforms::env).
+struct EnvironmentLight {
+  vec4 sh[9];   // rgb: irradiance / pi as spherical harmonics (environment.glsl's sh9)
+  vec4 sky;     // rgb: mean radiance above the horizon
+  vec4 ground;  // rgb: below it
+  vec4 maps;    // x the specular cube's mips, yzw the three maps' roughness
 };
 
 struct LightData {
@@ -81,5 +105,6 @@ struct MaterialUniforms {
 static_assert(sizeof(FrameUniforms) % 16 == 0);
 static_assert(sizeof(LightData) == 64);
 static_assert(sizeof(MaterialUniforms) % 16 == 0);
+static_assert(sizeof(EnvironmentLight) == 192);
 }  // namespace showroom::gpu
 #endif

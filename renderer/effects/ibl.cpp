@@ -1,0 +1,118 @@
+// `ibl`: the environment's light (renderer/environment/) at every G-buffer pixel, before lighting:
+// diffuse before albedo and specular, before occlusion, on the blackboard as "ambient.diffuse"
+// and "ambient.specular"; the lighting occludes them (AO, and specular occlusion from it) and
+// adds them. Without this effect the lighting uses the environment's sky and ground means
+// (the `hemisphere` rung's light, computed inline). Rungs, shaders/ibl.comp:
+//   hemisphere   the sky/ground hemisphere with Lazarov's analytic environment BRDF (the old studio);
+//   three-maps   the Porsche showcase's three pre-convolved cubes blended by roughness, no mip chain;
+//   prefiltered  the split sum: GGX-prefiltered mips, SH9 irradiance, the DFG table, energy compensation;
+//   reference    per-pixel Monte Carlo of the full BRDF against the source image (ibl_samples).
+#include "core/errors.h"
+#include "effects/effect.h"
+#include "environment/gpu_environment.h"
+
+namespace showroom::effects {
+
+namespace {
+
+struct IblPush {
+  int32_t extent[4];  // frame width, height, reference samples
+};
+
+constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+constexpr VkDescriptorType kBuffer = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+constexpr double kDefaultSamples = 1024;
+constexpr double kMaxSamples = 65536;
+
+class IblEffect : public Effect {
+ public:
+  explicit IblEffect(const EffectDevice& d)
+      : Effect({"ibl",
+                "image-based light from the environment (env=): diffuse and specular ambient of every surface",
+                Stage::before_lighting,
+                {{"hemisphere", "the environment's sky and ground means with an analytic environment BRDF", {{"mode", SR_IBL_HEMISPHERE}}},
+                 {"three-maps", "three pre-convolved cubes (roughness 0, 0.45, 0.9) blended by roughness, SH irradiance",
+                  {{"mode", SR_IBL_THREE_MAPS}}},
+                 {"prefiltered", "split sum: GGX-prefiltered cube mips, SH irradiance, DFG table, energy compensation",
+                  {{"mode", SR_IBL_PREFILTERED}}},
+                 {"reference", "per-pixel Monte Carlo of the full BRDF against the source image: ibl_samples samples, GGX and cosine, "
+                               "balance heuristic",
+                  {{"mode", SR_IBL_REFERENCE}, {"samples", kDefaultSamples}}}},
+                {{Quality::draft, "three-maps"},
+                 {Quality::balanced, "prefiltered"},
+                 {Quality::high, "prefiltered"},
+                 {Quality::reference, "reference"}},
+                Output::color}),  // the ladder compares its linear luminance
+        pass_(d.device, d.layouts, "ibl.comp",
+              {kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kBuffer, kStorage,
+               kStorage},
+              sizeof(IblPush)) {}
+
+  bool called_for(const EffectFrame& frame) const override {
+    return frame.setup.environment && frame.setup.constants.env.x > 0.0f && !frame.setup.opaque_draws.empty();
+  }
+  std::string why_not(const EffectFrame& frame) const override {
+    if (!frame.setup.environment) return "off: env=none, no environment to light with";
+    if (!(frame.setup.constants.env.x > 0.0f)) return "off: env_intensity=0";
+    return "off: no opaque surface to light";
+  }
+
+  void add(EffectFrame& frame, const Rung& rung) const override {
+    FrameGraph& g = frame.graph;
+    passes::FrameSetup& f = frame.setup;
+    const environment::GpuEnvironment& env = *f.environment;
+    double samples = effect_param(frame.settings, "ibl", "samples", rung.params.count("samples") ? rung.params.at("samples") : 0);
+    if (rung.params.count("samples") && (samples < 2 || samples > kMaxSamples))
+      throw invalid_input("ibl_samples must be from 2 to " + std::to_string(int(kMaxSamples)));
+    IblPush push{{int32_t(g.width()), int32_t(g.height()), int32_t(samples), 0}};
+    uint32_t mode = uint32_t(rung.params.at("mode"));
+    constexpr VkImageLayout kRead = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
+    std::vector<ResourceId> sampled{frame.board.at("gbuffer.depth"),
+                                    frame.board.at("gbuffer.albedo"),
+                                    frame.board.at("gbuffer.normal"),
+                                    frame.board.at("gbuffer.material"),
+                                    g.import_image("environment.specular", env.specular(), kRead),
+                                    g.import_image("environment.map0", env.map(0), kRead),
+                                    g.import_image("environment.map1", env.map(1), kRead),
+                                    g.import_image("environment.map2", env.map(2), kRead),
+                                    g.import_image("environment.source", env.source(), kRead),
+                                    g.import_image("environment.dfg", *f.dfg, kRead)};
+    ResourceId light = g.import_buffer("environment.light", env.light_buffer(), sizeof(gpu::EnvironmentLight));
+    ResourceId diffuse = g.create_image("ambient.diffuse", passes::kHdrFormat), specular = g.create_image("ambient.specular", passes::kHdrFormat);
+    uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
+    g.add_pass(
+        "ibl." + rung.name,
+        [&](PassBuilder& b) {
+          for (ResourceId r : sampled) b.read(r);
+          b.read(light, Use::storage_read);
+          b.write(diffuse, Use::storage_write);
+          b.write(specular, Use::storage_write);
+        },
+        [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
+          std::vector<passes::Binding> binds;
+          for (size_t i = 0; i < sampled.size(); ++i)
+            binds.push_back(passes::Binding::sampled(res.view(sampled[i]), i < 4 ? f.point_sampler : f.linear_sampler));
+          binds.push_back(passes::Binding::of(res.buffer(light)));
+          binds.push_back(passes::Binding::storage(res.view(diffuse)));
+          binds.push_back(passes::Binding::storage(res.view(specular)));
+          pass_.dispatch(cmd, f, binds, &push, gx, gy, 1, {{0, mode}});
+        },
+        PassKind::compute);
+    frame.board["ambient.diffuse"] = diffuse;
+    frame.board["ambient.specular"] = specular;
+    f.constants.ambient_sky.w = 1.0f;  // lighting.frag: the ambient comes from these images
+    frame.note = "environment " + std::to_string(env.width()) + "x" + std::to_string(env.height()) + ", specular cube " +
+                 std::to_string(env.specular().width()) + " with " + std::to_string(env.specular().desc().mip_levels) + " mips" +
+                 (mode == SR_IBL_REFERENCE ? ", " + std::to_string(int(samples)) + " samples per pixel" : "");
+  }
+
+ private:
+  passes::ComputePass pass_;
+};
+
+}  // namespace
+
+std::unique_ptr<Effect> make_ibl(const EffectDevice& device) { return std::make_unique<IblEffect>(device); }
+
+}  // namespace showroom::effects

@@ -1,0 +1,59 @@
+#include "environment/dfg.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace showroom::environment {
+
+namespace {
+constexpr float kPi = 3.14159265358979f;
+constexpr float kMinRoughness = 0.045f;  // as shaders/include/brdf.glsl
+
+float radical_inverse(uint32_t bits) {
+  bits = (bits << 16u) | (bits >> 16u);
+  bits = ((bits & 0x55555555u) << 1u) | ((bits & 0xAAAAAAAAu) >> 1u);
+  bits = ((bits & 0x33333333u) << 2u) | ((bits & 0xCCCCCCCCu) >> 2u);
+  bits = ((bits & 0x0F0F0F0Fu) << 4u) | ((bits & 0xF0F0F0F0u) >> 4u);
+  bits = ((bits & 0x00FF00FFu) << 8u) | ((bits & 0xFF00FF00u) >> 8u);
+  return float(bits) * 2.3283064365386963e-10f;
+}
+
+float v_smith_correlated(float n_v, float n_l, float a2) {
+  float gv = n_l * std::sqrt(n_v * n_v * (1.0f - a2) + a2);
+  float gl = n_v * std::sqrt(n_l * n_l * (1.0f - a2) + a2);
+  return 0.5f / std::max(gv + gl, 1e-7f);
+}
+}  // namespace
+
+glm::vec2 dfg(float n_v, float roughness, uint32_t samples) {
+  float r = std::max(roughness, kMinRoughness);
+  float a2 = r * r * r * r;
+  glm::vec3 v(std::sqrt(std::max(0.0f, 1.0f - n_v * n_v)), 0.0f, n_v);  // n = +z
+  double x = 0, y = 0;
+  for (uint32_t i = 0; i < samples; ++i) {
+    float u1 = (i + 0.5f) / samples, u2 = radical_inverse(i);
+    // GGX half vectors, pdf(h) = D(h) (n.h).
+    float cos_t = std::sqrt((1.0f - u1) / (1.0f + (a2 - 1.0f) * u1));
+    float sin_t = std::sqrt(std::max(0.0f, 1.0f - cos_t * cos_t));
+    float phi = 2.0f * kPi * u2;
+    glm::vec3 h(sin_t * std::cos(phi), sin_t * std::sin(phi), cos_t);
+    glm::vec3 l = 2.0f * glm::dot(v, h) * h - v;
+    float n_l = l.z, n_h = h.z, v_h = glm::dot(v, h);
+    if (n_l <= 0.0f || v_h <= 0.0f) continue;
+    // f cos / pdf(l) with pdf(l) = D (n.h) / (4 v.h) and f = D V F: V F 4 (v.h) (n.l) / (n.h).
+    float w = v_smith_correlated(n_v, n_l, a2) * 4.0f * v_h * n_l / n_h;
+    float fc = std::pow(1.0f - v_h, 5.0f);
+    x += (1.0f - fc) * w;
+    y += fc * w;
+  }
+  return {float(x / samples), float(y / samples)};
+}
+
+std::vector<glm::vec2> dfg_table(uint32_t size, uint32_t samples) {
+  std::vector<glm::vec2> t(size_t(size) * size);
+  for (uint32_t j = 0; j < size; ++j)
+    for (uint32_t i = 0; i < size; ++i) t[size_t(j) * size + i] = dfg((i + 0.5f) / size, (j + 0.5f) / size, samples);
+  return t;
+}
+
+}  // namespace showroom::environment

@@ -1,0 +1,187 @@
+#include "environment/environment.h"
+
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+
+#include <algorithm>
+#include <cmath>
+#include <memory>
+#include <sstream>
+
+#include "core/errors.h"
+
+namespace showroom::environment {
+
+namespace {
+constexpr float kPi = 3.14159265358979f;
+
+RenderError bad_environment(const std::string& detail) { return {ErrorKind::invalid_scene, "invalid-environment", detail}; }
+
+float smooth_box(float x, float half_width, float edge) {
+  // 1 inside, 0 outside, a smoothstep of width `edge` between: a soft box's falloff.
+  float t = std::clamp((half_width + edge - std::abs(x)) / (2.0f * edge), 0.0f, 1.0f);
+  return t * t * (3.0f - 2.0f * t);
+}
+}  // namespace
+
+glm::vec3 equirect_direction(float u, float v) {
+  float phi = (u - 0.5f) * 2.0f * kPi, theta = v * kPi;
+  return {std::sin(theta) * std::sin(phi), std::cos(theta), -std::sin(theta) * std::cos(phi)};
+}
+
+glm::vec2 equirect_uv(glm::vec3 d) {
+  d = glm::normalize(d);
+  return {0.5f + std::atan2(d.x, -d.z) / (2.0f * kPi), std::acos(std::clamp(d.y, -1.0f, 1.0f)) / kPi};
+}
+
+std::string invalid_reason(const EnvironmentImage& image) {
+  if (image.width < 2 || image.height < 1 || image.width > kMaxWidth || image.height > kMaxHeight)
+    return "an environment is from 2x1 to " + std::to_string(kMaxWidth) + "x" + std::to_string(kMaxHeight) + " texels; this one is " +
+           std::to_string(image.width) + "x" + std::to_string(image.height);
+  if (image.rgb.size() != size_t(image.width) * image.height * 3) return "the texel data does not match the size";
+  // Refused, not clamped: a NaN or a negative radiance is a broken file, and a silently changed
+  // environment would light the scene wrongly without anyone noticing.
+  size_t bad = 0, first = 0;
+  for (size_t i = 0; i < image.rgb.size(); ++i)
+    if (!std::isfinite(image.rgb[i]) || image.rgb[i] < 0.0f) {
+      if (!bad) first = i;
+      ++bad;
+    }
+  if (!bad) return "";
+  size_t texel = first / 3;
+  float v = image.rgb[first];
+  std::ostringstream s;
+  s << bad << " texel value" << (bad == 1 ? " is" : "s are") << " negative or not finite; the first at x=" << texel % image.width
+    << ", y=" << texel / image.width << ", channel " << "RGB"[first % 3] << " ("
+    << (std::isnan(v) ? "NaN" : std::isinf(v) ? (v > 0 ? "+Inf" : "-Inf") : "negative") << ")";
+  return s.str();
+}
+
+EnvironmentImage decode(std::span<const uint8_t> bytes) {
+  OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
+  // The format from the magic bytes: Radiance starts "#?", OpenEXR with 0x762f3101.
+  std::string ext;
+  if (bytes.size() >= 2 && bytes[0] == '#' && bytes[1] == '?') ext = "hdr";
+  else if (bytes.size() >= 4 && bytes[0] == 0x76 && bytes[1] == 0x2f && bytes[2] == 0x31 && bytes[3] == 0x01) ext = "exr";
+  else throw bad_environment("not a Radiance HDR (#?...) or OpenEXR image");
+  auto in = OIIO::ImageInput::open("environment." + ext, nullptr, &reader);
+  if (!in) throw bad_environment("the " + ext + " image cannot be read: " + OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  // The size from the header, before any texel is decoded.
+  if (spec.width < 2 || spec.height < 1 || spec.width > int(kMaxWidth) || spec.height > int(kMaxHeight) || spec.depth > 1)
+    throw too_large("an environment is at most " + std::to_string(kMaxWidth) + "x" + std::to_string(kMaxHeight) +
+                    " texels; this one is " + std::to_string(spec.width) + "x" + std::to_string(spec.height));
+  if (spec.nchannels < 3) throw bad_environment("an environment needs R, G and B channels; this image has " + std::to_string(spec.nchannels));
+  EnvironmentImage out;
+  out.width = uint32_t(spec.width);
+  out.height = uint32_t(spec.height);
+  out.rgb.resize(size_t(out.width) * out.height * 3);
+  if (!in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, out.rgb.data()))
+    throw bad_environment("the " + ext + " image is damaged: " + in->geterror());
+  in->close();
+  if (std::string why = invalid_reason(out); !why.empty()) throw bad_environment(why);
+  return out;
+}
+
+EnvironmentImage studio(uint32_t width) {
+  EnvironmentImage img;
+  img.width = width;
+  img.height = width / 2;
+  img.rgb.resize(size_t(img.width) * img.height * 3);
+  // The gradient matches the backdrop the studio had before environments (0.07 below, 0.32
+  // above, slightly blue); the boxes are what polished surfaces reflect.
+  const glm::vec3 top(0.32f, 0.34f, 0.37f), bottom(0.07f, 0.07f, 0.08f);
+  struct Box {
+    glm::vec3 centre, right, up;  // unit axes; half sizes along right and up
+    float half_right, half_up;
+    glm::vec3 radiance;
+  };
+  auto box = [](glm::vec3 c, glm::vec3 up_hint, float hr, float hu, glm::vec3 radiance) {
+    c = glm::normalize(c);
+    glm::vec3 r = glm::normalize(glm::cross(up_hint, c));
+    return Box{c, r, glm::cross(c, r), hr, hu, radiance};
+  };
+  const Box boxes[] = {
+      box({0.0f, 1.0f, 0.05f}, {0, 0, -1}, 0.45f, 0.3f, glm::vec3(4.0f)),               // overhead
+      box({-1.0f, 0.35f, 0.25f}, {0, 1, 0}, 0.12f, 0.45f, glm::vec3(3.0f, 2.9f, 2.8f)),  // strip, left
+      box({1.0f, 0.3f, 0.35f}, {0, 1, 0}, 0.12f, 0.45f, glm::vec3(2.6f, 2.7f, 3.0f)),    // strip, right
+      box({0.2f, 0.45f, -1.0f}, {0, 1, 0}, 0.3f, 0.18f, glm::vec3(2.0f)),               // behind
+  };
+  for (uint32_t y = 0; y < img.height; ++y)
+    for (uint32_t x = 0; x < img.width; ++x) {
+      glm::vec3 d = equirect_direction((x + 0.5f) / img.width, (y + 0.5f) / img.height);
+      glm::vec3 c = glm::mix(bottom, top, std::clamp(d.y * 0.5f + 0.5f, 0.0f, 1.0f));
+      for (const Box& b : boxes) {
+        float facing = glm::dot(d, b.centre);
+        if (facing <= 0.0f) continue;
+        glm::vec3 p = d / facing;  // on the plane through the box's centre, facing the origin
+        c += b.radiance * smooth_box(glm::dot(p, b.right), b.half_right, 0.06f) * smooth_box(glm::dot(p, b.up), b.half_up, 0.06f);
+      }
+      float* o = &img.rgb[(size_t(y) * img.width + x) * 3];
+      o[0] = c.r, o[1] = c.g, o[2] = c.b;
+    }
+  return img;
+}
+
+EnvironmentImage uniform(glm::vec3 radiance, uint32_t width) {
+  EnvironmentImage img;
+  img.width = width;
+  img.height = std::max(1u, width / 2);
+  img.rgb.resize(size_t(img.width) * img.height * 3);
+  for (size_t i = 0; i < img.rgb.size(); i += 3) img.rgb[i] = radiance.r, img.rgb[i + 1] = radiance.g, img.rgb[i + 2] = radiance.b;
+  return img;
+}
+
+namespace {
+// The real spherical harmonics of bands 0 to 2 at unit direction d.
+std::array<float, 9> sh_basis(glm::vec3 d) {
+  return {0.282095f,
+          0.488603f * d.y,
+          0.488603f * d.z,
+          0.488603f * d.x,
+          1.092548f * d.x * d.y,
+          1.092548f * d.y * d.z,
+          0.315392f * (3.0f * d.z * d.z - 1.0f),
+          1.092548f * d.x * d.z,
+          0.546274f * (d.x * d.x - d.y * d.y)};
+}
+}  // namespace
+
+Lighting compute_lighting(const EnvironmentImage& image) {
+  Lighting out;
+  std::array<glm::dvec3, 9> sh{};
+  glm::dvec3 sky(0.0), ground(0.0), mean(0.0);
+  double sky_w = 0, ground_w = 0, total_w = 0;
+  for (uint32_t y = 0; y < image.height; ++y) {
+    float v = (y + 0.5f) / image.height;
+    // The texel's solid angle: (2pi / w) (pi / h) sin(theta).
+    double w = (2.0 * kPi / image.width) * (kPi / image.height) * std::sin(v * kPi);
+    for (uint32_t x = 0; x < image.width; ++x) {
+      glm::vec3 d = equirect_direction((x + 0.5f) / image.width, v);
+      glm::dvec3 L(image.texel(x, y));
+      out.max_radiance = std::max({out.max_radiance, float(L.r), float(L.g), float(L.b)});
+      auto b = sh_basis(d);
+      for (int k = 0; k < 9; ++k) sh[k] += L * (w * b[k]);
+      mean += L * w, total_w += w;
+      if (d.y >= 0) sky += L * w, sky_w += w;
+      if (d.y <= 0) ground += L * w, ground_w += w;
+    }
+  }
+  // The cosine lobe's convolution per band (pi, 2pi/3, pi/4), then / pi: what the lighting adds
+  // as diffuse before albedo.
+  const double band[9] = {1.0, 2.0 / 3.0, 2.0 / 3.0, 2.0 / 3.0, 0.25, 0.25, 0.25, 0.25, 0.25};
+  for (int k = 0; k < 9; ++k) out.sh[k] = glm::vec3(sh[k] * band[k]);
+  out.sky = glm::vec3(sky / std::max(sky_w, 1e-30));
+  out.ground = glm::vec3(ground / std::max(ground_w, 1e-30));
+  out.mean = glm::vec3(mean / std::max(total_w, 1e-30));
+  return out;
+}
+
+glm::vec3 sh_irradiance(const std::array<glm::vec3, 9>& sh, glm::vec3 n) {
+  auto b = sh_basis(glm::normalize(n));
+  glm::vec3 e(0.0f);
+  for (int k = 0; k < 9; ++k) e += sh[k] * b[k];
+  return glm::max(e, glm::vec3(0.0f));
+}
+
+}  // namespace showroom::environment

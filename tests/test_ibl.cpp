@@ -1,0 +1,396 @@
+// Environments and the ibl effect: the DFG table and SH irradiance against analytic answers, the
+// white furnace for every rung that claims energy conservation, hard environments (a 1e6 sun,
+// zero roughness, grazing views), backgrounds and rotation, and decoding HDR and EXR files.
+#include <gtest/gtest.h>
+
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
+
+#include <cmath>
+#include <cstdio>
+#include <unistd.h>
+#include <glm/gtc/quaternion.hpp>
+
+#include "core/errors.h"
+#include "environment/dfg.h"
+#include "environment/environment.h"
+#include "gltf_builder.h"
+#include "scene/gltf_import.h"
+#include "validated_renderer.h"
+
+using namespace showroom;
+using json = nlohmann::json;
+using test::renderer;
+namespace env = showroom::environment;
+
+namespace {
+
+constexpr uint32_t W = 64, H = 64;
+
+// A unit sphere at the origin, one material, and one directional light of intensity 0: only the
+// environment lights it.
+scene::Scene sphere_scene(int segments = 48) {
+  test::GltfBuilder b;
+  std::vector<float> pos;
+  std::vector<uint32_t> idx;
+  int rings = segments / 2;
+  for (int r = 0; r <= rings; ++r)
+    for (int s = 0; s <= segments; ++s) {
+      float theta = float(M_PI) * r / rings, phi = 2.0f * float(M_PI) * s / segments;
+      pos.insert(pos.end(), {std::sin(theta) * std::cos(phi), std::cos(theta), std::sin(theta) * std::sin(phi)});
+    }
+  for (int r = 0; r < rings; ++r)
+    for (int s = 0; s < segments; ++s) {
+      uint32_t a = r * (segments + 1) + s, c = a + segments + 1;
+      idx.insert(idx.end(), {a, a + 1, c, a + 1, c + 1, c});
+    }
+  int p = b.floats(pos, "VEC3", 3);
+  int n = b.floats(pos, "VEC3", 3);
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {1, 1, 1, 1}}}}}};
+  b.mesh(p, n, b.indices(idx), 0);
+  b.j["extensionsUsed"] = {"KHR_lights_punctual"};
+  b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {{{"type", "directional"}, {"intensity", 0.0}}}}}}};
+  b.scene({b.node({{"mesh", 0}}), b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}})});
+  return scene::import_gltf(b.glb(), scene::Bundle{}, {});
+}
+
+FrameSettings sphere_frame(const std::string& env_id, const std::string& rung, float roughness, float metallic) {
+  FrameSettings f;
+  f.width = W;
+  f.height = H;
+  f.view.eye = {0.0f, 0.0f, 4.0f};
+  f.view.target = {0.0f, 0.0f, 0.0f};
+  f.view.yfov_degrees = 32.0f;
+  f.outputs = {Output::color, Output::depth};
+  f.color = ColorEncoding::linear_hdr;
+  f.format = ImageFormat::exr;
+  f.tonemap = Tonemap::linear;
+  f.stage = StageKind::none;
+  f.quality = Quality::off;
+  f.environment.id = env_id;
+  if (!rung.empty()) f.effects["ibl"].rung = rung;
+  MaterialOverride o;
+  o.material = 0;
+  o.base_color = std::array<float, 4>{1, 1, 1, 1};
+  o.roughness = roughness;
+  o.metallic = metallic;
+  f.materials = {o};
+  return f;
+}
+
+struct SphereStats {
+  double mean = 0, min = 1e30, max = -1e30, rms_from_one = 0;
+  size_t pixels = 0;
+  size_t fireflies = 0;  // pixels over 4 times the brightest of their 8 neighbours (and over 1)
+};
+// Over the sphere's pixels, the colour's channel `c` (all three: -1).
+SphereStats sphere_stats(const RenderResult& r, int c = -1) {
+  SphereStats s;
+  const auto& color = r.layer(Output::color)->data;
+  const auto& depth = r.layer(Output::depth)->data;
+  size_t nc = r.layer(Output::color)->channels.size();
+  for (size_t i = 0; i < depth.size(); ++i) {
+    if (!(depth[i] > 0.0f)) continue;
+    for (int k = 0; k < 3; ++k) {
+      if (c >= 0 && k != c) continue;
+      double v = color[i * nc + k];
+      s.mean += v, s.min = std::min(s.min, v), s.max = std::max(s.max, v), s.rms_from_one += (v - 1.0) * (v - 1.0);
+      ++s.pixels;
+    }
+    int x = int(i % r.width), y = int(i / r.width);
+    double v = color[i * nc + 1], neighbours = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        int xx = std::clamp(x + dx, 0, int(r.width) - 1), yy = std::clamp(y + dy, 0, int(r.height) - 1);
+        if ((dx || dy) && depth[size_t(yy) * r.width + xx] > 0.0f) neighbours = std::max(neighbours, double(color[(size_t(yy) * r.width + xx) * nc + 1]));
+      }
+    if (v > 1.0 && v > 4.0 * neighbours) ++s.fireflies;
+  }
+  if (s.pixels) s.mean /= double(s.pixels), s.rms_from_one = std::sqrt(s.rms_from_one / double(s.pixels));
+  return s;
+}
+
+void expect_clean(Renderer& r) {
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+}  // namespace
+
+// The DFG table against what it must be: a mirror at normal incidence reflects everything
+// (x + y = 1), F0's share y is Schlick's (1 - n.v)^5 part, and rough lobes lose energy.
+TEST(Dfg, AnalyticLimits) {
+  glm::vec2 mirror = env::dfg(1.0f, 0.0f, 1024);
+  EXPECT_NEAR(mirror.x + mirror.y, 1.0f, 0.01f);
+  EXPECT_NEAR(mirror.y, 0.0f, 0.01f);
+  glm::vec2 grazing = env::dfg(0.2f, 0.0f, 1024);
+  EXPECT_NEAR(grazing.y, std::pow(0.8f, 5.0f), 0.02f);  // Schlick at v.h = n.v
+  EXPECT_NEAR(grazing.x + grazing.y, 1.0f, 0.02f);
+  float loss_prev = 0;
+  for (float r : {0.25f, 0.5f, 0.75f, 1.0f}) {
+    glm::vec2 e = env::dfg(0.5f, r, 1024);
+    float loss = 1.0f - (e.x + e.y);
+    EXPECT_GE(loss, loss_prev - 1e-3f) << r;  // rougher loses more
+    EXPECT_LT(e.x + e.y, 1.0f) << r;
+    loss_prev = loss;
+  }
+  EXPECT_GT(loss_prev, 0.2f);  // single scattering at roughness 1 misses a fifth or more
+  auto table = env::dfg_table(8, 256);
+  glm::vec2 t = table[3 * 8 + 5];
+  glm::vec2 d = env::dfg(5.5f / 8, 3.5f / 8, 256);
+  EXPECT_NEAR(t.x, d.x, 1e-6f);
+  EXPECT_NEAR(t.y, d.y, 1e-6f);
+}
+
+// Irradiance from 9 SH coefficients: exact for a uniform environment, and within the order-2
+// truncation's few percent for a sky over a black ground (exactly 1 up, 0 down, 1/2 sideways).
+TEST(Environment, ShIrradianceMatchesAnalyticAnswers) {
+  env::Lighting u = env::compute_lighting(env::uniform(glm::vec3(0.5f, 1.0f, 2.0f), 128));
+  for (glm::vec3 n : {glm::vec3(0, 1, 0), glm::vec3(1, 0, 0), glm::vec3(0, -1, 0), glm::normalize(glm::vec3(1, -2, 3))}) {
+    glm::vec3 e = env::sh_irradiance(u.sh, n);
+    EXPECT_NEAR(e.r, 0.5f, 0.005f);
+    EXPECT_NEAR(e.g, 1.0f, 0.01f);
+    EXPECT_NEAR(e.b, 2.0f, 0.02f);
+  }
+  env::EnvironmentImage sky = env::uniform(glm::vec3(1.0f), 256);
+  for (uint32_t y = sky.height / 2; y < sky.height; ++y)
+    for (uint32_t x = 0; x < sky.width; ++x)
+      for (int c = 0; c < 3; ++c) sky.rgb[(size_t(y) * sky.width + x) * 3 + c] = 0.0f;
+  env::Lighting l = env::compute_lighting(sky);
+  EXPECT_NEAR(env::sh_irradiance(l.sh, {0, 1, 0}).g, 1.0f, 0.06f);
+  EXPECT_NEAR(env::sh_irradiance(l.sh, {0, -1, 0}).g, 0.0f, 0.06f);
+  EXPECT_NEAR(env::sh_irradiance(l.sh, {1, 0, 0}).g, 0.5f, 0.02f);
+  EXPECT_NEAR(l.sky.g, 1.0f, 1e-3f);
+  EXPECT_NEAR(l.ground.g, 0.0f, 0.01f);
+}
+
+// The white furnace: a sphere of albedo 1 in a uniform environment of radiance 1 gives radiance
+// 1 at every pixel, for every roughness and metal or not; the split sum within 2% with energy
+// compensation, the Monte Carlo reference within its noise.
+TEST(Ibl, WhiteFurnace) {
+  Renderer& r = renderer();
+  r.add_environment("furnace", env::uniform(glm::vec3(1.0f)));
+  scene::Scene sphere = sphere_scene();
+  auto gpu = r.upload(sphere);  // the GpuScene refers to the scene
+  for (float metallic : {0.0f, 1.0f})
+    for (float roughness : {0.0f, 0.25f, 0.5f, 0.75f, 1.0f}) {
+      for (std::string rung : {"prefiltered", "three-maps", "reference"}) {
+        RenderResult res = r.render(*gpu, sphere_frame("furnace", rung, roughness, metallic));
+        SphereStats s = sphere_stats(res);
+        ASSERT_GT(s.pixels, 1000u);
+        if (rung == "reference") {
+          // Monte Carlo: the mean within 1%, each pixel within its noise (RMS deviation, 1024 samples).
+          EXPECT_NEAR(s.mean, 1.0, 0.01) << rung << " roughness " << roughness << " metallic " << metallic;
+          EXPECT_LT(s.rms_from_one, 0.06) << rung << " roughness " << roughness << " metallic " << metallic;
+        } else {
+          EXPECT_NEAR(s.mean, 1.0, 0.02) << rung << " roughness " << roughness << " metallic " << metallic;
+          EXPECT_GT(s.min, 0.98) << rung << " roughness " << roughness << " metallic " << metallic;
+          EXPECT_LT(s.max, 1.02) << rung << " roughness " << roughness << " metallic " << metallic;
+        }
+      }
+      // What the compensation is for: a white metal's single-scattering albedo at n.v = 0.5.
+      glm::vec2 e = env::dfg(0.5f, roughness, 1024);
+      std::printf("roughness %.2f metallic %.0f: without energy compensation a white metal returns %.3f at n.v = 0.5\n", roughness,
+                  metallic, e.x + e.y);
+    }
+  expect_clean(r);
+}
+
+// An HDR sun: one texel of 1e6 among zeros. Nothing goes non-finite, the mirror's reflection of
+// it is clamped to half float's range rather than overflowing, no rung makes more fireflies
+// (isolated bright pixels) than the reference, and the split sum keeps the reflection's energy.
+TEST(Ibl, SunTexelStaysFiniteAndBounded) {
+  Renderer& r = renderer();
+  env::EnvironmentImage sun = env::uniform(glm::vec3(0.0f), 256);
+  // Straight behind the camera's right shoulder: seen in the sphere by reflection.
+  glm::vec2 uv = env::equirect_uv(glm::normalize(glm::vec3(0.3f, 0.2f, 1.0f)));
+  uint32_t x = uint32_t(uv.x * sun.width), y = uint32_t(uv.y * sun.height);
+  for (int c = 0; c < 3; ++c) sun.rgb[(size_t(y) * sun.width + x) * 3 + c] = 1e6f;
+  r.add_environment("sun", sun);
+  scene::Scene sphere = sphere_scene();
+  auto gpu = r.upload(sphere);  // the GpuScene refers to the scene
+  for (float roughness : {0.0f, 0.3f, 1.0f}) {
+    FrameSettings ref = sphere_frame("sun", "reference", roughness, 1.0f);
+    ref.effects["ibl"].params["samples"] = 4096;
+    SphereStats sr = sphere_stats(r.render(*gpu, ref));
+    for (std::string rung : {"prefiltered", "three-maps", "hemisphere"}) {
+      SphereStats s = sphere_stats(r.render(*gpu, sphere_frame("sun", rung, roughness, 1.0f)));
+      std::printf("sun, roughness %.1f, %s: max %.1f, mean %.3f, fireflies %zu (reference: max %.1f, mean %.3f, fireflies %zu)\n",
+                  roughness, rung.c_str(), s.max, s.mean, s.fireflies, sr.max, sr.mean, sr.fireflies);
+      EXPECT_LE(s.max, 65504.0) << rung << " " << roughness;
+      EXPECT_GE(s.min, 0.0) << rung << " " << roughness;
+      if (roughness > 0.0f) EXPECT_LE(s.fireflies, sr.fireflies) << rung << " roughness " << roughness;
+      // The split sum assumes n = v = r: good for a narrow lobe, not for roughness 1 (the ladder shows it).
+      if (roughness > 0.0f && roughness < 0.5f && rung == "prefiltered") EXPECT_NEAR(s.mean, sr.mean, 0.15 * sr.mean) << roughness;
+    }
+    EXPECT_LE(sr.max, 65504.0);
+  }
+  // The mirror sees the sun itself: clamped, not Inf.
+  SphereStats mirror = sphere_stats(r.render(*gpu, sphere_frame("sun", "prefiltered", 0.0f, 1.0f)));
+  EXPECT_GT(mirror.max, 1000.0);
+  expect_clean(r);
+}
+
+// Grazing views and the roughness extremes in a structured environment: finite, non-negative.
+TEST(Ibl, GrazingAndExtremeRoughnessAreFinite) {
+  Renderer& r = renderer();
+  scene::Scene sphere = sphere_scene(96);  // the silhouette's pixels see n.v near 0
+  auto gpu = r.upload(sphere);
+  for (std::string rung : {"hemisphere", "three-maps", "prefiltered", "reference"})
+    for (float roughness : {0.0f, 1.0f}) {
+      FrameSettings f = sphere_frame("studio", rung, roughness, 0.0f);
+      if (rung == "reference") f.effects["ibl"].params["samples"] = 64;
+      SphereStats s = sphere_stats(r.render(*gpu, f));
+      EXPECT_GE(s.min, 0.0) << rung;
+      EXPECT_LT(s.max, 100.0) << rung;
+    }
+  expect_clean(r);
+}
+
+// The split sum against the reference in the studio: close where it should be (the prefiltered
+// cube is the reference's integral with n = v = r), and ordered as the ladder claims.
+TEST(Ibl, PrefilteredIsCloserToTheReferenceThanTheHemisphere) {
+  Renderer& r = renderer();
+  scene::Scene sphere = sphere_scene();
+  auto gpu = r.upload(sphere);  // the GpuScene refers to the scene
+  for (float roughness : {0.2f, 0.6f, 1.0f}) {
+    FrameSettings ref = sphere_frame("studio", "reference", roughness, 1.0f);
+    ref.effects["ibl"].params["samples"] = 2048;
+    RenderResult rr = r.render(*gpu, ref);
+    auto error = [&](const std::string& rung) {
+      RenderResult x = r.render(*gpu, sphere_frame("studio", rung, roughness, 1.0f));
+      const auto& a = x.layer(Output::color)->data;
+      const auto& b = rr.layer(Output::color)->data;
+      const auto& depth = rr.layer(Output::depth)->data;
+      double se = 0;
+      size_t n = 0;
+      for (size_t i = 0; i < depth.size(); ++i)
+        if (depth[i] > 0.0f)
+          for (int c = 0; c < 3; ++c) se += std::pow(a[i * 4 + c] - b[i * 4 + c], 2.0), ++n;
+      return std::sqrt(se / double(n));
+    };
+    double pre = error("prefiltered"), three = error("three-maps"), hemi = error("hemisphere");
+    std::printf("roughness %.1f: RMSE against the reference: prefiltered %.4f, three-maps %.4f, hemisphere %.4f\n", roughness, pre,
+                three, hemi);
+    EXPECT_LT(pre, hemi) << roughness;
+    EXPECT_LT(pre, 0.1) << roughness;
+  }
+  expect_clean(r);
+}
+
+// Backgrounds: the environment itself (turned by env_rotation), a colour, or transparent.
+TEST(Ibl, BackgroundsAndRotation) {
+  Renderer& r = renderer();
+  // Red where x > 0, blue where x < 0.
+  env::EnvironmentImage halves = env::uniform(glm::vec3(0.0f), 64);
+  for (uint32_t y = 0; y < halves.height; ++y)
+    for (uint32_t x = 0; x < halves.width; ++x) {
+      glm::vec3 d = env::equirect_direction((x + 0.5f) / halves.width, (y + 0.5f) / halves.height);
+      float* p = &halves.rgb[(size_t(y) * halves.width + x) * 3];
+      p[0] = d.x > 0 ? 1.0f : 0.0f;
+      p[2] = d.x > 0 ? 0.0f : 1.0f;
+    }
+  r.add_environment("halves", halves);
+  scene::Scene sphere = sphere_scene();
+  auto gpu = r.upload(sphere);  // the GpuScene refers to the scene
+  // The top-right corner sees the background at x > 0.
+  auto corner = [&](const FrameSettings& f) {
+    RenderResult res = r.render(*gpu, f);
+    const OutputLayer* c = res.layer(Output::color);
+    size_t i = (size_t(2) * W + (W - 3)) * c->channels.size();
+    return glm::vec4(c->data[i], c->data[i + 1], c->data[i + 2], c->channels.size() > 3 ? c->data[i + 3] : 1.0f);
+  };
+  FrameSettings f = sphere_frame("halves", "prefiltered", 0.5f, 0.0f);
+  glm::vec4 c = corner(f);
+  EXPECT_NEAR(c.r, 1.0f, 0.02f);
+  EXPECT_NEAR(c.b, 0.0f, 0.02f);
+  f.environment.rotation_degrees = 180.0f;
+  c = corner(f);
+  EXPECT_NEAR(c.r, 0.0f, 0.02f);
+  EXPECT_NEAR(c.b, 1.0f, 0.02f);
+  f.environment.intensity = 2.0f;
+  EXPECT_NEAR(corner(f).b, 2.0f, 0.04f);
+  f.environment.background = Background::color;
+  f.environment.background_color = std::array<float, 3>{0.25f, 0.5f, 0.75f};
+  c = corner(f);
+  EXPECT_NEAR(c.r, 0.25f, 1e-3f);
+  EXPECT_NEAR(c.g, 0.5f, 1e-3f);
+  EXPECT_NEAR(c.b, 0.75f, 1e-3f);
+  f.environment.background = Background::transparent;
+  c = corner(f);
+  EXPECT_EQ(c.a, 0.0f);
+  EXPECT_EQ(c.r, 0.0f);
+  expect_clean(r);
+}
+
+// env=none: no environment, no ibl pass, and the ambient is black.
+TEST(Ibl, NoneTurnsTheEffectOff) {
+  Renderer& r = renderer();
+  scene::Scene sphere = sphere_scene();
+  auto gpu = r.upload(sphere);  // the GpuScene refers to the scene
+  FrameSettings f = sphere_frame("none", "prefiltered", 0.5f, 0.0f);
+  RenderResult res = r.render(*gpu, f);
+  for (auto& p : res.passes) EXPECT_NE(p.name.rfind("ibl.", 0), 0u) << p.name;
+  EXPECT_LT(sphere_stats(res).max, 1e-6);
+  bool reported = false;
+  for (auto& e : res.effects)
+    if (e.name == "ibl") {
+      reported = true;
+      EXPECT_FALSE(e.added);
+      EXPECT_NE(e.why.find("env=none"), std::string::npos) << e.why;
+    }
+  EXPECT_TRUE(reported);
+  f.environment.id = "no-such-environment";
+  EXPECT_THROW(r.render(*gpu, f), RenderError);
+  expect_clean(r);
+}
+
+namespace {
+std::vector<uint8_t> encode_file(const char* ext, uint32_t w, uint32_t h, const std::vector<float>& rgb) {
+  std::string path = std::string("/tmp/showroom_test_env_") + std::to_string(getpid()) + "." + ext;
+  auto o = OIIO::ImageOutput::create(path);
+  OIIO::ImageSpec spec(int(w), int(h), 3, OIIO::TypeDesc::FLOAT);
+  EXPECT_TRUE(o->open(path, spec));
+  EXPECT_TRUE(o->write_image(OIIO::TypeDesc::FLOAT, rgb.data()));
+  o->close();
+  FILE* f = std::fopen(path.c_str(), "rb");
+  std::vector<uint8_t> bytes;
+  int ch;
+  while ((ch = std::fgetc(f)) != EOF) bytes.push_back(uint8_t(ch));
+  std::fclose(f);
+  std::remove(path.c_str());
+  return bytes;
+}
+}  // namespace
+
+// Radiance HDR and OpenEXR decode from memory; what is not an environment is refused with a
+// reason, and a bad texel is named by its position.
+TEST(Environment, DecodeAndValidate) {
+  std::vector<float> rgb(16 * 8 * 3, 0.5f);
+  rgb[(3 * 16 + 5) * 3 + 1] = 2.0f;
+  for (const char* ext : {"hdr", "exr"}) {
+    env::EnvironmentImage img = env::decode(encode_file(ext, 16, 8, rgb));
+    EXPECT_EQ(img.width, 16u);
+    EXPECT_EQ(img.height, 8u);
+    EXPECT_NEAR(img.texel(5, 3).g, 2.0f, 0.02f) << ext;
+    EXPECT_NEAR(img.texel(0, 0).r, 0.5f, 0.01f) << ext;
+  }
+  std::vector<float> bad = rgb;
+  bad[(2 * 16 + 7) * 3 + 2] = std::nanf("");
+  try {
+    env::decode(encode_file("exr", 16, 8, bad));
+    ADD_FAILURE() << "a NaN texel was accepted";
+  } catch (const RenderError& e) {
+    EXPECT_EQ(e.kind, ErrorKind::invalid_scene);
+    EXPECT_NE(std::string(e.what()).find("x=7, y=2, channel B (NaN)"), std::string::npos) << e.what();
+  }
+  bad = rgb;
+  bad[0] = -1.0f;
+  EXPECT_THROW(env::decode(encode_file("exr", 16, 8, bad)), RenderError);
+  std::vector<uint8_t> junk = {'#', '?', 'x', 'y'};
+  EXPECT_THROW(env::decode(junk), RenderError);
+  junk = {'P', 'K', 3, 4};
+  EXPECT_THROW(env::decode(junk), RenderError);
+  EXPECT_THROW(env::decode({}), RenderError);
+  EXPECT_NE(env::invalid_reason(env::uniform(glm::vec3(1.0f), 1)), "");
+}
