@@ -48,7 +48,8 @@ json problem_types() {
           {"scene-in-use", 409},        {"too-large", 413},            {"request-too-large", 413},
           {"unsupported-media-type", 415}, {"invalid-scene", 422},     {"upgrade-required", 426},
           {"headers-too-large", 431},   {"internal", 500},             {"render-failed", 500},
-          {"busy", 503},                {"draining", 503},             {"store-full", 507}};
+          {"busy", 503},                {"draining", 503},             {"store-full", 507},
+          {"invalid-environment", 422}, {"environment-in-use", 409},   {"too-many-environments", 507}};
 }
 }  // namespace
 
@@ -103,6 +104,18 @@ nlohmann::json openapi_document(const Limits& limits) {
          {{"get", {{"summary", "A stored scene: nodes, materials, cameras, variants, bounds"}, {"parameters", {scene_id}},
                    {"responses", with_errors({{"200", json_response("scene")}})}}},
           {"delete", {{"summary", "Remove a stored scene (admin role)"}, {"parameters", {scene_id}},
+                      {"responses", with_errors({{"204", {{"description", "removed"}}}})}}}}},
+        {"/v1/environments",
+         {{"get", {{"summary", "The environments this token sees, the built-in studio and none among them"},
+                   {"responses", with_errors({{"200", json_response("list")}})}}},
+          {"post", {{"summary", "Store an equirectangular HDR environment (upload role), prefiltered once; at most 8192x4096; a "
+                                "negative, NaN or infinite texel is a 422 that names it"},
+                    {"requestBody", {{"required", true}, {"content", {{"image/vnd.radiance", json::object()}, {"image/x-exr", json::object()}}}}},
+                    {"responses", with_errors({{"200", json_response("already stored")}, {"201", json_response("stored: id, size, prefilter_ms")}})}}}}},
+        {"/v1/environments/{id}",
+         {{"get", {{"summary", "An environment: size, decode and prefilter times, streams using it"}, {"parameters", {scene_id}},
+                   {"responses", with_errors({{"200", json_response("environment")}})}}},
+          {"delete", {{"summary", "Remove an environment (admin role); 409 while a stream renders with it"}, {"parameters", {scene_id}},
                       {"responses", with_errors({{"204", {{"description", "removed"}}}})}}}}},
         {"/v1/stream", {{"get", {{"summary", "The configurator WebSocket (Upgrade: websocket)"},
                                  {"parameters", stream_params},

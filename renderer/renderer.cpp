@@ -61,7 +61,7 @@ Renderer::Renderer(const vk::ContextOptions& options) : dev_(std::make_unique<De
 
 const environment::GpuEnvironment& Renderer::add_environment(const std::string& id, const environment::EnvironmentImage& image) {
   if (std::string why = environment::invalid_reason(image); !why.empty()) throw invalid_input("environment " + quote(id) + ": " + why);
-  auto env = baker_->bake(image);
+  auto env = baker_->bake(image.width > environment::kMaxKeptWidth ? environment::downsampled(image, environment::kMaxKeptWidth) : image);
   vkDeviceWaitIdle(dev_->device());  // no frame in flight uses a replaced one
   return *(environments_[id] = std::move(env));
 }

@@ -107,6 +107,7 @@ const GpuScene& RenderService::gpu_scene_for(Renderer& renderer, const protocol:
 
 PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y,
                                const Principal& who) {
+  environments_.check_visible(params.environment.id, who);
   const GpuScene& gpu = gpu_scene_for(renderer, params, who);
   PickHit hit = as_problems([&] { return renderer.pick(gpu, params.frame_settings(), x, y); });
   PickResult r;
@@ -122,6 +123,7 @@ PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams&
 
 LadderResult RenderService::ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect,
                                   uint32_t frames, const Principal& who) {
+  environments_.check_visible(params.environment.id, who);
   const GpuScene& gpu = gpu_scene_for(renderer, params, who);
   // Seconds of work on the render thread: each step goes to the log as it is measured.
   auto log = [&](const LadderStep& s) {
@@ -139,6 +141,7 @@ RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, con
 RenderReply RenderService::render_frame(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params,
                                         const Principal& who) {
   RenderReply reply;
+  environments_.check_visible(params.environment.id, who);
   const FrameSettings settings = params.frame_settings();
   // The frame first: a request too big to render is refused before its scene is decoded.
   MemoryBudget budget(uint64_t(limits_.max_request_bytes));

@@ -8,6 +8,7 @@
 #include "core/memory_budget.h"
 #include "render_params.h"
 #include "renderer.h"
+#include "environment_store.h"
 #include "scene_store.h"
 
 namespace showroom::server {
@@ -53,6 +54,7 @@ class RenderService {
   // The scene store: POST answers the id and whether it was new to `owner`.
   SceneStore::Added store_scene(const SceneBody& body, std::vector<std::string>& warnings, const Principal& owner);
   SceneStore& store() { return store_; }
+  EnvironmentStore& environments() { return environments_; }
 
  private:
   // The stored scene `params` names (the default scene when none), resident on the GPU.
@@ -60,6 +62,7 @@ class RenderService {
   RenderReply render_frame(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params, const Principal& who);
   protocol::Limits limits_;
   SceneStore store_;
+  EnvironmentStore environments_;
 };
 
 // Decodes a body (GLB, glTF JSON, multipart bundle, zip) into a scene and its content hash.

@@ -237,6 +237,8 @@ class Session : public std::enable_shared_from_this<Session> {
     if (path == "/v1/device") return Role::admin;
     if (path == "/v1/scenes" && m == http::verb::post) return Role::upload;
     if (path.rfind("/v1/scenes/", 0) == 0 && m == http::verb::delete_) return Role::admin;
+    if (path == "/v1/environments" && m == http::verb::post) return Role::upload;
+    if (path.rfind("/v1/environments/", 0) == 0 && m == http::verb::delete_) return Role::admin;
     return Role::render;
   }
 
@@ -257,6 +259,9 @@ class Session : public std::enable_shared_from_this<Session> {
     if (path == "/v1/ladder") return "GET, HEAD, OPTIONS";
     if (path == "/v1/scenes/" + std::string(RenderService::kDefaultSceneId)) return "GET, HEAD, OPTIONS";
     if (path.rfind("/v1/scenes/", 0) == 0) return "GET, HEAD, DELETE, OPTIONS";
+    if (path == "/v1/environments") return "GET, POST, HEAD, OPTIONS";
+    if (path == "/v1/environments/studio" || path == "/v1/environments/none") return "GET, HEAD, OPTIONS";
+    if (path.rfind("/v1/environments/", 0) == 0) return "GET, HEAD, DELETE, OPTIONS";
     if (path == "/v1/stream") return "GET, OPTIONS";
     return "";
   }
@@ -350,6 +355,7 @@ class Session : public std::enable_shared_from_this<Session> {
       return enqueue_ladder(params, effect, frames, as == "svg", req.version());
     }
     if (path == "/v1/scenes" || path.rfind("/v1/scenes/", 0) == 0) return scenes(req, path, m);
+    if (path == "/v1/environments" || path.rfind("/v1/environments/", 0) == 0) return environments(req, path, m);
     if (path == "/v1/stream") {
       if (!beast::websocket::is_upgrade(req))
         throw Problem(426, "upgrade-required", "Upgrade required", "/v1/stream is a WebSocket; connect with Upgrade: websocket");
@@ -463,6 +469,47 @@ class Session : public std::enable_shared_from_this<Session> {
           [who](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().list(who)); }, req.version(), 0);
     run_on_render_thread(
         [id, who](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().info(id, who)); },
+        req.version(), 0);
+  }
+
+  // /v1/environments: POST stores (201 with its id), GET lists; /v1/environments/{id}: GET
+  // describes, DELETE removes (409 while a stream renders with it).
+  void environments(Request& req, const std::string& path, http::verb m) {
+    std::string id = path.size() > 17 ? path.substr(17) : "";
+    Principal who = who_;
+    if (id.empty() && m == http::verb::post) {
+      if (req.body().empty()) throw protocol::bad_request("POST /v1/environments needs a Radiance HDR or OpenEXR image in the body");
+      // The file, its decoded floats (3 per texel, at most 8192x4096) and the GPU's staging copy.
+      uint64_t bytes = req.body().size() + uint64_t(environment::kMaxWidth) * environment::kMaxHeight * 16;
+      auto body = std::make_shared<std::string>(std::move(req.body()));
+      std::string type(req[http::field::content_type]);
+      return run_on_render_thread(
+          [body, type, who](RenderService& s, Renderer& r) {
+            auto added = s.environments().add(r, type, *body, who);
+            nlohmann::json j = s.environments().info(added.id, who);
+            j["created"] = added.created;
+            return std::make_pair(added.created ? http::status::created : http::status::ok, j);
+          },
+          req.version(), bytes);
+    }
+    if (m == http::verb::delete_)
+      return run_on_render_thread(
+          [id, who](RenderService& s, Renderer& r) {
+            s.environments().remove(r, id, who);
+            return std::make_pair(http::status::no_content, nlohmann::json());
+          },
+          req.version(), 0);
+    if (id.empty())
+      return run_on_render_thread(
+          [who](RenderService& s, Renderer& r) { return std::make_pair(http::status::ok, s.environments().list(who, r)); }, req.version(),
+          0);
+    run_on_render_thread(
+        [id, who](RenderService& s, Renderer& r) {
+          if (is_builtin_environment(id))
+            for (auto& e : s.environments().list(who, r))
+              if (e["id"] == id) return std::make_pair(http::status::ok, e);
+          return std::make_pair(http::status::ok, s.environments().info(id, who));
+        },
         req.version(), 0);
   }
 

@@ -56,8 +56,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     // Unpin on the render thread, where the store lives.
     Server::Impl* srv = &server_;
     std::string id = scene_.id;
-    server_.queue->push([srv, id, who = who_](Renderer&) {
-      if (srv->service) srv->service->store().unpin(id, who);
+    uintptr_t session = reinterpret_cast<uintptr_t>(this);
+    server_.queue->push([srv, id, who = who_, session](Renderer&) {
+      if (srv->service) srv->service->store().unpin(id, who), srv->service->environments().release(session);
     });
   }
 
@@ -213,6 +214,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       json head;
       std::shared_ptr<std::string> image;
       try {
+        // The environment this session renders with now: a DELETE of it answers 409 meanwhile.
+        srv->service->environments().check_visible(params.environment.id, who);
+        srv->service->environments().use(reinterpret_cast<uintptr_t>(self.get()), params.environment.id);
         RenderReply reply = srv->service->render(r, SceneBody{}, params, who);
         srv->renders++;
         json passes = json::array();

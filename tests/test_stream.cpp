@@ -7,6 +7,10 @@
 #include <OpenImageIO/imageio.h>
 
 #include <chrono>
+#include <cmath>
+#include <fstream>
+#include <set>
+#include <unistd.h>
 #include <thread>
 
 #include "daemon.h"
@@ -435,5 +439,101 @@ TEST(Stream, EffectsMessagesAndTheFrameHeader) {
   EXPECT_NE(err.dump().find("hbao-8"), std::string::npos) << err.dump();
   ws.send({{"seq", 4}, {"effects", {{"ao", 3}}}});
   EXPECT_EQ(ws.read_type("error")["seq"], 4);
+  ws.close();
+}
+
+namespace {
+// An equirectangular image as a Radiance HDR or OpenEXR file's bytes: `value` everywhere, and
+// optionally one bad texel.
+std::string environment_file(const char* ext, int w, int h, float value, int bad_x = -1, float bad = 0.0f) {
+  std::vector<float> rgb(size_t(w) * h * 3, value);
+  if (bad_x >= 0) rgb[size_t(bad_x) * 3] = bad;
+  std::string path = std::string("/tmp/showroom_env_") + std::to_string(getpid()) + "." + ext;
+  auto o = OIIO::ImageOutput::create(path);
+  OIIO::ImageSpec spec(w, h, 3, OIIO::TypeDesc::FLOAT);
+  if (!o || !o->open(path, spec) || !o->write_image(OIIO::TypeDesc::FLOAT, rgb.data())) throw std::runtime_error("cannot write " + path);
+  o->close();
+  std::ifstream in(path, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::remove(path.c_str());
+  return bytes;
+}
+}  // namespace
+
+// POST /v1/environments: a content-hash id (201, then 200 for the same bytes), listed beside the
+// built-in ones, rendered with (env=ID), described and deleted.
+TEST(Environments, UploadListRenderDelete) {
+  auto first = http("POST", "/v1/environments", environment_file("hdr", 64, 32, 0.25f), "image/vnd.radiance");
+  ASSERT_EQ(first.status, 201) << first.body;
+  json j = json::parse(first.body);
+  std::string id = j["id"];
+  EXPECT_EQ(j["width"], 64);
+  EXPECT_GT(j["prefilter_ms"].get<double>(), 0.0);
+  auto again = http("POST", "/v1/environments", environment_file("hdr", 64, 32, 0.25f), "image/vnd.radiance");
+  EXPECT_EQ(again.status, 200);
+  EXPECT_EQ(json::parse(again.body)["id"], id);
+  auto exr = http("POST", "/v1/environments", environment_file("exr", 32, 16, 2.0f), "image/x-exr");
+  ASSERT_EQ(exr.status, 201) << exr.body;
+  std::string exr_id = json::parse(exr.body)["id"];
+  EXPECT_NE(exr_id, id);
+
+  json list = json::parse(http("GET", "/v1/environments").body);
+  std::set<std::string> ids;
+  for (auto& e : list) ids.insert(e["id"]);
+  EXPECT_TRUE(ids.count("studio") && ids.count("none") && ids.count(id) && ids.count(exr_id)) << list.dump();
+  EXPECT_EQ(http("GET", "/v1/environments/" + id).status, 200);
+  EXPECT_EQ(http("GET", "/v1/environments/studio").status, 200);
+
+  // A uniform environment behind the scene: the corner pixel is its radiance, tone-mapped.
+  std::string scene = store(configurator_scene());
+  auto dim = http("GET", "/v1/render?scene=" + scene + "&width=32&height=32&tonemap=linear&env=" + id);
+  ASSERT_EQ(dim.status, 200) << dim.body;
+  auto bright = http("GET", "/v1/render?scene=" + scene + "&width=32&height=32&tonemap=linear&env=" + exr_id);
+  ASSERT_EQ(bright.status, 200) << bright.body;
+  EXPECT_NEAR(pixel(dim.body, 0, 0)[1], 137, 3);  // sRGB of 0.25
+  EXPECT_EQ(pixel(bright.body, 0, 0)[1], 255);
+  auto missing = http("GET", "/v1/render?width=32&height=32&env=0123456789abcdef");
+  EXPECT_EQ(missing.status, 404) << missing.body;
+
+  EXPECT_EQ(http("DELETE", "/v1/environments/" + id).status, 204);
+  EXPECT_EQ(http("DELETE", "/v1/environments/" + id).status, 404);
+  EXPECT_EQ(http("GET", "/v1/render?width=32&height=32&env=" + id).status, 404);
+  EXPECT_EQ(http("DELETE", "/v1/environments/studio").status, 405);
+  EXPECT_EQ(http("DELETE", "/v1/environments/" + exr_id).status, 204);
+}
+
+// What is not an environment is refused with a reason, and the daemon keeps serving.
+TEST(Environments, BadUploadsAreRefused) {
+  auto nan = http("POST", "/v1/environments", environment_file("exr", 16, 8, 1.0f, 5, std::nanf("")), "image/x-exr");
+  EXPECT_EQ(nan.status, 422) << nan.body;
+  EXPECT_NE(nan.body.find("x=5, y=0"), std::string::npos) << nan.body;
+  auto negative = http("POST", "/v1/environments", environment_file("exr", 16, 8, 1.0f, 3, -2.0f), "image/x-exr");
+  EXPECT_EQ(negative.status, 422) << negative.body;
+  EXPECT_EQ(http("POST", "/v1/environments", "#?RADIANCE\nnonsense", "image/vnd.radiance").status, 422);
+  EXPECT_EQ(http("POST", "/v1/environments", "GIF89a....", "image/gif").status, 415);
+  EXPECT_EQ(http("POST", "/v1/environments", "", "image/x-exr").status, 400);
+  EXPECT_EQ(http("GET", "/v1/render?width=16&height=16&env=bad%20id").status, 400);
+  EXPECT_EQ(http("GET", "/v1/render?width=16&height=16").status, 200);
+}
+
+// A stream holds the environment it renders with: DELETE is a 409 until it switches away.
+TEST(Environments, StreamHoldsItsEnvironment) {
+  auto up = http("POST", "/v1/environments", environment_file("hdr", 32, 16, 0.5f), "image/vnd.radiance");
+  ASSERT_TRUE(up.status == 201 || up.status == 200) << up.body;
+  std::string env = json::parse(up.body)["id"];
+  std::string id = store(configurator_scene());
+  client::WsClient ws(port(), stream_target(id) + "&env=" + env);
+  auto [head0, img0] = ws.read_frame();
+  EXPECT_EQ(head0["type"], "frame");
+  auto refused = http("DELETE", "/v1/environments/" + env);
+  EXPECT_EQ(refused.status, 409) << refused.body;
+  ws.send({{"seq", 1}, {"env", "studio"}, {"background", "color"}});
+  auto [head1, img1] = ws.read_frame();
+  EXPECT_EQ(head1["seq"], 1);
+  EXPECT_EQ(http("DELETE", "/v1/environments/" + env).status, 204);
+  ws.send({{"seq", 2}, {"env", env}});
+  auto err = ws.read_type("error");
+  EXPECT_EQ(err["seq"], 2);
+  EXPECT_EQ(err["status"], 404) << err.dump();
   ws.close();
 }

@@ -43,7 +43,7 @@ std::string invalid_reason(const EnvironmentImage& image) {
   // environment would light the scene wrongly without anyone noticing.
   size_t bad = 0, first = 0;
   for (size_t i = 0; i < image.rgb.size(); ++i)
-    if (!std::isfinite(image.rgb[i]) || image.rgb[i] < 0.0f) {
+    if (!std::isfinite(image.rgb[i]) || image.rgb[i] < 0.0f || image.rgb[i] > kMaxRadiance) {
       if (!bad) first = i;
       ++bad;
     }
@@ -51,9 +51,9 @@ std::string invalid_reason(const EnvironmentImage& image) {
   size_t texel = first / 3;
   float v = image.rgb[first];
   std::ostringstream s;
-  s << bad << " texel value" << (bad == 1 ? " is" : "s are") << " negative or not finite; the first at x=" << texel % image.width
-    << ", y=" << texel / image.width << ", channel " << "RGB"[first % 3] << " ("
-    << (std::isnan(v) ? "NaN" : std::isinf(v) ? (v > 0 ? "+Inf" : "-Inf") : "negative") << ")";
+  s << bad << " texel value" << (bad == 1 ? " is" : "s are") << " negative, not finite or over " << kMaxRadiance
+    << "; the first at x=" << texel % image.width << ", y=" << texel / image.width << ", channel " << "RGB"[first % 3] << " ("
+    << (std::isnan(v) ? "NaN" : std::isinf(v) ? (v > 0 ? "+Inf" : "-Inf") : v < 0 ? "negative" : "too bright") << ")";
   return s.str();
 }
 
@@ -81,6 +81,23 @@ EnvironmentImage decode(std::span<const uint8_t> bytes) {
   in->close();
   if (std::string why = invalid_reason(out); !why.empty()) throw bad_environment(why);
   return out;
+}
+
+EnvironmentImage downsampled(EnvironmentImage image, uint32_t max_width) {
+  while (image.width > max_width && image.width % 2 == 0 && image.height % 2 == 0) {
+    EnvironmentImage half;
+    half.width = image.width / 2;
+    half.height = image.height / 2;
+    half.rgb.resize(size_t(half.width) * half.height * 3);
+    for (uint32_t y = 0; y < half.height; ++y)
+      for (uint32_t x = 0; x < half.width; ++x) {
+        glm::vec3 s = image.texel(2 * x, 2 * y) + image.texel(2 * x + 1, 2 * y) + image.texel(2 * x, 2 * y + 1) + image.texel(2 * x + 1, 2 * y + 1);
+        float* o = &half.rgb[(size_t(y) * half.width + x) * 3];
+        o[0] = 0.25f * s.r, o[1] = 0.25f * s.g, o[2] = 0.25f * s.b;
+      }
+    image = std::move(half);
+  }
+  return image;
 }
 
 EnvironmentImage studio(uint32_t width) {

@@ -28,6 +28,9 @@ glm::vec2 equirect_uv(glm::vec3 d);
 
 // What an environment may be: at most this size (checked from the header, before decoding).
 constexpr uint32_t kMaxWidth = 8192, kMaxHeight = 4096;
+// The brightest radiance accepted: a direct sun is about 1e5 to 1e9 in HDR captures; beyond
+// this, sums of a few thousand samples could leave float's range.
+constexpr float kMaxRadiance = 1e10f;
 
 // Decodes Radiance .hdr or OpenEXR from memory with OpenImageIO. Throws RenderError (invalid
 // input: not an image, wrong size, a texel that is negative, NaN or infinite, named by its
@@ -35,6 +38,10 @@ constexpr uint32_t kMaxWidth = 8192, kMaxHeight = 4096;
 EnvironmentImage decode(std::span<const uint8_t> bytes);
 // The same checks for an image made in memory; "" when it is valid.
 std::string invalid_reason(const EnvironmentImage& image);
+
+// Halved by 2x2 box averages (which keep a sun's energy) until at most `max_width` wide.
+EnvironmentImage downsampled(EnvironmentImage image, uint32_t max_width);
+constexpr uint32_t kMaxKeptWidth = 4096;  // what the GPU keeps of a larger upload
 
 // The built-in studio: soft boxes (a large overhead one, two strips at the sides, a small one
 // behind) over a dim gradient, generated procedurally (no file).
