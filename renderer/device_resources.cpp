@@ -2,6 +2,7 @@
 
 #include <cstring>
 
+#include "scene/scene.h"
 #include "shared_structs.h"
 #include "vk/pipeline.h"
 
@@ -50,7 +51,7 @@ DeviceResources::DeviceResources(const vk::ContextOptions& options) : ctx_(std::
   frame_layout_ = vk::UniqueSetLayout(dev, vk::create_set_layout(dev, {{0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, stages, nullptr},
                                                                        {1, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, stages, nullptr}}));
   std::vector<VkDescriptorSetLayoutBinding> mb{{0, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, stages, nullptr}};
-  for (uint32_t i = 1; i <= 5; ++i) mb.push_back({i, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr});
+  for (uint32_t i = 1; i <= uint32_t(scene::slot_count); ++i) mb.push_back({i, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr});
   material_layout_ = vk::UniqueSetLayout(dev, vk::create_set_layout(dev, mb));
   scene_layout_ = vk::UniquePipelineLayout(dev, vk::create_pipeline_layout(dev, {frame_layout_, material_layout_}, 8));
   layouts_ = {frame_layout_, material_layout_, scene_layout_};

@@ -64,7 +64,7 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
   materials_ = vk::Buffer(ctx_, slot * std::max<size_t>(mcount, 1), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);
 
   VkDescriptorPoolSize sizes[] = {{VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, uint32_t(std::max<size_t>(mcount, 1))},
-                                  {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, uint32_t(std::max<size_t>(mcount, 1) * 5)}};
+                                  {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, uint32_t(std::max<size_t>(mcount, 1) * scene::slot_count)}};
   VkDescriptorPoolCreateInfo pci{VK_STRUCTURE_TYPE_DESCRIPTOR_POOL_CREATE_INFO};
   pci.maxSets = uint32_t(std::max<size_t>(mcount, 1));
   pci.poolSizeCount = 2;
@@ -90,6 +90,12 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
     }
     u.uv_set_a = glm::ivec4(mat.textures[0].texcoord, mat.textures[1].texcoord, mat.textures[2].texcoord, mat.textures[3].texcoord);
     u.uv_set_b = glm::ivec4(mat.textures[4].texcoord, mask, int(m), 0);
+    u.uv_set_c = glm::ivec4(mat.textures[5].texcoord, mat.textures[6].texcoord, mat.textures[7].texcoord, 0);
+    u.coat = glm::vec4(mat.clearcoat, mat.clearcoat_roughness, mat.clearcoat_normal_scale, mat.carpaint.enabled ? 1.0f : 0.0f);
+    const scene::CarPaint& cp = mat.carpaint;
+    u.flakes = glm::vec4(cp.flake_density, 1.0f / cp.flake_size, cp.flake_roughness, cp.flip_strength);
+    u.flake_color = glm::vec4(cp.flake_color, 0.0f);
+    u.flip_color = glm::vec4(cp.flip_color, 0.0f);
     std::memcpy(static_cast<char*>(materials_.mapped()) + m * slot, &u, sizeof(u));
     material_uniforms_.push_back(u);
 
@@ -102,8 +108,8 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
     material_sets_.push_back(set);
 
     VkDescriptorBufferInfo bi{materials_.handle(), m * slot, sizeof(gpu::MaterialUniforms)};
-    VkDescriptorImageInfo ii[5];
-    VkWriteDescriptorSet w[6];
+    VkDescriptorImageInfo ii[scene::slot_count];
+    VkWriteDescriptorSet w[scene::slot_count + 1];
     w[0] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
     w[0].dstSet = set;
     w[0].dstBinding = 0;
@@ -123,7 +129,7 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
       w[s + 1].descriptorType = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
       w[s + 1].pImageInfo = &ii[s];
     }
-    vkUpdateDescriptorSets(dev, 6, w, 0, nullptr);
+    vkUpdateDescriptorSets(dev, scene::slot_count + 1, w, 0, nullptr);
   }
 }
 

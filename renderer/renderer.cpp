@@ -108,6 +108,10 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   if (f.stage.drawn()) stage_->add(g, f, gb);
   effects::Blackboard board{{"gbuffer.depth", gb.depth},   {"gbuffer.albedo", gb.albedo},     {"gbuffer.normal", gb.normal},
                             {"gbuffer.material", gb.material}, {"gbuffer.emission", gb.emission}};
+  if (gb.coat) {
+    board["gbuffer.coat"] = gb.coat;
+    f.constants.ambient_ground.w = 1.0f;  // lighting.frag and ibl.comp: the G-buffer has a clear coat
+  }
   effects::EffectFrame frame{g, f, params, board};
   effects::add_stage(effects_, effects::Stage::before_lighting, frame, *report);
   // Ambient visibility, when an effect left one: at half size packed with view z, which the
@@ -211,6 +215,8 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
       blend.push_back({(view.view * glm::vec4(c, 1.0f)).z, i});  // more negative is farther
     } else {
       f.opaque_draws.push_back(i);
+      const scene::Material& mat = scene.materials[f.draw_material.back()];
+      f.has_coat = f.has_coat || mat.clearcoat > 0.0f || mat.carpaint.enabled;
     }
   }
   std::stable_sort(blend.begin(), blend.end(), [](auto& a, auto& b) { return a.first < b.first; });

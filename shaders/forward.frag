@@ -10,6 +10,9 @@ layout(location = 0) out vec4 o_color;
 
 void main() {
   MaterialSample m = sample_material();
+  vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
+                                    : normalize(frame.camera_pos.xyz - v_position);
+  if (material.coat.w > 0.5) apply_carpaint(m, v);
   Surface s;
   s.position = v_position;
   s.normal = m.normal;
@@ -18,8 +21,9 @@ void main() {
   s.roughness = m.roughness;
   s.reflectivity = material.params2.w;
   s.occlusion = m.occlusion;
-  vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
-                                    : normalize(frame.camera_pos.xyz - v_position);
+  s.coat = m.coat;
+  s.coat_roughness = m.coat_roughness;
+  s.coat_normal = m.coat_normal;
   vec3 diffuse, specular;
   vec3 ambient_diffuse, ambient_specular;
   hemisphere_ambient(s, v, frame.ambient_sky.rgb, frame.ambient_ground.rgb, ambient_diffuse, ambient_specular);

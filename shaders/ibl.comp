@@ -26,9 +26,10 @@ layout(set = 1, binding = 6) uniform samplerCube env_map1;
 layout(set = 1, binding = 7) uniform samplerCube env_map2;
 layout(set = 1, binding = 8) uniform sampler2D env_source;
 layout(set = 1, binding = 9) uniform sampler2D dfg;
-layout(set = 1, binding = 10, std430) readonly buffer EnvBlock { EnvironmentLight env_light; };
-layout(set = 1, binding = 11, rgba16f) uniform writeonly image2D o_diffuse;
-layout(set = 1, binding = 12, rgba16f) uniform writeonly image2D o_specular;
+layout(set = 1, binding = 10) uniform sampler2D g_coat;  // when frame.ambient_ground.w is 1
+layout(set = 1, binding = 11, std430) readonly buffer EnvBlock { EnvironmentLight env_light; };
+layout(set = 1, binding = 12, rgba16f) uniform writeonly image2D o_diffuse;
+layout(set = 1, binding = 13, rgba16f) uniform writeonly image2D o_specular;
 layout(push_constant) uniform Push { ivec4 extent; } push;  // xy frame size, z reference samples
 
 vec3 env_radiance_lod0(vec3 d) {
@@ -102,6 +103,39 @@ void reference(Surface s, vec3 v, ivec2 px, out vec3 diffuse, out vec3 specular)
   }
   specular *= compensation / float(total);
   diffuse *= diffuse_scale / float(total);
+  if (s.coat > 0.0) {
+    // The coat by the same layering as the split sum: its lobe's radiance, and its directional
+    // albedo (from the same samples, environment 1) taken from what reaches the base.
+    vec3 cn = s.coat_normal, ct, cb;
+    basis(cn, ct, cb);
+    float c_v = clamp(abs(dot(cn, v)), 1e-4, 1.0);
+    float rc = max(s.coat_roughness, MIN_ROUGHNESS);
+    float ac2 = rc * rc * rc * rc;
+    vec3 coat_light = vec3(0.0);
+    float coat_albedo = 0.0;
+    for (uint i = 0u; i < half_count; ++i) {
+      vec3 hl = sample_ggx(fract(hammersley(i, half_count) + rot.yx), ac2);
+      vec3 h = ct * hl.x + cb * hl.y + cn * hl.z;
+      vec3 l = reflect(-v, h);
+      float c_l = dot(cn, l), v_h = dot(v, h);
+      if (c_l <= 0.0 || v_h <= 0.0) continue;
+      float w = f_schlick(vec3(COAT_F0), v_h).x * v_smith_ggx_correlated(c_v, c_l, ac2) * 4.0 * v_h * c_l / max(hl.z, 1e-7);
+      coat_albedo += w;
+      coat_light += w * env_radiance_lod0(l);
+    }
+    float ec = s.coat * coat_albedo / float(half_count);
+    diffuse *= 1.0 - ec;
+    specular = specular * (1.0 - ec) + s.coat * coat_light / float(half_count);
+  }
+}
+
+// The split-sum rungs' prefiltered radiance along `dir` (environment space) at roughness r.
+vec3 prefiltered_radiance(vec3 dir, float r) {
+  if (MODE == SR_IBL_PREFILTERED) return textureLod(env_specular, dir, r * (env_light.maps.x - 1.0)).rgb;
+  // Two of the three maps around the roughness, blended linearly; each is one mip.
+  vec3 m0 = textureLod(env_map0, dir, 0.0).rgb, m1 = textureLod(env_map1, dir, 0.0).rgb, m2 = textureLod(env_map2, dir, 0.0).rgb;
+  float r1 = env_light.maps.z, r2 = env_light.maps.w;
+  return r < r1 ? mix(m0, m1, r / r1) : mix(m1, m2, clamp((r - r1) / (r2 - r1), 0.0, 1.0));
 }
 
 void main() {
@@ -122,6 +156,15 @@ void main() {
   s.reflectivity = mat.y;
   s.roughness = mat.z;
   s.occlusion = 1.0;
+  s.coat = 0.0;
+  s.coat_roughness = 0.0;
+  s.coat_normal = s.normal;
+  if (frame.ambient_ground.w > 0.5 && mat.w > 0.75) {  // the stage has no coat
+    vec4 c = texelFetch(g_coat, px, 0);
+    s.coat = c.x;
+    s.coat_roughness = c.y;
+    s.coat_normal = decode_normal(c.zw);
+  }
   vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
                                     : normalize(frame.camera_pos.xyz - s.position);
   // A normal facing away from the eye (interpolation, normal maps) reflects as if at grazing.
@@ -140,18 +183,20 @@ void main() {
     vec3 single;
     vec3 weight = specular_weight(dfg, surface_f0(s), n_v, r, single);
     vec3 refl = env_from_world(dominant_direction(n, reflect(-v, n), max(r, MIN_ROUGHNESS)), frame.env.yz);
-    vec3 prefiltered;
-    if (MODE == SR_IBL_PREFILTERED) {
-      prefiltered = textureLod(env_specular, refl, r * (env_light.maps.x - 1.0)).rgb;
-    } else {
-      // Two of the three maps around the roughness, blended linearly; each is one mip.
-      vec3 m0 = textureLod(env_map0, refl, 0.0).rgb, m1 = textureLod(env_map1, refl, 0.0).rgb,
-           m2 = textureLod(env_map2, refl, 0.0).rgb;
-      float r1 = env_light.maps.z, r2 = env_light.maps.w;
-      prefiltered = r < r1 ? mix(m0, m1, r / r1) : mix(m1, m2, clamp((r - r1) / (r2 - r1), 0.0, 1.0));
-    }
-    specular = prefiltered * weight * intensity;
+    specular = prefiltered_radiance(refl, r) * weight * intensity;
     diffuse = sh9(env_light.sh, env_from_world(n, frame.env.yz)) * max(1.0 - weight, vec3(0.0)) * intensity;
+    if (s.coat > 0.0) {
+      // The coat's lobe over the base, which gets what the coat's albedo leaves (the split sum
+      // with F0 4%, single scattering: a coat never adds energy).
+      vec3 cn = s.coat_normal;
+      float c_v = clamp(abs(dot(cn, v)), 1e-4, 1.0);
+      float rc = clamp(s.coat_roughness, 0.0, 1.0);
+      vec2 ab = textureLod(dfg, vec2(c_v, rc), 0.0).xy;
+      float ec = (COAT_F0 * ab.x + ab.y) * s.coat;
+      vec3 crefl = env_from_world(dominant_direction(cn, reflect(-v, cn), max(rc, MIN_ROUGHNESS)), frame.env.yz);
+      diffuse *= 1.0 - ec;
+      specular = specular * (1.0 - ec) + prefiltered_radiance(crefl, rc) * ec * intensity;
+    }
   }
   imageStore(o_diffuse, px, vec4(min(finite_or_zero(diffuse), vec3(SR_HDR_MAX)), 1.0));
   imageStore(o_specular, px, vec4(min(finite_or_zero(specular), vec3(SR_HDR_MAX)), 1.0));

@@ -20,6 +20,8 @@ layout(set = 1, binding = 5) uniform sampler2D g_shadow;
 // frame.ambient_sky and ambient_ground.
 layout(set = 1, binding = 6) uniform sampler2D ibl_diffuse;
 layout(set = 1, binding = 7) uniform sampler2D ibl_specular;
+// The clear coat (gbuffer_coat.frag) when frame.ambient_ground.w is 1; else a 1x1 white texel.
+layout(set = 1, binding = 8) uniform sampler2D g_coat;
 
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_diffuse;
@@ -52,6 +54,15 @@ void main() {
   s.metallic = mat.x;
   s.reflectivity = mat.y;
   s.roughness = mat.z;
+  s.coat = 0.0;
+  s.coat_roughness = 0.0;
+  s.coat_normal = s.normal;
+  if (frame.ambient_ground.w > 0.5 && mat.w > 0.75) {  // the stage has no coat
+    vec4 c = texelFetch(g_coat, px, 0);
+    s.coat = c.x;
+    s.coat_roughness = c.y;
+    s.coat_normal = decode_normal(c.zw);
+  }
   vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
                                     : normalize(frame.camera_pos.xyz - s.position);
   vec3 ambient_diffuse, ambient_specular;

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <set>
 #include <unistd.h>
 #include <glm/gtc/quaternion.hpp>
 
@@ -29,7 +30,7 @@ constexpr uint32_t W = 64, H = 64;
 
 // A unit sphere at the origin, one material, and one directional light of intensity 0: only the
 // environment lights it.
-scene::Scene sphere_scene(int segments = 48) {
+scene::Scene sphere_scene(int segments = 48, json material_extensions = nullptr) {
   test::GltfBuilder b;
   std::vector<float> pos;
   std::vector<uint32_t> idx;
@@ -47,8 +48,12 @@ scene::Scene sphere_scene(int segments = 48) {
   int p = b.floats(pos, "VEC3", 3);
   int n = b.floats(pos, "VEC3", 3);
   b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {1, 1, 1, 1}}}}}};
+  if (!material_extensions.is_null()) {
+    b.j["materials"][0]["extensions"] = material_extensions;
+    for (auto& [name, v] : material_extensions.items()) b.j["extensionsUsed"].push_back(name);
+  }
   b.mesh(p, n, b.indices(idx), 0);
-  b.j["extensionsUsed"] = {"KHR_lights_punctual"};
+  b.j["extensionsUsed"].push_back("KHR_lights_punctual");
   b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {{{"type", "directional"}, {"intensity", 0.0}}}}}}};
   b.scene({b.node({{"mesh", 0}}), b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}})});
   return scene::import_gltf(b.glb(), scene::Bundle{}, {});
@@ -393,4 +398,120 @@ TEST(Environment, DecodeAndValidate) {
   EXPECT_THROW(env::decode(junk), RenderError);
   EXPECT_THROW(env::decode({}), RenderError);
   EXPECT_NE(env::invalid_reason(env::uniform(glm::vec3(1.0f), 1)), "");
+}
+
+// A clear coat over the furnace sphere never adds energy: the base gets what the coat's albedo
+// leaves, for the split sum and the reference alike.
+TEST(Materials, ClearCoatInTheFurnaceAddsNoEnergy) {
+  Renderer& r = renderer();
+  r.add_environment("furnace", env::uniform(glm::vec3(1.0f)));
+  for (float coat_roughness : {0.0f, 0.5f, 1.0f}) {
+    scene::Scene sphere = sphere_scene(48, {{"KHR_materials_clearcoat", {{"clearcoatFactor", 1.0}, {"clearcoatRoughnessFactor", coat_roughness}}}});
+    auto gpu = r.upload(sphere);
+    for (float metallic : {0.0f, 1.0f})
+      for (std::string rung : {"prefiltered", "reference"}) {
+        SphereStats s = sphere_stats(r.render(*gpu, sphere_frame("furnace", rung, 0.5f, metallic)));
+        EXPECT_LT(s.mean, 1.01) << rung << " coat roughness " << coat_roughness << " metallic " << metallic;
+        EXPECT_GT(s.mean, 0.97) << rung << " coat roughness " << coat_roughness << " metallic " << metallic;
+        if (rung == "prefiltered") EXPECT_LT(s.max, 1.02) << coat_roughness;
+      }
+  }
+  expect_clean(r);
+}
+
+// The coat is what a rough base lacks: sharp reflections of the studio's soft boxes. Its
+// G-buffer target exists only for scenes with a coated material.
+TEST(Materials, ClearCoatAddsSharpReflections) {
+  Renderer& r = renderer();
+  scene::Scene plain = sphere_scene();
+  scene::Scene coated = sphere_scene(48, {{"KHR_materials_clearcoat", {{"clearcoatFactor", 1.0}, {"clearcoatRoughnessFactor", 0.05}}}});
+  auto gp = r.upload(plain);
+  auto gc = r.upload(coated);
+  FrameSettings f = sphere_frame("studio", "prefiltered", 0.9f, 0.0f);
+  f.materials[0].base_color = std::array<float, 4>{0.5f, 0.05f, 0.05f, 1.0f};
+  f.outputs = {Output::specular, Output::depth};
+  auto spec_max = [&](const GpuScene& g) {
+    RenderResult res = r.render(g, f);
+    const auto& sp = res.layer(Output::specular)->data;
+    size_t nc = res.layer(Output::specular)->channels.size();
+    double m = 0;
+    for (size_t i = 0; i < sp.size() / nc; ++i) m = std::max(m, double(sp[i * nc + 1]));
+    return m;
+  };
+  double without = spec_max(*gp), with = spec_max(*gc);
+  std::printf("brightest specular: rough base %.3f, with a clear coat %.3f\n", without, with);
+  EXPECT_GT(with, 2.0 * without);
+  auto images = [&](const GpuScene& g) {
+    std::set<std::string> names;
+    json j = r.explain(g, f);
+    for (auto& img : j["images"]) names.insert(img["name"].get<std::string>());
+    return names;
+  };
+  EXPECT_TRUE(images(*gc).count("gbuffer.coat"));
+  EXPECT_FALSE(images(*gp).count("gbuffer.coat"));
+  expect_clean(r);
+}
+
+// Car paint: flakes sparkle (pixel-to-pixel variance the plain paint lacks), the flip colour
+// shows at grazing angles, and everything stays finite.
+TEST(Materials, CarPaintFlakesAndFlip) {
+  Renderer& r = renderer();
+  json paint = {{"SHOWROOM_materials_carpaint",
+                 {{"flakeDensity", 0.6}, {"flakeSize", 0.02}, {"flakeRoughness", 0.5}, {"flakeColor", {1.0, 1.0, 1.0}},
+                  {"flipColor", {0.0, 0.0, 1.0}}, {"flipStrength", 1.0}}}};
+  scene::Scene painted = sphere_scene(48, paint);
+  scene::Scene plain = sphere_scene(48, {{"KHR_materials_clearcoat", {{"clearcoatFactor", 1.0}, {"clearcoatRoughnessFactor", 0.03}}}});
+  EXPECT_TRUE(painted.materials[0].carpaint.enabled);
+  EXPECT_EQ(painted.materials[0].clearcoat, 1.0f);
+  auto gp = r.upload(painted);
+  auto gq = r.upload(plain);
+  FrameSettings f = sphere_frame("studio", "prefiltered", 0.4f, 0.0f);
+  f.materials[0].base_color = std::array<float, 4>{0.6f, 0.02f, 0.02f, 1.0f};
+  f.outputs = {Output::albedo, Output::depth};
+  auto albedo = [&](const GpuScene& g) { return r.render(g, f); };
+  RenderResult a = albedo(*gp), b = albedo(*gq);
+  const auto& pa = a.layer(Output::albedo)->data;
+  const auto& pb = b.layer(Output::albedo)->data;
+  const auto& depth = a.layer(Output::depth)->data;
+  size_t nc = a.layer(Output::albedo)->channels.size();
+  size_t flakes = 0, grazing_blue = 0, grazing = 0, sphere = 0;
+  for (size_t i = 0; i < depth.size(); ++i) {
+    if (!(depth[i] > 0.0f)) continue;
+    ++sphere;
+    if (pa[i * nc + 1] > 0.9f) ++flakes;  // white flakes
+    int x = int(i % W), y = int(i / W);
+    float dx = (x + 0.5f) / W - 0.5f, dy = (y + 0.5f) / H - 0.5f;
+    if (std::sqrt(dx * dx + dy * dy) > 0.42f) {  // the rim: grazing
+      ++grazing;
+      if (pa[i * nc + 2] > pa[i * nc] && pb[i * nc] > pb[i * nc + 2]) ++grazing_blue;
+    }
+  }
+  EXPECT_GT(flakes, sphere / 5);
+  EXPECT_LT(flakes, sphere * 9 / 10);
+  ASSERT_GT(grazing, 0u);
+  EXPECT_GT(grazing_blue, grazing / 4);
+  f.outputs = {Output::color, Output::depth};
+  SphereStats s = sphere_stats(r.render(*gp, f));
+  EXPECT_GE(s.min, 0.0);
+  EXPECT_LT(s.max, 1000.0);
+  expect_clean(r);
+}
+
+// The material extensions as imported: KHR_materials_ior and _specular set F0, bad values are
+// refused naming the field, and an extension that is used but not drawn is a warning.
+TEST(Materials, ExtensionsAreReadAndValidated) {
+  scene::Scene glassy = sphere_scene(8, {{"KHR_materials_ior", {{"ior", 2.0}}}});
+  float f0 = std::pow((2.0f - 1.0f) / 3.0f, 2.0f);
+  EXPECT_NEAR(0.16f * glassy.materials[0].reflectivity * glassy.materials[0].reflectivity, f0, 1e-4f);
+  scene::Scene half = sphere_scene(8, {{"KHR_materials_specular", {{"specularFactor", 0.5}}}});
+  EXPECT_NEAR(0.16f * half.materials[0].reflectivity * half.materials[0].reflectivity, 0.02f, 1e-4f);
+  EXPECT_THROW(sphere_scene(8, {{"KHR_materials_ior", {{"ior", 0.5}}}}), RenderError);
+  EXPECT_THROW(sphere_scene(8, {{"KHR_materials_clearcoat", {{"clearcoatFactor", 2.0}}}}), RenderError);
+  EXPECT_THROW(sphere_scene(8, {{"SHOWROOM_materials_carpaint", {{"flakeSize", 0.0}}}}), RenderError);
+  EXPECT_THROW(sphere_scene(8, {{"SHOWROOM_materials_carpaint", {{"flakeColor", {2, 0, 0}}}}}), RenderError);
+  EXPECT_THROW(sphere_scene(8, {{"SHOWROOM_materials_carpaint", {{"flakeDensity", "lots"}}}}), RenderError);
+  scene::Scene sheen = sphere_scene(8, {{"KHR_materials_sheen", {{"sheenColorFactor", {1, 1, 1}}}}});
+  bool warned = false;
+  for (auto& w : sheen.warnings) warned = warned || w.find("KHR_materials_sheen") != std::string::npos;
+  EXPECT_TRUE(warned);
 }

@@ -79,6 +79,11 @@ TEST(SharedLayout, MaterialUniforms) {
   CHECK_MEMBER("material.", MaterialUniforms, params2);
   CHECK_MEMBER("material.", MaterialUniforms, uv_set_a);
   CHECK_MEMBER("material.", MaterialUniforms, uv_set_b);
+  CHECK_MEMBER("material.", MaterialUniforms, uv_set_c);
+  CHECK_MEMBER("material.", MaterialUniforms, coat);
+  CHECK_MEMBER("material.", MaterialUniforms, flakes);
+  CHECK_MEMBER("material.", MaterialUniforms, flake_color);
+  CHECK_MEMBER("material.", MaterialUniforms, flip_color);
   CHECK_MEMBER("material.", MaterialUniforms, uv_xform);
 }
 
@@ -92,7 +97,7 @@ TEST(SharedLayout, ShaderBindingsAreReadFromTheSpirv) {
     if (b.set == 1 && b.type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER) ++samplers;
     if (b.set == 0 && b.type == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER) ++storage;  // frame constants, lights
   }
-  EXPECT_EQ(samplers, 8);  // depth, albedo, normal, material, ao, shadow, ambient diffuse and specular
+  EXPECT_EQ(samplers, 9);  // depth, albedo, normal, material, ao, shadow, ambient diffuse and specular, clear coat
   EXPECT_EQ(storage, 2);
   EXPECT_NO_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}));
   EXPECT_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}),

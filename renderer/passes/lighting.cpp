@@ -4,7 +4,7 @@
 namespace showroom::passes {
 
 LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared)
-    : pass_(device, shared, "lighting.frag", 8, {kHdrFormat, kHdrFormat}) {}
+    : pass_(device, shared, "lighting.frag", 9, {kHdrFormat, kHdrFormat}) {}
 
 LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
                                ResourceId shadow, LightTargets ambient) const {
@@ -17,7 +17,7 @@ LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBuffer
     return id ? id : white;
   };
   std::vector<ResourceId> inputs{gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow),
-                                 or_white(ambient.diffuse), or_white(ambient.specular)};
+                                 or_white(ambient.diffuse), or_white(ambient.specular), or_white(gb.coat)};
   g.add_pass(
       "lighting",
       [&](PassBuilder& b) {

@@ -23,6 +23,7 @@ constexpr VkFormat kAlbedoFormat = VK_FORMAT_R8G8B8A8_SRGB;
 constexpr VkFormat kNormalFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkFormat kMaterialFormat = VK_FORMAT_R8G8B8A8_UNORM;
 constexpr VkFormat kHdrFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
+constexpr VkFormat kCoatFormat = VK_FORMAT_R16G16B16A16_SFLOAT;  // coat factor, roughness, octahedral normal
 constexpr VkFormat kDisplayFormat = VK_FORMAT_R8G8B8A8_SRGB;
 constexpr VkFormat kIdsFormat = VK_FORMAT_R32G32_UINT;  // node, material
 constexpr VkFormat kAovDepthFormat = VK_FORMAT_R32_SFLOAT;
@@ -77,6 +78,7 @@ struct FrameSetup {
   std::vector<uint32_t> draw_material;  // per scene draw: its material under the request's variant
   std::vector<uint32_t> opaque_draws;  // OPAQUE and MASK
   std::vector<uint32_t> blend_draws;   // BLEND, sorted back to front
+  bool has_coat = false;               // an opaque draw's material has a clear coat (or is car paint)
   std::vector<scene::Light> lights;    // what the frame is lit with (studio.h)
   int shadowed_light = -1;             // index into lights (studio.h's shadowed_light)
   StageGeometry stage;                 // the stage under the scene (studio.h's frame_stage)
@@ -90,6 +92,7 @@ struct FrameSetup {
 
 struct GBufferTargets {
   ResourceId depth, albedo, normal, material, emission;
+  ResourceId coat = 0;  // only when FrameSetup::has_coat
 };
 struct LightTargets {
   ResourceId diffuse, specular;
@@ -200,7 +203,7 @@ class GBufferPass {
                      const std::string& prefix = "") const;
 
  private:
-  ScenePass pass_;
+  ScenePass pass_, coat_pass_;
 };
 
 class LightingPass {
@@ -209,6 +212,7 @@ class LightingPass {
   // `ao`: ambient visibility (shaders/lighting.frag), `shadow`: the shadowed light's visibility
   // at frame size, `ambient`: the environment's light (the ibl effect's diffuse and specular);
   // 0 for none (the white texel; without ambient, the hemisphere of the frame constants).
+  // The clear coat (gb.coat) when the G-buffer has one.
   LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0, ResourceId shadow = 0,
                    LightTargets ambient = {0, 0}) const;
 

@@ -2,6 +2,7 @@
 
 #include <tiny_gltf.h>
 
+#include <algorithm>
 #include <cstring>
 #include <glm/gtc/type_ptr.hpp>
 
@@ -31,6 +32,12 @@ class Importer {
       : m_(m), acc_(m, budget), limits_(limits), budget_(budget) {}
 
   Scene run() {
+    // What the asset uses and showroomd does not draw (a required one was refused already).
+    for (const auto& e : m_.extensionsUsed) {
+      const auto& ok = supported_extensions();
+      if (std::find(ok.begin(), ok.end(), e) == ok.end())
+        scene_.warnings.push_back("extensionsUsed lists " + quote(e) + ", which showroomd does not draw; it is ignored");
+    }
     NodeWalk walk = walk_nodes(m_);
     for (size_t i = 0; i < m_.materials.size(); ++i) scene_.materials.push_back(convert_material(m_, i, scene_.warnings));
     for (auto& img : m_.images) {
@@ -296,11 +303,12 @@ class Importer {
     // Tangents for the normal map of the default material or of any variant's.
     std::vector<uint32_t> uses{mat};
     for (auto& [v, m] : mappings) uses.push_back(m);
-    for (uint32_t u : uses) {
-      if (!g.tangents.empty() || scene_.materials[u].textures[normal].image < 0) continue;
-      const auto& uvs = scene_.materials[u].textures[normal].texcoord == 1 ? g.uv1 : g.uv0;
-      if (!uvs.empty()) g.tangents = generate_tangents(g.positions, g.normals, uvs, g.indices);
-    }
+    for (uint32_t u : uses)
+      for (TextureSlot slot : {normal, clearcoat_normal}) {  // the base's normal map, or the clear coat's
+        if (!g.tangents.empty() || scene_.materials[u].textures[slot].image < 0) continue;
+        const auto& uvs = scene_.materials[u].textures[slot].texcoord == 1 ? g.uv1 : g.uv0;
+        if (!uvs.empty()) g.tangents = generate_tangents(g.positions, g.normals, uvs, g.indices);
+      }
 
     // Bake into world space: the scene's vertices and indices, and their GPU staging copies.
     budget_.charge(2 * (mul_sat(g.positions.size(), sizeof(Vertex)) + mul_sat(g.indices.size(), 4)),

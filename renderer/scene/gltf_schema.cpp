@@ -131,6 +131,16 @@ const std::map<std::string, Kind>& kinds() {
       {"primitiveVariants", {{"mappings", T::objects, "mapping"}}},
       {"mapping", {{"material", T::index}, {"variants", T::indices}, {"name", T::string}}},
       {"KHR_materials_emissive_strength", {{"emissiveStrength", T::number}}},
+      {"KHR_materials_ior", {{"ior", T::number}}},
+      {"KHR_materials_specular",
+       {{"specularFactor", T::number}, {"specularTexture", T::object, "textureInfo"}, {"specularColorFactor", T::numbers, nullptr, 3},
+        {"specularColorTexture", T::object, "textureInfo"}}},
+      {"KHR_materials_clearcoat",
+       {{"clearcoatFactor", T::number}, {"clearcoatTexture", T::object, "textureInfo"}, {"clearcoatRoughnessFactor", T::number},
+        {"clearcoatRoughnessTexture", T::object, "textureInfo"}, {"clearcoatNormalTexture", T::object, "normalTextureInfo"}}},
+      {"SHOWROOM_materials_carpaint",
+       {{"flakeDensity", T::number}, {"flakeSize", T::number}, {"flakeRoughness", T::number}, {"flakeColor", T::numbers, nullptr, 3},
+        {"flipColor", T::numbers, nullptr, 3}, {"flipStrength", T::number}}},
       {"KHR_texture_transform",
        {{"offset", T::numbers, nullptr, 2}, {"rotation", T::number}, {"scale", T::numbers, nullptr, 2},
         {"texCoord", T::uint}}},
@@ -146,6 +156,10 @@ const char* extension_kind(const std::string& owner, const std::string& ext) {
       {{"node", "KHR_lights_punctual"}, "nodeLight"},
       {{"primitive", "KHR_materials_variants"}, "primitiveVariants"},
       {{"material", "KHR_materials_emissive_strength"}, "KHR_materials_emissive_strength"},
+      {{"material", "KHR_materials_ior"}, "KHR_materials_ior"},
+      {{"material", "KHR_materials_specular"}, "KHR_materials_specular"},
+      {{"material", "KHR_materials_clearcoat"}, "KHR_materials_clearcoat"},
+      {{"material", "SHOWROOM_materials_carpaint"}, "SHOWROOM_materials_carpaint"},
       {{"textureInfo", "KHR_texture_transform"}, "KHR_texture_transform"},
       {{"normalTextureInfo", "KHR_texture_transform"}, "KHR_texture_transform"},
       {{"occlusionTextureInfo", "KHR_texture_transform"}, "KHR_texture_transform"},
@@ -249,8 +263,10 @@ void check_object(const nlohmann::json& v, const std::string& kind, const std::s
 }  // namespace
 
 const std::vector<std::string>& supported_extensions() {
-  static const std::vector<std::string> s = {"KHR_lights_punctual", "KHR_materials_emissive_strength",
-                                             "KHR_materials_variants", "KHR_texture_transform"};
+  static const std::vector<std::string> s = {"KHR_lights_punctual",     "KHR_materials_emissive_strength",
+                                             "KHR_materials_variants",  "KHR_texture_transform",
+                                             "KHR_materials_ior",       "KHR_materials_specular",
+                                             "KHR_materials_clearcoat", "SHOWROOM_materials_carpaint"};
   return s;
 }
 

@@ -28,7 +28,30 @@ struct TextureRef {
   glm::mat3 transform{1.0f};  // KHR_texture_transform, applied to the texcoord
 };
 
-enum TextureSlot { base_color = 0, metallic_roughness, normal, occlusion, emissive, slot_count };
+// In the order of shared_structs.h's SR_TEX_* and the material descriptor set.
+enum TextureSlot {
+  base_color = 0,
+  metallic_roughness,
+  normal,
+  occlusion,
+  emissive,
+  clearcoat,            // KHR_materials_clearcoat: R is the factor
+  clearcoat_roughness,  // G is the roughness
+  clearcoat_normal,
+  slot_count
+};
+
+// SHOWROOM_materials_carpaint (README, docs/carpaint.schema.json): the Porsche showcase's paint,
+// a GGX base with metallic flakes under a clear coat, and a Fresnel-based second colour.
+struct CarPaint {
+  bool enabled = false;
+  float flake_density = 0.5f;    // the share of the surface that is flake, 0..1
+  float flake_size = 0.0005f;    // a flake's width, world units (metres), > 0
+  float flake_roughness = 0.3f;  // how far flakes tilt from the surface (0: aligned), 0..1
+  glm::vec3 flake_color{0.9f};   // the flakes' metallic reflectance (F0)
+  glm::vec3 flip_color{0.0f};    // the base colour seen at grazing angles (the two-tone layer)
+  float flip_strength = 0.0f;    // 0: no second colour, 1: all of it at grazing
+};
 
 struct Material {
   std::string name;
@@ -39,7 +62,9 @@ struct Material {
   float normal_scale = 1.0f;
   float occlusion_strength = 1.0f;
   float alpha_cutoff = 0.5f;
-  float reflectivity = 0.5f;  // dielectric F0 = 0.08 * reflectivity
+  float reflectivity = 0.5f;  // dielectric F0 = 0.16 * reflectivity^2 (Filament's): from KHR_materials_ior and _specular
+  float clearcoat = 0.0f, clearcoat_roughness = 0.0f, clearcoat_normal_scale = 1.0f;  // KHR_materials_clearcoat
+  CarPaint carpaint;
   AlphaMode alpha_mode = AlphaMode::opaque;
   bool double_sided = false;
   std::array<TextureRef, slot_count> textures;

@@ -11,11 +11,18 @@ struct Surface {
   vec3 albedo;
   float metallic;
   float roughness;
-  float reflectivity;  // dielectric F0 = 0.08 * reflectivity (0.5 -> 4%)
+  float reflectivity;  // dielectric F0 = 0.16 * reflectivity^2 (Filament's mapping: 0.5 -> 4%)
   float occlusion;
+  // KHR_materials_clearcoat: a dielectric GGX layer (F0 4%) of this factor over the base, with
+  // its own roughness and normal; the base below gets what its Fresnel lets through.
+  float coat;
+  float coat_roughness;
+  vec3 coat_normal;
 };
 
-vec3 surface_f0(Surface s) { return mix(vec3(0.08 * s.reflectivity), s.albedo, s.metallic); }
+const float COAT_F0 = 0.04;  // the extension's IOR 1.5
+
+vec3 surface_f0(Surface s) { return mix(vec3(0.16 * s.reflectivity * s.reflectivity), s.albedo, s.metallic); }
 
 float d_ggx(float n_h, float a2) {
   float d = n_h * n_h * (a2 - 1.0) + 1.0;
@@ -69,8 +76,34 @@ void shade_light(Surface s, vec3 v, LightData l, inout vec3 diffuse, inout vec3 
   float r = max(s.roughness, MIN_ROUGHNESS);
   float a2 = r * r * r * r;
   vec3 f = f_schlick(surface_f0(s), v_h);
-  specular += f * (d_ggx(n_h, a2) * v_smith_ggx_correlated(n_v, n_l, a2)) * e * n_l;
-  diffuse += (1.0 - f) * e * (n_l / PI);
+  vec3 base_specular = f * (d_ggx(n_h, a2) * v_smith_ggx_correlated(n_v, n_l, a2)) * e * n_l;
+  vec3 base_diffuse = (1.0 - f) * e * (n_l / PI);
+  if (s.coat > 0.0) {
+    // The coat reflects Fc of the light at its own lobe; the base gets 1 - Fc of it.
+    float fc = f_schlick(vec3(COAT_F0), v_h).x * s.coat;
+    float c_l = dot(s.coat_normal, to_l);
+    if (c_l > 0.0) {
+      float c_v = clamp(abs(dot(s.coat_normal, v)), 1e-4, 1.0);
+      float c_h = clamp(dot(s.coat_normal, h), 0.0, 1.0);
+      float rc = max(s.coat_roughness, MIN_ROUGHNESS);
+      float ac2 = rc * rc * rc * rc;
+      specular += fc * d_ggx(c_h, ac2) * v_smith_ggx_correlated(c_v, c_l, ac2) * e * c_l;
+    }
+    base_specular *= 1.0 - fc;
+    base_diffuse *= 1.0 - fc;
+  }
+  specular += base_specular;
+  diffuse += base_diffuse;
+}
+
+// The Lazarov fit of the split-sum environment BRDF (see hemisphere_ambient): F0 x + y.
+vec2 env_brdf_approx(float n_v, float roughness) {
+  float r = max(roughness, MIN_ROUGHNESS);
+  vec4 c0 = vec4(-1.0, -0.0275, -0.572, 0.022);
+  vec4 c1 = vec4(1.0, 0.0425, 1.04, -0.04);
+  vec4 rr = r * c0 + c1;
+  float a004 = min(rr.x * rr.x, exp2(-9.28 * n_v)) * rr.x + rr.y;
+  return vec2(-1.04, 1.04) * a004 + rr.zw;
 }
 
 // Today's studio ambient, the ibl effect's `hemisphere` rung and its fallback: a sky/ground
@@ -80,17 +113,22 @@ void shade_light(Surface s, vec3 v, LightData l, inout vec3 diffuse, inout vec3 
 void hemisphere_ambient(Surface s, vec3 v, vec3 sky, vec3 ground, out vec3 diffuse, out vec3 specular) {
   float n_v = clamp(abs(dot(s.normal, v)), 1e-4, 1.0);
   float r = max(s.roughness, MIN_ROUGHNESS);
-  vec4 c0 = vec4(-1.0, -0.0275, -0.572, 0.022);
-  vec4 c1 = vec4(1.0, 0.0425, 1.04, -0.04);
-  vec4 rr = r * c0 + c1;
-  float a004 = min(rr.x * rr.x, exp2(-9.28 * n_v)) * rr.x + rr.y;
-  vec2 ab = vec2(-1.04, 1.04) * a004 + rr.zw;
+  vec2 ab = env_brdf_approx(n_v, r);
   vec3 env_brdf = surface_f0(s) * ab.x + ab.y;
   vec3 refl = reflect(-v, s.normal);
   // Rough surfaces see the hemisphere's average rather than one direction.
   vec3 spec_dir = normalize(mix(refl, s.normal, r * r));
   diffuse = mix(ground, sky, clamp(s.normal.y * 0.5 + 0.5, 0.0, 1.0)) * (1.0 - env_brdf);
   specular = mix(ground, sky, clamp(spec_dir.y * 0.5 + 0.5, 0.0, 1.0)) * env_brdf;
+  if (s.coat > 0.0) {
+    float c_v = clamp(abs(dot(s.coat_normal, v)), 1e-4, 1.0);
+    vec2 cab = env_brdf_approx(c_v, s.coat_roughness);
+    float ec = (COAT_F0 * cab.x + cab.y) * s.coat;
+    float rc = max(s.coat_roughness, MIN_ROUGHNESS);
+    vec3 coat_dir = normalize(mix(reflect(-v, s.coat_normal), s.coat_normal, rc * rc));
+    diffuse *= 1.0 - ec;
+    specular = specular * (1.0 - ec) + mix(ground, sky, clamp(coat_dir.y * 0.5 + 0.5, 0.0, 1.0)) * ec;
+  }
 }
 
 // How much of the ambient specular ambient occlusion leaves (Lagarde and de Rousiers 2014,

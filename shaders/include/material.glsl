@@ -6,6 +6,9 @@ layout(set = 1, binding = 2) uniform sampler2D tex_metallic_roughness;
 layout(set = 1, binding = 3) uniform sampler2D tex_normal;
 layout(set = 1, binding = 4) uniform sampler2D tex_occlusion;
 layout(set = 1, binding = 5) uniform sampler2D tex_emissive;
+layout(set = 1, binding = 6) uniform sampler2D tex_clearcoat;
+layout(set = 1, binding = 7) uniform sampler2D tex_clearcoat_roughness;
+layout(set = 1, binding = 8) uniform sampler2D tex_clearcoat_normal;
 
 layout(push_constant) uniform DrawPush { uint node_id; uint material_id; } draw;
 
@@ -19,7 +22,7 @@ layout(location = 5) in vec4 v_color;
 bool has_texture(int slot) { return (material.uv_set_b.y & (1 << slot)) != 0; }
 
 int uv_set(int slot) {
-  return slot == SR_TEX_EMISSIVE ? material.uv_set_b.x : material.uv_set_a[slot];
+  return slot == SR_TEX_EMISSIVE ? material.uv_set_b.x : slot > SR_TEX_EMISSIVE ? material.uv_set_c[slot - 5] : material.uv_set_a[slot];
 }
 vec2 slot_uv(int slot) {
   vec2 uv = uv_set(slot) == 1 ? v_uv1 : v_uv0;
@@ -35,7 +38,53 @@ struct MaterialSample {
   float roughness;
   float occlusion;
   vec3 emission;
+  float coat;            // KHR_materials_clearcoat's factor (0: no coat)
+  float coat_roughness;
+  vec3 coat_normal;      // the geometric normal, or the clearcoat normal texture's
 };
+
+// A tangent-space normal from `slot` applied to n, with the glTF scale on its xy.
+vec3 perturbed_normal(vec3 n, int slot, sampler2D tex, float scale) {
+  vec3 t = v_tangent.xyz - n * dot(n, v_tangent.xyz);
+  float tl = length(t);
+  if (tl <= 1e-6) return n;
+  t /= tl;
+  vec3 b = cross(n, t) * (v_tangent.w < 0.0 ? -1.0 : 1.0);
+  vec3 tn = texture(tex, slot_uv(slot)).xyz * 2.0 - 1.0;
+  tn.xy *= scale;
+  vec3 pn = t * tn.x + b * tn.y + n * tn.z;
+  float pl = length(pn);
+  return pl > 1e-6 ? pn / pl : n;
+}
+
+// A hash of an integer cell to three values in [0, 1) (Jarzynski and Olano 2020, "Hash
+// Functions for GPU Rendering": pcg3d).
+vec3 cell_hash(ivec3 c) {
+  uvec3 v = uvec3(c) * 1664525u + 1013904223u;
+  v.x += v.y * v.z; v.y += v.z * v.x; v.z += v.x * v.y;
+  v ^= v >> 16u;
+  v.x += v.y * v.z; v.y += v.z * v.x; v.z += v.x * v.y;
+  return vec3(v & 0xFFFFFFu) / 16777216.0;
+}
+
+// SHOWROOM_materials_carpaint (the Porsche showcase's paint): the base colour turns to the flip
+// colour at grazing angles (its Fresnel-based two-tone layer), and world-space cells of the
+// flake size hold, at the flake density, a metallic flake tilted at random by the flake
+// roughness. The clear coat over it is the coat of sample_material.
+void apply_carpaint(inout MaterialSample m, vec3 view_dir) {
+  float n_v = clamp(abs(dot(m.normal, view_dir)), 0.0, 1.0);
+  float flip = material.flakes.w * (1.0 - n_v) * (1.0 - n_v);
+  m.base_color.rgb = mix(m.base_color.rgb, material.flip_color.rgb, clamp(flip, 0.0, 1.0));
+  vec3 h = cell_hash(ivec3(floor(v_position * material.flakes.y)));
+  if (h.x < material.flakes.x) {
+    vec3 r = cell_hash(ivec3(floor(v_position * material.flakes.y)) + ivec3(7919, 104729, 1299709)) * 2.0 - 1.0;
+    vec3 tilted = m.normal + material.flakes.z * r;
+    float tl = length(tilted);
+    if (tl > 1e-6 && dot(tilted, m.normal) > 0.0) m.normal = tilted / tl;
+    m.base_color.rgb = material.flake_color.rgb;
+    m.metallic = 1.0;
+  }
+}
 
 MaterialSample sample_material() {
   MaterialSample m;
@@ -56,21 +105,21 @@ MaterialSample sample_material() {
 
   vec3 n = normalize(v_normal);
   if (!gl_FrontFacing) n = -n;
-  if (has_texture(SR_TEX_NORMAL)) {
-    vec3 t = v_tangent.xyz - n * dot(n, v_tangent.xyz);
-    float tl = length(t);
-    if (tl > 1e-6) {
-      t /= tl;
-      vec3 b = cross(n, t) * (v_tangent.w < 0.0 ? -1.0 : 1.0);
-      vec3 tn = texture(tex_normal, slot_uv(SR_TEX_NORMAL)).xyz * 2.0 - 1.0;
-      tn.xy *= material.params.w;
-      vec3 pn = t * tn.x + b * tn.y + n * tn.z;
-      float pl = length(pn);
-      if (pl > 1e-6) n = pn / pl;
-    }
-  }
+  vec3 geometric = n;
+  if (has_texture(SR_TEX_NORMAL)) n = perturbed_normal(n, SR_TEX_NORMAL, tex_normal, material.params.w);
   m.normal = n;
+  // The coat sees the geometric normal unless it has a normal texture of its own (the spec).
+  m.coat = material.coat.x;
+  if (has_texture(SR_TEX_CLEARCOAT)) m.coat *= texture(tex_clearcoat, slot_uv(SR_TEX_CLEARCOAT)).r;
+  m.coat_roughness = material.coat.y;
+  if (has_texture(SR_TEX_CLEARCOAT_ROUGHNESS))
+    m.coat_roughness *= texture(tex_clearcoat_roughness, slot_uv(SR_TEX_CLEARCOAT_ROUGHNESS)).g;
+  m.coat_normal = has_texture(SR_TEX_CLEARCOAT_NORMAL)
+                      ? perturbed_normal(geometric, SR_TEX_CLEARCOAT_NORMAL, tex_clearcoat_normal, material.coat.z)
+                      : geometric;
   m.metallic = clamp(m.metallic, 0.0, 1.0);
   m.roughness = clamp(m.roughness, 0.0, 1.0);
+  m.coat = clamp(m.coat, 0.0, 1.0);
+  m.coat_roughness = clamp(m.coat_roughness, 0.0, 1.0);
   return m;
 }

@@ -11,13 +11,16 @@ using ivec4 = glm::ivec4;
 using mat4 = glm::mat4;
 #endif
 
-#define SR_MAX_UV_SLOTS 5
+#define SR_MAX_UV_SLOTS 8
 // Texture slots, in the order of MaterialUniforms::uv_xform and the material descriptor set.
 #define SR_TEX_BASE_COLOR 0
 #define SR_TEX_METALLIC_ROUGHNESS 1
 #define SR_TEX_NORMAL 2
 #define SR_TEX_OCCLUSION 3
 #define SR_TEX_EMISSIVE 4
+#define SR_TEX_CLEARCOAT 5
+#define SR_TEX_CLEARCOAT_ROUGHNESS 6
+#define SR_TEX_CLEARCOAT_NORMAL 7
 
 #define SR_ALPHA_OPAQUE 0
 #define SR_ALPHA_MASK 1
@@ -98,6 +101,11 @@ struct MaterialUniforms {
   vec4 params2;          // x occlusion strength, y alpha mode, z double sided, w reflectivity
   ivec4 uv_set_a;        // texCoord set of base colour, metallic-roughness, normal, occlusion
   ivec4 uv_set_b;        // x texCoord set of emissive, y bit mask of bound textures, z material index
+  ivec4 uv_set_c;        // texCoord set of clearcoat, clearcoat roughness, clearcoat normal
+  vec4 coat;             // x clearcoat factor, y clearcoat roughness, z clearcoat normal scale, w 1: car paint
+  vec4 flakes;           // car paint: x density, y 1 / size (world), z flake roughness, w flip strength
+  vec4 flake_color;      // rgb: the flakes' F0
+  vec4 flip_color;       // rgb: the base colour at grazing angles
   vec4 uv_xform[SR_MAX_UV_SLOTS * 2];  // KHR_texture_transform per slot: two rows of a 2x3 affine
 };
 

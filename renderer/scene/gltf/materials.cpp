@@ -3,6 +3,7 @@
 #include <tiny_gltf.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "core/errors.h"
 #include "core/text.h"
@@ -66,6 +67,96 @@ TextureRef texture_ref(const tinygltf::Model& m, int texture, int texcoord, cons
 }
 }  // namespace
 
+namespace {
+// A textureInfo inside an extension object (tinygltf leaves extensions as Values).
+TextureRef ext_texture(const tinygltf::Model& m, const tinygltf::Value& ext, const char* key, const std::string& who,
+                       std::vector<std::string>& warnings, float* scale = nullptr) {
+  if (!ext.Has(key) || !ext.Get(key).IsObject()) return {};
+  const auto& t = ext.Get(key);
+  int index = t.Has("index") && t.Get("index").IsInt() ? t.Get("index").GetNumberAsInt() : -1;
+  int texcoord = t.Has("texCoord") && t.Get("texCoord").IsInt() ? t.Get("texCoord").GetNumberAsInt() : 0;
+  if (scale && t.Has("scale") && t.Get("scale").IsNumber()) *scale = float(t.Get("scale").GetNumberAsDouble());
+  tinygltf::ExtensionMap inner;
+  if (t.Has("extensions") && t.Get("extensions").IsObject())
+    for (const auto& k : t.Get("extensions").Keys()) inner[k] = t.Get("extensions").Get(k);
+  return texture_ref(m, index, texcoord, inner, who + "." + key, warnings);
+}
+
+float number(const tinygltf::Value& v, const char* key, float fallback) {
+  return v.Has(key) && v.Get(key).IsNumber() ? float(v.Get(key).GetNumberAsDouble()) : fallback;
+}
+glm::vec3 vec3_of(const tinygltf::Value& v, const char* key, glm::vec3 fallback) {
+  if (!v.Has(key) || !v.Get(key).IsArray() || v.Get(key).ArrayLen() != 3) return fallback;
+  const auto& a = v.Get(key);
+  return glm::vec3(a.Get(0).GetNumberAsDouble(), a.Get(1).GetNumberAsDouble(), a.Get(2).GetNumberAsDouble());
+}
+
+// KHR_materials_ior and _specular set the dielectric F0, KHR_materials_clearcoat the coat, and
+// SHOWROOM_materials_carpaint the paint; each is validated here (the schema checked the types).
+void read_material_extensions(const tinygltf::Model& m, const tinygltf::Material& g, const std::string& who, Material& out,
+                              std::vector<std::string>& warnings) {
+  const auto& ext = g.extensions;
+  float ior = 1.5f;
+  if (auto it = ext.find("KHR_materials_ior"); it != ext.end()) {
+    ior = number(it->second, "ior", 1.5f);
+    // The extension allows 0 (a perfect specular reflector): F0 = 1.
+    if (!std::isfinite(ior) || (ior != 0.0f && ior < 1.0f) || ior > 10.0f)
+      throw invalid_scene(who + ".extensions.KHR_materials_ior.ior must be 0 or from 1 to 10, got " + std::to_string(ior));
+  }
+  float f0 = ior == 0.0f ? 1.0f : std::pow((ior - 1.0f) / (ior + 1.0f), 2.0f);
+  if (auto it = ext.find("KHR_materials_specular"); it != ext.end()) {
+    std::string w = who + ".extensions.KHR_materials_specular";
+    float factor = number(it->second, "specularFactor", 1.0f);
+    glm::vec3 color = vec3_of(it->second, "specularColorFactor", glm::vec3(1.0f));
+    if (!std::isfinite(factor) || factor < 0.0f || factor > 1.0f || !finite(color) || glm::any(glm::lessThan(color, glm::vec3(0.0f))))
+      throw invalid_scene(w + " needs specularFactor in 0..1 and a non-negative specularColorFactor");
+    // The G-buffer holds one dielectric F0: the colour's luminance scales it.
+    float luma = 0.2126f * color.r + 0.7152f * color.g + 0.0722f * color.b;
+    if (glm::length(color - glm::vec3(luma)) > 1e-3f)
+      warnings.push_back(w + ".specularColorFactor is drawn as its luminance (a grey F0 tint)");
+    if (it->second.Has("specularTexture") || it->second.Has("specularColorTexture"))
+      warnings.push_back(w + ": specularTexture and specularColorTexture are not drawn; the factors are");
+    f0 = std::min(f0 * luma, 1.0f) * factor;
+  }
+  // F0 = 0.16 reflectivity^2, the G-buffer's mapping (Filament's): up to F0 16%.
+  if (f0 > 0.16f) warnings.push_back(who + ": a dielectric F0 of " + std::to_string(f0) + " is drawn as 0.16, the most the G-buffer holds");
+  out.reflectivity = std::sqrt(std::min(f0, 0.16f) / 0.16f);
+  if (auto it = ext.find("KHR_materials_clearcoat"); it != ext.end()) {
+    std::string w = who + ".extensions.KHR_materials_clearcoat";
+    out.clearcoat = number(it->second, "clearcoatFactor", 0.0f);
+    out.clearcoat_roughness = number(it->second, "clearcoatRoughnessFactor", 0.0f);
+    if (!std::isfinite(out.clearcoat) || !std::isfinite(out.clearcoat_roughness) || out.clearcoat < 0 || out.clearcoat > 1 ||
+        out.clearcoat_roughness < 0 || out.clearcoat_roughness > 1)
+      throw invalid_scene(w + ": clearcoatFactor and clearcoatRoughnessFactor must be in 0..1");
+    out.textures[clearcoat] = ext_texture(m, it->second, "clearcoatTexture", w, warnings);
+    out.textures[clearcoat_roughness] = ext_texture(m, it->second, "clearcoatRoughnessTexture", w, warnings);
+    out.textures[clearcoat_normal] = ext_texture(m, it->second, "clearcoatNormalTexture", w, warnings, &out.clearcoat_normal_scale);
+    if (!std::isfinite(out.clearcoat_normal_scale)) throw invalid_scene(w + ".clearcoatNormalTexture.scale is not finite");
+  }
+  if (auto it = ext.find("SHOWROOM_materials_carpaint"); it != ext.end()) {
+    std::string w = who + ".extensions.SHOWROOM_materials_carpaint";
+    CarPaint& p = out.carpaint;
+    p.enabled = true;
+    p.flake_density = number(it->second, "flakeDensity", p.flake_density);
+    p.flake_size = number(it->second, "flakeSize", p.flake_size);
+    p.flake_roughness = number(it->second, "flakeRoughness", p.flake_roughness);
+    p.flake_color = vec3_of(it->second, "flakeColor", p.flake_color);
+    p.flip_color = vec3_of(it->second, "flipColor", p.flip_color);
+    p.flip_strength = number(it->second, "flipStrength", p.flip_strength);
+    auto in01 = [](float x) { return std::isfinite(x) && x >= 0.0f && x <= 1.0f; };
+    if (!in01(p.flake_density) || !in01(p.flake_roughness) || !in01(p.flip_strength))
+      throw invalid_scene(w + ": flakeDensity, flakeRoughness and flipStrength must be in 0..1");
+    if (!std::isfinite(p.flake_size) || p.flake_size < 1e-6f || p.flake_size > 1.0f)
+      throw invalid_scene(w + ".flakeSize must be from 1e-6 to 1 (world units)");
+    for (glm::vec3 c : {p.flake_color, p.flip_color})
+      if (!finite(c) || glm::any(glm::lessThan(c, glm::vec3(0.0f))) || glm::any(glm::greaterThan(c, glm::vec3(1.0f))))
+        throw invalid_scene(w + ": flakeColor and flipColor must be three numbers in 0..1");
+    // Paint has a clear coat: a smooth one unless KHR_materials_clearcoat says otherwise.
+    if (ext.find("KHR_materials_clearcoat") == ext.end()) out.clearcoat = 1.0f, out.clearcoat_roughness = 0.03f;
+  }
+}
+}  // namespace
+
 Material convert_material(const tinygltf::Model& m, size_t i, std::vector<std::string>& warnings) {
   const auto& g = m.materials[i];
   std::string who = idx("materials", i);
@@ -104,6 +195,7 @@ Material convert_material(const tinygltf::Model& m, size_t i, std::vector<std::s
                                         g.occlusionTexture.extensions, who + ".occlusionTexture", warnings);
   out.textures[emissive] = texture_ref(m, g.emissiveTexture.index, g.emissiveTexture.texCoord, g.emissiveTexture.extensions,
                                        who + ".emissiveTexture", warnings);
+  read_material_extensions(m, g, who, out, warnings);
   return out;
 }
 

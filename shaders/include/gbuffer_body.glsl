@@ -1,0 +1,31 @@
+// The G-buffer of the Helix deferred path (gbuffer.frag; gbuffer_coat.frag defines
+// SR_GBUFFER_COAT for scenes with a clear-coated material, and writes its fifth target). Emission
+// gets a target of its own rather than Helix's albedo-scaled alpha, since glTF's emissive colour
+// is independent of the base colour.
+#include "frame.glsl"
+#include "packing.glsl"
+#include "material.glsl"
+layout(location = 0) out vec4 g_albedo;    // rgb albedo (sRGB-encoded storage), a occlusion
+layout(location = 1) out vec4 g_normal;    // xy octahedral normal, z translucency, w profile id
+layout(location = 2) out vec4 g_material;  // x metallic, y reflectivity, z roughness
+layout(location = 3) out vec4 g_emission;  // rgb emitted radiance
+#ifdef SR_GBUFFER_COAT
+layout(location = 4) out vec4 g_coat;      // x clear coat factor, y its roughness, zw its octahedral normal
+#endif
+
+void main() {
+  MaterialSample m = sample_material();
+  if (int(material.params2.y) == SR_ALPHA_MASK && m.base_color.a < material.params.z) discard;
+  if (material.coat.w > 0.5) {
+    vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
+                                      : normalize(frame.camera_pos.xyz - v_position);
+    apply_carpaint(m, v);
+  }
+  g_albedo = vec4(clamp(m.base_color.rgb, 0.0, 1.0), m.occlusion);
+  g_normal = vec4(encode_normal(m.normal), 0.0, 0.0);
+  g_material = vec4(m.metallic, material.params2.w, m.roughness, 1.0);
+  g_emission = vec4(finite_or_zero(max(m.emission, vec3(0.0))), 1.0);
+#ifdef SR_GBUFFER_COAT
+  g_coat = vec4(m.coat, m.coat_roughness, encode_normal(m.coat_normal));
+#endif
+}
