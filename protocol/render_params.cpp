@@ -148,8 +148,23 @@ MaterialOverride MaterialOverride::from_json(const nlohmann::json& j, uint32_t m
     else if (k == "emissiveFactor") {
       auto a = array("emissiveFactor", 3, 1e6);
       o.emissive = std::array<float, 3>{a[0], a[1], a[2]};
+    } else if (k == "clearcoatFactor") o.clearcoat = number("clearcoatFactor", 0, 1);
+    else if (k == "clearcoatRoughnessFactor") o.clearcoat_roughness = number("clearcoatRoughnessFactor", 0, 1);
+    else if (k == "flakeDensity") o.flake_density = number("flakeDensity", 0, 1);
+    else if (k == "flakeSize") o.flake_size = number("flakeSize", 1e-6, 1);
+    else if (k == "flakeRoughness") o.flake_roughness = number("flakeRoughness", 0, 1);
+    else if (k == "flipStrength") o.flip_strength = number("flipStrength", 0, 1);
+    else if (k == "flakeColor") {
+      auto a = array("flakeColor", 3, 1.0);
+      o.flake_color = std::array<float, 3>{a[0], a[1], a[2]};
+    } else if (k == "flipColor") {
+      auto a = array("flipColor", 3, 1.0);
+      o.flip_color = std::array<float, 3>{a[0], a[1], a[2]};
     } else if (k != "name" && k != "index")
-      throw bad_request("unknown material factor " + quote(k) + "; known: baseColorFactor, metallicFactor, roughnessFactor, emissiveFactor");
+      throw bad_request("unknown material factor " + quote(k) +
+                        "; known: baseColorFactor, metallicFactor, roughnessFactor, emissiveFactor, clearcoatFactor, "
+                        "clearcoatRoughnessFactor, and SHOWROOM_materials_carpaint's flakeDensity, flakeSize, flakeRoughness, "
+                        "flakeColor, flipColor, flipStrength");
   }
   return o;
 }

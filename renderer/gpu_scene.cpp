@@ -1,5 +1,7 @@
 #include "gpu_scene.h"
 
+#include <glm/gtc/type_ptr.hpp>
+
 #include <atomic>
 
 #include <algorithm>
@@ -136,23 +138,43 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
 void GpuScene::apply_material_overrides(const std::vector<MaterialOverride>& overrides) const {
   for (size_t m = 0; m < material_uniforms_.size(); ++m) {
     const scene::Material& mat = scene_.materials[m];
-    glm::vec4 base = mat.base_color, emissive(mat.emissive, 0.0f);
-    float metallic = mat.metallic, roughness = mat.roughness;
+    gpu::MaterialUniforms u = material_uniforms_[m];
+    // From the glTF's values, then each override in order.
+    u.base_color_factor = mat.base_color;
+    u.emissive = glm::vec4(mat.emissive, 0.0f);
+    u.params.x = mat.metallic;
+    u.params.y = mat.roughness;
+    const scene::CarPaint& cp = mat.carpaint;
+    u.coat = glm::vec4(mat.clearcoat, mat.clearcoat_roughness, mat.clearcoat_normal_scale, cp.enabled ? 1.0f : 0.0f);
+    u.flakes = glm::vec4(cp.flake_density, 1.0f / cp.flake_size, cp.flake_roughness, cp.flip_strength);
+    u.flake_color = glm::vec4(cp.flake_color, 0.0f);
+    u.flip_color = glm::vec4(cp.flip_color, 0.0f);
     for (const auto& o : overrides) {
       if (o.material != m) continue;
-      if (o.base_color) base = glm::vec4((*o.base_color)[0], (*o.base_color)[1], (*o.base_color)[2], (*o.base_color)[3]);
-      if (o.emissive) emissive = glm::vec4((*o.emissive)[0], (*o.emissive)[1], (*o.emissive)[2], 0.0f);
-      if (o.metallic) metallic = *o.metallic;
-      if (o.roughness) roughness = *o.roughness;
+      if (o.base_color) u.base_color_factor = glm::vec4((*o.base_color)[0], (*o.base_color)[1], (*o.base_color)[2], (*o.base_color)[3]);
+      if (o.emissive) u.emissive = glm::vec4((*o.emissive)[0], (*o.emissive)[1], (*o.emissive)[2], 0.0f);
+      if (o.metallic) u.params.x = *o.metallic;
+      if (o.roughness) u.params.y = *o.roughness;
+      if (o.clearcoat) u.coat.x = *o.clearcoat;
+      if (o.clearcoat_roughness) u.coat.y = *o.clearcoat_roughness;
+      bool paint = false;
+      if (o.flake_density) u.flakes.x = *o.flake_density, paint = true;
+      if (o.flake_size) u.flakes.y = 1.0f / *o.flake_size, paint = true;
+      if (o.flake_roughness) u.flakes.z = *o.flake_roughness, paint = true;
+      if (o.flip_strength) u.flakes.w = *o.flip_strength, paint = true;
+      if (o.flake_color) u.flake_color = glm::vec4(glm::make_vec3(o.flake_color->data()), 0.0f), paint = true;
+      if (o.flip_color) u.flip_color = glm::vec4(glm::make_vec3(o.flip_color->data()), 0.0f), paint = true;
+      if (paint) u.coat.w = 1.0f;
     }
-    gpu::MaterialUniforms& u = material_uniforms_[m];
-    if (u.base_color_factor == base && u.emissive == emissive && u.params.x == metallic && u.params.y == roughness) continue;
-    u.base_color_factor = base;
-    u.emissive = emissive;
-    u.params.x = metallic;
-    u.params.y = roughness;
+    if (std::memcmp(&u, &material_uniforms_[m], sizeof(u)) == 0) continue;
+    material_uniforms_[m] = u;
     std::memcpy(static_cast<char*>(materials_.mapped()) + m * material_slot_, &u, sizeof(u));
   }
+}
+
+bool GpuScene::coated(uint32_t material) const {
+  const gpu::MaterialUniforms& u = material_uniforms_.at(material);
+  return u.coat.x > 0.0f || u.coat.w > 0.5f;
 }
 
 GpuScene::~GpuScene() = default;

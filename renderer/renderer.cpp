@@ -215,8 +215,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
       blend.push_back({(view.view * glm::vec4(c, 1.0f)).z, i});  // more negative is farther
     } else {
       f.opaque_draws.push_back(i);
-      const scene::Material& mat = scene.materials[f.draw_material.back()];
-      f.has_coat = f.has_coat || mat.clearcoat > 0.0f || mat.carpaint.enabled;
+      f.has_coat = f.has_coat || gpu.coated(f.draw_material.back());
     }
   }
   std::stable_sort(blend.begin(), blend.end(), [](auto& a, auto& b) { return a.first < b.first; });

@@ -537,3 +537,25 @@ TEST(Environments, StreamHoldsItsEnvironment) {
   EXPECT_EQ(err["status"], 404) << err.dump();
   ws.close();
 }
+
+// A configurator repaints through the material message: clear coat and car-paint parameters
+// change the frame like the other factors; values out of range are errors that name the key.
+TEST(Stream, PaintMessagesChangeTheFrame) {
+  std::string id = store(configurator_scene());
+  client::WsClient ws(port(), stream_target(id));
+  auto [head0, img0] = ws.read_frame();
+  ws.send({{"seq", 1}, {"material", {{"name", "red paint"}, {"clearcoatFactor", 1.0}, {"clearcoatRoughnessFactor", 0.02}}}});
+  auto [head1, img1] = ws.read_frame();
+  EXPECT_EQ(head1["seq"], 1);
+  EXPECT_NE(img1, img0);
+  ws.send({{"seq", 2}, {"material", {{"name", "red paint"}, {"flipColor", {0.0, 0.0, 1.0}}, {"flipStrength", 1.0},
+                                     {"flakeDensity", 0.5}, {"flakeSize", 0.01}}}});
+  auto [head2, img2] = ws.read_frame();
+  EXPECT_EQ(head2["seq"], 2);
+  EXPECT_NE(img2, img1);
+  ws.send({{"seq", 3}, {"material", {{"name", "red paint"}, {"clearcoatFactor", 2.0}}}});
+  auto err = ws.read_type("error");
+  EXPECT_EQ(err["seq"], 3);
+  EXPECT_NE(err.dump().find("clearcoatFactor"), std::string::npos) << err.dump();
+  ws.close();
+}

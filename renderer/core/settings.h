@@ -57,6 +57,10 @@ struct MaterialOverride {
   std::optional<std::array<float, 4>> base_color;
   std::optional<float> metallic, roughness;
   std::optional<std::array<float, 3>> emissive;
+  std::optional<float> clearcoat, clearcoat_roughness;  // KHR_materials_clearcoat's factors
+  // SHOWROOM_materials_carpaint's parameters; any of them makes the material car paint.
+  std::optional<float> flake_density, flake_size, flake_roughness, flip_strength;
+  std::optional<std::array<float, 3>> flake_color, flip_color;
   bool operator==(const MaterialOverride&) const = default;
 };
 
