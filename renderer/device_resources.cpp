@@ -143,6 +143,8 @@ passes::FrameSetup DeviceResources::frame_setup() {
   f.point_sampler = point_;
   f.linear_sampler = linear_;
   f.white = &white_;
+  f.environment_fallback = frame_.handle();
+  f.device = device();
   return f;
 }
 

@@ -210,7 +210,9 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   for (uint32_t i = 0; i < scene.draws.size(); ++i) {
     const scene::Draw& d = scene.draws[i];
     f.draw_material.push_back(scene.material_of(d, variant));
-    if (scene.materials[f.draw_material.back()].alpha_mode == scene::AlphaMode::blend) {
+    const scene::Material& mat = scene.materials[f.draw_material.back()];
+    f.transmissive.push_back(mat.transmission > 0.0f);
+    if (mat.alpha_mode == scene::AlphaMode::blend || f.transmissive.back()) {  // glass is drawn forward
       glm::vec3 c = (d.bounds_min + d.bounds_max) * 0.5f;
       blend.push_back({(view.view * glm::vec4(c, 1.0f)).z, i});  // more negative is farther
     } else {

@@ -4,8 +4,11 @@
 #include "packing.glsl"
 #include "brdf.glsl"
 #include "material.glsl"
+#include "forward_env.glsl"
 // BLEND materials, drawn after the deferred pass back to front, premultiplied over the HDR
-// target: diffuse is scaled by coverage, specular reflection is not.
+// target: diffuse is scaled by coverage, specular reflection is not. Transmissive materials
+// (glass) come after their tint (forward_tint.frag) with alpha 0: their reflection is added to
+// what the tint left, and only their opaque share (1 - transmission) is lit diffusely.
 layout(location = 0) out vec4 o_color;
 
 void main() {
@@ -26,9 +29,10 @@ void main() {
   s.coat_normal = m.coat_normal;
   vec3 diffuse, specular;
   vec3 ambient_diffuse, ambient_specular;
-  hemisphere_ambient(s, v, frame.ambient_sky.rgb, frame.ambient_ground.rgb, ambient_diffuse, ambient_specular);
+  forward_ambient(s, v, ambient_diffuse, ambient_specular);
   shade_all(s, v, 1.0, ambient_diffuse, ambient_specular, diffuse, specular);  // blended surfaces are not shadowed (yet)
-  float a = clamp(m.base_color.a, 0.0, 1.0);
+  float transmission = material.transmission.x;
+  float a = transmission > 0.0 ? 1.0 - transmission : clamp(m.base_color.a, 0.0, 1.0);
   vec3 c = diffuse * s.albedo * (1.0 - s.metallic) * a + specular + max(m.emission, vec3(0.0)) * a;
-  o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)), a);
+  o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)), transmission > 0.0 ? 0.0 : a);
 }

@@ -14,6 +14,7 @@ void main() {
   s += lights[0].position_range + lights[0].direction_type + lights[0].color_intensity + lights[0].spot;
   s += material.base_color_factor + material.emissive + material.params + material.params2 + vec4(material.uv_set_a) +
        vec4(material.uv_set_b) + material.uv_xform[15] +
-       vec4(material.uv_set_c) + material.coat + material.flakes + material.flake_color + material.flip_color;
+       vec4(material.uv_set_c) + material.coat + material.flakes + material.flake_color + material.flip_color +
+       material.transmission + material.attenuation;
   o = s;
 }

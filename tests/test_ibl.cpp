@@ -515,3 +515,41 @@ TEST(Materials, ExtensionsAreReadAndValidated) {
   for (auto& w : sheen.warnings) warned = warned || w.find("KHR_materials_sheen") != std::string::npos;
   EXPECT_TRUE(warned);
 }
+
+// Glass (KHR_materials_transmission and _volume) in front of a uniform white environment: what
+// is behind shows through tinted by the volume's Beer-Lambert attenuation (colour^(d/distance)),
+// less the Fresnel share, which comes back as the environment's reflection.
+TEST(Materials, GlassTintsWhatIsBehindIt) {
+  Renderer& r = renderer();
+  r.add_environment("furnace", env::uniform(glm::vec3(1.0f)));
+  test::GltfBuilder b = test::quad_scene(0.0f, 1.0f);
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {1, 1, 1, 1}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.0}}},
+                       {"extensions",
+                        {{"KHR_materials_transmission", {{"transmissionFactor", 1.0}}},
+                         {"KHR_materials_volume", {{"thicknessFactor", 0.1}, {"attenuationDistance", 0.05}, {"attenuationColor", {1.0, 0.2, 0.5}}}}}}}};
+  b.j["meshes"][0]["primitives"][0]["material"] = 0;
+  b.j["extensionsUsed"] = {"KHR_materials_transmission", "KHR_materials_volume", "KHR_lights_punctual"};
+  b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {{{"type", "directional"}, {"intensity", 0.0}}}}}}};
+  b.j["scenes"][0]["nodes"].push_back(b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}}));
+  scene::Scene glass = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  ASSERT_EQ(glass.materials[0].transmission, 1.0f);
+  auto gpu = r.upload(glass);
+  FrameSettings f = sphere_frame("furnace", "prefiltered", 0.0f, 0.0f);
+  f.materials.clear();
+  f.outputs = {Output::color};
+  RenderResult res = r.render(*gpu, f);
+  bool ran = false;
+  for (auto& p : res.passes) ran = ran || p.name == "forward_blend";
+  EXPECT_TRUE(ran);
+  const OutputLayer* c = res.layer(Output::color);
+  size_t i = (size_t(H / 2) * W + W / 2) * c->channels.size();
+  glm::vec3 px(c->data[i], c->data[i + 1], c->data[i + 2]);
+  // Normal incidence: T = colour^2 (1 - F), F about 4% added back as reflection.
+  glm::vec3 expected = glm::vec3(1.0f, 0.04f, 0.25f) * 0.96f + glm::vec3(0.04f);
+  EXPECT_NEAR(px.r, expected.r, 0.03f);
+  EXPECT_NEAR(px.g, expected.g, 0.03f);
+  EXPECT_NEAR(px.b, expected.b, 0.03f);
+  size_t corner = (size_t(1) * W + 1) * c->channels.size();  // beside the pane: the environment itself
+  EXPECT_NEAR(c->data[corner + 1], 1.0f, 0.01f);
+  expect_clean(r);
+}

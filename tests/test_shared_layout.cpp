@@ -84,6 +84,8 @@ TEST(SharedLayout, MaterialUniforms) {
   CHECK_MEMBER("material.", MaterialUniforms, flakes);
   CHECK_MEMBER("material.", MaterialUniforms, flake_color);
   CHECK_MEMBER("material.", MaterialUniforms, flip_color);
+  CHECK_MEMBER("material.", MaterialUniforms, transmission);
+  CHECK_MEMBER("material.", MaterialUniforms, attenuation);
   CHECK_MEMBER("material.", MaterialUniforms, uv_xform);
 }
 

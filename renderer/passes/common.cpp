@@ -77,7 +77,7 @@ void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layou
 }
 
 ScenePass::ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsPipelineDesc d)
-    : device_(device), layout_(shared.scene_pipeline) {
+    : device_(device), layout_(d.layout ? d.layout : shared.scene_pipeline) {
   d.vertex_shader = "gbuffer.vert";
   d.layout = layout_;
   d.depth_format = kDepthFormat;

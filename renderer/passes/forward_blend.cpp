@@ -1,24 +1,76 @@
-// BLEND materials after the deferred pass: forward-shaded, back to front, depth-tested against
-// the G-buffer's depth without writing it.
+// BLEND and transmissive materials after the deferred pass: forward-shaded, back to front,
+// depth-tested against the G-buffer's depth without writing it (passes.h says how glass is drawn).
+#include "environment/gpu_environment.h"
 #include "passes/passes.h"
+#include "vk/pipeline.h"
+#include "vk/spirv_reflect.h"
 
 namespace showroom::passes {
 
+namespace {
+constexpr VkShaderStageFlags kFragment = VK_SHADER_STAGE_FRAGMENT_BIT;
+}
+
 ForwardBlendPass::ForwardBlendPass(VkDevice device, const SharedLayouts& shared)
-    : pass_(device, shared, {.fragment_shader = "forward.frag",
+    : env_layout_(device, vk::create_set_layout(device, {{0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, kFragment, nullptr},
+                                                         {1, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, kFragment, nullptr},
+                                                         {2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, kFragment, nullptr}})),
+      layout_(device, vk::create_pipeline_layout(device, {shared.frame, shared.material, env_layout_}, 8)),
+      pass_(device, shared, {.fragment_shader = "forward.frag",
+                            .layout = layout_,
                             .color_formats = {kHdrFormat},
                             .depth_write = false,
-                            .blend = vk::Blend::premultiplied_over}) {}
+                            .blend = vk::Blend::premultiplied_over}),
+      tint_(device, shared, {.fragment_shader = "forward_tint.frag",
+                            .layout = layout_,
+                            .color_formats = {kHdrFormat},
+                            .depth_write = false,
+                            .blend = vk::Blend::multiply}) {
+  vk::check_bindings("forward.frag", 2, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
+                                         VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
+}
 
 void ForwardBlendPass::add(FrameGraph& g, const FrameSetup& f, ResourceId depth, ResourceId hdr) const {
+  // The environment's split-sum inputs, imported so the graph knows what the pass reads.
+  ResourceId specular = 0, dfg = 0, light = 0;
+  if (f.environment) {
+    specular = g.import_image("environment.specular", f.environment->specular(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+    dfg = g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+    light = g.import_buffer("environment.light", f.environment->light_buffer(), sizeof(gpu::EnvironmentLight));
+  }
   g.add_pass(
       "forward_blend",
       [&](PassBuilder& b) {
         b.read(depth, Use::depth_read_attachment);
         b.read(hdr, Use::color_attachment);
+        if (specular) b.read(specular), b.read(dfg), b.read(light, Use::storage_read);
         b.write_color(hdr, false);
       },
-      [this, &f](VkCommandBuffer cmd, const PassResources&) { pass_.record(cmd, f, f.blend_draws); });
+      [this, &f, specular, dfg, light](VkCommandBuffer cmd, const PassResources& res) {
+        // Set 2: the environment, or stand-ins the shader does not read (frame.env.x is 0 then).
+        VkDescriptorSet set = f.arena->allocate(env_layout_);
+        VkDescriptorImageInfo images[2] = {
+            {f.linear_sampler, specular ? res.view(specular) : f.white->view(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL},
+            {f.linear_sampler, dfg ? res.view(dfg) : f.white->view(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL}};
+        VkDescriptorBufferInfo buffer{light ? res.buffer(light) : f.environment_fallback, 0, VK_WHOLE_SIZE};
+        VkWriteDescriptorSet w[3]{};
+        for (uint32_t i = 0; i < 3; ++i) {
+          w[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
+          w[i].dstSet = set;
+          w[i].dstBinding = i;
+          w[i].descriptorCount = 1;
+          w[i].descriptorType = i < 2 ? VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
+          if (i < 2) w[i].pImageInfo = &images[i];
+          else w[i].pBufferInfo = &buffer;
+        }
+        vkUpdateDescriptorSets(f.device, 3, w, 0, nullptr);
+        vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 2, 1, &set, 0, nullptr);
+        // Back to front, draw by draw: a glass surface tints what is behind it, then reflects.
+        for (uint32_t i : f.blend_draws) {
+          if (f.transmissive[i]) tint_.record(cmd, f, {i});
+          pass_.record(cmd, f, {i});
+        }
+      });
 }
 
 }  // namespace showroom::passes

@@ -75,10 +75,13 @@ struct FrameSetup {
   VkSampler linear_sampler = VK_NULL_HANDLE;  // linear with mips, clamped
   ViewSets* views = nullptr;
   const vk::Image* white = nullptr;           // 1x1 RGBA8 white, SHADER_READ_ONLY_OPTIMAL
+  VkBuffer environment_fallback = VK_NULL_HANDLE;  // a storage buffer to bind where no environment is (never read)
+  VkDevice device = VK_NULL_HANDLE;
   std::vector<uint32_t> draw_material;  // per scene draw: its material under the request's variant
   std::vector<uint32_t> opaque_draws;  // OPAQUE and MASK
   std::vector<uint32_t> blend_draws;   // BLEND, sorted back to front
   bool has_coat = false;               // an opaque draw's material has a clear coat (or is car paint)
+  std::vector<bool> transmissive;      // per scene draw: its material transmits (glass)
   std::vector<scene::Light> lights;    // what the frame is lit with (studio.h)
   int shadowed_light = -1;             // index into lights (studio.h's shadowed_light)
   StageGeometry stage;                 // the stage under the scene (studio.h's frame_stage)
@@ -170,6 +173,7 @@ class ComputePass {
 // the rest (vertex input, layout, depth format, per-draw culling) is the same for all of them.
 class ScenePass {
  public:
+  // state.layout: the shared scene layout unless given (a layout whose sets 0 and 1 are it).
   ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsPipelineDesc state);
   // From the frame's camera, or from `view` (FrameSetup::views).
   void record(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<uint32_t>& draws,
@@ -231,13 +235,20 @@ class CombinePass {
 };
 
 // BLEND materials, forward-shaded over the HDR image. Declared only when the scene has any.
+// Transmissive materials (KHR_materials_transmission) are drawn here too, each in two steps, as
+// the Porsche showcase's glass: first a multiplicative tint of what is behind by the light the
+// surface lets through (shaders/forward_tint.frag: transmission, base colour, the volume's
+// Beer-Lambert attenuation, 1 - Fresnel), then its reflection added (forward.frag). The
+// environment (set 2) lights them with the split sum when the ibl effect runs.
 class ForwardBlendPass {
  public:
   ForwardBlendPass(VkDevice device, const SharedLayouts& shared);
   void add(FrameGraph& g, const FrameSetup& f, ResourceId depth, ResourceId hdr) const;
 
  private:
-  ScenePass pass_;
+  vk::UniqueSetLayout env_layout_;
+  vk::UniquePipelineLayout layout_;
+  ScenePass pass_, tint_;
 };
 
 // node and material ids of the visible opaque surfaces.

@@ -65,6 +65,12 @@ struct Material {
   float reflectivity = 0.5f;  // dielectric F0 = 0.16 * reflectivity^2 (Filament's): from KHR_materials_ior and _specular
   float clearcoat = 0.0f, clearcoat_roughness = 0.0f, clearcoat_normal_scale = 1.0f;  // KHR_materials_clearcoat
   CarPaint carpaint;
+  // KHR_materials_transmission (the factor; drawn as glass in the forward pass) and
+  // KHR_materials_volume (Beer-Lambert: sigma = -ln(attenuation_color) / attenuation_distance).
+  float transmission = 0.0f;
+  float thickness = 0.0f;             // world units through the surface; 0: thin-walled
+  float attenuation_distance = 0.0f;  // 0: infinite (no absorption)
+  glm::vec3 attenuation_color{1.0f};
   AlphaMode alpha_mode = AlphaMode::opaque;
   bool double_sided = false;
   std::array<TextureRef, slot_count> textures;

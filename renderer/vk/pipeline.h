@@ -6,7 +6,8 @@
 
 namespace showroom::vk {
 
-enum class Blend { none, premultiplied_over };
+// premultiplied_over: src + dst (1 - src alpha); multiply: dst * src colour, dst alpha kept.
+enum class Blend { none, premultiplied_over, multiply };
 
 // Specialization constants by constant_id, each a 32-bit value (int, uint, float or bool bits).
 using SpecConstants = std::vector<std::pair<uint32_t, uint32_t>>;

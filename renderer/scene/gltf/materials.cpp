@@ -133,6 +133,24 @@ void read_material_extensions(const tinygltf::Model& m, const tinygltf::Material
     out.textures[clearcoat_normal] = ext_texture(m, it->second, "clearcoatNormalTexture", w, warnings, &out.clearcoat_normal_scale);
     if (!std::isfinite(out.clearcoat_normal_scale)) throw invalid_scene(w + ".clearcoatNormalTexture.scale is not finite");
   }
+  if (auto it = ext.find("KHR_materials_transmission"); it != ext.end()) {
+    std::string w = who + ".extensions.KHR_materials_transmission";
+    out.transmission = number(it->second, "transmissionFactor", 0.0f);
+    if (!std::isfinite(out.transmission) || out.transmission < 0.0f || out.transmission > 1.0f)
+      throw invalid_scene(w + ".transmissionFactor must be in 0..1");
+    if (it->second.Has("transmissionTexture")) warnings.push_back(w + ".transmissionTexture is not drawn; the factor is");
+  }
+  if (auto it = ext.find("KHR_materials_volume"); it != ext.end()) {
+    std::string w = who + ".extensions.KHR_materials_volume";
+    out.thickness = number(it->second, "thicknessFactor", 0.0f);
+    out.attenuation_distance = number(it->second, "attenuationDistance", 0.0f);
+    out.attenuation_color = vec3_of(it->second, "attenuationColor", glm::vec3(1.0f));
+    if (!std::isfinite(out.thickness) || out.thickness < 0.0f || !std::isfinite(out.attenuation_distance) ||
+        out.attenuation_distance < 0.0f || !finite(out.attenuation_color) ||
+        glm::any(glm::lessThan(out.attenuation_color, glm::vec3(0.0f))) || glm::any(glm::greaterThan(out.attenuation_color, glm::vec3(1.0f))))
+      throw invalid_scene(w + ": thicknessFactor and attenuationDistance must be non-negative, attenuationColor in 0..1");
+    if (it->second.Has("thicknessTexture")) warnings.push_back(w + ".thicknessTexture is not drawn; the factor is");
+  }
   if (auto it = ext.find("SHOWROOM_materials_carpaint"); it != ext.end()) {
     std::string w = who + ".extensions.SHOWROOM_materials_carpaint";
     CarPaint& p = out.carpaint;
