@@ -29,6 +29,7 @@ showroom_test(test_ao test_ao.cpp)
 showroom_test(test_shadows test_shadows.cpp)
 showroom_test(test_ibl test_ibl.cpp)
 target_link_libraries(test_ibl PRIVATE PkgConfig::OIIO)
+target_compile_definitions(test_ibl PRIVATE CARPAINT_SCHEMA="${CMAKE_SOURCE_DIR}/docs/carpaint.schema.json")
 showroom_test(test_reference test_reference.cpp)
 showroom_test(test_graph_gpu test_graph_gpu.cpp)
 

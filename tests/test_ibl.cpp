@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <set>
 #include <unistd.h>
 #include <glm/gtc/quaternion.hpp>
@@ -510,6 +511,18 @@ TEST(Materials, ExtensionsAreReadAndValidated) {
   EXPECT_THROW(sphere_scene(8, {{"SHOWROOM_materials_carpaint", {{"flakeSize", 0.0}}}}), RenderError);
   EXPECT_THROW(sphere_scene(8, {{"SHOWROOM_materials_carpaint", {{"flakeColor", {2, 0, 0}}}}}), RenderError);
   EXPECT_THROW(sphere_scene(8, {{"SHOWROOM_materials_carpaint", {{"flakeDensity", "lots"}}}}), RenderError);
+  EXPECT_THROW(sphere_scene(8, {{"SHOWROOM_materials_carpaint", {{"flakeCount", 3}}}}), RenderError);
+  // The schema in docs/ lists exactly the properties the importer takes.
+  std::ifstream schema_file(CARPAINT_SCHEMA);
+  ASSERT_TRUE(schema_file) << CARPAINT_SCHEMA;
+  json schema = json::parse(schema_file);
+  json all = json::object();
+  for (auto& [k, v] : schema["properties"].items())
+    if (k != "extensions" && k != "extras") all[k] = v["default"];
+  EXPECT_EQ(all.size(), 6u);
+  scene::Scene defaults = sphere_scene(8, {{"SHOWROOM_materials_carpaint", all}});
+  EXPECT_FLOAT_EQ(defaults.materials[0].carpaint.flake_size, all["flakeSize"].get<float>());
+  EXPECT_FLOAT_EQ(defaults.materials[0].carpaint.flake_density, all["flakeDensity"].get<float>());
   scene::Scene sheen = sphere_scene(8, {{"KHR_materials_sheen", {{"sheenColorFactor", {1, 1, 1}}}}});
   bool warned = false;
   for (auto& w : sheen.warnings) warned = warned || w.find("KHR_materials_sheen") != std::string::npos;

@@ -155,6 +155,12 @@ void read_material_extensions(const tinygltf::Model& m, const tinygltf::Material
     std::string w = who + ".extensions.SHOWROOM_materials_carpaint";
     CarPaint& p = out.carpaint;
     p.enabled = true;
+    // Our own extension: strict, as its schema (docs/carpaint.schema.json) says.
+    for (const auto& key : it->second.Keys())
+      if (key != "flakeDensity" && key != "flakeSize" && key != "flakeRoughness" && key != "flakeColor" && key != "flipColor" &&
+          key != "flipStrength" && key != "extensions" && key != "extras")
+        throw invalid_scene(w + " has no property " + quote(key) +
+                            "; it has flakeDensity, flakeSize, flakeRoughness, flakeColor, flipColor, flipStrength");
     p.flake_density = number(it->second, "flakeDensity", p.flake_density);
     p.flake_size = number(it->second, "flakeSize", p.flake_size);
     p.flake_roughness = number(it->second, "flakeRoughness", p.flake_roughness);
