@@ -1,5 +1,5 @@
 add_executable(showroom-bench showroom_bench.cpp)
-target_link_libraries(showroom-bench PRIVATE showroom_renderer showroom_server)
+target_link_libraries(showroom-bench PRIVATE showroom_renderer showroom_server PkgConfig::OIIO)
 
 add_executable(showroom-soak soak.cpp)
 target_include_directories(showroom-soak PRIVATE ${CMAKE_SOURCE_DIR}/tests)

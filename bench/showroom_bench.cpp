@@ -1,6 +1,7 @@
 // Renders the embedded default scene on the current device and prints per-pass GPU ms (median
 // of N frames), then end-to-end HTTP request ms against an in-process daemon, cold and warm.
 //   bin/showroom-bench [--width 1024] [--height 768] [--frames 12] [--out frame.png] [--device NAME]
+//                      [--scene FILE.gltf] (a .gltf with its buffers inline, or a .glb)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -15,7 +16,12 @@
 #include "render_params.h"
 #include "reference/ao_reference.h"
 #include "renderer.h"
+#include "environment/environment.h"
 #include "scene/default_scene.h"
+#include "scene/gltf_import.h"
+
+#include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imageio.h>
 #include "server.h"
 #include "ws_client.h"
 
@@ -31,7 +37,7 @@ static double median(std::vector<double> v) {
 
 int main(int argc, char** argv) {
   int width = 1024, height = 768, frames = 12;
-  std::string out, device;
+  std::string out, device, scene_file;
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string a = argv[i];
     if (a == "--width") width = std::atoi(argv[i + 1]);
@@ -39,15 +45,46 @@ int main(int argc, char** argv) {
     else if (a == "--frames") frames = std::max(1, std::atoi(argv[i + 1]));
     else if (a == "--out") out = argv[i + 1];
     else if (a == "--device") device = argv[i + 1];
+    else if (a == "--scene") scene_file = argv[i + 1];
   }
   vk::ContextOptions opts;
   opts.device_name = device;
   Renderer renderer(opts);
   std::printf("device: %s (%s)\n", renderer.context().device_name().c_str(), renderer.context().device_type().c_str());
-  scene::Scene scene = scene::default_scene();
+  scene::Scene scene;
+  if (scene_file.empty()) {
+    scene = scene::default_scene();
+  } else {
+    std::ifstream in(scene_file, std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    scene = scene::import_gltf(std::string_view(bytes), scene::Bundle{}, RenderLimits{});
+  }
   auto gpu = renderer.upload(scene);
-  std::printf("default scene %dx%d, %d frames per case, %zu triangles\n", width, height, frames,
-              size_t(scene.triangle_count()));
+  std::printf("%s %dx%d, %d frames per case, %zu triangles\n", scene_file.empty() ? "default scene" : scene_file.c_str(), width,
+              height, frames, size_t(scene.triangle_count()));
+
+  // An environment's cost: a 2048x1024 Radiance HDR (the studio, generated at that size) decoded
+  // from memory, then uploaded and prefiltered, three times each.
+  {
+    environment::EnvironmentImage img = environment::studio(2048);
+    std::vector<unsigned char> file;
+    OIIO::Filesystem::IOVecOutput writer(file);
+    OIIO::ImageSpec spec(int(img.width), int(img.height), 3, OIIO::TypeDesc::FLOAT);
+    auto o = OIIO::ImageOutput::create("env.hdr");
+    o->set_ioproxy(&writer);
+    o->open("env.hdr", spec);
+    o->write_image(OIIO::TypeDesc::FLOAT, img.rgb.data());
+    o->close();
+    std::vector<double> decode, prefilter;
+    for (int k = 0; k < 3; ++k) {
+      auto t = Clock::now();
+      environment::EnvironmentImage d = environment::decode(file);
+      decode.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t).count());
+      prefilter.push_back(renderer.add_environment("bench", d).prefilter_ms());
+    }
+    std::printf("environment 2048x1024 (%.1f MiB .hdr): decode %.1f ms, upload and prefilter %.1f ms (medians of 3)\n",
+                file.size() / 1048576.0, median(decode), median(prefilter));
+  }
 
   // What each kind of request costs: colour, depth alone, and every output at once.
   using protocol::Output;

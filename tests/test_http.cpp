@@ -296,9 +296,9 @@ TEST(Http, EffectsAreAskedForAndReported) {
     EXPECT_EQ(r.header("server-timing").find("shadows."), std::string::npos) << q;
   }
   r = get("/v1/render?width=48&height=32&quality=draft&effects=ao:off");
-  EXPECT_EQ(r.header("x-showroom-effects"), "ibl=three-maps, shadows=hard");
+  EXPECT_EQ(r.header("x-showroom-effects"), "shadows=hard");
   r = get("/v1/render?width=48&height=32&quality=draft");
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x4-half, ibl=three-maps, shadows=hard");
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x4-half, shadows=hard");
   r = get("/v1/render?width=48&height=32&effects=ao:bogus");
   EXPECT_EQ(r.status, 400);
   EXPECT_NE(r.body.find("ssao, hbao-2x4-half, hbao-2x8-half, hbao-4x8-half, hbao-4, hbao-8"), std::string::npos) << r.body;

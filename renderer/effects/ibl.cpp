@@ -39,8 +39,10 @@ class IblEffect : public Effect {
                  {"reference", "per-pixel Monte Carlo of the full BRDF against the source image: ibl_samples samples, GGX and cosine, "
                                "balance heuristic",
                   {{"mode", SR_IBL_REFERENCE}, {"samples", kDefaultSamples}}}},
-                {{Quality::draft, "three-maps"},
-                 {Quality::balanced, "prefiltered"},
+                // draft leaves it off: the lighting's inline hemisphere is the same light as the
+                // hemisphere rung at no pass of its own (the ladder: three-maps costs more than
+                // prefiltered on lavapipe and is further from the reference).
+                {{Quality::balanced, "prefiltered"},
                  {Quality::high, "prefiltered"},
                  {Quality::reference, "reference"}},
                 Output::color}),  // the ladder compares its linear luminance
