@@ -98,7 +98,7 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
     u.flakes = glm::vec4(cp.flake_density, 1.0f / cp.flake_size, cp.flake_roughness, cp.flip_strength);
     u.flake_color = glm::vec4(cp.flake_color, 0.0f);
     u.flip_color = glm::vec4(cp.flip_color, 0.0f);
-    u.transmission = glm::vec4(mat.transmission, mat.thickness, mat.attenuation_distance, 0.0f);
+    u.transmission = glm::vec4(mat.transmission, mat.thickness, mat.attenuation_distance, mat.glow_power);
     u.attenuation = glm::vec4(mat.attenuation_color, 0.0f);
     std::memcpy(static_cast<char*>(materials_.mapped()) + m * slot, &u, sizeof(u));
     material_uniforms_.push_back(u);

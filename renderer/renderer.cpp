@@ -185,6 +185,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   f.constants = u;
   f.environment = env;
   f.dfg = &baker_->dfg();
+  f.black_cube = &baker_->black_cube();
   f.gpu = &gpu;
   f.lights = lights;
   f.shadowed_light = u.counts.z;
@@ -211,8 +212,8 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
     const scene::Draw& d = scene.draws[i];
     f.draw_material.push_back(scene.material_of(d, variant));
     const scene::Material& mat = scene.materials[f.draw_material.back()];
-    f.transmissive.push_back(mat.transmission > 0.0f);
-    if (mat.alpha_mode == scene::AlphaMode::blend || f.transmissive.back()) {  // glass is drawn forward
+    f.transmissive.push_back(mat.transmission > 0.0f && mat.glow_power == 0.0f);
+    if (mat.alpha_mode == scene::AlphaMode::blend || mat.transmission > 0.0f || mat.glow_power > 0.0f) {  // glass and glow: forward
       glm::vec3 c = (d.bounds_min + d.bounds_max) * 0.5f;
       blend.push_back({(view.view * glm::vec4(c, 1.0f)).z, i});  // more negative is farther
     } else {

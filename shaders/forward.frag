@@ -15,6 +15,13 @@ void main() {
   MaterialSample m = sample_material();
   vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
                                     : normalize(frame.camera_pos.xyz - v_position);
+  if (material.transmission.w > 0.0) {
+    // A glow (rim) material, as the Porsche showcase's: its emissive colour, brighter towards the
+    // silhouette by (1 - n.v)^power, added over what is there (alpha 0).
+    float rim = pow(clamp(1.0 - abs(dot(m.normal, v)), 0.0, 1.0), material.transmission.w);
+    o_color = vec4(min(finite_or_zero(max(m.emission, vec3(0.0)) * rim), vec3(SR_HDR_MAX)), 0.0);
+    return;
+  }
   if (material.coat.w > 0.5) apply_carpaint(m, v);
   Surface s;
   s.position = v_position;

@@ -31,7 +31,7 @@ constexpr uint32_t W = 64, H = 64;
 
 // A unit sphere at the origin, one material, and one directional light of intensity 0: only the
 // environment lights it.
-scene::Scene sphere_scene(int segments = 48, json material_extensions = nullptr) {
+scene::Scene sphere_scene(int segments = 48, json material_extensions = nullptr, json material_extras = nullptr) {
   test::GltfBuilder b;
   std::vector<float> pos;
   std::vector<uint32_t> idx;
@@ -49,6 +49,7 @@ scene::Scene sphere_scene(int segments = 48, json material_extensions = nullptr)
   int p = b.floats(pos, "VEC3", 3);
   int n = b.floats(pos, "VEC3", 3);
   b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {1, 1, 1, 1}}}}}};
+  if (!material_extras.is_null()) b.j["materials"][0]["extras"] = material_extras;
   if (!material_extensions.is_null()) {
     b.j["materials"][0]["extensions"] = material_extensions;
     for (auto& [name, v] : material_extensions.items()) b.j["extensionsUsed"].push_back(name);
@@ -225,9 +226,13 @@ TEST(Ibl, SunTexelStaysFiniteAndBounded) {
                   roughness, rung.c_str(), s.max, s.mean, s.fireflies, sr.max, sr.mean, sr.fireflies);
       EXPECT_LE(s.max, 65504.0) << rung << " " << roughness;
       EXPECT_GE(s.min, 0.0) << rung << " " << roughness;
-      if (roughness > 0.0f) EXPECT_LE(s.fireflies, sr.fireflies) << rung << " roughness " << roughness;
+      if (roughness > 0.0f) {
+        EXPECT_LE(s.fireflies, sr.fireflies) << rung << " roughness " << roughness;
+      }
       // The split sum assumes n = v = r: good for a narrow lobe, not for roughness 1 (the ladder shows it).
-      if (roughness > 0.0f && roughness < 0.5f && rung == "prefiltered") EXPECT_NEAR(s.mean, sr.mean, 0.15 * sr.mean) << roughness;
+      if (roughness > 0.0f && roughness < 0.5f && rung == "prefiltered") {
+        EXPECT_NEAR(s.mean, sr.mean, 0.15 * sr.mean) << roughness;
+      }
     }
     EXPECT_LE(sr.max, 65504.0);
   }
@@ -414,7 +419,9 @@ TEST(Materials, ClearCoatInTheFurnaceAddsNoEnergy) {
         SphereStats s = sphere_stats(r.render(*gpu, sphere_frame("furnace", rung, 0.5f, metallic)));
         EXPECT_LT(s.mean, 1.01) << rung << " coat roughness " << coat_roughness << " metallic " << metallic;
         EXPECT_GT(s.mean, 0.97) << rung << " coat roughness " << coat_roughness << " metallic " << metallic;
-        if (rung == "prefiltered") EXPECT_LT(s.max, 1.02) << coat_roughness;
+        if (rung == "prefiltered") {
+          EXPECT_LT(s.max, 1.02) << coat_roughness;
+        }
       }
   }
   expect_clean(r);
@@ -564,5 +571,40 @@ TEST(Materials, GlassTintsWhatIsBehindIt) {
   EXPECT_NEAR(px.b, expected.b, 0.03f);
   size_t corner = (size_t(1) * W + 1) * c->channels.size();  // beside the pane: the environment itself
   EXPECT_NEAR(c->data[corner + 1], 1.0f, 0.01f);
+  expect_clean(r);
+}
+
+// A glow material (extras.showroom.glow): its emissive colour added over what is behind, nothing
+// face-on and most at the silhouette ((1 - n.v)^power); it is drawn forward, not into the G-buffer.
+TEST(Materials, GlowIsAddedTowardsTheSilhouette) {
+  Renderer& r = renderer();
+  scene::Scene glow = sphere_scene(64, nullptr, {{"showroom", {{"glow", {{"power", 2.0}}}}}});
+  ASSERT_EQ(glow.materials[0].glow_power, 2.0f);
+  EXPECT_THROW(sphere_scene(8, nullptr, {{"showroom", {{"glow", {{"power", -1.0}}}}}}), RenderError);
+  EXPECT_THROW(sphere_scene(8, nullptr, {{"showroom", {{"glow", "yes"}}}}), RenderError);
+  auto gpu = r.upload(glow);
+  FrameSettings f = sphere_frame("none", "", 0.5f, 0.0f);
+  f.materials[0].emissive = std::array<float, 3>{2.0f, 1.0f, 0.0f};
+  f.environment.background = Background::color;
+  f.environment.background_color = std::array<float, 3>{0.1f, 0.1f, 0.1f};
+  f.outputs = {Output::color};
+  RenderResult res = r.render(*gpu, f);
+  bool forward = false;
+  for (auto& p : res.passes) forward = forward || p.name == "forward_blend";
+  EXPECT_TRUE(forward);
+  const OutputLayer* c = res.layer(Output::color);
+  size_t nc = c->channels.size();
+  auto at = [&](int x, int y) { return glm::vec3(c->data[(size_t(y) * W + x) * nc], c->data[(size_t(y) * W + x) * nc + 1], c->data[(size_t(y) * W + x) * nc + 2]); };
+  glm::vec3 centre = at(W / 2, H / 2);
+  EXPECT_NEAR(centre.r, 0.1f, 0.02f);  // face-on: the background alone
+  EXPECT_NEAR(centre.b, 0.1f, 0.02f);
+  // Near the silhouette (the sphere's radius is about 0.44 of the frame): red over green, 2:1.
+  float best = 0;
+  glm::vec3 rim{0.0f};
+  for (int x = int(W) / 2; x < int(W); ++x)
+    if (at(x, H / 2).r > best) best = at(x, H / 2).r, rim = at(x, H / 2);
+  EXPECT_GT(rim.r, 1.0f);
+  EXPECT_NEAR((rim.r - 0.1f) / (rim.g - 0.1f), 2.0f, 0.1f);
+  EXPECT_NEAR(rim.b, 0.1f, 0.02f);
   expect_clean(r);
 }

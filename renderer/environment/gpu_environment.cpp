@@ -76,7 +76,21 @@ EnvironmentBaker::EnvironmentBaker(const vk::Context& ctx, VkCommandPool pool, c
   dfg_ = vk::Image(ctx, d);
   vk::Buffer staging(ctx, table.size() * sizeof(glm::vec2), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
   std::memcpy(staging.mapped(), table.data(), table.size() * sizeof(glm::vec2));
-  vk::submit_and_wait(ctx, pool, [&](VkCommandBuffer cmd) { upload(ctx, cmd, dfg_, staging); });
+  vk::ImageDesc cd = cube_desc(1, 1);
+  cd.usage = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
+  black_cube_ = vk::Image(ctx, cd);
+  vk::submit_and_wait(ctx, pool, [&](VkCommandBuffer cmd) {
+    upload(ctx, cmd, dfg_, staging);
+    vk::image_barrier(cmd, black_cube_.handle(), VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_UNDEFINED,
+                      VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, VK_PIPELINE_STAGE_2_NONE, VK_ACCESS_2_NONE,
+                      VK_PIPELINE_STAGE_2_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT);
+    VkClearColorValue black{};
+    VkImageSubresourceRange all{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 6};
+    vkCmdClearColorImage(cmd, black_cube_.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &black, 1, &all);
+    vk::image_barrier(cmd, black_cube_.handle(), VK_IMAGE_ASPECT_COLOR_BIT, VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL,
+                      VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, VK_PIPELINE_STAGE_2_TRANSFER_BIT, VK_ACCESS_2_TRANSFER_WRITE_BIT,
+                      VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_SHADER_SAMPLED_READ_BIT);
+  });
 }
 
 std::unique_ptr<GpuEnvironment> EnvironmentBaker::bake(const EnvironmentImage& image) {

@@ -54,6 +54,8 @@ class EnvironmentBaker {
                    VkSampler linear);
   std::unique_ptr<GpuEnvironment> bake(const EnvironmentImage& image);
   const vk::Image& dfg() const { return dfg_; }  // RG32F, kDfgSize square (dfg.h)
+  // A 1x1 black cube (SHADER_READ_ONLY_OPTIMAL), bound where a cube is declared and no environment is.
+  const vk::Image& black_cube() const { return black_cube_; }
 
  private:
   const vk::Context& ctx_;
@@ -62,7 +64,7 @@ class EnvironmentBaker {
   VkSampler linear_;
   passes::DescriptorArena arena_;
   passes::ComputePass to_cube_, mips_, prefilter_;
-  vk::Image dfg_;
+  vk::Image dfg_, black_cube_;
 };
 
 }  // namespace showroom::environment

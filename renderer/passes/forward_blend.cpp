@@ -33,25 +33,29 @@ ForwardBlendPass::ForwardBlendPass(VkDevice device, const SharedLayouts& shared)
 void ForwardBlendPass::add(FrameGraph& g, const FrameSetup& f, ResourceId depth, ResourceId hdr) const {
   // The environment's split-sum inputs, imported so the graph knows what the pass reads.
   ResourceId specular = 0, dfg = 0, light = 0;
+  constexpr VkImageLayout kRead = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
   if (f.environment) {
-    specular = g.import_image("environment.specular", f.environment->specular(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
-    dfg = g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+    specular = g.import_image("environment.specular", f.environment->specular(), kRead);
     light = g.import_buffer("environment.light", f.environment->light_buffer(), sizeof(gpu::EnvironmentLight));
+  } else {
+    specular = g.import_image("environment.none", *f.black_cube, kRead);
   }
+  dfg = g.import_image("environment.dfg", *f.dfg, kRead);
   g.add_pass(
       "forward_blend",
       [&](PassBuilder& b) {
         b.read(depth, Use::depth_read_attachment);
         b.read(hdr, Use::color_attachment);
-        if (specular) b.read(specular), b.read(dfg), b.read(light, Use::storage_read);
+        b.read(specular);
+        b.read(dfg);
+        if (light) b.read(light, Use::storage_read);
         b.write_color(hdr, false);
       },
       [this, &f, specular, dfg, light](VkCommandBuffer cmd, const PassResources& res) {
         // Set 2: the environment, or stand-ins the shader does not read (frame.env.x is 0 then).
         VkDescriptorSet set = f.arena->allocate(env_layout_);
         VkDescriptorImageInfo images[2] = {
-            {f.linear_sampler, specular ? res.view(specular) : f.white->view(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL},
-            {f.linear_sampler, dfg ? res.view(dfg) : f.white->view(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL}};
+            {f.linear_sampler, res.view(specular), kRead}, {f.linear_sampler, res.view(dfg), kRead}};
         VkDescriptorBufferInfo buffer{light ? res.buffer(light) : f.environment_fallback, 0, VK_WHOLE_SIZE};
         VkWriteDescriptorSet w[3]{};
         for (uint32_t i = 0; i < 3; ++i) {

@@ -91,6 +91,7 @@ struct FrameSetup {
   gpu::FrameUniforms constants{};
   const environment::GpuEnvironment* environment = nullptr;  // env=none: null
   const vk::Image* dfg = nullptr;  // the split-sum DFG table (environment/dfg.h)
+  const vk::Image* black_cube = nullptr;  // 1x1, for a cube binding without an environment
 };
 
 struct GBufferTargets {

@@ -71,6 +71,9 @@ struct Material {
   float thickness = 0.0f;             // world units through the surface; 0: thin-walled
   float attenuation_distance = 0.0f;  // 0: infinite (no absorption)
   glm::vec3 attenuation_color{1.0f};
+  // extras.showroom.glow (the Porsche showcase's rim and glow materials): the emissive colour with
+  // a Fresnel-like fall-off, (1 - n.v)^glow_power, added over the frame; 0: not a glow material.
+  float glow_power = 0.0f;
   AlphaMode alpha_mode = AlphaMode::opaque;
   bool double_sided = false;
   std::array<TextureRef, slot_count> textures;

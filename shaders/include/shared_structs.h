@@ -106,7 +106,7 @@ struct MaterialUniforms {
   vec4 flakes;           // car paint: x density, y 1 / size (world), z flake roughness, w flip strength
   vec4 flake_color;      // rgb: the flakes' F0
   vec4 flip_color;       // rgb: the base colour at grazing angles
-  vec4 transmission;     // x transmission factor, y volume thickness, z attenuation distance (0: none)
+  vec4 transmission;     // x transmission factor, y volume thickness, z attenuation distance (0: none), w glow power (0: none)
   vec4 attenuation;      // rgb: the volume's attenuation colour
   vec4 uv_xform[SR_MAX_UV_SLOTS * 2];  // KHR_texture_transform per slot: two rows of a 2x3 affine
 };

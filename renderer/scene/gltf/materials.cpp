@@ -220,6 +220,24 @@ Material convert_material(const tinygltf::Model& m, size_t i, std::vector<std::s
   out.textures[emissive] = texture_ref(m, g.emissiveTexture.index, g.emissiveTexture.texCoord, g.emissiveTexture.extensions,
                                        who + ".emissiveTexture", warnings);
   read_material_extensions(m, g, who, out, warnings);
+  // extras.showroom.glow: true, or {"power": P}. Extras, not an extension: a viewer that does not
+  // know it draws the plain emissive surface.
+  if (g.extras.IsObject() && g.extras.Has("showroom") && g.extras.Get("showroom").IsObject() &&
+      g.extras.Get("showroom").Has("glow")) {
+    const auto& glow = g.extras.Get("showroom").Get("glow");
+    std::string w = who + ".extras.showroom.glow";
+    if (glow.IsBool()) {
+      out.glow_power = glow.Get<bool>() ? 2.0f : 0.0f;
+    } else if (glow.IsObject()) {
+      out.glow_power = number(glow, "power", 2.0f);
+      if (!std::isfinite(out.glow_power) || out.glow_power < 0.0f || out.glow_power > 16.0f)
+        throw invalid_scene(w + ".power must be from 0 to 16");
+    } else {
+      throw invalid_scene(w + " must be true, false or {\"power\": P}");
+    }
+    if (out.glow_power > 0.0f && out.emissive == glm::vec3(0.0f))
+      warnings.push_back(w + ": the material has no emissive colour, so it glows black");
+  }
   return out;
 }
 
