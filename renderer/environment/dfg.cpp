@@ -3,20 +3,13 @@
 #include <algorithm>
 #include <cmath>
 
+#include "reference/sampling.h"
+
 namespace showroom::environment {
 
 namespace {
 constexpr float kPi = 3.14159265358979f;
 constexpr float kMinRoughness = 0.045f;  // as shaders/include/brdf.glsl
-
-float radical_inverse(uint32_t bits) {
-  bits = (bits << 16u) | (bits >> 16u);
-  bits = ((bits & 0x55555555u) << 1u) | ((bits & 0xAAAAAAAAu) >> 1u);
-  bits = ((bits & 0x33333333u) << 2u) | ((bits & 0xCCCCCCCCu) >> 2u);
-  bits = ((bits & 0x0F0F0F0Fu) << 4u) | ((bits & 0xF0F0F0F0u) >> 4u);
-  bits = ((bits & 0x00FF00FFu) << 8u) | ((bits & 0xFF00FF00u) >> 8u);
-  return float(bits) * 2.3283064365386963e-10f;
-}
 
 float v_smith_correlated(float n_v, float n_l, float a2) {
   float gv = n_l * std::sqrt(n_v * n_v * (1.0f - a2) + a2);
@@ -31,7 +24,7 @@ glm::vec2 dfg(float n_v, float roughness, uint32_t samples) {
   glm::vec3 v(std::sqrt(std::max(0.0f, 1.0f - n_v * n_v)), 0.0f, n_v);  // n = +z
   double x = 0, y = 0;
   for (uint32_t i = 0; i < samples; ++i) {
-    float u1 = (i + 0.5f) / samples, u2 = radical_inverse(i);
+    float u1 = (i + 0.5f) / samples, u2 = reference::radical_inverse(i);
     // GGX half vectors, pdf(h) = D(h) (n.h).
     float cos_t = std::sqrt((1.0f - u1) / (1.0f + (a2 - 1.0f) * u1));
     float sin_t = std::sqrt(std::max(0.0f, 1.0f - cos_t * cos_t));
