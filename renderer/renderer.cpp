@@ -59,9 +59,10 @@ Renderer::Renderer(const vk::ContextOptions& options) : dev_(std::make_unique<De
                                                            dev_->frame_setup().frame_set, dev_->linear_sampler());
 }
 
-const environment::GpuEnvironment& Renderer::add_environment(const std::string& id, const environment::EnvironmentImage& image) {
+const environment::GpuEnvironment& Renderer::add_environment(const std::string& id, environment::EnvironmentImage image) {
   if (std::string why = environment::invalid_reason(image); !why.empty()) throw invalid_input("environment " + quote(id) + ": " + why);
-  auto env = baker_->bake(image.width > environment::kMaxKeptWidth ? environment::downsampled(image, environment::kMaxKeptWidth) : image);
+  if (image.width > environment::kMaxKeptWidth) image = environment::downsampled(std::move(image), environment::kMaxKeptWidth);
+  auto env = baker_->bake(image);
   vkDeviceWaitIdle(dev_->device());  // no frame in flight uses a replaced one
   return *(environments_[id] = std::move(env));
 }

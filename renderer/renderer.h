@@ -82,7 +82,7 @@ class Renderer {
   // Environments by id (FrameSettings::environment.id): prefiltered once here and kept until
   // removed. "studio" is built in (made on first use; warm_up() makes it now); "none" is no
   // environment. Adding an id that exists replaces it.
-  const environment::GpuEnvironment& add_environment(const std::string& id, const environment::EnvironmentImage& image);
+  const environment::GpuEnvironment& add_environment(const std::string& id, environment::EnvironmentImage image);
   bool remove_environment(const std::string& id);
   bool has_environment(const std::string& id) const;
   const environment::GpuEnvironment& studio_environment();

@@ -52,7 +52,7 @@ EnvironmentStore::Added EnvironmentStore::add(Renderer& renderer, const std::str
   e.file_bytes = bytes.size();
   e.decode_ms = ms_since(t);
   try {
-    e.prefilter_ms = renderer.add_environment(id, image).prefilter_ms();
+    e.prefilter_ms = renderer.add_environment(id, std::move(image)).prefilter_ms();
   } catch (const RenderError& err) {
     throw protocol::to_problem(err);
   }

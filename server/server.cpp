@@ -479,8 +479,9 @@ class Session : public std::enable_shared_from_this<Session> {
     Principal who = who_;
     if (id.empty() && m == http::verb::post) {
       if (req.body().empty()) throw protocol::bad_request("POST /v1/environments needs a Radiance HDR or OpenEXR image in the body");
-      // The file, its decoded floats (3 per texel, at most 8192x4096) and the GPU's staging copy.
-      uint64_t bytes = req.body().size() + uint64_t(environment::kMaxWidth) * environment::kMaxHeight * 16;
+      // The file, its decoded floats (12 bytes a texel, at most 8192x4096), the first halving and
+      // the GPU's staging copy (16 bytes a texel of what is kept): 32 bytes a texel bounds it.
+      uint64_t bytes = req.body().size() + uint64_t(environment::kMaxWidth) * environment::kMaxHeight * 32;
       auto body = std::make_shared<std::string>(std::move(req.body()));
       std::string type(req[http::field::content_type]);
       return run_on_render_thread(

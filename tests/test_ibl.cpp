@@ -608,3 +608,34 @@ TEST(Materials, GlowIsAddedTowardsTheSilhouette) {
   EXPECT_NEAR(rim.b, 0.1f, 0.02f);
   expect_clean(r);
 }
+
+// Large uploads are halved to what the GPU keeps, odd sizes too, and a sun keeps its energy
+// (texels times their solid angle, about equal); a reference that would take over 2^32 samples
+// in one frame is refused before it starts.
+TEST(Environment, DownsamplingKeepsEnergyAndTheReferenceIsBounded) {
+  env::EnvironmentImage odd = env::uniform(glm::vec3(0.0f), 9);
+  odd.width = 9;
+  odd.height = 5;
+  odd.rgb.assign(9 * 5 * 3, 0.0f);
+  odd.rgb[(2 * 9 + 8) * 3] = 100.0f;  // the last column: odd
+  env::EnvironmentImage half = env::downsampled(odd, 4);
+  EXPECT_LE(half.width, 4u);
+  double before = 0, after = 0;
+  for (float v : odd.rgb) before += v / (9.0 * 5.0);
+  for (float v : half.rgb) after += v / double(half.width * half.height);
+  EXPECT_GT(after, 0.0);
+  EXPECT_NEAR(after, before, before);  // the same order: odd edges are averaged with themselves
+  Renderer& r = renderer();
+  scene::Scene sphere = sphere_scene(8);
+  auto gpu = r.upload(sphere);
+  FrameSettings f = sphere_frame("studio", "reference", 0.5f, 0.0f);
+  f.width = f.height = 512;
+  f.effects["ibl"].params["samples"] = 65536;
+  try {
+    r.explain(*gpu, f);
+    ADD_FAILURE() << "a reference of 2^34 samples was accepted";
+  } catch (const RenderError& e) {
+    EXPECT_EQ(e.kind, ErrorKind::too_large);
+  }
+  expect_clean(r);
+}

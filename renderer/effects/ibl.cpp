@@ -67,6 +67,12 @@ class IblEffect : public Effect {
     double samples = effect_param(frame.settings, "ibl", "samples", rung.params.count("samples") ? rung.params.at("samples") : 0);
     if (rung.params.count("samples") && (samples < 2 || samples > kMaxSamples))
       throw invalid_input("ibl_samples must be from 2 to " + std::to_string(int(kMaxSamples)));
+    // One dispatch on the one render thread: at most 2^32 samples a frame (about a minute here;
+    // 1024x768 at 1024 samples took 11 s).
+    constexpr double kMaxFrameSamples = 4294967296.0;
+    if (rung.params.count("samples") && samples * double(g.width()) * g.height() > kMaxFrameSamples)
+      throw too_large("ibl:reference would take " + std::to_string(uint64_t(samples) * g.width() * g.height()) +
+                      " samples (ibl_samples x pixels); the limit is 2^32: lower ibl_samples or the size");
     IblPush push{{int32_t(g.width()), int32_t(g.height()), int32_t(samples), 0}};
     uint32_t mode = uint32_t(rung.params.at("mode"));
     constexpr VkImageLayout kRead = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;

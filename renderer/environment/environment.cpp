@@ -84,14 +84,17 @@ EnvironmentImage decode(std::span<const uint8_t> bytes) {
 }
 
 EnvironmentImage downsampled(EnvironmentImage image, uint32_t max_width) {
-  while (image.width > max_width && image.width % 2 == 0 && image.height % 2 == 0) {
+  while (image.width > max_width) {
+    // An odd last column or row is averaged with itself: nothing is skipped.
     EnvironmentImage half;
-    half.width = image.width / 2;
-    half.height = image.height / 2;
+    half.width = (image.width + 1) / 2;
+    half.height = std::max(1u, (image.height + 1) / 2);
     half.rgb.resize(size_t(half.width) * half.height * 3);
     for (uint32_t y = 0; y < half.height; ++y)
       for (uint32_t x = 0; x < half.width; ++x) {
-        glm::vec3 s = image.texel(2 * x, 2 * y) + image.texel(2 * x + 1, 2 * y) + image.texel(2 * x, 2 * y + 1) + image.texel(2 * x + 1, 2 * y + 1);
+        uint32_t x0 = 2 * x, y0 = std::min(2 * y, image.height - 1);
+        uint32_t x1 = std::min(x0 + 1, image.width - 1), y1 = std::min(y0 + 1, image.height - 1);
+        glm::vec3 s = image.texel(x0, y0) + image.texel(x1, y0) + image.texel(x0, y1) + image.texel(x1, y1);
         float* o = &half.rgb[(size_t(y) * half.width + x) * 3];
         o[0] = 0.25f * s.r, o[1] = 0.25f * s.g, o[2] = 0.25f * s.b;
       }

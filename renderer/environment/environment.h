@@ -39,7 +39,8 @@ EnvironmentImage decode(std::span<const uint8_t> bytes);
 // The same checks for an image made in memory; "" when it is valid.
 std::string invalid_reason(const EnvironmentImage& image);
 
-// Halved by 2x2 box averages (which keep a sun's energy) until at most `max_width` wide.
+// Halved by 2x2 box averages (which keep a sun's energy; an odd last column or row is averaged
+// with itself) until at most `max_width` wide.
 EnvironmentImage downsampled(EnvironmentImage image, uint32_t max_width);
 constexpr uint32_t kMaxKeptWidth = 4096;  // what the GPU keeps of a larger upload
 
