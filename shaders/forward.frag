@@ -13,8 +13,7 @@ layout(location = 0) out vec4 o_color;
 
 void main() {
   MaterialSample m = sample_material();
-  vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
-                                    : normalize(frame.camera_pos.xyz - v_position);
+  vec3 v = view_direction(v_position);
   if (material.transmission.w > 0.0) {
     // A glow (rim) material, as the Porsche showcase's: its emissive colour, brighter towards the
     // silhouette by (1 - n.v)^power, added over what is there (alpha 0).

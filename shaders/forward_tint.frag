@@ -13,8 +13,7 @@ layout(location = 0) out vec4 o_color;
 
 void main() {
   MaterialSample m = sample_material();
-  vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
-                                    : normalize(frame.camera_pos.xyz - v_position);
+  vec3 v = view_direction(v_position);
   Surface s;
   s.albedo = clamp(m.base_color.rgb, 0.0, 1.0);
   s.metallic = m.metallic;

@@ -156,17 +156,8 @@ void main() {
   s.reflectivity = mat.y;
   s.roughness = mat.z;
   s.occlusion = 1.0;
-  s.coat = 0.0;
-  s.coat_roughness = 0.0;
-  s.coat_normal = s.normal;
-  if (frame.ambient_ground.w > 0.5 && mat.w > 0.75) {  // the stage has no coat
-    vec4 c = texelFetch(g_coat, px, 0);
-    s.coat = c.x;
-    s.coat_roughness = c.y;
-    s.coat_normal = decode_normal(c.zw);
-  }
-  vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
-                                    : normalize(frame.camera_pos.xyz - s.position);
+  coat_from_gbuffer(s, g_coat, px, mat.w);
+  vec3 v = view_direction(s.position);
   // A normal facing away from the eye (interpolation, normal maps) reflects as if at grazing.
   vec3 n = s.normal;
   float n_v = clamp(abs(dot(n, v)), 1e-4, 1.0);

@@ -22,6 +22,20 @@ struct Surface {
 
 const float COAT_F0 = 0.04;  // the extension's IOR 1.5
 
+// A deferred pixel's coat: none, unless the frame has a coat target (frame.ambient_ground.w) and
+// the pixel is the scene's (material.w; the stage has no coat). `coat` is gbuffer_coat.frag's.
+void coat_from_gbuffer(inout Surface s, sampler2D coat, ivec2 px, float material_w) {
+  s.coat = 0.0;
+  s.coat_roughness = 0.0;
+  s.coat_normal = s.normal;
+  if (frame.ambient_ground.w > 0.5 && material_w > 0.75) {
+    vec4 c = texelFetch(coat, px, 0);
+    s.coat = c.x;
+    s.coat_roughness = c.y;
+    s.coat_normal = decode_normal(c.zw);
+  }
+}
+
 vec3 surface_f0(Surface s) { return mix(vec3(0.16 * s.reflectivity * s.reflectivity), s.albedo, s.metallic); }
 
 float d_ggx(float n_h, float a2) {

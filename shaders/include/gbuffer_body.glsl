@@ -17,8 +17,7 @@ void main() {
   MaterialSample m = sample_material();
   if (int(material.params2.y) == SR_ALPHA_MASK && m.base_color.a < material.params.z) discard;
   if (material.coat.w > 0.5) {
-    vec3 v = frame.camera_pos.w > 0.5 ? normalize(frame.ray_dir[0].xyz + frame.ray_dir[2].xyz)
-                                      : normalize(frame.camera_pos.xyz - v_position);
+    vec3 v = view_direction(v_position);
     apply_carpaint(m, v);
   }
   g_albedo = vec4(clamp(m.base_color.rgb, 0.0, 1.0), m.occlusion);
