@@ -155,7 +155,7 @@ int main(int argc, char** argv) {
         double sum = 0;
         for (auto& p : r.passes) sum += p.gpu_ms;
         sums.push_back(sum);
-        own.push_back(effect.empty() ? 0.0 : effects::effect_gpu_ms(r.passes, effect));
+        own.push_back(effect.empty() ? 0.0 : effects::effect_gpu_ms(r.passes, renderer.effect_info(effect)));
       }
       if (effect_ms) *effect_ms = median(own);
       return median(sums);

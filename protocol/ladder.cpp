@@ -22,7 +22,7 @@ nlohmann::json ladder_json(const LadderResult& l) {
           {"height", l.height},
           {"frames", l.frames},
           {"pixels", l.pixels},
-          {"reference", {{"rung", "reference"}, {"ms", l.reference_ms}}},
+          {"reference", {{"rung", l.reference_rung}, {"ms", l.reference_ms}}},
           {"rungs", rungs}};
 }
 
@@ -58,7 +58,7 @@ std::string ladder_svg(const LadderResult& l) {
     << "\" font-family=\"sans-serif\" font-size=\"12\">\n";
   s << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
   s << "<text x=\"" << W / 2 << "\" y=\"22\" text-anchor=\"middle\" font-size=\"14\">" << xml(l.effect) << ": error against "
-    << "the reference (" << xml(l.output) << ", " << l.width << "x" << l.height << ") and GPU time</text>\n";
+    << xml(l.reference_rung) << " (" << xml(l.output) << ", " << l.width << "x" << l.height << ") and GPU time</text>\n";
   // Axes with five ticks each.
   s << "<line x1=\"" << left << "\" y1=\"" << H - bottom << "\" x2=\"" << W - right << "\" y2=\"" << H - bottom
     << "\" stroke=\"black\"/>\n<line x1=\"" << left << "\" y1=\"" << top << "\" x2=\"" << left << "\" y2=\"" << H - bottom
@@ -69,9 +69,9 @@ std::string ladder_svg(const LadderResult& l) {
     s << "<text x=\"" << left - 6 << "\" y=\"" << Y(e) + 4 << "\" text-anchor=\"end\">" << num(e) << "</text>\n";
   }
   s << "<text x=\"" << (left + W - right) / 2 << "\" y=\"" << H - 18 << "\" text-anchor=\"middle\">GPU ms (median of "
-    << l.frames << " frames, the effect's own passes)</text>\n";
-  s << "<text transform=\"translate(18 " << (top + H - bottom) / 2 << ") rotate(-90)\" text-anchor=\"middle\">RMSE against the "
-    << "reference</text>\n";
+    << l.frames << " frames, the passes the effect runs or changes)</text>\n";
+  s << "<text transform=\"translate(18 " << (top + H - bottom) / 2 << ") rotate(-90)\" text-anchor=\"middle\">RMSE against "
+    << xml(l.reference_rung) << "</text>\n";
   // The Pareto front: rungs no other rung beats in both time and error, joined by time.
   std::vector<const LadderRung*> sorted;
   for (auto& r : l.rungs) sorted.push_back(&r);

@@ -100,6 +100,8 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
     u.flip_color = glm::vec4(cp.flip_color, 0.0f);
     u.transmission = glm::vec4(mat.transmission, mat.thickness, mat.attenuation_distance, mat.glow_power);
     u.attenuation = glm::vec4(mat.attenuation_color, 0.0f);
+    u.uv_set_d = glm::ivec4(mat.textures[scene::sheen_color].texcoord, mat.textures[scene::sheen_roughness].texcoord, 0, 0);
+    u.sheen = glm::vec4(mat.sheen_color, mat.sheen_roughness);
     std::memcpy(static_cast<char*>(materials_.mapped()) + m * slot, &u, sizeof(u));
     material_uniforms_.push_back(u);
 
@@ -122,7 +124,7 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
     w[0].pBufferInfo = &bi;
     for (int s = 0; s < scene::slot_count; ++s) {
       const scene::TextureRef& t = mat.textures[s];
-      bool srgb = s == scene::base_color || s == scene::emissive;
+      bool srgb = s == scene::base_color || s == scene::emissive || s == scene::sheen_color;
       ii[s].imageView = t.image >= 0 ? texture(uint32_t(t.image), srgb).view() : up.white_view;
       ii[s].sampler = sampler(t.sampler);
       ii[s].imageLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
@@ -177,6 +179,11 @@ void GpuScene::apply_material_overrides(const std::vector<MaterialOverride>& ove
 bool GpuScene::coated(uint32_t material) const {
   const gpu::MaterialUniforms& u = material_uniforms_.at(material);
   return u.coat.x > 0.0f || u.coat.w > 0.5f;
+}
+
+bool GpuScene::sheened(uint32_t material) const {
+  const gpu::MaterialUniforms& u = material_uniforms_.at(material);
+  return u.sheen.r > 0.0f || u.sheen.g > 0.0f || u.sheen.b > 0.0f;
 }
 
 GpuScene::~GpuScene() = default;

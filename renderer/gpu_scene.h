@@ -42,6 +42,8 @@ class GpuScene {
   uint64_t gpu_bytes() const { return bytes_; }
   // Whether a material has a clear coat (or is car paint) with the overrides last applied.
   bool coated(uint32_t material) const;
+  // Whether it has a sheen (KHR_materials_sheen's colour is not black).
+  bool sheened(uint32_t material) const;
   // Sets every material's factors to the glTF's, with `overrides` on top, rewriting only the
   // uniform slots that change. Call between frames (the render thread waits on each frame).
   void apply_material_overrides(const std::vector<MaterialOverride>& overrides) const;

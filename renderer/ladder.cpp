@@ -68,7 +68,7 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
                              const LadderProgress& progress) {
   const effects::EffectInfo& info = effects::find_effect(effects_, effect).info();
   if (!info.output) throw invalid_input("effect " + effect + " has no output of its own to measure");
-  if (!info.rung("reference")) throw invalid_input("effect " + effect + " has no reference rung to measure against");
+  if (!info.rung(info.reference)) throw invalid_input("effect " + effect + " has no reference rung to measure against");
   frames = std::clamp(frames, 1u, 100u);
 
   FrameSettings f = base;
@@ -78,32 +78,36 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
   LadderResult out;
   out.effect = effect;
   out.output = to_string(*info.output);
+  out.reference_rung = info.reference;
   out.width = f.width;
   out.height = f.height;
   out.frames = frames;
 
   f.effects[effect].enabled = true;
-  f.effects[effect].rung = "reference";
+  f.effects[effect].rung = info.reference;
   auto t = std::chrono::steady_clock::now();
   auto since = [t] { return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count(); };
-  size_t total = info.rungs.size(), done = 0;  // every rung, the reference among them
+  // A reference that is one of the effect's models rather than ground truth computed another way
+  // (specular's ggx) is timed as a rung too, at no error: the chart shows what it costs.
+  const bool reference_is_model = info.reference != "reference";
+  size_t total = info.rungs.size() + reference_is_model, done = 0;  // every rung, the reference among them
   RenderResult ref = render(gpu, f);
   out.reference_ms = since();
-  if (progress) progress({"reference", nullptr, ++done, total, since()});
+  if (progress) progress({info.reference, nullptr, ++done, total, since()});
   const std::vector<float> truth = measured(*ref.layer(*info.output));
   const std::vector<float>& depth = ref.layer(Output::depth)->data;
   std::vector<bool> mask(depth.size());
   for (size_t i = 0; i < depth.size(); ++i) out.pixels += (mask[i] = depth[i] > 0.0f);
 
   for (auto& rung : info.rungs) {
-    if (rung.name == "reference") continue;
+    if (rung.name == info.reference && !reference_is_model) continue;
     f.effects[effect].rung = rung.name;
     std::vector<double> ms;
     RenderResult r;
     for (uint32_t k = 0; k < frames + 1; ++k) {  // the first frame makes pipelines and memory: not counted
       r = render(gpu, f);
       if (k == 0) continue;
-      ms.push_back(effects::effect_gpu_ms(r.passes, effect));
+      ms.push_back(effects::effect_gpu_ms(r.passes, info));
     }
     LadderRung lr;
     lr.rung = rung.name;

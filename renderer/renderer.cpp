@@ -113,6 +113,10 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
     board["gbuffer.coat"] = gb.coat;
     f.constants.ambient_ground.w = 1.0f;  // lighting.frag and ibl.comp: the G-buffer has a clear coat
   }
+  if (gb.sheen) {
+    board["gbuffer.sheen"] = gb.sheen;
+    f.constants.shading.y = 1;  // lighting.frag and ibl.comp: the G-buffer has a sheen
+  }
   effects::EffectFrame frame{g, f, params, board};
   effects::add_stage(effects_, effects::Stage::before_lighting, frame, *report);
   // Ambient visibility, when an effect left one: at half size packed with view z, which the
@@ -220,6 +224,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
     } else {
       f.opaque_draws.push_back(i);
       f.has_coat = f.has_coat || gpu.coated(f.draw_material.back());
+      f.has_sheen = f.has_sheen || gpu.sheened(f.draw_material.back());
     }
   }
   std::stable_sort(blend.begin(), blend.end(), [](auto& a, auto& b) { return a.first < b.first; });
@@ -283,10 +288,12 @@ nlohmann::json Renderer::effects_catalog() const {
       presets[to_string(Quality(q))] = it == info.presets.end() ? "off" : it->second;
     }
     out.push_back({{"name", info.name}, {"help", info.help}, {"stage", stages[int(info.stage)]}, {"rungs", rungs},
-                   {"quality", presets}});
+                   {"quality", presets}, {"reference", info.reference}, {"measured_passes", info.measured_passes}});
   }
   return out;
 }
+
+const effects::EffectInfo& Renderer::effect_info(const std::string& name) const { return effects::find_effect(effects_, name).info(); }
 
 nlohmann::json effects_json(const std::vector<effects::EffectRun>& runs) {
   nlohmann::json out = nlohmann::json::array();
@@ -395,7 +402,7 @@ void Renderer::record_costs(const GpuScene& gpu, const RenderResult& r) {
   for (auto& run : r.effects) {
     if (!run.added) continue;
     bool ran = false;
-    double ms = effects::effect_gpu_ms(r.passes, run.name, &ran);
+    double ms = effects::effect_gpu_ms(r.passes, effect_info(run.name), &ran);
     if (!ran) continue;  // culled: nothing measured
     double& slot = costs_[{gpu.uid(), run.name, run.rung}][pixels];
     slot = slot > 0 ? 0.5 * slot + 0.5 * ms : ms;  // a running average: frames vary

@@ -79,6 +79,8 @@ class Renderer {
   // The effect registry as JSON: each effect's name, help, stage, rungs with their parameters,
   // and the rung each quality level picks.
   nlohmann::json effects_catalog() const;
+  // The registry's effect called `name` (a RenderError, invalid input, if none).
+  const effects::EffectInfo& effect_info(const std::string& name) const;
   // Environments by id (FrameSettings::environment.id): prefiltered once here and kept until
   // removed. "studio" is built in (made on first use; warm_up() makes it now); "none" is no
   // environment. Adding an id that exists replaces it.

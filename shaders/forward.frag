@@ -33,6 +33,7 @@ void main() {
   s.coat = m.coat;
   s.coat_roughness = m.coat_roughness;
   s.coat_normal = m.coat_normal;
+  set_sheen(s, m.sheen_color, m.sheen_roughness, env_dfg, v);
   vec3 diffuse, specular;
   vec3 ambient_diffuse, ambient_specular;
   forward_ambient(s, v, ambient_diffuse, ambient_specular);

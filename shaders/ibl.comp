@@ -26,10 +26,11 @@ layout(set = 1, binding = 6) uniform samplerCube env_map1;
 layout(set = 1, binding = 7) uniform samplerCube env_map2;
 layout(set = 1, binding = 8) uniform sampler2D env_source;
 layout(set = 1, binding = 9) uniform sampler2D dfg;
-layout(set = 1, binding = 10) uniform sampler2D g_coat;  // when frame.ambient_ground.w is 1
-layout(set = 1, binding = 11, std430) readonly buffer EnvBlock { EnvironmentLight env_light; };
-layout(set = 1, binding = 12, rgba16f) uniform writeonly image2D o_diffuse;
-layout(set = 1, binding = 13, rgba16f) uniform writeonly image2D o_specular;
+layout(set = 1, binding = 10) uniform sampler2D g_coat;   // when frame.ambient_ground.w is 1
+layout(set = 1, binding = 11) uniform sampler2D g_sheen;  // when frame.shading.y is 1
+layout(set = 1, binding = 12, std430) readonly buffer EnvBlock { EnvironmentLight env_light; };
+layout(set = 1, binding = 13, rgba16f) uniform writeonly image2D o_diffuse;
+layout(set = 1, binding = 14, rgba16f) uniform writeonly image2D o_specular;
 layout(push_constant) uniform Push { ivec4 extent; } push;  // xy frame size, z reference samples
 
 vec3 env_radiance_lod0(vec3 d) {
@@ -80,6 +81,10 @@ void reference(Surface s, vec3 v, ivec2 px, out vec3 diffuse, out vec3 specular)
   vec3 diffuse_scale = max(1.0 - albedo_f * compensation, vec3(0.0));
   diffuse = vec3(0.0);
   specular = vec3(0.0);
+  // The sheen's lobe from all the samples, and its albedo from the same ones (environment 1).
+  bool sheen = s.sheen_albedo > 0.0;
+  vec3 sheen_light = vec3(0.0);
+  float sheen_albedo = 0.0;
   for (uint i = 0u; i < total; ++i) {
     vec2 u = fract(hammersley(i / 2u, half_count) + rot + (i % 2u == 1u ? vec2(0.5, 0.25) : vec2(0.0)));
     vec3 l;
@@ -100,9 +105,20 @@ void reference(Surface s, vec3 v, ivec2 px, out vec3 diffuse, out vec3 specular)
     vec3 radiance = env_radiance_lod0(l);
     specular += f_schlick(f0, v_h) * (d * v_smith_ggx_correlated(n_v, n_l, a2) * n_l / pdf) * radiance;
     diffuse += radiance * (n_l / PI / pdf);
+    if (sheen) {
+      float w = sheen_dv(n_h, n_v, n_l, s.sheen_roughness) * n_l / pdf;
+      sheen_albedo += w;
+      sheen_light += w * radiance;
+    }
   }
   specular *= compensation / float(total);
   diffuse *= diffuse_scale / float(total);
+  if (sheen) {  // normalized as set_sheen does, by its own estimate of the albedo
+    float e = sheen_albedo / float(total), norm = e > 1.0 ? 1.0 / e : 1.0;
+    float scale = 1.0 - max3(s.sheen_color) * e * norm;
+    diffuse *= scale;
+    specular = specular * scale + s.sheen_color * sheen_light * (norm / float(total));
+  }
   if (s.coat > 0.0) {
     // The coat by the same layering as the split sum: its lobe's radiance, and its directional
     // albedo (from the same samples, environment 1) taken from what reaches the base.
@@ -158,6 +174,7 @@ void main() {
   s.occlusion = 1.0;
   coat_from_gbuffer(s, g_coat, px, mat.w);
   vec3 v = view_direction(s.position);
+  sheen_from_gbuffer(s, g_sheen, dfg, px, mat.w, v);
   // A normal facing away from the eye (interpolation, normal maps) reflects as if at grazing.
   vec3 n = s.normal;
   float n_v = clamp(abs(dot(n, v)), 1e-4, 1.0);
@@ -175,7 +192,9 @@ void main() {
     vec3 weight = specular_weight(dfg, surface_f0(s), n_v, r, single);
     vec3 refl = env_from_world(dominant_direction(n, reflect(-v, n), max(r, MIN_ROUGHNESS)), frame.env.yz);
     specular = prefiltered_radiance(refl, r) * weight * intensity;
-    diffuse = sh9(env_light.sh, env_from_world(n, frame.env.yz)) * max(1.0 - weight, vec3(0.0)) * intensity;
+    vec3 irradiance = sh9(env_light.sh, env_from_world(n, frame.env.yz)) * intensity;  // over pi
+    diffuse = irradiance * max(1.0 - weight, vec3(0.0));
+    sheen_ambient(s, irradiance, diffuse, specular);
     if (s.coat > 0.0) {
       // The coat's lobe over the base, which gets what the coat's albedo leaves (the split sum
       // with F0 4%, single scattering: a coat never adds energy).

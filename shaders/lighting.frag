@@ -22,6 +22,10 @@ layout(set = 1, binding = 6) uniform sampler2D ibl_diffuse;
 layout(set = 1, binding = 7) uniform sampler2D ibl_specular;
 // The clear coat (gbuffer_coat.frag) when frame.ambient_ground.w is 1; else a 1x1 white texel.
 layout(set = 1, binding = 8) uniform sampler2D g_coat;
+// The sheen (gbuffer_sheen.frag) when frame.shading.y is 1; else a 1x1 white texel. The DFG table
+// gives its albedo.
+layout(set = 1, binding = 9) uniform sampler2D g_sheen;
+layout(set = 1, binding = 10) uniform sampler2D dfg;
 
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_diffuse;
@@ -56,6 +60,7 @@ void main() {
   s.roughness = mat.z;
   coat_from_gbuffer(s, g_coat, px, mat.w);
   vec3 v = view_direction(s.position);
+  sheen_from_gbuffer(s, g_sheen, dfg, px, mat.w, v);
   vec3 ambient_diffuse, ambient_specular;
   if (frame.ambient_sky.w > 0.5) {
     ambient_diffuse = texelFetch(ibl_diffuse, px, 0).rgb;

@@ -9,12 +9,12 @@ layout(location = 0) out vec4 o;
 void main() {
   vec4 s = frame.view[0] + frame.proj[0] + frame.view_proj[0] + frame.ray_origin[3] + frame.ray_dir[3] +
            frame.depth_params + frame.camera_pos + frame.viewport + frame.ambient_sky + frame.ambient_ground +
-           frame.background_top + frame.background_bottom + frame.tonemap + vec4(frame.counts) + frame.stage + frame.env;
+           frame.background_top + frame.background_bottom + frame.tonemap + vec4(frame.counts) + frame.stage + frame.env + vec4(frame.shading);
   s += env_light.sh[8] + env_light.sky + env_light.ground + env_light.maps;
   s += lights[0].position_range + lights[0].direction_type + lights[0].color_intensity + lights[0].spot;
   s += material.base_color_factor + material.emissive + material.params + material.params2 + vec4(material.uv_set_a) +
-       vec4(material.uv_set_b) + material.uv_xform[15] +
+       vec4(material.uv_set_b) + material.uv_xform[SR_MAX_UV_SLOTS * 2 - 1] +
        vec4(material.uv_set_c) + material.coat + material.flakes + material.flake_color + material.flip_color +
-       material.transmission + material.attenuation;
+       material.transmission + material.attenuation + vec4(material.uv_set_d) + material.sheen;
   o = s;
 }

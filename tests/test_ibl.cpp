@@ -29,9 +29,10 @@ namespace {
 
 constexpr uint32_t W = 64, H = 64;
 
-// A unit sphere at the origin, one material, and one directional light of intensity 0: only the
-// environment lights it.
-scene::Scene sphere_scene(int segments = 48, json material_extensions = nullptr, json material_extras = nullptr) {
+// A unit sphere at the origin, one material, and one directional light from the camera's side
+// (+z) of `light` lux, by default 0: only the environment lights it.
+scene::Scene sphere_scene(int segments = 48, json material_extensions = nullptr, json material_extras = nullptr,
+                          double light = 0.0) {
   test::GltfBuilder b;
   std::vector<float> pos;
   std::vector<uint32_t> idx;
@@ -56,7 +57,7 @@ scene::Scene sphere_scene(int segments = 48, json material_extensions = nullptr,
   }
   b.mesh(p, n, b.indices(idx), 0);
   b.j["extensionsUsed"].push_back("KHR_lights_punctual");
-  b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {{{"type", "directional"}, {"intensity", 0.0}}}}}}};
+  b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {{{"type", "directional"}, {"intensity", light}}}}}}};
   b.scene({b.node({{"mesh", 0}}), b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}})});
   return scene::import_gltf(b.glb(), scene::Bundle{}, {});
 }
@@ -143,7 +144,7 @@ TEST(Dfg, AnalyticLimits) {
   }
   EXPECT_GT(loss_prev, 0.2f);  // single scattering at roughness 1 misses a fifth or more
   auto table = env::dfg_table(8, 256);
-  glm::vec2 t = table[3 * 8 + 5];
+  glm::vec4 t = table[3 * 8 + 5];
   glm::vec2 d = env::dfg(5.5f / 8, 3.5f / 8, 256);
   EXPECT_NEAR(t.x, d.x, 1e-6f);
   EXPECT_NEAR(t.y, d.y, 1e-6f);
@@ -530,10 +531,166 @@ TEST(Materials, ExtensionsAreReadAndValidated) {
   scene::Scene defaults = sphere_scene(8, {{"SHOWROOM_materials_carpaint", all}});
   EXPECT_FLOAT_EQ(defaults.materials[0].carpaint.flake_size, all["flakeSize"].get<float>());
   EXPECT_FLOAT_EQ(defaults.materials[0].carpaint.flake_density, all["flakeDensity"].get<float>());
-  scene::Scene sheen = sphere_scene(8, {{"KHR_materials_sheen", {{"sheenColorFactor", {1, 1, 1}}}}});
+  scene::Scene sheen = sphere_scene(8, {{"KHR_materials_sheen", {{"sheenColorFactor", {1, 0.5, 0.25}}, {"sheenRoughnessFactor", 0.3}}}});
+  EXPECT_FLOAT_EQ(sheen.materials[0].sheen_color.g, 0.5f);
+  EXPECT_FLOAT_EQ(sheen.materials[0].sheen_roughness, 0.3f);
+  for (auto& w : sheen.warnings) EXPECT_EQ(w.find("KHR_materials_sheen"), std::string::npos) << w;
+  EXPECT_THROW(sphere_scene(8, {{"KHR_materials_sheen", {{"sheenColorFactor", {2, 0, 0}}}}}), RenderError);
+  EXPECT_THROW(sphere_scene(8, {{"KHR_materials_sheen", {{"sheenRoughnessFactor", -1}}}}), RenderError);
+  scene::Scene iridescent = sphere_scene(8, {{"KHR_materials_iridescence", {{"iridescenceFactor", 1.0}}}});
   bool warned = false;
-  for (auto& w : sheen.warnings) warned = warned || w.find("KHR_materials_sheen") != std::string::npos;
+  for (auto& w : iridescent.warnings) warned = warned || w.find("KHR_materials_iridescence") != std::string::npos;
   EXPECT_TRUE(warned);
+}
+
+// The sheen's albedo (the DFG table's z) against a brute-force midpoint quadrature of the same
+// lobe over the hemisphere in double precision: another way to the same integral.
+TEST(Dfg, SheenAlbedoMatchesQuadrature) {
+  for (float n_v : {0.05f, 0.3f, 0.7f, 1.0f})
+    for (float r : {0.0f, 0.3f, 0.6f, 1.0f}) {
+      const int nt = 600, np = 600;
+      double sum = 0, v[3] = {std::sqrt(std::max(0.0, 1.0 - double(n_v) * n_v)), 0.0, double(n_v)};
+      for (int i = 0; i < nt; ++i)
+        for (int j = 0; j < np; ++j) {
+          double t = (i + 0.5) * (M_PI / 2) / nt, p = (j + 0.5) * 2.0 * M_PI / np;
+          double l[3] = {std::sin(t) * std::cos(p), std::sin(t) * std::sin(p), std::cos(t)};
+          double h[3] = {v[0] + l[0], v[1] + l[1], v[2] + l[2]};
+          double hl = std::sqrt(h[0] * h[0] + h[1] * h[1] + h[2] * h[2]);
+          sum += env::sheen_dv(h[2] / hl, n_v, l[2], r) * l[2] * std::sin(t) * (M_PI / 2 / nt) * (2.0 * M_PI / np);
+        }
+      float e = env::sheen_albedo(n_v, r, 1024);
+      EXPECT_NEAR(e, sum, 0.01 * sum + 1e-4) << "n.v " << n_v << " roughness " << r;
+      EXPECT_GE(e, 0.0f);
+      // The lobe reflects more than it receives only at grazing views of smooth sheens (the
+      // shaders normalize it there: brdf.glsl's set_sheen).
+      if (n_v >= 0.3f) {
+        EXPECT_LT(e, 1.0f);
+      }
+    }
+  auto table = env::dfg_table(8, 256);
+  EXPECT_NEAR(table[3 * 8 + 5].z, env::sheen_albedo(5.5f / 8, 3.5f / 8, 256), 1e-6f);
+}
+
+// KHR_materials_sheen over the furnace: with sheen colour 1 over albedo 1 the energy stays 1 (the
+// base gets 1 - the sheen's albedo); over a black base what is left is the sheen's own albedo,
+// where the split sum's table and the reference's per-pixel Monte Carlo must agree.
+TEST(Materials, SheenInTheFurnace) {
+  Renderer& r = renderer();
+  r.add_environment("furnace", env::uniform(glm::vec3(1.0f)));
+  for (float sheen_roughness : {0.3f, 1.0f}) {
+    scene::Scene sphere = sphere_scene(48, {{"KHR_materials_sheen", {{"sheenColorFactor", {1, 1, 1}}, {"sheenRoughnessFactor", sheen_roughness}}}});
+    auto gpu = r.upload(sphere);
+    double black_mean[2] = {0, 0};
+    for (int k = 0; k < 2; ++k) {
+      std::string rung = k ? "reference" : "prefiltered";
+      SphereStats white = sphere_stats(r.render(*gpu, sphere_frame("furnace", rung, 0.5f, 0.0f)));
+      EXPECT_LT(white.mean, 1.01) << rung << " sheen roughness " << sheen_roughness;
+      EXPECT_GT(white.mean, 0.97) << rung << " sheen roughness " << sheen_roughness;
+      FrameSettings f = sphere_frame("furnace", rung, 0.5f, 0.0f);
+      f.materials[0].base_color = std::array<float, 4>{0, 0, 0, 1};
+      black_mean[k] = sphere_stats(r.render(*gpu, f)).mean;
+    }
+    std::printf("sheen roughness %.1f over a black base: prefiltered %.4f, reference %.4f\n", sheen_roughness, black_mean[0],
+                black_mean[1]);
+    EXPECT_NEAR(black_mean[0], black_mean[1], 0.03 * black_mean[1] + 0.002) << sheen_roughness;
+    EXPECT_GT(black_mean[1], 0.05) << "the sheen reflects something";
+  }
+  expect_clean(r);
+}
+
+// Under a light from the eye, the Charlie lobe lights the silhouette, not the centre, in the
+// sheen's colour; the sheen's G-buffer target exists only for scenes with a sheen.
+TEST(Materials, SheenLightsTheSilhouette) {
+  Renderer& r = renderer();
+  scene::Scene sphere =
+      sphere_scene(64, {{"KHR_materials_sheen", {{"sheenColorFactor", {1.0, 0.2, 0.2}}, {"sheenRoughnessFactor", 0.5}}}}, nullptr, 3.0);
+  scene::Scene plain = sphere_scene(64, nullptr, nullptr, 3.0);
+  auto gpu = r.upload(sphere);
+  auto gp = r.upload(plain);
+  FrameSettings f = sphere_frame("none", "", 0.5f, 0.0f);
+  f.materials[0].base_color = std::array<float, 4>{0, 0, 0, 1};
+  f.outputs = {Output::specular, Output::depth};
+  // The middle row's specular at the sphere's centre and just inside its silhouette.
+  auto row = [&](const GpuScene& g, int* edge) {
+    RenderResult res = r.render(g, f);
+    const auto& sp = res.layer(Output::specular)->data;
+    const auto& depth = res.layer(Output::depth)->data;
+    size_t nc = res.layer(Output::specular)->channels.size();
+    *edge = 0;
+    while (*edge < int(W / 2) && !(depth[size_t(H / 2) * W + *edge] > 0.0f)) ++*edge;
+    std::vector<float> out;
+    for (int x : {int(W / 2), *edge + 1})
+      for (int c = 0; c < 3; ++c) out.push_back(sp[(size_t(H / 2) * W + x) * nc + c]);
+    return out;  // centre rgb, rim rgb
+  };
+  int edge = 0;
+  std::vector<float> with = row(*gpu, &edge), without = row(*gp, &edge);
+  ASSERT_LT(edge, int(W / 2));
+  std::printf("specular under a light from the eye, centre / rim red: plain %.4f / %.4f, sheen %.4f / %.4f (rim green %.4f)\n",
+              without[0], without[3], with[0], with[3], with[4]);
+  EXPECT_GT(with[3] - without[3], 0.05f);                    // the sheen lights the silhouette,
+  EXPECT_GT(with[3] - without[3], 2.0f * (with[4] - without[4]));  // in its colour,
+  EXPECT_LE(with[0], without[0] * 1.001f + 1e-5f);           // and adds nothing where n = h
+  auto images = [&](const GpuScene& g) {
+    std::set<std::string> names;
+    json j = r.explain(g, f);  // kept: a range-for over a temporary's member dangles
+    for (auto& img : j["images"]) names.insert(img["name"].get<std::string>());
+    return names;
+  };
+  EXPECT_TRUE(images(*gpu).count("gbuffer.sheen"));
+  EXPECT_FALSE(images(*gp).count("gbuffer.sheen"));
+  expect_clean(r);
+}
+
+// specular=blinn-phong: the normalized Blinn-Phong lobe reflects what GGX's does (the same
+// integral, a similar peak: the power is chosen so they agree at normal incidence) in another
+// shape, zero roughness stays finite, and the ladder times the lighting pass for both and
+// measures the error against GGX.
+TEST(Specular, BlinnPhongAgainstGgx) {
+  Renderer& r = renderer();
+  scene::Scene sphere = sphere_scene(96, nullptr, nullptr, 2.0);
+  auto gpu = r.upload(sphere);
+  auto peak = [&](const std::string& lobe, float roughness, double* sum) {
+    FrameSettings f = sphere_frame("none", "", roughness, 1.0f);
+    f.effects["specular"].rung = lobe;
+    f.outputs = {Output::specular, Output::depth};
+    RenderResult res = r.render(*gpu, f);
+    const auto& sp = res.layer(Output::specular)->data;
+    size_t nc = res.layer(Output::specular)->channels.size();
+    double m = 0;
+    *sum = 0;
+    for (size_t i = 0; i < sp.size() / nc; ++i) {
+      EXPECT_TRUE(std::isfinite(sp[i * nc + 1]));
+      m = std::max(m, double(sp[i * nc + 1]));
+      *sum += sp[i * nc + 1];
+    }
+    return m;
+  };
+  double sum_ggx, sum_bp;
+  double ggx = peak("ggx", 0.3f, &sum_ggx), bp = peak("blinn-phong", 0.3f, &sum_bp);
+  std::printf("roughness 0.3: peak GGX %.3f, Blinn-Phong %.3f; sum GGX %.1f, Blinn-Phong %.1f\n", ggx, bp, sum_ggx, sum_bp);
+  // Near its peak GGX falls off twice as fast (1 - 2 t^2 / alpha^2 against 1 - t^2 / alpha^2), so
+  // the brightest pixel, off the exact peak, differs more than the lobes' integrals do.
+  EXPECT_NEAR(bp, ggx, 0.12 * ggx);
+  EXPECT_NEAR(sum_bp, sum_ggx, 0.03 * sum_ggx);
+  EXPECT_NE(bp, ggx);  // not the same lobe
+  double s0;
+  EXPECT_GE(peak("blinn-phong", 0.0f, &s0), 0.0);  // a sub-pixel highlight, but finite
+  EXPECT_TRUE(std::isfinite(s0));
+
+  FrameSettings f = sphere_frame("none", "", 0.3f, 1.0f);
+  LadderResult l = r.ladder(*gpu, f, "specular", 1);
+  EXPECT_EQ(l.reference_rung, "ggx");
+  ASSERT_EQ(l.rungs.size(), 2u);
+  for (auto& rung : l.rungs) {
+    EXPECT_GT(rung.median_ms, 0.0) << rung.rung;  // the lighting pass, which it changes
+    if (rung.rung == "ggx") {
+      EXPECT_EQ(rung.error.rmse, 0.0);
+    } else {
+      EXPECT_GT(rung.error.rmse, 0.0) << rung.rung;
+    }
+  }
+  expect_clean(r);
 }
 
 // Glass (KHR_materials_transmission and _volume) in front of a uniform white environment: what

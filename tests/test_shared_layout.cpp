@@ -53,6 +53,7 @@ TEST(SharedLayout, FrameUniforms) {
   CHECK_MEMBER("frame.", FrameUniforms, counts);
   CHECK_MEMBER("frame.", FrameUniforms, stage);
   CHECK_MEMBER("frame.", FrameUniforms, env);
+  CHECK_MEMBER("frame.", FrameUniforms, shading);
 }
 
 TEST(SharedLayout, EnvironmentLight) {
@@ -86,6 +87,8 @@ TEST(SharedLayout, MaterialUniforms) {
   CHECK_MEMBER("material.", MaterialUniforms, flip_color);
   CHECK_MEMBER("material.", MaterialUniforms, transmission);
   CHECK_MEMBER("material.", MaterialUniforms, attenuation);
+  CHECK_MEMBER("material.", MaterialUniforms, uv_set_d);
+  CHECK_MEMBER("material.", MaterialUniforms, sheen);
   CHECK_MEMBER("material.", MaterialUniforms, uv_xform);
 }
 
@@ -99,7 +102,7 @@ TEST(SharedLayout, ShaderBindingsAreReadFromTheSpirv) {
     if (b.set == 1 && b.type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER) ++samplers;
     if (b.set == 0 && b.type == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER) ++storage;  // frame constants, lights
   }
-  EXPECT_EQ(samplers, 9);  // depth, albedo, normal, material, ao, shadow, ambient diffuse and specular, clear coat
+  EXPECT_EQ(samplers, 11);  // depth, albedo, normal, material, ao, shadow, ambient diffuse and specular, clear coat, sheen, DFG
   EXPECT_EQ(storage, 2);
   EXPECT_NO_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}));
   EXPECT_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}),

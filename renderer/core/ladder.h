@@ -24,8 +24,9 @@ struct LadderResult {
   uint32_t width = 0, height = 0;
   uint32_t frames = 0;
   size_t pixels = 0;          // where the effect applies (for AO: every pixel with geometry)
+  std::string reference_rung = "reference";  // what the others are measured against (EffectInfo::reference)
   double reference_ms = 0;    // wall time of the reference frame (CPU rays included)
-  std::vector<LadderRung> rungs;  // the reference not among them
+  std::vector<LadderRung> rungs;  // the reference not among them, unless it is a model (EffectInfo::reference)
 };
 
 // Reported after the reference and after each rung, since a ladder takes seconds: what was just

@@ -37,6 +37,13 @@ struct EffectInfo {
   std::map<Quality, std::string> presets;
   // The output that shows the effect alone (the ladder measures rungs on it); none: the colour.
   std::optional<Output> output;
+  // The rung the ladder measures the others against: ground truth computed another way, or for
+  // an effect that swaps a model (specular), the model it approximates.
+  std::string reference = "reference";
+  // Passes of the frame the effect changes without owning them: their time counts as its cost
+  // (the ladder's and budget_ms's) beside its own passes'. The specular effect changes the
+  // lighting's BRDF, so its cost is the lighting pass's.
+  std::vector<std::string> measured_passes;
   const Rung* rung(const std::string& name) const;
   std::string rung_names() const;  // "ssao, hbao-4, hbao-8" for error details
 };
@@ -113,8 +120,9 @@ const Effect& find_effect(const std::vector<std::unique_ptr<Effect>>& effects, c
 // A parameter the request gave an effect (ao_radius: "ao", "radius"), or `fallback`.
 double effect_param(const FrameSettings& settings, const std::string& effect, const std::string& name, double fallback);
 
-// The GPU ms of an effect's own passes (named "<effect>.<pass>") among `passes`; `ran`: any did.
-double effect_gpu_ms(const std::vector<PassTiming>& passes, const std::string& effect, bool* ran = nullptr);
+// The GPU ms of an effect's own passes (named "<effect>.<pass>") and its measured_passes among
+// `passes`; `ran`: any of them ran.
+double effect_gpu_ms(const std::vector<PassTiming>& passes, const EffectInfo& effect, bool* ran = nullptr);
 
 // Refuses (RenderError, invalid input) settings that name an effect the registry lacks or a rung
 // the effect lacks; the detail lists the valid ones.

@@ -47,8 +47,8 @@ class IblEffect : public Effect {
                  {Quality::reference, "reference"}},
                 Output::color}),  // the ladder compares its linear luminance
         pass_(d.device, d.layouts, "ibl.comp",
-              {kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kBuffer,
-               kStorage, kStorage},
+              {kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled,
+               kBuffer, kStorage, kStorage},
               sizeof(IblPush)) {}
 
   bool called_for(const EffectFrame& frame) const override {
@@ -87,7 +87,9 @@ class IblEffect : public Effect {
                                     g.import_image("environment.source", env.source(), kRead),
                                     g.import_image("environment.dfg", *f.dfg, kRead),
                                     frame.board.count("gbuffer.coat") ? frame.board.at("gbuffer.coat")
-                                                                      : g.import_image("white", *f.white, kRead)};
+                                                                      : g.import_image("white", *f.white, kRead),
+                                    frame.board.count("gbuffer.sheen") ? frame.board.at("gbuffer.sheen")
+                                                                       : g.import_image("white", *f.white, kRead)};
     ResourceId light = g.import_buffer("environment.light", env.light_buffer(), sizeof(gpu::EnvironmentLight));
     ResourceId diffuse = g.create_image("ambient.diffuse", passes::kHdrFormat), specular = g.create_image("ambient.specular", passes::kHdrFormat);
     uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
@@ -102,7 +104,7 @@ class IblEffect : public Effect {
         [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
           std::vector<passes::Binding> binds;
           for (size_t i = 0; i < sampled.size(); ++i)
-            binds.push_back(passes::Binding::sampled(res.view(sampled[i]), i < 4 || i == 10 ? f.point_sampler : f.linear_sampler));
+            binds.push_back(passes::Binding::sampled(res.view(sampled[i]), i < 4 || i >= 10 ? f.point_sampler : f.linear_sampler));
           binds.push_back(passes::Binding::of(res.buffer(light)));
           binds.push_back(passes::Binding::storage(res.view(diffuse)));
           binds.push_back(passes::Binding::storage(res.view(specular)));

@@ -1,12 +1,15 @@
 // The effect registry: one line per effect. Each effect's file defines make_<name>().
 #include "effects/effect.h"
 
+#include <algorithm>
+
 #include "core/errors.h"
 
 #define SHOWROOM_EFFECTS(X) \
   X(ao)                   \
   X(shadows)              \
   X(ibl)                  \
+  X(specular)             \
   X(none)
 
 namespace showroom::effects {
@@ -44,12 +47,16 @@ const Effect& find_effect(const std::vector<std::unique_ptr<Effect>>& effects, c
   throw invalid_input("unknown effect " + quote(name) + "; the effects are: " + known);
 }
 
-double effect_gpu_ms(const std::vector<PassTiming>& passes, const std::string& effect, bool* ran) {
+double effect_gpu_ms(const std::vector<PassTiming>& passes, const EffectInfo& info, bool* ran) {
+  const std::string& effect = info.name;
   double ms = 0;
   bool any = false;
-  for (auto& p : passes)
+  for (auto& p : passes) {
     if (p.name.size() > effect.size() && p.name.compare(0, effect.size(), effect) == 0 && p.name[effect.size()] == '.')
       ms += p.gpu_ms, any = true;
+    else if (std::find(info.measured_passes.begin(), info.measured_passes.end(), p.name) != info.measured_passes.end())
+      ms += p.gpu_ms, any = true;
+  }
   if (ran) *ran = any;
   return ms;
 }

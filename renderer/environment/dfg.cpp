@@ -42,10 +42,35 @@ glm::vec2 dfg(float n_v, float roughness, uint32_t samples) {
   return {float(x / samples), float(y / samples)};
 }
 
-std::vector<glm::vec2> dfg_table(uint32_t size, uint32_t samples) {
-  std::vector<glm::vec2> t(size_t(size) * size);
+double sheen_dv(double n_h, double n_v, double n_l, double roughness) {
+  double r = std::max(double(roughness), double(kMinSheenRoughness));
+  double inv_a = 1.0 / (r * r);
+  double sin2 = std::max(0.0, 1.0 - n_h * n_h);
+  double d = (2.0 + inv_a) * std::pow(sin2, 0.5 * inv_a) / (2.0 * kPi);
+  return d / (4.0 * (n_l + n_v - n_l * n_v));
+}
+
+float sheen_albedo(float n_v, float roughness, uint32_t samples) {
+  glm::dvec3 v(std::sqrt(std::max(0.0, 1.0 - double(n_v) * n_v)), 0.0, n_v);  // n = +z
+  double e = 0;
+  for (uint32_t i = 0; i < samples; ++i) {
+    // Uniform over the hemisphere (pdf 1 / 2 pi): the lobe is wide, and grazing where it peaks.
+    double z = (i + 0.5) / samples, phi = 2.0 * kPi * reference::radical_inverse(i);
+    double s = std::sqrt(std::max(0.0, 1.0 - z * z));
+    glm::dvec3 l(s * std::cos(phi), s * std::sin(phi), z);
+    glm::dvec3 h = glm::normalize(v + l);
+    e += sheen_dv(h.z, n_v, z, roughness) * z;
+  }
+  return float(e * 2.0 * kPi / samples);
+}
+
+std::vector<glm::vec4> dfg_table(uint32_t size, uint32_t samples) {
+  std::vector<glm::vec4> t(size_t(size) * size);
   for (uint32_t j = 0; j < size; ++j)
-    for (uint32_t i = 0; i < size; ++i) t[size_t(j) * size + i] = dfg((i + 0.5f) / size, (j + 0.5f) / size, samples);
+    for (uint32_t i = 0; i < size; ++i) {
+      float n_v = (i + 0.5f) / size, r = (j + 0.5f) / size;
+      t[size_t(j) * size + i] = glm::vec4(dfg(n_v, r, samples), sheen_albedo(n_v, r, samples), 0.0f);
+    }
   return t;
 }
 

@@ -4,7 +4,8 @@
 namespace showroom::passes {
 
 LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared)
-    : pass_(device, shared, "lighting.frag", 9, {kHdrFormat, kHdrFormat}) {}
+    : pass_(device, shared, "lighting.frag", 11, {kHdrFormat, kHdrFormat}, FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED,
+            1u << 10) {}  // the DFG table, linearly
 
 LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
                                ResourceId shadow, LightTargets ambient) const {
@@ -17,7 +18,8 @@ LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBuffer
     return id ? id : white;
   };
   std::vector<ResourceId> inputs{gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow),
-                                 or_white(ambient.diffuse), or_white(ambient.specular), or_white(gb.coat)};
+                                 or_white(ambient.diffuse), or_white(ambient.specular), or_white(gb.coat), or_white(gb.sheen),
+                                 g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL)};
   g.add_pass(
       "lighting",
       [&](PassBuilder& b) {

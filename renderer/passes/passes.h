@@ -24,6 +24,7 @@ constexpr VkFormat kNormalFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkFormat kMaterialFormat = VK_FORMAT_R8G8B8A8_UNORM;
 constexpr VkFormat kHdrFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkFormat kCoatFormat = VK_FORMAT_R16G16B16A16_SFLOAT;  // coat factor, roughness, octahedral normal
+constexpr VkFormat kSheenFormat = VK_FORMAT_R8G8B8A8_SRGB;        // sheen colour (sRGB like albedo), roughness (linear alpha)
 constexpr VkFormat kDisplayFormat = VK_FORMAT_R8G8B8A8_SRGB;
 constexpr VkFormat kIdsFormat = VK_FORMAT_R32G32_UINT;  // node, material
 constexpr VkFormat kAovDepthFormat = VK_FORMAT_R32_SFLOAT;
@@ -81,6 +82,7 @@ struct FrameSetup {
   std::vector<uint32_t> opaque_draws;  // OPAQUE and MASK
   std::vector<uint32_t> blend_draws;   // BLEND, sorted back to front
   bool has_coat = false;               // an opaque draw's material has a clear coat (or is car paint)
+  bool has_sheen = false;              // an opaque draw's material has a sheen (KHR_materials_sheen)
   std::vector<bool> transmissive;      // per scene draw: its material transmits (glass)
   std::vector<scene::Light> lights;    // what the frame is lit with (studio.h)
   int shadowed_light = -1;             // index into lights (studio.h's shadowed_light)
@@ -96,7 +98,8 @@ struct FrameSetup {
 
 struct GBufferTargets {
   ResourceId depth, albedo, normal, material, emission;
-  ResourceId coat = 0;  // only when FrameSetup::has_coat
+  ResourceId coat = 0;   // only when FrameSetup::has_coat
+  ResourceId sheen = 0;  // only when FrameSetup::has_sheen
 };
 struct LightTargets {
   ResourceId diffuse, specular;
@@ -208,7 +211,8 @@ class GBufferPass {
                      const std::string& prefix = "") const;
 
  private:
-  ScenePass pass_, coat_pass_;
+  // By what the G-buffer holds: bit 0 a coat target, bit 1 a sheen target.
+  ScenePass passes_[4];
 };
 
 class LightingPass {
@@ -217,7 +221,7 @@ class LightingPass {
   // `ao`: ambient visibility (shaders/lighting.frag), `shadow`: the shadowed light's visibility
   // at frame size, `ambient`: the environment's light (the ibl effect's diffuse and specular);
   // 0 for none (the white texel; without ambient, the hemisphere of the frame constants).
-  // The clear coat (gb.coat) when the G-buffer has one.
+  // The clear coat (gb.coat) and the sheen (gb.sheen) when the G-buffer has them.
   LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0, ResourceId shadow = 0,
                    LightTargets ambient = {0, 0}) const;
 

@@ -138,6 +138,9 @@ const std::map<std::string, Kind>& kinds() {
       {"KHR_materials_clearcoat",
        {{"clearcoatFactor", T::number}, {"clearcoatTexture", T::object, "textureInfo"}, {"clearcoatRoughnessFactor", T::number},
         {"clearcoatRoughnessTexture", T::object, "textureInfo"}, {"clearcoatNormalTexture", T::object, "normalTextureInfo"}}},
+      {"KHR_materials_sheen",
+       {{"sheenColorFactor", T::numbers, nullptr, 3}, {"sheenColorTexture", T::object, "textureInfo"},
+        {"sheenRoughnessFactor", T::number}, {"sheenRoughnessTexture", T::object, "textureInfo"}}},
       {"KHR_materials_transmission", {{"transmissionFactor", T::number}, {"transmissionTexture", T::object, "textureInfo"}}},
       {"KHR_materials_volume",
        {{"thicknessFactor", T::number}, {"thicknessTexture", T::object, "textureInfo"}, {"attenuationDistance", T::number},
@@ -165,6 +168,7 @@ const char* extension_kind(const std::string& owner, const std::string& ext) {
       {{"material", "KHR_materials_clearcoat"}, "KHR_materials_clearcoat"},
       {{"material", "SHOWROOM_materials_carpaint"}, "SHOWROOM_materials_carpaint"},
       {{"material", "KHR_materials_transmission"}, "KHR_materials_transmission"},
+      {{"material", "KHR_materials_sheen"}, "KHR_materials_sheen"},
       {{"material", "KHR_materials_volume"}, "KHR_materials_volume"},
       {{"textureInfo", "KHR_texture_transform"}, "KHR_texture_transform"},
       {{"normalTextureInfo", "KHR_texture_transform"}, "KHR_texture_transform"},
@@ -273,7 +277,8 @@ const std::vector<std::string>& supported_extensions() {
                                              "KHR_materials_variants",  "KHR_texture_transform",
                                              "KHR_materials_ior",       "KHR_materials_specular",
                                              "KHR_materials_clearcoat", "SHOWROOM_materials_carpaint",
-                                             "KHR_materials_transmission", "KHR_materials_volume"};
+                                             "KHR_materials_transmission", "KHR_materials_volume",
+                                             "KHR_materials_sheen"};
   return s;
 }
 

@@ -38,6 +38,8 @@ enum TextureSlot {
   clearcoat,            // KHR_materials_clearcoat: R is the factor
   clearcoat_roughness,  // G is the roughness
   clearcoat_normal,
+  sheen_color,          // KHR_materials_sheen: RGB (sRGB) scales the colour
+  sheen_roughness,      // A scales the roughness
   slot_count
 };
 
@@ -65,6 +67,9 @@ struct Material {
   float reflectivity = 0.5f;  // dielectric F0 = 0.16 * reflectivity^2 (Filament's): from KHR_materials_ior and _specular
   float clearcoat = 0.0f, clearcoat_roughness = 0.0f, clearcoat_normal_scale = 1.0f;  // KHR_materials_clearcoat
   CarPaint carpaint;
+  // KHR_materials_sheen (fabric): a Charlie-distribution sheen lobe of this colour over the base.
+  glm::vec3 sheen_color{0.0f};
+  float sheen_roughness = 0.0f;
   // KHR_materials_transmission (the factor; drawn as glass in the forward pass) and
   // KHR_materials_volume (Beer-Lambert: sigma = -ln(attenuation_color) / attenuation_distance).
   float transmission = 0.0f;

@@ -18,9 +18,61 @@ struct Surface {
   float coat;
   float coat_roughness;
   vec3 coat_normal;
+  // KHR_materials_sheen: a sheen lobe of this colour over the base (under the coat), which scales
+  // the base by 1 - max(colour) sheen_albedo. Black: none.
+  vec3 sheen_color;
+  float sheen_roughness;
+  float sheen_albedo;  // the lobe's directional albedo at n.v (the DFG table's z), at most 1
+  float sheen_norm;    // what the lobe is scaled by so that it reflects at most what it receives
 };
 
 const float COAT_F0 = 0.04;  // the extension's IOR 1.5
+const float MIN_SHEEN_ROUGHNESS = 0.07;  // renderer/environment/dfg.h's kMinSheenRoughness
+
+float max3(vec3 c) { return max(c.r, max(c.g, c.b)); }
+
+// The sheen of a surface; `dfg` is the split-sum table (renderer/environment/dfg.h), whose z is
+// the sheen's albedo by n.v and sheen roughness.
+void set_sheen(inout Surface s, vec3 color, float roughness, sampler2D dfg, vec3 v) {
+  s.sheen_color = color;
+  s.sheen_roughness = roughness;
+  s.sheen_albedo = 0.0;
+  s.sheen_norm = 1.0;
+  if (max3(color) > 0.0) {
+    // Neubelt's visibility is not energy conserving at grazing views of smooth sheens (the
+    // albedo reaches 1.8 at n.v 0.05): there the lobe is scaled to an albedo of 1.
+    float n_v = clamp(abs(dot(s.normal, v)), 1e-4, 1.0);
+    float e = textureLod(dfg, vec2(n_v, clamp(roughness, 0.0, 1.0)), 0.0).z;
+    s.sheen_norm = e > 1.0 ? 1.0 / e : 1.0;
+    s.sheen_albedo = min(e, 1.0);
+  }
+}
+
+// A deferred pixel's sheen: none, unless the frame has a sheen target (frame.shading.y) and the
+// pixel is the scene's (material.w). `sheen` is gbuffer_sheen.frag's.
+void sheen_from_gbuffer(inout Surface s, sampler2D sheen, sampler2D dfg, ivec2 px, float material_w, vec3 v) {
+  vec4 c = frame.shading.y == 1 && material_w > 0.75 ? texelFetch(sheen, px, 0) : vec4(0.0);
+  set_sheen(s, c.rgb, c.a, dfg, v);
+}
+
+// The sheen lobe's D V (renderer/environment/dfg.h's sheen_dv, which the table integrates).
+float sheen_dv(float n_h, float n_v, float n_l, float roughness) {
+  float r = max(roughness, MIN_SHEEN_ROUGHNESS);
+  float inv_a = 1.0 / (r * r);
+  float sin2 = max(1.0 - n_h * n_h, 0.0);
+  float d = (2.0 + inv_a) * pow(sin2, 0.5 * inv_a) / (2.0 * PI);
+  return d / (4.0 * (n_l + n_v - n_l * n_v));
+}
+
+// The sheen's ambient: the base's light scaled down, and the lobe's albedo times `radiance`, the
+// mean radiance about the normal (the lobe is wide: the irradiance stands in for a
+// Charlie-prefiltered map).
+void sheen_ambient(Surface s, vec3 radiance, inout vec3 diffuse, inout vec3 specular) {
+  if (s.sheen_albedo <= 0.0) return;
+  float scale = 1.0 - max3(s.sheen_color) * s.sheen_albedo;
+  diffuse *= scale;
+  specular = specular * scale + s.sheen_color * s.sheen_albedo * radiance;
+}
 
 // A deferred pixel's coat: none, unless the frame has a coat target (frame.ambient_ground.w) and
 // the pixel is the scene's (material.w; the stage has no coat). `coat` is gbuffer_coat.frag's.
@@ -47,6 +99,21 @@ float v_smith_ggx_correlated(float n_v, float n_l, float a2) {
   float gl = n_v * sqrt(n_l * n_l * (1.0 - a2) + a2);
   return 0.5 / max(gv + gl, 1e-7);
 }
+// The Porsche showcase's "normalized Blinn-Phong" as Hoffman writes it ("Crafting Physically
+// Motivated Shading Models for Game Development", SIGGRAPH 2010): D V = (p + 8) / (8 pi) (n.h)^p,
+// its visibility folded into the normalization, with the power from GGX's alpha by Walter et
+// al.'s equivalence p = 2 / alpha^2 - 2 (the two agree at normal incidence).
+float dv_blinn_phong(float n_h, float a2) {
+  float p = max(2.0 / a2 - 2.0, 1e-4);
+  return (p + 8.0) / (8.0 * PI) * pow(n_h, p);
+}
+
+// Direct specular's D V: the specular effect picks the lobe (frame.shading.x), GGX by default.
+float specular_dv(float n_h, float n_v, float n_l, float a2) {
+  if (frame.shading.x == SR_SPECULAR_BLINN_PHONG) return dv_blinn_phong(n_h, a2);
+  return d_ggx(n_h, a2) * v_smith_ggx_correlated(n_v, n_l, a2);
+}
+
 vec3 f_schlick(vec3 f0, float v_h) {
   float f = pow(1.0 - v_h, 5.0);
   return f0 + (1.0 - f0) * f;
@@ -90,8 +157,13 @@ void shade_light(Surface s, vec3 v, LightData l, inout vec3 diffuse, inout vec3 
   float r = max(s.roughness, MIN_ROUGHNESS);
   float a2 = r * r * r * r;
   vec3 f = f_schlick(surface_f0(s), v_h);
-  vec3 base_specular = f * (d_ggx(n_h, a2) * v_smith_ggx_correlated(n_v, n_l, a2)) * e * n_l;
+  vec3 base_specular = f * specular_dv(n_h, n_v, n_l, a2) * e * n_l;
   vec3 base_diffuse = (1.0 - f) * e * (n_l / PI);
+  if (s.sheen_albedo > 0.0) {
+    float scale = 1.0 - max3(s.sheen_color) * s.sheen_albedo;
+    base_specular = base_specular * scale + s.sheen_color * (sheen_dv(n_h, n_v, n_l, s.sheen_roughness) * s.sheen_norm * n_l) * e;
+    base_diffuse *= scale;
+  }
   if (s.coat > 0.0) {
     // The coat reflects Fc of the light at its own lobe; the base gets 1 - Fc of it.
     float fc = f_schlick(vec3(COAT_F0), v_h).x * s.coat;
@@ -101,7 +173,7 @@ void shade_light(Surface s, vec3 v, LightData l, inout vec3 diffuse, inout vec3 
       float c_h = clamp(dot(s.coat_normal, h), 0.0, 1.0);
       float rc = max(s.coat_roughness, MIN_ROUGHNESS);
       float ac2 = rc * rc * rc * rc;
-      specular += fc * d_ggx(c_h, ac2) * v_smith_ggx_correlated(c_v, c_l, ac2) * e * c_l;
+      specular += fc * specular_dv(c_h, c_v, c_l, ac2) * e * c_l;
     }
     base_specular *= 1.0 - fc;
     base_diffuse *= 1.0 - fc;
@@ -132,8 +204,10 @@ void hemisphere_ambient(Surface s, vec3 v, vec3 sky, vec3 ground, out vec3 diffu
   vec3 refl = reflect(-v, s.normal);
   // Rough surfaces see the hemisphere's average rather than one direction.
   vec3 spec_dir = normalize(mix(refl, s.normal, r * r));
-  diffuse = mix(ground, sky, clamp(s.normal.y * 0.5 + 0.5, 0.0, 1.0)) * (1.0 - env_brdf);
+  vec3 around_normal = mix(ground, sky, clamp(s.normal.y * 0.5 + 0.5, 0.0, 1.0));
+  diffuse = around_normal * (1.0 - env_brdf);
   specular = mix(ground, sky, clamp(spec_dir.y * 0.5 + 0.5, 0.0, 1.0)) * env_brdf;
+  sheen_ambient(s, around_normal, diffuse, specular);
   if (s.coat > 0.0) {
     float c_v = clamp(abs(dot(s.coat_normal, v)), 1e-4, 1.0);
     vec2 cab = env_brdf_approx(c_v, s.coat_roughness);

@@ -21,7 +21,9 @@ void forward_ambient(Surface s, vec3 v, out vec3 diffuse, out vec3 specular) {
   vec3 weight = specular_weight(env_dfg, surface_f0(s), n_v, r, single);
   vec3 refl = env_from_world(dominant_direction(n, reflect(-v, n), max(r, MIN_ROUGHNESS)), frame.env.yz);
   specular = textureLod(env_specular, refl, r * levels).rgb * weight * intensity;
-  diffuse = sh9(env_light.sh, env_from_world(n, frame.env.yz)) * max(1.0 - weight, vec3(0.0)) * intensity;
+  vec3 irradiance = sh9(env_light.sh, env_from_world(n, frame.env.yz)) * intensity;  // over pi
+  diffuse = irradiance * max(1.0 - weight, vec3(0.0));
+  sheen_ambient(s, irradiance, diffuse, specular);
   if (s.coat > 0.0) {
     float c_v = clamp(abs(dot(s.coat_normal, v)), 1e-4, 1.0);
     float rc = clamp(s.coat_roughness, 0.0, 1.0);

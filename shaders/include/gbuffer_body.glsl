@@ -1,5 +1,7 @@
-// The G-buffer of the Helix deferred path (gbuffer.frag; gbuffer_coat.frag defines
-// SR_GBUFFER_COAT for scenes with a clear-coated material, and writes its fifth target). Emission
+// The G-buffer of the Helix deferred path (gbuffer.frag). Scenes with a clear-coated material
+// draw with SR_GBUFFER_COAT defined (gbuffer_coat.frag), which writes the coat's target; scenes
+// with a sheen with SR_GBUFFER_SHEEN (gbuffer_sheen.frag, and gbuffer_coat_sheen.frag for both),
+// which writes the sheen's after it. Emission
 // gets a target of its own rather than Helix's albedo-scaled alpha, since glTF's emissive colour
 // is independent of the base colour.
 #include "frame.glsl"
@@ -11,6 +13,12 @@ layout(location = 2) out vec4 g_material;  // x metallic, y reflectivity, z roug
 layout(location = 3) out vec4 g_emission;  // rgb emitted radiance
 #ifdef SR_GBUFFER_COAT
 layout(location = 4) out vec4 g_coat;      // x clear coat factor, y its roughness, zw its octahedral normal
+#define SR_SHEEN_LOCATION 5
+#else
+#define SR_SHEEN_LOCATION 4
+#endif
+#ifdef SR_GBUFFER_SHEEN
+layout(location = SR_SHEEN_LOCATION) out vec4 g_sheen;  // rgb sheen colour (sRGB-encoded storage), a sheen roughness
 #endif
 
 void main() {
@@ -26,5 +34,8 @@ void main() {
   g_emission = vec4(finite_or_zero(max(m.emission, vec3(0.0))), 1.0);
 #ifdef SR_GBUFFER_COAT
   g_coat = vec4(m.coat, m.coat_roughness, encode_normal(m.coat_normal));
+#endif
+#ifdef SR_GBUFFER_SHEEN
+  g_sheen = vec4(m.sheen_color, m.sheen_roughness);
 #endif
 }

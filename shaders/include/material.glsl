@@ -1,4 +1,4 @@
-// Set 1: one glTF material: factors, texture transforms and its five texture slots.
+// Set 1: one glTF material: factors, texture transforms and its texture slots (SR_TEX_*).
 // A storage buffer for the reason frame.glsl gives.
 layout(set = 1, binding = 0, std430) readonly buffer MaterialBlock { MaterialUniforms material; };
 layout(set = 1, binding = 1) uniform sampler2D tex_base_color;
@@ -9,6 +9,8 @@ layout(set = 1, binding = 5) uniform sampler2D tex_emissive;
 layout(set = 1, binding = 6) uniform sampler2D tex_clearcoat;
 layout(set = 1, binding = 7) uniform sampler2D tex_clearcoat_roughness;
 layout(set = 1, binding = 8) uniform sampler2D tex_clearcoat_normal;
+layout(set = 1, binding = 9) uniform sampler2D tex_sheen_color;
+layout(set = 1, binding = 10) uniform sampler2D tex_sheen_roughness;
 
 layout(push_constant) uniform DrawPush { uint node_id; uint material_id; } draw;
 
@@ -22,6 +24,7 @@ layout(location = 5) in vec4 v_color;
 bool has_texture(int slot) { return (material.uv_set_b.y & (1 << slot)) != 0; }
 
 int uv_set(int slot) {
+  if (slot >= SR_TEX_SHEEN_COLOR) return material.uv_set_d[slot - SR_TEX_SHEEN_COLOR];
   return slot == SR_TEX_EMISSIVE ? material.uv_set_b.x : slot > SR_TEX_EMISSIVE ? material.uv_set_c[slot - 5] : material.uv_set_a[slot];
 }
 vec2 slot_uv(int slot) {
@@ -41,6 +44,8 @@ struct MaterialSample {
   float coat;            // KHR_materials_clearcoat's factor (0: no coat)
   float coat_roughness;
   vec3 coat_normal;      // the geometric normal, or the clearcoat normal texture's
+  vec3 sheen_color;      // KHR_materials_sheen (black: no sheen)
+  float sheen_roughness;
 };
 
 // A tangent-space normal from `slot` applied to n, with the glTF scale on its xy.
@@ -117,6 +122,12 @@ MaterialSample sample_material() {
   m.coat_normal = has_texture(SR_TEX_CLEARCOAT_NORMAL)
                       ? perturbed_normal(geometric, SR_TEX_CLEARCOAT_NORMAL, tex_clearcoat_normal, material.coat.z)
                       : geometric;
+  m.sheen_color = material.sheen.rgb;
+  if (has_texture(SR_TEX_SHEEN_COLOR)) m.sheen_color *= texture(tex_sheen_color, slot_uv(SR_TEX_SHEEN_COLOR)).rgb;
+  m.sheen_roughness = material.sheen.a;
+  if (has_texture(SR_TEX_SHEEN_ROUGHNESS)) m.sheen_roughness *= texture(tex_sheen_roughness, slot_uv(SR_TEX_SHEEN_ROUGHNESS)).a;
+  m.sheen_color = clamp(m.sheen_color, 0.0, 1.0);
+  m.sheen_roughness = clamp(m.sheen_roughness, 0.0, 1.0);
   m.metallic = clamp(m.metallic, 0.0, 1.0);
   m.roughness = clamp(m.roughness, 0.0, 1.0);
   m.coat = clamp(m.coat, 0.0, 1.0);

@@ -11,7 +11,7 @@ using ivec4 = glm::ivec4;
 using mat4 = glm::mat4;
 #endif
 
-#define SR_MAX_UV_SLOTS 8
+#define SR_MAX_UV_SLOTS 10
 // Texture slots, in the order of MaterialUniforms::uv_xform and the material descriptor set.
 #define SR_TEX_BASE_COLOR 0
 #define SR_TEX_METALLIC_ROUGHNESS 1
@@ -21,6 +21,8 @@ using mat4 = glm::mat4;
 #define SR_TEX_CLEARCOAT 5
 #define SR_TEX_CLEARCOAT_ROUGHNESS 6
 #define SR_TEX_CLEARCOAT_NORMAL 7
+#define SR_TEX_SHEEN_COLOR 8
+#define SR_TEX_SHEEN_ROUGHNESS 9
 
 #define SR_ALPHA_OPAQUE 0
 #define SR_ALPHA_MASK 1
@@ -52,6 +54,10 @@ using mat4 = glm::mat4;
 #define SR_IBL_PREFILTERED 2
 #define SR_IBL_REFERENCE 3
 
+// The specular effect's rungs (FrameUniforms::shading.x): the lobe of direct specular.
+#define SR_SPECULAR_GGX 0
+#define SR_SPECULAR_BLINN_PHONG 1
+
 // Half float's largest value: HDR targets are clamped to it rather than overflow to Inf.
 #define SR_HDR_MAX 65504.0
 
@@ -76,6 +82,7 @@ struct FrameUniforms {
   ivec4 counts;         // x light count, y tonemap operator, z shadowed light, w stage (SR_STAGE_*)
   vec4 stage;           // xyz the stage's centre on its plane, w its radius (0: no stage)
   vec4 env;             // x intensity (0: no environment), y cos, z sin of its rotation about +Y, w SR_BACKGROUND_*
+  ivec4 shading;        // x SR_SPECULAR_* (direct specular's lobe), y 1: the G-buffer has a sheen target
 };
 
 // What the CPU computes from an environment (renderer/environment/environment.h's Lighting),
@@ -108,6 +115,8 @@ struct MaterialUniforms {
   vec4 flip_color;       // rgb: the base colour at grazing angles
   vec4 transmission;     // x transmission factor, y volume thickness, z attenuation distance (0: none), w glow power (0: none)
   vec4 attenuation;      // rgb: the volume's attenuation colour
+  ivec4 uv_set_d;        // texCoord set of sheen colour, sheen roughness
+  vec4 sheen;            // rgb KHR_materials_sheen's sheenColorFactor, a its sheenRoughnessFactor
   vec4 uv_xform[SR_MAX_UV_SLOTS * 2];  // KHR_texture_transform per slot: two rows of a 2x3 affine
 };
 

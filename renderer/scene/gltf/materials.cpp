@@ -91,7 +91,8 @@ glm::vec3 vec3_of(const tinygltf::Value& v, const char* key, glm::vec3 fallback)
   return glm::vec3(a.Get(0).GetNumberAsDouble(), a.Get(1).GetNumberAsDouble(), a.Get(2).GetNumberAsDouble());
 }
 
-// KHR_materials_ior and _specular set the dielectric F0, KHR_materials_clearcoat the coat, and
+// KHR_materials_ior and _specular set the dielectric F0, KHR_materials_clearcoat the coat,
+// KHR_materials_sheen the sheen, and
 // SHOWROOM_materials_carpaint the paint; each is validated here (the schema checked the types).
 void read_material_extensions(const tinygltf::Model& m, const tinygltf::Material& g, const std::string& who, Material& out,
                               std::vector<std::string>& warnings) {
@@ -132,6 +133,17 @@ void read_material_extensions(const tinygltf::Model& m, const tinygltf::Material
     out.textures[clearcoat_roughness] = ext_texture(m, it->second, "clearcoatRoughnessTexture", w, warnings);
     out.textures[clearcoat_normal] = ext_texture(m, it->second, "clearcoatNormalTexture", w, warnings, &out.clearcoat_normal_scale);
     if (!std::isfinite(out.clearcoat_normal_scale)) throw invalid_scene(w + ".clearcoatNormalTexture.scale is not finite");
+  }
+  if (auto it = ext.find("KHR_materials_sheen"); it != ext.end()) {
+    std::string w = who + ".extensions.KHR_materials_sheen";
+    out.sheen_color = vec3_of(it->second, "sheenColorFactor", glm::vec3(0.0f));
+    out.sheen_roughness = number(it->second, "sheenRoughnessFactor", 0.0f);
+    if (!finite(out.sheen_color) || glm::any(glm::lessThan(out.sheen_color, glm::vec3(0.0f))) ||
+        glm::any(glm::greaterThan(out.sheen_color, glm::vec3(1.0f))) || !std::isfinite(out.sheen_roughness) ||
+        out.sheen_roughness < 0.0f || out.sheen_roughness > 1.0f)
+      throw invalid_scene(w + ": sheenColorFactor must be three numbers in 0..1 and sheenRoughnessFactor in 0..1");
+    out.textures[sheen_color] = ext_texture(m, it->second, "sheenColorTexture", w, warnings);
+    out.textures[sheen_roughness] = ext_texture(m, it->second, "sheenRoughnessTexture", w, warnings);
   }
   if (auto it = ext.find("KHR_materials_transmission"); it != ext.end()) {
     std::string w = who + ".extensions.KHR_materials_transmission";

@@ -1,0 +1,4 @@
+#version 460
+#extension GL_GOOGLE_include_directive : require
+#define SR_GBUFFER_SHEEN
+#include "gbuffer_body.glsl"
