@@ -160,10 +160,14 @@ MaterialOverride MaterialOverride::from_json(const nlohmann::json& j, uint32_t m
     } else if (k == "flipColor") {
       auto a = array("flipColor", 3, 1.0);
       o.flip_color = std::array<float, 3>{a[0], a[1], a[2]};
-    } else if (k != "name" && k != "index")
+    } else if (k == "sheenColorFactor") {
+      auto a = array("sheenColorFactor", 3, 1.0);
+      o.sheen_color = std::array<float, 3>{a[0], a[1], a[2]};
+    } else if (k == "sheenRoughnessFactor") o.sheen_roughness = number("sheenRoughnessFactor", 0, 1);
+    else if (k != "name" && k != "index")
       throw bad_request("unknown material factor " + quote(k) +
                         "; known: baseColorFactor, metallicFactor, roughnessFactor, emissiveFactor, clearcoatFactor, "
-                        "clearcoatRoughnessFactor, and SHOWROOM_materials_carpaint's flakeDensity, flakeSize, flakeRoughness, "
+                        "clearcoatRoughnessFactor, sheenColorFactor, sheenRoughnessFactor, and SHOWROOM_materials_carpaint's flakeDensity, flakeSize, flakeRoughness, "
                         "flakeColor, flipColor, flipStrength");
   }
   return o;

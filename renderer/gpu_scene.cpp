@@ -153,6 +153,7 @@ void GpuScene::apply_material_overrides(const std::vector<MaterialOverride>& ove
     u.flakes = glm::vec4(cp.flake_density, 1.0f / cp.flake_size, cp.flake_roughness, cp.flip_strength);
     u.flake_color = glm::vec4(cp.flake_color, 0.0f);
     u.flip_color = glm::vec4(cp.flip_color, 0.0f);
+    u.sheen = glm::vec4(mat.sheen_color, mat.sheen_roughness);
     for (const auto& o : overrides) {
       if (o.material != m) continue;
       if (o.base_color) u.base_color_factor = glm::vec4((*o.base_color)[0], (*o.base_color)[1], (*o.base_color)[2], (*o.base_color)[3]);
@@ -161,6 +162,8 @@ void GpuScene::apply_material_overrides(const std::vector<MaterialOverride>& ove
       if (o.roughness) u.params.y = *o.roughness;
       if (o.clearcoat) u.coat.x = *o.clearcoat;
       if (o.clearcoat_roughness) u.coat.y = *o.clearcoat_roughness;
+      if (o.sheen_color) u.sheen = glm::vec4(glm::make_vec3(o.sheen_color->data()), u.sheen.a);
+      if (o.sheen_roughness) u.sheen.a = *o.sheen_roughness;
       bool paint = false;
       if (o.flake_density) u.flakes.x = *o.flake_density, paint = true;
       if (o.flake_size) u.flakes.y = 1.0f / *o.flake_size, paint = true;

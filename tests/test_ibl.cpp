@@ -639,6 +639,14 @@ TEST(Materials, SheenLightsTheSilhouette) {
   };
   EXPECT_TRUE(images(*gpu).count("gbuffer.sheen"));
   EXPECT_FALSE(images(*gp).count("gbuffer.sheen"));
+  // A configurator's material message turns a sheen on (or off): the target follows.
+  MaterialOverride on;
+  on.material = 0;
+  on.sheen_color = std::array<float, 3>{0.5f, 0.5f, 1.0f};
+  f.materials.push_back(on);
+  EXPECT_TRUE(images(*gp).count("gbuffer.sheen"));
+  f.materials.back().sheen_color = std::array<float, 3>{0.0f, 0.0f, 0.0f};
+  EXPECT_FALSE(images(*gpu).count("gbuffer.sheen"));
   expect_clean(r);
 }
 

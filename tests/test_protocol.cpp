@@ -125,8 +125,13 @@ TEST(MaterialOverride, ParsesAndRefusesBadFactors) {
   EXPECT_EQ((*o.base_color)[0], 1.0f);
   EXPECT_FALSE(o.metallic);
   EXPECT_EQ(*o.roughness, 0.2f);
+  auto sheen = MaterialOverride::from_json(nlohmann::json::parse(R"({"sheenColorFactor":[1,0.5,0],"sheenRoughnessFactor":0.3})"), 0);
+  ASSERT_TRUE(sheen.sheen_color && sheen.sheen_roughness);
+  EXPECT_EQ((*sheen.sheen_color)[1], 0.5f);
+  EXPECT_EQ(*sheen.sheen_roughness, 0.3f);
   for (const char* bad : {R"({"roughnessFactor":2})", R"({"baseColorFactor":[1,0,0]})", R"({"metallicFactor":"x"})",
-                          R"({"shininess":1})", R"({"emissiveFactor":[-1,0,0]})", R"([1,2])"})
+                          R"({"shininess":1})", R"({"emissiveFactor":[-1,0,0]})", R"([1,2])", R"({"sheenColorFactor":[2,0,0]})",
+                          R"({"sheenRoughnessFactor":-0.5})"})
     EXPECT_THROW(MaterialOverride::from_json(nlohmann::json::parse(bad), 0), Problem) << bad;
 }
 

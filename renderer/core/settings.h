@@ -61,6 +61,8 @@ struct MaterialOverride {
   // SHOWROOM_materials_carpaint's parameters; any of them makes the material car paint.
   std::optional<float> flake_density, flake_size, flake_roughness, flip_strength;
   std::optional<std::array<float, 3>> flake_color, flip_color;
+  std::optional<std::array<float, 3>> sheen_color;  // KHR_materials_sheen's factors
+  std::optional<float> sheen_roughness;
   bool operator==(const MaterialOverride&) const = default;
 };
 
