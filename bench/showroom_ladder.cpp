@@ -103,9 +103,10 @@ int main(int argc, char** argv) {
     std::ofstream html(out + "/index.html");
     html << "<!doctype html><meta charset=utf-8><title>" << effect << " ladder</title>\n<body style=\"font-family:sans-serif\">\n"
          << "<h1>" << effect << ": what accuracy costs</h1>\n<p>" << l.width << "x" << l.height << ", " << l.pixels
-         << " pixels where the effect applies; the reference took " << l.reference_ms << " ms.</p>\n<img src=\"ladder.svg\">\n"
+         << " pixels where the effect applies; the reference (" << l.reference_rung << ") took " << l.reference_ms
+         << " ms.</p>\n<img src=\"ladder.svg\">\n"
          << "<table border=1 cellpadding=4><tr><th>rung<th>GPU ms (median, min, max)<th>RMSE<th>PSNR dB<th>max abs<th>SSIM"
-         << "<th>|rung - reference| (white: " << top << ")</tr>\n";
+         << "<th>|rung - " << l.reference_rung << "| (white: " << top << ")</tr>\n";
     for (auto& r : l.rungs) {
       RenderResult img;
       img.format = ImageFormat::png;

@@ -335,7 +335,8 @@ std::vector<OptionSpec> make_options() {
   effect_param("shadow_rays", "shadows", "rays", 1, 4096, "128", "rays per pixel of shadows:reference (Embree, on the CPU)");
   effect_param("ibl_samples", "ibl", "samples", 2, 65536, "1024", "samples per pixel of ibl:reference (on the GPU)");
   add({"specular", Kind::choice, 0, 0, {"ggx", "blinn-phong"}, "ggx",
-       "the lobe of direct specular: GGX, or the cheaper normalized Blinn-Phong; the same as effects=specular:RUNG", true, true,
+       "the lobe of direct specular: GGX, or the Porsche showcase's normalized Blinn-Phong; the same as effects=specular:RUNG", true,
+       true,
        [](RenderParams& p, const std::string& v, const Limits&) {
          if (v != "ggx" && v != "blinn-phong") throw bad_request("parameter 'specular' must be ggx or blinn-phong, got " + quote(v));
          p.effects["specular"].enabled = true;

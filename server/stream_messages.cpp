@@ -89,13 +89,17 @@ void apply_material(protocol::RenderParams& p, const json& m, const StreamScene&
     throw bad_request("'material' needs a 'name' or an 'index'");
   }
   auto o = protocol::MaterialOverride::from_json(m, index);
-  // Merge with earlier overrides of the same material.
+  // Merge with earlier overrides of the same material: every factor a message leaves out keeps
+  // the value an earlier one gave.
+  using MO = protocol::MaterialOverride;
   for (auto& old : p.materials) {
     if (old.material != index) continue;
-    if (!o.base_color) o.base_color = old.base_color;
-    if (!o.metallic) o.metallic = old.metallic;
-    if (!o.roughness) o.roughness = old.roughness;
-    if (!o.emissive) o.emissive = old.emissive;
+    auto keep = [&](auto member) {
+      if (!(o.*member)) o.*member = old.*member;
+    };
+    keep(&MO::base_color), keep(&MO::metallic), keep(&MO::roughness), keep(&MO::emissive), keep(&MO::clearcoat);
+    keep(&MO::clearcoat_roughness), keep(&MO::flake_density), keep(&MO::flake_size), keep(&MO::flake_roughness);
+    keep(&MO::flip_strength), keep(&MO::flake_color), keep(&MO::flip_color), keep(&MO::sheen_color), keep(&MO::sheen_roughness);
   }
   std::erase_if(p.materials, [&](auto& x) { return x.material == index; });
   p.materials.push_back(o);

@@ -577,6 +577,8 @@ TEST(Dfg, SheenAlbedoMatchesQuadrature) {
 TEST(Materials, SheenInTheFurnace) {
   Renderer& r = renderer();
   r.add_environment("furnace", env::uniform(glm::vec3(1.0f)));
+  scene::Scene plain_sphere = sphere_scene();
+  auto plain = r.upload(plain_sphere);
   for (float sheen_roughness : {0.3f, 1.0f}) {
     scene::Scene sphere = sphere_scene(48, {{"KHR_materials_sheen", {{"sheenColorFactor", {1, 1, 1}}, {"sheenRoughnessFactor", sheen_roughness}}}});
     auto gpu = r.upload(sphere);
@@ -590,10 +592,14 @@ TEST(Materials, SheenInTheFurnace) {
       f.materials[0].base_color = std::array<float, 4>{0, 0, 0, 1};
       black_mean[k] = sphere_stats(r.render(*gpu, f)).mean;
     }
-    std::printf("sheen roughness %.1f over a black base: prefiltered %.4f, reference %.4f\n", sheen_roughness, black_mean[0],
-                black_mean[1]);
+    // The black base's own dielectric reflection, without a sheen, for what the sheen adds.
+    FrameSettings bare = sphere_frame("furnace", "reference", 0.5f, 0.0f);
+    bare.materials[0].base_color = std::array<float, 4>{0, 0, 0, 1};
+    double base_only = sphere_stats(r.render(*plain, bare)).mean;
+    std::printf("sheen roughness %.1f over a black base: prefiltered %.4f, reference %.4f (the base alone %.4f)\n", sheen_roughness,
+                black_mean[0], black_mean[1], base_only);
     EXPECT_NEAR(black_mean[0], black_mean[1], 0.03 * black_mean[1] + 0.002) << sheen_roughness;
-    EXPECT_GT(black_mean[1], 0.05) << "the sheen reflects something";
+    EXPECT_GT(black_mean[1] - base_only, 0.08) << "the sheen reflects something";
   }
   expect_clean(r);
 }
@@ -652,7 +658,7 @@ TEST(Materials, SheenLightsTheSilhouette) {
 
 // specular=blinn-phong: the normalized Blinn-Phong lobe reflects what GGX's does (the same
 // integral, a similar peak: the power is chosen so they agree at normal incidence) in another
-// shape, zero roughness stays finite, and the ladder times the lighting pass for both and
+// shape, zero roughness renders, and the ladder times the lighting pass for both and
 // measures the error against GGX.
 TEST(Specular, BlinnPhongAgainstGgx) {
   Renderer& r = renderer();
@@ -683,8 +689,9 @@ TEST(Specular, BlinnPhongAgainstGgx) {
   EXPECT_NEAR(sum_bp, sum_ggx, 0.03 * sum_ggx);
   EXPECT_NE(bp, ggx);  // not the same lobe
   double s0;
-  EXPECT_GE(peak("blinn-phong", 0.0f, &s0), 0.0);  // a sub-pixel highlight, but finite
-  EXPECT_TRUE(std::isfinite(s0));
+  // Zero roughness: the highlight falls between pixel centres. shade_all zeroes a non-finite lobe,
+  // so this shows only that the frame renders clean (expect_clean, the validation layer).
+  peak("blinn-phong", 0.0f, &s0);
 
   FrameSettings f = sphere_frame("none", "", 0.3f, 1.0f);
   LadderResult l = r.ladder(*gpu, f, "specular", 1);

@@ -47,6 +47,22 @@ TEST(Parsers, StreamMessagesApplyToACopyOfTheState) {
   EXPECT_EQ(p.pick, (std::pair<uint32_t, uint32_t>{3, 4}));
 }
 
+// A material message changes the factors it names; what earlier messages set stays.
+TEST(Parsers, MaterialMessagesMergeWithEarlierOnes) {
+  protocol::RenderParams p;
+  for (const char* m : {R"({"seq":1,"material":{"name":"paint","sheenColorFactor":[1,0,0],"clearcoatFactor":1}})",
+                        R"({"seq":2,"material":{"name":"paint","sheenRoughnessFactor":0.5,"flipStrength":0.3}})",
+                        R"({"seq":3,"material":{"name":"paint","roughnessFactor":0.2}})"})
+    p = parse_stream_message(m, 0, p, test_scene(), protocol::Limits{}, protocol::ImageFormat::jpeg).params;
+  ASSERT_EQ(p.materials.size(), 1u);
+  const auto& o = p.materials[0];
+  ASSERT_TRUE(o.sheen_color && o.sheen_roughness && o.clearcoat && o.flip_strength && o.roughness);
+  EXPECT_EQ((*o.sheen_color)[0], 1.0f);
+  EXPECT_EQ(*o.sheen_roughness, 0.5f);
+  EXPECT_EQ(*o.clearcoat, 1.0f);
+  EXPECT_EQ(*o.flip_strength, 0.3f);
+}
+
 TEST(Parsers, StreamMessageRefusalsSayWhetherTheSeqIsUsedUp) {
   EXPECT_FALSE(refusal("not json").seq);
   EXPECT_FALSE(refusal("\xc3\xa9").seq);

@@ -1,7 +1,7 @@
 // `specular`: the lobe of direct specular (every punctual light, in the lighting and forward
 // passes; the environment's specular is the ibl effect's). Off is GGX, as the rung `ggx`;
 // `blinn-phong` is the Porsche showcase's normalized Blinn-Phong (shaders/include/brdf.glsl's
-// dv_blinn_phong). It adds no pass: it picks the lobe through the frame constants, so its cost is
+// dv_blinn_phong), meant as the cheaper lobe; on lavapipe it is not cheaper (README, Materials). It adds no pass: it picks the lobe through the frame constants, so its cost is
 // the lighting pass's (EffectInfo::measured_passes) and the ladder measures it against `ggx`.
 #include "effects/effect.h"
 
@@ -10,7 +10,7 @@ namespace showroom::effects {
 namespace {
 EffectInfo specular_info() {
   EffectInfo i{"specular",
-               "the lobe of direct specular from punctual lights: GGX, or the cheaper normalized Blinn-Phong",
+               "the lobe of direct specular from punctual lights: GGX, or the Porsche showcase's normalized Blinn-Phong",
                Stage::before_lighting,
                {{"blinn-phong", "normalized Blinn-Phong (Hoffman 2010), power 2/alpha^2 - 2 from the roughness",
                  {{"lobe", SR_SPECULAR_BLINN_PHONG}}},

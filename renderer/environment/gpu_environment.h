@@ -53,7 +53,7 @@ class EnvironmentBaker {
   EnvironmentBaker(const vk::Context& ctx, VkCommandPool pool, const passes::SharedLayouts& layouts, VkDescriptorSet frame_set,
                    VkSampler linear);
   std::unique_ptr<GpuEnvironment> bake(const EnvironmentImage& image);
-  const vk::Image& dfg() const { return dfg_; }  // RG32F, kDfgSize square (dfg.h)
+  const vk::Image& dfg() const { return dfg_; }  // RGBA32F, kDfgSize square (dfg.h: x, y the split sum, z the sheen's albedo)
   // A 1x1 black cube (SHADER_READ_ONLY_OPTIMAL), bound where a cube is declared and no environment is.
   const vk::Image& black_cube() const { return black_cube_; }
 
