@@ -170,11 +170,30 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   return sources;
 }
 
-void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings& params, bool depth_root) {
+std::pair<uint32_t, const effects::Effect*> Renderer::frame_samples(const FrameSettings& params) const {
+  std::pair<uint32_t, const effects::Effect*> out{1, nullptr};
+  for (auto& e : effects_) {
+    std::string why;
+    if (const effects::Rung* rung = effects::chosen_rung(e->info(), params, &why))
+      if (uint32_t n = e->frame_samples(*rung, params); n > out.first) out = {n, e.get()};
+  }
+  return out;
+}
+
+void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings& params, bool depth_root,
+                             passes::FrameSetup::Sample sample) {
   const scene::Scene& scene = gpu.scene();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
   effects::validate(effects_, params);
   View view = make_view(scene, params);
+  if (sample.jitter != glm::vec2(0.0f)) {
+    // The image moves by -jitter pixels, so each pixel centre sees the scene at centre + jitter:
+    // a translation in NDC after the projection (perspective and orthographic alike).
+    glm::mat4 t(1.0f);
+    t[3][0] = -2.0f * sample.jitter.x / float(w);
+    t[3][1] = -2.0f * sample.jitter.y / float(h);
+    view.proj = t * view.proj;
+  }
   fr.view = view;
 
   gpu::FrameUniforms u = frame_uniforms(view, w, h);
@@ -188,6 +207,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   passes::FrameSetup& f = fr.setup;
   f = dev_->frame_setup();
   f.constants = u;
+  f.sample = sample;
   f.environment = env;
   f.dfg = &baker_->dfg();
   f.black_cube = &baker_->black_cube();
@@ -262,7 +282,9 @@ nlohmann::json Renderer::explain(const GpuScene& gpu, const FrameSettings& reque
   effects::validate(effects_, requested);
   const FrameSettings params = apply_budget(gpu, requested);
   Frame fr;
-  prepare_frame(fr, gpu, params);
+  // With several renders of the frame: the last one's graph, which resolves them.
+  auto [samples, sampler] = frame_samples(params);
+  prepare_frame(fr, gpu, params, false, {samples - 1, samples, glm::vec2(0.0f)});
   nlohmann::json j = fr.graph->describe(&fr.plan);
   nlohmann::json outs = nlohmann::json::array();
   for (size_t i = 0; i < params.outputs.size(); ++i)
@@ -472,8 +494,26 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requeste
   auto t0 = Clock::now();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
   run_host_stages(gpu, params);
+  // Several renders of the whole frame (aa): all but the last only accumulate (no outputs, no
+  // readback); the last, at the pixel centre, resolves them and gives every output.
+  auto [samples, sampler] = frame_samples(params);
+  std::vector<PassTiming> sample_passes;
+  auto add_timings = [&](const std::vector<PassTiming>& ps) {
+    for (auto& p : ps) {
+      auto it = std::find_if(sample_passes.begin(), sample_passes.end(), [&](auto& q) { return q.name == p.name; });
+      if (it == sample_passes.end()) sample_passes.push_back(p);
+      else it->gpu_ms += p.gpu_ms;
+    }
+  };
+  for (uint32_t k = 1; k < samples; ++k) {
+    FrameSettings accumulate_only = params;
+    accumulate_only.outputs.clear();
+    Frame sfr;
+    prepare_frame(sfr, gpu, accumulate_only, false, {k - 1, samples, sampler->sample_jitter(k)});
+    add_timings(run_frame(sfr, [](VkCommandBuffer) {}));
+  }
   Frame fr;
-  prepare_frame(fr, gpu, params);
+  prepare_frame(fr, gpu, params, false, {samples - 1, samples, glm::vec2(0.0f)});
   FrameGraph& g = *fr.graph;
 
   // One readback buffer for every distinct output image, each at its own offset.
@@ -494,7 +534,9 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requeste
   r.compile_ms = fr.compile_ms;
   r.transient_bytes = g.transient_bytes();
   r.unaliased_bytes = g.unaliased_bytes();
-  r.passes = std::move(passes);
+  add_timings(passes);
+  r.passes = std::move(sample_passes);
+  r.samples = samples;
   r.effects = fr.effects;
   DecodedOutputs d = decode_outputs(g, readback, static_cast<const uint8_t*>(readback_.mapped()), params.outputs,
                                     fr.sources, params.color);

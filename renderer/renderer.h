@@ -39,6 +39,7 @@ struct RenderResult {
   double convert_ms = 0.0;           // read-back bytes to output layers (CPU)
   uint64_t transient_bytes = 0;      // the frame's aliased image heap
   uint64_t unaliased_bytes = 0;      // what the same images would take without aliasing
+  uint32_t samples = 1;              // renders of the whole frame accumulated (aa); passes' times are summed over them
   const OutputLayer* layer(Output o) const {
     for (auto& l : layers)
       if (l.output == o) return &l;
@@ -102,7 +103,13 @@ class Renderer {
   // the image each requested output is read from.
   std::vector<ResourceId> build_graph(FrameGraph& g, passes::FrameSetup& f, const FrameSettings& params,
                                       std::vector<effects::EffectRun>* report, ResourceId* depth = nullptr) const;
-  void prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings& params, bool depth_root = false);
+  // `sample`: which of the frame's renders this is (effects' frame_samples); its jitter shifts the
+  // projection by that many pixels.
+  void prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings& params, bool depth_root = false,
+                     passes::FrameSetup::Sample sample = {});
+  // How many renders of the whole frame the chosen rungs ask for, and the effect that asks
+  // (null: one render).
+  std::pair<uint32_t, const effects::Effect*> frame_samples(const FrameSettings& params) const;
   // Records the frame's graph and then `copies` (its readback), submits, waits, and answers the
   // GPU time of every pass that ran.
   std::vector<PassTiming> run_frame(Frame& fr, const std::function<void(VkCommandBuffer)>& copies);

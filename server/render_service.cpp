@@ -181,6 +181,7 @@ RenderReply RenderService::render_frame(Renderer& renderer, const SceneBody& bod
   for (auto& e : r.effects)
     if (e.added) reply.effects[e.name] = e.rung;
   reply.transient_bytes = r.transient_bytes;
+  reply.samples = r.samples;
   t = Clock::now();
   reply.body = encode_image(r, params.jpeg_quality);
   reply.encode_ms = ms_since(t);

@@ -22,6 +22,7 @@ struct RenderReply {
   std::vector<std::string> warnings;
   double import_ms = 0, upload_ms = 0, render_ms = 0, encode_ms = 0;
   uint64_t transient_bytes = 0;  // the frame graph's aliased image heap
+  uint32_t samples = 1;          // renders of the frame accumulated (aa); `passes` sums over them
 };
 
 // The scene part of a request, undecoded: decoding happens on the render thread.

@@ -648,6 +648,7 @@ class Session : public std::enable_shared_from_this<Session> {
       std::ostringstream timing;
       for (size_t i = 0; i < reply.passes.size(); ++i)
         timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms;
+      if (reply.samples > 1) timing << ", samples;desc=\"" << reply.samples << "\"";  // the durations sum over them
       if (!reply.passes.empty()) res.set("Server-Timing", timing.str());
       if (reply.transient_bytes) res.set("X-Showroom-Transient-Bytes", std::to_string(reply.transient_bytes));
       std::string effects;  // "ao=hbao-8"; "none" when no effect ran

@@ -278,6 +278,22 @@ TEST(Cli, RendersAFileAndRefusesBadFlags) {
   EXPECT_NE(std::system((base + "--variant none-such 2>/dev/null").c_str()), 0);  // the server's 400
 }
 
+// samples=N over HTTP: the aa effect renders N jittered frames, Server-Timing sums the passes
+// over them and says how many; out-of-range counts are 400s, too many pixel samples a 413.
+TEST(Http, SamplesAreAccumulatedAndReported) {
+  auto r = get("/v1/render?width=48&height=32&quality=off&samples=4");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_EQ(r.header("x-showroom-effects"), "aa=samples-4");
+  EXPECT_NE(r.header("server-timing").find("aa.accumulate;dur="), std::string::npos) << r.header("server-timing");
+  EXPECT_NE(r.header("server-timing").find("samples;desc=\"4\""), std::string::npos) << r.header("server-timing");
+  r = get("/v1/render?width=48&height=32&quality=off&samples=6");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_NE(r.header("server-timing").find("samples;desc=\"6\""), std::string::npos);
+  EXPECT_EQ(get("/v1/render?width=48&height=32&samples=0").status, 400);
+  EXPECT_EQ(get("/v1/render?width=48&height=32&samples=5000").status, 400);
+  EXPECT_EQ(get("/v1/render?width=4096&height=4096&samples=4096").status, 413);
+}
+
 // Effects over HTTP: what ran is in X-Showroom-Effects and Server-Timing; quality and effects=
 // pick rungs; an unknown effect or rung is a 400 that lists the valid ones.
 TEST(Http, EffectsAreAskedForAndReported) {

@@ -43,7 +43,7 @@ struct EffectInfo {
   // Passes of the frame the effect changes without owning them: their time counts as its cost
   // (the ladder's and budget_ms's) beside its own passes'. The specular effect changes the
   // lighting's BRDF, so its cost is the lighting pass's.
-  std::vector<std::string> measured_passes;
+  std::vector<std::string> measured_passes;  // "*": every pass of the frame (aa renders it again)
   const Rung* rung(const std::string& name) const;
   std::string rung_names() const;  // "ssao, hbao-4, hbao-8" for error details
 };
@@ -98,6 +98,11 @@ class Effect {
   virtual bool has_host_stage(const Rung&) const { return false; }
   virtual std::string host_pass() const { return ""; }
   virtual void host(const HostFrame&, const Rung&) const {}
+  // How many renders of the whole frame the rung asks for (aa's jittered samples). The render
+  // path renders them all, each with its own FrameSetup::sample; only the last is read back.
+  virtual uint32_t frame_samples(const Rung&, const FrameSettings&) const { return 1; }
+  // Sample i's offset in pixels (i = 0 runs last and is the one read back).
+  virtual glm::vec2 sample_jitter(uint32_t) const { return glm::vec2(0.0f); }
 
  private:
   EffectInfo info_;

@@ -10,7 +10,8 @@
   X(shadows)              \
   X(ibl)                  \
   X(specular)             \
-  X(none)
+  X(none)                 \
+  X(aa) /* last: it accumulates what every other post effect made */
 
 namespace showroom::effects {
 
@@ -54,7 +55,8 @@ double effect_gpu_ms(const std::vector<PassTiming>& passes, const EffectInfo& in
   for (auto& p : passes) {
     if (p.name.size() > effect.size() && p.name.compare(0, effect.size(), effect) == 0 && p.name[effect.size()] == '.')
       ms += p.gpu_ms, any = true;
-    else if (std::find(info.measured_passes.begin(), info.measured_passes.end(), p.name) != info.measured_passes.end())
+    else if (std::find(info.measured_passes.begin(), info.measured_passes.end(), p.name) != info.measured_passes.end() ||
+             (!info.measured_passes.empty() && info.measured_passes[0] == "*"))
       ms += p.gpu_ms, any = true;
   }
   if (ran) *ran = any;

@@ -94,6 +94,12 @@ struct FrameSetup {
   const environment::GpuEnvironment* environment = nullptr;  // env=none: null
   const vk::Image* dfg = nullptr;  // the split-sum DFG table (environment/dfg.h)
   const vk::Image* black_cube = nullptr;  // 1x1, for a cube binding without an environment
+  // Which of the frame's renders this is (an effect's frame_samples, aa's jittered samples):
+  // `index` in the order they run, of `count`; `jitter`: the pixel offset it samples at.
+  struct Sample {
+    uint32_t index = 0, count = 1;
+    glm::vec2 jitter{0.0f};
+  } sample;
 };
 
 struct GBufferTargets {

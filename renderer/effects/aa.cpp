@@ -1,0 +1,162 @@
+// `aa`: anti-aliasing by jittered samples of the whole frame. samples-N renders the frame N times,
+// each with its projection shifted by a sub-pixel offset, and accumulates the HDR images with a
+// Blackman-Harris pixel filter of radius 1.5 px (blackman_harris below; shaders/aa_accumulate.comp)
+// in a history image;
+// the last render resolves them (shaders/aa_resolve.comp) into the HDR image that tone mapping
+// and the colour output read. Offsets: the Halton (2, 3) sequence rotated by half a pixel
+// (Cranley-Patterson), so sample 0 is the pixel centre; it runs last, and the AOVs come from it
+// (depth and ids at the pixel centre: the nearest sample, never an average).
+#include <algorithm>
+#include <cmath>
+
+#include "core/errors.h"
+#include "effects/effect.h"
+
+namespace showroom::effects {
+
+namespace {
+
+struct AccumulatePush {
+  float wx[4], wy[4];  // the filter's taps at -2..1 pixels (+ the jitter), per axis
+  float w2[4];         // x, y: at +2; z: 1 for the first sample
+  int32_t extent[4];
+};
+
+// The pixel filter: Blackman-Harris (Harris 1978, "On the use of windows for harmonic analysis
+// with the discrete Fourier transform"), 4 terms, radius 1.5 px, separable. Non-negative, so a
+// 1e4 highlight next to black does not ring.
+constexpr float kFilterRadius = 1.5f;
+float blackman_harris(float x) {
+  if (std::abs(x) >= kFilterRadius) return 0.0f;
+  const float t = 2.0f * 3.14159265f * (x + kFilterRadius) / (2.0f * kFilterRadius);
+  return std::max(0.0f, 0.35875f - 0.48829f * std::cos(t) + 0.14128f * std::cos(2.0f * t) - 0.01168f * std::cos(3.0f * t));
+}
+struct ResolvePush {
+  int32_t extent[4];
+};
+
+constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
+constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+constexpr uint32_t kMaxSamples = 4096;
+
+float halton(uint32_t i, uint32_t base) {
+  float f = 1.0f, r = 0.0f;
+  for (; i > 0; i /= base) {
+    f /= float(base);
+    r += f * float(i % base);
+  }
+  return r;
+}
+
+EffectInfo aa_info() {
+  EffectInfo i{"aa",
+               "anti-aliasing: N jittered renders of the whole frame, filtered (Blackman-Harris, radius 1.5 px) in linear HDR",
+               Stage::post,
+               {{"none", "one sample at the pixel centre (no anti-aliasing)", {{"samples", 1}}},
+                {"samples-4", "4 jittered renders", {{"samples", 4}}},
+                {"samples-16", "16 jittered renders", {{"samples", 16}}},
+                {"samples-64", "64 jittered renders", {{"samples", 64}}},
+                {"reference", "256 jittered renders", {{"samples", 256}}}},
+               // No quality level turns it on: each sample costs a whole frame. A request names it
+               // (effects=aa:samples-16, or samples=16).
+               {},
+               Output::color};
+  i.measured_passes = {"*"};  // its cost is every pass, once per sample
+  return i;
+}
+
+class AaEffect : public Effect {
+ public:
+  explicit AaEffect(const EffectDevice& d)
+      : Effect(aa_info()),
+        accumulate_(d.device, d.layouts, "aa_accumulate.comp", {kSampled, kSampled, kSampled, kStorage, kStorage},
+                    sizeof(AccumulatePush)),
+        resolve_(d.device, d.layouts, "aa_resolve.comp", {kSampled, kSampled, kStorage}, sizeof(ResolvePush)) {}
+
+  bool called_for(const EffectFrame&) const override { return true; }
+
+  uint32_t frame_samples(const Rung& rung, const FrameSettings& settings) const override {
+    double n = effect_param(settings, "aa", "samples", rung.params.at("samples"));
+    if (!(n >= 1 && n <= kMaxSamples) || n != std::floor(n))
+      throw invalid_input("aa samples must be a whole number from 1 to " + std::to_string(kMaxSamples));
+    // Every sample is a whole frame on the one render thread: at most 2^28 pixel samples a
+    // request (256 samples at 1024x768 is 2^27.6).
+    if (n * double(settings.width) * settings.height > 268435456.0)
+      throw too_large("aa would render " + std::to_string(uint64_t(n) * settings.width * settings.height) +
+                      " pixel samples (samples x pixels); the limit is 2^28: lower samples or the size");
+    return uint32_t(n);
+  }
+
+  // The offset of sample i in pixels, in [-0.5, 0.5): sample 0 is the centre.
+  glm::vec2 sample_jitter(uint32_t i) const override {
+    return {std::fmod(halton(i, 2) + 0.5f, 1.0f) - 0.5f, std::fmod(halton(i, 3) + 0.5f, 1.0f) - 0.5f};
+  }
+
+  void add(EffectFrame& frame, const Rung&) const override {
+    const passes::FrameSetup& f = frame.setup;
+    if (f.sample.count <= 1) return;
+    FrameGraph& g = frame.graph;
+    ResourceId hdr = frame.board.at("hdr");
+    ResourceId sum = g.create_history("aa.sum", {VK_FORMAT_R32G32B32A32_SFLOAT});
+    ResourceId weight = g.create_history("aa.weight", {VK_FORMAT_R32_SFLOAT});
+    ResourceId prev_sum = g.history_of(sum), prev_weight = g.history_of(weight);
+    bool first = f.sample.index == 0, last = f.sample.index + 1 == f.sample.count;
+    AccumulatePush push{};
+    for (int d = -2; d <= 1; ++d) {
+      push.wx[d + 2] = blackman_harris(float(d) + f.sample.jitter.x);
+      push.wy[d + 2] = blackman_harris(float(d) + f.sample.jitter.y);
+    }
+    push.w2[0] = blackman_harris(2.0f + f.sample.jitter.x);
+    push.w2[1] = blackman_harris(2.0f + f.sample.jitter.y);
+    push.w2[2] = first ? 1.0f : 0.0f;
+    push.extent[0] = int32_t(g.width());
+    push.extent[1] = int32_t(g.height());
+    uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
+    g.add_pass(
+        "aa.accumulate",
+        [&](PassBuilder& b) {
+          b.read(hdr);
+          b.read(prev_sum);
+          b.read(prev_weight);
+          b.write(sum, Use::storage_write);
+          b.write(weight, Use::storage_write);
+        },
+        [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
+          accumulate_.dispatch(cmd, f,
+                               {passes::Binding::sampled(res.view(hdr), f.point_sampler),
+                                passes::Binding::sampled(res.view(prev_sum), f.point_sampler),
+                                passes::Binding::sampled(res.view(prev_weight), f.point_sampler),
+                                passes::Binding::storage(res.view(sum)), passes::Binding::storage(res.view(weight))},
+                               &push, gx, gy);
+        },
+        PassKind::compute);
+    frame.note = "sample " + std::to_string(f.sample.index + 1) + " of " + std::to_string(f.sample.count);
+    if (!last) return;
+    ResourceId out = g.create_image("aa.hdr", passes::kHdrFormat);
+    ResolvePush rp{{int32_t(g.width()), int32_t(g.height()), 0, 0}};
+    g.add_pass(
+        "aa.resolve",
+        [&](PassBuilder& b) {
+          b.read(sum);
+          b.read(weight);
+          b.write(out, Use::storage_write);
+        },
+        [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
+          resolve_.dispatch(cmd, f,
+                            {passes::Binding::sampled(res.view(sum), f.point_sampler),
+                             passes::Binding::sampled(res.view(weight), f.point_sampler), passes::Binding::storage(res.view(out))},
+                            &rp, gx, gy);
+        },
+        PassKind::compute);
+    frame.board["hdr"] = out;
+  }
+
+ private:
+  passes::ComputePass accumulate_, resolve_;
+};
+
+}  // namespace
+
+std::unique_ptr<Effect> make_aa(const EffectDevice& device) { return std::make_unique<AaEffect>(device); }
+
+}  // namespace showroom::effects

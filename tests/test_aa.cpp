@@ -1,0 +1,174 @@
+// Anti-aliasing by jittered samples (renderer/effects/aa.cpp): a black square on white at known
+// sub-pixel edges against its analytic filtered coverage, error falling with the sample count, a
+// 1e4 highlight next to black (no ringing, no NaN), and jitter with an orthographic camera and a
+// near plane of 1e-3.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+
+#include "gltf_builder.h"
+#include "scene/gltf_import.h"
+#include "validated_renderer.h"
+
+using namespace showroom;
+using json = nlohmann::json;
+using test::renderer;
+
+namespace {
+
+constexpr uint32_t W = 64, H = 64;
+// The square in pixel coordinates (x right, y down), edges between pixel centres.
+constexpr double kX0 = 17.3, kX1 = 44.8, kY0 = 20.6, kY1 = 41.15;
+
+// An orthographic camera at z = 5 looking down -z with one world unit per pixel, and the square
+// at z = 0: black metal (no diffuse, F0 0) of emission `emit`; one light of intensity 0.
+scene::Scene square_scene(double emit = 0.0, double znear = 0.1, bool perspective = false) {
+  test::GltfBuilder b;
+  auto wx = [](double px) { return float(px - W / 2.0); };
+  auto wy = [](double py) { return float(H / 2.0 - py); };
+  int p = b.floats({wx(kX0), wy(kY1), 0, wx(kX1), wy(kY1), 0, wx(kX1), wy(kY0), 0, wx(kX0), wy(kY0), 0}, "VEC3", 3);
+  int n = b.floats({0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3", 3);
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}, {"metallicFactor", 1.0}, {"roughnessFactor", 1.0}}},
+                       {"emissiveFactor", {1, 1, 1}},
+                       {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", emit}}}}}}};
+  b.j["extensionsUsed"] = {"KHR_materials_emissive_strength", "KHR_lights_punctual"};
+  b.mesh(p, n, b.indices({0, 1, 2, 0, 2, 3}), 0);
+  if (perspective) {
+    // The same square seen from z = 5 with a vertical field of view that maps it to the same size.
+    b.j["cameras"] = {{{"type", "perspective"}, {"perspective", {{"yfov", 2.0 * std::atan(H / 2.0 / 5.0)}, {"znear", znear}}}}};
+  } else {
+    b.j["cameras"] = {{{"type", "orthographic"}, {"orthographic", {{"xmag", W / 2.0}, {"ymag", H / 2.0}, {"znear", znear}, {"zfar", 100.0}}}}};
+  }
+  b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {{{"type", "directional"}, {"intensity", 0.0}}}}}}};
+  b.scene({b.node({{"mesh", 0}}), b.node({{"camera", 0}, {"translation", {0, 0, 5}}}),
+           b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}})});
+  return scene::import_gltf(b.glb(), scene::Bundle{}, {});
+}
+
+FrameSettings square_frame(const std::string& rung, float background) {
+  FrameSettings f;
+  f.width = W;
+  f.height = H;
+  f.view.camera = 0;
+  f.outputs = {Output::color};
+  f.color = ColorEncoding::linear_hdr;
+  f.format = ImageFormat::exr;
+  f.tonemap = Tonemap::linear;
+  f.stage = StageKind::none;
+  f.quality = Quality::off;
+  f.environment.id = "none";
+  f.environment.background = Background::color;
+  f.environment.background_color = std::array<float, 3>{background, background, background};
+  f.effects["aa"].rung = rung;
+  return f;
+}
+
+// The pixel filter as aa.cpp documents it: Blackman-Harris, radius 1.5, separable.
+double filter(double x) {
+  if (std::abs(x) >= 1.5) return 0.0;
+  double t = 2.0 * M_PI * (x + 1.5) / 3.0;
+  return 0.35875 - 0.48829 * std::cos(t) + 0.14128 * std::cos(2 * t) - 0.01168 * std::cos(3 * t);
+}
+// The filtered share of [a, b] seen by pixel p (centre p + 0.5), by quadrature.
+double coverage(int p, double a, double b) {
+  double in = 0, all = 0;
+  for (int i = 0; i < 3000; ++i) {
+    double x = p + 0.5 - 1.5 + (i + 0.5) * 3.0 / 3000;
+    double w = filter(x - (p + 0.5));
+    all += w;
+    if (x > a && x < b) in += w;
+  }
+  return in / all;
+}
+
+std::vector<float> luminance(const RenderResult& r) {
+  const auto* l = r.layer(Output::color);
+  size_t nc = l->channels.size();
+  std::vector<float> out(l->data.size() / nc);
+  for (size_t i = 0; i < out.size(); ++i) out[i] = l->data[i * nc + 1];  // grey: green will do
+  return out;
+}
+
+}  // namespace
+
+// With samples-64 each edge pixel matches 1 - the analytic filtered coverage of the square
+// within 2%, and the error against the analytic image falls from none through 4, 16 and 64.
+TEST(AntiAliasing, EdgesMatchTheFilteredCoverage) {
+  Renderer& r = renderer();
+  scene::Scene s = square_scene();
+  auto gpu = r.upload(s);
+  std::vector<double> expected(W * H);
+  for (uint32_t y = 0; y < H; ++y)
+    for (uint32_t x = 0; x < W; ++x) expected[y * W + x] = 1.0 - coverage(int(x), kX0, kX1) * coverage(int(y), kY0, kY1);
+  double last = 1e9;
+  for (std::string rung : {"none", "samples-4", "samples-16", "samples-64"}) {
+    RenderResult res = r.render(*gpu, square_frame(rung, 1.0f));
+    EXPECT_EQ(res.samples, rung == "none" ? 1u : uint32_t(std::stoi(rung.substr(8))));
+    std::vector<float> v = luminance(res);
+    double se = 0, worst_edge = 0;
+    for (size_t i = 0; i < v.size(); ++i) {
+      double d = v[i] - expected[i];
+      se += d * d;
+      if (expected[i] > 0.02 && expected[i] < 0.98) worst_edge = std::max(worst_edge, std::abs(d));
+    }
+    double rmse = std::sqrt(se / double(v.size()));
+    std::printf("%-11s RMSE %.5f against the analytic image, worst edge pixel %.4f\n", rung.c_str(), rmse, worst_edge);
+    EXPECT_LT(rmse, last) << rung;
+    last = rmse;
+    if (rung == "samples-64") {
+      EXPECT_LT(worst_edge, 0.02);
+    }
+    if (rung == "none") {
+      EXPECT_GT(worst_edge, 0.2);  // the staircase the effect exists for
+    }
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// A 1e4 highlight next to black: the non-negative filter gives a convex combination, so nothing
+// goes below 0 or above 1e4, nothing farther than the filter's radius lights up, no NaN.
+TEST(AntiAliasing, HdrHighlightDoesNotRing) {
+  Renderer& r = renderer();
+  scene::Scene s = square_scene(1e4);
+  auto gpu = r.upload(s);
+  std::vector<float> v = luminance(r.render(*gpu, square_frame("samples-16", 0.0f)));
+  float lo = 1e30f, hi = -1e30f;
+  for (uint32_t y = 0; y < H; ++y)
+    for (uint32_t x = 0; x < W; ++x) {
+      float c = v[y * W + x];
+      ASSERT_TRUE(std::isfinite(c)) << x << "," << y;
+      lo = std::min(lo, c), hi = std::max(hi, c);
+      bool far = x + 0.5 < kX0 - 2.0 || x + 0.5 > kX1 + 2.0 || y + 0.5 < kY0 - 2.0 || y + 0.5 > kY1 + 2.0;
+      if (far) {
+        EXPECT_EQ(c, 0.0f) << x << "," << y;
+      }
+    }
+  EXPECT_GE(lo, 0.0f);
+  EXPECT_LE(hi, 1e4f * 1.001f);
+  EXPECT_GT(hi, 1e4f * 0.99f);  // the inside keeps its value
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// Jitter with a perspective camera at near = 1e-3 (reversed-Z keeps depth precise) and with an
+// orthographic one at the same near plane: the frames are finite and the edges get smoothed.
+TEST(AntiAliasing, JitterAtATinyNearPlaneAndOrthographic) {
+  Renderer& r = renderer();
+  for (bool perspective : {true, false}) {
+    scene::Scene s = square_scene(0.0, 1e-3, perspective);
+    auto gpu = r.upload(s);
+    std::vector<float> none = luminance(r.render(*gpu, square_frame("none", 1.0f)));
+    std::vector<float> aa = luminance(r.render(*gpu, square_frame("samples-4", 1.0f)));
+    size_t partial_none = 0, partial_aa = 0;
+    for (size_t i = 0; i < aa.size(); ++i) {
+      ASSERT_TRUE(std::isfinite(aa[i]));
+      partial_none += none[i] > 0.02f && none[i] < 0.98f;
+      partial_aa += aa[i] > 0.02f && aa[i] < 0.98f;
+    }
+    EXPECT_GT(partial_aa, partial_none + 50) << (perspective ? "perspective" : "orthographic");
+  }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
