@@ -17,8 +17,8 @@ namespace showroom::effects {
 namespace {
 
 struct AccumulatePush {
-  float wx[4], wy[4];  // the filter's taps at -2..1 pixels (+ the jitter), per axis
-  float w2[4];         // x, y: at +2; z: 1 for the first sample
+  float wx[4];  // the filter's taps at -1, 0, 1 pixels (+ the jitter); w: 1 for the first sample
+  float wy[4];
   int32_t extent[4];
 };
 
@@ -101,14 +101,13 @@ class AaEffect : public Effect {
     ResourceId weight = g.create_history("aa.weight", {VK_FORMAT_R32_SFLOAT});
     ResourceId prev_sum = g.history_of(sum), prev_weight = g.history_of(weight);
     bool first = f.sample.index == 0, last = f.sample.index + 1 == f.sample.count;
+    // Jitter in [-0.5, 0.5) and radius 1.5: only the neighbours at -1, 0, 1 reach a pixel.
     AccumulatePush push{};
-    for (int d = -2; d <= 1; ++d) {
-      push.wx[d + 2] = blackman_harris(float(d) + f.sample.jitter.x);
-      push.wy[d + 2] = blackman_harris(float(d) + f.sample.jitter.y);
+    for (int d = -1; d <= 1; ++d) {
+      push.wx[d + 1] = blackman_harris(float(d) + f.sample.jitter.x);
+      push.wy[d + 1] = blackman_harris(float(d) + f.sample.jitter.y);
     }
-    push.w2[0] = blackman_harris(2.0f + f.sample.jitter.x);
-    push.w2[1] = blackman_harris(2.0f + f.sample.jitter.y);
-    push.w2[2] = first ? 1.0f : 0.0f;
+    push.wx[3] = first ? 1.0f : 0.0f;
     push.extent[0] = int32_t(g.width());
     push.extent[1] = int32_t(g.height());
     uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
