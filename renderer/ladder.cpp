@@ -62,6 +62,17 @@ std::vector<float> measured(const OutputLayer& layer) {
     out[i] = 0.2126f * layer.data[i * nc] + 0.7152f * layer.data[i * nc + 1] + 0.0722f * layer.data[i * nc + 2];
   return out;
 }
+// The display image's linear luminance: its sRGB bytes decoded.
+std::vector<float> display_luminance(const RenderResult& r) {
+  auto linear = [](uint8_t b) {
+    float c = b / 255.0f;
+    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
+  };
+  std::vector<float> out(r.rgba8.size() / 4);
+  for (size_t i = 0; i < out.size(); ++i)
+    out[i] = 0.2126f * linear(r.rgba8[i * 4]) + 0.7152f * linear(r.rgba8[i * 4 + 1]) + 0.0722f * linear(r.rgba8[i * 4 + 2]);
+  return out;
+}
 }  // namespace
 
 LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames,
@@ -73,11 +84,11 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
 
   FrameSettings f = base;
   f.outputs = {*info.output, Output::depth};
-  f.color = ColorEncoding::linear_hdr;
+  f.color = info.display_output ? ColorEncoding::display : ColorEncoding::linear_hdr;
   f.format = ImageFormat::exr;
   LadderResult out;
   out.effect = effect;
-  out.output = to_string(*info.output);
+  out.output = std::string(to_string(*info.output)) + (info.display_output ? " (display)" : "");
   out.reference_rung = info.reference;
   out.width = f.width;
   out.height = f.height;
@@ -94,7 +105,8 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
   RenderResult ref = render(gpu, f);
   out.reference_ms = since();
   if (progress) progress({info.reference, nullptr, ++done, total, since()});
-  const std::vector<float> truth = measured(*ref.layer(*info.output));
+  auto values = [&](const RenderResult& r) { return info.display_output ? display_luminance(r) : measured(*r.layer(*info.output)); };
+  const std::vector<float> truth = values(ref);
   const std::vector<float>& depth = ref.layer(Output::depth)->data;
   std::vector<bool> mask(depth.size());
   for (size_t i = 0; i < depth.size(); ++i) out.pixels += (mask[i] = depth[i] > 0.0f);
@@ -114,7 +126,7 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
     lr.median_ms = median_of(ms);
     lr.min_ms = *std::min_element(ms.begin(), ms.end());
     lr.max_ms = *std::max_element(ms.begin(), ms.end());
-    lr.error = compare(measured(*r.layer(*info.output)), truth, mask, f.width, f.height, &lr.abs_error);
+    lr.error = compare(values(r), truth, mask, f.width, f.height, &lr.abs_error);
     out.rungs.push_back(std::move(lr));
     if (progress) progress({rung.name, &out.rungs.back(), ++done, total, since()});
   }

@@ -138,6 +138,9 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   effects::add_stage(effects_, effects::Stage::post, frame, *report);
   hdr = board.at("hdr");
   ResourceId color = tonemap_->add(g, f, hdr);
+  board["display"] = color;
+  effects::add_stage(effects_, effects::Stage::display, frame, *report);
+  color = board.at("display");
   ResourceId ids = ids_->add(g, f, gb.depth);
   passes::AovTargets aov = aovs_->add(g, f, gb);
   if (depth) {  // picking reads the depth buffer itself
@@ -299,7 +302,7 @@ nlohmann::json Renderer::explain(const GpuScene& gpu, const FrameSettings& reque
 }
 
 nlohmann::json Renderer::effects_catalog() const {
-  static const char* stages[] = {"before_lighting", "after_lighting", "post"};
+  static const char* stages[] = {"before_lighting", "after_lighting", "post", "display"};
   nlohmann::json out = nlohmann::json::array();
   for (auto& e : effects_) {
     const effects::EffectInfo& info = e->info();

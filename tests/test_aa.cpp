@@ -172,3 +172,47 @@ TEST(AntiAliasing, JitterAtATinyNearPlaneAndOrthographic) {
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
+
+// fxaa on the tone-mapped image: closer to the analytic coverage than none (measured as seen,
+// the sRGB bytes decoded), further than samples-16; pixels away from the edges keep their bytes.
+TEST(AntiAliasing, FxaaSmoothsTheDisplayImage) {
+  Renderer& r = renderer();
+  scene::Scene s = square_scene();
+  auto gpu = r.upload(s);
+  auto display = [&](const std::string& rung) {
+    FrameSettings f = square_frame(rung, 1.0f);
+    f.color = ColorEncoding::display;
+    f.format = ImageFormat::png;
+    RenderResult res = r.render(*gpu, f);
+    EXPECT_EQ(res.rgba8.size(), size_t(W) * H * 4);
+    return res.rgba8;
+  };
+  auto linear = [](uint8_t b) {
+    double c = b / 255.0;
+    return c <= 0.04045 ? c / 12.92 : std::pow((c + 0.055) / 1.055, 2.4);
+  };
+  auto rmse = [&](const std::vector<uint8_t>& px) {
+    double se = 0;
+    for (uint32_t y = 0; y < H; ++y)
+      for (uint32_t x = 0; x < W; ++x) {
+        double e = 1.0 - coverage(int(x), kX0, kX1) * coverage(int(y), kY0, kY1);
+        double d = linear(px[(size_t(y) * W + x) * 4 + 1]) - e;
+        se += d * d;
+      }
+    return std::sqrt(se / (W * H));
+  };
+  std::vector<uint8_t> none = display("none"), fxaa = display("fxaa"), sixteen = display("samples-16");
+  double e_none = rmse(none), e_fxaa = rmse(fxaa), e_16 = rmse(sixteen);
+  std::printf("display RMSE against the analytic image: none %.5f, fxaa %.5f, samples-16 %.5f\n", e_none, e_fxaa, e_16);
+  EXPECT_LT(e_fxaa, e_none);
+  EXPECT_LT(e_16, e_fxaa);
+  size_t changed_far = 0;
+  for (uint32_t y = 0; y < H; ++y)
+    for (uint32_t x = 0; x < W; ++x) {
+      bool far = x + 0.5 < kX0 - 3.0 || x + 0.5 > kX1 + 3.0 || y + 0.5 < kY0 - 3.0 || y + 0.5 > kY1 + 3.0 ||
+                 (x + 0.5 > kX0 + 3.0 && x + 0.5 < kX1 - 3.0 && y + 0.5 > kY0 + 3.0 && y + 0.5 < kY1 - 3.0);
+      if (far) changed_far += none[(size_t(y) * W + x) * 4 + 1] != fxaa[(size_t(y) * W + x) * 4 + 1];
+    }
+  EXPECT_EQ(changed_far, 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}

@@ -53,6 +53,8 @@ EffectInfo aa_info() {
                "anti-aliasing: N jittered renders of the whole frame, filtered (Blackman-Harris, radius 1.5 px) in linear HDR",
                Stage::post,
                {{"none", "one sample at the pixel centre (no anti-aliasing)", {{"samples", 1}}},
+                {"fxaa", "FXAA on the tone-mapped image (Lottes 2011): one sample, edges blended along their direction",
+                 {{"samples", 1}}, Stage::display},
                 {"samples-4", "4 jittered renders", {{"samples", 4}}},
                 {"samples-16", "16 jittered renders", {{"samples", 16}}},
                 {"samples-64", "64 jittered renders", {{"samples", 64}}},
@@ -62,6 +64,7 @@ EffectInfo aa_info() {
                {},
                Output::color};
   i.measured_passes = {"*"};  // its cost is every pass, once per sample
+  i.display_output = true;    // measured as seen: fxaa acts on the display image
   return i;
 }
 
@@ -71,7 +74,8 @@ class AaEffect : public Effect {
       : Effect(aa_info()),
         accumulate_(d.device, d.layouts, "aa_accumulate.comp", {kSampled, kSampled, kSampled, kStorage, kStorage},
                     sizeof(AccumulatePush)),
-        resolve_(d.device, d.layouts, "aa_resolve.comp", {kSampled, kSampled, kStorage}, sizeof(ResolvePush)) {}
+        resolve_(d.device, d.layouts, "aa_resolve.comp", {kSampled, kSampled, kStorage}, sizeof(ResolvePush)),
+        fxaa_(d.device, d.layouts, "aa_fxaa.frag", 1, {passes::kDisplayFormat}, passes::FullscreenPass::Filter::linear) {}
 
   bool called_for(const EffectFrame&) const override { return true; }
 
@@ -92,8 +96,9 @@ class AaEffect : public Effect {
     return {std::fmod(halton(i, 2) + 0.5f, 1.0f) - 0.5f, std::fmod(halton(i, 3) + 0.5f, 1.0f) - 0.5f};
   }
 
-  void add(EffectFrame& frame, const Rung&) const override {
+  void add(EffectFrame& frame, const Rung& rung) const override {
     const passes::FrameSetup& f = frame.setup;
+    if (rung.name == "fxaa") return add_fxaa(frame);
     if (f.sample.count <= 1) return;
     FrameGraph& g = frame.graph;
     ResourceId hdr = frame.board.at("hdr");
@@ -151,7 +156,22 @@ class AaEffect : public Effect {
   }
 
  private:
+  void add_fxaa(EffectFrame& frame) const {
+    const passes::FrameSetup& f = frame.setup;
+    ResourceId in = frame.board.at("display");
+    ResourceId out = frame.graph.create_image("aa.display", passes::kDisplayFormat);
+    frame.graph.add_pass(
+        "aa.fxaa",
+        [&](PassBuilder& b) {
+          b.read(in);
+          b.write_color(out, true);
+        },
+        [this, &f, in](VkCommandBuffer cmd, const PassResources& res) { fxaa_.record(cmd, res, f, {in}); });
+    frame.board["display"] = out;
+  }
+
   passes::ComputePass accumulate_, resolve_;
+  passes::FullscreenPass fxaa_;
 };
 
 }  // namespace

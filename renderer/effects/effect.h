@@ -16,13 +16,16 @@
 namespace showroom::effects {
 
 // Where in the frame an effect's passes go. before_lighting: inputs the lighting reads (AO,
-// shadow maps); after_lighting: work on the light (SSS on diffuse); post: HDR to HDR (bloom).
-enum class Stage { before_lighting, after_lighting, post };
+// shadow maps); after_lighting: work on the light (SSS on diffuse); post: HDR to HDR (bloom);
+// display: on the tone-mapped image ("display" on the blackboard; FXAA), which only display
+// outputs (PNG, JPEG) read.
+enum class Stage { before_lighting, after_lighting, post, display };
 
 struct Rung {
   std::string name;
   std::string description;
   std::map<std::string, double> params;
+  std::optional<Stage> stage = std::nullopt;  // where this rung's passes go, if not the effect's
 };
 
 struct EffectInfo {
@@ -44,6 +47,9 @@ struct EffectInfo {
   // (the ladder's and budget_ms's) beside its own passes'. The specular effect changes the
   // lighting's BRDF, so its cost is the lighting pass's.
   std::vector<std::string> measured_passes;  // "*": every pass of the frame (aa renders it again)
+  // The ladder measures the tone-mapped display image (decoded to linear) rather than linear HDR:
+  // for anti-aliasing, what the eye sees, and where a display-stage rung acts.
+  bool display_output = false;
   const Rung* rung(const std::string& name) const;
   std::string rung_names() const;  // "ssao, hbao-4, hbao-8" for error details
 };

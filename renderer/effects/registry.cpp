@@ -102,10 +102,10 @@ void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage,
                std::vector<EffectRun>& report) {
   for (auto& e : effects) {
     const EffectInfo& info = e->info();
-    if (info.stage != stage) continue;
-    EffectRun run{info.name, false, "", ""};
     std::string why;
     const Rung* rung = chosen_rung(info, frame.settings, &why);
+    if ((rung && rung->stage ? *rung->stage : info.stage) != stage) continue;
+    EffectRun run{info.name, false, "", ""};
     if (!rung) {
       run.why = why;
     } else if (!e->called_for(frame)) {
