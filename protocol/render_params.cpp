@@ -334,22 +334,20 @@ std::vector<OptionSpec> make_options() {
   effect_param("ao_rays", "ao", "rays", 1, 4096, "256", "rays per pixel of ao:reference (Embree, on the CPU)");
   effect_param("shadow_rays", "shadows", "rays", 1, 4096, "128", "rays per pixel of shadows:reference (Embree, on the CPU)");
   effect_param("ibl_samples", "ibl", "samples", 2, 65536, "1024", "samples per pixel of ibl:reference (on the GPU)");
-  add({"samples", Kind::integer, 1, 4096, {}, "1",
-       "renders of the whole frame, jittered and filtered in linear HDR (anti-aliasing): the same as effects=aa:samples-N; "
-       "Server-Timing sums the passes over them",
+  add({"samples", Kind::choice, 0, 0, {"1", "4", "16", "64", "256"}, "1",
+       "renders of the whole frame, jittered and filtered in linear HDR (anti-aliasing): the same as effects=aa:samples-N "
+       "(1: aa:none, 256: aa:reference); Server-Timing sums the passes over them",
        false, false,
        [](RenderParams& p, const std::string& v, const Limits&) {
-         int n = parse_int("samples", v, 1, 4096);
+         if (v != "1" && v != "4" && v != "16" && v != "64" && v != "256")
+           throw bad_request("parameter 'samples' must be 1, 4, 16, 64 or 256, got " + quote(v));
          EffectSettings& e = p.effects["aa"];
          e.enabled = true;
-         e.rung = n == 1 ? "none" : n == 256 ? "reference" : "samples-" + std::to_string(n == 16 || n == 64 ? n : 4);
-         e.params.erase("samples");
-         if (n != 1 && n != 4 && n != 16 && n != 64 && n != 256) e.params["samples"] = n;  // the rung's count, overridden
+         e.rung = v == "1" ? "none" : v == "256" ? "reference" : "samples-" + v;
        },
        [](const RenderParams& p) -> std::optional<std::string> {
          auto e = p.effects.find("aa");
-         if (e == p.effects.end() || !e->second.enabled || e->second.rung.empty()) return std::nullopt;
-         if (auto n = e->second.params.find("samples"); n != e->second.params.end()) return std::to_string(int(n->second));
+         if (e == p.effects.end() || !e->second.enabled) return std::nullopt;
          const std::string& r = e->second.rung;
          if (r == "none") return "1";
          if (r == "reference") return "256";

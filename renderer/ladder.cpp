@@ -108,8 +108,10 @@ LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, co
   auto values = [&](const RenderResult& r) { return info.display_output ? display_luminance(r) : measured(*r.layer(*info.output)); };
   const std::vector<float> truth = values(ref);
   const std::vector<float>& depth = ref.layer(Output::depth)->data;
+  // Where the effect applies: pixels with geometry, or every pixel for one measured as seen (an
+  // edge pixel whose centre is background is still an aliased pixel).
   std::vector<bool> mask(depth.size());
-  for (size_t i = 0; i < depth.size(); ++i) out.pixels += (mask[i] = depth[i] > 0.0f);
+  for (size_t i = 0; i < depth.size(); ++i) out.pixels += (mask[i] = info.display_output || depth[i] > 0.0f);
 
   for (auto& rung : info.rungs) {
     if (rung.name == info.reference && !reference_is_model) continue;

@@ -423,6 +423,7 @@ std::optional<double> Renderer::rung_cost(const GpuScene& gpu, const std::string
 }
 
 void Renderer::record_costs(const GpuScene& gpu, const RenderResult& r) {
+  if (r.samples > 1) return;  // its passes' times sum over the samples: not one frame's cost
   uint64_t pixels = uint64_t(r.width) * r.height;
   for (auto& run : r.effects) {
     if (!run.added) continue;
@@ -496,10 +497,11 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requeste
   const FrameSettings params = apply_budget(gpu, requested);
   auto t0 = Clock::now();
   uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
-  run_host_stages(gpu, params);
   // Several renders of the whole frame (aa): all but the last only accumulate (no outputs, no
-  // readback); the last, at the pixel centre, resolves them and gives every output.
+  // readback); the last, at the pixel centre, resolves them and gives every output. Asked first:
+  // it refuses counts that are too large before any host stage traces rays.
   auto [samples, sampler] = frame_samples(params);
+  run_host_stages(gpu, params);
   std::vector<PassTiming> sample_passes;
   auto add_timings = [&](const std::vector<PassTiming>& ps) {
     for (auto& p : ps) {
@@ -548,6 +550,11 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requeste
   r.convert_ms = ms_since(t_convert);
   r.wall_ms = ms_since(t0);
   record_costs(gpu, r);
+  // What the samples accumulated in is kept by the pool for the next frame of the same size;
+  // a request's samples are done with it (a 4096x4096 sum would hold 320 MiB).
+  if (samples > 1)
+    for (auto& res : g.resources())
+      if (res.lifetime == Lifetime::history && !res.is_previous) dev_->graph_pool().drop_history(res.name);
   return r;
 }
 

@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "gltf_builder.h"
+#include "scene/default_scene.h"
 #include "scene/gltf_import.h"
 #include "validated_renderer.h"
 
@@ -214,5 +215,42 @@ TEST(AntiAliasing, FxaaSmoothsTheDisplayImage) {
       if (far) changed_far += none[(size_t(y) * W + x) * 4 + 1] != fxaa[(size_t(y) * W + x) * 4 + 1];
     }
   EXPECT_EQ(changed_far, 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// Each request's samples start from nothing: a 1e4 square accumulated first leaves no trace in
+// the next request's sums, even of the same size.
+TEST(AntiAliasing, NoSumOutlivesItsRequest) {
+  Renderer& r = renderer();
+  scene::Scene bright = square_scene(1e4), dark = square_scene();
+  auto gb = r.upload(bright), gd = r.upload(dark);
+  r.render(*gb, square_frame("samples-4", 0.0f));
+  std::vector<float> v = luminance(r.render(*gd, square_frame("samples-4", 1.0f)));
+  float hi = 0;
+  for (float c : v) hi = std::max(hi, c);
+  EXPECT_LE(hi, 1.001f);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// A host-stage reference (ao:reference, traced once per request) reaches every sample's
+// lighting and the AO output of the last, not only the first render.
+TEST(AntiAliasing, HostReferencesReachEverySample) {
+  Renderer& r = renderer();
+  static scene::Scene s = scene::default_scene();
+  auto gpu = r.upload(s);
+  FrameSettings f;
+  f.width = 48;
+  f.height = 36;
+  f.outputs = {Output::ao};
+  f.color = ColorEncoding::linear_hdr;
+  f.format = ImageFormat::exr;
+  f.effects["ao"].rung = "reference";
+  f.effects["ao"].params["rays"] = 16;
+  f.effects["aa"].rung = "samples-4";
+  RenderResult res = r.render(*gpu, f);
+  EXPECT_EQ(res.samples, 4u);
+  float lo = 1.0f;
+  for (float a : res.layer(Output::ao)->data) lo = std::min(lo, a);
+  EXPECT_LT(lo, 0.8f);  // the traced contacts are dark, as without samples
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }

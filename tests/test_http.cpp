@@ -279,19 +279,19 @@ TEST(Cli, RendersAFileAndRefusesBadFlags) {
 }
 
 // samples=N over HTTP: the aa effect renders N jittered frames, Server-Timing sums the passes
-// over them and says how many; out-of-range counts are 400s, too many pixel samples a 413.
+// over them and says how many; counts other than the rungs' are 400s, too many pixel samples a 413.
 TEST(Http, SamplesAreAccumulatedAndReported) {
   auto r = get("/v1/render?width=48&height=32&quality=off&samples=4");
   ASSERT_EQ(r.status, 200) << r.body;
   EXPECT_EQ(r.header("x-showroom-effects"), "aa=samples-4");
   EXPECT_NE(r.header("server-timing").find("aa.accumulate;dur="), std::string::npos) << r.header("server-timing");
   EXPECT_NE(r.header("server-timing").find("samples;desc=\"4\""), std::string::npos) << r.header("server-timing");
-  r = get("/v1/render?width=48&height=32&quality=off&samples=6");
+  r = get("/v1/render?width=48&height=32&quality=off&samples=16");
   ASSERT_EQ(r.status, 200) << r.body;
-  EXPECT_NE(r.header("server-timing").find("samples;desc=\"6\""), std::string::npos);
-  EXPECT_EQ(get("/v1/render?width=48&height=32&samples=0").status, 400);
-  EXPECT_EQ(get("/v1/render?width=48&height=32&samples=5000").status, 400);
-  EXPECT_EQ(get("/v1/render?width=4096&height=4096&samples=4096").status, 413);
+  EXPECT_EQ(r.header("x-showroom-effects"), "aa=samples-16");
+  EXPECT_NE(r.header("server-timing").find("samples;desc=\"16\""), std::string::npos);
+  for (const char* bad : {"0", "6", "5000", "x"}) EXPECT_EQ(get(std::string("/v1/render?width=48&height=32&samples=") + bad).status, 400) << bad;
+  EXPECT_EQ(get("/v1/render?width=4096&height=4096&samples=256").status, 413);
 }
 
 // Effects over HTTP: what ran is in X-Showroom-Effects and Server-Timing; quality and effects=

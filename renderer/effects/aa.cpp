@@ -37,7 +37,6 @@ struct ResolvePush {
 
 constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
-constexpr uint32_t kMaxSamples = 4096;
 
 float halton(uint32_t i, uint32_t base) {
   float f = 1.0f, r = 0.0f;
@@ -80,9 +79,7 @@ class AaEffect : public Effect {
   bool called_for(const EffectFrame&) const override { return true; }
 
   uint32_t frame_samples(const Rung& rung, const FrameSettings& settings) const override {
-    double n = effect_param(settings, "aa", "samples", rung.params.at("samples"));
-    if (!(n >= 1 && n <= kMaxSamples) || n != std::floor(n))
-      throw invalid_input("aa samples must be a whole number from 1 to " + std::to_string(kMaxSamples));
+    double n = rung.params.at("samples");
     // Every sample is a whole frame on the one render thread: at most 2^28 pixel samples a
     // request (256 samples at 1024x768 is 2^27.6).
     if (n * double(settings.width) * settings.height > 268435456.0)

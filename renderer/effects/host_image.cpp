@@ -41,7 +41,8 @@ void HostImage::stage(const HostFrame& hf, const HostSamples& from, const std::v
   staged_ = {hf.width, hf.height};
 }
 
-ResourceId HostImage::add_upload(FrameGraph& g, const std::string& pass, const std::string& image, float fill) const {
+ResourceId HostImage::add_upload(FrameGraph& g, const std::string& pass, const std::string& image, float fill,
+                                 bool last_use) const {
   ResourceId out = g.create_image(image, VK_FORMAT_R32_SFLOAT);
   bool staged = staged_ == std::pair<uint32_t, uint32_t>{g.width(), g.height()};
   g.add_pass(
@@ -60,7 +61,7 @@ ResourceId HostImage::add_upload(FrameGraph& g, const std::string& pass, const s
         vkCmdCopyBufferToImage(cmd, staging_.handle(), img.handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, 1, &c);
       },
       PassKind::transfer);
-  staged_ = {0, 0};  // used once: the next frame stages its own
+  if (last_use) staged_ = {0, 0};  // the request's last render used it: the next request stages its own
   return out;
 }
 

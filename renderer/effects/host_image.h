@@ -31,8 +31,10 @@ class HostImage {
   // Keeps `values` (one per sample of `from`) for the next frame of this size; `fill` elsewhere.
   void stage(const HostFrame& hf, const HostSamples& from, const std::vector<float>& values, float fill);
   // Declares pass `pass` writing a new frame-sized R32F image `image`: what was staged for this
-  // size, used once; without it (the host stage culled), all `fill`.
-  ResourceId add_upload(FrameGraph& g, const std::string& pass, const std::string& image, float fill) const;
+  // size, kept until `last_use` (the request's last render: aa renders a frame several times);
+  // without it (the host stage culled), all `fill`.
+  ResourceId add_upload(FrameGraph& g, const std::string& pass, const std::string& image, float fill,
+                        bool last_use = true) const;
 
  private:
   const vk::Context& context_;

@@ -138,7 +138,8 @@ class ShadowsEffect : public Effect {
     FrameGraph& g = frame.graph;
     passes::FrameSetup& f = frame.setup;
     if (rung.name == "reference") {
-      frame.board["shadow"] = reference_.add_upload(g, "shadows.reference", "shadow", 1.0f);
+      frame.board["shadow"] = reference_.add_upload(g, "shadows.reference", "shadow", 1.0f,
+                                                    frame.setup.sample.index + 1 == frame.setup.sample.count);
       return;
     }
     const scene::Light& light = f.lights[size_t(f.shadowed_light)];
