@@ -94,7 +94,8 @@ std::vector<float> luminance(const RenderResult& r) {
 }  // namespace
 
 // With samples-64 each edge pixel matches 1 - the analytic filtered coverage of the square
-// within 2%, and the error against the analytic image falls from none through 4, 16 and 64.
+// within 2% (the 256-sample reference within 1%), and the error against the analytic image
+// falls from none through 4, 16 and 64.
 TEST(AntiAliasing, EdgesMatchTheFilteredCoverage) {
   Renderer& r = renderer();
   scene::Scene s = square_scene();
@@ -103,9 +104,9 @@ TEST(AntiAliasing, EdgesMatchTheFilteredCoverage) {
   for (uint32_t y = 0; y < H; ++y)
     for (uint32_t x = 0; x < W; ++x) expected[y * W + x] = 1.0 - coverage(int(x), kX0, kX1) * coverage(int(y), kY0, kY1);
   double last = 1e9;
-  for (std::string rung : {"none", "samples-4", "samples-16", "samples-64"}) {
+  for (std::string rung : {"none", "samples-4", "samples-16", "samples-64", "reference"}) {
     RenderResult res = r.render(*gpu, square_frame(rung, 1.0f));
-    EXPECT_EQ(res.samples, rung == "none" ? 1u : uint32_t(std::stoi(rung.substr(8))));
+    EXPECT_EQ(res.samples, rung == "none" ? 1u : rung == "reference" ? 256u : uint32_t(std::stoi(rung.substr(8))));
     std::vector<float> v = luminance(res);
     double se = 0, worst_edge = 0;
     for (size_t i = 0; i < v.size(); ++i) {
@@ -115,10 +116,19 @@ TEST(AntiAliasing, EdgesMatchTheFilteredCoverage) {
     }
     double rmse = std::sqrt(se / double(v.size()));
     std::printf("%-11s RMSE %.5f against the analytic image, worst edge pixel %.4f\n", rung.c_str(), rmse, worst_edge);
-    EXPECT_LT(rmse, last) << rung;
+    // From 64 samples on the RMSE is at its floor, the HDR target's half-float steps (1/2048 at
+    // 1.0): the reference need only stay there.
+    if (rung == "reference") {
+      EXPECT_LT(rmse, 1.1 * last);
+    } else {
+      EXPECT_LT(rmse, last) << rung;
+    }
     last = rmse;
     if (rung == "samples-64") {
       EXPECT_LT(worst_edge, 0.02);
+    }
+    if (rung == "reference") {  // the ladder's truth, checked against the analytic answer
+      EXPECT_LT(worst_edge, 0.01);
     }
     if (rung == "none") {
       EXPECT_GT(worst_edge, 0.2);  // the staircase the effect exists for
