@@ -24,17 +24,8 @@ VkSampler make_sampler(VkDevice dev, VkFilter filter, VkSamplerAddressMode addre
 namespace {
 // A view's set 0: its constants (binding 0) and the frame's lights (binding 1).
 void write_view_set(VkDevice dev, VkDescriptorSet set, const vk::Buffer& constants, const vk::Buffer& lights) {
-  VkDescriptorBufferInfo info[2]{{constants.handle(), 0, sizeof(gpu::FrameUniforms)}, {lights.handle(), 0, VK_WHOLE_SIZE}};
-  VkWriteDescriptorSet w[2]{};
-  for (uint32_t i = 0; i < 2; ++i) {
-    w[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
-    w[i].dstSet = set;
-    w[i].dstBinding = i;
-    w[i].descriptorCount = 1;
-    w[i].descriptorType = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-    w[i].pBufferInfo = &info[i];
-  }
-  vkUpdateDescriptorSets(dev, 2, w, 0, nullptr);
+  passes::write_bindings(dev, set, {VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                         {passes::Binding::of(constants.handle()), passes::Binding::of(lights.handle())});
 }
 }  // namespace
 

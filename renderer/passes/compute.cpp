@@ -22,10 +22,8 @@ VkPipeline ComputePass::pipeline(const vk::SpecConstants& spec) const {
   return pipelines_[spec] = vk::UniquePipeline(device_, vk::create_compute_pipeline(device_, shader_, layout_, spec));
 }
 
-void ComputePass::dispatch(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<Binding>& binds, const void* push,
-                           uint32_t gx, uint32_t gy, uint32_t gz, const vk::SpecConstants& spec) const {
-  if (binds.size() != bindings_.size()) throw std::logic_error(std::string(shader_) + ": dispatched with the wrong number of bindings");
-  VkDescriptorSet set = f.arena->allocate(set_layout_);
+void write_bindings(VkDevice device, VkDescriptorSet set, const std::vector<VkDescriptorType>& types,
+                    const std::vector<Binding>& binds) {
   std::vector<VkDescriptorImageInfo> images(binds.size());
   std::vector<VkDescriptorBufferInfo> buffers(binds.size());
   std::vector<VkWriteDescriptorSet> writes(binds.size());
@@ -34,17 +32,24 @@ void ComputePass::dispatch(VkCommandBuffer cmd, const FrameSetup& f, const std::
     writes[i].dstSet = set;
     writes[i].dstBinding = i;
     writes[i].descriptorCount = 1;
-    writes[i].descriptorType = bindings_[i];
-    if (bindings_[i] == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER || bindings_[i] == VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER) {
+    writes[i].descriptorType = types[i];
+    if (types[i] == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER || types[i] == VK_DESCRIPTOR_TYPE_UNIFORM_BUFFER) {
       buffers[i] = {binds[i].buffer, 0, VK_WHOLE_SIZE};
       writes[i].pBufferInfo = &buffers[i];
     } else {
-      bool storage = bindings_[i] == VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+      bool storage = types[i] == VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
       images[i] = {binds[i].sampler, binds[i].view, storage ? VK_IMAGE_LAYOUT_GENERAL : VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL};
       writes[i].pImageInfo = &images[i];
     }
   }
-  vkUpdateDescriptorSets(device_, uint32_t(writes.size()), writes.data(), 0, nullptr);
+  vkUpdateDescriptorSets(device, uint32_t(writes.size()), writes.data(), 0, nullptr);
+}
+
+void ComputePass::dispatch(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<Binding>& binds, const void* push,
+                           uint32_t gx, uint32_t gy, uint32_t gz, const vk::SpecConstants& spec) const {
+  if (binds.size() != bindings_.size()) throw std::logic_error(std::string(shader_) + ": dispatched with the wrong number of bindings");
+  VkDescriptorSet set = f.arena->allocate(set_layout_);
+  write_bindings(device_, set, bindings_, binds);
   vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, pipeline(spec));
   VkDescriptorSet sets[2] = {f.frame_set, set};
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_COMPUTE, layout_, 0, 2, sets, 0, nullptr);

@@ -54,20 +54,11 @@ void ForwardBlendPass::add(FrameGraph& g, const FrameSetup& f, ResourceId depth,
       [this, &f, specular, dfg, light](VkCommandBuffer cmd, const PassResources& res) {
         // Set 2: the environment, or stand-ins the shader does not read (frame.env.x is 0 then).
         VkDescriptorSet set = f.arena->allocate(env_layout_);
-        VkDescriptorImageInfo images[2] = {
-            {f.linear_sampler, res.view(specular), kRead}, {f.linear_sampler, res.view(dfg), kRead}};
-        VkDescriptorBufferInfo buffer{light ? res.buffer(light) : f.environment_fallback, 0, VK_WHOLE_SIZE};
-        VkWriteDescriptorSet w[3]{};
-        for (uint32_t i = 0; i < 3; ++i) {
-          w[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
-          w[i].dstSet = set;
-          w[i].dstBinding = i;
-          w[i].descriptorCount = 1;
-          w[i].descriptorType = i < 2 ? VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER : VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-          if (i < 2) w[i].pImageInfo = &images[i];
-          else w[i].pBufferInfo = &buffer;
-        }
-        vkUpdateDescriptorSets(f.device, 3, w, 0, nullptr);
+        write_bindings(f.device, set,
+                       {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
+                        VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                       {Binding::sampled(res.view(specular), f.linear_sampler), Binding::sampled(res.view(dfg), f.linear_sampler),
+                        Binding::of(light ? res.buffer(light) : f.environment_fallback)});
         vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 2, 1, &set, 0, nullptr);
         // Back to front, draw by draw: a glass surface tints what is behind it, then reflects.
         for (uint32_t i : f.blend_draws) {

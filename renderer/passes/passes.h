@@ -154,6 +154,11 @@ struct Binding {
   static Binding of(VkBuffer b) { return {VK_NULL_HANDLE, VK_NULL_HANDLE, b}; }
 };
 
+// Writes `binds` into `set` at bindings 0.. with the given descriptor types: buffers whole, storage
+// images in GENERAL layout, sampled images SHADER_READ_ONLY_OPTIMAL.
+void write_bindings(VkDevice device, VkDescriptorSet set, const std::vector<VkDescriptorType>& types,
+                    const std::vector<Binding>& binds);
+
 // A compute shader over graph resources. Its set-1 bindings are declared once (and checked
 // against the SPIR-V when the pass is made); small per-dispatch parameters go in push constants;
 // each specialization (a shader variant) gets its pipeline on first use, kept after.
