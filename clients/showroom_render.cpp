@@ -30,7 +30,8 @@ static void usage() {
 
 static void help_options() {
   for (auto& o : protocol::render_options())
-    std::printf("  --%-9s %s%s%s\n", o.name.c_str(), o.help.c_str(), o.default_text.empty() ? "" : " (default ",
+    if (!o.stream_only)
+      std::printf("  --%-9s %s%s%s\n", o.name.c_str(), o.help.c_str(), o.default_text.empty() ? "" : " (default ",
                 o.default_text.empty() ? "" : (o.default_text + ")").c_str());
 }
 

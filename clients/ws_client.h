@@ -74,6 +74,14 @@ class WsClient {
     if (img.text) throw std::runtime_error("expected the frame's binary message, got " + img.data);
     return {head, img.data};
   }
+  // The next frame that answers a change: one sample, not a refinement (a "samples" of 4, 16...)
+  // of an earlier state that was on its way when the change was sent.
+  std::pair<nlohmann::json, std::string> read_fresh_frame() {
+    for (;;) {
+      auto f = read_frame();
+      if (f.first.value("samples", 1) <= 1) return f;
+    }
+  }
   void close() {
     boost::system::error_code ec;
     ws_.close(boost::beast::websocket::close_code::normal, ec);

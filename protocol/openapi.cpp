@@ -56,7 +56,7 @@ json problem_types() {
 nlohmann::json openapi_document(const Limits& limits) {
   json render_params = json::array(), stream_params = json::array();
   for (auto& o : render_options()) {
-    render_params.push_back(parameter(o, limits));
+    if (!o.stream_only) render_params.push_back(parameter(o, limits));
     if (o.stream_url) stream_params.push_back(parameter(o, limits));
   }
   stream_params.push_back({{"name", "access_token"}, {"in", "query"}, {"required", false},

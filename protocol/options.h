@@ -28,6 +28,7 @@ struct OptionSpec {
   std::function<void(RenderParams&, const std::string&, const Limits&)> apply;
   // The query value these params give the option; nullopt: left out.
   std::function<std::optional<std::string>(const RenderParams&)> value;
+  bool stream_only = false;  // a /v1/stream setting: not a /v1/render parameter, nor a CLI flag
   // The range as text ("1..4096"), with the limits a daemon runs with.
   std::string range(const Limits& limits) const;
 };

@@ -354,6 +354,25 @@ std::vector<OptionSpec> make_options() {
          if (r.rfind("samples-", 0) == 0) return r.substr(8);
          return std::nullopt;
        }});
+  {
+    OptionSpec refine{
+        "refine", Kind::choice, 0, 0, {"1", "4", "16", "64", "256"}, "64",
+        "streams: while the view rests, frames refined with 4, 16, 64... jittered samples (aa:samples-N) up to this many, "
+        "then none; 1 or false: no refinement, true: 64. Any message starts over at one sample",
+        true, true,
+        [](RenderParams& p, const std::string& v, const Limits&) {
+          if (v == "false" || v == "off") p.refine = 1;
+          else if (v == "true" || v == "on") p.refine = 64;
+          else if (v == "1" || v == "4" || v == "16" || v == "64" || v == "256") p.refine = uint32_t(std::stoi(v));
+          else throw bad_request("parameter 'refine' must be 1, 4, 16, 64, 256, true or false, got " + quote(v));
+        },
+        [](const RenderParams& p) -> std::optional<std::string> {
+          if (p.refine == 64) return std::nullopt;
+          return std::to_string(p.refine);
+        }};
+    refine.stream_only = true;
+    add(std::move(refine));
+  }
   add({"specular", Kind::choice, 0, 0, {"ggx", "blinn-phong"}, "ggx",
        "the lobe of direct specular: GGX, or the Porsche showcase's normalized Blinn-Phong; the same as effects=specular:RUNG", true,
        true,
@@ -505,6 +524,7 @@ std::string OptionSpec::range(const Limits& limits) const {
 std::string options_usage() {
   std::string out, line = "      ";
   for (auto& o : render_options()) {
+    if (o.stream_only) continue;
     std::string item = o.kind == Kind::flag ? "[--" + o.name + "]"
                        : o.kind == Kind::choice ? "[--" + o.name + " " + join(o.choices, "|") + "]"
                        : o.kind == Kind::vec3   ? "[--" + o.name + " x,y,z]"
@@ -518,9 +538,13 @@ std::string options_usage() {
   return out + line + "\n";
 }
 
-RenderParams RenderParams::from_query(const std::map<std::string, std::string>& q, const Limits& limits) {
-  for (auto& [k, v] : q)
-    if (!find_option(k)) throw bad_request("unknown parameter " + quote(k) + "; known: " + option_names());
+RenderParams RenderParams::from_query(const std::map<std::string, std::string>& q, const Limits& limits, bool stream) {
+  for (auto& [k, v] : q) {
+    const OptionSpec* o = find_option(k);
+    if (!o) throw bad_request("unknown parameter " + quote(k) + "; known: " + option_names());
+    if (o->stream_only && !stream)
+      throw bad_request("parameter " + quote(k) + " is a /v1/stream setting; a single render sends one frame");
+  }
   RenderParams p;
   for (auto& o : render_options())  // each option in table order; the checks across options follow
     if (auto it = q.find(o.name); it != q.end()) o.apply(p, it->second, limits);

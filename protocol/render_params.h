@@ -66,13 +66,15 @@ struct RenderParams {
   std::string variant;   // KHR_materials_variants name; empty: the default materials
   std::string scene;     // a stored scene's id (POST /v1/scenes); empty: the body or the default scene
   std::vector<MaterialOverride> materials;  // from streaming sessions, not the query
+  uint32_t refine = 64;  // streams: the samples a resting view is refined to (1: not refined)
 
   bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
   // What the renderer is asked: the frame these parameters describe.
   FrameSettings frame_settings() const;
 
   // Parses URL query parameters; throws Problem (400) naming the parameter at fault.
-  static RenderParams from_query(const std::map<std::string, std::string>& query, const Limits& limits);
+  // `stream`: the query of /v1/stream, which also takes the stream-only options (refine).
+  static RenderParams from_query(const std::map<std::string, std::string>& query, const Limits& limits, bool stream = false);
   // The inverse, for clients building a request.
   std::map<std::string, std::string> to_query() const;
   nlohmann::json to_json() const;

@@ -22,6 +22,10 @@ class GraphPool : public ImageAllocator {
   void end_history(const std::string& name, VkImageLayout layout) override;
   // Forgets a history (its images and what they held).
   void drop_history(const std::string& name) { history_.erase(name); }
+  // Forgets every history whose name ends with `suffix` (a refinement's: Renderer::end_refinement).
+  void drop_histories_ending(const std::string& suffix) {
+    std::erase_if(history_, [&](auto& h) { return h.first.ends_with(suffix); });
+  }
   size_t heap_count() const { return heaps_.size(); }
 
  private:

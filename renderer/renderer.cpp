@@ -210,6 +210,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   passes::FrameSetup& f = fr.setup;
   f = dev_->frame_setup();
   f.constants = u;
+  f.constants.shading.z = int32_t(sample.index);  // the effects' noise seed (shaders/include/ao.glsl, shadows_lookup.comp)
   f.sample = sample;
   f.environment = env;
   f.dfg = &baker_->dfg();
@@ -495,53 +496,49 @@ FrameSettings Renderer::apply_budget(const GpuScene& gpu, const FrameSettings& p
 RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requested) {
   effects::validate(effects_, requested);
   const FrameSettings params = apply_budget(gpu, requested);
-  auto t0 = Clock::now();
-  uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
-  // Several renders of the whole frame (aa): all but the last only accumulate (no outputs, no
-  // readback); the last, at the pixel centre, resolves them and gives every output. Asked first:
-  // it refuses counts that are too large before any host stage traces rays.
+  // Several renders of the whole frame (aa) go through a refinement of the request's own, started
+  // over and dropped when done (a 4096x4096 sum would hold 320 MiB). Asked first: frame_samples
+  // refuses counts that are too large before any host stage traces rays.
   auto [samples, sampler] = frame_samples(params);
   run_host_stages(gpu, params);
-  std::vector<PassTiming> sample_passes;
-  auto add_timings = [&](const std::vector<PassTiming>& ps) {
-    for (auto& p : ps) {
-      auto it = std::find_if(sample_passes.begin(), sample_passes.end(), [&](auto& q) { return q.name == p.name; });
-      if (it == sample_passes.end()) sample_passes.push_back(p);
-      else it->gpu_ms += p.gpu_ms;
-    }
-  };
-  for (uint32_t k = 1; k < samples; ++k) {
-    FrameSettings accumulate_only = params;
-    accumulate_only.outputs.clear();
-    Frame sfr;
-    prepare_frame(sfr, gpu, accumulate_only, false, {k - 1, samples, sampler->sample_jitter(k)});
-    add_timings(run_frame(sfr, [](VkCommandBuffer) {}));
+  if (samples <= 1) {
+    RenderResult r = render_sample(gpu, params, {});
+    record_costs(gpu, r);
+    return r;
   }
-  Frame fr;
-  prepare_frame(fr, gpu, params, false, {samples - 1, samples, glm::vec2(0.0f)});
-  FrameGraph& g = *fr.graph;
+  Refinement acc;
+  acc.history = "@request";  // a stream session's are "@session-N"
+  acc.settings = params;
+  std::optional<RenderResult> r;
+  for (uint32_t k = 0; k < samples; ++k) r = add_sample(gpu, acc, samples, *sampler);
+  end_refinement(acc);
+  return std::move(*r);
+}
 
+RenderResult Renderer::render_sample(const GpuScene& gpu, const FrameSettings& params, const passes::FrameSetup::Sample& s) {
+  auto t0 = Clock::now();
+  Frame fr;
+  prepare_frame(fr, gpu, params, false, s);
+  FrameGraph& g = *fr.graph;
   // One readback buffer for every distinct output image, each at its own offset.
   ReadbackPlan readback = plan_readback(g, fr.sources);
   if (readback_.size() < readback.total)
-    readback_ = vk::Buffer(dev_->context(), readback.total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
+    readback_ = vk::Buffer(dev_->context(), std::max<VkDeviceSize>(readback.total, 1), VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
   auto t_submit = Clock::now();
   std::vector<PassTiming> passes =
       run_frame(fr, [&](VkCommandBuffer cmd) { record_readback(cmd, g, readback, readback_); });
-
   count_nonfinite_images(fr);
   RenderResult r;
   r.submit_ms = ms_since(t_submit);
   auto t_convert = Clock::now();
   r.format = params.format;
-  r.width = w;
-  r.height = h;
+  r.width = uint32_t(params.width);
+  r.height = uint32_t(params.height);
   r.compile_ms = fr.compile_ms;
   r.transient_bytes = g.transient_bytes();
   r.unaliased_bytes = g.unaliased_bytes();
-  add_timings(passes);
-  r.passes = std::move(sample_passes);
-  r.samples = samples;
+  r.passes = std::move(passes);
+  r.samples = s.count;
   r.effects = fr.effects;
   DecodedOutputs d = decode_outputs(g, readback, static_cast<const uint8_t*>(readback_.mapped()), params.outputs,
                                     fr.sources, params.color);
@@ -549,13 +546,105 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requeste
   r.layers = std::move(d.layers);
   r.convert_ms = ms_since(t_convert);
   r.wall_ms = ms_since(t0);
-  record_costs(gpu, r);
-  // What the samples accumulated in is kept by the pool for the next frame of the same size;
-  // a request's samples are done with it (a 4096x4096 sum would hold 320 MiB).
-  if (samples > 1)
-    for (auto& res : g.resources())
-      if (res.lifetime == Lifetime::history && !res.is_previous) dev_->graph_pool().drop_history(res.name);
   return r;
+}
+
+std::optional<RenderResult> Renderer::add_sample(const GpuScene& gpu, Refinement& acc, uint32_t count,
+                                                 const effects::Effect& sampler) {
+  const FrameSettings& params = acc.settings;
+  uint32_t k = acc.samples;
+  bool resolve = k + 1 >= count;
+  if (k == 0) {
+    acc.centre.clear();
+    acc.passes.clear();
+    acc.wall_ms = 0.0;
+  }
+  // Sample 0 reads the outputs other than colour (at the pixel centre); the last, the colour it
+  // resolves; the others, nothing.
+  FrameSettings s = params;
+  s.outputs.clear();
+  for (Output o : params.outputs)
+    if (k == 0 ? (o != Output::color || resolve) : (resolve && o == Output::color)) s.outputs.push_back(o);
+  RenderResult r = render_sample(gpu, s, {k, count, sampler.sample_jitter(k), resolve, acc.history});
+  acc.samples = k + 1;
+  acc.wall_ms += r.wall_ms;
+  for (auto& p : r.passes) {
+    auto it = std::find_if(acc.passes.begin(), acc.passes.end(), [&](auto& q) { return q.name == p.name; });
+    if (it == acc.passes.end()) acc.passes.push_back(p);
+    else it->gpu_ms += p.gpu_ms;
+  }
+  if (k == 0 && !resolve) acc.centre = std::move(r.layers);
+  if (!resolve) return std::nullopt;
+  // Every output in request order: the colour from this render, the others from sample 0.
+  std::vector<OutputLayer> layers;
+  for (Output o : params.outputs) {
+    auto& from = o == Output::color || k == 0 ? r.layers : acc.centre;
+    for (auto& l : from)
+      if (l.output == o) layers.push_back(std::move(l));
+  }
+  r.layers = std::move(layers);
+  r.passes = acc.passes;
+  r.samples = acc.samples;
+  r.wall_ms = acc.wall_ms;
+  return r;
+}
+
+std::optional<FrameSettings> Renderer::with_samples(const FrameSettings& params, uint32_t count) const {
+  for (auto& e : effects_)
+    for (auto& rung : e->info().rungs) {
+      uint32_t n = 1;
+      try {
+        n = e->frame_samples(rung, params);
+      } catch (const RenderError&) {
+        continue;  // too many pixel samples at this size
+      }
+      if (n != count) continue;
+      FrameSettings s = params;
+      EffectSettings& es = s.effects[e->info().name];
+      es.enabled = true;
+      es.rung = rung.name;
+      return s;
+    }
+  return std::nullopt;
+}
+
+uint32_t Renderer::refine_limit(const FrameSettings& params, uint32_t cap) const {
+  // Only the colour accumulates; the other outputs are read at the pixel centre.
+  if (std::find(params.outputs.begin(), params.outputs.end(), Output::color) == params.outputs.end()) return 1;
+  if (frame_samples(params).first > 1) return 1;
+  for (auto& e : effects_) {
+    std::string why;
+    const effects::Rung* rung = effects::chosen_rung(e->info(), params, &why);
+    if (rung && e->has_host_stage(*rung)) return 1;
+  }
+  uint32_t best = 1;
+  for (uint32_t n = 4; n <= cap; n *= 4)
+    if (with_samples(params, n)) best = n;
+  return best;
+}
+
+std::optional<RenderResult> Renderer::refine(const GpuScene& gpu, const FrameSettings& requested, Refinement& acc,
+                                             uint32_t count) {
+  if (acc.history.empty()) throw std::logic_error("a Refinement needs a history name of its own");
+  if (acc.samples == 0) {
+    effects::validate(effects_, requested);
+    // The rungs are chosen once, at sample 0: costs measured meanwhile do not change them midway.
+    acc.settings = apply_budget(gpu, requested);
+  }
+  std::optional<FrameSettings> s = with_samples(acc.settings, count);
+  if (!s || acc.samples >= count) throw invalid_input("no rung renders " + std::to_string(count) + " samples");
+  auto [n, sampler] = frame_samples(*s);
+  FrameSettings view = acc.settings;
+  acc.settings = *s;  // the rung of `count` samples: what the frame's effect report names
+  std::optional<RenderResult> r = add_sample(gpu, acc, count, *sampler);
+  acc.settings = view;
+  return r;
+}
+
+void Renderer::end_refinement(Refinement& acc) {
+  dev_->graph_pool().drop_histories_ending(acc.history);
+  acc.samples = 0;
+  acc.centre.clear();
 }
 
 }  // namespace showroom

@@ -3,6 +3,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -59,6 +60,18 @@ struct PickHit {
 };
 
 
+// Progressive refinement: the jittered samples of one view accumulated across calls of
+// Renderer::refine (a stream session whose view rests adds one a job). Made and used on the
+// render thread; end_refinement frees its sums.
+struct Refinement {
+  std::string history;   // appended to the names of its sums in the graph pool: unique per owner
+  uint32_t samples = 0;  // accumulated so far; 0: the next call starts over
+  FrameSettings settings;                 // the view, with the rungs chosen at sample 0 (budget_ms)
+  std::vector<OutputLayer> centre;        // the outputs other than colour, read at sample 0 (the pixel centre)
+  std::vector<PassTiming> passes;         // summed over the samples so far
+  double wall_ms = 0.0;
+};
+
 class Renderer {
  public:
   explicit Renderer(const vk::ContextOptions& options);
@@ -72,6 +85,16 @@ class Renderer {
   size_t inspected_images_last_frame() const { return inspected_last_; }
   std::unique_ptr<GpuScene> upload(const scene::Scene& scene);
   RenderResult render(const GpuScene& gpu, const FrameSettings& params);
+  // The largest sample count (of the rungs' counts, 4..256) that `params` can be refined to, up
+  // to `cap`; 1 when it cannot be: its rungs render several samples already, or trace on the CPU
+  // (a host stage is per request), or the frame is too large for the pixel-sample limit.
+  uint32_t refine_limit(const FrameSettings& params, uint32_t cap) const;
+  // Adds sample `acc.samples` of `params`' view to `acc` (sample 0, at the pixel centre, starts
+  // over: acc.samples = 0 to restart). When it is the `count`th, answers the frame of all of them,
+  // as render() with the rung of `count` samples would (passes summed over them); else nothing.
+  std::optional<RenderResult> refine(const GpuScene& gpu, const FrameSettings& params, Refinement& acc, uint32_t count);
+  // Frees the sums of `acc` (the next refine starts over).
+  void end_refinement(Refinement& acc);
   // The frame graph this request would run, as JSON (passes, culling and why, images, memory),
   // without rendering.
   nlohmann::json explain(const GpuScene& gpu, const FrameSettings& params);
@@ -110,6 +133,13 @@ class Renderer {
   // How many renders of the whole frame the chosen rungs ask for, and the effect that asks
   // (null: one render).
   std::pair<uint32_t, const effects::Effect*> frame_samples(const FrameSettings& params) const;
+  // `params` with the rung that renders `count` samples (frame_samples), for refine(); nullopt: none does.
+  std::optional<FrameSettings> with_samples(const FrameSettings& params, uint32_t count) const;
+  // One render of the frame: sample `s` (prepare_frame), reading back params.outputs.
+  RenderResult render_sample(const GpuScene& gpu, const FrameSettings& params, const passes::FrameSetup::Sample& s);
+  // Adds sample acc.samples into acc (refine, and render() with several samples): reads the
+  // outputs other than colour at sample 0, and everything at the `count`th, which resolves.
+  std::optional<RenderResult> add_sample(const GpuScene& gpu, Refinement& acc, uint32_t count, const effects::Effect& sampler);
   // Records the frame's graph and then `copies` (its readback), submits, waits, and answers the
   // GPU time of every pass that ran.
   std::vector<PassTiming> run_frame(Frame& fr, const std::function<void(VkCommandBuffer)>& copies);

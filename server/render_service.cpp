@@ -133,6 +133,28 @@ LadderResult RenderService::ladder(Renderer& renderer, const protocol::RenderPar
   return as_problems([&] { return renderer.ladder(gpu, params.frame_settings(), effect, frames, log); });
 }
 
+std::optional<RenderReply> RenderService::refine(Renderer& renderer, const protocol::RenderParams& params, Refinement& acc,
+                                                 uint32_t count, const Principal& who) {
+  return as_problems([&]() -> std::optional<RenderReply> {
+    environments_.check_visible(params.environment.id, who);
+    const GpuScene& gpu = gpu_scene_for(renderer, params, who);
+    std::optional<RenderResult> r = renderer.refine(gpu, params.frame_settings(), acc, count);
+    if (!r) return std::nullopt;
+    RenderReply reply;
+    reply.render_ms = r->wall_ms;  // every sample's, not only this job's
+    reply.passes = r->passes;
+    for (auto& e : r->effects)
+      if (e.added) reply.effects[e.name] = e.rung;
+    reply.transient_bytes = r->transient_bytes;
+    reply.samples = r->samples;
+    auto t = Clock::now();
+    reply.body = encode_image(*r, params.jpeg_quality);
+    reply.encode_ms = ms_since(t);
+    reply.content_type = protocol::content_type(params.format);
+    return reply;
+  });
+}
+
 RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params,
                                   const Principal& who) {
   return as_problems([&] { return render_frame(renderer, body, params, who); });

@@ -47,6 +47,10 @@ class RenderService {
   ~RenderService() { store_.clear(); }
   // `who` must see the stored scene params.scene names (the default scene: everyone).
   RenderReply render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params, const Principal& who);
+  // One sample more of a resting stream view into `acc` (Renderer::refine): the encoded frame of
+  // all its samples when this is the `count`th, else nothing.
+  std::optional<RenderReply> refine(Renderer& renderer, const protocol::RenderParams& params, Refinement& acc, uint32_t count,
+                                    const Principal& who);
   PickResult pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y, const Principal& who);
   // The ladder of `effect` on a stored scene (params.scene, or the default) at params' view and size.
   LadderResult ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect, uint32_t frames,

@@ -376,7 +376,7 @@ class Session : public std::enable_shared_from_this<Session> {
             if (x.stream_url) known += x.name + ", ";
           throw protocol::bad_request("unknown parameter " + protocol::quote(k) + " for /v1/stream; known: " + known + "access_token");
         }
-      auto params = protocol::RenderParams::from_query(q, server_.options.limits);
+      auto params = protocol::RenderParams::from_query(q, server_.options.limits, true);
       if (params.format == protocol::ImageFormat::exr && params.color_only())
         throw protocol::bad_request("/v1/stream sends format=jpeg or png frames");
       if (server_.draining) throw Problem(503, "draining", "Shutting down", "the daemon is shutting down");

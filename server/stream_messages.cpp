@@ -180,13 +180,13 @@ StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const
             if (!v.is_string()) throw bad_request("'" + key + "' values must be strings, like {\"ao\": \"hbao-8\"}");
             text += (text.empty() ? "" : ",") + k + ":" + v.get<std::string>();
           }
-        } else if (value.is_string() || value.is_number()) {
-          text = value.is_string() ? value.get<std::string>() : value.dump();
+        } else if (value.is_string() || value.is_number() || value.is_boolean()) {
+          text = value.is_string() ? value.get<std::string>() : value.dump();  // true/false as the query writes them
         } else {
-          throw bad_request("'" + key + "' takes a string or a number, as the query parameter of the same name");
+          throw bad_request("'" + key + "' takes a string, a number or a boolean, as the query parameter of the same name");
         }
         o->apply(u.params, text, limits);
-        u.changes_frame = true;
+        if (!o->stream_only) u.changes_frame = true;  // refine is the session's, not the frame's
       } else {
         throw bad_request("unknown message key " + protocol::quote(key) + "; known: " + message_keys());
       }

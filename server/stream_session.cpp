@@ -7,12 +7,18 @@
 //    bytes were handed to the socket, so a slow reader never makes the server buffer frames;
 //  - fairness: each session keeps at most one job in the render queue, which is FIFO, so
 //    sessions take turns on the GPU.
+//  - refinement: once a frame is out and no message changed the state since, the session adds
+//    jittered samples of the same view, one render job each (Renderer::refine), and sends the
+//    frame again at 4, 16, 64... samples, up to the state's `refine` (then stops). Each job is one
+//    sample, so another session's change waits at most one sample; a message makes a job still
+//    queued do nothing and a frame of the old state be dropped, and the next frame has one sample;
 //  - idle: a peer that sends no message for --stream-idle-timeout-ms is closed, pings or not
 //    (Beast's own timeout only covers a peer that stops answering pings);
 //  - drain: on SIGTERM the session sends close 1001 (going away) after the frame it is writing.
 // Everything of a session runs on its connection's strand; no locks.
 #include <boost/beast/websocket.hpp>
 
+#include <atomic>
 #include <cmath>
 #include <deque>
 #include <nlohmann/json.hpp>
@@ -34,6 +40,29 @@ json error_message(std::optional<int64_t> seq, int status, const std::string& de
   return {{"type", "error"}, {"seq", seq ? json(*seq) : json(nullptr)}, {"status", status}, {"detail", protocol::safe_text(detail)}};
 }
 
+// A frame's header: what the binary message after it holds and what it cost.
+json frame_header(int64_t seq, const protocol::RenderParams& params, const RenderReply& reply) {
+  json passes = json::array();
+  for (auto& p : reply.passes) passes.push_back({{"name", p.name}, {"ms", p.gpu_ms}});
+  return {{"type", "frame"},          {"seq", seq},
+          {"width", params.width},    {"height", params.height},
+          {"format", protocol::to_string(params.format)},
+          {"content_type", reply.content_type},
+          {"samples", reply.samples}, {"passes", passes},
+          {"effects", reply.effects}, {"render_ms", reply.render_ms},
+          {"encode_ms", reply.encode_ms}, {"upload_ms", reply.upload_ms},
+          {"bytes", reply.body.size()}};
+}
+
+// The next frame count of a refinement that has `done` samples: 4, 16, 64, 256.
+uint32_t next_refined_frame(uint32_t done) {
+  uint32_t n = 4;
+  while (n <= done) n *= 4;
+  return n;
+}
+
+std::atomic<uint64_t> session_counter{0};
+
 class StreamSession : public std::enable_shared_from_this<StreamSession> {
  public:
   StreamSession(beast::tcp_stream stream, Server::Impl& server, StreamScene scene, protocol::RenderParams params,
@@ -45,7 +74,10 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         params_(std::move(params)),
         who_(std::move(who)),
         connection_(std::move(connection)),
-        stream_slot_(std::move(stream_slot)) {
+        stream_slot_(std::move(stream_slot)),
+        refinement_(std::make_shared<Refinement>()),
+        generation_(std::make_shared<std::atomic<uint64_t>>(0)) {
+    refinement_->history = "@session-" + std::to_string(++session_counter);
     // RenderParams::from_query already made a non-colour output EXR; colour frames keep the
     // format the URL asked for. The camera frames the bounds, as GET /v1/render does, until a
     // camera message.
@@ -57,7 +89,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     Server::Impl* srv = &server_;
     std::string id = scene_.id;
     uintptr_t session = reinterpret_cast<uintptr_t>(this);
-    server_.queue->push([srv, id, who = who_, session](Renderer&) {
+    server_.queue->push([srv, id, who = who_, session, acc = refinement_](Renderer& r) {
+      r.end_refinement(*acc);
       if (srv->service) srv->service->store().unpin(id, who), srv->service->environments().release(session);
     });
   }
@@ -162,7 +195,11 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       StreamUpdate u = parse_stream_message(text, received_seq_, params_, scene_, server_.options.limits, stream_format_);
       received_seq_ = seq_ = u.seq;
       params_ = std::move(u.params);
-      if (u.changes_frame) dirty_ = true;
+      if (u.changes_frame) {
+        dirty_ = true;
+        refine_limit_ = 1;  // until the next frame says how far its view can be refined
+        ++*generation_;      // a refinement job still queued does nothing
+      }
       if (u.pick) pick_ = Pick{u.seq, u.pick->first, u.pick->second};  // the newest pick replaces one not yet run
       maybe_render();
     } catch (const StreamMessageError& e) {
@@ -206,37 +243,89 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       if (!queued) in_flight_ = false;
       return;
     }
-    if (!dirty_) return;
+    if (!dirty_) return maybe_refine(params);
     dirty_ = false;
     in_flight_ = true;
+    refined_ = 0;
     int64_t seq = seq_;
     bool queued = server_.queue->push([self, exec, srv, params, seq, who = who_](Renderer& r) {
       json head;
       std::shared_ptr<std::string> image;
+      uint32_t limit = 1;
       try {
         // The environment this session renders with now: a DELETE of it answers 409 meanwhile.
         srv->service->environments().check_visible(params.environment.id, who);
         srv->service->environments().use(reinterpret_cast<uintptr_t>(self.get()), params.environment.id);
         RenderReply reply = srv->service->render(r, SceneBody{}, params, who);
         srv->renders++;
-        json passes = json::array();
-        for (auto& p : reply.passes) passes.push_back({{"name", p.name}, {"ms", p.gpu_ms}});
-        head = {{"type", "frame"},         {"seq", seq},
-                {"width", params.width},   {"height", params.height},
-                {"format", protocol::to_string(params.format)},
-                {"content_type", reply.content_type},
-                {"passes", passes},        {"effects", reply.effects},
-                {"render_ms", reply.render_ms},
-                {"encode_ms", reply.encode_ms}, {"upload_ms", reply.upload_ms},
-                {"bytes", reply.body.size()}};
+        head = frame_header(seq, params, reply);
         image = std::make_shared<std::string>(reply.body.begin(), reply.body.end());
+        limit = r.refine_limit(params.frame_settings(), 256);
       } catch (const Problem& p) {
         head = error_message(seq, p.status, p.detail());
       } catch (const std::exception& e) {
         head = error_message(seq, 500, e.what());
       }
-      net::post(exec, [self, text = protocol::json_text(head), image] {
+      net::post(exec, [self, text = protocol::json_text(head), image, limit] {
         if (!image) return self->send_text(text, true);
+        if (!self->dirty_) self->refine_limit_ = limit;
+        self->enqueue({std::make_shared<const std::string>(text), false, false, true});
+        self->enqueue({image, true, true});
+      });
+    });
+    if (!queued) in_flight_ = false;
+  }
+
+  // One sample more of the resting view, when its refinement is not done: a job of its own, so
+  // that other sessions' jobs come between samples. Only the frame counts (4, 16, ...) send a frame.
+  void maybe_refine(const protocol::RenderParams& params) {
+    uint32_t cap = std::min(refine_limit_, params.refine);
+    if (cap < 4 || refined_ >= cap) return;
+    uint32_t k = refined_, count = std::min(next_refined_frame(k), cap);
+    in_flight_ = true;
+    auto self = shared_from_this();
+    auto exec = ws_.get_executor();
+    Server::Impl* srv = &server_;
+    uint64_t gen = generation_->load();
+    int64_t seq = seq_;
+    bool queued = server_.queue->push([self, exec, srv, params, seq, k, count, cap, gen, acc = refinement_,
+                                       generation = generation_, who = who_](Renderer& r) {
+      json head;
+      std::shared_ptr<std::string> image;
+      bool failed = false;
+      // The sums were freed (a refinement that was done, then given a higher cap): start over.
+      bool restart = k > 0 && acc->samples != k;
+      if (generation->load() == gen && !restart) {  // else a message came after this was queued: nothing to do
+        try {
+          if (k == 0) acc->samples = 0;  // the view changed since the last refinement: start over
+          std::optional<RenderReply> reply = srv->service->refine(r, params, *acc, count, who);
+          if (reply) {
+            srv->renders++;
+            head = frame_header(seq, params, *reply);
+            image = std::make_shared<std::string>(reply->body.begin(), reply->body.end());
+            if (count >= cap) r.end_refinement(*acc);  // done: its sums are not needed
+          }
+        } catch (const Problem& p) {
+          head = error_message(seq, p.status, p.detail()), failed = true;
+        } catch (const std::exception& e) {
+          head = error_message(seq, 500, e.what()), failed = true;
+        }
+      }
+      net::post(exec, [self, text = protocol::json_text(head), image, gen, failed, restart] {
+        if (self->generation_->load() != gen || restart) {  // the state changed meanwhile: the old view's frame is not sent
+          if (restart) self->refined_ = 0;
+          self->in_flight_ = false;
+          return self->maybe_render();
+        }
+        ++self->refined_;
+        if (failed) {  // the refinement stops; the frame already sent stands
+          self->refine_limit_ = 1;
+          return self->send_text(text, true);
+        }
+        if (!image) {
+          self->in_flight_ = false;
+          return self->maybe_render();
+        }
         self->enqueue({std::make_shared<const std::string>(text), false, false, true});
         self->enqueue({image, true, true});
       });
@@ -319,6 +408,12 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   bool writing_ = false;
   std::optional<Pick> pick_;
   std::deque<Outgoing> writes_;
+  // Refinement: the samples of the resting view, kept and used on the render thread only; the
+  // generation counts state changes, so that a job of an older state does nothing.
+  std::shared_ptr<Refinement> refinement_;
+  std::shared_ptr<std::atomic<uint64_t>> generation_;
+  uint32_t refined_ = 0;       // samples of the current view accumulated (as the jobs reported)
+  uint32_t refine_limit_ = 1;  // how far the current view can be refined (Renderer::refine_limit)
 };
 
 }  // namespace

@@ -92,7 +92,10 @@ void main() {
   vec2 map_size = vec2(textureSize(shadow_map, 0));
   vec2 at = (lp.xy * 0.5 + 0.5) * map_size;
   // Rotated per pixel (interleaved gradient noise) so the taps' pattern becomes fine noise.
-  float a = 6.2831853 * fract(52.9829189 * fract(dot(vec2(px), vec2(0.06711056, 0.00583715))));
+  // Each jittered sample (frame.shading.z) moves it by Jimenez's 5.588238 px a frame, so that
+  // accumulated samples see other rotations.
+  vec2 q = vec2(px) + 5.588238 * float(frame.shading.z);
+  float a = 6.2831853 * fract(52.9829189 * fract(dot(q, vec2(0.06711056, 0.00583715))));
   mat2 rot = mat2(cos(a), sin(a), -sin(a), cos(a));
   float search = sh.soft.y;
   float visibility = 1.0;

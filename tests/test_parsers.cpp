@@ -109,3 +109,28 @@ TEST(Parsers, StreamMessagesTakeTheTablesStreamOptions) {
   EXPECT_EQ(refusal(R"({"seq":1,"tonemap":["aces"]})").status, 400);
   EXPECT_NE(std::string(refusal(R"({"seq":1,"width":3})").what()).find("tonemap"), std::string::npos);  // the known keys
 }
+
+// refine: the session's refinement cap, as a boolean or one of the rungs' counts; it changes no
+// frame (a refinement goes on or stops), and it is no /v1/render parameter.
+TEST(Parsers, RefineIsAStreamSetting) {
+  auto parse = [](const char* text) {
+    return parse_stream_message(text, 0, protocol::RenderParams{}, test_scene(), protocol::Limits{}, protocol::ImageFormat::png);
+  };
+  EXPECT_EQ(protocol::RenderParams{}.refine, 64u);
+  auto off = parse(R"({"seq":1,"refine":false})");
+  EXPECT_EQ(off.params.refine, 1u);
+  EXPECT_FALSE(off.changes_frame);
+  EXPECT_EQ(parse(R"({"seq":1,"refine":true})").params.refine, 64u);
+  EXPECT_EQ(parse(R"({"seq":1,"refine":16})").params.refine, 16u);
+  EXPECT_EQ(parse(R"({"seq":1,"refine":"256"})").params.refine, 256u);
+  EXPECT_EQ(refusal(R"({"seq":1,"refine":5})").status, 400);
+  EXPECT_EQ(refusal(R"({"seq":1,"refine":[4]})").status, 400);
+  EXPECT_EQ(protocol::RenderParams::from_query({{"refine", "4"}}, protocol::Limits{}, true).refine, 4u);
+  try {
+    protocol::RenderParams::from_query({{"refine", "4"}}, protocol::Limits{});
+    ADD_FAILURE() << "refine taken by a single render";
+  } catch (const protocol::Problem& p) {
+    EXPECT_EQ(p.status, 400);
+    EXPECT_NE(p.detail().find("/v1/stream"), std::string::npos) << p.detail();
+  }
+}

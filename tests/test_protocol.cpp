@@ -217,12 +217,12 @@ TEST(Options, TheTableDrivesParsingAndTheErrors) {
     std::string v = o.kind == Kind::choice ? o.choices.back() : sample[o.kind];
     std::map<std::string, std::string> q = {{o.name, v}};
     if (o.name == "target") q["eye"] = "0,0,0";
-    RenderParams p = RenderParams::from_query(q, Limits{});
+    RenderParams p = RenderParams::from_query(q, Limits{}, o.stream_only);
     auto back = p.to_query();
     ASSERT_TRUE(back.count(o.name) || o.name == "jpeg_quality") << "to_query lost " << o.name;  // only with jpeg
     if (o.kind == Kind::choice) {
       try {
-        RenderParams::from_query({{o.name, "bogus"}}, Limits{});
+        RenderParams::from_query({{o.name, "bogus"}}, Limits{}, o.stream_only);
         ADD_FAILURE() << "accepted bogus";
       } catch (const Problem& e) {
         for (auto& c : o.choices) EXPECT_NE(e.detail().find(c), std::string::npos) << c;
@@ -267,7 +267,12 @@ TEST(Options, OpenApiDocumentsEveryParameter) {
   EXPECT_EQ(doc["openapi"], "3.1.0");
   std::set<std::string> in_doc;
   for (auto& p : doc["paths"]["/v1/render"]["get"]["parameters"]) in_doc.insert(p["name"]);
-  for (auto& o : render_options()) EXPECT_TRUE(in_doc.count(o.name)) << o.name;
+  std::set<std::string> in_stream;
+  for (auto& p : doc["paths"]["/v1/stream"]["get"]["parameters"]) in_stream.insert(p["name"]);
+  for (auto& o : render_options()) {
+    EXPECT_EQ(in_doc.count(o.name), o.stream_only ? 0u : 1u) << o.name;  // stream settings are not /v1/render's
+    if (o.stream_url) EXPECT_TRUE(in_stream.count(o.name)) << o.name;
+  }
   EXPECT_EQ(doc["paths"]["/v1/render"]["get"]["parameters"][0]["schema"]["maximum"], Limits{}.max_width);
   EXPECT_TRUE(doc["components"]["x-problem-types"].contains("invalid-scene"));
 }

@@ -258,7 +258,7 @@ TEST(Reliability, FewDescriptorsDoNotMakeTheAcceptLoopSpin) {
 TEST(Reliability, SigtermDrains) {
   test::Daemon d;
   client::WsClient ws(d.port(), "/v1/stream?scene=default&width=32&height=32&format=jpeg", 20000);
-  ws.read_frame();
+  ws.read_fresh_frame();
   std::vector<std::future<int>> renders;
   for (int i = 0; i < 3; ++i)
     renders.push_back(std::async(std::launch::async, [&d] {

@@ -125,10 +125,10 @@ TEST(Security, TenantsSeeTheirOwnScenes) {
 TEST(Security, StreamsNeedAToken) {
   EXPECT_THROW(client::WsClient(daemon_().port(), "/v1/stream?scene=default&width=16&height=16"), boost::system::system_error);
   client::WsClient q(daemon_().port(), "/v1/stream?scene=default&width=16&height=16&access_token=" + kRender);
-  EXPECT_EQ(q.read_frame().first["type"], "frame");
+  EXPECT_EQ(q.read_fresh_frame().first["type"], "frame");
   client::WsClient h(daemon_().port(), "/v1/stream?scene=default&width=16&height=16", 60000, 0,
                      {{"Authorization", "Bearer " + kRender}});
-  EXPECT_EQ(h.read_frame().first["type"], "frame");
+  EXPECT_EQ(h.read_fresh_frame().first["type"], "frame");
 }
 
 // Origins: a page of another site may not open a stream, post or delete; the daemon's own page
@@ -140,7 +140,7 @@ TEST(Security, OriginsAreChecked) {
                boost::system::system_error);
   client::WsClient ok(daemon_().port(), "/v1/stream?scene=default&width=16&height=16&access_token=" + kRender, 60000, 0,
                       {{"Origin", self}});
-  EXPECT_EQ(ok.read_frame().first["type"], "frame");
+  EXPECT_EQ(ok.read_fresh_frame().first["type"], "frame");
   EXPECT_EQ(call("POST", "/v1/scenes", kUpload1, glb(0.4f), {{"Origin", "http://evil.example"}}).status, 403);
   auto get = call("GET", "/healthz", "", "", {{"Origin", "http://evil.example"}});
   EXPECT_EQ(get.status, 200);

@@ -833,3 +833,42 @@ TEST(Shadows, ALongThinSceneAndAnInfiniteDepthRange) {
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
+
+// Each jittered sample of a frame rotates the shadow taps by another noise seed
+// (FrameUniforms.shading.z): accumulated, the per-pixel pattern averages out instead of staying.
+// Along z the penumbra of the plate's edge x = 0.5 is uniform, so what changes from one row to
+// the next there is the taps' noise.
+TEST(Shadows, JitteredSamplesVaryTheTapsNoise) {
+  auto& r = test::renderer();
+  scene::Scene s = occluder_scene(Occluder::plate, {0.0f, -1.0f, 0.0f}, {{"showroom", {{"angularDiameterDeg", 10}}}},
+                                  "directional", 1.0f, {0.0f, 1.0f, 0.0f});
+  auto gpu = r.upload(s);
+  auto row_noise = [&](const std::string& aa) {
+    FrameSettings f = shadow_frame("pcss");
+    f.width = f.height = 192;
+    f.outputs = {Output::color, Output::position};
+    f.effects["aa"].enabled = true;
+    f.effects["aa"].rung = aa;
+    RenderResult res = r.render(*gpu, f);
+    const auto& c = res.layer(Output::color)->data;
+    const auto& p = res.layer(Output::position)->data;
+    double sum = 0;
+    int n = 0;
+    for (int y = 0; y + 1 < 192; ++y)
+      for (int x = 0; x < 192; ++x) {
+        size_t i = size_t(y) * 192 + x, j = i + 192;
+        float px = p[i * 3], pz = p[i * 3 + 2];  // the floor's part of the penumbra beside the plate
+        if (std::abs(p[i * 3 + 1]) > 1e-3f || px < 0.5f || px > 0.6f || std::abs(pz) > 0.4f) continue;
+        sum += std::abs(c[i * 4] - c[j * 4]);
+        ++n;
+      }
+    EXPECT_GT(n, 50) << aa;
+    return sum / std::max(n, 1);
+  };
+  double one = row_noise("none"), sixteen = row_noise("samples-16");
+  std::cout << "  mean |row-to-row difference| in the penumbra (pcss): 1 sample " << one << ", 16 samples " << sixteen << "\n";
+  EXPECT_GT(one, 0.0);
+  EXPECT_LT(sixteen, 0.25 * one);
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}

@@ -125,7 +125,7 @@ TEST(SceneStore, ContentHashIdsInfoAndDelete) {
 TEST(Stream, FramesVariantsMaterialsAndPick) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id));
-  auto [head0, img0] = ws.read_frame();  // the first frame comes without asking
+  auto [head0, img0] = ws.read_fresh_frame();  // the first frame comes without asking
   EXPECT_EQ(head0["seq"], 0);
   EXPECT_EQ(head0["width"], 64);
   EXPECT_FALSE(head0["passes"].empty());
@@ -133,7 +133,7 @@ TEST(Stream, FramesVariantsMaterialsAndPick) {
   EXPECT_GT(red[0], 2 * red[2]) << red[0] << "," << red[1] << "," << red[2];
 
   ws.send({{"seq", 1}, {"variant", "blue"}});
-  auto [head1, img1] = ws.read_frame();
+  auto [head1, img1] = ws.read_fresh_frame();
   EXPECT_EQ(head1["seq"], 1);
   auto blue = pixel(img1, 16, 32);
   EXPECT_GT(blue[2], 2 * blue[0]) << blue[0] << "," << blue[1] << "," << blue[2];
@@ -141,7 +141,7 @@ TEST(Stream, FramesVariantsMaterialsAndPick) {
   EXPECT_NEAR(white[0], white[2], 12);
 
   ws.send({{"seq", 2}, {"material", {{"name", "white"}, {"baseColorFactor", {0.0, 0.8, 0.0, 1.0}}}}});
-  auto [head2, img2] = ws.read_frame();
+  auto [head2, img2] = ws.read_fresh_frame();
   EXPECT_EQ(head2["seq"], 2);
   auto green = pixel(img2, 48, 32);
   EXPECT_GT(green[1], 2 * green[0]);
@@ -161,11 +161,11 @@ TEST(Stream, FramesVariantsMaterialsAndPick) {
 
   // Orbit, size and output change the frame; the header says what came.
   ws.send({{"seq", 5}, {"camera", {{"orbit", {{"yaw", 20}, {"pitch", 10}, {"distance", 4}}}}}, {"size", {{"width", 48}, {"height", 40}}}});
-  auto [head5, img5] = ws.read_frame();
+  auto [head5, img5] = ws.read_fresh_frame();
   EXPECT_EQ(head5["seq"], 5);
   EXPECT_EQ(head5["height"], 40);
   ws.send({{"seq", 6}, {"output", "depth"}});
-  auto [head6, img6] = ws.read_frame();
+  auto [head6, img6] = ws.read_fresh_frame();
   EXPECT_EQ(head6["format"], "exr");
   EXPECT_EQ(img6.substr(0, 4), std::string("\x76\x2f\x31\x01", 4));
   ws.close();
@@ -175,27 +175,27 @@ TEST(Stream, FramesVariantsMaterialsAndPick) {
 TEST(Stream, BurstsAreFoldedAndTheLastFrameShowsTheLastMessage) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id, 96));
-  ws.read_frame();
+  ws.read_fresh_frame();
   const int n = 40;
   for (int s = 1; s <= n; ++s)
     ws.send({{"seq", s}, {"camera", {{"orbit", {{"yaw", s * 3}, {"pitch", 5}, {"distance", 4}}}}}});
   int frames = 0;
   for (;;) {
-    auto [head, img] = ws.read_frame();
+    auto [head, img] = ws.read_fresh_frame();
     ++frames;
     ASSERT_LE(head["seq"].get<int>(), n);
     if (head["seq"] == n) break;
   }
   EXPECT_LT(frames, n) << "every intermediate state was rendered";
   ws.send({{"seq", n + 1}, {"variant", "blue"}});
-  EXPECT_EQ(ws.read_frame().first["seq"], n + 1);
+  EXPECT_EQ(ws.read_fresh_frame().first["seq"], n + 1);
 }
 
 // Malformed messages get an error; the connection stays open and keeps serving.
 TEST(Stream, MalformedMessagesAreAnsweredAndTheSessionLives) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id));
-  ws.read_frame();
+  ws.read_fresh_frame();
   ws.send_text("not json");
   auto first = ws.read();
   ASSERT_TRUE(first.text) << "binary message after the first frame";
@@ -223,7 +223,7 @@ TEST(Stream, MalformedMessagesAreAnsweredAndTheSessionLives) {
   ws.send({{"seq", 3}, {"variant", "blue"}});  // seq must increase
   ws.read_type("error");
   ws.send({{"seq", 8}, {"variant", "blue"}});
-  EXPECT_EQ(ws.read_frame().first["seq"], 8);
+  EXPECT_EQ(ws.read_fresh_frame().first["seq"], 8);
   EXPECT_EQ(http("GET", "/v1/stream?scene=" + id).status, 426);  // not an upgrade
 }
 
@@ -242,9 +242,9 @@ TEST(Stream, UnknownSceneIsRefusedBeforeTheUpgrade) {
 TEST(Stream, SeveralSessionsAndFairness) {
   std::string id = store(configurator_scene());
   client::WsClient a(port(), stream_target(id, 128)), b(port(), stream_target(id, 64)), c(port(), stream_target(id, 64));
-  a.read_frame();
-  b.read_frame();
-  c.read_frame();
+  a.read_fresh_frame();
+  b.read_fresh_frame();
+  c.read_fresh_frame();
   EXPECT_EQ(health()["streams"]["open"], 3);
   std::atomic<bool> stop{false};
   std::atomic<int> a_frames{0};
@@ -254,19 +254,19 @@ TEST(Stream, SeveralSessionsAndFairness) {
     a.send({{"seq", ++s}, {"camera", {{"orbit", {{"yaw", s}, {"pitch", 5}, {"distance", 4}}}}}});
     while (!stop) {
       a.send({{"seq", ++s}, {"camera", {{"orbit", {{"yaw", s}, {"pitch", 5}, {"distance", 4}}}}}});
-      seen = a.read_frame().first["seq"];
+      seen = a.read_fresh_frame().first["seq"];
       a_frames++;
     }
-    while (seen != s) seen = a.read_frame().first["seq"];  // drain up to the frame of the last change
+    while (seen != s) seen = a.read_fresh_frame().first["seq"];  // drain up to the frame of the last change
   });
   std::this_thread::sleep_for(std::chrono::milliseconds(200));
   for (int s = 1; s <= 3; ++s) {
     int before = a_frames;
     b.send({{"seq", s}, {"variant", s % 2 ? "blue" : "factory"}});
-    EXPECT_EQ(b.read_frame().first["seq"], s);
+    EXPECT_EQ(b.read_fresh_frame().first["seq"], s);
     EXPECT_LE(a_frames - before, 3) << "session B waited behind session A";
     c.send({{"seq", s}, {"camera", {{"orbit", {{"yaw", s * 10}, {"pitch", 0}, {"distance", 3}}}}}});
-    EXPECT_EQ(c.read_frame().first["seq"], s);
+    EXPECT_EQ(c.read_fresh_frame().first["seq"], s);
   }
   stop = true;
   busy.join();
@@ -279,7 +279,7 @@ TEST(Stream, SeveralSessionsAndFairness) {
 TEST(Stream, SlowReaderIsNotBuffered) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id, 256), 60000, 4096);
-  ws.read_frame();
+  ws.read_fresh_frame();
   uint64_t renders_before = health()["renders"];
   const int n = 60;
   for (int s = 1; s <= n; ++s) {
@@ -290,7 +290,7 @@ TEST(Stream, SlowReaderIsNotBuffered) {
   EXPECT_LT(renders_during, uint64_t(n)) << "a frame per message although nobody read them";
   EXPECT_LE(health()["streams"]["pending_writes_max"].get<int>(), 2);
   int last = 0;
-  while (last != n) last = ws.read_frame().first["seq"];
+  while (last != n) last = ws.read_fresh_frame().first["seq"];
   EXPECT_EQ(last, n);
 }
 
@@ -298,7 +298,7 @@ TEST(Stream, SlowReaderIsNotBuffered) {
 TEST(Stream, SilentPeerIsClosedAfterTheIdleTimeout) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id), 10000);
-  ws.read_frame();
+  ws.read_fresh_frame();
   size_t open_before = health()["streams"]["open"];
   std::this_thread::sleep_for(std::chrono::milliseconds(4000));  // not reading: no pong
   EXPECT_LT(health()["streams"]["open"].get<size_t>(), open_before);
@@ -335,7 +335,7 @@ TEST(SceneStore, LeastRecentlyUsedEvictionUnderABudgetAndPinning) {
   // Pinned by a stream: not evicted, and not deletable while streamed. (The default scene is
   // never deletable: 405.)
   client::WsClient ws(d.port(), "/v1/stream?scene=" + id + "&width=32&height=32&format=jpeg");
-  ws.read_frame();
+  ws.read_fresh_frame();
   ASSERT_EQ(call("GET", "/v1/render?scene=default&width=16&height=16").status, 200);
   EXPECT_TRUE(resident(id));
   EXPECT_EQ(call("DELETE", "/v1/scenes/" + id).status, 409);
@@ -348,7 +348,7 @@ TEST(SceneStore, LeastRecentlyUsedEvictionUnderABudgetAndPinning) {
 TEST(Stream, ShutdownWithOpenStreamsIsClean) {
   test::Daemon d;
   client::WsClient ws(d.port(), "/v1/stream?scene=default&width=64&height=64&format=png");
-  ws.read_frame();
+  ws.read_fresh_frame();
   ws.send({{"seq", 1}, {"variant", "chrome"}});
   int status = d.stop();
   EXPECT_TRUE(WIFEXITED(status)) << "status " << status;
@@ -362,7 +362,7 @@ TEST(Stream, MessagesThatAreNotUtf8OrNotJsonAreAnswered) {
   std::string id = store(configurator_scene());
   {
     client::WsClient ws(port(), stream_target(id));
-    ws.read_frame();
+    ws.read_fresh_frame();
     for (std::string bad : {std::string("\xc3\xa9"), std::string("{\"seq\":1,\"\xc3\xa9\":1}"), std::string("\xe2\x82\xac{")}) {
       ws.send_text(bad);
       auto m = ws.read();
@@ -372,11 +372,11 @@ TEST(Stream, MessagesThatAreNotUtf8OrNotJsonAreAnswered) {
       EXPECT_EQ(j["type"], "error");
     }
     ws.send({{"seq", 2}, {"variant", "blue"}});
-    EXPECT_EQ(ws.read_frame().first["seq"], 2);
+    EXPECT_EQ(ws.read_fresh_frame().first["seq"], 2);
   }
   for (std::string bad : {std::string("\xc3"), std::string("\xff\xfe"), std::string("{\"seq\":1,\"\xff\":1}")}) {
     client::WsClient ws(port(), stream_target(id));
-    ws.read_frame();
+    ws.read_fresh_frame();
     ws.send_text(bad);
     EXPECT_THROW(ws.read(), boost::system::system_error);
     EXPECT_EQ(ws.close_reason().code, boost::beast::websocket::close_code::bad_payload);
@@ -411,7 +411,7 @@ TEST(Stream, MaxStreamsHoldsUnderConcurrentUpgrades) {
 TEST(Stream, PeerThatOnlyAnswersPingsIsClosed) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id), 8000);
-  ws.read_frame();
+  ws.read_fresh_frame();
   EXPECT_THROW(
       {
         for (int i = 0; i < 10; ++i) ws.read();  // answers pings while it waits
@@ -425,13 +425,13 @@ TEST(Stream, PeerThatOnlyAnswersPingsIsClosed) {
 TEST(Stream, EffectsMessagesAndTheFrameHeader) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id));
-  auto [head0, img0] = ws.read_frame();
+  auto [head0, img0] = ws.read_fresh_frame();
   EXPECT_EQ(head0["effects"], (json{{"ao", "hbao-2x8-half"}, {"ibl", "prefiltered"}, {"shadows", "pcf"}}));
   ws.send({{"seq", 1}, {"effects", {{"ao", "ssao"}}}});
-  auto [head1, img1] = ws.read_frame();
+  auto [head1, img1] = ws.read_fresh_frame();
   EXPECT_EQ(head1["effects"], (json{{"ao", "ssao"}, {"ibl", "prefiltered"}, {"shadows", "pcf"}}));
   ws.send({{"seq", 2}, {"quality", "off"}, {"effects", "ao:off"}});
-  auto [head2, img2] = ws.read_frame();
+  auto [head2, img2] = ws.read_fresh_frame();
   EXPECT_TRUE(head2["effects"].empty()) << head2.dump();
   ws.send({{"seq", 3}, {"effects", {{"ao", "bogus"}}}});
   auto err = ws.read_type("error");
@@ -523,12 +523,12 @@ TEST(Environments, StreamHoldsItsEnvironment) {
   std::string env = json::parse(up.body)["id"];
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id) + "&env=" + env);
-  auto [head0, img0] = ws.read_frame();
+  auto [head0, img0] = ws.read_fresh_frame();
   EXPECT_EQ(head0["type"], "frame");
   auto refused = http("DELETE", "/v1/environments/" + env);
   EXPECT_EQ(refused.status, 409) << refused.body;
   ws.send({{"seq", 1}, {"env", "studio"}, {"background", "color"}});
-  auto [head1, img1] = ws.read_frame();
+  auto [head1, img1] = ws.read_fresh_frame();
   EXPECT_EQ(head1["seq"], 1);
   EXPECT_EQ(http("DELETE", "/v1/environments/" + env).status, 204);
   ws.send({{"seq", 2}, {"env", env}});
@@ -543,14 +543,14 @@ TEST(Environments, StreamHoldsItsEnvironment) {
 TEST(Stream, PaintMessagesChangeTheFrame) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id));
-  auto [head0, img0] = ws.read_frame();
+  auto [head0, img0] = ws.read_fresh_frame();
   ws.send({{"seq", 1}, {"material", {{"name", "red paint"}, {"clearcoatFactor", 1.0}, {"clearcoatRoughnessFactor", 0.02}}}});
-  auto [head1, img1] = ws.read_frame();
+  auto [head1, img1] = ws.read_fresh_frame();
   EXPECT_EQ(head1["seq"], 1);
   EXPECT_NE(img1, img0);
   ws.send({{"seq", 2}, {"material", {{"name", "red paint"}, {"flipColor", {0.0, 0.0, 1.0}}, {"flipStrength", 1.0},
                                      {"flakeDensity", 0.5}, {"flakeSize", 0.01}}}});
-  auto [head2, img2] = ws.read_frame();
+  auto [head2, img2] = ws.read_fresh_frame();
   EXPECT_EQ(head2["seq"], 2);
   EXPECT_NE(img2, img1);
   ws.send({{"seq", 3}, {"material", {{"name", "red paint"}, {"clearcoatFactor", 2.0}}}});
@@ -558,4 +558,105 @@ TEST(Stream, PaintMessagesChangeTheFrame) {
   EXPECT_EQ(err["seq"], 3);
   EXPECT_NE(err.dump().find("clearcoatFactor"), std::string::npos) << err.dump();
   ws.close();
+}
+
+// Progressive refinement: a session whose state rests gets the same view again with 4, then 16
+// jittered samples (refine=16), the aa rung named in the header, and then nothing more.
+TEST(Stream, RestedViewIsRefinedThenStops) {
+  std::string id = store(configurator_scene());
+  client::WsClient ws(port(), stream_target(id, 64) + "&refine=16", 1000);
+  auto [h1, i1] = ws.read_frame();
+  EXPECT_EQ(h1["samples"], 1);
+  EXPECT_FALSE(h1["effects"].contains("aa")) << h1.dump();
+  std::string last = i1;
+  for (int n : {4, 16}) {
+    auto [h, img] = ws.read_frame();
+    EXPECT_EQ(h["seq"], 0);
+    EXPECT_EQ(h["samples"], n) << h.dump();
+    EXPECT_EQ(h["effects"]["aa"], "samples-" + std::to_string(n)) << h.dump();
+    std::set<std::string> names;
+    for (auto& p : h["passes"]) names.insert(p["name"]);
+    EXPECT_TRUE(names.count("aa.accumulate") && names.count("aa.resolve")) << h["passes"].dump();
+    EXPECT_NE(img, last) << "a refined frame is another picture (its edges are filtered)";
+    last = img;
+  }
+  // Done: a pick is answered (the next message), and no frame comes before it or after it.
+  ws.send({{"seq", 1}, {"pick", {{"x", 16}, {"y", 32}}}});
+  auto m = ws.read();
+  ASSERT_TRUE(m.text);
+  EXPECT_EQ(m.json()["type"], "pick") << m.data;
+  EXPECT_THROW(ws.read(), std::runtime_error) << "a message within 1 s: the refinement did not stop at refine=16";
+}
+
+// refine=false (a message) stops a refinement where it is; any change starts over at one sample.
+TEST(Stream, RefineFalseStopsAndAChangeStartsOver) {
+  std::string id = store(configurator_scene());
+  client::WsClient ws(port(), stream_target(id, 64) + "&refine=256", 1000);
+  EXPECT_EQ(ws.read_frame().first["samples"], 1);
+  EXPECT_EQ(ws.read_frame().first["samples"], 4);
+  ws.send({{"seq", 1}, {"refine", false}});
+  // At most the frame already under way (16) comes; then a change answers with one sample, and
+  // nothing refines it.
+  ws.send({{"seq", 2}, {"camera", {{"orbit", {{"yaw", 20}, {"pitch", 5}, {"distance", 4}}}}}});
+  json h;
+  do h = ws.read_frame().first;
+  while (h["seq"] != 2);
+  EXPECT_EQ(h["samples"], 1);
+  // Refining, a 4-sample frame would come within these 300 ms; the next message is the pick's answer.
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ws.send({{"seq", 3}, {"pick", {{"x", 16}, {"y", 32}}}});
+  auto next = ws.read();
+  ASSERT_TRUE(next.text);
+  EXPECT_EQ(next.json()["type"], "pick") << "refined although refine was false: " << next.data;
+  ws.send({{"seq", 4}, {"refine", 4}});  // refining again, without a new frame first
+  h = ws.read_frame().first;
+  EXPECT_EQ(h["seq"], 4);
+  EXPECT_EQ(h["samples"], 4);
+  ws.send({{"seq", 5}, {"refine", 5}});
+  EXPECT_EQ(ws.read_type("error")["seq"], 5);
+}
+
+// A message in the middle of a refinement is answered with a one-sample frame after at most the
+// sample being rendered, and a refining session delays another session's change by no more than
+// that (each refinement job is one sample; the queue takes sessions in turn).
+TEST(Stream, MessagesPreemptRefinement) {
+  std::string id = store(configurator_scene());
+  client::WsClient r(port(), stream_target(id, 128) + "&refine=256", 20000);
+  client::WsClient m(port(), stream_target(id, 128) + "&refine=1", 20000);
+  json r1 = r.read_frame().first;
+  json m1 = m.read_frame().first;
+  json r4 = r.read_frame().first;
+  ASSERT_EQ(r4["samples"], 4);
+  double sample_ms = r4["render_ms"].get<double>() / 4;
+  double frame_ms = m1["render_ms"].get<double>() + m1["encode_ms"].get<double>();
+  using Clock = std::chrono::steady_clock;
+  auto answered = [](client::WsClient& c, int seq) {
+    auto t = Clock::now();
+    json h;
+    do h = c.read_frame().first;
+    while (h["seq"] != seq);
+    return std::pair{h, std::chrono::duration<double, std::milli>(Clock::now() - t).count()};
+  };
+  // The refining session itself (then it refines its new view).
+  r.send({{"seq", 1}, {"camera", {{"orbit", {{"yaw", 30}, {"pitch", 5}, {"distance", 4}}}}}});
+  auto [h, own] = answered(r, 1);
+  EXPECT_EQ(h["samples"], 1) << "the answer to a change is a fresh frame, not a refinement of the old view";
+  // The other session, while r refines.
+  double worst_other = 0;
+  for (int s = 1; s <= 3; ++s) {
+    m.send({{"seq", s}, {"camera", {{"orbit", {{"yaw", 10 * s}, {"pitch", 5}, {"distance", 4}}}}}});
+    auto [hm, ms] = answered(m, s);
+    EXPECT_EQ(hm["samples"], 1);
+    worst_other = std::max(worst_other, ms);
+  }
+  EXPECT_GE(r.read_frame().first["samples"], 4) << "r went on refining meanwhile";
+  std::printf("sample %.1f ms, frame %.1f ms: another session's change answered in %.1f ms (worst of 3), its own in %.1f ms\n",
+              sample_ms, frame_ms, worst_other, own);
+  // One sample in progress, then the frame itself; the slack is for loopback and scheduling on
+  // a loaded 2-core machine (this is a bound, not a benchmark: showroom-bench measures it).
+  double bound = sample_ms + frame_ms + 3 * (sample_ms + frame_ms) + 400;
+  EXPECT_LT(worst_other, bound);
+  EXPECT_LT(own, bound);
+  r.close();
+  m.close();
 }

@@ -4,8 +4,9 @@
 // in a history image;
 // the last render resolves them (shaders/aa_resolve.comp) into the HDR image that tone mapping
 // and the colour output read. Offsets: the Halton (2, 3) sequence rotated by half a pixel
-// (Cranley-Patterson), so sample 0 is the pixel centre; it runs last, and the AOVs come from it
-// (depth and ids at the pixel centre: the nearest sample, never an average).
+// (Cranley-Patterson), so sample 0 is the pixel centre; it runs first, and the AOVs come from it
+// (depth and ids at the pixel centre: the nearest sample, never an average). A stream session
+// whose view rests adds samples one job at a time into sums of its own (Renderer::refine).
 #include <algorithm>
 #include <cmath>
 
@@ -99,10 +100,10 @@ class AaEffect : public Effect {
     if (f.sample.count <= 1) return;
     FrameGraph& g = frame.graph;
     ResourceId hdr = frame.board.at("hdr");
-    ResourceId sum = g.create_history("aa.sum", {VK_FORMAT_R32G32B32A32_SFLOAT});
-    ResourceId weight = g.create_history("aa.weight", {VK_FORMAT_R32_SFLOAT});
+    ResourceId sum = g.create_history("aa.sum" + f.sample.history, {VK_FORMAT_R32G32B32A32_SFLOAT});
+    ResourceId weight = g.create_history("aa.weight" + f.sample.history, {VK_FORMAT_R32_SFLOAT});
     ResourceId prev_sum = g.history_of(sum), prev_weight = g.history_of(weight);
-    bool first = f.sample.index == 0, last = f.sample.index + 1 == f.sample.count;
+    bool first = f.sample.index == 0, last = f.sample.resolve;
     // Jitter in [-0.5, 0.5) and radius 1.5: only the neighbours at -1, 0, 1 reach a pixel.
     AccumulatePush push{};
     for (int d = -1; d <= 1; ++d) {

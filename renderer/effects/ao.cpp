@@ -82,7 +82,7 @@ class AoEffect : public Effect {
   void add(EffectFrame& frame, const Rung& rung) const override {
     if (rung.name == "reference") {
       frame.board["ao"] = reference_.add_upload(frame.graph, "ao.reference", "ao", 1.0f,
-                                                frame.setup.sample.index + 1 == frame.setup.sample.count);
+                                                frame.setup.sample.resolve);
       return;
     }
     FrameGraph& g = frame.graph;

@@ -105,9 +105,10 @@ class Effect {
   virtual std::string host_pass() const { return ""; }
   virtual void host(const HostFrame&, const Rung&) const {}
   // How many renders of the whole frame the rung asks for (aa's jittered samples). The render
-  // path renders them all, each with its own FrameSetup::sample; only the last is read back.
+  // path renders them all, each with its own FrameSetup::sample: the outputs other than colour
+  // are read from the first, the colour from the last, which resolves them.
   virtual uint32_t frame_samples(const Rung&, const FrameSettings&) const { return 1; }
-  // Sample i's offset in pixels (i = 0 runs last and is the one read back).
+  // Sample i's offset in pixels (i = 0, the first, at the pixel centre).
   virtual glm::vec2 sample_jitter(uint32_t) const { return glm::vec2(0.0f); }
 
  private:

@@ -139,7 +139,7 @@ class ShadowsEffect : public Effect {
     passes::FrameSetup& f = frame.setup;
     if (rung.name == "reference") {
       frame.board["shadow"] = reference_.add_upload(g, "shadows.reference", "shadow", 1.0f,
-                                                    frame.setup.sample.index + 1 == frame.setup.sample.count);
+                                                    frame.setup.sample.resolve);
       return;
     }
     const scene::Light& light = f.lights[size_t(f.shadowed_light)];

@@ -95,10 +95,13 @@ struct FrameSetup {
   const vk::Image* dfg = nullptr;  // the split-sum DFG table (environment/dfg.h)
   const vk::Image* black_cube = nullptr;  // 1x1, for a cube binding without an environment
   // Which of the frame's renders this is (an effect's frame_samples, aa's jittered samples):
-  // `index` in the order they run, of `count`; `jitter`: the pixel offset it samples at.
+  // `index` in the order they run (0: the pixel centre), of the `count` the frame resolves with;
+  // `jitter`: the pixel offset it samples at.
   struct Sample {
     uint32_t index = 0, count = 1;
     glm::vec2 jitter{0.0f};
+    bool resolve = true;  // the frame's last render: it resolves the samples and is read back
+    std::string history;  // appended to the names of the sums: a stream session's own (Renderer::Refinement)
   } sample;
 };
 

@@ -33,7 +33,9 @@ vec3 view_position(ViewXY c, vec2 q, float z) { return vec3(z * (c.a * q + c.b) 
 float dither4(ivec2 px, int permutation) {
   const int bayer[16] = int[16](0, 8, 2, 10, 12, 4, 14, 6, 3, 11, 1, 9, 15, 7, 13, 5);
   int i = (px.x & 3) + 4 * (px.y & 3);
-  return float(bayer[(i * (1 + 2 * permutation) + 5 * permutation) & 15]) / 16.0;
+  // Each jittered sample of a frame (frame.shading.z) shifts the pattern by the golden ratio, so
+  // that accumulated samples average over rotations instead of repeating one.
+  return fract(float(bayer[(i * (1 + 2 * permutation) + 5 * permutation) & 15]) / 16.0 + 0.61803399 * float(frame.shading.z));
 }
 
 // How many pixels a world-space length at view depth z spans.

@@ -82,7 +82,8 @@ struct FrameUniforms {
   ivec4 counts;         // x light count, y tonemap operator, z shadowed light, w stage (SR_STAGE_*)
   vec4 stage;           // xyz the stage's centre on its plane, w its radius (0: no stage)
   vec4 env;             // x intensity (0: no environment), y cos, z sin of its rotation about +Y, w SR_BACKGROUND_*
-  ivec4 shading;        // x SR_SPECULAR_* (direct specular's lobe), y 1: the G-buffer has a sheen target
+  ivec4 shading;        // x SR_SPECULAR_* (direct specular's lobe), y 1: the G-buffer has a sheen target,
+                        // z the sample's index among the frame's jittered renders (aa): the noise seed
 };
 
 // What the CPU computes from an environment (renderer/environment/environment.h's Lighting),

@@ -86,6 +86,13 @@ try {
   await page.mouse.up();
   await page.waitForFunction(s => window.showroom.lastFrame.seq > s, seqBeforeDrag, { timeout: 60000 });
 
+  // While the view rests the server refines it: frames with more samples, and the page says how many.
+  await page.waitForFunction(() => window.showroom.lastFrame.samples >= 4, null, { timeout: 60000 });
+  const refined = await page.evaluate(() => window.showroom.lastFrame);
+  assert.ok((await page.textContent("#samples")).includes(`${refined.samples} samples`),
+            `the page shows the sample count (${refined.samples})`);
+  assert.ok(refined.effects.aa.startsWith("samples-"), `a refined frame names its aa rung: ${JSON.stringify(refined.effects)}`);
+
   // A click picks the part under the cursor and the page shows its name.
   await page.mouse.click(box.x + box.width / 2, box.y + box.height * 0.55);
   await page.waitForFunction(() => window.showroom.lastPick, null, { timeout: 60000 });
