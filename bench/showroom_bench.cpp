@@ -2,6 +2,7 @@
 // of N frames), then end-to-end HTTP request ms against an in-process daemon, cold and warm.
 //   bin/showroom-bench [--width 1024] [--height 768] [--frames 12] [--out frame.png] [--device NAME]
 //                      [--scene FILE.gltf] (a .gltf with its buffers inline, or a .glb)
+//                      [--only refinement] (the stream refinement section alone)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -35,9 +36,68 @@ static double median(std::vector<double> v) {
   return v.empty() ? 0.0 : v[v.size() / 2];
 }
 
+static double ms_between(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+
+// Progressive refinement in a stream: session R rests on the default scene at `width`x`height`
+// (JPEG, refine=64) and is refined; session M (512x512 JPEG, refine=1) sends camera messages and
+// waits for each frame, first alone, then while R refines. Prints R's ms per sample, its time to
+// 4, 16 and 64 samples, and M's message-to-frame times in both cases.
+static void bench_refinement(uint16_t port, int width, int height) {
+  auto orbit = [](int s) {
+    return nlohmann::json{{"seq", s}, {"camera", {{"orbit", {{"yaw", 25.0 + s * 3.0}, {"pitch", 15}, {"distance", 7}}}}}};
+  };
+  client::WsClient m(port, "/v1/stream?scene=default&width=512&height=512&format=jpeg&refine=1", 600000);
+  m.read_frame();
+  int seq = 0;
+  auto change = [&] {
+    auto t = Clock::now();
+    m.send(orbit(++seq));
+    while (m.read_frame().first["seq"] != seq) {
+    }
+    return ms_between(t, Clock::now());
+  };
+  std::vector<double> alone, beside;
+  for (int i = 0; i < 6; ++i) alone.push_back(change());
+  std::string size = "&width=" + std::to_string(width) + "&height=" + std::to_string(height);
+  auto t0 = Clock::now();
+  client::WsClient r(port, "/v1/stream?scene=default&format=jpeg&refine=64" + size, 600000);
+  std::map<int, double> at;  // samples -> ms since R opened
+  std::map<int, double> render_ms;
+  std::thread reader([&] {
+    for (;;) {
+      auto h = r.read_frame().first;
+      int n = h["samples"];
+      at[n] = ms_between(t0, Clock::now());
+      render_ms[n] = h["render_ms"];
+      if (n >= 64) return;
+    }
+  });
+  // M's changes while R refines: spaced out, so that each finds R in the middle of a sample.
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  for (int i = 0; i < 6; ++i) {
+    beside.push_back(change());
+    std::this_thread::sleep_for(std::chrono::milliseconds(700));
+  }
+  reader.join();
+  std::sort(alone.begin(), alone.end());
+  std::sort(beside.begin(), beside.end());
+  std::printf("stream refinement: R %dx%d jpeg refined to 64 samples, M 512x512 jpeg sending camera messages\n", width, height);
+  std::printf("  R: first frame %8.1f ms after opening; 4 samples at %.1f ms, 16 at %.1f ms, 64 at %.1f ms\n", at[1], at[4], at[16],
+              at[64]);
+  std::printf("  R: %.1f ms a sample (render_ms of the 64-sample frame / 64; the first frame's render %.1f ms)\n",
+              render_ms[64] / 64, render_ms[1]);
+  std::printf("  M: camera message -> its frame, alone         %8.1f ms median, %.1f max (of %zu)\n", median(alone), alone.back(),
+              alone.size());
+  std::printf("  M: camera message -> its frame, R refining    %8.1f ms median, %.1f max (of %zu)\n", median(beside), beside.back(),
+              beside.size());
+  m.close();
+  r.close();
+}
+
 int main(int argc, char** argv) {
   int width = 1024, height = 768, frames = 12;
   std::string out, device, scene_file;
+  bool refinement_only = false;
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string a = argv[i];
     if (a == "--width") width = std::atoi(argv[i + 1]);
@@ -46,6 +106,17 @@ int main(int argc, char** argv) {
     else if (a == "--out") out = argv[i + 1];
     else if (a == "--device") device = argv[i + 1];
     else if (a == "--scene") scene_file = argv[i + 1];
+    else if (a == "--only" && std::string(argv[i + 1]) == "refinement") refinement_only = true;
+  }
+  if (refinement_only) {  // the stream refinement alone: no other section
+    server::ServerOptions so;
+    so.port = 0;
+    so.renderer.device_name = device;
+    server::Server srv(so);
+    srv.start();
+    bench_refinement(srv.port(), width, height);
+    srv.stop();
+    return 0;
   }
   vk::ContextOptions opts;
   opts.device_name = device;
@@ -248,7 +319,7 @@ int main(int argc, char** argv) {
   for (int sessions : {1, 4}) {
     std::vector<std::unique_ptr<client::WsClient>> ws;
     for (int i = 0; i < sessions; ++i)
-      ws.push_back(std::make_unique<client::WsClient>(srv.port(), "/v1/stream?scene=default&width=512&height=512&format=jpeg"));
+      ws.push_back(std::make_unique<client::WsClient>(srv.port(), "/v1/stream?scene=default&width=512&height=512&format=jpeg&refine=1"));
     for (auto& c : ws) c->read_frame();
     std::vector<std::vector<double>> latency(sessions), picks(sessions);
     std::vector<int> frames(sessions, 0);
@@ -301,6 +372,7 @@ int main(int argc, char** argv) {
                 total / orbit_seconds / sessions, total / orbit_seconds);
     for (auto& c : ws) c->close();
   }
+  bench_refinement(srv.port(), width, height);
   srv.stop();
   return 0;
 }

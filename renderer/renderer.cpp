@@ -509,9 +509,13 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requeste
   Refinement acc;
   acc.history = "@request";  // a stream session's are "@session-N"
   acc.settings = params;
+  struct Drop {  // the sums go when the request does, thrown or not
+    Renderer& r;
+    Refinement& acc;
+    ~Drop() { r.end_refinement(acc); }
+  } drop{*this, acc};
   std::optional<RenderResult> r;
   for (uint32_t k = 0; k < samples; ++k) r = add_sample(gpu, acc, samples, *sampler);
-  end_refinement(acc);
   return std::move(*r);
 }
 
@@ -578,9 +582,13 @@ std::optional<RenderResult> Renderer::add_sample(const GpuScene& gpu, Refinement
   // Every output in request order: the colour from this render, the others from sample 0.
   std::vector<OutputLayer> layers;
   for (Output o : params.outputs) {
-    auto& from = o == Output::color || k == 0 ? r.layers : acc.centre;
-    for (auto& l : from)
-      if (l.output == o) layers.push_back(std::move(l));
+    if (o == Output::color || k == 0) {
+      for (auto& l : r.layers)
+        if (l.output == o) layers.push_back(std::move(l));
+    } else {
+      for (auto& l : acc.centre)  // copied: a refinement's later frames need them again
+        if (l.output == o) layers.push_back(l);
+    }
   }
   r.layers = std::move(layers);
   r.passes = acc.passes;

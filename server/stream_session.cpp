@@ -258,9 +258,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         srv->service->environments().use(reinterpret_cast<uintptr_t>(self.get()), params.environment.id);
         RenderReply reply = srv->service->render(r, SceneBody{}, params, who);
         srv->renders++;
+        limit = r.refine_limit(params.frame_settings(), 256);
         head = frame_header(seq, params, reply);
         image = std::make_shared<std::string>(reply.body.begin(), reply.body.end());
-        limit = r.refine_limit(params.frame_settings(), 256);
       } catch (const Problem& p) {
         head = error_message(seq, p.status, p.detail());
       } catch (const std::exception& e) {
@@ -280,9 +280,10 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   // that other sessions' jobs come between samples. Only the frame counts (4, 16, ...) send a frame.
   void maybe_refine(const protocol::RenderParams& params) {
     uint32_t cap = std::min(refine_limit_, params.refine);
-    if (cap < 4 || refined_ >= cap) return;
+    if (cap < 4 || refined_ >= cap) return release_sums();
     uint32_t k = refined_, count = std::min(next_refined_frame(k), cap);
     in_flight_ = true;
+    sums_held_ = true;
     auto self = shared_from_this();
     auto exec = ws_.get_executor();
     Server::Impl* srv = &server_;
@@ -303,7 +304,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
             srv->renders++;
             head = frame_header(seq, params, *reply);
             image = std::make_shared<std::string>(reply->body.begin(), reply->body.end());
-            if (count >= cap) r.end_refinement(*acc);  // done: its sums are not needed
+            if (count >= cap) r.end_refinement(*acc);  // done: its sums are not needed (release_sums is then a no-op)
           }
         } catch (const Problem& p) {
           head = error_message(seq, p.status, p.detail()), failed = true;
@@ -331,6 +332,14 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       });
     });
     if (!queued) in_flight_ = false;
+  }
+
+  // A refinement that stopped short of its cap (refine lowered, a view that cannot be refined, a
+  // failed sample) frees its sums now, not when the session closes: 40 bytes a pixel.
+  void release_sums() {
+    if (!sums_held_) return;
+    sums_held_ = false;
+    server_.queue->push([acc = refinement_](Renderer& r) { r.end_refinement(*acc); });
   }
 
   void send_text(const std::string& text, bool ends_frame) {
@@ -414,6 +423,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   std::shared_ptr<std::atomic<uint64_t>> generation_;
   uint32_t refined_ = 0;       // samples of the current view accumulated (as the jobs reported)
   uint32_t refine_limit_ = 1;  // how far the current view can be refined (Renderer::refine_limit)
+  bool sums_held_ = false;     // refinement jobs were queued since the sums were last freed
 };
 
 }  // namespace

@@ -868,6 +868,8 @@ TEST(Shadows, JitteredSamplesVaryTheTapsNoise) {
   double one = row_noise("none"), sixteen = row_noise("samples-16");
   std::cout << "  mean |row-to-row difference| in the penumbra (pcss): 1 sample " << one << ", 16 samples " << sixteen << "\n";
   EXPECT_GT(one, 0.0);
+  // Measured: 0.0462 for one sample, 0.0067 for 16; with the seed held at 0, 16 samples gave
+  // 0.0178 (the pixel filter alone), which this bound refuses.
   EXPECT_LT(sixteen, 0.25 * one);
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);

@@ -194,7 +194,7 @@ TEST(Stream, BurstsAreFoldedAndTheLastFrameShowsTheLastMessage) {
 // Malformed messages get an error; the connection stays open and keeps serving.
 TEST(Stream, MalformedMessagesAreAnsweredAndTheSessionLives) {
   std::string id = store(configurator_scene());
-  client::WsClient ws(port(), stream_target(id));
+  client::WsClient ws(port(), stream_target(id) + "&refine=1");  // each answer is read as the next message
   ws.read_fresh_frame();
   ws.send_text("not json");
   auto first = ws.read();
@@ -361,7 +361,7 @@ TEST(Stream, ShutdownWithOpenStreamsIsClean) {
 TEST(Stream, MessagesThatAreNotUtf8OrNotJsonAreAnswered) {
   std::string id = store(configurator_scene());
   {
-    client::WsClient ws(port(), stream_target(id));
+    client::WsClient ws(port(), stream_target(id) + "&refine=1");  // each answer is read as the next message
     ws.read_fresh_frame();
     for (std::string bad : {std::string("\xc3\xa9"), std::string("{\"seq\":1,\"\xc3\xa9\":1}"), std::string("\xe2\x82\xac{")}) {
       ws.send_text(bad);
@@ -375,7 +375,7 @@ TEST(Stream, MessagesThatAreNotUtf8OrNotJsonAreAnswered) {
     EXPECT_EQ(ws.read_fresh_frame().first["seq"], 2);
   }
   for (std::string bad : {std::string("\xc3"), std::string("\xff\xfe"), std::string("{\"seq\":1,\"\xff\":1}")}) {
-    client::WsClient ws(port(), stream_target(id));
+    client::WsClient ws(port(), stream_target(id) + "&refine=1");
     ws.read_fresh_frame();
     ws.send_text(bad);
     EXPECT_THROW(ws.read(), boost::system::system_error);
@@ -560,11 +560,25 @@ TEST(Stream, PaintMessagesChangeTheFrame) {
   ws.close();
 }
 
+namespace {
+// The refinement tests' daemon: the default idle timeout, so that a session may rest.
+test::Daemon& refine_daemon() {
+  static test::Daemon d({"--max-streams", "8"});
+  return d;
+}
+uint16_t refine_port() { return refine_daemon().port(); }
+std::string refine_store(const test::GltfBuilder& b) {
+  auto r = client::http_request("127.0.0.1", refine_port(), "POST", "/v1/scenes", glb_string(b), "model/gltf-binary");
+  EXPECT_TRUE(r.status == 201 || r.status == 200) << r.body;
+  return json::parse(r.body)["id"];
+}
+}  // namespace
+
 // Progressive refinement: a session whose state rests gets the same view again with 4, then 16
 // jittered samples (refine=16), the aa rung named in the header, and then nothing more.
 TEST(Stream, RestedViewIsRefinedThenStops) {
-  std::string id = store(configurator_scene());
-  client::WsClient ws(port(), stream_target(id, 64) + "&refine=16", 1000);
+  std::string id = refine_store(configurator_scene());
+  client::WsClient ws(refine_port(), stream_target(id, 64) + "&refine=16", 1000);
   auto [h1, i1] = ws.read_frame();
   EXPECT_EQ(h1["samples"], 1);
   EXPECT_FALSE(h1["effects"].contains("aa")) << h1.dump();
@@ -580,18 +594,54 @@ TEST(Stream, RestedViewIsRefinedThenStops) {
     EXPECT_NE(img, last) << "a refined frame is another picture (its edges are filtered)";
     last = img;
   }
-  // Done: a pick is answered (the next message), and no frame comes before it or after it.
-  ws.send({{"seq", 1}, {"pick", {{"x", 16}, {"y", 32}}}});
-  auto m = ws.read();
-  ASSERT_TRUE(m.text);
-  EXPECT_EQ(m.json()["type"], "pick") << m.data;
+  // Done: picks spaced by 300 ms are each the next message (no refined frame comes between
+  // them), and then nothing comes.
+  for (int s = 1; s <= 3; ++s) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    ws.send({{"seq", s}, {"pick", {{"x", 16}, {"y", 32}}}});
+    auto m = ws.read();
+    ASSERT_TRUE(m.text);
+    EXPECT_EQ(m.json()["type"], "pick") << "the refinement did not stop at refine=16: " << m.data;
+  }
   EXPECT_THROW(ws.read(), std::runtime_error) << "a message within 1 s: the refinement did not stop at refine=16";
+}
+
+// Refined frames carry every output: the colour accumulated, the others (here depth) as the
+// pixel-centre sample gave them, the same in every frame of the view.
+TEST(Stream, RefinedFramesKeepEveryOutput) {
+  std::string id = refine_store(configurator_scene());
+  client::WsClient ws(refine_port(), stream_target(id, 32, "exr") + "&output=color,depth&refine=16", 20000);
+  auto channels = [](const std::string& image) {
+    std::vector<unsigned char> bytes(image.begin(), image.end());
+    OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
+    auto in = OIIO::ImageInput::open("frame.exr", nullptr, &reader);
+    if (!in) throw std::runtime_error("undecodable frame: " + OIIO::geterror());
+    const auto& spec = in->spec();
+    std::vector<float> px(size_t(spec.width) * spec.height * spec.nchannels);
+    in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, px.data());
+    std::map<std::string, std::vector<float>> out;
+    for (int c = 0; c < spec.nchannels; ++c)
+      for (size_t i = 0; i < size_t(spec.width) * spec.height; ++i) out[spec.channelnames[c]].push_back(px[i * spec.nchannels + c]);
+    return out;
+  };
+  auto [h1, i1] = ws.read_frame();
+  ASSERT_EQ(h1["format"], "exr");
+  auto first = channels(i1);
+  ASSERT_TRUE(first.count("Z") && first.count("R")) << "channels of the first frame";
+  for (int n : {4, 16}) {
+    auto [h, img] = ws.read_frame();
+    EXPECT_EQ(h["samples"], n);
+    auto c = channels(img);
+    ASSERT_TRUE(c.count("Z")) << n << " samples: the depth layer is missing";
+    EXPECT_EQ(c["Z"], first["Z"]) << n << " samples: depth is read at the pixel centre";
+    EXPECT_NE(c["R"], first["R"]) << n << " samples: the colour is accumulated";
+  }
 }
 
 // refine=false (a message) stops a refinement where it is; any change starts over at one sample.
 TEST(Stream, RefineFalseStopsAndAChangeStartsOver) {
-  std::string id = store(configurator_scene());
-  client::WsClient ws(port(), stream_target(id, 64) + "&refine=256", 1000);
+  std::string id = refine_store(configurator_scene());
+  client::WsClient ws(refine_port(), stream_target(id, 64) + "&refine=256", 20000);
   EXPECT_EQ(ws.read_frame().first["samples"], 1);
   EXPECT_EQ(ws.read_frame().first["samples"], 4);
   ws.send({{"seq", 1}, {"refine", false}});
@@ -620,9 +670,9 @@ TEST(Stream, RefineFalseStopsAndAChangeStartsOver) {
 // sample being rendered, and a refining session delays another session's change by no more than
 // that (each refinement job is one sample; the queue takes sessions in turn).
 TEST(Stream, MessagesPreemptRefinement) {
-  std::string id = store(configurator_scene());
-  client::WsClient r(port(), stream_target(id, 128) + "&refine=256", 20000);
-  client::WsClient m(port(), stream_target(id, 128) + "&refine=1", 20000);
+  std::string id = refine_store(configurator_scene());
+  client::WsClient r(refine_port(), stream_target(id, 128) + "&refine=256", 20000);
+  client::WsClient m(refine_port(), stream_target(id, 128) + "&refine=1", 20000);
   json r1 = r.read_frame().first;
   json m1 = m.read_frame().first;
   json r4 = r.read_frame().first;
@@ -649,7 +699,9 @@ TEST(Stream, MessagesPreemptRefinement) {
     EXPECT_EQ(hm["samples"], 1);
     worst_other = std::max(worst_other, ms);
   }
-  EXPECT_GE(r.read_frame().first["samples"], 4) << "r went on refining meanwhile";
+  json later = r.read_frame().first;
+  EXPECT_EQ(later["seq"], 1) << "a frame of the old view after the answer to the change";
+  EXPECT_GE(later["samples"], 4) << "r went on refining meanwhile";
   std::printf("sample %.1f ms, frame %.1f ms: another session's change answered in %.1f ms (worst of 3), its own in %.1f ms\n",
               sample_ms, frame_ms, worst_other, own);
   // One sample in progress, then the frame itself; the slack is for loopback and scheduling on
@@ -659,4 +711,7 @@ TEST(Stream, MessagesPreemptRefinement) {
   EXPECT_LT(own, bound);
   r.close();
   m.close();
+  json h2 = json::parse(client::http_request("127.0.0.1", refine_port(), "GET", "/healthz", "", "").body);
+  EXPECT_EQ(h2["validation"]["messages"], 0);
+  EXPECT_EQ(h2["validation"]["nonfinite_values"], 0);
 }
