@@ -111,7 +111,7 @@ int main(int argc, char** argv) {
           for (int seq = 1; seq <= 50 && Clock::now() < end; ++seq) {
             auto t = Clock::now();
             ws.send({{"seq", seq}, {"camera", {{"orbit", {{"yaw", seq * 7.0}, {"pitch", 15}, {"distance", 4}}}}}});
-            auto [head, image] = ws.read_frame();
+            auto [head, image] = ws.read_fresh_frame();  // past refinements of the view before it
             if (head["seq"] != seq) ++errors;
             {
               std::lock_guard lock(mu);
