@@ -553,6 +553,26 @@ RenderResult Renderer::render_sample(const GpuScene& gpu, const FrameSettings& p
   return r;
 }
 
+namespace {
+// The outputs a frame of several samples averages: the mean of its samples in the pixel (a box,
+// not the colour's Blackman-Harris), normals renormalized. The others are the pixel centre's:
+// depth, position and ids, because the mean of two depths or two ids is neither.
+bool averaged(Output o) {
+  switch (o) {
+    case Output::albedo:
+    case Output::emission:
+    case Output::roughness:
+    case Output::metallic:
+    case Output::diffuse:
+    case Output::specular:
+    case Output::ao:
+    case Output::shadow:
+    case Output::normal: return true;
+    default: return false;
+  }
+}
+}  // namespace
+
 std::optional<RenderResult> Renderer::add_sample(const GpuScene& gpu, Refinement& acc, uint32_t count,
                                                  const effects::Effect& sampler) {
   const FrameSettings& params = acc.settings;
@@ -563,12 +583,12 @@ std::optional<RenderResult> Renderer::add_sample(const GpuScene& gpu, Refinement
     acc.passes.clear();
     acc.wall_ms = 0.0;
   }
-  // Sample 0 reads the outputs other than colour (at the pixel centre); the last, the colour it
-  // resolves; the others, nothing.
+  // Sample 0 reads the outputs other than colour (at the pixel centre); every later one the
+  // averaged outputs; the last, the colour it resolves too.
   FrameSettings s = params;
   s.outputs.clear();
   for (Output o : params.outputs)
-    if (k == 0 ? (o != Output::color || resolve) : (resolve && o == Output::color)) s.outputs.push_back(o);
+    if (k == 0 ? (o != Output::color || resolve) : ((resolve && o == Output::color) || averaged(o))) s.outputs.push_back(o);
   RenderResult r = render_sample(gpu, s, {k, count, sampler.sample_jitter(k), resolve, acc.history});
   acc.samples = k + 1;
   acc.wall_ms += r.wall_ms;
@@ -578,16 +598,36 @@ std::optional<RenderResult> Renderer::add_sample(const GpuScene& gpu, Refinement
     else it->gpu_ms += p.gpu_ms;
   }
   if (k == 0 && !resolve) acc.centre = std::move(r.layers);
+  if (k > 0)  // the averaged outputs' sums (acc.centre holds sample 0's values, then the sums)
+    for (auto& l : r.layers) {
+      if (!averaged(l.output)) continue;
+      for (auto& c : acc.centre)
+        if (c.output == l.output && c.data.size() == l.data.size())
+          for (size_t i = 0; i < l.data.size(); ++i) c.data[i] += l.data[i];
+    }
   if (!resolve) return std::nullopt;
-  // Every output in request order: the colour from this render, the others from sample 0.
+  // Every output in request order: the colour from this render, the averaged ones from their
+  // sums, the others from sample 0.
   std::vector<OutputLayer> layers;
   for (Output o : params.outputs) {
     if (o == Output::color || k == 0) {
       for (auto& l : r.layers)
         if (l.output == o) layers.push_back(std::move(l));
-    } else {
-      for (auto& l : acc.centre)  // copied: a refinement's later frames need them again
-        if (l.output == o) layers.push_back(l);
+      continue;
+    }
+    for (auto& l : acc.centre) {
+      if (l.output != o) continue;
+      layers.push_back(l);  // copied: a refinement's later frames need them again
+      if (!averaged(o)) continue;
+      std::vector<float>& d = layers.back().data;
+      for (float& x : d) x /= float(acc.samples);
+      size_t nc = layers.back().channels.size();
+      if (o == Output::normal && nc >= 3)  // a mean of unit vectors is shorter: renormalized
+        for (size_t i = 0; i + nc <= d.size(); i += nc) {
+          float len = std::sqrt(d[i] * d[i] + d[i + 1] * d[i + 1] + d[i + 2] * d[i + 2]);
+          if (len > 1e-6f)
+            for (size_t c = 0; c < 3; ++c) d[i + c] /= len;
+        }
     }
   }
   r.layers = std::move(layers);

@@ -138,6 +138,40 @@ TEST(AntiAliasing, EdgesMatchTheFilteredCoverage) {
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
 
+// Several samples average the material AOVs over the pixel (a box): the square's metallic 1 over
+// the background's 0 gives each edge pixel its box coverage; depth stays the pixel centre's.
+TEST(AntiAliasing, AovsAverageOrKeepTheCentre) {
+  Renderer& r = renderer();
+  scene::Scene s = square_scene();
+  auto gpu = r.upload(s);
+  auto box = [](int p, double a, double b) { return std::max(0.0, std::min<double>(p + 1, b) - std::max<double>(p, a)); };
+  FrameSettings f = square_frame("none", 1.0f);
+  f.outputs = {Output::color, Output::metallic, Output::depth};
+  RenderResult one = r.render(*gpu, f);
+  f.effects["aa"].rung = "samples-64";
+  RenderResult many = r.render(*gpu, f);
+  const auto& m1 = one.layer(Output::metallic)->data;
+  const auto& m64 = many.layer(Output::metallic)->data;
+  ASSERT_EQ(m1.size(), size_t(W * H));
+  ASSERT_EQ(m64.size(), size_t(W * H));
+  EXPECT_EQ(many.layer(Output::depth)->data, one.layer(Output::depth)->data) << "depth is the pixel centre's";
+  double worst = 0;
+  int edge = 0;
+  for (uint32_t y = 0; y < H; ++y)
+    for (uint32_t x = 0; x < W; ++x) {
+      double c = box(int(x), kX0, kX1) * box(int(y), kY0, kY1);
+      size_t i = y * W + x;
+      EXPECT_TRUE(m1[i] == 0.0f || m1[i] == 1.0f) << "one sample: all or nothing";
+      if (c > 0.02 && c < 0.98) ++edge, worst = std::max(worst, std::abs(m64[i] - c));
+      else EXPECT_NEAR(m64[i], c < 0.5 ? 0.0 : 1.0, 0.02) << x << "," << y;
+    }
+  std::printf("metallic at %d edge pixels, 64 samples: worst |mean - box coverage| %.4f\n", edge, worst);
+  EXPECT_GT(edge, 80);
+  EXPECT_LT(worst, 0.06);  // 64 Halton points in a pixel: a discrepancy of a few percent
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
 // A 1e4 highlight next to black: the non-negative filter gives a convex combination, so nothing
 // goes below 0 or above 1e4, nothing farther than the filter's radius lights up, no NaN.
 TEST(AntiAliasing, HdrHighlightDoesNotRing) {
