@@ -46,8 +46,14 @@ std::vector<uint8_t> encode_image(const RenderResult& r, int jpeg_quality) {
       if (names[i] == "Z") spec.z_channel = i;
   }
   if (r.format == ImageFormat::jpeg) spec.attribute("Compression", "jpeg:" + std::to_string(jpeg_quality));
-  if (exr) spec.attribute("compression", "zip");
-  else spec.attribute("oiio:ColorSpace", "sRGB");
+  if (exr) {
+    spec.attribute("compression", "zip");
+    // Without a DateTime of its own, the EXR writer stamps the clock into capDate: the same frame
+    // would not be the same bytes twice (showroom-batch's goldens compare bytes across runs).
+    spec.attribute("DateTime", "");
+  } else {
+    spec.attribute("oiio:ColorSpace", "sRGB");
+  }
   if (!o->supports("ioproxy") || !o->set_ioproxy(&writer))
     throw std::runtime_error(std::string("OpenImageIO cannot write ") + name + " to memory");
   if (!o->open(name, spec)) throw std::runtime_error("cannot start encoding: " + o->geterror());
