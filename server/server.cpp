@@ -529,13 +529,7 @@ class Session : public std::enable_shared_from_this<Session> {
         const scene::Scene& sc = srv->service->store().scene(params.scene, who);
         if (!params.variant.empty() && sc.variant_index(params.variant) < 0)
           throw protocol::bad_request("the scene has no variant " + protocol::quote(params.variant));
-        info.id = params.scene;
-        info.variants = sc.variants;
-        for (auto& m : sc.materials) info.materials.push_back(m.name);
-        info.nodes = sc.node_names;
-        glm::vec3 c = sc.bounds.center();
-        info.center = {c.x, c.y, c.z};
-        info.radius = sc.bounds.radius();
+        info = stream_scene_of(params.scene, sc);
       } catch (const Problem& p) {
         problem = p;
       } catch (const std::exception& e) {

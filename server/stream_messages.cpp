@@ -139,6 +139,18 @@ std::string message_keys() {
 
 }  // namespace
 
+StreamScene stream_scene_of(const std::string& id, const scene::Scene& sc) {
+  StreamScene info;
+  info.id = id;
+  info.variants = sc.variants;
+  for (auto& m : sc.materials) info.materials.push_back(m.name);
+  info.nodes = sc.node_names;
+  glm::vec3 c = sc.bounds.center();
+  info.center = {c.x, c.y, c.z};
+  info.radius = sc.bounds.radius();
+  return info;
+}
+
 StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const protocol::RenderParams& current,
                                   const StreamScene& scene, const protocol::Limits& limits, protocol::ImageFormat color_format) {
   json m = json::parse(text, nullptr, false);

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "render_params.h"
+#include "scene/scene.h"
 
 namespace showroom::server {
 
@@ -20,6 +21,9 @@ struct StreamScene {
   std::array<float, 3> center{};
   float radius = 1.0f;
 };
+
+// What a stream (or a batch job) validates its messages against: the scene's names and bounds.
+StreamScene stream_scene_of(const std::string& id, const scene::Scene& scene);
 
 // One accepted message: the state it leads to, and what it asks for.
 struct StreamUpdate {
