@@ -79,3 +79,10 @@ grep -q '\"rung\": \"hbao-2x8-half\"' $d/ladder.json; grep -Eq '^  \\[1/[0-9]+\\
 grep -Eq '^  \\[([0-9]+)/\\1\\] hbao-8 .* ms GPU .*rmse' $d/log; grep -q '<svg' $d/ladder.svg; test -s $d/error-ssao.png; \
 test -s $d/error-hbao-8.png; grep -q 'ladder.svg' $d/index.html; ! $<TARGET_FILE:showroom-ladder> --effect bogus --out $d 2>/dev/null; rm -rf $d")
 set_tests_properties(Ladder.CliWritesJsonChartHeatMapsAndPage PROPERTIES TIMEOUT 300)
+
+# showroom-batch: its manifest checks in-process, and the tool itself run as CI would run it.
+set(SHOWROOM_TEST_LIBS showroom_batch_manifest showroom_protocol showroom_scene PkgConfig::OIIO)
+showroom_test(test_batch test_batch.cpp)
+target_compile_definitions(test_batch PRIVATE SHOWROOM_BATCH_PATH="$<TARGET_FILE:showroom-batch>"
+                                              MANIFEST_SCHEMA_PATH="${CMAKE_SOURCE_DIR}/clients/batch/manifest.schema.json")
+add_dependencies(test_batch showroom-batch)

@@ -1,0 +1,489 @@
+// showroom-batch: renders the jobs of a manifest (clients/batch/manifest.h) in this process (no
+// daemon: the container case), writes the images, report.json and junit.xml, and with --golden
+// compares each image with the golden of the same name.
+//   showroom-batch MANIFEST --out DIR [--golden DIR [--update-golden]] [--threshold-rmse R]
+//                  [--threshold-ssim S] [--allow-outside] [--device NAME] [--validation]
+// Exit: 0 all rendered (and matched), 1 an image differs beyond its threshold (or has no golden),
+// 2 a job could not render or the manifest was refused (before anything rendered).
+#include <unistd.h>
+
+#include <OpenImageIO/imageio.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "core/image_metrics.h"
+#include "image_encode.h"
+#include "manifest.h"
+#include "problem.h"
+#include "renderer.h"
+#include "scene/bundle.h"
+#include "scene/default_scene.h"
+#include "scene/gltf_import.h"
+#include "stream_messages.h"
+#include "text.h"
+
+using namespace showroom;
+using nlohmann::json;
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
+
+std::vector<uint8_t> read_file(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  if (!in) throw std::runtime_error("cannot read " + p.string());
+  return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+}
+
+constexpr uintmax_t kMaxSceneFileBytes = uintmax_t(2) << 30;
+
+// A file a .gltf names, beside it: symlinks resolved, it must stay in `folder` (the manifest's,
+// unless --allow-outside) and be a regular file of a sane size.
+fs::path scene_part(const fs::path& gltf, const std::string& key, const fs::path& folder, bool allow_outside) {
+  std::error_code ec;
+  fs::path p = fs::weakly_canonical(gltf.parent_path() / key, ec);
+  if (ec) throw std::runtime_error(key + ": " + ec.message());
+  if (!allow_outside && !batch::inside(p, folder)) throw std::runtime_error(key + " is outside the manifest's folder");
+  if (!fs::is_regular_file(p, ec)) throw std::runtime_error("no file " + p.string() + " (named by a uri)");
+  if (fs::file_size(p, ec) > kMaxSceneFileBytes) throw std::runtime_error(key + " is larger than 2 GiB");
+  return p;
+}
+
+// A scene file: a .glb, a .zip bundle, or a .gltf with the files its uris name (beside it).
+scene::Scene import_scene(const std::string& file, const RenderLimits& limits, const fs::path& folder, bool allow_outside) {
+  if (file == batch::kBuiltinDefault) return scene::default_scene();
+  fs::path path(file);
+  std::vector<uint8_t> bytes = read_file(path);
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = char(std::tolower((unsigned char)c));
+  if (ext == ".zip") {
+    MemoryBudget budget(uint64_t(4) << 30);
+    return scene::import_bundle(scene::read_zip(bytes, uint64_t(4) << 30, budget), limits);
+  }
+  if (ext == ".glb") return scene::import_gltf(bytes, scene::Bundle{}, limits);
+  // .gltf: the buffers and images it names, by uri relative to it (the bundle refuses "..").
+  json j = json::parse(bytes.begin(), bytes.end(), nullptr, false);
+  scene::Bundle bundle;
+  bundle.add(path.filename().string(), bytes);
+  if (j.is_object())
+    for (const char* list : {"buffers", "images"})
+      if (j.contains(list) && j[list].is_array())
+        for (auto& item : j[list])
+          if (item.is_object() && item.contains("uri") && item["uri"].is_string()) {
+            std::string uri = item["uri"];
+            if (uri.rfind("data:", 0) == 0) continue;
+            std::string key = scene::Bundle::resolve_uri(uri);
+            if (!bundle.files.count(key)) bundle.add(key, read_file(scene_part(path, key, folder, allow_outside)));
+          }
+  return scene::import_bundle(bundle, limits);
+}
+
+// A setting's JSON value as the query text of the option of the same name.
+std::string query_text(const json& v) {
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_boolean()) return v.get<bool>() ? "true" : "false";
+  if (v.is_number()) return v.dump();
+  std::string s;
+  if (v.is_array()) {
+    for (auto& x : v) s += (s.empty() ? "" : ",") + query_text(x);
+  } else if (v.is_object()) {
+    for (auto& [k, x] : v.items()) s += (s.empty() ? "" : ",") + k + ":" + query_text(x);
+  }
+  return s;
+}
+
+// A job's render parameters: its settings through the option table's parsers, then its camera
+// and material as the stream messages of the same names (validated against the scene).
+protocol::RenderParams job_params(const batch::ManifestJob& job, const scene::Scene& sc, const protocol::Limits& limits) {
+  std::map<std::string, std::string> q;
+  json camera, material;
+  for (auto& [k, v] : job.settings.items()) {
+    if (k == "camera") camera = v;
+    else if (k == "material") material = v;
+    else q[k] = query_text(v);
+  }
+  protocol::RenderParams p = protocol::RenderParams::from_query(q, limits);
+  if (!p.variant.empty() && sc.variant_index(p.variant) < 0) {
+    std::string known;
+    for (auto& n : sc.variants) known += (known.empty() ? "" : ", ") + n;
+    throw protocol::bad_request("variant: the scene has no variant " + protocol::quote(p.variant) + "; it has: " +
+                                (known.empty() ? "none" : known));
+  }
+  server::StreamScene ss = server::stream_scene_of(job.scene, sc);
+  auto message = [&](const char* key, const json& value) {
+    try {
+      p = server::parse_stream_message(json{{"seq", 1}, {key, value}}.dump(), 0, p, ss, limits, p.format).params;
+    } catch (const server::StreamMessageError& e) {
+      throw protocol::bad_request(std::string(key) + ": " + e.what());
+    }
+  };
+  if (camera.is_number_integer()) camera = json{{"index", camera}};  // a glTF camera, as the query's camera=N
+  if (camera.is_object()) {  // the stream's parser ignores what it does not read: a typo is refused here
+    bool orbit = camera.contains("orbit"), index = camera.contains("index");
+    for (auto& [k, v] : camera.items()) {
+      bool known = index ? k == "index" : orbit ? (k == "orbit" || k == "yfov") : (k == "eye" || k == "target" || k == "up" || k == "yfov");
+      if (!known)
+        throw protocol::bad_request("camera." + k + ": unknown key; a camera is {\"index\": N}, {eye, target, up, yfov} or "
+                                    "{orbit: {yaw, pitch, distance}, yfov}");
+    }
+    if (orbit && camera["orbit"].is_object())
+      for (auto& [k, v] : camera["orbit"].items())
+        if (k != "yaw" && k != "pitch" && k != "distance") throw protocol::bad_request("camera.orbit." + k + ": unknown key");
+  }
+  if (camera.is_object() && camera.contains("index")) {
+    if (camera.size() != 1 || !camera["index"].is_number_integer() || camera["index"].get<int64_t>() < 0 ||
+        camera["index"].get<int64_t>() >= int64_t(sc.cameras.size()))
+      throw protocol::bad_request("camera: {\"index\": N} names one of the scene's " + std::to_string(sc.cameras.size()) +
+                                  " glTF cameras, alone");
+    p.camera = camera["index"].get<int>();
+  } else if (!camera.is_null()) {
+    message("camera", camera);
+  }
+  if (!material.is_null()) message("material", material);
+  return p;
+}
+
+const char* extension(protocol::ImageFormat f) {
+  switch (f) {
+    case protocol::ImageFormat::png: return ".png";
+    case protocol::ImageFormat::jpeg: return ".jpeg";
+    case protocol::ImageFormat::exr: return ".exr";
+  }
+  return ".bin";
+}
+
+struct Pixels {
+  int width = 0, height = 0, channels = 0;
+  std::vector<std::string> names;
+  std::vector<float> data;  // linear: 8-bit colour decoded from sRGB (alpha as it is)
+  std::vector<float> luma;  // for SSIM: 8-bit images as encoded, float ones clamped to [0, 1]
+};
+
+float srgb_to_linear(float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); }
+
+Pixels read_pixels(const fs::path& file) {
+  auto in = OIIO::ImageInput::open(file.string());
+  if (!in) throw std::runtime_error("cannot read " + file.string() + ": " + OIIO::geterror());
+  const OIIO::ImageSpec& spec = in->spec();
+  Pixels p{spec.width, spec.height, spec.nchannels, spec.channelnames, {}, {}};
+  p.data.resize(size_t(spec.width) * spec.height * spec.nchannels);
+  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, p.data.data()))
+    throw std::runtime_error("cannot decode " + file.string() + ": " + in->geterror());
+  bool encoded = spec.format.basetype != OIIO::TypeDesc::FLOAT && spec.format.basetype != OIIO::TypeDesc::HALF &&
+                 spec.format.basetype != OIIO::TypeDesc::DOUBLE;  // integer pixels: sRGB colour
+  size_t n = size_t(spec.width) * spec.height;
+  p.luma.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    float* px = &p.data[i * spec.nchannels];
+    float y = spec.nchannels >= 3 ? 0.2126f * px[0] + 0.7152f * px[1] + 0.0722f * px[2] : px[0];
+    p.luma[i] = encoded ? y : std::clamp(std::isfinite(y) ? y : 0.0f, 0.0f, 1.0f);
+    if (encoded)
+      for (int c = 0; c < std::min(spec.nchannels, 3); ++c) px[c] = srgb_to_linear(px[c]);
+  }
+  return p;
+}
+
+struct Comparison {
+  bool same_size = false;
+  double rmse = 0, ssim = 1;
+  std::vector<float> heat;  // the largest |a - b| of a pixel's channels
+};
+
+Comparison compare(const Pixels& a, const Pixels& b) {
+  Comparison c;
+  c.same_size = a.width == b.width && a.height == b.height && a.channels == b.channels && a.names == b.names;
+  if (!c.same_size) return c;
+  size_t n = size_t(a.width) * a.height;
+  double se = 0;
+  c.heat.assign(n, 0.0f);
+  for (size_t i = 0; i < a.data.size(); ++i) {
+    double d = double(a.data[i]) - b.data[i];
+    if (!std::isfinite(d)) d = 1.0;  // a NaN or Inf in either counts as a full difference
+    se += d * d;
+    c.heat[i / a.channels] = std::max(c.heat[i / a.channels], float(std::abs(d)));
+  }
+  c.rmse = std::sqrt(se / double(std::max<size_t>(a.data.size(), 1)));
+  std::vector<float> unused;
+  c.ssim = compare_images(a.luma, b.luma, std::vector<bool>(n, true), uint32_t(a.width), uint32_t(a.height), &unused).ssim;
+  return c;
+}
+
+// The heat map of a difference: black (none) through red to yellow and white (>= 0.25).
+void write_heat_map(const fs::path& file, const std::vector<float>& heat, int w, int h) {
+  std::vector<uint8_t> rgb(size_t(w) * h * 3);
+  for (size_t i = 0; i < heat.size(); ++i) {
+    float t = std::clamp(heat[i] / 0.25f, 0.0f, 1.0f);
+    rgb[i * 3 + 0] = uint8_t(255 * std::clamp(3 * t, 0.0f, 1.0f));
+    rgb[i * 3 + 1] = uint8_t(255 * std::clamp(3 * t - 1, 0.0f, 1.0f));
+    rgb[i * 3 + 2] = uint8_t(255 * std::clamp(3 * t - 2, 0.0f, 1.0f));
+  }
+  auto out = OIIO::ImageOutput::create(file.string());
+  OIIO::ImageSpec spec(w, h, 3, OIIO::TypeDesc::UINT8);
+  if (!out || !out->open(file.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()))
+    throw std::runtime_error("cannot write " + file.string());
+  out->close();
+}
+
+std::string xml_escape(const std::string& s) {
+  std::string out;
+  for (char ch : protocol::safe_text(s)) {
+    switch (ch) {
+      case '&': out += "&amp;"; break;
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '"': out += "&quot;"; break;
+      default: out += ch;
+    }
+  }
+  return out;
+}
+
+struct Options {
+  fs::path manifest, out, golden;
+  bool update_golden = false, allow_outside = false, validation = false;
+  batch::Threshold threshold;
+  std::string device;
+};
+
+// A flag's number: all of it, finite, in [lo, hi]; else the usage error (exit 2).
+double number(const std::string& flag, const std::string& text, double lo, double hi) {
+  char* end = nullptr;
+  double v = std::strtod(text.c_str(), &end);
+  if (text.empty() || *end != '\0' || !std::isfinite(v) || v < lo || v > hi) {
+    std::fprintf(stderr, "showroom-batch: %s takes a number in [%g, %g], got %s\n", flag.c_str(), lo, hi,
+                 protocol::safe_text(text).c_str());
+    std::exit(2);
+  }
+  return v;
+}
+
+void usage() {
+  std::fputs(
+      "usage: showroom-batch MANIFEST --out DIR [--golden DIR [--update-golden]] [--threshold-rmse R]\n"
+      "                      [--threshold-ssim S] [--allow-outside] [--device NAME] [--validation]\n"
+      "  Renders the manifest's jobs in this process; writes DIR/NAME.png|jpeg|exr, DIR/report.json and\n"
+      "  DIR/junit.xml. With --golden, each image is compared with the golden of the same name (linear\n"
+      "  RMSE at most R, default 0.01, and SSIM at least S, default 0.98); a failure writes DIR/NAME.diff.png.\n"
+      "  Exit 0: all good; 1: an image differs (or has no golden); 2: a job failed or the manifest was refused.\n",
+      stderr);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "showroom-batch: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    if (a == "--out") o.out = value();
+    else if (a == "--golden") o.golden = value();
+    else if (a == "--update-golden") o.update_golden = true;
+    else if (a == "--allow-outside") o.allow_outside = true;
+    else if (a == "--validation") o.validation = true;
+    else if (a == "--device") o.device = value();
+    else if (a == "--threshold-rmse") o.threshold.rmse = number(a, value(), 0, 1);
+    else if (a == "--threshold-ssim") o.threshold.ssim = number(a, value(), -1, 1);
+    else if (a == "--help" || a == "-h") return usage(), 0;
+    else if (!a.empty() && a[0] == '-') return std::fprintf(stderr, "showroom-batch: unknown option %s\n", a.c_str()), usage(), 2;
+    else if (o.manifest.empty()) o.manifest = a;
+    else return std::fprintf(stderr, "showroom-batch: one manifest at a time\n"), 2;
+  }
+  if (o.manifest.empty() || o.out.empty()) return usage(), 2;
+  if (o.update_golden && o.golden.empty()) return std::fprintf(stderr, "showroom-batch: --update-golden needs --golden DIR\n"), 2;
+  if (const char* v = std::getenv("SHOWROOM_VALIDATION")) o.validation = o.validation || std::strcmp(v, "0") != 0;
+  auto t_all = Clock::now();
+  bool tty = isatty(2);
+
+  // Everything that can be refused is, before anything renders: the manifest, the scenes, the jobs.
+  batch::Manifest m;
+  std::map<std::string, scene::Scene> scenes;
+  std::map<std::string, double> import_ms;
+  std::vector<protocol::RenderParams> params;
+  protocol::Limits limits;
+  try {
+    m = batch::load_manifest(o.manifest, o.allow_outside);
+    for (auto& [name, file] : m.scenes) {
+      bool used = std::any_of(m.jobs.begin(), m.jobs.end(), [&](auto& j) { return j.scene == name; });
+      if (!used) continue;
+      auto t = Clock::now();
+      try {
+        scenes.emplace(name, import_scene(file, RenderLimits{}, m.folder, o.allow_outside));
+      } catch (const std::exception& e) {
+        throw batch::ManifestError("scenes." + name + ": " + e.what());
+      }
+      import_ms[name] = ms_since(t);
+    }
+    for (size_t i = 0; i < m.jobs.size(); ++i) {
+      try {
+        params.push_back(job_params(m.jobs[i], scenes.at(m.jobs[i].scene), limits));
+      } catch (const protocol::Problem& p) {
+        throw batch::ManifestError("jobs[" + std::to_string(i) + "] (" + m.jobs[i].name + "): " + p.detail());
+      }
+    }
+  } catch (const std::exception& e) {  // ManifestError names the key; anything else is said as it is
+    std::fprintf(stderr, "showroom-batch: %s: %s\n", protocol::safe_text(o.manifest.string()).c_str(), protocol::safe_text(e.what()).c_str());
+    return 2;
+  }
+  std::error_code ec;
+  fs::create_directories(o.out, ec);
+  if (ec || !fs::is_directory(o.out)) {
+    std::fprintf(stderr, "showroom-batch: cannot make the output folder %s\n", protocol::safe_text(o.out.string()).c_str());
+    return 2;
+  }
+  if (!o.golden.empty() && o.update_golden) fs::create_directories(o.golden, ec);
+  if (!o.golden.empty() && fs::equivalent(o.out, o.golden, ec)) {
+    std::fprintf(stderr, "showroom-batch: --golden and --out are the same folder\n");
+    return 2;
+  }
+
+  vk::ContextOptions vo;
+  vo.device_name = o.device;
+  vo.validation = o.validation;
+  std::unique_ptr<Renderer> renderer;
+  try {
+    renderer = std::make_unique<Renderer>(vo);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "showroom-batch: no renderer: %s\n", e.what());
+    return 2;
+  }
+  std::fprintf(stderr, "showroom-batch: %zu jobs over %zu scenes on %s\n", m.jobs.size(), scenes.size(),
+               renderer->context().device_name().c_str());
+  // Each scene uploaded once, for all its jobs.
+  std::map<std::string, std::unique_ptr<GpuScene>> gpu;
+  std::map<std::string, double> upload_ms;
+  json jobs = json::array();
+  int differs = 0, errors = 0;
+  std::ostringstream cases;
+  for (size_t i = 0; i < m.jobs.size(); ++i) {
+    const batch::ManifestJob& job = m.jobs[i];
+    const protocol::RenderParams& p = params[i];
+    batch::Threshold th = job.threshold.value_or(o.threshold);
+    json jr = {{"name", job.name}, {"scene", job.scene}, {"width", p.width}, {"height", p.height},
+               {"format", protocol::to_string(p.format)}, {"settings", job.settings}, {"error", nullptr}, {"compare", nullptr}};
+    jr["warnings"] = scenes.at(job.scene).warnings;
+    std::string failure, error;
+    auto t_job = Clock::now();
+    try {
+      if (!gpu.count(job.scene)) {
+        auto t = Clock::now();
+        gpu[job.scene] = renderer->upload(scenes.at(job.scene));
+        upload_ms[job.scene] = ms_since(t);
+      }
+      auto t = Clock::now();
+      RenderResult r = renderer->render(*gpu[job.scene], p.frame_settings());
+      jr["render_ms"] = ms_since(t);
+      t = Clock::now();
+      std::vector<uint8_t> bytes = encode_image(r, p.jpeg_quality);
+      jr["encode_ms"] = ms_since(t);
+      fs::path file = o.out / (job.name + extension(p.format));
+      std::ofstream image(file, std::ios::binary);
+      image.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
+      image.close();
+      if (!image) throw std::runtime_error("cannot write " + file.string());
+      jr["file"] = file.string();
+      json passes = json::array();
+      double gpu_ms = 0;
+      for (auto& ps : r.passes) passes.push_back({{"name", ps.name}, {"ms", ps.gpu_ms}}), gpu_ms += ps.gpu_ms;
+      jr["passes"] = passes;
+      jr["gpu_ms"] = gpu_ms;
+      jr["samples"] = r.samples;
+      json effects = json::object();
+      for (auto& e : r.effects)
+        if (e.added) effects[e.name] = e.rung;
+      jr["effects"] = effects;
+      if (!o.golden.empty()) {
+        fs::path golden = o.golden / file.filename();
+        if (o.update_golden) {
+          fs::copy_file(file, golden, fs::copy_options::overwrite_existing);
+          jr["status"] = "updated";
+        } else if (!fs::exists(golden)) {
+          failure = "no golden " + golden.string() + " (--update-golden writes it)";
+        } else {
+          Pixels mine = read_pixels(file);
+          Comparison c = compare(mine, read_pixels(golden));
+          json cj = {{"golden", golden.string()}, {"threshold", {{"rmse", th.rmse}, {"ssim", th.ssim}}}};
+          if (!c.same_size) {
+            failure = "the golden is another size or has other channels (" + std::to_string(mine.width) + "x" + std::to_string(mine.height) + ")";
+          } else {
+            cj["rmse"] = c.rmse;
+            cj["ssim"] = c.ssim;
+            if (c.rmse > th.rmse || c.ssim < th.ssim) {
+              char why[160];
+              std::snprintf(why, sizeof why, "differs from its golden: RMSE %.5f (at most %.5f), SSIM %.5f (at least %.5f)", c.rmse,
+                            th.rmse, c.ssim, th.ssim);
+              failure = why;
+              fs::path heat = o.out / (job.name + ".diff.png");
+              write_heat_map(heat, c.heat, mine.width, mine.height);
+              cj["heat_map"] = heat.string();
+            }
+          }
+          jr["compare"] = cj;
+        }
+      }
+      if (!jr.contains("status")) jr["status"] = !failure.empty() ? "differs" : o.golden.empty() ? "rendered" : "ok";
+    } catch (const std::exception& e) {
+      error = protocol::safe_text(e.what());
+      jr["status"] = "error";
+      jr["error"] = error;
+    }
+    if (!failure.empty()) jr["failure"] = failure, ++differs;
+    if (!error.empty()) ++errors;
+    double job_ms = ms_since(t_job);
+    jr["ms"] = job_ms;
+    jobs.push_back(jr);
+    cases << "    <testcase classname=\"showroom-batch." << xml_escape(job.scene) << "\" name=\"" << xml_escape(job.name)
+          << "\" time=\"" << job_ms / 1000 << "\">";
+    if (!error.empty()) cases << "<error message=\"" << xml_escape(error) << "\"/>";
+    else if (!failure.empty()) cases << "<failure message=\"" << xml_escape(failure) << "\"/>";
+    cases << "</testcase>\n";
+    std::string line = "[" + std::to_string(i + 1) + "/" + std::to_string(m.jobs.size()) + "] " + job.name + ": " +
+                       jr["status"].get<std::string>() + ", " + std::to_string(int(job_ms)) + " ms";
+    if (!error.empty()) line += " (" + error + ")";
+    if (!failure.empty()) line += " (" + failure + ")";
+    if (tty) {
+      int done = int(40 * (i + 1) / m.jobs.size());
+      std::fprintf(stderr, "\r\033[K[%s%s] %s%s", std::string(done, '#').c_str(), std::string(40 - done, ' ').c_str(), line.c_str(),
+                   i + 1 == m.jobs.size() ? "\n" : "");
+    } else {
+      std::fprintf(stderr, "showroom-batch: %s\n", line.c_str());
+    }
+  }
+  double wall = ms_since(t_all);
+  json totals = {{"jobs", m.jobs.size()}, {"differs", differs}, {"errors", errors}, {"wall_ms", wall},
+                 {"import_ms", import_ms}, {"upload_ms", upload_ms}};
+  json report = {{"manifest", fs::absolute(o.manifest).string()},
+                 {"device", renderer->context().device_name()},
+                 {"validation_messages", renderer->context().validation_messages()},
+                 {"nonfinite_values", renderer->nonfinite_values()},
+                 {"totals", totals},
+                 {"jobs", jobs}};
+  std::ofstream report_file(o.out / "report.json");
+  report_file << protocol::json_text(report, 2) << "\n";
+  std::ofstream junit(o.out / "junit.xml");
+  junit << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n<testsuites>\n  <testsuite name=\"showroom-batch\" tests=\"" << m.jobs.size()
+        << "\" failures=\"" << differs << "\" errors=\"" << errors << "\" time=\"" << wall / 1000 << "\">\n"
+        << cases.str() << "  </testsuite>\n</testsuites>\n";
+  junit.close();
+  report_file.close();
+  if (!report_file || !junit) {
+    std::fprintf(stderr, "showroom-batch: cannot write report.json or junit.xml in %s\n", protocol::safe_text(o.out.string()).c_str());
+    return 2;
+  }
+  std::fprintf(stderr, "showroom-batch: %zu jobs in %.1f s: %d differ, %d failed; report %s\n", m.jobs.size(), wall / 1000, differs,
+               errors, (o.out / "report.json").string().c_str());
+  gpu.clear();
+  return errors ? 2 : differs ? 1 : 0;
+}
