@@ -21,6 +21,9 @@ pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 # OpenImageIO's CMake config names /usr/include/opencv4, which only libopencv-dev provides.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 find_package(Threads REQUIRED)
+if(NOT SHOWROOM_FUZZ)
+  find_package(prometheus-cpp CONFIG REQUIRED)  # Debian's prometheus-cpp-dev: GET /metrics
+endif()
 find_program(GLSLANG_VALIDATOR glslangValidator REQUIRED)
 
 add_compile_options(-Wall -Wextra -Wno-missing-field-initializers)

@@ -111,6 +111,7 @@ int main(int argc, char** argv) {
   if (refinement_only) {  // the stream refinement alone: no other section
     server::ServerOptions so;
     so.port = 0;
+    so.log_requests = false;  // the figures, not a line per request
     so.renderer.device_name = device;
     server::Server srv(so);
     srv.start();
@@ -292,6 +293,7 @@ int main(int argc, char** argv) {
   // End to end over HTTP: a daemon in this process on a free loopback port.
   server::ServerOptions so;
   so.port = 0;
+  so.log_requests = false;
   so.renderer = opts;
   auto t0 = Clock::now();
   server::Server srv(so);

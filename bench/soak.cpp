@@ -63,7 +63,7 @@ int main(int argc, char** argv) {
     else if (a == "--scene") scene_file = argv[i + 1];
     else if (a == "--sample-s") sample_s = std::max(1, std::atoi(argv[i + 1]));
   }
-  test::Daemon d({"--queue", "64"}, 0, false);
+  test::Daemon d({"--queue", "64", "--quiet"}, 0, false);
   auto port = d.port();
   std::string id = "default";
   if (!scene_file.empty()) {

@@ -14,6 +14,7 @@ PACKAGES=(
   libboost1.81-dev
   libzip-dev
   libembree-dev
+  prometheus-cpp-dev
   libgtest-dev
   curl
 )

@@ -18,8 +18,8 @@ static void usage() {
       "                 [--header-timeout-ms 10000] [--body-timeout-ms 60000] [--idle-timeout-ms 30000]\n"
       "                 [--scene-gpu-budget-mb 2048] [--max-scenes 64] [--max-streams 32] [--stream-idle-timeout-ms 60000]\n"
       "                 [--max-connections 512] [--max-request-mb 3072] [--max-queue-mb 6144]\n"
-      "                 [--auth-token-file FILE] [--allow-origin ORIGIN]... [--drain-timeout-s 30]\n"
-      "  --port 0 picks a free port; the chosen one is printed.\n"
+      "                 [--auth-token-file FILE] [--allow-origin ORIGIN]... [--drain-timeout-s 30] [--quiet]\n"
+      "  --port 0 picks a free port; the chosen one is printed. --quiet: no JSON log line per request.\n"
       "  --auth-token-file: lines 'TOKEN [render|upload|admin]'; clients send Authorization: Bearer TOKEN.\n"
       "    Without it every client may do everything, and the daemon listens on 127.0.0.1 unless --host is given.\n"
       "  --allow-origin: a browser origin (https://shop.example) allowed to call the daemon; '*' for any;\n"
@@ -55,6 +55,7 @@ int main(int argc, char** argv) {
     else if (a == "--port") o.port = uint16_t(num());
     else if (a == "--device") o.renderer.device_name = next();
     else if (a == "--validation") o.renderer.validation = true;
+    else if (a == "--quiet") o.log_requests = false;
     else if (a == "--queue") o.queue_capacity = size_t(std::max(1ll, num()));
     else if (a == "--io-threads") o.io_threads = int(std::max(1ll, num()));
     else if (a == "--max-body-bytes") o.limits.max_body_bytes = num();

@@ -72,6 +72,7 @@ void RenderQueue::run(vk::ContextOptions options) {
     }
     validation_messages_ = renderer->context().validation_messages();
     nonfinite_values_ = renderer->nonfinite_values();
+    if (after_job) after_job();
   }
   if (on_shutdown) on_shutdown();
   validation_messages_ = renderer->context().validation_messages();

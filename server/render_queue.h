@@ -37,6 +37,8 @@ class RenderQueue {
   // Runs on the render thread after the last job, before the renderer is destroyed: where
   // GPU objects that jobs kept (cached scenes) must be released.
   std::function<void()> on_shutdown;
+  // Runs on the render thread after each job (the metrics' view of what only that thread may read).
+  std::function<void()> after_job;
   size_t depth() const;
   size_t capacity() const { return capacity_; }
   void set_memory_limit(uint64_t bytes) { memory_limit_ = bytes; }

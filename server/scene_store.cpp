@@ -94,6 +94,12 @@ uint64_t SceneStore::resident_bytes() const {
   return total;
 }
 
+size_t SceneStore::resident_count() const {
+  size_t n = 0;
+  for (auto& [id, e] : entries_) n += e.gpu ? 1 : 0;
+  return n;
+}
+
 void SceneStore::evict_for(uint64_t incoming, const std::string& keep) {
   for (auto it = lru_.rbegin(); it != lru_.rend() && resident_bytes() + incoming > options_.gpu_budget_bytes; ++it) {
     Entry& e = entries_.at(*it);

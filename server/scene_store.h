@@ -62,6 +62,7 @@ class SceneStore {
   nlohmann::json info(const std::string& id, const Principal& who) const;
   nlohmann::json list(const Principal& who) const;
   uint64_t resident_bytes() const;
+  size_t resident_count() const;
   void clear() { entries_.clear(); lru_.clear(); }
 
  private:

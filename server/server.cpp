@@ -173,6 +173,19 @@ class Session : public std::enable_shared_from_this<Session> {
   void on_request() {
     Request req = parser_->release();
     unsigned version = req.version();
+    {  // what the metrics and the request's log line say of it
+      std::string target(req.target());
+      std::string path = target.substr(0, target.find('?'));
+      request_route_ = route_label(path);
+      request_method_ = std::string(req.method_string()).substr(0, 16);
+      request_scene_.clear();
+      if (auto q = target.find('?'); q != std::string::npos) {
+        auto params = protocol::parse_query_string(target.substr(q + 1));
+        if (auto it = params.find("scene"); it != params.end()) request_scene_ = protocol::safe_text(it->second.substr(0, 64));
+      }
+      if (path.rfind("/v1/scenes/", 0) == 0) request_scene_ = protocol::safe_text(path.substr(11, 64));
+      request_start_ = std::chrono::steady_clock::now();
+    }
     head_ = req.method() == http::verb::head;
     keep_ = req.keep_alive() && !server_.draining;
     try {
@@ -232,7 +245,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // The role a route needs, or nothing when it is open; the routes' one table of permissions.
   static std::optional<Role> role_for(const std::string& path, http::verb m) {
-    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/openapi.json" || path == "/v1/effects")
+    if (path == "/healthz" || path == "/metrics" || path == "/" || path == "/index.html" || path == "/v1/openapi.json" ||
+        path == "/v1/effects")
       return std::nullopt;
     if (path == "/v1/device") return Role::admin;
     if (path == "/v1/scenes" && m == http::verb::post) return Role::upload;
@@ -252,8 +266,8 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Methods a path answers, for 405's Allow and OPTIONS.
   static std::string allowed_methods(const std::string& path) {
-    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/device" || path == "/v1/openapi.json" ||
-        path == "/v1/effects")
+    if (path == "/healthz" || path == "/metrics" || path == "/" || path == "/index.html" || path == "/v1/device" ||
+        path == "/v1/openapi.json" || path == "/v1/effects")
       return "GET, HEAD, OPTIONS";
     if (path == "/v1/render" || path == "/v1/scenes") return "GET, POST, HEAD, OPTIONS";
     if (path == "/v1/ladder") return "GET, HEAD, OPTIONS";
@@ -305,6 +319,22 @@ class Session : public std::enable_shared_from_this<Session> {
                     "requests from origin " + protocol::quote(origin) + " are not allowed (--allow-origin)");
 
     if (path == "/healthz") return send_json(health(), req.version());
+    if (path == "/metrics") {
+      auto& q = *server_.queue;
+      Metrics::Gauges g{q.depth(),
+                        q.capacity(),
+                        server_.streams.load(),
+                        server_.connections.load(),
+                        server_.scenes_resident.load(),
+                        server_.scene_bytes_resident.load(),
+                        vk::memory_stats().bytes,
+                        q.validation_messages(),
+                        q.nonfinite_values()};
+      Response res{http::status::ok, req.version()};
+      res.set(http::field::content_type, "text/plain; version=0.0.4; charset=utf-8");
+      res.body() = server_.metrics.text(g);
+      return send(std::move(res));
+    }
     if (path == "/v1/openapi.json") return send_json(protocol::openapi_document(server_.options.limits), req.version());
     if (path == "/v1/effects") return send_json({{"effects", server_.queue->effects}}, req.version());
     if (path == "/" || path == "/index.html") {
@@ -636,6 +666,7 @@ class Session : public std::enable_shared_from_this<Session> {
     uint64_t bytes = body.bytes.size() + (params.explain ? 0 : estimate_frame_bytes(params.frame_settings()));
     enqueue_job("renderer", bytes, version, [srv, body = std::move(body), params, who, version](Renderer& r) {
       RenderReply reply = srv->service->render(r, body, params, who);
+      if (!params.explain) srv->metrics.render(reply, "http");
       srv->renders++;
       Response res{http::status::ok, version};
       res.set(http::field::content_type, reply.content_type);
@@ -689,9 +720,26 @@ class Session : public std::enable_shared_from_this<Session> {
     send(problem_response(p, 11, keep));
   }
 
-  // Every answer leaves through here: common headers, keep-alive, HEAD (headers alone).
+  // Every answer leaves through here: common headers, keep-alive, HEAD (headers alone); and each
+  // is counted (GET /metrics) and logged, one JSON line on stderr.
   void send(Response res) {
     res.set(http::field::server, "showroomd");
+    {
+      auto now = std::chrono::steady_clock::now();
+      double ms = request_route_.empty() ? 0.0 : std::chrono::duration<double, std::milli>(now - request_start_).count();
+      std::string route = request_route_.empty() ? "unparsed" : request_route_;  // refused before it was read whole
+      std::string method = request_method_.empty() ? "-" : request_method_;
+      server_.metrics.request(route, method, int(res.result_int()), ms);
+      if (server_.options.log_requests) {
+        nlohmann::json line = {{"method", method}, {"route", route}, {"status", res.result_int()}, {"ms", std::round(ms * 100) / 100}};
+        if (!request_scene_.empty()) line["scene"] = request_scene_;
+        if (auto e = res.find("X-Showroom-Effects"); e != res.end()) line["effects"] = protocol::safe_text(std::string(e->value()));
+        std::fprintf(stderr, "%s\n", protocol::json_text(line).c_str());
+      }
+      request_route_.clear();
+      request_method_.clear();
+      request_scene_.clear();
+    }
     if (!origin_.empty()) {
       res.set(http::field::access_control_allow_origin, origin_);
       res.set(http::field::vary, "Origin");
@@ -734,6 +782,9 @@ class Session : public std::enable_shared_from_this<Session> {
   bool idle_ = false;
   bool waiting_ = false;  // for a request's header: nothing to finish when draining
   bool head_ = false;     // the request was HEAD: the answer goes without its body
+  // The request being answered, for the metrics and its log line (empty: refused before it was read).
+  std::string request_route_, request_method_, request_scene_;
+  std::chrono::steady_clock::time_point request_start_;
   bool keep_ = false;
   std::string origin_;    // an allowed Origin of this request: CORS headers go back
   Principal who_;         // who sent this request (check_header), for every route but /v1/stream
@@ -809,6 +860,11 @@ void Server::start() {
   s.service = std::make_unique<RenderService>(
       s.options.limits, SceneStore::Options{s.options.scene_gpu_budget_bytes, s.options.max_scenes});
   s.queue->on_shutdown = [&s] { s.service.reset(); };
+  s.queue->after_job = [&s] {
+    if (!s.service) return;
+    s.scenes_resident = s.service->store().resident_count();
+    s.scene_bytes_resident = s.service->store().resident_bytes();
+  };
   tcp::endpoint ep(net::ip::make_address(s.options.host), s.options.port);
   s.acceptor = std::make_unique<tcp::acceptor>(net::make_strand(s.ioc));
   s.accept_retry.emplace(s.acceptor->get_executor());

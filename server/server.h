@@ -40,6 +40,8 @@ struct ServerOptions {
   std::vector<std::string> allow_origins;
   // SIGTERM: how long in-flight and queued renders may take before the daemon exits anyway.
   std::chrono::milliseconds drain_timeout{30'000};
+  // One JSON line on stderr per answered HTTP request (method, route, status, ms, scene, effects).
+  bool log_requests = true;
 };
 
 class RenderQueue;

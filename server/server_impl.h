@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "auth.h"
+#include "metrics.h"
 #include "problem.h"
 #include "render_queue.h"
 #include "render_service.h"
@@ -71,6 +72,9 @@ struct Server::Impl {
   std::atomic<size_t> stream_pending_max{0};
   std::atomic<bool> draining{false};
   std::atomic<uint64_t> body_bytes{0};  // Content-Length of the bodies being received
+  // The scene store's residency as the render thread last saw it (RenderQueue::after_job).
+  std::atomic<uint64_t> scenes_resident{0}, scene_bytes_resident{0};
+  Metrics metrics;
   bool loopback_only = false;           // bound to a loopback address: Host must be loopback too
   // Sessions to tell when draining: each registers a callback that posts to its own strand.
   std::mutex sessions_mu;

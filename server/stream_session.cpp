@@ -257,6 +257,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         srv->service->environments().check_visible(params.environment.id, who);
         srv->service->environments().use(reinterpret_cast<uintptr_t>(self.get()), params.environment.id);
         RenderReply reply = srv->service->render(r, SceneBody{}, params, who);
+        srv->metrics.render(reply, "stream");
         srv->renders++;
         limit = r.refine_limit(params.frame_settings(), 256);
         head = frame_header(seq, params, reply);
@@ -302,6 +303,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
           std::optional<RenderReply> reply = srv->service->refine(r, params, *acc, count, who);
           if (reply) {
             srv->renders++;
+            srv->metrics.render(*reply, "stream");
             head = frame_header(seq, params, *reply);
             image = std::make_shared<std::string>(reply->body.begin(), reply->body.end());
             if (count >= cap) r.end_refinement(*acc);  // done: its sums are not needed (release_sums is then a no-op)

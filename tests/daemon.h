@@ -3,6 +3,7 @@
 #include <signal.h>
 #include <sys/resource.h>
 #include <sys/wait.h>
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <cstdio>
@@ -16,7 +17,8 @@ class Daemon {
  public:
   // nofile > 0: the daemon runs under that RLIMIT_NOFILE (ulimit -n).
   // validation: the Khronos layer on (the tests); off for benchmarks.
-  explicit Daemon(std::vector<std::string> extra = {}, int nofile = 0, bool validation = true) {
+  // stderr_file: the daemon's stderr goes there (its log lines), not to the test's.
+  explicit Daemon(std::vector<std::string> extra = {}, int nofile = 0, bool validation = true, std::string stderr_file = "") {
     int out[2];
     if (pipe(out) != 0) throw std::runtime_error("pipe");
     pid_ = fork();
@@ -28,6 +30,10 @@ class Daemon {
       if (!validation) unsetenv("SHOWROOM_VALIDATION");
       dup2(out[1], 1);
       close(out[0]);
+      if (!stderr_file.empty()) {
+        int fd = open(stderr_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+        if (fd >= 0) dup2(fd, 2);
+      }
       std::vector<std::string> args{SHOWROOMD_PATH, "--port", "0"};
       if (validation) args.push_back("--validation");
       args.insert(args.end(), extra.begin(), extra.end());

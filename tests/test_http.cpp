@@ -393,3 +393,70 @@ TEST(Http, LadderMeasuresEveryRungAgainstTheReference) {
   EXPECT_EQ(heavy.status, 413) << heavy.body;
   EXPECT_NE(heavy.body.find("lower ao_rays"), std::string::npos) << heavy.body;
 }
+
+namespace {
+// The value of the first sample of `name` whose labels include every one of `labels` in a
+// Prometheus text exposition; NaN when there is none.
+double metric(const std::string& text, const std::string& name, const std::vector<std::string>& labels = {}) {
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line.rfind(name, 0) != 0) continue;
+    if (line.size() > name.size() && line[name.size()] != '{' && line[name.size()] != ' ') continue;
+    bool all = true;
+    for (auto& l : labels) all = all && line.find(l) != std::string::npos;
+    if (all) return std::stod(line.substr(line.rfind(' ') + 1));
+  }
+  return std::nan("");
+}
+}  // namespace
+
+// GET /metrics (Prometheus text): requests by route and status, frames, per-pass histograms and
+// the state gauges move with what the daemon does; every request gets one JSON log line.
+TEST(Http, MetricsMoveAndRequestsAreLogged) {
+  std::string log = "/tmp/showroom_metrics_" + std::to_string(getpid()) + ".log";
+  test::Daemon d({}, 0, true, log);
+  auto get_d = [&](const std::string& t) { return http_request("127.0.0.1", d.port(), "GET", t, "", ""); };
+  auto before = get_d("/metrics");
+  ASSERT_EQ(before.status, 200);
+  EXPECT_NE(before.header("content-type").find("text/plain"), std::string::npos);
+  double renders0 = metric(before.body, "showroom_http_requests_total", {"route=\"/v1/render\"", "status=\"200\""});
+  ASSERT_EQ(get_d("/v1/render?width=32&height=32").status, 200);
+  ASSERT_EQ(get_d("/v1/render?width=32&height=32&effects=ao:hbao-8").status, 200);
+  ASSERT_EQ(get_d("/v1/render?width=0").status, 400);
+  ASSERT_EQ(get_d("/v1/nope/secret-path").status, 404);
+  auto after = get_d("/metrics");
+  ASSERT_EQ(after.status, 200);
+  const std::string& m = after.body;
+  EXPECT_EQ(metric(m, "showroom_http_requests_total", {"route=\"/v1/render\"", "status=\"200\""}), (std::isnan(renders0) ? 0 : renders0) + 2);
+  EXPECT_EQ(metric(m, "showroom_http_requests_total", {"route=\"/v1/render\"", "status=\"400\""}), 1);
+  EXPECT_EQ(metric(m, "showroom_http_requests_total", {"route=\"other\"", "status=\"404\""}), 1) << "unknown paths share one label";
+  EXPECT_EQ(m.find("secret-path"), std::string::npos);
+  EXPECT_EQ(metric(m, "showroom_frames_total", {"via=\"http\""}), 2);
+  EXPECT_EQ(metric(m, "showroom_pass_gpu_seconds_count", {"pass=\"gbuffer\""}), 2);
+  EXPECT_EQ(metric(m, "showroom_render_seconds_count", {"effect=\"ao\"", "rung=\"hbao-8\""}), 1);
+  EXPECT_GE(metric(m, "showroom_state", {"what=\"scenes_resident\""}), 1) << "the default scene is resident";
+  EXPECT_GT(metric(m, "showroom_state", {"what=\"scene_bytes_resident\""}), 0);
+  EXPECT_EQ(metric(m, "showroom_state", {"what=\"queue_depth\""}), 0);
+  EXPECT_EQ(metric(m, "showroom_state", {"what=\"validation_messages\""}), 0);
+  EXPECT_EQ(metric(m, "showroom_state", {"what=\"nonfinite_values\""}), 0);
+  EXPECT_EQ(metric(m, "showroom_state", {"what=\"streams_open\""}), 0);
+  d.stop();
+  std::ifstream in(log);
+  std::string line;
+  int lines = 0, renders = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] != '{') continue;
+    auto j = nlohmann::json::parse(line, nullptr, false);
+    ASSERT_FALSE(j.is_discarded()) << line;
+    ++lines;
+    EXPECT_TRUE(j.contains("method") && j.contains("route") && j.contains("status") && j.contains("ms")) << line;
+    if (j["route"] == "/v1/render" && j["status"] == 200) {
+      ++renders;
+      EXPECT_TRUE(j.contains("effects")) << line;
+    }
+  }
+  EXPECT_EQ(lines, 6) << "one line per request";
+  EXPECT_EQ(renders, 2);
+  std::remove(log.c_str());
+}

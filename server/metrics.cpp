@@ -1,0 +1,94 @@
+#include "metrics.h"
+
+#include <prometheus/counter.h>
+#include <prometheus/gauge.h>
+#include <prometheus/histogram.h>
+#include <prometheus/registry.h>
+#include <prometheus/text_serializer.h>
+
+#include <mutex>
+
+#include "render_service.h"
+
+namespace showroom::server {
+
+namespace {
+// Seconds: 1 ms to 60 s, about three buckets a decade (lavapipe frames are 10 ms to seconds).
+prometheus::Histogram::BucketBoundaries seconds_buckets() {
+  return {0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1, 2, 5, 10, 30, 60};
+}
+}  // namespace
+
+struct Metrics::Impl {
+  std::shared_ptr<prometheus::Registry> registry = std::make_shared<prometheus::Registry>();
+  prometheus::Family<prometheus::Counter>& requests = prometheus::BuildCounter()
+                                                          .Name("showroom_http_requests_total")
+                                                          .Help("HTTP requests answered, by route, method and status")
+                                                          .Register(*registry);
+  prometheus::Family<prometheus::Histogram>& request_seconds = prometheus::BuildHistogram()
+                                                                   .Name("showroom_http_request_seconds")
+                                                                   .Help("HTTP request time, arrival to answer, by route")
+                                                                   .Register(*registry);
+  prometheus::Family<prometheus::Histogram>& pass_seconds = prometheus::BuildHistogram()
+                                                                .Name("showroom_pass_gpu_seconds")
+                                                                .Help("GPU time of a frame's pass (summed over its samples), by pass")
+                                                                .Register(*registry);
+  prometheus::Family<prometheus::Histogram>& render_seconds =
+      prometheus::BuildHistogram()
+          .Name("showroom_render_seconds")
+          .Help("render time of frames (graph build to readback) by effect and the rung that ran; via http or stream")
+          .Register(*registry);
+  prometheus::Family<prometheus::Counter>& frames = prometheus::BuildCounter()
+                                                        .Name("showroom_frames_total")
+                                                        .Help("frames rendered, via http or stream")
+                                                        .Register(*registry);
+  prometheus::Family<prometheus::Gauge>& gauges = prometheus::BuildGauge()
+                                                      .Name("showroom_state")
+                                                      .Help("the daemon's state at scrape time, by what")
+                                                      .Register(*registry);
+  std::mutex mu;  // Family::Add is thread-safe; the serializer and the gauges' set are kept together
+};
+
+Metrics::Metrics() : impl_(std::make_unique<Impl>()) {}
+Metrics::~Metrics() = default;
+
+void Metrics::request(const std::string& route, const std::string& method, int status, double ms) {
+  impl_->requests.Add({{"route", route}, {"method", method}, {"status", std::to_string(status)}}).Increment();
+  impl_->request_seconds.Add({{"route", route}}, seconds_buckets()).Observe(ms / 1000.0);
+}
+
+void Metrics::render(const RenderReply& reply, const char* via) {
+  impl_->frames.Add({{"via", via}}).Increment();
+  for (auto& p : reply.passes) impl_->pass_seconds.Add({{"pass", p.name}}, seconds_buckets()).Observe(p.gpu_ms / 1000.0);
+  if (reply.effects.empty()) impl_->render_seconds.Add({{"effect", "none"}, {"rung", "none"}, {"via", via}}, seconds_buckets()).Observe(reply.render_ms / 1000.0);
+  for (auto& [effect, rung] : reply.effects)
+    impl_->render_seconds.Add({{"effect", effect}, {"rung", rung}, {"via", via}}, seconds_buckets()).Observe(reply.render_ms / 1000.0);
+}
+
+std::string Metrics::text(const Gauges& g) {
+  std::lock_guard lock(impl_->mu);
+  auto set = [&](const char* what, uint64_t v) { impl_->gauges.Add({{"what", what}}).Set(double(v)); };
+  set("queue_depth", g.queue_depth);
+  set("queue_capacity", g.queue_capacity);
+  set("streams_open", g.streams_open);
+  set("connections_open", g.connections_open);
+  set("scenes_resident", g.scenes_resident);
+  set("scene_bytes_resident", g.scene_bytes_resident);
+  set("vulkan_bytes", g.vulkan_bytes);
+  set("validation_messages", g.validation_messages);
+  set("nonfinite_values", g.nonfinite_values);
+  return prometheus::TextSerializer().Serialize(impl_->registry->Collect());
+}
+
+std::string route_label(const std::string& path) {
+  static const char* fixed[] = {"/",           "/index.html", "/healthz",  "/metrics",          "/v1/openapi.json",
+                                "/v1/effects", "/v1/device",  "/v1/render", "/v1/ladder",       "/v1/scenes",
+                                "/v1/environments", "/v1/stream"};
+  for (const char* f : fixed)
+    if (path == f) return f;
+  if (path.rfind("/v1/scenes/", 0) == 0) return "/v1/scenes/{id}";
+  if (path.rfind("/v1/environments/", 0) == 0) return "/v1/environments/{id}";
+  return "other";
+}
+
+}  // namespace showroom::server

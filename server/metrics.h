@@ -1,0 +1,37 @@
+#pragma once
+// GET /metrics: the daemon's counters, gauges and histograms in the Prometheus text format
+// (prometheus-cpp's registry and serializer; the daemon's own HTTP server serves them).
+#include <cstdint>
+#include <memory>
+#include <string>
+
+namespace showroom::server {
+
+struct RenderReply;
+
+class Metrics {
+ public:
+  Metrics();
+  ~Metrics();
+  // One answered request: its route (a fixed label: route_label), method and status.
+  void request(const std::string& route, const std::string& method, int status, double ms);
+  // A rendered frame (HTTP or stream): its passes' GPU time, and its render time once per effect rung that ran.
+  void render(const RenderReply& reply, const char* via);
+  // The values read at scrape time.
+  struct Gauges {
+    uint64_t queue_depth = 0, queue_capacity = 0, streams_open = 0, connections_open = 0;
+    uint64_t scenes_resident = 0, scene_bytes_resident = 0, vulkan_bytes = 0;
+    uint64_t validation_messages = 0, nonfinite_values = 0;
+  };
+  std::string text(const Gauges& g);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// A path as a metrics label: the route's pattern (/v1/scenes/{id}), "other" for unknown ones, so
+// that clients cannot make labels without bound.
+std::string route_label(const std::string& path);
+
+}  // namespace showroom::server
