@@ -177,7 +177,8 @@ class Session : public std::enable_shared_from_this<Session> {
       std::string target(req.target());
       std::string path = target.substr(0, target.find('?'));
       request_route_ = route_label(path);
-      request_method_ = std::string(req.method_string()).substr(0, 16);
+      // A verb Beast does not know is "other": a client must not be able to mint labels.
+      request_method_ = req.method() == http::verb::unknown ? "other" : std::string(http::to_string(req.method()));
       request_scene_.clear();
       if (auto q = target.find('?'); q != std::string::npos) {
         auto params = protocol::parse_query_string(target.substr(q + 1));

@@ -425,6 +425,8 @@ TEST(Http, MetricsMoveAndRequestsAreLogged) {
   ASSERT_EQ(get_d("/v1/render?width=32&height=32&effects=ao:hbao-8").status, 200);
   ASSERT_EQ(get_d("/v1/render?width=0").status, 400);
   ASSERT_EQ(get_d("/v1/nope/secret-path").status, 404);
+  std::string brew = test::raw_exchange(d.port(), "BREWCOFFEE /healthz HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n");
+  ASSERT_NE(brew.find("HTTP/1.1 405"), std::string::npos) << brew;
   auto after = get_d("/metrics");
   ASSERT_EQ(after.status, 200);
   const std::string& m = after.body;
@@ -432,6 +434,8 @@ TEST(Http, MetricsMoveAndRequestsAreLogged) {
   EXPECT_EQ(metric(m, "showroom_http_requests_total", {"route=\"/v1/render\"", "status=\"400\""}), 1);
   EXPECT_EQ(metric(m, "showroom_http_requests_total", {"route=\"other\"", "status=\"404\""}), 1) << "unknown paths share one label";
   EXPECT_EQ(m.find("secret-path"), std::string::npos);
+  EXPECT_EQ(metric(m, "showroom_http_requests_total", {"route=\"/healthz\"", "method=\"other\"", "status=\"405\""}), 1);
+  EXPECT_EQ(m.find("BREWCOFFEE"), std::string::npos) << "an unknown verb is no label";
   EXPECT_EQ(metric(m, "showroom_frames_total", {"via=\"http\""}), 2);
   EXPECT_EQ(metric(m, "showroom_pass_gpu_seconds_count", {"pass=\"gbuffer\""}), 2);
   EXPECT_EQ(metric(m, "showroom_render_seconds_count", {"effect=\"ao\"", "rung=\"hbao-8\""}), 1);
@@ -456,7 +460,7 @@ TEST(Http, MetricsMoveAndRequestsAreLogged) {
       EXPECT_TRUE(j.contains("effects")) << line;
     }
   }
-  EXPECT_EQ(lines, 6) << "one line per request";
+  EXPECT_EQ(lines, 7) << "one line per request";
   EXPECT_EQ(renders, 2);
   std::remove(log.c_str());
 }
