@@ -681,7 +681,7 @@ std::optional<RenderResult> Renderer::refine(const GpuScene& gpu, const FrameSet
   }
   std::optional<FrameSettings> s = with_samples(acc.settings, count);
   if (!s || acc.samples >= count) throw invalid_input("no rung renders " + std::to_string(count) + " samples");
-  auto [n, sampler] = frame_samples(*s);
+  const effects::Effect* sampler = frame_samples(*s).second;
   FrameSettings view = acc.settings;
   acc.settings = *s;  // the rung of `count` samples: what the frame's effect report names
   std::optional<RenderResult> r = add_sample(gpu, acc, count, *sampler);

@@ -67,6 +67,19 @@ uint64_t upload_bytes(const scene::Scene& s) {
   for (auto& img : s.images) b += img.rgba8.size() + img.rgba8.size() * 4 / 3;
   return b;
 }
+// What a rendered frame answers (HTTP and stream frames alike): its passes, the effects that ran,
+// its memory and samples, and its image encoded.
+void answer_frame(RenderReply& reply, const RenderResult& r, const protocol::RenderParams& params) {
+  reply.passes = r.passes;
+  for (auto& e : r.effects)
+    if (e.added) reply.effects[e.name] = e.rung;
+  reply.transient_bytes = r.transient_bytes;
+  reply.samples = r.samples;
+  auto t = Clock::now();
+  reply.body = encode_image(r, params.jpeg_quality);
+  reply.encode_ms = ms_since(t);
+  reply.content_type = protocol::content_type(params.format);
+}
 std::string frame_what(const protocol::RenderParams& p) {
   return "the " + std::to_string(p.width) + "x" + std::to_string(p.height) + " frame (" + std::to_string(p.outputs.size()) +
          (p.outputs.size() == 1 ? " output, " : " outputs, ") + protocol::to_string(p.format) + ")";
@@ -142,15 +155,7 @@ std::optional<RenderReply> RenderService::refine(Renderer& renderer, const proto
     if (!r) return std::nullopt;
     RenderReply reply;
     reply.render_ms = r->wall_ms;  // every sample's, not only this job's
-    reply.passes = r->passes;
-    for (auto& e : r->effects)
-      if (e.added) reply.effects[e.name] = e.rung;
-    reply.transient_bytes = r->transient_bytes;
-    reply.samples = r->samples;
-    auto t = Clock::now();
-    reply.body = encode_image(*r, params.jpeg_quality);
-    reply.encode_ms = ms_since(t);
-    reply.content_type = protocol::content_type(params.format);
+    answer_frame(reply, *r, params);
     return reply;
   });
 }
@@ -199,15 +204,7 @@ RenderReply RenderService::render_frame(Renderer& renderer, const SceneBody& bod
   }
   RenderResult r = renderer.render(*gpu, settings);
   reply.render_ms = ms_since(t);
-  reply.passes = r.passes;
-  for (auto& e : r.effects)
-    if (e.added) reply.effects[e.name] = e.rung;
-  reply.transient_bytes = r.transient_bytes;
-  reply.samples = r.samples;
-  t = Clock::now();
-  reply.body = encode_image(r, params.jpeg_quality);
-  reply.encode_ms = ms_since(t);
-  reply.content_type = protocol::content_type(params.format);
+  answer_frame(reply, r, params);
   return reply;
 }
 
