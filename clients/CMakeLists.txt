@@ -18,9 +18,10 @@ target_include_directories(showroom_web PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/web)
 add_executable(showroom-render showroom_render.cpp)
 target_link_libraries(showroom-render PRIVATE showroom_client showroom_protocol)
 
-# The batch renderer for CI pipelines: a manifest of jobs rendered in-process, compared with goldens.
+# The batch renderer for CI pipelines: a manifest of jobs rendered in-process (or through a daemon),
+# compared with goldens.
 add_library(showroom_batch_manifest STATIC batch/manifest.cpp)
 target_include_directories(showroom_batch_manifest PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/batch)
 target_link_libraries(showroom_batch_manifest PUBLIC showroom_protocol)
 add_executable(showroom-batch batch/showroom_batch.cpp)
-target_link_libraries(showroom-batch PRIVATE showroom_batch_manifest showroom_parsers showroom_renderer showroom_protocol PkgConfig::OIIO)
+target_link_libraries(showroom-batch PRIVATE showroom_batch_manifest showroom_client showroom_parsers showroom_renderer showroom_protocol PkgConfig::OIIO)

@@ -84,5 +84,7 @@ set_tests_properties(Ladder.CliWritesJsonChartHeatMapsAndPage PROPERTIES TIMEOUT
 set(SHOWROOM_TEST_LIBS showroom_batch_manifest showroom_protocol showroom_scene PkgConfig::OIIO)
 showroom_test(test_batch test_batch.cpp)
 target_compile_definitions(test_batch PRIVATE SHOWROOM_BATCH_PATH="$<TARGET_FILE:showroom-batch>"
+                                              SHOWROOMD_PATH="$<TARGET_FILE:showroomd>"
                                               MANIFEST_SCHEMA_PATH="${CMAKE_SOURCE_DIR}/clients/batch/manifest.schema.json")
-add_dependencies(test_batch showroom-batch)
+target_link_libraries(test_batch PRIVATE showroom_client)
+add_dependencies(test_batch showroom-batch showroomd)

@@ -1,7 +1,8 @@
 // showroom-batch: the manifest's checks (every refusal names its key, before anything renders),
 // its schema against the parser, and the tool run as a CI job would run it: images, report.json,
 // junit.xml, goldens written, matched, and differing (exit 1 with a heat map), a job that cannot
-// render (exit 2), and the same picture twice from the same device (identical bytes).
+// render (exit 2), and the same picture twice from the same device (identical bytes); and with
+// --server, through a real daemon, the same images as in-process.
 #include <gtest/gtest.h>
 
 #include <sys/wait.h>
@@ -13,7 +14,9 @@
 #include <set>
 #include <sstream>
 
+#include "daemon.h"
 #include "gltf_builder.h"
+#include "http_client.h"
 #include "manifest.h"
 #include "options.h"
 
@@ -262,4 +265,79 @@ TEST(Batch, GltfFilesStayInTheFolder) {
   EXPECT_NE(nan.err.find("--threshold-rmse takes a number"), std::string::npos) << nan.err;
   fs::remove_all(dir);
   fs::remove_all(outside);
+}
+
+// --server: the same manifest through a real daemon gives the same images as in-process (same
+// renderer, same device), each scene uploaded once (a .glb as it is, a .gltf with its buffer as
+// multipart); a job the daemon refuses is that job's error (exit 2); what /v1/render cannot take
+// (a material override) is refused before anything renders.
+TEST(Batch, ServerModeGivesTheInProcessImages) {
+  fs::path dir = temp_dir("server");
+  test::GltfBuilder b = part();
+  auto g = b.glb();
+  std::ofstream(dir / "part.glb", std::ios::binary).write(reinterpret_cast<const char*>(g.data()), std::streamsize(g.size()));
+  json gltf = b.j;
+  gltf["buffers"] = {{{"byteLength", b.bin.size()}, {"uri", "part.bin"}}};
+  write(dir / "split.gltf", gltf.dump());
+  std::ofstream(dir / "part.bin", std::ios::binary).write(reinterpret_cast<const char*>(b.bin.data()), std::streamsize(b.bin.size()));
+  json m = json::parse(R"({
+    "defaults": {"width": 40, "height": 40, "quality": "draft"},
+    "scenes": {"glb": "part.glb", "split": "split.gltf", "demo": "builtin:default"},
+    "jobs": [
+      {"name": "glb-blue", "scene": "glb", "variant": "blue", "camera": {"orbit": {"yaw": 20, "pitch": 10, "distance": 4}}},
+      {"name": "split-front", "scene": "split", "camera": {"eye": [0, 0, 4], "target": [0, 0, 0]}},
+      {"name": "split-side", "scene": "split", "camera": {"eye": [2, 0, 3], "target": [0, 0, 0]}},
+      {"name": "demo-depth", "scene": "demo", "output": ["depth"], "format": "exr", "effects": {"ao": "hbao-8"}}
+    ]})");
+  write(dir / "manifest.json", m.dump(2));
+  std::string manifest = (dir / "manifest.json").string();
+  ToolRun local = batch_tool(manifest + " --out " + (dir / "local").string(), dir);
+  ASSERT_EQ(local.status, 0) << local.err;
+
+  test::Daemon d({"--quiet"});
+  std::string server = " --server http://127.0.0.1:" + std::to_string(d.port());
+  ToolRun remote = batch_tool(manifest + server + " --out " + (dir / "remote").string() + " --golden " + (dir / "local").string(), dir);
+  ASSERT_EQ(remote.status, 0) << remote.err;
+  json report = json::parse(read(dir / "remote/report.json"));
+  EXPECT_EQ(report["server"], "http://127.0.0.1:" + std::to_string(d.port()));
+  EXPECT_NE(report["device"].get<std::string>().find("127.0.0.1"), std::string::npos) << report["device"];
+  EXPECT_EQ(report["validation_messages"], 0);
+  EXPECT_EQ(report["totals"]["upload_ms"].size(), 3u);
+  for (auto& j : report["jobs"]) {
+    EXPECT_EQ(j["status"], "ok") << j.dump();
+    EXPECT_EQ(j["compare"]["rmse"], 0.0) << j.dump();
+    EXPECT_GT(j["gpu_ms"].get<double>(), 0.0) << "the passes come from Server-Timing";
+  }
+  EXPECT_EQ(report["jobs"][3]["effects"]["ao"], "hbao-8") << "the effects come from X-Showroom-Effects";
+  for (const char* f : {"glb-blue.png", "split-front.png", "split-side.png", "demo-depth.exr"})
+    EXPECT_TRUE(read(dir / "local" / f) == read(dir / "remote" / f)) << f << ": not the in-process bytes";
+  // Two uploads (the default scene is the daemon's own), not one per job.
+  auto listed = json::parse(client::http_request("127.0.0.1", d.port(), "GET", "/v1/scenes", "", "").body);
+  size_t stored = 0;
+  for (auto& s : listed["scenes"]) stored += s.value("id", "") != "default";
+  EXPECT_EQ(stored, 2u) << listed.dump();
+
+  // A job the daemon refuses (the 2^28 pixel-sample limit): that job's error, exit 2.
+  m["jobs"][1]["samples"] = 256;
+  m["jobs"][1]["width"] = 1280;
+  m["jobs"][1]["height"] = 1024;
+  write(dir / "manifest.json", m.dump(2));
+  ToolRun refused = batch_tool(manifest + server + " --out " + (dir / "refused").string(), dir);
+  EXPECT_EQ(refused.status, 2) << refused.err;
+  json r2 = json::parse(read(dir / "refused/report.json"));
+  EXPECT_EQ(r2["jobs"][0]["status"], "rendered");
+  EXPECT_EQ(r2["jobs"][1]["status"], "error");
+  EXPECT_NE(r2["jobs"][1]["error"].get<std::string>().find("HTTP 4"), std::string::npos) << r2["jobs"][1].dump();
+
+  // A material override and a bad URL: refused before anything renders.
+  m["jobs"][1] = {{"name", "paint"}, {"scene", "glb"}, {"material", {{"name", "red"}, {"baseColorFactor", {0, 1, 0, 1}}}}};
+  write(dir / "manifest.json", m.dump(2));
+  ToolRun material = batch_tool(manifest + server + " --out " + (dir / "material").string(), dir);
+  EXPECT_EQ(material.status, 2);
+  EXPECT_NE(material.err.find("jobs[1] (paint).material: --server"), std::string::npos) << material.err;
+  EXPECT_FALSE(fs::exists(dir / "material"));
+  ToolRun url = batch_tool(manifest + " --server https://example.com --out " + (dir / "url").string(), dir);
+  EXPECT_EQ(url.status, 2);
+  EXPECT_NE(url.err.find("--server takes http://HOST:PORT"), std::string::npos) << url.err;
+  fs::remove_all(dir);
 }

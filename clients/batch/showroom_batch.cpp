@@ -1,8 +1,9 @@
 // showroom-batch: renders the jobs of a manifest (clients/batch/manifest.h) in this process (no
-// daemon: the container case), writes the images, report.json and junit.xml, and with --golden
-// compares each image with the golden of the same name.
+// daemon: the container case) or through a running showroomd (--server), writes the images,
+// report.json and junit.xml, and with --golden compares each image with the golden of the same name.
 //   showroom-batch MANIFEST --out DIR [--golden DIR [--update-golden]] [--threshold-rmse R]
 //                  [--threshold-ssim S] [--allow-outside] [--device NAME] [--validation]
+//                  [--server http://HOST:PORT [--token TOKEN]]
 // Exit: 0 all rendered (and matched), 1 an image differs beyond its threshold (or has no golden),
 // 2 a job could not render or the manifest was refused (before anything rendered).
 #include <unistd.h>
@@ -17,6 +18,7 @@
 #include <sstream>
 
 #include "core/image_metrics.h"
+#include "http_client.h"
 #include "image_encode.h"
 #include "manifest.h"
 #include "problem.h"
@@ -56,18 +58,46 @@ fs::path scene_part(const fs::path& gltf, const std::string& key, const fs::path
   return p;
 }
 
+// A scene as the manifest names it: imported here (checked before anything renders) and, for
+// --server, the body POST /v1/scenes takes (empty for the daemon's embedded default scene).
+struct LoadedScene {
+  scene::Scene scene;
+  std::string content_type, body;
+};
+
+// A .gltf's files as multipart/form-data, each part named by its bundle key (as the daemon reads it).
+void as_multipart(const scene::Bundle& bundle, LoadedScene& out) {
+  std::string boundary;
+  for (uint32_t n = 0;; ++n) {  // a boundary that no file contains
+    boundary = "showroom-batch-" + std::to_string(0x9e3779b9u * (n + 1));
+    bool found = false;
+    for (auto& [key, data] : bundle.files)
+      found = found || std::search(data.begin(), data.end(), boundary.begin(), boundary.end()) != data.end();
+    if (!found) break;
+  }
+  out.content_type = "multipart/form-data; boundary=" + boundary;
+  for (auto& [key, data] : bundle.files) {
+    out.body += "--" + boundary + "\r\nContent-Disposition: form-data; name=\"file\"; filename=\"" + key +
+                "\"\r\nContent-Type: application/octet-stream\r\n\r\n";
+    out.body.append(data.begin(), data.end());
+    out.body += "\r\n";
+  }
+  out.body += "--" + boundary + "--\r\n";
+}
+
 // A scene file: a .glb, a .zip bundle, or a .gltf with the files its uris name (beside it).
-scene::Scene import_scene(const std::string& file, const RenderLimits& limits, const fs::path& folder, bool allow_outside) {
-  if (file == batch::kBuiltinDefault) return scene::default_scene();
+LoadedScene import_scene(const std::string& file, const RenderLimits& limits, const fs::path& folder, bool allow_outside) {
+  if (file == batch::kBuiltinDefault) return {scene::default_scene(), "", ""};
   fs::path path(file);
   std::vector<uint8_t> bytes = read_file(path);
   std::string ext = path.extension().string();
   for (char& c : ext) c = char(std::tolower((unsigned char)c));
   if (ext == ".zip") {
     MemoryBudget budget(uint64_t(4) << 30);
-    return scene::import_bundle(scene::read_zip(bytes, uint64_t(4) << 30, budget), limits);
+    scene::Scene sc = scene::import_bundle(scene::read_zip(bytes, uint64_t(4) << 30, budget), limits);
+    return {std::move(sc), "application/zip", std::string(bytes.begin(), bytes.end())};
   }
-  if (ext == ".glb") return scene::import_gltf(bytes, scene::Bundle{}, limits);
+  if (ext == ".glb") return {scene::import_gltf(bytes, scene::Bundle{}, limits), "model/gltf-binary", std::string(bytes.begin(), bytes.end())};
   // .gltf: the buffers and images it names, by uri relative to it (the bundle refuses "..").
   json j = json::parse(bytes.begin(), bytes.end(), nullptr, false);
   scene::Bundle bundle;
@@ -82,7 +112,9 @@ scene::Scene import_scene(const std::string& file, const RenderLimits& limits, c
             std::string key = scene::Bundle::resolve_uri(uri);
             if (!bundle.files.count(key)) bundle.add(key, read_file(scene_part(path, key, folder, allow_outside)));
           }
-  return scene::import_bundle(bundle, limits);
+  LoadedScene out{scene::import_bundle(bundle, limits), "", ""};
+  as_multipart(bundle, out);
+  return out;
 }
 
 // A setting's JSON value as the query text of the option of the same name.
@@ -245,11 +277,186 @@ std::string xml_escape(const std::string& s) {
   return out;
 }
 
+// What a job's render gives the report: the encoded image and what ran.
+struct Rendered {
+  std::vector<uint8_t> bytes;
+  std::vector<std::pair<std::string, double>> passes;  // name, GPU ms (summed over samples)
+  std::map<std::string, std::string> effects;          // effect -> rung that ran
+  uint32_t samples = 1;
+  double render_ms = 0, encode_ms = 0;
+};
+
+// Where jobs render: this process's renderer, or a daemon's /v1/render.
+class Backend {
+ public:
+  virtual ~Backend() = default;
+  virtual std::string device() = 0;
+  // A job's image; a scene is uploaded at its first job (upload_ms says how long that took).
+  virtual Rendered render(const std::string& scene, const protocol::RenderParams& p) = 0;
+  // The report's device-wide counters: validation messages and non-finite values.
+  virtual json counters() = 0;
+  std::map<std::string, double> upload_ms;
+};
+
+class LocalBackend : public Backend {
+ public:
+  LocalBackend(const vk::ContextOptions& o, const std::map<std::string, LoadedScene>& scenes) : renderer_(o), scenes_(scenes) {}
+  ~LocalBackend() override { gpu_.clear(); }  // before the renderer
+  std::string device() override { return renderer_.context().device_name(); }
+  Rendered render(const std::string& scene, const protocol::RenderParams& p) override {
+    if (!gpu_.count(scene)) {
+      auto t = Clock::now();
+      gpu_[scene] = renderer_.upload(scenes_.at(scene).scene);
+      upload_ms[scene] = ms_since(t);
+    }
+    Rendered out;
+    auto t = Clock::now();
+    RenderResult r = renderer_.render(*gpu_[scene], p.frame_settings());
+    out.render_ms = ms_since(t);
+    t = Clock::now();
+    out.bytes = encode_image(r, p.jpeg_quality);
+    out.encode_ms = ms_since(t);
+    for (auto& ps : r.passes) out.passes.emplace_back(ps.name, ps.gpu_ms);
+    for (auto& e : r.effects)
+      if (e.added) out.effects[e.name] = e.rung;
+    out.samples = r.samples;
+    return out;
+  }
+  json counters() override {
+    return {{"validation_messages", renderer_.context().validation_messages()}, {"nonfinite_values", renderer_.nonfinite_values()}};
+  }
+
+ private:
+  Renderer renderer_;
+  const std::map<std::string, LoadedScene>& scenes_;
+  std::map<std::string, std::unique_ptr<GpuScene>> gpu_;
+};
+
+std::string percent_encode(const std::string& s) {
+  std::string out;
+  for (unsigned char c : s) {
+    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~' || c == ',' || c == ':') out += char(c);
+    else {
+      char b[4];
+      std::snprintf(b, sizeof b, "%%%02X", c);
+      out += b;
+    }
+  }
+  return out;
+}
+
+// A daemon's answer that is not the expected status, as an error naming what it said (its
+// problem's detail, printable), never its raw bytes.
+[[noreturn]] void refused(const std::string& what, const client::HttpResponse& r) {
+  json j = json::parse(r.body, nullptr, false);
+  std::string detail = j.is_object() && j.contains("detail") && j["detail"].is_string() ? j["detail"].get<std::string>() : "";
+  throw std::runtime_error(what + ": HTTP " + std::to_string(r.status) + (detail.empty() ? "" : ": " + protocol::printable(detail, 400)));
+}
+
+// --server: each scene POSTed once to /v1/scenes, each job a GET /v1/render of it.
+class RemoteBackend : public Backend {
+ public:
+  RemoteBackend(std::string host, uint16_t port, std::string token, const std::map<std::string, LoadedScene>& scenes)
+      : host_(std::move(host)), port_(port), scenes_(scenes) {
+    if (!token.empty()) headers_["Authorization"] = "Bearer " + token;
+    client::HttpResponse r = client::http_request(host_, port_, "GET", "/healthz", "", "", 30, headers_);
+    if (r.status != 200) refused("GET /healthz", r);
+    health_ = json::parse(r.body, nullptr, false);
+  }
+  std::string device() override {
+    std::string name = health_.is_object() ? health_.value("/device/name"_json_pointer, std::string()) : "";
+    return protocol::printable(name, 200) + " (" + host_ + ":" + std::to_string(port_) + ")";
+  }
+  Rendered render(const std::string& scene, const protocol::RenderParams& p) override {
+    if (!ids_.count(scene)) {
+      const LoadedScene& ls = scenes_.at(scene);
+      auto t = Clock::now();
+      if (ls.body.empty()) {
+        ids_[scene] = "default";  // the daemon's embedded scene, the same as builtin:default
+      } else {
+        client::HttpResponse r = client::http_request(host_, port_, "POST", "/v1/scenes", ls.body, ls.content_type, 600, headers_);
+        json j = json::parse(r.body, nullptr, false);
+        if ((r.status != 200 && r.status != 201) || !j.is_object() || !j.contains("id") || !j["id"].is_string())
+          refused("POST /v1/scenes (" + scene + ")", r);
+        ids_[scene] = j["id"];
+      }
+      upload_ms[scene] = ms_since(t);
+    }
+    protocol::RenderParams q = p;
+    q.scene = ids_[scene];
+    std::string target = "/v1/render";
+    char sep = '?';
+    for (auto& [k, v] : q.to_query()) target += sep + k + "=" + percent_encode(v), sep = '&';
+    auto t = Clock::now();
+    client::HttpResponse r = client::http_request(host_, port_, "GET", target, "", "", 600, headers_);
+    if (r.status != 200) refused("GET /v1/render", r);
+    Rendered out;
+    out.render_ms = ms_since(t);  // the request's whole time: render, encode and transfer
+    out.bytes.assign(r.body.begin(), r.body.end());
+    // Server-Timing: "gbuffer;dur=12.3, lighting;dur=4.5, samples;desc=\"16\"".
+    std::string timing = r.header("server-timing");
+    for (size_t pos = 0; pos < timing.size();) {
+      size_t end = timing.find(", ", pos);
+      std::string item = timing.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
+      pos = end == std::string::npos ? timing.size() : end + 2;
+      size_t semi = item.find(';');
+      if (semi == std::string::npos) continue;
+      std::string name = item.substr(0, semi), attr = item.substr(semi + 1);
+      if (attr.rfind("dur=", 0) == 0) out.passes.emplace_back(name, std::strtod(attr.c_str() + 4, nullptr));
+      else if (name == "samples" && attr.rfind("desc=\"", 0) == 0) out.samples = uint32_t(std::strtoul(attr.c_str() + 6, nullptr, 10));
+    }
+    // X-Showroom-Effects: "ao=hbao-8, shadows=vsm" or "none".
+    std::string effects = r.header("x-showroom-effects");
+    for (size_t pos = 0; effects != "none" && pos < effects.size();) {
+      size_t end = effects.find(", ", pos);
+      std::string item = effects.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
+      pos = end == std::string::npos ? effects.size() : end + 2;
+      if (size_t eq = item.find('='); eq != std::string::npos) out.effects[item.substr(0, eq)] = item.substr(eq + 1);
+    }
+    std::string stages = r.header("x-showroom-stages");  // "..., encode;dur=3.2"
+    if (size_t e = stages.find("encode;dur="); e != std::string::npos) out.encode_ms = std::strtod(stages.c_str() + e + 11, nullptr);
+    return out;
+  }
+  json counters() override {  // the daemon's, since it started: not only this batch's
+    client::HttpResponse r = client::http_request(host_, port_, "GET", "/healthz", "", "", 30, headers_);
+    json j = json::parse(r.body, nullptr, false);
+    if (r.status != 200 || !j.is_object()) return {{"validation_messages", nullptr}, {"nonfinite_values", nullptr}};
+    return {{"validation_messages", j.value("/validation/messages"_json_pointer, json())},
+            {"nonfinite_values", j.value("/validation/nonfinite_values"_json_pointer, json())}};
+  }
+
+ private:
+  std::string host_;
+  uint16_t port_;
+  std::map<std::string, std::string> headers_;
+  const std::map<std::string, LoadedScene>& scenes_;
+  std::map<std::string, std::string> ids_;  // scene name -> the daemon's id
+  json health_;
+};
+
+// "http://HOST:PORT[/]" -> host, port; false for anything else (no TLS: put a proxy in front).
+bool parse_server_url(const std::string& url, std::string& host, uint16_t& port) {
+  const std::string scheme = "http://";
+  if (url.rfind(scheme, 0) != 0) return false;
+  std::string rest = url.substr(scheme.size());
+  if (!rest.empty() && rest.back() == '/') rest.pop_back();
+  size_t colon = rest.rfind(':');
+  std::string p = colon == std::string::npos ? "80" : rest.substr(colon + 1);
+  host = rest.substr(0, colon);
+  if (host.empty() || host.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789.-") != std::string::npos)
+    return false;
+  if (p.empty() || p.size() > 5 || p.find_first_not_of("0123456789") != std::string::npos) return false;
+  unsigned long v = std::stoul(p);
+  if (v == 0 || v > 65535) return false;
+  port = uint16_t(v);
+  return true;
+}
+
 struct Options {
   fs::path manifest, out, golden;
   bool update_golden = false, allow_outside = false, validation = false;
   batch::Threshold threshold;
-  std::string device;
+  std::string device, server, token;
 };
 
 // A flag's number: all of it, finite, in [lo, hi]; else the usage error (exit 2).
@@ -268,7 +475,9 @@ void usage() {
   std::fputs(
       "usage: showroom-batch MANIFEST --out DIR [--golden DIR [--update-golden]] [--threshold-rmse R]\n"
       "                      [--threshold-ssim S] [--allow-outside] [--device NAME] [--validation]\n"
-      "  Renders the manifest's jobs in this process; writes DIR/NAME.png|jpeg|exr, DIR/report.json and\n"
+      "                      [--server http://HOST:PORT [--token TOKEN]]\n"
+      "  Renders the manifest's jobs in this process (--server: through that showroomd's /v1/render, each scene\n"
+      "  uploaded once; the token also comes from SHOWROOM_TOKEN); writes DIR/NAME.png|jpeg|exr, DIR/report.json and\n"
       "  DIR/junit.xml. With --golden, each image is compared with the golden of the same name (linear\n"
       "  RMSE at most R, default 0.01, and SSIM at least S, default 0.98); a failure writes DIR/NAME.diff.png.\n"
       "  Exit 0: all good; 1: an image differs (or has no golden); 2: a job failed or the manifest was refused.\n",
@@ -294,6 +503,8 @@ int main(int argc, char** argv) {
     else if (a == "--allow-outside") o.allow_outside = true;
     else if (a == "--validation") o.validation = true;
     else if (a == "--device") o.device = value();
+    else if (a == "--server") o.server = value();
+    else if (a == "--token") o.token = value();
     else if (a == "--threshold-rmse") o.threshold.rmse = number(a, value(), 0, 1);
     else if (a == "--threshold-ssim") o.threshold.ssim = number(a, value(), -1, 1);
     else if (a == "--help" || a == "-h") return usage(), 0;
@@ -303,13 +514,20 @@ int main(int argc, char** argv) {
   }
   if (o.manifest.empty() || o.out.empty()) return usage(), 2;
   if (o.update_golden && o.golden.empty()) return std::fprintf(stderr, "showroom-batch: --update-golden needs --golden DIR\n"), 2;
+  std::string host;
+  uint16_t port = 0;
+  if (!o.server.empty() && !parse_server_url(o.server, host, port))
+    return std::fprintf(stderr, "showroom-batch: --server takes http://HOST:PORT, got %s\n", protocol::safe_text(o.server).c_str()), 2;
+  if (o.server.empty() && !o.token.empty()) return std::fprintf(stderr, "showroom-batch: --token goes with --server\n"), 2;
+  if (o.token.empty())
+    if (const char* t = std::getenv("SHOWROOM_TOKEN")) o.token = t;
   if (const char* v = std::getenv("SHOWROOM_VALIDATION")) o.validation = o.validation || std::strcmp(v, "0") != 0;
   auto t_all = Clock::now();
   bool tty = isatty(2);
 
   // Everything that can be refused is, before anything renders: the manifest, the scenes, the jobs.
   batch::Manifest m;
-  std::map<std::string, scene::Scene> scenes;
+  std::map<std::string, LoadedScene> scenes;
   std::map<std::string, double> import_ms;
   std::vector<protocol::RenderParams> params;
   protocol::Limits limits;
@@ -328,10 +546,14 @@ int main(int argc, char** argv) {
     }
     for (size_t i = 0; i < m.jobs.size(); ++i) {
       try {
-        params.push_back(job_params(m.jobs[i], scenes.at(m.jobs[i].scene), limits));
+        params.push_back(job_params(m.jobs[i], scenes.at(m.jobs[i].scene).scene, limits));
       } catch (const protocol::Problem& p) {
         throw batch::ManifestError("jobs[" + std::to_string(i) + "] (" + m.jobs[i].name + "): " + p.detail());
       }
+      if (!o.server.empty() && !params.back().materials.empty())
+        throw batch::ManifestError("jobs[" + std::to_string(i) + "] (" + m.jobs[i].name +
+                                   ").material: --server renders through /v1/render, which takes no material override (only "
+                                   "a stream message does); use a variant, or render in-process");
     }
   } catch (const std::exception& e) {  // ManifestError names the key; anything else is said as it is
     std::fprintf(stderr, "showroom-batch: %s: %s\n", protocol::safe_text(o.manifest.string()).c_str(), protocol::safe_text(e.what()).c_str());
@@ -352,18 +574,15 @@ int main(int argc, char** argv) {
   vk::ContextOptions vo;
   vo.device_name = o.device;
   vo.validation = o.validation;
-  std::unique_ptr<Renderer> renderer;
+  std::unique_ptr<Backend> backend;
   try {
-    renderer = std::make_unique<Renderer>(vo);
+    if (o.server.empty()) backend = std::make_unique<LocalBackend>(vo, scenes);
+    else backend = std::make_unique<RemoteBackend>(host, port, o.token, scenes);
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "showroom-batch: no renderer: %s\n", e.what());
+    std::fprintf(stderr, "showroom-batch: no renderer: %s\n", protocol::safe_text(e.what()).c_str());
     return 2;
   }
-  std::fprintf(stderr, "showroom-batch: %zu jobs over %zu scenes on %s\n", m.jobs.size(), scenes.size(),
-               renderer->context().device_name().c_str());
-  // Each scene uploaded once, for all its jobs.
-  std::map<std::string, std::unique_ptr<GpuScene>> gpu;
-  std::map<std::string, double> upload_ms;
+  std::fprintf(stderr, "showroom-batch: %zu jobs over %zu scenes on %s\n", m.jobs.size(), scenes.size(), backend->device().c_str());
   json jobs = json::array();
   int differs = 0, errors = 0;
   std::ostringstream cases;
@@ -373,21 +592,14 @@ int main(int argc, char** argv) {
     batch::Threshold th = job.threshold.value_or(o.threshold);
     json jr = {{"name", job.name}, {"scene", job.scene}, {"width", p.width}, {"height", p.height},
                {"format", protocol::to_string(p.format)}, {"settings", job.settings}, {"error", nullptr}, {"compare", nullptr}};
-    jr["warnings"] = scenes.at(job.scene).warnings;
+    jr["warnings"] = scenes.at(job.scene).scene.warnings;
     std::string failure, error;
     auto t_job = Clock::now();
     try {
-      if (!gpu.count(job.scene)) {
-        auto t = Clock::now();
-        gpu[job.scene] = renderer->upload(scenes.at(job.scene));
-        upload_ms[job.scene] = ms_since(t);
-      }
-      auto t = Clock::now();
-      RenderResult r = renderer->render(*gpu[job.scene], p.frame_settings());
-      jr["render_ms"] = ms_since(t);
-      t = Clock::now();
-      std::vector<uint8_t> bytes = encode_image(r, p.jpeg_quality);
-      jr["encode_ms"] = ms_since(t);
+      Rendered r = backend->render(job.scene, p);
+      jr["render_ms"] = r.render_ms;
+      jr["encode_ms"] = r.encode_ms;
+      const std::vector<uint8_t>& bytes = r.bytes;
       fs::path file = o.out / (job.name + extension(p.format));
       std::ofstream image(file, std::ios::binary);
       image.write(reinterpret_cast<const char*>(bytes.data()), std::streamsize(bytes.size()));
@@ -396,14 +608,11 @@ int main(int argc, char** argv) {
       jr["file"] = file.string();
       json passes = json::array();
       double gpu_ms = 0;
-      for (auto& ps : r.passes) passes.push_back({{"name", ps.name}, {"ms", ps.gpu_ms}}), gpu_ms += ps.gpu_ms;
+      for (auto& [name, ms] : r.passes) passes.push_back({{"name", name}, {"ms", ms}}), gpu_ms += ms;
       jr["passes"] = passes;
       jr["gpu_ms"] = gpu_ms;
       jr["samples"] = r.samples;
-      json effects = json::object();
-      for (auto& e : r.effects)
-        if (e.added) effects[e.name] = e.rung;
-      jr["effects"] = effects;
+      jr["effects"] = r.effects.empty() ? json::object() : json(r.effects);
       if (!o.golden.empty()) {
         fs::path golden = o.golden / file.filename();
         if (o.update_golden) {
@@ -463,11 +672,13 @@ int main(int argc, char** argv) {
   }
   double wall = ms_since(t_all);
   json totals = {{"jobs", m.jobs.size()}, {"differs", differs}, {"errors", errors}, {"wall_ms", wall},
-                 {"import_ms", import_ms}, {"upload_ms", upload_ms}};
+                 {"import_ms", import_ms}, {"upload_ms", backend->upload_ms}};
+  json counters = backend->counters();
   json report = {{"manifest", fs::absolute(o.manifest).string()},
-                 {"device", renderer->context().device_name()},
-                 {"validation_messages", renderer->context().validation_messages()},
-                 {"nonfinite_values", renderer->nonfinite_values()},
+                 {"device", backend->device()},
+                 {"server", o.server.empty() ? json() : json(o.server)},
+                 {"validation_messages", counters["validation_messages"]},
+                 {"nonfinite_values", counters["nonfinite_values"]},
                  {"totals", totals},
                  {"jobs", jobs}};
   std::ofstream report_file(o.out / "report.json");
@@ -484,6 +695,6 @@ int main(int argc, char** argv) {
   }
   std::fprintf(stderr, "showroom-batch: %zu jobs in %.1f s: %d differ, %d failed; report %s\n", m.jobs.size(), wall / 1000, differs,
                errors, (o.out / "report.json").string().c_str());
-  gpu.clear();
+  backend.reset();
   return errors ? 2 : differs ? 1 : 0;
 }
