@@ -4,7 +4,16 @@
 #   install-deps.sh --test   and what the tests need besides (chromium and Node.js for the browser test,
 #                            clang 16 with libFuzzer and the sanitizer runtimes for scripts/fuzz.sh)
 #   install-deps.sh --fuzz   what building showroomd needs, and clang 16 with libFuzzer
+#   install-deps.sh --runtime  only what the built programs load (docker/Dockerfile's runtime stage):
+#                            no compiler, no -dev package
+#   install-deps.sh MODE --list  prints that list instead of installing it
 set -euo pipefail
+if [ "${1:-}" = "--runtime" ]; then
+  # The libraries showroomd, showroom-batch and showroom-render link (objdump -p: NEEDED), lavapipe,
+  # and curl for the container's HEALTHCHECK.
+  PACKAGES=(libvulkan1 mesa-vulkan-drivers libopenimageio2.4 libembree3-3 libprometheus-cpp-core1.0 libzip4
+            libtinygltf2d curl)
+else
 PACKAGES=(
   build-essential cmake ninja-build pkg-config
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
@@ -18,6 +27,7 @@ PACKAGES=(
   libgtest-dev
   curl
 )
+fi
 if [ "${1:-}" = "--test" ] || [ "${1:-}" = "--fuzz" ]; then
   PACKAGES+=(clang-16 llvm-16 libfuzzer-16-dev libclang-rt-16-dev)
 fi
@@ -27,6 +37,10 @@ if [ "${1:-}" = "--test" ]; then
   # nodesource nodejs bundles npm and conflicts with Debian's npm package).
   command -v node >/dev/null || PACKAGES+=(nodejs)
   command -v npm >/dev/null || PACKAGES+=(npm)
+fi
+if [ "${2:-}" = "--list" ]; then
+  printf '%s\n' "${PACKAGES[@]}"
+  exit 0
 fi
 missing=()
 for p in "${PACKAGES[@]}"; do

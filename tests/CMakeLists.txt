@@ -88,3 +88,8 @@ target_compile_definitions(test_batch PRIVATE SHOWROOM_BATCH_PATH="$<TARGET_FILE
                                               MANIFEST_SCHEMA_PATH="${CMAKE_SOURCE_DIR}/clients/batch/manifest.schema.json")
 target_link_libraries(test_batch PRIVATE showroom_client)
 add_dependencies(test_batch showroom-batch showroomd)
+
+# docker/Dockerfile's runtime stage against what the shipped programs link (no container engine needed).
+add_test(NAME Deploy.RuntimeStageHasWhatTheProgramsLink
+         COMMAND ${CMAKE_SOURCE_DIR}/tests/deploy/runtime_packages.sh $<TARGET_FILE:showroomd> $<TARGET_FILE:showroom-batch>
+                 $<TARGET_FILE:showroom-render>)
