@@ -6,7 +6,7 @@ if(SHOWROOM_FUZZ)
   return()
 endif()
 
-add_library(showroom_server STATIC server.cpp auth.cpp stream_session.cpp render_queue.cpp render_service.cpp scene_store.cpp environment_store.cpp
+add_library(showroom_server STATIC server.cpp auth.cpp stream_session.cpp render_queue.cpp render_service.cpp scene_store.cpp scene_archive.cpp environment_store.cpp
             metrics.cpp)
 target_include_directories(showroom_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(showroom_server PUBLIC showroom_parsers showroom_renderer showroom_protocol showroom_client showroom_web Boost::headers Threads::Threads)

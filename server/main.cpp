@@ -16,12 +16,15 @@ static void usage() {
       "                 [--queue 16] [--io-threads 2] [--max-body-bytes N] [--max-width N] [--max-height N]\n"
       "                 [--max-triangles N] [--max-texture-size N]\n"
       "                 [--header-timeout-ms 10000] [--body-timeout-ms 60000] [--idle-timeout-ms 30000]\n"
-      "                 [--scene-gpu-budget-mb 2048] [--max-scenes 64] [--max-streams 32] [--stream-idle-timeout-ms 60000]\n"
+      "                 [--scene-gpu-budget-mb 2048] [--max-scenes 64] [--scene-dir DIR]\n"
+      "                 [--max-streams 32] [--stream-idle-timeout-ms 60000]\n"
       "                 [--max-connections 512] [--max-request-mb 3072] [--max-queue-mb 6144]\n"
       "                 [--auth-token-file FILE] [--allow-origin ORIGIN]... [--drain-timeout-s 30] [--quiet]\n"
       "  --port 0 picks a free port; the chosen one is printed. --quiet: no JSON log line per request.\n"
       "  --auth-token-file: lines 'TOKEN [render|upload|admin]'; clients send Authorization: Bearer TOKEN.\n"
       "    Without it every client may do everything, and the daemon listens on 127.0.0.1 unless --host is given.\n"
+      "  --scene-dir: uploads are kept there too, and a scene id this daemon lacks is looked up there\n"
+      "    (a folder the replicas of a deployment share).\n"
       "  --allow-origin: a browser origin (https://shop.example) allowed to call the daemon; '*' for any;\n"
       "    without it only pages of the daemon's own host.\n"
       "  SHOWROOM_DEVICE chooses the device like --device; SHOWROOM_VALIDATION=1 like --validation.");
@@ -68,6 +71,7 @@ int main(int argc, char** argv) {
     else if (a == "--idle-timeout-ms") o.idle_timeout = std::chrono::milliseconds(num());
     else if (a == "--scene-gpu-budget-mb") o.scene_gpu_budget_bytes = uint64_t(num()) << 20;
     else if (a == "--max-scenes") o.max_scenes = size_t(std::max(1ll, num()));
+    else if (a == "--scene-dir") o.scene_dir = next();
     else if (a == "--max-streams") o.max_streams = size_t(num());
     else if (a == "--stream-idle-timeout-ms") o.stream_idle_timeout = std::chrono::milliseconds(std::max(100ll, num()));
     else if (a == "--max-connections") o.max_connections = size_t(std::max(1ll, num()));

@@ -86,8 +86,10 @@ std::string frame_what(const protocol::RenderParams& p) {
 }
 }  // namespace
 
-RenderService::RenderService(protocol::Limits limits, SceneStore::Options store) : limits_(limits), store_(store) {
+RenderService::RenderService(protocol::Limits limits, SceneStore::Options store, const std::string& scene_dir)
+    : limits_(limits), store_(store) {
   store_.add_shared(scene::default_scene(), kDefaultSceneId);  // CPU only; uploaded on first use
+  if (!scene_dir.empty()) archive_ = std::make_unique<SceneArchive>(scene_dir);
 }
 
 namespace {
@@ -109,12 +111,42 @@ SceneStore::Added RenderService::store_scene(const SceneBody& body, std::vector<
     MemoryBudget budget(uint64_t(limits_.max_request_bytes));
     scene::Scene s = decode_scene(body, limits_, &hash, budget);
     warnings = s.warnings;
+    if (archive_) {
+      try {
+        archive_->save(hash, body.content_type, body.bytes, owner.tenant);
+      } catch (const std::exception& e) {
+        throw protocol::Problem(507, "archive-failed", "Scene not archived",
+                                std::string("the scene could not be written to --scene-dir: ") + e.what());
+      }
+    }
     return store_.add(std::move(s), hash, owner);
   });
 }
 
+void RenderService::recall(const std::string& id, const Principal& who) {
+  if (!archive_ || !SceneArchive::valid_id(id) || store_.sees(id, who)) return;
+  std::optional<SceneArchive::Upload> up = archive_->load(id);
+  if (!up || (!who.sees_all() && !up->owners.count(who.tenant))) return;  // a 404 follows, as without the archive
+  if (!store_.contains(id)) {
+    as_problems([&] {
+      std::string hash;
+      MemoryBudget budget(uint64_t(limits_.max_request_bytes));
+      scene::Scene s = decode_scene(SceneBody{up->content_type, up->bytes}, limits_, &hash, budget);
+      if (hash != id) return;  // the bytes are not what their name says: not this scene
+      store_.add(std::move(s), id, Principal{*up->owners.begin(), Role::upload, false});
+    });
+  }
+  for (auto& tenant : up->owners) store_.add_owner(id, tenant);
+}
+
+void RenderService::remove_scene(const std::string& id, const Principal& who) {
+  store_.remove(id, who);
+  if (archive_) archive_->remove(id, who.tenant, who.sees_all());
+}
+
 const GpuScene& RenderService::gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params, const Principal& who) {
   std::string id = params.scene.empty() ? kDefaultSceneId : params.scene;
+  recall(id, who);
   return store_.resident(id, renderer, who);
 }
 
@@ -179,6 +211,7 @@ RenderReply RenderService::render_frame(Renderer& renderer, const SceneBody& bod
   auto t = Clock::now();
   if (body.bytes.empty()) {
     std::string id = params.scene.empty() ? kDefaultSceneId : params.scene;
+    recall(id, who);
     if (!store_.resident_now(id)) budget.charge(upload_bytes(store_.scene(id, who)), "the stored scene's upload");
     gpu = &gpu_scene_for(renderer, params, who);
     reply.upload_ms = ms_since(t);  // 0 unless the stored scene had to be uploaded

@@ -9,6 +9,7 @@
 #include "render_params.h"
 #include "renderer.h"
 #include "environment_store.h"
+#include "scene_archive.h"
 #include "scene_store.h"
 
 namespace showroom::server {
@@ -43,7 +44,8 @@ class RenderService {
  public:
   // The embedded default scene is in the store under this id, seen by every tenant; it cannot be deleted.
   static constexpr const char* kDefaultSceneId = "default";
-  RenderService(protocol::Limits limits, SceneStore::Options store);
+  // scene_dir: the folder of uploads shared with other replicas (SceneArchive); empty: none.
+  RenderService(protocol::Limits limits, SceneStore::Options store, const std::string& scene_dir = "");
   ~RenderService() { store_.clear(); }
   // `who` must see the stored scene params.scene names (the default scene: everyone).
   RenderReply render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params, const Principal& who);
@@ -57,7 +59,13 @@ class RenderService {
                       const Principal& who);
 
   // The scene store: POST answers the id and whether it was new to `owner`.
+  // With a scene archive, the upload is written there first (a 507 when it cannot be).
   SceneStore::Added store_scene(const SceneBody& body, std::vector<std::string>& warnings, const Principal& owner);
+  // Brings a scene `who` may see from the archive into the store when the store lacks it (another
+  // replica stored it, or it was evicted); nothing without an archive. Every lookup by id calls it.
+  void recall(const std::string& id, const Principal& who);
+  // DELETE: drops who's ownership here and in the archive.
+  void remove_scene(const std::string& id, const Principal& who);
   SceneStore& store() { return store_; }
   EnvironmentStore& environments() { return environments_; }
 
@@ -68,6 +76,7 @@ class RenderService {
   protocol::Limits limits_;
   SceneStore store_;
   EnvironmentStore environments_;
+  std::unique_ptr<SceneArchive> archive_;
 };
 
 // Decodes a body (GLB, glTF JSON, multipart bundle, zip) into a scene and its content hash.

@@ -79,6 +79,15 @@ const SceneStore::Entry& SceneStore::visible(const std::string& id, const Princi
   return e;
 }
 
+bool SceneStore::sees(const std::string& id, const Principal& who) const {
+  auto it = entries_.find(id);
+  return it != entries_.end() && (it->second.shared || who.sees_all() || it->second.owners.count(who.tenant));
+}
+
+void SceneStore::add_owner(const std::string& id, const std::string& tenant) {
+  if (auto it = entries_.find(id); it != entries_.end()) it->second.owners.insert(tenant);
+}
+
 const scene::Scene& SceneStore::scene(const std::string& id, const Principal& who) const { return *visible(id, who).scene; }
 
 void SceneStore::touch(Entry& e, const std::string& id) {

@@ -44,6 +44,10 @@ class SceneStore {
   void add_shared(scene::Scene scene, const std::string& id);
 
   bool contains(const std::string& id) const { return entries_.count(id) != 0; }
+  // Whether `who` sees the stored scene `id` (an owner, an admin, or a shared scene).
+  bool sees(const std::string& id, const Principal& who) const;
+  // One more owner of a stored scene (from the scene archive: it uploaded the same bytes elsewhere).
+  void add_owner(const std::string& id, const std::string& tenant);
   bool resident_now(const std::string& id) const {
     auto it = entries_.find(id);
     return it != entries_.end() && it->second.gpu;

@@ -484,12 +484,13 @@ class Session : public std::enable_shared_from_this<Session> {
       Principal who = who_;
       return run_on_render_thread(
           [id, who](RenderService& s, Renderer&) {
+            s.recall(id, who);
             s.store().info(id, who);  // 404 if it does not see it
             if (int pins = s.store().pins(id, who); pins > 0)
               throw Problem(409, "scene-in-use", "Scene in use",
                             "scene " + protocol::quote(id) + " is streamed by " + std::to_string(pins) +
                                 " session(s); close them first");
-            s.store().remove(id, who);
+            s.remove_scene(id, who);
             return std::make_pair(http::status::no_content, nlohmann::json());
           },
           req.version(), 0);
@@ -499,7 +500,10 @@ class Session : public std::enable_shared_from_this<Session> {
       return run_on_render_thread(
           [who](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().list(who)); }, req.version(), 0);
     run_on_render_thread(
-        [id, who](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().info(id, who)); },
+        [id, who](RenderService& s, Renderer&) {
+          s.recall(id, who);
+          return std::make_pair(http::status::ok, s.store().info(id, who));
+        },
         req.version(), 0);
   }
 
@@ -557,6 +561,7 @@ class Session : public std::enable_shared_from_this<Session> {
       std::optional<Problem> problem;
       StreamScene info;
       try {
+        srv->service->recall(params.scene, who);
         const scene::Scene& sc = srv->service->store().scene(params.scene, who);
         if (!params.variant.empty() && sc.variant_index(params.variant) < 0)
           throw protocol::bad_request("the scene has no variant " + protocol::quote(params.variant));
@@ -859,7 +864,7 @@ void Server::start() {
   s.queue->set_memory_limit(std::max<uint64_t>(s.options.max_queue_bytes, uint64_t(s.options.limits.max_request_bytes)));
   s.queue->wait_ready();
   s.service = std::make_unique<RenderService>(
-      s.options.limits, SceneStore::Options{s.options.scene_gpu_budget_bytes, s.options.max_scenes});
+      s.options.limits, SceneStore::Options{s.options.scene_gpu_budget_bytes, s.options.max_scenes}, s.options.scene_dir);
   s.queue->on_shutdown = [&s] { s.service.reset(); };
   s.queue->after_job = [&s] {
     if (!s.service) return;

@@ -24,6 +24,8 @@ struct ServerOptions {
   // Scene store: GPU budget for resident scenes (LRU eviction) and the most scenes kept.
   uint64_t scene_gpu_budget_bytes = 2ull << 30;
   size_t max_scenes = 64;
+  // A folder of uploads shared by the replicas of a deployment (scene_archive.h); empty: none.
+  std::string scene_dir;
   // Streaming: most WebSocket sessions at once, and how long one may stay silent (pings are
   // sent at half of it; a peer that answers nothing is closed).
   size_t max_streams = 32;

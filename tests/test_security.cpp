@@ -188,3 +188,65 @@ TEST(Security, RefusedBeforeTheBody) {
   EXPECT_EQ(reply.rfind("HTTP/1.1 401", 0), 0u) << reply;
   EXPECT_EQ(reply.find("100 Continue"), std::string::npos) << reply;
 }
+
+// --scene-dir: replicas that share the folder share the uploads and their tenants. A scene
+// stored through one daemon renders, streams and deletes through another; a scene evicted from
+// memory (--max-scenes) comes back from it; a file that is not what its name says, or a name that
+// is not an id, is never read.
+TEST(Security, ReplicasShareTheSceneFolder) {
+  namespace fs = std::filesystem;
+  fs::path dir = fs::path(::testing::TempDir()) / ("showroom_scene_dir_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  daemon_();  // writes the token file
+  std::string tokens = ::testing::TempDir() + "/showroom_tokens";
+  std::vector<std::string> flags{"--auth-token-file", tokens, "--scene-dir", dir.string(), "--quiet"};
+  test::Daemon a(flags), b(flags);
+  auto on = [](test::Daemon& d, const std::string& method, const std::string& target, const std::string& token,
+               const std::string& body = "") {
+    return client::http_request("127.0.0.1", d.port(), method, target, body, body.empty() ? "" : "model/gltf-binary", 60,
+                                {{"Authorization", "Bearer " + token}});
+  };
+  auto up = on(a, "POST", "/v1/scenes", kUpload1, glb(0.25f));
+  ASSERT_EQ(up.status, 201) << up.body;
+  std::string id = json::parse(up.body)["id"];
+  EXPECT_TRUE(fs::exists(dir / (id + ".scene")) && fs::exists(dir / (id + ".json")));
+
+  std::string frame = "/v1/render?width=24&height=24&scene=" + id;
+  auto from_a = on(a, "GET", frame, kUpload1), from_b = on(b, "GET", frame, kUpload1);
+  ASSERT_EQ(from_b.status, 200) << from_b.body;
+  EXPECT_EQ(from_a.body, from_b.body) << "the same scene, the same picture";
+  EXPECT_EQ(on(b, "GET", "/v1/scenes/" + id, kUpload1).status, 200);
+  EXPECT_EQ(on(b, "GET", frame, kUpload2).status, 404) << "another tenant's scene, through another replica";
+  EXPECT_EQ(on(b, "GET", frame, kRender).status, 404);
+  client::WsClient ws(b.port(), "/v1/stream?scene=" + id + "&width=16&height=16&access_token=" + kUpload1);
+  EXPECT_EQ(ws.read_fresh_frame().first["type"], "frame");
+  ws.close();
+
+  // Named for an id but holding other bytes: not that scene. Not an id: no file is touched.
+  std::string fake(40, 'a');
+  std::ofstream(dir / (fake + ".scene"), std::ios::binary) << glb(0.5f);
+  std::ofstream(dir / (fake + ".json")) << json{{"content_type", "model/gltf-binary"}, {"owners", json::array()}}.dump();
+  EXPECT_EQ(on(b, "GET", "/v1/render?width=16&height=16&scene=" + fake, kAdmin).status, 404);
+  EXPECT_EQ(on(b, "GET", "/v1/render?width=16&height=16&scene=..%2Fshowroom_tokens", kAdmin).status, 404);
+
+  // Evicted from memory, back from the folder.
+  test::Daemon c({"--auth-token-file", tokens, "--scene-dir", dir.string(), "--quiet", "--max-scenes", "2"});
+  auto second = on(c, "POST", "/v1/scenes", kUpload1, glb(0.35f));  // the default scene and this one: id goes
+  ASSERT_EQ(second.status, 201) << second.body;
+  auto listed = json::parse(on(c, "GET", "/v1/scenes", kUpload1).body);
+  EXPECT_FALSE(lists(on(c, "GET", "/v1/scenes", kUpload1), id)) << listed.dump();
+  EXPECT_EQ(on(c, "GET", frame, kUpload1).status, 200);
+
+  // Deleted through b (an admin's own: deleting takes the admin role): gone from the folder, so a
+  // replica that never held it answers 404.
+  auto own = on(a, "POST", "/v1/scenes", kAdmin, glb(0.45f));
+  ASSERT_EQ(own.status, 201) << own.body;
+  std::string own_id = json::parse(own.body)["id"];
+  EXPECT_EQ(on(b, "DELETE", "/v1/scenes/" + own_id, kAdmin).status, 204);
+  EXPECT_FALSE(fs::exists(dir / (own_id + ".scene")) || fs::exists(dir / (own_id + ".json")));
+  EXPECT_TRUE(fs::exists(dir / (id + ".scene"))) << "another tenant's scene stays";
+  test::Daemon fresh(flags);
+  EXPECT_EQ(on(fresh, "GET", "/v1/scenes/" + own_id, kAdmin).status, 404);
+  EXPECT_EQ(on(fresh, "GET", frame, kUpload1).status, 200);
+  fs::remove_all(dir);
+}
