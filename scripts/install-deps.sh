@@ -2,6 +2,7 @@
 # The one list of Debian 12 packages Showroom needs: used by the README, by .ci/run and by docker/.
 #   install-deps.sh          what building and running showroomd needs
 #   install-deps.sh --test   and what the tests need besides (chromium and Node.js for the browser test,
+#                            kubectl for the deploy/kubernetes check,
 #                            clang 16 with libFuzzer and the sanitizer runtimes for scripts/fuzz.sh)
 #   install-deps.sh --fuzz   what building showroomd needs, and clang 16 with libFuzzer
 #   install-deps.sh --runtime  only what the built programs load (docker/Dockerfile's runtime stage):
@@ -37,6 +38,9 @@ if [ "${1:-}" = "--test" ]; then
   # nodesource nodejs bundles npm and conflicts with Debian's npm package).
   command -v node >/dev/null || PACKAGES+=(nodejs)
   command -v npm >/dev/null || PACKAGES+=(npm)
+  # kubectl, for `kubectl kustomize deploy/kubernetes` in the tests: Debian's, unless the machine
+  # has one (another package's kubectl would conflict with it).
+  command -v kubectl >/dev/null || PACKAGES+=(kubernetes-client)
 fi
 if [ "${2:-}" = "--list" ]; then
   printf '%s\n' "${PACKAGES[@]}"

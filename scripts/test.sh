@@ -9,6 +9,8 @@ scripts/build.sh --test
 # playwright-core for the browser test, at the version package-lock.json pins (it drives
 # Debian's chromium; it downloads no browser of its own).
 npm ci --prefix tests/browser --no-audit --no-fund --loglevel=error
+# kubernetes-models (the Kubernetes API schemas) and yaml for the deploy/kubernetes check.
+npm ci --prefix tests/deploy --no-audit --no-fund --loglevel=error
 export SHOWROOM_VALIDATION=1
 # Two renders at once compete for 2 cores on lavapipe: run tests one at a time.
 ctest --test-dir build --output-on-failure --timeout 600

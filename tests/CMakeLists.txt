@@ -93,3 +93,7 @@ add_dependencies(test_batch showroom-batch showroomd)
 add_test(NAME Deploy.RuntimeStageHasWhatTheProgramsLink
          COMMAND ${CMAKE_SOURCE_DIR}/tests/deploy/runtime_packages.sh $<TARGET_FILE:showroomd> $<TARGET_FILE:showroom-batch>
                  $<TARGET_FILE:showroom-render>)
+# deploy/kubernetes rendered by kubectl kustomize, against the Kubernetes API schemas and the daemon
+# (npm ci --prefix tests/deploy in scripts/test.sh; no cluster).
+add_test(NAME Deploy.KubernetesKustomization
+         COMMAND ${NODE} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/kubernetes.test.mjs $<TARGET_FILE:showroomd>)

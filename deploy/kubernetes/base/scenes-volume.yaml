@@ -1,0 +1,11 @@
+# The uploads every replica reads and writes (README "Stored scenes", --scene-dir): ReadWriteMany,
+# so pods on different nodes share it (NFS, CephFS, EFS, Filestore ...: set storageClassName).
+apiVersion: v1
+kind: PersistentVolumeClaim
+metadata:
+  name: showroom-scenes
+spec:
+  accessModes: ["ReadWriteMany"]
+  resources:
+    requests:
+      storage: 20Gi
