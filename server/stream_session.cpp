@@ -77,7 +77,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         stream_slot_(std::move(stream_slot)),
         refinement_(std::make_shared<Refinement>()),
         generation_(std::make_shared<std::atomic<uint64_t>>(0)) {
-    refinement_->history = "@session-" + std::to_string(++session_counter);
+    session_no_ = ++session_counter;
+    refinement_->history = "@session-" + std::to_string(session_no_);
     // RenderParams::from_query already made a non-colour output EXR; colour frames keep the
     // format the URL asked for. The camera frames the bounds, as GET /v1/render does, until a
     // camera message.
@@ -357,11 +358,28 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       beast::get_lowest_layer(ws_).close();
       return;
     }
+    if (!o.binary) log_answer(*o.data);
     writes_.push_back(std::move(o));
     size_t n = writes_.size(), seen = server_.stream_pending_max.load();
     while (n > seen && !server_.stream_pending_max.compare_exchange_weak(seen, n)) {
     }
     if (!writing_) write_next();
+  }
+
+  // One JSON line on stderr per answer (frame header, pick or error), as HTTP requests have: the
+  // session, what it answers (seq), its status, the ms since the last message came in, and for
+  // frames the samples and effects.
+  void log_answer(const std::string& text) {
+    if (!server_.options.log_requests) return;
+    json m = json::parse(text, nullptr, false);
+    if (!m.is_object()) return;
+    double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - last_message_).count();
+    json line = {{"stream", session_no_}, {"scene", scene_.id}, {"type", m.value("type", "")},
+                 {"status", m.contains("status") ? m["status"] : json(200)}, {"ms", std::round(ms * 100) / 100}};
+    if (m.contains("seq")) line["seq"] = m["seq"];
+    if (m.contains("samples")) line["samples"] = m["samples"];
+    if (m.contains("effects")) line["effects"] = m["effects"];
+    std::fprintf(stderr, "%s\n", protocol::json_text(line).c_str());
   }
 
   void write_next() {
@@ -405,6 +423,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   std::list<std::function<void()>>::iterator hook_;
   bool hooked_ = false;
   std::chrono::steady_clock::time_point last_message_;
+  uint64_t session_no_ = 0;  // this daemon's count of sessions: the log lines' "stream"
   bool closing_ = false;  // a close frame goes after the write in progress
   bool accepted_ = false;  // the handshake is done: a close frame may be written
   bool owe_image_ = false;  // a frame's header went out, its image not yet

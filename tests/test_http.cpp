@@ -17,6 +17,7 @@
 #include "daemon.h"
 #include "gltf_builder.h"
 #include "http_client.h"
+#include "ws_client.h"
 #include "raw_http.h"
 #include "render_queue.h"
 
@@ -445,14 +446,36 @@ TEST(Http, MetricsMoveAndRequestsAreLogged) {
   EXPECT_EQ(metric(m, "showroom_state", {"what=\"validation_messages\""}), 0);
   EXPECT_EQ(metric(m, "showroom_state", {"what=\"nonfinite_values\""}), 0);
   EXPECT_EQ(metric(m, "showroom_state", {"what=\"streams_open\""}), 0);
+  {  // a stream's answers are logged too: its first frame, and an error
+    client::WsClient ws(d.port(), "/v1/stream?scene=default&width=32&height=32&refine=1");
+    ws.read_frame();
+    ws.send({{"seq", 1}, {"camera", "sideways"}});
+    EXPECT_EQ(ws.read_type("error")["status"], 400);
+    ws.close();
+  }
   d.stop();
   std::ifstream in(log);
   std::string line;
-  int lines = 0, renders = 0;
+  int lines = 0, renders = 0, stream_frames = 0, stream_errors = 0;
   while (std::getline(in, line)) {
     if (line.empty() || line[0] != '{') continue;
     auto j = nlohmann::json::parse(line, nullptr, false);
     ASSERT_FALSE(j.is_discarded()) << line;
+    if (j.contains("stream")) {
+      EXPECT_EQ(j["scene"], "default") << line;
+      EXPECT_TRUE(j.contains("ms") && j.contains("status")) << line;
+      if (j["type"] == "frame") {
+        ++stream_frames;
+        EXPECT_EQ(j["status"], 200) << line;
+        EXPECT_EQ(j["samples"], 1) << line;
+      }
+      if (j["type"] == "error") {
+        ++stream_errors;
+        EXPECT_EQ(j["status"], 400) << line;
+        EXPECT_EQ(j["seq"], 1) << line;
+      }
+      continue;
+    }
     ++lines;
     EXPECT_TRUE(j.contains("method") && j.contains("route") && j.contains("status") && j.contains("ms")) << line;
     if (j["route"] == "/v1/render" && j["status"] == 200) {
@@ -462,5 +485,7 @@ TEST(Http, MetricsMoveAndRequestsAreLogged) {
   }
   EXPECT_EQ(lines, 7) << "one line per request";
   EXPECT_EQ(renders, 2);
+  EXPECT_EQ(stream_frames, 1);
+  EXPECT_EQ(stream_errors, 1);
   std::remove(log.c_str());
 }
