@@ -3,6 +3,7 @@
 #include <cerrno>
 #include <cmath>
 #include <algorithm>
+#include <charconv>
 #include <cstdlib>
 #include <sstream>
 
@@ -113,11 +114,14 @@ std::array<float, 3> parse_vec3(const std::string& name, const std::string& v) {
   return out;
 }
 
-std::string vec3_string(const std::array<float, 3>& v) {
-  std::ostringstream os;
-  os << v[0] << ',' << v[1] << ',' << v[2];
-  return os.str();
+// The shortest text that parses back to the same float (std::to_chars), so that a client's
+// to_query() -> the server's from_query() renders exactly the frame the client computed.
+std::string shortest(float f) {
+  char buf[32];
+  auto r = std::to_chars(buf, buf + sizeof buf, f);
+  return std::string(buf, r.ptr);
 }
+std::string vec3_string(const std::array<float, 3>& v) { return shortest(v[0]) + ',' + shortest(v[1]) + ',' + shortest(v[2]); }
 }  // namespace
 
 MaterialOverride MaterialOverride::from_json(const nlohmann::json& j, uint32_t material) {
@@ -202,11 +206,7 @@ std::vector<std::string> output_names() {
   return n;
 }
 
-std::string number_text(float f) {
-  std::ostringstream os;
-  os << f;
-  return os.str();
-}
+std::string number_text(float f) { return shortest(f); }
 
 std::vector<OptionSpec> make_options() {
   std::vector<OptionSpec> o;

@@ -1,5 +1,8 @@
 #include <gtest/gtest.h>
 
+#include <bit>
+#include <cmath>
+
 #include <fstream>
 #include <set>
 
@@ -107,6 +110,26 @@ TEST(RenderParams, OutputsDefaultToExrAndRoundTrip) {
   EXPECT_EQ(back.width, 32);
   EXPECT_EQ(RenderParams::from_query({}, Limits{}).format, ImageFormat::png);
   EXPECT_TRUE(RenderParams::from_query(parse_query_string("explain=1"), Limits{}).explain);
+}
+
+// A client's to_query() is parsed back to the same floats, bit for bit: showroom-batch --server
+// computes an orbit's eye and must get the picture it would render itself.
+TEST(RenderParams, FloatsRoundTripExactly) {
+  RenderParams p;
+  p.eye = std::array<float, 3>{0.1f, 1.0f / 3.0f, -12345.678f};
+  p.target = std::array<float, 3>{std::nextafter(2.0f, 3.0f), 1e-7f, 6.0f * std::sin(1.2f)};
+  p.yfov_degrees = 100.0f / 3.0f;
+  p.exposure = 0.7f;
+  p.environment.rotation_degrees = std::nextafter(90.0f, 0.0f);
+  RenderParams back = RenderParams::from_query(p.to_query(), Limits{});
+  ASSERT_TRUE(back.eye && back.target && back.yfov_degrees);
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(std::bit_cast<uint32_t>((*back.eye)[i]), std::bit_cast<uint32_t>((*p.eye)[i])) << "eye " << i;
+    EXPECT_EQ(std::bit_cast<uint32_t>((*back.target)[i]), std::bit_cast<uint32_t>((*p.target)[i])) << "target " << i;
+  }
+  EXPECT_EQ(*back.yfov_degrees, *p.yfov_degrees);
+  EXPECT_EQ(back.exposure, p.exposure);
+  EXPECT_EQ(back.environment.rotation_degrees, p.environment.rotation_degrees);
 }
 
 TEST(RenderParams, ChannelNamesFollowConvention) {
