@@ -20,6 +20,11 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 # OpenImageIO's CMake config names /usr/include/opencv4, which only libopencv-dev provides.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+# The display encoders (renderer/image_encode.cpp): PNG through libdeflate, JPEG through
+# libjpeg-turbo, WebP through libwebp; OpenImageIO writes EXR and reads what clients send.
+pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
+pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
+pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)
 find_package(Threads REQUIRED)
 if(NOT SHOWROOM_FUZZ)
   find_package(prometheus-cpp CONFIG REQUIRED)  # Debian's prometheus-cpp-dev: GET /metrics

@@ -3,6 +3,7 @@
 //   bin/showroom-bench [--width 1024] [--height 768] [--frames 12] [--out frame.png] [--device NAME]
 //                      [--scene FILE.gltf] (a .gltf with its buffers inline, or a .glb)
 //                      [--only refinement] (the stream refinement section alone)
+//                      [--only encode] (the image encoders on one colour frame alone)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -37,6 +38,43 @@ static double median(std::vector<double> v) {
 }
 
 static double ms_between(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
+
+// libpng through OpenImageIO, the PNG writer before libdeflate: the baseline the encoders are
+// compared with.
+static std::vector<uint8_t> png_through_oiio(const RenderResult& r) {
+  std::vector<unsigned char> out;
+  OIIO::Filesystem::IOVecOutput writer(out);
+  auto o = OIIO::ImageOutput::create("frame.png");
+  OIIO::ImageSpec spec(int(r.width), int(r.height), 4, OIIO::TypeDesc::UINT8);
+  if (!o || !o->set_ioproxy(&writer) || !o->open("frame.png", spec) || !o->write_image(OIIO::TypeDesc::UINT8, r.rgba8.data()) ||
+      !o->close())
+    throw std::runtime_error("OpenImageIO could not write the PNG");
+  return std::vector<uint8_t>(out.begin(), out.end());
+}
+
+// Each display encoder on one colour frame: median ms of `runs` and the bytes it makes.
+static void bench_encoders(const RenderResult& r, int runs) {
+  std::printf("encoders on the %ux%u colour frame (median of %d; one thread)\n", r.width, r.height, runs);
+  auto time = [&](const char* name, auto&& encode) {
+    std::vector<double> ms;
+    size_t bytes = 0;
+    for (int i = 0; i < runs; ++i) {
+      auto t = Clock::now();
+      bytes = encode().size();
+      ms.push_back(ms_between(t, Clock::now()));
+    }
+    std::printf("  %-34s %8.2f ms %9zu bytes\n", name, median(ms), bytes);
+  };
+  const uint8_t* px = r.rgba8.data();
+  time("png libpng (OpenImageIO, before)", [&] { return png_through_oiio(r); });
+  for (int level : {1, 4, 6, 9}) {
+    std::string name = "png libdeflate level " + std::to_string(level) + (level == 4 ? " (used)" : "");
+    time(name.c_str(), [&] { return encode_png(px, r.width, r.height, level); });
+  }
+  time("jpeg libjpeg-turbo q90 4:2:0 (used)", [&] { return encode_jpeg(px, r.width, r.height, 90); });
+  time("webp lossy q85 method 0 (used)", [&] { return encode_webp(px, r.width, r.height, 85, false); });
+  time("webp lossless", [&] { return encode_webp(px, r.width, r.height, 85, true); });
+}
 
 // Progressive refinement in a stream: session R rests on the default scene at `width`x`height`
 // (JPEG, refine=64) and is refined; session M (512x512 JPEG, refine=1) sends camera messages and
@@ -97,7 +135,7 @@ static void bench_refinement(uint16_t port, int width, int height) {
 int main(int argc, char** argv) {
   int width = 1024, height = 768, frames = 12;
   std::string out, device, scene_file;
-  bool refinement_only = false;
+  bool refinement_only = false, encode_only = false;
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string a = argv[i];
     if (a == "--width") width = std::atoi(argv[i + 1]);
@@ -107,6 +145,7 @@ int main(int argc, char** argv) {
     else if (a == "--device") device = argv[i + 1];
     else if (a == "--scene") scene_file = argv[i + 1];
     else if (a == "--only" && std::string(argv[i + 1]) == "refinement") refinement_only = true;
+    else if (a == "--only" && std::string(argv[i + 1]) == "encode") encode_only = true;
   }
   if (refinement_only) {  // the stream refinement alone: no other section
     server::ServerOptions so;
@@ -134,6 +173,13 @@ int main(int argc, char** argv) {
   auto gpu = renderer.upload(scene);
   std::printf("%s %dx%d, %d frames per case, %zu triangles\n", scene_file.empty() ? "default scene" : scene_file.c_str(), width,
               height, frames, size_t(scene.triangle_count()));
+  if (encode_only) {
+    protocol::RenderParams params;
+    params.width = width;
+    params.height = height;
+    bench_encoders(renderer.render(*gpu, params.frame_settings()), 15);
+    return 0;
+  }
 
   // An environment's cost: a 2048x1024 Radiance HDR (the studio, generated at that size) decoded
   // from memory, then uploaded and prefiltered, three times each.
@@ -216,6 +262,7 @@ int main(int argc, char** argv) {
                 r.unaliased_bytes / 1048576.0);
     if (c.format == protocol::ImageFormat::png) last = r;
   }
+  bench_encoders(last, 15);
   // What each effect's rungs cost on the colour frame: the effect's own passes and the whole
   // frame, against the bare frame (quality=off). Rungs and names come from the registry.
   {

@@ -17,6 +17,7 @@ const char* content_type(ImageFormat f) {
     case ImageFormat::png: return "image/png";
     case ImageFormat::jpeg: return "image/jpeg";
     case ImageFormat::exr: return "image/x-exr";
+    case ImageFormat::webp: return "image/webp";
   }
   return "application/octet-stream";
 }
@@ -217,13 +218,15 @@ std::vector<OptionSpec> make_options() {
   add({"height", Kind::integer, 1, 0, {}, "512", "output height in pixels (at most --max-height)", true, false,
        [](RenderParams& p, const std::string& v, const Limits& l) { p.height = parse_int("height", v, 1, l.max_height); },
        [](const RenderParams& p) { return std::optional<std::string>(std::to_string(p.height)); }});
-  add({"format", Kind::choice, 0, 0, {"png", "jpeg", "exr"}, "png (exr for float outputs)",
-       "the file: PNG or JPEG of the tone-mapped frame, or 32-bit float EXR of linear HDR and every float output", true, false,
+  add({"format", Kind::choice, 0, 0, {"png", "jpeg", "webp", "exr"}, "png (exr for float outputs)",
+       "the file: PNG, JPEG or WebP of the tone-mapped frame, or 32-bit float EXR of linear HDR and every float output",
+       true, false,
        [](RenderParams& p, const std::string& v, const Limits&) {
          if (v == "png") p.format = ImageFormat::png;
          else if (v == "jpeg" || v == "jpg") p.format = ImageFormat::jpeg;
+         else if (v == "webp") p.format = ImageFormat::webp;
          else if (v == "exr") p.format = ImageFormat::exr;
-         else throw bad_request("parameter 'format' must be png, jpeg or exr, got " + quote(v));
+         else throw bad_request("parameter 'format' must be png, jpeg, webp or exr, got " + quote(v));
        },
        [](const RenderParams& p) { return std::optional<std::string>(to_string(p.format)); }});
   add({"output", Kind::list, 0, 0, output_names(), "color",
@@ -431,6 +434,21 @@ std::vector<OptionSpec> make_options() {
        [](RenderParams& p, const std::string& v, const Limits&) { p.jpeg_quality = parse_int("jpeg_quality", v, 1, 100); },
        [](const RenderParams& p) {
          return p.format == ImageFormat::jpeg ? std::optional<std::string>(std::to_string(p.jpeg_quality)) : std::nullopt;
+       }});
+  add({"webp_quality", Kind::integer, 1, 100, {}, "85", "lossy WebP quality", true, false,
+       [](RenderParams& p, const std::string& v, const Limits&) { p.webp_quality = parse_int("webp_quality", v, 1, 100); },
+       [](const RenderParams& p) {
+         return p.format == ImageFormat::webp && !p.webp_lossless ? std::optional<std::string>(std::to_string(p.webp_quality))
+                                                                  : std::nullopt;
+       }});
+  add({"webp_lossless", Kind::flag, 0, 0, {"1", "0"}, "0", "1: lossless WebP (slower, larger, exact)", true, false,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v == "1" || v == "true") p.webp_lossless = true;
+         else if (v == "0" || v == "false") p.webp_lossless = false;
+         else throw bad_request("parameter 'webp_lossless' must be 1 or 0, got " + quote(v));
+       },
+       [](const RenderParams& p) {
+         return p.format == ImageFormat::webp && p.webp_lossless ? std::optional<std::string>("1") : std::nullopt;
        }});
   add({"tonemap", Kind::choice, 0, 0, {"aces", "pbr-neutral", "linear"}, "aces",
        "the tone mapper: ACES filmic (Hill's fit), Khronos PBR Neutral, or none", false, true,

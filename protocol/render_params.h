@@ -58,6 +58,8 @@ struct RenderParams {
   std::optional<std::array<float, 3>> eye, target, up;
   std::optional<float> yfov_degrees;
   int jpeg_quality = 90;
+  int webp_quality = 85;
+  bool webp_lossless = false;
   Quality quality = Quality::balanced;              // every effect's rung at once
   std::optional<double> budget_ms;                 // effects' rungs by measured GPU cost
   std::map<std::string, EffectSettings> effects;  // per effect: rung or off, parameters
@@ -71,6 +73,8 @@ struct RenderParams {
   bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
   // What the renderer is asked: the frame these parameters describe.
   FrameSettings frame_settings() const;
+  // How its image is compressed.
+  EncodeSettings encode_settings() const { return {jpeg_quality, webp_quality, webp_lossless}; }
 
   // Parses URL query parameters; throws Problem (400) naming the parameter at fault.
   // `stream`: the query of /v1/stream, which also takes the stream-only options (refine).

@@ -39,4 +39,4 @@ add_library(showroom_renderer STATIC
 target_include_directories(showroom_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders/include)
 target_link_libraries(showroom_renderer
   PUBLIC showroom_scene showroom_reference showroom_core showroom_shaders Vulkan::Vulkan glm::glm
-  PRIVATE TinyGLTF::TinyGLTF PkgConfig::OIIO PkgConfig::LIBZIP)
+  PRIVATE TinyGLTF::TinyGLTF PkgConfig::OIIO PkgConfig::LIBZIP PkgConfig::DEFLATE PkgConfig::TURBOJPEG PkgConfig::WEBP)

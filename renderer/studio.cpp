@@ -85,7 +85,7 @@ void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const Fr
   // counts.w: the stage (SR_STAGE_*), plus SR_STAGE_ALPHA when the image keeps an alpha channel
   // (the shadow catcher is then transparent around its darkening).
   int kind = stage.kind == StageKind::floor ? SR_STAGE_FLOOR : stage.kind == StageKind::shadow_catcher ? SR_STAGE_CATCHER : SR_STAGE_NONE;
-  bool alpha = settings.format == ImageFormat::png || settings.format == ImageFormat::exr;
+  bool alpha = settings.format != ImageFormat::jpeg;  // JPEG alone has no alpha
   u.counts = glm::ivec4(int(lights.size()), op, shadowed_light(lights), kind | (alpha ? SR_STAGE_ALPHA : 0));
   u.stage = glm::vec4(stage.centre, stage.drawn() ? stage.radius : 0.0f);
 }

@@ -13,7 +13,7 @@ if [ "${1:-}" = "--runtime" ]; then
   # The libraries showroomd, showroom-batch and showroom-render link (objdump -p: NEEDED), lavapipe,
   # and curl for the container's HEALTHCHECK.
   PACKAGES=(libvulkan1 mesa-vulkan-drivers libopenimageio2.4 libembree3-3 libprometheus-cpp-core1.0 libzip4
-            libtinygltf2d curl)
+            libtinygltf2d libdeflate0 libturbojpeg0 libwebp7 curl)
 else
 PACKAGES=(
   build-essential cmake ninja-build pkg-config
@@ -21,6 +21,7 @@ PACKAGES=(
   glslang-tools
   libglm-dev libtinygltf-dev nlohmann-json3-dev libstb-dev
   libopenimageio-dev openimageio-tools
+  libdeflate-dev libturbojpeg0-dev libwebp-dev
   libboost1.81-dev
   libzip-dev
   libembree-dev

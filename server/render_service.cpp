@@ -76,7 +76,7 @@ void answer_frame(RenderReply& reply, const RenderResult& r, const protocol::Ren
   reply.transient_bytes = r.transient_bytes;
   reply.samples = r.samples;
   auto t = Clock::now();
-  reply.body = encode_image(r, params.jpeg_quality);
+  reply.body = encode_image(r, params.encode_settings());
   reply.encode_ms = ms_since(t);
   reply.content_type = protocol::content_type(params.format);
 }

@@ -409,7 +409,7 @@ class Session : public std::enable_shared_from_this<Session> {
         }
       auto params = protocol::RenderParams::from_query(q, server_.options.limits, true);
       if (params.format == protocol::ImageFormat::exr && params.color_only())
-        throw protocol::bad_request("/v1/stream sends format=jpeg or png frames");
+        throw protocol::bad_request("/v1/stream sends format=png, jpeg or webp frames");
       if (server_.draining) throw Problem(503, "draining", "Shutting down", "the daemon is shutting down");
       // The slot is taken now, atomically: concurrent upgrades cannot pass the limit.
       Slot slot = Slot::take(server_.streams, server_.options.max_streams);

@@ -16,6 +16,9 @@ target_compile_definitions(test_protocol PRIVATE README_PATH="${CMAKE_SOURCE_DIR
 set(SHOWROOM_TEST_LIBS showroom_parsers)
 showroom_test(test_parsers test_parsers.cpp)
 
+set(SHOWROOM_TEST_LIBS showroom_renderer PkgConfig::OIIO PkgConfig::WEBP)
+showroom_test(test_encode test_encode.cpp)
+
 set(SHOWROOM_TEST_LIBS showroom_scene showroom_protocol)
 showroom_test(test_gltf_import test_gltf_import.cpp)
 

@@ -116,6 +116,32 @@ TEST(Http, DefaultSceneRenders) {
     EXPECT_NE(timing.find(pass), std::string::npos) << timing;
 }
 
+// WebP: lossy by default, with an alpha plane when the background is transparent, lossless on
+// request; over a stream too. (tests/test_encode.cpp decodes the encoders' output.)
+TEST(Http, WebpFrames) {
+  auto riff = [](const std::string& b) { return b.size() > 12 && b.compare(0, 4, "RIFF") == 0 && b.compare(8, 4, "WEBP") == 0; };
+  auto lossy = get("/v1/render?width=64&height=48&format=webp");
+  ASSERT_EQ(lossy.status, 200) << lossy.body;
+  EXPECT_EQ(lossy.header("content-type"), "image/webp");
+  EXPECT_TRUE(riff(lossy.body));
+  EXPECT_NE(lossy.body.find("VP8 "), std::string::npos) << "lossy";
+  EXPECT_EQ(lossy.body.find("ALPH"), std::string::npos) << "an opaque frame has no alpha plane";
+  auto clear = get("/v1/render?width=64&height=48&format=webp&background=transparent&stage=none");
+  ASSERT_EQ(clear.status, 200);
+  EXPECT_NE(clear.body.find("ALPH"), std::string::npos) << "a transparent background keeps its alpha";
+  auto exact = get("/v1/render?width=64&height=48&format=webp&webp_lossless=1");
+  ASSERT_EQ(exact.status, 200);
+  EXPECT_NE(exact.body.find("VP8L"), std::string::npos) << "lossless";
+  auto small = get("/v1/render?width=64&height=48&format=webp&webp_quality=10");
+  EXPECT_LT(small.body.size(), lossy.body.size());
+  expect_problem(get("/v1/render?format=webp&webp_quality=0"), 400, "webp_quality");
+  client::WsClient ws(daemon_().port(), "/v1/stream?scene=default&width=48&height=32&format=webp&refine=1");
+  auto [head, image] = ws.read_frame();
+  EXPECT_EQ(head["format"], "webp") << head.dump();
+  EXPECT_TRUE(riff(image));
+  ws.close();
+}
+
 TEST(Http, PostGlbAndGltfRender) {
   auto b = test::quad_scene();
   auto r = post("/v1/render?width=64&height=64&format=jpeg", str(b.glb()), "model/gltf-binary");

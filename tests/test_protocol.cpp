@@ -240,9 +240,11 @@ TEST(Options, TheTableDrivesParsingAndTheErrors) {
     std::string v = o.kind == Kind::choice ? o.choices.back() : sample[o.kind];
     std::map<std::string, std::string> q = {{o.name, v}};
     if (o.name == "target") q["eye"] = "0,0,0";
+    if (o.name == "jpeg_quality") q["format"] = "jpeg";  // a codec's settings go with its format
+    if (o.name == "webp_quality" || o.name == "webp_lossless") q["format"] = "webp";
     RenderParams p = RenderParams::from_query(q, Limits{}, o.stream_only);
     auto back = p.to_query();
-    ASSERT_TRUE(back.count(o.name) || o.name == "jpeg_quality") << "to_query lost " << o.name;  // only with jpeg
+    ASSERT_TRUE(back.count(o.name)) << "to_query lost " << o.name;
     if (o.kind == Kind::choice) {
       try {
         RenderParams::from_query({{o.name, "bogus"}}, Limits{}, o.stream_only);

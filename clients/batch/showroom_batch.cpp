@@ -187,6 +187,7 @@ const char* extension(protocol::ImageFormat f) {
     case protocol::ImageFormat::png: return ".png";
     case protocol::ImageFormat::jpeg: return ".jpeg";
     case protocol::ImageFormat::exr: return ".exr";
+    case protocol::ImageFormat::webp: return ".webp";
   }
   return ".bin";
 }
@@ -314,7 +315,7 @@ class LocalBackend : public Backend {
     RenderResult r = renderer_.render(*gpu_[scene], p.frame_settings());
     out.render_ms = ms_since(t);
     t = Clock::now();
-    out.bytes = encode_image(r, p.jpeg_quality);
+    out.bytes = encode_image(r, p.encode_settings());
     out.encode_ms = ms_since(t);
     for (auto& ps : r.passes) out.passes.emplace_back(ps.name, ps.gpu_ms);
     for (auto& e : r.effects)

@@ -66,6 +66,7 @@ const char* to_string(ImageFormat f) {
     case ImageFormat::png: return "png";
     case ImageFormat::jpeg: return "jpeg";
     case ImageFormat::exr: return "exr";
+    case ImageFormat::webp: return "webp";
   }
   return "png";
 }

@@ -47,9 +47,16 @@ struct EnvironmentSettings {
 // What `color` is: the tone-mapped display image (sRGB RGBA8) or the linear HDR light.
 enum class ColorEncoding { display, linear_hdr };
 
-// The files encode_image writes: PNG or JPEG of the display image, EXR of float layers.
-enum class ImageFormat { png, jpeg, exr };
+// The files encode_image writes: PNG, JPEG or WebP of the display image, EXR of float layers.
+enum class ImageFormat { png, jpeg, exr, webp };
 const char* to_string(ImageFormat f);
+
+// How the display formats are compressed (the request's jpeg_quality, webp_quality, webp_lossless).
+struct EncodeSettings {
+  int jpeg_quality = 90;
+  int webp_quality = 85;
+  bool webp_lossless = false;
+};
 
 // Factor overrides of one material (a configurator's paint). Unset fields keep the glTF's.
 struct MaterialOverride {

@@ -60,6 +60,7 @@ try {
   await page.waitForFunction(() => window.showroom.frames >= 1 && window.showroom.lastFrame, null, { timeout: 60000 });
   await page.waitForFunction(() => document.getElementById("view").naturalWidth === 512, null, { timeout: 30000 });
   const first = await page.evaluate(() => window.showroom.lastFrame);
+  assert.equal(first.format, "webp", "Chromium has WebP: the page streams it");
   assert.equal(first.width, 512);
   assert.ok(first.passes.some(p => p.name === "gbuffer"), "the frame header lists the passes");
   // The orbit message sent on open has been applied.
