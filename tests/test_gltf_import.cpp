@@ -501,3 +501,28 @@ TEST(GltfImport, DecodedTexturesAreChargedToTheBudget) {
   expect_problem(b.gltf(), 413, "images[0]", limits);
   EXPECT_NO_THROW(load(b.gltf()));  // the default budget takes it
 }
+
+// glTF images carry straight alpha: a texel of alpha 128 keeps its colour (OpenImageIO would
+// premultiply it on read unless told not to), and one of alpha 0 keeps its colour too.
+TEST(GltfImport, TextureAlphaStaysStraight) {
+  const uint8_t texels[8] = {200, 100, 50, 128, 10, 20, 30, 0};
+  std::vector<unsigned char> png;
+  {
+    OIIO::ImageSpec spec(2, 1, 4, OIIO::TypeDesc::UINT8);
+    spec.attribute("oiio:UnassociatedAlpha", 1);  // write the values as given
+    OIIO::Filesystem::IOVecOutput out(png);
+    auto o = OIIO::ImageOutput::create("t.png");
+    ASSERT_TRUE(o && o->set_ioproxy(&out) && o->open("t.png", spec));
+    ASSERT_TRUE(o->write_image(OIIO::TypeDesc::UINT8, texels));
+    o->close();
+  }
+  auto b = quad_scene();
+  b.j["images"] = {{{"uri", "data:image/png;base64," + base64(std::vector<uint8_t>(png.begin(), png.end()))}}};
+  b.j["textures"] = {{{"source", 0}}};
+  b.j["materials"] = {{{"alphaMode", "BLEND"}, {"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}};
+  b.j["meshes"][0]["primitives"][0]["material"] = 0;
+  scene::Scene s = load(b.gltf());
+  ASSERT_EQ(s.images.size(), 1u);
+  ASSERT_EQ(s.images[0].rgba8.size(), 8u);
+  for (int i = 0; i < 8; ++i) EXPECT_EQ(int(s.images[0].rgba8[i]), int(texels[i])) << "byte " << i;
+}

@@ -60,8 +60,17 @@ bool load_image(tinygltf::Image* image, const int image_idx, std::string* err, s
   else if (bytes[0] == 0xFF && bytes[1] == 0xD8 && bytes[2] == 0xFF) ext = "jpg";
   if (!ext) return fail("not a PNG or JPEG image (mimeType " + quote(image->mimeType) + "); showroomd decodes PNG and JPEG");
   OIIO::Filesystem::IOMemReader reader(bytes, size_t(size));
-  auto in = OIIO::ImageInput::open(std::string("texture.") + ext, nullptr, &reader);
-  if (!in) return fail(std::string("cannot decode the ") + ext + " data: " + OIIO::geterror());
+  // glTF images hold straight (unassociated) alpha, and OpenImageIO premultiplies PNG alpha on
+  // read unless told not to: texels of alpha 128 came out at half their colour. The proxy goes in
+  // the config too: OpenImageIO 2.4's open(name, config, proxy) drops it.
+  OIIO::Filesystem::IOProxy* proxy = &reader;
+  OIIO::ImageSpec config, opened;
+  config.attribute("oiio:UnassociatedAlpha", 1);
+  config.attribute("oiio:ioproxy", OIIO::TypeDesc::PTR, &proxy);
+  std::string name = std::string("texture.") + ext;
+  auto in = OIIO::ImageInput::create(name, false, &config, proxy);
+  if (!in || !in->open(name, opened, config))
+    return fail(std::string("cannot decode the ") + ext + " data: " + (in ? in->geterror() : OIIO::geterror()));
   const OIIO::ImageSpec& spec = in->spec();
   int max = ctx->limits->max_texture_size;
   if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0)
