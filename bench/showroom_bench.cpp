@@ -18,6 +18,7 @@
 #include "render_params.h"
 #include "reference/ao_reference.h"
 #include "renderer.h"
+#include "traced_pick.h"
 #include "environment/environment.h"
 #include "scene/default_scene.h"
 #include "scene/gltf_import.h"
@@ -263,6 +264,29 @@ int main(int argc, char** argv) {
     if (c.format == protocol::ImageFormat::png) last = r;
   }
   bench_encoders(last, 15);
+  // Picks at 512x512: by render (Renderer::pick, the GPU path) and by ray (trace_pick, the
+  // daemon's), over the same pixels; the first traced pick builds the BVH.
+  {
+    protocol::RenderParams params;
+    params.width = params.height = 512;
+    FrameSettings fs = params.frame_settings();
+    std::vector<double> by_render, by_ray;
+    auto t = Clock::now();
+    trace_pick(*gpu, fs, 256, 300);
+    double first = ms_between(t, Clock::now());
+    for (int i = 0; i < 20; ++i) {
+      uint32_t x = 100 + i * 15, y = 300;
+      t = Clock::now();
+      renderer.pick(*gpu, fs, x, y);
+      by_render.push_back(ms_between(t, Clock::now()));
+      t = Clock::now();
+      trace_pick(*gpu, fs, x, y);
+      by_ray.push_back(ms_between(t, Clock::now()));
+    }
+    std::printf("pick at 512x512 (median of 20)\n");
+    std::printf("  by render (ids pass + depth)      %8.3f ms\n", median(by_render));
+    std::printf("  by ray (Embree)                   %8.3f ms (the first, with the BVH build: %.1f ms)\n", median(by_ray), first);
+  }
   // What each effect's rungs cost on the colour frame: the effect's own passes and the whole
   // frame, against the bare frame (quality=off). Rungs and names come from the registry.
   {

@@ -1,8 +1,13 @@
-// The picker: the surface under one pixel, from a one-pixel render area of the ids pass and the
-// depth buffer, unprojected ("Unprojections explained", ../shared/seed/techniques.md).
+// The pickers: the surface under one pixel, from a one-pixel render area of the ids pass and the
+// depth buffer, unprojected ("Unprojections explained", ../shared/seed/techniques.md); or by a
+// camera ray traced against the scene's BVH (traced_pick.h), which needs no render.
+#include <cmath>
 #include <cstring>
+#include <limits>
 
+#include "camera.h"
 #include "render_frame.h"
+#include "traced_pick.h"
 
 namespace showroom {
 
@@ -47,6 +52,51 @@ PickHit Renderer::pick(const GpuScene& gpu, const FrameSettings& params, uint32_
   hit.material = ids[1];
   hit.position = glm::vec3(glm::dvec3(world) / world.w);
   return hit;
+}
+
+}  // namespace showroom
+
+namespace showroom {
+
+TracedPick trace_pick(const GpuScene& gpu, const FrameSettings& settings, uint32_t x, uint32_t y) {
+  if (x >= uint32_t(settings.width) || y >= uint32_t(settings.height))
+    throw invalid_input("pick at " + std::to_string(x) + "," + std::to_string(y) + " is outside the " +
+                        std::to_string(settings.width) + "x" + std::to_string(settings.height) + " frame");
+  const scene::Scene& scene = gpu.scene();
+  int variant = -1;
+  if (!settings.variant.empty() && (variant = scene.variant_index(settings.variant)) < 0)
+    throw invalid_input("the scene has no variant " + quote(settings.variant));
+  View v = make_view(scene, settings);
+  // The pixel centre's ray, from the near plane (reversed-Z depth 1) towards depth 0.5, in double
+  // precision: the same NDC the GPU picker unprojects.
+  glm::dmat4 inv = glm::inverse(glm::dmat4(v.proj) * glm::dmat4(v.view));
+  glm::dvec2 ndc((x + 0.5) / double(settings.width) * 2.0 - 1.0, (y + 0.5) / double(settings.height) * 2.0 - 1.0);
+  auto at_depth = [&](double z) {
+    glm::dvec4 p = inv * glm::dvec4(ndc, z, 1.0);
+    return glm::dvec3(p) / p.w;
+  };
+  glm::dvec3 origin = at_depth(1.0), mid = at_depth(0.5);
+  glm::dvec3 dir = mid - origin;
+  double len = glm::length(dir);
+  TracedPick out;
+  if (!(len > 0.0) || !std::isfinite(len)) return out;
+  dir /= len;
+  // Only what lies before the far plane is drawn (an infinite far plane: everything).
+  double tfar = std::numeric_limits<double>::infinity();
+  if (v.zfar > 0.0f) {
+    glm::dvec3 far = at_depth(0.0);
+    if (std::isfinite(far.x + far.y + far.z)) tfar = glm::length(far - origin);
+  }
+  auto hit = gpu.ray_scene(variant).intersect(glm::vec3(origin), glm::vec3(dir), 0.0f, float(std::min(tfar, 3.0e38)));
+  if (!hit) return out;
+  out.hit = true;
+  if (hit->draw < scene.draws.size()) {
+    out.node = scene.draws[hit->draw].node;
+    out.material = scene.material_of(scene.draws[hit->draw], variant);
+  }
+  out.position = glm::vec3(origin + dir * double(hit->t));
+  out.normal = hit->normal;
+  return out;
 }
 
 }  // namespace showroom

@@ -1,5 +1,7 @@
 #include "render_service.h"
 
+#include "traced_pick.h"
+
 #include <chrono>
 #include <cstdio>
 
@@ -8,6 +10,7 @@
 #include "problem.h"
 #include "scene/default_scene.h"
 #include "scene/gltf_import.h"
+#include "traced_pick.h"
 
 namespace showroom::server {
 
@@ -154,7 +157,8 @@ PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams&
                                const Principal& who) {
   environments_.check_visible(params.environment.id, who);
   const GpuScene& gpu = gpu_scene_for(renderer, params, who);
-  PickHit hit = as_problems([&] { return renderer.pick(gpu, params.frame_settings(), x, y); });
+  // By ray on the CPU (the BVH is built at the scene's first pick and kept with it): no render.
+  TracedPick hit = as_problems([&] { return trace_pick(gpu, params.frame_settings(), x, y); });
   PickResult r;
   if (!hit.hit) return r;
   const scene::Scene& s = gpu.scene();
@@ -163,6 +167,7 @@ PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams&
   if (hit.node < s.node_names.size()) r.node_name = s.node_names[hit.node];
   if (hit.material < s.materials.size()) r.material_name = s.materials[hit.material].name;
   r.position = std::array<float, 3>{hit.position.x, hit.position.y, hit.position.z};
+  r.normal = std::array<float, 3>{hit.normal.x, hit.normal.y, hit.normal.z};
   return r;
 }
 

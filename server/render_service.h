@@ -37,6 +37,7 @@ struct PickResult {
   std::optional<uint32_t> node, material;
   std::string node_name, material_name;
   std::optional<std::array<float, 3>> position;
+  std::optional<std::array<float, 3>> normal;  // unit, facing the camera
 };
 
 // Turns request bodies into frames and keeps the scene store. Lives on the render thread only.

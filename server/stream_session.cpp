@@ -234,6 +234,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
           j["material"] = hit.material ? json(*hit.material) : json(nullptr);
           j["material_name"] = hit.material ? json(hit.material_name) : json(nullptr);
           j["position"] = hit.position ? json(*hit.position) : json(nullptr);
+          j["normal"] = hit.normal ? json(*hit.normal) : json(nullptr);
         } catch (const Problem& p) {
           j = error_message(pk.seq, p.status, p.detail());
         } catch (const std::exception& e) {

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 
 #include "camera.h"
@@ -15,6 +16,7 @@
 #include "vk/pipeline.h"
 #include "scene/default_scene.h"
 #include "scene/gltf_import.h"
+#include "traced_pick.h"
 #include <nlohmann/json.hpp>
 
 using namespace showroom;
@@ -270,3 +272,44 @@ TEST(Render, NonFiniteValuesAreCountedInEveryFloatImage) {
 }
 
 TEST(Render, NoNonFiniteValues) { EXPECT_EQ(test::renderer().nonfinite_values(), 0u); }
+
+// Picks by ray (trace_pick, the daemon's) against picks by render (Renderer::pick, the ids pass
+// and depth unprojected) on a grid over the default scene, from two views and under a variant:
+// they agree on hit or miss, node and material at nearly every pixel (a pixel centre within a
+// rounding error of an edge may go either way), and on the position; the traced normal is unit
+// and faces the camera.
+TEST(Render, TracedPicksAgreeWithTheGpuPicker) {
+  scene::Scene s = scene::default_scene();
+  auto gpu = renderer().upload(s);
+  for (int view = 0; view < 3; ++view) {
+    protocol::RenderParams p = params(64, 48);
+    if (view == 1) p.eye = std::array<float, 3>{3.0f, 1.2f, 4.0f}, p.target = std::array<float, 3>{0.0f, 0.5f, 0.0f};
+    if (view == 2) p.variant = s.variants.at(0);
+    FrameSettings fs = p.frame_settings();
+    int compared = 0, differ = 0, hits = 0;
+    for (uint32_t y = 1; y < 48; y += 3)
+      for (uint32_t x = 1; x < 64; x += 3) {
+        PickHit g = renderer().pick(*gpu, fs, x, y);
+        TracedPick t = trace_pick(*gpu, fs, x, y);
+        ++compared;
+        if (g.hit != t.hit || (g.hit && (g.node != t.node || g.material != t.material))) {
+          ++differ;
+          continue;
+        }
+        if (!g.hit) continue;
+        ++hits;
+        EXPECT_LT(glm::length(g.position - t.position), 2e-3f * s.bounds.radius()) << x << "," << y;
+        EXPECT_NEAR(glm::length(t.normal), 1.0f, 1e-4f);
+      }
+    std::printf("view %d: %d pixels, %d hits agree, %d disagree\n", view, compared, hits, differ);
+    EXPECT_GT(hits, compared / 4) << "view " << view << ": the grid covers the scene";
+    EXPECT_LE(differ, compared / 50) << "view " << view << ": " << differ << " of " << compared << " pixels disagree";
+  }
+  // The normal faces the camera: from the default view, the sphere under the centre faces back.
+  FrameSettings fs = params(64, 48).frame_settings();
+  TracedPick c = trace_pick(*gpu, fs, 32, 24);
+  View v = make_view(s, fs);
+  if (c.hit) EXPECT_GT(glm::dot(c.normal, glm::normalize(v.eye - c.position)), 0.0f);
+  EXPECT_THROW(trace_pick(*gpu, fs, 64, 0), RenderError);
+  EXPECT_EQ(renderer().context().validation_messages(), 0u);
+}

@@ -154,6 +154,8 @@ TEST(Stream, FramesVariantsMaterialsAndPick) {
   ASSERT_TRUE(pick["position"].is_array());
   EXPECT_NEAR(pick["position"][2].get<double>(), 0.0, 1e-3);  // on the z = 0 plane
   EXPECT_LT(pick["position"][0].get<double>(), -0.05);       // the left part
+  ASSERT_TRUE(pick["normal"].is_array());                     // the plane's, towards the camera
+  EXPECT_NEAR(std::abs(pick["normal"][2].get<double>()), 1.0, 1e-3);
   ws.send({{"seq", 4}, {"pick", {{"x", 0}, {"y", 0}}}});
   auto miss = ws.read_type("pick");
   EXPECT_TRUE(miss["node"].is_null());

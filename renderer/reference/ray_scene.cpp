@@ -3,6 +3,7 @@
 #include <embree3/rtcore.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <limits>
 #include <stdexcept>
@@ -13,6 +14,9 @@ namespace showroom::reference {
 struct RayScene::Impl {
   RTCDevice device = nullptr;
   RTCScene scene = nullptr;
+  std::vector<uint32_t> tri;        // the BVH's triangles, 3 vertex indices each
+  std::vector<uint32_t> tri_draw;   // each triangle's draw
+  std::vector<glm::vec3> normals;   // the vertices' normals, for intersect()
   ~Impl() {
     if (scene) rtcReleaseScene(scene);
     if (device) rtcReleaseDevice(device);
@@ -25,16 +29,22 @@ RayScene::RayScene(const scene::Scene& s, int variant) : impl_(std::make_unique<
   if (!impl_->device) throw std::runtime_error("Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
   impl_->scene = rtcNewScene(impl_->device);
   rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
-  std::vector<uint32_t> tri;
+  std::vector<uint32_t>& tri = impl_->tri;
   if (s.draws.empty()) {
     tri = s.indices;
+    impl_->tri_draw.assign(tri.size() / 3, UINT32_MAX);
   } else {
-    for (auto& d : s.draws) {
+    for (size_t k = 0; k < s.draws.size(); ++k) {
+      const auto& d = s.draws[k];
       uint32_t m = s.material_of(d, variant);
       bool blend = m < s.materials.size() && s.materials[m].alpha_mode == scene::AlphaMode::blend;
-      if (!blend) tri.insert(tri.end(), s.indices.begin() + d.first_index, s.indices.begin() + d.first_index + d.index_count);
+      if (blend) continue;
+      tri.insert(tri.end(), s.indices.begin() + d.first_index, s.indices.begin() + d.first_index + d.index_count);
+      impl_->tri_draw.insert(impl_->tri_draw.end(), d.index_count / 3, uint32_t(k));
     }
   }
+  impl_->normals.resize(s.vertices.size());
+  for (size_t i = 0; i < s.vertices.size(); ++i) impl_->normals[i] = s.vertices[i].normal;
   size_t nv = s.vertices.size(), nt = tri.size() / 3;
   if (nt) {  // a scene with nothing opaque has an empty BVH: every ray misses
     RTCGeometry geom = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -72,6 +82,37 @@ float RayScene::hit_distance(const glm::vec3& origin, const glm::vec3& dir, floa
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(impl_->scene, &ctx, &rh);
   return rh.hit.geomID == RTC_INVALID_GEOMETRY_ID ? -1.0f : rh.ray.tfar;
+}
+
+std::optional<RayHit> RayScene::intersect(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRayHit rh{};
+  rh.ray.org_x = origin.x;
+  rh.ray.org_y = origin.y;
+  rh.ray.org_z = origin.z;
+  rh.ray.dir_x = dir.x;
+  rh.ray.dir_y = dir.y;
+  rh.ray.dir_z = dir.z;
+  rh.ray.tnear = tnear;
+  rh.ray.tfar = tfar;
+  rh.ray.mask = 0xFFFFFFFFu;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(impl_->scene, &ctx, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID || rh.hit.primID >= impl_->tri_draw.size()) return std::nullopt;
+  RayHit hit;
+  hit.t = rh.ray.tfar;
+  hit.draw = impl_->tri_draw[rh.hit.primID];
+  const uint32_t* v = &impl_->tri[size_t(rh.hit.primID) * 3];
+  float u = rh.hit.u, w = rh.hit.v;  // Embree's barycentrics: P = (1-u-v) v0 + u v1 + v v2
+  glm::vec3 n = (1.0f - u - w) * impl_->normals[v[0]] + u * impl_->normals[v[1]] + w * impl_->normals[v[2]];
+  glm::vec3 ng(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
+  if (!(glm::dot(n, n) > 1e-12f) || !std::isfinite(n.x + n.y + n.z)) n = ng;  // degenerate normals: the face's
+  float len = glm::length(n);
+  n = len > 0.0f && std::isfinite(len) ? n / len : -dir;
+  if (glm::dot(n, dir) > 0.0f) n = -n;  // the side the ray came from (a back face shows its back)
+  hit.normal = n;
+  return hit;
 }
 
 bool RayScene::occluded(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const {

@@ -4,12 +4,20 @@
 // and index arrays the G-buffer draws (scene::Scene), so both see the same geometry.
 #include <cstdint>
 #include <memory>
+#include <optional>
 
 #include <glm/glm.hpp>
 
 #include "scene/scene.h"
 
 namespace showroom::reference {
+
+// The first surface a ray meets: where, which draw, and its normal there.
+struct RayHit {
+  float t = 0.0f;
+  uint32_t draw = UINT32_MAX;  // index into scene::Scene::draws (UINT32_MAX: a scene without draws)
+  glm::vec3 normal{0.0f};      // the vertex normals interpolated at the hit, unit, facing the ray's origin
+};
 
 class RayScene {
  public:
@@ -27,6 +35,8 @@ class RayScene {
   // The distance to the first hit along `dir` (unit) from `origin` within (tnear, tfar), or a
   // negative number for none. Thread-safe.
   float hit_distance(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const;
+  // The first hit along `dir` (unit) within (tnear, tfar), with its draw and normal. Thread-safe.
+  std::optional<RayHit> intersect(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const;
   // Whether anything lies along `dir` within (tnear, tfar): the cheaper query. Thread-safe.
   bool occluded(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const;
 
