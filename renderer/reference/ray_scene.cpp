@@ -66,9 +66,8 @@ RayScene::RayScene(const scene::Scene& s, int variant) : impl_(std::make_unique<
 
 RayScene::~RayScene() = default;
 
-float RayScene::hit_distance(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const {
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
+namespace {
+RTCRayHit ray_hit(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) {
   RTCRayHit rh{};
   rh.ray.org_x = origin.x;
   rh.ray.org_y = origin.y;
@@ -80,6 +79,14 @@ float RayScene::hit_distance(const glm::vec3& origin, const glm::vec3& dir, floa
   rh.ray.tfar = tfar;
   rh.ray.mask = 0xFFFFFFFFu;
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  return rh;
+}
+}  // namespace
+
+float RayScene::hit_distance(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRayHit rh = ray_hit(origin, dir, tnear, tfar);
   rtcIntersect1(impl_->scene, &ctx, &rh);
   return rh.hit.geomID == RTC_INVALID_GEOMETRY_ID ? -1.0f : rh.ray.tfar;
 }
@@ -87,17 +94,7 @@ float RayScene::hit_distance(const glm::vec3& origin, const glm::vec3& dir, floa
 std::optional<RayHit> RayScene::intersect(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
-  RTCRayHit rh{};
-  rh.ray.org_x = origin.x;
-  rh.ray.org_y = origin.y;
-  rh.ray.org_z = origin.z;
-  rh.ray.dir_x = dir.x;
-  rh.ray.dir_y = dir.y;
-  rh.ray.dir_z = dir.z;
-  rh.ray.tnear = tnear;
-  rh.ray.tfar = tfar;
-  rh.ray.mask = 0xFFFFFFFFu;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  RTCRayHit rh = ray_hit(origin, dir, tnear, tfar);
   rtcIntersect1(impl_->scene, &ctx, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID || rh.hit.primID >= impl_->tri_draw.size()) return std::nullopt;
   RayHit hit;
