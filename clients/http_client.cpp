@@ -5,6 +5,8 @@
 #include <boost/beast/http.hpp>
 
 #include <algorithm>
+#include <cctype>
+#include <cstdio>
 
 namespace showroom::client {
 
@@ -44,6 +46,23 @@ HttpResponse http_request(const std::string& host, uint16_t port, const std::str
   out.body = std::move(res.body());
   beast::error_code ec;
   stream.socket().shutdown(net::ip::tcp::socket::shutdown_both, ec);
+  return out;
+}
+
+std::string query_string(const std::map<std::string, std::string>& query) {
+  std::string out;
+  for (auto& [k, v] : query) {
+    out += (out.empty() ? "?" : "&") + k + "=";
+    for (unsigned char c : v) {
+      if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~' || c == ',' || c == ':') {
+        out += char(c);
+      } else {
+        char b[4];
+        std::snprintf(b, sizeof b, "%%%02X", c);
+        out += b;
+      }
+    }
+  }
   return out;
 }
 

@@ -22,4 +22,8 @@ HttpResponse http_request(const std::string& host, uint16_t port, const std::str
                           const std::string& body, const std::string& content_type, int timeout_seconds = 120,
                           const std::map<std::string, std::string>& headers = {});
 
+// "?k=v&..." for a request target, each value percent-encoded (RFC 3986: unreserved characters,
+// and ',' and ':' that option values use, stay as they are); "" for no parameters.
+std::string query_string(const std::map<std::string, std::string>& query);
+
 }  // namespace showroom::client

@@ -35,19 +35,6 @@ static void help_options() {
                 o.default_text.empty() ? "" : (o.default_text + ")").c_str());
 }
 
-static std::string percent_encode(const std::string& s) {
-  std::string out;
-  for (unsigned char c : s) {
-    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~' || c == ',') out += char(c);
-    else {
-      char b[4];
-      std::snprintf(b, sizeof b, "%%%02X", c);
-      out += b;
-    }
-  }
-  return out;
-}
-
 int main(int argc, char** argv) {
   std::map<std::string, std::string> query;
   std::string host = "127.0.0.1", file, out, token;
@@ -102,9 +89,7 @@ int main(int argc, char** argv) {
     auto ends = [&](const char* s) { return file.size() >= std::strlen(s) && file.compare(file.size() - std::strlen(s), std::string::npos, s) == 0; };
     type = ends(".glb") ? "model/gltf-binary" : ends(".zip") ? "application/zip" : "model/gltf+json";
   }
-  std::string target = "/v1/render";
-  char sep = '?';
-  for (auto& [k, v] : query) target += sep + k + "=" + percent_encode(v), sep = '&';
+  std::string target = "/v1/render" + client::query_string(query);
   client::HttpResponse r;
   try {
     std::map<std::string, std::string> headers;

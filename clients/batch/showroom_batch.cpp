@@ -333,19 +333,6 @@ class LocalBackend : public Backend {
   std::map<std::string, std::unique_ptr<GpuScene>> gpu_;
 };
 
-std::string percent_encode(const std::string& s) {
-  std::string out;
-  for (unsigned char c : s) {
-    if (std::isalnum(c) || c == '-' || c == '_' || c == '.' || c == '~' || c == ',' || c == ':') out += char(c);
-    else {
-      char b[4];
-      std::snprintf(b, sizeof b, "%%%02X", c);
-      out += b;
-    }
-  }
-  return out;
-}
-
 // A daemon's answer that is not the expected status, as an error naming what it said (its
 // problem's detail, printable), never its raw bytes.
 [[noreturn]] void refused(const std::string& what, const client::HttpResponse& r) {
@@ -385,9 +372,7 @@ class RemoteBackend : public Backend {
     }
     protocol::RenderParams q = p;
     q.scene = ids_[scene];
-    std::string target = "/v1/render";
-    char sep = '?';
-    for (auto& [k, v] : q.to_query()) target += sep + k + "=" + percent_encode(v), sep = '&';
+    std::string target = "/v1/render" + client::query_string(q.to_query());
     auto t = Clock::now();
     client::HttpResponse r = client::http_request(host_, port_, "GET", target, "", "", 600, headers_);
     if (r.status != 200) refused("GET /v1/render", r);
