@@ -127,19 +127,31 @@ SceneStore::Added RenderService::store_scene(const SceneBody& body, std::vector<
 }
 
 void RenderService::recall(const std::string& id, const Principal& who) {
-  if (!archive_ || !SceneArchive::valid_id(id) || store_.sees(id, who)) return;
-  std::optional<SceneArchive::Upload> up = archive_->load(id);
-  if (!up || (!who.sees_all() && !up->owners.count(who.tenant))) return;  // a 404 follows, as without the archive
+  if (!archive_ || !SceneArchive::valid_id(id)) return;
+  std::optional<SceneArchive::Record> rec = archive_->record(id);  // the small file: owners before bytes
+  if (store_.sees(id, who)) {
+    // Deleted through another replica: its last owner took the record (the scene goes here too),
+    // or the caller's ownership went (the caller's goes). Not while a stream shows it.
+    const Principal everyone{"", Role::admin, true};
+    if (!rec && store_.pins(id, everyone) == 0) store_.remove(id, everyone);
+    else if (rec && !who.sees_all() && !rec->owners.count(who.tenant) && store_.pins(id, who) == 0) store_.remove(id, who);
+    return;
+  }
+  if (!rec || rec->owners.empty() || (!who.sees_all() && !rec->owners.count(who.tenant))) return;  // a 404 follows
   if (!store_.contains(id)) {
+    std::optional<SceneArchive::Upload> up = archive_->load(id);
+    if (!up) return;
     as_problems([&] {
       std::string hash;
       MemoryBudget budget(uint64_t(limits_.max_request_bytes));
       scene::Scene s = decode_scene(SceneBody{up->content_type, up->bytes}, limits_, &hash, budget);
       if (hash != id) return;  // the bytes are not what their name says: not this scene
-      store_.add(std::move(s), id, Principal{*up->owners.begin(), Role::upload, false});
+      // Added as the caller's: the store makes room among the caller's own scenes only.
+      std::string tenant = rec->owners.count(who.tenant) ? who.tenant : *rec->owners.begin();
+      store_.add(std::move(s), id, Principal{tenant, Role::upload, false});
     });
   }
-  for (auto& tenant : up->owners) store_.add_owner(id, tenant);
+  for (auto& tenant : rec->owners) store_.add_owner(id, tenant);
 }
 
 void RenderService::remove_scene(const std::string& id, const Principal& who) {

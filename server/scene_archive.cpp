@@ -2,7 +2,9 @@
 
 #include <unistd.h>
 
+#include <atomic>
 #include <fstream>
+#include <random>
 #include <sstream>
 #include <stdexcept>
 
@@ -25,9 +27,14 @@ bool SceneArchive::valid_id(const std::string& id) {
 }
 
 void SceneArchive::write_atomically(const fs::path& file, const std::string& bytes) const {
-  // The temporary name is this process's, so two replicas writing the same file do not collide.
+  // A temporary name no other writer uses: replicas share the folder, and in containers their
+  // pids are alike (every daemon is pid 1).
+  static std::atomic<uint64_t> counter{0};
+  static const uint64_t nonce = std::random_device{}() * 0x9e3779b97f4a7c15ull ^ uint64_t(getpid());
+  char host[64] = "";
+  gethostname(host, sizeof host - 1);
   fs::path tmp = file;
-  tmp += ".tmp-" + std::to_string(getpid());
+  tmp += ".tmp-" + std::string(host) + "-" + std::to_string(nonce) + "-" + std::to_string(++counter);
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     out.write(bytes.data(), std::streamsize(bytes.size()));
@@ -58,37 +65,44 @@ std::optional<std::string> read_all(const fs::path& p) {
 
 void SceneArchive::save(const std::string& id, const std::string& content_type, const std::string& bytes, const std::string& tenant) {
   if (!valid_id(id)) throw std::runtime_error("not a scene id");
-  std::error_code ec;
-  // The bytes are named by their hash: one already there is the same upload.
-  if (!fs::exists(dir_ / (id + ".scene"), ec)) write_atomically(dir_ / (id + ".scene"), bytes);
-  std::optional<Upload> known = load(id);
-  std::set<std::string> owners = known ? known->owners : std::set<std::string>{};
-  if (known && owners.count(tenant)) return;
-  owners.insert(tenant);
-  nlohmann::json record = {{"content_type", content_type}, {"owners", owners}};
-  write_atomically(dir_ / (id + ".json"), record.dump());
+  std::optional<Record> known = record(id);
+  if (!known) {  // the bytes first, then the record that makes them readable
+    write_atomically(dir_ / (id + ".scene"), bytes);
+    known = Record{content_type, {}};
+  }
+  if (known->owners.count(tenant)) return;
+  known->owners.insert(tenant);
+  write_atomically(dir_ / (id + ".json"), nlohmann::json{{"content_type", known->content_type}, {"owners", known->owners}}.dump());
 }
 
-std::optional<SceneArchive::Upload> SceneArchive::load(const std::string& id) const {
+std::optional<SceneArchive::Record> SceneArchive::record(const std::string& id) const {
   if (!valid_id(id)) return std::nullopt;
-  auto record = read_all(dir_ / (id + ".json"));
-  if (!record) return std::nullopt;
-  auto j = nlohmann::json::parse(*record, nullptr, false);
+  auto text = read_all(dir_ / (id + ".json"));
+  if (!text) return std::nullopt;
+  auto j = nlohmann::json::parse(*text, nullptr, false);
   if (!j.is_object() || !j.contains("content_type") || !j["content_type"].is_string() || !j.contains("owners") ||
       !j["owners"].is_array())
     return std::nullopt;
-  Upload u;
-  u.content_type = j["content_type"];
+  Record r;
+  r.content_type = j["content_type"];
   for (auto& o : j["owners"])
-    if (o.is_string()) u.owners.insert(o.get<std::string>());
+    if (o.is_string()) r.owners.insert(o.get<std::string>());
+  return r;
+}
+
+std::optional<SceneArchive::Upload> SceneArchive::load(const std::string& id) const {
+  std::optional<Record> r = record(id);
+  if (!r) return std::nullopt;
   auto bytes = read_all(dir_ / (id + ".scene"));
   if (!bytes) return std::nullopt;
+  Upload u;
+  static_cast<Record&>(u) = std::move(*r);
   u.bytes = std::move(*bytes);
   return u;
 }
 
 void SceneArchive::remove(const std::string& id, const std::string& tenant, bool all) {
-  std::optional<Upload> known = load(id);
+  std::optional<Record> known = record(id);
   if (!known) return;
   if (all) known->owners.clear();
   else known->owners.erase(tenant);

@@ -14,18 +14,25 @@ namespace showroom::server {
 
 class SceneArchive {
  public:
-  struct Upload {
-    std::string content_type, bytes;
+  struct Record {
+    std::string content_type;  // the bytes': fixed when they are written
     std::set<std::string> owners;
+  };
+  struct Upload : Record {
+    std::string bytes;
   };
   // Creates the folder; throws std::runtime_error when it cannot be made or written.
   explicit SceneArchive(std::filesystem::path dir);
   // Ids are content hashes, 40 lower-case hex digits: nothing else ever names a file here.
   static bool valid_id(const std::string& id);
-  // Writes the upload (if it is not there yet) and adds `tenant` to its owners; throws
-  // std::runtime_error when the folder cannot take it.
+  // Writes the upload when the folder has no record of it (the same files sent again in another
+  // container, say another multipart boundary, keep the bytes and type first stored) and adds
+  // `tenant` to its owners; throws std::runtime_error when the folder cannot take it.
   void save(const std::string& id, const std::string& content_type, const std::string& bytes, const std::string& tenant);
-  // The upload of `id`, or nothing (no such file, an invalid id, an unreadable record).
+  // The record of `id` alone (the small file: owners are checked before any bytes are read), or
+  // nothing (no record, an invalid id, an unreadable record).
+  std::optional<Record> record(const std::string& id) const;
+  // The upload of `id`, its bytes too, or nothing.
   std::optional<Upload> load(const std::string& id) const;
   // Drops `tenant`'s ownership (all: every owner's); the files go with the last owner.
   void remove(const std::string& id, const std::string& tenant, bool all);

@@ -248,5 +248,29 @@ TEST(Security, ReplicasShareTheSceneFolder) {
   test::Daemon fresh(flags);
   EXPECT_EQ(on(fresh, "GET", "/v1/scenes/" + own_id, kAdmin).status, 404);
   EXPECT_EQ(on(fresh, "GET", frame, kUpload1).status, 200);
+  // Held in memory by a replica that rendered it, then deleted through another: gone there too.
+  auto held = on(a, "POST", "/v1/scenes", kAdmin, glb(0.55f));
+  std::string held_id = json::parse(held.body)["id"];
+  EXPECT_EQ(on(b, "GET", "/v1/render?width=16&height=16&scene=" + held_id, kAdmin).status, 200);
+  EXPECT_EQ(on(a, "DELETE", "/v1/scenes/" + held_id, kAdmin).status, 204);
+  EXPECT_EQ(on(b, "GET", "/v1/render?width=16&height=16&scene=" + held_id, kAdmin).status, 404);
+
+  // The same files again in another container (a multipart body of another boundary) have the
+  // same id: the folder keeps the bytes and type first stored, so every replica still reads it.
+  auto part = [&](const std::string& boundary) {
+    return "--" + boundary + "\r\nContent-Disposition: form-data; name=\"f\"; filename=\"quad.glb\"\r\n\r\n" + glb(0.65f) +
+           "\r\n--" + boundary + "--\r\n";
+  };
+  auto first = client::http_request("127.0.0.1", a.port(), "POST", "/v1/scenes", part("first-boundary"),
+                                    "multipart/form-data; boundary=first-boundary", 60, {{"Authorization", "Bearer " + kUpload1}});
+  auto again = client::http_request("127.0.0.1", b.port(), "POST", "/v1/scenes", part("other-boundary"),
+                                     "multipart/form-data; boundary=other-boundary", 60, {{"Authorization", "Bearer " + kUpload2}});
+  ASSERT_EQ(first.status, 201) << first.body;
+  ASSERT_EQ(again.status, 201) << again.body;
+  std::string multi_id = json::parse(first.body)["id"];
+  EXPECT_EQ(json::parse(again.body)["id"], multi_id);
+  test::Daemon later(flags);
+  EXPECT_EQ(on(later, "GET", "/v1/render?width=16&height=16&scene=" + multi_id, kUpload1).status, 200);
+  EXPECT_EQ(on(later, "GET", "/v1/render?width=16&height=16&scene=" + multi_id, kUpload2).status, 200);
   fs::remove_all(dir);
 }
