@@ -577,6 +577,9 @@ RenderParams RenderParams::from_query(const std::map<std::string, std::string>& 
       throw bad_request("output=" + printable(*get("output")) + " is float data and only comes as format=exr; " +
                         to_string(p.format) + " carries colour alone");
   }
+  if (p.format == ImageFormat::webp && (p.width > kMaxWebpSide || p.height > kMaxWebpSide))
+    throw bad_request("format=webp is at most " + std::to_string(kMaxWebpSide) + " pixels a side (the WebP format's limit); " +
+                      std::to_string(p.width) + "x" + std::to_string(p.height) + " asked");
   if (p.camera && (p.eye || p.target))
     throw bad_request("give either 'camera' (a glTF camera index) or 'eye'/'target', not both");
   if (p.eye && p.target && *p.eye == *p.target)

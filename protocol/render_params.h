@@ -28,6 +28,7 @@ const char* content_type(ImageFormat f);
 constexpr double kMaxCoordinate = 1e30;  // |eye|, |target|, |up| components, meters
 constexpr double kMinYfovDegrees = 1e-3, kMaxYfovDegrees = 179.9;
 constexpr double kMinExposure = 1e-9, kMaxExposure = 1e9;
+constexpr int kMaxWebpSide = 16383;  // WebP stores each side in 14 bits
 
 // Limits every request is checked against before anything reaches the GPU: the renderer's
 // (triangles, textures, memory) and the wire's (output size, body).

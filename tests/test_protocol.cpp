@@ -86,6 +86,21 @@ TEST(RenderParams, RejectsBadInput) {
   EXPECT_EQ(status_of("width=64&height=64"), 200);
 }
 
+// WebP keeps each side in 14 bits: a larger frame is refused before anything renders.
+TEST(RenderParams, WebpSidesAreRefusedPastTheFormatsLimit) {
+  Limits big;
+  big.max_width = 20000;
+  EXPECT_NO_THROW(RenderParams::from_query({{"format", "webp"}, {"width", "16383"}, {"height", "8"}}, big));
+  try {
+    RenderParams::from_query({{"format", "webp"}, {"width", "16384"}, {"height", "8"}}, big);
+    ADD_FAILURE() << "a 16384-pixel WebP was accepted";
+  } catch (const Problem& e) {
+    EXPECT_EQ(e.status, 400);
+    EXPECT_NE(e.detail().find("format=webp is at most 16383"), std::string::npos) << e.detail();
+  }
+  EXPECT_NO_THROW(RenderParams::from_query({{"format", "png"}, {"width", "16384"}, {"height", "8"}}, big));
+}
+
 TEST(RenderParams, ErrorNamesTheParameter) {
   try {
     RenderParams::from_query(parse_query_string("height=0"), Limits{});

@@ -352,8 +352,11 @@ class RemoteBackend : public Backend {
     health_ = json::parse(r.body, nullptr, false);
   }
   std::string device() override {
-    std::string name = health_.is_object() ? health_.value("/device/name"_json_pointer, std::string()) : "";
-    return protocol::printable(name, 200) + " (" + host_ + ":" + std::to_string(port_) + ")";
+    const json* name = health_.is_object() && health_.contains("device") && health_["device"].is_object() &&
+                               health_["device"].contains("name") && health_["device"]["name"].is_string()
+                           ? &health_["device"]["name"]
+                           : nullptr;
+    return protocol::printable(name ? name->get<std::string>() : "a showroomd", 200) + " (" + host_ + ":" + std::to_string(port_) + ")";
   }
   Rendered render(const std::string& scene, const protocol::RenderParams& p) override {
     if (!ids_.count(scene)) {
@@ -403,12 +406,18 @@ class RemoteBackend : public Backend {
     if (size_t e = stages.find("encode;dur="); e != std::string::npos) out.encode_ms = std::strtod(stages.c_str() + e + 11, nullptr);
     return out;
   }
-  json counters() override {  // the daemon's, since it started: not only this batch's
-    client::HttpResponse r = client::http_request(host_, port_, "GET", "/healthz", "", "", 30, headers_);
-    json j = json::parse(r.body, nullptr, false);
-    if (r.status != 200 || !j.is_object()) return {{"validation_messages", nullptr}, {"nonfinite_values", nullptr}};
-    return {{"validation_messages", j.value("/validation/messages"_json_pointer, json())},
-            {"nonfinite_values", j.value("/validation/nonfinite_values"_json_pointer, json())}};
+  json counters() override {  // the daemon's, since it started: not only this batch's; null when it is gone
+    json out = {{"validation_messages", nullptr}, {"nonfinite_values", nullptr}};
+    try {
+      client::HttpResponse r = client::http_request(host_, port_, "GET", "/healthz", "", "", 30, headers_);
+      json j = json::parse(r.body, nullptr, false);
+      if (r.status == 200 && j.is_object() && j.contains("validation") && j["validation"].is_object())
+        for (const char* k : {"messages", "nonfinite_values"})
+          if (j["validation"].contains(k) && j["validation"][k].is_number_unsigned())
+            out[std::string(k) == "messages" ? "validation_messages" : k] = j["validation"][k];
+    } catch (const std::exception&) {
+    }
+    return out;
   }
 
  private:
