@@ -341,6 +341,17 @@ class LocalBackend : public Backend {
   throw std::runtime_error(what + ": HTTP " + std::to_string(r.status) + (detail.empty() ? "" : ": " + protocol::printable(detail, 400)));
 }
 
+// The items of a header the daemon writes as "a, b, c" ("none" has no "=" and gives nothing).
+std::vector<std::string> header_list(const std::string& value) {
+  std::vector<std::string> items;
+  for (size_t pos = 0; pos < value.size();) {
+    size_t end = value.find(", ", pos);
+    items.push_back(value.substr(pos, end == std::string::npos ? std::string::npos : end - pos));
+    pos = end == std::string::npos ? value.size() : end + 2;
+  }
+  return items;
+}
+
 // --server: each scene POSTed once to /v1/scenes, each job a GET /v1/render of it.
 class RemoteBackend : public Backend {
  public:
@@ -383,11 +394,7 @@ class RemoteBackend : public Backend {
     out.render_ms = ms_since(t);  // the request's whole time: render, encode and transfer
     out.bytes.assign(r.body.begin(), r.body.end());
     // Server-Timing: "gbuffer;dur=12.3, lighting;dur=4.5, samples;desc=\"16\"".
-    std::string timing = r.header("server-timing");
-    for (size_t pos = 0; pos < timing.size();) {
-      size_t end = timing.find(", ", pos);
-      std::string item = timing.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
-      pos = end == std::string::npos ? timing.size() : end + 2;
+    for (const std::string& item : header_list(r.header("server-timing"))) {
       size_t semi = item.find(';');
       if (semi == std::string::npos) continue;
       std::string name = item.substr(0, semi), attr = item.substr(semi + 1);
@@ -395,13 +402,8 @@ class RemoteBackend : public Backend {
       else if (name == "samples" && attr.rfind("desc=\"", 0) == 0) out.samples = uint32_t(std::strtoul(attr.c_str() + 6, nullptr, 10));
     }
     // X-Showroom-Effects: "ao=hbao-8, shadows=vsm" or "none".
-    std::string effects = r.header("x-showroom-effects");
-    for (size_t pos = 0; effects != "none" && pos < effects.size();) {
-      size_t end = effects.find(", ", pos);
-      std::string item = effects.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
-      pos = end == std::string::npos ? effects.size() : end + 2;
+    for (const std::string& item : header_list(r.header("x-showroom-effects")))
       if (size_t eq = item.find('='); eq != std::string::npos) out.effects[item.substr(0, eq)] = item.substr(eq + 1);
-    }
     std::string stages = r.header("x-showroom-stages");  // "..., encode;dur=3.2"
     if (size_t e = stages.find("encode;dur="); e != std::string::npos) out.encode_ms = std::strtod(stages.c_str() + e + 11, nullptr);
     return out;
