@@ -229,6 +229,49 @@ TEST(Render, BaseColorTextureIsSampled) {
   }
 }
 
+// Texture reads sit in branches on the material's slots, where implicit derivatives are
+// undefined: lavapipe gave the quads along a triangle edge the smallest mip, so every textured
+// face showed a seam of the texture's average colour along its diagonal. A 2x2 texture, red on
+// the diagonal that the quad's two triangles share, blue off it, magnified with nearest
+// filtering: the shared edge must stay red.
+TEST(Render, TexturesHaveNoSeamAlongTriangleEdges) {
+  RenderResult img;
+  img.format = protocol::ImageFormat::png;
+  img.width = img.height = 2;
+  img.rgba8 = {255, 0, 0, 255, 0, 0, 255, 255, 0, 0, 255, 255, 255, 0, 0, 255};
+  auto b = test::quad_scene(0.0f, 1.0f);
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}, {"metallicFactor", 0}}}}};
+  b.j["meshes"][0]["primitives"][0]["material"] = 0;
+  b.j["meshes"][0]["primitives"][0]["attributes"]["TEXCOORD_0"] = b.floats({0, 0, 1, 0, 1, 1, 0, 1}, "VEC2", 2);
+  b.j["textures"] = {{{"source", 0}, {"sampler", 0}}};
+  b.j["samplers"] = {{{"magFilter", 9728}, {"minFilter", 9986}}};  // nearest; nearest texel, mips linearly
+  b.j["images"] = {{{"uri", "data:image/png;base64," + test::base64(encode_image(img))}}};
+  auto s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  auto gpu = renderer().upload(s);  // it keeps a reference to the scene
+  auto p = params(128, 128, protocol::ImageFormat::exr);
+  p.outputs = {protocol::Output::albedo};
+  p.eye = std::array<float, 3>{0, 0, 3};
+  p.target = std::array<float, 3>{0, 0, 0};
+  auto r = renderer().render(*gpu, p.frame_settings());
+  const OutputLayer* albedo = r.layer(protocol::Output::albedo);
+  ASSERT_TRUE(albedo);
+  ASSERT_EQ(albedo->channels.size(), 3u);
+  // The edge from (-1,-1) to (1,1) runs up and to the right through the centre, on it and on the
+  // pixels either side; away from the centre, where the four texels meet.
+  int checked = 0;
+  for (int t = -40; t <= 40; ++t) {
+    if (std::abs(t) < 6) continue;
+    for (int side = -1; side <= 1; ++side) {
+      int x = 64 + t + side, y = 63 - t;
+      const float* c = &albedo->data[(size_t(y) * 128 + x) * 3];
+      EXPECT_GT(c[0], 0.9f) << "pixel " << x << "," << y << ": " << c[0] << " " << c[1] << " " << c[2];
+      EXPECT_LT(c[2], 0.05f) << "pixel " << x << "," << y;
+      ++checked;
+    }
+  }
+  EXPECT_GT(checked, 200);
+}
+
 // The per-frame descriptor arena was one pool of 64 sets: running out was a 500. It grows now.
 TEST(Render, DescriptorArenaGrowsPastOnePool) {
   VkDevice dev = test::renderer().context().device();

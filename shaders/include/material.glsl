@@ -34,6 +34,17 @@ vec2 slot_uv(int slot) {
   return vec2(dot(r0.xyz, vec3(uv, 1.0)), dot(r1.xyz, vec3(uv, 1.0)));
 }
 
+// The uv sets' screen derivatives, taken in uniform control flow at the top of sample_material:
+// the texture reads below sit in branches on the material's slots, where implicit derivatives
+// are undefined (lavapipe gave quads across a triangle edge the smallest mip, a seam along every
+// quad's diagonal).
+vec2 uv_dx[2], uv_dy[2];
+vec4 sample_slot(sampler2D tex, int slot) {
+  int set = uv_set(slot) == 1 ? 1 : 0;
+  mat2 linear = transpose(mat2(material.uv_xform[slot * 2].xy, material.uv_xform[slot * 2 + 1].xy));
+  return textureGrad(tex, slot_uv(slot), linear * uv_dx[set], linear * uv_dy[set]);
+}
+
 struct MaterialSample {
   vec4 base_color;  // linear rgb, alpha
   vec3 normal;      // world space, facing the viewer on double-sided faces
@@ -55,7 +66,7 @@ vec3 perturbed_normal(vec3 n, int slot, sampler2D tex, float scale) {
   if (tl <= 1e-6) return n;
   t /= tl;
   vec3 b = cross(n, t) * (v_tangent.w < 0.0 ? -1.0 : 1.0);
-  vec3 tn = texture(tex, slot_uv(slot)).xyz * 2.0 - 1.0;
+  vec3 tn = sample_slot(tex, slot).xyz * 2.0 - 1.0;
   tn.xy *= scale;
   vec3 pn = t * tn.x + b * tn.y + n * tn.z;
   float pl = length(pn);
@@ -93,20 +104,22 @@ void apply_carpaint(inout MaterialSample m, vec3 view_dir) {
 
 MaterialSample sample_material() {
   MaterialSample m;
+  uv_dx[0] = dFdx(v_uv0), uv_dy[0] = dFdy(v_uv0);
+  uv_dx[1] = dFdx(v_uv1), uv_dy[1] = dFdy(v_uv1);
   m.base_color = material.base_color_factor * v_color;
-  if (has_texture(SR_TEX_BASE_COLOR)) m.base_color *= texture(tex_base_color, slot_uv(SR_TEX_BASE_COLOR));
+  if (has_texture(SR_TEX_BASE_COLOR)) m.base_color *= sample_slot(tex_base_color, SR_TEX_BASE_COLOR);
   m.metallic = material.params.x;
   m.roughness = material.params.y;
   if (has_texture(SR_TEX_METALLIC_ROUGHNESS)) {
-    vec4 mr = texture(tex_metallic_roughness, slot_uv(SR_TEX_METALLIC_ROUGHNESS));
+    vec4 mr = sample_slot(tex_metallic_roughness, SR_TEX_METALLIC_ROUGHNESS);
     m.roughness *= mr.g;
     m.metallic *= mr.b;
   }
   m.occlusion = 1.0;
   if (has_texture(SR_TEX_OCCLUSION))
-    m.occlusion = mix(1.0, texture(tex_occlusion, slot_uv(SR_TEX_OCCLUSION)).r, material.params2.x);
+    m.occlusion = mix(1.0, sample_slot(tex_occlusion, SR_TEX_OCCLUSION).r, material.params2.x);
   m.emission = material.emissive.rgb;
-  if (has_texture(SR_TEX_EMISSIVE)) m.emission *= texture(tex_emissive, slot_uv(SR_TEX_EMISSIVE)).rgb;
+  if (has_texture(SR_TEX_EMISSIVE)) m.emission *= sample_slot(tex_emissive, SR_TEX_EMISSIVE).rgb;
 
   vec3 n = normalize(v_normal);
   if (!gl_FrontFacing) n = -n;
@@ -115,17 +128,17 @@ MaterialSample sample_material() {
   m.normal = n;
   // The coat sees the geometric normal unless it has a normal texture of its own (the spec).
   m.coat = material.coat.x;
-  if (has_texture(SR_TEX_CLEARCOAT)) m.coat *= texture(tex_clearcoat, slot_uv(SR_TEX_CLEARCOAT)).r;
+  if (has_texture(SR_TEX_CLEARCOAT)) m.coat *= sample_slot(tex_clearcoat, SR_TEX_CLEARCOAT).r;
   m.coat_roughness = material.coat.y;
   if (has_texture(SR_TEX_CLEARCOAT_ROUGHNESS))
-    m.coat_roughness *= texture(tex_clearcoat_roughness, slot_uv(SR_TEX_CLEARCOAT_ROUGHNESS)).g;
+    m.coat_roughness *= sample_slot(tex_clearcoat_roughness, SR_TEX_CLEARCOAT_ROUGHNESS).g;
   m.coat_normal = has_texture(SR_TEX_CLEARCOAT_NORMAL)
                       ? perturbed_normal(geometric, SR_TEX_CLEARCOAT_NORMAL, tex_clearcoat_normal, material.coat.z)
                       : geometric;
   m.sheen_color = material.sheen.rgb;
-  if (has_texture(SR_TEX_SHEEN_COLOR)) m.sheen_color *= texture(tex_sheen_color, slot_uv(SR_TEX_SHEEN_COLOR)).rgb;
+  if (has_texture(SR_TEX_SHEEN_COLOR)) m.sheen_color *= sample_slot(tex_sheen_color, SR_TEX_SHEEN_COLOR).rgb;
   m.sheen_roughness = material.sheen.a;
-  if (has_texture(SR_TEX_SHEEN_ROUGHNESS)) m.sheen_roughness *= texture(tex_sheen_roughness, slot_uv(SR_TEX_SHEEN_ROUGHNESS)).a;
+  if (has_texture(SR_TEX_SHEEN_ROUGHNESS)) m.sheen_roughness *= sample_slot(tex_sheen_roughness, SR_TEX_SHEEN_ROUGHNESS).a;
   m.sheen_color = clamp(m.sheen_color, 0.0, 1.0);
   m.sheen_roughness = clamp(m.sheen_roughness, 0.0, 1.0);
   m.metallic = clamp(m.metallic, 0.0, 1.0);
