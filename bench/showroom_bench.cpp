@@ -4,10 +4,13 @@
 //                      [--scene FILE.gltf] (a .gltf with its buffers inline, or a .glb)
 //                      [--only refinement] (the stream refinement section alone)
 //                      [--only encode] (the image encoders on one colour frame alone)
+//                      [--only models] [--models DIR] (the bare frame of issue 15's three glTF sample
+//                      models, from Debian's assimp-testmodels: DIR defaults to its glTF2 folder)
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <string>
@@ -133,10 +136,111 @@ static void bench_refinement(uint16_t port, int width, int height) {
   r.close();
 }
 
+// A .glb as it is, or a .gltf with every file of its folder (the files its uris name), as the
+// bytes POST /v1/scenes takes and the scene they import to.
+struct ModelFile {
+  scene::Scene scene;
+  std::string content_type, body;
+};
+static ModelFile load_model(const std::filesystem::path& path) {
+  auto read = [](const std::filesystem::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::vector<uint8_t>((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  if (path.extension() == ".glb") {
+    std::vector<uint8_t> bytes = read(path);
+    return {scene::import_gltf(bytes, scene::Bundle{}, RenderLimits{}), "model/gltf-binary", std::string(bytes.begin(), bytes.end())};
+  }
+  scene::Bundle bundle;
+  for (auto& e : std::filesystem::directory_iterator(path.parent_path()))
+    if (e.is_regular_file()) bundle.add(e.path().filename().string(), read(e.path()));
+  client::MultipartBody body = client::multipart_body(bundle.files);
+  return {scene::import_bundle(bundle, RenderLimits{}), std::move(body.content_type), std::move(body.body)};
+}
+
+// The bare frame (quality=off, colour as PNG) of each model, side by side: the GPU per pass and
+// in sum, the encode, and the warm HTTP request to the in-process daemon with the scene stored.
+static int bench_models(const std::string& dir, const vk::ContextOptions& opts, int width, int height, int frames) {
+  const char* models[] = {"BoxTextured-glTF-Binary/BoxTextured.glb", "2CylinderEngine-glTF-Binary/2CylinderEngine.glb",
+                          "ClearCoat-glTF/ClearCoatTest.gltf"};
+  std::vector<std::pair<std::string, ModelFile>> found;
+  for (const char* m : models)
+    if (std::filesystem::exists(std::filesystem::path(dir) / m)) found.emplace_back(m, load_model(std::filesystem::path(dir) / m));
+  if (found.empty()) {
+    std::printf("models: none of the three under %s (Debian's assimp-testmodels installs them there)\n", dir.c_str());
+    return 0;
+  }
+  server::ServerOptions so;
+  so.port = 0;
+  so.log_requests = false;
+  so.renderer = opts;
+  server::Server srv(so);
+  srv.start();
+  std::printf("bare frame (quality=off) at %dx%d, colour as PNG; medians of %d (after one not counted)\n", width, height, frames);
+  std::printf("%-18s %9s %9s %9s %9s %9s  %s\n", "model", "triangles", "GPU sum", "encode", "HTTP", "HTTP-GPU", "passes (GPU ms)");
+  for (auto& [name, model] : found) {
+    std::vector<double> sums, encodes, requests;
+    std::map<std::string, std::vector<double>> per_pass;
+    std::vector<std::string> order;
+    {
+      Renderer renderer(opts);
+      auto gpu = renderer.upload(model.scene);
+      protocol::RenderParams params;
+      params.width = width;
+      params.height = height;
+      FrameSettings fs = params.frame_settings();
+      fs.quality = Quality::off;
+      for (int f = 0; f < frames + 1; ++f) {
+        RenderResult r = renderer.render(*gpu, fs);
+        auto t = Clock::now();
+        encode_image(r);
+        if (f == 0) continue;
+        encodes.push_back(ms_between(t, Clock::now()));
+        double sum = 0;
+        for (auto& p : r.passes) {
+          if (!per_pass.count(p.name)) order.push_back(p.name);
+          per_pass[p.name].push_back(p.gpu_ms);
+          sum += p.gpu_ms;
+        }
+        sums.push_back(sum);
+      }
+    }
+    auto up = client::http_request("127.0.0.1", srv.port(), "POST", "/v1/scenes", model.body, model.content_type);
+    if (up.status != 201 && up.status != 200) {
+      std::fprintf(stderr, "upload of %s failed: %d %s\n", name.c_str(), up.status, up.body.c_str());
+      return 1;
+    }
+    std::string id = nlohmann::json::parse(up.body)["id"];
+    std::string target = "/v1/render" + client::query_string({{"scene", id}, {"quality", "off"}, {"width", std::to_string(width)},
+                                                              {"height", std::to_string(height)}});
+    for (int i = 0; i < frames + 1; ++i) {
+      auto t = Clock::now();
+      auto r = client::http_request("127.0.0.1", srv.port(), "GET", target, "", "");
+      if (r.status != 200) {
+        std::fprintf(stderr, "render of %s failed: %d %s\n", name.c_str(), r.status, r.body.c_str());
+        return 1;
+      }
+      if (i) requests.push_back(ms_between(t, Clock::now()));
+    }
+    std::string passes;
+    for (auto& p : order) {
+      char b[64];
+      std::snprintf(b, sizeof b, "%s%s %.1f", passes.empty() ? "" : ", ", p.c_str(), median(per_pass[p]));
+      passes += b;
+    }
+    std::string label = std::filesystem::path(name).stem().string();
+    std::printf("%-18s %9zu %9.2f %9.2f %9.2f %9.2f  %s\n", label.c_str(), size_t(model.scene.triangle_count()), median(sums),
+                median(encodes), median(requests), median(requests) - median(sums), passes.c_str());
+  }
+  srv.stop();
+  return 0;
+}
+
 int main(int argc, char** argv) {
   int width = 1024, height = 768, frames = 12;
   std::string out, device, scene_file;
-  bool refinement_only = false, encode_only = false;
+  bool refinement_only = false, encode_only = false, models_only = false;
+  std::string models_dir = "/usr/share/assimp/models/glTF2";
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string a = argv[i];
     if (a == "--width") width = std::atoi(argv[i + 1]);
@@ -147,6 +251,8 @@ int main(int argc, char** argv) {
     else if (a == "--scene") scene_file = argv[i + 1];
     else if (a == "--only" && std::string(argv[i + 1]) == "refinement") refinement_only = true;
     else if (a == "--only" && std::string(argv[i + 1]) == "encode") encode_only = true;
+    else if (a == "--only" && std::string(argv[i + 1]) == "models") models_only = true;
+    else if (a == "--models") models_dir = argv[i + 1];
   }
   if (refinement_only) {  // the stream refinement alone: no other section
     server::ServerOptions so;
@@ -161,6 +267,7 @@ int main(int argc, char** argv) {
   }
   vk::ContextOptions opts;
   opts.device_name = device;
+  if (models_only) return bench_models(models_dir, opts, width, height, frames);
   Renderer renderer(opts);
   std::printf("device: %s (%s)\n", renderer.context().device_name().c_str(), renderer.context().device_type().c_str());
   scene::Scene scene;

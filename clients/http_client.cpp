@@ -66,4 +66,24 @@ std::string query_string(const std::map<std::string, std::string>& query) {
   return out;
 }
 
+MultipartBody multipart_body(const std::map<std::string, std::vector<uint8_t>>& files) {
+  std::string boundary;
+  for (uint32_t n = 0;; ++n) {
+    boundary = "showroom-" + std::to_string(0x9e3779b9u * (n + 1));
+    bool found = false;
+    for (auto& [key, data] : files)
+      found = found || std::search(data.begin(), data.end(), boundary.begin(), boundary.end()) != data.end();
+    if (!found) break;
+  }
+  MultipartBody out{"multipart/form-data; boundary=" + boundary, ""};
+  for (auto& [key, data] : files) {
+    out.body += "--" + boundary + "\r\nContent-Disposition: form-data; name=\"file\"; filename=\"" + key +
+                "\"\r\nContent-Type: application/octet-stream\r\n\r\n";
+    out.body.append(data.begin(), data.end());
+    out.body += "\r\n";
+  }
+  out.body += "--" + boundary + "--\r\n";
+  return out;
+}
+
 }  // namespace showroom::client

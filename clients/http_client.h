@@ -26,4 +26,11 @@ HttpResponse http_request(const std::string& host, uint16_t port, const std::str
 // and ',' and ':' that option values use, stay as they are); "" for no parameters.
 std::string query_string(const std::map<std::string, std::string>& query);
 
+// Files as a multipart/form-data body, each part named by its key (a .gltf and the files it
+// names, as POST /v1/scenes reads them), with a boundary that no file contains.
+struct MultipartBody {
+  std::string content_type, body;
+};
+MultipartBody multipart_body(const std::map<std::string, std::vector<uint8_t>>& files);
+
 }  // namespace showroom::client

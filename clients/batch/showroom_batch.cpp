@@ -65,26 +65,6 @@ struct LoadedScene {
   std::string content_type, body;
 };
 
-// A .gltf's files as multipart/form-data, each part named by its bundle key (as the daemon reads it).
-void as_multipart(const scene::Bundle& bundle, LoadedScene& out) {
-  std::string boundary;
-  for (uint32_t n = 0;; ++n) {  // a boundary that no file contains
-    boundary = "showroom-batch-" + std::to_string(0x9e3779b9u * (n + 1));
-    bool found = false;
-    for (auto& [key, data] : bundle.files)
-      found = found || std::search(data.begin(), data.end(), boundary.begin(), boundary.end()) != data.end();
-    if (!found) break;
-  }
-  out.content_type = "multipart/form-data; boundary=" + boundary;
-  for (auto& [key, data] : bundle.files) {
-    out.body += "--" + boundary + "\r\nContent-Disposition: form-data; name=\"file\"; filename=\"" + key +
-                "\"\r\nContent-Type: application/octet-stream\r\n\r\n";
-    out.body.append(data.begin(), data.end());
-    out.body += "\r\n";
-  }
-  out.body += "--" + boundary + "--\r\n";
-}
-
 // A scene file: a .glb, a .zip bundle, or a .gltf with the files its uris name (beside it).
 LoadedScene import_scene(const std::string& file, const RenderLimits& limits, const fs::path& folder, bool allow_outside) {
   if (file == batch::kBuiltinDefault) return {scene::default_scene(), "", ""};
@@ -112,9 +92,8 @@ LoadedScene import_scene(const std::string& file, const RenderLimits& limits, co
             std::string key = scene::Bundle::resolve_uri(uri);
             if (!bundle.files.count(key)) bundle.add(key, read_file(scene_part(path, key, folder, allow_outside)));
           }
-  LoadedScene out{scene::import_bundle(bundle, limits), "", ""};
-  as_multipart(bundle, out);
-  return out;
+  client::MultipartBody body = client::multipart_body(bundle.files);
+  return {scene::import_bundle(bundle, limits), std::move(body.content_type), std::move(body.body)};
 }
 
 // A setting's JSON value as the query text of the option of the same name.
