@@ -339,6 +339,7 @@ VkImageUsageFlags FrameGraph::usage_of(ResourceId id) const {
       case Use::color_attachment: return VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT;
       case Use::depth_attachment:
       case Use::depth_read_attachment: return VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT;
+      case Use::depth_test_sampled: return VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT | VK_IMAGE_USAGE_SAMPLED_BIT;
       case Use::sampled: return VK_IMAGE_USAGE_SAMPLED_BIT;
       case Use::storage_read:
       case Use::storage_write: return VK_IMAGE_USAGE_STORAGE_BIT;
@@ -418,6 +419,10 @@ State state_for(Use use, PassKind kind) {
       return {VK_IMAGE_LAYOUT_DEPTH_READ_ONLY_OPTIMAL,
               VK_PIPELINE_STAGE_2_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_2_LATE_FRAGMENT_TESTS_BIT,
               VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_READ_BIT};
+    case Use::depth_test_sampled:  // the read-only depth layout serves the test and the shader's reads
+      return {VK_IMAGE_LAYOUT_DEPTH_READ_ONLY_OPTIMAL,
+              VK_PIPELINE_STAGE_2_EARLY_FRAGMENT_TESTS_BIT | VK_PIPELINE_STAGE_2_LATE_FRAGMENT_TESTS_BIT | shader,
+              VK_ACCESS_2_DEPTH_STENCIL_ATTACHMENT_READ_BIT | VK_ACCESS_2_SHADER_SAMPLED_READ_BIT};
     case Use::sampled: return {VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL, shader, VK_ACCESS_2_SHADER_SAMPLED_READ_BIT};
     case Use::storage_read: return {VK_IMAGE_LAYOUT_GENERAL, shader, VK_ACCESS_2_SHADER_STORAGE_READ_BIT};
     case Use::storage_write: return {VK_IMAGE_LAYOUT_GENERAL, shader, VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT};
@@ -632,7 +637,7 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
         else colors.push_back(ai);
       }
       for (auto& a : p.reads) {
-        if (a.use != Use::depth_read_attachment) continue;
+        if (a.use != Use::depth_read_attachment && a.use != Use::depth_test_sampled) continue;
         uint32_t mip = attachment_extent(a);
         depth.imageView = images_[a.id]->view({mip, 1, a.sub.layer, 1}, VK_IMAGE_VIEW_TYPE_2D);
         depth.imageLayout = VK_IMAGE_LAYOUT_DEPTH_READ_ONLY_OPTIMAL;
@@ -704,6 +709,7 @@ static const char* use_name(Use u) {
     case Use::color_attachment: return "color_attachment";
     case Use::depth_attachment: return "depth_attachment";
     case Use::depth_read_attachment: return "depth_read_attachment";
+    case Use::depth_test_sampled: return "depth_test_sampled";
     case Use::sampled: return "sampled";
     case Use::storage_read: return "storage_read";
     case Use::storage_write: return "storage_write";

@@ -27,6 +27,7 @@ enum class Use {
   color_attachment,       // write: rendered to (read: loaded, for blending over)
   depth_attachment,       // write: depth test and write (read: loaded, for drawing over)
   depth_read_attachment,  // read: depth test without write
+  depth_test_sampled,     // read: depth test without write, and sampled by the same pass's shader
   sampled,                // read: sampled in a shader
   storage_read,           // read: an image load or a storage buffer read in a shader
   storage_write,          // write: an image store or a storage buffer write in a shader

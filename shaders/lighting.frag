@@ -33,7 +33,7 @@ layout(location = 1) out vec4 o_specular;
 
 float ambient_visibility(ivec2 px, float depth) {
   ivec2 size = textureSize(g_ao, 0);
-  if (all(equal(size, ivec2(frame.viewport.xy))) || all(equal(size, ivec2(1)))) return texelFetch(g_ao, min(px, size - 1), 0).r;
+  if (!feature(SR_FEATURE_AO_HALF, !all(equal(size, ivec2(frame.viewport.xy))) && !all(equal(size, ivec2(1))))) return texelFetch(g_ao, min(px, size - 1), 0).r;
   float zc = view_z_from_depth(depth);
   return zc == 0.0 || isnan(zc) || isinf(zc) ? 1.0 : ao_upsample(g_ao, px, zc);  // as ao_upsample.comp
 }
@@ -41,7 +41,7 @@ float ambient_visibility(ivec2 px, float depth) {
 void main() {
   ivec2 px = ivec2(gl_FragCoord.xy);
   float depth = texelFetch(g_depth, px, 0).r;
-  if (depth <= 0.0) {  // reversed-Z: 0 is the far plane, nothing was drawn here
+  if (sr_pixels != SR_PIXELS_GEOMETRY && depth <= 0.0) {  // reversed-Z: 0 is the far plane, nothing was drawn here
     o_diffuse = vec4(0.0);
     o_specular = vec4(0.0);
     return;
@@ -62,7 +62,7 @@ void main() {
   vec3 v = view_direction(s.position);
   sheen_from_gbuffer(s, g_sheen, dfg, px, mat.w, v);
   vec3 ambient_diffuse, ambient_specular;
-  if (frame.ambient_sky.w > 0.5) {
+  if (feature(SR_FEATURE_AMBIENT_MAPS, frame.ambient_sky.w > 0.5)) {
     ambient_diffuse = texelFetch(ibl_diffuse, px, 0).rgb;
     ambient_specular = texelFetch(ibl_specular, px, 0).rgb;
   } else {
@@ -72,7 +72,7 @@ void main() {
   ivec2 shadow_size = textureSize(g_shadow, 0);
   float shadow = texelFetch(g_shadow, min(px, shadow_size - 1), 0).r;
   shade_all(s, v, shadow, ambient_diffuse, ambient_specular, diffuse, specular);
-  if (mat.w < 0.75 && (frame.counts.w & 3) == SR_STAGE_CATCHER) {
+  if (feature(SR_FEATURE_CATCHER, true) && mat.w < 0.75 && (frame.counts.w & 3) == SR_STAGE_CATCHER) {
     // The shadow catcher keeps only the darkening: its light over what it would get unshadowed
     // and unoccluded (combine.frag darkens the backdrop by it).
     vec3 open_diffuse, open_specular;

@@ -4,8 +4,31 @@
 
 namespace showroom::passes {
 
-CombinePass::CombinePass(VkDevice device, const SharedLayouts& shared)
-    : pass_(device, shared, "combine.frag", 7, {kHdrFormat}, FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED, 1u << 6) {}
+CombinePass::CombinePass(VkDevice device, const SharedLayouts& shared) : device_(device), shared_(shared) {
+  variant(SR_FEATURE_STAGE);  // the default frame's (a floor, the gradient backdrop)
+}
+
+const CombinePass::Variant& CombinePass::variant(uint32_t features) const {
+  auto& v = variants_[features];
+  if (!v) {
+    auto make = [&](FullscreenPass::Pixels pixels) {
+      return FullscreenPass(device_, shared_, "combine.frag", 7, {kHdrFormat}, FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED,
+                            1u << 6, pixels, vk::SpecConstants{{SR_FEATURES_CONSTANT_ID, features}});
+    };
+    v = std::make_unique<Variant>(Variant{make(FullscreenPass::Pixels::geometry), make(FullscreenPass::Pixels::background)});
+  }
+  return *v;
+}
+
+uint32_t CombinePass::features(const FrameSetup& f) {
+  const gpu::FrameUniforms& c = f.constants;
+  uint32_t b = 0;
+  if ((c.counts.w & 3) != SR_STAGE_NONE) b |= SR_FEATURE_STAGE;
+  if ((c.counts.w & 3) == SR_STAGE_CATCHER) b |= SR_FEATURE_CATCHER;
+  if ((c.counts.w & SR_STAGE_ALPHA) != 0) b |= SR_FEATURE_ALPHA;
+  if (int(c.env.w) == SR_BACKGROUND_ENV) b |= SR_FEATURE_ENV_BACKDROP;
+  return b;
+}
 
 ResourceId CombinePass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, const LightTargets& light) const {
   ResourceId hdr = g.create_image("hdr", kHdrFormat);
@@ -16,10 +39,15 @@ ResourceId CombinePass::add(FrameGraph& g, const FrameSetup& f, const GBufferTar
   g.add_pass(
       "combine",
       [&](PassBuilder& b) {
-        for (ResourceId r : inputs) b.read(r);
+        b.read(gb.depth, Use::depth_test_sampled);
+        for (size_t i = 1; i < inputs.size(); ++i) b.read(inputs[i]);
         b.write_color(hdr, true);
       },
-      [this, &f, inputs](VkCommandBuffer cmd, const PassResources& res) { pass_.record(cmd, res, f, inputs); });
+      [this, &f, inputs](VkCommandBuffer cmd, const PassResources& res) {
+        const Variant& v = variant(features(f));  // once the effects have set the frame's constants
+        v.surfaces.record(cmd, res, f, inputs);
+        v.backdrop.record(cmd, res, f, inputs);
+      });
   return hdr;
 }
 

@@ -89,8 +89,8 @@ ScenePass::ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsP
 
 FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader,
                                uint32_t sampled_inputs, std::vector<VkFormat> outputs, Filter filter, VkFormat depth,
-                               uint32_t linear_inputs)
-    : device_(device), input_count_(sampled_inputs), filter_(filter), linear_inputs_(linear_inputs) {
+                               uint32_t linear_inputs, Pixels pixels, vk::SpecConstants spec)
+    : device_(device), input_count_(sampled_inputs), filter_(filter), linear_inputs_(linear_inputs), pixels_(pixels) {
   // The inputs are declared here once; the shader must bind exactly them (set 1).
   vk::check_bindings(fragment_shader, 1, std::vector<VkDescriptorType>(sampled_inputs, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER));
   inputs_layout_ = vk::UniqueSetLayout(device, vk::create_sampler_set_layout(device, sampled_inputs));
@@ -100,6 +100,15 @@ FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, con
   d.layout = layout_;
   d.color_formats = std::move(outputs);
   if (depth != VK_FORMAT_UNDEFINED) d.depth_format = depth, d.depth_test = d.depth_write = true;
+  if (pixels != Pixels::all) {
+    if (depth != VK_FORMAT_UNDEFINED) throw std::logic_error("a fullscreen pass both writes depth and tests the G-buffer's");
+    // The triangle is at depth 0, the reversed-Z far plane where nothing was drawn.
+    d.depth_format = kDepthFormat;
+    d.depth_test = true;
+    d.depth_compare = pixels == Pixels::geometry ? VK_COMPARE_OP_LESS : VK_COMPARE_OP_EQUAL;
+  }
+  d.fragment_spec = std::move(spec);
+  d.fragment_spec.push_back({SR_PIXELS_CONSTANT_ID, uint32_t(pixels)});
   pipeline_ = vk::UniquePipeline(device, vk::create_graphics_pipeline(device, d));
 }
 
@@ -118,7 +127,7 @@ void FullscreenPass::record_views(VkCommandBuffer cmd, const FrameSetup& f, cons
   for (uint32_t i = 0; i < input_count_; ++i) {
     infos[i].sampler = filter_ == Filter::linear || (linear_inputs_ >> i & 1u) ? f.linear_sampler : f.point_sampler;
     infos[i].imageView = views[i];
-    infos[i].imageLayout = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
+    infos[i].imageLayout = i == 0 && pixels_ != Pixels::all ? VK_IMAGE_LAYOUT_DEPTH_READ_ONLY_OPTIMAL : VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
     writes[i] = {VK_STRUCTURE_TYPE_WRITE_DESCRIPTOR_SET};
     writes[i].dstSet = set;
     writes[i].dstBinding = i;

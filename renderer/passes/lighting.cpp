@@ -3,9 +3,34 @@
 
 namespace showroom::passes {
 
-LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared)
-    : pass_(device, shared, "lighting.frag", 11, {kHdrFormat, kHdrFormat}, FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED,
-            1u << 10) {}  // the DFG table, linearly
+LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared) : device_(device), shared_(shared) {
+  variant(0);  // the plainest frame's, so that the first frame does not wait for it
+}
+
+const FullscreenPass& LightingPass::variant(uint32_t features) const {
+  auto& v = variants_[features];
+  if (!v)
+    v = std::make_unique<FullscreenPass>(device_, shared_, "lighting.frag", 11, std::vector<VkFormat>{kHdrFormat, kHdrFormat},
+                                         FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED,
+                                         1u << 10,  // the DFG table, linearly
+                                         FullscreenPass::Pixels::geometry,  // nothing is lit where nothing was drawn: the clear
+                                         vk::SpecConstants{{SR_FEATURES_CONSTANT_ID, features}});
+  return *v;
+}
+
+uint32_t LightingPass::features(const FrameSetup& f, bool ao_half) {
+  const gpu::FrameUniforms& c = f.constants;
+  uint32_t b = 0;
+  if (c.ambient_ground.w > 0.5f) b |= SR_FEATURE_COAT;
+  if (c.shading.y == 1) b |= SR_FEATURE_SHEEN;
+  if ((c.counts.w & 3) == SR_STAGE_CATCHER) b |= SR_FEATURE_CATCHER;
+  if (c.ambient_sky.w > 0.5f) b |= SR_FEATURE_AMBIENT_MAPS;
+  if (c.shading.x == SR_SPECULAR_BLINN_PHONG) b |= SR_FEATURE_BLINN_PHONG;
+  for (const scene::Light& l : f.lights)
+    if (l.type != scene::LightType::directional) b |= SR_FEATURE_LOCAL_LIGHTS;
+  if (ao_half) b |= SR_FEATURE_AO_HALF;
+  return b;
+}
 
 LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
                                ResourceId shadow, LightTargets ambient) const {
@@ -23,11 +48,17 @@ LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBuffer
   g.add_pass(
       "lighting",
       [&](PassBuilder& b) {
-        for (ResourceId r : inputs) b.read(r);
+        b.read(gb.depth, Use::depth_test_sampled);
+        for (size_t i = 1; i < inputs.size(); ++i) b.read(inputs[i]);
         b.write_color(t.diffuse, true);
         b.write_color(t.specular, true);
       },
-      [this, &f, inputs](VkCommandBuffer cmd, const PassResources& res) { pass_.record(cmd, res, f, inputs); });
+      [this, &f, inputs, w = g.width(), h = g.height()](VkCommandBuffer cmd, const PassResources& res) {
+        // The variant is chosen here, once the effects have set the frame's constants.
+        const vk::Image& ao = res.image(inputs[4]);
+        bool ao_half = !(ao.width() == w && ao.height() == h) && !(ao.width() == 1 && ao.height() == 1);
+        variant(features(f, ao_half)).record(cmd, res, f, inputs);
+      });
   return t;
 }
 

@@ -126,11 +126,17 @@ void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layou
 class FullscreenPass {
  public:
   enum class Filter { point, linear };
+  // Which pixels the shader runs for: all, or only those where the G-buffer has a surface or
+  // only those where it has none, by a depth test against the G-buffer depth, which must then be
+  // input 0 and read as Use::depth_test_sampled. On lavapipe every branch of a shader runs for
+  // every pixel; the test rejects whole blocks before the shader does (early tests). The shader
+  // sees the choice as sr_pixels (frame.glsl), so that it can drop the other branch.
+  enum class Pixels : uint32_t { all = SR_PIXELS_ALL, geometry = SR_PIXELS_GEOMETRY, background = SR_PIXELS_BACKGROUND };
   // `depth`: the pass also tests and writes a depth attachment (the shader writes gl_FragDepth).
   // `linear_inputs`: a bit mask of inputs sampled linearly whatever `filter` says.
   FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader, uint32_t sampled_inputs,
                  std::vector<VkFormat> outputs, Filter filter = Filter::point, VkFormat depth = VK_FORMAT_UNDEFINED,
-                 uint32_t linear_inputs = 0);
+                 uint32_t linear_inputs = 0, Pixels pixels = Pixels::all, vk::SpecConstants spec = {});
   // Binds `inputs` (whole images, sampled with the pass's filter, in binding order) and draws.
   void record(VkCommandBuffer cmd, const PassResources& res, const FrameSetup& f, const std::vector<ResourceId>& inputs) const;
   // The same with views of the pass's choosing (one mip, one layer).
@@ -144,6 +150,7 @@ class FullscreenPass {
   uint32_t input_count_;
   Filter filter_;
   uint32_t linear_inputs_;
+  Pixels pixels_;
 };
 
 // What a shader pass binds in set 1, in binding order: an image (sampled with a sampler, or as a
@@ -238,9 +245,17 @@ class LightingPass {
   // The clear coat (gb.coat) and the sheen (gb.sheen) when the G-buffer has them.
   LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0, ResourceId shadow = 0,
                    LightTargets ambient = {0, 0}) const;
+  // The features (SR_FEATURE_*) a frame's lighting uses, from its constants and lights: its
+  // pipeline variant. `ao_half`: the ambient visibility comes at half size.
+  static uint32_t features(const FrameSetup& f, bool ao_half);
+  size_t variants_made() const { return variants_.size(); }
 
  private:
-  FullscreenPass pass_;
+  // One pipeline per feature set, made when a frame first needs it (render thread only).
+  const FullscreenPass& variant(uint32_t features) const;
+  VkDevice device_;
+  const SharedLayouts& shared_;
+  mutable std::map<uint32_t, std::unique_ptr<FullscreenPass>> variants_;
 };
 
 class CombinePass {
@@ -248,9 +263,19 @@ class CombinePass {
   CombinePass(VkDevice device, const SharedLayouts& shared);
   // The backdrop shows the environment's image when background=env (FrameUniforms::env.w).
   ResourceId add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, const LightTargets& light) const;
+  // The features (SR_FEATURE_*) a frame's combine uses: its pipeline variant.
+  static uint32_t features(const FrameSetup& f);
 
  private:
-  FullscreenPass pass_;
+  // Per feature set, made when a frame first needs it: two draws into one target, the surfaces
+  // and the backdrop where there are none.
+  struct Variant {
+    FullscreenPass surfaces, backdrop;
+  };
+  const Variant& variant(uint32_t features) const;
+  VkDevice device_;
+  const SharedLayouts& shared_;
+  mutable std::map<uint32_t, std::unique_ptr<Variant>> variants_;
 };
 
 // BLEND materials, forward-shaded over the HDR image. Declared only when the scene has any.

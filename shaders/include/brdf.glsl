@@ -38,7 +38,7 @@ void set_sheen(inout Surface s, vec3 color, float roughness, sampler2D dfg, vec3
   s.sheen_roughness = roughness;
   s.sheen_albedo = 0.0;
   s.sheen_norm = 1.0;
-  if (max3(color) > 0.0) {
+  if (feature(SR_FEATURE_SHEEN, true) && max3(color) > 0.0) {
     // Neubelt's visibility is not energy conserving at grazing views of smooth sheens (the
     // albedo reaches 1.8 at n.v 0.05): there the lobe is scaled to an albedo of 1.
     float n_v = clamp(abs(dot(s.normal, v)), 1e-4, 1.0);
@@ -51,7 +51,7 @@ void set_sheen(inout Surface s, vec3 color, float roughness, sampler2D dfg, vec3
 // A deferred pixel's sheen: none, unless the frame has a sheen target (frame.shading.y) and the
 // pixel is the scene's (material.w). `sheen` is gbuffer_sheen.frag's.
 void sheen_from_gbuffer(inout Surface s, sampler2D sheen, sampler2D dfg, ivec2 px, float material_w, vec3 v) {
-  vec4 c = frame.shading.y == 1 && material_w > 0.75 ? texelFetch(sheen, px, 0) : vec4(0.0);
+  vec4 c = feature(SR_FEATURE_SHEEN, frame.shading.y == 1) && material_w > 0.75 ? texelFetch(sheen, px, 0) : vec4(0.0);
   set_sheen(s, c.rgb, c.a, dfg, v);
 }
 
@@ -68,7 +68,7 @@ float sheen_dv(float n_h, float n_v, float n_l, float roughness) {
 // mean radiance about the normal (the lobe is wide: the irradiance stands in for a
 // Charlie-prefiltered map).
 void sheen_ambient(Surface s, vec3 radiance, inout vec3 diffuse, inout vec3 specular) {
-  if (s.sheen_albedo <= 0.0) return;
+  if (!feature(SR_FEATURE_SHEEN, true) || s.sheen_albedo <= 0.0) return;
   float scale = 1.0 - max3(s.sheen_color) * s.sheen_albedo;
   diffuse *= scale;
   specular = specular * scale + s.sheen_color * s.sheen_albedo * radiance;
@@ -80,7 +80,7 @@ void coat_from_gbuffer(inout Surface s, sampler2D coat, ivec2 px, float material
   s.coat = 0.0;
   s.coat_roughness = 0.0;
   s.coat_normal = s.normal;
-  if (frame.ambient_ground.w > 0.5 && material_w > 0.75) {
+  if (feature(SR_FEATURE_COAT, frame.ambient_ground.w > 0.5) && material_w > 0.75) {
     vec4 c = texelFetch(coat, px, 0);
     s.coat = c.x;
     s.coat_roughness = c.y;
@@ -110,7 +110,7 @@ float dv_blinn_phong(float n_h, float a2) {
 
 // Direct specular's D V: the specular effect picks the lobe (frame.shading.x), GGX by default.
 float specular_dv(float n_h, float n_v, float n_l, float a2) {
-  if (frame.shading.x == SR_SPECULAR_BLINN_PHONG) return dv_blinn_phong(n_h, a2);
+  if (feature(SR_FEATURE_BLINN_PHONG, frame.shading.x == SR_SPECULAR_BLINN_PHONG)) return dv_blinn_phong(n_h, a2);
   return d_ggx(n_h, a2) * v_smith_ggx_correlated(n_v, n_l, a2);
 }
 
@@ -123,7 +123,7 @@ vec3 f_schlick(vec3 f0, float v_h) {
 vec3 light_incident(LightData l, vec3 p, out vec3 to_light) {
   int type = int(l.direction_type.w);
   vec3 radiance = l.color_intensity.rgb * l.color_intensity.w;
-  if (type == SR_LIGHT_DIRECTIONAL) {
+  if (!feature(SR_FEATURE_LOCAL_LIGHTS, true) || type == SR_LIGHT_DIRECTIONAL) {
     to_light = -normalize(l.direction_type.xyz);
     return radiance;
   }
@@ -159,12 +159,12 @@ void shade_light(Surface s, vec3 v, LightData l, inout vec3 diffuse, inout vec3 
   vec3 f = f_schlick(surface_f0(s), v_h);
   vec3 base_specular = f * specular_dv(n_h, n_v, n_l, a2) * e * n_l;
   vec3 base_diffuse = (1.0 - f) * e * (n_l / PI);
-  if (s.sheen_albedo > 0.0) {
+  if (feature(SR_FEATURE_SHEEN, true) && s.sheen_albedo > 0.0) {
     float scale = 1.0 - max3(s.sheen_color) * s.sheen_albedo;
     base_specular = base_specular * scale + s.sheen_color * (sheen_dv(n_h, n_v, n_l, s.sheen_roughness) * s.sheen_norm * n_l) * e;
     base_diffuse *= scale;
   }
-  if (s.coat > 0.0) {
+  if (feature(SR_FEATURE_COAT, true) && s.coat > 0.0) {
     // The coat reflects Fc of the light at its own lobe; the base gets 1 - Fc of it.
     float fc = f_schlick(vec3(COAT_F0), v_h).x * s.coat;
     float c_l = dot(s.coat_normal, to_l);
@@ -208,7 +208,7 @@ void hemisphere_ambient(Surface s, vec3 v, vec3 sky, vec3 ground, out vec3 diffu
   diffuse = around_normal * (1.0 - env_brdf);
   specular = mix(ground, sky, clamp(spec_dir.y * 0.5 + 0.5, 0.0, 1.0)) * env_brdf;
   sheen_ambient(s, around_normal, diffuse, specular);
-  if (s.coat > 0.0) {
+  if (feature(SR_FEATURE_COAT, true) && s.coat > 0.0) {
     float c_v = clamp(abs(dot(s.coat_normal, v)), 1e-4, 1.0);
     vec2 cab = env_brdf_approx(c_v, s.coat_roughness);
     float ec = (COAT_F0 * cab.x + cab.y) * s.coat;

@@ -43,6 +43,29 @@ using mat4 = glm::mat4;
 #define SR_STAGE_ALPHA 4
 #define SR_GBUFFER_STAGE 0.5
 
+// Which pixels a fullscreen pass runs for (passes::FullscreenPass::Pixels), as the fragment
+// shader's specialization constant SR_PIXELS_CONSTANT_ID (sr_pixels in frame.glsl).
+#define SR_PIXELS_CONSTANT_ID 7
+#define SR_PIXELS_ALL 0
+#define SR_PIXELS_GEOMETRY 1    // where the G-buffer has a surface (depth > 0)
+#define SR_PIXELS_BACKGROUND 2  // where it has none
+
+// The lighting and combine pipelines' variants (passes::LightingPass, CombinePass): which
+// features of brdf.glsl, lighting.frag and combine.frag the frame uses, as specialization constant SR_FEATURES_CONSTANT_ID, so that
+// the others are compiled out (lavapipe runs both sides of every branch). -1: every feature
+// decided per pixel from the frame's constants (the other shaders that share the code).
+#define SR_FEATURES_CONSTANT_ID 8
+#define SR_FEATURE_COAT 1           // the G-buffer has a clear coat (FrameUniforms::ambient_ground.w)
+#define SR_FEATURE_SHEEN 2          // it has a sheen (shading.y)
+#define SR_FEATURE_CATCHER 4        // the stage is a shadow catcher (counts.w)
+#define SR_FEATURE_AMBIENT_MAPS 8   // the ibl effect's ambient (ambient_sky.w), not the hemisphere
+#define SR_FEATURE_BLINN_PHONG 16   // the specular lobe (shading.x)
+#define SR_FEATURE_LOCAL_LIGHTS 32  // a point or spot light among the lights
+#define SR_FEATURE_AO_HALF 64       // ambient visibility at half size, upsampled
+#define SR_FEATURE_STAGE 128        // a stage is drawn (counts.w)
+#define SR_FEATURE_ENV_BACKDROP 256 // the backdrop is the environment's image (env.w)
+#define SR_FEATURE_ALPHA 512        // the image keeps alpha (counts.w's SR_STAGE_ALPHA)
+
 // FrameUniforms::env.w: what is behind the scene.
 #define SR_BACKGROUND_GRADIENT 0  // background_bottom to background_top (one colour when equal)
 #define SR_BACKGROUND_ENV 1       // the environment
