@@ -4,12 +4,53 @@
 
 namespace showroom::server {
 
-RenderQueue::RenderQueue(const vk::ContextOptions& options, size_t capacity)
-    : capacity_(capacity), thread_([this, options] { run(options); }) {}
+RenderQueue::RenderQueue(const vk::ContextOptions& options, size_t capacity) : capacity_(capacity) {
+  for (size_t i = 0; i < kEncoders; ++i) encoders_.emplace_back([this] { encode_loop(); });
+  thread_ = std::thread([this, options] { run(options); });
+}
+
+void RenderQueue::then(std::function<void()> work) {
+  if (std::this_thread::get_id() != render_thread_) return work();
+  uint64_t bytes = running_handed_ ? 0 : running_bytes_;
+  running_handed_ = true;
+  {
+    std::unique_lock lock(mu_);
+    slot_cv_.wait(lock, [&] { return follow_ups_in_flight_ < kFollowUpsInFlight; });
+    ++follow_ups_in_flight_;
+    follow_ups_.push_back({std::move(work), bytes});
+  }
+  follow_cv_.notify_one();
+}
+
+void RenderQueue::encode_loop() {
+  for (;;) {
+    FollowUp f;
+    {
+      std::unique_lock lock(mu_);
+      follow_cv_.wait(lock, [&] { return encoders_stopping_ || !follow_ups_.empty(); });
+      if (follow_ups_.empty()) return;  // stopping and drained
+      f = std::move(follow_ups_.front());
+      follow_ups_.pop_front();
+    }
+    try {
+      f.work();
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "showroomd: a job's follow-up escaped with: %s\n", e.what());
+    }
+    f.work = nullptr;  // what it captured goes before its bytes are released
+    {
+      std::lock_guard lock(mu_);
+      admitted_ -= f.bytes;
+      --follow_ups_in_flight_;
+    }
+    slot_cv_.notify_one();
+  }
+}
 
 RenderQueue::~RenderQueue() { stop(); }
 
 void RenderQueue::run(vk::ContextOptions options) {
+  render_thread_ = std::this_thread::get_id();
   std::unique_ptr<Renderer> renderer;
   try {
     renderer = std::make_unique<Renderer>(options);
@@ -59,6 +100,8 @@ void RenderQueue::run(vk::ContextOptions options) {
       entry = std::move(jobs_.front());
       jobs_.pop_front();
     }
+    running_bytes_ = entry.bytes;
+    running_handed_ = false;
     try {
       entry.job(*renderer);
     } catch (const std::exception& e) {
@@ -66,7 +109,7 @@ void RenderQueue::run(vk::ContextOptions options) {
       std::fprintf(stderr, "showroomd: render job escaped with: %s\n", e.what());
     }
     entry.job = nullptr;  // what it captured goes before its bytes are released
-    {
+    if (!running_handed_) {
       std::lock_guard lock(mu_);
       admitted_ -= entry.bytes;
     }
@@ -120,6 +163,13 @@ void RenderQueue::stop(std::chrono::steady_clock::time_point deadline) {
   }
   cv_.notify_all();
   if (thread_.joinable()) thread_.join();
+  {
+    std::lock_guard lock(mu_);
+    encoders_stopping_ = true;
+  }
+  follow_cv_.notify_all();
+  for (auto& t : encoders_)
+    if (t.joinable()) t.join();
 }
 
 size_t RenderQueue::depth() const {

@@ -7,13 +7,16 @@
 #include <memory>
 #include <mutex>
 #include <thread>
+#include <vector>
 
 #include "renderer.h"
 
 namespace showroom::server {
 
 // The GPU is driven by one thread that owns the Renderer. Sessions hand it jobs through a
-// bounded queue; a full queue is refused (503) rather than buffered without limit.
+// bounded queue; a full queue is refused (503) rather than buffered without limit. What a job
+// does after the GPU (encoding its image, answering) it hands on with then(), to encoder
+// threads, so that the render thread starts the next frame meanwhile.
 class RenderQueue {
  public:
   using Job = std::function<void(Renderer&)>;
@@ -32,7 +35,14 @@ class RenderQueue {
   // For streaming sessions, which keep at most one job queued each (their number is bounded by
   // --max-streams): never refused for depth. false only while stopping.
   bool push(Job job);
-  // Runs the queued jobs, then stops; jobs still queued at `deadline` are dropped unrun.
+  // From a job, on the render thread: `work` runs on an encoder thread while the render thread
+  // takes the next job. At most kFollowUpsInFlight wait or run at once; past that the render
+  // thread waits for one to end, so the frames in flight (one rendering, that many encoding)
+  // and their memory stay bounded. The job's admitted bytes are released when its follow-ups
+  // have run. Called from any other thread, `work` runs there and then.
+  static constexpr size_t kEncoders = 2, kFollowUpsInFlight = 2;
+  void then(std::function<void()> work);
+  // Runs the queued jobs and their follow-ups, then stops; jobs still queued at `deadline` are dropped unrun.
   void stop(std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max());
   // Runs on the render thread after the last job, before the renderer is destroyed: where
   // GPU objects that jobs kept (cached scenes) must be released.
@@ -70,6 +80,21 @@ class RenderQueue {
   std::condition_variable ready_cv_;
   std::atomic<uint64_t> validation_messages_{0};
   std::atomic<uint64_t> nonfinite_values_{0};
+  // The running job's admitted bytes, and whether a follow-up took them (render thread only).
+  std::atomic<std::thread::id> render_thread_{};
+  uint64_t running_bytes_ = 0;
+  bool running_handed_ = false;
+  // Follow-ups: waiting or running, guarded by mu_.
+  struct FollowUp {
+    std::function<void()> work;
+    uint64_t bytes;
+  };
+  std::deque<FollowUp> follow_ups_;
+  size_t follow_ups_in_flight_ = 0;
+  bool encoders_stopping_ = false;
+  std::condition_variable follow_cv_, slot_cv_;
+  void encode_loop();
+  std::vector<std::thread> encoders_;
   std::thread thread_;
 };
 

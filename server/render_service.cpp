@@ -71,18 +71,28 @@ uint64_t upload_bytes(const scene::Scene& s) {
   return b;
 }
 // What a rendered frame answers (HTTP and stream frames alike): its passes, the effects that ran,
-// its memory and samples, and its image encoded.
-void answer_frame(RenderReply& reply, const RenderResult& r, const protocol::RenderParams& params) {
+// its memory and samples, and its image, to be encoded (RenderReply::encode).
+void answer_frame(RenderReply& reply, RenderResult&& r, const protocol::RenderParams& params) {
   reply.passes = r.passes;
   for (auto& e : r.effects)
     if (e.added) reply.effects[e.name] = e.rung;
   reply.transient_bytes = r.transient_bytes;
   reply.samples = r.samples;
-  auto t = Clock::now();
-  reply.body = encode_image(r, params.encode_settings());
-  reply.encode_ms = ms_since(t);
   reply.content_type = protocol::content_type(params.format);
+  reply.encode_settings = params.encode_settings();
+  reply.frame = std::make_shared<const RenderResult>(std::move(r));
 }
+}  // namespace
+
+void RenderReply::encode() {
+  if (!frame) return;
+  auto t = Clock::now();
+  body = encode_image(*frame, encode_settings);
+  encode_ms = ms_since(t);
+  frame.reset();
+}
+
+namespace {
 std::string frame_what(const protocol::RenderParams& p) {
   return "the " + std::to_string(p.width) + "x" + std::to_string(p.height) + " frame (" + std::to_string(p.outputs.size()) +
          (p.outputs.size() == 1 ? " output, " : " outputs, ") + protocol::to_string(p.format) + ")";
@@ -204,7 +214,7 @@ std::optional<RenderReply> RenderService::refine(Renderer& renderer, const proto
     if (!r) return std::nullopt;
     RenderReply reply;
     reply.render_ms = r->wall_ms;  // every sample's, not only this job's
-    answer_frame(reply, *r, params);
+    answer_frame(reply, std::move(*r), params);
     return reply;
   });
 }
@@ -254,7 +264,7 @@ RenderReply RenderService::render_frame(Renderer& renderer, const SceneBody& bod
   }
   RenderResult r = renderer.render(*gpu, settings);
   reply.render_ms = ms_since(t);
-  answer_frame(reply, r, params);
+  answer_frame(reply, std::move(r), params);
   return reply;
 }
 

@@ -642,25 +642,42 @@ class Session : public std::enable_shared_from_this<Session> {
             {"vendor_id", q.vendor_id}, {"device_id", q.device_id}};
   }
 
-  // A job for the render thread whose answer `make` builds there; whatever it throws becomes a
-  // problem, and the answer goes back through this session's executor.
+  // What `build` answers, or the problem it throws as the answer.
+  template <class Build>
+  static Response guarded(const char* what, unsigned version, Build&& build) {
+    try {
+      return build();
+    } catch (const Problem& p) {
+      return problem_response(p, version, true);
+    } catch (const RenderError& e) {
+      return problem_response(protocol::to_problem(e), version, true);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "showroomd: %s failed: %s\n", what, e.what());
+      return problem_response(Problem(500, "render-failed", "Render failed", std::string("the ") + what + " failed: " + e.what()),
+                              version, true);
+    }
+  }
+
+  // A job for the render thread: `make` does the GPU's part there and returns the rest of the
+  // answer, which runs on an encoder thread (RenderQueue::then: encoding, headers). Whatever
+  // either throws becomes a problem; the answer goes back through this session's executor.
   template <class Make>
   void enqueue_job(const char* what, uint64_t bytes, unsigned version, Make make) {
     auto self = shared_from_this();
     auto exec = stream_.get_executor();
     auto admitted = server_.queue->admit(
         [self, exec, what, version, make = std::move(make)](Renderer& r) mutable {
-          Response res;
-          try {
-            res = make(r);
-          } catch (const Problem& p) {
-            res = problem_response(p, version, true);
-          } catch (const std::exception& e) {
-            std::fprintf(stderr, "showroomd: %s failed: %s\n", what, e.what());
-            res = problem_response(
-                Problem(500, "render-failed", "Render failed", std::string("the ") + what + " failed: " + e.what()), version, true);
-          }
-          net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
+          auto deliver = [self, exec](Response res) {
+            net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
+          };
+          std::function<Response()> finish;
+          Response failure = guarded(what, version, [&] {
+            finish = make(r);
+            return Response{};
+          });
+          if (!finish) return deliver(std::move(failure));
+          self->server_.queue->then(
+              [deliver, what, version, finish = std::move(finish)] { deliver(guarded(what, version, finish)); });
         },
         bytes);
     if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
@@ -671,32 +688,38 @@ class Session : public std::enable_shared_from_this<Session> {
     // Its body and its frame; what the scene decodes to is checked against --max-request-mb on the way.
     uint64_t bytes = body.bytes.size() + (params.explain ? 0 : estimate_frame_bytes(params.frame_settings()));
     enqueue_job("renderer", bytes, version, [srv, body = std::move(body), params, who, version](Renderer& r) {
-      RenderReply reply = srv->service->render(r, body, params, who);
-      if (!params.explain) srv->metrics.render(reply, "http");
+      RenderReply rendered = srv->service->render(r, body, params, who);
+      if (!params.explain) srv->metrics.render(rendered, "http");
       srv->renders++;
-      Response res{http::status::ok, version};
-      res.set(http::field::content_type, reply.content_type);
-      std::ostringstream timing;
-      for (size_t i = 0; i < reply.passes.size(); ++i)
-        timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms;
-      if (reply.samples > 1) timing << ", samples;desc=\"" << reply.samples << "\"";  // the durations sum over them
-      if (!reply.passes.empty()) res.set("Server-Timing", timing.str());
-      if (reply.transient_bytes) res.set("X-Showroom-Transient-Bytes", std::to_string(reply.transient_bytes));
-      std::string effects;  // "ao=hbao-8"; "none" when no effect ran
-      for (auto& [name, rung] : reply.effects) effects += (effects.empty() ? "" : ", ") + name + "=" + rung;
-      res.set("X-Showroom-Effects", effects.empty() ? "none" : effects);
-      std::ostringstream stages;
-      stages << "import;dur=" << reply.import_ms << ", upload;dur=" << reply.upload_ms << ", render;dur=" << reply.render_ms
-             << ", encode;dur=" << reply.encode_ms;
-      res.set("X-Showroom-Stages", stages.str());
-      size_t shown = 0;
-      for (const auto& w : reply.warnings) {
-        if (++shown > 20) break;
-        res.insert(http::field::warning, "299 showroomd \"" + header_safe(protocol::printable(w, 400)) + "\"");
-      }
-      res.body().assign(reply.body.begin(), reply.body.end());
-      return res;
+      return [reply = std::move(rendered), version]() mutable { return render_response(reply, version); };
     });
+  }
+
+  // A rendered frame's answer: encoded here, off the render thread.
+  static Response render_response(RenderReply& reply, unsigned version) {
+    reply.encode();
+    Response res{http::status::ok, version};
+    res.set(http::field::content_type, reply.content_type);
+    std::ostringstream timing;
+    for (size_t i = 0; i < reply.passes.size(); ++i)
+      timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms;
+    if (reply.samples > 1) timing << ", samples;desc=\"" << reply.samples << "\"";  // the durations sum over them
+    if (!reply.passes.empty()) res.set("Server-Timing", timing.str());
+    if (reply.transient_bytes) res.set("X-Showroom-Transient-Bytes", std::to_string(reply.transient_bytes));
+    std::string effects;  // "ao=hbao-8"; "none" when no effect ran
+    for (auto& [name, rung] : reply.effects) effects += (effects.empty() ? "" : ", ") + name + "=" + rung;
+    res.set("X-Showroom-Effects", effects.empty() ? "none" : effects);
+    std::ostringstream stages;
+    stages << "import;dur=" << reply.import_ms << ", upload;dur=" << reply.upload_ms << ", render;dur=" << reply.render_ms
+           << ", encode;dur=" << reply.encode_ms;
+    res.set("X-Showroom-Stages", stages.str());
+    size_t shown = 0;
+    for (const auto& w : reply.warnings) {
+      if (++shown > 20) break;
+      res.insert(http::field::warning, "299 showroomd \"" + header_safe(protocol::printable(w, 400)) + "\"");
+    }
+    res.body().assign(reply.body.begin(), reply.body.end());
+    return res;
   }
 
   // Every rung of an effect and its reference on one frame: long work on the render thread.
@@ -705,10 +728,12 @@ class Session : public std::enable_shared_from_this<Session> {
     uint64_t bytes = 2 * estimate_frame_bytes(params.frame_settings());
     enqueue_job("ladder", bytes, version, [srv, params, effect, frames, svg, who = who_, version](Renderer& r) {
       LadderResult l = srv->service->ladder(r, params, effect, frames, who);
-      Response res{http::status::ok, version};
-      res.set(http::field::content_type, svg ? "image/svg+xml" : "application/json");
-      res.body() = svg ? protocol::ladder_svg(l) : protocol::json_text(protocol::ladder_json(l)) + "\n";
-      return res;
+      return [l = std::move(l), svg, version] {
+        Response res{http::status::ok, version};
+        res.set(http::field::content_type, svg ? "image/svg+xml" : "application/json");
+        res.body() = svg ? protocol::ladder_svg(l) : protocol::json_text(protocol::ladder_json(l)) + "\n";
+        return res;
+      };
     });
   }
 

@@ -54,6 +54,20 @@ json frame_header(int64_t seq, const protocol::RenderParams& params, const Rende
           {"bytes", reply.body.size()}};
 }
 
+// A rendered frame encoded (on an encoder thread): its header and image, or an error message
+// and no image.
+std::pair<json, std::shared_ptr<std::string>> encoded_frame(RenderReply& reply, int64_t seq, const protocol::RenderParams& params) {
+  try {
+    reply.encode();
+  } catch (const RenderError& e) {
+    Problem p = protocol::to_problem(e);
+    return {error_message(seq, p.status, p.detail()), nullptr};
+  } catch (const std::exception& e) {
+    return {error_message(seq, 500, e.what()), nullptr};
+  }
+  return {frame_header(seq, params, reply), std::make_shared<std::string>(reply.body.begin(), reply.body.end())};
+}
+
 // The next frame count of a refinement that has `done` samples: 4, 16, 64, 256.
 uint32_t next_refined_frame(uint32_t done) {
   uint32_t n = 4;
@@ -251,29 +265,33 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     refined_ = 0;
     int64_t seq = seq_;
     bool queued = server_.queue->push([self, exec, srv, params, seq, who = who_](Renderer& r) {
-      json head;
-      std::shared_ptr<std::string> image;
       uint32_t limit = 1;
+      auto deliver = [self, exec](json head, std::shared_ptr<std::string> image, uint32_t limit) {
+        net::post(exec, [self, text = protocol::json_text(head), image, limit] {
+          if (!image) return self->send_text(text, true);
+          if (!self->dirty_) self->refine_limit_ = limit;
+          self->enqueue({std::make_shared<const std::string>(text), false, false, true});
+          self->enqueue({image, true, true});
+        });
+      };
+      std::optional<RenderReply> reply;
       try {
         // The environment this session renders with now: a DELETE of it answers 409 meanwhile.
         srv->service->environments().check_visible(params.environment.id, who);
         srv->service->environments().use(reinterpret_cast<uintptr_t>(self.get()), params.environment.id);
-        RenderReply reply = srv->service->render(r, SceneBody{}, params, who);
-        srv->metrics.render(reply, "stream");
+        reply = srv->service->render(r, SceneBody{}, params, who);
+        srv->metrics.render(*reply, "stream");
         srv->renders++;
         limit = r.refine_limit(params.frame_settings(), 256);
-        head = frame_header(seq, params, reply);
-        image = std::make_shared<std::string>(reply.body.begin(), reply.body.end());
       } catch (const Problem& p) {
-        head = error_message(seq, p.status, p.detail());
+        return deliver(error_message(seq, p.status, p.detail()), nullptr, limit);
       } catch (const std::exception& e) {
-        head = error_message(seq, 500, e.what());
+        return deliver(error_message(seq, 500, e.what()), nullptr, limit);
       }
-      net::post(exec, [self, text = protocol::json_text(head), image, limit] {
-        if (!image) return self->send_text(text, true);
-        if (!self->dirty_) self->refine_limit_ = limit;
-        self->enqueue({std::make_shared<const std::string>(text), false, false, true});
-        self->enqueue({image, true, true});
+      // Encoded off the render thread, which takes the next job meanwhile.
+      srv->queue->then([deliver, reply = std::move(*reply), params, seq, limit]() mutable {
+        auto [head, image] = encoded_frame(reply, seq, params);
+        deliver(std::move(head), std::move(image), limit);
       });
     });
     if (!queued) in_flight_ = false;
@@ -294,45 +312,49 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     int64_t seq = seq_;
     bool queued = server_.queue->push([self, exec, srv, params, seq, k, count, cap, gen, acc = refinement_,
                                        generation = generation_, who = who_](Renderer& r) {
-      json head;
-      std::shared_ptr<std::string> image;
-      bool failed = false;
       // The sums were freed (a refinement that was done, then given a higher cap): start over.
       bool restart = k > 0 && acc->samples != k;
-      if (generation->load() == gen && !restart) {  // else a message came after this was queued: nothing to do
-        try {
-          if (k == 0) acc->samples = 0;  // the view changed since the last refinement: start over
-          std::optional<RenderReply> reply = srv->service->refine(r, params, *acc, count, who);
-          if (reply) {
-            srv->renders++;
-            srv->metrics.render(*reply, "stream");
-            head = frame_header(seq, params, *reply);
-            image = std::make_shared<std::string>(reply->body.begin(), reply->body.end());
-            if (count >= cap) r.end_refinement(*acc);  // done: its sums are not needed (release_sums is then a no-op)
+      auto deliver = [self, exec, gen, restart](json head, std::shared_ptr<std::string> image, bool failed) {
+        net::post(exec, [self, text = protocol::json_text(head), image, gen, failed, restart] {
+          if (self->generation_->load() != gen || restart) {  // the state changed meanwhile: the old view's frame is not sent
+            if (restart) self->refined_ = 0;
+            self->in_flight_ = false;
+            return self->maybe_render();
           }
-        } catch (const Problem& p) {
-          head = error_message(seq, p.status, p.detail()), failed = true;
-        } catch (const std::exception& e) {
-          head = error_message(seq, 500, e.what()), failed = true;
+          ++self->refined_;
+          if (failed) {  // the refinement stops; the frame already sent stands
+            self->refine_limit_ = 1;
+            return self->send_text(text, true);
+          }
+          if (!image) {
+            self->in_flight_ = false;
+            return self->maybe_render();
+          }
+          self->enqueue({std::make_shared<const std::string>(text), false, false, true});
+          self->enqueue({image, true, true});
+        });
+      };
+      if (generation->load() != gen || restart) return deliver(json(), nullptr, false);  // a message came after this was queued
+      std::optional<RenderReply> reply;
+      try {
+        if (k == 0) acc->samples = 0;  // the view changed since the last refinement: start over
+        reply = srv->service->refine(r, params, *acc, count, who);
+        if (reply) {
+          srv->renders++;
+          srv->metrics.render(*reply, "stream");
+          if (count >= cap) r.end_refinement(*acc);  // done: its sums are not needed (release_sums is then a no-op)
         }
+      } catch (const Problem& p) {
+        return deliver(error_message(seq, p.status, p.detail()), nullptr, true);
+      } catch (const std::exception& e) {
+        return deliver(error_message(seq, 500, e.what()), nullptr, true);
       }
-      net::post(exec, [self, text = protocol::json_text(head), image, gen, failed, restart] {
-        if (self->generation_->load() != gen || restart) {  // the state changed meanwhile: the old view's frame is not sent
-          if (restart) self->refined_ = 0;
-          self->in_flight_ = false;
-          return self->maybe_render();
-        }
-        ++self->refined_;
-        if (failed) {  // the refinement stops; the frame already sent stands
-          self->refine_limit_ = 1;
-          return self->send_text(text, true);
-        }
-        if (!image) {
-          self->in_flight_ = false;
-          return self->maybe_render();
-        }
-        self->enqueue({std::make_shared<const std::string>(text), false, false, true});
-        self->enqueue({image, true, true});
+      if (!reply) return deliver(json(), nullptr, false);
+      // Encoded off the render thread, which takes the next job meanwhile.
+      srv->queue->then([deliver, reply = std::move(*reply), params, seq]() mutable {
+        auto [head, image] = encoded_frame(reply, seq, params);
+        bool failed = image == nullptr;
+        deliver(std::move(head), std::move(image), failed);
       });
     });
     if (!queued) in_flight_ = false;

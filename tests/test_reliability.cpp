@@ -204,6 +204,47 @@ TEST(RenderQueue, AdmittedBytesAreBounded) {
   EXPECT_EQ(alone.admit([](Renderer&) {}, 64 << 20), Admit::ok);
 }
 
+// What a job hands on with then() (encoding) runs off the render thread, which takes the next
+// job meanwhile; at most kFollowUpsInFlight follow-ups exist, past that the render thread waits;
+// a job's admitted bytes are held until its follow-up has run.
+TEST(RenderQueue, FollowUpsOverlapTheNextJobAndAreBounded) {
+  vk::ContextOptions o;
+  o.validation = true;
+  server::RenderQueue q(o, 16);
+  q.wait_ready();
+  ASSERT_EQ(server::RenderQueue::kFollowUpsInFlight, 2u);
+  std::promise<void> release;
+  std::shared_future<void> gate = release.get_future().share();
+  std::atomic<int> started{0}, done{0};
+  std::atomic<bool> on_render_thread{false};
+  std::thread::id render_thread;
+  for (int i = 0; i < 4; ++i)
+    ASSERT_EQ(q.admit(
+                  [&, gate](Renderer&) {
+                    render_thread = std::this_thread::get_id();
+                    started++;
+                    q.then([&, gate] {
+                      on_render_thread = on_render_thread || std::this_thread::get_id() == render_thread;
+                      gate.wait();
+                      done++;
+                    });
+                  },
+                  1 << 20),
+              server::RenderQueue::Admit::ok);
+  // Jobs 0 and 1 handed their follow-ups on and job 2 waits in then(): job 3 has not started.
+  for (int i = 0; i < 200 && started < 3; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(started.load(), 3);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_EQ(started.load(), 3);
+  EXPECT_EQ(done.load(), 0);
+  EXPECT_EQ(q.admitted_bytes(), uint64_t(4 << 20));  // two in follow-ups, one running, one queued
+  release.set_value();
+  q.stop();
+  EXPECT_EQ(done.load(), 4);
+  EXPECT_FALSE(on_render_thread.load());
+  EXPECT_EQ(q.admitted_bytes(), 0u);
+}
+
 // --max-connections: beyond it a connection is answered 503 and closed; when the held ones go,
 // the daemon serves again.
 TEST(Reliability, ConnectionLimit) {
