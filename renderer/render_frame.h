@@ -18,6 +18,7 @@ struct Renderer::Frame {
   double compile_ms = 0.0;  // declare, cull, lifetimes and memory plan
   std::map<ResourceId, VkDeviceSize> inspect_offset;  // where each inspected image is copied
   std::vector<effects::EffectRun> effects;             // what each effect of the registry did
+  size_t scene_lights = 0;                             // the lights before culling (f.lights: after)
 };
 
 }  // namespace showroom

@@ -99,6 +99,33 @@ std::unique_ptr<GpuScene> Renderer::upload(const scene::Scene& scene) {
   return std::make_unique<GpuScene>(up, scene);
 }
 
+namespace {
+// Whether a sphere reaches into the frustum of a view-projection (Vulkan clip space, 0 <= z <= w;
+// planes after Gribb and Hartmann). A plane that degenerates (an infinite far plane) cuts nothing;
+// a NaN keeps the sphere.
+bool sphere_in_frustum(const glm::mat4& vp, glm::vec3 centre, float radius) {
+  glm::mat4 rows = glm::transpose(vp);
+  const glm::vec4 planes[] = {rows[3] + rows[0], rows[3] - rows[0], rows[3] + rows[1], rows[3] - rows[1], rows[2], rows[3] - rows[2]};
+  for (const glm::vec4& p : planes) {
+    float len = glm::length(glm::vec3(p));
+    if (!(len > 1e-30f)) continue;
+    if ((glm::dot(glm::vec3(p), centre) + p.w) / len < -radius) return false;
+  }
+  return true;
+}
+
+// The lights that can reach what the view sees: a point or spot light whose range misses the
+// frustum lights no visible point, and a light that emits nothing lights none; neither costs
+// the light loop anything.
+std::vector<scene::Light> lights_in_view(std::vector<scene::Light> lights, const glm::mat4& view_proj) {
+  std::erase_if(lights, [&](const scene::Light& l) {
+    if (!(l.intensity > 0.0f) || !(glm::max(l.color.r, glm::max(l.color.g, l.color.b)) > 0.0f)) return true;
+    return l.type != scene::LightType::directional && l.range > 0.0f && !sphere_in_frustum(view_proj, l.position, l.range);
+  });
+  return lights;
+}
+}  // namespace
+
 std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup& f, const FrameSettings& params,
                                               std::vector<effects::EffectRun>* report, ResourceId* depth) const {
   // Every pass is declared; what no requested output reaches is culled by compile(). Passes
@@ -201,6 +228,8 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
 
   gpu::FrameUniforms u = frame_uniforms(view, w, h);
   std::vector<scene::Light> lights = frame_lights(scene);
+  fr.scene_lights = lights.size();
+  lights = lights_in_view(std::move(lights), view.proj * view.view);
   if (lights.size() > DeviceResources::kMaxLights) lights.resize(DeviceResources::kMaxLights);
   StageGeometry stage = frame_stage(scene, params);
   const environment::GpuEnvironment* env = frame_environment(params.environment);
@@ -299,6 +328,8 @@ nlohmann::json Renderer::explain(const GpuScene& gpu, const FrameSettings& reque
   j["effects"] = effects_json(fr.effects);
   j["format"] = to_string(params.format);
   j["compile_ms"] = fr.compile_ms;
+  // The light loop's lights: those that reach the view, of the scene's (or the studio rig's).
+  j["lights"] = {{"scene", fr.scene_lights}, {"shaded", fr.setup.lights.size()}};
   return j;
 }
 

@@ -272,6 +272,45 @@ TEST(Render, TexturesHaveNoSeamAlongTriangleEdges) {
   EXPECT_GT(checked, 200);
 }
 
+// Lights that reach nothing the view sees cost the light loop nothing: a point light whose range
+// lies behind the camera and one that emits nothing are dropped (explain's "lights"), and the
+// frame is the same without them; a light without a range, however far, and ones whose range
+// reaches into the view stay.
+TEST(Render, LightsOutOfViewAreCulled) {
+  auto scene_with = [](bool extra) {
+    auto b = test::quad_scene(0.0f, 1.0f);
+    nlohmann::json lights = {{{"type", "point"}, {"intensity", 5.0}, {"range", 3.0}},
+                             {{"type", "point"}, {"intensity", 5.0}},
+                             {{"type", "point"}, {"intensity", 2.0}, {"range", 1.0}}};
+    auto at = [&](double x, double z, int light) {
+      return b.node({{"translation", {x, 0.0, z}}, {"extensions", {{"KHR_lights_punctual", {{"light", light}}}}}});
+    };
+    std::vector<int> roots{0, at(0.0, 1.0, 0), at(40.0, 1.0, 1), at(0.5, 0.5, 2)};
+    if (extra) {
+      lights.push_back({{"type", "point"}, {"intensity", 50.0}, {"range", 2.0}});  // behind the camera
+      lights.push_back({{"type", "spot"}, {"intensity", 0.0}, {"spot", nlohmann::json::object()}});  // emits nothing
+      roots.push_back(at(0.0, 9.0, 3));
+      roots.push_back(at(0.0, 1.0, 4));
+    }
+    b.j["extensionsUsed"] = {"KHR_lights_punctual"};
+    b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", lights}}}};
+    b.j["scenes"] = {{{"nodes", roots}}};
+    return scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  };
+  scene::Scene with = scene_with(true), without = scene_with(false);
+  ASSERT_EQ(with.lights.size(), 5u);
+  auto p = params(64, 64);
+  p.eye = std::array<float, 3>{0, 0, 5};
+  p.target = std::array<float, 3>{0, 0, 0};
+  auto gw = renderer().upload(with), go = renderer().upload(without);
+  nlohmann::json j = renderer().explain(*gw, p.frame_settings());
+  EXPECT_EQ(j["lights"]["scene"], 5);
+  EXPECT_EQ(j["lights"]["shaded"], 3);
+  EXPECT_EQ(renderer().explain(*go, p.frame_settings())["lights"]["shaded"], 3);
+  auto a = renderer().render(*gw, p.frame_settings()), b = renderer().render(*go, p.frame_settings());
+  EXPECT_EQ(a.rgba8, b.rgba8);
+}
+
 // The per-frame descriptor arena was one pool of 64 sets: running out was a 500. It grows now.
 TEST(Render, DescriptorArenaGrowsPastOnePool) {
   VkDevice dev = test::renderer().context().device();
