@@ -11,14 +11,15 @@ RenderQueue::RenderQueue(const vk::ContextOptions& options, size_t capacity) : c
 
 void RenderQueue::then(std::function<void()> work) {
   if (std::this_thread::get_id() != render_thread_) return work();
+  // One follow-up per job carries its bytes (a second would get none: one call per job is meant).
   uint64_t bytes = running_handed_ ? 0 : running_bytes_;
-  running_handed_ = true;
   {
     std::unique_lock lock(mu_);
     slot_cv_.wait(lock, [&] { return follow_ups_in_flight_ < kFollowUpsInFlight; });
-    ++follow_ups_in_flight_;
     follow_ups_.push_back({std::move(work), bytes});
+    ++follow_ups_in_flight_;
   }
+  running_handed_ = true;  // only once queued: else the job's end releases them
   follow_cv_.notify_one();
 }
 
@@ -113,6 +114,8 @@ void RenderQueue::run(vk::ContextOptions options) {
       std::lock_guard lock(mu_);
       admitted_ -= entry.bytes;
     }
+    running_bytes_ = 0;  // a then() outside a job (after_job, on_shutdown) carries nothing
+    running_handed_ = true;
     validation_messages_ = renderer->context().validation_messages();
     nonfinite_values_ = renderer->nonfinite_values();
     if (after_job) after_job();

@@ -38,8 +38,8 @@ class RenderQueue {
   // From a job, on the render thread: `work` runs on an encoder thread while the render thread
   // takes the next job. At most kFollowUpsInFlight wait or run at once; past that the render
   // thread waits for one to end, so the frames in flight (one rendering, that many encoding)
-  // and their memory stay bounded. The job's admitted bytes are released when its follow-ups
-  // have run. Called from any other thread, `work` runs there and then.
+  // and their memory stay bounded. The job's admitted bytes are released when its follow-up
+  // has run (one then() per job). Called from any other thread, `work` runs there and then.
   static constexpr size_t kEncoders = 2, kFollowUpsInFlight = 2;
   void then(std::function<void()> work);
   // Runs the queued jobs and their follow-ups, then stops; jobs still queued at `deadline` are dropped unrun.

@@ -59,13 +59,13 @@ json frame_header(int64_t seq, const protocol::RenderParams& params, const Rende
 std::pair<json, std::shared_ptr<std::string>> encoded_frame(RenderReply& reply, int64_t seq, const protocol::RenderParams& params) {
   try {
     reply.encode();
+    return {frame_header(seq, params, reply), std::make_shared<std::string>(reply.body.begin(), reply.body.end())};
   } catch (const RenderError& e) {
     Problem p = protocol::to_problem(e);
     return {error_message(seq, p.status, p.detail()), nullptr};
   } catch (const std::exception& e) {
     return {error_message(seq, 500, e.what()), nullptr};
   }
-  return {frame_header(seq, params, reply), std::make_shared<std::string>(reply.body.begin(), reply.body.end())};
 }
 
 // The next frame count of a refinement that has `done` samples: 4, 16, 64, 256.

@@ -217,7 +217,7 @@ TEST(RenderQueue, FollowUpsOverlapTheNextJobAndAreBounded) {
   std::shared_future<void> gate = release.get_future().share();
   std::atomic<int> started{0}, done{0};
   std::atomic<bool> on_render_thread{false};
-  std::thread::id render_thread;
+  std::atomic<std::thread::id> render_thread{};
   for (int i = 0; i < 4; ++i)
     ASSERT_EQ(q.admit(
                   [&, gate](Renderer&) {
