@@ -1,7 +1,5 @@
 #include "render_service.h"
 
-#include "traced_pick.h"
-
 #include <chrono>
 #include <cstdio>
 

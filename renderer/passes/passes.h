@@ -248,7 +248,6 @@ class LightingPass {
   // The features (SR_FEATURE_*) a frame's lighting uses, from its constants and lights: its
   // pipeline variant. `ao_half`: the ambient visibility comes at half size.
   static uint32_t features(const FrameSetup& f, bool ao_half);
-  size_t variants_made() const { return variants_.size(); }
 
  private:
   // One pipeline per feature set, made when a frame first needs it (render thread only).
