@@ -679,6 +679,18 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
     q += 2;
   }
   for (ResourceId o : outputs_) transition(o, all, kTransferSrc, false);
+  // A history image's last use is past the last pass (the next frame's), so the loop above never
+  // inspects it: here, before it is left readable.
+  std::vector<ResourceId> history_inspected;
+  for (auto& h : plan.history)
+    if (!is_output(h.current) && inspected(h.current)) {
+      transition(h.current, all, kTransferSrc, false);
+      history_inspected.push_back(h.current);
+    }
+  if (!history_inspected.empty()) {
+    flush();
+    for (ResourceId id : history_inspected) inspect_(cmd, id, *images_[id]);
+  }
   // Imported images go back to the layout they came in.
   for (ResourceId id = 0; id < n; ++id)
     if (resources_[id].lifetime == Lifetime::imported && !resources_[id].buffer && live_[id] &&

@@ -222,7 +222,12 @@ TEST(GraphGpu, HistoryCarriesTheLastFrame) {
           h.resample.record_views(cmd, h.f, {res.view(prev)});
         });
     g.add_output(out);
+    // The NaN and Inf check sees the history image too (its last use is the next frame's).
+    std::vector<ResourceId> inspected;
+    g.set_inspection([&](VkCommandBuffer, ResourceId id, const vk::Image&) { inspected.push_back(id); });
     h.run(g);
+    EXPECT_NE(std::find(inspected.begin(), inspected.end(), now), inspected.end()) << frame;
+    EXPECT_NE(std::find(inspected.begin(), inspected.end(), out), inspected.end()) << frame;
     EXPECT_EQ(g.executed_pass_count(), 2u) << "the history write is a root";
     EXPECT_EQ(valid, frame > 0) << frame;
     float expected = frame == 0 ? 0.0f : 0.1f * float(frame);
