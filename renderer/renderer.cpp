@@ -153,18 +153,41 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   // The environment's light before occlusion, when an effect left it.
   auto ambient_d = board.find("ambient.diffuse"), ambient_s = board.find("ambient.specular");
   passes::LightTargets ambient{ambient_d == board.end() ? 0 : ambient_d->second, ambient_s == board.end() ? 0 : ambient_s->second};
-  passes::LightTargets light =
-      lighting_->add(g, f, gb, ao == board.end() ? 0 : ao->second, shadow == board.end() ? 0 : shadow->second, ambient);
-  board["lighting.diffuse"] = light.diffuse;
-  board["lighting.specular"] = light.specular;
-  effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);
-  light = {board.at("lighting.diffuse"), board.at("lighting.specular")};
-  ResourceId hdr = combine_->add(g, f, gb, light);
-  if (!f.blend_draws.empty()) forward_->add(g, f, gb.depth, hdr);
-  board["hdr"] = hdr;
-  effects::add_stage(effects_, effects::Stage::post, frame, *report);
-  hdr = board.at("hdr");
-  ResourceId color = tonemap_->add(g, f, hdr);
+  ResourceId ao_id = ao == board.end() ? 0 : ao->second, shadow_id = shadow == board.end() ? 0 : shadow->second;
+  // The diffuse and specular light are kept apart only for a frame that reads them apart (their
+  // AOVs, an effect on the light); else the lighting writes the HDR image itself and combine
+  // draws only the backdrop.
+  bool light_apart = std::any_of(params.outputs.begin(), params.outputs.end(),
+                                 [](Output o) { return o == Output::diffuse || o == Output::specular; }) ||
+                     effects::stage_called_for(effects_, effects::Stage::after_lighting, frame);
+  passes::LightTargets light{0, 0};
+  ResourceId hdr = 0, color = 0;
+  if (light_apart) {
+    light = lighting_->add(g, f, gb, ao_id, shadow_id, ambient);
+    board["lighting.diffuse"] = light.diffuse;
+    board["lighting.specular"] = light.specular;
+    effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);
+    light = {board.at("lighting.diffuse"), board.at("lighting.specular")};
+    hdr = combine_->add(g, f, gb, light);
+  } else {
+    // When nothing reads the HDR image either (a display colour, no forward-blended materials, no
+    // post effect), the same pass tone-maps it: the lighting writes the display image.
+    bool display = params.color == ColorEncoding::display && f.blend_draws.empty() &&
+                   !effects::stage_called_for(effects_, effects::Stage::post, frame);
+    ResourceId target = lighting_->add_combined(g, f, gb, ao_id, shadow_id, ambient, combine_->backdrop_source(g, f), display);
+    combine_->add_backdrop(g, f, gb, target, display);
+    (display ? color : hdr) = target;
+    effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);  // reports why each is off
+  }
+  if (!color) {
+    if (!f.blend_draws.empty()) forward_->add(g, f, gb.depth, hdr);
+    board["hdr"] = hdr;
+    effects::add_stage(effects_, effects::Stage::post, frame, *report);
+    hdr = board.at("hdr");
+    color = tonemap_->add(g, f, hdr);
+  } else {
+    effects::add_stage(effects_, effects::Stage::post, frame, *report);  // reports why each is off
+  }
   board["display"] = color;
   effects::add_stage(effects_, effects::Stage::display, frame, *report);
   color = board.at("display");

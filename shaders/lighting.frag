@@ -5,38 +5,12 @@
 #include "reconstruct.glsl"
 #include "brdf.glsl"
 #include "ao_upsample.glsl"
-// Deferred light accumulation into separate diffuse (before albedo) and specular HDR targets.
-layout(set = 1, binding = 0) uniform sampler2D g_depth;
-layout(set = 1, binding = 1) uniform sampler2D g_albedo;
-layout(set = 1, binding = 2) uniform sampler2D g_normal;
-layout(set = 1, binding = 3) uniform sampler2D g_material;
-// Ambient visibility from the ao effect: at frame size (r), at half size packed with view z
-// (r, g: upsampled here, depth-aware, so no full-size pass runs for it), or a 1x1 white texel.
-layout(set = 1, binding = 4) uniform sampler2D g_ao;
-// The shadowed light's visibility (frame.counts.z) from the shadows effect, or a 1x1 white texel.
-layout(set = 1, binding = 5) uniform sampler2D g_shadow;
-// The environment's light before occlusion from the ibl effect (diffuse before albedo, and
-// specular) when frame.ambient_sky.w is 1; else 1x1 white texels, and the hemisphere of
-// frame.ambient_sky and ambient_ground.
-layout(set = 1, binding = 6) uniform sampler2D ibl_diffuse;
-layout(set = 1, binding = 7) uniform sampler2D ibl_specular;
-// The clear coat (gbuffer_coat.frag) when frame.ambient_ground.w is 1; else a 1x1 white texel.
-layout(set = 1, binding = 8) uniform sampler2D g_coat;
-// The sheen (gbuffer_sheen.frag) when frame.shading.y is 1; else a 1x1 white texel. The DFG table
-// gives its albedo.
-layout(set = 1, binding = 9) uniform sampler2D g_sheen;
-layout(set = 1, binding = 10) uniform sampler2D dfg;
-
+#include "lighting.glsl"
+// Deferred light accumulation into separate diffuse (before albedo) and specular HDR targets,
+// for the frames that read them apart (an AOV, an effect on the light); combine.frag adds them.
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_diffuse;
 layout(location = 1) out vec4 o_specular;
-
-float ambient_visibility(ivec2 px, float depth) {
-  ivec2 size = textureSize(g_ao, 0);
-  if (!feature(SR_FEATURE_AO_HALF, !all(equal(size, ivec2(frame.viewport.xy))) && !all(equal(size, ivec2(1))))) return texelFetch(g_ao, min(px, size - 1), 0).r;
-  float zc = view_z_from_depth(depth);
-  return zc == 0.0 || isnan(zc) || isinf(zc) ? 1.0 : ao_upsample(g_ao, px, zc);  // as ao_upsample.comp
-}
 
 void main() {
   ivec2 px = ivec2(gl_FragCoord.xy);
@@ -46,45 +20,8 @@ void main() {
     o_specular = vec4(0.0);
     return;
   }
-  vec4 alb = texelFetch(g_albedo, px, 0);
-  vec4 mat = texelFetch(g_material, px, 0);
-  Surface s;
-  s.position = world_position(gl_FragCoord.xy * frame.viewport.zw, depth);
-  s.normal = decode_normal(texelFetch(g_normal, px, 0).xy);
-  s.albedo = alb.rgb;
-  // The baked occlusion texture and screen-space AO estimate the same visibility: the smaller
-  // wins, so geometry that both see is not darkened twice.
-  s.occlusion = min(alb.a, ambient_visibility(px, depth));
-  s.metallic = mat.x;
-  s.reflectivity = mat.y;
-  s.roughness = mat.z;
-  coat_from_gbuffer(s, g_coat, px, mat.w);
-  vec3 v = view_direction(s.position);
-  sheen_from_gbuffer(s, g_sheen, dfg, px, mat.w, v);
-  vec3 ambient_diffuse, ambient_specular;
-  if (feature(SR_FEATURE_AMBIENT_MAPS, frame.ambient_sky.w > 0.5)) {
-    ambient_diffuse = texelFetch(ibl_diffuse, px, 0).rgb;
-    ambient_specular = texelFetch(ibl_specular, px, 0).rgb;
-  } else {
-    hemisphere_ambient(s, v, frame.ambient_sky.rgb, frame.ambient_ground.rgb, ambient_diffuse, ambient_specular);
-  }
   vec3 diffuse, specular;
-  ivec2 shadow_size = textureSize(g_shadow, 0);
-  float shadow = texelFetch(g_shadow, min(px, shadow_size - 1), 0).r;
-  shade_all(s, v, shadow, ambient_diffuse, ambient_specular, diffuse, specular);
-  if (feature(SR_FEATURE_CATCHER, true) && mat.w < 0.75 && (frame.counts.w & 3) == SR_STAGE_CATCHER) {
-    // The shadow catcher keeps only the darkening: its light over what it would get unshadowed
-    // and unoccluded (combine.frag darkens the backdrop by it).
-    vec3 open_diffuse, open_specular;
-    s.occlusion = 1.0;
-    shade_all(s, v, 1.0, ambient_diffuse, ambient_specular, open_diffuse, open_specular);
-    const vec3 kLuma = vec3(0.2126, 0.7152, 0.0722);
-    float open_light = dot(open_diffuse, kLuma);
-    float ratio = open_light > 0.0 ? clamp(dot(diffuse, kLuma) / open_light, 0.0, 1.0) : 1.0;
-    o_diffuse = vec4(vec3(ratio), 1.0);
-    o_specular = vec4(0.0, 0.0, 0.0, 1.0);
-    return;
-  }
+  light_pixel(px, depth, texelFetch(g_albedo, px, 0), texelFetch(g_material, px, 0), diffuse, specular);
   o_diffuse = vec4(diffuse, 1.0);
   o_specular = vec4(specular, 1.0);
 }

@@ -257,7 +257,8 @@ TEST(Aovs, GraphCullsPerOutputCombination) {
     Names opaque, blend;
   };
   std::vector<Case> cases = {
-      {{Output::color}, F::png, {"gbuffer", "ao.linearize", "ao.hbao", "ao.blur", "shadows.map", "shadows.lookup", "ibl.prefiltered", "lighting", "combine", "tonemap"}, {"gbuffer", "lighting", "combine", "forward_blend", "tonemap"}},
+      // Opaque: the lighting and combine write the display image themselves (no tonemap pass).
+      {{Output::color}, F::png, {"gbuffer", "ao.linearize", "ao.hbao", "ao.blur", "shadows.map", "shadows.lookup", "ibl.prefiltered", "lighting", "combine"}, {"gbuffer", "lighting", "combine", "forward_blend", "tonemap"}},
       {{Output::color}, F::exr, {"gbuffer", "ao.linearize", "ao.hbao", "ao.blur", "shadows.map", "shadows.lookup", "ibl.prefiltered", "lighting", "combine"}, {"gbuffer", "lighting", "combine", "forward_blend"}},
       {{Output::depth}, F::exr, {"gbuffer", "aov.depth"}, {"gbuffer", "aov.depth"}},
       {{Output::position}, F::exr, {"gbuffer", "aov.position"}, {"gbuffer", "aov.position"}},

@@ -96,8 +96,9 @@ TEST(Render, OpaqueSceneHasNoBlendPass) {
   auto s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
   auto gpu = renderer().upload(s);
   auto r = renderer().render(*gpu, params(64, 64).frame_settings());
-  // A quad has no floor of its own: stage=auto puts one under it.
-  EXPECT_EQ(names(r), (std::vector<std::string>{"gbuffer", "stage", "ao.linearize", "ao.hbao", "ao.blur", "shadows.map", "shadows.lookup", "ibl.prefiltered", "lighting", "combine", "tonemap"}));
+  // A quad has no floor of its own: stage=auto puts one under it. With nothing blended and no
+  // post effect, the lighting and combine tone-map the display image themselves.
+  EXPECT_EQ(names(r), (std::vector<std::string>{"gbuffer", "stage", "ao.linearize", "ao.hbao", "ao.blur", "shadows.map", "shadows.lookup", "ibl.prefiltered", "lighting", "combine"}));
 }
 
 // A plane facing the camera under one directional light along the view axis: Lambert says the
@@ -312,6 +313,77 @@ TEST(Render, LightsOutOfViewAreCulled) {
 }
 
 // The per-frame descriptor arena was one pool of 64 sets: running out was a 500. It grows now.
+// A frame that does not read the light apart has it combined in the lighting pass
+// (shaders/lighting_combined.frag), and tone-mapped there too when nothing reads the HDR image;
+// asking for the diffuse AOV too keeps the two light targets and combine.frag. The colour must be
+// the same either way, up to the half-float rounding of the targets, for every stage and backdrop
+// the combine handles, with and without the effects.
+TEST(Render, CombinedLightingMatchesTheLightKeptApart) {
+  auto pass_writes = [](const nlohmann::json& explain, const std::string& pass) {
+    std::vector<std::string> out;
+    for (auto& p : explain["passes"])
+      if (p["name"] == pass && p["runs"])
+        for (auto& w : p["writes"]) out.push_back(w["image"]);
+    return out;
+  };
+  // The default scene has glass, forward-blended over the HDR image (so it keeps its tonemap
+  // pass); the quad has nothing blended.
+  struct Case {
+    scene::Scene scene;
+    bool blended;
+  };
+  std::vector<Case> scenes;
+  scenes.push_back({scene::default_scene(), true});
+  scenes.push_back({scene::import_gltf(test::quad_scene().glb(), scene::Bundle{}, {}), false});
+  for (auto& [sc, blended] : scenes) {
+  auto gpu = renderer().upload(sc);
+  for (std::string q : {"quality=off", "quality=balanced", "stage=shadow-catcher&background=transparent",
+                        "stage=shadow-catcher&background=color", "stage=none&background=color", "background=transparent",
+                        "specular=blinn-phong&quality=off"}) {
+    std::map<std::string, std::string> query = protocol::parse_query_string(q + "&width=64&height=48&format=exr");
+    auto combined = protocol::RenderParams::from_query(query, protocol::Limits{});
+    query["output"] = "color,diffuse";
+    auto apart = protocol::RenderParams::from_query(query, protocol::Limits{});
+    // Which form ran: the lighting pass writes the HDR image itself, or the two light targets.
+    auto explained = [&](protocol::RenderParams p) {
+      return renderer().explain(*gpu, p.frame_settings());
+    };
+    EXPECT_EQ(pass_writes(explained(combined), "lighting"), (std::vector<std::string>{"hdr"})) << q;
+    EXPECT_EQ(pass_writes(explained(apart), "lighting"), (std::vector<std::string>{"light.diffuse", "light.specular"})) << q;
+    auto a = renderer().render(*gpu, combined.frame_settings());
+    auto b = renderer().render(*gpu, apart.frame_settings());
+    const OutputLayer *ca = a.layer(protocol::Output::color), *cb = b.layer(protocol::Output::color);
+    ASSERT_TRUE(ca && cb) << q;
+    ASSERT_EQ(ca->data.size(), cb->data.size());
+    double worst = 0, sum = 0;
+    for (size_t i = 0; i < ca->data.size(); ++i) {
+      ASSERT_TRUE(std::isfinite(ca->data[i])) << q;
+      double d = std::abs(double(ca->data[i]) - cb->data[i]) / std::max(1.0, std::abs(double(cb->data[i])));
+      worst = std::max(worst, d);
+      sum += cb->data[i];
+    }
+    EXPECT_GT(sum, 0.0) << q;       // something was drawn
+    EXPECT_LT(worst, 4e-3) << q;  // half floats keep 11 bits: 2^-11 of each of the two light terms
+
+    // A display colour is tone-mapped in the same pass; a post effect (none:copy, which copies the
+    // HDR image) keeps the HDR image and the tonemap pass. Within 1/255 of each other.
+    query = protocol::parse_query_string(q + "&width=64&height=48&format=png");
+    auto display = protocol::RenderParams::from_query(query, protocol::Limits{});
+    query["effects"] = "none:copy";
+    auto tonemapped = protocol::RenderParams::from_query(query, protocol::Limits{});
+    EXPECT_EQ(pass_writes(explained(display), "lighting"), (std::vector<std::string>{blended ? "hdr" : "color"})) << q;
+    EXPECT_EQ(pass_writes(explained(tonemapped), "tonemap"), (std::vector<std::string>{"color"})) << q;
+    auto c = renderer().render(*gpu, display.frame_settings());
+    auto d = renderer().render(*gpu, tonemapped.frame_settings());
+    ASSERT_EQ(c.rgba8.size(), d.rgba8.size());
+    int worst8 = 0;
+    for (size_t i = 0; i < c.rgba8.size(); ++i) worst8 = std::max(worst8, std::abs(int(c.rgba8[i]) - int(d.rgba8[i])));
+    EXPECT_LE(worst8, 1) << q;
+  }
+  }
+  EXPECT_EQ(renderer().context().validation_messages(), 0u);
+}
+
 TEST(Render, DescriptorArenaGrowsPastOnePool) {
   VkDevice dev = test::renderer().context().device();
   VkDescriptorSetLayout layout = vk::create_sampler_set_layout(dev, 4);

@@ -144,6 +144,10 @@ void validate(const std::vector<std::unique_ptr<Effect>>& effects, const FrameSe
 // with the reason it is off.
 const Rung* chosen_rung(const EffectInfo& info, const FrameSettings& settings, std::string* why);
 
+// Whether add_stage(stage) would add any effect to this frame (the frame's settings and content
+// as they are now).
+bool stage_called_for(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage, const EffectFrame& frame);
+
 // Adds the effects of `stage` that the settings enable and the frame calls for, in registry
 // order, and says for each what happened.
 void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage, EffectFrame& frame,

@@ -98,13 +98,26 @@ double effect_param(const FrameSettings& settings, const std::string& effect, co
   return p == it->second.params.end() ? fallback : p->second;
 }
 
+namespace {
+Stage rung_stage(const EffectInfo& info, const Rung* rung) { return rung && rung->stage ? *rung->stage : info.stage; }
+}  // namespace
+
+bool stage_called_for(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage, const EffectFrame& frame) {
+  for (auto& e : effects) {
+    std::string why;
+    const Rung* rung = chosen_rung(e->info(), frame.settings, &why);
+    if (rung && rung_stage(e->info(), rung) == stage && e->called_for(frame)) return true;
+  }
+  return false;
+}
+
 void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage, EffectFrame& frame,
                std::vector<EffectRun>& report) {
   for (auto& e : effects) {
     const EffectInfo& info = e->info();
     std::string why;
     const Rung* rung = chosen_rung(info, frame.settings, &why);
-    if ((rung && rung->stage ? *rung->stage : info.stage) != stage) continue;
+    if (rung_stage(info, rung) != stage) continue;
     EffectRun run{info.name, false, "", ""};
     if (!rung) {
       run.why = why;

@@ -1,20 +1,31 @@
-// Deferred lighting: every light and the studio ambient, into diffuse and specular HDR targets.
+// Deferred lighting: every light and the studio ambient, into diffuse and specular HDR targets,
+// or with combine's sum straight into the HDR image.
 #include "passes/passes.h"
 
 namespace showroom::passes {
 
+namespace {
+constexpr uint32_t kLightingInputs = 11;  // shaders/include/lighting.glsl's bindings
+}  // namespace
+
 LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared) : device_(device), shared_(shared) {
-  variant(0);  // the plainest frame's, so that the first frame does not wait for it
+  // The default frame's (a floor, the gradient backdrop, a display image), so that the first
+  // frame does not wait for it.
+  variant(SR_FEATURE_STAGE | SR_FEATURE_DISPLAY, true);
 }
 
-const FullscreenPass& LightingPass::variant(uint32_t features) const {
-  auto& v = variants_[features];
-  if (!v)
-    v = std::make_unique<FullscreenPass>(device_, shared_, "lighting.frag", 11, std::vector<VkFormat>{kHdrFormat, kHdrFormat},
-                                         FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED,
+const FullscreenPass& LightingPass::variant(uint32_t features, bool combined) const {
+  auto& v = variants_[{features, combined}];
+  if (!v) {
+    VkFormat combined_format = (features & SR_FEATURE_DISPLAY) ? kDisplayFormat : kHdrFormat;
+    std::vector<VkFormat> outputs = combined ? std::vector<VkFormat>{combined_format} : std::vector<VkFormat>{kHdrFormat, kHdrFormat};
+    v = std::make_unique<FullscreenPass>(device_, shared_, combined ? "lighting_combined.frag" : "lighting.frag",
+                                         kLightingInputs + (combined ? 2 : 0), outputs, FullscreenPass::Filter::point,
+                                         VK_FORMAT_UNDEFINED,
                                          1u << 10,  // the DFG table, linearly
                                          FullscreenPass::Pixels::geometry,  // nothing is lit where nothing was drawn: the clear
                                          vk::SpecConstants{{SR_FEATURES_CONSTANT_ID, features}});
+  }
   return *v;
 }
 
@@ -32,34 +43,59 @@ uint32_t LightingPass::features(const FrameSetup& f, bool ao_half) {
   return b;
 }
 
-LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
-                               ResourceId shadow, LightTargets ambient) const {
-  LightTargets t;
-  t.diffuse = g.create_image("light.diffuse", kHdrFormat);
-  t.specular = g.create_image("light.specular", kHdrFormat);
+std::vector<ResourceId> LightingPass::inputs(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
+                                             ResourceId shadow, LightTargets ambient) const {
   ResourceId white = 0;
   auto or_white = [&](ResourceId id) {
     if (!id && !white) white = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
     return id ? id : white;
   };
-  std::vector<ResourceId> inputs{gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow),
-                                 or_white(ambient.diffuse), or_white(ambient.specular), or_white(gb.coat), or_white(gb.sheen),
-                                 g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL)};
+  return {gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow),
+          or_white(ambient.diffuse), or_white(ambient.specular), or_white(gb.coat), or_white(gb.sheen),
+          g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL)};
+}
+
+namespace {
+// The pass's declaration and recording, both forms: `writes` are its colour targets.
+void add_lighting_pass(FrameGraph& g, const FrameSetup& f, const std::vector<ResourceId>& inputs,
+                       const std::vector<ResourceId>& writes,
+                       std::function<const FullscreenPass&(uint32_t ao_half_feature)> pipeline) {
   g.add_pass(
       "lighting",
       [&](PassBuilder& b) {
-        b.read(gb.depth, Use::depth_test_sampled);
+        b.read(inputs[0], Use::depth_test_sampled);
         for (size_t i = 1; i < inputs.size(); ++i) b.read(inputs[i]);
-        b.write_color(t.diffuse, true);
-        b.write_color(t.specular, true);
+        for (ResourceId w : writes) b.write_color(w, true);
       },
-      [this, &f, inputs, w = g.width(), h = g.height()](VkCommandBuffer cmd, const PassResources& res) {
+      [&f, inputs, pipeline, w = g.width(), h = g.height()](VkCommandBuffer cmd, const PassResources& res) {
         // The variant is chosen here, once the effects have set the frame's constants.
         const vk::Image& ao = res.image(inputs[4]);
         bool ao_half = !(ao.width() == w && ao.height() == h) && !(ao.width() == 1 && ao.height() == 1);
-        variant(features(f, ao_half)).record(cmd, res, f, inputs);
+        pipeline(LightingPass::features(f, ao_half)).record(cmd, res, f, inputs);
       });
+}
+}  // namespace
+
+LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
+                               ResourceId shadow, LightTargets ambient) const {
+  LightTargets t;
+  t.diffuse = g.create_image("light.diffuse", kHdrFormat);
+  t.specular = g.create_image("light.specular", kHdrFormat);
+  add_lighting_pass(g, f, inputs(g, f, gb, ao, shadow, ambient), {t.diffuse, t.specular},
+                    [this](uint32_t features) -> const FullscreenPass& { return variant(features, false); });
   return t;
+}
+
+ResourceId LightingPass::add_combined(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
+                                      ResourceId shadow, LightTargets ambient, ResourceId backdrop, bool display) const {
+  ResourceId hdr = display ? g.create_image("color", kDisplayFormat) : g.create_image("hdr", kHdrFormat);
+  std::vector<ResourceId> in = inputs(g, f, gb, ao, shadow, ambient);
+  in.push_back(gb.emission);
+  in.push_back(backdrop);
+  add_lighting_pass(g, f, in, {hdr}, [this, &f, display](uint32_t features) -> const FullscreenPass& {
+    return variant(features | CombinePass::features(f) | (display ? SR_FEATURE_DISPLAY : 0), true);
+  });
+  return hdr;
 }
 
 }  // namespace showroom::passes

@@ -245,16 +245,27 @@ class LightingPass {
   // The clear coat (gb.coat) and the sheen (gb.sheen) when the G-buffer has them.
   LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0, ResourceId shadow = 0,
                    LightTargets ambient = {0, 0}) const;
+  // For a frame that never reads the light apart: the lighting and combine's sum in one pass
+  // (shaders/lighting_combined.frag), into a new HDR image at the surface pixels, or with
+  // `display` tone-mapped into the display image; the rest stays clear for
+  // CombinePass::add_backdrop. `backdrop`: CombinePass::backdrop_source's image. On lavapipe
+  // this saves the light targets' and the HDR image's writes and reads and a second read of
+  // the G-buffer (README, Benchmark).
+  ResourceId add_combined(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao, ResourceId shadow,
+                          LightTargets ambient, ResourceId backdrop, bool display) const;
   // The features (SR_FEATURE_*) a frame's lighting uses, from its constants and lights: its
   // pipeline variant. `ao_half`: the ambient visibility comes at half size.
   static uint32_t features(const FrameSetup& f, bool ao_half);
 
  private:
-  // One pipeline per feature set, made when a frame first needs it (render thread only).
-  const FullscreenPass& variant(uint32_t features) const;
+  // One pipeline per feature set and form (apart, or combined), made when a frame first needs
+  // it (render thread only).
+  const FullscreenPass& variant(uint32_t features, bool combined) const;
+  std::vector<ResourceId> inputs(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao, ResourceId shadow,
+                                 LightTargets ambient) const;
   VkDevice device_;
   const SharedLayouts& shared_;
-  mutable std::map<uint32_t, std::unique_ptr<FullscreenPass>> variants_;
+  mutable std::map<std::pair<uint32_t, bool>, std::unique_ptr<FullscreenPass>> variants_;
 };
 
 class CombinePass {
@@ -262,6 +273,11 @@ class CombinePass {
   CombinePass(VkDevice device, const SharedLayouts& shared);
   // The backdrop shows the environment's image when background=env (FrameUniforms::env.w).
   ResourceId add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, const LightTargets& light) const;
+  // Only the backdrop, into `target` where the G-buffer has no surface: after
+  // LightingPass::add_combined, which drew the surfaces (`display`: tone-mapped, as it did).
+  void add_backdrop(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId target, bool display) const;
+  // What the backdrop samples: the environment's image for background=env, else the white texel.
+  ResourceId backdrop_source(FrameGraph& g, const FrameSetup& f) const;
   // The features (SR_FEATURE_*) a frame's combine uses: its pipeline variant.
   static uint32_t features(const FrameSetup& f);
 

@@ -65,6 +65,7 @@ using mat4 = glm::mat4;
 #define SR_FEATURE_STAGE 128        // a stage is drawn (counts.w)
 #define SR_FEATURE_ENV_BACKDROP 256 // the backdrop is the environment's image (env.w)
 #define SR_FEATURE_ALPHA 512        // the image keeps alpha (counts.w's SR_STAGE_ALPHA)
+#define SR_FEATURE_DISPLAY 1024     // the pass writes the display image, tone-mapped (tonemap.glsl), not HDR
 
 // FrameUniforms::env.w: what is behind the scene.
 #define SR_BACKGROUND_GRADIENT 0  // background_bottom to background_top (one colour when equal)

@@ -1,0 +1,33 @@
+#version 460
+#extension GL_GOOGLE_include_directive : require
+#include "frame.glsl"
+#include "packing.glsl"
+#include "reconstruct.glsl"
+#include "brdf.glsl"
+#include "ao_upsample.glsl"
+#include "environment.glsl"
+#include "lighting.glsl"
+#include "combine.glsl"
+#include "tonemap.glsl"
+// The deferred light and combine.frag's sum in one pass, straight into the HDR image, for the
+// frames that never read the diffuse and specular light apart: two HDR targets fewer written and
+// read, and the G-buffer read once (renderer/passes/lighting.cpp).
+layout(set = 1, binding = 11) uniform sampler2D g_emission;
+// The environment's equirectangular image (a 1x1 white texel without one), for background=env.
+layout(set = 1, binding = 12) uniform sampler2D env_source;
+
+layout(location = 0) in vec2 v_uv;
+layout(location = 0) out vec4 o_hdr;
+
+void main() {
+  ivec2 px = ivec2(gl_FragCoord.xy);
+  float depth = texelFetch(g_depth, px, 0).r;
+  if (sr_pixels != SR_PIXELS_GEOMETRY && depth <= 0.0) {  // reversed-Z: nothing was drawn here
+    o_hdr = hdr_or_display(background_pixel(env_source));
+    return;
+  }
+  vec4 alb = texelFetch(g_albedo, px, 0), mat = texelFetch(g_material, px, 0);
+  vec3 diffuse, specular;
+  light_pixel(px, depth, alb, mat, diffuse, specular);
+  o_hdr = hdr_or_display(surface_pixel(depth, alb.rgb, mat, diffuse, specular, texelFetch(g_emission, px, 0).rgb, env_source));
+}
