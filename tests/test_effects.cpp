@@ -61,6 +61,13 @@ TEST(Effects, NoneRunsOnlyWhenAskedAndChangesNothing) {
   EXPECT_GT(std::find(n.begin(), n.end(), "tonemap"), copy);
   EXPECT_EQ(with.rgba8, plain.rgba8);  // a copy of half floats is exact
 
+  // The same copy as a compute shader (image load and store): the same picture.
+  asked.effects["none"].rung = "copy-compute";
+  auto computed = r.render(*fixture().gpu, asked);
+  n = names(computed);
+  EXPECT_NE(std::find(n.begin(), n.end(), "none.copy"), n.end());
+  EXPECT_EQ(computed.rgba8, plain.rgba8);
+
   asked.effects["none"].enabled = false;
   auto off = r.render(*fixture().gpu, asked);
   EXPECT_FALSE(run_of(off, "none")->added);
