@@ -181,8 +181,12 @@ class Session : public std::enable_shared_from_this<Session> {
       request_method_ = req.method() == http::verb::unknown ? "other" : std::string(http::to_string(req.method()));
       request_scene_.clear();
       if (auto q = target.find('?'); q != std::string::npos) {
-        auto params = protocol::parse_query_string(target.substr(q + 1));
-        if (auto it = params.find("scene"); it != params.end()) request_scene_ = protocol::safe_text(it->second.substr(0, 64));
+        // A query that does not parse (a key given twice) is route()'s to answer, as a 400.
+        try {
+          auto params = protocol::parse_query_string(target.substr(q + 1));
+          if (auto it = params.find("scene"); it != params.end()) request_scene_ = protocol::safe_text(it->second.substr(0, 64));
+        } catch (const std::exception&) {
+        }
       }
       if (path.rfind("/v1/scenes/", 0) == 0) request_scene_ = protocol::safe_text(path.substr(11, 64));
       request_start_ = std::chrono::steady_clock::now();

@@ -171,6 +171,8 @@ TEST(Http, BadInputIsA4xxAndTheDaemonKeepsServing) {
   expect_problem(post("/v1/render", "this is not gltf", "model/gltf+json"), 422, "cannot be read");
   expect_problem(get("/v1/render?width=0"), 400, "width");
   expect_problem(get("/v1/render?camera=4"), 422, "camera");
+  // A key given twice: answered (it once closed the connection unanswered, from the log line's parse).
+  expect_problem(get("/v1/render?quality=off&quality=high"), 400, "twice");
   expect_problem(post("/v1/render", "x", "text/plain"), 415, "Content-Type");
   expect_problem(get("/nope"), 404, "/nope");
   expect_problem(http_request("127.0.0.1", daemon_().port(), "DELETE", "/v1/render", "", ""), 405, "GET, POST");
