@@ -337,6 +337,7 @@ std::vector<OptionSpec> make_options() {
   effect_param("ao_rays", "ao", "rays", 1, 4096, "256", "rays per pixel of ao:reference (Embree, on the CPU)");
   effect_param("shadow_rays", "shadows", "rays", 1, 4096, "128", "rays per pixel of shadows:reference (Embree, on the CPU)");
   effect_param("ibl_samples", "ibl", "samples", 2, 65536, "1024", "samples per pixel of ibl:reference (on the GPU)");
+  effect_param("bloom_strength", "bloom", "strength", 0, 1, "0.05", "how much of the bloom is mixed into the frame (1: only the bloom)");
   add({"samples", Kind::choice, 0, 0, {"1", "4", "16", "64", "256"}, "1",
        "renders of the whole frame, jittered and filtered in linear HDR (anti-aliasing): the same as effects=aa:samples-N "
        "(1: aa:none, 256: aa:reference); Server-Timing sums the passes over them",

@@ -102,7 +102,7 @@ struct FrameUniforms {
   vec4 ambient_ground;  // rgb radiance of the lower hemisphere
   vec4 background_top;  // backdrop gradient, linear rgb
   vec4 background_bottom;
-  vec4 tonemap;         // x exposure (multiplier)
+  vec4 tonemap;         // x exposure (multiplier), y bloom_strength (the bloom effect)
   ivec4 counts;         // x light count, y tonemap operator, z shadowed light, w stage (SR_STAGE_*)
   vec4 stage;           // xyz the stage's centre on its plane, w its radius (0: no stage)
   vec4 env;             // x intensity (0: no environment), y cos, z sin of its rotation about +Y, w SR_BACKGROUND_*

@@ -1,0 +1,110 @@
+// `bloom`: light that spreads from bright pixels, from the HDR image before tone mapping, as a
+// chain of half-size levels down and back up (shaders/bloom_down.frag, bloom_up.frag; Jimenez,
+// "Next Generation Post Processing in Call of Duty: Advanced Warfare", SIGGRAPH 2014). Every
+// step keeps the image's mean, so the bloom moves light without adding any; bloom_strength mixes
+// it into the frame. No threshold. Rungs by the chain's depth (`on`: five levels). A request that
+// names a rung gets it; a quality preset turns it on only for a frame whose emitters are brighter
+// than the tone mapper's white.
+#include <algorithm>
+#include <cmath>
+
+#include "effects/effect.h"
+
+namespace showroom::effects {
+
+namespace {
+constexpr double kDefaultStrength = 0.05;
+
+class BloomEffect : public Effect {
+ public:
+  explicit BloomEffect(const EffectDevice& d)
+      : Effect({"bloom",
+                "light spread from bright pixels: an energy-keeping chain of half-size levels down and up, mixed in by "
+                "bloom_strength",
+                Stage::post,
+                {{"3", "three levels (to 1/8 of the frame)", {{"levels", 3}}},
+                 {"4", "four levels (to 1/16)", {{"levels", 4}}},
+                 {"on", "five levels (to 1/32): the default", {{"levels", 5}}},
+                 {"6", "six levels (to 1/64)", {{"levels", 6}}},
+                 {"7", "seven levels (to 1/128)", {{"levels", 7}}}},
+                {{Quality::high, "on"}, {Quality::reference, "7"}},
+                std::nullopt}),
+        down_(d.device, d.layouts, "bloom_down.frag", 1, {passes::kHdrFormat}, passes::FullscreenPass::Filter::linear),
+        up_(d.device, d.layouts, "bloom_up.frag", 2, {passes::kHdrFormat}, passes::FullscreenPass::Filter::linear),
+        last_(d.device, d.layouts, "bloom_up.frag", 2, {passes::kHdrFormat}, passes::FullscreenPass::Filter::linear,
+              VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}}) {}
+
+  bool called_for(const EffectFrame& frame) const override {
+    auto it = frame.settings.effects.find("bloom");
+    if (it != frame.settings.effects.end() && !it->second.rung.empty()) return true;  // asked for by name
+    return brightest_emitter(frame) * frame.settings.exposure > 1.0f;
+  }
+  std::string why_not(const EffectFrame&) const override {
+    return "off: no emitter is brighter than the tone mapper's white (effects=bloom:on asks for it)";
+  }
+
+  void add(EffectFrame& frame, const Rung& rung) const override {
+    FrameGraph& g = frame.graph;
+    passes::FrameSetup& f = frame.setup;
+    f.constants.tonemap.y = float(effect_param(frame.settings, "bloom", "strength", kDefaultStrength));
+    // No level below 1x1: a 64x64 frame has six.
+    int most = int(std::floor(std::log2(double(std::max(1u, std::min(g.width(), g.height()))))));
+    int levels = std::clamp(int(rung.params.at("levels")), 1, std::max(1, most));
+    ResourceId hdr = frame.board.at("hdr");
+    std::vector<ResourceId> down;
+    ResourceId src = hdr;
+    for (int k = 1; k <= levels; ++k) {
+      ResourceId dst = g.create_image("bloom.down." + std::to_string(k),
+                                      ImageInfo{passes::kHdrFormat, SizeClass::frame, std::ldexp(1.0f, -k)});
+      add_draw(g, f, "bloom.down." + std::to_string(k), down_, {src}, dst);
+      down.push_back(dst);
+      src = dst;
+    }
+    // Up: each level averaged with the one below, upsampled; the last step mixes into the frame.
+    ResourceId below = down.back();
+    for (int k = levels - 1; k >= 1; --k) {
+      ResourceId dst = g.create_image("bloom.up." + std::to_string(k),
+                                      ImageInfo{passes::kHdrFormat, SizeClass::frame, std::ldexp(1.0f, -k)});
+      add_draw(g, f, "bloom.up." + std::to_string(k), up_, {down[size_t(k - 1)], below}, dst);
+      below = dst;
+    }
+    ResourceId out = g.create_image("bloom.hdr", passes::kHdrFormat);
+    add_draw(g, f, "bloom.mix", last_, {hdr, below}, out);
+    frame.board["hdr"] = out;
+    frame.note = std::to_string(levels) + " levels, strength " + std::to_string(f.constants.tonemap.y);
+  }
+
+ private:
+  // The largest emissive component among the frame's drawn materials.
+  static float brightest_emitter(const EffectFrame& frame) {
+    const passes::FrameSetup& f = frame.setup;
+    if (!f.gpu) return 0.0f;
+    const auto& materials = f.gpu->scene().materials;
+    float most = 0.0f;
+    for (uint32_t m : f.draw_material)
+      if (m < materials.size()) {
+        const glm::vec3& e = materials[m].emissive;
+        float v = std::max(e.r, std::max(e.g, e.b));
+        if (std::isfinite(v)) most = std::max(most, v);
+      }
+    return most;
+  }
+
+  static void add_draw(FrameGraph& g, const passes::FrameSetup& f, const std::string& name, const passes::FullscreenPass& pass,
+                       std::vector<ResourceId> inputs, ResourceId out) {
+    g.add_pass(
+        name,
+        [&](PassBuilder& b) {
+          for (ResourceId i : inputs) b.read(i);
+          b.write_color(out, true);
+        },
+        [&pass, &f, inputs](VkCommandBuffer cmd, const PassResources& res) { pass.record(cmd, res, f, inputs); });
+  }
+
+  passes::FullscreenPass down_, up_, last_;
+};
+}  // namespace
+
+std::unique_ptr<Effect> make_bloom(const EffectDevice& device) { return std::make_unique<BloomEffect>(device); }
+
+}  // namespace showroom::effects

@@ -1,0 +1,122 @@
+// The bloom effect (renderer/effects/bloom.cpp) on a small emitter in the dark: it keeps the
+// frame's energy while it spreads it, it stays finite for an emitter of 1e5, and a quality
+// preset turns it on only for emitters brighter than the tone mapper's white. Real Vulkan under
+// the validation layer.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "gltf_builder.h"
+#include "render_params.h"
+#include "renderer.h"
+#include "scene/gltf_import.h"
+#include "validated_renderer.h"
+
+using namespace showroom;
+
+namespace {
+// A small emissive square (half-size 0.1, facing +Z) in the dark, nothing else lit.
+scene::Scene emitter(double strength) {
+  auto b = test::quad_scene(0.0f, 0.1f);
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}}},
+                       {"emissiveFactor", {1, 1, 1}},
+                       {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", strength}}}}}}};
+  b.j["extensionsUsed"] = {"KHR_materials_emissive_strength"};
+  b.j["meshes"][0]["primitives"][0]["material"] = 0;
+  return scene::import_gltf(b.glb(), scene::Bundle{}, {});
+}
+
+FrameSettings frame(const std::string& extra, const char* format = "exr") {
+  std::string q = std::string("width=64&height=64&eye=0,0,3&target=0,0,0&stage=none&env=none&background=color&"
+                              "background_color=0,0,0&format=") + format + (extra.empty() ? "" : "&" + extra);
+  if (extra.find("quality=") == std::string::npos) q += "&quality=off";
+  return protocol::RenderParams::from_query(protocol::parse_query_string(q), protocol::Limits{}).frame_settings();
+}
+
+struct Sums {
+  double total = 0, peak = 0;
+  size_t lit = 0;  // pixels with any light
+  bool finite = true;
+};
+Sums sums(const RenderResult& r) {
+  Sums s;
+  const OutputLayer* l = r.layer(protocol::Output::color);
+  EXPECT_TRUE(l);
+  if (!l) return s;
+  size_t nc = l->channels.size();
+  for (size_t i = 0; i < l->data.size() / nc; ++i) {
+    double v = l->data[i * nc] + l->data[i * nc + 1] + l->data[i * nc + 2];
+    s.finite = s.finite && std::isfinite(v);
+    s.total += v;
+    s.peak = std::max(s.peak, v);
+    s.lit += v > 1e-6;
+  }
+  return s;
+}
+
+bool ran(const RenderResult& r, const std::string& pass) {
+  for (auto& p : r.passes)
+    if (p.name == pass) return true;
+  return false;
+}
+}  // namespace
+
+// Every step of the chain keeps the mean: the bloomed frame (strength 1: only the bloom) holds the
+// light of the plain one within 2%, spread over many more pixels with a lower peak.
+TEST(Bloom, KeepsTheFramesEnergyWhileItSpreadsIt) {
+  auto& r = test::renderer();
+  scene::Scene s = emitter(50.0);
+  auto gpu = r.upload(s);
+  for (const char* rung : {"3", "on", "7"}) {
+    Sums plain = sums(r.render(*gpu, frame("")));
+    RenderResult bloomed_result = r.render(*gpu, frame(std::string("effects=bloom:") + rung + "&bloom_strength=1"));
+    EXPECT_TRUE(ran(bloomed_result, "bloom.mix")) << rung;
+    Sums bloomed = sums(bloomed_result);
+    ASSERT_GT(plain.total, 0.0);
+    EXPECT_NEAR(bloomed.total / plain.total, 1.0, 0.02) << rung;
+    EXPECT_GT(bloomed.lit, 2 * plain.lit) << rung;
+    EXPECT_LT(bloomed.peak, 0.5 * plain.peak) << rung;
+  }
+  // The default strength moves a little of it: most of the peak stays.
+  Sums plain = sums(r.render(*gpu, frame("")));
+  Sums mild = sums(r.render(*gpu, frame("effects=bloom:on")));
+  EXPECT_NEAR(mild.total / plain.total, 1.0, 0.02);
+  EXPECT_GT(mild.peak, 0.9 * plain.peak);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// An emitter of 1e5 (past half floats' 65504 once exposed): the frame and every image of the
+// chain stay finite (the renderer's NaN and Inf count), in HDR and on the display.
+TEST(Bloom, AHugeEmitterStaysFinite) {
+  auto& r = test::renderer();
+  scene::Scene s = emitter(1e5);
+  auto gpu = r.upload(s);
+  uint64_t before = r.nonfinite_values();
+  Sums hdr = sums(r.render(*gpu, frame("effects=bloom:7&bloom_strength=1")));
+  EXPECT_TRUE(hdr.finite);
+  EXPECT_GT(hdr.total, 0.0);
+  RenderResult png = r.render(*gpu, frame("effects=bloom:on&exposure=1000", "png"));
+  EXPECT_TRUE(ran(png, "bloom.mix"));
+  EXPECT_EQ(png.rgba8.size(), 64u * 64u * 4u);
+  EXPECT_EQ(r.nonfinite_values(), before);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// quality=high includes bloom, for emitters brighter than the tone mapper's white only;
+// bloom_strength alone does not turn it on; effects=bloom:off keeps it off.
+TEST(Bloom, APresetRunsItOnlyForBrightEmitters) {
+  auto& r = test::renderer();
+  scene::Scene bright = emitter(20.0), dim = emitter(0.5);
+  auto bright_gpu = r.upload(bright);
+  auto dim_gpu = r.upload(dim);
+  EXPECT_TRUE(ran(r.render(*bright_gpu, frame("quality=high", "png")), "bloom.mix"));
+  RenderResult d = r.render(*dim_gpu, frame("quality=high&bloom_strength=0.5", "png"));
+  EXPECT_FALSE(ran(d, "bloom.mix"));
+  bool said = false;
+  for (auto& e : d.effects)
+    if (e.name == "bloom") said = e.why.find("brighter") != std::string::npos;
+  EXPECT_TRUE(said);
+  EXPECT_TRUE(ran(r.render(*dim_gpu, frame("effects=bloom:on")), "bloom.mix"));  // asked for by name
+  EXPECT_FALSE(ran(r.render(*bright_gpu, frame("quality=high&effects=bloom:off", "png")), "bloom.mix"));
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
