@@ -253,6 +253,7 @@ TEST(Options, TheTableDrivesParsingAndTheErrors) {
     SCOPED_TRACE(o.name);
     EXPECT_FALSE(o.help.empty());
     std::string v = o.kind == Kind::choice ? o.choices.back() : sample[o.kind];
+    if (o.kind == Kind::number && o.max < 2.5) v = "0.5";  // a value in range (bloom_strength: 0 to 1)
     std::map<std::string, std::string> q = {{o.name, v}};
     if (o.name == "target") q["eye"] = "0,0,0";
     if (o.name == "jpeg_quality") q["format"] = "jpeg";  // a codec's settings go with its format
