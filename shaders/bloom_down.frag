@@ -10,13 +10,17 @@ layout(set = 1, binding = 0) uniform sampler2D src;
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_color;
 
-vec3 tap(vec2 offset, vec2 texel) { return finite_or_zero(textureLod(src, v_uv + offset * texel, 0.0).rgb); }
+// Premultiplied colour and alpha filtered alike (alpha 1 for an opaque frame).
+vec4 tap(vec2 offset, vec2 texel) {
+  vec4 c = textureLod(src, v_uv + offset * texel, 0.0);
+  return vec4(finite_or_zero(c.rgb), isnan(c.a) || isinf(c.a) ? 1.0 : clamp(c.a, 0.0, 1.0));
+}
 
 void main() {
   vec2 t = 1.0 / vec2(textureSize(src, 0));
-  vec3 c = tap(vec2(0, 0), t) * 0.125;
+  vec4 c = tap(vec2(0, 0), t) * 0.125;
   c += (tap(vec2(-2, 2), t) + tap(vec2(2, 2), t) + tap(vec2(-2, -2), t) + tap(vec2(2, -2), t)) * 0.03125;
   c += (tap(vec2(0, 2), t) + tap(vec2(-2, 0), t) + tap(vec2(2, 0), t) + tap(vec2(0, -2), t)) * 0.0625;
   c += (tap(vec2(-1, 1), t) + tap(vec2(1, 1), t) + tap(vec2(-1, -1), t) + tap(vec2(1, -1), t)) * 0.125;
-  o_color = vec4(min(c, vec3(SR_HDR_MAX)), 1.0);
+  o_color = vec4(min(c.rgb, vec3(SR_HDR_MAX)), c.a);
 }

@@ -12,21 +12,26 @@ layout(constant_id = 0) const int LAST = 0;             // 1: this level is the 
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_color;
 
-vec3 tap(vec2 offset, vec2 texel) { return finite_or_zero(textureLod(below, v_uv + offset * texel, 0.0).rgb); }
+vec4 tap(vec2 offset, vec2 texel) {
+  vec4 c = textureLod(below, v_uv + offset * texel, 0.0);
+  return vec4(finite_or_zero(c.rgb), isnan(c.a) || isinf(c.a) ? 1.0 : clamp(c.a, 0.0, 1.0));
+}
 
 void main() {
   vec2 t = 1.0 / vec2(textureSize(below, 0));
-  vec3 up = tap(vec2(0, 0), t) * 4.0;
+  vec4 up = tap(vec2(0, 0), t) * 4.0;
   up += (tap(vec2(0, 1), t) + tap(vec2(1, 0), t) + tap(vec2(0, -1), t) + tap(vec2(-1, 0), t)) * 2.0;
   up += tap(vec2(1, 1), t) + tap(vec2(-1, 1), t) + tap(vec2(1, -1), t) + tap(vec2(-1, -1), t);
   up *= 1.0 / 16.0;
   if (LAST == 0) {
-    vec3 here = finite_or_zero(textureLod(level, v_uv, 0.0).rgb);
-    o_color = vec4(min(0.5 * (here + up), vec3(SR_HDR_MAX)), 1.0);
+    vec4 here = textureLod(level, v_uv, 0.0);
+    vec4 c = 0.5 * (vec4(finite_or_zero(here.rgb), clamp(here.a, 0.0, 1.0)) + up);
+    o_color = vec4(min(c.rgb, vec3(SR_HDR_MAX)), c.a);
     return;
   }
-  // The HDR image is premultiplied; its alpha stays. frame.tonemap.y: bloom_strength.
+  // The HDR image is premultiplied: colour and alpha are mixed alike. frame.tonemap.y: bloom_strength.
   vec4 h = texelFetch(level, ivec2(gl_FragCoord.xy), 0);
-  vec3 c = mix(finite_or_zero(h.rgb), up, clamp(frame.tonemap.y, 0.0, 1.0));
-  o_color = vec4(min(c, vec3(SR_HDR_MAX)), h.a);
+  h = vec4(finite_or_zero(h.rgb), isnan(h.a) || isinf(h.a) ? 1.0 : clamp(h.a, 0.0, 1.0));
+  vec4 c = mix(h, up, clamp(frame.tonemap.y, 0.0, 1.0));
+  o_color = vec4(min(c.rgb, vec3(SR_HDR_MAX)), clamp(c.a, 0.0, 1.0));
 }

@@ -27,8 +27,9 @@ scene::Scene emitter(double strength) {
 }
 
 FrameSettings frame(const std::string& extra, const char* format = "exr") {
-  std::string q = std::string("width=64&height=64&eye=0,0,3&target=0,0,0&stage=none&env=none&background=color&"
-                              "background_color=0,0,0&format=") + format + (extra.empty() ? "" : "&" + extra);
+  std::string q = std::string("width=64&height=64&eye=0,0,3&target=0,0,0&stage=none&env=none&format=") + format +
+                  (extra.empty() ? "" : "&" + extra);
+  if (extra.find("background=") == std::string::npos) q += "&background=color&background_color=0,0,0";
   if (extra.find("quality=") == std::string::npos) q += "&quality=off";
   return protocol::RenderParams::from_query(protocol::parse_query_string(q), protocol::Limits{}).frame_settings();
 }
@@ -85,6 +86,36 @@ TEST(Bloom, KeepsTheFramesEnergyWhileItSpreadsIt) {
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
 
+// Over a transparent backdrop the HDR image is premultiplied: the glow's alpha spreads with its
+// light, and the coverage is kept like the energy (a glow of light at no alpha would vanish on
+// the page, or blow up when the display image divides by a small alpha).
+TEST(Bloom, AlphaSpreadsWithTheLight) {
+  auto& r = test::renderer();
+  scene::Scene s = emitter(50.0);
+  auto gpu = r.upload(s);
+  auto alpha = [](const RenderResult& res, double& sum, size_t& covered) {
+    const OutputLayer* l = res.layer(protocol::Output::color);
+    ASSERT_TRUE(l);
+    size_t nc = l->channels.size();
+    sum = 0;
+    covered = 0;
+    for (size_t i = 0; i < l->data.size() / nc; ++i) {
+      float rgb = l->data[i * nc] + l->data[i * nc + 1] + l->data[i * nc + 2], a = l->data[i * nc + 3];
+      sum += a;
+      covered += a > 1e-4f;
+      if (rgb > 1e-3f) EXPECT_GT(a, 0.0f) << "light with no coverage at " << i;
+    }
+  };
+  double plain_sum, bloom_sum;
+  size_t plain_covered, bloom_covered;
+  alpha(r.render(*gpu, frame("background=transparent")), plain_sum, plain_covered);
+  alpha(r.render(*gpu, frame("background=transparent&effects=bloom:on&bloom_strength=1")), bloom_sum, bloom_covered);
+  ASSERT_GT(plain_sum, 0.0);
+  EXPECT_NEAR(bloom_sum / plain_sum, 1.0, 0.02);
+  EXPECT_GT(bloom_covered, 2 * plain_covered);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
 // An emitter of 1e5 (past half floats' 65504 once exposed): the frame and every image of the
 // chain stay finite (the renderer's NaN and Inf count), in HDR and on the display.
 TEST(Bloom, AHugeEmitterStaysFinite) {
@@ -94,7 +125,7 @@ TEST(Bloom, AHugeEmitterStaysFinite) {
   uint64_t before = r.nonfinite_values();
   Sums hdr = sums(r.render(*gpu, frame("effects=bloom:7&bloom_strength=1")));
   EXPECT_TRUE(hdr.finite);
-  EXPECT_GT(hdr.total, 0.0);
+  EXPECT_GT(hdr.total, 1e5);  // the emitter's light came through (the studio's alone is far less)
   RenderResult png = r.render(*gpu, frame("effects=bloom:on&exposure=1000", "png"));
   EXPECT_TRUE(ran(png, "bloom.mix"));
   EXPECT_EQ(png.rgba8.size(), 64u * 64u * 4u);

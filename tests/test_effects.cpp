@@ -65,7 +65,8 @@ TEST(Effects, NoneRunsOnlyWhenAskedAndChangesNothing) {
   asked.effects["none"].rung = "copy-compute";
   auto computed = r.render(*fixture().gpu, asked);
   n = names(computed);
-  EXPECT_NE(std::find(n.begin(), n.end(), "none.copy"), n.end());
+  EXPECT_NE(std::find(n.begin(), n.end(), "none.copy-compute"), n.end());
+  EXPECT_EQ(std::find(n.begin(), n.end(), "none.copy"), n.end());
   EXPECT_EQ(computed.rgba8, plain.rgba8);
 
   asked.effects["none"].enabled = false;

@@ -4,7 +4,8 @@
 // step keeps the image's mean, so the bloom moves light without adding any; bloom_strength mixes
 // it into the frame. No threshold. Rungs by the chain's depth (`on`: five levels). A request that
 // names a rung gets it; a quality preset turns it on only for a frame whose emitters are brighter
-// than the tone mapper's white.
+// than the tone mapper's white. Alpha goes through the chain with the colour (the HDR image is
+// premultiplied), so a transparent backdrop gains the glow's coverage with its light.
 #include <algorithm>
 #include <cmath>
 
@@ -35,8 +36,9 @@ class BloomEffect : public Effect {
               VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}}) {}
 
   bool called_for(const EffectFrame& frame) const override {
+    // Asked for by name (a rung the time budget picked says so in `why`: that is the preset's choice).
     auto it = frame.settings.effects.find("bloom");
-    if (it != frame.settings.effects.end() && !it->second.rung.empty()) return true;  // asked for by name
+    if (it != frame.settings.effects.end() && !it->second.rung.empty() && it->second.why.empty()) return true;
     return brightest_emitter(frame) * frame.settings.exposure > 1.0f;
   }
   std::string why_not(const EffectFrame&) const override {

@@ -41,7 +41,7 @@ class NoneEffect : public Effect {
         std::array<int32_t, 4> extent{int32_t(frame.graph.width()), int32_t(frame.graph.height()), 0, 0};
         uint32_t gx = (frame.graph.width() + 7) / 8, gy = (frame.graph.height() + 7) / 8;
         frame.graph.add_pass(
-            "none.copy" + suffix,
+            "none.copy-compute" + suffix,
             [&](PassBuilder& b) {
               b.read(in, Use::storage_read);
               b.write(out, Use::storage_write);

@@ -22,7 +22,8 @@ const FullscreenPass& LightingPass::variant(uint32_t features, bool combined) co
     v = std::make_unique<FullscreenPass>(device_, shared_, combined ? "lighting_combined.frag" : "lighting.frag",
                                          kLightingInputs + (combined ? 2 : 0), outputs, FullscreenPass::Filter::point,
                                          VK_FORMAT_UNDEFINED,
-                                         1u << 10,  // the DFG table, linearly
+                                         // the DFG table, and the combined form's backdrop image (as combine.frag), linearly
+                                         1u << 10 | (combined ? 1u << (kLightingInputs + 1) : 0u),
                                          FullscreenPass::Pixels::geometry,  // nothing is lit where nothing was drawn: the clear
                                          vk::SpecConstants{{SR_FEATURES_CONSTANT_ID, features}});
   }
