@@ -11,10 +11,7 @@ layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_color;
 
 // Premultiplied colour and alpha filtered alike (alpha 1 for an opaque frame).
-vec4 tap(vec2 offset, vec2 texel) {
-  vec4 c = textureLod(src, v_uv + offset * texel, 0.0);
-  return vec4(finite_or_zero(c.rgb), isnan(c.a) || isinf(c.a) ? 1.0 : clamp(c.a, 0.0, 1.0));
-}
+vec4 tap(vec2 offset, vec2 texel) { return finite_premultiplied(textureLod(src, v_uv + offset * texel, 0.0)); }
 
 void main() {
   vec2 t = 1.0 / vec2(textureSize(src, 0));

@@ -12,10 +12,7 @@ layout(constant_id = 0) const int LAST = 0;             // 1: this level is the 
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_color;
 
-vec4 tap(vec2 offset, vec2 texel) {
-  vec4 c = textureLod(below, v_uv + offset * texel, 0.0);
-  return vec4(finite_or_zero(c.rgb), isnan(c.a) || isinf(c.a) ? 1.0 : clamp(c.a, 0.0, 1.0));
-}
+vec4 tap(vec2 offset, vec2 texel) { return finite_premultiplied(textureLod(below, v_uv + offset * texel, 0.0)); }
 
 void main() {
   vec2 t = 1.0 / vec2(textureSize(below, 0));
@@ -24,14 +21,11 @@ void main() {
   up += tap(vec2(1, 1), t) + tap(vec2(-1, 1), t) + tap(vec2(1, -1), t) + tap(vec2(-1, -1), t);
   up *= 1.0 / 16.0;
   if (LAST == 0) {
-    vec4 here = textureLod(level, v_uv, 0.0);
-    vec4 c = 0.5 * (vec4(finite_or_zero(here.rgb), clamp(here.a, 0.0, 1.0)) + up);
+    vec4 c = 0.5 * (finite_premultiplied(textureLod(level, v_uv, 0.0)) + up);
     o_color = vec4(min(c.rgb, vec3(SR_HDR_MAX)), c.a);
     return;
   }
   // The HDR image is premultiplied: colour and alpha are mixed alike. frame.tonemap.y: bloom_strength.
-  vec4 h = texelFetch(level, ivec2(gl_FragCoord.xy), 0);
-  h = vec4(finite_or_zero(h.rgb), isnan(h.a) || isinf(h.a) ? 1.0 : clamp(h.a, 0.0, 1.0));
-  vec4 c = mix(h, up, clamp(frame.tonemap.y, 0.0, 1.0));
+  vec4 c = mix(finite_premultiplied(texelFetch(level, ivec2(gl_FragCoord.xy), 0)), up, clamp(frame.tonemap.y, 0.0, 1.0));
   o_color = vec4(min(c.rgb, vec3(SR_HDR_MAX)), clamp(c.a, 0.0, 1.0));
 }

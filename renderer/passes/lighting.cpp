@@ -57,10 +57,10 @@ std::vector<ResourceId> LightingPass::inputs(FrameGraph& g, const FrameSetup& f,
 }
 
 namespace {
-// The pass's declaration and recording, both forms: `writes` are its colour targets.
+// The pass's declaration and recording, both forms: `writes` are its colour targets; `pipeline`
+// gives the variant for the lighting's features (LightingPass::features), which the form adds to.
 void add_lighting_pass(FrameGraph& g, const FrameSetup& f, const std::vector<ResourceId>& inputs,
-                       const std::vector<ResourceId>& writes,
-                       std::function<const FullscreenPass&(uint32_t ao_half_feature)> pipeline) {
+                       const std::vector<ResourceId>& writes, std::function<const FullscreenPass&(uint32_t features)> pipeline) {
   g.add_pass(
       "lighting",
       [&](PassBuilder& b) {

@@ -15,3 +15,8 @@ vec3 finite_or_zero(vec3 v) {
   bvec3 bad = bvec3(isnan(v.x) || isinf(v.x), isnan(v.y) || isinf(v.y), isnan(v.z) || isinf(v.z));
   return mix(v, vec3(0.0), bad);
 }
+// A premultiplied HDR texel made safe to filter: NaN or Inf colour to 0, alpha into [0, 1] (NaN or
+// Inf: opaque).
+vec4 finite_premultiplied(vec4 c) {
+  return vec4(finite_or_zero(c.rgb), isnan(c.a) || isinf(c.a) ? 1.0 : clamp(c.a, 0.0, 1.0));
+}
