@@ -403,10 +403,12 @@ struct State {
   bool operator==(const State&) const = default;
 };
 
-// The state an access needs; shader stages follow the kind of the pass that makes it.
+// The state an access needs; shader stages follow the kind of the pass that makes it (a
+// graphics pass's vertex shader may sample too: the glow sprites' occlusion taps).
 State state_for(Use use, PassKind kind) {
-  VkPipelineStageFlags2 shader =
-      kind == PassKind::compute ? VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT : VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT;
+  VkPipelineStageFlags2 shader = kind == PassKind::compute
+                                     ? VK_PIPELINE_STAGE_2_COMPUTE_SHADER_BIT
+                                     : VK_PIPELINE_STAGE_2_VERTEX_SHADER_BIT | VK_PIPELINE_STAGE_2_FRAGMENT_SHADER_BIT;
   switch (use) {
     case Use::color_attachment:
       return {VK_IMAGE_LAYOUT_COLOR_ATTACHMENT_OPTIMAL, VK_PIPELINE_STAGE_2_COLOR_ATTACHMENT_OUTPUT_BIT,

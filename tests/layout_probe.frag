@@ -5,6 +5,7 @@
 #include "frame.glsl"
 layout(set = 1, binding = 0, std430) readonly buffer MaterialBlock { MaterialUniforms material; };
 layout(set = 1, binding = 1, std430) readonly buffer EnvBlock { EnvironmentLight env_light; };
+layout(push_constant) uniform GlowPush { GlowSprite glow; };
 layout(location = 0) out vec4 o;
 void main() {
   vec4 s = frame.view[0] + frame.proj[0] + frame.view_proj[0] + frame.ray_origin[3] + frame.ray_dir[3] +
@@ -16,5 +17,6 @@ void main() {
        vec4(material.uv_set_b) + material.uv_xform[SR_MAX_UV_SLOTS * 2 - 1] +
        vec4(material.uv_set_c) + material.coat + material.flakes + material.flake_color + material.flip_color +
        material.transmission + material.attenuation + vec4(material.uv_set_d) + material.sheen;
+  s += glow.position_size + glow.radiance_radius + vec4(glow.taps);
   o = s;
 }

@@ -72,6 +72,13 @@ TEST(SharedLayout, LightData) {
   CHECK_MEMBER("lights.", LightData, spot);
 }
 
+TEST(SharedLayout, GlowSprite) {
+  auto r = reflect();
+  CHECK_MEMBER("glow.", GlowSprite, position_size);
+  CHECK_MEMBER("glow.", GlowSprite, radiance_radius);
+  CHECK_MEMBER("glow.", GlowSprite, taps);
+}
+
 TEST(SharedLayout, MaterialUniforms) {
   auto r = reflect();
   CHECK_MEMBER("material.", MaterialUniforms, base_color_factor);

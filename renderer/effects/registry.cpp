@@ -10,6 +10,7 @@
   X(shadows)              \
   X(ibl)                  \
   X(specular)             \
+  X(glow)                 \
   X(bloom)                \
   X(none)                 \
   X(aa) /* last: it accumulates what every other post effect made */

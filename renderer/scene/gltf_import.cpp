@@ -71,6 +71,7 @@ class Importer {
         }
       }
       light(node, n, walk.world[n]);
+      glow(node, n, walk.world[n]);
       if (node.mesh >= 0) mesh(node, n, walk);
     }
     if (scene_.draws.empty()) throw invalid_scene("the scene draws nothing: no node of the default scene has a triangle mesh");
@@ -159,6 +160,45 @@ class Importer {
     float len = glm::length(d);
     out.direction = len > 1e-12f ? d / len : glm::vec3(0, 0, -1);
     scene_.lights.push_back(out);
+  }
+
+  // SHOWROOM_glow (docs/glow.schema.json): strict, like our other extension; the schema checked
+  // the types, this the keys and ranges. Sizes are scaled by the node's largest axis scale.
+  void glow(const tinygltf::Node& node, int n, const glm::mat4& world) {
+    auto it = node.extensions.find("SHOWROOM_glow");
+    if (it == node.extensions.end()) return;
+    std::string who = idx("nodes", n) + ".extensions.SHOWROOM_glow";
+    const tinygltf::Value& v = it->second;
+    if (!v.IsObject()) throw invalid_scene(who + " must be an object");
+    for (const auto& key : v.Keys())
+      if (key != "color" && key != "intensity" && key != "size" && key != "radius" && key != "extensions" && key != "extras")
+        throw invalid_scene(who + " has no property " + quote(key) + "; it has color, intensity, size, radius");
+    auto number = [&](const char* key, double fallback) {
+      return v.Has(key) && v.Get(key).IsNumber() ? v.Get(key).GetNumberAsDouble() : fallback;
+    };
+    glm::vec3 color(1.0f);
+    if (v.Has("color") && v.Get("color").IsArray() && v.Get("color").ArrayLen() == 3)
+      for (int i = 0; i < 3; ++i) color[i] = float(v.Get("color").Get(i).GetNumberAsDouble());
+    double intensity = number("intensity", 1.0), size = number("size", 0.1);
+    double radius = number("radius", size * 0.25);
+    if (!finite(color) || glm::any(glm::lessThan(color, glm::vec3(0.0f))) || glm::any(glm::greaterThan(color, glm::vec3(1.0f))))
+      throw invalid_scene(who + ".color must be three numbers in 0..1");
+    if (!(intensity >= 0.0 && intensity <= 1e9)) throw invalid_scene(who + ".intensity must be from 0 to 1e9");
+    if (!(size > 0.0 && size <= 1e9)) throw invalid_scene(who + ".size must be above 0 and at most 1e9 (world units)");
+    if (!(radius > 0.0 && radius <= size)) throw invalid_scene(who + ".radius must be above 0 and at most size");
+    float scale = std::max({glm::length(glm::vec3(world[0])), glm::length(glm::vec3(world[1])), glm::length(glm::vec3(world[2]))});
+    Glow g;
+    g.position = glm::vec3(world[3]);
+    g.radiance = color * float(intensity);
+    g.size = float(size) * scale;
+    g.radius = float(radius) * scale;
+    g.node = uint32_t(n);
+    if (!finite(g.position) || !(g.size > 0.0f) || !std::isfinite(g.size) || !(g.radius > 0.0f))
+      throw invalid_scene(who + ": the node's transform makes the glow degenerate (zero, NaN or Inf size or position)");
+    // A glow is part of what the scene shows: a camera that frames the scene frames it too.
+    scene_.bounds.add(g.position - glm::vec3(g.size));
+    scene_.bounds.add(g.position + glm::vec3(g.size));
+    scene_.glows.push_back(g);
   }
 
   uint32_t material_index(int m) {

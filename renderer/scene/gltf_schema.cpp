@@ -148,6 +148,8 @@ const std::map<std::string, Kind>& kinds() {
       {"SHOWROOM_materials_carpaint",
        {{"flakeDensity", T::number}, {"flakeSize", T::number}, {"flakeRoughness", T::number}, {"flakeColor", T::numbers, nullptr, 3},
         {"flipColor", T::numbers, nullptr, 3}, {"flipStrength", T::number}}},
+      {"SHOWROOM_glow",
+       {{"color", T::numbers, nullptr, 3}, {"intensity", T::number}, {"size", T::number}, {"radius", T::number}}},
       {"KHR_texture_transform",
        {{"offset", T::numbers, nullptr, 2}, {"rotation", T::number}, {"scale", T::numbers, nullptr, 2},
         {"texCoord", T::uint}}},
@@ -161,6 +163,7 @@ const char* extension_kind(const std::string& owner, const std::string& ext) {
       {{"glTF", "KHR_lights_punctual"}, "KHR_lights_punctual"},
       {{"glTF", "KHR_materials_variants"}, "KHR_materials_variants"},
       {{"node", "KHR_lights_punctual"}, "nodeLight"},
+      {{"node", "SHOWROOM_glow"}, "SHOWROOM_glow"},
       {{"primitive", "KHR_materials_variants"}, "primitiveVariants"},
       {{"material", "KHR_materials_emissive_strength"}, "KHR_materials_emissive_strength"},
       {{"material", "KHR_materials_ior"}, "KHR_materials_ior"},
@@ -278,7 +281,7 @@ const std::vector<std::string>& supported_extensions() {
                                              "KHR_materials_ior",       "KHR_materials_specular",
                                              "KHR_materials_clearcoat", "SHOWROOM_materials_carpaint",
                                              "KHR_materials_transmission", "KHR_materials_volume",
-                                             "KHR_materials_sheen"};
+                                             "KHR_materials_sheen",     "SHOWROOM_glow"};
   return s;
 }
 

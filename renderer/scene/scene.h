@@ -125,6 +125,17 @@ struct Light {
   float radius = 0.0f;
 };
 
+// SHOWROOM_glow (README, docs/glow.schema.json): a glow sprite at a node, the Porsche showcase's
+// small lights and flares: a camera-facing disc of `radiance` at its centre fading to nothing at
+// `size`, drawn over the geometry and faded by how much of its core (`radius`) is occluded.
+struct Glow {
+  glm::vec3 position{0.0f};  // world
+  glm::vec3 radiance{1.0f};  // linear, at the centre: colour x intensity
+  float size = 0.1f;         // world units, the sprite's radius (> 0)
+  float radius = 0.025f;     // world units, the occluded core (0 < radius <= size)
+  uint32_t node = 0;
+};
+
 struct Camera {
   std::string name;
   bool orthographic = false;
@@ -158,6 +169,7 @@ struct Scene {
   std::vector<ImageData> images;
   std::vector<Sampler> samplers;
   std::vector<Light> lights;
+  std::vector<Glow> glows;
   std::vector<Camera> cameras;  // indexed like the glTF's cameras; world from the first node using it
   std::vector<std::string> node_names;
   std::vector<std::string> variants;  // KHR_materials_variants names, by index

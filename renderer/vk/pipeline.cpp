@@ -118,6 +118,14 @@ VkPipeline create_graphics_pipeline(VkDevice device, const GraphicsPipelineDesc&
       b.srcAlphaBlendFactor = VK_BLEND_FACTOR_ONE;
       b.dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
       b.alphaBlendOp = VK_BLEND_OP_ADD;
+    } else if (d.blend == Blend::add) {
+      b.blendEnable = VK_TRUE;
+      b.srcColorBlendFactor = VK_BLEND_FACTOR_ONE;
+      b.dstColorBlendFactor = VK_BLEND_FACTOR_ONE;
+      b.colorBlendOp = VK_BLEND_OP_ADD;
+      b.srcAlphaBlendFactor = VK_BLEND_FACTOR_ONE;
+      b.dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
+      b.alphaBlendOp = VK_BLEND_OP_ADD;
     } else if (d.blend == Blend::multiply) {
       b.blendEnable = VK_TRUE;
       b.srcColorBlendFactor = VK_BLEND_FACTOR_ZERO;

@@ -6,8 +6,9 @@
 
 namespace showroom::vk {
 
-// premultiplied_over: src + dst (1 - src alpha); multiply: dst * src colour, dst alpha kept.
-enum class Blend { none, premultiplied_over, multiply };
+// premultiplied_over: src + dst (1 - src alpha); multiply: dst * src colour, dst alpha kept;
+// add: src + dst colour (light added), alpha as premultiplied_over.
+enum class Blend { none, premultiplied_over, multiply, add };
 
 // Specialization constants by constant_id, each a 32-bit value (int, uint, float or bool bits).
 using SpecConstants = std::vector<std::pair<uint32_t, uint32_t>>;

@@ -126,6 +126,13 @@ struct LightData {
   vec4 spot;             // x cos(outer), y 1/(cos(inner)-cos(outer))
 };
 
+// One glow sprite (renderer/effects/glow.cpp, shaders/glow.vert): its push constants.
+struct GlowSprite {
+  vec4 position_size;     // xyz world centre, w the sprite's radius (world units)
+  vec4 radiance_radius;   // rgb linear radiance at the centre, w the occluded core's radius (world)
+  ivec4 taps;             // x depth taps over the core (0: every texel of it, the reference)
+};
+
 struct MaterialUniforms {
   vec4 base_color_factor;
   vec4 emissive;         // rgb emissiveFactor * emissive_strength
@@ -150,5 +157,6 @@ static_assert(sizeof(FrameUniforms) % 16 == 0);
 static_assert(sizeof(LightData) == 64);
 static_assert(sizeof(MaterialUniforms) % 16 == 0);
 static_assert(sizeof(EnvironmentLight) == 192);
+static_assert(sizeof(GlowSprite) == 48);
 }  // namespace showroom::gpu
 #endif

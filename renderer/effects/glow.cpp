@@ -1,0 +1,156 @@
+// `glow`: glow sprites, the Porsche showcase's small lights and flares (seed: "Lens flares not
+// cut off by geometry"): a camera-facing disc at every SHOWROOM_glow node and at every point or
+// spot light with an emitting sphere (extras.showroom.radius), drawn over the geometry
+// (shaders/glow.vert moves it to the near plane) and faded by the share of the light's core that
+// the depth buffer occludes, from depth taps around the light's projected position. The rungs
+// are the number of taps; the reference visits every texel of the core's disc. The sprites are
+// drawn apart and then added to the HDR image before the other post effects (bloom spreads them).
+#include <algorithm>
+#include <cmath>
+
+#include "effects/effect.h"
+#include "vk/check.h"
+#include "vk/spirv_reflect.h"
+
+namespace showroom::effects {
+
+namespace {
+// A frame draws at most this many sprites (the first in scene order); explain says so.
+constexpr size_t kMaxSprites = 256;
+// A light's glow reaches this many times its emitting sphere's radius.
+constexpr float kLightGlowScale = 4.0f;
+
+class GlowEffect : public Effect {
+ public:
+  explicit GlowEffect(const EffectDevice& d)
+      : Effect({"glow",
+                "camera-facing glow sprites at SHOWROOM_glow nodes and at point and spot lights with a radius, drawn "
+                "over the geometry and faded by the depth taps that find their core occluded",
+                Stage::post,
+                {{"taps-1", "one depth tap, at the light's centre", {{"taps", 1}}},
+                 {"taps-4", "four taps over the light's core", {{"taps", 4}}},
+                 {"on", "sixteen taps over the core: the default", {{"taps", 16}}},
+                 {"taps-64", "sixty-four taps over the core", {{"taps", 64}}},
+                 {"reference", "every texel of the core's disc (a grid as fine past 256 pixels)", {{"taps", 0}}}},
+                {{Quality::draft, "taps-4"}, {Quality::balanced, "on"}, {Quality::high, "on"}, {Quality::reference, "reference"}},
+                Output::color,
+                "reference",
+                {},
+                // Measured as seen, over every pixel: a sprite lies over the background as much as over geometry.
+                true}),
+        device_(d.device),
+        mix_(d.device, d.layouts, "glow_mix.frag", 2, {passes::kHdrFormat}) {
+    vk::check_bindings("glow.vert", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER});
+    set_layout_ = vk::UniqueSetLayout(
+        d.device, vk::create_set_layout(d.device, {{0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_VERTEX_BIT, nullptr}}));
+    layout_ = vk::UniquePipelineLayout(d.device, vk::create_pipeline_layout(d.device, {d.layouts.frame, set_layout_},
+                                                                            sizeof(gpu::GlowSprite)));
+    vk::GraphicsPipelineDesc desc;
+    desc.vertex_shader = "glow.vert";
+    desc.fragment_shader = "glow.frag";
+    desc.layout = layout_;
+    desc.color_formats = {passes::kHdrFormat};
+    desc.blend = vk::Blend::add;
+    pipeline_ = vk::UniquePipeline(d.device, vk::create_graphics_pipeline(d.device, desc));
+  }
+
+  bool called_for(const EffectFrame& frame) const override { return !sprites(frame.setup, 1, nullptr, 1).empty(); }
+  std::string why_not(const EffectFrame&) const override {
+    return "off: no glow in view (a SHOWROOM_glow node, or a point or spot light with a radius)";
+  }
+
+  void add(EffectFrame& frame, const Rung& rung) const override {
+    FrameGraph& g = frame.graph;
+    const passes::FrameSetup& f = frame.setup;
+    size_t total = 0;
+    std::vector<gpu::GlowSprite> list = sprites(f, int(rung.params.at("taps")), &total);
+    ResourceId depth = frame.board.at("gbuffer.depth"), hdr = frame.board.at("hdr");
+    ResourceId drawn = g.create_image("glow.sprites", passes::kHdrFormat);
+    g.add_pass(
+        "glow.sprites",
+        [&](PassBuilder& b) {
+          b.read(depth);
+          b.write_color(drawn, true);
+        },
+        [this, &f, depth, list](VkCommandBuffer cmd, const PassResources& res) {
+          VkDescriptorSet set = f.arena->allocate(set_layout_);
+          passes::write_bindings(device_, set, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
+                                 {passes::Binding::sampled(res.view(depth), f.point_sampler)});
+          vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_);
+          VkDescriptorSet sets[2] = {f.frame_set, set};
+          vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 0, 2, sets, 0, nullptr);
+          for (const gpu::GlowSprite& s : list) {
+            vkCmdPushConstants(cmd, layout_, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(s), &s);
+            vkCmdDraw(cmd, 3, 1, 0, 0);
+          }
+        });
+    ResourceId out = g.create_image("glow.hdr", passes::kHdrFormat);
+    g.add_pass(
+        "glow.mix",
+        [&](PassBuilder& b) {
+          b.read(hdr);
+          b.read(drawn);
+          b.write_color(out, true);
+        },
+        [this, &f, hdr, drawn](VkCommandBuffer cmd, const PassResources& res) { mix_.record(cmd, res, f, {hdr, drawn}); });
+    frame.board["hdr"] = out;
+    int taps = int(rung.params.at("taps"));
+    frame.note = std::to_string(list.size()) + " sprites in view" +
+                 (total > list.size() ? " (of " + std::to_string(total) + "; at most " + std::to_string(kMaxSprites) + " are drawn)" : "") +
+                 ", " + (taps > 0 ? std::to_string(taps) + " taps" : std::string("every texel of the core"));
+  }
+
+ private:
+  // The frame's sprites whose disc may touch the image, at most kMaxSprites (`total`: how many
+  // there were); `limit` stops the search early (called_for needs one).
+  static std::vector<gpu::GlowSprite> sprites(const passes::FrameSetup& f, int taps, size_t* total, size_t limit = kMaxSprites) {
+    std::vector<gpu::GlowSprite> out;
+    if (!f.gpu) return out;
+    const scene::Scene& scene = f.gpu->scene();
+    size_t seen = 0;
+    glm::mat4 view_proj = f.view.proj * f.view.view;
+    auto consider = [&](glm::vec3 position, glm::vec3 radiance, float size, float core) {
+      if (!(std::max(radiance.r, std::max(radiance.g, radiance.b)) > 0.0f)) return;
+      glm::vec4 clip = view_proj * glm::vec4(position, 1.0f);
+      if (!(clip.w > 0.0f) || clip.z > clip.w) return;  // behind the eye or nearer than the near plane
+      glm::vec2 ndc = glm::vec2(clip) / clip.w;
+      glm::vec2 reach = size * glm::vec2(std::abs(f.view.proj[0][0]), std::abs(f.view.proj[1][1])) / clip.w;
+      if (std::abs(ndc.x) > 1.0f + reach.x || std::abs(ndc.y) > 1.0f + reach.y) return;
+      ++seen;
+      if (out.size() >= limit) return;
+      gpu::GlowSprite s{};
+      s.position_size = glm::vec4(position, size);
+      s.radiance_radius = glm::vec4(glm::min(radiance, glm::vec3(65504.0f)), core);
+      s.taps = glm::ivec4(taps, 0, 0, 0);
+      out.push_back(s);
+    };
+    for (const scene::Glow& gl : scene.glows) consider(gl.position, gl.radiance, gl.size, gl.radius);
+    for (const scene::Light& l : scene.lights) {
+      if (l.type == scene::LightType::directional || !(l.radius > 0.0f)) continue;
+      // An emitting sphere of intensity I (candela) has radiance I / (pi r^2).
+      glm::vec3 radiance = l.color * (l.intensity / (3.14159265f * l.radius * l.radius));
+      if (l.type == scene::LightType::spot) {  // as brdf.glsl's cone, towards the eye
+        glm::vec3 to_eye = f.view.orthographic ? glm::vec3(glm::transpose(f.view.view)[2]) : f.view.eye - l.position;
+        float len = glm::length(to_eye);
+        float cd = len > 0.0f ? glm::dot(l.direction, to_eye / len) : 1.0f;
+        float co = std::cos(l.outer_cone), ci = std::cos(l.inner_cone);
+        float t = std::clamp((cd - co) / std::max(ci - co, 1e-4f), 0.0f, 1.0f);
+        radiance *= t * t;
+      }
+      consider(l.position, radiance, kLightGlowScale * l.radius, l.radius);
+    }
+    if (total) *total = seen;
+    return out;
+  }
+
+  VkDevice device_;
+  passes::FullscreenPass mix_;
+  vk::UniqueSetLayout set_layout_;
+  vk::UniquePipelineLayout layout_;
+  vk::UniquePipeline pipeline_;
+};
+}  // namespace
+
+std::unique_ptr<Effect> make_glow(const EffectDevice& device) { return std::make_unique<GlowEffect>(device); }
+
+}  // namespace showroom::effects
