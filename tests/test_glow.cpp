@@ -124,6 +124,7 @@ TEST(Glow, FadesByTheShareOfItsCoreThatIsOccluded) {
   double reference = added(r, *gpu, "reference") / expected;
   EXPECT_NEAR(reference, 0.5, 0.02);
   double on = added(r, *gpu, "on") / expected, many = added(r, *gpu, "taps-64") / expected;
+  EXPECT_NEAR(added(r, *gpu, "taps-4") / expected, 0.5, 0.3);
   EXPECT_NEAR(on, 0.5, 0.2);
   EXPECT_NEAR(many, 0.5, 0.1);
   scene::Scene hidden = scene_of({glow_node(g)}, json::array(), true, 5.0f, 1.0f);
@@ -171,17 +172,19 @@ TEST(Glow, RunsOnlyWhereTheSceneCallsForIt) {
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
 
-// A glow of intensity 1e9 (past half floats), one under a pixel, one around the eye, seen in
-// HDR and on the display, with bloom after it: every value finite (the renderer's count), no crash.
+// Two glows of intensity 1e9 (past half floats) over each other, one under a pixel, one around
+// the eye, seen in HDR and on the display, with bloom after them: every value finite (the
+// renderer's count; the sum that overflowed in the blend is put back), no crash.
 TEST(Glow, HugeTinyAndEnclosingSpritesStayFinite) {
   auto& r = test::renderer();
-  scene::Scene s = scene_of({glow_node({{"intensity", 1e9}, {"size", 0.5}}), glow_node({{"intensity", 3.0}, {"size", 1e-5}}, {0.5, 0, 0}),
+  // Two glows of 1e9 at one place: their sum passes half float's largest value in the blend.
+  scene::Scene s = scene_of({glow_node({{"intensity", 1e9}, {"size", 0.5}}), glow_node({{"intensity", 1e9}, {"size", 0.4}}), glow_node({{"intensity", 3.0}, {"size", 1e-5}}, {0.5, 0, 0}),
                              glow_node({{"intensity", 1.0}, {"size", 2.0}, {"radius", 1.0}}, {0, 0, 2.5})});
   auto gpu = r.upload(s);
   uint64_t before = r.nonfinite_values();
   for (const char* rung : {"taps-1", "reference"}) {
     RenderResult hdr = r.render(*gpu, frame(std::string("effects=glow:") + rung + ",bloom:on"));
-    EXPECT_TRUE(ran(hdr, "glow.mix"));
+    EXPECT_TRUE(ran(hdr, "glow.clamp"));
     double sum = red_sum(hdr);
     EXPECT_TRUE(std::isfinite(sum));
     EXPECT_GT(sum, 1e5);

@@ -4,8 +4,9 @@
 // (shaders/glow.vert moves it to the near plane) and faded by the share of the light's core that
 // the depth buffer occludes, from depth taps around the light's projected position. The rungs
 // are the number of taps; the reference visits every texel of the core's disc. The sprites are
-// drawn apart and then added to the HDR image before the other post effects (bloom spreads them).
+// added to the HDR image before the other post effects (bloom spreads them).
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "effects/effect.h"
@@ -39,7 +40,7 @@ class GlowEffect : public Effect {
                 // Measured as seen, over every pixel: a sprite lies over the background as much as over geometry.
                 true}),
         device_(d.device),
-        mix_(d.device, d.layouts, "glow_mix.frag", 2, {passes::kHdrFormat}) {
+        clamp_(d.device, d.layouts, "glow_clamp.comp", {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}, 16) {
     vk::check_bindings("glow.vert", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER});
     set_layout_ = vk::UniqueSetLayout(
         d.device, vk::create_set_layout(d.device, {{0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_VERTEX_BIT, nullptr}}));
@@ -65,12 +66,15 @@ class GlowEffect : public Effect {
     size_t total = 0;
     std::vector<gpu::GlowSprite> list = sprites(f, int(rung.params.at("taps")), &total);
     ResourceId depth = frame.board.at("gbuffer.depth"), hdr = frame.board.at("hdr");
-    ResourceId drawn = g.create_image("glow.sprites", passes::kHdrFormat);
+    // Added straight into the HDR image, then the rectangle the sprites cover is put back from
+    // +Inf where a sum overflowed (shaders/glow_clamp.comp): on lavapipe a full-screen pass that
+    // adds an image of the sprites costs 4.8 ms at 1024x768, the rectangle a share of that.
     g.add_pass(
         "glow.sprites",
         [&](PassBuilder& b) {
           b.read(depth);
-          b.write_color(drawn, true);
+          b.read(hdr, Use::color_attachment);
+          b.write_color(hdr, false);
         },
         [this, &f, depth, list](VkCommandBuffer cmd, const PassResources& res) {
           VkDescriptorSet set = f.arena->allocate(set_layout_);
@@ -84,16 +88,20 @@ class GlowEffect : public Effect {
             vkCmdDraw(cmd, 3, 1, 0, 0);
           }
         });
-    ResourceId out = g.create_image("glow.hdr", passes::kHdrFormat);
-    g.add_pass(
-        "glow.mix",
-        [&](PassBuilder& b) {
-          b.read(hdr);
-          b.read(drawn);
-          b.write_color(out, true);
-        },
-        [this, &f, hdr, drawn](VkCommandBuffer cmd, const PassResources& res) { mix_.record(cmd, res, f, {hdr, drawn}); });
-    frame.board["hdr"] = out;
+    std::array<int32_t, 4> rect = covered(f, list, g.width(), g.height());
+    if (rect[2] > 0 && rect[3] > 0) {
+      uint32_t gx = (uint32_t(rect[2]) + 7) / 8, gy = (uint32_t(rect[3]) + 7) / 8;
+      g.add_pass(
+          "glow.clamp",
+          [&](PassBuilder& b) {
+            b.read(hdr, Use::storage_read);
+            b.write(hdr, Use::storage_write, {}, false);
+          },
+          [this, &f, hdr, rect, gx, gy](VkCommandBuffer cmd, const PassResources& res) {
+            clamp_.dispatch(cmd, f, {passes::Binding::storage(res.view(hdr))}, rect.data(), gx, gy);
+          },
+          PassKind::compute);
+    }
     int taps = int(rung.params.at("taps"));
     frame.note = std::to_string(list.size()) + " sprites in view" +
                  (total > list.size() ? " (of " + std::to_string(total) + "; at most " + std::to_string(kMaxSprites) + " are drawn)" : "") +
@@ -143,8 +151,25 @@ class GlowEffect : public Effect {
     return out;
   }
 
+  // The pixels the sprites' discs cover (as glow.vert sizes them), with a pixel's margin: x, y,
+  // width, height (0 wide: none).
+  static std::array<int32_t, 4> covered(const passes::FrameSetup& f, const std::vector<gpu::GlowSprite>& list, uint32_t width,
+                                        uint32_t height) {
+    glm::mat4 view_proj = f.view.proj * f.view.view;
+    float x0 = float(width), y0 = float(height), x1 = 0.0f, y1 = 0.0f;
+    for (const gpu::GlowSprite& s : list) {
+      glm::vec4 clip = view_proj * glm::vec4(glm::vec3(s.position_size), 1.0f);
+      glm::vec2 c = (glm::vec2(clip) / clip.w * 0.5f + 0.5f) * glm::vec2(float(width), float(height));
+      float r = std::max(s.position_size.w * std::abs(f.view.proj[1][1]) / clip.w * 0.5f * float(height), 1.0f) + 1.0f;
+      x0 = std::min(x0, c.x - r), y0 = std::min(y0, c.y - r), x1 = std::max(x1, c.x + r), y1 = std::max(y1, c.y + r);
+    }
+    auto px = [](float v, uint32_t hi) { return int32_t(std::clamp(v, 0.0f, float(hi))); };
+    int32_t ax = px(std::floor(x0), width), ay = px(std::floor(y0), height), bx = px(std::ceil(x1), width), by = px(std::ceil(y1), height);
+    return {ax, ay, std::max(0, bx - ax), std::max(0, by - ay)};
+  }
+
   VkDevice device_;
-  passes::FullscreenPass mix_;
+  passes::ComputePass clamp_;
   vk::UniqueSetLayout set_layout_;
   vk::UniquePipelineLayout layout_;
   vk::UniquePipeline pipeline_;
