@@ -460,18 +460,24 @@ std::vector<OptionSpec> make_options() {
          else throw bad_request("parameter 'tonemap' must be aces, pbr-neutral or linear, got " + quote(v));
        },
        [](const RenderParams& p) { return std::optional<std::string>(to_string(p.tonemap)); }});
-  add({"stage", Kind::choice, 0, 0, {"auto", "floor", "shadow-catcher", "none"}, "auto",
+  add({"stage", Kind::choice, 0, 0, {"auto", "floor", "shadow-catcher", "reflective-floor", "none"}, "auto",
        "the stage under the scene: a floor that receives shadows and AO, only their darkening over the backdrop "
-       "(shadow-catcher; transparent elsewhere in PNG and EXR), or nothing; auto: a floor unless the scene has its own",
+       "(shadow-catcher; transparent elsewhere in PNG and EXR), a glossy floor that mirrors the scene (reflective-floor, "
+       "of floor_roughness), or nothing; auto: a floor unless the scene has its own",
        false, true,
        [](RenderParams& p, const std::string& v, const Limits&) {
          if (v == "auto") p.stage = StageKind::automatic;
          else if (v == "floor") p.stage = StageKind::floor;
          else if (v == "shadow-catcher") p.stage = StageKind::shadow_catcher;
+         else if (v == "reflective-floor") p.stage = StageKind::reflective_floor;
          else if (v == "none") p.stage = StageKind::none;
-         else throw bad_request("parameter 'stage' must be auto, floor, shadow-catcher or none, got " + quote(v));
+         else throw bad_request("parameter 'stage' must be auto, floor, shadow-catcher, reflective-floor or none, got " + quote(v));
        },
        [](const RenderParams& p) { return std::optional<std::string>(to_string(p.stage)); }});
+  add({"floor_roughness", Kind::number, 0, 1, {}, "0.2",
+       "stage=reflective-floor: the floor's GGX roughness, which also sets how its reflection blurs (0: a mirror)", false, true,
+       [](RenderParams& p, const std::string& v, const Limits&) { p.floor_roughness = parse_float("floor_roughness", v, 0.0f, 1.0f); },
+       [](const RenderParams& p) { return std::optional<std::string>(number_text(p.floor_roughness)); }});
   add({"exposure", Kind::number, kMinExposure, kMaxExposure, {}, "1", "a multiplier applied before tone mapping", false, true,
        [](RenderParams& p, const std::string& v, const Limits&) { p.exposure = parse_float("exposure", v, kMinExposure, kMaxExposure); },
        [](const RenderParams& p) { return std::optional<std::string>(number_text(p.exposure)); }});
@@ -604,6 +610,7 @@ FrameSettings RenderParams::frame_settings() const {
   f.stage = stage;
   f.environment = environment;
   f.exposure = exposure;
+  f.floor_roughness = floor_roughness;
   f.variant = variant;
   f.materials.assign(materials.begin(), materials.end());
   f.quality = quality;

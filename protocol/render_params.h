@@ -53,6 +53,7 @@ struct RenderParams {
   ImageFormat format = ImageFormat::png;
   Tonemap tonemap = Tonemap::aces;
   float exposure = 1.0f;
+  float floor_roughness = 0.2f;
   StageKind stage = StageKind::automatic;
   EnvironmentSettings environment;  // env, env_intensity, env_rotation, background, background_color
   std::optional<int> camera;  // index into the glTF's cameras

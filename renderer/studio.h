@@ -20,10 +20,10 @@ int shadowed_light(const std::vector<scene::Light>& lights);
 // The stage of a frame (FrameSettings::stage resolved): a disc on the plane y = centre.y under
 // the scene's bounds, radius 4 times the bounds' radius; none for an empty scene.
 struct StageGeometry {
-  StageKind kind = StageKind::none;  // none, floor or shadow_catcher
+  StageKind kind = StageKind::none;  // none, floor, shadow_catcher or reflective_floor
   glm::vec3 centre{0.0f};
   float radius = 0.0f;
-  bool drawn() const { return kind == StageKind::floor || kind == StageKind::shadow_catcher; }
+  bool drawn() const { return kind == StageKind::floor || kind == StageKind::shadow_catcher || kind == StageKind::reflective_floor; }
 };
 // Whether the scene brings its own floor: a draw that is flat (within 2% of the bounds' radius)
 // at the bounds' lowest y and spans at least half of their width and depth.

@@ -5,20 +5,27 @@
 #include "brdf.glsl"
 #include "material.glsl"
 #include "forward_env.glsl"
+#include "floor_reflection.glsl"
 // BLEND materials, drawn after the deferred pass back to front, premultiplied over the HDR
 // target: diffuse is scaled by coverage, specular reflection is not. Transmissive materials
 // (glass) come after their tint (forward_tint.frag) with alpha 0: their reflection is added to
 // what the tint left, and only their opaque share (1 - transmission) is lit diffusely.
 layout(location = 0) out vec4 o_color;
+layout(constant_id = SR_MIRROR_CONSTANT_ID) const int MIRROR = 0;
 
 void main() {
+  // The floor reflection's render (renderer/effects/floor_reflection.cpp): only what is above the
+  // plane (a clip plane), opaque, with the blur's sigma for its height in alpha.
+  float height = v_position.y - frame.stage.y;
+  if (MIRROR != 0 && !(height >= 0.0)) discard;
   MaterialSample m = sample_material();
   vec3 v = view_direction(v_position);
   if (material.transmission.w > 0.0) {
     // A glow (rim) material, as the Porsche showcase's: its emissive colour, brighter towards the
     // silhouette by (1 - n.v)^power, added over what is there (alpha 0).
     float rim = pow(clamp(1.0 - abs(dot(m.normal, v)), 0.0, 1.0), material.transmission.w);
-    o_color = vec4(min(finite_or_zero(max(m.emission, vec3(0.0)) * rim), vec3(SR_HDR_MAX)), 0.0);
+    o_color = vec4(min(finite_or_zero(max(m.emission, vec3(0.0)) * rim), vec3(SR_HDR_MAX)),
+                   MIRROR != 0 ? reflection_sigma(height, gl_FragCoord.z, frame.viewport.y) : 0.0);
     return;
   }
   if (material.coat.w > 0.5) apply_carpaint(m, v);
@@ -39,7 +46,11 @@ void main() {
   forward_ambient(s, v, ambient_diffuse, ambient_specular);
   shade_all(s, v, 1.0, ambient_diffuse, ambient_specular, diffuse, specular);  // blended surfaces are not shadowed (yet)
   float transmission = material.transmission.x;
-  float a = transmission > 0.0 ? 1.0 - transmission : clamp(m.base_color.a, 0.0, 1.0);
+  float a = MIRROR != 0 ? 1.0 : transmission > 0.0 ? 1.0 - transmission : clamp(m.base_color.a, 0.0, 1.0);
   vec3 c = diffuse * s.albedo * (1.0 - s.metallic) * a + specular + max(m.emission, vec3(0.0)) * a;
+  if (MIRROR != 0) {
+    o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)), reflection_sigma(height, gl_FragCoord.z, frame.viewport.y));
+    return;
+  }
   o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)), transmission > 0.0 ? 0.0 : a);
 }

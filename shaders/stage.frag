@@ -6,7 +6,7 @@
 // The stage (renderer/passes/stage.cpp): the disc frame.stage (centre, radius) on the plane
 // y = frame.stage.y, facing up, intersected with each pixel's view ray and written into the
 // G-buffer where it is nearer than the scene. Seen from below, or beyond its rim, nothing.
-// A matte light grey; material.w marks it (SR_GBUFFER_STAGE) so the combine pass fades it into
+// A matte light grey (a reflective floor: a darker glossy one, studio.cpp); material.w marks it (SR_GBUFFER_STAGE) so the combine pass fades it into
 // the backdrop towards the rim, or for the shadow catcher keeps only its darkening.
 layout(location = 0) out vec4 g_albedo;
 layout(location = 1) out vec4 g_normal;
@@ -27,8 +27,8 @@ void main() {
   float z = clip.z / clip.w;
   if (!(z > 0.0 && z <= 1.0)) discard;  // beyond the far plane (or not finite)
   gl_FragDepth = z;
-  g_albedo = vec4(0.8, 0.8, 0.8, 1.0);
+  g_albedo = vec4(vec3(clamp(frame.tonemap.w, 0.0, 1.0)), 1.0);  // studio.cpp's
   g_normal = vec4(encode_normal(vec3(0.0, 1.0, 0.0)), 0.0, 0.0);
-  g_material = vec4(0.0, 0.5, 0.85, SR_GBUFFER_STAGE);
+  g_material = vec4(0.0, clamp(frame.tonemap.z, 0.0, 1.0), 0.85, SR_GBUFFER_STAGE);  // roughness: studio.cpp's
   g_emission = vec4(0.0, 0.0, 0.0, 1.0);
 }

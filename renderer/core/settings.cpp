@@ -51,6 +51,7 @@ const char* to_string(StageKind s) {
     case StageKind::automatic: return "auto";
     case StageKind::none: return "none";
     case StageKind::floor: return "floor";
+    case StageKind::reflective_floor: return "reflective-floor";
     case StageKind::shadow_catcher: return "shadow-catcher";
   }
   return "auto";

@@ -25,7 +25,7 @@ const char* to_string(Tonemap t);
 // The stage under the scene (renderer/passes/stage.cpp): a ground plane at the bounds' lowest y
 // that receives shadows and AO (`floor`), or only their darkening over the backdrop, with alpha
 // where the format has it (`shadow_catcher`). `automatic`: a floor unless the scene has its own.
-enum class StageKind { automatic, none, floor, shadow_catcher };
+enum class StageKind { automatic, none, floor, shadow_catcher, reflective_floor };
 const char* to_string(StageKind s);
 
 // What is behind the scene: the environment's image, a colour (or the studio gradient), or
@@ -104,6 +104,7 @@ struct FrameSettings {
   Tonemap tonemap = Tonemap::aces;
   float exposure = 1.0f;
   StageKind stage = StageKind::automatic;
+  float floor_roughness = 0.2f;  // stage=reflective-floor: its GGX roughness (the floor_reflection effect blurs by it)
   EnvironmentSettings environment;
   std::string variant;  // KHR_materials_variants name; empty: the default materials
   std::vector<MaterialOverride> materials;

@@ -10,6 +10,7 @@
   X(shadows)              \
   X(ibl)                  \
   X(specular)             \
+  X(floor_reflection)     \
   X(glow)                 \
   X(bloom)                \
   X(none)                 \

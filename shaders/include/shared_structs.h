@@ -67,6 +67,11 @@ using mat4 = glm::mat4;
 #define SR_FEATURE_ALPHA 512        // the image keeps alpha (counts.w's SR_STAGE_ALPHA)
 #define SR_FEATURE_DISPLAY 1024     // the pass writes the display image, tone-mapped (tonemap.glsl), not HDR
 
+// forward.frag's variant for the floor_reflection effect's mirrored render (1): opaque, lit as
+// seen from the mirrored eye, alpha the blur's sigma for the height above the stage's plane
+// (include/floor_reflection.glsl); below the plane, nothing.
+#define SR_MIRROR_CONSTANT_ID 9
+
 // FrameUniforms::env.w: what is behind the scene.
 #define SR_BACKGROUND_GRADIENT 0  // background_bottom to background_top (one colour when equal)
 #define SR_BACKGROUND_ENV 1       // the environment
@@ -102,7 +107,7 @@ struct FrameUniforms {
   vec4 ambient_ground;  // rgb radiance of the lower hemisphere
   vec4 background_top;  // backdrop gradient, linear rgb
   vec4 background_bottom;
-  vec4 tonemap;         // x exposure (multiplier), y bloom_strength (the bloom effect)
+  vec4 tonemap;         // x exposure (multiplier), y bloom_strength (the bloom effect), z, w the stage's roughness and albedo
   ivec4 counts;         // x light count, y tonemap operator, z shadowed light, w stage (SR_STAGE_*)
   vec4 stage;           // xyz the stage's centre on its plane, w its radius (0: no stage)
   vec4 env;             // x intensity (0: no environment), y cos, z sin of its rotation about +Y, w SR_BACKGROUND_*

@@ -1,0 +1,196 @@
+// `floor_reflection`: the Porsche showcase's blurred planar floor reflections (seed) on
+// stage=reflective-floor. The scene's opaque draws are rendered again from the camera mirrored in
+// the stage's plane (forward.frag's MIRROR variant: lit, only what is above the plane, in alpha
+// the blur's sigma for each point's height above it), then blurred by height (include/floor_reflection.glsl:
+// contact stays sharp, the blur widens with height and the floor's roughness), then added to the
+// stage's pixels weighted by the floor's Fresnel. The mirrored render's projection is flipped in
+// x so that its triangles keep their winding (the reflection alone would flip it); the lookup
+// flips back. A camera on or under the plane sees no reflection.
+#include <algorithm>
+#include <cmath>
+#include <glm/gtc/matrix_transform.hpp>
+
+#include "environment/gpu_environment.h"
+#include "effects/effect.h"
+#include "vk/spirv_reflect.h"
+
+namespace showroom::effects {
+
+namespace {
+constexpr VkFormat kSigmaFormat = VK_FORMAT_R16_SFLOAT;
+constexpr VkShaderStageFlags kFragment = VK_SHADER_STAGE_FRAGMENT_BIT;
+enum Blur { kMirror = 0, kSeparable = 1, kReference = 2 };
+
+class FloorReflectionEffect : public Effect {
+ public:
+  explicit FloorReflectionEffect(const EffectDevice& d)
+      : Effect({"floor_reflection",
+                "the scene mirrored in a reflective floor (stage=reflective-floor), blurred by each point's height above it",
+                Stage::post,
+                {{"mirror", "the mirrored render, unblurred", {{"blur", kMirror}, {"scale", 1.0}}},
+                 {"blur-half", "rendered and blurred at half size", {{"blur", kSeparable}, {"scale", 0.5}}},
+                 {"blur", "the separable height-aware blur at full size", {{"blur", kSeparable}, {"scale", 1.0}}},
+                 {"reference", "the same per-point kernels gathered in 2D, every texel, at full size", {{"blur", kReference}, {"scale", 1.0}}}},
+                {{Quality::draft, "blur-half"}, {Quality::balanced, "blur-half"}, {Quality::high, "blur"}, {Quality::reference, "reference"}},
+                Output::color}),
+        env_layout_(d.device, vk::create_set_layout(d.device, {{0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, kFragment, nullptr},
+                                                               {1, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, kFragment, nullptr},
+                                                               {2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, kFragment, nullptr}})),
+        layout_(d.device, vk::create_pipeline_layout(d.device, {d.layouts.frame, d.layouts.material, env_layout_}, 8)),
+        mirror_(d.device, d.layouts,
+                {.fragment_shader = "forward.frag",
+                 .layout = layout_,
+                 .color_formats = {passes::kHdrFormat},
+                 .depth_write = true,
+                 .fragment_spec = {{SR_MIRROR_CONSTANT_ID, 1}}}),
+        blur_h_(d.device, d.layouts, "floor_reflection_blur_h.frag", 1, {passes::kHdrFormat, kSigmaFormat}),
+        blur_v_(d.device, d.layouts, "floor_reflection_blur.frag", 2, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
+                VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}}),
+        reference_(d.device, d.layouts, "floor_reflection_blur.frag", 2, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
+                   VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 2}}),
+        apply_(d.device, d.layouts, "floor_reflection_apply.frag", 4, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
+               VK_FORMAT_UNDEFINED, 1u << 3),
+        apply_raw_(d.device, d.layouts, "floor_reflection_apply.frag", 4, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
+                   VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}}) {
+    vk::check_bindings("forward.frag", 2, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
+                                           VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
+  }
+
+  bool called_for(const EffectFrame& frame) const override { return above_floor(frame.setup); }
+  std::string why_not(const EffectFrame& frame) const override {
+    if (frame.setup.stage.kind != StageKind::reflective_floor || !frame.setup.stage.drawn())
+      return "off: no reflective floor (stage=reflective-floor)";
+    return "off: the camera is on or under the floor's plane";
+  }
+
+  void add(EffectFrame& frame, const Rung& rung) const override {
+    FrameGraph& g = frame.graph;
+    passes::FrameSetup& f = frame.setup;
+    const int blur = int(rung.params.at("blur"));
+    const float scale = float(rung.params.at("scale"));
+    const uint32_t w = std::max(1u, uint32_t(float(g.width()) * scale)), h = std::max(1u, uint32_t(float(g.height()) * scale));
+
+    // The camera mirrored in y = y0, its projection flipped in x: det(V M) det(F P) > 0.
+    const float y0 = f.stage.centre.y;
+    glm::mat4 mirror(1.0f);
+    mirror[1][1] = -1.0f;
+    mirror[3][1] = 2.0f * y0;
+    View mv = f.view;
+    mv.view = f.view.view * mirror;
+    mv.proj = glm::scale(glm::mat4(1.0f), glm::vec3(-1.0f, 1.0f, 1.0f)) * f.view.proj;
+    mv.eye = glm::vec3(mirror * glm::vec4(f.view.eye, 1.0f));
+    gpu::FrameUniforms u = f.constants;
+    gpu::FrameUniforms m = frame_uniforms(mv, w, h);
+    u.view = m.view, u.proj = m.proj, u.view_proj = m.view_proj;
+    std::copy(std::begin(m.ray_origin), std::end(m.ray_origin), std::begin(u.ray_origin));
+    std::copy(std::begin(m.ray_dir), std::end(m.ray_dir), std::begin(u.ray_dir));
+    u.depth_params = m.depth_params, u.camera_pos = m.camera_pos, u.viewport = m.viewport;
+    VkDescriptorSet view = f.views->view_set(u);
+
+    ResourceId specular = 0, dfg = 0, light = 0;
+    constexpr VkImageLayout kRead = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
+    if (f.environment) {
+      specular = g.import_image("environment.specular", f.environment->specular(), kRead);
+      light = g.import_buffer("environment.light", f.environment->light_buffer(), sizeof(gpu::EnvironmentLight));
+    } else {
+      specular = g.import_image("environment.none", *f.black_cube, kRead);
+    }
+    dfg = g.import_image("environment.dfg", *f.dfg, kRead);
+
+    ImageInfo info{passes::kHdrFormat, SizeClass::frame, scale};
+    ResourceId raw = g.create_image("floor_reflection.mirrored", info);
+    ResourceId depth = g.create_image("floor_reflection.depth", ImageInfo{passes::kDepthFormat, SizeClass::frame, scale});
+    g.add_pass(
+        "floor_reflection.render",
+        [&](PassBuilder& b) {
+          b.read(specular);
+          b.read(dfg);
+          if (light) b.read(light, Use::storage_read);
+          b.write_color(raw, true, {{0.0f, 0.0f, 0.0f, -1.0f}});  // alpha below 0: nothing reflected
+          b.write_depth(depth, true, 0.0f);
+        },
+        [this, &f, view, specular, dfg, light](VkCommandBuffer cmd, const PassResources& res) {
+          VkDescriptorSet set = f.arena->allocate(env_layout_);
+          passes::write_bindings(f.device, set,
+                                 {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
+                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
+                                 {passes::Binding::sampled(res.view(specular), f.linear_sampler),
+                                  passes::Binding::sampled(res.view(dfg), f.linear_sampler),
+                                  passes::Binding::of(light ? res.buffer(light) : f.environment_fallback)});
+          vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 2, 1, &set, 0, nullptr);
+          mirror_.record(cmd, f, f.opaque_draws, view);
+        });
+
+    ResourceId reflection = raw;
+    if (blur == kSeparable) {
+      ResourceId half = g.create_image("floor_reflection.blur_h", info);
+      ResourceId sigma = g.create_image("floor_reflection.sigma", ImageInfo{kSigmaFormat, SizeClass::frame, scale});
+      g.add_pass(
+          "floor_reflection.blur_h",
+          [&](PassBuilder& b) {
+            b.read(raw);
+            b.write_color(half, true);
+            b.write_color(sigma, true);
+          },
+          [this, &f, raw](VkCommandBuffer cmd, const PassResources& res) { blur_h_.record(cmd, res, f, {raw}); });
+      reflection = g.create_image("floor_reflection.blurred", info);
+      g.add_pass(
+          "floor_reflection.blur_v",
+          [&](PassBuilder& b) {
+            b.read(half);
+            b.read(sigma);
+            b.write_color(reflection, true);
+          },
+          [this, &f, half, sigma](VkCommandBuffer cmd, const PassResources& res) { blur_v_.record(cmd, res, f, {half, sigma}); });
+    } else if (blur == kReference) {
+      reflection = g.create_image("floor_reflection.blurred", info);
+      g.add_pass(
+          "floor_reflection.reference",
+          [&](PassBuilder& b) {
+            b.read(raw);
+            b.write_color(reflection, true);
+          },
+          [this, &f, raw](VkCommandBuffer cmd, const PassResources& res) { reference_.record(cmd, res, f, {raw, raw}); });
+    }
+
+    ResourceId hdr = frame.board.at("hdr"), gdepth = frame.board.at("gbuffer.depth"), material = frame.board.at("gbuffer.material");
+    ResourceId out = g.create_image("floor_reflection.hdr", passes::kHdrFormat);
+    const passes::FullscreenPass& apply = blur == kMirror ? apply_raw_ : apply_;
+    g.add_pass(
+        "floor_reflection.apply",
+        [&](PassBuilder& b) {
+          b.read(hdr);
+          b.read(gdepth);
+          b.read(material);
+          b.read(reflection);
+          b.write_color(out, true);
+        },
+        [&apply, &f, hdr, gdepth, material, reflection](VkCommandBuffer cmd, const PassResources& res) {
+          apply.record(cmd, res, f, {hdr, gdepth, material, reflection});
+        });
+    frame.board["hdr"] = out;
+    frame.note = std::to_string(w) + "x" + std::to_string(h) + " mirrored render of " + std::to_string(f.opaque_draws.size()) +
+                 " opaque draws, floor roughness " + std::to_string(frame.settings.floor_roughness);
+  }
+
+ private:
+  // A drawn reflective floor, and the eye above its plane (orthographic: looking down at it).
+  static bool above_floor(const passes::FrameSetup& f) {
+    if (f.stage.kind != StageKind::reflective_floor || !f.stage.drawn()) return false;
+    if (f.view.orthographic) return glm::transpose(f.view.view)[2].y > 1e-6f;  // the view's +Z (towards the eye) points up
+    float above = f.view.eye.y - f.stage.centre.y;
+    return std::isfinite(above) && above > 1e-6f * std::max(1.0f, f.stage.radius);
+  }
+
+  vk::UniqueSetLayout env_layout_;
+  vk::UniquePipelineLayout layout_;
+  passes::ScenePass mirror_;
+  passes::FullscreenPass blur_h_, blur_v_, reference_, apply_, apply_raw_;
+};
+}  // namespace
+
+std::unique_ptr<Effect> make_floor_reflection(const EffectDevice& device) {
+  return std::make_unique<FloorReflectionEffect>(device);
+}
+
+}  // namespace showroom::effects

@@ -1,0 +1,192 @@
+// The floor_reflection effect (renderer/effects/floor_reflection.cpp) on stage=reflective-floor:
+// a red emitter above the floor shows at its mirrored screen position and nowhere else; with the
+// blur, the reflection's edge is sharp at contact and widens with height, keeping its light;
+// a camera on or under the plane gets none and no NaN; a preset runs it only on a reflective
+// floor. Real Vulkan under the validation layer.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "gltf_builder.h"
+#include "render_params.h"
+#include "renderer.h"
+#include "scene/gltf_import.h"
+#include "validated_renderer.h"
+
+using namespace showroom;
+using nlohmann::json;
+
+namespace {
+constexpr double kPi = 3.14159265358979;
+constexpr int kSize = 64;
+
+// A red emitter facing +Z over x in [-0.3, 0.3], y in [y0, y1] at z = 0, and a small dark marker
+// on y = 0 behind the camera (the stage lies under the scene's bounds: the marker sets the plane
+// at y = 0, makes the stage wide, and keeps the near plane, fitted to the bounds, off the floor).
+scene::Scene scene_of(float y0, float y1) {
+  test::GltfBuilder b;
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}}},
+                       {"emissiveFactor", {1, 0, 0}},
+                       {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 4.0}}}}}},
+                      {{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}}}}};
+  b.j["extensionsUsed"] = {"KHR_materials_emissive_strength"};
+  auto quad = [&](std::vector<float> p, int material) {
+    int pa = b.floats(p, "VEC3", 3);
+    int n = b.floats({0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3", 3);
+    int i = b.indices({0, 1, 2, 0, 2, 3});
+    b.node({{"mesh", b.mesh(pa, n, i, material)}});
+  };
+  quad({-0.3f, y0, 0, 0.3f, y0, 0, 0.3f, y1, 0, -0.3f, y1, 0}, 0);
+  quad({-0.01f, 0, 6, 0.01f, 0, 6, 0.01f, 0.01f, 6, -0.01f, 0.01f, 6}, 1);
+  b.scene({0, 1});
+  return scene::import_gltf(b.glb(), scene::Bundle{}, {});
+}
+
+// Looking along -Z from height 0.25, four units back: the horizon on the middle row.
+FrameSettings frame(const std::string& extra, const std::string& eye = "0,0.25,4", const std::string& target = "0,0.25,0") {
+  std::string q = "width=64&height=64&eye=" + eye + "&target=" + target +
+                  "&yfov=40&env=none&format=exr&background=color&background_color=0,0,0" + (extra.empty() ? "" : "&" + extra);
+  if (extra.find("quality=") == std::string::npos) q += "&quality=off";
+  if (extra.find("stage=") == std::string::npos) q += "&stage=reflective-floor";
+  return protocol::RenderParams::from_query(protocol::parse_query_string(q), protocol::Limits{}).frame_settings();
+}
+
+// Red less green at (x, y): the emitter's light, not the grey floor's.
+struct Image {
+  std::vector<float> red;
+  bool finite = true;
+};
+Image image(const RenderResult& r) {
+  Image out;
+  const OutputLayer* l = r.layer(protocol::Output::color);
+  EXPECT_TRUE(l);
+  if (!l) return out;
+  size_t nc = l->channels.size();
+  for (size_t i = 0; i < l->data.size() / nc; ++i) {
+    float v = l->data[i * nc] - l->data[i * nc + 1];
+    out.finite = out.finite && std::isfinite(l->data[i * nc]) && std::isfinite(l->data[i * nc + 1]) && std::isfinite(l->data[i * nc + 2]);
+    out.red.push_back(v);
+  }
+  return out;
+}
+float at(const Image& im, int x, int y) { return im.red[size_t(y) * kSize + size_t(x)]; }
+
+bool ran(const RenderResult& r, const std::string& pass) {
+  for (auto& p : r.passes)
+    if (p.name == pass) return true;
+  return false;
+}
+
+// The row a point at height y on the plane z = 0 projects to (pinhole, y down, 64 high).
+double row_of(double y) { return 32.0 - (32.0 / std::tan(20.0 * kPi / 180.0)) * (y - 0.25) / 4.0; }
+
+// Columns over which a row's red rises from 10% to 90% of its peak, right of centre.
+double edge_width(const Image& im, int y) {
+  float peak = 0;
+  for (int x = 32; x < kSize; ++x) peak = std::max(peak, at(im, x, y));
+  if (!(peak > 0)) return -1;
+  double hi = -1, lo = -1;
+  for (int x = kSize - 1; x >= 32; --x) {
+    float v = at(im, x, y) / peak;
+    if (lo < 0 && v >= 0.1f) lo = x;
+    if (hi < 0 && v >= 0.9f) hi = x;
+  }
+  return lo - hi + 1;
+}
+double row_sum(const Image& im, int y) {
+  double s = 0;
+  for (int x = 0; x < kSize; ++x) s += at(im, x, y);
+  return s;
+}
+}  // namespace
+
+// The mirror rung: the emitter at y 0.5 to 1 shows at its mirrored rows (y -1 to -0.5) on the
+// floor, by the floor's Fresnel, and not between them and the emitter; without the effect the
+// floor there is grey.
+TEST(FloorReflection, TheMirrorShowsTheSceneAtItsMirroredPosition) {
+  auto& r = test::renderer();
+  scene::Scene s = scene_of(0.5f, 1.0f);
+  auto gpu = r.upload(s);
+  RenderResult on = r.render(*gpu, frame("effects=floor_reflection:mirror&floor_roughness=0"));
+  ASSERT_TRUE(ran(on, "floor_reflection.render"));
+  Image m = image(on), plain = image(r.render(*gpu, frame("floor_roughness=0")));
+  int inside = int(std::lround(0.5 * (row_of(-0.5) + row_of(-1.0))));  // row 54
+  int gap = int(std::lround(0.5 * (row_of(0.0) + row_of(-0.5))));      // row 38: floor under the gap
+  EXPECT_GT(at(m, 32, inside), 0.3f);  // 4 x Fresnel of about 0.3 at this grazing view
+  EXPECT_LT(std::abs(at(plain, 32, inside)), 0.02f);
+  EXPECT_LT(std::abs(at(m, 32, gap)), 0.02f);
+  EXPECT_LT(std::abs(at(m, 60, inside)), 0.02f);  // beside the emitter's mirror image
+  // The emitter itself is unchanged.
+  int own = int(std::lround(row_of(0.75)));
+  EXPECT_NEAR(at(m, 32, own), at(plain, 32, own), 1e-3f);
+  EXPECT_TRUE(m.finite);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// Standing on the floor, the emitter's reflected edge is sharp at contact and wider near its top
+// with the blur (roughness 0.3), while the mirror keeps both sharp; the blur moves light, it
+// keeps the reflection's sum within 5%; the reference gathers in 2D what the separable blur spreads.
+TEST(FloorReflection, TheBlurWidensWithHeightAndContactStaysSharp) {
+  auto& r = test::renderer();
+  scene::Scene s = scene_of(0.0f, 1.0f);
+  auto gpu = r.upload(s);
+  const std::string rough = "&floor_roughness=0.3";
+  Image mirror = image(r.render(*gpu, frame("effects=floor_reflection:mirror" + rough)));
+  Image blur = image(r.render(*gpu, frame("effects=floor_reflection:blur" + rough)));
+  Image reference = image(r.render(*gpu, frame("effects=floor_reflection:reference" + rough)));
+  int near_row = int(std::lround(row_of(-0.1))), far_row = int(std::lround(row_of(-0.9)));
+  EXPECT_LE(edge_width(mirror, near_row), 1.5);
+  EXPECT_LE(edge_width(mirror, far_row), 1.5);
+  EXPECT_LE(edge_width(blur, near_row), 2.5);
+  EXPECT_GE(edge_width(blur, far_row), edge_width(blur, near_row) + 2.0);
+  EXPECT_GE(edge_width(reference, far_row), edge_width(reference, near_row) + 2.0);
+  // Light is moved, not made: the reflection's sum below the horizon is kept (blur spreads a row's
+  // light into its neighbours, so a single row would not do).
+  auto total = [](const Image& im) {
+    double t = 0;
+    for (int y = 33; y < kSize; ++y) t += row_sum(im, y);
+    return t;
+  };
+  EXPECT_NEAR(total(blur) / total(mirror), 1.0, 0.05);
+  EXPECT_NEAR(total(reference) / total(mirror), 1.0, 0.05);
+  EXPECT_TRUE(blur.finite && reference.finite);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// A camera under the plane or on it sees no reflection: no pass, said why, and nothing
+// non-finite; one a hair above it, at a grazing angle, and the roughest floor stay finite.
+TEST(FloorReflection, ACameraOnOrUnderThePlaneGetsNoneAndNoNaN) {
+  auto& r = test::renderer();
+  scene::Scene s = scene_of(0.5f, 1.0f);
+  auto gpu = r.upload(s);
+  uint64_t before = r.nonfinite_values();
+  for (const char* eye : {"0,-0.5,4", "0,0,4"}) {
+    RenderResult under = r.render(*gpu, frame("effects=floor_reflection:blur", eye, "0,0,0"));
+    EXPECT_FALSE(ran(under, "floor_reflection.render")) << eye;
+    bool said = false;
+    for (auto& e : under.effects)
+      if (e.name == "floor_reflection") said = e.why.find("under") != std::string::npos;
+    EXPECT_TRUE(said) << eye;
+  }
+  for (const char* rung : {"mirror", "blur-half", "blur", "reference"}) {
+    RenderResult grazing = r.render(*gpu, frame(std::string("effects=floor_reflection:") + rung + "&floor_roughness=1", "0,1e-4,4", "0,0,0"));
+    EXPECT_TRUE(ran(grazing, "floor_reflection.apply")) << rung;
+    EXPECT_TRUE(image(grazing).finite) << rung;
+  }
+  EXPECT_EQ(r.nonfinite_values(), before);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// quality=high runs the blur on a reflective floor, and nothing on a plain floor; a request for
+// it on a plain floor runs nothing either (there is no reflector).
+TEST(FloorReflection, OnlyAReflectiveFloorCallsForIt) {
+  auto& r = test::renderer();
+  scene::Scene s = scene_of(0.5f, 1.0f);
+  auto gpu = r.upload(s);
+  RenderResult high = r.render(*gpu, frame("quality=high"));
+  EXPECT_TRUE(ran(high, "floor_reflection.blur_v"));
+  EXPECT_FALSE(ran(r.render(*gpu, frame("quality=high&stage=floor")), "floor_reflection.render"));
+  EXPECT_FALSE(ran(r.render(*gpu, frame("stage=floor&effects=floor_reflection:mirror")), "floor_reflection.render"));
+  EXPECT_FALSE(ran(r.render(*gpu, frame("quality=high&effects=floor_reflection:off")), "floor_reflection.render"));
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
