@@ -10,7 +10,6 @@
 #include <cmath>
 #include <glm/gtc/matrix_transform.hpp>
 
-#include "environment/gpu_environment.h"
 #include "effects/effect.h"
 #include "vk/spirv_reflect.h"
 
@@ -18,7 +17,6 @@ namespace showroom::effects {
 
 namespace {
 constexpr VkFormat kSigmaFormat = VK_FORMAT_R16_SFLOAT;
-constexpr VkShaderStageFlags kFragment = VK_SHADER_STAGE_FRAGMENT_BIT;
 enum Blur { kMirror = 0, kSeparable = 1, kReference = 2 };
 
 class FloorReflectionEffect : public Effect {
@@ -33,9 +31,7 @@ class FloorReflectionEffect : public Effect {
                  {"reference", "the same per-point kernels gathered in 2D, every texel, at full size", {{"blur", kReference}, {"scale", 1.0}}}},
                 {{Quality::draft, "blur-half"}, {Quality::balanced, "blur-half"}, {Quality::high, "blur"}, {Quality::reference, "reference"}},
                 Output::color}),
-        env_layout_(d.device, vk::create_set_layout(d.device, {{0, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, kFragment, nullptr},
-                                                               {1, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, kFragment, nullptr},
-                                                               {2, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER, 1, kFragment, nullptr}})),
+        env_layout_(d.device, passes::ForwardEnvironment::create_layout(d.device)),
         layout_(d.device, vk::create_pipeline_layout(d.device, {d.layouts.frame, d.layouts.material, env_layout_}, 8)),
         mirror_(d.device, d.layouts,
                 {.fragment_shader = "forward.frag",
@@ -87,68 +83,78 @@ class FloorReflectionEffect : public Effect {
     u.depth_params = m.depth_params, u.camera_pos = m.camera_pos, u.viewport = m.viewport;
     VkDescriptorSet view = f.views->view_set(u);
 
-    ResourceId specular = 0, dfg = 0, light = 0;
-    constexpr VkImageLayout kRead = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
-    if (f.environment) {
-      specular = g.import_image("environment.specular", f.environment->specular(), kRead);
-      light = g.import_buffer("environment.light", f.environment->light_buffer(), sizeof(gpu::EnvironmentLight));
-    } else {
-      specular = g.import_image("environment.none", *f.black_cube, kRead);
-    }
-    dfg = g.import_image("environment.dfg", *f.dfg, kRead);
-
+    passes::ForwardEnvironment env = passes::ForwardEnvironment::import(g, f);
     ImageInfo info{passes::kHdrFormat, SizeClass::frame, scale};
     ResourceId raw = g.create_image("floor_reflection.mirrored", info);
     ResourceId depth = g.create_image("floor_reflection.depth", ImageInfo{passes::kDepthFormat, SizeClass::frame, scale});
     g.add_pass(
         "floor_reflection.render",
         [&](PassBuilder& b) {
-          b.read(specular);
-          b.read(dfg);
-          if (light) b.read(light, Use::storage_read);
+          env.read(b);
           b.write_color(raw, true, {{0.0f, 0.0f, 0.0f, -1.0f}});  // alpha below 0: nothing reflected
           b.write_depth(depth, true, 0.0f);
         },
-        [this, &f, view, specular, dfg, light](VkCommandBuffer cmd, const PassResources& res) {
-          VkDescriptorSet set = f.arena->allocate(env_layout_);
-          passes::write_bindings(f.device, set,
-                                 {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
-                                  VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
-                                 {passes::Binding::sampled(res.view(specular), f.linear_sampler),
-                                  passes::Binding::sampled(res.view(dfg), f.linear_sampler),
-                                  passes::Binding::of(light ? res.buffer(light) : f.environment_fallback)});
-          vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 2, 1, &set, 0, nullptr);
+        [this, &f, view, env](VkCommandBuffer cmd, const PassResources& res) {
+          env.bind(cmd, layout_, env_layout_, f, res);
           mirror_.record(cmd, f, f.opaque_draws, view);
         });
 
-    ResourceId reflection = raw;
+    // The blur runs only around what the mirrored render can hold: the scene's bounds as the
+    // mirrored view sees them, widened by the blur's reach (a frame whose product fills a tenth of
+    // it blurs a tenth); the blurred image is cleared whole first, since the apply reads it all.
+    const VkRect2D area = reflected_area(f.gpu->scene().bounds, mv.proj * mv.view, w, h, SR_REFLECTION_REACH);
+    VkRect2D rows = area;  // the horizontal half also covers the rows the vertical half reads
+    rows.offset.y = std::max(0, area.offset.y - SR_REFLECTION_REACH);
+    rows.extent.height = std::min(h, uint32_t(area.offset.y) + area.extent.height + SR_REFLECTION_REACH) - uint32_t(rows.offset.y);
+    ResourceId reflection = raw, half = 0, sigma = 0;
+    if (blur != kMirror) reflection = g.create_image("floor_reflection.blurred", info);
     if (blur == kSeparable) {
-      ResourceId half = g.create_image("floor_reflection.blur_h", info);
-      ResourceId sigma = g.create_image("floor_reflection.sigma", ImageInfo{kSigmaFormat, SizeClass::frame, scale});
+      half = g.create_image("floor_reflection.blur_h", info);
+      sigma = g.create_image("floor_reflection.sigma", ImageInfo{kSigmaFormat, SizeClass::frame, scale});
+    }
+    if (blur != kMirror) {
+      // The graph keeps what a pass with a render area leaves outside it: that is cleared here.
+      std::vector<ResourceId> cleared{reflection};
+      if (half) cleared.push_back(half), cleared.push_back(sigma);
+      g.add_pass(
+          "floor_reflection.clear",
+          [&](PassBuilder& b) {
+            for (ResourceId id : cleared) b.write(id, Use::transfer_dst);
+          },
+          [cleared](VkCommandBuffer cmd, const PassResources& res) {
+            VkClearColorValue none{};
+            VkImageSubresourceRange all{VK_IMAGE_ASPECT_COLOR_BIT, 0, 1, 0, 1};
+            for (ResourceId id : cleared)
+              vkCmdClearColorImage(cmd, res.image(id).handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &none, 1, &all);
+          },
+          PassKind::transfer);
+    }
+    if (blur == kSeparable) {
       g.add_pass(
           "floor_reflection.blur_h",
           [&](PassBuilder& b) {
             b.read(raw);
-            b.write_color(half, true);
-            b.write_color(sigma, true);
+            b.write_color(half, false);
+            b.write_color(sigma, false);
+            b.render_area(rows);
           },
           [this, &f, raw](VkCommandBuffer cmd, const PassResources& res) { blur_h_.record(cmd, res, f, {raw}); });
-      reflection = g.create_image("floor_reflection.blurred", info);
       g.add_pass(
           "floor_reflection.blur_v",
           [&](PassBuilder& b) {
             b.read(half);
             b.read(sigma);
-            b.write_color(reflection, true);
+            b.write_color(reflection, false);
+            b.render_area(area);
           },
           [this, &f, half, sigma](VkCommandBuffer cmd, const PassResources& res) { blur_v_.record(cmd, res, f, {half, sigma}); });
     } else if (blur == kReference) {
-      reflection = g.create_image("floor_reflection.blurred", info);
       g.add_pass(
           "floor_reflection.reference",
           [&](PassBuilder& b) {
             b.read(raw);
-            b.write_color(reflection, true);
+            b.write_color(reflection, false);
+            b.render_area(area);
           },
           [this, &f, raw](VkCommandBuffer cmd, const PassResources& res) { reference_.record(cmd, res, f, {raw, raw}); });
     }
@@ -170,10 +176,31 @@ class FloorReflectionEffect : public Effect {
         });
     frame.board["hdr"] = out;
     frame.note = std::to_string(w) + "x" + std::to_string(h) + " mirrored render of " + std::to_string(f.opaque_draws.size()) +
-                 " opaque draws, floor roughness " + std::to_string(frame.settings.floor_roughness);
+                 " opaque draws, floor roughness " + std::to_string(frame.settings.floor_roughness) +
+                 (blur == kMirror ? std::string() : ", blurred over " + std::to_string(area.extent.width) + "x" + std::to_string(area.extent.height));
   }
 
  private:
+  // The pixels of a w x h image that `view_proj` can put the bounds' corners on, widened by
+  // `reach`; the whole image where a corner lies behind the eye.
+  static VkRect2D reflected_area(const scene::Bounds& b, const glm::mat4& view_proj, uint32_t w, uint32_t h, int reach) {
+    const VkRect2D whole{{0, 0}, {w, h}};
+    if (b.empty()) return whole;
+    float x0 = float(w), y0 = float(h), x1 = 0.0f, y1 = 0.0f;
+    for (int i = 0; i < 8; ++i) {
+      glm::vec3 c(i & 1 ? b.max.x : b.min.x, i & 2 ? b.max.y : b.min.y, i & 4 ? b.max.z : b.min.z);
+      glm::vec4 clip = view_proj * glm::vec4(c, 1.0f);
+      if (!(clip.w > 1e-6f) || !std::isfinite(clip.x) || !std::isfinite(clip.y)) return whole;
+      glm::vec2 p = (glm::vec2(clip) / clip.w * 0.5f + 0.5f) * glm::vec2(float(w), float(h));
+      x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
+    }
+    auto px = [](float v, uint32_t hi) { return int32_t(std::clamp(v, 0.0f, float(hi))); };
+    int32_t ax = px(std::floor(x0) - float(reach + 1), w), ay = px(std::floor(y0) - float(reach + 1), h);
+    int32_t bx = px(std::ceil(x1) + float(reach + 1), w), by = px(std::ceil(y1) + float(reach + 1), h);
+    if (bx <= ax || by <= ay) return {{0, 0}, {1, 1}};  // nothing of it on the image: one texel, cleared
+    return {{ax, ay}, {uint32_t(bx - ax), uint32_t(by - ay)}};
+  }
+
   // A drawn reflective floor, and the eye above its plane (orthographic: looking down at it).
   static bool above_floor(const passes::FrameSetup& f) {
     if (f.stage.kind != StageKind::reflective_floor || !f.stage.drawn()) return false;

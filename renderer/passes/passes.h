@@ -293,6 +293,18 @@ class CombinePass {
   mutable std::map<uint32_t, std::unique_ptr<Variant>> variants_;
 };
 
+// What forward.frag reads of the environment in set 2 (the split sum when the ibl effect runs,
+// stand-ins it does not read otherwise): imported into the graph, declared as a pass's reads,
+// bound when it records. The forward blend pass and the floor reflection's mirrored render.
+struct ForwardEnvironment {
+  ResourceId specular = 0, dfg = 0, light = 0;
+  static VkDescriptorSetLayout create_layout(VkDevice device);  // set 2's
+  static ForwardEnvironment import(FrameGraph& g, const FrameSetup& f);
+  void read(PassBuilder& b) const;
+  void bind(VkCommandBuffer cmd, VkPipelineLayout layout, VkDescriptorSetLayout set_layout, const FrameSetup& f,
+            const PassResources& res) const;
+};
+
 // BLEND materials, forward-shaded over the HDR image. Declared only when the scene has any.
 // Transmissive materials (KHR_materials_transmission) are drawn here too, each in two steps, as
 // the Porsche showcase's glass: first a multiplicative tint of what is behind by the light the

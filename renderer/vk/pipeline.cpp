@@ -110,31 +110,16 @@ VkPipeline create_graphics_pipeline(VkDevice device, const GraphicsPipelineDesc&
   std::vector<VkPipelineColorBlendAttachmentState> blends(d.color_formats.size());
   for (auto& b : blends) {
     b.colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
-    if (d.blend == Blend::premultiplied_over) {
+    // Colour source and destination factors, then alpha's.
+    auto factors = [&b](VkBlendFactor sc, VkBlendFactor dc, VkBlendFactor sa, VkBlendFactor da) {
       b.blendEnable = VK_TRUE;
-      b.srcColorBlendFactor = VK_BLEND_FACTOR_ONE;
-      b.dstColorBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
-      b.colorBlendOp = VK_BLEND_OP_ADD;
-      b.srcAlphaBlendFactor = VK_BLEND_FACTOR_ONE;
-      b.dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
-      b.alphaBlendOp = VK_BLEND_OP_ADD;
-    } else if (d.blend == Blend::add) {
-      b.blendEnable = VK_TRUE;
-      b.srcColorBlendFactor = VK_BLEND_FACTOR_ONE;
-      b.dstColorBlendFactor = VK_BLEND_FACTOR_ONE;
-      b.colorBlendOp = VK_BLEND_OP_ADD;
-      b.srcAlphaBlendFactor = VK_BLEND_FACTOR_ONE;
-      b.dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
-      b.alphaBlendOp = VK_BLEND_OP_ADD;
-    } else if (d.blend == Blend::multiply) {
-      b.blendEnable = VK_TRUE;
-      b.srcColorBlendFactor = VK_BLEND_FACTOR_ZERO;
-      b.dstColorBlendFactor = VK_BLEND_FACTOR_SRC_COLOR;
-      b.colorBlendOp = VK_BLEND_OP_ADD;
-      b.srcAlphaBlendFactor = VK_BLEND_FACTOR_ZERO;
-      b.dstAlphaBlendFactor = VK_BLEND_FACTOR_ONE;
-      b.alphaBlendOp = VK_BLEND_OP_ADD;
-    }
+      b.srcColorBlendFactor = sc, b.dstColorBlendFactor = dc, b.colorBlendOp = VK_BLEND_OP_ADD;
+      b.srcAlphaBlendFactor = sa, b.dstAlphaBlendFactor = da, b.alphaBlendOp = VK_BLEND_OP_ADD;
+    };
+    constexpr VkBlendFactor one = VK_BLEND_FACTOR_ONE, zero = VK_BLEND_FACTOR_ZERO, one_minus_a = VK_BLEND_FACTOR_ONE_MINUS_SRC_ALPHA;
+    if (d.blend == Blend::premultiplied_over) factors(one, one_minus_a, one, one_minus_a);
+    else if (d.blend == Blend::add) factors(one, one, one, one_minus_a);
+    else if (d.blend == Blend::multiply) factors(zero, VK_BLEND_FACTOR_SRC_COLOR, zero, one);
   }
   VkPipelineColorBlendStateCreateInfo cb{VK_STRUCTURE_TYPE_PIPELINE_COLOR_BLEND_STATE_CREATE_INFO};
   cb.attachmentCount = uint32_t(blends.size());

@@ -8,9 +8,9 @@
 // floor does not bleed into the blur of a far one and each point keeps its light.
 #include "reconstruct.glsl"
 
-const int kTaps = 24;         // the separable passes: taps each side, one texel apart (a coarser step
-const float kStep = 1.0;      // leaves a staircase of alternate columns where sigma is near it)
-const float kMaxSigma = 8.0;  // texels: three of them are what the taps reach
+const int kTaps = SR_REFLECTION_REACH;  // the separable passes: taps each side, one texel apart (a
+const float kStep = 1.0;                // coarser step leaves a staircase where sigma is near it)
+const float kMaxSigma = float(SR_REFLECTION_REACH) / 3.0;  // texels: three of them are what the taps reach
 
 // sigma in texels of the reflection image for a point `h` above the plane whose mirrored image
 // lies at `depth`: half the width 2 h alpha (alpha = roughness^2, the lobe's spread in radians),

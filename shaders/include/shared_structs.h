@@ -71,6 +71,10 @@ using mat4 = glm::mat4;
 // seen from the mirrored eye, alpha the blur's sigma for the height above the stage's plane
 // (include/floor_reflection.glsl); below the plane, nothing.
 #define SR_MIRROR_CONSTANT_ID 9
+// How many texels the floor reflection's blur reaches each way: its taps each side, three of its
+// largest sigma (include/floor_reflection.glsl); the effect renders the blur that far around what
+// the mirrored render can hold.
+#define SR_REFLECTION_REACH 24
 
 // FrameUniforms::env.w: what is behind the scene.
 #define SR_BACKGROUND_GRADIENT 0  // background_bottom to background_top (one colour when equal)
