@@ -82,7 +82,7 @@ void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const Fr
   // z, w: the stage's roughness and albedo (stage.frag): a reflective floor is a darker, polished
   // one (a showroom's), of the request's roughness, so that what it mirrors shows.
   const bool reflective = stage.kind == StageKind::reflective_floor;
-  u.tonemap = glm::vec4(settings.exposure, 0, reflective ? settings.floor_roughness : 0.5f, reflective ? 0.3f : 0.8f);
+  u.tonemap = glm::vec4(settings.exposure, 0, reflective ? settings.floor_roughness : 0.85f, reflective ? 0.3f : 0.8f);
   int op = settings.tonemap == Tonemap::aces ? SR_TONEMAP_ACES
            : settings.tonemap == Tonemap::pbr_neutral ? SR_TONEMAP_PBR_NEUTRAL : SR_TONEMAP_LINEAR;
   // counts.w: the stage (SR_STAGE_*), plus SR_STAGE_ALPHA when the image keeps an alpha channel

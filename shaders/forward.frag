@@ -19,6 +19,8 @@ void main() {
   float height = v_position.y - frame.stage.y;
   if (MIRROR != 0 && !(height >= 0.0)) discard;
   MaterialSample m = sample_material();
+  // Opaque draws come here only in the mirror: MASK materials are cut out as the G-buffer cuts them.
+  if (MIRROR != 0 && int(material.params2.y) == SR_ALPHA_MASK && m.base_color.a < material.params.z) discard;
   vec3 v = view_direction(v_position);
   if (material.transmission.w > 0.0) {
     // A glow (rim) material, as the Porsche showcase's: its emissive colour, brighter towards the

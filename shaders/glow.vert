@@ -66,10 +66,14 @@ void main() {
         tap(centre_px + r * vec2(cos(a), sin(a)), source_depth, seen, counted);
       }
     } else {
+      // Integer counters over the grid's cells on the image (off it no tap counts): a core far
+      // off the image or of any size visits at most the image's cells.
       float step = max(1.0, core_px / kReferenceRadiusPx);
-      vec2 lo = floor((centre_px - core_px) / step), hi = ceil((centre_px + core_px) / step);
-      for (float y = lo.y; y <= hi.y; y += 1.0)
-        for (float x = lo.x; x <= hi.x; x += 1.0) {
+      vec2 cells = ceil(frame.viewport.xy / step);
+      ivec2 lo = ivec2(clamp(floor((centre_px - core_px) / step), vec2(0.0), cells));
+      ivec2 hi = ivec2(clamp(ceil((centre_px + core_px) / step), vec2(0.0), cells));
+      for (int y = lo.y; y < hi.y; ++y)
+        for (int x = lo.x; x < hi.x; ++x) {
           vec2 p = (vec2(x, y) + 0.5) * step;
           if (distance(p, centre_px) <= core_px) tap(p, source_depth, seen, counted);
         }

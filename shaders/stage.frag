@@ -29,6 +29,6 @@ void main() {
   gl_FragDepth = z;
   g_albedo = vec4(vec3(clamp(frame.tonemap.w, 0.0, 1.0)), 1.0);  // studio.cpp's
   g_normal = vec4(encode_normal(vec3(0.0, 1.0, 0.0)), 0.0, 0.0);
-  g_material = vec4(0.0, clamp(frame.tonemap.z, 0.0, 1.0), 0.85, SR_GBUFFER_STAGE);  // roughness: studio.cpp's
+  g_material = vec4(0.0, 0.5, clamp(frame.tonemap.z, 0.0, 1.0), SR_GBUFFER_STAGE);  // x metallic, y reflectivity, z roughness (studio.cpp's)
   g_emission = vec4(0.0, 0.0, 0.0, 1.0);
 }

@@ -20,10 +20,10 @@ namespace {
 constexpr double kPi = 3.14159265358979;
 constexpr int kSize = 64;
 
-// A red emitter facing +Z over x in [-0.3, 0.3], y in [y0, y1] at z = 0, and a small dark marker
+// A red emitter facing +Z over x in [x0, x1], y in [y0, y1] at z = 0, and a small dark marker
 // on y = 0 behind the camera (the stage lies under the scene's bounds: the marker sets the plane
 // at y = 0, makes the stage wide, and keeps the near plane, fitted to the bounds, off the floor).
-scene::Scene scene_of(float y0, float y1) {
+scene::Scene scene_of(float y0, float y1, float x0 = -0.3f, float x1 = 0.3f) {
   test::GltfBuilder b;
   b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}}},
                        {"emissiveFactor", {1, 0, 0}},
@@ -36,7 +36,7 @@ scene::Scene scene_of(float y0, float y1) {
     int i = b.indices({0, 1, 2, 0, 2, 3});
     b.node({{"mesh", b.mesh(pa, n, i, material)}});
   };
-  quad({-0.3f, y0, 0, 0.3f, y0, 0, 0.3f, y1, 0, -0.3f, y1, 0}, 0);
+  quad({x0, y0, 0, x1, y0, 0, x1, y1, 0, x0, y1, 0}, 0);
   quad({-0.01f, 0, 6, 0.01f, 0, 6, 0.01f, 0.01f, 6, -0.01f, 0.01f, 6}, 1);
   b.scene({0, 1});
   return scene::import_gltf(b.glb(), scene::Bundle{}, {});
@@ -100,25 +100,28 @@ double row_sum(const Image& im, int y) {
 }
 }  // namespace
 
-// The mirror rung: the emitter at y 0.5 to 1 shows at its mirrored rows (y -1 to -0.5) on the
-// floor, by the floor's Fresnel, and not between them and the emitter; without the effect the
-// floor there is grey.
+// The mirror rung: the emitter at y 0.5 to 1, right of the centre, shows at its mirrored rows
+// (y -1 to -0.5) in its own columns on the floor, by the floor's Fresnel, and not between them and
+// the emitter nor on the other side (a lost or doubled flip of the mirrored image); without the
+// effect the floor there is grey.
 TEST(FloorReflection, TheMirrorShowsTheSceneAtItsMirroredPosition) {
   auto& r = test::renderer();
-  scene::Scene s = scene_of(0.5f, 1.0f);
+  scene::Scene s = scene_of(0.5f, 1.0f, 0.1f, 0.5f);  // columns 34 to 43
   auto gpu = r.upload(s);
   RenderResult on = r.render(*gpu, frame("effects=floor_reflection:mirror&floor_roughness=0"));
   ASSERT_TRUE(ran(on, "floor_reflection.render"));
   Image m = image(on), plain = image(r.render(*gpu, frame("floor_roughness=0")));
   int inside = int(std::lround(0.5 * (row_of(-0.5) + row_of(-1.0))));  // row 54
   int gap = int(std::lround(0.5 * (row_of(0.0) + row_of(-0.5))));      // row 38: floor under the gap
-  EXPECT_GT(at(m, 32, inside), 0.3f);  // 4 x Fresnel of about 0.3 at this grazing view
-  EXPECT_LT(std::abs(at(plain, 32, inside)), 0.02f);
-  EXPECT_LT(std::abs(at(m, 32, gap)), 0.02f);
-  EXPECT_LT(std::abs(at(m, 60, inside)), 0.02f);  // beside the emitter's mirror image
+  const int col = 39, other = 25;  // x = 0.3 and x = -0.3
+  EXPECT_GT(at(m, col, inside), 0.3f);  // 4 x Fresnel of about 0.3 at this grazing view
+  EXPECT_LT(std::abs(at(plain, col, inside)), 0.02f);
+  EXPECT_LT(std::abs(at(m, col, gap)), 0.02f);
+  EXPECT_LT(std::abs(at(m, other, inside)), 0.02f);  // mirrored in x, it would be here
+  EXPECT_LT(std::abs(at(m, 60, inside)), 0.02f);     // beside the emitter's mirror image
   // The emitter itself is unchanged.
   int own = int(std::lround(row_of(0.75)));
-  EXPECT_NEAR(at(m, 32, own), at(plain, 32, own), 1e-3f);
+  EXPECT_NEAR(at(m, col, own), at(plain, col, own), 1e-3f);
   EXPECT_TRUE(m.finite);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
@@ -131,24 +134,28 @@ TEST(FloorReflection, TheBlurWidensWithHeightAndContactStaysSharp) {
   scene::Scene s = scene_of(0.0f, 1.0f);
   auto gpu = r.upload(s);
   const std::string rough = "&floor_roughness=0.3";
+  Image none = image(r.render(*gpu, frame(rough.substr(1))));
   Image mirror = image(r.render(*gpu, frame("effects=floor_reflection:mirror" + rough)));
   Image blur = image(r.render(*gpu, frame("effects=floor_reflection:blur" + rough)));
   Image reference = image(r.render(*gpu, frame("effects=floor_reflection:reference" + rough)));
   int near_row = int(std::lround(row_of(-0.1))), far_row = int(std::lround(row_of(-0.9)));
+  for (const Image* im : {&mirror, &blur, &reference})
+    for (int row : {near_row, far_row}) EXPECT_GT(edge_width(*im, row), 0.0) << row;  // light on both rows
   EXPECT_LE(edge_width(mirror, near_row), 1.5);
   EXPECT_LE(edge_width(mirror, far_row), 1.5);
   EXPECT_LE(edge_width(blur, near_row), 2.5);
   EXPECT_GE(edge_width(blur, far_row), edge_width(blur, near_row) + 2.0);
   EXPECT_GE(edge_width(reference, far_row), edge_width(reference, near_row) + 2.0);
-  // Light is moved, not made: the reflection's sum below the horizon is kept (blur spreads a row's
-  // light into its neighbours, so a single row would not do).
-  auto total = [](const Image& im) {
+  // Light is moved, not made: the reflection's own light (the frame less the frame without it) is
+  // kept (blur spreads a row's light into its neighbours, so a single row would not do).
+  auto reflected = [&none](const Image& im) {
     double t = 0;
-    for (int y = 33; y < kSize; ++y) t += row_sum(im, y);
+    for (int y = 0; y < kSize; ++y) t += row_sum(im, y) - row_sum(none, y);
     return t;
   };
-  EXPECT_NEAR(total(blur) / total(mirror), 1.0, 0.05);
-  EXPECT_NEAR(total(reference) / total(mirror), 1.0, 0.05);
+  ASSERT_GT(reflected(mirror), 10.0);
+  EXPECT_NEAR(reflected(blur) / reflected(mirror), 1.0, 0.05);
+  EXPECT_NEAR(reflected(reference) / reflected(mirror), 1.0, 0.05);
   EXPECT_TRUE(blur.finite && reference.finite);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }

@@ -173,13 +173,17 @@ TEST(Glow, RunsOnlyWhereTheSceneCallsForIt) {
 }
 
 // Two glows of intensity 1e9 (past half floats) over each other, one under a pixel, one around
-// the eye, seen in HDR and on the display, with bloom after them: every value finite (the
-// renderer's count; the sum that overflowed in the blend is put back), no crash.
+// the eye, one of size 1e9 whose core lies far off the image, seen in HDR and on the display,
+// with bloom after them: every value finite (the renderer's count), no crash. (On lavapipe the
+// blend saturates at 65504, so the clamp pass has nothing to put back here.)
 TEST(Glow, HugeTinyAndEnclosingSpritesStayFinite) {
   auto& r = test::renderer();
   // Two glows of 1e9 at one place: their sum passes half float's largest value in the blend.
   scene::Scene s = scene_of({glow_node({{"intensity", 1e9}, {"size", 0.5}}), glow_node({{"intensity", 1e9}, {"size", 0.4}}), glow_node({{"intensity", 3.0}, {"size", 1e-5}}, {0.5, 0, 0}),
-                             glow_node({{"intensity", 1.0}, {"size", 2.0}, {"radius", 1.0}}, {0, 0, 2.5})});
+                             glow_node({{"intensity", 1.0}, {"size", 2.0}, {"radius", 1.0}}, {0, 0, 2.5}),
+                             // A core far off the image inside a sprite that covers it: the reference
+                             // visits only the image's texels (its loop was once unbounded here).
+                             glow_node({{"intensity", 1.0}, {"size", 1e9}, {"radius", 1e8}}, {1e4, 0, 0})});
   auto gpu = r.upload(s);
   uint64_t before = r.nonfinite_values();
   for (const char* rung : {"taps-1", "reference"}) {

@@ -195,9 +195,10 @@ class Importer {
     g.node = uint32_t(n);
     if (!finite(g.position) || !(g.size > 0.0f) || !std::isfinite(g.size) || !(g.radius > 0.0f))
       throw invalid_scene(who + ": the node's transform makes the glow degenerate (zero, NaN or Inf size or position)");
-    // A glow is part of what the scene shows: a camera that frames the scene frames it too.
-    scene_.bounds.add(g.position - glm::vec3(g.size));
-    scene_.bounds.add(g.position + glm::vec3(g.size));
+    // A glow is part of what the scene shows: a camera that frames the scene frames its centre
+    // (not its size: a flare wider than its height would drop the stage, which lies at the
+    // bounds' lowest y, under the geometry).
+    scene_.bounds.add(g.position);
     scene_.glows.push_back(g);
   }
 

@@ -18,7 +18,8 @@ const float kMaxSigma = float(SR_REFLECTION_REACH) / 3.0;  // texels: three of t
 float reflection_sigma(float h, float depth, float image_height) {
   float alpha = clamp(frame.tonemap.z, 0.0, 1.0);
   alpha *= alpha;
-  float z = abs(view_z_from_depth(depth));
+  // Orthographic: a unit is as many texels at every depth.
+  float z = frame.camera_pos.w > 0.5 ? 1.0 : abs(view_z_from_depth(depth));
   float px_per_unit = abs(frame.proj[1][1]) * 0.5 * image_height / max(z, 1e-20);
   float s = h * alpha * px_per_unit;
   return s < kMaxSigma ? s : kMaxSigma;  // NaN and Inf land on the cap
