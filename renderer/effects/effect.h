@@ -129,6 +129,10 @@ struct EffectRun {
 // The registry's effect called `name`; a RenderError (invalid input) listing the effects if none.
 const Effect& find_effect(const std::vector<std::unique_ptr<Effect>>& effects, const std::string& name);
 
+// The whole pixels of a w x h image that the box [lo, hi] (pixels) touches, clamped to the image
+// (0 wide or high where it misses it): where an effect's pass need render (render_area, a dispatch).
+VkRect2D pixel_rect(glm::vec2 lo, glm::vec2 hi, uint32_t w, uint32_t h);
+
 // A parameter the request gave an effect (ao_radius: "ao", "radius"), or `fallback`.
 double effect_param(const FrameSettings& settings, const std::string& effect, const std::string& name, double fallback);
 

@@ -194,11 +194,10 @@ class FloorReflectionEffect : public Effect {
       glm::vec2 p = (glm::vec2(clip) / clip.w * 0.5f + 0.5f) * glm::vec2(float(w), float(h));
       x0 = std::min(x0, p.x), y0 = std::min(y0, p.y), x1 = std::max(x1, p.x), y1 = std::max(y1, p.y);
     }
-    auto px = [](float v, uint32_t hi) { return int32_t(std::clamp(v, 0.0f, float(hi))); };
-    int32_t ax = px(std::floor(x0) - float(reach + 1), w), ay = px(std::floor(y0) - float(reach + 1), h);
-    int32_t bx = px(std::ceil(x1) + float(reach + 1), w), by = px(std::ceil(y1) + float(reach + 1), h);
-    if (bx <= ax || by <= ay) return {{0, 0}, {1, 1}};  // nothing of it on the image: one texel, cleared
-    return {{ax, ay}, {uint32_t(bx - ax), uint32_t(by - ay)}};
+    const float margin = float(reach + 1);
+    VkRect2D r = pixel_rect(glm::vec2(x0, y0) - margin, glm::vec2(x1, y1) + margin, w, h);
+    if (r.extent.width == 0 || r.extent.height == 0) return {{0, 0}, {1, 1}};  // nothing of it on the image: one texel, cleared
+    return r;
   }
 
   // A drawn reflective floor, and the eye above its plane (orthographic: looking down at it).

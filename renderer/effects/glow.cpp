@@ -64,7 +64,8 @@ class GlowEffect : public Effect {
     FrameGraph& g = frame.graph;
     const passes::FrameSetup& f = frame.setup;
     size_t total = 0;
-    std::vector<gpu::GlowSprite> list = sprites(f, int(rung.params.at("taps")), &total);
+    VkRect2D covered{};
+    std::vector<gpu::GlowSprite> list = sprites(f, int(rung.params.at("taps")), &total, kMaxSprites, &covered);
     ResourceId depth = frame.board.at("gbuffer.depth"), hdr = frame.board.at("hdr");
     // Added straight into the HDR image, then the rectangle the sprites cover is put back from
     // +Inf where a sum overflowed (shaders/glow_clamp.comp): on lavapipe a full-screen pass that
@@ -88,7 +89,7 @@ class GlowEffect : public Effect {
             vkCmdDraw(cmd, 3, 1, 0, 0);
           }
         });
-    std::array<int32_t, 4> rect = covered(f, list, g.width(), g.height());
+    const std::array<int32_t, 4> rect{covered.offset.x, covered.offset.y, int32_t(covered.extent.width), int32_t(covered.extent.height)};
     if (rect[2] > 0 && rect[3] > 0) {
       uint32_t gx = (uint32_t(rect[2]) + 7) / 8, gy = (uint32_t(rect[3]) + 7) / 8;
       g.add_pass(
@@ -110,13 +111,17 @@ class GlowEffect : public Effect {
 
  private:
   // The frame's sprites whose disc may touch the image, at most kMaxSprites (`total`: how many
-  // there were); `limit` stops the search early (called_for needs one).
-  static std::vector<gpu::GlowSprite> sprites(const passes::FrameSetup& f, int taps, size_t* total, size_t limit = kMaxSprites) {
+  // there were); `limit` stops the search early (called_for needs one). `covered`: the pixels the
+  // drawn sprites' discs cover (as glow.vert sizes them), with a pixel's margin.
+  static std::vector<gpu::GlowSprite> sprites(const passes::FrameSetup& f, int taps, size_t* total, size_t limit = kMaxSprites,
+                                              VkRect2D* covered = nullptr) {
     std::vector<gpu::GlowSprite> out;
     if (!f.gpu) return out;
     const scene::Scene& scene = f.gpu->scene();
     size_t seen = 0;
     glm::mat4 view_proj = f.view.proj * f.view.view;
+    const glm::vec2 image(f.constants.viewport.x, f.constants.viewport.y);
+    glm::vec2 lo(image), hi(0.0f);
     auto consider = [&](glm::vec3 position, glm::vec3 radiance, float size, float core) {
       if (!(std::max(radiance.r, std::max(radiance.g, radiance.b)) > 0.0f)) return;
       glm::vec4 clip = view_proj * glm::vec4(position, 1.0f);
@@ -131,6 +136,9 @@ class GlowEffect : public Effect {
       s.radiance_radius = glm::vec4(glm::min(radiance, glm::vec3(65504.0f)), core);
       s.taps = glm::ivec4(taps, 0, 0, 0);
       out.push_back(s);
+      glm::vec2 centre = (ndc * 0.5f + 0.5f) * image;
+      float r = std::max(0.5f * reach.y * image.y, 1.0f) + 1.0f;
+      lo = glm::min(lo, centre - r), hi = glm::max(hi, centre + r);
     };
     for (const scene::Glow& gl : scene.glows) consider(gl.position, gl.radiance, gl.size, gl.radius);
     for (const scene::Light& l : scene.lights) {
@@ -148,24 +156,8 @@ class GlowEffect : public Effect {
       consider(l.position, radiance, kLightGlowScale * l.radius, l.radius);
     }
     if (total) *total = seen;
+    if (covered) *covered = pixel_rect(lo, hi, uint32_t(image.x), uint32_t(image.y));
     return out;
-  }
-
-  // The pixels the sprites' discs cover (as glow.vert sizes them), with a pixel's margin: x, y,
-  // width, height (0 wide: none).
-  static std::array<int32_t, 4> covered(const passes::FrameSetup& f, const std::vector<gpu::GlowSprite>& list, uint32_t width,
-                                        uint32_t height) {
-    glm::mat4 view_proj = f.view.proj * f.view.view;
-    float x0 = float(width), y0 = float(height), x1 = 0.0f, y1 = 0.0f;
-    for (const gpu::GlowSprite& s : list) {
-      glm::vec4 clip = view_proj * glm::vec4(glm::vec3(s.position_size), 1.0f);
-      glm::vec2 c = (glm::vec2(clip) / clip.w * 0.5f + 0.5f) * glm::vec2(float(width), float(height));
-      float r = std::max(s.position_size.w * std::abs(f.view.proj[1][1]) / clip.w * 0.5f * float(height), 1.0f) + 1.0f;
-      x0 = std::min(x0, c.x - r), y0 = std::min(y0, c.y - r), x1 = std::max(x1, c.x + r), y1 = std::max(y1, c.y + r);
-    }
-    auto px = [](float v, uint32_t hi) { return int32_t(std::clamp(v, 0.0f, float(hi))); };
-    int32_t ax = px(std::floor(x0), width), ay = px(std::floor(y0), height), bx = px(std::ceil(x1), width), by = px(std::ceil(y1), height);
-    return {ax, ay, std::max(0, bx - ax), std::max(0, by - ay)};
   }
 
   VkDevice device_;

@@ -94,6 +94,12 @@ const Rung* chosen_rung(const EffectInfo& info, const FrameSettings& settings, s
   return info.rung(preset->second);
 }
 
+VkRect2D pixel_rect(glm::vec2 lo, glm::vec2 hi, uint32_t w, uint32_t h) {
+  auto px = [](float v, uint32_t most) { return int32_t(std::clamp(v, 0.0f, float(most))); };  // NaN: 0
+  int32_t ax = px(std::floor(lo.x), w), ay = px(std::floor(lo.y), h), bx = px(std::ceil(hi.x), w), by = px(std::ceil(hi.y), h);
+  return {{ax, ay}, {uint32_t(std::max(0, bx - ax)), uint32_t(std::max(0, by - ay))}};
+}
+
 double effect_param(const FrameSettings& settings, const std::string& effect, const std::string& name, double fallback) {
   auto it = settings.effects.find(effect);
   if (it == settings.effects.end()) return fallback;
