@@ -16,8 +16,9 @@ layout(constant_id = SR_MIRROR_CONSTANT_ID) const int MIRROR = 0;
 void main() {
   // The floor reflection's render (renderer/effects/floor_reflection.cpp): only what is above the
   // plane (a clip plane), opaque, with the blur's sigma for its height in alpha.
+  // MIRROR 2 is a reflection probe's capture (renderer/effects/probes.cpp): opaque, nothing clipped.
   float height = v_position.y - frame.stage.y;
-  if (MIRROR != 0 && !(height >= 0.0)) discard;
+  if (MIRROR == 1 && !(height >= 0.0)) discard;
   MaterialSample m = sample_material();
   // Opaque draws come here only in the mirror: MASK materials are cut out as the G-buffer cuts them.
   if (MIRROR != 0 && int(material.params2.y) == SR_ALPHA_MASK && m.base_color.a < material.params.z) discard;
@@ -27,7 +28,7 @@ void main() {
     // silhouette by (1 - n.v)^power, added over what is there (alpha 0).
     float rim = pow(clamp(1.0 - abs(dot(m.normal, v)), 0.0, 1.0), material.transmission.w);
     o_color = vec4(min(finite_or_zero(max(m.emission, vec3(0.0)) * rim), vec3(SR_HDR_MAX)),
-                   MIRROR != 0 ? reflection_sigma(height, gl_FragCoord.z, frame.viewport.y) : 0.0);
+                   MIRROR == 1 ? reflection_sigma(height, gl_FragCoord.z, frame.viewport.y) : MIRROR == 2 ? 1.0 : 0.0);
     return;
   }
   if (material.coat.w > 0.5) apply_carpaint(m, v);
@@ -51,7 +52,7 @@ void main() {
   float a = MIRROR != 0 ? 1.0 : transmission > 0.0 ? 1.0 - transmission : clamp(m.base_color.a, 0.0, 1.0);
   vec3 c = diffuse * s.albedo * (1.0 - s.metallic) * a + specular + max(m.emission, vec3(0.0)) * a;
   if (MIRROR != 0) {
-    o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)), reflection_sigma(height, gl_FragCoord.z, frame.viewport.y));
+    o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)), MIRROR == 1 ? reflection_sigma(height, gl_FragCoord.z, frame.viewport.y) : 1.0);
     return;
   }
   o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)), transmission > 0.0 ? 0.0 : a);

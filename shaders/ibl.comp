@@ -32,6 +32,49 @@ layout(set = 1, binding = 12, std430) readonly buffer EnvBlock { EnvironmentLigh
 layout(set = 1, binding = 13, rgba16f) uniform writeonly image2D o_diffuse;
 layout(set = 1, binding = 14, rgba16f) uniform writeonly image2D o_specular;
 layout(push_constant) uniform Push { ivec4 extent; } push;  // xy frame size, z reference samples
+// The probes effect's (renderer/effects/probes.cpp), when PROBES is 1: read by the split-sum rungs.
+layout(constant_id = 1) const int PROBES = 0;
+layout(set = 1, binding = 15, std430) readonly buffer ProbeBlock { ReflectionProbes probes; };
+layout(set = 1, binding = 16) uniform samplerCube probe_cube0;
+layout(set = 1, binding = 17) uniform samplerCube probe_cube1;
+layout(set = 1, binding = 18) uniform samplerCube probe_cube2;
+layout(set = 1, binding = 19) uniform samplerCube probe_cube3;
+
+// The probe whose box holds p (the smallest of several), or -1: the environment.
+int probe_at(vec3 p) {
+  int best = -1;
+  float best_volume = 0.0;
+  for (int i = 0; i < SR_MAX_PROBES; ++i) {
+    if (i >= probes.count.x) break;
+    vec3 lo = probes.box_min[i].xyz, hi = probes.box_max[i].xyz, e = hi - lo;
+    vec3 slack = e * 1e-4;  // a surface on the box's face is inside it
+    if (any(lessThan(p, lo - slack)) || any(greaterThan(p, hi + slack))) continue;
+    float volume = e.x * e.y * e.z;
+    if (best < 0 || volume < best_volume) best = i, best_volume = volume;
+  }
+  return best;
+}
+
+// The parallax correction (Lagarde and Zanuttini 2012): the direction from the probe's capture
+// point to where the ray from p along d leaves the box. A p a little outside (the slack above)
+// clamps its ray's start to 0; an axis d does not move along never bounds the ray.
+vec3 box_projected(int i, vec3 p, vec3 d) {
+  vec3 lo = probes.box_min[i].xyz, hi = probes.box_max[i].xyz;
+  vec3 safe = mix(d, vec3(1e-12), lessThan(abs(d), vec3(1e-12)));
+  vec3 t_far = max((hi - p) / safe, (lo - p) / safe);
+  float t = max(min(min(t_far.x, t_far.y), t_far.z), 0.0);
+  vec3 dir = p + d * t - probes.centre[i].xyz;
+  float scale = max(max(hi.x - lo.x, hi.y - lo.y), hi.z - lo.z);
+  return dot(dir, dir) > scale * scale * 1e-12 ? dir : d;
+}
+
+vec3 probe_radiance(int i, vec3 dir, float r) {
+  float lod = r * (probes.centre[i].w - 1.0);
+  if (i == 0) return textureLod(probe_cube0, dir, lod).rgb;
+  if (i == 1) return textureLod(probe_cube1, dir, lod).rgb;
+  if (i == 2) return textureLod(probe_cube2, dir, lod).rgb;
+  return textureLod(probe_cube3, dir, lod).rgb;
+}
 
 vec3 env_radiance_lod0(vec3 d) {
   return textureLod(env_source, equirect_uv(env_from_world(d, frame.env.yz)), 0.0).rgb;
@@ -154,6 +197,13 @@ vec3 prefiltered_radiance(vec3 dir, float r) {
   return r < r1 ? mix(m0, m1, r / r1) : mix(m1, m2, clamp((r - r1) / (r2 - r1), 0.0, 1.0));
 }
 
+// The prefiltered light reflected along the world direction d at roughness r: probe `probe`'s
+// cube (the scene as captured, at the frame's intensity already), or the environment's.
+vec3 reflected_radiance(int probe, vec3 p, vec3 d, float r) {
+  if (PROBES != 0 && probe >= 0) return probe_radiance(probe, box_projected(probe, p, d), r);
+  return prefiltered_radiance(env_from_world(d, frame.env.yz), r) * frame.env.x;
+}
+
 void main() {
   ivec2 px = ivec2(gl_GlobalInvocationID.xy);
   if (px.x >= push.extent.x || px.y >= push.extent.y) return;
@@ -190,8 +240,9 @@ void main() {
     float r = clamp(s.roughness, 0.0, 1.0);
     vec3 single;
     vec3 weight = specular_weight(dfg, surface_f0(s), n_v, r, single);
-    vec3 refl = env_from_world(dominant_direction(n, reflect(-v, n), max(r, MIN_ROUGHNESS)), frame.env.yz);
-    specular = prefiltered_radiance(refl, r) * weight * intensity;
+    int probe = PROBES != 0 ? probe_at(s.position) : -1;
+    vec3 refl = dominant_direction(n, reflect(-v, n), max(r, MIN_ROUGHNESS));
+    specular = reflected_radiance(probe, s.position, refl, r) * weight;
     vec3 irradiance = sh9(env_light.sh, env_from_world(n, frame.env.yz)) * intensity;  // over pi
     diffuse = irradiance * max(1.0 - weight, vec3(0.0));
     sheen_ambient(s, irradiance, diffuse, specular);
@@ -203,9 +254,9 @@ void main() {
       float rc = clamp(s.coat_roughness, 0.0, 1.0);
       vec2 ab = textureLod(dfg, vec2(c_v, rc), 0.0).xy;
       float ec = (COAT_F0 * ab.x + ab.y) * s.coat;
-      vec3 crefl = env_from_world(dominant_direction(cn, reflect(-v, cn), max(rc, MIN_ROUGHNESS)), frame.env.yz);
+      vec3 crefl = dominant_direction(cn, reflect(-v, cn), max(rc, MIN_ROUGHNESS));
       diffuse *= 1.0 - ec;
-      specular = specular * (1.0 - ec) + prefiltered_radiance(crefl, rc) * ec * intensity;
+      specular = specular * (1.0 - ec) + reflected_radiance(probe, s.position, crefl, rc) * ec;
     }
   }
   imageStore(o_diffuse, px, vec4(min(finite_or_zero(diffuse), vec3(SR_HDR_MAX)), 1.0));

@@ -5,6 +5,7 @@
 #include "frame.glsl"
 layout(set = 1, binding = 0, std430) readonly buffer MaterialBlock { MaterialUniforms material; };
 layout(set = 1, binding = 1, std430) readonly buffer EnvBlock { EnvironmentLight env_light; };
+layout(set = 1, binding = 2, std430) readonly buffer ProbeBlock { ReflectionProbes probes; };
 layout(push_constant) uniform GlowPush { GlowSprite glow; };
 layout(location = 0) out vec4 o;
 void main() {
@@ -18,5 +19,6 @@ void main() {
        vec4(material.uv_set_c) + material.coat + material.flakes + material.flake_color + material.flip_color +
        material.transmission + material.attenuation + vec4(material.uv_set_d) + material.sheen;
   s += glow.position_size + glow.radiance_radius + vec4(glow.taps);
+  s += vec4(probes.count) + probes.box_min[SR_MAX_PROBES - 1] + probes.box_max[SR_MAX_PROBES - 1] + probes.centre[SR_MAX_PROBES - 1];
   o = s;
 }

@@ -117,3 +117,11 @@ TEST(SharedLayout, ShaderBindingsAreReadFromTheSpirv) {
   EXPECT_THROW(check_bindings("lighting.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}), std::logic_error);
   EXPECT_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}), std::logic_error);
 }
+
+TEST(SharedLayout, ReflectionProbes) {
+  auto r = reflect();
+  CHECK_MEMBER("probes.", ReflectionProbes, count);
+  CHECK_MEMBER("probes.", ReflectionProbes, box_min);
+  CHECK_MEMBER("probes.", ReflectionProbes, box_max);
+  CHECK_MEMBER("probes.", ReflectionProbes, centre);
+}

@@ -48,7 +48,7 @@ class IblEffect : public Effect {
                 Output::color}),  // the ladder compares its linear luminance
         pass_(d.device, d.layouts, "ibl.comp",
               {kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled,
-               kBuffer, kStorage, kStorage},
+               kBuffer, kStorage, kStorage, kBuffer, kSampled, kSampled, kSampled, kSampled},
               sizeof(IblPush)) {}
 
   bool called_for(const EffectFrame& frame) const override {
@@ -91,6 +91,15 @@ class IblEffect : public Effect {
                                     frame.board.count("gbuffer.sheen") ? frame.board.at("gbuffer.sheen")
                                                                        : g.import_image("white", *f.white, kRead)};
     ResourceId light = g.import_buffer("environment.light", env.light_buffer(), sizeof(gpu::EnvironmentLight));
+    // The probes effect's cubes (SHOWROOM_reflection_probe), for the split-sum rungs: a point in a
+    // probe's box reflects its cube, box-projected. Without them the stand-ins are never read.
+    const bool probes = (mode == SR_IBL_PREFILTERED || mode == SR_IBL_THREE_MAPS) && frame.board.count("probes.boxes");
+    const ResourceId boxes = probes ? frame.board.at("probes.boxes") : light;
+    std::vector<ResourceId> cubes;
+    for (int i = 0; i < SR_MAX_PROBES; ++i) {
+      const std::string name = "probes.cube" + std::to_string(i);
+      cubes.push_back(probes && frame.board.count(name) ? frame.board.at(name) : g.import_image("environment.none", *f.black_cube, kRead));
+    }
     ResourceId diffuse = g.create_image("ambient.diffuse", passes::kHdrFormat), specular = g.create_image("ambient.specular", passes::kHdrFormat);
     uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
     g.add_pass(
@@ -98,6 +107,8 @@ class IblEffect : public Effect {
         [&](PassBuilder& b) {
           for (ResourceId r : sampled) b.read(r);
           b.read(light, Use::storage_read);
+          if (probes) b.read(boxes, Use::storage_read);
+          for (ResourceId c : cubes) b.read(c);
           b.write(diffuse, Use::storage_write);
           b.write(specular, Use::storage_write);
         },
@@ -108,7 +119,9 @@ class IblEffect : public Effect {
           binds.push_back(passes::Binding::of(res.buffer(light)));
           binds.push_back(passes::Binding::storage(res.view(diffuse)));
           binds.push_back(passes::Binding::storage(res.view(specular)));
-          pass_.dispatch(cmd, f, binds, &push, gx, gy, 1, {{0, mode}});
+          binds.push_back(passes::Binding::of(res.buffer(boxes)));
+          for (ResourceId c : cubes) binds.push_back(passes::Binding::sampled(res.view(c), f.linear_sampler));
+          pass_.dispatch(cmd, f, binds, &push, gx, gy, 1, {{0, mode}, {1, probes ? 1u : 0u}});
         },
         PassKind::compute);
     frame.board["ambient.diffuse"] = diffuse;
@@ -116,7 +129,8 @@ class IblEffect : public Effect {
     f.constants.ambient_sky.w = 1.0f;  // lighting.frag: the ambient comes from these images
     frame.note = "environment " + std::to_string(env.width()) + "x" + std::to_string(env.height()) + ", specular cube " +
                  std::to_string(env.specular().width()) + " with " + std::to_string(env.specular().desc().mip_levels) + " mips" +
-                 (mode == SR_IBL_REFERENCE ? ", " + std::to_string(int(samples)) + " samples per pixel" : "");
+                 (mode == SR_IBL_REFERENCE ? ", " + std::to_string(int(samples)) + " samples per pixel" : "") +
+                 (probes ? ", reflecting the probes' cubes inside their boxes" : "");
   }
 
  private:

@@ -8,6 +8,7 @@
 #define SHOWROOM_EFFECTS(X) \
   X(ao)                   \
   X(shadows)              \
+  X(probes) /* before ibl, which reflects them */ \
   X(ibl)                  \
   X(specular)             \
   X(floor_reflection)     \

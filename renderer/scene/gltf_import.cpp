@@ -72,6 +72,7 @@ class Importer {
       }
       light(node, n, walk.world[n]);
       glow(node, n, walk.world[n]);
+      probe(node, n, walk.world[n]);
       if (node.mesh >= 0) mesh(node, n, walk);
     }
     if (scene_.draws.empty()) throw invalid_scene("the scene draws nothing: no node of the default scene has a triangle mesh");
@@ -200,6 +201,56 @@ class Importer {
     // bounds' lowest y, under the geometry).
     scene_.bounds.add(g.position);
     scene_.glows.push_back(g);
+  }
+
+  // SHOWROOM_reflection_probe (docs/reflection_probe.schema.json): `extents`, the box's half
+  // sizes (each above 0: a box of zero extent has no inside to reflect), and `center`, its
+  // centre, both in the node's space; the probe's box is the world bound of the transformed box.
+  void probe(const tinygltf::Node& node, int n, const glm::mat4& world) {
+    auto it = node.extensions.find("SHOWROOM_reflection_probe");
+    if (it == node.extensions.end()) return;
+    std::string who = idx("nodes", n) + ".extensions.SHOWROOM_reflection_probe";
+    const tinygltf::Value& v = it->second;
+    if (!v.IsObject()) throw invalid_scene(who + " must be an object");
+    for (const auto& key : v.Keys())
+      if (key != "extents" && key != "center" && key != "extensions" && key != "extras")
+        throw invalid_scene(who + " has no property " + quote(key) + "; it has extents, center");
+    auto vec3_of = [&](const char* key, glm::vec3 fallback, bool required) {
+      if (!v.Has(key)) {
+        if (required) throw invalid_scene(who + "." + key + " is required: three numbers");
+        return fallback;
+      }
+      const tinygltf::Value& a = v.Get(key);
+      if (!a.IsArray() || a.ArrayLen() != 3) throw invalid_scene(who + "." + key + " must be three numbers");
+      glm::vec3 out;
+      for (int i = 0; i < 3; ++i) {
+        if (!a.Get(i).IsNumber()) throw invalid_scene(who + "." + key + " must be three numbers");
+        out[i] = float(a.Get(i).GetNumberAsDouble());
+      }
+      return out;
+    };
+    glm::vec3 extents = vec3_of("extents", glm::vec3(0.0f), true), centre = vec3_of("center", glm::vec3(0.0f), false);
+    if (!finite(centre) || glm::any(glm::greaterThan(glm::abs(centre), glm::vec3(1e9f))))
+      throw invalid_scene(who + ".center must be three finite numbers of at most 1e9 in size");
+    if (!(extents.x > 0.0f && extents.y > 0.0f && extents.z > 0.0f) || glm::any(glm::greaterThan(extents, glm::vec3(1e9f))))
+      throw invalid_scene(who + ".extents must be three numbers above 0 and at most 1e9: the box's half sizes (a box of zero extent reflects nothing)");
+    if (scene_.probes.size() >= kMaxReflectionProbes)
+      throw invalid_scene(who + ": a scene may have at most " + std::to_string(kMaxReflectionProbes) + " reflection probes");
+    ReflectionProbe p;
+    p.node = uint32_t(n);
+    p.min = glm::vec3(std::numeric_limits<float>::max());
+    p.max = -p.min;
+    for (int i = 0; i < 8; ++i) {
+      glm::vec3 c = centre + glm::vec3(i & 1 ? extents.x : -extents.x, i & 2 ? extents.y : -extents.y, i & 4 ? extents.z : -extents.z);
+      glm::vec3 w = glm::vec3(world * glm::vec4(c, 1.0f));
+      p.min = glm::min(p.min, w);
+      p.max = glm::max(p.max, w);
+    }
+    glm::vec3 size = p.max - p.min;
+    float largest = std::max({size.x, size.y, size.z});
+    if (!finite(p.min) || !finite(p.max) || !(size.x > 1e-6f * largest && size.y > 1e-6f * largest && size.z > 1e-6f * largest))
+      throw invalid_scene(who + ": the node's transform makes the probe's box degenerate (zero, NaN or Inf extent)");
+    scene_.probes.push_back(p);
   }
 
   uint32_t material_index(int m) {

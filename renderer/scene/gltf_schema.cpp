@@ -150,6 +150,7 @@ const std::map<std::string, Kind>& kinds() {
         {"flipColor", T::numbers, nullptr, 3}, {"flipStrength", T::number}}},
       {"SHOWROOM_glow",
        {{"color", T::numbers, nullptr, 3}, {"intensity", T::number}, {"size", T::number}, {"radius", T::number}}},
+      {"SHOWROOM_reflection_probe", {{"extents", T::numbers, nullptr, 3}, {"center", T::numbers, nullptr, 3}}},
       {"KHR_texture_transform",
        {{"offset", T::numbers, nullptr, 2}, {"rotation", T::number}, {"scale", T::numbers, nullptr, 2},
         {"texCoord", T::uint}}},
@@ -164,6 +165,7 @@ const char* extension_kind(const std::string& owner, const std::string& ext) {
       {{"glTF", "KHR_materials_variants"}, "KHR_materials_variants"},
       {{"node", "KHR_lights_punctual"}, "nodeLight"},
       {{"node", "SHOWROOM_glow"}, "SHOWROOM_glow"},
+      {{"node", "SHOWROOM_reflection_probe"}, "SHOWROOM_reflection_probe"},
       {{"primitive", "KHR_materials_variants"}, "primitiveVariants"},
       {{"material", "KHR_materials_emissive_strength"}, "KHR_materials_emissive_strength"},
       {{"material", "KHR_materials_ior"}, "KHR_materials_ior"},
@@ -281,7 +283,8 @@ const std::vector<std::string>& supported_extensions() {
                                              "KHR_materials_ior",       "KHR_materials_specular",
                                              "KHR_materials_clearcoat", "SHOWROOM_materials_carpaint",
                                              "KHR_materials_transmission", "KHR_materials_volume",
-                                             "KHR_materials_sheen",     "SHOWROOM_glow"};
+                                             "KHR_materials_sheen",     "SHOWROOM_glow",
+                                             "SHOWROOM_reflection_probe"};
   return s;
 }
 

@@ -136,6 +136,17 @@ struct Glow {
   uint32_t node = 0;
 };
 
+// SHOWROOM_reflection_probe (README, docs/reflection_probe.schema.json): a local reflection probe,
+// an axis-aligned box in world space (the world bound of the node's box): the probes effect
+// captures a cube of the scene from its centre, and points inside it reflect that cube with the
+// reflection ray intersected with the box (parallax correction).
+constexpr size_t kMaxReflectionProbes = 4;  // shared_structs.h's SR_MAX_PROBES
+struct ReflectionProbe {
+  glm::vec3 min{0.0f}, max{0.0f};  // world; every extent above 0
+  uint32_t node = 0;
+  glm::vec3 centre() const { return (min + max) * 0.5f; }
+};
+
 struct Camera {
   std::string name;
   bool orthographic = false;
@@ -170,6 +181,7 @@ struct Scene {
   std::vector<Sampler> samplers;
   std::vector<Light> lights;
   std::vector<Glow> glows;
+  std::vector<ReflectionProbe> probes;
   std::vector<Camera> cameras;  // indexed like the glTF's cameras; world from the first node using it
   std::vector<std::string> node_names;
   std::vector<std::string> variants;  // KHR_materials_variants names, by index

@@ -26,6 +26,9 @@ struct GraphicsPipelineDesc {
   Blend blend = Blend::none;
   bool dynamic_cull = false;  // cull mode set per draw (double-sided materials)
   SpecConstants fragment_spec;  // the fragment shader's variant
+  // Clockwise where the view is a reflection (a cube map face's, whose texel axes are
+  // left-handed), so the scene's triangles keep their facing.
+  VkFrontFace front_face = VK_FRONT_FACE_COUNTER_CLOCKWISE;
 };
 
 VkShaderModule create_shader_module(VkDevice device, const char* name);

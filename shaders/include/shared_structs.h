@@ -69,7 +69,8 @@ using mat4 = glm::mat4;
 
 // forward.frag's variant for the floor_reflection effect's mirrored render (1): opaque, lit as
 // seen from the mirrored eye, alpha the blur's sigma for the height above the stage's plane
-// (include/floor_reflection.glsl); below the plane, nothing.
+// (include/floor_reflection.glsl); below the plane, nothing. 2: a reflection probe's capture
+// (renderer/effects/probes.cpp): opaque, lit, nothing clipped, alpha 1.
 #define SR_MIRROR_CONSTANT_ID 9
 // How many texels the floor reflection's blur reaches each way: its taps each side, three of its
 // largest sigma (include/floor_reflection.glsl); the effect renders the blur that far around what
@@ -142,6 +143,17 @@ struct GlowSprite {
   ivec4 taps;             // x depth taps over the core (0: every texel of it, the reference)
 };
 
+// The reflection probes of a frame (renderer/effects/probes.cpp), read by the ibl effect: each an
+// axis-aligned box whose cube was captured from its centre; a point inside a box reflects the
+// cube along its reflection ray intersected with the box (parallax correction).
+#define SR_MAX_PROBES 4
+struct ReflectionProbes {
+  ivec4 count;                  // x probes in use
+  vec4 box_min[SR_MAX_PROBES];  // xyz world
+  vec4 box_max[SR_MAX_PROBES];  // xyz world
+  vec4 centre[SR_MAX_PROBES];   // xyz the capture point (the box's centre), w the cube's mips
+};
+
 struct MaterialUniforms {
   vec4 base_color_factor;
   vec4 emissive;         // rgb emissiveFactor * emissive_strength
@@ -167,5 +179,6 @@ static_assert(sizeof(LightData) == 64);
 static_assert(sizeof(MaterialUniforms) % 16 == 0);
 static_assert(sizeof(EnvironmentLight) == 192);
 static_assert(sizeof(GlowSprite) == 48);
+static_assert(sizeof(ReflectionProbes) == 16 + 48 * SR_MAX_PROBES);
 }  // namespace showroom::gpu
 #endif
