@@ -23,7 +23,7 @@ constexpr int kSize = 64;
 // A red emitter facing +Z over x in [x0, x1], y in [y0, y1] at z = 0, and a small dark marker
 // on y = 0 behind the camera (the stage lies under the scene's bounds: the marker sets the plane
 // at y = 0, makes the stage wide, and keeps the near plane, fitted to the bounds, off the floor).
-scene::Scene scene_of(float y0, float y1, float x0 = -0.3f, float x1 = 0.3f) {
+scene::Scene scene_of(float y0, float y1, float x0 = -0.3f, float x1 = 0.3f, int material = 0) {
   test::GltfBuilder b;
   b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}}},
                        {"emissiveFactor", {1, 0, 0}},
@@ -36,7 +36,7 @@ scene::Scene scene_of(float y0, float y1, float x0 = -0.3f, float x1 = 0.3f) {
     int i = b.indices({0, 1, 2, 0, 2, 3});
     b.node({{"mesh", b.mesh(pa, n, i, material)}});
   };
-  quad({x0, y0, 0, x1, y0, 0, x1, y1, 0, x0, y1, 0}, 0);
+  quad({x0, y0, 0, x1, y0, 0, x1, y1, 0, x0, y1, 0}, material);
   quad({-0.01f, 0, 6, 0.01f, 0, 6, 0.01f, 0.01f, 6, -0.01f, 0.01f, 6}, 1);
   b.scene({0, 1});
   return scene::import_gltf(b.glb(), scene::Bundle{}, {});
@@ -45,7 +45,8 @@ scene::Scene scene_of(float y0, float y1, float x0 = -0.3f, float x1 = 0.3f) {
 // Looking along -Z from height 0.25, four units back: the horizon on the middle row.
 FrameSettings frame(const std::string& extra, const std::string& eye = "0,0.25,4", const std::string& target = "0,0.25,0") {
   std::string q = "width=64&height=64&eye=" + eye + "&target=" + target +
-                  "&yfov=40&env=none&format=exr&background=color&background_color=0,0,0" + (extra.empty() ? "" : "&" + extra);
+                  "&yfov=40&format=exr&background=color&background_color=0,0,0" + (extra.empty() ? "" : "&" + extra);
+  if (extra.find("env=") == std::string::npos) q += "&env=none";
   if (extra.find("quality=") == std::string::npos) q += "&quality=off";
   if (extra.find("stage=") == std::string::npos) q += "&stage=reflective-floor";
   return protocol::RenderParams::from_query(protocol::parse_query_string(q), protocol::Limits{}).frame_settings();
@@ -157,6 +158,33 @@ TEST(FloorReflection, TheBlurWidensWithHeightAndContactStaysSharp) {
   EXPECT_NEAR(reflected(blur) / reflected(mirror), 1.0, 0.05);
   EXPECT_NEAR(reflected(reference) / reflected(mirror), 1.0, 0.05);
   EXPECT_TRUE(blur.finite && reference.finite);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// What the reflection covers hides the environment: a black plate standing on the floor, under
+// the studio environment, leaves its mirror image darker than the floor without the effect
+// (the floor's environment specular is taken out there), with the ibl effect's split sum and
+// with the lighting's hemisphere; beside it the floor is unchanged (the mirror covers nothing).
+TEST(FloorReflection, WhatTheReflectionCoversHidesTheEnvironment) {
+  auto& r = test::renderer();
+  scene::Scene s = scene_of(0.0f, 1.0f, 0.1f, 0.5f, 1);  // columns 34 to 43, black
+  auto gpu = r.upload(s);
+  auto green = [](const RenderResult& res, int x, int y) {
+    const OutputLayer* l = res.layer(protocol::Output::color);
+    return l ? l->data[(size_t(y) * kSize + size_t(x)) * l->channels.size() + 1] : -1.0f;
+  };
+  const int col = 39, beside = 25, row = int(std::lround(row_of(-0.5)));
+  for (const char* ambient : {"effects=ibl:prefiltered", "quality=off"}) {
+    const std::string q = std::string("env=studio&floor_roughness=0.1&") + ambient;
+    RenderResult without = r.render(*gpu, frame(q));
+    RenderResult with = r.render(*gpu, frame(q + (std::string(ambient) == "quality=off" ? "&effects=floor_reflection:mirror" : ",floor_reflection:mirror")));
+    ASSERT_TRUE(ran(with, "floor_reflection.apply")) << ambient;
+    float floor = green(without, col, row);
+    ASSERT_GT(floor, 1e-3f) << ambient;
+    EXPECT_LT(green(with, col, row), 0.97f * floor) << ambient;  // the plate's black replaced F x the environment
+    EXPECT_GE(green(with, col, row), 0.0f);
+    EXPECT_NEAR(green(with, beside, row), green(without, beside, row), 1e-4f) << ambient;
+  }
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
 

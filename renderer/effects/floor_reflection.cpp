@@ -3,7 +3,8 @@
 // the stage's plane (forward.frag's MIRROR variant: lit, only what is above the plane, in alpha
 // the blur's sigma for each point's height above it), then blurred by height (include/floor_reflection.glsl:
 // contact stays sharp, the blur widens with height and the floor's roughness), then added to the
-// stage's pixels weighted by the floor's Fresnel. The mirrored render's projection is flipped in
+// stage's pixels weighted by the floor's Fresnel, in place of the environment's specular that the
+// reflection covers. The mirrored render's projection is flipped in
 // x so that its triangles keep their winding (the reflection alone would flip it); the lookup
 // flips back. A camera on or under the plane sees no reflection.
 #include <algorithm>
@@ -44,9 +45,9 @@ class FloorReflectionEffect : public Effect {
                 VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}}),
         reference_(d.device, d.layouts, "floor_reflection_blur.frag", 2, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
                    VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 2}}),
-        apply_(d.device, d.layouts, "floor_reflection_apply.frag", 4, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
+        apply_(d.device, d.layouts, "floor_reflection_apply.frag", 5, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
                VK_FORMAT_UNDEFINED, 1u << 3),
-        apply_raw_(d.device, d.layouts, "floor_reflection_apply.frag", 4, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
+        apply_raw_(d.device, d.layouts, "floor_reflection_apply.frag", 5, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
                    VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}}) {
     vk::check_bindings("forward.frag", 2, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
                                            VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
@@ -160,6 +161,11 @@ class FloorReflectionEffect : public Effect {
     }
 
     ResourceId hdr = frame.board.at("hdr"), gdepth = frame.board.at("gbuffer.depth"), material = frame.board.at("gbuffer.material");
+    // The floor's environment specular, taken out where the reflection covers it: the ibl
+    // effect's image, or (its hemisphere, computed in the shader) a stand-in it does not read.
+    ResourceId ambient = frame.board.count("ambient.specular")
+                             ? frame.board.at("ambient.specular")
+                             : g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
     ResourceId out = g.create_image("floor_reflection.hdr", passes::kHdrFormat);
     const passes::FullscreenPass& apply = blur == kMirror ? apply_raw_ : apply_;
     g.add_pass(
@@ -169,10 +175,11 @@ class FloorReflectionEffect : public Effect {
           b.read(gdepth);
           b.read(material);
           b.read(reflection);
+          b.read(ambient);
           b.write_color(out, true);
         },
-        [&apply, &f, hdr, gdepth, material, reflection](VkCommandBuffer cmd, const PassResources& res) {
-          apply.record(cmd, res, f, {hdr, gdepth, material, reflection});
+        [&apply, &f, hdr, gdepth, material, reflection, ambient](VkCommandBuffer cmd, const PassResources& res) {
+          apply.record(cmd, res, f, {hdr, gdepth, material, reflection, ambient});
         });
     frame.board["hdr"] = out;
     frame.note = std::to_string(w) + "x" + std::to_string(h) + " mirrored render of " + std::to_string(f.opaque_draws.size()) +
