@@ -412,6 +412,7 @@ std::vector<PassTiming> Renderer::run_frame(Frame& fr, const std::function<void(
     double ms = timed ? double(stamps[i * 2 + 1] - stamps[i * 2]) * dev_->context().timestamp_period_ns() * 1e-6 : 0.0;
     out.push_back({names[i], ms});
   }
+  for (auto& e : effects_) e->frame_done();
   return out;
 }
 

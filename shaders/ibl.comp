@@ -76,7 +76,13 @@ vec3 probe_radiance(int i, vec3 dir, float r) {
   return textureLod(probe_cube3, dir, lod).rgb;
 }
 
+// The reference's light from world direction d: the environment's image, or inside a probe's
+// box its cube's mip 0 box-projected (captured at the frame's intensity, which the reference
+// applies afterwards: divided out here; probes run only with an intensity above 0).
+int g_probe = -1;
+vec3 g_position = vec3(0.0);
 vec3 env_radiance_lod0(vec3 d) {
+  if (PROBES != 0 && g_probe >= 0) return probe_radiance(g_probe, box_projected(g_probe, g_position, d), 0.0) / frame.env.x;
   return textureLod(env_source, equirect_uv(env_from_world(d, frame.env.yz)), 0.0).rgb;
 }
 
@@ -233,6 +239,8 @@ void main() {
   if (MODE == SR_IBL_HEMISPHERE) {
     hemisphere_ambient(s, v, env_light.sky.rgb * intensity, env_light.ground.rgb * intensity, diffuse, specular);
   } else if (MODE == SR_IBL_REFERENCE) {
+    g_probe = PROBES != 0 ? probe_at(s.position) : -1;
+    g_position = s.position;
     reference(s, v, px, diffuse, specular);
     diffuse *= intensity;
     specular *= intensity;

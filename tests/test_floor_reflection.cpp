@@ -138,7 +138,7 @@ TEST(FloorReflection, TheBlurWidensWithHeightAndContactStaysSharp) {
   Image none = image(r.render(*gpu, frame(rough.substr(1))));
   Image mirror = image(r.render(*gpu, frame("effects=floor_reflection:mirror" + rough)));
   Image blur = image(r.render(*gpu, frame("effects=floor_reflection:blur" + rough)));
-  Image reference = image(r.render(*gpu, frame("effects=floor_reflection:reference" + rough)));
+  Image reference = image(r.render(*gpu, frame("effects=floor_reflection:gather" + rough)));
   int near_row = int(std::lround(row_of(-0.1))), far_row = int(std::lround(row_of(-0.9)));
   for (const Image* im : {&mirror, &blur, &reference})
     for (int row : {near_row, far_row}) EXPECT_GT(edge_width(*im, row), 0.0) << row;  // light on both rows
@@ -158,6 +158,60 @@ TEST(FloorReflection, TheBlurWidensWithHeightAndContactStaysSharp) {
   EXPECT_NEAR(reflected(blur) / reflected(mirror), 1.0, 0.05);
   EXPECT_NEAR(reflected(reference) / reflected(mirror), 1.0, 0.05);
   EXPECT_TRUE(blur.finite && reference.finite);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// The reference weights the mirrored render by the floor's GGX lobe: on a mirror floor it is
+// the mirror; at roughness 0.3 its edge is nearly sharp at contact and widens with height, and
+// it keeps the reflection's light within 10%; in front of a wall that fills every reflected direction it
+// is the wall's radiance (the mirror's) within 3%, at roughness 0.5: the lobe's weights are
+// normalized, so no light is made or lost where the lobe sees only the wall.
+TEST(FloorReflection, TheReferenceIsTheGgxLobesMean) {
+  auto& r = test::renderer();
+  {
+    scene::Scene s = scene_of(0.5f, 1.0f, 0.1f, 0.5f);
+    auto gpu = r.upload(s);
+    Image mirror = image(r.render(*gpu, frame("effects=floor_reflection:mirror&floor_roughness=0")));
+    RenderResult ref = r.render(*gpu, frame("effects=floor_reflection:reference&floor_roughness=0"));
+    ASSERT_TRUE(ran(ref, "floor_reflection.reference"));
+    Image lobe = image(ref);
+    int inside = int(std::lround(0.5 * (row_of(-0.5) + row_of(-1.0))));
+    ASSERT_GT(at(mirror, 39, inside), 0.3f);
+    EXPECT_NEAR(at(lobe, 39, inside), at(mirror, 39, inside), 0.02f * at(mirror, 39, inside));
+    EXPECT_LT(std::abs(at(lobe, 25, inside)), 0.02f);
+    EXPECT_TRUE(lobe.finite);
+  }
+  {
+    scene::Scene s = scene_of(0.0f, 1.0f);
+    auto gpu = r.upload(s);
+    Image none = image(r.render(*gpu, frame("floor_roughness=0.3")));
+    Image mirror = image(r.render(*gpu, frame("effects=floor_reflection:mirror&floor_roughness=0.3")));
+    Image lobe = image(r.render(*gpu, frame("effects=floor_reflection:reference&floor_roughness=0.3")));
+    // Seen this grazing, a point 0.1 above the floor reflects from a floor point 1.1 away, where
+    // the lobe's sideways spread is already 4 pixels (the blur's height model makes it 0.2):
+    // contact is a point 0.02 above it, reflected 0.3 away.
+    int near_row = int(std::lround(row_of(-0.02))), far_row = int(std::lround(row_of(-0.9)));
+    EXPECT_GT(edge_width(lobe, near_row), 0.0);
+    EXPECT_LE(edge_width(lobe, near_row), 3.5);  // 3 measured; a pixel row here spans heights 0 to 0.04
+    EXPECT_GE(edge_width(lobe, far_row), edge_width(lobe, near_row) + 3.0);  // 8 measured
+    auto reflected = [&none](const Image& im) {
+      double t = 0;
+      for (int y = 0; y < kSize; ++y) t += row_sum(im, y) - row_sum(none, y);
+      return t;
+    };
+    ASSERT_GT(reflected(mirror), 10.0);
+    EXPECT_NEAR(reflected(lobe) / reflected(mirror), 1.0, 0.1);
+  }
+  {
+    scene::Scene s = scene_of(0.0f, 50.0f, -50.0f, 50.0f);
+    auto gpu = r.upload(s);
+    Image mirror = image(r.render(*gpu, frame("effects=floor_reflection:mirror&floor_roughness=0.5")));
+    Image lobe = image(r.render(*gpu, frame("effects=floor_reflection:reference&floor_roughness=0.5")));
+    for (int row : {40, 50, 60}) {
+      ASSERT_GT(at(mirror, 32, row), 0.1f) << row;
+      EXPECT_NEAR(at(lobe, 32, row) / at(mirror, 32, row), 1.0, 0.03) << row;
+    }
+  }
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
 
@@ -203,7 +257,7 @@ TEST(FloorReflection, ACameraOnOrUnderThePlaneGetsNoneAndNoNaN) {
       if (e.name == "floor_reflection") said = e.why.find("under") != std::string::npos;
     EXPECT_TRUE(said) << eye;
   }
-  for (const char* rung : {"mirror", "blur-half", "blur", "reference"}) {
+  for (const char* rung : {"mirror", "blur-half", "blur", "gather", "reference"}) {
     RenderResult grazing = r.render(*gpu, frame(std::string("effects=floor_reflection:") + rung + "&floor_roughness=1", "0,1e-4,4", "0,0,0"));
     EXPECT_TRUE(ran(grazing, "floor_reflection.apply")) << rung;
     EXPECT_TRUE(image(grazing).finite) << rung;

@@ -23,7 +23,8 @@ constexpr int kSize = 96;
 
 // A mirror floor (white metal, roughness 0) at y = 0 over x in [-4s, 4s], z in [-2s, 2s]; a red
 // emitter on the plane z = -2s over x in [0.5s, 1.5s], y in [s, 1.5s] facing +Z; and a probe box
-// [-s, 2s] x [0, 4s] x [-2s, 2s] (its back face holds the emitter; the floor's left lies outside).
+// [-s, 2s] x [0, 4s] x [-2s, 2s] (its back face holds the emitter; the floor's left lies outside),
+// or several nested ones of which that box is the smallest.
 scene::Scene scene_of(float s = 1.0f, json probe = json::object(), int probes = 1) {
   test::GltfBuilder b;
   b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {1, 1, 1, 1}}, {"metallicFactor", 1.0}, {"roughnessFactor", 0.0}}}},
@@ -42,7 +43,11 @@ scene::Scene scene_of(float s = 1.0f, json probe = json::object(), int probes = 
   if (probe.empty()) probe = {{"extents", {1.5f * s, 2 * s, 2 * s}}, {"center", {0.5f * s, 2 * s, 0}}};
   std::vector<int> nodes{0, 1};
   for (int i = 0; i < probes; ++i) {
-    b.node({{"extensions", {{"SHOWROOM_reflection_probe", probe}}}});
+    // Several: nested about the same centre, the last the smallest (the one a point in all picks).
+    json p = probe;
+    if (probes > 1)
+      for (auto& e : p["extents"]) e = e.get<double>() * (1.0 + 0.25 * (probes - 1 - i));
+    b.node({{"extensions", {{"SHOWROOM_reflection_probe", p}}}});
     nodes.push_back(2 + i);
   }
   b.scene(nodes);
@@ -193,7 +198,10 @@ TEST(Probes, NoPassWhereNothingCallsForIt) {
   EXPECT_NE(e->why.find("environment"), std::string::npos) << e->why;
   EXPECT_FALSE(any_probe_pass(r.render(*gpu, frame("effects=probes:static,ibl:hemisphere"))));
   EXPECT_FALSE(any_probe_pass(r.render(*gpu, frame("quality=off"))));
-  EXPECT_TRUE(any_probe_pass(r.render(*gpu, frame("quality=high&env_rotation=10"))));  // a new state: captured
+  // The environment's rotation is part of the state: a new one captures, its second frame not.
+  EXPECT_TRUE(any_probe_pass(r.render(*gpu, frame("quality=high&env_rotation=10"))));
+  EXPECT_FALSE(any_probe_pass(r.render(*gpu, frame("quality=high&env_rotation=10"))));
+  EXPECT_TRUE(any_probe_pass(r.render(*gpu, frame("quality=high&env_rotation=20"))));
 
   scene::Scene plain = scene::import_gltf(
       [] {
@@ -217,15 +225,16 @@ TEST(Probes, NoPassWhereNothingCallsForIt) {
 TEST(Probes, BadProbesAreRefused) {
   for (json bad : {json{{"extents", {0, 1, 1}}}, json{{"extents", {1, -1, 1}}}, json{{"center", {0, 0, 0}}},
                    json{{"extents", {1, 1, 1}}, {"radius", 1}}, json{{"extents", {1, "a", 1}}}, json{{"extents", {1, 1}}},
-                   json{{"extents", {1, 1, 1e30}}}})
+                   json{{"extents", {1, 1, 1e30}}}, json{{"extents", {1, 1, 1}}, {"center", {1e10, 0, 0}}}, json(5),
+                   json{{"extents", {1e-30, 1, 1}}}})
     EXPECT_THROW(scene_of(1.0f, bad), RenderError) << bad.dump();
   EXPECT_THROW(scene_of(1.0f, json::object(), int(scene::kMaxReflectionProbes) + 1), RenderError);
   EXPECT_NO_THROW(scene_of(1.0f, json::object(), int(scene::kMaxReflectionProbes)));
 }
 
-// A box a thousandth of a unit across and one of ten thousand, four probes over each other,
-// and reflection rays that start on the box's faces (the floor lies on its bottom): finite, and
-// the reflection still lands on the mirror image.
+// A box a thousandth of a unit across and one of ten thousand, four nested probes (the smallest,
+// the last, is the one whose cube shows), and reflection rays that start on the box's faces (the
+// floor lies on its bottom): finite, and the reflection still lands on the mirror image.
 TEST(Probes, TinyAndHugeBoxesStayFinite) {
   auto& r = test::renderer();
   uint64_t before = r.nonfinite_values();

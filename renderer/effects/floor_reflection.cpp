@@ -6,8 +6,11 @@
 // stage's pixels weighted by the floor's Fresnel, in place of the environment's specular that the
 // reflection covers. The mirrored render's projection is flipped in
 // x so that its triangles keep their winding (the reflection alone would flip it); the lookup
-// flips back. A camera on or under the plane sees no reflection.
+// flips back. A camera on or under the plane sees no reflection. The reference does not model
+// the blur: it weights the mirrored render's texels by the floor's GGX lobe towards where each
+// texel's point lies (floor_reflection_lobe.frag); `gather` is the blur's own kernels unseparated.
 #include <algorithm>
+#include <bit>
 #include <cmath>
 #include <glm/gtc/matrix_transform.hpp>
 
@@ -18,7 +21,8 @@ namespace showroom::effects {
 
 namespace {
 constexpr VkFormat kSigmaFormat = VK_FORMAT_R16_SFLOAT;
-enum Blur { kMirror = 0, kSeparable = 1, kReference = 2 };
+constexpr VkFormat kPyramidFormat = VK_FORMAT_R32G32B32A32_SFLOAT;  // positions: half floats would round them
+enum Blur { kMirror = 0, kSeparable = 1, kGather = 2, kLobe = 3 };
 
 class FloorReflectionEffect : public Effect {
  public:
@@ -29,7 +33,10 @@ class FloorReflectionEffect : public Effect {
                 {{"mirror", "the mirrored render, unblurred", {{"blur", kMirror}, {"scale", 1.0}}},
                  {"blur-half", "rendered and blurred at half size", {{"blur", kSeparable}, {"scale", 0.5}}},
                  {"blur", "the separable height-aware blur at full size", {{"blur", kSeparable}, {"scale", 1.0}}},
-                 {"reference", "the same per-point kernels gathered in 2D, every texel, at full size", {{"blur", kReference}, {"scale", 1.0}}}},
+                 {"gather", "the same per-point kernels gathered in 2D, every texel, at full size", {{"blur", kGather}, {"scale", 1.0}}},
+                 {"reference", "per floor pixel, the GGX-lobe-weighted mean of the mirrored render over all its texels, weighted by "
+                               "the solid angle each subtends from the floor point (a quadtree over its mips past 8 texels)",
+                  {{"blur", kLobe}, {"scale", 1.0}}}},
                 {{Quality::draft, "blur-half"}, {Quality::balanced, "blur-half"}, {Quality::high, "blur"}, {Quality::reference, "reference"}},
                 Output::color}),
         env_layout_(d.device, passes::ForwardEnvironment::create_layout(d.device)),
@@ -43,8 +50,13 @@ class FloorReflectionEffect : public Effect {
         blur_h_(d.device, d.layouts, "floor_reflection_blur_h.frag", 1, {passes::kHdrFormat, kSigmaFormat}),
         blur_v_(d.device, d.layouts, "floor_reflection_blur.frag", 2, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
                 VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}}),
-        reference_(d.device, d.layouts, "floor_reflection_blur.frag", 2, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
-                   VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 2}}),
+        gather_(d.device, d.layouts, "floor_reflection_blur.frag", 2, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
+                VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 2}}),
+        pyramid0_(d.device, d.layouts, "floor_reflection_pyramid.frag", 2, {kPyramidFormat, kPyramidFormat},
+                  passes::FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 0}}),
+        pyramid_(d.device, d.layouts, "floor_reflection_pyramid.frag", 2, {kPyramidFormat, kPyramidFormat},
+                 passes::FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}}),
+        lobe_(d.device, d.layouts, "floor_reflection_lobe.frag", 4, {passes::kHdrFormat}),
         apply_(d.device, d.layouts, "floor_reflection_apply.frag", 5, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
                VK_FORMAT_UNDEFINED, 1u << 3),
         apply_raw_(d.device, d.layouts, "floor_reflection_apply.frag", 5, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
@@ -113,7 +125,7 @@ class FloorReflectionEffect : public Effect {
       half = g.create_image("floor_reflection.blur_h", info);
       sigma = g.create_image("floor_reflection.sigma", ImageInfo{kSigmaFormat, SizeClass::frame, scale});
     }
-    if (blur != kMirror) {
+    if (blur == kSeparable || blur == kGather) {
       // The graph keeps what a pass with a render area leaves outside it: that is cleared here.
       std::vector<ResourceId> cleared{reflection};
       if (half) cleared.push_back(half), cleared.push_back(sigma);
@@ -149,15 +161,17 @@ class FloorReflectionEffect : public Effect {
             b.render_area(area);
           },
           [this, &f, half, sigma](VkCommandBuffer cmd, const PassResources& res) { blur_v_.record(cmd, res, f, {half, sigma}); });
-    } else if (blur == kReference) {
+    } else if (blur == kGather) {
       g.add_pass(
-          "floor_reflection.reference",
+          "floor_reflection.gather",
           [&](PassBuilder& b) {
             b.read(raw);
             b.write_color(reflection, false);
             b.render_area(area);
           },
-          [this, &f, raw](VkCommandBuffer cmd, const PassResources& res) { reference_.record(cmd, res, f, {raw, raw}); });
+          [this, &f, raw](VkCommandBuffer cmd, const PassResources& res) { gather_.record(cmd, res, f, {raw, raw}); });
+    } else if (blur == kLobe) {
+      add_lobe(frame, raw, depth, reflection);
     }
 
     ResourceId hdr = frame.board.at("hdr"), gdepth = frame.board.at("gbuffer.depth"), material = frame.board.at("gbuffer.material");
@@ -188,6 +202,52 @@ class FloorReflectionEffect : public Effect {
   }
 
  private:
+  // The reference: the mirrored render and its mirror images' positions into a square pyramid
+  // of a power of two (every texel of mip k the mean of 2^k x 2^k of mip 0), then the GGX lobe's
+  // quadrature over it at every floor pixel, over the whole image (its tails reach past the blur's).
+  void add_lobe(EffectFrame& frame, ResourceId raw, ResourceId depth, ResourceId reflection) const {
+    FrameGraph& g = frame.graph;
+    passes::FrameSetup& f = frame.setup;
+    const uint32_t side = std::bit_ceil(std::max(g.width(), g.height())), mips = uint32_t(std::bit_width(side));
+    ImageInfo info{kPyramidFormat, SizeClass::absolute, 1.0f, side, side, mips};
+    ResourceId color = g.create_image("floor_reflection.pyramid_color", info);
+    ResourceId position = g.create_image("floor_reflection.pyramid_position", info);
+    g.add_pass(
+        "floor_reflection.pyramid",
+        [&](PassBuilder& b) {
+          b.read(raw);
+          b.read(depth);
+          b.write_color(color, true, {}, {0, 1, 0, 1});
+          b.write_color(position, true, {}, {0, 1, 0, 1});
+        },
+        [this, &f, raw, depth](VkCommandBuffer cmd, const PassResources& res) { pyramid0_.record(cmd, res, f, {raw, depth}); });
+    for (uint32_t m = 1; m < mips; ++m)
+      g.add_pass(
+          "floor_reflection.pyramid" + std::to_string(m),
+          [&](PassBuilder& b) {
+            b.read(color, Use::sampled, {m - 1, 1, 0, 1});
+            b.read(position, Use::sampled, {m - 1, 1, 0, 1});
+            b.write_color(color, true, {}, {m, 1, 0, 1});
+            b.write_color(position, true, {}, {m, 1, 0, 1});
+          },
+          [this, &f, color, position, m](VkCommandBuffer cmd, const PassResources& res) {
+            pyramid_.record_views(cmd, f, {res.view(color, {m - 1, 1, 0, 1}), res.view(position, {m - 1, 1, 0, 1})});
+          });
+    ResourceId gdepth = frame.board.at("gbuffer.depth"), material = frame.board.at("gbuffer.material");
+    g.add_pass(
+        "floor_reflection.reference",
+        [&](PassBuilder& b) {
+          b.read(color);
+          b.read(position);
+          b.read(gdepth);
+          b.read(material);
+          b.write_color(reflection, true);
+        },
+        [this, &f, color, position, gdepth, material](VkCommandBuffer cmd, const PassResources& res) {
+          lobe_.record(cmd, res, f, {color, position, gdepth, material});
+        });
+  }
+
   // The pixels of a w x h image that `view_proj` can put the bounds' corners on, widened by
   // `reach`; the whole image where a corner lies behind the eye.
   static VkRect2D reflected_area(const scene::Bounds& b, const glm::mat4& view_proj, uint32_t w, uint32_t h, int reach) {
@@ -218,7 +278,7 @@ class FloorReflectionEffect : public Effect {
   vk::UniqueSetLayout env_layout_;
   vk::UniquePipelineLayout layout_;
   passes::ScenePass mirror_;
-  passes::FullscreenPass blur_h_, blur_v_, reference_, apply_, apply_raw_;
+  passes::FullscreenPass blur_h_, blur_v_, gather_, pyramid0_, pyramid_, lobe_, apply_, apply_raw_;
 };
 }  // namespace
 

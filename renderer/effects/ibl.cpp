@@ -91,9 +91,10 @@ class IblEffect : public Effect {
                                     frame.board.count("gbuffer.sheen") ? frame.board.at("gbuffer.sheen")
                                                                        : g.import_image("white", *f.white, kRead)};
     ResourceId light = g.import_buffer("environment.light", env.light_buffer(), sizeof(gpu::EnvironmentLight));
-    // The probes effect's cubes (SHOWROOM_reflection_probe), for the split-sum rungs: a point in a
-    // probe's box reflects its cube, box-projected. Without them the stand-ins are never read.
-    const bool probes = (mode == SR_IBL_PREFILTERED || mode == SR_IBL_THREE_MAPS) && frame.board.count("probes.boxes");
+    // The probes effect's cubes (SHOWROOM_reflection_probe): a point in a probe's box reflects its
+    // cube, box-projected (the split-sum rungs its prefiltered mips, the reference its mip 0, for
+    // diffuse too). Without them the stand-ins are never read.
+    const bool probes = frame.board.count("probes.boxes") && mode != SR_IBL_HEMISPHERE;
     const ResourceId boxes = probes ? frame.board.at("probes.boxes") : light;
     std::vector<ResourceId> cubes;
     for (int i = 0; i < SR_MAX_PROBES; ++i) {

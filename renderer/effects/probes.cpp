@@ -9,7 +9,9 @@
 //   static     captured once per scene state (scene, variant, material overrides, environment,
 //              its rotation and intensity, lights) and kept: a later frame of it captures nothing
 //   reference  captured again every frame, at twice the size, prefiltered with 16x the samples
-// The capture sees only what the forward passes light: no shadows, no stage, no BLEND draws.
+// The capture sees only what the forward passes light: no shadows, no stage, no BLEND draws, and
+// only the lights the frame kept for the camera's view (a ranged light outside it is missing, and
+// a camera move that changes them captures again).
 #include <algorithm>
 #include <bit>
 #include <cstring>
@@ -118,6 +120,7 @@ class ProbesEffect : public Effect {
     const std::vector<scene::ReflectionProbe>& probes = f.gpu->scene().probes;
     const uint32_t size = uint32_t(rung.params.at("size")), samples = uint32_t(rung.params.at("samples"));
     const bool cached = rung.params.at("cached") != 0.0;
+    for (State& s : states_) std::fill(s.pending.begin(), s.pending.end(), 0);  // an earlier frame that never finished
     State& state = lookup(key(frame, rung), size, probes.size());
 
     gpu::ReflectionProbes block{};
@@ -134,14 +137,22 @@ class ProbesEffect : public Effect {
     for (size_t i = 0; i < probes.size(); ++i) {
       ResourceId cube = g.import_image("probes.cube" + std::to_string(i), state.cubes[i], VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
       if (!cached || !state.captured[i]) {
-        capture(frame, uint32_t(i), probes[i], cube, size, samples, &state.captured[i]);
+        capture(frame, uint32_t(i), probes[i], cube, size, samples, &state.pending[i]);
         ++captured;
       }
       frame.board["probes.cube" + std::to_string(i)] = cube;
     }
     frame.note = std::to_string(probes.size()) + " probe" + (probes.size() == 1 ? "" : "s") + ", " + std::to_string(size) +
                  " texels a face, " + std::to_string(kMips) + " mips; " +
-                 (captured ? std::to_string(captured) + " captured this frame" : std::string("kept from an earlier frame, none captured"));
+                 (captured ? std::to_string(captured) + " to capture this frame (unless nothing reads them)"
+                           : std::string("kept from an earlier frame, none captured"));
+  }
+
+  // A capture counts once the frame that recorded it has run: a frame that failed leaves none.
+  void frame_done() const override {
+    for (State& s : states_)
+      for (size_t i = 0; i < s.pending.size(); ++i)
+        if (s.pending[i]) s.captured[i] = 1, s.pending[i] = 0;
   }
 
  private:
@@ -149,7 +160,8 @@ class ProbesEffect : public Effect {
   struct State {
     std::string key;
     std::vector<vk::Image> cubes;
-    std::vector<uint8_t> captured;  // set when the capture's last pass is recorded (a culled capture stays false)
+    std::vector<uint8_t> captured;  // the cube holds the capture
+    std::vector<uint8_t> pending;   // its capture was recorded (a culled one is not), not yet run
     vk::Buffer boxes;
   };
 
@@ -160,8 +172,9 @@ class ProbesEffect : public Effect {
     append(k, f.gpu->uid());
     append(k, f.draw_material.size());
     for (uint32_t m : f.draw_material) append(k, m);
-    append(k, reinterpret_cast<uintptr_t>(f.environment));
-    append(k, f.constants.env);
+    append(k, f.environment->uid());
+    append(k, glm::vec3(f.constants.env));  // intensity and rotation (w is the background, not captured)
+    append(k, f.constants.shading.x);      // the specular effect's lobe
     for (const scene::Light& l : f.lights) {
       append(k, l.type), append(k, l.color), append(k, l.intensity), append(k, l.range), append(k, l.inner_cone);
       append(k, l.outer_cone), append(k, l.position), append(k, l.direction);
@@ -194,6 +207,7 @@ class ProbesEffect : public Effect {
     d.cube = true;
     for (size_t i = 0; i < count; ++i) s.cubes.emplace_back(ctx_, d);
     s.captured.assign(count, 0);
+    s.pending.assign(count, 0);
     s.boxes = vk::Buffer(ctx_, sizeof(gpu::ReflectionProbes), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);
     states_.push_front(std::move(s));
     while (states_.size() > kCachedStates) states_.pop_back();

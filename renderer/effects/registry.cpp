@@ -8,9 +8,9 @@
 #define SHOWROOM_EFFECTS(X) \
   X(ao)                   \
   X(shadows)              \
-  X(probes) /* before ibl, which reflects them */ \
+  X(specular) /* before probes: their capture is lit with its lobe */ \
+  X(probes)   /* before ibl, which reflects them */ \
   X(ibl)                  \
-  X(specular)             \
   X(floor_reflection)     \
   X(glow)                 \
   X(bloom)                \

@@ -1,5 +1,6 @@
 #include "environment/gpu_environment.h"
 
+#include <atomic>
 #include <bit>
 #include <chrono>
 #include <cmath>
@@ -96,6 +97,8 @@ EnvironmentBaker::EnvironmentBaker(const vk::Context& ctx, VkCommandPool pool, c
 std::unique_ptr<GpuEnvironment> EnvironmentBaker::bake(const EnvironmentImage& image) {
   auto t0 = std::chrono::steady_clock::now();
   auto env = std::make_unique<GpuEnvironment>();
+  static std::atomic<uint64_t> next_uid{1};
+  env->uid_ = next_uid++;
   env->width_ = image.width;
   env->height_ = image.height;
   env->lighting_ = compute_lighting(image);

@@ -36,6 +36,8 @@ class GpuEnvironment {
   uint32_t width() const { return width_; }
   uint32_t height() const { return height_; }
   double prefilter_ms() const { return prefilter_ms_; }  // upload and prefilter, wall time
+  // Unique per bake in this process (an address may be reused after an environment is replaced).
+  uint64_t uid() const { return uid_; }
 
  private:
   friend class EnvironmentBaker;
@@ -45,6 +47,7 @@ class GpuEnvironment {
   Lighting lighting_;
   uint32_t width_ = 0, height_ = 0;
   double prefilter_ms_ = 0;
+  uint64_t uid_ = 0;
 };
 
 // Makes GpuEnvironments on one device, and holds the device-wide DFG table.

@@ -246,10 +246,14 @@ class Importer {
       p.min = glm::min(p.min, w);
       p.max = glm::max(p.max, w);
     }
+    // In world space too: each extent at least 1e-6 and a millionth of the largest (the capture's
+    // near plane is 1e-4 of it), every coordinate within 1e15 (so its centre and its size are finite).
     glm::vec3 size = p.max - p.min;
     float largest = std::max({size.x, size.y, size.z});
-    if (!finite(p.min) || !finite(p.max) || !(size.x > 1e-6f * largest && size.y > 1e-6f * largest && size.z > 1e-6f * largest))
-      throw invalid_scene(who + ": the node's transform makes the probe's box degenerate (zero, NaN or Inf extent)");
+    auto bounded = [](glm::vec3 v) { return finite(v) && glm::all(glm::lessThanEqual(glm::abs(v), glm::vec3(1e15f))); };
+    if (!bounded(p.min) || !bounded(p.max) || !(glm::all(glm::greaterThanEqual(size, glm::vec3(std::max(1e-6f, 1e-6f * largest))))))
+      throw invalid_scene(who + ": the node's transform makes the probe's box degenerate (an extent under 1e-6 or a "
+                                "millionth of the largest, or a coordinate past 1e15, NaN or Inf)");
     scene_.probes.push_back(p);
   }
 
