@@ -17,8 +17,11 @@ void main() {
   // The floor reflection's render (renderer/effects/floor_reflection.cpp): only what is above the
   // plane (a clip plane), opaque, with the blur's sigma for its height in alpha.
   // MIRROR 2 is a reflection probe's capture (renderer/effects/probes.cpp): opaque, nothing clipped.
+  // In the mirror, BLEND draws come after the opaque ones as they do in the frame (the mirror's
+  // pipeline for them keeps the sigma in alpha: they blend their colour only).
   float height = v_position.y - frame.stage.y;
   if (MIRROR == 1 && !(height >= 0.0)) discard;
+  bool opaque = MIRROR != 0 && int(material.params2.y) != SR_ALPHA_BLEND;
   MaterialSample m = sample_material();
   // Opaque draws come here only in the mirror: MASK materials are cut out as the G-buffer cuts them.
   if (MIRROR != 0 && int(material.params2.y) == SR_ALPHA_MASK && m.base_color.a < material.params.z) discard;
@@ -28,7 +31,7 @@ void main() {
     // silhouette by (1 - n.v)^power, added over what is there (alpha 0).
     float rim = pow(clamp(1.0 - abs(dot(m.normal, v)), 0.0, 1.0), material.transmission.w);
     o_color = vec4(min(finite_or_zero(max(m.emission, vec3(0.0)) * rim), vec3(SR_HDR_MAX)),
-                   MIRROR == 1 ? reflection_sigma(height, gl_FragCoord.z, frame.viewport.y) : MIRROR == 2 ? 1.0 : 0.0);
+                   !opaque ? 0.0 : MIRROR == 1 ? reflection_sigma(height, gl_FragCoord.z, frame.viewport.y) : 1.0);
     return;
   }
   if (material.coat.w > 0.5) apply_carpaint(m, v);
@@ -49,9 +52,9 @@ void main() {
   forward_ambient(s, v, ambient_diffuse, ambient_specular);
   shade_all(s, v, 1.0, ambient_diffuse, ambient_specular, diffuse, specular);  // blended surfaces are not shadowed (yet)
   float transmission = material.transmission.x;
-  float a = MIRROR != 0 ? 1.0 : transmission > 0.0 ? 1.0 - transmission : clamp(m.base_color.a, 0.0, 1.0);
+  float a = opaque ? 1.0 : transmission > 0.0 ? 1.0 - transmission : clamp(m.base_color.a, 0.0, 1.0);
   vec3 c = diffuse * s.albedo * (1.0 - s.metallic) * a + specular + max(m.emission, vec3(0.0)) * a;
-  if (MIRROR != 0) {
+  if (opaque) {
     o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)), MIRROR == 1 ? reflection_sigma(height, gl_FragCoord.z, frame.viewport.y) : 1.0);
     return;
   }

@@ -215,6 +215,63 @@ TEST(FloorReflection, TheReferenceIsTheGgxLobesMean) {
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
 
+// BLEND and transmissive draws are in the mirror too, over the opaque ones: a white emitter
+// 0.5 to 1 above the floor, and before it a half-transparent red emitter (x 0.1 to 0.3) and a green
+// glass (x -0.3 to -0.1). Their mirror images are red and green, as the frame shows them
+// directly; without them in the mirror both would be the white one's.
+TEST(FloorReflection, BlendedAndGlassDrawsAreInTheMirror) {
+  auto& r = test::renderer();
+  test::GltfBuilder b;
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}}},
+                       {"emissiveFactor", {1, 1, 1}},
+                       {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 4.0}}}}}},
+                      {{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 0.5}}}},
+                       {"alphaMode", "BLEND"},
+                       {"emissiveFactor", {1, 0, 0}},
+                       {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 4.0}}}}}},
+                      {{"pbrMetallicRoughness", {{"baseColorFactor", {0, 1, 0, 1}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.0}}},
+                       {"extensions", {{"KHR_materials_transmission", {{"transmissionFactor", 1.0}}}}}},
+                      {{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}}}}};
+  b.j["extensionsUsed"] = {"KHR_materials_emissive_strength", "KHR_materials_transmission"};
+  auto quad = [&](float x0, float x1, float y0, float y1, float z, int material) {
+    int pa = b.floats({x0, y0, z, x1, y0, z, x1, y1, z, x0, y1, z}, "VEC3", 3);
+    int n = b.floats({0, 0, 1, 0, 0, 1, 0, 0, 1, 0, 0, 1}, "VEC3", 3);
+    int i = b.indices({0, 1, 2, 0, 2, 3});
+    b.node({{"mesh", b.mesh(pa, n, i, material)}});
+  };
+  quad(-0.5f, 0.5f, 0.5f, 1.0f, 0.0f, 0);
+  quad(0.1f, 0.3f, 0.5f, 1.0f, 0.2f, 1);
+  quad(-0.3f, -0.1f, 0.5f, 1.0f, 0.2f, 2);
+  quad(-0.01f, 0.01f, 0.0f, 0.01f, 6.0f, 3);  // the marker behind the camera (scene_of's)
+  b.scene({0, 1, 2, 3});
+  scene::Scene s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  auto gpu = r.upload(s);
+  RenderResult res = r.render(*gpu, frame("effects=floor_reflection:mirror&floor_roughness=0"));
+  const OutputLayer* l = res.layer(protocol::Output::color);
+  ASSERT_TRUE(l);
+  auto rgb = [&](int x, int y) {
+    size_t k = (size_t(y) * kSize + size_t(x)) * l->channels.size();
+    return glm::vec3(l->data[k], l->data[k + 1], l->data[k + 2]);
+  };
+  int own = int(std::lround(row_of(0.75))), mirrored = int(std::lround(row_of(-0.75)));
+  const int red_col = 32 + 4, glass_col = 31 - 4, white_col = 32 + 10;  // x 0.2, -0.2, 0.45 (at z 0.2 and 0)
+  glm::vec3 red = rgb(red_col, mirrored), glass = rgb(glass_col, mirrored), white = rgb(white_col, mirrored);
+  ASSERT_GT(white.g, 0.3f);                 // the white emitter's mirror image
+  EXPECT_NEAR(white.r, white.g, 0.02f * white.g);
+  EXPECT_GT(red.r - red.g, 0.3f * white.g);  // half of it red
+  EXPECT_GT(glass.g - glass.r, 0.3f * white.g);  // tinted green
+  // The frame itself shows them so.
+  EXPECT_GT(rgb(red_col, own).r - rgb(red_col, own).g, 0.5f);
+  EXPECT_GT(rgb(glass_col, own).g - rgb(glass_col, own).r, 0.5f);
+  // And the blur still finds their sigma (the mirror's alpha is kept under them).
+  RenderResult blurred = r.render(*gpu, frame("effects=floor_reflection:blur&floor_roughness=0.2"));
+  EXPECT_TRUE(image(blurred).finite);
+  const OutputLayer* bl = blurred.layer(protocol::Output::color);
+  size_t k = (size_t(mirrored) * kSize + size_t(red_col)) * bl->channels.size();
+  EXPECT_GT(bl->data[k] - bl->data[k + 1], 0.1f * white.g);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
 // What the reflection covers hides the environment: a black plate standing on the floor, under
 // the studio environment, leaves its mirror image darker than the floor without the effect
 // (the floor's environment specular is taken out there), with the ibl effect's split sum and

@@ -1,5 +1,6 @@
 // `floor_reflection`: the Porsche showcase's blurred planar floor reflections (seed) on
-// stage=reflective-floor. The scene's opaque draws are rendered again from the camera mirrored in
+// stage=reflective-floor. The scene's draws (opaque, then BLEND and glass over them back to front
+// as the frame draws them, colour only) are rendered again from the camera mirrored in
 // the stage's plane (forward.frag's MIRROR variant: lit, only what is above the plane, in alpha
 // the blur's sigma for each point's height above it), then blurred by height (include/floor_reflection.glsl:
 // contact stays sharp, the blur widens with height and the floor's roughness), then added to the
@@ -47,6 +48,24 @@ class FloorReflectionEffect : public Effect {
                  .color_formats = {passes::kHdrFormat},
                  .depth_write = true,
                  .fragment_spec = {{SR_MIRROR_CONSTANT_ID, 1}}}),
+        // BLEND draws over the mirrored opaque ones as the frame's forward blend pass draws them
+        // (glass: its tint, then its reflection), colour only: alpha keeps the sigma behind.
+        mirror_blend_(d.device, d.layouts,
+                      {.fragment_shader = "forward.frag",
+                       .layout = layout_,
+                       .color_formats = {passes::kHdrFormat},
+                       .depth_write = false,
+                       .blend = vk::Blend::premultiplied_over,
+                       .fragment_spec = {{SR_MIRROR_CONSTANT_ID, 1}},
+                       .write_alpha = false}),
+        mirror_tint_(d.device, d.layouts,
+                     {.fragment_shader = "forward_tint.frag",
+                      .layout = layout_,
+                      .color_formats = {passes::kHdrFormat},
+                      .depth_write = false,
+                      .blend = vk::Blend::multiply,
+                      .fragment_spec = {{SR_MIRROR_CONSTANT_ID, 1}},
+                      .write_alpha = false}),
         blur_h_(d.device, d.layouts, "floor_reflection_blur_h.frag", 1, {passes::kHdrFormat, kSigmaFormat}),
         blur_v_(d.device, d.layouts, "floor_reflection_blur.frag", 2, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
                 VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}}),
@@ -107,9 +126,13 @@ class FloorReflectionEffect : public Effect {
           b.write_color(raw, true, {{0.0f, 0.0f, 0.0f, -1.0f}});  // alpha below 0: nothing reflected
           b.write_depth(depth, true, 0.0f);
         },
-        [this, &f, view, env](VkCommandBuffer cmd, const PassResources& res) {
+        [this, &f, view, env, blend = mirror_order(f, mv.eye)](VkCommandBuffer cmd, const PassResources& res) {
           env.bind(cmd, layout_, env_layout_, f, res);
           mirror_.record(cmd, f, f.opaque_draws, view);
+          for (uint32_t i : blend) {
+            if (f.transmissive[i]) mirror_tint_.record(cmd, f, {i}, view);
+            mirror_blend_.record(cmd, f, {i}, view);
+          }
         });
 
     // The blur runs only around what the mirrored render can hold: the scene's bounds as the
@@ -197,7 +220,7 @@ class FloorReflectionEffect : public Effect {
         });
     frame.board["hdr"] = out;
     frame.note = std::to_string(w) + "x" + std::to_string(h) + " mirrored render of " + std::to_string(f.opaque_draws.size()) +
-                 " opaque draws, floor roughness " + std::to_string(frame.settings.floor_roughness) +
+                 " opaque and " + std::to_string(f.blend_draws.size()) + " blended draws, floor roughness " + std::to_string(frame.settings.floor_roughness) +
                  (blur == kMirror ? std::string() : ", blurred over " + std::to_string(area.extent.width) + "x" + std::to_string(area.extent.height));
   }
 
@@ -248,6 +271,20 @@ class FloorReflectionEffect : public Effect {
         });
   }
 
+  // The frame's BLEND draws, back to front from the mirrored eye (their bounds' centres).
+  static std::vector<uint32_t> mirror_order(const passes::FrameSetup& f, glm::vec3 eye) {
+    std::vector<std::pair<float, uint32_t>> by_distance;
+    for (uint32_t i : f.blend_draws) {
+      const scene::Draw& d = f.gpu->scene().draws[i];
+      glm::vec3 c = (d.bounds_min + d.bounds_max) * 0.5f - eye;
+      by_distance.push_back({glm::dot(c, c), i});
+    }
+    std::stable_sort(by_distance.begin(), by_distance.end(), [](auto& a, auto& b) { return a.first > b.first; });
+    std::vector<uint32_t> out;
+    for (auto& [d, i] : by_distance) out.push_back(i);
+    return out;
+  }
+
   // The pixels of a w x h image that `view_proj` can put the bounds' corners on, widened by
   // `reach`; the whole image where a corner lies behind the eye.
   static VkRect2D reflected_area(const scene::Bounds& b, const glm::mat4& view_proj, uint32_t w, uint32_t h, int reach) {
@@ -277,7 +314,7 @@ class FloorReflectionEffect : public Effect {
 
   vk::UniqueSetLayout env_layout_;
   vk::UniquePipelineLayout layout_;
-  passes::ScenePass mirror_;
+  passes::ScenePass mirror_, mirror_blend_, mirror_tint_;
   passes::FullscreenPass blur_h_, blur_v_, gather_, pyramid0_, pyramid_, lobe_, apply_, apply_raw_;
 };
 }  // namespace

@@ -109,7 +109,8 @@ VkPipeline create_graphics_pipeline(VkDevice device, const GraphicsPipelineDesc&
   ds.depthCompareOp = d.depth_compare;
   std::vector<VkPipelineColorBlendAttachmentState> blends(d.color_formats.size());
   for (auto& b : blends) {
-    b.colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT | VK_COLOR_COMPONENT_A_BIT;
+    b.colorWriteMask = VK_COLOR_COMPONENT_R_BIT | VK_COLOR_COMPONENT_G_BIT | VK_COLOR_COMPONENT_B_BIT |
+                       (d.write_alpha ? VK_COLOR_COMPONENT_A_BIT : 0);
     // Colour source and destination factors, then alpha's.
     auto factors = [&b](VkBlendFactor sc, VkBlendFactor dc, VkBlendFactor sa, VkBlendFactor da) {
       b.blendEnable = VK_TRUE;

@@ -29,6 +29,9 @@ struct GraphicsPipelineDesc {
   // Clockwise where the view is a reflection (a cube map face's, whose texel axes are
   // left-handed), so the scene's triangles keep their facing.
   VkFrontFace front_face = VK_FRONT_FACE_COUNTER_CLOCKWISE;
+  // false: the colour attachments' alpha is kept as it is (the floor reflection's mirrored render
+  // keeps its sigma under the glass blended over it).
+  bool write_alpha = true;
 };
 
 VkShaderModule create_shader_module(VkDevice device, const char* name);
