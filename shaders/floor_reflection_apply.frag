@@ -12,7 +12,7 @@
 // taken out there, by the reflection's coverage (the lighting added it unoccluded by the scene).
 layout(set = 1, binding = 0) uniform sampler2D hdr;
 layout(set = 1, binding = 1) uniform sampler2D depth;       // the G-buffer's
-layout(set = 1, binding = 2) uniform sampler2D gmaterial;   // material.w below 0.75: the stage
+layout(set = 1, binding = 2) uniform sampler2D gmaterial;   // material.w below 0.75: the stage; SR_GBUFFER_REFLECTOR: a reflector
 layout(set = 1, binding = 3) uniform sampler2D reflection;  // premultiplied colour and coverage; RAW: the render itself
 layout(set = 1, binding = 4) uniform sampler2D ambient_specular;  // the ibl effect's, when frame.ambient_sky.w is 1
 layout(constant_id = 0) const int RAW = 0;                  // 1: the mirror rung, alpha a sigma (below 0: nothing)
@@ -24,13 +24,15 @@ void main() {
   vec4 base = finite_premultiplied(texelFetch(hdr, p, 0));
   o_color = base;
   float d = texelFetch(depth, p, 0).r;
-  if (!(d > 0.0) || !(texelFetch(gmaterial, p, 0).w < 0.75)) return;
+  vec4 mat = texelFetch(gmaterial, p, 0);
+  bool stage = mat.w < 0.75, reflector = abs(mat.w - SR_GBUFFER_REFLECTOR) < 0.05;
+  if (!(d > 0.0) || !(stage || reflector)) return;
   vec2 uv = gl_FragCoord.xy * frame.viewport.zw;
   vec3 pos = world_position(uv, d);
-  float nv = clamp(view_direction(pos).y, 0.0, 1.0);  // the stage faces +Y
-  float r = clamp(frame.tonemap.z, 0.0, 1.0), f0 = 0.04;
+  float nv = clamp(view_direction(pos).y, 0.0, 1.0);  // the floor faces +Y
+  float r = clamp(mat.z, 0.0, 1.0), f0 = 0.04;  // the stage's floor_roughness or the reflector's own
   float fresnel = f0 + (max(1.0 - r, f0) - f0) * pow(1.0 - nv, 5.0);
-  float fade = 1.0 - smoothstep(0.5, 1.0, length(pos.xz - frame.stage.xz) / max(frame.stage.w, 1e-30));
+  float fade = reflector ? 1.0 : 1.0 - smoothstep(0.5, 1.0, length(pos.xz - frame.stage.xz) / max(frame.stage.w, 1e-30));
   vec2 m = vec2(1.0 - uv.x, uv.y);
   vec3 light;
   float coverage;
@@ -51,8 +53,7 @@ void main() {
     Surface s;
     s.position = pos;
     s.normal = vec3(0.0, 1.0, 0.0);
-    s.albedo = vec3(frame.tonemap.w);
-    vec4 mat = texelFetch(gmaterial, p, 0);
+    s.albedo = vec3(frame.tonemap.w);  // the stage's albedo (a metal reflector's own F0 is not read here)
     s.metallic = mat.x;
     s.reflectivity = mat.y;
     s.roughness = mat.z;

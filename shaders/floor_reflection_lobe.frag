@@ -18,7 +18,7 @@
 layout(set = 1, binding = 0) uniform sampler2D pyr_color;     // mips: rgb radiance x coverage, a on the image
 layout(set = 1, binding = 1) uniform sampler2D pyr_position;  // mips: mirror image's world position x coverage, w coverage
 layout(set = 1, binding = 2) uniform sampler2D g_depth;       // the frame's G-buffer
-layout(set = 1, binding = 3) uniform sampler2D g_material;    // w below 0.75: the stage
+layout(set = 1, binding = 3) uniform sampler2D g_material;    // w below 0.75: the stage; SR_GBUFFER_REFLECTOR: a reflector
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_color;
 
@@ -30,14 +30,15 @@ void main() {
   ivec2 p = ivec2(size.x - 1 - t.x, t.y);  // the frame's pixel it lands on (the flip in x)
   o_color = vec4(0.0);
   float depth = texelFetch(g_depth, p, 0).r;
-  if (!(depth > 0.0) || !(texelFetch(g_material, p, 0).w < 0.75)) return;
+  vec4 mat = texelFetch(g_material, p, 0);
+  if (!(depth > 0.0) || !(mat.w < 0.75 || abs(mat.w - SR_GBUFFER_REFLECTOR) < 0.05)) return;
   vec3 floor_point = world_position((vec2(p) + 0.5) / vec2(size), depth);
   vec3 v = view_direction(floor_point);
   const vec3 n = vec3(0.0, 1.0, 0.0);
   float n_v = clamp(dot(n, v), 1e-4, 1.0);
-  float r = clamp(frame.tonemap.z, 1e-3, 1.0);  // a mirror's lobe is the texel under it
+  float r = clamp(mat.z, 1e-3, 1.0);  // the floor's roughness; a mirror's lobe is the texel under it
   float a2 = r * r * r * r;
-  float plane = frame.stage.y;
+  float plane = floor_point.y;  // the point lies on the plane
   bool ortho = frame.camera_pos.w > 0.5;
   float f_px = abs(frame.proj[1][1]) * 0.5 * float(size.y);  // texels per unit of the image plane
   vec3 forward = -vec3(frame.view[0][2], frame.view[1][2], frame.view[2][2]);

@@ -9,5 +9,5 @@ layout(location = 0) out uvec2 o_ids;
 
 void main() {
   if (int(material.params2.y) == SR_ALPHA_MASK && sample_material().base_color.a < material.params.z) discard;
-  o_ids = uvec2(draw.node_id, draw.material_id);
+  o_ids = uvec2(draw.node_id & ~SR_DRAW_REFLECTOR_BIT, draw.material_id);
 }

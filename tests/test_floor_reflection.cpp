@@ -7,6 +7,7 @@
 
 #include <cmath>
 
+#include "camera.h"
 #include "gltf_builder.h"
 #include "render_params.h"
 #include "renderer.h"
@@ -270,6 +271,83 @@ TEST(FloorReflection, BlendedAndGlassDrawsAreInTheMirror) {
   size_t k = (size_t(mirrored) * kSize + size_t(red_col)) * bl->channels.size();
   EXPECT_GT(bl->data[k] - bl->data[k + 1], 0.1f * white.g);
   EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// A SHOWROOM_planar_reflector mesh (a glossy quad 0.2 above the ground, stage=none) calls for the
+// effect and mirrors in its own plane: a red emitter above it shows at its mirror image's pixels
+// (mirrored in y = 0.2), by the reflector's own roughness, and not without the effect; the
+// reflector out of view runs no pass; bad reflectors are refused.
+scene::Scene reflector_scene(std::vector<float> heights, json extension = json::object(), bool flat = true) {
+  test::GltfBuilder b;
+  b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}}},
+                       {"emissiveFactor", {1, 0, 0}},
+                       {"extensions", {{"KHR_materials_emissive_strength", {{"emissiveStrength", 4.0}}}}}},
+                      {{"pbrMetallicRoughness", {{"baseColorFactor", {0.3, 0.3, 0.3, 1}}, {"metallicFactor", 0.0}, {"roughnessFactor", 0.0}}}}};
+  b.j["extensionsUsed"] = {"KHR_materials_emissive_strength", "SHOWROOM_planar_reflector"};
+  auto quad = [&](std::vector<float> p, std::vector<float> n, int material, json extra) {
+    int pa = b.floats(p, "VEC3", 3);
+    int na = b.floats({n[0], n[1], n[2], n[0], n[1], n[2], n[0], n[1], n[2], n[0], n[1], n[2]}, "VEC3", 3);
+    int i = b.indices({0, 1, 2, 0, 2, 3});
+    extra["mesh"] = b.mesh(pa, na, i, material);
+    return b.node(extra);
+  };
+  std::vector<int> nodes{quad({0.1f, 0.7f, 0, 0.5f, 0.7f, 0, 0.5f, 1.2f, 0, 0.1f, 1.2f, 0}, {0, 0, 1}, 0, json::object())};
+  for (float y : heights) {
+    float y1 = flat ? y : y + 0.3f;
+    nodes.push_back(quad({-2, y, 3, 2, y, 3, 2, y1, -1, -2, y1, -1}, {0, 1, 0}, 1,
+                         {{"extensions", {{"SHOWROOM_planar_reflector", extension}}}}));
+  }
+  b.scene(nodes);
+  return scene::import_gltf(b.glb(), scene::Bundle{}, {});
+}
+
+TEST(FloorReflection, APlanarReflectorMirrorsInItsOwnPlane) {
+  auto& r = test::renderer();
+  scene::Scene s = reflector_scene({0.2f});
+  ASSERT_TRUE(s.reflector_height);
+  EXPECT_NEAR(*s.reflector_height, 0.2f, 1e-6f);
+  auto gpu = r.upload(s);
+  FrameSettings on = frame("stage=none&effects=floor_reflection:mirror", "0,0.9,4", "0,0.4,0");
+  RenderResult res = r.render(*gpu, on);
+  ASSERT_TRUE(ran(res, "floor_reflection.render"));
+  Image m = image(res), off = image(r.render(*gpu, frame("stage=none&effects=floor_reflection:off", "0,0.9,4", "0,0.4,0")));
+  auto pixel = [&](glm::vec3 p) {
+    View v = make_view(s, on);
+    glm::vec4 c = v.proj * v.view * glm::vec4(p, 1.0f);
+    glm::vec2 q = (glm::vec2(c) / c.w * 0.5f + 0.5f) * float(kSize);
+    return glm::ivec2(glm::floor(q));
+  };
+  glm::ivec2 image_px = pixel({0.3f, 2.0f * 0.2f - 0.95f, 0.0f});  // the emitter's centre mirrored in y = 0.2
+  glm::ivec2 ground_px = pixel({0.3f, -0.95f, 0.0f});             // mirrored in y = 0 instead
+  EXPECT_GT(at(m, image_px.x, image_px.y), 0.1f) << image_px.x << "," << image_px.y;
+  EXPECT_LT(std::abs(at(off, image_px.x, image_px.y)), 0.02f);
+  if (ground_px.y < kSize) EXPECT_LT(std::abs(at(m, ground_px.x, ground_px.y)), 0.02f);
+  EXPECT_LT(std::abs(at(m, kSize - 1 - image_px.x, image_px.y)), 0.02f);  // not mirrored in x
+  // quality=high runs its blur; looking up, away from it, nothing runs.
+  EXPECT_TRUE(ran(r.render(*gpu, frame("stage=none&quality=high", "0,0.9,4", "0,0.4,0")), "floor_reflection.blur_v"));
+  RenderResult away = r.render(*gpu, frame("stage=none&effects=floor_reflection:mirror", "0,0.9,4", "0,5,0"));
+  EXPECT_FALSE(ran(away, "floor_reflection.render"));
+  // The ids still name the reflector's node (1), not its draws' flag bit.
+  RenderResult ids = r.render(*gpu, frame("stage=none&output=node_id", "0,0.9,4", "0,0.4,0"));
+  const OutputLayer* l = ids.layer(protocol::Output::node_id);
+  ASSERT_TRUE(l);
+  EXPECT_EQ(l->data[(size_t(kSize - 2) * kSize + size_t(kSize / 2)) * l->channels.size()], 1.0f);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+TEST(FloorReflection, BadPlanarReflectorsAreRefused) {
+  EXPECT_THROW(reflector_scene({0.2f}, json::object(), false), RenderError);  // tilted
+  EXPECT_THROW(reflector_scene({0.2f, 0.5f}), RenderError);                   // two heights
+  EXPECT_THROW(reflector_scene({0.2f}, json{{"roughness", 0.1}}), RenderError);
+  EXPECT_THROW(reflector_scene({0.2f}, json(3)), RenderError);
+  EXPECT_NO_THROW(reflector_scene({0.2f, 0.2f}));
+  test::GltfBuilder b;  // on a node without a mesh
+  int pa = b.floats({0, 0, 0, 1, 0, 0, 0, 1, 0}, "VEC3", 3);
+  b.node({{"mesh", b.mesh(pa, -1, -1, -1)}});
+  b.node({{"extensions", {{"SHOWROOM_planar_reflector", json::object()}}}});
+  b.j["extensionsUsed"] = {"SHOWROOM_planar_reflector"};
+  b.scene({0, 1});
+  EXPECT_THROW(scene::import_gltf(b.glb(), scene::Bundle{}, {}), RenderError);
 }
 
 // What the reflection covers hides the environment: a black plate standing on the floor, under

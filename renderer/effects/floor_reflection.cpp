@@ -84,10 +84,13 @@ class FloorReflectionEffect : public Effect {
                                            VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
   }
 
-  bool called_for(const EffectFrame& frame) const override { return above_floor(frame.setup); }
+  bool called_for(const EffectFrame& frame) const override {
+    std::optional<Plane> p = plane(frame.setup);
+    return p && above(frame.setup, *p);
+  }
   std::string why_not(const EffectFrame& frame) const override {
-    if (frame.setup.stage.kind != StageKind::reflective_floor || !frame.setup.stage.drawn())
-      return "off: no reflective floor (stage=reflective-floor)";
+    std::optional<Plane> p = plane(frame.setup);
+    if (!p) return "off: no reflective floor (stage=reflective-floor) and no SHOWROOM_planar_reflector in view";
     return "off: the camera is on or under the floor's plane";
   }
 
@@ -99,7 +102,8 @@ class FloorReflectionEffect : public Effect {
     const uint32_t w = std::max(1u, uint32_t(float(g.width()) * scale)), h = std::max(1u, uint32_t(float(g.height()) * scale));
 
     // The camera mirrored in y = y0, its projection flipped in x: det(V M) det(F P) > 0.
-    const float y0 = f.stage.centre.y;
+    const Plane surface = *plane(f);
+    const float y0 = surface.height;
     glm::mat4 mirror(1.0f);
     mirror[1][1] = -1.0f;
     mirror[3][1] = 2.0f * y0;
@@ -113,7 +117,13 @@ class FloorReflectionEffect : public Effect {
     std::copy(std::begin(m.ray_origin), std::end(m.ray_origin), std::begin(u.ray_origin));
     std::copy(std::begin(m.ray_dir), std::end(m.ray_dir), std::begin(u.ray_dir));
     u.depth_params = m.depth_params, u.camera_pos = m.camera_pos, u.viewport = m.viewport;
+    u.stage.y = y0;                  // forward.frag's clip plane and height
+    u.tonemap.z = surface.roughness;  // the blur's sigma (include/floor_reflection.glsl)
     VkDescriptorSet view = f.views->view_set(u);
+    // A reflector does not reflect itself.
+    std::vector<uint32_t> opaque;
+    for (uint32_t i : f.opaque_draws)
+      if (!f.gpu->scene().draws[i].reflector) opaque.push_back(i);
 
     passes::ForwardEnvironment env = passes::ForwardEnvironment::import(g, f);
     ImageInfo info{passes::kHdrFormat, SizeClass::frame, scale};
@@ -126,9 +136,9 @@ class FloorReflectionEffect : public Effect {
           b.write_color(raw, true, {{0.0f, 0.0f, 0.0f, -1.0f}});  // alpha below 0: nothing reflected
           b.write_depth(depth, true, 0.0f);
         },
-        [this, &f, view, env, blend = mirror_order(f, mv.eye)](VkCommandBuffer cmd, const PassResources& res) {
+        [this, &f, view, env, opaque, blend = mirror_order(f, mv.eye)](VkCommandBuffer cmd, const PassResources& res) {
           env.bind(cmd, layout_, env_layout_, f, res);
-          mirror_.record(cmd, f, f.opaque_draws, view);
+          mirror_.record(cmd, f, opaque, view);
           for (uint32_t i : blend) {
             if (f.transmissive[i]) mirror_tint_.record(cmd, f, {i}, view);
             mirror_blend_.record(cmd, f, {i}, view);
@@ -276,6 +286,7 @@ class FloorReflectionEffect : public Effect {
     std::vector<std::pair<float, uint32_t>> by_distance;
     for (uint32_t i : f.blend_draws) {
       const scene::Draw& d = f.gpu->scene().draws[i];
+      if (d.reflector) continue;
       glm::vec3 c = (d.bounds_min + d.bounds_max) * 0.5f - eye;
       by_distance.push_back({glm::dot(c, c), i});
     }
@@ -304,12 +315,43 @@ class FloorReflectionEffect : public Effect {
     return r;
   }
 
-  // A drawn reflective floor, and the eye above its plane (orthographic: looking down at it).
-  static bool above_floor(const passes::FrameSetup& f) {
-    if (f.stage.kind != StageKind::reflective_floor || !f.stage.drawn()) return false;
+  // What the frame mirrors in: the reflective stage, else the scene's planar reflectors (one
+  // height, the import checked) when one of their draws is in view; its roughness the stage's
+  // floor_roughness or the first reflector's material's.
+  struct Plane {
+    float height = 0.0f, roughness = 0.0f, size = 1.0f;
+  };
+  static std::optional<Plane> plane(const passes::FrameSetup& f) {
+    if (f.stage.kind == StageKind::reflective_floor && f.stage.drawn())
+      return Plane{f.stage.centre.y, f.constants.tonemap.z, f.stage.radius};
+    const scene::Scene& s = f.gpu->scene();
+    if (!s.reflector_height) return std::nullopt;
+    const glm::mat4 view_proj = f.view.proj * f.view.view;
+    for (uint32_t i : f.opaque_draws) {
+      const scene::Draw& d = s.draws[i];
+      if (!d.reflector || !in_view(d.bounds_min, d.bounds_max, view_proj)) continue;
+      const scene::Material& m = s.materials[f.draw_material[i]];
+      return Plane{*s.reflector_height, std::clamp(m.roughness, 0.0f, 1.0f), std::max(1.0f, glm::length(d.bounds_max - d.bounds_min))};
+    }
+    return std::nullopt;
+  }
+  // Whether a box may show: not all of its corners beyond one clip plane.
+  static bool in_view(glm::vec3 lo, glm::vec3 hi, const glm::mat4& view_proj) {
+    int outside[5] = {0, 0, 0, 0, 0};
+    for (int i = 0; i < 8; ++i) {
+      glm::vec4 c = view_proj * glm::vec4(i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z, 1.0f);
+      outside[0] += c.x < -c.w, outside[1] += c.x > c.w, outside[2] += c.y < -c.w, outside[3] += c.y > c.w;
+      outside[4] += c.w <= 0.0f;
+    }
+    for (int k : outside)
+      if (k == 8) return false;
+    return true;
+  }
+  // The eye above the plane (orthographic: looking down at it).
+  static bool above(const passes::FrameSetup& f, const Plane& p) {
     if (f.view.orthographic) return glm::transpose(f.view.view)[2].y > 1e-6f;  // the view's +Z (towards the eye) points up
-    float above = f.view.eye.y - f.stage.centre.y;
-    return std::isfinite(above) && above > 1e-6f * std::max(1.0f, f.stage.radius);
+    float above = f.view.eye.y - p.height;
+    return std::isfinite(above) && above > 1e-6f * std::max(1.0f, p.size);
   }
 
   vk::UniqueSetLayout env_layout_;

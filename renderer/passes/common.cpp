@@ -70,7 +70,7 @@ void draw_scene(VkCommandBuffer cmd, VkPipeline pipeline, VkPipelineLayout layou
       bound = material;
     }
     vkCmdSetCullMode(cmd, scene.materials[material].double_sided ? VK_CULL_MODE_NONE : VK_CULL_MODE_BACK_BIT);
-    uint32_t push[2] = {d.node, material};
+    uint32_t push[2] = {d.node | (d.reflector ? SR_DRAW_REFLECTOR_BIT : 0u), material};
     vkCmdPushConstants(cmd, layout, VK_SHADER_STAGE_VERTEX_BIT | VK_SHADER_STAGE_FRAGMENT_BIT, 0, sizeof(push), push);
     vkCmdDrawIndexed(cmd, d.index_count, 1, d.first_index, 0, 0);
   }

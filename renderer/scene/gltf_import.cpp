@@ -74,6 +74,7 @@ class Importer {
       glow(node, n, walk.world[n]);
       probe(node, n, walk.world[n]);
       if (node.mesh >= 0) mesh(node, n, walk);
+      reflector(node, n);
     }
     if (scene_.draws.empty()) throw invalid_scene("the scene draws nothing: no node of the default scene has a triangle mesh");
     return std::move(scene_);
@@ -255,6 +256,45 @@ class Importer {
       throw invalid_scene(who + ": the node's transform makes the probe's box degenerate (an extent under 1e-6 or a "
                                 "millionth of the largest, or a coordinate past 1e15, NaN or Inf)");
     scene_.probes.push_back(p);
+  }
+
+  // SHOWROOM_planar_reflector (docs/planar_reflector.schema.json): the node's mesh mirrors the
+  // scene (the floor_reflection effect). It must be planar and horizontal, as a showroom floor
+  // is (every vertex within 1e-4 of the mesh's width, and at least 1e-6, of one height), and all
+  // reflectors of a scene must share that height: the effect mirrors in one plane.
+  void reflector(const tinygltf::Node& node, int n) {
+    auto it = node.extensions.find("SHOWROOM_planar_reflector");
+    if (it == node.extensions.end()) return;
+    std::string who = idx("nodes", n) + ".extensions.SHOWROOM_planar_reflector";
+    const tinygltf::Value& v = it->second;
+    if (!v.IsObject()) throw invalid_scene(who + " must be an object");
+    for (const auto& key : v.Keys())
+      if (key != "extensions" && key != "extras") throw invalid_scene(who + " has no property " + quote(key) + "; it has none");
+    if (node.mesh < 0) throw invalid_scene(who + ": the node has no mesh to reflect in");
+    float lo = std::numeric_limits<float>::max(), hi = -lo;
+    glm::vec2 xz_lo(lo), xz_hi(-lo);
+    bool any = false;
+    for (Draw& d : scene_.draws) {
+      if (d.node != uint32_t(n)) continue;
+      for (uint32_t k = d.first_index; k < d.first_index + d.index_count; ++k) {
+        const glm::vec3& p = scene_.vertices[scene_.indices[k]].position;
+        lo = std::min(lo, p.y), hi = std::max(hi, p.y);
+        xz_lo = glm::min(xz_lo, glm::vec2(p.x, p.z)), xz_hi = glm::max(xz_hi, glm::vec2(p.x, p.z));
+        any = true;
+      }
+      d.reflector = true;
+    }
+    if (!any) throw invalid_scene(who + ": the node's mesh has no triangle to reflect in");
+    float width = std::max(xz_hi.x - xz_lo.x, xz_hi.y - xz_lo.y);
+    float tolerance = std::max(1e-6f, 1e-4f * width);
+    if (!(hi - lo <= tolerance))
+      throw invalid_scene(who + ": the mesh must be planar and horizontal (its vertices' heights span " + std::to_string(hi - lo) +
+                          ", more than " + std::to_string(tolerance) + ")");
+    float height = 0.5f * (lo + hi);
+    if (scene_.reflector_height && !(std::abs(*scene_.reflector_height - height) <= tolerance))
+      throw invalid_scene(who + ": every planar reflector of a scene must lie at one height (this one at " + std::to_string(height) +
+                          ", another at " + std::to_string(*scene_.reflector_height) + ")");
+    if (!scene_.reflector_height) scene_.reflector_height = height;
   }
 
   uint32_t material_index(int m) {

@@ -151,6 +151,7 @@ const std::map<std::string, Kind>& kinds() {
       {"SHOWROOM_glow",
        {{"color", T::numbers, nullptr, 3}, {"intensity", T::number}, {"size", T::number}, {"radius", T::number}}},
       {"SHOWROOM_reflection_probe", {{"extents", T::numbers, nullptr, 3}, {"center", T::numbers, nullptr, 3}}},
+      {"SHOWROOM_planar_reflector", {}},
       {"KHR_texture_transform",
        {{"offset", T::numbers, nullptr, 2}, {"rotation", T::number}, {"scale", T::numbers, nullptr, 2},
         {"texCoord", T::uint}}},
@@ -166,6 +167,7 @@ const char* extension_kind(const std::string& owner, const std::string& ext) {
       {{"node", "KHR_lights_punctual"}, "nodeLight"},
       {{"node", "SHOWROOM_glow"}, "SHOWROOM_glow"},
       {{"node", "SHOWROOM_reflection_probe"}, "SHOWROOM_reflection_probe"},
+      {{"node", "SHOWROOM_planar_reflector"}, "SHOWROOM_planar_reflector"},
       {{"primitive", "KHR_materials_variants"}, "primitiveVariants"},
       {{"material", "KHR_materials_emissive_strength"}, "KHR_materials_emissive_strength"},
       {{"material", "KHR_materials_ior"}, "KHR_materials_ior"},
@@ -284,7 +286,7 @@ const std::vector<std::string>& supported_extensions() {
                                              "KHR_materials_clearcoat", "SHOWROOM_materials_carpaint",
                                              "KHR_materials_transmission", "KHR_materials_volume",
                                              "KHR_materials_sheen",     "SHOWROOM_glow",
-                                             "SHOWROOM_reflection_probe"};
+                                             "SHOWROOM_reflection_probe", "SHOWROOM_planar_reflector"};
   return s;
 }
 

@@ -2,6 +2,7 @@
 #include <array>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -106,6 +107,7 @@ struct Draw {
   // KHR_materials_variants: (variant index, material) for the variants that remap this draw.
   std::vector<std::pair<uint32_t, uint32_t>> variant_materials;
   glm::vec3 bounds_min{0.0f}, bounds_max{0.0f};
+  bool reflector = false;  // its node is a SHOWROOM_planar_reflector (the floor_reflection effect mirrors in it)
 };
 
 enum class LightType { directional, point, spot };
@@ -182,6 +184,9 @@ struct Scene {
   std::vector<Light> lights;
   std::vector<Glow> glows;
   std::vector<ReflectionProbe> probes;
+  // SHOWROOM_planar_reflector nodes (README, docs/planar_reflector.schema.json): horizontal planar
+  // meshes, all at this height, that the floor_reflection effect mirrors the scene in.
+  std::optional<float> reflector_height;
   std::vector<Camera> cameras;  // indexed like the glTF's cameras; world from the first node using it
   std::vector<std::string> node_names;
   std::vector<std::string> variants;  // KHR_materials_variants names, by index

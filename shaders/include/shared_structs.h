@@ -42,6 +42,11 @@ using mat4 = glm::mat4;
 #define SR_STAGE_CATCHER 2
 #define SR_STAGE_ALPHA 4
 #define SR_GBUFFER_STAGE 0.5
+// The G-buffer's material.w for a SHOWROOM_planar_reflector's pixels: above 0.75, so everything
+// else takes them for the scene's; the floor_reflection effect's apply finds them by it. Its
+// draws say so in the top bit of their node id push constant (passes::draw_scene).
+#define SR_GBUFFER_REFLECTOR 0.875
+#define SR_DRAW_REFLECTOR_BIT 0x80000000u
 
 // Which pixels a fullscreen pass runs for (passes::FullscreenPass::Pixels), as the fragment
 // shader's specialization constant SR_PIXELS_CONSTANT_ID (sr_pixels in frame.glsl).
