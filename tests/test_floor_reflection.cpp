@@ -100,6 +100,13 @@ double row_sum(const Image& im, int y) {
   for (int x = 0; x < kSize; ++x) s += at(im, x, y);
   return s;
 }
+// The reflection's own light: the frame's less the frame without the effect's, over all rows (a
+// blur spreads a row's light into its neighbours, so a single row would not do).
+double reflected_light(const Image& im, const Image& none) {
+  double t = 0;
+  for (int y = 0; y < kSize; ++y) t += row_sum(im, y) - row_sum(none, y);
+  return t;
+}
 }  // namespace
 
 // The mirror rung: the emitter at y 0.5 to 1, right of the centre, shows at its mirrored rows
@@ -148,13 +155,8 @@ TEST(FloorReflection, TheBlurWidensWithHeightAndContactStaysSharp) {
   EXPECT_LE(edge_width(blur, near_row), 2.5);
   EXPECT_GE(edge_width(blur, far_row), edge_width(blur, near_row) + 2.0);
   EXPECT_GE(edge_width(reference, far_row), edge_width(reference, near_row) + 2.0);
-  // Light is moved, not made: the reflection's own light (the frame less the frame without it) is
-  // kept (blur spreads a row's light into its neighbours, so a single row would not do).
-  auto reflected = [&none](const Image& im) {
-    double t = 0;
-    for (int y = 0; y < kSize; ++y) t += row_sum(im, y) - row_sum(none, y);
-    return t;
-  };
+  // Light is moved, not made: the reflection's own light is kept.
+  auto reflected = [&none](const Image& im) { return reflected_light(im, none); };
   ASSERT_GT(reflected(mirror), 10.0);
   EXPECT_NEAR(reflected(blur) / reflected(mirror), 1.0, 0.05);
   EXPECT_NEAR(reflected(reference) / reflected(mirror), 1.0, 0.05);
@@ -195,11 +197,7 @@ TEST(FloorReflection, TheReferenceIsTheGgxLobesMean) {
     EXPECT_GT(edge_width(lobe, near_row), 0.0);
     EXPECT_LE(edge_width(lobe, near_row), 3.5);  // 3 measured; a pixel row here spans heights 0 to 0.04
     EXPECT_GE(edge_width(lobe, far_row), edge_width(lobe, near_row) + 3.0);  // 8 measured
-    auto reflected = [&none](const Image& im) {
-      double t = 0;
-      for (int y = 0; y < kSize; ++y) t += row_sum(im, y) - row_sum(none, y);
-      return t;
-    };
+    auto reflected = [&none](const Image& im) { return reflected_light(im, none); };
     ASSERT_GT(reflected(mirror), 10.0);
     EXPECT_NEAR(reflected(lobe) / reflected(mirror), 1.0, 0.1);
   }

@@ -25,7 +25,7 @@ namespace showroom::effects {
 
 namespace {
 static_assert(scene::kMaxReflectionProbes == SR_MAX_PROBES);
-constexpr VkFormat kCubeFormat = VK_FORMAT_R32G32B32A32_SFLOAT;  // env_cube_mips.comp's and env_prefilter.comp's storage format
+constexpr VkFormat kCubeFormat = environment::kEnvironmentFormat;  // env_cube_mips.comp's and env_prefilter.comp's storage format
 constexpr uint32_t kMips = 6;          // roughness 0, 0.2, .. 1, as the environment's specular cube
 constexpr size_t kCachedStates = 4;    // scene states kept (each up to SR_MAX_PROBES cubes)
 constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
@@ -198,14 +198,7 @@ class ProbesEffect : public Effect {
       }
     State s;
     s.key = key;
-    vk::ImageDesc d;
-    d.width = d.height = size;
-    d.mip_levels = kMips;
-    d.format = kCubeFormat;
-    d.usage = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_STORAGE_BIT;
-    d.layers = 6;
-    d.cube = true;
-    for (size_t i = 0; i < count; ++i) s.cubes.emplace_back(ctx_, d);
+    for (size_t i = 0; i < count; ++i) s.cubes.emplace_back(ctx_, environment::cube_desc(size, kMips));
     s.captured.assign(count, 0);
     s.pending.assign(count, 0);
     s.boxes = vk::Buffer(ctx_, sizeof(gpu::ReflectionProbes), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);

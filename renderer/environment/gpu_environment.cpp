@@ -45,6 +45,9 @@ void to_general(VkCommandBuffer cmd, const vk::Image& img) {
                     VK_ACCESS_2_SHADER_STORAGE_WRITE_BIT);
 }
 
+uint32_t groups(uint32_t n) { return (n + 7) / 8; }
+}  // namespace
+
 vk::ImageDesc cube_desc(uint32_t size, uint32_t mips) {
   vk::ImageDesc d;
   d.width = d.height = size;
@@ -55,8 +58,6 @@ vk::ImageDesc cube_desc(uint32_t size, uint32_t mips) {
   d.cube = true;
   return d;
 }
-uint32_t groups(uint32_t n) { return (n + 7) / 8; }
-}  // namespace
 
 EnvironmentBaker::EnvironmentBaker(const vk::Context& ctx, VkCommandPool pool, const passes::SharedLayouts& layouts,
                                    VkDescriptorSet frame_set, VkSampler linear)

@@ -50,6 +50,10 @@ class GpuEnvironment {
   uint64_t uid_ = 0;
 };
 
+// A cube of kEnvironmentFormat with `mips` mips, sampled and stored to (the prefilter's output;
+// the probes effect's cubes).
+vk::ImageDesc cube_desc(uint32_t size, uint32_t mips);
+
 // Makes GpuEnvironments on one device, and holds the device-wide DFG table.
 class EnvironmentBaker {
  public:
