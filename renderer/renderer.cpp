@@ -397,11 +397,17 @@ std::vector<PassTiming> Renderer::run_frame(Frame& fr, const std::function<void(
     queries_ = vk::UniqueQueryPool(dev_->device(), qp);
   }
   bool timed = bool(queries_);
-  vk::submit_and_wait(dev_->context(), dev_->command_pool(), [&](VkCommandBuffer cmd) {
-    if (timed) vkCmdResetQueryPool(cmd, queries_, 0, pass_count * 2);
-    g.execute(fr.plan, cmd, dev_->graph_pool(), timed ? queries_.get() : VK_NULL_HANDLE, 0);
-    copies(cmd);
-  });
+  try {
+    vk::submit_and_wait(dev_->context(), dev_->command_pool(), [&](VkCommandBuffer cmd) {
+      if (timed) vkCmdResetQueryPool(cmd, queries_, 0, pass_count * 2);
+      g.execute(fr.plan, cmd, dev_->graph_pool(), timed ? queries_.get() : VK_NULL_HANDLE, 0);
+      copies(cmd);
+    });
+  } catch (...) {
+    for (auto& e : effects_) e->frame_done(false);
+    throw;
+  }
+  for (auto& e : effects_) e->frame_done(true);
   std::vector<uint64_t> stamps(pass_count * 2, 0);
   if (timed)
     VK_CHECK(vkGetQueryPoolResults(dev_->context().device(), queries_, 0, pass_count * 2, stamps.size() * 8, stamps.data(), 8,
@@ -412,7 +418,6 @@ std::vector<PassTiming> Renderer::run_frame(Frame& fr, const std::function<void(
     double ms = timed ? double(stamps[i * 2 + 1] - stamps[i * 2]) * dev_->context().timestamp_period_ns() * 1e-6 : 0.0;
     out.push_back({names[i], ms});
   }
-  for (auto& e : effects_) e->frame_done();
   return out;
 }
 

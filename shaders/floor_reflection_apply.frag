@@ -16,6 +16,7 @@ layout(set = 1, binding = 2) uniform sampler2D gmaterial;   // material.w below 
 layout(set = 1, binding = 3) uniform sampler2D reflection;  // premultiplied colour and coverage; RAW: the render itself
 layout(set = 1, binding = 4) uniform sampler2D ambient_specular;  // the ibl effect's, when frame.ambient_sky.w is 1
 layout(constant_id = 0) const int RAW = 0;                  // 1: the mirror rung, alpha a sigma (below 0: nothing)
+layout(constant_id = 1) const int TARGET = 0;               // whose pixels reflect: 0 the stage's, 1 the planar reflectors'
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_color;
 
@@ -25,8 +26,8 @@ void main() {
   o_color = base;
   float d = texelFetch(depth, p, 0).r;
   vec4 mat = texelFetch(gmaterial, p, 0);
-  bool stage = mat.w < 0.75, reflector = abs(mat.w - SR_GBUFFER_REFLECTOR) < 0.05;
-  if (!(d > 0.0) || !(stage || reflector)) return;
+  bool reflector = TARGET == 1;
+  if (!(d > 0.0) || !(reflector ? abs(mat.w - SR_GBUFFER_REFLECTOR) < 0.05 : mat.w < 0.75)) return;
   vec2 uv = gl_FragCoord.xy * frame.viewport.zw;
   vec3 pos = world_position(uv, d);
   float nv = clamp(view_direction(pos).y, 0.0, 1.0);  // the floor faces +Y

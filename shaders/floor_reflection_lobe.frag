@@ -19,10 +19,19 @@ layout(set = 1, binding = 0) uniform sampler2D pyr_color;     // mips: rgb radia
 layout(set = 1, binding = 1) uniform sampler2D pyr_position;  // mips: mirror image's world position x coverage, w coverage
 layout(set = 1, binding = 2) uniform sampler2D g_depth;       // the frame's G-buffer
 layout(set = 1, binding = 3) uniform sampler2D g_material;    // w below 0.75: the stage; SR_GBUFFER_REFLECTOR: a reflector
+layout(constant_id = 0) const int TARGET = 0;  // whose pixels reflect: 0 the stage's, 1 the planar reflectors'
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_color;
 
 const int kRefine = 8;  // a cell of 2^k texels is split while its distance is under kRefine of it
+
+// GGX's D for the floor's normal +Y, its denominator as sin^2 + a2 cos^2 of the half vector's
+// angle: brdf.glsl's n.h^2 (a2 - 1) + 1 loses a2 under float's epsilon (roughness under 0.016),
+// and with it a smooth floor's core.
+float d_ggx_up(vec3 h, float a2) {
+  float d = h.x * h.x + h.z * h.z + a2 * h.y * h.y;
+  return a2 / (PI * d * d);
+}
 
 void main() {
   ivec2 t = ivec2(gl_FragCoord.xy);  // a texel of the reflection image = of the mirrored render
@@ -31,7 +40,7 @@ void main() {
   o_color = vec4(0.0);
   float depth = texelFetch(g_depth, p, 0).r;
   vec4 mat = texelFetch(g_material, p, 0);
-  if (!(depth > 0.0) || !(mat.w < 0.75 || abs(mat.w - SR_GBUFFER_REFLECTOR) < 0.05)) return;
+  if (!(depth > 0.0) || !(TARGET == 1 ? abs(mat.w - SR_GBUFFER_REFLECTOR) < 0.05 : mat.w < 0.75)) return;
   vec3 floor_point = world_position((vec2(p) + 0.5) / vec2(size), depth);
   vec3 v = view_direction(floor_point);
   const vec3 n = vec3(0.0, 1.0, 0.0);
@@ -90,7 +99,7 @@ void main() {
             float c = ortho ? 1.0 : max(dot(eye_dir, forward), 0.0);
             float omega = texels * (z / f_px) * (z / f_px) * c / dist2;
             // col.rgb is the cell's radiance times its coverage: its covered texels' light.
-            float w = d_ggx(clamp(dot(n, h), 0.0, 1.0), a2) * v_smith_ggx_correlated(n_v, n_l, a2) * n_l * omega;
+            float w = d_ggx_up(h, a2) * v_smith_ggx_correlated(n_v, n_l, a2) * n_l * omega;
             if (isnan(w) || isinf(w)) w = 0.0;  // counts for nothing
             sum += w * col.rgb;
             covered += w * cov;
@@ -105,7 +114,7 @@ void main() {
             vec3 h = normalize(v + l);
             float c = ortho ? 1.0 : max(dot(eye_dir, forward), 0.0);
             float omega = texels * c * c * c / (f_px * f_px);
-            float w = d_ggx(clamp(dot(n, h), 0.0, 1.0), a2) * v_smith_ggx_correlated(n_v, n_l, a2) * n_l * omega * (inside - cov);
+            float w = d_ggx_up(h, a2) * v_smith_ggx_correlated(n_v, n_l, a2) * n_l * omega * (inside - cov);
             if (!(isnan(w) || isinf(w))) total += w;
           }
         }

@@ -16,22 +16,22 @@ layout(constant_id = SR_MIRROR_CONSTANT_ID) const int MIRROR = 0;
 void main() {
   // The floor reflection's render (renderer/effects/floor_reflection.cpp): only what is above the
   // plane (a clip plane), opaque, with the blur's sigma for its height in alpha.
-  // MIRROR 2 is a reflection probe's capture (renderer/effects/probes.cpp): opaque, nothing clipped.
-  // In the mirror, BLEND draws come after the opaque ones as they do in the frame (the mirror's
-  // pipeline for them keeps the sigma in alpha: they blend their colour only).
+  // SR_MIRROR_PROBE is a reflection probe's capture (renderer/effects/probes.cpp): opaque, nothing
+  // clipped. SR_MIRROR_BLENDED: the frame's blended draws over the mirror's opaque ones, as the
+  // frame draws them (its pipeline keeps the sigma in alpha: they blend their colour only).
   float height = v_position.y - frame.stage.y;
-  if (MIRROR == 1 && !(height >= 0.0)) discard;
-  bool opaque = MIRROR != 0 && int(material.params2.y) != SR_ALPHA_BLEND;
+  if ((MIRROR == SR_MIRROR_OPAQUE || MIRROR == SR_MIRROR_BLENDED) && !(height >= 0.0)) discard;
+  bool opaque = MIRROR == SR_MIRROR_OPAQUE || MIRROR == SR_MIRROR_PROBE;
   MaterialSample m = sample_material();
   // Opaque draws come here only in the mirror: MASK materials are cut out as the G-buffer cuts them.
-  if (MIRROR != 0 && int(material.params2.y) == SR_ALPHA_MASK && m.base_color.a < material.params.z) discard;
+  if (opaque && int(material.params2.y) == SR_ALPHA_MASK && m.base_color.a < material.params.z) discard;
   vec3 v = view_direction(v_position);
   if (material.transmission.w > 0.0) {
     // A glow (rim) material, as the Porsche showcase's: its emissive colour, brighter towards the
     // silhouette by (1 - n.v)^power, added over what is there (alpha 0).
     float rim = pow(clamp(1.0 - abs(dot(m.normal, v)), 0.0, 1.0), material.transmission.w);
     o_color = vec4(min(finite_or_zero(max(m.emission, vec3(0.0)) * rim), vec3(SR_HDR_MAX)),
-                   !opaque ? 0.0 : MIRROR == 1 ? reflection_sigma(height, gl_FragCoord.z, frame.viewport.y) : 1.0);
+                   !opaque ? 0.0 : MIRROR == SR_MIRROR_OPAQUE ? reflection_sigma(height, gl_FragCoord.z, frame.viewport.y) : 1.0);
     return;
   }
   if (material.coat.w > 0.5) apply_carpaint(m, v);
@@ -55,7 +55,8 @@ void main() {
   float a = opaque ? 1.0 : transmission > 0.0 ? 1.0 - transmission : clamp(m.base_color.a, 0.0, 1.0);
   vec3 c = diffuse * s.albedo * (1.0 - s.metallic) * a + specular + max(m.emission, vec3(0.0)) * a;
   if (opaque) {
-    o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)), MIRROR == 1 ? reflection_sigma(height, gl_FragCoord.z, frame.viewport.y) : 1.0);
+    o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)),
+                   MIRROR == SR_MIRROR_OPAQUE ? reflection_sigma(height, gl_FragCoord.z, frame.viewport.y) : 1.0);
     return;
   }
   o_color = vec4(min(finite_or_zero(c), vec3(SR_HDR_MAX)), transmission > 0.0 ? 0.0 : a);

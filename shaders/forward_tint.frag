@@ -10,10 +10,10 @@
 // sigma = -ln(attenuationColor) / attenuationDistance, KHR_materials_volume), and 1 - Fresnel,
 // which forward.frag then adds back as reflection.
 layout(location = 0) out vec4 o_color;
-layout(constant_id = SR_MIRROR_CONSTANT_ID) const int MIRROR = 0;  // 1: the floor reflection's mirror: nothing below the plane
+layout(constant_id = SR_MIRROR_CONSTANT_ID) const int MIRROR = 0;  // SR_MIRROR_BLENDED: the floor reflection's mirror: nothing below the plane
 
 void main() {
-  if (MIRROR == 1 && !(v_position.y - frame.stage.y >= 0.0)) discard;
+  if (MIRROR == SR_MIRROR_BLENDED && !(v_position.y - frame.stage.y >= 0.0)) discard;
   MaterialSample m = sample_material();
   vec3 v = view_direction(v_position);
   Surface s;

@@ -245,7 +245,9 @@ TEST(FloorReflection, BlendedAndGlassDrawsAreInTheMirror) {
   b.scene({0, 1, 2, 3});
   scene::Scene s = scene::import_gltf(b.glb(), scene::Bundle{}, {});
   auto gpu = r.upload(s);
-  RenderResult res = r.render(*gpu, frame("effects=floor_reflection:mirror&floor_roughness=0"));
+  // Roughness 0.5: the mirror's alpha holds sigmas above 1 under the glass (4 texels here), which
+  // its blend must not read as coverage (that once turned the colour behind glass negative).
+  RenderResult res = r.render(*gpu, frame("effects=floor_reflection:mirror&floor_roughness=0.5"));
   const OutputLayer* l = res.layer(protocol::Output::color);
   ASSERT_TRUE(l);
   auto rgb = [&](int x, int y) {
@@ -259,6 +261,9 @@ TEST(FloorReflection, BlendedAndGlassDrawsAreInTheMirror) {
   EXPECT_NEAR(white.r, white.g, 0.02f * white.g);
   EXPECT_GT(red.r - red.g, 0.3f * white.g);  // half of it red
   EXPECT_GT(glass.g - glass.r, 0.3f * white.g);  // tinted green
+  EXPECT_GE(glass.r, 0.0f);
+  EXPECT_GE(red.g, 0.0f);
+  EXPECT_LT(red.g, white.g);  // the blended red lets half the white through
   // The frame itself shows them so.
   EXPECT_GT(rgb(red_col, own).r - rgb(red_col, own).g, 0.5f);
   EXPECT_GT(rgb(glass_col, own).g - rgb(glass_col, own).r, 0.5f);
@@ -268,6 +273,9 @@ TEST(FloorReflection, BlendedAndGlassDrawsAreInTheMirror) {
   const OutputLayer* bl = blurred.layer(protocol::Output::color);
   size_t k = (size_t(mirrored) * kSize + size_t(red_col)) * bl->channels.size();
   EXPECT_GT(bl->data[k] - bl->data[k + 1], 0.1f * white.g);
+  size_t kg = (size_t(mirrored) * kSize + size_t(glass_col)) * bl->channels.size();
+  EXPECT_GT(bl->data[kg + 1] - bl->data[kg], 0.1f * white.g);
+  for (size_t i = 0; i < bl->data.size(); ++i) EXPECT_GE(bl->data[i], 0.0f) << i;
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
 
@@ -275,7 +283,7 @@ TEST(FloorReflection, BlendedAndGlassDrawsAreInTheMirror) {
 // effect and mirrors in its own plane: a red emitter above it shows at its mirror image's pixels
 // (mirrored in y = 0.2), by the reflector's own roughness, and not without the effect; the
 // reflector out of view runs no pass; bad reflectors are refused.
-scene::Scene reflector_scene(std::vector<float> heights, json extension = json::object(), bool flat = true) {
+scene::Scene reflector_scene(std::vector<float> heights, json extension = json::object(), bool flat = true, float half_width = 2.0f) {
   test::GltfBuilder b;
   b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorFactor", {0, 0, 0, 1}}}},
                        {"emissiveFactor", {1, 0, 0}},
@@ -292,7 +300,8 @@ scene::Scene reflector_scene(std::vector<float> heights, json extension = json::
   std::vector<int> nodes{quad({0.1f, 0.7f, 0, 0.5f, 0.7f, 0, 0.5f, 1.2f, 0, 0.1f, 1.2f, 0}, {0, 0, 1}, 0, json::object())};
   for (float y : heights) {
     float y1 = flat ? y : y + 0.3f;
-    nodes.push_back(quad({-2, y, 3, 2, y, 3, 2, y1, -1, -2, y1, -1}, {0, 1, 0}, 1,
+    const float w = half_width;
+    nodes.push_back(quad({-w, y, 3, w, y, 3, w, y1, -1, -w, y1, -1}, {0, 1, 0}, 1,
                          {{"extensions", {{"SHOWROOM_planar_reflector", extension}}}}));
   }
   b.scene(nodes);
@@ -325,6 +334,16 @@ TEST(FloorReflection, APlanarReflectorMirrorsInItsOwnPlane) {
   EXPECT_TRUE(ran(r.render(*gpu, frame("stage=none&quality=high", "0,0.9,4", "0,0.4,0")), "floor_reflection.blur_v"));
   RenderResult away = r.render(*gpu, frame("stage=none&effects=floor_reflection:mirror", "0,0.9,4", "0,5,0"));
   EXPECT_FALSE(ran(away, "floor_reflection.render"));
+  // Over a plain stage floor too, only the reflector's pixels reflect: with a reflector 0.2 wide,
+  // the emitter's mirror image falls beside it, on the matte floor, which stays as it was.
+  {
+    scene::Scene narrow = reflector_scene({0.2f}, json::object(), true, 0.1f);
+    auto gpu2 = r.upload(narrow);
+    RenderResult with = r.render(*gpu2, frame("stage=floor&effects=floor_reflection:mirror", "0,0.9,4", "0,0.4,0"));
+    ASSERT_TRUE(ran(with, "floor_reflection.apply"));
+    Image plain = image(r.render(*gpu2, frame("stage=floor&effects=floor_reflection:off", "0,0.9,4", "0,0.4,0")));
+    EXPECT_NEAR(at(image(with), image_px.x, image_px.y), at(plain, image_px.x, image_px.y), 1e-4f);
+  }
   // The ids still name the reflector's node (1), not its draws' flag bit.
   RenderResult ids = r.render(*gpu, frame("stage=none&output=node_id", "0,0.9,4", "0,0.4,0"));
   const OutputLayer* l = ids.layer(protocol::Output::node_id);

@@ -110,9 +110,10 @@ class Effect {
   virtual uint32_t frame_samples(const Rung&, const FrameSettings&) const { return 1; }
   // Sample i's offset in pixels (i = 0, the first, at the pixel centre).
   virtual glm::vec2 sample_jitter(uint32_t) const { return glm::vec2(0.0f); }
-  // After a render's command buffer ran to completion (Renderer::run_frame): what its passes
-  // wrote is there now (the probes effect keeps a capture only then).
-  virtual void frame_done() const {}
+  // After a render's command buffer was submitted (Renderer::run_frame): `ran`, it ran to
+  // completion and what its passes wrote is there now; else recording or submitting failed (the
+  // probes effect keeps a capture only when it ran).
+  virtual void frame_done(bool /*ran*/) const {}
 
  private:
   EffectInfo info_;

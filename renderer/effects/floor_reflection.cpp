@@ -47,7 +47,7 @@ class FloorReflectionEffect : public Effect {
                  .layout = layout_,
                  .color_formats = {passes::kHdrFormat},
                  .depth_write = true,
-                 .fragment_spec = {{SR_MIRROR_CONSTANT_ID, 1}}}),
+                 .fragment_spec = {{SR_MIRROR_CONSTANT_ID, SR_MIRROR_OPAQUE}}}),
         // BLEND draws over the mirrored opaque ones as the frame's forward blend pass draws them
         // (glass: its tint, then its reflection), colour only: alpha keeps the sigma behind.
         mirror_blend_(d.device, d.layouts,
@@ -56,7 +56,7 @@ class FloorReflectionEffect : public Effect {
                        .color_formats = {passes::kHdrFormat},
                        .depth_write = false,
                        .blend = vk::Blend::premultiplied_over,
-                       .fragment_spec = {{SR_MIRROR_CONSTANT_ID, 1}},
+                       .fragment_spec = {{SR_MIRROR_CONSTANT_ID, SR_MIRROR_BLENDED}},
                        .write_alpha = false}),
         mirror_tint_(d.device, d.layouts,
                      {.fragment_shader = "forward_tint.frag",
@@ -64,7 +64,7 @@ class FloorReflectionEffect : public Effect {
                       .color_formats = {passes::kHdrFormat},
                       .depth_write = false,
                       .blend = vk::Blend::multiply,
-                      .fragment_spec = {{SR_MIRROR_CONSTANT_ID, 1}},
+                      .fragment_spec = {{SR_MIRROR_CONSTANT_ID, SR_MIRROR_BLENDED}},
                       .write_alpha = false}),
         blur_h_(d.device, d.layouts, "floor_reflection_blur_h.frag", 1, {passes::kHdrFormat, kSigmaFormat}),
         blur_v_(d.device, d.layouts, "floor_reflection_blur.frag", 2, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
@@ -75,21 +75,35 @@ class FloorReflectionEffect : public Effect {
                   passes::FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 0}}),
         pyramid_(d.device, d.layouts, "floor_reflection_pyramid.frag", 2, {kPyramidFormat, kPyramidFormat},
                  passes::FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}}),
-        lobe_(d.device, d.layouts, "floor_reflection_lobe.frag", 4, {passes::kHdrFormat}),
-        apply_(d.device, d.layouts, "floor_reflection_apply.frag", 5, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
-               VK_FORMAT_UNDEFINED, 1u << 3),
-        apply_raw_(d.device, d.layouts, "floor_reflection_apply.frag", 5, {passes::kHdrFormat}, passes::FullscreenPass::Filter::point,
-                   VK_FORMAT_UNDEFINED, 0, passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}}) {
+        // Per target (TARGET: the stage's pixels, 0, or the reflectors', 1).
+        lobe_{passes::FullscreenPass(d.device, d.layouts, "floor_reflection_lobe.frag", 4, {passes::kHdrFormat},
+                                     passes::FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED, 0,
+                                     passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 0}}),
+              passes::FullscreenPass(d.device, d.layouts, "floor_reflection_lobe.frag", 4, {passes::kHdrFormat},
+                                     passes::FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED, 0,
+                                     passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}})},
+        apply_{passes::FullscreenPass(d.device, d.layouts, "floor_reflection_apply.frag", 5, {passes::kHdrFormat},
+                                      passes::FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED, 1u << 3,
+                                      passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 0}, {1, 0}}),
+               passes::FullscreenPass(d.device, d.layouts, "floor_reflection_apply.frag", 5, {passes::kHdrFormat},
+                                      passes::FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED, 1u << 3,
+                                      passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 0}, {1, 1}})},
+        apply_raw_{passes::FullscreenPass(d.device, d.layouts, "floor_reflection_apply.frag", 5, {passes::kHdrFormat},
+                                          passes::FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED, 0,
+                                          passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}, {1, 0}}),
+                   passes::FullscreenPass(d.device, d.layouts, "floor_reflection_apply.frag", 5, {passes::kHdrFormat},
+                                          passes::FullscreenPass::Filter::point, VK_FORMAT_UNDEFINED, 0,
+                                          passes::FullscreenPass::Pixels::all, vk::SpecConstants{{0, 1}, {1, 1}})} {
     vk::check_bindings("forward.frag", 2, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER,
                                            VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
   }
 
   bool called_for(const EffectFrame& frame) const override {
-    std::optional<Plane> p = plane(frame.setup);
+    std::optional<Plane> p = plane(frame.setup, frame.settings);
     return p && above(frame.setup, *p);
   }
   std::string why_not(const EffectFrame& frame) const override {
-    std::optional<Plane> p = plane(frame.setup);
+    std::optional<Plane> p = plane(frame.setup, frame.settings);
     if (!p) return "off: no reflective floor (stage=reflective-floor) and no SHOWROOM_planar_reflector in view";
     return "off: the camera is on or under the floor's plane";
   }
@@ -102,7 +116,8 @@ class FloorReflectionEffect : public Effect {
     const uint32_t w = std::max(1u, uint32_t(float(g.width()) * scale)), h = std::max(1u, uint32_t(float(g.height()) * scale));
 
     // The camera mirrored in y = y0, its projection flipped in x: det(V M) det(F P) > 0.
-    const Plane surface = *plane(f);
+    const Plane surface = *plane(f, frame.settings);
+    const int target = surface.stage ? 0 : 1;
     const float y0 = surface.height;
     glm::mat4 mirror(1.0f);
     mirror[1][1] = -1.0f;
@@ -120,10 +135,10 @@ class FloorReflectionEffect : public Effect {
     u.stage.y = y0;                  // forward.frag's clip plane and height
     u.tonemap.z = surface.roughness;  // the blur's sigma (include/floor_reflection.glsl)
     VkDescriptorSet view = f.views->view_set(u);
-    // A reflector does not reflect itself.
+    // A reflector does not reflect itself (under a reflective stage it is the scene's).
     std::vector<uint32_t> opaque;
     for (uint32_t i : f.opaque_draws)
-      if (!f.gpu->scene().draws[i].reflector) opaque.push_back(i);
+      if (surface.stage || !f.gpu->scene().draws[i].reflector) opaque.push_back(i);
 
     passes::ForwardEnvironment env = passes::ForwardEnvironment::import(g, f);
     ImageInfo info{passes::kHdrFormat, SizeClass::frame, scale};
@@ -136,7 +151,7 @@ class FloorReflectionEffect : public Effect {
           b.write_color(raw, true, {{0.0f, 0.0f, 0.0f, -1.0f}});  // alpha below 0: nothing reflected
           b.write_depth(depth, true, 0.0f);
         },
-        [this, &f, view, env, opaque, blend = mirror_order(f, mv.eye)](VkCommandBuffer cmd, const PassResources& res) {
+        [this, &f, view, env, opaque, blend = mirror_order(f, mv.eye, surface.stage)](VkCommandBuffer cmd, const PassResources& res) {
           env.bind(cmd, layout_, env_layout_, f, res);
           mirror_.record(cmd, f, opaque, view);
           for (uint32_t i : blend) {
@@ -204,7 +219,7 @@ class FloorReflectionEffect : public Effect {
           },
           [this, &f, raw](VkCommandBuffer cmd, const PassResources& res) { gather_.record(cmd, res, f, {raw, raw}); });
     } else if (blur == kLobe) {
-      add_lobe(frame, raw, depth, reflection);
+      add_lobe(frame, raw, depth, reflection, lobe_[target]);
     }
 
     ResourceId hdr = frame.board.at("hdr"), gdepth = frame.board.at("gbuffer.depth"), material = frame.board.at("gbuffer.material");
@@ -214,7 +229,7 @@ class FloorReflectionEffect : public Effect {
                              ? frame.board.at("ambient.specular")
                              : g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
     ResourceId out = g.create_image("floor_reflection.hdr", passes::kHdrFormat);
-    const passes::FullscreenPass& apply = blur == kMirror ? apply_raw_ : apply_;
+    const passes::FullscreenPass& apply = blur == kMirror ? apply_raw_[target] : apply_[target];
     g.add_pass(
         "floor_reflection.apply",
         [&](PassBuilder& b) {
@@ -238,7 +253,7 @@ class FloorReflectionEffect : public Effect {
   // The reference: the mirrored render and its mirror images' positions into a square pyramid
   // of a power of two (every texel of mip k the mean of 2^k x 2^k of mip 0), then the GGX lobe's
   // quadrature over it at every floor pixel, over the whole image (its tails reach past the blur's).
-  void add_lobe(EffectFrame& frame, ResourceId raw, ResourceId depth, ResourceId reflection) const {
+  void add_lobe(EffectFrame& frame, ResourceId raw, ResourceId depth, ResourceId reflection, const passes::FullscreenPass& lobe) const {
     FrameGraph& g = frame.graph;
     passes::FrameSetup& f = frame.setup;
     const uint32_t side = std::bit_ceil(std::max(g.width(), g.height())), mips = uint32_t(std::bit_width(side));
@@ -276,17 +291,17 @@ class FloorReflectionEffect : public Effect {
           b.read(material);
           b.write_color(reflection, true);
         },
-        [this, &f, color, position, gdepth, material](VkCommandBuffer cmd, const PassResources& res) {
-          lobe_.record(cmd, res, f, {color, position, gdepth, material});
+        [&lobe, &f, color, position, gdepth, material](VkCommandBuffer cmd, const PassResources& res) {
+          lobe.record(cmd, res, f, {color, position, gdepth, material});
         });
   }
 
   // The frame's BLEND draws, back to front from the mirrored eye (their bounds' centres).
-  static std::vector<uint32_t> mirror_order(const passes::FrameSetup& f, glm::vec3 eye) {
+  static std::vector<uint32_t> mirror_order(const passes::FrameSetup& f, glm::vec3 eye, bool keep_reflectors) {
     std::vector<std::pair<float, uint32_t>> by_distance;
     for (uint32_t i : f.blend_draws) {
       const scene::Draw& d = f.gpu->scene().draws[i];
-      if (d.reflector) continue;
+      if (d.reflector && !keep_reflectors) continue;
       glm::vec3 c = (d.bounds_min + d.bounds_max) * 0.5f - eye;
       by_distance.push_back({glm::dot(c, c), i});
     }
@@ -320,18 +335,25 @@ class FloorReflectionEffect : public Effect {
   // floor_roughness or the first reflector's material's.
   struct Plane {
     float height = 0.0f, roughness = 0.0f, size = 1.0f;
+    bool stage = true;  // the stage's pixels get the reflection, else the reflectors'
   };
-  static std::optional<Plane> plane(const passes::FrameSetup& f) {
+  static std::optional<Plane> plane(const passes::FrameSetup& f, const FrameSettings& settings) {
     if (f.stage.kind == StageKind::reflective_floor && f.stage.drawn())
-      return Plane{f.stage.centre.y, f.constants.tonemap.z, f.stage.radius};
+      return Plane{f.stage.centre.y, f.constants.tonemap.z, f.stage.radius, true};
     const scene::Scene& s = f.gpu->scene();
     if (!s.reflector_height) return std::nullopt;
     const glm::mat4 view_proj = f.view.proj * f.view.view;
     for (uint32_t i : f.opaque_draws) {
       const scene::Draw& d = s.draws[i];
       if (!d.reflector || !in_view(d.bounds_min, d.bounds_max, view_proj)) continue;
-      const scene::Material& m = s.materials[f.draw_material[i]];
-      return Plane{*s.reflector_height, std::clamp(m.roughness, 0.0f, 1.0f), std::max(1.0f, glm::length(d.bounds_max - d.bounds_min))};
+      // Its material's roughness factor, as the request overrides it (a roughness texture is
+      // seen by the apply pass, through the G-buffer, not by the blur's sigma).
+      uint32_t material = f.draw_material[i];
+      float roughness = s.materials[material].roughness;
+      for (const MaterialOverride& o : settings.materials)
+        if (o.material == material && o.roughness) roughness = *o.roughness;
+      return Plane{*s.reflector_height, std::clamp(roughness, 0.0f, 1.0f), std::max(1.0f, glm::length(d.bounds_max - d.bounds_min)),
+                   false};
     }
     return std::nullopt;
   }
@@ -357,7 +379,8 @@ class FloorReflectionEffect : public Effect {
   vk::UniqueSetLayout env_layout_;
   vk::UniquePipelineLayout layout_;
   passes::ScenePass mirror_, mirror_blend_, mirror_tint_;
-  passes::FullscreenPass blur_h_, blur_v_, gather_, pyramid0_, pyramid_, lobe_, apply_, apply_raw_;
+  passes::FullscreenPass blur_h_, blur_v_, gather_, pyramid0_, pyramid_;
+  passes::FullscreenPass lobe_[2], apply_[2], apply_raw_[2];  // by target: the stage, the reflectors
 };
 }  // namespace
 

@@ -95,7 +95,7 @@ class ProbesEffect : public Effect {
                   .layout = layout_,
                   .color_formats = {kCubeFormat},
                   .depth_write = true,
-                  .fragment_spec = {{SR_MIRROR_CONSTANT_ID, 2}},
+                  .fragment_spec = {{SR_MIRROR_CONSTANT_ID, SR_MIRROR_PROBE}},
                   .front_face = VK_FRONT_FACE_CLOCKWISE}),
         sky_(d.device, d.layouts, "probes_sky.comp", {kSampled, kStorage}, 16),
         mips_(d.device, d.layouts, "env_cube_mips.comp", {kSampled, kStorage}),
@@ -149,10 +149,12 @@ class ProbesEffect : public Effect {
   }
 
   // A capture counts once the frame that recorded it has run: a frame that failed leaves none.
-  void frame_done() const override {
+  void frame_done(bool ran) const override {
     for (State& s : states_)
-      for (size_t i = 0; i < s.pending.size(); ++i)
-        if (s.pending[i]) s.captured[i] = 1, s.pending[i] = 0;
+      for (size_t i = 0; i < s.pending.size(); ++i) {
+        if (ran && s.pending[i]) s.captured[i] = 1;
+        s.pending[i] = 0;
+      }
   }
 
  private:

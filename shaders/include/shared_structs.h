@@ -75,8 +75,12 @@ using mat4 = glm::mat4;
 // forward.frag's variant for the floor_reflection effect's mirrored render (1): opaque, lit as
 // seen from the mirrored eye, alpha the blur's sigma for the height above the stage's plane
 // (include/floor_reflection.glsl); below the plane, nothing. 2: a reflection probe's capture
-// (renderer/effects/probes.cpp): opaque, lit, nothing clipped, alpha 1.
+// (renderer/effects/probes.cpp): opaque, lit, nothing clipped, alpha 1. 3: the mirrored render's
+// blended draws (glass, glow, BLEND), drawn over it as the frame draws them, clipped like 1.
 #define SR_MIRROR_CONSTANT_ID 9
+#define SR_MIRROR_OPAQUE 1
+#define SR_MIRROR_PROBE 2
+#define SR_MIRROR_BLENDED 3
 // How many texels the floor reflection's blur reaches each way: its taps each side, three of its
 // largest sigma (include/floor_reflection.glsl); the effect renders the blur that far around what
 // the mirrored render can hold.
