@@ -133,11 +133,14 @@ class ProbesEffect : public Effect {
     std::memcpy(state.boxes.mapped(), &block, sizeof(block));
     frame.board["probes.boxes"] = g.import_buffer("probes.boxes", state.boxes.handle(), sizeof(block));
 
+    // What every capture reads, imported once for all of them.
+    const Inputs inputs{g.import_image("environment.source", f.environment->source(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL),
+                        passes::ForwardEnvironment::import(g, f)};
     uint32_t captured = 0;
     for (size_t i = 0; i < probes.size(); ++i) {
       ResourceId cube = g.import_image("probes.cube" + std::to_string(i), state.cubes[i], VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
       if (!cached || !state.captured[i]) {
-        capture(frame, uint32_t(i), probes[i], cube, size, samples, &state.pending[i]);
+        capture(frame, inputs, uint32_t(i), probes[i], cube, size, samples, &state.pending[i]);
         ++captured;
       }
       frame.board["probes.cube" + std::to_string(i)] = cube;
@@ -209,9 +212,14 @@ class ProbesEffect : public Effect {
     return states_.front();
   }
 
+  // What every capture of a frame reads.
+  struct Inputs {
+    ResourceId source;                // the environment's image, behind the scene
+    passes::ForwardEnvironment env;  // the forward shading's environment
+  };
   // Probe i's cube into `cube`: the environment, the opaque draws from its centre face by face,
   // mips, and the GGX prefilter into the cube's mips.
-  void capture(EffectFrame& frame, uint32_t i, const scene::ReflectionProbe& probe, ResourceId cube, uint32_t size, uint32_t samples,
+  void capture(EffectFrame& frame, const Inputs& inputs, uint32_t i, const scene::ReflectionProbe& probe, ResourceId cube, uint32_t size, uint32_t samples,
                uint8_t* done) const {
     FrameGraph& g = frame.graph;
     passes::FrameSetup& f = frame.setup;
@@ -219,7 +227,7 @@ class ProbesEffect : public Effect {
     const uint32_t mips = uint32_t(std::bit_width(size));
     ResourceId raw = g.create_image("probes.capture" + n, ImageInfo{kCubeFormat, SizeClass::absolute, 1.0f, size, size, mips, 6, true});
     ResourceId depth = g.create_image("probes.depth" + n, ImageInfo{passes::kDepthFormat, SizeClass::absolute, 1.0f, size, size, 1, 6});
-    ResourceId source = g.import_image("environment.source", f.environment->source(), VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+    const ResourceId source = inputs.source;
     const uint32_t groups = (size + 7) / 8;
     g.add_pass(
         "probes.sky" + n,
@@ -239,7 +247,7 @@ class ProbesEffect : public Effect {
     // Each face from the box's centre, near plane 1e-4 of the box: what is nearer is not seen.
     const glm::vec3 extent = probe.max - probe.min;
     const float znear = std::max({extent.x, extent.y, extent.z}) * 1e-4f;
-    passes::ForwardEnvironment env = passes::ForwardEnvironment::import(g, f);
+    const passes::ForwardEnvironment env = inputs.env;
     static const char* kFaceNames[6] = {"+x", "-x", "+y", "-y", "+z", "-z"};
     for (int face = 0; face < 6; ++face) {
       gpu::FrameUniforms u = f.constants;
