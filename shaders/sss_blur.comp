@@ -9,11 +9,15 @@
 // each pixel sums its neighbours within its profile's widest sigma (times `reach`), projected to
 // pixels at its depth, by every Gaussian of its profile over their real distances, normalized
 // by hand; neighbours of another profile or of the background are left out. All Gaussians in
-// the same two passes: the article's "pseudo-separable" blur.
+// the same two passes: the article's "pseudo-separable" blur. separable-half takes every second
+// neighbour: half the taps over the same reach, each Gaussian still normalized over what it took.
 layout(constant_id = 0) const int AXIS = 0;         // 0: along rows, 1: along columns
 layout(constant_id = 1) const int MAX_RADIUS = 32;  // the article's: pixels each side at most
-const int THREADS = 256;  // above Vulkan's guaranteed 128 invocations; lavapipe and desktop GPUs take 1024
-layout(local_size_x = 256) in;
+layout(constant_id = 2) const int STEP = 1;         // every STEP-th neighbour (separable-half: 2)
+// A line of PIXELS, two per invocation: 128 invocations, Vulkan's guaranteed minimum, and a
+// line long enough that the apron (2 MAX_RADIUS) stays a small share of what is loaded.
+const int PIXELS = 256, THREADS = 128;
+layout(local_size_x = 128) in;
 layout(set = 1, binding = 0) uniform sampler2D src;       // diffuse light, before albedo
 layout(set = 1, binding = 1) uniform sampler2D g_depth;
 layout(set = 1, binding = 2) uniform sampler2D g_normal;  // w: the profile id
@@ -22,9 +26,9 @@ layout(push_constant) uniform Push {
   vec4 p;  // x: the reach in widest sigmas
 } push;
 
-shared vec3 s_light[THREADS + 2 * MAX_RADIUS];
-shared vec3 s_pos[THREADS + 2 * MAX_RADIUS];
-shared int s_id[THREADS + 2 * MAX_RADIUS];
+shared vec3 s_light[PIXELS + 2 * MAX_RADIUS];
+shared vec3 s_pos[PIXELS + 2 * MAX_RADIUS];
+shared int s_id[PIXELS + 2 * MAX_RADIUS];
 
 ivec2 size;
 int line;
@@ -44,14 +48,8 @@ void load(int slot, int k) {
   s_pos[slot] = eye_relative(q, depth);
 }
 
-void main() {
-  size = textureSize(src, 0);
-  line = int(gl_WorkGroupID.y);
-  const int i = int(gl_LocalInvocationID.x), first = int(gl_WorkGroupID.x) * THREADS, k = first + i;
-  load(i + MAX_RADIUS, k);
-  if (i < MAX_RADIUS) load(i, k - MAX_RADIUS);
-  if (i >= THREADS - MAX_RADIUS) load(i + 2 * MAX_RADIUS, k + MAX_RADIUS);
-  barrier();
+// The pixel `i` of the line (k along it, c its slot).
+void blur(int i, int k) {
   if (k >= (AXIS == 0 ? size.x : size.y) || line >= (AXIS == 0 ? size.y : size.x)) return;
   const int c = i + MAX_RADIUS;
   ivec2 px = pixel_at(k);
@@ -71,10 +69,25 @@ void main() {
   int r = int(min(radius, float(MAX_RADIUS - 1)));  // capped: a close-up blurs no wider than this
   mat4x3 totals = mat4x3(0.0);
   vec4 weights = vec4(0.0);
-  for (int j = -r; j <= r; ++j) {
+  for (int j = -(r - r % STEP); j <= r; j += STEP) {  // the centre is always among them
     int s = c + j;
     if (s_id[s] != id) continue;
     add_sample(p.exponents, s_pos[s] - s_pos[c], s_light[s], totals, weights);
   }
   imageStore(dst, px, vec4(min(finite_or_zero(blend_profile(p, centre, totals, weights)), vec3(SR_HDR_MAX)), 1.0));
+}
+
+void main() {
+  size = textureSize(src, 0);
+  line = int(gl_WorkGroupID.y);
+  const int i = int(gl_LocalInvocationID.x), first = int(gl_WorkGroupID.x) * PIXELS;
+  load(i + MAX_RADIUS, first + i);
+  load(i + THREADS + MAX_RADIUS, first + i + THREADS);
+  if (i < MAX_RADIUS) {  // the apron each side (MAX_RADIUS is at most THREADS)
+    load(i, first + i - MAX_RADIUS);
+    load(i + PIXELS + MAX_RADIUS, first + PIXELS + i);
+  }
+  barrier();
+  blur(i, first + i);
+  blur(i + THREADS, first + i + THREADS);
 }

@@ -6,7 +6,8 @@
 // (shaders/sss_blur.comp, include/sss.glsl). Profiles come from SHOWROOM_materials_subsurface
 // (scene/gltf/subsurface.cpp); GpuScene holds them as gpu::SubsurfaceProfiles.
 // Rungs: `separable`, the article's two passes (horizontal, then vertical) with its 1-sigma
-// radius and MAX_RADIUS 32; `separable-wide`, 3 sigmas up to 64 pixels; `reference`
+// radius and MAX_RADIUS 32; `separable-half`, the same taking every second pixel;
+// `separable-wide`, 3 sigmas up to 64 pixels; `reference`
 // (shaders/sss_reference.comp), the same profile as a 2D convolution, each Gaussian on its own
 // over 3 of its sigmas, strided past 4 pixels a sigma so that its cost stays bounded.
 #include "effects/effect.h"
@@ -16,7 +17,7 @@ namespace showroom::effects {
 
 namespace {
 constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
-constexpr uint32_t kThreads = 256;  // sss_blur.comp's line of pixels a workgroup loads
+constexpr uint32_t kLine = 256;  // sss_blur.comp's line of pixels a workgroup blurs
 
 struct SssPush {
   float params[4];  // reach in sigmas, the reference's samples per sigma
@@ -29,7 +30,9 @@ class SssEffect : public Effect {
                 "subsurface scattering: the diffuse light of scattering materials blurred by their profile's sum of "
                 "Gaussians over real distances",
                 Stage::after_lighting,
-                {{"separable", "the article's: horizontal then vertical, every Gaussian in the same two passes, out to the "
+                {{"separable-half", "separable's two passes over the same reach taking every second pixel: half the taps",
+                  {{"reach", 1}, {"max_radius", 32}, {"step", 2}}},
+                 {"separable", "the article's: horizontal then vertical, every Gaussian in the same two passes, out to the "
                                "widest sigma, at most 32 pixels each side",
                   {{"reach", 1}, {"max_radius", 32}}},
                  {"separable-wide", "the same two passes out to 3 widest sigmas, at most 64 pixels each side",
@@ -37,7 +40,7 @@ class SssEffect : public Effect {
                  {"reference", "the same profile as a 2D convolution, each Gaussian over 3 of its sigmas, every pixel up to "
                                "4 pixels a sigma and at least 4 samples a sigma past that, no separation and no cap",
                   {{"reach", 3}, {"per_sigma", 4}, {"reference", 1}}}},
-                {{Quality::draft, "separable"},
+                {{Quality::draft, "separable-half"},
                  {Quality::balanced, "separable"},
                  {Quality::high, "separable-wide"},
                  {Quality::reference, "reference"}},
@@ -88,14 +91,16 @@ class SssEffect : public Effect {
       pass("sss.reference", diffuse, out, reference_, (w + 7) / 8, (h + 7) / 8, {});
     } else {
       ResourceId across = g.create_image("sss.horizontal", passes::kHdrFormat);
-      pass("sss.horizontal", diffuse, across, blur_, (w + kThreads - 1) / kThreads, h, {{0, 0}, {1, max_radius}});
-      pass("sss.vertical", across, out, blur_, (h + kThreads - 1) / kThreads, w, {{0, 1}, {1, max_radius}});
+      const uint32_t step = rung.params.count("step") ? uint32_t(rung.params.at("step")) : 1u;
+      pass("sss.horizontal", diffuse, across, blur_, (w + kLine - 1) / kLine, h, {{0, 0}, {1, max_radius}, {2, step}});
+      pass("sss.vertical", across, out, blur_, (h + kLine - 1) / kLine, w, {{0, 1}, {1, max_radius}, {2, step}});
     }
     frame.board["lighting.diffuse"] = out;
     frame.note = std::to_string(f.gpu->scene().subsurface_profiles.size()) + " profiles in the scene, " +
                  std::to_string(scattering_in_view(f)) + " scattering draws in view, reach " + std::to_string(int(push.params[0])) +
                  (reference ? " sigmas of each Gaussian, at least " + std::to_string(int(push.params[1])) + " samples a sigma"
-                            : " widest sigmas, at most " + std::to_string(max_radius) + " pixels each side");
+                            : " widest sigmas, at most " + std::to_string(max_radius) + " pixels each side" +
+                                  (rung.params.count("step") ? ", one pixel in " + std::to_string(int(rung.params.at("step"))) : ""));
   }
 
  private:
