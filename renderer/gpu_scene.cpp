@@ -220,6 +220,12 @@ bool GpuScene::scatters(uint32_t material) const {
   return m.subsurface_id > 0 && m.subsurface && !m.subsurface->variances.empty();
 }
 
+bool GpuScene::back_lit(uint32_t material) const {
+  if (material >= scene_.materials.size()) return false;
+  const scene::Material& m = scene_.materials[material];
+  return m.subsurface_id > 0 && m.subsurface_id < SR_MAX_SSS_PROFILES && m.translucency > 0.0f;
+}
+
 bool GpuScene::sheened(uint32_t material) const {
   const gpu::MaterialUniforms& u = material_uniforms_.at(material);
   return u.sheen.r > 0.0f || u.sheen.g > 0.0f || u.sheen.b > 0.0f;

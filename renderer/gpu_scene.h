@@ -54,6 +54,9 @@ class GpuScene {
   VkBuffer subsurface_profiles() const { return profiles_.handle(); }
   // Whether a material's profile blurs (has a Gaussian): the sss effect is called for by it.
   bool scatters(uint32_t material) const;
+  // Whether a material lets back light through (a profile and a translucency): the lighting
+  // wants the shadowed light's path through it.
+  bool back_lit(uint32_t material) const;
 
  private:
   const vk::Image& texture(uint32_t image, bool srgb);

@@ -126,17 +126,21 @@ std::vector<scene::Light> lights_in_view(std::vector<scene::Light> lights, const
 }
 }  // namespace
 
-// The back light each subsurface profile lets through (FrameUniforms::transmittance): its tint
-// times the seed article's Beer-Lambert exp(-sigma d) over its thickness (none: thin); finite
-// and in [0, 1].
+// The back light each subsurface profile lets through (FrameUniforms::transmittance and
+// attenuation): its tint, and the seed article's Beer-Lambert sigma and thickness (none: thin),
+// finite, the tint in [0, 1]; lighting.glsl takes exp(-sigma d).
 namespace {
 void subsurface_constants(gpu::FrameUniforms& u, const scene::Scene& scene) {
+  auto finite_in = [](glm::vec3 v, float hi) {
+    for (int c = 0; c < 3; ++c) v[c] = std::isfinite(v[c]) ? std::clamp(v[c], 0.0f, hi) : 0.0f;
+    return v;
+  };
   for (size_t i = 0; i < scene.subsurface_profiles.size() && i + 1 < SR_MAX_SSS_PROFILES; ++i) {
     const scene::SubsurfaceProfile& p = scene.subsurface_profiles[i];
-    glm::vec3 t = p.tint;
-    if (p.distance_based && p.thickness > 0.0f) t *= glm::exp(-p.sigma * p.thickness);
-    for (int c = 0; c < 3; ++c) t[c] = std::isfinite(t[c]) ? std::clamp(t[c], 0.0f, 1.0f) : 0.0f;
-    u.transmittance[i + 1] = glm::vec4(t, 0.0f);
+    bool absorbs = p.distance_based && std::isfinite(p.thickness);
+    float thickness = absorbs ? std::clamp(p.thickness, 0.0f, 3.4e38f) : 0.0f;
+    u.transmittance[i + 1] = glm::vec4(finite_in(p.tint, 1.0f), thickness);
+    u.attenuation[i + 1] = glm::vec4(absorbs ? finite_in(p.sigma, 3.4e38f) : glm::vec3(0.0f), 0.0f);
   }
 }
 }  // namespace
@@ -164,11 +168,14 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   // Ambient visibility, when an effect left one: at half size packed with view z, which the
   // lighting upsamples itself (shaders/lighting.frag), or at frame size.
   auto ao = board.count("ao.half") ? board.find("ao.half") : board.find("ao");
-  auto shadow = board.find("shadow");  // the shadowed light's visibility (FrameSetup::shadowed_light)
+  // The shadowed light's visibility (FrameSetup::shadowed_light), and its path through the
+  // pixel's object where the back light needs one.
+  auto shadow = board.find("shadow"), thickness = board.find("shadow.thickness");
   // The environment's light before occlusion, when an effect left it.
   auto ambient_d = board.find("ambient.diffuse"), ambient_s = board.find("ambient.specular");
   passes::LightTargets ambient{ambient_d == board.end() ? 0 : ambient_d->second, ambient_s == board.end() ? 0 : ambient_s->second};
-  ResourceId ao_id = ao == board.end() ? 0 : ao->second, shadow_id = shadow == board.end() ? 0 : shadow->second;
+  ResourceId ao_id = ao == board.end() ? 0 : ao->second;
+  passes::ShadowTargets shadows{shadow == board.end() ? 0 : shadow->second, thickness == board.end() ? 0 : thickness->second};
   // The diffuse and specular light are kept apart only for a frame that reads them apart (their
   // AOVs, an effect on the light); else the lighting writes the HDR image itself and combine
   // draws only the backdrop.
@@ -178,7 +185,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   passes::LightTargets light{0, 0};
   ResourceId hdr = 0, color = 0;
   if (light_apart) {
-    light = lighting_->add(g, f, gb, ao_id, shadow_id, ambient);
+    light = lighting_->add(g, f, gb, ao_id, shadows, ambient);
     board["lighting.diffuse"] = light.diffuse;
     board["lighting.specular"] = light.specular;
     effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);
@@ -189,7 +196,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
     // post effect), the same pass tone-maps it: the lighting writes the display image.
     bool display = params.color == ColorEncoding::display && f.blend_draws.empty() &&
                    !effects::stage_called_for(effects_, effects::Stage::post, frame);
-    ResourceId target = lighting_->add_combined(g, f, gb, ao_id, shadow_id, ambient, combine_->backdrop_source(g, f), display);
+    ResourceId target = lighting_->add_combined(g, f, gb, ao_id, shadows, ambient, combine_->backdrop_source(g, f), display);
     combine_->add_backdrop(g, f, gb, target, display);
     (display ? color : hdr) = target;
     effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);  // reports why each is off

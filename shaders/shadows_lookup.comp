@@ -14,15 +14,20 @@
 // plane over the depth range (0..1); receivers move along their normal by a texel-sized offset
 // and get a slope-scaled bias, so a lit plane does not shadow itself (acne); a receiver outside
 // the map is lit.
+// THICKNESS: where a receiver faces away from the light, the light's path through its object for
+// the back light (lighting.glsl): the receiver's distance behind the map's first surface, as
+// Jimenez et al. 2010 ("Real-Time Realistic Skin Translucency") take it from the shadow map.
 #include "shadows.glsl"
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(constant_id = 0) const int TAPS = 1;
 layout(constant_id = 1) const int MODE = 0;
 layout(constant_id = 2) const bool PERSPECTIVE = false;  // a spot light's map
+layout(constant_id = 3) const bool THICKNESS = false;    // write thickness_out
 layout(set = 1, binding = 0) uniform sampler2D g_depth;
 layout(set = 1, binding = 1) uniform sampler2D g_normal;
 layout(set = 1, binding = 2) uniform sampler2D shadow_map;  // MODE 0, 1: depth; 2, 3: moments with mips
 layout(set = 1, binding = 3, r32f) uniform writeonly image2D shadow_out;
+layout(set = 1, binding = 4, r32f) uniform writeonly image2D thickness_out;  // THICKNESS: world units, -1 none
 
 // 16 points of a Poisson disk in the unit circle.
 const vec2 kPoisson[16] = vec2[16](
@@ -56,12 +61,39 @@ float pcf(vec2 at, mat2 rot, float radius, float z) {
   return sum / float(TAPS);
 }
 
+void store(ivec2 px, float visibility, float path) {
+  imageStore(shadow_out, px, vec4(visibility));
+  if (THICKNESS) imageStore(thickness_out, px, vec4(path));
+}
+
+// The light's path to P through what lies before it (towards L), in world units, from the map's
+// first surface there; -1 outside the map, or where that surface is P's own (within the bias: a
+// thin sheet, or a sheet whose back the map does not hold), so the material's thickness serves.
+// Looked up from P moved a texel inside, as Jimenez et al. shrink it, so that near a silhouette
+// the map's texel is still the object's.
+float path_through(vec3 P, vec3 N, vec3 L, float n_l) {
+  float texel = sh.params.w * (PERSPECTIVE ? max((sh.light * vec4(P, 1.0)).w, 0.0) : 1.0);
+  vec4 cq = sh.light * vec4(P - N * (sh.params.x * texel), 1.0), cp = sh.light * vec4(P, 1.0);
+  vec2 lq = cq.xy / cq.w;
+  float range = max(sh.to_light.w, 1e-30);
+  float d = PERSPECTIVE ? (cp.w - sh.soft.w) / range : 1.0 - cp.z / cp.w;
+  if (!(all(lessThan(abs(lq), vec2(1.0))) && cq.w > 0.0 && cp.w > 0.0 && d >= 0.0 && d <= 1.0)) return -1.0;
+  ivec2 size = textureSize(shadow_map, 0);
+  ivec2 at = clamp(ivec2(floor((lq * 0.5 + 0.5) * vec2(size))), ivec2(0), size - 1);
+  float d_map = MODE >= 2 ? texelFetch(shadow_map, at, 0).r : 1.0 - map_depth(shadow_map, at);  // moments: the mean
+  // A perspective map's d runs along its axis (clip w); the path runs along L.
+  float along = PERSPECTIVE ? abs(dot(vec3(sh.light[0][3], sh.light[1][3], sh.light[2][3]), L)) : 1.0;
+  float path = (d - d_map) * range / max(along, 1e-6);
+  float slope = min(sqrt(max(1.0 - n_l * n_l, 0.0)) / max(abs(n_l), 1e-3), 8.0);
+  return path > 2.0 * texel * (1.0 + slope) && path < 3.4e38 ? path : -1.0;
+}
+
 void main() {
   ivec2 px = ivec2(gl_GlobalInvocationID.xy);
   if (px.x >= int(frame.viewport.x) || px.y >= int(frame.viewport.y)) return;
   float depth = texelFetch(g_depth, px, 0).r;
   if (!(depth > 0.0)) {  // background: nothing to shadow
-    imageStore(shadow_out, px, vec4(1.0));
+    store(px, 1.0, -1.0);
     return;
   }
   vec3 P = world_position((vec2(px) + 0.5) * frame.viewport.zw, depth);
@@ -69,7 +101,7 @@ void main() {
   vec3 L = PERSPECTIVE ? normalize(sh.to_light.xyz - P) : sh.to_light.xyz;
   float n_l = clamp(dot(N, L), -1.0, 1.0);
   if (!(n_l > 0.0)) {  // facing away from the light (or exactly parallel): in its own shadow
-    imageStore(shadow_out, px, vec4(0.0));
+    store(px, 0.0, THICKNESS ? path_through(P, N, L, n_l) : -1.0);
     return;
   }
   // Normal offset grows as the light grazes the surface; the depth bias follows the slope
@@ -84,7 +116,7 @@ void main() {
   // d: the receiver's distance from the light's near plane over the depth range.
   float d = PERSPECTIVE ? (clip.w - sh.soft.w) / range : 1.0 - lp.z;
   if (!(all(lessThan(abs(lp.xy), vec2(1.0))) && d >= 0.0 && d <= 1.0 && clip.w > 0.0)) {  // outside the map (or NaN): lit
-    imageStore(shadow_out, px, vec4(1.0));
+    store(px, 1.0, -1.0);
     return;
   }
   d -= sh.params.y * texel * (1.0 + slope) / range;
@@ -131,5 +163,5 @@ void main() {
       visibility = upper_bound(sum / float(TAPS), d);
     }
   }
-  imageStore(shadow_out, px, vec4(visibility));
+  store(px, visibility, -1.0);
 }

@@ -56,6 +56,7 @@ TEST(SharedLayout, FrameUniforms) {
   CHECK_MEMBER("frame.", FrameUniforms, shading);
   CHECK_MEMBER("frame.", FrameUniforms, mirror_plane);
   CHECK_MEMBER("frame.", FrameUniforms, transmittance);
+  CHECK_MEMBER("frame.", FrameUniforms, attenuation);
 }
 
 TEST(SharedLayout, EnvironmentLight) {
@@ -127,7 +128,8 @@ TEST(SharedLayout, ShaderBindingsAreReadFromTheSpirv) {
     if (b.set == 1 && b.type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER) ++samplers;
     if (b.set == 0 && b.type == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER) ++storage;  // frame constants, lights
   }
-  EXPECT_EQ(samplers, 11);  // depth, albedo, normal, material, ao, shadow, ambient diffuse and specular, clear coat, sheen, DFG
+  // depth, albedo, normal, material, ao, shadow, ambient diffuse and specular, clear coat, sheen, DFG, the back light's path
+  EXPECT_EQ(samplers, 12);
   EXPECT_EQ(storage, 2);
   EXPECT_NO_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}));
   EXPECT_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}),

@@ -4,6 +4,7 @@
 // finite for tiny, huge, sub-pixel and screen-wide profiles. Real Vulkan under the validation layer.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "environment/environment.h"
@@ -112,7 +113,7 @@ TEST(Sss, KeepsTheDiffuseEnergyAndCrossesTheTerminator) {
   ASSERT_GT(off_sum, 1.0);
   const int row = kSize / 2, dark = kSize / 2 - 5;  // a pixel on the unlit side, 5 left of the terminator
   ASSERT_LT(off[size_t(row * kSize + dark)], 1e-4f);
-  for (const char* rung : {"separable", "separable-wide", "reference"}) {
+  for (const char* rung : {"separable-half", "separable", "separable-wide", "reference"}) {
     RenderResult res = r.render(*gpu, frame(std::string("effects=sss:") + rung));
     EXPECT_TRUE(ran(res, std::string(rung) == std::string("reference") ? "sss.reference" : "sss.vertical")) << rung;
     std::vector<float> on = channel_sum(res, Output::diffuse);
@@ -237,7 +238,7 @@ TEST(Sss, TinyHugeSubPixelAndScreenWideProfilesStayFinite) {
   scene::Scene wide = spheres({0.0f}, {scattering("wax", 1e-3)});
   auto wide_gpu = r.upload(wide);
   const int row = kSize / 2, unlit = kSize / 2 - 4;  // the light comes from +x: left of the middle is dark
-  for (const char* rung : {"separable", "separable-wide", "reference"}) {
+  for (const char* rung : {"separable-half", "separable", "separable-wide", "reference"}) {
     std::vector<float> v = channel_sum(r.render(*wide_gpu, frame(std::string("effects=sss:") + rung)), Output::diffuse);
     EXPECT_TRUE(finite(v)) << rung;
     EXPECT_GT(v[size_t(row * kSize + unlit)], 1e-3f) << rung << ": the blur spreads light into the unlit side";
@@ -332,6 +333,117 @@ TEST(Sss, BackLightComesThroughThinParts) {
   for (int c = 0; c < 3; ++c) EXPECT_NEAR(k[c], e * measured[c], 0.02f * e) << c;
   glm::vec3 none = centre(leaf(nullptr));
   EXPECT_EQ(none, glm::vec3(0.0f));
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// The shadowed light's path through the object comes from the shadow map (Jimenez et al.'s depth
+// difference), not the material's thickness: a slab 0.4 thick facing the camera, lit only from
+// behind, whose KHR_materials_volume says 0.1 (sigma = ln 2 / 0.2), lets through exp(-sigma 0.4)
+// = 0.25 of 3 / pi x 0.5 x the tint with the map (pcf, vsm, and the Embree reference), against
+// sqrt 0.5 (the material's) with shadows off. A second slab 1.15 before it lengthens the path
+// to 1.55 (exp(-sigma 1.55) = 0.0046): an occluder shadows the back light. Without a translucent
+// material no path is made. Under a spot light the path off its axis is the slanted one, within 1%.
+TEST(Sss, TheShadowMapGivesTheBackLightsPath) {
+  auto& r = test::renderer();
+  // Boxes of half-extent 1 in x and y, from z0 to z1, and the light travelling towards +z.
+  auto slabs = [](std::vector<std::pair<float, float>> spans, bool spot = false) {
+    test::GltfBuilder b;
+    json m = plain();
+    m["extensions"] = {{"KHR_materials_diffuse_transmission", {{"diffuseTransmissionFactor", 0.5}, {"diffuseTransmissionColorFactor", {1, 0.5, 0.25}}}},
+                       {"KHR_materials_volume", {{"thicknessFactor", 0.1}, {"attenuationDistance", 0.2}, {"attenuationColor", {0.5, 0.5, 0.5}}}}};
+    b.j["materials"] = {m, plain()};
+    std::vector<int> nodes;
+    for (size_t k = 0; k < spans.size(); ++k) {
+      auto [z0, z1] = spans[k];
+      std::vector<float> pos, nrm;
+      std::vector<uint32_t> idx;
+      // Each face: its normal axis and sign; corners spanning the other two axes.
+      for (int axis = 0; axis < 3; ++axis)
+        for (int sign = -1; sign <= 1; sign += 2) {
+          uint32_t first = uint32_t(pos.size() / 3);
+          int u = (axis + 1) % 3, v = (axis + 2) % 3;
+          for (int c = 0; c < 4; ++c) {
+            glm::vec3 lo(-1, -1, z0), hi(1, 1, z1), q;
+            q[axis] = sign < 0 ? lo[axis] : hi[axis];
+            q[u] = (c == 1 || c == 2) ? hi[u] : lo[u];
+            q[v] = (c >= 2) ? hi[v] : lo[v];
+            glm::vec3 n(0.0f);
+            n[axis] = float(sign);
+            pos.insert(pos.end(), {q.x, q.y, q.z});
+            nrm.insert(nrm.end(), {n.x, n.y, n.z});
+          }
+          // Wound counter-clockwise seen from outside.
+          if (sign > 0) idx.insert(idx.end(), {first, first + 1, first + 2, first, first + 2, first + 3});
+          else idx.insert(idx.end(), {first, first + 2, first + 1, first, first + 3, first + 2});
+        }
+      int p = b.floats(pos, "VEC3", 3), n = b.floats(nrm, "VEC3", 3), i = b.indices(idx);
+      b.mesh(p, n, i, k == 0 ? 0 : 1);
+      nodes.push_back(b.node({{"mesh", int(k)}}));
+    }
+    b.j["extensionsUsed"] = {"KHR_lights_punctual", "KHR_materials_diffuse_transmission", "KHR_materials_volume"};
+    json light = {{"type", "directional"}, {"intensity", 3.0}};
+    if (spot) light = {{"type", "spot"}, {"intensity", 10.0}, {"spot", {{"outerConeAngle", 0.6}}}};
+    b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {light}}}}};
+    nodes.push_back(b.node({{"rotation", {0, 1, 0, 0}}, {"translation", {0, 0, spot ? -2 : 0}},
+                            {"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}}));
+    b.scene(nodes);
+    return scene::import_gltf(b.glb(), scene::Bundle{}, {});
+  };
+  std::string shadows_why;  // the last frame's shadows report
+  auto centre = [&](const scene::Scene& s, const std::string& effects, std::vector<std::string>* passes = nullptr,
+                    int column = kSize / 2) {
+    auto gpu = r.upload(s);
+    uint64_t before = r.nonfinite_values();
+    RenderResult res = r.render(*gpu, frame("effects=sss:off," + effects, 1.0f, 3.0f));
+    if (passes)
+      for (auto& p : res.passes) passes->push_back(p.name);
+    for (auto& e : res.effects)
+      if (e.name == "shadows") shadows_why = e.why;
+    EXPECT_EQ(r.nonfinite_values(), before) << effects;
+    const OutputLayer* l = res.layer(Output::diffuse);
+    EXPECT_TRUE(l);
+    if (!l) return glm::vec3(-1.0f);
+    size_t k = (size_t(kSize / 2) * kSize + size_t(column)) * l->channels.size();
+    return glm::vec3(l->data[k], l->data[k + 1], l->data[k + 2]);
+  };
+  const float e = 3.0f / float(M_PI) * 0.5f, sigma = std::log(2.0f) / 0.2f;
+  const glm::vec3 tint(1.0f, 0.5f, 0.25f);
+  scene::Scene slab = slabs({{-0.2f, 0.2f}});
+  glm::vec3 material = centre(slab, "shadows:off");
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(material[c], e * tint[c] * std::sqrt(0.5f), 0.02f * e) << c;
+  for (const char* rung : {"pcf", "vsm", "reference"}) {
+    std::vector<std::string> passes;
+    glm::vec3 v = centre(slab, std::string("shadows:") + rung, &passes);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(v[c], e * tint[c] * std::exp(-sigma * 0.4f), 0.02f * e) << rung << " " << c;
+    EXPECT_NE(std::find(passes.begin(), passes.end(), std::string(rung) == "reference" ? "shadows.reference_path" : "shadows.lookup"),
+              passes.end());
+    if (std::string(rung) != "reference") EXPECT_NE(shadows_why.find("back light's path"), std::string::npos) << shadows_why;
+  }
+  // Without a translucent material the lookup leaves no path (nothing reads one).
+  scene::Scene opaque = slab;
+  opaque.materials[0].translucency = 0.0f;
+  std::vector<std::string> opaque_passes;
+  EXPECT_EQ(centre(opaque, "shadows:reference", &opaque_passes), glm::vec3(0.0f));
+  EXPECT_EQ(std::find(opaque_passes.begin(), opaque_passes.end(), "shadows.reference_path"), opaque_passes.end());
+  centre(opaque, "shadows:pcf");
+  EXPECT_EQ(shadows_why.find("back light's path"), std::string::npos) << shadows_why;
+  // A spot light 2 behind: at a pixel off its axis the path runs slanted through the slab, 0.4 /
+  // cos(theta); against the material's 0.1 the light differs by exp(-sigma (path - 0.1)).
+  scene::Scene spot = slabs({{-0.2f, 0.2f}}, true);
+  const int column = 48;
+  const float x = ((column + 0.5f) / kSize * 2.0f - 1.0f) * std::tan(16.0f * float(M_PI) / 180.0f) * 2.8f;
+  const float slanted = 0.4f * std::sqrt(x * x + 2.2f * 2.2f) / 2.2f;
+  glm::vec3 spot_material = centre(spot, "shadows:off", nullptr, column);
+  ASSERT_GT(spot_material.r, 1e-3f);
+  for (const char* rung : {"pcf", "reference"}) {
+    glm::vec3 v = centre(spot, std::string("shadows:") + rung, nullptr, column);
+    EXPECT_NEAR(v.r / spot_material.r, std::exp(-sigma * (slanted - 0.1f)), 0.01f * std::exp(-sigma * 0.3f)) << rung;
+  }
+  scene::Scene shaded = slabs({{-0.2f, 0.2f}, {-1.35f, -1.25f}});
+  for (const char* rung : {"pcf", "reference"}) {
+    glm::vec3 v = centre(shaded, std::string("shadows:") + rung);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(v[c], e * tint[c] * std::exp(-sigma * 1.55f), 0.004f * e) << rung << " " << c;
+  }
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }
 

@@ -6,7 +6,9 @@
 // fixed width), `pcss`,
 // `vsm-soft` (the seed article "Post-filtered Soft Variance Shadow Mapping": moments with mips,
 // shaders/shadows_moments.frag, shadows_mips.comp), and the Embree `reference`. All of them offset the receiver
-// along its normal and bias its depth by the slope.
+// along its normal and bias its depth by the slope. Where a translucent material is in view, the
+// lookup (or the reference) also leaves the light's path through each back-lit pixel's object
+// for the back light (shadow.thickness; lighting.glsl).
 #include <algorithm>
 #include <bit>
 #include <cmath>
@@ -18,6 +20,7 @@
 #include "effects/effect.h"
 #include "effects/host_image.h"
 #include "effects/shadow_fit.h"
+#include "gpu_scene.h"
 #include "reference/shadow_reference.h"
 #include "studio.h"
 
@@ -78,10 +81,11 @@ class ShadowsEffect : public Effect {
                 {{Quality::draft, "hard"}, {Quality::balanced, "pcf"}, {Quality::high, "pcss"}, {Quality::reference, "reference"}},
                 Output::shadow}),
         reference_(d.context),
+        reference_path_(d.context),
         depth_(d.device, d.layouts, {.fragment_shader = "shadows_depth.frag", .depth_write = true}),
         linear_depth_(d.device, d.layouts,
                       {.fragment_shader = "shadows_depth_linear.frag", .depth_write = true}),
-        lookup_(d.device, d.layouts, "shadows_lookup.comp", {kSampled, kSampled, kSampled, kStorage}, sizeof(ShadowPush)),
+        lookup_(d.device, d.layouts, "shadows_lookup.comp", {kSampled, kSampled, kSampled, kStorage, kStorage}, sizeof(ShadowPush)),
         moments_depth_(d.device, d.layouts,
                        {.fragment_shader = "shadows_moments.frag", .color_formats = {kMomentsFormat}, .depth_write = true}),
         mips_(d.device, d.layouts, "shadows_mips.comp", {kSampled, kStorage, kStorage, kStorage, kStorage}, 0) {
@@ -130,16 +134,28 @@ class ShadowsEffect : public Effect {
     o.axis = glm::normalize(light.direction);
     o.cos_outer = std::cos(light.outer_cone);
     o.rays = uint32_t(effect_param(hf.settings, "shadows", "rays", rung.params.at("rays")));
+    o.bounds_min = hf.gpu.scene().bounds.min;
+    o.bounds_max = hf.gpu.scene().bounds.max;
     check_reference_rays("shadows:reference", "shadow_rays", o.rays, from.samples.size());
-    reference_.stage(hf, from, reference::trace_shadow(host_ray_scene(hf), from.samples, o), 1.0f);  // background: lit
+    std::vector<float> paths;
+    const scene::Scene& sc = hf.gpu.scene();
+    bool back_lit = false;
+    for (uint32_t m = 0; m < sc.materials.size(); ++m) back_lit = back_lit || hf.gpu.back_lit(m);
+    reference_.stage(hf, from, reference::trace_shadow(host_ray_scene(hf), from.samples, o, back_lit ? &paths : nullptr), 1.0f);  // background: lit
+    if (back_lit) reference_path_.stage(hf, from, paths, -1.0f);
   }
 
   void add(EffectFrame& frame, const Rung& rung) const override {
     FrameGraph& g = frame.graph;
     passes::FrameSetup& f = frame.setup;
+    const bool back_lit = back_lit_in_view(f);
+    f.constants.shading.w = back_lit ? 1 : 0;  // lighting.glsl reads shadow.thickness
     if (rung.name == "reference") {
       frame.board["shadow"] = reference_.add_upload(g, "shadows.reference", "shadow", 1.0f,
                                                     frame.setup.sample.resolve);
+      if (back_lit)
+        frame.board["shadow.thickness"] =
+            reference_path_.add_upload(g, "shadows.reference_path", "shadow.thickness", -1.0f, frame.setup.sample.resolve);
       return;
     }
     const scene::Light& light = f.lights[size_t(f.shadowed_light)];
@@ -227,7 +243,9 @@ class ShadowsEffect : public Effect {
     push.soft[3] = fit.near;
     ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
     ResourceId out = g.create_image("shadow", VK_FORMAT_R32_SFLOAT);
-    vk::SpecConstants spec{{0, uint32_t(rung.params.at("taps"))}, {1, uint32_t(mode)}, {2, spot ? 1u : 0u}};
+    // Without back light to feed, binding 4 repeats `out` and the shader never writes it.
+    ResourceId path = back_lit ? g.create_image("shadow.thickness", VK_FORMAT_R32_SFLOAT) : out;
+    vk::SpecConstants spec{{0, uint32_t(rung.params.at("taps"))}, {1, uint32_t(mode)}, {2, spot ? 1u : 0u}, {3, back_lit ? 1u : 0u}};
     uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
     g.add_pass(
         "shadows.lookup",
@@ -236,20 +254,25 @@ class ShadowsEffect : public Effect {
           b.read(normal);
           b.read(lookup_map);
           b.write(out, Use::storage_write);
+          if (path != out) b.write(path, Use::storage_write);
         },
-        [this, &f, depth, normal, lookup_map, lookup_sampler, out, push, spec, gx, gy](VkCommandBuffer cmd, const PassResources& res) {
+        [this, &f, depth, normal, lookup_map, lookup_sampler, out, path, push, spec, gx, gy](VkCommandBuffer cmd,
+                                                                                            const PassResources& res) {
           lookup_.dispatch(cmd, f,
                            {passes::Binding::sampled(res.view(depth), f.point_sampler),
                             passes::Binding::sampled(res.view(normal), f.point_sampler),
-                            passes::Binding::sampled(res.view(lookup_map), lookup_sampler), passes::Binding::storage(res.view(out))},
+                            passes::Binding::sampled(res.view(lookup_map), lookup_sampler), passes::Binding::storage(res.view(out)),
+                            passes::Binding::storage(res.view(path))},
                            &push, gx, gy, 1, spec);
         },
         PassKind::compute);
     frame.board["shadow"] = out;
+    if (back_lit) frame.board["shadow.thickness"] = path;
     std::ostringstream note;
     note << "light " << f.shadowed_light << (spot ? " (spot)" : "") << ", " << size << "x" << size << " map, texel " << fit.texel
          << (spot ? " world units per unit of distance from the light" : " world units");
     if (mode == kPcss || mode == kVsmSoft) note << ", search area " << search << " texels";
+    if (back_lit) note << ", the back light's path through translucent materials from the map";
     if ((mode == kVsm || mode == kVsmSoft) && !moments_linear_) note << ", moments sampled nearest (no linear filtering of R32G32_SFLOAT here)";
     // Say which other lights would cast but are lit unshadowed.
     std::string others;
@@ -265,6 +288,17 @@ class ShadowsEffect : public Effect {
   }
 
  private:
+  // Whether an opaque draw in view lets back light through: the lighting then wants the light's
+  // path through it (shadow.thickness).
+  static bool back_lit_in_view(const passes::FrameSetup& f) {
+    const glm::mat4 view_proj = f.view.proj * f.view.view;
+    for (uint32_t i : f.opaque_draws) {
+      const scene::Draw& d = f.gpu->scene().draws[i];
+      if (f.gpu->back_lit(f.draw_material[i]) && box_in_view(d.bounds_min, d.bounds_max, view_proj)) return true;
+    }
+    return false;
+  }
+
   // vsm-soft's mip chain of the moments, four levels per pass.
   void add_mips(FrameGraph& g, const passes::FrameSetup& f, ResourceId moments, uint32_t size, uint32_t mips) const {
     for (uint32_t first = 0; first + 1 < mips; first += 4) {
@@ -288,7 +322,8 @@ class ShadowsEffect : public Effect {
     }
   }
 
-  mutable HostImage reference_;  // the host stage's result
+  mutable HostImage reference_;       // the host stage's visibility
+  mutable HostImage reference_path_;  // and the back light's path (trace_shadow's `paths`)
   passes::ScenePass depth_;
   passes::ScenePass linear_depth_;   // a spot light's perspective map: linear depth (shadows_depth_linear.frag)
   passes::ComputePass lookup_;

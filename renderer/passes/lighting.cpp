@@ -5,7 +5,7 @@
 namespace showroom::passes {
 
 namespace {
-constexpr uint32_t kLightingInputs = 11;  // shaders/include/lighting.glsl's bindings
+constexpr uint32_t kLightingInputs = 12;  // shaders/include/lighting.glsl's bindings
 }  // namespace
 
 LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared) : device_(device), shared_(shared) {
@@ -45,15 +45,15 @@ uint32_t LightingPass::features(const FrameSetup& f, bool ao_half) {
 }
 
 std::vector<ResourceId> LightingPass::inputs(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
-                                             ResourceId shadow, LightTargets ambient) const {
+                                             ShadowTargets shadow, LightTargets ambient) const {
   ResourceId white = 0;
   auto or_white = [&](ResourceId id) {
     if (!id && !white) white = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
     return id ? id : white;
   };
-  return {gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow),
+  return {gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow.visibility),
           or_white(ambient.diffuse), or_white(ambient.specular), or_white(gb.coat), or_white(gb.sheen),
-          g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL)};
+          g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL), or_white(shadow.thickness)};
 }
 
 namespace {
@@ -78,7 +78,7 @@ void add_lighting_pass(FrameGraph& g, const FrameSetup& f, const std::vector<Res
 }  // namespace
 
 LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
-                               ResourceId shadow, LightTargets ambient) const {
+                               ShadowTargets shadow, LightTargets ambient) const {
   LightTargets t;
   t.diffuse = g.create_image("light.diffuse", kHdrFormat);
   t.specular = g.create_image("light.specular", kHdrFormat);
@@ -88,7 +88,7 @@ LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBuffer
 }
 
 ResourceId LightingPass::add_combined(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
-                                      ResourceId shadow, LightTargets ambient, ResourceId backdrop, bool display) const {
+                                      ShadowTargets shadow, LightTargets ambient, ResourceId backdrop, bool display) const {
   ResourceId hdr = display ? g.create_image("color", kDisplayFormat) : g.create_image("hdr", kHdrFormat);
   std::vector<ResourceId> in = inputs(g, f, gb, ao, shadow, ambient);
   in.push_back(gb.emission);

@@ -236,14 +236,21 @@ class GBufferPass {
   ScenePass passes_[4];
 };
 
+// What the shadows effect leaves for the lighting, at frame size: the shadowed light's
+// visibility, and its path through each pixel's object for the back light (FrameUniforms::shading.w).
+struct ShadowTargets {
+  ResourceId visibility = 0;
+  ResourceId thickness = 0;
+};
+
 class LightingPass {
  public:
   LightingPass(VkDevice device, const SharedLayouts& shared);
-  // `ao`: ambient visibility (shaders/lighting.frag), `shadow`: the shadowed light's visibility
-  // at frame size, `ambient`: the environment's light (the ibl effect's diffuse and specular);
-  // 0 for none (the white texel; without ambient, the hemisphere of the frame constants).
+  // `ao`: ambient visibility (shaders/lighting.frag), `shadow`: the shadows effect's images,
+  // `ambient`: the environment's light (the ibl effect's diffuse and specular); 0 for none (the
+  // white texel; without ambient, the hemisphere of the frame constants).
   // The clear coat (gb.coat) and the sheen (gb.sheen) when the G-buffer has them.
-  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0, ResourceId shadow = 0,
+  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0, ShadowTargets shadow = {},
                    LightTargets ambient = {0, 0}) const;
   // For a frame that never reads the light apart: the lighting and combine's sum in one pass
   // (shaders/lighting_combined.frag), into a new HDR image at the surface pixels, or with
@@ -251,7 +258,7 @@ class LightingPass {
   // CombinePass::add_backdrop. `backdrop`: CombinePass::backdrop_source's image. On lavapipe
   // this saves the light targets' and the HDR image's writes and reads and a second read of
   // the G-buffer (README, Benchmark).
-  ResourceId add_combined(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao, ResourceId shadow,
+  ResourceId add_combined(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao, ShadowTargets shadow,
                           LightTargets ambient, ResourceId backdrop, bool display) const;
   // The features (SR_FEATURE_*) a frame's lighting uses, from its constants and lights: its
   // pipeline variant. `ao_half`: the ambient visibility comes at half size.
@@ -261,7 +268,7 @@ class LightingPass {
   // One pipeline per feature set and form (apart, or combined), made when a frame first needs
   // it (render thread only).
   const FullscreenPass& variant(uint32_t features, bool combined) const;
-  std::vector<ResourceId> inputs(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao, ResourceId shadow,
+  std::vector<ResourceId> inputs(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao, ShadowTargets shadow,
                                  LightTargets ambient) const;
   VkDevice device_;
   const SharedLayouts& shared_;

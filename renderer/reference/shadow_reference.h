@@ -26,11 +26,18 @@ struct ShadowReferenceOptions {
   float cos_outer = -1.0f;
   uint32_t rays = 128;
   uint32_t seed = 1;
+  // The scene's bounds (the back light's paths start beyond them towards a directional light).
+  glm::vec3 bounds_min{0.0f}, bounds_max{0.0f};
   unsigned threads = 0;  // 0: the hardware's
 };
 
 // One visibility per sample, in [0, 1]; a sample with a normal that is not finite and unit length
 // is lit (1), as the GPU rungs treat background.
-std::vector<float> trace_shadow(const RayScene& scene, const std::vector<AoSample>& samples, const ShadowReferenceOptions& options);
+// `paths` (when not null) gets, per sample facing away from the light, the light's path to it
+// through what lies before it: from the first surface a ray from the light's centre meets on its
+// way to the sample, as the shadow map holds it (shaders/shadows_lookup.comp), traced exactly; -1
+// where that surface is the sample's own (a sheet) or for a sample facing the light.
+std::vector<float> trace_shadow(const RayScene& scene, const std::vector<AoSample>& samples, const ShadowReferenceOptions& options,
+                                std::vector<float>* paths = nullptr);
 
 }  // namespace showroom::reference

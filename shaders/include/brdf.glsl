@@ -226,13 +226,19 @@ float specular_occlusion(float n_v, float ao, float roughness) {
   return clamp(pow(n_v + ao, exp2(-16.0 * a - 1.0)) - 1.0 + ao, 0.0, 1.0);
 }
 
-// The diffuse light every light would give the surface turned around (-n): what reaches its back.
-vec3 back_light(Surface s) {
+// The diffuse light every light would give the surface turned around (-n), through a profile's
+// Beer-Lambert transmittance (FrameUniforms::transmittance, attenuation): what reaches its front
+// from the back. `shadowed_path`: the shadowed light's path through the object (the shadow map's
+// depth difference), or negative where the map saw none: the material's thickness serves.
+vec3 back_light(Surface s, int profile, float shadowed_path) {
   vec3 sum = vec3(0.0);
+  vec4 t = frame.transmittance[profile];
+  vec3 sigma = frame.attenuation[profile].rgb;
   for (int i = 0; i < frame.counts.x; ++i) {
     vec3 to_l;
     vec3 e = light_incident(lights[i], s.position, to_l);
-    sum += e * (max(-dot(s.normal, to_l), 0.0) / PI);
+    float path = i == frame.counts.z && shadowed_path >= 0.0 ? shadowed_path : t.w;
+    sum += e * (max(-dot(s.normal, to_l), 0.0) / PI) * (t.rgb * exp(-sigma * path));
   }
   return sum;
 }

@@ -21,6 +21,9 @@ layout(set = 1, binding = 8) uniform sampler2D g_coat;
 // gives its albedo.
 layout(set = 1, binding = 9) uniform sampler2D g_sheen;
 layout(set = 1, binding = 10) uniform sampler2D dfg;
+// The shadowed light's path through each pixel's object (world units, negative: none seen) from
+// the shadows effect when frame.shading.w is 1; else a 1x1 white texel.
+layout(set = 1, binding = 11) uniform sampler2D g_thickness;
 
 float ambient_visibility(ivec2 px, float depth) {
   ivec2 size = textureSize(g_ao, 0);
@@ -59,11 +62,13 @@ void light_pixel(ivec2 px, float depth, vec4 alb, vec4 mat, out vec3 diffuse, ou
   shade_all(s, v, shadow, ambient_diffuse, ambient_specular, diffuse, specular);
   // Back light through translucent materials, as the seed's "Deferred Subsurface Scattering using
   // Compute Shaders" has it: Diffuse(L, -N) x the profile's transmittance x the translucency,
-  // unshadowed (it comes through the object from behind).
+  // unshadowed: an occluder before the object lengthens the shadowed light's path instead.
   float translucency = packed_normal.z;
   int profile = int(packed_normal.w + 0.5);
-  if (translucency > 0.0 && profile > 0 && profile < SR_MAX_SSS_PROFILES)
-    diffuse = min(diffuse + finite_or_zero(back_light(s) * frame.transmittance[profile].rgb * min(translucency, 1.0)), vec3(SR_HDR_MAX));
+  if (translucency > 0.0 && profile > 0 && profile < SR_MAX_SSS_PROFILES) {
+    float path = frame.shading.w == 1 ? texelFetch(g_thickness, min(px, textureSize(g_thickness, 0) - 1), 0).r : -1.0;
+    diffuse = min(diffuse + finite_or_zero(back_light(s, profile, path) * min(translucency, 1.0)), vec3(SR_HDR_MAX));
+  }
   if (feature(SR_FEATURE_CATCHER, true) && mat.w < 0.75 && (frame.counts.w & 3) == SR_STAGE_CATCHER) {
     // The shadow catcher keeps only the darkening: its light over what it would get unshadowed
     // and unoccluded (combine.glsl darkens the backdrop by it).

@@ -129,13 +129,18 @@ struct FrameUniforms {
   vec4 stage;           // xyz the stage's centre on its plane, w its radius (0: no stage)
   vec4 env;             // x intensity (0: no environment), y cos, z sin of its rotation about +Y, w SR_BACKGROUND_*
   ivec4 shading;        // x SR_SPECULAR_* (direct specular's lobe), y 1: the G-buffer has a sheen target,
-                        // z the sample's index among the frame's jittered renders (aa): the noise seed
+                        // z the sample's index among the frame's jittered renders (aa): the noise seed,
+                        // w 1: the shadows effect left the shadowed light's path through each pixel's
+                        // object (the shadow map's depth difference, lighting.glsl's g_thickness)
   // The floor reflection's plane (renderer/effects/floor_reflection.cpp): xyz its unit normal,
   // towards the eye, w its offset (n.p = w on the plane). Zero in a frame that mirrors nothing.
   vec4 mirror_plane;
-  // Per subsurface profile id (renderer/effects/sss.cpp): rgb the share of back light it lets
-  // through, Beer-Lambert over its material's thickness or a thin surface's colour (lighting.glsl).
+  // Per subsurface profile id (renderer/effects/sss.cpp), the back light it lets through
+  // (lighting.glsl): tint x exp(-sigma thickness), Beer-Lambert. transmittance: rgb the tint, w
+  // the material's thickness (world units; 0: thin); attenuation: rgb sigma per world unit (0:
+  // none). The shadowed light's thickness is the shadow map's where it sees one.
   vec4 transmittance[SR_MAX_SSS_PROFILES];
+  vec4 attenuation[SR_MAX_SSS_PROFILES];
 };
 
 // What the CPU computes from an environment (renderer/environment/environment.h's Lighting),
