@@ -54,10 +54,16 @@ json problem_types() {
 }  // namespace
 
 nlohmann::json openapi_document(const Limits& limits) {
-  json render_params = json::array(), stream_params = json::array();
+  json render_params = json::array(), stream_params = json::array(), stream_messages = json::array();
   for (auto& o : render_options()) {
     if (!o.stream_only) render_params.push_back(parameter(o, limits));
     if (o.stream_url) stream_params.push_back(parameter(o, limits));
+    if (o.stream_message) {
+      json m = parameter(o, limits);
+      m.erase("in");
+      m.erase("required");
+      stream_messages.push_back(m);
+    }
   }
   stream_params.push_back({{"name", "access_token"}, {"in", "query"}, {"required", false},
                            {"description", "the bearer token, for browsers that cannot set Authorization on a WebSocket"},
@@ -119,6 +125,9 @@ nlohmann::json openapi_document(const Limits& limits) {
                       {"responses", with_errors({{"204", {{"description", "removed"}}}})}}}}},
         {"/v1/stream", {{"get", {{"summary", "The configurator WebSocket (Upgrade: websocket)"},
                                  {"parameters", stream_params},
+                                 // The option-table keys a stream message may set ({"seq": N, KEY: value}),
+                                 // beside camera, variant, material, output, size and pick.
+                                 {"x-stream-messages", stream_messages},
                                  {"responses", with_errors({{"101", {{"description", "switching to the stream protocol"}}}})}}}}},
         {"/v1/device", {{"get", {{"summary", "The Vulkan device and driver (admin role)"},
                                  {"responses", with_errors({{"200", json_response("device")}})}}}}},

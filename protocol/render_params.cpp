@@ -283,7 +283,8 @@ std::vector<OptionSpec> make_options() {
        },
        [](const RenderParams& p) { return std::optional<std::string>(to_string(p.quality)); }});
   add({"effects", Kind::map, 0, 0, {}, "",
-       "per effect, a rung or off: ao:hbao-8,shadows:off (GET /v1/effects lists them); overrides quality", true, true,
+       "per effect, a rung, off, or auto (the quality's): ao:hbao-8,shadows:off (GET /v1/effects lists them); overrides quality",
+       true, true,
        [](RenderParams& p, const std::string& v, const Limits&) {
          for (auto& [name, e] : p.effects) e.enabled = true, e.rung.clear();  // the latest list replaces the last
          auto token = [](const std::string& t) {
@@ -298,17 +299,17 @@ std::vector<OptionSpec> make_options() {
            auto colon = item.find(':');
            std::string name = item.substr(0, colon), rung = colon == std::string::npos ? "" : item.substr(colon + 1);
            if (!token(name) || !token(rung))
-             throw bad_request("parameter 'effects' must be a comma list of EFFECT:RUNG or EFFECT:off, like ao:hbao-8, got " +
+             throw bad_request("parameter 'effects' must be a comma list of EFFECT:RUNG, EFFECT:off or EFFECT:auto, like ao:hbao-8, got " +
                                quote(v));
            if (std::find(seen.begin(), seen.end(), name) != seen.end())
              throw bad_request("parameter 'effects' names " + quote(name) + " twice");
            seen.push_back(name);
            EffectSettings& e = p.effects[name];
            e.enabled = rung != "off";
-           e.rung = rung == "off" ? "" : rung;
+           e.rung = rung == "off" || rung == "auto" ? "" : rung;  // auto: the quality's (or the budget's)
          }
          if (seen.empty() || v.back() == ',')
-           throw bad_request("parameter 'effects' must be a comma list of EFFECT:RUNG or EFFECT:off, like ao:hbao-8");
+           throw bad_request("parameter 'effects' must be a comma list of EFFECT:RUNG, EFFECT:off or EFFECT:auto, like ao:hbao-8");
        },
        [](const RenderParams& p) -> std::optional<std::string> {
          std::string s;
@@ -317,8 +318,12 @@ std::vector<OptionSpec> make_options() {
          return s.empty() ? std::nullopt : std::optional<std::string>(s);
        }});
   add({"budget_ms", Kind::number, 0.001, 1e6, {}, "",
-       "a GPU time budget for the effects: per effect the best rung whose cost measured on this device fits", true, true,
-       [](RenderParams& p, const std::string& v, const Limits&) { p.budget_ms = parse_float("budget_ms", v, 0.001, 1e6); },
+       "a GPU time budget for the effects: per effect the best rung whose cost measured on this device fits (a stream's off: none again)",
+       true, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v == "off") p.budget_ms.reset();
+         else p.budget_ms = parse_float("budget_ms", v, 0.001, 1e6);
+       },
        [](const RenderParams& p) { return p.budget_ms ? std::optional<std::string>(number_text(float(*p.budget_ms))) : std::nullopt; }});
   // An effect's parameters: a row each, mapped onto the effect's settings by name.
   auto effect_param = [&](const char* name, const char* effect, const char* key, double lo, double hi, const char* def,

@@ -441,6 +441,17 @@ TEST(Stream, EffectsMessagesAndTheFrameHeader) {
   EXPECT_NE(err.dump().find("hbao-8"), std::string::npos) << err.dump();
   ws.send({{"seq", 4}, {"effects", {{"ao", 3}}}});
   EXPECT_EQ(ws.read_type("error")["seq"], 4);
+  // auto: back to the quality's rung (the page's menus send every effect, auto where untouched);
+  // a budget, then budget_ms off: the quality's rungs again.
+  ws.send({{"seq", 5}, {"quality", "balanced"}, {"effects", {{"ao", "auto"}, {"shadows", "hard"}}}});
+  auto [head5, img5] = ws.read_fresh_frame();
+  EXPECT_EQ(head5["effects"], (json{{"ao", "hbao-2x8-half"}, {"ibl", "prefiltered"}, {"shadows", "hard"}})) << head5.dump();
+  ws.send({{"seq", 6}, {"effects", {{"shadows", "auto"}}}, {"budget_ms", 0.001}});
+  auto [head6, img6] = ws.read_fresh_frame();
+  EXPECT_TRUE(head6["effects"].empty()) << head6.dump();  // nothing fits a microsecond
+  ws.send({{"seq", 7}, {"budget_ms", "off"}});
+  auto [head7, img7] = ws.read_fresh_frame();
+  EXPECT_EQ(head7["effects"], head0["effects"]) << head7.dump();
   ws.close();
 }
 
