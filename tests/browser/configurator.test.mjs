@@ -1,6 +1,9 @@
 // The configurator page at / in Debian's chromium (playwright-core), against the real showroomd
 // with the validation layer: the page loads, a frame appears, switching a variant changes the
-// picture, dragging orbits, and a click picks a part and shows its name.
+// picture, dragging orbits, a click picks a part and shows its name; the quality and rung menus
+// list what the server reports, choosing a rung changes the passes shown, a small budget makes
+// the server pick cheaper rungs, a set-up option changes the picture, and a refused message
+// shows its error in the page.
 //   node tests/browser/configurator.test.mjs /path/to/showroomd
 import { spawn } from "node:child_process";
 import assert from "node:assert/strict";
@@ -102,12 +105,81 @@ try {
   const shown = await page.textContent("#picked");
   assert.ok(shown.includes(pick.name), `the page shows the picked part's name (${pick.name}): ${shown}`);
 
+  // The menus list what the server reports: the quality levels of its option table, and per
+  // effect auto, its rungs and off.
+  await page.waitForFunction(() => window.showroom.catalogReady, null, { timeout: 30000 });
+  const catalog = (await (await fetch(url + "/v1/effects")).json()).effects;
+  const spec = await (await fetch(url + "/v1/openapi.json")).json();
+  const qualityEnum = spec.paths["/v1/stream"].get["x-stream-messages"].find(p => p.name === "quality").schema.enum;
+  assert.deepEqual(await page.$$eval("#quality option", os => os.map(o => o.value)), qualityEnum);
+  for (const e of catalog) {
+    const shown = await page.$$eval(`#effect-${e.name} option`, os => os.map(o => o.value));
+    assert.deepEqual(shown, ["auto", ...e.rungs.map(r => r.name), "off"], `the ${e.name} menu`);
+  }
+  const frameAfter = n => page.waitForFunction(k => window.showroom.lastFrame.seq >= k, n, { timeout: 120000 });
+  const sentSeq = () => page.evaluate(() => window.showroom.lastSent);
+  await frameAfter(await sentSeq());
+  const balanced = await page.evaluate(() => window.showroom.lastFrame);
+
+  // Choosing a rung: the frame runs it, and the page shows it among the effects and the passes.
+  await page.selectOption("#effect-ao", "ssao");
+  await frameAfter(await sentSeq());
+  const ssao = await page.evaluate(() => window.showroom.lastFrame);
+  assert.equal(ssao.effects.ao, "ssao", JSON.stringify(ssao.effects));
+  assert.ok((await page.textContent("#ran")).includes("ao=ssao"), await page.textContent("#ran"));
+  const barPasses = await page.$$eval("#bar span", ss => ss.map(s => s.dataset.pass));
+  assert.deepEqual(barPasses, ssao.passes.map(p => p.name), "the bar shows the frame's passes");
+  assert.notDeepEqual(ssao.passes.map(p => p.name).filter(n => n.startsWith("ao.")),
+                      balanced.passes.map(p => p.name).filter(n => n.startsWith("ao.")), "ssao runs other passes than hbao");
+  await page.selectOption("#effect-ao", "auto");
+  await frameAfter(await sentSeq());
+
+  // A small budget: the server picks cheaper rungs (or none) for every effect, as shown.
+  // aa's samples are the stream's refinement while the view rests, not the quality's.
+  const ran = effects => Object.fromEntries(Object.entries(effects).filter(([k]) => k !== "aa"));
+  const rank = (name, rung) => catalog.find(e => e.name === name).rungs.findIndex(r => r.name === rung);
+  await page.$eval("#budget", el => { el.value = "0"; el.dispatchEvent(new Event("input")); el.dispatchEvent(new Event("change")); });
+  assert.equal(await page.textContent("#budget-value"), "0.5 ms");
+  await frameAfter(await sentSeq());
+  const cheap = await page.evaluate(() => window.showroom.lastFrame);
+  assert.notDeepEqual(ran(cheap.effects), ran(balanced.effects), "a 0.5 ms budget changes the rungs");
+  for (const [name, rung] of Object.entries(ran(cheap.effects)))
+    assert.ok(name in balanced.effects && rank(name, rung) <= rank(name, balanced.effects[name]), `${name}=${rung} is no costlier`);
+  const shownEffects = await page.textContent("#ran");
+  assert.equal(shownEffects, "effects: " + (Object.keys(cheap.effects).length ?
+               Object.entries(cheap.effects).map(([k, v]) => `${k}=${v}`).join(", ") : "none"));
+  await page.$eval("#budget", el => { el.value = "100"; el.dispatchEvent(new Event("change")); });
+  await frameAfter(await sentSeq());
+  assert.deepEqual(ran((await page.evaluate(() => window.showroom.lastFrame)).effects), ran(balanced.effects),
+                   "no budget: the quality's rungs");
+
+  // A set-up option from the server's table: the tone mapper changes the picture.
+  await page.click("#setup-panel summary");
+  const toneMappers = await page.$$eval("#opt-tonemap option", os => os.map(o => o.value));
+  assert.deepEqual(toneMappers, spec.paths["/v1/stream"].get["x-stream-messages"].find(p => p.name === "tonemap").schema.enum);
+  await page.waitForFunction(() => document.getElementById("view").complete);
+  const aces = await imageStats(page);
+  await page.selectOption("#opt-tonemap", "linear");
+  await frameAfter(await sentSeq());
+  await page.waitForFunction(() => document.getElementById("view").complete);
+  await new Promise(r => setTimeout(r, 200));
+  const linear = await imageStats(page);
+  const toneDiff = meanDiff(aces, linear);
+  assert.ok(toneDiff > 0.5, `tonemap=linear changes the picture (mean abs diff ${toneDiff.toFixed(3)})`);
+
+  // A refused message: the server's error text appears in the page.
+  await page.evaluate(() => window.showroom.send({ effects: { ao: "bogus" } }));
+  await page.waitForFunction(() => document.getElementById("status").className === "error", null, { timeout: 30000 });
+  const refused = await page.textContent("#status");
+  assert.ok(refused.includes("bogus") && refused.includes("hbao-8"), `the page shows the server's error: ${refused}`);
+
   const state = await page.evaluate(() => window.showroom);
-  assert.deepEqual(state.errors, [], "no error reached the page");
+  assert.equal(state.errors.length, 1, "only the refused message's error reached the page: " + JSON.stringify(state.errors));
   assert.deepEqual(pageErrors, [], "no script error");
   const health = await (await fetch(url + "/healthz")).json();
   assert.equal(health.validation.messages, 0, "the daemon's validation layer stayed quiet");
-  console.log(`ok: frames ${state.frames}, variant diff ${diff.toFixed(2)}, picked ${pick.name}`);
+  console.log(`ok: frames ${state.frames}, variant diff ${diff.toFixed(2)}, picked ${pick.name}, ` +
+              `budget 0.5 ms ran ${JSON.stringify(cheap.effects)}, tonemap diff ${toneDiff.toFixed(2)}`);
 } catch (e) {
   failed = true;
   console.error("FAIL:", e);
