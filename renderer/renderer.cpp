@@ -137,7 +137,9 @@ void subsurface_constants(gpu::FrameUniforms& u, const scene::Scene& scene) {
   };
   for (size_t i = 0; i < scene.subsurface_profiles.size() && i + 1 < SR_MAX_SSS_PROFILES; ++i) {
     const scene::SubsurfaceProfile& p = scene.subsurface_profiles[i];
-    bool absorbs = p.distance_based && std::isfinite(p.thickness);
+    // A volume of thickness 0 is thin-walled (KHR_materials_volume): nothing absorbs, whatever
+    // path the shadow map sees.
+    bool absorbs = p.distance_based && std::isfinite(p.thickness) && p.thickness > 0.0f;
     float thickness = absorbs ? std::clamp(p.thickness, 0.0f, 3.4e38f) : 0.0f;
     u.transmittance[i + 1] = glm::vec4(finite_in(p.tint, 1.0f), thickness);
     u.attenuation[i + 1] = glm::vec4(absorbs ? finite_in(p.sigma, 3.4e38f) : glm::vec3(0.0f), 0.0f);

@@ -69,7 +69,8 @@ void blur(int i, int k) {
   int r = int(min(radius, float(MAX_RADIUS - 1)));  // capped: a close-up blurs no wider than this
   mat4x3 totals = mat4x3(0.0);
   vec4 weights = vec4(0.0);
-  for (int j = -(r - r % STEP); j <= r; j += STEP) {  // the centre is always among them
+  const int step = r >= 2 * STEP ? STEP : 1;  // a radius of a pixel or two keeps its neighbours
+  for (int j = -(r - r % step); j <= r; j += step) {  // the centre is always among them
     int s = c + j;
     if (s_id[s] != id) continue;
     add_sample(p.exponents, s_pos[s] - s_pos[c], s_light[s], totals, weights);

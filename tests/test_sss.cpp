@@ -341,16 +341,17 @@ TEST(Sss, BackLightComesThroughThinParts) {
 // behind, whose KHR_materials_volume says 0.1 (sigma = ln 2 / 0.2), lets through exp(-sigma 0.4)
 // = 0.25 of 3 / pi x 0.5 x the tint with the map (pcf, vsm, and the Embree reference), against
 // sqrt 0.5 (the material's) with shadows off. A second slab 1.15 before it lengthens the path
-// to 1.55 (exp(-sigma 1.55) = 0.0046): an occluder shadows the back light. Without a translucent
+// to 1.55 (exp(-sigma 1.55) = 0.0046): an occluder shadows the back light. A thin-walled volume
+// (thickness 0) lets the tint through whatever the map sees. Without a translucent
 // material no path is made. Under a spot light the path off its axis is the slanted one, within 1%.
 TEST(Sss, TheShadowMapGivesTheBackLightsPath) {
   auto& r = test::renderer();
   // Boxes of half-extent 1 in x and y, from z0 to z1, and the light travelling towards +z.
-  auto slabs = [](std::vector<std::pair<float, float>> spans, bool spot = false) {
+  auto slabs = [](std::vector<std::pair<float, float>> spans, bool spot = false, double thickness = 0.1) {
     test::GltfBuilder b;
     json m = plain();
     m["extensions"] = {{"KHR_materials_diffuse_transmission", {{"diffuseTransmissionFactor", 0.5}, {"diffuseTransmissionColorFactor", {1, 0.5, 0.25}}}},
-                       {"KHR_materials_volume", {{"thicknessFactor", 0.1}, {"attenuationDistance", 0.2}, {"attenuationColor", {0.5, 0.5, 0.5}}}}};
+                       {"KHR_materials_volume", {{"thicknessFactor", thickness}, {"attenuationDistance", 0.2}, {"attenuationColor", {0.5, 0.5, 0.5}}}}};
     b.j["materials"] = {m, plain()};
     std::vector<int> nodes;
     for (size_t k = 0; k < spans.size(); ++k) {
@@ -439,6 +440,9 @@ TEST(Sss, TheShadowMapGivesTheBackLightsPath) {
     glm::vec3 v = centre(spot, std::string("shadows:") + rung, nullptr, column);
     EXPECT_NEAR(v.r / spot_material.r, std::exp(-sigma * (slanted - 0.1f)), 0.01f * std::exp(-sigma * 0.3f)) << rung;
   }
+  // A volume of thickness 0 is thin-walled: the tint alone, whatever path the map sees.
+  glm::vec3 walled = centre(slabs({{-0.2f, 0.2f}}, false, 0.0), "shadows:pcf");
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR(walled[c], e * tint[c], 0.02f * e) << c;
   scene::Scene shaded = slabs({{-0.2f, 0.2f}, {-1.35f, -1.25f}});
   for (const char* rung : {"pcf", "reference"}) {
     glm::vec3 v = centre(shaded, std::string("shadows:") + rung);

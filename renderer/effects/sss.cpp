@@ -65,6 +65,8 @@ class SssEffect : public Effect {
     ResourceId out = g.create_image("sss.diffuse", passes::kHdrFormat);
     const bool reference = rung.params.count("reference") != 0;
     const uint32_t max_radius = reference ? 0u : uint32_t(rung.params.at("max_radius"));
+    // sss_blur.comp's 128 invocations load the apron each side: at most 128 pixels of it.
+    if (max_radius > kLine / 2) throw std::logic_error("sss: a rung's max_radius is above the blur's apron of 128");
     const SssPush push{{float(rung.params.at("reach")), reference ? float(rung.params.at("per_sigma")) : 0.0f, 0.0f, 0.0f}};
     const uint32_t w = g.width(), h = g.height();
     auto pass = [&](const std::string& name, ResourceId src, ResourceId dst, const passes::ComputePass& shader, uint32_t gx,
