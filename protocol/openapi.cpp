@@ -21,7 +21,7 @@ json schema_of(const OptionSpec& o, const Limits& limits) {
               {"description", "three decimal numbers x,y,z, each of magnitude at most 1e30"}};
     case Kind::choice:
     case Kind::flag: return {{"type", "string"}, {"enum", o.choices}};
-    case Kind::list: return {{"type", "string"}, {"description", "a comma list of: " + o.range(limits)}};
+    case Kind::list: return {{"type", "string"}, {"description", "a comma list of: " + o.range(limits)}, {"x-choices", o.choices}};
     case Kind::text: return {{"type", "string"}, {"minLength", 1}};
     case Kind::map: return {{"type", "string"}, {"pattern", "^[a-z0-9_-]+:[a-z0-9_-]+(,[a-z0-9_-]+:[a-z0-9_-]+)*$"}};
   }

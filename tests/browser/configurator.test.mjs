@@ -8,6 +8,7 @@
 import { spawn } from "node:child_process";
 import assert from "node:assert/strict";
 import { chromium } from "playwright-core";
+import { inflateSync } from "node:zlib";
 
 const daemonPath = process.argv[2] || process.env.SHOWROOMD_PATH;
 assert.ok(daemonPath, "give the showroomd path as the first argument");
@@ -42,6 +43,45 @@ function meanDiff(a, b) {
   let d = 0;
   for (let i = 0; i < a.length; ++i) d += Math.abs(a[i] - b[i]);
   return d / a.length;
+}
+
+// One float channel of a ZIP-compressed scanline EXR, decoded here with node's zlib (the page
+// decodes with the browser's DecompressionStream): the truth the page's legend is checked against.
+function exrChannel(buffer, wanted) {
+  const b = Buffer.from(buffer);
+  let at = 8;
+  const text = () => { const e = b.indexOf(0, at); const t = b.toString("latin1", at, e); at = e + 1; return t; };
+  const channels = [];
+  let compression = 0, win;
+  for (let name = text(); name; name = text()) {
+    text();
+    const size = b.readInt32LE(at), start = at + 4;
+    if (name === "channels") {
+      at = start;
+      for (let c = text(); c; c = text()) { channels.push({ name: c, type: b.readInt32LE(at) }); at += 16; }
+    } else if (name === "compression") compression = b[start];
+    else if (name === "dataWindow") win = [0, 4, 8, 12].map(k => b.readInt32LE(start + k));
+    at = start + size;
+  }
+  assert.ok(channels.every(c => c.type === 2), "float channels");
+  const width = win[2] - win[0] + 1, height = win[3] - win[1] + 1, lines = compression === 3 ? 16 : 1;
+  const out = new Float32Array(width * height), index = channels.findIndex(c => c.name === wanted);
+  assert.ok(index >= 0, wanted + " is in the EXR");
+  for (let k = 0; k < Math.ceil(height / lines); ++k) {
+    const offset = Number(b.readBigUInt64LE(at + 8 * k)), y0 = b.readInt32LE(offset) - win[1], size = b.readInt32LE(offset + 4);
+    const rows = Math.min(lines, height - y0);
+    let data = b.subarray(offset + 8, offset + 8 + size);
+    if (size < rows * width * 4 * channels.length) {
+      const t = inflateSync(data);
+      for (let i = 1; i < t.length; ++i) t[i] = (t[i - 1] + t[i] - 128) & 255;
+      data = Buffer.alloc(t.length);
+      const h = (t.length + 1) >> 1;
+      for (let i = 0; i < t.length; ++i) data[i] = i & 1 ? t[h + (i >> 1)] : t[i >> 1];
+    }
+    for (let r = 0; r < rows; ++r)
+      for (let x = 0; x < width; ++x) out[(y0 + r) * width + x] = data.readFloatLE(((r * channels.length + index) * width + x) * 4);
+  }
+  return out;
 }
 
 const { proc, url } = await startDaemon();
@@ -167,6 +207,30 @@ try {
   const toneDiff = meanDiff(aces, linear);
   assert.ok(toneDiff > 0.5, `tonemap=linear changes the picture (mean abs diff ${toneDiff.toFixed(3)})`);
 
+  // The outputs menu lists the option table's; the depth AOV shows in false colour with a legend
+  // whose range is the depth EXR's for the same view (over the pixels with geometry) within 1%.
+  const outputs = spec.paths["/v1/stream"].get.parameters.find(p => p.name === "output").schema["x-choices"];
+  assert.deepEqual(await page.$$eval("#output option", os => os.map(o => o.value)), outputs);
+  const eye = [2.2, 1.4, 2.9], target = [0, 0.25, 0];
+  await page.evaluate(c => window.showroom.send({ camera: c }), { eye, target });
+  await page.selectOption("#output", "depth");
+  await frameAfter(await sentSeq());
+  const legend = await page.evaluate(() => window.showroom.legend);
+  assert.equal(legend && legend.output, "depth", JSON.stringify(legend));
+  const z = exrChannel(await (await fetch(`${url}/v1/render?scene=default&width=512&height=512&eye=${eye}&target=${target}&output=depth`)).arrayBuffer(), "Z");
+  let zmin = Infinity, zmax = -Infinity;
+  for (const v of z) if (v > 0) { zmin = Math.min(zmin, v); zmax = Math.max(zmax, v); }
+  assert.ok(Math.abs(legend.min - zmin) <= 0.01 * zmin && Math.abs(legend.max - zmax) <= 0.01 * zmax,
+            `legend ${legend.min}..${legend.max} against the EXR's ${zmin}..${zmax}`);
+  const legendText = await page.textContent("#legend-text");
+  assert.ok(legendText.includes(legend.min.toPrecision(5)) && legendText.includes(legend.max.toPrecision(5)), legendText);
+  await page.selectOption("#output", "node_id");
+  await frameAfter(await sentSeq());
+  assert.equal((await page.evaluate(() => window.showroom.legend)).output, "node_id");
+  await page.selectOption("#output", "color");
+  await frameAfter(await sentSeq());
+  assert.equal(await page.isHidden("#legend"), true, "no legend over the colour");
+
   // A refused message: the server's error text appears in the page.
   await page.evaluate(() => window.showroom.send({ effects: { ao: "bogus" } }));
   await page.waitForFunction(() => document.getElementById("status").className === "error", null, { timeout: 30000 });
@@ -179,7 +243,8 @@ try {
   const health = await (await fetch(url + "/healthz")).json();
   assert.equal(health.validation.messages, 0, "the daemon's validation layer stayed quiet");
   console.log(`ok: frames ${state.frames}, variant diff ${diff.toFixed(2)}, picked ${pick.name}, ` +
-              `budget 0.5 ms ran ${JSON.stringify(cheap.effects)}, tonemap diff ${toneDiff.toFixed(2)}`);
+              `budget 0.5 ms ran ${JSON.stringify(cheap.effects)}, tonemap diff ${toneDiff.toFixed(2)}, ` +
+              `depth legend ${legend.min.toFixed(4)}..${legend.max.toFixed(4)} (EXR ${zmin.toFixed(4)}..${zmax.toFixed(4)})`);
 } catch (e) {
   failed = true;
   console.error("FAIL:", e);
