@@ -28,18 +28,6 @@ int usage() {
   return 2;
 }
 
-// |error| as a heat map: black 0, through red and yellow, white at `top`.
-std::vector<uint8_t> heat(const std::vector<float>& e, float top) {
-  std::vector<uint8_t> rgba(e.size() * 4);
-  for (size_t i = 0; i < e.size(); ++i) {
-    float t = std::clamp(e[i] / top, 0.0f, 1.0f);
-    rgba[i * 4 + 0] = uint8_t(255 * std::min(1.0f, 3 * t));
-    rgba[i * 4 + 1] = uint8_t(255 * std::clamp(3 * t - 1, 0.0f, 1.0f));
-    rgba[i * 4 + 2] = uint8_t(255 * std::clamp(3 * t - 2, 0.0f, 1.0f));
-    rgba[i * 4 + 3] = 255;
-  }
-  return rgba;
-}
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -98,8 +86,7 @@ int main(int argc, char** argv) {
     std::filesystem::create_directories(out);
     std::ofstream(out + "/ladder.json") << protocol::ladder_json(l).dump(2) << "\n";
     std::ofstream(out + "/ladder.svg") << protocol::ladder_svg(l);
-    float top = 1e-6f;
-    for (auto& r : l.rungs) top = std::max(top, float(r.error.max_abs));
+    float top = protocol::ladder_heat_top(l);
     std::ofstream html(out + "/index.html");
     html << "<!doctype html><meta charset=utf-8><title>" << effect << " ladder</title>\n<body style=\"font-family:sans-serif\">\n"
          << "<h1>" << effect << ": what accuracy costs</h1>\n<p>" << l.width << "x" << l.height << ", " << l.pixels
@@ -112,7 +99,7 @@ int main(int argc, char** argv) {
       img.format = ImageFormat::png;
       img.width = l.width;
       img.height = l.height;
-      img.rgba8 = heat(r.abs_error, top);
+      img.rgba8 = protocol::ladder_heat_map(r, top);
       auto png = encode_image(img);
       std::string name = "error-" + r.rung + ".png";
       std::ofstream(out + "/" + name, std::ios::binary).write(reinterpret_cast<const char*>(png.data()), png.size());

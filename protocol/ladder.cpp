@@ -26,6 +26,26 @@ nlohmann::json ladder_json(const LadderResult& l) {
           {"rungs", rungs}};
 }
 
+std::vector<uint8_t> ladder_heat_map(const LadderRung& r, float top) {
+  const std::vector<float>& e = r.abs_error;
+  std::vector<uint8_t> rgba(e.size() * 4);
+  for (size_t i = 0; i < e.size(); ++i) {
+    float t = std::isfinite(e[i]) ? std::clamp(e[i] / top, 0.0f, 1.0f) : 1.0f;
+    rgba[i * 4 + 0] = uint8_t(255 * std::min(1.0f, 3 * t));
+    rgba[i * 4 + 1] = uint8_t(255 * std::clamp(3 * t - 1, 0.0f, 1.0f));
+    rgba[i * 4 + 2] = uint8_t(255 * std::clamp(3 * t - 2, 0.0f, 1.0f));
+    rgba[i * 4 + 3] = 255;
+  }
+  return rgba;
+}
+
+float ladder_heat_top(const LadderResult& l) {
+  float top = 1e-6f;
+  for (auto& r : l.rungs)
+    if (std::isfinite(r.error.max_abs)) top = std::max(top, float(r.error.max_abs));
+  return top;
+}
+
 namespace {
 std::string num(double v, int digits = 3) {
   std::ostringstream os;

@@ -192,13 +192,14 @@ PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams&
 }
 
 LadderResult RenderService::ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect,
-                                  uint32_t frames, const Principal& who) {
+                                  uint32_t frames, const Principal& who, const LadderProgress& progress) {
   environments_.check_visible(params.environment.id, who);
   const GpuScene& gpu = gpu_scene_for(renderer, params, who);
   // Seconds of work on the render thread: each step goes to the log as it is measured.
   auto log = [&](const LadderStep& s) {
     std::fprintf(stderr, "showroomd: ladder %s %ux%u: %zu/%zu %s measured (%.1f s)\n", effect.c_str(), unsigned(params.width),
                  unsigned(params.height), s.done, s.total, s.name.c_str(), s.elapsed_ms / 1000);
+    if (progress) progress(s);
   };
   return as_problems([&] { return renderer.ladder(gpu, params.frame_settings(), effect, frames, log); });
 }

@@ -60,9 +60,10 @@ class RenderService {
   std::optional<RenderReply> refine(Renderer& renderer, const protocol::RenderParams& params, Refinement& acc, uint32_t count,
                                     const Principal& who);
   PickResult pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y, const Principal& who);
-  // The ladder of `effect` on a stored scene (params.scene, or the default) at params' view and size.
+  // The ladder of `effect` on a stored scene (params.scene, or the default) at params' view and size;
+  // `progress` hears each step as it is measured (the log does too).
   LadderResult ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect, uint32_t frames,
-                      const Principal& who);
+                      const Principal& who, const LadderProgress& progress = {});
 
   // The scene store: POST answers the id and whether it was new to `owner`.
   // With a scene archive, the upload is written there first (a 507 when it cannot be).

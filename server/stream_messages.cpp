@@ -130,8 +130,26 @@ std::pair<uint32_t, uint32_t> parse_pick(const protocol::RenderParams& p, const 
   return {uint32_t(x), uint32_t(y)};
 }
 
+StreamUpdate::Ladder parse_ladder(const json& v) {
+  if (!v.is_object() || !v.contains("effect") || !v["effect"].is_string())
+    throw bad_request("'ladder' must be {\"effect\": NAME, \"frames\": 1..20}");
+  StreamUpdate::Ladder l;
+  l.effect = v["effect"].get<std::string>();
+  if (l.effect.empty() || l.effect.size() > 64 ||
+      !std::all_of(l.effect.begin(), l.effect.end(), [](char c) { return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-'; }))
+    throw bad_request("'ladder' effect must be an effect's name (GET /v1/effects lists them)");
+  if (v.contains("frames")) {
+    double f = number(v, "frames", 1, 20);
+    if (f != std::floor(f)) throw bad_request("'ladder' frames must be a whole number in 1..20");
+    l.frames = uint32_t(f);
+  }
+  for (auto& [k, x] : v.items())
+    if (k != "effect" && k != "frames") throw bad_request("'ladder' takes effect and frames, not " + protocol::quote(k));
+  return l;
+}
+
 std::string message_keys() {
-  std::string keys = "camera, variant, material, output, size, pick";
+  std::string keys = "camera, variant, material, output, size, pick, ladder";
   for (auto& o : protocol::render_options())
     if (o.stream_message) keys += ", " + o.name;
   return keys;
@@ -184,6 +202,7 @@ StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const
       else if (key == "output") apply_output(u.params, value, limits, color_format), u.changes_frame = true;
       else if (key == "size") apply_size(u.params, value, limits), u.changes_frame = true;
       else if (key == "pick") u.pick = parse_pick(u.params, value);
+      else if (key == "ladder") u.ladder = parse_ladder(value);
       else if (auto* o = protocol::find_option(key); o && o->stream_message) {
         // An option of the table, as its query text: a JSON string, or a number as written.
         std::string text;

@@ -31,6 +31,12 @@ struct StreamUpdate {
   protocol::RenderParams params;
   bool changes_frame = false;
   std::optional<std::pair<uint32_t, uint32_t>> pick;  // x, y in pixels
+  // {"ladder": {"effect": "ao", "frames": 3}}: the ladder of an effect at the session's view.
+  struct Ladder {
+    std::string effect;
+    uint32_t frames = 3;
+  };
+  std::optional<Ladder> ladder;
 };
 
 // A refused message. seq: the message's seq when it had a valid one (the reply names it, and the

@@ -23,6 +23,8 @@
 #include <deque>
 #include <nlohmann/json.hpp>
 
+#include "image_encode.h"
+#include "ladder.h"
 #include "server_impl.h"
 #include "stream_messages.h"
 
@@ -216,6 +218,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         ++*generation_;      // a refinement job still queued does nothing
       }
       if (u.pick) pick_ = Pick{u.seq, u.pick->first, u.pick->second};  // the newest pick replaces one not yet run
+      if (u.ladder) ladder_ = LadderAsk{u.seq, u.ladder->effect, u.ladder->frames};  // likewise
       maybe_render();
     } catch (const StreamMessageError& e) {
       if (e.seq) received_seq_ = *e.seq;  // a refused message still uses up its seq
@@ -259,6 +262,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       if (!queued) in_flight_ = false;
       return;
     }
+    if (ladder_) return run_ladder(params);
     if (!dirty_) return maybe_refine(params);
     dirty_ = false;
     in_flight_ = true;
@@ -360,6 +364,69 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     if (!queued) in_flight_ = false;
   }
 
+  // The ladder of an effect at the session's view, as GET /v1/ladder measures it: a
+  // {"type":"ladder_progress"} message after the reference and after each rung (a ladder takes
+  // seconds), then {"type":"ladder"} with the JSON of /v1/ladder, its SVG chart and a heat map
+  // per rung (PNG data URLs, encoded off the render thread). Frames wait meanwhile.
+  void run_ladder(const protocol::RenderParams& params) {
+    LadderAsk lk = *ladder_;
+    ladder_.reset();
+    in_flight_ = true;
+    auto self = shared_from_this();
+    auto exec = ws_.get_executor();
+    Server::Impl* srv = &server_;
+    bool queued = server_.queue->push([self, exec, srv, params, lk, who = who_](Renderer& r) {
+      auto send = [self, exec](const json& j, bool last) {
+        net::post(exec, [self, text = protocol::json_text(j), last] { self->send_text(text, last); });
+      };
+      try {
+        auto progress = [&](const LadderStep& s) {
+          json p = {{"type", "ladder_progress"}, {"seq", lk.seq}, {"effect", lk.effect}, {"step", s.name},
+                    {"done", s.done}, {"total", s.total}, {"elapsed_ms", s.elapsed_ms}};
+          send(p, false);
+        };
+        LadderResult l = srv->service->ladder(r, params, lk.effect, lk.frames, who, progress);
+        srv->queue->then([send, l = std::move(l), lk] {
+          try {
+            json j = protocol::ladder_json(l);
+            j["type"] = "ladder";
+            j["seq"] = lk.seq;
+            j["svg"] = protocol::ladder_svg(l);
+            float top = protocol::ladder_heat_top(l);
+            j["heat_top"] = top;
+            json maps = json::object();
+            for (auto& rung : l.rungs)
+              if (rung.abs_error.size() == size_t(l.width) * l.height)
+                maps[rung.rung] = "data:image/png;base64," + base64(encode_png(protocol::ladder_heat_map(rung, top).data(), l.width, l.height));
+            j["heat_maps"] = maps;
+            send(j, true);
+          } catch (const std::exception& e) {
+            send(error_message(lk.seq, 500, std::string("the ladder's answer could not be encoded: ") + e.what()), true);
+          }
+        });
+      } catch (const Problem& p) {
+        send(error_message(lk.seq, p.status, p.detail()), true);
+      } catch (const std::exception& e) {
+        send(error_message(lk.seq, 500, e.what()), true);
+      }
+    });
+    if (!queued) in_flight_ = false;
+  }
+
+  static std::string base64(const std::vector<uint8_t>& in) {
+    static const char* k = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+    std::string out;
+    out.reserve((in.size() + 2) / 3 * 4);
+    for (size_t i = 0; i < in.size(); i += 3) {
+      uint32_t v = uint32_t(in[i]) << 16 | (i + 1 < in.size() ? uint32_t(in[i + 1]) << 8 : 0) | (i + 2 < in.size() ? in[i + 2] : 0);
+      out += k[v >> 18 & 63];
+      out += k[v >> 12 & 63];
+      out += i + 1 < in.size() ? k[v >> 6 & 63] : '=';
+      out += i + 2 < in.size() ? k[v & 63] : '=';
+    }
+    return out;
+  }
+
   // A refinement that stopped short of its cap (refine lowered, a view that cannot be refined, a
   // failed sample) frees its sums now, not when the session closes: 40 bytes a pixel.
   void release_sums() {
@@ -435,6 +502,11 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     int64_t seq;
     uint32_t x, y;
   };
+  struct LadderAsk {
+    int64_t seq;
+    std::string effect;
+    uint32_t frames;
+  };
 
   websocket::stream<beast::tcp_stream> ws_;
   net::steady_timer idle_timer_;
@@ -460,6 +532,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   bool closed_ = false;
   bool writing_ = false;
   std::optional<Pick> pick_;
+  std::optional<LadderAsk> ladder_;
   std::deque<Outgoing> writes_;
   // Refinement: the samples of the resting view, kept and used on the render thread only; the
   // generation counts state changes, so that a job of an older state does nothing.

@@ -455,6 +455,52 @@ TEST(Stream, EffectsMessagesAndTheFrameHeader) {
   ws.close();
 }
 
+// {"ladder": {...}}: the ladder of an effect at the session's view, with a progress message
+// after each step, then the result: every rung measured, the SVG chart and a heat map per rung.
+// A bad ladder message is refused and the session goes on rendering.
+TEST(Stream, TheLadderAtTheSessionsView) {
+  std::string id = store(configurator_scene());
+  client::WsClient ws(port(), stream_target(id, 48));
+  ws.read_fresh_frame();
+  ws.send({{"seq", 1}, {"ladder", {{"effect", "ao"}, {"frames", 1}}}});
+  std::vector<json> steps;
+  json done;
+  for (;;) {
+    auto m = ws.read();
+    if (!m.text) continue;
+    json j = m.json();
+    if (j["type"] == "ladder_progress") steps.push_back(j);
+    if (j["type"] == "ladder" || j["type"] == "error") {
+      done = j;
+      break;
+    }
+  }
+  ASSERT_EQ(done["type"], "ladder") << done.dump();
+  EXPECT_EQ(done["seq"], 1);
+  EXPECT_EQ(done["width"], 48);
+  ASSERT_FALSE(done["rungs"].empty());
+  ASSERT_EQ(steps.size(), done["rungs"].size() + 1);  // the reference, then each rung
+  for (size_t i = 0; i < steps.size(); ++i) {
+    EXPECT_EQ(steps[i]["done"], i + 1);
+    EXPECT_EQ(steps[i]["total"], steps.size());
+  }
+  EXPECT_EQ(done["svg"].get<std::string>().rfind("<svg", 0), 0u);
+  for (auto& r : done["rungs"]) {
+    std::string map = done["heat_maps"].value(r["rung"].get<std::string>(), "");
+    EXPECT_EQ(map.rfind("data:image/png;base64,iVBORw0KGgo", 0), 0u) << r["rung"];  // a PNG's signature
+  }
+  ws.send({{"seq", 2}, {"ladder", {{"effect", "nope"}}}});
+  auto err = ws.read_type("error");
+  EXPECT_EQ(err["seq"], 2);
+  EXPECT_NE(err["detail"].get<std::string>().find("nope"), std::string::npos) << err.dump();
+  ws.send({{"seq", 3}, {"ladder", {{"effect", "ao"}, {"frames", 0}}}});
+  EXPECT_EQ(ws.read_type("error")["seq"], 3);
+  ws.send({{"seq", 4}, {"camera", {{"orbit", {{"yaw", 10}, {"pitch", 10}, {"distance", 3}}}}}});
+  auto [head, img] = ws.read_fresh_frame();
+  EXPECT_EQ(head["seq"], 4);
+  ws.close();
+}
+
 namespace {
 // An equirectangular image as a Radiance HDR or OpenEXR file's bytes: `value` everywhere, and
 // optionally one bad texel.

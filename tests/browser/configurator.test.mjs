@@ -231,6 +231,23 @@ try {
   await frameAfter(await sentSeq());
   assert.equal(await page.isHidden("#legend"), true, "no legend over the colour");
 
+  // The ladder panel at this view: progress while it runs, then the server's chart with one
+  // point per rung, and the table with a heat map per rung.
+  await page.click("#ladder-panel summary");
+  await page.selectOption("#ladder-effect", "shadows");
+  await page.fill("#ladder-frames", "1");
+  await page.click("#ladder-run");
+  await page.waitForFunction(() => window.showroom.lastLadder, null, { timeout: 240000 });
+  const ladder = await page.evaluate(() => window.showroom.lastLadder);
+  assert.equal(ladder.effect, "shadows");
+  const steps = await page.evaluate(() => window.showroom.ladderSteps);
+  assert.equal(steps, ladder.rungs.length + 1, "a progress message per step was shown");
+  assert.equal(await page.$$eval("#ladder-chart svg circle", cs => cs.length), ladder.rungs.length, "one point per rung");
+  assert.equal(await page.$$eval("#ladder-table tr", rs => rs.length), ladder.rungs.length + 1);
+  const heat = await page.$$eval("#ladder-table img", is => is.map(i => i.src.slice(0, 22)));
+  assert.deepEqual(heat, ladder.rungs.map(() => "data:image/png;base64,"));
+  assert.equal(await page.isDisabled("#ladder-run"), false);
+
   // A refused message: the server's error text appears in the page.
   await page.evaluate(() => window.showroom.send({ effects: { ao: "bogus" } }));
   await page.waitForFunction(() => document.getElementById("status").className === "error", null, { timeout: 30000 });
@@ -244,7 +261,8 @@ try {
   assert.equal(health.validation.messages, 0, "the daemon's validation layer stayed quiet");
   console.log(`ok: frames ${state.frames}, variant diff ${diff.toFixed(2)}, picked ${pick.name}, ` +
               `budget 0.5 ms ran ${JSON.stringify(cheap.effects)}, tonemap diff ${toneDiff.toFixed(2)}, ` +
-              `depth legend ${legend.min.toFixed(4)}..${legend.max.toFixed(4)} (EXR ${zmin.toFixed(4)}..${zmax.toFixed(4)})`);
+              `depth legend ${legend.min.toFixed(4)}..${legend.max.toFixed(4)} (EXR ${zmin.toFixed(4)}..${zmax.toFixed(4)}), ` +
+              `shadows ladder of ${ladder.rungs.length} rungs (reference ${(ladder.reference.ms / 1000).toFixed(1)} s)`);
 } catch (e) {
   failed = true;
   console.error("FAIL:", e);
