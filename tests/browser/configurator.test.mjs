@@ -2,8 +2,10 @@
 // with the validation layer: the page loads, a frame appears, switching a variant changes the
 // picture, dragging orbits, a click picks a part and shows its name; the quality and rung menus
 // list what the server reports, choosing a rung changes the passes shown, a small budget makes
-// the server pick cheaper rungs, a set-up option changes the picture, and a refused message
-// shows its error in the page.
+// the server pick cheaper rungs, a set-up option changes the picture, the depth AOV's legend
+// matches the depth EXR, the ladder panel shows a point per rung, an uploaded environment is
+// chosen and changes the picture, keys orbit, the frame follows the window, and a refused
+// message shows its error in the page.
 //   node tests/browser/configurator.test.mjs /path/to/showroomd
 import { spawn } from "node:child_process";
 import assert from "node:assert/strict";
@@ -84,6 +86,16 @@ function exrChannel(buffer, wanted) {
   return out;
 }
 
+// A Radiance .hdr of one colour, flat (not run-length) scanlines of RGBE texels.
+function radianceHdr(w, h, rgb) {
+  const m = Math.max(...rgb), e = Math.ceil(Math.log2(m) + 1e-6), scale = 256 / 2 ** e;
+  const texel = [...rgb.map(c => Math.floor(c * scale)), e + 128];
+  const head = Buffer.from(`#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n-Y ${h} +X ${w}\n`, "latin1");
+  const body = Buffer.alloc(w * h * 4);
+  for (let i = 0; i < w * h; ++i) body.set(texel, i * 4);
+  return Buffer.concat([head, body]);
+}
+
 const { proc, url } = await startDaemon();
 let browser;
 let failed = false;
@@ -160,15 +172,23 @@ try {
   const sentSeq = () => page.evaluate(() => window.showroom.lastSent);
   await frameAfter(await sentSeq());
   const balanced = await page.evaluate(() => window.showroom.lastFrame);
+  await page.waitForFunction(() => document.getElementById("view").complete);
+  const hbaoImage = await imageStats(page);
 
   // Choosing a rung: the frame runs it, and the page shows it among the effects and the passes.
   await page.selectOption("#effect-ao", "ssao");
   await frameAfter(await sentSeq());
   const ssao = await page.evaluate(() => window.showroom.lastFrame);
+  await page.waitForFunction(() => document.getElementById("view").complete);
+  await new Promise(r => setTimeout(r, 200));
+  const rungDiff = meanDiff(hbaoImage, await imageStats(page));
+  assert.ok(rungDiff > 0.05, `ao:ssao changes the frame (mean abs diff ${rungDiff.toFixed(3)})`);
   assert.equal(ssao.effects.ao, "ssao", JSON.stringify(ssao.effects));
   assert.ok((await page.textContent("#ran")).includes("ao=ssao"), await page.textContent("#ran"));
-  const barPasses = await page.$$eval("#bar span", ss => ss.map(s => s.dataset.pass));
-  assert.deepEqual(barPasses, ssao.passes.map(p => p.name), "the bar shows the frame's passes");
+  // Read together: a refined frame may have come since.
+  const [shownPasses, barPasses] = await page.evaluate(() => [window.showroom.lastFrame.passes.map(p => p.name),
+                                                              [...document.querySelectorAll("#bar span")].map(s => s.dataset.pass)]);
+  assert.deepEqual(barPasses, shownPasses, "the bar shows the shown frame's passes");
   assert.notDeepEqual(ssao.passes.map(p => p.name).filter(n => n.startsWith("ao.")),
                       balanced.passes.map(p => p.name).filter(n => n.startsWith("ao.")), "ssao runs other passes than hbao");
   await page.selectOption("#effect-ao", "auto");
@@ -248,6 +268,37 @@ try {
   assert.deepEqual(heat, ladder.rungs.map(() => "data:image/png;base64,"));
   assert.equal(await page.isDisabled("#ladder-run"), false);
 
+  // An environment uploaded from the page: it joins the menu, is chosen, and changes the picture.
+  await page.waitForFunction(() => document.getElementById("view").complete);
+  const studio = await imageStats(page);
+  await page.setInputFiles("#env-upload", { name: "red.hdr", mimeType: "image/vnd.radiance", buffer: radianceHdr(16, 8, [4, 0.2, 0.2]) });
+  await page.waitForFunction(() => document.getElementById("opt-env").value.length === 40, null, { timeout: 30000 });
+  const envId = await page.$eval("#opt-env", s => s.value);
+  const listed = (await (await fetch(url + "/v1/environments")).json()).map(e => e.id);
+  assert.ok(listed.includes(envId), `the uploaded environment ${envId} is stored`);
+  await frameAfter(await sentSeq());
+  await page.waitForFunction(() => document.getElementById("view").complete);
+  await new Promise(r => setTimeout(r, 200));
+  const red = await imageStats(page);
+  const envDiff = meanDiff(studio, red);
+  assert.ok(envDiff > 0.5, `the red environment changes the picture (mean abs diff ${envDiff.toFixed(3)})`);
+
+  // The arrow keys orbit, + zooms: new frames.
+  await page.evaluate(() => document.activeElement && document.activeElement.blur());
+  const yaw = await page.evaluate(() => window.showroom.orbit.yaw), dist = await page.evaluate(() => window.showroom.orbit.distance);
+  await page.keyboard.press("ArrowLeft");
+  await page.keyboard.press("+");
+  await frameAfter(await sentSeq());
+  const moved = await page.evaluate(() => window.showroom.orbit);
+  assert.ok(moved.yaw !== yaw && moved.distance < dist, `keys orbit and zoom: ${JSON.stringify(moved)}`);
+
+  // The frame follows the window: a smaller viewport, a smaller frame (a size message).
+  await page.setViewportSize({ width: 760, height: 520 });
+  await page.waitForFunction(() => window.showroom.lastFrame.width !== 512, null, { timeout: 60000 });
+  const resized = await page.evaluate(() => window.showroom.lastFrame);
+  const area = await page.evaluate(() => [document.querySelector("main").clientWidth, document.querySelector("main").clientHeight]);
+  assert.ok(resized.width <= area[0] && resized.height <= area[1] && resized.width > 256, `${resized.width}x${resized.height} in ${area}`);
+
   // A refused message: the server's error text appears in the page.
   await page.evaluate(() => window.showroom.send({ effects: { ao: "bogus" } }));
   await page.waitForFunction(() => document.getElementById("status").className === "error", null, { timeout: 30000 });
@@ -262,7 +313,8 @@ try {
   console.log(`ok: frames ${state.frames}, variant diff ${diff.toFixed(2)}, picked ${pick.name}, ` +
               `budget 0.5 ms ran ${JSON.stringify(cheap.effects)}, tonemap diff ${toneDiff.toFixed(2)}, ` +
               `depth legend ${legend.min.toFixed(4)}..${legend.max.toFixed(4)} (EXR ${zmin.toFixed(4)}..${zmax.toFixed(4)}), ` +
-              `shadows ladder of ${ladder.rungs.length} rungs (reference ${(ladder.reference.ms / 1000).toFixed(1)} s)`);
+              `shadows ladder of ${ladder.rungs.length} rungs (reference ${(ladder.reference.ms / 1000).toFixed(1)} s), ` +
+              `env diff ${envDiff.toFixed(2)}, resized to ${resized.width}x${resized.height}, ssao diff ${rungDiff.toFixed(2)}`);
 } catch (e) {
   failed = true;
   console.error("FAIL:", e);
