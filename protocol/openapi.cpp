@@ -59,9 +59,16 @@ nlohmann::json openapi_document(const Limits& limits) {
     if (!o.stream_only) render_params.push_back(parameter(o, limits));
     if (o.stream_url) stream_params.push_back(parameter(o, limits));
     if (o.stream_message) {
+      // A message takes the query text as a JSON string, or a number as written, and `effects`
+      // an object too ({"ao": "hbao-8"}); budget_ms takes "off".
       json m = parameter(o, limits);
       m.erase("in");
       m.erase("required");
+      json as_text = {{"type", "string"}, {"description", "the query parameter's text"}};
+      if (o.kind == OptionSpec::Kind::map)
+        m["schema"] = {{"oneOf", {m["schema"], {{"type", "object"}, {"additionalProperties", {{"type", "string"}}}}}}};
+      else if (m["schema"].value("type", "") != "string")
+        m["schema"] = {{"oneOf", {m["schema"], as_text}}};
       stream_messages.push_back(m);
     }
   }

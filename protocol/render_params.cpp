@@ -313,8 +313,11 @@ std::vector<OptionSpec> make_options() {
        },
        [](const RenderParams& p) -> std::optional<std::string> {
          std::string s;
+         // An effect named only to be the quality's (auto) stays named, so that an unknown name is
+         // still refused after a round trip; one that only carries parameters is left out.
          for (auto& [name, e] : p.effects)
-           if (!e.enabled || !e.rung.empty()) s += (s.empty() ? "" : ",") + name + ":" + (e.enabled ? e.rung : "off");
+           if (!e.enabled || !e.rung.empty() || e.params.empty())
+             s += (s.empty() ? "" : ",") + name + ":" + (!e.enabled ? "off" : e.rung.empty() ? "auto" : e.rung);
          return s.empty() ? std::nullopt : std::optional<std::string>(s);
        }});
   add({"budget_ms", Kind::number, 0.001, 1e6, {}, "",

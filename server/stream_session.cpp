@@ -161,7 +161,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     idle_timer_.expires_after(timeout / 4);
     idle_timer_.async_wait([self = shared_from_this(), timeout](beast::error_code ec) {
       if (ec || self->closed_) return;
-      if (std::chrono::steady_clock::now() - self->last_message_ >= timeout)
+      // A ladder takes as long as it takes: the client waits on it, silent.
+      if (!self->ladder_running_ && std::chrono::steady_clock::now() - self->last_message_ >= timeout)
         return self->close(websocket::close_code::policy_error, "no message for " + std::to_string(timeout.count()) + " ms");
       self->watch_idle();
     });
@@ -176,6 +177,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   }
   void send_close() {
     closed_ = true;
+    *gone_ = true;
     idle_timer_.cancel();
     // The peer's answering close frame is waited for briefly: a drain should not hang on a peer
     // that stopped reading.
@@ -190,6 +192,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   void on_read(beast::error_code ec) {
     if (ec) {  // closed, timed out or broken: the session ends when its last handler returns
       closed_ = true;
+      *gone_ = true;
       idle_timer_.cancel();
       return;
     }
@@ -371,46 +374,78 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   void run_ladder(const protocol::RenderParams& params) {
     LadderAsk lk = *ladder_;
     ladder_.reset();
-    in_flight_ = true;
     auto self = shared_from_this();
     auto exec = ws_.get_executor();
     Server::Impl* srv = &server_;
-    bool queued = server_.queue->push([self, exec, srv, params, lk, who = who_](Renderer& r) {
-      auto send = [self, exec](const json& j, bool last) {
-        net::post(exec, [self, text = protocol::json_text(j), last] { self->send_text(text, last); });
-      };
-      try {
-        auto progress = [&](const LadderStep& s) {
-          json p = {{"type", "ladder_progress"}, {"seq", lk.seq}, {"effect", lk.effect}, {"step", s.name},
-                    {"done", s.done}, {"total", s.total}, {"elapsed_ms", s.elapsed_ms}};
-          send(p, false);
-        };
-        LadderResult l = srv->service->ladder(r, params, lk.effect, lk.frames, who, progress);
-        srv->queue->then([send, l = std::move(l), lk] {
+    std::shared_ptr<std::atomic<bool>> gone = gone_;
+    // Admitted as GET /v1/ladder is: the frames it renders and the errors it keeps.
+    uint64_t bytes = 2 * estimate_frame_bytes(params.frame_settings());
+    auto admitted = server_.queue->admit(
+        [self, exec, srv, params, lk, gone, who = who_](Renderer& r) {
+          if (*gone) return;  // the client left while it waited
+          auto send = [self, exec](const json& j, bool last) {
+            net::post(exec, [self, text = protocol::json_text(j), last] {
+              if (last) self->ladder_running_ = false;
+              self->send_text(text, last);
+            });
+          };
+          struct Left {};  // the client left mid-ladder: the rest is not measured
           try {
-            json j = protocol::ladder_json(l);
-            j["type"] = "ladder";
-            j["seq"] = lk.seq;
-            j["svg"] = protocol::ladder_svg(l);
-            float top = protocol::ladder_heat_top(l);
-            j["heat_top"] = top;
-            json maps = json::object();
-            for (auto& rung : l.rungs)
-              if (rung.abs_error.size() == size_t(l.width) * l.height)
-                maps[rung.rung] = "data:image/png;base64," + base64(encode_png(protocol::ladder_heat_map(rung, top).data(), l.width, l.height));
-            j["heat_maps"] = maps;
-            send(j, true);
+            auto progress = [&](const LadderStep& s) {
+              if (*gone) throw Left{};
+              send({{"type", "ladder_progress"}, {"seq", lk.seq}, {"effect", lk.effect}, {"step", s.name},
+                    {"done", s.done}, {"total", s.total}, {"elapsed_ms", s.elapsed_ms}},
+                   false);
+            };
+            LadderResult l = srv->service->ladder(r, params, lk.effect, lk.frames, who, progress);
+            srv->queue->then([send, l = std::move(l), lk] {
+              try {
+                json j = protocol::ladder_json(l);
+                j["type"] = "ladder";
+                j["seq"] = lk.seq;
+                j["svg"] = protocol::ladder_svg(l);
+                float top = protocol::ladder_heat_top(l);
+                j["heat_top"] = top;
+                json maps = json::object();
+                for (auto& rung : l.rungs)
+                  if (rung.abs_error.size() == size_t(l.width) * l.height) maps[rung.rung] = heat_map_url(rung, l.width, l.height, top);
+                j["heat_maps"] = maps;
+                send(j, true);
+              } catch (const std::exception& e) {
+                send(error_message(lk.seq, 500, std::string("the ladder's answer could not be encoded: ") + e.what()), true);
+              }
+            });
+          } catch (const Left&) {
+            return;
+          } catch (const Problem& p) {
+            send(error_message(lk.seq, p.status, p.detail()), true);
           } catch (const std::exception& e) {
-            send(error_message(lk.seq, 500, std::string("the ladder's answer could not be encoded: ") + e.what()), true);
+            send(error_message(lk.seq, 500, e.what()), true);
           }
-        });
-      } catch (const Problem& p) {
-        send(error_message(lk.seq, p.status, p.detail()), true);
-      } catch (const std::exception& e) {
-        send(error_message(lk.seq, 500, e.what()), true);
+        },
+        bytes);
+    if (admitted != RenderQueue::Admit::ok)
+      return error(lk.seq, 503,
+                   admitted == RenderQueue::Admit::stopping ? "the daemon is shutting down"
+                                                            : "the render queue is full or over its memory (--max-queue-mb): ask again shortly");
+    in_flight_ = true;
+    ladder_running_ = true;
+  }
+
+  // A rung's heat map as a PNG data URL, at most 256 pixels on its longer side: each texel the
+  // largest error of the pixels it covers, so that a one-pixel error still shows (the page shows
+  // them small; a full-size map of a 4K frame would be megabytes a rung).
+  static std::string heat_map_url(const LadderRung& rung, uint32_t w, uint32_t h, float top) {
+    const uint32_t k = std::max(1u, (std::max(w, h) + 255) / 256), tw = (w + k - 1) / k, th = (h + k - 1) / k;
+    LadderRung small;
+    small.abs_error.assign(size_t(tw) * th, 0.0f);
+    for (uint32_t y = 0; y < h; ++y)
+      for (uint32_t x = 0; x < w; ++x) {
+        float& t = small.abs_error[size_t(y / k) * tw + x / k];
+        float e = rung.abs_error[size_t(y) * w + x];
+        t = std::isfinite(e) ? std::max(t, e) : top;
       }
-    });
-    if (!queued) in_flight_ = false;
+    return "data:image/png;base64," + base64(encode_png(protocol::ladder_heat_map(small, top).data(), tw, th));
   }
 
   static std::string base64(const std::vector<uint8_t>& in) {
@@ -445,6 +480,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     // sends bad messages faster than it reads. Beyond this it is closed.
     if (writes_.size() >= 256) {
       closed_ = true;
+      *gone_ = true;
       beast::get_lowest_layer(ws_).close();
       return;
     }
@@ -487,6 +523,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       self->owe_image_ = done.continues;
       if (ec) {
         self->closed_ = true;
+        *self->gone_ = true;
         self->writing_ = false;
         return;
       }
@@ -533,6 +570,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   bool writing_ = false;
   std::optional<Pick> pick_;
   std::optional<LadderAsk> ladder_;
+  bool ladder_running_ = false;
+  // Set when the session ends: a ladder queued or running for it stops (read on the render thread).
+  std::shared_ptr<std::atomic<bool>> gone_ = std::make_shared<std::atomic<bool>>(false);
   std::deque<Outgoing> writes_;
   // Refinement: the samples of the resting view, kept and used on the render thread only; the
   // generation counts state changes, so that a job of an older state does nothing.

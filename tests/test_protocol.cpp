@@ -277,6 +277,16 @@ TEST(Options, TheTableDrivesParsingAndTheErrors) {
     for (auto& o : render_options()) EXPECT_NE(e.detail().find(o.name), std::string::npos) << o.name;
   }
   EXPECT_NE(options_usage().find("--tonemap aces|pbr-neutral|linear"), std::string::npos) << options_usage();
+  // auto is the quality's rung and survives a round trip, so that an unknown effect named with it
+  // is still refused where the query lands; budget_ms=off drops a budget.
+  RenderParams a = RenderParams::from_query({{"effects", "ao:ssao,foo:auto"}}, Limits{});
+  EXPECT_EQ(a.to_query().at("effects"), "ao:ssao,foo:auto");
+  EXPECT_TRUE(a.effects.at("foo").enabled);
+  EXPECT_TRUE(a.effects.at("foo").rung.empty());
+  RenderParams b = RenderParams::from_query({{"budget_ms", "20"}}, Limits{});
+  find_option("budget_ms")->apply(b, "off", Limits{});
+  EXPECT_FALSE(b.budget_ms.has_value());
+  EXPECT_FALSE(b.to_query().count("budget_ms"));
 }
 
 // The README's parameter table names exactly the options of the table.
