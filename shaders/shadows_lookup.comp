@@ -66,13 +66,20 @@ void store(ivec2 px, float visibility, float path) {
   if (THICKNESS) imageStore(thickness_out, px, vec4(path));
 }
 
+// A map texel's size at P (world units): a perspective map's texels grow with the distance
+// along the light's axis (clip w).
+float texel_at(vec3 P) { return sh.params.w * (PERSPECTIVE ? max((sh.light * vec4(P, 1.0)).w, 0.0) : 1.0); }
+// tan of the angle between the normal and the light, capped so a grazing receiver is not pushed
+// through walls.
+float slope_of(float n_l) { return min(sqrt(max(1.0 - n_l * n_l, 0.0)) / max(abs(n_l), 1e-3), 8.0); }
+
 // The light's path to P through what lies before it (towards L), in world units, from the map's
 // first surface there; -1 outside the map, or where that surface is P's own (within the bias: a
 // thin sheet, or a sheet whose back the map does not hold), so the material's thickness serves.
 // Looked up from P moved a texel inside, as Jimenez et al. shrink it, so that near a silhouette
 // the map's texel is still the object's.
 float path_through(vec3 P, vec3 N, vec3 L, float n_l) {
-  float texel = sh.params.w * (PERSPECTIVE ? max((sh.light * vec4(P, 1.0)).w, 0.0) : 1.0);
+  float texel = texel_at(P);
   vec4 cq = sh.light * vec4(P - N * (sh.params.x * texel), 1.0), cp = sh.light * vec4(P, 1.0);
   vec2 lq = cq.xy / cq.w;
   float range = max(sh.to_light.w, 1e-30);
@@ -84,7 +91,7 @@ float path_through(vec3 P, vec3 N, vec3 L, float n_l) {
   // A perspective map's d runs along its axis (clip w); the path runs along L.
   float along = PERSPECTIVE ? abs(dot(vec3(sh.light[0][3], sh.light[1][3], sh.light[2][3]), L)) : 1.0;
   float path = (d - d_map) * range / max(along, 1e-6);
-  float slope = min(sqrt(max(1.0 - n_l * n_l, 0.0)) / max(abs(n_l), 1e-3), 8.0);
+  float slope = slope_of(n_l);
   return path > 2.0 * texel * (1.0 + slope) && path < 3.4e38 ? path : -1.0;
 }
 
@@ -104,11 +111,9 @@ void main() {
     store(px, 0.0, THICKNESS ? path_through(P, N, L, n_l) : -1.0);
     return;
   }
-  // Normal offset grows as the light grazes the surface; the depth bias follows the slope
-  // (tan of the angle to the light), capped so a grazing receiver is not pushed through walls.
-  // A perspective map's texels grow with the distance along the light's axis (clip w).
-  float texel = sh.params.w * (PERSPECTIVE ? max((sh.light * vec4(P, 1.0)).w, 0.0) : 1.0);
-  float slope = min(sqrt(max(1.0 - n_l * n_l, 0.0)) / max(abs(n_l), 1e-3), 8.0);
+  // Normal offset grows as the light grazes the surface; the depth bias follows the slope.
+  float texel = texel_at(P);
+  float slope = slope_of(n_l);
   vec3 Q = P + N * (sh.params.x * texel * (1.0 + (1.0 - abs(n_l))));
   vec4 clip = sh.light * vec4(Q, 1.0);
   vec3 lp = clip.xyz / clip.w;
