@@ -3,6 +3,7 @@
 // their parameters, when the scene calls for it, and the passes it adds; plus one line in
 // registry.cpp. The render path asks the registry at each stage of the frame; nothing else
 // names an effect.
+#include <functional>
 #include <map>
 #include <memory>
 #include <optional>
@@ -140,6 +141,10 @@ VkRect2D pixel_rect(glm::vec2 lo, glm::vec2 hi, uint32_t w, uint32_t h);
 // Whether a world box may show through `view_proj`: not all of its corners beyond one clip plane
 // (or behind the eye).
 bool box_in_view(glm::vec3 lo, glm::vec3 hi, const glm::mat4& view_proj);
+
+// How many of the frame's opaque draws may show and have a material that `wanted` picks: what
+// calls an effect for (sss: a scattering material in view).
+size_t opaque_draws_in_view(const passes::FrameSetup& f, const std::function<bool(uint32_t material)>& wanted);
 
 // A parameter the request gave an effect (ao_radius: "ao", "radius"), or `fallback`.
 double effect_param(const FrameSettings& settings, const std::string& effect, const std::string& name, double fallback);

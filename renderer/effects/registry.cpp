@@ -1,5 +1,6 @@
 // The effect registry: one line per effect. Each effect's file defines make_<name>().
 #include "effects/effect.h"
+#include "gpu_scene.h"
 
 #include <algorithm>
 
@@ -106,6 +107,17 @@ bool box_in_view(glm::vec3 lo, glm::vec3 hi, const glm::mat4& view_proj) {
   for (int k : outside)
     if (k == 8) return false;
   return true;
+}
+
+size_t opaque_draws_in_view(const passes::FrameSetup& f, const std::function<bool(uint32_t material)>& wanted) {
+  if (!f.gpu) return 0;
+  const glm::mat4 view_proj = f.view.proj * f.view.view;
+  size_t n = 0;
+  for (uint32_t i : f.opaque_draws) {
+    const scene::Draw& d = f.gpu->scene().draws[i];
+    n += wanted(f.draw_material[i]) && box_in_view(d.bounds_min, d.bounds_max, view_proj);
+  }
+  return n;
 }
 
 VkRect2D pixel_rect(glm::vec2 lo, glm::vec2 hi, uint32_t w, uint32_t h) {

@@ -291,12 +291,7 @@ class ShadowsEffect : public Effect {
   // Whether an opaque draw in view lets back light through: the lighting then wants the light's
   // path through it (shadow.thickness).
   static bool back_lit_in_view(const passes::FrameSetup& f) {
-    const glm::mat4 view_proj = f.view.proj * f.view.view;
-    for (uint32_t i : f.opaque_draws) {
-      const scene::Draw& d = f.gpu->scene().draws[i];
-      if (f.gpu->back_lit(f.draw_material[i]) && box_in_view(d.bounds_min, d.bounds_max, view_proj)) return true;
-    }
-    return false;
+    return opaque_draws_in_view(f, [&](uint32_t m) { return f.gpu->back_lit(m); }) > 0;
   }
 
   // vsm-soft's mip chain of the moments, four levels per pass.

@@ -108,14 +108,7 @@ class SssEffect : public Effect {
  private:
   // How many opaque draws of a material whose profile blurs may show.
   static size_t scattering_in_view(const passes::FrameSetup& f) {
-    if (!f.gpu) return 0;
-    const glm::mat4 view_proj = f.view.proj * f.view.view;
-    size_t n = 0;
-    for (uint32_t i : f.opaque_draws) {
-      const scene::Draw& d = f.gpu->scene().draws[i];
-      n += f.gpu->scatters(f.draw_material[i]) && box_in_view(d.bounds_min, d.bounds_max, view_proj);
-    }
-    return n;
+    return opaque_draws_in_view(f, [&](uint32_t m) { return f.gpu->scatters(m); });
   }
 
   passes::ComputePass blur_, reference_;
