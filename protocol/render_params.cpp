@@ -178,6 +178,12 @@ MaterialOverride MaterialOverride::from_json(const nlohmann::json& j, uint32_t m
   return o;
 }
 
+bool is_effect_token(const std::string& t) {
+  return !t.empty() && t.size() <= 64 && std::all_of(t.begin(), t.end(), [](char c) {
+    return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' || c == '_';
+  });
+}
+
 std::map<std::string, std::string> parse_query_string(const std::string& query) {
   std::map<std::string, std::string> out;
   std::stringstream ss(query);
@@ -287,18 +293,13 @@ std::vector<OptionSpec> make_options() {
        true, true,
        [](RenderParams& p, const std::string& v, const Limits&) {
          for (auto& [name, e] : p.effects) e.enabled = true, e.rung.clear();  // the latest list replaces the last
-         auto token = [](const std::string& t) {
-           return !t.empty() && t.size() <= 64 && std::all_of(t.begin(), t.end(), [](char c) {
-             return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '-' || c == '_';
-           });
-         };
          std::stringstream ss(v);
          std::string item;
          std::vector<std::string> seen;
          while (std::getline(ss, item, ',')) {
            auto colon = item.find(':');
            std::string name = item.substr(0, colon), rung = colon == std::string::npos ? "" : item.substr(colon + 1);
-           if (!token(name) || !token(rung))
+           if (!is_effect_token(name) || !is_effect_token(rung))
              throw bad_request("parameter 'effects' must be a comma list of EFFECT:RUNG, EFFECT:off or EFFECT:auto, like ao:hbao-8, got " +
                                quote(v));
            if (std::find(seen.begin(), seen.end(), name) != seen.end())

@@ -86,6 +86,9 @@ struct RenderParams {
   nlohmann::json to_json() const;
 };
 
+// An effect's or a rung's name as the effects option takes it: 1-64 of a-z, 0-9, '-' and '_'.
+bool is_effect_token(const std::string& t);
+
 // Splits "a=1&b=2" with percent-decoding; a key given twice is a 400.
 std::map<std::string, std::string> parse_query_string(const std::string& query);
 

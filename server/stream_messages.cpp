@@ -135,8 +135,7 @@ StreamUpdate::Ladder parse_ladder(const json& v) {
     throw bad_request("'ladder' must be {\"effect\": NAME, \"frames\": 1..20}");
   StreamUpdate::Ladder l;
   l.effect = v["effect"].get<std::string>();
-  if (l.effect.empty() || l.effect.size() > 64 ||
-      !std::all_of(l.effect.begin(), l.effect.end(), [](char c) { return (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '_' || c == '-'; }))
+  if (!protocol::is_effect_token(l.effect))
     throw bad_request("'ladder' effect must be an effect's name (GET /v1/effects lists them)");
   if (v.contains("frames")) {
     double f = number(v, "frames", 1, 20);
