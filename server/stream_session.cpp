@@ -175,9 +175,14 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     close_reason_ = websocket::close_reason(code, reason.substr(0, 120));
     if (accepted_ && !writing_) send_close();  // else the handshake or the write in progress sends it
   }
-  void send_close() {
+  // The session is over: nothing more is written, and a ladder for it stops.
+  void end() {
     closed_ = true;
     *gone_ = true;
+  }
+
+  void send_close() {
+    end();
     idle_timer_.cancel();
     // The peer's answering close frame is waited for briefly: a drain should not hang on a peer
     // that stopped reading.
@@ -191,8 +196,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
 
   void on_read(beast::error_code ec) {
     if (ec) {  // closed, timed out or broken: the session ends when its last handler returns
-      closed_ = true;
-      *gone_ = true;
+      end();
       idle_timer_.cancel();
       return;
     }
@@ -479,8 +483,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     // Frames are bounded by in_flight_; only error replies can pile up, from a client that
     // sends bad messages faster than it reads. Beyond this it is closed.
     if (writes_.size() >= 256) {
-      closed_ = true;
-      *gone_ = true;
+      end();
       beast::get_lowest_layer(ws_).close();
       return;
     }
@@ -522,8 +525,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       self->writes_.pop_front();
       self->owe_image_ = done.continues;
       if (ec) {
-        self->closed_ = true;
-        *self->gone_ = true;
+        self->end();
         self->writing_ = false;
         return;
       }
