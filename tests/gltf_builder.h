@@ -75,9 +75,10 @@ struct GltfBuilder {
     out["buffers"] = {{{"byteLength", bin.size()}, {"uri", "data:application/octet-stream;base64," + base64(bin)}}};
     return out.dump();
   }
-  std::vector<uint8_t> glb() const {
+  // declared_bytes: the buffer's byteLength when not the BIN chunk's size (a test of a lie).
+  std::vector<uint8_t> glb(uint64_t declared_bytes = 0) const {
     nlohmann::json out = j;
-    out["buffers"] = {{{"byteLength", bin.size()}}};
+    out["buffers"] = {{{"byteLength", declared_bytes ? declared_bytes : bin.size()}}};
     std::string js = out.dump();
     while (js.size() % 4) js += ' ';
     std::vector<uint8_t> b = bin;

@@ -5,6 +5,7 @@
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
+#include <chrono>
 #include <cmath>
 #include <functional>
 #include <limits>
@@ -128,6 +129,62 @@ TEST(GltfImport, BufferViewPastTheEndOfItsBuffer) {
     auto p = protocol::to_problem(err);
     EXPECT_EQ(p.status, 422);
   }
+}
+
+// An image's bufferView past its buffer: tinygltf handed the decoder a pointer past the buffer
+// (offset 2^32 crashed the daemon; smaller ones read past the buffer). Refused at the view's
+// pointer before tinygltf reads a byte, in a .glb and in a .gltf.
+TEST(GltfImport, ImageBufferViewPastItsBufferIsRefusedFirst) {
+  for (uint64_t offset : {uint64_t(4294967296), uint64_t(100000), uint64_t(3273)}) {
+    auto b = quad_scene();
+    std::vector<uint8_t> png = {0x89, 'P', 'N', 'G', 13, 10, 26, 10, 0, 0, 0, 13};
+    int a = b.accessor(png.data(), png.size(), 5121, "SCALAR", png.size());
+    int view = b.j["accessors"][a]["bufferView"];
+    b.j["accessors"].erase(size_t(a));
+    b.j["bufferViews"][view]["byteOffset"] = offset;
+    b.j["images"] = {{{"bufferView", view}, {"mimeType", "image/png"}}};
+    b.j["textures"] = {{{"source", 0}}};
+    b.j["materials"] = {{{"pbrMetallicRoughness", {{"baseColorTexture", {{"index", 0}}}}}}};
+    b.j["meshes"][0]["primitives"][0]["material"] = 0;
+    std::string pointer = "/bufferViews/" + std::to_string(view) + ": spans bytes " + std::to_string(offset);
+    auto glb = b.glb();
+    try {
+      scene::import_gltf(glb, scene::Bundle{}, {});
+      ADD_FAILURE() << "offset " << offset << " accepted";
+    } catch (const RenderError& err) {
+      EXPECT_EQ(protocol::to_problem(err).status, 422);
+      EXPECT_NE(std::string(err.what()).find(pointer), std::string::npos) << err.what();
+    }
+    expect_problem(b.gltf(), 422, pointer);
+  }
+}
+
+TEST(GltfImport, BufferViewsAreCheckedAgainstTheirBuffers) {
+  auto stride = quad_scene();
+  stride.j["bufferViews"][0]["byteStride"] = 2;
+  expect_problem(stride.gltf(), 422, "/bufferViews/0/byteStride");
+  auto buffer = quad_scene();
+  buffer.j["bufferViews"][1]["buffer"] = 3;
+  expect_problem(buffer.gltf(), 422, "/bufferViews/1/buffer");
+  // The GLB's buffer may not claim more than its BIN chunk holds.
+  auto lie = quad_scene();
+  try {
+    scene::import_gltf(lie.glb(lie.bin.size() + 1000), scene::Bundle{}, {});
+    ADD_FAILURE() << "accepted";
+  } catch (const RenderError& err) {
+    EXPECT_NE(std::string(err.what()).find("/buffers/0/byteLength"), std::string::npos) << err.what();
+  }
+}
+
+// Every node listing the same child twice, 40 levels deep: 2^40 paths, which wedged the render
+// thread and grew its memory without bound. A duplicate child is refused at its pointer, at once.
+TEST(GltfImport, DuplicateChildIsRefusedAtItsPointer) {
+  auto b = quad_scene();
+  int first = int(b.j["nodes"].size());
+  for (int k = 0; k < 40; ++k) b.node({{"children", {first + k + 1, first + k + 1}}});
+  b.node({{"mesh", 0}});
+  b.j["scenes"][0]["nodes"].push_back(first);
+  expect_problem(b.gltf(), 422, "/nodes/" + std::to_string(first) + "/children/1: lists nodes[" + std::to_string(first + 1) + "] a second time");
 }
 
 TEST(GltfImport, AccessorNamesMissingBufferView) {

@@ -537,7 +537,7 @@ class Importer {
 namespace {
 // The JSON before tinygltf sees it: nesting depth, the memory its parse and buffers take, and
 // the types of every property (see gltf_schema.h).
-void check_json(std::string_view text, MemoryBudget& budget) {
+void check_json(std::string_view text, std::optional<uint64_t> glb_bin, MemoryBudget& budget) {
   if (text.empty()) return;  // a malformed GLB header: tinygltf says what is wrong
   JsonShape shape = scan_json(text);
   // A parsed JSON value costs about 48 bytes in a DOM; ours here and tinygltf's after it.
@@ -553,6 +553,7 @@ void check_json(std::string_view text, MemoryBudget& budget) {
     }
   }
   check_gltf_schema(doc);
+  check_gltf_structure(doc, glb_bin);
   // Buffers as declared: tinygltf holds each one whole (a copy of the bundle file, the GLB BIN
   // chunk or a decoded data: uri).
   uint64_t buffers = 0;
@@ -568,7 +569,7 @@ Scene import_gltf(std::string_view bytes, const Bundle& bundle, const RenderLimi
   MemoryBudget own(uint64_t(limits.max_request_bytes));
   if (!budget) budget = &own;
   bool binary = bytes.size() >= 4 && bytes.substr(0, 4) == "glTF";
-  check_json(binary ? glb_json_chunk(bytes) : bytes, *budget);
+  check_json(binary ? glb_json_chunk(bytes) : bytes, binary ? glb_bin_chunk_size(bytes) : std::nullopt, *budget);
   LoadContext ctx{&bundle, &limits, budget, {}, {}};
   tinygltf::TinyGLTF loader;
   install_callbacks(loader, ctx);

@@ -1,5 +1,6 @@
 #include "scene/gltf_schema.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <map>
@@ -40,6 +41,17 @@ JsonShape scan_json(std::string_view text) {
     }
   }
   return shape;
+}
+
+std::optional<uint64_t> glb_bin_chunk_size(std::string_view glb) {
+  std::string_view json = glb_json_chunk(glb);
+  if (json.empty()) return std::nullopt;
+  // Chunk 0 is padded to 4 bytes; chunk 1: length, type "BIN\0", data.
+  uint64_t at = 20 + ((uint64_t(json.size()) + 3) & ~uint64_t(3));
+  if (at > glb.size() || glb.size() - at < 8 || glb.substr(size_t(at) + 4, 4) != std::string_view("BIN\0", 4)) return std::nullopt;
+  uint32_t length;
+  std::memcpy(&length, glb.data() + at, 4);
+  return std::min<uint64_t>(length, glb.size() - at - 8);
 }
 
 std::string_view glb_json_chunk(std::string_view glb) {
@@ -285,6 +297,99 @@ void check_object(const nlohmann::json& v, const std::string& kind, const std::s
 }
 
 }  // namespace
+
+void check_gltf_structure(const nlohmann::json& doc, std::optional<uint64_t> glb_bin) {
+  // After check_gltf_schema: every value read here that is present has its type, and indices and
+  // sizes are whole numbers under 2^53, so sums of two cannot overflow 64 bits.
+  static const nlohmann::json empty = nlohmann::json::array();
+  auto list = [&](const char* key) -> const nlohmann::json& {
+    auto it = doc.find(key);
+    return it == doc.end() ? empty : *it;
+  };
+  auto size_of = [](const nlohmann::json& o, const char* key, uint64_t fallback) {
+    auto it = o.find(key);
+    return it == o.end() ? fallback : it->get<uint64_t>();
+  };
+  const nlohmann::json& buffers = list("buffers");
+  const nlohmann::json& views = list("bufferViews");
+  std::vector<uint64_t> buffer_bytes;
+  for (size_t b = 0; b < buffers.size(); ++b) {
+    std::string where = "/buffers/" + std::to_string(b);
+    if (!buffers[b].contains("byteLength")) fail(where, "byteLength is required");
+    uint64_t n = size_of(buffers[b], "byteLength", 0);
+    if (n == 0) fail(where + "/byteLength", "must be at least 1");
+    // The GLB's own buffer (the first, without a uri) is its BIN chunk.
+    if (b == 0 && glb_bin && !buffers[b].contains("uri") && n > *glb_bin)
+      fail(where + "/byteLength", std::to_string(n) + " bytes, but the GLB's BIN chunk holds " + std::to_string(*glb_bin));
+    buffer_bytes.push_back(n);
+  }
+  for (size_t v = 0; v < views.size(); ++v) {
+    const nlohmann::json& view = views[v];
+    std::string where = "/bufferViews/" + std::to_string(v);
+    if (!view.contains("buffer")) fail(where, "buffer is required");
+    if (!view.contains("byteLength")) fail(where, "byteLength is required");
+    uint64_t b = size_of(view, "buffer", 0), offset = size_of(view, "byteOffset", 0), length = size_of(view, "byteLength", 0);
+    if (b >= buffer_bytes.size())
+      fail(where + "/buffer", "names buffers[" + std::to_string(b) + "], but the asset has " + std::to_string(buffer_bytes.size()));
+    if (length == 0) fail(where + "/byteLength", "must be at least 1");
+    if (offset > buffer_bytes[b] || length > buffer_bytes[b] - offset)
+      fail(where, "spans bytes " + std::to_string(offset) + ".." + std::to_string(offset + length) + " of buffers[" +
+                      std::to_string(b) + "], which holds " + std::to_string(buffer_bytes[b]) + " bytes");
+    if (view.contains("byteStride")) {
+      uint64_t stride = size_of(view, "byteStride", 0);
+      if (stride < 4 || stride > 252 || stride % 4) fail(where + "/byteStride", "must be a multiple of 4 from 4 to 252");
+    }
+  }
+  const nlohmann::json& images = list("images");
+  for (size_t i = 0; i < images.size(); ++i) {
+    auto it = images[i].find("bufferView");
+    if (it == images[i].end()) continue;
+    std::string where = "/images/" + std::to_string(i);
+    if (images[i].contains("uri")) fail(where, "has both a uri and a bufferView");
+    if (it->get<uint64_t>() >= views.size())
+      fail(where + "/bufferView", "names bufferViews[" + std::to_string(it->get<uint64_t>()) + "], but the asset has " +
+                                      std::to_string(views.size()));
+  }
+  // The forest: one parent each, each child once, no cycle.
+  const nlohmann::json& nodes = list("nodes");
+  const size_t n = nodes.size();
+  std::vector<int64_t> parent(n, -1);
+  std::pair<std::string, std::string> second;  // the first second parent (or child listed twice): where, what
+  for (size_t i = 0; i < n; ++i) {
+    auto it = nodes[i].find("children");
+    if (it == nodes[i].end()) continue;
+    for (size_t k = 0; k < it->size(); ++k) {
+      uint64_t c = (*it)[k].get<uint64_t>();
+      std::string where = "/nodes/" + std::to_string(i) + "/children/" + std::to_string(k);
+      if (c >= n) fail(where, "names nodes[" + std::to_string(c) + "], but the asset has " + std::to_string(n) + " nodes");
+      if (c == i) fail(where, "nodes[" + std::to_string(c) + "] cannot be its own child");
+      // Reported after cycles, which explain a second parent when there is one.
+      if (parent[c] >= 0 && second.first.empty())
+        second = {where, parent[c] == int64_t(i) ? "lists nodes[" + std::to_string(c) + "] a second time; a node appears once in the forest"
+                                                 : "nodes[" + std::to_string(c) + "] would have two parents, nodes[" +
+                                                       std::to_string(parent[c]) + "] and nodes[" + std::to_string(i) +
+                                                       "]; glTF nodes form a forest"};
+      parent[c] = int64_t(i);
+    }
+  }
+  // One parent each: a chain longer than the node count is a cycle. Each node's chain is walked
+  // once: a node already known to reach a root ends the walk.
+  std::vector<uint8_t> state(n, 0);  // 0 not seen, 1 on the chain being walked, 2 reaches a root
+  std::vector<size_t> chain;
+  for (size_t i = 0; i < n; ++i) {
+    chain.clear();
+    for (size_t at = i;;) {
+      if (state[at] == 2) break;
+      if (state[at] == 1) fail("/nodes/" + std::to_string(at), "is part of a node cycle (each of its ancestors has a parent)");
+      state[at] = 1;
+      chain.push_back(at);
+      if (parent[at] < 0) break;
+      at = size_t(parent[at]);
+    }
+    for (size_t c : chain) state[c] = 2;
+  }
+  if (!second.first.empty()) fail(second.first, second.second);
+}
 
 const std::vector<std::string>& supported_extensions() {
   static const std::vector<std::string> s = {"KHR_lights_punctual",     "KHR_materials_emissive_strength",

@@ -45,9 +45,10 @@ NodeWalk walk_nodes(const tinygltf::Model& m) {
     for (int c : m.nodes[i].children) {
       if (c < 0 || size_t(c) >= n)
         throw invalid_scene(idx("nodes", i) + ".children names nodes[" + std::to_string(c) + "], which does not exist");
-      if (parent[c] >= 0 && size_t(parent[c]) != i && second_parent.empty())
-        second_parent = idx("nodes", c) + " has two parents, nodes[" + std::to_string(parent[c]) + "] and nodes[" +
-                        std::to_string(i) + "]; glTF nodes form a forest";
+      if (parent[c] >= 0 && second_parent.empty())
+        second_parent = size_t(parent[c]) == i ? idx("nodes", i) + ".children lists nodes[" + std::to_string(c) + "] twice"
+                                               : idx("nodes", c) + " has two parents, nodes[" + std::to_string(parent[c]) +
+                                                     "] and nodes[" + std::to_string(i) + "]; glTF nodes form a forest";
       parent[c] = int(i);
     }
   }
@@ -73,7 +74,8 @@ NodeWalk walk_nodes(const tinygltf::Model& m) {
     for (size_t i = 0; i < n; ++i)
       if (parent[i] < 0) roots.push_back(int(i));
   }
-  // The checks above make this a forest: a plain depth-first walk visits each node once.
+  // The checks above make this a forest: a plain depth-first walk visits each node once. Bounded
+  // all the same: a node reached twice is refused, so the walk is never longer than the node count.
   NodeWalk w;
   w.world.assign(n, glm::mat4(1.0f));
   std::vector<bool> seen(n, false);  // a scene may list a root twice
@@ -89,6 +91,8 @@ NodeWalk walk_nodes(const tinygltf::Model& m) {
       w.order.push_back(node);
       const auto& children = m.nodes[node].children;
       for (auto it = children.rbegin(); it != children.rend(); ++it) {  // reversed: visited in glTF order
+        if (seen[*it]) throw invalid_scene(idx("nodes", *it) + " is reached twice in the node forest");
+        seen[*it] = true;
         w.world[*it] = w.world[node] * local_matrix(m.nodes[*it], *it);
         stack.push_back(*it);
       }
