@@ -84,11 +84,13 @@ double parse_number(const std::string& name, const std::string& v) {
 
 // A float parameter in [lo, hi], checked after conversion to float, the type the renderer uses.
 float parse_float(const std::string& name, const std::string& v, double lo, double hi) {
-  float f = float(parse_number(name, v));
-  if (!std::isfinite(f) || f < lo || f > hi)
+  // The range is checked on the number as written, before it is rounded to a float: 1e30 rounds
+  // up to 1.0000000150e30 and 1e-9 down to 9.99999972e-10, and were refused at their own bounds.
+  double d = parse_number(name, v);
+  if (!std::isfinite(d) || d < lo || d > hi)
     throw bad_request("parameter " + quote(name) + " must be in [" + format_number(lo) + ", " + format_number(hi) + "], got " +
                       quote(v));
-  return f;
+  return float(d);
 }
 
 int parse_int(const std::string& name, const std::string& v, long lo, long hi) {
@@ -225,7 +227,8 @@ std::vector<OptionSpec> make_options() {
        [](RenderParams& p, const std::string& v, const Limits& l) { p.height = parse_int("height", v, 1, l.max_height); },
        [](const RenderParams& p) { return std::optional<std::string>(std::to_string(p.height)); }});
   add({"format", Kind::choice, 0, 0, {"png", "jpeg", "webp", "exr"}, "png (exr for float outputs)",
-       "the file: PNG, JPEG or WebP of the tone-mapped frame, or 32-bit float EXR of linear HDR and every float output",
+       "the file: PNG, JPEG or WebP of the tone-mapped frame, or EXR (32-bit float channels) of linear HDR and every float "
+       "output; the HDR colour is rendered in half float (11 significant bits, at most 65504)",
        true, false,
        [](RenderParams& p, const std::string& v, const Limits&) {
          if (v == "png") p.format = ImageFormat::png;

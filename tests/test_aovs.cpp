@@ -10,6 +10,7 @@
 
 #include "gltf_builder.h"
 #include "image_encode.h"
+#include "options.h"
 #include "render_params.h"
 #include "renderer.h"
 #include "validated_renderer.h"
@@ -326,3 +327,22 @@ TEST(Aovs, TransientImagesAliasWithoutConflicts) {
 }
 
 TEST(Aovs, NoNonFiniteValues) { EXPECT_EQ(test::renderer().nonfinite_values(), 0u); }
+
+// EXR colour is the HDR target's half float, written as 32-bit float channels: past 65504 it
+// stops there (finite), as the format's documentation says (the README called it 32-bit float
+// without saying the colour's precision). An emitter of 1e6 shows 65504, not 1e6 and not Inf.
+TEST(Aovs, ExrColourStopsAtTheHalfFloatLimitAsDocumented) {
+  auto b = plane_scene(1.0f, 3.0f, perspective(0.8f, 0.1f, 100.0f));
+  b.j["materials"][0]["emissiveFactor"] = {1.0, 1.0, 1.0};
+  b.j["materials"][0]["extensions"] = {{"KHR_materials_emissive_strength", {{"emissiveStrength", 1e6}}}};
+  b.j["extensionsUsed"] = {"KHR_materials_emissive_strength"};
+  RenderResult r = render(b, {Output::color});
+  const float* c = at(r, Output::color, kSize / 2, kSize / 2);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_TRUE(std::isfinite(c[k]));
+    EXPECT_EQ(c[k], 65504.0f);
+  }
+  auto help = protocol::find_option("format")->help;
+  EXPECT_NE(help.find("65504"), std::string::npos) << help;
+  EXPECT_EQ(renderer().nonfinite_values(), 0u);
+}

@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <OpenImageIO/filesystem.h>
+#include <OpenImageIO/imagebuf.h>
+#include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
 
 #include <cmath>
@@ -405,6 +407,68 @@ TEST(Environment, DecodeAndValidate) {
   EXPECT_THROW(env::decode(junk), RenderError);
   EXPECT_THROW(env::decode({}), RenderError);
   EXPECT_NE(env::invalid_reason(env::uniform(glm::vec3(1.0f), 1)), "");
+}
+
+// What the hostile tests found: 1x1, 0x0 and -5x-5 environments were answered 413 "at most
+// 8192x4096"; a transposed Radiance file ("+X 8 -Y 4": column after column) was read on its side;
+// a deep EXR's refusal quoted OpenImageIO's internals. Too small is a 422 saying so, the
+// orientation is honoured, and a deep file is refused for what it is.
+TEST(Environment, SizesOrientationAndDeepFiles) {
+  auto refusal = [](const std::vector<uint8_t>& bytes) {
+    try {
+      env::decode(bytes);
+      return std::string("accepted");
+    } catch (const RenderError& e) {
+      EXPECT_EQ(e.kind, ErrorKind::invalid_scene) << e.what();  // a 422, not a 413
+      return std::string(e.what());
+    }
+  };
+  auto hdr = [](std::string resolution, int texels, auto value) {
+    std::string t = "#?RADIANCE\nFORMAT=32-bit_rle_rgbe\n\n" + resolution + "\n";
+    for (int i = 0; i < texels; ++i) value(i, t);
+    return std::vector<uint8_t>(t.begin(), t.end());
+  };
+  auto grey = [](int, std::string& t) { t += {char(128), char(128), char(128), char(129)}; };
+  EXPECT_NE(refusal(hdr("-Y 1 +X 1", 1, grey)).find("too small"), std::string::npos);
+  for (const char* size : {"-Y 0 +X 0", "-Y -5 +X -5"}) {
+    std::string why = refusal(hdr(size, 0, grey));
+    EXPECT_TRUE(why.find("too small") != std::string::npos || why.find("cannot be read") != std::string::npos) << size << ": " << why;
+  }
+  // Eight columns of four texels, each column's red its x (in eighths) and green its y (in quarters).
+  auto column_major = hdr("+X 8 -Y 4", 32, [](int i, std::string& t) {
+    int x = i / 4, y = i % 4;
+    t += {char(16 + 16 * x), char(32 + 32 * y), char(0), char(128)};  // RGBE: m / 256 * 2^(128 - 128)
+  });
+  env::EnvironmentImage img = env::decode(column_major);
+  ASSERT_EQ(img.width, 8u);
+  ASSERT_EQ(img.height, 4u);
+  for (uint32_t y = 0; y < 4; ++y)
+    for (uint32_t x = 0; x < 8; ++x) {
+      EXPECT_NEAR(img.texel(x, y).r, (16 + 16 * x) / 256.0f, 1e-3f) << x << "," << y;
+      EXPECT_NEAR(img.texel(x, y).g, (32 + 32 * y) / 256.0f, 1e-3f) << x << "," << y;
+    }
+  // Scanlines from the bottom, each from the right: the same picture turned half a turn.
+  auto turned = hdr("+Y 4 -X 8", 32, [](int i, std::string& t) {
+    int y = 3 - i / 8, x = 7 - i % 8;
+    t += {char(16 + 16 * x), char(32 + 32 * y), char(0), char(128)};
+  });
+  img = env::decode(turned);
+  ASSERT_EQ(img.width, 8u);
+  for (uint32_t y = 0; y < 4; ++y)
+    for (uint32_t x = 0; x < 8; ++x) EXPECT_NEAR(img.texel(x, y).r + img.texel(x, y).g, (48 + 16 * x + 32 * y) / 256.0f, 1e-3f);
+  // A deep OpenEXR (a list of samples per pixel), written by OpenImageIO.
+  std::string path = std::string("/tmp/showroom_test_deep_") + std::to_string(getpid()) + ".exr";
+  OIIO::ImageBuf flat(OIIO::ImageSpec(8, 4, 4, OIIO::TypeDesc::FLOAT));
+  OIIO::ImageBufAlgo::fill(flat, {0.5f, 0.5f, 0.5f, 1.0f});
+  OIIO::ImageBuf deep = OIIO::ImageBufAlgo::deepen(flat);
+  ASSERT_TRUE(deep.spec().deep);
+  ASSERT_TRUE(deep.write(path)) << deep.geterror();
+  std::ifstream in(path, std::ios::binary);
+  std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::remove(path.c_str());
+  std::string why = refusal(bytes);
+  EXPECT_NE(why.find("deep"), std::string::npos) << why;
+  EXPECT_EQ(why.find("OpenEXRInput"), std::string::npos) << why;
 }
 
 // A clear coat over the furnace sphere never adds energy: the base gets what the coat's albedo

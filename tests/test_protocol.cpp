@@ -242,6 +242,17 @@ TEST(RenderParams, NumbersAreStrict) {
   EXPECT_EQ(status_of("width=-64"), 400);
 }
 
+// An inclusive bound is accepted at the bound: 1e30 and 1e-9 were compared after rounding to float
+// (1.0000000150e30, 9.99999972e-10) and refused by a 400 whose text said the range includes them.
+TEST(RenderParams, BoundsAreInclusiveAsWritten) {
+  EXPECT_EQ(status_of("eye=1e30,-1e30,0&target=0,0,0"), 200);
+  EXPECT_EQ(status_of("exposure=1e-9"), 200);
+  EXPECT_EQ(status_of("exposure=1e9"), 200);
+  EXPECT_EQ(status_of("yfov=179.9"), 200);
+  EXPECT_EQ(status_of("eye=1.0000001e30,0,0"), 400);
+  EXPECT_EQ(status_of("exposure=0.99e-9"), 400);
+}
+
 // One table defines the options: the parser accepts each, the 400 for a bad choice lists them
 // all, unknown parameters are answered with every name, and to_query gives back what parsed.
 TEST(Options, TheTableDrivesParsingAndTheErrors) {

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <sstream>
 
@@ -57,6 +58,34 @@ std::string invalid_reason(const EnvironmentImage& image) {
   return s.str();
 }
 
+namespace {
+// Radiance's resolution line: the standard "-Y h +X w" is scanlines from the top, each from the
+// left; "+Y" starts at the bottom, "-X" at the right, and an X first ("+X w -Y h") stores column
+// after column. OpenImageIO 2.4 reads the texels in file order and marks such a file with an EXIF
+// orientation that its own reorient() turns the wrong way for the column-major ones (5 and 7 are
+// swapped), so the layout is read and applied here.
+struct RadianceLayout {
+  bool x_major = false;         // the file's scanlines are columns
+  bool major_reversed = false;  // scanlines from the bottom (Y) or from the right (X)
+  bool minor_reversed = false;  // texels along a scanline from the right (X) or from the bottom (Y)
+};
+RadianceLayout radiance_layout(std::span<const uint8_t> bytes) {
+  std::string_view text(reinterpret_cast<const char*>(bytes.data()), std::min<size_t>(bytes.size(), 64 * 1024));
+  size_t end = text.find("\n\n");
+  if (end == std::string_view::npos) return {};
+  std::string_view line = text.substr(end + 2, text.find('\n', end + 2) - (end + 2));
+  char s1 = 0, a1 = 0, s2 = 0, a2 = 0;
+  long n1 = 0, n2 = 0;
+  if (std::sscanf(std::string(line).c_str(), " %c%c %ld %c%c %ld", &s1, &a1, &n1, &s2, &a2, &n2) != 6) return {};
+  RadianceLayout l;
+  l.x_major = a1 == 'X';
+  // Shown with +Y up and +X right: the top row first, the left column first.
+  l.major_reversed = l.x_major ? s1 == '-' : s1 == '+';
+  l.minor_reversed = l.x_major ? s2 == '+' : s2 == '-';
+  return l;
+}
+}  // namespace
+
 EnvironmentImage decode(std::span<const uint8_t> bytes) {
   OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
   // The format from the magic bytes: Radiance starts "#?", OpenEXR with 0x762f3101.
@@ -67,18 +96,36 @@ EnvironmentImage decode(std::span<const uint8_t> bytes) {
   auto in = OIIO::ImageInput::open("environment." + ext, nullptr, &reader);
   if (!in) throw bad_environment("the " + ext + " image cannot be read: " + OIIO::geterror());
   const OIIO::ImageSpec& spec = in->spec();
-  // The size from the header, before any texel is decoded.
-  if (spec.width < 2 || spec.height < 1 || spec.width > int(kMaxWidth) || spec.height > int(kMaxHeight) || spec.depth > 1)
+  // What the file is, from its header, before any texel is decoded.
+  if (spec.deep)
+    throw bad_environment("the OpenEXR image is deep (a list of samples per pixel); an environment is a flat image: one RGB "
+                          "value per texel, scanline or tiled");
+  // A Radiance file may be stored column after column or mirrored ("+X 8 -Y 4"): the size as shown.
+  const RadianceLayout layout = ext == "hdr" ? radiance_layout(bytes) : RadianceLayout{};
+  const int64_t w = layout.x_major ? spec.height : spec.width, h = layout.x_major ? spec.width : spec.height;
+  const std::string size = std::to_string(w) + "x" + std::to_string(h);
+  if (w < 2 || h < 1 || spec.depth != 1)
+    throw bad_environment("the image is too small or its size is invalid (" + size + (spec.depth != 1 ? ", a volume" : "") +
+                          "); an environment is from 2x1 to " + std::to_string(kMaxWidth) + "x" + std::to_string(kMaxHeight) + " texels");
+  if (w > int64_t(kMaxWidth) || h > int64_t(kMaxHeight))
     throw too_large("an environment is at most " + std::to_string(kMaxWidth) + "x" + std::to_string(kMaxHeight) +
-                    " texels; this one is " + std::to_string(spec.width) + "x" + std::to_string(spec.height));
+                    " texels; this one is " + size);
   if (spec.nchannels < 3) throw bad_environment("an environment needs R, G and B channels; this image has " + std::to_string(spec.nchannels));
-  EnvironmentImage out;
-  out.width = uint32_t(spec.width);
-  out.height = uint32_t(spec.height);
-  out.rgb.resize(size_t(out.width) * out.height * 3);
-  if (!in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, out.rgb.data()))
-    throw bad_environment("the " + ext + " image is damaged: " + in->geterror());
+  // OpenImageIO reads the texels in file order: a row per scanline of the file.
+  std::vector<float> stored(size_t(spec.width) * spec.height * 3);
+  if (!in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, stored.data()))
+    throw bad_environment("the " + ext + " image's texels cannot be decoded: the file is truncated or damaged");
   in->close();
+  EnvironmentImage out;
+  out.width = uint32_t(w);
+  out.height = uint32_t(h);
+  out.rgb.resize(stored.size());
+  for (int64_t s = 0; s < spec.height; ++s)      // the file's scanlines
+    for (int64_t p = 0; p < spec.width; ++p) {  // and the texels along each
+      int64_t major = layout.major_reversed ? spec.height - 1 - s : s, minor = layout.minor_reversed ? spec.width - 1 - p : p;
+      int64_t x = layout.x_major ? major : minor, y = layout.x_major ? minor : major;
+      std::copy_n(&stored[size_t(s * spec.width + p) * 3], 3, &out.rgb[size_t(y * w + x) * 3]);
+    }
   if (std::string why = invalid_reason(out); !why.empty()) throw bad_environment(why);
   return out;
 }
