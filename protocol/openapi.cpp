@@ -1,5 +1,6 @@
 // The OpenAPI 3.1 document of showroomd's HTTP API (GET /v1/openapi.json). The render parameters
 // come from the option table, so the document cannot drift from the parser.
+#include "core/ladder.h"
 #include "options.h"
 #include "render_params.h"
 
@@ -140,8 +141,8 @@ nlohmann::json openapi_document(const Limits& limits) {
                                  {"responses", with_errors({{"200", json_response("device")}})}}}}},
         {"/v1/ladder",
          {{"get", {{"summary", "Every rung of an effect and its reference on one frame: GPU ms and error (RMSE, PSNR, max, SSIM); "
-                               "effect= (default ao), frames= (1..100, default 5), format=json|svg, and the render parameters "
-                               "for scene, size and camera"},
+                               "effect= (default ao), frames= (1.." + std::to_string(kMaxLadderFrames) +
+                                   ", default 5), format=json|svg, and the render parameters for scene, size and camera"},
                    {"responses", with_errors({{"200", json_response("the ladder, or its SVG chart with format=svg")}})}}}}},
         {"/v1/effects", {{"get", {{"summary", "The effects: their rungs with parameters and the rung each quality level picks"},
                                   {"responses", with_errors({{"200", json_response("effects")}})}}}}}}},

@@ -34,6 +34,8 @@ inline Problem to_problem(const RenderError& e) {
     case ErrorKind::invalid_scene: return {422, e.code, "The scene cannot be rendered", e.what()};
     case ErrorKind::too_large:
       return {413, e.code, e.code == "request-too-large" ? "Request needs too much memory" : "Payload too large", e.what()};
+    case ErrorKind::cancelled:  // a time limit or a shutdown (a client that left hears nothing)
+      return {503, e.code, e.code == "time-limit" ? "Request time limit passed" : "Request stopped", e.what()};
   }
   return {500, "internal", "Internal error", e.what()};
 }

@@ -21,6 +21,29 @@ GraphPool::Heap& GraphPool::heap_for(const MemoryPlan& plan) {
   return heaps_.front();
 }
 
+namespace {
+uint64_t bytes_of(const std::unique_ptr<vk::Memory>& memory, const std::vector<vk::Buffer>& buffers) {
+  uint64_t n = memory ? memory->size() : 0;
+  for (auto& b : buffers) n += b.size();
+  return n;
+}
+}  // namespace
+
+uint64_t GraphPool::heap_bytes() const {
+  uint64_t n = 0;
+  for (auto& h : heaps_) n += bytes_of(h.memory, h.buffers);
+  return n;
+}
+
+void GraphPool::trim(uint64_t keep_bytes) {
+  uint64_t kept = 0;
+  auto first_dropped = std::find_if(heaps_.begin(), heaps_.end(), [&](const Heap& h) {
+    kept += bytes_of(h.memory, h.buffers);
+    return kept > keep_bytes;
+  });
+  heaps_.erase(first_dropped, heaps_.end());
+}
+
 std::vector<const vk::Image*> GraphPool::acquire(const MemoryPlan& plan) {
   std::vector<const vk::Image*> out;
   for (auto& img : heap_for(plan).images) out.push_back(&img);

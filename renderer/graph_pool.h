@@ -27,6 +27,10 @@ class GraphPool : public ImageAllocator {
     std::erase_if(history_, [&](auto& h) { return h.first.ends_with(suffix); });
   }
   size_t heap_count() const { return heaps_.size(); }
+  // Keeps the most recently used heaps (with their buffers) while they total at most
+  // `keep_bytes`; the rest are freed. A huge frame's heap is not held for ever.
+  void trim(uint64_t keep_bytes);
+  uint64_t heap_bytes() const;
 
  private:
   struct Heap {

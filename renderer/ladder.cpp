@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/image_metrics.h"
+#include "core/memory_budget.h"
 #include "renderer.h"
 
 namespace showroom {
@@ -36,12 +37,24 @@ std::vector<float> display_luminance(const RenderResult& r) {
 }
 }  // namespace
 
+uint64_t estimate_ladder_bytes(const FrameSettings& base, Output measured, size_t rungs) {
+  FrameSettings f = base;
+  f.outputs = {measured, Output::depth};
+  f.format = ImageFormat::exr;
+  // The reference's frame and a rung's at once, then per pixel the truth, the mask and each
+  // rung's error map, kept for the answer.
+  uint64_t pixels = uint64_t(base.width) * uint64_t(base.height);
+  uint64_t frames = mul_sat(2, estimate_frame_bytes(f)), kept = mul_sat(pixels, 4 * (uint64_t(rungs) + 3));
+  return frames > UINT64_MAX - kept ? UINT64_MAX : frames + kept;
+}
+
 LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames,
                              const LadderProgress& progress) {
   const effects::EffectInfo& info = effects::find_effect(effects_, effect).info();
   if (!info.output) throw invalid_input("effect " + effect + " has no output of its own to measure");
   if (!info.rung(info.reference)) throw invalid_input("effect " + effect + " has no reference rung to measure against");
-  frames = std::clamp(frames, 1u, 100u);
+  if (frames < 1 || frames > kMaxLadderFrames)
+    throw invalid_input("frames must be from 1 to " + std::to_string(kMaxLadderFrames) + ", got " + std::to_string(frames));
 
   FrameSettings f = base;
   f.outputs = {*info.output, Output::depth};

@@ -1,5 +1,7 @@
 #include "renderer.h"
 
+#include "core/cancel.h"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -39,6 +41,13 @@ uint64_t estimate_frame_bytes(const FrameSettings& params) {
     if (exr) per_pixel += channels * 4 * 3;  // the float layer, the interleaved image, the encoded file
   }
   if (!exr) per_pixel += 4 * 3;  // the RGBA8 copy, the encoder's rows, the encoded file
+  return mul_sat(uint64_t(params.width) * uint64_t(params.height), per_pixel);
+}
+
+uint64_t estimate_refinement_bytes(const FrameSettings& params) {
+  uint64_t per_pixel = 40;
+  for (Output o : params.outputs)
+    if (o != Output::color) per_pixel += channel_names(o).size() * 4;
   return mul_sat(uint64_t(params.width) * uint64_t(params.height), per_pixel);
 }
 
@@ -393,7 +402,8 @@ nlohmann::json Renderer::effects_catalog() const {
       presets[to_string(Quality(q))] = it == info.presets.end() ? "off" : it->second;
     }
     out.push_back({{"name", info.name}, {"help", info.help}, {"stage", stages[int(info.stage)]}, {"rungs", rungs},
-                   {"quality", presets}, {"reference", info.reference}, {"measured_passes", info.measured_passes}});
+                   {"quality", presets}, {"reference", info.reference}, {"measured_passes", info.measured_passes},
+                   {"output", info.output ? nlohmann::json(to_string(*info.output)) : nlohmann::json(nullptr)}});
   }
   return out;
 }
@@ -487,7 +497,10 @@ void Renderer::run_host_stages(const GpuScene& gpu, const FrameSettings& params)
   g.effects.clear();
   RenderResult gb = render(gpu, g);
   effects::HostFrame hf{gpu, params, gb.width, gb.height, gb.layers.at(0).data, gb.layers.at(1).data, gb.layers.at(2).data};
-  for (auto& [effect, rung] : chosen) effect->host(hf, *rung);
+  for (auto& [effect, rung] : chosen) {
+    cancellation_point();
+    effect->host(hf, *rung);
+  }
 }
 
 std::optional<double> Renderer::rung_cost(const GpuScene& gpu, const std::string& effect, const std::string& rung,
@@ -578,6 +591,12 @@ FrameSettings Renderer::apply_budget(const GpuScene& gpu, const FrameSettings& p
   return out;
 }
 
+void Renderer::idle(uint64_t keep_bytes) {
+  dev_->graph_pool().trim(keep_bytes);
+  if (readback_.size() > keep_bytes / 4) readback_.reset();
+  if (inspect_buffer_.size() > keep_bytes / 4) inspect_buffer_.reset();
+}
+
 RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requested) {
   effects::validate(effects_, requested);
   const FrameSettings params = apply_budget(gpu, requested);
@@ -605,6 +624,7 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requeste
 }
 
 RenderResult Renderer::render_sample(const GpuScene& gpu, const FrameSettings& params, const passes::FrameSetup::Sample& s) {
+  cancellation_point();  // a render of the frame is the slice a cancelled job finishes
   auto t0 = Clock::now();
   Frame fr;
   prepare_frame(fr, gpu, params, false, s);

@@ -114,6 +114,11 @@ class Renderer {
   const environment::GpuEnvironment& studio_environment();
   // Makes what the first frame would otherwise make (the studio environment).
   void warm_up() { studio_environment(); }
+  // The render thread has nothing queued: what the frames held beyond kIdleKeepBytes (the frame
+  // graph's heaps of big frames, the readback of a 4096^2 one) goes back to the system. Frames
+  // of the usual sizes keep their memory warm.
+  static constexpr uint64_t kIdleKeepBytes = 512ull << 20;
+  void idle(uint64_t keep_bytes = kIdleKeepBytes);
   // Every rung of `effect` and its reference on the frame `base` describes: the median, min and
   // max GPU ms of the effect's own passes over `frames` frames, and the error of the effect's
   // output against the reference where the effect applies (renderer/ladder.cpp).
@@ -184,6 +189,11 @@ class Renderer {
 // image of the graph unaliased, the readback, the float layers of EXR outputs and the encoder's
 // copies. (On lavapipe device memory is host memory.)
 uint64_t estimate_frame_bytes(const FrameSettings& params);
+// What a refinement of `params` keeps between its samples (Refinement: the colour's sums in the
+// graph pool, 40 bytes a pixel, and the other outputs' sums or centre values).
+uint64_t estimate_refinement_bytes(const FrameSettings& params);
+// The same for a ladder of an effect measured on `measured` with `rungs` rungs (Renderer::ladder).
+uint64_t estimate_ladder_bytes(const FrameSettings& base, Output measured, size_t rungs);
 
 // The effect report as JSON (explain, responses).
 nlohmann::json effects_json(const std::vector<effects::EffectRun>& runs);

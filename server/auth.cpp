@@ -10,6 +10,7 @@ namespace showroom::server {
 
 const char* to_string(Role r) {
   switch (r) {
+    case Role::metrics: return "metrics";
     case Role::render: return "render";
     case Role::upload: return "upload";
     case Role::admin: return "admin";
@@ -30,10 +31,11 @@ Auth Auth::from_file(const std::string& path) {
     words >> role >> extra;
     if (!extra.empty()) throw std::runtime_error(path + ":" + std::to_string(n) + ": a line is a token and a role");
     Token t{token, content_hash({{"token", std::string_view(token)}}), Role::render};
-    if (role == "upload") t.role = Role::upload;
+    if (role == "metrics") t.role = Role::metrics;
+    else if (role == "upload") t.role = Role::upload;
     else if (role == "admin") t.role = Role::admin;
     else if (!role.empty() && role != "render")
-      throw std::runtime_error(path + ":" + std::to_string(n) + ": the role must be render, upload or admin");
+      throw std::runtime_error(path + ":" + std::to_string(n) + ": the role must be metrics, render, upload or admin");
     if (token.size() < 16) throw std::runtime_error(path + ":" + std::to_string(n) + ": a token needs 16 characters or more");
     a.tokens_.push_back(std::move(t));
   }
@@ -53,7 +55,7 @@ std::optional<Principal> Auth::authenticate(std::string_view authorization) cons
     // Constant time in the position of the first difference; every token is compared.
     unsigned diff = unsigned(t.secret.size() ^ given.size());
     for (size_t i = 0; i < t.secret.size(); ++i) diff |= unsigned((unsigned char)t.secret[i] ^ (unsigned char)(i < given.size() ? given[i] : 0));
-    if (diff == 0) found = Principal{t.tenant, t.role, false};
+    if (diff == 0) found = Principal{t.tenant, t.role, t.role == Role::admin};
   }
   return found;
 }

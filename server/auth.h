@@ -1,8 +1,9 @@
 #pragma once
 // Optional bearer-token authentication (--auth-token-file): one token per line with an optional
-// role. render: render and stream stored scenes; upload: also create scenes; admin: also delete
-// any scene and read the admin endpoints. Without a token file every client is an admin of one
-// shared tenant (and the daemon binds to loopback unless --host is given).
+// role. metrics: scrape GET /metrics; render: render and stream stored scenes; upload: also create scenes and environments and
+// delete its own; admin: also see, list and delete any tenant's and read the admin endpoints.
+// Without a token file every client is an admin of one shared tenant (and the daemon binds to
+// loopback unless --host is given).
 #include <optional>
 #include <string_view>
 #include <string>
@@ -10,11 +11,14 @@
 
 namespace showroom::server {
 
-enum class Role { render = 1, upload = 2, admin = 3 };
+// metrics: GET /metrics only (a Prometheus scraper); each role may do what the ones below it may.
+enum class Role { metrics = 0, render = 1, upload = 2, admin = 3 };
 const char* to_string(Role r);
 
 // Who is asking. tenant: whose scenes it sees (the SHA-1 of its token). Tenancy holds for every
 // role; only without authentication does one principal see every scene.
+// An admin (and, without authentication, everyone) sees, lists and deletes every tenant's scenes
+// and environments; the stores' per-tenant quotas do not apply to it.
 struct Principal {
   std::string tenant;
   Role role = Role::admin;
@@ -23,10 +27,13 @@ struct Principal {
   bool may(Role needed) const { return int(role) >= int(needed); }
 };
 
+// A tenant as listings show it to an admin: the first 12 hex digits of its token's hash.
+inline std::string tenant_label(const std::string& tenant) { return tenant.empty() ? "(no authentication)" : tenant.substr(0, 12); }
+
 class Auth {
  public:
   Auth() = default;  // no tokens: everyone is an admin
-  // Reads FILE: lines "TOKEN [render|upload|admin]" (default render); '#' starts a comment.
+  // Reads FILE: lines "TOKEN [metrics|render|upload|admin]" (default render); '#' starts a comment.
   // Throws std::runtime_error naming the line at fault.
   static Auth from_file(const std::string& path);
   bool enabled() const { return !tokens_.empty(); }

@@ -31,14 +31,47 @@ EnvironmentStore::Added EnvironmentStore::add(Renderer& renderer, const std::str
                                 " is not an environment; send an equirectangular Radiance HDR (image/vnd.radiance) or OpenEXR "
                                 "(image/x-exr)");
   std::string id = content_hash({{"environment", std::string_view(bytes)}});
+  auto held_by = [&](const std::string& tenant) {
+    size_t n = 0;
+    for (auto& [eid, e] : entries_) n += e.owners.count(tenant);
+    return n;
+  };
   auto found = entries_.find(id);
+  bool owns = found != entries_.end() && found->second.owners.count(owner.tenant);
+  // The tenant's quota: its own least recently used environment makes room (an admin has none).
+  while (!owner.sees_all() && !owns && held_by(owner.tenant) >= options_.tenant_max_environments) {
+    const std::string* victim = oldest_of(owner.tenant);
+    if (!victim)
+      throw protocol::Problem(507, "tenant-quota", "Tenant quota",
+                              "this tenant keeps " + std::to_string(held_by(owner.tenant)) + " environments (--tenant-max-environments " +
+                                  std::to_string(options_.tenant_max_environments) +
+                                  ") and streams render with all of them; DELETE one or switch a stream first");
+    drop(renderer, std::string(*victim), owner.tenant);
+  }
+  found = entries_.find(id);
   if (found != entries_.end()) {
+    found->second.last_used = ++clock_;
     bool created = found->second.owners.insert(owner.tenant).second;
     return {id, created};
   }
-  if (entries_.size() >= kMaxEnvironments)
-    throw protocol::Problem(507, "too-many-environments", "Too many environments",
-                            "the daemon keeps at most " + std::to_string(kMaxEnvironments) + " environments; DELETE one first");
+  // Full: the least recently used environment of the tenant that holds the most (the uploader's
+  // own when it holds as many) that no stream renders with.
+  while (entries_.size() >= options_.max_environments) {
+    std::map<std::string, size_t> count;
+    for (auto& [eid, e] : entries_)
+      for (auto& t : e.owners) ++count[t];
+    const std::string* victim = nullptr;
+    size_t most = 0;
+    for (auto& [t, n] : count)
+      if (const std::string* v = oldest_of(t); v && (n > most || (n == most && t == owner.tenant))) victim = v, most = n;
+    if (!victim)
+      throw protocol::Problem(507, "too-many-environments", "Too many environments",
+                              "the daemon keeps at most " + std::to_string(options_.max_environments) +
+                                  " environments (--max-environments) and streams render with every one; retry later");
+    std::string v = *victim;
+    renderer.remove_environment(v);  // for every owner
+    entries_.erase(v);
+  }
   auto t = Clock::now();
   environment::EnvironmentImage image;
   try {
@@ -57,8 +90,27 @@ EnvironmentStore::Added EnvironmentStore::add(Renderer& renderer, const std::str
     throw protocol::to_problem(err);
   }
   e.owners.insert(owner.tenant);
+  e.last_used = ++clock_;
   entries_[id] = std::move(e);
   return {id, true};
+}
+
+const std::string* EnvironmentStore::oldest_of(const std::string& tenant) const {
+  const std::string* best = nullptr;
+  uint64_t at = UINT64_MAX;
+  for (auto& [id, e] : entries_)
+    if (e.owners.count(tenant) && streams_using(id) == 0 && e.last_used < at) best = &id, at = e.last_used;
+  return best;
+}
+
+// `tenant`'s ownership goes; the environment with its last owner.
+void EnvironmentStore::drop(Renderer& renderer, const std::string& id, const std::string& tenant) {
+  Entry& e = entries_.at(id);
+  e.owners.erase(tenant);
+  if (e.owners.empty()) {
+    renderer.remove_environment(id);
+    entries_.erase(id);
+  }
 }
 
 const EnvironmentStore::Entry& EnvironmentStore::visible(const std::string& id, const Principal& who) const {
@@ -68,7 +120,7 @@ const EnvironmentStore::Entry& EnvironmentStore::visible(const std::string& id, 
 }
 
 void EnvironmentStore::check_visible(const std::string& id, const Principal& who) const {
-  if (!is_builtin_environment(id)) visible(id, who);
+  if (!is_builtin_environment(id)) visible(id, who).last_used = ++clock_;
 }
 
 int EnvironmentStore::streams_using(const std::string& id) const {
@@ -89,8 +141,15 @@ nlohmann::json EnvironmentStore::list(const Principal& who, Renderer& renderer) 
   out.push_back({{"id", "studio"}, {"width", studio.width()}, {"height", studio.height()}, {"prefilter_ms", studio.prefilter_ms()},
                  {"builtin", true}, {"description", "soft boxes over a dim gradient, generated procedurally"}});
   out.push_back({{"id", "none"}, {"builtin", true}, {"description", "no environment light; the studio gradient behind"}});
-  for (auto& [id, e] : entries_)
-    if (who.sees_all() || e.owners.count(who.tenant)) out.push_back(info(id, who));
+  for (auto& [id, e] : entries_) {
+    if (!who.sees_all() && !e.owners.count(who.tenant)) continue;
+    nlohmann::json item = info(id, who);
+    if (who.sees_all()) {  // an admin sees whose it is
+      item["tenants"] = nlohmann::json::array();
+      for (auto& t : e.owners) item["tenants"].push_back(tenant_label(t));
+    }
+    out.push_back(item);
+  }
   return out;
 }
 
@@ -102,13 +161,8 @@ void EnvironmentStore::remove(Renderer& renderer, const std::string& id, const P
     throw protocol::Problem(409, "environment-in-use", "Environment in use",
                             "environment " + protocol::quote(id) + " lights " + std::to_string(n) +
                                 " stream session(s); switch them to another env or close them first");
-  Entry& e = entries_.at(id);
-  if (who.sees_all()) e.owners.clear();
-  else e.owners.erase(who.tenant);
-  if (e.owners.empty()) {
-    renderer.remove_environment(id);
-    entries_.erase(id);
-  }
+  if (who.sees_all()) entries_.at(id).owners = {who.tenant};  // an admin's DELETE takes it from every owner
+  drop(renderer, id, who.tenant);
 }
 
 }  // namespace showroom::server

@@ -16,12 +16,15 @@ static void usage() {
       "                 [--queue 16] [--io-threads 2] [--max-body-bytes N] [--max-width N] [--max-height N]\n"
       "                 [--max-triangles N] [--max-texture-size N]\n"
       "                 [--header-timeout-ms 10000] [--body-timeout-ms 60000] [--idle-timeout-ms 30000]\n"
-      "                 [--scene-gpu-budget-mb 2048] [--max-scenes 64] [--scene-dir DIR]\n"
+      "                 [--scene-gpu-budget-mb 2048] [--max-scenes 64] [--max-environments 16] [--scene-dir DIR]\n"
+      "                 [--tenant-max-scenes 16] [--tenant-max-scene-mb 1024] [--tenant-max-environments 4]\n"
       "                 [--max-streams 32] [--stream-idle-timeout-ms 60000]\n"
       "                 [--max-connections 512] [--max-request-mb 3072] [--max-queue-mb 6144]\n"
-      "                 [--auth-token-file FILE] [--allow-origin ORIGIN]... [--drain-timeout-s 30] [--quiet]\n"
+      "                 [--auth-token-file FILE] [--allow-origin ORIGIN]... [--drain-timeout-s 30]\n"
+      "                 [--max-request-s 300] [--quiet]\n"
       "  --port 0 picks a free port; the chosen one is printed. --quiet: no JSON log line per request.\n"
-      "  --auth-token-file: lines 'TOKEN [render|upload|admin]'; clients send Authorization: Bearer TOKEN.\n"
+      "  --auth-token-file: lines 'TOKEN [metrics|render|upload|admin]'; clients send Authorization: Bearer TOKEN.\n"
+      "  --tenant-max-*: what one token's tenant may keep (admins: no quota); past it its own oldest goes.\n"
       "    Without it every client may do everything, and the daemon listens on 127.0.0.1 unless --host is given.\n"
       "  --scene-dir: uploads are kept there too, and a scene id this daemon lacks is looked up there\n"
       "    (a folder the replicas of a deployment share).\n"
@@ -71,6 +74,10 @@ int main(int argc, char** argv) {
     else if (a == "--idle-timeout-ms") o.idle_timeout = std::chrono::milliseconds(num());
     else if (a == "--scene-gpu-budget-mb") o.scene_gpu_budget_bytes = uint64_t(num()) << 20;
     else if (a == "--max-scenes") o.max_scenes = size_t(std::max(1ll, num()));
+    else if (a == "--max-environments") o.max_environments = size_t(std::max(1ll, num()));
+    else if (a == "--tenant-max-scenes") o.tenant_max_scenes = size_t(std::max(1ll, num()));
+    else if (a == "--tenant-max-scene-mb") o.tenant_max_scene_bytes = uint64_t(std::max(1ll, num())) << 20;
+    else if (a == "--tenant-max-environments") o.tenant_max_environments = size_t(std::max(1ll, num()));
     else if (a == "--scene-dir") o.scene_dir = next();
     else if (a == "--max-streams") o.max_streams = size_t(num());
     else if (a == "--stream-idle-timeout-ms") o.stream_idle_timeout = std::chrono::milliseconds(std::max(100ll, num()));
@@ -80,6 +87,7 @@ int main(int argc, char** argv) {
     else if (a == "--auth-token-file") o.auth_token_file = next();
     else if (a == "--allow-origin") o.allow_origins.push_back(next());
     else if (a == "--drain-timeout-s") o.drain_timeout = std::chrono::seconds(num());
+    else if (a == "--max-request-s") o.max_request_time = std::chrono::seconds(std::max(1ll, num()));
     else if (a == "--help" || a == "-h") return usage(), 0;
     else {
       std::fprintf(stderr, "showroomd: unknown option %s\n", a.c_str());

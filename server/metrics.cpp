@@ -77,6 +77,8 @@ std::string Metrics::text(const Gauges& g) {
   set("vulkan_bytes", g.vulkan_bytes);
   set("validation_messages", g.validation_messages);
   set("nonfinite_values", g.nonfinite_values);
+  set("requests_cancelled", g.requests_cancelled);
+  set("admitted_bytes", g.admitted_bytes);
   return prometheus::TextSerializer().Serialize(impl_->registry->Collect());
 }
 

@@ -22,6 +22,8 @@ class Metrics {
     uint64_t queue_depth = 0, queue_capacity = 0, streams_open = 0, connections_open = 0;
     uint64_t scenes_resident = 0, scene_bytes_resident = 0, vulkan_bytes = 0;
     uint64_t validation_messages = 0, nonfinite_values = 0;
+    uint64_t requests_cancelled = 0;  // work stopped because its client hung up
+    uint64_t admitted_bytes = 0;      // the memory budget's use: queued and running jobs, stream reservations
   };
   std::string text(const Gauges& g);
 

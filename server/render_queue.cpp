@@ -74,8 +74,9 @@ void RenderQueue::run(vk::ContextOptions options) {
   } catch (...) {
     std::lock_guard lock(mu_);
     init_error_ = std::current_exception();
-    ready_ = true;
+    ready_ = finished_ = true;
     ready_cv_.notify_all();
+    finished_cv_.notify_all();
     return;
   }
   {
@@ -87,6 +88,11 @@ void RenderQueue::run(vk::ContextOptions options) {
     Entry entry;
     {
       std::unique_lock lock(mu_);
+      if (jobs_.empty() && !stopping_) {
+        lock.unlock();
+        renderer->idle();  // nothing waits: big frames' memory goes back before the wait
+        lock.lock();
+      }
       cv_.wait(lock, [&] { return stopping_ || !jobs_.empty(); });
       if (jobs_.empty()) break;  // stopping and drained
       if (stopping_ && std::chrono::steady_clock::now() > deadline_) {
@@ -100,14 +106,20 @@ void RenderQueue::run(vk::ContextOptions options) {
       }
       entry = std::move(jobs_.front());
       jobs_.pop_front();
+      running_cancel_ = entry.cancel;
     }
     running_bytes_ = entry.bytes;
     running_handed_ = false;
     try {
+      Cancel::Scope scope(entry.cancel.get());
       entry.job(*renderer);
     } catch (const std::exception& e) {
       // Jobs report their own errors; anything escaping is a bug, logged and survived.
       std::fprintf(stderr, "showroomd: render job escaped with: %s\n", e.what());
+    }
+    {
+      std::lock_guard lock(mu_);
+      running_cancel_.reset();
     }
     entry.job = nullptr;  // what it captured goes before its bytes are released
     if (!running_handed_) {
@@ -122,6 +134,12 @@ void RenderQueue::run(vk::ContextOptions options) {
   }
   if (on_shutdown) on_shutdown();
   validation_messages_ = renderer->context().validation_messages();
+  renderer.reset();
+  {
+    std::lock_guard lock(mu_);
+    finished_ = true;
+  }
+  finished_cv_.notify_all();
 }
 
 void RenderQueue::wait_ready() {
@@ -130,17 +148,32 @@ void RenderQueue::wait_ready() {
   if (init_error_) std::rethrow_exception(init_error_);
 }
 
-RenderQueue::Admit RenderQueue::admit(Job job, uint64_t bytes) {
+RenderQueue::Admit RenderQueue::admit(Job job, uint64_t bytes, std::shared_ptr<Cancel> cancel) {
   {
     std::lock_guard lock(mu_);
     if (stopping_) return Admit::stopping;
     if (jobs_.size() >= capacity_) return Admit::full;
     if (admitted_ > 0 && bytes > memory_limit_ - std::min(admitted_, memory_limit_)) return Admit::memory;
     admitted_ += bytes;
-    jobs_.push_back({std::move(job), bytes});
+    // Every job can be cancelled (at the drain deadline), with a token of its own if it has none.
+    jobs_.push_back({std::move(job), bytes, cancel ? std::move(cancel) : std::make_shared<Cancel>()});
   }
   cv_.notify_one();
   return Admit::ok;
+}
+
+std::optional<RenderQueue::Reservation> RenderQueue::reserve(uint64_t bytes) {
+  std::lock_guard lock(mu_);
+  if (bytes > memory_limit_ - std::min(admitted_, memory_limit_)) return std::nullopt;
+  admitted_ += bytes;
+  return Reservation(this, bytes);
+}
+
+void RenderQueue::Reservation::release() {
+  if (!q_) return;
+  std::lock_guard lock(q_->mu_);
+  q_->admitted_ -= bytes_;
+  q_ = nullptr;
 }
 
 uint64_t RenderQueue::admitted_bytes() const {
@@ -148,11 +181,11 @@ uint64_t RenderQueue::admitted_bytes() const {
   return admitted_;
 }
 
-bool RenderQueue::push(Job job) {
+bool RenderQueue::push(Job job, std::shared_ptr<Cancel> cancel) {
   {
     std::lock_guard lock(mu_);
     if (stopping_) return false;
-    jobs_.push_back({std::move(job), 0});
+    jobs_.push_back({std::move(job), 0, cancel ? std::move(cancel) : std::make_shared<Cancel>()});
   }
   cv_.notify_one();
   return true;
@@ -165,6 +198,18 @@ void RenderQueue::stop(std::chrono::steady_clock::time_point deadline) {
     stopping_ = true;
   }
   cv_.notify_all();
+  {
+    // The queue runs out until the deadline; then the job still running is cancelled, and ends
+    // at its next slice (a long ladder or an abandoned 256-sample render must not hold the
+    // process past the drain timeout).
+    std::unique_lock lock(mu_);
+    auto done = [&] { return finished_; };
+    if (deadline_ == std::chrono::steady_clock::time_point::max()) finished_cv_.wait(lock, done);
+    else if (!finished_cv_.wait_until(lock, deadline_, done) && running_cancel_) {
+      std::fprintf(stderr, "showroomd: drain deadline passed; the running job is stopped at its next slice\n");
+      running_cancel_->cancel(Cancel::Reason::shutdown);
+    }
+  }
   if (thread_.joinable()) thread_.join();
   {
     std::lock_guard lock(mu_);

@@ -9,6 +9,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/cancel.h"
 #include "renderer.h"
 
 namespace showroom::server {
@@ -29,12 +30,38 @@ class RenderQueue {
   // `capacity` jobs wait already, or when the admitted jobs' bytes (waiting and running) would
   // pass the memory limit. A job alone is admitted whatever its size (the per-request limit is
   // below the daemon's). The bytes are released when the job has run.
-  Admit admit(Job job, uint64_t bytes);
+  // `cancel`: the job's cancellation (its client left, its time limit): the job runs with it as
+  // Cancel::current(), so that its long work stops at the next slice (core/cancel.h).
+  Admit admit(Job job, uint64_t bytes, std::shared_ptr<Cancel> cancel = nullptr);
   // admit() without a size; false when refused.
-  bool try_push(Job job) { return admit(std::move(job), 0) == Admit::ok; }
+  bool try_push(Job job, std::shared_ptr<Cancel> cancel = nullptr) { return admit(std::move(job), 0, std::move(cancel)) == Admit::ok; }
   // For streaming sessions, which keep at most one job queued each (their number is bounded by
   // --max-streams): never refused for depth. false only while stopping.
-  bool push(Job job);
+  bool push(Job job, std::shared_ptr<Cancel> cancel = nullptr);
+  // Memory held outside any job for as long as the reservation lives (a stream session's frames
+  // and refinement sums), counted with the admitted bytes: nothing when it would pass the memory
+  // limit. Given back when destroyed.
+  class Reservation {
+   public:
+    Reservation() = default;
+    Reservation(Reservation&& o) noexcept : q_(std::exchange(o.q_, nullptr)), bytes_(o.bytes_) {}
+    Reservation& operator=(Reservation&& o) noexcept {
+      release();
+      q_ = std::exchange(o.q_, nullptr);
+      bytes_ = o.bytes_;
+      return *this;
+    }
+    ~Reservation() { release(); }
+    uint64_t bytes() const { return q_ ? bytes_ : 0; }
+    void release();
+
+   private:
+    friend class RenderQueue;
+    Reservation(RenderQueue* q, uint64_t bytes) : q_(q), bytes_(bytes) {}
+    RenderQueue* q_ = nullptr;
+    uint64_t bytes_ = 0;
+  };
+  std::optional<Reservation> reserve(uint64_t bytes);
   // From a job, on the render thread: `work` runs on an encoder thread while the render thread
   // takes the next job. At most kFollowUpsInFlight wait or run at once; past that the render
   // thread waits for one to end, so the frames in flight (one rendering, that many encoding)
@@ -42,7 +69,8 @@ class RenderQueue {
   // has run (one then() per job). Called from any other thread, `work` runs there and then.
   static constexpr size_t kEncoders = 2, kFollowUpsInFlight = 2;
   void then(std::function<void()> work);
-  // Runs the queued jobs and their follow-ups, then stops; jobs still queued at `deadline` are dropped unrun.
+  // Runs the queued jobs and their follow-ups, then stops; at `deadline` the running job is
+  // cancelled (it ends at its next slice) and the jobs still queued are dropped unrun.
   void stop(std::chrono::steady_clock::time_point deadline = std::chrono::steady_clock::time_point::max());
   // Runs on the render thread after the last job, before the renderer is destroyed: where
   // GPU objects that jobs kept (cached scenes) must be released.
@@ -69,6 +97,7 @@ class RenderQueue {
   struct Entry {
     Job job;
     uint64_t bytes;
+    std::shared_ptr<Cancel> cancel;
   };
   std::deque<Entry> jobs_;
   uint64_t admitted_ = 0;  // bytes of the jobs waiting and running
@@ -76,6 +105,9 @@ class RenderQueue {
   bool stopping_ = false;
   std::chrono::steady_clock::time_point deadline_ = std::chrono::steady_clock::time_point::max();
   bool ready_ = false;
+  bool finished_ = false;                 // the render thread has left its loop
+  std::shared_ptr<Cancel> running_cancel_;  // the running job's (guarded by mu_)
+  std::condition_variable finished_cv_;
   std::exception_ptr init_error_;
   std::condition_variable ready_cv_;
   std::atomic<uint64_t> validation_messages_{0};

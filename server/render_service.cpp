@@ -97,8 +97,9 @@ std::string frame_what(const protocol::RenderParams& p) {
 }
 }  // namespace
 
-RenderService::RenderService(protocol::Limits limits, SceneStore::Options store, const std::string& scene_dir)
-    : limits_(limits), store_(store) {
+RenderService::RenderService(protocol::Limits limits, SceneStore::Options store, EnvironmentStore::Options environments,
+                             const std::string& scene_dir)
+    : limits_(limits), store_(store), environments_(environments) {
   store_.add_shared(scene::default_scene(), kDefaultSceneId);  // CPU only; uploaded on first use
   if (!scene_dir.empty()) archive_ = std::make_unique<SceneArchive>(scene_dir);
 }
@@ -191,8 +192,38 @@ PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams&
   return r;
 }
 
+uint64_t check_ladder(const nlohmann::json& catalog, const protocol::RenderParams& params, const std::string& effect,
+                      uint32_t frames, const protocol::Limits& limits) {
+  const nlohmann::json* entry = nullptr;
+  std::string measurable;
+  for (auto& e : catalog) {
+    if (e["output"].is_null() || e["reference"].is_null()) continue;
+    measurable += (measurable.empty() ? "" : ", ") + e["name"].get<std::string>();
+    if (e["name"] == effect) entry = &e;
+  }
+  if (!entry)
+    throw protocol::bad_request("effect " + protocol::quote(effect) + " has no ladder; the effects with an output and a reference are " +
+                                measurable);
+  if (frames < 1 || frames > kMaxLadderFrames)
+    throw protocol::bad_request("frames must be from 1 to " + std::to_string(kMaxLadderFrames) + ", got " + std::to_string(frames));
+  std::optional<Output> output;
+  for (int o = 0; o < kOutputCount; ++o)
+    if ((*entry)["output"] == to_string(Output(o))) output = Output(o);
+  if (!output) throw protocol::Problem(500, "internal", "Internal error", "the effect's output is not an output");
+  uint64_t bytes = estimate_ladder_bytes(params.frame_settings(), *output, (*entry)["rungs"].size());
+  if (bytes > uint64_t(limits.max_request_bytes))
+    throw protocol::Problem(413, "request-too-large", "Request needs too much memory",
+                            "the " + effect + " ladder at " + std::to_string(params.width) + "x" + std::to_string(params.height) +
+                                " needs about " + MemoryBudget::mib(bytes) + " (its reference's frame and a rung's, and an error "
+                                "map per rung), more than the " + MemoryBudget::mib(uint64_t(limits.max_request_bytes)) +
+                                " a request may use (--max-request-mb); lower the size");
+  return bytes;
+}
+
 LadderResult RenderService::ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect,
                                   uint32_t frames, const Principal& who, const LadderProgress& progress) {
+  // The limits of a render, as the caller checked them before queueing (the catalog is the renderer's).
+  check_ladder(renderer.effects_catalog(), params, effect, frames, limits_);
   environments_.check_visible(params.environment.id, who);
   const GpuScene& gpu = gpu_scene_for(renderer, params, who);
   // Seconds of work on the render thread: each step goes to the log as it is measured.

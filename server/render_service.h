@@ -51,7 +51,8 @@ class RenderService {
   // The embedded default scene is in the store under this id, seen by every tenant; it cannot be deleted.
   static constexpr const char* kDefaultSceneId = "default";
   // scene_dir: the folder of uploads shared with other replicas (SceneArchive); empty: none.
-  RenderService(protocol::Limits limits, SceneStore::Options store, const std::string& scene_dir = "");
+  RenderService(protocol::Limits limits, SceneStore::Options store, EnvironmentStore::Options environments = {},
+                const std::string& scene_dir = "");
   ~RenderService() { store_.clear(); }
   // `who` must see the stored scene params.scene names (the default scene: everyone).
   RenderReply render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params, const Principal& who);
@@ -85,6 +86,13 @@ class RenderService {
   EnvironmentStore environments_;
   std::unique_ptr<SceneArchive> archive_;
 };
+
+// A ladder asked for (GET /v1/ladder, the stream's ladder message), checked before anything is
+// queued, with the limits of a render: an effect of `catalog` (GET /v1/effects) with an output and
+// a reference, frames in 1..kMaxLadderFrames, and the memory of its frames within the per-request
+// limit (--max-request-mb). Answers the bytes to admit; throws a 400 or 413 Problem.
+uint64_t check_ladder(const nlohmann::json& catalog, const protocol::RenderParams& params, const std::string& effect,
+                      uint32_t frames, const protocol::Limits& limits);
 
 // Decodes a body (GLB, glTF JSON, multipart bundle, zip) into a scene and its content hash.
 // Big allocations are charged to `budget` before they are made (a 413 names the part).

@@ -41,29 +41,78 @@ void SceneStore::add_shared(scene::Scene scene, const std::string& id) {
   entries_.at(id).shared = true;
 }
 
+namespace {
+uint64_t decoded_bytes(const scene::Scene& s) {
+  uint64_t b = s.vertices.size() * sizeof(scene::Vertex) + s.indices.size() * 4;
+  for (auto& img : s.images) b += img.rgba8.size();
+  return b;
+}
+}  // namespace
+
+std::pair<size_t, uint64_t> SceneStore::held_by(const std::string& tenant) const {
+  std::pair<size_t, uint64_t> held{0, 0};
+  for (auto& [id, e] : entries_)
+    if (!e.shared && e.owners.count(tenant)) ++held.first, held.second += e.bytes;
+  return held;
+}
+
+const std::string* SceneStore::oldest_of(const std::string& tenant) const {
+  for (auto it = lru_.rbegin(); it != lru_.rend(); ++it) {
+    const Entry& e = entries_.at(*it);
+    if (!e.shared && e.pins == 0 && e.owners.count(tenant)) return &*it;
+  }
+  return nullptr;
+}
+
 SceneStore::Added SceneStore::add(scene::Scene scene, const std::string& id, const Principal& owner) {
   auto it = entries_.find(id);
+  const uint64_t bytes = it != entries_.end() ? it->second.bytes : decoded_bytes(scene);
+  // The tenant's quota: its own least recently used scenes make room (an admin has none).
+  if (!owner.sees_all() && (it == entries_.end() || !it->second.owners.count(owner.tenant))) {
+    if (bytes > options_.tenant_max_bytes)
+      throw protocol::Problem(507, "tenant-quota", "Tenant quota",
+                              "the scene decodes to " + std::to_string(bytes >> 20) + " MiB; a tenant may keep " +
+                                  std::to_string(options_.tenant_max_bytes >> 20) + " MiB of scenes (--tenant-max-scene-mb)");
+    for (auto held = held_by(owner.tenant);
+         held.first + 1 > options_.tenant_max_scenes || held.second + bytes > options_.tenant_max_bytes; held = held_by(owner.tenant)) {
+      const std::string* victim = oldest_of(owner.tenant);
+      if (!victim)
+        throw protocol::Problem(507, "tenant-quota", "Tenant quota",
+                                "this tenant keeps " + std::to_string(held.first) + " scenes (" + std::to_string(held.second >> 20) +
+                                    " MiB), its quota (--tenant-max-scenes " + std::to_string(options_.tenant_max_scenes) +
+                                    ", --tenant-max-scene-mb " + std::to_string(options_.tenant_max_bytes >> 20) +
+                                    "), and streams hold all of them; close one or DELETE a scene first");
+      std::string v = *victim;  // remove() may erase the list node it names
+      remove(v, owner);
+    }
+    it = entries_.find(id);  // a scene it co-owned may have gone with its ownership
+  }
   if (it != entries_.end()) {
     touch(it->second, id);
     bool created = it->second.owners.insert(owner.tenant).second;
     return {id, created};
   }
-  // Over the count limit: drop the least recently used scene no session pins.
+  // Over the count limit: the least recently used unpinned scene of the tenant holding the most
+  // (the uploader's own when it holds as many), so that no tenant can lock the others out.
   while (entries_.size() >= options_.max_scenes) {
-    // Only a scene the uploader alone owns may go: one tenant's uploads never drop another's.
-    auto victim = std::find_if(lru_.rbegin(), lru_.rend(), [&](const std::string& v) {
-      const Entry& c = entries_.at(v);
-      bool own = owner.sees_all() || (c.owners.size() == 1 && c.owners.count(owner.tenant));
-      return c.pins == 0 && !c.shared && own;
-    });
-    if (victim == lru_.rend())
+    std::map<std::string, size_t> count;
+    for (auto& [eid, e] : entries_)
+      if (!e.shared)
+        for (auto& t : e.owners) ++count[t];
+    const std::string* victim = nullptr;
+    size_t most = 0;
+    for (auto& [t, n] : count)
+      if (const std::string* v = oldest_of(t); v && (n > most || (n == most && t == owner.tenant))) victim = v, most = n;
+    if (!victim)
       throw protocol::Problem(507, "store-full", "Scene store full",
                               "the store holds " + std::to_string(entries_.size()) +
-                                  " scenes (--max-scenes) and none of yours can make room; delete one first");
-    erase(*victim);
+                                  " scenes (--max-scenes) and streams hold every one that could make room; retry later");
+    std::string v = *victim;
+    erase(v);
   }
   Entry e;
   e.owners.insert(owner.tenant);
+  e.bytes = bytes;
   e.scene = std::make_unique<scene::Scene>(std::move(scene));
   lru_.push_front(id);
   e.lru = lru_.begin();
@@ -215,8 +264,13 @@ nlohmann::json SceneStore::list(const Principal& who) const {
   for (auto& id : lru_) {
     const Entry& e = entries_.at(id);
     if (!e.shared && !who.sees_all() && !e.owners.count(who.tenant)) continue;
-    out.push_back({{"id", id}, {"triangles", e.scene->triangle_count()}, {"variants", e.scene->variants},
-                   {"resident", bool(e.gpu)}});
+    nlohmann::json item = {{"id", id}, {"triangles", e.scene->triangle_count()}, {"variants", e.scene->variants},
+                           {"resident", bool(e.gpu)}, {"bytes", e.bytes}};
+    if (who.sees_all()) {  // an admin sees whose it is
+      item["tenants"] = nlohmann::json::array();
+      for (auto& t : e.owners) item["tenants"].push_back(e.shared ? "(shared)" : tenant_label(t));
+    }
+    out.push_back(item);
   }
   return {{"scenes", out}, {"resident_bytes", resident_bytes()}, {"budget_bytes", options_.gpu_budget_bytes}};
 }

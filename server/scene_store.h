@@ -21,8 +21,10 @@ namespace showroom::server {
 // Scenes uploaded once (POST /v1/scenes) and rendered many times. Ids are content hashes
 // (SHA-1 of the decoded files), so the same upload twice is one scene. The decoded scene stays
 // in memory; its GPU upload is made on first use and evicted least-recently-used when the
-// resident total passes the GPU budget, except for scenes a streaming session pins. Beyond
-// `max_scenes` the least recently used unpinned scene is dropped entirely.
+// resident total passes the GPU budget, except for scenes a streaming session pins. A tenant
+// past its quota (count or bytes) drops its own least recently used scene; beyond `max_scenes`
+// the least recently used unpinned scene of the tenant that holds the most goes: no tenant can
+// lock the others out.
 // Tenancy: a scene belongs to the tenants that uploaded it; others (but admins) do not see it,
 // and for them it does not exist (404). A shared scene (the embedded default) is seen by all.
 // Lives on the render thread only: no locks.
@@ -31,6 +33,10 @@ class SceneStore {
   struct Options {
     uint64_t gpu_budget_bytes = 2ull << 30;
     size_t max_scenes = 64;
+    // Per tenant (not for admins, nor without authentication): the scenes it owns and their
+    // decoded bytes. Past them its own least recently used scene goes to make room.
+    size_t tenant_max_scenes = 16;
+    uint64_t tenant_max_bytes = 1ull << 30;
   };
   explicit SceneStore(Options o) : options_(o) {}
 
@@ -79,7 +85,12 @@ class SceneStore {
     bool shared = false;
     std::list<std::string>::iterator lru;
     size_t uploads = 0;
+    uint64_t bytes = 0;  // decoded: what the tenants' byte quota counts
   };
+  // What `tenant` holds: its scenes and their bytes.
+  std::pair<size_t, uint64_t> held_by(const std::string& tenant) const;
+  // The least recently used scene `tenant` holds that no session pins, or none.
+  const std::string* oldest_of(const std::string& tenant) const;
   void touch(Entry& e, const std::string& id);
   const Entry& visible(const std::string& id, const Principal& who) const;
   void erase(const std::string& id);

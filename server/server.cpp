@@ -3,6 +3,9 @@
 #include <boost/beast/websocket.hpp>
 
 #include <sys/resource.h>
+#include <sys/socket.h>
+
+#include <cerrno>
 
 #include <cstdio>
 #include <future>
@@ -250,14 +253,16 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // The role a route needs, or nothing when it is open; the routes' one table of permissions.
   static std::optional<Role> role_for(const std::string& path, http::verb m) {
-    if (path == "/healthz" || path == "/metrics" || path == "/" || path == "/index.html" || path == "/v1/openapi.json" ||
-        path == "/v1/effects")
+    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/openapi.json" || path == "/v1/effects")
       return std::nullopt;
+    // What the daemon serves and how busy it is: any token, a scraper's (metrics) the least.
+    if (path == "/metrics") return Role::metrics;
     if (path == "/v1/device") return Role::admin;
     if (path == "/v1/scenes" && m == http::verb::post) return Role::upload;
-    if (path.rfind("/v1/scenes/", 0) == 0 && m == http::verb::delete_) return Role::admin;
+    // An uploader deletes its own (the stores see to whose); an admin any.
+    if (path.rfind("/v1/scenes/", 0) == 0 && m == http::verb::delete_) return Role::upload;
     if (path == "/v1/environments" && m == http::verb::post) return Role::upload;
-    if (path.rfind("/v1/environments/", 0) == 0 && m == http::verb::delete_) return Role::admin;
+    if (path.rfind("/v1/environments/", 0) == 0 && m == http::verb::delete_) return Role::upload;
     return Role::render;
   }
 
@@ -334,7 +339,9 @@ class Session : public std::enable_shared_from_this<Session> {
                         server_.scene_bytes_resident.load(),
                         vk::memory_stats().bytes,
                         q.validation_messages(),
-                        q.nonfinite_values()};
+                        q.nonfinite_values(),
+                        server_.cancelled_requests.load(),
+                        q.admitted_bytes()};
       Response res{http::status::ok, req.version()};
       res.set(http::field::content_type, "text/plain; version=0.0.4; charset=utf-8");
       res.body() = server_.metrics.text(g);
@@ -381,13 +388,15 @@ class Session : public std::enable_shared_from_this<Session> {
       if (auto it = q.find("frames"); it != q.end()) {
         const std::string& v = it->second;
         if (v.empty() || v.size() > 3 || !std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
-            std::stoi(v) < 1 || std::stoi(v) > 100)
-          throw protocol::bad_request("frames must be an integer in 1..100, got " + protocol::quote(v));
+            std::stoi(v) < 1 || std::stoi(v) > int(kMaxLadderFrames))
+          throw protocol::bad_request("frames must be an integer in 1.." + std::to_string(kMaxLadderFrames) + ", got " + protocol::quote(v));
         frames = uint32_t(std::stoi(v));
         q.erase(it);
       }
       auto params = protocol::RenderParams::from_query(q, server_.options.limits);
-      return enqueue_ladder(params, effect, frames, as == "svg", req.version());
+      // Answered now, not after the ladder queued ahead of it: the effect, the frames, the memory.
+      uint64_t bytes = check_ladder(server_.queue->effects, params, effect, frames, server_.options.limits);
+      return enqueue_ladder(params, effect, frames, as == "svg", bytes, req.version());
     }
     if (path == "/v1/scenes" || path.rfind("/v1/scenes/", 0) == 0) return scenes(req, path, m);
     if (path == "/v1/environments" || path.rfind("/v1/environments/", 0) == 0) return environments(req, path, m);
@@ -420,7 +429,15 @@ class Session : public std::enable_shared_from_this<Session> {
       if (!slot)
         throw Problem(503, "busy", "Too many streams",
                       "the daemon serves " + std::to_string(server_.options.max_streams) + " streams already (--max-streams)");
-      return open_stream(std::move(req), params, std::move(who), std::move(slot));
+      // And its frames' memory: --max-streams alone allowed more than the machine has.
+      auto memory = server_.queue->reserve(stream_frame_bytes(params));
+      if (!memory)
+        throw Problem(503, "busy", "Out of memory for a stream",
+                      "a " + std::to_string(params.width) + "x" + std::to_string(params.height) + " stream needs " +
+                          MemoryBudget::mib(stream_frame_bytes(params)) + " and the daemon's memory budget (--max-queue-mb, " +
+                          MemoryBudget::mib(server_.queue->memory_limit()) + ") holds " +
+                          MemoryBudget::mib(server_.queue->admitted_bytes()) + " already; retry shortly or ask for a smaller size");
+      return open_stream(std::move(req), params, std::move(who), std::move(slot), std::move(*memory));
     }
     throw Problem(404, "not-found", "Not found", "no resource at " + protocol::quote(path));
   }
@@ -439,6 +456,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // Runs `op` on the render thread (where the store lives) and answers its JSON.
   using Op = std::function<std::pair<http::status, nlohmann::json>(RenderService&, Renderer&)>;
   void run_on_render_thread(Op op, unsigned version, uint64_t bytes) {
+    auto cancel = watched_cancel();
     auto self = shared_from_this();
     auto exec = stream_.get_executor();
     Server::Impl* srv = &server_;
@@ -462,7 +480,7 @@ class Session : public std::enable_shared_from_this<Session> {
           }
           net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
         },
-        bytes);
+        bytes, cancel);
     if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
   }
 
@@ -554,14 +572,15 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 
   // Checks and pins the scene on the render thread, then hands the connection to a stream session.
-  void open_stream(Request req, protocol::RenderParams params, Principal who, Slot stream_slot) {
+  void open_stream(Request req, protocol::RenderParams params, Principal who, Slot stream_slot, RenderQueue::Reservation memory) {
     auto self = shared_from_this();
     auto exec = stream_.get_executor();
     Server::Impl* srv = &server_;
     unsigned version = req.version();
     auto shared_req = std::make_shared<Request>(std::move(req));
     auto slot = std::make_shared<Slot>(std::move(stream_slot));
-    bool queued = server_.queue->try_push([self, exec, srv, params, who, shared_req, version, slot](Renderer&) {
+    auto reserved = std::make_shared<RenderQueue::Reservation>(std::move(memory));
+    bool queued = server_.queue->try_push([self, exec, srv, params, who, shared_req, version, slot, reserved](Renderer&) {
       std::optional<Problem> problem;
       StreamScene info;
       try {
@@ -576,7 +595,7 @@ class Session : public std::enable_shared_from_this<Session> {
         problem = Problem(500, "internal", "Internal error", e.what());
       }
       if (!problem) srv->service->store().pin(params.scene, who);  // last: nothing after it can throw
-      net::post(exec, [self, problem, info, params, who, shared_req, version, slot]() mutable {
+      net::post(exec, [self, problem, info, params, who, shared_req, version, slot, reserved]() mutable {
         // A drain that began while the job ran has already told the sessions it knows.
         if (!problem && self->server_.draining) {
           auto id = info.id;
@@ -591,10 +610,27 @@ class Session : public std::enable_shared_from_this<Session> {
         }
         self->disarm();
         start_stream_session(std::move(self->stream_), std::move(*shared_req), self->server_, std::move(info), params, who,
-                             std::move(self->connection_), std::move(*slot));
+                             std::move(self->connection_), std::move(*slot), std::move(*reserved));
       });
     });
     if (!queued) send(busy(RenderQueue::Admit::full, version));
+  }
+
+  // The cancellation of the request about to be queued: its time limit (--max-request-s) from
+  // now, and the client hanging up, which the socket is watched for until the answer goes out
+  // (readable with nothing to read: the peer closed; bytes: a pipelined request, the client is there).
+  std::shared_ptr<Cancel> watched_cancel() {
+    cancel_ = std::make_shared<Cancel>(Cancel::Clock::now() + server_.options.max_request_time);
+    stream_.socket().async_wait(tcp::socket::wait_read, [self = shared_from_this(), c = cancel_](beast::error_code ec) {
+      if (ec || c != self->cancel_) return;
+      char b;
+      ssize_t n = ::recv(self->stream_.socket().native_handle(), &b, 1, MSG_PEEK | MSG_DONTWAIT);
+      if (n == 0 || (n < 0 && errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR)) {
+        c->cancel(Cancel::Reason::client_gone);
+        ++self->server_.cancelled_requests;
+      }
+    });
+    return cancel_;
   }
 
   Response busy(RenderQueue::Admit why, unsigned version) const {
@@ -626,6 +662,7 @@ class Session : public std::enable_shared_from_this<Session> {
             {"queue", {{"depth", q.depth()}, {"capacity", q.capacity()}, {"admitted_bytes", q.admitted_bytes()},
                        {"memory_limit_bytes", q.memory_limit()}}},
             {"renders", server_.renders.load()},
+            {"cancelled", server_.cancelled_requests.load()},  // work stopped because its client hung up
             {"connections", {{"open", server_.connections.load()}, {"limit", server_.options.max_connections},
                              {"refused", server_.refused_connections.load()}}},
             {"streams", {{"open", server_.streams.load()}, {"pending_writes_max", server_.stream_pending_max.load()}}},
@@ -667,6 +704,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // either throws becomes a problem; the answer goes back through this session's executor.
   template <class Make>
   void enqueue_job(const char* what, uint64_t bytes, unsigned version, Make make) {
+    auto cancel = watched_cancel();
     auto self = shared_from_this();
     auto exec = stream_.get_executor();
     auto admitted = server_.queue->admit(
@@ -683,7 +721,7 @@ class Session : public std::enable_shared_from_this<Session> {
           self->server_.queue->then(
               [deliver, what, version, finish = std::move(finish)] { deliver(guarded(what, version, finish)); });
         },
-        bytes);
+        bytes, cancel);
     if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
   }
 
@@ -727,9 +765,9 @@ class Session : public std::enable_shared_from_this<Session> {
   }
 
   // Every rung of an effect and its reference on one frame: long work on the render thread.
-  void enqueue_ladder(protocol::RenderParams params, std::string effect, uint32_t frames, bool svg, unsigned version) {
+  void enqueue_ladder(protocol::RenderParams params, std::string effect, uint32_t frames, bool svg, uint64_t bytes,
+                      unsigned version) {
     Server::Impl* srv = &server_;
-    uint64_t bytes = 2 * estimate_frame_bytes(params.frame_settings());
     enqueue_job("ladder", bytes, version, [srv, params, effect, frames, svg, who = who_, version](Renderer& r) {
       LadderResult l = srv->service->ladder(r, params, effect, frames, who);
       return [l = std::move(l), svg, version] {
@@ -791,6 +829,11 @@ class Session : public std::enable_shared_from_this<Session> {
     stream_.expires_after(std::chrono::seconds(30));
     http::async_write(stream_, *sp, [self = shared_from_this(), sp, keep](beast::error_code ec, size_t) {
       self->stream_.expires_never();
+      if (self->cancel_) {  // answered: the hang-up watch ends (its wait is the only operation left)
+        self->cancel_.reset();
+        beast::error_code ignored;
+        self->stream_.socket().cancel(ignored);
+      }
       if (ec || !keep) return self->close();
       self->read_header(false);
     });
@@ -823,6 +866,7 @@ class Session : public std::enable_shared_from_this<Session> {
   bool keep_ = false;
   std::string origin_;    // an allowed Origin of this request: CORS headers go back
   Principal who_;         // who sent this request (check_header), for every route but /v1/stream
+  std::shared_ptr<Cancel> cancel_;  // the queued request's, while the socket is watched for a hang-up
 };
 
 // Over --max-connections: a short 503 on the accepted socket, then close.
@@ -893,7 +937,10 @@ void Server::start() {
   s.queue->set_memory_limit(std::max<uint64_t>(s.options.max_queue_bytes, uint64_t(s.options.limits.max_request_bytes)));
   s.queue->wait_ready();
   s.service = std::make_unique<RenderService>(
-      s.options.limits, SceneStore::Options{s.options.scene_gpu_budget_bytes, s.options.max_scenes}, s.options.scene_dir);
+      s.options.limits,
+      SceneStore::Options{s.options.scene_gpu_budget_bytes, s.options.max_scenes, s.options.tenant_max_scenes,
+                          s.options.tenant_max_scene_bytes},
+      EnvironmentStore::Options{s.options.max_environments, s.options.tenant_max_environments}, s.options.scene_dir);
   s.queue->on_shutdown = [&s] { s.service.reset(); };
   s.queue->after_job = [&s] {
     if (!s.service) return;
@@ -950,15 +997,18 @@ void Server::stop() {
     std::lock_guard lock(s.sessions_mu);
     for (auto& f : s.on_drain) f();
   }
-  if (s.queue) s.queue->stop(deadline);  // finishes queued renders, until the deadline
-  // The answers of the last renders are written by the I/O threads: let them run out of work.
+  // Finishes queued renders until the deadline; then the running one stops at its next slice.
+  if (s.queue) s.queue->stop(deadline);
+  // The answers of the last renders are written by the I/O threads: let them run out of work, and
+  // give the answer of a job stopped at the deadline a moment to go out.
   s.work.reset();
   auto joined = std::async(std::launch::async, [&s] {
     for (auto& t : s.threads)
       if (t.joinable()) t.join();
   });
-  if (joined.wait_until(deadline) != std::future_status::ready) {
-    std::fprintf(stderr, "showroomd: --drain-timeout-ms passed; closing the remaining connections\n");
+  if (joined.wait_until(std::max(deadline, std::chrono::steady_clock::now() + std::chrono::milliseconds(500))) !=
+      std::future_status::ready) {
+    std::fprintf(stderr, "showroomd: --drain-timeout-s passed; closing the remaining connections\n");
     s.ioc.stop();
   }
   joined.wait();

@@ -24,6 +24,12 @@ struct ServerOptions {
   // Scene store: GPU budget for resident scenes (LRU eviction) and the most scenes kept.
   uint64_t scene_gpu_budget_bytes = 2ull << 30;
   size_t max_scenes = 64;
+  size_t max_environments = 16;
+  // Per tenant, with authentication (admins have none): past a quota the tenant's own least
+  // recently used scene or environment makes room (scene_store.h, environment_store.h).
+  size_t tenant_max_scenes = 16;
+  uint64_t tenant_max_scene_bytes = 1ull << 30;
+  size_t tenant_max_environments = 4;
   // A folder of uploads shared by the replicas of a deployment (scene_archive.h); empty: none.
   std::string scene_dir;
   // Streaming: most WebSocket sessions at once, and how long one may stay silent (pings are
@@ -42,6 +48,9 @@ struct ServerOptions {
   std::vector<std::string> allow_origins;
   // SIGTERM: how long in-flight and queued renders may take before the daemon exits anyway.
   std::chrono::milliseconds drain_timeout{30'000};
+  // The most one request (or one stream job) may take, from its admission: past it the work stops
+  // at its next slice and the answer is a 503 (time-limit).
+  std::chrono::milliseconds max_request_time{300'000};
   // One JSON line on stderr per answered HTTP request (method, route, status, ms, scene, effects).
   bool log_requests = true;
 };

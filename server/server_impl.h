@@ -67,6 +67,7 @@ struct Server::Impl {
   std::atomic<size_t> connections{0};  // open connections
   std::atomic<uint64_t> refused_connections{0};
   std::atomic<uint64_t> renders{0};
+  std::atomic<uint64_t> cancelled_requests{0};  // queued or running work whose client hung up
   // The most messages any stream session has had waiting to be written (a frame is two): the
   // evidence that a slow reader does not make the server buffer.
   std::atomic<size_t> stream_pending_max{0};
@@ -111,7 +112,13 @@ std::string header_safe(std::string s);
 
 // Takes over an upgraded connection: /v1/stream (stream_session.cpp). The slots are the
 // connection's and the stream's; `who` was authenticated at the upgrade.
+// `frame_memory`: the session's frames' share of the daemon's memory budget, reserved at the upgrade.
 void start_stream_session(beast::tcp_stream stream, Request req, Server::Impl& server, StreamScene scene,
-                          protocol::RenderParams params, Principal who, Slot connection, Slot stream_slot);
+                          protocol::RenderParams params, Principal who, Slot connection, Slot stream_slot,
+                          RenderQueue::Reservation frame_memory);
+
+// A stream's memory while it shows `params`: its frame (estimate_frame_bytes), held by the session
+// for as long as it is open. Its refinement's sums are reserved when it starts refining.
+uint64_t stream_frame_bytes(const protocol::RenderParams& params);
 
 }  // namespace showroom::server

@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "core/ladder.h"
 #include "options.h"
 #include "problem.h"
 
@@ -132,14 +133,14 @@ std::pair<uint32_t, uint32_t> parse_pick(const protocol::RenderParams& p, const 
 
 StreamUpdate::Ladder parse_ladder(const json& v) {
   if (!v.is_object() || !v.contains("effect") || !v["effect"].is_string())
-    throw bad_request("'ladder' must be {\"effect\": NAME, \"frames\": 1..20}");
+    throw bad_request("'ladder' must be {\"effect\": NAME, \"frames\": 1.." + std::to_string(kMaxLadderFrames) + "}");
   StreamUpdate::Ladder l;
   l.effect = v["effect"].get<std::string>();
   if (!protocol::is_effect_token(l.effect))
     throw bad_request("'ladder' effect must be an effect's name (GET /v1/effects lists them)");
   if (v.contains("frames")) {
-    double f = number(v, "frames", 1, 20);
-    if (f != std::floor(f)) throw bad_request("'ladder' frames must be a whole number in 1..20");
+    double f = number(v, "frames", 1, kMaxLadderFrames);
+    if (f != std::floor(f)) throw bad_request("'ladder' frames must be a whole number in 1.." + std::to_string(kMaxLadderFrames));
     l.frames = uint32_t(f);
   }
   for (auto& [k, x] : v.items())

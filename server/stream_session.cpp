@@ -82,8 +82,9 @@ std::atomic<uint64_t> session_counter{0};
 class StreamSession : public std::enable_shared_from_this<StreamSession> {
  public:
   StreamSession(beast::tcp_stream stream, Server::Impl& server, StreamScene scene, protocol::RenderParams params,
-                Principal who, Slot connection, Slot stream_slot)
-      : ws_(std::move(stream)),
+                Principal who, Slot connection, Slot stream_slot, RenderQueue::Reservation frame_memory)
+      : frame_memory_(std::move(frame_memory)),
+        ws_(std::move(stream)),
         idle_timer_(ws_.get_executor()),
         server_(server),
         scene_(std::move(scene)),
@@ -177,8 +178,13 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   }
   // The session is over: nothing more is written, and a ladder for it stops.
   void end() {
+    if (!closed_ && in_flight_) ++server_.cancelled_requests;  // a job of its is queued or running
     closed_ = true;
-    *gone_ = true;
+    cancel_->cancel(Cancel::Reason::client_gone);
+  }
+  // A job's cancellation: the session's (it ends: the client left) and the job's time limit.
+  std::shared_ptr<Cancel> job_cancel() const {
+    return std::make_shared<Cancel>(Cancel::Clock::now() + server_.options.max_request_time, cancel_);
   }
 
   void send_close() {
@@ -217,7 +223,18 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   void handle(const std::string& text) {
     try {
       StreamUpdate u = parse_stream_message(text, received_seq_, params_, scene_, server_.options.limits, stream_format_);
-      received_seq_ = seq_ = u.seq;
+      received_seq_ = u.seq;
+      // A bigger frame (size, outputs, format) is charged to the memory budget first, or refused.
+      if (uint64_t bytes = stream_frame_bytes(u.params); bytes != frame_memory_.bytes()) {
+        auto more = server_.queue->reserve(bytes);
+        if (!more)
+          return error(u.seq, 503,
+                       "the daemon's memory budget (--max-queue-mb) has no room for a " + std::to_string(u.params.width) + "x" +
+                           std::to_string(u.params.height) + " frame of " + MemoryBudget::mib(bytes) +
+                           " now; the stream stays as it was");
+        frame_memory_ = std::move(*more);
+      }
+      seq_ = u.seq;
       params_ = std::move(u.params);
       if (u.changes_frame) {
         dirty_ = true;
@@ -265,7 +282,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
           j = error_message(pk.seq, 500, e.what());
         }
         net::post(exec, [self, text = protocol::json_text(j)] { self->send_text(text, true); });
-      });
+      }, job_cancel());
       if (!queued) in_flight_ = false;
       return;
     }
@@ -304,7 +321,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         auto [head, image] = encoded_frame(reply, seq, params);
         deliver(std::move(head), std::move(image), limit);
       });
-    });
+    }, job_cancel());
     if (!queued) in_flight_ = false;
   }
 
@@ -314,6 +331,18 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     uint32_t cap = std::min(refine_limit_, params.refine);
     if (cap < 4 || refined_ >= cap) return release_sums();
     uint32_t k = refined_, count = std::min(next_refined_frame(k), cap);
+    // The sums are charged to the memory budget while held; without room there is no refinement.
+    uint64_t sums = estimate_refinement_bytes(params.frame_settings());
+    if (sums_memory_.bytes() != sums) {
+      auto held = server_.queue->reserve(sums);
+      if (!held) {
+        refine_limit_ = 1;  // until the view changes
+        release_sums();
+        return error(seq_, 503, "refinement refused: its sums need " + MemoryBudget::mib(sums) +
+                                    " and the daemon's memory budget (--max-queue-mb) has no room now; the frame stays at one sample");
+      }
+      sums_memory_ = std::move(*held);
+    }
     in_flight_ = true;
     sums_held_ = true;
     auto self = shared_from_this();
@@ -367,7 +396,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         bool failed = image == nullptr;
         deliver(std::move(head), std::move(image), failed);
       });
-    });
+    }, job_cancel());
     if (!queued) in_flight_ = false;
   }
 
@@ -381,12 +410,17 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     auto self = shared_from_this();
     auto exec = ws_.get_executor();
     Server::Impl* srv = &server_;
-    std::shared_ptr<std::atomic<bool>> gone = gone_;
-    // Admitted as GET /v1/ladder is: the frames it renders and the errors it keeps.
-    uint64_t bytes = 2 * estimate_frame_bytes(params.frame_settings());
+    std::shared_ptr<const Cancel> gone = cancel_;
+    // Checked and admitted as GET /v1/ladder is: the frames it renders and the errors it keeps.
+    uint64_t bytes;
+    try {
+      bytes = check_ladder(server_.queue->effects, params, lk.effect, lk.frames, server_.options.limits);
+    } catch (const Problem& p) {
+      return error(lk.seq, p.status, p.detail());
+    }
     auto admitted = server_.queue->admit(
         [self, exec, srv, params, lk, gone, who = who_](Renderer& r) {
-          if (*gone) return;  // the client left while it waited
+          if (gone->cancelled()) return;  // the client left while it waited
           auto send = [self, exec](const json& j, bool last) {
             net::post(exec, [self, text = protocol::json_text(j), last] {
               if (last) self->ladder_running_ = false;
@@ -396,7 +430,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
           struct Left {};  // the client left mid-ladder: the rest is not measured
           try {
             auto progress = [&](const LadderStep& s) {
-              if (*gone) throw Left{};
+              if (gone->cancelled()) throw Left{};
               send({{"type", "ladder_progress"}, {"seq", lk.seq}, {"effect", lk.effect}, {"step", s.name},
                     {"done", s.done}, {"total", s.total}, {"elapsed_ms", s.elapsed_ms}},
                    false);
@@ -427,7 +461,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
             send(error_message(lk.seq, 500, e.what()), true);
           }
         },
-        bytes);
+        bytes, job_cancel());
     if (admitted != RenderQueue::Admit::ok)
       return error(lk.seq, 503,
                    admitted == RenderQueue::Admit::stopping ? "the daemon is shutting down"
@@ -469,6 +503,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   // A refinement that stopped short of its cap (refine lowered, a view that cannot be refined, a
   // failed sample) frees its sums now, not when the session closes: 40 bytes a pixel.
   void release_sums() {
+    sums_memory_.release();  // the budget's share goes with the sums
     if (!sums_held_) return;
     sums_held_ = false;
     server_.queue->push([acc = refinement_](Renderer& r) { r.end_refinement(*acc); });
@@ -547,6 +582,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     uint32_t frames;
   };
 
+  // The session's share of the memory budget: its frame, and its refinement's sums while held.
+  RenderQueue::Reservation frame_memory_, sums_memory_;
   websocket::stream<beast::tcp_stream> ws_;
   net::steady_timer idle_timer_;
   Server::Impl& server_;
@@ -573,8 +610,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   std::optional<Pick> pick_;
   std::optional<LadderAsk> ladder_;
   bool ladder_running_ = false;
-  // Set when the session ends: a ladder queued or running for it stops (read on the render thread).
-  std::shared_ptr<std::atomic<bool>> gone_ = std::make_shared<std::atomic<bool>>(false);
+  // Cancelled when the session ends: its jobs queued or running stop at their next slice.
+  std::shared_ptr<Cancel> cancel_ = std::make_shared<Cancel>();
   std::deque<Outgoing> writes_;
   // Refinement: the samples of the resting view, kept and used on the render thread only; the
   // generation counts state changes, so that a job of an older state does nothing.
@@ -588,10 +625,13 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
 }  // namespace
 
 void start_stream_session(beast::tcp_stream stream, Request req, Server::Impl& server, StreamScene scene,
-                          protocol::RenderParams params, Principal who, Slot connection, Slot stream_slot) {
+                          protocol::RenderParams params, Principal who, Slot connection, Slot stream_slot,
+                          RenderQueue::Reservation frame_memory) {
   std::make_shared<StreamSession>(std::move(stream), server, std::move(scene), std::move(params), std::move(who),
-                                  std::move(connection), std::move(stream_slot))
+                                  std::move(connection), std::move(stream_slot), std::move(frame_memory))
       ->run(std::move(req));
 }
+
+uint64_t stream_frame_bytes(const protocol::RenderParams& params) { return estimate_frame_bytes(params.frame_settings()); }
 
 }  // namespace showroom::server

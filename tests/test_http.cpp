@@ -423,6 +423,22 @@ TEST(Http, LadderMeasuresEveryRungAgainstTheReference) {
   EXPECT_NE(heavy.body.find("lower ao_rays"), std::string::npos) << heavy.body;
 }
 
+// A ladder has the limits of a render, answered before anything is queued: 4096x4096 was admitted
+// (5.2 GB) where /v1/render answers 413, frames went to 100 where the stream takes 20, and while
+// a ladder ran, a bad effect or frames waited for it to be refused.
+TEST(Http, LadderLimitsAreARendersAndAnsweredAtOnce) {
+  expect_problem(get("/v1/ladder?effect=ao&width=4096&height=4096"), 413, "--max-request-mb");
+  expect_problem(get("/v1/ladder?effect=ao&frames=21"), 400, "1..20");
+  auto running = std::async(std::launch::async, [] { return get("/v1/ladder?effect=ao&width=256&height=256&frames=5&ao_rays=64"); });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // queued and running
+  auto nope = http_request("127.0.0.1", daemon_().port(), "GET", "/v1/ladder?effect=nope", "", "", 5);
+  expect_problem(nope, 400, "effects with an output and a reference are ao");
+  expect_problem(http_request("127.0.0.1", daemon_().port(), "GET", "/v1/ladder?frames=21", "", "", 5), 400, "1..20");
+  // The ladder had not finished: the refusals did not wait for it.
+  EXPECT_EQ(running.wait_for(std::chrono::seconds(0)), std::future_status::timeout);
+  EXPECT_EQ(running.get().status, 200);
+}
+
 namespace {
 // The value of the first sample of `name` whose labels include every one of `labels` in a
 // Prometheus text exposition; NaN when there is none.

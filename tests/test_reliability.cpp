@@ -321,6 +321,52 @@ TEST(Reliability, SigtermDrains) {
   EXPECT_EQ(WEXITSTATUS(status), 0);
 }
 
+// Long work is stopped at its next slice (a sample of the frame: about 1.5 s here), not run to its
+// end: a client that hangs up cancels its render (three abandoned renders held the render thread
+// for minutes, and a 16x16 render sent next had no answer in 600 s); SIGTERM exits 0 within the
+// drain timeout plus a slice, though a 256-sample render runs (it kept the process 45-85 s past it);
+// --max-request-s bounds a request that nobody abandons (503 time-limit).
+TEST(Reliability, LongWorkStopsAtTheNextSlice) {
+  // 256 samples of the reference at 128x128: several minutes of work, 1-2 s a sample.
+  const std::string long_render = "/v1/render?width=128&height=128&quality=reference&samples=256";
+  test::Daemon d({"--drain-timeout-s", "2", "--max-request-s", "120"});
+  {  // Sent, then abandoned.
+    boost::asio::io_context ioc;
+    boost::asio::ip::tcp::socket sock(ioc);
+    sock.connect({boost::asio::ip::make_address("127.0.0.1"), d.port()});
+    boost::asio::write(sock, boost::asio::buffer("GET " + long_render + " HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));
+    std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  }
+  // Answered after the slice the abandoned render was in, well inside the client's 30 s.
+  auto small = http_request("127.0.0.1", d.port(), "GET", "/v1/render?width=16&height=16", "", "", 30);
+  EXPECT_EQ(small.status, 200);
+  EXPECT_EQ(json::parse(call("GET", "/healthz", "", "", d.port()).body)["cancelled"], 1);
+
+  // SIGTERM while a long render runs: the render is answered (503, shutting down) and the process exits 0.
+  auto running = std::async(std::launch::async, [&] {
+    try {
+      return http_request("127.0.0.1", d.port(), "GET", long_render, "", "", 60);
+    } catch (const std::exception&) {
+      return client::HttpResponse{};
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  auto t = std::chrono::steady_clock::now();
+  int status = d.stop();
+  double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
+  EXPECT_LT(waited, 2.0 + 15.0) << "s from SIGTERM to exit; the drain timeout is 2 s";
+  auto r = running.get();
+  if (r.status) expect_problem(r, 503, "shutting down");
+
+  // Nobody abandons it, but it takes longer than the daemon allows a request.
+  test::Daemon limited({"--max-request-s", "3"});
+  auto over = http_request("127.0.0.1", limited.port(), "GET", long_render, "", "", 60);
+  expect_problem(over, 503, "--max-request-s");
+  EXPECT_NE(over.body.find("time-limit"), std::string::npos) << over.body;
+  EXPECT_EQ(call("GET", "/v1/render?width=16&height=16", "", "", limited.port()).status, 200);
+}
+
 // Memory came back never: about 5.6 MB per frame (lavapipe compiled a shader variant at every
 // bind of a branch-feeding uniform buffer and leaked it). 40 more small frames after a warm-up
 // must not grow the daemon by more than the noise.

@@ -12,6 +12,7 @@
 #include "problem.h"
 #include "render_params.h"
 #include "renderer.h"
+#include "graph_pool.h"
 #include "validated_renderer.h"
 #include "vk/pipeline.h"
 #include "scene/default_scene.h"
@@ -465,5 +466,25 @@ TEST(Render, TracedPicksAgreeWithTheGpuPicker) {
   View v = make_view(s, fs);
   if (c.hit) EXPECT_GT(glm::dot(c.normal, glm::normalize(v.eye - c.position)), 0.0f);
   EXPECT_THROW(trace_pick(*gpu, fs, 64, 0), RenderError);
+  EXPECT_EQ(renderer().context().validation_messages(), 0u);
+}
+
+// Memory a frame held is given back when the render thread has nothing queued (the daemon calls
+// idle() then): after streams of 4096^2 frames had closed, 2.4 GB of Vulkan memory stayed held by
+// the frame graph's heaps. Here the threshold is 0, so even this frame's heap goes; the next
+// frame makes it again and looks the same.
+TEST(Render, IdleGivesBackWhatTheFramesHeld) {
+  auto scene = scene::default_scene();
+  auto gpu = renderer().upload(scene);
+  FrameSettings s;
+  s.width = s.height = 128;
+  RenderResult first = renderer().render(*gpu, s);
+  uint64_t heaps = renderer().device().graph_pool().heap_bytes(), before = vk::memory_stats().bytes;
+  ASSERT_GT(heaps, 0u);
+  renderer().idle(0);
+  EXPECT_EQ(renderer().device().graph_pool().heap_bytes(), 0u);
+  EXPECT_LE(vk::memory_stats().bytes + heaps, before) << "the heaps' memory was not freed";
+  RenderResult again = renderer().render(*gpu, s);
+  EXPECT_EQ(again.rgba8, first.rgba8);
   EXPECT_EQ(renderer().context().validation_messages(), 0u);
 }

@@ -2,10 +2,12 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <set>
 #include <nlohmann/json.hpp>
 
 #include "daemon.h"
 #include "gltf_builder.h"
+#include "hdr_file.h"
 #include "http_client.h"
 #include "raw_http.h"
 #include "ws_client.h"
@@ -80,7 +82,7 @@ TEST(Security, RolesRenderUploadAdmin) {
   auto up = call("POST", "/v1/scenes", kUpload1, glb(0.1f));
   ASSERT_EQ(up.status, 201) << up.body;
   std::string id = json::parse(up.body)["id"];
-  EXPECT_EQ(call("DELETE", "/v1/scenes/" + id, kUpload1).status, 403);  // deleting needs admin
+  EXPECT_EQ(call("DELETE", "/v1/scenes/" + id, kRender).status, 403);  // deleting needs the upload role
   EXPECT_EQ(call("GET", "/v1/device", kRender).status, 403);
   auto dev = call("GET", "/v1/device", kAdmin);
   ASSERT_EQ(dev.status, 200) << dev.body;
@@ -98,11 +100,11 @@ TEST(Security, TenantsSeeTheirOwnScenes) {
   EXPECT_TRUE(lists(call("GET", "/v1/scenes", kUpload1), id));
   EXPECT_TRUE(lists(call("GET", "/v1/scenes", kUpload1), "default"));  // shared
   EXPECT_FALSE(lists(call("GET", "/v1/scenes", kUpload2), id));
-  EXPECT_FALSE(lists(call("GET", "/v1/scenes", kAdmin), id));
+  EXPECT_TRUE(lists(call("GET", "/v1/scenes", kAdmin), id));  // an admin sees every tenant's
   EXPECT_EQ(call("GET", "/v1/scenes/" + id, kUpload2).status, 404);
   EXPECT_EQ(call("GET", "/v1/render?width=16&height=16&scene=" + id, kRender).status, 404);
   EXPECT_EQ(call("GET", "/v1/render?width=16&height=16&scene=" + id, kUpload1).status, 200);
-  EXPECT_EQ(call("DELETE", "/v1/scenes/" + id, kAdmin).status, 404);
+  EXPECT_EQ(call("DELETE", "/v1/scenes/" + id, kUpload2).status, 404);  // not its own: for it, none
   try {
     client::WsClient ws(daemon_().port(), "/v1/stream?scene=" + id + "&width=16&height=16&access_token=" + kUpload2);
     ADD_FAILURE() << "another tenant streamed the scene";
@@ -115,10 +117,107 @@ TEST(Security, TenantsSeeTheirOwnScenes) {
   EXPECT_EQ(json::parse(again.body)["id"], id);
   EXPECT_TRUE(lists(call("GET", "/v1/scenes", kUpload2), id));
   EXPECT_EQ(call("POST", "/v1/scenes", kUpload2, glb(0.2f)).status, 200);
-  // An admin deletes its own.
+  // An uploader deletes its own: the other owner keeps it.
+  EXPECT_EQ(call("DELETE", "/v1/scenes/" + id, kUpload1).status, 204);
+  EXPECT_FALSE(lists(call("GET", "/v1/scenes", kUpload1), id));
+  EXPECT_TRUE(lists(call("GET", "/v1/scenes", kUpload2), id));
+  // An admin deletes anyone's, for every owner.
+  EXPECT_EQ(call("DELETE", "/v1/scenes/" + id, kAdmin).status, 204);
+  EXPECT_FALSE(lists(call("GET", "/v1/scenes", kUpload2), id));
   auto mine = call("POST", "/v1/scenes", kAdmin, glb(0.3f));
   ASSERT_EQ(mine.status, 201);
   EXPECT_EQ(call("DELETE", "/v1/scenes/" + json::parse(mine.body)["id"].get<std::string>(), kAdmin).status, 204);
+}
+
+// One tenant could lock every other out of environments until a restart: 16 slots shared by all,
+// which an upload token filled; other tenants and admin got 507, the uploader could not delete its
+// own (403) and admin could not see or delete them (404). Now: per-tenant quotas, the owner deletes
+// its own, an admin lists (with the tenant) and deletes any, and a full store evicts from the
+// tenant that holds the most. Scenes the same.
+TEST(Security, TenantsHaveQuotasAndNoneLocksTheOthersOut) {
+  std::string path = ::testing::TempDir() + "/showroom_tokens_quota";
+  std::ofstream(path) << kUpload1 << " upload\n" << kUpload2 << " upload\n" << kAdmin << " admin\n";
+  test::Daemon d({"--auth-token-file", path, "--tenant-max-environments", "2", "--max-environments", "3", "--tenant-max-scenes", "2"});
+  auto at = [&](const std::string& method, const std::string& target, const std::string& token, const std::string& body = "",
+                const std::string& type = "") {
+    return client::http_request("127.0.0.1", d.port(), method, target, body, type, 60, {{"Authorization", "Bearer " + token}});
+  };
+  auto env = [&](const std::string& token, uint8_t m) {
+    auto r = at("POST", "/v1/environments", token, test::radiance_hdr(16, 8, m), "image/vnd.radiance");
+    EXPECT_TRUE(r.status == 201 || r.status == 200) << r.body;
+    return r.status < 300 ? json::parse(r.body)["id"].get<std::string>() : std::string();
+  };
+  auto env_ids = [&](const std::string& token) {
+    std::set<std::string> ids;
+    for (auto& e : json::parse(at("GET", "/v1/environments", token).body))
+      if (!e["builtin"].get<bool>()) ids.insert(e["id"]);
+    return ids;
+  };
+  // Tenant one's third environment takes the place of its own oldest.
+  std::string a = env(kUpload1, 100), b = env(kUpload1, 110), c = env(kUpload1, 120);
+  EXPECT_EQ(env_ids(kUpload1), (std::set<std::string>{b, c}));
+  // Tenant two is not locked out: the store is full at three, so the one that holds the most gives one.
+  std::string x = env(kUpload2, 130), y = env(kUpload2, 140);
+  EXPECT_EQ(env_ids(kUpload2), (std::set<std::string>{x, y}));
+  EXPECT_EQ(env_ids(kUpload1), (std::set<std::string>{c}));
+  // The owner deletes its own; another tenant cannot see it; an admin lists every one with its
+  // tenant and deletes any.
+  EXPECT_EQ(at("DELETE", "/v1/environments/" + c, kUpload2).status, 404);
+  json all = json::parse(at("GET", "/v1/environments", kAdmin).body);
+  size_t listed = 0;
+  for (auto& e : all) {
+    if (e["builtin"].get<bool>()) continue;
+    ++listed;
+    EXPECT_EQ(e["tenants"].size(), 1u) << e.dump();
+  }
+  EXPECT_EQ(listed, 3u);
+  EXPECT_EQ(at("DELETE", "/v1/environments/" + c, kUpload1).status, 204);
+  EXPECT_EQ(at("DELETE", "/v1/environments/" + x, kAdmin).status, 204);
+  EXPECT_EQ(env_ids(kUpload2), (std::set<std::string>{y}));
+  (void)a;
+
+  // Scenes: past its quota a tenant's own oldest goes; the other tenant's stay.
+  std::vector<std::string> ids;
+  for (float z : {0.1f, 0.2f, 0.3f}) {
+    auto r = at("POST", "/v1/scenes", kUpload1, glb(z), "model/gltf-binary");
+    ASSERT_EQ(r.status, 201) << r.body;
+    ids.push_back(json::parse(r.body)["id"]);
+  }
+  auto other = at("POST", "/v1/scenes", kUpload2, glb(0.4f), "model/gltf-binary");
+  ASSERT_EQ(other.status, 201);
+  auto has = [&](const std::string& token, const std::string& id) {
+    json list = json::parse(at("GET", "/v1/scenes", token).body);
+    for (auto& s : list["scenes"])
+      if (s["id"] == id) return true;
+    return false;
+  };
+  EXPECT_FALSE(has(kUpload1, ids[0]));
+  EXPECT_TRUE(has(kUpload1, ids[1]) && has(kUpload1, ids[2]));
+  EXPECT_TRUE(has(kUpload2, json::parse(other.body)["id"]));
+  json scenes = json::parse(at("GET", "/v1/scenes", kAdmin).body)["scenes"];
+  for (auto& s : scenes) EXPECT_TRUE(s.contains("tenants")) << s.dump();
+}
+
+// GET /metrics says what the daemon serves and how busy it is: a token of any role, a scraper's
+// (metrics) the least, and that token does nothing else.
+TEST(Security, MetricsNeedAToken) {
+  std::string path = ::testing::TempDir() + "/showroom_tokens_metrics";
+  const std::string scraper = "scrape-token-0123456789";
+  std::ofstream(path) << scraper << " metrics\n" << kRender << "\n";
+  test::Daemon d({"--auth-token-file", path});
+  auto at = [&](const std::string& target, const std::string& token) {
+    std::map<std::string, std::string> h;
+    if (!token.empty()) h["Authorization"] = "Bearer " + token;
+    return client::http_request("127.0.0.1", d.port(), "GET", target, "", "", 60, h);
+  };
+  EXPECT_EQ(at("/metrics", "").status, 401);
+  auto m = at("/metrics", scraper);
+  EXPECT_EQ(m.status, 200);
+  EXPECT_NE(m.body.find("showroom_state"), std::string::npos);
+  EXPECT_EQ(at("/metrics", kRender).status, 200);
+  EXPECT_EQ(at("/v1/render?width=16&height=16", scraper).status, 403);
+  EXPECT_EQ(at("/v1/scenes", scraper).status, 403);
+  EXPECT_EQ(at("/healthz", "").status, 200);
 }
 
 // A browser cannot set Authorization on a WebSocket: the token may come as access_token.

@@ -774,3 +774,39 @@ TEST(Stream, MessagesPreemptRefinement) {
   EXPECT_EQ(h2["validation"]["messages"], 0);
   EXPECT_EQ(h2["validation"]["nonfinite_values"], 0);
 }
+
+// Streams are charged to the daemon's memory budget (--max-queue-mb): six 4096^2 refine=256 streams
+// that never read took RSS from 0.75 to 5.2 GB. Here the budget is 12 MiB: a 256x256 stream's
+// frame (9.75 MiB) fits, a second stream is refused at the upgrade, a larger size and the
+// refinement's sums (2.5 MiB more) are refused with a message, an HTTP render still fits beside
+// it, and what the session held comes back when it closes.
+TEST(Stream, SessionsAreChargedToTheMemoryBudget) {
+  test::Daemon d({"--max-queue-mb", "12", "--max-request-mb", "12"});
+  auto call = [&](const std::string& method, const std::string& path, const std::string& body = "", const std::string& type = "") {
+    return client::http_request("127.0.0.1", d.port(), method, path, body, type);
+  };
+  auto admitted = [&] { return json::parse(call("GET", "/healthz").body)["queue"]["admitted_bytes"].get<uint64_t>(); };
+  auto up = call("POST", "/v1/scenes", glb_string(test::quad_scene()), "model/gltf-binary");
+  ASSERT_EQ(up.status, 201) << up.body;
+  const std::string target = "/v1/stream?scene=" + json::parse(up.body)["id"].get<std::string>() + "&width=256&height=256&refine=16";
+  {
+    client::WsClient ws(d.port(), target, 20000);
+    auto [head, image] = ws.read_frame();
+    EXPECT_EQ(head["samples"], 1);
+    auto refused = ws.read_type("error");
+    EXPECT_EQ(refused["status"], 503);
+    EXPECT_NE(refused["detail"].get<std::string>().find("refinement refused"), std::string::npos) << refused.dump();
+    EXPECT_GE(admitted(), 9u << 20);
+    EXPECT_THROW(client::WsClient(d.port(), target, 20000), boost::system::system_error);
+    ws.send({{"seq", 1}, {"size", {{"width", 320}, {"height", 320}}}});
+    auto bigger = ws.read_type("error");
+    EXPECT_EQ(bigger["seq"], 1);
+    EXPECT_NE(bigger["detail"].get<std::string>().find("stays as it was"), std::string::npos) << bigger.dump();
+    EXPECT_EQ(call("GET", "/v1/render?width=16&height=16").status, 200);
+  }
+  uint64_t after = 1;
+  for (int i = 0; i < 100 && (after = admitted()) != 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  EXPECT_EQ(after, 0u);
+  client::WsClient again(d.port(), target, 20000);  // its room is back
+  EXPECT_EQ(again.read_frame().first["type"], "frame");
+}

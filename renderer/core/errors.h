@@ -13,6 +13,7 @@ enum class ErrorKind {
   invalid_input,  // a setting the caller gave cannot be used (a variant the scene lacks, say)
   invalid_scene,  // the scene cannot be drawn; the detail names the glTF object at fault
   too_large,      // over a limit of size or memory; `code` says which
+  cancelled,      // stopped before it was done (core/cancel.h); `code` says why
 };
 
 struct RenderError : std::runtime_error {

@@ -7,6 +7,10 @@
 
 namespace showroom {
 
+// Frames measured per rung: at most this many, for every caller (GET /v1/ladder, the stream's
+// ladder message, showroom-ladder).
+constexpr uint32_t kMaxLadderFrames = 20;
+
 struct LadderError {
   double rmse = 0, psnr_db = 0, max_abs = 0, ssim = 1;
 };

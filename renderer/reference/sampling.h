@@ -9,6 +9,8 @@
 
 #include <glm/glm.hpp>
 
+#include "core/cancel.h"
+
 namespace showroom::reference {
 
 // Radical inverse base 2: the second Hammersley coordinate.
@@ -48,18 +50,24 @@ inline glm::vec2 hammersley(uint32_t k, uint32_t n, uint32_t h) {
   return {std::fmod((k + 0.5f) / float(n) + ru, 1.0f), std::fmod(radical_inverse(k) + rv, 1.0f)};
 }
 
-// fn(k) for k in [0, n) on `threads` threads (0: the hardware's), in blocks of 256.
+// fn(k) for k in [0, n) on `threads` threads (0: the hardware's), in blocks of 256. A block is a
+// slice of the job running on the calling thread: when that job is cancelled, no thread starts
+// another block and the call throws (core/cancel.h).
 template <class Fn>
 void for_each_parallel(size_t n, unsigned threads, Fn fn) {
   std::atomic<size_t> next{0};
+  const Cancel* cancel = Cancel::current();
   auto work = [&] {
-    for (size_t i; (i = next.fetch_add(256)) < n;)
+    for (size_t i; (!cancel || !cancel->cancelled()) && (i = next.fetch_add(256)) < n;)
       for (size_t k = i; k < std::min(n, i + 256); ++k) fn(k);
   };
   if (!threads) threads = std::max(1u, std::thread::hardware_concurrency());
-  std::vector<std::jthread> pool;  // joined however this is left (a thread that cannot start throws)
-  for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);
-  work();
+  {
+    std::vector<std::jthread> pool;  // joined however this is left (a thread that cannot start throws)
+    for (unsigned t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+  }
+  cancellation_point();
 }
 
 }  // namespace showroom::reference
