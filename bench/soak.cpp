@@ -2,8 +2,10 @@
 // validation layer), half over HTTP (GET /v1/render) and half over /v1/stream (an orbit message
 // after each frame). Every 10 s it samples the daemon's RSS, open descriptors and Vulkan device
 // memory; at the end it prints throughput, p50/p99 latency per kind, errors, and the RSS slope
-// after warm-up (least squares, with its standard error).
-//   bin/showroom-soak [--clients 4] [--minutes 10] [--size 512] [--scene FILE.glb] [--sample-s 10]
+// after warm-up (least squares, with its standard error). --abandon-s N adds a client that every N
+// seconds sends a 256-sample render and hangs up after a second (the daemon must cancel it: the
+// others' latency and the RSS should not move).
+//   bin/showroom-soak [--clients 4] [--minutes 10] [--size 512] [--scene FILE.glb] [--sample-s 10] [--abandon-s 0]
 #include <sys/types.h>
 #include <dirent.h>
 
@@ -52,7 +54,7 @@ struct Sample {
 }  // namespace
 
 int main(int argc, char** argv) {
-  int clients = 4, size = 512, sample_s = 10;
+  int clients = 4, size = 512, sample_s = 10, abandon_s = 0;
   double minutes = 10;
   std::string scene_file;
   for (int i = 1; i + 1 < argc; i += 2) {
@@ -62,6 +64,7 @@ int main(int argc, char** argv) {
     else if (a == "--size") size = std::max(16, std::atoi(argv[i + 1]));
     else if (a == "--scene") scene_file = argv[i + 1];
     else if (a == "--sample-s") sample_s = std::max(1, std::atoi(argv[i + 1]));
+    else if (a == "--abandon-s") abandon_s = std::max(0, std::atoi(argv[i + 1]));
   }
   test::Daemon d({"--queue", "64", "--quiet"}, 0, false);
   auto port = d.port();
@@ -126,6 +129,25 @@ int main(int argc, char** argv) {
       }
     });
   }
+  std::atomic<uint64_t> abandoned{0};
+  if (abandon_s > 0)
+    threads.emplace_back([&] {
+      std::string target = "/v1/render?scene=" + id + "&width=" + std::to_string(size) + "&height=" + std::to_string(size) +
+                           "&samples=256&format=jpeg";
+      for (auto next = Clock::now() + std::chrono::seconds(abandon_s); next < end; next += std::chrono::seconds(abandon_s)) {
+        std::this_thread::sleep_until(next);
+        try {
+          boost::asio::io_context ioc;
+          boost::asio::ip::tcp::socket sock(ioc);
+          sock.connect({boost::asio::ip::make_address("127.0.0.1"), port});
+          boost::asio::write(sock, boost::asio::buffer("GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));
+          std::this_thread::sleep_for(std::chrono::seconds(1));
+          ++abandoned;
+        } catch (const std::exception&) {
+          ++errors;
+        }
+      }
+    });
   std::vector<Sample> samples;
   auto start = Clock::now();
   std::printf("%8s %10s %10s %6s %10s\n", "t (s)", "RSS (MB)", "Vk (MB)", "fds", "done");
@@ -169,6 +191,15 @@ int main(int argc, char** argv) {
   std::printf("stream      %zu frames, message to frame p50 %.1f ms, p99 %.1f ms\n", stream_ms.size(), percentile(stream_ms, 0.5),
               percentile(stream_ms, 0.99));
   std::printf("errors      %llu\n", (unsigned long long)errors.load());
+  if (abandon_s > 0) {
+    uint64_t cancelled = 0;
+    try {
+      cancelled = json::parse(client::http_request("127.0.0.1", port, "GET", "/healthz", "", "", 10).body)["cancelled"];
+    } catch (const std::exception&) {
+    }
+    std::printf("abandoned   %llu 256-sample renders; the daemon cancelled %llu requests\n", (unsigned long long)abandoned.load(),
+                (unsigned long long)cancelled);
+  }
   std::printf("RSS         %.1f MB at the end; slope after warm-up %.2f +- %.2f MB/min (%d samples)\n", samples.back().rss_mb, slope, se,
               int(n));
   int status = d.stop();

@@ -50,7 +50,9 @@ json problem_types() {
           {"unsupported-media-type", 415}, {"invalid-scene", 422},     {"upgrade-required", 426},
           {"headers-too-large", 431},   {"internal", 500},             {"render-failed", 500},
           {"busy", 503},                {"draining", 503},             {"store-full", 507},
-          {"invalid-environment", 422}, {"environment-in-use", 409},   {"too-many-environments", 507}};
+          {"invalid-environment", 422}, {"environment-in-use", 409},   {"too-many-environments", 507},
+          {"tenant-quota", 507},        {"time-limit", 503},           {"shutting-down", 503},
+          {"client-gone", 503}};
 }
 }  // namespace
 

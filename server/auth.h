@@ -4,6 +4,7 @@
 // delete its own; admin: also see, list and delete any tenant's and read the admin endpoints.
 // Without a token file every client is an admin of one shared tenant (and the daemon binds to
 // loopback unless --host is given).
+#include <map>
 #include <optional>
 #include <string_view>
 #include <string>
@@ -26,6 +27,18 @@ struct Principal {
   bool sees_all() const { return all_tenants; }
   bool may(Role needed) const { return int(role) >= int(needed); }
 };
+
+// What a full store gives up so that no tenant can lock the others out: the oldest evictable item
+// (`oldest_of(tenant)`, null when it has none) of the tenant that holds the most (`held`: items
+// per tenant), the uploader's own when it holds as many. Null when nothing can go.
+template <class Oldest>
+const std::string* fair_victim(const std::map<std::string, size_t>& held, const std::string& uploader, Oldest oldest_of) {
+  const std::string* victim = nullptr;
+  size_t most = 0;
+  for (auto& [tenant, n] : held)
+    if (const std::string* v = oldest_of(tenant); v && (n > most || (n == most && tenant == uploader))) victim = v, most = n;
+  return victim;
+}
 
 // A tenant as listings show it to an admin: the first 12 hex digits of its token's hash.
 inline std::string tenant_label(const std::string& tenant) { return tenant.empty() ? "(no authentication)" : tenant.substr(0, 12); }

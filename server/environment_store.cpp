@@ -60,10 +60,7 @@ EnvironmentStore::Added EnvironmentStore::add(Renderer& renderer, const std::str
     std::map<std::string, size_t> count;
     for (auto& [eid, e] : entries_)
       for (auto& t : e.owners) ++count[t];
-    const std::string* victim = nullptr;
-    size_t most = 0;
-    for (auto& [t, n] : count)
-      if (const std::string* v = oldest_of(t); v && (n > most || (n == most && t == owner.tenant))) victim = v, most = n;
+    const std::string* victim = fair_victim(count, owner.tenant, [&](const std::string& t) { return oldest_of(t); });
     if (!victim)
       throw protocol::Problem(507, "too-many-environments", "Too many environments",
                               "the daemon keeps at most " + std::to_string(options_.max_environments) +

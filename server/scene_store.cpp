@@ -99,10 +99,7 @@ SceneStore::Added SceneStore::add(scene::Scene scene, const std::string& id, con
     for (auto& [eid, e] : entries_)
       if (!e.shared)
         for (auto& t : e.owners) ++count[t];
-    const std::string* victim = nullptr;
-    size_t most = 0;
-    for (auto& [t, n] : count)
-      if (const std::string* v = oldest_of(t); v && (n > most || (n == most && t == owner.tenant))) victim = v, most = n;
+    const std::string* victim = fair_victim(count, owner.tenant, [&](const std::string& t) { return oldest_of(t); });
     if (!victim)
       throw protocol::Problem(507, "store-full", "Scene store full",
                               "the store holds " + std::to_string(entries_.size()) +

@@ -825,12 +825,13 @@ class Session : public std::enable_shared_from_this<Session> {
       res.body().clear();
       res.content_length(length);
     }
+    // Answered: a hang-up from now on cancels nothing (the watch's wait ends when the write has).
+    std::shared_ptr<Cancel> answered = std::move(cancel_);
     auto sp = std::make_shared<Response>(std::move(res));
     stream_.expires_after(std::chrono::seconds(30));
-    http::async_write(stream_, *sp, [self = shared_from_this(), sp, keep](beast::error_code ec, size_t) {
+    http::async_write(stream_, *sp, [self = shared_from_this(), sp, keep, watched = bool(answered)](beast::error_code ec, size_t) {
       self->stream_.expires_never();
-      if (self->cancel_) {  // answered: the hang-up watch ends (its wait is the only operation left)
-        self->cancel_.reset();
+      if (watched) {  // the hang-up watch's wait is the only operation left: it ends here
         beast::error_code ignored;
         self->stream_.socket().cancel(ignored);
       }

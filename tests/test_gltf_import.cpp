@@ -176,6 +176,23 @@ TEST(GltfImport, BufferViewsAreCheckedAgainstTheirBuffers) {
   }
 }
 
+// A GLB cut short inside its BIN chunk (the chunk says 120 bytes, 113 are there): tinygltf copied
+// the buffer from past the end of the input (found in 14 s by the structure-aware mutator on the
+// code before the structure check). The buffer is checked against what the file holds.
+TEST(GltfImport, GlbCutShortInItsBinChunkIsRefused) {
+  auto glb = quad_scene().glb();
+  glb.resize(glb.size() - 7);
+  uint32_t total = uint32_t(glb.size());
+  std::memcpy(glb.data() + 8, &total, 4);
+  try {
+    scene::import_gltf(glb, scene::Bundle{}, {});
+    ADD_FAILURE() << "accepted";
+  } catch (const RenderError& err) {
+    EXPECT_EQ(protocol::to_problem(err).status, 422) << err.what();
+    EXPECT_NE(std::string(err.what()).find("/buffers/0/byteLength"), std::string::npos) << err.what();
+  }
+}
+
 // Every node listing the same child twice, 40 levels deep: 2^40 paths, which wedged the render
 // thread and grew its memory without bound. A duplicate child is refused at its pointer, at once.
 TEST(GltfImport, DuplicateChildIsRefusedAtItsPointer) {

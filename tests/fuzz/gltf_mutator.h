@@ -7,6 +7,8 @@
 // (children, a scene's roots, joints) given a duplicate, a cycle or a stranger. A GLB keeps its
 // BIN chunk. A quarter of the time, and whenever the JSON does not parse, libFuzzer's own byte
 // mutation runs instead, so malformed JSON is still explored.
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <random>
@@ -96,7 +98,10 @@ inline bool mutate_structure(nlohmann::json& doc, std::minstd_rand& rng, int64_t
   }
   if (numbers.empty()) return false;
   nlohmann::json& n = doc[numbers[rng() % numbers.size()]];
-  int64_t now = n.is_number_integer() ? n.get<int64_t>() : int64_t(n.get<double>());
+  // Within +-2^53, so that the boundaries computed from it cannot overflow.
+  constexpr double kLimit = 9007199254740992.0;
+  double d = n.is_number_unsigned() ? double(n.get<uint64_t>()) : n.is_number_integer() ? double(n.get<int64_t>()) : n.get<double>();
+  int64_t now = std::isfinite(d) ? int64_t(std::clamp(d, -kLimit, kLimit)) : 0;
   n = boundary(rng, now, total_bytes);
   return true;
 }

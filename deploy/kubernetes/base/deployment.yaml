@@ -14,6 +14,8 @@ spec:
       labels:
         app.kubernetes.io/component: renderer
       annotations:
+        # With --auth-token-file, /metrics takes a bearer token: give the scrape job a "metrics"
+        # line of the tokens Secret (Prometheus: authorization.credentials_file).
         prometheus.io/scrape: "true"
         prometheus.io/port: "8080"
         prometheus.io/path: /metrics
