@@ -356,6 +356,7 @@ TEST(Reliability, LongWorkStopsAtTheNextSlice) {
   double waited = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
   EXPECT_LT(waited, 2.0 + 15.0) << "s from SIGTERM to exit; the drain timeout is 2 s";
+  std::printf("SIGTERM to exit with a 256-sample render running: %.2f s (--drain-timeout-s 2)\n", waited);
   auto r = running.get();
   if (r.status) expect_problem(r, 503, "shutting down");
 
