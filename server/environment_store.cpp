@@ -38,6 +38,17 @@ EnvironmentStore::Added EnvironmentStore::add(Renderer& renderer, const std::str
   };
   auto found = entries_.find(id);
   bool owns = found != entries_.end() && found->second.owners.count(owner.tenant);
+  // A new file is decoded and checked before anything makes room for it: a refused upload evicts nothing.
+  auto t = Clock::now();
+  environment::EnvironmentImage image;
+  if (found == entries_.end()) {
+    try {
+      image = environment::decode({reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()});
+    } catch (const RenderError& e) {
+      throw protocol::to_problem(e);
+    }
+  }
+  const double decode_ms = ms_since(t);
   // The tenant's quota: its own least recently used environment makes room (an admin has none).
   while (!owner.sees_all() && !owns && held_by(owner.tenant) >= options_.tenant_max_environments) {
     const std::string* victim = oldest_of(owner.tenant);
@@ -69,18 +80,11 @@ EnvironmentStore::Added EnvironmentStore::add(Renderer& renderer, const std::str
     renderer.remove_environment(v);  // for every owner
     entries_.erase(v);
   }
-  auto t = Clock::now();
-  environment::EnvironmentImage image;
-  try {
-    image = environment::decode({reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()});
-  } catch (const RenderError& e) {
-    throw protocol::to_problem(e);
-  }
   Entry e;
   e.width = image.width;
   e.height = image.height;
   e.file_bytes = bytes.size();
-  e.decode_ms = ms_since(t);
+  e.decode_ms = decode_ms;
   try {
     e.prefilter_ms = renderer.add_environment(id, std::move(image)).prefilter_ms();
   } catch (const RenderError& err) {

@@ -88,9 +88,11 @@ void RenderQueue::run(vk::ContextOptions options) {
     Entry entry;
     {
       std::unique_lock lock(mu_);
-      if (jobs_.empty() && !stopping_) {
+      // Nothing queued for a while (not merely between a stream's samples): big frames' memory
+      // goes back before the wait goes on.
+      if (!cv_.wait_for(lock, kIdleAfter, [&] { return stopping_ || !jobs_.empty(); })) {
         lock.unlock();
-        renderer->idle();  // nothing waits: big frames' memory goes back before the wait
+        renderer->idle();
         lock.lock();
       }
       cv_.wait(lock, [&] { return stopping_ || !jobs_.empty(); });
@@ -167,6 +169,16 @@ std::optional<RenderQueue::Reservation> RenderQueue::reserve(uint64_t bytes) {
   if (bytes > memory_limit_ - std::min(admitted_, memory_limit_)) return std::nullopt;
   admitted_ += bytes;
   return Reservation(this, bytes);
+}
+
+bool RenderQueue::resize(Reservation& r, uint64_t bytes) {
+  std::lock_guard lock(mu_);
+  uint64_t held = r.q_ ? r.bytes_ : 0;
+  if (bytes > held && bytes - held > memory_limit_ - std::min(admitted_, memory_limit_)) return false;
+  admitted_ = admitted_ - held + bytes;
+  r.q_ = this;
+  r.bytes_ = bytes;
+  return true;
 }
 
 void RenderQueue::Reservation::release() {

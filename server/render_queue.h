@@ -62,12 +62,17 @@ class RenderQueue {
     uint64_t bytes_ = 0;
   };
   std::optional<Reservation> reserve(uint64_t bytes);
+  // Makes `r` hold `bytes` (r may hold none yet): a decrease always, an increase when the
+  // difference fits the memory limit. false, and `r` unchanged, when it does not.
+  bool resize(Reservation& r, uint64_t bytes);
   // From a job, on the render thread: `work` runs on an encoder thread while the render thread
   // takes the next job. At most kFollowUpsInFlight wait or run at once; past that the render
   // thread waits for one to end, so the frames in flight (one rendering, that many encoding)
   // and their memory stay bounded. The job's admitted bytes are released when its follow-up
   // has run (one then() per job). Called from any other thread, `work` runs there and then.
   static constexpr size_t kEncoders = 2, kFollowUpsInFlight = 2;
+  // How long the queue stays empty before the renderer gives back what big frames held (Renderer::idle).
+  static constexpr std::chrono::milliseconds kIdleAfter{1000};
   void then(std::function<void()> work);
   // Runs the queued jobs and their follow-ups, then stops; at `deadline` the running job is
   // cancelled (it ends at its next slice) and the jobs still queued are dropped unrun.

@@ -197,7 +197,9 @@ uint64_t check_ladder(const nlohmann::json& catalog, const protocol::RenderParam
   const nlohmann::json* entry = nullptr;
   std::string measurable;
   for (auto& e : catalog) {
-    if (e["output"].is_null() || e["reference"].is_null()) continue;
+    bool has_reference = false;
+    for (auto& r : e["rungs"]) has_reference = has_reference || r["name"] == e["reference"];
+    if (e["output"].is_null() || !has_reference) continue;
     measurable += (measurable.empty() ? "" : ", ") + e["name"].get<std::string>();
     if (e["name"] == effect) entry = &e;
   }

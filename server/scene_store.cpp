@@ -201,6 +201,14 @@ int SceneStore::pins(const std::string& id, const Principal& who) const {
   return p == it->second.pins_by.end() ? 0 : p->second;
 }
 
+int SceneStore::pins_lost_by_removal(const std::string& id, const Principal& who) const {
+  auto it = entries_.find(id);
+  if (it == entries_.end()) return 0;
+  const Entry& e = it->second;
+  bool last = who.sees_all() || (e.owners.size() == 1 && e.owners.count(who.tenant));
+  return last ? e.pins : pins(id, who);
+}
+
 void SceneStore::pin(const std::string& id, const Principal& who) {
   Entry& e = const_cast<Entry&>(visible(id, who));
   ++e.pins;

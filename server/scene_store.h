@@ -68,6 +68,9 @@ class SceneStore {
   void pin(const std::string& id, const Principal& who);
   void unpin(const std::string& id, const Principal& who);
   int pins(const std::string& id, const Principal& who) const;  // who's pins
+  // The sessions that would lose the scene if `who` removed it: every session's when `who` is its
+  // last owner (or an admin), else who's own.
+  int pins_lost_by_removal(const std::string& id, const Principal& who) const;
 
   nlohmann::json info(const std::string& id, const Principal& who) const;
   nlohmann::json list(const Principal& who) const;

@@ -508,7 +508,7 @@ class Session : public std::enable_shared_from_this<Session> {
           [id, who](RenderService& s, Renderer&) {
             s.recall(id, who);
             s.store().info(id, who);  // 404 if it does not see it
-            if (int pins = s.store().pins(id, who); pins > 0)
+            if (int pins = s.store().pins_lost_by_removal(id, who); pins > 0)
               throw Problem(409, "scene-in-use", "Scene in use",
                             "scene " + protocol::quote(id) + " is streamed by " + std::to_string(pins) +
                                 " session(s); close them first");

@@ -178,7 +178,6 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   }
   // The session is over: nothing more is written, and a ladder for it stops.
   void end() {
-    if (!closed_ && in_flight_) ++server_.cancelled_requests;  // a job of its is queued or running
     closed_ = true;
     cancel_->cancel(Cancel::Reason::client_gone);
   }
@@ -202,6 +201,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
 
   void on_read(beast::error_code ec) {
     if (ec) {  // closed, timed out or broken: the session ends when its last handler returns
+      if (!closed_ && !closing_ && in_flight_) ++server_.cancelled_requests;  // the client left with a job queued or running
       end();
       idle_timer_.cancel();
       return;
@@ -225,15 +225,10 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       StreamUpdate u = parse_stream_message(text, received_seq_, params_, scene_, server_.options.limits, stream_format_);
       received_seq_ = u.seq;
       // A bigger frame (size, outputs, format) is charged to the memory budget first, or refused.
-      if (uint64_t bytes = stream_frame_bytes(u.params); bytes != frame_memory_.bytes()) {
-        auto more = server_.queue->reserve(bytes);
-        if (!more)
-          return error(u.seq, 503,
-                       "the daemon's memory budget (--max-queue-mb) has no room for a " + std::to_string(u.params.width) + "x" +
-                           std::to_string(u.params.height) + " frame of " + MemoryBudget::mib(bytes) +
-                           " now; the stream stays as it was");
-        frame_memory_ = std::move(*more);
-      }
+      if (uint64_t bytes = stream_frame_bytes(u.params); !server_.queue->resize(frame_memory_, bytes))
+        return error(u.seq, 503,
+                     "the daemon's memory budget (--max-queue-mb) has no room for a " + std::to_string(u.params.width) + "x" +
+                         std::to_string(u.params.height) + " frame of " + MemoryBudget::mib(bytes) + " now; the stream stays as it was");
       seq_ = u.seq;
       params_ = std::move(u.params);
       if (u.changes_frame) {
@@ -333,15 +328,11 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     uint32_t k = refined_, count = std::min(next_refined_frame(k), cap);
     // The sums are charged to the memory budget while held; without room there is no refinement.
     uint64_t sums = estimate_refinement_bytes(params.frame_settings());
-    if (sums_memory_.bytes() != sums) {
-      auto held = server_.queue->reserve(sums);
-      if (!held) {
-        refine_limit_ = 1;  // until the view changes
-        release_sums();
-        return error(seq_, 503, "refinement refused: its sums need " + MemoryBudget::mib(sums) +
-                                    " and the daemon's memory budget (--max-queue-mb) has no room now; the frame stays at one sample");
-      }
-      sums_memory_ = std::move(*held);
+    if (!server_.queue->resize(sums_memory_, sums)) {
+      refine_limit_ = 1;  // until the view changes
+      release_sums();
+      return error(seq_, 503, "refinement refused: its sums need " + MemoryBudget::mib(sums) +
+                                  " and the daemon's memory budget (--max-queue-mb) has no room now; the frame stays at one sample");
     }
     in_flight_ = true;
     sums_held_ = true;
@@ -416,7 +407,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     try {
       bytes = check_ladder(server_.queue->effects, params, lk.effect, lk.frames, server_.options.limits);
     } catch (const Problem& p) {
-      return error(lk.seq, p.status, p.detail());
+      error(lk.seq, p.status, p.detail());
+      return maybe_render();  // a frame the same message asked for still comes
     }
     auto admitted = server_.queue->admit(
         [self, exec, srv, params, lk, gone, who = who_](Renderer& r) {
@@ -462,10 +454,12 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
           }
         },
         bytes, job_cancel());
-    if (admitted != RenderQueue::Admit::ok)
-      return error(lk.seq, 503,
-                   admitted == RenderQueue::Admit::stopping ? "the daemon is shutting down"
-                                                            : "the render queue is full or over its memory (--max-queue-mb): ask again shortly");
+    if (admitted != RenderQueue::Admit::ok) {
+      error(lk.seq, 503,
+            admitted == RenderQueue::Admit::stopping ? "the daemon is shutting down"
+                                                     : "the render queue is full or over its memory (--max-queue-mb): ask again shortly");
+      return maybe_render();
+    }
     in_flight_ = true;
     ladder_running_ = true;
   }

@@ -79,6 +79,10 @@ struct GltfBuilder {
   std::vector<uint8_t> glb(uint64_t declared_bytes = 0) const {
     nlohmann::json out = j;
     out["buffers"] = {{{"byteLength", declared_bytes ? declared_bytes : bin.size()}}};
+    return glb_of(out);
+  }
+  // A .glb of this JSON (buffers as it says) with the builder's bytes as the BIN chunk.
+  std::vector<uint8_t> glb_of(const nlohmann::json& out) const {
     std::string js = out.dump();
     while (js.size() % 4) js += ' ';
     std::vector<uint8_t> b = bin;

@@ -193,6 +193,32 @@ TEST(GltfImport, GlbCutShortInItsBinChunkIsRefused) {
   }
 }
 
+// A valid chain of 100,000 nodes (each the only child of the one before): the cycle check walked
+// every node's whole parent chain, 5e9 steps on the render thread. Each chain is walked once now.
+TEST(GltfImport, ALongNodeChainIsCheckedInLinearTime) {
+  auto b = quad_scene();
+  int first = int(b.j["nodes"].size());
+  const int n = 100000;
+  for (int k = 0; k < n; ++k) b.node(k + 1 < n ? nlohmann::json{{"children", {first + k + 1}}} : nlohmann::json{{"mesh", 0}});
+  b.j["scenes"][0]["nodes"].push_back(first);
+  auto s = load(b.gltf());
+  EXPECT_EQ(s.draws.size(), 2u);
+}
+
+// tinygltf reads every buffer of a GLB that has no uri from the BIN chunk, not only the first.
+TEST(GltfImport, EveryGlbBufferWithoutAUriFitsTheBinChunk) {
+  auto b = quad_scene();
+  nlohmann::json out = b.j;
+  out["buffers"] = {{{"byteLength", b.bin.size()}}, {{"byteLength", b.bin.size() + 100}}};
+  out["bufferViews"][0]["buffer"] = 1;
+  try {
+    scene::import_gltf(b.glb_of(out), scene::Bundle{}, {});
+    ADD_FAILURE() << "accepted";
+  } catch (const RenderError& err) {
+    EXPECT_NE(std::string(err.what()).find("/buffers/1/byteLength"), std::string::npos) << err.what();
+  }
+}
+
 // Every node listing the same child twice, 40 levels deep: 2^40 paths, which wedged the render
 // thread and grew its memory without bound. A duplicate child is refused at its pointer, at once.
 TEST(GltfImport, DuplicateChildIsRefusedAtItsPointer) {

@@ -429,7 +429,7 @@ TEST(Http, LadderMeasuresEveryRungAgainstTheReference) {
 TEST(Http, LadderLimitsAreARendersAndAnsweredAtOnce) {
   expect_problem(get("/v1/ladder?effect=ao&width=4096&height=4096"), 413, "--max-request-mb");
   expect_problem(get("/v1/ladder?effect=ao&frames=21"), 400, "1..20");
-  auto running = std::async(std::launch::async, [] { return get("/v1/ladder?effect=ao&width=256&height=256&frames=5&ao_rays=64"); });
+  auto running = std::async(std::launch::async, [] { return get("/v1/ladder?effect=ao&width=256&height=256&frames=5&ao_rays=512"); });
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // queued and running
   auto nope = http_request("127.0.0.1", daemon_().port(), "GET", "/v1/ladder?effect=nope", "", "", 5);
   expect_problem(nope, 400, "effects with an output and a reference are ao");

@@ -357,8 +357,7 @@ TEST(Reliability, LongWorkStopsAtTheNextSlice) {
   EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << status;
   EXPECT_LT(waited, 2.0 + 15.0) << "s from SIGTERM to exit; the drain timeout is 2 s";
   std::printf("SIGTERM to exit with a 256-sample render running: %.2f s (--drain-timeout-s 2)\n", waited);
-  auto r = running.get();
-  if (r.status) expect_problem(r, 503, "shutting down");
+  expect_problem(running.get(), 503, "shutting down");
 
   // Nobody abandons it, but it takes longer than the daemon allows a request.
   test::Daemon limited({"--max-request-s", "3"});

@@ -498,6 +498,10 @@ TEST(Stream, TheLadderAtTheSessionsView) {
   ws.send({{"seq", 4}, {"camera", {{"orbit", {{"yaw", 10}, {"pitch", 10}, {"distance", 3}}}}}});
   auto [head, img] = ws.read_fresh_frame();
   EXPECT_EQ(head["seq"], 4);
+  // A change and a refused ladder in one message: the error, and the frame of the change.
+  ws.send({{"seq", 5}, {"camera", {{"orbit", {{"yaw", 20}, {"pitch", 10}, {"distance", 3}}}}}, {"ladder", {{"effect", "none"}}}});
+  EXPECT_EQ(ws.read_type("error")["seq"], 5);
+  EXPECT_EQ(ws.read_fresh_frame().first["seq"], 5);
   ws.close();
 }
 
@@ -802,6 +806,11 @@ TEST(Stream, SessionsAreChargedToTheMemoryBudget) {
     auto bigger = ws.read_type("error");
     EXPECT_EQ(bigger["seq"], 1);
     EXPECT_NE(bigger["detail"].get<std::string>().find("stays as it was"), std::string::npos) << bigger.dump();
+    // A smaller size needs only what it takes, not its old frame's and its new one's at once.
+    ws.send({{"seq", 2}, {"size", {{"width", 200}, {"height", 200}}}});
+    auto smaller = ws.read_fresh_frame().first;
+    EXPECT_EQ(smaller["seq"], 2);
+    EXPECT_EQ(smaller["width"], 200);
     EXPECT_EQ(call("GET", "/v1/render?width=16&height=16").status, 200);
   }
   uint64_t after = 1;

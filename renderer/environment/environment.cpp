@@ -101,7 +101,10 @@ EnvironmentImage decode(std::span<const uint8_t> bytes) {
     throw bad_environment("the OpenEXR image is deep (a list of samples per pixel); an environment is a flat image: one RGB "
                           "value per texel, scanline or tiled");
   // A Radiance file may be stored column after column or mirrored ("+X 8 -Y 4"): the size as shown.
-  const RadianceLayout layout = ext == "hdr" ? radiance_layout(bytes) : RadianceLayout{};
+  // Only where OpenImageIO says it left the file's order (an orientation other than 1): one that
+  // turned the texels itself would have them turned twice.
+  const bool file_order = spec.get_int_attribute("Orientation", 1) != 1;
+  const RadianceLayout layout = ext == "hdr" && file_order ? radiance_layout(bytes) : RadianceLayout{};
   const int64_t w = layout.x_major ? spec.height : spec.width, h = layout.x_major ? spec.width : spec.height;
   const std::string size = std::to_string(w) + "x" + std::to_string(h);
   if (w < 2 || h < 1 || spec.depth != 1)

@@ -318,8 +318,9 @@ void check_gltf_structure(const nlohmann::json& doc, std::optional<uint64_t> glb
     if (!buffers[b].contains("byteLength")) fail(where, "byteLength is required");
     uint64_t n = size_of(buffers[b], "byteLength", 0);
     if (n == 0) fail(where + "/byteLength", "must be at least 1");
-    // The GLB's own buffer (the first, without a uri) is its BIN chunk.
-    if (b == 0 && glb_bin && !buffers[b].contains("uri") && n > *glb_bin)
+    // In a GLB every buffer without a uri is read from the BIN chunk (tinygltf checks only the
+    // chunk's declared length, which may pass the end of the file).
+    if (glb_bin && !buffers[b].contains("uri") && n > *glb_bin)
       fail(where + "/byteLength", std::to_string(n) + " bytes, but the GLB's BIN chunk holds " + std::to_string(*glb_bin));
     buffer_bytes.push_back(n);
   }

@@ -39,7 +39,7 @@ void check_gltf_schema(const nlohmann::json& doc);
 // What tinygltf trusts and does not check, checked on the JSON (after check_gltf_schema), with the
 // JSON pointer of the value at fault:
 //  - every bufferView lies inside its buffer (offset, length, stride; overflow-safe), a GLB's
-//    embedded buffer inside its BIN chunk (`glb_bin`): tinygltf hands an image's bytes to the
+//    buffers without a uri inside its BIN chunk (`glb_bin`): tinygltf hands an image's bytes to the
 //    decoder from the view's offset without a bounds check;
 //  - an image's bufferView exists;
 //  - the nodes form a forest: a node is the child of one parent, once, and no chain of parents

@@ -123,7 +123,11 @@ inline size_t custom_mutate(uint8_t* data, size_t size, size_t max_size, unsigne
   nlohmann::json doc = nlohmann::json::parse(json_text, nullptr, false);
   if (doc.is_discarded() || !doc.is_object()) return LLVMFuzzerMutate(data, size, max_size);
   int64_t total = bin.size() > 8 ? int64_t(bin.size() - 8) : int64_t(size);
-  if (!mutate_structure(doc, rng, total)) return LLVMFuzzerMutate(data, size, max_size);
+  try {
+    if (!mutate_structure(doc, rng, total)) return LLVMFuzzerMutate(data, size, max_size);
+  } catch (const nlohmann::json::exception&) {  // a list that a byte mutation made something else
+    return LLVMFuzzerMutate(data, size, max_size);
+  }
   std::string text = doc.dump();
   std::string out;
   if (glb) {

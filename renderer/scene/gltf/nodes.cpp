@@ -52,11 +52,20 @@ NodeWalk walk_nodes(const tinygltf::Model& m) {
       parent[c] = int(i);
     }
   }
-  // A cycle, reached from a root or not, is a parent chain longer than the node count.
+  // A cycle, reached from a root or not: a parent chain that comes back to itself. Each node's
+  // chain is walked once (a chain of a million nodes was a million squared steps).
+  std::vector<uint8_t> state(n, 0);  // 0 not seen, 1 on the chain being walked, 2 reaches a root
+  std::vector<size_t> chain;
   for (size_t i = 0; i < n; ++i) {
-    size_t steps = 0;
-    for (int p = parent[i]; p >= 0; p = parent[p])
-      if (++steps > n) throw invalid_scene(idx("nodes", i) + " is part of a node cycle");
+    chain.clear();
+    for (size_t at = i; state[at] != 2;) {
+      if (state[at] == 1) throw invalid_scene(idx("nodes", at) + " is part of a node cycle");
+      state[at] = 1;
+      chain.push_back(at);
+      if (parent[at] < 0) break;
+      at = size_t(parent[at]);
+    }
+    for (size_t c : chain) state[c] = 2;
   }
   if (!second_parent.empty()) throw invalid_scene(second_parent);
 
