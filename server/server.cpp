@@ -430,11 +430,12 @@ class Session : public std::enable_shared_from_this<Session> {
         throw Problem(503, "busy", "Too many streams",
                       "the daemon serves " + std::to_string(server_.options.max_streams) + " streams already (--max-streams)");
       // And its frames' memory: --max-streams alone allowed more than the machine has.
-      auto memory = server_.queue->reserve(stream_frame_bytes(params));
+      const uint64_t need = stream_frame_bytes(params);
+      auto memory = server_.queue->reserve(need);
       if (!memory)
         throw Problem(503, "busy", "Out of memory for a stream",
                       "a " + std::to_string(params.width) + "x" + std::to_string(params.height) + " stream needs " +
-                          MemoryBudget::mib(stream_frame_bytes(params)) + " and the daemon's memory budget (--max-queue-mb, " +
+                          MemoryBudget::mib(need) + " and the daemon's memory budget (--max-queue-mb, " +
                           MemoryBudget::mib(server_.queue->memory_limit()) + ") holds " +
                           MemoryBudget::mib(server_.queue->admitted_bytes()) + " already; retry shortly or ask for a smaller size");
       return open_stream(std::move(req), params, std::move(who), std::move(slot), std::move(*memory));
