@@ -233,10 +233,10 @@ bool GpuScene::sheened(uint32_t material) const {
 
 GpuScene::~GpuScene() = default;
 
-const reference::RayScene& GpuScene::ray_scene(int variant) const {
+std::shared_ptr<const reference::RayScene> GpuScene::shared_ray_scene(int variant) const {
   auto& r = rays_[variant];
-  if (!r) r = std::make_unique<reference::RayScene>(scene_, variant);
-  return *r;
+  if (!r) r = std::make_shared<const reference::RayScene>(scene_, variant);
+  return r;
 }
 
 VkSampler GpuScene::sampler(int index) const {

@@ -48,8 +48,10 @@ class GpuScene {
   // uniform slots that change. Call between frames (the render thread waits on each frame).
   void apply_material_overrides(const std::vector<MaterialOverride>& overrides) const;
   // The scene's triangles as a BVH for the CPU references, built on first use and kept with the
-  // scene (its build time: ray_scene().build_ms()).
-  const reference::RayScene& ray_scene(int variant = -1) const;
+  // scene (its build time: ray_scene().build_ms()). Build it on the render thread; once built it is
+  // immutable, and the shared one may be traced from any thread (picks answered off the queue).
+  const reference::RayScene& ray_scene(int variant = -1) const { return *shared_ray_scene(variant); }
+  std::shared_ptr<const reference::RayScene> shared_ray_scene(int variant = -1) const;
   // The scene's subsurface profiles (gpu::SubsurfaceProfiles; the sss effect reads them).
   VkBuffer subsurface_profiles() const { return profiles_.handle(); }
   // Whether a material's profile blurs (has a Gaussian): the sss effect is called for by it.
@@ -74,7 +76,7 @@ class GpuScene {
   uint64_t uid_ = 0;
   VkDeviceSize material_slot_ = 0;
   mutable std::vector<gpu::MaterialUniforms> material_uniforms_;
-  mutable std::map<int, std::unique_ptr<reference::RayScene>> rays_;  // per variant: BLEND draws differ  // what the uniform slots hold now
+  mutable std::map<int, std::shared_ptr<const reference::RayScene>> rays_;  // per variant: BLEND draws differ  // what the uniform slots hold now
 };
 
 }  // namespace showroom

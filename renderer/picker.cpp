@@ -58,14 +58,23 @@ PickHit Renderer::pick(const GpuScene& gpu, const FrameSettings& params, uint32_
 
 namespace showroom {
 
-TracedPick trace_pick(const GpuScene& gpu, const FrameSettings& settings, uint32_t x, uint32_t y) {
-  if (x >= uint32_t(settings.width) || y >= uint32_t(settings.height))
-    throw invalid_input("pick at " + std::to_string(x) + "," + std::to_string(y) + " is outside the " +
-                        std::to_string(settings.width) + "x" + std::to_string(settings.height) + " frame");
-  const scene::Scene& scene = gpu.scene();
+int pick_variant(const scene::Scene& scene, const FrameSettings& settings) {
   int variant = -1;
   if (!settings.variant.empty() && (variant = scene.variant_index(settings.variant)) < 0)
     throw invalid_input("the scene has no variant " + quote(settings.variant));
+  return variant;
+}
+
+TracedPick trace_pick(const GpuScene& gpu, const FrameSettings& settings, uint32_t x, uint32_t y) {
+  return trace_pick(gpu.scene(), gpu.ray_scene(pick_variant(gpu.scene(), settings)), settings, x, y);
+}
+
+TracedPick trace_pick(const scene::Scene& scene, const reference::RayScene& rays, const FrameSettings& settings, uint32_t x,
+                      uint32_t y) {
+  if (x >= uint32_t(settings.width) || y >= uint32_t(settings.height))
+    throw invalid_input("pick at " + std::to_string(x) + "," + std::to_string(y) + " is outside the " +
+                        std::to_string(settings.width) + "x" + std::to_string(settings.height) + " frame");
+  const int variant = pick_variant(scene, settings);
   View v = make_view(scene, settings);
   // The pixel centre's ray, from the near plane (reversed-Z depth 1) towards depth 0.5, in double
   // precision: the same NDC the GPU picker unprojects.
@@ -87,7 +96,7 @@ TracedPick trace_pick(const GpuScene& gpu, const FrameSettings& settings, uint32
     glm::dvec3 far = at_depth(0.0);
     if (std::isfinite(far.x + far.y + far.z)) tfar = glm::length(far - origin);
   }
-  auto hit = gpu.ray_scene(variant).intersect(glm::vec3(origin), glm::vec3(dir), 0.0f, float(std::min(tfar, 3.0e38)));
+  auto hit = rays.intersect(glm::vec3(origin), glm::vec3(dir), 0.0f, float(std::min(tfar, 3.0e38)));
   if (!hit) return out;
   out.hit = true;
   if (hit->draw < scene.draws.size()) {

@@ -23,5 +23,11 @@ struct TracedPick {
 // and MASK; MASK cut-outs are not cut). Throws RenderError for a pixel outside the frame, a
 // camera or variant the scene lacks.
 TracedPick trace_pick(const GpuScene& gpu, const FrameSettings& settings, uint32_t x, uint32_t y);
+// The same against `rays`, the BVH of `scene` for settings' variant (GpuScene::shared_ray_scene):
+// CPU data only, so any thread may answer it while the scene and its BVH are kept alive.
+TracedPick trace_pick(const scene::Scene& scene, const reference::RayScene& rays, const FrameSettings& settings, uint32_t x,
+                      uint32_t y);
+// The variant index settings name in `scene` (-1: none); throws invalid_input for one it lacks.
+int pick_variant(const scene::Scene& scene, const FrameSettings& settings);
 
 }  // namespace showroom

@@ -174,15 +174,27 @@ const GpuScene& RenderService::gpu_scene_for(Renderer& renderer, const protocol:
   return store_.resident(id, renderer, who);
 }
 
-PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y,
-                               const Principal& who) {
+PickTarget RenderService::pick_target(Renderer& renderer, const protocol::RenderParams& params, const Principal& who) {
   environments_.check_visible(params.environment.id, who);
   const GpuScene& gpu = gpu_scene_for(renderer, params, who);
-  // By ray on the CPU (the BVH is built at the scene's first pick and kept with it): no render.
-  TracedPick hit = as_problems([&] { return trace_pick(gpu, params.frame_settings(), x, y); });
+  PickTarget t;
+  t.scene = store_.shared_scene(params.scene.empty() ? kDefaultSceneId : params.scene, who);
+  t.variant = as_problems([&] { return pick_variant(*t.scene, params.frame_settings()); });
+  t.rays = gpu.shared_ray_scene(t.variant);
+  return t;
+}
+
+PickResult RenderService::pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y,
+                               const Principal& who) {
+  return server::pick(pick_target(renderer, params, who), params, x, y);
+}
+
+PickResult pick(const PickTarget& target, const protocol::RenderParams& params, uint32_t x, uint32_t y) {
+  // By ray on the CPU against the scene's BVH: no render.
+  TracedPick hit = as_problems([&] { return trace_pick(*target.scene, *target.rays, params.frame_settings(), x, y); });
   PickResult r;
   if (!hit.hit) return r;
-  const scene::Scene& s = gpu.scene();
+  const scene::Scene& s = *target.scene;
   r.node = hit.node;
   r.material = hit.material;
   if (hit.node < s.node_names.size()) r.node_name = s.node_names[hit.node];

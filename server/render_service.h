@@ -45,6 +45,17 @@ struct PickResult {
   std::optional<std::array<float, 3>> normal;  // unit, facing the camera
 };
 
+// What a stream needs to answer picks itself, off the render queue: the scene and its BVH for one
+// variant, immutable and kept alive by whoever holds them (the store's scene may go meanwhile).
+struct PickTarget {
+  std::shared_ptr<const scene::Scene> scene;
+  std::shared_ptr<const reference::RayScene> rays;
+  int variant = -1;
+};
+// The pick at (x, y) of the frame `params` describe, on `target` (whose variant must be params'):
+// any thread, no render, no queue.
+PickResult pick(const PickTarget& target, const protocol::RenderParams& params, uint32_t x, uint32_t y);
+
 // Turns request bodies into frames and keeps the scene store. Lives on the render thread only.
 class RenderService {
  public:
@@ -61,6 +72,9 @@ class RenderService {
   std::optional<RenderReply> refine(Renderer& renderer, const protocol::RenderParams& params, Refinement& acc, uint32_t count,
                                     const Principal& who);
   PickResult pick(Renderer& renderer, const protocol::RenderParams& params, uint32_t x, uint32_t y, const Principal& who);
+  // The pick target of params' scene and variant: its BVH is built once per resident scene and
+  // variant (GpuScene::shared_ray_scene), here on the render thread.
+  PickTarget pick_target(Renderer& renderer, const protocol::RenderParams& params, const Principal& who);
   // The ladder of `effect` on a stored scene (params.scene, or the default) at params' view and size;
   // `progress` hears each step as it is measured (the log does too).
   LadderResult ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect, uint32_t frames,

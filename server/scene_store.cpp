@@ -110,7 +110,7 @@ SceneStore::Added SceneStore::add(scene::Scene scene, const std::string& id, con
   Entry e;
   e.owners.insert(owner.tenant);
   e.bytes = bytes;
-  e.scene = std::make_unique<scene::Scene>(std::move(scene));
+  e.scene = std::make_shared<const scene::Scene>(std::move(scene));
   lru_.push_front(id);
   e.lru = lru_.begin();
   entries_.emplace(id, std::move(e));
@@ -135,6 +135,9 @@ void SceneStore::add_owner(const std::string& id, const std::string& tenant) {
 }
 
 const scene::Scene& SceneStore::scene(const std::string& id, const Principal& who) const { return *visible(id, who).scene; }
+std::shared_ptr<const scene::Scene> SceneStore::shared_scene(const std::string& id, const Principal& who) const {
+  return visible(id, who).scene;
+}
 
 void SceneStore::touch(Entry& e, const std::string& id) {
   lru_.erase(e.lru);

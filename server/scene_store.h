@@ -60,6 +60,8 @@ class SceneStore {
   }
   // These throw a 404 for an id the principal does not see.
   const scene::Scene& scene(const std::string& id, const Principal& who) const;
+  // The same, kept alive for whoever holds it (a stream's picks, answered off the render thread).
+  std::shared_ptr<const scene::Scene> shared_scene(const std::string& id, const Principal& who) const;
   // Uploads if needed (evicting others to stay in budget) and marks it most recently used.
   const GpuScene& resident(const std::string& id, Renderer& renderer, const Principal& who);
   // Drops `who`'s ownership (an admin's: every owner's); the scene goes with its last owner.
@@ -80,7 +82,7 @@ class SceneStore {
 
  private:
   struct Entry {
-    std::unique_ptr<scene::Scene> scene;
+    std::shared_ptr<const scene::Scene> scene;  // immutable once stored
     std::unique_ptr<GpuScene> gpu;  // destroyed before the scene it points into
     int pins = 0;                       // all tenants'
     std::map<std::string, int> pins_by;  // per tenant

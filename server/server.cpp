@@ -581,22 +581,24 @@ class Session : public std::enable_shared_from_this<Session> {
     auto shared_req = std::make_shared<Request>(std::move(req));
     auto slot = std::make_shared<Slot>(std::move(stream_slot));
     auto reserved = std::make_shared<RenderQueue::Reservation>(std::move(memory));
-    bool queued = server_.queue->try_push([self, exec, srv, params, who, shared_req, version, slot, reserved](Renderer&) {
+    bool queued = server_.queue->try_push([self, exec, srv, params, who, shared_req, version, slot, reserved](Renderer& r) {
       std::optional<Problem> problem;
       StreamScene info;
+      std::optional<PickTarget> picks;
       try {
         srv->service->recall(params.scene, who);
         const scene::Scene& sc = srv->service->store().scene(params.scene, who);
         if (!params.variant.empty() && sc.variant_index(params.variant) < 0)
           throw protocol::bad_request("the scene has no variant " + protocol::quote(params.variant));
         info = stream_scene_of(params.scene, sc);
+        picks = srv->service->pick_target(r, params, who);  // its BVH: picks are answered off the queue
       } catch (const Problem& p) {
         problem = p;
       } catch (const std::exception& e) {
         problem = Problem(500, "internal", "Internal error", e.what());
       }
       if (!problem) srv->service->store().pin(params.scene, who);  // last: nothing after it can throw
-      net::post(exec, [self, problem, info, params, who, shared_req, version, slot, reserved]() mutable {
+      net::post(exec, [self, problem, info, params, who, shared_req, version, slot, reserved, picks]() mutable {
         // A drain that began while the job ran has already told the sessions it knows.
         if (!problem && self->server_.draining) {
           auto id = info.id;
@@ -611,7 +613,7 @@ class Session : public std::enable_shared_from_this<Session> {
         }
         self->disarm();
         start_stream_session(std::move(self->stream_), std::move(*shared_req), self->server_, std::move(info), params, who,
-                             std::move(self->connection_), std::move(*slot), std::move(*reserved));
+                             std::move(self->connection_), std::move(*slot), std::move(*reserved), std::move(picks));
       });
     });
     if (!queued) send(busy(RenderQueue::Admit::full, version));

@@ -112,10 +112,11 @@ std::string header_safe(std::string s);
 
 // Takes over an upgraded connection: /v1/stream (stream_session.cpp). The slots are the
 // connection's and the stream's; `who` was authenticated at the upgrade.
-// `frame_memory`: the session's frames' share of the daemon's memory budget, reserved at the upgrade.
+// `frame_memory`: the session's frames' share of the daemon's memory budget, reserved at the upgrade;
+// `picks`: the scene and BVH its picks are answered from, off the render queue.
 void start_stream_session(beast::tcp_stream stream, Request req, Server::Impl& server, StreamScene scene,
                           protocol::RenderParams params, Principal who, Slot connection, Slot stream_slot,
-                          RenderQueue::Reservation frame_memory);
+                          RenderQueue::Reservation frame_memory, std::optional<PickTarget> picks);
 
 // A stream's memory while it shows `params`: its frame (estimate_frame_bytes), held by the session
 // for as long as it is open. Its refinement's sums are reserved when it starts refining.

@@ -6,7 +6,9 @@
 //  - one frame in flight per client: the next render starts only after the previous frame's
 //    bytes were handed to the socket, so a slow reader never makes the server buffer frames;
 //  - fairness: each session keeps at most one job in the render queue, which is FIFO, so
-//    sessions take turns on the GPU.
+//    sessions take turns on the GPU;
+//  - picks: answered on the session's strand from the scene's BVH (shared with the render thread,
+//    immutable), never behind a job; a variant's first pick fetches its BVH through the queue.
 //  - refinement: once a frame is out and no message changed the state since, the session adds
 //    jittered samples of the same view, one render job each (Renderer::refine), and sends the
 //    frame again at 4, 16, 64... samples, up to the state's `refine` (then stops). Each job is one
@@ -26,6 +28,7 @@
 #include "image_encode.h"
 #include "ladder.h"
 #include "server_impl.h"
+#include "traced_pick.h"
 #include "stream_messages.h"
 
 namespace showroom::server {
@@ -70,6 +73,26 @@ std::pair<json, std::shared_ptr<std::string>> encoded_frame(RenderReply& reply, 
   }
 }
 
+// {"type":"pick",...} for what `find` finds at (x, y), or the error it throws.
+template <class Find>
+json pick_answer(int64_t seq, uint32_t x, uint32_t y, Find&& find) {
+  try {
+    PickResult hit = find();
+    json j = {{"type", "pick"}, {"seq", seq}, {"x", x}, {"y", y}};
+    j["node"] = hit.node ? json(*hit.node) : json(nullptr);
+    j["name"] = hit.node ? json(hit.node_name) : json(nullptr);
+    j["material"] = hit.material ? json(*hit.material) : json(nullptr);
+    j["material_name"] = hit.material ? json(hit.material_name) : json(nullptr);
+    j["position"] = hit.position ? json(*hit.position) : json(nullptr);
+    j["normal"] = hit.normal ? json(*hit.normal) : json(nullptr);
+    return j;
+  } catch (const Problem& p) {
+    return error_message(seq, p.status, p.detail());
+  } catch (const std::exception& e) {
+    return error_message(seq, 500, e.what());
+  }
+}
+
 // The next frame count of a refinement that has `done` samples: 4, 16, 64, 256.
 uint32_t next_refined_frame(uint32_t done) {
   uint32_t n = 4;
@@ -82,7 +105,8 @@ std::atomic<uint64_t> session_counter{0};
 class StreamSession : public std::enable_shared_from_this<StreamSession> {
  public:
   StreamSession(beast::tcp_stream stream, Server::Impl& server, StreamScene scene, protocol::RenderParams params,
-                Principal who, Slot connection, Slot stream_slot, RenderQueue::Reservation frame_memory)
+                Principal who, Slot connection, Slot stream_slot, RenderQueue::Reservation frame_memory,
+                std::optional<PickTarget> picks)
       : frame_memory_(std::move(frame_memory)),
         ws_(std::move(stream)),
         idle_timer_(ws_.get_executor()),
@@ -95,6 +119,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         refinement_(std::make_shared<Refinement>()),
         generation_(std::make_shared<std::atomic<uint64_t>>(0)) {
     session_no_ = ++session_counter;
+    pick_target_ = std::move(picks);
     refinement_->history = "@session-" + std::to_string(session_no_);
     // RenderParams::from_query already made a non-colour output EXR; colour frames keep the
     // format the URL asked for. The camera frames the bounds, as GET /v1/render does, until a
@@ -236,7 +261,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         refine_limit_ = 1;  // until the next frame says how far its view can be refined
         ++*generation_;      // a refinement job still queued does nothing
       }
-      if (u.pick) pick_ = Pick{u.seq, u.pick->first, u.pick->second};  // the newest pick replaces one not yet run
+      // Answered now when the session holds the BVH of its variant; else the newest pick replaces
+      // one not yet run.
+      if (u.pick && !pick_now(u.seq, u.pick->first, u.pick->second)) pick_ = Pick{u.seq, u.pick->first, u.pick->second};
       if (u.ladder) ladder_ = LadderAsk{u.seq, u.ladder->effect, u.ladder->frames};  // likewise
       maybe_render();
     } catch (const StreamMessageError& e) {
@@ -245,6 +272,27 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     } catch (const std::exception& e) {
       error(std::nullopt, 500, e.what());
     }
+  }
+
+  // A pick answered here, on the session's strand, by one ray against the BVH the session holds:
+  // it waits for no job, however long the render thread is busy (a refinement sample, a ladder,
+  // another session's frame). false when the session holds no BVH for its current variant.
+  bool pick_now(int64_t seq, uint32_t x, uint32_t y) {
+    if (!pick_target_ || closed_ || closing_) return false;
+    protocol::RenderParams params = params_;
+    params.scene = scene_.id;
+    int variant;
+    try {
+      variant = pick_variant(*pick_target_->scene, params.frame_settings());
+    } catch (const std::exception&) {
+      return false;  // the queued path answers the error
+    }
+    if (variant != pick_target_->variant) return false;
+    auto t = std::chrono::steady_clock::now();
+    json j = pick_answer(seq, x, y, [&] { return pick(*pick_target_, params, x, y); });
+    j["ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+    send_text(protocol::json_text(j), false);
+    return true;
   }
 
   // Starts the next job when nothing is in flight: a pick first (it is cheap and someone waits
@@ -260,23 +308,18 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       Pick pk = *pick_;
       pick_.reset();
       in_flight_ = true;
+      // A variant whose BVH this session does not hold yet: built (once per resident scene and
+      // variant) on the render thread, then kept here for the picks after this one.
       bool queued = server_.queue->push([self, exec, srv, params, pk, who = who_](Renderer& r) {
-        json j;
-        try {
-          PickResult hit = srv->service->pick(r, params, pk.x, pk.y, who);
-          j = {{"type", "pick"}, {"seq", pk.seq}, {"x", pk.x}, {"y", pk.y}};
-          j["node"] = hit.node ? json(*hit.node) : json(nullptr);
-          j["name"] = hit.node ? json(hit.node_name) : json(nullptr);
-          j["material"] = hit.material ? json(*hit.material) : json(nullptr);
-          j["material_name"] = hit.material ? json(hit.material_name) : json(nullptr);
-          j["position"] = hit.position ? json(*hit.position) : json(nullptr);
-          j["normal"] = hit.normal ? json(*hit.normal) : json(nullptr);
-        } catch (const Problem& p) {
-          j = error_message(pk.seq, p.status, p.detail());
-        } catch (const std::exception& e) {
-          j = error_message(pk.seq, 500, e.what());
-        }
-        net::post(exec, [self, text = protocol::json_text(j)] { self->send_text(text, true); });
+        std::optional<PickTarget> target;
+        json j = pick_answer(pk.seq, pk.x, pk.y, [&] {
+          target = srv->service->pick_target(r, params, who);
+          return pick(*target, params, pk.x, pk.y);
+        });
+        net::post(exec, [self, text = protocol::json_text(j), target] {
+          if (target) self->pick_target_ = target;
+          self->send_text(text, true);
+        });
       }, job_cancel());
       if (!queued) in_flight_ = false;
       return;
@@ -602,6 +645,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   bool closed_ = false;
   bool writing_ = false;
   std::optional<Pick> pick_;
+  // The scene and the BVH of the variant this session picks in (from the render thread, at the
+  // upgrade or with a queued pick), for picks answered on the strand.
+  std::optional<PickTarget> pick_target_;
   std::optional<LadderAsk> ladder_;
   bool ladder_running_ = false;
   // Cancelled when the session ends: its jobs queued or running stop at their next slice.
@@ -620,9 +666,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
 
 void start_stream_session(beast::tcp_stream stream, Request req, Server::Impl& server, StreamScene scene,
                           protocol::RenderParams params, Principal who, Slot connection, Slot stream_slot,
-                          RenderQueue::Reservation frame_memory) {
+                          RenderQueue::Reservation frame_memory, std::optional<PickTarget> picks) {
   std::make_shared<StreamSession>(std::move(stream), server, std::move(scene), std::move(params), std::move(who),
-                                  std::move(connection), std::move(stream_slot), std::move(frame_memory))
+                                  std::move(connection), std::move(stream_slot), std::move(frame_memory), std::move(picks))
       ->run(std::move(req));
 }
 

@@ -6,6 +6,7 @@
 #include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -151,6 +152,7 @@ TEST(Stream, FramesVariantsMaterialsAndPick) {
   EXPECT_EQ(pick["seq"], 3);
   EXPECT_EQ(pick["name"], "door");
   EXPECT_EQ(pick["material_name"], "blue paint");  // the variant in force
+  EXPECT_FALSE(pick.contains("ms")) << "a new variant's first pick fetches its BVH from the render thread";
   ASSERT_TRUE(pick["position"].is_array());
   EXPECT_NEAR(pick["position"][2].get<double>(), 0.0, 1e-3);  // on the z = 0 plane
   EXPECT_LT(pick["position"][0].get<double>(), -0.05);       // the left part
@@ -158,6 +160,7 @@ TEST(Stream, FramesVariantsMaterialsAndPick) {
   EXPECT_NEAR(std::abs(pick["normal"][2].get<double>()), 1.0, 1e-3);
   ws.send({{"seq", 4}, {"pick", {{"x", 0}, {"y", 0}}}});
   auto miss = ws.read_type("pick");
+  EXPECT_TRUE(miss.contains("ms")) << "later picks are answered on the session's strand: " << miss.dump();
   EXPECT_TRUE(miss["node"].is_null());
   EXPECT_TRUE(miss["position"].is_null());
 
@@ -818,4 +821,30 @@ TEST(Stream, SessionsAreChargedToTheMemoryBudget) {
   EXPECT_EQ(after, 0u);
   client::WsClient again(d.port(), target, 20000);  // its room is back
   EXPECT_EQ(again.read_frame().first["type"], "frame");
+}
+
+// A pick is a ray against the scene's BVH, yet it waited in the render queue behind the session's
+// own refinement sample and every other session's job (a median of 495 ms at the defaults). It is
+// answered on the session's strand now: here while another session refines at 256x256 and this
+// one does too. The bound, 20 ms, is generous (the figures are printed); each answer must
+// also be the one the frame's view shows (the same as a queued pick's, Stream.FramesVariantsMaterialsAndPick).
+TEST(Stream, PicksAreAnsweredWithoutWaitingForTheRenderThread) {
+  client::WsClient busy(port(), "/v1/stream?scene=default&width=256&height=256&refine=256", 20000);
+  busy.read_frame();
+  client::WsClient ws(port(), "/v1/stream?scene=default&width=256&height=256&refine=256", 20000);
+  ws.read_frame();
+  std::vector<double> ms;
+  for (int i = 1; i <= 10; ++i) {
+    auto t = std::chrono::steady_clock::now();
+    ws.send({{"seq", i}, {"pick", {{"x", 128}, {"y", 90 + 4 * i}}}});
+    json p = ws.read_type("pick");
+    ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count());
+    EXPECT_EQ(p["seq"], i);
+    EXPECT_TRUE(p.contains("ms")) << "answered through the render queue: " << p.dump();
+  }
+  std::sort(ms.begin(), ms.end());
+  std::printf("pick round trips while two sessions refine at 256x256: median %.2f ms, max %.2f ms\n", ms[5], ms.back());
+  EXPECT_LT(ms.back(), 20.0);
+  // The refinements went on meanwhile.
+  EXPECT_GT(busy.read_frame().first["samples"].get<int>(), 1);
 }
