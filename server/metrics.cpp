@@ -38,6 +38,14 @@ struct Metrics::Impl {
           .Name("showroom_render_seconds")
           .Help("render time of frames (graph build to readback) by effect and the rung that ran; via http or stream")
           .Register(*registry);
+  prometheus::Family<prometheus::Histogram>& queue_seconds = prometheus::BuildHistogram()
+                                                                 .Name("showroom_queue_wait_seconds")
+                                                                 .Help("time a frame waited in the render queue before the GPU, via http or stream")
+                                                                 .Register(*registry);
+  prometheus::Family<prometheus::Histogram>& pick_seconds = prometheus::BuildHistogram()
+                                                                .Name("showroom_pick_seconds")
+                                                                .Help("time to answer a stream's pick off the render queue (one ray)")
+                                                                .Register(*registry);
   prometheus::Family<prometheus::Counter>& frames = prometheus::BuildCounter()
                                                         .Name("showroom_frames_total")
                                                         .Help("frames rendered, via http or stream")
@@ -57,8 +65,15 @@ void Metrics::request(const std::string& route, const std::string& method, int s
   impl_->request_seconds.Add({{"route", route}}, seconds_buckets()).Observe(ms / 1000.0);
 }
 
+void Metrics::pick(double ms) {
+  // A ray takes microseconds: buckets from 20 us.
+  static const prometheus::Histogram::BucketBoundaries micro = {2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05};
+  impl_->pick_seconds.Add({}, micro).Observe(ms / 1000.0);
+}
+
 void Metrics::render(const RenderReply& reply, const char* via) {
   impl_->frames.Add({{"via", via}}).Increment();
+  impl_->queue_seconds.Add({{"via", via}}, seconds_buckets()).Observe(reply.queue_ms / 1000.0);
   for (auto& p : reply.passes) impl_->pass_seconds.Add({{"pass", p.name}}, seconds_buckets()).Observe(p.gpu_ms / 1000.0);
   if (reply.effects.empty()) impl_->render_seconds.Add({{"effect", "none"}, {"rung", "none"}, {"via", via}}, seconds_buckets()).Observe(reply.render_ms / 1000.0);
   for (auto& [effect, rung] : reply.effects)

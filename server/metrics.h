@@ -17,6 +17,8 @@ class Metrics {
   void request(const std::string& route, const std::string& method, int status, double ms);
   // A rendered frame (HTTP or stream): its passes' GPU time, and its render time once per effect rung that ran.
   void render(const RenderReply& reply, const char* via);
+  // A pick answered on a stream's strand: the trace's time.
+  void pick(double ms);
   // The values read at scrape time.
   struct Gauges {
     uint64_t queue_depth = 0, queue_capacity = 0, streams_open = 0, connections_open = 0;

@@ -112,6 +112,7 @@ void RenderQueue::run(vk::ContextOptions options) {
     }
     running_bytes_ = entry.bytes;
     running_handed_ = false;
+    running_waited_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - entry.queued).count();
     try {
       Cancel::Scope scope(entry.cancel.get());
       entry.job(*renderer);

@@ -83,6 +83,8 @@ class RenderQueue {
   // Runs on the render thread after each job (the metrics' view of what only that thread may read).
   std::function<void()> after_job;
   size_t depth() const;
+  // From a job, on the render thread: how long it waited in the queue before it ran, ms.
+  double waited_ms() const { return running_waited_ms_; }
   size_t capacity() const { return capacity_; }
   void set_memory_limit(uint64_t bytes) { memory_limit_ = bytes; }
   uint64_t memory_limit() const { return memory_limit_; }
@@ -103,6 +105,7 @@ class RenderQueue {
     Job job;
     uint64_t bytes;
     std::shared_ptr<Cancel> cancel;
+    std::chrono::steady_clock::time_point queued = std::chrono::steady_clock::now();
   };
   std::deque<Entry> jobs_;
   uint64_t admitted_ = 0;  // bytes of the jobs waiting and running
@@ -120,6 +123,7 @@ class RenderQueue {
   // The running job's admitted bytes, and whether a follow-up took them (render thread only).
   std::atomic<std::thread::id> render_thread_{};
   uint64_t running_bytes_ = 0;
+  double running_waited_ms_ = 0.0;
   bool running_handed_ = false;
   // Follow-ups: waiting or running, guarded by mu_.
   struct FollowUp {

@@ -21,6 +21,7 @@ struct RenderReply {
   std::vector<PassTiming> passes;
   std::map<std::string, std::string> effects;  // the effects that ran, at their rungs
   std::vector<std::string> warnings;
+  double queue_ms = 0;  // waited in the render queue before the render thread took it
   double import_ms = 0, upload_ms = 0, render_ms = 0, encode_ms = 0;
   uint64_t transient_bytes = 0;  // the frame graph's aliased image heap
   uint32_t samples = 1;          // renders of the frame accumulated (aa); `passes` sums over them

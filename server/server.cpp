@@ -734,6 +734,7 @@ class Session : public std::enable_shared_from_this<Session> {
     uint64_t bytes = body.bytes.size() + (params.explain ? 0 : estimate_frame_bytes(params.frame_settings()));
     enqueue_job("renderer", bytes, version, [srv, body = std::move(body), params, who, version](Renderer& r) {
       RenderReply rendered = srv->service->render(r, body, params, who);
+      rendered.queue_ms = srv->queue->waited_ms();
       if (!params.explain) srv->metrics.render(rendered, "http");
       srv->renders++;
       return [reply = std::move(rendered), version]() mutable { return render_response(reply, version); };
@@ -749,7 +750,10 @@ class Session : public std::enable_shared_from_this<Session> {
     for (size_t i = 0; i < reply.passes.size(); ++i)
       timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms;
     if (reply.samples > 1) timing << ", samples;desc=\"" << reply.samples << "\"";  // the durations sum over them
-    if (!reply.passes.empty()) res.set("Server-Timing", timing.str());
+    if (!reply.passes.empty()) {  // a frame (explain renders none): its passes, and its wait before the GPU
+      timing << ", queue;dur=" << reply.queue_ms;
+      res.set("Server-Timing", timing.str());
+    }
     if (reply.transient_bytes) res.set("X-Showroom-Transient-Bytes", std::to_string(reply.transient_bytes));
     std::string effects;  // "ao=hbao-8"; "none" when no effect ran
     for (auto& [name, rung] : reply.effects) effects += (effects.empty() ? "" : ", ") + name + "=" + rung;

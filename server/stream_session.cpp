@@ -55,7 +55,7 @@ json frame_header(int64_t seq, const protocol::RenderParams& params, const Rende
           {"content_type", reply.content_type},
           {"samples", reply.samples}, {"passes", passes},
           {"effects", reply.effects}, {"render_ms", reply.render_ms},
-          {"encode_ms", reply.encode_ms}, {"upload_ms", reply.upload_ms},
+          {"encode_ms", reply.encode_ms}, {"upload_ms", reply.upload_ms}, {"queue_ms", reply.queue_ms},
           {"bytes", reply.body.size()}};
 }
 
@@ -290,7 +290,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     if (variant != pick_target_->variant) return false;
     auto t = std::chrono::steady_clock::now();
     json j = pick_answer(seq, x, y, [&] { return pick(*pick_target_, params, x, y); });
-    j["ms"] = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+    double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
+    j["ms"] = ms;
+    server_.metrics.pick(ms);
     send_text(protocol::json_text(j), false);
     return true;
   }
@@ -346,6 +348,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         srv->service->environments().check_visible(params.environment.id, who);
         srv->service->environments().use(reinterpret_cast<uintptr_t>(self.get()), params.environment.id);
         reply = srv->service->render(r, SceneBody{}, params, who);
+        reply->queue_ms = srv->queue->waited_ms();
         srv->metrics.render(*reply, "stream");
         srv->renders++;
         limit = r.refine_limit(params.frame_settings(), 256);
@@ -414,6 +417,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         if (k == 0) acc->samples = 0;  // the view changed since the last refinement: start over
         reply = srv->service->refine(r, params, *acc, count, who);
         if (reply) {
+          reply->queue_ms = srv->queue->waited_ms();  // this sample's wait
           srv->renders++;
           srv->metrics.render(*reply, "stream");
           if (count >= cap) r.end_refinement(*acc);  // done: its sums are not needed (release_sums is then a no-op)

@@ -114,6 +114,10 @@ TEST(Http, DefaultSceneRenders) {
   std::string timing = r.header("server-timing");
   for (const char* pass : {"gbuffer;dur=", "lighting;dur=", "combine;dur=", "forward_blend;dur=", "tonemap;dur="})
     EXPECT_NE(timing.find(pass), std::string::npos) << timing;
+  // And how long it waited in the render queue before the GPU.
+  auto queue = timing.find("queue;dur=");
+  ASSERT_NE(queue, std::string::npos) << timing;
+  EXPECT_GE(std::stod(timing.substr(queue + 10)), 0.0);
 }
 
 // WebP: lossy by default, with an alpha plane when the background is transparent, lossless on

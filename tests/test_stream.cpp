@@ -845,6 +845,12 @@ TEST(Stream, PicksAreAnsweredWithoutWaitingForTheRenderThread) {
   std::sort(ms.begin(), ms.end());
   std::printf("pick round trips while two sessions refine at 256x256: median %.2f ms, max %.2f ms\n", ms[5], ms.back());
   EXPECT_LT(ms.back(), 20.0);
+  // /metrics has their latency, and the frames' wait in the queue (the header says each one's).
+  std::string metrics = http("GET", "/metrics").body;
+  EXPECT_NE(metrics.find("showroom_pick_seconds_count"), std::string::npos);
+  EXPECT_NE(metrics.find("showroom_queue_wait_seconds_count{via=\"stream\"}"), std::string::npos);
+  auto [head, image] = ws.read_frame();
+  EXPECT_GE(head["queue_ms"].get<double>(), 0.0) << head.dump();
   // The refinements went on meanwhile.
   EXPECT_GT(busy.read_frame().first["samples"].get<int>(), 1);
 }

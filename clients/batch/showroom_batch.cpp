@@ -377,6 +377,7 @@ class RemoteBackend : public Backend {
       size_t semi = item.find(';');
       if (semi == std::string::npos) continue;
       std::string name = item.substr(0, semi), attr = item.substr(semi + 1);
+      if (name == "queue") continue;  // the wait before the GPU, not a pass
       if (attr.rfind("dur=", 0) == 0) out.passes.emplace_back(name, std::strtod(attr.c_str() + 4, nullptr));
       else if (name == "samples" && attr.rfind("desc=\"", 0) == 0) out.samples = uint32_t(std::strtoul(attr.c_str() + 6, nullptr, 10));
     }
