@@ -273,6 +273,16 @@ std::vector<OptionSpec> make_options() {
          else throw bad_request("parameter 'explain' must be 1 or 0, got " + quote(v));
        },
        [](const RenderParams& p) { return p.explain ? std::optional<std::string>("1") : std::nullopt; }});
+  add({"priority", Kind::choice, 0, 0, {"auto", "batch"}, "auto",
+       "the render queue's class for this request: auto (interactive, or batch for a reference rung or more than 16 "
+       "samples) or batch (yields to interactive work); it can be lowered, never raised",
+       false, false,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v == "auto") p.priority_batch = false;
+         else if (v == "batch") p.priority_batch = true;
+         else throw bad_request("parameter 'priority' must be auto or batch, got " + quote(v));
+       },
+       [](const RenderParams& p) { return p.priority_batch ? std::optional<std::string>("batch") : std::nullopt; }});
   add({"quality", Kind::choice, 0, 0, {"off", "draft", "balanced", "high", "reference"}, "balanced",
        "every effect's rung at once (off: the bare frame); effects= overrides it per effect. A number 1..100 is read as "
        "jpeg_quality, as before",

@@ -67,6 +67,7 @@ struct RenderParams {
   std::map<std::string, EffectSettings> effects;  // per effect: rung or off, parameters
   std::vector<Output> outputs{Output::color};  // in request order, no repeats
   bool explain = false;  // answer the frame graph as JSON instead of rendering
+  bool priority_batch = false;  // priority=batch: the render queue's batch class, whatever it asks for
   std::string variant;   // KHR_materials_variants name; empty: the default materials
   std::string scene;     // a stored scene's id (POST /v1/scenes); empty: the body or the default scene
   std::vector<MaterialOverride> materials;  // from streaming sessions, not the query

@@ -106,8 +106,10 @@ void RenderQueue::run(vk::ContextOptions options) {
         dropped.clear();
         break;
       }
-      entry = std::move(jobs_.front());
-      jobs_.pop_front();
+      size_t k = next_job(std::chrono::steady_clock::now());
+      entry = std::move(jobs_[k]);
+      jobs_.erase(jobs_.begin() + ptrdiff_t(k));
+      served(entry.tag);
       running_cancel_ = entry.cancel;
     }
     running_bytes_ = entry.bytes;
@@ -151,7 +153,35 @@ void RenderQueue::wait_ready() {
   if (init_error_) std::rethrow_exception(init_error_);
 }
 
-RenderQueue::Admit RenderQueue::admit(Job job, uint64_t bytes, std::shared_ptr<Cancel> cancel) {
+size_t RenderQueue::next_job(std::chrono::steady_clock::time_point now) {
+  auto served_at = [](const auto& map, const auto& key) {
+    auto it = map.find(key);
+    return it == map.end() ? uint64_t(0) : it->second;
+  };
+  size_t best = 0;
+  std::tuple<int, uint64_t, uint64_t, std::chrono::steady_clock::time_point> best_key;
+  for (size_t i = 0; i < jobs_.size(); ++i) {
+    const Entry& e = jobs_[i];
+    int aged = int((now - e.queued) / kAgeStep);
+    std::tuple key{std::max(0, int(e.tag.cls) - aged), served_at(tenant_served_, e.tag.tenant),
+                   served_at(client_served_, std::make_pair(e.tag.tenant, e.tag.client)), e.queued};
+    if (i == 0 || key < best_key) best = i, best_key = key;
+  }
+  return best;
+}
+
+void RenderQueue::served(const JobTag& tag) {
+  ++serve_tick_;
+  tenant_served_[tag.tenant] = serve_tick_;
+  client_served_[{tag.tenant, tag.client}] = serve_tick_;
+  // Clients come and go (a connection each): the turns of those not served for long are forgotten.
+  if (client_served_.size() > 4096)
+    std::erase_if(client_served_, [&](auto& c) { return c.second + 2048 < serve_tick_; });
+  if (tenant_served_.size() > 4096)
+    std::erase_if(tenant_served_, [&](auto& t) { return t.second + 2048 < serve_tick_; });
+}
+
+RenderQueue::Admit RenderQueue::admit(Job job, uint64_t bytes, std::shared_ptr<Cancel> cancel, JobTag tag) {
   {
     std::lock_guard lock(mu_);
     if (stopping_) return Admit::stopping;
@@ -159,7 +189,8 @@ RenderQueue::Admit RenderQueue::admit(Job job, uint64_t bytes, std::shared_ptr<C
     if (admitted_ > 0 && bytes > memory_limit_ - std::min(admitted_, memory_limit_)) return Admit::memory;
     admitted_ += bytes;
     // Every job can be cancelled (at the drain deadline), with a token of its own if it has none.
-    jobs_.push_back({std::move(job), bytes, cancel ? std::move(cancel) : std::make_shared<Cancel>()});
+    jobs_.push_back({std::move(job), bytes, cancel ? std::move(cancel) : std::make_shared<Cancel>(), std::chrono::steady_clock::now(),
+                     std::move(tag)});
   }
   cv_.notify_one();
   return Admit::ok;
@@ -194,11 +225,12 @@ uint64_t RenderQueue::admitted_bytes() const {
   return admitted_;
 }
 
-bool RenderQueue::push(Job job, std::shared_ptr<Cancel> cancel) {
+bool RenderQueue::push(Job job, std::shared_ptr<Cancel> cancel, JobTag tag) {
   {
     std::lock_guard lock(mu_);
     if (stopping_) return false;
-    jobs_.push_back({std::move(job), 0, cancel ? std::move(cancel) : std::make_shared<Cancel>()});
+    jobs_.push_back({std::move(job), 0, cancel ? std::move(cancel) : std::make_shared<Cancel>(), std::chrono::steady_clock::now(),
+                     std::move(tag)});
   }
   cv_.notify_one();
   return true;

@@ -4,18 +4,22 @@
 #include <condition_variable>
 #include <deque>
 #include <functional>
+#include <map>
+#include <tuple>
 #include <memory>
 #include <mutex>
 #include <thread>
 #include <vector>
 
 #include "core/cancel.h"
+#include "job_class.h"
 #include "renderer.h"
 
 namespace showroom::server {
 
 // The GPU is driven by one thread that owns the Renderer. Sessions hand it jobs through a
-// bounded queue; a full queue is refused (503) rather than buffered without limit. What a job
+// bounded queue; a full queue is refused (503) rather than buffered without limit. The queue is
+// not FIFO: it takes the highest class first, tenants and clients in turn (job_class.h). What a job
 // does after the GPU (encoding its image, answering) it hands on with then(), to encoder
 // threads, so that the render thread starts the next frame meanwhile.
 class RenderQueue {
@@ -32,12 +36,15 @@ class RenderQueue {
   // below the daemon's). The bytes are released when the job has run.
   // `cancel`: the job's cancellation (its client left, its time limit): the job runs with it as
   // Cancel::current(), so that its long work stops at the next slice (core/cancel.h).
-  Admit admit(Job job, uint64_t bytes, std::shared_ptr<Cancel> cancel = nullptr);
+  // `tag`: its class and whose it is, for the order jobs run in.
+  Admit admit(Job job, uint64_t bytes, std::shared_ptr<Cancel> cancel = nullptr, JobTag tag = {});
   // admit() without a size; false when refused.
-  bool try_push(Job job, std::shared_ptr<Cancel> cancel = nullptr) { return admit(std::move(job), 0, std::move(cancel)) == Admit::ok; }
+  bool try_push(Job job, std::shared_ptr<Cancel> cancel = nullptr, JobTag tag = {}) {
+    return admit(std::move(job), 0, std::move(cancel), std::move(tag)) == Admit::ok;
+  }
   // For streaming sessions, which keep at most one job queued each (their number is bounded by
   // --max-streams): never refused for depth. false only while stopping.
-  bool push(Job job, std::shared_ptr<Cancel> cancel = nullptr);
+  bool push(Job job, std::shared_ptr<Cancel> cancel = nullptr, JobTag tag = {});
   // Memory held outside any job for as long as the reservation lives (a stream session's frames
   // and refinement sums), counted with the admitted bytes: nothing when it would pass the memory
   // limit. Given back when destroyed.
@@ -106,7 +113,15 @@ class RenderQueue {
     uint64_t bytes;
     std::shared_ptr<Cancel> cancel;
     std::chrono::steady_clock::time_point queued = std::chrono::steady_clock::now();
+    JobTag tag;
   };
+  // Which job runs next (mu_ held, jobs_ not empty): the lowest class after aging, then the tenant
+  // and then the client served least recently, then the oldest.
+  size_t next_job(std::chrono::steady_clock::time_point now);
+  void served(const JobTag& tag);
+  uint64_t serve_tick_ = 0;
+  std::map<std::string, uint64_t> tenant_served_;
+  std::map<std::pair<std::string, uint64_t>, uint64_t> client_served_;
   std::deque<Entry> jobs_;
   uint64_t admitted_ = 0;  // bytes of the jobs waiting and running
   uint64_t memory_limit_ = UINT64_MAX;

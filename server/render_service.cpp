@@ -204,6 +204,21 @@ PickResult pick(const PickTarget& target, const protocol::RenderParams& params, 
   return r;
 }
 
+JobClass render_class(const protocol::RenderParams& params, const nlohmann::json& catalog) {
+  if (params.priority_batch) return JobClass::batch;
+  for (auto& e : catalog) {
+    std::string rung;
+    if (auto it = params.effects.find(e["name"].get<std::string>()); it != params.effects.end()) {
+      if (!it->second.enabled) continue;
+      rung = it->second.rung;
+    }
+    if (rung.empty()) rung = e["quality"].value(to_string(params.quality), "off");
+    if (rung == "reference") return JobClass::batch;
+    if (rung.rfind("samples-", 0) == 0 && std::atoi(rung.c_str() + 8) > 16) return JobClass::batch;
+  }
+  return JobClass::interactive;
+}
+
 uint64_t check_ladder(const nlohmann::json& catalog, const protocol::RenderParams& params, const std::string& effect,
                       uint32_t frames, const protocol::Limits& limits) {
   const nlohmann::json* entry = nullptr;

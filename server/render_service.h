@@ -10,6 +10,7 @@
 #include "renderer.h"
 #include "environment_store.h"
 #include "scene_archive.h"
+#include "job_class.h"
 #include "scene_store.h"
 
 namespace showroom::server {
@@ -22,6 +23,7 @@ struct RenderReply {
   std::map<std::string, std::string> effects;  // the effects that ran, at their rungs
   std::vector<std::string> warnings;
   double queue_ms = 0;  // waited in the render queue before the render thread took it
+  JobClass job_class = JobClass::interactive;  // the class it was queued in (job_class.h)
   double import_ms = 0, upload_ms = 0, render_ms = 0, encode_ms = 0;
   uint64_t transient_bytes = 0;  // the frame graph's aliased image heap
   uint32_t samples = 1;          // renders of the frame accumulated (aa); `passes` sums over them
@@ -101,6 +103,11 @@ class RenderService {
   EnvironmentStore environments_;
   std::unique_ptr<SceneArchive> archive_;
 };
+
+// The class of a render (job_class.h): batch when a rung is a reference or it asks for more than
+// 16 samples (each effect's rung: the request's, else its quality's in `catalog`, GET
+// /v1/effects), or when the client lowered it (priority=batch); else interactive.
+JobClass render_class(const protocol::RenderParams& params, const nlohmann::json& catalog);
 
 // A ladder asked for (GET /v1/ladder, the stream's ladder message), checked before anything is
 // queued, with the limits of a render: an effect of `catalog` (GET /v1/effects) with an output and

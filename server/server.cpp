@@ -72,6 +72,8 @@ bool same_host(std::string_view a, std::string_view b) {
   return a.size() == b.size() && iequals_prefix(a, b);
 }
 
+std::atomic<uint64_t> client_counter{0};  // connections, for the render queue's turns
+
 class Session : public std::enable_shared_from_this<Session> {
  public:
   Session(tcp::socket socket, Server::Impl& server, Slot connection)
@@ -456,7 +458,9 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Runs `op` on the render thread (where the store lives) and answers its JSON.
   using Op = std::function<std::pair<http::status, nlohmann::json>(RenderService&, Renderer&)>;
-  void run_on_render_thread(Op op, unsigned version, uint64_t bytes) {
+  // `cls`: interactive for what answers at once; batch for an upload (a scene's decode, an
+  // environment's prefilter).
+  void run_on_render_thread(Op op, unsigned version, uint64_t bytes, JobClass cls = JobClass::interactive) {
     auto cancel = watched_cancel();
     auto self = shared_from_this();
     auto exec = stream_.get_executor();
@@ -481,9 +485,12 @@ class Session : public std::enable_shared_from_this<Session> {
           }
           net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
         },
-        bytes, cancel);
+        bytes, cancel, tag(cls));
     if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
   }
+
+  // Whose job it is, for the queue's turns: this connection, of the request's tenant.
+  JobTag tag(JobClass cls) const { return {cls, who_.tenant, client_id_}; }
 
   // /v1/scenes: POST stores, GET lists; /v1/scenes/{id}: GET describes, DELETE removes.
   void scenes(Request& req, const std::string& path, http::verb m) {
@@ -501,7 +508,7 @@ class Session : public std::enable_shared_from_this<Session> {
             j["created"] = added.created;
             return std::make_pair(added.created ? http::status::created : http::status::ok, j);
           },
-          req.version(), bytes);
+          req.version(), bytes, JobClass::batch);
     }
     if (m == http::verb::delete_) {
       Principal who = who_;
@@ -549,7 +556,7 @@ class Session : public std::enable_shared_from_this<Session> {
             j["created"] = added.created;
             return std::make_pair(added.created ? http::status::created : http::status::ok, j);
           },
-          req.version(), bytes);
+          req.version(), bytes, JobClass::batch);
     }
     if (m == http::verb::delete_)
       return run_on_render_thread(
@@ -615,7 +622,7 @@ class Session : public std::enable_shared_from_this<Session> {
         start_stream_session(std::move(self->stream_), std::move(*shared_req), self->server_, std::move(info), params, who,
                              std::move(self->connection_), std::move(*slot), std::move(*reserved), std::move(picks));
       });
-    });
+    }, nullptr, tag(JobClass::interactive));
     if (!queued) send(busy(RenderQueue::Admit::full, version));
   }
 
@@ -706,7 +713,7 @@ class Session : public std::enable_shared_from_this<Session> {
   // answer, which runs on an encoder thread (RenderQueue::then: encoding, headers). Whatever
   // either throws becomes a problem; the answer goes back through this session's executor.
   template <class Make>
-  void enqueue_job(const char* what, uint64_t bytes, unsigned version, Make make) {
+  void enqueue_job(const char* what, uint64_t bytes, unsigned version, JobClass cls, Make make) {
     auto cancel = watched_cancel();
     auto self = shared_from_this();
     auto exec = stream_.get_executor();
@@ -724,7 +731,7 @@ class Session : public std::enable_shared_from_this<Session> {
           self->server_.queue->then(
               [deliver, what, version, finish = std::move(finish)] { deliver(guarded(what, version, finish)); });
         },
-        bytes, cancel);
+        bytes, cancel, tag(cls));
     if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
   }
 
@@ -732,9 +739,11 @@ class Session : public std::enable_shared_from_this<Session> {
     Server::Impl* srv = &server_;
     // Its body and its frame; what the scene decodes to is checked against --max-request-mb on the way.
     uint64_t bytes = body.bytes.size() + (params.explain ? 0 : estimate_frame_bytes(params.frame_settings()));
-    enqueue_job("renderer", bytes, version, [srv, body = std::move(body), params, who, version](Renderer& r) {
+    JobClass cls = render_class(params, server_.queue->effects);
+    enqueue_job("renderer", bytes, version, cls, [srv, body = std::move(body), params, who, version, cls](Renderer& r) {
       RenderReply rendered = srv->service->render(r, body, params, who);
       rendered.queue_ms = srv->queue->waited_ms();
+      rendered.job_class = cls;
       if (!params.explain) srv->metrics.render(rendered, "http");
       srv->renders++;
       return [reply = std::move(rendered), version]() mutable { return render_response(reply, version); };
@@ -758,6 +767,7 @@ class Session : public std::enable_shared_from_this<Session> {
     std::string effects;  // "ao=hbao-8"; "none" when no effect ran
     for (auto& [name, rung] : reply.effects) effects += (effects.empty() ? "" : ", ") + name + "=" + rung;
     res.set("X-Showroom-Effects", effects.empty() ? "none" : effects);
+    res.set("X-Showroom-Class", to_string(reply.job_class));
     std::ostringstream stages;
     stages << "import;dur=" << reply.import_ms << ", upload;dur=" << reply.upload_ms << ", render;dur=" << reply.render_ms
            << ", encode;dur=" << reply.encode_ms;
@@ -775,7 +785,7 @@ class Session : public std::enable_shared_from_this<Session> {
   void enqueue_ladder(protocol::RenderParams params, std::string effect, uint32_t frames, bool svg, uint64_t bytes,
                       unsigned version) {
     Server::Impl* srv = &server_;
-    enqueue_job("ladder", bytes, version, [srv, params, effect, frames, svg, who = who_, version](Renderer& r) {
+    enqueue_job("ladder", bytes, version, JobClass::batch, [srv, params, effect, frames, svg, who = who_, version](Renderer& r) {
       LadderResult l = srv->service->ladder(r, params, effect, frames, who);
       return [l = std::move(l), svg, version] {
         Response res{http::status::ok, version};
@@ -814,6 +824,7 @@ class Session : public std::enable_shared_from_this<Session> {
         nlohmann::json line = {{"method", method}, {"route", route}, {"status", res.result_int()}, {"ms", std::round(ms * 100) / 100}};
         if (!request_scene_.empty()) line["scene"] = request_scene_;
         if (auto e = res.find("X-Showroom-Effects"); e != res.end()) line["effects"] = protocol::safe_text(std::string(e->value()));
+        if (auto c = res.find("X-Showroom-Class"); c != res.end()) line["class"] = std::string(c->value());
         std::fprintf(stderr, "%s\n", protocol::json_text(line).c_str());
       }
       request_route_.clear();
@@ -875,6 +886,7 @@ class Session : public std::enable_shared_from_this<Session> {
   std::string origin_;    // an allowed Origin of this request: CORS headers go back
   Principal who_;         // who sent this request (check_header), for every route but /v1/stream
   std::shared_ptr<Cancel> cancel_;  // the queued request's, while the socket is watched for a hang-up
+  const uint64_t client_id_ = ++client_counter;  // the render queue's turns are per connection
 };
 
 // Over --max-connections: a short 503 on the accepted socket, then close.

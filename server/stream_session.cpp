@@ -56,6 +56,7 @@ json frame_header(int64_t seq, const protocol::RenderParams& params, const Rende
           {"samples", reply.samples}, {"passes", passes},
           {"effects", reply.effects}, {"render_ms", reply.render_ms},
           {"encode_ms", reply.encode_ms}, {"upload_ms", reply.upload_ms}, {"queue_ms", reply.queue_ms},
+          {"class", to_string(reply.job_class)},
           {"bytes", reply.body.size()}};
 }
 
@@ -206,6 +207,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     closed_ = true;
     cancel_->cancel(Cancel::Reason::client_gone);
   }
+  // Whose job it is, for the queue's turns: this session, of its tenant.
+  JobTag tag(JobClass cls) const { return {cls, who_.tenant, session_no_ | (uint64_t(1) << 63)}; }  // apart from connections
   // A job's cancellation: the session's (it ends: the client left) and the job's time limit.
   std::shared_ptr<Cancel> job_cancel() const {
     return std::make_shared<Cancel>(Cancel::Clock::now() + server_.options.max_request_time, cancel_);
@@ -312,7 +315,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       in_flight_ = true;
       // A variant whose BVH this session does not hold yet: built (once per resident scene and
       // variant) on the render thread, then kept here for the picks after this one.
-      bool queued = server_.queue->push([self, exec, srv, params, pk, who = who_](Renderer& r) {
+      bool queued = server_.queue->push([self, exec, srv, params, pk, who = who_](Renderer& r) {  // interactive
         std::optional<PickTarget> target;
         json j = pick_answer(pk.seq, pk.x, pk.y, [&] {
           target = srv->service->pick_target(r, params, who);
@@ -322,7 +325,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
           if (target) self->pick_target_ = target;
           self->send_text(text, true);
         });
-      }, job_cancel());
+      }, job_cancel(), tag(JobClass::interactive));
       if (!queued) in_flight_ = false;
       return;
     }
@@ -362,7 +365,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         auto [head, image] = encoded_frame(reply, seq, params);
         deliver(std::move(head), std::move(image), limit);
       });
-    }, job_cancel());
+    }, job_cancel(), tag(JobClass::interactive));
     if (!queued) in_flight_ = false;
   }
 
@@ -418,6 +421,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         reply = srv->service->refine(r, params, *acc, count, who);
         if (reply) {
           reply->queue_ms = srv->queue->waited_ms();  // this sample's wait
+          reply->job_class = JobClass::refine;
           srv->renders++;
           srv->metrics.render(*reply, "stream");
           if (count >= cap) r.end_refinement(*acc);  // done: its sums are not needed (release_sums is then a no-op)
@@ -434,7 +438,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         bool failed = image == nullptr;
         deliver(std::move(head), std::move(image), failed);
       });
-    }, job_cancel());
+    }, job_cancel(), tag(JobClass::refine));
     if (!queued) in_flight_ = false;
   }
 
@@ -500,7 +504,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
             send(error_message(lk.seq, 500, e.what()), true);
           }
         },
-        bytes, job_cancel());
+        bytes, job_cancel(), tag(JobClass::batch));
     if (admitted != RenderQueue::Admit::ok) {
       error(lk.seq, 503,
             admitted == RenderQueue::Admit::stopping ? "the daemon is shutting down"
@@ -584,6 +588,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     if (m.contains("seq")) line["seq"] = m["seq"];
     if (m.contains("samples")) line["samples"] = m["samples"];
     if (m.contains("effects")) line["effects"] = m["effects"];
+    if (m.contains("class")) line["class"] = m["class"];
     std::fprintf(stderr, "%s\n", protocol::json_text(line).c_str());
   }
 

@@ -6,6 +6,7 @@
 
 #include <boost/asio.hpp>
 #include <future>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <thread>
@@ -243,6 +244,77 @@ TEST(RenderQueue, FollowUpsOverlapTheNextJobAndAreBounded) {
   EXPECT_EQ(done.load(), 4);
   EXPECT_FALSE(on_render_thread.load());
   EXPECT_EQ(q.admitted_bytes(), 0u);
+}
+
+// The queue is not FIFO: the highest class first; within a class tenants take turns, then a
+// tenant's clients; then the oldest. Here one gate job holds the render thread while the rest queue.
+TEST(RenderQueue, ClassesThenTenantsThenClientsTakeTurns) {
+  vk::ContextOptions o;
+  o.validation = true;
+  server::RenderQueue q(o, 32);
+  q.wait_ready();
+  using server::JobClass;
+  std::promise<void> release, started;
+  std::shared_future<void> gate = release.get_future().share();
+  ASSERT_TRUE(q.try_push([&, gate](Renderer&) { started.set_value(), gate.wait(); }));
+  started.get_future().wait();
+  std::mutex mu;
+  std::vector<std::string> order;
+  auto job = [&](std::string name, JobClass cls, std::string tenant, uint64_t client) {
+    ASSERT_TRUE(q.try_push(
+        [&, name](Renderer&) {
+          std::lock_guard lock(mu);
+          order.push_back(name);
+        },
+        nullptr, {cls, tenant, client}));
+  };
+  job("A-batch", JobClass::batch, "A", 9);
+  job("A-refine", JobClass::refine, "A", 8);
+  job("A1-first", JobClass::interactive, "A", 1);
+  job("A1-second", JobClass::interactive, "A", 1);
+  job("A1-third", JobClass::interactive, "A", 1);
+  job("A2", JobClass::interactive, "A", 2);
+  job("B", JobClass::interactive, "B", 1);
+  release.set_value();
+  q.stop();
+  EXPECT_EQ(order, (std::vector<std::string>{"A1-first", "B", "A2", "A1-second", "A1-third", "A-refine", "A-batch"}));
+}
+
+// Aging: a batch job under a steady stream of interactive ones (each 100 ms, one always queued)
+// still runs, after about two age steps (kAgeStep, 2 s each), while the stream goes on.
+TEST(RenderQueue, BatchIsNotStarvedByInteractiveWork) {
+  vk::ContextOptions o;
+  o.validation = true;
+  server::RenderQueue q(o, 32);
+  q.wait_ready();
+  using server::JobClass;
+  std::atomic<bool> feeding{true}, batch_ran{false};
+  std::atomic<int> interactive_done{0};
+  auto start = std::chrono::steady_clock::now();
+  double batch_at = -1;
+  std::thread feeder([&] {
+    while (feeding) {
+      if (q.depth() < 2)
+        q.try_push([&](Renderer&) { std::this_thread::sleep_for(std::chrono::milliseconds(100)), ++interactive_done; }, nullptr,
+                   {JobClass::interactive, "t", 1});
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the stream is under way
+  ASSERT_TRUE(q.try_push(
+      [&](Renderer&) {
+        batch_at = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        batch_ran = true;
+      },
+      nullptr, {JobClass::batch, "t", 2}));
+  for (int i = 0; i < 120 && !batch_ran; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  bool ran_while_fed = batch_ran.load();
+  feeding = false;
+  feeder.join();
+  q.stop();
+  EXPECT_TRUE(ran_while_fed) << "the batch job waited out 12 s of interactive work";
+  std::printf("a batch job behind a steady interactive stream ran after %.2f s (%d interactive jobs ran)\n", batch_at - 0.3,
+              interactive_done.load());
 }
 
 // --max-connections: beyond it a connection is answered 503 and closed; when the held ones go,

@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <mutex>
+#include <thread>
 #include <set>
 #include <nlohmann/json.hpp>
 
@@ -372,4 +374,49 @@ TEST(Security, ReplicasShareTheSceneFolder) {
   EXPECT_EQ(on(later, "GET", "/v1/render?width=16&height=16&scene=" + multi_id, kUpload1).status, 200);
   EXPECT_EQ(on(later, "GET", "/v1/render?width=16&height=16&scene=" + multi_id, kUpload2).status, 200);
   fs::remove_all(dir);
+}
+
+// One tenant's burst does not hold another: tenant A queues 20 renders (twenty connections), then
+// tenant B sends one. B's answer comes within two of A's, not after all twenty (it came after
+// them: 2.67 s against 0.26 s alone). Each answer names its class.
+TEST(Security, TenantsTakeTurnsInTheRenderQueue) {
+  std::string path = ::testing::TempDir() + "/showroom_tokens_turns";
+  std::ofstream(path) << kUpload1 << " upload\n" << kUpload2 << " upload\n";
+  test::Daemon d({"--auth-token-file", path, "--queue", "32"});
+  auto render = [&](const std::string& token, const std::string& query) {
+    return client::http_request("127.0.0.1", d.port(), "GET", "/v1/render?" + query, "", "", 120,
+                                {{"Authorization", "Bearer " + token}});
+  };
+  ASSERT_EQ(render(kUpload1, "width=128&height=128").status, 200);  // warm
+  std::mutex mu;
+  std::vector<std::chrono::steady_clock::time_point> a_done;
+  std::vector<std::thread> burst;
+  for (int i = 0; i < 20; ++i)
+    burst.emplace_back([&] {
+      auto r = render(kUpload1, "width=128&height=128");
+      std::lock_guard lock(mu);
+      EXPECT_EQ(r.status, 200) << r.body;
+      a_done.push_back(std::chrono::steady_clock::now());
+    });
+  for (int i = 0; i < 200; ++i) {  // until most of the burst is queued
+    auto h = client::http_request("127.0.0.1", d.port(), "GET", "/healthz", "", "");
+    if (json::parse(h.body)["queue"]["depth"].get<int>() >= 12) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  auto sent = std::chrono::steady_clock::now();
+  auto b = render(kUpload2, "width=128&height=128");
+  auto answered = std::chrono::steady_clock::now();
+  for (auto& t : burst) t.join();
+  EXPECT_EQ(b.status, 200);
+  EXPECT_EQ(b.header("x-showroom-class"), "interactive");
+  int between = 0;
+  for (auto t : a_done) between += t > sent && t < answered;
+  EXPECT_LE(between, 2) << "of tenant A's renders were answered between tenant B's request and its answer";
+  std::printf("tenant B's render, sent behind a burst of 20: %d of A's answered before it\n", between);
+  // The class a request asks for: a reference rung or more than 16 samples is batch, and a client may lower its own.
+  EXPECT_EQ(render(kUpload2, "width=16&height=16&effects=ao:reference&ao_rays=4").header("x-showroom-class"), "batch");
+  EXPECT_EQ(render(kUpload2, "width=16&height=16&samples=64").header("x-showroom-class"), "batch");
+  EXPECT_EQ(render(kUpload2, "width=16&height=16&priority=batch").header("x-showroom-class"), "batch");
+  EXPECT_EQ(render(kUpload2, "width=16&height=16&samples=16").header("x-showroom-class"), "interactive");
+  EXPECT_EQ(render(kUpload2, "width=16&height=16&priority=fast").status, 400);
 }

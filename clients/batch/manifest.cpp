@@ -13,7 +13,8 @@ using nlohmann::json;
 
 bool is_setting_key(const std::string& key) {
   if (key == "camera" || key == "material") return true;
-  if (key == "scene" || key == "explain") return false;
+  // priority: a batch job is batch work, whatever it asks for (the server mode sends priority=batch).
+  if (key == "scene" || key == "explain" || key == "priority") return false;
   const protocol::OptionSpec* o = protocol::find_option(key);
   return o && !o->stream_only;
 }

@@ -365,6 +365,7 @@ class RemoteBackend : public Backend {
     }
     protocol::RenderParams q = p;
     q.scene = ids_[scene];
+    q.priority_batch = true;  // a CI job yields to interactive work on a shared daemon
     std::string target = "/v1/render" + client::query_string(q.to_query());
     auto t = Clock::now();
     client::HttpResponse r = client::http_request(host_, port_, "GET", target, "", "", 600, headers_);
