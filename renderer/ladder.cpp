@@ -5,6 +5,7 @@
 
 #include "core/image_metrics.h"
 #include "core/memory_budget.h"
+#include "ladder_run.h"
 #include "renderer.h"
 
 namespace showroom {
@@ -48,65 +49,128 @@ uint64_t estimate_ladder_bytes(const FrameSettings& base, Output measured, size_
   return frames > UINT64_MAX - kept ? UINT64_MAX : frames + kept;
 }
 
-LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames,
-                             const LadderProgress& progress) {
-  const effects::EffectInfo& info = effects::find_effect(effects_, effect).info();
+LadderRun::LadderRun(const Renderer& renderer, const FrameSettings& base, const std::string& effect, uint32_t frames)
+    : info_(&renderer.effect_info(effect)), frames_(frames) {
+  const effects::EffectInfo& info = *info_;
   if (!info.output) throw invalid_input("effect " + effect + " has no output of its own to measure");
   if (!info.rung(info.reference)) throw invalid_input("effect " + effect + " has no reference rung to measure against");
   if (frames < 1 || frames > kMaxLadderFrames)
     throw invalid_input("frames must be from 1 to " + std::to_string(kMaxLadderFrames) + ", got " + std::to_string(frames));
-
-  FrameSettings f = base;
-  f.outputs = {*info.output, Output::depth};
-  f.color = info.display_output ? ColorEncoding::display : ColorEncoding::linear_hdr;
-  f.format = ImageFormat::exr;
-  LadderResult out;
-  out.effect = effect;
-  out.output = std::string(to_string(*info.output)) + (info.display_output ? " (display)" : "");
-  out.reference_rung = info.reference;
-  out.width = f.width;
-  out.height = f.height;
-  out.frames = frames;
-
-  f.effects[effect].enabled = true;
-  f.effects[effect].rung = info.reference;
-  auto t = std::chrono::steady_clock::now();
-  auto since = [t] { return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count(); };
+  f_ = base;
+  f_.outputs = {*info.output, Output::depth};
+  f_.color = info.display_output ? ColorEncoding::display : ColorEncoding::linear_hdr;
+  f_.format = ImageFormat::exr;
+  out_.effect = effect;
+  out_.output = std::string(to_string(*info.output)) + (info.display_output ? " (display)" : "");
+  out_.reference_rung = info.reference;
+  out_.width = f_.width;
+  out_.height = f_.height;
+  out_.frames = frames;
+  f_.effects[effect].enabled = true;
+  f_.effects[effect].rung = info.reference;
   // A reference that is one of the effect's models rather than ground truth computed another way
   // (specular's ggx) is timed as a rung too, at no error: the chart shows what it costs.
-  const bool reference_is_model = info.reference != "reference";
-  size_t total = info.rungs.size() + reference_is_model, done = 0;  // every rung, the reference among them
-  RenderResult ref = render(gpu, f);
-  out.reference_ms = since();
-  if (progress) progress({info.reference, nullptr, ++done, total, since()});
-  auto values = [&](const RenderResult& r) { return info.display_output ? display_luminance(r) : measured(*r.layer(*info.output)); };
-  const std::vector<float> truth = values(ref);
+  reference_is_model_ = info.reference != "reference";
+  total_ = info.rungs.size() + reference_is_model_;  // every rung, the reference among them
+}
+
+LadderRun::Next LadderRun::next() const {
+  switch (phase_) {
+    case Phase::tracing: return Next::trace;
+    case Phase::done: return Next::done;
+    default: return Next::render;
+  }
+}
+
+std::vector<float> LadderRun::values(const RenderResult& r) const {
+  return info_->display_output ? display_luminance(r) : measured(*r.layer(*info_->output));
+}
+
+void LadderRun::trace() {
+  auto t = Clock::now();
+  try {
+    for (auto& trace : traces_) stagings_.push_back(trace());
+  } catch (...) {
+    trace_error_ = std::current_exception();
+  }
+  traces_.clear();
+  reference_work_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  phase_ = Phase::traced;
+}
+
+void LadderRun::reference_frame(Renderer& renderer, const GpuScene& gpu, const LadderProgress& progress, Renderer::HostStages host) {
+  auto t = Clock::now();
+  RenderResult ref = renderer.render(gpu, f_, host);
+  reference_work_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  out_.reference_ms = reference_work_ms_;
+  if (progress) progress({info_->reference, nullptr, ++done_, total_, since_start()});
+  truth_ = values(ref);
   const std::vector<float>& depth = ref.layer(Output::depth)->data;
   // Where the effect applies: pixels with geometry, or every pixel for one measured as seen (an
   // edge pixel whose centre is background is still an aliased pixel).
-  std::vector<bool> mask(depth.size());
-  for (size_t i = 0; i < depth.size(); ++i) out.pixels += (mask[i] = info.display_output || depth[i] > 0.0f);
+  mask_.assign(depth.size(), false);
+  for (size_t i = 0; i < depth.size(); ++i) out_.pixels += (mask_[i] = info_->display_output || depth[i] > 0.0f);
+  phase_ = Phase::rungs;
+  rung_ = 0;
+  frame_ = 0;
+}
 
-  for (auto& rung : info.rungs) {
-    if (rung.name == info.reference && !reference_is_model) continue;
-    f.effects[effect].rung = rung.name;
-    std::vector<double> ms;
-    RenderResult r;
-    for (uint32_t k = 0; k < frames + 1; ++k) {  // the first frame makes pipelines and memory: not counted
-      r = render(gpu, f);
-      if (k == 0) continue;
-      ms.push_back(effects::effect_gpu_ms(r.passes, info));
+void LadderRun::step(Renderer& renderer, const GpuScene& gpu, const LadderProgress& progress) {
+  const effects::EffectInfo& info = *info_;
+  if (phase_ == Phase::reference) {
+    // The reference's G-buffer, and what its CPU rays will trace: on a worker when it has any.
+    auto t = Clock::now();
+    traces_ = renderer.host_traces(gpu, f_);
+    reference_work_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+    if (!traces_.empty()) {
+      phase_ = Phase::tracing;
+      return;
     }
-    LadderRung lr;
-    lr.rung = rung.name;
-    lr.median_ms = median_of(ms);
-    lr.min_ms = *std::min_element(ms.begin(), ms.end());
-    lr.max_ms = *std::max_element(ms.begin(), ms.end());
-    lr.error = compare_images(values(r), truth, mask, f.width, f.height, &lr.abs_error);
-    out.rungs.push_back(std::move(lr));
-    if (progress) progress({rung.name, &out.rungs.back(), ++done, total, since()});
+    return reference_frame(renderer, gpu, progress, Renderer::HostStages::staged);
   }
-  return out;
+  if (phase_ == Phase::tracing) trace();  // a caller without a worker
+  if (phase_ == Phase::traced) {
+    if (trace_error_) std::rethrow_exception(std::exchange(trace_error_, nullptr));
+    auto t = Clock::now();
+    for (auto& stage : stagings_) stage();
+    stagings_.clear();
+    reference_work_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+    return reference_frame(renderer, gpu, progress, Renderer::HostStages::staged);
+  }
+  if (phase_ != Phase::rungs) return;
+  while (rung_ < info.rungs.size() && info.rungs[rung_].name == info.reference && !reference_is_model_) ++rung_;
+  if (rung_ == info.rungs.size()) {
+    phase_ = Phase::done;
+    return;
+  }
+  const effects::Rung& rung = info.rungs[rung_];
+  f_.effects[out_.effect].rung = rung.name;
+  RenderResult r = renderer.render(gpu, f_);
+  // The first frame of a rung makes pipelines and memory: not counted.
+  if (frame_++ > 0) ms_.push_back(effects::effect_gpu_ms(r.passes, info));
+  if (frame_ < frames_ + 1) return;
+  LadderRung lr;
+  lr.rung = rung.name;
+  lr.median_ms = median_of(ms_);
+  lr.min_ms = *std::min_element(ms_.begin(), ms_.end());
+  lr.max_ms = *std::max_element(ms_.begin(), ms_.end());
+  lr.error = compare_images(values(r), truth_, mask_, f_.width, f_.height, &lr.abs_error);
+  out_.rungs.push_back(std::move(lr));
+  ms_.clear();
+  frame_ = 0;
+  ++rung_;
+  if (progress) progress({rung.name, &out_.rungs.back(), ++done_, total_, since_start()});
+  while (rung_ < info.rungs.size() && info.rungs[rung_].name == info.reference && !reference_is_model_) ++rung_;
+  if (rung_ == info.rungs.size()) phase_ = Phase::done;
+}
+
+LadderResult Renderer::ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames,
+                             const LadderProgress& progress) {
+  LadderRun run(*this, base, effect, frames);
+  for (LadderRun::Next n; (n = run.next()) != LadderRun::Next::done;)
+    if (n == LadderRun::Next::trace) run.trace();
+    else run.step(*this, gpu, progress);
+  return run.take();
 }
 
 }  // namespace showroom

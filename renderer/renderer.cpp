@@ -471,13 +471,27 @@ void Renderer::count_nonfinite_images(const Frame& fr) {
 }
 
 void Renderer::run_host_stages(const GpuScene& gpu, const FrameSettings& params) {
+  for (auto& trace : prepare_host_stages(gpu, params)) {
+    cancellation_point();
+    if (auto stage = trace()) stage();
+  }
+}
+
+std::vector<effects::HostTrace> Renderer::host_traces(const GpuScene& gpu, const FrameSettings& requested) {
+  effects::validate(effects_, requested);
+  const FrameSettings params = apply_budget(gpu, requested);
+  frame_samples(params);  // refuses what render() refuses, before rays are traced
+  return prepare_host_stages(gpu, params);
+}
+
+std::vector<effects::HostTrace> Renderer::prepare_host_stages(const GpuScene& gpu, const FrameSettings& params) {
   std::vector<std::pair<const effects::Effect*, const effects::Rung*>> chosen;
   for (auto& e : effects_) {
     std::string why;
     const effects::Rung* rung = effects::chosen_rung(e->info(), params, &why);
     if (rung && e->has_host_stage(*rung)) chosen.push_back({e.get(), rung});
   }
-  if (chosen.empty()) return;
+  if (chosen.empty()) return {};
   // Only where the graph keeps the pass that uploads the result (ao.reference for output=depth
   // is culled: no rays are traced).
   std::vector<std::string> running;
@@ -487,7 +501,7 @@ void Renderer::run_host_stages(const GpuScene& gpu, const FrameSettings& params)
     running = probe.graph->executed_pass_names();
   }
   std::erase_if(chosen, [&](auto& c) { return std::find(running.begin(), running.end(), c.first->host_pass()) == running.end(); });
-  if (chosen.empty()) return;
+  if (chosen.empty()) return {};
   // The frame's own G-buffer, read back: the same view and materials, no effects.
   FrameSettings g = params;
   g.outputs = {Output::position, Output::normal, Output::depth};
@@ -497,10 +511,10 @@ void Renderer::run_host_stages(const GpuScene& gpu, const FrameSettings& params)
   g.effects.clear();
   RenderResult gb = render(gpu, g);
   effects::HostFrame hf{gpu, params, gb.width, gb.height, gb.layers.at(0).data, gb.layers.at(1).data, gb.layers.at(2).data};
-  for (auto& [effect, rung] : chosen) {
-    cancellation_point();
-    effect->host(hf, *rung);
-  }
+  std::vector<effects::HostTrace> traces;
+  for (auto& [effect, rung] : chosen)
+    if (auto t = effect->host(hf, *rung)) traces.push_back(std::move(t));
+  return traces;
 }
 
 std::optional<double> Renderer::rung_cost(const GpuScene& gpu, const std::string& effect, const std::string& rung,
@@ -597,14 +611,14 @@ void Renderer::idle(uint64_t keep_bytes) {
   if (inspect_buffer_.size() > keep_bytes / 4) inspect_buffer_.reset();
 }
 
-RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requested) {
+RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requested, HostStages host) {
   effects::validate(effects_, requested);
   const FrameSettings params = apply_budget(gpu, requested);
   // Several renders of the whole frame (aa) go through a refinement of the request's own, started
   // over and dropped when done (a 4096x4096 sum would hold 320 MiB). Asked first: frame_samples
   // refuses counts that are too large before any host stage traces rays.
   auto [samples, sampler] = frame_samples(params);
-  run_host_stages(gpu, params);
+  if (host == HostStages::run) run_host_stages(gpu, params);
   if (samples <= 1) {
     RenderResult r = render_sample(gpu, params, {});
     record_costs(gpu, r);

@@ -84,7 +84,15 @@ class Renderer {
   uint64_t nonfinite_values() const { return nonfinite_values_; }
   size_t inspected_images_last_frame() const { return inspected_last_; }
   std::unique_ptr<GpuScene> upload(const scene::Scene& scene);
-  RenderResult render(const GpuScene& gpu, const FrameSettings& params);
+  // host: run, the frame's host stages (CPU references) trace here first; staged, the caller
+  // traced them elsewhere (host_traces) and ran their stagings just now, on this thread.
+  enum class HostStages { run, staged };
+  RenderResult render(const GpuScene& gpu, const FrameSettings& params, HostStages host = HostStages::run);
+  // The host stages of the frame `params` describes, for a caller that traces them off the
+  // render thread (LadderRun, on the render queue's CPU worker): read from the frame's own
+  // G-buffer here; empty when its rungs have none or its graph culls them. Refused as render()
+  // refuses the frame.
+  std::vector<effects::HostTrace> host_traces(const GpuScene& gpu, const FrameSettings& params);
   // The largest sample count (of the rungs' counts, 4..256) that `params` can be refined to, up
   // to `cap`; 1 when it cannot be: its rungs render several samples already, or trace on the CPU
   // (a host stage is per request), or the frame is too large for the pixel-sample limit.
@@ -151,6 +159,7 @@ class Renderer {
   void count_nonfinite_images(const Frame& fr);
   // Host stages (CPU references) of the rungs this frame runs: the G-buffer read back, then the
   // effects compute what their passes will upload.
+  std::vector<effects::HostTrace> prepare_host_stages(const GpuScene& gpu, const FrameSettings& params);
   void run_host_stages(const GpuScene& gpu, const FrameSettings& params);
   // budget_ms: the settings with each effect's rung chosen by measured cost (costs_), measuring
   // a rung no frame has measured yet on a small calibration frame first.

@@ -70,13 +70,16 @@ class AoEffect : public Effect {
   std::string host_pass() const override { return "ao.reference"; }
 
   // The reference: Embree rays from the G-buffer, with the radius and falloff of the other rungs.
-  void host(const HostFrame& hf, const Rung& rung) const override {
-    HostSamples from = host_samples(hf);
+  HostTrace host(const HostFrame& hf, const Rung& rung) const override {
+    auto from = std::make_shared<const HostSamples>(host_samples(hf));
     reference::AoReferenceOptions o;
     o.radius = radius(hf.settings, hf.gpu.scene());
     o.rays = uint32_t(param(hf.settings, "rays", float(rung.params.at("rays"))));
-    check_reference_rays("ao:reference", "ao_rays", o.rays, from.samples.size());
-    reference_.stage(hf, from, reference::trace_ao(host_ray_scene(hf), from.samples, o), 1.0f);  // background: unoccluded
+    check_reference_rays("ao:reference", "ao_rays", o.rays, from->samples.size());
+    return [this, from, o, rays = host_ray_scene(hf), w = hf.width, h = hf.height]() -> HostStaging {
+      auto values = std::make_shared<const std::vector<float>>(reference::trace_ao(*rays, from->samples, o));
+      return [this, from, values, w, h] { reference_.stage(w, h, *from, *values, 1.0f); };  // background: unoccluded
+    };
   }
 
   void add(EffectFrame& frame, const Rung& rung) const override {

@@ -87,6 +87,12 @@ struct HostFrame {
   const std::vector<float>& depth;     // 1 per pixel, linear; 0: background
 };
 
+// A host stage's rays, traced on any thread: what it reads it holds (shared, immutable scene data,
+// copies of the G-buffer's samples), never the GpuScene, which the render thread may drop meanwhile.
+// Its answer stages the result for the frame's upload pass, on the render thread.
+using HostStaging = std::function<void()>;
+using HostTrace = std::function<HostStaging()>;
+
 class Effect {
  public:
   explicit Effect(EffectInfo info) : info_(std::move(info)) {}
@@ -102,9 +108,11 @@ class Effect {
   // Rungs with a host stage: before the frame, the render path reads its G-buffer back and calls
   // host(); the passes add() declares then upload what it computed. `host_pass` names the pass
   // that does, so the host stage runs only when the graph keeps that pass.
+  // host() runs on the render thread and answers the stage's two other parts (HostTrace), so that
+  // a caller may trace on a CPU worker while the render thread takes other jobs.
   virtual bool has_host_stage(const Rung&) const { return false; }
   virtual std::string host_pass() const { return ""; }
-  virtual void host(const HostFrame&, const Rung&) const {}
+  virtual HostTrace host(const HostFrame&, const Rung&) const { return {}; }
   // How many renders of the whole frame the rung asks for (aa's jittered samples). The render
   // path renders them all, each with its own FrameSetup::sample: the outputs other than colour
   // are read from the first, the colour from the last, which resolves them.

@@ -18,9 +18,9 @@ HostSamples host_samples(const HostFrame& hf) {
   return s;
 }
 
-const reference::RayScene& host_ray_scene(const HostFrame& hf) {
+std::shared_ptr<const reference::RayScene> host_ray_scene(const HostFrame& hf) {
   const std::string& v = hf.settings.variant;
-  return hf.gpu.ray_scene(v.empty() ? -1 : hf.gpu.scene().variant_index(v));
+  return hf.gpu.shared_ray_scene(v.empty() ? -1 : hf.gpu.scene().variant_index(v));
 }
 
 void check_reference_rays(const std::string& what, const std::string& option, uint64_t rays_per_pixel, size_t pixels) {
@@ -32,13 +32,13 @@ void check_reference_rays(const std::string& what, const std::string& option, ui
                     ": lower " + option + " or the size");
 }
 
-void HostImage::stage(const HostFrame& hf, const HostSamples& from, const std::vector<float>& values, float fill) {
-  size_t n = size_t(hf.width) * hf.height;
+void HostImage::stage(uint32_t width, uint32_t height, const HostSamples& from, const std::vector<float>& values, float fill) {
+  size_t n = size_t(width) * height;
   if (staging_.size() < n * 4) staging_ = vk::Buffer(context_, n * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
   float* dst = static_cast<float*>(staging_.mapped());
   std::fill(dst, dst + n, fill);
   for (size_t k = 0; k < from.pixels.size(); ++k) dst[from.pixels[k]] = values[k];
-  staged_ = {hf.width, hf.height};
+  staged_ = {width, height};
 }
 
 ResourceId HostImage::add_upload(FrameGraph& g, const std::string& pass, const std::string& image, float fill,

@@ -1,6 +1,7 @@
 #pragma once
 // A host stage's result (a CPU reference: one float per frame pixel) and the transfer pass that
 // brings it into the frame: what the ao and shadows references share.
+#include <memory>
 #include <string>
 #include <utility>
 #include <vector>
@@ -18,8 +19,9 @@ struct HostSamples {
 };
 HostSamples host_samples(const HostFrame& hf);
 
-// The scene's triangles for the request's variant, as the references trace them.
-const reference::RayScene& host_ray_scene(const HostFrame& hf);
+// The scene's triangles for the request's variant, as the references trace them (built here, on the
+// render thread, once per resident scene and variant; kept alive by the trace that holds them).
+std::shared_ptr<const reference::RayScene> host_ray_scene(const HostFrame& hf);
 
 // One render thread serves every client: a reference traces at most 2^28 rays per frame. Throws
 // a too-large RenderError naming `what` (shadows:reference) and `option` (shadow_rays) beyond it.
@@ -29,7 +31,8 @@ class HostImage {
  public:
   explicit HostImage(const vk::Context& context) : context_(context) {}
   // Keeps `values` (one per sample of `from`) for the next frame of this size; `fill` elsewhere.
-  void stage(const HostFrame& hf, const HostSamples& from, const std::vector<float>& values, float fill);
+  // On the render thread.
+  void stage(uint32_t width, uint32_t height, const HostSamples& from, const std::vector<float>& values, float fill);
   // Declares pass `pass` writing a new frame-sized R32F image `image`: what was staged for this
   // size, kept until `last_use` (the request's last render: aa renders a frame several times);
   // without it (the host stage culled), all `fill`.

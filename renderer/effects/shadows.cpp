@@ -119,11 +119,11 @@ class ShadowsEffect : public Effect {
   std::string host_pass() const override { return "shadows.reference"; }
 
   // The reference: Embree rays from the G-buffer over the shadowed light's disk.
-  void host(const HostFrame& hf, const Rung& rung) const override {
+  HostTrace host(const HostFrame& hf, const Rung& rung) const override {
     std::vector<scene::Light> lights = frame_lights(hf.gpu.scene());
     int key = shadowed_light(lights);
-    if (key < 0) return;  // nothing staged: the upload pass leaves everything lit
-    HostSamples from = host_samples(hf);
+    if (key < 0) return {};  // nothing staged: the upload pass leaves everything lit
+    auto from = std::make_shared<const HostSamples>(host_samples(hf));
     reference::ShadowReferenceOptions o;
     const scene::Light& light = lights[size_t(key)];
     o.to_light = -glm::normalize(light.direction);
@@ -136,13 +136,18 @@ class ShadowsEffect : public Effect {
     o.rays = uint32_t(effect_param(hf.settings, "shadows", "rays", rung.params.at("rays")));
     o.bounds_min = hf.gpu.scene().bounds.min;
     o.bounds_max = hf.gpu.scene().bounds.max;
-    check_reference_rays("shadows:reference", "shadow_rays", o.rays, from.samples.size());
-    std::vector<float> paths;
+    check_reference_rays("shadows:reference", "shadow_rays", o.rays, from->samples.size());
     const scene::Scene& sc = hf.gpu.scene();
     bool back_lit = false;
     for (uint32_t m = 0; m < sc.materials.size(); ++m) back_lit = back_lit || hf.gpu.back_lit(m);
-    reference_.stage(hf, from, reference::trace_shadow(host_ray_scene(hf), from.samples, o, back_lit ? &paths : nullptr), 1.0f);  // background: lit
-    if (back_lit) reference_path_.stage(hf, from, paths, -1.0f);
+    return [this, from, o, back_lit, rays = host_ray_scene(hf), w = hf.width, h = hf.height]() -> HostStaging {
+      auto paths = std::make_shared<std::vector<float>>();
+      auto lit = std::make_shared<const std::vector<float>>(reference::trace_shadow(*rays, from->samples, o, back_lit ? paths.get() : nullptr));
+      return [this, from, lit, paths, back_lit, w, h] {
+        reference_.stage(w, h, *from, *lit, 1.0f);  // background: lit
+        if (back_lit) reference_path_.stage(w, h, *from, *paths, -1.0f);
+      };
+    };
   }
 
   void add(EffectFrame& frame, const Rung& rung) const override {

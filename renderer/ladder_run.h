@@ -1,0 +1,55 @@
+#pragma once
+// A ladder (core/ladder.h) measured a slice at a time, so that a scheduler can put other jobs
+// between its frames (server/render_queue.h: a ladder is a sequence of batch jobs). A slice is one
+// render of the frame: the reference's G-buffer, then the reference frame, then each rung's frames
+// one by one. A reference traced on the CPU is a slice of its own, for any thread: trace() runs it
+// on a worker beside the render thread, which takes other jobs meanwhile.
+#include <chrono>
+#include <exception>
+#include <vector>
+
+#include "core/ladder.h"
+#include "renderer.h"
+
+namespace showroom {
+
+class LadderRun {
+ public:
+  // Checks the effect (an output, a reference rung) and the frame count: throws invalid input.
+  LadderRun(const Renderer& renderer, const FrameSettings& base, const std::string& effect, uint32_t frames);
+  enum class Next { render, trace, done };
+  // What the next slice is: render, step() on the render thread; trace, trace() on any thread.
+  Next next() const;
+  // One slice on the render thread, against `gpu` (the caller's scene, looked up again for each
+  // slice: the same scene, though perhaps uploaded anew). `progress` hears each step measured.
+  void step(Renderer& renderer, const GpuScene& gpu, const LadderProgress& progress = {});
+  // The reference's CPU rays (Next::trace), on any thread; what it throws, step() rethrows.
+  void trace();
+  LadderResult take() { return std::move(out_); }
+  const std::string& effect() const { return out_.effect; }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  double since_start() const { return std::chrono::duration<double, std::milli>(Clock::now() - start_).count(); }
+  void reference_frame(Renderer& renderer, const GpuScene& gpu, const LadderProgress& progress, Renderer::HostStages host);
+  std::vector<float> values(const RenderResult& r) const;
+  const effects::EffectInfo* info_;
+  FrameSettings f_;
+  uint32_t frames_;
+  LadderResult out_;
+  bool reference_is_model_ = false;
+  enum class Phase { reference, tracing, traced, rungs, done } phase_ = Phase::reference;
+  std::vector<effects::HostTrace> traces_;
+  std::vector<effects::HostStaging> stagings_;
+  std::exception_ptr trace_error_;
+  double reference_work_ms_ = 0;  // the reference's slices, not the waits between them
+  std::vector<float> truth_;
+  std::vector<bool> mask_;
+  size_t rung_ = 0;  // the rung being measured (index into info_->rungs)
+  uint32_t frame_ = 0;  // its frames so far (the first, uncounted, among them)
+  std::vector<double> ms_;
+  size_t done_ = 0, total_ = 0;
+  Clock::time_point start_ = Clock::now();
+};
+
+}  // namespace showroom
