@@ -52,7 +52,7 @@ json problem_types() {
           {"busy", 503},                {"draining", 503},             {"store-full", 507},
           {"invalid-environment", 422}, {"environment-in-use", 409},   {"too-many-environments", 507},
           {"tenant-quota", 507},        {"time-limit", 503},           {"shutting-down", 503},
-          {"client-gone", 503}};
+          {"client-gone", 503},         {"too-many-queued", 429}};
 }
 }  // namespace
 
@@ -141,6 +141,9 @@ nlohmann::json openapi_document(const Limits& limits) {
                                  {"responses", with_errors({{"101", {{"description", "switching to the stream protocol"}}}})}}}}},
         {"/v1/device", {{"get", {{"summary", "The Vulkan device and driver (admin role)"},
                                  {"responses", with_errors({{"200", json_response("device")}})}}}}},
+        {"/v1/queue", {{"get", {{"summary", "The render queue (admin role): per job class (interactive, refine, batch) and tenant, "
+                                             "the jobs waiting and the oldest one's wait; the running job; the jobs on the CPU worker"},
+                                {"responses", with_errors({{"200", json_response("queue")}})}}}}},
         {"/v1/ladder",
          {{"get", {{"summary", "Every rung of an effect and its reference on one frame: GPU ms and error (RMSE, PSNR, max, SSIM); "
                                "effect= (default ao), frames= (1.." + std::to_string(kMaxLadderFrames) +

@@ -13,7 +13,7 @@ using namespace showroom;
 static void usage() {
   std::puts(
       "usage: showroomd [--host 127.0.0.1] [--port 8080] [--device NAME] [--validation]\n"
-      "                 [--queue 16] [--io-threads 2] [--max-body-bytes N] [--max-width N] [--max-height N]\n"
+      "                 [--queue 16] [--tenant-max-queued 0] [--io-threads 2] [--max-body-bytes N] [--max-width N] [--max-height N]\n"
       "                 [--max-triangles N] [--max-texture-size N]\n"
       "                 [--header-timeout-ms 10000] [--body-timeout-ms 60000] [--idle-timeout-ms 30000]\n"
       "                 [--scene-gpu-budget-mb 2048] [--max-scenes 64] [--max-environments 16] [--scene-dir DIR]\n"
@@ -25,6 +25,8 @@ static void usage() {
       "  --port 0 picks a free port; the chosen one is printed. --quiet: no JSON log line per request.\n"
       "  --auth-token-file: lines 'TOKEN [metrics|render|upload|admin]'; clients send Authorization: Bearer TOKEN.\n"
       "  --tenant-max-*: what one token's tenant may keep (admins: no quota); past it its own oldest goes.\n"
+      "  --tenant-max-queued K: render jobs of one class (interactive, refine, batch) a tenant may have\n"
+      "    waiting; past it 429 with Retry-After. 0: only the queue's own limit (--queue).\n"
       "    Without it every client may do everything, and the daemon listens on 127.0.0.1 unless --host is given.\n"
       "  --scene-dir: uploads are kept there too, and a scene id this daemon lacks is looked up there\n"
       "    (a folder the replicas of a deployment share).\n"
@@ -63,6 +65,7 @@ int main(int argc, char** argv) {
     else if (a == "--validation") o.renderer.validation = true;
     else if (a == "--quiet") o.log_requests = false;
     else if (a == "--queue") o.queue_capacity = size_t(std::max(1ll, num()));
+    else if (a == "--tenant-max-queued") o.tenant_max_queued = size_t(std::max(0ll, num()));
     else if (a == "--io-threads") o.io_threads = int(std::max(1ll, num()));
     else if (a == "--max-body-bytes") o.limits.max_body_bytes = num();
     else if (a == "--max-width") o.limits.max_width = int(num());

@@ -46,6 +46,11 @@ struct Metrics::Impl {
                                                                 .Name("showroom_pick_seconds")
                                                                 .Help("time to answer a stream's pick off the render queue (one ray)")
                                                                 .Register(*registry);
+  prometheus::Family<prometheus::Histogram>& slice_seconds =
+      prometheus::BuildHistogram()
+          .Name("showroom_job_slice_seconds")
+          .Help("time the render thread spent on one job or one slice of a long job (a ladder's render), by class")
+          .Register(*registry);
   prometheus::Family<prometheus::Counter>& frames = prometheus::BuildCounter()
                                                         .Name("showroom_frames_total")
                                                         .Help("frames rendered, via http or stream")
@@ -69,6 +74,10 @@ void Metrics::pick(double ms) {
   // A ray takes microseconds: buckets from 20 us.
   static const prometheus::Histogram::BucketBoundaries micro = {2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05};
   impl_->pick_seconds.Add({}, micro).Observe(ms / 1000.0);
+}
+
+void Metrics::slice(const char* job_class, double ms) {
+  impl_->slice_seconds.Add({{"class", job_class}}, seconds_buckets()).Observe(ms / 1000.0);
 }
 
 void Metrics::render(const RenderReply& reply, const char* via) {
@@ -99,7 +108,7 @@ std::string Metrics::text(const Gauges& g) {
 
 std::string route_label(const std::string& path) {
   static const char* fixed[] = {"/",           "/index.html", "/healthz",  "/metrics",          "/v1/openapi.json",
-                                "/v1/effects", "/v1/device",  "/v1/render", "/v1/ladder",       "/v1/scenes",
+                                "/v1/effects", "/v1/device", "/v1/queue",  "/v1/render", "/v1/ladder",       "/v1/scenes",
                                 "/v1/environments", "/v1/stream"};
   for (const char* f : fixed)
     if (path == f) return f;

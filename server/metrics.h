@@ -19,6 +19,8 @@ class Metrics {
   void render(const RenderReply& reply, const char* via);
   // A pick answered on a stream's strand: the trace's time.
   void pick(double ms);
+  // A job, or a slice of one, that the render thread ran: how long it held the thread, by class.
+  void slice(const char* job_class, double ms);
   // The values read at scrape time.
   struct Gauges {
     uint64_t queue_depth = 0, queue_capacity = 0, streams_open = 0, connections_open = 0;

@@ -1,12 +1,59 @@
 #include "render_queue.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
+
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 namespace showroom::server {
 
 RenderQueue::RenderQueue(const vk::ContextOptions& options, size_t capacity) : capacity_(capacity) {
   for (size_t i = 0; i < kEncoders; ++i) encoders_.emplace_back([this] { encode_loop(); });
+  worker_ = std::thread([this] { worker_loop(); });
   thread_ = std::thread([this, options] { run(options); });
+}
+
+void RenderQueue::again(std::function<void()> beside) {
+  if (std::this_thread::get_id() != render_thread_) return;  // only a running job goes on
+  running_again_ = true;
+  running_beside_ = std::move(beside);
+}
+
+void RenderQueue::worker_loop() {
+  // Per thread on Linux, and inherited by the threads the work starts (for_each_parallel's).
+  setpriority(PRIO_PROCESS, pid_t(syscall(SYS_gettid)), kWorkerNice);
+  for (;;) {
+    Parked p;
+    {
+      std::unique_lock lock(mu_);
+      worker_cv_.wait(lock, [&] { return worker_stopping_ || !parked_.empty(); });
+      if (parked_.empty()) return;  // stopping and drained
+      p = std::move(parked_.front());
+      parked_.pop_front();
+      ++parked_running_;
+      worker_cancel_ = p.entry.cancel;
+    }
+    try {
+      Cancel::Scope scope(p.entry.cancel.get());
+      p.work();
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "showroomd: a job's CPU work escaped with: %s\n", e.what());
+    } catch (...) {
+      std::fprintf(stderr, "showroomd: a job's CPU work escaped\n");
+    }
+    p.work = nullptr;
+    {
+      std::lock_guard lock(mu_);
+      worker_cancel_.reset();
+      --parked_running_;
+      p.entry.queued = std::chrono::steady_clock::now();
+      jobs_.push_back(std::move(p.entry));
+    }
+    cv_.notify_one();
+  }
 }
 
 void RenderQueue::then(std::function<void()> work) {
@@ -95,7 +142,8 @@ void RenderQueue::run(vk::ContextOptions options) {
         renderer->idle();
         lock.lock();
       }
-      cv_.wait(lock, [&] { return stopping_ || !jobs_.empty(); });
+      // Stopping, the queue runs out: the jobs on the CPU worker come back to it first.
+      cv_.wait(lock, [&] { return !jobs_.empty() || (stopping_ && parked_.empty() && parked_running_ == 0); });
       if (jobs_.empty()) break;  // stopping and drained
       if (stopping_ && std::chrono::steady_clock::now() > deadline_) {
         std::fprintf(stderr, "showroomd: drain deadline passed; %zu queued jobs dropped\n", jobs_.size());
@@ -111,16 +159,47 @@ void RenderQueue::run(vk::ContextOptions options) {
       jobs_.erase(jobs_.begin() + ptrdiff_t(k));
       served(entry.tag);
       running_cancel_ = entry.cancel;
+      running_tag_ = entry.tag;
+      running_since_ = std::chrono::steady_clock::now();
     }
     running_bytes_ = entry.bytes;
     running_handed_ = false;
+    running_again_ = false;
+    running_beside_ = nullptr;
     running_waited_ms_ = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - entry.queued).count();
+    auto started = std::chrono::steady_clock::now();
+    auto slice_ms = [&] { return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - started).count(); };
     try {
       Cancel::Scope scope(entry.cancel.get());
       entry.job(*renderer);
     } catch (const std::exception& e) {
       // Jobs report their own errors; anything escaping is a bug, logged and survived.
       std::fprintf(stderr, "showroomd: render job escaped with: %s\n", e.what());
+    }
+    const JobClass entry_class = entry.tag.cls;
+    {
+      std::lock_guard lock(mu_);
+      double& mean = mean_slice_ms_[size_t(entry_class)];
+      mean = mean > 0 ? 0.8 * mean + 0.2 * slice_ms() : slice_ms();
+    }
+    if (running_again_) {  // a slice of it ran: queued again, its bytes still admitted
+      std::unique_lock lock(mu_);
+      running_cancel_.reset();
+      if (running_handed_) entry.bytes = 0;  // a follow-up took them
+      running_again_ = false;
+      if (running_beside_) {
+        parked_.push_back({std::move(entry), std::move(running_beside_)});
+        running_beside_ = nullptr;
+        lock.unlock();
+        worker_cv_.notify_one();
+      } else {
+        entry.queued = std::chrono::steady_clock::now();
+        jobs_.push_back(std::move(entry));
+      }
+      running_bytes_ = 0;
+      running_handed_ = true;
+      if (after_job) after_job(entry_class, slice_ms());
+      continue;
     }
     {
       std::lock_guard lock(mu_);
@@ -135,7 +214,7 @@ void RenderQueue::run(vk::ContextOptions options) {
     running_handed_ = true;
     validation_messages_ = renderer->context().validation_messages();
     nonfinite_values_ = renderer->nonfinite_values();
-    if (after_job) after_job();
+    if (after_job) after_job(entry_class, slice_ms());
   }
   if (on_shutdown) on_shutdown();
   validation_messages_ = renderer->context().validation_messages();
@@ -186,6 +265,7 @@ RenderQueue::Admit RenderQueue::admit(Job job, uint64_t bytes, std::shared_ptr<C
     std::lock_guard lock(mu_);
     if (stopping_) return Admit::stopping;
     if (jobs_.size() >= capacity_) return Admit::full;
+    if (tenant_limit_ && waiting(tag) >= tenant_limit_) return Admit::tenant_full;
     if (admitted_ > 0 && bytes > memory_limit_ - std::min(admitted_, memory_limit_)) return Admit::memory;
     admitted_ += bytes;
     // Every job can be cancelled (at the drain deadline), with a token of its own if it has none.
@@ -250,12 +330,21 @@ void RenderQueue::stop(std::chrono::steady_clock::time_point deadline) {
     std::unique_lock lock(mu_);
     auto done = [&] { return finished_; };
     if (deadline_ == std::chrono::steady_clock::time_point::max()) finished_cv_.wait(lock, done);
-    else if (!finished_cv_.wait_until(lock, deadline_, done) && running_cancel_) {
-      std::fprintf(stderr, "showroomd: drain deadline passed; the running job is stopped at its next slice\n");
-      running_cancel_->cancel(Cancel::Reason::shutdown);
+    else if (!finished_cv_.wait_until(lock, deadline_, done)) {
+      if (running_cancel_ || worker_cancel_ || !parked_.empty())
+        std::fprintf(stderr, "showroomd: drain deadline passed; the running job is stopped at its next slice\n");
+      if (running_cancel_) running_cancel_->cancel(Cancel::Reason::shutdown);
+      if (worker_cancel_) worker_cancel_->cancel(Cancel::Reason::shutdown);
+      for (auto& p : parked_) p.entry.cancel->cancel(Cancel::Reason::shutdown);
     }
   }
   if (thread_.joinable()) thread_.join();
+  {
+    std::lock_guard lock(mu_);
+    worker_stopping_ = true;
+  }
+  worker_cv_.notify_all();
+  if (worker_.joinable()) worker_.join();
   {
     std::lock_guard lock(mu_);
     encoders_stopping_ = true;
@@ -263,6 +352,57 @@ void RenderQueue::stop(std::chrono::steady_clock::time_point deadline) {
   follow_cv_.notify_all();
   for (auto& t : encoders_)
     if (t.joinable()) t.join();
+}
+
+size_t RenderQueue::waiting(const JobTag& tag) const {
+  auto same = [&](const Entry& e) { return e.tag.cls == tag.cls && e.tag.tenant == tag.tenant; };
+  size_t n = size_t(std::count_if(jobs_.begin(), jobs_.end(), same));
+  for (auto& p : parked_) n += same(p.entry);
+  return n;
+}
+
+int RenderQueue::retry_after_s(const JobTag& tag) const {
+  std::lock_guard lock(mu_);
+  double s = double(waiting(tag)) * mean_slice_ms_[size_t(tag.cls)] / 1000.0;
+  return int(std::clamp(std::ceil(s), 1.0, 3600.0));
+}
+
+nlohmann::json RenderQueue::snapshot() const {
+  std::lock_guard lock(mu_);
+  auto now = std::chrono::steady_clock::now();
+  auto ms = [&](std::chrono::steady_clock::time_point t) { return std::round(std::chrono::duration<double, std::milli>(now - t).count() * 10) / 10; };
+  // class -> tenant -> (depth, oldest)
+  std::map<int, std::map<std::string, std::pair<size_t, std::chrono::steady_clock::time_point>>> by;
+  for (auto& e : jobs_) {
+    auto [it, fresh] = by[int(e.tag.cls)].try_emplace(e.tag.tenant, 0, e.queued);
+    ++it->second.first;
+    it->second.second = std::min(it->second.second, e.queued);
+  }
+  nlohmann::json classes = nlohmann::json::array();
+  for (int c = 0; c < 3; ++c) {
+    nlohmann::json tenants = nlohmann::json::array();
+    size_t depth = 0;
+    for (auto& [tenant, d] : by[c]) {
+      tenants.push_back({{"tenant", tenant}, {"depth", d.first}, {"oldest_wait_ms", ms(d.second)}});
+      depth += d.first;
+    }
+    classes.push_back({{"class", to_string(JobClass(c))}, {"depth", depth}, {"tenants", tenants},
+                       {"mean_slice_ms", std::round(mean_slice_ms_[size_t(c)] * 10) / 10}});
+  }
+  nlohmann::json running = nullptr;
+  if (running_cancel_)
+    running = {{"class", to_string(running_tag_.cls)}, {"tenant", running_tag_.tenant}, {"for_ms", ms(running_since_)}};
+  return {{"depth", jobs_.size()},
+          {"capacity", capacity_},
+          {"tenant_limit", tenant_limit_},
+          {"classes", classes},
+          {"running", running},
+          {"on_cpu_worker", parked_.size() + parked_running_}};
+}
+
+size_t RenderQueue::beside() const {
+  std::lock_guard lock(mu_);
+  return parked_.size() + parked_running_;
 }
 
 size_t RenderQueue::depth() const {

@@ -1,4 +1,5 @@
 #pragma once
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -29,14 +30,15 @@ class RenderQueue {
   ~RenderQueue();
   // Blocks until the renderer is up; rethrows its construction error.
   void wait_ready();
-  enum class Admit { ok, full, memory, stopping };
+  enum class Admit { ok, full, memory, stopping, tenant_full };
   // Admits a job that will need about `bytes` of memory (its body, its frame): refused when
   // `capacity` jobs wait already, or when the admitted jobs' bytes (waiting and running) would
   // pass the memory limit. A job alone is admitted whatever its size (the per-request limit is
   // below the daemon's). The bytes are released when the job has run.
   // `cancel`: the job's cancellation (its client left, its time limit): the job runs with it as
   // Cancel::current(), so that its long work stops at the next slice (core/cancel.h).
-  // `tag`: its class and whose it is, for the order jobs run in.
+  // `tag`: its class and whose it is, for the order jobs run in; tenant_full when its tenant has
+  // the per-tenant limit (set_tenant_limit) of jobs of its class waiting already.
   Admit admit(Job job, uint64_t bytes, std::shared_ptr<Cancel> cancel = nullptr, JobTag tag = {});
   // admit() without a size; false when refused.
   bool try_push(Job job, std::shared_ptr<Cancel> cancel = nullptr, JobTag tag = {}) {
@@ -78,6 +80,19 @@ class RenderQueue {
   // and their memory stay bounded. The job's admitted bytes are released when its follow-up
   // has run (one then() per job). Called from any other thread, `work` runs there and then.
   static constexpr size_t kEncoders = 2, kFollowUpsInFlight = 2;
+  // From a job, on the render thread: the job is not done; when it returns, the same job (its
+  // captures as it left them) is queued again as a new job of its class, its bytes still
+  // admitted and its cancellation still in force. A long job so becomes a sequence of slices with
+  // other jobs between them (a ladder: one render a slice). `beside`, when given, runs first on
+  // the CPU worker, a thread beside the render thread at a lower OS priority (CPU references
+  // trace there), under the job's cancellation; the job is queued again when it has run. Not
+  // refused for depth: the job was admitted.
+  void again(std::function<void()> beside = nullptr);
+  // From a job, on the render thread: whether it called again().
+  bool continues() const { return running_again_; }
+  // Nice value of the CPU worker's threads (and the threads its work starts): the render thread
+  // and lavapipe's own threads go first when both want the cores.
+  static constexpr int kWorkerNice = 10;
   // How long the queue stays empty before the renderer gives back what big frames held (Renderer::idle).
   static constexpr std::chrono::milliseconds kIdleAfter{1000};
   void then(std::function<void()> work);
@@ -87,9 +102,22 @@ class RenderQueue {
   // Runs on the render thread after the last job, before the renderer is destroyed: where
   // GPU objects that jobs kept (cached scenes) must be released.
   std::function<void()> on_shutdown;
-  // Runs on the render thread after each job (the metrics' view of what only that thread may read).
-  std::function<void()> after_job;
+  // Runs on the render thread after each job or slice of one (the metrics' view of what only that
+  // thread may read): its class and how long the render thread spent on it, ms.
+  std::function<void(JobClass, double ms)> after_job;
+  // At most `k` jobs of one class waiting per tenant (0: no limit but the capacity); a stream's
+  // frames (push) are not counted against it, being one per session.
+  void set_tenant_limit(size_t k) { tenant_limit_ = k; }
+  size_t tenant_limit() const { return tenant_limit_; }
+  // When a refused `tag` might be admitted: its tenant's waiting jobs of its class times the
+  // class's mean slice on the render thread lately, whole seconds, at least 1.
+  int retry_after_s(const JobTag& tag) const;
+  // What waits (GET /v1/queue): per class and tenant, the jobs waiting and the oldest one's wait;
+  // the running job; the jobs on the CPU worker.
+  nlohmann::json snapshot() const;
   size_t depth() const;
+  // Jobs parked on the CPU worker (again() with work beside), not counted in depth().
+  size_t beside() const;
   // From a job, on the render thread: how long it waited in the queue before it ran, ms.
   double waited_ms() const { return running_waited_ms_; }
   size_t capacity() const { return capacity_; }
@@ -123,6 +151,26 @@ class RenderQueue {
   std::map<std::string, uint64_t> tenant_served_;
   std::map<std::pair<std::string, uint64_t>, uint64_t> client_served_;
   std::deque<Entry> jobs_;
+  size_t tenant_limit_ = 0;
+  size_t waiting(const JobTag& tag) const;  // mu_ held: jobs of tag's tenant and class waiting or parked
+  std::array<double, 3> mean_slice_ms_{};  // by class: a running mean of slices (mu_)
+  JobTag running_tag_;                     // the running job's (mu_)
+  std::chrono::steady_clock::time_point running_since_;
+  // Jobs whose work runs on the CPU worker, then queued again (guarded by mu_).
+  struct Parked {
+    Entry entry;
+    std::function<void()> work;
+  };
+  std::deque<Parked> parked_;
+  size_t parked_running_ = 0;  // taken by the worker, not yet queued again
+  std::shared_ptr<Cancel> worker_cancel_;  // the cancellation of the work the worker runs
+  std::condition_variable worker_cv_;
+  bool worker_stopping_ = false;
+  void worker_loop();
+  std::thread worker_;
+  // again() from the running job (render thread only).
+  bool running_again_ = false;
+  std::function<void()> running_beside_;
   uint64_t admitted_ = 0;  // bytes of the jobs waiting and running
   uint64_t memory_limit_ = UINT64_MAX;
   bool stopping_ = false;

@@ -264,6 +264,25 @@ LadderResult RenderService::ladder(Renderer& renderer, const protocol::RenderPar
   return as_problems([&] { return renderer.ladder(gpu, params.frame_settings(), effect, frames, log); });
 }
 
+std::shared_ptr<LadderRun> RenderService::begin_ladder(Renderer& renderer, const protocol::RenderParams& params,
+                                                      const std::string& effect, uint32_t frames, const Principal& who) {
+  check_ladder(renderer.effects_catalog(), params, effect, frames, limits_);
+  environments_.check_visible(params.environment.id, who);
+  return as_problems([&] { return std::make_shared<LadderRun>(renderer, params.frame_settings(), effect, frames); });
+}
+
+void RenderService::ladder_step(Renderer& renderer, LadderRun& run, const protocol::RenderParams& params, const Principal& who,
+                                const LadderProgress& progress) {
+  environments_.check_visible(params.environment.id, who);
+  const GpuScene& gpu = gpu_scene_for(renderer, params, who);
+  auto log = [&](const LadderStep& s) {
+    std::fprintf(stderr, "showroomd: ladder %s %ux%u: %zu/%zu %s measured (%.1f s)\n", run.effect().c_str(), unsigned(params.width),
+                 unsigned(params.height), s.done, s.total, s.name.c_str(), s.elapsed_ms / 1000);
+    if (progress) progress(s);
+  };
+  as_problems([&] { run.step(renderer, gpu, log); });
+}
+
 std::optional<RenderReply> RenderService::refine(Renderer& renderer, const protocol::RenderParams& params, Refinement& acc,
                                                  uint32_t count, const Principal& who) {
   return as_problems([&]() -> std::optional<RenderReply> {
@@ -280,20 +299,50 @@ std::optional<RenderReply> RenderService::refine(Renderer& renderer, const proto
 
 RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params,
                                   const Principal& who) {
-  return as_problems([&] { return render_frame(renderer, body, params, who); });
+  RenderSlices job;
+  for (;;) {
+    if (job.tracing()) job.trace();
+    if (auto reply = render_slice(renderer, job, body, params, who)) return std::move(*reply);
+  }
 }
 
-RenderReply RenderService::render_frame(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params,
-                                        const Principal& who) {
-  RenderReply reply;
+std::optional<RenderReply> RenderService::render_slice(Renderer& renderer, RenderSlices& job, const SceneBody& body,
+                                                       const protocol::RenderParams& params, const Principal& who) {
+  return as_problems([&] { return render_frame(renderer, job, body, params, who); });
+}
+
+void RenderSlices::trace() {
+  auto t = Clock::now();
+  try {
+    for (auto& trace : traces_) stagings_.push_back(trace());
+  } catch (...) {
+    error_ = std::current_exception();
+  }
+  traces_.clear();
+  work_ms_ += ms_since(t);
+}
+
+std::optional<RenderReply> RenderService::render_frame(Renderer& renderer, RenderSlices& job, const SceneBody& body,
+                                                       const protocol::RenderParams& params, const Principal& who) {
+  RenderReply& reply = job.reply_;
   environments_.check_visible(params.environment.id, who);
   const FrameSettings settings = params.frame_settings();
+  if (job.started_) {  // the second slice: the CPU's rays are traced; the frame with them
+    if (job.error_) std::rethrow_exception(std::exchange(job.error_, nullptr));
+    auto t = Clock::now();
+    const GpuScene& gpu = job.uploaded_ ? *job.uploaded_ : gpu_scene_for(renderer, params, who);
+    for (auto& stage : job.stagings_) stage();
+    job.stagings_.clear();
+    RenderResult r = renderer.render(gpu, settings, Renderer::HostStages::staged);
+    reply.render_ms = job.work_ms_ + ms_since(t);
+    answer_frame(reply, std::move(r), params);
+    return std::move(reply);
+  }
+  job.started_ = true;
   // The frame first: a request too big to render is refused before its scene is decoded.
   MemoryBudget budget(uint64_t(limits_.max_request_bytes));
   if (!params.explain) budget.charge(estimate_frame_bytes(settings), frame_what(params));
   const GpuScene* gpu = nullptr;
-  std::unique_ptr<scene::Scene> scene;
-  std::unique_ptr<GpuScene> uploaded;
   auto t = Clock::now();
   if (body.bytes.empty()) {
     std::string id = params.scene.empty() ? kDefaultSceneId : params.scene;
@@ -302,13 +351,13 @@ RenderReply RenderService::render_frame(Renderer& renderer, const SceneBody& bod
     gpu = &gpu_scene_for(renderer, params, who);
     reply.upload_ms = ms_since(t);  // 0 unless the stored scene had to be uploaded
   } else {
-    scene = std::make_unique<scene::Scene>(decode_scene(body, limits_, nullptr, budget));
+    job.scene_ = std::make_unique<scene::Scene>(decode_scene(body, limits_, nullptr, budget));
     reply.import_ms = ms_since(t);
-    reply.warnings = scene->warnings;
-    budget.charge(upload_bytes(*scene), "the scene's upload");
+    reply.warnings = job.scene_->warnings;
+    budget.charge(upload_bytes(*job.scene_), "the scene's upload");
     t = Clock::now();
-    uploaded = renderer.upload(*scene);
-    gpu = uploaded.get();
+    job.uploaded_ = renderer.upload(*job.scene_);
+    gpu = job.uploaded_.get();
     reply.upload_ms = ms_since(t);
   }
   t = Clock::now();
@@ -319,12 +368,18 @@ RenderReply RenderService::render_frame(Renderer& renderer, const SceneBody& bod
     reply.body.assign(text.begin(), text.end());
     reply.content_type = "application/json";
     reply.render_ms = ms_since(t);
-    return reply;
+    return std::move(reply);
   }
-  RenderResult r = renderer.render(*gpu, settings);
+  // A reference's G-buffer, read back here; its rays are traced before the next slice.
+  job.traces_ = renderer.host_traces(*gpu, settings);
+  if (!job.traces_.empty()) {
+    job.work_ms_ = ms_since(t);
+    return std::nullopt;
+  }
+  RenderResult r = renderer.render(*gpu, settings, Renderer::HostStages::staged);
   reply.render_ms = ms_since(t);
   answer_frame(reply, std::move(r), params);
-  return reply;
+  return std::move(reply);
 }
 
 }  // namespace showroom::server

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "gpu_scene.h"
+#include "ladder_run.h"
 #include "core/memory_budget.h"
 #include "render_params.h"
 #include "renderer.h"
@@ -59,6 +60,30 @@ struct PickTarget {
 // any thread, no render, no queue.
 PickResult pick(const PickTarget& target, const protocol::RenderParams& params, uint32_t x, uint32_t y);
 
+// A render in at most two slices, for a job the render queue runs again between them
+// (RenderService::render_slice): when its rungs trace on the CPU (a reference), the first slice
+// decodes the scene and reads the frame's G-buffer, trace() traces the rays on any thread (the
+// queue's CPU worker, while the render thread takes other jobs), and the second renders the
+// frame. Otherwise the first slice renders it.
+class RenderSlices {
+ public:
+  // The next slice is trace(), not render_slice().
+  bool tracing() const { return !traces_.empty(); }
+  // The rays; what they throw, the next render_slice() rethrows.
+  void trace();
+
+ private:
+  friend class RenderService;
+  bool started_ = false;
+  std::unique_ptr<scene::Scene> scene_;  // decoded from the body, held until the frame is rendered
+  std::unique_ptr<GpuScene> uploaded_;
+  RenderReply reply_;
+  std::vector<effects::HostTrace> traces_;
+  std::vector<effects::HostStaging> stagings_;
+  std::exception_ptr error_;
+  double work_ms_ = 0;  // the slices' and the trace's, not the waits between them
+};
+
 // Turns request bodies into frames and keeps the scene store. Lives on the render thread only.
 class RenderService {
  public:
@@ -70,6 +95,10 @@ class RenderService {
   ~RenderService() { store_.clear(); }
   // `who` must see the stored scene params.scene names (the default scene: everyone).
   RenderReply render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params, const Principal& who);
+  // The same render a slice at a time (RenderSlices): the reply once the frame is rendered; none
+  // when `job` traces next. Call again with the same arguments after job.trace().
+  std::optional<RenderReply> render_slice(Renderer& renderer, RenderSlices& job, const SceneBody& body,
+                                          const protocol::RenderParams& params, const Principal& who);
   // One sample more of a resting stream view into `acc` (Renderer::refine): the encoded frame of
   // all its samples when this is the `count`th, else nothing.
   std::optional<RenderReply> refine(Renderer& renderer, const protocol::RenderParams& params, Refinement& acc, uint32_t count,
@@ -82,6 +111,13 @@ class RenderService {
   // `progress` hears each step as it is measured (the log does too).
   LadderResult ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect, uint32_t frames,
                       const Principal& who, const LadderProgress& progress = {});
+  // The same ladder in slices (LadderRun), for a job that the render queue runs again between
+  // them: begin_ladder checks it as ladder() does; ladder_step runs its next render slice (the
+  // stored scene looked up again: it may have been evicted and uploaded anew, or removed: a 404).
+  std::shared_ptr<LadderRun> begin_ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect,
+                                          uint32_t frames, const Principal& who);
+  void ladder_step(Renderer& renderer, LadderRun& run, const protocol::RenderParams& params, const Principal& who,
+                   const LadderProgress& progress = {});
 
   // The scene store: POST answers the id and whether it was new to `owner`.
   // With a scene archive, the upload is written there first (a 507 when it cannot be).
@@ -97,7 +133,8 @@ class RenderService {
  private:
   // The stored scene `params` names (the default scene when none), resident on the GPU.
   const GpuScene& gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params, const Principal& who);
-  RenderReply render_frame(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params, const Principal& who);
+  std::optional<RenderReply> render_frame(Renderer& renderer, RenderSlices& job, const SceneBody& body,
+                                          const protocol::RenderParams& params, const Principal& who);
   protocol::Limits limits_;
   SceneStore store_;
   EnvironmentStore environments_;

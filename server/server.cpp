@@ -259,7 +259,7 @@ class Session : public std::enable_shared_from_this<Session> {
       return std::nullopt;
     // What the daemon serves and how busy it is: any token, a scraper's (metrics) the least.
     if (path == "/metrics") return Role::metrics;
-    if (path == "/v1/device") return Role::admin;
+    if (path == "/v1/device" || path == "/v1/queue") return Role::admin;
     if (path == "/v1/scenes" && m == http::verb::post) return Role::upload;
     // An uploader deletes its own (the stores see to whose); an admin any.
     if (path.rfind("/v1/scenes/", 0) == 0 && m == http::verb::delete_) return Role::upload;
@@ -278,7 +278,7 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Methods a path answers, for 405's Allow and OPTIONS.
   static std::string allowed_methods(const std::string& path) {
-    if (path == "/healthz" || path == "/metrics" || path == "/" || path == "/index.html" || path == "/v1/device" ||
+    if (path == "/healthz" || path == "/metrics" || path == "/" || path == "/index.html" || path == "/v1/device" || path == "/v1/queue" ||
         path == "/v1/openapi.json" || path == "/v1/effects")
       return "GET, HEAD, OPTIONS";
     if (path == "/v1/render" || path == "/v1/scenes") return "GET, POST, HEAD, OPTIONS";
@@ -361,6 +361,7 @@ class Session : public std::enable_shared_from_this<Session> {
     if (path == "/v1/device") {
       return send_json(device(), req.version());
     }
+    if (path == "/v1/queue") return send_json(server_.queue->snapshot(), req.version());
     if (path == "/v1/render") {
       auto q = protocol::parse_query_string(query);
       auto params = protocol::RenderParams::from_query(q, server_.options.limits);
@@ -486,7 +487,7 @@ class Session : public std::enable_shared_from_this<Session> {
           net::post(exec, [self, res = std::move(res)]() mutable { self->send(std::move(res)); });
         },
         bytes, cancel, tag(cls));
-    if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
+    if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version, cls));
   }
 
   // Whose job it is, for the queue's turns: this connection, of the request's tenant.
@@ -643,7 +644,17 @@ class Session : public std::enable_shared_from_this<Session> {
     return cancel_;
   }
 
-  Response busy(RenderQueue::Admit why, unsigned version) const {
+  Response busy(RenderQueue::Admit why, unsigned version, JobClass cls = JobClass::interactive) const {
+    if (why == RenderQueue::Admit::tenant_full) {
+      JobTag t = tag(cls);
+      Response res = problem_response(
+          Problem(429, "too-many-queued", "Too many jobs queued",
+                  "this tenant has " + std::to_string(server_.queue->tenant_limit()) + " " + to_string(cls) +
+                      " jobs waiting in the render queue already (--tenant-max-queued); retry when one has run"),
+          version, keep_);
+      res.set(http::field::retry_after, std::to_string(server_.queue->retry_after_s(t)));
+      return res;
+    }
     std::string detail = why == RenderQueue::Admit::memory
                              ? "the requests in the render queue need " + MemoryBudget::mib(server_.queue->admitted_bytes()) +
                                    " of the " + MemoryBudget::mib(server_.queue->memory_limit()) +
@@ -727,12 +738,13 @@ class Session : public std::enable_shared_from_this<Session> {
             finish = make(r);
             return Response{};
           });
+          if (!finish && self->server_.queue->continues()) return;  // a slice: the job runs again
           if (!finish) return deliver(std::move(failure));
           self->server_.queue->then(
               [deliver, what, version, finish = std::move(finish)] { deliver(guarded(what, version, finish)); });
         },
         bytes, cancel, tag(cls));
-    if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version));
+    if (admitted != RenderQueue::Admit::ok) send(busy(admitted, version, cls));
   }
 
   void enqueue_render(SceneBody body, protocol::RenderParams params, Principal who, unsigned version) {
@@ -740,9 +752,18 @@ class Session : public std::enable_shared_from_this<Session> {
     // Its body and its frame; what the scene decodes to is checked against --max-request-mb on the way.
     uint64_t bytes = body.bytes.size() + (params.explain ? 0 : estimate_frame_bytes(params.frame_settings()));
     JobClass cls = render_class(params, server_.queue->effects);
-    enqueue_job("renderer", bytes, version, cls, [srv, body = std::move(body), params, who, version, cls](Renderer& r) {
-      RenderReply rendered = srv->service->render(r, body, params, who);
-      rendered.queue_ms = srv->queue->waited_ms();
+    // A reference's CPU rays are a slice of their own, on the queue's CPU worker (RenderSlices).
+    enqueue_job("renderer", bytes, version, cls,
+                [srv, body = std::move(body), params, who, version, cls, job = std::make_shared<RenderSlices>(),
+                 queued_ms = 0.0](Renderer& r) mutable -> std::function<Response()> {
+      queued_ms += srv->queue->waited_ms();
+      std::optional<RenderReply> slice = srv->service->render_slice(r, *job, body, params, who);
+      if (!slice) {
+        srv->queue->again([job] { job->trace(); });
+        return nullptr;
+      }
+      RenderReply rendered = std::move(*slice);
+      rendered.queue_ms = queued_ms;  // every slice's wait
       rendered.job_class = cls;
       if (!params.explain) srv->metrics.render(rendered, "http");
       srv->renders++;
@@ -781,13 +802,18 @@ class Session : public std::enable_shared_from_this<Session> {
     return res;
   }
 
-  // Every rung of an effect and its reference on one frame: long work on the render thread.
+  // Every rung of an effect and its reference on one frame: seconds of work, one render a slice
+  // (LadderRun): the job is queued again after each, so that other jobs run between them.
   void enqueue_ladder(protocol::RenderParams params, std::string effect, uint32_t frames, bool svg, uint64_t bytes,
                       unsigned version) {
     Server::Impl* srv = &server_;
-    enqueue_job("ladder", bytes, version, JobClass::batch, [srv, params, effect, frames, svg, who = who_, version](Renderer& r) {
-      LadderResult l = srv->service->ladder(r, params, effect, frames, who);
-      return [l = std::move(l), svg, version] {
+    enqueue_job("ladder", bytes, version, JobClass::batch,
+                [srv, params, effect, frames, svg, who = who_, version,
+                 run = std::shared_ptr<LadderRun>()](Renderer& r) mutable -> std::function<Response()> {
+      if (!run) run = srv->service->begin_ladder(r, params, effect, frames, who);
+      srv->service->ladder_step(r, *run, params, who);
+      if (ladder_goes_on(*srv->queue, run)) return nullptr;
+      return [l = run->take(), svg, version] {
         Response res{http::status::ok, version};
         res.set(http::field::content_type, svg ? "image/svg+xml" : "application/json");
         res.body() = svg ? protocol::ladder_svg(l) : protocol::json_text(protocol::ladder_json(l)) + "\n";
@@ -954,6 +980,7 @@ void Server::start() {
     }
   }
   s.queue = std::make_unique<RenderQueue>(s.options.renderer, s.options.queue_capacity);
+  s.queue->set_tenant_limit(s.options.tenant_max_queued);
   s.queue->set_memory_limit(std::max<uint64_t>(s.options.max_queue_bytes, uint64_t(s.options.limits.max_request_bytes)));
   s.queue->wait_ready();
   s.service = std::make_unique<RenderService>(
@@ -962,7 +989,8 @@ void Server::start() {
                           s.options.tenant_max_scene_bytes},
       EnvironmentStore::Options{s.options.max_environments, s.options.tenant_max_environments}, s.options.scene_dir);
   s.queue->on_shutdown = [&s] { s.service.reset(); };
-  s.queue->after_job = [&s] {
+  s.queue->after_job = [&s](JobClass cls, double ms) {
+    s.metrics.slice(to_string(cls), ms);
     if (!s.service) return;
     s.scenes_resident = s.service->store().resident_count();
     s.scene_bytes_resident = s.service->store().resident_bytes();

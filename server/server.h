@@ -16,6 +16,9 @@ struct ServerOptions {
   uint16_t port = 8080;  // 0: any free port (see Server::port)
   int io_threads = 2;
   size_t queue_capacity = 16;  // render jobs waiting; beyond this a request gets 503
+  // Render jobs of one class one tenant may have waiting (0: no limit but the queue's); beyond it
+  // a request gets 429 with Retry-After (job_class.h).
+  size_t tenant_max_queued = 0;
   std::chrono::milliseconds header_timeout{10'000};
   std::chrono::milliseconds body_timeout{60'000};
   std::chrono::milliseconds idle_timeout{30'000};  // between keep-alive requests

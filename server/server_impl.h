@@ -122,4 +122,16 @@ void start_stream_session(beast::tcp_stream stream, Request req, Server::Impl& s
 // for as long as it is open. Its refinement's sums are reserved when it starts refining.
 uint64_t stream_frame_bytes(const protocol::RenderParams& params);
 
+// After a slice of a ladder, in its job on the render thread: false when the ladder is done; else
+// the job is queued again for the next slice (its reference's CPU rays first, on the queue's
+// CPU worker), and the job returns without answering.
+inline bool ladder_goes_on(RenderQueue& queue, const std::shared_ptr<LadderRun>& run) {
+  switch (run->next()) {
+    case LadderRun::Next::done: return false;
+    case LadderRun::Next::trace: queue.again([run] { run->trace(); }); return true;
+    case LadderRun::Next::render: queue.again(); return true;
+  }
+  return false;
+}
+
 }  // namespace showroom::server

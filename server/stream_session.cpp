@@ -335,7 +335,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     in_flight_ = true;
     refined_ = 0;
     int64_t seq = seq_;
-    bool queued = server_.queue->push([self, exec, srv, params, seq, who = who_](Renderer& r) {
+    bool queued = server_.queue->push([self, exec, srv, params, seq, who = who_, job = std::make_shared<RenderSlices>(),
+                                       queued_ms = 0.0](Renderer& r) mutable {
       uint32_t limit = 1;
       auto deliver = [self, exec](json head, std::shared_ptr<std::string> image, uint32_t limit) {
         net::post(exec, [self, text = protocol::json_text(head), image, limit] {
@@ -350,8 +351,11 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         // The environment this session renders with now: a DELETE of it answers 409 meanwhile.
         srv->service->environments().check_visible(params.environment.id, who);
         srv->service->environments().use(reinterpret_cast<uintptr_t>(self.get()), params.environment.id);
-        reply = srv->service->render(r, SceneBody{}, params, who);
-        reply->queue_ms = srv->queue->waited_ms();
+        // A reference's CPU rays are a slice of their own, on the queue's CPU worker (RenderSlices).
+        queued_ms += srv->queue->waited_ms();
+        reply = srv->service->render_slice(r, *job, SceneBody{}, params, who);
+        if (!reply) return srv->queue->again([job] { job->trace(); });
+        reply->queue_ms = queued_ms;
         srv->metrics.render(*reply, "stream");
         srv->renders++;
         limit = r.refine_limit(params.frame_settings(), 256);
@@ -445,7 +449,8 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   // The ladder of an effect at the session's view, as GET /v1/ladder measures it: a
   // {"type":"ladder_progress"} message after the reference and after each rung (a ladder takes
   // seconds), then {"type":"ladder"} with the JSON of /v1/ladder, its SVG chart and a heat map
-  // per rung (PNG data URLs, encoded off the render thread). Frames wait meanwhile.
+  // per rung (PNG data URLs, encoded off the render thread). This session's frames wait meanwhile;
+  // other sessions' jobs run between the ladder's slices.
   void run_ladder(const protocol::RenderParams& params) {
     LadderAsk lk = *ladder_;
     ladder_.reset();
@@ -462,7 +467,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       return maybe_render();  // a frame the same message asked for still comes
     }
     auto admitted = server_.queue->admit(
-        [self, exec, srv, params, lk, gone, who = who_](Renderer& r) {
+        [self, exec, srv, params, lk, gone, who = who_, run = std::shared_ptr<LadderRun>()](Renderer& r) mutable {
           if (gone->cancelled()) return;  // the client left while it waited
           auto send = [self, exec](const json& j, bool last) {
             net::post(exec, [self, text = protocol::json_text(j), last] {
@@ -478,8 +483,11 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
                     {"done", s.done}, {"total", s.total}, {"elapsed_ms", s.elapsed_ms}},
                    false);
             };
-            LadderResult l = srv->service->ladder(r, params, lk.effect, lk.frames, who, progress);
-            srv->queue->then([send, l = std::move(l), lk] {
+            // One render a slice (LadderRun): the job is queued again after each.
+            if (!run) run = srv->service->begin_ladder(r, params, lk.effect, lk.frames, who);
+            srv->service->ladder_step(r, *run, params, who, progress);
+            if (ladder_goes_on(*srv->queue, run)) return;
+            srv->queue->then([send, l = run->take(), lk] {
               try {
                 json j = protocol::ladder_json(l);
                 j["type"] = "ladder";
@@ -505,6 +513,13 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
           }
         },
         bytes, job_cancel(), tag(JobClass::batch));
+    if (admitted == RenderQueue::Admit::tenant_full) {
+      error(lk.seq, 429,
+            "this tenant has " + std::to_string(server_.queue->tenant_limit()) +
+                " batch jobs waiting in the render queue already (--tenant-max-queued); ask again in about " +
+                std::to_string(server_.queue->retry_after_s(tag(JobClass::batch))) + " s");
+      return maybe_render();
+    }
     if (admitted != RenderQueue::Admit::ok) {
       error(lk.seq, 503,
             admitted == RenderQueue::Admit::stopping ? "the daemon is shutting down"

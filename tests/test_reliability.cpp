@@ -2,6 +2,8 @@
 // "Every request answered, no request can kill the daemon, memory stays flat", each reproduced
 // against the real daemon over loopback (validation layer on).
 #include <gtest/gtest.h>
+
+#include <sys/resource.h>
 #include <zip.h>
 
 #include <boost/asio.hpp>
@@ -315,6 +317,66 @@ TEST(RenderQueue, BatchIsNotStarvedByInteractiveWork) {
   EXPECT_TRUE(ran_while_fed) << "the batch job waited out 12 s of interactive work";
   std::printf("a batch job behind a steady interactive stream ran after %.2f s (%d interactive jobs ran)\n", batch_at - 0.3,
               interactive_done.load());
+}
+
+// RenderQueue::again: a long job is a sequence of slices with other jobs between them, its bytes
+// admitted throughout; work handed beside runs on the CPU worker (another thread, at nice
+// kWorkerNice) while the render thread takes other jobs; stop() waits for the job to come back.
+TEST(RenderQueue, ASlicedJobLetsOthersRunBetweenItsSlices) {
+  vk::ContextOptions o;
+  o.validation = true;
+  server::RenderQueue q(o, 32);
+  q.wait_ready();
+  using server::JobClass;
+  std::mutex mu;
+  std::vector<std::string> order;
+  auto note = [&](std::string what) {
+    std::lock_guard lock(mu);
+    order.push_back(std::move(what));
+  };
+  std::atomic<int> slices{0};
+  std::atomic<bool> beside_other_thread{false}, beside_niced{false};
+  std::atomic<uint64_t> admitted_beside{0};
+  std::thread::id render_thread;
+  auto beside_done = std::make_shared<std::atomic<bool>>(false);
+  ASSERT_EQ(q.admit(
+                [&](Renderer&) {
+                  render_thread = std::this_thread::get_id();
+                  int k = ++slices;
+                  note("slice " + std::to_string(k));
+                  std::this_thread::sleep_for(std::chrono::milliseconds(40));
+                  if (k == 2)
+                    return q.again([&] {
+                      beside_other_thread = std::this_thread::get_id() != render_thread;
+                      errno = 0;
+                      beside_niced = getpriority(PRIO_PROCESS, 0) == server::RenderQueue::kWorkerNice;
+                      admitted_beside = q.admitted_bytes();
+                      std::this_thread::sleep_for(std::chrono::milliseconds(300));
+                      note("beside");
+                    });
+                  if (k < 4) q.again();
+                },
+                1000, nullptr, {JobClass::batch, "a", 1}),
+            server::RenderQueue::Admit::ok);
+  std::this_thread::sleep_for(std::chrono::milliseconds(20));  // the first slice runs
+  for (int i = 0; i < 3; ++i) {
+    ASSERT_TRUE(q.try_push([&, i](Renderer&) { note("interactive " + std::to_string(i)); }, nullptr, {JobClass::interactive, "b", 2}));
+    std::this_thread::sleep_for(std::chrono::milliseconds(60));
+  }
+  q.stop();  // runs out: the job on the worker comes back first
+  EXPECT_EQ(slices.load(), 4);
+  EXPECT_TRUE(beside_other_thread);
+  EXPECT_TRUE(beside_niced);
+  EXPECT_EQ(admitted_beside.load(), 1000u) << "a sliced job's bytes stay admitted between its slices";
+  EXPECT_EQ(q.admitted_bytes(), 0u);
+  std::string seen;
+  for (auto& s : order) seen += s + "; ";
+  auto at = [&](const std::string& s) { return std::find(order.begin(), order.end(), s) - order.begin(); };
+  // Interactive work came between the slices, and while the worker had the job.
+  EXPECT_LT(at("interactive 0"), at("slice 3")) << seen;
+  EXPECT_LT(at("interactive 2"), at("slice 4")) << seen;
+  EXPECT_LT(at("interactive 1"), at("beside")) << seen;
+  EXPECT_LT(at("beside"), at("slice 3")) << seen;
 }
 
 // --max-connections: beyond it a connection is answered 503 and closed; when the held ones go,

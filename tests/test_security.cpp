@@ -379,6 +379,59 @@ TEST(Security, ReplicasShareTheSceneFolder) {
 // One tenant's burst does not hold another: tenant A queues 20 renders (twenty connections), then
 // tenant B sends one. B's answer comes within two of A's, not after all twenty (it came after
 // them: 2.67 s against 0.26 s alone). Each answer names its class.
+// --tenant-max-queued: a tenant past its jobs of a class waiting is told 429 with Retry-After, while
+// another tenant is still served; an admin sees the queue by class and tenant (GET /v1/queue).
+TEST(Security, ATenantPastItsQueuedJobsIsToldToRetry) {
+  std::string path = ::testing::TempDir() + "/showroom_tokens_queued";
+  std::ofstream(path) << kUpload1 << " upload\n" << kUpload2 << " upload\n" << kAdmin << " admin\n";
+  test::Daemon d({"--auth-token-file", path, "--queue", "32", "--tenant-max-queued", "3"});
+  auto get = [&](const std::string& token, const std::string& target) {
+    return client::http_request("127.0.0.1", d.port(), "GET", target, "", "", 120, {{"Authorization", "Bearer " + token}});
+  };
+  ASSERT_EQ(get(kUpload1, "/v1/render?width=128&height=128").status, 200);  // warm
+  std::mutex mu;
+  std::vector<client::HttpResponse> a;
+  std::vector<std::thread> burst;
+  for (int i = 0; i < 10; ++i)
+    burst.emplace_back([&] {
+      auto r = get(kUpload1, "/v1/render?width=192&height=192");
+      std::lock_guard lock(mu);
+      a.push_back(r);
+    });
+  json seen;
+  for (int i = 0; i < 300 && seen.is_null(); ++i) {  // the queue as an admin sees it while A's burst waits
+    auto q = get(kAdmin, "/v1/queue");
+    ASSERT_EQ(q.status, 200) << q.body;
+    json j = json::parse(q.body);
+    if (j["classes"][0]["depth"].get<int>() >= 3) seen = j;
+    else std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  auto b = get(kUpload2, "/v1/render?width=64&height=64");
+  for (auto& t : burst) t.join();
+  EXPECT_EQ(b.status, 200) << "another tenant is not held to A's limit: " << b.body;
+  int ok = 0, refused = 0;
+  for (auto& r : a) {
+    if (r.status == 200) ++ok;
+    if (r.status == 429) {
+      ++refused;
+      EXPECT_NE(r.body.find("--tenant-max-queued"), std::string::npos) << r.body;
+      EXPECT_GE(std::stoi(r.header("retry-after")), 1);
+    }
+  }
+  EXPECT_EQ(ok + refused, 10);
+  EXPECT_GE(refused, 1) << "ten at once, three may wait and one run";
+  EXPECT_GE(ok, 3);
+  std::printf("tenant A's burst of 10 with --tenant-max-queued 3: %d answered, %d told 429\n", ok, refused);
+  ASSERT_FALSE(seen.is_null()) << "the queue never showed three of A's jobs waiting";
+  EXPECT_EQ(seen["tenant_limit"], 3);
+  EXPECT_EQ(seen["classes"][0]["class"], "interactive");
+  ASSERT_EQ(seen["classes"][0]["tenants"].size(), 1u) << seen.dump();
+  EXPECT_LE(seen["classes"][0]["tenants"][0]["depth"].get<int>(), 3) << seen.dump();
+  EXPECT_GE(seen["classes"][0]["tenants"][0]["oldest_wait_ms"].get<double>(), 0.0);
+  // The queue is the admins': a tenant's token does not see the others'.
+  EXPECT_EQ(get(kUpload1, "/v1/queue").status, 403);
+}
+
 TEST(Security, TenantsTakeTurnsInTheRenderQueue) {
   std::string path = ::testing::TempDir() + "/showroom_tokens_turns";
   std::ofstream(path) << kUpload1 << " upload\n" << kUpload2 << " upload\n";

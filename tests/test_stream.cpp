@@ -7,6 +7,7 @@
 #include <OpenImageIO/imageio.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -828,6 +829,47 @@ TEST(Stream, SessionsAreChargedToTheMemoryBudget) {
 // answered on the session's strand now: here while another session refines at 256x256 and this
 // one does too. The bound, 20 ms, is generous (the figures are printed); each answer must
 // also be the one the frame's view shows (the same as a queued pick's, Stream.FramesVariantsMaterialsAndPick).
+// A ladder is a sequence of slices (one render each; its reference's CPU rays on the queue's
+// worker): a camera message that comes while one runs is answered between two of them, and the
+// ladder still completes.
+TEST(Stream, ACameraMessageIsAnsweredBetweenTheSlicesOfALadder) {
+  client::WsClient ws(port(), "/v1/stream?scene=default&width=256&height=256&refine=false", 20000);
+  ws.read_frame();
+  std::atomic<bool> ladder_done{false};
+  std::chrono::steady_clock::time_point ladder_end;
+  client::HttpResponse ladder;
+  auto ladder_start = std::chrono::steady_clock::now();
+  std::thread t([&] {
+    ladder = http("GET", "/v1/ladder?effect=shadows&width=256&height=256&frames=3");
+    ladder_end = std::chrono::steady_clock::now();
+    ladder_done = true;
+  });
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the ladder is under way
+  bool running_at_send = !ladder_done;
+  auto sent = std::chrono::steady_clock::now();
+  ws.send({{"seq", 1}, {"camera", {{"orbit", {{"yaw", 25}, {"pitch", 10}, {"distance", 4}}}}}});
+  auto [head, image] = ws.read_frame();
+  auto framed = std::chrono::steady_clock::now();
+  bool ladder_done_at_frame = ladder_done;
+  t.join();
+  auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+  std::printf("camera message to frame during a shadows ladder at 256x256: %.1f ms (the frame's own render %.1f ms); ladder %.0f ms\n",
+              ms(sent, framed), head["render_ms"].get<double>(), ms(ladder_start, ladder_end));
+  ASSERT_TRUE(running_at_send) << "the ladder ended before the message was sent: nothing was measured";
+  EXPECT_EQ(head["seq"], 1);
+  EXPECT_FALSE(ladder_done_at_frame) << "the frame waited for the whole ladder";
+  EXPECT_LT(framed, ladder_end);
+  ASSERT_EQ(ladder.status, 200) << ladder.body;
+  json l = json::parse(ladder.body);
+  ASSERT_EQ(l["rungs"].size(), 5u) << ladder.body;
+  for (auto& r : l["rungs"]) {
+    EXPECT_GT(r["gpu_ms"]["median"].get<double>(), 0.0) << r.dump();
+    EXPECT_LT(r["error"]["rmse"].get<double>(), 0.1) << r.dump();  // against the traced reference: close, not equal
+    EXPECT_GT(r["error"]["rmse"].get<double>(), 0.0) << r.dump();
+  }
+  EXPECT_GT(l["reference"]["ms"].get<double>(), 0.0);
+}
+
 TEST(Stream, PicksAreAnsweredWithoutWaitingForTheRenderThread) {
   client::WsClient busy(port(), "/v1/stream?scene=default&width=256&height=256&refine=256", 20000);
   busy.read_frame();
