@@ -52,7 +52,8 @@ json problem_types() {
           {"busy", 503},                {"draining", 503},             {"store-full", 507},
           {"invalid-environment", 422}, {"environment-in-use", 409},   {"too-many-environments", 507},
           {"tenant-quota", 507},        {"time-limit", 503},           {"shutting-down", 503},
-          {"client-gone", 503},         {"too-many-queued", 429}};
+          {"client-gone", 503},         {"too-many-queued", 429},
+          {"superseded", 503}};
 }
 }  // namespace
 

@@ -398,6 +398,21 @@ std::vector<OptionSpec> make_options() {
         }};
     refine.stream_only = true;
     add(std::move(refine));
+    OptionSpec interactive{
+        "interactive_ms", Kind::number, 1, 60000, {}, "off",
+        "streams: dynamic resolution. Frames that answer camera moves render at the largest fraction of the size (0.25 to "
+        "1 of width and height) whose measured cost fits this many ms, upscaled on the GPU (bilinear); the resting view "
+        "comes at full size. The frame header's scale says which. off: always full size",
+        true, true,
+        [](RenderParams& p, const std::string& v, const Limits&) {
+          if (v == "off") p.interactive_ms.reset();
+          else p.interactive_ms = parse_float("interactive_ms", v, 1, 60000);
+        },
+        [](const RenderParams& p) {
+          return p.interactive_ms ? std::optional<std::string>(number_text(float(*p.interactive_ms))) : std::nullopt;
+        }};
+    interactive.stream_only = true;
+    add(std::move(interactive));
   }
   add({"specular", Kind::choice, 0, 0, {"ggx", "blinn-phong"}, "ggx",
        "the lobe of direct specular: GGX, or the Porsche showcase's normalized Blinn-Phong; the same as effects=specular:RUNG", true,
@@ -638,6 +653,7 @@ FrameSettings RenderParams::frame_settings() const {
   f.quality = quality;
   f.effects = effects;
   f.budget_ms = budget_ms;
+  f.render_scale = render_scale;
   return f;
 }
 

@@ -72,6 +72,10 @@ struct RenderParams {
   std::string scene;     // a stored scene's id (POST /v1/scenes); empty: the body or the default scene
   std::vector<MaterialOverride> materials;  // from streaming sessions, not the query
   uint32_t refine = 64;  // streams: the samples a resting view is refined to (1: not refined)
+  // Streams: dynamic resolution, the frame time that frames answering camera moves aim at (off:
+  // always full size); the session then sets render_scale for such a frame (never a query option).
+  std::optional<double> interactive_ms;
+  float render_scale = 1.0f;
 
   bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
   // What the renderer is asked: the frame these parameters describe.

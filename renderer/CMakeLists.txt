@@ -25,6 +25,7 @@ add_library(showroom_renderer STATIC
   passes/ids.cpp
   passes/aov.cpp
   passes/compute.cpp
+  passes/upscale.cpp
   ${EFFECT_SOURCES}
   studio.cpp
   environment/environment.cpp

@@ -12,8 +12,9 @@ namespace showroom {
 
 ReadbackPlan plan_readback(const FrameGraph& g, const std::vector<ResourceId>& sources) {
   ReadbackPlan p;
-  p.width = g.width();
-  p.height = g.height();
+  // The outputs' size: the frame's, or the full size they were upscaled to (dynamic resolution).
+  p.width = sources.empty() ? g.width() : g.extent(sources[0]).width;
+  p.height = sources.empty() ? g.height() : g.extent(sources[0]).height;
   for (ResourceId r : sources)
     if (std::find(p.images.begin(), p.images.end(), r) == p.images.end()) p.images.push_back(r);
   for (ResourceId r : p.images) {

@@ -269,7 +269,14 @@ std::pair<uint32_t, const effects::Effect*> Renderer::frame_samples(const FrameS
 void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings& params, bool depth_root,
                              passes::FrameSetup::Sample sample) {
   const scene::Scene& scene = gpu.scene();
-  uint32_t w = uint32_t(params.width), h = uint32_t(params.height);
+  // Dynamic resolution renders the frame smaller (picks and the depth root never).
+  const uint32_t full_w = uint32_t(params.width), full_h = uint32_t(params.height);
+  const float scale = depth_root ? 1.0f : std::clamp(params.render_scale, 0.0f, 1.0f);
+  uint32_t w = full_w, h = full_h;
+  if (scale < 1.0f) {
+    w = std::max(1u, uint32_t(std::lround(full_w * scale)));
+    h = std::max(1u, uint32_t(std::lround(full_h * scale)));
+  }
   effects::validate(effects_, params);
   View view = make_view(scene, params);
   if (sample.jitter != glm::vec2(0.0f)) {
@@ -343,6 +350,18 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   auto t = Clock::now();
   fr.graph = std::make_unique<FrameGraph>(w, h);
   fr.sources = build_graph(*fr.graph, f, params, &fr.effects, depth_root ? &fr.depth : nullptr);
+  if (full_w != w || full_h != h) {  // dynamic resolution: each output brought to the full size
+    std::map<ResourceId, ResourceId> upscaled;
+    for (size_t i = 0; i < fr.sources.size(); ++i) {
+      ResourceId& r = fr.sources[i];
+      auto [it, fresh] = upscaled.try_emplace(r, 0);
+      if (fresh) {
+        it->second = passes::add_upscale(*fr.graph, r, full_w, full_h, params.outputs[i] == Output::color);
+        fr.graph->add_output(it->second);
+      }
+      r = it->second;
+    }
+  }
   std::memcpy(dev_->frame_buffer().mapped(), &f.constants, sizeof(f.constants));  // effects may have set some
   fr.graph->compile();
   // Under validation, every float image the graph writes is checked for NaN and Inf (picks
@@ -484,6 +503,15 @@ std::vector<effects::HostTrace> Renderer::host_traces(const GpuScene& gpu, const
   return prepare_host_stages(gpu, params);
 }
 
+bool Renderer::has_host_stages(const FrameSettings& params) const {
+  for (auto& e : effects_) {
+    std::string why;
+    const effects::Rung* rung = effects::chosen_rung(e->info(), params, &why);
+    if (rung && e->has_host_stage(*rung)) return true;
+  }
+  return false;
+}
+
 std::vector<effects::HostTrace> Renderer::prepare_host_stages(const GpuScene& gpu, const FrameSettings& params) {
   std::vector<std::pair<const effects::Effect*, const effects::Rung*>> chosen;
   for (auto& e : effects_) {
@@ -613,15 +641,18 @@ void Renderer::idle(uint64_t keep_bytes) {
 
 RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requested, HostStages host) {
   effects::validate(effects_, requested);
-  const FrameSettings params = apply_budget(gpu, requested);
+  FrameSettings params = apply_budget(gpu, requested);
   // Several renders of the whole frame (aa) go through a refinement of the request's own, started
   // over and dropped when done (a 4096x4096 sum would hold 320 MiB). Asked first: frame_samples
   // refuses counts that are too large before any host stage traces rays.
   auto [samples, sampler] = frame_samples(params);
+  // Dynamic resolution is for one render of the frame: sums of samples and a CPU reference's
+  // image are full-size.
+  if (params.render_scale < 1.0f && (samples > 1 || has_host_stages(params))) params.render_scale = 1.0f;
   if (host == HostStages::run) run_host_stages(gpu, params);
   if (samples <= 1) {
     RenderResult r = render_sample(gpu, params, {});
-    record_costs(gpu, r);
+    if (params.render_scale >= 1.0f) record_costs(gpu, r);  // costs are by the full size's pixels
     return r;
   }
   Refinement acc;
@@ -657,6 +688,7 @@ RenderResult Renderer::render_sample(const GpuScene& gpu, const FrameSettings& p
   r.format = params.format;
   r.width = uint32_t(params.width);
   r.height = uint32_t(params.height);
+  r.render_scale = float(g.width()) / float(std::max(1u, r.width));
   r.compile_ms = fr.compile_ms;
   r.transient_bytes = g.transient_bytes();
   r.unaliased_bytes = g.unaliased_bytes();

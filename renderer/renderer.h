@@ -41,6 +41,7 @@ struct RenderResult {
   uint64_t transient_bytes = 0;      // the frame's aliased image heap
   uint64_t unaliased_bytes = 0;      // what the same images would take without aliasing
   uint32_t samples = 1;              // renders of the whole frame accumulated (aa); passes' times are summed over them
+  float render_scale = 1.0f;         // dynamic resolution: the fraction of width and height rendered, then upscaled
   const OutputLayer* layer(Output o) const {
     for (auto& l : layers)
       if (l.output == o) return &l;
@@ -160,6 +161,7 @@ class Renderer {
   // Host stages (CPU references) of the rungs this frame runs: the G-buffer read back, then the
   // effects compute what their passes will upload.
   std::vector<effects::HostTrace> prepare_host_stages(const GpuScene& gpu, const FrameSettings& params);
+  bool has_host_stages(const FrameSettings& params) const;  // a chosen rung traces on the CPU
   void run_host_stages(const GpuScene& gpu, const FrameSettings& params);
   // budget_ms: the settings with each effect's rung chosen by measured cost (costs_), measuring
   // a rung no frame has measured yet on a small calibration frame first.

@@ -4,7 +4,9 @@
 // answers at once), refine (the next sample of a resting view), batch (CPU or GPU references, more
 // than 16 samples, ladders, uploads). Within a class the queue takes turns between tenants, then
 // between a tenant's clients (connections and stream sessions), so one client's 50 renders get one
-// turn in N; a job that waits kAgeStep counts as one class higher, so batch work is never starved.
+// turn in N; a job that waits kAgeStep counts as one class higher, so batch work is never starved,
+// but never two such turns in a row (RenderQueue::next_job): an interactive job waits for at most
+// one slice of lower-class work.
 #include <chrono>
 #include <cstdint>
 #include <string>

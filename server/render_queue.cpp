@@ -237,15 +237,25 @@ size_t RenderQueue::next_job(std::chrono::steady_clock::time_point now) {
     auto it = map.find(key);
     return it == map.end() ? uint64_t(0) : it->second;
   };
+  // An aged job takes a turn above its class, but never two in a row: the job after it is chosen
+  // by class alone. So an interactive job waits for at most one slice of lower-class work, and
+  // under any load an aged job runs at least every other turn.
+  const bool aging = !promoted_last_;
   size_t best = 0;
+  int top = int(JobClass::batch);  // the highest class waiting, by class alone
   std::tuple<int, uint64_t, uint64_t, std::chrono::steady_clock::time_point> best_key;
   for (size_t i = 0; i < jobs_.size(); ++i) {
     const Entry& e = jobs_[i];
-    int aged = int((now - e.queued) / kAgeStep);
+    // A cancelled job (its client left, a newer message made it stale) ends at its first
+    // cancellation point: it goes first, so that what waits on it (a stream's next frame) does not.
+    if (e.cancel && e.cancel->cancelled()) return i;
+    top = std::min(top, int(e.tag.cls));
+    int aged = aging ? int((now - e.queued) / kAgeStep) : 0;
     std::tuple key{std::max(0, int(e.tag.cls) - aged), served_at(tenant_served_, e.tag.tenant),
                    served_at(client_served_, std::make_pair(e.tag.tenant, e.tag.client)), e.queued};
     if (i == 0 || key < best_key) best = i, best_key = key;
   }
+  promoted_last_ = int(jobs_[best].tag.cls) > top;
   return best;
 }
 

@@ -147,6 +147,7 @@ class RenderQueue {
   // and then the client served least recently, then the oldest.
   size_t next_job(std::chrono::steady_clock::time_point now);
   void served(const JobTag& tag);
+  bool promoted_last_ = false;  // the last job chosen ran above its class by aging (mu_)
   uint64_t serve_tick_ = 0;
   std::map<std::string, uint64_t> tenant_served_;
   std::map<std::pair<std::string, uint64_t>, uint64_t> client_served_;

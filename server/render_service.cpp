@@ -76,6 +76,7 @@ void answer_frame(RenderReply& reply, RenderResult&& r, const protocol::RenderPa
     if (e.added) reply.effects[e.name] = e.rung;
   reply.transient_bytes = r.transient_bytes;
   reply.samples = r.samples;
+  reply.render_scale = r.render_scale;
   reply.content_type = protocol::content_type(params.format);
   reply.encode_settings = params.encode_settings();
   reply.frame = std::make_shared<const RenderResult>(std::move(r));

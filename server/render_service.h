@@ -28,6 +28,7 @@ struct RenderReply {
   double import_ms = 0, upload_ms = 0, render_ms = 0, encode_ms = 0;
   uint64_t transient_bytes = 0;  // the frame graph's aliased image heap
   uint32_t samples = 1;          // renders of the frame accumulated (aa); `passes` sums over them
+  float render_scale = 1.0f;     // dynamic resolution: the fraction of width and height rendered (RenderResult)
   // A rendered frame before encoding; encode() makes `body` of it and sets encode_ms. It runs
   // after the render thread is done with the frame (RenderQueue::then). Throws RenderError.
   std::shared_ptr<const RenderResult> frame;

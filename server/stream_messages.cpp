@@ -196,7 +196,7 @@ StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const
     for (auto& [key, value] : m.items()) {
       if (key == "seq") continue;
       known = true;
-      if (key == "camera") apply_camera(u.params, value, scene), u.changes_frame = true;
+      if (key == "camera") apply_camera(u.params, value, scene), u.changes_frame = u.moves_camera = true;
       else if (key == "variant") apply_variant(u.params, value, scene), u.changes_frame = true;
       else if (key == "material") apply_material(u.params, value, scene), u.changes_frame = true;
       else if (key == "output") apply_output(u.params, value, limits, color_format), u.changes_frame = true;

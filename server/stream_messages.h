@@ -30,6 +30,7 @@ struct StreamUpdate {
   int64_t seq = 0;
   protocol::RenderParams params;
   bool changes_frame = false;
+  bool moves_camera = false;  // a camera key: its frame may be smaller (interactive_ms)
   std::optional<std::pair<uint32_t, uint32_t>> pick;  // x, y in pixels
   // {"ladder": {"effect": "ao", "frames": 3}}: the ladder of an effect at the session's view.
   struct Ladder {

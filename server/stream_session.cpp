@@ -57,6 +57,7 @@ json frame_header(int64_t seq, const protocol::RenderParams& params, const Rende
           {"effects", reply.effects}, {"render_ms", reply.render_ms},
           {"encode_ms", reply.encode_ms}, {"upload_ms", reply.upload_ms}, {"queue_ms", reply.queue_ms},
           {"class", to_string(reply.job_class)},
+          {"scale", std::round(reply.render_scale * 1000) / 1000},  // dynamic resolution (interactive_ms)
           {"bytes", reply.body.size()}};
 }
 
@@ -111,6 +112,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       : frame_memory_(std::move(frame_memory)),
         ws_(std::move(stream)),
         idle_timer_(ws_.get_executor()),
+        rest_timer_(ws_.get_executor()),
         server_(server),
         scene_(std::move(scene)),
         params_(std::move(params)),
@@ -217,6 +219,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   void send_close() {
     end();
     idle_timer_.cancel();
+    rest_timer_.cancel();
     // The peer's answering close frame is waited for briefly: a drain should not hang on a peer
     // that stopped reading.
     websocket::stream_base::timeout t{};
@@ -232,6 +235,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       if (!closed_ && !closing_ && in_flight_) ++server_.cancelled_requests;  // the client left with a job queued or running
       end();
       idle_timer_.cancel();
+      rest_timer_.cancel();
       return;
     }
     last_message_ = std::chrono::steady_clock::now();
@@ -261,8 +265,11 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       params_ = std::move(u.params);
       if (u.changes_frame) {
         dirty_ = true;
+        moved_ = moved_ || u.moves_camera;
         refine_limit_ = 1;  // until the next frame says how far its view can be refined
         ++*generation_;      // a refinement job still queued does nothing
+        // ... and runs next, at once: this message's frame waits on it (one job a session).
+        if (refine_cancel_) refine_cancel_->cancel(Cancel::Reason::superseded);
       }
       // Answered now when the session holds the BVH of its variant; else the newest pick replaces
       // one not yet run.
@@ -330,18 +337,32 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       return;
     }
     if (ladder_) return run_ladder(params);
-    if (!dirty_) return maybe_refine(params);
+    // Dynamic resolution: a frame that answers a camera move may be smaller; the view that rests
+    // after one comes at full size, refined or (without refinement) rendered again, at refine class.
+    JobClass cls = JobClass::interactive;
+    if (dirty_) {
+      if (moved_ && params.interactive_ms) params.render_scale = dynamic_scale(params);
+      moved_ = false;
+    } else if (scaled_shown_ && !rested()) {
+      return wait_for_rest();  // the camera may move on: no full-size work in its way yet
+    } else if (scaled_shown_ && std::min(refine_limit_, params.refine) < 4) {
+      cls = JobClass::refine;
+      scaled_shown_ = false;
+    } else {
+      return maybe_refine(params);
+    }
     dirty_ = false;
     in_flight_ = true;
     refined_ = 0;
     int64_t seq = seq_;
-    bool queued = server_.queue->push([self, exec, srv, params, seq, who = who_, job = std::make_shared<RenderSlices>(),
+    bool queued = server_.queue->push([self, exec, srv, params, seq, cls, who = who_, job = std::make_shared<RenderSlices>(),
                                        queued_ms = 0.0](Renderer& r) mutable {
       uint32_t limit = 1;
       auto deliver = [self, exec](json head, std::shared_ptr<std::string> image, uint32_t limit) {
-        net::post(exec, [self, text = protocol::json_text(head), image, limit] {
+        net::post(exec, [self, text = protocol::json_text(head), head, image, limit] {
           if (!image) return self->send_text(text, true);
           if (!self->dirty_) self->refine_limit_ = limit;
+          self->measured(head);
           self->enqueue({std::make_shared<const std::string>(text), false, false, true});
           self->enqueue({image, true, true});
         });
@@ -356,6 +377,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         reply = srv->service->render_slice(r, *job, SceneBody{}, params, who);
         if (!reply) return srv->queue->again([job] { job->trace(); });
         reply->queue_ms = queued_ms;
+        reply->job_class = cls;
         srv->metrics.render(*reply, "stream");
         srv->renders++;
         limit = r.refine_limit(params.frame_settings(), 256);
@@ -369,8 +391,40 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         auto [head, image] = encoded_frame(reply, seq, params);
         deliver(std::move(head), std::move(image), limit);
       });
-    }, job_cancel(), tag(JobClass::interactive));
+    }, job_cancel(), tag(cls));
     if (!queued) in_flight_ = false;
+  }
+
+  // interactive_ms: the largest scale of the full size, in steps of 1/16 from 1/4 to 1, whose cost
+  // at this session's measured ms per pixel fits. The first frame measures at full size. Per
+  // pixel, a frame's fixed costs weigh more at smaller scales, so the scale settles where the
+  // measured frame takes interactive_ms.
+  float dynamic_scale(const protocol::RenderParams& params) const {
+    if (ms_per_pixel_ <= 0) return 1.0f;
+    double full = ms_per_pixel_ * double(params.width) * double(params.height);
+    double s = std::sqrt(*params.interactive_ms / std::max(full, 1e-9));
+    return float(std::clamp(std::floor(s * 16) / 16, 0.25, 1.0));
+  }
+  // After a smaller frame the view has rested when no message came for 4 x interactive_ms (0.1
+  // to 0.5 s): only then does full-size work (a refinement sample, the frame again) start, which
+  // would hold the next move's frame for a full-size render.
+  std::chrono::steady_clock::time_point rests_at() const {
+    double ms = std::clamp(4 * params_.interactive_ms.value_or(25.0), 100.0, 500.0);
+    return last_message_ + std::chrono::microseconds(int64_t(ms * 1000));
+  }
+  bool rested() const { return std::chrono::steady_clock::now() >= rests_at(); }
+  void wait_for_rest() {
+    rest_timer_.expires_at(rests_at());
+    rest_timer_.async_wait([self = shared_from_this()](beast::error_code ec) {
+      if (!ec && !self->closed_) self->maybe_render();
+    });
+  }
+  // A one-sample frame's header, sent: its cost per pixel rendered, and whether it was smaller.
+  void measured(const json& head) {
+    double scale = head.value("scale", 1.0), ms = head.value("render_ms", 0.0);
+    scaled_shown_ = scale < 1.0;
+    double pixels = std::max(1.0, std::round(double(params_.width) * scale) * std::round(double(params_.height) * scale));
+    if (ms > 0) ms_per_pixel_ = ms_per_pixel_ > 0 ? 0.5 * ms_per_pixel_ + 0.5 * ms / pixels : ms / pixels;
   }
 
   // One sample more of the resting view, when its refinement is not done: a job of its own, so
@@ -414,6 +468,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
             self->in_flight_ = false;
             return self->maybe_render();
           }
+          self->scaled_shown_ = false;  // the refined view is full-size
           self->enqueue({std::make_shared<const std::string>(text), false, false, true});
           self->enqueue({image, true, true});
         });
@@ -442,7 +497,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         bool failed = image == nullptr;
         deliver(std::move(head), std::move(image), failed);
       });
-    }, job_cancel(), tag(JobClass::refine));
+    }, refine_cancel_ = job_cancel(), tag(JobClass::refine));
     if (!queued) in_flight_ = false;
   }
 
@@ -647,6 +702,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   RenderQueue::Reservation frame_memory_, sums_memory_;
   websocket::stream<beast::tcp_stream> ws_;
   net::steady_timer idle_timer_;
+  net::steady_timer rest_timer_;  // interactive_ms: until the view rests after a smaller frame
   Server::Impl& server_;
   StreamScene scene_;
   protocol::RenderParams params_;
@@ -665,6 +721,10 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   int64_t seq_ = 0;           // the latest message applied: what frames report
   int64_t received_seq_ = 0;  // the latest message received
   bool dirty_ = true;  // the state changed since the last frame began
+  bool moved_ = false;  // ... and the camera moved (interactive_ms)
+  std::shared_ptr<Cancel> refine_cancel_;  // the last refinement sample's: a message makes it stale
+  bool scaled_shown_ = false;  // the last frame sent was smaller than the full size
+  double ms_per_pixel_ = 0;    // render ms per pixel rendered of this session's one-sample frames
   bool in_flight_ = false;
   bool closed_ = false;
   bool writing_ = false;

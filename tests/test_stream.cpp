@@ -829,6 +829,73 @@ TEST(Stream, SessionsAreChargedToTheMemoryBudget) {
 // answered on the session's strand now: here while another session refines at 256x256 and this
 // one does too. The bound, 20 ms, is generous (the figures are printed); each answer must
 // also be the one the frame's view shows (the same as a queued pick's, Stream.FramesVariantsMaterialsAndPick).
+namespace {
+// An encoded frame's pixels, RGB, and its size.
+struct Decoded {
+  int width = 0, height = 0;
+  std::vector<uint8_t> rgb;
+};
+Decoded decode(const std::string& image) {
+  std::vector<unsigned char> bytes(image.begin(), image.end());
+  OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
+  auto in = OIIO::ImageInput::open("frame.png", nullptr, &reader);
+  if (!in) throw std::runtime_error("undecodable frame: " + OIIO::geterror());
+  Decoded d{in->spec().width, in->spec().height, {}};
+  d.rgb.resize(size_t(d.width) * d.height * 3);
+  in->read_image(0, 0, 0, 3, OIIO::TypeDesc::UINT8, d.rgb.data());
+  return d;
+}
+}  // namespace
+
+// interactive_ms: frames that answer camera moves render smaller when the full size costs more,
+// upscaled on the GPU to the full size; the resting view then comes at full size (rendered again
+// without refinement, refined with it). The upscaled frame looks like the full-size one.
+TEST(Stream, CameraMovesRenderSmallerWithInteractiveMs) {
+  client::WsClient ws(port(), "/v1/stream?scene=default&width=256&height=256&refine=false&interactive_ms=4", 20000);
+  EXPECT_EQ(ws.read_frame().first["scale"], 1.0);  // the first frame: no move, and nothing measured yet
+  json last;
+  std::string scaled_image;
+  for (int i = 1; i <= 4; ++i) {
+    ws.send({{"seq", i}, {"camera", {{"orbit", {{"yaw", 30}, {"pitch", 10 + (i % 2) * 0.01}, {"distance", 4}}}}}});
+    auto [head, image] = ws.read_fresh_frame();
+    while (head["seq"] != i) std::tie(head, image) = ws.read_fresh_frame();  // a slow machine rested between messages
+    EXPECT_EQ(head["width"], 256);
+    last = head;
+    scaled_image = image;
+  }
+  // A 256x256 frame takes longer than 4 ms on any device this runs on: the smallest scale, 1/4.
+  EXPECT_EQ(last["scale"], 0.25) << last.dump();
+  Decoded small = decode(scaled_image);
+  EXPECT_EQ(small.width, 256);
+  EXPECT_EQ(small.height, 256);
+  // The view rests: a full-size frame of the same message comes next, at the refine class.
+  auto [full_head, full_image] = ws.read_frame();
+  EXPECT_EQ(full_head["seq"], 4);
+  EXPECT_EQ(full_head["scale"], 1.0) << full_head.dump();
+  EXPECT_EQ(full_head["class"], "refine");
+  Decoded full = decode(full_image);
+  ASSERT_EQ(full.rgb.size(), small.rgb.size());
+  double diff = 0;
+  for (size_t i = 0; i < full.rgb.size(); ++i) diff += std::abs(int(full.rgb[i]) - int(small.rgb[i]));
+  diff /= double(full.rgb.size());
+  std::printf("interactive_ms=4 at 256x256: scale %.3f, render %.1f ms against %.1f ms at full size; mean |difference| %.2f of 255\n",
+              last["scale"].get<double>(), last["render_ms"].get<double>(), full_head["render_ms"].get<double>(), diff);
+  EXPECT_LT(diff, 8.0) << "the upscaled frame is not the scene at a quarter of the resolution";
+  EXPECT_GT(diff, 0.0) << "a quarter of the resolution cannot be the same image";
+  // A budget the full size fits stays at full size.
+  ws.send({{"seq", 5}, {"interactive_ms", 50000}});  // the session's, not the frame's: no frame
+  ws.send({{"seq", 6}, {"camera", {{"orbit", {{"yaw", 40}, {"pitch", 10}, {"distance", 4}}}}}});
+  EXPECT_EQ(ws.read_fresh_frame().first["scale"], 1.0);
+  // With refinement, the rested view's refined frames are full-size.
+  client::WsClient refined(port(), "/v1/stream?scene=default&width=128&height=128&refine=4&interactive_ms=2", 20000);
+  refined.read_frame();
+  refined.send({{"seq", 1}, {"camera", {{"orbit", {{"yaw", 10}, {"pitch", 10}, {"distance", 4}}}}}});
+  EXPECT_LT(refined.read_fresh_frame().first["scale"].get<double>(), 1.0);
+  auto [r4, r4_image] = refined.read_frame();
+  EXPECT_EQ(r4["samples"], 4);
+  EXPECT_EQ(r4["scale"], 1.0);
+}
+
 // A ladder is a sequence of slices (one render each; its reference's CPU rays on the queue's
 // worker): a camera message that comes while one runs is answered between two of them, and the
 // ladder still completes.

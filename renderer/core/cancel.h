@@ -14,7 +14,8 @@ namespace showroom {
 
 class Cancel {
  public:
-  enum class Reason : int { none = 0, client_gone, time_limit, shutdown };
+  // superseded: a stream's queued refinement sample, made stale by a newer message.
+  enum class Reason : int { none = 0, client_gone, time_limit, shutdown, superseded };
   using Clock = std::chrono::steady_clock;
   // `parent`: cancelling it cancels this (a stream session's jobs follow the session).
   explicit Cancel(Clock::time_point deadline = Clock::time_point::max(), std::shared_ptr<const Cancel> parent = nullptr)
@@ -43,6 +44,7 @@ class Cancel {
                           "the request ran past its time limit (--max-request-s) and was stopped; ask for less (a smaller "
                           "size, fewer samples or rays)");
       case Reason::shutdown: throw RenderError(ErrorKind::cancelled, "shutting-down", "the daemon is shutting down");
+      case Reason::superseded: throw RenderError(ErrorKind::cancelled, "superseded", "a newer message replaced this work");
     }
   }
 

@@ -113,6 +113,10 @@ struct FrameSettings {
   // measured cost fits what is left (Renderer::apply_budget). Rungs the request names stay.
   std::optional<double> budget_ms;
   std::map<std::string, EffectSettings> effects;  // by effect name; absent: the quality preset
+  // Dynamic resolution: the frame is rendered at this fraction of width and height (at least one
+  // pixel each) and upscaled on the GPU to the full size before readback (passes/upscale.cpp).
+  // A stream sets it for frames that answer camera moves (interactive_ms); 1: full size.
+  float render_scale = 1.0f;
   bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
 };
 

@@ -369,4 +369,8 @@ class TonemapPass {
   FullscreenPass pass_;
 };
 
+// The image `src` brought to width x height by a blit (passes/upscale.cpp): bilinear, or the
+// nearest texel.
+ResourceId add_upscale(FrameGraph& g, ResourceId src, uint32_t width, uint32_t height, bool bilinear);
+
 }  // namespace showroom::passes
