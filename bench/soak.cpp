@@ -6,6 +6,9 @@
 // seconds sends a 256-sample render and hangs up after a second (the daemon must cancel it: the
 // others' latency and the RSS should not move).
 //   bin/showroom-soak [--clients 4] [--minutes 10] [--size 512] [--scene FILE.glb] [--sample-s 10] [--abandon-s 0]
+// --mix: issue 35's mixed load on the default scene instead (mix.h), for --minutes, against each
+// --daemon PATH in turn (default: this build's), one after the other, and a table of both:
+//   bin/showroom-soak --mix --minutes 3 --daemon /tmp/old/bin/showroomd --daemon bin/showroomd
 #include <sys/types.h>
 #include <dirent.h>
 
@@ -21,6 +24,7 @@
 #include <vector>
 
 #include "daemon.h"
+#include "mix.h"
 #include "http_client.h"
 #include "ws_client.h"
 
@@ -57,14 +61,32 @@ int main(int argc, char** argv) {
   int clients = 4, size = 512, sample_s = 10, abandon_s = 0;
   double minutes = 10;
   std::string scene_file;
+  bool mix = false;
+  std::vector<std::string> daemons;
+  for (int i = 1; i < argc; ++i)
+    if (std::string(argv[i]) == "--mix") mix = true;
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string a = argv[i];
+    if (a == "--mix") {
+      --i;
+      continue;
+    }
+    if (a == "--daemon") daemons.push_back(argv[i + 1]);
     if (a == "--clients") clients = std::max(1, std::atoi(argv[i + 1]));
     else if (a == "--minutes") minutes = std::atof(argv[i + 1]);
     else if (a == "--size") size = std::max(16, std::atoi(argv[i + 1]));
     else if (a == "--scene") scene_file = argv[i + 1];
     else if (a == "--sample-s") sample_s = std::max(1, std::atoi(argv[i + 1]));
     else if (a == "--abandon-s") abandon_s = std::max(0, std::atoi(argv[i + 1]));
+  }
+  if (mix) {
+    if (daemons.empty()) daemons.push_back("");
+    std::vector<soak::MixResult> results;
+    for (auto& path : daemons) results.push_back(soak::run_mix(path, minutes));
+    soak::print_mix(results);
+    bool clean = true;
+    for (auto& r : results) clean = clean && r.lost == 0;
+    return clean ? 0 : 1;
   }
   test::Daemon d({"--queue", "64", "--quiet"}, 0, false);
   auto port = d.port();

@@ -28,6 +28,9 @@ class WsClient {
     sock.open(boost::asio::ip::tcp::v4());
     if (receive_buffer > 0) sock.set_option(boost::asio::socket_base::receive_buffer_size(receive_buffer));
     sock.connect({boost::asio::ip::make_address("127.0.0.1"), port});
+    // As browsers do for WebSockets: a small message right after another (a pick after a camera
+    // message) is not held for the first one's delayed ACK (Nagle: 40 ms on Linux).
+    sock.set_option(boost::asio::ip::tcp::no_delay(true));
     ws_.set_option(boost::beast::websocket::stream_base::decorator([headers](boost::beast::websocket::request_type& req) {
       for (auto& [name, value] : headers) req.set(name, value);
     }));

@@ -18,7 +18,9 @@ class Daemon {
   // nofile > 0: the daemon runs under that RLIMIT_NOFILE (ulimit -n).
   // validation: the Khronos layer on (the tests); off for benchmarks.
   // stderr_file: the daemon's stderr goes there (its log lines), not to the test's.
-  explicit Daemon(std::vector<std::string> extra = {}, int nofile = 0, bool validation = true, std::string stderr_file = "") {
+  // binary: another showroomd to run (a benchmark's old build); empty, this build's.
+  explicit Daemon(std::vector<std::string> extra = {}, int nofile = 0, bool validation = true, std::string stderr_file = "",
+                  std::string binary = "") {
     int out[2];
     if (pipe(out) != 0) throw std::runtime_error("pipe");
     pid_ = fork();
@@ -34,7 +36,7 @@ class Daemon {
         int fd = open(stderr_file.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
         if (fd >= 0) dup2(fd, 2);
       }
-      std::vector<std::string> args{SHOWROOMD_PATH, "--port", "0"};
+      std::vector<std::string> args{binary.empty() ? std::string(SHOWROOMD_PATH) : binary, "--port", "0"};
       if (validation) args.push_back("--validation");
       args.insert(args.end(), extra.begin(), extra.end());
       std::vector<char*> argv;
