@@ -88,6 +88,7 @@ MixResult run_mix(const std::string& binary, double minutes) {
                 if (j["seq"].get<int64_t>() >= cam && j.value("samples", 1) <= 1) {
                   record(out.orbit, ms_since(sent));
                   record(out.orbit_render, j.value("render_ms", 0.0));
+                  if (j.contains("queue_ms")) record(out.orbit_queue, j["queue_ms"].get<double>());  // not in old builds
                   framed = true;
                 }
               }
@@ -178,6 +179,7 @@ void print_mix(const std::vector<MixResult>& results) {
   row("pick, message to answer (ms)", &MixResult::pick);
   row("orbit, message to frame (ms)", &MixResult::orbit);
   row("orbit, the frame's own render (ms)", &MixResult::orbit_render);
+  row("orbit, the frame's queue wait (ms)", &MixResult::orbit_queue);
   row("refine, view to 64 samples (ms)", &MixResult::refine);
   row("http 512 balanced, loaded (ms)", &MixResult::http);
   row("http 512 balanced, alone (ms)", &MixResult::http_alone);

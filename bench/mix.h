@@ -22,7 +22,7 @@ struct Latencies {
 struct MixResult {
   std::string daemon;  // the binary ("this build" when empty)
   double seconds = 0;
-  Latencies orbit, orbit_render, pick, refine, http, http_alone, ladder;
+  Latencies orbit, orbit_render, orbit_queue, pick, refine, http, http_alone, ladder;
   int refine_samples = 0;  // the most samples a resting view reached
   unsigned long long lost = 0;  // answers that never came or were errors
   double rss_start_mb = 0, rss_end_mb = 0;

@@ -668,6 +668,27 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requeste
   return std::move(*r);
 }
 
+std::optional<Renderer::Sampled> Renderer::begin_sampled(const GpuScene& gpu, const FrameSettings& requested,
+                                                         const std::string& history) {
+  effects::validate(effects_, requested);
+  FrameSettings params = apply_budget(gpu, requested);
+  auto [samples, sampler] = frame_samples(params);
+  if (samples <= 1 || has_host_stages(params)) return std::nullopt;
+  params.render_scale = 1.0f;  // the sums are full-size
+  Sampled s;
+  s.acc.history = history;
+  s.acc.settings = params;
+  s.count = samples;
+  s.sampler = sampler;
+  return s;
+}
+
+std::optional<RenderResult> Renderer::render_sampled(const GpuScene& gpu, Sampled& s) {
+  std::optional<RenderResult> r = add_sample(gpu, s.acc, s.count, *s.sampler);
+  if (r) end_refinement(s.acc);
+  return r;
+}
+
 RenderResult Renderer::render_sample(const GpuScene& gpu, const FrameSettings& params, const passes::FrameSetup::Sample& s) {
   cancellation_point();  // a render of the frame is the slice a cancelled job finishes
   auto t0 = Clock::now();

@@ -89,6 +89,18 @@ class Renderer {
   // traced them elsewhere (host_traces) and ran their stagings just now, on this thread.
   enum class HostStages { run, staged };
   RenderResult render(const GpuScene& gpu, const FrameSettings& params, HostStages host = HostStages::run);
+  // A render of several samples (aa, samples=N) one sample at a time, for a caller that puts
+  // other work between them: nullopt when the frame is one render, or traces on the CPU (a host
+  // stage's staged image is one per effect, not per request: its samples stay one job). `history`
+  // names its sums apart from every other's. Each render_sampled() adds a sample; the last answers
+  // the frame and frees the sums; end_refinement(s.acc) frees them when the caller stops early.
+  struct Sampled {
+    Refinement acc;
+    uint32_t count = 0;
+    const effects::Effect* sampler = nullptr;
+  };
+  std::optional<Sampled> begin_sampled(const GpuScene& gpu, const FrameSettings& params, const std::string& history);
+  std::optional<RenderResult> render_sampled(const GpuScene& gpu, Sampled& s);
   // The host stages of the frame `params` describes, for a caller that traces them off the
   // render thread (LadderRun, on the render queue's CPU worker): read from the frame's own
   // G-buffer here; empty when its rungs have none or its graph culls them. Refused as render()

@@ -5,8 +5,8 @@
 // than 16 samples, ladders, uploads). Within a class the queue takes turns between tenants, then
 // between a tenant's clients (connections and stream sessions), so one client's 50 renders get one
 // turn in N; a job that waits kAgeStep counts as one class higher, so batch work is never starved,
-// but never two such turns in a row (RenderQueue::next_job): an interactive job waits for at most
-// one slice of lower-class work.
+// but after such a turn every client waiting in the highest class has one first
+// (RenderQueue::next_job): an interactive job waits for at most one slice of lower-class work.
 #include <chrono>
 #include <cstdint>
 #include <string>
@@ -27,6 +27,10 @@ struct JobTag {
   JobClass cls = JobClass::interactive;
   std::string tenant;   // Principal::tenant
   uint64_t client = 0;  // the connection or stream session (0: none in particular)
+  // What its aging counts from: unset, when it was queued. A long job's later slices keep their
+  // first's (RenderQueue::again), and a stream's refinement samples the first sample's, so that
+  // work cut into many jobs ages as one.
+  std::chrono::steady_clock::time_point since{};
 };
 
 // Waiting this long raises a job one class: a batch job waits at most two steps for the interactive

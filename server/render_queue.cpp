@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <set>
 
 #include <sys/resource.h>
 #include <sys/syscall.h>
@@ -99,6 +100,10 @@ RenderQueue::~RenderQueue() { stop(); }
 
 void RenderQueue::run(vk::ContextOptions options) {
   render_thread_ = std::this_thread::get_id();
+  // Before the device is made: a CPU driver's threads (lavapipe's) are started here and inherit
+  // it, so that the network threads (picks answered on a session's strand) and the encoders go
+  // first when the cores are busy rendering. The CPU worker is lower still.
+  setpriority(PRIO_PROCESS, pid_t(syscall(SYS_gettid)), kRenderNice);
   std::unique_ptr<Renderer> renderer;
   try {
     renderer = std::make_unique<Renderer>(options);
@@ -157,7 +162,7 @@ void RenderQueue::run(vk::ContextOptions options) {
       size_t k = next_job(std::chrono::steady_clock::now());
       entry = std::move(jobs_[k]);
       jobs_.erase(jobs_.begin() + ptrdiff_t(k));
-      served(entry.tag);
+      if (!entry.cancel->cancelled()) served(entry.tag);  // a cancelled job's run is not its client's turn
       running_cancel_ = entry.cancel;
       running_tag_ = entry.tag;
       running_since_ = std::chrono::steady_clock::now();
@@ -183,6 +188,7 @@ void RenderQueue::run(vk::ContextOptions options) {
       mean = mean > 0 ? 0.8 * mean + 0.2 * slice_ms() : slice_ms();
     }
     if (running_again_) {  // a slice of it ran: queued again, its bytes still admitted
+      if (entry.tag.since == std::chrono::steady_clock::time_point{}) entry.tag.since = entry.queued;  // it ages as one job
       std::unique_lock lock(mu_);
       running_cancel_.reset();
       if (running_handed_) entry.bytes = 0;  // a follow-up took them
@@ -237,10 +243,11 @@ size_t RenderQueue::next_job(std::chrono::steady_clock::time_point now) {
     auto it = map.find(key);
     return it == map.end() ? uint64_t(0) : it->second;
   };
-  // An aged job takes a turn above its class, but never two in a row: the job after it is chosen
-  // by class alone. So an interactive job waits for at most one slice of lower-class work, and
-  // under any load an aged job runs at least every other turn.
-  const bool aging = !promoted_last_;
+  // An aged job takes a turn above its class, and then every client that had a job of the highest
+  // class waiting then takes its turn, by class alone, before the next aged one. So an interactive
+  // job waits for at most one slice of lower-class work, and under any load aged work gets one
+  // turn in (1 + the interactive clients waiting).
+  const bool aging = owed_turns_ == 0;
   size_t best = 0;
   int top = int(JobClass::batch);  // the highest class waiting, by class alone
   std::tuple<int, uint64_t, uint64_t, std::chrono::steady_clock::time_point> best_key;
@@ -250,13 +257,27 @@ size_t RenderQueue::next_job(std::chrono::steady_clock::time_point now) {
     // cancellation point: it goes first, so that what waits on it (a stream's next frame) does not.
     if (e.cancel && e.cancel->cancelled()) return i;
     top = std::min(top, int(e.tag.cls));
-    int aged = aging ? int((now - e.queued) / kAgeStep) : 0;
+    auto since = e.tag.since == std::chrono::steady_clock::time_point{} ? e.queued : std::min(e.queued, e.tag.since);
+    int aged = aging ? int((now - since) / kAgeStep) : 0;
     std::tuple key{std::max(0, int(e.tag.cls) - aged), served_at(tenant_served_, e.tag.tenant),
                    served_at(client_served_, std::make_pair(e.tag.tenant, e.tag.client)), e.queued};
     if (i == 0 || key < best_key) best = i, best_key = key;
   }
-  promoted_last_ = int(jobs_[best].tag.cls) > top;
+  if (int(jobs_[best].tag.cls) > top) {  // aged past the class waiting: those clients go next
+    std::set<std::pair<std::string, uint64_t>> owed;
+    for (auto& e : jobs_)
+      if (int(e.tag.cls) == top) owed.insert({e.tag.tenant, e.tag.client});
+    owed_turns_ = owed.size();
+  } else if (owed_turns_ > 0) {
+    --owed_turns_;
+  }
   return best;
+}
+
+void RenderQueue::arrived(const JobTag& tag) {
+  // A client not seen before takes its turn after those served before it came, not ahead of them
+  // all: a script that opens a connection for each request would otherwise go first every time.
+  client_served_.try_emplace({tag.tenant, tag.client}, serve_tick_);
 }
 
 void RenderQueue::served(const JobTag& tag) {
@@ -278,6 +299,7 @@ RenderQueue::Admit RenderQueue::admit(Job job, uint64_t bytes, std::shared_ptr<C
     if (tenant_limit_ && waiting(tag) >= tenant_limit_) return Admit::tenant_full;
     if (admitted_ > 0 && bytes > memory_limit_ - std::min(admitted_, memory_limit_)) return Admit::memory;
     admitted_ += bytes;
+    arrived(tag);
     // Every job can be cancelled (at the drain deadline), with a token of its own if it has none.
     jobs_.push_back({std::move(job), bytes, cancel ? std::move(cancel) : std::make_shared<Cancel>(), std::chrono::steady_clock::now(),
                      std::move(tag)});
@@ -319,6 +341,7 @@ bool RenderQueue::push(Job job, std::shared_ptr<Cancel> cancel, JobTag tag) {
   {
     std::lock_guard lock(mu_);
     if (stopping_) return false;
+    arrived(tag);
     jobs_.push_back({std::move(job), 0, cancel ? std::move(cancel) : std::make_shared<Cancel>(), std::chrono::steady_clock::now(),
                      std::move(tag)});
   }

@@ -93,6 +93,8 @@ class RenderQueue {
   // Nice value of the CPU worker's threads (and the threads its work starts): the render thread
   // and lavapipe's own threads go first when both want the cores.
   static constexpr int kWorkerNice = 10;
+  // Nice value of the render thread (and the threads a CPU driver starts from it).
+  static constexpr int kRenderNice = 4;
   // How long the queue stays empty before the renderer gives back what big frames held (Renderer::idle).
   static constexpr std::chrono::milliseconds kIdleAfter{1000};
   void then(std::function<void()> work);
@@ -147,7 +149,8 @@ class RenderQueue {
   // and then the client served least recently, then the oldest.
   size_t next_job(std::chrono::steady_clock::time_point now);
   void served(const JobTag& tag);
-  bool promoted_last_ = false;  // the last job chosen ran above its class by aging (mu_)
+  void arrived(const JobTag& tag);  // mu_ held
+  size_t owed_turns_ = 0;  // turns by class alone before the next aged one (mu_)
   uint64_t serve_tick_ = 0;
   std::map<std::string, uint64_t> tenant_served_;
   std::map<std::pair<std::string, uint64_t>, uint64_t> client_served_;

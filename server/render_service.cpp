@@ -309,7 +309,13 @@ RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, con
 
 std::optional<RenderReply> RenderService::render_slice(Renderer& renderer, RenderSlices& job, const SceneBody& body,
                                                        const protocol::RenderParams& params, const Principal& who) {
-  return as_problems([&] { return render_frame(renderer, job, body, params, who); });
+  try {
+    return as_problems([&] { return render_frame(renderer, job, body, params, who); });
+  } catch (...) {  // a failed or cancelled sliced render frees its sums here, on the render thread
+    if (job.sampled_) renderer.end_refinement(job.sampled_->acc);
+    job.sampled_.reset();
+    throw;
+  }
 }
 
 void RenderSlices::trace() {
@@ -328,6 +334,18 @@ std::optional<RenderReply> RenderService::render_frame(Renderer& renderer, Rende
   RenderReply& reply = job.reply_;
   environments_.check_visible(params.environment.id, who);
   const FrameSettings settings = params.frame_settings();
+  // One sample of a frame of several: the frame when it is the last.
+  auto sample = [&](const GpuScene& gpu) -> std::optional<RenderReply> {
+    auto t = Clock::now();
+    std::optional<RenderResult> r = renderer.render_sampled(gpu, *job.sampled_);
+    job.work_ms_ += ms_since(t);
+    if (!r) return std::nullopt;
+    job.sampled_.reset();
+    reply.render_ms = job.work_ms_;
+    answer_frame(reply, std::move(*r), params);
+    return std::move(reply);
+  };
+  if (job.started_ && job.sampled_) return sample(job.uploaded_ ? *job.uploaded_ : gpu_scene_for(renderer, params, who));
   if (job.started_) {  // the second slice: the CPU's rays are traced; the frame with them
     if (job.error_) std::rethrow_exception(std::exchange(job.error_, nullptr));
     auto t = Clock::now();
@@ -376,6 +394,10 @@ std::optional<RenderReply> RenderService::render_frame(Renderer& renderer, Rende
   if (!job.traces_.empty()) {
     job.work_ms_ = ms_since(t);
     return std::nullopt;
+  }
+  if ((job.sampled_ = renderer.begin_sampled(*gpu, settings, "@request-" + std::to_string(++sampled_renders_)))) {
+    job.work_ms_ = ms_since(t);
+    return sample(*gpu);
   }
   RenderResult r = renderer.render(*gpu, settings, Renderer::HostStages::staged);
   reply.render_ms = ms_since(t);

@@ -61,15 +61,21 @@ struct PickTarget {
 // any thread, no render, no queue.
 PickResult pick(const PickTarget& target, const protocol::RenderParams& params, uint32_t x, uint32_t y);
 
-// A render in at most two slices, for a job the render queue runs again between them
+// A render in slices, for a job the render queue runs again between them
 // (RenderService::render_slice): when its rungs trace on the CPU (a reference), the first slice
 // decodes the scene and reads the frame's G-buffer, trace() traces the rays on any thread (the
 // queue's CPU worker, while the render thread takes other jobs), and the second renders the
-// frame. Otherwise the first slice renders it.
+// frame. A frame of several samples (samples=N) without one renders a sample a slice. Otherwise
+// the first slice renders it.
 class RenderSlices {
  public:
   // The next slice is trace(), not render_slice().
   bool tracing() const { return !traces_.empty(); }
+  // What the render queue runs before the next slice: the trace, on its CPU worker; or nothing.
+  static std::function<void()> beside(const std::shared_ptr<RenderSlices>& job) {
+    if (!job->tracing()) return nullptr;
+    return [job] { job->trace(); };
+  }
   // The rays; what they throw, the next render_slice() rethrows.
   void trace();
 
@@ -82,6 +88,7 @@ class RenderSlices {
   std::vector<effects::HostTrace> traces_;
   std::vector<effects::HostStaging> stagings_;
   std::exception_ptr error_;
+  std::optional<Renderer::Sampled> sampled_;  // a frame of several samples: one a slice
   double work_ms_ = 0;  // the slices' and the trace's, not the waits between them
 };
 
@@ -137,6 +144,7 @@ class RenderService {
   std::optional<RenderReply> render_frame(Renderer& renderer, RenderSlices& job, const SceneBody& body,
                                           const protocol::RenderParams& params, const Principal& who);
   protocol::Limits limits_;
+  uint64_t sampled_renders_ = 0;  // names each sliced render's sums apart
   SceneStore store_;
   EnvironmentStore environments_;
   std::unique_ptr<SceneArchive> archive_;

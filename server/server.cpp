@@ -759,7 +759,7 @@ class Session : public std::enable_shared_from_this<Session> {
       queued_ms += srv->queue->waited_ms();
       std::optional<RenderReply> slice = srv->service->render_slice(r, *job, body, params, who);
       if (!slice) {
-        srv->queue->again([job] { job->trace(); });
+        srv->queue->again(RenderSlices::beside(job));
         return nullptr;
       }
       RenderReply rendered = std::move(*slice);

@@ -211,6 +211,14 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   }
   // Whose job it is, for the queue's turns: this session, of its tenant.
   JobTag tag(JobClass cls) const { return {cls, who_.tenant, session_no_ | (uint64_t(1) << 63)}; }  // apart from connections
+  // Sample k of a refinement: its samples age from the first one's (job_class.h).
+  JobTag refine_tag(uint32_t k) {
+    if (k == 0) refine_since_ = std::chrono::steady_clock::now();
+    JobTag t = tag(JobClass::refine);
+    t.since = refine_since_;
+    return t;
+  }
+  std::chrono::steady_clock::time_point refine_since_{};
   // A job's cancellation: the session's (it ends: the client left) and the job's time limit.
   std::shared_ptr<Cancel> job_cancel() const {
     return std::make_shared<Cancel>(Cancel::Clock::now() + server_.options.max_request_time, cancel_);
@@ -375,7 +383,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         // A reference's CPU rays are a slice of their own, on the queue's CPU worker (RenderSlices).
         queued_ms += srv->queue->waited_ms();
         reply = srv->service->render_slice(r, *job, SceneBody{}, params, who);
-        if (!reply) return srv->queue->again([job] { job->trace(); });
+        if (!reply) return srv->queue->again(RenderSlices::beside(job));
         reply->queue_ms = queued_ms;
         reply->job_class = cls;
         srv->metrics.render(*reply, "stream");
@@ -497,7 +505,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         bool failed = image == nullptr;
         deliver(std::move(head), std::move(image), failed);
       });
-    }, refine_cancel_ = job_cancel(), tag(JobClass::refine));
+    }, refine_cancel_ = job_cancel(), refine_tag(k));
     if (!queued) in_flight_ = false;
   }
 

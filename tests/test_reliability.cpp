@@ -319,6 +319,38 @@ TEST(RenderQueue, BatchIsNotStarvedByInteractiveWork) {
               interactive_done.load());
 }
 
+// Aging never lets lower-class work take two turns while interactive clients wait: after an aged
+// job, every client waiting in the interactive class goes once.
+TEST(RenderQueue, AnAgedJobIsFollowedByEveryInteractiveClientWaiting) {
+  vk::ContextOptions o;
+  o.validation = true;
+  server::RenderQueue q(o, 32);
+  q.wait_ready();
+  using server::JobClass;
+  std::mutex mu;
+  std::vector<std::string> order;
+  auto job = [&](std::string name) {
+    return [&, name](Renderer&) {
+      std::lock_guard lock(mu);
+      order.push_back(name);
+    };
+  };
+  std::atomic<bool> hold{true};
+  ASSERT_TRUE(q.try_push([&](Renderer&) { while (hold) std::this_thread::sleep_for(std::chrono::milliseconds(5)); }, nullptr,
+                         {JobClass::interactive, "t", 99}));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the blocker runs
+  auto long_ago = std::chrono::steady_clock::now() - std::chrono::seconds(10);  // aged past every class
+  for (int b = 0; b < 3; ++b) ASSERT_TRUE(q.try_push(job("b" + std::to_string(b)), nullptr, {JobClass::batch, "t", uint64_t(10 + b), long_ago}));
+  for (int i = 1; i <= 3; ++i) ASSERT_TRUE(q.try_push(job("i" + std::to_string(i)), nullptr, {JobClass::interactive, "t", uint64_t(i)}));
+  hold = false;
+  q.stop();
+  std::string seen;
+  for (auto& s : order) seen += s + " ";
+  ASSERT_EQ(order.size(), 6u) << seen;
+  // An aged job first (it was queued first), then the three interactive clients, then the next.
+  EXPECT_EQ(seen, "b0 i1 i2 i3 b1 b2 ") << "between two aged turns every waiting interactive client has one";
+}
+
 // RenderQueue::again: a long job is a sequence of slices with other jobs between them, its bytes
 // admitted throughout; work handed beside runs on the CPU worker (another thread, at nice
 // kWorkerNice) while the render thread takes other jobs; stop() waits for the job to come back.
@@ -460,6 +492,56 @@ TEST(Reliability, SigtermDrains) {
 // for minutes, and a 16x16 render sent next had no answer in 600 s); SIGTERM exits 0 within the
 // drain timeout plus a slice, though a 256-sample render runs (it kept the process 45-85 s past it);
 // --max-request-s bounds a request that nobody abandons (503 time-limit).
+// Clients that leave take their queued jobs with them, in every class: an interactive render, a
+// ladder (batch) and a refining stream (refine), all queued behind a long reference render whose
+// client leaves too. The cancelled jobs go first and end at once, so the queue is empty right after.
+TEST(Reliability, QueuedJobsOfEveryClassGoWithTheirClient) {
+  test::Daemon d({"--max-request-s", "120"});
+  boost::asio::io_context ioc;  // before the sockets: they go first
+  auto sent = [&](const std::string& target) {
+    auto sock = std::make_unique<boost::asio::ip::tcp::socket>(ioc);
+    sock->connect({boost::asio::ip::make_address("127.0.0.1"), d.port()});
+    boost::asio::write(*sock, boost::asio::buffer("GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n"));
+    return sock;
+  };
+  auto depth = [&] { return json::parse(call("GET", "/healthz", "", "", d.port()).body)["queue"]["depth"].get<int>(); };
+  // Two streams, open before the long work: one refining (a sample a job), one that will move.
+  auto refining = std::make_unique<client::WsClient>(d.port(), "/v1/stream?scene=default&width=64&height=64&refine=256", 60000);
+  refining->read_frame();
+  auto moving = std::make_unique<client::WsClient>(d.port(), "/v1/stream?scene=default&width=64&height=64&refine=false", 60000);
+  moving->read_frame();
+  // Minutes of work: its CPU rays on the worker, then its 256 samples in one slice (a CPU
+  // reference's staged image is one per effect, so they are not cut).
+  auto running = sent("/v1/render?width=128&height=128&quality=reference&samples=256");
+  bool traced = false;
+  for (int i = 0; i < 1000; ++i) {  // until the rays were traced and the render thread is on the samples
+    json q = json::parse(call("GET", "/v1/queue", "", "", d.port()).body);
+    traced = traced || q["on_cpu_worker"] == 1;
+    if (traced && q["on_cpu_worker"] == 0 && q["running"].is_object() && q["running"]["for_ms"].get<double>() > 300) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_TRUE(traced) << "the reference's rays were never on the CPU worker";
+  moving->send({{"seq", 1}, {"camera", {{"orbit", {{"yaw", 40}, {"pitch", 10}, {"distance", 4}}}}}});  // interactive
+  auto interactive = sent("/v1/render?width=64&height=64");
+  auto batch = sent("/v1/ladder?effect=ao&width=64&height=64");
+  int waiting = 0;
+  for (int i = 0; i < 100 && (waiting = depth()) < 4; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_GE(waiting, 4) << "a render, a ladder, a stream frame and a refinement sample wait behind the long render";
+  refining.reset();  // every client leaves
+  moving.reset();
+  interactive.reset();
+  batch.reset();
+  running.reset();
+  auto gone = std::chrono::steady_clock::now();
+  int left = waiting;
+  for (int i = 0; i < 500 && (left = depth()) > 0; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - gone).count();
+  EXPECT_EQ(left, 0) << "jobs of clients that left are still queued";
+  std::printf("%d jobs of every class queued behind a long render: the queue emptied %.2f s after their clients left\n", waiting, s);
+  EXPECT_GE(json::parse(call("GET", "/healthz", "", "", d.port()).body)["cancelled"].get<int>(), 3);
+  EXPECT_EQ(http_request("127.0.0.1", d.port(), "GET", "/v1/render?width=16&height=16", "", "", 30).status, 200);
+}
+
 TEST(Reliability, LongWorkStopsAtTheNextSlice) {
   // 256 samples of the reference at 128x128: several minutes of work, 1-2 s a sample.
   const std::string long_render = "/v1/render?width=128&height=128&quality=reference&samples=256";
