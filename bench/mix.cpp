@@ -29,13 +29,14 @@ double Latencies::p(double q) const {
 }
 double Latencies::max() const { return ms.empty() ? 0 : *std::max_element(ms.begin(), ms.end()); }
 
-MixResult run_mix(const std::string& binary, double minutes) {
+MixResult run_mix(const std::string& binary, double minutes, double interactive_ms) {
   MixResult out;
   out.daemon = binary.empty() ? "this build" : binary;
   test::Daemon d({"--queue", "64", "--quiet"}, 0, false, "", binary);
   const uint16_t port = d.port();
   const std::string render = "/v1/render?quality=balanced&width=512&height=512&format=jpeg";
-  std::printf("mix: %s (pid %d), %.1f min\n", out.daemon.c_str(), int(d.pid()), minutes);
+  std::printf("mix: %s (pid %d), %.1f min%s\n", out.daemon.c_str(), int(d.pid()), minutes,
+              interactive_ms > 0 ? (", orbits at interactive_ms=" + std::to_string(interactive_ms)).c_str() : "");
   std::fflush(stdout);
   client::http_request("127.0.0.1", port, "GET", render, "", "", 120);  // warm
   for (int i = 0; i < 20; ++i) {
@@ -56,7 +57,8 @@ MixResult run_mix(const std::string& binary, double minutes) {
     threads.emplace_back([&, s] {
       while (Clock::now() < end) {
         try {
-          client::WsClient ws(port, "/v1/stream?scene=default&format=jpeg", 60000);
+          std::string dynamic = interactive_ms > 0 ? "&interactive_ms=" + std::to_string(interactive_ms) : "";
+          client::WsClient ws(port, "/v1/stream?scene=default&format=jpeg" + dynamic, 60000);
           ws.read_frame();
           int64_t seq = 0;
           auto next = Clock::now(), next_pick = next + std::chrono::milliseconds(250);

@@ -28,7 +28,8 @@ struct MixResult {
   double rss_start_mb = 0, rss_end_mb = 0;
 };
 
-MixResult run_mix(const std::string& daemon, double minutes);
+// interactive_ms > 0: the orbiting sessions ask for dynamic resolution (the stream option).
+MixResult run_mix(const std::string& daemon, double minutes, double interactive_ms = 0);
 void print_mix(const std::vector<MixResult>& results);
 
 }  // namespace showroom::soak

@@ -9,6 +9,7 @@
 // --mix: issue 35's mixed load on the default scene instead (mix.h), for --minutes, against each
 // --daemon PATH in turn (default: this build's), one after the other, and a table of both:
 //   bin/showroom-soak --mix --minutes 3 --daemon /tmp/old/bin/showroomd --daemon bin/showroomd
+// --interactive-ms N: the orbiting sessions ask for dynamic resolution.
 #include <sys/types.h>
 #include <dirent.h>
 
@@ -62,6 +63,7 @@ int main(int argc, char** argv) {
   double minutes = 10;
   std::string scene_file;
   bool mix = false;
+  double interactive_ms = 0;
   std::vector<std::string> daemons;
   for (int i = 1; i < argc; ++i)
     if (std::string(argv[i]) == "--mix") mix = true;
@@ -72,6 +74,7 @@ int main(int argc, char** argv) {
       continue;
     }
     if (a == "--daemon") daemons.push_back(argv[i + 1]);
+    else if (a == "--interactive-ms") interactive_ms = std::atof(argv[i + 1]);
     if (a == "--clients") clients = std::max(1, std::atoi(argv[i + 1]));
     else if (a == "--minutes") minutes = std::atof(argv[i + 1]);
     else if (a == "--size") size = std::max(16, std::atoi(argv[i + 1]));
@@ -82,7 +85,7 @@ int main(int argc, char** argv) {
   if (mix) {
     if (daemons.empty()) daemons.push_back("");
     std::vector<soak::MixResult> results;
-    for (auto& path : daemons) results.push_back(soak::run_mix(path, minutes));
+    for (auto& path : daemons) results.push_back(soak::run_mix(path, minutes, interactive_ms));
     soak::print_mix(results);
     bool clean = true;
     for (auto& r : results) clean = clean && r.lost == 0;

@@ -87,14 +87,7 @@ std::vector<float> LadderRun::values(const RenderResult& r) const {
 }
 
 void LadderRun::trace() {
-  auto t = Clock::now();
-  try {
-    for (auto& trace : traces_) stagings_.push_back(trace());
-  } catch (...) {
-    trace_error_ = std::current_exception();
-  }
-  traces_.clear();
-  reference_work_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  host_.trace();
   phase_ = Phase::traced;
 }
 
@@ -120,9 +113,9 @@ void LadderRun::step(Renderer& renderer, const GpuScene& gpu, const LadderProgre
   if (phase_ == Phase::reference) {
     // The reference's G-buffer, and what its CPU rays will trace: on a worker when it has any.
     auto t = Clock::now();
-    traces_ = renderer.host_traces(gpu, f_);
+    host_.traces = renderer.host_traces(gpu, f_);
     reference_work_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - t).count();
-    if (!traces_.empty()) {
+    if (host_.pending()) {
       phase_ = Phase::tracing;
       return;
     }
@@ -130,11 +123,10 @@ void LadderRun::step(Renderer& renderer, const GpuScene& gpu, const LadderProgre
   }
   if (phase_ == Phase::tracing) trace();  // a caller without a worker
   if (phase_ == Phase::traced) {
-    if (trace_error_) std::rethrow_exception(std::exchange(trace_error_, nullptr));
     auto t = Clock::now();
-    for (auto& stage : stagings_) stage();
-    stagings_.clear();
-    reference_work_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+    host_.stage();
+    reference_work_ms_ += host_.trace_ms + std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+    host_.trace_ms = 0;
     return reference_frame(renderer, gpu, progress, Renderer::HostStages::staged);
   }
   if (phase_ != Phase::rungs) return;

@@ -39,9 +39,7 @@ class LadderRun {
   LadderResult out_;
   bool reference_is_model_ = false;
   enum class Phase { reference, tracing, traced, rungs, done } phase_ = Phase::reference;
-  std::vector<effects::HostTrace> traces_;
-  std::vector<effects::HostStaging> stagings_;
-  std::exception_ptr trace_error_;
+  HostStageRun host_;
   double reference_work_ms_ = 0;  // the reference's slices, not the waits between them
   std::vector<float> truth_;
   std::vector<bool> mask_;

@@ -496,6 +496,23 @@ void Renderer::run_host_stages(const GpuScene& gpu, const FrameSettings& params)
   }
 }
 
+void HostStageRun::trace() {
+  auto t = Clock::now();
+  try {
+    for (auto& trace : traces) stagings.push_back(trace());
+  } catch (...) {
+    error = std::current_exception();
+  }
+  traces.clear();
+  trace_ms += ms_since(t);
+}
+
+void HostStageRun::stage() {
+  if (error) std::rethrow_exception(std::exchange(error, nullptr));
+  for (auto& s : stagings) s();
+  stagings.clear();
+}
+
 std::vector<effects::HostTrace> Renderer::host_traces(const GpuScene& gpu, const FrameSettings& requested) {
   effects::validate(effects_, requested);
   const FrameSettings params = apply_budget(gpu, requested);

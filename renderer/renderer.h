@@ -1,5 +1,6 @@
 #pragma once
 #include <chrono>
+#include <exception>
 #include <functional>
 #include <map>
 #include <memory>
@@ -71,6 +72,19 @@ struct Refinement {
   std::vector<OutputLayer> centre;        // the outputs other than colour, read at sample 0 (the pixel centre)
   std::vector<PassTiming> passes;         // summed over the samples so far
   double wall_ms = 0.0;
+};
+
+// A frame's host stages traced away from the render thread (LadderRun, RenderSlices): the traces
+// Renderer::host_traces answered; trace() on any thread keeps what they throw; stage() on the
+// render thread rethrows it, or stages their results for the frame's upload passes.
+struct HostStageRun {
+  std::vector<effects::HostTrace> traces;
+  std::vector<effects::HostStaging> stagings;
+  std::exception_ptr error;
+  double trace_ms = 0;  // the trace's time
+  bool pending() const { return !traces.empty(); }
+  void trace();
+  void stage();
 };
 
 class Renderer {

@@ -318,17 +318,6 @@ std::optional<RenderReply> RenderService::render_slice(Renderer& renderer, Rende
   }
 }
 
-void RenderSlices::trace() {
-  auto t = Clock::now();
-  try {
-    for (auto& trace : traces_) stagings_.push_back(trace());
-  } catch (...) {
-    error_ = std::current_exception();
-  }
-  traces_.clear();
-  work_ms_ += ms_since(t);
-}
-
 std::optional<RenderReply> RenderService::render_frame(Renderer& renderer, RenderSlices& job, const SceneBody& body,
                                                        const protocol::RenderParams& params, const Principal& who) {
   RenderReply& reply = job.reply_;
@@ -347,11 +336,10 @@ std::optional<RenderReply> RenderService::render_frame(Renderer& renderer, Rende
   };
   if (job.started_ && job.sampled_) return sample(job.uploaded_ ? *job.uploaded_ : gpu_scene_for(renderer, params, who));
   if (job.started_) {  // the second slice: the CPU's rays are traced; the frame with them
-    if (job.error_) std::rethrow_exception(std::exchange(job.error_, nullptr));
     auto t = Clock::now();
     const GpuScene& gpu = job.uploaded_ ? *job.uploaded_ : gpu_scene_for(renderer, params, who);
-    for (auto& stage : job.stagings_) stage();
-    job.stagings_.clear();
+    job.host_.stage();
+    job.work_ms_ += std::exchange(job.host_.trace_ms, 0.0);
     RenderResult r = renderer.render(gpu, settings, Renderer::HostStages::staged);
     reply.render_ms = job.work_ms_ + ms_since(t);
     answer_frame(reply, std::move(r), params);
@@ -390,8 +378,8 @@ std::optional<RenderReply> RenderService::render_frame(Renderer& renderer, Rende
     return std::move(reply);
   }
   // A reference's G-buffer, read back here; its rays are traced before the next slice.
-  job.traces_ = renderer.host_traces(*gpu, settings);
-  if (!job.traces_.empty()) {
+  job.host_.traces = renderer.host_traces(*gpu, settings);
+  if (job.host_.pending()) {
     job.work_ms_ = ms_since(t);
     return std::nullopt;
   }

@@ -70,14 +70,14 @@ PickResult pick(const PickTarget& target, const protocol::RenderParams& params, 
 class RenderSlices {
  public:
   // The next slice is trace(), not render_slice().
-  bool tracing() const { return !traces_.empty(); }
+  bool tracing() const { return host_.pending(); }
   // What the render queue runs before the next slice: the trace, on its CPU worker; or nothing.
   static std::function<void()> beside(const std::shared_ptr<RenderSlices>& job) {
     if (!job->tracing()) return nullptr;
     return [job] { job->trace(); };
   }
   // The rays; what they throw, the next render_slice() rethrows.
-  void trace();
+  void trace() { host_.trace(); }
 
  private:
   friend class RenderService;
@@ -85,9 +85,7 @@ class RenderSlices {
   std::unique_ptr<scene::Scene> scene_;  // decoded from the body, held until the frame is rendered
   std::unique_ptr<GpuScene> uploaded_;
   RenderReply reply_;
-  std::vector<effects::HostTrace> traces_;
-  std::vector<effects::HostStaging> stagings_;
-  std::exception_ptr error_;
+  HostStageRun host_;
   std::optional<Renderer::Sampled> sampled_;  // a frame of several samples: one a slice
   double work_ms_ = 0;  // the slices' and the trace's, not the waits between them
 };

@@ -319,22 +319,41 @@ TEST(RenderQueue, BatchIsNotStarvedByInteractiveWork) {
               interactive_done.load());
 }
 
+namespace {
+// What jobs note, in the order they ran (any thread).
+struct RunOrder {
+  std::mutex mu;
+  std::vector<std::string> names;
+  void note(std::string name) {
+    std::lock_guard lock(mu);
+    names.push_back(std::move(name));
+  }
+  std::string text() {
+    std::lock_guard lock(mu);
+    std::string t;
+    for (auto& n : names) t += n + " ";
+    return t;
+  }
+  ptrdiff_t at(const std::string& name) {
+    std::lock_guard lock(mu);
+    return std::find(names.begin(), names.end(), name) - names.begin();
+  }
+};
+vk::ContextOptions validated() {
+  vk::ContextOptions o;
+  o.validation = true;
+  return o;
+}
+}  // namespace
+
 // Aging never lets lower-class work take two turns while interactive clients wait: after an aged
 // job, every client waiting in the interactive class goes once.
 TEST(RenderQueue, AnAgedJobIsFollowedByEveryInteractiveClientWaiting) {
-  vk::ContextOptions o;
-  o.validation = true;
-  server::RenderQueue q(o, 32);
+  server::RenderQueue q(validated(), 32);
   q.wait_ready();
   using server::JobClass;
-  std::mutex mu;
-  std::vector<std::string> order;
-  auto job = [&](std::string name) {
-    return [&, name](Renderer&) {
-      std::lock_guard lock(mu);
-      order.push_back(name);
-    };
-  };
+  RunOrder order;
+  auto job = [&](std::string name) { return [&, name](Renderer&) { order.note(name); }; };
   std::atomic<bool> hold{true};
   ASSERT_TRUE(q.try_push([&](Renderer&) { while (hold) std::this_thread::sleep_for(std::chrono::milliseconds(5)); }, nullptr,
                          {JobClass::interactive, "t", 99}));
@@ -344,28 +363,19 @@ TEST(RenderQueue, AnAgedJobIsFollowedByEveryInteractiveClientWaiting) {
   for (int i = 1; i <= 3; ++i) ASSERT_TRUE(q.try_push(job("i" + std::to_string(i)), nullptr, {JobClass::interactive, "t", uint64_t(i)}));
   hold = false;
   q.stop();
-  std::string seen;
-  for (auto& s : order) seen += s + " ";
-  ASSERT_EQ(order.size(), 6u) << seen;
   // An aged job first (it was queued first), then the three interactive clients, then the next.
-  EXPECT_EQ(seen, "b0 i1 i2 i3 b1 b2 ") << "between two aged turns every waiting interactive client has one";
+  EXPECT_EQ(order.text(), "b0 i1 i2 i3 b1 b2 ") << "between two aged turns every waiting interactive client has one";
 }
 
 // RenderQueue::again: a long job is a sequence of slices with other jobs between them, its bytes
 // admitted throughout; work handed beside runs on the CPU worker (another thread, at nice
 // kWorkerNice) while the render thread takes other jobs; stop() waits for the job to come back.
 TEST(RenderQueue, ASlicedJobLetsOthersRunBetweenItsSlices) {
-  vk::ContextOptions o;
-  o.validation = true;
-  server::RenderQueue q(o, 32);
+  server::RenderQueue q(validated(), 32);
   q.wait_ready();
   using server::JobClass;
-  std::mutex mu;
-  std::vector<std::string> order;
-  auto note = [&](std::string what) {
-    std::lock_guard lock(mu);
-    order.push_back(std::move(what));
-  };
+  RunOrder order;
+  auto note = [&](std::string what) { order.note(std::move(what)); };
   std::atomic<int> slices{0};
   std::atomic<bool> beside_other_thread{false}, beside_niced{false};
   std::atomic<uint64_t> admitted_beside{0};
@@ -401,9 +411,8 @@ TEST(RenderQueue, ASlicedJobLetsOthersRunBetweenItsSlices) {
   EXPECT_TRUE(beside_niced);
   EXPECT_EQ(admitted_beside.load(), 1000u) << "a sliced job's bytes stay admitted between its slices";
   EXPECT_EQ(q.admitted_bytes(), 0u);
-  std::string seen;
-  for (auto& s : order) seen += s + "; ";
-  auto at = [&](const std::string& s) { return std::find(order.begin(), order.end(), s) - order.begin(); };
+  std::string seen = order.text();
+  auto at = [&](const std::string& s) { return order.at(s); };
   // Interactive work came between the slices, and while the worker had the job.
   EXPECT_LT(at("interactive 0"), at("slice 3")) << seen;
   EXPECT_LT(at("interactive 2"), at("slice 4")) << seen;
