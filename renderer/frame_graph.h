@@ -200,7 +200,8 @@ class ImageAllocator {
 
 struct PassTiming {
   std::string name;
-  double gpu_ms = 0.0;
+  double gpu_ms = 0.0;  // cpu: the stage's wall time instead
+  bool cpu = false;     // a CPU stage of the frame (a reference's rays, "ao.reference.rays"), not a GPU pass
 };
 
 class FrameGraph {

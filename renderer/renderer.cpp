@@ -558,7 +558,17 @@ std::vector<effects::HostTrace> Renderer::prepare_host_stages(const GpuScene& gp
   effects::HostFrame hf{gpu, params, gb.width, gb.height, gb.layers.at(0).data, gb.layers.at(1).data, gb.layers.at(2).data};
   std::vector<effects::HostTrace> traces;
   for (auto& [effect, rung] : chosen)
-    if (auto t = effect->host(hf, *rung)) traces.push_back(std::move(t));
+    if (auto t = effect->host(hf, *rung)) {
+      // Timed where it runs (any thread); the time is kept when it is staged, on the render thread.
+      traces.push_back([this, t = std::move(t), name = effect->host_pass() + ".rays"]() -> effects::HostStaging {
+        auto t0 = Clock::now();
+        effects::HostStaging staging = t();
+        return [this, staging = std::move(staging), name, ms = ms_since(t0)] {
+          staging();
+          host_timings_.push_back({name, ms, true});
+        };
+      });
+    }
   return traces;
 }
 
@@ -657,6 +667,10 @@ void Renderer::idle(uint64_t keep_bytes) {
 }
 
 RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requested, HostStages host) {
+  // The CPU stages staged for this frame are its passes too (Server-Timing marks them cpu): those
+  // the caller staged just before (HostStages::staged), or those run here. Taken first: a budget's
+  // calibration frame renders too.
+  std::vector<PassTiming> cpu = std::exchange(host_timings_, {});
   effects::validate(effects_, requested);
   FrameSettings params = apply_budget(gpu, requested);
   // Several renders of the whole frame (aa) go through a refinement of the request's own, started
@@ -666,11 +680,24 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requeste
   // Dynamic resolution is for one render of the frame: sums of samples and a CPU reference's
   // image are full-size.
   if (params.render_scale < 1.0f && (samples > 1 || has_host_stages(params))) params.render_scale = 1.0f;
-  if (host == HostStages::run) run_host_stages(gpu, params);
+  if (host == HostStages::run) {
+    cpu.clear();  // nothing is staged before a render that runs its own
+    try {
+      run_host_stages(gpu, params);
+    } catch (...) {
+      host_timings_.clear();
+      throw;
+    }
+    cpu = std::exchange(host_timings_, {});
+  }
+  auto with_host_timings = [&cpu](RenderResult r) {
+    r.passes.insert(r.passes.begin(), cpu.begin(), cpu.end());
+    return r;
+  };
   if (samples <= 1) {
     RenderResult r = render_sample(gpu, params, {});
     if (params.render_scale >= 1.0f) record_costs(gpu, r);  // costs are by the full size's pixels
-    return r;
+    return with_host_timings(std::move(r));
   }
   Refinement acc;
   acc.history = "@request";  // a stream session's are "@session-N"
@@ -682,7 +709,7 @@ RenderResult Renderer::render(const GpuScene& gpu, const FrameSettings& requeste
   } drop{*this, acc};
   std::optional<RenderResult> r;
   for (uint32_t k = 0; k < samples; ++k) r = add_sample(gpu, acc, samples, *sampler);
-  return std::move(*r);
+  return with_host_timings(std::move(*r));
 }
 
 std::optional<Renderer::Sampled> Renderer::begin_sampled(const GpuScene& gpu, const FrameSettings& requested,

@@ -187,6 +187,9 @@ class Renderer {
   // Host stages (CPU references) of the rungs this frame runs: the G-buffer read back, then the
   // effects compute what their passes will upload.
   std::vector<effects::HostTrace> prepare_host_stages(const GpuScene& gpu, const FrameSettings& params);
+  // The host stages staged for the frame about to render (on this thread, in the same slice):
+  // their rays' wall time, appended to its passes as CPU stages.
+  std::vector<PassTiming> host_timings_;
   bool has_host_stages(const FrameSettings& params) const;  // a chosen rung traces on the CPU
   void run_host_stages(const GpuScene& gpu, const FrameSettings& params);
   // budget_ms: the settings with each effect's rung chosen by measured cost (costs_), measuring

@@ -83,7 +83,8 @@ void Metrics::slice(const char* job_class, double ms) {
 void Metrics::render(const RenderReply& reply, const char* via) {
   impl_->frames.Add({{"via", via}}).Increment();
   impl_->queue_seconds.Add({{"via", via}}, seconds_buckets()).Observe(reply.queue_ms / 1000.0);
-  for (auto& p : reply.passes) impl_->pass_seconds.Add({{"pass", p.name}}, seconds_buckets()).Observe(p.gpu_ms / 1000.0);
+  for (auto& p : reply.passes)
+    if (!p.cpu) impl_->pass_seconds.Add({{"pass", p.name}}, seconds_buckets()).Observe(p.gpu_ms / 1000.0);
   if (reply.effects.empty()) impl_->render_seconds.Add({{"effect", "none"}, {"rung", "none"}, {"via", via}}, seconds_buckets()).Observe(reply.render_ms / 1000.0);
   for (auto& [effect, rung] : reply.effects)
     impl_->render_seconds.Add({{"effect", effect}, {"rung", rung}, {"via", via}}, seconds_buckets()).Observe(reply.render_ms / 1000.0);

@@ -778,7 +778,7 @@ class Session : public std::enable_shared_from_this<Session> {
     res.set(http::field::content_type, reply.content_type);
     std::ostringstream timing;
     for (size_t i = 0; i < reply.passes.size(); ++i)
-      timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms;
+      timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms << (reply.passes[i].cpu ? ";desc=\"cpu\"" : "");
     if (reply.samples > 1) timing << ", samples;desc=\"" << reply.samples << "\"";  // the durations sum over them
     if (!reply.passes.empty()) {  // a frame (explain renders none): its passes, and its wait before the GPU
       timing << ", queue;dur=" << reply.queue_ms;

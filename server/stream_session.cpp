@@ -48,7 +48,10 @@ json error_message(std::optional<int64_t> seq, int status, const std::string& de
 // A frame's header: what the binary message after it holds and what it cost.
 json frame_header(int64_t seq, const protocol::RenderParams& params, const RenderReply& reply) {
   json passes = json::array();
-  for (auto& p : reply.passes) passes.push_back({{"name", p.name}, {"ms", p.gpu_ms}});
+  for (auto& p : reply.passes) {
+    passes.push_back({{"name", p.name}, {"ms", p.gpu_ms}});
+    if (p.cpu) passes.back()["cpu"] = true;  // wall time of a CPU stage
+  }
   return {{"type", "frame"},          {"seq", seq},
           {"width", params.width},    {"height", params.height},
           {"format", protocol::to_string(params.format)},

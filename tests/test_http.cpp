@@ -327,6 +327,25 @@ TEST(Http, SamplesAreAccumulatedAndReported) {
   EXPECT_EQ(get("/v1/render?width=4096&height=4096&samples=256").status, 413);
 }
 
+// A CPU reference's rays are in Server-Timing with their wall time, marked cpu (the upload pass
+// alone is a few microseconds of GPU), and within the render stage's time.
+TEST(Http, CpuStagesAreTimedInServerTiming) {
+  auto r = get("/v1/render?width=48&height=32&quality=off&effects=ao:reference&ao_rays=64");
+  ASSERT_EQ(r.status, 200) << r.body;
+  std::string timing = r.header("server-timing");
+  auto at = timing.find("ao.reference.rays;dur=");
+  ASSERT_NE(at, std::string::npos) << timing;
+  double rays_ms = std::stod(timing.substr(at + 22));
+  EXPECT_NE(timing.find(";desc=\"cpu\"", at), std::string::npos) << timing;
+  EXPECT_GT(rays_ms, 0.0) << timing;
+  std::string stages = r.header("x-showroom-stages");
+  double render_ms = std::stod(stages.substr(stages.find("render;dur=") + 11));
+  EXPECT_LE(rays_ms, render_ms) << timing << " / " << stages;
+  std::printf("ao:reference at 48x32, 64 rays: rays %.2f ms of a %.2f ms render\n", rays_ms, render_ms);
+  // A frame without a CPU stage lists none.
+  EXPECT_EQ(get("/v1/render?width=48&height=32&quality=off").header("server-timing").find("desc=\"cpu\""), std::string::npos);
+}
+
 // Effects over HTTP: what ran is in X-Showroom-Effects and Server-Timing; quality and effects=
 // pick rungs; an unknown effect or rung is a 400 that lists the valid ones.
 TEST(Http, EffectsAreAskedForAndReported) {

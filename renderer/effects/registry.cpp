@@ -59,6 +59,7 @@ double effect_gpu_ms(const std::vector<PassTiming>& passes, const EffectInfo& in
   double ms = 0;
   bool any = false;
   for (auto& p : passes) {
+    if (p.cpu) continue;  // GPU time only
     if (p.name.size() > effect.size() && p.name.compare(0, effect.size(), effect) == 0 && p.name[effect.size()] == '.')
       ms += p.gpu_ms, any = true;
     else if (std::find(info.measured_passes.begin(), info.measured_passes.end(), p.name) != info.measured_passes.end() ||
