@@ -182,11 +182,14 @@ void RenderQueue::run(vk::ContextOptions options) {
       std::fprintf(stderr, "showroomd: render job escaped with: %s\n", e.what());
     }
     const JobClass entry_class = entry.tag.cls;
+    const double ran_ms = slice_ms();
     {
       std::lock_guard lock(mu_);
       double& mean = mean_slice_ms_[size_t(entry_class)];
-      mean = mean > 0 ? 0.8 * mean + 0.2 * slice_ms() : slice_ms();
+      mean = mean > 0 ? 0.8 * mean + 0.2 * ran_ms : ran_ms;
     }
+    validation_messages_ = renderer->context().validation_messages();
+    nonfinite_values_ = renderer->nonfinite_values();
     if (running_again_) {  // a slice of it ran: queued again, its bytes still admitted
       if (entry.tag.since == std::chrono::steady_clock::time_point{}) entry.tag.since = entry.queued;  // it ages as one job
       std::unique_lock lock(mu_);
@@ -204,7 +207,7 @@ void RenderQueue::run(vk::ContextOptions options) {
       }
       running_bytes_ = 0;
       running_handed_ = true;
-      if (after_job) after_job(entry_class, slice_ms());
+      if (after_job) after_job(entry_class, ran_ms);
       continue;
     }
     {
@@ -218,9 +221,7 @@ void RenderQueue::run(vk::ContextOptions options) {
     }
     running_bytes_ = 0;  // a then() outside a job (after_job, on_shutdown) carries nothing
     running_handed_ = true;
-    validation_messages_ = renderer->context().validation_messages();
-    nonfinite_values_ = renderer->nonfinite_values();
-    if (after_job) after_job(entry_class, slice_ms());
+    if (after_job) after_job(entry_class, ran_ms);
   }
   if (on_shutdown) on_shutdown();
   validation_messages_ = renderer->context().validation_messages();
