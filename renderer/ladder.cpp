@@ -74,6 +74,12 @@ LadderRun::LadderRun(const Renderer& renderer, const FrameSettings& base, const 
   total_ = info.rungs.size() + reference_is_model_;  // every rung, the reference among them
 }
 
+void LadderRun::skip_reference() {
+  // The reference is measured as a rung only when it is one of the effect's models.
+  const auto& rungs = info_->rungs;
+  while (rung_ < rungs.size() && rungs[rung_].name == info_->reference && !reference_is_model_) ++rung_;
+}
+
 LadderRun::Next LadderRun::next() const {
   switch (phase_) {
     case Phase::tracing: return Next::trace;
@@ -94,7 +100,7 @@ void LadderRun::trace() {
 void LadderRun::reference_frame(Renderer& renderer, const GpuScene& gpu, const LadderProgress& progress, Renderer::HostStages host) {
   auto t = Clock::now();
   RenderResult ref = renderer.render(gpu, f_, host);
-  reference_work_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  reference_work_ms_ += ms_since(t);
   out_.reference_ms = reference_work_ms_;
   if (progress) progress({info_->reference, nullptr, ++done_, total_, since_start()});
   truth_ = values(ref);
@@ -114,7 +120,7 @@ void LadderRun::step(Renderer& renderer, const GpuScene& gpu, const LadderProgre
     // The reference's G-buffer, and what its CPU rays will trace: on a worker when it has any.
     auto t = Clock::now();
     host_.traces = renderer.host_traces(gpu, f_);
-    reference_work_ms_ += std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+    reference_work_ms_ += ms_since(t);
     if (host_.pending()) {
       phase_ = Phase::tracing;
       return;
@@ -125,12 +131,12 @@ void LadderRun::step(Renderer& renderer, const GpuScene& gpu, const LadderProgre
   if (phase_ == Phase::traced) {
     auto t = Clock::now();
     host_.stage();
-    reference_work_ms_ += host_.trace_ms + std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+    reference_work_ms_ += host_.trace_ms + ms_since(t);
     host_.trace_ms = 0;
     return reference_frame(renderer, gpu, progress, Renderer::HostStages::staged);
   }
   if (phase_ != Phase::rungs) return;
-  while (rung_ < info.rungs.size() && info.rungs[rung_].name == info.reference && !reference_is_model_) ++rung_;
+  skip_reference();
   if (rung_ == info.rungs.size()) {
     phase_ = Phase::done;
     return;
@@ -152,7 +158,7 @@ void LadderRun::step(Renderer& renderer, const GpuScene& gpu, const LadderProgre
   frame_ = 0;
   ++rung_;
   if (progress) progress({rung.name, &out_.rungs.back(), ++done_, total_, since_start()});
-  while (rung_ < info.rungs.size() && info.rungs[rung_].name == info.reference && !reference_is_model_) ++rung_;
+  skip_reference();
   if (rung_ == info.rungs.size()) phase_ = Phase::done;
 }
 

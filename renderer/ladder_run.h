@@ -8,6 +8,7 @@
 #include <exception>
 #include <vector>
 
+#include "core/clock.h"
 #include "core/ladder.h"
 #include "renderer.h"
 
@@ -29,8 +30,8 @@ class LadderRun {
   const std::string& effect() const { return out_.effect; }
 
  private:
-  using Clock = std::chrono::steady_clock;
-  double since_start() const { return std::chrono::duration<double, std::milli>(Clock::now() - start_).count(); }
+  double since_start() const { return ms_since(start_); }
+  void skip_reference();  // past the reference rung when it is not measured as one
   void reference_frame(Renderer& renderer, const GpuScene& gpu, const LadderProgress& progress, Renderer::HostStages host);
   std::vector<float> values(const RenderResult& r) const;
   const effects::EffectInfo* info_;

@@ -1,3 +1,4 @@
+#include "core/clock.h"
 #include "renderer.h"
 
 #include "core/cancel.h"
@@ -24,8 +25,6 @@
 
 namespace showroom {
 
-using Clock = std::chrono::steady_clock;
-static double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 uint64_t estimate_frame_bytes(const FrameSettings& params) {
   // Every image the graph can declare, in bytes per pixel: G-buffer depth, albedo, normal,

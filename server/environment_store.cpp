@@ -1,3 +1,4 @@
+#include "core/clock.h"
 #include "environment_store.h"
 
 #include <chrono>
@@ -9,8 +10,6 @@
 namespace showroom::server {
 
 namespace {
-using Clock = std::chrono::steady_clock;
-double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 protocol::Problem no_such_environment(const std::string& id) {
   return protocol::Problem(404, "not-found", "No such environment",

@@ -1,3 +1,4 @@
+#include "core/clock.h"
 #include "render_service.h"
 
 #include <chrono>
@@ -12,8 +13,6 @@
 
 namespace showroom::server {
 
-using Clock = std::chrono::steady_clock;
-static double ms_since(Clock::time_point t) { return std::chrono::duration<double, std::milli>(Clock::now() - t).count(); }
 
 namespace {
 std::string media_type(const std::string& content_type) {
@@ -250,23 +249,9 @@ uint64_t check_ladder(const nlohmann::json& catalog, const protocol::RenderParam
   return bytes;
 }
 
-LadderResult RenderService::ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect,
-                                  uint32_t frames, const Principal& who, const LadderProgress& progress) {
-  // The limits of a render, as the caller checked them before queueing (the catalog is the renderer's).
-  check_ladder(renderer.effects_catalog(), params, effect, frames, limits_);
-  environments_.check_visible(params.environment.id, who);
-  const GpuScene& gpu = gpu_scene_for(renderer, params, who);
-  // Seconds of work on the render thread: each step goes to the log as it is measured.
-  auto log = [&](const LadderStep& s) {
-    std::fprintf(stderr, "showroomd: ladder %s %ux%u: %zu/%zu %s measured (%.1f s)\n", effect.c_str(), unsigned(params.width),
-                 unsigned(params.height), s.done, s.total, s.name.c_str(), s.elapsed_ms / 1000);
-    if (progress) progress(s);
-  };
-  return as_problems([&] { return renderer.ladder(gpu, params.frame_settings(), effect, frames, log); });
-}
-
 std::shared_ptr<LadderRun> RenderService::begin_ladder(Renderer& renderer, const protocol::RenderParams& params,
                                                       const std::string& effect, uint32_t frames, const Principal& who) {
+  // The limits of a render, as the caller checked them before queueing (the catalog is the renderer's).
   check_ladder(renderer.effects_catalog(), params, effect, frames, limits_);
   environments_.check_visible(params.environment.id, who);
   return as_problems([&] { return std::make_shared<LadderRun>(renderer, params.frame_settings(), effect, frames); });
@@ -296,15 +281,6 @@ std::optional<RenderReply> RenderService::refine(Renderer& renderer, const proto
     answer_frame(reply, std::move(*r), params);
     return reply;
   });
-}
-
-RenderReply RenderService::render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params,
-                                  const Principal& who) {
-  RenderSlices job;
-  for (;;) {
-    if (job.tracing()) job.trace();
-    if (auto reply = render_slice(renderer, job, body, params, who)) return std::move(*reply);
-  }
 }
 
 std::optional<RenderReply> RenderService::render_slice(Renderer& renderer, RenderSlices& job, const SceneBody& body,

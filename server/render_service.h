@@ -99,10 +99,9 @@ class RenderService {
   RenderService(protocol::Limits limits, SceneStore::Options store, EnvironmentStore::Options environments = {},
                 const std::string& scene_dir = "");
   ~RenderService() { store_.clear(); }
+  // A render a slice at a time (RenderSlices): the reply once the frame is rendered; none while
+  // `job` has more (after job.trace() when it traces next). Call again with the same arguments.
   // `who` must see the stored scene params.scene names (the default scene: everyone).
-  RenderReply render(Renderer& renderer, const SceneBody& body, const protocol::RenderParams& params, const Principal& who);
-  // The same render a slice at a time (RenderSlices): the reply once the frame is rendered; none
-  // when `job` traces next. Call again with the same arguments after job.trace().
   std::optional<RenderReply> render_slice(Renderer& renderer, RenderSlices& job, const SceneBody& body,
                                           const protocol::RenderParams& params, const Principal& who);
   // One sample more of a resting stream view into `acc` (Renderer::refine): the encoded frame of
@@ -113,12 +112,9 @@ class RenderService {
   // The pick target of params' scene and variant: its BVH is built once per resident scene and
   // variant (GpuScene::shared_ray_scene), here on the render thread.
   PickTarget pick_target(Renderer& renderer, const protocol::RenderParams& params, const Principal& who);
-  // The ladder of `effect` on a stored scene (params.scene, or the default) at params' view and size;
-  // `progress` hears each step as it is measured (the log does too).
-  LadderResult ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect, uint32_t frames,
-                      const Principal& who, const LadderProgress& progress = {});
-  // The same ladder in slices (LadderRun), for a job that the render queue runs again between
-  // them: begin_ladder checks it as ladder() does; ladder_step runs its next render slice (the
+  // The ladder of `effect` on a stored scene (params.scene, or the default) at params' view and
+  // size, in slices (LadderRun), for a job that the render queue runs again between them:
+  // begin_ladder checks it with the limits of a render; ladder_step runs its next render slice (the
   // stored scene looked up again: it may have been evicted and uploaded anew, or removed: a 404).
   std::shared_ptr<LadderRun> begin_ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect,
                                           uint32_t frames, const Principal& who);

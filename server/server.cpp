@@ -648,9 +648,7 @@ class Session : public std::enable_shared_from_this<Session> {
     if (why == RenderQueue::Admit::tenant_full) {
       JobTag t = tag(cls);
       Response res = problem_response(
-          Problem(429, "too-many-queued", "Too many jobs queued",
-                  "this tenant has " + std::to_string(server_.queue->tenant_limit()) + " " + to_string(cls) +
-                      " jobs waiting in the render queue already (--tenant-max-queued); retry when one has run"),
+          Problem(429, "too-many-queued", "Too many jobs queued", too_many_queued(*server_.queue, cls) + "; retry when one has run"),
           version, keep_);
       res.set(http::field::retry_after, std::to_string(server_.queue->retry_after_s(t)));
       return res;

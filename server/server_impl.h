@@ -122,6 +122,12 @@ void start_stream_session(beast::tcp_stream stream, Request req, Server::Impl& s
 // for as long as it is open. Its refinement's sums are reserved when it starts refining.
 uint64_t stream_frame_bytes(const protocol::RenderParams& params);
 
+// Why a job was refused with Admit::tenant_full (a 429, or a stream's error message).
+inline std::string too_many_queued(const RenderQueue& queue, JobClass cls) {
+  return "this tenant has " + std::to_string(queue.tenant_limit()) + " " + to_string(cls) +
+         " jobs waiting in the render queue already (--tenant-max-queued)";
+}
+
 // After a slice of a ladder, in its job on the render thread: false when the ladder is done; else
 // the job is queued again for the next slice (its reference's CPU rays first, on the queue's
 // CPU worker), and the job returns without answering.

@@ -581,8 +581,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         bytes, job_cancel(), tag(JobClass::batch));
     if (admitted == RenderQueue::Admit::tenant_full) {
       error(lk.seq, 429,
-            "this tenant has " + std::to_string(server_.queue->tenant_limit()) +
-                " batch jobs waiting in the render queue already (--tenant-max-queued); ask again in about " +
+            too_many_queued(*server_.queue, JobClass::batch) + "; ask again in about " +
                 std::to_string(server_.queue->retry_after_s(tag(JobClass::batch))) + " s");
       return maybe_render();
     }

@@ -55,6 +55,31 @@ void expect_still_serving(uint16_t port = 0) {
 std::string raw_exchange(const std::string& bytes, uint16_t port = 0) {
   return test::raw_exchange(port ? port : daemon_().port(), bytes);
 }
+
+// What jobs note, in the order they ran (any thread).
+struct RunOrder {
+  std::mutex mu;
+  std::vector<std::string> names;
+  void note(std::string name) {
+    std::lock_guard lock(mu);
+    names.push_back(std::move(name));
+  }
+  std::string text() {
+    std::lock_guard lock(mu);
+    std::string t;
+    for (auto& n : names) t += n + " ";
+    return t;
+  }
+  ptrdiff_t at(const std::string& name) {
+    std::lock_guard lock(mu);
+    return std::find(names.begin(), names.end(), name) - names.begin();
+  }
+};
+vk::ContextOptions validated() {
+  vk::ContextOptions o;
+  o.validation = true;
+  return o;
+}
 }  // namespace
 
 // One GET killed the process: the detail echoed an invalid UTF-8 byte and dump() threw on an
@@ -184,9 +209,7 @@ TEST(Reliability, PerRequestLimitIsAFlag) {
 // The render queue counts the bytes of the jobs it admitted: with one job of 5 MB running, a
 // second of 5 MB passes an 8 MB limit and is refused; a job alone is always admitted.
 TEST(RenderQueue, AdmittedBytesAreBounded) {
-  vk::ContextOptions o;
-  o.validation = true;
-  server::RenderQueue q(o, 8);
+  server::RenderQueue q(validated(), 8);
   q.set_memory_limit(8 << 20);
   q.wait_ready();
   std::promise<void> release;
@@ -201,7 +224,7 @@ TEST(RenderQueue, AdmittedBytesAreBounded) {
   release.set_value();
   q.stop();
   EXPECT_EQ(q.admitted_bytes(), 0u);
-  server::RenderQueue alone(o, 8);
+  server::RenderQueue alone(validated(), 8);
   alone.set_memory_limit(1 << 20);
   alone.wait_ready();
   EXPECT_EQ(alone.admit([](Renderer&) {}, 64 << 20), Admit::ok);
@@ -211,9 +234,7 @@ TEST(RenderQueue, AdmittedBytesAreBounded) {
 // job meanwhile; at most kFollowUpsInFlight follow-ups exist, past that the render thread waits;
 // a job's admitted bytes are held until its follow-up has run.
 TEST(RenderQueue, FollowUpsOverlapTheNextJobAndAreBounded) {
-  vk::ContextOptions o;
-  o.validation = true;
-  server::RenderQueue q(o, 16);
+  server::RenderQueue q(validated(), 16);
   q.wait_ready();
   ASSERT_EQ(server::RenderQueue::kFollowUpsInFlight, 2u);
   std::promise<void> release;
@@ -251,24 +272,16 @@ TEST(RenderQueue, FollowUpsOverlapTheNextJobAndAreBounded) {
 // The queue is not FIFO: the highest class first; within a class tenants take turns, then a
 // tenant's clients; then the oldest. Here one gate job holds the render thread while the rest queue.
 TEST(RenderQueue, ClassesThenTenantsThenClientsTakeTurns) {
-  vk::ContextOptions o;
-  o.validation = true;
-  server::RenderQueue q(o, 32);
+  server::RenderQueue q(validated(), 32);
   q.wait_ready();
   using server::JobClass;
   std::promise<void> release, started;
   std::shared_future<void> gate = release.get_future().share();
   ASSERT_TRUE(q.try_push([&, gate](Renderer&) { started.set_value(), gate.wait(); }));
   started.get_future().wait();
-  std::mutex mu;
-  std::vector<std::string> order;
+  RunOrder order;
   auto job = [&](std::string name, JobClass cls, std::string tenant, uint64_t client) {
-    ASSERT_TRUE(q.try_push(
-        [&, name](Renderer&) {
-          std::lock_guard lock(mu);
-          order.push_back(name);
-        },
-        nullptr, {cls, tenant, client}));
+    ASSERT_TRUE(q.try_push([&, name](Renderer&) { order.note(name); }, nullptr, {cls, tenant, client}));
   };
   job("A-batch", JobClass::batch, "A", 9);
   job("A-refine", JobClass::refine, "A", 8);
@@ -279,15 +292,13 @@ TEST(RenderQueue, ClassesThenTenantsThenClientsTakeTurns) {
   job("B", JobClass::interactive, "B", 1);
   release.set_value();
   q.stop();
-  EXPECT_EQ(order, (std::vector<std::string>{"A1-first", "B", "A2", "A1-second", "A1-third", "A-refine", "A-batch"}));
+  EXPECT_EQ(order.names, (std::vector<std::string>{"A1-first", "B", "A2", "A1-second", "A1-third", "A-refine", "A-batch"}));
 }
 
 // Aging: a batch job under a steady stream of interactive ones (each 100 ms, one always queued)
 // still runs, after about two age steps (kAgeStep, 2 s each), while the stream goes on.
 TEST(RenderQueue, BatchIsNotStarvedByInteractiveWork) {
-  vk::ContextOptions o;
-  o.validation = true;
-  server::RenderQueue q(o, 32);
+  server::RenderQueue q(validated(), 32);
   q.wait_ready();
   using server::JobClass;
   std::atomic<bool> feeding{true}, batch_ran{false};
@@ -318,33 +329,6 @@ TEST(RenderQueue, BatchIsNotStarvedByInteractiveWork) {
   std::printf("a batch job behind a steady interactive stream ran after %.2f s (%d interactive jobs ran)\n", batch_at - 0.3,
               interactive_done.load());
 }
-
-namespace {
-// What jobs note, in the order they ran (any thread).
-struct RunOrder {
-  std::mutex mu;
-  std::vector<std::string> names;
-  void note(std::string name) {
-    std::lock_guard lock(mu);
-    names.push_back(std::move(name));
-  }
-  std::string text() {
-    std::lock_guard lock(mu);
-    std::string t;
-    for (auto& n : names) t += n + " ";
-    return t;
-  }
-  ptrdiff_t at(const std::string& name) {
-    std::lock_guard lock(mu);
-    return std::find(names.begin(), names.end(), name) - names.begin();
-  }
-};
-vk::ContextOptions validated() {
-  vk::ContextOptions o;
-  o.validation = true;
-  return o;
-}
-}  // namespace
 
 // Aging never lets lower-class work take two turns while interactive clients wait: after an aged
 // job, every client waiting in the interactive class goes once.
