@@ -31,6 +31,10 @@ add_library(showroom_renderer STATIC
   environment/environment.cpp
   environment/dfg.cpp
   environment/gpu_environment.cpp
+  pathtrace/bsdf.cpp
+  pathtrace/lights.cpp
+  pathtrace/path_scene.cpp
+  pathtrace/path_tracer.cpp
   output_decoder.cpp
   picker.cpp
   ladder.cpp

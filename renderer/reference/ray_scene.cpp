@@ -23,7 +23,7 @@ struct RayScene::Impl {
   }
 };
 
-RayScene::RayScene(const scene::Scene& s, int variant) : impl_(std::make_unique<Impl>()) {
+RayScene::RayScene(const scene::Scene& s, int variant, bool with_blend) : impl_(std::make_unique<Impl>()) {
   auto t0 = std::chrono::steady_clock::now();
   impl_->device = rtcNewDevice(nullptr);
   if (!impl_->device) throw std::runtime_error("Embree: cannot create a device (error " + std::to_string(rtcGetDeviceError(nullptr)) + ")");
@@ -38,7 +38,7 @@ RayScene::RayScene(const scene::Scene& s, int variant) : impl_(std::make_unique<
       const auto& d = s.draws[k];
       uint32_t m = s.material_of(d, variant);
       bool blend = m < s.materials.size() && s.materials[m].alpha_mode == scene::AlphaMode::blend;
-      if (blend) continue;
+      if (blend && !with_blend) continue;
       tri.insert(tri.end(), s.indices.begin() + d.first_index, s.indices.begin() + d.first_index + d.index_count);
       impl_->tri_draw.insert(impl_->tri_draw.end(), d.index_count / 3, uint32_t(k));
     }
@@ -65,6 +65,13 @@ RayScene::RayScene(const scene::Scene& s, int variant) : impl_(std::make_unique<
 }
 
 RayScene::~RayScene() = default;
+
+std::array<uint32_t, 3> RayScene::triangle(uint32_t prim) const {
+  const uint32_t* v = &impl_->tri.at(size_t(prim) * 3);
+  return {v[0], v[1], v[2]};
+}
+
+uint32_t RayScene::triangle_draw(uint32_t prim) const { return impl_->tri_draw.at(prim); }
 
 namespace {
 RTCRayHit ray_hit(const glm::vec3& origin, const glm::vec3& dir, float tnear, float tfar) {
@@ -107,8 +114,15 @@ std::optional<RayHit> RayScene::intersect(const glm::vec3& origin, const glm::ve
   if (!(glm::dot(n, n) > 1e-12f) || !std::isfinite(n.x + n.y + n.z)) n = ng;  // degenerate normals: the face's
   float len = glm::length(n);
   n = len > 0.0f && std::isfinite(len) ? n / len : -dir;
+  ng = glm::dot(ng, ng) > 0.0f && std::isfinite(ng.x + ng.y + ng.z) ? glm::normalize(ng) : n;
+  hit.front = glm::dot(n, dir) <= 0.0f;
   if (glm::dot(n, dir) > 0.0f) n = -n;  // the side the ray came from (a back face shows its back)
+  if (glm::dot(ng, dir) > 0.0f) ng = -ng;
   hit.normal = n;
+  hit.face_normal = ng;
+  hit.prim = rh.hit.primID;
+  hit.vertices = {v[0], v[1], v[2]};
+  hit.barycentric = {u, w};
   return hit;
 }
 

@@ -88,6 +88,9 @@ struct Material {
   float occlusion_strength = 1.0f;
   float alpha_cutoff = 0.5f;
   float reflectivity = 0.5f;  // dielectric F0 = 0.16 * reflectivity^2 (Filament's): from KHR_materials_ior and _specular
+  // KHR_materials_specular's specularFactor (folded into reflectivity too): the path tracer scales
+  // the whole dielectric Fresnel by it, F0 and the grazing term, as the extension says.
+  float specular = 1.0f;
   float clearcoat = 0.0f, clearcoat_roughness = 0.0f, clearcoat_normal_scale = 1.0f;  // KHR_materials_clearcoat
   CarPaint carpaint;
   // KHR_materials_sheen (fabric): a Charlie-distribution sheen lobe of this colour over the base.

@@ -111,6 +111,7 @@ void read_material_extensions(const tinygltf::Model& m, const tinygltf::Material
     if (it->second.Has("specularTexture") || it->second.Has("specularColorTexture"))
       warnings.push_back(w + ": specularTexture and specularColorTexture are not drawn; the factors are");
     f0 = std::min(f0 * luma, 1.0f) * factor;
+    out.specular = factor;
   }
   // F0 = 0.16 reflectivity^2, the G-buffer's mapping (Filament's): up to F0 16%.
   if (f0 > 0.16f) warnings.push_back(who + ": a dielectric F0 of " + std::to_string(f0) + " is drawn as 0.16, the most the G-buffer holds");
