@@ -11,17 +11,22 @@ namespace showroom::protocol {
 
 nlohmann::json ladder_json(const LadderResult& l) {
   nlohmann::json rungs = nlohmann::json::array();
-  for (auto& r : l.rungs)
+  for (auto& r : l.rungs) {
     rungs.push_back({{"rung", r.rung},
                      {"gpu_ms", {{"median", r.median_ms}, {"min", r.min_ms}, {"max", r.max_ms}}},
                      {"error", {{"rmse", r.error.rmse}, {"psnr_db", r.error.psnr_db}, {"max_abs", r.error.max_abs},
-                                {"ssim", r.error.ssim}}}});
+                                {"ssim", r.error.ssim}, {"mean", r.error.mean}}}});
+    // Costs more than another rung and is no more accurate: it does not pay for itself.
+    if (!r.dominated_by.empty()) rungs.back()["dominated_by"] = r.dominated_by;
+  }
   return {{"effect", l.effect},
           {"output", l.output},
           {"width", l.width},
           {"height", l.height},
           {"frames", l.frames},
           {"pixels", l.pixels},
+          {"truth", l.truth},
+          {"block", l.block},
           {"reference", {{"rung", l.reference_rung}, {"ms", l.reference_ms}}},
           {"rungs", rungs}};
 }
@@ -88,8 +93,9 @@ std::string ladder_svg(const LadderResult& l) {
     s << "<text x=\"" << X(ms) << "\" y=\"" << H - bottom + 16 << "\" text-anchor=\"middle\">" << num(ms) << "</text>\n";
     s << "<text x=\"" << left - 6 << "\" y=\"" << Y(e) + 4 << "\" text-anchor=\"end\">" << num(e) << "</text>\n";
   }
-  s << "<text x=\"" << (left + W - right) / 2 << "\" y=\"" << H - 18 << "\" text-anchor=\"middle\">GPU ms (median of "
-    << l.frames << " frames, the passes the effect runs or changes)</text>\n";
+  s << "<text x=\"" << (left + W - right) / 2 << "\" y=\"" << H - 18 << "\" text-anchor=\"middle\">"
+    << (l.truth == "model" ? "GPU ms" : "ms, GPU and CPU") << " (median of " << l.frames
+    << " frames, the passes the effect runs or changes)</text>\n";
   s << "<text transform=\"translate(18 " << (top + H - bottom) / 2 << ") rotate(-90)\" text-anchor=\"middle\">RMSE against "
     << xml(l.reference_rung) << "</text>\n";
   // The Pareto front: rungs no other rung beats in both time and error, joined by time.

@@ -146,9 +146,12 @@ nlohmann::json openapi_document(const Limits& limits) {
                                              "the jobs waiting and the oldest one's wait; the running job; the jobs on the CPU worker"},
                                 {"responses", with_errors({{"200", json_response("queue")}})}}}}},
         {"/v1/ladder",
-         {{"get", {{"summary", "Every rung of an effect and its reference on one frame: GPU ms and error (RMSE, PSNR, max, SSIM); "
-                               "effect= (default ao), frames= (1.." + std::to_string(kMaxLadderFrames) +
-                                   ", default 5), format=json|svg, and the render parameters for scene, size and camera"},
+         {{"get", {{"summary", "Every rung of an effect (or the quality levels: effect=quality) on one frame: its cost and its error "
+                               "(RMSE, PSNR, max, SSIM) against the truth; effect= (default ao), frames= (1.." +
+                                   std::to_string(kMaxLadderFrames) +
+                                   ", default 5), truth=auto|path|direct|model (auto: the path tracer for effects on light, "
+                                   "else the effect's reference rung), format=json|svg, and the render parameters for scene, size "
+                                   "and camera; a rung no cheaper and no more accurate than another says dominated_by"},
                    {"responses", with_errors({{"200", json_response("the ladder, or its SVG chart with format=svg")}})}}}}},
         {"/v1/effects", {{"get", {{"summary", "The effects: their rungs with parameters and the rung each quality level picks"},
                                   {"responses", with_errors({{"200", json_response("effects")}})}}}}}}},

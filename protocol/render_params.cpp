@@ -360,6 +360,13 @@ std::vector<OptionSpec> make_options() {
   effect_param("shadow_rays", "shadows", "rays", 1, 4096, "128", "rays per pixel of shadows:reference (Embree, on the CPU)");
   effect_param("ibl_samples", "ibl", "samples", 2, 65536, "1024", "samples per pixel of ibl:reference (on the GPU)");
   effect_param("bloom_strength", "bloom", "strength", 0, 1, "0.05", "how much of the bloom is mixed into the frame (1: only the bloom)");
+  effect_param("bounces", "pathtrace", "bounces", 0, 64, "8 (pathtrace:direct: 0)",
+               "the path tracer's bounces (quality=reference): 0 is direct light only, the rasterizer's light model");
+  effect_param("trace_samples", "pathtrace", "samples", 1, 65536, "64, fewer where they do not fit",
+               "paths per pixel of the path tracer; a request's pixels x samples x (bounces + 1) must stay within 2^27 (413)");
+  effect_param("clamp", "pathtrace", "clamp", 0, 1e9, "0 (none)",
+               "the path tracer clamps each indirect contribution's largest channel at this (biased, less noise); 0: no clamping");
+  effect_param("trace_seed", "pathtrace", "seed", 0, 4294967295.0, "0", "the path tracer's random seed (the noise estimate compares two)");
   add({"samples", Kind::choice, 0, 0, {"1", "4", "16", "64", "256"}, "1",
        "renders of the whole frame, jittered and filtered in linear HDR (anti-aliasing): the same as effects=aa:samples-N "
        "(1: aa:none, 256: aa:reference); Server-Timing sums the passes over them",
@@ -511,6 +518,19 @@ std::vector<OptionSpec> make_options() {
          else throw bad_request("parameter 'stage' must be auto, floor, shadow-catcher, reflective-floor or none, got " + quote(v));
        },
        [](const RenderParams& p) { return std::optional<std::string>(to_string(p.stage)); }});
+  add({"lights", Kind::choice, 0, 0, {"auto", "studio", "scene", "none"}, "auto",
+       "what lights the scene besides the environment: its own punctual lights (scene), the studio's three-point rig "
+       "(studio), or none; auto: the scene's, else the rig when env=studio (a request's own environment lights a scene "
+       "without lights alone)",
+       false, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v == "auto") p.lights = LightRig::automatic;
+         else if (v == "studio") p.lights = LightRig::studio;
+         else if (v == "scene") p.lights = LightRig::scene;
+         else if (v == "none") p.lights = LightRig::none;
+         else throw bad_request("parameter 'lights' must be auto, studio, scene or none, got " + quote(v));
+       },
+       [](const RenderParams& p) { return std::optional<std::string>(to_string(p.lights)); }});
   add({"floor_roughness", Kind::number, 0, 1, {}, "0.2",
        "stage=reflective-floor: the floor's GGX roughness, which also sets how its reflection blurs (0: a mirror)", false, true,
        [](RenderParams& p, const std::string& v, const Limits&) { p.floor_roughness = parse_float("floor_roughness", v, 0.0f, 1.0f); },
@@ -645,6 +665,7 @@ FrameSettings RenderParams::frame_settings() const {
   f.format = format;
   f.tonemap = tonemap;
   f.stage = stage;
+  f.lights = lights;
   f.environment = environment;
   f.exposure = exposure;
   f.floor_roughness = floor_roughness;

@@ -55,6 +55,7 @@ struct RenderParams {
   float exposure = 1.0f;
   float floor_roughness = 0.2f;
   StageKind stage = StageKind::automatic;
+  LightRig lights = LightRig::automatic;
   EnvironmentSettings environment;  // env, env_intensity, env_rotation, background, background_color
   std::optional<int> camera;  // index into the glTF's cameras
   std::optional<std::array<float, 3>> eye, target, up;

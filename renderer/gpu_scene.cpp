@@ -58,6 +58,10 @@ VkSamplerAddressMode wrap(int gl) {
 }
 }  // namespace
 
+GpuScene::GpuScene(const UploadContext& up, std::shared_ptr<const scene::Scene> scene) : GpuScene(up, *scene) {
+  keep_ = std::move(scene);
+}
+
 GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*up.ctx), scene_(scene), up_(up) {
   static std::atomic<uint64_t> uploads{0};
   uid_ = ++uploads;
@@ -169,11 +173,35 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
   }
 }
 
+scene::Material with_overrides(scene::Material mat, uint32_t index, const std::vector<MaterialOverride>& overrides) {
+  for (const auto& o : overrides) {
+    if (o.material != index) continue;
+    if (o.base_color) mat.base_color = glm::make_vec4(o.base_color->data());
+    if (o.emissive) mat.emissive = glm::make_vec3(o.emissive->data());
+    if (o.metallic) mat.metallic = *o.metallic;
+    if (o.roughness) mat.roughness = *o.roughness;
+    if (o.clearcoat) mat.clearcoat = *o.clearcoat;
+    if (o.clearcoat_roughness) mat.clearcoat_roughness = *o.clearcoat_roughness;
+    if (o.sheen_color) mat.sheen_color = glm::make_vec3(o.sheen_color->data());
+    if (o.sheen_roughness) mat.sheen_roughness = *o.sheen_roughness;
+    scene::CarPaint& cp = mat.carpaint;
+    bool paint = false;
+    if (o.flake_density) cp.flake_density = *o.flake_density, paint = true;
+    if (o.flake_size) cp.flake_size = *o.flake_size, paint = true;
+    if (o.flake_roughness) cp.flake_roughness = *o.flake_roughness, paint = true;
+    if (o.flip_strength) cp.flip_strength = *o.flip_strength, paint = true;
+    if (o.flake_color) cp.flake_color = glm::make_vec3(o.flake_color->data()), paint = true;
+    if (o.flip_color) cp.flip_color = glm::make_vec3(o.flip_color->data()), paint = true;
+    if (paint) cp.enabled = true;
+  }
+  return mat;
+}
+
 void GpuScene::apply_material_overrides(const std::vector<MaterialOverride>& overrides) const {
   for (size_t m = 0; m < material_uniforms_.size(); ++m) {
-    const scene::Material& mat = scene_.materials[m];
-    gpu::MaterialUniforms u = material_uniforms_[m];
     // From the glTF's values, then each override in order.
+    const scene::Material mat = with_overrides(scene_.materials[m], uint32_t(m), overrides);
+    gpu::MaterialUniforms u = material_uniforms_[m];
     u.base_color_factor = mat.base_color;
     u.emissive = glm::vec4(mat.emissive, 0.0f);
     u.params.x = mat.metallic;
@@ -184,25 +212,6 @@ void GpuScene::apply_material_overrides(const std::vector<MaterialOverride>& ove
     u.flake_color = glm::vec4(cp.flake_color, 0.0f);
     u.flip_color = glm::vec4(cp.flip_color, 0.0f);
     u.sheen = glm::vec4(mat.sheen_color, mat.sheen_roughness);
-    for (const auto& o : overrides) {
-      if (o.material != m) continue;
-      if (o.base_color) u.base_color_factor = glm::vec4((*o.base_color)[0], (*o.base_color)[1], (*o.base_color)[2], (*o.base_color)[3]);
-      if (o.emissive) u.emissive = glm::vec4((*o.emissive)[0], (*o.emissive)[1], (*o.emissive)[2], 0.0f);
-      if (o.metallic) u.params.x = *o.metallic;
-      if (o.roughness) u.params.y = *o.roughness;
-      if (o.clearcoat) u.coat.x = *o.clearcoat;
-      if (o.clearcoat_roughness) u.coat.y = *o.clearcoat_roughness;
-      if (o.sheen_color) u.sheen = glm::vec4(glm::make_vec3(o.sheen_color->data()), u.sheen.a);
-      if (o.sheen_roughness) u.sheen.a = *o.sheen_roughness;
-      bool paint = false;
-      if (o.flake_density) u.flakes.x = *o.flake_density, paint = true;
-      if (o.flake_size) u.flakes.y = 1.0f / *o.flake_size, paint = true;
-      if (o.flake_roughness) u.flakes.z = *o.flake_roughness, paint = true;
-      if (o.flip_strength) u.flakes.w = *o.flip_strength, paint = true;
-      if (o.flake_color) u.flake_color = glm::vec4(glm::make_vec3(o.flake_color->data()), 0.0f), paint = true;
-      if (o.flip_color) u.flip_color = glm::vec4(glm::make_vec3(o.flip_color->data()), 0.0f), paint = true;
-      if (paint) u.coat.w = 1.0f;
-    }
     if (std::memcmp(&u, &material_uniforms_[m], sizeof(u)) == 0) continue;
     material_uniforms_[m] = u;
     std::memcpy(static_cast<char*>(materials_.mapped()) + m * material_slot_, &u, sizeof(u));
@@ -233,9 +242,17 @@ bool GpuScene::sheened(uint32_t material) const {
 
 GpuScene::~GpuScene() = default;
 
-std::shared_ptr<const reference::RayScene> GpuScene::shared_ray_scene(int variant) const {
-  auto& r = rays_[variant];
-  if (!r) r = std::make_shared<const reference::RayScene>(scene_, variant);
+std::shared_ptr<const reference::RayScene> GpuScene::shared_ray_scene(int variant, bool with_blend) const {
+  if (with_blend) {  // without a BLEND draw under this variant, the BVH is the same one
+    bool blend = false;
+    for (const scene::Draw& d : scene_.draws) {
+      uint32_t m = scene_.material_of(d, variant);
+      blend = blend || (m < scene_.materials.size() && scene_.materials[m].alpha_mode == scene::AlphaMode::blend);
+    }
+    if (!blend) with_blend = false;
+  }
+  auto& r = rays_[{variant, with_blend}];
+  if (!r) r = std::make_shared<const reference::RayScene>(scene_, variant, with_blend);
   return r;
 }
 

@@ -24,11 +24,18 @@ struct UploadContext {
   VkSampler default_sampler;
 };
 
+// A material with the request's factor overrides of it (`index` is its index in the scene) applied
+// in order: what the GPU's uniform slots hold (GpuScene::apply_material_overrides) and the path
+// tracer shades.
+scene::Material with_overrides(scene::Material material, uint32_t index, const std::vector<MaterialOverride>& overrides);
+
 // A scene resident on the GPU: geometry, textures with mips, samplers and one descriptor set per
 // material (lavapipe has no descriptor indexing, so textures are bound per draw).
 class GpuScene {
  public:
   GpuScene(const UploadContext& up, const scene::Scene& scene);
+  // The same, keeping the scene alive as long as this or a trace that took shared_scene() lives.
+  GpuScene(const UploadContext& up, std::shared_ptr<const scene::Scene> scene);
   ~GpuScene();
   GpuScene(const GpuScene&) = delete;
   GpuScene& operator=(const GpuScene&) = delete;
@@ -51,7 +58,12 @@ class GpuScene {
   // scene (its build time: ray_scene().build_ms()). Build it on the render thread; once built it is
   // immutable, and the shared one may be traced from any thread (picks answered off the queue).
   const reference::RayScene& ray_scene(int variant = -1) const { return *shared_ray_scene(variant); }
-  std::shared_ptr<const reference::RayScene> shared_ray_scene(int variant = -1) const;
+  // The scene for a trace on another thread to hold (the path tracer reads its vertices and
+  // textures): owning when it was uploaded shared, else (the tests', the benches') only pointing.
+  std::shared_ptr<const scene::Scene> shared_scene() const {
+    return keep_ ? keep_ : std::shared_ptr<const scene::Scene>(std::shared_ptr<const scene::Scene>(), &scene_);
+  }
+  std::shared_ptr<const reference::RayScene> shared_ray_scene(int variant = -1, bool with_blend = false) const;
   // The scene's subsurface profiles (gpu::SubsurfaceProfiles; the sss effect reads them).
   VkBuffer subsurface_profiles() const { return profiles_.handle(); }
   // Whether a material's profile blurs (has a Gaussian): the sss effect is called for by it.
@@ -65,6 +77,7 @@ class GpuScene {
   VkSampler sampler(int index) const;
 
   const vk::Context& ctx_;
+  std::shared_ptr<const scene::Scene> keep_;  // before scene_: set when uploaded shared
   const scene::Scene& scene_;
   UploadContext up_;
   vk::Buffer vertices_, indices_, materials_, profiles_;
@@ -76,7 +89,7 @@ class GpuScene {
   uint64_t uid_ = 0;
   VkDeviceSize material_slot_ = 0;
   mutable std::vector<gpu::MaterialUniforms> material_uniforms_;
-  mutable std::map<int, std::shared_ptr<const reference::RayScene>> rays_;  // per variant: BLEND draws differ  // what the uniform slots hold now
+  mutable std::map<std::pair<int, bool>, std::shared_ptr<const reference::RayScene>> rays_;  // per variant (BLEND draws differ), with BLEND or not  // what the uniform slots hold now
 };
 
 }  // namespace showroom

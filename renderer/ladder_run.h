@@ -3,7 +3,9 @@
 // between its frames (server/render_queue.h: a ladder is a sequence of batch jobs). A slice is one
 // render of the frame: the reference's G-buffer, then the reference frame, then each rung's frames
 // one by one. A reference traced on the CPU is a slice of its own, for any thread: trace() runs it
-// on a worker beside the render thread, which takes other jobs meanwhile.
+// on a worker beside the render thread, which takes other jobs meanwhile. Against a path-traced
+// truth (LadderTruth) the truth is that reference, and a rung that itself traces on the CPU (ao's
+// reference) is traced the same way and measured in one frame.
 #include <chrono>
 #include <exception>
 #include <vector>
@@ -17,7 +19,9 @@ namespace showroom {
 class LadderRun {
  public:
   // Checks the effect (an output, a reference rung) and the frame count: throws invalid input.
-  LadderRun(const Renderer& renderer, const FrameSettings& base, const std::string& effect, uint32_t frames);
+  // `effect` may be kQualityLadder: the quality levels as whole frames.
+  LadderRun(const Renderer& renderer, const FrameSettings& base, const std::string& effect, uint32_t frames,
+            LadderTruth truth = LadderTruth::automatic);
   enum class Next { render, trace, done };
   // What the next slice is: render, step() on the render thread; trace, trace() on any thread.
   Next next() const;
@@ -33,13 +37,20 @@ class LadderRun {
   double since_start() const { return ms_since(start_); }
   void skip_reference();  // past the reference rung when it is not measured as one
   void reference_frame(Renderer& renderer, const GpuScene& gpu, const LadderProgress& progress, Renderer::HostStages host);
+  void rung_measured(const RenderResult& r, const LadderProgress& progress);
   std::vector<float> values(const RenderResult& r) const;
+  FrameSettings rung_settings(const effects::Rung& rung) const;
+  bool against_path() const { return truth_kind_ == LadderTruth::path || truth_kind_ == LadderTruth::direct; }
+  effects::EffectInfo quality_info_;  // kQualityLadder's rungs: the levels
   const effects::EffectInfo* info_;
-  FrameSettings f_;
+  LadderTruth truth_kind_ = LadderTruth::model;
+  bool display_ = false;  // measured on the display image (aa; a path-traced truth)
+  uint32_t block_ = 1;    // errors on block_ x block_ means (a path-traced truth)
+  FrameSettings f_, truth_settings_;
   uint32_t frames_;
   LadderResult out_;
   bool reference_is_model_ = false;
-  enum class Phase { reference, tracing, traced, rungs, done } phase_ = Phase::reference;
+  enum class Phase { reference, tracing, traced, rungs, rung_tracing, rung_traced, done } phase_ = Phase::reference;
   HostStageRun host_;
   double reference_work_ms_ = 0;  // the reference's slices, not the waits between them
   std::vector<float> truth_;

@@ -107,6 +107,11 @@ std::unique_ptr<GpuScene> Renderer::upload(const scene::Scene& scene) {
   return std::make_unique<GpuScene>(up, scene);
 }
 
+std::unique_ptr<GpuScene> Renderer::upload(std::shared_ptr<const scene::Scene> scene) {
+  UploadContext up{&dev_->context(), dev_->command_pool(), dev_->layouts().material, dev_->white().view(), dev_->material_sampler()};
+  return std::make_unique<GpuScene>(up, std::move(scene));
+}
+
 namespace {
 // Whether a sphere reaches into the frustum of a view-projection (Vulkan clip space, 0 <= z <= w;
 // planes after Gribb and Hartmann). A plane that degenerates (an infinite far plane) cuts nothing;
@@ -289,7 +294,7 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   fr.view = view;
 
   gpu::FrameUniforms u = frame_uniforms(view, w, h);
-  std::vector<scene::Light> lights = frame_lights(scene);
+  std::vector<scene::Light> lights = frame_lights(scene, params);
   fr.scene_lights = lights.size();
   lights = lights_in_view(std::move(lights), view.proj * view.view);
   if (lights.size() > DeviceResources::kMaxLights) lights.resize(DeviceResources::kMaxLights);
@@ -421,8 +426,15 @@ nlohmann::json Renderer::effects_catalog() const {
     }
     out.push_back({{"name", info.name}, {"help", info.help}, {"stage", stages[int(info.stage)]}, {"rungs", rungs},
                    {"quality", presets}, {"reference", info.reference}, {"measured_passes", info.measured_passes},
-                   {"output", info.output ? nlohmann::json(to_string(*info.output)) : nlohmann::json(nullptr)}});
+                   {"output", info.output ? nlohmann::json(to_string(*info.output)) : nlohmann::json(nullptr)},
+                   {"light_transport", info.light_transport}});
   }
+  return out;
+}
+
+std::vector<const effects::EffectInfo*> Renderer::effect_infos() const {
+  std::vector<const effects::EffectInfo*> out;
+  for (auto& e : effects_) out.push_back(&e->info());
   return out;
 }
 
@@ -554,7 +566,8 @@ std::vector<effects::HostTrace> Renderer::prepare_host_stages(const GpuScene& gp
   g.quality = Quality::off;
   g.effects.clear();
   RenderResult gb = render(gpu, g);
-  effects::HostFrame hf{gpu, params, gb.width, gb.height, gb.layers.at(0).data, gb.layers.at(1).data, gb.layers.at(2).data};
+  effects::HostFrame hf{gpu, params, gb.width, gb.height, gb.layers.at(0).data, gb.layers.at(1).data, gb.layers.at(2).data,
+                        frame_environment(params.environment)};
   std::vector<effects::HostTrace> traces;
   for (auto& [effect, rung] : chosen)
     if (auto t = effect->host(hf, *rung)) {

@@ -99,6 +99,8 @@ class Renderer {
   uint64_t nonfinite_values() const { return nonfinite_values_; }
   size_t inspected_images_last_frame() const { return inspected_last_; }
   std::unique_ptr<GpuScene> upload(const scene::Scene& scene);
+  // The same, the GpuScene (and traces it hands the scene to) keeping the scene alive.
+  std::unique_ptr<GpuScene> upload(std::shared_ptr<const scene::Scene> scene);
   // host: run, the frame's host stages (CPU references) trace here first; staged, the caller
   // traced them elsewhere (host_traces) and ran their stagings just now, on this thread.
   enum class HostStages { run, staged };
@@ -140,6 +142,7 @@ class Renderer {
   nlohmann::json effects_catalog() const;
   // The registry's effect called `name` (a RenderError, invalid input, if none).
   const effects::EffectInfo& effect_info(const std::string& name) const;
+  std::vector<const effects::EffectInfo*> effect_infos() const;  // the registry's, in its order
   // Environments by id (FrameSettings::environment.id): prefiltered once here and kept until
   // removed. "studio" is built in (made on first use; warm_up() makes it now); "none" is no
   // environment. Adding an id that exists replaces it.
@@ -157,7 +160,7 @@ class Renderer {
   // Every rung of `effect` and its reference on the frame `base` describes: the median, min and
   // max GPU ms of the effect's own passes over `frames` frames, and the error of the effect's
   // output against the reference where the effect applies (renderer/ladder.cpp).
-  LadderResult ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames,
+  LadderResult ladder(const GpuScene& gpu, const FrameSettings& base, const std::string& effect, uint32_t frames, LadderTruth truth,
                       const LadderProgress& progress = {});
 
  private:

@@ -6,8 +6,12 @@
 
 namespace showroom {
 
-std::vector<scene::Light> frame_lights(const scene::Scene& scene) {
-  if (!scene.lights.empty()) return scene.lights;
+std::vector<scene::Light> frame_lights(const scene::Scene& scene, const FrameSettings& settings) {
+  LightRig rig = settings.lights;
+  if (rig == LightRig::automatic)
+    rig = !scene.lights.empty() ? LightRig::scene : settings.environment.id == "studio" ? LightRig::studio : LightRig::none;
+  if (rig == LightRig::none) return {};
+  if (rig == LightRig::scene) return scene.lights;
   // A neutral three-point studio rig (key, fill, rim) for scenes that bring no lights.
   auto dir = [](glm::vec3 d) { return glm::normalize(d); };
   scene::Light key, fill, rim;

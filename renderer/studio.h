@@ -9,9 +9,10 @@
 
 namespace showroom {
 
-// The scene's punctual lights, or a neutral three-point rig (key, fill, rim) for scenes that
-// bring none.
-std::vector<scene::Light> frame_lights(const scene::Scene& scene);
+// What lights the frame (FrameSettings::lights): the scene's punctual lights, or a neutral
+// three-point rig (key, fill, rim) for scenes that bring none and are lit by the studio
+// environment, or as the request says.
+std::vector<scene::Light> frame_lights(const scene::Scene& scene, const FrameSettings& settings);
 
 // The light whose shadows the `shadow` output shows and the shadows effect renders: the first
 // casting directional light, else the first casting spot light; -1 for none.

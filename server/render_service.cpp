@@ -71,8 +71,10 @@ uint64_t upload_bytes(const scene::Scene& s) {
 // its memory and samples, and its image, to be encoded (RenderReply::encode).
 void answer_frame(RenderReply& reply, RenderResult&& r, const protocol::RenderParams& params) {
   reply.passes = r.passes;
-  for (auto& e : r.effects)
+  for (auto& e : r.effects) {
     if (e.added) reply.effects[e.name] = e.rung;
+    for (auto& [name, value] : e.facts) reply.facts.push_back({e.name + "." + name, value});
+  }
   reply.transient_bytes = r.transient_bytes;
   reply.samples = r.samples;
   reply.render_scale = r.render_scale;
@@ -220,26 +222,34 @@ JobClass render_class(const protocol::RenderParams& params, const nlohmann::json
 }
 
 uint64_t check_ladder(const nlohmann::json& catalog, const protocol::RenderParams& params, const std::string& effect,
-                      uint32_t frames, const protocol::Limits& limits) {
-  const nlohmann::json* entry = nullptr;
-  std::string measurable;
-  for (auto& e : catalog) {
-    bool has_reference = false;
-    for (auto& r : e["rungs"]) has_reference = has_reference || r["name"] == e["reference"];
-    if (e["output"].is_null() || !has_reference) continue;
-    measurable += (measurable.empty() ? "" : ", ") + e["name"].get<std::string>();
-    if (e["name"] == effect) entry = &e;
-  }
-  if (!entry)
-    throw protocol::bad_request("effect " + protocol::quote(effect) + " has no ladder; the effects with an output and a reference are " +
-                                measurable);
+                      uint32_t frames, const protocol::Limits& limits, LadderTruth truth) {
   if (frames < 1 || frames > kMaxLadderFrames)
     throw protocol::bad_request("frames must be from 1 to " + std::to_string(kMaxLadderFrames) + ", got " + std::to_string(frames));
-  std::optional<Output> output;
-  for (int o = 0; o < kOutputCount; ++o)
-    if ((*entry)["output"] == to_string(Output(o))) output = Output(o);
-  if (!output) throw protocol::Problem(500, "internal", "Internal error", "the effect's output is not an output");
-  uint64_t bytes = estimate_ladder_bytes(params.frame_settings(), *output, (*entry)["rungs"].size());
+  const nlohmann::json* entry = nullptr;
+  for (auto& e : catalog)
+    if (e["name"] == effect) entry = &e;
+  bool quality = effect == kQualityLadder;
+  std::string names = kQualityLadder;
+  for (auto& e : catalog) names += ", " + e["name"].get<std::string>();
+  if (!entry && !quality) throw protocol::bad_request("effect " + protocol::quote(effect) + " has no ladder; the ladders are " + names);
+  bool path = truth == LadderTruth::path || truth == LadderTruth::direct ||
+              (truth == LadderTruth::automatic && (quality || (*entry)["light_transport"] == true));
+  size_t rungs = quality ? 4 : (*entry)["rungs"].size();
+  std::optional<Output> output = Output::color;
+  if (quality && !path) throw protocol::bad_request("the quality ladder is measured against truth=path or truth=direct");
+  if (!path) {
+    bool has_reference = false;
+    for (auto& r : (*entry)["rungs"]) has_reference = has_reference || r["name"] == (*entry)["reference"];
+    if ((*entry)["output"].is_null() || !has_reference)
+      throw protocol::bad_request("effect " + protocol::quote(effect) +
+                                  " has no output and reference rung of its own to measure with truth=model; measure it with truth=path");
+    output.reset();
+    for (int o = 0; o < kOutputCount; ++o)
+      if ((*entry)["output"] == to_string(Output(o))) output = Output(o);
+    if (!output) throw protocol::Problem(500, "internal", "Internal error", "the effect's output is not an output");
+  }
+  uint64_t bytes = estimate_ladder_bytes(params.frame_settings(), *output, rungs);
+  if (path) bytes += uint64_t(params.width) * uint64_t(params.height) * 48;  // the path tracer's sums and upload
   if (bytes > uint64_t(limits.max_request_bytes))
     throw protocol::Problem(413, "request-too-large", "Request needs too much memory",
                             "the " + effect + " ladder at " + std::to_string(params.width) + "x" + std::to_string(params.height) +
@@ -250,11 +260,12 @@ uint64_t check_ladder(const nlohmann::json& catalog, const protocol::RenderParam
 }
 
 std::shared_ptr<LadderRun> RenderService::begin_ladder(Renderer& renderer, const protocol::RenderParams& params,
-                                                      const std::string& effect, uint32_t frames, const Principal& who) {
+                                                      const std::string& effect, uint32_t frames, LadderTruth truth,
+                                                      const Principal& who) {
   // The limits of a render, as the caller checked them before queueing (the catalog is the renderer's).
-  check_ladder(renderer.effects_catalog(), params, effect, frames, limits_);
+  check_ladder(renderer.effects_catalog(), params, effect, frames, limits_, truth);
   environments_.check_visible(params.environment.id, who);
-  return as_problems([&] { return std::make_shared<LadderRun>(renderer, params.frame_settings(), effect, frames); });
+  return as_problems([&] { return std::make_shared<LadderRun>(renderer, params.frame_settings(), effect, frames, truth); });
 }
 
 void RenderService::ladder_step(Renderer& renderer, LadderRun& run, const protocol::RenderParams& params, const Principal& who,
@@ -334,12 +345,12 @@ std::optional<RenderReply> RenderService::render_frame(Renderer& renderer, Rende
     gpu = &gpu_scene_for(renderer, params, who);
     reply.upload_ms = ms_since(t);  // 0 unless the stored scene had to be uploaded
   } else {
-    job.scene_ = std::make_unique<scene::Scene>(decode_scene(body, limits_, nullptr, budget));
+    job.scene_ = std::make_shared<scene::Scene>(decode_scene(body, limits_, nullptr, budget));
     reply.import_ms = ms_since(t);
     reply.warnings = job.scene_->warnings;
     budget.charge(upload_bytes(*job.scene_), "the scene's upload");
     t = Clock::now();
-    job.uploaded_ = renderer.upload(*job.scene_);
+    job.uploaded_ = renderer.upload(std::shared_ptr<const scene::Scene>(job.scene_));
     gpu = job.uploaded_.get();
     reply.upload_ms = ms_since(t);
   }

@@ -22,6 +22,7 @@ struct RenderReply {
   std::vector<uint8_t> body;
   std::vector<PassTiming> passes;
   std::map<std::string, std::string> effects;  // the effects that ran, at their rungs
+  std::vector<std::pair<std::string, std::string>> facts;  // what they measured, by effect.name (pathtrace.samples)
   std::vector<std::string> warnings;
   double queue_ms = 0;  // waited in the render queue before the render thread took it
   JobClass job_class = JobClass::interactive;  // the class it was queued in (job_class.h)
@@ -82,7 +83,7 @@ class RenderSlices {
  private:
   friend class RenderService;
   bool started_ = false;
-  std::unique_ptr<scene::Scene> scene_;  // decoded from the body, held until the frame is rendered
+  std::shared_ptr<scene::Scene> scene_;  // decoded from the body, held until the frame is rendered (and by its traces)
   std::unique_ptr<GpuScene> uploaded_;
   RenderReply reply_;
   HostStageRun host_;
@@ -117,7 +118,7 @@ class RenderService {
   // begin_ladder checks it with the limits of a render; ladder_step runs its next render slice (the
   // stored scene looked up again: it may have been evicted and uploaded anew, or removed: a 404).
   std::shared_ptr<LadderRun> begin_ladder(Renderer& renderer, const protocol::RenderParams& params, const std::string& effect,
-                                          uint32_t frames, const Principal& who);
+                                          uint32_t frames, LadderTruth truth, const Principal& who);
   void ladder_step(Renderer& renderer, LadderRun& run, const protocol::RenderParams& params, const Principal& who,
                    const LadderProgress& progress = {});
 
@@ -150,11 +151,12 @@ class RenderService {
 JobClass render_class(const protocol::RenderParams& params, const nlohmann::json& catalog);
 
 // A ladder asked for (GET /v1/ladder, the stream's ladder message), checked before anything is
-// queued, with the limits of a render: an effect of `catalog` (GET /v1/effects) with an output and
-// a reference, frames in 1..kMaxLadderFrames, and the memory of its frames within the per-request
-// limit (--max-request-mb). Answers the bytes to admit; throws a 400 or 413 Problem.
+// queued, with the limits of a render: an effect of `catalog` (GET /v1/effects), or the quality
+// levels, that the truth can measure (truth=model: an effect with an output and a reference),
+// frames in 1..kMaxLadderFrames, and the memory of its frames within the per-request limit
+// (--max-request-mb). Answers the bytes to admit; throws a 400 or 413 Problem.
 uint64_t check_ladder(const nlohmann::json& catalog, const protocol::RenderParams& params, const std::string& effect,
-                      uint32_t frames, const protocol::Limits& limits);
+                      uint32_t frames, const protocol::Limits& limits, LadderTruth truth = LadderTruth::automatic);
 
 // Decodes a body (GLB, glTF JSON, multipart bundle, zip) into a scene and its content hash.
 // Big allocations are charged to `budget` before they are made (a 413 names the part).

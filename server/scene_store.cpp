@@ -175,7 +175,7 @@ const GpuScene& SceneStore::resident(const std::string& id, Renderer& renderer, 
     uint64_t estimate = s.vertices.size() * sizeof(scene::Vertex) + s.indices.size() * 4;
     for (auto& img : s.images) estimate += img.rgba8.size() * 4 / 3;
     evict_for(estimate, id);
-    e.gpu = renderer.upload(s);
+    e.gpu = renderer.upload(e.scene);
     ++e.uploads;
     evict_for(0, id);
   }

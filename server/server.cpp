@@ -382,7 +382,14 @@ class Session : public std::enable_shared_from_this<Session> {
       auto q = protocol::parse_query_string(query);
       std::string effect = "ao", as = "json";
       uint32_t frames = 5;
+      LadderTruth truth = LadderTruth::automatic;
       if (auto it = q.find("effect"); it != q.end()) effect = it->second, q.erase(it);
+      if (auto it = q.find("truth"); it != q.end()) {
+        auto t = ladder_truth_from(it->second);
+        if (!t) throw protocol::bad_request("truth must be auto, model, path or direct, got " + protocol::quote(it->second));
+        truth = *t;
+        q.erase(it);
+      }
       if (auto it = q.find("format"); it != q.end()) {
         as = it->second;
         q.erase(it);
@@ -398,8 +405,8 @@ class Session : public std::enable_shared_from_this<Session> {
       }
       auto params = protocol::RenderParams::from_query(q, server_.options.limits);
       // Answered now, not after the ladder queued ahead of it: the effect, the frames, the memory.
-      uint64_t bytes = check_ladder(server_.queue->effects, params, effect, frames, server_.options.limits);
-      return enqueue_ladder(params, effect, frames, as == "svg", bytes, req.version());
+      uint64_t bytes = check_ladder(server_.queue->effects, params, effect, frames, server_.options.limits, truth);
+      return enqueue_ladder(params, effect, frames, truth, as == "svg", bytes, req.version());
     }
     if (path == "/v1/scenes" || path.rfind("/v1/scenes/", 0) == 0) return scenes(req, path, m);
     if (path == "/v1/environments" || path.rfind("/v1/environments/", 0) == 0) return environments(req, path, m);
@@ -778,6 +785,7 @@ class Session : public std::enable_shared_from_this<Session> {
     for (size_t i = 0; i < reply.passes.size(); ++i)
       timing << (i ? ", " : "") << reply.passes[i].name << ";dur=" << reply.passes[i].gpu_ms << (reply.passes[i].cpu ? ";desc=\"cpu\"" : "");
     if (reply.samples > 1) timing << ", samples;desc=\"" << reply.samples << "\"";  // the durations sum over them
+    for (auto& [name, value] : reply.facts) timing << ", " << name << ";desc=\"" << value << "\"";
     if (!reply.passes.empty()) {  // a frame (explain renders none): its passes, and its wait before the GPU
       timing << ", queue;dur=" << reply.queue_ms;
       res.set("Server-Timing", timing.str());
@@ -802,13 +810,13 @@ class Session : public std::enable_shared_from_this<Session> {
 
   // Every rung of an effect and its reference on one frame: seconds of work, one render a slice
   // (LadderRun): the job is queued again after each, so that other jobs run between them.
-  void enqueue_ladder(protocol::RenderParams params, std::string effect, uint32_t frames, bool svg, uint64_t bytes,
-                      unsigned version) {
+  void enqueue_ladder(protocol::RenderParams params, std::string effect, uint32_t frames, LadderTruth truth, bool svg,
+                      uint64_t bytes, unsigned version) {
     Server::Impl* srv = &server_;
     enqueue_job("ladder", bytes, version, JobClass::batch,
-                [srv, params, effect, frames, svg, who = who_, version,
+                [srv, params, effect, frames, truth, svg, who = who_, version,
                  run = std::shared_ptr<LadderRun>()](Renderer& r) mutable -> std::function<Response()> {
-      if (!run) run = srv->service->begin_ladder(r, params, effect, frames, who);
+      if (!run) run = srv->service->begin_ladder(r, params, effect, frames, truth, who);
       srv->service->ladder_step(r, *run, params, who);
       if (ladder_goes_on(*srv->queue, run)) return nullptr;
       return [l = run->take(), svg, version] {

@@ -143,8 +143,14 @@ StreamUpdate::Ladder parse_ladder(const json& v) {
     if (f != std::floor(f)) throw bad_request("'ladder' frames must be a whole number in 1.." + std::to_string(kMaxLadderFrames));
     l.frames = uint32_t(f);
   }
+  if (v.contains("truth")) {
+    auto t = v["truth"].is_string() ? ladder_truth_from(v["truth"].get<std::string>()) : std::nullopt;
+    if (!t) throw bad_request("'ladder' truth must be auto, model, path or direct");
+    l.truth = *t;
+  }
   for (auto& [k, x] : v.items())
-    if (k != "effect" && k != "frames") throw bad_request("'ladder' takes effect and frames, not " + protocol::quote(k));
+    if (k != "effect" && k != "frames" && k != "truth")
+      throw bad_request("'ladder' takes effect, frames and truth, not " + protocol::quote(k));
   return l;
 }
 

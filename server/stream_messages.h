@@ -9,6 +9,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/ladder.h"
 #include "render_params.h"
 #include "scene/scene.h"
 
@@ -36,6 +37,7 @@ struct StreamUpdate {
   struct Ladder {
     std::string effect;
     uint32_t frames = 3;
+    LadderTruth truth = LadderTruth::automatic;  // {"truth": "path"}: what the rungs are measured against
   };
   std::optional<Ladder> ladder;
 };

@@ -47,6 +47,8 @@ json error_message(std::optional<int64_t> seq, int status, const std::string& de
 
 // A frame's header: what the binary message after it holds and what it cost.
 json frame_header(int64_t seq, const protocol::RenderParams& params, const RenderReply& reply) {
+  json facts = json::object();
+  for (auto& [name, value] : reply.facts) facts[name] = value;
   json passes = json::array();
   for (auto& p : reply.passes) {
     passes.push_back({{"name", p.name}, {"ms", p.gpu_ms}});
@@ -57,7 +59,7 @@ json frame_header(int64_t seq, const protocol::RenderParams& params, const Rende
           {"format", protocol::to_string(params.format)},
           {"content_type", reply.content_type},
           {"samples", reply.samples}, {"passes", passes},
-          {"effects", reply.effects}, {"render_ms", reply.render_ms},
+          {"effects", reply.effects}, {"facts", facts}, {"render_ms", reply.render_ms},
           {"encode_ms", reply.encode_ms}, {"upload_ms", reply.upload_ms}, {"queue_ms", reply.queue_ms},
           {"class", to_string(reply.job_class)},
           {"scale", std::round(reply.render_scale * 1000) / 1000},  // dynamic resolution (interactive_ms)
@@ -285,7 +287,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       // Answered now when the session holds the BVH of its variant; else the newest pick replaces
       // one not yet run.
       if (u.pick && !pick_now(u.seq, u.pick->first, u.pick->second)) pick_ = Pick{u.seq, u.pick->first, u.pick->second};
-      if (u.ladder) ladder_ = LadderAsk{u.seq, u.ladder->effect, u.ladder->frames};  // likewise
+      if (u.ladder) ladder_ = LadderAsk{u.seq, u.ladder->effect, u.ladder->frames, u.ladder->truth};  // likewise
       maybe_render();
     } catch (const StreamMessageError& e) {
       if (e.seq) received_seq_ = *e.seq;  // a refused message still uses up its seq
@@ -527,7 +529,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     // Checked and admitted as GET /v1/ladder is: the frames it renders and the errors it keeps.
     uint64_t bytes;
     try {
-      bytes = check_ladder(server_.queue->effects, params, lk.effect, lk.frames, server_.options.limits);
+      bytes = check_ladder(server_.queue->effects, params, lk.effect, lk.frames, server_.options.limits, lk.truth);
     } catch (const Problem& p) {
       error(lk.seq, p.status, p.detail());
       return maybe_render();  // a frame the same message asked for still comes
@@ -550,7 +552,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
                    false);
             };
             // One render a slice (LadderRun): the job is queued again after each.
-            if (!run) run = srv->service->begin_ladder(r, params, lk.effect, lk.frames, who);
+            if (!run) run = srv->service->begin_ladder(r, params, lk.effect, lk.frames, lk.truth, who);
             srv->service->ladder_step(r, *run, params, who, progress);
             if (ladder_goes_on(*srv->queue, run)) return;
             srv->queue->then([send, l = run->take(), lk] {
@@ -706,6 +708,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     int64_t seq;
     std::string effect;
     uint32_t frames;
+    LadderTruth truth;
   };
 
   // The session's share of the memory budget: its frame, and its refinement's sums while held.

@@ -40,6 +40,7 @@ showroom_test(test_ibl test_ibl.cpp)
 target_link_libraries(test_ibl PRIVATE PkgConfig::OIIO)
 target_compile_definitions(test_ibl PRIVATE CARPAINT_SCHEMA="${CMAKE_SOURCE_DIR}/docs/carpaint.schema.json")
 showroom_test(test_reference test_reference.cpp)
+showroom_test(test_pathtrace test_pathtrace.cpp)
 showroom_test(test_graph_gpu test_graph_gpu.cpp)
 
 set(SHOWROOM_TEST_LIBS showroom_renderer showroom_protocol)
@@ -80,12 +81,16 @@ target_compile_definitions(test_security PRIVATE SHOWROOMD_PATH="$<TARGET_FILE:s
 add_dependencies(test_security showroomd)
 
 # showroom-ladder writes the JSON, the chart, a heat map per rung and the page that shows them,
-# and reports each step on stderr as it is measured (the reference first, the last rung last).
+# and reports each step on stderr as it is measured (the reference first, the last rung last);
+# against the path tracer (ao's default truth) the truth comes first and ao's own reference is a rung.
 add_test(NAME Ladder.CliWritesJsonChartHeatMapsAndPage
-         COMMAND bash -c "set -e; d=$(mktemp -d); $<TARGET_FILE:showroom-ladder> --width 32 --height 32 --frames 1 --ao_rays 8 --out $d 2>$d/log; \
+         COMMAND bash -c "set -e; d=$(mktemp -d); $<TARGET_FILE:showroom-ladder> --width 32 --height 32 --frames 1 --ao_rays 8 --truth model --out $d 2>$d/log; \
 grep -q '\"rung\": \"hbao-2x8-half\"' $d/ladder.json; grep -Eq '^  \\[1/[0-9]+\\] reference ' $d/log; \
-grep -Eq '^  \\[([0-9]+)/\\1\\] hbao-8 .* ms GPU .*rmse' $d/log; grep -q '<svg' $d/ladder.svg; test -s $d/error-ssao.png; \
-test -s $d/error-hbao-8.png; grep -q 'ladder.svg' $d/index.html; ! $<TARGET_FILE:showroom-ladder> --effect bogus --out $d 2>/dev/null; rm -rf $d")
+grep -Eq '^  \\[([0-9]+)/\\1\\] hbao-8 .* ms .*rmse' $d/log; grep -q '<svg' $d/ladder.svg; test -s $d/error-ssao.png; \
+test -s $d/error-hbao-8.png; grep -q 'ladder.svg' $d/index.html; ! $<TARGET_FILE:showroom-ladder> --effect bogus --out $d 2>/dev/null; \
+$<TARGET_FILE:showroom-ladder> --width 32 --height 32 --frames 1 --ao_rays 8 --trace_samples 4 --out $d 2>$d/log; \
+grep -Eq '^  \\[1/8\\] pathtrace:path ' $d/log; grep -Eq '^  \\[8/8\\] reference .* ms .*rmse' $d/log; \
+grep -q '\"truth\": \"path\"' $d/ladder.json; grep -q 'truth: path' $d/index.html; rm -rf $d")
 set_tests_properties(Ladder.CliWritesJsonChartHeatMapsAndPage PROPERTIES TIMEOUT 300)
 
 # showroom-batch: its manifest checks in-process, and the tool itself run as CI would run it.

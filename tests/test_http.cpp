@@ -346,6 +346,47 @@ TEST(Http, CpuStagesAreTimedInServerTiming) {
   EXPECT_EQ(get("/v1/render?width=48&height=32&quality=off").header("server-timing").find("desc=\"cpu\""), std::string::npos);
 }
 
+// quality=reference is path traced on the CPU: the raster's lighting is culled from the colour, the
+// trace is a CPU stage in Server-Timing, and its samples, bounces and noise estimate come with it.
+TEST(Http, ReferenceIsPathTracedAndReportsItsSamplesAndNoise) {
+  auto r = get("/v1/render?width=48&height=32&quality=reference&trace_samples=8&bounces=2");
+  ASSERT_EQ(r.status, 200) << r.body;
+  EXPECT_NE(r.header("x-showroom-effects").find("pathtrace=path"), std::string::npos) << r.header("x-showroom-effects");
+  std::string timing = r.header("server-timing");
+  auto at = timing.find("pathtrace.frame.rays;dur=");
+  ASSERT_NE(at, std::string::npos) << timing;
+  EXPECT_GT(std::stod(timing.substr(at + 25)), 0.0) << timing;
+  EXPECT_NE(timing.find(";desc=\"cpu\"", at), std::string::npos) << timing;
+  EXPECT_NE(timing.find("pathtrace.samples;desc=\"8\""), std::string::npos) << timing;
+  EXPECT_NE(timing.find("pathtrace.bounces;desc=\"2\""), std::string::npos) << timing;
+  auto noise = timing.find("pathtrace.noise;desc=\"");
+  ASSERT_NE(noise, std::string::npos) << timing;
+  EXPECT_GT(std::stod(timing.substr(noise + 22)), 0.0) << timing;
+  // What the path tracer replaces is not drawn: no lighting pass, no CPU AO or shadow rays.
+  EXPECT_EQ(timing.find("lighting;dur="), std::string::npos) << timing;
+  EXPECT_EQ(timing.find("ao.reference.rays"), std::string::npos) << timing;
+  EXPECT_EQ(timing.find("shadows.reference.rays"), std::string::npos) << timing;
+  // The AOVs still come from the G-buffer, and then nothing is traced.
+  auto depth = get("/v1/render?width=48&height=32&quality=reference&output=depth");
+  ASSERT_EQ(depth.status, 200) << depth.body;
+  EXPECT_EQ(depth.header("server-timing").find("pathtrace.frame.rays"), std::string::npos) << depth.header("server-timing");
+  // pathtrace:direct at any quality; explain says what it would do.
+  auto direct = get("/v1/render?width=32&height=32&quality=off&effects=pathtrace:direct&trace_samples=2");
+  ASSERT_EQ(direct.status, 200) << direct.body;
+  EXPECT_NE(direct.header("server-timing").find("pathtrace.bounces;desc=\"0\""), std::string::npos) << direct.header("server-timing");
+}
+
+// A request's path vertices (pixels x samples x (bounces + 1)) are bounded: bounces=64 at 64
+// samples is a 413 that says what to lower, answered before any ray; the daemon keeps serving.
+TEST(Http, PathTracerRefusesMoreThanItsPathVertexLimit) {
+  auto r = get("/v1/render?width=256&height=256&quality=reference&bounces=64&trace_samples=64");
+  expect_problem(r, 413, "path vertices");
+  EXPECT_NE(r.body.find("lower trace_samples"), std::string::npos) << r.body;
+  EXPECT_EQ(get("/v1/render?width=32&height=32&bounces=65").status, 400);
+  EXPECT_EQ(get("/v1/render?width=32&height=32&trace_samples=0").status, 400);
+  expect_still_serving();
+}
+
 // Effects over HTTP: what ran is in X-Showroom-Effects and Server-Timing; quality and effects=
 // pick rungs; an unknown effect or rung is a 400 that lists the valid ones.
 TEST(Http, EffectsAreAskedForAndReported) {
@@ -408,7 +449,7 @@ TEST(Http, EffectsAreListed) {
 
 // The ladder: every AO rung and the reference on one frame, with time and error; its chart.
 TEST(Http, LadderMeasuresEveryRungAgainstTheReference) {
-  auto r = get("/v1/ladder?effect=ao&width=64&height=48&frames=2&ao_rays=32");
+  auto r = get("/v1/ladder?effect=ao&width=64&height=48&frames=2&ao_rays=32&truth=model");
   ASSERT_EQ(r.status, 200) << r.body;
   auto j = nlohmann::json::parse(r.body);
   EXPECT_EQ(j["effect"], "ao");
@@ -430,7 +471,7 @@ TEST(Http, LadderMeasuresEveryRungAgainstTheReference) {
     EXPECT_LE(x["gpu_ms"]["median"].get<double>(), x["gpu_ms"]["max"].get<double>());
   }
   EXPECT_EQ(rungs, (std::set<std::string>{"ssao", "hbao-2x4-half", "hbao-2x8-half", "hbao-4x8-half", "hbao-4", "hbao-8"}));
-  auto svg = get("/v1/ladder?effect=ao&width=48&height=32&frames=1&ao_rays=16&format=svg");
+  auto svg = get("/v1/ladder?effect=ao&width=48&height=32&frames=1&ao_rays=16&format=svg&truth=model");
   ASSERT_EQ(svg.status, 200) << svg.body;
   EXPECT_EQ(svg.header("content-type"), "image/svg+xml");
   EXPECT_EQ(svg.body.rfind("<svg", 0), 0u);
@@ -446,16 +487,51 @@ TEST(Http, LadderMeasuresEveryRungAgainstTheReference) {
   EXPECT_NE(heavy.body.find("lower ao_rays"), std::string::npos) << heavy.body;
 }
 
+// Against the path-traced truth (the default for effects on light): each rung's colour frame beside
+// the path tracer's, the effect's own reference rung measured as one more approximation (its CPU
+// rays counted in its cost), and a rung that does not pay for itself named.
+TEST(Http, LadderMeasuresRungsAndQualityLevelsAgainstThePathTracer) {
+  auto r = get("/v1/ladder?effect=ao&width=48&height=32&frames=1&trace_samples=8&ao_rays=8");
+  ASSERT_EQ(r.status, 200) << r.body;
+  auto j = nlohmann::json::parse(r.body);
+  EXPECT_EQ(j["truth"], "path");
+  EXPECT_EQ(j["output"], "color");
+  EXPECT_EQ(j["reference"]["rung"], "pathtrace:path");
+  std::map<std::string, nlohmann::json> by;
+  for (auto& x : j["rungs"]) by[x["rung"]] = x;
+  ASSERT_EQ(by.size(), 7u) << r.body;
+  ASSERT_TRUE(by.count("reference")) << r.body;  // ao's own model, computed exactly, is a rung now
+  EXPECT_GT(by["reference"]["gpu_ms"]["median"].get<double>(), by["hbao-8"]["gpu_ms"]["median"].get<double>()) << r.body;
+  for (auto& [name, x] : by) {
+    EXPECT_GT(x["error"]["rmse"].get<double>(), 0.0) << name;  // no rung is the truth
+    if (x.contains("dominated_by")) {
+      auto& d = by.at(x["dominated_by"].get<std::string>());
+      EXPECT_LE(d["gpu_ms"]["median"].get<double>(), x["gpu_ms"]["median"].get<double>()) << name;
+      EXPECT_LE(d["error"]["rmse"].get<double>(), x["error"]["rmse"].get<double>()) << name;
+    }
+  }
+  auto q = get("/v1/ladder?effect=quality&truth=direct&width=48&height=32&frames=1&trace_samples=8");
+  ASSERT_EQ(q.status, 200) << q.body;
+  auto qj = nlohmann::json::parse(q.body);
+  EXPECT_EQ(qj["truth"], "direct");
+  EXPECT_EQ(qj["reference"]["rung"], "pathtrace:direct");
+  std::vector<std::string> levels;
+  for (auto& x : qj["rungs"]) levels.push_back(x["rung"]);
+  EXPECT_EQ(levels, (std::vector<std::string>{"off", "draft", "balanced", "high"}));
+  EXPECT_EQ(get("/v1/ladder?effect=quality&truth=model").status, 400);
+  EXPECT_EQ(get("/v1/ladder?effect=ao&truth=bogus").status, 400);
+}
+
 // A ladder has the limits of a render, answered before anything is queued: 4096x4096 was admitted
 // (5.2 GB) where /v1/render answers 413, frames went to 100 where the stream takes 20, and while
 // a ladder ran, a bad effect or frames waited for it to be refused.
 TEST(Http, LadderLimitsAreARendersAndAnsweredAtOnce) {
   expect_problem(get("/v1/ladder?effect=ao&width=4096&height=4096"), 413, "--max-request-mb");
   expect_problem(get("/v1/ladder?effect=ao&frames=21"), 400, "1..20");
-  auto running = std::async(std::launch::async, [] { return get("/v1/ladder?effect=ao&width=256&height=256&frames=5&ao_rays=512"); });
+  auto running = std::async(std::launch::async, [] { return get("/v1/ladder?effect=ao&width=256&height=256&frames=5&ao_rays=512&truth=model"); });
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // queued and running
   auto nope = http_request("127.0.0.1", daemon_().port(), "GET", "/v1/ladder?effect=nope", "", "", 5);
-  expect_problem(nope, 400, "effects with an output and a reference are ao");
+  expect_problem(nope, 400, "the ladders are quality, ao, shadows");
   expect_problem(http_request("127.0.0.1", daemon_().port(), "GET", "/v1/ladder?frames=21", "", "", 5), 400, "1..20");
   // The ladder had not finished: the refusals did not wait for it.
   EXPECT_EQ(running.wait_for(std::chrono::seconds(0)), std::future_status::timeout);

@@ -758,7 +758,7 @@ TEST(Specular, BlinnPhongAgainstGgx) {
   peak("blinn-phong", 0.0f, &s0);
 
   FrameSettings f = sphere_frame("none", "", 0.3f, 1.0f);
-  LadderResult l = r.ladder(*gpu, f, "specular", 1);
+  LadderResult l = r.ladder(*gpu, f, "specular", 1, LadderTruth::model);
   EXPECT_EQ(l.reference_rung, "ggx");
   ASSERT_EQ(l.rungs.size(), 2u);
   for (auto& rung : l.rungs) {

@@ -110,6 +110,16 @@ struct World {
   }
 };
 
+// A unit sphere of `segments` resting on a floor of the same Lambert albedo, under a uniform sky of 1.
+World sphere_on_floor(float albedo, int segments) {
+  World w;
+  w.scene.materials = {lambert(albedo)};
+  add_floor(w.scene, 0.0f, 1000.0f, 0);
+  add_sphere(w.scene, {0, 1, 0}, 1.0f, 0, segments);
+  w.sky = 1.0f;
+  return w;
+}
+
 // Mean and standard error of n samples of one path from `o` along `d`.
 std::pair<double, double> estimate(const PathScene& ps, glm::vec3 o, glm::vec3 d, uint32_t bounces, int n, int channel = 0) {
   PathTraceOptions opt;
@@ -249,11 +259,7 @@ TEST(PathTracer, SunLitPlaneFollowsTheCosineLaw) {
 // cosine-weighted visibility: the sphere's form factor 1 - r^3 / (d^2 + r^2)^(3/2), and the
 // ao:reference rung's Embree estimate with infinite reach.
 TEST(PathTracer, DirectSkyUnderASphereIsTheInfiniteReachOcclusion) {
-  World w;
-  w.scene.materials = {lambert(0.5f)};
-  add_floor(w.scene, 0.0f, 1000.0f, 0);
-  add_sphere(w.scene, {0, 1, 0}, 1.0f, 0, 256);
-  w.sky = 1.0f;
+  World w = sphere_on_floor(0.5f, 256);
   auto ps = w.build();
   reference::RayScene rays(w.scene);
   for (float d : {0.5f, 1.0f, 2.0f}) {
@@ -420,11 +426,7 @@ TEST(PathTracer, NoNonFiniteValueAtTheHardCases) {
 
 // The two half-buffers' noise estimate shrinks as 1 / sqrt(samples), and more samples converge.
 TEST(PathTracer, NoiseEstimateFallsWithSamples) {
-  World w;
-  w.scene.materials = {lambert(0.7f)};
-  add_floor(w.scene, 0.0f, 100.0f, 0);
-  add_sphere(w.scene, {0, 1, 0}, 1.0f, 0, 48);
-  w.sky = 1.0f;
+  World w = sphere_on_floor(0.7f, 48);
   auto ps = w.build();
   CornerRays cam;
   for (int c = 0; c < 4; ++c) cam.origin[c] = {0, 1.5f, 5};

@@ -516,7 +516,7 @@ TEST(Reliability, QueuedJobsOfEveryClassGoWithTheirClient) {
   ASSERT_TRUE(traced) << "the reference's rays were never on the CPU worker";
   moving->send({{"seq", 1}, {"camera", {{"orbit", {{"yaw", 40}, {"pitch", 10}, {"distance", 4}}}}}});  // interactive
   auto interactive = sent("/v1/render?width=64&height=64");
-  auto batch = sent("/v1/ladder?effect=ao&width=64&height=64");
+  auto batch = sent("/v1/ladder?effect=ao&width=64&height=64&truth=model");
   int waiting = 0;
   for (int i = 0; i < 100 && (waiting = depth()) < 4; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(20));
   EXPECT_GE(waiting, 4) << "a render, a ladder, a stream frame and a refinement sample wait behind the long render";

@@ -373,7 +373,7 @@ TEST(Shadows, ReferenceAndLadder) {
   EXPECT_GT(outside, W * H / 2);
   FrameSettings l = shadow_frame();
   l.effects["shadows"].params["rays"] = 32;
-  LadderResult ladder = r.ladder(*gpu, l, "shadows", 1);
+  LadderResult ladder = r.ladder(*gpu, l, "shadows", 1, LadderTruth::model);
   EXPECT_EQ(ladder.output, "shadow");
   ASSERT_EQ(ladder.rungs.size(), kMapRungs.size());  // the reference is not among them
   for (auto& rung : ladder.rungs) {

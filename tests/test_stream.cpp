@@ -466,7 +466,7 @@ TEST(Stream, TheLadderAtTheSessionsView) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id, 48));
   ws.read_fresh_frame();
-  ws.send({{"seq", 1}, {"ladder", {{"effect", "ao"}, {"frames", 1}}}});
+  ws.send({{"seq", 1}, {"ladder", {{"effect", "ao"}, {"frames", 1}, {"truth", "model"}}}});
   std::vector<json> steps;
   json done;
   for (;;) {
@@ -907,7 +907,7 @@ TEST(Stream, ACameraMessageIsAnsweredBetweenTheSlicesOfALadder) {
   client::HttpResponse ladder;
   auto ladder_start = std::chrono::steady_clock::now();
   std::thread t([&] {
-    ladder = http("GET", "/v1/ladder?effect=shadows&width=256&height=256&frames=3");
+    ladder = http("GET", "/v1/ladder?effect=shadows&width=256&height=256&frames=3&truth=model");
     ladder_end = std::chrono::steady_clock::now();
     ladder_done = true;
   });

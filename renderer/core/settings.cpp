@@ -1,4 +1,5 @@
 #include "core/settings.h"
+#include "core/ladder.h"
 
 namespace showroom {
 
@@ -44,6 +45,32 @@ const char* to_string(Background b) {
     case Background::transparent: return "transparent";
   }
   return "env";
+}
+
+const char* to_string(LadderTruth t) {
+  switch (t) {
+    case LadderTruth::automatic: return "auto";
+    case LadderTruth::model: return "model";
+    case LadderTruth::path: return "path";
+    case LadderTruth::direct: return "direct";
+  }
+  return "auto";
+}
+
+std::optional<LadderTruth> ladder_truth_from(const std::string& name) {
+  for (LadderTruth t : {LadderTruth::automatic, LadderTruth::model, LadderTruth::path, LadderTruth::direct})
+    if (name == to_string(t)) return t;
+  return std::nullopt;
+}
+
+const char* to_string(LightRig l) {
+  switch (l) {
+    case LightRig::automatic: return "auto";
+    case LightRig::studio: return "studio";
+    case LightRig::scene: return "scene";
+    case LightRig::none: return "none";
+  }
+  return "auto";
 }
 
 const char* to_string(StageKind s) {

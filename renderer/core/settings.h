@@ -28,6 +28,12 @@ const char* to_string(Tonemap t);
 enum class StageKind { automatic, none, floor, shadow_catcher, reflective_floor };
 const char* to_string(StageKind s);
 
+// What lights a frame besides the environment (studio.h's frame_lights): the scene's punctual
+// lights, the studio's three-point rig, or none; automatic: the scene's, else the rig when the
+// environment is the studio's (a request's own environment lights a scene without lights alone).
+enum class LightRig { automatic, studio, scene, none };
+const char* to_string(LightRig l);
+
 // What is behind the scene: the environment's image, a colour (or the studio gradient), or
 // nothing (alpha 0 where the format has alpha; JPEG gets the colour).
 enum class Background { env, color, transparent };
@@ -104,6 +110,7 @@ struct FrameSettings {
   Tonemap tonemap = Tonemap::aces;
   float exposure = 1.0f;
   StageKind stage = StageKind::automatic;
+  LightRig lights = LightRig::automatic;
   float floor_roughness = 0.2f;  // stage=reflective-floor: its GGX roughness (the floor_reflection effect blurs by it)
   EnvironmentSettings environment;
   std::string variant;  // KHR_materials_variants name; empty: the default materials

@@ -174,6 +174,10 @@ class AoEffect : public Effect {
 
 }  // namespace
 
-std::unique_ptr<Effect> make_ao(const EffectDevice& device) { return std::make_unique<AoEffect>(device); }
+std::unique_ptr<Effect> make_ao(const EffectDevice& device) {
+  auto e = std::make_unique<AoEffect>(device);
+  e->light_transport();
+  return e;
+}
 
 }  // namespace showroom::effects

@@ -51,6 +51,10 @@ struct EffectInfo {
   // The ladder measures the tone-mapped display image (decoded to linear) rather than linear HDR:
   // for anti-aliasing, what the eye sees, and where a display-stage rung acts.
   bool display_output = false;
+  // It approximates light transport (occlusion, shadows, reflections, scattering): its ladder is
+  // measured against the path-traced truth by default (core/ladder.h's LadderTruth), and a frame
+  // measured that way keeps it while effects that are not (bloom, glow, aa) are off.
+  bool light_transport = false;
   const Rung* rung(const std::string& name) const;
   std::string rung_names() const;  // "ssao, hbao-4, hbao-8" for error details
 };
@@ -67,6 +71,9 @@ struct EffectFrame {
   const FrameSettings& settings;
   Blackboard& board;
   std::string note;  // what add() wants explain=1 to say about this frame (a map's texel size)
+  // What add() measured of this frame, name and value (the path tracer's samples and noise): the
+  // response's Server-Timing metrics "<effect>.<name>;desc=value" and the stream frame's "facts".
+  std::vector<std::pair<std::string, std::string>> facts;
 };
 
 // What an effect may create its device objects with.
@@ -85,6 +92,7 @@ struct HostFrame {
   const std::vector<float>& position;  // 3 per pixel
   const std::vector<float>& normal;    // 3 per pixel
   const std::vector<float>& depth;     // 1 per pixel, linear; 0: background
+  const environment::GpuEnvironment* environment = nullptr;  // the frame's (env=none: null)
 };
 
 // A host stage's rays, traced on any thread: what it reads it holds (shared, immutable scene data,
@@ -96,6 +104,11 @@ using HostTrace = std::function<HostStaging()>;
 class Effect {
  public:
   explicit Effect(EffectInfo info) : info_(std::move(info)) {}
+  // EffectInfo::light_transport, said in the effect's constructor.
+  Effect& light_transport() {
+    info_.light_transport = true;
+    return *this;
+  }
   virtual ~Effect() = default;
   const EffectInfo& info() const { return info_; }
   // Whether this frame calls for the effect: its scene content and settings (a requested
@@ -137,6 +150,7 @@ struct EffectRun {
   bool added = false;  // its passes were declared (the graph may still cull them)
   std::string rung;
   std::string why;
+  std::vector<std::pair<std::string, std::string>> facts;  // EffectFrame::facts
 };
 
 // The registry's effect called `name`; a RenderError (invalid input) listing the effects if none.
@@ -158,8 +172,8 @@ size_t opaque_draws_in_view(const passes::FrameSetup& f, const std::function<boo
 double effect_param(const FrameSettings& settings, const std::string& effect, const std::string& name, double fallback);
 
 // The GPU ms of an effect's own passes (named "<effect>.<pass>") and its measured_passes among
-// `passes`; `ran`: any of them ran.
-double effect_gpu_ms(const std::vector<PassTiming>& passes, const EffectInfo& effect, bool* ran = nullptr);
+// `passes`; `ran`: any of them ran. `with_cpu`: its CPU stages' wall ms too.
+double effect_gpu_ms(const std::vector<PassTiming>& passes, const EffectInfo& effect, bool* ran = nullptr, bool with_cpu = false);
 
 // Refuses (RenderError, invalid input) settings that name an effect the registry lacks or a rung
 // the effect lacks; the detail lists the valid ones.

@@ -403,7 +403,9 @@ class FloorReflectionEffect : public Effect {
 }  // namespace
 
 std::unique_ptr<Effect> make_floor_reflection(const EffectDevice& device) {
-  return std::make_unique<FloorReflectionEffect>(device);
+  auto e = std::make_unique<FloorReflectionEffect>(device);
+  e->light_transport();
+  return e;
 }
 
 }  // namespace showroom::effects

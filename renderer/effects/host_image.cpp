@@ -1,6 +1,7 @@
 #include "effects/host_image.h"
 
 #include <algorithm>
+#include <cstring>
 
 #include "core/errors.h"
 #include "gpu_scene.h"
@@ -32,9 +33,20 @@ void check_reference_rays(const std::string& what, const std::string& option, ui
                     ": lower " + option + " or the size");
 }
 
+void HostImage::reserve(size_t bytes) {
+  if (staging_.size() < bytes) staging_ = vk::Buffer(context_, bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
+}
+
+void HostImage::stage_frame(uint32_t width, uint32_t height, const void* texels) {
+  size_t bytes = size_t(width) * height * texel_bytes_;
+  reserve(bytes);
+  std::memcpy(staging_.mapped(), texels, bytes);
+  staged_ = {width, height};
+}
+
 void HostImage::stage(uint32_t width, uint32_t height, const HostSamples& from, const std::vector<float>& values, float fill) {
   size_t n = size_t(width) * height;
-  if (staging_.size() < n * 4) staging_ = vk::Buffer(context_, n * 4, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
+  reserve(n * 4);
   float* dst = static_cast<float*>(staging_.mapped());
   std::fill(dst, dst + n, fill);
   for (size_t k = 0; k < from.pixels.size(); ++k) dst[from.pixels[k]] = values[k];
@@ -43,7 +55,7 @@ void HostImage::stage(uint32_t width, uint32_t height, const HostSamples& from, 
 
 ResourceId HostImage::add_upload(FrameGraph& g, const std::string& pass, const std::string& image, float fill,
                                  bool last_use) const {
-  ResourceId out = g.create_image(image, VK_FORMAT_R32_SFLOAT);
+  ResourceId out = g.create_image(image, format_);
   bool staged = staged_ == std::pair<uint32_t, uint32_t>{g.width(), g.height()};
   g.add_pass(
       pass, [&](PassBuilder& b) { b.write(out, Use::transfer_dst); },

@@ -29,18 +29,27 @@ void check_reference_rays(const std::string& what, const std::string& option, ui
 
 class HostImage {
  public:
-  explicit HostImage(const vk::Context& context) : context_(context) {}
+  // `format`: R32F (stage()), or any other whose texels stage_frame() is given.
+  explicit HostImage(const vk::Context& context, VkFormat format = VK_FORMAT_R32_SFLOAT, size_t texel_bytes = 4)
+      : context_(context), format_(format), texel_bytes_(texel_bytes) {}
   // Keeps `values` (one per sample of `from`) for the next frame of this size; `fill` elsewhere.
   // On the render thread.
   void stage(uint32_t width, uint32_t height, const HostSamples& from, const std::vector<float>& values, float fill);
-  // Declares pass `pass` writing a new frame-sized R32F image `image`: what was staged for this
+  // Keeps a whole frame of texels (width x height, rows from the top) in the image's format.
+  void stage_frame(uint32_t width, uint32_t height, const void* texels);
+  // Declares pass `pass` writing a new frame-sized image `image` of the format: what was staged for this
   // size, kept until `last_use` (the request's last render: aa renders a frame several times);
   // without it (the host stage culled), all `fill`.
   ResourceId add_upload(FrameGraph& g, const std::string& pass, const std::string& image, float fill,
                         bool last_use = true) const;
+  // Whether a frame of this size is staged (the next add_upload uploads it).
+  bool staged(uint32_t width, uint32_t height) const { return staged_ == std::pair<uint32_t, uint32_t>{width, height}; }
 
  private:
+  void reserve(size_t bytes);
   const vk::Context& context_;
+  VkFormat format_;
+  size_t texel_bytes_;
   mutable vk::Buffer staging_;
   mutable std::pair<uint32_t, uint32_t> staged_{0, 0};
 };

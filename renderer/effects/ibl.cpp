@@ -140,6 +140,10 @@ class IblEffect : public Effect {
 
 }  // namespace
 
-std::unique_ptr<Effect> make_ibl(const EffectDevice& device) { return std::make_unique<IblEffect>(device); }
+std::unique_ptr<Effect> make_ibl(const EffectDevice& device) {
+  auto e = std::make_unique<IblEffect>(device);
+  e->light_transport();
+  return e;
+}
 
 }  // namespace showroom::effects

@@ -317,6 +317,10 @@ class ProbesEffect : public Effect {
 };
 }  // namespace
 
-std::unique_ptr<Effect> make_probes(const EffectDevice& device) { return std::make_unique<ProbesEffect>(device); }
+std::unique_ptr<Effect> make_probes(const EffectDevice& device) {
+  auto e = std::make_unique<ProbesEffect>(device);
+  e->light_transport();
+  return e;
+}
 
 }  // namespace showroom::effects

@@ -14,6 +14,7 @@
   X(ibl)                  \
   X(sss)      /* after lighting: the diffuse light */ \
   X(floor_reflection)     \
+  X(pathtrace) /* after the effects on light, which its frame replaces; before glow and bloom */ \
   X(glow)                 \
   X(bloom)                \
   X(none)                 \
@@ -54,12 +55,12 @@ const Effect& find_effect(const std::vector<std::unique_ptr<Effect>>& effects, c
   throw invalid_input("unknown effect " + quote(name) + "; the effects are: " + known);
 }
 
-double effect_gpu_ms(const std::vector<PassTiming>& passes, const EffectInfo& info, bool* ran) {
+double effect_gpu_ms(const std::vector<PassTiming>& passes, const EffectInfo& info, bool* ran, bool with_cpu) {
   const std::string& effect = info.name;
   double ms = 0;
   bool any = false;
   for (auto& p : passes) {
-    if (p.cpu) continue;  // GPU time only
+    if (p.cpu && !with_cpu) continue;  // GPU time only
     if (p.name.size() > effect.size() && p.name.compare(0, effect.size(), effect) == 0 && p.name[effect.size()] == '.')
       ms += p.gpu_ms, any = true;
     else if (std::find(info.measured_passes.begin(), info.measured_passes.end(), p.name) != info.measured_passes.end() ||
@@ -154,14 +155,16 @@ void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage,
     std::string why;
     const Rung* rung = chosen_rung(info, frame.settings, &why);
     if (rung_stage(info, rung) != stage) continue;
-    EffectRun run{info.name, false, "", ""};
+    EffectRun run{info.name, false, "", "", {}};
     if (!rung) {
       run.why = why;
     } else if (!e->called_for(frame)) {
       run.why = e->why_not(frame);
     } else {
       frame.note.clear();
+      frame.facts.clear();
       e->add(frame, *rung);
+      run.facts = std::move(frame.facts);
       run.added = true;
       run.rung = rung->name;
       run.why = "on at " + rung->name + " (" + why + (frame.note.empty() ? "" : "; " + frame.note) + ")";

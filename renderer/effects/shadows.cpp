@@ -120,7 +120,7 @@ class ShadowsEffect : public Effect {
 
   // The reference: Embree rays from the G-buffer over the shadowed light's disk.
   HostTrace host(const HostFrame& hf, const Rung& rung) const override {
-    std::vector<scene::Light> lights = frame_lights(hf.gpu.scene());
+    std::vector<scene::Light> lights = frame_lights(hf.gpu.scene(), hf.settings);
     int key = shadowed_light(lights);
     if (key < 0) return {};  // nothing staged: the upload pass leaves everything lit
     auto from = std::make_shared<const HostSamples>(host_samples(hf));
@@ -335,6 +335,10 @@ class ShadowsEffect : public Effect {
 
 }  // namespace
 
-std::unique_ptr<Effect> make_shadows(const EffectDevice& device) { return std::make_unique<ShadowsEffect>(device); }
+std::unique_ptr<Effect> make_shadows(const EffectDevice& device) {
+  auto e = std::make_unique<ShadowsEffect>(device);
+  e->light_transport();
+  return e;
+}
 
 }  // namespace showroom::effects

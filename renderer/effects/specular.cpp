@@ -39,6 +39,10 @@ class SpecularEffect : public Effect {
 };
 }  // namespace
 
-std::unique_ptr<Effect> make_specular(const EffectDevice&) { return std::make_unique<SpecularEffect>(); }
+std::unique_ptr<Effect> make_specular(const EffectDevice&) {
+  auto e = std::make_unique<SpecularEffect>();
+  e->light_transport();
+  return e;
+}
 
 }  // namespace showroom::effects

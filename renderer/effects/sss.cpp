@@ -115,6 +115,10 @@ class SssEffect : public Effect {
 };
 }  // namespace
 
-std::unique_ptr<Effect> make_sss(const EffectDevice& device) { return std::make_unique<SssEffect>(device); }
+std::unique_ptr<Effect> make_sss(const EffectDevice& device) {
+  auto e = std::make_unique<SssEffect>(device);
+  e->light_transport();
+  return e;
+}
 
 }  // namespace showroom::effects

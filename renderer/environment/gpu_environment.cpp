@@ -103,6 +103,7 @@ std::unique_ptr<GpuEnvironment> EnvironmentBaker::bake(const EnvironmentImage& i
   env->width_ = image.width;
   env->height_ = image.height;
   env->lighting_ = compute_lighting(image);
+  env->image_ = std::make_shared<const EnvironmentImage>(image.width > kTracedWidth ? downsampled(image, kTracedWidth) : image);
 
   vk::ImageDesc sd;
   sd.width = image.width;

@@ -23,6 +23,7 @@ constexpr VkFormat kEnvironmentFormat = VK_FORMAT_R32G32B32A32_SFLOAT;
 constexpr uint32_t kSpecularSize = 256;   // mip 0's face
 constexpr uint32_t kSpecularMips = 6;     // 256 .. 8: roughness 0, 0.2, .. 1
 constexpr uint32_t kPrefilterSamples = 64;
+constexpr uint32_t kTracedWidth = 2048;  // GpuEnvironment::image()
 constexpr std::array<float, 3> kMapRoughness{0.0f, 0.45f, 0.9f};
 constexpr std::array<uint32_t, 3> kMapSize{128, 32, 16};
 
@@ -33,6 +34,9 @@ class GpuEnvironment {
   const vk::Image& map(int i) const { return maps_[i]; }
   VkBuffer light_buffer() const { return light_buffer_.handle(); }
   const Lighting& lighting() const { return lighting_; }
+  // The image on the CPU at most kTracedWidth wide (2x2 box averages keep a sun's energy): what
+  // the path tracer's environment light samples. Immutable; a trace may hold it past a replace.
+  std::shared_ptr<const EnvironmentImage> image() const { return image_; }
   uint32_t width() const { return width_; }
   uint32_t height() const { return height_; }
   double prefilter_ms() const { return prefilter_ms_; }  // upload and prefilter, wall time
@@ -45,6 +49,7 @@ class GpuEnvironment {
   std::array<vk::Image, 3> maps_;
   vk::Buffer light_buffer_;
   Lighting lighting_;
+  std::shared_ptr<const EnvironmentImage> image_;
   uint32_t width_ = 0, height_ = 0;
   double prefilter_ms_ = 0;
   uint64_t uid_ = 0;

@@ -267,10 +267,12 @@ try {
   await page.click("#ladder-panel summary");
   await page.selectOption("#ladder-effect", "shadows");
   await page.fill("#ladder-frames", "1");
+  await page.selectOption("#ladder-truth", "model");  // the effect's own reference: seconds, not the path tracer's
   await page.click("#ladder-run");
   await page.waitForFunction(() => window.showroom.lastLadder, null, { timeout: 240000 });
   const ladder = await page.evaluate(() => window.showroom.lastLadder);
   assert.equal(ladder.effect, "shadows");
+  assert.equal(ladder.truth, "model");
   const steps = await page.evaluate(() => window.showroom.ladderSteps);
   assert.equal(steps, ladder.rungs.length + 1, "a progress message per step was shown");
   assert.equal(await page.$$eval("#ladder-chart svg circle", cs => cs.length), ladder.rungs.length, "one point per rung");

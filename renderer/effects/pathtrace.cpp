@@ -1,0 +1,176 @@
+// `pathtrace`: the colour path traced on the CPU (renderer/pathtrace/, Embree), the ground truth
+// quality=reference shows and the ladder measures against. A host stage: the render thread gathers
+// the scene, its lights, environment, stage and camera; a CPU worker traces; the frame uploads the
+// image as "hdr", so the raster's lighting and every effect that approximates light transport
+// (ao, shadows, ibl, probes, sss, floor_reflection) are culled from the colour, while the AOVs
+// still come from the G-buffer (the same first hits). Post effects after it (glow, bloom) still
+// apply. Rungs: `direct` (bounces 0: the rasterizer's light model, exactly) and `path` (global
+// illumination, 8 bounces unless `bounces` says otherwise).
+#include <glm/gtc/packing.hpp>
+
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include "camera.h"
+#include "core/errors.h"
+#include "effects/effect.h"
+#include "effects/host_image.h"
+#include "environment/gpu_environment.h"
+#include "gpu_scene.h"
+#include "pathtrace/path_tracer.h"
+#include "studio.h"
+
+namespace showroom::effects {
+
+namespace {
+constexpr double kDefaultSamples = 64;
+// One request's path vertices (pixels x samples x (bounces + 1)): about 60 s of this project's CI
+// machine (2 cores) on a simple scene. A request that names more samples is refused (413); one that
+// names none gets the most that fit, up to 64.
+constexpr uint64_t kMaxPathVertices = uint64_t(1) << 27;
+
+struct Traced {  // what the last staged frame reports (explain=1)
+  uint32_t samples = 0, bounces = 0;
+  double noise = 0, ms = 0;
+  uint64_t rays = 0, dropped = 0;
+  float clamp = 0;
+};
+
+class PathTraceEffect : public Effect {
+ public:
+  explicit PathTraceEffect(const EffectDevice& d)
+      : Effect({"pathtrace",
+                "the colour path traced on the CPU with Embree (next-event estimation, multiple importance sampling): the "
+                "physical truth the ladder measures against",
+                Stage::post,
+                {{"direct", "direct light only (bounces 0): the rasterizer's light model, traced", {{"bounces", 0}}},
+                 {"path", "global illumination: trace_samples paths per pixel of up to bounces (8) bounces", {{"bounces", 8}}}},
+                {{Quality::reference, "path"}},
+                std::nullopt,
+                "path"}),
+        image_(d.context, VK_FORMAT_R16G16B16A16_SFLOAT, 8) {}
+
+  bool called_for(const EffectFrame&) const override { return true; }
+  bool has_host_stage(const Rung&) const override { return true; }
+  std::string host_pass() const override { return "pathtrace.frame"; }
+
+  HostTrace host(const HostFrame& hf, const Rung& rung) const override {
+    const scene::Scene& sc = hf.gpu.scene();
+    const FrameSettings& fs = hf.settings;
+    pathtrace::PathTraceOptions opt;
+    opt.bounces = uint32_t(param(fs, "bounces", rung.params.at("bounces")));
+    opt.clamp = float(param(fs, "clamp", 0.0));
+    opt.seed = uint32_t(param(fs, "seed", 0.0));
+    uint64_t per_sample = uint64_t(hf.width) * hf.height * (opt.bounces + 1);
+    // A ladder's truth may trace more (vertex_budget: no request option sets it).
+    const uint64_t limit = uint64_t(std::clamp(param(fs, "vertex_budget", double(kMaxPathVertices)), 1.0, double(uint64_t(1) << 31)));
+    const uint64_t default_samples = limit > kMaxPathVertices ? 256 : uint64_t(kDefaultSamples);
+    uint32_t samples = 0;
+    auto named = fs.effects.find("pathtrace");
+    if (named != fs.effects.end() && named->second.params.count("samples")) {
+      samples = uint32_t(named->second.params.at("samples"));
+      if (samples * per_sample > limit)
+        throw too_large("pathtrace:" + rung.name + " would trace " + std::to_string(samples * per_sample) + " path vertices (" +
+                        std::to_string(samples) + " samples x " + std::to_string(opt.bounces + 1) + " vertices x " +
+                        std::to_string(uint64_t(hf.width) * hf.height) + " pixels); the limit is " + std::to_string(limit) +
+                        ": lower trace_samples, bounces or the size");
+    } else {
+      if (per_sample > limit)
+        throw too_large("pathtrace:" + rung.name + " needs " + std::to_string(per_sample) + " path vertices for one sample of " +
+                        std::to_string(uint64_t(hf.width) * hf.height) + " pixels at " + std::to_string(opt.bounces) +
+                        " bounces; the limit is " + std::to_string(limit) + ": lower bounces or the size");
+      samples = uint32_t(std::clamp<uint64_t>(limit / per_sample, 1, default_samples));
+    }
+    auto scene = make_scene(hf);
+    pathtrace::CornerRays cam;
+    gpu::FrameUniforms fu = frame_uniforms(make_view(sc, fs), hf.width, hf.height);
+    for (int c = 0; c < 4; ++c) cam.origin[c] = glm::vec3(fu.ray_origin[c]), cam.dir[c] = glm::vec3(fu.ray_dir[c]);
+    return [this, scene, cam, opt, samples, w = hf.width, h = hf.height]() -> HostStaging {
+      auto image = std::make_shared<pathtrace::PathImage>(w, h);
+      pathtrace::PathTraceStats st = pathtrace::trace(*scene, cam, opt, *image, samples);
+      Traced t{samples, opt.bounces, image->noise(), st.ms, st.rays, st.dropped, opt.clamp};
+      return [this, image, t, w, h] {
+        std::vector<uint16_t> texels(size_t(w) * h * 4);
+        for (size_t i = 0; i < size_t(w) * h; ++i) {
+          glm::vec4 c = image->mean(i);
+          for (int k = 0; k < 4; ++k) {
+            float v = std::isfinite(c[k]) ? std::clamp(c[k], 0.0f, float(SR_HDR_MAX)) : 0.0f;
+            texels[i * 4 + k] = glm::packHalf1x16(v);
+          }
+        }
+        image_.stage_frame(w, h, texels.data());
+        traced_ = t;
+      };
+    };
+  }
+
+  void add(EffectFrame& frame, const Rung&) const override {
+    bool fresh = image_.staged(frame.graph.width(), frame.graph.height());
+    frame.board["hdr"] = image_.add_upload(frame.graph, "pathtrace.frame", "pathtrace.hdr", 0.0f, frame.setup.sample.resolve);
+    if (!fresh) return;  // culled, or explain=1: nothing traced
+    const Traced& t = traced_;
+    std::ostringstream noise;
+    noise << std::setprecision(4) << t.noise;
+    frame.facts = {{"samples", std::to_string(t.samples)}, {"bounces", std::to_string(t.bounces)}, {"noise", noise.str()},
+                   {"rays", std::to_string(t.rays)}};
+    if (t.clamp > 0) frame.facts.push_back({"clamp", std::to_string(t.clamp)});
+    if (t.dropped) frame.facts.push_back({"dropped", std::to_string(t.dropped)});
+    std::ostringstream o;
+    o << t.samples << " samples per pixel, " << t.bounces << " bounces, noise " << noise.str()
+      << " (the standard error of the mean, linear RMS, from the even and odd samples' difference), " << t.rays << " rays in "
+      << std::fixed << std::setprecision(1) << t.ms << " ms";
+    if (t.clamp > 0) o << ", indirect light clamped at " << t.clamp;
+    if (t.dropped) o << ", " << t.dropped << " non-finite samples dropped";
+    frame.note = o.str();
+  }
+
+ private:
+  static double param(const FrameSettings& s, const char* name, double fallback) { return effect_param(s, "pathtrace", name, fallback); }
+
+  // The scene as the frame sees it, on the render thread: what the trace holds is shared and immutable.
+  static std::shared_ptr<const pathtrace::PathScene> make_scene(const HostFrame& hf) {
+    const scene::Scene& sc = hf.gpu.scene();
+    const FrameSettings& fs = hf.settings;
+    int variant = fs.variant.empty() ? -1 : sc.variant_index(fs.variant);
+    std::vector<scene::Material> materials;
+    for (size_t m = 0; m < sc.materials.size(); ++m) materials.push_back(with_overrides(sc.materials[m], uint32_t(m), fs.materials));
+    std::vector<scene::Light> lights = frame_lights(sc, fs);
+    StageGeometry stage = frame_stage(sc, fs);
+    // The backdrop's and the stage's constants as the raster has them (studio.cpp, one source).
+    gpu::FrameUniforms u{};
+    const environment::GpuEnvironment* env = hf.environment;
+    studio_constants(u, sc, fs, lights, stage, env ? &env->lighting() : nullptr);
+    glm::vec2 rotation(u.env.y, u.env.z);
+    pathtrace::EnvironmentLight light = env ? pathtrace::EnvironmentLight(env->image(), u.env.x, rotation) : pathtrace::EnvironmentLight();
+    pathtrace::Backdrop backdrop;
+    backdrop.clear = (u.counts.w & SR_STAGE_ALPHA) && int(u.env.w) == SR_BACKGROUND_TRANSPARENT;
+    if (env && int(u.env.w) == SR_BACKGROUND_ENV) backdrop.environment = pathtrace::EnvironmentLight(env->image(), u.background_bottom.w, rotation, false);
+    backdrop.top = glm::vec3(u.background_top), backdrop.bottom = glm::vec3(u.background_bottom);
+    pathtrace::StageDisc disc;
+    // The shadow catcher is traced as the floor (its compositing over the page is not yet done).
+    disc.present = stage.drawn();
+    disc.centre = stage.centre;
+    disc.radius = stage.radius;
+    disc.material.albedo = glm::vec3(std::clamp(u.tonemap.w, 0.0f, 1.0f));
+    disc.material.roughness = std::clamp(u.tonemap.z, 0.0f, 1.0f);
+    disc.material.metallic = 0.0f;
+    disc.material.f0 = 0.04f;  // stage.frag's reflectivity 0.5
+    auto scene_ref = hf.gpu.shared_scene();
+    struct Held {  // the scene's data, held with the path scene that points into it
+      std::shared_ptr<const scene::Scene> scene;
+      pathtrace::PathScene path;
+    };
+    auto held = std::make_shared<Held>(Held{scene_ref, pathtrace::PathScene(*scene_ref, hf.gpu.shared_ray_scene(variant, true), std::move(materials),
+                                                                              variant, std::move(lights), std::move(light), disc, std::move(backdrop))});
+    return std::shared_ptr<const pathtrace::PathScene>(held, &held->path);
+  }
+
+  mutable HostImage image_;
+  mutable Traced traced_;
+};
+}  // namespace
+
+std::unique_ptr<Effect> make_pathtrace(const EffectDevice& device) { return std::make_unique<PathTraceEffect>(device); }
+
+}  // namespace showroom::effects
