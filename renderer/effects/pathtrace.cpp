@@ -63,9 +63,11 @@ class PathTraceEffect : public Effect {
     opt.clamp = float(param(fs, "clamp", 0.0));
     opt.seed = uint32_t(param(fs, "seed", 0.0));
     uint64_t per_sample = uint64_t(hf.width) * hf.height * (opt.bounces + 1);
-    // A ladder's truth may trace more (vertex_budget: no request option sets it).
+    // A ladder's truth may trace more (vertex_budget: no request option sets it), up to the same
+    // 64 samples by default: past them the count of shadow rays, which the vertices do not count,
+    // made a direct-light truth at 1024x768 and 256 samples run for minutes.
     const uint64_t limit = uint64_t(std::clamp(param(fs, "vertex_budget", double(kMaxPathVertices)), 1.0, double(uint64_t(1) << 31)));
-    const uint64_t default_samples = limit > kMaxPathVertices ? 256 : uint64_t(kDefaultSamples);
+    const uint64_t default_samples = uint64_t(kDefaultSamples);
     uint32_t samples = 0;
     auto named = fs.effects.find("pathtrace");
     if (named != fs.effects.end() && named->second.params.count("samples")) {
