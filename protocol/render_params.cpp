@@ -366,7 +366,7 @@ std::vector<OptionSpec> make_options() {
                "paths per pixel of the path tracer; a request's pixels x samples x (bounces + 1) must stay within 2^27 (413)");
   effect_param("clamp", "pathtrace", "clamp", 0, 1e9, "0 (none)",
                "the path tracer clamps each indirect contribution's largest channel at this (biased, less noise); 0: no clamping");
-  effect_param("trace_seed", "pathtrace", "seed", 0, 4294967295.0, "0", "the path tracer's random seed (the noise estimate compares two)");
+  effect_param("trace_seed", "pathtrace", "seed", 0, 16777216, "0", "the path tracer's random seed, 0 to 2^24 (exact in the float it is parsed to)");
   add({"samples", Kind::choice, 0, 0, {"1", "4", "16", "64", "256"}, "1",
        "renders of the whole frame, jittered and filtered in linear HDR (anti-aliasing): the same as effects=aa:samples-N "
        "(1: aa:none, 256: aa:reference); Server-Timing sums the passes over them",

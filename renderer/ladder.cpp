@@ -129,6 +129,7 @@ LadderRun::LadderRun(const Renderer& renderer, const FrameSettings& base, const 
     // the errors are taken on b x b block means, b = the shorter side / 192 (4 at 1024x768): the
     // truth's noise, which would otherwise weigh the same on every rung, averages down by b.
     truth_settings_.effects["pathtrace"].params["vertex_budget"] = double(uint64_t(1) << 29);
+    if (truth_kind_ == LadderTruth::direct) truth_settings_.effects["pathtrace"].params["bounces"] = 0;  // whatever the request's
     block_ = std::max(1u, std::min(f_.width, f_.height) / 192);
     out_.block = block_;
     out_.output = "color";
@@ -274,6 +275,7 @@ void LadderRun::step(Renderer& renderer, const GpuScene& gpu, const LadderProgre
     return reference_frame(renderer, gpu, progress, Renderer::HostStages::staged);
   }
   if (phase_ == Phase::rung_traced) {  // a rung that traces on the CPU: its one frame
+    phase_ = Phase::rungs;  // the next rung starts over (it may trace, or not)
     host_.stage();
     host_.trace_ms = 0;
     RenderResult r = renderer.render(gpu, rung_settings(info.rungs[rung_]), Renderer::HostStages::staged);

@@ -22,6 +22,8 @@ class LadderRun {
   // `effect` may be kQualityLadder: the quality levels as whole frames.
   LadderRun(const Renderer& renderer, const FrameSettings& base, const std::string& effect, uint32_t frames,
             LadderTruth truth = LadderTruth::automatic);
+  LadderRun(const LadderRun&) = delete;  // info_ may point at its own quality_info_
+  LadderRun& operator=(const LadderRun&) = delete;
   enum class Next { render, trace, done };
   // What the next slice is: render, step() on the render thread; trace, trace() on any thread.
   Next next() const;

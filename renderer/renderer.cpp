@@ -40,12 +40,11 @@ uint64_t estimate_frame_bytes(const FrameSettings& params) {
     if (exr) per_pixel += channels * 4 * 3;  // the float layer, the interleaved image, the encoded file
   }
   if (!exr) per_pixel += 4 * 3;  // the RGBA8 copy, the encoder's rows, the encoded file
-  // A path-traced colour (quality=reference, or the pathtrace effect named): its two half sums
-  // (2 x RGBA32F), the half-float texels and their staging, and the G-buffer read back first.
+  // A path-traced colour (quality=reference, or the pathtrace effect named).
   auto pt = params.effects.find("pathtrace");
   bool traced = pt != params.effects.end() ? pt->second.enabled && (!pt->second.rung.empty() || params.quality == Quality::reference)
                                            : params.quality == Quality::reference;
-  if (traced) per_pixel += 32 + 8 + 8 + 28;
+  if (traced) per_pixel += kPathTracedBytesPerPixel;
   return mul_sat(uint64_t(params.width) * uint64_t(params.height), per_pixel);
 }
 

@@ -232,6 +232,9 @@ class Renderer {
 // image of the graph unaliased, the readback, the float layers of EXR outputs and the encoder's
 // copies. (On lavapipe device memory is host memory.)
 uint64_t estimate_frame_bytes(const FrameSettings& params);
+// What a path-traced colour adds per pixel: its two half sums (2 x RGBA32F), the half-float texels
+// and their staging, and the G-buffer read back first.
+constexpr uint64_t kPathTracedBytesPerPixel = 32 + 8 + 8 + 28;
 // What a refinement of `params` keeps between its samples (Refinement: the colour's sums in the
 // graph pool, 40 bytes a pixel, and the other outputs' sums or centre values).
 uint64_t estimate_refinement_bytes(const FrameSettings& params);

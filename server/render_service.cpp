@@ -249,7 +249,7 @@ uint64_t check_ladder(const nlohmann::json& catalog, const protocol::RenderParam
     if (!output) throw protocol::Problem(500, "internal", "Internal error", "the effect's output is not an output");
   }
   uint64_t bytes = estimate_ladder_bytes(params.frame_settings(), *output, rungs);
-  if (path) bytes += uint64_t(params.width) * uint64_t(params.height) * 48;  // the path tracer's sums and upload
+  if (path) bytes += uint64_t(params.width) * uint64_t(params.height) * kPathTracedBytesPerPixel;  // the truth's
   if (bytes > uint64_t(limits.max_request_bytes))
     throw protocol::Problem(413, "request-too-large", "Request needs too much memory",
                             "the " + effect + " ladder at " + std::to_string(params.width) + "x" + std::to_string(params.height) +

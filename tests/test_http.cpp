@@ -518,6 +518,16 @@ TEST(Http, LadderMeasuresRungsAndQualityLevelsAgainstThePathTracer) {
   std::vector<std::string> levels;
   for (auto& x : qj["rungs"]) levels.push_back(x["rung"]);
   EXPECT_EQ(levels, (std::vector<std::string>{"off", "draft", "balanced", "high"}));
+  // The path tracer's own rungs: direct is traced on the worker, then path, measured against the
+  // same traced frame: no error at all (every sample is the same), and its CPU time as its cost.
+  auto pt = get("/v1/ladder?effect=pathtrace&truth=path&width=32&height=32&frames=1&trace_samples=4");
+  ASSERT_EQ(pt.status, 200) << pt.body;
+  auto ptj = nlohmann::json::parse(pt.body);
+  ASSERT_EQ(ptj["rungs"].size(), 2u) << pt.body;
+  EXPECT_EQ(ptj["rungs"][1]["rung"], "path");
+  EXPECT_EQ(ptj["rungs"][1]["error"]["rmse"].get<double>(), 0.0) << pt.body;
+  EXPECT_GT(ptj["rungs"][1]["gpu_ms"]["median"].get<double>(), 0.0) << pt.body;
+  EXPECT_GT(ptj["rungs"][0]["error"]["rmse"].get<double>(), 0.0) << pt.body;  // direct light misses the bounces
   EXPECT_EQ(get("/v1/ladder?effect=quality&truth=model").status, 400);
   EXPECT_EQ(get("/v1/ladder?effect=ao&truth=bogus").status, 400);
 }

@@ -214,7 +214,8 @@ std::optional<Bsdf::Sample> Bsdf::sample(glm::vec2 u, float u_lobe) const {
       }
     }
     float out = std::abs(glm::dot(s.wi, n_));
-    if (!(out > 0.0f) || (s.transmitted && glm::dot(s.wi, ng_) >= 0.0f)) return std::nullopt;
+    if (!(out > 0.0f) || (s.transmitted && glm::dot(s.wi, ng_) >= 0.0f) || (!s.transmitted && glm::dot(s.wi, ng_) <= 0.0f))
+      return std::nullopt;
     s.weight = transmit_ / p_transmit_ * (rough ? smith_g1(out, a2_) : 1.0f);
     return s;
   }

@@ -22,8 +22,9 @@ glm::vec3 sample_cone(glm::vec3 axis, float one_minus_cos, glm::vec2 u) {
 
 float power_heuristic(float a, float b) {
   if (std::isinf(a)) return 1.0f;
-  float a2 = a * a, b2 = b * b;
-  return a2 + b2 > 0.0f ? a2 / (a2 + b2) : 0.0f;
+  if (!(a > 0.0f)) return 0.0f;
+  float r = b / a;  // as a ratio: a^2 overflows for a tiny, far emitter
+  return std::isfinite(r) ? 1.0f / (1.0f + r * r) : 0.0f;
 }
 
 EnvironmentLight::EnvironmentLight(std::shared_ptr<const environment::EnvironmentImage> image, float intensity, glm::vec2 rotation,

@@ -102,6 +102,12 @@ std::optional<LightSample> PathScene::sample_emitter(glm::vec3 p, glm::vec2 u, f
   const scene::Material& m = materials_[draw_material_[rays_->triangle_draw(em.prim)]];
   glm::vec2 uv0 = b0 * v[t[0]].uv0 + b1 * v[t[1]].uv0 + b2 * v[t[2]].uv0, uv1 = b0 * v[t[0]].uv1 + b1 * v[t[1]].uv1 + b2 * v[t[2]].uv1;
   s.radiance = emission(m, uv0, uv1);
+  if (m.alpha_mode != scene::AlphaMode::opaque) {  // what intersect() would see of it there
+    float a = m.base_color.a * (b0 * v[t[0]].color.a + b1 * v[t[1]].color.a + b2 * v[t[2]].color.a) *
+              texture(m.textures[scene::TextureSlot::base_color], uv0, uv1, true).a;
+    if (m.alpha_mode == scene::AlphaMode::mask && !(a >= m.alpha_cutoff)) return std::nullopt;
+    if (m.alpha_mode == scene::AlphaMode::blend) s.radiance *= std::clamp(a, 0.0f, 1.0f);
+  }
   if (!finite3(s.radiance) || !(s.pdf > 0.0f) || !std::isfinite(s.pdf)) return std::nullopt;
   return s;
 }

@@ -67,7 +67,7 @@ class Sampler {
   }
   static uint32_t owen(uint32_t x, uint32_t seed) { return reverse_bits(laine_karras(reverse_bits(x), seed)); }
   glm::vec2 sobol_owen(uint32_t pair) const {
-    uint32_t s = uint32_t(mix((uint64_t(pixel_) << 32) ^ (uint64_t(pair) << 24) ^ seed_));
+    uint32_t s = uint32_t(mix(mix((uint64_t(pixel_) << 32) | pair) ^ seed_));
     uint32_t i = owen(sample_, s);  // this pixel's and pair's own order of the points
     uint32_t x = owen(sobol0(i), s ^ 0xa511e9b3u), y = owen(sobol1(i), s ^ 0x63d83595u);
     return {float(x >> 8) * (1.0f / 16777216.0f), float(y >> 8) * (1.0f / 16777216.0f)};

@@ -115,7 +115,11 @@ std::optional<RayHit> RayScene::intersect(const glm::vec3& origin, const glm::ve
   float len = glm::length(n);
   n = len > 0.0f && std::isfinite(len) ? n / len : -dir;
   ng = glm::dot(ng, ng) > 0.0f && std::isfinite(ng.x + ng.y + ng.z) ? glm::normalize(ng) : n;
-  hit.front = glm::dot(n, dir) <= 0.0f;
+  // Which side the ray met: the face's, turned the way its vertex normals point on the whole (the
+  // interpolated normal alone gets grazing hits on coarse smooth meshes wrong).
+  glm::vec3 vn = impl_->normals[v[0]] + impl_->normals[v[1]] + impl_->normals[v[2]];
+  float facing = glm::dot(ng, vn);
+  hit.front = (facing < 0.0f ? -glm::dot(ng, dir) : glm::dot(ng, dir)) <= 0.0f;
   if (glm::dot(n, dir) > 0.0f) n = -n;  // the side the ray came from (a back face shows its back)
   if (glm::dot(ng, dir) > 0.0f) ng = -ng;
   hit.normal = n;
