@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/image_metrics.h"
+#include "core/srgb.h"
 #include "core/memory_budget.h"
 #include "ladder_run.h"
 #include "renderer.h"
@@ -27,13 +28,10 @@ std::vector<float> measured(const OutputLayer& layer) {
 }
 // The display image's linear luminance: its sRGB bytes decoded.
 std::vector<float> display_luminance(const RenderResult& r) {
-  auto linear = [](uint8_t b) {
-    float c = b / 255.0f;
-    return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
-  };
+  const auto& linear = srgb8_to_linear();
   std::vector<float> out(r.rgba8.size() / 4);
   for (size_t i = 0; i < out.size(); ++i)
-    out[i] = 0.2126f * linear(r.rgba8[i * 4]) + 0.7152f * linear(r.rgba8[i * 4 + 1]) + 0.0722f * linear(r.rgba8[i * 4 + 2]);
+    out[i] = 0.2126f * linear[r.rgba8[i * 4]] + 0.7152f * linear[r.rgba8[i * 4 + 1]] + 0.0722f * linear[r.rgba8[i * 4 + 2]];
   return out;
 }
 

@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <glm/gtc/packing.hpp>
 
+#include "core/srgb.h"
 #include "passes/passes.h"
 
 namespace showroom {
@@ -79,14 +80,7 @@ OutputLayer convert_output(Output o, VkFormat format, const uint8_t* src, size_t
       break;
     }
     case passes::kAlbedoFormat: {  // sRGB-encoded storage: back to linear
-      static const auto lut = [] {
-        std::array<float, 256> t{};
-        for (int v = 0; v < 256; ++v) {
-          float x = v / 255.0f;
-          t[v] = x <= 0.04045f ? x / 12.92f : std::pow((x + 0.055f) / 1.055f, 2.4f);
-        }
-        return t;
-      }();
+      const auto& lut = srgb8_to_linear();
       for (size_t i = 0; i < n; ++i)
         for (size_t k = 0; k < c; ++k) d[i * c + k] = lut[src[i * 4 + k]];
       break;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "core/srgb.h"
 #include "reference/sampling.h"
 
 namespace showroom::pathtrace {
@@ -12,18 +13,6 @@ namespace showroom::pathtrace {
 namespace {
 constexpr float kInf = std::numeric_limits<float>::infinity();
 constexpr int kMaxPassThrough = 64;  // cut-out or transparent layers one ray may cross
-
-const std::array<float, 256>& srgb_table() {
-  static const std::array<float, 256> t = [] {
-    std::array<float, 256> out{};
-    for (int i = 0; i < 256; ++i) {
-      float c = i / 255.0f;
-      out[i] = c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f);
-    }
-    return out;
-  }();
-  return t;
-}
 
 float wrap(float x, int mode) {
   if (mode == 33071) return std::clamp(x, 0.0f, 1.0f);  // CLAMP_TO_EDGE
@@ -150,7 +139,7 @@ glm::vec4 PathScene::texture(const scene::TextureRef& ref, glm::vec2 uv0, glm::v
   glm::vec3 t = ref.transform * glm::vec3(uv, 1.0f);
   float u = wrap(t.x, smp.wrap_s), v = wrap(t.y, smp.wrap_t);
   if (!std::isfinite(u) || !std::isfinite(v)) u = v = 0.0f;
-  const auto& lut = srgb_table();
+  const auto& lut = srgb8_to_linear();
   auto texel = [&](int x, int y) {
     const uint8_t* p = &img.rgba8[(size_t(y) * img.width + x) * 4];
     return srgb ? glm::vec4(lut[p[0]], lut[p[1]], lut[p[2]], p[3] / 255.0f) : glm::vec4(p[0], p[1], p[2], p[3]) / 255.0f;

@@ -10,6 +10,8 @@
 
 #include <glm/glm.hpp>
 
+#include "reference/sampling.h"
+
 namespace showroom::pathtrace {
 
 class Sampler {
@@ -49,14 +51,7 @@ class Sampler {
   }
 
  private:
-  static uint32_t reverse_bits(uint32_t x) {
-    x = (x << 16) | (x >> 16);
-    x = ((x & 0x00FF00FFu) << 8) | ((x & 0xFF00FF00u) >> 8);
-    x = ((x & 0x0F0F0F0Fu) << 4) | ((x & 0xF0F0F0F0u) >> 4);
-    x = ((x & 0x33333333u) << 2) | ((x & 0xCCCCCCCCu) >> 2);
-    x = ((x & 0x55555555u) << 1) | ((x & 0xAAAAAAAAu) >> 1);
-    return x;
-  }
+  static uint32_t reverse_bits(uint32_t x) { return reference::reverse_bits(x); }
   static uint32_t laine_karras(uint32_t x, uint32_t seed) {
     x += seed;
     x ^= x * 0x6c50b47cu;

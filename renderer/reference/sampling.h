@@ -13,15 +13,17 @@
 
 namespace showroom::reference {
 
-// Radical inverse base 2: the second Hammersley coordinate.
-inline float radical_inverse(uint32_t b) {
+// The 32 bits of b in reverse order: the radical inverse base 2 as fixed point.
+inline uint32_t reverse_bits(uint32_t b) {
   b = (b << 16u) | (b >> 16u);
   b = ((b & 0x55555555u) << 1u) | ((b & 0xAAAAAAAAu) >> 1u);
   b = ((b & 0x33333333u) << 2u) | ((b & 0xCCCCCCCCu) >> 2u);
   b = ((b & 0x0F0F0F0Fu) << 4u) | ((b & 0xF0F0F0F0u) >> 4u);
   b = ((b & 0x00FF00FFu) << 8u) | ((b & 0xFF00FF00u) >> 8u);
-  return float(b) * 2.3283064365386963e-10f;
+  return b;
 }
+// Radical inverse base 2: the second Hammersley coordinate.
+inline float radical_inverse(uint32_t b) { return float(reverse_bits(b)) * 2.3283064365386963e-10f; }
 inline uint32_t hash(uint32_t x) {  // a per-sample rotation of the point set (Cranley-Patterson)
   x ^= x >> 16;
   x *= 0x7feb352du;
