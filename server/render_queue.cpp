@@ -151,13 +151,30 @@ void RenderQueue::run(vk::ContextOptions options) {
       cv_.wait(lock, [&] { return !jobs_.empty() || (stopping_ && parked_.empty() && parked_running_ == 0); });
       if (jobs_.empty()) break;  // stopping and drained
       if (stopping_ && std::chrono::steady_clock::now() > deadline_) {
-        std::fprintf(stderr, "showroomd: drain deadline passed; %zu queued jobs dropped\n", jobs_.size());
-        std::deque<Entry> dropped;
-        dropped.swap(jobs_);
+        // A job cut into slices that has begun (a sampled render, a ladder, one back from the CPU
+        // worker) is running work: cancelled, it runs once more and answers (503, shutting down).
+        // Jobs that never ran are dropped.
+        std::deque<Entry> dropped, begun;
+        for (auto& e : jobs_) {
+          bool started = e.tag.since != std::chrono::steady_clock::time_point{} && !e.last_run;
+          if (started) {
+            e.last_run = true;
+            e.cancel->cancel(Cancel::Reason::shutdown);
+          }
+          (started ? begun : dropped).push_back(std::move(e));
+        }
+        jobs_.swap(begun);
+        if (!dropped.empty()) std::fprintf(stderr, "showroomd: drain deadline passed; %zu queued jobs dropped\n", dropped.size());
         for (auto& e : dropped) admitted_ -= e.bytes;
-        lock.unlock();  // what the jobs hold may push again (and be refused) as it goes
+        if (jobs_.empty()) {
+          lock.unlock();  // what the jobs hold may push again (and be refused) as it goes
+          dropped.clear();
+          break;
+        }
+        lock.unlock();
         dropped.clear();
-        break;
+        lock.lock();
+        if (jobs_.empty()) break;
       }
       size_t k = next_job(std::chrono::steady_clock::now());
       entry = std::move(jobs_[k]);

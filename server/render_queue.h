@@ -144,6 +144,7 @@ class RenderQueue {
     std::shared_ptr<Cancel> cancel;
     std::chrono::steady_clock::time_point queued = std::chrono::steady_clock::now();
     JobTag tag;
+    bool last_run = false;  // past the drain deadline: it runs once more, cancelled, to answer
   };
   // Which job runs next (mu_ held, jobs_ not empty): the lowest class after aging, then the tenant
   // and then the client served least recently, then the oldest.

@@ -536,8 +536,11 @@ TEST(Reliability, QueuedJobsOfEveryClassGoWithTheirClient) {
 }
 
 TEST(Reliability, LongWorkStopsAtTheNextSlice) {
-  // 256 samples of the reference at 128x128: several minutes of work, 1-2 s a sample.
-  const std::string long_render = "/v1/render?width=128&height=128&quality=reference&samples=256";
+  // The path tracer at 900 samples of 8 bounces at 128x128 (about 10 s on the CPU worker, which
+  // stops between blocks of pixels when the job is cancelled), then 256 renders of the frame. A
+  // job parked on the worker, or between its slices, when the drain deadline passes runs once more,
+  // cancelled, and answers; it was dropped unanswered like a job that never ran.
+  const std::string long_render = "/v1/render?width=128&height=128&quality=reference&trace_samples=900&samples=256";
   test::Daemon d({"--drain-timeout-s", "2", "--max-request-s", "120"});
   {  // Sent, then abandoned.
     boost::asio::io_context ioc;
