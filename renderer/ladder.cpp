@@ -59,6 +59,24 @@ Blocks block_means(const std::vector<float>& img, const std::vector<bool>& mask,
   }
   return out;
 }
+
+// The quality levels a quality ladder measures (reference is the truth's).
+constexpr Quality kLadderLevels[] = {Quality::off, Quality::draft, Quality::balanced, Quality::high};
+
+// The quality levels as the rungs of one ladder: their whole frames, every pass counted.
+effects::EffectInfo quality_levels() {
+  effects::EffectInfo q;
+  q.name = kQualityLadder;
+  q.help = "the quality levels as whole frames";
+  q.stage = effects::Stage::post;
+  for (Quality l : kLadderLevels)
+    q.rungs.push_back({to_string(l), std::string("quality=") + to_string(l), {}});
+  q.output = Output::color;
+  q.reference = "";
+  q.measured_passes = {"*"};
+  q.light_transport = true;
+  return q;
+}
 }  // namespace
 
 uint64_t estimate_ladder_bytes(const FrameSettings& base, Output measured, size_t rungs) {
@@ -71,23 +89,6 @@ uint64_t estimate_ladder_bytes(const FrameSettings& base, Output measured, size_
   uint64_t frames = mul_sat(2, estimate_frame_bytes(f)), kept = mul_sat(pixels, 4 * (uint64_t(rungs) + 3));
   return frames > UINT64_MAX - kept ? UINT64_MAX : frames + kept;
 }
-
-namespace {
-// The quality levels as the rungs of one ladder: their whole frames, every pass counted.
-effects::EffectInfo quality_levels() {
-  effects::EffectInfo q;
-  q.name = kQualityLadder;
-  q.help = "the quality levels as whole frames";
-  q.stage = effects::Stage::post;
-  for (Quality l : {Quality::off, Quality::draft, Quality::balanced, Quality::high})
-    q.rungs.push_back({to_string(l), std::string("quality=") + to_string(l), {}});
-  q.output = Output::color;
-  q.reference = "";
-  q.measured_passes = {"*"};
-  q.light_transport = true;
-  return q;
-}
-}  // namespace
 
 LadderRun::LadderRun(const Renderer& renderer, const FrameSettings& base, const std::string& effect, uint32_t frames,
                      LadderTruth truth)
@@ -152,7 +153,7 @@ LadderRun::LadderRun(const Renderer& renderer, const FrameSettings& base, const 
 FrameSettings LadderRun::rung_settings(const effects::Rung& rung) const {
   FrameSettings f = f_;
   if (info_ == &quality_info_) {
-    for (Quality l : {Quality::off, Quality::draft, Quality::balanced, Quality::high})
+    for (Quality l : kLadderLevels)
       if (rung.name == to_string(l)) f.quality = l;
     for (auto& [name, e] : f.effects)
       if (e.enabled) e.rung.clear();  // the level's own rungs (parameters kept); the off ones stay off
