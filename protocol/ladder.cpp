@@ -14,6 +14,7 @@ nlohmann::json ladder_json(const LadderResult& l) {
   for (auto& r : l.rungs) {
     rungs.push_back({{"rung", r.rung},
                      {"gpu_ms", {{"median", r.median_ms}, {"min", r.min_ms}, {"max", r.max_ms}}},
+                     {"cpu_ms", r.cpu_median_ms},  // of gpu_ms: the CPU stages' wall time (median)
                      {"error", {{"rmse", r.error.rmse}, {"psnr_db", r.error.psnr_db}, {"max_abs", r.error.max_abs},
                                 {"ssim", r.error.ssim}, {"mean", r.error.mean}}}});
     // Costs more than another rung and is no more accurate: it does not pay for itself.

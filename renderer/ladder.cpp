@@ -214,6 +214,7 @@ void LadderRun::rung_measured(const RenderResult& r, const LadderProgress& progr
   lr.median_ms = median_of(ms_);
   lr.min_ms = *std::min_element(ms_.begin(), ms_.end());
   lr.max_ms = *std::max_element(ms_.begin(), ms_.end());
+  lr.cpu_median_ms = median_of(cpu_ms_);
   std::vector<float> v = values(r);
   if (block_ > 1) {  // on block means, the heat map drawn at full size
     Blocks a = block_means(v, mask_, f_.width, f_.height, block_), t = block_means(truth_, mask_, f_.width, f_.height, block_);
@@ -232,6 +233,7 @@ void LadderRun::rung_measured(const RenderResult& r, const LadderProgress& progr
   lr.error.mean = sum_truth > 0 ? sum / sum_truth - 1.0 : 0.0;
   out_.rungs.push_back(std::move(lr));
   ms_.clear();
+  cpu_ms_.clear();
   frame_ = 0;
   ++rung_;
   if (progress) progress({rung.name, &out_.rungs.back(), ++done_, total_, since_start()});
@@ -250,6 +252,12 @@ void LadderRun::rung_measured(const RenderResult& r, const LadderProgress& progr
       if (best) rs[i].dominated_by = best->rung;
     }
   }
+}
+
+void LadderRun::measure(const std::vector<PassTiming>& passes, bool with_cpu) {
+  const double all = effects::effect_gpu_ms(passes, *info_, nullptr, with_cpu);
+  ms_.push_back(all);
+  cpu_ms_.push_back(with_cpu ? all - effects::effect_gpu_ms(passes, *info_, nullptr, false) : 0.0);
 }
 
 void LadderRun::step(Renderer& renderer, const GpuScene& gpu, const LadderProgress& progress) {
@@ -278,7 +286,7 @@ void LadderRun::step(Renderer& renderer, const GpuScene& gpu, const LadderProgre
     host_.stage();
     host_.trace_ms = 0;
     RenderResult r = renderer.render(gpu, rung_settings(info.rungs[rung_]), Renderer::HostStages::staged);
-    ms_.push_back(effects::effect_gpu_ms(r.passes, info, nullptr, true));
+    measure(r.passes, true);
     return rung_measured(r, progress);
   }
   if (phase_ != Phase::rungs) return;
@@ -298,7 +306,7 @@ void LadderRun::step(Renderer& renderer, const GpuScene& gpu, const LadderProgre
   }
   RenderResult r = renderer.render(gpu, f);
   // The first frame of a rung makes pipelines and memory: not counted.
-  if (frame_++ > 0) ms_.push_back(effects::effect_gpu_ms(r.passes, info, nullptr, against_path()));
+  if (frame_++ > 0) measure(r.passes, against_path());
   if (frame_ < frames_ + 1) return;
   rung_measured(r, progress);
 }

@@ -40,6 +40,7 @@ class LadderRun {
   void skip_reference();  // past the reference rung when it is not measured as one
   void reference_frame(Renderer& renderer, const GpuScene& gpu, const LadderProgress& progress, Renderer::HostStages host);
   void rung_measured(const RenderResult& r, const LadderProgress& progress);
+  void measure(const std::vector<PassTiming>& passes, bool with_cpu);  // one counted frame of a rung
   std::vector<float> values(const RenderResult& r) const;
   FrameSettings rung_settings(const effects::Rung& rung) const;
   bool against_path() const { return truth_kind_ == LadderTruth::path || truth_kind_ == LadderTruth::direct; }
@@ -60,6 +61,7 @@ class LadderRun {
   size_t rung_ = 0;  // the rung being measured (index into info_->rungs)
   uint32_t frame_ = 0;  // its frames so far (the first, uncounted, among them)
   std::vector<double> ms_;
+  std::vector<double> cpu_ms_;  // the part of each of ms_ that CPU stages took
   size_t done_ = 0, total_ = 0;
   Clock::time_point start_ = Clock::now();
 };

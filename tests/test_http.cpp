@@ -501,7 +501,10 @@ TEST(Http, LadderMeasuresRungsAndQualityLevelsAgainstThePathTracer) {
   for (auto& x : j["rungs"]) by[x["rung"]] = x;
   ASSERT_EQ(by.size(), 7u) << r.body;
   ASSERT_TRUE(by.count("reference")) << r.body;  // ao's own model, computed exactly, is a rung now
-  EXPECT_GT(by["reference"]["gpu_ms"]["median"].get<double>(), by["hbao-8"]["gpu_ms"]["median"].get<double>()) << r.body;
+  // Its CPU rays are counted in its cost (the wall time of the trace), a GPU rung has none.
+  EXPECT_GT(by["reference"]["cpu_ms"].get<double>(), 0.0) << r.body;
+  EXPECT_LE(by["reference"]["cpu_ms"].get<double>(), by["reference"]["gpu_ms"]["median"].get<double>()) << r.body;
+  EXPECT_EQ(by["hbao-8"]["cpu_ms"].get<double>(), 0.0) << r.body;
   for (auto& [name, x] : by) {
     EXPECT_GT(x["error"]["rmse"].get<double>(), 0.0) << name;  // no rung is the truth
     if (x.contains("dominated_by")) {

@@ -35,6 +35,7 @@ struct LadderRung {
   // The effect's own passes, GPU ms, and against a path-traced truth its CPU stages' wall ms too
   // (what a client waits for a CPU reference rung).
   double median_ms = 0, min_ms = 0, max_ms = 0;
+  double cpu_median_ms = 0;  // of which CPU stages (0 for a rung that is all GPU passes)
   // A rung at most as costly (strictly less, or equal and earlier) and at least as accurate
   // (RMSE): this one does not pay for itself. Empty when none.
   std::string dominated_by;
