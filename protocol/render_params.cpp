@@ -675,6 +675,8 @@ FrameSettings RenderParams::frame_settings() const {
   f.effects = effects;
   f.budget_ms = budget_ms;
   f.render_scale = render_scale;
+  f.accumulate = accumulate;
+  f.resume = resume;
   return f;
 }
 

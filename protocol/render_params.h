@@ -77,6 +77,9 @@ struct RenderParams {
   // always full size); the session then sets render_scale for such a frame (never a query option).
   std::optional<double> interactive_ms;
   float render_scale = 1.0f;
+  // Streams: FrameSettings::accumulate and resume (never a query option).
+  std::string accumulate;
+  bool resume = false;
 
   bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
   // What the renderer is asked: the frame these parameters describe.

@@ -922,8 +922,19 @@ std::optional<RenderResult> Renderer::refine(const GpuScene& gpu, const FrameSet
   return r;
 }
 
+uint64_t Renderer::accumulated_bytes(const FrameSettings& params) const {
+  uint64_t per_pixel = 0;
+  for (auto& e : effects_) {
+    std::string why;
+    if (const effects::Rung* rung = effects::chosen_rung(e->info(), params, &why)) per_pixel += e->accumulated_bytes_per_pixel(*rung);
+  }
+  return mul_sat(uint64_t(params.width) * uint64_t(params.height), per_pixel);
+}
+
 void Renderer::end_refinement(Refinement& acc) {
   dev_->graph_pool().drop_histories_ending(acc.history);
+  if (!acc.history.empty())
+    for (auto& e : effects_) e->drop_accumulated(acc.history);
   acc.samples = 0;
   acc.centre.clear();
 }

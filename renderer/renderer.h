@@ -130,8 +130,13 @@ class Renderer {
   // over: acc.samples = 0 to restart). When it is the `count`th, answers the frame of all of them,
   // as render() with the rung of `count` samples would (passes summed over them); else nothing.
   std::optional<RenderResult> refine(const GpuScene& gpu, const FrameSettings& params, Refinement& acc, uint32_t count);
-  // Frees the sums of `acc` (the next refine starts over).
+  // Frees the sums of `acc` (the next refine starts over), and what effects accumulated across
+  // frames under its history name (FrameSettings::accumulate).
   void end_refinement(Refinement& acc);
+  // The bytes the frame's chosen rungs keep between frames to accumulate (the path tracer's sums,
+  // FrameSettings::accumulate); 0 when none does: a stream refines such a view by frames that
+  // resume, not by refine().
+  uint64_t accumulated_bytes(const FrameSettings& params) const;
   // The frame graph this request would run, as JSON (passes, culling and why, images, memory),
   // without rendering.
   nlohmann::json explain(const GpuScene& gpu, const FrameSettings& params);

@@ -280,6 +280,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         dirty_ = true;
         moved_ = moved_ || u.moves_camera;
         refine_limit_ = 1;  // until the next frame says how far its view can be refined
+        kept_bytes_ = 0;
         ++*generation_;      // a refinement job still queued does nothing
         // ... and runs next, at once: this message's frame waits on it (one job a session).
         if (refine_cancel_) refine_cancel_->cancel(Cancel::Reason::superseded);
@@ -368,13 +369,22 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     in_flight_ = true;
     refined_ = 0;
     int64_t seq = seq_;
+    // A path-traced frame keeps its sums under the session's name, for the refinement to resume.
+    params.accumulate = refinement_->history;
+    params.resume = false;
     bool queued = server_.queue->push([self, exec, srv, params, seq, cls, who = who_, job = std::make_shared<RenderSlices>(),
                                        queued_ms = 0.0](Renderer& r) mutable {
       uint32_t limit = 1;
-      auto deliver = [self, exec](json head, std::shared_ptr<std::string> image, uint32_t limit) {
-        net::post(exec, [self, text = protocol::json_text(head), head, image, limit] {
+      uint64_t kept = 0;
+      auto deliver = [self, exec](json head, std::shared_ptr<std::string> image, uint32_t limit, uint64_t kept) {
+        net::post(exec, [self, text = protocol::json_text(head), head, image, limit, kept] {
+          if (kept) self->sums_held_ = true;  // freed with the session, or when the refinement stops
           if (!image) return self->send_text(text, true);
-          if (!self->dirty_) self->refine_limit_ = limit;
+          if (!self->dirty_) {
+            self->refine_limit_ = limit;
+            self->kept_bytes_ = kept;
+            if (kept) self->refined_ = 1;  // the first of the traced view's frames is in
+          }
           self->measured(head);
           self->enqueue({std::make_shared<const std::string>(text), false, false, true});
           self->enqueue({image, true, true});
@@ -393,16 +403,18 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         reply->job_class = cls;
         srv->metrics.render(*reply, "stream");
         srv->renders++;
-        limit = r.refine_limit(params.frame_settings(), 256);
+        // A traced view is refined by frames that add to its sums, up to `refine` times its samples.
+        kept = r.accumulated_bytes(params.frame_settings());
+        limit = kept ? params.refine : r.refine_limit(params.frame_settings(), 256);
       } catch (const Problem& p) {
-        return deliver(error_message(seq, p.status, p.detail()), nullptr, limit);
+        return deliver(error_message(seq, p.status, p.detail()), nullptr, limit, kept);
       } catch (const std::exception& e) {
-        return deliver(error_message(seq, 500, e.what()), nullptr, limit);
+        return deliver(error_message(seq, 500, e.what()), nullptr, limit, kept);
       }
       // Encoded off the render thread, which takes the next job meanwhile.
-      srv->queue->then([deliver, reply = std::move(*reply), params, seq, limit]() mutable {
+      srv->queue->then([deliver, reply = std::move(*reply), params, seq, limit, kept]() mutable {
         auto [head, image] = encoded_frame(reply, seq, params);
-        deliver(std::move(head), std::move(image), limit);
+        deliver(std::move(head), std::move(image), limit, kept);
       });
     }, job_cancel(), tag(cls));
     if (!queued) in_flight_ = false;
@@ -445,6 +457,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   void maybe_refine(const protocol::RenderParams& params) {
     uint32_t cap = std::min(refine_limit_, params.refine);
     if (cap < 4 || refined_ >= cap) return release_sums();
+    if (kept_bytes_) return refine_traced(params, cap);
     uint32_t k = refined_, count = std::min(next_refined_frame(k), cap);
     // The sums are charged to the memory budget while held; without room there is no refinement.
     uint64_t sums = estimate_refinement_bytes(params.frame_settings());
@@ -511,6 +524,75 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         deliver(std::move(head), std::move(image), failed);
       });
     }, refine_cancel_ = job_cancel(), refine_tag(k));
+    if (!queued) in_flight_ = false;
+  }
+
+  // A path-traced view at rest: each job traces as many samples again as its first frame into
+  // the sums the path tracer keeps for this session (FrameSettings::resume), on the queue's CPU
+  // worker like the first; the frame goes out when the samples have doubled (2, 4, 8... times the
+  // first frame's), up to `cap` times. A message makes a job stale and cancels its trace.
+  void refine_traced(const protocol::RenderParams& view, uint32_t cap) {
+    if (!server_.queue->resize(sums_memory_, kept_bytes_)) {
+      refine_limit_ = 1;  // until the view changes
+      release_sums();
+      return error(seq_, 503, "refinement refused: the path tracer's sums need " + MemoryBudget::mib(kept_bytes_) +
+                                  " and the daemon's memory budget (--max-queue-mb) has no room now; the frame stays as it is");
+    }
+    in_flight_ = true;
+    sums_held_ = true;
+    protocol::RenderParams params = view;
+    params.accumulate = refinement_->history;
+    params.resume = true;
+    const uint32_t frames = refined_ + 1;  // the view's traced frames once this one is in
+    const bool send = (frames & (frames - 1)) == 0 || frames >= cap;
+    auto self = shared_from_this();
+    auto exec = ws_.get_executor();
+    Server::Impl* srv = &server_;
+    uint64_t gen = generation_->load();
+    int64_t seq = seq_;
+    bool queued = server_.queue->push([self, exec, srv, params, seq, send, gen, generation = generation_, who = who_,
+                                       job = std::make_shared<RenderSlices>()](Renderer& r) mutable {
+      auto deliver = [self, exec, gen](json head, std::shared_ptr<std::string> image, bool failed) {
+        net::post(exec, [self, text = protocol::json_text(head), image, gen, failed] {
+          if (self->generation_->load() != gen) {  // the state changed meanwhile: the old view's frame is not sent
+            self->in_flight_ = false;
+            return self->maybe_render();
+          }
+          ++self->refined_;
+          if (failed) {  // the refinement stops; the frame already sent stands
+            self->refine_limit_ = 1;
+            return self->send_text(text, true);
+          }
+          if (!image) {
+            self->in_flight_ = false;
+            return self->maybe_render();
+          }
+          self->scaled_shown_ = false;
+          self->enqueue({std::make_shared<const std::string>(text), false, false, true});
+          self->enqueue({image, true, true});
+        });
+      };
+      if (generation->load() != gen) return deliver(json(), nullptr, false);  // a message came after this was queued
+      std::optional<RenderReply> reply;
+      try {
+        reply = srv->service->render_slice(r, *job, SceneBody{}, params, who);
+        if (!reply) return srv->queue->again(RenderSlices::beside(job));  // the trace, on the CPU worker
+        reply->queue_ms = srv->queue->waited_ms();
+        reply->job_class = JobClass::refine;
+        srv->metrics.render(*reply, "stream");
+        srv->renders++;
+      } catch (const Problem& p) {
+        return deliver(error_message(seq, p.status, p.detail()), nullptr, true);
+      } catch (const std::exception& e) {
+        return deliver(error_message(seq, 500, e.what()), nullptr, true);
+      }
+      if (!send) return deliver(json(), nullptr, false);
+      srv->queue->then([deliver, reply = std::move(*reply), params, seq]() mutable {
+        auto [head, image] = encoded_frame(reply, seq, params);
+        bool failed = image == nullptr;
+        deliver(std::move(head), std::move(image), failed);
+      });
+    }, refine_cancel_ = job_cancel(), refine_tag(refined_ - 1));
     if (!queued) in_flight_ = false;
   }
 
@@ -756,6 +838,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   std::shared_ptr<std::atomic<uint64_t>> generation_;
   uint32_t refined_ = 0;       // samples of the current view accumulated (as the jobs reported)
   uint32_t refine_limit_ = 1;  // how far the current view can be refined (Renderer::refine_limit)
+  uint64_t kept_bytes_ = 0;    // the current view is path-traced: the sums its refinement keeps (Renderer::accumulated_bytes)
   bool sums_held_ = false;     // refinement jobs were queued since the sums were last freed
 };
 

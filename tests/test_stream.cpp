@@ -706,6 +706,42 @@ TEST(Stream, RefinedFramesKeepEveryOutput) {
 }
 
 // refine=false (a message) stops a refinement where it is; any change starts over at one sample.
+// A path-traced view (quality=reference) at rest goes on adding samples to what it traced: each
+// job as many again as the first frame, a frame when they have doubled (refine=4: 4, 8, 16
+// samples), the noise estimate falling; then nothing. A camera move starts over.
+TEST(Stream, PathTracedViewAddsSamplesWhileItRests) {
+  std::string id = refine_store(configurator_scene());
+  client::WsClient ws(refine_port(), stream_target(id, 32) + "&quality=reference&trace_samples=4&refine=4", 20000);
+  auto traced = [](const json& h, const char* fact) { return std::stod(h["facts"].value(std::string("pathtrace.") + fact, "-1")); };
+  auto [h1, i1] = ws.read_frame();
+  ASSERT_EQ(traced(h1, "samples"), 4) << h1.dump();
+  double noise = traced(h1, "noise");
+  EXPECT_GT(noise, 0.0) << h1.dump();
+  std::string last = i1;
+  for (int n : {8, 16}) {
+    auto [h, img] = ws.read_frame();
+    EXPECT_EQ(h["seq"], 0);
+    EXPECT_EQ(h["class"], "refine") << h.dump();
+    EXPECT_EQ(traced(h, "samples"), n) << h.dump();
+    EXPECT_EQ(traced(h, "added"), 4) << h.dump();
+    EXPECT_LT(traced(h, "noise"), noise) << n << " samples: " << h.dump();  // the sums went on, not over
+    noise = traced(h, "noise");
+    EXPECT_NE(img, last);
+    last = img;
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  ws.send({{"seq", 1}, {"pick", {{"x", 16}, {"y", 16}}}});
+  auto m = ws.read();
+  ASSERT_TRUE(m.text);
+  EXPECT_EQ(m.json()["type"], "pick") << "the refinement did not stop at refine=4: " << m.data;
+  ws.send({{"seq", 2}, {"camera", {{"orbit", {{"yaw", 20}, {"pitch", 5}, {"distance", 4}}}}}});
+  json h;
+  do h = ws.read_frame().first;
+  while (h["seq"] != 2);
+  EXPECT_EQ(traced(h, "samples"), 4) << h.dump();
+  EXPECT_EQ(traced(ws.read_frame().first, "samples"), 8);
+}
+
 TEST(Stream, RefineFalseStopsAndAChangeStartsOver) {
   std::string id = refine_store(configurator_scene());
   client::WsClient ws(refine_port(), stream_target(id, 64) + "&refine=256", 20000);

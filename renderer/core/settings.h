@@ -124,6 +124,12 @@ struct FrameSettings {
   // pixel each) and upscaled on the GPU to the full size before readback (passes/upscale.cpp).
   // A stream sets it for frames that answer camera moves (interactive_ms); 1: full size.
   float render_scale = 1.0f;
+  // Frames that go on where the last one stopped (a stream's resting view): an effect that
+  // accumulates across frames (the path tracer's samples) keeps what it traced under this name,
+  // and with `resume` adds to what it kept instead of starting over. Empty: every frame is whole.
+  // Never a request option; Renderer::end_refinement of a Refinement of the same history frees it.
+  std::string accumulate;
+  bool resume = false;
   bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
 };
 

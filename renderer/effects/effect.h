@@ -132,6 +132,11 @@ class Effect {
   virtual uint32_t frame_samples(const Rung&, const FrameSettings&) const { return 1; }
   // Sample i's offset in pixels (i = 0, the first, at the pixel centre).
   virtual glm::vec2 sample_jitter(uint32_t) const { return glm::vec2(0.0f); }
+  // A rung that accumulates across frames (FrameSettings::accumulate: the path tracer's samples):
+  // the bytes a pixel it keeps between frames costs; 0, it keeps nothing. drop_accumulated frees
+  // what it keeps under a name (on the render thread).
+  virtual uint64_t accumulated_bytes_per_pixel(const Rung&) const { return 0; }
+  virtual void drop_accumulated(const std::string& /*name*/) const {}
   // After a render's command buffer was submitted (Renderer::run_frame): `ran`, it ran to
   // completion and what its passes wrote is there now; else recording or submitting failed (the
   // probes effect keeps a capture only when it ran).

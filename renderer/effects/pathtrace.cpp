@@ -10,6 +10,7 @@
 
 #include <cmath>
 #include <iomanip>
+#include <map>
 #include <sstream>
 
 #include "camera.h"
@@ -31,7 +32,7 @@ constexpr double kDefaultSamples = 64;
 constexpr uint64_t kMaxPathVertices = uint64_t(1) << 27;
 
 struct Traced {  // what the last staged frame reports (explain=1)
-  uint32_t samples = 0, bounces = 0;
+  uint32_t samples = 0, added = 0, bounces = 0;  // samples per pixel in the image, of which this frame's
   double noise = 0, ms = 0;
   uint64_t rays = 0, dropped = 0;
   float clamp = 0;
@@ -54,6 +55,11 @@ class PathTraceEffect : public Effect {
   bool called_for(const EffectFrame&) const override { return true; }
   bool has_host_stage(const Rung&) const override { return true; }
   std::string host_pass() const override { return "pathtrace.frame"; }
+  // A stream's resting view goes on adding samples to the sums it keeps: two half-buffers of rgba
+  // floats, and the copy a frame adds to while the kept one stays whole (a cancelled trace leaves
+  // its copy half added to, and it is dropped).
+  uint64_t accumulated_bytes_per_pixel(const Rung&) const override { return 2 * 2 * sizeof(glm::vec4); }
+  void drop_accumulated(const std::string& name) const override { kept_.erase(name); }
 
   HostTrace host(const HostFrame& hf, const Rung& rung) const override {
     const scene::Scene& sc = hf.gpu.scene();
@@ -88,11 +94,18 @@ class PathTraceEffect : public Effect {
     pathtrace::CornerRays cam;
     gpu::FrameUniforms fu = frame_uniforms(make_view(sc, fs), hf.width, hf.height);
     for (int c = 0; c < 4; ++c) cam.origin[c] = glm::vec3(fu.ray_origin[c]), cam.dir[c] = glm::vec3(fu.ray_dir[c]);
-    return [this, scene, cam, opt, samples, w = hf.width, h = hf.height]() -> HostStaging {
-      auto image = std::make_shared<pathtrace::PathImage>(w, h);
+    // Frames that resume add to the sums kept under their name (FrameSettings::accumulate), when
+    // they are of this size; a frame that does not resume starts them over.
+    std::shared_ptr<const pathtrace::PathImage> kept;
+    if (!fs.accumulate.empty() && fs.resume)
+      if (auto it = kept_.find(fs.accumulate); it != kept_.end() && it->second->width == hf.width && it->second->height == hf.height)
+        kept = it->second;
+    return [this, scene, cam, opt, samples, kept, name = fs.accumulate, w = hf.width, h = hf.height]() -> HostStaging {
+      auto image = kept ? std::make_shared<pathtrace::PathImage>(*kept) : std::make_shared<pathtrace::PathImage>(w, h);
       pathtrace::PathTraceStats st = pathtrace::trace(*scene, cam, opt, *image, samples);
-      Traced t{samples, opt.bounces, image->noise(), st.ms, st.rays, st.dropped, opt.clamp};
-      return [this, image, t, w, h] {
+      Traced t{image->samples, samples, opt.bounces, image->noise(), st.ms, st.rays, st.dropped, opt.clamp};
+      return [this, image, t, name, w, h] {
+        if (!name.empty()) kept_[name] = image;
         std::vector<uint16_t> texels(size_t(w) * h * 4);
         for (size_t i = 0; i < size_t(w) * h; ++i) {
           glm::vec4 c = image->mean(i);
@@ -116,10 +129,13 @@ class PathTraceEffect : public Effect {
     noise << std::setprecision(4) << t.noise;
     frame.facts = {{"samples", std::to_string(t.samples)}, {"bounces", std::to_string(t.bounces)}, {"noise", noise.str()},
                    {"rays", std::to_string(t.rays)}};
+    if (t.added != t.samples) frame.facts.push_back({"added", std::to_string(t.added)});
     if (t.clamp > 0) frame.facts.push_back({"clamp", std::to_string(t.clamp)});
     if (t.dropped) frame.facts.push_back({"dropped", std::to_string(t.dropped)});
     std::ostringstream o;
-    o << t.samples << " samples per pixel, " << t.bounces << " bounces, noise " << noise.str()
+    o << t.samples << " samples per pixel";
+    if (t.added != t.samples) o << " (" << t.added << " added by this frame)";
+    o << ", " << t.bounces << " bounces, noise " << noise.str()
       << " (the standard error of the mean, linear RMS, from the even and odd samples' difference), " << t.rays << " rays in "
       << std::fixed << std::setprecision(1) << t.ms << " ms";
     if (t.clamp > 0) o << ", indirect light clamped at " << t.clamp;
@@ -170,6 +186,8 @@ class PathTraceEffect : public Effect {
 
   mutable HostImage image_;
   mutable Traced traced_;
+  // Sums kept between frames by FrameSettings::accumulate's name: on the render thread only.
+  mutable std::map<std::string, std::shared_ptr<const pathtrace::PathImage>> kept_;
 };
 }  // namespace
 
