@@ -6,7 +6,6 @@
 #include <stdexcept>
 #include <glm/gtc/packing.hpp>
 
-#include "core/srgb.h"
 #include "passes/passes.h"
 
 namespace showroom {
@@ -64,8 +63,9 @@ OutputLayer convert_output(Output o, VkFormat format, const uint8_t* src, size_t
   const size_t c = l.channels.size();
   l.data.resize(n * c);
   float* d = l.data.data();
+  static_assert(passes::kAlbedoFormat == passes::kHdrFormat, "albedo is decoded as the half floats it is stored in");
   switch (format) {
-    case passes::kHdrFormat: {
+    case passes::kHdrFormat: {  // and albedo, normals
       const uint16_t* s = reinterpret_cast<const uint16_t*>(src);
       for (size_t i = 0; i < n; ++i)
         for (size_t k = 0; k < c; ++k) d[i * c + k] = finite(glm::unpackHalf1x16(s[i * 4 + k]));
@@ -77,12 +77,6 @@ OutputLayer convert_output(Output o, VkFormat format, const uint8_t* src, size_t
       size_t stride = format == passes::kAovDepthFormat ? 1 : 4;
       for (size_t i = 0; i < n; ++i)
         for (size_t k = 0; k < c; ++k) d[i * c + k] = finite(s[i * stride + k]);
-      break;
-    }
-    case passes::kAlbedoFormat: {  // sRGB-encoded storage: back to linear
-      const auto& lut = srgb8_to_linear();
-      for (size_t i = 0; i < n; ++i)
-        for (size_t k = 0; k < c; ++k) d[i * c + k] = lut[src[i * 4 + k]];
       break;
     }
     case passes::kMaterialFormat: {  // x metallic, z roughness

@@ -28,10 +28,10 @@ namespace showroom {
 
 uint64_t estimate_frame_bytes(const FrameSettings& params) {
   // Every image the graph can declare, in bytes per pixel: G-buffer depth, albedo, normal,
-  // material, emission (4+4+8+4+8), diffuse and specular (8+8), HDR (8), display (4), ids (8),
+  // material, emission (4+8+8+4+8), diffuse and specular (8+8), HDR (8), display (4), ids (8),
   // AOV depth, position, normal (4+16+16), ao at full resolution: view z, raw, blurred (4+4+4), the ibl
   // effect's ambient diffuse and specular (8+8). test_aovs checks it against the real plan.
-  constexpr uint64_t kGraphBytesPerPixel = 128;
+  constexpr uint64_t kGraphBytesPerPixel = 132;
   uint64_t per_pixel = kGraphBytesPerPixel;
   bool exr = params.format == ImageFormat::exr;  // float layers, not RGBA8
   for (Output o : params.outputs) {

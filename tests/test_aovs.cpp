@@ -108,9 +108,10 @@ TEST(Aovs, PlaneAtKnownDepthPerspectiveAndOrthographic) {
         EXPECT_NEAR(n[1], 0.0f, 2e-3f);
         EXPECT_NEAR(std::sqrt(n[0] * n[0] + n[1] * n[1] + n[2] * n[2]), 1.0f, 1e-5f);
         const float* a = at(r, Output::albedo, x, y);
-        EXPECT_NEAR(a[0], 0.2f, 4e-3f);
-        EXPECT_NEAR(a[1], 0.4f, 4e-3f);
-        EXPECT_NEAR(a[2], 0.6f, 4e-3f);
+        // Within 0.1% of the base colour (half floats; sRGB8 storage was off by up to 0.6%).
+        EXPECT_NEAR(a[0], 0.2f, 0.2f * 1e-3f);
+        EXPECT_NEAR(a[1], 0.4f, 0.4f * 1e-3f);
+        EXPECT_NEAR(a[2], 0.6f, 0.6f * 1e-3f);
         const float* e = at(r, Output::emission, x, y);
         EXPECT_NEAR(e[0], 0.1f, 1e-3f);
         EXPECT_NEAR(e[1], 0.2f, 1e-3f);

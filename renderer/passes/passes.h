@@ -19,12 +19,14 @@ namespace showroom::passes {
 
 // Image formats of the deferred path.
 constexpr VkFormat kDepthFormat = VK_FORMAT_D32_SFLOAT;
-constexpr VkFormat kAlbedoFormat = VK_FORMAT_R8G8B8A8_SRGB;
+// Albedo in half floats: sRGB8 read 0.4969 for 0.5 (-0.6%: the steps of 8 bits), half floats
+// are within 0.05% of any albedo, at 4 bytes a pixel more (README, Outputs). a: occlusion.
+constexpr VkFormat kAlbedoFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkFormat kNormalFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkFormat kMaterialFormat = VK_FORMAT_R8G8B8A8_UNORM;
 constexpr VkFormat kHdrFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkFormat kCoatFormat = VK_FORMAT_R16G16B16A16_SFLOAT;  // coat factor, roughness, octahedral normal
-constexpr VkFormat kSheenFormat = VK_FORMAT_R8G8B8A8_SRGB;        // sheen colour (sRGB like albedo), roughness (linear alpha)
+constexpr VkFormat kSheenFormat = VK_FORMAT_R8G8B8A8_SRGB;        // sheen colour (sRGB-encoded), roughness (linear alpha)
 constexpr VkFormat kDisplayFormat = VK_FORMAT_R8G8B8A8_SRGB;
 constexpr VkFormat kIdsFormat = VK_FORMAT_R32G32_UINT;  // node, material
 constexpr VkFormat kAovDepthFormat = VK_FORMAT_R32_SFLOAT;
