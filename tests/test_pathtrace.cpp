@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <iostream>
 #include <random>
 
 #include "environment/environment.h"
@@ -274,6 +275,84 @@ TEST(PathTracer, DirectSkyUnderASphereIsTheInfiniteReachOcclusion) {
 }
 
 namespace {
+// A Lambert material whose diffuse base scatters under the surface with a one-Gaussian profile of
+// this spread (world units: mm_per_unit 1).
+scene::Material subsurface(float albedo, float spread) {
+  scene::Material m = lambert(albedo);
+  scene::SubsurfaceProfile p;
+  p.name = "custom";
+  p.variances = {spread * spread};
+  p.weights = {glm::vec3(1.0f)};
+  p.mm_per_unit = 1.0f;
+  m.subsurface = p;
+  return m;
+}
+}  // namespace
+
+// Subsurface scattering is a random walk inside the mesh: an albedo-1 sphere in a uniform sky of
+// 1 loses nothing (1 within noise, at bounces 0 and 8: the walk is the entry's scattering, not a
+// bounce), and a deep slab (a plane: the walk goes on below it) gives back its colour, as the
+// albedo inversion promises, within 3% of the Lambert plane's.
+TEST(PathTracer, SubsurfaceWalkConservesEnergyAndGivesBackTheColour) {
+  {
+    World w;
+    w.scene.materials = {subsurface(1.0f, 0.2f)};
+    add_sphere(w.scene, {0, 0, 0}, 1.0f, 0);
+    w.sky = 1.0f;
+    auto ps = w.build();
+    for (uint32_t bounces : {0u, 8u}) {
+      auto e = estimate(*ps, {0.2f, 0.1f, 5}, glm::normalize(glm::vec3(-0.2f, -0.1f, -5)), bounces, 4000);
+      expect_within(e, 1.0, 1e-3, "furnace, bounces " + std::to_string(bounces));
+    }
+  }
+  for (float albedo : {0.3f, 0.5f, 0.8f}) {
+    World w;
+    w.scene.materials = {subsurface(albedo, 0.05f)};
+    add_floor(w.scene, 0.0f, 1000.0f, 0);
+    w.sky = 1.0f;
+    auto ps = w.build();
+    auto e = estimate(*ps, {0.0f, 2.0f, 0.0f}, glm::normalize(glm::vec3(0.1f, -1.0f, 0.05f)), 64, 20000);
+    std::cout << "subsurface slab of colour " << albedo << ": " << e.first << " (sigma " << e.second << ")\n";
+    expect_within(e, albedo, 0.03, "slab of colour " + std::to_string(albedo));
+  }
+}
+
+// The car paint is the raster's (material.glsl): with every cell a flake (density 1, untilted),
+// a Lambert base becomes a mirror of the flake colour under a uniform sky; with none, the base
+// stays, turning to the flip colour towards grazing views.
+TEST(PathTracer, CarPaintFlakesAndFlipAreTheRastersModel) {
+  auto plane = [](scene::CarPaint cp) {
+    World w;
+    scene::Material m = lambert(0.5f);
+    m.roughness = 0.0f;  // a flake is a mirror (specular 0 keeps the base Lambert)
+    m.carpaint = cp;
+    m.carpaint.enabled = true;
+    w.scene.materials = {m};
+    add_floor(w.scene, 0.0f, 1000.0f, 0);
+    w.sky = 1.0f;
+    return w;
+  };
+  scene::CarPaint flakes;
+  flakes.flake_density = 1.0f;
+  flakes.flake_roughness = 0.0f;
+  flakes.flake_color = glm::vec3(0.9f);
+  World wf = plane(flakes);  // the path scene reads the scene it was made of
+  auto ps = wf.build();
+  expect_within(estimate(*ps, {0, 2, 0}, glm::normalize(glm::vec3(0.1f, -1, 0)), 8, 2000), 0.9, 0.01, "all flakes");
+  scene::CarPaint flip;
+  flip.flake_density = 0.0f;
+  flip.flip_color = glm::vec3(0.0f);
+  flip.flip_strength = 1.0f;
+  World wp = plane(flip);
+  auto pf = wp.build();
+  auto near = estimate(*pf, {0, 2, 0}, glm::normalize(glm::vec3(0.01f, -1, 0)), 8, 4000);
+  auto grazing = estimate(*pf, {0, 0.2f, 0}, glm::normalize(glm::vec3(1, -0.1f, 0)), 8, 4000);
+  expect_within(near, 0.5, 0.01, "no flakes, seen from above");
+  // n.v 0.0995: (1 - n.v)^2 = 0.811 of the flip colour (black).
+  expect_within(grazing, 0.5 * (1.0 - 0.811), 0.02, "no flakes, grazing");
+}
+
+namespace {
 std::vector<std::pair<std::string, SurfaceMaterial>> materials_to_check() {
   std::vector<std::pair<std::string, SurfaceMaterial>> out;
   SurfaceMaterial m;
@@ -370,6 +449,8 @@ TEST(PathTracer, NoNonFiniteValueAtTheHardCases) {
         hard.push_back(m);
         m.transmission = 1.0f, m.thin = f0 > 0.5f;
         hard.push_back(m);
+        m.transmission = 0.0f, m.subsurface_mfp = glm::vec3(r > 0.5f ? 1e-7f : 1e6f);  // subsurface
+        hard.push_back(m);
       }
   const glm::vec3 n(0, 1, 0);
   for (auto& m : hard)
@@ -403,6 +484,16 @@ TEST(PathTracer, NoNonFiniteValueAtTheHardCases) {
     w.scene.materials.push_back(m);
     add_sphere(w.scene, {float(i) * 2.2f - 5.5f, 0, 0}, 1.0f, uint32_t(i), 32);
   }
+  // Subsurface of a tiny and a huge mean free path, and car paint with flakes and flip.
+  for (float spread : {1e-6f, 1e6f}) {
+    w.scene.materials.push_back(subsurface(1.0f, spread));
+    add_sphere(w.scene, {spread < 1 ? -3.3f : 3.3f, 0, 2.5f}, 1.0f, uint32_t(w.scene.materials.size() - 1), 32);
+  }
+  scene::Material paint = lambert(0.5f);
+  paint.carpaint.enabled = true, paint.carpaint.flake_density = 0.5f, paint.carpaint.flip_strength = 1.0f;
+  paint.clearcoat = 1.0f;
+  w.scene.materials.push_back(paint);
+  add_sphere(w.scene, {0, 0, 2.5f}, 1.0f, uint32_t(w.scene.materials.size() - 1), 32);
   add_floor(w.scene, -1.0f, 100.0f, 0);
   w.sky = 1.0f;
   scene::Light sun;

@@ -4,7 +4,8 @@ The glTF importer with light units RAW (glTF lux stays W/m^2, candela W/sr), the
 uniform world of radiance SKY, suns of SUN_DEG degrees, a 1-pixel box filter, no denoising, no
 clamping, no adaptive sampling, linear EXR. Materials named lambert_* become Lambert Diffuse
 BSDFs (Principled v1's diffuse is Burley's, not Lambert's); the others stay the importer's
-Principled BSDF with single-scattering GGX, the glTF model's own."""
+Principled BSDF with single-scattering GGX, the glTF model's own. Materials named
+sss_<mean free path>_* become the Subsurface Scattering node's fixed-radius random walk."""
 import math, sys
 import numpy
 numpy.bool = bool  # Blender 3.4's glTF importer uses the alias numpy 1.24 removed
@@ -31,7 +32,19 @@ for m in bpy.data.materials:
     p = next((n for n in nt.nodes if n.type == 'BSDF_PRINCIPLED'), None)
     if p is None: continue
     p.distribution = 'GGX'
-    if m.name.startswith('lambert_'):
+    if m.name.startswith('sss_'):  # sss_<mean free path>_<n>: Cycles' fixed-radius random walk, no specular
+        mfp = float(m.name.split('_')[1])
+        d = nt.nodes.new('ShaderNodeSubsurfaceScattering')
+        d.falloff = 'RANDOM_WALK_FIXED_RADIUS'
+        col = p.inputs['Base Color'].default_value
+        d.inputs['Color'].default_value = col
+        d.inputs['Scale'].default_value = 1.0
+        # Cycles 3.4 scales a fixed radius by 1 / (4 pi) and divides it by Chiang et al.'s
+        # s(A) = 1.9 - A + 3.5 (A - 0.8)^2 for the extinction: the radius that gives this mean free path.
+        d.inputs['Radius'].default_value = tuple(mfp * 4 * math.pi / (1.9 - a + 3.5 * (a - 0.8) ** 2) for a in col[:3])
+        outn = next(n for n in nt.nodes if n.type == 'OUTPUT_MATERIAL')
+        nt.links.new(d.outputs['BSSRDF'], outn.inputs['Surface'])
+    elif m.name.startswith('lambert_'):
         d = nt.nodes.new('ShaderNodeBsdfDiffuse')
         d.inputs['Color'].default_value = p.inputs['Base Color'].default_value
         for link in list(nt.links):  # a base-colour texture drives the diffuse colour

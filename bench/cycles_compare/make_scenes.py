@@ -6,7 +6,8 @@ uniform sky (the environment cycles_compare uploads):
   glossy      three red dielectric spheres of roughness 0.1, 0.3 and 0.6
   metal       three gold metal spheres of roughness 0.2, 0.4 and 0.7
   glass       a clear glass sphere (KHR_materials_transmission, _volume, IOR 1.5) and a white one
-  textured    a box with a checker base-colour texture (nearest filtered, Lambert), as Khronos' BoxTextured"""
+  textured    a box with a checker base-colour texture (nearest filtered, Lambert), as Khronos' BoxTextured
+  subsurface  three spheres of random-walk subsurface scattering, 5 cm mean free path, two grey, one red"""
 import base64, json, math, struct, zlib
 
 SUN = {'type': 'directional', 'intensity': 3.0, 'color': [1, 1, 1], 'extras': {'showroom': {'angularDiameterDeg': 2.0}}}
@@ -131,6 +132,13 @@ def scene(kind):
         mats = [g.material('glossy%d' % i, [0.6, 0.05, 0.04], 0.0, r) for i, r in enumerate((0.1, 0.3, 0.6))]
     elif kind == 'metal':
         mats = [g.material('metal%d' % i, [1.0, 0.78, 0.34], 1.0, r) for i, r in enumerate((0.2, 0.4, 0.7))]
+    elif kind == 'subsurface':
+        # Random-walk subsurface of a 5 cm mean free path (one Gaussian of 50 mm spread, mm per
+        # unit 1000) over a Lambert base; Cycles' node gets the same colour and radius (the
+        # material's name carries it: cycles_render.py).
+        ext = lambda: {'KHR_materials_specular': {'specularFactor': 0.0},
+                       'SHOWROOM_materials_subsurface': {'profile': 'custom', 'variances': [2500.0], 'weights': [1, 1, 1], 'mmPerUnit': 1000}}
+        mats = [g.material('sss_0.05_%d' % i, [a] * 3 if i != 2 else [0.8, 0.3, 0.2], 0.0, 1.0, ext()) for i, a in enumerate((0.8, 0.5, 0))]
     elif kind == 'glass':
         glass = g.material('glass', [1, 1, 1], 0.0, 0.0, {'KHR_materials_transmission': {'transmissionFactor': 1.0},
                                                          'KHR_materials_volume': {'thicknessFactor': 1.0}, 'KHR_materials_ior': {'ior': 1.5}})
@@ -154,7 +162,7 @@ def scene(kind):
     return g.dump()
 
 
-KINDS = ['diffuse', 'glossy', 'metal', 'glass', 'textured']
+KINDS = ['diffuse', 'glossy', 'metal', 'glass', 'textured', 'subsurface']
 
 
 def uniform_hdr(radiance=1.0, w=64, h=32):

@@ -133,14 +133,21 @@ Bsdf::Bsdf(const SurfaceMaterial& m, glm::vec3 n, glm::vec3 coat_n, glm::vec3 ng
     fc_v = schlick(glm::vec3(0.04f), std::clamp(glm::dot(coat_n_, wo_), 1e-4f, 1.0f)).x * m_.coat;
   }
   transmit_ = m_.albedo * (1.0f - m_.metallic) * m_.transmission * (1.0f - f_v) * (1.0f - fc_v);
+  float w_subsurface = 0.0f;
+  if (max3(m_.subsurface_mfp) > 0.0f) {  // the diffuse base goes under the surface, and is not evaluated
+    subsurface_ = (1.0f - m_.metallic) * (1.0f - m_.transmission) * (1.0f - f_v) * keep * (1.0f - fc_v);
+    w_subsurface = max3(diffuse_) * (1.0f - max3(f_v)) * keep * (1.0f - fc_v);
+    diffuse_ = glm::vec3(0.0f);
+  }
   // Lobe choice by what each reflects towards wo (an estimate; any positive split is unbiased).
   float w_spec = std::max(max3(f_v), 0.02f) * keep * (1.0f - fc_v);
   float w_diff = (max3(diffuse_) * (1.0f - max3(f_v)) * keep + max3(m_.sheen_color) * sheen_e_v_) * (1.0f - fc_v);
   float w_coat = fc_v;
   float w_trans = max3(transmit_);
-  float sum = w_spec + w_diff + w_coat + w_trans;
+  float sum = w_spec + w_diff + w_coat + w_trans + w_subsurface;
   if (!(sum > 0.0f) || !std::isfinite(sum)) return;  // reflects nothing: sample() ends the path
   p_spec_ = w_spec / sum, p_diffuse_ = w_diff / sum, p_coat_ = w_coat / sum, p_transmit_ = w_trans / sum;
+  p_subsurface_ = w_subsurface / sum;
 }
 
 glm::vec3 Bsdf::fresnel(float v_h) const {
@@ -220,6 +227,16 @@ std::optional<Bsdf::Sample> Bsdf::sample(glm::vec2 u, float u_lobe) const {
     return s;
   }
   float x = u_lobe - p_transmit_;
+  if (x < p_subsurface_) {  // under the surface, cosine-distributed about -n; the walk follows
+    s.delta = true;
+    s.transmitted = true;
+    s.subsurface = true;
+    s.wi = sample_cosine(Frame(-n_), u);
+    if (!(glm::dot(s.wi, ng_) < 0.0f)) return std::nullopt;
+    s.weight = subsurface_ / p_subsurface_;
+    return s;
+  }
+  x -= p_subsurface_;
   Frame fr(n_);
   if (x < p_diffuse_) s.wi = sample_cosine(fr, u);
   else if (x < p_diffuse_ + p_spec_) s.wi = sample_vndf(fr, wo_, alpha_, u);

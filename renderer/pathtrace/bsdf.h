@@ -14,7 +14,10 @@
 //  - KHR_materials_transmission: that share of the diffuse base becomes a dielectric transmission
 //    through microfacets of the base's roughness, tinted by the albedo: when thin-walled the
 //    microfacet reflection mirrored through the surface (straight through when smooth), else
-//    refracted at the IOR (KHR_materials_volume absorbs along the path inside).
+//    refracted at the IOR (KHR_materials_volume absorbs along the path inside);
+//  - subsurface scattering: the diffuse base's light goes under the surface (1 - F(n.v) of it,
+//    from wo) for a random walk that the path tracer runs (path_tracer.cpp); not evaluated, so
+//    light reaches it only through the walk's exit.
 // Directions are world-space unit vectors pointing away from the surface; eval() includes the
 // cosine of the incident direction.
 #include <optional>
@@ -40,6 +43,9 @@ struct SurfaceMaterial {
   float transmission = 0.0f;
   bool thin = true;            // thin-walled transmission: no refraction
   glm::vec3 emission{0.0f};
+  // > 0: the diffuse base scatters under the surface, a random walk (path_tracer.cpp) with this
+  // mean free path per channel, in world units; the walk's medium gives back the albedo.
+  glm::vec3 subsurface_mfp{0.0f};
 };
 
 float luminance(glm::vec3 c);
@@ -61,6 +67,7 @@ class Bsdf {
     float pdf = 0.0f;        // 0 for a delta lobe
     bool delta = false;
     bool transmitted = false;  // wi goes through the surface
+    bool subsurface = false;   // into the surface for a random walk (wi cosine-distributed below it)
   };
   // A direction by the lobes' weights; none when the path ends here (all absorbed).
   std::optional<Sample> sample(glm::vec2 u, float u_lobe) const;
@@ -74,7 +81,8 @@ class Bsdf {
   bool front_;
   glm::vec3 diffuse_, transmit_;
   float n_v_, a2_, alpha_, coat_a2_ = 0, coat_alpha_ = 0, sheen_e_v_ = 0;
-  float p_diffuse_ = 0, p_spec_ = 0, p_coat_ = 0, p_transmit_ = 0;
+  glm::vec3 subsurface_{0.0f};  // what the base lets into a subsurface walk, seen from wo (the walk adds the colour)
+  float p_diffuse_ = 0, p_spec_ = 0, p_coat_ = 0, p_transmit_ = 0, p_subsurface_ = 0;
 };
 
 // GGX pieces, shared with the tests.

@@ -28,6 +28,35 @@ glm::vec3 unit_or(glm::vec3 v, glm::vec3 fallback) {
   float l = glm::length(v);
   return l > 1e-20f && std::isfinite(l) ? v / l : fallback;
 }
+
+// shaders/include/material.glsl's cell_hash (pcg3d, Jarzynski and Olano 2020), bit for bit: the
+// path tracer's flakes are the raster's.
+glm::vec3 cell_hash(glm::ivec3 c) {
+  glm::uvec3 v = glm::uvec3(uint32_t(c.x), uint32_t(c.y), uint32_t(c.z)) * 1664525u + 1013904223u;
+  v.x += v.y * v.z; v.y += v.z * v.x; v.z += v.x * v.y;
+  v ^= v >> 16u;
+  v.x += v.y * v.z; v.y += v.z * v.x; v.z += v.x * v.y;
+  return glm::vec3(v & 0xFFFFFFu) / 16777216.0f;
+}
+
+// material.glsl's apply_carpaint: the flip colour towards grazing views of `n` (the geometry's
+// side, normal-mapped), and in world cells of the flake size, at the flake density, a metallic
+// flake of the flake colour tilted at random by the flake roughness.
+void apply_carpaint(const scene::CarPaint& cp, glm::vec3 p, glm::vec3 wo, glm::vec3& n, SurfaceMaterial& sm) {
+  float n_v = std::clamp(std::abs(glm::dot(n, wo)), 0.0f, 1.0f);
+  float flip = cp.flip_strength * (1.0f - n_v) * (1.0f - n_v);
+  sm.albedo = glm::mix(sm.albedo, cp.flip_color, std::clamp(flip, 0.0f, 1.0f));
+  glm::vec3 q = glm::clamp(glm::floor(p * (1.0f / cp.flake_size)), glm::vec3(-2.0e9f), glm::vec3(2.0e9f));
+  if (!finite3(q)) return;
+  glm::ivec3 cell(q);
+  if (cell_hash(cell).x >= cp.flake_density) return;
+  glm::vec3 r = cell_hash(cell + glm::ivec3(7919, 104729, 1299709)) * 2.0f - 1.0f;
+  glm::vec3 tilted = n + cp.flake_roughness * r;
+  float tl = glm::length(tilted);
+  if (tl > 1e-6f && glm::dot(tilted, n) > 0.0f) n = tilted / tl;
+  sm.albedo = cp.flake_color;
+  sm.metallic = 1.0f;
+}
 }  // namespace
 
 PathScene::PathScene(const scene::Scene& scene, std::shared_ptr<const reference::RayScene> rays, std::vector<scene::Material> materials,
@@ -198,6 +227,20 @@ SurfaceHit PathScene::shade(const reference::RayHit& h, glm::vec3 origin, glm::v
   sm.sheen_roughness = m.sheen_roughness * texture(m.textures[S::sheen_roughness], uv0, uv1, false).a;
   sm.transmission = m.transmission;
   sm.thin = !(m.thickness > 0.0f);
+  // Subsurface: the walk's mean free path per channel is the diffusion profile's spread, the
+  // RMS of its Gaussians' standard deviations by their weights (the same reach as the raster's
+  // blur, not the same profile shape); a profile with no Gaussians (transmittance only) stays
+  // a diffuse surface.
+  if (m.subsurface && !m.subsurface->variances.empty()) {
+    const scene::SubsurfaceProfile& p = *m.subsurface;
+    for (int k = 0; k < 3; ++k) {
+      float wv = 0.0f, w = 0.0f;
+      for (size_t i = 0; i < p.variances.size() && i < p.weights.size(); ++i) wv += p.weights[i][k] * p.variances[i], w += p.weights[i][k];
+      float mm = w > 0.0f ? std::sqrt(std::max(wv / w, 0.0f)) : 0.0f;
+      sm.subsurface_mfp[k] = std::max(mm / std::max(p.mm_per_unit, 1e-30f), 1e-7f);
+    }
+    if (!finite3(sm.subsurface_mfp)) sm.subsurface_mfp = glm::vec3(0.0f);
+  }
   if (!sm.thin && m.attenuation_distance > 0.0f && std::isfinite(m.attenuation_distance))
     for (int k = 0; k < 3; ++k) s.sigma[k] = -std::log(std::clamp(m.attenuation_color[k], 1e-6f, 1.0f)) / m.attenuation_distance;
   // Normal maps in the tangent frame of the geometry's own side; the result turned to the ray's.
@@ -215,7 +258,9 @@ SurfaceHit PathScene::shade(const reference::RayHit& h, glm::vec3 origin, glm::v
     n = h.front ? n : -n;
     return glm::dot(n, wo) > 1e-3f ? n : h.normal;  // a mapped normal turned away from the eye: the geometry's
   };
-  s.normal = facing(mapped(m.textures[S::normal], m.normal_scale));
+  glm::vec3 n_base = mapped(m.textures[S::normal], m.normal_scale);
+  if (m.carpaint.enabled) apply_carpaint(m.carpaint, s.position, wo, n_base, sm);
+  s.normal = facing(n_base);
   s.coat_normal = sm.coat > 0.0f ? facing(mapped(m.textures[S::clearcoat_normal], m.clearcoat_normal_scale)) : s.normal;
   if (!finite3(sm.albedo) || !finite3(sm.emission)) sm.albedo = glm::vec3(0.0f), sm.emission = glm::vec3(0.0f);
   return s;

@@ -17,6 +17,68 @@ float smoothstep(float a, float b, float x) {
   float t = std::clamp((x - a) / (b - a), 0.0f, 1.0f);
   return t * t * (3.0f - 2.0f * t);
 }
+
+// A random walk under a subsurface material's surface (Chiang, Kutz and Burley 2016, "Practical
+// and Controllable Subsurface Scattering for Production Path Tracing"; Cycles' "Random Walk"):
+// a medium of extinction 1 / mean free path per channel whose single-scattering albedo is the
+// inversion of the surface's colour that gives back that colour as the multiple-scattering
+// albedo of a thick slab, with isotropic scattering. Distances are sampled from one channel
+// picked uniformly, weighted by the three channels' mean density (spectral MIS). The walk leaves
+// where it meets a surface (the mesh is its boundary); it ends, absorbed, after kMaxSteps.
+// Returns the exit as a surface hit: a white Lambert transmitter facing out, at which the path
+// goes on as at any other vertex.
+constexpr int kMaxWalkSteps = 256;
+glm::vec3 walk_albedo(glm::vec3 colour) {
+  glm::vec3 a = glm::clamp(colour, glm::vec3(0.0f), glm::vec3(1.0f));
+  glm::vec3 x = 4.09712f + 4.20863f * a - glm::sqrt(9.59217f + 41.6808f * a + 17.7126f * a * a);
+  return glm::clamp(1.0f - x * x, glm::vec3(0.0f), glm::vec3(1.0f));
+}
+std::optional<SurfaceHit> random_walk(const PathScene& scene, const SurfaceHit& entry, glm::vec3 d, glm::vec3& beta, Sampler& rng,
+                                      uint64_t& rays) {
+  const glm::vec3 sigma_t = 1.0f / glm::max(entry.material.subsurface_mfp, glm::vec3(1e-30f));
+  const glm::vec3 sigma_s = sigma_t * walk_albedo(entry.material.albedo);
+  glm::vec3 o = reference::offset_origin(entry.position, -entry.face_normal);
+  for (int step = 0; step < kMaxWalkSteps; ++step) {
+    float u = rng.next();
+    int c = std::min(2, int(rng.next() * 3.0f));
+    float t = -std::log(std::max(1.0f - u, 1e-30f)) / sigma_t[c];
+    ++rays;
+    std::optional<SurfaceHit> hit = scene.intersect(o, d, t, rng);
+    if (hit) {  // out through the boundary: the chance of getting this far, per channel
+      glm::vec3 tr = glm::exp(-sigma_t * hit->t);
+      float p = (tr.x + tr.y + tr.z) / 3.0f;
+      if (!(p > 0.0f)) return std::nullopt;
+      beta *= tr / p;
+      SurfaceHit out = *hit;
+      out.normal = -hit->normal;
+      out.coat_normal = out.normal;
+      out.face_normal = -hit->face_normal;
+      out.front = !hit->front;
+      out.stage = false;
+      out.material = SurfaceMaterial{};
+      out.material.albedo = glm::vec3(1.0f);
+      out.material.f0 = 0.0f;
+      out.material.specular = 0.0f;
+      out.sigma = glm::vec3(0.0f);
+      return out;
+    }
+    glm::vec3 tr = glm::exp(-sigma_t * t);
+    float p = glm::dot(sigma_t * tr, glm::vec3(1.0f / 3.0f));
+    if (!(p > 0.0f)) return std::nullopt;
+    beta *= sigma_s * tr / p;
+    if (!finite3(beta) || !(max3(beta) > 0.0f)) return std::nullopt;
+    if (step >= 8) {  // deep walks end by Russian roulette
+      float q = std::max(0.05f, 1.0f - max3(beta));
+      if (rng.next() < q) return std::nullopt;
+      beta /= 1.0f - q;
+    }
+    o += d * t;
+    glm::vec2 v = rng.next2();
+    float z = 1.0f - 2.0f * v.x, r = std::sqrt(std::max(0.0f, 1.0f - z * z)), phi = 2.0f * kPi * v.y;
+    d = glm::vec3(r * std::cos(phi), r * std::sin(phi), z);
+  }
+  return std::nullopt;
+}
 }  // namespace
 
 glm::vec4 PathImage::mean(size_t pixel) const {
@@ -97,6 +159,13 @@ glm::vec4 trace_path(const PathScene& scene, glm::vec3 origin, glm::vec3 dir, co
     if (!s) break;
     beta *= s->weight;
     if (!finite3(beta) || !(max3(beta) > 0.0f)) break;
+    if (s->subsurface) {  // the walk's exit is the next vertex (no light is met on the way)
+      hit = random_walk(scene, h, s->wi, beta, rng, rays);
+      if (!hit) break;
+      d = -hit->normal;  // arriving from inside: the exit's Lambert lobe faces out
+      --depth;  // the walk and its exit are the entry's diffuse scattering, not a bounce (bounces=0 keeps it)
+      continue;
+    }
     glm::vec3 o = reference::offset_origin(h.position, s->transmitted ? -h.face_normal : h.face_normal);
     d = s->wi;
     if (s->transmitted && !h.material.thin) {  // into or out of a volume
