@@ -923,6 +923,8 @@ std::optional<RenderResult> Renderer::refine(const GpuScene& gpu, const FrameSet
 }
 
 uint64_t Renderer::accumulated_bytes(const FrameSettings& params) const {
+  // Only the colour accumulates (a frame of AOVs alone traces nothing).
+  if (std::find(params.outputs.begin(), params.outputs.end(), Output::color) == params.outputs.end()) return 0;
   uint64_t per_pixel = 0;
   for (auto& e : effects_) {
     std::string why;

@@ -22,6 +22,7 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdlib>
 #include <deque>
 #include <nlohmann/json.hpp>
 
@@ -98,6 +99,13 @@ json pick_answer(int64_t seq, uint32_t x, uint32_t y, Find&& find) {
   } catch (const std::exception& e) {
     return error_message(seq, 500, e.what());
   }
+}
+
+// The samples a path-traced frame's image holds (its pathtrace.samples fact); 0: none traced.
+uint32_t traced_samples(const std::vector<std::pair<std::string, std::string>>& facts) {
+  for (auto& [name, value] : facts)
+    if (name == "pathtrace.samples") return uint32_t(std::strtoul(value.c_str(), nullptr, 10));
+  return 0;
 }
 
 // The next frame count of a refinement that has `done` samples: 4, 16, 64, 256.
@@ -383,7 +391,10 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
           if (!self->dirty_) {
             self->refine_limit_ = limit;
             self->kept_bytes_ = kept;
-            if (kept) self->refined_ = 1;  // the first of the traced view's frames is in
+            if (kept) {  // the first of the traced view's frames is in
+              self->refined_ = 1;
+              self->first_traced_ = std::max(1u, uint32_t(std::atoi(head.value("facts", json::object()).value("pathtrace.samples", "1").c_str())));
+            }
           }
           self->measured(head);
           self->enqueue({std::make_shared<const std::string>(text), false, false, true});
@@ -552,13 +563,16 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     int64_t seq = seq_;
     bool queued = server_.queue->push([self, exec, srv, params, seq, send, gen, generation = generation_, who = who_,
                                        job = std::make_shared<RenderSlices>()](Renderer& r) mutable {
-      auto deliver = [self, exec, gen](json head, std::shared_ptr<std::string> image, bool failed) {
-        net::post(exec, [self, text = protocol::json_text(head), image, gen, failed] {
+      auto deliver = [self, exec, gen](json head, std::shared_ptr<std::string> image, bool failed, uint32_t traced = 0) {
+        net::post(exec, [self, text = protocol::json_text(head), image, gen, failed, traced] {
           if (self->generation_->load() != gen) {  // the state changed meanwhile: the old view's frame is not sent
             self->in_flight_ = false;
             return self->maybe_render();
           }
-          ++self->refined_;
+          // Counted from the samples the image holds: sums dropped meanwhile (a release of the
+          // view before) started over, and the doubling starts over with them.
+          if (traced && self->first_traced_) self->refined_ = std::max(1u, traced / self->first_traced_);
+          else ++self->refined_;
           if (failed) {  // the refinement stops; the frame already sent stands
             self->refine_limit_ = 1;
             return self->send_text(text, true);
@@ -586,11 +600,12 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       } catch (const std::exception& e) {
         return deliver(error_message(seq, 500, e.what()), nullptr, true);
       }
-      if (!send) return deliver(json(), nullptr, false);
-      srv->queue->then([deliver, reply = std::move(*reply), params, seq]() mutable {
+      const uint32_t traced = traced_samples(reply->facts);
+      if (!send) return deliver(json(), nullptr, false, traced);
+      srv->queue->then([deliver, reply = std::move(*reply), params, seq, traced]() mutable {
         auto [head, image] = encoded_frame(reply, seq, params);
         bool failed = image == nullptr;
-        deliver(std::move(head), std::move(image), failed);
+        deliver(std::move(head), std::move(image), failed, traced);
       });
     }, refine_cancel_ = job_cancel(), refine_tag(refined_ - 1));
     if (!queued) in_flight_ = false;
@@ -839,6 +854,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   uint32_t refined_ = 0;       // samples of the current view accumulated (as the jobs reported)
   uint32_t refine_limit_ = 1;  // how far the current view can be refined (Renderer::refine_limit)
   uint64_t kept_bytes_ = 0;    // the current view is path-traced: the sums its refinement keeps (Renderer::accumulated_bytes)
+  uint32_t first_traced_ = 0;  // ... and the samples its first frame traced
   bool sums_held_ = false;     // refinement jobs were queued since the sums were last freed
 };
 

@@ -315,6 +315,22 @@ TEST(PathTracer, SubsurfaceWalkConservesEnergyAndGivesBackTheColour) {
     std::cout << "subsurface slab of colour " << albedo << ": " << e.first << " (sigma " << e.second << ")\n";
     expect_within(e, albedo, 0.03, "slab of colour " + std::to_string(albedo));
   }
+  // Channels of their own reach (red 5 times green's and blue's, as skin): each comes back as its
+  // colour, the distance sampled by the path's throughput with spectral MIS.
+  World w;
+  scene::Material m = subsurface(1.0f, 0.05f);
+  m.base_color = glm::vec4(0.8f, 0.5f, 0.3f, 1.0f);
+  m.subsurface->variances = {0.0025f, 0.0001f};
+  m.subsurface->weights = {glm::vec3(1, 0, 0), glm::vec3(0, 1, 1)};
+  w.scene.materials = {m};
+  add_floor(w.scene, 0.0f, 1000.0f, 0);
+  w.sky = 1.0f;
+  auto ps = w.build();
+  for (int c = 0; c < 3; ++c) {
+    auto e = estimate(*ps, {0.0f, 2.0f, 0.0f}, glm::normalize(glm::vec3(0.1f, -1.0f, 0.05f)), 64, 20000, c);
+    std::cout << "skin-like slab, channel " << c << ": " << e.first << " (sigma " << e.second << ")\n";
+    expect_within(e, m.base_color[c], 0.04, "skin-like slab, channel " + std::to_string(c));
+  }
 }
 
 // The car paint is the raster's (material.glsl): with every cell a flake (density 1, untilted),

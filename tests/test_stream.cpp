@@ -705,7 +705,6 @@ TEST(Stream, RefinedFramesKeepEveryOutput) {
   }
 }
 
-// refine=false (a message) stops a refinement where it is; any change starts over at one sample.
 // A path-traced view (quality=reference) at rest goes on adding samples to what it traced: each
 // job as many again as the first frame, a frame when they have doubled (refine=4: 4, 8, 16
 // samples), the noise estimate falling; then nothing. A camera move starts over.
@@ -742,6 +741,7 @@ TEST(Stream, PathTracedViewAddsSamplesWhileItRests) {
   EXPECT_EQ(traced(ws.read_frame().first, "samples"), 8);
 }
 
+// refine=false (a message) stops a refinement where it is; any change starts over at one sample.
 TEST(Stream, RefineFalseStopsAndAChangeStartsOver) {
   std::string id = refine_store(configurator_scene());
   client::WsClient ws(refine_port(), stream_target(id, 64) + "&refine=256", 20000);

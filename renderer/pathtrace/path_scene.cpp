@@ -237,7 +237,9 @@ SurfaceHit PathScene::shade(const reference::RayHit& h, glm::vec3 origin, glm::v
       float wv = 0.0f, w = 0.0f;
       for (size_t i = 0; i < p.variances.size() && i < p.weights.size(); ++i) wv += p.weights[i][k] * p.variances[i], w += p.weights[i][k];
       float mm = w > 0.0f ? std::sqrt(std::max(wv / w, 0.0f)) : 0.0f;
-      sm.subsurface_mfp[k] = std::max(mm / std::max(p.mm_per_unit, 1e-30f), 1e-7f);
+      // A channel the profile does not spread scatters at 0.1 mm (a metre-scale scene's), so
+      // that it comes out where it went in instead of starting its walk many free paths deep.
+      sm.subsurface_mfp[k] = std::max(mm / std::max(p.mm_per_unit, 1e-30f), 1e-4f);
     }
     if (!finite3(sm.subsurface_mfp)) sm.subsurface_mfp = glm::vec3(0.0f);
   }

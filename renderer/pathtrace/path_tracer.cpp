@@ -23,7 +23,8 @@ float smoothstep(float a, float b, float x) {
 // a medium of extinction 1 / mean free path per channel whose single-scattering albedo is the
 // inversion of the surface's colour that gives back that colour as the multiple-scattering
 // albedo of a thick slab, with isotropic scattering. Distances are sampled from one channel
-// picked uniformly, weighted by the three channels' mean density (spectral MIS). The walk leaves
+// picked by the path's throughput, weighted by the three channels' mixed density (spectral MIS,
+// as Cycles does: a channel the path no longer carries is never sampled). The walk leaves
 // where it meets a surface (the mesh is its boundary); it ends, absorbed, after kMaxSteps.
 // Returns the exit as a surface hit: a white Lambert transmitter facing out, at which the path
 // goes on as at any other vertex.
@@ -37,16 +38,26 @@ std::optional<SurfaceHit> random_walk(const PathScene& scene, const SurfaceHit& 
                                       uint64_t& rays) {
   const glm::vec3 sigma_t = 1.0f / glm::max(entry.material.subsurface_mfp, glm::vec3(1e-30f));
   const glm::vec3 sigma_s = sigma_t * walk_albedo(entry.material.albedo);
-  glm::vec3 o = reference::offset_origin(entry.position, -entry.face_normal);
+  // Just under the surface: a small part of the shortest free path, yet a few float steps at this
+  // distance from the origin (offset_origin's 1e-4 of it would be a skin's whole free path at 10 m).
+  const float scale = std::max(1.0f, glm::length(entry.position));
+  const float inset = std::clamp(0.05f * std::min(entry.material.subsurface_mfp.x, std::min(entry.material.subsurface_mfp.y,
+                                                                                                entry.material.subsurface_mfp.z)),
+                                 2e-6f * scale, 1e-4f * scale);
+  glm::vec3 o = entry.position - entry.face_normal * inset;
   for (int step = 0; step < kMaxWalkSteps; ++step) {
-    float u = rng.next();
-    int c = std::min(2, int(rng.next() * 3.0f));
+    const float sum = beta.x + beta.y + beta.z;
+    if (!(sum > 0.0f)) return std::nullopt;
+    const glm::vec3 pick = beta / sum;  // each channel's chance of giving the distance
+    float u = rng.next(), uc = rng.next();
+    int c = uc < pick.x ? 0 : uc < pick.x + pick.y ? 1 : 2;
+    if (!(pick[c] > 0.0f)) c = pick.y > 0.0f ? 1 : pick.x > 0.0f ? 0 : 2;
     float t = -std::log(std::max(1.0f - u, 1e-30f)) / sigma_t[c];
     ++rays;
     std::optional<SurfaceHit> hit = scene.intersect(o, d, t, rng);
     if (hit) {  // out through the boundary: the chance of getting this far, per channel
       glm::vec3 tr = glm::exp(-sigma_t * hit->t);
-      float p = (tr.x + tr.y + tr.z) / 3.0f;
+      float p = glm::dot(pick, tr);
       if (!(p > 0.0f)) return std::nullopt;
       beta *= tr / p;
       SurfaceHit out = *hit;
@@ -63,7 +74,7 @@ std::optional<SurfaceHit> random_walk(const PathScene& scene, const SurfaceHit& 
       return out;
     }
     glm::vec3 tr = glm::exp(-sigma_t * t);
-    float p = glm::dot(sigma_t * tr, glm::vec3(1.0f / 3.0f));
+    float p = glm::dot(sigma_t * tr, pick);
     if (!(p > 0.0f)) return std::nullopt;
     beta *= sigma_s * tr / p;
     if (!finite3(beta) || !(max3(beta) > 0.0f)) return std::nullopt;

@@ -7,7 +7,7 @@
 #include "frame.glsl"
 #include "packing.glsl"
 #include "material.glsl"
-layout(location = 0) out vec4 g_albedo;    // rgb albedo (sRGB-encoded storage), a occlusion
+layout(location = 0) out vec4 g_albedo;    // rgb albedo (half floats), a occlusion
 layout(location = 1) out vec4 g_normal;    // xy octahedral normal, z translucency, w profile id
 layout(location = 2) out vec4 g_material;  // x metallic, y reflectivity, z roughness
 layout(location = 3) out vec4 g_emission;  // rgb emitted radiance
