@@ -112,7 +112,7 @@ GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*u
     const scene::Material& mat = scene.materials[m];
     gpu::MaterialUniforms u{};
     u.base_color_factor = mat.base_color;
-    u.emissive = glm::vec4(mat.emissive, 0.0f);
+    u.emissive = glm::vec4(mat.emissive, mat.specular);
     u.params = glm::vec4(mat.metallic, mat.roughness, mat.alpha_cutoff, mat.normal_scale);
     u.params2 = glm::vec4(mat.occlusion_strength, float(int(mat.alpha_mode)), mat.double_sided ? 1.0f : 0.0f, mat.reflectivity);
     int mask = 0;
@@ -203,7 +203,7 @@ void GpuScene::apply_material_overrides(const std::vector<MaterialOverride>& ove
     const scene::Material mat = with_overrides(scene_.materials[m], uint32_t(m), overrides);
     gpu::MaterialUniforms u = material_uniforms_[m];
     u.base_color_factor = mat.base_color;
-    u.emissive = glm::vec4(mat.emissive, 0.0f);
+    u.emissive = glm::vec4(mat.emissive, mat.specular);
     u.params.x = mat.metallic;
     u.params.y = mat.roughness;
     const scene::CarPaint& cp = mat.carpaint;

@@ -69,6 +69,7 @@ void main() {
   s.albedo = clamp(texelFetch(galbedo, p, 0).rgb, 0.0, 1.0);
   s.metallic = clamp(mat.x, 0.0, 1.0);
   s.reflectivity = clamp(mat.y, 0.0, 1.0);
+  s.f90 = 1.0;  // the stage's floor, or a reflector (whose own specular factor this pass leaves out)
   s.roughness = clamp(mat.z, 0.0, 1.0);  // the stage's floor_roughness or the reflector's own
   float nv = clamp(dot(n, v), 0.0, 1.0);
   vec3 f0 = surface_f0(s);

@@ -42,6 +42,7 @@ void main() {
   s.metallic = m.metallic;
   s.roughness = m.roughness;
   s.reflectivity = material.params2.w;
+  s.f90 = material.emissive.w;
   s.occlusion = m.occlusion;
   s.coat = m.coat;
   s.coat_roughness = m.coat_roughness;

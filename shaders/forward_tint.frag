@@ -20,10 +20,11 @@ void main() {
   s.albedo = clamp(m.base_color.rgb, 0.0, 1.0);
   s.metallic = m.metallic;
   s.reflectivity = material.params2.w;
+  s.f90 = material.emissive.w;
   float n_v = clamp(abs(dot(m.normal, v)), 1e-4, 1.0);
   // The Fresnel of the lobe as a whole (the split sum's directional albedo, Lazarov's fit).
   vec2 ab = env_brdf_approx(n_v, m.roughness);
-  vec3 reflected = surface_f0(s) * ab.x + ab.y;
+  vec3 reflected = surface_f0(s) * ab.x + surface_f90(s) * ab.y;
   vec3 through = vec3(1.0);
   float thickness = material.transmission.y, distance = material.transmission.z;
   if (thickness > 0.0 && distance > 0.0)

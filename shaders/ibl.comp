@@ -39,6 +39,8 @@ layout(set = 1, binding = 16) uniform samplerCube probe_cube0;
 layout(set = 1, binding = 17) uniform samplerCube probe_cube1;
 layout(set = 1, binding = 18) uniform samplerCube probe_cube2;
 layout(set = 1, binding = 19) uniform samplerCube probe_cube3;
+// The G-buffer's emission: w is the dielectric F90 (KHR_materials_specular's factor).
+layout(set = 1, binding = 20) uniform sampler2D g_emission;
 
 // The probe whose box holds p (the smallest of several), or -1: the environment.
 int probe_at(vec3 p) {
@@ -122,7 +124,7 @@ void reference(Surface s, vec3 v, ivec2 px, out vec3 diffuse, out vec3 specular)
     if (n_l <= 0.0 || v_h <= 0.0) continue;
     float w = v_smith_ggx_correlated(n_v, n_l, a2) * 4.0 * v_h * n_l / max(hl.z, 1e-7);
     albedo_one += w;
-    albedo_f += f_schlick(f0, v_h) * w;
+    albedo_f += f_schlick(f0, surface_f90(s), v_h) * w;
   }
   albedo_one /= float(half_count);
   albedo_f /= float(half_count);
@@ -152,7 +154,7 @@ void reference(Surface s, vec3 v, ivec2 px, out vec3 diffuse, out vec3 specular)
     float pdf_ggx = d * n_h / max(4.0 * v_h, 1e-7), pdf_cos = n_l / PI;
     float pdf = 0.5 * (pdf_ggx + pdf_cos);
     vec3 radiance = env_radiance_lod0(l);
-    specular += f_schlick(f0, v_h) * (d * v_smith_ggx_correlated(n_v, n_l, a2) * n_l / pdf) * radiance;
+    specular += f_schlick(f0, surface_f90(s), v_h) * (d * v_smith_ggx_correlated(n_v, n_l, a2) * n_l / pdf) * radiance;
     diffuse += radiance * (n_l / PI / pdf);
     if (sheen) {
       float w = sheen_dv(n_h, n_v, n_l, s.sheen_roughness) * n_l / pdf;
@@ -226,6 +228,7 @@ void main() {
   s.albedo = texelFetch(g_albedo, px, 0).rgb;
   s.metallic = mat.x;
   s.reflectivity = mat.y;
+  s.f90 = texelFetch(g_emission, px, 0).w;
   s.roughness = mat.z;
   s.occlusion = 1.0;
   coat_from_gbuffer(s, g_coat, px, mat.w);
@@ -247,7 +250,7 @@ void main() {
   } else {
     float r = clamp(s.roughness, 0.0, 1.0);
     vec3 single;
-    vec3 weight = specular_weight(dfg, surface_f0(s), n_v, r, single);
+    vec3 weight = specular_weight(dfg, surface_f0(s), surface_f90(s), n_v, r, single);
     int probe = PROBES != 0 ? probe_at(s.position) : -1;
     vec3 refl = dominant_direction(n, reflect(-v, n), max(r, MIN_ROUGHNESS));
     specular = reflected_radiance(probe, s.position, refl, r) * weight;

@@ -12,7 +12,6 @@
 // The deferred light and combine.frag's sum in one pass, straight into the HDR image, for the
 // frames that never read the diffuse and specular light apart: two HDR targets fewer written and
 // read, and the G-buffer read once (renderer/passes/lighting.cpp).
-layout(set = 1, binding = 12) uniform sampler2D g_emission;
 // The environment's equirectangular image (a 1x1 white texel without one), for background=env.
 layout(set = 1, binding = 13) uniform sampler2D env_source;
 

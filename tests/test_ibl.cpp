@@ -525,6 +525,38 @@ TEST(Materials, ClearCoatAddsSharpReflections) {
   expect_clean(r);
 }
 
+// KHR_materials_specular's factor scales the whole dielectric Fresnel, the grazing term too:
+// specularFactor 0 reflects nothing, not even at the silhouette, under the studio's lights and
+// environment with every ibl rung; factor 1 reflects there (the check can fail).
+TEST(Materials, SpecularFactorZeroReflectsNothingEvenAtGrazing) {
+  Renderer& r = renderer();
+  scene::Scene none = sphere_scene(96, {{"KHR_materials_specular", {{"specularFactor", 0.0}}}});
+  scene::Scene full = sphere_scene(96, {{"KHR_materials_specular", {{"specularFactor", 1.0}}}});
+  auto gn = r.upload(none);
+  auto gf = r.upload(full);
+  for (std::string rung : {"hemisphere", "prefiltered", "reference"}) {
+    FrameSettings f = sphere_frame("studio", rung, 0.3f, 0.0f);
+    if (rung == "reference") f.effects["ibl"].params["samples"] = 64;
+    f.outputs = {Output::specular, Output::depth};
+    auto spec_max = [&](const GpuScene& g) {
+      RenderResult res = r.render(g, f);
+      const auto& sp = res.layer(Output::specular)->data;
+      const auto& depth = res.layer(Output::depth)->data;
+      size_t nc = res.layer(Output::specular)->channels.size();
+      double m = 0;
+      for (size_t i = 0; i < depth.size(); ++i)
+        if (depth[i] > 0.0f)
+          for (size_t c = 0; c < 3; ++c) m = std::max(m, double(sp[i * nc + c]));
+      return m;
+    };
+    double zero = spec_max(*gn), one = spec_max(*gf);
+    std::printf("%s: brightest specular with specularFactor 0: %.6f, 1: %.4f\n", rung.c_str(), zero, one);
+    EXPECT_LT(zero, 1e-4) << rung;
+    EXPECT_GT(one, 0.05) << rung;
+  }
+  expect_clean(r);
+}
+
 // Car paint: flakes sparkle (pixel-to-pixel variance the plain paint lacks), the flip colour
 // shows at grazing angles, and everything stays finite.
 TEST(Materials, CarPaintFlakesAndFlip) {

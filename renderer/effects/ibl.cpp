@@ -48,7 +48,7 @@ class IblEffect : public Effect {
                 Output::color}),  // the ladder compares its linear luminance
         pass_(d.device, d.layouts, "ibl.comp",
               {kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kSampled,
-               kBuffer, kStorage, kStorage, kBuffer, kSampled, kSampled, kSampled, kSampled},
+               kBuffer, kStorage, kStorage, kBuffer, kSampled, kSampled, kSampled, kSampled, kSampled},
               sizeof(IblPush)) {}
 
   bool called_for(const EffectFrame& frame) const override {
@@ -101,6 +101,7 @@ class IblEffect : public Effect {
       const std::string name = "probes.cube" + std::to_string(i);
       cubes.push_back(probes && frame.board.count(name) ? frame.board.at(name) : g.import_image("environment.none", *f.black_cube, kRead));
     }
+    const ResourceId emission = frame.board.at("gbuffer.emission");  // w: the dielectric F90
     ResourceId diffuse = g.create_image("ambient.diffuse", passes::kHdrFormat), specular = g.create_image("ambient.specular", passes::kHdrFormat);
     uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
     g.add_pass(
@@ -110,6 +111,7 @@ class IblEffect : public Effect {
           b.read(light, Use::storage_read);
           if (probes) b.read(boxes, Use::storage_read);
           for (ResourceId c : cubes) b.read(c);
+          b.read(emission);
           b.write(diffuse, Use::storage_write);
           b.write(specular, Use::storage_write);
         },
@@ -122,6 +124,7 @@ class IblEffect : public Effect {
           binds.push_back(passes::Binding::storage(res.view(specular)));
           binds.push_back(passes::Binding::of(res.buffer(boxes)));
           for (ResourceId c : cubes) binds.push_back(passes::Binding::sampled(res.view(c), f.linear_sampler));
+          binds.push_back(passes::Binding::sampled(res.view(emission), f.point_sampler));
           pass_.dispatch(cmd, f, binds, &push, gx, gy, 1, {{0, mode}, {1, probes ? 1u : 0u}});
         },
         PassKind::compute);

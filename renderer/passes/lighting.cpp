@@ -5,7 +5,7 @@
 namespace showroom::passes {
 
 namespace {
-constexpr uint32_t kLightingInputs = 12;  // shaders/include/lighting.glsl's bindings
+constexpr uint32_t kLightingInputs = 13;  // shaders/include/lighting.glsl's bindings
 }  // namespace
 
 LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared) : device_(device), shared_(shared) {
@@ -20,10 +20,10 @@ const FullscreenPass& LightingPass::variant(uint32_t features, bool combined) co
     VkFormat combined_format = (features & SR_FEATURE_DISPLAY) ? kDisplayFormat : kHdrFormat;
     std::vector<VkFormat> outputs = combined ? std::vector<VkFormat>{combined_format} : std::vector<VkFormat>{kHdrFormat, kHdrFormat};
     v = std::make_unique<FullscreenPass>(device_, shared_, combined ? "lighting_combined.frag" : "lighting.frag",
-                                         kLightingInputs + (combined ? 2 : 0), outputs, FullscreenPass::Filter::point,
+                                         kLightingInputs + (combined ? 1 : 0), outputs, FullscreenPass::Filter::point,
                                          VK_FORMAT_UNDEFINED,
                                          // the DFG table, and the combined form's backdrop image (as combine.frag), linearly
-                                         1u << 10 | (combined ? 1u << (kLightingInputs + 1) : 0u),
+                                         1u << 10 | (combined ? 1u << kLightingInputs : 0u),
                                          FullscreenPass::Pixels::geometry,  // nothing is lit where nothing was drawn: the clear
                                          vk::SpecConstants{{SR_FEATURES_CONSTANT_ID, features}});
   }
@@ -53,7 +53,8 @@ std::vector<ResourceId> LightingPass::inputs(FrameGraph& g, const FrameSetup& f,
   };
   return {gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow.visibility),
           or_white(ambient.diffuse), or_white(ambient.specular), or_white(gb.coat), or_white(gb.sheen),
-          g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL), or_white(shadow.thickness)};
+          g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL), or_white(shadow.thickness),
+          gb.emission};
 }
 
 namespace {
@@ -91,7 +92,6 @@ ResourceId LightingPass::add_combined(FrameGraph& g, const FrameSetup& f, const 
                                       ShadowTargets shadow, LightTargets ambient, ResourceId backdrop, bool display) const {
   ResourceId hdr = display ? g.create_image("color", kDisplayFormat) : g.create_image("hdr", kHdrFormat);
   std::vector<ResourceId> in = inputs(g, f, gb, ao, shadow, ambient);
-  in.push_back(gb.emission);
   in.push_back(backdrop);
   add_lighting_pass(g, f, in, {hdr}, [this, &f, display](uint32_t features) -> const FullscreenPass& {
     return variant(features | CombinePass::features(f) | (display ? SR_FEATURE_DISPLAY : 0), true);

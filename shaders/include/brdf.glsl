@@ -12,6 +12,9 @@ struct Surface {
   float metallic;
   float roughness;
   float reflectivity;  // dielectric F0 = 0.16 * reflectivity^2 (Filament's mapping: 0.5 -> 4%)
+  // The dielectric Fresnel at grazing: KHR_materials_specular's factor, which scales the whole
+  // dielectric Fresnel, F0 (folded into reflectivity) and this (1 without the extension).
+  float f90;
   float occlusion;
   // KHR_materials_clearcoat: a dielectric GGX layer (F0 4%) of this factor over the base, with
   // its own roughness and normal; the base below gets what its Fresnel lets through.
@@ -89,6 +92,7 @@ void coat_from_gbuffer(inout Surface s, sampler2D coat, ivec2 px, float material
 }
 
 vec3 surface_f0(Surface s) { return mix(vec3(0.16 * s.reflectivity * s.reflectivity), s.albedo, s.metallic); }
+vec3 surface_f90(Surface s) { return vec3(mix(clamp(s.f90, 0.0, 1.0), 1.0, s.metallic)); }
 
 float d_ggx(float n_h, float a2) {
   float d = n_h * n_h * (a2 - 1.0) + 1.0;
@@ -117,6 +121,10 @@ float specular_dv(float n_h, float n_v, float n_l, float a2) {
 vec3 f_schlick(vec3 f0, float v_h) {
   float f = pow(1.0 - v_h, 5.0);
   return f0 + (1.0 - f0) * f;
+}
+vec3 f_schlick(vec3 f0, vec3 f90, float v_h) {
+  float f = pow(1.0 - v_h, 5.0);
+  return f0 + (f90 - f0) * f;
 }
 
 // Radiance arriving from light i at p: colour * intensity * attenuation, and the direction to it.
@@ -156,7 +164,7 @@ void shade_light(Surface s, vec3 v, LightData l, inout vec3 diffuse, inout vec3 
   float v_h = clamp(dot(v, h), 0.0, 1.0);
   float r = max(s.roughness, MIN_ROUGHNESS);
   float a2 = r * r * r * r;
-  vec3 f = f_schlick(surface_f0(s), v_h);
+  vec3 f = f_schlick(surface_f0(s), surface_f90(s), v_h);
   vec3 base_specular = f * specular_dv(n_h, n_v, n_l, a2) * e * n_l;
   vec3 base_diffuse = (1.0 - f) * e * (n_l / PI);
   if (feature(SR_FEATURE_SHEEN, true) && s.sheen_albedo > 0.0) {
@@ -200,7 +208,7 @@ void hemisphere_ambient(Surface s, vec3 v, vec3 sky, vec3 ground, out vec3 diffu
   float n_v = clamp(abs(dot(s.normal, v)), 1e-4, 1.0);
   float r = max(s.roughness, MIN_ROUGHNESS);
   vec2 ab = env_brdf_approx(n_v, r);
-  vec3 env_brdf = surface_f0(s) * ab.x + ab.y;
+  vec3 env_brdf = surface_f0(s) * ab.x + surface_f90(s) * ab.y;
   vec3 refl = reflect(-v, s.normal);
   // Rough surfaces see the hemisphere's average rather than one direction.
   vec3 spec_dir = normalize(mix(refl, s.normal, r * r));

@@ -18,7 +18,7 @@ void forward_ambient(Surface s, vec3 v, out vec3 diffuse, out vec3 specular) {
   float r = clamp(s.roughness, 0.0, 1.0);
   float levels = env_light.maps.x - 1.0;
   vec3 single;
-  vec3 weight = specular_weight(env_dfg, surface_f0(s), n_v, r, single);
+  vec3 weight = specular_weight(env_dfg, surface_f0(s), surface_f90(s), n_v, r, single);
   vec3 refl = env_from_world(dominant_direction(n, reflect(-v, n), max(r, MIN_ROUGHNESS)), frame.env.yz);
   specular = textureLod(env_specular, refl, r * levels).rgb * weight * intensity;
   vec3 irradiance = sh9(env_light.sh, env_from_world(n, frame.env.yz)) * intensity;  // over pi

@@ -10,7 +10,7 @@
 layout(location = 0) out vec4 g_albedo;    // rgb albedo (half floats), a occlusion
 layout(location = 1) out vec4 g_normal;    // xy octahedral normal, z translucency, w profile id
 layout(location = 2) out vec4 g_material;  // x metallic, y reflectivity, z roughness
-layout(location = 3) out vec4 g_emission;  // rgb emitted radiance
+layout(location = 3) out vec4 g_emission;  // rgb emitted radiance, a the dielectric F90 (KHR_materials_specular's factor)
 #ifdef SR_GBUFFER_COAT
 layout(location = 4) out vec4 g_coat;      // x clear coat factor, y its roughness, zw its octahedral normal
 #define SR_SHEEN_LOCATION 5
@@ -32,7 +32,7 @@ void main() {
   // z translucency, w the subsurface profile id (the seed's Helix layout; renderer/effects/sss.cpp).
   g_normal = vec4(encode_normal(m.normal), clamp(material.subsurface.y, 0.0, 1.0), material.subsurface.x);
   g_material = vec4(m.metallic, material.params2.w, m.roughness, (draw.node_id & SR_DRAW_REFLECTOR_BIT) != 0u ? SR_GBUFFER_REFLECTOR : 1.0);
-  g_emission = vec4(finite_or_zero(max(m.emission, vec3(0.0))), 1.0);
+  g_emission = vec4(finite_or_zero(max(m.emission, vec3(0.0))), clamp(material.emissive.w, 0.0, 1.0));
 #ifdef SR_GBUFFER_COAT
   g_coat = vec4(m.coat, m.coat_roughness, encode_normal(m.coat_normal));
 #endif

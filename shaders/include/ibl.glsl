@@ -3,11 +3,11 @@
 // Needs brdf.glsl and environment.glsl.
 
 // The split-sum specular weight with multiple-scattering energy compensation: the DFG table
-// gives E = F0 x + y of the single-scattering lobe and its albedo x + y; the energy it misses is
+// gives E = F0 x + F90 y of the single-scattering lobe and its albedo x + y; the energy it misses is
 // added back in the lobe's shape, scaled by F0 (Fdez-Aguera 2019; Filament's energyCompensation).
-vec3 specular_weight(sampler2D dfg, vec3 f0, float n_v, float roughness, out vec3 single) {
+vec3 specular_weight(sampler2D dfg, vec3 f0, vec3 f90, float n_v, float roughness, out vec3 single) {
   vec2 ab = textureLod(dfg, vec2(n_v, roughness), 0.0).xy;
-  single = f0 * ab.x + ab.y;
+  single = f0 * ab.x + f90 * ab.y;
   return single * (1.0 + f0 * (1.0 / max(ab.x + ab.y, 1e-4) - 1.0));
 }
 

@@ -24,6 +24,8 @@ layout(set = 1, binding = 10) uniform sampler2D dfg;
 // The shadowed light's path through each pixel's object (world units, negative: none seen) from
 // the shadows effect when frame.shading.w is 1; else a 1x1 white texel.
 layout(set = 1, binding = 11) uniform sampler2D g_thickness;
+// The G-buffer's emission: rgb what the combined form adds, w the dielectric F90.
+layout(set = 1, binding = 12) uniform sampler2D g_emission;
 
 float ambient_visibility(ivec2 px, float depth) {
   ivec2 size = textureSize(g_ao, 0);
@@ -46,6 +48,7 @@ void light_pixel(ivec2 px, float depth, vec4 alb, vec4 mat, out vec3 diffuse, ou
   s.occlusion = min(alb.a, ambient_visibility(px, depth));
   s.metallic = mat.x;
   s.reflectivity = mat.y;
+  s.f90 = texelFetch(g_emission, px, 0).w;
   s.roughness = mat.z;
   coat_from_gbuffer(s, g_coat, px, mat.w);
   vec3 v = view_direction(s.position);

@@ -191,7 +191,7 @@ struct SubsurfaceProfiles {
 
 struct MaterialUniforms {
   vec4 base_color_factor;
-  vec4 emissive;         // rgb emissiveFactor * emissive_strength
+  vec4 emissive;         // rgb emissiveFactor * emissive_strength, w KHR_materials_specular's factor (the dielectric F90)
   vec4 params;           // x metallic, y roughness, z alpha cutoff, w normal scale
   vec4 params2;          // x occlusion strength, y alpha mode, z double sided, w reflectivity
   ivec4 uv_set_a;        // texCoord set of base colour, metallic-roughness, normal, occlusion
