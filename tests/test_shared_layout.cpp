@@ -128,8 +128,9 @@ TEST(SharedLayout, ShaderBindingsAreReadFromTheSpirv) {
     if (b.set == 1 && b.type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER) ++samplers;
     if (b.set == 0 && b.type == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER) ++storage;  // frame constants, lights
   }
-  // depth, albedo, normal, material, ao, shadow, ambient diffuse and specular, clear coat, sheen, DFG, the back light's path
-  EXPECT_EQ(samplers, 12);
+  // depth, albedo, normal, material, ao, shadow, ambient diffuse and specular, clear coat, sheen, DFG, the back light's path,
+  // emission (its w the dielectric F90)
+  EXPECT_EQ(samplers, 13);
   EXPECT_EQ(storage, 2);
   EXPECT_NO_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}));
   EXPECT_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}),
