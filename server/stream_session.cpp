@@ -386,12 +386,18 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
       uint64_t kept = 0;
       auto deliver = [self, exec](json head, std::shared_ptr<std::string> image, uint32_t limit, uint64_t kept) {
         net::post(exec, [self, text = protocol::json_text(head), head, image, limit, kept] {
-          if (kept) self->sums_held_ = true;  // freed with the session, or when the refinement stops
+          // What the path tracer keeps for the session is charged from its first frame on, resting
+          // or not (each frame's replaces the last); without room it is freed and not refined.
+          uint64_t held = kept;
+          if (kept) {
+            self->sums_held_ = true;  // freed with the session, or when the refinement stops
+            if (!self->server_.queue->resize(self->sums_memory_, kept)) self->release_sums(), held = 0;
+          }
           if (!image) return self->send_text(text, true);
           if (!self->dirty_) {
-            self->refine_limit_ = limit;
-            self->kept_bytes_ = kept;
-            if (kept) {  // the first of the traced view's frames is in
+            self->refine_limit_ = kept && !held ? 1 : limit;
+            self->kept_bytes_ = held;
+            if (held) {  // the first of the traced view's frames is in
               self->refined_ = 1;
               self->first_traced_ = std::max(1u, uint32_t(std::atoi(head.value("facts", json::object()).value("pathtrace.samples", "1").c_str())));
             }
