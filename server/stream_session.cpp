@@ -469,6 +469,37 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     if (ms > 0) ms_per_pixel_ = ms_per_pixel_ > 0 ? 0.5 * ms_per_pixel_ + 0.5 * ms / pixels : ms / pixels;
   }
 
+  // The refinement's sums held against the memory budget (`what` they are); without room, none:
+  // an error message, and the view stays as `stays` says until it changes.
+  bool hold_sums(uint64_t bytes, const char* what, const char* stays) {
+    if (!server_.queue->resize(sums_memory_, bytes)) {
+      refine_limit_ = 1;  // until the view changes
+      release_sums();
+      error(seq_, 503, std::string("refinement refused: ") + what + " need " + MemoryBudget::mib(bytes) +
+                           " and the daemon's memory budget (--max-queue-mb) has no room now; " + stays);
+      return false;
+    }
+    in_flight_ = true;
+    sums_held_ = true;
+    return true;
+  }
+
+  // A refinement job's answer on the strand, of the current view: its frame sent, or with none
+  // to send the next job; a failure stops the refinement (the frame already sent stands).
+  void refined(const std::string& text, const std::shared_ptr<std::string>& image, bool failed) {
+    if (failed) {
+      refine_limit_ = 1;
+      return send_text(text, true);
+    }
+    if (!image) {
+      in_flight_ = false;
+      return maybe_render();
+    }
+    scaled_shown_ = false;  // the refined view is full-size
+    enqueue({std::make_shared<const std::string>(text), false, false, true});
+    enqueue({image, true, true});
+  }
+
   // One sample more of the resting view, when its refinement is not done: a job of its own, so
   // that other sessions' jobs come between samples. Only the frame counts (4, 16, ...) send a frame.
   void maybe_refine(const protocol::RenderParams& params) {
@@ -477,15 +508,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
     if (kept_bytes_) return refine_traced(params, cap);
     uint32_t k = refined_, count = std::min(next_refined_frame(k), cap);
     // The sums are charged to the memory budget while held; without room there is no refinement.
-    uint64_t sums = estimate_refinement_bytes(params.frame_settings());
-    if (!server_.queue->resize(sums_memory_, sums)) {
-      refine_limit_ = 1;  // until the view changes
-      release_sums();
-      return error(seq_, 503, "refinement refused: its sums need " + MemoryBudget::mib(sums) +
-                                  " and the daemon's memory budget (--max-queue-mb) has no room now; the frame stays at one sample");
-    }
-    in_flight_ = true;
-    sums_held_ = true;
+    if (!hold_sums(estimate_refinement_bytes(params.frame_settings()), "its sums", "the frame stays at one sample")) return;
     auto self = shared_from_this();
     auto exec = ws_.get_executor();
     Server::Impl* srv = &server_;
@@ -503,17 +526,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
             return self->maybe_render();
           }
           ++self->refined_;
-          if (failed) {  // the refinement stops; the frame already sent stands
-            self->refine_limit_ = 1;
-            return self->send_text(text, true);
-          }
-          if (!image) {
-            self->in_flight_ = false;
-            return self->maybe_render();
-          }
-          self->scaled_shown_ = false;  // the refined view is full-size
-          self->enqueue({std::make_shared<const std::string>(text), false, false, true});
-          self->enqueue({image, true, true});
+          self->refined(text, image, failed);
         });
       };
       if (generation->load() != gen || restart) return deliver(json(), nullptr, false);  // a message came after this was queued
@@ -549,14 +562,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
   // worker like the first; the frame goes out when the samples have doubled (2, 4, 8... times the
   // first frame's), up to `cap` times. A message makes a job stale and cancels its trace.
   void refine_traced(const protocol::RenderParams& view, uint32_t cap) {
-    if (!server_.queue->resize(sums_memory_, kept_bytes_)) {
-      refine_limit_ = 1;  // until the view changes
-      release_sums();
-      return error(seq_, 503, "refinement refused: the path tracer's sums need " + MemoryBudget::mib(kept_bytes_) +
-                                  " and the daemon's memory budget (--max-queue-mb) has no room now; the frame stays as it is");
-    }
-    in_flight_ = true;
-    sums_held_ = true;
+    if (!hold_sums(kept_bytes_, "the path tracer's sums", "the frame stays as it is")) return;
     protocol::RenderParams params = view;
     params.accumulate = refinement_->history;
     params.resume = true;
@@ -579,17 +585,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
           // view before) started over, and the doubling starts over with them.
           if (traced && self->first_traced_) self->refined_ = std::max(1u, traced / self->first_traced_);
           else ++self->refined_;
-          if (failed) {  // the refinement stops; the frame already sent stands
-            self->refine_limit_ = 1;
-            return self->send_text(text, true);
-          }
-          if (!image) {
-            self->in_flight_ = false;
-            return self->maybe_render();
-          }
-          self->scaled_shown_ = false;
-          self->enqueue({std::make_shared<const std::string>(text), false, false, true});
-          self->enqueue({image, true, true});
+          self->refined(text, image, failed);
         });
       };
       if (generation->load() != gen) return deliver(json(), nullptr, false);  // a message came after this was queued
