@@ -91,9 +91,9 @@ nlohmann::json openapi_document(const Limits& limits) {
                        {"model/gltf+json", json::object()},
                        {"multipart/form-data", {{"description", "a .gltf and the files it names; each part's filename is its path"}}},
                        {"application/zip", json::object()}}}};
-  json image = {{"description", "the frame"},
-                {"content", {{"image/png", json::object()}, {"image/jpeg", json::object()}, {"image/x-exr", json::object()},
-                             {"application/json", {{"description", "with explain=1: the frame graph"}}}}}};
+  json image_types = {{"application/json", {{"description", "with explain=1: the frame graph"}}}};
+  for (ImageFormat f : kImageFormats) image_types[content_type(f)] = json::object();  // every format= a render answers
+  json image = {{"description", "the frame"}, {"content", image_types}};
   json render_get = {{"summary", "Render the default scene or a stored one"},
                      {"parameters", render_params},
                      {"responses", with_errors({{"200", image}})}};

@@ -337,4 +337,10 @@ TEST(Options, OpenApiDocumentsEveryParameter) {
   }
   EXPECT_EQ(doc["paths"]["/v1/render"]["get"]["parameters"][0]["schema"]["maximum"], Limits{}.max_width);
   EXPECT_TRUE(doc["components"]["x-problem-types"].contains("invalid-scene"));
+  // Every image a render answers is listed (image/webp was missing).
+  for (const char* method : {"get", "post"}) {
+    auto& content = doc["paths"]["/v1/render"][method]["responses"]["200"]["content"];
+    for (showroom::ImageFormat f : showroom::kImageFormats) EXPECT_TRUE(content.contains(content_type(f))) << method << " " << content_type(f);
+    EXPECT_TRUE(content.contains("application/json")) << method;
+  }
 }

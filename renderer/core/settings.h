@@ -55,6 +55,7 @@ enum class ColorEncoding { display, linear_hdr };
 
 // The files encode_image writes: PNG, JPEG or WebP of the display image, EXR of float layers.
 enum class ImageFormat { png, jpeg, exr, webp };
+constexpr ImageFormat kImageFormats[] = {ImageFormat::png, ImageFormat::jpeg, ImageFormat::webp, ImageFormat::exr};
 const char* to_string(ImageFormat f);
 
 // How the display formats are compressed (the request's jpeg_quality, webp_quality, webp_lossless).
