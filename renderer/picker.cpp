@@ -1,5 +1,5 @@
 // The pickers: the surface under one pixel, from a one-pixel render area of the ids pass and the
-// depth buffer, unprojected ("Unprojections explained", ../shared/seed/techniques.md); or by a
+// depth buffer, unprojected (David Lenaerts, "Unprojections Explained", Der Schmale); or by a
 // camera ray traced against the scene's BVH (traced_pick.h), which needs no render.
 #include <cmath>
 #include <cstring>

@@ -53,7 +53,7 @@ struct RenderResult {
 // The Vulkan renderer: owns the device, pipelines and per-frame resources. Not thread-safe;
 // the server gives it one render thread.
 // What is under one pixel: the visible opaque surface's ids and its world position, unprojected
-// from the depth buffer ("Unprojections explained", ../shared/seed/techniques.md).
+// from the depth buffer (David Lenaerts, "Unprojections Explained", Der Schmale).
 struct PickHit {
   bool hit = false;
   uint32_t node = 0, material = 0;

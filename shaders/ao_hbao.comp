@@ -1,7 +1,7 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// Normal-relative HBAO, as in "An alternative implementation for HBAO" (Helix,
-// ../shared/seed/techniques.md): horizons marched in DIRECTIONS screen directions of STEPS
+// Normal-relative HBAO, as in David Lenaerts, "An alternative implementation for HBAO" (Der
+// Schmale): horizons marched in DIRECTIONS screen directions of STEPS
 // steps, elevation measured against the normal's tangent plane (sin = N.H/|H|, no trig),
 // occlusion W * (sin_i - sin_{i-1}) added when a horizon rises, the t.h < 0 case taken as half
 // occluded, 4x4 dither of the rotation and jitter of the start between the nearest neighbour and

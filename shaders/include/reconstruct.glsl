@@ -1,5 +1,6 @@
 // Position reconstruction from the depth buffer, general perspective/orthographic case
-// ("Reconstructing positions from the depth buffer pt. 2", ../shared/seed/techniques.md):
+// (David Lenaerts, "Reconstructing positions from the depth buffer pt. 2: Perspective and
+// orthographic general case", Der Schmale):
 // z_view from the projection's z row, then P = O + z_view * D' with per-pixel O, D'
 // bilinearly interpolated from the four corner values.
 float view_z_from_depth(float depth) {
