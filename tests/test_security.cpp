@@ -394,7 +394,9 @@ TEST(Security, ATenantPastItsQueuedJobsIsToldToRetry) {
   std::vector<std::thread> burst;
   for (int i = 0; i < 10; ++i)
     burst.emplace_back([&] {
-      auto r = get(kUpload1, "/v1/render?width=192&height=192");
+      // 16 samples each (about 0.5 s here): the three waiting stay in the queue long enough for
+      // the poll below to see them even on a loaded machine (at one sample, 35 ms each, it missed).
+      auto r = get(kUpload1, "/v1/render?width=192&height=192&samples=16");
       std::lock_guard lock(mu);
       a.push_back(r);
     });
