@@ -384,8 +384,9 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
                                        queued_ms = 0.0](Renderer& r) mutable {
       uint32_t limit = 1;
       uint64_t kept = 0;
-      auto deliver = [self, exec](json head, std::shared_ptr<std::string> image, uint32_t limit, uint64_t kept) {
-        net::post(exec, [self, text = protocol::json_text(head), head, image, limit, kept] {
+      uint32_t traced = 0;
+      auto deliver = [self, exec](json head, std::shared_ptr<std::string> image, uint32_t limit, uint64_t kept, uint32_t traced) {
+        net::post(exec, [self, text = protocol::json_text(head), head, image, limit, kept, traced] {
           // What the path tracer keeps for the session is charged from its first frame on, resting
           // or not (each frame's replaces the last); without room it is freed and not refined.
           uint64_t held = kept;
@@ -399,7 +400,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
             self->kept_bytes_ = held;
             if (held) {  // the first of the traced view's frames is in
               self->refined_ = 1;
-              self->first_traced_ = std::max(1u, uint32_t(std::atoi(head.value("facts", json::object()).value("pathtrace.samples", "1").c_str())));
+              self->first_traced_ = std::max(1u, traced);
             }
           }
           self->measured(head);
@@ -422,16 +423,17 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         srv->renders++;
         // A traced view is refined by frames that add to its sums, up to `refine` times its samples.
         kept = r.accumulated_bytes(params.frame_settings());
+        traced = traced_samples(reply->facts);
         limit = kept ? params.refine : r.refine_limit(params.frame_settings(), 256);
       } catch (const Problem& p) {
-        return deliver(error_message(seq, p.status, p.detail()), nullptr, limit, kept);
+        return deliver(error_message(seq, p.status, p.detail()), nullptr, limit, kept, 0);
       } catch (const std::exception& e) {
-        return deliver(error_message(seq, 500, e.what()), nullptr, limit, kept);
+        return deliver(error_message(seq, 500, e.what()), nullptr, limit, kept, 0);
       }
       // Encoded off the render thread, which takes the next job meanwhile.
-      srv->queue->then([deliver, reply = std::move(*reply), params, seq, limit, kept]() mutable {
+      srv->queue->then([deliver, reply = std::move(*reply), params, seq, limit, kept, traced]() mutable {
         auto [head, image] = encoded_frame(reply, seq, params);
-        deliver(std::move(head), std::move(image), limit, kept);
+        deliver(std::move(head), std::move(image), limit, kept, traced);
       });
     }, job_cancel(), tag(cls));
     if (!queued) in_flight_ = false;
