@@ -889,9 +889,16 @@ std::optional<FrameSettings> Renderer::with_samples(const FrameSettings& params,
   return std::nullopt;
 }
 
+namespace {
+// Only the colour accumulates across samples or frames; the other outputs are read at the pixel
+// centre (refine_limit, accumulated_bytes).
+bool has_color(const FrameSettings& params) {
+  return std::find(params.outputs.begin(), params.outputs.end(), Output::color) != params.outputs.end();
+}
+}  // namespace
+
 uint32_t Renderer::refine_limit(const FrameSettings& params, uint32_t cap) const {
-  // Only the colour accumulates; the other outputs are read at the pixel centre.
-  if (std::find(params.outputs.begin(), params.outputs.end(), Output::color) == params.outputs.end()) return 1;
+  if (!has_color(params)) return 1;
   if (frame_samples(params).first > 1) return 1;
   for (auto& e : effects_) {
     std::string why;
@@ -923,8 +930,7 @@ std::optional<RenderResult> Renderer::refine(const GpuScene& gpu, const FrameSet
 }
 
 uint64_t Renderer::accumulated_bytes(const FrameSettings& params) const {
-  // Only the colour accumulates (a frame of AOVs alone traces nothing).
-  if (std::find(params.outputs.begin(), params.outputs.end(), Output::color) == params.outputs.end()) return 0;
+  if (!has_color(params)) return 0;  // a frame of AOVs alone traces nothing
   uint64_t per_pixel = 0;
   for (auto& e : effects_) {
     std::string why;
