@@ -56,7 +56,7 @@ void HostImage::stage(uint32_t width, uint32_t height, const HostSamples& from, 
 ResourceId HostImage::add_upload(FrameGraph& g, const std::string& pass, const std::string& image, float fill,
                                  bool last_use) const {
   ResourceId out = g.create_image(image, format_);
-  bool staged = staged_ == std::pair<uint32_t, uint32_t>{g.width(), g.height()};
+  const bool staged = this->staged(g.width(), g.height());
   g.add_pass(
       pass, [&](PassBuilder& b) { b.write(out, Use::transfer_dst); },
       [this, out, staged, fill](VkCommandBuffer cmd, const PassResources& res) {
