@@ -150,6 +150,16 @@ TEST(Dfg, AnalyticLimits) {
   glm::vec2 d = env::dfg(5.5f / 8, 3.5f / 8, 256);
   EXPECT_NEAR(t.x, d.x, 1e-6f);
   EXPECT_NEAR(t.y, d.y, 1e-6f);
+  // The table the renderer uploads is integrated at build time: the same numbers, spot-checked
+  // (the whole table takes 250 ms), its texels in the order dfg_table() gives them.
+  for (uint32_t k : {0u, 5u * env::kDfgSize + 40u, env::kDfgSize * env::kDfgSize - 1u}) {
+    uint32_t i = k % env::kDfgSize, j = k / env::kDfgSize;
+    glm::vec2 e = env::dfg((i + 0.5f) / env::kDfgSize, (j + 0.5f) / env::kDfgSize, env::kDfgSamples);
+    EXPECT_EQ(env::kBakedDfgTable[4 * k], e.x) << k;
+    EXPECT_EQ(env::kBakedDfgTable[4 * k + 1], e.y) << k;
+    EXPECT_EQ(env::kBakedDfgTable[4 * k + 2],
+              env::sheen_albedo((i + 0.5f) / env::kDfgSize, (j + 0.5f) / env::kDfgSize, env::kDfgSamples)) << k;
+  }
 }
 
 // Irradiance from 9 SH coefficients: exact for a uniform environment, and within the order-2

@@ -32,5 +32,7 @@ constexpr float kMinSheenRoughness = 0.07f;
 
 constexpr uint32_t kDfgSize = 64;
 constexpr uint32_t kDfgSamples = 1024;
+// dfg_table(kDfgSize, kDfgSamples) as RGBA floats, computed at build time (make_dfg_table.cpp).
+extern const float kBakedDfgTable[kDfgSize * kDfgSize * 4];
 
 }  // namespace showroom::environment

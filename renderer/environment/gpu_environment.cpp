@@ -69,15 +69,15 @@ EnvironmentBaker::EnvironmentBaker(const vk::Context& ctx, VkCommandPool pool, c
       to_cube_(ctx.device(), layouts, "env_cube_from_equirect.comp", {kSampled, kStorage}, 16),
       mips_(ctx.device(), layouts, "env_cube_mips.comp", {kSampled, kStorage}),
       prefilter_(ctx.device(), layouts, "env_prefilter.comp", {kSampled, kStorage}, sizeof(PrefilterPush)) {
-  // The DFG table once per device: 64x64 texels of 1024 samples, a few ms on the CPU.
-  std::vector<glm::vec4> table = dfg_table(kDfgSize, kDfgSamples);
+  // The DFG table, integrated at build time.
+  const size_t table_bytes = sizeof kBakedDfgTable;
   vk::ImageDesc d;
   d.width = d.height = kDfgSize;
   d.format = VK_FORMAT_R32G32B32A32_SFLOAT;
   d.usage = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
   dfg_ = vk::Image(ctx, d);
-  vk::Buffer staging(ctx, table.size() * sizeof(glm::vec4), VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
-  std::memcpy(staging.mapped(), table.data(), table.size() * sizeof(glm::vec4));
+  vk::Buffer staging(ctx, table_bytes, VK_BUFFER_USAGE_TRANSFER_SRC_BIT, true);
+  std::memcpy(staging.mapped(), kBakedDfgTable, table_bytes);
   vk::ImageDesc cd = cube_desc(1, 1);
   cd.usage = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_TRANSFER_DST_BIT;
   black_cube_ = vk::Image(ctx, cd);
