@@ -4,6 +4,8 @@
 //                      [--scene FILE.gltf] (a .gltf with its buffers inline, or a .glb)
 //                      [--only refinement] (the stream refinement section alone)
 //                      [--only encode] (the image encoders on one colour frame alone)
+//                      [--only startup] (Renderer construction and the first frames, each in a
+//                      fresh Renderer, medians of --frames)
 //                      [--only models] [--models DIR] (the bare frame of issue 15's three glTF sample
 //                      models, from Debian's assimp-testmodels: DIR defaults to its glTF2 folder)
 #include <algorithm>
@@ -160,6 +162,38 @@ static ModelFile load_model(const std::filesystem::path& path) {
 
 // The bare frame (quality=off, colour as PNG) of each model, side by side: the GPU per pass and
 // in sum, the encode, and the warm HTTP request to the in-process daemon with the scene stored.
+// What a process pays before its first picture: Renderer construction, then the first frame of
+// the default scene (256x256, quality=balanced, then reference) and a second one, each in a fresh
+// Renderer.
+static int bench_startup(const vk::ContextOptions& opts, int runs) {
+  std::vector<double> construct, first, second, reference;
+  const scene::Scene scene = scene::default_scene();
+  for (int k = 0; k < runs; ++k) {
+    auto t0 = Clock::now();
+    Renderer renderer(opts);
+    auto t1 = Clock::now();
+    auto gpu = renderer.upload(scene);
+    protocol::RenderParams params;
+    params.width = params.height = 256;
+    auto t2 = Clock::now();
+    renderer.render(*gpu, params.frame_settings());
+    auto t3 = Clock::now();
+    renderer.render(*gpu, params.frame_settings());
+    auto t4 = Clock::now();
+    params.quality = Quality::high;
+    renderer.render(*gpu, params.frame_settings());
+    auto t5 = Clock::now();
+    construct.push_back(ms_between(t0, t1));
+    first.push_back(ms_between(t2, t3));
+    second.push_back(ms_between(t3, t4));
+    reference.push_back(ms_between(t4, t5));
+  }
+  std::printf("startup (medians of %d): Renderer() %.1f ms, first balanced 256x256 frame %.1f ms, second %.1f ms, "
+              "then first high %.1f ms\n",
+              runs, median(construct), median(first), median(second), median(reference));
+  return 0;
+}
+
 static int bench_models(const std::string& dir, const vk::ContextOptions& opts, int width, int height, int frames) {
   const char* models[] = {"BoxTextured-glTF-Binary/BoxTextured.glb", "2CylinderEngine-glTF-Binary/2CylinderEngine.glb",
                           "ClearCoat-glTF/ClearCoatTest.gltf"};
@@ -239,7 +273,7 @@ static int bench_models(const std::string& dir, const vk::ContextOptions& opts, 
 int main(int argc, char** argv) {
   int width = 1024, height = 768, frames = 12;
   std::string out, device, scene_file;
-  bool refinement_only = false, encode_only = false, models_only = false;
+  bool refinement_only = false, encode_only = false, models_only = false, startup_only = false;
   std::string models_dir = "/usr/share/assimp/models/glTF2";
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string a = argv[i];
@@ -252,6 +286,7 @@ int main(int argc, char** argv) {
     else if (a == "--only" && std::string(argv[i + 1]) == "refinement") refinement_only = true;
     else if (a == "--only" && std::string(argv[i + 1]) == "encode") encode_only = true;
     else if (a == "--only" && std::string(argv[i + 1]) == "models") models_only = true;
+    else if (a == "--only" && std::string(argv[i + 1]) == "startup") startup_only = true;
     else if (a == "--models") models_dir = argv[i + 1];
   }
   if (refinement_only) {  // the stream refinement alone: no other section
@@ -268,6 +303,7 @@ int main(int argc, char** argv) {
   vk::ContextOptions opts;
   opts.device_name = device;
   if (models_only) return bench_models(models_dir, opts, width, height, frames);
+  if (startup_only) return bench_startup(opts, frames);
   Renderer renderer(opts);
   std::printf("device: %s (%s)\n", renderer.context().device_name().c_str(), renderer.context().device_type().c_str());
   scene::Scene scene;

@@ -45,7 +45,7 @@ DeviceResources::DeviceResources(const vk::ContextOptions& options) : ctx_(std::
   for (uint32_t i = 1; i <= uint32_t(scene::slot_count); ++i) mb.push_back({i, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, 1, VK_SHADER_STAGE_FRAGMENT_BIT, nullptr});
   material_layout_ = vk::UniqueSetLayout(dev, vk::create_set_layout(dev, mb));
   scene_layout_ = vk::UniquePipelineLayout(dev, vk::create_pipeline_layout(dev, {frame_layout_, material_layout_}, 8));
-  layouts_ = {frame_layout_, material_layout_, scene_layout_};
+  layouts_ = {frame_layout_, material_layout_, scene_layout_, ctx_->pipeline_cache()};
 
   point_ = vk::UniqueSampler(dev, make_sampler(dev, VK_FILTER_NEAREST, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE));
   linear_ = vk::UniqueSampler(dev, make_sampler(dev, VK_FILTER_LINEAR, VK_SAMPLER_ADDRESS_MODE_CLAMP_TO_EDGE));

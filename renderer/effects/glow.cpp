@@ -52,7 +52,7 @@ class GlowEffect : public Effect {
     desc.layout = layout_;
     desc.color_formats = {passes::kHdrFormat};
     desc.blend = vk::Blend::add;
-    pipeline_ = vk::UniquePipeline(d.device, vk::create_graphics_pipeline(d.device, desc));
+    pipeline_ = vk::GraphicsPipeline(d.device, d.layouts.pipeline_cache, std::move(desc));
   }
 
   bool called_for(const EffectFrame& frame) const override { return !sprites(frame.setup, 1, nullptr, 1).empty(); }
@@ -81,7 +81,7 @@ class GlowEffect : public Effect {
           VkDescriptorSet set = f.arena->allocate(set_layout_);
           passes::write_bindings(device_, set, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER},
                                  {passes::Binding::sampled(res.view(depth), f.point_sampler)});
-          vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_);
+          vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_.get());
           VkDescriptorSet sets[2] = {f.frame_set, set};
           vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 0, 2, sets, 0, nullptr);
           for (const gpu::GlowSprite& s : list) {
@@ -164,7 +164,7 @@ class GlowEffect : public Effect {
   passes::ComputePass clamp_;
   vk::UniqueSetLayout set_layout_;
   vk::UniquePipelineLayout layout_;
-  vk::UniquePipeline pipeline_;
+  vk::GraphicsPipeline pipeline_;
 };
 }  // namespace
 

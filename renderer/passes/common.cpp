@@ -84,7 +84,7 @@ ScenePass::ScenePass(VkDevice device, const SharedLayouts& shared, vk::GraphicsP
   d.scene_vertices = true;
   d.depth_test = true;
   d.dynamic_cull = true;
-  pipeline_ = vk::UniquePipeline(device, vk::create_graphics_pipeline(device, d));
+  pipeline_ = vk::GraphicsPipeline(device, shared.pipeline_cache, std::move(d));
 }
 
 FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, const char* fragment_shader,
@@ -109,7 +109,7 @@ FullscreenPass::FullscreenPass(VkDevice device, const SharedLayouts& shared, con
   }
   d.fragment_spec = std::move(spec);
   d.fragment_spec.push_back({SR_PIXELS_CONSTANT_ID, uint32_t(pixels)});
-  pipeline_ = vk::UniquePipeline(device, vk::create_graphics_pipeline(device, d));
+  pipeline_ = vk::GraphicsPipeline(device, shared.pipeline_cache, std::move(d));
 }
 
 void FullscreenPass::record(VkCommandBuffer cmd, const PassResources& res, const FrameSetup& f,
@@ -136,7 +136,7 @@ void FullscreenPass::record_views(VkCommandBuffer cmd, const FrameSetup& f, cons
     writes[i].pImageInfo = &infos[i];
   }
   vkUpdateDescriptorSets(device_, input_count_, writes.data(), 0, nullptr);
-  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_);
+  vkCmdBindPipeline(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, pipeline_.get());
   VkDescriptorSet sets[2] = {f.frame_set, set};
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout_, 0, 2, sets, 0, nullptr);
   vkCmdDraw(cmd, 3, 1, 0, 0);

@@ -7,7 +7,7 @@ namespace showroom::passes {
 
 ComputePass::ComputePass(VkDevice device, const SharedLayouts& shared, const char* shader, std::vector<VkDescriptorType> bindings,
                          uint32_t push_bytes)
-    : device_(device), shader_(shader), bindings_(std::move(bindings)), push_bytes_(push_bytes) {
+    : device_(device), cache_(shared.pipeline_cache), shader_(shader), bindings_(std::move(bindings)), push_bytes_(push_bytes) {
   vk::check_bindings(shader, 1, bindings_);
   std::vector<VkDescriptorSetLayoutBinding> b;
   for (uint32_t i = 0; i < bindings_.size(); ++i) b.push_back({i, bindings_[i], 1, VK_SHADER_STAGE_COMPUTE_BIT, nullptr});
@@ -19,7 +19,7 @@ ComputePass::ComputePass(VkDevice device, const SharedLayouts& shared, const cha
 VkPipeline ComputePass::pipeline(const vk::SpecConstants& spec) const {
   auto it = pipelines_.find(spec);
   if (it != pipelines_.end()) return it->second;
-  return pipelines_[spec] = vk::UniquePipeline(device_, vk::create_compute_pipeline(device_, shader_, layout_, spec));
+  return pipelines_[spec] = vk::UniquePipeline(device_, vk::create_compute_pipeline(device_, cache_, shader_, layout_, spec));
 }
 
 void write_bindings(VkDevice device, VkDescriptorSet set, const std::vector<VkDescriptorType>& types,

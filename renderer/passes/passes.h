@@ -58,6 +58,7 @@ struct SharedLayouts {
   VkDescriptorSetLayout frame = VK_NULL_HANDLE;
   VkDescriptorSetLayout material = VK_NULL_HANDLE;
   VkPipelineLayout scene_pipeline = VK_NULL_HANDLE;  // frame + material + DrawPush
+  VkPipelineCache pipeline_cache = VK_NULL_HANDLE;    // every pass's pipelines are created through it
 };
 
 // Views of their own for passes that draw the scene from elsewhere (a light, a mirrored camera):
@@ -148,7 +149,7 @@ class FullscreenPass {
   VkDevice device_;
   vk::UniqueSetLayout inputs_layout_;
   vk::UniquePipelineLayout layout_;
-  vk::UniquePipeline pipeline_;
+  vk::GraphicsPipeline pipeline_;
   uint32_t input_count_;
   Filter filter_;
   uint32_t linear_inputs_;
@@ -187,6 +188,7 @@ class ComputePass {
  private:
   VkPipeline pipeline(const vk::SpecConstants& spec) const;
   VkDevice device_;
+  VkPipelineCache cache_;
   const char* shader_;
   std::vector<VkDescriptorType> bindings_;
   uint32_t push_bytes_;
@@ -205,13 +207,13 @@ class ScenePass {
   // From the frame's camera, or from `view` (FrameSetup::views).
   void record(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<uint32_t>& draws,
               VkDescriptorSet view = VK_NULL_HANDLE) const {
-    draw_scene(cmd, pipeline_, layout_, f, draws, view ? view : f.frame_set);
+    draw_scene(cmd, pipeline_.get(), layout_, f, draws, view ? view : f.frame_set);
   }
 
  private:
   VkDevice device_;
   VkPipelineLayout layout_;  // the shared scene layout
-  vk::UniquePipeline pipeline_;
+  vk::GraphicsPipeline pipeline_;
 };
 
 // The stage (studio.h's StageGeometry) into the G-buffer after the scene: a disc on a plane,

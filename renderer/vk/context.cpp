@@ -2,8 +2,14 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <vector>
+
+#include <unistd.h>
 
 namespace showroom::vk {
 
@@ -182,6 +188,51 @@ void Context::create(const ContextOptions& options) {
   dci.pQueueCreateInfos = &qci;
   VK_CHECK(vkCreateDevice(physical_, &dci, nullptr, &device_));
   vkGetDeviceQueue(device_, queue_family_, 0, &queue_);
+  std::string cache = options.pipeline_cache;
+  if (const char* env = std::getenv("SHOWROOM_PIPELINE_CACHE"); cache.empty() && env) cache = env;
+  create_pipeline_cache(cache);
+}
+
+void Context::create_pipeline_cache(const std::string& path) {
+  pipeline_cache_path_ = path;
+  std::vector<char> data;
+  if (!path.empty()) {
+    std::ifstream in(path, std::ios::binary);
+    data.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  // The driver must refuse data of another device or driver version by itself; checked here too
+  // (the header's vendor, device and cache UUID), since a cache file outlives driver upgrades.
+  VkPipelineCacheHeaderVersionOne header{};
+  bool usable = data.size() >= sizeof header;
+  if (usable) {
+    std::memcpy(&header, data.data(), sizeof header);
+    usable = header.headerVersion == VK_PIPELINE_CACHE_HEADER_VERSION_ONE && header.vendorID == properties_.vendorID &&
+             header.deviceID == properties_.deviceID &&
+             std::memcmp(header.pipelineCacheUUID, properties_.pipelineCacheUUID, VK_UUID_SIZE) == 0;
+  }
+  VkPipelineCacheCreateInfo ci{VK_STRUCTURE_TYPE_PIPELINE_CACHE_CREATE_INFO};
+  if (usable) ci.initialDataSize = data.size(), ci.pInitialData = data.data();
+  VK_CHECK(vkCreatePipelineCache(device_, &ci, nullptr, &pipeline_cache_));
+  pipeline_cache_loaded_ = usable ? data.size() : 0;
+}
+
+void Context::save_pipeline_cache() const {
+  if (pipeline_cache_path_.empty() || !pipeline_cache_) return;
+  size_t size = 0;
+  if (vkGetPipelineCacheData(device_, pipeline_cache_, &size, nullptr) != VK_SUCCESS || size == 0) return;
+  std::vector<char> data(size);
+  if (vkGetPipelineCacheData(device_, pipeline_cache_, &size, data.data()) != VK_SUCCESS) return;
+  // Whole or not at all: written aside, then renamed over the old one, so that processes that
+  // share the file (tests running side by side) never read half of one.
+  std::string tmp = pipeline_cache_path_ + ".tmp" + std::to_string(::getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(data.data(), std::streamsize(size));
+    if (!out) return (void)std::remove(tmp.c_str());
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, pipeline_cache_path_, ec);
+  if (ec) std::remove(tmp.c_str());
 }
 
 Context::~Context() { destroy(); }
@@ -189,6 +240,10 @@ Context::~Context() { destroy(); }
 void Context::destroy() {
   if (device_) {
     vkDeviceWaitIdle(device_);
+    if (pipeline_cache_) {
+      save_pipeline_cache();
+      vkDestroyPipelineCache(device_, pipeline_cache_, nullptr);
+    }
     vkDestroyDevice(device_, nullptr);
   }
   if (messenger_) {

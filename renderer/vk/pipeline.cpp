@@ -41,7 +41,8 @@ VkSpecializationInfo specialization(const SpecConstants& spec, std::vector<VkSpe
 }
 }  // namespace
 
-VkPipeline create_compute_pipeline(VkDevice device, const char* shader, VkPipelineLayout layout, const SpecConstants& spec) {
+VkPipeline create_compute_pipeline(VkDevice device, VkPipelineCache cache, const char* shader, VkPipelineLayout layout,
+                                   const SpecConstants& spec) {
   UniqueShaderModule m(device, create_shader_module(device, shader));
   std::vector<VkSpecializationMapEntry> entries;
   std::vector<uint32_t> data;
@@ -54,11 +55,11 @@ VkPipeline create_compute_pipeline(VkDevice device, const char* shader, VkPipeli
   ci.stage.pSpecializationInfo = spec.empty() ? nullptr : &si;
   ci.layout = layout;
   VkPipeline p;
-  VK_CHECK(vkCreateComputePipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, &p));
+  VK_CHECK(vkCreateComputePipelines(device, cache, 1, &ci, nullptr, &p));
   return p;
 }
 
-VkPipeline create_graphics_pipeline(VkDevice device, const GraphicsPipelineDesc& d) {
+VkPipeline create_graphics_pipeline(VkDevice device, VkPipelineCache cache, const GraphicsPipelineDesc& d) {
   UniqueShaderModule vs(device, create_shader_module(device, d.vertex_shader));
   UniqueShaderModule fs(device, create_shader_module(device, d.fragment_shader));
   VkPipelineShaderStageCreateInfo stages[2]{{VK_STRUCTURE_TYPE_PIPELINE_SHADER_STAGE_CREATE_INFO},
@@ -149,7 +150,7 @@ VkPipeline create_graphics_pipeline(VkDevice device, const GraphicsPipelineDesc&
   ci.pDynamicState = &dy;
   ci.layout = d.layout;
   VkPipeline p;
-  VK_CHECK(vkCreateGraphicsPipelines(device, VK_NULL_HANDLE, 1, &ci, nullptr, &p));
+  VK_CHECK(vkCreateGraphicsPipelines(device, cache, 1, &ci, nullptr, &p));
   return p;
 }
 

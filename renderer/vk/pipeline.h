@@ -4,6 +4,8 @@
 #include <vector>
 #include <vulkan/vulkan.h>
 
+#include "vk/unique.h"
+
 namespace showroom::vk {
 
 // premultiplied_over: src + dst (1 - src alpha); multiply: dst * src colour, dst alpha kept;
@@ -35,8 +37,30 @@ struct GraphicsPipelineDesc {
 };
 
 VkShaderModule create_shader_module(VkDevice device, const char* name);
-VkPipeline create_compute_pipeline(VkDevice device, const char* shader, VkPipelineLayout layout, const SpecConstants& spec = {});
-VkPipeline create_graphics_pipeline(VkDevice device, const GraphicsPipelineDesc& desc);
+// Through `cache` (Context::pipeline_cache()), which a later process may load from a file.
+VkPipeline create_compute_pipeline(VkDevice device, VkPipelineCache cache, const char* shader, VkPipelineLayout layout,
+                                   const SpecConstants& spec = {});
+VkPipeline create_graphics_pipeline(VkDevice device, VkPipelineCache cache, const GraphicsPipelineDesc& desc);
+
+// A graphics pipeline compiled on first use: a process (a test, a daemon that only ever serves
+// draft frames) pays only for the passes its frames run. Used from the render thread only.
+class GraphicsPipeline {
+ public:
+  GraphicsPipeline() = default;
+  GraphicsPipeline(VkDevice device, VkPipelineCache cache, GraphicsPipelineDesc desc)
+      : device_(device), cache_(cache), desc_(std::move(desc)) {}
+  VkPipeline get() const {
+    if (!pipeline_) pipeline_ = UniquePipeline(device_, create_graphics_pipeline(device_, cache_, desc_));
+    return pipeline_;
+  }
+  bool compiled() const { return bool(pipeline_); }
+
+ private:
+  VkDevice device_ = VK_NULL_HANDLE;
+  VkPipelineCache cache_ = VK_NULL_HANDLE;
+  GraphicsPipelineDesc desc_;
+  mutable UniquePipeline pipeline_;
+};
 VkDescriptorSetLayout create_set_layout(VkDevice device, const std::vector<VkDescriptorSetLayoutBinding>& bindings);
 // A set of `count` combined image samplers at bindings 0..count-1, for the fragment shader.
 VkDescriptorSetLayout create_sampler_set_layout(VkDevice device, uint32_t count);
