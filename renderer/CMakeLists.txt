@@ -13,14 +13,15 @@ add_custom_command(OUTPUT ${DFG_TABLE_CPP} COMMAND make-dfg-table ${DFG_TABLE_CP
 # One file per effect, and registry.cpp: an effect adds its file and its registry line only.
 file(GLOB EFFECT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/effects/*.cpp)
 
+# The Vulkan layer and the frame graph on their own: the sanitizer build's tests link only these.
+add_library(showroom_vk STATIC vk/context.cpp vk/resources.cpp vk/pipeline.cpp vk/spirv_reflect.cpp)
+target_include_directories(showroom_vk PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders/include)
+target_link_libraries(showroom_vk PUBLIC showroom_scene showroom_shaders Vulkan::Vulkan glm::glm)
+add_library(showroom_frame_graph STATIC frame_graph.cpp graph_pool.cpp)
+target_link_libraries(showroom_frame_graph PUBLIC showroom_vk)
+
 add_library(showroom_renderer STATIC
-  vk/context.cpp
-  vk/resources.cpp
-  vk/pipeline.cpp
-  vk/spirv_reflect.cpp
   camera.cpp
-  frame_graph.cpp
-  graph_pool.cpp
   device_resources.cpp
   gpu_scene.cpp
   passes/common.cpp
@@ -52,5 +53,5 @@ add_library(showroom_renderer STATIC
 )
 target_include_directories(showroom_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders/include)
 target_link_libraries(showroom_renderer
-  PUBLIC showroom_scene showroom_reference showroom_core showroom_shaders Vulkan::Vulkan glm::glm
+  PUBLIC showroom_frame_graph showroom_vk showroom_scene showroom_reference showroom_core showroom_shaders Vulkan::Vulkan glm::glm
   PRIVATE TinyGLTF::TinyGLTF PkgConfig::OIIO PkgConfig::LIBZIP PkgConfig::DEFLATE PkgConfig::TURBOJPEG PkgConfig::WEBP)

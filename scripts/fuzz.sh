@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Builds the libFuzzer targets of tests/fuzz (clang 16, AddressSanitizer + UndefinedBehaviorSanitizer)
-# and runs each for SECONDS (default 60) from its seed corpus in tests/fuzz/corpus. Exits non-zero
+# Builds the libFuzzer targets of tests/fuzz (clang 16, AddressSanitizer + UndefinedBehaviorSanitizer),
+# replays each one's committed corpus (tests/fuzz/corpus), then runs it for SECONDS (default 60) from it. Exits non-zero
 # on any finding; the input that caused it is left in build-fuzz/findings/.
 #   scripts/fuzz.sh [SECONDS]
 set -euo pipefail
@@ -20,6 +20,14 @@ failed=()
 for target in gltf bundle query stream_message; do
   mkdir -p "$work/$target"
   cp tests/fuzz/corpus/"$target"/* "$work/$target/"
+  # The committed corpus first, each input once: what was found before stays fixed.
+  if ! build-fuzz/bin/fuzz_"$target" -runs=0 -rss_limit_mb=3072 -malloc_limit_mb=1024 -timeout=30 -max_len=65536 \
+       -artifact_prefix=build-fuzz/findings/"$target"- tests/fuzz/corpus/"$target" >"$work/$target.replay.log" 2>&1; then
+    echo "fuzz_$target: FINDING in the committed corpus"
+    grep -E 'ERROR|SUMMARY|runtime error|Test unit written' "$work/$target.replay.log" | head -20
+    failed+=("$target")
+    continue
+  fi
   # The per-request memory budget is 256 MiB in the targets: an allocation over 1 GiB is a finding.
   if build-fuzz/bin/fuzz_"$target" -max_total_time="$seconds" -rss_limit_mb=3072 -malloc_limit_mb=1024 -timeout=30 \
        -max_len=65536 -print_final_stats=1 -artifact_prefix=build-fuzz/findings/"$target"- "$work/$target" \

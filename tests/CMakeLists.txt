@@ -5,8 +5,10 @@ function(showroom_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE GTest::gtest_main ${SHOWROOM_TEST_LIBS})
   target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  # One test process at a time shares lavapipe's 2 cores; each gets a generous timeout.
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+  # Two test processes at a time (scripts/test.sh) share lavapipe's cores; each gets a generous timeout.
+  # The pipeline cache file every test process reads at start and writes back (vk/context.h).
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300
+                       ENVIRONMENT SHOWROOM_PIPELINE_CACHE=${CMAKE_BINARY_DIR}/pipeline-cache.bin)
 endfunction()
 
 set(SHOWROOM_TEST_LIBS showroom_protocol)
@@ -22,9 +24,10 @@ showroom_test(test_encode test_encode.cpp)
 set(SHOWROOM_TEST_LIBS showroom_scene showroom_protocol)
 showroom_test(test_gltf_import test_gltf_import.cpp)
 
-set(SHOWROOM_TEST_LIBS showroom_renderer showroom_protocol)
 target_link_libraries(test_gltf_import PRIVATE PkgConfig::OIIO)
+set(SHOWROOM_TEST_LIBS showroom_frame_graph)
 showroom_test(test_frame_graph test_frame_graph.cpp)
+set(SHOWROOM_TEST_LIBS showroom_renderer showroom_protocol)
 showroom_test(test_render test_render.cpp)
 showroom_test(test_aovs test_aovs.cpp)
 showroom_test(test_effects test_effects.cpp)
@@ -43,7 +46,7 @@ showroom_test(test_reference test_reference.cpp)
 showroom_test(test_pathtrace test_pathtrace.cpp)
 showroom_test(test_graph_gpu test_graph_gpu.cpp)
 
-set(SHOWROOM_TEST_LIBS showroom_renderer showroom_protocol)
+set(SHOWROOM_TEST_LIBS showroom_vk)
 showroom_test(test_shared_layout test_shared_layout.cpp)
 target_compile_definitions(test_shared_layout PRIVATE
   GLSLANG="${GLSLANG_VALIDATOR}" SHADER_INCLUDE_DIR="${CMAKE_SOURCE_DIR}/shaders/include"
@@ -68,7 +71,8 @@ if(NOT NODE)
 endif()
 add_test(NAME Browser.Configurator
          COMMAND ${NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/configurator.test.mjs $<TARGET_FILE:showroomd>)
-set_tests_properties(Browser.Configurator PROPERTIES TIMEOUT 300)
+# Alone: its checks race a stream's frames against picks, and lost once in eight runs beside another test.
+set_tests_properties(Browser.Configurator PROPERTIES TIMEOUT 300 RUN_SERIAL TRUE)
 
 set(SHOWROOM_TEST_LIBS showroom_server showroom_client PkgConfig::LIBZIP)
 showroom_test(test_reliability test_reliability.cpp)

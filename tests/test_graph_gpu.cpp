@@ -15,7 +15,10 @@
 #include "scene/gltf_import.h"
 #include "validated_renderer.h"
 
+#include <cstdio>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 
 using namespace showroom;
 
@@ -309,6 +312,67 @@ TEST(GraphGpu, SpecializationsArePipelinesMadeOnFirstUse) {
   }
   EXPECT_EQ(h.fill.pipeline_count(), 2u);
   EXPECT_EQ(h.dev.context().validation_messages(), 0u);
+}
+
+// A graphics pipeline is compiled when a pass first draws, not when the pass is made: a process
+// pays for the passes its frames run.
+TEST(GraphGpu, GraphicsPipelinesAreCompiledOnFirstDraw) {
+  Harness h;
+  EXPECT_FALSE(h.resample.compiled());
+  FrameGraph g(8, 8);
+  auto a = g.create_image("a", ImageInfo{kHdr, SizeClass::frame});
+  auto b = g.create_image("b", ImageInfo{kHdr, SizeClass::frame});
+  h.add_fill(g, a, {0.5f, 0.25f, 1, 1});
+  h.add_resample(g, "read", a, {0, 1, 0, 1}, b);
+  g.add_output(b);
+  h.run(g);
+  EXPECT_TRUE(h.resample.compiled());
+  EXPECT_EQ(h.dev.context().validation_messages(), 0u);
+}
+
+// The pipeline cache a file carries from one process to the next: written whole at the end, with
+// a header naming this device; read back by the next Context; a file of another device or of
+// nothing at all is ignored, not handed to the driver.
+TEST(GraphGpu, PipelineCacheFileIsWrittenAndReadBack) {
+  std::string path = ::testing::TempDir() + "pipeline-cache-test.bin";
+  std::remove(path.c_str());
+  vk::ContextOptions o;
+  o.validation = true;
+  o.pipeline_cache = path;
+  VkPhysicalDeviceProperties props{};
+  {
+    vk::Context c(o);
+    props = c.properties();
+    EXPECT_EQ(c.pipeline_cache_loaded_bytes(), 0u);  // no file yet
+    EXPECT_NE(c.pipeline_cache(), VK_NULL_HANDLE);
+  }
+  std::ifstream in(path, std::ios::binary);
+  std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  VkPipelineCacheHeaderVersionOne header{};
+  ASSERT_GE(bytes.size(), sizeof header);
+  std::memcpy(&header, bytes.data(), sizeof header);
+  EXPECT_EQ(header.vendorID, props.vendorID);
+  EXPECT_EQ(header.deviceID, props.deviceID);
+  EXPECT_EQ(std::memcmp(header.pipelineCacheUUID, props.pipelineCacheUUID, VK_UUID_SIZE), 0);
+  {
+    vk::Context c(o);
+    EXPECT_EQ(c.pipeline_cache_loaded_bytes(), bytes.size());
+    EXPECT_EQ(c.validation_messages(), 0u);
+  }
+  header.pipelineCacheUUID[0] ^= 0xff;  // another driver's
+  std::memcpy(bytes.data(), &header, sizeof header);
+  std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), std::streamsize(bytes.size()));
+  {
+    vk::Context c(o);
+    EXPECT_EQ(c.pipeline_cache_loaded_bytes(), 0u);
+  }
+  std::ofstream(path, std::ios::binary | std::ios::trunc) << "not a cache";
+  {
+    vk::Context c(o);
+    EXPECT_EQ(c.pipeline_cache_loaded_bytes(), 0u);
+    EXPECT_EQ(c.validation_messages(), 0u);
+  }
+  std::remove(path.c_str());
 }
 
 // Views: a pass draws the scene from a view of its own, with its own constants. The same quad

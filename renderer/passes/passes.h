@@ -144,6 +144,7 @@ class FullscreenPass {
   void record(VkCommandBuffer cmd, const PassResources& res, const FrameSetup& f, const std::vector<ResourceId>& inputs) const;
   // The same with views of the pass's choosing (one mip, one layer).
   void record_views(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<VkImageView>& views) const;
+  bool compiled() const { return pipeline_.compiled(); }  // drawn at least once: its pipeline exists
 
  private:
   VkDevice device_;
