@@ -3,6 +3,10 @@
 #include "core/ladder.h"
 #include "options.h"
 #include "render_params.h"
+#include "routes.h"
+
+#include <cctype>
+#include <stdexcept>
 
 namespace showroom::protocol {
 
@@ -102,15 +106,17 @@ nlohmann::json openapi_document(const Limits& limits) {
                       {"requestBody", scene_body},
                       {"responses", with_errors({{"200", image}})}};
   json scene_id = {{"name", "id"}, {"in", "path"}, {"required", true}, {"schema", {{"type", "string"}}}};
-  json doc = {
-      {"openapi", "3.1.0"},
-      {"info", {{"title", "showroomd"}, {"version", "0.1.0"},
-                {"description", "A headless Vulkan rendering server: glTF in, frames and AOVs out."}}},
-      {"security", json::array({json::object(), {{"bearer", json::array()}}})},
-      {"paths",
-       {{"/healthz", {{"get", {{"summary", "Liveness, queue, memory and validation counters"}, {"security", json::array()},
+  // Each route's operations, by the route table's path and method (lower case); the table says
+  // which exist, who may call them and which ids are built in.
+  json operations = {
+        {"/", {{"get", {{"summary", "The configurator page (also at /index.html)"},
+                        {"responses", {{"200", {{"description", "the page"}, {"content", {{"text/html", json::object()}}}}}}}}}}},
+        {"/metrics", {{"get", {{"summary", "Prometheus metrics (any token; a metrics token at least)"},
+                               {"responses", with_errors({{"200", {{"description", "text exposition format 0.0.4"},
+                                                                   {"content", {{"text/plain", json::object()}}}}}})}}}}},
+        {"/healthz", {{"get", {{"summary", "Liveness, queue, memory and validation counters"},
                                {"responses", {{"200", json_response("status")}}}}}}},
-        {"/v1/openapi.json", {{"get", {{"summary", "This document"}, {"security", json::array()},
+        {"/v1/openapi.json", {{"get", {{"summary", "This document"},
                                        {"responses", {{"200", json_response("OpenAPI 3.1")}}}}}}},
         {"/v1/render", {{"get", render_get}, {"post", render_post}}},
         {"/v1/scenes", {{"get", {{"summary", "The stored scenes this token sees"}, {"responses", with_errors({{"200", json_response("list")}})}}},
@@ -120,7 +126,7 @@ nlohmann::json openapi_document(const Limits& limits) {
         {"/v1/scenes/{id}",
          {{"get", {{"summary", "A stored scene: nodes, materials, cameras, variants, bounds"}, {"parameters", {scene_id}},
                    {"responses", with_errors({{"200", json_response("scene")}})}}},
-          {"delete", {{"summary", "Remove a stored scene (admin role)"}, {"parameters", {scene_id}},
+          {"delete", {{"summary", "Remove a stored scene: an uploader its own, an admin any"}, {"parameters", {scene_id}},
                       {"responses", with_errors({{"204", {{"description", "removed"}}}})}}}}},
         {"/v1/environments",
          {{"get", {{"summary", "The environments this token sees, the built-in studio and none among them"},
@@ -132,7 +138,7 @@ nlohmann::json openapi_document(const Limits& limits) {
         {"/v1/environments/{id}",
          {{"get", {{"summary", "An environment: size, decode and prefilter times, streams using it"}, {"parameters", {scene_id}},
                    {"responses", with_errors({{"200", json_response("environment")}})}}},
-          {"delete", {{"summary", "Remove an environment (admin role); 409 while a stream renders with it"}, {"parameters", {scene_id}},
+          {"delete", {{"summary", "Remove an environment: an uploader its own, an admin any; 409 while a stream renders with it"}, {"parameters", {scene_id}},
                       {"responses", with_errors({{"204", {{"description", "removed"}}}})}}}}},
         {"/v1/stream", {{"get", {{"summary", "The configurator WebSocket (Upgrade: websocket)"},
                                  {"parameters", stream_params},
@@ -154,7 +160,33 @@ nlohmann::json openapi_document(const Limits& limits) {
                                    "and camera; a rung no cheaper and no more accurate than another says dominated_by"},
                    {"responses", with_errors({{"200", json_response("the ladder, or its SVG chart with format=svg")}})}}}}},
         {"/v1/effects", {{"get", {{"summary", "The effects: their rungs with parameters and the rung each quality level picks"},
-                                  {"responses", with_errors({{"200", json_response("effects")}})}}}}}}},
+                                  {"responses", with_errors({{"200", json_response("effects")}})}}}}}};
+  json paths = json::object();
+  for (const RouteSpec& r : routes()) {
+    if (!operations.contains(r.path)) throw std::logic_error(std::string("OpenAPI: no operations for route ") + r.path);
+    for (const RouteMethod& m : r.methods) {
+      std::string verb = m.verb;
+      for (char& c : verb) c = char(std::tolower((unsigned char)c));
+      json op = operations[r.path].value(verb, json());
+      if (op.is_null()) throw std::logic_error("OpenAPI: no " + verb + " operation for route " + r.path);
+      op["x-role"] = to_string(m.access);
+      if (m.access == Access::open) op["security"] = json::array();
+      if (!m.on_builtin && !r.builtin_ids.empty()) {
+        std::string ids;
+        for (const char* b : r.builtin_ids) ids += std::string(ids.empty() ? "" : ", ") + b;
+        op["x-not-for-builtin-ids"] = ids;
+      }
+      paths[r.path][verb] = op;
+    }
+    operations.erase(r.path);
+  }
+  if (!operations.empty()) throw std::logic_error("OpenAPI: operations for a path no route has: " + operations.begin().key());
+  json doc = {
+      {"openapi", "3.1.0"},
+      {"info", {{"title", "showroomd"}, {"version", "0.1.0"},
+                {"description", "A headless Vulkan rendering server: glTF in, frames and AOVs out."}}},
+      {"security", json::array({json::object(), {{"bearer", json::array()}}})},
+      {"paths", paths},
       {"components",
        {{"securitySchemes", {{"bearer", {{"type", "http"}, {"scheme", "bearer"}}}}},
         {"schemas",

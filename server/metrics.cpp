@@ -107,15 +107,4 @@ std::string Metrics::text(const Gauges& g) {
   return prometheus::TextSerializer().Serialize(impl_->registry->Collect());
 }
 
-std::string route_label(const std::string& path) {
-  static const char* fixed[] = {"/",           "/index.html", "/healthz",  "/metrics",          "/v1/openapi.json",
-                                "/v1/effects", "/v1/device", "/v1/queue",  "/v1/render", "/v1/ladder",       "/v1/scenes",
-                                "/v1/environments", "/v1/stream"};
-  for (const char* f : fixed)
-    if (path == f) return f;
-  if (path.rfind("/v1/scenes/", 0) == 0) return "/v1/scenes/{id}";
-  if (path.rfind("/v1/environments/", 0) == 0) return "/v1/environments/{id}";
-  return "other";
-}
-
 }  // namespace showroom::server

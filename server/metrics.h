@@ -13,7 +13,7 @@ class Metrics {
  public:
   Metrics();
   ~Metrics();
-  // One answered request: its route (a fixed label: route_label), method and status.
+  // One answered request: its route (a fixed label: the route table's path, or "other"), method and status.
   void request(const std::string& route, const std::string& method, int status, double ms);
   // A rendered frame (HTTP or stream): its passes' GPU time, and its render time once per effect rung that ran.
   void render(const RenderReply& reply, const char* via);
@@ -36,8 +36,5 @@ class Metrics {
   std::unique_ptr<Impl> impl_;
 };
 
-// A path as a metrics label: the route's pattern (/v1/scenes/{id}), "other" for unknown ones, so
-// that clients cannot make labels without bound.
-std::string route_label(const std::string& path);
 
 }  // namespace showroom::server

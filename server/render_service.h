@@ -8,6 +8,7 @@
 #include "ladder_run.h"
 #include "core/memory_budget.h"
 #include "render_params.h"
+#include "routes.h"
 #include "renderer.h"
 #include "environment_store.h"
 #include "scene_archive.h"
@@ -95,7 +96,7 @@ class RenderSlices {
 class RenderService {
  public:
   // The embedded default scene is in the store under this id, seen by every tenant; it cannot be deleted.
-  static constexpr const char* kDefaultSceneId = "default";
+  static constexpr const char* kDefaultSceneId = protocol::kDefaultSceneId;
   // scene_dir: the folder of uploads shared with other replicas (SceneArchive); empty: none.
   RenderService(protocol::Limits limits, SceneStore::Options store, EnvironmentStore::Options environments = {},
                 const std::string& scene_dir = "");

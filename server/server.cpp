@@ -14,6 +14,7 @@
 
 #include "ladder.h"
 #include "options.h"
+#include "routes.h"
 #include "server_impl.h"
 #include "web_client.h"
 
@@ -181,7 +182,9 @@ class Session : public std::enable_shared_from_this<Session> {
     {  // what the metrics and the request's log line say of it
       std::string target(req.target());
       std::string path = target.substr(0, target.find('?'));
-      request_route_ = route_label(path);
+      // A fixed label from the route table: a client must not be able to mint labels.
+      auto match = protocol::match_route(path);
+      request_route_ = match ? match->path : "other";
       // A verb Beast does not know is "other": a client must not be able to mint labels.
       request_method_ = req.method() == http::verb::unknown ? "other" : std::string(http::to_string(req.method()));
       request_scene_.clear();
@@ -239,8 +242,12 @@ class Session : public std::enable_shared_from_this<Session> {
     http::verb m = req.method() == http::verb::head ? http::verb::get : req.method();
     if (m == http::verb::options) return;
     // The principal the routes use; a stream's token may come in its query, checked at the upgrade.
+    // A path or method the table lacks needs a render token: a stranger learns nothing, not even a 404.
     who_ = Principal{};
-    if (auto role = role_for(path, m); role && path != "/v1/stream") who_ = require(req, *role);
+    auto match = protocol::match_route(path);
+    const protocol::RouteMethod* method = match ? match->method(std::string(http::to_string(m))) : nullptr;
+    bool at_upgrade = match && match->spec->token_at_upgrade;
+    if (auto role = role_for(method ? method->access : protocol::Access::render); role && !at_upgrade) who_ = require(req, *role);
     if (auto length = req.payload_size(); length && *length > 0) {
       uint64_t limit = server_.queue->memory_limit();
       uint64_t now = server_.body_bytes.fetch_add(*length) + *length;
@@ -253,19 +260,16 @@ class Session : public std::enable_shared_from_this<Session> {
     }
   }
 
-  // The role a route needs, or nothing when it is open; the routes' one table of permissions.
-  static std::optional<Role> role_for(const std::string& path, http::verb m) {
-    if (path == "/healthz" || path == "/" || path == "/index.html" || path == "/v1/openapi.json" || path == "/v1/effects")
-      return std::nullopt;
-    // What the daemon serves and how busy it is: any token, a scraper's (metrics) the least.
-    if (path == "/metrics") return Role::metrics;
-    if (path == "/v1/device" || path == "/v1/queue") return Role::admin;
-    if (path == "/v1/scenes" && m == http::verb::post) return Role::upload;
-    // An uploader deletes its own (the stores see to whose); an admin any.
-    if (path.rfind("/v1/scenes/", 0) == 0 && m == http::verb::delete_) return Role::upload;
-    if (path == "/v1/environments" && m == http::verb::post) return Role::upload;
-    if (path.rfind("/v1/environments/", 0) == 0 && m == http::verb::delete_) return Role::upload;
-    return Role::render;
+  // The role a route's method needs (protocol/routes.h), or nothing when it is open.
+  static std::optional<Role> role_for(protocol::Access a) {
+    switch (a) {
+      case protocol::Access::open: return std::nullopt;
+      case protocol::Access::metrics: return Role::metrics;
+      case protocol::Access::render: return Role::render;
+      case protocol::Access::upload: return Role::upload;
+      case protocol::Access::admin: return Role::admin;
+    }
+    return Role::admin;
   }
 
   static bool is_loopback_host(std::string_view host) {
@@ -274,22 +278,6 @@ class Session : public std::enable_shared_from_this<Session> {
     h = h.substr(0, h.rfind(':') == std::string::npos ? h.size() : h.rfind(':'));
     for (char& c : h) c = char(std::tolower((unsigned char)c));
     return h == "localhost" || h.rfind("127.", 0) == 0;
-  }
-
-  // Methods a path answers, for 405's Allow and OPTIONS.
-  static std::string allowed_methods(const std::string& path) {
-    if (path == "/healthz" || path == "/metrics" || path == "/" || path == "/index.html" || path == "/v1/device" || path == "/v1/queue" ||
-        path == "/v1/openapi.json" || path == "/v1/effects")
-      return "GET, HEAD, OPTIONS";
-    if (path == "/v1/render" || path == "/v1/scenes") return "GET, POST, HEAD, OPTIONS";
-    if (path == "/v1/ladder") return "GET, HEAD, OPTIONS";
-    if (path == "/v1/scenes/" + std::string(RenderService::kDefaultSceneId)) return "GET, HEAD, OPTIONS";
-    if (path.rfind("/v1/scenes/", 0) == 0) return "GET, HEAD, DELETE, OPTIONS";
-    if (path == "/v1/environments") return "GET, POST, HEAD, OPTIONS";
-    if (path == "/v1/environments/studio" || path == "/v1/environments/none") return "GET, HEAD, OPTIONS";
-    if (path.rfind("/v1/environments/", 0) == 0) return "GET, HEAD, DELETE, OPTIONS";
-    if (path == "/v1/stream") return "GET, OPTIONS";
-    return "";
   }
 
   bool origin_allowed(std::string_view origin, std::string_view host) const {
@@ -316,141 +304,155 @@ class Session : public std::enable_shared_from_this<Session> {
     std::string target(req.target());
     std::string path = target.substr(0, target.find('?'));
     std::string query = target.find('?') == std::string::npos ? "" : target.substr(target.find('?') + 1);
-    std::string allow = allowed_methods(path);
-    if (allow.empty())
+    auto match = protocol::match_route(path);
+    if (!match)
       throw Problem(404, "not-found", "Not found",
                     "no resource at " + protocol::quote(path) +
                         "; try GET /, /healthz, /v1/render, /v1/scenes or the /v1/stream WebSocket");
+    std::string allow = match->allow();
     http::verb m = req.method() == http::verb::head ? http::verb::get : req.method();
     if (m == http::verb::options) return options(req, allow);
-    if (allow.find(std::string(http::to_string(m))) == std::string::npos) throw MethodNotAllowed(allow);
+    if (!match->method(std::string(http::to_string(m)))) throw MethodNotAllowed(allow);
     // A browser on another site may not change anything here (a form posts without a preflight).
     auto origin = req[http::field::origin];
     if (m != http::verb::get && !origin.empty() && origin_.empty())
       throw Problem(403, "origin-not-allowed", "Origin not allowed",
                     "requests from origin " + protocol::quote(origin) + " are not allowed (--allow-origin)");
 
-    if (path == "/healthz") return send_json(health(), req.version());
-    if (path == "/metrics") {
-      auto& q = *server_.queue;
-      Metrics::Gauges g{q.depth(),
-                        q.capacity(),
-                        server_.streams.load(),
-                        server_.connections.load(),
-                        server_.scenes_resident.load(),
-                        server_.scene_bytes_resident.load(),
-                        vk::memory_stats().bytes,
-                        q.validation_messages(),
-                        q.nonfinite_values(),
-                        server_.cancelled_requests.load(),
-                        q.admitted_bytes()};
-      Response res{http::status::ok, req.version()};
-      res.set(http::field::content_type, "text/plain; version=0.0.4; charset=utf-8");
-      res.body() = server_.metrics.text(g);
-      return send(std::move(res));
-    }
-    if (path == "/v1/openapi.json") return send_json(protocol::openapi_document(server_.options.limits), req.version());
-    if (path == "/v1/effects") return send_json({{"effects", server_.queue->effects}}, req.version());
-    if (path == "/" || path == "/index.html") {
-      Response res{http::status::ok, req.version()};
-      res.set(http::field::content_type, "text/html; charset=utf-8");
-      res.set(http::field::cache_control, "no-cache");
-      res.body() = web_client_html();
-      return send(std::move(res));
-    }
-    if (path == "/v1/device") {
-      return send_json(device(), req.version());
-    }
-    if (path == "/v1/queue") return send_json(server_.queue->snapshot(), req.version());
-    if (path == "/v1/render") {
-      auto q = protocol::parse_query_string(query);
-      auto params = protocol::RenderParams::from_query(q, server_.options.limits);
-      SceneBody body;
-      if (m == http::verb::post) {
-        if (req.body().empty() && params.scene.empty())
-          throw protocol::bad_request("POST /v1/render needs a scene in the body (GLB, glTF JSON, multipart/form-data or zip) "
-                                      "or scene=ID of a stored one; GET /v1/render renders the default scene");
-        if (!req.body().empty() && !params.scene.empty())
-          throw protocol::bad_request("give either a scene in the body or scene=ID, not both");
-        body.content_type = std::string(req[http::field::content_type]);
-        body.bytes = std::move(req.body());
-      }
-      return enqueue_render(std::move(body), params, who_, req.version());
-    }
-    if (path == "/v1/ladder") {
-      // The ladder's own keys come out first; the rest is a render query (scene, size, camera).
-      auto q = protocol::parse_query_string(query);
-      std::string effect = "ao", as = "json";
-      uint32_t frames = 5;
-      LadderTruth truth = LadderTruth::automatic;
-      if (auto it = q.find("effect"); it != q.end()) effect = it->second, q.erase(it);
-      if (auto it = q.find("truth"); it != q.end()) {
-        auto t = ladder_truth_from(it->second);
-        if (!t) throw protocol::bad_request("truth must be auto, model, path or direct, got " + protocol::quote(it->second));
-        truth = *t;
-        q.erase(it);
-      }
-      if (auto it = q.find("format"); it != q.end()) {
-        as = it->second;
-        q.erase(it);
-        if (as != "json" && as != "svg") throw protocol::bad_request("format must be json or svg for the ladder, got " + protocol::quote(as));
-      }
-      if (auto it = q.find("frames"); it != q.end()) {
-        const std::string& v = it->second;
-        if (v.empty() || v.size() > 3 || !std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
-            std::stoi(v) < 1 || std::stoi(v) > int(kMaxLadderFrames))
-          throw protocol::bad_request("frames must be an integer in 1.." + std::to_string(kMaxLadderFrames) + ", got " + protocol::quote(v));
-        frames = uint32_t(std::stoi(v));
-        q.erase(it);
-      }
-      auto params = protocol::RenderParams::from_query(q, server_.options.limits);
-      // Answered now, not after the ladder queued ahead of it: the effect, the frames, the memory.
-      uint64_t bytes = check_ladder(server_.queue->effects, params, effect, frames, server_.options.limits, truth);
-      return enqueue_ladder(params, effect, frames, truth, as == "svg", bytes, req.version());
-    }
-    if (path == "/v1/scenes" || path.rfind("/v1/scenes/", 0) == 0) return scenes(req, path, m);
-    if (path == "/v1/environments" || path.rfind("/v1/environments/", 0) == 0) return environments(req, path, m);
-    if (path == "/v1/stream") {
-      if (!beast::websocket::is_upgrade(req))
-        throw Problem(426, "upgrade-required", "Upgrade required", "/v1/stream is a WebSocket; connect with Upgrade: websocket");
-      // Browsers send the Origin of the page; a page of another site may not open a stream.
-      if (!origin.empty() && origin_.empty())
-        throw Problem(403, "origin-not-allowed", "Origin not allowed",
-                      "WebSocket upgrades from origin " + protocol::quote(origin) + " are not allowed (--allow-origin)");
-      auto q = protocol::parse_query_string(query);
-      // A browser cannot set Authorization on a WebSocket: the token may come as access_token (RFC 6750 2.3).
-      std::string token = q.count("access_token") ? q["access_token"] : "";
-      q.erase("access_token");
-      Principal who = require(req, Role::render, token);
-      if (!q.count("scene")) throw protocol::bad_request("/v1/stream needs scene=ID of a stored scene (POST /v1/scenes)");
-      for (auto& [k, v] : q)
-        if (auto* o = protocol::find_option(k); !o || !o->stream_url) {
-          std::string known;
-          for (auto& x : protocol::render_options())
-            if (x.stream_url) known += x.name + ", ";
-          throw protocol::bad_request("unknown parameter " + protocol::quote(k) + " for /v1/stream; known: " + known + "access_token");
-        }
-      auto params = protocol::RenderParams::from_query(q, server_.options.limits, true);
-      if (params.format == protocol::ImageFormat::exr && params.color_only())
-        throw protocol::bad_request("/v1/stream sends format=png, jpeg or webp frames");
-      if (server_.draining) throw Problem(503, "draining", "Shutting down", "the daemon is shutting down");
-      // The slot is taken now, atomically: concurrent upgrades cannot pass the limit.
-      Slot slot = Slot::take(server_.streams, server_.options.max_streams);
-      if (!slot)
-        throw Problem(503, "busy", "Too many streams",
-                      "the daemon serves " + std::to_string(server_.options.max_streams) + " streams already (--max-streams)");
-      // And its frames' memory: --max-streams alone allowed more than the machine has.
-      const uint64_t need = stream_frame_bytes(params);
-      auto memory = server_.queue->reserve(need);
-      if (!memory)
-        throw Problem(503, "busy", "Out of memory for a stream",
-                      "a " + std::to_string(params.width) + "x" + std::to_string(params.height) + " stream needs " +
-                          MemoryBudget::mib(need) + " and the daemon's memory budget (--max-queue-mb, " +
-                          MemoryBudget::mib(server_.queue->memory_limit()) + ") holds " +
-                          MemoryBudget::mib(server_.queue->admitted_bytes()) + " already; retry shortly or ask for a smaller size");
-      return open_stream(std::move(req), params, std::move(who), std::move(slot), std::move(*memory));
+    using protocol::Route;
+    switch (match->spec->id) {
+      case Route::page: return page(req);
+      case Route::healthz: return send_json(health(), req.version());
+      case Route::metrics: return metrics(req);
+      case Route::openapi: return send_json(protocol::openapi_document(server_.options.limits), req.version());
+      case Route::effects: return send_json({{"effects", server_.queue->effects}}, req.version());
+      case Route::device: return send_json(device(), req.version());
+      case Route::queue: return send_json(server_.queue->snapshot(), req.version());
+      case Route::render: return render(req, query, m);
+      case Route::ladder: return ladder(req, query);
+      case Route::scenes:
+      case Route::scene: return scenes(req, path, m);
+      case Route::environments:
+      case Route::environment: return environments(req, path, m);
+      case Route::stream: return stream(req, query, origin);
     }
     throw Problem(404, "not-found", "Not found", "no resource at " + protocol::quote(path));
+  }
+
+  void page(const Request& req) {
+    Response res{http::status::ok, req.version()};
+    res.set(http::field::content_type, "text/html; charset=utf-8");
+    res.set(http::field::cache_control, "no-cache");
+    res.body() = web_client_html();
+    return send(std::move(res));
+  }
+
+  void metrics(const Request& req) {
+    auto& q = *server_.queue;
+    Metrics::Gauges g{q.depth(),
+                      q.capacity(),
+                      server_.streams.load(),
+                      server_.connections.load(),
+                      server_.scenes_resident.load(),
+                      server_.scene_bytes_resident.load(),
+                      vk::memory_stats().bytes,
+                      q.validation_messages(),
+                      q.nonfinite_values(),
+                      server_.cancelled_requests.load(),
+                      q.admitted_bytes()};
+    Response res{http::status::ok, req.version()};
+    res.set(http::field::content_type, "text/plain; version=0.0.4; charset=utf-8");
+    res.body() = server_.metrics.text(g);
+    return send(std::move(res));
+  }
+
+  void render(Request& req, const std::string& query, http::verb m) {
+    auto q = protocol::parse_query_string(query);
+    auto params = protocol::RenderParams::from_query(q, server_.options.limits);
+    SceneBody body;
+    if (m == http::verb::post) {
+      if (req.body().empty() && params.scene.empty())
+        throw protocol::bad_request("POST /v1/render needs a scene in the body (GLB, glTF JSON, multipart/form-data or zip) "
+                                    "or scene=ID of a stored one; GET /v1/render renders the default scene");
+      if (!req.body().empty() && !params.scene.empty())
+        throw protocol::bad_request("give either a scene in the body or scene=ID, not both");
+      body.content_type = std::string(req[http::field::content_type]);
+      body.bytes = std::move(req.body());
+    }
+    return enqueue_render(std::move(body), params, who_, req.version());
+  }
+
+  void ladder(const Request& req, const std::string& query) {
+    // The ladder's own keys come out first; the rest is a render query (scene, size, camera).
+    auto q = protocol::parse_query_string(query);
+    std::string effect = "ao", as = "json";
+    uint32_t frames = 5;
+    LadderTruth truth = LadderTruth::automatic;
+    if (auto it = q.find("effect"); it != q.end()) effect = it->second, q.erase(it);
+    if (auto it = q.find("truth"); it != q.end()) {
+      auto t = ladder_truth_from(it->second);
+      if (!t) throw protocol::bad_request("truth must be auto, model, path or direct, got " + protocol::quote(it->second));
+      truth = *t;
+      q.erase(it);
+    }
+    if (auto it = q.find("format"); it != q.end()) {
+      as = it->second;
+      q.erase(it);
+      if (as != "json" && as != "svg") throw protocol::bad_request("format must be json or svg for the ladder, got " + protocol::quote(as));
+    }
+    if (auto it = q.find("frames"); it != q.end()) {
+      const std::string& v = it->second;
+      if (v.empty() || v.size() > 3 || !std::all_of(v.begin(), v.end(), [](char c) { return c >= '0' && c <= '9'; }) ||
+          std::stoi(v) < 1 || std::stoi(v) > int(kMaxLadderFrames))
+        throw protocol::bad_request("frames must be an integer in 1.." + std::to_string(kMaxLadderFrames) + ", got " + protocol::quote(v));
+      frames = uint32_t(std::stoi(v));
+      q.erase(it);
+    }
+    auto params = protocol::RenderParams::from_query(q, server_.options.limits);
+    // Answered now, not after the ladder queued ahead of it: the effect, the frames, the memory.
+    uint64_t bytes = check_ladder(server_.queue->effects, params, effect, frames, server_.options.limits, truth);
+    return enqueue_ladder(params, effect, frames, truth, as == "svg", bytes, req.version());
+  }
+
+  void stream(Request& req, const std::string& query, std::string_view origin) {
+    if (!beast::websocket::is_upgrade(req))
+      throw Problem(426, "upgrade-required", "Upgrade required", "/v1/stream is a WebSocket; connect with Upgrade: websocket");
+    // Browsers send the Origin of the page; a page of another site may not open a stream.
+    if (!origin.empty() && origin_.empty())
+      throw Problem(403, "origin-not-allowed", "Origin not allowed",
+                    "WebSocket upgrades from origin " + protocol::quote(origin) + " are not allowed (--allow-origin)");
+    auto q = protocol::parse_query_string(query);
+    // A browser cannot set Authorization on a WebSocket: the token may come as access_token (RFC 6750 2.3).
+    std::string token = q.count("access_token") ? q["access_token"] : "";
+    q.erase("access_token");
+    Principal who = require(req, Role::render, token);
+    if (!q.count("scene")) throw protocol::bad_request("/v1/stream needs scene=ID of a stored scene (POST /v1/scenes)");
+    for (auto& [k, v] : q)
+      if (auto* o = protocol::find_option(k); !o || !o->stream_url) {
+        std::string known;
+        for (auto& x : protocol::render_options())
+          if (x.stream_url) known += x.name + ", ";
+        throw protocol::bad_request("unknown parameter " + protocol::quote(k) + " for /v1/stream; known: " + known + "access_token");
+      }
+    auto params = protocol::RenderParams::from_query(q, server_.options.limits, true);
+    if (params.format == protocol::ImageFormat::exr && params.color_only())
+      throw protocol::bad_request("/v1/stream sends format=png, jpeg or webp frames");
+    if (server_.draining) throw Problem(503, "draining", "Shutting down", "the daemon is shutting down");
+    // The slot is taken now, atomically: concurrent upgrades cannot pass the limit.
+    Slot slot = Slot::take(server_.streams, server_.options.max_streams);
+    if (!slot)
+      throw Problem(503, "busy", "Too many streams",
+                    "the daemon serves " + std::to_string(server_.options.max_streams) + " streams already (--max-streams)");
+    // And its frames' memory: --max-streams alone allowed more than the machine has.
+    const uint64_t need = stream_frame_bytes(params);
+    auto memory = server_.queue->reserve(need);
+    if (!memory)
+      throw Problem(503, "busy", "Out of memory for a stream",
+                    "a " + std::to_string(params.width) + "x" + std::to_string(params.height) + " stream needs " +
+                        MemoryBudget::mib(need) + " and the daemon's memory budget (--max-queue-mb, " +
+                        MemoryBudget::mib(server_.queue->memory_limit()) + ") holds " +
+                        MemoryBudget::mib(server_.queue->admitted_bytes()) + " already; retry shortly or ask for a smaller size");
+    return open_stream(std::move(req), params, std::move(who), std::move(slot), std::move(*memory));
   }
 
   void options(const Request& req, const std::string& allow) {

@@ -18,6 +18,7 @@
 #include "http_client.h"
 #include "raw_http.h"
 #include "render_queue.h"
+#include "routes.h"
 #include "text.h"
 #include "ws_client.h"
 
@@ -155,6 +156,28 @@ TEST(Reliability, AllowHeadAndOptions) {
   auto del_default = call("DELETE", "/v1/scenes/default");
   expect_problem(del_default, 405);
   EXPECT_EQ(del_default.header("allow").find("DELETE"), std::string::npos) << del_default.header("allow");
+}
+
+// Every route of the table answers OPTIONS with the methods the table gives it, on an id of its
+// own and on a built-in one.
+TEST(Reliability, OptionsAnswersWhatTheRouteTableAllows) {
+  for (const protocol::RouteSpec& r : protocol::routes()) {
+    std::vector<std::string> paths;
+    std::string path = r.path;
+    if (auto brace = path.find("{id}"); brace != std::string::npos) {
+      paths.push_back(path.substr(0, brace) + "some-id");
+      for (const char* b : r.builtin_ids) paths.push_back(path.substr(0, brace) + b);
+    } else {
+      paths.push_back(path);
+      for (const char* a : r.aliases) paths.push_back(a);
+    }
+    for (const std::string& p : paths) {
+      auto o = call("OPTIONS", p);
+      EXPECT_EQ(o.status, 204) << p;
+      EXPECT_EQ(o.header("allow"), protocol::match_route(p)->allow()) << p;
+    }
+  }
+  expect_problem(call("OPTIONS", "/v1/nothing-here"), 404);
 }
 
 // A cross-site form can send these two without a preflight; no scene comes as one.
