@@ -11,6 +11,13 @@
 namespace showroom {
 
 namespace {
+// Every id of a graph of n resources, in order.
+std::vector<ResourceId> ids(size_t n) {
+  std::vector<ResourceId> v;
+  for (uint32_t i = 0; i < n; ++i) v.emplace_back(i);
+  return v;
+}
+
 bool is_write(Use u) {
   return u == Use::color_attachment || u == Use::depth_attachment || u == Use::storage_write || u == Use::transfer_dst;
 }
@@ -71,12 +78,12 @@ ResourceId FrameGraph::import_buffer(std::string name, VkBuffer buffer, VkDevice
 
 ResourceId FrameGraph::create_history(std::string name, const ImageInfo& info) {
   ResourceId current = create_image(name, info);
-  resources_[current].lifetime = Lifetime::history;
-  ImageResource prev = resources_[current];
+  resources_[current.index()].lifetime = Lifetime::history;
+  ImageResource prev = resources_[current.index()];
   prev.name = name + ".previous";
   prev.is_previous = true;
   ResourceId previous = add_resource(std::move(prev));
-  resources_[current].previous = previous;
+  resources_[current.index()].previous = previous;
   return current;
 }
 
@@ -88,14 +95,14 @@ void FrameGraph::add_pass(std::string name, const std::function<void(PassBuilder
   setup(b);
   node.execute = std::move(execute);
   for (auto& a : node.reads) {
-    if (a.id >= resources_.size()) throw std::logic_error("pass " + node.name + " reads an unknown resource");
+    if (!a.id.valid() || a.id.index() >= resources_.size()) throw std::logic_error("pass " + node.name + " reads an unknown resource");
     if (is_write(a.use) && a.use != Use::color_attachment && a.use != Use::depth_attachment)
       throw std::logic_error("pass " + node.name + " declares a write use as a read");
   }
   for (auto& a : node.writes) {
-    if (a.id >= resources_.size()) throw std::logic_error("pass " + node.name + " writes an unknown resource");
-    if (resources_[a.id].is_previous) throw std::logic_error("pass " + node.name + " writes the previous frame's " + resources_[a.id].name);
-    if (resources_[a.id].buffer && (a.use == Use::color_attachment || a.use == Use::depth_attachment))
+    if (!a.id.valid() || a.id.index() >= resources_.size()) throw std::logic_error("pass " + node.name + " writes an unknown resource");
+    if (resources_[a.id.index()].is_previous) throw std::logic_error("pass " + node.name + " writes the previous frame's " + resources_[a.id.index()].name);
+    if (resources_[a.id.index()].buffer && (a.use == Use::color_attachment || a.use == Use::depth_attachment))
       throw std::logic_error("pass " + node.name + " renders to a buffer");
   }
   if (kind != PassKind::graphics)
@@ -112,14 +119,14 @@ void FrameGraph::add_output(ResourceId id) {
 bool FrameGraph::is_output(ResourceId id) const { return std::find(outputs_.begin(), outputs_.end(), id) != outputs_.end(); }
 
 VkExtent2D FrameGraph::extent(ResourceId id) const {
-  const ImageInfo& i = resources_[id].info;
+  const ImageInfo& i = resources_[id.index()].info;
   if (i.size == SizeClass::absolute) return {i.width, i.height};
   auto scaled = [&](uint32_t v) { return std::max(1u, uint32_t(std::ceil(double(v) * i.scale))); };
   return {scaled(width_), scaled(height_)};
 }
 
 vk::ImageDesc FrameGraph::image_desc(ResourceId id) const {
-  const ImageResource& r = resources_[id];
+  const ImageResource& r = resources_[id.index()];
   VkExtent2D e = extent(id);
   vk::ImageDesc d;
   d.width = e.width;
@@ -174,15 +181,15 @@ void FrameGraph::compile() {
     needed[i].assign(size_t(mips[i]) * layers[i], false);
   }
   auto mark = [&](const Access& a, bool value) {
-    Range r = resolve(a.sub, mips[a.id], layers[a.id]);
+    Range r = resolve(a.sub, mips[a.id.index()], layers[a.id.index()]);
     for (uint32_t l = r.layer; l < r.layer + r.layers; ++l)
-      for (uint32_t m = r.mip; m < r.mip + r.mips; ++m) needed[a.id][size_t(l) * mips[a.id] + m] = value;
+      for (uint32_t m = r.mip; m < r.mip + r.mips; ++m) needed[a.id.index()][size_t(l) * mips[a.id.index()] + m] = value;
   };
   auto any_needed = [&](const Access& a) {
-    Range r = resolve(a.sub, mips[a.id], layers[a.id]);
+    Range r = resolve(a.sub, mips[a.id.index()], layers[a.id.index()]);
     for (uint32_t l = r.layer; l < r.layer + r.layers; ++l)
       for (uint32_t m = r.mip; m < r.mip + r.mips; ++m)
-        if (needed[a.id][size_t(l) * mips[a.id] + m]) return true;
+        if (needed[a.id.index()][size_t(l) * mips[a.id.index()] + m]) return true;
     return false;
   };
   live_.assign(n, false);
@@ -190,37 +197,37 @@ void FrameGraph::compile() {
   // The next frame reads what this frame writes into a history image.
   for (auto& p : passes_)
     for (auto& a : p.writes)
-      if (resources_[a.id].lifetime == Lifetime::history && std::find(roots.begin(), roots.end(), a.id) == roots.end())
+      if (resources_[a.id.index()].lifetime == Lifetime::history && std::find(roots.begin(), roots.end(), a.id) == roots.end())
         roots.push_back(a.id);
   for (ResourceId o : roots) {
-    needed[o].assign(needed[o].size(), true);
-    live_[o] = true;
+    needed[o.index()].assign(needed[o.index()].size(), true);
+    live_[o.index()] = true;
   }
   for (auto it = passes_.rbegin(); it != passes_.rend(); ++it) {
     PassNode& p = *it;
     std::string feeds;
     for (auto& a : p.writes)
-      if (any_needed(a) && feeds.find(resources_[a.id].name) == std::string::npos)
-        feeds += (feeds.empty() ? "" : ", ") + resources_[a.id].name;
+      if (any_needed(a) && feeds.find(resources_[a.id.index()].name) == std::string::npos)
+        feeds += (feeds.empty() ? "" : ", ") + resources_[a.id.index()].name;
     if (feeds.empty()) {
       p.culled = true;
       std::string w;
-      for (auto& a : p.writes) w += (w.empty() ? "" : ", ") + resources_[a.id].name;
+      for (auto& a : p.writes) w += (w.empty() ? "" : ", ") + resources_[a.id.index()].name;
       p.why = "culled: nothing requested needs " + (w.empty() ? std::string("its output") : w);
       continue;
     }
     p.culled = false;
     p.why = "runs: writes " + feeds;
-    auto reads_it = [&](const Access& w) { return reads_overlap(p, w, mips[w.id], layers[w.id]); };
+    auto reads_it = [&](const Access& w) { return reads_overlap(p, w, mips[w.id.index()], layers[w.id.index()]); };
     for (auto& a : p.writes) {
       // Produced here: cleared or overwritten whole (a pass with a render area of its own keeps
       // what lies outside it).
       if (a.clear && !reads_it(a) && !p.area) mark(a, false);
-      live_[a.id] = true;
+      live_[a.id.index()] = true;
     }
     for (auto& a : p.reads) {
       mark(a, true);
-      live_[a.id] = true;
+      live_[a.id.index()] = true;
     }
   }
   // Whatever is still needed before the first pass is read (or loaded) but never produced:
@@ -235,8 +242,8 @@ void FrameGraph::compile() {
   lifetime_.assign(n, MemoryBlock{0, 1, UINT32_MAX, 0});
   uint32_t index = 0;
   auto touch = [&](ResourceId id) {
-    lifetime_[id].first = std::min(lifetime_[id].first, index);
-    lifetime_[id].last = std::max(lifetime_[id].last, index);
+    lifetime_[id.index()].first = std::min(lifetime_[id.index()].first, index);
+    lifetime_[id.index()].last = std::max(lifetime_[id.index()].last, index);
   };
   for (auto& p : passes_) {
     if (p.culled) continue;
@@ -245,8 +252,8 @@ void FrameGraph::compile() {
     ++index;
   }
   for (ResourceId o : roots) {
-    lifetime_[o].first = std::min(lifetime_[o].first, index);
-    lifetime_[o].last = index;
+    lifetime_[o.index()].first = std::min(lifetime_[o.index()].first, index);
+    lifetime_[o.index()].last = index;
   }
   compiled_ = true;
 }
@@ -291,9 +298,9 @@ MemoryPlan FrameGraph::plan_memory(const vk::Context& ctx) const {
   if (!compiled_) throw std::logic_error("plan_memory before compile");
   MemoryPlan plan;
   std::vector<MemoryBlock> blocks;
-  for (ResourceId i = 0; i < resources_.size(); ++i) {
-    if (!live_[i]) continue;
-    const ImageResource& r = resources_[i];
+  for (ResourceId i : ids(resources_.size())) {
+    if (!live_[i.index()]) continue;
+    const ImageResource& r = resources_[i.index()];
     if (r.buffer) {
       if (r.lifetime == Lifetime::transient) plan.buffers.push_back({i, r.size, buffer_usage_of(i)});
       continue;
@@ -307,7 +314,7 @@ MemoryPlan FrameGraph::plan_memory(const vk::Context& ctx) const {
     t.id = i;
     t.desc = image_desc(i);
     VkMemoryRequirements req = vk::image_memory_requirements(ctx, t.desc);
-    t.block = lifetime_[i];
+    t.block = lifetime_[i.index()];
     t.block.size = req.size;
     t.block.alignment = req.alignment;
     plan.type_bits &= req.memoryTypeBits;
@@ -332,7 +339,7 @@ MemoryPlan FrameGraph::plan_memory(const vk::Context& ctx) const {
 VkImageUsageFlags FrameGraph::usage_of(ResourceId id) const {
   // A history image alternates between this frame's and the previous frame's role: both uses.
   std::vector<ResourceId> ids{id};
-  if (resources_[id].previous != kNoResource) ids.push_back(resources_[id].previous);
+  if (resources_[id.index()].previous != kNoResource) ids.push_back(resources_[id.index()].previous);
   VkImageUsageFlags u = 0;
   auto flag = [](Use use) -> VkImageUsageFlags {
     switch (use) {
@@ -357,7 +364,7 @@ VkImageUsageFlags FrameGraph::usage_of(ResourceId id) const {
       if (std::find(ids.begin(), ids.end(), a.id) != ids.end()) u |= flag(a.use);
   }
   if (is_output(id) || inspected(id)) u |= VK_IMAGE_USAGE_TRANSFER_SRC_BIT;
-  if (resources_[id].lifetime == Lifetime::history) u |= VK_IMAGE_USAGE_TRANSFER_DST_BIT;  // cleared on its first frame
+  if (resources_[id.index()].lifetime == Lifetime::history) u |= VK_IMAGE_USAGE_TRANSFER_DST_BIT;  // cleared on its first frame
   // vk::Image makes a default view, which needs a usage a view can have: an image only copied
   // into and read back (an uploaded reference) is also declared sampled.
   constexpr VkImageUsageFlags kViewable = VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_STORAGE_BIT |
@@ -385,8 +392,8 @@ VkBufferUsageFlags FrameGraph::buffer_usage_of(ResourceId id) const {
 }
 
 bool FrameGraph::inspected(ResourceId id) const {
-  if (!inspect_ || !compiled_ || !live_[id] || resources_[id].buffer || resources_[id].lifetime == Lifetime::imported) return false;
-  switch (resources_[id].format) {
+  if (!inspect_ || !compiled_ || !live_[id.index()] || resources_[id.index()].buffer || resources_[id.index()].lifetime == Lifetime::imported) return false;
+  switch (resources_[id.index()].format) {
     case VK_FORMAT_R16G16B16A16_SFLOAT:
     case VK_FORMAT_R32_SFLOAT:
     case VK_FORMAT_R32G32B32A32_SFLOAT:
@@ -448,18 +455,18 @@ class Resources : public PassResources {
   Resources(const std::vector<const vk::Image*>& images, const std::vector<VkBuffer>& buffers, const std::vector<bool>& valid)
       : images_(images), buffers_(buffers), valid_(valid) {}
   const vk::Image& image(ResourceId id) const override {
-    if (id >= images_.size() || !images_[id]) throw std::logic_error("pass asked for an image it did not declare");
-    return *images_[id];
+    if (id.index() >= images_.size() || !images_[id.index()]) throw std::logic_error("pass asked for an image it did not declare");
+    return *images_[id.index()];
   }
   VkImageView view(ResourceId id) const override { return image(id).view(); }
   VkImageView view(ResourceId id, const vk::Subresource& sub, VkImageViewType type) const override {
     return image(id).view(sub, type);
   }
   VkBuffer buffer(ResourceId id) const override {
-    if (id >= buffers_.size() || !buffers_[id]) throw std::logic_error("pass asked for a buffer it did not declare");
-    return buffers_[id];
+    if (id.index() >= buffers_.size() || !buffers_[id.index()]) throw std::logic_error("pass asked for a buffer it did not declare");
+    return buffers_[id.index()];
   }
-  bool history_valid(ResourceId previous) const override { return previous < valid_.size() && valid_[previous]; }
+  bool history_valid(ResourceId previous) const override { return previous.index() < valid_.size() && valid_[previous.index()]; }
 
  private:
   const std::vector<const vk::Image*>& images_;
@@ -482,39 +489,39 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
   // Per subresource (images: mip-major within each layer) or one per buffer.
   std::vector<std::vector<State>> state(n);
   auto init = [&](ResourceId id, const State& s) {
-    size_t count = resources_[id].buffer ? 1 : size_t(images_[id]->desc().mip_levels) * images_[id]->desc().layers;
-    state[id].assign(count, s);
+    size_t count = resources_[id.index()].buffer ? 1 : size_t(images_[id.index()]->desc().mip_levels) * images_[id.index()]->desc().layers;
+    state[id.index()].assign(count, s);
   };
   const State kUnknown{VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT};
   for (size_t i = 0; i < plan.images.size(); ++i) {
     ResourceId id = plan.images[i].id;
-    images_[id] = acquired[i];
+    images_[id.index()] = acquired[i];
     // An image that takes over memory an earlier one used must wait for that one's accesses.
     init(id, plan.images[i].aliases ? kUnknown : State{});
   }
   for (size_t i = 0; i < plan.buffers.size() && i < acquired_buffers.size(); ++i) {
-    buffers_[plan.buffers[i].id] = acquired_buffers[i];
+    buffers_[plan.buffers[i].id.index()] = acquired_buffers[i];
     init(plan.buffers[i].id, kUnknown);
   }
   std::vector<std::pair<ResourceId, VkImageLayout>> history_clears;
   for (auto& h : plan.history) {
     HistoryImages hi = allocator.acquire_history(h.name, h.desc);
     if (!hi.current || !hi.previous) throw std::logic_error("the allocator has no history image " + h.name);
-    images_[h.current] = hi.current;
+    images_[h.current.index()] = hi.current;
     init(h.current, kUnknown);  // what it held two frames ago is overwritten
-    images_[h.previous] = hi.previous;
-    history_valid_[h.previous] = hi.previous_layout != VK_IMAGE_LAYOUT_UNDEFINED;
+    images_[h.previous.index()] = hi.previous;
+    history_valid_[h.previous.index()] = hi.previous_layout != VK_IMAGE_LAYOUT_UNDEFINED;
     init(h.previous, {hi.previous_layout, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT});
-    if (!history_valid_[h.previous]) history_clears.push_back({h.previous, hi.previous_layout});
+    if (!history_valid_[h.previous.index()]) history_clears.push_back({h.previous, hi.previous_layout});
   }
-  for (ResourceId id = 0; id < n; ++id) {
-    const ImageResource& r = resources_[id];
-    if (r.lifetime != Lifetime::imported || !live_[id]) continue;
+  for (ResourceId id : ids(n)) {
+    const ImageResource& r = resources_[id.index()];
+    if (r.lifetime != Lifetime::imported || !live_[id.index()]) continue;
     if (r.buffer) {
-      buffers_[id] = r.imported_buffer;
+      buffers_[id.index()] = r.imported_buffer;
       init(id, {VK_IMAGE_LAYOUT_UNDEFINED, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT});
     } else {
-      images_[id] = r.imported_image;
+      images_[id.index()] = r.imported_image;
       init(id, {r.imported_layout, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_WRITE_BIT});
     }
   }
@@ -536,8 +543,8 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
   // Moves the subresources of `sub` to `want`: one barrier per run of subresources in the same
   // state; reads after reads in the same layout only widen the state.
   auto transition = [&](ResourceId id, const vk::Subresource& sub, const State& want, bool discard) {
-    if (resources_[id].buffer) {
-      State& cur = state[id][0];
+    if (resources_[id.index()].buffer) {
+      State& cur = state[id.index()][0];
       if (!writes(cur.access) && !writes(want.access)) {
         cur.stage |= want.stage;
         cur.access |= want.access;
@@ -549,23 +556,23 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
       b.dstStageMask = want.stage;
       b.dstAccessMask = want.access;
       b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-      b.buffer = buffers_[id];
+      b.buffer = buffers_[id.index()];
       b.size = VK_WHOLE_SIZE;
       buffer_barriers.push_back(b);
       cur = {VK_IMAGE_LAYOUT_UNDEFINED, want.stage, want.access};
       return;
     }
-    const vk::ImageDesc& d = images_[id]->desc();
+    const vk::ImageDesc& d = images_[id.index()]->desc();
     Range r = resolve(sub, d.mip_levels, d.layers);
     for (uint32_t l = r.layer; l < r.layer + r.layers; ++l) {
       for (uint32_t m = r.mip; m < r.mip + r.mips;) {
-        State& first = state[id][size_t(l) * d.mip_levels + m];
+        State& first = state[id.index()][size_t(l) * d.mip_levels + m];
         State from = first;
         uint32_t end = m + 1;  // a run of mips in the same state
-        while (end < r.mip + r.mips && state[id][size_t(l) * d.mip_levels + end] == from) ++end;
+        while (end < r.mip + r.mips && state[id.index()][size_t(l) * d.mip_levels + end] == from) ++end;
         bool same = from.layout == want.layout && !writes(from.access) && !writes(want.access);
         for (uint32_t k = m; k < end; ++k) {
-          State& s = state[id][size_t(l) * d.mip_levels + k];
+          State& s = state[id.index()][size_t(l) * d.mip_levels + k];
           if (same) s.stage |= want.stage, s.access |= want.access;
           else s = want;
         }
@@ -578,8 +585,8 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
           b.oldLayout = discard ? VK_IMAGE_LAYOUT_UNDEFINED : from.layout;
           b.newLayout = want.layout;
           b.srcQueueFamilyIndex = b.dstQueueFamilyIndex = VK_QUEUE_FAMILY_IGNORED;
-          b.image = images_[id]->handle();
-          b.subresourceRange = {images_[id]->aspect(), m, end - m, l, 1};
+          b.image = images_[id.index()]->handle();
+          b.subresourceRange = {images_[id.index()]->aspect(), m, end - m, l, 1};
           barriers.push_back(b);
         }
         m = end;
@@ -592,8 +599,8 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
     transition(id, {}, state_for(Use::transfer_dst, PassKind::transfer), true);
     flush();
     VkClearColorValue zero{};
-    VkImageSubresourceRange all{images_[id]->aspect(), 0, VK_REMAINING_MIP_LEVELS, 0, VK_REMAINING_ARRAY_LAYERS};
-    vkCmdClearColorImage(cmd, images_[id]->handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &zero, 1, &all);
+    VkImageSubresourceRange all{images_[id.index()]->aspect(), 0, VK_REMAINING_MIP_LEVELS, 0, VK_REMAINING_ARRAY_LAYERS};
+    vkCmdClearColorImage(cmd, images_[id.index()]->handle(), VK_IMAGE_LAYOUT_TRANSFER_DST_OPTIMAL, &zero, 1, &all);
   }
 
   Resources res(images_, buffers_, history_valid_);
@@ -606,8 +613,8 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
     for (auto& a : p.reads) transition(a.id, a.sub, state_for(a.use, p.kind), false);
     for (auto& a : p.writes) {
       bool whole = a.clear && !p.area &&
-                   !(images_[a.id] && reads_overlap(p, a, images_[a.id]->desc().mip_levels, images_[a.id]->desc().layers)) &&
-                   !(resources_[a.id].buffer && std::any_of(p.reads.begin(), p.reads.end(), [&](const Access& r) { return r.id == a.id; }));
+                   !(images_[a.id.index()] && reads_overlap(p, a, images_[a.id.index()]->desc().mip_levels, images_[a.id.index()]->desc().layers)) &&
+                   !(resources_[a.id.index()].buffer && std::any_of(p.reads.begin(), p.reads.end(), [&](const Access& r) { return r.id == a.id; }));
       transition(a.id, a.sub, state_for(a.use, p.kind), whole);
     }
     flush();
@@ -620,7 +627,7 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
       VkExtent2D target{0, 0};
       bool frame_sized = true;
       auto attachment_extent = [&](const Access& a) {
-        const vk::Image& img = *images_[a.id];
+        const vk::Image& img = *images_[a.id.index()];
         uint32_t mip = std::min(a.sub.mip, img.desc().mip_levels - 1);
         if (target.width == 0) target = {img.width(mip), img.height(mip)};
         frame_sized = frame_sized && img.width(mip) == width_ && img.height(mip) == height_;
@@ -630,7 +637,7 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
         if (a.use != Use::color_attachment && a.use != Use::depth_attachment) continue;
         uint32_t mip = attachment_extent(a);
         VkRenderingAttachmentInfo ai{VK_STRUCTURE_TYPE_RENDERING_ATTACHMENT_INFO};
-        ai.imageView = images_[a.id]->view({mip, 1, a.sub.layer, 1}, VK_IMAGE_VIEW_TYPE_2D);
+        ai.imageView = images_[a.id.index()]->view({mip, 1, a.sub.layer, 1}, VK_IMAGE_VIEW_TYPE_2D);
         ai.imageLayout = state_for(a.use, p.kind).layout;
         ai.loadOp = a.clear ? VK_ATTACHMENT_LOAD_OP_CLEAR : VK_ATTACHMENT_LOAD_OP_LOAD;
         ai.storeOp = VK_ATTACHMENT_STORE_OP_STORE;
@@ -641,7 +648,7 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
       for (auto& a : p.reads) {
         if (a.use != Use::depth_read_attachment && a.use != Use::depth_test_sampled) continue;
         uint32_t mip = attachment_extent(a);
-        depth.imageView = images_[a.id]->view({mip, 1, a.sub.layer, 1}, VK_IMAGE_VIEW_TYPE_2D);
+        depth.imageView = images_[a.id.index()]->view({mip, 1, a.sub.layer, 1}, VK_IMAGE_VIEW_TYPE_2D);
         depth.imageLayout = VK_IMAGE_LAYOUT_DEPTH_READ_ONLY_OPTIMAL;
         depth.loadOp = VK_ATTACHMENT_LOAD_OP_LOAD;
         depth.storeOp = VK_ATTACHMENT_STORE_OP_NONE;
@@ -668,15 +675,15 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
     if (queries) vkCmdWriteTimestamp2(cmd, VK_PIPELINE_STAGE_2_BOTTOM_OF_PIPE_BIT, queries, q + 1);
     // Images whose last use this was, before another may take their memory.
     bool any = false;
-    for (ResourceId id = 0; id < n; ++id)
-      if (inspected(id) && lifetime_[id].last == executed && !is_output(id)) {
+    for (ResourceId id : ids(n))
+      if (inspected(id) && lifetime_[id.index()].last == executed && !is_output(id)) {
         transition(id, all, kTransferSrc, false);
         any = true;
       }
     flush();
     if (any)
-      for (ResourceId id = 0; id < n; ++id)
-        if (inspected(id) && lifetime_[id].last == executed && !is_output(id)) inspect_(cmd, id, *images_[id]);
+      for (ResourceId id : ids(n))
+        if (inspected(id) && lifetime_[id.index()].last == executed && !is_output(id)) inspect_(cmd, id, *images_[id.index()]);
     ++executed;
     q += 2;
   }
@@ -691,13 +698,13 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
     }
   if (!history_inspected.empty()) {
     flush();
-    for (ResourceId id : history_inspected) inspect_(cmd, id, *images_[id]);
+    for (ResourceId id : history_inspected) inspect_(cmd, id, *images_[id.index()]);
   }
   // Imported images go back to the layout they came in.
-  for (ResourceId id = 0; id < n; ++id)
-    if (resources_[id].lifetime == Lifetime::imported && !resources_[id].buffer && live_[id] &&
-        resources_[id].imported_layout != VK_IMAGE_LAYOUT_UNDEFINED)
-      transition(id, all, {resources_[id].imported_layout, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT},
+  for (ResourceId id : ids(n))
+    if (resources_[id.index()].lifetime == Lifetime::imported && !resources_[id.index()].buffer && live_[id.index()] &&
+        resources_[id.index()].imported_layout != VK_IMAGE_LAYOUT_UNDEFINED)
+      transition(id, all, {resources_[id.index()].imported_layout, VK_PIPELINE_STAGE_2_ALL_COMMANDS_BIT, VK_ACCESS_2_MEMORY_READ_BIT},
                  false);
   // History images are left readable as the next frame's previous image.
   for (auto& h : plan.history)
@@ -707,8 +714,8 @@ void FrameGraph::execute(const MemoryPlan& plan, VkCommandBuffer cmd, ImageAlloc
                  false);
   flush();
   for (ResourceId o : outputs_)
-    if (inspected(o)) inspect_(cmd, o, *images_[o]);
-  for (auto& h : plan.history) allocator.end_history(h.name, state[h.current][0].layout);
+    if (inspected(o)) inspect_(cmd, o, *images_[o.index()]);
+  for (auto& h : plan.history) allocator.end_history(h.name, state[h.current.index()][0].layout);
 }
 
 std::vector<std::string> FrameGraph::executed_pass_names() const {
@@ -746,10 +753,10 @@ static const char* kind_name(PassKind k) {
 nlohmann::json FrameGraph::describe(const MemoryPlan* plan) const {
   using nlohmann::json;
   auto access = [&](const Access& a) {
-    json j = {{"image", resources_[a.id].name}, {"use", use_name(a.use)}};
+    json j = {{"image", resources_[a.id.index()].name}, {"use", use_name(a.use)}};
     if (a.sub.mip || a.sub.mips != VK_REMAINING_MIP_LEVELS || a.sub.layer || a.sub.layers != VK_REMAINING_ARRAY_LAYERS) {
-      if (!(a.sub.mip == 0 && a.sub.mips == 1 && a.sub.layer == 0 && a.sub.layers == 1 && resources_[a.id].info.mips == 1 &&
-            resources_[a.id].info.layers == 1))
+      if (!(a.sub.mip == 0 && a.sub.mips == 1 && a.sub.layer == 0 && a.sub.layers == 1 && resources_[a.id.index()].info.mips == 1 &&
+            resources_[a.id.index()].info.layers == 1))
         j["subresource"] = {{"mip", a.sub.mip}, {"mips", a.sub.mips}, {"layer", a.sub.layer}, {"layers", a.sub.layers}};
     }
     return j;
@@ -768,9 +775,9 @@ nlohmann::json FrameGraph::describe(const MemoryPlan* plan) const {
     passes.push_back(pj);
   }
   json images = json::array();
-  for (ResourceId i = 0; i < resources_.size(); ++i) {
-    const ImageResource& res = resources_[i];
-    json r = {{"name", res.name}, {"live", bool(live_[i])}};
+  for (ResourceId i : ids(resources_.size())) {
+    const ImageResource& res = resources_[i.index()];
+    json r = {{"name", res.name}, {"live", bool(live_[i.index()])}};
     static const char* lifetimes[] = {"transient", "imported", "history"};
     r["lifetime_kind"] = lifetimes[int(res.lifetime)];
     if (res.buffer) {
@@ -783,14 +790,14 @@ nlohmann::json FrameGraph::describe(const MemoryPlan* plan) const {
       if (res.info.layers != 1) r["layers"] = res.info.layers;
       if (res.info.cube) r["cube"] = true;
     }
-    if (live_[i]) r["lifetime"] = {lifetime_[i].first, lifetime_[i].last};
+    if (live_[i.index()]) r["lifetime"] = {lifetime_[i.index()].first, lifetime_[i.index()].last};
     if (plan)
       for (auto& t : plan->images)
         if (t.id == i) r["memory"] = {{"offset", t.offset}, {"bytes", t.block.size}, {"aliases", t.aliases}};
     images.push_back(r);
   }
   json outputs = json::array();
-  for (ResourceId o : outputs_) outputs.push_back(resources_[o].name);
+  for (ResourceId o : outputs_) outputs.push_back(resources_[o.index()].name);
   json j = {{"width", width_}, {"height", height_}, {"passes", passes}, {"images", images}, {"outputs", outputs}};
   if (plan) j["memory"] = {{"heap_bytes", plan->heap_bytes}, {"unaliased_bytes", plan->unaliased_bytes}};
   return j;

@@ -20,8 +20,23 @@ namespace showroom {
 // How a pass states what it needs: inside its setup callback it calls read() for every resource
 // it samples or loads and write_*() for every one it renders to, stores to or copies into. A
 // pass that needs something only for some scenes is simply not added for the others.
-using ResourceId = uint32_t;
-constexpr ResourceId kNoResource = UINT32_MAX;
+//
+// A resource is named by a ResourceId (Filament's FrameGraphId): an index the graph hands out, or
+// none. It is not an integer: a default-made id is none, and no number becomes one by accident
+// (G-buffer depth was resource 0, and 0 served as "none" in places).
+class ResourceId {
+ public:
+  constexpr ResourceId() = default;
+  constexpr explicit ResourceId(uint32_t index) : index_(index) {}
+  constexpr bool valid() const { return index_ != kNone; }
+  constexpr uint32_t index() const { return index_; }  // the graph's own tables
+  friend constexpr auto operator<=>(ResourceId, ResourceId) = default;
+
+ private:
+  static constexpr uint32_t kNone = UINT32_MAX;
+  uint32_t index_ = kNone;
+};
+inline constexpr ResourceId kNoResource{};
 
 enum class Use {
   color_attachment,       // write: rendered to (read: loaded, for blending over)
@@ -218,7 +233,7 @@ class FrameGraph {
   // An image kept from frame to frame: write it this frame; read history_of(it) for the previous
   // frame's (valid from the second frame on: PassResources::history_valid).
   ResourceId create_history(std::string name, const ImageInfo& info);
-  ResourceId history_of(ResourceId current) const { return resources_.at(current).previous; }
+  ResourceId history_of(ResourceId current) const { return resources_.at(current.index()).previous; }
 
   void add_pass(std::string name, const std::function<void(PassBuilder&)>& setup, ExecuteFn execute,
                 PassKind kind = PassKind::graphics);
@@ -249,10 +264,11 @@ class FrameGraph {
 
   const std::vector<PassNode>& passes() const { return passes_; }
   const std::vector<ImageResource>& resources() const { return resources_; }
+  const ImageResource& resource(ResourceId id) const { return resources_.at(id.index()); }
   const std::vector<ResourceId>& outputs() const { return outputs_; }
-  bool resource_live(ResourceId id) const { return live_[id]; }
-  const vk::Image* image(ResourceId id) const { return images_[id]; }   // after execute
-  VkBuffer buffer(ResourceId id) const { return buffers_[id]; }          // after execute
+  bool resource_live(ResourceId id) const { return live_[id.index()]; }
+  const vk::Image* image(ResourceId id) const { return images_[id.index()]; }  // after execute
+  VkBuffer buffer(ResourceId id) const { return buffers_[id.index()]; }        // after execute
   // The extent of an image's mip 0 in this frame.
   VkExtent2D extent(ResourceId id) const;
   vk::ImageDesc image_desc(ResourceId id) const;  // as the graph would create it

@@ -20,7 +20,7 @@ ReadbackPlan plan_readback(const FrameGraph& g, const std::vector<ResourceId>& s
   for (ResourceId r : p.images) {
     p.offsets.push_back(p.total);
     VkExtent2D e = g.extent(r);
-    p.total += VkDeviceSize(e.width) * e.height * vk::format_bytes_per_pixel(g.resources()[r].format);
+    p.total += VkDeviceSize(e.width) * e.height * vk::format_bytes_per_pixel(g.resource(r).format);
   }
   return p;
 }
@@ -44,7 +44,7 @@ DecodedOutputs decode_outputs(const FrameGraph& g, const ReadbackPlan& plan, con
   for (size_t i = 0; i < outputs.size(); ++i) {
     size_t k = size_t(std::find(plan.images.begin(), plan.images.end(), sources[i]) - plan.images.begin());
     const uint8_t* src = mapped + plan.offsets[k];
-    VkFormat format = g.resources()[sources[i]].format;
+    VkFormat format = g.resource(sources[i]).format;
     if (format == passes::kDisplayFormat && color == ColorEncoding::display)
       d.rgba8.assign(src, src + n * 4);
     else

@@ -12,7 +12,7 @@ struct Renderer::Frame {
   passes::FrameSetup setup;
   std::unique_ptr<FrameGraph> graph;
   std::vector<ResourceId> sources;  // per requested output
-  ResourceId depth = 0;             // the depth buffer, when it is a root
+  ResourceId depth;             // the depth buffer, when it is a root
   View view;
   MemoryPlan plan;
   double compile_ms = 0.0;  // declare, cull, lifetimes and memory plan

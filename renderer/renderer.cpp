@@ -175,11 +175,11 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   if (f.stage.drawn()) stage_->add(g, f, gb);
   effects::Blackboard board{{"gbuffer.depth", gb.depth},   {"gbuffer.albedo", gb.albedo},     {"gbuffer.normal", gb.normal},
                             {"gbuffer.material", gb.material}, {"gbuffer.emission", gb.emission}};
-  if (gb.coat) {
+  if (gb.coat.valid()) {
     board["gbuffer.coat"] = gb.coat;
     f.constants.ambient_ground.w = 1.0f;  // lighting.frag and ibl.comp: the G-buffer has a clear coat
   }
-  if (gb.sheen) {
+  if (gb.sheen.valid()) {
     board["gbuffer.sheen"] = gb.sheen;
     f.constants.shading.y = 1;  // lighting.frag and ibl.comp: the G-buffer has a sheen
   }
@@ -193,17 +193,18 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   auto shadow = board.find("shadow"), thickness = board.find("shadow.thickness");
   // The environment's light before occlusion, when an effect left it.
   auto ambient_d = board.find("ambient.diffuse"), ambient_s = board.find("ambient.specular");
-  passes::LightTargets ambient{ambient_d == board.end() ? 0 : ambient_d->second, ambient_s == board.end() ? 0 : ambient_s->second};
-  ResourceId ao_id = ao == board.end() ? 0 : ao->second;
-  passes::ShadowTargets shadows{shadow == board.end() ? 0 : shadow->second, thickness == board.end() ? 0 : thickness->second};
+  auto or_none = [&](effects::Blackboard::const_iterator it) { return it == board.end() ? kNoResource : it->second; };
+  passes::LightTargets ambient{or_none(ambient_d), or_none(ambient_s)};
+  ResourceId ao_id = or_none(ao);
+  passes::ShadowTargets shadows{or_none(shadow), or_none(thickness)};
   // The diffuse and specular light are kept apart only for a frame that reads them apart (their
   // AOVs, an effect on the light); else the lighting writes the HDR image itself and combine
   // draws only the backdrop.
   bool light_apart = std::any_of(params.outputs.begin(), params.outputs.end(),
                                  [](Output o) { return o == Output::diffuse || o == Output::specular; }) ||
                      effects::stage_called_for(effects_, effects::Stage::after_lighting, frame);
-  passes::LightTargets light{0, 0};
-  ResourceId hdr = 0, color = 0;
+  passes::LightTargets light;
+  ResourceId hdr, color;
   if (light_apart) {
     light = lighting_->add(g, f, gb, ao_id, shadows, ambient);
     board["lighting.diffuse"] = light.diffuse;
@@ -221,7 +222,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
     (display ? color : hdr) = target;
     effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);  // reports why each is off
   }
-  if (!color) {
+  if (!color.valid()) {
     if (!f.blend_draws.empty()) forward_->add(g, f, gb.depth, hdr);
     board["hdr"] = hdr;
     effects::add_stage(effects_, effects::Stage::post, frame, *report);
@@ -242,7 +243,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
 
   std::vector<ResourceId> sources;
   for (Output o : params.outputs) {
-    ResourceId r = 0;
+    ResourceId r;
     switch (o) {
       case Output::color: r = params.color == ColorEncoding::linear_hdr ? hdr : color; break;
       case Output::depth: r = aov.depth; break;
@@ -384,11 +385,11 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
       vkCmdCopyImageToBuffer(cmd, img.handle(), VK_IMAGE_LAYOUT_TRANSFER_SRC_OPTIMAL, inspect_buffer_.handle(), 1, &c);
     });
     VkDeviceSize total = 0;
-    for (ResourceId id = 0; id < fr.graph->resources().size(); ++id)
-      if (fr.graph->inspected(id)) {
+    for (uint32_t i = 0; i < fr.graph->resources().size(); ++i)
+      if (ResourceId id(i); fr.graph->inspected(id)) {
         fr.inspect_offset[id] = total;
         VkExtent2D e = fr.graph->extent(id);
-        total += VkDeviceSize(e.width) * e.height * vk::format_bytes_per_pixel(fr.graph->resources()[id].format);
+        total += VkDeviceSize(e.width) * e.height * vk::format_bytes_per_pixel(fr.graph->resource(id).format);
       }
     if (inspect_buffer_.size() < total) inspect_buffer_ = vk::Buffer(dev_->context(), total, VK_BUFFER_USAGE_TRANSFER_DST_BIT, true);
   }
@@ -407,7 +408,7 @@ nlohmann::json Renderer::explain(const GpuScene& gpu, const FrameSettings& reque
   nlohmann::json outs = nlohmann::json::array();
   for (size_t i = 0; i < params.outputs.size(); ++i)
     outs.push_back({{"output", to_string(params.outputs[i])},
-                    {"image", fr.graph->resources()[fr.sources[i]].name},
+                    {"image", fr.graph->resource(fr.sources[i]).name},
                     {"channels", channel_names(params.outputs[i])}});
   j["requested"] = outs;
   j["effects"] = effects_json(fr.effects);
@@ -497,11 +498,11 @@ void Renderer::count_nonfinite_images(const Frame& fr) {
   for (auto& [id, offset] : fr.inspect_offset) {
     VkExtent2D e = g.extent(id);
     size_t texels = size_t(e.width) * e.height;
-    uint64_t n = count_nonfinite(g.resources()[id].format, static_cast<const uint8_t*>(inspect_buffer_.mapped()) + offset, texels);
+    uint64_t n = count_nonfinite(g.resource(id).format, static_cast<const uint8_t*>(inspect_buffer_.mapped()) + offset, texels);
     if (!n) continue;
     nonfinite_values_ += n;
     std::fprintf(stderr, "showroom: %llu non-finite values in %s (%ux%u)\n", (unsigned long long)n,
-                 g.resources()[id].name.c_str(), e.width, e.height);
+                 g.resource(id).name.c_str(), e.width, e.height);
   }
 }
 

@@ -182,7 +182,7 @@ class FloorReflectionEffect : public Effect {
     VkRect2D rows = area;  // the horizontal half also covers the rows the vertical half reads
     rows.offset.y = std::max(0, area.offset.y - SR_REFLECTION_REACH);
     rows.extent.height = std::min(h, uint32_t(area.offset.y) + area.extent.height + SR_REFLECTION_REACH) - uint32_t(rows.offset.y);
-    ResourceId reflection = raw, half = 0, sigma = 0;
+    ResourceId reflection = raw, half, sigma;
     if (blur != kMirror) reflection = g.create_image("floor_reflection.blurred", info);
     if (blur == kSeparable) {
       half = g.create_image("floor_reflection.blur_h", info);
@@ -191,7 +191,7 @@ class FloorReflectionEffect : public Effect {
     if (blur == kSeparable || blur == kGather) {
       // The graph keeps what a pass with a render area leaves outside it: that is cleared here.
       std::vector<ResourceId> cleared{reflection};
-      if (half) cleared.push_back(half), cleared.push_back(sigma);
+      if (half.valid()) cleared.push_back(half), cleared.push_back(sigma);
       g.add_pass(
           "floor_reflection.clear",
           [&](PassBuilder& b) {

@@ -33,7 +33,7 @@ ForwardEnvironment ForwardEnvironment::import(FrameGraph& g, const FrameSetup& f
 void ForwardEnvironment::read(PassBuilder& b) const {
   b.read(specular);
   b.read(dfg);
-  if (light) b.read(light, Use::storage_read);
+  if (light.valid()) b.read(light, Use::storage_read);
 }
 
 void ForwardEnvironment::bind(VkCommandBuffer cmd, VkPipelineLayout layout, VkDescriptorSetLayout set_layout, const FrameSetup& f,
@@ -43,7 +43,7 @@ void ForwardEnvironment::bind(VkCommandBuffer cmd, VkPipelineLayout layout, VkDe
   write_bindings(f.device, set,
                  {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER},
                  {Binding::sampled(res.view(specular), f.linear_sampler), Binding::sampled(res.view(dfg), f.linear_sampler),
-                  Binding::of(light ? res.buffer(light) : f.environment_fallback)});
+                  Binding::of(light.valid() ? res.buffer(light) : f.environment_fallback)});
   vkCmdBindDescriptorSets(cmd, VK_PIPELINE_BIND_POINT_GRAPHICS, layout, 2, 1, &set, 0, nullptr);
 }
 

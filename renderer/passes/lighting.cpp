@@ -46,10 +46,10 @@ uint32_t LightingPass::features(const FrameSetup& f, bool ao_half) {
 
 std::vector<ResourceId> LightingPass::inputs(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
                                              ShadowTargets shadow, LightTargets ambient) const {
-  ResourceId white = 0;
+  ResourceId white;
   auto or_white = [&](ResourceId id) {
-    if (!id && !white) white = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
-    return id ? id : white;
+    if (!id.valid() && !white.valid()) white = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+    return id.valid() ? id : white;
   };
   return {gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow.visibility),
           or_white(ambient.diffuse), or_white(ambient.specular), or_white(gb.coat), or_white(gb.sheen),

@@ -8,9 +8,9 @@
 namespace showroom::passes {
 
 ResourceId add_upscale(FrameGraph& g, ResourceId src, uint32_t width, uint32_t height, bool bilinear) {
-  const std::string name = "upscale." + g.resources()[src].name;  // copied: create_image grows the list
+  const std::string name = "upscale." + g.resource(src).name;  // copied: create_image grows the list
   ImageInfo info;
-  info.format = g.resources()[src].format;
+  info.format = g.resource(src).format;
   info.size = SizeClass::absolute;
   info.width = width;
   info.height = height;
