@@ -1,7 +1,7 @@
 #pragma once
 // The request options, defined once. One table feeds the query parser (and the 400's list of
 // valid values), RenderParams::to_query, the CLI's flags and usage, the stream URL and stream
-// messages, the OpenAPI document (/v1/openapi.json) and the README's table (a test compares).
+// messages, the OpenAPI document (/v1/openapi.json) and docs/api.md (a test compares).
 #include <functional>
 #include <optional>
 #include <string>

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the material showcase scene (README, "Materials"): make-material-scenes.py DIR
+"""Writes the material showcase scene (docs/materials.md): make-material-scenes.py DIR
   DIR/materials.gltf: two rows of unit spheres on the stage, lit by the environment alone.
     Front row, as Khronos' ClearCoatTest arranges its first row: a rough red base (roughness
     0.7) with no coat, then KHR_materials_clearcoat of roughness 0, 0.3 and 0.6.

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the reflection probe scene (README, "Reflection probes"): make-probe-scene.py DIR
+"""Writes the reflection probe scene (docs/probes.md): make-probe-scene.py DIR
   DIR/room.gltf: a metal floor of roughness 0.15, a grey back wall with three emissive panels
   (red, green, white), two grey boxes on the floor, and one SHOWROOM_reflection_probe box around
   it all; 34 triangles. Measured from eye 0,1.6,5 towards 0,0.8,0 with stage=none.

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the shadow ladder's test scenes (README, "Shadows"): make-shadow-scenes.py DIR
+"""Writes the shadow ladder's test scenes (docs/effects.md): make-shadow-scenes.py DIR
   DIR/plate.gltf:   a plate of side 1 at height 1 over a floor of side 8, a directional light
                     straight down, 10 degrees across (penumbrae 0.175 wide);
   DIR/stacked.gltf: the same floor and light, a plate of side 1 at 0.25 and one of side 0.6 at

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes the subsurface scattering scenes (README, "Subsurface scattering"): make-sss-scene.py DIR
+"""Writes the subsurface scattering scenes (docs/sss.md): make-sss-scene.py DIR
   DIR/sss.gltf: a wax ball (SHOWROOM_materials_subsurface "wax", 20 mm a unit: a ball 40 mm
     across) that fills most of a 1024x768 frame from eye 0,0,2.6, lit from the upper right by a
     directional light of 3 lux, with a smaller skin ball (2 mm a unit) and a marble one beside it.

@@ -6,6 +6,7 @@
 #include <cstring>
 #include <string>
 
+#include "api_reference.h"
 #include "server.h"
 
 using namespace showroom;
@@ -21,8 +22,9 @@ static void usage() {
       "                 [--max-streams 32] [--stream-idle-timeout-ms 60000]\n"
       "                 [--max-connections 512] [--max-request-mb 3072] [--max-queue-mb 6144]\n"
       "                 [--auth-token-file FILE] [--allow-origin ORIGIN]... [--drain-timeout-s 30]\n"
-      "                 [--max-request-s 300] [--quiet]\n"
+      "                 [--max-request-s 300] [--quiet] [--api-reference]\n"
       "  --port 0 picks a free port; the chosen one is printed. --quiet: no JSON log line per request.\n"
+      "  --api-reference: print the HTTP API reference (docs/api.md) and exit.\n"
       "  --auth-token-file: lines 'TOKEN [metrics|render|upload|admin]'; clients send Authorization: Bearer TOKEN.\n"
       "  --tenant-max-*: what one token's tenant may keep (admins: no quota); past it its own oldest goes.\n"
       "  --tenant-max-queued K: render jobs of one class (interactive, refine, batch) a tenant may have\n"
@@ -92,6 +94,7 @@ int main(int argc, char** argv) {
     else if (a == "--drain-timeout-s") o.drain_timeout = std::chrono::seconds(num());
     else if (a == "--max-request-s") o.max_request_time = std::chrono::seconds(std::max(1ll, num()));
     else if (a == "--help" || a == "-h") return usage(), 0;
+    else if (a == "--api-reference") return std::fputs(protocol::api_reference_markdown().c_str(), stdout), 0;
     else {
       std::fprintf(stderr, "showroomd: unknown option %s\n", a.c_str());
       usage();

@@ -13,7 +13,7 @@ endfunction()
 
 set(SHOWROOM_TEST_LIBS showroom_protocol)
 showroom_test(test_protocol test_protocol.cpp)
-target_compile_definitions(test_protocol PRIVATE README_PATH="${CMAKE_SOURCE_DIR}/README.md")
+target_compile_definitions(test_protocol PRIVATE README_PATH="${CMAKE_SOURCE_DIR}/README.md" DOCS_DIR="${CMAKE_SOURCE_DIR}/docs")
 
 set(SHOWROOM_TEST_LIBS showroom_parsers)
 showroom_test(test_parsers test_parsers.cpp)

@@ -1,14 +1,20 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <bit>
+#include <cctype>
 #include <cmath>
 
+#include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
 
 #include "options.h"
 #include "problem.h"
 #include "render_params.h"
+#include "routes.h"
+#include "api_reference.h"
 #include "text.h"
 
 using namespace showroom::protocol;
@@ -300,28 +306,43 @@ TEST(Options, TheTableDrivesParsingAndTheErrors) {
   EXPECT_FALSE(b.to_query().count("budget_ms"));
 }
 
-// The README's parameter table names exactly the options of the table.
-TEST(Options, ReadmeTableListsEveryOption) {
-  std::ifstream in(README_PATH);
-  ASSERT_TRUE(in) << README_PATH;
-  std::string line;
-  bool in_table = false;
-  std::set<std::string> documented;
-  while (std::getline(in, line)) {
-    if (line.find("Query parameters of `/v1/render`") != std::string::npos) in_table = true;
-    else if (in_table && line.rfind("|", 0) == 0) {
-      std::string first = line.substr(1, line.find('|', 1) - 1);
-      for (size_t a = first.find('`'); a != std::string::npos; a = first.find('`', first.find('`', a + 1) + 1)) {
-        size_t b = first.find('`', a + 1);
-        if (b == std::string::npos) break;
-        documented.insert(first.substr(a + 1, b - a - 1));
-      }
-    } else if (in_table && !documented.empty() && line.empty()) break;
+// docs/api.md is what the tables generate: a parameter, a route or a problem type added in code
+// shows there, and a hand edit there is caught.
+TEST(Docs, ApiReferenceMatchesTheTables) {
+  std::ifstream in(std::string(DOCS_DIR) + "/api.md");
+  ASSERT_TRUE(in) << DOCS_DIR << "/api.md";
+  std::string checked_in((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::string generated = showroom::protocol::api_reference_markdown();
+  EXPECT_TRUE(checked_in == generated) << "docs/api.md differs from the tables: regenerate it with "
+                                          "build/bin/showroomd --api-reference > docs/api.md";
+  for (auto& o : render_options()) EXPECT_NE(generated.find("`" + o.name + "`"), std::string::npos) << o.name;
+  for (const RouteSpec& r : routes()) EXPECT_NE(generated.find(std::string("`") + r.path + "`"), std::string::npos) << r.path;
+}
+
+// The README stays a front page (at most ~150 lines), and every relative link in it and in
+// docs/ names a file that exists.
+TEST(Docs, ReadmeIsShortAndEveryLinkResolves) {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> pages = {README_PATH};
+  for (auto& e : fs::directory_iterator(DOCS_DIR))
+    if (e.path().extension() == ".md") pages.push_back(e.path());
+  EXPECT_GE(pages.size(), 10u);
+  size_t links = 0;
+  for (const fs::path& page : pages) {
+    std::ifstream in(page);
+    std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (page == fs::path(README_PATH)) EXPECT_LE(std::count(text.begin(), text.end(), '\n'), 150) << page;
+    for (size_t at = text.find("]("); at != std::string::npos; at = text.find("](", at + 2)) {
+      size_t end = text.find(')', at);
+      if (end == std::string::npos) break;
+      std::string target = text.substr(at + 2, end - at - 2);
+      if (target.rfind("http", 0) == 0 || target.rfind("#", 0) == 0) continue;
+      target = target.substr(0, target.find('#'));
+      EXPECT_TRUE(fs::exists(page.parent_path() / target)) << page.filename() << " links to " << target;
+      ++links;
+    }
   }
-  documented.erase("parameter");
-  std::set<std::string> options;
-  for (auto& o : render_options()) options.insert(o.name);
-  EXPECT_EQ(documented, options);
+  EXPECT_GE(links, 30u);
 }
 
 TEST(Options, OpenApiDocumentsEveryParameter) {
@@ -343,4 +364,56 @@ TEST(Options, OpenApiDocumentsEveryParameter) {
     for (showroom::ImageFormat f : showroom::kImageFormats) EXPECT_TRUE(content.contains(content_type(f))) << method << " " << content_type(f);
     EXPECT_TRUE(content.contains("application/json")) << method;
   }
+}
+
+// The route table: paths, {id} segments, built-in ids and the Allow header come from one place.
+TEST(Routes, MatchPathsIdsAndBuiltIns) {
+  auto page = match_route("/index.html");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->spec->id, Route::page);
+  EXPECT_EQ(page->path, "/index.html");  // the metrics label: the alias as asked
+  auto scene = match_route("/v1/scenes/abc123");
+  ASSERT_TRUE(scene);
+  EXPECT_EQ(scene->spec->id, Route::scene);
+  EXPECT_EQ(scene->id, "abc123");
+  EXPECT_EQ(scene->path, "/v1/scenes/{id}");
+  EXPECT_FALSE(scene->builtin);
+  ASSERT_TRUE(scene->method("DELETE"));
+  EXPECT_EQ(scene->method("DELETE")->access, Access::upload);
+  EXPECT_EQ(scene->allow(), "GET, DELETE, HEAD, OPTIONS");
+  auto builtin = match_route(std::string("/v1/scenes/") + kDefaultSceneId);
+  ASSERT_TRUE(builtin);
+  EXPECT_TRUE(builtin->builtin);
+  EXPECT_EQ(builtin->method("DELETE"), nullptr);  // the default scene cannot be deleted
+  EXPECT_EQ(builtin->allow(), "GET, HEAD, OPTIONS");
+  EXPECT_TRUE(match_route("/v1/environments/studio")->builtin);
+  EXPECT_EQ(match_route("/v1/render")->allow(), "GET, POST, HEAD, OPTIONS");
+  EXPECT_EQ(match_route("/v1/render")->method("HEAD"), match_route("/v1/render")->method("GET"));
+  EXPECT_EQ(match_route("/v1/render")->method("PUT"), nullptr);
+  EXPECT_EQ(match_route("/v1/stream")->allow(), "GET, OPTIONS");
+  EXPECT_TRUE(match_route("/v1/stream")->spec->token_at_upgrade);
+  for (const char* none : {"/v1/scenes/", "/v1/scenes/a/b", "/nope", "/v1/render/", "", "/V1/render"})
+    EXPECT_FALSE(match_route(none)) << none;
+}
+
+// The OpenAPI document has every route's every method, with the role the table gives it, and
+// no path the table lacks.
+TEST(Routes, OpenApiHasEveryRouteWithItsRole) {
+  auto doc = openapi_document(Limits{});
+  size_t methods = 0;
+  for (const RouteSpec& r : routes()) {
+    ASSERT_TRUE(doc["paths"].contains(r.path)) << r.path;
+    for (const RouteMethod& m : r.methods) {
+      std::string verb = m.verb;
+      for (char& c : verb) c = char(std::tolower((unsigned char)c));
+      auto& op = doc["paths"][r.path][verb];
+      ASSERT_TRUE(op.is_object()) << r.path << " " << verb;
+      EXPECT_EQ(op["x-role"], to_string(m.access)) << r.path << " " << verb;
+      EXPECT_EQ(op.contains("security") && op["security"].empty(), m.access == Access::open) << r.path << " " << verb;
+      ++methods;
+    }
+    EXPECT_EQ(doc["paths"][r.path].size(), r.methods.size()) << r.path;
+  }
+  EXPECT_EQ(doc["paths"].size(), routes().size());
+  EXPECT_GE(methods, 17u);
 }

@@ -3,7 +3,7 @@
 // after it (tone mapping, the HDR output) read the last copy. The picture does not change.
 // Rung `copy` adds one pass; `chain` adds `passes` of them (a long frame for the timers);
 // `copy-compute` is `copy` as a compute shader (none_copy.comp), to weigh the two kinds of pass
-// on a device (README, Benchmark).
+// on a device (docs/benchmarks.md).
 #include <array>
 
 #include "effects/effect.h"

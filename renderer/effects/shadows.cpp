@@ -71,7 +71,7 @@ class ShadowsEffect : public Effect {
                  {"pcf", "Poisson-disk PCF, 16 taps over 2.5 texels, 1024x1024 map",
                   {{"size", 1024}, {"taps", 16}, {"radius", 2.5}, {"mode", kCompare}}},
                  // 512: the moments' filtering hides the coarser texels; 1024 cost 24% more
-                 // with no lower error (README, the shadows ladder).
+                 // with no lower error (docs/effects.md, the shadows ladder).
                  {"vsm-soft", "post-filtered soft VSM (seed article): the mean occluder from one coarse mip of the moments, then 16 Poisson samples at the penumbra's mip, 512x512 map",
                   {{"size", 512}, {"taps", 16}, {"mode", kVsmSoft}}},
                  {"pcss", "percentage-closer soft shadows: a 16-tap blocker search, then 16-tap PCF over the penumbra, 1024x1024 map",

@@ -1,7 +1,7 @@
 // `specular`: the lobe of direct specular (every punctual light, in the lighting and forward
 // passes; the environment's specular is the ibl effect's). Off is GGX, as the rung `ggx`;
 // `blinn-phong` is the Porsche showcase's normalized Blinn-Phong (shaders/include/brdf.glsl's
-// dv_blinn_phong), meant as the cheaper lobe; on lavapipe it is not cheaper (README, Materials). It adds no pass: it picks the lobe through the frame constants, so its cost is
+// dv_blinn_phong), meant as the cheaper lobe; on lavapipe it is not cheaper (docs/materials.md). It adds no pass: it picks the lobe through the frame constants, so its cost is
 // the lighting pass's (EffectInfo::measured_passes) and the ladder measures it against `ggx`.
 #include "effects/effect.h"
 

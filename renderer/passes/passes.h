@@ -20,7 +20,7 @@ namespace showroom::passes {
 // Image formats of the deferred path.
 constexpr VkFormat kDepthFormat = VK_FORMAT_D32_SFLOAT;
 // Albedo in half floats: sRGB8 read 0.4969 for 0.5 (-0.6%: the steps of 8 bits), half floats
-// are within 0.05% of any albedo, at 4 bytes a pixel more (README, Outputs). a: occlusion.
+// are within 0.05% of any albedo, at 4 bytes a pixel more (docs/usage.md, outputs). a: occlusion.
 constexpr VkFormat kAlbedoFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkFormat kNormalFormat = VK_FORMAT_R16G16B16A16_SFLOAT;
 constexpr VkFormat kMaterialFormat = VK_FORMAT_R8G8B8A8_UNORM;
@@ -110,8 +110,8 @@ struct FrameSetup {
 
 struct GBufferTargets {
   ResourceId depth, albedo, normal, material, emission;
-  ResourceId coat = 0;   // only when FrameSetup::has_coat
-  ResourceId sheen = 0;  // only when FrameSetup::has_sheen
+  ResourceId coat;   // only when FrameSetup::has_coat
+  ResourceId sheen;  // only when FrameSetup::has_sheen
 };
 struct LightTargets {
   ResourceId diffuse, specular;
@@ -244,25 +244,25 @@ class GBufferPass {
 // What the shadows effect leaves for the lighting, at frame size: the shadowed light's
 // visibility, and its path through each pixel's object for the back light (FrameUniforms::shading.w).
 struct ShadowTargets {
-  ResourceId visibility = 0;
-  ResourceId thickness = 0;
+  ResourceId visibility;
+  ResourceId thickness;
 };
 
 class LightingPass {
  public:
   LightingPass(VkDevice device, const SharedLayouts& shared);
   // `ao`: ambient visibility (shaders/lighting.frag), `shadow`: the shadows effect's images,
-  // `ambient`: the environment's light (the ibl effect's diffuse and specular); 0 for none (the
+  // `ambient`: the environment's light (the ibl effect's diffuse and specular); none for none (the
   // white texel; without ambient, the hemisphere of the frame constants).
   // The clear coat (gb.coat) and the sheen (gb.sheen) when the G-buffer has them.
-  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = 0, ShadowTargets shadow = {},
-                   LightTargets ambient = {0, 0}) const;
+  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = {}, ShadowTargets shadow = {},
+                   LightTargets ambient = {}) const;
   // For a frame that never reads the light apart: the lighting and combine's sum in one pass
   // (shaders/lighting_combined.frag), into a new HDR image at the surface pixels, or with
   // `display` tone-mapped into the display image; the rest stays clear for
   // CombinePass::add_backdrop. `backdrop`: CombinePass::backdrop_source's image. On lavapipe
   // this saves the light targets' and the HDR image's writes and reads and a second read of
-  // the G-buffer (README, Benchmark).
+  // the G-buffer (docs/benchmarks.md).
   ResourceId add_combined(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao, ShadowTargets shadow,
                           LightTargets ambient, ResourceId backdrop, bool display) const;
   // The features (SR_FEATURE_*) a frame's lighting uses, from its constants and lights: its
@@ -309,7 +309,7 @@ class CombinePass {
 // stand-ins it does not read otherwise): imported into the graph, declared as a pass's reads,
 // bound when it records. The forward blend pass and the floor reflection's mirrored render.
 struct ForwardEnvironment {
-  ResourceId specular = 0, dfg = 0, light = 0;
+  ResourceId specular, dfg, light;
   static VkDescriptorSetLayout create_layout(VkDevice device);  // set 2's
   static ForwardEnvironment import(FrameGraph& g, const FrameSetup& f);
   void read(PassBuilder& b) const;

@@ -44,7 +44,7 @@ enum TextureSlot {
   slot_count
 };
 
-// SHOWROOM_materials_carpaint (README, docs/carpaint.schema.json): the Porsche showcase's paint,
+// SHOWROOM_materials_carpaint (docs/materials.md, docs/carpaint.schema.json): the Porsche showcase's paint,
 // a GGX base with metallic flakes under a clear coat, and a Fresnel-based second colour.
 struct CarPaint {
   bool enabled = false;
@@ -56,7 +56,7 @@ struct CarPaint {
   float flip_strength = 0.0f;    // 0: no second colour, 1: all of it at grazing
 };
 
-// SHOWROOM_materials_subsurface (README, docs/subsurface.schema.json) and
+// SHOWROOM_materials_subsurface (docs/sss.md, docs/subsurface.schema.json) and
 // KHR_materials_diffuse_transmission: how light scatters under a material's surface, after the
 // seed's "Deferred Subsurface Scattering using Compute Shaders" (Helix's ExtendedMaterialProfile):
 // a diffusion profile as a sum of Gaussians (Jimenez), and back-lit transmittance.
@@ -158,7 +158,7 @@ struct Light {
   float radius = 0.0f;
 };
 
-// SHOWROOM_glow (README, docs/glow.schema.json): a glow sprite at a node, the Porsche showcase's
+// SHOWROOM_glow (docs/glow.md, docs/glow.schema.json): a glow sprite at a node, the Porsche showcase's
 // small lights and flares: a camera-facing disc of `radiance` at its centre fading to nothing at
 // `size`, drawn over the geometry and faded by how much of its core (`radius`) is occluded.
 struct Glow {
@@ -169,7 +169,7 @@ struct Glow {
   uint32_t node = 0;
 };
 
-// SHOWROOM_reflection_probe (README, docs/reflection_probe.schema.json): a local reflection probe,
+// SHOWROOM_reflection_probe (docs/probes.md, docs/reflection_probe.schema.json): a local reflection probe,
 // an axis-aligned box in world space (the world bound of the node's box): the probes effect
 // captures a cube of the scene from its centre, and points inside it reflect that cube with the
 // reflection ray intersected with the box (parallax correction).
@@ -216,7 +216,7 @@ struct Scene {
   std::vector<Glow> glows;
   std::vector<ReflectionProbe> probes;
   std::vector<SubsurfaceProfile> subsurface_profiles;  // Material::subsurface_id - 1 indexes it
-  // SHOWROOM_planar_reflector nodes (README, docs/planar_reflector.schema.json): planar meshes,
+  // SHOWROOM_planar_reflector nodes (docs/floor-reflection.md, docs/planar_reflector.schema.json): planar meshes,
   // all in this plane (xyz its unit normal, w its offset: n.p = w on it), that the
   // floor_reflection effect mirrors the scene in. Either side reflects: the frame's eye picks it.
   std::optional<glm::vec4> reflector_plane;

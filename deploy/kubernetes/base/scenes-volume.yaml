@@ -1,4 +1,4 @@
-# The uploads every replica reads and writes (README "Stored scenes", --scene-dir): ReadWriteMany,
+# The uploads every replica reads and writes (docs/operations.md, "Stored scenes", --scene-dir): ReadWriteMany,
 # so pods on different nodes share it (NFS, CephFS, EFS, Filestore ...: set storageClassName).
 apiVersion: v1
 kind: PersistentVolumeClaim
