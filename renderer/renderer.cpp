@@ -433,7 +433,8 @@ nlohmann::json Renderer::effects_catalog() const {
     out.push_back({{"name", info.name}, {"help", info.help}, {"stage", stages[int(info.stage)]}, {"rungs", rungs},
                    {"quality", presets}, {"reference", info.reference}, {"measured_passes", info.measured_passes},
                    {"output", info.output ? nlohmann::json(to_string(*info.output)) : nlohmann::json(nullptr)},
-                   {"light_transport", info.light_transport}});
+                   {"light_transport", info.light_transport},
+                   {"blackboard", {{"reads", info.reads}, {"optional_reads", info.optional_reads}, {"writes", info.writes}}}});
   }
   return out;
 }

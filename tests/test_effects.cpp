@@ -4,7 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+#include <stdexcept>
 
+#include "options.h"
+#include "render_params.h"
 #include "renderer.h"
 #include "scene/default_scene.h"
 #include "validated_renderer.h"
@@ -133,4 +139,69 @@ TEST(Effects, FortyPassGraphReportsATimeForEveryPass) {
   EXPECT_EQ(copies, 40u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
   EXPECT_EQ(r.nonfinite_values(), 0u);
+}
+
+// Every effect says which blackboard keys it reads and writes, and the registry's order serves
+// each read: the catalog shows them, and the same declarations in another order are refused.
+TEST(Effects, BlackboardKeysAreDeclaredAndServedInOrder) {
+  nlohmann::json catalog = test::renderer().effects_catalog();
+  std::map<std::string, nlohmann::json> by_name;
+  for (auto& e : catalog) by_name[e["name"]] = e["blackboard"];
+  EXPECT_EQ(by_name.at("ao")["writes"], nlohmann::json({"ao", "ao.half"}));
+  EXPECT_EQ(by_name.at("sss")["reads"], nlohmann::json({"gbuffer.depth", "gbuffer.normal", "lighting.diffuse"}));
+  EXPECT_TRUE(by_name.at("ibl")["optional_reads"].size() >= 2);
+  using showroom::effects::EffectInfo;
+  using showroom::effects::Stage;
+  EffectInfo writer{"writer", "", Stage::before_lighting}, reader{"reader", "", Stage::before_lighting};
+  writer.writes = {"thing"};
+  reader.reads = {"thing", "gbuffer.normal"};
+  EXPECT_NO_THROW(showroom::effects::check_blackboard({&writer, &reader}));
+  try {
+    showroom::effects::check_blackboard({&reader, &writer});  // the reader first: nothing wrote it yet
+    ADD_FAILURE() << "a read before its writer was accepted";
+  } catch (const std::logic_error& e) {
+    EXPECT_NE(std::string(e.what()).find("reader reads thing"), std::string::npos) << e.what();
+  }
+  // A later stage sees an earlier stage's writes whatever the order; the render path's hdr comes
+  // only from Stage::post on.
+  EffectInfo post{"post", "", Stage::post};
+  post.reads = {"thing", "hdr"};
+  EXPECT_NO_THROW(showroom::effects::check_blackboard({&post, &writer}));
+  reader.reads = {"hdr"};
+  EXPECT_THROW(showroom::effects::check_blackboard({&reader}), std::logic_error);
+  writer.writes = {"probes.cube*"};
+  reader.reads = {"probes.cube3"};
+  EXPECT_NO_THROW(showroom::effects::check_blackboard({&writer, &reader}));
+}
+
+// Each effect's parameters are declared in its own renderer/effects/<effect>_params.h: every one
+// belongs to an effect of the registry, has a fallback in its range (or a computed one the docs
+// describe), and is a query parameter of the option table with the declaration's range.
+TEST(Effects, DeclaredParametersBelongToRegistryEffectsAndAreOptions) {
+  nlohmann::json catalog = test::renderer().effects_catalog();
+  std::set<std::string> effects, names;
+  for (auto& e : catalog) effects.insert(e["name"]);
+  size_t count = 0;
+  for (std::span<const showroom::EffectParam> params : showroom::all_effect_params())
+    for (const showroom::EffectParam& p : params) {
+      ++count;
+      EXPECT_TRUE(effects.count(p.effect)) << p.name;
+      EXPECT_TRUE(names.insert(p.name).second) << p.name << " declared twice";
+      EXPECT_LE(p.min, p.max) << p.name;
+      if (!std::isnan(p.fallback)) {
+        EXPECT_GE(p.fallback, p.min) << p.name;
+        EXPECT_LE(p.fallback, p.max) << p.name;
+      }
+      EXPECT_FALSE(std::string(p.default_text).empty()) << p.name;
+      const showroom::protocol::OptionSpec* o = showroom::protocol::find_option(p.name);
+      ASSERT_NE(o, nullptr) << p.name;
+      EXPECT_EQ(o->min, p.min) << p.name;
+      EXPECT_EQ(o->max, p.max) << p.name;
+      EXPECT_EQ(o->help, p.help) << p.name;
+      // A request's value reaches the effect's settings under the declared key.
+      const double v = std::clamp(2.0, p.min, p.max);  // 1 or 2: in every range declared
+      auto rp = showroom::protocol::RenderParams::from_query({{p.name, v == 1.0 ? "1" : "2"}}, showroom::protocol::Limits{});
+      EXPECT_EQ(rp.frame_settings().effects.at(p.effect).params.at(p.key), v) << p.name;
+    }
+  EXPECT_GE(count, 10u);
 }

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "core/effect_param.h"
 #include "core/settings.h"
 #include "frame_graph.h"
 #include "passes/passes.h"
@@ -55,6 +56,11 @@ struct EffectInfo {
   // measured against the path-traced truth by default (core/ladder.h's LadderTruth), and a frame
   // measured that way keeps it while effects that are not (bloom, glow, aa) are off.
   bool light_transport = false;
+  // Its blackboard keys (Effect::blackboard): what it reads, which the render path or an effect
+  // that runs before it must write (create_effects checks the order); what it reads only where
+  // present (the clear coat's image); what it writes or replaces (add_stage checks each frame).
+  // A key ending in '*' stands for every key with that prefix ("probes.cube*").
+  std::vector<std::string> reads, optional_reads, writes;
   const Rung* rung(const std::string& name) const;
   std::string rung_names() const;  // "ssao, hbao-4, hbao-8" for error details
 };
@@ -109,6 +115,11 @@ class Effect {
     info_.light_transport = true;
     return *this;
   }
+  // EffectInfo's blackboard keys, said where the effect is made (registry.cpp's make_<name>).
+  Effect& blackboard(std::vector<std::string> reads, std::vector<std::string> writes, std::vector<std::string> optional_reads = {}) {
+    info_.reads = std::move(reads), info_.writes = std::move(writes), info_.optional_reads = std::move(optional_reads);
+    return *this;
+  }
   virtual ~Effect() = default;
   const EffectInfo& info() const { return info_; }
   // Whether this frame calls for the effect: its scene content and settings (a requested
@@ -146,8 +157,16 @@ class Effect {
   EffectInfo info_;
 };
 
-// Every effect of the registry, made for this device (registry.cpp).
+// Every effect of the registry, made for this device (registry.cpp); their blackboard order is
+// checked (check_blackboard).
 std::vector<std::unique_ptr<Effect>> create_effects(const EffectDevice& device);
+
+// Throws std::logic_error naming the effect and the key when an effect, in the frame's order
+// (by stage, then registry order), reads a key that neither the render path nor an effect before
+// it writes. The render path writes the G-buffer's keys before the effects, lighting.diffuse and
+// lighting.specular before Stage::after_lighting, hdr before Stage::post, display before
+// Stage::display.
+void check_blackboard(const std::vector<const EffectInfo*>& effects);
 
 // What the render path did with an effect in one frame.
 struct EffectRun {
@@ -175,6 +194,9 @@ size_t opaque_draws_in_view(const passes::FrameSetup& f, const std::function<boo
 
 // A parameter the request gave an effect (ao_radius: "ao", "radius"), or `fallback`.
 double effect_param(const FrameSettings& settings, const std::string& effect, const std::string& name, double fallback);
+// The same for a declared parameter (core/effect_param.h): the request's value, else the
+// declaration's fallback, else (a computed default: kComputed) `computed`.
+double effect_param(const FrameSettings& settings, const EffectParam& param, double computed = kComputed);
 
 // The GPU ms of an effect's own passes (named "<effect>.<pass>") and its measured_passes among
 // `passes`; `ran`: any of them ran. `with_cpu`: its CPU stages' wall ms too.

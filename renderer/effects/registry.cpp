@@ -3,6 +3,8 @@
 #include "gpu_scene.h"
 
 #include <algorithm>
+#include <cmath>
+#include <stdexcept>
 
 #include "core/errors.h"
 
@@ -31,7 +33,50 @@ std::vector<std::unique_ptr<Effect>> create_effects(const EffectDevice& device) 
 #define MAKE(name) out.push_back(make_##name(device));
   SHOWROOM_EFFECTS(MAKE)
 #undef MAKE
+  std::vector<const EffectInfo*> infos;
+  for (auto& e : out) infos.push_back(&e->info());
+  check_blackboard(infos);
   return out;
+}
+
+namespace {
+bool key_matches(const std::string& declared, const std::string& key) {
+  if (!declared.empty() && declared.back() == '*') return key.compare(0, declared.size() - 1, declared, 0, declared.size() - 1) == 0;
+  return declared == key;
+}
+bool declared(const std::vector<std::string>& keys, const std::string& key) {
+  return std::any_of(keys.begin(), keys.end(), [&](const std::string& d) { return key_matches(d, key); });
+}
+// Every stage a rung of the effect may run at.
+std::vector<Stage> stages_of(const EffectInfo& info) {
+  std::vector<Stage> s{info.stage};
+  for (auto& r : info.rungs)
+    if (r.stage && std::find(s.begin(), s.end(), *r.stage) == s.end()) s.push_back(*r.stage);
+  return s;
+}
+}  // namespace
+
+void check_blackboard(const std::vector<const EffectInfo*>& effects) {
+  // What the render path writes before each stage (renderer.cpp); the G-buffer's coat and sheen
+  // only when it has them, so those are optional reads.
+  auto render_path = [](Stage s) {
+    std::vector<std::string> k{"gbuffer.depth", "gbuffer.albedo", "gbuffer.normal", "gbuffer.material", "gbuffer.emission"};
+    if (s >= Stage::after_lighting) k.insert(k.end(), {"lighting.diffuse", "lighting.specular"});
+    if (s >= Stage::post) k.push_back("hdr");
+    if (s >= Stage::display) k.push_back("display");
+    return k;
+  };
+  for (size_t i = 0; i < effects.size(); ++i)
+    for (Stage stage : stages_of(*effects[i]))
+      for (const std::string& key : effects[i]->reads) {
+        bool written = declared(render_path(stage), key);
+        for (size_t j = 0; j < effects.size() && !written; ++j)
+          for (Stage s : stages_of(*effects[j]))
+            if (s < stage || (s == stage && j < i)) written = written || declared(effects[j]->writes, key);
+        if (!written)
+          throw std::logic_error("effect " + effects[i]->name + " reads " + key +
+                                 ", which neither the render path nor an effect before it writes (registry.cpp's order)");
+      }
 }
 
 const Rung* EffectInfo::rung(const std::string& name) const {
@@ -135,6 +180,12 @@ double effect_param(const FrameSettings& settings, const std::string& effect, co
   return p == it->second.params.end() ? fallback : p->second;
 }
 
+double effect_param(const FrameSettings& settings, const EffectParam& param, double computed) {
+  double fallback = std::isnan(param.fallback) ? computed : param.fallback;
+  if (std::isnan(fallback)) throw std::logic_error(std::string("effect parameter ") + param.name + " has no value to fall back on");
+  return effect_param(settings, param.effect, param.key, fallback);
+}
+
 namespace {
 Stage rung_stage(const EffectInfo& info, const Rung* rung) { return rung && rung->stage ? *rung->stage : info.stage; }
 }  // namespace
@@ -163,7 +214,12 @@ void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage,
     } else {
       frame.note.clear();
       frame.facts.clear();
+      const Blackboard before = frame.board;
       e->add(frame, *rung);
+      // What it wrote it declared (EffectInfo::writes): the next effect's order check relies on it.
+      for (auto& [key, id] : frame.board)
+        if (auto it = before.find(key); (it == before.end() || it->second != id) && !declared(info.writes, key))
+          throw std::logic_error("effect " + info.name + " wrote blackboard key " + key + " without declaring it");
       run.facts = std::move(frame.facts);
       run.added = true;
       run.rung = rung->name;
