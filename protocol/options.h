@@ -1,5 +1,6 @@
 #pragma once
-// The request options, defined once. One table feeds the query parser (and the 400's list of
+// The request options, defined once (an effect's own parameters come from its declaration,
+// renderer/effects/<effect>_params.h). One table feeds the query parser (and the 400's list of
 // valid values), RenderParams::to_query, the CLI's flags and usage, the stream URL and stream
 // messages, the OpenAPI document (/v1/openapi.json) and docs/api.md (a test compares).
 #include <functional>

@@ -7,6 +7,7 @@
 #include <cstdlib>
 #include <sstream>
 
+#include "core/effect_param.h"
 #include "options.h"
 #include "problem.h"
 
@@ -342,31 +343,20 @@ std::vector<OptionSpec> make_options() {
          else p.budget_ms = parse_float("budget_ms", v, 0.001, 1e6);
        },
        [](const RenderParams& p) { return p.budget_ms ? std::optional<std::string>(number_text(float(*p.budget_ms))) : std::nullopt; }});
-  // An effect's parameters: a row each, mapped onto the effect's settings by name.
-  auto effect_param = [&](const char* name, const char* effect, const char* key, double lo, double hi, const char* def,
-                          const char* help) {
-    add({name, Kind::number, lo, hi, {}, def, help, true, true,
-         [=](RenderParams& p, const std::string& v, const Limits&) { p.effects[effect].params[key] = parse_float(name, v, lo, hi); },
-         [=](const RenderParams& p) -> std::optional<std::string> {
-           auto e = p.effects.find(effect);
-           if (e == p.effects.end() || !e->second.params.count(key)) return std::nullopt;
-           return number_text(float(e->second.params.at(key)));
-         }});
-  };
-  effect_param("ao_radius", "ao", "radius", 1e-6, 1e12, "0.1 x the scene's diagonal",
-               "ambient occlusion's reach, world units; geometry farther away occludes nothing");
-  effect_param("ao_strength", "ao", "strength", 0, 4, "1", "a multiplier of the occlusion (0: none)");
-  effect_param("ao_rays", "ao", "rays", 1, 4096, "256", "rays per pixel of ao:reference (Embree, on the CPU)");
-  effect_param("shadow_rays", "shadows", "rays", 1, 4096, "128", "rays per pixel of shadows:reference (Embree, on the CPU)");
-  effect_param("ibl_samples", "ibl", "samples", 2, 65536, "1024", "samples per pixel of ibl:reference (on the GPU)");
-  effect_param("bloom_strength", "bloom", "strength", 0, 1, "0.05", "how much of the bloom is mixed into the frame (1: only the bloom)");
-  effect_param("bounces", "pathtrace", "bounces", 0, 64, "8 (pathtrace:direct: 0)",
-               "the path tracer's bounces (quality=reference): 0 is direct light only, the rasterizer's light model");
-  effect_param("trace_samples", "pathtrace", "samples", 1, 65536, "64, fewer where they do not fit",
-               "paths per pixel of the path tracer; a request's pixels x samples x (bounces + 1) must stay within 2^27 (413)");
-  effect_param("clamp", "pathtrace", "clamp", 0, 1e9, "0 (none)",
-               "the path tracer clamps each indirect contribution's largest channel at this (biased, less noise); 0: no clamping");
-  effect_param("trace_seed", "pathtrace", "seed", 0, 16777216, "0", "the path tracer's random seed, 0 to 2^24 (exact in the float it is parsed to)");
+  // Every effect's parameters, as each effect declares them (renderer/effects/<effect>_params.h):
+  // a row each, mapped onto the effect's settings by key.
+  for (std::span<const EffectParam> params : all_effect_params())
+    for (const EffectParam& e : params) {
+      const std::string name = e.name, effect = e.effect, key = e.key;
+      const double lo = e.min, hi = e.max;
+      add({name, Kind::number, lo, hi, {}, e.default_text, e.help, true, true,
+           [=](RenderParams& p, const std::string& v, const Limits&) { p.effects[effect].params[key] = parse_float(name, v, lo, hi); },
+           [=](const RenderParams& p) -> std::optional<std::string> {
+             auto it = p.effects.find(effect);
+             if (it == p.effects.end() || !it->second.params.count(key)) return std::nullopt;
+             return number_text(float(it->second.params.at(key)));
+           }});
+    }
   add({"samples", Kind::choice, 0, 0, {"1", "4", "16", "64", "256"}, "1",
        "renders of the whole frame, jittered and filtered in linear HDR (anti-aliasing): the same as effects=aa:samples-N "
        "(1: aa:none, 256: aa:reference); Server-Timing sums the passes over them",

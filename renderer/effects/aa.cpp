@@ -174,6 +174,10 @@ class AaEffect : public Effect {
 
 }  // namespace
 
-std::unique_ptr<Effect> make_aa(const EffectDevice& device) { return std::make_unique<AaEffect>(device); }
+std::unique_ptr<Effect> make_aa(const EffectDevice& device) {
+  auto e = std::make_unique<AaEffect>(device);
+  e->blackboard({"hdr"}, {"hdr", "display"}, {"display"});  // display: the FXAA rung, at Stage::display
+  return e;
+}
 
 }  // namespace showroom::effects

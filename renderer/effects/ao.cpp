@@ -9,6 +9,7 @@
 #include <glm/glm.hpp>
 
 #include "core/errors.h"
+#include "effects/ao_params.h"
 #include "effects/effect.h"
 #include "effects/host_image.h"
 #include "reference/ao_reference.h"
@@ -29,7 +30,7 @@ constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 // The radius when the request gives none: this fraction of the scene bounds' diagonal.
 constexpr float kDefaultRadiusFraction = 0.1f;
-constexpr double kDefaultRays = 256;
+constexpr double kDefaultRays = declared(params::ao, "rays").fallback;
 // HBAO's bias angle (Helix: it hides the artefacts of per-pixel normals): 10 degrees.
 constexpr float kSinBias = 0.17364818f;
 
@@ -74,7 +75,7 @@ class AoEffect : public Effect {
     auto from = std::make_shared<const HostSamples>(host_samples(hf));
     reference::AoReferenceOptions o;
     o.radius = radius(hf.settings, hf.gpu.scene());
-    o.rays = uint32_t(param(hf.settings, "rays", float(rung.params.at("rays"))));
+    o.rays = uint32_t(param(hf.settings, "rays"));
     check_reference_rays("ao:reference", "ao_rays", o.rays, from->samples.size());
     return [this, from, o, rays = host_ray_scene(hf), w = hf.width, h = hf.height]() -> HostStaging {
       auto values = std::make_shared<const std::vector<float>>(reference::trace_ao(*rays, from->samples, o));
@@ -93,7 +94,7 @@ class AoEffect : public Effect {
     bool half = rung.params.count("half") && rung.params.at("half") > 0;
     uint32_t stride = half ? 2 : 1;
     uint32_t w = (g.width() + stride - 1) / stride, h = (g.height() + stride - 1) / stride;
-    AoPush push{{radius(frame.settings, frame.setup.gpu->scene()), param(frame.settings, "strength", 1.0f), kSinBias, float(stride)},
+    AoPush push{{radius(frame.settings, frame.setup.gpu->scene()), param(frame.settings, "strength"), kSinBias, float(stride)},
                 {int32_t(w), int32_t(h), int32_t(g.width()), int32_t(g.height())}};
     ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
     ImageInfo info;
@@ -157,8 +158,8 @@ class AoEffect : public Effect {
   }
 
  private:
-  static float param(const FrameSettings& settings, const char* name, float fallback) {
-    return float(effect_param(settings, "ao", name, fallback));
+  static float param(const FrameSettings& settings, const char* key, double computed = kComputed) {
+    return float(effect_param(settings, declared(params::ao, key), computed));
   }
   static float radius(const FrameSettings& settings, const scene::Scene& scene) {
     const scene::Bounds& b = scene.bounds;
@@ -176,7 +177,7 @@ class AoEffect : public Effect {
 
 std::unique_ptr<Effect> make_ao(const EffectDevice& device) {
   auto e = std::make_unique<AoEffect>(device);
-  e->light_transport();
+  e->light_transport().blackboard({"gbuffer.depth", "gbuffer.normal"}, {"ao", "ao.half"});
   return e;
 }
 

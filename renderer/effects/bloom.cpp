@@ -18,12 +18,13 @@
 #include <array>
 #include <cmath>
 
+#include "effects/bloom_params.h"
 #include "effects/effect.h"
 
 namespace showroom::effects {
 
 namespace {
-constexpr double kDefaultStrength = 0.05;
+constexpr double kDefaultStrength = declared(params::bloom, "strength").fallback;
 
 class BloomEffect : public Effect {
  public:
@@ -181,6 +182,10 @@ class BloomEffect : public Effect {
 };
 }  // namespace
 
-std::unique_ptr<Effect> make_bloom(const EffectDevice& device) { return std::make_unique<BloomEffect>(device); }
+std::unique_ptr<Effect> make_bloom(const EffectDevice& device) {
+  auto e = std::make_unique<BloomEffect>(device);
+  e->blackboard({"hdr"}, {"hdr"});
+  return e;
+}
 
 }  // namespace showroom::effects

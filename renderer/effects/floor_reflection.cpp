@@ -404,7 +404,8 @@ class FloorReflectionEffect : public Effect {
 
 std::unique_ptr<Effect> make_floor_reflection(const EffectDevice& device) {
   auto e = std::make_unique<FloorReflectionEffect>(device);
-  e->light_transport();
+  e->light_transport().blackboard({"hdr", "gbuffer.depth", "gbuffer.material", "gbuffer.normal", "gbuffer.albedo"}, {"hdr"},
+                                  {"ambient.specular"});
   return e;
 }
 

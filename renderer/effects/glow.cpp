@@ -168,6 +168,10 @@ class GlowEffect : public Effect {
 };
 }  // namespace
 
-std::unique_ptr<Effect> make_glow(const EffectDevice& device) { return std::make_unique<GlowEffect>(device); }
+std::unique_ptr<Effect> make_glow(const EffectDevice& device) {
+  auto e = std::make_unique<GlowEffect>(device);
+  e->blackboard({"gbuffer.depth", "hdr"}, {});  // adds into the HDR image in place
+  return e;
+}
 
 }  // namespace showroom::effects

@@ -9,6 +9,7 @@
 //   reference    per-pixel Monte Carlo of the full BRDF against the source image (ibl_samples).
 #include "core/errors.h"
 #include "effects/effect.h"
+#include "effects/ibl_params.h"
 #include "environment/gpu_environment.h"
 
 namespace showroom::effects {
@@ -22,7 +23,7 @@ struct IblPush {
 constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 constexpr VkDescriptorType kBuffer = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
-constexpr double kDefaultSamples = 1024;
+constexpr double kDefaultSamples = declared(params::ibl, "samples").fallback;
 constexpr double kMaxSamples = 65536;
 
 class IblEffect : public Effect {
@@ -64,7 +65,7 @@ class IblEffect : public Effect {
     FrameGraph& g = frame.graph;
     passes::FrameSetup& f = frame.setup;
     const environment::GpuEnvironment& env = *f.environment;
-    double samples = effect_param(frame.settings, "ibl", "samples", rung.params.count("samples") ? rung.params.at("samples") : 0);
+    double samples = rung.params.count("samples") ? effect_param(frame.settings, declared(params::ibl, "samples")) : 0;
     if (rung.params.count("samples") && (samples < 2 || samples > kMaxSamples))
       throw invalid_input("ibl_samples must be from 2 to " + std::to_string(int(kMaxSamples)));
     // One dispatch on the one render thread: at most 2^32 samples a frame (about a minute here;
@@ -145,7 +146,8 @@ class IblEffect : public Effect {
 
 std::unique_ptr<Effect> make_ibl(const EffectDevice& device) {
   auto e = std::make_unique<IblEffect>(device);
-  e->light_transport();
+  e->light_transport().blackboard({"gbuffer.depth", "gbuffer.albedo", "gbuffer.normal", "gbuffer.material", "gbuffer.emission"},
+                                  {"ambient.diffuse", "ambient.specular"}, {"gbuffer.coat", "gbuffer.sheen", "probes.boxes", "probes.cube*"});
   return e;
 }
 

@@ -69,6 +69,10 @@ class NoneEffect : public Effect {
 };
 }  // namespace
 
-std::unique_ptr<Effect> make_none(const EffectDevice& device) { return std::make_unique<NoneEffect>(device); }
+std::unique_ptr<Effect> make_none(const EffectDevice& device) {
+  auto e = std::make_unique<NoneEffect>(device);
+  e->blackboard({"hdr"}, {"hdr"});
+  return e;
+}
 
 }  // namespace showroom::effects

@@ -16,6 +16,7 @@
 #include "camera.h"
 #include "core/errors.h"
 #include "effects/effect.h"
+#include "effects/pathtrace_params.h"
 #include "effects/host_image.h"
 #include "environment/gpu_environment.h"
 #include "gpu_scene.h"
@@ -65,9 +66,9 @@ class PathTraceEffect : public Effect {
     const scene::Scene& sc = hf.gpu.scene();
     const FrameSettings& fs = hf.settings;
     pathtrace::PathTraceOptions opt;
-    opt.bounces = uint32_t(param(fs, "bounces", rung.params.at("bounces")));
-    opt.clamp = float(param(fs, "clamp", 0.0));
-    opt.seed = uint32_t(param(fs, "seed", 0.0));
+    opt.bounces = uint32_t(effect_param(fs, declared(params::pathtrace, "bounces"), rung.params.at("bounces")));
+    opt.clamp = float(effect_param(fs, declared(params::pathtrace, "clamp")));
+    opt.seed = uint32_t(effect_param(fs, declared(params::pathtrace, "seed")));
     uint64_t per_sample = uint64_t(hf.width) * hf.height * (opt.bounces + 1);
     // A ladder's truth may trace more (vertex_budget: no request option sets it), up to the same
     // 64 samples by default: past them the count of shadow rays, which the vertices do not count,
@@ -191,6 +192,10 @@ class PathTraceEffect : public Effect {
 };
 }  // namespace
 
-std::unique_ptr<Effect> make_pathtrace(const EffectDevice& device) { return std::make_unique<PathTraceEffect>(device); }
+std::unique_ptr<Effect> make_pathtrace(const EffectDevice& device) {
+  auto e = std::make_unique<PathTraceEffect>(device);
+  e->blackboard({}, {"hdr"});  // its frame replaces the rasterized one
+  return e;
+}
 
 }  // namespace showroom::effects

@@ -319,7 +319,7 @@ class ProbesEffect : public Effect {
 
 std::unique_ptr<Effect> make_probes(const EffectDevice& device) {
   auto e = std::make_unique<ProbesEffect>(device);
-  e->light_transport();
+  e->light_transport().blackboard({}, {"probes.boxes", "probes.cube*"});
   return e;
 }
 

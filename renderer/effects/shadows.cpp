@@ -19,6 +19,7 @@
 #include "camera.h"
 #include "effects/effect.h"
 #include "effects/host_image.h"
+#include "effects/shadows_params.h"
 #include "effects/shadow_fit.h"
 #include "gpu_scene.h"
 #include "reference/shadow_reference.h"
@@ -53,7 +54,7 @@ double param(const Rung& rung, const char* name, double fallback) {
   auto it = rung.params.find(name);
   return it == rung.params.end() ? fallback : it->second;
 }
-constexpr double kDefaultRays = 128;
+constexpr double kDefaultRays = declared(params::shadows, "rays").fallback;
 constexpr VkFormat kMomentsFormat = VK_FORMAT_R32G32_SFLOAT;  // the article's 32-bit moments
 constexpr uint32_t kSoftMips = 9;  // mips 0..8: the search area (at most 128 texels, mip 7) and one more
 
@@ -133,7 +134,7 @@ class ShadowsEffect : public Effect {
     o.radius = light.radius;
     o.axis = glm::normalize(light.direction);
     o.cos_outer = std::cos(light.outer_cone);
-    o.rays = uint32_t(effect_param(hf.settings, "shadows", "rays", rung.params.at("rays")));
+    o.rays = uint32_t(effect_param(hf.settings, declared(params::shadows, "rays")));
     o.bounds_min = hf.gpu.scene().bounds.min;
     o.bounds_max = hf.gpu.scene().bounds.max;
     check_reference_rays("shadows:reference", "shadow_rays", o.rays, from->samples.size());
@@ -337,7 +338,7 @@ class ShadowsEffect : public Effect {
 
 std::unique_ptr<Effect> make_shadows(const EffectDevice& device) {
   auto e = std::make_unique<ShadowsEffect>(device);
-  e->light_transport();
+  e->light_transport().blackboard({"gbuffer.depth", "gbuffer.normal"}, {"shadow", "shadow.thickness"});
   return e;
 }
 

@@ -117,7 +117,7 @@ class SssEffect : public Effect {
 
 std::unique_ptr<Effect> make_sss(const EffectDevice& device) {
   auto e = std::make_unique<SssEffect>(device);
-  e->light_transport();
+  e->light_transport().blackboard({"gbuffer.depth", "gbuffer.normal", "lighting.diffuse"}, {"lighting.diffuse"});
   return e;
 }
 
