@@ -181,7 +181,7 @@ StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const
   if (m.is_discarded()) {
     std::string why = "not JSON";
     try {
-      (void)json::parse(text);
+      [[maybe_unused]] json again = json::parse(text);  // parsed again only for the error's text
     } catch (const json::exception& e) {
       why += std::string(": ") + e.what();
     }

@@ -331,7 +331,9 @@ TEST(Docs, ReadmeIsShortAndEveryLinkResolves) {
   for (const fs::path& page : pages) {
     std::ifstream in(page);
     std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-    if (page == fs::path(README_PATH)) EXPECT_LE(std::count(text.begin(), text.end(), '\n'), 150) << page;
+    if (page == fs::path(README_PATH)) {
+      EXPECT_LE(std::count(text.begin(), text.end(), '\n'), 150) << page;
+    }
     for (size_t at = text.find("]("); at != std::string::npos; at = text.find("](", at + 2)) {
       size_t end = text.find(')', at);
       if (end == std::string::npos) break;

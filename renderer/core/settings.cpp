@@ -4,9 +4,9 @@
 namespace showroom {
 
 const char* to_string(Output o) {
-  static const char* names[kOutputCount] = {"color",     "depth",    "position", "normal",  "albedo",      "emission",
-                                            "roughness", "metallic", "diffuse",  "specular", "material_id", "node_id", "ao",
-                                            "shadow"};
+#define SHOWROOM_OUTPUT_NAME(name) #name,
+  static const char* names[kOutputCount] = {SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_NAME)};
+#undef SHOWROOM_OUTPUT_NAME
   return names[int(o)];
 }
 

@@ -12,8 +12,16 @@
 namespace showroom {
 
 // Everything but colour is float data; several outputs of one frame share its graph.
-enum class Output { color, depth, position, normal, albedo, emission, roughness, metallic, diffuse, specular, material_id, node_id, ao, shadow };
-constexpr int kOutputCount = 14;
+// The list, once: the enum, its count and the names (to_string) come from it.
+#define SHOWROOM_OUTPUTS(X) \
+  X(color) X(depth) X(position) X(normal) X(albedo) X(emission) X(roughness) X(metallic) X(diffuse) X(specular) \
+  X(material_id) X(node_id) X(ao) X(shadow)
+#define SHOWROOM_OUTPUT_ENUM(name) name,
+enum class Output { SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_ENUM) };
+#undef SHOWROOM_OUTPUT_ENUM
+#define SHOWROOM_OUTPUT_ONE(name) +1
+constexpr int kOutputCount = 0 SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_ONE);
+#undef SHOWROOM_OUTPUT_ONE
 const char* to_string(Output o);
 // Channel names of an output, in order (EXR convention): R,G,B,A; Z; N.X..; P.X..;
 // <name>.R/G/B; <name>.X for scalars.

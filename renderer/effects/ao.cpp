@@ -71,7 +71,7 @@ class AoEffect : public Effect {
   std::string host_pass() const override { return "ao.reference"; }
 
   // The reference: Embree rays from the G-buffer, with the radius and falloff of the other rungs.
-  HostTrace host(const HostFrame& hf, const Rung& rung) const override {
+  HostTrace host(const HostFrame& hf, const Rung&) const override {
     auto from = std::make_shared<const HostSamples>(host_samples(hf));
     reference::AoReferenceOptions o;
     o.radius = radius(hf.settings, hf.gpu.scene());

@@ -120,7 +120,7 @@ class ShadowsEffect : public Effect {
   std::string host_pass() const override { return "shadows.reference"; }
 
   // The reference: Embree rays from the G-buffer over the shadowed light's disk.
-  HostTrace host(const HostFrame& hf, const Rung& rung) const override {
+  HostTrace host(const HostFrame& hf, const Rung&) const override {
     std::vector<scene::Light> lights = frame_lights(hf.gpu.scene(), hf.settings);
     int key = shadowed_light(lights);
     if (key < 0) return {};  // nothing staged: the upload pass leaves everything lit
