@@ -41,10 +41,8 @@ std::string api_reference_markdown() {
     std::string path = std::string("`") + r.path + "`";
     for (const char* a : r.aliases) path += std::string(", `") + a + "`";
     for (const RouteMethod& m : r.methods) {
-      std::string verb = m.verb;
-      std::string lower = verb;
-      for (char& c : lower) c = char(c - 'A' + 'a');
-      std::string what = doc["paths"][r.path][lower].value("summary", "");
+      const std::string verb = m.verb;
+      std::string what = doc["paths"][r.path][m.operation_key()].value("summary", "");
       if (!m.on_builtin && !r.builtin_ids.empty()) {
         what += " (not ";
         for (size_t i = 0; i < r.builtin_ids.size(); ++i) what += std::string(i ? ", " : "") + "`" + r.builtin_ids[i] + "`";

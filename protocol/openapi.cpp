@@ -5,7 +5,6 @@
 #include "render_params.h"
 #include "routes.h"
 
-#include <cctype>
 #include <stdexcept>
 
 namespace showroom::protocol {
@@ -165,8 +164,7 @@ nlohmann::json openapi_document(const Limits& limits) {
   for (const RouteSpec& r : routes()) {
     if (!operations.contains(r.path)) throw std::logic_error(std::string("OpenAPI: no operations for route ") + r.path);
     for (const RouteMethod& m : r.methods) {
-      std::string verb = m.verb;
-      for (char& c : verb) c = char(std::tolower((unsigned char)c));
+      const std::string verb = m.operation_key();
       json op = operations[r.path].value(verb, json());
       if (op.is_null()) throw std::logic_error("OpenAPI: no " + verb + " operation for route " + r.path);
       op["x-role"] = to_string(m.access);

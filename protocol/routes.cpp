@@ -55,6 +55,12 @@ std::optional<RouteMatch> match_route(std::string_view path) {
   return std::nullopt;
 }
 
+std::string RouteMethod::operation_key() const {
+  std::string key = verb;
+  for (char& c : key) c = char(c - 'A' + 'a');  // the verbs are upper-case ASCII
+  return key;
+}
+
 const RouteMethod* RouteMatch::method(std::string_view verb) const {
   if (verb == "HEAD") verb = "GET";
   for (const RouteMethod& m : spec->methods)

@@ -22,6 +22,7 @@ struct RouteMethod {
   const char* verb;  // "GET" (HEAD is answered with it), "POST" or "DELETE"
   Access access;
   bool on_builtin = true;  // false: refused on the route's built-in ids (the default scene cannot be deleted)
+  std::string operation_key() const;  // its key in an OpenAPI path item: "get"
 };
 
 struct RouteSpec {

@@ -179,11 +179,12 @@ class Session : public std::enable_shared_from_this<Session> {
   void on_request() {
     Request req = parser_->release();
     unsigned version = req.version();
+    std::optional<protocol::RouteMatch> match;
     {  // what the metrics and the request's log line say of it
       std::string target(req.target());
       std::string path = target.substr(0, target.find('?'));
       // A fixed label from the route table: a client must not be able to mint labels.
-      auto match = protocol::match_route(path);
+      match = protocol::match_route(path);
       request_route_ = match ? match->path : "other";
       // A verb Beast does not know is "other": a client must not be able to mint labels.
       request_method_ = req.method() == http::verb::unknown ? "other" : std::string(http::to_string(req.method()));
@@ -202,7 +203,7 @@ class Session : public std::enable_shared_from_this<Session> {
     head_ = req.method() == http::verb::head;
     keep_ = req.keep_alive() && !server_.draining;
     try {
-      route(req);
+      route(req, match);
     } catch (const Problem& p) {
       answer_problem(p, version);
     } catch (const std::exception& e) {
@@ -245,7 +246,7 @@ class Session : public std::enable_shared_from_this<Session> {
     // A path or method the table lacks needs a render token: a stranger learns nothing, not even a 404.
     who_ = Principal{};
     auto match = protocol::match_route(path);
-    const protocol::RouteMethod* method = match ? match->method(std::string(http::to_string(m))) : nullptr;
+    const protocol::RouteMethod* method = match ? match->method(http::to_string(m)) : nullptr;
     bool at_upgrade = match && match->spec->token_at_upgrade;
     if (auto role = role_for(method ? method->access : protocol::Access::render); role && !at_upgrade) who_ = require(req, *role);
     if (auto length = req.payload_size(); length && *length > 0) {
@@ -300,11 +301,11 @@ class Session : public std::enable_shared_from_this<Session> {
     return *who;
   }
 
-  void route(Request& req) {
+  // `match`: the request's path in the route table (on_request matched it for the metrics label).
+  void route(Request& req, const std::optional<protocol::RouteMatch>& match) {
     std::string target(req.target());
     std::string path = target.substr(0, target.find('?'));
     std::string query = target.find('?') == std::string::npos ? "" : target.substr(target.find('?') + 1);
-    auto match = protocol::match_route(path);
     if (!match)
       throw Problem(404, "not-found", "Not found",
                     "no resource at " + protocol::quote(path) +
@@ -312,7 +313,7 @@ class Session : public std::enable_shared_from_this<Session> {
     std::string allow = match->allow();
     http::verb m = req.method() == http::verb::head ? http::verb::get : req.method();
     if (m == http::verb::options) return options(req, allow);
-    if (!match->method(std::string(http::to_string(m)))) throw MethodNotAllowed(allow);
+    if (!match->method(http::to_string(m))) throw MethodNotAllowed(allow);
     // A browser on another site may not change anything here (a form posts without a preflight).
     auto origin = req[http::field::origin];
     if (m != http::verb::get && !origin.empty() && origin_.empty())

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <bit>
-#include <cctype>
 #include <cmath>
 
 #include <filesystem>
@@ -406,8 +405,7 @@ TEST(Routes, OpenApiHasEveryRouteWithItsRole) {
   for (const RouteSpec& r : routes()) {
     ASSERT_TRUE(doc["paths"].contains(r.path)) << r.path;
     for (const RouteMethod& m : r.methods) {
-      std::string verb = m.verb;
-      for (char& c : verb) c = char(std::tolower((unsigned char)c));
+      const std::string verb = m.operation_key();
       auto& op = doc["paths"][r.path][verb];
       ASSERT_TRUE(op.is_object()) << r.path << " " << verb;
       EXPECT_EQ(op["x-role"], to_string(m.access)) << r.path << " " << verb;
