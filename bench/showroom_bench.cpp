@@ -361,7 +361,7 @@ int main(int argc, char** argv) {
       {"all 13 outputs (exr)", protocol::ImageFormat::exr,
        {Output::color, Output::depth, Output::position, Output::normal, Output::albedo, Output::emission,
         Output::roughness, Output::metallic, Output::diffuse, Output::specular, Output::material_id, Output::node_id,
-        Output::ao}},
+        output_named("ao")}},
   };
   RenderResult last;
   for (auto& c : cases) {

@@ -212,7 +212,7 @@ std::string join(const std::vector<std::string>& v, const char* sep = ", ") {
 
 std::vector<std::string> output_names() {
   std::vector<std::string> n;
-  for (int i = 0; i < kOutputCount; ++i) n.push_back(to_string(Output(i)));
+  for (int i = 0; i < output_count(); ++i) n.push_back(to_string(Output(i)));
   return n;
 }
 
@@ -247,14 +247,12 @@ std::vector<OptionSpec> make_options() {
          std::stringstream ss(v);
          std::string name;
          while (std::getline(ss, name, ',')) {
-           int found = -1;
-           for (int i = 0; i < kOutputCount; ++i)
-             if (name == to_string(Output(i))) found = i;
-           if (found < 0)
+           std::optional<Output> found = find_output(name);
+           if (!found)
              throw bad_request("parameter 'output' names unknown output " + quote(name) + "; known: " + join(output_names()));
-           if (std::find(p.outputs.begin(), p.outputs.end(), Output(found)) != p.outputs.end())
+           if (std::find(p.outputs.begin(), p.outputs.end(), *found) != p.outputs.end())
              throw bad_request("parameter 'output' names " + quote(name) + " twice");
-           p.outputs.push_back(Output(found));
+           p.outputs.push_back(*found);
          }
          if (p.outputs.empty() || v.back() == ',')
            throw bad_request("parameter 'output' must be a comma list of outputs, like color,depth");
@@ -349,8 +347,11 @@ std::vector<OptionSpec> make_options() {
     for (const EffectParam& e : params) {
       const std::string name = e.name, effect = e.effect, key = e.key;
       const double lo = e.min, hi = e.max;
-      add({name, Kind::number, lo, hi, {}, e.default_text, e.help, true, true,
-           [=](RenderParams& p, const std::string& v, const Limits&) { p.effects[effect].params[key] = parse_float(name, v, lo, hi); },
+      const bool integer = e.integer;
+      add({name, integer ? Kind::integer : Kind::number, lo, hi, {}, e.default_text, e.help, true, true,
+           [=](RenderParams& p, const std::string& v, const Limits&) {
+             p.effects[effect].params[key] = integer ? double(parse_int(name, v, long(lo), long(hi))) : parse_float(name, v, lo, hi);
+           },
            [=](const RenderParams& p) -> std::optional<std::string> {
              auto it = p.effects.find(effect);
              if (it == p.effects.end() || !it->second.params.count(key)) return std::nullopt;

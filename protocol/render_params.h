@@ -15,7 +15,7 @@ namespace showroom::protocol {
 // float data and comes as EXR; several outputs come as one multi-layer EXR.
 using showroom::channel_names;
 using showroom::ImageFormat;
-using showroom::kOutputCount;
+using showroom::output_count;
 using showroom::EffectSettings;
 using showroom::Output;
 using showroom::Quality;

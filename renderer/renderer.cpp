@@ -14,6 +14,7 @@
 #include <glm/gtc/packing.hpp>
 
 #include "camera.h"
+#include "core/effect_param.h"
 #include "core/memory_budget.h"
 #include "device_resources.h"
 #include "graph_pool.h"
@@ -175,28 +176,12 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   if (f.stage.drawn()) stage_->add(g, f, gb);
   effects::Blackboard board{{"gbuffer.depth", gb.depth},   {"gbuffer.albedo", gb.albedo},     {"gbuffer.normal", gb.normal},
                             {"gbuffer.material", gb.material}, {"gbuffer.emission", gb.emission}};
-  if (gb.coat.valid()) {
-    board["gbuffer.coat"] = gb.coat;
-    f.constants.ambient_ground.w = 1.0f;  // lighting.frag and ibl.comp: the G-buffer has a clear coat
-  }
-  if (gb.sheen.valid()) {
-    board["gbuffer.sheen"] = gb.sheen;
-    f.constants.shading.y = 1;  // lighting.frag and ibl.comp: the G-buffer has a sheen
-  }
+  if (gb.coat.valid()) board["gbuffer.coat"] = gb.coat;
+  if (gb.sheen.valid()) board["gbuffer.sheen"] = gb.sheen;
+  for (auto& [key, id] : board) f.constants.inputs.x |= int32_t(passes::lighting_input_bit(key));  // the effects' are set as they write
   effects::EffectFrame frame{g, f, params, board};
   effects::add_stage(effects_, effects::Stage::before_lighting, frame, *report);
-  // Ambient visibility, when an effect left one: at half size packed with view z, which the
-  // lighting upsamples itself (shaders/lighting.frag), or at frame size.
-  auto ao = board.count("ao.half") ? board.find("ao.half") : board.find("ao");
-  // The shadowed light's visibility (FrameSetup::shadowed_light), and its path through the
-  // pixel's object where the back light needs one.
-  auto shadow = board.find("shadow"), thickness = board.find("shadow.thickness");
-  // The environment's light before occlusion, when an effect left it.
-  auto ambient_d = board.find("ambient.diffuse"), ambient_s = board.find("ambient.specular");
-  auto or_none = [&](effects::Blackboard::const_iterator it) { return it == board.end() ? kNoResource : it->second; };
-  passes::LightTargets ambient{or_none(ambient_d), or_none(ambient_s)};
-  ResourceId ao_id = or_none(ao);
-  passes::ShadowTargets shadows{or_none(shadow), or_none(thickness)};
+  // The lighting takes its inputs from the board by name (passes/lighting.cpp's table).
   // The diffuse and specular light are kept apart only for a frame that reads them apart (their
   // AOVs, an effect on the light); else the lighting writes the HDR image itself and combine
   // draws only the backdrop.
@@ -206,7 +191,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   passes::LightTargets light;
   ResourceId hdr, color;
   if (light_apart) {
-    light = lighting_->add(g, f, gb, ao_id, shadows, ambient);
+    light = lighting_->add(g, f, board);
     board["lighting.diffuse"] = light.diffuse;
     board["lighting.specular"] = light.specular;
     effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);
@@ -217,7 +202,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
     // post effect), the same pass tone-maps it: the lighting writes the display image.
     bool display = params.color == ColorEncoding::display && f.blend_draws.empty() &&
                    !effects::stage_called_for(effects_, effects::Stage::post, frame);
-    ResourceId target = lighting_->add_combined(g, f, gb, ao_id, shadows, ambient, combine_->backdrop_source(g, f), display);
+    ResourceId target = lighting_->add_combined(g, f, board, combine_->backdrop_source(g, f), display);
     combine_->add_backdrop(g, f, gb, target, display);
     (display ? color : hdr) = target;
     effects::add_stage(effects_, effects::Stage::after_lighting, frame, *report);  // reports why each is off
@@ -257,8 +242,12 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
       case Output::specular: r = light.specular; break;
       case Output::material_id:
       case Output::node_id: r = ids; break;
-      case Output::ao: r = board.count("ao") ? board.at("ao") : constant_->add(g, f, "ao.unoccluded", 1.0f); break;
-      case Output::shadow: r = board.count("shadow") ? board.at("shadow") : constant_->add(g, f, "shadow.lit", 1.0f); break;
+      default: {  // an effect's (core/effect_param.h's EffectOutput): its image, or what the frame has without it
+        const EffectOutput* e = effect_output(o);
+        if (!e) throw std::logic_error("an output with neither a render path nor an effect");
+        auto it = board.find(e->key);
+        r = it != board.end() ? it->second : constant_->add(g, f, e->fallback_pass, float(e->fallback), e->channels);
+      }
     }
     g.add_output(r);
     sources.push_back(r);
@@ -788,25 +777,6 @@ RenderResult Renderer::render_sample(const GpuScene& gpu, const FrameSettings& p
   return r;
 }
 
-namespace {
-// The outputs a frame of several samples averages: the mean of its samples in the pixel (a box,
-// not the colour's Blackman-Harris), normals renormalized. The others are the pixel centre's:
-// depth, position and ids, because the mean of two depths or two ids is neither.
-bool averaged(Output o) {
-  switch (o) {
-    case Output::albedo:
-    case Output::emission:
-    case Output::roughness:
-    case Output::metallic:
-    case Output::diffuse:
-    case Output::specular:
-    case Output::ao:
-    case Output::shadow:
-    case Output::normal: return true;
-    default: return false;
-  }
-}
-}  // namespace
 
 std::optional<RenderResult> Renderer::add_sample(const GpuScene& gpu, Refinement& acc, uint32_t count,
                                                  const effects::Effect& sampler) {

@@ -83,10 +83,11 @@ void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const Fr
   u.background_top = glm::vec4(top, 1.0f);
   // w: the backdrop's environment intensity (env_intensity: the studio's quarter is for light).
   u.background_bottom = glm::vec4(bottom, env ? es.intensity : 0.0f);
-  // z, w: the stage's roughness and albedo (stage.frag): a reflective floor is a darker, polished
-  // one (a showroom's), of the request's roughness, so that what it mirrors shows.
+  // The stage's roughness and albedo (stage.frag): a reflective floor is a darker, polished one
+  // (a showroom's), of the request's roughness, so that what it mirrors shows.
   const bool reflective = stage.kind == StageKind::reflective_floor;
-  u.tonemap = glm::vec4(settings.exposure, 0, reflective ? settings.floor_roughness : 0.85f, reflective ? 0.3f : 0.8f);
+  u.tonemap = glm::vec4(settings.exposure, 0, 0, 0);
+  u.stage_surface = glm::vec4(reflective ? settings.floor_roughness : 0.85f, reflective ? 0.3f : 0.8f, 0, 0);
   int op = settings.tonemap == Tonemap::aces ? SR_TONEMAP_ACES
            : settings.tonemap == Tonemap::pbr_neutral ? SR_TONEMAP_PBR_NEUTRAL : SR_TONEMAP_LINEAR;
   // counts.w: the stage (SR_STAGE_*), plus SR_STAGE_ALPHA when the image keeps an alpha channel

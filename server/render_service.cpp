@@ -244,8 +244,7 @@ uint64_t check_ladder(const nlohmann::json& catalog, const protocol::RenderParam
       throw protocol::bad_request("effect " + protocol::quote(effect) +
                                   " has no output and reference rung of its own to measure with truth=model; measure it with truth=path");
     output.reset();
-    for (int o = 0; o < kOutputCount; ++o)
-      if ((*entry)["output"] == to_string(Output(o))) output = Output(o);
+    output = find_output((*entry)["output"].get<std::string>());
     if (!output) throw protocol::Problem(500, "internal", "Internal error", "the effect's output is not an output");
   }
   uint64_t bytes = estimate_ladder_bytes(params.frame_settings(), *output, rungs);

@@ -25,7 +25,7 @@ void main() {
     o_color = vec4(min(c.rgb, vec3(SR_HDR_MAX)), c.a);
     return;
   }
-  // The HDR image is premultiplied: colour and alpha are mixed alike. frame.tonemap.y: bloom_strength.
-  vec4 c = mix(finite_premultiplied(texelFetch(level, ivec2(gl_FragCoord.xy), 0)), up, clamp(frame.tonemap.y, 0.0, 1.0));
+  // The HDR image is premultiplied: colour and alpha are mixed alike. frame.bloom.x: its strength.
+  vec4 c = mix(finite_premultiplied(texelFetch(level, ivec2(gl_FragCoord.xy), 0)), up, clamp(frame.bloom.x, 0.0, 1.0));
   o_color = vec4(min(c.rgb, vec3(SR_HDR_MAX)), clamp(c.a, 0.0, 1.0));
 }

@@ -19,7 +19,7 @@ layout(set = 1, binding = 0) uniform sampler2D hdr;
 layout(set = 1, binding = 1) uniform sampler2D depth;       // the G-buffer's
 layout(set = 1, binding = 2) uniform sampler2D gmaterial;   // material.w below 0.75: the stage; SR_GBUFFER_REFLECTOR: a reflector
 layout(set = 1, binding = 3) uniform sampler2D reflection;  // premultiplied colour and coverage; RAW: the render itself
-layout(set = 1, binding = 4) uniform sampler2D ambient_specular;  // the ibl effect's, when frame.ambient_sky.w is 1
+layout(set = 1, binding = 4) uniform sampler2D ambient_specular;  // the ibl effect's, where SR_INPUT_AMBIENT_MAPS is set
 layout(set = 1, binding = 5) uniform sampler2D gnormal;
 layout(set = 1, binding = 6) uniform sampler2D galbedo;
 layout(constant_id = 0) const int RAW = 0;                  // 1: the mirror rung, alpha a sigma (below 0: nothing)
@@ -90,7 +90,7 @@ void main() {
   }
   // The environment's specular on the floor, as the lighting added it (before occlusion).
   vec3 env_specular;
-  if (frame.ambient_sky.w > 0.5) {
+  if ((frame.inputs.x & SR_INPUT_AMBIENT_MAPS) != 0) {
     env_specular = texelFetch(ambient_specular, p, 0).rgb;
   } else {
     s.occlusion = 1.0;

@@ -26,8 +26,8 @@ layout(set = 1, binding = 6) uniform samplerCube env_map1;
 layout(set = 1, binding = 7) uniform samplerCube env_map2;
 layout(set = 1, binding = 8) uniform sampler2D env_source;
 layout(set = 1, binding = 9) uniform sampler2D dfg;
-layout(set = 1, binding = 10) uniform sampler2D g_coat;   // when frame.ambient_ground.w is 1
-layout(set = 1, binding = 11) uniform sampler2D g_sheen;  // when frame.shading.y is 1
+layout(set = 1, binding = 10) uniform sampler2D g_coat;   // where SR_INPUT_COAT is set
+layout(set = 1, binding = 11) uniform sampler2D g_sheen;  // where SR_INPUT_SHEEN is set
 layout(set = 1, binding = 12, std430) readonly buffer EnvBlock { EnvironmentLight env_light; };
 layout(set = 1, binding = 13, rgba16f) uniform writeonly image2D o_diffuse;
 layout(set = 1, binding = 14, rgba16f) uniform writeonly image2D o_specular;

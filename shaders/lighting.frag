@@ -14,14 +14,14 @@ layout(location = 1) out vec4 o_specular;
 
 void main() {
   ivec2 px = ivec2(gl_FragCoord.xy);
-  float depth = texelFetch(g_depth, px, 0).r;
+  float depth = texelFetch(gbuffer_depth, px, 0).r;
   if (sr_pixels != SR_PIXELS_GEOMETRY && depth <= 0.0) {  // reversed-Z: 0 is the far plane, nothing was drawn here
     o_diffuse = vec4(0.0);
     o_specular = vec4(0.0);
     return;
   }
   vec3 diffuse, specular;
-  light_pixel(px, depth, texelFetch(g_albedo, px, 0), texelFetch(g_material, px, 0), diffuse, specular);
+  light_pixel(px, depth, texelFetch(gbuffer_albedo, px, 0), texelFetch(gbuffer_material, px, 0), diffuse, specular);
   o_diffuse = vec4(diffuse, 1.0);
   o_specular = vec4(specular, 1.0);
 }

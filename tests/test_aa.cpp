@@ -285,7 +285,7 @@ TEST(AntiAliasing, HostReferencesReachEverySample) {
   FrameSettings f;
   f.width = 48;
   f.height = 36;
-  f.outputs = {Output::ao};
+  f.outputs = {output_named("ao")};
   f.color = ColorEncoding::linear_hdr;
   f.format = ImageFormat::exr;
   f.effects["ao"].rung = "reference";
@@ -294,7 +294,7 @@ TEST(AntiAliasing, HostReferencesReachEverySample) {
   RenderResult res = r.render(*gpu, f);
   EXPECT_EQ(res.samples, 4u);
   float lo = 1.0f;
-  for (float a : res.layer(Output::ao)->data) lo = std::min(lo, a);
+  for (float a : res.layer(output_named("ao"))->data) lo = std::min(lo, a);
   EXPECT_LT(lo, 0.8f);  // the traced contacts are dark, as without samples
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }

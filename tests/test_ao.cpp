@@ -18,7 +18,7 @@ FrameSettings ao_frame(uint32_t w, uint32_t h, const std::string& rung = "") {
   FrameSettings f;
   f.width = w;
   f.height = h;
-  f.outputs = {Output::ao};
+  f.outputs = {output_named("ao")};
   f.color = ColorEncoding::linear_hdr;
   f.format = ImageFormat::exr;
   if (!rung.empty()) f.effects["ao"].rung = rung;
@@ -30,7 +30,7 @@ std::vector<std::string> names(const RenderResult& r) {
   return n;
 }
 bool has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
-const std::vector<float>& ao_of(const RenderResult& r) { return r.layer(Output::ao)->data; }
+const std::vector<float>& ao_of(const RenderResult& r) { return r.layer(output_named("ao"))->data; }
 
 // Every value finite and in [0, 1]; answers the smallest.
 float check_visibility(const std::vector<float>& ao) {
@@ -58,7 +58,7 @@ TEST(Ao, EveryRungDarkensContactsAndLeavesTheBackgroundUnoccluded) {
   for (std::string rung : {"ssao", "hbao-2x4-half", "hbao-2x8-half", "hbao-4x8-half", "hbao-4", "hbao-8"}) {
     SCOPED_TRACE(rung);
     RenderResult res = r.render(default_gpu(), ao_frame(128, 96, rung));
-    ASSERT_NE(res.layer(Output::ao), nullptr);
+    ASSERT_NE(res.layer(output_named("ao")), nullptr);
     const auto& ao = ao_of(res);
     ASSERT_EQ(ao.size(), 128u * 96u);
     float lo = check_visibility(ao);
@@ -88,7 +88,7 @@ TEST(Ao, GrazingFloorDoesNotOccludeItself) {
   for (std::string rung : {"ssao", "hbao-2x4-half", "hbao-2x8-half", "hbao-4x8-half", "hbao-4", "hbao-8"}) {
     SCOPED_TRACE(rung);
     FrameSettings f = ao_frame(96, 96, rung);
-    f.outputs = {Output::ao, Output::depth};
+    f.outputs = {output_named("ao"), Output::depth};
     f.view.eye = std::array<float, 3>{0.0f, -20.0f * std::cos(elevation), 20.0f * std::sin(elevation)};
     f.view.target = std::array<float, 3>{0.0f, 0.0f, 0.0f};
     f.view.up = std::array<float, 3>{0.0f, 0.0f, 1.0f};
@@ -150,10 +150,10 @@ TEST(Ao, LightingAppliesTheVisibilityTheOutputShows) {
   auto& r = test::renderer();
   auto frame = [&](const char* rung) {
     FrameSettings f = ao_frame(96, 72, rung);
-    f.outputs = {Output::diffuse, Output::ao};
+    f.outputs = {Output::diffuse, output_named("ao")};
     RenderResult res = r.render(default_gpu(), f);
     EXPECT_EQ(res.effects.at(0).rung, rung);
-    return std::pair{res.layer(Output::diffuse)->data, res.layer(Output::ao)->data};
+    return std::pair{res.layer(Output::diffuse)->data, res.layer(output_named("ao"))->data};
   };
   FrameSettings off = ao_frame(96, 72);
   off.outputs = {Output::diffuse};
@@ -285,10 +285,10 @@ TEST(Ao, NoHaloAroundSilhouettesBeyondTheBlur) {
     SCOPED_TRACE(rung);
     FrameSettings f = ao_frame(W, H, rung);
     f.view.camera = 0;
-    f.outputs = {Output::ao, Output::depth};
+    f.outputs = {output_named("ao"), Output::depth};
     f.effects["ao"].params["radius"] = 1.0;
     RenderResult res = r.render(*gpu, f);  // named: the layers refer into it
-    const auto& ao = res.layer(Output::ao)->data;
+    const auto& ao = res.layer(output_named("ao"))->data;
     const auto& depth = res.layer(Output::depth)->data;
     int reach = rung.find("-half") != std::string::npos ? 2 * 2 + 1 : 2;
     std::vector<int> card;
@@ -345,7 +345,7 @@ TEST(Ao, ExtremeNearPlaneAndDegenerateGeometryStayFinite) {
   for (std::string rung : {"ssao", "hbao-2x8-half", "hbao-8", "reference"}) {
     FrameSettings f = ao_frame(48, 48, rung);
     f.effects["ao"].params["rays"] = 16;
-    f.outputs = {Output::ao, Output::depth};
+    f.outputs = {output_named("ao"), Output::depth};
     RenderResult res = r.render(*dgpu, f);
     size_t drawn = 0;
     for (float z : res.layer(Output::depth)->data) drawn += z > 0.0f;

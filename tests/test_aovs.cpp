@@ -25,7 +25,7 @@ using test::renderer;
 const std::vector<Output> kAll = {Output::color,    Output::depth,     Output::position, Output::normal,
                                   Output::albedo,   Output::emission,  Output::roughness, Output::metallic,
                                   Output::diffuse,  Output::specular,  Output::material_id, Output::node_id,
-                                  Output::ao};
+                                  output_named("ao")};
 
 constexpr int kSize = 48;
 
@@ -270,7 +270,7 @@ TEST(Aovs, GraphCullsPerOutputCombination) {
       {{Output::specular}, F::exr, {"gbuffer", "ao.linearize", "ao.hbao", "ao.blur", "shadows.map", "shadows.lookup", "ibl.prefiltered", "lighting"}, {"gbuffer", "lighting"}},
       {{Output::node_id}, F::exr, {"gbuffer", "ids"}, {"gbuffer", "ids"}},
       // Nothing opaque, nothing to occlude: the AO effect is not called for and ao is all 1.
-      {{Output::ao}, F::exr, {"gbuffer", "ao.linearize", "ao.hbao", "ao.blur", "ao.upsample"}, {"ao.unoccluded"}},
+      {{output_named("ao")}, F::exr, {"gbuffer", "ao.linearize", "ao.hbao", "ao.blur", "ao.upsample"}, {"ao.unoccluded"}},
       {{Output::material_id, Output::depth}, F::exr, {"gbuffer", "ids", "aov.depth"}, {"gbuffer", "ids", "aov.depth"}},
       {kAll, F::exr, {"gbuffer", "ao.linearize", "ao.hbao", "ao.blur", "ao.upsample", "shadows.map", "shadows.lookup", "ibl.prefiltered", "lighting", "combine", "ids", "aov.depth", "aov.position", "aov.normal"},
        {"gbuffer", "lighting", "combine", "forward_blend", "ids", "aov.depth", "aov.position", "aov.normal", "ao.unoccluded"}},

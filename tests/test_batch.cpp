@@ -14,6 +14,7 @@
 #include <set>
 #include <sstream>
 
+#include "core/effect_param.h"
 #include "daemon.h"
 #include "gltf_builder.h"
 #include "http_client.h"
@@ -135,6 +136,22 @@ TEST(Manifest, SchemaListsTheSettingsTheParserTakes) {
   taken.insert({"name", "scene", "threshold"});
   EXPECT_EQ(job, taken);
   for (auto& k : in_schema) EXPECT_TRUE(batch::is_setting_key(k)) << k;
+}
+
+// The committed schema is the generated one: a setting added to the option table (or an effect's
+// parameter) reaches it by `showroom-batch --schema > clients/batch/manifest.schema.json`.
+TEST(Manifest, SchemaIsGeneratedFromTheOptionTable) {
+  json committed = json::parse(read(MANIFEST_SCHEMA_PATH));
+  json generated = batch::manifest_schema();
+  EXPECT_EQ(committed, generated) << "regenerate it: build/bin/showroom-batch --schema > clients/batch/manifest.schema.json";
+  // Every effect parameter is a setting with its declared range and help.
+  for (auto params : all_effect_params())
+    for (const EffectParam& p : params) {
+      const json& s = generated["$defs"]["settings"]["properties"][p.name];
+      EXPECT_EQ(s.value("minimum", -1.0), p.min) << p.name;
+      EXPECT_EQ(s.value("maximum", -1.0), p.max) << p.name;
+      EXPECT_EQ(s.value("description", ""), p.help) << p.name;
+    }
 }
 
 // A CI run: goldens written, then matched with identical bytes, then a changed job differs

@@ -9,6 +9,7 @@
 #include <set>
 #include <stdexcept>
 
+#include "core/effect_param.h"
 #include "options.h"
 #include "render_params.h"
 #include "renderer.h"
@@ -204,4 +205,37 @@ TEST(Effects, DeclaredParametersBelongToRegistryEffectsAndAreOptions) {
       EXPECT_EQ(rp.frame_settings().effects.at(p.effect).params.at(p.key), v) << p.name;
     }
   EXPECT_GE(count, 10u);
+}
+
+// An effect's outputs are its own declarations: each is an output a request may name, its image
+// is the blackboard key the effect declares it writes, and without the effect the frame gets the
+// declared fallback from a pass of the declared name.
+TEST(Effects, DeclaredOutputsAreServedAndFallBackWithoutTheirEffect) {
+  nlohmann::json catalog = test::renderer().effects_catalog();
+  const protocol::OptionSpec* output_option = protocol::find_option("output");
+  ASSERT_NE(output_option, nullptr);
+  size_t count = 0;
+  for (std::span<const EffectOutput> outputs : all_effect_outputs())
+    for (const EffectOutput& d : outputs) {
+      ++count;
+      auto entry = std::find_if(catalog.begin(), catalog.end(), [&](auto& e) { return e["name"] == d.effect; });
+      ASSERT_NE(entry, catalog.end()) << d.name;
+      const auto& writes = (*entry)["blackboard"]["writes"];
+      EXPECT_NE(std::find(writes.begin(), writes.end(), d.key), writes.end()) << d.name << " is not a key its effect writes";
+      std::optional<Output> o = find_output(d.name);
+      ASSERT_TRUE(o) << d.name;
+      EXPECT_EQ(effect_output(*o), &d);
+      EXPECT_EQ(channel_names(*o).size(), size_t(d.channels)) << d.name;
+      EXPECT_NE(std::find(output_option->choices.begin(), output_option->choices.end(), d.name), output_option->choices.end())
+          << d.name << " is not among output='s choices";
+
+      FrameSettings f = frame(16, 16);
+      f.outputs = {*o};
+      f.effects[d.effect].enabled = false;
+      RenderResult off = test::renderer().render(*fixture().gpu, f);
+      ASSERT_NE(off.layer(*o), nullptr);
+      for (float v : off.layer(*o)->data) ASSERT_EQ(v, float(d.fallback)) << d.name;
+      EXPECT_TRUE(std::any_of(off.passes.begin(), off.passes.end(), [&](auto& p) { return p.name == d.fallback_pass; })) << d.name;
+    }
+  EXPECT_GE(count, 2u);  // ao and shadow
 }

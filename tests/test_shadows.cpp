@@ -95,7 +95,7 @@ FrameSettings shadow_frame(const std::string& rung = "") {
   f.width = W;
   f.height = H;
   f.view.camera = 0;
-  f.outputs = {Output::shadow, Output::depth};
+  f.outputs = {output_named("shadow"), Output::depth};
   f.color = ColorEncoding::linear_hdr;
   f.format = ImageFormat::exr;
   f.effects["ao"].enabled = false;
@@ -116,13 +116,13 @@ const effects::EffectRun* report(const RenderResult& r, const std::string& name)
 FrameSettings floor_frame(const std::string& rung, uint32_t size = W) {
   FrameSettings f = shadow_frame(rung);
   f.width = f.height = size;
-  f.outputs = {Output::shadow, Output::position, Output::depth};
+  f.outputs = {output_named("shadow"), Output::position, Output::depth};
   return f;
 }
 // Calls f(world position, visibility) for every pixel of the floor (y = 0) in a floor_frame render.
 template <class F>
 void for_each_floor_pixel(const RenderResult& res, F&& f) {
-  const auto& vis = res.layer(Output::shadow)->data;
+  const auto& vis = res.layer(output_named("shadow"))->data;
   const auto& pos = res.layer(Output::position)->data;
   const auto& depth = res.layer(Output::depth)->data;
   for (size_t i = 0; i < vis.size(); ++i) {
@@ -168,7 +168,7 @@ TEST(Shadows, PlateShadowFallsWhereTheGeometryPutsIt) {
     RenderResult res = r.render(*gpu, shadow_frame(rung));
     ASSERT_TRUE(ran(res, "shadows.map") && ran(res, "shadows.lookup"));
     ASSERT_EQ(report(res, "shadows")->rung, rung);
-    const auto& vis = res.layer(Output::shadow)->data;
+    const auto& vis = res.layer(output_named("shadow"))->data;
     const auto& depth = res.layer(Output::depth)->data;
     int top = 0;
     for (int y = 0; y < H; ++y)
@@ -236,14 +236,14 @@ TEST(Shadows, GrazingAndParallelLightsLeaveAPlaneLit) {
       RenderResult res = r.render(*gpu, shadow_frame(rung));
       ASSERT_TRUE(ran(res, "shadows.lookup"));
       float lo = 1.0f;
-      for (float v : res.layer(Output::shadow)->data) lo = std::min(lo, v);
+      for (float v : res.layer(output_named("shadow"))->data) lo = std::min(lo, v);
       EXPECT_GE(lo, 0.99f) << rung;
     }
   }
   scene::Scene parallel = plate_scene({1.0f, 0.0f, 0.0f}, true);
   auto gpu = r.upload(parallel);
   FrameSettings f = shadow_frame("pcf");
-  f.outputs = {Output::shadow, Output::color};
+  f.outputs = {output_named("shadow"), Output::color};
   RenderResult res = r.render(*gpu, f);
   for (auto& layer : res.layers)
     for (float v : layer.data) ASSERT_TRUE(std::isfinite(v));
@@ -268,7 +268,7 @@ TEST(Shadows, OnlyACastingLightCallsForThem) {
     RenderResult res = r.render(*gpu, shadow_frame());
     EXPECT_FALSE(ran(res, "shadows.")) << c.why;
     EXPECT_NE(report(res, "shadows")->why.find(c.why), std::string::npos) << report(res, "shadows")->why;
-    for (float v : res.layer(Output::shadow)->data) ASSERT_EQ(v, 1.0f);
+    for (float v : res.layer(output_named("shadow"))->data) ASSERT_EQ(v, 1.0f);
   }
   scene::Scene s = plate_scene({0.5f, -1, 0}, true);
   auto gpu = r.upload(s);
@@ -279,7 +279,7 @@ TEST(Shadows, OnlyACastingLightCallsForThem) {
   for (auto* f : {&off, &quality_off}) {
     RenderResult res = r.render(*gpu, *f);
     EXPECT_FALSE(ran(res, "shadows."));
-    for (float v : res.layer(Output::shadow)->data) ASSERT_EQ(v, 1.0f);
+    for (float v : res.layer(output_named("shadow"))->data) ASSERT_EQ(v, 1.0f);
   }
   // extras.showroom is checked.
   EXPECT_THROW(plate_scene({0, -1, 0}, true, {{"showroom", {{"castShadows", "yes"}}}}), RenderError);
@@ -295,13 +295,13 @@ TEST(Shadows, DarkenDirectLightOnly) {
   scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true);
   auto gpu = r.upload(s);
   FrameSettings with = shadow_frame("hard");
-  with.outputs = {Output::diffuse, Output::shadow};
+  with.outputs = {Output::diffuse, output_named("shadow")};
   FrameSettings without = with;
   without.effects["shadows"].enabled = false;
   RenderResult a = r.render(*gpu, with), b = r.render(*gpu, without);
   const auto& da = a.layer(Output::diffuse)->data;
   const auto& db = b.layer(Output::diffuse)->data;
-  const auto& vis = a.layer(Output::shadow)->data;
+  const auto& vis = a.layer(output_named("shadow"))->data;
   size_t ch = da.size() / vis.size();
   int shadowed = 0;
   for (size_t i = 0; i < vis.size(); ++i) {
@@ -328,7 +328,7 @@ TEST(Shadows, TinyAndHugeScenesAndTheStudioKeyLight) {
     scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true, nullptr, "directional", k);
     auto gpu = r.upload(s);
     RenderResult res = r.render(*gpu, shadow_frame(rung));
-    const auto& vis = res.layer(Output::shadow)->data;
+    const auto& vis = res.layer(output_named("shadow"))->data;
     if (base.empty()) {
       base = vis;
       continue;
@@ -348,7 +348,7 @@ TEST(Shadows, TinyAndHugeScenesAndTheStudioKeyLight) {
   EXPECT_EQ(e->rung, "pcf");  // quality=balanced
   EXPECT_NE(e->why.find("texel"), std::string::npos) << e->why;
   float lo = 1.0f;
-  for (float v : res.layer(Output::shadow)->data) lo = std::min(lo, v);
+  for (float v : res.layer(output_named("shadow"))->data) lo = std::min(lo, v);
   EXPECT_LT(lo, 0.1f);  // the spheres shadow the floor
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
@@ -366,7 +366,7 @@ TEST(Shadows, ReferenceAndLadder) {
   RenderResult res = r.render(*gpu, f);
   EXPECT_TRUE(ran(res, "shadows.reference"));
   EXPECT_FALSE(ran(res, "shadows.map"));
-  const auto& vis = res.layer(Output::shadow)->data;
+  const auto& vis = res.layer(output_named("shadow"))->data;
   const auto& depth = res.layer(Output::depth)->data;
   auto [inside, outside] = check_plate_shadow(vis, depth);
   EXPECT_GT(inside, 20);
@@ -406,7 +406,7 @@ struct EdgeError {
 // Each rung's visibility on the floor across the plate's edge x = 0.5 (|z| < 0.25), against the
 // analytic penumbra; the camera looks from +x and above, so the whole penumbra is in view.
 EdgeError edge_error(const RenderResult& res, float half_angle) {
-  const auto& vis = res.layer(Output::shadow)->data;
+  const auto& vis = res.layer(output_named("shadow"))->data;
   const auto& pos = res.layer(Output::position)->data;
   const auto& depth = res.layer(Output::depth)->data;
   EdgeError e;
@@ -434,7 +434,7 @@ TEST(Shadows, SoftRungsFollowTheAnalyticPenumbra) {
   for (const std::string& rung : {std::string("reference"), std::string("hard"), std::string("pcf"), std::string("vsm-soft"), std::string("pcss")}) {
     FrameSettings f = shadow_frame(rung);
     f.width = f.height = 256;
-    f.outputs = {Output::shadow, Output::position, Output::depth};
+    f.outputs = {output_named("shadow"), Output::position, Output::depth};
     f.effects["shadows"].params["rays"] = 64;
     RenderResult res = r.render(*gpu, f);
     EdgeError e = edge_error(res, half_angle);
@@ -493,7 +493,7 @@ TEST(Shadows, ABoxShadowTouchesTheBox) {
   for (const std::string& rung : kMapRungs) {
     FrameSettings f = shadow_frame(rung);
     f.width = f.height = 256;
-    f.outputs = {Output::shadow, Output::position, Output::depth};
+    f.outputs = {output_named("shadow"), Output::position, Output::depth};
     RenderResult res = r.render(*gpu, f);
     const effects::EffectRun* e = report(res, "shadows");
     ASSERT_TRUE(e && e->added) << rung;
@@ -524,16 +524,16 @@ TEST(Stage, AFloorUnderASceneWithoutOne) {
   auto gpu = r.upload(cube);
   auto stage_ran = [](const RenderResult& res) { return ran(res, "stage"); };
   FrameSettings f = shadow_frame("pcf");
-  f.outputs = {Output::shadow, Output::position, Output::depth, Output::ao, Output::node_id};
+  f.outputs = {output_named("shadow"), Output::position, Output::depth, output_named("ao"), Output::node_id};
   f.effects["ao"].enabled = true;
   f.effects["ao"].params["radius"] = 0.5;  // several pixels at this size
   ASSERT_EQ(f.stage, StageKind::automatic);
   RenderResult res = r.render(*gpu, f);
   ASSERT_TRUE(stage_ran(res));
-  const auto& vis = res.layer(Output::shadow)->data;
+  const auto& vis = res.layer(output_named("shadow"))->data;
   const auto& pos = res.layer(Output::position)->data;
   const auto& depth = res.layer(Output::depth)->data;
-  const auto& ao = res.layer(Output::ao)->data;
+  const auto& ao = res.layer(output_named("ao"))->data;
   const auto& ids = res.layer(Output::node_id)->data;
   int floor = 0, shadowed = 0, lit = 0, contact = 0;
   for (size_t i = 0; i < vis.size(); ++i) {
@@ -681,7 +681,7 @@ TEST(Shadows, SpotLightShadowsFallWhereTheConeProjectsThem) {
     if (rung != "reference") {
       EXPECT_NE(e->why.find("(spot)"), std::string::npos) << e->why;
     }
-    const auto& vis = res.layer(Output::shadow)->data;
+    const auto& vis = res.layer(output_named("shadow"))->data;
     const auto& depth = res.layer(Output::depth)->data;
     int dark = 0, lit = 0;
     for (int y = 0; y < H; ++y)
@@ -730,7 +730,7 @@ TEST(Shadows, TheMapFitsWhatTheViewSees) {
   close.view.target = {{0.75f, 0.0f, 0.0f}};
   close.view.up = {{0.0f, 0.0f, -1.0f}};
   close.view.yfov_degrees = 30.0f;
-  close.outputs = {Output::shadow, Output::position, Output::depth};
+  close.outputs = {output_named("shadow"), Output::position, Output::depth};
   RenderResult b = r.render(*gpu, close);
   float ta = note_texel(a), tb = note_texel(b);
   ASSERT_GT(ta, 0.0f);
@@ -801,7 +801,7 @@ TEST(Shadows, ALongThinSceneAndAnInfiniteDepthRange) {
   auto gpu = r.upload(s);
   for (const std::string& rung : kMapRungs) {
     RenderResult res = r.render(*gpu, floor_frame(rung));
-    for (float v : res.layer(Output::shadow)->data) ASSERT_TRUE(std::isfinite(v)) << rung;
+    for (float v : res.layer(output_named("shadow"))->data) ASSERT_TRUE(std::isfinite(v)) << rung;
     int under = 0, open = 0;
     for_each_floor_pixel(res, [&](glm::vec3 p, float v) {
       if (std::abs(p.x) < 0.2f && std::abs(p.z) < 0.2f) {
@@ -821,7 +821,7 @@ TEST(Shadows, ALongThinSceneAndAnInfiniteDepthRange) {
   scene::Scene spot = plate_scene({0.0f, -1.0f, 0.0f}, true, nullptr, "spot");
   auto gspot = r.upload(spot);
   RenderResult res = r.render(*gspot, shadow_frame("pcf"));
-  const auto& vis = res.layer(Output::shadow)->data;
+  const auto& vis = res.layer(output_named("shadow"))->data;
   int outside = 0;
   for (int y = 0; y < H; ++y)
     for (int x = 0; x < W; ++x)

@@ -54,7 +54,11 @@ TEST(SharedLayout, FrameUniforms) {
   CHECK_MEMBER("frame.", FrameUniforms, stage);
   CHECK_MEMBER("frame.", FrameUniforms, env);
   CHECK_MEMBER("frame.", FrameUniforms, shading);
+  CHECK_MEMBER("frame.", FrameUniforms, inputs);
+  CHECK_MEMBER("frame.", FrameUniforms, stage_surface);
+  CHECK_MEMBER("frame.", FrameUniforms, bloom);
   CHECK_MEMBER("frame.", FrameUniforms, mirror_plane);
+  CHECK_MEMBER("frame.", FrameUniforms, mirror_surface);
   CHECK_MEMBER("frame.", FrameUniforms, transmittance);
   CHECK_MEMBER("frame.", FrameUniforms, attenuation);
 }
@@ -123,14 +127,19 @@ TEST(SharedLayout, ShaderBindingsAreReadFromTheSpirv) {
   using showroom::vk::check_bindings;
   using showroom::vk::reflect_bindings;
   auto lighting = reflect_bindings("lighting.frag");
-  int samplers = 0, storage = 0;
+  std::map<uint32_t, std::string> samplers;
+  int storage = 0;
   for (auto& b : lighting) {
-    if (b.set == 1 && b.type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER) ++samplers;
+    if (b.set == 1 && b.type == VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER) samplers[b.binding] = b.name;
     if (b.set == 0 && b.type == VK_DESCRIPTOR_TYPE_STORAGE_BUFFER) ++storage;  // frame constants, lights
   }
-  // depth, albedo, normal, material, ao, shadow, ambient diffuse and specular, clear coat, sheen, DFG, the back light's path,
-  // emission (its w the dielectric F90)
-  EXPECT_EQ(samplers, 13);
+  // The lighting binds its inputs by these names (renderer/passes/lighting.cpp's table).
+  std::map<uint32_t, std::string> expected{{0, "gbuffer_depth"},    {1, "gbuffer_albedo"},  {2, "gbuffer_normal"},
+                                           {3, "gbuffer_material"}, {4, "gbuffer_emission"}, {5, "gbuffer_coat"},
+                                           {6, "gbuffer_sheen"},    {7, "environment_dfg"}, {8, "ao"},
+                                           {9, "shadow"},           {10, "shadow_thickness"}, {11, "ambient_diffuse"},
+                                           {12, "ambient_specular"}, {13, "ambient_added"}};
+  EXPECT_EQ(samplers, expected);
   EXPECT_EQ(storage, 2);
   EXPECT_NO_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}));
   EXPECT_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}),

@@ -1,11 +1,13 @@
 #include "manifest.h"
 
 #include <cctype>
+#include <cstdlib>
 #include <fstream>
 #include <set>
 #include <sstream>
 
 #include "options.h"
+#include "render_params.h"
 
 namespace showroom::batch {
 
@@ -148,6 +150,123 @@ Manifest load_manifest(const std::filesystem::path& path, bool allow_outside) {
   std::stringstream ss;
   ss << in.rdbuf();
   return parse_manifest(ss.str(), path, allow_outside);
+}
+
+namespace {
+using Kind = protocol::OptionSpec::Kind;
+
+// A setting's schema: the JSON values showroom-batch turns into the option's query text (a
+// string as it is, a number as written, a boolean as true/false, an array joined by commas, an
+// object as key:value pairs).
+json setting_schema(const protocol::OptionSpec& o) {
+  json s;
+  switch (o.kind) {
+    case Kind::integer: {
+      const protocol::Limits limits;  // the sizes' ranges are the limits' (showroom-batch's and the daemon's defaults)
+      double hi = o.name == "width" ? limits.max_width : o.name == "height" ? limits.max_height : o.max;
+      s = {{"type", "integer"}, {"minimum", o.min}, {"maximum", hi}};
+      break;
+    }
+    case Kind::number: s = {{"type", "number"}, {"minimum", o.min}, {"maximum", o.max}}; break;
+    case Kind::vec3: s = {{"$ref", "#/$defs/vec3"}}; break;
+    case Kind::choice: {
+      json numbers = json::array();
+      for (const std::string& c : o.choices) {
+        char* end = nullptr;
+        long n = std::strtol(c.c_str(), &end, 10);
+        if (c.empty() || *end) {
+          numbers = nullptr;
+          break;
+        }
+        numbers.push_back(n);
+      }
+      s = numbers.is_null() ? json{{"enum", o.choices}} : json{{"oneOf", {{{"enum", o.choices}}, {{"enum", numbers}}}}};
+      break;
+    }
+    case Kind::flag: s = {{"enum", {true, false, 1, 0, "1", "0"}}}; break;
+    case Kind::list:
+      s = {{"oneOf", {{{"type", "string"}},
+                      {{"type", "array"}, {"items", {{"enum", o.choices}}}, {"minItems", 1}, {"uniqueItems", true}}}}};
+      break;
+    case Kind::map:
+      s = {{"oneOf", {{{"type", "string"}}, {{"type", "object"}, {"additionalProperties", {{"type", "string"}}}}}}};
+      break;
+    case Kind::text: s = {{"type", "string"}, {"minLength", 1}}; break;
+  }
+  s["description"] = o.help;
+  if (!o.default_text.empty()) s["default"] = o.default_text;
+  return s;
+}
+}  // namespace
+
+json manifest_schema() {
+  json vec3 = {{"type", "array"}, {"items", {{"type", "number"}}}, {"minItems", 3}, {"maxItems", 3}};
+  json settings = json::object();
+  for (const protocol::OptionSpec& o : protocol::render_options())
+    if (is_setting_key(o.name)) settings[o.name] = setting_schema(o);
+  settings["camera"] = {
+      {"description",
+       "a glTF camera's index, or {\"index\": N}, or a look-at {eye, target, up, yfov}, or {\"orbit\": {yaw, pitch, "
+       "distance}} about the bounds' centre (the stream protocol's camera message)"},
+      {"oneOf",
+       {{{"type", "integer"}, {"minimum", 0}},
+        {{"type", "object"}, {"properties", {{"index", {{"type", "integer"}, {"minimum", 0}}}}}, {"required", {"index"}},
+         {"additionalProperties", false}},
+        {{"type", "object"},
+         {"properties", {{"eye", {{"$ref", "#/$defs/vec3"}}}, {"target", {{"$ref", "#/$defs/vec3"}}},
+                         {"up", {{"$ref", "#/$defs/vec3"}}}, {"yfov", {{"type", "number"}}}}},
+         {"required", {"eye", "target"}},
+         {"additionalProperties", false}},
+        {{"type", "object"},
+         {"properties",
+          {{"orbit",
+            {{"type", "object"},
+             {"properties", {{"yaw", {{"type", "number"}}}, {"pitch", {{"type", "number"}}},
+                             {"distance", {{"type", "number"}, {"exclusiveMinimum", 0}}}}},
+             {"required", {"yaw", "pitch", "distance"}},
+             {"additionalProperties", false}}},
+           {"yfov", {{"type", "number"}}}}},
+         {"required", {"orbit"}},
+         {"additionalProperties", false}}}}};
+  settings["material"] = {{"description",
+                           "factor overrides of one material, as the stream protocol's material message: {name or index, "
+                           "baseColorFactor, metallicFactor, roughnessFactor, ...}"},
+                          {"type", "object"}};
+  json job = {{"name", {{"type", "string"}, {"pattern", "^[A-Za-z0-9_-][A-Za-z0-9._-]{0,127}$"}}},
+              {"scene", {{"type", "string"}}},
+              {"threshold", {{"$ref", "#/$defs/threshold"}}}};
+  for (auto& [k, v] : settings.items()) job[k] = {{"$ref", "#/$defs/settings/properties/" + k}};
+  json threshold = {
+      {"oneOf",
+       {{{"type", "number"}, {"minimum", 0}, {"maximum", 1}, {"description", "the largest linear RMSE"}},
+        {{"type", "object"},
+         {"properties", {{"rmse", {{"type", "number"}, {"minimum", 0}, {"maximum", 1}}},
+                         {"ssim", {{"type", "number"}, {"minimum", -1}, {"maximum", 1}}}}},
+         {"additionalProperties", false}}}}};
+  return {{"$schema", "https://json-schema.org/draft/2020-12/schema"},
+          {"$id", "https://showroom.invalid/batch-manifest.schema.json"},
+          {"title", "showroom-batch manifest"},
+          {"description",
+           "Scenes by name and the jobs that render them (clients/batch/manifest.h). Render settings have the names of the "
+           "/v1/render parameters and the stream messages; paths are relative to the manifest's folder. Generated by "
+           "showroom-batch --schema from the option table; do not edit."},
+          {"type", "object"},
+          {"properties",
+           {{"$schema", {{"type", "string"}}},
+            {"defaults", {{"$ref", "#/$defs/settings"}}},
+            {"scenes",
+             {{"type", "object"},
+              {"minProperties", 1},
+              {"additionalProperties",
+               {{"type", "string"}, {"description", "a .glb, .gltf or .zip relative to the manifest, or builtin:default"}}}}},
+            {"jobs", {{"type", "array"}, {"minItems", 1}, {"items", {{"$ref", "#/$defs/job"}}}}}}},
+          {"required", {"scenes", "jobs"}},
+          {"additionalProperties", false},
+          {"$defs",
+           {{"vec3", vec3},
+            {"threshold", threshold},
+            {"settings", {{"type", "object"}, {"properties", settings}, {"additionalProperties", false}}},
+            {"job", {{"type", "object"}, {"properties", job}, {"required", {"name", "scene"}}, {"additionalProperties", false}}}}}};
 }
 
 }  // namespace showroom::batch

@@ -46,6 +46,11 @@ constexpr const char* kBuiltinDefault = "builtin:default";
 // material (a stream material message's object).
 bool is_setting_key(const std::string& key);
 
+// The manifest's JSON Schema (clients/batch/manifest.schema.json is this, written by
+// `showroom-batch --schema`): the settings from the option table, each with its type, range,
+// choices and help, so that an editor checks a manifest as the parser will.
+nlohmann::json manifest_schema();
+
 // Whether `canonical` (a weakly_canonical path: symlinks resolved) lies in `folder`.
 bool inside(const std::filesystem::path& canonical, const std::filesystem::path& folder);
 

@@ -454,6 +454,7 @@ void usage() {
       "usage: showroom-batch MANIFEST --out DIR [--golden DIR [--update-golden]] [--threshold-rmse R]\n"
       "                      [--threshold-ssim S] [--allow-outside] [--device NAME] [--validation]\n"
       "                      [--server http://HOST:PORT [--token TOKEN]]\n"
+      "       showroom-batch --schema   (prints the manifest's JSON Schema, clients/batch/manifest.schema.json)\n"
       "  Renders the manifest's jobs in this process (--server: through that showroomd's /v1/render, each scene\n"
       "  uploaded once; the token also comes from SHOWROOM_TOKEN); writes DIR/NAME.png|jpeg|exr, DIR/report.json and\n"
       "  DIR/junit.xml. With --golden, each image is compared with the golden of the same name (linear\n"
@@ -486,6 +487,7 @@ int main(int argc, char** argv) {
     else if (a == "--threshold-rmse") o.threshold.rmse = number(a, value(), 0, 1);
     else if (a == "--threshold-ssim") o.threshold.ssim = number(a, value(), -1, 1);
     else if (a == "--help" || a == "-h") return usage(), 0;
+    else if (a == "--schema") return std::printf("%s\n", batch::manifest_schema().dump(2).c_str()), 0;
     else if (!a.empty() && a[0] == '-') return std::fprintf(stderr, "showroom-batch: unknown option %s\n", a.c_str()), usage(), 2;
     else if (o.manifest.empty()) o.manifest = a;
     else return std::fprintf(stderr, "showroom-batch: one manifest at a time\n"), 2;

@@ -20,11 +20,31 @@ struct EffectParam {
   double fallback;
   const char* default_text;  // as the docs show it
   const char* help;
+  bool integer = false;      // whole numbers only (a count: rays, samples, bounces)
 };
 inline constexpr double kComputed = std::numeric_limits<double>::quiet_NaN();
 
 // Every effect's parameters, from the headers CMake found (effect_params_all.h, generated).
 std::span<const std::span<const EffectParam>> all_effect_params();
+
+// An image an effect adds to the outputs a request may ask for (output=ao), declared once in its
+// <effect>_params.h, in namespace showroom::effects::outputs: the renderer serves the blackboard
+// key `key` (at frame size), or where the effect does not run a constant image of `fallback`, the
+// value the frame has without it. The output list, the option table and the docs take it from
+// there (core/settings.h's Output numbers it after the renderer's own).
+struct EffectOutput {
+  const char* name;           // output=ao
+  const char* effect;         // its registry name
+  const char* key;            // the blackboard key of its image
+  int channels;               // 1: <name>.X, from an R32F image; 3: <name>.R/G/B, from an HDR one
+  double fallback;            // every channel where the effect did not run
+  const char* fallback_pass;  // the name of the pass that fills it then (ao.unoccluded)
+  bool averaged;              // a frame of several samples averages it, else it keeps sample 0's
+  const char* help;
+};
+
+// Every effect's outputs, from the headers that declare some (generated, as all_effect_params).
+std::span<const std::span<const EffectOutput>> all_effect_outputs();
 
 // The declaration of the parameter `key` in `params` (a compile error where it is constant
 // evaluated and missing): declared(params::ao, "rays").fallback.

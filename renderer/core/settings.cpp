@@ -1,16 +1,70 @@
 #include "core/settings.h"
 #include "core/ladder.h"
+#include "core/effect_param.h"
+
+#include <stdexcept>
 
 namespace showroom {
 
+namespace {
+// The effects' outputs in Output order, after the renderer's own.
+const std::vector<const EffectOutput*>& effect_outputs() {
+  static const std::vector<const EffectOutput*> all = [] {
+    std::vector<const EffectOutput*> v;
+    for (auto list : all_effect_outputs())
+      for (const EffectOutput& o : list) v.push_back(&o);
+    return v;
+  }();
+  return all;
+}
+}  // namespace
+
+int output_count() { return kRendererOutputCount + int(effect_outputs().size()); }
+
+const EffectOutput* effect_output(Output o) {
+  int i = int(o) - kRendererOutputCount;
+  return i >= 0 && i < int(effect_outputs().size()) ? effect_outputs()[size_t(i)] : nullptr;
+}
+
 const char* to_string(Output o) {
 #define SHOWROOM_OUTPUT_NAME(name) #name,
-  static const char* names[kOutputCount] = {SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_NAME)};
+  static const char* names[kRendererOutputCount] = {SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_NAME)};
 #undef SHOWROOM_OUTPUT_NAME
-  return names[int(o)];
+  if (const EffectOutput* e = effect_output(o)) return e->name;
+  return int(o) >= 0 && int(o) < kRendererOutputCount ? names[int(o)] : "unknown";
+}
+
+std::optional<Output> find_output(std::string_view name) {
+  for (int i = 0; i < output_count(); ++i)
+    if (name == to_string(Output(i))) return Output(i);
+  return std::nullopt;
+}
+
+Output output_named(std::string_view name) {
+  if (auto o = find_output(name)) return *o;
+  throw std::logic_error("no output named " + std::string(name));
+}
+
+bool averaged(Output o) {
+  if (const EffectOutput* e = effect_output(o)) return e->averaged;
+  switch (o) {
+    case Output::albedo:
+    case Output::emission:
+    case Output::roughness:
+    case Output::metallic:
+    case Output::diffuse:
+    case Output::specular:
+    case Output::normal: return true;
+    default: return false;
+  }
 }
 
 std::vector<std::string> channel_names(Output o) {
+  if (const EffectOutput* e = effect_output(o)) {
+    if (e->channels == 1) return {std::string(e->name) + ".X"};
+    std::string n = e->name;
+    return {n + ".R", n + ".G", n + ".B"};
+  }
   switch (o) {
     case Output::color: return {"R", "G", "B", "A"};
     case Output::depth: return {"Z"};
@@ -19,9 +73,7 @@ std::vector<std::string> channel_names(Output o) {
     case Output::roughness:
     case Output::metallic:
     case Output::material_id:
-    case Output::node_id:
-    case Output::ao:
-    case Output::shadow: return {std::string(to_string(o)) + ".X"};
+    case Output::node_id: return {std::string(to_string(o)) + ".X"};
     default: {
       std::string n = to_string(o);
       return {n + ".R", n + ".G", n + ".B"};

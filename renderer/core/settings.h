@@ -7,22 +7,36 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 namespace showroom {
 
 // Everything but colour is float data; several outputs of one frame share its graph.
-// The list, once: the enum, its count and the names (to_string) come from it.
+// The renderer's own outputs, once: the enum, its count and the names (to_string) come from it.
+// An effect's outputs (ao, shadow) are its own declarations (core/effect_param.h's
+// EffectOutput), numbered after these in the order all_effect_outputs() lists them.
 #define SHOWROOM_OUTPUTS(X) \
   X(color) X(depth) X(position) X(normal) X(albedo) X(emission) X(roughness) X(metallic) X(diffuse) X(specular) \
-  X(material_id) X(node_id) X(ao) X(shadow)
+  X(material_id) X(node_id)
 #define SHOWROOM_OUTPUT_ENUM(name) name,
-enum class Output { SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_ENUM) };
+enum class Output : int { SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_ENUM) };
 #undef SHOWROOM_OUTPUT_ENUM
 #define SHOWROOM_OUTPUT_ONE(name) +1
-constexpr int kOutputCount = 0 SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_ONE);
+constexpr int kRendererOutputCount = 0 SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_ONE);
 #undef SHOWROOM_OUTPUT_ONE
+int output_count();  // the renderer's own and every effect's: Output(0 .. output_count() - 1)
 const char* to_string(Output o);
+// The effect's declaration of an effect output, nullptr for the renderer's own.
+const struct EffectOutput* effect_output(Output o);
+// The output of that name, if there is one.
+std::optional<Output> find_output(std::string_view name);
+// The same where the name is the program's own (an effect's, a test's): std::logic_error if none.
+Output output_named(std::string_view name);
+// Whether a frame of several samples averages the output (the mean of its samples in the pixel, a
+// box, not the colour's Blackman-Harris; normals renormalized), or keeps its pixel centre's
+// (depth, position, ids: the mean of two depths or two ids is neither). Colour is resolved.
+bool averaged(Output o);
 // Channel names of an output, in order (EXR convention): R,G,B,A; Z; N.X..; P.X..;
 // <name>.R/G/B; <name>.X for scalars.
 std::vector<std::string> channel_names(Output o);

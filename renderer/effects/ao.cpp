@@ -55,7 +55,7 @@ class AoEffect : public Effect {
                  {Quality::balanced, "hbao-2x8-half"},
                  {Quality::high, "hbao-8"},
                  {Quality::reference, "reference"}},
-                Output::ao}),
+                output_named("ao")}),
         reference_(d.context),
         hbao_(d.device, d.layouts, "ao_hbao.comp", {kStorage, kSampled, kStorage}, sizeof(AoPush)),
         ssao_(d.device, d.layouts, "ao_ssao.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),

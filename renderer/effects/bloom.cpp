@@ -71,7 +71,7 @@ class BloomEffect : public Effect {
   void add(EffectFrame& frame, const Rung& rung) const override {
     FrameGraph& g = frame.graph;
     passes::FrameSetup& f = frame.setup;
-    f.constants.tonemap.y = float(effect_param(frame.settings, "bloom", "strength", kDefaultStrength));
+    f.constants.bloom.x = float(effect_param(frame.settings, "bloom", "strength", kDefaultStrength));
     // No level below 1x1: a 64x64 frame has six.
     int most = int(std::floor(std::log2(double(std::max(1u, std::min(g.width(), g.height()))))));
     int levels = std::clamp(int(rung.params.at("levels")), 1, std::max(1, most));
@@ -100,7 +100,7 @@ class BloomEffect : public Effect {
     ResourceId out = g.create_image("bloom.hdr", passes::kHdrFormat);
     add_draw(g, f, "bloom.mix", last_, {hdr, below}, out);
     frame.board["hdr"] = out;
-    frame.note = std::to_string(levels) + " levels, strength " + std::to_string(f.constants.tonemap.y);
+    frame.note = std::to_string(levels) + " levels, strength " + std::to_string(f.constants.bloom.x);
   }
 
  private:
@@ -147,7 +147,7 @@ class BloomEffect : public Effect {
       widest = radius;
       const bool last = k == levels;
       ReferencePush h{0, radius, 0, 0, sigma, 0.0f, 0.0f, 0.0f};
-      ReferencePush v{last ? 2 : 1, radius, 0, k > 1, sigma, float(level_weight(k, levels)), f.constants.tonemap.y, 0.0f};
+      ReferencePush v{last ? 2 : 1, radius, 0, k > 1, sigma, float(level_weight(k, levels)), f.constants.bloom.x, 0.0f};
       const std::string level = std::to_string(k);
       ResourceId across = g.create_image("bloom.reference.h." + level, passes::kHdrFormat);
       ResourceId out = g.create_image(last ? "bloom.hdr" : "bloom.reference.sum." + level, passes::kHdrFormat);
@@ -157,7 +157,7 @@ class BloomEffect : public Effect {
     }
     frame.board["hdr"] = sum;
     frame.note = "reference: " + std::to_string(levels) + " Gaussians at full resolution, the widest " + std::to_string(2 * widest + 1) +
-                 " taps a pass, strength " + std::to_string(f.constants.tonemap.y);
+                 " taps a pass, strength " + std::to_string(f.constants.bloom.x);
   }
 
   void add_dispatch(FrameGraph& g, const passes::FrameSetup& f, const std::string& name, std::array<ResourceId, 3> inputs,

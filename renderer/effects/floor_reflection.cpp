@@ -148,7 +148,7 @@ class FloorReflectionEffect : public Effect {
     std::copy(std::begin(m.ray_dir), std::end(m.ray_dir), std::begin(u.ray_dir));
     u.depth_params = m.depth_params, u.camera_pos = m.camera_pos, u.viewport = m.viewport;
     u.mirror_plane = plane_constants;
-    u.tonemap.z = surface.roughness;  // the blur's sigma (include/floor_reflection.glsl)
+    u.mirror_surface.x = surface.roughness;  // the blur's sigma (include/floor_reflection.glsl)
     VkDescriptorSet view = f.views->view_set(u);
     // A reflector does not reflect itself (under a reflective stage it is the scene's).
     std::vector<uint32_t> opaque;
@@ -360,7 +360,7 @@ class FloorReflectionEffect : public Effect {
   };
   static std::optional<Plane> plane(const passes::FrameSetup& f, const FrameSettings& settings) {
     if (f.stage.kind == StageKind::reflective_floor && f.stage.drawn())
-      return Plane{glm::vec3(0.0f, 1.0f, 0.0f), f.stage.centre.y, f.constants.tonemap.z, f.stage.radius, true};
+      return Plane{glm::vec3(0.0f, 1.0f, 0.0f), f.stage.centre.y, f.constants.stage_surface.x, f.stage.radius, true};
     const scene::Scene& s = f.gpu->scene();
     if (!s.reflector_plane) return std::nullopt;
     const glm::mat4 view_proj = f.view.proj * f.view.view;

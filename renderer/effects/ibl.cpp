@@ -131,7 +131,6 @@ class IblEffect : public Effect {
         PassKind::compute);
     frame.board["ambient.diffuse"] = diffuse;
     frame.board["ambient.specular"] = specular;
-    f.constants.ambient_sky.w = 1.0f;  // lighting.frag: the ambient comes from these images
     frame.note = "environment " + std::to_string(env.width()) + "x" + std::to_string(env.height()) + ", specular cube " +
                  std::to_string(env.specular().width()) + " with " + std::to_string(env.specular().desc().mip_levels) + " mips" +
                  (mode == SR_IBL_REFERENCE ? ", " + std::to_string(int(samples)) + " samples per pixel" : "") +

@@ -5,7 +5,7 @@
 namespace showroom::effects::params {
 
 inline constexpr EffectParam ibl[] = {
-    {"ibl_samples", "ibl", "samples", 2, 65536, 1024, "1024", "samples per pixel of ibl:reference (on the GPU)"},
+    {"ibl_samples", "ibl", "samples", 2, 65536, 1024, "1024", "samples per pixel of ibl:reference (on the GPU)", true},
 };
 
 }  // namespace showroom::effects::params

@@ -171,8 +171,8 @@ class PathTraceEffect : public Effect {
     disc.present = stage.drawn();
     disc.centre = stage.centre;
     disc.radius = stage.radius;
-    disc.material.albedo = glm::vec3(std::clamp(u.tonemap.w, 0.0f, 1.0f));
-    disc.material.roughness = std::clamp(u.tonemap.z, 0.0f, 1.0f);
+    disc.material.albedo = glm::vec3(std::clamp(u.stage_surface.y, 0.0f, 1.0f));
+    disc.material.roughness = std::clamp(u.stage_surface.x, 0.0f, 1.0f);
     disc.material.metallic = 0.0f;
     disc.material.f0 = 0.04f;  // stage.frag's reflectivity 0.5
     auto scene_ref = hf.gpu.shared_scene();

@@ -256,7 +256,7 @@ class ProbesEffect : public Effect {
       std::copy(std::begin(m.ray_origin), std::end(m.ray_origin), std::begin(u.ray_origin));
       std::copy(std::begin(m.ray_dir), std::end(m.ray_dir), std::begin(u.ray_dir));
       u.depth_params = m.depth_params, u.camera_pos = m.camera_pos, u.viewport = m.viewport;
-      u.ambient_sky.w = 1.0f;  // forward_env.glsl: the environment's split sum (called_for: there is one)
+      u.inputs.x |= SR_INPUT_AMBIENT_MAPS;  // forward_env.glsl: the environment's split sum (called_for: there is one)
       VkDescriptorSet view = f.views->view_set(u);
       const uint32_t layer = uint32_t(face);
       g.add_pass(

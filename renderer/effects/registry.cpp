@@ -220,6 +220,8 @@ void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage,
       for (auto& [key, id] : frame.board)
         if (auto it = before.find(key); (it == before.end() || it->second != id) && !declared(info.writes, key))
           throw std::logic_error("effect " + info.name + " wrote blackboard key " + key + " without declaring it");
+        else if (it == before.end())  // the lighting's shaders read an input only where one was left
+          frame.setup.constants.inputs.x |= int32_t(passes::lighting_input_bit(key));
       run.facts = std::move(frame.facts);
       run.added = true;
       run.rung = rung->name;

@@ -80,7 +80,7 @@ class ShadowsEffect : public Effect {
                  {"reference", "ray traced on the CPU with Embree from the frame's G-buffer: shadow_rays rays per pixel over the light's disk",
                   {{"rays", kDefaultRays}}}},
                 {{Quality::draft, "hard"}, {Quality::balanced, "pcf"}, {Quality::high, "pcss"}, {Quality::reference, "reference"}},
-                Output::shadow}),
+                output_named("shadow")}),
         reference_(d.context),
         reference_path_(d.context),
         depth_(d.device, d.layouts, {.fragment_shader = "shadows_depth.frag", .depth_write = true}),
@@ -155,7 +155,6 @@ class ShadowsEffect : public Effect {
     FrameGraph& g = frame.graph;
     passes::FrameSetup& f = frame.setup;
     const bool back_lit = back_lit_in_view(f);
-    f.constants.shading.w = back_lit ? 1 : 0;  // lighting.glsl reads shadow.thickness
     if (rung.name == "reference") {
       frame.board["shadow"] = reference_.add_upload(g, "shadows.reference", "shadow", 1.0f,
                                                     frame.setup.sample.resolve);

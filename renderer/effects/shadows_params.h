@@ -1,11 +1,20 @@
 #pragma once
-// The shadows effect's request parameters (core/effect_param.h).
+// The shadows effect's request parameters and its output (core/effect_param.h).
 #include "core/effect_param.h"
 
 namespace showroom::effects::params {
 
 inline constexpr EffectParam shadows[] = {
-    {"shadow_rays", "shadows", "rays", 1, 4096, 128, "128", "rays per pixel of shadows:reference (Embree, on the CPU)"},
+    {"shadow_rays", "shadows", "rays", 1, 4096, 128, "128", "rays per pixel of shadows:reference (Embree, on the CPU)", true},
 };
 
 }  // namespace showroom::effects::params
+
+namespace showroom::effects::outputs {
+
+inline constexpr EffectOutput shadows[] = {
+    {"shadow", "shadows", "shadow", 1, 1.0, "shadow.lit", true,
+     "the shadows effect's visibility of the shadowed light, 0 (shadowed) to 1 (lit); 1 where it does not run"},
+};
+
+}  // namespace showroom::effects::outputs

@@ -1,14 +1,87 @@
 // Deferred lighting: every light and the studio ambient, into diffuse and specular HDR targets,
 // or with combine's sum straight into the HDR image.
 #include "passes/passes.h"
+#include "vk/spirv_reflect.h"
+
+#include <algorithm>
+#include <stdexcept>
 
 namespace showroom::passes {
 
 namespace {
-constexpr uint32_t kLightingInputs = 13;  // shaders/include/lighting.glsl's bindings
+// The lighting's inputs: each of lighting.glsl's samplers by name (its binding is the shader's,
+// reflected from the SPIR-V), the blackboard keys that fill it (the first one present), and the
+// SR_INPUT_* bit that tells the shaders one was. An optional input no key fills binds a 1x1 white
+// texel. A new input is a row here and a sampler there; an effect that feeds one writes its key.
+struct LightingInput {
+  const char* sampler;
+  std::initializer_list<const char*> keys;
+  bool required;  // the render path's own: the G-buffer, the DFG table, the combined form's backdrop
+  uint32_t bit;
+  bool linear;    // sampled linearly (the pass's filter is point)
+};
+const LightingInput kInputs[] = {
+    {"gbuffer_depth", {"gbuffer.depth"}, true, 0, false},
+    {"gbuffer_albedo", {"gbuffer.albedo"}, true, 0, false},
+    {"gbuffer_normal", {"gbuffer.normal"}, true, 0, false},
+    {"gbuffer_material", {"gbuffer.material"}, true, 0, false},
+    {"gbuffer_emission", {"gbuffer.emission"}, true, 0, false},
+    {"gbuffer_coat", {"gbuffer.coat"}, false, SR_INPUT_COAT, false},
+    {"gbuffer_sheen", {"gbuffer.sheen"}, false, SR_INPUT_SHEEN, false},
+    {"environment_dfg", {"environment.dfg"}, true, 0, true},
+    {"ao", {"ao.half", "ao"}, false, 0, false},  // half size packed with view z (upsampled inline), or frame size
+    {"shadow", {"shadow"}, false, 0, false},
+    {"shadow_thickness", {"shadow.thickness"}, false, SR_INPUT_THICKNESS, false},
+    {"ambient_diffuse", {"ambient.diffuse"}, false, SR_INPUT_AMBIENT_MAPS, false},
+    {"ambient_specular", {"ambient.specular"}, false, SR_INPUT_AMBIENT_MAPS, false},
+    {"ambient_added", {"ambient.added"}, false, SR_INPUT_AMBIENT_ADDED, false},
+    {"backdrop_source", {"lighting.backdrop_source"}, true, 0, true},  // the combined form's (CombinePass::backdrop_source)
+};
+
+const LightingInput& input_row(const std::string& sampler) {
+  for (const LightingInput& in : kInputs)
+    if (sampler == in.sampler) return in;
+  throw std::logic_error("lighting: sampler " + sampler + " has no row in lighting.cpp's input table");
+}
+
+// The shader's set-1 samplers in binding order, each with its row.
+std::vector<std::string> reflect_samplers(const char* shader) {
+  std::vector<vk::SpirvBinding> b = vk::reflect_bindings(shader);
+  b.erase(std::remove_if(b.begin(), b.end(), [](const vk::SpirvBinding& x) { return x.set != 1; }), b.end());
+  std::sort(b.begin(), b.end(), [](auto& x, auto& y) { return x.binding < y.binding; });
+  std::vector<std::string> names;
+  for (size_t i = 0; i < b.size(); ++i) {
+    if (b[i].binding != i || b[i].type != VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER)
+      throw std::logic_error(std::string(shader) + ": set 1 must be samplers at bindings 0..n-1");
+    input_row(b[i].name);
+    names.push_back(b[i].name);
+  }
+  if (names.empty() || names[0] != "gbuffer_depth")
+    throw std::logic_error(std::string(shader) + ": binding 0 must be gbuffer_depth (the pass's depth test)");
+  return names;
+}
 }  // namespace
 
+uint32_t lighting_input_bit(std::string_view key) {
+  for (const LightingInput& in : kInputs)
+    for (const char* k : in.keys)
+      if (key == k) return in.bit;
+  return 0;
+}
+
 LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared) : device_(device), shared_(shared) {
+  samplers_[0] = reflect_samplers("lighting.frag");
+  samplers_[1] = reflect_samplers("lighting_combined.frag");
+  for (int form = 0; form < 2; ++form)
+    for (size_t i = 0; i < samplers_[form].size(); ++i)
+      if (input_row(samplers_[form][i]).linear) linear_[form] |= 1u << i;
+  // Every row but the combined form's backdrop is a sampler of both forms.
+  for (const LightingInput& in : kInputs) {
+    bool apart = std::count(samplers_[0].begin(), samplers_[0].end(), in.sampler) > 0;
+    bool combined = std::count(samplers_[1].begin(), samplers_[1].end(), in.sampler) > 0;
+    if (!combined || (!apart && std::string_view(in.sampler) != "backdrop_source"))
+      throw std::logic_error(std::string("lighting: input table row ") + in.sampler + " has no sampler in lighting.glsl");
+  }
   // The default frame's (a floor, the gradient backdrop, a display image), so that the first
   // frame does not wait for it.
   variant(SR_FEATURE_STAGE | SR_FEATURE_DISPLAY, true);
@@ -20,10 +93,8 @@ const FullscreenPass& LightingPass::variant(uint32_t features, bool combined) co
     VkFormat combined_format = (features & SR_FEATURE_DISPLAY) ? kDisplayFormat : kHdrFormat;
     std::vector<VkFormat> outputs = combined ? std::vector<VkFormat>{combined_format} : std::vector<VkFormat>{kHdrFormat, kHdrFormat};
     v = std::make_unique<FullscreenPass>(device_, shared_, combined ? "lighting_combined.frag" : "lighting.frag",
-                                         kLightingInputs + (combined ? 1 : 0), outputs, FullscreenPass::Filter::point,
-                                         VK_FORMAT_UNDEFINED,
-                                         // the DFG table, and the combined form's backdrop image (as combine.frag), linearly
-                                         1u << 10 | (combined ? 1u << kLightingInputs : 0u),
+                                         uint32_t(samplers_[combined].size()), outputs, FullscreenPass::Filter::point,
+                                         VK_FORMAT_UNDEFINED, linear_[combined],
                                          FullscreenPass::Pixels::geometry,  // nothing is lit where nothing was drawn: the clear
                                          vk::SpecConstants{{SR_FEATURES_CONSTANT_ID, features}});
   }
@@ -33,10 +104,11 @@ const FullscreenPass& LightingPass::variant(uint32_t features, bool combined) co
 uint32_t LightingPass::features(const FrameSetup& f, bool ao_half) {
   const gpu::FrameUniforms& c = f.constants;
   uint32_t b = 0;
-  if (c.ambient_ground.w > 0.5f) b |= SR_FEATURE_COAT;
-  if (c.shading.y == 1) b |= SR_FEATURE_SHEEN;
+  if (c.inputs.x & SR_INPUT_COAT) b |= SR_FEATURE_COAT;
+  if (c.inputs.x & SR_INPUT_SHEEN) b |= SR_FEATURE_SHEEN;
   if ((c.counts.w & 3) == SR_STAGE_CATCHER) b |= SR_FEATURE_CATCHER;
-  if (c.ambient_sky.w > 0.5f) b |= SR_FEATURE_AMBIENT_MAPS;
+  if (c.inputs.x & SR_INPUT_AMBIENT_MAPS) b |= SR_FEATURE_AMBIENT_MAPS;
+  if (c.inputs.x & SR_INPUT_AMBIENT_ADDED) b |= SR_FEATURE_AMBIENT_ADDED;
   if (c.shading.x == SR_SPECULAR_BLINN_PHONG) b |= SR_FEATURE_BLINN_PHONG;
   for (const scene::Light& l : f.lights)
     if (l.type != scene::LightType::directional) b |= SR_FEATURE_LOCAL_LIGHTS;
@@ -44,23 +116,34 @@ uint32_t LightingPass::features(const FrameSetup& f, bool ao_half) {
   return b;
 }
 
-std::vector<ResourceId> LightingPass::inputs(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
-                                             ShadowTargets shadow, LightTargets ambient) const {
+std::vector<ResourceId> LightingPass::inputs(FrameGraph& g, const FrameSetup& f, const NamedResources& board, bool combined,
+                                             ResourceId backdrop) const {
   ResourceId white;
-  auto or_white = [&](ResourceId id) {
-    if (!id.valid() && !white.valid()) white = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
-    return id.valid() ? id : white;
-  };
-  return {gb.depth, gb.albedo, gb.normal, gb.material, or_white(ao), or_white(shadow.visibility),
-          or_white(ambient.diffuse), or_white(ambient.specular), or_white(gb.coat), or_white(gb.sheen),
-          g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL), or_white(shadow.thickness),
-          gb.emission};
+  std::vector<ResourceId> out;
+  for (const std::string& sampler : samplers_[combined]) {
+    const LightingInput& in = input_row(sampler);
+    ResourceId id;
+    for (const char* key : in.keys) {
+      if (id.valid()) break;
+      if (std::string_view(key) == "environment.dfg") id = g.import_image(key, *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+      else if (std::string_view(key) == "lighting.backdrop_source") id = backdrop;
+      else if (auto it = board.find(key); it != board.end()) id = it->second;
+    }
+    if (!id.valid() && in.required) throw std::logic_error(std::string("lighting: no ") + *in.keys.begin() + " for " + sampler);
+    if (!id.valid()) {
+      if (!white.valid()) white = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+      id = white;
+    }
+    out.push_back(id);
+  }
+  return out;
 }
 
 namespace {
 // The pass's declaration and recording, both forms: `writes` are its colour targets; `pipeline`
 // gives the variant for the lighting's features (LightingPass::features), which the form adds to.
-void add_lighting_pass(FrameGraph& g, const FrameSetup& f, const std::vector<ResourceId>& inputs,
+// `ao`: the ambient visibility's input (its size picks the upsampling variant).
+void add_lighting_pass(FrameGraph& g, const FrameSetup& f, const std::vector<ResourceId>& inputs, size_t ao,
                        const std::vector<ResourceId>& writes, std::function<const FullscreenPass&(uint32_t features)> pipeline) {
   g.add_pass(
       "lighting",
@@ -69,31 +152,31 @@ void add_lighting_pass(FrameGraph& g, const FrameSetup& f, const std::vector<Res
         for (size_t i = 1; i < inputs.size(); ++i) b.read(inputs[i]);
         for (ResourceId w : writes) b.write_color(w, true);
       },
-      [&f, inputs, pipeline, w = g.width(), h = g.height()](VkCommandBuffer cmd, const PassResources& res) {
+      [&f, inputs, ao, pipeline, w = g.width(), h = g.height()](VkCommandBuffer cmd, const PassResources& res) {
         // The variant is chosen here, once the effects have set the frame's constants.
-        const vk::Image& ao = res.image(inputs[4]);
-        bool ao_half = !(ao.width() == w && ao.height() == h) && !(ao.width() == 1 && ao.height() == 1);
+        const vk::Image& image = res.image(inputs[ao]);
+        bool ao_half = !(image.width() == w && image.height() == h) && !(image.width() == 1 && image.height() == 1);
         pipeline(LightingPass::features(f, ao_half)).record(cmd, res, f, inputs);
       });
 }
+size_t index_of(const std::vector<std::string>& names, const char* name) {
+  return size_t(std::find(names.begin(), names.end(), name) - names.begin());
+}
 }  // namespace
 
-LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
-                               ShadowTargets shadow, LightTargets ambient) const {
+LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const NamedResources& board) const {
   LightTargets t;
   t.diffuse = g.create_image("light.diffuse", kHdrFormat);
   t.specular = g.create_image("light.specular", kHdrFormat);
-  add_lighting_pass(g, f, inputs(g, f, gb, ao, shadow, ambient), {t.diffuse, t.specular},
+  add_lighting_pass(g, f, inputs(g, f, board, false, {}), index_of(samplers_[0], "ao"), {t.diffuse, t.specular},
                     [this](uint32_t features) -> const FullscreenPass& { return variant(features, false); });
   return t;
 }
 
-ResourceId LightingPass::add_combined(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao,
-                                      ShadowTargets shadow, LightTargets ambient, ResourceId backdrop, bool display) const {
+ResourceId LightingPass::add_combined(FrameGraph& g, const FrameSetup& f, const NamedResources& board, ResourceId backdrop,
+                                      bool display) const {
   ResourceId hdr = display ? g.create_image("color", kDisplayFormat) : g.create_image("hdr", kHdrFormat);
-  std::vector<ResourceId> in = inputs(g, f, gb, ao, shadow, ambient);
-  in.push_back(backdrop);
-  add_lighting_pass(g, f, in, {hdr}, [this, &f, display](uint32_t features) -> const FullscreenPass& {
+  add_lighting_pass(g, f, inputs(g, f, board, true, backdrop), index_of(samplers_[1], "ao"), {hdr}, [this, &f, display](uint32_t features) -> const FullscreenPass& {
     return variant(features | CombinePass::features(f) | (display ? SR_FEATURE_DISPLAY : 0), true);
   });
   return hdr;
@@ -111,16 +194,19 @@ struct FillPush {
 }  // namespace
 
 ConstantPass::ConstantPass(VkDevice device, const SharedLayouts& shared)
-    : pass_(device, shared, "fill_r32f.comp", {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}, sizeof(FillPush)) {}
+    : scalar_(device, shared, "fill_r32f.comp", {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}, sizeof(FillPush)),
+      colour_(device, shared, "fill.comp", {VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}, sizeof(FillPush)) {}
 
-ResourceId ConstantPass::add(FrameGraph& g, const FrameSetup& f, const std::string& name, float value) const {
-  ResourceId out = g.create_image(name, VK_FORMAT_R32_SFLOAT);
-  FillPush push{{value, 0, 0, 0}, {int32_t(g.width()), int32_t(g.height()), 0, 0}};
+ResourceId ConstantPass::add(FrameGraph& g, const FrameSetup& f, const std::string& name, float value, int channels) const {
+  if (channels != 1 && channels != 3) throw std::logic_error("a constant image of 1 or 3 channels");
+  const ComputePass& pass = channels == 1 ? scalar_ : colour_;
+  ResourceId out = g.create_image(name, channels == 1 ? VK_FORMAT_R32_SFLOAT : kHdrFormat);
+  FillPush push{{value, value, value, 1.0f}, {int32_t(g.width()), int32_t(g.height()), 0, 0}};
   uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
   g.add_pass(
       name, [&](PassBuilder& b) { b.write(out, Use::storage_write); },
-      [this, &f, out, push, gx, gy](VkCommandBuffer cmd, const PassResources& res) {
-        pass_.dispatch(cmd, f, {Binding::storage(res.view(out))}, &push, gx, gy);
+      [&pass, &f, out, push, gx, gy](VkCommandBuffer cmd, const PassResources& res) {
+        pass.dispatch(cmd, f, {Binding::storage(res.view(out))}, &push, gx, gy);
       },
       PassKind::compute);
   return out;

@@ -1,5 +1,7 @@
 #pragma once
 #include <map>
+#include <string>
+#include <string_view>
 #include <vector>
 #include <vulkan/vulkan.h>
 
@@ -241,42 +243,47 @@ class GBufferPass {
   ScenePass passes_[4];
 };
 
-// What the shadows effect leaves for the lighting, at frame size: the shadowed light's
-// visibility, and its path through each pixel's object for the back light (FrameUniforms::shading.w).
-struct ShadowTargets {
-  ResourceId visibility;
-  ResourceId thickness;
-};
+// Resources by name: the effects' blackboard (effects::Blackboard), as the passes see it.
+using NamedResources = std::map<std::string, ResourceId>;
+
+// The SR_INPUT_* bit of a lighting input's blackboard key (0: none), for FrameUniforms::inputs:
+// the effects' stage sets it as an effect writes the key (effects::add_stage), the render path
+// for the G-buffer's own.
+uint32_t lighting_input_bit(std::string_view key);
 
 class LightingPass {
  public:
+  // Reflects shaders/include/lighting.glsl's samplers and checks each has its row in the input
+  // table (lighting.cpp) and each row its sampler: a logic_error names the one missing.
   LightingPass(VkDevice device, const SharedLayouts& shared);
-  // `ao`: ambient visibility (shaders/lighting.frag), `shadow`: the shadows effect's images,
-  // `ambient`: the environment's light (the ibl effect's diffuse and specular); none for none (the
-  // white texel; without ambient, the hemisphere of the frame constants).
-  // The clear coat (gb.coat) and the sheen (gb.sheen) when the G-buffer has them.
-  LightTargets add(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao = {}, ShadowTargets shadow = {},
-                   LightTargets ambient = {}) const;
+  // Every input from `board` by its key (lighting.cpp's table): the G-buffer, the ao, shadows
+  // and ibl effects' images, an effect's added ambient; a white texel for an optional input no
+  // effect left (without the environment's light, the hemisphere of the frame constants).
+  LightTargets add(FrameGraph& g, const FrameSetup& f, const NamedResources& board) const;
   // For a frame that never reads the light apart: the lighting and combine's sum in one pass
   // (shaders/lighting_combined.frag), into a new HDR image at the surface pixels, or with
   // `display` tone-mapped into the display image; the rest stays clear for
   // CombinePass::add_backdrop. `backdrop`: CombinePass::backdrop_source's image. On lavapipe
   // this saves the light targets' and the HDR image's writes and reads and a second read of
   // the G-buffer (docs/benchmarks.md).
-  ResourceId add_combined(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao, ShadowTargets shadow,
-                          LightTargets ambient, ResourceId backdrop, bool display) const;
+  ResourceId add_combined(FrameGraph& g, const FrameSetup& f, const NamedResources& board, ResourceId backdrop,
+                          bool display) const;
   // The features (SR_FEATURE_*) a frame's lighting uses, from its constants and lights: its
   // pipeline variant. `ao_half`: the ambient visibility comes at half size.
   static uint32_t features(const FrameSetup& f, bool ao_half);
+  // The shader's sampler names in binding order (the apart form, then the combined one's).
+  const std::vector<std::string>& samplers(bool combined) const { return samplers_[combined]; }
 
  private:
   // One pipeline per feature set and form (apart, or combined), made when a frame first needs
   // it (render thread only).
   const FullscreenPass& variant(uint32_t features, bool combined) const;
-  std::vector<ResourceId> inputs(FrameGraph& g, const FrameSetup& f, const GBufferTargets& gb, ResourceId ao, ShadowTargets shadow,
-                                 LightTargets ambient) const;
+  std::vector<ResourceId> inputs(FrameGraph& g, const FrameSetup& f, const NamedResources& board, bool combined,
+                                 ResourceId backdrop) const;
   VkDevice device_;
   const SharedLayouts& shared_;
+  std::vector<std::string> samplers_[2];
+  uint32_t linear_[2] = {0, 0};  // the inputs sampled linearly, by binding
   mutable std::map<std::pair<uint32_t, bool>, std::unique_ptr<FullscreenPass>> variants_;
 };
 
@@ -354,15 +361,16 @@ class AovPasses {
   FullscreenPass depth_, position_, normal_;
 };
 
-// A frame-sized single-channel float image filled with one value: the neutral of an output whose
+// A frame-sized image filled with one value: the neutral of an output whose
 // effect did not run (ao: 1, unoccluded).
 class ConstantPass {
  public:
   ConstantPass(VkDevice device, const SharedLayouts& shared);
-  ResourceId add(FrameGraph& g, const FrameSetup& f, const std::string& name, float value) const;
+  // A frame-size image of `value` in every channel: one channel (R32F) or three (kHdrFormat).
+  ResourceId add(FrameGraph& g, const FrameSetup& f, const std::string& name, float value, int channels = 1) const;
 
  private:
-  ComputePass pass_;
+  ComputePass scalar_, colour_;
 };
 
 class TonemapPass {

@@ -51,10 +51,10 @@ void set_sheen(inout Surface s, vec3 color, float roughness, sampler2D dfg, vec3
   }
 }
 
-// A deferred pixel's sheen: none, unless the frame has a sheen target (frame.shading.y) and the
+// A deferred pixel's sheen: none, unless the frame has a sheen target (SR_INPUT_SHEEN) and the
 // pixel is the scene's (material.w). `sheen` is gbuffer_sheen.frag's.
 void sheen_from_gbuffer(inout Surface s, sampler2D sheen, sampler2D dfg, ivec2 px, float material_w, vec3 v) {
-  vec4 c = feature(SR_FEATURE_SHEEN, frame.shading.y == 1) && material_w > 0.75 ? texelFetch(sheen, px, 0) : vec4(0.0);
+  vec4 c = feature(SR_FEATURE_SHEEN, (frame.inputs.x & SR_INPUT_SHEEN) != 0) && material_w > 0.75 ? texelFetch(sheen, px, 0) : vec4(0.0);
   set_sheen(s, c.rgb, c.a, dfg, v);
 }
 
@@ -77,13 +77,13 @@ void sheen_ambient(Surface s, vec3 radiance, inout vec3 diffuse, inout vec3 spec
   specular = specular * scale + s.sheen_color * s.sheen_albedo * radiance;
 }
 
-// A deferred pixel's coat: none, unless the frame has a coat target (frame.ambient_ground.w) and
+// A deferred pixel's coat: none, unless the frame has a coat target (SR_INPUT_COAT) and
 // the pixel is the scene's (material.w; the stage has no coat). `coat` is gbuffer_coat.frag's.
 void coat_from_gbuffer(inout Surface s, sampler2D coat, ivec2 px, float material_w) {
   s.coat = 0.0;
   s.coat_roughness = 0.0;
   s.coat_normal = s.normal;
-  if (feature(SR_FEATURE_COAT, frame.ambient_ground.w > 0.5) && material_w > 0.75) {
+  if (feature(SR_FEATURE_COAT, (frame.inputs.x & SR_INPUT_COAT) != 0) && material_w > 0.75) {
     vec4 c = texelFetch(coat, px, 0);
     s.coat = c.x;
     s.coat_roughness = c.y;

@@ -16,7 +16,7 @@ const float kMaxSigma = float(SR_REFLECTION_REACH) / 3.0;  // texels: three of t
 // lies at `depth`: half the width 2 h alpha (alpha = roughness^2, the lobe's spread in radians),
 // seen at that depth (the mirrored view's constants).
 float reflection_sigma(float h, float depth, float image_height) {
-  float alpha = clamp(frame.tonemap.z, 0.0, 1.0);
+  float alpha = clamp(frame.mirror_surface.x, 0.0, 1.0);
   alpha *= alpha;
   // Orthographic: a unit is as many texels at every depth.
   float z = frame.camera_pos.w > 0.5 ? 1.0 : abs(view_z_from_depth(depth));

@@ -1,5 +1,5 @@
 // Set 2 of the forward passes (renderer/passes/forward_blend.cpp): the environment's split-sum
-// inputs, read when frame.ambient_sky.w says the ibl effect runs (else the hemisphere).
+// inputs, read where SR_INPUT_AMBIENT_MAPS says the ibl effect runs (else the hemisphere).
 #include "environment.glsl"
 #include "ibl.glsl"
 layout(set = 2, binding = 0) uniform samplerCube env_specular;
@@ -8,7 +8,7 @@ layout(set = 2, binding = 2, std430) readonly buffer ForwardEnvBlock { Environme
 
 // The ambient light of a forward-shaded surface, before occlusion (as ibl.comp's prefiltered).
 void forward_ambient(Surface s, vec3 v, out vec3 diffuse, out vec3 specular) {
-  if (frame.ambient_sky.w < 0.5) {
+  if ((frame.inputs.x & SR_INPUT_AMBIENT_MAPS) == 0) {
     hemisphere_ambient(s, v, frame.ambient_sky.rgb, frame.ambient_ground.rgb, diffuse, specular);
     return;
   }

@@ -60,10 +60,10 @@ using mat4 = glm::mat4;
 // the others are compiled out (lavapipe runs both sides of every branch). -1: every feature
 // decided per pixel from the frame's constants (the other shaders that share the code).
 #define SR_FEATURES_CONSTANT_ID 8
-#define SR_FEATURE_COAT 1           // the G-buffer has a clear coat (FrameUniforms::ambient_ground.w)
-#define SR_FEATURE_SHEEN 2          // it has a sheen (shading.y)
+#define SR_FEATURE_COAT 1           // the G-buffer has a clear coat (SR_INPUT_COAT)
+#define SR_FEATURE_SHEEN 2          // it has a sheen (SR_INPUT_SHEEN)
 #define SR_FEATURE_CATCHER 4        // the stage is a shadow catcher (counts.w)
-#define SR_FEATURE_AMBIENT_MAPS 8   // the ibl effect's ambient (ambient_sky.w), not the hemisphere
+#define SR_FEATURE_AMBIENT_MAPS 8   // the ibl effect's ambient (SR_INPUT_AMBIENT_MAPS), not the hemisphere
 #define SR_FEATURE_BLINN_PHONG 16   // the specular lobe (shading.x)
 #define SR_FEATURE_LOCAL_LIGHTS 32  // a point or spot light among the lights
 #define SR_FEATURE_AO_HALF 64       // ambient visibility at half size, upsampled
@@ -71,6 +71,16 @@ using mat4 = glm::mat4;
 #define SR_FEATURE_ENV_BACKDROP 256 // the backdrop is the environment's image (env.w)
 #define SR_FEATURE_ALPHA 512        // the image keeps alpha (counts.w's SR_STAGE_ALPHA)
 #define SR_FEATURE_DISPLAY 1024     // the pass writes the display image, tone-mapped (tonemap.glsl), not HDR
+#define SR_FEATURE_AMBIENT_ADDED 2048  // an effect adds ambient light (SR_INPUT_AMBIENT_ADDED)
+
+// FrameUniforms::inputs.x: which of the lighting's optional inputs the frame's effects left on the
+// blackboard (renderer/passes/lighting.cpp's table sets them as the keys are written), so that a
+// shader reads an input only where one was bound.
+#define SR_INPUT_COAT 1           // gbuffer.coat: the G-buffer has a clear coat target
+#define SR_INPUT_SHEEN 2          // gbuffer.sheen: it has a sheen target
+#define SR_INPUT_AMBIENT_MAPS 4   // ambient.diffuse and ambient.specular: the environment's light (ibl)
+#define SR_INPUT_THICKNESS 8      // shadow.thickness: the shadowed light's path through each pixel's object
+#define SR_INPUT_AMBIENT_ADDED 16 // ambient.added: ambient light an effect adds to the environment's
 
 // forward.frag's variant for the floor_reflection effect's mirrored render (1): opaque, lit as
 // seen from the mirrored eye, alpha the blur's sigma for the height above the stage's plane
@@ -124,17 +134,20 @@ struct FrameUniforms {
   vec4 ambient_ground;  // rgb radiance of the lower hemisphere
   vec4 background_top;  // backdrop gradient, linear rgb
   vec4 background_bottom;
-  vec4 tonemap;         // x exposure (multiplier), y bloom_strength (the bloom effect), z, w the stage's roughness and albedo
+  vec4 tonemap;         // x exposure (multiplier); y, z, w unused
   ivec4 counts;         // x light count, y tonemap operator, z shadowed light, w stage (SR_STAGE_*)
   vec4 stage;           // xyz the stage's centre on its plane, w its radius (0: no stage)
   vec4 env;             // x intensity (0: no environment), y cos, z sin of its rotation about +Y, w SR_BACKGROUND_*
-  ivec4 shading;        // x SR_SPECULAR_* (direct specular's lobe), y 1: the G-buffer has a sheen target,
-                        // z the sample's index among the frame's jittered renders (aa): the noise seed,
-                        // w 1: the shadows effect left the shadowed light's path through each pixel's
-                        // object (the shadow map's depth difference, lighting.glsl's g_thickness)
+  ivec4 shading;        // x SR_SPECULAR_* (direct specular's lobe), y unused,
+                        // z the sample's index among the frame's jittered renders (aa): the noise seed, w unused
+  ivec4 inputs;         // x SR_INPUT_*: the lighting inputs the frame's effects left; yzw unused
+  vec4 stage_surface;   // x the stage's roughness, y its albedo (studio.cpp, stage.frag); zw unused
+  vec4 bloom;           // x the bloom effect's strength (bloom_up.frag); yzw unused
   // The floor reflection's plane (renderer/effects/floor_reflection.cpp): xyz its unit normal,
   // towards the eye, w its offset (n.p = w on the plane). Zero in a frame that mirrors nothing.
   vec4 mirror_plane;
+  // The mirror's roughness in its mirrored views (x; include/floor_reflection.glsl's blur); yzw unused.
+  vec4 mirror_surface;
   // Per subsurface profile id (renderer/effects/sss.cpp), the back light it lets through
   // (lighting.glsl): tint x exp(-sigma thickness), Beer-Lambert. transmittance: rgb the tint, w
   // the material's thickness (world units; 0: thin); attenuation: rgb sigma per world unit (0:
