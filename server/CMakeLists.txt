@@ -1,12 +1,4 @@
-# What parses client bytes without a socket or a GPU: the fuzz targets and the sanitizer tests use it.
-add_library(showroom_parsers STATIC multipart.cpp stream_messages.cpp)
-target_include_directories(showroom_parsers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(showroom_parsers PUBLIC showroom_scene showroom_protocol)
-if(SHOWROOM_FUZZ)
-  return()
-endif()
-
-add_library(showroom_server STATIC server.cpp auth.cpp stream_session.cpp render_queue.cpp render_service.cpp scene_store.cpp scene_archive.cpp environment_store.cpp
+add_library(showroom_server STATIC server.cpp http_session.cpp render_handlers.cpp store_handlers.cpp stream_handlers.cpp auth.cpp stream_session.cpp render_queue.cpp render_service.cpp scene_store.cpp scene_archive.cpp environment_store.cpp
             metrics.cpp)
 target_include_directories(showroom_server PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(showroom_server PUBLIC showroom_parsers showroom_renderer showroom_protocol showroom_client showroom_web Boost::headers Threads::Threads)

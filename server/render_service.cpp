@@ -36,7 +36,7 @@ scene::Scene decode_scene(const SceneBody& body, const protocol::Limits& limits,
                                 "model/gltf+json, multipart/form-data or application/zip");
   if (type == "multipart/form-data") {
     budget.charge(body.bytes.size(), "the multipart parts");
-    scene::Bundle b = parse_multipart(body.content_type, body.bytes);
+    scene::Bundle b = protocol::parse_multipart(body.content_type, body.bytes);
     bundle_hash(b);
     return scene::import_bundle(b, limits, &budget);
   }

@@ -26,6 +26,12 @@ namespace net = boost::asio;
 namespace beast = boost::beast;
 namespace http = beast::http;
 using tcp = net::ip::tcp;
+// The stream's messages are the wire's (protocol/stream_messages.h); the sessions apply them.
+using protocol::parse_stream_message;
+using protocol::stream_scene_of;
+using protocol::StreamMessageError;
+using protocol::StreamScene;
+using protocol::StreamUpdate;
 
 // One unit of a counted resource (a connection, a stream), given back when destroyed. Moves with
 // the connection from the HTTP session to the stream session that takes it over.

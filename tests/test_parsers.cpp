@@ -8,12 +8,12 @@
 #include "text.h"
 
 using namespace showroom;
-using server::parse_stream_message;
-using server::StreamMessageError;
+using protocol::parse_stream_message;
+using protocol::StreamMessageError;
 
 namespace {
-server::StreamScene test_scene() {
-  server::StreamScene s;
+protocol::StreamScene test_scene() {
+  protocol::StreamScene s;
   s.id = "x";
   s.variants = {"blue"};
   s.materials = {"paint", "glass"};
@@ -83,14 +83,14 @@ TEST(Parsers, StreamMessageRefusalsSayWhetherTheSeqIsUsedUp) {
 TEST(Parsers, MultipartNamesAreBundlePaths) {
   std::string body = "--B\r\nContent-Disposition: form-data; name=\"a\"; filename=\"dir/s.gltf\"\r\n\r\n{}\r\n--B\r\n"
                      "Content-Disposition: form-data; name=\"b.bin\"\r\n\r\nxy\r\n--B--\r\n";
-  auto b = server::parse_multipart("multipart/form-data; boundary=B", body);
+  auto b = protocol::parse_multipart("multipart/form-data; boundary=B", body);
   ASSERT_EQ(b.files.size(), 2u);
   EXPECT_EQ(std::string(b.files["dir/s.gltf"].begin(), b.files["dir/s.gltf"].end()), "{}");
   EXPECT_EQ(b.files.count("b.bin"), 1u);
-  EXPECT_THROW(server::parse_multipart("multipart/form-data", body), protocol::Problem);
-  EXPECT_THROW(server::parse_multipart("multipart/form-data; boundary=B", "--B\r\nno end"), protocol::Problem);
+  EXPECT_THROW(protocol::parse_multipart("multipart/form-data", body), protocol::Problem);
+  EXPECT_THROW(protocol::parse_multipart("multipart/form-data; boundary=B", "--B\r\nno end"), protocol::Problem);
   try {
-    server::parse_multipart("multipart/form-data; boundary=B",
+    protocol::parse_multipart("multipart/form-data; boundary=B",
                             "--B\r\nContent-Disposition: form-data; filename=\"../\xff\"\r\n\r\nx\r\n--B--\r\n");
     ADD_FAILURE() << "accepted a name with ..";
   } catch (const protocol::Problem& p) {

@@ -127,11 +127,11 @@ protocol::RenderParams job_params(const batch::ManifestJob& job, const scene::Sc
     throw protocol::bad_request("variant: the scene has no variant " + protocol::quote(p.variant) + "; it has: " +
                                 (known.empty() ? "none" : known));
   }
-  server::StreamScene ss = server::stream_scene_of(job.scene, sc);
+  protocol::StreamScene ss = protocol::stream_scene_of(job.scene, sc);
   auto message = [&](const char* key, const json& value) {
     try {
-      p = server::parse_stream_message(json{{"seq", 1}, {key, value}}.dump(), 0, p, ss, limits, p.format).params;
-    } catch (const server::StreamMessageError& e) {
+      p = protocol::parse_stream_message(json{{"seq", 1}, {key, value}}.dump(), 0, p, ss, limits, p.format).params;
+    } catch (const protocol::StreamMessageError& e) {
       throw protocol::bad_request(std::string(key) + ": " + e.what());
     }
   };

@@ -11,7 +11,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     scene::Bundle b;
     if (data[0] & 1) {
-      b = server::parse_multipart("multipart/form-data; boundary=XyZ", std::string(reinterpret_cast<const char*>(data + 1), size - 1));
+      b = protocol::parse_multipart("multipart/form-data; boundary=XyZ", std::string(reinterpret_cast<const char*>(data + 1), size - 1));
     } else {
       b = scene::read_zip(std::vector<uint8_t>(data + 1, data + size), uint64_t(limits.max_body_bytes), budget);
     }

@@ -4,8 +4,8 @@
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace showroom;
-  static const server::StreamScene scene = [] {
-    server::StreamScene s;
+  static const protocol::StreamScene scene = [] {
+    protocol::StreamScene s;
     s.id = "default";
     s.variants = {"blue paint", "chrome"};
     s.materials = {"paint", "floor", "glass"};
@@ -17,11 +17,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   protocol::RenderParams current;
   current.width = current.height = 64;
   try {
-    auto u = server::parse_stream_message(std::string_view(reinterpret_cast<const char*>(data), size), 0, current, scene,
+    auto u = protocol::parse_stream_message(std::string_view(reinterpret_cast<const char*>(data), size), 0, current, scene,
                                           fuzz::limits(), protocol::ImageFormat::jpeg);
     if (u.seq <= 0 || u.params.width < 1 || u.params.width > fuzz::limits().max_width) std::abort();
     if (u.pick && (u.pick->first >= uint32_t(u.params.width) || u.pick->second >= uint32_t(u.params.height))) std::abort();
-  } catch (const server::StreamMessageError& e) {
+  } catch (const protocol::StreamMessageError& e) {
     if (e.status < 400 || e.status > 499) std::abort();
     (void)protocol::json_text(nlohmann::json{{"detail", protocol::safe_text(e.what())}});
   }

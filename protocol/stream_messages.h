@@ -13,7 +13,7 @@
 #include "render_params.h"
 #include "scene/scene.h"
 
-namespace showroom::server {
+namespace showroom::protocol {
 
 // What a streaming session needs to know of its scene, read once on the render thread.
 struct StreamScene {
@@ -29,7 +29,7 @@ StreamScene stream_scene_of(const std::string& id, const scene::Scene& scene);
 // One accepted message: the state it leads to, and what it asks for.
 struct StreamUpdate {
   int64_t seq = 0;
-  protocol::RenderParams params;
+  RenderParams params;
   bool changes_frame = false;
   bool moves_camera = false;  // a camera key: its frame may be smaller (interactive_ms)
   std::optional<std::pair<uint32_t, uint32_t>> pick;  // x, y in pixels
@@ -53,7 +53,7 @@ struct StreamMessageError : std::runtime_error {
 // Parses a text message: a JSON object with an integer seq above `last_seq` and one or more of
 // camera, variant, material, output, size, pick. `color_format` is the format colour frames keep.
 // Throws StreamMessageError; the state is changed only through the returned update.
-StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const protocol::RenderParams& current,
-                                  const StreamScene& scene, const protocol::Limits& limits, protocol::ImageFormat color_format);
+StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const RenderParams& current,
+                                  const StreamScene& scene, const Limits& limits, ImageFormat color_format);
 
-}  // namespace showroom::server
+}  // namespace showroom::protocol

@@ -9,10 +9,9 @@
 #include "options.h"
 #include "problem.h"
 
-namespace showroom::server {
+namespace showroom::protocol {
 
 using nlohmann::json;
-using protocol::bad_request;
 
 namespace {
 
@@ -20,7 +19,7 @@ std::array<float, 3> vec3(const json& v, const char* name) {
   if (!v.is_array() || v.size() != 3) throw bad_request(std::string("'") + name + "' must be [x, y, z]");
   std::array<float, 3> out{};
   for (int i = 0; i < 3; ++i) {
-    if (!v[i].is_number() || !std::isfinite(v[i].get<double>()) || std::abs(v[i].get<double>()) > protocol::kMaxCoordinate)
+    if (!v[i].is_number() || !std::isfinite(v[i].get<double>()) || std::abs(v[i].get<double>()) > kMaxCoordinate)
       throw bad_request(std::string("'") + name + "' must hold three finite numbers of magnitude at most 1e30");
     out[i] = v[i].get<float>();
   }
@@ -34,7 +33,7 @@ double number(const json& o, const char* name, double lo, double hi) {
   return o[name].get<double>();
 }
 
-void apply_camera(protocol::RenderParams& p, const json& c, const StreamScene& scene) {
+void apply_camera(RenderParams& p, const json& c, const StreamScene& scene) {
   if (!c.is_object()) throw bad_request("'camera' must be an object: {eye, target, up, yfov} or {orbit}");
   p.camera.reset();
   if (c.contains("orbit")) {
@@ -57,10 +56,10 @@ void apply_camera(protocol::RenderParams& p, const json& c, const StreamScene& s
     p.up = c.contains("up") ? vec3(c["up"], "up") : std::array<float, 3>{0, 1, 0};
     if ((*p.up)[0] == 0 && (*p.up)[1] == 0 && (*p.up)[2] == 0) throw bad_request("'up' must not be zero");
   }
-  if (c.contains("yfov")) p.yfov_degrees = float(number(c, "yfov", protocol::kMinYfovDegrees, protocol::kMaxYfovDegrees));
+  if (c.contains("yfov")) p.yfov_degrees = float(number(c, "yfov", kMinYfovDegrees, kMaxYfovDegrees));
 }
 
-void apply_variant(protocol::RenderParams& p, const json& v, const StreamScene& scene) {
+void apply_variant(RenderParams& p, const json& v, const StreamScene& scene) {
   if (v.is_null() || (v.is_string() && v.get<std::string>().empty())) {
     p.variant.clear();  // back to the default materials
     return;
@@ -70,12 +69,12 @@ void apply_variant(protocol::RenderParams& p, const json& v, const StreamScene& 
   if (std::find(scene.variants.begin(), scene.variants.end(), name) == scene.variants.end()) {
     std::string known;
     for (auto& n : scene.variants) known += (known.empty() ? "" : ", ") + n;
-    throw bad_request("the scene has no variant " + protocol::quote(name) + "; it has: " + (known.empty() ? "none" : known));
+    throw bad_request("the scene has no variant " + quote(name) + "; it has: " + (known.empty() ? "none" : known));
   }
   p.variant = name;
 }
 
-void apply_material(protocol::RenderParams& p, const json& m, const StreamScene& scene) {
+void apply_material(RenderParams& p, const json& m, const StreamScene& scene) {
   if (!m.is_object()) throw bad_request("'material' must be {name or index, and factors}");
   uint32_t index = 0;
   if (m.contains("index")) {
@@ -84,15 +83,15 @@ void apply_material(protocol::RenderParams& p, const json& m, const StreamScene&
     index = m["index"].get<uint32_t>();
   } else if (m.contains("name") && m["name"].is_string()) {
     auto it = std::find(scene.materials.begin(), scene.materials.end(), m["name"].get<std::string>());
-    if (it == scene.materials.end()) throw bad_request("no material is named " + protocol::quote(m["name"].get<std::string>()));
+    if (it == scene.materials.end()) throw bad_request("no material is named " + quote(m["name"].get<std::string>()));
     index = uint32_t(it - scene.materials.begin());
   } else {
     throw bad_request("'material' needs a 'name' or an 'index'");
   }
-  auto o = protocol::MaterialOverride::from_json(m, index);
+  auto o = MaterialOverride::from_json(m, index);
   // Merge with earlier overrides of the same material: every factor a message leaves out keeps
   // the value an earlier one gave.
-  using MO = protocol::MaterialOverride;
+  using MO = MaterialOverride;
   for (auto& old : p.materials) {
     if (old.material != index) continue;
     auto keep = [&](auto member) {
@@ -106,18 +105,18 @@ void apply_material(protocol::RenderParams& p, const json& m, const StreamScene&
   p.materials.push_back(o);
 }
 
-void apply_output(protocol::RenderParams& p, const json& v, const protocol::Limits& limits, protocol::ImageFormat color_format) {
+void apply_output(RenderParams& p, const json& v, const Limits& limits, ImageFormat color_format) {
   std::string list;
   if (v.is_string()) list = v;
   else if (v.is_array())
     for (auto& x : v) list += (list.empty() ? "" : ",") + (x.is_string() ? x.get<std::string>() : std::string("?"));
   else throw bad_request("'output' must be an output name or a list of them");
-  auto parsed = protocol::RenderParams::from_query({{"output", list}}, limits);
+  auto parsed = RenderParams::from_query({{"output", list}}, limits);
   p.outputs = parsed.outputs;
-  p.format = p.color_only() ? color_format : protocol::ImageFormat::exr;
+  p.format = p.color_only() ? color_format : ImageFormat::exr;
 }
 
-void apply_size(protocol::RenderParams& p, const json& v, const protocol::Limits& limits) {
+void apply_size(RenderParams& p, const json& v, const Limits& limits) {
   if (!v.is_object()) throw bad_request("'size' must be {width, height}");
   double w = number(v, "width", 1, limits.max_width), h = number(v, "height", 1, limits.max_height);
   if (w != std::floor(w) || h != std::floor(h)) throw bad_request("'size' width and height are whole pixels");
@@ -125,7 +124,7 @@ void apply_size(protocol::RenderParams& p, const json& v, const protocol::Limits
   p.height = int(h);
 }
 
-std::pair<uint32_t, uint32_t> parse_pick(const protocol::RenderParams& p, const json& v) {
+std::pair<uint32_t, uint32_t> parse_pick(const RenderParams& p, const json& v) {
   if (!v.is_object()) throw bad_request("'pick' must be {x, y} in pixels");
   double x = number(v, "x", 0, p.width - 1e-9), y = number(v, "y", 0, p.height - 1e-9);
   return {uint32_t(x), uint32_t(y)};
@@ -136,7 +135,7 @@ StreamUpdate::Ladder parse_ladder(const json& v) {
     throw bad_request("'ladder' must be {\"effect\": NAME, \"frames\": 1.." + std::to_string(kMaxLadderFrames) + "}");
   StreamUpdate::Ladder l;
   l.effect = v["effect"].get<std::string>();
-  if (!protocol::is_effect_token(l.effect))
+  if (!is_effect_token(l.effect))
     throw bad_request("'ladder' effect must be an effect's name (GET /v1/effects lists them)");
   if (v.contains("frames")) {
     double f = number(v, "frames", 1, kMaxLadderFrames);
@@ -150,13 +149,13 @@ StreamUpdate::Ladder parse_ladder(const json& v) {
   }
   for (auto& [k, x] : v.items())
     if (k != "effect" && k != "frames" && k != "truth")
-      throw bad_request("'ladder' takes effect, frames and truth, not " + protocol::quote(k));
+      throw bad_request("'ladder' takes effect, frames and truth, not " + quote(k));
   return l;
 }
 
 std::string message_keys() {
   std::string keys = "camera, variant, material, output, size, pick, ladder";
-  for (auto& o : protocol::render_options())
+  for (auto& o : render_options())
     if (o.stream_message) keys += ", " + o.name;
   return keys;
 }
@@ -175,8 +174,8 @@ StreamScene stream_scene_of(const std::string& id, const scene::Scene& sc) {
   return info;
 }
 
-StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const protocol::RenderParams& current,
-                                  const StreamScene& scene, const protocol::Limits& limits, protocol::ImageFormat color_format) {
+StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const RenderParams& current,
+                                  const StreamScene& scene, const Limits& limits, ImageFormat color_format) {
   json m = json::parse(text, nullptr, false);
   if (m.is_discarded()) {
     std::string why = "not JSON";
@@ -209,10 +208,10 @@ StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const
       else if (key == "size") apply_size(u.params, value, limits), u.changes_frame = true;
       else if (key == "pick") u.pick = parse_pick(u.params, value);
       else if (key == "ladder") u.ladder = parse_ladder(value);
-      else if (auto* o = protocol::find_option(key); o && o->stream_message) {
+      else if (auto* o = find_option(key); o && o->stream_message) {
         // An option of the table, as its query text: a JSON string, or a number as written.
         std::string text;
-        if (o->kind == protocol::OptionSpec::Kind::map && value.is_object()) {  // {"ao": "hbao-8"}: ao:hbao-8
+        if (o->kind == OptionSpec::Kind::map && value.is_object()) {  // {"ao": "hbao-8"}: ao:hbao-8
           for (auto& [k, v] : value.items()) {
             if (!v.is_string()) throw bad_request("'" + key + "' values must be strings, like {\"ao\": \"hbao-8\"}");
             text += (text.empty() ? "" : ",") + k + ":" + v.get<std::string>();
@@ -225,11 +224,11 @@ StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const
         o->apply(u.params, text, limits);
         if (!o->stream_only) u.changes_frame = true;  // refine is the session's, not the frame's
       } else {
-        throw bad_request("unknown message key " + protocol::quote(key) + "; known: " + message_keys());
+        throw bad_request("unknown message key " + quote(key) + "; known: " + message_keys());
       }
     }
     if (!known) throw bad_request("the message changes nothing; give one of " + message_keys());
-  } catch (const protocol::Problem& p) {
+  } catch (const Problem& p) {
     throw StreamMessageError(seq, p.status, p.detail());
   } catch (const json::exception& e) {
     throw StreamMessageError(seq, 400, std::string("malformed message: ") + e.what());
@@ -237,4 +236,4 @@ StreamUpdate parse_stream_message(std::string_view text, int64_t last_seq, const
   return u;
 }
 
-}  // namespace showroom::server
+}  // namespace showroom::protocol

@@ -5,9 +5,8 @@
 
 #include "problem.h"
 
-namespace showroom::server {
+namespace showroom::protocol {
 
-using protocol::bad_request;
 
 namespace {
 std::string lower(std::string s) {
@@ -71,7 +70,7 @@ scene::Bundle parse_multipart(const std::string& content_type, const std::string
     try {
       bundle.add(name, std::vector<uint8_t>(body.begin() + long(data), body.begin() + long(next)));
     } catch (const RenderError& e) {  // a name that escapes the bundle
-      throw protocol::to_problem(e);
+      throw to_problem(e);
     }
     pos = next + 2;
   }
@@ -79,4 +78,4 @@ scene::Bundle parse_multipart(const std::string& content_type, const std::string
   return bundle;
 }
 
-}  // namespace showroom::server
+}  // namespace showroom::protocol
