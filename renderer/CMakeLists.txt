@@ -48,7 +48,7 @@ add_library(showroom_renderer STATIC
   output_decoder.cpp
   picker.cpp
   ladder.cpp
-  renderer.cpp
+  renderer.cpp render_path.cpp host_stages.cpp budget.cpp refinement.cpp
   image_encode.cpp
 )
 target_include_directories(showroom_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders/include)
