@@ -1,11 +1,10 @@
-add_subdirectory(core)
 add_subdirectory(scene)
 add_subdirectory(reference)
 
 # The DFG table, integrated once at build time rather than at every Renderer's start.
 add_executable(make-dfg-table environment/make_dfg_table.cpp environment/dfg.cpp)
 target_include_directories(make-dfg-table PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(make-dfg-table PRIVATE glm::glm)
+target_link_libraries(make-dfg-table PRIVATE showroom_core glm::glm)
 set(DFG_TABLE_CPP ${CMAKE_CURRENT_BINARY_DIR}/dfg_table_data.cpp)
 add_custom_command(OUTPUT ${DFG_TABLE_CPP} COMMAND make-dfg-table ${DFG_TABLE_CPP} DEPENDS make-dfg-table
                    COMMENT "integrating the DFG table" VERBATIM)

@@ -46,12 +46,19 @@ ResourceId FrameGraph::create_image(std::string name, const ImageInfo& info) {
   return add_resource(std::move(r));
 }
 
-ResourceId FrameGraph::create_buffer(std::string name, VkDeviceSize size) {
+BufferId FrameGraph::create_buffer(std::string name, VkDeviceSize size) {
   ImageResource r;
   r.name = std::move(name);
   r.buffer = true;
   r.size = std::max<VkDeviceSize>(size, 4);
-  return add_resource(std::move(r));
+  return BufferId(add_resource(std::move(r)));
+}
+
+BufferId FrameGraph::as_buffer(ResourceId id) const {
+  if (!id.valid() || id.index() >= resources_.size() || !resources_[id.index()].buffer)
+    throw std::logic_error("frame graph: " + (id.valid() && id.index() < resources_.size() ? resources_[id.index()].name : std::string("an unknown resource")) +
+                           " is not a buffer");
+  return BufferId(id);
 }
 
 ResourceId FrameGraph::import_image(std::string name, const vk::Image& image, VkImageLayout layout) {
@@ -66,14 +73,14 @@ ResourceId FrameGraph::import_image(std::string name, const vk::Image& image, Vk
   return add_resource(std::move(r));
 }
 
-ResourceId FrameGraph::import_buffer(std::string name, VkBuffer buffer, VkDeviceSize size) {
+BufferId FrameGraph::import_buffer(std::string name, VkBuffer buffer, VkDeviceSize size) {
   ImageResource r;
   r.name = std::move(name);
   r.buffer = true;
   r.size = size;
   r.lifetime = Lifetime::imported;
   r.imported_buffer = buffer;
-  return add_resource(std::move(r));
+  return BufferId(add_resource(std::move(r)));
 }
 
 ResourceId FrameGraph::create_history(std::string name, const ImageInfo& info) {
@@ -462,7 +469,7 @@ class Resources : public PassResources {
   VkImageView view(ResourceId id, const vk::Subresource& sub, VkImageViewType type) const override {
     return image(id).view(sub, type);
   }
-  VkBuffer buffer(ResourceId id) const override {
+  VkBuffer buffer(BufferId id) const override {
     if (id.index() >= buffers_.size() || !buffers_[id.index()]) throw std::logic_error("pass asked for a buffer it did not declare");
     return buffers_[id.index()];
   }

@@ -38,6 +38,18 @@ class ResourceId {
 };
 inline constexpr ResourceId kNoResource{};
 
+// A buffer of the graph: the kind PassResources::buffer takes, so that binding an image as a
+// buffer does not compile (images are ResourceId, the graph's common kind). Only the graph makes
+// one: create_buffer, import_buffer, or as_buffer, which checks a blackboard entry's kind.
+class BufferId : public ResourceId {
+ public:
+  constexpr BufferId() = default;
+
+ private:
+  friend class FrameGraph;
+  constexpr explicit BufferId(ResourceId id) : ResourceId(id) {}
+};
+
 enum class Use {
   color_attachment,       // write: rendered to (read: loaded, for blending over)
   depth_attachment,       // write: depth test and write (read: loaded, for drawing over)
@@ -106,7 +118,7 @@ class PassResources {
   virtual VkImageView view(ResourceId id) const = 0;  // every mip and layer
   virtual VkImageView view(ResourceId id, const vk::Subresource& sub, VkImageViewType type) const = 0;
   virtual const vk::Image& image(ResourceId id) const = 0;
-  virtual VkBuffer buffer(ResourceId id) const = 0;
+  virtual VkBuffer buffer(BufferId id) const = 0;
   // History: false on the first frame, when the previous image holds nothing yet.
   virtual bool history_valid(ResourceId previous) const = 0;
   VkImageView view(ResourceId id, const vk::Subresource& sub) const { return view(id, sub, VK_IMAGE_VIEW_TYPE_MAX_ENUM); }
@@ -226,10 +238,12 @@ class FrameGraph {
   // A frame-sized 2D image with one mip and one layer.
   ResourceId create_image(std::string name, VkFormat format);
   ResourceId create_image(std::string name, const ImageInfo& info);
-  ResourceId create_buffer(std::string name, VkDeviceSize size);
+  BufferId create_buffer(std::string name, VkDeviceSize size);
   // Someone else's image (an environment map): read (or written) in `layout`, and left in it.
   ResourceId import_image(std::string name, const vk::Image& image, VkImageLayout layout);
-  ResourceId import_buffer(std::string name, VkBuffer buffer, VkDeviceSize size);
+  BufferId import_buffer(std::string name, VkBuffer buffer, VkDeviceSize size);
+  // `id` as the buffer it is (a blackboard entry); std::logic_error when it is an image.
+  BufferId as_buffer(ResourceId id) const;
   // An image kept from frame to frame: write it this frame; read history_of(it) for the previous
   // frame's (valid from the second frame on: PassResources::history_valid).
   ResourceId create_history(std::string name, const ImageInfo& info);
@@ -268,7 +282,7 @@ class FrameGraph {
   const std::vector<ResourceId>& outputs() const { return outputs_; }
   bool resource_live(ResourceId id) const { return live_[id.index()]; }
   const vk::Image* image(ResourceId id) const { return images_[id.index()]; }  // after execute
-  VkBuffer buffer(ResourceId id) const { return buffers_[id.index()]; }        // after execute
+  VkBuffer buffer(BufferId id) const { return buffers_[id.index()]; }        // after execute
   // The extent of an image's mip 0 in this frame.
   VkExtent2D extent(ResourceId id) const;
   vk::ImageDesc image_desc(ResourceId id) const;  // as the graph would create it

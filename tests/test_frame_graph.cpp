@@ -2,6 +2,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <stdexcept>
+#include <type_traits>
 
 #include "frame_graph.h"
 
@@ -123,4 +125,18 @@ TEST(FrameGraph, AliasedPlacementSharesOnlyDisjointLifetimes) {
       }
     }
   }
+}
+
+// A buffer is a kind of its own: an image's id does not bind as one (a compile error), and a
+// blackboard entry becomes one only if it is one.
+TEST(FrameGraph, BuffersAreTheirOwnKindOfHandle) {
+  static_assert(!std::is_convertible_v<ResourceId, BufferId>);
+  static_assert(std::is_convertible_v<BufferId, ResourceId>);  // reads, writes and the blackboard take either
+  FrameGraph g(64, 64);
+  ResourceId image = g.create_image("image", VK_FORMAT_R8G8B8A8_UNORM);
+  BufferId buffer = g.create_buffer("buffer", 64);
+  ResourceId on_board = buffer;
+  EXPECT_EQ(g.as_buffer(on_board), buffer);
+  EXPECT_THROW(g.as_buffer(image), std::logic_error);
+  EXPECT_THROW(g.as_buffer(ResourceId{}), std::logic_error);
 }

@@ -17,7 +17,7 @@ namespace showroom::effects::outputs {
 
 inline constexpr EffectOutput ao[] = {
     {"ao", "ao", "ao", 1, 1.0, "ao.unoccluded", true,
-     "the ao effect's ambient visibility, 0 (occluded) to 1 (open); 1 where it does not run"},
+     "ambient visibility, 0 (occluded) to 1 (open); background 1"},
 };
 
 }  // namespace showroom::effects::outputs

@@ -91,12 +91,12 @@ class IblEffect : public Effect {
                                                                       : g.import_image("white", *f.white, kRead),
                                     frame.board.count("gbuffer.sheen") ? frame.board.at("gbuffer.sheen")
                                                                        : g.import_image("white", *f.white, kRead)};
-    ResourceId light = g.import_buffer("environment.light", env.light_buffer(), sizeof(gpu::EnvironmentLight));
+    BufferId light = g.import_buffer("environment.light", env.light_buffer(), sizeof(gpu::EnvironmentLight));
     // The probes effect's cubes (SHOWROOM_reflection_probe): a point in a probe's box reflects its
     // cube, box-projected (the split-sum rungs its prefiltered mips, the reference its mip 0, for
     // diffuse too). Without them the stand-ins are never read.
     const bool probes = frame.board.count("probes.boxes") && mode != SR_IBL_HEMISPHERE;
-    const ResourceId boxes = probes ? frame.board.at("probes.boxes") : light;
+    const BufferId boxes = probes ? g.as_buffer(frame.board.at("probes.boxes")) : light;
     std::vector<ResourceId> cubes;
     for (int i = 0; i < SR_MAX_PROBES; ++i) {
       const std::string name = "probes.cube" + std::to_string(i);

@@ -14,7 +14,7 @@ namespace showroom::effects::outputs {
 
 inline constexpr EffectOutput shadows[] = {
     {"shadow", "shadows", "shadow", 1, 1.0, "shadow.lit", true,
-     "the shadows effect's visibility of the shadowed light, 0 (shadowed) to 1 (lit); 1 where it does not run"},
+     "the shadowed light's visibility, 0 (shadowed) to 1 (lit); background 1"},
 };
 
 }  // namespace showroom::effects::outputs

@@ -61,7 +61,7 @@ class SssEffect : public Effect {
     const passes::FrameSetup& f = frame.setup;
     ResourceId diffuse = frame.board.at("lighting.diffuse"), depth = frame.board.at("gbuffer.depth"),
                normal = frame.board.at("gbuffer.normal");
-    ResourceId profiles = g.import_buffer("sss.profiles", f.gpu->subsurface_profiles(), sizeof(gpu::SubsurfaceProfiles));
+    BufferId profiles = g.import_buffer("sss.profiles", f.gpu->subsurface_profiles(), sizeof(gpu::SubsurfaceProfiles));
     ResourceId out = g.create_image("sss.diffuse", passes::kHdrFormat);
     const bool reference = rung.params.count("reference") != 0;
     const uint32_t max_radius = reference ? 0u : uint32_t(rung.params.at("max_radius"));

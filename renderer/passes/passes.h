@@ -316,7 +316,8 @@ class CombinePass {
 // stand-ins it does not read otherwise): imported into the graph, declared as a pass's reads,
 // bound when it records. The forward blend pass and the floor reflection's mirrored render.
 struct ForwardEnvironment {
-  ResourceId specular, dfg, light;
+  ResourceId specular, dfg;
+  BufferId light;
   static VkDescriptorSetLayout create_layout(VkDevice device);  // set 2's
   static ForwardEnvironment import(FrameGraph& g, const FrameSetup& f);
   void read(PassBuilder& b) const;

@@ -16,17 +16,28 @@ namespace showroom {
 // The renderer's own outputs, once: the enum, its count and the names (to_string) come from it.
 // An effect's outputs (ao, shadow) are its own declarations (core/effect_param.h's
 // EffectOutput), numbered after these in the order all_effect_outputs() lists them.
-#define SHOWROOM_OUTPUTS(X) \
-  X(color) X(depth) X(position) X(normal) X(albedo) X(emission) X(roughness) X(metallic) X(diffuse) X(specular) \
-  X(material_id) X(node_id)
-#define SHOWROOM_OUTPUT_ENUM(name) name,
+#define SHOWROOM_OUTPUTS(X)                                                                                           \
+  X(color, "the frame (PNG/JPEG/WebP: tone-mapped sRGB; EXR: linear HDR)")                                           \
+  X(depth, "linear depth along the camera's view axis, meters (reversed-Z float depth underneath); background 0")    \
+  X(position, "world position, meters, rebuilt from depth (the G-buffer has no position target); background 0")      \
+  X(normal, "world normal, unit length; background 0")                                                               \
+  X(albedo, "linear base colour (stored in half floats: within 0.05% of the material's)")                           \
+  X(emission, "emitted radiance")                                                                                    \
+  X(roughness, "as stored in the G-buffer (8 bits)")                                                                 \
+  X(metallic, "as stored in the G-buffer (8 bits)")                                                                  \
+  X(diffuse, "light accumulation: diffuse before albedo")                                                            \
+  X(specular, "light accumulation: specular")                                                                        \
+  X(material_id, "glTF material index of the visible opaque surface; background -1")                                \
+  X(node_id, "glTF node index of the visible opaque surface; background -1")
+#define SHOWROOM_OUTPUT_ENUM(name, help) name,
 enum class Output : int { SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_ENUM) };
 #undef SHOWROOM_OUTPUT_ENUM
-#define SHOWROOM_OUTPUT_ONE(name) +1
+#define SHOWROOM_OUTPUT_ONE(name, help) +1
 constexpr int kRendererOutputCount = 0 SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_ONE);
 #undef SHOWROOM_OUTPUT_ONE
 int output_count();  // the renderer's own and every effect's: Output(0 .. output_count() - 1)
 const char* to_string(Output o);
+const char* output_help(Output o);  // what it holds, for the docs (docs/api.md's outputs)
 // The effect's declaration of an effect output, nullptr for the renderer's own.
 const struct EffectOutput* effect_output(Output o);
 // The output of that name, if there is one.

@@ -27,11 +27,19 @@ const EffectOutput* effect_output(Output o) {
 }
 
 const char* to_string(Output o) {
-#define SHOWROOM_OUTPUT_NAME(name) #name,
+#define SHOWROOM_OUTPUT_NAME(name, help) #name,
   static const char* names[kRendererOutputCount] = {SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_NAME)};
 #undef SHOWROOM_OUTPUT_NAME
   if (const EffectOutput* e = effect_output(o)) return e->name;
   return int(o) >= 0 && int(o) < kRendererOutputCount ? names[int(o)] : "unknown";
+}
+
+const char* output_help(Output o) {
+#define SHOWROOM_OUTPUT_HELP(name, help) help,
+  static const char* helps[kRendererOutputCount] = {SHOWROOM_OUTPUTS(SHOWROOM_OUTPUT_HELP)};
+#undef SHOWROOM_OUTPUT_HELP
+  if (const EffectOutput* e = effect_output(o)) return e->help;
+  return int(o) >= 0 && int(o) < kRendererOutputCount ? helps[int(o)] : "";
 }
 
 std::optional<Output> find_output(std::string_view name) {
