@@ -80,9 +80,10 @@ void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const Fr
   // The gradient the studio's backdrop had before environments (and the studio's own), or a colour.
   glm::vec3 top(0.32f, 0.34f, 0.37f), bottom(0.07f, 0.07f, 0.08f);
   if (es.background == Background::color && es.background_color) top = bottom = glm::make_vec3(es.background_color->data());
-  u.background_top = glm::vec4(top, 1.0f);
-  // w: the backdrop's environment intensity (env_intensity: the studio's quarter is for light).
-  u.background_bottom = glm::vec4(bottom, env ? es.intensity : 0.0f);
+  u.background_top = glm::vec4(top, 0.0f);
+  u.background_bottom = glm::vec4(bottom, 0.0f);
+  // The environment image's intensity behind the scene (env_intensity: the studio's quarter is for light).
+  u.backdrop = glm::vec4(env ? es.intensity : 0.0f, 0.0f, 0.0f, 0.0f);
   // The stage's roughness and albedo (stage.frag): a reflective floor is a darker, polished one
   // (a showroom's), of the request's roughness, so that what it mirrors shows.
   const bool reflective = stage.kind == StageKind::reflective_floor;

@@ -13,7 +13,7 @@ void main() {
   vec4 s = frame.view[0] + frame.proj[0] + frame.view_proj[0] + frame.ray_origin[3] + frame.ray_dir[3] +
            frame.depth_params + frame.camera_pos + frame.viewport + frame.ambient_sky + frame.ambient_ground +
            frame.background_top + frame.background_bottom + frame.tonemap + vec4(frame.counts) + frame.stage + frame.env + vec4(frame.shading) +
-           vec4(frame.inputs) + frame.stage_surface + frame.bloom + frame.mirror_plane + frame.mirror_surface + frame.transmittance[SR_MAX_SSS_PROFILES - 1] +
+           vec4(frame.inputs) + frame.stage_surface + frame.bloom + frame.backdrop + frame.mirror_plane + frame.mirror_surface + frame.transmittance[SR_MAX_SSS_PROFILES - 1] +
            frame.attenuation[SR_MAX_SSS_PROFILES - 1];
   s += env_light.sh[8] + env_light.sky + env_light.ground + env_light.maps;
   s += lights[0].position_range + lights[0].direction_type + lights[0].color_intensity + lights[0].spot;

@@ -57,6 +57,7 @@ TEST(SharedLayout, FrameUniforms) {
   CHECK_MEMBER("frame.", FrameUniforms, inputs);
   CHECK_MEMBER("frame.", FrameUniforms, stage_surface);
   CHECK_MEMBER("frame.", FrameUniforms, bloom);
+  CHECK_MEMBER("frame.", FrameUniforms, backdrop);
   CHECK_MEMBER("frame.", FrameUniforms, mirror_plane);
   CHECK_MEMBER("frame.", FrameUniforms, mirror_surface);
   CHECK_MEMBER("frame.", FrameUniforms, transmittance);

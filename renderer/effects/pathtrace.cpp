@@ -164,7 +164,7 @@ class PathTraceEffect : public Effect {
     pathtrace::EnvironmentLight light = env ? pathtrace::EnvironmentLight(env->image(), u.env.x, rotation) : pathtrace::EnvironmentLight();
     pathtrace::Backdrop backdrop;
     backdrop.clear = (u.counts.w & SR_STAGE_ALPHA) && int(u.env.w) == SR_BACKGROUND_TRANSPARENT;
-    if (env && int(u.env.w) == SR_BACKGROUND_ENV) backdrop.environment = pathtrace::EnvironmentLight(env->image(), u.background_bottom.w, rotation, false);
+    if (env && int(u.env.w) == SR_BACKGROUND_ENV) backdrop.environment = pathtrace::EnvironmentLight(env->image(), u.backdrop.x, rotation, false);
     backdrop.top = glm::vec3(u.background_top), backdrop.bottom = glm::vec3(u.background_bottom);
     pathtrace::StageDisc disc;
     // The shadow catcher is traced as the floor (its compositing over the page is not yet done).

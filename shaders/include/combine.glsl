@@ -9,8 +9,8 @@ vec3 backdrop(sampler2D env_source) {
   corner_ray(gl_FragCoord.xy * frame.viewport.zw, o, d);
   // D' is z-normalized towards the eye; the view direction is its opposite.
   vec3 dir = -normalize(d);
-  if (feature(SR_FEATURE_ENV_BACKDROP, int(frame.env.w) == SR_BACKGROUND_ENV) && frame.background_bottom.w > 0.0) {
-    vec3 e = textureLod(env_source, equirect_uv(env_from_world(dir, frame.env.yz)), 0.0).rgb * frame.background_bottom.w;
+  if (feature(SR_FEATURE_ENV_BACKDROP, int(frame.env.w) == SR_BACKGROUND_ENV) && frame.backdrop.x > 0.0) {
+    vec3 e = textureLod(env_source, equirect_uv(env_from_world(dir, frame.env.yz)), 0.0).rgb * frame.backdrop.x;
     return min(finite_or_zero(e), vec3(SR_HDR_MAX));
   }
   float t = clamp(dir.y * 0.5 + 0.5, 0.0, 1.0);

@@ -132,8 +132,8 @@ struct FrameUniforms {
   vec4 viewport;        // width, height, 1/width, 1/height
   vec4 ambient_sky;     // rgb radiance of the upper hemisphere
   vec4 ambient_ground;  // rgb radiance of the lower hemisphere
-  vec4 background_top;  // backdrop gradient, linear rgb
-  vec4 background_bottom;
+  vec4 background_top;  // backdrop gradient, linear rgb; w unused
+  vec4 background_bottom;  // w unused
   vec4 tonemap;         // x exposure (multiplier); y, z, w unused
   ivec4 counts;         // x light count, y tonemap operator, z shadowed light, w stage (SR_STAGE_*)
   vec4 stage;           // xyz the stage's centre on its plane, w its radius (0: no stage)
@@ -143,6 +143,7 @@ struct FrameUniforms {
   ivec4 inputs;         // x SR_INPUT_*: the lighting inputs the frame's effects left; yzw unused
   vec4 stage_surface;   // x the stage's roughness, y its albedo (studio.cpp, stage.frag); zw unused
   vec4 bloom;           // x the bloom effect's strength (bloom_up.frag); yzw unused
+  vec4 backdrop;        // x the environment image's intensity behind the scene (0: none; combine.glsl); yzw unused
   // The floor reflection's plane (renderer/effects/floor_reflection.cpp): xyz its unit normal,
   // towards the eye, w its offset (n.p = w on the plane). Zero in a frame that mirrors nothing.
   vec4 mirror_plane;
