@@ -15,10 +15,7 @@ using Kind = OptionSpec::Kind;
 
 json schema_of(const OptionSpec& o, const Limits& limits) {
   switch (o.kind) {
-    case Kind::integer: {
-      double hi = o.name == "width" ? limits.max_width : o.name == "height" ? limits.max_height : o.max;
-      return {{"type", "integer"}, {"minimum", o.min}, {"maximum", hi}};
-    }
+    case Kind::integer: return {{"type", "integer"}, {"minimum", o.min}, {"maximum", o.upper(limits)}};
     case Kind::number: return {{"type", "number"}, {"minimum", o.min}, {"maximum", o.max}};
     case Kind::vec3:
       return {{"type", "string"}, {"pattern", "^[^,]+,[^,]+,[^,]+$"},

@@ -383,11 +383,14 @@ std::string option_names() {
   return join(n);
 }
 
+double OptionSpec::upper(const Limits& limits) const {
+  return name == "width" ? limits.max_width : name == "height" ? limits.max_height : max;
+}
+
 std::string OptionSpec::range(const Limits& limits) const {
   switch (kind) {
     case Kind::integer: {
-      double hi = name == "width" ? limits.max_width : name == "height" ? limits.max_height : max;
-      return format_number(min) + ".." + format_number(hi);
+      return format_number(min) + ".." + format_number(upper(limits));
     }
     case Kind::number: return format_number(min) + ".." + format_number(max);
     case Kind::vec3: return "x,y,z each in " + format_number(min) + ".." + format_number(max);

@@ -32,6 +32,8 @@ struct OptionSpec {
   bool stream_only = false;  // a /v1/stream setting: not a /v1/render parameter, nor a CLI flag
   // The range as text ("1..4096"), with the limits a daemon runs with.
   std::string range(const Limits& limits) const;
+  // The largest value: `max`, or for width and height the limits' (width and height say 0).
+  double upper(const Limits& limits) const;
 };
 
 const std::vector<OptionSpec>& render_options();

@@ -161,12 +161,9 @@ using Kind = protocol::OptionSpec::Kind;
 json setting_schema(const protocol::OptionSpec& o) {
   json s;
   switch (o.kind) {
-    case Kind::integer: {
-      const protocol::Limits limits;  // the sizes' ranges are the limits' (showroom-batch's and the daemon's defaults)
-      double hi = o.name == "width" ? limits.max_width : o.name == "height" ? limits.max_height : o.max;
-      s = {{"type", "integer"}, {"minimum", o.min}, {"maximum", hi}};
+    case Kind::integer:  // the sizes' ranges are the default limits' (showroom-batch's and the daemon's)
+      s = {{"type", "integer"}, {"minimum", o.min}, {"maximum", o.upper(protocol::Limits{})}};
       break;
-    }
     case Kind::number: s = {{"type", "number"}, {"minimum", o.min}, {"maximum", o.max}}; break;
     case Kind::vec3: s = {{"$ref", "#/$defs/vec3"}}; break;
     case Kind::choice: {
