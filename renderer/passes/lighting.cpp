@@ -119,16 +119,22 @@ uint32_t LightingPass::features(const FrameSetup& f, bool ao_half) {
 std::vector<ResourceId> LightingPass::inputs(FrameGraph& g, const FrameSetup& f, const NamedResources& board, bool combined,
                                              ResourceId backdrop) const {
   // The lighting's own inputs beside the effects' board: the DFG table, and the combined form's backdrop.
-  NamedResources all = board;
-  all["environment.dfg"] = g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
-  if (combined) all["lighting.backdrop_source"] = backdrop;
+  const std::pair<std::string_view, ResourceId> own[] = {
+      {"environment.dfg", g.import_image("environment.dfg", *f.dfg, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL)},
+      {"lighting.backdrop_source", backdrop}};
+  auto find = [&](std::string_view key) {
+    for (auto& [k, id] : own)
+      if (k == key) return id;
+    auto it = board.find(std::string(key));
+    return it == board.end() ? ResourceId{} : it->second;
+  };
   ResourceId white;
   std::vector<ResourceId> out;
   for (const std::string& sampler : samplers_[combined]) {
     const LightingInput& in = input_row(sampler);
     ResourceId id;
     for (const char* key : in.keys)
-      if (auto it = all.find(key); !id.valid() && it != all.end()) id = it->second;
+      if (!id.valid()) id = find(key);
     if (!id.valid() && in.required) throw std::logic_error(std::string("lighting: no ") + *in.keys.begin() + " for " + sampler);
     if (!id.valid()) {
       if (!white.valid()) white = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
