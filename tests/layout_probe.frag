@@ -7,6 +7,7 @@ layout(set = 1, binding = 0, std430) readonly buffer MaterialBlock { MaterialUni
 layout(set = 1, binding = 1, std430) readonly buffer EnvBlock { EnvironmentLight env_light; };
 layout(set = 1, binding = 2, std430) readonly buffer ProbeBlock { ReflectionProbes probes; };
 layout(set = 1, binding = 3, std430) readonly buffer ProfileBlock { SubsurfaceProfiles sss; };
+layout(set = 1, binding = 4, std430) readonly buffer GridBlock { IrradianceGrid grid; };
 layout(push_constant) uniform GlowPush { GlowSprite glow; };
 layout(location = 0) out vec4 o;
 void main() {
@@ -24,5 +25,6 @@ void main() {
   s += vec4(sss.count) + sss.profile[1].blends[SR_MAX_SSS_GAUSSIANS - 1] + sss.profile[1].exponents + sss.profile[1].original;
   s += glow.position_size + glow.radiance_radius + vec4(glow.taps);
   s += vec4(probes.count) + probes.box_min[SR_MAX_PROBES - 1] + probes.box_max[SR_MAX_PROBES - 1] + probes.centre[SR_MAX_PROBES - 1];
+  s += grid.origin + grid.spacing + vec4(grid.counts);
   o = s;
 }

@@ -463,7 +463,7 @@ TEST(Bounce, TracedBounceGivesAWallTheLitFloorsLight) {
   s.lights = {sun};
   auto gpu = r.upload(s);
   const double expected = 0.5 * 0.8 * 2.0 / M_PI;
-  for (std::string rung : {"traced-4-half", "traced-16-half", "multi-bounce-fit", "off"}) {
+  for (std::string rung : {"traced-4-half", "traced-16-half", "probe-grid", "multi-bounce-fit", "off"}) {
     SCOPED_TRACE(rung);
     FrameSettings f;
     f.width = f.height = 128;
@@ -497,9 +497,80 @@ TEST(Bounce, TracedBounceGivesAWallTheLitFloorsLight) {
     std::printf("bounce:%s: the wall's diffuse light %.4f, analytic %.4f\n", rung.c_str(), mean, expected);
     if (rung.rfind("traced", 0) == 0)
       EXPECT_NEAR(mean, expected, 0.10 * expected);
+    else if (rung == "probe-grid")  // probes a 14th of the floor apart: the wall's light from the nearest
+      EXPECT_NEAR(mean, expected, 0.15 * expected);
     else
       EXPECT_LT(mean, 0.01 * expected);
   }
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// The probe grid's visibility (DDGI's Chebyshev test, shaders/bounce_probes.comp): two closed
+// rooms side by side, the left one lit by a point light, the right one dark, no environment. The
+// right room's bounce light is all leak: with visibility, under 2% of the bounce light the probes give
+// the lit room; without (the test's switch), the probes in the lit room light the dark one's wall.
+TEST(Bounce, ProbeGridLeaksNoLightThroughAWall) {
+  auto& r = test::renderer();
+  scene::Scene s;
+  s.materials = {test::lambert(0.8f)};
+  // A room's six faces, facing in: x in [x0, x1], y in [0, 3], z in [-2, 2].
+  auto room = [&](float x0, float x1) {
+    test::add_quad(s, {glm::vec3(x0, 0, -2), glm::vec3(x1, 0, -2), glm::vec3(x1, 0, 2), glm::vec3(x0, 0, 2)}, {0, 1, 0}, 0);
+    test::add_quad(s, {glm::vec3(x0, 3, -2), glm::vec3(x1, 3, -2), glm::vec3(x1, 3, 2), glm::vec3(x0, 3, 2)}, {0, -1, 0}, 0);
+    test::add_quad(s, {glm::vec3(x0, 0, -2), glm::vec3(x1, 0, -2), glm::vec3(x1, 3, -2), glm::vec3(x0, 3, -2)}, {0, 0, 1}, 0);
+    test::add_quad(s, {glm::vec3(x0, 0, 2), glm::vec3(x1, 0, 2), glm::vec3(x1, 3, 2), glm::vec3(x0, 3, 2)}, {0, 0, -1}, 0);
+    test::add_quad(s, {glm::vec3(x0, 0, -2), glm::vec3(x0, 3, -2), glm::vec3(x0, 3, 2), glm::vec3(x0, 0, 2)}, {1, 0, 0}, 0);
+    test::add_quad(s, {glm::vec3(x1, 0, -2), glm::vec3(x1, 3, -2), glm::vec3(x1, 3, 2), glm::vec3(x1, 0, 2)}, {-1, 0, 0}, 0);
+  };
+  room(-4.0f, -0.05f);
+  room(0.05f, 4.0f);
+  scene::Light lamp;
+  lamp.type = scene::LightType::point;
+  lamp.position = {-2.0f, 1.5f, 0.0f};
+  lamp.intensity = 20.0f;
+  s.lights = {lamp};
+  auto gpu = r.upload(s);
+  // The mean diffuse light (before albedo) of what a camera at x = eye_x sees, looking at the wall.
+  auto seen = [&](float eye_x, const std::string& rung, double visibility) {
+    FrameSettings f;
+    f.width = f.height = 96;
+    f.outputs = {Output::diffuse, Output::position};
+    f.color = ColorEncoding::linear_hdr;
+    f.format = ImageFormat::exr;
+    f.environment.id = "none";
+    f.lights = LightRig::scene;
+    f.stage = StageKind::none;
+    f.quality = Quality::off;
+    if (rung.empty())
+      f.effects["bounce"].enabled = false;
+    else
+      f.effects["bounce"].rung = rung, f.effects["bounce"].params["visibility"] = visibility;
+    f.view.eye = std::array<float, 3>{eye_x, 1.5f, 0.0f};
+    f.view.target = std::array<float, 3>{0.0f, 1.5f, 0.0f};
+    f.view.yfov_degrees = 70.0f;
+    RenderResult res = r.render(*gpu, f);
+    const auto& diffuse = res.layer(Output::diffuse)->data;
+    const auto& pos = res.layer(Output::position)->data;
+    size_t nc = res.layer(Output::diffuse)->channels.size();
+    double sum = 0;
+    size_t n = 0;
+    for (size_t i = 0; i < size_t(f.width) * f.height; ++i) {
+      if ((pos[i * 3] > 0.0f) != (eye_x > 0.0f)) continue;  // only its own room
+      sum += diffuse[i * nc + 1], ++n;
+    }
+    EXPECT_GT(n, size_t(f.width) * f.height / 2);
+    return sum / double(std::max<size_t>(n, 1));
+  };
+  // The bounce's share: the frame with the probes less the frame without (the point light is not
+  // shadowed without the shadows effect, so it lights the dark room's walls directly).
+  const double lit_bounce = seen(-3.6f, "probe-grid", 1) - seen(-3.6f, "", 1), dark = seen(3.6f, "", 1);
+  const double leak = seen(3.6f, "probe-grid", 1) - dark, unguarded = seen(3.6f, "probe-grid", 0) - dark;
+  std::printf("probe grid: the lit room's bounce light %.4f; the dark room's %.5f with visibility, %.5f without\n", lit_bounce,
+              leak, unguarded);
+  EXPECT_GT(lit_bounce, 0.01);
+  EXPECT_LT(leak, 0.02 * lit_bounce);
+  EXPECT_GT(unguarded, 0.05 * lit_bounce);  // the test sees a leak where there is one
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }

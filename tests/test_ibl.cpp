@@ -216,6 +216,25 @@ TEST(Ibl, WhiteFurnace) {
   expect_clean(r);
 }
 
+// The bounce effect's probe grid in the white furnace: the probes see the sphere itself, which
+// a convex sphere's points never receive light from, and the grid's weights (DDGI's side-of-surface
+// and visibility terms) must keep it out: the mean stays within 2% of 1.
+TEST(Ibl, ProbeGridInTheWhiteFurnace) {
+  Renderer& r = renderer();
+  r.add_environment("furnace", env::uniform(glm::vec3(1.0f)));
+  scene::Scene one = sphere_scene();
+  auto gpu = r.upload(one);
+  for (float roughness : {1.0f, 0.5f}) {
+    FrameSettings f = sphere_frame("furnace", "prefiltered", roughness, 0.0f);
+    f.effects["bounce"].rung = "probe-grid";
+    SphereStats s = sphere_stats(r.render(*gpu, f));
+    std::printf("furnace, probe grid, roughness %.1f: mean %.4f, min %.4f, max %.4f\n", roughness, s.mean, s.min, s.max);
+    ASSERT_GT(s.pixels, 1000u);
+    EXPECT_NEAR(s.mean, 1.0, 0.02) << roughness;
+  }
+  expect_clean(r);
+}
+
 // An HDR sun: one texel of 1e6 among zeros. Nothing goes non-finite, the mirror's reflection of
 // it is clamped to half float's range rather than overflowing, no rung makes more fireflies
 // (isolated bright pixels) than the reference, and the split sum keeps the reflection's energy.

@@ -158,3 +158,10 @@ TEST(SharedLayout, ReflectionProbes) {
   CHECK_MEMBER("probes.", ReflectionProbes, box_max);
   CHECK_MEMBER("probes.", ReflectionProbes, centre);
 }
+
+TEST(SharedLayout, IrradianceGrid) {
+  auto r = reflect();
+  CHECK_MEMBER("grid.", IrradianceGrid, origin);
+  CHECK_MEMBER("grid.", IrradianceGrid, spacing);
+  CHECK_MEMBER("grid.", IrradianceGrid, counts);
+}

@@ -4,6 +4,13 @@
 // - `multi-bounce-fit`: Jimenez et al. 2016's cubic fit ("Practical Realtime Strategies for
 //   Accurate Indirect Occlusion"), the visibility raised by the surface's own albedo
 //   (shaders/include/brdf.glsl's multi_bounce). No pass: the lighting applies it.
+// - `probe-grid`: irradiance probes (DDGI's, Majercik et al. 2019, with L1 spherical harmonics for
+//   the irradiance): a grid over the scene's bounds and the stage, each probe's rays followed by
+//   the path tracer (irradiance_grid.h), baked on the render thread the first time a scene state
+//   (effects/scene_state.h: scene, variant, materials, lights, environment, stage) is drawn and
+//   kept for the next ones (kCachedGrids); shaders/bounce_probes.comp weighs the eight around each
+//   pixel by their visibility of it. Rays that meet nothing are the environment's, under the
+//   occlusion: the probes hold only the light from surfaces, as the traced rungs.
 // - `traced-N-half`: one bounce ray traced on the CPU at half resolution beside the GPU frame:
 //   from the top-left pixel of each 2x2 block, N cosine-weighted rays; where one meets a surface
 //   (the scene or the stage), the path tracer's direct light there, the light it sends back
@@ -15,10 +22,15 @@
 //   to the truth with it than the traced AO on three of four scenes (docs/ladder.md).
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <list>
 #include <glm/gtc/packing.hpp>
 
 #include "effects/effect.h"
 #include "effects/host_image.h"
+#include "effects/irradiance_grid.h"
+#include "effects/scene_state.h"
+#include "core/clock.h"
 #include "gpu_scene.h"
 #include "pathtrace/path_tracer.h"
 #include "reference/sampling.h"
@@ -32,6 +44,10 @@ EffectInfo bounce_info() {
                Stage::before_lighting,
                {{"multi-bounce-fit", "Jimenez et al. 2016's multi-bounce fit of the ambient occlusion, per channel of the albedo",
                  {{"mode", SR_BOUNCE_MULTI_FIT}}},
+                {"probe-grid",
+                 "irradiance probes over the scene and the stage, baked by the path tracer once per scene state (256 rays a probe, "
+                 "2 bounces, 8 probes on the longest axis), read per pixel with DDGI's visibility test",
+                 {{"grid", 8}, {"probe_rays", 256}, {"bounces", 2}}},
                 {"traced-4-half",
                  "one bounce traced on the CPU at half resolution: 4 cosine-weighted rays, the path tracer's direct light where they "
                  "meet a surface, filtered and upsampled by depth and normal",
@@ -64,7 +80,12 @@ float similarity(float z, glm::vec3 nc, float zq, glm::vec3 nq) {
 class BounceEffect : public Effect {
  public:
   explicit BounceEffect(const EffectDevice& d)
-      : Effect(bounce_info()), image_(d.context, VK_FORMAT_R16G16B16A16_SFLOAT, 8) {}
+      : Effect(bounce_info()),
+        image_(d.context, VK_FORMAT_R16G16B16A16_SFLOAT, 8),
+        ctx_(d.context),
+        grid_pass_(d.device, d.layouts, "bounce_probes.comp",
+                   {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
+                    VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}) {}
 
   // The fit raises occlusion: where none is (no AO ran, no baked occlusion texture) it has
   // nothing to do. A traced bounce adds light wherever anything opaque is drawn.
@@ -72,7 +93,7 @@ class BounceEffect : public Effect {
     if (frame.setup.opaque_draws.empty()) return false;
     std::string why;
     const Rung* rung = chosen_rung(info(), frame.settings, &why);
-    if (rung && traced(*rung)) return true;
+    if (rung && (traced(*rung) || grid(*rung))) return true;
     if (frame.board.count("ao") || frame.board.count("ao.half")) return true;
     const scene::Scene& sc = frame.setup.gpu->scene();
     return opaque_draws_in_view(frame.setup, [&](uint32_t m) {
@@ -84,6 +105,7 @@ class BounceEffect : public Effect {
   }
 
   static bool traced(const Rung& rung) { return rung.params.count("rays") > 0; }
+  static bool grid(const Rung& rung) { return rung.params.count("grid") > 0; }
   bool has_host_stage(const Rung& rung) const override { return traced(rung); }
   std::string host_pass(const Rung&) const override { return "bounce.traced"; }
 
@@ -177,6 +199,7 @@ class BounceEffect : public Effect {
   }
 
   void add(EffectFrame& frame, const Rung& rung) const override {
+    if (grid(rung)) return add_grid(frame, rung);
     if (!traced(rung)) {
       frame.setup.constants.shading.y = int32_t(rung.params.at("mode"));
       return;
@@ -185,7 +208,97 @@ class BounceEffect : public Effect {
   }
 
  private:
+  // A probe grid baked for one scene state, on the device.
+  struct Grid {
+    std::string key;
+    vk::Buffer buffer;  // IrradianceGrid, then ProbeGrid::data
+    ProbeGrid baked;    // its figures (data emptied)
+    double bake_ms = 0;
+  };
+  static constexpr size_t kCachedGrids = 4;  // scene states kept, the least recently used dropped
+
+  // The grid's box: the scene's bounds and a tenth of their diagonal around, down to just above the
+  // stage's floor where one is drawn (its lowest probes stand over it, not in it).
+  static gpu::IrradianceGrid layout(const passes::FrameSetup& f, uint32_t along) {
+    const scene::Bounds& b = f.gpu->scene().bounds;
+    glm::vec3 lo = b.empty() ? glm::vec3(-1.0f) : b.min, hi = b.empty() ? glm::vec3(1.0f) : b.max;
+    float margin = 0.1f * glm::length(hi - lo);
+    if (!(margin > 0.0f) || !std::isfinite(margin)) margin = 0.1f;
+    lo -= glm::vec3(margin), hi += glm::vec3(margin);
+    if (f.stage.drawn()) lo.y = f.stage.centre.y + 0.1f * margin;
+    return grid_layout(lo, hi, along);
+  }
+
+  const Grid& baked_grid(EffectFrame& frame, const Rung& rung) const {
+    const passes::FrameSetup& f = frame.setup;
+    std::string key = rung.name + scene_state_key(frame);
+    append_key(key, f.stage.drawn()), append_key(key, f.stage.centre), append_key(key, f.stage.radius);
+    append_key(key, glm::vec2(f.constants.stage_surface));
+    for (auto it = grids_.begin(); it != grids_.end(); ++it)
+      if (it->key == key) {
+        grids_.splice(grids_.begin(), grids_, it);
+        frame.facts.push_back({"probes", "cached"});
+        return grids_.front();
+      }
+    // Baked here, on the render thread, before the frame: the path scene is the one the traced
+    // rungs and the reference trace (host_path_scene), from the frame's settings.
+    static const std::vector<float> none;
+    HostFrame hf{*f.gpu, frame.settings, 0, 0, none, none, none, f.environment};
+    auto t0 = Clock::now();
+    auto scene = host_path_scene(hf);
+    ProbeGrid baked = bake_grid(*scene, layout(f, uint32_t(rung.params.at("grid"))), uint32_t(rung.params.at("probe_rays")),
+                                uint32_t(rung.params.at("bounces")));
+    Grid g{key, vk::Buffer(ctx_, baked.bytes(), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true), {}, ms_since(t0)};
+    std::memcpy(g.buffer.mapped(), &baked.header, sizeof(baked.header));
+    std::memcpy(static_cast<char*>(g.buffer.mapped()) + sizeof(baked.header), baked.data.data(), baked.data.size() * sizeof(glm::vec4));
+    baked.data.clear();
+    g.baked = std::move(baked);
+    char ms[32];
+    std::snprintf(ms, sizeof ms, "%.1f", g.bake_ms);
+    frame.facts.push_back({"probes", std::string("baked in ") + ms + " ms"});
+    frame.facts.push_back({"bake_ms", ms});
+    frame.facts.push_back({"bake_triangles", std::to_string(scene->triangles())});
+    grids_.push_front(std::move(g));
+    while (grids_.size() > kCachedGrids) grids_.pop_back();
+    return grids_.front();
+  }
+
+  void add_grid(EffectFrame& frame, const Rung& rung) const {
+    FrameGraph& g = frame.graph;
+    const passes::FrameSetup& f = frame.setup;
+    const Grid& grid = baked_grid(frame, rung);
+    const glm::ivec4 n = grid.baked.header.counts;
+    // The visibility test, on unless a caller in this process turns it off (the leak test shows what
+    // it keeps out); no request option names it. The frame before this one has finished with the buffer.
+    const int32_t visible = effect_param(frame.settings, "bounce", "visibility", 1.0) != 0.0;
+    std::memcpy(static_cast<char*>(grid.buffer.mapped()) + offsetof(gpu::IrradianceGrid, counts) + 3 * sizeof(int32_t), &visible, sizeof visible);
+    BufferId buffer = g.import_buffer("bounce.grid", grid.buffer.handle(), grid.buffer.size());
+    ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
+    ResourceId added = g.create_image("ambient.added", VK_FORMAT_R16G16B16A16_SFLOAT);
+    const uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
+    g.add_pass(
+        "bounce.probes",
+        [&](PassBuilder& b) {
+          b.read(depth), b.read(normal), b.read(buffer, Use::storage_read);
+          b.write(added, Use::storage_write);
+        },
+        [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
+          grid_pass_.dispatch(cmd, f,
+                              {passes::Binding::sampled(res.view(depth), f.point_sampler), passes::Binding::sampled(res.view(normal), f.point_sampler),
+                               passes::Binding::of(res.buffer(buffer)), passes::Binding::storage(res.view(added))},
+                              nullptr, gx, gy);
+        },
+        PassKind::compute);
+    frame.board["ambient.added"] = added;
+    frame.facts.push_back({"grid", std::to_string(n.x) + "x" + std::to_string(n.y) + "x" + std::to_string(n.z)});
+    frame.note = std::to_string(grid.baked.probes) + " probes (" + std::to_string(n.x) + "x" + std::to_string(n.y) + "x" + std::to_string(n.z) +
+                 ", " + std::to_string(grid.baked.inside) + " inside geometry and unused), " + frame.facts.front().second;
+  }
+
   mutable HostImage image_;  // the host stage's irradiance, RGBA16F at frame size
+  const vk::Context& ctx_;
+  passes::ComputePass grid_pass_;
+  mutable std::list<Grid> grids_;  // most recently used first; the render thread is the only caller
 };
 }  // namespace
 

@@ -18,6 +18,7 @@
 #include <list>
 
 #include "effects/effect.h"
+#include "effects/scene_state.h"
 #include "environment/gpu_environment.h"
 #include "vk/spirv_reflect.h"
 
@@ -61,17 +62,6 @@ View face_view(glm::vec3 c, int face, float znear) {
   v.eye = c;
   v.znear = znear;
   return v;
-}
-
-template <class T>
-void append(std::string& key, const T& value) {
-  static_assert(std::is_trivially_copyable_v<T>);
-  key.append(reinterpret_cast<const char*>(&value), sizeof(T));
-}
-template <class T>
-void append(std::string& key, const std::optional<T>& value) {
-  append(key, value.has_value());
-  if (value) append(key, *value);
 }
 
 class ProbesEffect : public Effect {
@@ -172,24 +162,8 @@ class ProbesEffect : public Effect {
 
   // What a capture depends on: a change to any of it captures again.
   static std::string key(const EffectFrame& frame, const Rung& rung) {
-    const passes::FrameSetup& f = frame.setup;
-    std::string k = rung.name;
-    append(k, f.gpu->uid());
-    append(k, f.draw_material.size());
-    for (uint32_t m : f.draw_material) append(k, m);
-    append(k, f.environment->uid());
-    append(k, glm::vec3(f.constants.env));  // intensity and rotation (w is the background, not captured)
-    append(k, f.constants.shading.x);      // the specular effect's lobe
-    for (const scene::Light& l : f.lights) {
-      append(k, l.type), append(k, l.color), append(k, l.intensity), append(k, l.range), append(k, l.inner_cone);
-      append(k, l.outer_cone), append(k, l.position), append(k, l.direction);
-    }
-    for (const MaterialOverride& o : frame.settings.materials) {
-      append(k, o.material), append(k, o.base_color), append(k, o.metallic), append(k, o.roughness), append(k, o.emissive);
-      append(k, o.clearcoat), append(k, o.clearcoat_roughness), append(k, o.flake_density), append(k, o.flake_size);
-      append(k, o.flake_roughness), append(k, o.flip_strength), append(k, o.flake_color), append(k, o.flip_color);
-      append(k, o.sheen_color), append(k, o.sheen_roughness);
-    }
+    std::string k = rung.name + scene_state_key(frame);
+    append_key(k, frame.setup.constants.shading.x);  // the specular effect's lobe
     return k;
   }
 

@@ -182,6 +182,20 @@ struct LightData {
 };
 #define SR_MAX_SHADOWED_LIGHTS 4
 
+// The bounce effect's irradiance probes (renderer/effects/irradiance_grid.h): a grid of probes
+// over the scene and the stage, each the L1 spherical harmonics of the light it receives from
+// surfaces (rays that meet nothing are the environment's, which the ibl effect and the occlusion
+// count), and the mean and mean square of the distance its rays travel, in an octahedral map of
+// SR_GRID_OCT^2 texels for DDGI's Chebyshev visibility (Majercik et al. 2019). The buffer holds
+// this header, then per probe 3 vec4 (r, g, b: L00, L1-1, L10, L11), then per probe
+// SR_GRID_OCT^2 vec4 (x mean distance, y mean square, zw unused).
+#define SR_GRID_OCT 8
+struct IrradianceGrid {
+  vec4 origin;   // xyz the first probe, w the bias along the normal and the view (world units)
+  vec4 spacing;  // xyz between neighbouring probes; w unused
+  ivec4 counts;  // xyz probes along each axis, w 1: weigh by visibility (0: the test's leak)
+};
+
 // One glow sprite (renderer/effects/glow.cpp, shaders/glow.vert): its push constants.
 struct GlowSprite {
   vec4 position_size;     // xyz world centre, w the sprite's radius (world units)
@@ -239,6 +253,7 @@ static_assert(sizeof(MaterialUniforms) % 16 == 0);
 static_assert(sizeof(EnvironmentLight) == 192);
 static_assert(sizeof(GlowSprite) == 48);
 static_assert(sizeof(ReflectionProbes) == 16 + 48 * SR_MAX_PROBES);
+static_assert(sizeof(IrradianceGrid) == 48);
 static_assert(sizeof(SubsurfaceProfile) == 16 * (SR_MAX_SSS_GAUSSIANS + 2));
 }  // namespace showroom::gpu
 #endif
