@@ -6,11 +6,13 @@
 // Ray-Traced Irradiance Fields"): trilinearly, by the side of the surface it stands on, and by
 // Chebyshev's bound on whether it sees the point (its rays' mean and mean square distance towards
 // it), so that light does not leak through a wall. Written as `ambient.added` (E / pi, before
-// albedo), which the occlusion does not darken again.
+// albedo), which the lighting occludes by the AO (SR_BOUNCE_OCCLUDED_ADDED); at STRIDE 2 for the
+// top-left pixel of each 2x2 block, with its view z in alpha (the lighting's upsampling).
 #include "frame.glsl"
 #include "packing.glsl"
 #include "reconstruct.glsl"
 layout(local_size_x = 8, local_size_y = 8) in;
+layout(constant_id = 0) const int STRIDE = 1;
 layout(set = 1, binding = 0) uniform sampler2D g_depth;
 layout(set = 1, binding = 1) uniform sampler2D g_normal;
 layout(set = 1, binding = 2, std430) readonly buffer GridBlock {
@@ -39,17 +41,19 @@ vec2 moments(int i, vec3 d) {
 }
 
 void main() {
-  ivec2 px = ivec2(gl_GlobalInvocationID.xy);
-  if (px.x >= int(frame.viewport.x) || px.y >= int(frame.viewport.y)) return;
+  ivec2 out_px = ivec2(gl_GlobalInvocationID.xy), size = ivec2(frame.viewport.xy);
+  if (any(greaterThanEqual(out_px, (size + STRIDE - 1) / STRIDE))) return;
+  ivec2 px = min(out_px * STRIDE, size - 1);
   float depth = texelFetch(g_depth, px, 0).r;
-  if (!(depth > 0.0)) {
-    imageStore(o_added, px, vec4(0.0));
+  float zc = depth > 0.0 ? view_z_from_depth(depth) : 0.0;
+  if (zc == 0.0 || isnan(zc) || isinf(zc)) {
+    imageStore(o_added, out_px, vec4(0.0));
     return;
   }
   vec2 uv = (vec2(px) + 0.5) * frame.viewport.zw;
   vec3 ray_o, ray_d;
   corner_ray(uv, ray_o, ray_d);
-  vec3 p = ray_o + view_z_from_depth(depth) * ray_d;
+  vec3 p = ray_o + zc * ray_d;
   vec3 n = decode_normal(texelFetch(g_normal, px, 0).xy);
   vec3 v = normalize(ray_d);  // towards the eye
   // DDGI's surface bias: off the surface along its normal and towards the eye, so that a probe's
@@ -89,5 +93,5 @@ void main() {
     total += w;
   }
   vec3 added = total > 0.0 ? sum / total : vec3(0.0);
-  imageStore(o_added, px, vec4(min(finite_or_zero(added), vec3(SR_HDR_MAX)), 1.0));
+  imageStore(o_added, out_px, vec4(min(finite_or_zero(added), vec3(SR_HDR_MAX)), STRIDE == 1 ? 1.0 : zc));
 }

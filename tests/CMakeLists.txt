@@ -93,7 +93,7 @@ grep -q '\"rung\": \"hbao-2x8-half\"' $d/ladder.json; grep -Eq '^  \\[1/[0-9]+\\
 grep -Eq '^  \\[([0-9]+)/\\1\\] traced-16-half .* ms .*rmse' $d/log; grep -q '<svg' $d/ladder.svg; test -s $d/error-ssao.png; \
 test -s $d/error-hbao-8.png; grep -q 'ladder.svg' $d/index.html; ! $<TARGET_FILE:showroom-ladder> --effect bogus --out $d 2>/dev/null; \
 $<TARGET_FILE:showroom-ladder> --width 32 --height 32 --frames 1 --ao_rays 8 --trace_samples 4 --out $d 2>$d/log; \
-grep -Eq '^  \\[1/10\\] pathtrace:path ' $d/log; grep -Eq '^  \\[10/10\\] reference .* ms .*rmse' $d/log; \
+grep -Eq '^  \\[1/12\\] pathtrace:path ' $d/log; grep -Eq '^  \\[12/12\\] reference .* ms .*rmse' $d/log; \
 grep -q '\"truth\": \"path\"' $d/ladder.json; grep -q 'truth: path' $d/index.html; rm -rf $d")
 set_tests_properties(Ladder.CliWritesJsonChartHeatMapsAndPage PROPERTIES TIMEOUT 300)
 

@@ -57,7 +57,7 @@ GpuScene& default_gpu() {
 // the floor than on open floor.
 TEST(Ao, EveryRungDarkensContactsAndLeavesTheBackgroundUnoccluded) {
   auto& r = test::renderer();
-  for (std::string rung : {"ssao", "hbao-2x4-half", "hbao-2x8-half", "hbao-4x8-half", "hbao-4", "hbao-8"}) {
+  for (std::string rung : {"ssao", "hbao-2x4-half", "hbao-2x8-half", "gtao-2x4-half", "gtao-2x8-half", "hbao-4x8-half", "hbao-4", "hbao-8"}) {
     SCOPED_TRACE(rung);
     RenderResult res = r.render(default_gpu(), ao_frame(128, 96, rung));
     ASSERT_NE(res.layer(output_named("ao")), nullptr);
@@ -70,7 +70,7 @@ TEST(Ao, EveryRungDarkensContactsAndLeavesTheBackgroundUnoccluded) {
     for (float v : ao) mean += v;
     EXPECT_GT(mean / ao.size(), 0.95);  // most of the frame is open
     auto n = names(res);
-    EXPECT_TRUE(has(n, rung == "ssao" ? "ao.ssao" : "ao.hbao")) << n.size();
+    EXPECT_TRUE(has(n, rung == "ssao" ? "ao.ssao" : rung.rfind("gtao", 0) == 0 ? "ao.gtao" : "ao.hbao")) << n.size();
     EXPECT_TRUE(has(n, "ao.blur"));
     EXPECT_EQ(has(n, "ao.upsample"), rung.find("-half") != std::string::npos);
     ASSERT_EQ(res.effects.at(0).name, "ao");
@@ -400,7 +400,8 @@ TEST(Ao, BudgetPicksByMeasuredCost) {
 // visibility at distance d from the contact is 1 - 1/(d^2 + 1)^1.5 (the sphere's cosine-weighted
 // form factor), which no depth buffer holds from above. The best real-time rung, traced-16-half
 // with the reach it picks from the scene, is within 0.05 of it in every band of d that the camera
-// sees, at three elevations, straight down among them.
+// sees, at three elevations, straight down among them. GTAO's bands are printed beside it, for
+// the record: a depth buffer cannot hold the sphere's underside.
 TEST(Ao, TracedRungSeesTheSphereOverThePlaneFromAnyElevation) {
   auto& r = test::renderer();
   scene::Scene s;
@@ -408,10 +409,11 @@ TEST(Ao, TracedRungSeesTheSphereOverThePlaneFromAnyElevation) {
   test::add_floor(s, 0.0f, 1000.0f, 0);
   test::add_sphere(s, {0, 1, 0}, 1.0f, 0, 96);
   auto gpu = r.upload(s);
+  for (std::string rung : {"traced-16-half", "gtao-2x8-half", "hbao-2x8-half"})
   for (float elevation : {20.0f, 50.0f, 90.0f}) {
-    SCOPED_TRACE("elevation " + std::to_string(elevation));
+    SCOPED_TRACE(rung + ", elevation " + std::to_string(elevation));
     float e = glm::radians(elevation);
-    FrameSettings f = ao_frame(160, 160, "traced-16-half");
+    FrameSettings f = ao_frame(160, 160, rung);
     f.outputs = {output_named("ao"), Output::position, Output::depth};
     f.view.eye = std::array<float, 3>{0.0f, 1.0f + 7.0f * std::sin(e), 7.0f * std::cos(e)};
     f.view.target = std::array<float, 3>{0.0f, 0.0f, 0.0f};
@@ -433,11 +435,15 @@ TEST(Ao, TracedRungSeesTheSphereOverThePlaneFromAnyElevation) {
       sum[band] += ao[i], expected[band] += 1.0 - 1.0 / std::pow(d * d + 1.0, 1.5), ++count[band];
     }
     int bands = 0;
+    double worst = 0;
     for (int b = 0; b < 10; ++b) {
       if (count[b] < 20) continue;  // hidden by the sphere from straight above
       ++bands;
-      EXPECT_NEAR(sum[b] / count[b], expected[b] / count[b], 0.05) << "d in [" << 0.5 + 0.25 * b << ", " << 0.75 + 0.25 * b << ")";
+      worst = std::max(worst, std::abs(sum[b] - expected[b]) / count[b]);
+      if (rung == "traced-16-half")
+        EXPECT_NEAR(sum[b] / count[b], expected[b] / count[b], 0.05) << "d in [" << 0.5 + 0.25 * b << ", " << 0.75 + 0.25 * b << ")";
     }
+    std::printf("%s at %.0f degrees: %d bands, the worst off the analytic visibility by %.3f\n", rung.c_str(), elevation, bands, worst);
     EXPECT_GE(bands, 6);
   }
   EXPECT_EQ(r.nonfinite_values(), 0u);
@@ -476,7 +482,12 @@ TEST(Bounce, TracedBounceGivesAWallTheLitFloorsLight) {
       f.effects["bounce"].enabled = false;
     else
       f.effects["bounce"].rung = rung;
-    f.effects["ao"].rung = "traced-16-half";
+    // The grid's light is occluded by the AO, which here sees the floor whose light it is (half the
+    // wall's hemisphere): without AO it is the bounce alone.
+    if (rung == "probe-grid")
+      f.effects["ao"].enabled = false;
+    else
+      f.effects["ao"].rung = "traced-16-half";
     f.view.eye = std::array<float, 3>{0.0f, 1.5f, 6.0f};
     f.view.target = std::array<float, 3>{0.0f, 1.5f, 0.0f};
     f.view.yfov_degrees = 50.0f;
@@ -497,7 +508,7 @@ TEST(Bounce, TracedBounceGivesAWallTheLitFloorsLight) {
     std::printf("bounce:%s: the wall's diffuse light %.4f, analytic %.4f\n", rung.c_str(), mean, expected);
     if (rung.rfind("traced", 0) == 0)
       EXPECT_NEAR(mean, expected, 0.10 * expected);
-    else if (rung == "probe-grid")  // probes a 14th of the floor apart: the wall's light from the nearest
+    else if (rung == "probe-grid")  // probes an 11th of the floor apart: the wall's light from the nearest
       EXPECT_NEAR(mean, expected, 0.15 * expected);
     else
       EXPECT_LT(mean, 0.01 * expected);
@@ -509,7 +520,8 @@ TEST(Bounce, TracedBounceGivesAWallTheLitFloorsLight) {
 // The probe grid's visibility (DDGI's Chebyshev test, shaders/bounce_probes.comp): two closed
 // rooms side by side, the left one lit by a point light, the right one dark, no environment. The
 // right room's bounce light is all leak: with visibility, under 2% of the bounce light the probes give
-// the lit room; without (the test's switch), the probes in the lit room light the dark one's wall.
+// the lit room; without (the test's switch), the probes in the lit room light the dark one's wall
+// (12.5% of it when this was written, against 0.7% with the test).
 TEST(Bounce, ProbeGridLeaksNoLightThroughAWall) {
   auto& r = test::renderer();
   scene::Scene s;
@@ -523,8 +535,10 @@ TEST(Bounce, ProbeGridLeaksNoLightThroughAWall) {
     test::add_quad(s, {glm::vec3(x0, 0, -2), glm::vec3(x0, 3, -2), glm::vec3(x0, 3, 2), glm::vec3(x0, 0, 2)}, {1, 0, 0}, 0);
     test::add_quad(s, {glm::vec3(x1, 0, -2), glm::vec3(x1, 3, -2), glm::vec3(x1, 3, 2), glm::vec3(x1, 0, 2)}, {-1, 0, 0}, 0);
   };
-  room(-4.0f, -0.05f);
-  room(0.05f, 4.0f);
+  // The wall between them off the grid's planes of probes (a probe inside it is not used, and one
+  // on either side of it is what could leak).
+  room(-4.0f, 0.25f);
+  room(0.35f, 4.0f);
   scene::Light lamp;
   lamp.type = scene::LightType::point;
   lamp.position = {-2.0f, 1.5f, 0.0f};
@@ -556,7 +570,7 @@ TEST(Bounce, ProbeGridLeaksNoLightThroughAWall) {
     double sum = 0;
     size_t n = 0;
     for (size_t i = 0; i < size_t(f.width) * f.height; ++i) {
-      if ((pos[i * 3] > 0.0f) != (eye_x > 0.0f)) continue;  // only its own room
+      if ((pos[i * 3] > 0.3f) != (eye_x > 0.0f)) continue;  // only its own room
       sum += diffuse[i * nc + 1], ++n;
     }
     EXPECT_GT(n, size_t(f.width) * f.height / 2);

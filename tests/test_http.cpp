@@ -392,12 +392,12 @@ TEST(Http, PathTracerRefusesMoreThanItsPathVertexLimit) {
 TEST(Http, EffectsAreAskedForAndReported) {
   auto r = get("/v1/render?width=48&height=32");
   ASSERT_EQ(r.status, 200) << r.body;
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x8-half, bounce=multi-bounce-fit, ibl=prefiltered, shadows=pcf");  // quality=balanced by default
-  EXPECT_NE(r.header("server-timing").find("ao.hbao;dur="), std::string::npos);
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=gtao-2x4-half, bounce=probe-grid, ibl=prefiltered, shadows=pcf");  // quality=balanced by default
+  EXPECT_NE(r.header("server-timing").find("ao.gtao;dur="), std::string::npos);
   r = get("/v1/render?width=48&height=32&effects=ao:ssao");
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=ssao, bounce=multi-bounce-fit, ibl=prefiltered, shadows=pcf");
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=ssao, bounce=probe-grid, ibl=prefiltered, shadows=pcf");
   EXPECT_NE(r.header("server-timing").find("ao.ssao;dur="), std::string::npos);
-  for (const char* q : {"quality=off", "effects=ao:off,shadows:off,ibl:off", "quality=draft&effects=ao:off,shadows:off,ibl:off"}) {
+  for (const char* q : {"quality=off", "effects=ao:off,shadows:off,ibl:off,bounce:off", "quality=draft&effects=ao:off,shadows:off,ibl:off,bounce:off"}) {
     r = get(std::string("/v1/render?width=48&height=32&") + q);
     ASSERT_EQ(r.status, 200) << q;
     EXPECT_EQ(r.header("x-showroom-effects"), "none") << q;
@@ -405,12 +405,12 @@ TEST(Http, EffectsAreAskedForAndReported) {
     EXPECT_EQ(r.header("server-timing").find("shadows."), std::string::npos) << q;
   }
   r = get("/v1/render?width=48&height=32&quality=draft&effects=ao:off");
-  EXPECT_EQ(r.header("x-showroom-effects"), "shadows=hard");
+  EXPECT_EQ(r.header("x-showroom-effects"), "bounce=probe-grid, shadows=hard");  // the probes need no occlusion
   r = get("/v1/render?width=48&height=32&quality=draft");
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x4-half, bounce=multi-bounce-fit, shadows=hard");
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x4-half, bounce=probe-grid, shadows=hard");
   r = get("/v1/render?width=48&height=32&effects=ao:bogus");
   EXPECT_EQ(r.status, 400);
-  EXPECT_NE(r.body.find("ssao, hbao-2x4-half, hbao-2x8-half, hbao-4x8-half, hbao-4, hbao-8"), std::string::npos) << r.body;
+  EXPECT_NE(r.body.find("ssao, hbao-2x4-half, hbao-2x8-half, gtao-2x4-half, gtao-2x8-half, hbao-4x8-half, hbao-4, hbao-8"), std::string::npos) << r.body;
   r = get("/v1/render?width=48&height=32&effects=bogus:on");
   EXPECT_EQ(r.status, 400);
   EXPECT_NE(r.body.find("ao"), std::string::npos) << r.body;
@@ -424,7 +424,7 @@ TEST(Http, EffectsAreAskedForAndReported) {
   EXPECT_LT(small.body.size(), big.body.size());
   auto j = nlohmann::json::parse(get("/v1/render?width=48&height=32&explain=1").body);
   ASSERT_TRUE(j.contains("effects"));
-  EXPECT_NE(j["effects"].dump().find("quality=balanced picks hbao-2x8-half"), std::string::npos) << j["effects"].dump();
+  EXPECT_NE(j["effects"].dump().find("quality=balanced picks gtao-2x4-half"), std::string::npos) << j["effects"].dump();
 }
 
 // The registry is listed for clients (the page's menus come from here).
@@ -436,9 +436,9 @@ TEST(Http, EffectsAreListed) {
   for (auto& e : j["effects"])
     if (e["name"] == "ao") {
       ao = true;
-      EXPECT_EQ(e["quality"]["balanced"], "hbao-2x8-half");
+      EXPECT_EQ(e["quality"]["balanced"], "gtao-2x4-half");
       EXPECT_EQ(e["quality"]["off"], "off");
-      EXPECT_EQ(e["rungs"].size(), 9u);
+      EXPECT_EQ(e["rungs"].size(), 11u);
       EXPECT_EQ(e["quality"]["reference"], "reference");
       EXPECT_EQ(e["rungs"][1]["params"]["directions"], 2);
     }
@@ -470,7 +470,7 @@ TEST(Http, LadderMeasuresEveryRungAgainstTheReference) {
     EXPECT_LE(x["gpu_ms"]["min"].get<double>(), x["gpu_ms"]["median"].get<double>());
     EXPECT_LE(x["gpu_ms"]["median"].get<double>(), x["gpu_ms"]["max"].get<double>());
   }
-  EXPECT_EQ(rungs, (std::set<std::string>{"ssao", "hbao-2x4-half", "hbao-2x8-half", "hbao-4x8-half", "hbao-4", "hbao-8",
+  EXPECT_EQ(rungs, (std::set<std::string>{"ssao", "hbao-2x4-half", "hbao-2x8-half", "gtao-2x4-half", "gtao-2x8-half", "hbao-4x8-half", "hbao-4", "hbao-8",
                                           "traced-4-half", "traced-16-half"}));
   auto svg = get("/v1/ladder?effect=ao&width=48&height=32&frames=1&ao_rays=16&format=svg&truth=model");
   ASSERT_EQ(svg.status, 200) << svg.body;
@@ -500,7 +500,7 @@ TEST(Http, LadderMeasuresRungsAndQualityLevelsAgainstThePathTracer) {
   EXPECT_EQ(j["reference"]["rung"], "pathtrace:path");
   std::map<std::string, nlohmann::json> by;
   for (auto& x : j["rungs"]) by[x["rung"]] = x;
-  ASSERT_EQ(by.size(), 9u) << r.body;
+  ASSERT_EQ(by.size(), 11u) << r.body;
   ASSERT_TRUE(by.count("reference")) << r.body;  // ao's own model, computed exactly, is a rung now
   // Its CPU rays are counted in its cost (the wall time of the trace), a GPU rung has none.
   EXPECT_GT(by["reference"]["cpu_ms"].get<double>(), 0.0) << r.body;

@@ -526,6 +526,7 @@ TEST(Stage, AFloorUnderASceneWithoutOne) {
   FrameSettings f = shadow_frame("pcf");
   f.outputs = {output_named("shadow"), Output::position, Output::depth, output_named("ao"), Output::node_id};
   f.effects["ao"].enabled = true;
+  f.effects["ao"].rung = "hbao-2x8-half";  // the contact it darkens most (GTAO's falls off faster)
   f.effects["ao"].params["radius"] = 0.5;  // several pixels at this size
   ASSERT_EQ(f.stage, StageKind::automatic);
   RenderResult res = r.render(*gpu, f);

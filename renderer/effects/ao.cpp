@@ -1,7 +1,8 @@
 // `ao`: screen-space ambient occlusion over the G-buffer, before lighting. The lighting reads the
 // visibility it leaves on the blackboard as "ao" and darkens ambient light only, never direct
-// light. Rungs: `ssao` (the hemisphere baseline), and Helix's normal-relative HBAO
-// (shaders/ao_hbao.comp) with directions x steps per rung at the frame's resolution or half of it,
+// light. Rungs: `ssao` (the hemisphere baseline), Helix's normal-relative HBAO
+// (shaders/ao_hbao.comp) and GTAO (shaders/ao_gtao.comp, Jimenez et al. 2016) with directions x
+// steps per rung at the frame's resolution or half of it,
 // each over linear view z and followed by the depth-aware 4x4 blur. At half resolution the blur
 // packs view z beside visibility ("ao.half") and the lighting upsamples it, depth-aware, itself;
 // the full-size upsampling pass runs only for the `ao` output. The traced rungs take the
@@ -54,6 +55,11 @@ class AoEffect : public Effect {
                   {{"directions", 2}, {"steps", 4}, {"half", 1}}},
                  {"hbao-2x8-half", "normal-relative HBAO at half resolution, 2 directions x 8 steps, depth-aware blur and upsampling",
                   {{"directions", 2}, {"steps", 8}, {"half", 1}}},
+                 {"gtao-2x4-half",
+                  "GTAO (Jimenez et al. 2016) at half resolution: 2 slices of 4 steps either way, cosine-weighted, the thickness "
+                  "heuristic, depth-aware blur and upsampling",
+                  {{"directions", 2}, {"steps", 4}, {"half", 1}, {"gtao", 1}}},
+                 {"gtao-2x8-half", "as gtao-2x4-half with 8 steps either way", {{"directions", 2}, {"steps", 8}, {"half", 1}, {"gtao", 1}}},
                  {"hbao-4x8-half", "normal-relative HBAO at half resolution, 4 directions x 8 steps, depth-aware blur and upsampling",
                   {{"directions", 4}, {"steps", 8}, {"half", 1}}},
                  {"hbao-4", "normal-relative HBAO, 4 directions x 8 steps, depth-aware 4x4 blur", {{"directions", 4}, {"steps", 8}}},
@@ -65,13 +71,14 @@ class AoEffect : public Effect {
                  {"reference", "ray traced on the CPU with Embree from the frame's G-buffer: ao_rays cosine-weighted rays per pixel",
                   {{"rays", kDefaultRays}}}},
                 {{Quality::draft, "hbao-2x4-half"},
-                 {Quality::balanced, "hbao-2x8-half"},
-                 {Quality::high, "hbao-2x8-half"},
+                 {Quality::balanced, "gtao-2x4-half"},
+                 {Quality::high, "gtao-2x4-half"},
                  {Quality::reference, "reference"}},
                 output_named("ao")}),
         reference_(d.context),
         traced_(d.context),
         hbao_(d.device, d.layouts, "ao_hbao.comp", {kStorage, kSampled, kStorage}, sizeof(AoPush)),
+        gtao_(d.device, d.layouts, "ao_gtao.comp", {kStorage, kSampled, kStorage}, sizeof(AoPush)),
         ssao_(d.device, d.layouts, "ao_ssao.comp", {kSampled, kSampled, kStorage}, sizeof(AoPush)),
         blur_(d.device, d.layouts, "ao_blur.comp", {kSampled, kSampled, kStorage, kSampled}, sizeof(AoPush)),
         blur_half_(d.device, d.layouts, "ao_blur_half.comp", {kSampled, kSampled, kStorage, kSampled}, sizeof(AoPush)),
@@ -150,9 +157,10 @@ class AoEffect : public Effect {
       vk::SpecConstants spec = ssao ? vk::SpecConstants{{0, uint32_t(rung.params.at("samples"))}}
                                     : vk::SpecConstants{{0, uint32_t(rung.params.at("directions"))},
                                                         {1, uint32_t(rung.params.at("steps"))}, {2, stride}};
-      const passes::ComputePass* estimate = ssao ? &ssao_ : &hbao_;
+      const bool gtao = rung.params.count("gtao") > 0;
+      const passes::ComputePass* estimate = ssao ? &ssao_ : gtao ? &gtao_ : &hbao_;
       g.add_pass(
-          ssao ? "ao.ssao" : "ao.hbao",
+          ssao ? "ao.ssao" : gtao ? "ao.gtao" : "ao.hbao",
           [&](PassBuilder& b) {
             b.read(view_z, ssao ? Use::sampled : Use::storage_read);
             b.read(normal);
@@ -198,7 +206,7 @@ class AoEffect : public Effect {
 
   mutable HostImage reference_, traced_;  // the host stages' results
 
-  passes::ComputePass hbao_, ssao_, blur_, blur_half_, linearize_, upsample_;
+  passes::ComputePass hbao_, gtao_, ssao_, blur_, blur_half_, linearize_, upsample_;
 };
 
 }  // namespace

@@ -10,7 +10,9 @@
 //   (effects/scene_state.h: scene, variant, materials, lights, environment, stage) is drawn and
 //   kept for the next ones (kCachedGrids); shaders/bounce_probes.comp weighs the eight around each
 //   pixel by their visibility of it. Rays that meet nothing are the environment's, under the
-//   occlusion: the probes hold only the light from surfaces, as the traced rungs.
+//   occlusion: the probes hold only the light from surfaces, as the traced rungs, one bounce as
+//   theirs (more bounces were further from the truth: docs/ladder.md). Unlike theirs, the light is
+//   occluded by the AO in the lighting (SR_BOUNCE_OCCLUDED_ADDED).
 // - `traced-N-half`: one bounce ray traced on the CPU at half resolution beside the GPU frame:
 //   from the top-left pixel of each 2x2 block, N cosine-weighted rays; where one meets a surface
 //   (the scene or the stage), the path tracer's direct light there, the light it sends back
@@ -30,6 +32,7 @@
 #include "effects/host_image.h"
 #include "effects/irradiance_grid.h"
 #include "effects/scene_state.h"
+#include "core/cancel.h"
 #include "core/clock.h"
 #include "gpu_scene.h"
 #include "pathtrace/path_tracer.h"
@@ -46,14 +49,15 @@ EffectInfo bounce_info() {
                  {{"mode", SR_BOUNCE_MULTI_FIT}}},
                 {"probe-grid",
                  "irradiance probes over the scene and the stage, baked by the path tracer once per scene state (256 rays a probe, "
-                 "2 bounces, 8 probes on the longest axis), read per pixel with DDGI's visibility test",
-                 {{"grid", 8}, {"probe_rays", 256}, {"bounces", 2}}},
+                 "the direct light where they meet a surface, 12 probes on the longest axis, at most 512), read at half resolution with DDGI's "
+                 "visibility test, upsampled by depth and occluded by the AO",
+                 {{"grid", 12}, {"max_probes", 512}, {"probe_rays", 256}, {"bounces", 0}, {"stride", 2}}},
                 {"traced-4-half",
                  "one bounce traced on the CPU at half resolution: 4 cosine-weighted rays, the path tracer's direct light where they "
                  "meet a surface, filtered and upsampled by depth and normal",
                  {{"rays", 4}}},
                 {"traced-16-half", "as traced-4-half with 16 rays", {{"rays", 16}}}},
-               {{Quality::draft, "multi-bounce-fit"}, {Quality::balanced, "multi-bounce-fit"}, {Quality::high, "traced-4-half"}},
+               {{Quality::draft, "probe-grid"}, {Quality::balanced, "probe-grid"}, {Quality::high, "traced-4-half"}},
                std::nullopt};
   i.reference = "traced-16-half";  // against truth=model; its truth is the path tracer's
   i.measured_passes = {"lighting"};
@@ -85,7 +89,9 @@ class BounceEffect : public Effect {
         ctx_(d.context),
         grid_pass_(d.device, d.layouts, "bounce_probes.comp",
                    {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
-                    VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}) {}
+                    VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}),
+        upsample_pass_(d.device, d.layouts, "bounce_upsample.comp",
+                       {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}) {}
 
   // The fit raises occlusion: where none is (no AO ran, no baked occlusion texture) it has
   // nothing to do. A traced bounce adds light wherever anything opaque is drawn.
@@ -219,34 +225,41 @@ class BounceEffect : public Effect {
 
   // The grid's box: the scene's bounds and a tenth of their diagonal around, down to just above the
   // stage's floor where one is drawn (its lowest probes stand over it, not in it).
-  static gpu::IrradianceGrid layout(const passes::FrameSetup& f, uint32_t along) {
+  static gpu::IrradianceGrid layout(const passes::FrameSetup& f, uint32_t along, uint32_t most) {
     const scene::Bounds& b = f.gpu->scene().bounds;
     glm::vec3 lo = b.empty() ? glm::vec3(-1.0f) : b.min, hi = b.empty() ? glm::vec3(1.0f) : b.max;
     float margin = 0.1f * glm::length(hi - lo);
     if (!(margin > 0.0f) || !std::isfinite(margin)) margin = 0.1f;
     lo -= glm::vec3(margin), hi += glm::vec3(margin);
     if (f.stage.drawn()) lo.y = f.stage.centre.y + 0.1f * margin;
-    return grid_layout(lo, hi, along);
+    return grid_layout(lo, hi, along, most);
   }
 
+  // The grid of the frame's scene state, baked the first time the state is drawn and kept. Not
+  // progressive (fewer rays first): a request asked twice gets the same image.
   const Grid& baked_grid(EffectFrame& frame, const Rung& rung) const {
     const passes::FrameSetup& f = frame.setup;
     std::string key = rung.name + scene_state_key(frame);
     append_key(key, f.stage.drawn()), append_key(key, f.stage.centre), append_key(key, f.stage.radius);
     append_key(key, glm::vec2(f.constants.stage_surface));
-    for (auto it = grids_.begin(); it != grids_.end(); ++it)
-      if (it->key == key) {
-        grids_.splice(grids_.begin(), grids_, it);
-        frame.facts.push_back({"probes", "cached"});
-        return grids_.front();
-      }
+    auto it = std::find_if(grids_.begin(), grids_.end(), [&](const Grid& g) { return g.key == key; });
+    if (it != grids_.end()) {
+      grids_.splice(grids_.begin(), grids_, it);
+      frame.facts.push_back({"grid_state", "cached"});
+      return grids_.front();
+    }
     // Baked here, on the render thread, before the frame: the path scene is the one the traced
-    // rungs and the reference trace (host_path_scene), from the frame's settings.
+    // rungs and the reference trace (host_path_scene), from the frame's settings, lit by the
+    // lights the frame shades (those that reach nothing in view are dropped: studio.h), which the
+    // key holds.
     static const std::vector<float> none;
     HostFrame hf{*f.gpu, frame.settings, 0, 0, none, none, none, f.environment};
     auto t0 = Clock::now();
-    auto scene = host_path_scene(hf);
-    ProbeGrid baked = bake_grid(*scene, layout(f, uint32_t(rung.params.at("grid"))), uint32_t(rung.params.at("probe_rays")),
+    // Not cancellable: a frame's graph is being built, which a throw would leave half made (a
+    // cancelled job stops at its next slice instead; the bake takes at most about half a second).
+    Cancel::Scope uncancellable(nullptr);
+    auto scene = host_path_scene(hf, &f.lights);
+    ProbeGrid baked = bake_grid(*scene, layout(f, uint32_t(rung.params.at("grid")), uint32_t(rung.params.at("max_probes"))), uint32_t(rung.params.at("probe_rays")),
                                 uint32_t(rung.params.at("bounces")));
     Grid g{key, vk::Buffer(ctx_, baked.bytes(), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true), {}, ms_since(t0)};
     std::memcpy(g.buffer.mapped(), &baked.header, sizeof(baked.header));
@@ -255,7 +268,7 @@ class BounceEffect : public Effect {
     g.baked = std::move(baked);
     char ms[32];
     std::snprintf(ms, sizeof ms, "%.1f", g.bake_ms);
-    frame.facts.push_back({"probes", std::string("baked in ") + ms + " ms"});
+    frame.facts.push_back({"grid_state", std::string("baked in ") + ms + " ms"});
     frame.facts.push_back({"bake_ms", ms});
     frame.facts.push_back({"bake_triangles", std::to_string(scene->triangles())});
     grids_.push_front(std::move(g));
@@ -267,6 +280,9 @@ class BounceEffect : public Effect {
     FrameGraph& g = frame.graph;
     const passes::FrameSetup& f = frame.setup;
     const Grid& grid = baked_grid(frame, rung);
+    // The probes stand up to a cell away: the occluders next to a point that the AO sees block the
+    // light from the far surfaces they saw (docs/ladder.md: closer to the truth on all four scenes).
+    frame.setup.constants.shading.y = SR_BOUNCE_OCCLUDED_ADDED;
     const glm::ivec4 n = grid.baked.header.counts;
     // The visibility test, on unless a caller in this process turns it off (the leak test shows what
     // it keeps out); no request option names it. The frame before this one has finished with the buffer.
@@ -274,21 +290,47 @@ class BounceEffect : public Effect {
     std::memcpy(static_cast<char*>(grid.buffer.mapped()) + offsetof(gpu::IrradianceGrid, counts) + 3 * sizeof(int32_t), &visible, sizeof visible);
     BufferId buffer = g.import_buffer("bounce.grid", grid.buffer.handle(), grid.buffer.size());
     ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
-    ResourceId added = g.create_image("ambient.added", VK_FORMAT_R16G16B16A16_SFLOAT);
-    const uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
+    // At half resolution (the top-left pixel of each 2x2 block, as the AO's), upsampled by depth: a
+    // frame-size pass cost 75 ms at 1024x768 on lavapipe, eight probes' buffer reads per pixel.
+    const uint32_t stride = uint32_t(rung.params.at("stride"));
+    const VkFormat format = VK_FORMAT_R16G16B16A16_SFLOAT;
+    ImageInfo info{format};
+    info.scale = 1.0f / float(stride);
+    ResourceId probed = g.create_image(stride > 1 ? "bounce.half" : "ambient.added", info);
+    auto groups = [](uint32_t v, uint32_t s) { return ((v + s - 1) / s + 7) / 8; };
     g.add_pass(
         "bounce.probes",
         [&](PassBuilder& b) {
           b.read(depth), b.read(normal), b.read(buffer, Use::storage_read);
-          b.write(added, Use::storage_write);
+          b.write(probed, Use::storage_write);
         },
         [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
           grid_pass_.dispatch(cmd, f,
                               {passes::Binding::sampled(res.view(depth), f.point_sampler), passes::Binding::sampled(res.view(normal), f.point_sampler),
-                               passes::Binding::of(res.buffer(buffer)), passes::Binding::storage(res.view(added))},
-                              nullptr, gx, gy);
+                               passes::Binding::of(res.buffer(buffer)), passes::Binding::storage(res.view(probed))},
+                              nullptr, groups(g.width(), stride), groups(g.height(), stride), 1, {{0, stride}});
         },
         PassKind::compute);
+    ResourceId added = probed;
+    if (stride > 1) {
+      // The lighting upsamples this itself (shaders/include/lighting.glsl's added_light); the pass
+      // below runs only for a reader of the frame-size image.
+      frame.board["ambient.added.half"] = probed;
+      added = g.create_image("ambient.added", format);
+      g.add_pass(
+          "bounce.upsample",
+          [&](PassBuilder& b) {
+            b.read(depth), b.read(probed);
+            b.write(added, Use::storage_write);
+          },
+          [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
+            upsample_pass_.dispatch(cmd, f,
+                                    {passes::Binding::sampled(res.view(depth), f.point_sampler),
+                                     passes::Binding::sampled(res.view(probed), f.point_sampler), passes::Binding::storage(res.view(added))},
+                                    nullptr, groups(g.width(), 1), groups(g.height(), 1));
+          },
+          PassKind::compute);
+    }
     frame.board["ambient.added"] = added;
     frame.facts.push_back({"grid", std::to_string(n.x) + "x" + std::to_string(n.y) + "x" + std::to_string(n.z)});
     frame.note = std::to_string(grid.baked.probes) + " probes (" + std::to_string(n.x) + "x" + std::to_string(n.y) + "x" + std::to_string(n.z) +
@@ -297,14 +339,14 @@ class BounceEffect : public Effect {
 
   mutable HostImage image_;  // the host stage's irradiance, RGBA16F at frame size
   const vk::Context& ctx_;
-  passes::ComputePass grid_pass_;
+  passes::ComputePass grid_pass_, upsample_pass_;
   mutable std::list<Grid> grids_;  // most recently used first; the render thread is the only caller
 };
 }  // namespace
 
 std::unique_ptr<Effect> make_bounce(const EffectDevice& device) {
   auto e = std::make_unique<BounceEffect>(device);
-  e->light_transport().blackboard({}, {"ambient.added"});
+  e->light_transport().blackboard({}, {"ambient.added", "ambient.added.half"});
   return e;
 }
 

@@ -42,13 +42,13 @@ std::shared_ptr<const reference::RayScene> host_ray_scene(const HostFrame& hf) {
   return hf.gpu.shared_ray_scene(v.empty() ? -1 : hf.gpu.scene().variant_index(v));
 }
 
-std::shared_ptr<const pathtrace::PathScene> host_path_scene(const HostFrame& hf) {
+std::shared_ptr<const pathtrace::PathScene> host_path_scene(const HostFrame& hf, const std::vector<scene::Light>* only) {
   const scene::Scene& sc = hf.gpu.scene();
   const FrameSettings& fs = hf.settings;
   int variant = fs.variant.empty() ? -1 : sc.variant_index(fs.variant);
   std::vector<scene::Material> materials;
   for (size_t m = 0; m < sc.materials.size(); ++m) materials.push_back(with_overrides(sc.materials[m], uint32_t(m), fs.materials));
-  std::vector<scene::Light> lights = frame_lights(sc, fs);
+  std::vector<scene::Light> lights = only ? *only : frame_lights(sc, fs);
   StageGeometry stage = frame_stage(sc, fs);
   // The backdrop's and the stage's constants as the raster has them (studio.cpp, one source).
   gpu::FrameUniforms u{};

@@ -33,7 +33,8 @@ std::shared_ptr<const reference::RayScene> host_ray_scene(const HostFrame& hf);
 
 // What the path tracer traces for the request (materials with its overrides, its lights, stage,
 // environment and backdrop as the raster has them), holding the scene data it points into.
-std::shared_ptr<const pathtrace::PathScene> host_path_scene(const HostFrame& hf);
+// `lights`: these instead of the request's (the probe grid's: those the frame shades).
+std::shared_ptr<const pathtrace::PathScene> host_path_scene(const HostFrame& hf, const std::vector<scene::Light>* lights = nullptr);
 
 // One render thread serves every client: a reference traces at most 2^28 rays per frame. Throws
 // a too-large RenderError naming `what` (shadows:reference) and `option` (shadow_rays) beyond it.

@@ -26,9 +26,9 @@ glm::vec3 octahedral_direction(glm::vec2 e) {
   return glm::normalize(n);
 }
 
-gpu::IrradianceGrid grid_layout(glm::vec3 lo, glm::vec3 hi, uint32_t along) {
+namespace {
+gpu::IrradianceGrid layout_along(glm::vec3 lo, glm::vec3 hi, uint32_t along) {
   gpu::IrradianceGrid g{};
-  along = std::clamp(along, 2u, 32u);
   glm::vec3 e = glm::max(hi - lo, glm::vec3(0.0f));
   float longest = std::max({e.x, e.y, e.z});
   if (!(longest > 0.0f) || !std::isfinite(longest)) longest = 1.0f, e = glm::vec3(1.0f), lo = glm::vec3(-0.5f);
@@ -41,6 +41,16 @@ gpu::IrradianceGrid grid_layout(glm::vec3 lo, glm::vec3 hi, uint32_t along) {
   g.spacing = glm::vec4(glm::vec3(step), 0.0f);
   g.counts = glm::ivec4(n, 1);
   return g;
+}
+}  // namespace
+
+gpu::IrradianceGrid grid_layout(glm::vec3 lo, glm::vec3 hi, uint32_t along, uint32_t most) {
+  // Fewer along the longest axis until the grid holds at most `most` (a cube of a scene would
+  // hold along^3).
+  for (along = std::clamp(along, 2u, 32u);; --along) {
+    gpu::IrradianceGrid g = layout_along(lo, hi, along);
+    if (along == 2 || uint64_t(g.counts.x) * g.counts.y * g.counts.z <= most) return g;
+  }
 }
 
 ProbeGrid bake_grid(const pathtrace::PathScene& scene, const gpu::IrradianceGrid& layout, uint32_t rays, uint32_t bounces) {

@@ -26,8 +26,9 @@ struct ProbeGrid {
 };
 
 // A grid over the box [lo, hi] (the scene's bounds with a margin, down to the stage's floor), with
-// `along` probes on its longest axis and the same spacing on the others (at least 2 on each).
-gpu::IrradianceGrid grid_layout(glm::vec3 lo, glm::vec3 hi, uint32_t along);
+// `along` probes on its longest axis and the same spacing on the others (at least 2 on each), or
+// fewer along it where that would make more than `most` probes.
+gpu::IrradianceGrid grid_layout(glm::vec3 lo, glm::vec3 hi, uint32_t along, uint32_t most);
 
 // Traces `rays` rays from each probe (a spherical Fibonacci set, rotated per probe), each followed
 // by the path tracer for `bounces` more bounces where it meets a surface, on the CPU's threads

@@ -37,7 +37,7 @@ const LightingInput kInputs[] = {
     {"shadow_thickness", {"shadow.thickness"}, false, SR_INPUT_THICKNESS, false},
     {"ambient_diffuse", {"ambient.diffuse"}, false, SR_INPUT_AMBIENT_MAPS, false},
     {"ambient_specular", {"ambient.specular"}, false, SR_INPUT_AMBIENT_MAPS, false},
-    {"ambient_added", {"ambient.added"}, false, SR_INPUT_AMBIENT_ADDED, false},
+    {"ambient_added", {"ambient.added.half", "ambient.added"}, false, SR_INPUT_AMBIENT_ADDED, false},  // as the ao's
     {"backdrop_source", {"lighting.backdrop_source"}, true, 0, true},  // the combined form's (CombinePass::backdrop_source)
 };
 
@@ -104,7 +104,7 @@ const FullscreenPass& LightingPass::variant(uint32_t features, bool combined) co
   return *v;
 }
 
-uint32_t LightingPass::features(const FrameSetup& f, bool ao_half) {
+uint32_t LightingPass::features(const FrameSetup& f, bool ao_half, bool added_half) {
   const gpu::FrameUniforms& c = f.constants;
   uint32_t b = 0;
   if (c.inputs.x & SR_INPUT_COAT) b |= SR_FEATURE_COAT;
@@ -113,10 +113,11 @@ uint32_t LightingPass::features(const FrameSetup& f, bool ao_half) {
   if (c.inputs.x & SR_INPUT_AMBIENT_MAPS) b |= SR_FEATURE_AMBIENT_MAPS;
   if (c.inputs.x & SR_INPUT_AMBIENT_ADDED) b |= SR_FEATURE_AMBIENT_ADDED;
   if (c.shading.x == SR_SPECULAR_BLINN_PHONG) b |= SR_FEATURE_BLINN_PHONG;
-  if (c.shading.y == SR_BOUNCE_MULTI_FIT) b |= SR_FEATURE_BOUNCE;
+  if (c.shading.y & SR_BOUNCE_MULTI_FIT) b |= SR_FEATURE_BOUNCE;
   for (const scene::Light& l : f.lights)
     if (l.type != scene::LightType::directional) b |= SR_FEATURE_LOCAL_LIGHTS;
   if (ao_half) b |= SR_FEATURE_AO_HALF;
+  if (added_half) b |= SR_FEATURE_ADDED_HALF;
   return b;
 }
 
@@ -152,8 +153,9 @@ std::vector<ResourceId> LightingPass::inputs(FrameGraph& g, const FrameSetup& f,
 namespace {
 // The pass's declaration and recording, both forms: `writes` are its colour targets; `pipeline`
 // gives the variant for the lighting's features (LightingPass::features), which the form adds to.
-// `ao`: the ambient visibility's input (its size picks the upsampling variant).
-void add_lighting_pass(FrameGraph& g, const FrameSetup& f, const std::vector<ResourceId>& inputs, size_t ao,
+// `ao`, `added`: the ambient visibility's and the added ambient light's inputs (their sizes pick
+// the upsampling variant).
+void add_lighting_pass(FrameGraph& g, const FrameSetup& f, const std::vector<ResourceId>& inputs, size_t ao, size_t added,
                        const std::vector<ResourceId>& writes, std::function<const FullscreenPass&(uint32_t features)> pipeline) {
   g.add_pass(
       "lighting",
@@ -162,11 +164,13 @@ void add_lighting_pass(FrameGraph& g, const FrameSetup& f, const std::vector<Res
         for (size_t i = 1; i < inputs.size(); ++i) b.read(inputs[i]);
         for (ResourceId w : writes) b.write_color(w, true);
       },
-      [&f, inputs, ao, pipeline, w = g.width(), h = g.height()](VkCommandBuffer cmd, const PassResources& res) {
+      [&f, inputs, ao, added, pipeline, w = g.width(), h = g.height()](VkCommandBuffer cmd, const PassResources& res) {
         // The variant is chosen here, once the effects have set the frame's constants.
-        const vk::Image& image = res.image(inputs[ao]);
-        bool ao_half = !(image.width() == w && image.height() == h) && !(image.width() == 1 && image.height() == 1);
-        pipeline(LightingPass::features(f, ao_half)).record(cmd, res, f, inputs);
+        auto half = [&](size_t i) {
+          const vk::Image& image = res.image(inputs[i]);
+          return !(image.width() == w && image.height() == h) && !(image.width() == 1 && image.height() == 1);
+        };
+        pipeline(LightingPass::features(f, half(ao), half(added))).record(cmd, res, f, inputs);
       });
 }
 size_t index_of(const std::vector<std::string>& names, const char* name) {
@@ -178,7 +182,7 @@ LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const NamedRe
   LightTargets t;
   t.diffuse = g.create_image("light.diffuse", kHdrFormat);
   t.specular = g.create_image("light.specular", kHdrFormat);
-  add_lighting_pass(g, f, inputs(g, f, board, false, {}), index_of(samplers_[0], "ao"), {t.diffuse, t.specular},
+  add_lighting_pass(g, f, inputs(g, f, board, false, {}), index_of(samplers_[0], "ao"), index_of(samplers_[0], "ambient_added"), {t.diffuse, t.specular},
                     [this](uint32_t features) -> const FullscreenPass& { return variant(features, false); });
   return t;
 }
@@ -186,7 +190,7 @@ LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const NamedRe
 ResourceId LightingPass::add_combined(FrameGraph& g, const FrameSetup& f, const NamedResources& board, ResourceId backdrop,
                                       bool display) const {
   ResourceId hdr = display ? g.create_image("color", kDisplayFormat) : g.create_image("hdr", kHdrFormat);
-  add_lighting_pass(g, f, inputs(g, f, board, true, backdrop), index_of(samplers_[1], "ao"), {hdr}, [this, &f, display](uint32_t features) -> const FullscreenPass& {
+  add_lighting_pass(g, f, inputs(g, f, board, true, backdrop), index_of(samplers_[1], "ao"), index_of(samplers_[1], "ambient_added"), {hdr}, [this, &f, display](uint32_t features) -> const FullscreenPass& {
     return variant(features | CombinePass::features(f) | (display ? SR_FEATURE_DISPLAY : 0), true);
   });
   return hdr;

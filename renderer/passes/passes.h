@@ -269,8 +269,9 @@ class LightingPass {
   ResourceId add_combined(FrameGraph& g, const FrameSetup& f, const NamedResources& board, ResourceId backdrop,
                           bool display) const;
   // The features (SR_FEATURE_*) a frame's lighting uses, from its constants and lights: its
-  // pipeline variant. `ao_half`: the ambient visibility comes at half size.
-  static uint32_t features(const FrameSetup& f, bool ao_half);
+  // pipeline variant. `ao_half`, `added_half`: the ambient visibility, the added ambient light
+  // come at half size.
+  static uint32_t features(const FrameSetup& f, bool ao_half, bool added_half = false);
   // The shader's sampler names in binding order (the apart form, then the combined one's).
   const std::vector<std::string>& samplers(bool combined) const { return samplers_[combined]; }
 

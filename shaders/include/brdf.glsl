@@ -313,7 +313,7 @@ void shade_all(Surface s, vec3 v, vec4 shadow, vec3 ambient_diffuse, vec3 ambien
   }
   float n_v = clamp(abs(dot(s.normal, v)), 1e-4, 1.0);
   vec3 occlusion = vec3(s.occlusion);
-  if (feature(SR_FEATURE_BOUNCE, frame.shading.y == SR_BOUNCE_MULTI_FIT)) occlusion = multi_bounce(s.occlusion, s.albedo);
+  if (feature(SR_FEATURE_BOUNCE, (frame.shading.y & SR_BOUNCE_MULTI_FIT) != 0)) occlusion = multi_bounce(s.occlusion, s.albedo);
   diffuse += ambient_diffuse * occlusion;
   specular += ambient_specular * specular_occlusion(n_v, s.occlusion, s.roughness);
   diffuse = min(finite_or_zero(diffuse), vec3(SR_HDR_MAX));

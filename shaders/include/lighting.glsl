@@ -33,8 +33,11 @@ layout(set = 1, binding = 10) uniform sampler2D shadow_thickness;
 layout(set = 1, binding = 11) uniform sampler2D ambient_diffuse;
 layout(set = 1, binding = 12) uniform sampler2D ambient_specular;
 // Ambient light an effect adds to the environment's (rgb: diffuse light before albedo), at frame
-// size or 1x1, where SR_INPUT_AMBIENT_ADDED is set: light off the scene's own surfaces (the bounce
-// effect's), which comes from the directions occlusion takes away, so it is not occluded again.
+// size, half size with view z in alpha (upsampled here), or 1x1, where SR_INPUT_AMBIENT_ADDED is
+// set: light off the scene's own surfaces (the bounce effect's), which comes from the directions
+// occlusion takes away, so it is not occluded again, unless the effect says so
+// (SR_BOUNCE_OCCLUDED_ADDED: the probe grid's comes from probes up to a grid cell away, whose
+// light the surfaces next to the point block).
 layout(set = 1, binding = 13) uniform sampler2D ambient_added;
 
 bool has_input(int bit) { return (frame.inputs.x & bit) != 0; }
@@ -46,6 +49,15 @@ float ambient_visibility(ivec2 px, float depth) {
   if (!feature(SR_FEATURE_AO_HALF, !all(equal(size, ivec2(frame.viewport.xy))) && !all(equal(size, ivec2(1))))) return texelFetch(ao, min(px, size - 1), 0).r;
   float zc = view_z_from_depth(depth);
   return zc == 0.0 || isnan(zc) || isinf(zc) ? 1.0 : ao_upsample(ao, px, zc);  // as ao_upsample.comp
+}
+
+// The light an effect adds (the bounce's), at frame size or half size with view z in alpha.
+vec3 added_light(ivec2 px, float depth) {
+  ivec2 size = textureSize(ambient_added, 0);
+  if (!feature(SR_FEATURE_ADDED_HALF, !all(equal(size, ivec2(frame.viewport.xy))) && !all(equal(size, ivec2(1)))))
+    return input_texel(ambient_added, px).rgb;
+  float zc = view_z_from_depth(depth);
+  return zc == 0.0 || isnan(zc) || isinf(zc) ? vec3(0.0) : depth_aware_upsample(ambient_added, px, zc, 3, vec4(0.0)).rgb;
 }
 
 // The light at a surface pixel (depth > 0; alb and mat: its G-buffer albedo and material). Over a
@@ -78,7 +90,7 @@ void light_pixel(ivec2 px, float depth, vec4 alb, vec4 mat, out vec3 diffuse, ou
                          input_texel(shadow_3, px).r);
   shade_all(s, v, visibility, env_diffuse, env_specular, diffuse, specular);
   if (feature(SR_FEATURE_AMBIENT_ADDED, has_input(SR_INPUT_AMBIENT_ADDED)))
-    diffuse = min(diffuse + max(finite_or_zero(input_texel(ambient_added, px).rgb), vec3(0.0)), vec3(SR_HDR_MAX));
+    diffuse = min(diffuse + max(finite_or_zero(added_light(px, depth)) * ((frame.shading.y & SR_BOUNCE_OCCLUDED_ADDED) != 0 ? s.occlusion : 1.0), vec3(0.0)), vec3(SR_HDR_MAX));
   // Back light through translucent materials, as the seed's "Deferred Subsurface Scattering using
   // Compute Shaders" has it: Diffuse(L, -N) x the profile's transmittance x the translucency,
   // unshadowed: an occluder before the object lengthens the shadowed light's path instead.

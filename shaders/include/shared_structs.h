@@ -73,6 +73,7 @@ using mat4 = glm::mat4;
 #define SR_FEATURE_DISPLAY 1024     // the pass writes the display image, tone-mapped (tonemap.glsl), not HDR
 #define SR_FEATURE_AMBIENT_ADDED 2048  // an effect adds ambient light (SR_INPUT_AMBIENT_ADDED)
 #define SR_FEATURE_BOUNCE 4096      // ambient occlusion counts bounces (shading.y)
+#define SR_FEATURE_ADDED_HALF 8192  // the added ambient light at half size (its view z in alpha), upsampled
 
 // FrameUniforms::inputs.x: which of the lighting's optional inputs the frame's effects left on the
 // blackboard (renderer/passes/lighting.cpp's table sets them as the keys are written), so that a
@@ -110,9 +111,10 @@ using mat4 = glm::mat4;
 
 // The specular effect's rungs (FrameUniforms::shading.x): the lobe of direct specular.
 #define SR_SPECULAR_GGX 0
-// FrameUniforms::shading.y: the bounce effect's rung (renderer/effects/bounce.cpp).
+// FrameUniforms::shading.y: bits of the bounce effect's rung (renderer/effects/bounce.cpp).
 #define SR_BOUNCE_NONE 0
-#define SR_BOUNCE_MULTI_FIT 1  // Jimenez et al. 2016's multi-bounce fit of the occlusion (brdf.glsl)
+#define SR_BOUNCE_MULTI_FIT 1       // Jimenez et al. 2016's multi-bounce fit of the occlusion (brdf.glsl)
+#define SR_BOUNCE_OCCLUDED_ADDED 2  // the added ambient light is occluded too (the probe grid's: lighting.glsl)
 #define SR_SPECULAR_BLINN_PHONG 1
 
 // Half float's largest value: HDR targets are clamped to it rather than overflow to Inf.
