@@ -1,5 +1,6 @@
 // The ao effect (renderer/effects/ao.cpp): which rungs run and when, what the ao output holds,
 // and the hard cases: a grazing floor does not occlude itself, no value is NaN or Inf.
+#include <functional>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -33,6 +34,22 @@ std::vector<std::string> names(const RenderResult& r) {
 }
 bool has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
 const std::vector<float>& ao_of(const RenderResult& r) { return r.layer(output_named("ao"))->data; }
+
+// The mean diffuse light (before albedo, green) over the pixels `keep` picks (given each pixel's
+// position and normal; the frame must have both outputs), each finite, and how many.
+std::pair<double, size_t> mean_diffuse(const RenderResult& res, const std::function<bool(glm::vec3 p, glm::vec3 n)>& keep) {
+  const auto& diffuse = res.layer(Output::diffuse)->data;
+  const auto& pos = res.layer(Output::position)->data;
+  const auto& nrm = res.layer(Output::normal)->data;
+  size_t nc = res.layer(Output::diffuse)->channels.size(), n = 0;
+  double sum = 0;
+  for (size_t i = 0; i < size_t(res.width) * res.height; ++i) {
+    if (!keep({pos[i * 3], pos[i * 3 + 1], pos[i * 3 + 2]}, {nrm[i * 3], nrm[i * 3 + 1], nrm[i * 3 + 2]})) continue;
+    EXPECT_TRUE(std::isfinite(diffuse[i * nc + 1]));
+    sum += diffuse[i * nc + 1], ++n;
+  }
+  return {n ? sum / double(n) : 0.0, n};
+}
 
 // Every value finite and in [0, 1]; answers the smallest.
 float check_visibility(const std::vector<float>& ao) {
@@ -491,20 +508,10 @@ TEST(Bounce, TracedBounceGivesAWallTheLitFloorsLight) {
     f.view.eye = std::array<float, 3>{0.0f, 1.5f, 6.0f};
     f.view.target = std::array<float, 3>{0.0f, 1.5f, 0.0f};
     f.view.yfov_degrees = 50.0f;
-    RenderResult res = r.render(*gpu, f);
-    const auto& diffuse = res.layer(Output::diffuse)->data;
-    const auto& pos = res.layer(Output::position)->data;
-    const auto& nrm = res.layer(Output::normal)->data;
-    size_t nc = res.layer(Output::diffuse)->channels.size();
-    double sum = 0;
-    size_t n = 0;
-    for (size_t i = 0; i < size_t(f.width) * f.height; ++i) {
-      if (nrm[i * 3 + 2] < 0.99f || pos[i * 3 + 1] < 0.5f || pos[i * 3 + 1] > 2.5f || std::abs(pos[i * 3]) > 1.5f) continue;
-      ASSERT_TRUE(std::isfinite(diffuse[i * nc]));
-      sum += diffuse[i * nc + 1], ++n;
-    }
+    auto [mean, n] = mean_diffuse(r.render(*gpu, f), [](glm::vec3 p, glm::vec3 nrm) {
+      return nrm.z >= 0.99f && p.y >= 0.5f && p.y <= 2.5f && std::abs(p.x) <= 1.5f;  // the wall's middle
+    });
     ASSERT_GT(n, 1000u);
-    double mean = sum / double(n);
     std::printf("bounce:%s: the wall's diffuse light %.4f, analytic %.4f\n", rung.c_str(), mean, expected);
     if (rung.rfind("traced", 0) == 0)
       EXPECT_NEAR(mean, expected, 0.10 * expected);
@@ -549,7 +556,7 @@ TEST(Bounce, ProbeGridLeaksNoLightThroughAWall) {
   auto seen = [&](float eye_x, const std::string& rung, double visibility) {
     FrameSettings f;
     f.width = f.height = 96;
-    f.outputs = {Output::diffuse, Output::position};
+    f.outputs = {Output::diffuse, Output::position, Output::normal};
     f.color = ColorEncoding::linear_hdr;
     f.format = ImageFormat::exr;
     f.environment.id = "none";
@@ -563,18 +570,9 @@ TEST(Bounce, ProbeGridLeaksNoLightThroughAWall) {
     f.view.eye = std::array<float, 3>{eye_x, 1.5f, 0.0f};
     f.view.target = std::array<float, 3>{0.0f, 1.5f, 0.0f};
     f.view.yfov_degrees = 70.0f;
-    RenderResult res = r.render(*gpu, f);
-    const auto& diffuse = res.layer(Output::diffuse)->data;
-    const auto& pos = res.layer(Output::position)->data;
-    size_t nc = res.layer(Output::diffuse)->channels.size();
-    double sum = 0;
-    size_t n = 0;
-    for (size_t i = 0; i < size_t(f.width) * f.height; ++i) {
-      if ((pos[i * 3] > 0.3f) != (eye_x > 0.0f)) continue;  // only its own room
-      sum += diffuse[i * nc + 1], ++n;
-    }
-    EXPECT_GT(n, size_t(f.width) * f.height / 2);
-    return sum / double(std::max<size_t>(n, 1));
+    auto [mean, n] = mean_diffuse(r.render(*gpu, f), [&](glm::vec3 p, glm::vec3) { return (p.x > 0.3f) == (eye_x > 0.0f); });
+    EXPECT_GT(n, size_t(f.width) * f.height / 2);  // only its own room
+    return mean;
   };
   // The bounce's share: the frame with the probes less the frame without (the point light is not
   // shadowed without the shadows effect, so it lights the dark room's walls directly).
