@@ -35,6 +35,19 @@ std::vector<std::string> names(const RenderResult& r) {
 bool has(const std::vector<std::string>& v, const std::string& s) { return std::find(v.begin(), v.end(), s) != v.end(); }
 const std::vector<float>& ao_of(const RenderResult& r) { return r.layer(output_named("ao"))->data; }
 
+// A square linear EXR frame of the diffuse light (before albedo) with positions and normals, lit
+// by the scene's lights alone (no environment): what the bounce tests measure.
+FrameSettings diffuse_frame(uint32_t size) {
+  FrameSettings f;
+  f.width = f.height = size;
+  f.outputs = {Output::diffuse, Output::position, Output::normal};
+  f.color = ColorEncoding::linear_hdr;
+  f.format = ImageFormat::exr;
+  f.environment.id = "none";
+  f.lights = LightRig::scene;
+  return f;
+}
+
 // The mean diffuse light (before albedo, green) over the pixels `keep` picks (given each pixel's
 // position and normal; the frame must have both outputs), each finite, and how many.
 std::pair<double, size_t> mean_diffuse(const RenderResult& res, const std::function<bool(glm::vec3 p, glm::vec3 n)>& keep) {
@@ -488,13 +501,7 @@ TEST(Bounce, TracedBounceGivesAWallTheLitFloorsLight) {
   const double expected = 0.5 * 0.8 * 2.0 / M_PI;
   for (std::string rung : {"traced-4-half", "traced-16-half", "probe-grid", "multi-bounce-fit", "off"}) {
     SCOPED_TRACE(rung);
-    FrameSettings f;
-    f.width = f.height = 128;
-    f.outputs = {Output::diffuse, Output::position, Output::normal};
-    f.color = ColorEncoding::linear_hdr;
-    f.format = ImageFormat::exr;
-    f.environment.id = "none";
-    f.lights = LightRig::scene;
+    FrameSettings f = diffuse_frame(128);
     if (rung == "off")
       f.effects["bounce"].enabled = false;
     else
@@ -554,13 +561,7 @@ TEST(Bounce, ProbeGridLeaksNoLightThroughAWall) {
   auto gpu = r.upload(s);
   // The mean diffuse light (before albedo) of what a camera at x = eye_x sees, looking at the wall.
   auto seen = [&](float eye_x, const std::string& rung, double visibility) {
-    FrameSettings f;
-    f.width = f.height = 96;
-    f.outputs = {Output::diffuse, Output::position, Output::normal};
-    f.color = ColorEncoding::linear_hdr;
-    f.format = ImageFormat::exr;
-    f.environment.id = "none";
-    f.lights = LightRig::scene;
+    FrameSettings f = diffuse_frame(96);
     f.stage = StageKind::none;
     f.quality = Quality::off;
     if (rung.empty())
