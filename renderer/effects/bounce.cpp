@@ -20,8 +20,9 @@
 //   BSDF); their mean is the irradiance the occluders give back, over pi (the lighting's diffuse
 //   light before albedo: brdf.glsl's n.l / pi). Filtered at half size
 //   by depth and normal, upsampled the same way, it is the lighting's `ambient.added`, which the
-//   occlusion does not darken again. At `high` it goes beside HBAO, which the ladder found closer
-//   to the truth with it than the traced AO on three of four scenes (docs/ladder.md).
+//   occlusion does not darken again. At `high` it goes beside screen-space AO (GTAO now), which
+//   the ladder found closer to the truth with it than the traced AO on three of four scenes
+//   (docs/ladder.md).
 #include <algorithm>
 #include <cmath>
 #include <cstring>
@@ -94,7 +95,7 @@ class BounceEffect : public Effect {
                        {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}) {}
 
   // The fit raises occlusion: where none is (no AO ran, no baked occlusion texture) it has
-  // nothing to do. A traced bounce adds light wherever anything opaque is drawn.
+  // nothing to do. A traced bounce or the probe grid adds light wherever anything opaque is drawn.
   bool called_for(const EffectFrame& frame) const override {
     if (frame.setup.opaque_draws.empty()) return false;
     std::string why;
@@ -250,7 +251,7 @@ class BounceEffect : public Effect {
     }
     // Baked here, on the render thread, before the frame: the path scene is the one the traced
     // rungs and the reference trace (host_path_scene), from the frame's settings, lit by the
-    // lights the frame shades (those that reach nothing in view are dropped: studio.h), which the
+    // lights the frame shades (render_path.cpp drops those that reach nothing in view), which the
     // key holds.
     static const std::vector<float> none;
     HostFrame hf{*f.gpu, frame.settings, 0, 0, none, none, none, f.environment};
