@@ -978,6 +978,9 @@ TEST(Stream, PicksAreAnsweredWithoutWaitingForTheRenderThread) {
   busy.read_frame();
   client::WsClient ws(port(), "/v1/stream?scene=default&width=256&height=256&refine=256", 20000);
   ws.read_frame();
+  // The busy session sends nothing else: a pick now and one at the end keep it from the idle
+  // timeout (1.5 s in these tests) while the other session's frames and refinements go first.
+  busy.send({{"seq", 1}, {"pick", {{"x", 128}, {"y", 128}}}});
   std::vector<double> ms;
   for (int i = 1; i <= 10; ++i) {
     auto t = std::chrono::steady_clock::now();
@@ -997,5 +1000,6 @@ TEST(Stream, PicksAreAnsweredWithoutWaitingForTheRenderThread) {
   auto [head, image] = ws.read_frame();
   EXPECT_GE(head["queue_ms"].get<double>(), 0.0) << head.dump();
   // The refinements went on meanwhile.
+  busy.send({{"seq", 2}, {"pick", {{"x", 128}, {"y", 128}}}});
   EXPECT_GT(busy.read_frame().first["samples"].get<int>(), 1);
 }
