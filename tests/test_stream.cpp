@@ -645,7 +645,8 @@ std::string refine_store(const test::GltfBuilder& b) {
 // jittered samples (refine=16), the aa rung named in the header, and then nothing more.
 TEST(Stream, RestedViewIsRefinedThenStops) {
   std::string id = refine_store(configurator_scene());
-  client::WsClient ws(refine_port(), stream_target(id, 64) + "&refine=16", 1000);
+  // 3 s for each message: the first frame of a new scene state bakes the probe grid first.
+  client::WsClient ws(refine_port(), stream_target(id, 64) + "&refine=16", 3000);
   auto [h1, i1] = ws.read_frame();
   EXPECT_EQ(h1["samples"], 1);
   EXPECT_FALSE(h1["effects"].contains("aa")) << h1.dump();
@@ -670,7 +671,7 @@ TEST(Stream, RestedViewIsRefinedThenStops) {
     ASSERT_TRUE(m.text);
     EXPECT_EQ(m.json()["type"], "pick") << "the refinement did not stop at refine=16: " << m.data;
   }
-  EXPECT_THROW(ws.read(), std::runtime_error) << "a message within 1 s: the refinement did not stop at refine=16";
+  EXPECT_THROW(ws.read(), std::runtime_error) << "a message within 3 s: the refinement did not stop at refine=16";
 }
 
 // Refined frames carry every output: the colour accumulated, the others (here depth) as the
