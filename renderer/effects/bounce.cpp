@@ -90,9 +90,7 @@ class BounceEffect : public Effect {
         ctx_(d.context),
         grid_pass_(d.device, d.layouts, "bounce_probes.comp",
                    {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER,
-                    VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}),
-        upsample_pass_(d.device, d.layouts, "bounce_upsample.comp",
-                       {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER, VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}) {}
+                    VK_DESCRIPTOR_TYPE_STORAGE_IMAGE}) {}
 
   // The fit raises occlusion: where none is (no AO ran, no baked occlusion texture) it has
   // nothing to do. A traced bounce or the probe grid adds light wherever anything opaque is drawn.
@@ -297,7 +295,7 @@ class BounceEffect : public Effect {
     const VkFormat format = VK_FORMAT_R16G16B16A16_SFLOAT;
     ImageInfo info{format};
     info.scale = 1.0f / float(stride);
-    ResourceId probed = g.create_image(stride > 1 ? "bounce.half" : "ambient.added", info);
+    ResourceId probed = g.create_image(stride > 1 ? "ambient.added.half" : "ambient.added", info);
     auto groups = [](uint32_t v, uint32_t s) { return ((v + s - 1) / s + 7) / 8; };
     g.add_pass(
         "bounce.probes",
@@ -312,27 +310,9 @@ class BounceEffect : public Effect {
                               nullptr, groups(g.width(), stride), groups(g.height(), stride), 1, {{0, stride}});
         },
         PassKind::compute);
-    ResourceId added = probed;
-    if (stride > 1) {
-      // The lighting upsamples this itself (shaders/include/lighting.glsl's added_light); the pass
-      // below runs only for a reader of the frame-size image.
-      frame.board["ambient.added.half"] = probed;
-      added = g.create_image("ambient.added", format);
-      g.add_pass(
-          "bounce.upsample",
-          [&](PassBuilder& b) {
-            b.read(depth), b.read(probed);
-            b.write(added, Use::storage_write);
-          },
-          [=, this, &f](VkCommandBuffer cmd, const PassResources& res) {
-            upsample_pass_.dispatch(cmd, f,
-                                    {passes::Binding::sampled(res.view(depth), f.point_sampler),
-                                     passes::Binding::sampled(res.view(probed), f.point_sampler), passes::Binding::storage(res.view(added))},
-                                    nullptr, groups(g.width(), 1), groups(g.height(), 1));
-          },
-          PassKind::compute);
-    }
-    frame.board["ambient.added"] = added;
+    // Half size: the lighting upsamples it itself (shaders/include/lighting.glsl's added_light),
+    // and nothing else reads it.
+    frame.board[stride > 1 ? "ambient.added.half" : "ambient.added"] = probed;
     frame.facts.push_back({"grid", std::to_string(n.x) + "x" + std::to_string(n.y) + "x" + std::to_string(n.z)});
     frame.note = std::to_string(grid.baked.probes) + " probes (" + std::to_string(n.x) + "x" + std::to_string(n.y) + "x" + std::to_string(n.z) +
                  ", " + std::to_string(grid.baked.inside) + " inside geometry and unused), " + frame.facts.front().second;
@@ -340,7 +320,7 @@ class BounceEffect : public Effect {
 
   mutable HostImage image_;  // the host stage's irradiance, RGBA16F at frame size
   const vk::Context& ctx_;
-  passes::ComputePass grid_pass_, upsample_pass_;
+  passes::ComputePass grid_pass_;
   mutable std::list<Grid> grids_;  // most recently used first; the render thread is the only caller
 };
 }  // namespace

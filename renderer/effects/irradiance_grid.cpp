@@ -68,7 +68,6 @@ ProbeGrid bake_grid(const pathtrace::PathScene& scene, const gpu::IrradianceGrid
     bool back;
   };
   std::vector<Ray> traced(size_t(out.probes) * rays);
-  std::atomic<uint64_t> path_rays{0};
   pathtrace::PathTraceOptions o;
   o.bounces = bounces;
   o.threads = 1;
@@ -91,10 +90,8 @@ ProbeGrid bake_grid(const pathtrace::PathScene& scene, const gpu::IrradianceGrid
     uint64_t count = 0;
     pathtrace::Sampler path_rng(probe, r, 0x68e31da4u);
     glm::vec4 l = pathtrace::trace_path(scene, p, d, o, path_rng, count);
-    path_rays += count;
     if (std::isfinite(l.x + l.y + l.z)) out_ray.light = glm::max(glm::vec3(l), glm::vec3(0.0f));
   });
-  out.rays = path_rays + traced.size();
 
   constexpr int kOct = SR_GRID_OCT;
   std::vector<glm::vec3> texel_dir(kOct * kOct);

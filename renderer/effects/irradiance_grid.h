@@ -21,7 +21,6 @@ struct ProbeGrid {
   // probe SR_GRID_OCT^2 vec4 of its distance moments.
   std::vector<glm::vec4> data;
   uint32_t probes = 0, inside = 0;  // inside: probes whose rays met back faces more than a quarter of the time
-  uint64_t rays = 0;                // the path tracer's, all bounces
   size_t bytes() const { return sizeof(header) + data.size() * sizeof(glm::vec4); }
 };
 

@@ -3,7 +3,7 @@
 // half-resolution texels, bilinear weights times depth similarity, so light stays on its own side
 // of a silhouette; where no neighbour is at this depth, the one nearest in depth (`fallback` where
 // none was drawn). Shared by ao_upsample.comp (the `ao` output) and lighting.frag, so both see the
-// same visibility, and by bounce_upsample.comp.
+// same visibility; the lighting's added light (the bounce's probe grid) too.
 vec4 depth_aware_upsample(sampler2D half_image, ivec2 px, float zc, int z_channel, vec4 fallback) {
   ivec2 last = textureSize(half_image, 0) - 1;
   vec2 f = vec2(px) * 0.5;  // half texel i stands for frame texel 2i
