@@ -392,10 +392,10 @@ TEST(Http, PathTracerRefusesMoreThanItsPathVertexLimit) {
 TEST(Http, EffectsAreAskedForAndReported) {
   auto r = get("/v1/render?width=48&height=32");
   ASSERT_EQ(r.status, 200) << r.body;
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=gtao-2x4-half, bounce=probe-grid, ibl=prefiltered, shadows=pcf");  // quality=balanced by default
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=gtao-2x4-half, bounce=probe-grid, ibl=prefiltered, probes=scene, shadows=pcf");  // quality=balanced by default
   EXPECT_NE(r.header("server-timing").find("ao.gtao;dur="), std::string::npos);
   r = get("/v1/render?width=48&height=32&effects=ao:ssao");
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=ssao, bounce=probe-grid, ibl=prefiltered, shadows=pcf");
+  EXPECT_EQ(r.header("x-showroom-effects"), "ao=ssao, bounce=probe-grid, ibl=prefiltered, probes=scene, shadows=pcf");
   EXPECT_NE(r.header("server-timing").find("ao.ssao;dur="), std::string::npos);
   for (const char* q : {"quality=off", "effects=ao:off,shadows:off,ibl:off,bounce:off", "quality=draft&effects=ao:off,shadows:off,ibl:off,bounce:off"}) {
     r = get(std::string("/v1/render?width=48&height=32&") + q);

@@ -3,7 +3,8 @@
 // (the parallax correction is exact for what lies on the box), and nowhere a lookup by direction
 // alone would put it; the floor outside the box keeps the environment; `static` captures once
 // per scene state, again when a material changes, and `reference` every frame; bad probes are
-// refused; tiny and huge boxes stay finite. Real Vulkan under the validation layer.
+// refused; tiny and huge boxes stay finite; a scene without boxes gets one of its own at the
+// `scene` rung, whose floor is the stage. Real Vulkan under the validation layer.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -12,7 +13,9 @@
 #include "gltf_builder.h"
 #include "render_params.h"
 #include "renderer.h"
+#include "environment/environment.h"
 #include "scene/gltf_import.h"
+#include "scene_shapes.h"
 #include "validated_renderer.h"
 
 using namespace showroom;
@@ -197,6 +200,12 @@ TEST(Probes, NoPassWhereNothingCallsForIt) {
   EXPECT_FALSE(e->added);
   EXPECT_NE(e->why.find("environment"), std::string::npos) << e->why;
   EXPECT_FALSE(any_probe_pass(r.render(*gpu, frame("effects=probes:static,ibl:hemisphere"))));
+  // Nor the scene's own probe, which the hemisphere would not reflect: and it says why.
+  RenderResult hemisphere = r.render(*gpu, frame("effects=probes:scene,ibl:hemisphere"));
+  EXPECT_FALSE(any_probe_pass(hemisphere));
+  ASSERT_TRUE(run_of(hemisphere, "probes"));
+  EXPECT_FALSE(run_of(hemisphere, "probes")->added);
+  EXPECT_NE(run_of(hemisphere, "probes")->why.find("hemisphere"), std::string::npos) << run_of(hemisphere, "probes")->why;
   EXPECT_FALSE(any_probe_pass(r.render(*gpu, frame("quality=off"))));
   // The environment's rotation is part of the state: a new one captures, its second frame not.
   EXPECT_TRUE(any_probe_pass(r.render(*gpu, frame("quality=high&env_rotation=10"))));
@@ -249,6 +258,72 @@ TEST(Probes, TinyAndHugeBoxesStayFinite) {
     EXPECT_TRUE(finite) << s;
     EXPECT_GT(at(m, pixel_of(sc, f, glm::vec3(1.0f, -1.25f, -2.0f) * s)), 2.0f) << s;
   }
+  EXPECT_EQ(r.nonfinite_values(), before);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// The scene rung's own probe (issue 38): a mirror sphere standing on the stage in a uniform
+// environment of radiance 1, no lights. Its lower half reflects the floor, which is the stage
+// (albedo 0.8, roughness 0.85: about 0.8 under that sky), where `static` (no boxes, so no
+// probe) reflects the environment's 1. Its upper half reflects the sky under both. With no
+// stage and no floor of its own, the probe's box has no floor: the lower half keeps the sky.
+TEST(Probes, TheScenesOwnProbeReflectsTheStageInAMetal) {
+  auto& r = test::renderer();
+  r.add_environment("probes-uniform", environment::uniform(glm::vec3(1.0f)));
+  scene::Scene s;
+  scene::Material mirror;
+  mirror.base_color = glm::vec4(1.0f);
+  mirror.metallic = 1.0f;
+  mirror.roughness = 0.0f;
+  s.materials = {mirror};
+  test::add_sphere(s, {0, 1, 0}, 1.0f, 0, 96);
+  // add_sphere winds its triangles clockwise seen from outside: turned round here, so that the
+  // capture from the centre culls the sphere's inside as it would a glTF's.
+  for (size_t i = 0; i + 2 < s.indices.size(); i += 3) std::swap(s.indices[i + 1], s.indices[i + 2]);
+  auto gpu = r.upload(s);
+  const uint64_t before = r.nonfinite_values();
+  auto render = [&](const std::string& rung, const std::string& stage) {
+    FrameSettings f = protocol::RenderParams::from_query(
+                          protocol::parse_query_string("width=96&height=96&eye=0,1,5&target=0,1,0&yfov=30&env=probes-uniform&lights=none"
+                                                       "&tonemap=linear&format=exr&output=color,position,depth&quality=off&effects=ibl:prefiltered,probes:" +
+                                                       rung + "&stage=" + stage),
+                          protocol::Limits{})
+                          .frame_settings();
+    return r.render(*gpu, f);
+  };
+  // The sphere's mean colour (green) below y 0.6 and above y 1.4.
+  auto halves = [](const RenderResult& res) {
+    const OutputLayer* c = res.layer(protocol::Output::color);
+    const OutputLayer* p = res.layer(protocol::Output::position);
+    const OutputLayer* d = res.layer(protocol::Output::depth);
+    EXPECT_TRUE(c && p && d);
+    double sum[2] = {0, 0};
+    int n[2] = {0, 0};
+    const size_t nc = c->channels.size(), np = p->channels.size();
+    for (size_t i = 0; i < d->data.size(); ++i) {
+      const float y = p->data[i * np + 1];
+      if (!(d->data[i] > 0.0f) || y < 0.05f) continue;  // the background, the floor
+      const int k = y < 0.6f ? 0 : y > 1.4f ? 1 : -1;
+      if (k >= 0) sum[k] += c->data[i * nc + 1], ++n[k];
+    }
+    EXPECT_GT(n[0], 100);
+    EXPECT_GT(n[1], 100);
+    return std::array<double, 2>{sum[0] / std::max(n[0], 1), sum[1] / std::max(n[1], 1)};
+  };
+  RenderResult plain = render("static", "floor"), own = render("scene", "floor"), floating = render("scene", "none");
+  const effects::EffectRun* off = run_of(plain, "probes");
+  ASSERT_TRUE(off);
+  EXPECT_FALSE(off->added);
+  ASSERT_TRUE(ran(own, "probes.prefilter0"));
+  ASSERT_TRUE(ran(floating, "probes.prefilter0"));
+  auto a = halves(plain), b = halves(own), c = halves(floating);
+  std::printf("mirror sphere, lower / upper half: no probe %.3f / %.3f, the scene's probe %.3f / %.3f, without a stage %.3f / %.3f\n", a[0], a[1],
+              b[0], b[1], c[0], c[1]);
+  EXPECT_NEAR(a[0], 1.0, 0.05);
+  EXPECT_NEAR(b[0] / a[0], 0.8, 0.08);  // the stage's light, not the sky's
+  EXPECT_NEAR(b[1] / a[1], 1.0, 0.03);
+  EXPECT_NEAR(c[0] / a[0], 1.0, 0.03);
+  EXPECT_NEAR(c[1] / a[1], 1.0, 0.03);
   EXPECT_EQ(r.nonfinite_values(), before);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }

@@ -8,6 +8,7 @@
 
 #include "camera.h"
 #include "gltf_builder.h"
+#include "pass_names.h"
 #include "image_encode.h"
 #include "problem.h"
 #include "render_params.h"
@@ -67,7 +68,8 @@ TEST(Render, DefaultSceneShowsTheShading) {
   EXPECT_GT(st.mean, 0.1);   // not black
   EXPECT_LT(st.mean, 0.9);   // not blown out
   EXPECT_GT(st.stddev, 0.05);  // not flat: lit, shaded spheres over a backdrop
-  EXPECT_EQ(names(r), (std::vector<std::string>{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2", "ibl.prefiltered", "lighting", "combine", "forward_blend", "tonemap"}));
+  EXPECT_EQ(names(r), test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2"}, test::probe_capture_passes(),
+                                  {"ibl.prefiltered", "lighting", "combine", "forward_blend", "tonemap"}}));
   for (auto& p : r.passes) EXPECT_GE(p.gpu_ms, 0.0);
   auto png = encode_image(r);
   ASSERT_GT(png.size(), 8u);
@@ -99,7 +101,8 @@ TEST(Render, OpaqueSceneHasNoBlendPass) {
   auto r = renderer().render(*gpu, params(64, 64).frame_settings());
   // A quad has no floor of its own: stage=auto puts one under it. With nothing blended and no
   // post effect, the lighting and combine tone-map the display image themselves.
-  EXPECT_EQ(names(r), (std::vector<std::string>{"gbuffer", "stage", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2", "ibl.prefiltered", "lighting", "combine"}));
+  EXPECT_EQ(names(r), test::cat({{"gbuffer", "stage", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2"}, test::probe_capture_passes(),
+                                  {"ibl.prefiltered", "lighting", "combine"}}));
 }
 
 // A plane facing the camera under one directional light along the view axis: Lambert says the

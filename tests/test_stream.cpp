@@ -432,10 +432,10 @@ TEST(Stream, EffectsMessagesAndTheFrameHeader) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id));
   auto [head0, img0] = ws.read_fresh_frame();
-  EXPECT_EQ(head0["effects"], (json{{"ao", "gtao-2x4-half"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"shadows", "pcf"}}));
+  EXPECT_EQ(head0["effects"], (json{{"ao", "gtao-2x4-half"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"probes", "scene"}, {"shadows", "pcf"}}));
   ws.send({{"seq", 1}, {"effects", {{"ao", "ssao"}}}});
   auto [head1, img1] = ws.read_fresh_frame();
-  EXPECT_EQ(head1["effects"], (json{{"ao", "ssao"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"shadows", "pcf"}}));
+  EXPECT_EQ(head1["effects"], (json{{"ao", "ssao"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"probes", "scene"}, {"shadows", "pcf"}}));
   ws.send({{"seq", 2}, {"quality", "off"}, {"effects", "ao:off"}});
   auto [head2, img2] = ws.read_fresh_frame();
   EXPECT_TRUE(head2["effects"].empty()) << head2.dump();
@@ -449,7 +449,7 @@ TEST(Stream, EffectsMessagesAndTheFrameHeader) {
   // a budget, then budget_ms off: the quality's rungs again.
   ws.send({{"seq", 5}, {"quality", "balanced"}, {"effects", {{"ao", "auto"}, {"shadows", "hard"}}}});
   auto [head5, img5] = ws.read_fresh_frame();
-  EXPECT_EQ(head5["effects"], (json{{"ao", "gtao-2x4-half"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"shadows", "hard"}})) << head5.dump();
+  EXPECT_EQ(head5["effects"], (json{{"ao", "gtao-2x4-half"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"probes", "scene"}, {"shadows", "hard"}})) << head5.dump();
   ws.send({{"seq", 6}, {"effects", {{"shadows", "auto"}}}, {"budget_ms", 0.001}});
   auto [head6, img6] = ws.read_fresh_frame();
   EXPECT_TRUE(head6["effects"].empty()) << head6.dump();  // nothing fits a microsecond

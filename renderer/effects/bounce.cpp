@@ -239,8 +239,6 @@ class BounceEffect : public Effect {
   const Grid& baked_grid(EffectFrame& frame, const Rung& rung) const {
     const passes::FrameSetup& f = frame.setup;
     std::string key = rung.name + scene_state_key(frame);
-    append_key(key, f.stage.drawn()), append_key(key, f.stage.centre), append_key(key, f.stage.radius);
-    append_key(key, glm::vec2(f.constants.stage_surface));
     auto it = std::find_if(grids_.begin(), grids_.end(), [&](const Grid& g) { return g.key == key; });
     if (it != grids_.end()) {
       grids_.splice(grids_.begin(), grids_, it);

@@ -127,6 +127,10 @@ class Effect {
   virtual bool called_for(const EffectFrame& frame) const = 0;
   // Why not, for explain=1, when called_for() says no.
   virtual std::string why_not(const EffectFrame&) const { return "off: nothing in this frame calls for it"; }
+  // The same at the rung the frame chose, for an effect whose rungs call for different things
+  // (the probes' `scene` rung needs no SHOWROOM_reflection_probe); the registry asks these.
+  virtual bool called_for_at(const EffectFrame& frame, const Rung&) const { return called_for(frame); }
+  virtual std::string why_not_at(const EffectFrame& frame, const Rung&) const { return why_not(frame); }
   // Declares the effect's passes at `rung`.
   virtual void add(EffectFrame& frame, const Rung& rung) const = 0;
   // Rungs with a host stage: before the frame, the render path reads its G-buffer back and calls

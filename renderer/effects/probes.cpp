@@ -8,10 +8,16 @@
 // no box keep the environment. Only specular: the diffuse stays the environment's SH.
 //   static     captured once per scene state (scene, variant, material overrides, environment,
 //              its rotation and intensity, lights) and kept: a later frame of it captures nothing
-//   reference  captured again every frame, at twice the size, prefiltered with 16x the samples
-// The capture sees only what the forward passes light: no shadows, no stage, no BLEND draws, and
-// only the lights the frame kept for the camera's view (a ranged light outside it is missing, and
-// a camera move that changes them captures again).
+//   scene      the same, and a scene without boxes gets one of its own (issue 38: a metal reflects
+//              the floor and its neighbours, not the environment's lower half): captured from the
+//              bounds' centre, its floor the stage's plane (or the scene's own floor), its other
+//              faces a thousand radii away, so that the parallax is the floor's and the
+//              environment stays at infinity
+//   reference  captured again every frame, at twice the size, prefiltered with 16x the samples,
+//              with the scene's own probe as `scene`
+// The capture sees only what the forward passes light: no shadows, no BLEND draws, and only the
+// lights the frame kept for the camera's view (a ranged light outside it is missing, and a camera
+// move that changes them captures again). The stage is in it, unshadowed (probes_sky.comp).
 #include <algorithm>
 #include <bit>
 #include <cstring>
@@ -19,6 +25,7 @@
 
 #include "effects/effect.h"
 #include "effects/scene_state.h"
+#include "studio.h"
 #include "environment/gpu_environment.h"
 #include "vk/spirv_reflect.h"
 
@@ -32,6 +39,10 @@ constexpr size_t kCachedStates = 4;    // scene states kept (each up to SR_MAX_P
 constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
 
+struct SkyPush {         // probes_sky.comp's
+  int32_t size[4];       // face size, 1 where an environment is bound, 1 where the stage is in it
+  glm::vec4 eye;         // where the probe is captured from
+};
 struct PrefilterPush {  // env_prefilter.comp's
   float params[4];      // roughness, source face size, source mips, output face size
   int32_t count[4];     // samples
@@ -71,11 +82,14 @@ class ProbesEffect : public Effect {
                 "local reflection probes (SHOWROOM_reflection_probe): the scene captured into a cube at each box's centre, "
                 "reflected box-projected by the ibl effect inside the box",
                 Stage::before_lighting,
-                {{"static", "captured once per scene state and kept: 128 texels a face, 64 prefilter samples",
-                  {{"size", 128}, {"samples", 64}, {"cached", 1}}},
-                 {"reference", "captured again every frame: 256 texels a face, 1024 prefilter samples",
-                  {{"size", 256}, {"samples", 1024}, {"cached", 0}}}},
-                {{Quality::balanced, "static"}, {Quality::high, "static"}, {Quality::reference, "reference"}},
+                {{"static", "the scene's boxes, captured once per scene state and kept: 128 texels a face, 64 prefilter samples",
+                  {{"size", 128}, {"samples", 64}, {"cached", 1}, {"scene", 0}}},
+                 {"scene", "as static, and a scene without boxes gets one probe of its own: captured from its centre, "
+                           "box-projected onto the floor, the environment kept at infinity",
+                  {{"size", 128}, {"samples", 64}, {"cached", 1}, {"scene", 1}}},
+                 {"reference", "captured again every frame, the scene's own probe as scene's: 256 texels a face, 1024 prefilter samples",
+                  {{"size", 256}, {"samples", 1024}, {"cached", 0}, {"scene", 1}}}},
+                {{Quality::balanced, "scene"}, {Quality::high, "scene"}, {Quality::reference, "reference"}},
                 Output::color}),
         ctx_(d.context),
         env_layout_(d.device, passes::ForwardEnvironment::create_layout(d.device)),
@@ -87,19 +101,20 @@ class ProbesEffect : public Effect {
                   .depth_write = true,
                   .fragment_spec = {{SR_MIRROR_CONSTANT_ID, SR_MIRROR_PROBE}},
                   .front_face = VK_FRONT_FACE_CLOCKWISE}),
-        sky_(d.device, d.layouts, "probes_sky.comp", {kSampled, kStorage}, 16),
+        sky_(d.device, d.layouts, "probes_sky.comp", {kSampled, kStorage}, sizeof(SkyPush)),
         mips_(d.device, d.layouts, "env_cube_mips.comp", {kSampled, kStorage}),
         prefilter_(d.device, d.layouts, "env_prefilter.comp", {kSampled, kStorage}, sizeof(PrefilterPush)) {
     vk::check_bindings("forward.frag", 2, {kSampled, kSampled, VK_DESCRIPTOR_TYPE_STORAGE_BUFFER});
   }
 
-  bool called_for(const EffectFrame& frame) const override {
-    const passes::FrameSetup& f = frame.setup;
-    return !f.gpu->scene().probes.empty() && f.environment && f.constants.env.x > 0.0f && !f.opaque_draws.empty();
+  bool called_for(const EffectFrame& frame) const override { return !frame.setup.gpu->scene().probes.empty() && lit(frame); }
+  bool called_for_at(const EffectFrame& frame, const Rung& rung) const override {
+    return reflected(frame) && (scene_probe(rung) ? lit(frame) : called_for(frame));
   }
-  std::string why_not(const EffectFrame& frame) const override {
+  std::string why_not_at(const EffectFrame& frame, const Rung& rung) const override {
     const passes::FrameSetup& f = frame.setup;
-    if (f.gpu->scene().probes.empty()) return "off: the scene has no SHOWROOM_reflection_probe";
+    if (!reflected(frame)) return "off: the request turned the ibl effect off or to its hemisphere, which reflects no probe";
+    if (!scene_probe(rung) && f.gpu->scene().probes.empty()) return "off: the scene has no SHOWROOM_reflection_probe";
     if (!f.environment || !(f.constants.env.x > 0.0f)) return "off: no environment light for probes to stand in for (env=none or env_intensity=0)";
     return "off: no opaque surface to reflect them";
   }
@@ -107,7 +122,7 @@ class ProbesEffect : public Effect {
   void add(EffectFrame& frame, const Rung& rung) const override {
     FrameGraph& g = frame.graph;
     passes::FrameSetup& f = frame.setup;
-    const std::vector<scene::ReflectionProbe>& probes = f.gpu->scene().probes;
+    const std::vector<Box> probes = boxes(frame, rung);
     const uint32_t size = uint32_t(rung.params.at("size")), samples = uint32_t(rung.params.at("samples"));
     const bool cached = rung.params.at("cached") != 0.0;
     for (State& s : states_) std::fill(s.pending.begin(), s.pending.end(), 0);  // an earlier frame that never finished
@@ -118,7 +133,7 @@ class ProbesEffect : public Effect {
     for (size_t i = 0; i < probes.size(); ++i) {
       block.box_min[i] = glm::vec4(probes[i].min, 0.0f);
       block.box_max[i] = glm::vec4(probes[i].max, 0.0f);
-      block.centre[i] = glm::vec4(probes[i].centre(), float(kMips));
+      block.centre[i] = glm::vec4(probes[i].eye, float(kMips));
     }
     std::memcpy(state.boxes.mapped(), &block, sizeof(block));
     frame.board["probes.boxes"] = g.import_buffer("probes.boxes", state.boxes.handle(), sizeof(block));
@@ -135,7 +150,7 @@ class ProbesEffect : public Effect {
       }
       frame.board["probes.cube" + std::to_string(i)] = cube;
     }
-    frame.note = std::to_string(probes.size()) + " probe" + (probes.size() == 1 ? "" : "s") + ", " + std::to_string(size) +
+    frame.note = (f.gpu->scene().probes.empty() ? std::string("the scene's own probe") : std::to_string(probes.size()) + " probe" + (probes.size() == 1 ? "" : "s")) + ", " + std::to_string(size) +
                  " texels a face, " + std::to_string(kMips) + " mips; " +
                  (captured ? std::to_string(captured) + " to capture this frame (unless nothing reads them)"
                            : std::string("kept from an earlier frame, none captured"));
@@ -151,6 +166,46 @@ class ProbesEffect : public Effect {
   }
 
  private:
+  // A probe as captured: its box, where it is captured from, and whether the stage is in it.
+  struct Box {
+    glm::vec3 min, max, eye;
+    bool stage = false;
+  };
+  static bool scene_probe(const Rung& rung) { return rung.params.at("scene") != 0.0; }
+  // Whether the ibl effect may reflect the probes: not where the request turned it off or to
+  // `hemisphere` (elsewhere a capture nobody reads is culled by the graph, and still reported).
+  static bool reflected(const EffectFrame& frame) {
+    auto it = frame.settings.effects.find("ibl");
+    return it == frame.settings.effects.end() || (it->second.enabled && it->second.rung != "hemisphere");
+  }
+  static bool lit(const EffectFrame& frame) {
+    const passes::FrameSetup& f = frame.setup;
+    return f.environment && f.constants.env.x > 0.0f && !f.opaque_draws.empty();
+  }
+  // The scene's boxes, or at a scene rung for a scene without any, its own: a box whose floor is
+  // the stage's plane (the scene's lowest y where it brings its own floor, none where it floats),
+  // whose other faces are far enough for the environment's parallax to vanish (1e-3 of a radian
+  // at the bounds' rim), captured from the bounds' centre. Inside an object, the capture's culled
+  // back faces let it see out.
+  static std::vector<Box> boxes(const EffectFrame& frame, const Rung& rung) {
+    const passes::FrameSetup& f = frame.setup;
+    const scene::Scene& sc = f.gpu->scene();
+    std::vector<Box> out;
+    for (const scene::ReflectionProbe& p : sc.probes) out.push_back({p.min, p.max, p.centre(), false});
+    if (!out.empty() || !scene_probe(rung)) return out;
+    const glm::vec3 c = sc.bounds.center();
+    const float far = 1e3f * std::max({sc.bounds.radius(), f.stage.radius, 1e-6f});
+    Box b{c - glm::vec3(far), c + glm::vec3(far), c, false};
+    if (f.stage.kind == StageKind::floor || f.stage.kind == StageKind::reflective_floor) {
+      b.min.y = f.stage.centre.y;
+      b.stage = true;
+    } else if (has_own_floor(sc)) {
+      b.min.y = sc.bounds.min.y;
+    }
+    out.push_back(b);
+    return out;
+  }
+
   // The cubes of one scene state, on the device.
   struct State {
     std::string key;
@@ -193,7 +248,7 @@ class ProbesEffect : public Effect {
   };
   // Probe i's cube into `cube`: the environment, the opaque draws from its centre face by face,
   // mips, and the GGX prefilter into the cube's mips.
-  void capture(EffectFrame& frame, const Inputs& inputs, uint32_t i, const scene::ReflectionProbe& probe, ResourceId cube, uint32_t size, uint32_t samples,
+  void capture(EffectFrame& frame, const Inputs& inputs, uint32_t i, const Box& probe, ResourceId cube, uint32_t size, uint32_t samples,
                uint8_t* done) const {
     FrameGraph& g = frame.graph;
     passes::FrameSetup& f = frame.setup;
@@ -209,23 +264,24 @@ class ProbesEffect : public Effect {
           b.read(source);
           b.write(raw, Use::storage_write, {0, 1, 0, 6});
         },
-        [this, &f, source, raw, size, groups](VkCommandBuffer cmd, const PassResources& res) {
-          int32_t push[4] = {int32_t(size), 1, 0, 0};
+        [this, &f, source, raw, size, groups, probe](VkCommandBuffer cmd, const PassResources& res) {
+          SkyPush push{{int32_t(size), 1, probe.stage ? 1 : 0, 0}, {probe.eye, 0.0f}};
           sky_.dispatch(cmd, f,
                         {passes::Binding::sampled(res.view(source), f.linear_sampler),
                          passes::Binding::storage(res.view(raw, {0, 1, 0, 6}, VK_IMAGE_VIEW_TYPE_2D_ARRAY))},
-                        push, groups, groups, 6);
+                        &push, groups, groups, 6);
         },
         PassKind::compute);
 
-    // Each face from the box's centre, near plane 1e-4 of the box: what is nearer is not seen.
+    // Each face from the capture point, near plane 1e-4 of the box (of the bounds' diameter for
+    // the scene's own, whose box is far larger): what is nearer is not seen.
     const glm::vec3 extent = probe.max - probe.min;
-    const float znear = std::max({extent.x, extent.y, extent.z}) * 1e-4f;
+    const float znear = std::min(std::max({extent.x, extent.y, extent.z}), 2.0f * f.gpu->scene().bounds.radius()) * 1e-4f;
     const passes::ForwardEnvironment env = inputs.env;
     static const char* kFaceNames[6] = {"+x", "-x", "+y", "-y", "+z", "-z"};
     for (int face = 0; face < 6; ++face) {
       gpu::FrameUniforms u = f.constants;
-      gpu::FrameUniforms m = frame_uniforms(face_view(probe.centre(), face, znear), size, size);
+      gpu::FrameUniforms m = frame_uniforms(face_view(probe.eye, face, znear), size, size);
       u.view = m.view, u.proj = m.proj, u.view_proj = m.view_proj;
       std::copy(std::begin(m.ray_origin), std::end(m.ray_origin), std::begin(u.ray_origin));
       std::copy(std::begin(m.ray_dir), std::end(m.ray_dir), std::begin(u.ray_dir));

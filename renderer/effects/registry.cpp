@@ -195,7 +195,7 @@ bool stage_called_for(const std::vector<std::unique_ptr<Effect>>& effects, Stage
   for (auto& e : effects) {
     std::string why;
     const Rung* rung = chosen_rung(e->info(), frame.settings, &why);
-    if (rung && rung_stage(e->info(), rung) == stage && e->called_for(frame)) return true;
+    if (rung && rung_stage(e->info(), rung) == stage && e->called_for_at(frame, *rung)) return true;
   }
   return false;
 }
@@ -210,8 +210,8 @@ void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage,
     EffectRun run{info.name, false, "", "", {}};
     if (!rung) {
       run.why = why;
-    } else if (!e->called_for(frame)) {
-      run.why = e->why_not(frame);
+    } else if (!e->called_for_at(frame, *rung)) {
+      run.why = e->why_not_at(frame, *rung);
     } else {
       frame.note.clear();
       frame.facts.clear();

@@ -1,6 +1,6 @@
 #pragma once
 // A cache key for what a frame's light depends on beside the camera: the scene and the materials
-// its variant gives each draw, the environment with its intensity and rotation, the lights and the
+// its variant gives each draw, the environment with its intensity and rotation, the lights, the stage and the
 // request's material overrides. The probes effect keeps its captures by it, the bounce effect its
 // probe grid's bake.
 #include <optional>

@@ -1,0 +1,28 @@
+#pragma once
+// Pass names the render-path tests expect in order, built from parts: the probes effect's first
+// capture of a scene state at its `scene` rung (renderer/effects/probes.cpp) is 15 passes.
+#include <initializer_list>
+#include <string>
+#include <vector>
+
+namespace showroom::test {
+
+using PassNames = std::vector<std::string>;
+
+// The first frame of a scene state at `balanced` or `high` captures the scene's own probe: its
+// sky, six faces, the mips of a 128-texel face and the prefilter. Later frames of it capture none.
+inline PassNames probe_capture_passes() {
+  PassNames n{"probes.sky0"};
+  for (const char* face : {"+x", "-x", "+y", "-y", "+z", "-z"}) n.push_back(std::string("probes.capture0.") + face);
+  for (int mip = 1; mip <= 7; ++mip) n.push_back("probes.mips0." + std::to_string(mip));
+  n.push_back("probes.prefilter0");
+  return n;
+}
+
+inline PassNames cat(std::initializer_list<PassNames> parts) {
+  PassNames out;
+  for (const PassNames& p : parts) out.insert(out.end(), p.begin(), p.end());
+  return out;
+}
+
+}  // namespace showroom::test
