@@ -100,6 +100,7 @@ const char* to_string(Tonemap t) {
 
 const char* to_string(Background b) {
   switch (b) {
+    case Background::studio: return "studio";
     case Background::env: return "env";
     case Background::color: return "color";
     case Background::transparent: return "transparent";

@@ -69,7 +69,7 @@ const char* to_string(LightRig l);
 
 // What is behind the scene: the environment's image, a colour (or the studio gradient), or
 // nothing (alpha 0 where the format has alpha; JPEG gets the colour).
-enum class Background { env, color, transparent };
+enum class Background { studio, env, color, transparent };
 const char* to_string(Background b);
 
 // The light around the scene (renderer/environment/): a stored environment's id, the built-in
@@ -78,7 +78,7 @@ struct EnvironmentSettings {
   std::string id = "studio";  // "studio", "none" or an id from POST /v1/environments
   float intensity = 1.0f;
   float rotation_degrees = 0.0f;
-  Background background = Background::env;
+  Background background = Background::studio;
   std::optional<std::array<float, 3>> background_color;  // linear rgb; none: the studio gradient
   bool operator==(const EnvironmentSettings&) const = default;
 };
@@ -118,6 +118,9 @@ struct ViewSettings {
   std::optional<int> camera;  // index into the glTF's cameras
   std::optional<std::array<float, 3>> eye, target, up;
   std::optional<float> yfov_degrees;
+  // Without eye or camera: the distance fits the bounds' projected corners (box: 5% margins) or,
+  // as before issue 39, their bounding sphere (sphere).
+  bool fit_sphere = false;
 };
 
 // Every effect's rung at once: each effect maps a level to one of its rungs (EffectInfo::presets);
@@ -141,11 +144,17 @@ struct FrameSettings {
   std::vector<Output> outputs{Output::color};  // in request order, no repeats
   ColorEncoding color = ColorEncoding::display;
   ImageFormat format = ImageFormat::png;  // what the result is encoded as (RenderResult::format)
-  Tonemap tonemap = Tonemap::aces;
-  float exposure = 1.0f;
+  Tonemap tonemap = Tonemap::pbr_neutral;
+  // A multiplier before tone mapping; none: the studio's (studio.cpp's auto_exposure), which shows an
+  // upward face of albedo c as c under PBR Neutral (issue 39).
+  std::optional<float> exposure;
   StageKind stage = StageKind::automatic;
   LightRig lights = LightRig::automatic;
   float floor_roughness = 0.2f;  // stage=reflective-floor: its GGX roughness (the floor_reflection effect blurs by it)
+  // The studio sweep (issue 39): the stage's albedo, and the backdrop's at the top of the sweep
+  // (background=studio: one paper, lit as the stage is, from the floor up into the backdrop).
+  std::array<float, 3> floor_color{0.8f, 0.8f, 0.8f};
+  std::array<float, 3> backdrop_color{0.35f, 0.35f, 0.36f};
   EnvironmentSettings environment;
   std::string variant;  // KHR_materials_variants name; empty: the default materials
   std::vector<MaterialOverride> materials;

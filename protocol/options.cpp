@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <sstream>
+#include <tuple>
 
 #include "core/effect_param.h"
 #include "options.h"
@@ -166,7 +167,8 @@ std::vector<OptionSpec> make_options() {
     }
   add({"samples", Kind::choice, 0, 0, {"1", "4", "16", "64", "256"}, "1",
        "renders of the whole frame, jittered and filtered in linear HDR (anti-aliasing): the same as effects=aa:samples-N "
-       "(1: aa:none, 256: aa:reference); Server-Timing sums the passes over them",
+       "(1: aa:none, 256: aa:reference); Server-Timing sums the passes over them. Unset, the quality level's aa: fxaa at "
+       "draft, balanced and high",
        false, false,
        [](RenderParams& p, const std::string& v, const Limits&) {
          if (v != "1" && v != "4" && v != "16" && v != "64" && v != "256")
@@ -251,15 +253,17 @@ std::vector<OptionSpec> make_options() {
          p.environment.rotation_degrees = parse_float("env_rotation", v, -3600, 3600);
        },
        [](const RenderParams& p) { return std::optional<std::string>(number_text(p.environment.rotation_degrees)); }});
-  add({"background", Kind::choice, 0, 0, {"env", "color", "transparent"}, "env",
-       "what is behind the scene: the environment, background_color (default the studio gradient), or nothing (alpha 0 in "
-       "PNG and EXR; JPEG gets the colour)",
+  add({"background", Kind::choice, 0, 0, {"studio", "env", "color", "transparent"}, "studio",
+       "what is behind the scene: the studio sweep (the stage's floor_color as lit, up to backdrop_color: the floor fades "
+       "into it with no edge), the environment, background_color (default a dark gradient), or nothing (alpha 0 in PNG "
+       "and EXR; JPEG gets the colour)",
        true, true,
        [](RenderParams& p, const std::string& v, const Limits&) {
-         if (v == "env") p.environment.background = Background::env;
+         if (v == "studio") p.environment.background = Background::studio;
+         else if (v == "env") p.environment.background = Background::env;
          else if (v == "color") p.environment.background = Background::color;
          else if (v == "transparent") p.environment.background = Background::transparent;
-         else throw bad_request("parameter 'background' must be env, color or transparent, got " + quote(v));
+         else throw bad_request("parameter 'background' must be studio, env, color or transparent, got " + quote(v));
        },
        [](const RenderParams& p) { return std::optional<std::string>(to_string(p.environment.background)); }});
   add({"background_color", Kind::vec3, 0, 1e6, {}, "", "the colour of background=color, linear r,g,b (without it: the studio gradient)", true, true,
@@ -292,8 +296,8 @@ std::vector<OptionSpec> make_options() {
        [](const RenderParams& p) {
          return p.format == ImageFormat::webp && p.webp_lossless ? std::optional<std::string>("1") : std::nullopt;
        }});
-  add({"tonemap", Kind::choice, 0, 0, {"aces", "pbr-neutral", "linear"}, "aces",
-       "the tone mapper: ACES filmic (Hill's fit), Khronos PBR Neutral, or none", false, true,
+  add({"tonemap", Kind::choice, 0, 0, {"aces", "pbr-neutral", "linear"}, "pbr-neutral",
+       "the tone mapper: Khronos PBR Neutral (base colours below 0.76 shown as picked), ACES filmic (Hill's fit), or none", false, true,
        [](RenderParams& p, const std::string& v, const Limits&) {
          if (v == "aces") p.tonemap = Tonemap::aces;
          else if (v == "pbr-neutral" || v == "neutral" || v == "khronos-pbr-neutral") p.tonemap = Tonemap::pbr_neutral;
@@ -332,9 +336,30 @@ std::vector<OptionSpec> make_options() {
        "stage=reflective-floor: the floor's GGX roughness, which also sets how its reflection blurs (0: a mirror)", false, true,
        [](RenderParams& p, const std::string& v, const Limits&) { p.floor_roughness = parse_float("floor_roughness", v, 0.0f, 1.0f); },
        [](const RenderParams& p) { return std::optional<std::string>(number_text(p.floor_roughness)); }});
-  add({"exposure", Kind::number, kMinExposure, kMaxExposure, {}, "1", "a multiplier applied before tone mapping", false, true,
-       [](RenderParams& p, const std::string& v, const Limits&) { p.exposure = parse_float("exposure", v, kMinExposure, kMaxExposure); },
-       [](const RenderParams& p) { return std::optional<std::string>(number_text(p.exposure)); }});
+  // The studio sweep's two colours (background=studio, the stage): linear albedos, not light.
+  for (auto [name, member, fallback, help] :
+       {std::tuple{"floor_color", &RenderParams::floor_color, "0.8,0.8,0.8", "the stage's albedo, linear r,g,b from 0 to 1"},
+        std::tuple{"backdrop_color", &RenderParams::backdrop_color, "0.35,0.35,0.36",
+                   "background=studio: the sweep's albedo at its top, linear r,g,b from 0 to 1 (at the horizon it is floor_color)"}}) {
+    const std::string n = name;
+    add({n, Kind::vec3, 0, 1, {}, fallback, help, true, true,
+         [n, member](RenderParams& p, const std::string& v, const Limits&) {
+           auto c = parse_vec3(n, v);
+           for (float x : c)
+             if (!(x >= 0.0f && x <= 1.0f)) throw bad_request("parameter '" + n + "' must be three numbers from 0 to 1, got " + quote(v));
+           p.*member = c;
+         },
+         [member](const RenderParams& p) { return std::optional<std::string>(vec3_string(p.*member)); }});
+  }
+  add({"exposure", Kind::number, kMinExposure, kMaxExposure, {}, "auto",
+       "a multiplier applied before tone mapping; auto: one over the light an upward face receives (E / pi: the "
+       "environment's and the lights' where the scene stands), so that under pbr-neutral a base colour facing up is shown as picked",
+       false, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v == "auto") p.exposure.reset();
+         else p.exposure = parse_float("exposure", v, kMinExposure, kMaxExposure);
+       },
+       [](const RenderParams& p) { return p.exposure ? std::optional<std::string>(number_text(*p.exposure)) : std::nullopt; }});
   add({"camera", Kind::integer, 0, 1 << 20, {}, "", "index of a glTF camera", false, false,
        [](RenderParams& p, const std::string& v, const Limits&) { p.camera = parse_int("camera", v, 0, 1 << 20); },
        [](const RenderParams& p) { return p.camera ? std::optional<std::string>(std::to_string(*p.camera)) : std::nullopt; }});
@@ -349,6 +374,16 @@ std::vector<OptionSpec> make_options() {
   add({"yfov", Kind::number, kMinYfovDegrees, kMaxYfovDegrees, {}, "40", "vertical field of view, degrees", false, false,
        [](RenderParams& p, const std::string& v, const Limits&) { p.yfov_degrees = parse_float("yfov", v, kMinYfovDegrees, kMaxYfovDegrees); },
        [](const RenderParams& p) { return p.yfov_degrees ? std::optional<std::string>(number_text(*p.yfov_degrees)) : std::nullopt; }});
+  add({"fit", Kind::choice, 0, 0, {"box", "sphere"}, "box",
+       "without eye or camera, how far the default view stands: the bounds' projected corners fill 90% of the frame's "
+       "limiting side (box), or the bounds' sphere fits in it (sphere)",
+       true, true,
+       [](RenderParams& p, const std::string& v, const Limits&) {
+         if (v == "box") p.fit_sphere = false;
+         else if (v == "sphere") p.fit_sphere = true;
+         else throw bad_request("parameter 'fit' must be box or sphere, got " + quote(v));
+       },
+       [](const RenderParams& p) { return p.fit_sphere ? std::optional<std::string>("sphere") : std::nullopt; }});
   add({"scene", Kind::text, 0, 0, {}, "", "the id of a stored scene (POST /v1/scenes) instead of a body; default is the embedded scene",
        true, false,
        [](RenderParams& p, const std::string& v, const Limits&) {

@@ -61,7 +61,7 @@ FrameSettings RenderParams::frame_settings() const {
   FrameSettings f;
   f.width = uint32_t(width);
   f.height = uint32_t(height);
-  f.view = {camera, eye, target, up, yfov_degrees};
+  f.view = {camera, eye, target, up, yfov_degrees, fit_sphere};
   f.outputs = outputs;
   f.color = format == ImageFormat::exr ? ColorEncoding::linear_hdr : ColorEncoding::display;
   f.format = format;
@@ -71,6 +71,8 @@ FrameSettings RenderParams::frame_settings() const {
   f.environment = environment;
   f.exposure = exposure;
   f.floor_roughness = floor_roughness;
+  f.floor_color = floor_color;
+  f.backdrop_color = backdrop_color;
   f.variant = variant;
   f.materials.assign(materials.begin(), materials.end());
   f.quality = quality;

@@ -51,15 +51,18 @@ struct RenderParams {
   int width = 512;
   int height = 512;
   ImageFormat format = ImageFormat::png;
-  Tonemap tonemap = Tonemap::aces;
-  float exposure = 1.0f;
+  Tonemap tonemap = Tonemap::pbr_neutral;  // issue 39: base colours as picked (Khronos PBR Neutral)
+  std::optional<float> exposure;  // none: auto (FrameSettings::exposure)
   float floor_roughness = 0.2f;
+  std::array<float, 3> floor_color{0.8f, 0.8f, 0.8f};
+  std::array<float, 3> backdrop_color{0.35f, 0.35f, 0.36f};
   StageKind stage = StageKind::automatic;
   LightRig lights = LightRig::automatic;
   EnvironmentSettings environment;  // env, env_intensity, env_rotation, background, background_color
   std::optional<int> camera;  // index into the glTF's cameras
   std::optional<std::array<float, 3>> eye, target, up;
   std::optional<float> yfov_degrees;
+  bool fit_sphere = false;  // fit=sphere
   int jpeg_quality = 90;
   int webp_quality = 85;
   bool webp_lossless = false;

@@ -32,11 +32,13 @@ namespace showroom {
 std::optional<double> Renderer::rung_cost(const GpuScene& gpu, const std::string& effect, const std::string& rung,
                                           uint64_t pixels) const {
   auto scaled = [&](const std::map<uint64_t, double>& by_size) -> std::optional<double> {
-    if (by_size.empty()) return std::nullopt;
-    if (auto it = by_size.find(pixels); it != by_size.end()) return it->second;
-    auto best = by_size.begin();  // the nearest size, by ratio
+    // The nearest size measured, by ratio; NaN marks a calibration that found the rung not called for.
+    auto best = by_size.end();
     for (auto it = by_size.begin(); it != by_size.end(); ++it)
-      if (std::abs(std::log(double(it->first) / pixels)) < std::abs(std::log(double(best->first) / pixels))) best = it;
+      if (!std::isnan(it->second) &&
+          (best == by_size.end() || std::abs(std::log(double(it->first) / pixels)) < std::abs(std::log(double(best->first) / pixels))))
+        best = it;
+    if (best == by_size.end()) return std::nullopt;
     return best->second * double(pixels) / double(best->first);
   };
   if (auto it = costs_.find({gpu.uid(), effect, rung}); it != costs_.end())
@@ -78,7 +80,10 @@ FrameSettings Renderer::apply_budget(const GpuScene& gpu, const FrameSettings& p
     std::string cheapest_name;
     for (auto& rung : info.rungs) {
       if (e->has_host_stage(rung)) continue;  // CPU references are not GPU time
+      if (e->frame_samples(rung, params) > 1) continue;  // whole frames again (aa's samples): not one frame's cost
       auto cost = rung_cost(gpu, info.name, rung.name, pixels);
+      const auto known = costs_.find({gpu.uid(), info.name, rung.name});
+      if (!cost && known != costs_.end() && known->second.count(pixels) && std::isnan(known->second.at(pixels))) continue;  // not called for
       if (!cost) {
         // Never measured on this device: one small frame of it (128 pixels high), then scaled.
         FrameSettings cal = params;
@@ -88,11 +93,15 @@ FrameSettings Renderer::apply_budget(const GpuScene& gpu, const FrameSettings& p
         cal.quality = Quality::off;
         cal.effects = {{info.name, {true, rung.name, named == params.effects.end() ? std::map<std::string, double>{} : named->second.params, ""}}};
         cal.outputs = {info.output ? *info.output : Output::color};
-        cal.color = ColorEncoding::linear_hdr;
-        cal.format = ImageFormat::exr;
+        // What acts on the display image (fxaa) is measured on one.
+        cal.color = info.display_output ? ColorEncoding::display : ColorEncoding::linear_hdr;
+        cal.format = info.display_output ? ImageFormat::png : ImageFormat::exr;
         render(gpu, cal);
         cost = rung_cost(gpu, info.name, rung.name, pixels);
-        if (!cost) continue;  // not called for in this scene: nothing to measure
+        if (!cost) {  // not called for in this scene: nothing to measure, and not measured again
+          costs_[{gpu.uid(), info.name, rung.name}][pixels] = std::nan("");  // a real frame's measure replaces it
+          continue;
+        }
       }
       if (cheapest < 0 || *cost < cheapest) cheapest = *cost, cheapest_name = rung.name;
       // Rungs are listed from the lowest quality to the highest: the last that fits is the best.

@@ -46,6 +46,47 @@ glm::mat4 look_at(glm::vec3 eye, glm::vec3 target, glm::vec3 up) {
 // Near plane for a camera at distance d from a bounding sphere of radius r: in front of the
 // sphere, never below a small fraction of the whole depth range.
 float fit_near(float d, float r) { return std::max(d - r * 1.05f, (d + r) * 1e-5f); }
+// The default view's distance (issue 39's framing), along `dir` from `target`: the bounds' eight
+// corners projected fill 90% of the frame's limiting side (5% margins). A box is not symmetric
+// in perspective, so the target (when the request gave none) moves in the view plane to centre
+// the projected corners, and the distance is found again: three rounds. Bisection on the
+// distance, between touching the bounds' sphere and 1.5 times the sphere fit's (which fits).
+void fit_box(const scene::Bounds& b, float yfov, float aspect, glm::vec3 up, glm::vec3 dir, bool recentre, glm::vec3& target, glm::vec3& eye) {
+  const float ty = std::tan(yfov * 0.5f), tx = ty * aspect, r = std::max(b.radius(), 1e-6f);
+  glm::vec3 corners[8];
+  for (int i = 0; i < 8; ++i) corners[i] = glm::vec3(i & 1 ? b.max.x : b.min.x, i & 2 ? b.max.y : b.min.y, i & 4 ? b.max.z : b.min.z);
+  // The corners' extent in the frame from `e` towards `t`, as fractions of the half-sides (1 fills
+  // it), and the projected box's centre; infinite where a corner is behind the eye.
+  auto extent = [&](glm::vec3 e, glm::vec3 t, glm::vec2* centre) {
+    const glm::mat4 view = look_at(e, t, up);
+    glm::vec2 lo(1e30f), hi(-1e30f);
+    for (const glm::vec3& c : corners) {
+      const glm::vec3 q = glm::vec3(view * glm::vec4(c, 1.0f));
+      if (!(-q.z > 1e-6f * r)) return 1e30f;
+      const glm::vec2 ndc(q.x / (-q.z * tx), q.y / (-q.z * ty));
+      lo = glm::min(lo, ndc), hi = glm::max(hi, ndc);
+    }
+    if (centre) *centre = (lo + hi) * 0.5f;
+    return std::max(hi.x - lo.x, hi.y - lo.y) * 0.5f;
+  };
+  for (int round = 0; round < 3; ++round) {
+    float near_d = r * 1.0001f, far_d = std::max(1.5f * glm::length(eye - target), near_d * 2.0f);
+    if (extent(target + dir * far_d, target, nullptr) > 0.9f) return;  // a degenerate view: the sphere's fit stays
+    for (int it = 0; it < 48; ++it) {
+      const float mid = 0.5f * (near_d + far_d);
+      (extent(target + dir * mid, target, nullptr) > 0.9f ? near_d : far_d) = mid;
+    }
+    eye = target + dir * far_d;
+    if (!recentre) return;
+    glm::vec2 centre;
+    extent(eye, target, &centre);
+    // Move the target and the eye together by the centre's offset at the target's distance.
+    const glm::mat4 view = look_at(eye, target, up);
+    const glm::vec3 right(view[0][0], view[1][0], view[2][0]), camera_up(view[0][1], view[1][1], view[2][1]);
+    const glm::vec3 shift = (right * centre.x * tx + camera_up * centre.y * ty) * far_d;
+    target += shift, eye += shift;
+  }
+}
 }  // namespace
 
 View make_view(const scene::Scene& scene, const FrameSettings& settings) {
@@ -92,6 +133,7 @@ View make_view(const scene::Scene& scene, const FrameSettings& settings) {
     float fit = std::min(yfov, 2.0f * std::atan(std::tan(yfov * 0.5f) * aspect));
     float dist = r / std::sin(fit * 0.5f) * 1.02f;
     eye = target + dir * dist;
+    if (!params.fit_sphere && !scene.bounds.empty()) fit_box(scene.bounds, yfov, aspect, up, dir, !params.target, target, eye);
   }
   if (glm::length(eye - target) < 1e-20f)
     throw invalid_input("'eye' and 'target' are too close together to define a view direction");

@@ -4,6 +4,7 @@
 #include "packing.glsl"
 #include "reconstruct.glsl"
 #include "environment.glsl"
+#include "brdf.glsl"
 #include "combine.glsl"
 #include "tonemap.glsl"
 // hdr = diffuse * albedo * (1 - metallic) + specular + emission; the studio backdrop where

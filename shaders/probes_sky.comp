@@ -21,7 +21,7 @@ vec3 stage_radiance(vec3 eye, vec3 p) {
   Surface s;
   s.position = p;
   s.normal = vec3(0.0, 1.0, 0.0);
-  s.albedo = vec3(clamp(frame.stage_surface.y, 0.0, 1.0));
+  s.albedo = clamp(frame.stage_surface.yzw, 0.0, 1.0);
   s.metallic = 0.0;
   s.roughness = clamp(frame.stage_surface.x, 0.0, 1.0);
   s.reflectivity = 0.5;

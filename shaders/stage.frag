@@ -27,7 +27,7 @@ void main() {
   float z = clip.z / clip.w;
   if (!(z > 0.0 && z <= 1.0)) discard;  // beyond the far plane (or not finite)
   gl_FragDepth = z;
-  g_albedo = vec4(vec3(clamp(frame.stage_surface.y, 0.0, 1.0)), 1.0);  // studio.cpp's
+  g_albedo = vec4(clamp(frame.stage_surface.yzw, 0.0, 1.0), 1.0);  // studio.cpp's
   g_normal = vec4(encode_normal(vec3(0.0, 1.0, 0.0)), 0.0, 0.0);
   g_material = vec4(0.0, 0.5, clamp(frame.stage_surface.x, 0.0, 1.0), SR_GBUFFER_STAGE);  // x metallic, y reflectivity, z roughness (studio.cpp's)
   g_emission = vec4(0.0, 0.0, 0.0, 1.0);

@@ -11,7 +11,7 @@ namespace showroom::test {
 
 inline constexpr float kShapesPi = 3.14159265358979f;
 
-// Appends a UV sphere with its normals as one draw of material `material`.
+// Appends a UV sphere with its normals as one draw of material `material`, its front faces out.
 inline void add_sphere(scene::Scene& s, glm::vec3 centre, float r, uint32_t material, int segments = 96) {
   uint32_t base = uint32_t(s.vertices.size()), first = uint32_t(s.indices.size());
   int rings = segments / 2;
@@ -27,7 +27,7 @@ inline void add_sphere(scene::Scene& s, glm::vec3 centre, float r, uint32_t mate
   for (int i = 0; i < rings; ++i)
     for (int j = 0; j < segments; ++j) {
       uint32_t a = base + i * (segments + 1) + j, b = a + segments + 1;
-      s.indices.insert(s.indices.end(), {a, b, a + 1, a + 1, b, b + 1});
+      s.indices.insert(s.indices.end(), {a, a + 1, b, a + 1, b + 1, b});  // counter-clockwise seen from outside, as glTF's
     }
   scene::Draw d;
   d.first_index = first;

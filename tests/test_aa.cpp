@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "gltf_builder.h"
+#include "render_params.h"
 #include "scene/default_scene.h"
 #include "scene/gltf_import.h"
 #include "validated_renderer.h"
@@ -24,7 +25,7 @@ constexpr double kX0 = 17.3, kX1 = 44.8, kY0 = 20.6, kY1 = 41.15;
 
 // An orthographic camera at z = 5 looking down -z with one world unit per pixel, and the square
 // at z = 0: black metal (no diffuse, F0 0) of emission `emit`; one light of intensity 0.
-scene::Scene square_scene(double emit = 0.0, double znear = 0.1, bool perspective = false) {
+scene::Scene square_scene(double emit = 0.0, double znear = 0.1, bool perspective = false, double degrees = 0.0) {
   test::GltfBuilder b;
   auto wx = [](double px) { return float(px - W / 2.0); };
   auto wy = [](double py) { return float(H / 2.0 - py); };
@@ -42,7 +43,9 @@ scene::Scene square_scene(double emit = 0.0, double znear = 0.1, bool perspectiv
     b.j["cameras"] = {{{"type", "orthographic"}, {"orthographic", {{"xmag", W / 2.0}, {"ymag", H / 2.0}, {"znear", znear}, {"zfar", 100.0}}}}};
   }
   b.j["extensions"] = {{"KHR_lights_punctual", {{"lights", {{{"type", "directional"}, {"intensity", 0.0}}}}}}};
-  b.scene({b.node({{"mesh", 0}}), b.node({{"camera", 0}, {"translation", {0, 0, 5}}}),
+  // Turned about the view axis by `degrees` around the frame's centre (the square's is 1 px off it).
+  const double half = degrees * M_PI / 360.0;
+  b.scene({b.node({{"mesh", 0}, {"rotation", {0.0, 0.0, std::sin(half), std::cos(half)}}}), b.node({{"camera", 0}, {"translation", {0, 0, 5}}}),
            b.node({{"extensions", {{"KHR_lights_punctual", {{"light", 0}}}}}})});
   return scene::import_gltf(b.glb(), scene::Bundle{}, {});
 }
@@ -296,5 +299,74 @@ TEST(AntiAliasing, HostReferencesReachEverySample) {
   float lo = 1.0f;
   for (float a : res.layer(output_named("ao"))->data) lo = std::min(lo, a);
   EXPECT_LT(lo, 0.8f);  // the traced contacts are dark, as without samples
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// Every quality level anti-aliases (issue 39). A black square turned 10 degrees on white: at
+// quality=balanced (FXAA) the display image's error in the band within a pixel of the edges,
+// against the box-filtered coverage, is at least 30% below the same level's with aa:none; at
+// quality=reference (the path tracer, whose samples are spread over each pixel) at least 80%
+// below that. Linear tone mapping, so that the PNG is the coverage in sRGB.
+TEST(AntiAliasing, EveryQualityLevelSmoothsATurnedSquare) {
+  Renderer& r = renderer();
+  scene::Scene s = square_scene(0.0, 0.1, false, 10.0);
+  auto gpu = r.upload(s);
+  // Box-filtered coverage, 16x16 points a pixel, of the square turned about the frame's centre.
+  const double c = std::cos(10.0 * M_PI / 180.0), sn = std::sin(10.0 * M_PI / 180.0);
+  std::vector<double> covered(W * H, 0.0);
+  for (uint32_t y = 0; y < H; ++y)
+    for (uint32_t x = 0; x < W; ++x) {
+      int in = 0;
+      for (int j = 0; j < 16; ++j)
+        for (int i = 0; i < 16; ++i) {
+          // Pixel coordinates (y down) to the world's (y up) about the centre, turned back by 10 degrees.
+          const double wx = x + (i + 0.5) / 16.0 - W / 2.0, wy = H / 2.0 - (y + (j + 0.5) / 16.0);
+          const double ux = c * wx + sn * wy, uy = -sn * wx + c * wy;
+          const double px = ux + W / 2.0, py = H / 2.0 - uy;
+          in += px > kX0 && px < kX1 && py > kY0 && py < kY1;
+        }
+      covered[y * W + x] = in / 256.0;
+    }
+  auto band = [&](uint32_t x, uint32_t y) {
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int nx = int(x) + dx, ny = int(y) + dy;
+        if (nx >= 0 && ny >= 0 && nx < int(W) && ny < int(H) && covered[ny * W + nx] > 0.0 && covered[ny * W + nx] < 1.0) return true;
+      }
+    return false;
+  };
+  auto linear = [](uint8_t b) {
+    double v = b / 255.0;
+    return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
+  };
+  auto edge_rmse = [&](const std::string& query) {
+    FrameSettings f = protocol::RenderParams::from_query(
+                          protocol::parse_query_string("width=64&height=64&camera=0&env=none&background=color&background_color=1,1,1"
+                                                       "&tonemap=linear&stage=none&" + query),
+                          protocol::Limits{})
+                          .frame_settings();
+    RenderResult res = r.render(*gpu, f);
+    EXPECT_EQ(res.rgba8.size(), size_t(W) * H * 4) << query;
+    double se = 0;
+    int n = 0;
+    for (uint32_t y = 0; y < H; ++y)
+      for (uint32_t x = 0; x < W; ++x)
+        if (band(x, y)) {
+          const double d = linear(res.rgba8[(size_t(y) * W + x) * 4 + 1]) - (1.0 - covered[y * W + x]);
+          se += d * d, ++n;
+        }
+    std::string ran;
+    for (const auto& e : res.effects)
+      if (e.added) ran += e.name + "=" + e.rung + " ";
+    const double e = std::sqrt(se / std::max(n, 1));
+    std::printf("%-40s edge RMSE %.4f over %d pixels (%s)\n", query.c_str(), e, n, ran.c_str());
+    return e;
+  };
+  const double balanced = edge_rmse("quality=balanced"), balanced_none = edge_rmse("quality=balanced&effects=aa:none");
+  const double reference = edge_rmse("quality=reference&trace_samples=64");
+  EXPECT_LT(balanced, 0.7 * balanced_none);
+  EXPECT_LT(reference, 0.2 * balanced_none);  // aa:none's staircase: the path tracer has no unjittered form
+  EXPECT_GT(balanced_none, 0.1);  // the staircase is there to remove
+  EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }

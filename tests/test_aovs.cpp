@@ -261,7 +261,7 @@ TEST(Aovs, GraphCullsPerOutputCombination) {
   };
   std::vector<Case> cases = {
       // Opaque: the lighting and combine write the display image themselves (no tonemap pass).
-      {{Output::color}, F::png, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2"}, test::probe_capture_passes(), {"ibl.prefiltered", "lighting", "combine"}}), {"gbuffer", "lighting", "combine", "forward_blend", "tonemap"}},
+      {{Output::color}, F::png, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2"}, test::probe_capture_passes(), {"ibl.prefiltered", "lighting", "combine", "aa.fxaa"}}), {"gbuffer", "lighting", "combine", "forward_blend", "tonemap", "aa.fxaa"}},
       {{Output::color}, F::exr, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2"}, test::probe_capture_passes(), {"ibl.prefiltered", "lighting", "combine"}}), {"gbuffer", "lighting", "combine", "forward_blend"}},
       {{Output::depth}, F::exr, {"gbuffer", "aov.depth"}, {"gbuffer", "aov.depth"}},
       {{Output::position}, F::exr, {"gbuffer", "aov.position"}, {"gbuffer", "aov.position"}},

@@ -98,7 +98,7 @@ TEST(Http, ExplainAnswersTheGraphWithoutRendering) {
   auto j = nlohmann::json::parse(r.body);
   std::vector<std::string> ran, culled;
   for (auto& p : j["passes"]) (p["runs"] ? ran : culled).push_back(p["name"]);
-  EXPECT_EQ(ran, (std::vector<std::string>{"gbuffer"}));
+  EXPECT_EQ(ran, (std::vector<std::string>{"gbuffer", "stage"}));  // the stage is in the G-buffer's albedo
   EXPECT_NE(std::find(culled.begin(), culled.end(), "tonemap"), culled.end());
   EXPECT_EQ(j["requested"][0]["image"], "gbuffer.albedo");
   EXPECT_GT(j["memory"]["heap_bytes"].get<uint64_t>(), 0u);
@@ -392,12 +392,12 @@ TEST(Http, PathTracerRefusesMoreThanItsPathVertexLimit) {
 TEST(Http, EffectsAreAskedForAndReported) {
   auto r = get("/v1/render?width=48&height=32");
   ASSERT_EQ(r.status, 200) << r.body;
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=gtao-2x4-half, bounce=probe-grid, ibl=prefiltered, probes=scene, shadows=pcf");  // quality=balanced by default
+  EXPECT_EQ(r.header("x-showroom-effects"), "aa=fxaa, ao=gtao-2x4-half, bounce=probe-grid, ibl=prefiltered, probes=scene, shadows=pcf");  // quality=balanced by default
   EXPECT_NE(r.header("server-timing").find("ao.gtao;dur="), std::string::npos);
   r = get("/v1/render?width=48&height=32&effects=ao:ssao");
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=ssao, bounce=probe-grid, ibl=prefiltered, probes=scene, shadows=pcf");
+  EXPECT_EQ(r.header("x-showroom-effects"), "aa=fxaa, ao=ssao, bounce=probe-grid, ibl=prefiltered, probes=scene, shadows=pcf");
   EXPECT_NE(r.header("server-timing").find("ao.ssao;dur="), std::string::npos);
-  for (const char* q : {"quality=off", "effects=ao:off,shadows:off,ibl:off,bounce:off", "quality=draft&effects=ao:off,shadows:off,ibl:off,bounce:off"}) {
+  for (const char* q : {"quality=off", "effects=ao:off,shadows:off,ibl:off,bounce:off,aa:none", "quality=draft&effects=ao:off,shadows:off,ibl:off,bounce:off,aa:none"}) {
     r = get(std::string("/v1/render?width=48&height=32&") + q);
     ASSERT_EQ(r.status, 200) << q;
     EXPECT_EQ(r.header("x-showroom-effects"), "none") << q;
@@ -405,9 +405,9 @@ TEST(Http, EffectsAreAskedForAndReported) {
     EXPECT_EQ(r.header("server-timing").find("shadows."), std::string::npos) << q;
   }
   r = get("/v1/render?width=48&height=32&quality=draft&effects=ao:off");
-  EXPECT_EQ(r.header("x-showroom-effects"), "bounce=probe-grid, shadows=hard");  // the probes need no occlusion
+  EXPECT_EQ(r.header("x-showroom-effects"), "aa=fxaa, bounce=probe-grid, shadows=hard");  // the probes need no occlusion
   r = get("/v1/render?width=48&height=32&quality=draft");
-  EXPECT_EQ(r.header("x-showroom-effects"), "ao=hbao-2x4-half, bounce=probe-grid, shadows=hard");
+  EXPECT_EQ(r.header("x-showroom-effects"), "aa=fxaa, ao=hbao-2x4-half, bounce=probe-grid, shadows=hard");
   r = get("/v1/render?width=48&height=32&effects=ao:bogus");
   EXPECT_EQ(r.status, 400);
   EXPECT_NE(r.body.find("ssao, hbao-2x4-half, hbao-2x8-half, gtao-2x4-half, gtao-2x8-half, hbao-4x8-half, hbao-4, hbao-8"), std::string::npos) << r.body;

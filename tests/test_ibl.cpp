@@ -78,6 +78,8 @@ FrameSettings sphere_frame(const std::string& env_id, const std::string& rung, f
   f.stage = StageKind::none;
   f.quality = Quality::off;
   f.environment.id = env_id;
+  f.environment.background = Background::env;  // the environment itself behind the sphere
+  f.exposure = 1.0f;
   if (!rung.empty()) f.effects["ibl"].rung = rung;
   MaterialOverride o;
   o.material = 0;

@@ -104,7 +104,7 @@ TEST(Parsers, StreamMessagesTakeTheTablesStreamOptions) {
                                 protocol::Limits{}, protocol::ImageFormat::jpeg);
   EXPECT_TRUE(u.changes_frame);
   EXPECT_EQ(u.params.tonemap, protocol::Tonemap::linear);
-  EXPECT_FLOAT_EQ(u.params.exposure, 2.5f);
+  EXPECT_FLOAT_EQ(u.params.exposure.value_or(0.0f), 2.5f);
   EXPECT_EQ(refusal(R"({"seq":1,"exposure":0})").status, 400);
   EXPECT_EQ(refusal(R"({"seq":1,"tonemap":["aces"]})").status, 400);
   EXPECT_NE(std::string(refusal(R"({"seq":1,"width":3})").what()).find("tonemap"), std::string::npos);  // the known keys

@@ -277,15 +277,13 @@ TEST(Probes, TheScenesOwnProbeReflectsTheStageInAMetal) {
   mirror.roughness = 0.0f;
   s.materials = {mirror};
   test::add_sphere(s, {0, 1, 0}, 1.0f, 0, 96);
-  // add_sphere winds its triangles clockwise seen from outside: turned round here, so that the
-  // capture from the centre culls the sphere's inside as it would a glTF's.
-  for (size_t i = 0; i + 2 < s.indices.size(); i += 3) std::swap(s.indices[i + 1], s.indices[i + 2]);
+  // From its centre, the capture sees out through the sphere's back faces, culled.
   auto gpu = r.upload(s);
   const uint64_t before = r.nonfinite_values();
   auto render = [&](const std::string& rung, const std::string& stage) {
     FrameSettings f = protocol::RenderParams::from_query(
                           protocol::parse_query_string("width=96&height=96&eye=0,1,5&target=0,1,0&yfov=30&env=probes-uniform&lights=none"
-                                                       "&tonemap=linear&format=exr&output=color,position,depth&quality=off&effects=ibl:prefiltered,probes:" +
+                                                       "&tonemap=linear&format=exr&output=color,position,depth&quality=off&floor_color=0.8,0.8,0.8&effects=ibl:prefiltered,probes:" +
                                                        rung + "&stage=" + stage),
                           protocol::Limits{})
                           .frame_settings();

@@ -32,7 +32,7 @@ TEST(RenderParams, Defaults) {
   EXPECT_EQ(p.width, 512);
   EXPECT_EQ(p.height, 512);
   EXPECT_EQ(p.format, ImageFormat::png);
-  EXPECT_EQ(p.tonemap, Tonemap::aces);
+  EXPECT_EQ(p.tonemap, Tonemap::pbr_neutral);
   EXPECT_FALSE(p.camera.has_value());
 }
 
@@ -48,7 +48,7 @@ TEST(RenderParams, ParsesEverything) {
   EXPECT_FLOAT_EQ((*p.eye)[2], 3.0f);
   EXPECT_FLOAT_EQ((*p.target)[1], 0.5f);
   EXPECT_FLOAT_EQ(*p.yfov_degrees, 35.0f);
-  EXPECT_FLOAT_EQ(p.exposure, 2.0f);
+  EXPECT_FLOAT_EQ(p.exposure.value_or(0.0f), 2.0f);
   // The round trip a client makes.
   auto q = RenderParams::from_query(p.to_query(), Limits{});
   EXPECT_EQ(q.width, 800);
@@ -270,6 +270,7 @@ TEST(Options, TheTableDrivesParsingAndTheErrors) {
     EXPECT_FALSE(o.help.empty());
     std::string v = o.kind == Kind::choice ? o.choices.back() : sample[o.kind];
     if (o.kind == Kind::number && o.max < 2.5) v = "0.5";  // a value in range (bloom_strength: 0 to 1)
+    if (o.kind == Kind::vec3 && o.max < 3.0) v = "0.1,0.2,0.3";  // an albedo (floor_color)
     std::map<std::string, std::string> q = {{o.name, v}};
     if (o.name == "target") q["eye"] = "0,0,0";
     if (o.name == "jpeg_quality") q["format"] = "jpeg";  // a codec's settings go with its format

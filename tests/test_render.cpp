@@ -2,6 +2,7 @@
 // analytic expectations, never byte-exact goldens.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
@@ -68,8 +69,9 @@ TEST(Render, DefaultSceneShowsTheShading) {
   EXPECT_GT(st.mean, 0.1);   // not black
   EXPECT_LT(st.mean, 0.9);   // not blown out
   EXPECT_GT(st.stddev, 0.05);  // not flat: lit, shaded spheres over a backdrop
-  EXPECT_EQ(names(r), test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2"}, test::probe_capture_passes(),
-                                  {"ibl.prefiltered", "lighting", "combine", "forward_blend", "tonemap"}}));
+  // It stands on the stage (issue 39), and the display image is anti-aliased (FXAA at balanced).
+  EXPECT_EQ(names(r), test::cat({{"gbuffer", "stage", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2"}, test::probe_capture_passes(),
+                                  {"ibl.prefiltered", "lighting", "combine", "forward_blend", "tonemap", "aa.fxaa"}}));
   for (auto& p : r.passes) EXPECT_GE(p.gpu_ms, 0.0);
   auto png = encode_image(r);
   ASSERT_GT(png.size(), 8u);
@@ -100,9 +102,9 @@ TEST(Render, OpaqueSceneHasNoBlendPass) {
   auto gpu = renderer().upload(s);
   auto r = renderer().render(*gpu, params(64, 64).frame_settings());
   // A quad has no floor of its own: stage=auto puts one under it. With nothing blended and no
-  // post effect, the lighting and combine tone-map the display image themselves.
+  // post effect, the lighting and combine tone-map the display image themselves; FXAA follows.
   EXPECT_EQ(names(r), test::cat({{"gbuffer", "stage", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2"}, test::probe_capture_passes(),
-                                  {"ibl.prefiltered", "lighting", "combine"}}));
+                                  {"ibl.prefiltered", "lighting", "combine", "aa.fxaa"}}));
 }
 
 // A plane facing the camera under one directional light along the view axis: Lambert says the
@@ -370,10 +372,11 @@ TEST(Render, CombinedLightingMatchesTheLightKeptApart) {
     EXPECT_LT(worst, 4e-3) << q;  // half floats keep 11 bits: 2^-11 of each of the two light terms
 
     // A display colour is tone-mapped in the same pass; a post effect (none:copy, which copies the
-    // HDR image) keeps the HDR image and the tonemap pass. Within 1/255 of each other.
-    query = protocol::parse_query_string(q + "&width=64&height=48&format=png");
+    // HDR image) keeps the HDR image and the tonemap pass. Within 1/255 of each other, before
+    // anti-aliasing: FXAA's edge test would turn a rounding step into a blend.
+    query = protocol::parse_query_string(q + "&width=64&height=48&format=png&effects=aa:none");
     auto display = protocol::RenderParams::from_query(query, protocol::Limits{});
-    query["effects"] = "none:copy";
+    query["effects"] = "none:copy,aa:none";
     auto tonemapped = protocol::RenderParams::from_query(query, protocol::Limits{});
     EXPECT_EQ(pass_writes(explained(display), "lighting"), (std::vector<std::string>{blended ? "hdr" : "color"})) << q;
     EXPECT_EQ(pass_writes(explained(tonemapped), "tonemap"), (std::vector<std::string>{"color"})) << q;
@@ -460,7 +463,7 @@ TEST(Render, TracedPicksAgreeWithTheGpuPicker) {
         EXPECT_NEAR(glm::length(t.normal), 1.0f, 1e-4f);
       }
     std::printf("view %d: %d pixels, %d hits agree, %d disagree\n", view, compared, hits, differ);
-    EXPECT_GT(hits, compared / 4) << "view " << view << ": the grid covers the scene";
+    EXPECT_GT(hits, compared / 12) << "view " << view << ": the grid covers the spheres";  // the stage is not the scene's
     EXPECT_LE(differ, compared / 50) << "view " << view << ": " << differ << " of " << compared << " pixels disagree";
   }
   // The normal faces the camera: from the default view, the sphere under the centre faces back.
@@ -490,4 +493,106 @@ TEST(Render, IdleGivesBackWhatTheFramesHeld) {
   RenderResult again = renderer().render(*gpu, s);
   EXPECT_EQ(again.rgba8, first.rgba8);
   EXPECT_EQ(renderer().context().validation_messages(), 0u);
+}
+
+namespace {
+// Khronos PBR Neutral as its specification writes it (KhronosGroup/ToneMapping, PBR_Neutral),
+// independently of shaders/include/tonemap.glsl: the values the shader must reproduce.
+glm::vec3 khronos_pbr_neutral(glm::vec3 c) {
+  const float start = 0.8f - 0.04f, desaturation = 0.15f;
+  const float x = std::min({c.r, c.g, c.b});
+  const float offset = x < 0.08f ? x - 6.25f * x * x : 0.04f;
+  c -= offset;
+  const float peak = std::max({c.r, c.g, c.b});
+  if (peak < start) return c;
+  const float d = 1.0f - start;
+  const float new_peak = 1.0f - d * d / (peak + d - start);
+  c *= new_peak / peak;
+  const float g = 1.0f - 1.0f / (desaturation * (peak - new_peak) + 1.0f);
+  return glm::mix(c, glm::vec3(new_peak), g);
+}
+float srgb_encode(float v) {
+  v = std::clamp(v, 0.0f, 1.0f);
+  return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.0f / 2.4f) - 0.055f;
+}
+}  // namespace
+
+// The default tone mapper is Khronos PBR Neutral (issue 39). A backdrop of one colour (nothing of
+// the scene in view, quality=off) is the operator's input, pixel for pixel: a base colour c below
+// the compression start, lit by a white furnace with a dielectric's 4% Fresnel on top (c + 0.04),
+// comes back as c within 1/255 in the PNG; colours past the start (highlights, a saturated red at
+// 0.9) as the specification's formula gives them. The default of the option says pbr-neutral.
+TEST(Render, DefaultToneMapperIsKhronosPbrNeutral) {
+  auto s = scene::import_gltf(test::quad_scene().glb(), scene::Bundle{}, {});
+  auto gpu = renderer().upload(s);
+  struct Case {
+    glm::vec3 input, expected;
+  };
+  std::vector<Case> cases;
+  for (glm::vec3 c : {glm::vec3(0.2f, 0.4f, 0.6f), glm::vec3(0.7f, 0.1f, 0.3f), glm::vec3(0.05f, 0.3f, 0.72f), glm::vec3(0.5f)})
+    cases.push_back({c + 0.04f, c});  // the base colour as picked
+  for (glm::vec3 c : {glm::vec3(0.9f, 0.2f, 0.1f), glm::vec3(2.0f, 1.0f, 0.5f), glm::vec3(5.0f), glm::vec3(0.03f, 0.02f, 0.01f)})
+    cases.push_back({c, khronos_pbr_neutral(c)});
+  for (const Case& c : cases) {
+    protocol::RenderParams p = params(16, 16);
+    p.quality = Quality::off;
+    p.environment.background = Background::color;
+    p.environment.background_color = std::array<float, 3>{c.input.r, c.input.g, c.input.b};
+    p.eye = std::array<float, 3>{0.0f, 50.0f, 0.0f};  // looking away from the quad, into the backdrop
+    p.target = std::array<float, 3>{0.0f, 100.0f, 0.0f};
+    p.up = std::array<float, 3>{0.0f, 0.0f, 1.0f};
+    p.stage = StageKind::none;
+    p.exposure = 1.0f;  // the operator's input as given (exposure=auto would scale it by the light)
+    FrameSettings f = p.frame_settings();
+    EXPECT_EQ(f.tonemap, Tonemap::pbr_neutral);
+    RenderResult r = renderer().render(*gpu, f);
+    ASSERT_EQ(r.rgba8.size(), 16u * 16u * 4u);
+    const size_t centre = (8 * 16 + 8) * 4;
+    for (int ch = 0; ch < 3; ++ch)
+      EXPECT_NEAR(r.rgba8[centre + ch] / 255.0, srgb_encode(c.expected[ch]), 1.0 / 255.0 + 1e-6)
+          << "input " << c.input.r << "," << c.input.g << "," << c.input.b << " channel " << ch;
+  }
+  EXPECT_EQ(renderer().context().validation_messages(), 0u);
+}
+
+// The default view frames the bounds' projected corners (issue 39): a 10:1:1 box turned to 8
+// headings about +Y spans 88-92% of the frame's limiting side, at 16:9 and 3:4; fit=sphere
+// keeps the bounding sphere's distance, which leaves it smaller.
+TEST(Render, DefaultViewFitsTheBoundsCorners) {
+  for (int heading = 0; heading < 8; ++heading)
+    for (auto [w, h] : {std::pair{1024, 576}, std::pair{480, 640}}) {
+      const float a = glm::radians(45.0f * heading);
+      const glm::vec3 axis(std::cos(a), 0.0f, std::sin(a)), side(-std::sin(a), 0.0f, std::cos(a));
+      scene::Scene s;
+      glm::vec3 corners[8];
+      for (int i = 0; i < 8; ++i) {
+        corners[i] = glm::vec3(3.0f, 1.0f, -2.0f) + axis * (i & 1 ? 5.0f : -5.0f) + side * (i & 2 ? 0.5f : -0.5f) +
+                     glm::vec3(0.0f, i & 4 ? 0.5f : -0.5f, 0.0f);
+        s.bounds.add(corners[i]);
+      }
+      auto span = [&](bool sphere) {
+        protocol::RenderParams p = params(w, h);
+        p.fit_sphere = sphere;
+        View v = make_view(s, p.frame_settings());
+        glm::vec2 lo(1e30f), hi(-1e30f);
+        // The bounds' box (axis-aligned around the turned box): what the view frames.
+        for (int i = 0; i < 8; ++i) {
+          glm::vec3 c(i & 1 ? s.bounds.max.x : s.bounds.min.x, i & 2 ? s.bounds.max.y : s.bounds.min.y, i & 4 ? s.bounds.max.z : s.bounds.min.z);
+          glm::vec4 q = v.proj * v.view * glm::vec4(c, 1.0f);
+          EXPECT_GT(q.w, 0.0f);
+          glm::vec2 ndc = glm::vec2(q) / q.w;
+          lo = glm::min(lo, ndc), hi = glm::max(hi, ndc);
+        }
+        EXPECT_GE(lo.x, -1.0f);  // all in the frame
+        EXPECT_LE(hi.x, 1.0f);
+        EXPECT_GE(lo.y, -1.0f);
+        EXPECT_LE(hi.y, 1.0f);
+        return std::max(hi.x - lo.x, hi.y - lo.y) * 0.5f;
+      };
+      const float box = span(false), sphere = span(true);
+      EXPECT_GE(box, 0.88f) << "heading " << heading * 45 << ", " << w << "x" << h;
+      EXPECT_LE(box, 0.92f) << "heading " << heading * 45 << ", " << w << "x" << h;
+      if (heading % 2 == 1) EXPECT_LT(sphere, box) << "heading " << heading * 45;  // seen along a diagonal, the sphere wastes most
+      if (heading == 1 && w == 1024) std::printf("10:1:1 box at 45 degrees, 1024x576: fit=box spans %.3f, fit=sphere %.3f\n", box, sphere);
+    }
 }

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <iostream>
 #include <map>
+#include <tuple>
 #include <glm/glm.hpp>
 #include <glm/gtc/matrix_transform.hpp>
 
@@ -17,6 +18,8 @@
 #include "renderer.h"
 #include "scene/default_scene.h"
 #include "scene/gltf_import.h"
+#include "scene_shapes.h"
+#include "render_params.h"
 #include "validated_renderer.h"
 
 using namespace showroom;
@@ -872,6 +875,115 @@ TEST(Shadows, JitteredSamplesVaryTheTapsNoise) {
   // Measured: 0.0462 for one sample, 0.0067 for 16; with the seed held at 0, 16 samples gave
   // 0.0178 (the pixel filter alone), which this bound refuses.
   EXPECT_LT(sixteen, 0.25 * one);
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// The endless studio (issue 39): a matte sphere on the stage, the default studio (its three
+// lights cast), seen from 20 cameras (elevations 2 to 80 degrees, four headings). Away from the
+// sphere and the floor its shadows can reach (6 units of the centre: the rig's fill light stands
+// 23 degrees high), no two neighbouring pixels of the display image differ by more than 4/255:
+// the floor fades into the sweep with no edge at its rim, and the sweep's horizon is the floor's.
+TEST(Stage, TheFloorMeetsTheSweepWithNoEdge) {
+  auto& r = test::renderer();
+  scene::Scene s;
+  s.materials = {test::lambert(0.7f)};
+  test::add_sphere(s, {0, 1, 0}, 1.0f, 0, 64);
+  auto gpu = r.upload(s);
+  constexpr int w = 128, h = 96;
+  int worst_overall = 0;
+  for (float elevation : {2.0f, 8.0f, 20.0f, 45.0f, 80.0f})
+    for (int heading = 0; heading < 4; ++heading) {
+      const float e = glm::radians(elevation), a = glm::radians(90.0f * heading + 30.0f);
+      const glm::vec3 eye = glm::vec3(0, 1, 0) + 24.0f * glm::vec3(std::cos(e) * std::sin(a), std::sin(e), std::cos(e) * std::cos(a));
+      auto frame = [&](const std::string& extra) {
+        char q[256];
+        std::snprintf(q, sizeof q, "width=%d&height=%d&eye=%g,%g,%g&target=0,1,0&%s", w, h, eye.x, eye.y, eye.z, extra.c_str());
+        return protocol::RenderParams::from_query(protocol::parse_query_string(q), protocol::Limits{}).frame_settings();
+      };
+      RenderResult png = r.render(*gpu, frame("format=png"));
+      RenderResult aov = r.render(*gpu, frame("format=exr&output=position,depth,node_id"));
+      ASSERT_EQ(png.rgba8.size(), size_t(w) * h * 4);
+      const auto& pos = aov.layer(Output::position)->data;
+      const auto& depth = aov.layer(Output::depth)->data;
+      const auto& ids = aov.layer(Output::node_id)->data;
+      std::vector<uint8_t> masked(size_t(w) * h, 0);
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          const size_t i = size_t(y) * w + x;
+          const bool near_floor = depth[i] > 0.0f && std::hypot(pos[i * 3], pos[i * 3 + 2]) < 6.0f;
+          if (!(ids[i] >= 0.0f) && !near_floor) continue;
+          for (int dy = -2; dy <= 2; ++dy)  // and two pixels around it (FXAA, the upsampled AO)
+            for (int dx = -2; dx <= 2; ++dx)
+              if (x + dx >= 0 && y + dy >= 0 && x + dx < w && y + dy < h) masked[size_t(y + dy) * w + x + dx] = 1;
+        }
+      int worst = 0, compared = 0;
+      for (int y = 0; y < h; ++y)
+        for (int x = 0; x < w; ++x) {
+          const size_t i = size_t(y) * w + x;
+          if (masked[i]) continue;
+          for (auto [dx, dy] : {std::pair{1, 0}, std::pair{0, 1}}) {
+            if (x + dx >= w || y + dy >= h || masked[size_t(y + dy) * w + x + dx]) continue;
+            const size_t j = size_t(y + dy) * w + x + dx;
+            for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(int(png.rgba8[i * 4 + c]) - int(png.rgba8[j * 4 + c])));
+            ++compared;
+          }
+        }
+      std::printf("elevation %4.0f, heading %3d: %5d neighbour pairs, largest step %d/255\n", elevation, 90 * heading + 30, compared, worst);
+      EXPECT_GT(compared, 500) << elevation << " " << heading;
+      EXPECT_LE(worst, 4) << "elevation " << elevation << ", heading " << 90 * heading + 30;
+      worst_overall = std::max(worst_overall, worst);
+    }
+  std::printf("largest step over the 20 views: %d/255\n", worst_overall);
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// exposure=auto with the default tone mapper (issue 39): the stage's floor_color comes back as
+// picked where nothing shades it (the median of the floor 1 to 1.6 from a sphere of radius 0.5) under
+// the studio, under a scene's 3000-lux sun, and under a dim environment alone (env_intensity 0.1,
+// no lights): within 0.05 of floor_color in linear display values.
+TEST(Stage, AutoExposureShowsTheFloorAsPicked) {
+  auto& r = test::renderer();
+  scene::Scene s;
+  s.materials = {test::lambert(0.7f)};
+  test::add_sphere(s, {0, 0.5f, 0}, 0.5f, 0, 48);
+  scene::Scene sun = s;
+  scene::Light l;
+  l.direction = glm::normalize(glm::vec3(0.3f, -1.0f, 0.2f));
+  l.intensity = 3000.0f;
+  sun.lights = {l};
+  auto gpu = r.upload(s);
+  auto gpu_sun = r.upload(sun);
+  auto linear = [](uint8_t b) {
+    double v = b / 255.0;
+    return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
+  };
+  for (auto [name, g, extra] : {std::tuple{"studio", gpu.get(), ""}, std::tuple{"sun", gpu_sun.get(), ""},
+                                std::tuple{"dim environment", gpu.get(), "&lights=none&env_intensity=0.1"}})
+    for (float albedo : {0.3f, 0.8f}) {
+      char q[256];
+      std::snprintf(q, sizeof q, "width=96&height=96&eye=0,6,9&target=0,0,0&floor_color=%g,%g,%g%s", albedo, albedo, albedo, extra);
+      auto frame = [&](const std::string& more) {
+        return protocol::RenderParams::from_query(protocol::parse_query_string(std::string(q) + more), protocol::Limits{}).frame_settings();
+      };
+      RenderResult png = r.render(*g, frame(""));
+      RenderResult aov = r.render(*g, frame("&format=exr&output=position,depth"));
+      const auto& pos = aov.layer(Output::position)->data;
+      const auto& depth = aov.layer(Output::depth)->data;
+      std::vector<double> open;
+      for (size_t i = 0; i < depth.size(); ++i) {
+        const double d = std::hypot(pos[i * 3], pos[i * 3 + 2]);
+        if (!(depth[i] > 0.0f) || std::abs(pos[i * 3 + 1]) > 1e-3f || d < 1.0 || d > 1.6) continue;
+        open.push_back(linear(png.rgba8[i * 4 + 1]));
+      }
+      ASSERT_GT(open.size(), 50u) << name;
+      // The median: the sphere's shadows cover part of the ring (the stage's fade starts at 1.7).
+      std::nth_element(open.begin(), open.begin() + open.size() / 2, open.end());
+      const double median = open[open.size() / 2];
+      std::printf("%-16s floor_color %.1f: the open floor shows %.3f\n", name, albedo, median);
+      EXPECT_NEAR(median, albedo, 0.05) << name << ", floor_color " << albedo;
+    }
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }

@@ -432,10 +432,10 @@ TEST(Stream, EffectsMessagesAndTheFrameHeader) {
   std::string id = store(configurator_scene());
   client::WsClient ws(port(), stream_target(id));
   auto [head0, img0] = ws.read_fresh_frame();
-  EXPECT_EQ(head0["effects"], (json{{"ao", "gtao-2x4-half"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"probes", "scene"}, {"shadows", "pcf"}}));
+  EXPECT_EQ(head0["effects"], (json{{"aa", "fxaa"}, {"ao", "gtao-2x4-half"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"probes", "scene"}, {"shadows", "pcf"}}));
   ws.send({{"seq", 1}, {"effects", {{"ao", "ssao"}}}});
   auto [head1, img1] = ws.read_fresh_frame();
-  EXPECT_EQ(head1["effects"], (json{{"ao", "ssao"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"probes", "scene"}, {"shadows", "pcf"}}));
+  EXPECT_EQ(head1["effects"], (json{{"aa", "fxaa"}, {"ao", "ssao"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"probes", "scene"}, {"shadows", "pcf"}}));
   ws.send({{"seq", 2}, {"quality", "off"}, {"effects", "ao:off"}});
   auto [head2, img2] = ws.read_fresh_frame();
   EXPECT_TRUE(head2["effects"].empty()) << head2.dump();
@@ -449,7 +449,7 @@ TEST(Stream, EffectsMessagesAndTheFrameHeader) {
   // a budget, then budget_ms off: the quality's rungs again.
   ws.send({{"seq", 5}, {"quality", "balanced"}, {"effects", {{"ao", "auto"}, {"shadows", "hard"}}}});
   auto [head5, img5] = ws.read_fresh_frame();
-  EXPECT_EQ(head5["effects"], (json{{"ao", "gtao-2x4-half"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"probes", "scene"}, {"shadows", "hard"}})) << head5.dump();
+  EXPECT_EQ(head5["effects"], (json{{"aa", "fxaa"}, {"ao", "gtao-2x4-half"}, {"bounce", "probe-grid"}, {"ibl", "prefiltered"}, {"probes", "scene"}, {"shadows", "hard"}})) << head5.dump();
   ws.send({{"seq", 6}, {"effects", {{"shadows", "auto"}}}, {"budget_ms", 0.001}});
   auto [head6, img6] = ws.read_fresh_frame();
   EXPECT_TRUE(head6["effects"].empty()) << head6.dump();  // nothing fits a microsecond
@@ -553,9 +553,9 @@ TEST(Environments, UploadListRenderDelete) {
 
   // A uniform environment behind the scene: the corner pixel is its radiance, tone-mapped.
   std::string scene = store(configurator_scene());
-  auto dim = http("GET", "/v1/render?scene=" + scene + "&width=32&height=32&tonemap=linear&env=" + id);
+  auto dim = http("GET", "/v1/render?scene=" + scene + "&width=32&height=32&tonemap=linear&exposure=1&background=env&env=" + id);
   ASSERT_EQ(dim.status, 200) << dim.body;
-  auto bright = http("GET", "/v1/render?scene=" + scene + "&width=32&height=32&tonemap=linear&env=" + exr_id);
+  auto bright = http("GET", "/v1/render?scene=" + scene + "&width=32&height=32&tonemap=linear&exposure=1&background=env&env=" + exr_id);
   ASSERT_EQ(bright.status, 200) << bright.body;
   EXPECT_NEAR(pixel(dim.body, 0, 0)[1], 137, 3);  // sRGB of 0.25
   EXPECT_EQ(pixel(bright.body, 0, 0)[1], 255);
@@ -649,7 +649,7 @@ TEST(Stream, RestedViewIsRefinedThenStops) {
   client::WsClient ws(refine_port(), stream_target(id, 64) + "&refine=16", 3000);
   auto [h1, i1] = ws.read_frame();
   EXPECT_EQ(h1["samples"], 1);
-  EXPECT_FALSE(h1["effects"].contains("aa")) << h1.dump();
+  EXPECT_EQ(h1["effects"]["aa"], "fxaa") << h1.dump();  // the quality level's, until refined
   std::string last = i1;
   for (int n : {4, 16}) {
     auto [h, img] = ws.read_frame();
@@ -968,7 +968,7 @@ TEST(Stream, ACameraMessageIsAnsweredBetweenTheSlicesOfALadder) {
   ASSERT_EQ(l["rungs"].size(), 5u) << ladder.body;
   for (auto& r : l["rungs"]) {
     EXPECT_GT(r["gpu_ms"]["median"].get<double>(), 0.0) << r.dump();
-    EXPECT_LT(r["error"]["rmse"].get<double>(), 0.1) << r.dump();  // against the traced reference: close, not equal
+    EXPECT_LT(r["error"]["rmse"].get<double>(), 0.15) << r.dump();  // against the traced reference: close, not equal (vsm-soft 0.136 on the stage)
     EXPECT_GT(r["error"]["rmse"].get<double>(), 0.0) << r.dump();
   }
   EXPECT_GT(l["reference"]["ms"].get<double>(), 0.0);

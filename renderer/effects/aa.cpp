@@ -59,9 +59,11 @@ EffectInfo aa_info() {
                 {"samples-16", "16 jittered renders", {{"samples", 16}}},
                 {"samples-64", "64 jittered renders", {{"samples", 64}}},
                 {"reference", "256 jittered renders", {{"samples", 256}}}},
-               // No quality level turns it on: each sample costs a whole frame. A request names it
-               // (effects=aa:samples-16, or samples=16).
-               {},
+               // FXAA at every raster level (issue 39; docs/aa.md has the ladder that chose it): a
+               // jittered sample costs a whole frame, and high's traced rungs would trace again
+               // for each. quality=reference is the path tracer's, whose samples are jittered
+               // across each pixel already. A request names more (effects=aa:samples-16, samples=16).
+               {{Quality::draft, "fxaa"}, {Quality::balanced, "fxaa"}, {Quality::high, "fxaa"}},
                Output::color};
   i.measured_passes = {"*"};  // its cost is every pass, once per sample
   i.display_output = true;    // measured as seen: fxaa acts on the display image
@@ -78,6 +80,9 @@ class AaEffect : public Effect {
         fxaa_(d.device, d.layouts, "aa_fxaa.frag", 1, {passes::kDisplayFormat}, passes::FullscreenPass::Filter::linear) {}
 
   bool called_for(const EffectFrame&) const override { return true; }
+  // aa:none has nothing to do: not a post effect, so the lighting may still tone-map in place.
+  bool called_for_at(const EffectFrame&, const Rung& rung) const override { return rung.name != "none"; }
+  std::string why_not_at(const EffectFrame&, const Rung&) const override { return "off: aa:none, one sample at the pixel centre"; }
 
   uint32_t frame_samples(const Rung& rung, const FrameSettings& settings) const override {
     double n = rung.params.at("samples");

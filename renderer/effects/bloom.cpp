@@ -62,7 +62,7 @@ class BloomEffect : public Effect {
     // Asked for by name (a rung the time budget picked says so in `why`: that is the preset's choice).
     auto it = frame.settings.effects.find("bloom");
     if (it != frame.settings.effects.end() && !it->second.rung.empty() && it->second.why.empty()) return true;
-    return brightest_emitter(frame) * frame.settings.exposure > 1.0f;
+    return brightest_emitter(frame) * frame.setup.constants.tonemap.x > 1.0f;  // the exposure resolved
   }
   std::string why_not(const EffectFrame&) const override {
     return "off: no emitter is brighter than the tone mapper's white (effects=bloom:on asks for it)";

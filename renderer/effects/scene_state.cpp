@@ -19,7 +19,7 @@ std::string scene_state_key(const EffectFrame& frame) {
   }
   // The stage: the probes capture it, the bounce's grid stands on it and sees it.
   append_key(k, f.stage.kind), append_key(k, f.stage.centre), append_key(k, f.stage.radius);
-  append_key(k, glm::vec2(f.constants.stage_surface));
+  append_key(k, f.constants.stage_surface);
   for (const MaterialOverride& o : frame.settings.materials) {
     append_key(k, o.material), append_key(k, o.base_color), append_key(k, o.metallic), append_key(k, o.roughness), append_key(k, o.emissive);
     append_key(k, o.clearcoat), append_key(k, o.clearcoat_roughness), append_key(k, o.flake_density), append_key(k, o.flake_size);

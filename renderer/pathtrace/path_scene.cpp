@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "core/srgb.h"
+#include "shared_structs.h"
 #include "reference/sampling.h"
 
 namespace showroom::pathtrace {
@@ -145,8 +146,8 @@ glm::vec3 PathScene::backdrop_radiance(glm::vec3 dir) const {
     glm::vec3 e = backdrop_.environment.radiance(dir);
     return finite3(e) ? e : glm::vec3(0.0f);
   }
-  float t = std::clamp(dir.y * 0.5f + 0.5f, 0.0f, 1.0f);
-  return glm::mix(backdrop_.bottom, backdrop_.top, t);
+  const float t = std::clamp(dir.y / float(SR_SWEEP_RISE), 0.0f, 1.0f);
+  return glm::mix(backdrop_.bottom, backdrop_.top, t * t * (3.0f - 2.0f * t));  // combine.glsl's smoothstep
 }
 
 float PathScene::stage_hit(glm::vec3 o, glm::vec3 d, float tmax) const {

@@ -45,21 +45,6 @@ void add_sphere(Scene& s, glm::vec3 c, float r, uint32_t material, const std::st
   add_draw(s, base, first, material, uint32_t(s.node_names.size() - 1));
 }
 
-void add_floor(Scene& s, float half, uint32_t material) {
-  uint32_t base = uint32_t(s.vertices.size()), first = uint32_t(s.indices.size());
-  const glm::vec2 corners[4] = {{-half, half}, {half, half}, {half, -half}, {-half, -half}};
-  for (auto& c : corners) {
-    Vertex v;
-    v.position = {c.x, 0.0f, c.y};
-    v.normal = {0, 1, 0};
-    v.uv0 = c / half;
-    s.vertices.push_back(v);
-  }
-  s.indices.insert(s.indices.end(), {base, base + 1, base + 2, base, base + 2, base + 3});
-  s.node_names.push_back("floor");
-  add_draw(s, base, first, material, uint32_t(s.node_names.size() - 1));
-}
-
 Material make(const char* name, glm::vec4 color, float metallic, float roughness) {
   Material m;
   m.name = name;
@@ -88,7 +73,8 @@ Scene default_scene() {
   s.materials.push_back(make("chrome", {0.95f, 0.95f, 0.97f, 1.0f}, 1.0f, 0.05f));     // 8
   s.variants = {"blue paint", "chrome"};
 
-  add_floor(s, 4.0f, 0);
+  // No floor of its own (issue 39): it stands on the stage, which fades into the studio sweep.
+  // Material 0 stays, unused, so that the others keep their indices.
   add_sphere(s, {-2.2f, 0.5f, 0.0f}, 0.5f, 1, "gold sphere");
   add_sphere(s, {-1.1f, 0.5f, 0.0f}, 0.5f, 2, "red paint sphere");
   add_sphere(s, {0.0f, 0.5f, 0.0f}, 0.5f, 3, "rough copper sphere");

@@ -1,20 +1,68 @@
 // The arithmetic of combine.frag, shared with lighting_combined.frag, which has the pixel's light
 // in registers and so writes the HDR image itself (renderer/passes/lighting.cpp says when).
-// Needs frame.glsl, packing.glsl, reconstruct.glsl and environment.glsl.
+// Needs frame.glsl, packing.glsl, reconstruct.glsl, environment.glsl and brdf.glsl.
+
+// The studio sweep's floor (SR_BACKGROUND_STUDIO, studio.cpp): the stage's surface at p seen along
+// v, shaded as the lighting shades the stage (brdf.glsl's shade_all) without shadows, occlusion
+// or bounce light, under background_bottom, the environment's irradiance / pi on an upward face
+// (the ibl effect's SH), which the hemisphere model spreads as the split sum would.
+vec3 sweep_floor(vec3 p, vec3 v, vec3 albedo) {
+  Surface s;
+  s.position = p;
+  s.normal = vec3(0.0, 1.0, 0.0);
+  s.albedo = albedo;
+  s.metallic = 0.0;
+  s.roughness = clamp(frame.stage_surface.x, 0.0, 1.0);
+  s.reflectivity = 0.5;
+  s.f90 = 1.0;
+  s.occlusion = 1.0;
+  s.coat = 0.0;
+  s.coat_roughness = 0.0;
+  s.coat_normal = s.normal;
+  s.sheen_color = vec3(0.0);
+  s.sheen_roughness = 0.0;
+  s.sheen_albedo = 0.0;
+  s.sheen_norm = 0.0;
+  vec3 ad, as, diffuse, specular;
+  hemisphere_ambient(s, v, frame.background_bottom.rgb, frame.background_bottom.rgb, ad, as);
+  shade_all(s, v, vec4(1.0), ad, as, diffuse, specular);
+  return diffuse * albedo + specular;
+}
+
+// The sweep along the view ray from o: below the horizon, the stage's plane where the ray meets it
+// (at a floor pixel, the floor's own point: the floor fades into exactly this, so that it ends with
+// no edge); above it, the plane's colour at the horizon rising to backdrop_color's albedo, by
+// SR_SWEEP_RISE. Without a stage (or from below it), the horizon's colour below the horizon too.
+vec3 sweep(vec3 o, vec3 dir) {
+  vec3 albedo = clamp(frame.stage_surface.yzw, 0.0, 1.0);
+  float y0 = frame.stage.y;
+  if (frame.stage.w > 0.0 && dir.y < 0.0 && o.y > y0) {
+    vec3 p = o + dir * ((y0 - o.y) / dir.y);
+    p.y = y0;
+    return sweep_floor(p, -dir, albedo);
+  }
+  // The horizon: the plane infinitely far along dir's heading, seen at grazing incidence.
+  vec2 h = length(dir.xz) > 1e-6 ? normalize(dir.xz) : vec2(0.0, 1.0);
+  vec3 far_dir = vec3(h.x, 0.0, h.y);
+  vec3 horizon = sweep_floor(o + far_dir * 1e6 * max(frame.stage.w, 1.0), normalize(vec3(-far_dir.x, 1e-3, -far_dir.z)), albedo);
+  if (dir.y <= 0.0) return horizon;
+  vec3 top = horizon * clamp(frame.background_top.rgb, 0.0, 1.0) / max(albedo, vec3(1e-4));
+  return mix(horizon, top, smoothstep(0.0, SR_SWEEP_RISE, dir.y));
+}
 
 // The studio backdrop where nothing was drawn: the environment's equirectangular image
-// (`env_source`) for background=env, else the gradient.
+// (`env_source`) for background=env, else the gradient (the studio sweep, studio.cpp).
 vec3 backdrop(sampler2D env_source) {
   vec3 o, d;
   corner_ray(gl_FragCoord.xy * frame.viewport.zw, o, d);
   // D' is z-normalized towards the eye; the view direction is its opposite.
   vec3 dir = -normalize(d);
+  if (int(frame.env.w) == SR_BACKGROUND_STUDIO) return min(finite_or_zero(sweep(o, dir)), vec3(SR_HDR_MAX));
   if (feature(SR_FEATURE_ENV_BACKDROP, int(frame.env.w) == SR_BACKGROUND_ENV) && frame.backdrop.x > 0.0) {
     vec3 e = textureLod(env_source, equirect_uv(env_from_world(dir, frame.env.yz)), 0.0).rgb * frame.backdrop.x;
     return min(finite_or_zero(e), vec3(SR_HDR_MAX));
   }
-  float t = clamp(dir.y * 0.5 + 0.5, 0.0, 1.0);
-  return mix(frame.background_bottom.rgb, frame.background_top.rgb, t);
+  return mix(frame.background_bottom.rgb, frame.background_top.rgb, smoothstep(0.0, SR_SWEEP_RISE, dir.y));
 }
 
 // background=transparent, and around a shadow catcher, an image with alpha is transparent where

@@ -99,9 +99,18 @@ using mat4 = glm::mat4;
 #define SR_REFLECTION_REACH 24
 
 // FrameUniforms::env.w: what is behind the scene.
-#define SR_BACKGROUND_GRADIENT 0  // background_bottom to background_top (one colour when equal)
+#define SR_BACKGROUND_GRADIENT 0  // background_bottom to background_top (one colour when equal): the sweep below
+// The gradient's shape (combine.glsl's backdrop, PathScene::backdrop_radiance): background_bottom up to
+// the horizon, rising to background_top by the view direction's y of this (a smoothstep): the studio
+// sweep's floor meets it at the horizon in one colour.
+#define SR_SWEEP_RISE 0.35
 #define SR_BACKGROUND_ENV 1       // the environment
 #define SR_BACKGROUND_TRANSPARENT 2
+// The studio sweep (background=studio; combine.glsl's sweep): below the horizon the stage's plane,
+// shaded as the lighting shades it but unshadowed, under background_bottom (the environment's E / pi
+// on an upward face) and the lights; above it that plane's horizon, rising to background_top's
+// albedo (backdrop_color). backdrop.yzw: the lights' E / pi on the stage's rim, for the path tracer.
+#define SR_BACKGROUND_STUDIO 3
 
 // The ibl effect's rungs (shaders/ibl.comp's MODE).
 #define SR_IBL_HEMISPHERE 0
@@ -147,7 +156,7 @@ struct FrameUniforms {
   ivec4 shading;        // x SR_SPECULAR_* (direct specular's lobe), y SR_BOUNCE_* (how ambient occlusion counts bounces),
                         // z the sample's index among the frame's jittered renders (aa): the noise seed, w unused
   ivec4 inputs;         // x SR_INPUT_*: the lighting inputs the frame's effects left; yzw unused
-  vec4 stage_surface;   // x the stage's roughness, y its albedo (studio.cpp, stage.frag); zw unused
+  vec4 stage_surface;   // x the stage's roughness, yzw its albedo (studio.cpp, stage.frag)
   vec4 bloom;           // x the bloom effect's strength (bloom_up.frag); yzw unused
   vec4 backdrop;        // x the environment image's intensity behind the scene (0: none; combine.glsl); yzw unused
   // The floor reflection's plane (renderer/effects/floor_reflection.cpp): xyz its unit normal,

@@ -242,16 +242,16 @@ try {
   for (const v of z) if (v > 0) { zmin = Math.min(zmin, v); zmax = Math.max(zmax, v); }
   assert.ok(Math.abs(legend.min - zmin) <= 0.01 * zmin && Math.abs(legend.max - zmax) <= 0.01 * zmax,
             `legend ${legend.min}..${legend.max} against the EXR's ${zmin}..${zmax}`);
-  // The page's decoding, checked on its own: at a pixel, its depth is the traced pick's point
-  // along the view axis.
+  // The page's decoding, checked on its own: at a pixel (the copper sphere's centre: the stage is not
+  // the scene's, so a pick of the floor misses), its depth is the traced pick's point along the view axis.
   const picksBefore = await page.evaluate(() => window.showroom.lastPick);
-  await page.evaluate(() => window.showroom.send({ pick: { x: 300, y: 330 } }));
+  await page.evaluate(() => window.showroom.send({ pick: { x: 256, y: 211 } }));
   await page.waitForFunction(p => window.showroom.lastPick !== p, picksBefore, { timeout: 60000 });
   const hit = await page.evaluate(() => window.showroom.lastPick);
   assert.ok(hit.position, "the pixel is on geometry");
   const axis = target.map((t, i) => t - eye[i]), len = Math.hypot(...axis);
   const along = hit.position.reduce((a, p, i) => a + (p - eye[i]) * axis[i] / len, 0);
-  const decoded = (await page.evaluate(() => window.showroom.aovAt(300, 330))).Z;
+  const decoded = (await page.evaluate(() => window.showroom.aovAt(256, 211))).Z;
   assert.ok(Math.abs(decoded - along) <= 1e-3 * along, `the page decoded depth ${decoded} where the pick says ${along}`);
   const legendText = await page.textContent("#legend-text");
   assert.ok(legendText.includes(legend.min.toPrecision(5)) && legendText.includes(legend.max.toPrecision(5)), legendText);
