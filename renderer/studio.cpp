@@ -136,9 +136,16 @@ void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const Fr
                       const std::vector<scene::Light>& lights, const StageGeometry& stage, const environment::Lighting* env) {
   const EnvironmentSettings& es = settings.environment;
   float intensity = env ? environment_light_intensity(scene, es) : 0.0f;
-  // The hemisphere the lighting falls back to without the ibl effect: the environment's means.
-  u.ambient_sky = glm::vec4(env ? env->sky * intensity : glm::vec3(0.0f), 0.0f);
-  u.ambient_ground = glm::vec4(env ? env->ground * intensity : glm::vec3(0.0f), 0.0f);
+  // The hemisphere the lighting falls back to without the ibl effect.
+  // Its irradiance / pi on an upward and a downward face (the SH), not the hemispheres' mean
+  // radiance: what a face there receives, cosine-weighted, so that the floor under a draft frame
+  // is as bright as under the ibl effect's (a studio's overhead softbox weighs more than its mean).
+  auto irradiance = [&](glm::vec3 n) {
+    const glm::vec3 e = environment::sh_irradiance(env->sh, n) * intensity;
+    return std::isfinite(e.x + e.y + e.z) ? glm::max(e, glm::vec3(0.0f)) : glm::vec3(0.0f);
+  };
+  u.ambient_sky = glm::vec4(env ? irradiance(glm::vec3(0.0f, 1.0f, 0.0f)) : glm::vec3(0.0f), 0.0f);
+  u.ambient_ground = glm::vec4(env ? irradiance(glm::vec3(0.0f, -1.0f, 0.0f)) : glm::vec3(0.0f), 0.0f);
   float angle = glm::radians(es.rotation_degrees);
   int background = es.background == Background::transparent ? SR_BACKGROUND_TRANSPARENT
                    : es.background == Background::studio      ? SR_BACKGROUND_STUDIO

@@ -56,7 +56,8 @@ struct Lighting {
   // convolution folded in (Ramamoorthi and Hanrahan 2001, "An Efficient Representation for
   // Irradiance Environment Maps"), in the order of shaders/include/environment.glsl's sh9().
   std::array<glm::vec3, 9> sh{};
-  // Mean radiance of the upper and lower hemispheres: the hemisphere rung's sky and ground.
+  // Mean radiance of the upper and lower hemispheres. The hemisphere rung and the lighting's fallback
+  // take the SH's irradiance up and down instead (studio.cpp, gpu_environment.cpp).
   glm::vec3 sky{0.0f}, ground{0.0f};
   glm::vec3 mean{0.0f};
   float max_radiance = 0.0f;

@@ -169,8 +169,10 @@ std::unique_ptr<GpuEnvironment> EnvironmentBaker::bake(const EnvironmentImage& i
 
   gpu::EnvironmentLight light{};
   for (int k = 0; k < 9; ++k) light.sh[k] = glm::vec4(env->lighting_.sh[k], 0.0f);
-  light.sky = glm::vec4(env->lighting_.sky, 0.0f);
-  light.ground = glm::vec4(env->lighting_.ground, 0.0f);
+  // The hemisphere rung's sky and ground: irradiance / pi on an upward and a downward face, as the
+  // lighting's fallback has them (studio.cpp), not the hemispheres' mean radiance.
+  light.sky = glm::vec4(glm::max(sh_irradiance(env->lighting_.sh, glm::vec3(0.0f, 1.0f, 0.0f)), glm::vec3(0.0f)), 0.0f);
+  light.ground = glm::vec4(glm::max(sh_irradiance(env->lighting_.sh, glm::vec3(0.0f, -1.0f, 0.0f)), glm::vec3(0.0f)), 0.0f);
   light.maps = glm::vec4(float(spec_mips), kMapRoughness[0], kMapRoughness[1], kMapRoughness[2]);
   env->light_buffer_ = vk::Buffer(ctx_, sizeof(light), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true);
   std::memcpy(env->light_buffer_.mapped(), &light, sizeof(light));

@@ -232,7 +232,7 @@ vec2 env_brdf_approx(float n_v, float roughness) {
 }
 
 // Today's studio ambient, the ibl effect's `hemisphere` rung and its fallback: a sky/ground
-// hemisphere for diffuse, and for specular the same hemisphere along the reflection vector,
+// hemisphere (the environment's irradiance / pi up and down, studio.cpp) for diffuse, and for specular the same hemisphere along the reflection vector,
 // weighted by Lazarov's analytic fit of the split-sum environment BRDF ("Getting More Physical
 // in Call of Duty: Black Ops II", 2013). Before occlusion.
 void hemisphere_ambient(Surface s, vec3 v, vec3 sky, vec3 ground, out vec3 diffuse, out vec3 specular) {
@@ -318,4 +318,31 @@ void shade_all(Surface s, vec3 v, vec4 shadow, vec3 ambient_diffuse, vec3 ambien
   specular += ambient_specular * specular_occlusion(n_v, s.occlusion, s.roughness);
   diffuse = min(finite_or_zero(diffuse), vec3(SR_HDR_MAX));
   specular = min(finite_or_zero(specular), vec3(SR_HDR_MAX));
+}
+
+// The stage's floor at p seen along v (stage.frag's surface: frame.stage_surface's roughness and
+// albedo, a dielectric facing up), lit as the lighting lights it but with no shadow, occlusion or
+// bounce light, under a hemisphere of `sky` and `ground` (irradiance / pi). The studio sweep
+// (combine.glsl) and the reflection probes' capture of the stage (probes_sky.comp) both show it.
+vec3 unshadowed_stage(vec3 p, vec3 v, vec3 sky, vec3 ground) {
+  Surface s;
+  s.position = p;
+  s.normal = vec3(0.0, 1.0, 0.0);
+  s.albedo = clamp(frame.stage_surface.yzw, 0.0, 1.0);
+  s.metallic = 0.0;
+  s.roughness = clamp(frame.stage_surface.x, 0.0, 1.0);
+  s.reflectivity = 0.5;
+  s.f90 = 1.0;
+  s.occlusion = 1.0;
+  s.coat = 0.0;
+  s.coat_roughness = 0.0;
+  s.coat_normal = s.normal;
+  s.sheen_color = vec3(0.0);
+  s.sheen_roughness = 0.0;
+  s.sheen_albedo = 0.0;
+  s.sheen_norm = 0.0;
+  vec3 ad, as, diffuse, specular;
+  hemisphere_ambient(s, v, sky, ground, ad, as);
+  shade_all(s, v, vec4(1.0), ad, as, diffuse, specular);
+  return diffuse * s.albedo + specular;
 }

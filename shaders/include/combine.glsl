@@ -2,34 +2,9 @@
 // in registers and so writes the HDR image itself (renderer/passes/lighting.cpp says when).
 // Needs frame.glsl, packing.glsl, reconstruct.glsl, environment.glsl and brdf.glsl.
 
-// The studio sweep's floor (SR_BACKGROUND_STUDIO, studio.cpp): the stage's surface at p seen along
-// v, shaded as the lighting shades the stage (brdf.glsl's shade_all) without shadows, occlusion
-// or bounce light, under background_bottom, the environment's irradiance / pi on an upward face
-// (the ibl effect's SH), which the hemisphere model spreads as the split sum would.
-vec3 sweep_floor(vec3 p, vec3 v, vec3 albedo) {
-  Surface s;
-  s.position = p;
-  s.normal = vec3(0.0, 1.0, 0.0);
-  s.albedo = albedo;
-  s.metallic = 0.0;
-  s.roughness = clamp(frame.stage_surface.x, 0.0, 1.0);
-  s.reflectivity = 0.5;
-  s.f90 = 1.0;
-  s.occlusion = 1.0;
-  s.coat = 0.0;
-  s.coat_roughness = 0.0;
-  s.coat_normal = s.normal;
-  s.sheen_color = vec3(0.0);
-  s.sheen_roughness = 0.0;
-  s.sheen_albedo = 0.0;
-  s.sheen_norm = 0.0;
-  vec3 ad, as, diffuse, specular;
-  hemisphere_ambient(s, v, frame.background_bottom.rgb, frame.background_bottom.rgb, ad, as);
-  shade_all(s, v, vec4(1.0), ad, as, diffuse, specular);
-  return diffuse * albedo + specular;
-}
-
-// The sweep along the view ray from o: below the horizon, the stage's plane where the ray meets it
+// The studio sweep (SR_BACKGROUND_STUDIO, studio.cpp) along the view ray from o: below the
+// horizon, the stage's plane where the ray meets it, unshadowed (brdf.glsl's unshadowed_stage)
+// under the environment's irradiance on an upward face (background_bottom)
 // (at a floor pixel, the floor's own point: the floor fades into exactly this, so that it ends with
 // no edge); above it, the plane's colour at the horizon rising to backdrop_color's albedo, by
 // SR_SWEEP_RISE. Without a stage (or from below it), the horizon's colour below the horizon too.
@@ -39,12 +14,13 @@ vec3 sweep(vec3 o, vec3 dir) {
   if (frame.stage.w > 0.0 && dir.y < 0.0 && o.y > y0) {
     vec3 p = o + dir * ((y0 - o.y) / dir.y);
     p.y = y0;
-    return sweep_floor(p, -dir, albedo);
+    return unshadowed_stage(p, -dir, frame.background_bottom.rgb, frame.background_bottom.rgb);
   }
   // The horizon: the plane infinitely far along dir's heading, seen at grazing incidence.
   vec2 h = length(dir.xz) > 1e-6 ? normalize(dir.xz) : vec2(0.0, 1.0);
   vec3 far_dir = vec3(h.x, 0.0, h.y);
-  vec3 horizon = sweep_floor(o + far_dir * 1e6 * max(frame.stage.w, 1.0), normalize(vec3(-far_dir.x, 1e-3, -far_dir.z)), albedo);
+  vec3 horizon = unshadowed_stage(o + far_dir * 1e6 * max(frame.stage.w, 1.0), normalize(vec3(-far_dir.x, 1e-3, -far_dir.z)),
+                                  frame.background_bottom.rgb, frame.background_bottom.rgb);
   if (dir.y <= 0.0) return horizon;
   vec3 top = horizon * clamp(frame.background_top.rgb, 0.0, 1.0) / max(albedo, vec3(1e-4));
   return mix(horizon, top, smoothstep(0.0, SR_SWEEP_RISE, dir.y));
