@@ -5,7 +5,7 @@
 #
 #   scripts/contact-sheet.sh OUT.png [SCENE.glb ...]
 #
-# The embedded default scene comes first, then each file given. Needs build/bin/showroomd, curl,
+# The embedded default scene comes first, then each .glb given. Needs build/bin/showroomd, curl,
 # jq, oiiotool (openimageio-tools) and a DejaVu font (fonts-dejavu-core). Prints a Markdown table
 # of the same figures.
 set -euo pipefail
@@ -24,8 +24,14 @@ for _ in $(seq 100); do curl -sf "http://127.0.0.1:$port/healthz" >/dev/null && 
 
 names=(default) ids=("")
 for f in "$@"; do
+  case "$f" in
+    *.glb) ;;
+    *) echo "contact-sheet: $f: give a .glb (a .gltf with its files goes up as multipart or a zip: docs/usage.md)" >&2; exit 1 ;;
+  esac
   names+=("$(basename "${f%.*}")")
-  ids+=("$(curl -sf -H 'Content-Type: model/gltf-binary' --data-binary @"$f" "http://127.0.0.1:$port/v1/scenes" | jq -r .id)")
+  id=$(curl -s -H 'Content-Type: model/gltf-binary' --data-binary @"$f" "http://127.0.0.1:$port/v1/scenes" | jq -r '.id // empty')
+  [ -n "$id" ] || { echo "contact-sheet: the daemon refused $f" >&2; exit 1; }
+  ids+=("$id")
 done
 
 tiles=()
@@ -42,8 +48,10 @@ for i in "${!names[@]}"; do
     timing=$(curl -sf -D - -o "$img" "http://127.0.0.1:$port/v1/render?$q" | tr -d '\r' | grep -i '^server-timing:' | cut -d' ' -f2-)
     ms=$(echo "$timing" | tr ',' '\n' | grep -v '^ *queue;' | sed -n 's/.*dur=\([0-9.]*\).*/\1/p' | awk '{s += $1} END {printf "%.0f", s}')
     oiiotool --create "${W}x28" 3 --fill:color=1,1,1 "0,0,${W},28" \
-      --text:x=8:y=20:size=16:color=0.1,0.1,0.1:font="$font" "${names[$i]} $level: $ms ms" -o "$tmp/$i-$level-label.png"
-    oiiotool "$img" --ch R,G,B "$tmp/$i-$level-label.png" --mosaic 1x2 -o "$tmp/$i-$level-tile.png"
+      --text:x=6:y=20:size=14:color=0.1,0.1,0.1:font="$font" "${names[$i]} $level: $ms ms" -o "$tmp/$i-$level-label.png"
+    # The picture on a canvas with the label under it (--paste: the image below the stack's top onto the top).
+    oiiotool "$img" --ch R,G,B --create "${W}x$((H + 28))" 3 --paste +0+0 "$tmp/$i-$level-label.png" --swap --paste "+0+$H" \
+      -o "$tmp/$i-$level-tile.png"
     tiles+=("$tmp/$i-$level-tile.png")
     row="$row $ms ms |"
   done
