@@ -158,8 +158,7 @@ void studio_constants(gpu::FrameUniforms& u, const scene::Scene& scene, const Fr
   const glm::vec3 floor_albedo = glm::make_vec3(settings.floor_color.data());
   glm::vec3 top(0.32f, 0.34f, 0.37f), bottom(0.07f, 0.07f, 0.08f);
   if (background == SR_BACKGROUND_STUDIO) {
-    bottom = env ? environment::sh_irradiance(env->sh, glm::vec3(0.0f, 1.0f, 0.0f)) * intensity : glm::vec3(0.0f);
-    bottom = std::isfinite(bottom.x + bottom.y + bottom.z) ? glm::max(bottom, glm::vec3(0.0f)) : glm::vec3(0.0f);
+    bottom = glm::vec3(u.ambient_sky);  // the upward face's, as the hemisphere above has it
     top = glm::make_vec3(settings.backdrop_color.data());
   }
   if (es.background == Background::color && es.background_color) top = bottom = glm::make_vec3(es.background_color->data());

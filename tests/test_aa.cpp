@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdio>
 
+#include "core/srgb.h"
 #include "gltf_builder.h"
 #include "render_params.h"
 #include "scene/default_scene.h"
@@ -335,10 +336,7 @@ TEST(AntiAliasing, EveryQualityLevelSmoothsATurnedSquare) {
       }
     return false;
   };
-  auto linear = [](uint8_t b) {
-    double v = b / 255.0;
-    return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
-  };
+  const auto& linear = srgb8_to_linear();  // core/srgb.h
   auto edge_rmse = [&](const std::string& query) {
     FrameSettings f = protocol::RenderParams::from_query(
                           protocol::parse_query_string("width=64&height=64&camera=0&env=none&background=color&background_color=1,1,1"
@@ -352,7 +350,7 @@ TEST(AntiAliasing, EveryQualityLevelSmoothsATurnedSquare) {
     for (uint32_t y = 0; y < H; ++y)
       for (uint32_t x = 0; x < W; ++x)
         if (band(x, y)) {
-          const double d = linear(res.rgba8[(size_t(y) * W + x) * 4 + 1]) - (1.0 - covered[y * W + x]);
+          const double d = linear[res.rgba8[(size_t(y) * W + x) * 4 + 1]] - (1.0 - covered[y * W + x]);
           se += d * d, ++n;
         }
     std::string ran;

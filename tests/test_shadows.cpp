@@ -14,6 +14,7 @@
 
 #include "camera.h"
 #include "effects/shadow_fit.h"
+#include "core/srgb.h"
 #include "gltf_builder.h"
 #include "renderer.h"
 #include "scene/default_scene.h"
@@ -955,10 +956,7 @@ TEST(Stage, AutoExposureShowsTheFloorAsPicked) {
   sun.lights = {l};
   auto gpu = r.upload(s);
   auto gpu_sun = r.upload(sun);
-  auto linear = [](uint8_t b) {
-    double v = b / 255.0;
-    return v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4);
-  };
+  const auto& linear = srgb8_to_linear();  // core/srgb.h
   for (auto [name, g, extra] : {std::tuple{"studio", gpu.get(), ""}, std::tuple{"sun", gpu_sun.get(), ""},
                                 std::tuple{"dim environment", gpu.get(), "&lights=none&env_intensity=0.1"}})
     for (float albedo : {0.3f, 0.8f}) {
@@ -975,7 +973,7 @@ TEST(Stage, AutoExposureShowsTheFloorAsPicked) {
       for (size_t i = 0; i < depth.size(); ++i) {
         const double d = std::hypot(pos[i * 3], pos[i * 3 + 2]);
         if (!(depth[i] > 0.0f) || std::abs(pos[i * 3 + 1]) > 1e-3f || d < 1.0 || d > 1.6) continue;
-        open.push_back(linear(png.rgba8[i * 4 + 1]));
+        open.push_back(linear[png.rgba8[i * 4 + 1]]);
       }
       ASSERT_GT(open.size(), 50u) << name;
       // The median: the sphere's shadows cover part of the ring (the stage's fade starts at 1.7).

@@ -60,22 +60,22 @@ std::shared_ptr<const pathtrace::PathScene> host_path_scene(const HostFrame& hf,
   backdrop.clear = (u.counts.w & SR_STAGE_ALPHA) && int(u.env.w) == SR_BACKGROUND_TRANSPARENT;
   if (env && int(u.env.w) == SR_BACKGROUND_ENV) backdrop.environment = pathtrace::EnvironmentLight(env->image(), u.backdrop.x, rotation, false);
   backdrop.top = glm::vec3(u.background_top), backdrop.bottom = glm::vec3(u.background_bottom);
+  const glm::vec3 stage_albedo = glm::clamp(glm::vec3(u.stage_surface.y, u.stage_surface.z, u.stage_surface.w), 0.0f, 1.0f);
   if (int(u.env.w) == SR_BACKGROUND_STUDIO) {
     // The sweep as one colour by direction (shared_structs.h's SR_BACKGROUND_STUDIO): the stage's
     // albedo under the environment's E / pi up and the lights' on its rim, with a dielectric's 4%
     // of the environment, below the horizon; the same paper in backdrop_color above it. The
     // raster shades the plane at each point instead.
-    const glm::vec3 albedo = glm::clamp(glm::vec3(u.stage_surface.y, u.stage_surface.z, u.stage_surface.w), 0.0f, 1.0f);
     const glm::vec3 ambient(u.background_bottom), rim(u.backdrop.y, u.backdrop.z, u.backdrop.w);
-    backdrop.bottom = albedo * (ambient + rim) * 0.96f + ambient * 0.04f;
-    backdrop.top = backdrop.bottom * glm::vec3(u.background_top) / glm::max(albedo, glm::vec3(1e-4f));
+    backdrop.bottom = stage_albedo * (ambient + rim) * 0.96f + ambient * 0.04f;
+    backdrop.top = backdrop.bottom * glm::vec3(u.background_top) / glm::max(stage_albedo, glm::vec3(1e-4f));
   }
   pathtrace::StageDisc disc;
   // The shadow catcher is traced as the floor (its compositing over the page is not yet done).
   disc.present = stage.drawn();
   disc.centre = stage.centre;
   disc.radius = stage.radius;
-  disc.material.albedo = glm::clamp(glm::vec3(u.stage_surface.y, u.stage_surface.z, u.stage_surface.w), 0.0f, 1.0f);
+  disc.material.albedo = stage_albedo;
   disc.material.roughness = std::clamp(u.stage_surface.x, 0.0f, 1.0f);
   disc.material.metallic = 0.0f;
   disc.material.f0 = 0.04f;  // stage.frag's reflectivity 0.5

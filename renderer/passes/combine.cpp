@@ -28,11 +28,8 @@ uint32_t CombinePass::features(const FrameSetup& f) {
   if ((c.counts.w & 3) == SR_STAGE_CATCHER) b |= SR_FEATURE_CATCHER;
   if ((c.counts.w & SR_STAGE_ALPHA) != 0) b |= SR_FEATURE_ALPHA;
   if (int(c.env.w) == SR_BACKGROUND_ENV) b |= SR_FEATURE_ENV_BACKDROP;
-  // The studio sweep shades the stage's plane with the lights (combine.glsl's sweep_floor).
-  if (c.shading.x == SR_SPECULAR_BLINN_PHONG) b |= SR_FEATURE_BLINN_PHONG;
-  for (const scene::Light& l : f.lights)
-    if (l.type != scene::LightType::directional) b |= SR_FEATURE_LOCAL_LIGHTS;
-  return b;
+  // The studio sweep shades the stage's plane with the lights (brdf.glsl's unshadowed_stage).
+  return b | LightingPass::light_features(f);
 }
 
 ResourceId CombinePass::backdrop_source(FrameGraph& g, const FrameSetup& f) const {

@@ -104,6 +104,13 @@ const FullscreenPass& LightingPass::variant(uint32_t features, bool combined) co
   return *v;
 }
 
+uint32_t LightingPass::light_features(const FrameSetup& f) {
+  uint32_t b = f.constants.shading.x == SR_SPECULAR_BLINN_PHONG ? SR_FEATURE_BLINN_PHONG : 0u;
+  for (const scene::Light& l : f.lights)
+    if (l.type != scene::LightType::directional) b |= SR_FEATURE_LOCAL_LIGHTS;
+  return b;
+}
+
 uint32_t LightingPass::features(const FrameSetup& f, bool ao_half, bool added_half) {
   const gpu::FrameUniforms& c = f.constants;
   uint32_t b = 0;
@@ -112,10 +119,8 @@ uint32_t LightingPass::features(const FrameSetup& f, bool ao_half, bool added_ha
   if ((c.counts.w & 3) == SR_STAGE_CATCHER) b |= SR_FEATURE_CATCHER;
   if (c.inputs.x & SR_INPUT_AMBIENT_MAPS) b |= SR_FEATURE_AMBIENT_MAPS;
   if (c.inputs.x & SR_INPUT_AMBIENT_ADDED) b |= SR_FEATURE_AMBIENT_ADDED;
-  if (c.shading.x == SR_SPECULAR_BLINN_PHONG) b |= SR_FEATURE_BLINN_PHONG;
+  b |= light_features(f);
   if (c.shading.y & SR_BOUNCE_MULTI_FIT) b |= SR_FEATURE_BOUNCE;
-  for (const scene::Light& l : f.lights)
-    if (l.type != scene::LightType::directional) b |= SR_FEATURE_LOCAL_LIGHTS;
   if (ao_half) b |= SR_FEATURE_AO_HALF;
   if (added_half) b |= SR_FEATURE_ADDED_HALF;
   return b;

@@ -272,6 +272,9 @@ class LightingPass {
   // pipeline variant. `ao_half`, `added_half`: the ambient visibility, the added ambient light
   // come at half size.
   static uint32_t features(const FrameSetup& f, bool ao_half, bool added_half = false);
+  // Those of them that brdf.glsl's shade_all reads for the lights alone (the specular lobe, local
+  // lights): the combine's studio sweep shades with the lights too.
+  static uint32_t light_features(const FrameSetup& f);
   // The shader's sampler names in binding order (the apart form, then the combined one's).
   const std::vector<std::string>& samplers(bool combined) const { return samplers_[combined]; }
 
