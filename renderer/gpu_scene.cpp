@@ -1,5 +1,8 @@
 #include "gpu_scene.h"
 
+#include <mutex>
+#include <set>
+
 #include <glm/gtc/type_ptr.hpp>
 
 #include <atomic>
@@ -62,9 +65,24 @@ GpuScene::GpuScene(const UploadContext& up, std::shared_ptr<const scene::Scene> 
   keep_ = std::move(scene);
 }
 
+namespace {
+// The uploads alive now (made and dropped on the render thread, and on test threads: locked).
+std::mutex live_mutex;
+std::set<uint64_t> live_uids;
+}  // namespace
+
+bool GpuScene::live(uint64_t uid) {
+  std::lock_guard lock(live_mutex);
+  return live_uids.count(uid) != 0;
+}
+
 GpuScene::GpuScene(const UploadContext& up, const scene::Scene& scene) : ctx_(*up.ctx), scene_(scene), up_(up) {
   static std::atomic<uint64_t> uploads{0};
   uid_ = ++uploads;
+  {
+    std::lock_guard lock(live_mutex);
+    live_uids.insert(uid_);
+  }
   VkDevice dev = ctx_.device();
   upload_buffer(up, vertices_, scene.vertices.data(), scene.vertices.size() * sizeof(scene::Vertex),
                 VK_BUFFER_USAGE_VERTEX_BUFFER_BIT);
@@ -240,7 +258,10 @@ bool GpuScene::sheened(uint32_t material) const {
   return u.sheen.r > 0.0f || u.sheen.g > 0.0f || u.sheen.b > 0.0f;
 }
 
-GpuScene::~GpuScene() = default;
+GpuScene::~GpuScene() {
+  std::lock_guard lock(live_mutex);
+  live_uids.erase(uid_);
+}
 
 std::shared_ptr<const reference::RayScene> GpuScene::shared_ray_scene(int variant, bool with_blend) const {
   if (with_blend) {  // without a BLEND draw under this variant, the BVH is the same one

@@ -46,6 +46,9 @@ class GpuScene {
   const scene::Scene& scene() const { return scene_; }
   // Unique per upload in this process (an address may be reused after a scene is freed).
   uint64_t uid() const { return uid_; }
+  // Whether the upload `uid` still lives: what an effect keeps per scene (the shadows effect's
+  // maps) goes when its scene does.
+  static bool live(uint64_t uid);
   uint64_t gpu_bytes() const { return bytes_; }
   // Whether a material has a clear coat (or is car paint) with the overrides last applied.
   bool coated(uint32_t material) const;

@@ -720,14 +720,16 @@ float note_texel(const RenderResult& res) {
 }
 }  // namespace
 
-// The directional map covers only the receivers in view (and every caster towards the light):
-// a camera close over the plate's shadow gets texels several times smaller than the view of the
-// whole floor, and the shadow in the same place.
+// A map fitted to the view covers only the receivers in view (and every caster towards the
+// light): a camera close over the plate's shadow gets texels several times smaller than the view
+// of the whole floor, and the shadow in the same place. The close-up gets that fit by default;
+// the wide view keeps the scene's (issue 40), which shadow_cache=0 turns off.
 TEST(Shadows, TheMapFitsWhatTheViewSees) {
   auto& r = test::renderer();
   scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true);
   auto gpu = r.upload(s);
   FrameSettings wide = shadow_frame("pcf");
+  wide.effects["shadows"].params["cache"] = 0;  // the view's own fit, as every frame had before issue 40
   RenderResult a = r.render(*gpu, wide);
   FrameSettings close = shadow_frame("pcf");
   close.view.camera.reset();
@@ -743,6 +745,10 @@ TEST(Shadows, TheMapFitsWhatTheViewSees) {
   std::cout << "  texel: " << ta << " (the whole view), " << tb << " (close)\n";
   EXPECT_LT(ta, 8.0f / 1024.0f) << "the wide view sees 5 of the floor's 8 units";
   EXPECT_LT(tb, 0.4f * ta);
+  EXPECT_NE(report(b, "shadows")->why.find("fitted to the view"), std::string::npos) << report(b, "shadows")->why;
+  RenderResult c = r.render(*gpu, shadow_frame("pcf"));  // the wide view at the default: the scene's fit
+  EXPECT_NE(report(c, "shadows")->why.find("fitted to the scene"), std::string::npos) << report(c, "shadows")->why;
+  EXPECT_GT(note_texel(c), ta) << "the scene's fit covers the whole floor, the view's 5 units of it";
   int dark = 0, lit = 0;
   for_each_floor_pixel(b, [&](glm::vec3 p, float v) {
     if (p.x > 0.6f && p.x < 0.9f && std::abs(p.z) < 0.4f) {
@@ -755,6 +761,54 @@ TEST(Shadows, TheMapFitsWhatTheViewSees) {
   });
   EXPECT_GT(dark, 100);
   EXPECT_GT(lit, 100);
+  EXPECT_EQ(r.nonfinite_values(), 0u);
+  EXPECT_EQ(r.context().validation_messages(), 0u);
+}
+
+// Issue 40: a map fitted to the scene is drawn once and kept while the camera moves. A second
+// view of the same scene under the same light draws no map (its Server-Timing fact:
+// shadows.map;desc="cached") and shows the shadow that the same view gets from a map drawn
+// afresh; another light, or shadow_cache=0, draws it again. For a compare rung and a variance
+// rung with mips.
+TEST(Shadows, AMapFittedToTheSceneIsDrawnOnceAndKept) {
+  auto& r = test::renderer();
+  scene::Scene s = plate_scene({0.5f, -1.0f, 0.0f}, true);
+  for (const std::string rung : {"pcf", "vsm-soft"}) {
+    SCOPED_TRACE(rung);
+    auto gpu = r.upload(s);
+    FrameSettings top = floor_frame(rung), side = floor_frame(rung);
+    side.view.camera.reset();
+    side.view.eye = {{2.5f, 4.0f, 3.5f}};
+    side.view.target = {{0.5f, 0.0f, 0.0f}};
+    side.view.yfov_degrees = 60.0f;
+    RenderResult a = r.render(*gpu, top);
+    EXPECT_TRUE(ran(a, "shadows.map"));
+    RenderResult b = r.render(*gpu, side);
+    EXPECT_FALSE(ran(b, "shadows.map")) << "the second view draws no map";
+    const effects::EffectRun* e = report(b, "shadows");
+    ASSERT_NE(e, nullptr);
+    EXPECT_NE(std::find(e->facts.begin(), e->facts.end(), std::pair<std::string, std::string>{"map", "cached"}), e->facts.end());
+    EXPECT_NE(e->why.find("kept from an earlier frame"), std::string::npos) << e->why;
+
+    auto fresh = r.upload(s);  // the same view, its map drawn for it
+    RenderResult c = r.render(*fresh, side);
+    EXPECT_TRUE(ran(c, "shadows.map"));
+    const auto &kept = b.layer(output_named("shadow"))->data, &drawn = c.layer(output_named("shadow"))->data;
+    ASSERT_EQ(kept.size(), drawn.size());
+    float worst = 0.0f;
+    size_t shadowed = 0;
+    for (size_t i = 0; i < kept.size(); ++i) worst = std::max(worst, std::abs(kept[i] - drawn[i])), shadowed += drawn[i] < 0.5f;
+    EXPECT_LE(worst, 1e-6f) << "the kept map is the one this view would draw";
+    EXPECT_GT(shadowed, 100u) << "the plate's shadow is in view";
+
+    FrameSettings studio = side;  // other lights: their own maps
+    studio.lights = LightRig::studio;
+    EXPECT_TRUE(ran(r.render(*fresh, studio), "shadows.map"));
+    FrameSettings uncached = side;
+    uncached.effects["shadows"].params["cache"] = 0;
+    EXPECT_TRUE(ran(r.render(*fresh, uncached), "shadows.map"));
+    EXPECT_TRUE(ran(r.render(*fresh, uncached), "shadows.map")) << "shadow_cache=0 draws every frame";
+  }
   EXPECT_EQ(r.nonfinite_values(), 0u);
   EXPECT_EQ(r.context().validation_messages(), 0u);
 }

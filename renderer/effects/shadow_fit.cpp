@@ -109,6 +109,17 @@ FitRegion directional_region(const scene::Bounds& b, const StageGeometry& stage,
   return r;
 }
 
+FitRegion scene_region(const scene::Bounds& b, const StageGeometry& stage) {
+  glm::vec3 lo = b.empty() ? glm::vec3(-1.0f) : b.min, hi = b.empty() ? glm::vec3(1.0f) : b.max;
+  FitRegion r;
+  for (int i = 0; i < 8; ++i) r.casters.push_back({i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z});
+  r.receivers = r.casters;
+  if (stage.drawn())
+    for (int i = 0; i < 4; ++i)
+      r.receivers.push_back(stage.centre + glm::vec3(i & 1 ? stage.radius : -stage.radius, 0.0f, i & 2 ? stage.radius : -stage.radius));
+  return r;
+}
+
 LightFit fit_directional(const FitRegion& region, glm::vec3 dir, uint32_t size, float margin) {
   glm::vec3 lo = region.casters[0], hi = region.casters[0];
   for (const glm::vec3& p : region.casters) lo = glm::min(lo, p), hi = glm::max(hi, p);

@@ -1,8 +1,8 @@
 // `shadows`: the casting lights' visibility (studio.h's shadow_slots: the key, the first casting
 // directional light, else spot light, then up to 3 more) each from its own shadow map at the rung,
 // before lighting; the lighting multiplies each light's direct light by its own, never ambient
-// light. The map is fitted to what the view needs
-// (effects/shadow_fit.h). Rungs (shaders/shadows_lookup.comp): `hard` (one comparison), `vsm`
+// light. The map is fitted to the scene and kept across frames while what it depends on stays,
+// or to the view where that resolves it twice as finely (effects/shadow_fit.h; issue 40). Rungs (shaders/shadows_lookup.comp): `hard` (one comparison), `vsm`
 // (Chebyshev on moments averaged over pcf's kernel), `pcf` (a rotated 16-tap Poisson disk of
 // fixed width), `pcss`,
 // `vsm-soft` (the seed article "Post-filtered Soft Variance Shadow Mapping": moments with mips,
@@ -12,6 +12,7 @@
 // for the back light (shadow.thickness; lighting.glsl).
 #include <algorithm>
 #include <array>
+#include <list>
 #include <bit>
 #include <cmath>
 #include <glm/glm.hpp>
@@ -23,6 +24,7 @@
 #include "effects/host_image.h"
 #include "effects/shadows_params.h"
 #include "effects/shadow_fit.h"
+#include "effects/scene_state.h"
 #include "gpu_scene.h"
 #include "reference/shadow_reference.h"
 #include "studio.h"
@@ -58,7 +60,13 @@ double param(const Rung& rung, const char* name, double fallback) {
 }
 constexpr double kDefaultRays = declared(params::shadows, "rays").fallback;
 constexpr VkFormat kMomentsFormat = VK_FORMAT_R32G32_SFLOAT;  // the article's 32-bit moments
-constexpr uint32_t kSoftMips = 9;  // mips 0..8: the search area (at most 128 texels, mip 7) and one more
+constexpr uint32_t kSoftMips = 9;
+// A fit to the view wins over the scene's when its texels are at most this wide against the
+// scene's (the map then resolves twice as fine), at the cost of drawing it every frame.
+constexpr float kViewFitWins = 0.5f;
+// Maps kept: a frame's slots are the most recently used, so they never push each other out.
+constexpr size_t kCachedMaps = 8;
+static_assert(kCachedMaps >= SR_MAX_SHADOWED_LIGHTS);  // mips 0..8: the search area (at most 128 texels, mip 7) and one more
 
 enum Mode { kCompare = 0, kPcss = 1, kVsm = 2, kVsmSoft = 3 };
 
@@ -83,6 +91,7 @@ class ShadowsEffect : public Effect {
                   {{"rays", kDefaultRays}}}},
                 {{Quality::draft, "hard"}, {Quality::balanced, "pcf"}, {Quality::high, "pcss"}, {Quality::reference, "reference"}},
                 output_named("shadow")}),
+        ctx_(d.context),
         reference_{HostImage(d.context), HostImage(d.context), HostImage(d.context), HostImage(d.context)},
         reference_path_(d.context),
         depth_(d.device, d.layouts, {.fragment_shader = "shadows_depth.frag", .depth_write = true}),
@@ -178,6 +187,7 @@ class ShadowsEffect : public Effect {
             reference_path_.add_upload(g, "shadows.reference_path", "shadow.thickness", -1.0f, frame.setup.sample.resolve);
       return;
     }
+    for (CachedMap& m : maps_) m.pending = false;  // an earlier frame that never ran
     std::ostringstream note;
     for (size_t i = 0; i < f.lights.size(); ++i)
       if (slots[i] >= 0) add_light(frame, rung, i, slots[i], back_lit && slots[i] == 0, note);
@@ -209,61 +219,95 @@ class ShadowsEffect : public Effect {
     const scene::Light& light = f.lights[index];
     uint32_t size = uint32_t(rung.params.at("size"));
     bool spot = light.type == scene::LightType::spot;
-    FitRegion region = directional_region(f.gpu->scene().bounds, f.stage, f.view);
-    std::vector<glm::vec3> points = region.casters;
-    points.insert(points.end(), region.receivers.begin(), region.receivers.end());
     int mode = int(rung.params.at("mode"));
     bool soft = mode == kPcss || mode == kVsmSoft;
     // A directional light of angular diameter a: an occluder at distance D before the receiver
     // casts a penumbra D spread wide.
     float spread = 2.0f * std::tan(0.5f * std::clamp(light.angular_diameter, 0.0f, 3.1f));
-    LightFit fit = spot ? fit_spot(points, light, size) : fit_directional(region, light.direction, size);
-    if (soft && !spot) {
-      // The soft rungs' filters reach half the search area past a receiver: fitted again with
-      // that margin (the texel grows a little, so the search area does not).
-      float reach = 0.5f * std::clamp(fit.depth_range * spread / fit.texel, 1.0f, float(kMaxSearchTexels));
-      fit = fit_directional(region, light.direction, size, reach);
-    }
+    auto fit_to = [&](const FitRegion& region) {
+      if (spot) {
+        std::vector<glm::vec3> points = region.casters;
+        points.insert(points.end(), region.receivers.begin(), region.receivers.end());
+        return fit_spot(points, light, size);
+      }
+      LightFit fit = fit_directional(region, light.direction, size);
+      if (soft) {
+        // The soft rungs' filters reach half the search area past a receiver: fitted again with
+        // that margin (the texel grows a little, so the search area does not).
+        float reach = 0.5f * std::clamp(fit.depth_range * spread / fit.texel, 1.0f, float(kMaxSearchTexels));
+        fit = fit_directional(region, light.direction, size, reach);
+      }
+      return fit;
+    };
+    // Issue 40: fitted to the scene (every caster, the whole stage under them), the map is the
+    // same for every view, so it is drawn once and kept. A view that sees so little of the scene
+    // across the light that a fit to it has texels kViewFitWins as wide or finer (a close-up) gets
+    // that fit instead, drawn every frame. A spot light's texels are its cone's either way.
+    const scene::Bounds& bounds = f.gpu->scene().bounds;
+    const LightFit scene_fit = fit_to(scene_region(bounds, f.stage));
+    const bool cache = effect_param(frame.settings, declared(params::shadows, "cache")) != 0.0;
+    const LightFit view_fit = spot && cache ? scene_fit : fit_to(directional_region(bounds, f.stage, f.view));
+    const bool by_view = !cache || view_fit.texel < kViewFitWins * scene_fit.texel;
+    const LightFit& fit = by_view ? view_fit : scene_fit;
 
-    gpu::FrameUniforms lu{};
-    lu.view = fit.view;
-    lu.proj = fit.proj;
-    lu.view_proj = fit.proj * fit.view;
-    lu.camera_pos = glm::vec4(fit.eye, spot ? 0.0f : 1.0f);  // w: orthographic
-    lu.depth_params = glm::vec4(fit.proj[2][2], fit.proj[3][2], fit.proj[2][3], fit.proj[3][3]);  // as camera.cpp
-    lu.viewport = glm::vec4(float(size), float(size), 1.0f / float(size), 1.0f / float(size));
-    VkDescriptorSet view = f.views->view_set(lu);
-
+    bool variance = mode == kVsm || mode == kVsmSoft;
     ImageInfo map_info;
     map_info.format = passes::kDepthFormat;
     map_info.size = SizeClass::absolute;
     map_info.width = map_info.height = size;
-    ResourceId map = g.create_image("shadows.map" + suffix, map_info);
-    bool variance = mode == kVsm || mode == kVsmSoft;
     // The variance rungs draw their moments beside the depth (cleared to the far plane: d = 1).
     ImageInfo moments_info = map_info;
     moments_info.format = kMomentsFormat;
     moments_info.mips = mode == kVsmSoft ? std::min<uint32_t>(kSoftMips, uint32_t(std::bit_width(size))) : 1;
-    ResourceId moments = variance ? g.create_image("shadows.moments" + suffix, moments_info) : kNoResource;
-    g.add_pass(
-        "shadows.map" + suffix,
-        [&](PassBuilder& b) {
-          b.write_depth(map, true, 0.0f);  // reversed-Z: clear to far
-          if (variance) b.write_color(moments, true, {{1.0f, 1.0f, 0.0f, 0.0f}});
-        },
-        [this, &f, view, variance, spot](VkCommandBuffer cmd, const PassResources&) {
-          (variance ? moments_depth_ : spot ? linear_depth_ : depth_).record(cmd, f, f.opaque_draws, view);
-        });
+    // What the lookup reads (the depth, or the moments) is kept for a scene fit; a variance
+    // rung's depth only serves the drawing and stays the frame's.
+    CachedMap* kept = nullptr;
+    if (!by_view) {
+      vk::ImageDesc desc{size, size, 1, passes::kDepthFormat, VK_IMAGE_USAGE_DEPTH_STENCIL_ATTACHMENT_BIT | VK_IMAGE_USAGE_SAMPLED_BIT};
+      if (variance)
+        desc = {size, size, moments_info.mips, kMomentsFormat,
+                VK_IMAGE_USAGE_COLOR_ATTACHMENT_BIT | VK_IMAGE_USAGE_SAMPLED_BIT | VK_IMAGE_USAGE_STORAGE_BIT};
+      kept = &cached_map(map_key(frame, rung, fit), f.gpu->uid(), desc);
+    }
+    const bool reuse = kept && kept->drawn;
+    const VkImageLayout kKept = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
+    ResourceId map = kNoResource, moments = kNoResource;
+    if (!variance)
+      map = kept ? g.import_image("shadows.map" + suffix, kept->image, kKept) : g.create_image("shadows.map" + suffix, map_info);
+    else if (!reuse)
+      map = g.create_image("shadows.map" + suffix, map_info);
+    if (variance)
+      moments = kept ? g.import_image("shadows.moments" + suffix, kept->image, kKept) : g.create_image("shadows.moments" + suffix, moments_info);
 
-    ResourceId lookup_map = map;
-    VkSampler lookup_sampler = f.point_sampler;
-    if (variance) {
-      lookup_map = moments, lookup_sampler = moments_sampler_.get();
+    if (!reuse) {
+      gpu::FrameUniforms lu{};
+      lu.view = fit.view;
+      lu.proj = fit.proj;
+      lu.view_proj = fit.proj * fit.view;
+      lu.camera_pos = glm::vec4(fit.eye, spot ? 0.0f : 1.0f);  // w: orthographic
+      lu.depth_params = glm::vec4(fit.proj[2][2], fit.proj[3][2], fit.proj[2][3], fit.proj[3][3]);  // as camera.cpp
+      lu.viewport = glm::vec4(float(size), float(size), 1.0f / float(size), 1.0f / float(size));
+      VkDescriptorSet view = f.views->view_set(lu);
+      g.add_pass(
+          "shadows.map" + suffix,
+          [&](PassBuilder& b) {
+            b.write_depth(map, true, 0.0f);  // reversed-Z: clear to far
+            if (variance) b.write_color(moments, true, {{1.0f, 1.0f, 0.0f, 0.0f}});
+          },
+          [this, &f, view, variance, spot, kept](VkCommandBuffer cmd, const PassResources&) {
+            (variance ? moments_depth_ : spot ? linear_depth_ : depth_).record(cmd, f, f.opaque_draws, view);
+            if (kept) kept->pending = true;  // kept once the frame has run (frame_done)
+          });
       if (mode == kVsmSoft) add_mips(g, f, moments, size, moments_info.mips, suffix);
+    } else {
+      frame.facts.push_back({"map" + suffix, "cached"});
     }
 
+    ResourceId lookup_map = variance ? moments : map;
+    VkSampler lookup_sampler = variance ? moments_sampler_.get() : f.point_sampler;
+
     ShadowPush push{};
-    push.light = lu.view_proj;
+    push.light = fit.proj * fit.view;
     push.params[0] = kNormalOffsetTexels;
     push.params[1] = kDepthBiasTexels;
     push.params[2] = float(param(rung, "radius", 0));
@@ -318,11 +362,67 @@ class ShadowsEffect : public Effect {
     if (back_lit) frame.board["shadow.thickness"] = path;
     note << (slot == 0 ? "" : "; ") << "light " << index << (spot ? " (spot)" : "") << ", " << size << "x" << size << " map, texel " << fit.texel
          << (spot ? " world units per unit of distance from the light" : " world units");
+    if (!cache)
+      note << ", fitted to the view (shadow_cache=0): drawn every frame";
+    else if (by_view)
+      note << ", fitted to the view (its texels " << scene_fit.texel / fit.texel << "x finer than the scene's fit): drawn every frame";
+    else
+      note << ", fitted to the scene: " << (reuse ? "kept from an earlier frame" : "drawn and kept for the frames after");
     if (mode == kPcss || mode == kVsmSoft) note << ", search area " << search << " texels";
     if (back_lit) note << ", the back light's path through translucent materials from the map";
     if ((mode == kVsm || mode == kVsmSoft) && !moments_linear_) note << ", moments sampled nearest (no linear filtering of R32G32_SFLOAT here)";
   }
 
+  // A map fitted to the scene, kept across frames and requests (issue 40). Its key is what it
+  // depends on: the scene's upload, what casts (the opaque draws with their materials, a MASK
+  // material's colour override, whose alpha cuts it out), the rung and the fit, which holds the
+  // light's direction or position and the stage. The least recently used goes past kCachedMaps;
+  // a dropped scene's go with it.
+  struct CachedMap {
+    std::string key;
+    uint64_t scene = 0;
+    vk::Image image;       // the depth (compare rungs) or the moments with their mips (variance rungs)
+    bool drawn = false;    // it holds the map
+    bool pending = false;  // a frame drew it, not yet run
+  };
+
+  static std::string map_key(const EffectFrame& frame, const Rung& rung, const LightFit& fit) {
+    const passes::FrameSetup& f = frame.setup;
+    const scene::Scene& sc = f.gpu->scene();
+    std::string k = rung.name;
+    append_key(k, f.gpu->uid());
+    for (uint32_t d : f.opaque_draws) append_key(k, d), append_key(k, f.draw_material[d]);
+    for (const MaterialOverride& o : frame.settings.materials)
+      if (o.material < sc.materials.size() && sc.materials[o.material].alpha_mode == scene::AlphaMode::mask)
+        append_key(k, o.material), append_key(k, o.base_color);
+    append_key(k, fit.view), append_key(k, fit.proj), append_key(k, fit.perspective);
+    return k;
+  }
+
+  // The kept map for `key`, made (not drawn) when new. The render thread is the only caller, and
+  // it waits on each frame before the next.
+  CachedMap& cached_map(const std::string& key, uint64_t scene, const vk::ImageDesc& desc) const {
+    maps_.remove_if([](const CachedMap& m) { return !GpuScene::live(m.scene); });
+    for (auto it = maps_.begin(); it != maps_.end(); ++it)
+      if (it->key == key) {
+        maps_.splice(maps_.begin(), maps_, it);
+        return maps_.front();
+      }
+    maps_.push_front({key, scene, vk::Image(ctx_, desc)});
+    while (maps_.size() > kCachedMaps) maps_.pop_back();
+    return maps_.front();
+  }
+
+ public:
+  // A map counts as drawn once the frame that drew it has run.
+  void frame_done(bool ran) const override {
+    for (CachedMap& m : maps_) {
+      if (ran && m.pending) m.drawn = true;
+      m.pending = false;
+    }
+  }
+
+ private:
   // Whether an opaque draw in view lets back light through: the lighting then wants the light's
   // path through it (shadow.thickness).
   static bool back_lit_in_view(const passes::FrameSetup& f) {
@@ -353,6 +453,8 @@ class ShadowsEffect : public Effect {
     }
   }
 
+  const vk::Context& ctx_;
+  mutable std::list<CachedMap> maps_;
   mutable std::array<HostImage, SR_MAX_SHADOWED_LIGHTS> reference_;  // the host stage's visibility, per slot
   mutable HostImage reference_path_;  // and the back light's path (trace_shadow's `paths`)
   passes::ScenePass depth_;
