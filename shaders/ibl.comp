@@ -32,7 +32,9 @@ layout(set = 1, binding = 12, std430) readonly buffer EnvBlock { EnvironmentLigh
 layout(set = 1, binding = 13, rgba16f) uniform writeonly image2D o_diffuse;
 layout(set = 1, binding = 14, rgba16f) uniform writeonly image2D o_specular;
 layout(push_constant) uniform Push { ivec4 extent; } push;  // xy frame size, z reference samples
-// The probes effect's (renderer/effects/probes.cpp), when PROBES is 1: read by the split-sum rungs.
+// The probes effect's (renderer/effects/probes.cpp): PROBES is how many cubes it bound (0: none).
+// A count, not a flag: lavapipe runs both sides of a branch on a SIMD vector whose lanes differ,
+// so a cube that no frame's probe can pick would still be sampled (issue 40).
 layout(constant_id = 1) const int PROBES = 0;
 layout(set = 1, binding = 15, std430) readonly buffer ProbeBlock { ReflectionProbes probes; };
 layout(set = 1, binding = 16) uniform samplerCube probe_cube0;
@@ -46,8 +48,7 @@ layout(set = 1, binding = 20) uniform sampler2D g_emission;
 int probe_at(vec3 p) {
   int best = -1;
   float best_volume = 0.0;
-  for (int i = 0; i < SR_MAX_PROBES; ++i) {
-    if (i >= probes.count.x) break;
+  for (int i = 0; i < PROBES; ++i) {
     vec3 lo = probes.box_min[i].xyz, hi = probes.box_max[i].xyz, e = hi - lo;
     vec3 slack = e * 1e-4;  // a surface on the box's face is inside it
     if (any(lessThan(p, lo - slack)) || any(greaterThan(p, hi + slack))) continue;
@@ -72,9 +73,9 @@ vec3 box_projected(int i, vec3 p, vec3 d) {
 
 vec3 probe_radiance(int i, vec3 dir, float r) {
   float lod = r * (probes.centre[i].w - 1.0);
-  if (i == 0) return textureLod(probe_cube0, dir, lod).rgb;
-  if (i == 1) return textureLod(probe_cube1, dir, lod).rgb;
-  if (i == 2) return textureLod(probe_cube2, dir, lod).rgb;
+  if (PROBES == 1 || i == 0) return textureLod(probe_cube0, dir, lod).rgb;
+  if (PROBES == 2 || i == 1) return textureLod(probe_cube1, dir, lod).rgb;
+  if (PROBES == 3 || i == 2) return textureLod(probe_cube2, dir, lod).rgb;
   return textureLod(probe_cube3, dir, lod).rgb;
 }
 

@@ -98,9 +98,12 @@ class IblEffect : public Effect {
     const bool probes = frame.board.count("probes.boxes") && mode != SR_IBL_HEMISPHERE;
     const BufferId boxes = probes ? g.as_buffer(frame.board.at("probes.boxes")) : light;
     std::vector<ResourceId> cubes;
+    uint32_t bound = 0;  // the shader's PROBES: it samples only these
     for (int i = 0; i < SR_MAX_PROBES; ++i) {
       const std::string name = "probes.cube" + std::to_string(i);
-      cubes.push_back(probes && frame.board.count(name) ? frame.board.at(name) : g.import_image("environment.none", *f.black_cube, kRead));
+      const bool cube = probes && frame.board.count(name);
+      bound += cube ? 1 : 0;
+      cubes.push_back(cube ? frame.board.at(name) : g.import_image("environment.none", *f.black_cube, kRead));
     }
     const ResourceId emission = frame.board.at("gbuffer.emission");  // w: the dielectric F90
     ResourceId diffuse = g.create_image("ambient.diffuse", passes::kHdrFormat), specular = g.create_image("ambient.specular", passes::kHdrFormat);
@@ -126,7 +129,7 @@ class IblEffect : public Effect {
           binds.push_back(passes::Binding::of(res.buffer(boxes)));
           for (ResourceId c : cubes) binds.push_back(passes::Binding::sampled(res.view(c), f.linear_sampler));
           binds.push_back(passes::Binding::sampled(res.view(emission), f.point_sampler));
-          pass_.dispatch(cmd, f, binds, &push, gx, gy, 1, {{0, mode}, {1, probes ? 1u : 0u}});
+          pass_.dispatch(cmd, f, binds, &push, gx, gy, 1, {{0, mode}, {1, bound}});
         },
         PassKind::compute);
     frame.board["ambient.diffuse"] = diffuse;
