@@ -7,6 +7,7 @@
 #include <string>
 
 #include "api_reference.h"
+#include "cache_dir.h"
 #include "server.h"
 
 using namespace showroom;
@@ -22,7 +23,7 @@ static void usage() {
       "                 [--max-streams 32] [--stream-idle-timeout-ms 60000]\n"
       "                 [--max-connections 512] [--max-request-mb 3072] [--max-queue-mb 6144]\n"
       "                 [--auth-token-file FILE] [--allow-origin ORIGIN]... [--drain-timeout-s 30]\n"
-      "                 [--max-request-s 300] [--quiet] [--api-reference]\n"
+      "                 [--max-request-s 300] [--cache-dir DIR|none] [--quiet] [--api-reference]\n"
       "  --port 0 picks a free port; the chosen one is printed. --quiet: no JSON log line per request.\n"
       "  --api-reference: print the HTTP API reference (docs/api.md) and exit.\n"
       "  --auth-token-file: lines 'TOKEN [metrics|render|upload|admin]'; clients send Authorization: Bearer TOKEN.\n"
@@ -32,6 +33,8 @@ static void usage() {
       "    Without it every client may do everything, and the daemon listens on 127.0.0.1 unless --host is given.\n"
       "  --scene-dir: uploads are kept there too, and a scene id this daemon lacks is looked up there\n"
       "    (a folder the replicas of a deployment share).\n"
+      "  --cache-dir: compiled pipelines and shaders kept for the next start (default $XDG_CACHE_HOME/showroom,\n"
+      "    else $HOME/.cache/showroom); Mesa's shaders go there unless MESA_SHADER_CACHE_DIR is set. none: no cache.\n"
       "  --allow-origin: a browser origin (https://shop.example) allowed to call the daemon; '*' for any;\n"
       "    without it only pages of the daemon's own host.\n"
       "  SHOWROOM_DEVICE chooses the device like --device; SHOWROOM_VALIDATION=1 like --validation.");
@@ -40,6 +43,7 @@ static void usage() {
 int main(int argc, char** argv) {
   server::ServerOptions o;
   bool host_given = false;
+  std::string cache_dir;
   if (const char* d = std::getenv("SHOWROOM_DEVICE")) o.renderer.device_name = d;
   if (const char* v = std::getenv("SHOWROOM_VALIDATION")) o.renderer.validation = std::strcmp(v, "0") != 0;
   for (int i = 1; i < argc; ++i) {
@@ -92,6 +96,7 @@ int main(int argc, char** argv) {
     else if (a == "--auth-token-file") o.auth_token_file = next();
     else if (a == "--allow-origin") o.allow_origins.push_back(next());
     else if (a == "--drain-timeout-s") o.drain_timeout = std::chrono::seconds(num());
+    else if (a == "--cache-dir") cache_dir = next();
     else if (a == "--max-request-s") o.max_request_time = std::chrono::seconds(std::max(1ll, num()));
     else if (a == "--help" || a == "-h") return usage(), 0;
     else if (a == "--api-reference") return std::fputs(protocol::api_reference_markdown().c_str(), stdout), 0;
@@ -100,6 +105,13 @@ int main(int argc, char** argv) {
       usage();
       return 2;
     }
+  }
+  // Before the device is made: Mesa reads MESA_SHADER_CACHE_DIR when the driver loads.
+  server::CacheDir cache = server::make_cache_dir(cache_dir);
+  if (!cache.problem.empty()) std::fprintf(stderr, "showroomd: %s\n", cache.problem.c_str());
+  if (!cache.dir.empty()) {
+    if (!std::getenv("SHOWROOM_PIPELINE_CACHE")) o.renderer.pipeline_cache = cache.pipeline_cache;
+    setenv("MESA_SHADER_CACHE_DIR", cache.shader_cache.c_str(), 0);
   }
   // SIGINT and SIGTERM are blocked in every thread (the server's inherit this mask) and taken
   // synchronously here, so shutdown runs in ordinary code, not in a signal handler.

@@ -7,12 +7,15 @@
 #include <zip.h>
 
 #include <boost/asio.hpp>
+#include <filesystem>
+#include <fstream>
 #include <future>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
 #include <thread>
 
+#include "cache_dir.h"
 #include "daemon.h"
 #include "gltf_builder.h"
 #include "http_client.h"
@@ -617,4 +620,37 @@ TEST(Reliability, NoValidationMessages) {
   auto v = json::parse(call("GET", "/healthz").body)["validation"];
   EXPECT_EQ(v["messages"], 0);
   EXPECT_EQ(v["nonfinite_values"], 0);
+}
+
+// --cache-dir (issue 40): made where it is asked for, with the pipeline cache and Mesa's shaders
+// inside; by default under $XDG_CACHE_HOME; none at all for "none"; and a folder that cannot be
+// made (under a regular file) is no cache with a reason, never a failed start. (A foreign or
+// broken pipelines.bin is ignored: GraphGpu.PipelineCacheFileIsWrittenAndReadBack.)
+TEST(Reliability, TheCacheFolderIsMadeOrDoneWithout) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::path(::testing::TempDir()) / "showroom-cache-test";
+  fs::remove_all(root);
+  server::CacheDir asked = server::make_cache_dir((root / "asked").string());
+  EXPECT_EQ(asked.dir, (root / "asked").string());
+  EXPECT_TRUE(fs::is_directory(asked.shader_cache));
+  EXPECT_EQ(asked.pipeline_cache, (root / "asked" / "pipelines.bin").string());
+  EXPECT_TRUE(asked.problem.empty());
+
+  EXPECT_TRUE(server::make_cache_dir("none").dir.empty());
+  EXPECT_TRUE(server::make_cache_dir("none").problem.empty());
+
+  const char* old = std::getenv("XDG_CACHE_HOME");
+  const std::string saved = old ? old : "";
+  setenv("XDG_CACHE_HOME", (root / "xdg").c_str(), 1);
+  server::CacheDir fallback = server::make_cache_dir("");
+  if (old) setenv("XDG_CACHE_HOME", saved.c_str(), 1);
+  else unsetenv("XDG_CACHE_HOME");
+  EXPECT_EQ(fallback.dir, (root / "xdg" / "showroom").string());
+
+  std::ofstream(root / "a-file") << "not a folder";
+  server::CacheDir blocked = server::make_cache_dir((root / "a-file" / "cache").string());
+  EXPECT_TRUE(blocked.dir.empty());
+  EXPECT_TRUE(blocked.pipeline_cache.empty());
+  EXPECT_NE(blocked.problem.find("cannot be made"), std::string::npos) << blocked.problem;
+  fs::remove_all(root);
 }
