@@ -6,6 +6,8 @@
 //                      [--only encode] (the image encoders on one colour frame alone)
 //                      [--only startup] (Renderer construction and the first frames, each in a
 //                      fresh Renderer, medians of --frames)
+//                      [--only orbit] [--scene FILE] (issue 40: a stream orbiting the scene at
+//                      512x512 balanced, with the shadow maps kept against drawn every frame)
 //                      [--only models] [--models DIR] (the bare frame of issue 15's three glTF sample
 //                      models, from Debian's assimp-testmodels: DIR defaults to its glTF2 folder)
 #include <algorithm>
@@ -194,6 +196,57 @@ static int bench_startup(const vk::ContextOptions& opts, int runs) {
   return 0;
 }
 
+// Issue 40's orbit: a stream at 512x512 `balanced` whose camera keeps moving (each message one
+// step of yaw, one change ahead of its frames), with shadow_cache=1 (the maps fitted to the scene,
+// drawn once) and shadow_cache=0 (fitted to each view, drawn every frame), in turn, twice.
+static int bench_orbit(const std::string& scene_file, const vk::ContextOptions& opts) {
+  server::ServerOptions so;
+  so.port = 0;
+  so.log_requests = false;
+  so.renderer = opts;
+  server::Server srv(so);
+  srv.start();
+  std::string id = "default";
+  double distance = 3.0 * scene::default_scene().bounds.radius();  // the bounds' sphere in a 40 degree view
+  if (!scene_file.empty()) {
+    ModelFile model = load_model(scene_file);
+    distance = 3.0 * model.scene.bounds.radius();
+    auto up = client::http_request("127.0.0.1", srv.port(), "POST", "/v1/scenes", model.body, model.content_type);
+    if (up.status != 201 && up.status != 200) {
+      std::fprintf(stderr, "upload of %s failed: %d %s\n", scene_file.c_str(), up.status, up.body.c_str());
+      return 1;
+    }
+    id = nlohmann::json::parse(up.body)["id"];
+  }
+  const double seconds = 8.0;
+  std::printf("orbit of %s, 512x512 jpeg, quality=balanced, %.0f s per run\n", scene_file.empty() ? "the default scene" : scene_file.c_str(), seconds);
+  for (int run = 0; run < 4; ++run) {
+    const int cache = run % 2 ? 0 : 1;
+    client::WsClient c(srv.port(), "/v1/stream?scene=" + id + "&width=512&height=512&format=jpeg&refine=1&quality=balanced&shadow_cache=" +
+                                       std::to_string(cache), 600000);
+    c.read_frame();
+    int seq = 0, seen = 0, frames = 0;
+    auto orbit = [&](int s) { return nlohmann::json{{"seq", s}, {"camera", {{"orbit", {{"yaw", s * 3.0}, {"pitch", 20}, {"distance", distance}}}}}}; };
+    c.send(orbit(++seq));
+    auto start = Clock::now();
+    std::vector<double> gaps;
+    auto last = start;
+    while (std::chrono::duration<double>(Clock::now() - start).count() < seconds) {
+      c.send(orbit(++seq));
+      seen = c.read_frame().first["seq"];
+      auto now = Clock::now();
+      gaps.push_back(ms_between(last, now));
+      last = now;
+      frames++;
+    }
+    while (seen != seq) seen = c.read_frame().first["seq"];
+    std::printf("  shadow_cache=%d: %6.2f frames/s (median frame %.1f ms)\n", cache, frames / seconds, median(gaps));
+    c.close();
+  }
+  srv.stop();
+  return 0;
+}
+
 static int bench_models(const std::string& dir, const vk::ContextOptions& opts, int width, int height, int frames) {
   const char* models[] = {"BoxTextured-glTF-Binary/BoxTextured.glb", "2CylinderEngine-glTF-Binary/2CylinderEngine.glb",
                           "ClearCoat-glTF/ClearCoatTest.gltf"};
@@ -273,7 +326,7 @@ static int bench_models(const std::string& dir, const vk::ContextOptions& opts, 
 int main(int argc, char** argv) {
   int width = 1024, height = 768, frames = 12;
   std::string out, device, scene_file;
-  bool refinement_only = false, encode_only = false, models_only = false, startup_only = false;
+  bool refinement_only = false, encode_only = false, models_only = false, startup_only = false, orbit_only = false;
   std::string models_dir = "/usr/share/assimp/models/glTF2";
   for (int i = 1; i + 1 < argc; i += 2) {
     std::string a = argv[i];
@@ -287,6 +340,7 @@ int main(int argc, char** argv) {
     else if (a == "--only" && std::string(argv[i + 1]) == "encode") encode_only = true;
     else if (a == "--only" && std::string(argv[i + 1]) == "models") models_only = true;
     else if (a == "--only" && std::string(argv[i + 1]) == "startup") startup_only = true;
+    else if (a == "--only" && std::string(argv[i + 1]) == "orbit") orbit_only = true;
     else if (a == "--models") models_dir = argv[i + 1];
   }
   if (refinement_only) {  // the stream refinement alone: no other section
@@ -304,6 +358,7 @@ int main(int argc, char** argv) {
   opts.device_name = device;
   if (models_only) return bench_models(models_dir, opts, width, height, frames);
   if (startup_only) return bench_startup(opts, frames);
+  if (orbit_only) return bench_orbit(scene_file, opts);
   Renderer renderer(opts);
   std::printf("device: %s (%s)\n", renderer.context().device_name().c_str(), renderer.context().device_type().c_str());
   scene::Scene scene;
