@@ -1,7 +1,8 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
 // The shadowed light's visibility per frame pixel from its shadow map (renderer/effects/shadows.cpp).
-// MODE 0, depth comparisons: `hard` one, `pcf` a rotated Poisson disk of TAPS within a fixed radius.
+// MODE 0, depth comparisons: `hard` one, `pcf` a rotated Poisson disk of TAPS within a fixed radius
+// (the first four taps alone where they agree).
 // MODE 1, `pcss`: NVIDIA's percentage-closer soft shadows (Fernando 2005): a blocker search over
 // the search area, the penumbra from the blockers' mean distance, PCF over it.
 // MODE 2, `vsm`: Chebyshev's upper bound on the moments filtered by a fixed kernel: the mean of
@@ -55,10 +56,22 @@ float penumbra_texels(float d, float d_occ) {
   return sh.soft.x * gap * range / (D_o * D_r);
 }
 
+// The taps in the order pcf takes them: first four near the rim, one in each quadrant.
+const int kOrder[16] = int[16](0, 1, 12, 7, 2, 3, 4, 5, 6, 8, 9, 10, 11, 13, 14, 15);
+// Where those four agree (all lit or all shadowed), so would the others but at a penumbra's very
+// rim: pcf stops there (issue 40). A loop, because a loop is what ends early once all of a SIMD
+// vector's lanes are done on lavapipe, which runs both sides of every branch (a GPU's warp alike).
+const int kEarlyTaps = 4;
+
 float pcf(vec2 at, mat2 rot, float radius, float z) {
   float sum = 0.0;
-  for (int i = 0; i < TAPS; ++i) sum += shadow_test(shadow_map, ivec2(floor(at + rot * kPoisson[i & 15] * radius)), z);
-  return sum / float(TAPS);
+  int taken = 0;
+  for (int i = 0; i < TAPS; ++i) {
+    if (i == kEarlyTaps && (sum == 0.0 || sum == float(kEarlyTaps))) break;
+    sum += shadow_test(shadow_map, ivec2(floor(at + rot * kPoisson[kOrder[i & 15]] * radius)), z);
+    taken = i + 1;
+  }
+  return sum / float(max(taken, 1));
 }
 
 void store(ivec2 px, float visibility, float path) {

@@ -109,14 +109,25 @@ FitRegion directional_region(const scene::Bounds& b, const StageGeometry& stage,
   return r;
 }
 
-FitRegion scene_region(const scene::Bounds& b, const StageGeometry& stage) {
+FitRegion scene_region(const scene::Bounds& b, const StageGeometry& stage, glm::vec3 dir) {
   glm::vec3 lo = b.empty() ? glm::vec3(-1.0f) : b.min, hi = b.empty() ? glm::vec3(1.0f) : b.max;
   FitRegion r;
   for (int i = 0; i < 8; ++i) r.casters.push_back({i & 1 ? hi.x : lo.x, i & 2 ? hi.y : lo.y, i & 4 ? hi.z : lo.z});
   r.receivers = r.casters;
-  if (stage.drawn())
-    for (int i = 0; i < 4; ++i)
-      r.receivers.push_back(stage.centre + glm::vec3(i & 1 ? stage.radius : -stage.radius, 0.0f, i & 2 ? stage.radius : -stage.radius));
+  if (!stage.drawn()) return r;
+  const glm::vec3 c = stage.centre, e(stage.radius, 0.0f, stage.radius);
+  const float len = glm::length(dir);
+  // Steeper than 1e-3 below the horizon: the shadows' reach stays within float's range.
+  if (len > 0.0f && dir.y / len < -1e-3f) {
+    dir /= len;
+    for (const glm::vec3& p : r.casters) {
+      float t = std::max((c.y - p.y) / dir.y, 0.0f);
+      glm::vec3 q = glm::clamp(p + dir * t, c - e, c + e);
+      r.receivers.push_back({q.x, c.y, q.z});
+    }
+    return r;
+  }
+  for (int i = 0; i < 4; ++i) r.receivers.push_back(c + glm::vec3(i & 1 ? e.x : -e.x, 0.0f, i & 2 ? e.z : -e.z));
   return r;
 }
 

@@ -32,9 +32,11 @@ struct FitRegion {
   std::vector<glm::vec3> receivers, casters;
 };
 FitRegion directional_region(const scene::Bounds& bounds, const StageGeometry& stage, const View& view);
-// The same for every view (issue 40): every receiver, the bounds' corners and the whole stage
-// square. A map fitted to it may be drawn once and kept while the camera moves.
-FitRegion scene_region(const scene::Bounds& bounds, const StageGeometry& stage);
+// The same for every view (issue 40): the bounds' corners, and of the stage what their shadow
+// can fall on: for a light shining down along `dir` the corners projected along it onto the
+// stage's plane, kept inside its square; else (a spot light: `dir` zero) the whole square. A map
+// fitted to it may be drawn once and kept while the camera moves.
+FitRegion scene_region(const scene::Bounds& bounds, const StageGeometry& stage, glm::vec3 dir = glm::vec3(0.0f));
 
 // Orthographic, looking along `dir`: across it the receivers (no wider than the casters: a
 // receiver beside every caster is lit anyway) and `margin` texels more where casters lie beyond

@@ -64,8 +64,10 @@ constexpr uint32_t kSoftMips = 9;
 // A fit to the view wins over the scene's when its texels are at most this wide against the
 // scene's (the map then resolves twice as fine), at the cost of drawing it every frame.
 constexpr float kViewFitWins = 0.5f;
-// Maps kept: a frame's slots are the most recently used, so they never push each other out.
-constexpr size_t kCachedMaps = 8;
+// Maps kept (4-8 MiB each): every light of every shadow rung of a scene (the ladder's 5 rungs of
+// the studio's 3 lights are 15); a frame's slots are the most recently used, so they never push
+// each other out.
+constexpr size_t kCachedMaps = 16;
 static_assert(kCachedMaps >= SR_MAX_SHADOWED_LIGHTS);  // mips 0..8: the search area (at most 128 texels, mip 7) and one more
 
 enum Mode { kCompare = 0, kPcss = 1, kVsm = 2, kVsmSoft = 3 };
@@ -244,7 +246,7 @@ class ShadowsEffect : public Effect {
     // across the light that a fit to it has texels kViewFitWins as wide or finer (a close-up) gets
     // that fit instead, drawn every frame. A spot light's texels are its cone's either way.
     const scene::Bounds& bounds = f.gpu->scene().bounds;
-    const LightFit scene_fit = fit_to(scene_region(bounds, f.stage));
+    const LightFit scene_fit = fit_to(scene_region(bounds, f.stage, spot ? glm::vec3(0.0f) : light.direction));
     const bool cache = effect_param(frame.settings, declared(params::shadows, "cache")) != 0.0;
     const LightFit view_fit = spot && cache ? scene_fit : fit_to(directional_region(bounds, f.stage, f.view));
     const bool by_view = !cache || view_fit.texel < kViewFitWins * scene_fit.texel;
@@ -399,8 +401,10 @@ class ShadowsEffect : public Effect {
     return k;
   }
 
-  // The kept map for `key`, made (not drawn) when new. The render thread is the only caller, and
-  // it waits on each frame before the next.
+  // The kept map for `key`, made (not drawn) when new, in the image of the least recently used
+  // when that is past kCachedMaps and alike (a ladder going through the rungs frame by frame
+  // would otherwise make an image each frame). The render thread is the only caller, and it
+  // waits on each frame before the next.
   CachedMap& cached_map(const std::string& key, uint64_t scene, const vk::ImageDesc& desc) const {
     maps_.remove_if([](const CachedMap& m) { return !GpuScene::live(m.scene); });
     for (auto it = maps_.begin(); it != maps_.end(); ++it)
@@ -408,6 +412,11 @@ class ShadowsEffect : public Effect {
         maps_.splice(maps_.begin(), maps_, it);
         return maps_.front();
       }
+    if (maps_.size() >= kCachedMaps && maps_.back().image.desc() == desc) {
+      maps_.splice(maps_.begin(), maps_, std::prev(maps_.end()));
+      maps_.front().key = key, maps_.front().scene = scene, maps_.front().drawn = maps_.front().pending = false;
+      return maps_.front();
+    }
     maps_.push_front({key, scene, vk::Image(ctx_, desc)});
     while (maps_.size() > kCachedMaps) maps_.pop_back();
     return maps_.front();
