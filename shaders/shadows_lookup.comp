@@ -1,6 +1,7 @@
 #version 460
 #extension GL_GOOGLE_include_directive : require
-// The shadowed light's visibility per frame pixel from its shadow map (renderer/effects/shadows.cpp).
+// The shadowed lights' visibility per frame pixel, each from its own shadow map, all in one pass:
+// the pixel's position and normal are read once (renderer/effects/shadows.cpp; issue 40).
 // MODE 0, depth comparisons: `hard` one, `pcf` a rotated Poisson disk of TAPS within a fixed radius
 // (the first four taps alone where they agree).
 // MODE 1, `pcss`: NVIDIA's percentage-closer soft shadows (Fernando 2005): a blocker search over
@@ -22,13 +23,24 @@
 layout(local_size_x = 8, local_size_y = 8) in;
 layout(constant_id = 0) const int TAPS = 1;
 layout(constant_id = 1) const int MODE = 0;
-layout(constant_id = 2) const bool PERSPECTIVE = false;  // a spot light's map
-layout(constant_id = 3) const bool THICKNESS = false;    // write thickness_out
+layout(constant_id = 2) const int SPOTS = 0;          // bit i: light i's map is a spot light's perspective map
+layout(constant_id = 3) const bool THICKNESS = false;  // light 0's path: thickness_out
+layout(constant_id = 4) const int LIGHTS = 1;          // the slots looked up, 1..SR_MAX_SHADOWED_LIGHTS
 layout(set = 1, binding = 0) uniform sampler2D g_depth;
 layout(set = 1, binding = 1) uniform sampler2D g_normal;
-layout(set = 1, binding = 2) uniform sampler2D shadow_map;  // MODE 0, 1: depth; 2, 3: moments with mips
-layout(set = 1, binding = 3, r32f) uniform writeonly image2D shadow_out;
-layout(set = 1, binding = 4, r32f) uniform writeonly image2D thickness_out;  // THICKNESS: world units, -1 none
+// MODE 0, 1: depth; 2, 3: moments with mips. Per slot; those past LIGHTS are never read.
+layout(set = 1, binding = 2) uniform sampler2D shadow_map0;
+layout(set = 1, binding = 3) uniform sampler2D shadow_map1;
+layout(set = 1, binding = 4) uniform sampler2D shadow_map2;
+layout(set = 1, binding = 5) uniform sampler2D shadow_map3;
+layout(set = 1, binding = 6, r32f) uniform writeonly image2D shadow_out0;
+layout(set = 1, binding = 7, r32f) uniform writeonly image2D shadow_out1;
+layout(set = 1, binding = 8, r32f) uniform writeonly image2D shadow_out2;
+layout(set = 1, binding = 9, r32f) uniform writeonly image2D shadow_out3;
+layout(set = 1, binding = 10, r32f) uniform writeonly image2D thickness_out;  // THICKNESS: world units, -1 none
+layout(set = 1, binding = 11, std430) readonly buffer ShadowLightBlock { ShadowLights shadow_lights; };
+// Whether the light being looked up is a spot light (set with sh).
+bool PERSPECTIVE = false;
 
 // 16 points of a Poisson disk in the unit circle.
 const vec2 kPoisson[16] = vec2[16](
@@ -63,7 +75,7 @@ const int kOrder[16] = int[16](0, 1, 12, 7, 2, 3, 4, 5, 6, 8, 9, 10, 11, 13, 14,
 // vector's lanes are done on lavapipe, which runs both sides of every branch (a GPU's warp alike).
 const int kEarlyTaps = 4;
 
-float pcf(vec2 at, mat2 rot, float radius, float z) {
+float pcf(sampler2D shadow_map, vec2 at, mat2 rot, float radius, float z) {
   float sum = 0.0;
   int taken = 0;
   for (int i = 0; i < TAPS; ++i) {
@@ -74,10 +86,6 @@ float pcf(vec2 at, mat2 rot, float radius, float z) {
   return sum / float(max(taken, 1));
 }
 
-void store(ivec2 px, float visibility, float path) {
-  imageStore(shadow_out, px, vec4(visibility));
-  if (THICKNESS) imageStore(thickness_out, px, vec4(path));
-}
 
 // A map texel's size at P (world units): a perspective map's texels grow with the distance
 // along the light's axis (clip w).
@@ -91,7 +99,7 @@ float slope_of(float n_l) { return min(sqrt(max(1.0 - n_l * n_l, 0.0)) / max(abs
 // thin sheet, or a sheet whose back the map does not hold), so the material's thickness serves.
 // Looked up from P moved a texel inside, as Jimenez et al. shrink it, so that near a silhouette
 // the map's texel is still the object's.
-float path_through(vec3 P, vec3 N, vec3 L, float n_l) {
+float path_through(sampler2D shadow_map, vec3 P, vec3 N, vec3 L, float n_l) {
   float texel = texel_at(P);
   vec4 cq = sh.light * vec4(P - N * (sh.params.x * texel), 1.0), cp = sh.light * vec4(P, 1.0);
   vec2 lq = cq.xy / cq.w;
@@ -108,21 +116,15 @@ float path_through(vec3 P, vec3 N, vec3 L, float n_l) {
   return path > 2.0 * texel * (1.0 + slope) && path < 3.4e38 ? path : -1.0;
 }
 
-void main() {
-  ivec2 px = ivec2(gl_GlobalInvocationID.xy);
-  if (px.x >= int(frame.viewport.x) || px.y >= int(frame.viewport.y)) return;
-  float depth = texelFetch(g_depth, px, 0).r;
-  if (!(depth > 0.0)) {  // background: nothing to shadow
-    store(px, 1.0, -1.0);
-    return;
-  }
-  vec3 P = world_position((vec2(px) + 0.5) * frame.viewport.zw, depth);
-  vec3 N = decode_normal(texelFetch(g_normal, px, 0).xy);
+// The visibility of the light in `sh` at P from its map; `path`: where `thick`, the light's
+// path through P's object.
+float light_visibility(sampler2D shadow_map, ivec2 px, vec3 P, vec3 N, bool thick, out float path) {
+  path = -1.0;
   vec3 L = PERSPECTIVE ? normalize(sh.to_light.xyz - P) : sh.to_light.xyz;
   float n_l = clamp(dot(N, L), -1.0, 1.0);
   if (!(n_l > 0.0)) {  // facing away from the light (or exactly parallel): in its own shadow
-    store(px, 0.0, THICKNESS ? path_through(P, N, L, n_l) : -1.0);
-    return;
+    if (thick) path = path_through(shadow_map, P, N, L, n_l);
+    return 0.0;
   }
   // Normal offset grows as the light grazes the surface; the depth bias follows the slope.
   float texel = texel_at(P);
@@ -133,10 +135,7 @@ void main() {
   float range = max(sh.to_light.w, 1e-30);
   // d: the receiver's distance from the light's near plane over the depth range.
   float d = PERSPECTIVE ? (clip.w - sh.soft.w) / range : 1.0 - lp.z;
-  if (!(all(lessThan(abs(lp.xy), vec2(1.0))) && d >= 0.0 && d <= 1.0 && clip.w > 0.0)) {  // outside the map (or NaN): lit
-    store(px, 1.0, -1.0);
-    return;
-  }
+  if (!(all(lessThan(abs(lp.xy), vec2(1.0))) && d >= 0.0 && d <= 1.0 && clip.w > 0.0)) return 1.0;  // outside the map (or NaN): lit
   d -= sh.params.y * texel * (1.0 + slope) / range;
   float z = 1.0 - d;
   vec2 map_size = vec2(textureSize(shadow_map, 0));
@@ -150,7 +149,7 @@ void main() {
   float search = sh.soft.y;
   float visibility = 1.0;
   if (MODE == 0) {
-    visibility = TAPS <= 1 ? shadow_test(shadow_map, ivec2(floor(at)), z) : pcf(at, rot, sh.params.z, z);
+    visibility = TAPS <= 1 ? shadow_test(shadow_map, ivec2(floor(at)), z) : pcf(shadow_map, at, rot, sh.params.z, z);
   } else if (MODE == 1) {
     float blockers = 0.0, blocker_d = 0.0;
     for (int i = 0; i < 16; ++i) {
@@ -159,7 +158,7 @@ void main() {
     }
     if (blockers > 0.0) {
       float penumbra = min(penumbra_texels(d, blocker_d / blockers), search);
-      visibility = pcf(at, rot, max(0.5 * penumbra, 0.5), z);
+      visibility = pcf(shadow_map, at, rot, max(0.5 * penumbra, 0.5), z);
     }
   } else if (MODE == 2) {
     vec2 sum = vec2(0.0);
@@ -181,5 +180,40 @@ void main() {
       visibility = upper_bound(sum / float(TAPS), d);
     }
   }
-  store(px, visibility, -1.0);
+  return visibility;
+}
+
+// Slot i's light: its visibility into shadow_out<i> (and light 0's path). Called with a constant
+// i, so that every branch on it is compiled out.
+void look(int i, sampler2D shadow_map, ivec2 px, vec3 P, vec3 N) {
+  sh = shadow_lights.light[i];
+  PERSPECTIVE = ((SPOTS >> i) & 1) != 0;
+  float path;
+  vec4 v = vec4(light_visibility(shadow_map, px, P, N, THICKNESS && i == 0, path));
+  if (i == 0) imageStore(shadow_out0, px, v);
+  else if (i == 1) imageStore(shadow_out1, px, v);
+  else if (i == 2) imageStore(shadow_out2, px, v);
+  else imageStore(shadow_out3, px, v);
+  if (THICKNESS && i == 0) imageStore(thickness_out, px, vec4(path));
+}
+
+void main() {
+  ivec2 px = ivec2(gl_GlobalInvocationID.xy);
+  if (px.x >= int(frame.viewport.x) || px.y >= int(frame.viewport.y)) return;
+  float depth = texelFetch(g_depth, px, 0).r;
+  if (!(depth > 0.0)) {  // background: nothing to shadow
+    imageStore(shadow_out0, px, vec4(1.0));
+    if (LIGHTS > 1) imageStore(shadow_out1, px, vec4(1.0));
+    if (LIGHTS > 2) imageStore(shadow_out2, px, vec4(1.0));
+    if (LIGHTS > 3) imageStore(shadow_out3, px, vec4(1.0));
+    if (THICKNESS) imageStore(thickness_out, px, vec4(-1.0));
+    return;
+  }
+  // The pixel's position and normal once, for every light.
+  vec3 P = world_position((vec2(px) + 0.5) * frame.viewport.zw, depth);
+  vec3 N = decode_normal(texelFetch(g_normal, px, 0).xy);
+  look(0, shadow_map0, px, P, N);
+  if (LIGHTS > 1) look(1, shadow_map1, px, P, N);
+  if (LIGHTS > 2) look(2, shadow_map2, px, P, N);
+  if (LIGHTS > 3) look(3, shadow_map3, px, P, N);
 }

@@ -8,6 +8,7 @@ layout(set = 1, binding = 1, std430) readonly buffer EnvBlock { EnvironmentLight
 layout(set = 1, binding = 2, std430) readonly buffer ProbeBlock { ReflectionProbes probes; };
 layout(set = 1, binding = 3, std430) readonly buffer ProfileBlock { SubsurfaceProfiles sss; };
 layout(set = 1, binding = 4, std430) readonly buffer GridBlock { IrradianceGrid grid; };
+layout(set = 1, binding = 5, std430) readonly buffer ShadowBlock { ShadowLights shadow_lights; };
 layout(push_constant) uniform GlowPush { GlowSprite glow; };
 layout(location = 0) out vec4 o;
 void main() {
@@ -26,5 +27,6 @@ void main() {
   s += glow.position_size + glow.radiance_radius + vec4(glow.taps);
   s += vec4(probes.count) + probes.box_min[SR_MAX_PROBES - 1] + probes.box_max[SR_MAX_PROBES - 1] + probes.centre[SR_MAX_PROBES - 1];
   s += grid.origin + grid.spacing + vec4(grid.counts);
+  s += shadow_lights.light[1].light[0] + shadow_lights.light[1].params + shadow_lights.light[1].to_light + shadow_lights.light[1].soft;
   o = s;
 }

@@ -19,6 +19,10 @@ inline PassNames probe_capture_passes() {
   return n;
 }
 
+// The first frame of a scene under the studio's three lights at a map rung: each light's map
+// (kept for the frames after), then one lookup for all three.
+inline PassNames studio_shadow_passes() { return {"shadows.map", "shadows.map.1", "shadows.map.2", "shadows.lookup"}; }
+
 inline PassNames cat(std::initializer_list<PassNames> parts) {
   PassNames out;
   for (const PassNames& p : parts) out.insert(out.end(), p.begin(), p.end());

@@ -70,7 +70,7 @@ TEST(Render, DefaultSceneShowsTheShading) {
   EXPECT_LT(st.mean, 0.9);   // not blown out
   EXPECT_GT(st.stddev, 0.05);  // not flat: lit, shaded spheres over a backdrop
   // It stands on the stage (issue 39), and the display image is anti-aliased (FXAA at balanced).
-  EXPECT_EQ(names(r), test::cat({{"gbuffer", "stage", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2"}, test::probe_capture_passes(),
+  EXPECT_EQ(names(r), test::cat({{"gbuffer", "stage", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(),
                                   {"ibl.prefiltered", "lighting", "combine", "forward_blend", "tonemap", "aa.fxaa"}}));
   for (auto& p : r.passes) EXPECT_GE(p.gpu_ms, 0.0);
   auto png = encode_image(r);
@@ -103,7 +103,7 @@ TEST(Render, OpaqueSceneHasNoBlendPass) {
   auto r = renderer().render(*gpu, params(64, 64).frame_settings());
   // A quad has no floor of its own: stage=auto puts one under it. With nothing blended and no
   // post effect, the lighting and combine tone-map the display image themselves; FXAA follows.
-  EXPECT_EQ(names(r), test::cat({{"gbuffer", "stage", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes", "shadows.map", "shadows.lookup", "shadows.map.1", "shadows.lookup.1", "shadows.map.2", "shadows.lookup.2"}, test::probe_capture_passes(),
+  EXPECT_EQ(names(r), test::cat({{"gbuffer", "stage", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(),
                                   {"ibl.prefiltered", "lighting", "combine", "aa.fxaa"}}));
 }
 

@@ -159,6 +159,18 @@ TEST(SharedLayout, ReflectionProbes) {
   CHECK_MEMBER("probes.", ReflectionProbes, centre);
 }
 
+TEST(SharedLayout, ShadowLights) {
+  auto r = reflect();
+  // glslang lists an array of structs once, by its first element's members.
+  CHECK_MEMBER("shadow_lights.light.", ShadowLight, light);
+  CHECK_MEMBER("shadow_lights.light.", ShadowLight, params);
+  CHECK_MEMBER("shadow_lights.light.", ShadowLight, to_light);
+  CHECK_MEMBER("shadow_lights.light.", ShadowLight, soft);
+  // vec4 and mat4 members only: no padding, so the array's std430 stride is the C++ size.
+  EXPECT_EQ(sizeof(ShadowLight), offsetof(ShadowLight, soft) + sizeof(glm::vec4));
+  EXPECT_EQ(sizeof(ShadowLights), SR_MAX_SHADOWED_LIGHTS * sizeof(ShadowLight));
+}
+
 TEST(SharedLayout, IrradianceGrid) {
   auto r = reflect();
   CHECK_MEMBER("grid.", IrradianceGrid, origin);

@@ -14,6 +14,7 @@
 #include <array>
 #include <list>
 #include <bit>
+#include <cstring>
 #include <cmath>
 #include <glm/glm.hpp>
 #include <glm/gtc/matrix_transform.hpp>
@@ -33,17 +34,9 @@ namespace showroom::effects {
 
 namespace {
 
-// shaders/include/shadows.glsl's ShadowPush.
-struct ShadowPush {
-  glm::mat4 light;
-  float params[4];  // normal offset (texels), depth bias (texels), filter radius (texels), texel size (world; spot: per unit distance)
-  float to_light[4];  // towards a directional light, a spot light's position; w: the depth range
-  float soft[4];  // penumbra texels per unit of d (spot: 2 radius / texel size), search area (texels), MIN_VARIANCE, spot: near
-};
-static_assert(sizeof(ShadowPush) <= 128);
-
 constexpr VkDescriptorType kSampled = VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER;
 constexpr VkDescriptorType kStorage = VK_DESCRIPTOR_TYPE_STORAGE_IMAGE;
+constexpr VkDescriptorType kBuffer = VK_DESCRIPTOR_TYPE_STORAGE_BUFFER;
 constexpr float kNormalOffsetTexels = 1.0f, kDepthBiasTexels = 1.5f;
 // The soft rungs' search area: the penumbra of the farthest occluder, at most this wide (the
 // article's fixed search area for directional lights; vsm-soft's mips reach it, and a close
@@ -99,7 +92,9 @@ class ShadowsEffect : public Effect {
         depth_(d.device, d.layouts, {.fragment_shader = "shadows_depth.frag", .depth_write = true}),
         linear_depth_(d.device, d.layouts,
                       {.fragment_shader = "shadows_depth_linear.frag", .depth_write = true}),
-        lookup_(d.device, d.layouts, "shadows_lookup.comp", {kSampled, kSampled, kSampled, kStorage, kStorage}, sizeof(ShadowPush)),
+        lookup_(d.device, d.layouts, "shadows_lookup.comp",
+                {kSampled, kSampled, kSampled, kSampled, kSampled, kSampled, kStorage, kStorage, kStorage, kStorage, kStorage, kBuffer}, 0),
+        lookup_lights_(d.context, sizeof(gpu::ShadowLights), VK_BUFFER_USAGE_STORAGE_BUFFER_BIT, true),
         moments_depth_(d.device, d.layouts,
                        {.fragment_shader = "shadows_moments.frag", .color_formats = {kMomentsFormat}, .depth_write = true}),
         mips_(d.device, d.layouts, "shadows_mips.comp", {kSampled, kStorage, kStorage, kStorage, kStorage}, 0) {
@@ -191,8 +186,11 @@ class ShadowsEffect : public Effect {
     }
     for (CachedMap& m : maps_) m.pending = false;  // an earlier frame that never ran
     std::ostringstream note;
+    std::vector<SlotLookup> lookups;
     for (size_t i = 0; i < f.lights.size(); ++i)
-      if (slots[i] >= 0) add_light(frame, rung, i, slots[i], back_lit && slots[i] == 0, note);
+      if (slots[i] >= 0) lookups.push_back(add_light(frame, rung, i, slots[i], note));
+    add_lookup(frame, rung, std::move(lookups), back_lit);
+    if (back_lit) note << "; the back light's path through translucent materials from the key's map";
     // Say which other lights would cast but are lit unshadowed.
     std::string others;
     for (size_t i = 0; i < f.lights.size(); ++i) {
@@ -211,9 +209,17 @@ class ShadowsEffect : public Effect {
   // The blackboard key (and the lighting's input) of a shadow slot's visibility.
   static std::string slot_key(int slot) { return slot == 0 ? "shadow" : "shadow." + std::to_string(slot); }
 
-  // Light `index`'s map and lookup at the rung, its visibility at slot_key(slot); `back_lit`: the
-  // back light's path through translucent materials from its map too (the key's alone).
-  void add_light(EffectFrame& frame, const Rung& rung, size_t index, int slot, bool back_lit, std::ostringstream& note) const {
+  // What the lookup needs of a slot's light: its map and how to sample it, and its constants.
+  struct SlotLookup {
+    int slot = 0;
+    ResourceId map;
+    VkSampler sampler = VK_NULL_HANDLE;
+    gpu::ShadowLight light{};
+    bool spot = false;
+  };
+
+  // Light `index`'s map at the rung (drawn, or kept from an earlier frame), for slot `slot`.
+  SlotLookup add_light(EffectFrame& frame, const Rung& rung, size_t index, int slot, std::ostringstream& note) const {
     FrameGraph& g = frame.graph;
     passes::FrameSetup& f = frame.setup;
     // Passes of slot 0 keep their names (shadows.map); the others' add the slot (shadows.map.1).
@@ -308,15 +314,12 @@ class ShadowsEffect : public Effect {
     ResourceId lookup_map = variance ? moments : map;
     VkSampler lookup_sampler = variance ? moments_sampler_.get() : f.point_sampler;
 
-    ShadowPush push{};
+    SlotLookup out;
+    out.slot = slot, out.map = lookup_map, out.sampler = lookup_sampler, out.spot = spot;
+    gpu::ShadowLight& push = out.light;
     push.light = fit.proj * fit.view;
-    push.params[0] = kNormalOffsetTexels;
-    push.params[1] = kDepthBiasTexels;
-    push.params[2] = float(param(rung, "radius", 0));
-    push.params[3] = fit.texel;
-    glm::vec3 to_light = spot ? light.position : -glm::normalize(light.direction);
-    push.to_light[0] = to_light.x, push.to_light[1] = to_light.y, push.to_light[2] = to_light.z;
-    push.to_light[3] = fit.depth_range;
+    push.params = glm::vec4(kNormalOffsetTexels, kDepthBiasTexels, float(param(rung, "radius", 0)), fit.texel);
+    push.to_light = glm::vec4(spot ? light.position : -glm::normalize(light.direction), fit.depth_range);
     // The penumbra's width per unit of d: for a directional light D spread; for a spot light of
     // radius R (shadows_lookup.comp's penumbra_texels) 2 R (D_r - D_o) / D_o, widest for an
     // occluder at the near plane and a receiver at the far one. The search area is the widest,
@@ -331,37 +334,7 @@ class ShadowsEffect : public Effect {
     }
     if (!(widest >= 0.0f)) widest = 0.0f;  // 0/0 in a vanishingly small scene
     float search = std::clamp(widest, 1.0f, float(kMaxSearchTexels));
-    push.soft[0] = per_d;
-    push.soft[1] = search;
-    push.soft[2] = kMinVariance;
-    push.soft[3] = fit.near;
-    ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
-    ResourceId out = g.create_image(slot_key(slot), VK_FORMAT_R32_SFLOAT);
-    // Without back light to feed, binding 4 repeats `out` and the shader never writes it.
-    ResourceId path = back_lit ? g.create_image("shadow.thickness", VK_FORMAT_R32_SFLOAT) : out;
-    vk::SpecConstants spec{{0, uint32_t(rung.params.at("taps"))}, {1, uint32_t(mode)}, {2, spot ? 1u : 0u}, {3, back_lit ? 1u : 0u}};
-    uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
-    g.add_pass(
-        "shadows.lookup" + suffix,
-        [&](PassBuilder& b) {
-          b.read(depth);
-          b.read(normal);
-          b.read(lookup_map);
-          b.write(out, Use::storage_write);
-          if (path != out) b.write(path, Use::storage_write);
-        },
-        [this, &f, depth, normal, lookup_map, lookup_sampler, out, path, push, spec, gx, gy](VkCommandBuffer cmd,
-                                                                                            const PassResources& res) {
-          lookup_.dispatch(cmd, f,
-                           {passes::Binding::sampled(res.view(depth), f.point_sampler),
-                            passes::Binding::sampled(res.view(normal), f.point_sampler),
-                            passes::Binding::sampled(res.view(lookup_map), lookup_sampler), passes::Binding::storage(res.view(out)),
-                            passes::Binding::storage(res.view(path))},
-                           &push, gx, gy, 1, spec);
-        },
-        PassKind::compute);
-    frame.board[slot_key(slot)] = out;
-    if (back_lit) frame.board["shadow.thickness"] = path;
+    push.soft = glm::vec4(per_d, search, kMinVariance, fit.near);
     note << (slot == 0 ? "" : "; ") << "light " << index << (spot ? " (spot)" : "") << ", " << size << "x" << size << " map, texel " << fit.texel
          << (spot ? " world units per unit of distance from the light" : " world units");
     if (!cache)
@@ -371,8 +344,58 @@ class ShadowsEffect : public Effect {
     else
       note << ", fitted to the scene: " << (reuse ? "kept from an earlier frame" : "drawn and kept for the frames after");
     if (mode == kPcss || mode == kVsmSoft) note << ", search area " << search << " texels";
-    if (back_lit) note << ", the back light's path through translucent materials from the map";
     if ((mode == kVsm || mode == kVsmSoft) && !moments_linear_) note << ", moments sampled nearest (no linear filtering of R32G32_SFLOAT here)";
+    return out;
+  }
+
+  // One pass looks up every slot's light (issue 40: the pixel's position and normal read once),
+  // each visibility at slot_key(slot); `back_lit`: the key's map also gives the back light's path
+  // through translucent materials.
+  void add_lookup(EffectFrame& frame, const Rung& rung, std::vector<SlotLookup> lights, bool back_lit) const {
+    FrameGraph& g = frame.graph;
+    passes::FrameSetup& f = frame.setup;
+    std::sort(lights.begin(), lights.end(), [](auto& a, auto& b) { return a.slot < b.slot; });
+    gpu::ShadowLights block{};
+    uint32_t spots = 0;
+    std::vector<ResourceId> maps, outs;
+    std::vector<VkSampler> samplers;
+    for (size_t i = 0; i < lights.size(); ++i) {
+      if (lights[i].slot != int(i)) throw std::logic_error("shadows: the slots are not 0..n-1");
+      block.light[i] = lights[i].light;
+      spots |= lights[i].spot ? 1u << i : 0u;
+      maps.push_back(lights[i].map), samplers.push_back(lights[i].sampler);
+      outs.push_back(g.create_image(slot_key(int(i)), VK_FORMAT_R32_SFLOAT));
+    }
+    std::memcpy(lookup_lights_.mapped(), &block, sizeof block);
+    // Without back light to feed, the path's binding repeats slot 0's visibility, never written.
+    ResourceId path = back_lit ? g.create_image("shadow.thickness", VK_FORMAT_R32_SFLOAT) : outs[0];
+    ResourceId depth = frame.board.at("gbuffer.depth"), normal = frame.board.at("gbuffer.normal");
+    vk::SpecConstants spec{{0, uint32_t(rung.params.at("taps"))}, {1, uint32_t(rung.params.at("mode"))}, {2, spots},
+                           {3, back_lit ? 1u : 0u}, {4, uint32_t(lights.size())}};
+    uint32_t gx = (g.width() + 7) / 8, gy = (g.height() + 7) / 8;
+    g.add_pass(
+        "shadows.lookup",
+        [&](PassBuilder& b) {
+          b.read(depth);
+          b.read(normal);
+          for (ResourceId m : maps) b.read(m);
+          for (ResourceId o : outs) b.write(o, Use::storage_write);
+          if (path != outs[0]) b.write(path, Use::storage_write);
+        },
+        [this, &f, depth, normal, maps, samplers, outs, path, spec, gx, gy](VkCommandBuffer cmd, const PassResources& res) {
+          std::vector<passes::Binding> binds{passes::Binding::sampled(res.view(depth), f.point_sampler),
+                                             passes::Binding::sampled(res.view(normal), f.point_sampler)};
+          // The slots past the lights repeat slot 0's map and visibility; the shader never touches them.
+          for (size_t i = 0; i < SR_MAX_SHADOWED_LIGHTS; ++i)
+            binds.push_back(passes::Binding::sampled(res.view(maps[i < maps.size() ? i : 0]), samplers[i < maps.size() ? i : 0]));
+          for (size_t i = 0; i < SR_MAX_SHADOWED_LIGHTS; ++i) binds.push_back(passes::Binding::storage(res.view(outs[i < outs.size() ? i : 0])));
+          binds.push_back(passes::Binding::storage(res.view(path)));
+          binds.push_back(passes::Binding::of(lookup_lights_.handle()));
+          lookup_.dispatch(cmd, f, binds, nullptr, gx, gy, 1, spec);
+        },
+        PassKind::compute);
+    for (size_t i = 0; i < outs.size(); ++i) frame.board[slot_key(int(i))] = outs[i];
+    if (back_lit) frame.board["shadow.thickness"] = path;
   }
 
   // A map fitted to the scene, kept across frames and requests (issue 40). Its key is what it
@@ -469,6 +492,7 @@ class ShadowsEffect : public Effect {
   passes::ScenePass depth_;
   passes::ScenePass linear_depth_;   // a spot light's perspective map: linear depth (shadows_depth_linear.frag)
   passes::ComputePass lookup_;
+  vk::Buffer lookup_lights_;  // the lookup's gpu::ShadowLights, written as each frame is declared (it runs before the next)
   passes::ScenePass moments_depth_;  // the variance rungs' map: depth and moments
   passes::ComputePass mips_;
   vk::UniqueSampler moments_sampler_;

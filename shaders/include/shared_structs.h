@@ -193,6 +193,22 @@ struct LightData {
 };
 #define SR_MAX_SHADOWED_LIGHTS 4
 
+// One shadowed light's lookup (renderer/effects/shadows.cpp, shaders/shadows_lookup.comp). Every
+// map reverses its linear depth: z = 1 - d, d the distance from the light's near plane along its
+// axis over the depth range. One pass looks up every slot's light (issue 40).
+struct ShadowLight {
+  mat4 light;     // world to the light's clip space: xy in [-1, 1] (w: the distance along a spot light's axis)
+  vec4 params;    // x normal offset (texels), y depth bias (texels), z filter radius (texels),
+                  // w texel size (world units; a spot light's: per unit of distance)
+  vec4 to_light;  // xyz unit vector towards a directional light, a spot light's position; w the depth range (world)
+  vec4 soft;      // x penumbra diameter (texels) per unit of d between occluder and receiver (a spot light's:
+                  // 2 radius / texel size), y the search area and largest penumbra (diameter, texels),
+                  // z MIN_VARIANCE (d^2 units), w a spot light's near plane distance
+};
+struct ShadowLights {
+  ShadowLight light[SR_MAX_SHADOWED_LIGHTS];  // by slot (studio.h's shadow_slots)
+};
+
 // The bounce effect's irradiance probes (renderer/effects/irradiance_grid.h): a grid of probes
 // over the scene and the stage, each the L1 spherical harmonics of the light it receives from
 // surfaces (rays that meet nothing are the environment's, which the ibl effect and the occlusion
