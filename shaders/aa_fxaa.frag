@@ -18,22 +18,30 @@ const float STEP[SEARCH_STEPS] = float[](1.0, 1.0, 1.0, 1.0, 1.5, 2.0, 2.0, 2.0,
 
 float luma(vec3 c) { return sqrt(max(dot(c, vec3(0.299, 0.587, 0.114)), 0.0)); }
 float luma_at(vec2 uv) { return luma(textureLod(display, uv, 0.0).rgb); }
+// The 3x3 neighbourhood's texels are fetched, not filtered: at a texel's centre the bilinear tap
+// is that texel, and lavapipe's filtering reads four (issue 40). The edge search between pixels
+// keeps the filter.
+ivec2 g_texel;
+float luma_of(int dx, int dy) {
+  return luma(texelFetch(display, clamp(g_texel + ivec2(dx, dy), ivec2(0), textureSize(display, 0) - 1), 0).rgb);
+}
 
 void main() {
   vec2 px = frame.viewport.zw;
   vec2 uv = gl_FragCoord.xy * px;
-  vec4 centre = textureLod(display, uv, 0.0);
+  g_texel = ivec2(gl_FragCoord.xy);
+  vec4 centre = texelFetch(display, g_texel, 0);
   float m = luma(centre.rgb);
-  float n = luma_at(uv + vec2(0.0, -px.y)), s = luma_at(uv + vec2(0.0, px.y));
-  float e = luma_at(uv + vec2(px.x, 0.0)), w = luma_at(uv + vec2(-px.x, 0.0));
+  float n = luma_of(0, -1), s = luma_of(0, 1);
+  float e = luma_of(1, 0), w = luma_of(-1, 0);
   float hi = max(m, max(max(n, s), max(e, w))), lo = min(m, min(min(n, s), min(e, w)));
   float range = hi - lo;
   if (range < max(EDGE_THRESHOLD_MIN, hi * EDGE_THRESHOLD)) {
     o_color = centre;
     return;
   }
-  float nw = luma_at(uv + vec2(-px.x, -px.y)), ne = luma_at(uv + vec2(px.x, -px.y));
-  float sw = luma_at(uv + vec2(-px.x, px.y)), se = luma_at(uv + vec2(px.x, px.y));
+  float nw = luma_of(-1, -1), ne = luma_of(1, -1);
+  float sw = luma_of(-1, 1), se = luma_of(1, 1);
   // Second differences across rows (a horizontal edge) and across columns (a vertical one).
   float horizontal = abs(nw + sw - 2.0 * w) + 2.0 * abs(n + s - 2.0 * m) + abs(ne + se - 2.0 * e);
   float vertical = abs(nw + ne - 2.0 * n) + 2.0 * abs(w + e - 2.0 * m) + abs(sw + se - 2.0 * s);
