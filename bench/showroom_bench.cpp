@@ -162,6 +162,25 @@ static ModelFile load_model(const std::filesystem::path& path) {
   return {scene::import_bundle(bundle, RenderLimits{}), std::move(body.content_type), std::move(body.body)};
 }
 
+// An in-process daemon on a free port, without a log line per request (the figures, not the log).
+static server::ServerOptions bench_server(const vk::ContextOptions& opts) {
+  server::ServerOptions so;
+  so.port = 0;
+  so.log_requests = false;
+  so.renderer = opts;
+  return so;
+}
+
+// Stores a model in the daemon on `port`: its id, or empty (said on stderr) when refused.
+static std::string store_model(uint16_t port, const ModelFile& model, const std::string& name) {
+  auto up = client::http_request("127.0.0.1", port, "POST", "/v1/scenes", model.body, model.content_type);
+  if (up.status != 201 && up.status != 200) {
+    std::fprintf(stderr, "upload of %s failed: %d %s\n", name.c_str(), up.status, up.body.c_str());
+    return "";
+  }
+  return nlohmann::json::parse(up.body)["id"];
+}
+
 // The bare frame (quality=off, colour as PNG) of each model, side by side: the GPU per pass and
 // in sum, the encode, and the warm HTTP request to the in-process daemon with the scene stored.
 // What a process pays before its first picture: Renderer construction, then the first frame of
@@ -200,23 +219,14 @@ static int bench_startup(const vk::ContextOptions& opts, int runs) {
 // step of yaw, one change ahead of its frames), with shadow_cache=1 (the maps fitted to the scene,
 // drawn once) and shadow_cache=0 (fitted to each view, drawn every frame), in turn, twice.
 static int bench_orbit(const std::string& scene_file, const vk::ContextOptions& opts) {
-  server::ServerOptions so;
-  so.port = 0;
-  so.log_requests = false;
-  so.renderer = opts;
-  server::Server srv(so);
+  server::Server srv(bench_server(opts));
   srv.start();
   std::string id = "default";
   double distance = 3.0 * scene::default_scene().bounds.radius();  // the bounds' sphere in a 40 degree view
   if (!scene_file.empty()) {
     ModelFile model = load_model(scene_file);
     distance = 3.0 * model.scene.bounds.radius();
-    auto up = client::http_request("127.0.0.1", srv.port(), "POST", "/v1/scenes", model.body, model.content_type);
-    if (up.status != 201 && up.status != 200) {
-      std::fprintf(stderr, "upload of %s failed: %d %s\n", scene_file.c_str(), up.status, up.body.c_str());
-      return 1;
-    }
-    id = nlohmann::json::parse(up.body)["id"];
+    if ((id = store_model(srv.port(), model, scene_file)).empty()) return 1;
   }
   const double seconds = 8.0;
   std::printf("orbit of %s, 512x512 jpeg, quality=balanced, %.0f s per run\n", scene_file.empty() ? "the default scene" : scene_file.c_str(), seconds);
@@ -257,11 +267,7 @@ static int bench_models(const std::string& dir, const vk::ContextOptions& opts, 
     std::printf("models: none of the three under %s (Debian's assimp-testmodels installs them there)\n", dir.c_str());
     return 0;
   }
-  server::ServerOptions so;
-  so.port = 0;
-  so.log_requests = false;
-  so.renderer = opts;
-  server::Server srv(so);
+  server::Server srv(bench_server(opts));
   srv.start();
   std::printf("bare frame (quality=off) at %dx%d, colour as PNG; medians of %d (after one not counted)\n", width, height, frames);
   std::printf("%-18s %9s %9s %9s %9s %9s  %s\n", "model", "triangles", "GPU sum", "encode", "HTTP", "HTTP-GPU", "passes (GPU ms)");
@@ -292,12 +298,8 @@ static int bench_models(const std::string& dir, const vk::ContextOptions& opts, 
         sums.push_back(sum);
       }
     }
-    auto up = client::http_request("127.0.0.1", srv.port(), "POST", "/v1/scenes", model.body, model.content_type);
-    if (up.status != 201 && up.status != 200) {
-      std::fprintf(stderr, "upload of %s failed: %d %s\n", name.c_str(), up.status, up.body.c_str());
-      return 1;
-    }
-    std::string id = nlohmann::json::parse(up.body)["id"];
+    std::string id = store_model(srv.port(), model, name);
+    if (id.empty()) return 1;
     std::string target = "/v1/render" + client::query_string({{"scene", id}, {"quality", "off"}, {"width", std::to_string(width)},
                                                               {"height", std::to_string(height)}});
     for (int i = 0; i < frames + 1; ++i) {

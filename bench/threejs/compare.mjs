@@ -5,7 +5,7 @@
 //        [--levels off,draft,balanced,high] [--frames 8] [--warmup 3] [--width 1024 --height 768]
 //        [--threejs bare,full] [--query EXTRA] MODEL.glb|MODEL.gltf ...
 // showroomd's figure is the sum of its passes' GPU times (Server-Timing) and the request's wall
-// time; three.js's is the wall time of render + readPixels in the page (performance.now()).
+// time, several builds taking their frames in turn; three.js's is the wall time of render + readPixels in the page (performance.now()).
 // A .gltf with files beside it is uploaded as a zip of its folder (needs zip).
 import { spawn, execFileSync } from "node:child_process";
 import { createServer } from "node:http";
@@ -129,18 +129,22 @@ try {
       console.log(`three.js ${variant} (${info.renderer}): median ${median(times).toFixed(1)} ms; frames ${fmt(times)}`);
     }
     const camera = `eye=${view.eye.join(",")}&target=${view.target.join(",")}&yfov=${view.yfov}`;
-    for (const d of daemons) {
-      const id = await upload(d.url, model);
-      for (const level of opt.levels.split(",")) {
-        const query = `scene=${id}&width=${W}&height=${H}&quality=${level}&${camera}${opt.query ? "&" + opt.query : ""}`;
-        const gpu = [], wall = [];
-        let cached = [];
-        for (let i = 0; i < WARMUP + FRAMES; ++i) {
+    // Every build gets the same frames in turn (A, B, A, B...), so that a machine that slows
+    // down for a while slows them alike.
+    const ids = [];
+    for (const d of daemons) ids.push(await upload(d.url, model));
+    for (const level of opt.levels.split(",")) {
+      const runs = daemons.map(() => ({ gpu: [], wall: [], cached: [] }));
+      for (let i = 0; i < WARMUP + FRAMES; ++i)
+        for (const [k, d] of daemons.entries()) {
+          const query = `scene=${ids[k]}&width=${W}&height=${H}&quality=${level}&${camera}${opt.query ? "&" + opt.query : ""}`;
           const f = await showroomFrame(d.url, query);
-          if (i >= WARMUP) gpu.push(f.gpu), wall.push(f.wall), cached = f.cached;
+          if (i >= WARMUP) runs[k].gpu.push(f.gpu), runs[k].wall.push(f.wall), runs[k].cached = f.cached;
         }
+      for (const [k, d] of daemons.entries()) {
+        const { gpu, wall, cached } = runs[k];
         const ratio = three.bare ? ` = ${(median(gpu) / three.bare).toFixed(2)}x three.js bare` : "";
-        console.log(`showroomd ${opt.showroomd.length > 1 ? d.path + " " : ""}${level}: GPU median ${median(gpu).toFixed(1)} ms${ratio}, ` +
+        console.log(`showroomd ${daemons.length > 1 ? d.path + " " : ""}${level}: GPU median ${median(gpu).toFixed(1)} ms${ratio}, ` +
                     `wall median ${median(wall).toFixed(1)} ms (wall - GPU ${(median(wall) - median(gpu)).toFixed(1)}); ` +
                     `GPU frames ${fmt(gpu)}; wall frames ${fmt(wall)}${cached.length ? "; cached: " + cached.join(" ") : ""}`);
         summary.push({ model: name, daemon: d.path, level, gpu: median(gpu), wall: median(wall), three });
