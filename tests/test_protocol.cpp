@@ -270,6 +270,7 @@ TEST(Options, TheTableDrivesParsingAndTheErrors) {
     EXPECT_FALSE(o.help.empty());
     std::string v = o.kind == Kind::choice ? o.choices.back() : sample[o.kind];
     if (o.kind == Kind::number && o.max < 2.5) v = "0.5";  // a value in range (bloom_strength: 0 to 1)
+    if (o.kind == Kind::integer && o.max > 0 && o.max < 7) v = std::to_string(int64_t(o.max));  // a flag (shadow_cache: 0 or 1)
     if (o.kind == Kind::vec3 && o.max < 3.0) v = "0.1,0.2,0.3";  // an albedo (floor_color)
     std::map<std::string, std::string> q = {{o.name, v}};
     if (o.name == "target") q["eye"] = "0,0,0";
