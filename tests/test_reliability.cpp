@@ -525,7 +525,9 @@ TEST(Reliability, QueuedJobsOfEveryClassGoWithTheirClient) {
   };
   auto depth = [&] { return json::parse(call("GET", "/healthz", "", "", d.port()).body)["queue"]["depth"].get<int>(); };
   // Two streams, open before the long work: one refining (a sample a job), one that will move.
-  auto refining = std::make_unique<client::WsClient>(d.port(), "/v1/stream?scene=default&width=64&height=64&refine=256", 60000);
+  // The refining one at 256x256, so that its 256 samples outlast the long render's CPU rays (at
+  // 64x64 they were all done by then once the shadow maps were kept: issue 40).
+  auto refining = std::make_unique<client::WsClient>(d.port(), "/v1/stream?scene=default&width=256&height=256&refine=256", 60000);
   refining->read_frame();
   auto moving = std::make_unique<client::WsClient>(d.port(), "/v1/stream?scene=default&width=64&height=64&refine=false", 60000);
   moving->read_frame();
