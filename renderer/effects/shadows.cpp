@@ -247,8 +247,8 @@ class ShadowsEffect : public Effect {
       }
       return fit;
     };
-    // Issue 40: fitted to the scene (every caster, the whole stage under them), the map is the
-    // same for every view, so it is drawn once and kept. A view that sees so little of the scene
+    // Issue 40: fitted to the scene (every caster, and the stage where their shadow can fall),
+    // the map is the same for every view, so it is drawn once and kept. A view that sees so little of the scene
     // across the light that a fit to it has texels kViewFitWins as wide or finer (a close-up) gets
     // that fit instead, drawn every frame. A spot light's texels are its cone's either way.
     const scene::Bounds& bounds = f.gpu->scene().bounds;
