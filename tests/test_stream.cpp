@@ -24,14 +24,21 @@ using namespace showroom;
 using nlohmann::json;
 
 namespace {
+// The daemon of most tests: the default idle timeout (30 s), so that a first frame slowed by a
+// loaded machine closes no session whose client is waiting on the others' first frames.
 test::Daemon& daemon_() {
-  static test::Daemon d({"--stream-idle-timeout-ms", "1500", "--max-streams", "8"});
+  static test::Daemon d({"--max-streams", "8"});
   return d;
 }
 uint16_t port() { return daemon_().port(); }
+// The idle timeout's tests' own: 1.5 s.
+uint16_t idle_port() {
+  static test::Daemon d({"--stream-idle-timeout-ms", "1500", "--max-streams", "8"});
+  return d.port();
+}
 client::HttpResponse http(const std::string& method, const std::string& target, const std::string& body = "",
-                          const std::string& type = "") {
-  return client::http_request("127.0.0.1", port(), method, target, body, type);
+                          const std::string& type = "", uint16_t on = 0) {
+  return client::http_request("127.0.0.1", on ? on : port(), method, target, body, type);
 }
 
 // Two parts side by side: "door" (red paint; variant "blue" repaints it) and "hood" (white).
@@ -60,8 +67,8 @@ std::string glb_string(const test::GltfBuilder& b) {
   return std::string(g.begin(), g.end());
 }
 
-std::string store(const test::GltfBuilder& b) {
-  auto r = http("POST", "/v1/scenes", glb_string(b), "model/gltf-binary");
+std::string store(const test::GltfBuilder& b, uint16_t on = 0) {
+  auto r = http("POST", "/v1/scenes", glb_string(b), "model/gltf-binary", on);
   EXPECT_TRUE(r.status == 201 || r.status == 200) << r.body;
   return json::parse(r.body)["id"];
 }
@@ -79,7 +86,7 @@ std::array<int, 3> pixel(const std::string& image, int x, int y) {
   return {p[0], p[1], p[2]};
 }
 
-json health() { return json::parse(http("GET", "/healthz").body); }
+json health(uint16_t on = 0) { return json::parse(http("GET", "/healthz", "", "", on).body); }
 
 std::string stream_target(const std::string& id, int size = 64, const char* format = "png") {
   return "/v1/stream?scene=" + id + "&width=" + std::to_string(size) + "&height=" + std::to_string(size) + "&format=" + format;
@@ -302,12 +309,12 @@ TEST(Stream, SlowReaderIsNotBuffered) {
 
 // A peer that goes silent (answers no ping) is closed after the idle timeout (1.5 s here).
 TEST(Stream, SilentPeerIsClosedAfterTheIdleTimeout) {
-  std::string id = store(configurator_scene());
-  client::WsClient ws(port(), stream_target(id), 10000);
+  std::string id = store(configurator_scene(), idle_port());
+  client::WsClient ws(idle_port(), stream_target(id), 10000);
   ws.read_fresh_frame();
-  size_t open_before = health()["streams"]["open"];
+  size_t open_before = health(idle_port())["streams"]["open"];
   std::this_thread::sleep_for(std::chrono::milliseconds(4000));  // not reading: no pong
-  EXPECT_LT(health()["streams"]["open"].get<size_t>(), open_before);
+  EXPECT_LT(health(idle_port())["streams"]["open"].get<size_t>(), open_before);
   EXPECT_THROW(
       {
         for (int i = 0; i < 10; ++i) ws.read();
@@ -415,8 +422,8 @@ TEST(Stream, MaxStreamsHoldsUnderConcurrentUpgrades) {
 // Idle means no client message: a peer that only answers pings (WsClient::read does) is closed
 // after the idle timeout too (1.5 s here), and gives back its slot and its scene pin.
 TEST(Stream, PeerThatOnlyAnswersPingsIsClosed) {
-  std::string id = store(configurator_scene());
-  client::WsClient ws(port(), stream_target(id), 8000);
+  std::string id = store(configurator_scene(), idle_port());
+  client::WsClient ws(idle_port(), stream_target(id), 8000);
   ws.read_fresh_frame();
   EXPECT_THROW(
       {
@@ -980,7 +987,7 @@ TEST(Stream, PicksAreAnsweredWithoutWaitingForTheRenderThread) {
   client::WsClient ws(port(), "/v1/stream?scene=default&width=256&height=256&refine=256", 20000);
   ws.read_frame();
   // The busy session sends nothing else: a pick now and one at the end keep it from the idle
-  // timeout (1.5 s in these tests) while the other session's frames and refinements go first.
+  // timeout while the other session's frames and refinements go first.
   busy.send({{"seq", 1}, {"pick", {{"x", 128}, {"y", 128}}}});
   std::vector<double> ms;
   for (int i = 1; i <= 10; ++i) {
