@@ -2,7 +2,8 @@
 // directional light, else spot light, then up to 3 more) each from its own shadow map at the rung,
 // before lighting; the lighting multiplies each light's direct light by its own, never ambient
 // light. The map is fitted to the scene and kept across frames while what it depends on stays,
-// or to the view where that resolves it twice as finely (effects/shadow_fit.h; issue 40). Rungs (shaders/shadows_lookup.comp): `hard` (one comparison), `vsm`
+// or to the view where that resolves it twice as finely (effects/shadow_fit.h; issue 40).
+// Rungs (shaders/shadows_lookup.comp): `hard` (one comparison), `vsm`
 // (Chebyshev on moments averaged over pcf's kernel), `pcf` (a rotated 16-tap Poisson disk of
 // fixed width), `pcss`,
 // `vsm-soft` (the seed article "Post-filtered Soft Variance Shadow Mapping": moments with mips,
@@ -53,7 +54,7 @@ double param(const Rung& rung, const char* name, double fallback) {
 }
 constexpr double kDefaultRays = declared(params::shadows, "rays").fallback;
 constexpr VkFormat kMomentsFormat = VK_FORMAT_R32G32_SFLOAT;  // the article's 32-bit moments
-constexpr uint32_t kSoftMips = 9;
+constexpr uint32_t kSoftMips = 9;  // mips 0..8: the search area (at most 128 texels, mip 7) and one more
 // A fit to the view wins over the scene's when its texels are at most this wide against the
 // scene's (the map then resolves twice as fine), at the cost of drawing it every frame.
 constexpr float kViewFitWins = 0.5f;
@@ -61,7 +62,7 @@ constexpr float kViewFitWins = 0.5f;
 // the studio's 3 lights are 15); a frame's slots are the most recently used, so they never push
 // each other out.
 constexpr size_t kCachedMaps = 16;
-static_assert(kCachedMaps >= SR_MAX_SHADOWED_LIGHTS);  // mips 0..8: the search area (at most 128 texels, mip 7) and one more
+static_assert(kCachedMaps >= SR_MAX_SHADOWED_LIGHTS);
 
 enum Mode { kCompare = 0, kPcss = 1, kVsm = 2, kVsmSoft = 3 };
 
@@ -248,9 +249,9 @@ class ShadowsEffect : public Effect {
       return fit;
     };
     // Issue 40: fitted to the scene (every caster, and the stage where their shadow can fall),
-    // the map is the same for every view, so it is drawn once and kept. A view that sees so little of the scene
-    // across the light that a fit to it has texels kViewFitWins as wide or finer (a close-up) gets
-    // that fit instead, drawn every frame. A spot light's texels are its cone's either way.
+    // the map is the same for every view, so it is drawn once and kept. A view that sees so
+    // little of the scene across the light that a fit to it has texels kViewFitWins as wide or
+    // finer (a close-up) gets that fit instead, drawn every frame. A spot light's texels are its cone's either way.
     const scene::Bounds& bounds = f.gpu->scene().bounds;
     const LightFit scene_fit = fit_to(scene_region(bounds, f.stage, spot ? glm::vec3(0.0f) : light.direction));
     const bool cache = effect_param(frame.settings, declared(params::shadows, "cache")) != 0.0;
