@@ -173,6 +173,10 @@ struct FrameSettings {
   // Never a request option; Renderer::end_refinement of a Refinement of the same history frees it.
   std::string accumulate;
   bool resume = false;
+  // Every effect in passes of its own, none folded into another pass (the ibl's lookup into the
+  // lighting), so that a rung's cost is its own passes': the ladder's rung frames and budget_ms's
+  // calibration frames. Never a request option.
+  bool effects_apart = false;
   bool color_only() const { return outputs.size() == 1 && outputs[0] == Output::color; }
 };
 

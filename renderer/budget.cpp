@@ -96,6 +96,7 @@ FrameSettings Renderer::apply_budget(const GpuScene& gpu, const FrameSettings& p
         // What acts on the display image (fxaa) is measured on one.
         cal.color = info.display_output ? ColorEncoding::display : ColorEncoding::linear_hdr;
         cal.format = info.display_output ? ImageFormat::png : ImageFormat::exr;
+        cal.effects_apart = true;  // its own passes, which record_costs reads (a real frame may fold it into the lighting)
         render(gpu, cal);
         cost = rung_cost(gpu, info.name, rung.name, pixels);
         if (!cost) {  // not called for in this scene: nothing to measure, and not measured again

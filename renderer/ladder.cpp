@@ -161,6 +161,7 @@ FrameSettings LadderRun::rung_settings(const effects::Rung& rung) const {
   }
   f.effects[out_.effect].enabled = true;
   f.effects[out_.effect].rung = rung.name;
+  f.effects_apart = true;  // the rung's cost is its own passes' (the quality levels' is the whole frame, as run)
   return f;
 }
 

@@ -91,6 +91,7 @@ std::vector<ResourceId> Renderer::build_graph(FrameGraph& g, passes::FrameSetup&
   if (gb.sheen.valid()) board["gbuffer.sheen"] = gb.sheen;
   for (auto& [key, id] : board) f.constants.inputs.x |= int32_t(passes::lighting_input_bit(key));  // the effects' are set as they write
   effects::EffectFrame frame{g, f, params, board};
+  frame.effects = &effects_;
   effects::add_stage(effects_, effects::Stage::before_lighting, frame, *report);
   // The lighting takes its inputs from the board by name (passes/lighting.cpp's table).
   // The diffuse and specular light are kept apart only for a frame that reads them apart (their

@@ -41,43 +41,11 @@ layout(set = 1, binding = 16) uniform samplerCube probe_cube0;
 layout(set = 1, binding = 17) uniform samplerCube probe_cube1;
 layout(set = 1, binding = 18) uniform samplerCube probe_cube2;
 layout(set = 1, binding = 19) uniform samplerCube probe_cube3;
+#define PROBE_DATA probes
+#define PROBE_COUNT PROBES
+#include "probes.glsl"
 // The G-buffer's emission: w is the dielectric F90 (KHR_materials_specular's factor).
 layout(set = 1, binding = 20) uniform sampler2D g_emission;
-
-// The probe whose box holds p (the smallest of several), or -1: the environment.
-int probe_at(vec3 p) {
-  int best = -1;
-  float best_volume = 0.0;
-  for (int i = 0; i < PROBES; ++i) {
-    vec3 lo = probes.box_min[i].xyz, hi = probes.box_max[i].xyz, e = hi - lo;
-    vec3 slack = e * 1e-4;  // a surface on the box's face is inside it
-    if (any(lessThan(p, lo - slack)) || any(greaterThan(p, hi + slack))) continue;
-    float volume = e.x * e.y * e.z;
-    if (best < 0 || volume < best_volume) best = i, best_volume = volume;
-  }
-  return best;
-}
-
-// The parallax correction (Lagarde and Zanuttini 2012): the direction from the probe's capture
-// point to where the ray from p along d leaves the box. A p a little outside (the slack above)
-// clamps its ray's start to 0; an axis d does not move along never bounds the ray.
-vec3 box_projected(int i, vec3 p, vec3 d) {
-  vec3 lo = probes.box_min[i].xyz, hi = probes.box_max[i].xyz;
-  vec3 safe = mix(d, vec3(1e-12), lessThan(abs(d), vec3(1e-12)));
-  vec3 t_far = max((hi - p) / safe, (lo - p) / safe);
-  float t = max(min(min(t_far.x, t_far.y), t_far.z), 0.0);
-  vec3 dir = p + d * t - probes.centre[i].xyz;
-  float scale = max(max(hi.x - lo.x, hi.y - lo.y), hi.z - lo.z);
-  return dot(dir, dir) > scale * scale * 1e-12 ? dir : d;
-}
-
-vec3 probe_radiance(int i, vec3 dir, float r) {
-  float lod = r * (probes.centre[i].w - 1.0);
-  if (PROBES == 1 || i == 0) return textureLod(probe_cube0, dir, lod).rgb;
-  if (PROBES == 2 || i == 1) return textureLod(probe_cube1, dir, lod).rgb;
-  if (PROBES == 3 || i == 2) return textureLod(probe_cube2, dir, lod).rgb;
-  return textureLod(probe_cube3, dir, lod).rgb;
-}
 
 // The reference's light from world direction d: the environment's image, or inside a probe's
 // box its cube's mip 0 box-projected (captured at the frame's intensity, which the reference
@@ -212,6 +180,7 @@ vec3 reflected_radiance(int probe, vec3 p, vec3 d, float r) {
   if (PROBES != 0 && probe >= 0) return probe_radiance(probe, box_projected(probe, p, d), r);
   return prefiltered_radiance(env_from_world(d, frame.env.yz), r) * frame.env.x;
 }
+vec3 ibl_reflected(vec3 p, vec3 d, float r) { return reflected_radiance(g_probe, p, d, r); }
 
 void main() {
   ivec2 px = ivec2(gl_GlobalInvocationID.xy);
@@ -235,41 +204,18 @@ void main() {
   coat_from_gbuffer(s, g_coat, px, mat.w);
   vec3 v = view_direction(s.position);
   sheen_from_gbuffer(s, g_sheen, dfg, px, mat.w, v);
-  // A normal facing away from the eye (interpolation, normal maps) reflects as if at grazing.
-  vec3 n = s.normal;
-  float n_v = clamp(abs(dot(n, v)), 1e-4, 1.0);
   float intensity = frame.env.x;
   vec3 diffuse, specular;
+  g_probe = PROBES != 0 ? probe_at(s.position) : -1;
   if (MODE == SR_IBL_HEMISPHERE) {
     hemisphere_ambient(s, v, env_light.sky.rgb * intensity, env_light.ground.rgb * intensity, diffuse, specular);
   } else if (MODE == SR_IBL_REFERENCE) {
-    g_probe = PROBES != 0 ? probe_at(s.position) : -1;
     g_position = s.position;
     reference(s, v, px, diffuse, specular);
     diffuse *= intensity;
     specular *= intensity;
   } else {
-    float r = clamp(s.roughness, 0.0, 1.0);
-    vec3 single;
-    vec3 weight = specular_weight(dfg, surface_f0(s), surface_f90(s), n_v, r, single);
-    int probe = PROBES != 0 ? probe_at(s.position) : -1;
-    vec3 refl = dominant_direction(n, reflect(-v, n), max(r, MIN_ROUGHNESS));
-    specular = reflected_radiance(probe, s.position, refl, r) * weight;
-    vec3 irradiance = sh9(env_light.sh, env_from_world(n, frame.env.yz)) * intensity;  // over pi
-    diffuse = irradiance * max(1.0 - weight, vec3(0.0));
-    sheen_ambient(s, irradiance, diffuse, specular);
-    if (s.coat > 0.0) {
-      // The coat's lobe over the base, which gets what the coat's albedo leaves (the split sum
-      // with F0 4%, single scattering: a coat never adds energy).
-      vec3 cn = s.coat_normal;
-      float c_v = clamp(abs(dot(cn, v)), 1e-4, 1.0);
-      float rc = clamp(s.coat_roughness, 0.0, 1.0);
-      vec2 ab = textureLod(dfg, vec2(c_v, rc), 0.0).xy;
-      float ec = (COAT_F0 * ab.x + ab.y) * s.coat;
-      vec3 crefl = dominant_direction(cn, reflect(-v, cn), max(rc, MIN_ROUGHNESS));
-      diffuse *= 1.0 - ec;
-      specular = specular * (1.0 - ec) + reflected_radiance(probe, s.position, crefl, rc) * ec;
-    }
+    split_sum_ambient(s, v, dfg, sh9(env_light.sh, env_from_world(s.normal, frame.env.yz)) * intensity, diffuse, specular);
   }
   imageStore(o_diffuse, px, vec4(min(finite_or_zero(diffuse), vec3(SR_HDR_MAX)), 1.0));
   imageStore(o_specular, px, vec4(min(finite_or_zero(specular), vec3(SR_HDR_MAX)), 1.0));

@@ -5,6 +5,8 @@
 #include "reconstruct.glsl"
 #include "brdf.glsl"
 #include "ao_upsample.glsl"
+#include "environment.glsl"
+#include "ibl.glsl"
 #include "lighting.glsl"
 // Deferred light accumulation into separate diffuse (before albedo) and specular HDR targets,
 // for the frames that read them apart (an AOV, an effect on the light); combine.frag adds them.

@@ -6,6 +6,7 @@
 #include "brdf.glsl"
 #include "ao_upsample.glsl"
 #include "environment.glsl"
+#include "ibl.glsl"
 #include "lighting.glsl"
 #include "combine.glsl"
 #include "tonemap.glsl"
@@ -13,7 +14,7 @@
 // frames that never read the diffuse and specular light apart: two HDR targets fewer written and
 // read, and the G-buffer read once (renderer/passes/lighting.cpp).
 // The environment's equirectangular image (a 1x1 white texel without one), for background=env.
-layout(set = 1, binding = 17) uniform sampler2D backdrop_source;
+layout(set = 1, binding = 22) uniform sampler2D backdrop_source;
 
 layout(location = 0) in vec2 v_uv;
 layout(location = 0) out vec4 o_hdr;

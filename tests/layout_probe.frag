@@ -16,7 +16,8 @@ void main() {
            frame.depth_params + frame.camera_pos + frame.viewport + frame.ambient_sky + frame.ambient_ground +
            frame.background_top + frame.background_bottom + frame.tonemap + vec4(frame.counts) + frame.stage + frame.env + vec4(frame.shading) +
            vec4(frame.inputs) + frame.stage_surface + frame.bloom + frame.backdrop + frame.mirror_plane + frame.mirror_surface + frame.transmittance[SR_MAX_SSS_PROFILES - 1] +
-           frame.attenuation[SR_MAX_SSS_PROFILES - 1];
+           frame.attenuation[SR_MAX_SSS_PROFILES - 1] + frame.env_sh[8] +
+           frame.probes.centre[SR_MAX_PROBES - 1] + vec4(frame.probes.count);
   s += env_light.sh[8] + env_light.sky + env_light.ground + env_light.maps;
   s += lights[0].position_range + lights[0].direction_type + lights[0].color_intensity + lights[0].spot + lights[0].shadow_disk;
   s += material.base_color_factor + material.emissive + material.params + material.params2 + vec4(material.uv_set_a) +

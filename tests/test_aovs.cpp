@@ -261,19 +261,19 @@ TEST(Aovs, GraphCullsPerOutputCombination) {
   };
   std::vector<Case> cases = {
       // Opaque: the lighting and combine write the display image themselves (no tonemap pass).
-      {{Output::color}, F::png, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(), {"ibl.prefiltered", "lighting", "combine", "aa.fxaa"}}), {"gbuffer", "lighting", "combine", "forward_blend", "tonemap", "aa.fxaa"}},
-      {{Output::color}, F::exr, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(), {"ibl.prefiltered", "lighting", "combine"}}), {"gbuffer", "lighting", "combine", "forward_blend"}},
+      {{Output::color}, F::png, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(), {"lighting", "combine", "aa.fxaa"}}), {"gbuffer", "lighting", "combine", "forward_blend", "tonemap", "aa.fxaa"}},
+      {{Output::color}, F::exr, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(), {"lighting", "combine"}}), {"gbuffer", "lighting", "combine", "forward_blend"}},
       {{Output::depth}, F::exr, {"gbuffer", "aov.depth"}, {"gbuffer", "aov.depth"}},
       {{Output::position}, F::exr, {"gbuffer", "aov.position"}, {"gbuffer", "aov.position"}},
       {{Output::normal}, F::exr, {"gbuffer", "aov.normal"}, {"gbuffer", "aov.normal"}},
       {{Output::albedo, Output::emission, Output::roughness, Output::metallic}, F::exr, {"gbuffer"}, {"gbuffer"}},
-      {{Output::diffuse}, F::exr, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(), {"ibl.prefiltered", "lighting"}}), {"gbuffer", "lighting"}},
-      {{Output::specular}, F::exr, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(), {"ibl.prefiltered", "lighting"}}), {"gbuffer", "lighting"}},
+      {{Output::diffuse}, F::exr, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(), {"lighting"}}), {"gbuffer", "lighting"}},
+      {{Output::specular}, F::exr, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(), {"lighting"}}), {"gbuffer", "lighting"}},
       {{Output::node_id}, F::exr, {"gbuffer", "ids"}, {"gbuffer", "ids"}},
       // Nothing opaque, nothing to occlude: the AO effect is not called for and ao is all 1.
       {{output_named("ao")}, F::exr, {"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "ao.upsample"}, {"ao.unoccluded"}},
       {{Output::material_id, Output::depth}, F::exr, {"gbuffer", "ids", "aov.depth"}, {"gbuffer", "ids", "aov.depth"}},
-      {kAll, F::exr, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "ao.upsample", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(), {"ibl.prefiltered", "lighting", "combine", "ids", "aov.depth", "aov.position", "aov.normal"}}),
+      {kAll, F::exr, test::cat({{"gbuffer", "ao.linearize", "ao.gtao", "ao.blur", "ao.upsample", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(), {"lighting", "combine", "ids", "aov.depth", "aov.position", "aov.normal"}}),
        {"gbuffer", "lighting", "combine", "forward_blend", "ids", "aov.depth", "aov.position", "aov.normal", "ao.unoccluded"}},
   };
   for (auto& c : cases) {

@@ -8,6 +8,7 @@
 #include <OpenImageIO/imagebufalgo.h>
 #include <OpenImageIO/imageio.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -320,6 +321,81 @@ TEST(Ibl, PrefilteredIsCloserToTheReferenceThanTheHemisphere) {
     EXPECT_LT(pre, hemi) << roughness;
     EXPECT_LT(pre, 0.1) << roughness;
   }
+  expect_clean(r);
+}
+
+// Where nothing reads the environment's light apart, ibl:prefiltered runs no pass: the lighting
+// does the same split sum (with the probes' cubes) at each pixel it lights. The image is the
+// separate pass's within half-float rounding (which the pass's two HDR images add), in both forms
+// of the lighting; a floor reflection, which reads ambient.specular, and a ladder's rung frames
+// (effects_apart) get the pass.
+TEST(Ibl, ThePrefilteredLookupRunsInsideTheLightingWhereNothingReadsItApart) {
+  Renderer& r = renderer();
+  scene::Scene sphere = sphere_scene();
+  auto gpu = r.upload(sphere);  // the GpuScene refers to the scene
+  auto ibl_run = [](const RenderResult& res) {
+    for (auto& e : res.effects)
+      if (e.name == "ibl") return e;
+    ADD_FAILURE() << "no ibl in the report";
+    return effects::EffectRun{};
+  };
+  auto has_pass = [](const RenderResult& res, const std::string& name) {
+    for (auto& p : res.passes)
+      if (p.name == name) return true;
+    return false;
+  };
+  auto fused = [&](const RenderResult& res) {
+    const effects::EffectRun e = ibl_run(res);
+    bool fact = std::find(e.facts.begin(), e.facts.end(), std::pair<std::string, std::string>{"fused", "lighting"}) != e.facts.end();
+    EXPECT_EQ(fact, !has_pass(res, "ibl.prefiltered")) << e.why;
+    EXPECT_TRUE(e.added);
+    return fact;
+  };
+  for (bool probes : {false, true})
+    for (Output extra : {Output::depth, Output::diffuse}) {
+      FrameSettings f = sphere_frame("studio", "prefiltered", 0.3f, 1.0f);
+      f.stage = StageKind::floor;
+      f.view.eye = {0.0f, 1.5f, 4.0f};
+      f.outputs = {Output::color, Output::depth};
+      if (extra != Output::depth) f.outputs.push_back(extra);  // the lighting's separate form
+      if (probes) f.effects["probes"].rung = "scene";
+      RenderResult one = r.render(*gpu, f);
+      f.effects["ibl"].params["fuse"] = 0;
+      RenderResult apart = r.render(*gpu, f);
+      const std::string what = std::string(probes ? "with" : "without") + " probes, " + to_string(extra);
+      EXPECT_TRUE(fused(one)) << what;
+      EXPECT_FALSE(fused(apart)) << what;
+      if (probes) EXPECT_NE(ibl_run(one).why.find("reflecting the probes' cubes"), std::string::npos) << ibl_run(one).why;
+      for (Output o : {Output::color, extra}) {
+        if (o == Output::depth) continue;
+        const auto& a = one.layer(o)->data;
+        const auto& b = apart.layer(o)->data;
+        ASSERT_EQ(a.size(), b.size());
+        double worst = 0, sum = 0, lit = 0;
+        for (size_t i = 0; i < a.size(); ++i) {
+          worst = std::max(worst, std::abs(double(a[i]) - b[i]) / std::max(1.0, std::abs(double(b[i]))));
+          sum += b[i];
+          lit += b[i] > 0.01f;
+        }
+        std::printf("%s, %s: fused against its own pass, largest difference %.2g (relative above 1)\n", what.c_str(), to_string(o), worst);
+        EXPECT_LT(worst, 2e-3) << what << " " << to_string(o);  // half float: 2^-10 relative
+        EXPECT_GT(lit, double(a.size()) * 0.2) << what << " " << to_string(o);  // a lit image, not two black ones
+      }
+    }
+  // A floor reflection reads the environment's specular apart: the pass runs.
+  FrameSettings mirror = sphere_frame("studio", "prefiltered", 0.3f, 1.0f);
+  mirror.stage = StageKind::reflective_floor;
+  mirror.view.eye = {0.0f, 1.5f, 4.0f};
+  mirror.effects["floor_reflection"].rung = "blur";
+  RenderResult m = r.render(*gpu, mirror);
+  EXPECT_FALSE(fused(m));
+  bool reflected = false;
+  for (auto& e : m.effects) reflected = reflected || (e.name == "floor_reflection" && e.added);
+  EXPECT_TRUE(reflected);
+  // A ladder's rung frame prices the rung by its own pass.
+  FrameSettings rung = sphere_frame("studio", "prefiltered", 0.3f, 1.0f);
+  rung.effects_apart = true;
+  EXPECT_FALSE(fused(r.render(*gpu, rung)));
   expect_clean(r);
 }
 

@@ -117,14 +117,23 @@ TEST(Probes, BoxProjectionPutsTheReflectionWhereAMirrorWould) {
   auto& r = test::renderer();
   scene::Scene s = scene_of();
   auto gpu = r.upload(s);
+  // The ibl's lookup inside the lighting (its default here) and in its own pass reflect the same.
+  std::vector<float> fused_red;
+  for (const char* fuse : {"&ibl_fuse=0", ""}) {
+    RenderResult look = r.render(*gpu, frame(std::string("effects=probes:static") + fuse));
+    ASSERT_TRUE(ran(look, "probes.prefilter0") || *fuse == 0);  // captured by the first frame
+    ASSERT_EQ(ran(look, "ibl.prefiltered"), *fuse != 0) << fuse;
+    fused_red = red(look);
+  }
   FrameSettings on_settings = frame("effects=probes:static");
   RenderResult on = r.render(*gpu, on_settings);
-  ASSERT_TRUE(ran(on, "probes.prefilter0"));
-  ASSERT_TRUE(ran(on, "ibl.prefiltered"));
   std::vector<float> m = red(on), off = red(r.render(*gpu, frame("effects=probes:off")));
+  std::vector<float> apart = red(r.render(*gpu, frame("effects=probes:static&ibl_fuse=0")));
   for (glm::vec3 p : {glm::vec3(1.0f, -1.25f, -2.0f), glm::vec3(0.7f, -1.1f, -2.0f), glm::vec3(1.3f, -1.4f, -2.0f)}) {
     glm::ivec2 px = pixel_of(s, on_settings, p);
     EXPECT_GT(at(m, px), 2.0f) << "mirror image of " << p.y << " at " << px.x << "," << px.y;  // 4 x white metal's Fresnel
+    EXPECT_NEAR(at(apart, px), at(m, px), 2e-3f * at(m, px)) << "its own pass against the lighting's lookup";
+    EXPECT_NEAR(at(fused_red, px), at(m, px), 1e-4f);
     EXPECT_LT(std::abs(at(off, px)), 0.05f);
   }
   // Beside the mirror image: left of it, and between it and the floor's horizon.
@@ -156,7 +165,8 @@ TEST(Probes, StaticCapturesOncePerSceneStateAndReferenceEveryFrame) {
   EXPECT_TRUE(ran(first, "probes.capture0.-z"));
   EXPECT_FALSE(ran(second, "probes.prefilter0"));
   EXPECT_FALSE(ran(second, "probes.sky0"));
-  ASSERT_TRUE(ran(second, "ibl.prefiltered"));
+  ASSERT_FALSE(ran(second, "ibl.prefiltered"));  // inside the lighting
+  ASSERT_TRUE(run_of(second, "ibl") && run_of(second, "ibl")->added);
   std::vector<float> a = red(first), b = red(second);
   EXPECT_GT(at(b, px), 2.0f);
   EXPECT_NEAR(at(a, px), at(b, px), 1e-4f);

@@ -71,7 +71,7 @@ TEST(Render, DefaultSceneShowsTheShading) {
   EXPECT_GT(st.stddev, 0.05);  // not flat: lit, shaded spheres over a backdrop
   // It stands on the stage (issue 39), and the display image is anti-aliased (FXAA at balanced).
   EXPECT_EQ(names(r), test::cat({{"gbuffer", "stage", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(),
-                                  {"ibl.prefiltered", "lighting", "combine", "forward_blend", "tonemap", "aa.fxaa"}}));
+                                  {"lighting", "combine", "forward_blend", "tonemap", "aa.fxaa"}}));
   for (auto& p : r.passes) EXPECT_GE(p.gpu_ms, 0.0);
   auto png = encode_image(r);
   ASSERT_GT(png.size(), 8u);
@@ -104,7 +104,7 @@ TEST(Render, OpaqueSceneHasNoBlendPass) {
   // A quad has no floor of its own: stage=auto puts one under it. With nothing blended and no
   // post effect, the lighting and combine tone-map the display image themselves; FXAA follows.
   EXPECT_EQ(names(r), test::cat({{"gbuffer", "stage", "ao.linearize", "ao.gtao", "ao.blur", "bounce.probes"}, test::studio_shadow_passes(), test::probe_capture_passes(),
-                                  {"ibl.prefiltered", "lighting", "combine", "aa.fxaa"}}));
+                                  {"lighting", "combine", "aa.fxaa"}}));
 }
 
 // A plane facing the camera under one directional light along the view axis: Lambert says the

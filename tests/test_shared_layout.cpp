@@ -62,6 +62,11 @@ TEST(SharedLayout, FrameUniforms) {
   CHECK_MEMBER("frame.", FrameUniforms, mirror_surface);
   CHECK_MEMBER("frame.", FrameUniforms, transmittance);
   CHECK_MEMBER("frame.", FrameUniforms, attenuation);
+  CHECK_MEMBER("frame.", FrameUniforms, env_sh);
+  // A struct member is listed by its members.
+  ASSERT_TRUE(r.count("frame.probes.count"));
+  EXPECT_EQ(r["frame.probes.count"], long(offsetof(FrameUniforms, probes)));
+  EXPECT_EQ(r["frame.probes.centre"], long(offsetof(FrameUniforms, probes) + offsetof(ReflectionProbes, centre)));
 }
 
 TEST(SharedLayout, EnvironmentLight) {
@@ -141,7 +146,9 @@ TEST(SharedLayout, ShaderBindingsAreReadFromTheSpirv) {
                                            {6, "gbuffer_sheen"},    {7, "environment_dfg"}, {8, "ao"},
                                            {9, "shadow"},           {10, "shadow_thickness"}, {11, "ambient_diffuse"},
                                            {12, "ambient_specular"}, {13, "ambient_added"}, {14, "shadow_1"},
-                                           {15, "shadow_2"},         {16, "shadow_3"}};
+                                           {15, "shadow_2"},         {16, "shadow_3"},       {17, "ambient_cube"},
+                                           {18, "probe_cube0"},      {19, "probe_cube1"},    {20, "probe_cube2"},
+                                           {21, "probe_cube3"}};
   EXPECT_EQ(samplers, expected);
   EXPECT_EQ(storage, 2);
   EXPECT_NO_THROW(check_bindings("tonemap.frag", 1, {VK_DESCRIPTOR_TYPE_COMBINED_IMAGE_SAMPLER}));

@@ -70,6 +70,8 @@ struct EffectInfo {
 // own image (a post effect replaces "hdr"); passes declared later read the replacement.
 using Blackboard = std::map<std::string, ResourceId>;
 
+class Effect;
+
 // What an effect sees when it adds its passes.
 struct EffectFrame {
   FrameGraph& graph;
@@ -80,6 +82,8 @@ struct EffectFrame {
   // What add() measured of this frame, name and value (the path tracer's samples and noise): the
   // response's Server-Timing metrics "<effect>.<name>;desc=value" and the stream frame's "facts".
   std::vector<std::pair<std::string, std::string>> facts;
+  // The registry, for read_elsewhere (set by the render path).
+  const std::vector<std::unique_ptr<Effect>>* effects = nullptr;
 };
 
 // What an effect may create its device objects with.
@@ -217,6 +221,11 @@ const Rung* chosen_rung(const EffectInfo& info, const FrameSettings& settings, s
 // Whether add_stage(stage) would add any effect to this frame (the frame's settings and content
 // as they are now).
 bool stage_called_for(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage, const EffectFrame& frame);
+
+// Whether an effect this frame calls for, other than `asker`, reads `key` from the blackboard
+// (EffectInfo::reads or optional_reads): what an effect asks before it leaves a key unwritten
+// because the lighting does its work inline (the ibl's lookup).
+bool read_elsewhere(const EffectFrame& frame, const std::string& key, const std::string& asker);
 
 // Adds the effects of `stage` that the settings enable and the frame calls for, in registry
 // order, and says for each what happened.

@@ -7,6 +7,13 @@
 //   three-maps   the Porsche showcase's three pre-convolved cubes blended by roughness, no mip chain;
 //   prefiltered  the split sum: GGX-prefiltered mips, SH9 irradiance, the DFG table, energy compensation;
 //   reference    per-pixel Monte Carlo of the full BRDF against the source image (ibl_samples).
+// Where nothing reads ambient.diffuse or ambient.specular apart (no floor reflection),
+// prefiltered runs no pass: it leaves the cube on the board as "ambient.cube" and the SH in the
+// frame's constants (the probes' boxes are there too), and the lighting does the same split sum
+// (ibl.glsl, probes.glsl) at
+// each pixel it lights, so the G-buffer is read once and two HDR images are neither written nor
+// read (issue 40). Its time is then the lighting's; ladders and budget_ms's calibrations ask
+// for the pass (FrameSettings::effects_apart), so its price is its own.
 #include "core/errors.h"
 #include "effects/effect.h"
 #include "effects/ibl_params.h"
@@ -77,6 +84,18 @@ class IblEffect : public Effect {
     IblPush push{{int32_t(g.width()), int32_t(g.height()), int32_t(samples), 0}};
     uint32_t mode = uint32_t(rung.params.at("mode"));
     constexpr VkImageLayout kRead = VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL;
+    if (mode == SR_IBL_PREFILTERED && !frame.settings.effects_apart && effect_param(frame.settings, declared(params::ibl, "fuse")) != 0.0 &&
+        !read_elsewhere(frame, "ambient.diffuse", info().name) &&
+        !read_elsewhere(frame, "ambient.specular", info().name)) {
+      frame.board["ambient.cube"] = g.import_image("environment.specular", env.specular(), kRead);
+      for (int i = 0; i < 9; ++i) f.constants.env_sh[i] = glm::vec4(env.lighting().sh[i], 0.0f);
+      frame.facts.push_back({"fused", "lighting"});
+      frame.note = "looked up inside the lighting pass (nothing reads its light apart; ibl_fuse=0 gives it a pass of its own), "
+                   "specular cube " + std::to_string(env.specular().width()) + " with " +
+                   std::to_string(env.specular().desc().mip_levels) + " mips" +
+                   (frame.board.count("probes.boxes") ? ", reflecting the probes' cubes inside their boxes" : "");
+      return;
+    }
     std::vector<ResourceId> sampled{frame.board.at("gbuffer.depth"),
                                     frame.board.at("gbuffer.albedo"),
                                     frame.board.at("gbuffer.normal"),
@@ -149,7 +168,7 @@ class IblEffect : public Effect {
 std::unique_ptr<Effect> make_ibl(const EffectDevice& device) {
   auto e = std::make_unique<IblEffect>(device);
   e->light_transport().blackboard({"gbuffer.depth", "gbuffer.albedo", "gbuffer.normal", "gbuffer.material", "gbuffer.emission"},
-                                  {"ambient.diffuse", "ambient.specular"}, {"gbuffer.coat", "gbuffer.sheen", "probes.boxes", "probes.cube*"});
+                                  {"ambient.diffuse", "ambient.specular", "ambient.cube"}, {"gbuffer.coat", "gbuffer.sheen", "probes.boxes", "probes.cube*"});
   return e;
 }
 

@@ -136,6 +136,7 @@ class ProbesEffect : public Effect {
       block.centre[i] = glm::vec4(probes[i].eye, float(kMips));
     }
     std::memcpy(state.boxes.mapped(), &block, sizeof(block));
+    f.constants.probes = block;  // for a lighting that reflects them itself (the ibl's fused lookup)
     frame.board["probes.boxes"] = g.import_buffer("probes.boxes", state.boxes.handle(), sizeof(block));
 
     // What every capture reads, imported once for all of them.

@@ -200,6 +200,18 @@ bool stage_called_for(const std::vector<std::unique_ptr<Effect>>& effects, Stage
   return false;
 }
 
+bool read_elsewhere(const EffectFrame& frame, const std::string& key, const std::string& asker) {
+  if (!frame.effects) throw std::logic_error("read_elsewhere: the frame has no registry");
+  for (auto& e : *frame.effects) {
+    const EffectInfo& info = e->info();
+    if (info.name == asker || !(declared(info.reads, key) || declared(info.optional_reads, key))) continue;
+    std::string why;
+    const Rung* rung = chosen_rung(info, frame.settings, &why);
+    if (rung && e->called_for_at(frame, *rung)) return true;
+  }
+  return false;
+}
+
 void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage, EffectFrame& frame,
                std::vector<EffectRun>& report) {
   for (auto& e : effects) {

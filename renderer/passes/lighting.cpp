@@ -12,13 +12,15 @@ namespace {
 // The lighting's inputs: each of lighting.glsl's samplers by name (its binding is the shader's,
 // reflected from the SPIR-V), the blackboard keys that fill it (the first one present), and the
 // SR_INPUT_* bit that tells the shaders one was. An optional input no key fills binds a 1x1 white
-// texel. A new input is a row here and a sampler there; an effect that feeds one writes its key.
+// texel (a black cube for a cube). A new input is a row here and a sampler there; an effect that
+// feeds one writes its key.
 struct LightingInput {
   const char* sampler;
   std::initializer_list<const char*> keys;
   bool required;  // the render path's own: the G-buffer, the DFG table, the combined form's backdrop
   uint32_t bit;
   bool linear;    // sampled linearly (the pass's filter is point)
+  bool cube = false;
 };
 const LightingInput kInputs[] = {
     {"gbuffer_depth", {"gbuffer.depth"}, true, 0, false},
@@ -38,6 +40,11 @@ const LightingInput kInputs[] = {
     {"ambient_diffuse", {"ambient.diffuse"}, false, SR_INPUT_AMBIENT_MAPS, false},
     {"ambient_specular", {"ambient.specular"}, false, SR_INPUT_AMBIENT_MAPS, false},
     {"ambient_added", {"ambient.added.half", "ambient.added"}, false, SR_INPUT_AMBIENT_ADDED, false},  // as the ao's
+    {"ambient_cube", {"ambient.cube"}, false, SR_INPUT_AMBIENT_CUBE, true, true},  // the ibl effect's, looked up here
+    {"probe_cube0", {"probes.cube0"}, false, 0, true, true},  // the probes effect's, reflected with ambient_cube
+    {"probe_cube1", {"probes.cube1"}, false, 0, true, true},
+    {"probe_cube2", {"probes.cube2"}, false, 0, true, true},
+    {"probe_cube3", {"probes.cube3"}, false, 0, true, true},
     {"backdrop_source", {"lighting.backdrop_source"}, true, 0, true},  // the combined form's (CombinePass::backdrop_source)
 };
 
@@ -118,6 +125,8 @@ uint32_t LightingPass::features(const FrameSetup& f, bool ao_half, bool added_ha
   if (c.inputs.x & SR_INPUT_SHEEN) b |= SR_FEATURE_SHEEN;
   if ((c.counts.w & 3) == SR_STAGE_CATCHER) b |= SR_FEATURE_CATCHER;
   if (c.inputs.x & SR_INPUT_AMBIENT_MAPS) b |= SR_FEATURE_AMBIENT_MAPS;
+  if (c.inputs.x & SR_INPUT_AMBIENT_CUBE)
+    b |= SR_FEATURE_AMBIENT_CUBE | uint32_t(std::clamp(c.probes.count.x, 0, SR_MAX_PROBES)) << SR_FEATURE_PROBES_SHIFT;
   if (c.inputs.x & SR_INPUT_AMBIENT_ADDED) b |= SR_FEATURE_AMBIENT_ADDED;
   b |= light_features(f);
   if (c.shading.y & SR_BOUNCE_MULTI_FIT) b |= SR_FEATURE_BOUNCE;
@@ -138,7 +147,7 @@ std::vector<ResourceId> LightingPass::inputs(FrameGraph& g, const FrameSetup& f,
     auto it = board.find(std::string(key));
     return it == board.end() ? ResourceId{} : it->second;
   };
-  ResourceId white;
+  ResourceId white, black_cube;
   std::vector<ResourceId> out;
   for (const std::string& sampler : samplers_[combined]) {
     const LightingInput& in = input_row(sampler);
@@ -146,7 +155,10 @@ std::vector<ResourceId> LightingPass::inputs(FrameGraph& g, const FrameSetup& f,
     for (const char* key : in.keys)
       if (!id.valid()) id = find(key);
     if (!id.valid() && in.required) throw std::logic_error(std::string("lighting: no ") + *in.keys.begin() + " for " + sampler);
-    if (!id.valid()) {
+    if (!id.valid() && in.cube) {
+      if (!black_cube.valid()) black_cube = g.import_image("environment.none", *f.black_cube, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
+      id = black_cube;
+    } else if (!id.valid()) {
       if (!white.valid()) white = g.import_image("white", *f.white, VK_IMAGE_LAYOUT_SHADER_READ_ONLY_OPTIMAL);
       id = white;
     }

@@ -1,6 +1,6 @@
 // Deferred light accumulation: the pixel's diffuse (before albedo) and specular, kept apart
 // (lighting.frag) or combined into the HDR image at once (lighting_combined.frag). Needs
-// frame.glsl, packing.glsl, reconstruct.glsl, brdf.glsl and ao_upsample.glsl.
+// frame.glsl, packing.glsl, reconstruct.glsl, brdf.glsl, ao_upsample.glsl, environment.glsl and ibl.glsl.
 // Each input is bound by its name: renderer/passes/lighting.cpp reflects these samplers from the
 // SPIR-V and fills each from the blackboard key of its table row (a 1x1 white texel where no
 // effect left one; frame.inputs.x says which were). Binding 0 is the depth the pass tests.
@@ -39,6 +39,23 @@ layout(set = 1, binding = 12) uniform sampler2D ambient_specular;
 // (SR_BOUNCE_OCCLUDED_ADDED: the probe grid's comes from probes up to a grid cell away, whose
 // light the surfaces next to the point block).
 layout(set = 1, binding = 13) uniform sampler2D ambient_added;
+// The ibl effect's prefiltered cube where it looks the environment up here instead of in a pass of
+// its own (SR_INPUT_AMBIENT_CUBE: no effect reads its light apart), with frame.env_sh; and the
+// probes effect's cubes, box-projected inside frame.probes' boxes (as ibl.comp).
+layout(set = 1, binding = 17) uniform samplerCube ambient_cube;
+layout(set = 1, binding = 18) uniform samplerCube probe_cube0;
+layout(set = 1, binding = 19) uniform samplerCube probe_cube1;
+layout(set = 1, binding = 20) uniform samplerCube probe_cube2;
+layout(set = 1, binding = 21) uniform samplerCube probe_cube3;
+const int kProbes = sr_features < 0 ? 0 : (sr_features >> SR_FEATURE_PROBES_SHIFT) & 7;
+#define PROBE_DATA frame.probes
+#define PROBE_COUNT kProbes
+#include "probes.glsl"
+int g_probe = -1;  // the pixel's probe (probe_at), or -1
+vec3 ibl_reflected(vec3 p, vec3 d, float r) {
+  if (kProbes != 0 && g_probe >= 0) return probe_radiance(g_probe, box_projected(g_probe, p, d), r);
+  return textureLod(ambient_cube, env_from_world(d, frame.env.yz), r * float(textureQueryLevels(ambient_cube) - 1)).rgb * frame.env.x;
+}
 
 bool has_input(int bit) { return (frame.inputs.x & bit) != 0; }
 // A texel of an input at frame size or 1x1.
@@ -83,6 +100,12 @@ void light_pixel(ivec2 px, float depth, vec4 alb, vec4 mat, out vec3 diffuse, ou
   if (feature(SR_FEATURE_AMBIENT_MAPS, has_input(SR_INPUT_AMBIENT_MAPS))) {
     env_diffuse = texelFetch(ambient_diffuse, px, 0).rgb;
     env_specular = texelFetch(ambient_specular, px, 0).rgb;
+  } else if (feature(SR_FEATURE_AMBIENT_CUBE, has_input(SR_INPUT_AMBIENT_CUBE))) {
+    g_probe = kProbes != 0 ? probe_at(s.position) : -1;
+    split_sum_ambient(s, v, environment_dfg, sh9(frame.env_sh, env_from_world(s.normal, frame.env.yz)) * frame.env.x, env_diffuse, env_specular);
+    // As ibl.comp stores them.
+    env_diffuse = min(finite_or_zero(env_diffuse), vec3(SR_HDR_MAX));
+    env_specular = min(finite_or_zero(env_specular), vec3(SR_HDR_MAX));
   } else {
     hemisphere_ambient(s, v, frame.ambient_sky.rgb, frame.ambient_ground.rgb, env_diffuse, env_specular);
   }

@@ -74,6 +74,8 @@ using mat4 = glm::mat4;
 #define SR_FEATURE_AMBIENT_ADDED 2048  // an effect adds ambient light (SR_INPUT_AMBIENT_ADDED)
 #define SR_FEATURE_BOUNCE 4096      // ambient occlusion counts bounces (shading.y)
 #define SR_FEATURE_ADDED_HALF 8192  // the added ambient light at half size (its view z in alpha), upsampled
+#define SR_FEATURE_AMBIENT_CUBE 16384  // the lighting looks the environment up itself (SR_INPUT_AMBIENT_CUBE)
+#define SR_FEATURE_PROBES_SHIFT 15     // 3 bits from here: how many probe cubes it reflects then (FrameUniforms::probes)
 
 // FrameUniforms::inputs.x: which of the lighting's optional inputs the frame's effects left on the
 // blackboard (renderer/passes/lighting.cpp's table sets them as the keys are written), so that a
@@ -83,6 +85,7 @@ using mat4 = glm::mat4;
 #define SR_INPUT_AMBIENT_MAPS 4   // ambient.diffuse and ambient.specular: the environment's light (ibl)
 #define SR_INPUT_THICKNESS 8      // shadow.thickness: the shadowed light's path through each pixel's object
 #define SR_INPUT_AMBIENT_ADDED 16 // ambient.added: ambient light an effect adds to the environment's
+#define SR_INPUT_AMBIENT_CUBE 32  // ambient.cube: the ibl effect's prefiltered cube, looked up in the lighting (env_sh)
 
 // forward.frag's variant for the floor_reflection effect's mirrored render (1): opaque, lit as
 // seen from the mirrored eye, alpha the blur's sigma for the height above the stage's plane
@@ -132,6 +135,18 @@ using mat4 = glm::mat4;
 #define SR_MAX_SSS_PROFILES 16  // subsurface profiles (below), id 0: none
 #define SR_MAX_SSS_GAUSSIANS 4
 
+// The reflection probes of a frame (renderer/effects/probes.cpp), read by the ibl effect
+// (or the lighting, where it looks the environment up itself: FrameUniforms::probes): each an
+// axis-aligned box whose cube was captured from its centre; a point inside a box reflects the
+// cube along its reflection ray intersected with the box (parallax correction).
+#define SR_MAX_PROBES 4
+struct ReflectionProbes {
+  ivec4 count;                  // x probes in use
+  vec4 box_min[SR_MAX_PROBES];  // xyz world
+  vec4 box_max[SR_MAX_PROBES];  // xyz world
+  vec4 centre[SR_MAX_PROBES];   // xyz the capture point (the box's centre), w the cube's mips
+};
+
 struct FrameUniforms {
   mat4 view;
   mat4 proj;
@@ -170,6 +185,10 @@ struct FrameUniforms {
   // none). The shadowed light's thickness is the shadow map's where it sees one.
   vec4 transmittance[SR_MAX_SSS_PROFILES];
   vec4 attenuation[SR_MAX_SSS_PROFILES];
+  // rgb: the environment's irradiance / pi as spherical harmonics (EnvironmentLight::sh), where
+  // the ibl effect's lookup runs inside the lighting (SR_INPUT_AMBIENT_CUBE); else unused.
+  vec4 env_sh[9];
+  ReflectionProbes probes;  // the probes effect's, where it runs (count.x 0: none)
 };
 
 // What the CPU computes from an environment (renderer/environment/environment.h's Lighting),
@@ -228,17 +247,6 @@ struct GlowSprite {
   vec4 position_size;     // xyz world centre, w the sprite's radius (world units)
   vec4 radiance_radius;   // rgb linear radiance at the centre, w the occluded core's radius (world)
   ivec4 taps;             // x depth taps over the core (0: every texel of it, the reference)
-};
-
-// The reflection probes of a frame (renderer/effects/probes.cpp), read by the ibl effect: each an
-// axis-aligned box whose cube was captured from its centre; a point inside a box reflects the
-// cube along its reflection ray intersected with the box (parallax correction).
-#define SR_MAX_PROBES 4
-struct ReflectionProbes {
-  ivec4 count;                  // x probes in use
-  vec4 box_min[SR_MAX_PROBES];  // xyz world
-  vec4 box_max[SR_MAX_PROBES];  // xyz world
-  vec4 centre[SR_MAX_PROBES];   // xyz the capture point (the box's centre), w the cube's mips
 };
 
 // The scene's subsurface profiles (renderer/effects/sss.cpp; scene.h's SubsurfaceProfile), after
