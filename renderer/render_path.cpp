@@ -275,6 +275,12 @@ void Renderer::prepare_frame(Frame& fr, const GpuScene& gpu, const FrameSettings
   }
   std::memcpy(dev_->frame_buffer().mapped(), &f.constants, sizeof(f.constants));  // effects may have set some
   fr.graph->compile();
+  const std::vector<std::string> ran = fr.graph->executed_pass_names();
+  for (effects::EffectRun& run : fr.effects) {
+    for (auto& [pass, name, value] : run.pass_facts)
+      if (std::find(ran.begin(), ran.end(), pass) != ran.end()) run.facts.push_back({name, value});
+    run.pass_facts.clear();
+  }
   // Under validation, every float image the graph writes is checked for NaN and Inf (picks
   // render a 1x1 area and leave the rest undefined: not checked).
   if (dev_->context().validation_enabled() && !depth_root) {

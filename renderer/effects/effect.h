@@ -3,6 +3,7 @@
 // their parameters, when the scene calls for it, and the passes it adds; plus one line in
 // registry.cpp. The render path asks the registry at each stage of the frame; nothing else
 // names an effect.
+#include <array>
 #include <functional>
 #include <map>
 #include <memory>
@@ -82,6 +83,9 @@ struct EffectFrame {
   // What add() measured of this frame, name and value (the path tracer's samples and noise): the
   // response's Server-Timing metrics "<effect>.<name>;desc=value" and the stream frame's "facts".
   std::vector<std::pair<std::string, std::string>> facts;
+  // Facts that hold only where a pass of the frame runs, which the graph may cull (the ibl's
+  // lookup inside "lighting" for a frame of AOVs only): pass, name, value.
+  std::vector<std::array<std::string, 3>> pass_facts;
   // The registry, for read_elsewhere (set by the render path).
   const std::vector<std::unique_ptr<Effect>>* effects = nullptr;
 };
@@ -183,6 +187,7 @@ struct EffectRun {
   std::string rung;
   std::string why;
   std::vector<std::pair<std::string, std::string>> facts;  // EffectFrame::facts
+  std::vector<std::array<std::string, 3>> pass_facts;       // EffectFrame::pass_facts, until the graph is compiled
 };
 
 // The registry's effect called `name`; a RenderError (invalid input) listing the effects if none.

@@ -89,7 +89,7 @@ class IblEffect : public Effect {
         !read_elsewhere(frame, "ambient.specular", info().name)) {
       frame.board["ambient.cube"] = g.import_image("environment.specular", env.specular(), kRead);
       for (int i = 0; i < 9; ++i) f.constants.env_sh[i] = glm::vec4(env.lighting().sh[i], 0.0f);
-      frame.facts.push_back({"fused", "lighting"});
+      frame.pass_facts.push_back({"lighting", "fused", "lighting"});
       frame.note = "looked up inside the lighting pass (nothing reads its light apart; ibl_fuse=0 gives it a pass of its own), "
                    "specular cube " + std::to_string(env.specular().width()) + " with " +
                    std::to_string(env.specular().desc().mip_levels) + " mips" +

@@ -227,6 +227,7 @@ void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage,
     } else {
       frame.note.clear();
       frame.facts.clear();
+      frame.pass_facts.clear();
       const Blackboard before = frame.board;
       e->add(frame, *rung);
       // What it wrote it declared (EffectInfo::writes): the next effect's order check relies on it.
@@ -236,6 +237,7 @@ void add_stage(const std::vector<std::unique_ptr<Effect>>& effects, Stage stage,
         else if (it == before.end())  // the lighting's shaders read an input only where one was left
           frame.setup.constants.inputs.x |= int32_t(passes::lighting_input_bit(key));
       run.facts = std::move(frame.facts);
+      run.pass_facts = std::move(frame.pass_facts);
       run.added = true;
       run.rung = rung->name;
       run.why = "on at " + rung->name + " (" + why + (frame.note.empty() ? "" : "; " + frame.note) + ")";
