@@ -18,10 +18,21 @@ find_package(Boost 1.81 EXACT REQUIRED)
 find_package(PkgConfig REQUIRED)
 # libzip's CMake config references tools Debian ships separately; pkg-config needs only the -dev package.
 pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
-# OpenImageIO's CMake config names /usr/include/opencv4, which only libopencv-dev provides.
+# OpenImageIO's CMake config names /usr/include/opencv4, which only libopencv-dev provides. Only
+# the tests, showroom-batch and showroom-bench link it: its 260 libraries cost a process ~300 ms
+# of dynamic linking at start, so the daemon reads and writes images with the libraries below.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
 # The display encoders (renderer/image_encode.cpp): PNG through libdeflate, JPEG through
-# libjpeg-turbo, WebP through libwebp; OpenImageIO writes EXR and reads what clients send.
+# libjpeg-turbo, WebP through libwebp; OpenEXR writes EXR frames and reads EXR environments;
+# libpng and libjpeg-turbo decode the scenes' textures; stb_image (Debian's libstb, which tinygltf
+# links too) decodes Radiance HDR environments.
+pkg_check_modules(OPENEXR REQUIRED IMPORTED_TARGET OpenEXR)
+pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+find_library(STB_LIBRARY NAMES stb REQUIRED)
+find_path(STB_INCLUDE_DIR stb/stb_image.h REQUIRED)
+add_library(stb_image INTERFACE)
+target_link_libraries(stb_image INTERFACE ${STB_LIBRARY})
+target_include_directories(stb_image INTERFACE ${STB_INCLUDE_DIR})
 pkg_check_modules(DEFLATE REQUIRED IMPORTED_TARGET libdeflate)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(WEBP REQUIRED IMPORTED_TARGET libwebp)

@@ -24,4 +24,5 @@ add_library(showroom_batch_manifest STATIC batch/manifest.cpp)
 target_include_directories(showroom_batch_manifest PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/batch)
 target_link_libraries(showroom_batch_manifest PUBLIC showroom_protocol)
 add_executable(showroom-batch batch/showroom_batch.cpp)
-target_link_libraries(showroom-batch PRIVATE showroom_batch_manifest showroom_client showroom_parsers showroom_renderer showroom_protocol PkgConfig::OIIO)
+target_link_libraries(showroom-batch PRIVATE showroom_batch_manifest showroom_client showroom_parsers showroom_renderer showroom_protocol
+                      stb_image PkgConfig::OPENEXR PkgConfig::WEBP)

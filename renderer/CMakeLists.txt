@@ -49,8 +49,9 @@ add_library(showroom_renderer STATIC
   ladder.cpp
   renderer.cpp render_path.cpp host_stages.cpp budget.cpp refinement.cpp
   image_encode.cpp
+  exr_memory.cpp
 )
 target_include_directories(showroom_renderer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/shaders/include)
 target_link_libraries(showroom_renderer
   PUBLIC showroom_frame_graph showroom_vk showroom_scene showroom_reference showroom_core showroom_shaders Vulkan::Vulkan glm::glm
-  PRIVATE TinyGLTF::TinyGLTF PkgConfig::OIIO PkgConfig::LIBZIP PkgConfig::DEFLATE PkgConfig::TURBOJPEG PkgConfig::WEBP)
+  PRIVATE TinyGLTF::TinyGLTF stb_image PkgConfig::OPENEXR PkgConfig::LIBZIP PkgConfig::DEFLATE PkgConfig::TURBOJPEG PkgConfig::WEBP)

@@ -1,10 +1,14 @@
 #include "image_encode.h"
 
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imageio.h>
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfOutputFile.h>
 #include <libdeflate.h>
 #include <turbojpeg.h>
 #include <webp/encode.h>
+
+#include "exr_memory.h"
 
 #include <cstring>
 #include <memory>
@@ -144,29 +148,28 @@ std::vector<uint8_t> encode_image(const RenderResult& r, const EncodeSettings& s
       for (size_t k = 0; k < c; ++k) interleaved[i * channels + at + k] = l.data[i * c + k];
     at += c;
   }
-  std::vector<unsigned char> out;
-  OIIO::Filesystem::IOVecOutput writer(out);
-  const char* name = "frame.exr";
-  auto o = OIIO::ImageOutput::create(name);
-  if (!o) throw std::runtime_error(std::string("OpenImageIO has no writer for ") + name + ": " + OIIO::geterror());
-  OIIO::ImageSpec spec(int(r.width), int(r.height), channels, OIIO::TypeDesc::FLOAT);
-  spec.channelnames = names;
-  spec.alpha_channel = -1;
-  spec.z_channel = -1;
-  for (int i = 0; i < channels; ++i) {
-    if (names[i] == "A") spec.alpha_channel = i;
-    if (names[i] == "Z") spec.z_channel = i;
+  // OpenEXR itself (not OpenImageIO, whose 260 libraries cost every process ~300 ms of dynamic
+  // linking at start: issue 40's cold start). It lists channels by name, so the file keeps the
+  // same order whoever wrote it; no capDate or other clock, so a frame is the same bytes twice
+  // (showroom-batch's goldens compare bytes across runs).
+  std::vector<uint8_t> out;
+  try {
+    Imf::Header header(int(r.width), int(r.height));
+    header.compression() = Imf::ZIP_COMPRESSION;
+    Imf::FrameBuffer frame;
+    const size_t pixel = sizeof(float) * size_t(channels);
+    for (int i = 0; i < channels; ++i) {
+      header.channels().insert(names[i], Imf::Channel(Imf::FLOAT));
+      frame.insert(names[i], Imf::Slice(Imf::FLOAT, reinterpret_cast<char*>(interleaved.data() + i), pixel, pixel * r.width));
+    }
+    ExrMemoryOut stream(out);
+    Imf::OutputFile file(stream, header);
+    file.setFrameBuffer(frame);
+    file.writePixels(int(r.height));
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("EXR encoding failed: ") + e.what());
   }
-  spec.attribute("compression", "zip");
-  // Without a DateTime of its own, the EXR writer stamps the clock into capDate: the same frame
-  // would not be the same bytes twice (showroom-batch's goldens compare bytes across runs).
-  spec.attribute("DateTime", "");
-  if (!o->supports("ioproxy") || !o->set_ioproxy(&writer))
-    throw std::runtime_error(std::string("OpenImageIO cannot write ") + name + " to memory");
-  if (!o->open(name, spec)) throw std::runtime_error("cannot start encoding: " + o->geterror());
-  bool ok = o->write_image(OIIO::TypeDesc::FLOAT, interleaved.data());
-  if (!ok || !o->close()) throw std::runtime_error("encoding failed: " + o->geterror());
-  return std::vector<uint8_t>(out.begin(), out.end());
+  return out;
 }
 
 }  // namespace showroom

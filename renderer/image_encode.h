@@ -7,7 +7,7 @@
 namespace showroom {
 
 // Encodes a render in memory: PNG, JPEG or WebP from the sRGB RGBA8 display image; EXR (32-bit
-// float, OpenImageIO) from the output layers, one channel set per output, in one multi-layer file.
+// float, OpenEXR) from the output layers, one channel set per output, in one multi-layer file.
 std::vector<uint8_t> encode_image(const RenderResult& r, const EncodeSettings& s = {});
 
 // The display encoders alone, on w*h sRGB RGBA8 pixels (encode_image picks one by format; the

@@ -12,7 +12,8 @@ set -euo pipefail
 if [ "${1:-}" = "--runtime" ]; then
   # The libraries showroomd, showroom-batch and showroom-render link (objdump -p: NEEDED), lavapipe,
   # and curl for the container's HEALTHCHECK.
-  PACKAGES=(libvulkan1 mesa-vulkan-drivers libopenimageio2.4 libembree3-3 libprometheus-cpp-core1.0 libzip4
+  # No OpenImageIO: none of them links it (its dependencies were some 460 MiB of the image).
+  PACKAGES=(libvulkan1 mesa-vulkan-drivers libopenexr-3-1-30 libpng16-16 libstb0 libembree3-3 libprometheus-cpp-core1.0 libzip4
             libtinygltf2d libdeflate0 libturbojpeg0 libwebp7 curl)
 else
 PACKAGES=(
@@ -20,8 +21,8 @@ PACKAGES=(
   libvulkan-dev mesa-vulkan-drivers vulkan-validationlayers vulkan-tools
   glslang-tools
   libglm-dev libtinygltf-dev nlohmann-json3-dev libstb-dev
-  libopenimageio-dev openimageio-tools
-  libdeflate-dev libturbojpeg0-dev libwebp-dev
+  libopenimageio-dev openimageio-tools libopenexr-dev
+  libdeflate-dev libturbojpeg0-dev libwebp-dev libpng-dev
   libboost1.81-dev
   libzip-dev
   libembree-dev

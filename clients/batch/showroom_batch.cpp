@@ -8,16 +8,23 @@
 // 2 a job could not render or the manifest was refused (before anything rendered).
 #include <unistd.h>
 
-#include <OpenImageIO/imageio.h>
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfInputFile.h>
+#include <stb/stb_image.h>
+#include <webp/decode.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <iterator>
 #include <sstream>
 
 #include "core/image_metrics.h"
+#include "exr_memory.h"
 #include "http_client.h"
 #include "image_encode.h"
 #include "manifest.h"
@@ -180,24 +187,57 @@ struct Pixels {
 
 float srgb_to_linear(float c) { return c <= 0.04045f ? c / 12.92f : std::pow((c + 0.055f) / 1.055f, 2.4f); }
 
+// What the daemon writes (PNG, JPEG, WebP, EXR), read with the libraries it writes them with
+// (OpenEXR, libwebp) and stb_image: no OpenImageIO, whose 260 libraries the container would carry.
 Pixels read_pixels(const fs::path& file) {
-  auto in = OIIO::ImageInput::open(file.string());
-  if (!in) throw std::runtime_error("cannot read " + file.string() + ": " + OIIO::geterror());
-  const OIIO::ImageSpec& spec = in->spec();
-  Pixels p{spec.width, spec.height, spec.nchannels, spec.channelnames, {}, {}};
-  p.data.resize(size_t(spec.width) * spec.height * spec.nchannels);
-  if (!in->read_image(0, 0, 0, spec.nchannels, OIIO::TypeDesc::FLOAT, p.data.data()))
-    throw std::runtime_error("cannot decode " + file.string() + ": " + in->geterror());
-  bool encoded = spec.format.basetype != OIIO::TypeDesc::FLOAT && spec.format.basetype != OIIO::TypeDesc::HALF &&
-                 spec.format.basetype != OIIO::TypeDesc::DOUBLE;  // integer pixels: sRGB colour
-  size_t n = size_t(spec.width) * spec.height;
+  std::ifstream f(file, std::ios::binary);
+  if (!f) throw std::runtime_error("cannot read " + file.string());
+  const std::vector<uint8_t> bytes((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  Pixels p;
+  bool encoded = true;  // integer pixels: sRGB colour
+  if (bytes.size() >= 4 && bytes[0] == 0x76 && bytes[1] == 0x2f && bytes[2] == 0x31 && bytes[3] == 0x01) {
+    encoded = false;
+    try {
+      ExrMemoryIn stream(bytes);
+      Imf::InputFile in(stream);
+      const Imath::Box2i window = in.header().dataWindow();
+      p.width = window.max.x - window.min.x + 1;
+      p.height = window.max.y - window.min.y + 1;
+      for (auto it = in.header().channels().begin(); it != in.header().channels().end(); ++it) p.names.push_back(it.name());
+      p.channels = int(p.names.size());
+      p.data.resize(size_t(p.width) * p.height * p.channels);
+      const size_t pixel = sizeof(float) * size_t(p.channels), row = pixel * size_t(p.width);
+      char* base = reinterpret_cast<char*>(p.data.data()) - int64_t(window.min.x) * int64_t(pixel) - int64_t(window.min.y) * int64_t(row);
+      Imf::FrameBuffer frame;
+      for (int c = 0; c < p.channels; ++c) frame.insert(p.names[c], Imf::Slice(Imf::FLOAT, base + c * sizeof(float), pixel, row));
+      in.setFrameBuffer(frame);
+      in.readPixels(window.min.y, window.max.y);
+    } catch (const std::exception& e) {
+      throw std::runtime_error("cannot decode " + file.string() + ": " + e.what());
+    }
+  } else {
+    uint8_t* decoded = nullptr;
+    int w = 0, h = 0, n = 0;
+    const bool webp = bytes.size() >= 12 && std::memcmp(bytes.data(), "RIFF", 4) == 0 && std::memcmp(bytes.data() + 8, "WEBP", 4) == 0;
+    if (webp) decoded = WebPDecodeRGBA(bytes.data(), bytes.size(), &w, &h), n = 4;
+    else decoded = stbi_load_from_memory(bytes.data(), int(bytes.size()), &w, &h, &n, 0);
+    if (!decoded) throw std::runtime_error("cannot decode " + file.string() + (webp ? "" : std::string(": ") + stbi_failure_reason()));
+    p.width = w, p.height = h, p.channels = n;
+    p.names = n == 1 ? std::vector<std::string>{"Y"} : n == 2 ? std::vector<std::string>{"Y", "A"}
+              : n == 3 ? std::vector<std::string>{"R", "G", "B"} : std::vector<std::string>{"R", "G", "B", "A"};
+    p.data.resize(size_t(w) * h * n);
+    for (size_t i = 0; i < p.data.size(); ++i) p.data[i] = decoded[i] / 255.0f;
+    if (webp) WebPFree(decoded);
+    else stbi_image_free(decoded);
+  }
+  size_t n = size_t(p.width) * p.height;
   p.luma.resize(n);
   for (size_t i = 0; i < n; ++i) {
-    float* px = &p.data[i * spec.nchannels];
-    float y = spec.nchannels >= 3 ? 0.2126f * px[0] + 0.7152f * px[1] + 0.0722f * px[2] : px[0];
+    float* px = &p.data[i * p.channels];
+    float y = p.channels >= 3 ? 0.2126f * px[0] + 0.7152f * px[1] + 0.0722f * px[2] : px[0];
     p.luma[i] = encoded ? y : std::clamp(std::isfinite(y) ? y : 0.0f, 0.0f, 1.0f);
     if (encoded)
-      for (int c = 0; c < std::min(spec.nchannels, 3); ++c) px[c] = srgb_to_linear(px[c]);
+      for (int c = 0; c < std::min(p.channels, 3); ++c) px[c] = srgb_to_linear(px[c]);
   }
   return p;
 }
@@ -236,11 +276,12 @@ void write_heat_map(const fs::path& file, const std::vector<float>& heat, int w,
     rgb[i * 3 + 1] = uint8_t(255 * std::clamp(3 * t - 1, 0.0f, 1.0f));
     rgb[i * 3 + 2] = uint8_t(255 * std::clamp(3 * t - 2, 0.0f, 1.0f));
   }
-  auto out = OIIO::ImageOutput::create(file.string());
-  OIIO::ImageSpec spec(w, h, 3, OIIO::TypeDesc::UINT8);
-  if (!out || !out->open(file.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, rgb.data()))
-    throw std::runtime_error("cannot write " + file.string());
-  out->close();
+  std::vector<uint8_t> rgba(size_t(w) * h * 4, 255);
+  for (size_t i = 0; i < heat.size(); ++i) std::copy_n(&rgb[i * 3], 3, &rgba[i * 4]);
+  const std::vector<uint8_t> png = encode_png(rgba.data(), uint32_t(w), uint32_t(h));
+  std::ofstream out(file, std::ios::binary);
+  out.write(reinterpret_cast<const char*>(png.data()), std::streamsize(png.size()));
+  if (!out) throw std::runtime_error("cannot write " + file.string());
 }
 
 std::string xml_escape(const std::string& s) {

@@ -1,15 +1,23 @@
 #include "environment/environment.h"
 
-#include <OpenImageIO/filesystem.h>
-#include <OpenImageIO/imageio.h>
+#include <OpenEXR/ImfChannelList.h>
+#include <OpenEXR/ImfFrameBuffer.h>
+#include <OpenEXR/ImfHeader.h>
+#include <OpenEXR/ImfInputFile.h>
+#include <OpenEXR/ImfMultiPartInputFile.h>
+#include <OpenEXR/ImfPartType.h>
+#include <stb/stb_image.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <memory>
+#include <optional>
+#include <span>
 #include <sstream>
 
 #include "core/errors.h"
+#include "exr_memory.h"
 
 namespace showroom::environment {
 
@@ -61,73 +69,143 @@ std::string invalid_reason(const EnvironmentImage& image) {
 namespace {
 // Radiance's resolution line: the standard "-Y h +X w" is scanlines from the top, each from the
 // left; "+Y" starts at the bottom, "-X" at the right, and an X first ("+X w -Y h") stores column
-// after column. OpenImageIO 2.4 reads the texels in file order and marks such a file with an EXIF
-// orientation that its own reorient() turns the wrong way for the column-major ones (5 and 7 are
-// swapped), so the layout is read and applied here.
+// after column. stb_image reads only the standard line, so the file is handed to it with its line
+// rewritten to "-Y scanlines +X texels" (the texels in file order), and the layout applied here.
 struct RadianceLayout {
   bool x_major = false;         // the file's scanlines are columns
   bool major_reversed = false;  // scanlines from the bottom (Y) or from the right (X)
   bool minor_reversed = false;  // texels along a scanline from the right (X) or from the bottom (Y)
+  long scanlines = 0, texels = 0;  // as the file stores them
+  size_t line_begin = 0, line_end = 0;  // the resolution line's bytes, its newline excluded
 };
-RadianceLayout radiance_layout(std::span<const uint8_t> bytes) {
+std::optional<RadianceLayout> radiance_layout(std::span<const uint8_t> bytes) {
   std::string_view text(reinterpret_cast<const char*>(bytes.data()), std::min<size_t>(bytes.size(), 64 * 1024));
   size_t end = text.find("\n\n");
-  if (end == std::string_view::npos) return {};
-  std::string_view line = text.substr(end + 2, text.find('\n', end + 2) - (end + 2));
+  if (end == std::string_view::npos) return std::nullopt;
+  size_t eol = text.find('\n', end + 2);
+  if (eol == std::string_view::npos) return std::nullopt;
+  std::string line(text.substr(end + 2, eol - (end + 2)));
   char s1 = 0, a1 = 0, s2 = 0, a2 = 0;
   long n1 = 0, n2 = 0;
-  if (std::sscanf(std::string(line).c_str(), " %c%c %ld %c%c %ld", &s1, &a1, &n1, &s2, &a2, &n2) != 6) return {};
+  if (std::sscanf(line.c_str(), " %c%c %ld %c%c %ld", &s1, &a1, &n1, &s2, &a2, &n2) != 6) return std::nullopt;
+  if (!((a1 == 'Y' && a2 == 'X') || (a1 == 'X' && a2 == 'Y')) || (s1 != '+' && s1 != '-') || (s2 != '+' && s2 != '-'))
+    return std::nullopt;
   RadianceLayout l;
   l.x_major = a1 == 'X';
   // Shown with +Y up and +X right: the top row first, the left column first.
   l.major_reversed = l.x_major ? s1 == '-' : s1 == '+';
   l.minor_reversed = l.x_major ? s2 == '+' : s2 == '-';
+  l.scanlines = n1;
+  l.texels = n2;
+  l.line_begin = end + 2;
+  l.line_end = eol;
   return l;
 }
-}  // namespace
 
-EnvironmentImage decode(std::span<const uint8_t> bytes) {
-  OIIO::Filesystem::IOMemReader reader(bytes.data(), bytes.size());
-  // The format from the magic bytes: Radiance starts "#?", OpenEXR with 0x762f3101.
-  std::string ext;
-  if (bytes.size() >= 2 && bytes[0] == '#' && bytes[1] == '?') ext = "hdr";
-  else if (bytes.size() >= 4 && bytes[0] == 0x76 && bytes[1] == 0x2f && bytes[2] == 0x31 && bytes[3] == 0x01) ext = "exr";
-  else throw bad_environment("not a Radiance HDR (#?...) or OpenEXR image");
-  auto in = OIIO::ImageInput::open("environment." + ext, nullptr, &reader);
-  if (!in) throw bad_environment("the " + ext + " image cannot be read: " + OIIO::geterror());
-  const OIIO::ImageSpec& spec = in->spec();
-  // What the file is, from its header, before any texel is decoded.
-  if (spec.deep)
-    throw bad_environment("the OpenEXR image is deep (a list of samples per pixel); an environment is a flat image: one RGB "
-                          "value per texel, scanline or tiled");
-  // A Radiance file may be stored column after column or mirrored ("+X 8 -Y 4"): the size as shown.
-  // Only where OpenImageIO says it left the file's order (an orientation other than 1): one that
-  // turned the texels itself would have them turned twice.
-  const bool file_order = spec.get_int_attribute("Orientation", 1) != 1;
-  const RadianceLayout layout = ext == "hdr" && file_order ? radiance_layout(bytes) : RadianceLayout{};
-  const int64_t w = layout.x_major ? spec.height : spec.width, h = layout.x_major ? spec.width : spec.height;
+void check_size(int64_t w, int64_t h, bool volume = false) {
   const std::string size = std::to_string(w) + "x" + std::to_string(h);
-  if (w < 2 || h < 1 || spec.depth != 1)
-    throw bad_environment("the image is too small or its size is invalid (" + size + (spec.depth != 1 ? ", a volume" : "") +
+  if (w < 2 || h < 1 || volume)
+    throw bad_environment("the image is too small or its size is invalid (" + size + (volume ? ", a volume" : "") +
                           "); an environment is from 2x1 to " + std::to_string(kMaxWidth) + "x" + std::to_string(kMaxHeight) + " texels");
   if (w > int64_t(kMaxWidth) || h > int64_t(kMaxHeight))
     throw too_large("an environment is at most " + std::to_string(kMaxWidth) + "x" + std::to_string(kMaxHeight) +
                     " texels; this one is " + size);
-  if (spec.nchannels < 3) throw bad_environment("an environment needs R, G and B channels; this image has " + std::to_string(spec.nchannels));
-  // OpenImageIO reads the texels in file order: a row per scanline of the file.
-  std::vector<float> stored(size_t(spec.width) * spec.height * 3);
-  if (!in->read_image(0, 0, 0, 3, OIIO::TypeDesc::FLOAT, stored.data()))
-    throw bad_environment("the " + ext + " image's texels cannot be decoded: the file is truncated or damaged");
-  in->close();
+}
+
+// Radiance HDR through stb_image (Debian's libstb, which tinygltf links already): RGB texels in
+// the file's order, a row per scanline.
+std::vector<float> read_radiance(std::span<const uint8_t> bytes, RadianceLayout& layout) {
+  std::optional<RadianceLayout> l = radiance_layout(bytes);
+  if (!l) throw bad_environment("the hdr image cannot be read: its header has no resolution line like -Y 512 +X 1024");
+  layout = *l;
+  check_size(layout.x_major ? layout.scanlines : layout.texels, layout.x_major ? layout.texels : layout.scanlines);
+  std::vector<uint8_t> standard(bytes.begin(), bytes.begin() + long(layout.line_begin));
+  const std::string line = "-Y " + std::to_string(layout.scanlines) + " +X " + std::to_string(layout.texels);
+  standard.insert(standard.end(), line.begin(), line.end());
+  standard.insert(standard.end(), bytes.begin() + long(layout.line_end), bytes.end());
+  int w = 0, h = 0, n = 0;
+  float* texels = stbi_loadf_from_memory(standard.data(), int(standard.size()), &w, &h, &n, 3);
+  if (!texels || w != layout.texels || h != layout.scanlines) {
+    stbi_image_free(texels);
+    throw bad_environment("the hdr image's texels cannot be decoded: the file is truncated or damaged");
+  }
+  std::vector<float> out(texels, texels + size_t(w) * size_t(h) * 3);
+  stbi_image_free(texels);
+  return out;
+}
+
+// OpenEXR through OpenEXR itself: flat scanline or tiled, its R, G and B channels (half, float or
+// uint) as float, top row first. Deep images are refused for what they are.
+std::vector<float> read_openexr(std::span<const uint8_t> bytes, int64_t& w, int64_t& h) {
+  try {
+    ExrMemoryIn header_stream(bytes);
+    Imf::MultiPartInputFile parts(header_stream);
+    const Imf::Header& header = parts.header(0);
+    if (header.hasType() && Imf::isDeepData(header.type()))
+      throw bad_environment("the OpenEXR image is deep (a list of samples per pixel); an environment is a flat image: one RGB "
+                            "value per texel, scanline or tiled");
+  } catch (const RenderError&) {
+    throw;
+  } catch (const std::exception&) {
+    throw bad_environment("the exr image cannot be read: its header is damaged or truncated");
+  }
+  std::vector<float> rgb;
+  try {
+    ExrMemoryIn stream(bytes);
+    Imf::InputFile file(stream);
+    const Imath::Box2i window = file.header().dataWindow();
+    w = int64_t(window.max.x) - window.min.x + 1;
+    h = int64_t(window.max.y) - window.min.y + 1;
+    check_size(w, h);
+    int channels = 0;
+    for (auto it = file.header().channels().begin(); it != file.header().channels().end(); ++it) ++channels;
+    for (const char* c : {"R", "G", "B"})
+      if (!file.header().channels().findChannel(c))
+        throw bad_environment("an environment needs R, G and B channels; this image has " + std::to_string(channels) +
+                              (channels ? " without " + std::string(c) : ""));
+    rgb.resize(size_t(w) * size_t(h) * 3);
+    // The slices' base is where texel (0, 0) of the data window's coordinates would be.
+    char* base = reinterpret_cast<char*>(rgb.data()) - (int64_t(window.min.x) + int64_t(window.min.y) * w) * int64_t(3 * sizeof(float));
+    Imf::FrameBuffer frame;
+    for (int c = 0; c < 3; ++c)
+      frame.insert(c == 0 ? "R" : c == 1 ? "G" : "B",
+                   Imf::Slice(Imf::FLOAT, base + c * sizeof(float), 3 * sizeof(float), size_t(w) * 3 * sizeof(float)));
+    file.setFrameBuffer(frame);
+    file.readPixels(window.min.y, window.max.y);
+  } catch (const RenderError&) {
+    throw;
+  } catch (const std::exception&) {
+    throw bad_environment("the exr image's texels cannot be decoded: the file is truncated or damaged");
+  }
+  return rgb;
+}
+}  // namespace
+
+EnvironmentImage decode(std::span<const uint8_t> bytes) {
+  // The format from the magic bytes: Radiance starts "#?", OpenEXR with 0x762f3101.
+  const bool hdr = bytes.size() >= 2 && bytes[0] == '#' && bytes[1] == '?';
+  const bool exr = bytes.size() >= 4 && bytes[0] == 0x76 && bytes[1] == 0x2f && bytes[2] == 0x31 && bytes[3] == 0x01;
+  if (!hdr && !exr) throw bad_environment("not a Radiance HDR (#?...) or OpenEXR image");
+  // What the file is, from its header, before any texel is decoded (each reader checks the size).
+  RadianceLayout layout;
+  int64_t stored_w = 0, stored_h = 0;
+  std::vector<float> stored;
+  if (hdr) {
+    stored = read_radiance(bytes, layout);
+    stored_w = layout.texels, stored_h = layout.scanlines;
+  } else {
+    stored = read_openexr(bytes, stored_w, stored_h);
+  }
+  const int64_t w = layout.x_major ? stored_h : stored_w, h = layout.x_major ? stored_w : stored_h;
   EnvironmentImage out;
   out.width = uint32_t(w);
   out.height = uint32_t(h);
   out.rgb.resize(stored.size());
-  for (int64_t s = 0; s < spec.height; ++s)      // the file's scanlines
-    for (int64_t p = 0; p < spec.width; ++p) {  // and the texels along each
-      int64_t major = layout.major_reversed ? spec.height - 1 - s : s, minor = layout.minor_reversed ? spec.width - 1 - p : p;
+  for (int64_t s = 0; s < stored_h; ++s)      // the file's scanlines
+    for (int64_t p = 0; p < stored_w; ++p) {  // and the texels along each
+      int64_t major = layout.major_reversed ? stored_h - 1 - s : s, minor = layout.minor_reversed ? stored_w - 1 - p : p;
       int64_t x = layout.x_major ? major : minor, y = layout.x_major ? minor : major;
-      std::copy_n(&stored[size_t(s * spec.width + p) * 3], 3, &out.rgb[size_t(y * w + x) * 3]);
+      std::copy_n(&stored[size_t(s * stored_w + p) * 3], 3, &out.rgb[size_t(y * w + x) * 3]);
     }
   if (std::string why = invalid_reason(out); !why.empty()) throw bad_environment(why);
   return out;

@@ -32,7 +32,7 @@ constexpr uint32_t kMaxWidth = 8192, kMaxHeight = 4096;
 // this, sums of a few thousand samples could leave float's range.
 constexpr float kMaxRadiance = 1e10f;
 
-// Decodes Radiance .hdr or OpenEXR from memory with OpenImageIO. Throws RenderError (invalid
+// Decodes Radiance .hdr or OpenEXR from memory (stb_image and OpenEXR). Throws RenderError (invalid
 // input: not an image, wrong size, a texel that is negative, NaN or infinite, named by its
 // position) before anything reaches the GPU.
 EnvironmentImage decode(std::span<const uint8_t> bytes);

@@ -6,4 +6,4 @@ add_library(showroom_scene STATIC bundle.cpp gltf_import.cpp
 target_include_directories(showroom_scene PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/..)
 target_link_libraries(showroom_scene
   PUBLIC showroom_core glm::glm
-  PRIVATE TinyGLTF::TinyGLTF PkgConfig::OIIO PkgConfig::LIBZIP)
+  PRIVATE TinyGLTF::TinyGLTF PkgConfig::PNG PkgConfig::TURBOJPEG PkgConfig::LIBZIP)

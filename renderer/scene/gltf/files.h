@@ -1,6 +1,6 @@
 #pragma once
 // Stage 1, files and images: the bundle is the only filesystem tinygltf sees, and images are
-// decoded by OpenImageIO from memory after their size is checked and charged.
+// decoded by libpng and libjpeg-turbo from memory after their size is checked and charged.
 #include <string>
 
 #include "core/memory_budget.h"
