@@ -4,6 +4,7 @@
 #include "vk/spirv_reflect.h"
 
 #include <algorithm>
+#include <chrono>
 #include <stdexcept>
 
 namespace showroom::passes {
@@ -95,6 +96,22 @@ LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared) : devic
   // The default frame's (a floor, the gradient backdrop, a display image), so that the first
   // frame does not wait for it.
   variant(SR_FEATURE_STAGE | SR_FEATURE_DISPLAY, true);
+}
+
+LightingPass::~LightingPass() {
+  for (auto& c : compiling_) c.wait();
+}
+
+void LightingPass::compile_ahead(const FrameSetup& f, const NamedResources& board, bool combined, uint32_t extra) const {
+  std::erase_if(compiling_, [](const std::future<void>& c) { return c.wait_for(std::chrono::seconds(0)) == std::future_status::ready; });
+  const FullscreenPass& v = variant(features(f, board.count("ao.half") > 0, board.count("ambient.added.half") > 0) | extra, combined);
+  if (v.compiled()) return;
+  compiling_.push_back(std::async(std::launch::async, [&v] {
+    try {
+      v.compile();
+    } catch (...) {  // the render thread's record compiles it again and reports the error
+    }
+  }));
 }
 
 const FullscreenPass& LightingPass::variant(uint32_t features, bool combined) const {
@@ -199,6 +216,7 @@ LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const NamedRe
   LightTargets t;
   t.diffuse = g.create_image("light.diffuse", kHdrFormat);
   t.specular = g.create_image("light.specular", kHdrFormat);
+  compile_ahead(f, board, false, 0);
   add_lighting_pass(g, f, inputs(g, f, board, false, {}), index_of(samplers_[0], "ao"), index_of(samplers_[0], "ambient_added"), {t.diffuse, t.specular},
                     [this](uint32_t features) -> const FullscreenPass& { return variant(features, false); });
   return t;
@@ -207,6 +225,7 @@ LightTargets LightingPass::add(FrameGraph& g, const FrameSetup& f, const NamedRe
 ResourceId LightingPass::add_combined(FrameGraph& g, const FrameSetup& f, const NamedResources& board, ResourceId backdrop,
                                       bool display) const {
   ResourceId hdr = display ? g.create_image("color", kDisplayFormat) : g.create_image("hdr", kHdrFormat);
+  compile_ahead(f, board, true, CombinePass::features(f) | (display ? SR_FEATURE_DISPLAY : 0));
   add_lighting_pass(g, f, inputs(g, f, board, true, backdrop), index_of(samplers_[1], "ao"), index_of(samplers_[1], "ambient_added"), {hdr}, [this, &f, display](uint32_t features) -> const FullscreenPass& {
     return variant(features | CombinePass::features(f) | (display ? SR_FEATURE_DISPLAY : 0), true);
   });

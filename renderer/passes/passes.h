@@ -1,4 +1,5 @@
 #pragma once
+#include <future>
 #include <map>
 #include <string>
 #include <string_view>
@@ -147,6 +148,7 @@ class FullscreenPass {
   // The same with views of the pass's choosing (one mip, one layer).
   void record_views(VkCommandBuffer cmd, const FrameSetup& f, const std::vector<VkImageView>& views) const;
   bool compiled() const { return pipeline_.compiled(); }  // drawn at least once: its pipeline exists
+  void compile() const { pipeline_.get(); }  // from any thread (vk::GraphicsPipeline)
 
  private:
   VkDevice device_;
@@ -256,6 +258,7 @@ class LightingPass {
   // Reflects shaders/include/lighting.glsl's samplers and checks each has its row in the input
   // table (lighting.cpp) and each row its sampler: a logic_error names the one missing.
   LightingPass(VkDevice device, const SharedLayouts& shared);
+  ~LightingPass();  // waits for a variant a worker compiles
   // Every input from `board` by its key (lighting.cpp's table): the G-buffer, the ao, shadows
   // and ibl effects' images, an effect's added ambient; a white texel for an optional input no
   // effect left (without the environment's light, the hemisphere of the frame constants).
@@ -282,6 +285,12 @@ class LightingPass {
   // One pipeline per feature set and form (apart, or combined), made when a frame first needs
   // it (render thread only).
   const FullscreenPass& variant(uint32_t features, bool combined) const;
+  // Compiles the variant a frame will most likely record (its features as the board has them
+  // when the pass is declared) on a worker thread, while the render thread records and compiles
+  // the passes before it: on lavapipe the lighting's is the largest pipeline of a first frame
+  // (0.2-0.6 s from a warm shader cache, issue 40's cold start). The record picks the variant
+  // again; a different one is compiled there.
+  void compile_ahead(const FrameSetup& f, const NamedResources& board, bool combined, uint32_t extra) const;
   std::vector<ResourceId> inputs(FrameGraph& g, const FrameSetup& f, const NamedResources& board, bool combined,
                                  ResourceId backdrop) const;
   VkDevice device_;
@@ -289,6 +298,7 @@ class LightingPass {
   std::vector<std::string> samplers_[2];
   uint32_t linear_[2] = {0, 0};  // the inputs sampled linearly, by binding
   mutable std::map<std::pair<uint32_t, bool>, std::unique_ptr<FullscreenPass>> variants_;
+  mutable std::vector<std::future<void>> compiling_;
 };
 
 class CombinePass {

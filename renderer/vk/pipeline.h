@@ -1,4 +1,6 @@
 #pragma once
+#include <memory>
+#include <mutex>
 #include <cstdint>
 #include <utility>
 #include <vector>
@@ -43,23 +45,29 @@ VkPipeline create_compute_pipeline(VkDevice device, VkPipelineCache cache, const
 VkPipeline create_graphics_pipeline(VkDevice device, VkPipelineCache cache, const GraphicsPipelineDesc& desc);
 
 // A graphics pipeline compiled on first use: a process (a test, a daemon that only ever serves
-// draft frames) pays only for the passes its frames run. Used from the render thread only.
+// draft frames) pays only for the passes its frames run. get() may be called from any thread (a
+// worker may compile it ahead of the render thread, which then waits for it: LightingPass).
 class GraphicsPipeline {
  public:
   GraphicsPipeline() = default;
   GraphicsPipeline(VkDevice device, VkPipelineCache cache, GraphicsPipelineDesc desc)
       : device_(device), cache_(cache), desc_(std::move(desc)) {}
   VkPipeline get() const {
+    std::lock_guard<std::mutex> hold(*lock_);
     if (!pipeline_) pipeline_ = UniquePipeline(device_, create_graphics_pipeline(device_, cache_, desc_));
     return pipeline_;
   }
-  bool compiled() const { return bool(pipeline_); }
+  bool compiled() const {
+    std::lock_guard<std::mutex> hold(*lock_);
+    return bool(pipeline_);
+  }
 
  private:
   VkDevice device_ = VK_NULL_HANDLE;
   VkPipelineCache cache_ = VK_NULL_HANDLE;
   GraphicsPipelineDesc desc_;
   mutable UniquePipeline pipeline_;
+  std::unique_ptr<std::mutex> lock_ = std::make_unique<std::mutex>();  // movable
 };
 VkDescriptorSetLayout create_set_layout(VkDevice device, const std::vector<VkDescriptorSetLayoutBinding>& bindings);
 // A set of `count` combined image samplers at bindings 0..count-1, for the fragment shader.
