@@ -508,6 +508,18 @@ TEST(Environment, DecodeAndValidate) {
   bad = rgb;
   bad[0] = -1.0f;
   EXPECT_THROW(env::decode(encode_file("exr", 16, 8, bad)), RenderError);
+  // A file cut in half is refused, not read as zeros past its end.
+  for (const char* ext : {"hdr", "exr"}) {
+    std::vector<uint8_t> whole = encode_file(ext, 16, 8, rgb);
+    EXPECT_NO_THROW(env::decode(whole)) << ext;
+    whole.resize(whole.size() / 2);
+    try {
+      env::decode(whole);
+      ADD_FAILURE() << "a truncated " << ext << " was accepted";
+    } catch (const RenderError& e) {
+      EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
+    }
+  }
   std::vector<uint8_t> junk = {'#', '?', 'x', 'y'};
   EXPECT_THROW(env::decode(junk), RenderError);
   junk = {'P', 'K', 3, 4};

@@ -112,6 +112,32 @@ void check_size(int64_t w, int64_t h, bool volume = false) {
                     " texels; this one is " + size);
 }
 
+// Whether the texel data after the resolution line holds every scanline: stb_image reads zeros
+// past the end, so a truncated file would pass for a darker one. Run-length scanlines (2, 2, then
+// the length; widths 8 to 32767) are walked run by run, each channel to the width; otherwise the
+// file is flat, 4 bytes a texel.
+bool radiance_complete(std::span<const uint8_t> data, long scanlines, long texels) {
+  const uint64_t flat = uint64_t(scanlines) * uint64_t(texels) * 4;
+  const bool rle = texels >= 8 && texels < 32768 && data.size() >= 4 && data[0] == 2 && data[1] == 2 && !(data[2] & 0x80);
+  if (!rle) return data.size() >= flat;
+  size_t p = 0;
+  for (long s = 0; s < scanlines; ++s) {
+    if (p + 4 > data.size() || data[p] != 2 || data[p + 1] != 2 || ((long(data[p + 2]) << 8) | data[p + 3]) != texels) return false;
+    p += 4;
+    for (int channel = 0; channel < 4; ++channel)
+      for (long count = 0; count < texels;) {
+        if (p >= data.size()) return false;
+        const uint8_t c = data[p++];
+        const long run = c > 128 ? c - 128 : c;
+        if (run == 0 || count + run > texels) return false;
+        p += c > 128 ? 1 : size_t(run);
+        if (p > data.size()) return false;
+        count += run;
+      }
+  }
+  return true;
+}
+
 // Radiance HDR through stb_image (Debian's libstb, which tinygltf links already): RGB texels in
 // the file's order, a row per scanline.
 std::vector<float> read_radiance(std::span<const uint8_t> bytes, RadianceLayout& layout) {
@@ -119,6 +145,8 @@ std::vector<float> read_radiance(std::span<const uint8_t> bytes, RadianceLayout&
   if (!l) throw bad_environment("the hdr image cannot be read: its header has no resolution line like -Y 512 +X 1024");
   layout = *l;
   check_size(layout.x_major ? layout.scanlines : layout.texels, layout.x_major ? layout.texels : layout.scanlines);
+  if (!radiance_complete(bytes.subspan(layout.line_end + 1), layout.scanlines, layout.texels))
+    throw bad_environment("the hdr image's texels cannot be decoded: the file is truncated or damaged");
   std::vector<uint8_t> standard(bytes.begin(), bytes.begin() + long(layout.line_begin));
   const std::string line = "-Y " + std::to_string(layout.scanlines) + " +X " + std::to_string(layout.texels);
   standard.insert(standard.end(), line.begin(), line.end());
