@@ -10,10 +10,9 @@
 // Where nothing reads ambient.diffuse or ambient.specular apart (no floor reflection),
 // prefiltered runs no pass: it leaves the cube on the board as "ambient.cube" and the SH in the
 // frame's constants (the probes' boxes are there too), and the lighting does the same split sum
-// (ibl.glsl, probes.glsl) at
-// each pixel it lights, so the G-buffer is read once and two HDR images are neither written nor
-// read (issue 40). Its time is then the lighting's; ladders and budget_ms's calibrations ask
-// for the pass (FrameSettings::effects_apart), so its price is its own.
+// (ibl.glsl, probes.glsl) at each pixel it lights, so the G-buffer is read once and two HDR
+// images are neither written nor read (issue 40). Its time is then the lighting's; ladders and
+// budget_ms's calibrations ask for the pass (FrameSettings::effects_apart), so its price is its own.
 #include "core/errors.h"
 #include "effects/effect.h"
 #include "effects/ibl_params.h"
