@@ -93,9 +93,6 @@ LightingPass::LightingPass(VkDevice device, const SharedLayouts& shared) : devic
     if (!combined || (!apart && std::string_view(in.sampler) != "backdrop_source"))
       throw std::logic_error(std::string("lighting: input table row ") + in.sampler + " has no sampler in lighting.glsl");
   }
-  // The default frame's (a floor, the gradient backdrop, a display image), so that the first
-  // frame does not wait for it.
-  variant(SR_FEATURE_STAGE | SR_FEATURE_DISPLAY, true);
 }
 
 LightingPass::~LightingPass() {
