@@ -6,6 +6,8 @@
 #include <prometheus/registry.h>
 #include <prometheus/text_serializer.h>
 
+#include <algorithm>
+#include <list>
 #include <mutex>
 
 #include "render_service.h"
@@ -59,7 +61,16 @@ struct Metrics::Impl {
                                                       .Name("showroom_state")
                                                       .Help("the daemon's state at scrape time, by what")
                                                       .Register(*registry);
+  // Frames by scene, for the scenes rendered last: which replica serves a scene is what a balancer
+  // that hashes on the scene id decides, and what an operator checks (deploy/local/README.md).
+  prometheus::Family<prometheus::Counter>& scene_frames =
+      prometheus::BuildCounter()
+          .Name("showroom_scene_frames_total")
+          .Help("frames rendered of a stored scene (by id), for the 64 scenes this daemon rendered last")
+          .Register(*registry);
   std::mutex mu;  // Family::Add is thread-safe; the serializer and the gauges' set are kept together
+  std::mutex scenes_mu;
+  std::list<std::pair<std::string, prometheus::Counter*>> scenes;  // most recently rendered first
 };
 
 Metrics::Metrics() : impl_(std::make_unique<Impl>()) {}
@@ -80,8 +91,23 @@ void Metrics::slice(const char* job_class, double ms) {
   impl_->slice_seconds.Add({{"class", job_class}}, seconds_buckets()).Observe(ms / 1000.0);
 }
 
-void Metrics::render(const RenderReply& reply, const char* via) {
+void Metrics::render(const RenderReply& reply, const char* via, const std::string& scene) {
   impl_->frames.Add({{"via", via}}).Increment();
+  if (!scene.empty()) {
+    std::lock_guard lock(impl_->scenes_mu);
+    auto& list = impl_->scenes;
+    auto it = std::find_if(list.begin(), list.end(), [&](auto& e) { return e.first == scene; });
+    if (it == list.end()) {
+      list.emplace_front(scene, &impl_->scene_frames.Add({{"scene", scene}}));
+      if (list.size() > kScenesCounted) {
+        impl_->scene_frames.Remove(list.back().second);
+        list.pop_back();
+      }
+    } else {
+      list.splice(list.begin(), list, it);
+    }
+    list.front().second->Increment();
+  }
   impl_->queue_seconds.Add({{"via", via}}, seconds_buckets()).Observe(reply.queue_ms / 1000.0);
   for (auto& p : reply.passes)
     if (!p.cpu) impl_->pass_seconds.Add({{"pass", p.name}}, seconds_buckets()).Observe(p.gpu_ms / 1000.0);

@@ -15,8 +15,12 @@ class Metrics {
   ~Metrics();
   // One answered request: its route (a fixed label: the route table's path, or "other"), method and status.
   void request(const std::string& route, const std::string& method, int status, double ms);
-  // A rendered frame (HTTP or stream): its passes' GPU time, and its render time once per effect rung that ran.
-  void render(const RenderReply& reply, const char* via);
+  // A rendered frame (HTTP or stream): its passes' GPU time, and its render time once per effect rung
+  // that ran; and one more frame of `scene` (a stored scene's id or "default"; "": a scene sent with
+  // the request, not counted by scene).
+  void render(const RenderReply& reply, const char* via, const std::string& scene);
+  // How many scenes showroom_scene_frames_total counts at most: the ones rendered last.
+  static constexpr size_t kScenesCounted = 64;
   // A pick answered on a stream's strand: the trace's time.
   void pick(double ms);
   // A job, or a slice of one, that the render thread ran: how long it held the thread, by class.
