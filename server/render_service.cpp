@@ -3,6 +3,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <set>
 
 #include "image_encode.h"
 #include "multipart.h"
@@ -163,6 +164,23 @@ void RenderService::recall(const std::string& id, const Principal& who) {
     });
   }
   for (auto& tenant : rec->owners) store_.add_owner(id, tenant);
+}
+
+nlohmann::json RenderService::list_scenes(const Principal& who) const {
+  nlohmann::json out = store_.list(who);
+  if (!archive_) return out;
+  std::set<std::string> listed;
+  for (auto& s : out["scenes"]) listed.insert(s["id"].get<std::string>());
+  for (auto& [id, rec] : archive_->records()) {
+    if (listed.count(id) || rec.owners.empty() || (!who.sees_all() && !rec.owners.count(who.tenant))) continue;
+    nlohmann::json item = {{"id", id}, {"resident", false}, {"loaded", false}};
+    if (who.sees_all()) {
+      item["tenants"] = nlohmann::json::array();
+      for (auto& t : rec.owners) item["tenants"].push_back(tenant_label(t));
+    }
+    out["scenes"].push_back(item);
+  }
+  return out;
 }
 
 void RenderService::remove_scene(const std::string& id, const Principal& who) {
@@ -340,6 +358,8 @@ std::optional<RenderReply> RenderService::render_frame(Renderer& renderer, Rende
   if (body.bytes.empty()) {
     std::string id = params.scene.empty() ? kDefaultSceneId : params.scene;
     recall(id, who);
+    reply.import_ms = ms_since(t);  // 0 unless the scene was read from --scene-dir (stored through another replica)
+    t = Clock::now();
     if (!store_.resident_now(id)) budget.charge(upload_bytes(store_.scene(id, who)), "the stored scene's upload");
     gpu = &gpu_scene_for(renderer, params, who);
     reply.upload_ms = ms_since(t);  // 0 unless the stored scene had to be uploaded

@@ -130,6 +130,9 @@ class RenderService {
   // replica stored it, or it was evicted); nothing without an archive. Every lookup by id calls it.
   void recall(const std::string& id, const Principal& who);
   // DELETE: drops who's ownership here and in the archive.
+  // GET /v1/scenes: the store's scenes `who` sees, and those of --scene-dir it sees that this
+  // daemon has not loaded (stored through another replica): listed, not loaded.
+  nlohmann::json list_scenes(const Principal& who) const;
   void remove_scene(const std::string& id, const Principal& who);
   SceneStore& store() { return store_; }
   EnvironmentStore& environments() { return environments_; }

@@ -101,6 +101,18 @@ std::optional<SceneArchive::Upload> SceneArchive::load(const std::string& id) co
   return u;
 }
 
+std::vector<std::pair<std::string, SceneArchive::Record>> SceneArchive::records() const {
+  std::vector<std::pair<std::string, Record>> out;
+  std::error_code ec;
+  for (auto it = fs::directory_iterator(dir_, ec); !ec && it != fs::directory_iterator(); it.increment(ec)) {
+    const fs::path& p = it->path();
+    if (p.extension() != ".json") continue;
+    std::string id = p.stem().string();
+    if (std::optional<Record> r = record(id)) out.emplace_back(id, std::move(*r));  // record() checks the id
+  }
+  return out;
+}
+
 void SceneArchive::remove(const std::string& id, const std::string& tenant, bool all) {
   std::optional<Record> known = record(id);
   if (!known) return;

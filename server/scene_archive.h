@@ -9,6 +9,8 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace showroom::server {
 
@@ -34,6 +36,8 @@ class SceneArchive {
   std::optional<Record> record(const std::string& id) const;
   // The upload of `id`, its bytes too, or nothing.
   std::optional<Upload> load(const std::string& id) const;
+  // The ids of the folder's records and their records (an unreadable one is left out).
+  std::vector<std::pair<std::string, Record>> records() const;
   // Drops `tenant`'s ownership (all: every owner's); the files go with the last owner.
   void remove(const std::string& id, const std::string& tenant, bool all);
   const std::filesystem::path& dir() const { return dir_; }

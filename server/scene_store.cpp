@@ -273,7 +273,7 @@ nlohmann::json SceneStore::list(const Principal& who) const {
     const Entry& e = entries_.at(id);
     if (!e.shared && !who.sees_all() && !e.owners.count(who.tenant)) continue;
     nlohmann::json item = {{"id", id}, {"triangles", e.scene->triangle_count()}, {"variants", e.scene->variants},
-                           {"resident", bool(e.gpu)}, {"bytes", e.bytes}};
+                           {"resident", bool(e.gpu)}, {"loaded", true}, {"bytes", e.bytes}};
     if (who.sees_all()) {  // an admin sees whose it is
       item["tenants"] = nlohmann::json::array();
       for (auto& t : e.owners) item["tenants"].push_back(e.shared ? "(shared)" : tenant_label(t));

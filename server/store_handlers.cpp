@@ -42,7 +42,7 @@ void Session::scenes(Request& req, const std::string& path, http::verb m) {
   Principal who = who_;
   if (id.empty())
     return run_on_render_thread(
-        [who](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.store().list(who)); }, req.version(), 0);
+        [who](RenderService& s, Renderer&) { return std::make_pair(http::status::ok, s.list_scenes(who)); }, req.version(), 0);
   run_on_render_thread(
       [id, who](RenderService& s, Renderer&) {
         s.recall(id, who);

@@ -334,9 +334,17 @@ TEST(Security, ReplicasShareTheSceneFolder) {
   test::Daemon c({"--auth-token-file", tokens, "--scene-dir", dir.string(), "--quiet", "--max-scenes", "2"});
   auto second = on(c, "POST", "/v1/scenes", kUpload1, glb(0.35f));  // the default scene and this one: id goes
   ASSERT_EQ(second.status, 201) << second.body;
-  auto listed = json::parse(on(c, "GET", "/v1/scenes", kUpload1).body);
-  EXPECT_FALSE(lists(on(c, "GET", "/v1/scenes", kUpload1), id)) << listed.dump();
+  // Not in c's memory, yet listed (from the folder, "loaded": false) to its owner only.
+  auto loaded = [&](const std::string& token) -> json {
+    json list = json::parse(on(c, "GET", "/v1/scenes", token).body);
+    for (auto& s : list["scenes"])
+      if (s["id"] == id) return s["loaded"];
+    return nullptr;
+  };
+  EXPECT_EQ(loaded(kUpload1), false);
+  EXPECT_EQ(loaded(kUpload2), nullptr) << "another tenant's scene is not listed";
   EXPECT_EQ(on(c, "GET", frame, kUpload1).status, 200);
+  EXPECT_EQ(loaded(kUpload1), true);
 
   // Deleted through b (an admin's own: deleting takes the admin role): gone from the folder, so a
   // replica that never held it answers 404.
