@@ -7,6 +7,8 @@
 #include <zip.h>
 
 #include <boost/asio.hpp>
+#include <atomic>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <future>
@@ -22,6 +24,7 @@
 #include "raw_http.h"
 #include "render_queue.h"
 #include "routes.h"
+#include "scene_archive.h"
 #include "text.h"
 #include "ws_client.h"
 
@@ -655,4 +658,47 @@ TEST(Reliability, TheCacheFolderIsMadeOrDoneWithout) {
   EXPECT_TRUE(blocked.pipeline_cache.empty());
   EXPECT_NE(blocked.problem.find("cannot be made"), std::string::npos) << blocked.problem;
   fs::remove_all(root);
+}
+
+// Replicas read the shared folder while another writes it: an upload is read whole or not at
+// all, never a part (its bytes are written first, its record, which makes them readable, last;
+// each under a temporary name, then renamed). A writer stores uploads of 4 MiB while two
+// readers, other SceneArchive objects on the folder as other daemons are, load every id in a
+// loop. Fails when the record goes first (tried: 14 torn reads).
+TEST(Reliability, AnUploadIsReadWholeOrNotAtAllWhileItIsWritten) {
+  namespace fs = std::filesystem;
+  fs::path dir = fs::path(::testing::TempDir()) / ("showroom_archive_race_" + std::to_string(getpid()));
+  fs::remove_all(dir);
+  constexpr int kUploads = 24;
+  std::vector<std::string> ids, bodies;
+  for (int i = 0; i < kUploads; ++i) {
+    char id[41];
+    std::snprintf(id, sizeof id, "%040x", 0xabc000 + i);
+    ids.push_back(id);
+    bodies.push_back(std::string(4 << 20, char('a' + i % 26)) + std::to_string(i));
+  }
+  server::SceneArchive writer(dir);
+  std::atomic<bool> done{false};
+  std::atomic<int> missing{0}, whole{0}, torn{0};
+  auto read = [&] {
+    server::SceneArchive reader(dir);
+    while (!done) {
+      for (int i = 0; i < kUploads; ++i) {
+        auto up = reader.load(ids[i]);
+        if (!up) ++missing;
+        else if (up->bytes == bodies[i] && up->content_type == "model/gltf-binary") ++whole;
+        else ++torn;
+      }
+    }
+  };
+  std::thread r1(read), r2(read);
+  for (int i = 0; i < kUploads; ++i) writer.save(ids[i], "model/gltf-binary", bodies[i], "tenant-" + std::to_string(i % 3));
+  done = true;
+  r1.join(), r2.join();
+  EXPECT_EQ(torn, 0) << "a reader saw a part of an upload";
+  EXPECT_GT(missing, 0) << "the readers never looked before an upload was stored: the race was not run";
+  EXPECT_GT(whole, 0) << "the readers never found an upload stored";
+  for (auto& e : fs::directory_iterator(dir))
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << "a temporary file was left: " << e.path();
+  fs::remove_all(dir);
 }
