@@ -2,6 +2,9 @@
 # replica the consistent hash of that id picks, so a stored scene stays resident where its streams
 # are. Uploads carry no id yet: they go to any replica (the second Ingress, no hash), which writes
 # them to the shared folder, where the owning replica finds them at the first request by id.
+# ingress-nginx passes the client's Host (showroomd's DNS-rebinding check reads it). The local
+# cluster (scripts/cluster.sh) runs nginx with deploy/local/nginx-conf.sh's configuration, made
+# from these annotations.
 apiVersion: networking.k8s.io/v1
 kind: Ingress
 metadata:
@@ -12,6 +15,13 @@ metadata:
     nginx.ingress.kubernetes.io/proxy-read-timeout: "3600"
     nginx.ingress.kubernetes.io/proxy-send-timeout: "3600"
     nginx.ingress.kubernetes.io/proxy-body-size: 256m
+    # A request whose replica is gone, refuses the connection, or answers 502/503 (draining) goes
+    # to the replica the ring picks next, once (tries 2: at most one retry). non_idempotent:
+    # every POST here may be sent twice (an upload is stored under its content hash, a render
+    # changes nothing), and a draining replica answers 503 to what it can no longer take.
+    nginx.ingress.kubernetes.io/proxy-next-upstream: "error timeout http_502 http_503 non_idempotent"
+    nginx.ingress.kubernetes.io/proxy-next-upstream-tries: "2"
+    nginx.ingress.kubernetes.io/proxy-connect-timeout: "5"
 spec:
   ingressClassName: nginx
   rules:
@@ -31,6 +41,10 @@ metadata:
   name: showroom-uploads
   annotations:
     nginx.ingress.kubernetes.io/proxy-body-size: 256m
+    # As above. The upload's body is buffered by nginx (request buffering on), so a retry resends it.
+    nginx.ingress.kubernetes.io/proxy-next-upstream: "error timeout http_502 http_503 non_idempotent"
+    nginx.ingress.kubernetes.io/proxy-next-upstream-tries: "2"
+    nginx.ingress.kubernetes.io/proxy-connect-timeout: "5"
 spec:
   ingressClassName: nginx
   rules:
