@@ -2,7 +2,7 @@
 # The one list of Debian 12 packages Showroom needs: used by the README, by .ci/run and by docker/.
 #   install-deps.sh          what building and running showroomd needs
 #   install-deps.sh --test   and what the tests need besides (chromium and Node.js for the browser test,
-#                            kubectl for the deploy/kubernetes check,
+#                            kubectl for the deploy/kubernetes check, nginx for the local cluster's,
 #                            clang 16 with libFuzzer and the sanitizer runtimes for scripts/fuzz.sh)
 #   install-deps.sh --fuzz   what building showroomd needs, and clang 16 with libFuzzer
 #   install-deps.sh --runtime  only what the built programs load (docker/Dockerfile's runtime stage):
@@ -35,7 +35,8 @@ if [ "${1:-}" = "--test" ] || [ "${1:-}" = "--fuzz" ]; then
   PACKAGES+=(clang-16 llvm-16 libfuzzer-16-dev libclang-rt-16-dev)
 fi
 if [ "${1:-}" = "--test" ]; then
-  PACKAGES+=(chromium)
+  # nginx: the balancer of the local cluster's test (scripts/cluster.sh, Deploy.LocalCluster).
+  PACKAGES+=(chromium nginx)
   # Node.js and npm: Debian's packages, unless the machine already has node and npm (a
   # nodesource nodejs bundles npm and conflicts with Debian's npm package).
   command -v node >/dev/null || PACKAGES+=(nodejs)

@@ -114,3 +114,9 @@ add_test(NAME Deploy.RuntimeStageHasWhatTheProgramsLink
 # (npm ci --prefix tests/deploy in scripts/test.sh; no cluster).
 add_test(NAME Deploy.KubernetesKustomization
          COMMAND ${NODE} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/kubernetes.test.mjs $<TARGET_FILE:showroomd>)
+# deploy/local/nginx-conf.sh's configuration against the Ingresses of `kubectl kustomize`, and nginx -t.
+add_test(NAME Deploy.NginxMatchesIngress COMMAND ${NODE} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/nginx.test.mjs)
+# scripts/cluster.sh 3 behind real nginx, with the page in chromium: affinity, a replica killed,
+# a rolling restart. Alone: its 5 s reconnection bound is a latency, and it runs three daemons.
+add_test(NAME Deploy.LocalCluster COMMAND ${NODE} ${CMAKE_CURRENT_SOURCE_DIR}/deploy/cluster.test.mjs $<TARGET_FILE:showroomd> $<TARGET_FILE:showroom-batch>)
+set_tests_properties(Deploy.LocalCluster PROPERTIES TIMEOUT 450 RUN_SERIAL TRUE)

@@ -15,6 +15,7 @@
 #include <stb/stb_image.h>
 #include <webp/decode.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -22,6 +23,7 @@
 #include <fstream>
 #include <iterator>
 #include <sstream>
+#include <thread>
 
 #include "core/image_metrics.h"
 #include "exr_memory.h"
@@ -396,7 +398,7 @@ class RemoteBackend : public Backend {
       if (ls.body.empty()) {
         ids_[scene] = "default";  // the daemon's embedded scene, the same as builtin:default
       } else {
-        client::HttpResponse r = client::http_request(host_, port_, "POST", "/v1/scenes", ls.body, ls.content_type, 600, headers_);
+        client::HttpResponse r = request("POST", "/v1/scenes", ls.body, ls.content_type);
         json j = json::parse(r.body, nullptr, false);
         if ((r.status != 200 && r.status != 201) || !j.is_object() || !j.contains("id") || !j["id"].is_string())
           refused("POST /v1/scenes (" + scene + ")", r);
@@ -409,7 +411,7 @@ class RemoteBackend : public Backend {
     q.priority_batch = true;  // a CI job yields to interactive work on a shared daemon
     std::string target = "/v1/render" + client::query_string(q.to_query());
     auto t = Clock::now();
-    client::HttpResponse r = client::http_request(host_, port_, "GET", target, "", "", 600, headers_);
+    client::HttpResponse r = request("GET", target, "", "");
     if (r.status != 200) refused("GET /v1/render", r);
     Rendered out;
     out.render_ms = ms_since(t);  // the request's whole time: render, encode and transfer
@@ -445,6 +447,33 @@ class RemoteBackend : public Backend {
   }
 
  private:
+  // A request asked again where another try may be answered: a connection refused or cut (a
+  // replica that went away), 502/503/504 (draining, or the balancer's own retry spent) and 429
+  // (the queue full), after the answer's Retry-After (1 s without one, at most 10 s). Five tries
+  // in all; each retry is said on stderr. Both are safe to repeat: an upload is stored under its
+  // content hash, a render changes nothing.
+  client::HttpResponse request(const std::string& method, const std::string& target, const std::string& body,
+                               const std::string& content_type) {
+    constexpr int kTries = 5;
+    const std::string what = method + " " + target.substr(0, target.find('?'));
+    for (int attempt = 1;; ++attempt) {
+      std::string why;
+      int wait_s = 1;
+      try {
+        client::HttpResponse r = client::http_request(host_, port_, method, target, body, content_type, 600, headers_);
+        if (attempt == kTries || (r.status != 429 && r.status != 502 && r.status != 503 && r.status != 504)) return r;
+        why = std::to_string(r.status);
+        if (std::string after = r.header("retry-after"); !after.empty()) wait_s = std::clamp(std::atoi(after.c_str()), 0, 10);
+      } catch (const std::exception& e) {
+        if (attempt == kTries) throw;
+        why = protocol::printable(e.what(), 200);
+      }
+      std::fprintf(stderr, "showroom-batch: %s: %s; asking again in %d s (try %d of %d)\n", what.c_str(), why.c_str(), wait_s,
+                   attempt + 1, kTries);
+      std::this_thread::sleep_for(std::chrono::seconds(wait_s));
+    }
+  }
+
   std::string host_;
   uint16_t port_;
   std::map<std::string, std::string> headers_;
