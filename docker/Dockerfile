@@ -24,6 +24,10 @@ RUN /tmp/install-deps.sh --runtime \
 COPY --from=build /out/ /
 USER showroom
 WORKDIR /var/lib/showroom
+# The caches (showroomd's pipelines, Mesa's shaders) under /tmp: a read-only root with a tmpfs
+# there (docker run --read-only --tmpfs /tmp, or Kubernetes' emptyDir) keeps them for the
+# container's life instead of compiling every pipeline at each frame's first use.
+ENV XDG_CACHE_HOME=/tmp/cache
 EXPOSE 8080
 HEALTHCHECK --interval=30s --timeout=5s --start-period=30s --retries=3 \
   CMD curl -fsS -o /dev/null http://127.0.0.1:8080/healthz || exit 1

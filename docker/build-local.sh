@@ -105,8 +105,14 @@ m=$("${B[@]}" mount "$c")
 root="$work/run-root"
 mkdir -p "$root"
 cleanup() {
+  set +e  # every step, whatever the one before it returned
   [ -n "${daemon:-}" ] && kill "$daemon" 2>/dev/null && wait "$daemon" 2>/dev/null
-  for p in work tmp dev proc ""; do umount -l "$root/$p" 2>/dev/null || true; done
+  # Private first: an unmount under the /dev bind must not reach the host's /dev.
+  mount --make-rprivate "$root" 2>/dev/null || true
+  for p in work tmp dev/pts dev/shm dev/mqueue dev proc ""; do
+    # /dev/pts and /dev/shm can be there twice (the rbind took the host's and their peers').
+    while mountpoint -q "$root/$p"; do umount "$root/$p" 2>/dev/null || { umount -l "$root/$p"; break; }; done
+  done
   "${B[@]}" umount "$c" >/dev/null 2>&1 || true
   "${B[@]}" rm "$c" >/dev/null 2>&1 || true
 }
@@ -116,13 +122,22 @@ mount --bind "$m" "$root"
 mount -o remount,bind,ro "$root"
 mount -t proc proc "$root/proc"
 mount --rbind /dev "$root/dev"
+mount --make-rslave "$root/dev"  # the host's mounts reach it, none of its unmounts reach the host
 mount -t tmpfs -o size=256m tmpfs "$root/tmp"
 mount --bind "$jobs" "$root/work"
 touch "$root/probe" 2>/dev/null && { say "the root is writable: not what was asked"; exit 1; }
 say "root file system read-only: a write to / was refused"
-in_image() { env -i HOME=/var/lib/showroom PATH=/usr/local/bin:/usr/bin:/bin /usr/sbin/chroot --userspec=10001:10001 "$root" "$@"; }
+# The image's environment (its ENV lines), as an engine gives it to the process.
+mapfile -t image_env < <("${B[@]}" inspect --type image --format '{{range .OCIv1.Config.Env}}{{println .}}{{end}}' "$tag" | sed '/^$/d')
+say "the image's environment: ${image_env[*]}"
+in_image() { env -i HOME=/var/lib/showroom "${image_env[@]}" /usr/sbin/chroot --userspec=10001:10001 "$root" "$@"; }
 in_image id
-in_image showroomd --host 127.0.0.1 --port "$port" > "$work/daemon.log" 2>&1 &
+if curl -fsS -o /dev/null --max-time 1 "http://127.0.0.1:$port/healthz" 2>/dev/null; then
+  say "something already answers on port $port (BUILD_LOCAL_PORT): stop it first"; exit 1
+fi
+# Not through in_image: a function run in the background is a subshell, and $! would be its pid.
+env -i HOME=/var/lib/showroom "${image_env[@]}" /usr/sbin/chroot --userspec=10001:10001 "$root" \
+  showroomd --host 127.0.0.1 --port "$port" > "$work/daemon.log" 2>&1 &
 daemon=$!
 check_answers "http://127.0.0.1:$port"
 in_image showroom-batch /work/manifest.json --out /work/out
