@@ -113,7 +113,11 @@ function checkVariant(dir) {
   assert.ok(c.resources.requests.cpu && c.resources.requests.memory, "cpu and memory requests");
   const gib = s => Number(s.replace(/Gi$/, "")) * 1024;
   assert.ok(Number(flags["--max-queue-mb"]) < gib(c.resources.limits.memory), "--max-queue-mb under the memory limit");
-  assert.ok(pod.spec.terminationGracePeriodSeconds > Number(flags["--drain-timeout-s"]), "the grace period outlasts the drain");
+  // The preStop sleep (endpoints catch up) and the drain both fit in the grace period.
+  const preStop = c.lifecycle && c.lifecycle.preStop && c.lifecycle.preStop.exec.command;
+  assert.ok(preStop && preStop[0] === "sleep" && Number(preStop[1]) > 0, "a preStop sleep before the SIGTERM");
+  assert.ok(pod.spec.terminationGracePeriodSeconds > Number(preStop[1]) + Number(flags["--drain-timeout-s"]),
+            "the grace period outlasts the preStop sleep and the drain");
 
   // Non-root, as the image's user.
   assert.equal(pod.spec.securityContext.runAsNonRoot, true);

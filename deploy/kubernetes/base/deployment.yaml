@@ -21,6 +21,7 @@ spec:
         prometheus.io/path: /metrics
     spec:
       # SIGTERM drains: queued and running renders finish (--drain-timeout-s 30) before the exit.
+      # The preStop sleep (5 s) comes first: see the container's lifecycle.
       terminationGracePeriodSeconds: 40
       securityContext:
         runAsNonRoot: true
@@ -52,6 +53,14 @@ spec:
             limits:
               memory: 6Gi
           # /healthz answers from the I/O threads, never behind a render.
+          # A terminating pod keeps serving for 5 s before its SIGTERM, while ingress-nginx learns
+          # that its endpoint is gone. ingress-nginx's hash-by balancer retries a failed request on
+          # the same endpoint, not the next one (kubernetes/ingress-nginx#10730, #11852), so a
+          # replica that closed its port before then would cost those requests a 502.
+          lifecycle:
+            preStop:
+              exec:
+                command: ["sleep", "5"]
           startupProbe:
             httpGet:
               path: /healthz

@@ -15,8 +15,11 @@ metadata:
     nginx.ingress.kubernetes.io/proxy-read-timeout: "3600"
     nginx.ingress.kubernetes.io/proxy-send-timeout: "3600"
     nginx.ingress.kubernetes.io/proxy-body-size: 256m
-    # A request whose replica is gone, refuses the connection, or answers 502/503 (draining) goes
-    # to the replica the ring picks next, once (tries 2: at most one retry). non_idempotent:
+    # A request whose replica is gone, refuses the connection, or answers 502/503 (draining) is
+    # sent once more (tries 2: at most one retry). nginx's own hash sends it to the replica the
+    # ring picks next (scripts/cluster.sh); ingress-nginx's hash-by balancer retries the same
+    # endpoint (kubernetes/ingress-nginx#10730), so there the Deployment's preStop sleep and
+    # the clients' retries cover a replica going away (docs/deploy.md). non_idempotent:
     # every POST here may be sent twice (an upload is stored under its content hash, a render
     # changes nothing), and a draining replica answers 503 to what it can no longer take.
     nginx.ingress.kubernetes.io/proxy-next-upstream: "error timeout http_502 http_503 non_idempotent"
