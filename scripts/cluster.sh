@@ -8,9 +8,9 @@
 #     goes once the new one answers /healthz): a rolling restart;
 #   - SIGINT or SIGTERM stops them all (each drains), then nginx.
 #   scripts/cluster.sh [--port 8080] [--dir DIR] [--tokens FILE] N [-- SHOWROOMD_FLAG...]
-# The balancer listens on 127.0.0.1:PORT, the replicas on PORT+1..PORT+N. DIR (default
-# /tmp/showroom-cluster-PORT) holds scenes/ (the shared --scene-dir), the logs, replica-K.pid and
-# nginx.conf. SHOWROOMD: the daemon (default build/bin/showroomd; scripts/build.sh builds it).
+# The balancer listens on 127.0.0.1:PORT, the replicas on PORT+1..PORT+N. DIR (default a new
+# /tmp/showroom-cluster-PORT.XXXXXX) holds scenes/ (the shared --scene-dir), the logs,
+# replica-K.pid and nginx.conf. SHOWROOMD: the daemon (default build/bin/showroomd; scripts/build.sh builds it).
 set -euo pipefail
 root="$(cd "$(dirname "$0")/.." && pwd)"
 port=8080 dir="" tokens="" n="" extra=()
@@ -29,10 +29,14 @@ done
 daemon="${SHOWROOMD:-$root/build/bin/showroomd}"
 [ -x "$daemon" ] || { echo "cluster: no showroomd at $daemon (scripts/build.sh builds it, or set SHOWROOMD)" >&2; exit 2; }
 command -v nginx >/dev/null || { echo "cluster: nginx is not installed (apt-get install nginx)" >&2; exit 2; }
-dir="${dir:-/tmp/showroom-cluster-$port}"
-mkdir -p "$dir/scenes" "$dir/nginx-tmp"
-# nginx's workers run as nobody when it is started as root: they need into the folder.
-chmod 755 "$dir"
+[ -n "$dir" ] || dir=$(mktemp -d "/tmp/showroom-cluster-$port.XXXXXX")
+mkdir -p "$dir"
+[ -O "$dir" ] && [ ! -L "$dir" ] || { echo "cluster: $dir is not a folder of this user's" >&2; exit 2; }
+mkdir -p -m 700 "$dir/scenes"
+mkdir -p "$dir/nginx-tmp"
+# nginx's workers run as nobody when it is started as root: they need to pass through the folder
+# (to nginx-tmp), not to list it; the scenes and the tokens stay the daemons' user's.
+chmod 711 "$dir"
 flags=(--host 127.0.0.1 --scene-dir "$dir/scenes")
 if [ -n "$tokens" ]; then
   install -m 600 "$tokens" "$dir/tokens"
@@ -94,6 +98,7 @@ roll() {
   t=$(now)
   log "rolling restart of $n replicas"
   for ((k = 1; k <= n; ++k)); do
+    [ "$stopping" = 0 ] || return 0
     log "replica $k: SIGTERM (drains, then exits)"
     kill -TERM "${pid[k]}" 2>/dev/null || true
     gone "${pid[k]}"
@@ -104,8 +109,12 @@ roll() {
   log "rolled $n replicas in $(since "$t") s"
 }
 
+# Polled, not `wait -n`: a child reaped while the shell ran something else (a respawn's health
+# check) never wakes `wait -n`, and a signal waits for the next child to exit. A sleep waited on
+# by its pid returns at once when a trapped signal comes.
 while [ "$stopping" = 0 ]; do
-  wait -n 2>/dev/null || true  # a child exited, or a signal came
+  sleep 0.5 &
+  wait $! 2>/dev/null || true
   [ "$stopping" = 0 ] || break
   if [ "$roll_asked" = 1 ]; then roll_asked=0; roll; fi
   kill -0 "$nginx_pid" 2>/dev/null || { log "nginx exited; see $dir/nginx-error.log"; stopping=1; break; }
