@@ -138,8 +138,8 @@ SceneStore::Added RenderService::store_scene(const SceneBody& body, std::vector<
   });
 }
 
-void RenderService::recall(const std::string& id, const Principal& who) {
-  if (!archive_ || !SceneArchive::valid_id(id)) return;
+bool RenderService::recall(const std::string& id, const Principal& who) {
+  if (!archive_ || !SceneArchive::valid_id(id)) return false;
   std::optional<SceneArchive::Record> rec = archive_->record(id);  // the small file: owners before bytes
   if (store_.sees(id, who)) {
     // Deleted through another replica: its last owner took the record (the scene goes here too),
@@ -147,12 +147,14 @@ void RenderService::recall(const std::string& id, const Principal& who) {
     const Principal everyone{"", Role::admin, true};
     if (!rec && store_.pins(id, everyone) == 0) store_.remove(id, everyone);
     else if (rec && !who.sees_all() && !rec->owners.count(who.tenant) && store_.pins(id, who) == 0) store_.remove(id, who);
-    return;
+    return false;
   }
-  if (!rec || rec->owners.empty() || (!who.sees_all() && !rec->owners.count(who.tenant))) return;  // a 404 follows
+  if (!rec || rec->owners.empty() || (!who.sees_all() && !rec->owners.count(who.tenant))) return false;  // a 404 follows
+  bool read = false;
   if (!store_.contains(id)) {
     std::optional<SceneArchive::Upload> up = archive_->load(id);
-    if (!up) return;
+    if (!up) return false;
+    read = true;
     as_problems([&] {
       std::string hash;
       MemoryBudget budget(uint64_t(limits_.max_request_bytes));
@@ -164,6 +166,7 @@ void RenderService::recall(const std::string& id, const Principal& who) {
     });
   }
   for (auto& tenant : rec->owners) store_.add_owner(id, tenant);
+  return read;
 }
 
 nlohmann::json RenderService::list_scenes(const Principal& who) const {
@@ -357,8 +360,8 @@ std::optional<RenderReply> RenderService::render_frame(Renderer& renderer, Rende
   auto t = Clock::now();
   if (body.bytes.empty()) {
     std::string id = params.scene.empty() ? kDefaultSceneId : params.scene;
-    recall(id, who);
-    reply.import_ms = ms_since(t);  // 0 unless the scene was read from --scene-dir (stored through another replica)
+    // 0 unless the scene was read from --scene-dir now (stored through another replica).
+    reply.import_ms = recall(id, who) ? ms_since(t) : 0;
     t = Clock::now();
     if (!store_.resident_now(id)) budget.charge(upload_bytes(store_.scene(id, who)), "the stored scene's upload");
     gpu = &gpu_scene_for(renderer, params, who);

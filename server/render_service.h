@@ -128,7 +128,8 @@ class RenderService {
   SceneStore::Added store_scene(const SceneBody& body, std::vector<std::string>& warnings, const Principal& owner);
   // Brings a scene `who` may see from the archive into the store when the store lacks it (another
   // replica stored it, or it was evicted); nothing without an archive. Every lookup by id calls it.
-  void recall(const std::string& id, const Principal& who);
+  // True when it read the scene from the folder now.
+  bool recall(const std::string& id, const Principal& who);
   // DELETE: drops who's ownership here and in the archive.
   // GET /v1/scenes: the store's scenes `who` sees, and those of --scene-dir it sees that this
   // daemon has not loaded (stored through another replica): listed, not loaded.

@@ -684,8 +684,10 @@ TEST(Reliability, AnUploadIsReadWholeOrNotAtAllWhileItIsWritten) {
     server::SceneArchive reader(dir);
     while (!done) {
       for (int i = 0; i < kUploads; ++i) {
+        bool recorded = reader.record(ids[i]).has_value();
         auto up = reader.load(ids[i]);
-        if (!up) ++missing;
+        if (recorded && !up) ++torn;  // a record whose bytes were not (all) there: a 404 for a stored scene
+        else if (!up) ++missing;
         else if (up->bytes == bodies[i] && up->content_type == "model/gltf-binary") ++whole;
         else ++torn;
       }

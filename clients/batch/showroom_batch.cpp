@@ -13,6 +13,9 @@
 #include <OpenEXR/ImfHeader.h>
 #include <OpenEXR/ImfInputFile.h>
 #include <stb/stb_image.h>
+#include <boost/asio/error.hpp>
+#include <boost/beast/http/error.hpp>
+#include <boost/system/system_error.hpp>
 #include <webp/decode.h>
 
 #include <algorithm>
@@ -463,9 +466,16 @@ class RemoteBackend : public Backend {
         client::HttpResponse r = client::http_request(host_, port_, method, target, body, content_type, 600, headers_);
         if (attempt == kTries || (r.status != 429 && r.status != 502 && r.status != 503 && r.status != 504)) return r;
         why = std::to_string(r.status);
-        if (std::string after = r.header("retry-after"); !after.empty()) wait_s = std::clamp(std::atoi(after.c_str()), 0, 10);
-      } catch (const std::exception& e) {
-        if (attempt == kTries) throw;
+        // Seconds; an HTTP-date (or anything else) keeps the 1 s.
+        if (std::string after = r.header("retry-after"); !after.empty() && after.find_first_not_of("0123456789") == std::string::npos)
+          wait_s = std::clamp(std::atoi(after.c_str()), 0, 10);
+      } catch (const boost::system::system_error& e) {
+        // A replica gone: refused, reset or cut before the answer. A timeout is not asked again
+        // (each try may take the request's whole 600 s).
+        const auto& c = e.code();
+        bool gone = c == boost::asio::error::connection_refused || c == boost::asio::error::connection_reset ||
+                    c == boost::asio::error::broken_pipe || c == boost::asio::error::eof || c == boost::beast::http::error::end_of_stream;
+        if (attempt == kTries || !gone) throw;
         why = protocol::printable(e.what(), 200);
       }
       std::fprintf(stderr, "showroom-batch: %s: %s; asking again in %d s (try %d of %d)\n", what.c_str(), why.c_str(), wait_s,

@@ -97,7 +97,7 @@ function boxGlb(i) {
 // --- the cluster ---------------------------------------------------------------------------
 const base = await freeBase();
 const dir = mkdtempSync(path.join(os.tmpdir(), "showroom-cluster-"));
-writeFileSync(path.join(dir, "tokens.in"), kToken + " admin\n");
+writeFileSync(path.join(dir, "tokens.in"), kToken + " admin\n", { mode: 0o600 });
 const lb = `http://127.0.0.1:${base}`;
 const replicaUrl = k => `http://127.0.0.1:${base + k}`;
 const cluster = spawn(path.join(root, "scripts/cluster.sh"),
@@ -157,7 +157,16 @@ async function sceneFrames() {  // replica k -> { id: frames } from its /metrics
 }
 
 let browser, failed = false;
-const t = setTimeout(() => { console.error("cluster.test: past 400 s; stopping"); process.kill(process.pid, "SIGTERM"); }, 400000);
+// Stopped from outside (ctest's timeout) or past its own bound: the cluster goes down with it.
+const bail = why => {
+  console.error("cluster.test: " + why + "; stopping the cluster");
+  cluster.kill("SIGTERM");
+  setTimeout(() => process.exit(1), 5000);
+  cluster.once("exit", () => process.exit(1));
+};
+process.once("SIGTERM", () => bail("SIGTERM"));
+process.once("SIGINT", () => bail("SIGINT"));
+const t = setTimeout(() => bail("past 400 s"), 400000);
 try {
   await clusterSays(/cluster: ready in [\d.]+ s/, 90000);
 
@@ -269,6 +278,11 @@ try {
   log(`failover: SIGKILL of replica ${victim} to the first 200 of a scene it owned: ${failoverMs.toFixed(0)} ms; ` +
       `its cold load on the next replica: read from --scene-dir and decoded ${stage("import").toFixed(1)} ms, uploaded ${stage("upload").toFixed(1)} ms`);
   assert.ok(stage("import") > 0, "the orphaned scene was read from the shared folder on its new replica: " + stages);
+  const again = await request(renderOf(orphans[2]));
+  assert.equal(again.status, 200);
+  // Unless the killed replica is back already (cluster.sh restarts it after 1 s) and read it too.
+  if (!new RegExp(`replica ${victim}: back`).test(clusterOut))
+    assert.match(again.headers.get("x-showroom-stages"), /^import;dur=0,/, "a second render finds the scene loaded");
   for (const [n, page] of pages.entries()) {
     await page.waitForFunction(() => window.showroom.reconnects >= 1 && window.showroom.lastFrame.seq >= window.showroom.restoredSeq,
                                null, { timeout: Math.max(5000 - (now() - killedAt), 500) })
