@@ -250,6 +250,7 @@ try {
     await page.evaluate(n => window.showroom.send({ material: { name: n ? "blue" : "red", roughnessFactor: 0.15, baseColorFactor: n ? [0.1, 0.7, 0.2, 1] : [0.9, 0.6, 0.1, 1] } }), n);
     const effect = await page.$$eval("#effects select", s => s.map(x => x.id).find(id => id === "effect-ao") || s[0].id);
     await page.selectOption("#" + effect, "off");
+    await page.selectOption("#quality", "draft");  // part of the state, and lighter frames for the new replica
     const look = await settled(page);
     assert.ok(meanDiff(plain, look) > 3, `page ${n}: its state changes the picture (${meanDiff(plain, look).toFixed(2)})`);
     const size = await page.evaluate(() => [document.getElementById("view").naturalWidth, document.getElementById("view").naturalHeight]);
@@ -257,12 +258,22 @@ try {
     looks.push({ look, size });
   }
 
+  // The probe: an orphan no survivor holds in memory (it took the upload to the victim, which
+  // nginx's round robin does for about a third), so its first render after the kill must read it
+  // from the folder. The loops leave it alone until then.
+  const loadedOn = async (k, id) =>
+    (await (await fetch(replicaUrl(k) + "/v1/scenes", { headers: auth })).json()).scenes.some(x => x.id === id && x.loaded);
+  let probeId = null;
+  for (const id of orphans.slice(2))
+    if (!(await Promise.all([1, 2, 3].filter(k => k !== victim).map(k => loadedOn(k, id)))).some(Boolean)) { probeId = id; break; }
   // Renders through the balancer while the replica dies: no client retry here, nginx's only.
   let looping = true;
+  const loopIds = ids.filter(id => id !== probeId);
   const loop = async w => {
     for (let i = w; looping; i += 2) {
-      const r = await request(renderOf(ids[i % ids.length]));
-      if (r.status !== 200) stats.failed.push(`render ${ids[i % ids.length]}: ${r.status} ${r.body}`);
+      const id = loopIds[i % loopIds.length];
+      const r = await request(renderOf(id));
+      if (r.status !== 200) stats.failed.push(`render ${id}: ${r.status} ${r.body}`);
     }
   };
   const loops = [loop(0), loop(1)];
@@ -270,15 +281,16 @@ try {
   const killedAt = now();
   process.kill(pidOf(victim), "SIGKILL");
   // The first render of a scene the dead replica owned: answered by the replica the ring picks next.
-  const probe = await request(renderOf(orphans[2]));
+  const probe = await request(renderOf(probeId || orphans[2]));
   const failoverMs = now() - killedAt;
   assert.equal(probe.status, 200, `an orphaned scene, right after the kill: ${probe.status} ${probe.body}`);
   const stages = probe.headers.get("x-showroom-stages");
   const stage = k => Number((stages.match(new RegExp(k + ";dur=([\\d.]+)")) || [0, NaN])[1]);
   log(`failover: SIGKILL of replica ${victim} to the first 200 of a scene it owned: ${failoverMs.toFixed(0)} ms; ` +
       `its cold load on the next replica: read from --scene-dir and decoded ${stage("import").toFixed(1)} ms, uploaded ${stage("upload").toFixed(1)} ms`);
-  assert.ok(stage("import") > 0, "the orphaned scene was read from the shared folder on its new replica: " + stages);
-  const again = await request(renderOf(orphans[2]));
+  if (probeId) assert.ok(stage("import") > 0, "the orphaned scene was read from the shared folder on its new replica: " + stages);
+  else log("every orphan was in a survivor's memory already (it took the upload): the folder read is not checked this run");
+  const again = await request(renderOf(probeId || orphans[2]));
   assert.equal(again.status, 200);
   // Unless the killed replica is back already (cluster.sh restarts it after 1 s) and read it too.
   if (!new RegExp(`replica ${victim}: back`).test(clusterOut))
