@@ -62,7 +62,7 @@ struct Metrics::Impl {
                                                       .Help("the daemon's state at scrape time, by what")
                                                       .Register(*registry);
   // Frames by scene, for the scenes rendered last: which replica serves a scene is what a balancer
-  // that hashes on the scene id decides, and what an operator checks (deploy/local/README.md).
+  // that hashes on the scene id decides, and what an operator checks (docs/deploy.md, "A local cluster").
   prometheus::Family<prometheus::Counter>& scene_frames =
       prometheus::BuildCounter()
           .Name("showroom_scene_frames_total")

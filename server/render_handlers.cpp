@@ -103,7 +103,7 @@ void Session::enqueue_render(SceneBody body, protocol::RenderParams params, Prin
     RenderReply rendered = std::move(*slice);
     rendered.queue_ms = queued_ms;  // every slice's wait
     rendered.job_class = cls;
-    if (!params.explain) srv->metrics.render(rendered, "http", body.bytes.empty() ? (params.scene.empty() ? protocol::kDefaultSceneId : params.scene) : "");
+    if (!params.explain) srv->metrics.render(rendered, "http", body.bytes.empty() ? RenderService::scene_id(params) : "");
     srv->renders++;
     return [reply = std::move(rendered), version]() mutable { return render_response(reply, version); };
   });

@@ -138,6 +138,13 @@ SceneStore::Added RenderService::store_scene(const SceneBody& body, std::vector<
   });
 }
 
+namespace {
+// Whether `who` may read the folder's record of a scene: one of its owners, or an admin.
+bool owns(const SceneArchive::Record& rec, const Principal& who) {
+  return !rec.owners.empty() && (who.sees_all() || rec.owners.count(who.tenant));
+}
+}  // namespace
+
 bool RenderService::recall(const std::string& id, const Principal& who) {
   if (!archive_ || !SceneArchive::valid_id(id)) return false;
   std::optional<SceneArchive::Record> rec = archive_->record(id);  // the small file: owners before bytes
@@ -149,7 +156,7 @@ bool RenderService::recall(const std::string& id, const Principal& who) {
     else if (rec && !who.sees_all() && !rec->owners.count(who.tenant) && store_.pins(id, who) == 0) store_.remove(id, who);
     return false;
   }
-  if (!rec || rec->owners.empty() || (!who.sees_all() && !rec->owners.count(who.tenant))) return false;  // a 404 follows
+  if (!rec || !owns(*rec, who)) return false;  // a 404 follows
   bool read = false;
   if (!store_.contains(id)) {
     std::optional<SceneArchive::Upload> up = archive_->load(id);
@@ -175,7 +182,7 @@ nlohmann::json RenderService::list_scenes(const Principal& who) const {
   std::set<std::string> listed;
   for (auto& s : out["scenes"]) listed.insert(s["id"].get<std::string>());
   for (auto& [id, rec] : archive_->records()) {
-    if (listed.count(id) || rec.owners.empty() || (!who.sees_all() && !rec.owners.count(who.tenant))) continue;
+    if (listed.count(id) || !owns(rec, who)) continue;
     nlohmann::json item = {{"id", id}, {"resident", false}, {"loaded", false}};
     if (who.sees_all()) {
       item["tenants"] = nlohmann::json::array();
@@ -192,7 +199,7 @@ void RenderService::remove_scene(const std::string& id, const Principal& who) {
 }
 
 const GpuScene& RenderService::gpu_scene_for(Renderer& renderer, const protocol::RenderParams& params, const Principal& who) {
-  std::string id = params.scene.empty() ? kDefaultSceneId : params.scene;
+  std::string id = scene_id(params);
   recall(id, who);
   return store_.resident(id, renderer, who);
 }
@@ -201,7 +208,7 @@ PickTarget RenderService::pick_target(Renderer& renderer, const protocol::Render
   environments_.check_visible(params.environment.id, who);
   const GpuScene& gpu = gpu_scene_for(renderer, params, who);
   PickTarget t;
-  t.scene = store_.shared_scene(params.scene.empty() ? kDefaultSceneId : params.scene, who);
+  t.scene = store_.shared_scene(scene_id(params), who);
   t.variant = as_problems([&] { return pick_variant(*t.scene, params.frame_settings()); });
   t.rays = gpu.shared_ray_scene(t.variant);
   return t;
@@ -359,7 +366,7 @@ std::optional<RenderReply> RenderService::render_frame(Renderer& renderer, Rende
   const GpuScene* gpu = nullptr;
   auto t = Clock::now();
   if (body.bytes.empty()) {
-    std::string id = params.scene.empty() ? kDefaultSceneId : params.scene;
+    std::string id = scene_id(params);
     // 0 unless the scene was read from --scene-dir now (stored through another replica).
     reply.import_ms = recall(id, who) ? ms_since(t) : 0;
     t = Clock::now();

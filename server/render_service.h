@@ -97,6 +97,8 @@ class RenderService {
  public:
   // The embedded default scene is in the store under this id, seen by every tenant; it cannot be deleted.
   static constexpr const char* kDefaultSceneId = protocol::kDefaultSceneId;
+  // The stored scene a request without a body names: its `scene`, or the default one.
+  static std::string scene_id(const protocol::RenderParams& p) { return p.scene.empty() ? kDefaultSceneId : p.scene; }
   // scene_dir: the folder of uploads shared with other replicas (SceneArchive); empty: none.
   RenderService(protocol::Limits limits, SceneStore::Options store, EnvironmentStore::Options environments = {},
                 const std::string& scene_dir = "");
@@ -130,10 +132,10 @@ class RenderService {
   // replica stored it, or it was evicted); nothing without an archive. Every lookup by id calls it.
   // True when it read the scene from the folder now.
   bool recall(const std::string& id, const Principal& who);
-  // DELETE: drops who's ownership here and in the archive.
   // GET /v1/scenes: the store's scenes `who` sees, and those of --scene-dir it sees that this
   // daemon has not loaded (stored through another replica): listed, not loaded.
   nlohmann::json list_scenes(const Principal& who) const;
+  // DELETE: drops who's ownership here and in the archive.
   void remove_scene(const std::string& id, const Principal& who);
   SceneStore& store() { return store_; }
   EnvironmentStore& environments() { return environments_; }

@@ -419,7 +419,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         if (!reply) return srv->queue->again(RenderSlices::beside(job));
         reply->queue_ms = queued_ms;
         reply->job_class = cls;
-        srv->metrics.render(*reply, "stream", params.scene.empty() ? protocol::kDefaultSceneId : params.scene);
+        srv->metrics.render(*reply, "stream", RenderService::scene_id(params));
         srv->renders++;
         // A traced view is refined by frames that add to its sums, up to `refine` times its samples.
         kept = r.accumulated_bytes(params.frame_settings());
@@ -540,7 +540,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
           reply->queue_ms = srv->queue->waited_ms();  // this sample's wait
           reply->job_class = JobClass::refine;
           srv->renders++;
-          srv->metrics.render(*reply, "stream", params.scene.empty() ? protocol::kDefaultSceneId : params.scene);
+          srv->metrics.render(*reply, "stream", RenderService::scene_id(params));
           if (count >= cap) r.end_refinement(*acc);  // done: its sums are not needed (release_sums is then a no-op)
         }
       } catch (const Problem& p) {
@@ -597,7 +597,7 @@ class StreamSession : public std::enable_shared_from_this<StreamSession> {
         if (!reply) return srv->queue->again(RenderSlices::beside(job));  // the trace, on the CPU worker
         reply->queue_ms = srv->queue->waited_ms();
         reply->job_class = JobClass::refine;
-        srv->metrics.render(*reply, "stream", params.scene.empty() ? protocol::kDefaultSceneId : params.scene);
+        srv->metrics.render(*reply, "stream", RenderService::scene_id(params));
         srv->renders++;
       } catch (const Problem& p) {
         return deliver(error_message(seq, p.status, p.detail()), nullptr, true);
