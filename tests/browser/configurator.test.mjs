@@ -11,6 +11,7 @@ import { spawn } from "node:child_process";
 import assert from "node:assert/strict";
 import { chromium } from "playwright-core";
 import { inflateSync } from "node:zlib";
+import { viewPixels, meanDiff } from "./view_pixels.mjs";
 
 const daemonPath = process.argv[2] || process.env.SHOWROOMD_PATH;
 assert.ok(daemonPath, "give the showroomd path as the first argument");
@@ -27,24 +28,6 @@ function startDaemon() {
     });
     proc.on("exit", code => reject(new Error("showroomd exited with " + code)));
   });
-}
-
-// Mean absolute difference of two same-sized images, read back through a canvas in the page.
-async function imageStats(page) {
-  return page.evaluate(() => {
-    const img = document.getElementById("view");
-    const c = document.createElement("canvas");
-    c.width = img.naturalWidth; c.height = img.naturalHeight;
-    const g = c.getContext("2d");
-    g.drawImage(img, 0, 0);
-    return Array.from(g.getImageData(0, 0, c.width, c.height).data);
-  });
-}
-function meanDiff(a, b) {
-  assert.equal(a.length, b.length);
-  let d = 0;
-  for (let i = 0; i < a.length; ++i) d += Math.abs(a[i] - b[i]);
-  return d / a.length;
 }
 
 // One float channel of a ZIP-compressed scanline EXR, decoded here with node's zlib (the page
@@ -120,7 +103,7 @@ try {
   assert.ok(first.passes.some(p => p.name === "gbuffer"), "the frame header lists the passes");
   // The orbit message sent on open has been applied.
   await page.waitForFunction(() => window.showroom.lastFrame.seq >= 1, null, { timeout: 60000 });
-  const before = await imageStats(page);
+  const before = await viewPixels(page);
 
   // The variant menu is filled from the scene; switching it changes the picture.
   const variants = await page.$$eval("#variant option", os => os.map(o => o.value));
@@ -129,7 +112,7 @@ try {
   await page.selectOption("#variant", "chrome");
   await page.waitForFunction(n => window.showroom.frames > n && window.showroom.lastFrame.seq >= 2, framesBefore, { timeout: 60000 });
   await page.waitForFunction(() => document.getElementById("view").complete);
-  const after = await imageStats(page);
+  const after = await viewPixels(page);
   const diff = meanDiff(before, after);
   assert.ok(diff > 0.5, `the chrome variant should change the picture (mean abs diff ${diff.toFixed(3)})`);
 
@@ -173,7 +156,7 @@ try {
   await frameAfter(await sentSeq());
   const balanced = await page.evaluate(() => window.showroom.lastFrame);
   await page.waitForFunction(() => document.getElementById("view").complete);
-  const hbaoImage = await imageStats(page);
+  const hbaoImage = await viewPixels(page);
 
   // Choosing a rung: the frame runs it, and the page shows it among the effects and the passes.
   await page.selectOption("#effect-ao", "ssao");
@@ -181,7 +164,7 @@ try {
   const ssao = await page.evaluate(() => window.showroom.lastFrame);
   await page.waitForFunction(() => document.getElementById("view").complete);
   await new Promise(r => setTimeout(r, 200));
-  const rungDiff = meanDiff(hbaoImage, await imageStats(page));
+  const rungDiff = meanDiff(hbaoImage, await viewPixels(page));
   assert.ok(rungDiff > 0.05, `ao:ssao changes the frame (mean abs diff ${rungDiff.toFixed(3)})`);
   assert.equal(ssao.effects.ao, "ssao", JSON.stringify(ssao.effects));
   assert.ok((await page.textContent("#ran")).includes("ao=ssao"), await page.textContent("#ran"));
@@ -218,12 +201,12 @@ try {
   const toneMappers = await page.$$eval("#opt-tonemap option", os => os.map(o => o.value));
   assert.deepEqual(toneMappers, spec.paths["/v1/stream"].get["x-stream-messages"].find(p => p.name === "tonemap").schema.enum);
   await page.waitForFunction(() => document.getElementById("view").complete);
-  const aces = await imageStats(page);
+  const aces = await viewPixels(page);
   await page.selectOption("#opt-tonemap", "linear");
   await frameAfter(await sentSeq());
   await page.waitForFunction(() => document.getElementById("view").complete);
   await new Promise(r => setTimeout(r, 200));
-  const linear = await imageStats(page);
+  const linear = await viewPixels(page);
   const toneDiff = meanDiff(aces, linear);
   assert.ok(toneDiff > 0.5, `tonemap=linear changes the picture (mean abs diff ${toneDiff.toFixed(3)})`);
 
@@ -283,7 +266,7 @@ try {
 
   // An environment uploaded from the page: it joins the menu, is chosen, and changes the picture.
   await page.waitForFunction(() => document.getElementById("view").complete);
-  const studio = await imageStats(page);
+  const studio = await viewPixels(page);
   await page.setInputFiles("#env-upload", { name: "red.hdr", mimeType: "image/vnd.radiance", buffer: radianceHdr(16, 8, [4, 0.2, 0.2]) });
   await page.waitForFunction(() => document.getElementById("opt-env").value.length === 40, null, { timeout: 30000 });
   const envId = await page.$eval("#opt-env", s => s.value);
@@ -292,7 +275,7 @@ try {
   await frameAfter(await sentSeq());
   await page.waitForFunction(() => document.getElementById("view").complete);
   await new Promise(r => setTimeout(r, 200));
-  const red = await imageStats(page);
+  const red = await viewPixels(page);
   const envDiff = meanDiff(studio, red);
   assert.ok(envDiff > 0.5, `the red environment changes the picture (mean abs diff ${envDiff.toFixed(3)})`);
 

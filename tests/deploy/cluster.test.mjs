@@ -24,6 +24,7 @@ import { fileURLToPath } from "node:url";
 
 const root = path.resolve(path.dirname(fileURLToPath(import.meta.url)), "../..");
 const { chromium } = await import(path.join(root, "tests/browser/node_modules/playwright-core/index.mjs"));
+const { viewPixels: pixels, meanDiff } = await import(path.join(root, "tests/browser/view_pixels.mjs"));
 const daemonPath = process.argv[2] || process.env.SHOWROOMD_PATH;
 assert.ok(daemonPath, "give the showroomd path as the first argument");
 const batchPath = process.argv[3] || path.join(path.dirname(daemonPath), "showroom-batch");
@@ -215,18 +216,6 @@ try {
     await page.waitForFunction(() => window.showroom.lastFrame.width < 512, null, { timeout: 30000 });
     return page;
   }
-  const pixels = page => page.evaluate(() => {
-    const img = document.getElementById("view"), c = document.createElement("canvas");
-    c.width = img.naturalWidth; c.height = img.naturalHeight;
-    c.getContext("2d").drawImage(img, 0, 0);
-    return Array.from(c.getContext("2d").getImageData(0, 0, c.width, c.height).data);
-  });
-  const meanDiff = (a, b) => {
-    assert.equal(a.length, b.length, "same-sized frames");
-    let d = 0;
-    for (let i = 0; i < a.length; ++i) d += Math.abs(a[i] - b[i]);
-    return d / a.length;
-  };
   const settled = async page => {  // the newest frame answers the last message, and is shown
     await page.waitForFunction(() => window.showroom.lastFrame && window.showroom.lastFrame.seq >= window.showroom.lastSent, null, { timeout: 60000 })
       .catch(async e => {
