@@ -63,6 +63,10 @@ healthy() {  # waits until replica $1 answers /healthz (60 s at most)
   done
   return 1
 }
+back() {  # starts replica $1 again and says whether it answers
+  start_replica "$1"
+  if healthy "$1"; then log "replica $1: back (pid ${pid[$1]})"; else log "replica $1 did not come back; see $dir/replica-$1.log"; fi
+}
 gone() {  # waits until the process $1 has exited, whatever signals arrive meanwhile
   while kill -0 "$1" 2>/dev/null; do wait "$1" 2>/dev/null || true; done
 }
@@ -102,9 +106,7 @@ roll() {
     log "replica $k: SIGTERM (drains, then exits)"
     kill -TERM "${pid[k]}" 2>/dev/null || true
     gone "${pid[k]}"
-    start_replica "$k"
-    healthy "$k" || log "replica $k did not come back; see $dir/replica-$k.log"
-    log "replica $k: back (pid ${pid[k]})"
+    back "$k"
   done
   log "rolled $n replicas in $(since "$t") s"
 }
@@ -123,8 +125,7 @@ while [ "$stopping" = 0 ]; do
     [ "$stopping" = 0 ] || break
     log "replica $k (port ${rport[k]}) exited; starting it again in 1 s"
     sleep 1
-    start_replica "$k"
-    healthy "$k" && log "replica $k: back (pid ${pid[k]})" || log "replica $k did not come back; see $dir/replica-$k.log"
+    back "$k"
   done
 done
 stop_all
